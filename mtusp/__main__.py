@@ -1,0 +1,5 @@
+import sys
+
+from mtusp.cli import main
+
+sys.exit(main())

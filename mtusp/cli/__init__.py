@@ -1,0 +1,71 @@
+"""The ``mtusp`` command line: one sub-command per capability.
+
+Each sub-command lives in its own module under :mod:`mtusp.cli` and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` on it. A
+module is imported only when the command line is built, and heavy imports
+(Zenoh, MAVLink) happen inside the command functions, so ``mtusp --help``
+stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import logging
+import sys
+
+# Sub-command modules, in the order ``mtusp --help`` lists them.
+_MODULES = ("plan", "mock_fleet", "mission", "fleet", "log")
+
+
+class CliError(Exception):
+    """A problem with the user's input, reported as one line and exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="mtusp",
+        description="Minimum-time multi-rover surveillance: plan, upload, fly a fleet, log and replay.",
+    )
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output on stderr")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _MODULES:
+        try:
+            module = importlib.import_module(f"mtusp.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"mtusp.cli.{name}":
+                continue  # that capability is not built in this checkout
+            raise
+        module.register(sub)
+    return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return " ".join(text.split())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    level = logging.WARNING - 10 * min(args.verbose, 2)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("mtusp: interrupted", file=sys.stderr)
+        return 130
+    except (CliError, ValueError, OSError, LookupError, RuntimeError, TimeoutError) as exc:
+        # Every package's exception tree derives from one of these; the user
+        # gets one line naming the problem, never a traceback.
+        if args.verbose >= 2:
+            raise
+        print(f"mtusp {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
