@@ -1,0 +1,20 @@
+"""MCAP run logs: one file per run with every plan, status, fix, raw MAVLink frame and event.
+
+Write with :class:`RunLog`; read with any MCAP reader (every channel is JSON with a JSON
+Schema, positions are ``foxglove.LocationFix``), or with :func:`iter_records`,
+:func:`log_info`, :func:`export_topic`; repair a killed run's file with :func:`recover`.
+"""
+
+from __future__ import annotations
+
+from .errors import LogClosedError, LogError, LogReadError, RecoverError
+from .writer import RunLog, mavlink_header
+
+__all__ = [
+    "LogClosedError",
+    "LogError",
+    "LogReadError",
+    "RecoverError",
+    "RunLog",
+    "mavlink_header",
+]

@@ -1,0 +1,192 @@
+"""Topic names and the JSON Schemas of every channel an mtusp run log holds.
+
+Every channel is JSON-encoded (``message_encoding="json"``) with a JSON Schema
+(``schema encoding="jsonschema"``), so any MCAP reader decodes the log without
+our code. Positions use Foxglove's well-known ``foxglove.LocationFix`` and the
+map and cover ``foxglove.GeoJSON`` (field names as in github.com/foxglove/schemas),
+so a log opens on Foxglove's Map panel.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+MESSAGE_ENCODING = "json"
+SCHEMA_ENCODING = "jsonschema"
+
+TOPIC_PLAN = "/plan"
+TOPIC_EVENTS = "/events"
+TOPIC_MAP = "/map"
+TOPIC_COVER = "/cover"
+
+_VEHICLE_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
+
+
+def check_vehicle(vehicle: str) -> str:
+    """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise ValueError."""
+    if not isinstance(vehicle, str) or not _VEHICLE_RE.match(vehicle):
+        raise ValueError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
+    return vehicle
+
+
+def status_topic(vehicle: str) -> str:
+    return f"/fleet/{check_vehicle(vehicle)}/status"
+
+
+def fix_topic(vehicle: str) -> str:
+    return f"/fleet/{check_vehicle(vehicle)}/fix"
+
+
+def mavlink_topic(vehicle: str) -> str:
+    return f"/mavlink/{check_vehicle(vehicle)}"
+
+
+_TOPIC_VEHICLE_RE = re.compile(r"^/(?:fleet/([^/]+)/(?:status|fix)|mavlink/([^/]+))$")
+
+
+def vehicle_of_topic(topic: str) -> str | None:
+    """The vehicle a per-vehicle topic belongs to, or None for /plan, /events, /map..."""
+    m = _TOPIC_VEHICLE_RE.match(topic)
+    if not m:
+        return None
+    return m.group(1) or m.group(2)
+
+
+_TIME = {
+    "type": "object",
+    "title": "time",
+    "properties": {
+        "sec": {"type": "integer", "minimum": 0},
+        "nsec": {"type": "integer", "minimum": 0, "maximum": 999999999},
+    },
+}
+
+# Foxglove's well-known schemas, field for field.
+LOCATION_FIX: dict[str, Any] = {
+    "title": "foxglove.LocationFix",
+    "description": "A navigation satellite fix for any Global Navigation Satellite System",
+    "type": "object",
+    "properties": {
+        "timestamp": _TIME,
+        "frame_id": {"type": "string"},
+        "latitude": {"type": "number", "description": "Latitude in degrees"},
+        "longitude": {"type": "number", "description": "Longitude in degrees"},
+        "altitude": {"type": "number", "description": "Altitude in meters"},
+        "position_covariance": {
+            "type": "array",
+            "items": {"type": "number"},
+            "minItems": 9,
+            "maxItems": 9,
+        },
+        "position_covariance_type": {
+            "title": "foxglove.PositionCovarianceType",
+            "oneOf": [
+                {"title": "UNKNOWN", "const": 0},
+                {"title": "APPROXIMATED", "const": 1},
+                {"title": "DIAGONAL_KNOWN", "const": 2},
+                {"title": "KNOWN", "const": 3},
+            ],
+        },
+    },
+}
+
+GEOJSON: dict[str, Any] = {
+    "title": "foxglove.GeoJSON",
+    "description": "GeoJSON data for annotating maps",
+    "type": "object",
+    "properties": {"geojson": {"type": "string", "description": "GeoJSON data encoded as a UTF-8 string"}},
+}
+
+_WAYPOINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
+
+PLAN: dict[str, Any] = {
+    "title": "mtusp.Plan",
+    "description": "A fleet plan (the plan JSON of DESIGN.md) with its version and the reason it was made",
+    "type": "object",
+    "required": ["version", "reason", "plan"],
+    "properties": {
+        "version": {"type": "integer", "minimum": 0},
+        "reason": {"type": "string", "description": "why this plan was made: initial, replan after ugv2 lost, ..."},
+        "plan": {
+            "type": "object",
+            "properties": {
+                "vehicles": {
+                    "type": "array",
+                    "items": {
+                        "type": "object",
+                        "properties": {
+                            "id": {"type": "string"},
+                            "waypoints": {"type": "array", "items": _WAYPOINT},
+                            "surveillance": {"type": "array", "items": {"type": "integer"}},
+                        },
+                    },
+                },
+                "sensor_range": {"type": "number"},
+                "alpha": {"type": "number"},
+                "objective": {"type": "object"},
+                "stats": {"type": "object"},
+            },
+            "additionalProperties": True,
+        },
+    },
+}
+
+EVENT: dict[str, Any] = {
+    "title": "mtusp.Event",
+    "description": "A fleet event: dropout, replan, upload result, coverage reached, ...",
+    "type": "object",
+    "required": ["kind", "t_ns"],
+    "properties": {
+        "kind": {"type": "string"},
+        "t_ns": {"type": "integer", "description": "event time, integer nanoseconds since the Unix epoch"},
+        "vehicle": {"type": "string"},
+    },
+    "additionalProperties": True,
+}
+
+MAVLINK_FRAME: dict[str, Any] = {
+    "title": "mtusp.MavlinkFrame",
+    "description": "One raw MAVLink frame, byte for byte, as received (rx) from or sent (tx) to the autopilot",
+    "type": "object",
+    "required": ["direction", "data"],
+    "properties": {
+        "direction": {"type": "string", "enum": ["rx", "tx"]},
+        "data": {"type": "string", "contentEncoding": "base64", "description": "the frame's bytes"},
+        "length": {"type": "integer", "description": "frame length in bytes"},
+        "version": {"type": "integer", "description": "MAVLink version from the start byte (1 or 2; 0 unknown)"},
+        "msgid": {"type": "integer"},
+        "sysid": {"type": "integer"},
+        "compid": {"type": "integer"},
+        "seq": {"type": "integer"},
+    },
+}
+
+_JSON_TYPES = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "string"),
+               (list, "array"), (tuple, "array"), (dict, "object"))
+
+
+def _type_of(value: Any) -> list[str] | None:
+    for cls, name in _JSON_TYPES:  # bool before int: bool is an int subclass
+        if isinstance(value, cls):
+            return ["number", "null"] if name == "integer" else [name, "null"]
+    return None
+
+
+def status_schema(example: dict[str, Any]) -> dict[str, Any]:
+    """A JSON Schema for a vehicle's status channel, its properties typed from the first message.
+
+    Integers are declared ``number`` (a field may be 3 in one message and 3.5 in the next) and
+    every field may be null; fields that appear later are allowed too.
+    """
+    props: dict[str, Any] = {}
+    for key, value in example.items():
+        t = _type_of(value)
+        props[str(key)] = {"type": t} if t else {}
+    return {
+        "title": "mtusp.FleetStatus",
+        "description": "A rover's status as its bridge publishes it on mtusp/fleet/<vehicle>/status",
+        "type": "object",
+        "properties": props,
+        "additionalProperties": True,
+    }
