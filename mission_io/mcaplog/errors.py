@@ -1,10 +1,16 @@
-"""The MCAP log's exception tree: every error names the file or value that is wrong."""
+"""The MCAP log's part of :mod:`mission_io`'s exception tree.
+
+``LogError`` is a :class:`~mission_io.errors.MissionIOError` (so a RuntimeError) and a
+ValueError: the CLI reports it as one line. Every error names the file or value that is wrong.
+"""
 
 from __future__ import annotations
 
+from mission_io.errors import MissionIOError
 
-class LogError(ValueError):
-    """Base of every error the MCAP logging, reading and recovery code raises."""
+
+class LogError(MissionIOError, ValueError):
+    """Base of every error the MCAP logging, reading, recovery and replay code raises."""
 
 
 class LogClosedError(LogError):
@@ -12,7 +18,7 @@ class LogClosedError(LogError):
 
 
 class LogReadError(LogError):
-    """A log file that cannot be read (missing, not MCAP, no summary...)."""
+    """A log file that cannot be read (not MCAP, no such topic, no summary...)."""
 
 
 class RecoverError(LogError):

@@ -10,6 +10,8 @@ so a log opens on Foxglove's Map panel.
 from __future__ import annotations
 
 import re
+
+from .errors import LogError
 from typing import Any
 
 MESSAGE_ENCODING = "json"
@@ -26,7 +28,7 @@ _VEHICLE_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 def check_vehicle(vehicle: str) -> str:
     """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise ValueError."""
     if not isinstance(vehicle, str) or not _VEHICLE_RE.match(vehicle):
-        raise ValueError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
+        raise LogError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
     return vehicle
 
 
@@ -136,10 +138,10 @@ EVENT: dict[str, Any] = {
     "title": "mtusp.Event",
     "description": "A fleet event: dropout, replan, upload result, coverage reached, ...",
     "type": "object",
-    "required": ["kind", "t_ns"],
+    "required": ["kind", "time_ns"],
     "properties": {
         "kind": {"type": "string"},
-        "t_ns": {"type": "integer", "description": "event time, integer nanoseconds since the Unix epoch"},
+        "time_ns": {"type": "integer", "description": "event time, integer nanoseconds since the Unix epoch"},
         "vehicle": {"type": "string"},
     },
     "additionalProperties": True,

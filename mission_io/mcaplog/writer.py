@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import json
 import logging
+import math
 import os
 import threading
 import time
@@ -30,15 +31,37 @@ _NO_AUTO_CHUNK = 1 << 62  # the mcap writer never closes a chunk by itself; RunL
 _ZERO_COV = [0.0] * 9
 
 
+def _default(obj: Any) -> Any:
+    """numpy scalars and arrays (anything with ``tolist``) and tuples-like become JSON lists/numbers."""
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    raise TypeError(f"{type(obj).__name__} is not JSON-serialisable")
+
+
+def _finite(obj: Any) -> Any:
+    """``obj`` with NaN and infinities replaced by None (JSON has no NaN; Foxglove rejects it)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
 def _dumps(obj: Any) -> bytes:
-    return json.dumps(obj, separators=(",", ":"), allow_nan=False).encode()
+    try:
+        return json.dumps(obj, separators=(",", ":"), allow_nan=False, default=_default).encode()
+    except ValueError:  # a NaN or infinity somewhere: log it as null rather than lose the message
+        return json.dumps(_finite(json.loads(json.dumps(obj, default=_default))), separators=(",", ":"),
+                          allow_nan=False).encode()
 
 
 def _check_t_ns(t_ns: int | None) -> int:
     if t_ns is None:
         return time.time_ns()
     if isinstance(t_ns, bool) or not isinstance(t_ns, int) or t_ns < 0:
-        raise ValueError(f"t_ns={t_ns!r} not understood: integer nanoseconds >= 0 expected")
+        raise LogError(f"t_ns={t_ns!r} not understood: integer nanoseconds >= 0 expected")
     return t_ns
 
 
@@ -78,11 +101,11 @@ class RunLog:
         metadata: dict[str, str] | None = None,
     ) -> None:
         if not isinstance(chunk_size, int) or chunk_size <= 0:
-            raise ValueError(f"chunk_size={chunk_size!r} not understood: a positive byte count expected")
+            raise LogError(f"chunk_size={chunk_size!r} not understood: a positive byte count expected")
         if not flush_interval_s >= 0:
-            raise ValueError(f"flush_interval_s={flush_interval_s!r} not understood: seconds >= 0 expected")
+            raise LogError(f"flush_interval_s={flush_interval_s!r} not understood: seconds >= 0 expected")
         if compression not in _COMPRESSION:
-            raise ValueError(f"compression={compression!r} not understood: one of {sorted(_COMPRESSION)}")
+            raise LogError(f"compression={compression!r} not understood: one of {sorted(_COMPRESSION)}")
         self.path = os.fspath(path)
         self._chunk_size = chunk_size
         self._flush_interval_ns = int(flush_interval_s * 1e9)
@@ -116,15 +139,15 @@ class RunLog:
     def plan(self, plan_json: dict[str, Any], version: int, reason: str, t_ns: int | None = None) -> None:
         """Log a plan (the plan JSON) on ``/plan`` with its version and the reason it was made."""
         if not isinstance(plan_json, dict):
-            raise ValueError(f"plan_json of type {type(plan_json).__name__} not understood: a dict expected")
+            raise LogError(f"plan_json of type {type(plan_json).__name__} not understood: a dict expected")
         if isinstance(version, bool) or not isinstance(version, int) or version < 0:
-            raise ValueError(f"plan version={version!r} not understood: an integer >= 0 expected")
+            raise LogError(f"plan version={version!r} not understood: an integer >= 0 expected")
         self._write(schemas.TOPIC_PLAN, schemas.PLAN, {"version": version, "reason": str(reason), "plan": plan_json}, t_ns)
 
     def status(self, vehicle: str, status: dict[str, Any], t_ns: int | None = None) -> None:
         """Log a vehicle's status dict on ``/fleet/<vehicle>/status``."""
         if not isinstance(status, dict):
-            raise ValueError(f"status of type {type(status).__name__} not understood: a dict expected")
+            raise LogError(f"status of type {type(status).__name__} not understood: a dict expected")
         topic = schemas.status_topic(vehicle)
         schema = None if topic in self._channels else schemas.status_schema(status)
         self._write(topic, schema, status, t_ns, schema_name=f"mtusp.FleetStatus.{vehicle}")
@@ -134,9 +157,9 @@ class RunLog:
         """Log a position on ``/fleet/<vehicle>/fix`` as a ``foxglove.LocationFix``."""
         lat, lon, alt = float(latitude_deg), float(longitude_deg), float(altitude_m)
         if not -90.0 <= lat <= 90.0:
-            raise ValueError(f"latitude_deg={latitude_deg!r} not understood: -90..90 expected")
+            raise LogError(f"latitude_deg={latitude_deg!r} not understood: -90..90 expected")
         if not -180.0 <= lon <= 180.0:
-            raise ValueError(f"longitude_deg={longitude_deg!r} not understood: -180..180 expected")
+            raise LogError(f"longitude_deg={longitude_deg!r} not understood: -180..180 expected")
         t = _check_t_ns(t_ns)
         msg = {"timestamp": {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000}, "frame_id": vehicle,
                "latitude": lat, "longitude": lon, "altitude": alt,
@@ -146,9 +169,9 @@ class RunLog:
     def mavlink(self, vehicle: str, direction: str, raw: bytes, t_ns: int | None = None) -> None:
         """Log one raw MAVLink frame on ``/mavlink/<vehicle>``, byte for byte (base64 in JSON)."""
         if direction not in ("rx", "tx"):
-            raise ValueError(f"direction={direction!r} not understood: 'rx' or 'tx' expected")
+            raise LogError(f"direction={direction!r} not understood: 'rx' or 'tx' expected")
         if not isinstance(raw, (bytes, bytearray, memoryview)):
-            raise ValueError(f"raw of type {type(raw).__name__} not understood: bytes expected")
+            raise LogError(f"raw of type {type(raw).__name__} not understood: bytes expected")
         raw = bytes(raw)
         msg = {"direction": direction, "data": base64.b64encode(raw).decode("ascii"), "length": len(raw)}
         msg.update(mavlink_header(raw))
@@ -157,11 +180,12 @@ class RunLog:
     def event(self, kind: str, t_ns: int | None = None, **fields: Any) -> None:
         """Log an event (``dropout``, ``replan``, ``upload``, ``coverage``...) on ``/events``."""
         if not isinstance(kind, str) or not kind:
-            raise ValueError(f"event kind={kind!r} not understood: a non-empty string expected")
-        if "kind" in fields or "t_ns" in fields:
-            raise ValueError("event fields 'kind' and 't_ns' are reserved")
+            raise LogError(f"event kind={kind!r} not understood: a non-empty string expected")
+        if "kind" in fields or "time_ns" in fields:
+            raise LogError("event fields 'kind' and 'time_ns' are reserved")
         t = _check_t_ns(t_ns)
-        self._write(schemas.TOPIC_EVENTS, schemas.EVENT, {"kind": kind, "t_ns": t, **fields}, t)
+        # Same JSON as fleet.records.FleetEvent, so a replayed event parses on mtusp/events.
+        self._write(schemas.TOPIC_EVENTS, schemas.EVENT, {"kind": kind, "time_ns": t, **fields}, t)
 
     def map(self, area: dict[str, Any] | str, cover: dict[str, Any] | str | None = None,
             t_ns: int | None = None) -> None:
@@ -178,7 +202,7 @@ class RunLog:
     def json(self, topic: str, schema: dict[str, Any], message: dict[str, Any], t_ns: int | None = None) -> None:
         """Log any JSON message on ``topic`` with its JSON Schema (``schema["title"]`` names it)."""
         if not topic.startswith("/"):
-            raise ValueError(f"topic {topic!r} not understood: it must start with '/'")
+            raise LogError(f"topic {topic!r} not understood: it must start with '/'")
         self._write(topic, schema, message, t_ns)
 
     def flush(self) -> None:
@@ -242,7 +266,7 @@ class RunLog:
         try:
             data = _dumps(message)
         except (TypeError, ValueError) as exc:
-            raise ValueError(f"message for {topic} is not JSON-serialisable: {exc}") from None
+            raise LogError(f"message for {topic} is not JSON-serialisable: {exc}") from None
         with self._lock:
             self._check_open()
             cid = self._channel(topic, schema, schema_name)
@@ -280,11 +304,11 @@ def _geojson_text(value: dict[str, Any] | str, what: str) -> str:
         try:
             obj = json.loads(value)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"{what} GeoJSON text not understood: {exc}") from None
+            raise LogError(f"{what} GeoJSON text not understood: {exc}") from None
     elif isinstance(value, dict):
         obj = value
     else:
-        raise ValueError(f"{what} of type {type(value).__name__} not understood: GeoJSON dict or text expected")
+        raise LogError(f"{what} of type {type(value).__name__} not understood: GeoJSON dict or text expected")
     if not isinstance(obj, dict) or "type" not in obj:
-        raise ValueError(f"{what} GeoJSON not understood: an object with a 'type' expected")
+        raise LogError(f"{what} GeoJSON not understood: an object with a 'type' expected")
     return json.dumps(obj, separators=(",", ":"))
