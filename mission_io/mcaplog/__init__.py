@@ -8,9 +8,25 @@ Schema, positions are ``foxglove.LocationFix``), or with :func:`iter_records`,
 from __future__ import annotations
 
 from .errors import LogClosedError, LogError, LogReadError, RecoverError
+from .export import export_topic, flatten
+from .info import EventInfo, LogInfo, PlanInfo, TopicInfo, log_info
+from .reader import LogRecord, iter_records, read_summary
+from .recover import RecoverResult, recover
 from .writer import RunLog, mavlink_header
 
 __all__ = [
+    "EventInfo",
+    "LogInfo",
+    "LogRecord",
+    "PlanInfo",
+    "RecoverResult",
+    "TopicInfo",
+    "export_topic",
+    "flatten",
+    "iter_records",
+    "log_info",
+    "read_summary",
+    "recover",
     "LogClosedError",
     "LogError",
     "LogReadError",
