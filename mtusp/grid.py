@@ -1,0 +1,106 @@
+"""The grid graph G(A): free cells, 8-connected moves, reachability, the variable-sized grid.
+
+Moves go to the 8 neighbours; a diagonal move needs both orthogonal
+neighbours free, so a path never squeezes between two diagonal obstacle
+cells (the same rule the visibility check uses). Edge weights are metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy import ndimage
+
+from mtusp.area import Area
+
+_MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
+
+
+@dataclass(frozen=True)
+class GridGraph:
+    """Free cells as graph nodes: ``index[r, c]`` is the node id or -1; ``cells[k] = (r, c)``."""
+
+    index: np.ndarray
+    cells: np.ndarray
+    csr: sp.csr_matrix
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+
+def build_graph(free: np.ndarray, resolution: float) -> GridGraph:
+    """The undirected 8-connected movement graph over ``free`` cells, without corner cutting."""
+    h, w = free.shape
+    index = np.full((h, w), -1, dtype=np.int64)
+    rr, cc = np.nonzero(free)
+    index[rr, cc] = np.arange(len(rr))
+    src, dst, wts = [], [], []
+    for dr, dc, length in _MOVES:
+        r2, c2 = rr + dr, cc + dc
+        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
+        a_r, a_c, b_r, b_c = rr[ok], cc[ok], r2[ok], c2[ok]
+        ok = free[b_r, b_c]
+        if dr and dc:
+            ok &= free[a_r + dr, a_c] & free[a_r, a_c + dc]
+        src.append(index[a_r[ok], a_c[ok]])
+        dst.append(index[b_r[ok], b_c[ok]])
+        wts.append(np.full(int(ok.sum()), length * resolution))
+    n = len(rr)
+    s, d, wt = np.concatenate(src), np.concatenate(dst), np.concatenate(wts)
+    csr = sp.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([s, d]), np.concatenate([d, s]))),
+                        shape=(n, n)).tocsr()
+    return GridGraph(index, np.stack([rr, cc], axis=1), csr)
+
+
+def components(free: np.ndarray) -> tuple[np.ndarray, int]:
+    """Connected components of free cells under the movement rule (4-connectivity is equivalent)."""
+    labels, count = ndimage.label(free, structure=np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]]))
+    return labels, count
+
+
+def reachable_mask(area: Area, start_cells: list[tuple[int, int]]) -> np.ndarray:
+    """Free cells in the same component as at least one start cell."""
+    labels, _ = components(area.free)
+    keep = {int(labels[r, c]) for r, c in start_cells}
+    keep.discard(0)
+    return np.isin(labels, sorted(keep)) if keep else np.zeros_like(area.free)
+
+
+@dataclass(frozen=True)
+class VariableGrid:
+    """The paper's variable-sized grid: runs of identical rows and columns merged into blocks.
+
+    ``row_start[r]`` / ``row_end[r]`` are the first / last row of the block that
+    holds row r (likewise for columns); ``row_breaks`` / ``col_breaks`` are the
+    block boundaries, so the grid has ``len(row_breaks) - 1`` x ``len(col_breaks) - 1``
+    blocks, each uniformly free or blocked.
+    """
+
+    row_breaks: np.ndarray
+    col_breaks: np.ndarray
+    row_start: np.ndarray
+    row_end: np.ndarray
+    col_start: np.ndarray
+    col_end: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.row_breaks) - 1, len(self.col_breaks) - 1
+
+
+def _runs(change: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    breaks = np.concatenate([[0], np.flatnonzero(change) + 1, [n]])
+    block = np.repeat(np.arange(len(breaks) - 1), np.diff(breaks))
+    return breaks, breaks[block], breaks[block + 1] - 1
+
+
+def variable_grid(free: np.ndarray) -> VariableGrid:
+    """Merge runs of identical rows and of identical columns of ``free``."""
+    row_change = np.any(free[1:] != free[:-1], axis=1)
+    col_change = np.any(free[:, 1:] != free[:, :-1], axis=0)
+    rb, rs, re = _runs(row_change, free.shape[0])
+    cb, cs, ce = _runs(col_change, free.shape[1])
+    return VariableGrid(rb, cb, rs, re, cs, ce)

@@ -1,0 +1,197 @@
+"""Line of sight on an occupancy grid, and the independent check of a plan.
+
+A segment is free when every cell whose closed square it touches is free:
+it may not cross an obstacle cell, graze its corner, or squeeze through the
+shared corner of two diagonal obstacle cells. Outside the map is blocked.
+p sees q when |p - q| <= R and the segment p-q is free; cells count by their
+centres. Work is in continuous grid coordinates: u along the columns (cell c
+spans [c, c + 1]), v down the rows (row r spans [r, r + 1]).
+
+This module knows nothing of covers or routes: it checks any set of
+waypoints against the grid itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtusp.area import Area
+
+_EPS = 1e-9
+
+
+def _snap(x: np.ndarray) -> np.ndarray:
+    rounded = np.round(x)
+    return np.where(np.abs(x - rounded) < _EPS, rounded, x)
+
+
+def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np.ndarray) -> np.ndarray:
+    """Which segments (u0, v0) -> (u1[i], v1[i]) touch no blocked cell, for segments with |du| >= |dv|.
+
+    ``blocked`` is padded by one cell on each side (so indices shift by one).
+    Walks the column strips the segment spans; in each strip the segment
+    spans at most one cell of height, so at most three rows are touched.
+    """
+    n = len(u1)
+    ok = np.ones(n, dtype=bool)
+    if n == 0:
+        return ok
+    du = u1 - u0
+    dv = v1 - v0
+    umin = np.minimum(u0, u1)
+    umax = np.maximum(u0, u1)
+    c_lo = np.ceil(_snap(umin)).astype(np.int64) - 1
+    c_hi = np.floor(_snap(umax)).astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(du != 0, dv / np.where(du != 0, du, 1.0), 0.0)
+    hmax, wmax = blocked.shape[0] - 2, blocked.shape[1] - 2
+    steps = int((c_hi - c_lo).max()) + 1
+    for j in range(steps):
+        c = c_lo + j
+        active = c <= c_hi
+        if not active.any():
+            break
+        a = np.maximum(c, umin)
+        b = np.minimum(c + 1, umax)
+        va = v0 + (a - u0) * slope
+        vb = v0 + (b - u0) * slope
+        vlo = _snap(np.minimum(va, vb))
+        vhi = _snap(np.maximum(va, vb))
+        r_lo = np.ceil(vlo).astype(np.int64) - 1
+        r_hi = np.floor(vhi).astype(np.int64)
+        cc = np.clip(c, -1, wmax) + 1
+        for k in range(3):
+            r = r_lo + k
+            touch = active & (r <= r_hi)
+            rr = np.clip(r, -1, hmax) + 1
+            ok &= ~(touch & blocked[rr, cc])
+    return ok
+
+
+def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1) -> np.ndarray:
+    """For one start point and many end points (grid coordinates), which segments are free."""
+    u1 = np.atleast_1d(np.asarray(u1, dtype=float))
+    v1 = np.atleast_1d(np.asarray(v1, dtype=float))
+    blocked = np.pad(~free, 1, constant_values=True)
+    out = np.empty(len(u1), dtype=bool)
+    xmajor = np.abs(u1 - u0) >= np.abs(v1 - v0)
+    out[xmajor] = _free_many(blocked, u0, v0, u1[xmajor], v1[xmajor])
+    ymajor = ~xmajor
+    out[ymajor] = _free_many(blocked.T, v0, u0, v1[ymajor], u1[ymajor])
+    return out
+
+
+def segment_free(area: Area, p, q) -> bool:
+    """Whether the straight segment between map-frame points p and q lies in free space."""
+    u0, v0 = area.to_grid(p[0], p[1])
+    u1, v1 = area.to_grid(q[0], q[1])
+    return bool(free_segments(area.free, float(u0), float(v0), [float(u1)], [float(v1)])[0])
+
+
+def visible_from(area: Area, point, sensor_range: float, candidates: np.ndarray | None = None) -> np.ndarray:
+    """Bool mask of the free cells whose centres ``point`` sees (within range, free line of sight).
+
+    ``candidates`` (bool mask) restricts which cells are tested.
+    """
+    h, w = area.shape
+    res = area.resolution
+    u0, v0 = (float(t) for t in area.to_grid(point[0], point[1]))
+    mask = np.zeros((h, w), dtype=bool)
+    reach = np.inf if not np.isfinite(sensor_range) else sensor_range / res
+    r_lo = 0 if reach == np.inf else max(0, int(np.floor(v0 - reach - 1)))
+    r_hi = h if reach == np.inf else min(h, int(np.ceil(v0 + reach + 1)))
+    c_lo = 0 if reach == np.inf else max(0, int(np.floor(u0 - reach - 1)))
+    c_hi = w if reach == np.inf else min(w, int(np.ceil(u0 + reach + 1)))
+    if r_lo >= r_hi or c_lo >= c_hi:
+        return mask
+    window = area.free[r_lo:r_hi, c_lo:c_hi]
+    if candidates is not None:
+        window = window & candidates[r_lo:r_hi, c_lo:c_hi]
+    rr, cc = np.nonzero(window)
+    rr += r_lo
+    cc += c_lo
+    uc, vc = cc + 0.5, rr + 0.5
+    if reach != np.inf:
+        near = (uc - u0) ** 2 + (vc - v0) ** 2 <= reach * reach * (1 + 1e-12) + 1e-12
+        rr, cc, uc, vc = rr[near], cc[near], uc[near], vc[near]
+    ok = free_segments(area.free, u0, v0, uc, vc)
+    mask[rr[ok], cc[ok]] = True
+    return mask
+
+
+def seen_mask(area: Area, points, sensor_range: float, targets: np.ndarray | None = None) -> np.ndarray:
+    """Cells seen from any of ``points`` (an (n, 2) array of map-frame metres).
+
+    With ``targets`` only those cells are tested, and a cell already seen is
+    not tested again from later points.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    todo = area.free.copy() if targets is None else (targets & area.free)
+    seen = np.zeros(area.shape, dtype=bool)
+    for p in pts:
+        if not todo.any():
+            break
+        vis = visible_from(area, p, sensor_range, todo)
+        seen |= vis
+        todo &= ~vis
+    return seen
+
+
+@dataclass(frozen=True)
+class VerificationReport:
+    """The outcome of checking a plan against the grid."""
+
+    target_cells: int
+    covered_cells: int
+    unreachable_cells: int
+    blocked_segments: tuple[tuple[str, int], ...]
+    points_outside: tuple[tuple[str, int], ...]
+
+    @property
+    def coverage(self) -> float:
+        return 1.0 if self.target_cells == 0 else self.covered_cells / self.target_cells
+
+    @property
+    def ok(self) -> bool:
+        return (self.covered_cells == self.target_cells and not self.blocked_segments
+                and not self.points_outside)
+
+    def summary(self) -> str:
+        text = (f"coverage {100 * self.coverage:.2f}% ({self.covered_cells}/{self.target_cells} reachable free cells)")
+        if self.unreachable_cells:
+            text += f", {self.unreachable_cells} free cells unreachable (left out)"
+        if self.blocked_segments:
+            text += f", {len(self.blocked_segments)} segments cross obstacles"
+        if self.points_outside:
+            text += f", {len(self.points_outside)} waypoints outside free space"
+        return text + ("; plan verified" if self.ok else "; PLAN INVALID")
+
+    def to_json(self) -> dict:
+        return {"ok": self.ok, "coverage": self.coverage, "target_cells": self.target_cells,
+                "covered_cells": self.covered_cells, "unreachable_cells": self.unreachable_cells,
+                "blocked_segments": [list(s) for s in self.blocked_segments],
+                "points_outside": [list(s) for s in self.points_outside]}
+
+
+def verify(area: Area, paths: dict[str, np.ndarray], sensor_range: float, targets: np.ndarray,
+           unreachable_cells: int = 0) -> VerificationReport:
+    """Check waypoint paths: every segment free, every ``targets`` cell seen from some waypoint."""
+    blocked: list[tuple[str, int]] = []
+    outside: list[tuple[str, int]] = []
+    for vid, wps in paths.items():
+        wps = np.asarray(wps, dtype=float).reshape(-1, 2)
+        for k, (x, y) in enumerate(wps):
+            u, v = area.to_grid(x, y)
+            r, c = int(np.floor(v)), int(np.floor(u))
+            if not (0 <= r < area.height and 0 <= c < area.width and area.free[r, c]):
+                outside.append((vid, k))
+        for k in range(len(wps) - 1):
+            if not segment_free(area, wps[k], wps[k + 1]):
+                blocked.append((vid, k))
+    allpts = np.concatenate([np.asarray(w, dtype=float).reshape(-1, 2) for w in paths.values()]) \
+        if paths else np.zeros((0, 2))
+    seen = seen_mask(area, allpts, sensor_range, targets)
+    return VerificationReport(int(targets.sum()), int((seen & targets).sum()), int(unreachable_cells),
+                              tuple(blocked), tuple(outside))
