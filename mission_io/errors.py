@@ -1,0 +1,61 @@
+"""The exception tree of :mod:`mission_io`: every error names what went wrong and where.
+
+``MissionIOError`` derives from ``RuntimeError`` so the CLI reports it as one line.
+Errors about bad input (a plan, a file, an origin) also derive from ``ValueError``;
+a protocol step that got no answer also derives from ``TimeoutError``.
+"""
+
+from __future__ import annotations
+
+
+class MissionIOError(RuntimeError):
+    """Base of every error :mod:`mission_io` raises."""
+
+
+class MissionInputError(MissionIOError, ValueError):
+    """A plan, origin, mission or argument that cannot be converted."""
+
+
+class MissionFileError(MissionInputError):
+    """A ``.plan`` or ``QGC WPL 110`` file that cannot be read or written."""
+
+
+class LinkError(MissionIOError):
+    """A MAVLink connection that cannot be opened, or a vehicle that is not there."""
+
+
+class NoHeartbeatError(LinkError, TimeoutError):
+    """No HEARTBEAT from the system asked for within the timeout."""
+
+
+class MissionError(MissionIOError):
+    """A mission protocol step on one vehicle failed.
+
+    ``vehicle`` names the vehicle (its id, or ``system N``), ``step`` the protocol step
+    (``upload``, ``verify``, ``download``, ``clear``, ``arm``, ``set AUTO``, ``start``),
+    ``result`` the MAVLink result (``MAV_MISSION_DENIED``, ``MAV_RESULT_DENIED``) or what
+    was awaited (``timeout waiting for MISSION_REQUEST 7``). ``mission_state`` says what
+    is known about the mission on the vehicle afterwards: ``"unchanged"``, ``"cleared"``
+    or ``"unknown"`` (ArduPilot does not roll back a rejected upload).
+    """
+
+    def __init__(self, vehicle: str, step: str, result: str, *, mission_state: str = "unknown",
+                 detail: str = "") -> None:
+        self.vehicle = vehicle
+        self.step = step
+        self.result = result
+        self.mission_state = mission_state
+        self.detail = detail
+        text = f"{vehicle}: {step} failed: {result}"
+        if detail:
+            text += f" ({detail})"
+        if step in ("upload", "verify"):
+            if mission_state == "cleared":
+                text += "; the partial mission was cleared, re-upload it"
+            elif mission_state == "unknown":
+                text += "; the vehicle's mission is now unknown, clear it or re-upload"
+        super().__init__(text)
+
+
+class MissionTimeoutError(MissionError, TimeoutError):
+    """A protocol step got no answer after all its retries."""
