@@ -1,0 +1,187 @@
+"""Replay a run log on Zenoh: the recorded fleet again, with its original timing (scaled).
+
+Each MCAP topic goes to the Zenoh key the live fleet uses (DESIGN.md), payload byte for byte:
+
+- ``/fleet/<v>/status`` -> ``mtusp/fleet/<v>/status`` (the recorded status JSON)
+- ``/events``           -> ``mtusp/events``
+- ``/plan``             -> ``mtusp/plan`` (``{"version", "reason", "plan"}``)
+- ``/mavlink/<v>``      -> ``mtusp/fleet/<v>/mavlink`` (the raw frame in the bridge's framing,
+  :func:`fleet.bridge.pack_mavlink`; only when asked for, it is not in the default set)
+
+JSON payloads carry encoding ``application/json``; every sample carries as attachment the
+recorded log time (little-endian int64 nanoseconds), so a subscriber can tell replayed time.
+Messages go out in log-time order; message ``i`` is published at
+``start + (t_i - t_0) / speed`` on the monotonic clock (never earlier), so a slow consumer
+sees the recorded order and spacing, and ``speed=math.inf`` publishes as fast as possible.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import logging
+import math
+import os
+import re
+import struct
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+from fleet import keys
+from fleet.errors import FleetError
+from mission_io.mcaplog import LogRecord, iter_records
+from mission_io.mcaplog.export import match_topics
+
+log = logging.getLogger(__name__)
+
+DEFAULT_TOPICS = ("/fleet/*/status", "/events", "/plan")
+_STAMP = struct.Struct("<q")
+_SLEEP_MIN_NS = 500_000  # closer than this to its time, a message goes out without sleeping
+_STATUS = re.compile(r"^/fleet/([^/]+)/status$")
+_MAVLINK = re.compile(r"^/mavlink/([^/]+)$")
+
+
+class ReplayError(FleetError, ValueError):
+    """A replay that cannot start: bad speed, no matching topic, a topic with no Zenoh key."""
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """What a replay published: message counts per Zenoh key, the log span and the wall time."""
+
+    messages: int
+    per_key: dict[str, int] = field(default_factory=dict)
+    log_span_s: float = 0.0
+    wall_s: float = 0.0
+    stopped: bool = False
+
+    @property
+    def speedup(self) -> float:
+        """Recorded time per wall time (the achieved replay speed)."""
+        return self.log_span_s / self.wall_s if self.wall_s > 0 else math.inf
+
+
+def zenoh_key(topic: str) -> str:
+    """The Zenoh key a recorded MCAP topic is replayed on; raises ReplayError if there is none."""
+    if topic == "/events":
+        return keys.EVENTS
+    if topic == "/plan":
+        return keys.PLAN
+    m = _STATUS.match(topic)
+    if m:
+        return keys.status(m.group(1))
+    m = _MAVLINK.match(topic)
+    if m:
+        return keys.mavlink(m.group(1))
+    raise ReplayError(f"topic {topic} has no Zenoh key to replay on "
+                      "(replayable: /fleet/<v>/status, /events, /plan, /mavlink/<v>)")
+
+
+def _payload(rec: LogRecord) -> tuple[bytes, bool]:
+    """(payload, is_json) for a record."""
+    if rec.topic.startswith("/mavlink/"):
+        from fleet.bridge import pack_mavlink
+
+        msg = json.loads(rec.data)
+        direction = "out" if msg.get("direction") == "tx" else "in"
+        return pack_mavlink(direction, base64.b64decode(msg["data"]), rec.log_time_ns), False
+    return rec.data, True
+
+
+def replay(
+    path: str | os.PathLike[str],
+    session,
+    speed: float = 1.0,
+    topics: Iterable[str] | None = None,
+    stop: threading.Event | None = None,
+    on_publish: Callable[[str, LogRecord], None] | None = None,
+) -> ReplayResult:
+    """Publish the recorded messages of ``path`` on ``session`` (an open ``zenoh.Session``).
+
+    :param speed: recorded seconds per wall second (2.0 = twice as fast; ``math.inf`` = no waiting).
+    :param topics: MCAP topics or globs (default: every status, the events and the plans).
+        A matching topic with no Zenoh key (``/fleet/<v>/fix``, ``/map``) raises ReplayError
+        when named exactly; globs simply skip such topics.
+    :param stop: set it to end the replay early (``ReplayResult.stopped`` then is True).
+    :param on_publish: called with (zenoh key, record) after each put.
+    """
+    import zenoh
+
+    if not (isinstance(speed, (int, float)) and speed > 0):
+        raise ReplayError(f"replay speed {speed!r} not understood: a number > 0 expected (inf: no waiting)")
+    patterns = list(topics) if topics is not None else list(DEFAULT_TOPICS)
+    if not patterns:
+        raise ReplayError("replay: no topics given")
+    chosen = []
+    for topic in match_topics(path, patterns):
+        if topic in patterns:
+            zenoh_key(topic)  # named exactly: must be replayable
+            chosen.append(topic)
+        else:
+            try:
+                zenoh_key(topic)
+                chosen.append(topic)
+            except ReplayError:
+                log.debug("replay: %s matches but has no Zenoh key; skipped", topic)
+    if not chosen:
+        raise ReplayError(f"replay: no replayable topic in {os.fspath(path)} matches {', '.join(patterns)}")
+    json_enc = zenoh.Encoding.APPLICATION_JSON
+    publishers: dict[str, object] = {}
+    per_key: dict[str, int] = {}
+    n = 0
+    t0_log: int | None = None
+    last_log = 0
+    start = time.monotonic_ns()
+    stopped = False
+    try:
+        for rec in iter_records(path, chosen):
+            if stop is not None and stop.is_set():
+                stopped = True
+                break
+            if t0_log is None:
+                t0_log = rec.log_time_ns
+            if not math.isinf(speed):
+                due = start + int((rec.log_time_ns - t0_log) / speed)
+                wait = due - time.monotonic_ns()
+                if wait > _SLEEP_MIN_NS:
+                    if stop is not None:
+                        if stop.wait(wait / 1e9):
+                            stopped = True
+                            break
+                    else:
+                        time.sleep(wait / 1e9)
+            key = zenoh_key(rec.topic)
+            pub = publishers.get(key)
+            if pub is None:
+                pub = publishers[key] = session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+            payload, is_json = _payload(rec)
+            stamp = _STAMP.pack(rec.log_time_ns)
+            if is_json:
+                pub.put(payload, encoding=json_enc, attachment=stamp)
+            else:
+                pub.put(payload, attachment=stamp)
+            per_key[key] = per_key.get(key, 0) + 1
+            n += 1
+            last_log = rec.log_time_ns
+            if on_publish is not None:
+                on_publish(key, rec)
+    finally:
+        for pub in publishers.values():
+            try:
+                pub.undeclare()
+            except Exception:  # the session may be closing
+                pass
+    wall_s = (time.monotonic_ns() - start) / 1e9
+    span_s = (last_log - t0_log) / 1e9 if t0_log is not None else 0.0
+    log.info("replayed %d messages of %s (%.1f s recorded) in %.2f s", n, os.fspath(path), span_s, wall_s)
+    return ReplayResult(messages=n, per_key=per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
+
+
+def replay_attachment_time_ns(attachment: bytes) -> int:
+    """The recorded log time carried by a replayed sample's attachment."""
+    if len(attachment) != _STAMP.size:
+        raise ReplayError(f"replay attachment of {len(attachment)} bytes not understood: 8 expected")
+    return _STAMP.unpack(attachment)[0]

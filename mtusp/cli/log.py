@@ -1,0 +1,142 @@
+"""``mtusp log info|export|recover`` and ``mtusp replay``: reading, repairing and replaying run logs."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("log", help="inspect, export or recover an MCAP run log",
+                              description="Inspect, export or recover an MCAP run log.")
+    sub = p.add_subparsers(dest="log_command", metavar="SUBCOMMAND")
+
+    info = sub.add_parser("info", help="topics, counts, duration, vehicles, plans, events")
+    info.add_argument("log", metavar="LOG.mcap")
+    info.add_argument("--events", type=int, default=20, metavar="N",
+                      help="list at most N events (default 20; 0 lists only their counts)")
+    info.set_defaults(func=_info)
+
+    export = sub.add_parser("export", help="one or more topics as CSV or JSON Lines (flattened fields)")
+    export.add_argument("log", metavar="LOG.mcap")
+    export.add_argument("--topic", action="append", required=True, metavar="TOPIC",
+                        help="topic or glob (/fleet/*/status); repeat for several")
+    export.add_argument("--format", choices=("csv", "json"), default="csv",
+                        help="csv (default) or json: JSON Lines, one flattened object per message")
+    export.add_argument("--out", metavar="FILE", help="write here instead of standard output")
+    export.set_defaults(func=_export)
+
+    recover = sub.add_parser("recover", help="rewrite a killed run's log (no footer) as a readable file")
+    recover.add_argument("broken", metavar="BROKEN.mcap")
+    recover.add_argument("fixed", metavar="FIXED.mcap")
+    recover.set_defaults(func=_recover)
+
+    p.set_defaults(func=lambda args: _usage(p))
+
+    r = subparsers.add_parser("replay", help="publish a run log's status, events and plans on Zenoh",
+                              description="Publish the recorded status, events and plans on Zenoh "
+                                          "with their original timing, scaled by --speed.")
+    r.add_argument("log", metavar="LOG.mcap")
+    r.add_argument("--speed", type=float, default=1.0,
+                   help="recorded seconds per wall second (default 1; inf: as fast as possible)")
+    r.add_argument("--topics", nargs="+", metavar="TOPIC",
+                   help="MCAP topics or globs (default: /fleet/*/status /events /plan; "
+                        "/mavlink/* adds the raw frames)")
+    r.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
+    r.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help="Zenoh endpoint to listen on (repeatable)")
+    r.add_argument("--zenoh-config", metavar="FILE", help="Zenoh JSON5 config file")
+    r.add_argument("--wait", type=float, default=0.5, metavar="S",
+                   help="seconds to wait after opening the session before publishing (default 0.5)")
+    r.set_defaults(func=_replay)
+
+
+def _usage(parser: argparse.ArgumentParser) -> int:
+    parser.print_help()
+    return 2
+
+
+def _time(ns: int) -> str:
+    import datetime
+
+    return datetime.datetime.fromtimestamp(ns / 1e9, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
+
+
+def _info(args) -> int:
+    from mission_io.mcaplog import log_info
+
+    info = log_info(args.log)
+    print(f"log       {info.path}  (profile {info.profile!r}, {info.chunk_count} chunks)")
+    if info.message_count:
+        print(f"time      {_time(info.start_ns)} .. {_time(info.end_ns)} UTC  ({info.duration_s:.3f} s)")
+    print(f"messages  {info.message_count}")
+    print(f"vehicles  {', '.join(info.vehicles) or '-'}")
+    print("topics")
+    width = max((len(t.topic) for t in info.topics), default=0)
+    for t in info.topics:
+        print(f"  {t.topic:<{width}}  {t.message_count:>8}  {t.schema_name}")
+    print(f"plans     {len(info.plans)}")
+    for p in info.plans:
+        span = f"  makespan {p.makespan:.1f}" if isinstance(p.makespan, (int, float)) else ""
+        print(f"  v{p.version}  +{(p.log_time_ns - info.start_ns) / 1e9:8.3f} s  {p.reason}  "
+              f"[{', '.join(p.vehicles)}]{span}")
+    counts = info.event_counts()
+    print(f"events    {len(info.events)}" + (f"  ({', '.join(f'{k} {v}' for k, v in sorted(counts.items()))})"
+                                             if counts else ""))
+    for e in info.events[: max(0, args.events)]:
+        fields = " ".join(f"{k}={v}" for k, v in e.fields.items())
+        print(f"  +{(e.log_time_ns - info.start_ns) / 1e9:8.3f} s  {e.kind}  {fields}")
+    if len(info.events) > args.events > 0:
+        print(f"  ... {len(info.events) - args.events} more")
+    return 0
+
+
+def _export(args) -> int:
+    from mission_io.mcaplog import export_topic
+
+    if args.out:
+        with open(args.out, "w", newline="", encoding="utf-8") as out:
+            n = export_topic(args.log, args.topic, args.format, out)
+        print(f"wrote {n} rows to {args.out}", file=sys.stderr)
+    else:
+        export_topic(args.log, args.topic, args.format, sys.stdout)
+    return 0
+
+
+def _recover(args) -> int:
+    from mission_io.mcaplog import recover
+
+    r = recover(args.broken, args.fixed)
+    state = "was complete" if r.complete else f"stopped at: {r.stop_reason}; {r.dropped_bytes} bytes dropped"
+    print(f"recovered {r.messages} messages in {r.chunks} chunks on {r.channels} channels "
+          f"into {args.fixed} ({state})")
+    return 0
+
+
+def _replay(args) -> int:
+    import threading
+    import time
+
+    from fleet.replay import replay
+    from fleet.zconfig import ZenohSettings, open_session
+
+    if not (args.speed > 0) or math.isnan(args.speed):
+        raise ValueError(f"--speed {args.speed} not understood: a number > 0 expected (inf: no waiting)")
+    settings = ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
+                             config_file=args.zenoh_config)
+    session = open_session(settings)
+    stop = threading.Event()
+    try:
+        time.sleep(max(0.0, args.wait))
+        try:
+            result = replay(args.log, session, speed=args.speed, topics=args.topics, stop=stop)
+        except KeyboardInterrupt:
+            stop.set()
+            raise
+    finally:
+        session.close()
+    keys = ", ".join(f"{k} {v}" for k, v in sorted(result.per_key.items()))
+    print(f"replayed {result.messages} messages ({result.log_span_s:.3f} s recorded) in {result.wall_s:.3f} s: {keys}")
+    return 0
