@@ -1,0 +1,314 @@
+"""The vehicle bridge: one per rover, MAVLink on one side, Zenoh on the other.
+
+It owns the MAVLink link to the rover's autopilot (``mission_io.MavLink``),
+publishes a :class:`~fleet.records.VehicleStatus` on
+``mtusp/fleet/<v>/status`` at ``status_hz``, holds the liveliness token
+``mtusp/fleet/<v>/alive`` while the autopilot's heartbeat is fresh, forwards
+raw MAVLink frames on ``mtusp/fleet/<v>/mavlink`` (for the log), and serves
+mission assignments on ``mtusp/fleet/<v>/mission``: upload through
+``mission_io`` (verified), optionally start, then reply with an
+:class:`~fleet.records.AssignmentReply`.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import queue
+import struct
+import threading
+import time
+from dataclasses import dataclass, replace
+
+from fleet import keys
+from fleet.errors import FleetError, RecordError
+from fleet.records import Assignment, AssignmentReply, VehicleStatus
+from fleet.zconfig import ZenohSettings, open_session
+
+log = logging.getLogger(__name__)
+
+MAVLINK_HEADER = struct.Struct("<cq")  # direction b"I"/b"O", t_ns; then the raw frame
+
+
+def pack_mavlink(direction: str, raw: bytes, t_ns: int) -> bytes:
+    """Frame one raw MAVLink message for ``mtusp/fleet/<v>/mavlink``."""
+    d = b"O" if direction.lower().startswith("o") else b"I"
+    return MAVLINK_HEADER.pack(d, int(t_ns)) + bytes(raw)
+
+
+def unpack_mavlink(payload: bytes) -> tuple[str, int, bytes]:
+    """(direction "in"/"out", t_ns, raw) from a ``mtusp/fleet/<v>/mavlink`` payload."""
+    if len(payload) < MAVLINK_HEADER.size:
+        raise RecordError(f"mavlink payload of {len(payload)} bytes is too short")
+    d, t_ns = MAVLINK_HEADER.unpack_from(payload)
+    return ("out" if d == b"O" else "in"), t_ns, bytes(payload[MAVLINK_HEADER.size:])
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """Everything one bridge needs. ``url`` is a pymavlink connection string."""
+
+    vehicle: str
+    url: str
+    sysid: int
+    origin_lat_deg: float
+    origin_lon_deg: float
+    origin_alt_m: float = 0.0
+    bearing_deg: float = 90.0
+    flavour: str = "ardupilot"
+    status_hz: float = 5.0
+    heartbeat_timeout_s: float = 1.5
+    upload_timeout_s: float = 10.0
+    forward_mavlink: bool = True
+    zenoh: ZenohSettings = ZenohSettings()
+
+    def __post_init__(self) -> None:
+        keys.check_vehicle_id(self.vehicle)
+        if not 1 <= int(self.sysid) <= 255:
+            raise ValueError(f"sysid {self.sysid} must be 1..255")
+        if not 0.5 <= self.status_hz <= 100:
+            raise ValueError(f"status_hz {self.status_hz} must be between 0.5 and 100")
+        if not self.heartbeat_timeout_s > 0:
+            raise ValueError(f"heartbeat_timeout_s {self.heartbeat_timeout_s} must be > 0")
+
+
+class _State:
+    """The latest telemetry, updated from MAVLink callbacks under a lock."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.fields: dict = {}
+        self.last_heartbeat_ns = 0          # wall clock
+        self.last_heartbeat_mono = None     # monotonic seconds
+        self.plan_version = 0
+        self.waypoint_of_seq: dict[int, int] = {}
+        self.last_seq = -1
+        self.waypoint_reached = -1
+        self.finished = False
+
+
+class VehicleBridge:
+    """Runs one rover's bridge until :meth:`stop` (or a fatal error)."""
+
+    def __init__(self, config: BridgeConfig) -> None:
+        from mission_io.geodesy import GeoFrame
+
+        self.config = config
+        self.frame = GeoFrame(config.origin_lat_deg, config.origin_lon_deg, config.origin_alt_m,
+                              config.bearing_deg)
+        self._state = _State()
+        self._stop = threading.Event()
+        self._jobs: queue.Queue = queue.Queue()
+        self._token = None
+        self._session = None
+        self._link = None
+        self.uploads = 0
+
+    # -- life cycle ---------------------------------------------------------------------
+    def stop(self) -> None:
+        self._stop.set()
+
+    def run(self, ready: threading.Event | None = None) -> None:
+        """Open the link and the session, then serve until stopped."""
+        from mission_io import MavLink
+
+        cfg = self.config
+        self._link = MavLink(cfg.url)
+        try:
+            self._link.subscribe(cfg.sysid, self._on_message)
+            self._session = open_session(cfg.zenoh)
+            try:
+                self._serve(ready)
+            finally:
+                self._release_token()
+                self._session.close()
+        finally:
+            self._link.close()
+
+    def _serve(self, ready) -> None:
+        cfg = self.config
+        s = self._session
+        status_pub = s.declare_publisher(keys.status(cfg.vehicle))
+        if cfg.forward_mavlink:
+            import zenoh
+
+            mav_pub = s.declare_publisher(keys.mavlink(cfg.vehicle),
+                                          congestion_control=zenoh.CongestionControl.DROP)
+            self._link.add_tap(lambda direction, sysid, raw, t_ns:
+                               self._forward(mav_pub, sysid, direction, raw, t_ns))
+        queryable = s.declare_queryable(keys.mission(cfg.vehicle), self._jobs.put)
+        worker = threading.Thread(target=self._work, name=f"bridge-{cfg.vehicle}-missions", daemon=True)
+        worker.start()
+        log.info("bridge %s up: %s sysid %d", cfg.vehicle, cfg.url, cfg.sysid)
+        if ready is not None:
+            ready.set()
+        period = 1.0 / cfg.status_hz
+        next_t = time.monotonic()
+        try:
+            while not self._stop.is_set():
+                fresh = self._heartbeat_fresh()
+                if fresh and self._token is None:
+                    self._token = s.liveliness().declare_token(keys.alive(cfg.vehicle))
+                    log.info("%s heartbeat fresh: liveliness token declared", cfg.vehicle)
+                elif not fresh and self._token is not None:
+                    log.warning("%s heartbeat lost: liveliness token released", cfg.vehicle)
+                    self._release_token()
+                status_pub.put(self.status().to_json())
+                next_t += period
+                self._stop.wait(max(0.0, next_t - time.monotonic()))
+        finally:
+            self._jobs.put(None)
+            worker.join(timeout=cfg.upload_timeout_s)
+            queryable.undeclare()
+
+    def _release_token(self) -> None:
+        if self._token is not None:
+            try:
+                self._token.undeclare()
+            except Exception:  # the session may already be closing
+                pass
+            self._token = None
+
+    def _forward(self, pub, sysid, direction, raw, t_ns) -> None:
+        if sysid in (self.config.sysid, 0, None):
+            try:
+                pub.put(pack_mavlink(direction, raw, t_ns))
+            except Exception as exc:  # never let logging break the link
+                log.debug("mavlink forward failed: %s", exc)
+
+    # -- telemetry ----------------------------------------------------------------------
+    def _heartbeat_fresh(self) -> bool:
+        t = self._state.last_heartbeat_mono
+        return t is not None and time.monotonic() - t <= self.config.heartbeat_timeout_s
+
+    def _on_message(self, msg) -> None:
+        st = self._state
+        kind = msg.get_type()
+        with st.lock:
+            f = st.fields
+            if kind == "HEARTBEAT":
+                if getattr(msg, "autopilot", 0) == 8:  # MAV_AUTOPILOT_INVALID: a GCS, not the rover
+                    return
+                from pymavlink import mavutil
+
+                st.last_heartbeat_ns = time.time_ns()
+                st.last_heartbeat_mono = time.monotonic()
+                f["armed"] = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
+                try:
+                    f["mode"] = mavutil.mode_string_v10(msg)
+                except Exception:
+                    f["mode"] = str(msg.custom_mode)
+            elif kind == "GLOBAL_POSITION_INT":
+                lat, lon = msg.lat / 1e7, msg.lon / 1e7
+                f["latitude_deg"], f["longitude_deg"] = lat, lon
+                f["altitude_m"] = msg.alt / 1000.0
+                x, y = self.frame.from_wgs84(lat, lon)
+                f["x_m"], f["y_m"] = round(float(x), 3), round(float(y), 3)
+                f["ground_speed_m_s"] = round((msg.vx ** 2 + msg.vy ** 2) ** 0.5 / 100.0, 3)
+                if msg.hdg != 65535:
+                    f["heading_deg"] = msg.hdg / 100.0
+            elif kind == "SYS_STATUS":
+                f["battery_remaining_pct"] = None if msg.battery_remaining < 0 else float(msg.battery_remaining)
+                f["battery_voltage_v"] = None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0
+            elif kind == "MISSION_CURRENT":
+                f["mission_seq_current"] = int(msg.seq)
+            elif kind == "MISSION_ITEM_REACHED":
+                seq = int(msg.seq)
+                f["mission_item_reached"] = seq
+                wp = st.waypoint_of_seq.get(seq)
+                if wp is not None and wp > st.waypoint_reached:
+                    st.waypoint_reached = wp
+                if seq >= st.last_seq >= 0:
+                    st.finished = True
+
+    def status(self) -> VehicleStatus:
+        """The rover's status now."""
+        st = self._state
+        with st.lock:
+            return VehicleStatus(
+                vehicle=self.config.vehicle, sysid=self.config.sysid, time_ns=time.time_ns(),
+                plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
+                mission_finished=st.finished, last_heartbeat_ns=st.last_heartbeat_ns,
+                heartbeat_fresh=self._heartbeat_fresh(), **st.fields,
+            )
+
+    # -- missions -----------------------------------------------------------------------
+    def _work(self) -> None:
+        while True:
+            query = self._jobs.get()
+            if query is None:
+                return
+            # A newer assignment queued behind this one supersedes it.
+            while not self._jobs.empty():
+                nxt = self._jobs.get()
+                if nxt is None:
+                    self._jobs.put(None)
+                    break
+                self._reply(query, AssignmentReply(self.config.vehicle, -1, False, error="superseded"))
+                query = nxt
+            try:
+                reply = self._assign(query)
+            except Exception as exc:  # any failure goes back to the coordinator, named
+                log.exception("assignment failed")
+                reply = AssignmentReply(self.config.vehicle, -1, False, error=f"{type(exc).__name__}: {exc}")
+            self._reply(query, reply)
+
+    def _reply(self, query, reply: AssignmentReply) -> None:
+        try:
+            query.reply(query.key_expr, reply.to_json())
+        except Exception as exc:
+            log.warning("cannot reply to assignment: %s", exc)
+        finally:
+            query.drop()
+
+    def _assign(self, query) -> AssignmentReply:
+        from mission_io import plan_to_missions, start_mission, upload_mission
+
+        cfg = self.config
+        payload = query.payload.to_bytes() if query.payload is not None else b""
+        a = Assignment.from_json(payload)
+        if a.vehicle != cfg.vehicle:
+            raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
+        t0 = time.monotonic_ns()
+        mission = plan_to_missions(a.plan_json(), self.frame, cfg.flavour)[cfg.vehicle]
+        upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, verify=True)
+        wmap, last = waypoint_map(mission, len(a.waypoints_xy))
+        with self._state.lock:
+            st = self._state
+            st.plan_version = a.plan_version
+            st.waypoint_of_seq = wmap
+            st.last_seq = last
+            st.waypoint_reached = -1
+            st.finished = False
+            st.fields.pop("mission_item_reached", None)
+        started = False
+        if a.start:
+            start_mission(self._link, cfg.sysid)
+            started = True
+        self.uploads += 1
+        dt = time.monotonic_ns() - t0
+        log.info("%s: plan v%d uploaded (%d items) in %.0f ms", cfg.vehicle, a.plan_version,
+                 len(mission.items), dt / 1e6)
+        return AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items),
+                               started=started, upload_ns=dt)
+
+
+def waypoint_map(mission, n_waypoints: int) -> tuple[dict[int, int], int]:
+    """Mission item seq -> index of the plan waypoint it flies to, and the last item's seq.
+
+    The navigation items (``MAV_CMD_NAV_WAYPOINT``, global frame) follow the plan's
+    waypoints in order; ArduPilot's seq 0 is the home and maps to nothing.
+    """
+    from mission_io.items import MAV_CMD_NAV_WAYPOINT, is_global
+
+    out: dict[int, int] = {}
+    k = 0
+    for item in mission.items:
+        if mission.flavour == "ardupilot" and item.seq == 0:
+            continue
+        if item.command == MAV_CMD_NAV_WAYPOINT and is_global(item.frame):
+            out[item.seq] = k
+            k += 1
+    if k != n_waypoints:
+        raise FleetError(f"mission {mission.vehicle_id} has {k} waypoints, the assignment {n_waypoints}")
+    return out, (mission.items[-1].seq if mission.items else -1)

@@ -1,0 +1,184 @@
+"""Typed records that travel over Zenoh, with their JSON form.
+
+Units are in the field names; timestamps are integer nanoseconds of the
+sender's wall clock (``time.time_ns()``). Dicts appear only at the JSON edge:
+``to_json()`` gives bytes, ``from_json(bytes)`` validates and rebuilds.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import MISSING, asdict, dataclass, field, fields
+from typing import Any
+
+from fleet.errors import RecordError
+
+
+def _decode(cls, payload: bytes | str | dict) -> dict:
+    if isinstance(payload, dict):
+        data = payload
+    else:
+        try:
+            data = json.loads(payload)
+        except (TypeError, ValueError) as exc:
+            raise RecordError(f"{cls.__name__} payload is not JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise RecordError(f"{cls.__name__} payload must be a JSON object, got {type(data).__name__}")
+    names = {f.name for f in fields(cls)}
+    missing = [f.name for f in fields(cls)
+               if f.name not in data and f.default is MISSING and f.default_factory is MISSING]
+    if missing:
+        raise RecordError(f"{cls.__name__} payload lacks {', '.join(missing)}")
+    return {k: v for k, v in data.items() if k in names}
+
+
+@dataclass(frozen=True)
+class VehicleStatus:
+    """What a bridge knows about its rover, published at >= 2 Hz.
+
+    ``x_m``/``y_m`` are in the map frame (None until the first position);
+    ``waypoint_reached`` is the highest index into the waypoints of mission
+    ``plan_version`` the rover has reached (-1: none yet).
+    """
+
+    vehicle: str
+    sysid: int
+    time_ns: int
+    latitude_deg: float | None = None
+    longitude_deg: float | None = None
+    altitude_m: float | None = None
+    x_m: float | None = None
+    y_m: float | None = None
+    heading_deg: float | None = None
+    ground_speed_m_s: float | None = None
+    mode: str = ""
+    armed: bool = False
+    battery_remaining_pct: float | None = None
+    battery_voltage_v: float | None = None
+    mission_seq_current: int = -1
+    mission_item_reached: int = -1
+    waypoint_reached: int = -1
+    mission_finished: bool = False
+    plan_version: int = 0
+    last_heartbeat_ns: int = 0
+    heartbeat_fresh: bool = False
+
+    @property
+    def has_position(self) -> bool:
+        return self.x_m is not None and self.y_m is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_json(self) -> bytes:
+        return json.dumps(self.to_dict(), separators=(",", ":")).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str | dict) -> "VehicleStatus":
+        data = _decode(cls, payload)
+        try:
+            return cls(**data)
+        except TypeError as exc:
+            raise RecordError(f"VehicleStatus payload: {exc}") from None
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """A mission the coordinator gives one vehicle: its part of plan ``plan_version``.
+
+    ``waypoints_xy`` are map-frame metres; the first is where the vehicle
+    stood when the plan was made. ``start`` asks the bridge to arm, switch to
+    AUTO and start the mission once the upload is verified.
+    """
+
+    vehicle: str
+    plan_version: int
+    waypoints_xy: tuple[tuple[float, float], ...]
+    surveillance: tuple[int, ...] = ()
+    start: bool = True
+    reason: str = "initial"
+    sensor_range_m: float = 0.0
+    alpha: float = 1.0
+
+    def __post_init__(self) -> None:
+        pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)
+        if not pts:
+            raise RecordError(f"assignment for {self.vehicle!r} has no waypoints")
+        object.__setattr__(self, "waypoints_xy", pts)
+        object.__setattr__(self, "surveillance", tuple(int(i) for i in self.surveillance))
+
+    def plan_json(self) -> dict[str, Any]:
+        """This vehicle's part as a one-vehicle plan JSON (DESIGN.md contract)."""
+        return {
+            "vehicles": [
+                {"id": self.vehicle, "waypoints": [list(p) for p in self.waypoints_xy],
+                 "surveillance": list(self.surveillance)}
+            ],
+            "sensor_range": self.sensor_range_m,
+            "alpha": self.alpha,
+            "objective": {},
+            "stats": {"version": self.plan_version},
+        }
+
+    def to_json(self) -> bytes:
+        d = asdict(self)
+        d["waypoints_xy"] = [list(p) for p in self.waypoints_xy]
+        d["surveillance"] = list(self.surveillance)
+        return json.dumps(d, separators=(",", ":")).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str | dict) -> "Assignment":
+        data = _decode(cls, payload)
+        try:
+            return cls(**data)
+        except (TypeError, ValueError) as exc:
+            raise RecordError(f"Assignment payload: {exc}") from None
+
+
+@dataclass(frozen=True)
+class AssignmentReply:
+    """The bridge's answer to an assignment: uploaded (and verified) or why not."""
+
+    vehicle: str
+    plan_version: int
+    ok: bool
+    items: int = 0
+    started: bool = False
+    error: str = ""
+    upload_ns: int = 0
+    time_ns: int = field(default_factory=time.time_ns)
+
+    def to_json(self) -> bytes:
+        return json.dumps(asdict(self), separators=(",", ":")).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str | dict) -> "AssignmentReply":
+        data = _decode(cls, payload)
+        try:
+            return cls(**data)
+        except TypeError as exc:
+            raise RecordError(f"AssignmentReply payload: {exc}") from None
+
+
+@dataclass(frozen=True)
+class FleetEvent:
+    """Something the coordinator did or noticed, published on ``mtusp/events``."""
+
+    kind: str
+    time_ns: int
+    fields: dict[str, Any] = field(default_factory=dict)
+
+    def to_json(self) -> bytes:
+        return json.dumps({"kind": self.kind, "time_ns": self.time_ns, **self.fields},
+                          separators=(",", ":"), default=str).encode()
+
+    @classmethod
+    def from_json(cls, payload: bytes | str) -> "FleetEvent":
+        try:
+            data = json.loads(payload)
+            kind = data.pop("kind")
+            t = int(data.pop("time_ns"))
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            raise RecordError(f"FleetEvent payload: {exc}") from None
+        return cls(kind=kind, time_ns=t, fields=data)

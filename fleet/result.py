@@ -1,0 +1,154 @@
+"""What a fleet run produced: plans, replans, losses, coverage, and a summary."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlanRecord:
+    """One plan of the run: ``version`` counts from 1; ``plan`` is an ``mtusp.Plan``."""
+
+    version: int
+    reason: str  # "initial" | "dropout" | "topup"
+    plan: object
+    time_ns: int
+    plan_seconds: float
+    trigger: tuple[str, ...] = ()
+
+    @property
+    def makespan(self) -> float | None:
+        obj = self.plan.to_json().get("objective", {})
+        return obj.get("makespan")
+
+
+@dataclass(frozen=True)
+class ReplanRecord:
+    """One replan: monotonic ns from the first loss it answers to every survivor holding its mission."""
+
+    version: int
+    reason: str
+    lost: tuple[str, ...]
+    survivors: tuple[str, ...]
+    detected_ns: int
+    started_ns: int
+    held_ns: int
+    plan_seconds: float
+    failed: tuple[str, ...]
+    unseen_cells: int
+
+    @property
+    def latency_s(self) -> float:
+        """Declared lost -> every survivor holds (uploaded, verified) its new mission."""
+        return (self.held_ns - self.detected_ns) / 1e9
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of a run.
+
+    ``outcome``: ``complete`` (every reachable free cell seen), ``no_vehicle_left``,
+    ``incomplete`` (survivors finished, cells remain), ``timeout`` or ``stopped``.
+    Cell counts are over the target (free cells reachable from the starts).
+    """
+
+    outcome: str
+    coverage: float
+    target_cells: int
+    seen_cells: int
+    unseen_cells: int
+    unreachable_cells: int
+    plans: tuple[PlanRecord, ...]
+    replans: tuple[ReplanRecord, ...]
+    losses: tuple
+    ignored_signals: tuple[tuple[str, str], ...]
+    tracks: dict = field(repr=False, default_factory=dict)
+    seen: np.ndarray | None = field(repr=False, default=None)
+    duration_s: float = 0.0
+    driven_m: dict = field(default_factory=dict)
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.outcome == "complete"
+
+    @property
+    def planned_makespan(self) -> float | None:
+        return self.plans[0].makespan if self.plans else None
+
+    @property
+    def driven_makespan_m(self) -> float:
+        return max(self.driven_m.values(), default=0.0)
+
+    def summary_lines(self) -> list[str]:
+        lines = [f"outcome: {self.outcome}: {self.message}",
+                 f"coverage: {100 * self.coverage:.1f}% ({self.seen_cells}/{self.target_cells} reachable free cells)"]
+        if self.unreachable_cells:
+            lines.append(f"unreachable: {self.unreachable_cells} free cells no rover can reach (not counted)")
+        if self.planned_makespan is not None:
+            lines.append(f"makespan planned (initial plan): {self.planned_makespan:.1f}")
+        lines.append(f"makespan driven (longest track): {self.driven_makespan_m:.1f} m in {self.duration_s:.1f} s wall")
+        for loss in self.losses:
+            lines.append(f"lost: {loss.vehicle} by {loss.cause} ({loss.detail})")
+        for r in self.replans:
+            lines.append(f"replan v{r.version} ({r.reason}, lost {', '.join(r.lost) or '-'}): "
+                         f"{len(r.survivors)} survivors hold new missions {r.latency_s:.2f} s after the loss "
+                         f"(planning {r.plan_seconds:.2f} s)")
+        if self.ignored_signals:
+            lines.append(f"ignored late/duplicate signals: {len(self.ignored_signals)}")
+        return lines
+
+    def to_json(self) -> dict:
+        return {
+            "outcome": self.outcome, "message": self.message, "coverage": self.coverage,
+            "target_cells": self.target_cells, "seen_cells": self.seen_cells,
+            "unseen_cells": self.unseen_cells, "unreachable_cells": self.unreachable_cells,
+            "planned_makespan": self.planned_makespan, "driven_makespan_m": self.driven_makespan_m,
+            "driven_m": self.driven_m, "duration_s": self.duration_s,
+            "losses": [{"vehicle": l.vehicle, "cause": l.cause, "detail": l.detail} for l in self.losses],
+            "replans": [{"version": r.version, "reason": r.reason, "lost": list(r.lost),
+                         "survivors": list(r.survivors), "latency_s": r.latency_s,
+                         "plan_seconds": r.plan_seconds, "failed": list(r.failed)} for r in self.replans],
+            "plans": [{"version": p.version, "reason": p.reason, "plan_seconds": p.plan_seconds,
+                       "makespan": p.makespan} for p in self.plans],
+            "ignored_signals": [list(s) for s in self.ignored_signals],
+        }
+
+
+def _length(track: np.ndarray) -> float:
+    if len(track) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum())
+
+
+def summarize(outcome: str, coord, statuses: dict) -> RunResult:
+    """Build the result from a coordinator at the end of its run."""
+    import time
+
+    tracker = coord.tracker
+    area = coord.area
+    target = tracker.target
+    seen = tracker.seen & target
+    unseen = int(target.sum() - seen.sum())
+    unreachable = int(area.free.sum() - target.sum())
+    tracks = tracker.track_arrays()
+    messages = {
+        "complete": "every reachable free cell has been seen",
+        "no_vehicle_left": f"every vehicle was lost; {unseen} reachable free cells remain unseen",
+        "incomplete": f"the survivors finished their missions but {unseen} cells remain unseen",
+        "timeout": f"time limit reached with {unseen} reachable free cells unseen",
+        "stopped": f"stopped with {unseen} reachable free cells unseen",
+    }
+    message = messages.get(outcome, outcome)
+    if unreachable:
+        message += f"; {unreachable} free cells are unreachable from the rovers' starts"
+    start_ns = getattr(coord, "start_ns", time.monotonic_ns())
+    return RunResult(
+        outcome=outcome, coverage=tracker.coverage, target_cells=int(target.sum()),
+        seen_cells=int(seen.sum()), unseen_cells=unseen, unreachable_cells=unreachable,
+        plans=tuple(coord.plans), replans=tuple(coord.replans),
+        losses=tuple(coord.detector.lost.values()), ignored_signals=tuple(coord.detector.ignored),
+        tracks=tracks, seen=tracker.seen.copy(), duration_s=(time.monotonic_ns() - start_ns) / 1e9,
+        driven_m={v: _length(t) for v, t in tracks.items()}, message=message)
