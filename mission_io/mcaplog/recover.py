@@ -146,6 +146,7 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
                     inner = _chunk_records(chunk)
                     for record in inner:
                         take(record)
+                    out.flush()  # one chunk out per chunk in: the fixed file keeps the chunking
                     n_chunks += 1
                 elif opcode == Opcode.SCHEMA:
                     take(Schema.read(stream))
