@@ -85,8 +85,7 @@ def _payload(rec: LogRecord) -> tuple[bytes, bool]:
         from fleet.bridge import pack_mavlink
 
         msg = json.loads(rec.data)
-        direction = "out" if msg.get("direction") == "tx" else "in"
-        return pack_mavlink(direction, base64.b64decode(msg["data"]), rec.log_time_ns), False
+        return pack_mavlink(msg["direction"], base64.b64decode(msg["data"]), rec.log_time_ns), False
     return rec.data, True
 
 

@@ -1,0 +1,171 @@
+"""Replay publishes the recorded messages on Zenoh, in order, with scaled timing; all arrive."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+
+import pytest
+
+from fleet.bridge import unpack_mavlink
+from fleet.replay import ReplayError, replay, replay_attachment_time_ns, zenoh_key
+from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
+from mission_io.mcaplog import RunLog
+from mtusp.cli import main
+
+T0 = 1_700_000_000_000_000_000
+MS = 1_000_000
+VEHICLES = ("ugv1", "ugv2", "ugv3")
+
+
+@pytest.fixture
+def recorded(tmp_path):
+    """A 1 s recording: 3 rovers at 10 Hz, 2 raw frames each per status, a dropout, 2 plans."""
+    path = tmp_path / "run.mcap"
+    sent = []  # (mcap topic, payload dict) in log-time order
+    with RunLog(path) as log:
+        log.plan({"vehicles": []}, 0, "initial", t_ns=T0)
+        sent.append(("/plan", {"version": 0, "reason": "initial", "plan": {"vehicles": []}}))
+        log.map({"type": "FeatureCollection", "features": []}, t_ns=T0)
+        for k in range(10):
+            for v in VEHICLES:
+                t = T0 + (k + 1) * 100 * MS
+                status = {"vehicle": v, "time_ns": t, "x_m": float(k)}
+                log.status(v, status, t_ns=t)
+                log.fix(v, 59.0, 18.0, 0.0, t_ns=t)
+                log.mavlink(v, "rx", bytes([0xFD, 0, 0, 0, k, 1, 1, 0, 0, 0, 0xAA, 0xBB]), t_ns=t)
+                log.mavlink(v, "tx", bytes([0xFE, 0, k, 255, 0, 0, 0x11, 0x22]), t_ns=t)
+                sent.append((f"/fleet/{v}/status", status))
+            if k == 5:
+                log.event("dropout", t_ns=T0 + 650 * MS, vehicle="ugv3")
+                sent.append(("/events", {"kind": "dropout", "time_ns": T0 + 650 * MS, "vehicle": "ugv3"}))
+                log.plan({"vehicles": []}, 1, "replan after ugv3 lost", t_ns=T0 + 660 * MS)
+                sent.append(("/plan", {"version": 1, "reason": "replan after ugv3 lost", "plan": {"vehicles": []}}))
+    return path, sent
+
+
+@pytest.fixture
+def zenoh_pair():
+    """(listening subscriber session, endpoint, replaying session connected to it), closed afterwards."""
+    endpoint = loopback_endpoint()
+    sub_session = open_session(ZenohSettings(listen=(endpoint,)))
+    pub_session = None
+    try:
+        pub_session = open_session(ZenohSettings(connect=(endpoint,)))
+        deadline = time.monotonic() + 10
+        while not list(pub_session.info.peers_zid()):
+            assert time.monotonic() < deadline, "zenoh sessions did not connect"
+            time.sleep(0.02)
+        yield sub_session, endpoint, pub_session
+    finally:
+        if pub_session is not None:
+            pub_session.close()
+        sub_session.close()
+
+
+class Collector:
+    def __init__(self, session, key="mtusp/**"):
+        self.samples = []  # (key, payload bytes, attachment bytes, monotonic receive time)
+        self._lock = threading.Lock()
+        self._sub = session.declare_subscriber(key, self._on)
+
+    def _on(self, sample):
+        with self._lock:
+            self.samples.append((str(sample.key_expr), sample.payload.to_bytes(),
+                                 sample.attachment.to_bytes() if sample.attachment is not None else b"",
+                                 time.monotonic()))
+
+    def wait_for(self, n, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                if len(self.samples) >= n:
+                    break
+            time.sleep(0.01)
+        time.sleep(0.1)  # anything beyond n would show up now
+        with self._lock:
+            return list(self.samples)
+
+    def close(self):
+        self._sub.undeclare()
+
+
+def test_replay_publishes_every_status_event_and_plan_in_order_with_scaled_timing(recorded, zenoh_pair):
+    path, sent = recorded
+    sub_session, _, pub_session = zenoh_pair
+    col = Collector(sub_session)
+    try:
+        time.sleep(0.3)  # let the subscription reach the replaying peer
+        started = time.monotonic()
+        result = replay(path, pub_session, speed=2.0)
+        got = col.wait_for(len(sent))
+    finally:
+        col.close()
+    assert result.messages == len(sent) and not result.stopped
+    assert [(k, json.loads(p)) for k, p, _, _ in got] == [(zenoh_key(t), m) for t, m in sent]
+    stamps = [replay_attachment_time_ns(a) for _, _, a, _ in got]
+    assert stamps == sorted(stamps) and stamps[0] == T0 and stamps[-1] == T0 + 1000 * MS
+    # 1.0 s recorded at speed 2 -> 0.5 s; each message no earlier than its scaled time
+    assert 0.5 <= result.wall_s < 0.9
+    for (_, _, _, received), stamp in zip(got, stamps):
+        assert received - started >= (stamp - T0) / 2e9 - 0.005
+    assert result.per_key["mtusp/fleet/ugv3/status"] == 10 and result.per_key["mtusp/events"] == 1
+
+
+def test_replay_of_raw_mavlink_gives_the_bridge_framing_byte_for_byte(recorded, zenoh_pair):
+    path, _ = recorded
+    sub_session, _, pub_session = zenoh_pair
+    col = Collector(sub_session, "mtusp/fleet/ugv2/mavlink")
+    try:
+        time.sleep(0.3)
+        result = replay(path, pub_session, speed=math.inf, topics=["/mavlink/ugv2"])
+        got = col.wait_for(20)
+    finally:
+        col.close()
+    assert result.messages == 20 and len(got) == 20
+    frames = [unpack_mavlink(p) for _, p, _, _ in got]
+    assert frames[0] == ("rx", T0 + 100 * MS, bytes([0xFD, 0, 0, 0, 0, 1, 1, 0, 0, 0, 0xAA, 0xBB]))
+    assert frames[1] == ("tx", T0 + 100 * MS, bytes([0xFE, 0, 0, 255, 0, 0, 0x11, 0x22]))
+    assert frames[-1][2] == bytes([0xFE, 0, 9, 255, 0, 0, 0x11, 0x22])
+
+
+def test_cli_replay_connects_and_publishes_the_chosen_topics(recorded, zenoh_pair, capsys):
+    path, sent = recorded
+    sub_session, endpoint, _ = zenoh_pair
+    col = Collector(sub_session)
+    try:
+        rc = main(["replay", str(path), "--speed", "inf", "--topics", "/fleet/ugv1/*", "/events",
+                   "--zenoh-connect", endpoint, "--wait", "0.5"])
+        expected = [s for s in sent if s[0] in ("/fleet/ugv1/status", "/events")]
+        got = col.wait_for(len(expected))
+    finally:
+        col.close()
+    assert rc == 0
+    assert [(k, json.loads(p)) for k, p, _, _ in got] == [(zenoh_key(t), m) for t, m in expected]
+    assert f"replayed {len(expected)} messages" in capsys.readouterr().out
+
+
+def test_replay_refuses_what_it_cannot_replay(recorded, zenoh_pair):
+    path, _ = recorded
+    _, _, pub_session = zenoh_pair
+    with pytest.raises(ReplayError, match="/fleet/ugv1/fix has no Zenoh key"):
+        replay(path, pub_session, topics=["/fleet/ugv1/fix"])
+    with pytest.raises(ReplayError, match="speed 0"):
+        replay(path, pub_session, speed=0)
+    with pytest.raises(ReplayError, match="no replayable topic"):
+        replay(path, pub_session, topics=["/map*"])
+
+
+def test_stop_ends_a_replay_early(recorded, zenoh_pair):
+    path, _ = recorded
+    _, _, pub_session = zenoh_pair
+    stop = threading.Event()
+    timer = threading.Timer(0.2, stop.set)
+    timer.start()
+    try:
+        result = replay(path, pub_session, speed=1.0, stop=stop)
+    finally:
+        timer.cancel()
+    assert result.stopped and 0 < result.messages < 40 and result.wall_s < 0.5
