@@ -1,0 +1,103 @@
+"""The paper's Tabu search (Section 4.2), kept selectable as ``--method paper``.
+
+The solution is a permutation of the M set ids and N vehicle ids
+(vehicle v is id M + v); the sets after a vehicle id, up to the next
+vehicle id, are that vehicle's route, in order (the sequence is read
+cyclically, so sets before the first vehicle id belong to the last one).
+The neighbourhood is the pairwise interchange of two components; a pair
+once interchanged is tabu for ``tenure`` iterations unless the result beats
+the best (aspiration). Each route is costed by the exact route-graph DP.
+The full neighbourhood has (M + N)^2 / 2 members, so each iteration
+examines a random sample of ``sample`` of them (a candidate list).
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Callable
+
+import numpy as np
+
+from mtusp.routes import RouteGraph
+from mtusp.search import SearchResult, objective
+
+log = logging.getLogger(__name__)
+
+
+def decode(perm: list[int], m: int, n: int) -> list[list[int]]:
+    """Routes (one list of set ids per vehicle) from a permutation of M + N ids."""
+    routes: list[list[int]] = [[] for _ in range(n)]
+    first = next(k for k, x in enumerate(perm) if x >= m)
+    size = len(perm)
+    current = perm[first] - m
+    for step in range(1, size + 1):
+        x = perm[(first + step) % size]
+        if x >= m:
+            current = x - m
+        else:
+            routes[current].append(x)
+    return routes
+
+
+def encode(routes: list[list[int]], m: int) -> list[int]:
+    perm: list[int] = []
+    for v, r in enumerate(routes):
+        perm.append(m + v)
+        perm.extend(r)
+    return perm
+
+
+def paper_tabu(rg: RouteGraph, routes: list[list[int]], m: int, alpha: float, rng: np.random.Generator,
+               stop: Callable[[int], bool], *, sample: int = 64, tenure: int = 10,
+               on_best: Callable[[int, float], None] | None = None) -> SearchResult:
+    n = len(routes)
+    cache: dict[tuple[int, tuple[int, ...]], float] = {}
+
+    def cost(v: int, seq: list[int]) -> float:
+        key = (v, tuple(seq))
+        c = cache.get(key)
+        if c is None:
+            if len(cache) > 200_000:
+                cache.clear()
+            c = cache[key] = rg.cost(v, seq)
+        return c
+
+    perm = encode(routes, m)
+    cur_routes = decode(perm, m, n)
+    cur_costs = [cost(v, r) for v, r in enumerate(cur_routes)]
+    best_key = objective(cur_costs, alpha)
+    best_routes = [list(r) for r in cur_routes]
+    tabu: dict[tuple[int, int], int] = {}
+    size = len(perm)
+    it = 0
+    improvements = 0
+    while not stop(it) and size > 1:
+        it += 1
+        best_move = None
+        for _ in range(sample):
+            p, q = (int(t) for t in rng.choice(size, size=2, replace=False))
+            a, b = perm[p], perm[q]
+            pair = (min(a, b), max(a, b))
+            trial = perm.copy()
+            trial[p], trial[q] = b, a
+            routes_t = decode(trial, m, n)
+            costs_t = [cur_costs[v] if routes_t[v] == cur_routes[v] else cost(v, routes_t[v]) for v in range(n)]
+            key = objective(costs_t, alpha)
+            if tabu.get(pair, 0) > it and not key < best_key:
+                continue
+            if best_move is None or key < best_move[0]:
+                best_move = (key, p, q, pair, routes_t, costs_t)
+        if best_move is None:
+            continue
+        key, p, q, pair, cur_routes, cur_costs = best_move
+        perm[p], perm[q] = perm[q], perm[p]
+        tabu[pair] = it + tenure
+        if key < best_key:
+            best_key = key
+            best_routes = [list(r) for r in cur_routes]
+            improvements += 1
+            if on_best is not None:
+                on_best(it, best_key[0])
+    costs = [rg.cost(v, r) for v, r in enumerate(best_routes)]
+    return SearchResult(tuple(tuple(r) for r in best_routes), tuple(costs), objective(costs, alpha)[0], it,
+                        rg.evaluations, improvements)

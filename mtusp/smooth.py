@@ -1,0 +1,81 @@
+"""From route-graph nodes to a polyline a rover can drive.
+
+Consecutive route points are joined by shortest grid paths, then each path
+is pulled taut by line of sight: from an anchor, the path jumps to the last
+grid vertex before the first one it cannot see. Every segment is checked
+free with the same rule as the verifier; the route points themselves (the
+surveillance points) are kept as waypoints.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mtusp.area import Area
+from mtusp.distances import DistanceOracle, grid_path
+from mtusp.visibility import free_segments
+
+
+def pull_taut(area: Area, anchor_xy: tuple[float, float], cells: np.ndarray) -> list[tuple[float, float]]:
+    """Waypoints after ``anchor_xy`` along the grid path ``cells``, ending at the last cell's centre."""
+    xs, ys = area.cell_center(cells[:, 0], cells[:, 1])
+    us, vs = cells[:, 1] + 0.5, cells[:, 0] + 0.5
+    out: list[tuple[float, float]] = []
+    au, av = (float(t) for t in area.to_grid(*anchor_xy))
+    k, last = 0, len(cells) - 1
+    while True:
+        ok = free_segments(area.free, au, av, us[k:], vs[k:])
+        blocked = np.flatnonzero(~ok)
+        j = last if not len(blocked) else k + int(blocked[0]) - 1
+        # Adjacent grid cells always see each other; only an exact start point
+        # touching an obstacle may fail to see its own cell's centre.
+        j = max(j, k)
+        out.append((float(xs[j]), float(ys[j])))
+        au, av = float(us[j]), float(vs[j])
+        if j == last:
+            return out
+        k = j + 1
+
+
+def build_polyline(area: Area, oracle: DistanceOracle, start_xy: tuple[float, float], start_node: int,
+                   route_nodes: list[int], finish: tuple[tuple[float, float], int] | None
+                   ) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Waypoints (n, 2) from the exact start through ``route_nodes``, and the waypoint index of each node."""
+    graph = oracle.graph
+    points: list[tuple[float, float]] = [(float(start_xy[0]), float(start_xy[1]))]
+    marks: list[int] = []
+    prev = start_node
+    stops = list(route_nodes) + ([finish[1]] if finish is not None else [])
+    for k, node in enumerate(stops):
+        cells = grid_path(graph, int(oracle.nodes[prev]), int(oracle.nodes[node]), float(oracle.D[prev, node]))
+        points.extend(pull_taut(area, points[-1], cells))
+        if k < len(route_nodes):
+            marks.append(len(points) - 1)
+        prev = node
+    if finish is not None:
+        points.append((float(finish[0][0]), float(finish[0][1])))
+    wps, new_index = _dedupe(np.array(points, dtype=float))
+    return wps, tuple(_remap(marks, new_index))
+
+
+def _dedupe(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Drop repeated consecutive points; also returns old index -> new index."""
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
+    new_index = np.cumsum(keep) - 1
+    return pts[keep], new_index
+
+
+def _remap(marks: list[int], new_index: np.ndarray) -> list[int]:
+    out: list[int] = []
+    for m in marks:
+        i = int(new_index[m])
+        if not out or out[-1] != i:
+            out.append(i)
+    return out
+
+
+def polyline_length(wps: np.ndarray) -> float:
+    if len(wps) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(wps, axis=0).T).sum())
