@@ -128,6 +128,7 @@ def replay(
         raise ReplayError(f"replay: no replayable topic in {os.fspath(path)} matches {', '.join(patterns)}")
     json_enc = zenoh.Encoding.APPLICATION_JSON
     publishers: dict[str, object] = {}
+    routes: dict[str, tuple[str, object]] = {}  # MCAP topic -> (Zenoh key, publisher)
     per_key: dict[str, int] = {}
     n = 0
     t0_log: int | None = None
@@ -151,11 +152,15 @@ def replay(
                             break
                     else:
                         time.sleep(wait / 1e9)
-            key = zenoh_key(rec.topic)
-            pub = publishers.get(key)
-            if pub is None:
-                pub = publishers[key] = session.declare_publisher(
-                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+            route = routes.get(rec.topic)
+            if route is None:
+                key = zenoh_key(rec.topic)
+                pub = publishers.get(key)
+                if pub is None:
+                    pub = publishers[key] = session.declare_publisher(
+                        key, congestion_control=zenoh.CongestionControl.BLOCK)
+                route = routes[rec.topic] = (key, pub)
+            key, pub = route
             payload, is_json = _payload(rec)
             stamp = _STAMP.pack(rec.log_time_ns)
             if is_json:

@@ -152,3 +152,21 @@ def test_mavlink_header_reads_v1_and_v2_and_unknown():
     assert mavlink_header(bytes([0xFE, 9, 5, 2, 1, 0])) == {"version": 1, "seq": 5, "sysid": 2, "compid": 1,
                                                              "msgid": 0}
     assert mavlink_header(b"\x00garbage") == {"version": 0}
+
+
+def test_iter_records_orders_like_the_mcap_reader_even_when_chunks_overlap(tmp_path):
+    import random
+
+    rng = random.Random(7)
+    path = tmp_path / "shuffled.mcap"
+    with RunLog(path, chunk_size=300, flush_interval_s=60.0) as log:
+        for i in range(400):  # times jump back and forth, with ties, across many small chunks
+            log.event("e", t_ns=1_000 + rng.randrange(0, 50) * 10 + (i // 40) * 100, i=i)
+            if i % 3 == 0:
+                log.status("ugv1", {"i": i}, t_ns=1_000 + rng.randrange(0, 900))
+    with open(path, "rb") as f:
+        plain = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages(log_time_order=True)]
+    ours = [(r.topic, r.log_time_ns, r.data) for r in iter_records(path)]
+    assert ours == plain
+    assert [r.log_time_ns for r in iter_records(path, ["/fleet/ugv1/status"])] == sorted(
+        t for topic, t, _ in plain if topic == "/fleet/ugv1/status")
