@@ -133,22 +133,17 @@ class RawItem:
                        param2=_f32(self.param2), param3=_f32(self.param3),
                        param4=_f32(self.param4), z=_f32(self.z))
 
-    def same_as(self, other: "RawItem") -> bool:
+    def same_as(self, other: "RawItem", ignore: tuple[str, ...] = ()) -> bool:
         """Equal after float32 rounding, with a frame equal to its non-INT twin, NaN == NaN."""
-        a, b = self.as_wire(), other.as_wire()
-        for f in fields(RawItem):
-            va, vb = getattr(a, f.name), getattr(b, f.name)
-            if isinstance(va, float) and math.isnan(va) and isinstance(vb, float) and math.isnan(vb):
-                continue
-            if va != vb:
-                return False
-        return True
+        return not self.differences(other, ignore)
 
-    def differences(self, other: "RawItem") -> list[str]:
-        """Names of the fields that differ (see :meth:`same_as`), ``name=ours/theirs``."""
+    def differences(self, other: "RawItem", ignore: tuple[str, ...] = ()) -> list[str]:
+        """The fields that differ (see :meth:`same_as`), as ``name=ours/theirs``."""
         a, b = self.as_wire(), other.as_wire()
         out = []
         for f in fields(RawItem):
+            if f.name in ignore:
+                continue
             va, vb = getattr(a, f.name), getattr(b, f.name)
             if isinstance(va, float) and isinstance(vb, float) and math.isnan(va) and math.isnan(vb):
                 continue
@@ -181,7 +176,11 @@ class Mission:
             if item.seq != i:
                 raise MissionInputError(f"Mission {self.vehicle_id}: item {i} has seq {item.seq}")
         if not self.waypoints and self.items:
-            object.__setattr__(self, "waypoints", items_to_waypoints(self.items, self.flavour))
+            try:
+                decoded = items_to_waypoints(self.items, self.flavour)
+            except MissionInputError:  # e.g. a downloaded mission with items we cannot read
+                decoded = ()
+            object.__setattr__(self, "waypoints", decoded)
 
     @classmethod
     def from_waypoints(cls, vehicle_id: str, waypoints: list[Waypoint] | tuple[Waypoint, ...],

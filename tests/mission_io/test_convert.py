@@ -1,0 +1,73 @@
+import math
+
+import pytest
+
+from mission_io.convert import plan_to_missions
+from mission_io.errors import MissionInputError
+from mission_io.geodesy import GeoFrame
+from mission_io.items import (MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL,
+                              MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, Mission, Waypoint)
+
+FRAME = GeoFrame(47.0, 8.0, 400.0)
+
+
+def test_ardupilot_mission_has_home_speed_then_every_waypoint(small_plan):
+    m = plan_to_missions(small_plan, FRAME, "ardupilot", speed_m_s=2.0, dwell_s=5.0)
+    assert list(m) == ["ugv1", "ugv2"]
+    items = m["ugv1"].items
+    # home, DO_CHANGE_SPEED, 4 waypoints (the start included)
+    assert [i.command for i in items] == [MAV_CMD_NAV_WAYPOINT, MAV_CMD_DO_CHANGE_SPEED] + [MAV_CMD_NAV_WAYPOINT] * 4
+    assert [i.seq for i in items] == list(range(6))
+    home = items[0]
+    assert home.frame == MAV_FRAME_GLOBAL and (home.x, home.y) == (470000000, 80000000)
+    assert home.z == pytest.approx(400.0, abs=1e-3)
+    assert items[1].param1 == 1.0 and items[1].param2 == 2.0 and items[1].param3 == -1.0
+    wps = items[2:]
+    assert all(i.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT and i.z == 0.0 for i in wps)
+    # surveillance [1, 3] dwell 5 s; others 0
+    assert [i.param1 for i in wps] == [0.0, 5.0, 0.0, 5.0]
+    assert all(math.isnan(i.param4) for i in wps)
+    # by hand: 100 m east at 47 N is 100 / (cos(47) * 111.32 km) ~ 0.0013147 deg of longitude
+    assert (wps[1].x, wps[1].y) == (470000000, 80013147)
+    # 100 m north is ~0.0008995 deg of latitude
+    assert wps[3].x == 470008995 and wps[3].y == 80000000
+
+
+def test_px4_has_no_home_and_no_speed_item_without_speed(small_plan):
+    m = plan_to_missions(small_plan, FRAME, "px4")["ugv2"]
+    assert len(m.items) == 3
+    assert all(i.command == MAV_CMD_NAV_WAYPOINT for i in m.items)
+    assert [i.param1 for i in m.items] == [0.0, 0.0, 0.0]  # no dwell asked
+    assert m.home == Waypoint(m.waypoints[0].latitude_deg, m.waypoints[0].longitude_deg)
+    assert m.positions_deg()[0] == pytest.approx((47.0000899, 8.0001315), abs=1e-7)
+
+
+def test_semantic_layer_decodes_back_from_raw(small_plan):
+    m = plan_to_missions(small_plan, FRAME, "ardupilot", speed_m_s=1.5, dwell_s=3.0)["ugv1"]
+    again = Mission("ugv1", "ardupilot", m.items)
+    assert [w.hold_s for w in again.waypoints] == [0.0, 3.0, 0.0, 3.0]
+    assert again.waypoints[0].speed_m_s == 1.5
+    assert again.items == m.items
+
+
+@pytest.mark.parametrize("plan, message", [
+    ([], "must be an object"),
+    ({"vehicles": []}, "non-empty list"),
+    ({"vehicles": [{"id": "", "waypoints": [[0, 0]]}]}, "id=''"),
+    ({"vehicles": [{"id": "a", "waypoints": [[0, 0]]}, {"id": "a", "waypoints": [[0, 0]]}]}, "twice"),
+    ({"vehicles": [{"id": "a", "waypoints": []}]}, "waypoints"),
+    ({"vehicles": [{"id": "a", "waypoints": [[0, "x"]]}]}, r"waypoints\[0\]"),
+    ({"vehicles": [{"id": "a", "waypoints": [[0, float("nan")]]}]}, r"waypoints\[0\]"),
+    ({"vehicles": [{"id": "a", "waypoints": [[0, 0]], "surveillance": [1]}]}, "surveillance index 1"),
+])
+def test_bad_plans_are_refused_naming_the_value(plan, message):
+    with pytest.raises(MissionInputError, match=message):
+        plan_to_missions(plan, FRAME)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"flavour": "inav"}, "flavour"), ({"speed_m_s": 0.0}, "speed_m_s"), ({"dwell_s": -1.0}, "dwell_s"),
+])
+def test_bad_options_are_refused(small_plan, kwargs, message):
+    with pytest.raises(MissionInputError, match=message):
+        plan_to_missions(small_plan, FRAME, **kwargs)
