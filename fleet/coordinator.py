@@ -95,6 +95,7 @@ class Coordinator:
         self.events: list[FleetEvent] = []
         self.version = 0
         self._session = None
+        self._subs: list = []
         self._t0_ns = time.monotonic_ns()
 
     def stop(self) -> None:
@@ -169,24 +170,39 @@ class Coordinator:
             self.on_event(ev)
 
     # -- the loop ------------------------------------------------------------------------------
-    def run(self) -> RunResult:
+    def open(self) -> None:
+        """Open the Zenoh session and subscribe (bridges may connect from now on)."""
+        if self._session is not None:
+            return
         self._session = open_session(self.zenoh)
-        subs = []
-        try:
-            s = self._session
-            subs.append(s.declare_subscriber(keys.ALL_STATUS, self._on_status))
-            subs.append(s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._on_alive, history=True))
-            if self.runlog is not None:
-                subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._on_mavlink))
-            return self._run()
-        finally:
-            for sub in subs:
-                try:
-                    sub.undeclare()
-                except Exception:
-                    pass
-            self._session.close()
-            self._session = None
+        s = self._session
+        self._subs = [s.declare_subscriber(keys.ALL_STATUS, self._on_status),
+                      s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._on_alive, history=True)]
+        if self.runlog is not None:
+            self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._on_mavlink))
+
+    def close(self) -> None:
+        if self._session is None:
+            return
+        for sub in self._subs:
+            try:
+                sub.undeclare()
+            except Exception:
+                pass
+        self._session.close()
+        self._session = None
+
+    def __enter__(self) -> "Coordinator":
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def run(self) -> RunResult:
+        """Survey the area with the fleet; returns when done (see the module doc)."""
+        self.open()
+        return self._run()
 
     def _run(self) -> RunResult:
         cfg = self.config
@@ -376,6 +392,7 @@ class Coordinator:
         if not survivors or not self.tracker.unseen().any():
             return []
         t_start = time.monotonic_ns()
+        marks = {v: len(t) for v, t in self.tracker.tracks.items()}
         detected = min((l.detected_ns for l in losses), default=t_start)
         starts = tuple(self._position(v) for v in survivors)
         outcome = make_plan(self.area, PlanRequest(
@@ -388,7 +405,7 @@ class Coordinator:
         new_losses = [l for l in (self._declare(v, "assignment", held, e) for v, e in failed) if l]
         rec = ReplanRecord(self.version, reason, tuple(trigger), tuple(survivors), detected, t_start,
                            held, outcome.seconds, tuple(v for v, _ in failed),
-                           int(self.tracker.unseen().sum()))
+                           int(self.tracker.unseen().sum()), marks)
         self.replans.append(rec)
         self._emit("replanned", version=self.version, reason=reason, lost=trigger, survivors=survivors,
                    latency_s=round(rec.latency_s, 3), plan_s=round(outcome.seconds, 3),

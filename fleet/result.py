@@ -38,6 +38,7 @@ class ReplanRecord:
     plan_seconds: float
     failed: tuple[str, ...]
     unseen_cells: int
+    track_index: dict = field(default_factory=dict)  # vehicle -> track length when the replan began
 
     @property
     def latency_s(self) -> float:

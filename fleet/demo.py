@@ -1,0 +1,191 @@
+"""``mtusp demo``: the whole job on one machine.
+
+A bundled map, N mock rovers (subprocesses speaking MAVLink over UDP), one
+bridge process per rover, the coordinator: plan, upload, drive at a time
+scale, one rover killed part way (SIGKILL of its autopilot and its bridge),
+the replan, the finish; then a summary, a PNG of the paths before and after
+the dropout, the plans and the MCAP log in ``out_dir``.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fleet.coordinator import CoordinatorConfig
+from fleet.errors import ScenarioError
+from fleet.launch import Survey, SurveyOutputs
+from fleet.result import RunResult
+from fleet.scenario import VehicleEntry
+from fleet.seen import reachable_mask
+
+log = logging.getLogger(__name__)
+
+DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon, alt of the map's lower-left corner
+
+
+@dataclass(frozen=True)
+class DemoSettings:
+    """Everything ``mtusp demo`` can be told; defaults finish in well under a minute."""
+
+    map: str = "random-32-32-10"
+    count: int = 3
+    sensor_range_m: float = 8.0
+    alpha: float = 1.0
+    speed_m_s: float = 2.0
+    time_scale: float = 5.0
+    kill: str | None = "ugv2"
+    kill_at: float = 0.33
+    hang: bool = False
+    seed: int = 1
+    plan_seconds: float = 2.0
+    replan_seconds: float = 0.5
+    run_timeout_s: float = 120.0
+    status_timeout_s: float = 1.5
+    flavour: str = "ardupilot"
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.count <= 20:
+            raise ScenarioError(f"count {self.count} must be 1..20")
+        if not 0.0 < self.kill_at < 1.0:
+            raise ScenarioError(f"kill_at {self.kill_at} must be a fraction in (0, 1)")
+        if self.kill is not None and self.kill not in vehicle_ids(self.count):
+            raise ScenarioError(f"kill {self.kill!r} is not one of {vehicle_ids(self.count)}")
+        for name in ("sensor_range_m", "speed_m_s", "time_scale", "plan_seconds", "replan_seconds"):
+            if not getattr(self, name) > 0:
+                raise ScenarioError(f"{name} {getattr(self, name)} must be > 0")
+
+
+def vehicle_ids(count: int) -> list[str]:
+    return [f"ugv{i + 1}" for i in range(count)]
+
+
+def depot_starts(area, count: int) -> list[tuple[float, float]]:
+    """``count`` free cells of the largest region nearest the lower-left corner (a depot)."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(area.free, structure=[[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+    if n == 0:
+        raise ScenarioError("the map has no free cell")
+    sizes = ndimage.sum(area.free, labels, index=range(1, n + 1))
+    main = labels == (int(np.argmax(sizes)) + 1)
+    rr, cc = np.nonzero(main)
+    if len(rr) < count:
+        raise ScenarioError(f"the map's largest free region has {len(rr)} cells, fewer than {count} rovers")
+    xs, ys = area.cell_center(rr, cc)
+    x0, _, y0, _ = area.extent
+    order = np.argsort((xs - x0) ** 2 + (ys - y0) ** 2, kind="stable")
+    # Spread them two cells apart where possible.
+    picked: list[tuple[float, float]] = []
+    for k in order:
+        p = (float(xs[k]), float(ys[k]))
+        if all((p[0] - q[0]) ** 2 + (p[1] - q[1]) ** 2 >= (2 * area.resolution) ** 2 for q in picked):
+            picked.append(p)
+        if len(picked) == count:
+            return picked
+    return [(float(xs[k]), float(ys[k])) for k in order[:count]]
+
+
+def _route_length(waypoints) -> float:
+    w = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum()) if len(w) > 1 else 0.0
+
+
+class _Killer:
+    """Kills (or hangs) one rover once it has driven ``kill_at`` of its planned route's time."""
+
+    def __init__(self, settings: DemoSettings, survey: Survey, rovers: dict) -> None:
+        self.s = settings
+        self.survey = survey
+        self.rovers = rovers
+        self.timer: threading.Timer | None = None
+        self.fired_ns: int | None = None
+
+    def on_event(self, ev) -> None:
+        if (self.s.kill is None or self.timer is not None or ev.kind != "assigned"
+                or ev.fields.get("vehicle") != self.s.kill or ev.fields.get("version") != 1):
+            return
+        plan = self.survey.coordinator.plans[0].plan
+        veh = next((v for v in plan.vehicles if v.id == self.s.kill), None)
+        if veh is None:
+            return
+        wall_s = _route_length(veh.waypoints) / (self.s.speed_m_s * self.s.time_scale)
+        self.timer = threading.Timer(self.s.kill_at * wall_s, self.fire)
+        self.timer.daemon = True
+        self.timer.start()
+
+    def fire(self) -> None:
+        v = self.s.kill
+        self.fired_ns = time.monotonic_ns()
+        bridge = self.survey.bridges.get(v)
+        rover = self.rovers.get(v)
+        if self.s.hang:
+            if rover is not None:
+                rover.hang()
+            if bridge is not None:
+                bridge.hang()
+        else:
+            if rover is not None:
+                rover.kill()
+            if bridge is not None:
+                bridge.kill()
+        log.warning("demo: %s %s", "hung" if self.s.hang else "killed", v)
+        if self.survey.on_event is not None:
+            from fleet.records import FleetEvent
+
+            self.survey.on_event(FleetEvent("demo_" + ("hang" if self.s.hang else "kill"), time.time_ns(),
+                                            {"vehicle": v}))
+
+    def cancel(self) -> None:
+        if self.timer is not None:
+            self.timer.cancel()
+
+
+def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tuple[RunResult, SurveyOutputs]:
+    """Run the demo; returns the result and where the files are."""
+    import mtusp.maps
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.geodesy import GeoFrame
+
+    area = mtusp.maps.read_map(mtusp.maps.bundled_map(settings.map))
+    frame = GeoFrame(*DEFAULT_ORIGIN)
+    ids = vehicle_ids(settings.count)
+    starts = depot_starts(area, settings.count)
+    specs = []
+    for i, (x, y) in enumerate(starts):
+        lat, lon, alt = frame.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                               flavour=settings.flavour, speed_m_s=settings.speed_m_s,
+                               time_scale=settings.time_scale))
+    config = CoordinatorConfig(sensor_range_m=settings.sensor_range_m, alpha=settings.alpha,
+                               plan_seconds=settings.plan_seconds, replan_seconds=settings.replan_seconds,
+                               seed=settings.seed, status_timeout_s=settings.status_timeout_s,
+                               run_timeout_s=settings.run_timeout_s)
+    with MockFleet.spawn(specs, transport="udp") as fleet:
+        vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
+        survey = Survey(area, frame, vehicles, config, out_dir)
+        killer = _Killer(settings, survey, dict(zip(ids, fleet.rovers)))
+
+        def relay(ev):
+            killer.on_event(ev)
+            if on_event is not None:
+                on_event(ev)
+
+        survey.on_event = relay
+        survey.coordinator.on_event = relay
+        try:
+            survey.start_bridges()
+            result = survey.run()
+        finally:
+            killer.cancel()
+            survey.close()
+        title = (f"{settings.map}: {settings.count} rovers, R = {settings.sensor_range_m:g} m, "
+                 f"{'hung' if settings.hang else 'killed'} {settings.kill or '-'}; {result.outcome}, "
+                 f"coverage {100 * result.coverage:.1f}%")
+        outputs = survey.write_outputs(title)
+    return result, outputs

@@ -1,0 +1,117 @@
+"""Wiring a survey together: coordinator, one bridge process per local vehicle, run log, outputs.
+
+Used by ``mtusp run`` (real rovers or ``mtusp mock-fleet``) and by ``mtusp demo``.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fleet.bridge import BridgeConfig
+from fleet.coordinator import Coordinator, CoordinatorConfig
+from fleet.procs import BridgeProcess
+from fleet.result import RunResult
+from fleet.scenario import VehicleEntry
+from fleet.zconfig import ZenohSettings, loopback_endpoint
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SurveyOutputs:
+    """Where a survey wrote its files."""
+
+    out_dir: Path
+    mcap: Path | None
+    summary_json: Path
+    plans_json: Path
+    png: Path | None
+    bridge_logs: tuple[Path, ...] = ()
+
+
+class Survey:
+    """One run: opens the coordinator session, starts the bridges, runs, writes the outputs.
+
+    ``frame`` is a ``mission_io.GeoFrame``; vehicles with a ``url`` get a bridge
+    process here, the others are expected to connect (``mtusp bridge``).
+    """
+
+    def __init__(self, area, frame, vehicles: list[VehicleEntry], config: CoordinatorConfig,
+                 out_dir: str | Path, zenoh: ZenohSettings | None = None, on_event=None,
+                 bridge_status_hz: float = 5.0, heartbeat_timeout_s: float = 1.5, mcap: bool = True,
+                 verbose_bridges: bool = False) -> None:
+        self.area = area
+        self.frame = frame
+        self.vehicles = list(vehicles)
+        self.config = config
+        self.out_dir = Path(out_dir)
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.zenoh = zenoh or ZenohSettings(listen=(loopback_endpoint(),))
+        self.on_event = on_event
+        self.bridge_status_hz = bridge_status_hz
+        self.heartbeat_timeout_s = heartbeat_timeout_s
+        self.verbose_bridges = verbose_bridges
+        self.bridges: dict[str, BridgeProcess] = {}
+        self.runlog = None
+        if mcap:
+            from mission_io.mcaplog import RunLog
+
+            self.runlog = RunLog(self.out_dir / "run.mcap", metadata={"map": area.name})
+        self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
+                                       runlog=self.runlog, on_event=on_event)
+        self.result: RunResult | None = None
+
+    def bridge_zenoh(self) -> ZenohSettings:
+        """Settings for a bridge: connect to where the coordinator listens (or the same config)."""
+        z = self.zenoh
+        connect = tuple(e.replace("0.0.0.0", "127.0.0.1") for e in z.listen) or z.connect
+        return ZenohSettings(connect=connect, config_file=z.config_file, lease_ms=z.lease_ms)
+
+    def start_bridges(self) -> None:
+        self.coordinator.open()
+        for v in self.vehicles:
+            if v.url is None:
+                continue
+            cfg = BridgeConfig(vehicle=v.id, url=v.url, sysid=v.sysid,
+                               origin_lat_deg=self.frame.lat_deg, origin_lon_deg=self.frame.lon_deg,
+                               origin_alt_m=self.frame.alt_m, bearing_deg=self.frame.bearing_deg,
+                               flavour=v.flavour, status_hz=self.bridge_status_hz,
+                               heartbeat_timeout_s=self.heartbeat_timeout_s, zenoh=self.bridge_zenoh())
+            self.bridges[v.id] = BridgeProcess.spawn(cfg, self.out_dir / f"bridge-{v.id}.log",
+                                                     verbose=self.verbose_bridges)
+
+    def run(self) -> RunResult:
+        if not self.bridges:
+            self.start_bridges()
+        self.result = self.coordinator.run()
+        return self.result
+
+    def write_outputs(self, title: str = "") -> SurveyOutputs:
+        from fleet.figure import save_run_png
+
+        r = self.result
+        summary = self.out_dir / "summary.json"
+        summary.write_text(json.dumps(r.to_json(), indent=2, default=str) + "\n")
+        plans = self.out_dir / "plans.json"
+        plans.write_text(json.dumps([{"version": p.version, "reason": p.reason, "plan": p.plan.to_json()}
+                                     for p in r.plans], indent=1, default=float) + "\n")
+        png = save_run_png(self.out_dir / "paths.png", self.area, r, title) if r.plans else None
+        return SurveyOutputs(self.out_dir, self.runlog.path if self.runlog else None, summary, plans, png,
+                             tuple(b.log_path for b in self.bridges.values() if b.log_path))
+
+    def close(self) -> None:
+        for b in self.bridges.values():
+            b.close()
+        self.coordinator.close()
+        if self.runlog is not None and not self.runlog.closed:
+            self.runlog.close()
+
+    def __enter__(self) -> "Survey":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

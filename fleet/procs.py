@@ -1,0 +1,103 @@
+"""Bridges as child processes (tests, ``mtusp demo``, ``mtusp run``).
+
+Each bridge runs ``python -m mtusp bridge ...`` in its own process, so killing
+it (SIGKILL) closes its Zenoh session at once and stopping it (SIGSTOP) lets
+the lease run out: real dropouts.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from fleet.bridge import BridgeConfig
+
+log = logging.getLogger(__name__)
+
+_REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def bridge_args(cfg: BridgeConfig) -> list[str]:
+    """The ``mtusp bridge`` command line for ``cfg``."""
+    args = ["bridge", "--vehicle", cfg.vehicle, "--url", cfg.url, "--sysid", str(cfg.sysid),
+            "--origin", f"{cfg.origin_lat_deg!r},{cfg.origin_lon_deg!r},{cfg.origin_alt_m!r}",
+            "--bearing", repr(cfg.bearing_deg), "--flavour", cfg.flavour,
+            "--status-hz", repr(cfg.status_hz), "--heartbeat-timeout", repr(cfg.heartbeat_timeout_s),
+            "--upload-timeout", repr(cfg.upload_timeout_s)]
+    if not cfg.forward_mavlink:
+        args.append("--no-forward-mavlink")
+    return args + cfg.zenoh.to_args()
+
+
+def child_env() -> dict[str, str]:
+    """The environment for a child process that must import this checkout."""
+    env = dict(os.environ)
+    path = env.get("PYTHONPATH", "")
+    if str(_REPO_ROOT) not in path.split(os.pathsep):
+        env["PYTHONPATH"] = str(_REPO_ROOT) + (os.pathsep + path if path else "")
+    env.setdefault("MAVLINK20", "1")
+    return env
+
+
+@dataclass
+class BridgeProcess:
+    """One running bridge process."""
+
+    config: BridgeConfig
+    popen: subprocess.Popen
+    log_path: Path | None = None
+
+    @classmethod
+    def spawn(cls, config: BridgeConfig, log_path: str | Path | None = None, verbose: bool = False) -> "BridgeProcess":
+        cmd = [sys.executable, "-m", "mtusp"] + (["-v"] if verbose else []) + bridge_args(config)
+        out = open(log_path, "ab") if log_path else subprocess.DEVNULL
+        try:
+            popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
+                                     env=child_env())
+        finally:
+            if log_path:
+                out.close()
+        log.info("bridge %s started, pid %d", config.vehicle, popen.pid)
+        return cls(config, popen, Path(log_path) if log_path else None)
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def kill(self) -> None:
+        """SIGKILL: the session closes at once."""
+        self._signal(signal.SIGKILL)
+
+    def hang(self) -> None:
+        """SIGSTOP: the process freezes; its peers notice when the lease runs out."""
+        self._signal(signal.SIGSTOP)
+
+    def resume(self) -> None:
+        self._signal(signal.SIGCONT)
+
+    def _signal(self, sig) -> None:
+        if self.popen.poll() is None:
+            os.kill(self.popen.pid, sig)
+
+    def close(self, timeout_s: float = 3.0) -> None:
+        """Stop the process: SIGTERM (after SIGCONT, in case it is stopped), then SIGKILL."""
+        if self.popen.poll() is None:
+            try:
+                os.kill(self.popen.pid, signal.SIGCONT)
+                self.popen.terminate()
+                self.popen.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait(timeout=timeout_s)
+            except ProcessLookupError:
+                pass
+        else:
+            self.popen.wait()

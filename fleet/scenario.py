@@ -1,0 +1,160 @@
+"""Scenario files for ``mtusp run``: the map, its place on Earth, the planner, the vehicles.
+
+TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
+
+    map = "random-32-32-10"        # a bundled map name or a path
+    resolution_m = 1.0
+    [origin]                       # WGS84 of the map's lower-left corner
+    lat_deg = 47.397742
+    lon_deg = 8.545594
+    alt_m = 488.0
+    bearing_deg = 90.0             # compass bearing of the map's x axis
+    [planner]
+    sensor_range_m = 8.0
+    alpha = 1.0
+    plan_seconds = 3.0
+    replan_seconds = 0.5
+    seed = 1
+    [zenoh]
+    listen = ["tcp/127.0.0.1:37447"]   # where the coordinator listens (bridges connect)
+    # config = "fleet.json5"           # a Zenoh config with connect/endpoints to routers
+    [[vehicles]]
+    id = "ugv1"
+    url = "udpin:127.0.0.1:14550"      # the coordinator starts a bridge for it ...
+    sysid = 1
+    [[vehicles]]
+    id = "ugv2"
+    bridge = "remote"                  # ... or a bridge already runs elsewhere (mtusp bridge)
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fleet import keys
+from fleet.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class VehicleEntry:
+    """One vehicle of a scenario; ``url`` None means its bridge runs elsewhere."""
+
+    id: str
+    url: str | None = None
+    sysid: int = 1
+    flavour: str = "ardupilot"
+
+
+@dataclass(frozen=True)
+class Scenario:
+    map: str
+    resolution_m: float
+    origin_lat_deg: float
+    origin_lon_deg: float
+    origin_alt_m: float
+    bearing_deg: float
+    sensor_range_m: float
+    vehicles: tuple[VehicleEntry, ...]
+    alpha: float = 1.0
+    plan_seconds: float = 3.0
+    replan_seconds: float = 0.5
+    seed: int = 1
+    status_timeout_s: float = 1.5
+    run_timeout_s: float = 600.0
+    zenoh_listen: tuple[str, ...] = ()
+    zenoh_connect: tuple[str, ...] = ()
+    zenoh_config: str | None = None
+    zenoh_lease_ms: int = 1000
+    base_dir: Path = field(default=Path("."), compare=False)
+
+    def map_path(self) -> Path:
+        import mtusp.maps
+
+        p = Path(self.map)
+        if not p.is_absolute():
+            q = self.base_dir / p
+            if q.exists():
+                return q
+        if p.exists():
+            return p
+        try:
+            return mtusp.maps.bundled_map(self.map)
+        except (ValueError, LookupError, OSError):
+            raise ScenarioError(f"scenario map {self.map!r} is neither a file nor a bundled map") from None
+
+
+def _get(table: dict, name: str, kind, where: str, default=...):
+    if name not in table:
+        if default is ...:
+            raise ScenarioError(f"scenario: {where}{name} is missing")
+        return default
+    value = table[name]
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise ScenarioError(f"scenario: {where}{name} = {value!r} is not a {kind.__name__}")
+    return value
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read and validate a scenario TOML file; errors name the field."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {str(path)!r}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"scenario {str(path)!r} is not valid TOML: {exc}") from None
+    return scenario_from_dict(data, path.parent)
+
+
+def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
+    origin = data.get("origin")
+    if not isinstance(origin, dict):
+        raise ScenarioError("scenario: [origin] table with lat_deg, lon_deg is missing")
+    planner = data.get("planner", {})
+    zen = data.get("zenoh", {})
+    raw_vehicles = data.get("vehicles")
+    if not isinstance(raw_vehicles, list) or not raw_vehicles:
+        raise ScenarioError("scenario: at least one [[vehicles]] entry is needed")
+    vehicles = []
+    for i, v in enumerate(raw_vehicles):
+        where = f"vehicles[{i}]."
+        vid = _get(v, "id", str, where)
+        try:
+            keys.check_vehicle_id(vid)
+        except ValueError as exc:
+            raise ScenarioError(f"scenario: {where}id: {exc}") from None
+        bridge = _get(v, "bridge", str, where, "local")
+        if bridge not in ("local", "remote"):
+            raise ScenarioError(f"scenario: {where}bridge = {bridge!r} must be 'local' or 'remote'")
+        url = _get(v, "url", str, where, None)
+        if bridge == "local" and url is None:
+            raise ScenarioError(f"scenario: {where}url is missing (or set bridge = 'remote')")
+        vehicles.append(VehicleEntry(vid, url if bridge == "local" else None, _get(v, "sysid", int, where, 1),
+                                     _get(v, "flavour", str, where, "ardupilot")))
+    ids = [v.id for v in vehicles]
+    if len(set(ids)) != len(ids):
+        raise ScenarioError(f"scenario: vehicle ids {ids} are not distinct")
+    return Scenario(
+        map=_get(data, "map", str, ""),
+        resolution_m=_get(data, "resolution_m", float, "", 1.0),
+        origin_lat_deg=_get(origin, "lat_deg", float, "origin."),
+        origin_lon_deg=_get(origin, "lon_deg", float, "origin."),
+        origin_alt_m=_get(origin, "alt_m", float, "origin.", 0.0),
+        bearing_deg=_get(origin, "bearing_deg", float, "origin.", 90.0),
+        sensor_range_m=_get(planner, "sensor_range_m", float, "planner."),
+        alpha=_get(planner, "alpha", float, "planner.", 1.0),
+        plan_seconds=_get(planner, "plan_seconds", float, "planner.", 3.0),
+        replan_seconds=_get(planner, "replan_seconds", float, "planner.", 0.5),
+        seed=_get(planner, "seed", int, "planner.", 1),
+        status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", 1.5),
+        run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", 600.0),
+        zenoh_listen=tuple(_get(zen, "listen", list, "zenoh.", [])),
+        zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),
+        zenoh_config=_get(zen, "config", str, "zenoh.", None),
+        zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", 1000),
+        vehicles=tuple(vehicles), base_dir=Path(base_dir),
+    )

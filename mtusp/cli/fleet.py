@@ -1,0 +1,178 @@
+"""``mtusp demo``, ``mtusp run`` and ``mtusp bridge``: the fleet over Zenoh."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+
+def _zenoh_flags(p: argparse.ArgumentParser, listen_help: str | None = None) -> None:
+    g = p.add_argument_group("zenoh")
+    g.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to connect to, e.g. tcp/127.0.0.1:37447 (repeatable)")
+    g.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help=listen_help or "endpoint to listen on (repeatable)")
+    g.add_argument("--zenoh-config", metavar="FILE.json5",
+                   help="a Zenoh config file (routers in connect/endpoints, TLS ...)")
+    g.add_argument("--zenoh-lease-ms", type=int, default=1000, metavar="MS",
+                   help="link lease: a silent peer is dropped after this long (default 1000)")
+
+
+def _zenoh_settings(args):
+    from fleet.zconfig import ZenohSettings
+
+    return ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
+                         config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms)
+
+
+def register(sub) -> None:
+    d = sub.add_parser("demo", help="the whole job: mock rovers, plan, drive, a dropout, replan, finish",
+                       description="Plan a bundled map for N mock rovers, upload, drive at a time scale, "
+                                   "kill one rover part way, replan for the survivors, finish; writes a "
+                                   "summary, a PNG and the MCAP log to --out-dir.")
+    d.add_argument("--map", default="random-32-32-10", help="bundled map name (default random-32-32-10)")
+    d.add_argument("--count", type=int, default=3, help="number of rovers (default 3)")
+    d.add_argument("--sensor-range", type=float, default=8.0, metavar="M", help="sensor range R in metres (default 8)")
+    d.add_argument("--alpha", type=float, default=1.0, help="makespan/total trade-off (default 1)")
+    d.add_argument("--speed", type=float, default=2.0, metavar="M_S", help="rover speed, m/s (default 2)")
+    d.add_argument("--time-scale", type=float, default=5.0, help="simulated seconds per wall second (default 5)")
+    d.add_argument("--kill", default="ugv2", help="rover to drop out (default ugv2); 'none' for no dropout")
+    d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
+                   help="when, as a fraction of its planned route's time (default 0.33)")
+    d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
+    d.add_argument("--seed", type=int, default=1, help="planner seed (default 1)")
+    d.add_argument("--plan-seconds", type=float, default=2.0, help="planner budget, first plan (default 2)")
+    d.add_argument("--replan-seconds", type=float, default=0.5, help="planner budget, replans (default 0.5)")
+    d.add_argument("--out-dir", default="demo-out", help="where the files go (default ./demo-out)")
+    d.set_defaults(func=cmd_demo)
+
+    r = sub.add_parser("run", help="survey with the vehicles of a scenario file (real or mock rovers)",
+                       description="Read a scenario TOML (map, origin, planner, vehicles with MAVLink URLs), "
+                                   "start a bridge per vehicle with a url, plan, upload, start, replan on "
+                                   "dropouts, finish. See fleet/examples/three-mock-rovers.toml.")
+    r.add_argument("scenario", help="scenario .toml")
+    r.add_argument("--out-dir", default="run-out", help="where the files go (default ./run-out)")
+    r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP log")
+    _zenoh_flags(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
+    r.set_defaults(func=cmd_run)
+
+    b = sub.add_parser("bridge", help="run one vehicle bridge (MAVLink <-> Zenoh) by hand",
+                       description="Own the MAVLink link to one autopilot, publish its status on "
+                                   "mtusp/fleet/<id>/status, hold mtusp/fleet/<id>/alive while its heartbeat "
+                                   "is fresh, upload the missions the coordinator assigns.")
+    b.add_argument("--vehicle", required=True, help="vehicle id, e.g. ugv1")
+    b.add_argument("--url", required=True, help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT")
+    b.add_argument("--sysid", type=int, default=1, help="the autopilot's MAVLink system id (default 1)")
+    b.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
+    b.add_argument("--bearing", type=float, default=90.0, help="compass bearing of the map x axis (default 90)")
+    b.add_argument("--flavour", default="ardupilot", choices=("ardupilot", "px4"))
+    b.add_argument("--status-hz", type=float, default=5.0, help="status rate (default 5)")
+    b.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
+                   help="heartbeat older than this counts as lost (default 1.5)")
+    b.add_argument("--upload-timeout", type=float, default=10.0, metavar="S", help="mission upload timeout")
+    b.add_argument("--no-forward-mavlink", action="store_true", help="do not forward raw frames for the log")
+    _zenoh_flags(b)
+    b.set_defaults(func=cmd_bridge)
+
+
+def _printer(t0: float):
+    def on_event(ev) -> None:
+        f = ev.fields
+        k = ev.kind
+        t = f"[{time.monotonic() - t0:6.2f} s]"
+        if k == "fleet_up":
+            print(f"{t} fleet up: {', '.join(f['vehicles'])}" + (f" (missing {f['missing']})" if f["missing"] else ""))
+        elif k == "plan":
+            print(f"{t} plan v{f['version']} ({f['reason']}) for {', '.join(f['vehicles'])} in {f['plan_s']:.2f} s"
+                  + (f", makespan {f['makespan']:.1f}" if f.get("makespan") is not None else ""))
+        elif k == "assigned":
+            print(f"{t}   {f['vehicle']} holds plan v{f['version']} ({f['items']} items, upload {f['upload_ms']:.0f} ms)")
+        elif k == "assign_failed":
+            print(f"{t}   {f['vehicle']}: assignment v{f['version']} failed: {f['error']}")
+        elif k in ("demo_kill", "demo_hang"):
+            print(f"{t} demo: {'SIGKILL' if k == 'demo_kill' else 'SIGSTOP'} {f['vehicle']} (autopilot and bridge)")
+        elif k == "lost":
+            print(f"{t} {f['vehicle']} LOST: {f['cause']} ({f['detail']})")
+        elif k == "replanned":
+            print(f"{t} replanned v{f['version']}: survivors {', '.join(f['survivors'])} hold new missions "
+                  f"{f['latency_s']:.2f} s after the loss ({f['unseen_cells']} cells left to see)")
+        elif k == "finished":
+            print(f"{t} finished: {f['outcome']}, coverage {100 * f['coverage']:.1f}%")
+        sys.stdout.flush()
+    return on_event
+
+
+def _print_outputs(result, outputs) -> None:
+    for line in result.summary_lines():
+        print(line)
+    print(f"files: {outputs.summary_json}, {outputs.plans_json}"
+          + (f", {outputs.png}" if outputs.png else "") + (f", {outputs.mcap}" if outputs.mcap else ""))
+
+
+def cmd_demo(args) -> int:
+    from fleet.demo import DemoSettings, run_demo
+
+    settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
+                            speed_m_s=args.speed, time_scale=args.time_scale,
+                            kill=None if args.kill.lower() == "none" else args.kill, kill_at=args.kill_at,
+                            hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
+                            replan_seconds=args.replan_seconds)
+    t0 = time.monotonic()
+    print(f"demo: {settings.count} mock rovers on {settings.map}, R = {settings.sensor_range_m:g} m, "
+          f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
+    result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
+    _print_outputs(result, outputs)
+    return 0 if result.ok else 1
+
+
+def cmd_run(args) -> int:
+    import mtusp.maps
+    from fleet.coordinator import CoordinatorConfig
+    from fleet.launch import Survey
+    from fleet.scenario import load_scenario
+    from fleet.zconfig import ZenohSettings
+    from mission_io.geodesy import GeoFrame
+
+    sc = load_scenario(args.scenario)
+    area = mtusp.maps.read_map(sc.map_path(), resolution=sc.resolution_m)
+    frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
+    listen = tuple(args.zenoh_listen) or sc.zenoh_listen or ("tcp/127.0.0.1:37447",)
+    zenoh = ZenohSettings(listen=listen, connect=tuple(args.zenoh_connect) or sc.zenoh_connect,
+                          config_file=args.zenoh_config or sc.zenoh_config,
+                          lease_ms=args.zenoh_lease_ms if args.zenoh_lease_ms != 1000 else sc.zenoh_lease_ms)
+    config = CoordinatorConfig(sensor_range_m=sc.sensor_range_m, alpha=sc.alpha, plan_seconds=sc.plan_seconds,
+                               replan_seconds=sc.replan_seconds, seed=sc.seed,
+                               status_timeout_s=sc.status_timeout_s, run_timeout_s=sc.run_timeout_s)
+    t0 = time.monotonic()
+    print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen)}")
+    with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
+                on_event=_printer(t0), mcap=not args.no_mcap) as survey:
+        result = survey.run()
+        outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
+    _print_outputs(result, outputs)
+    return 0 if result.ok else 1
+
+
+def cmd_bridge(args) -> int:
+    import signal
+    import threading
+
+    from fleet.bridge import BridgeConfig, VehicleBridge
+    from mission_io.geodesy import parse_origin
+
+    frame = parse_origin(args.origin, args.bearing)
+    cfg = BridgeConfig(vehicle=args.vehicle, url=args.url, sysid=args.sysid, origin_lat_deg=frame.lat_deg,
+                       origin_lon_deg=frame.lon_deg, origin_alt_m=frame.alt_m, bearing_deg=frame.bearing_deg,
+                       flavour=args.flavour, status_hz=args.status_hz,
+                       heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
+                       forward_mavlink=not args.no_forward_mavlink, zenoh=_zenoh_settings(args))
+    bridge = VehicleBridge(cfg)
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: bridge.stop())
+    ready = threading.Event()
+    threading.Thread(target=lambda: ready.wait() and print(f"bridge {cfg.vehicle} up ({cfg.url})", flush=True),
+                     daemon=True).start()
+    bridge.run(ready)
+    print(f"bridge {cfg.vehicle} stopped", flush=True)
+    return 0

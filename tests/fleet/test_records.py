@@ -1,0 +1,72 @@
+import json
+
+import pytest
+
+from fleet import keys
+from fleet.bridge import pack_mavlink, unpack_mavlink
+from fleet.errors import RecordError
+from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
+
+
+def test_status_round_trip_keeps_every_field():
+    st = VehicleStatus("ugv1", 3, 123, latitude_deg=47.1, longitude_deg=8.5, altitude_m=400.0, x_m=1.5,
+                       y_m=-2.0, mode="AUTO", armed=True, battery_remaining_pct=88.0, mission_item_reached=4,
+                       waypoint_reached=3, plan_version=2, last_heartbeat_ns=99, heartbeat_fresh=True)
+    back = VehicleStatus.from_json(st.to_json())
+    assert back == st
+    assert back.has_position
+    assert json.loads(st.to_json())["battery_remaining_pct"] == 88.0
+
+
+def test_status_rejects_missing_and_garbage():
+    with pytest.raises(RecordError, match="lacks"):
+        VehicleStatus.from_json(b'{"vehicle": "ugv1"}')
+    with pytest.raises(RecordError, match="not JSON"):
+        VehicleStatus.from_json(b"\xff\x00")
+    with pytest.raises(RecordError, match="JSON object"):
+        VehicleStatus.from_json(b"[1, 2]")
+
+
+def test_unknown_status_fields_are_ignored_for_forward_compatibility():
+    st = VehicleStatus.from_json({"vehicle": "a", "sysid": 1, "time_ns": 5, "future_field": 1})
+    assert st.vehicle == "a" and st.x_m is None and not st.has_position
+
+
+def test_assignment_round_trip_and_plan_json_contract():
+    a = Assignment("ugv2", 4, [(0, 0), (3.5, 1.0)], surveillance=[1], reason="dropout", sensor_range_m=8.0)
+    back = Assignment.from_json(a.to_json())
+    assert back == a
+    pj = a.plan_json()
+    assert pj["vehicles"] == [{"id": "ugv2", "waypoints": [[0.0, 0.0], [3.5, 1.0]], "surveillance": [1]}]
+    assert pj["sensor_range"] == 8.0
+    with pytest.raises(RecordError, match="no waypoints"):
+        Assignment("ugv2", 1, [])
+
+
+def test_reply_and_event_round_trip():
+    r = AssignmentReply("ugv1", 2, False, error="denied")
+    assert AssignmentReply.from_json(r.to_json()) == r
+    ev = FleetEvent("lost", 7, {"vehicle": "ugv1", "cause": "liveliness"})
+    back = FleetEvent.from_json(ev.to_json())
+    assert back.kind == "lost" and back.time_ns == 7 and back.fields["cause"] == "liveliness"
+    with pytest.raises(RecordError):
+        FleetEvent.from_json(b'{"time_ns": 1}')
+
+
+def test_keys_and_vehicle_ids():
+    assert keys.status("ugv1") == "mtusp/fleet/ugv1/status"
+    assert keys.alive("ugv_2") == "mtusp/fleet/ugv_2/alive"
+    assert keys.vehicle_of("mtusp/fleet/rover-7/mission") == "rover-7"
+    for bad in ("a/b", "*", "", "x y", None):
+        with pytest.raises(ValueError):
+            keys.status(bad)
+    with pytest.raises(ValueError):
+        keys.vehicle_of("mtusp/plan")
+
+
+def test_mavlink_framing_round_trip():
+    raw = bytes(range(40))
+    assert unpack_mavlink(pack_mavlink("tx", raw, 123456789)) == ("tx", 123456789, raw)
+    assert unpack_mavlink(pack_mavlink("rx", raw, 5))[0] == "rx"
+    with pytest.raises(RecordError):
+        unpack_mavlink(b"\x00")
