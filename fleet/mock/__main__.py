@@ -1,0 +1,38 @@
+"""``python -m fleet.mock``: run one rover process (what :class:`MockFleet` starts).
+
+The signing key, if any, comes hex-encoded in the environment variable
+``MTUSP_MOCK_SIGNING_KEY`` so it does not show in the process list.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+
+from fleet.mock.spec import KEY_ENV, RoverSpec
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m fleet.mock", description=__doc__)
+    parser.add_argument("--spec", action="append", required=True,
+                        help="a RoverSpec as JSON; repeat to share the port between rovers")
+    parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
+    parser.add_argument("--host", default="127.0.0.1")
+    parser.add_argument("--port", type=int, default=0, help="0: any free port (reported on the ready line)")
+    parser.add_argument("--log-level", default="WARNING")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
+                        format="%(asctime)s mock[%(process)d] %(levelname)s %(name)s: %(message)s")
+    specs = [RoverSpec.from_dict(json.loads(text)) for text in args.spec]
+    key_hex = os.environ.get(KEY_ENV)
+    key = bytes.fromhex(key_hex) if key_hex else None
+    from fleet.mock.process import main as run
+
+    return run(specs, transport=args.transport, host=args.host, port=args.port, signing_key=key)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,148 @@
+"""What a rover does with each incoming MAVLink message.
+
+Every COMMAND_LONG / COMMAND_INT is answered with a COMMAND_ACK (commands the
+mock does not implement get ``MAV_RESULT_UNSUPPORTED``, as ArduPilot does).
+"""
+
+from __future__ import annotations
+
+import logging
+
+from fleet.mock import modes as md
+from fleet.mock.vehicle import (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED,
+                                MAV_RESULT_UNSUPPORTED, Rover)
+
+log = logging.getLogger(__name__)
+
+CMD_NAV_RETURN_TO_LAUNCH = 20
+CMD_DO_SET_MODE = 176
+CMD_DO_CHANGE_SPEED = 178
+CMD_DO_SET_HOME = 179
+CMD_DO_REPOSITION = 192
+CMD_DO_SET_MISSION_CURRENT = 224
+CMD_MISSION_START = 300
+CMD_COMPONENT_ARM_DISARM = 400
+CMD_GET_HOME_POSITION = 410
+CMD_GET_MESSAGE_INTERVAL = 510
+CMD_SET_MESSAGE_INTERVAL = 511
+CMD_REQUEST_MESSAGE = 512
+CMD_REQUEST_AUTOPILOT_CAPABILITIES = 520
+_FORCE_MAGIC = 21196
+
+
+def handle(rover: Rover, msg, now_s: float) -> None:
+    """Act on one message addressed to ``rover`` (the caller filtered by target system)."""
+    kind = msg.get_type()
+    mission = rover.mission
+    if kind == "MISSION_COUNT":
+        mission.handle_count(msg, now_s)
+    elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+        mission.handle_item(msg, now_s)
+    elif kind == "MISSION_REQUEST_LIST":
+        mission.handle_request_list(msg)
+    elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+        mission.handle_request(msg)
+    elif kind == "MISSION_CLEAR_ALL":
+        mission.handle_clear_all(msg, rover.nav.running)
+    elif kind == "MISSION_SET_CURRENT":
+        if rover.nav.set_current(msg.seq, rover.kin):
+            rover._send_mission_current(force=True)
+    elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+        _command(rover, msg, now_s)
+    elif kind == "SET_MODE":
+        mode = md.mode_from_custom(rover.flavour, msg.custom_mode)
+        if mode is not None and msg.base_mode & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            rover.set_mode(mode)
+    elif kind == "TIMESYNC":
+        if msg.tc1 == 0:
+            reply = rover.mav.timesync_encode(int(now_s * 1e9), msg.ts1, msg.get_srcSystem(),
+                                              msg.get_srcComponent())
+            rover.send(reply)
+    elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
+        if rover.mode == md.GUIDED and not (msg.type_mask & 0b111) == 0b111:
+            rover.guided_target = (float(msg.lat_int), float(msg.lon_int))
+
+
+def _params(msg) -> tuple[list[float], float, float, bool]:
+    """(param1..4, x or lat deg, y or lon deg, is_int) of a COMMAND_LONG / COMMAND_INT."""
+    p = [msg.param1, msg.param2, msg.param3, msg.param4]
+    if msg.get_type() == "COMMAND_INT":
+        return p, msg.x * 1e-7, msg.y * 1e-7, True
+    return p, msg.param5, msg.param6, False
+
+
+def _command(rover: Rover, msg, now_s: float) -> None:
+    result = _execute(rover, msg, now_s)
+    if result is None:
+        return
+    ack = rover.mav.command_ack_encode(msg.command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+    rover.send(ack)
+    follow_up, rover.follow_up = rover.follow_up, []
+    for msg_id in follow_up:
+        rover.send_message(msg_id)
+
+
+def _execute(rover: Rover, msg, now_s: float) -> int | None:
+    cmd = msg.command
+    p, x, y, _is_int = _params(msg)
+    if cmd == CMD_COMPONENT_ARM_DISARM:
+        return rover.arm(p[0] >= 0.5, force=int(p[1]) == _FORCE_MAGIC)
+    if cmd == CMD_DO_SET_MODE:
+        if not int(p[0]) & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            return MAV_RESULT_UNSUPPORTED
+        sub = int(p[2]) if rover.flavour == "px4" else None
+        mode = md.mode_from_custom(rover.flavour, int(p[1]), sub)
+        if mode is None:
+            return MAV_RESULT_UNSUPPORTED
+        return MAV_RESULT_ACCEPTED if rover.set_mode(mode) else MAV_RESULT_FAILED
+    if cmd == CMD_MISSION_START:
+        if not rover.set_mode(md.AUTO, reason="MISSION_START", resume=False):
+            return MAV_RESULT_FAILED
+        first = int(p[0])
+        rover.nav.start(rover.kin, first if first > 0 else None)
+        return MAV_RESULT_ACCEPTED
+    if cmd == CMD_DO_SET_MISSION_CURRENT:
+        if rover.nav.set_current(int(p[0]), rover.kin):
+            rover._send_mission_current(force=True)
+            return MAV_RESULT_ACCEPTED
+        return MAV_RESULT_DENIED
+    if cmd == CMD_NAV_RETURN_TO_LAUNCH:
+        return MAV_RESULT_ACCEPTED if rover.set_mode(md.RTL) else MAV_RESULT_FAILED
+    if cmd == CMD_DO_CHANGE_SPEED:
+        if p[1] > 0:
+            rover.kin.speed_m_s = float(p[1])
+            return MAV_RESULT_ACCEPTED
+        return MAV_RESULT_DENIED
+    if cmd == CMD_DO_SET_HOME:
+        if p[0] >= 0.5:
+            rover.home = (int(round(rover.kin.lat_e7)), int(round(rover.kin.lon_e7)), rover.kin.alt_m)
+        else:
+            if not (-90 <= x <= 90 and -180 <= y <= 180):
+                return MAV_RESULT_DENIED
+            rover.home = (int(round(x * 1e7)), int(round(y * 1e7)), float(msg.z if _is_int else msg.param7))
+        return MAV_RESULT_ACCEPTED
+    if cmd == CMD_DO_REPOSITION:
+        if not (-90 <= x <= 90 and -180 <= y <= 180) or (x == 0 and y == 0):
+            return MAV_RESULT_DENIED
+        if rover.mode != md.GUIDED and not rover.set_mode(md.GUIDED):
+            return MAV_RESULT_FAILED
+        if p[0] > 0:
+            rover.kin.speed_m_s = float(p[0])
+        rover.guided_target = (x * 1e7, y * 1e7)
+        return MAV_RESULT_ACCEPTED
+    if cmd in (CMD_REQUEST_MESSAGE, CMD_GET_HOME_POSITION, CMD_REQUEST_AUTOPILOT_CAPABILITIES):
+        msg_id = {CMD_GET_HOME_POSITION: 242, CMD_REQUEST_AUTOPILOT_CAPABILITIES: 148}.get(cmd, int(p[0]))
+        if not rover.can_send(msg_id):
+            return MAV_RESULT_FAILED
+        rover.follow_up = [msg_id]  # sent right after the ACK, as ArduPilot does
+        return MAV_RESULT_ACCEPTED
+    if cmd == CMD_SET_MESSAGE_INTERVAL:
+        return rover.set_interval(int(p[0]), p[1], now_s)
+    if cmd == CMD_GET_MESSAGE_INTERVAL:
+        msg_id = int(p[0])
+        interval = rover.intervals.get(msg_id)
+        interval_us = -1 if interval is None else int(interval * 1e6)
+        rover.send(rover.mav.message_interval_encode(msg_id, interval_us))
+        return MAV_RESULT_ACCEPTED
+    log.debug("sysid %d: command %d unsupported", rover.spec.sysid, cmd)
+    return MAV_RESULT_UNSUPPORTED

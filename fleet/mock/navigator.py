@@ -1,0 +1,246 @@
+"""Driving a mission: the nav/do command sequencing of ``AP_Mission`` and a point-mass rover.
+
+The rover drives straight at its set speed towards the current nav command's
+location and counts it reached inside the acceptance radius (ArduPilot's
+WP_RADIUS), then holds for the command's hold time. Do-commands between two nav
+commands run when the next nav command starts (DO_CHANGE_SPEED, DO_JUMP with its
+repeat count, DO_SET_HOME); commands a rover cannot execute are skipped with a
+STATUSTEXT, as ArduPilot does. Simulated time is passed in, so a time scale only
+changes how much time each call covers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from fleet.mock import geo
+from fleet.mock import items as it
+from fleet.mock.items import MissionItem
+
+IDLE, RUNNING, STOPPED, COMPLETE = "idle", "running", "stopped", "complete"
+
+_NAV_COMMANDS = frozenset({16, 17, 18, 19, 20, 21, 22, 30, 31, 82, 83, 84, 85, 92, 93, 94, 213})
+_ROVER_NAV = frozenset({16, 17, 18, 19, 20, 82, 93, 213})
+_NAMES = {16: "WP", 17: "LoitUnlim", 18: "LoitTurns", 19: "LoitTime", 20: "RTL", 82: "SplineWP",
+          93: "NavDelay", 213: "SetYawSpd"}
+
+
+@dataclass
+class Kinematics:
+    """Where the rover is and how it moves (lat/lon in 1e-7 degrees, as floats)."""
+
+    lat_e7: float
+    lon_e7: float
+    alt_m: float
+    heading_deg: float = 0.0
+    speed_m_s: float = 2.0          # set cruise speed
+    vn_m_s: float = 0.0
+    ve_m_s: float = 0.0
+
+    def stop(self) -> None:
+        self.vn_m_s = self.ve_m_s = 0.0
+
+    def drive_towards(self, lat_e7: float, lon_e7: float, stop_short_m: float, dt_s: float) -> tuple[float, bool]:
+        """Drive for up to ``dt_s``; returns (time used, arrived within ``stop_short_m``)."""
+        north, east = geo.offset_ne_m(self.lat_e7, self.lon_e7, lat_e7, lon_e7)
+        dist = math.hypot(north, east)
+        if dist <= stop_short_m:
+            self.stop()
+            return 0.0, True
+        speed = max(self.speed_m_s, 1e-6)
+        self.heading_deg = math.degrees(math.atan2(east, north)) % 360.0
+        travel = dist - stop_short_m
+        used = min(dt_s, travel / speed)
+        step = speed * used
+        self.lat_e7, self.lon_e7 = geo.move_e7(self.lat_e7, self.lon_e7, north / dist * step, east / dist * step)
+        self.vn_m_s, self.ve_m_s = north / dist * speed, east / dist * speed
+        arrived = used >= travel / speed - 1e-9
+        return used, arrived
+
+
+class Navigator:
+    """Runs the mission stored in ``items()``; reports what happens through ``emit``.
+
+    ``emit(event, **fields)`` events: "nav" (index, command), "reached" (index,
+    dist_m: first arrival), "item_done" (index), "complete", "rtl", "speed"
+    (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "skip" (index, command).
+    """
+
+    def __init__(self, *, first_index: int, acceptance_radius_m: float,
+                 items: Callable[[], list[MissionItem]], emit: Callable[..., None]) -> None:
+        self.first_index = first_index
+        self.acceptance_radius_m = acceptance_radius_m
+        self._items = items
+        self._emit = emit
+        self.state = IDLE
+        self.nav_index: int | None = None
+        self._next_start: int | None = None
+        self._jumps: dict[int, int] = {}
+        self._target: tuple[float, float] | None = None
+        self._hold_s: float | None = 0.0        # None: forever
+        self._reached = False
+        self._held_s = 0.0
+
+    # ---------------------------------------------------------------- control
+    @property
+    def running(self) -> bool:
+        return self.state == RUNNING
+
+    def start(self, kin: Kinematics, index: int | None = None) -> None:
+        self._jumps.clear()
+        self.state = RUNNING
+        start = index if index is not None else (self._next_start or self.first_index)
+        self._next_start = None
+        self._load_from(max(start, self.first_index), kin)
+
+    def resume(self, kin: Kinematics) -> None:
+        if self.state in (IDLE, COMPLETE) or self.nav_index is None or self._next_start is not None:
+            self.start(kin)
+            return
+        self.state = RUNNING
+
+    def stop(self) -> None:
+        if self.state == RUNNING:
+            self.state = STOPPED
+
+    def set_current(self, seq: int, kin: Kinematics) -> bool:
+        items = self._items()
+        if not self.first_index <= seq < len(items):
+            return False
+        if self.state == RUNNING:
+            self._load_from(seq, kin)
+        else:
+            self._next_start = seq
+            self.nav_index = seq
+        return True
+
+    def mission_changed(self, kin: Kinematics) -> None:
+        count = len(self._items())
+        if self.nav_index is not None and self.nav_index >= count:
+            if self.state == RUNNING:
+                self._complete(kin)
+            else:
+                self.nav_index = None
+                self.state = IDLE
+
+    # --------------------------------------------------------------- stepping
+    def step(self, kin: Kinematics, dt_s: float, can_move: bool) -> None:
+        """Advance the mission by ``dt_s`` simulated seconds."""
+        guard = 0
+        while self.state == RUNNING and dt_s > 1e-9 and guard < 1000:
+            guard += 1
+            if not self._reached:
+                if self._target is None:
+                    self._arrive(kin, 0.0)
+                    continue
+                if not can_move:
+                    kin.stop()
+                    return
+                used, arrived = kin.drive_towards(*self._target, self.acceptance_radius_m, dt_s)
+                dt_s -= used
+                if arrived:
+                    north, east = geo.offset_ne_m(kin.lat_e7, kin.lon_e7, *self._target)
+                    self._arrive(kin, math.hypot(north, east))
+                continue
+            kin.stop()
+            if self._hold_s is None:
+                return
+            remaining = self._hold_s - self._held_s
+            if remaining > dt_s:
+                self._held_s += dt_s
+                return
+            dt_s -= max(remaining, 0.0)
+            self._finish_current(kin)
+        if self.state != RUNNING:
+            kin.stop()
+
+    def target(self) -> tuple[float, float] | None:
+        return self._target
+
+    # ---------------------------------------------------------------- internal
+    def _arrive(self, kin: Kinematics, dist_m: float) -> None:
+        self._reached = True
+        self._held_s = 0.0
+        self._emit("reached", index=self.nav_index, dist_m=dist_m)
+
+    def _finish_current(self, kin: Kinematics) -> None:
+        self._emit("item_done", index=self.nav_index)
+        self._load_from(self.nav_index + 1, kin)
+
+    def _complete(self, kin: Kinematics) -> None:
+        self.state = COMPLETE
+        self._target = None
+        kin.stop()
+        self._emit("complete")
+
+    def _load_from(self, index: int, kin: Kinematics) -> None:
+        """Run do-commands from ``index`` and start the first nav command found."""
+        items = self._items()
+        guard = 0
+        while guard < 1000:
+            guard += 1
+            if index >= len(items):
+                self._complete(kin)
+                return
+            item = items[index]
+            if item.command == it.CMD_DO_JUMP:
+                index = self._jump(index, item)
+                continue
+            if item.command not in _NAV_COMMANDS:
+                self._do_command(item, kin)
+                index += 1
+                continue
+            if item.command not in _ROVER_NAV:
+                self._emit("skip", index=index, command=item.command)
+                index += 1
+                continue
+            self._start_nav(index, item, kin)
+            return
+        self._complete(kin)
+
+    def _jump(self, index: int, item: MissionItem) -> int:
+        target, times = int(item.param1), int(item.param2)
+        if target <= 0 or target >= len(self._items()):
+            return index + 1
+        if times < 0:
+            return target
+        done = self._jumps.get(index, 0)
+        if done < times:
+            self._jumps[index] = done + 1
+            return target
+        return index + 1
+
+    def _do_command(self, item: MissionItem, kin: Kinematics) -> None:
+        if item.command == it.CMD_DO_CHANGE_SPEED and item.param2 > 0:
+            self._emit("speed", speed_m_s=float(item.param2))
+        elif item.command == 179:  # DO_SET_HOME
+            if item.param1 >= 0.5:
+                self._emit("set_home", lat_e7=item.x, lon_e7=item.y, alt_m=item.z)
+            else:
+                self._emit("set_home", lat_e7=kin.lat_e7, lon_e7=kin.lon_e7, alt_m=None)
+
+    def _start_nav(self, index: int, item: MissionItem, kin: Kinematics) -> None:
+        self.nav_index = index
+        self._reached = False
+        self._held_s = 0.0
+        self._hold_s = 0.0
+        self._emit("nav", index=index, command=item.command, name=_NAMES.get(item.command, str(item.command)))
+        if item.command == it.CMD_NAV_RETURN_TO_LAUNCH:
+            self.state = STOPPED
+            self._target = None
+            self._emit("rtl")
+            return
+        if item.command in (93, 213):  # NAV_DELAY, SET_YAW_SPEED: no location
+            self._target = None
+            self._hold_s = max(float(item.param1), 0.0) if item.command == 93 else 0.0
+            return
+        if item.x == 0 and item.y == 0:
+            self._target = (kin.lat_e7, kin.lon_e7)  # lat/lon 0: "here"
+        else:
+            self._target = (float(item.x), float(item.y))
+        if item.command == it.CMD_NAV_LOITER_UNLIM:
+            self._hold_s = None
+        elif item.command in (it.CMD_NAV_WAYPOINT, it.CMD_NAV_LOITER_TIME, 82):
+            self._hold_s = max(float(item.param1), 0.0)

@@ -1,0 +1,160 @@
+"""One rover process: a link, the rovers behind it, and one asyncio loop.
+
+The loop sleeps until the earliest deadline any rover reported (next stream
+message, upload re-request) or until a message arrives, so idle rovers cost
+almost nothing. Signals: SIGTERM/SIGINT stop cleanly; SIGUSR1 drops every rover
+(output stops, input ignored, simulation frozen), SIGUSR2 brings them back.
+When ready, one JSON line goes to stdout: ``{"ready": true, "port": P, "pid": ..., "sysids": [...]}``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import os
+import signal
+import sys
+import time
+
+from fleet.mock import commands
+from fleet.mock.errors import MockSpecError
+from fleet.mock.link import Link, Sink, configure_signing, mavlink
+from fleet.mock.spec import RoverSpec
+from fleet.mock.vehicle import Rover
+
+log = logging.getLogger(__name__)
+
+
+class _RoverSink(Sink):
+    """Per-rover output that a drop silences without touching the other rovers on the port."""
+
+    def __init__(self, link: Link) -> None:
+        super().__init__(link)
+        self.dropped = False
+
+    def write(self, buf: bytes) -> None:
+        if not self.dropped:
+            self.link.send(buf)
+
+
+class RoverGroup:
+    """The rovers sharing one port (usually one)."""
+
+    def __init__(self, specs: list[RoverSpec], *, transport: str, host: str, port: int,
+                 signing_key: bytes | None) -> None:
+        if not specs:
+            raise MockSpecError("a rover process needs at least one RoverSpec")
+        sysids = [s.sysid for s in specs]
+        if len(set(sysids)) != len(sysids):
+            raise MockSpecError(f"sysids on one port must differ, got {sysids}")
+        first = specs[0]
+        for s in specs[1:]:
+            if (s.loss, s.latency_ms) != (first.loss, first.latency_ms):
+                raise MockSpecError("rovers sharing a port must share loss and latency_ms")
+        self.link = Link(transport=transport, host=host, port=port, on_message=self._on_message,
+                         loss=first.loss, loss_seed=first.loss_seed, latency_ms=first.latency_ms,
+                         signing_key=signing_key)
+        self.start_s = time.monotonic()
+        self.rovers: dict[int, Rover] = {}
+        self.sinks: dict[int, _RoverSink] = {}
+        for spec in specs:
+            sink = _RoverSink(self.link)
+            mav = mavlink.MAVLink(sink, spec.sysid, 1)
+            configure_signing(mav, signing_key, link_id=0)
+            self.sinks[spec.sysid] = sink
+            self.rovers[spec.sysid] = Rover(spec, mav, start_s=self.start_s)
+        self._wake = asyncio.Event()
+        self._stop = asyncio.Event()
+
+    # ---------------------------------------------------------------- routing
+    def _on_message(self, msg) -> None:
+        if msg.get_srcSystem() in self.rovers:
+            return  # our own output coming back (or a GCS using a rover's id)
+        target = getattr(msg, "target_system", 0)
+        component = getattr(msg, "target_component", 0)
+        if component not in (0, 1):
+            return
+        now = time.monotonic()
+        for sysid, rover in self.rovers.items():
+            if target not in (0, sysid) or self.sinks[sysid].dropped:
+                continue
+            try:
+                rover.step(now)
+                commands.handle(rover, msg, now)
+            except Exception:  # a bad message must not kill the vehicle
+                log.exception("sysid %d: error handling %s", sysid, msg.get_type())
+        self._wake.set()
+
+    # ------------------------------------------------------------------ faults
+    def drop(self, sysids=None) -> None:
+        for sysid in sysids or self.rovers:
+            self.sinks[sysid].dropped = True
+        log.warning("dropped %s", sorted(sysids or self.rovers))
+
+    def undrop(self) -> None:
+        for sysid, sink in self.sinks.items():
+            sink.dropped = False
+            self.rovers[sysid]._last_step_s = time.monotonic()
+        self._wake.set()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._wake.set()
+
+    # -------------------------------------------------------------------- loop
+    async def run(self, ready_stream=None) -> None:
+        port = await self.link.start()
+        loop = asyncio.get_running_loop()
+        for sig, handler in ((signal.SIGTERM, self.stop), (signal.SIGINT, self.stop),
+                             (signal.SIGUSR1, self.drop), (signal.SIGUSR2, self.undrop)):
+            try:
+                loop.add_signal_handler(sig, handler)
+            except (NotImplementedError, RuntimeError):  # pragma: no cover - non-main thread
+                pass
+        if ready_stream is not None:
+            line = {"ready": True, "port": port, "pid": os.getpid(), "sysids": sorted(self.rovers)}
+            ready_stream.write(json.dumps(line) + "\n")
+            ready_stream.flush()
+        try:
+            while not self._stop.is_set():
+                now = time.monotonic()
+                next_s = now + 1.0
+                for sysid, rover in self.rovers.items():
+                    sink = self.sinks[sysid]
+                    drop_at = rover.spec.drop_at_s
+                    if drop_at is not None and not sink.dropped and now - self.start_s >= drop_at:
+                        self.drop([sysid])
+                    if sink.dropped:
+                        continue
+                    next_s = min(next_s, rover.service(now))
+                self._wake.clear()
+                timeout = max(next_s - time.monotonic(), 0.0)
+                try:
+                    await asyncio.wait_for(self._wake.wait(), timeout)
+                except asyncio.TimeoutError:
+                    pass
+        finally:
+            self.link.close()
+
+
+def _set_parent_death_signal() -> None:
+    """Linux: get SIGTERM when the parent dies, so no rover outlives a crashed test."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:  # pragma: no cover
+        pass
+
+
+def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signing_key: bytes | None,
+         watch_parent: bool = True) -> int:
+    if watch_parent:
+        _set_parent_death_signal()
+    group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key)
+    asyncio.run(group.run(sys.stdout))
+    return 0

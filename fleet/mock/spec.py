@@ -1,0 +1,126 @@
+"""What one mock rover is: identity, link, driving model and faults.
+
+A :class:`RoverSpec` is validated once, when built, and travels to the rover
+process as JSON (``python -m fleet.mock --spec ...``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from fleet.mock.errors import MockSpecError
+
+FLAVOURS = ("ardupilot", "px4")
+UPLOAD_COMMITS = ("atomic", "in_place")
+# Environment variable carrying the hex signing key to a rover process (not in argv).
+KEY_ENV = "MTUSP_MOCK_SIGNING_KEY"
+
+
+@dataclass(frozen=True)
+class RoverSpec:
+    """One simulated ground rover.
+
+    Times ending in ``_s`` are simulated seconds unless the field says "wall".
+    """
+
+    sysid: int
+    home_lat_deg: float
+    home_lon_deg: float
+    home_alt_m: float = 0.0
+    flavour: str = "ardupilot"
+    speed_m_s: float = 2.0
+    time_scale: float = 1.0
+    acceptance_radius_m: float = 1.0
+    battery_s: float = 3600.0
+    """Seconds of driving (simulated time) from full to empty."""
+    heading_deg: float = 0.0
+    max_items: int = 700
+    """Largest mission (items incl. home) the rover stores; larger counts get MAV_MISSION_NO_SPACE."""
+    upload_commit: str = "atomic"
+    """"atomic": an unfinished upload keeps the previous mission (PX4; what the issue asks).
+    "in_place": ArduPilot 4.x storage: MISSION_COUNT truncates and items overwrite as they arrive."""
+    # --- faults -------------------------------------------------------------
+    drop_at_s: float | None = None
+    """Wall-clock seconds after start at which all output stops (a power loss the host survives)."""
+    loss: float = 0.0
+    """Probability that a message is lost, each direction independently."""
+    loss_seed: int = 0
+    latency_ms: float = 0.0
+    """One-way delay added to every message, each direction (wall clock)."""
+    refuse_next_upload: bool = False
+    """The next MISSION_COUNT is answered with MISSION_ACK MAV_MISSION_DENIED."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.sysid, int) or not 1 <= self.sysid <= 250:
+            raise MockSpecError(f"sysid={self.sysid!r} must be an integer in 1..250")
+        if not (math.isfinite(self.home_lat_deg) and -90.0 <= self.home_lat_deg <= 90.0):
+            raise MockSpecError(f"home_lat_deg={self.home_lat_deg!r} must be in -90..90")
+        if not (math.isfinite(self.home_lon_deg) and -180.0 <= self.home_lon_deg <= 180.0):
+            raise MockSpecError(f"home_lon_deg={self.home_lon_deg!r} must be in -180..180")
+        if not math.isfinite(self.home_alt_m):
+            raise MockSpecError(f"home_alt_m={self.home_alt_m!r} must be finite")
+        if self.flavour not in FLAVOURS:
+            raise MockSpecError(f"flavour={self.flavour!r} must be one of {', '.join(FLAVOURS)}")
+        if self.upload_commit not in UPLOAD_COMMITS:
+            raise MockSpecError(f"upload_commit={self.upload_commit!r} must be one of {', '.join(UPLOAD_COMMITS)}")
+        for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise MockSpecError(f"{name}={value!r} must be a finite number > 0")
+        if not isinstance(self.max_items, int) or self.max_items < 1:
+            raise MockSpecError(f"max_items={self.max_items!r} must be an integer >= 1")
+        if self.drop_at_s is not None and not (math.isfinite(self.drop_at_s) and self.drop_at_s >= 0):
+            raise MockSpecError(f"drop_at_s={self.drop_at_s!r} must be None or >= 0")
+        if not (0.0 <= self.loss < 1.0):
+            raise MockSpecError(f"loss={self.loss!r} must be in [0, 1)")
+        if not (math.isfinite(self.latency_ms) and self.latency_ms >= 0):
+            raise MockSpecError(f"latency_ms={self.latency_ms!r} must be >= 0")
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), separators=(",", ":"))
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RoverSpec":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise MockSpecError(f"unknown rover spec field(s): {', '.join(sorted(unknown))}")
+        return cls(**data)
+
+
+def load_signing_key(path: str | Path) -> bytes:
+    """The 32-byte MAVLink 2 signing key stored in ``path``.
+
+    Accepted forms: exactly 32 raw bytes; a 64-digit hex string; or any other
+    text, taken as a passphrase whose SHA-256 is the key (what MAVProxy's
+    ``signing setup <passphrase>`` does). Surrounding whitespace is ignored in
+    the text forms.
+    """
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise MockSpecError(f"signing key file {path}: {exc.strerror or exc}") from exc
+    return signing_key_from_bytes(raw, name=str(path))
+
+
+def signing_key_from_bytes(raw: bytes, name: str = "signing key") -> bytes:
+    """See :func:`load_signing_key`; ``raw`` is the file's content."""
+    if len(raw) == 32:
+        return bytes(raw)
+    try:
+        text = raw.decode("utf-8").strip()
+    except UnicodeDecodeError as exc:
+        raise MockSpecError(f"{name}: neither 32 raw bytes nor UTF-8 text ({len(raw)} bytes)") from exc
+    if not text:
+        raise MockSpecError(f"{name}: empty key")
+    if len(text) == 64:
+        try:
+            return bytes.fromhex(text)
+        except ValueError:
+            pass
+    return hashlib.sha256(text.encode("utf-8")).digest()

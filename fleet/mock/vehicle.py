@@ -1,0 +1,332 @@
+"""One simulated rover: commands, modes, driving, telemetry streams.
+
+A :class:`Rover` is driven from outside: ``handle(msg, now_s)`` for every
+MAVLink message addressed to it and ``service(now_s)`` on a timer; it returns
+the wall-clock time it next needs servicing, so the process sleeps in between.
+All output goes through ``mav`` (a pymavlink ``MAVLink`` encoder whose file is
+the link), which also signs it when a key is configured.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+
+from fleet.mock import geo
+from fleet.mock import modes as md
+from fleet.mock.mission import MissionServer
+from fleet.mock.navigator import COMPLETE, RUNNING, Kinematics, Navigator
+from fleet.mock.spec import RoverSpec
+
+log = logging.getLogger(__name__)
+
+# MAVLink numbers used here
+MAV_TYPE_GROUND_ROVER = 10
+MAV_AUTOPILOT_ARDUPILOTMEGA = 3
+MAV_AUTOPILOT_PX4 = 12
+MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
+MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, MAV_RESULT_FAILED = 0, 2, 3, 4
+SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
+MISSION_STATE_NO_MISSION, MISSION_STATE_NOT_STARTED, MISSION_STATE_ACTIVE = 1, 2, 3
+MISSION_STATE_PAUSED, MISSION_STATE_COMPLETE = 4, 5
+
+# message id -> default interval in wall seconds (None: only on request)
+DEFAULT_STREAMS = {0: 1.0, 1: 1.0, 24: 1.0, 30: 0.2, 32: 0.2, 33: 0.2, 42: 1.0}
+ON_REQUEST = (148, 242)   # AUTOPILOT_VERSION, HOME_POSITION
+_MIN_INTERVAL_S = 0.02
+
+# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT | MISSION_INT | COMMAND_INT | SET_POSITION_TARGET_GLOBAL_INT | MAVLINK2
+_CAPABILITIES = 1 | 4 | 8 | 256 | 8192
+_SW_VERSION = {"ardupilot": (4, 5, 7), "px4": (1, 15, 4)}
+
+_FULL_V, _EMPTY_V = 16.8, 13.2
+
+
+class Rover:
+    """The simulated vehicle behind one system id."""
+
+    def __init__(self, spec: RoverSpec, mav, *, start_s: float | None = None) -> None:
+        self.spec = spec
+        self.mav = mav
+        self.flavour = spec.flavour
+        now = time.monotonic() if start_s is None else start_s
+        self._start_s = now
+        self._last_step_s = now
+        self.sim_s = 0.0
+        self.home = (round(spec.home_lat_deg * 1e7), round(spec.home_lon_deg * 1e7), spec.home_alt_m)
+        self.kin = Kinematics(lat_e7=float(self.home[0]), lon_e7=float(self.home[1]), alt_m=spec.home_alt_m,
+                              heading_deg=spec.heading_deg, speed_m_s=spec.speed_m_s)
+        self.armed = False
+        self.mode = md.HOLD
+        self.driven_s = 0.0
+        self.battery_empty = False
+        self.guided_target: tuple[float, float] | None = None
+        self.mission = MissionServer(
+            flavour=spec.flavour, max_items=spec.max_items, upload_commit=spec.upload_commit, mav=mav,
+            send=self.send, text=self.statustext, home=lambda: self.home, current_nav=self._current_nav,
+            on_change=self._mission_changed)
+        self.mission.refuse_next_upload = spec.refuse_next_upload
+        self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
+                             acceptance_radius_m=spec.acceptance_radius_m,
+                             items=lambda: self.mission.items, emit=self._on_nav_event)
+        self.intervals: dict[int, float | None] = dict(DEFAULT_STREAMS)
+        self._due: dict[int, float] = {msg_id: now for msg_id in self.intervals}
+        self._last_mission_current: tuple | None = None
+        self.follow_up: list[int] = []   # messages to send right after the next COMMAND_ACK
+
+    # ------------------------------------------------------------------ output
+    def send(self, msg) -> None:
+        self.mav.send(msg)
+
+    def statustext(self, severity: int, text: str) -> None:
+        log.info("sysid %d: %s", self.spec.sysid, text)
+        self.send(self.mav.statustext_encode(severity, text.encode("ascii", "replace")[:50]))
+
+    # ------------------------------------------------------------------- state
+    def time_boot_ms(self) -> int:
+        return int(self.sim_s * 1000) & 0xFFFFFFFF
+
+    def battery_fraction(self) -> float:
+        return max(0.0, 1.0 - self.driven_s / self.spec.battery_s)
+
+    def _current_nav(self) -> int | None:
+        return self.nav.nav_index if self.nav.state in (RUNNING, "stopped") else None
+
+    def _mission_changed(self) -> None:
+        self.nav.mission_changed(self.kin)
+        self._send_mission_current(force=True)
+
+    def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
+        if mode == md.AUTO:
+            items = self.mission.items
+            if len(items) <= self.nav.first_index:
+                self.statustext(SEV_NOTICE, "No Mission. Can't set AUTO.")
+                return False
+        if mode == self.mode and mode != md.AUTO:
+            return True
+        previous = self.mode
+        self.mode = mode
+        if previous == md.AUTO and mode != md.AUTO:
+            self.nav.stop()
+        if mode == md.AUTO and previous != md.AUTO and resume:
+            self.nav.resume(self.kin)
+        if mode != md.GUIDED:
+            self.guided_target = None
+        if mode in (md.HOLD, md.MANUAL, md.ACRO, md.STEERING, md.LOITER):
+            self.kin.stop()
+        log.info("sysid %d: mode %s -> %s (%s)", self.spec.sysid, previous, mode, reason)
+        self._send_mission_current(force=True)
+        return True
+
+    def arm(self, arm: bool, force: bool = False) -> int:
+        if arm:
+            if self.armed:
+                return MAV_RESULT_ACCEPTED
+            if self.battery_empty and not force:
+                self.statustext(SEV_CRITICAL, "PreArm: Battery 1 below minimum arming capacity")
+                return MAV_RESULT_FAILED
+            if self.mode in (md.RTL, md.SMART_RTL) and not force:
+                self.statustext(SEV_CRITICAL, "Arm: Mode not armable")
+                return MAV_RESULT_FAILED
+            self.armed = True
+            self.statustext(SEV_INFO, "Arming motors")
+        else:
+            self.armed = False
+            self.kin.stop()
+            self.statustext(SEV_INFO, "Disarming motors")
+        return MAV_RESULT_ACCEPTED
+
+    # -------------------------------------------------------------- simulation
+    def step(self, now_s: float) -> None:
+        """Advance the simulation to wall time ``now_s`` (a stall is capped at 1 s)."""
+        dt_wall = min(max(now_s - self._last_step_s, 0.0), 1.0)
+        self._last_step_s = now_s
+        dt = dt_wall * self.spec.time_scale
+        self.sim_s += dt
+        can_move = self.armed and not self.battery_empty
+        before = (self.kin.lat_e7, self.kin.lon_e7)
+        if self.mode == md.AUTO:
+            self.nav.step(self.kin, dt, can_move)
+        elif self.mode in (md.RTL, md.SMART_RTL):
+            self._drive_to((float(self.home[0]), float(self.home[1])), dt, can_move)
+        elif self.mode == md.GUIDED and self.guided_target is not None:
+            self._drive_to(self.guided_target, dt, can_move)
+        else:
+            self.kin.stop()
+        if (self.kin.lat_e7, self.kin.lon_e7) != before:
+            self.driven_s += dt
+            if self.battery_fraction() <= 0.0 and not self.battery_empty:
+                self._battery_out()
+
+    def _drive_to(self, target: tuple[float, float], dt: float, can_move: bool) -> None:
+        if not can_move:
+            self.kin.stop()
+            return
+        _, arrived = self.kin.drive_towards(*target, self.spec.acceptance_radius_m, dt)
+        if arrived:
+            self.kin.stop()
+
+    def _battery_out(self) -> None:
+        self.battery_empty = True
+        self.statustext(SEV_CRITICAL, "Battery 1 is critical! Disarming")
+        self.armed = False
+        self.kin.stop()
+        if self.mode != md.HOLD:
+            self.set_mode(md.HOLD, reason="battery failsafe")
+
+    def _on_nav_event(self, event: str, **f) -> None:
+        if event == "nav":
+            self.statustext(SEV_INFO, f"Mission: {f['index']} {f['name']}")
+            self._send_mission_current(force=True)
+        elif event == "reached":
+            if f["index"] is not None and self.mission.items[f["index"]].command in (16, 82):
+                self.statustext(SEV_INFO, f"Reached waypoint #{f['index']} dist {int(f['dist_m'])}m")
+        elif event == "item_done":
+            self.send(self.mav.mission_item_reached_encode(f["index"]))
+        elif event == "complete":
+            self.statustext(SEV_NOTICE, "Mission Complete")
+            self._send_mission_current(force=True)
+        elif event == "rtl":
+            self.set_mode(md.RTL, reason="mission RTL")
+        elif event == "speed":
+            self.kin.speed_m_s = f["speed_m_s"]
+        elif event == "set_home":
+            alt = self.kin.alt_m if f["alt_m"] is None else f["alt_m"]
+            self.home = (int(f["lat_e7"]), int(f["lon_e7"]), alt)
+        elif event == "skip":
+            self.statustext(SEV_WARNING, f"Skipping invalid cmd #{f['index']}")
+
+    # --------------------------------------------------------------- telemetry
+    def service(self, now_s: float) -> float:
+        """Step the simulation, send what is due; returns the next wall time to call again."""
+        self.step(now_s)
+        next_s = now_s + 1.0
+        upload_next = self.mission.update(now_s)
+        if upload_next is not None:
+            next_s = min(next_s, upload_next)
+        for msg_id, interval in self.intervals.items():
+            if interval is None:
+                continue
+            due = self._due.get(msg_id, now_s)
+            if due <= now_s + 1e-4:
+                self.send_message(msg_id)
+                due = max(due + interval, now_s + interval * 0.5)
+                self._due[msg_id] = due
+            next_s = min(next_s, due)
+        return next_s
+
+    def send_message(self, msg_id: int) -> bool:
+        """Send message ``msg_id`` now; False if this rover cannot produce it."""
+        builder = _BUILDERS.get(msg_id)
+        if builder is None:
+            return False
+        self.send(builder(self))
+        return True
+
+    def can_send(self, msg_id: int) -> bool:
+        return msg_id in _BUILDERS
+
+    def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> int:
+        if msg_id not in _BUILDERS:
+            return MAV_RESULT_FAILED
+        if interval_us < 0:
+            self.intervals[msg_id] = None
+        elif interval_us == 0:
+            self.intervals[msg_id] = DEFAULT_STREAMS.get(msg_id)
+        else:
+            self.intervals[msg_id] = max(interval_us / 1e6, _MIN_INTERVAL_S)
+        self._due[msg_id] = now_s
+        return MAV_RESULT_ACCEPTED
+
+    def _send_mission_current(self, force: bool = False) -> None:
+        msg = _mission_current(self)
+        key = (msg.seq, msg.total, msg.mission_state)
+        if force or key != self._last_mission_current:
+            self._last_mission_current = key
+            self.send(msg)
+
+    def mission_state(self) -> int:
+        if len(self.mission.items) <= self.nav.first_index:
+            return MISSION_STATE_NO_MISSION
+        state = self.nav.state
+        if state == RUNNING:
+            return MISSION_STATE_ACTIVE
+        if state == COMPLETE:
+            return MISSION_STATE_COMPLETE
+        if state == "stopped":
+            return MISSION_STATE_PAUSED
+        return MISSION_STATE_NOT_STARTED
+
+
+def _heartbeat(r: Rover):
+    autopilot = MAV_AUTOPILOT_ARDUPILOTMEGA if r.flavour == "ardupilot" else MAV_AUTOPILOT_PX4
+    if r.battery_empty:
+        state = MAV_STATE_CRITICAL
+    else:
+        state = MAV_STATE_ACTIVE if r.armed else MAV_STATE_STANDBY
+    return r.mav.heartbeat_encode(MAV_TYPE_GROUND_ROVER, autopilot, md.base_mode(r.mode, r.armed),
+                                  md.custom_mode(r.flavour, r.mode), state)
+
+
+def _sys_status(r: Rover):
+    # gyro, accel, mag, gps, motor outputs, battery: present, enabled and healthy
+    sensors = 1 | 2 | 4 | 32 | 0x8000 | 0x2000000
+    frac = r.battery_fraction()
+    voltage_mv = int((_EMPTY_V + (_FULL_V - _EMPTY_V) * frac) * 1000)
+    moving = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s) > 0.01
+    current_ca = 1200 if moving else 150
+    return r.mav.sys_status_encode(sensors, sensors, sensors if not r.battery_empty else sensors & ~0x2000000,
+                                   150, voltage_mv, current_ca, int(round(frac * 100)), 0, 0, 0, 0, 0, 0)
+
+
+def _gps_raw_int(r: Rover):
+    speed = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s)
+    return r.mav.gps_raw_int_encode(int(r.sim_s * 1e6), 3, int(r.kin.lat_e7), int(r.kin.lon_e7),
+                                    int(r.kin.alt_m * 1000), 80, 120, int(speed * 100),
+                                    int(r.kin.heading_deg * 100) % 36000, 12)
+
+
+def _attitude(r: Rover):
+    yaw = math.radians(((r.kin.heading_deg + 180.0) % 360.0) - 180.0)
+    return r.mav.attitude_encode(r.time_boot_ms(), 0.0, 0.0, yaw, 0.0, 0.0, 0.0)
+
+
+def _local_position_ned(r: Rover):
+    north, east = geo.offset_ne_m(r.home[0], r.home[1], r.kin.lat_e7, r.kin.lon_e7)
+    return r.mav.local_position_ned_encode(r.time_boot_ms(), north, east, -(r.kin.alt_m - r.home[2]),
+                                           r.kin.vn_m_s, r.kin.ve_m_s, 0.0)
+
+
+def _global_position_int(r: Rover):
+    return r.mav.global_position_int_encode(
+        r.time_boot_ms(), int(round(r.kin.lat_e7)), int(round(r.kin.lon_e7)), int(r.kin.alt_m * 1000),
+        int((r.kin.alt_m - r.home[2]) * 1000), int(r.kin.vn_m_s * 100), int(r.kin.ve_m_s * 100), 0,
+        int(r.kin.heading_deg * 100) % 36000)
+
+
+def _mission_current(r: Rover):
+    count = len(r.mission.items)
+    first = r.nav.first_index
+    total = max(count - first, 0) if count > first else 0xFFFF
+    seq = r.nav.nav_index if r.nav.nav_index is not None else (0 if r.flavour == "ardupilot" else 0)
+    return r.mav.mission_current_encode(seq, total, r.mission_state(), 1 if r.mode == md.AUTO else 0)
+
+
+def _home_position(r: Rover):
+    lat, lon, alt = r.home
+    return r.mav.home_position_encode(int(lat), int(lon), int(alt * 1000), 0.0, 0.0, 0.0,
+                                      [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(r.sim_s * 1e6))
+
+
+def _autopilot_version(r: Rover):
+    major, minor, patch = _SW_VERSION[r.flavour]
+    version = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+    uid = 0x4D4F434B00000000 | r.spec.sysid  # "MOCK" + sysid
+    return r.mav.autopilot_version_encode(_CAPABILITIES, version, 0, 0, 0, b"mock\0\0\0\0", b"\0" * 8,
+                                          b"\0" * 8, 0x1209, 0x5740 if r.flavour == "ardupilot" else 0x0011,
+                                          uid, [0] * 18)
+
+
+_BUILDERS = {0: _heartbeat, 1: _sys_status, 24: _gps_raw_int, 30: _attitude, 32: _local_position_ned,
+             33: _global_position_int, 42: _mission_current, 148: _autopilot_version, 242: _home_position}
