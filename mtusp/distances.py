@@ -97,6 +97,10 @@ class DistanceOracle:
         # a bounded search from p may reach q while the one from q stopped short: keep the known value
         self.D = np.minimum(self.D, self.D.T)
         np.fill_diagonal(self.D, 0.0)
+        # exact everywhere when the bounded searches were not bounded at all
+        self.complete = bool(np.isinf(local_limit) or self.full.all())
+        if self.complete:
+            self.full[:] = True
 
     def _compute(self, sources: np.ndarray, limit: float, workers: int) -> np.ndarray:
         csr, cols = self.graph.csr, self.nodes
@@ -121,12 +125,12 @@ class DistanceOracle:
 
     def block(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Distances from nodes ``p`` to nodes ``q`` (a len(p) x len(q) array)."""
-        b = self.D[np.ix_(p, q)]
-        if np.isinf(b).any():
-            missing = np.isinf(b)
-            rows = p[missing.any(axis=1)]
+        b = self.D[p[:, None], q]
+        if not self.complete and b.max() == np.inf:
+            rows = p[np.isinf(b).any(axis=1)]
             self._fill_full(rows[~self.full[rows]])
-            b = self.D[np.ix_(p, q)]
+            self.complete = bool(self.full.all())
+            b = self.D[p[:, None], q]
         return b
 
     def set_distances(self, set_nodes: tuple[np.ndarray, ...]) -> np.ndarray:

@@ -86,6 +86,38 @@ def _warm_routes(warm: Plan, vehicle_ids: list[str], cover_rects, area: Area) ->
     return routes
 
 
+def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes, finish_nodes, node_routes,
+                   alpha, rng, t0, seconds, iterations, say):
+    """Prune redundant stops by visibility, then search the order of the points that remain."""
+    from mtusp.prune import ViewCache, prune_stops
+    from mtusp.search import SearchResult
+
+    views = ViewCache(area, cand.cells, targets, sensor_range)
+    fixed = [views.point_view(tuple(map(float, s))) for s in starts]
+    before = sum(len(r) for r in node_routes)
+    node_routes = prune_stops(node_routes, start_nodes, fixed, views, oracle, finish_nodes)
+    points = sorted({p for r in node_routes for p in r})
+    say(f"kept {len(points)} of {before} surveillance points after the visibility check; reordering them")
+    total = SearchResult((), (), 0.0, 0, 0, 0)
+    if not points:
+        return node_routes, total
+    index = {p: k for k, p in enumerate(points)}
+    singles = tuple(np.array([p], dtype=np.int64) for p in points)
+    rg2 = RouteGraph(oracle, singles, start_nodes, finish_nodes)
+    pts = np.array(points)
+    near = nearest_sets(oracle.D[np.ix_(pts, pts)].astype(float), NEAREST)
+    states = [rg2.build(v, [index[p] for p in r]) for v, r in enumerate(node_routes)]
+    crit = []
+    if iterations is not None:
+        crit.append(MaxIterations(iterations))
+    if seconds is not None:
+        crit.append(Deadline(t0 + max(seconds - 0.2 - 0.002 * len(points), 0.0)))
+    res = tabu_search(rg2, states, alpha, near, rng, AnyOf(crit))
+    routes = [[points[i] for i in r] for r in res.routes]
+    routes = prune_stops(routes, start_nodes, fixed, views, oracle, finish_nodes)
+    return routes, res
+
+
 def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, alpha: float = 1.0,
          finish: str = "free", seconds: float | None = 10.0, iterations: int | None = None, seed: int = 0,
          method: str = "tabu", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
@@ -155,8 +187,11 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     if iterations is not None:
         crit.append(MaxIterations(iterations))
     if seconds is not None:
-        reserve = 0.3 + 0.004 * m
-        crit.append(Deadline(t0 + max(seconds - reserve, 0.0)))
+        reserve = 0.2 + 0.002 * m
+        end = t0 + max(seconds - reserve, 0.0)
+        now = time.monotonic()
+        # the set search gets half of what is left; the point search after pruning the rest
+        crit.append(Deadline(now + (end - now) * (0.5 if method == "tabu" else 1.0)))
     stop = AnyOf(crit)
 
     def on_best(it: int, value: float) -> None:
@@ -178,15 +213,22 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
         res = paper_tabu(rg, [s.seq for s in states], m, alpha, rng, stop, on_best=progress)
     else:
         res = tabu_search(rg, states, alpha, near, rng, stop, on_best=progress)
+    node_routes = [rg.choose(v, list(res.routes[v])) for v in range(n)]
+    iters, evals, imps = res.iterations, res.evaluations, res.improvements
+    if method == "tabu" and m:
+        node_routes, extra = _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes,
+                                            finish_nodes, node_routes, alpha, rng, t0, seconds, iterations, say)
+        iters += extra.iterations
+        evals += extra.evaluations
+        imps += extra.improvements
     vehicles = []
     for v in range(n):
-        nodes = rg.choose(v, list(res.routes[v]))
         fin = (tuple(map(float, starts[v])), start_nodes[v]) if finish == "start" else None
-        wps, marks = build_polyline(area, oracle, tuple(map(float, starts[v])), start_nodes[v], nodes, fin)
+        wps, marks = build_polyline(area, oracle, tuple(map(float, starts[v])), start_nodes[v], node_routes[v], fin)
         vehicles.append(VehiclePlan(ids[v], wps, marks))
     elapsed = time.monotonic() - t0
-    stats = PlanStats(sets=m, seconds=round(elapsed, 3), iterations=res.iterations, seed=seed, method=method,
-                      cover=cov.kind, candidates=k_set, evaluations=res.evaluations, improvements=res.improvements,
+    stats = PlanStats(sets=m, seconds=round(elapsed, 3), iterations=iters, seed=seed, method=method,
+                      cover=cov.kind, candidates=k_set, evaluations=evals, improvements=imps,
                       seconds_setup=round(t_setup, 3), target_cells=int(targets.sum()),
                       unreachable_cells=unreachable, grid=area.shape, resolution=area.resolution)
     the_plan = Plan(tuple(vehicles), float(sensor_range), float(alpha), stats)

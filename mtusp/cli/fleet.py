@@ -70,7 +70,8 @@ def register(sub) -> None:
     b.add_argument("--status-hz", type=float, default=5.0, help="status rate (default 5)")
     b.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
                    help="heartbeat older than this counts as lost (default 1.5)")
-    b.add_argument("--upload-timeout", type=float, default=10.0, metavar="S", help="mission upload timeout")
+    b.add_argument("--upload-timeout", type=float, default=0.5, metavar="S",
+                   help="timeout of one mission-protocol step, resent up to 3 times (default 0.5)")
     b.add_argument("--no-forward-mavlink", action="store_true", help="do not forward raw frames for the log")
     _zenoh_flags(b)
     b.set_defaults(func=cmd_bridge)

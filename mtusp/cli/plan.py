@@ -1,0 +1,135 @@
+"""``mtusp plan``: plan a map, check the plan, write plan.json (and a PNG)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+
+def _point(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(t) for t in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a point X,Y in metres") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite point")
+    return x, y
+
+
+def _range(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres (or 'inf')") from None
+    return value
+
+
+def register(sub) -> None:
+    p = sub.add_parser("plan", help="plan minimum-time surveillance of a map",
+                       description="Plan paths for a fleet so that every reachable free cell of MAP is seen, "
+                                   "in minimum time (Anisi & Ogren), check them, and write plan.json.")
+    p.add_argument("map", metavar="MAP", help="Moving AI .map, ROS map_server .yaml, .npy boolean array, "
+                                              "or the name of a bundled map (e.g. random-64-64-20)")
+    p.add_argument("--range", dest="sensor_range", type=_range, required=True, metavar="R",
+                   help="sensor range in metres ('inf': walls alone limit sight)")
+    p.add_argument("--start", type=_point, action="append", required=True, metavar="X,Y",
+                   help="a vehicle's start in the map frame, metres; once per vehicle")
+    p.add_argument("--resolution", type=float, default=None, metavar="M",
+                   help="cell size of a Moving AI map in metres (default 1; a ROS map carries its own)")
+    p.add_argument("--cell", type=float, default=None, metavar="M",
+                   help="plan on coarser cells of M metres (free only where all fine cells are free)")
+    p.add_argument("--robot-radius", type=float, default=0.0, metavar="M", help="inflate obstacles first")
+    p.add_argument("--alpha", type=float, default=1.0, metavar="A",
+                   help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
+    p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
+    p.add_argument("--seconds", type=float, default=10.0, metavar="T",
+                   help="time bound for the whole run, reading included (default 10)")
+    p.add_argument("--iterations", type=int, default=None, metavar="K",
+                   help="search iteration bound (with --seed the result is reproducible)")
+    p.add_argument("--seed", type=int, default=1, metavar="S", help="random seed (default 1)")
+    p.add_argument("--method", default="tabu", choices=("tabu", "paper"),
+                   help="tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover (default); "
+                        "paper: the paper's pairwise-interchange Tabu search on the full maximal cover")
+    p.add_argument("--cover", default="maximal", choices=("maximal", "disjoint"),
+                   help="maximal convex cover (default) or a disjoint partition (the paper's Figure 5)")
+    p.add_argument("--id", dest="ids", action="append", default=None, metavar="NAME",
+                   help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
+    p.add_argument("--out", required=True, metavar="plan.json", help="where to write the plan")
+    p.add_argument("--plot", default=None, metavar="plan.png", help="also draw the plan to a PNG")
+    p.add_argument("--log", default=None, metavar="plan.mcap", help="also log the plan and map to an MCAP file")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run)
+
+
+def load_area(map_arg: str, resolution: float | None, robot_radius: float, cell: float | None):
+    """The map as planned: read (file or bundled name), inflated, coarsened."""
+    import mtusp
+    from mtusp.errors import MapError
+
+    path = Path(map_arg)
+    if not path.exists() and not any(sep in map_arg for sep in "/\\"):
+        try:
+            path = mtusp.bundled_map(map_arg)
+        except MapError:
+            raise MapError(f"map file {map_arg!r} does not exist (and no bundled map has that name)") from None
+    area = mtusp.read_map(path, resolution)
+    if robot_radius:
+        area = mtusp.inflate(area, robot_radius)
+    if cell:
+        area = mtusp.coarsen(area, cell)
+    return area
+
+
+def run(args) -> int:
+    import time
+
+    import mtusp
+
+    t0 = time.monotonic()
+    say = (lambda msg: None) if args.quiet else (lambda msg: print(f"[{time.monotonic() - t0:5.1f} s] {msg}",
+                                                                    file=sys.stderr, flush=True))
+    if args.ids is not None and len(args.ids) != len(args.start):
+        raise ValueError(f"{len(args.ids)} --id given for {len(args.start)} --start")
+    area = load_area(args.map, args.resolution, args.robot_radius, args.cell)
+    say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
+        f"{int(area.free.sum())} free")
+    seconds = args.seconds - (time.monotonic() - t0) if args.seconds else None
+    if seconds is not None and seconds <= 0:
+        raise ValueError(f"--seconds {args.seconds:g} was used up reading the map")
+    result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
+                        seconds=seconds, iterations=args.iterations, seed=args.seed, method=args.method,
+                        cover=args.cover, vehicle_ids=args.ids, on_progress=say)
+    out = Path(args.out)
+    data = result.plan.to_json()
+    data["verification"] = result.report.to_json()
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    tmp.replace(out)
+    if args.plot:
+        from mtusp.plot import save_plan_png
+
+        title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
+                 f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")
+        save_plan_png(args.plot, area, result.plan, result.cover, title)
+    if args.log:
+        _log_plan(args.log, area, result)
+    print(result.summary())
+    for v in result.plan.vehicles:
+        print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "
+              f"{v.length_m:.1f} m")
+    print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
+    return 0 if result.report.ok else 1
+
+
+def _log_plan(path: str, area, result) -> None:
+    from mission_io.mcaplog import RunLog
+
+    with RunLog(path) as log:
+        try:
+            log.map(area, cover=result.cover)
+        except TypeError:
+            pass
+        log.plan(result.plan.to_json(), version=1, reason="initial")
