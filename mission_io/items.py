@@ -27,7 +27,7 @@ __all__ = [
     "FLAVOURS", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_LOITER_TIME",
     "MAV_FRAME_GLOBAL", "MAV_FRAME_GLOBAL_RELATIVE_ALT", "MAV_FRAME_GLOBAL_RELATIVE_ALT_INT",
     "MAV_FRAME_MISSION", "Waypoint", "RawItem", "Mission", "waypoints_to_items", "items_to_waypoints",
-    "deg_to_e7", "e7_to_deg", "int_frame", "float_frame",
+    "deg_to_e7", "e7_to_deg", "int_frame", "float_frame", "is_global", "with_flavour",
 ]
 
 FLAVOURS = ("ardupilot", "px4")
@@ -242,3 +242,13 @@ def items_to_waypoints(items: tuple[RawItem, ...] | list[RawItem], flavour: str)
             out.append(Waypoint(e7_to_deg(item.x), e7_to_deg(item.y), float(item.z), pending_speed, hold))
             pending_speed = None
     return tuple(out)
+
+
+def with_flavour(mission: Mission, flavour: str) -> Mission:
+    """The same waypoints encoded for another autopilot flavour (home at seq 0 or not)."""
+    if flavour == mission.flavour:
+        return mission
+    if not mission.waypoints:
+        raise MissionInputError(f"mission {mission.vehicle_id}: no waypoints to re-encode for {flavour}")
+    home_alt = mission.items[0].z if mission.flavour == "ardupilot" and mission.items else 0.0
+    return Mission.from_waypoints(mission.vehicle_id, mission.waypoints, flavour, mission.home, home_alt)

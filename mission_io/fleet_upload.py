@@ -1,0 +1,171 @@
+"""Upload missions to several vehicles at once: one thread per vehicle.
+
+Vehicles are named ``ID=URL`` or ``ID=URL#SYSID``. Vehicles given the same URL share one
+:class:`~mission_io.link.MavLink` (one socket, one reader thread, targets addressed by
+system id; each then needs its ``#SYSID``); different URLs get a link each. Without
+``#SYSID`` the vehicle is the first autopilot heard on its link. Each vehicle's thread
+waits for its heartbeat, optionally re-encodes the mission for the autopilot the heartbeat
+names, uploads and verifies, and optionally starts the mission. One vehicle failing does
+not stop the others; the outcome of each is returned.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+from mission_io.errors import LinkError, MissionError, MissionInputError, MissionIOError
+from mission_io.items import Mission, with_flavour
+
+__all__ = ["VehicleTarget", "parse_vehicle", "FleetOutcome", "upload_fleet", "open_links", "resolve_sysid"]
+
+log = logging.getLogger(__name__)
+FleetProgress = Callable[[str, str, int, int], None]  # (vehicle, step, done, total)
+
+
+@dataclass(frozen=True)
+class VehicleTarget:
+    vehicle_id: str
+    url: str
+    sysid: int | None = None
+
+
+def parse_vehicle(text: str) -> VehicleTarget:
+    """``ID=URL`` or ``ID=URL#SYSID`` -> :class:`VehicleTarget`."""
+    vid, sep, url = text.partition("=")
+    if not sep or not vid or not url:
+        raise MissionInputError(f"--vehicle {text!r} is not ID=URL or ID=URL#SYSID")
+    sysid = None
+    if "#" in url:
+        url, _, sid = url.rpartition("#")
+        if not sid.isdigit() or not 1 <= int(sid) <= 255:
+            raise MissionInputError(f"--vehicle {text!r}: system id {sid!r} is not 1..255")
+        sysid = int(sid)
+    return VehicleTarget(vid, url, sysid)
+
+
+@dataclass(frozen=True)
+class FleetOutcome:
+    """What happened on one vehicle. ``error`` is None when everything asked worked;
+    ``result`` is the upload's result when the upload worked (even if the start then failed)."""
+
+    vehicle_id: str
+    sysid: int | None
+    result: object | None  # protocol.UploadResult
+    error: MissionIOError | None
+    started: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.error is None
+
+
+def open_links(targets: list[VehicleTarget], signing_key: bytes | None = None) -> dict:
+    """One MavLink per distinct URL; raises (closing what it opened) if one cannot open."""
+    from mission_io.link import MavLink
+
+    by_url: dict[str, list[VehicleTarget]] = {}
+    for t in targets:
+        by_url.setdefault(t.url, []).append(t)
+    for url, group in by_url.items():
+        if len(group) > 1 and any(t.sysid is None for t in group):
+            names = ", ".join(t.vehicle_id for t in group)
+            raise MissionInputError(f"vehicles {names} share {url}: give each its system id as ID=URL#SYSID")
+    links: dict = {}
+    try:
+        for url in by_url:
+            links[url] = MavLink(url, signing_key=signing_key)
+    except LinkError:
+        for link in links.values():
+            link.close()
+        raise
+    return links
+
+
+def resolve_sysid(link, target: VehicleTarget, timeout_s: float) -> int:
+    """The target's system id: given, or the first autopilot heard on its link."""
+    from mission_io.errors import MissionTimeoutError, NoHeartbeatError
+
+    if target.sysid is not None:
+        return target.sysid
+    try:
+        return link.wait_heartbeat(None, timeout_s).sysid
+    except NoHeartbeatError:
+        hint = link.silence_hint(None).strip(" ()")
+        raise MissionTimeoutError(target.vehicle_id, "upload", "no heartbeat from any autopilot",
+                                  mission_state="unchanged",
+                                  detail=f"within {timeout_s:g} s on {target.url}" + (f"; {hint}" if hint else "")) from None
+
+
+def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, links: dict | None = None,
+                 signing_key: bytes | None = None, timeout_s: float = 1.0, retries: int = 5,
+                 verify: bool = True, start: bool = False, match_flavour: bool = False,
+                 heartbeat_timeout_s: float = 3.0, progress: FleetProgress | None = None,
+                 on_done: Callable[[FleetOutcome], None] | None = None) -> dict[str, FleetOutcome]:
+    """Upload ``missions[t.vehicle_id]`` to every target concurrently; one outcome per target.
+
+    ``links`` (URL -> MavLink) are used as given and left open; otherwise links are opened
+    here and closed before returning. ``match_flavour`` re-encodes each mission for the
+    autopilot its heartbeat names (ArduPilot: home at seq 0; PX4: none).
+    """
+    from mission_io.protocol import start_mission, upload_mission
+
+    ids = [t.vehicle_id for t in targets]
+    if len(set(ids)) != len(ids):
+        raise MissionInputError(f"a vehicle is named twice in {ids}")
+    missing = [v for v in ids if v not in missions]
+    if missing:
+        raise MissionInputError(f"no mission in the plan for vehicle(s) {', '.join(missing)}; "
+                                f"the plan has {', '.join(missions) or 'none'}")
+    own_links = links is None
+    if own_links:
+        links = open_links(targets, signing_key)
+    outcomes: dict[str, FleetOutcome] = {}
+    lock = threading.Lock()
+
+    def one(target: VehicleTarget) -> None:
+        link = links[target.url]
+        sysid = target.sysid
+        result = None
+        try:
+            sysid = resolve_sysid(link, target, heartbeat_timeout_s)
+            mission = missions[target.vehicle_id]
+            if match_flavour:
+                hb = link.wait_heartbeat(sysid, heartbeat_timeout_s)
+                if hb.flavour is not None:
+                    mission = with_flavour(mission, hb.flavour)
+            cb = (lambda step, done, total: progress(target.vehicle_id, step, done, total)) if progress else None
+            result = upload_mission(link, sysid, mission, timeout_s=timeout_s, retries=retries, verify=verify,
+                                    progress=cb, vehicle=target.vehicle_id,
+                                    heartbeat_timeout_s=heartbeat_timeout_s)
+            started = False
+            if start:
+                start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
+                              flavour=mission.flavour)
+                started = True
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started)
+        except (MissionError, MissionIOError) as exc:
+            log.warning("%s: %s", target.vehicle_id, exc)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc)
+        with lock:
+            outcomes[target.vehicle_id] = outcome
+        if on_done is not None:
+            on_done(outcome)
+
+    t0 = time.monotonic()
+    threads = [threading.Thread(target=one, args=(t,), name=f"upload-{t.vehicle_id}", daemon=True)
+               for t in targets]
+    try:
+        for th in threads:
+            th.start()
+        for th in threads:
+            th.join()
+    finally:
+        if own_links:
+            for link in links.values():
+                link.close()
+    log.info("fleet upload of %d vehicle(s) took %.1f ms", len(targets), (time.monotonic() - t0) * 1e3)
+    return {t.vehicle_id: outcomes[t.vehicle_id] for t in targets}

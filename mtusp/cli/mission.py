@@ -1,0 +1,169 @@
+"""``mtusp export``, ``mtusp upload``, ``mtusp download``: plans become missions on rovers."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+from pathlib import Path
+
+FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
+
+
+def register(subparsers) -> None:
+    def conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
+        p.add_argument("plan", help="plan JSON written by `mtusp plan`")
+        p.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]",
+                       help="WGS84 position (and ellipsoidal altitude, m) of the map origin")
+        p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
+                       help="compass bearing of the map's x axis (default 90: east)")
+        p.add_argument("--flavour", choices=("ardupilot", "px4", "auto") if flavour_default == "auto"
+                       else ("ardupilot", "px4"), default=flavour_default,
+                       help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
+        p.add_argument("--speed", type=float, default=None, metavar="M_S",
+                       help="ground speed set by a DO_CHANGE_SPEED before the first waypoint")
+        p.add_argument("--dwell", type=float, default=0.0, metavar="S",
+                       help="hold time at each surveillance waypoint for the sensor (default 0)")
+
+    def link_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--signing-key", metavar="FILE",
+                       help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
+        p.add_argument("--timeout", type=float, default=1.0, metavar="S",
+                       help="seconds without progress before a protocol step is resent (default 1)")
+        p.add_argument("--retries", type=int, default=5, help="resends per step before giving up (default 5)")
+        p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
+                       help="seconds to wait for a vehicle's first heartbeat (default 5)")
+
+    p = subparsers.add_parser("export", help="write each vehicle's mission as a QGC .plan or WPL 110 file",
+                              description="Convert a plan to one mission file per vehicle.")
+    conversion_options(p, "ardupilot")
+    p.add_argument("--format", choices=sorted(FORMATS), required=True,
+                   help="qgc: QGroundControl .plan (JSON); wpl: QGC WPL 110 text (.waypoints)")
+    p.add_argument("--out-dir", required=True, metavar="DIR", help="directory for <vehicle>.plan|.waypoints")
+    p.set_defaults(func=cmd_export)
+
+    p = subparsers.add_parser("upload", help="upload each vehicle's mission over MAVLink 2, verify, optionally start",
+                              description="Upload, read back and compare each vehicle's mission, all vehicles "
+                                          "at once. Exit 1 if any vehicle did not take its mission.")
+    conversion_options(p, "auto")
+    p.add_argument("--vehicle", action="append", required=True, metavar="ID=URL[#SYSID]",
+                   help="a plan vehicle and its MAVLink URL (udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT); "
+                        "repeat per vehicle; #SYSID when several share a URL")
+    link_options(p)
+    p.add_argument("--no-verify", action="store_true", help="do not read the mission back")
+    p.add_argument("--start", action="store_true", help="then arm, set AUTO and start the mission")
+    p.set_defaults(func=cmd_upload)
+
+    p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
+                              description="Download the mission of one vehicle.")
+    p.add_argument("--vehicle", required=True, metavar="ID=URL[#SYSID]", help="vehicle id and MAVLink URL")
+    p.add_argument("--out", required=True, metavar="FILE",
+                   help="output file; .plan is QGC JSON, anything else QGC WPL 110")
+    p.add_argument("--format", choices=sorted(FORMATS), default=None, help="override the format the suffix implies")
+    link_options(p)
+    p.set_defaults(func=cmd_download)
+
+
+def _missions(args):
+    from mission_io.convert import plan_to_missions
+    from mission_io.errors import MissionFileError
+    from mission_io.geodesy import parse_origin
+
+    try:
+        plan = json.loads(Path(args.plan).read_text())
+    except OSError as exc:
+        raise MissionFileError(f"cannot read plan {args.plan}: {exc.strerror}") from None
+    except json.JSONDecodeError as exc:
+        raise MissionFileError(f"plan {args.plan} is not JSON ({exc.msg} at line {exc.lineno})") from None
+    frame = parse_origin(args.origin, args.bearing)
+    flavour = "ardupilot" if args.flavour == "auto" else args.flavour
+    return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
+
+
+def cmd_export(args) -> int:
+    from mission_io.errors import MissionFileError
+    from mission_io.qgc_plan import write_qgc_plan
+    from mission_io.wpl import write_wpl
+
+    missions = _missions(args)
+    out = Path(args.out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise MissionFileError(f"cannot create {out}: {exc.strerror}") from None
+    writer = write_qgc_plan if args.format == "qgc" else write_wpl
+    for vid, mission in missions.items():
+        path = writer(mission, out / f"{vid}{FORMATS[args.format]}")
+        print(f"{vid}: {len(mission.items)} items ({mission.nav_count} waypoints, {mission.flavour}) -> {path}")
+    return 0
+
+
+def _key(args):
+    if not args.signing_key:
+        return None
+    from mission_io.signing import load_signing_key
+
+    return load_signing_key(args.signing_key)
+
+
+def cmd_upload(args) -> int:
+    from mission_io.fleet_upload import parse_vehicle, upload_fleet
+
+    missions = _missions(args)
+    targets = [parse_vehicle(v) for v in args.vehicle]
+    skipped = [v for v in missions if v not in {t.vehicle_id for t in targets}]
+    out_lock = threading.Lock()
+    shown: dict[str, int] = {}
+
+    def progress(vid: str, step: str, done: int, total: int) -> None:
+        quarter = 4 * done // total
+        if step == "upload" and quarter > shown.get(vid, 0):
+            shown[vid] = quarter
+            with out_lock:
+                print(f"{vid}: upload {done}/{total}", flush=True)
+
+    def on_done(o) -> None:
+        with out_lock:
+            if o.ok:
+                r = o.result
+                print(f"{o.vehicle_id} (system {o.sysid}): {r.items} items uploaded"
+                      f"{', verified' if r.verified else ''}{', started' if o.started else ''}"
+                      f" in {r.duration_ns / 1e6:.1f} ms ({r.resends} resends)", flush=True)
+            else:
+                print(f"mtusp upload: {o.error}", file=sys.stderr, flush=True)
+
+    outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
+                            retries=args.retries, verify=not args.no_verify, start=args.start,
+                            match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
+                            progress=progress, on_done=on_done)
+    if skipped:
+        print(f"not uploaded (no --vehicle given): {', '.join(skipped)}")
+    failed = [v for v, o in outcomes.items() if not o.ok]
+    if failed:
+        print(f"mtusp upload: {len(failed)} of {len(outcomes)} vehicle(s) did not take their mission: "
+              f"{', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_download(args) -> int:
+    from mission_io.fleet_upload import open_links, parse_vehicle, resolve_sysid
+    from mission_io.protocol import download_mission
+    from mission_io.qgc_plan import write_qgc_plan
+    from mission_io.wpl import write_wpl
+
+    target = parse_vehicle(args.vehicle)
+    fmt = args.format or ("qgc" if args.out.endswith(".plan") else "wpl")
+    links = open_links([target], _key(args))
+    try:
+        link = links[target.url]
+        sysid = resolve_sysid(link, target, args.heartbeat_timeout)
+        mission = download_mission(link, sysid, timeout_s=args.timeout, retries=args.retries,
+                                   vehicle=target.vehicle_id, heartbeat_timeout_s=args.heartbeat_timeout)
+    finally:
+        for link in links.values():
+            link.close()
+    path = (write_qgc_plan if fmt == "qgc" else write_wpl)(mission, args.out)
+    print(f"{target.vehicle_id} (system {sysid}): {len(mission.items)} items ({mission.flavour}) -> {path}")
+    return 0
