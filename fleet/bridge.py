@@ -61,7 +61,7 @@ class BridgeConfig:
     flavour: str = "ardupilot"
     status_hz: float = 5.0
     heartbeat_timeout_s: float = 1.5
-    upload_timeout_s: float = 10.0
+    upload_timeout_s: float = 0.5  # per protocol step (mission_io resends up to 3 times)
     forward_mavlink: bool = True
     zenoh: ZenohSettings = ZenohSettings()
 
@@ -161,7 +161,7 @@ class VehicleBridge:
                 self._stop.wait(max(0.0, next_t - time.monotonic()))
         finally:
             self._jobs.put(None)
-            worker.join(timeout=cfg.upload_timeout_s)
+            worker.join(timeout=10 * cfg.upload_timeout_s + 1.0)
             queryable.undeclare()
 
     def _release_token(self) -> None:
@@ -274,7 +274,8 @@ class VehicleBridge:
             raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
         t0 = time.monotonic_ns()
         mission = plan_to_missions(a.plan_json(), self.frame, cfg.flavour)[cfg.vehicle]
-        upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, verify=True)
+        upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
+                       vehicle=cfg.vehicle)
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
         with self._state.lock:
             st = self._state
@@ -286,7 +287,8 @@ class VehicleBridge:
             st.fields.pop("mission_item_reached", None)
         started = False
         if a.start:
-            start_mission(self._link, cfg.sysid)
+            start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
+                          flavour=cfg.flavour)
             started = True
         self.uploads += 1
         dt = time.monotonic_ns() - t0

@@ -95,6 +95,7 @@ class Coordinator:
         self.events: list[FleetEvent] = []
         self.version = 0
         self._session = None
+        self._early_losses: list[Loss] = []
         self._subs: list = []
         self._t0_ns = time.monotonic_ns()
 
@@ -229,8 +230,9 @@ class Coordinator:
             cfg.plan_seconds, cfg.seed, cfg.finish, unseen=self.tracker.unseen()))
         self._adopt(outcome, "initial", t_plan)
         failed = self._assign_all(start=True)
-        pending: list[Loss] = [l for l in (self._declare(v, "assignment", time.monotonic_ns(), e)
-                                           for v, e in failed) if l]
+        pending: list[Loss] = self._take_early_losses()
+        pending += [l for l in (self._declare(v, "assignment", time.monotonic_ns(), e)
+                                for v, e in failed) if l]
         self.start_ns = time.monotonic_ns()
         topups = 0
         deadline = self.start_ns + int(cfg.run_timeout_s * 1e9)
@@ -352,21 +354,38 @@ class Coordinator:
                    plan_s=round(outcome.seconds, 3), makespan=pj.get("objective", {}).get("makespan"))
 
     def _assign_all(self, start: bool) -> list[tuple[str, str]]:
-        """Send every alive vehicle its assignment at once; (vehicle, error) of those that failed."""
+        """Send every alive vehicle its assignment at once, retrying a failure once while the
+        vehicle still looks alive; (vehicle, error) of those that failed twice."""
+        todo = list(self.detector.alive())
+        failed: list[tuple[str, str]] = []
+        for attempt in (1, 2):
+            failed = self._assign_round(todo, start, attempt)
+            self._drain_into_pending()
+            todo = [v for v, _ in failed if not self.detector.is_lost(v)]
+            if not todo:
+                break
+        return [(v, e) for v, e in failed if not self.detector.is_lost(v)]
+
+    def _drain_into_pending(self) -> None:
+        """Apply queued liveliness/heartbeat signals now (so a dead vehicle is not retried)."""
+        self._early_losses.extend(self._drain_signals(timeout=0.0))
+
+    def _assign_round(self, vehicles, start: bool, attempt: int) -> list[tuple[str, str]]:
         sent = []
-        for v in self.detector.alive():
+        for v in vehicles:
             with self._lock:
                 a = self._vehicles[v].assignment
             if a is None:
                 continue
-            self._emit("assign", vehicle=v, version=a.plan_version, waypoints=len(a.waypoints_xy))
+            self._emit("assign", vehicle=v, version=a.plan_version, waypoints=len(a.waypoints_xy),
+                       attempt=attempt)
             handler = self._session.get(keys.mission(v), payload=a.to_json(),
                                         timeout=self.config.assign_timeout_s)
             sent.append((v, a, handler))
         failed = []
         for v, a, handler in sent:
             reply = None
-            error = "no reply"
+            error = "no reply (bridge gone?)"
             for r in handler:
                 if r.ok is not None:
                     try:
@@ -380,9 +399,13 @@ class Coordinator:
                            upload_ms=round(reply.upload_ns / 1e6, 1))
             else:
                 error = reply.error if reply is not None and reply.error else error
-                self._emit("assign_failed", vehicle=v, version=a.plan_version, error=error)
+                self._emit("assign_failed", vehicle=v, version=a.plan_version, error=error, attempt=attempt)
                 failed.append((v, error))
         return failed
+
+    def _take_early_losses(self) -> list[Loss]:
+        out, self._early_losses = self._early_losses, []
+        return out
 
     def _replan(self, losses: list[Loss], reason: str) -> list[Loss]:
         """Replan the unseen cells for the survivors; returns losses found while assigning."""
@@ -402,7 +425,8 @@ class Coordinator:
         self._adopt(outcome, reason, t_start, trigger)
         failed = self._assign_all(start=True)
         held = time.monotonic_ns()
-        new_losses = [l for l in (self._declare(v, "assignment", held, e) for v, e in failed) if l]
+        new_losses = self._take_early_losses()
+        new_losses += [l for l in (self._declare(v, "assignment", held, e) for v, e in failed) if l]
         rec = ReplanRecord(self.version, reason, tuple(trigger), tuple(survivors), detected, t_start,
                            held, outcome.seconds, tuple(v for v, _ in failed),
                            int(self.tracker.unseen().sum()), marks)
