@@ -157,7 +157,9 @@ def write_recording(path: Path, args) -> float:
         for t in range(t0, t0 + span_ns + 1, frame_dt):
             for v in fleet.vehicles:
                 if k % status_every == 0:
-                    log.status(v, fleet.status(v, t), t_ns=t)
+                    s = fleet.status(v, t)
+                    log.status(v, s, t_ns=t)
+                    log.fix(v, s["latitude_deg"], s["longitude_deg"], s["altitude_m"], t_ns=t)
                 log.mavlink(v, "rx", fleet.frames[v][k % 5], t_ns=t)
             if k % int(args.frames_hz * 10) == 0:
                 log.event("tick", t_ns=t)

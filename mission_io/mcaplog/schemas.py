@@ -21,6 +21,7 @@ TOPIC_PLAN = "/plan"
 TOPIC_EVENTS = "/events"
 TOPIC_MAP = "/map"
 TOPIC_COVER = "/cover"
+TOPIC_PLAN_GEOJSON = "/plan/geojson"
 
 _VEHICLE_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
 

@@ -136,13 +136,24 @@ class RunLog:
 
     # -- public writers -----------------------------------------------------------------
 
-    def plan(self, plan_json: dict[str, Any], version: int, reason: str, t_ns: int | None = None) -> None:
-        """Log a plan (the plan JSON) on ``/plan`` with its version and the reason it was made."""
+    def plan(self, plan_json: dict[str, Any], version: int, reason: str, t_ns: int | None = None,
+             frame: Any = None) -> None:
+        """Log a plan (the plan JSON) on ``/plan`` with its version and the reason it was made.
+
+        With a :class:`~mission_io.geodesy.GeoFrame` as ``frame``, the routes also go to
+        ``/plan/geojson`` (``foxglove.GeoJSON``) for the Map panel.
+        """
         if not isinstance(plan_json, dict):
             raise LogError(f"plan_json of type {type(plan_json).__name__} not understood: a dict expected")
         if isinstance(version, bool) or not isinstance(version, int) or version < 0:
             raise LogError(f"plan version={version!r} not understood: an integer >= 0 expected")
-        self._write(schemas.TOPIC_PLAN, schemas.PLAN, {"version": version, "reason": str(reason), "plan": plan_json}, t_ns)
+        t = _check_t_ns(t_ns)
+        self._write(schemas.TOPIC_PLAN, schemas.PLAN, {"version": version, "reason": str(reason), "plan": plan_json}, t)
+        if frame is not None:
+            from .geojson import plan_geojson
+
+            self._write(schemas.TOPIC_PLAN_GEOJSON, schemas.GEOJSON,
+                        {"geojson": _geojson_text(plan_geojson(plan_json, frame), "plan")}, t)
 
     def status(self, vehicle: str, status: dict[str, Any], t_ns: int | None = None) -> None:
         """Log a vehicle's status dict on ``/fleet/<vehicle>/status``."""
@@ -187,14 +198,20 @@ class RunLog:
         # Same JSON as fleet.records.FleetEvent, so a replayed event parses on mtusp/events.
         self._write(schemas.TOPIC_EVENTS, schemas.EVENT, {"kind": kind, "time_ns": t, **fields}, t)
 
-    def map(self, area: dict[str, Any] | str, cover: dict[str, Any] | str | None = None,
-            t_ns: int | None = None) -> None:
+    def map(self, area: Any, cover: Any = None, frame: Any = None, t_ns: int | None = None) -> None:
         """Log the map on ``/map`` and the cover on ``/cover`` as ``foxglove.GeoJSON``.
 
-        ``area`` and ``cover`` are GeoJSON in WGS84 (a dict or its JSON text), for example from
-        :func:`mission_io.mcaplog.geojson.rectangles_geojson`.
+        ``area`` and ``cover`` are GeoJSON in WGS84 (a dict or its JSON text), or, with a
+        :class:`~mission_io.geodesy.GeoFrame` as ``frame``, the planner's Area and Cover (or
+        its rectangles), converted by :mod:`mission_io.mcaplog.geojson`.
         """
+        from . import geojson
+
         t = _check_t_ns(t_ns)
+        if frame is not None and hasattr(area, "free"):
+            area_obj, area = area, geojson.area_geojson(area, frame)
+            if cover is not None and not isinstance(cover, (dict, str)):
+                cover = geojson.cover_geojson(getattr(cover, "rects", cover), area_obj, frame)
         self._write(schemas.TOPIC_MAP, schemas.GEOJSON, {"geojson": _geojson_text(area, "area")}, t)
         if cover is not None:
             self._write(schemas.TOPIC_COVER, schemas.GEOJSON, {"geojson": _geojson_text(cover, "cover")}, t)
