@@ -9,13 +9,14 @@ from __future__ import annotations
 import logging
 import math
 import time
+from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
 from mtusp.area import Area
-from mtusp.cover import disjoint_cover, maximal_cover
-from mtusp.distances import DistanceOracle, candidates
+from mtusp.cover import Cover, disjoint_cover, maximal_cover
+from mtusp.distances import Candidates, DistanceOracle, candidates
 from mtusp.errors import PlanInputError
 from mtusp.grid import build_graph, reachable_mask
 from mtusp.paper import paper_tabu
@@ -86,6 +87,61 @@ def _warm_routes(warm: Plan, vehicle_ids: list[str], cover_rects, area: Area) ->
     return routes
 
 
+@dataclass(frozen=True)
+class Instance:
+    """One planning problem, set up: the cover, its candidate points, distances and route graph."""
+
+    area: Area
+    targets: np.ndarray
+    unreachable_cells: int
+    cover: Cover
+    cand: Candidates
+    oracle: DistanceOracle
+    route_graph: RouteGraph
+    start_nodes: list[int]
+    finish_nodes: list[int] | None
+
+
+def prepare(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, finish: str = "free",
+            method: str = "tabu", cover: str = "maximal", unseen: np.ndarray | None = None,
+            start_cells: list[tuple[int, int]] | None = None,
+            say: Callable[[str], None] = lambda msg: None) -> Instance:
+    """Everything the searches need, from the area and the starts (inputs are checked first)."""
+    if start_cells is None:
+        start_cells = _check_inputs(area, starts, sensor_range, 1.0, method, cover, finish, None, None)
+    n = len(start_cells)
+    if unseen is not None and np.asarray(unseen).shape != area.shape:
+        raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
+    reach = reachable_mask(area, start_cells)
+    wanted = area.free if unseen is None else (area.free & np.asarray(unseen, dtype=bool))
+    targets = wanted & reach
+    unreachable = int((wanted & ~reach).sum())
+    if unreachable:
+        log.warning("%d free cells cannot be reached by any vehicle; they are left out", unreachable)
+        say(f"{unreachable} free cells are unreachable from every start and are left out")
+    free = area.free & reach
+    if cover == "disjoint":
+        cov = disjoint_cover(free, targets, sensor_range, area.resolution)
+    else:
+        cov = maximal_cover(free, targets, sensor_range, area.resolution, prune=(method != "paper"))
+    m = len(cov)
+    graph = build_graph(free, area.resolution)
+    depots = list(start_cells)
+    cand = candidates(cov, depots)
+    k_set = cand.n_set_points
+    start_nodes = [k_set + v for v in range(n)]
+    finish_nodes = start_nodes if finish == "start" else None
+    local = 3 * sensor_range if math.isfinite(sensor_range) else math.inf
+    if len(cand.cells) * graph.n <= 2e7:
+        local = math.inf  # small enough to be exact everywhere
+    full_rows = np.zeros(len(cand.cells), dtype=bool)
+    full_rows[start_nodes] = True
+    say(f"{m} sets ({cov.kind} cover), {k_set} candidate points, {graph.n} free cells; computing distances")
+    oracle = DistanceOracle(graph, cand, local, full_rows=full_rows)
+    return Instance(area, targets, unreachable, cov, cand, oracle, RouteGraph(oracle, cand.set_nodes, start_nodes,
+                    finish_nodes), start_nodes, finish_nodes)
+
+
 def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes, finish_nodes, node_routes,
                    alpha, rng, t0, seconds, iterations, say):
     """Prune redundant stops by visibility, then search the order of the points that remain."""
@@ -139,35 +195,11 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:
         raise PlanInputError(f"need {n} distinct vehicle ids, got {ids}")
-    if unseen is not None and np.asarray(unseen).shape != area.shape:
-        raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
-    reach = reachable_mask(area, start_cells)
-    wanted = area.free if unseen is None else (area.free & np.asarray(unseen, dtype=bool))
-    targets = wanted & reach
-    unreachable = int((wanted & ~reach).sum())
-    if unreachable:
-        log.warning("%d free cells cannot be reached by any vehicle; they are left out", unreachable)
-        say(f"{unreachable} free cells are unreachable from every start and are left out")
-    free = area.free & reach
-    if cover == "disjoint":
-        cov = disjoint_cover(free, targets, sensor_range, area.resolution)
-    else:
-        cov = maximal_cover(free, targets, sensor_range, area.resolution, prune=(method != "paper"))
-    m = len(cov)
-    graph = build_graph(free, area.resolution)
-    depots = list(start_cells)
-    cand = candidates(cov, depots)
-    k_set = cand.n_set_points
-    start_nodes = [k_set + v for v in range(n)]
-    finish_nodes = start_nodes if finish == "start" else None
-    local = 3 * sensor_range if math.isfinite(sensor_range) else math.inf
-    if len(cand.cells) * graph.n <= 2e7:
-        local = math.inf  # small enough to be exact everywhere
-    full_rows = np.zeros(len(cand.cells), dtype=bool)
-    full_rows[start_nodes] = True
-    say(f"{m} sets ({cov.kind} cover), {k_set} candidate points, {graph.n} free cells; computing distances")
-    oracle = DistanceOracle(graph, cand, local, full_rows=full_rows)
-    rg = RouteGraph(oracle, cand.set_nodes, start_nodes, finish_nodes)
+    inst = prepare(area, starts, sensor_range, finish=finish, method=method, cover=cover, unseen=unseen,
+                   start_cells=start_cells, say=say)
+    cov, cand, oracle, rg, targets = inst.cover, inst.cand, inst.oracle, inst.route_graph, inst.targets
+    m, k_set, start_nodes, finish_nodes = len(cov), cand.n_set_points, inst.start_nodes, inst.finish_nodes
+    unreachable = inst.unreachable_cells
     rng = np.random.default_rng(seed)
     t_setup = time.monotonic() - t0
     routes0 = None
