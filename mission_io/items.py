@@ -12,7 +12,9 @@ what is uploaded there); PX4 has no home item. A waypoint whose ``speed_m_s`` di
 the speed in force is preceded by ``MAV_CMD_DO_CHANGE_SPEED`` (ground speed, throttle
 unchanged). Each waypoint is ``MAV_CMD_NAV_WAYPOINT`` in ``MAV_FRAME_GLOBAL_RELATIVE_ALT_INT``
 with ``param1`` = hold time (the dwell at a surveillance point, the paper's Remark 1),
-acceptance and pass radius 0 (the autopilot's default) and yaw NaN (unchanged).
+acceptance and pass radius 0 (the autopilot's default) and yaw NaN (unchanged) for PX4.
+ArduPilot stores only what a command uses (``AP_Mission``): its waypoints get yaw 0 and
+the hold time rounded to whole seconds, which is what it reads back.
 """
 
 from __future__ import annotations
@@ -221,8 +223,14 @@ def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Wayp
             items.append(RawItem(seq=len(items), frame=MAV_FRAME_MISSION, command=MAV_CMD_DO_CHANGE_SPEED,
                                  param1=SPEED_TYPE_GROUND, param2=float(wp.speed_m_s), param3=-1.0))
             speed = wp.speed_m_s
+        if flavour == "ardupilot":
+            # AP_Mission keeps only the hold time, in whole seconds (uint16), and no yaw:
+            # encode what it will read back, so verification compares like with like.
+            hold, yaw = float(min(round(wp.hold_s), 65535)), 0.0
+        else:
+            hold, yaw = float(wp.hold_s), math.nan
         items.append(RawItem(seq=len(items), frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
-                             command=MAV_CMD_NAV_WAYPOINT, param1=float(wp.hold_s), param4=math.nan,
+                             command=MAV_CMD_NAV_WAYPOINT, param1=hold, param4=yaw,
                              x=deg_to_e7(wp.latitude_deg), y=deg_to_e7(wp.longitude_deg),
                              z=float(wp.relative_altitude_m)))
     return tuple(items)

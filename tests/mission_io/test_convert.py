@@ -26,7 +26,7 @@ def test_ardupilot_mission_has_home_speed_then_every_waypoint(small_plan):
     assert all(i.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT and i.z == 0.0 for i in wps)
     # surveillance [1, 3] dwell 5 s; others 0
     assert [i.param1 for i in wps] == [0.0, 5.0, 0.0, 5.0]
-    assert all(math.isnan(i.param4) for i in wps)
+    assert all(i.param4 == 0.0 for i in wps)  # ArduPilot keeps no yaw: 0 is what it reads back
     # by hand: 100 m east at 47 N is 100 / (cos(47) * 111.32 km) ~ 0.0013147 deg of longitude
     assert (wps[1].x, wps[1].y) == (470000000, 80013147)
     # 100 m north is ~0.0008995 deg of latitude
@@ -38,6 +38,7 @@ def test_px4_has_no_home_and_no_speed_item_without_speed(small_plan):
     assert len(m.items) == 3
     assert all(i.command == MAV_CMD_NAV_WAYPOINT for i in m.items)
     assert [i.param1 for i in m.items] == [0.0, 0.0, 0.0]  # no dwell asked
+    assert all(math.isnan(i.param4) for i in m.items)  # PX4: yaw NaN = keep the heading mode
     assert m.home == Waypoint(m.waypoints[0].latitude_deg, m.waypoints[0].longitude_deg)
     assert m.positions_deg()[0] == pytest.approx((47.0000899, 8.0001315), abs=1e-7)
 
@@ -71,3 +72,10 @@ def test_bad_plans_are_refused_naming_the_value(plan, message):
 def test_bad_options_are_refused(small_plan, kwargs, message):
     with pytest.raises(MissionInputError, match=message):
         plan_to_missions(small_plan, FRAME, **kwargs)
+
+
+def test_ardupilot_hold_time_is_whole_seconds(small_plan):
+    m = plan_to_missions(small_plan, FRAME, "ardupilot", dwell_s=2.6)["ugv1"]
+    assert [i.param1 for i in m.items[1:]] == [0.0, 3.0, 0.0, 3.0]
+    px4 = plan_to_missions(small_plan, FRAME, "px4", dwell_s=2.6)["ugv1"]
+    assert [i.param1 for i in px4.items] == [0.0, 2.6, 0.0, 2.6]

@@ -43,8 +43,12 @@ def test_plan_file_is_what_qgroundcontrol_writes(tmp_path, small_plan):
     assert len(mission["items"]) == len(m.items) - 1  # home is plannedHomePosition
     assert mission["plannedHomePosition"][:2] == pytest.approx([m.items[0].x / 1e7, m.items[0].y / 1e7])
     wp = mission["items"][1]
-    assert wp["frame"] == 3 and wp["command"] == 16 and wp["params"][3] is None  # NaN yaw as null
+    assert wp["frame"] == 3 and wp["command"] == 16 and wp["params"][3] == 0.0
     assert wp["params"][4] == m.items[2].x / 1e7
+    px4 = plan_to_missions(small_plan, FRAME, "px4")["ugv1"]
+    doc = json.loads(write_qgc_plan(px4, tmp_path / "px4.plan").read_text())
+    assert doc["mission"]["firmwareType"] == 12 and len(doc["mission"]["items"]) == len(px4.items)
+    assert doc["mission"]["items"][0]["params"][3] is None  # NaN yaw written as null, as QGC does
 
 
 def test_mavwploader_reads_our_wpl_with_the_same_items(tmp_path, small_plan):
