@@ -101,7 +101,13 @@ def _export(args) -> int:
             n = export_topic(args.log, args.topic, args.format, out)
         print(f"wrote {n} rows to {args.out}", file=sys.stderr)
     else:
-        export_topic(args.log, args.topic, args.format, sys.stdout)
+        try:
+            export_topic(args.log, args.topic, args.format, sys.stdout)
+            sys.stdout.flush()
+        except BrokenPipeError:  # `mtusp log export ... | head`: the reader has what it wanted
+            import os
+
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 

@@ -1,0 +1,84 @@
+"""A real demo run's log (mock rovers, bridges, coordinator, a dropout) read with the plain mcap library."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+from mcap.reader import make_reader
+
+jsonschema = pytest.importorskip("jsonschema")
+
+os.environ.setdefault("MAVLINK20", "1")
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory):
+    from fleet.demo import DemoSettings, run_demo
+
+    out = tmp_path_factory.mktemp("demo")
+    events = []
+    result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=8.0),
+                               out, on_event=events.append)
+    return result, outputs, events
+
+
+def test_every_topic_present_every_message_valid_against_its_schema(demo_run):
+    result, outputs, events = demo_run
+    counts: dict[str, int] = {}
+    validators = {}
+    with open(outputs.mcap, "rb") as f:
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages():
+            assert channel.message_encoding == "json" and schema.encoding == "jsonschema"
+            v = validators.get(schema.id)
+            if v is None:
+                doc = json.loads(schema.data)
+                jsonschema.Draft7Validator.check_schema(doc)
+                v = validators[schema.id] = jsonschema.Draft7Validator(doc)
+            v.validate(json.loads(message.data))
+            counts[channel.topic] = counts.get(channel.topic, 0) + 1
+    for vid in ("ugv1", "ugv2", "ugv3"):
+        for topic in (f"/fleet/{vid}/status", f"/fleet/{vid}/fix", f"/mavlink/{vid}"):
+            assert counts.get(topic, 0) > 0, topic
+    assert counts["/plan"] == len(result.plans) >= 2
+    logged_kinds = [e for e in events if not e.kind.startswith("demo_")]  # the demo's own kill is not logged
+    assert counts["/events"] == len(logged_kinds)
+
+
+def test_plans_and_events_match_what_the_coordinator_made(demo_run):
+    from mission_io.mcaplog import iter_records
+
+    result, outputs, events = demo_run
+    plans = [r.decoded() for r in iter_records(outputs.mcap, ["/plan"])]
+    assert [(p["version"], p["reason"]) for p in plans] == [(p.version, p.reason) for p in result.plans]
+    assert plans[0]["reason"] == "initial" and len(plans[1]["plan"]["vehicles"]) == 2
+    saved = json.loads(outputs.plans_json.read_text())
+    assert [p["plan"]["vehicles"] for p in plans] == [json.loads(json.dumps(p["plan"]["vehicles"])) for p in saved]
+    logged = [r.decoded() for r in iter_records(outputs.mcap, ["/events"])]
+    expected = [e for e in events if not e.kind.startswith("demo_")]
+    assert [e["kind"] for e in logged] == [e.kind for e in expected]
+    lost = [e for e in logged if e["kind"] == "lost"]
+    assert [e["vehicle"] for e in lost] == ["ugv2"]
+
+
+def test_raw_mavlink_frames_parse_with_valid_checksums(demo_run):
+    from pymavlink.dialects.v20 import ardupilotmega as mav2
+
+    from mission_io.mcaplog import iter_records
+
+    _, outputs, _ = demo_run
+    parser = mav2.MAVLink(None)
+    parser.robust_parsing = False
+    names: dict[str, set[str]] = {"rx": set(), "tx": set()}
+    n = 0
+    for rec in iter_records(outputs.mcap, ["/mavlink/ugv1"]):
+        raw = rec.mavlink_bytes()
+        msgs = parser.parse_buffer(raw)
+        assert msgs is not None and len(msgs) == 1, raw.hex()  # exactly one whole frame, CRC checked
+        names[rec.decoded()["direction"]].add(msgs[0].get_type())
+        n += 1
+    assert n > 50
+    assert {"HEARTBEAT", "GLOBAL_POSITION_INT"} <= names["rx"]
+    assert names["tx"], "no frame sent to the autopilot was logged (mission upload, heartbeat)"
