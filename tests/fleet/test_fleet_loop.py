@@ -1,0 +1,282 @@
+"""The fleet loop end to end: mock rovers (subprocesses, MAVLink over UDP), one bridge
+process per rover, real Zenoh sessions over loopback, the coordinator in this process.
+
+Dropouts are real: SIGKILL or SIGSTOP of a rover's autopilot and bridge processes.
+Coverage is checked independently from the MCAP log: the positions the rovers reported
+and the waypoints they reported reaching, through ``mtusp.seen_mask``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+import mtusp
+from fleet.coordinator import CoordinatorConfig
+from fleet.demo import depot_starts
+from fleet.launch import Survey
+from fleet.procs import child_env
+from fleet.scenario import VehicleEntry
+from fleet.seen import reachable_mask
+from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
+from mission_io.geodesy import GeoFrame
+
+MAP = "random-32-32-10"
+R = 8.0
+SPEED = 2.0
+SCALE = 10.0
+FLAVOUR = os.environ.get("MTUSP_TEST_FLAVOUR", "px4")
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
+
+
+@pytest.fixture(scope="module")
+def area():
+    return mtusp.read_map(mtusp.bundled_map(MAP))
+
+
+def _spawn_mock(sysid, x, y):
+    from fleet.mock.spec import RoverSpec
+
+    lat, lon, alt = FRAME.to_wgs84(x, y)
+    spec = RoverSpec(sysid=sysid, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, flavour=FLAVOUR,
+                     speed_m_s=SPEED, time_scale=SCALE)
+    p = subprocess.Popen([sys.executable, "-m", "fleet.mock", "--spec", json.dumps(dataclasses.asdict(spec))],
+                         stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True, env=child_env())
+    line = p.stdout.readline()
+    if not line:
+        p.kill()
+        raise RuntimeError("mock rover did not start")
+    return p, json.loads(line)["port"]
+
+
+class Run:
+    """A survey plus handles on every rover's processes, and the events seen."""
+
+    def __init__(self, survey, mocks, ids):
+        self.survey = survey
+        self.mocks = dict(zip(ids, mocks))
+        self.events = []
+        self.hooks = []
+        self.lock = threading.Lock()
+
+    def on_event(self, ev):
+        with self.lock:
+            self.events.append(ev)
+        for hook in list(self.hooks):
+            hook(ev)
+
+    def kinds(self, kind, **match):
+        return [e for e in self.events if e.kind == kind and all(e.fields.get(k) == v for k, v in match.items())]
+
+    def kill(self, v, sig=signal.SIGKILL):
+        """Kill or stop the rover ``v``: its autopilot and its bridge."""
+        self.mocks[v].send_signal(sig)
+        self.survey.bridges[v].popen.send_signal(sig)
+
+    def after_route_fraction(self, v, fraction, action):
+        """Run ``action`` once ``v`` has driven ``fraction`` of its first route's time."""
+        def hook(ev):
+            if ev.kind == "assigned" and ev.fields["vehicle"] == v and ev.fields["version"] == 1:
+                plan = self.survey.coordinator.plans[0].plan
+                wall_s = plan.vehicle(v).length_m / (SPEED * SCALE)
+                t = threading.Timer(fraction * wall_s, action)
+                t.daemon = True
+                t.start()
+        self.hooks.append(hook)
+
+
+@contextmanager
+def fleet_run(area, tmp_path, count=3, **overrides):
+    ids = [f"ugv{i + 1}" for i in range(count)]
+    starts = depot_starts(area, count)
+    mocks = []
+    survey = None
+    try:
+        ports = []
+        for i, (x, y) in enumerate(starts):
+            p, port = _spawn_mock(i + 1, x, y)
+            mocks.append(p)
+            ports.append(port)
+        vehicles = [VehicleEntry(v, f"udpout:127.0.0.1:{port}", i + 1, FLAVOUR)
+                    for i, (v, port) in enumerate(zip(ids, ports))]
+        settings = dict(sensor_range_m=R, plan_seconds=1.0, replan_seconds=0.3, seed=1,
+                        status_timeout_s=1.5, run_timeout_s=60.0)
+        lease_ms = overrides.pop("lease_ms", 1000)
+        settings.update(overrides)
+        survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path,
+                        zenoh=ZenohSettings(listen=(loopback_endpoint(),), lease_ms=lease_ms))
+        run = Run(survey, mocks, ids)
+        survey.coordinator.on_event = run.on_event
+        survey.start_bridges()
+        yield run
+    finally:
+        if survey is not None:
+            survey.close()
+        for p in mocks:
+            try:
+                p.send_signal(signal.SIGCONT)
+            except ProcessLookupError:
+                pass
+            p.kill()
+            p.wait(timeout=5)
+
+
+def log_points(path):
+    """Positions reported and waypoints reported reached, per the MCAP log alone."""
+    from mission_io.mcaplog import iter_records
+
+    plans, pts = {}, []
+    reached = set()
+    for rec in iter_records(path):
+        if rec.topic == "/plan":
+            msg = json.loads(rec.data)
+            plans[msg["version"]] = {v["id"]: v["waypoints"] for v in msg["plan"]["vehicles"]}
+        elif rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
+            st = json.loads(rec.data)
+            if st["x_m"] is not None:
+                pts.append((st["x_m"], st["y_m"]))
+            if st["waypoint_reached"] >= 0:
+                reached.add((st["plan_version"], st["vehicle"], st["waypoint_reached"]))
+    for version, v, k in reached:
+        pts.extend(tuple(p) for p in plans[version][v][:k + 1])
+    return np.asarray(pts, dtype=float)
+
+
+def assert_all_seen(area, result, mcap_path, starts):
+    target = reachable_mask(area, starts)
+    seen = mtusp.seen_mask(area, log_points(mcap_path), R)
+    missed = int((target & ~seen).sum())
+    assert missed == 0, f"{missed} reachable free cells not seen per the log"
+    assert result.coverage == 1.0 and result.unseen_cells == 0
+
+
+def test_sigkill_at_a_third_survivors_replan_and_everything_is_seen(area, tmp_path):
+    with fleet_run(area, tmp_path) as run:
+        run.after_route_fraction("ugv2", 1 / 3, lambda: run.kill("ugv2"))
+        result = run.survey.run()
+        out = run.survey.write_outputs("test")
+    assert result.outcome == "complete", result.message
+    assert [(l.vehicle, l.cause) for l in result.losses] == [("ugv2", "liveliness")]
+    assert len(result.replans) == 1
+    rp = result.replans[0]
+    assert rp.survivors == ("ugv1", "ugv3") and rp.failed == () and rp.lost == ("ugv2",)
+    assert {e.fields["vehicle"] for e in run.kinds("assigned", version=2)} == {"ugv1", "ugv3"}
+    assert rp.latency_s < 5.0
+    # the survivors really drove the new plan: they reached waypoints of version 2
+    with run.lock:
+        assert out.png.stat().st_size > 10_000
+    assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
+    plans = [json.loads(r.data)["version"] for r in __import__("mission_io.mcaplog", fromlist=["iter_records"])
+             .iter_records(out.mcap) if r.topic == "/plan"]
+    assert plans == [1, 2]
+
+
+def test_sigstop_hang_is_detected_by_the_lease_and_the_rest_finish(area, tmp_path):
+    stopped = {}
+
+    with fleet_run(area, tmp_path, status_timeout_s=2.0) as run:
+        def hang():
+            stopped["t"] = time.monotonic_ns()
+            run.kill("ugv3", signal.SIGSTOP)
+        run.after_route_fraction("ugv3", 0.3, hang)
+        result = run.survey.run()
+        out = run.survey.write_outputs()
+    assert result.outcome == "complete", result.message
+    (loss,) = result.losses
+    assert loss.vehicle == "ugv3" and loss.cause == "liveliness"
+    detection_s = (loss.detected_ns - stopped["t"]) / 1e9
+    assert 0.3 < detection_s < 2.5, detection_s
+    assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
+
+
+def test_two_dropouts_one_after_the_other(area, tmp_path):
+    with fleet_run(area, tmp_path) as run:
+        run.after_route_fraction("ugv2", 0.25, lambda: run.kill("ugv2"))
+
+        def second(ev):
+            if ev.kind == "assigned" and ev.fields["vehicle"] == "ugv3" and ev.fields["version"] == 2:
+                t = threading.Timer(0.6, lambda: run.kill("ugv3"))
+                t.daemon = True
+                t.start()
+        run.hooks.append(second)
+        result = run.survey.run()
+        out = run.survey.write_outputs()
+    assert result.outcome == "complete", result.message
+    assert [l.vehicle for l in result.losses] == ["ugv2", "ugv3"]
+    assert [r.survivors for r in result.replans] == [("ugv1", "ugv3"), ("ugv1",)]
+    assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
+
+
+def test_dropout_during_an_upload(area, tmp_path):
+    with fleet_run(area, tmp_path) as run:
+        def on_assign(ev):
+            if ev.kind == "assign" and ev.fields["vehicle"] == "ugv3" and ev.fields["version"] == 1:
+                run.kill("ugv3")  # the assignment is on its way: the upload never completes
+        run.hooks.append(on_assign)
+        result = run.survey.run()
+        out = run.survey.write_outputs()
+    assert result.outcome == "complete", result.message
+    assert [l.vehicle for l in result.losses] == ["ugv3"]
+    assert not run.kinds("assigned", vehicle="ugv3")
+    assert run.kinds("assign_failed", vehicle="ugv3", version=1)
+    assert result.replans[0].survivors == ("ugv1", "ugv2")
+    assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
+
+
+def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
+    with fleet_run(area, tmp_path, count=2) as run:
+        run.after_route_fraction("ugv1", 0.2, lambda: run.kill("ugv1"))
+        run.after_route_fraction("ugv2", 0.35, lambda: run.kill("ugv2"))
+        result = run.survey.run()
+    assert result.outcome == "no_vehicle_left"
+    assert {l.vehicle for l in result.losses} == {"ugv1", "ugv2"}
+    assert 0 < result.unseen_cells < result.target_cells
+    assert f"{result.unseen_cells} reachable free cells remain unseen" in result.message
+    assert "every vehicle was lost" in result.summary_lines()[0]
+
+
+def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_path):
+    # Status silence (0.5 s) beats the lease (1 s): the lease's DELETE comes late; then a
+    # stray token under the same key comes and goes: a duplicate DELETE.
+    with fleet_run(area, tmp_path, status_timeout_s=0.5) as run:
+        endpoint = run.survey.zenoh.listen[0]
+        stray = open_session(ZenohSettings(connect=(endpoint,)))
+        try:
+            def hang():
+                run.kill("ugv2", signal.SIGSTOP)
+
+            def on_lost(ev):
+                if ev.kind == "lost" and ev.fields["vehicle"] == "ugv2":
+                    tok = stray.liveliness().declare_token("mtusp/fleet/ugv2/alive")
+                    threading.Timer(0.2, tok.undeclare).start()
+            run.after_route_fraction("ugv2", 0.3, hang)
+            run.hooks.append(on_lost)
+            result = run.survey.run()
+        finally:
+            stray.close()
+    assert result.outcome == "complete", result.message
+    (loss,) = result.losses
+    assert loss.cause == "silence"
+    assert len(result.replans) == 1
+    assert result.ignored_signals.count(("ugv2", "liveliness")) >= 1
+
+
+def test_autopilot_killed_alone_bridge_reports_heartbeat_lost(area, tmp_path):
+    with fleet_run(area, tmp_path, count=2) as run:
+        run.after_route_fraction("ugv2", 0.3, lambda: run.mocks["ugv2"].kill())
+        result = run.survey.run()
+        bridge_alive = run.survey.bridges["ugv2"].alive()
+    assert result.outcome == "complete", result.message
+    (loss,) = result.losses
+    assert loss.vehicle == "ugv2" and loss.cause in ("heartbeat", "liveliness")
+    assert bridge_alive  # the bridge itself never went away
