@@ -77,7 +77,7 @@ def iter_records(path: str | os.PathLike[str], topics: Iterable[str] | None = No
             if isinstance(exc, LogReadError):
                 raise
             raise LogReadError(
-                f"{os.fspath(path)} is not a readable MCAP file ({type(exc).__name__}: {exc}); "
+                f"{os.fspath(path)} is not a readable MCAP file ({type(exc).__name__}); "
                 "if the run was killed, try `mtusp log recover`"
             ) from None
 
@@ -137,7 +137,7 @@ def read_summary(path: str | os.PathLike[str]):
             summary = make_reader(f).get_summary()
         except (McapError, EOFError, ValueError, OSError, struct.error) as exc:
             raise LogReadError(
-                f"{os.fspath(path)} has no readable MCAP footer/summary ({type(exc).__name__}: {exc}); "
+                f"{os.fspath(path)} has no readable MCAP footer/summary ({type(exc).__name__}); "
                 "if the run was killed, try `mtusp log recover`"
             ) from None
     if summary is None or summary.statistics is None:
