@@ -8,12 +8,9 @@ and the waypoints they reported reaching, through ``mtusp.seen_mask``.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
 from contextlib import contextmanager
@@ -25,7 +22,6 @@ import mtusp
 from fleet.coordinator import CoordinatorConfig
 from fleet.demo import depot_starts
 from fleet.launch import Survey
-from fleet.procs import child_env
 from fleet.scenario import VehicleEntry
 from fleet.seen import reachable_mask
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
@@ -35,28 +31,13 @@ MAP = "random-32-32-10"
 R = 8.0
 SPEED = 2.0
 SCALE = 10.0
-FLAVOUR = os.environ.get("MTUSP_TEST_FLAVOUR", "px4")
+FLAVOUR = os.environ.get("MTUSP_TEST_FLAVOUR", "ardupilot")
 FRAME = GeoFrame(47.397742, 8.545594, 488.0)
 
 
 @pytest.fixture(scope="module")
 def area():
     return mtusp.read_map(mtusp.bundled_map(MAP))
-
-
-def _spawn_mock(sysid, x, y):
-    from fleet.mock.spec import RoverSpec
-
-    lat, lon, alt = FRAME.to_wgs84(x, y)
-    spec = RoverSpec(sysid=sysid, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, flavour=FLAVOUR,
-                     speed_m_s=SPEED, time_scale=SCALE)
-    p = subprocess.Popen([sys.executable, "-m", "fleet.mock", "--spec", json.dumps(dataclasses.asdict(spec))],
-                         stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True, env=child_env())
-    line = p.stdout.readline()
-    if not line:
-        p.kill()
-        raise RuntimeError("mock rover did not start")
-    return p, json.loads(line)["port"]
 
 
 class Run:
@@ -80,8 +61,11 @@ class Run:
 
     def kill(self, v, sig=signal.SIGKILL):
         """Kill or stop the rover ``v``: its autopilot and its bridge."""
-        self.mocks[v].send_signal(sig)
         self.survey.bridges[v].popen.send_signal(sig)
+        if sig == signal.SIGSTOP:
+            self.mocks[v].hang()
+        else:
+            self.mocks[v].kill()
 
     def after_route_fraction(self, v, fraction, action):
         """Run ``action`` once ``v`` has driven ``fraction`` of its first route's time."""
@@ -97,38 +81,33 @@ class Run:
 
 @contextmanager
 def fleet_run(area, tmp_path, count=3, **overrides):
+    from fleet.mock import MockFleet, RoverSpec
+
     ids = [f"ugv{i + 1}" for i in range(count)]
-    starts = depot_starts(area, count)
-    mocks = []
+    specs = []
+    for i, (x, y) in enumerate(depot_starts(area, count)):
+        lat, lon, alt = FRAME.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                               flavour=FLAVOUR, speed_m_s=SPEED, time_scale=SCALE))
     survey = None
-    try:
-        ports = []
-        for i, (x, y) in enumerate(starts):
-            p, port = _spawn_mock(i + 1, x, y)
-            mocks.append(p)
-            ports.append(port)
-        vehicles = [VehicleEntry(v, f"udpout:127.0.0.1:{port}", i + 1, FLAVOUR)
-                    for i, (v, port) in enumerate(zip(ids, ports))]
-        settings = dict(sensor_range_m=R, plan_seconds=1.0, replan_seconds=0.3, seed=1,
-                        status_timeout_s=1.5, run_timeout_s=60.0)
-        lease_ms = overrides.pop("lease_ms", 1000)
-        settings.update(overrides)
-        survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path,
-                        zenoh=ZenohSettings(listen=(loopback_endpoint(),), lease_ms=lease_ms))
-        run = Run(survey, mocks, ids)
-        survey.coordinator.on_event = run.on_event
-        survey.start_bridges()
-        yield run
-    finally:
-        if survey is not None:
-            survey.close()
-        for p in mocks:
-            try:
-                p.send_signal(signal.SIGCONT)
-            except ProcessLookupError:
-                pass
-            p.kill()
-            p.wait(timeout=5)
+    with MockFleet.spawn(specs, transport="udp") as mocks:
+        try:
+            vehicles = [VehicleEntry(v, r.url, r.sysid, FLAVOUR) for v, r in zip(ids, mocks.rovers)]
+            settings = dict(sensor_range_m=R, plan_seconds=1.0, replan_seconds=0.3, seed=1,
+                            status_timeout_s=1.5, run_timeout_s=60.0)
+            lease_ms = overrides.pop("lease_ms", 1000)
+            settings.update(overrides)
+            survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path,
+                            zenoh=ZenohSettings(listen=(loopback_endpoint(),), lease_ms=lease_ms))
+            run = Run(survey, mocks.rovers, ids)
+            survey.coordinator.on_event = run.on_event
+            survey.start_bridges()
+            yield run
+        finally:
+            if survey is not None:
+                survey.close()
+            for r in mocks.rovers:
+                r.resume()
 
 
 def log_points(path):
