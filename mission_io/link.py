@@ -41,7 +41,9 @@ Tap = Callable[[str, int, bytes, int], None]
 
 @dataclass(frozen=True)
 class Heartbeat:
-    """The last HEARTBEAT of one system; ``t_ns`` is ``time.monotonic_ns()`` at arrival."""
+    """The last HEARTBEAT of one system; ``t_ns`` is ``time.monotonic_ns()`` at arrival.
+
+    ``signed``: the frame carried a signature (checked only when the link has a key)."""
 
     sysid: int
     compid: int
@@ -310,9 +312,10 @@ class MavLink:
                     except Exception:
                         log.exception("%s: rx tap failed", self.url)
             if mtype == "HEARTBEAT" and msg.get_srcComponent() == MAV_COMP_ID_AUTOPILOT1:
+                buf = msg.get_msgbuf()  # signed: MAVLink 2 incompat flag 0x01 (set even if unchecked)
+                signed = bool(len(buf) > 2 and buf[0] == 0xFD and buf[2] & 0x01)
                 hb = Heartbeat(sysid, msg.get_srcComponent(), msg.type, msg.autopilot, msg.base_mode,
-                               msg.custom_mode, msg.system_status, bool(msg.get_signed()),
-                               time.monotonic_ns())
+                               msg.custom_mode, msg.system_status, signed, time.monotonic_ns())
                 with self._state_lock:
                     self._heartbeats[sysid] = hb
                     self._rx_count[sysid] += 1

@@ -15,6 +15,9 @@ Autopilot differences handled here:
 * Items read back may be ``MISSION_ITEM`` (float) and ``*_INT`` frames come back as their
   non-INT numbers: verification compares frames modulo INT-ness and params as float32.
 * ArduPilot ignores what is uploaded at seq 0 (home): verification skips it.
+* ArduPilot NACKs an item it did not ask for with ``MAV_MISSION_INVALID_SEQUENCE`` but
+  keeps the transfer going: after a resend of item k that means its request for k + 1 was
+  lost, so the uploader sends k + 1 unasked instead of failing.
 * A rejected or broken upload is not rolled back (ArduPilot replaces items as they arrive),
   so after any failure the vehicle's mission is unknown: by default the uploader clears it
   and says so in the error (``mission_state`` "cleared"), or says it is unknown.
@@ -30,7 +33,7 @@ from dataclasses import dataclass
 from typing import Any, Callable
 
 from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
-from mission_io.items import FLAVOURS, Mission, RawItem, deg_to_e7, is_global
+from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem, deg_to_e7, is_global
 from mission_io.link import MavLink, mavutil
 
 __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission", "clear_mission",
@@ -41,6 +44,7 @@ _M = mavutil.mavlink
 Progress = Callable[[str, int, int], None]  # (step, done, total), called on the reader thread
 
 MAV_MISSION_ACCEPTED = 0
+MAV_MISSION_INVALID_SEQUENCE = 13
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
 ROVER_MODE_AUTO = 10  # ArduPilot Rover custom mode
@@ -200,7 +204,15 @@ class _Upload(_Exchange):
             if not self._for_us(msg):
                 return
             self.heard = True
-            if msg.type == MAV_MISSION_ACCEPTED:
+            if msg.type == MAV_MISSION_INVALID_SEQUENCE:
+                # ArduPilot's answer to an item it did not ask for: not the end of the
+                # transfer. After a resend of item k it means k arrived and the request for
+                # k + 1 was lost: send k + 1 unasked (ArduPilot takes the item it expects).
+                log.debug("system %d: MAV_MISSION_INVALID_SEQUENCE after item %d", self.sysid, self.last_sent)
+                if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
+                    self.last_sent += 1
+                    self.link.send(self.msgs[self.last_sent])
+            elif msg.type == MAV_MISSION_ACCEPTED:
                 if self.max_requested == self.count - 1:
                     self._finish()
                 else:  # a stale ACK (a retry of an earlier exchange): not ours
@@ -421,15 +433,19 @@ def _skip_home(link: MavLink, sysid: int, mission: Mission) -> bool:
 def compare_missions(ours: Mission, theirs: list[RawItem] | tuple[RawItem, ...], skip_home: bool) -> str:
     """'' when the vehicle holds our mission; else what differs first (for error texts).
 
-    ``current`` is ignored (the vehicle sets it), frames compare modulo INT-ness and
-    params as float32; with ``skip_home`` seq 0 is not compared (ArduPilot's home).
+    ``current`` is ignored (the vehicle sets it), frames compare modulo INT-ness (and not
+    at all for items in MAV_FRAME_MISSION, which have no coordinates), params as float32;
+    with ``skip_home`` seq 0 is not compared (ArduPilot's home).
     """
     if len(theirs) != len(ours.items):
         return f"vehicle has {len(theirs)} items, we uploaded {len(ours.items)}"
     for a, b in zip(ours.items, theirs):
         if skip_home and a.seq == 0:
             continue
-        diff = a.differences(b, ignore=("current",))
+        # an item without coordinates (MAV_FRAME_MISSION: DO_CHANGE_SPEED...) has no frame
+        # to keep; ArduPilot reads it back as MAV_FRAME_GLOBAL
+        ignore = ("current", "frame") if a.frame == MAV_FRAME_MISSION else ("current",)
+        diff = a.differences(b, ignore=ignore)
         if diff:
             return f"item {a.seq}: " + ", ".join(diff)
     return ""

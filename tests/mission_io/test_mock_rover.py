@@ -1,0 +1,165 @@
+"""Upload, download, clear, re-upload and faults against the loopback mock rover (fleet.mock)."""
+
+from __future__ import annotations
+
+import pytest
+
+from mission_io.errors import MissionError, MissionTimeoutError
+from mission_io.fleet_upload import VehicleTarget, upload_fleet
+from mission_io.items import Mission, RawItem, Waypoint
+from mission_io.link import MavLink
+from mission_io.protocol import clear_mission, compare_missions, download_mission, upload_mission
+
+mock = pytest.importorskip("fleet.mock")
+MockFleet, RoverSpec = mock.MockFleet, mock.RoverSpec
+
+HOME = dict(home_lat_deg=47.0, home_lon_deg=8.0)
+FAST = dict(timeout_s=0.3, retries=3)
+
+
+def _mission(n: int, flavour: str, vid: str = "ugv1", shift: float = 0.0) -> Mission:
+    wps = [Waypoint(47.0 + 1e-5 * i + shift, 8.0 + 2e-5 * i, 0.0, 2.0 if i == 0 else None, 5.0 if i % 4 == 0 else 0.0)
+           for i in range(n)]
+    return Mission.from_waypoints(vid, wps, flavour)
+
+
+def _home_only(flavour: str, items) -> bool:
+    """What a cleared vehicle reads back: nothing (PX4) or just its home (ArduPilot)."""
+    return len(items) == 0 if flavour == "px4" else len(items) <= 1
+
+
+@pytest.fixture(scope="module", params=["ardupilot", "px4"])
+def rover(request):
+    with MockFleet.spawn([RoverSpec(sysid=1, flavour=request.param, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, timeout=5.0)
+            yield request.param, link
+
+
+def test_upload_download_identical_clear_reupload(rover):
+    flavour, link = rover
+    first = _mission(30, flavour)
+    result = upload_mission(link, 1, first, **FAST)
+    assert result.verified and result.items == len(first.items)
+    if flavour == "ardupilot":  # ArduPilot asks with the deprecated float MISSION_REQUEST
+        assert result.float_requests == len(first.items)
+    back = download_mission(link, 1, **FAST)
+    assert back.flavour == flavour
+    assert compare_missions(first, list(back.items), skip_home=flavour == "ardupilot") == ""
+    assert [w.latitude_deg for w in back.waypoints] == pytest.approx([w.latitude_deg for w in first.waypoints])
+    clear_mission(link, 1, **FAST)
+    assert _home_only(flavour, download_mission(link, 1, **FAST).items)
+    second = _mission(12, flavour, shift=1e-3)
+    upload_mission(link, 1, second, **FAST)
+    back = download_mission(link, 1, **FAST)
+    assert len(back.items) == len(second.items)
+    assert compare_missions(second, list(back.items), skip_home=flavour == "ardupilot") == ""
+
+
+def test_three_rovers_at_once_each_gets_its_own_mission():
+    specs = [RoverSpec(sysid=s, flavour=f, **HOME) for s, f in ((1, "ardupilot"), (2, "px4"), (3, "ardupilot"))]
+    with MockFleet.spawn(specs) as fleet:
+        missions = {f"ugv{r.sysid}": _mission(20 + r.sysid, "ardupilot", f"ugv{r.sysid}", shift=r.sysid * 1e-3)
+                    for r in fleet.rovers}
+        targets = [VehicleTarget(f"ugv{r.sysid}", r.url) for r in fleet.rovers]
+        outcomes = upload_fleet(missions, targets, match_flavour=True, heartbeat_timeout_s=5.0, **FAST)
+        assert [o.ok for o in outcomes.values()] == [True, True, True], [str(o.error) for o in outcomes.values()]
+        assert [o.sysid for o in outcomes.values()] == [1, 2, 3]
+        for r in fleet.rovers:
+            with MavLink(r.url) as link:
+                link.wait_heartbeat(r.sysid, 5.0)
+                back = download_mission(link, r.sysid, **FAST)
+            assert back.flavour == r.spec.flavour
+            # rover 2 is PX4: the mission was re-encoded without a home item
+            assert back.waypoints and len(back.waypoints) == 20 + r.sysid
+            assert back.waypoints[0].latitude_deg == pytest.approx(47.0 + r.sysid * 1e-3)
+
+
+def test_rovers_sharing_one_port_are_addressed_by_system_id():
+    specs = [RoverSpec(sysid=s, **HOME) for s in (4, 5)]
+    with MockFleet.spawn(specs, shared_port=True) as fleet:
+        url = fleet.rovers[0].url
+        missions = {"a": _mission(8, "ardupilot", "a"), "b": _mission(9, "ardupilot", "b", shift=1e-3)}
+        outcomes = upload_fleet(missions, [VehicleTarget("a", url, 4), VehicleTarget("b", url, 5)],
+                                heartbeat_timeout_s=5.0, **FAST)
+        assert all(o.ok for o in outcomes.values()), [str(o.error) for o in outcomes.values()]
+        # home + DO_CHANGE_SPEED + the waypoints
+        assert outcomes["a"].result.items == 10 and outcomes["b"].result.items == 11
+
+
+def test_refused_upload_is_named_and_cleared():
+    with MockFleet.spawn([RoverSpec(sysid=1, refuse_next_upload=True, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 5.0)
+            with pytest.raises(MissionError) as info:
+                upload_mission(link, 1, _mission(10, "ardupilot"), **FAST)
+            err = info.value
+            assert (err.vehicle, err.step, err.result) == ("ugv1 (system 1)", "upload", "MAV_MISSION_DENIED")
+            assert err.mission_state == "cleared" and "cleared" in str(err)
+            assert _home_only("ardupilot", download_mission(link, 1, **FAST).items)
+
+
+def test_rejected_item_leaves_ardupilot_half_written_and_we_say_so():
+    """ArduPilot does not roll back: the items before the bad one are already replaced."""
+    with MockFleet.spawn([RoverSpec(sysid=1, upload_commit="in_place", **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 5.0)
+            old = _mission(10, "ardupilot")
+            upload_mission(link, 1, old, **FAST)
+            new = _mission(10, "ardupilot", shift=1e-3)
+            items = list(new.items)
+            items[6] = RawItem(6, 2, 31999)  # a command no autopilot knows
+            with pytest.raises(MissionError) as info:
+                upload_mission(link, 1, Mission("ugv1", "ardupilot", tuple(items)), on_failure="leave", **FAST)
+            assert info.value.result == "MAV_MISSION_UNSUPPORTED" and info.value.mission_state == "unknown"
+            assert "on item 6" in str(info.value) and "unknown" in str(info.value)
+            back = download_mission(link, 1, **FAST).items
+            # neither mission: new items before 6, old after
+            assert back[2].x == new.items[2].x and back[8].x == old.items[8].x
+
+
+def test_a_rover_that_never_answers_times_out_naming_the_step():
+    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)]) as fleet:
+        rover = fleet.rovers[0]
+        with MavLink(rover.url) as link:
+            link.wait_heartbeat(1, 5.0)
+            rover.hang()
+            try:
+                with pytest.raises(MissionTimeoutError) as info:
+                    upload_mission(link, 1, _mission(10, "ardupilot"), timeout_s=0.1, retries=2)
+            finally:
+                rover.resume()
+            err = info.value
+            assert err.result == "timeout waiting for MISSION_REQUEST 0" and "3 tries of 0.1 s" in str(err)
+            assert err.mission_state == "unknown"
+
+
+def test_twenty_percent_packet_loss_still_uploads_verified():
+    with MockFleet.spawn([RoverSpec(sysid=1, loss=0.2, loss_seed=3, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 10.0)
+            mission = _mission(40, "ardupilot")
+            result = upload_mission(link, 1, mission, timeout_s=0.05, retries=12)
+            assert result.verified and result.resends > 0
+            back = download_mission(link, 1, timeout_s=0.05, retries=12)
+            assert compare_missions(mission, list(back.items), skip_home=True) == ""
+
+
+KEY = bytes(range(32))
+
+
+def test_signing_right_key_works_wrong_key_is_named():
+    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)], signing_key=KEY) as fleet:
+        url = fleet.rovers[0].url
+        with MavLink(url, signing_key=KEY) as link:
+            assert upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=5.0, **FAST).verified
+        with MavLink(url, signing_key=bytes(32)) as link:
+            with pytest.raises(MissionTimeoutError) as info:
+                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=2.5, **FAST)
+            assert "no heartbeat from system 1" in str(info.value)
+            assert "signature check" in str(info.value) and "wrong signing key" in str(info.value)
+        with MavLink(url) as link:  # no key: we hear the rover, it ignores us
+            link.wait_heartbeat(1, 5.0)
+            with pytest.raises(MissionTimeoutError) as info:
+                upload_mission(link, 1, _mission(5, "ardupilot"), timeout_s=0.1, retries=1)
+            assert "MISSION_REQUEST 0" in str(info.value) and "no signing key" in str(info.value)
