@@ -14,6 +14,7 @@ examines a random sample of ``sample`` of them (a candidate list).
 from __future__ import annotations
 
 import logging
+import math
 from typing import Callable
 
 import numpy as np
@@ -83,6 +84,8 @@ def paper_tabu(rg: RouteGraph, routes: list[list[int]], m: int, alpha: float, rn
             routes_t = decode(trial, m, n)
             costs_t = [cur_costs[v] if routes_t[v] == cur_routes[v] else cost(v, routes_t[v]) for v in range(n)]
             key = objective(costs_t, alpha)
+            if not math.isfinite(key[0]):
+                continue  # a vehicle that cannot reach a set
             if tabu.get(pair, 0) > it and not key < best_key:
                 continue
             if best_move is None or key < best_move[0]:

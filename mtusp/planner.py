@@ -35,7 +35,7 @@ COVERS = ("maximal", "disjoint")
 NEAREST = 10
 
 
-def _check_inputs(area: Area, starts, sensor_range: float, alpha: float, method: str, cover: str,
+def check_inputs(area: Area, starts, sensor_range: float, alpha: float, method: str, cover: str,
                   finish, seconds, iterations) -> list[tuple[int, int]]:
     if len(starts) == 0:
         raise PlanInputError("no vehicle: give at least one start point")
@@ -57,7 +57,10 @@ def _check_inputs(area: Area, starts, sensor_range: float, alpha: float, method:
     for k, s in enumerate(starts):
         if len(s) != 2 or not all(math.isfinite(float(t)) for t in s):
             raise PlanInputError(f"start {k + 1} {s!r} is not a point X,Y in metres")
-        r, c = area.cell_of(float(s[0]), float(s[1]))
+        try:
+            r, c = area.cell_of(float(s[0]), float(s[1]))
+        except PlanInputError as exc:
+            raise PlanInputError(f"start {k + 1}: {exc}") from None
         if not area.free[r, c]:
             raise PlanInputError(f"start {k + 1} ({s[0]:g}, {s[1]:g}) lies in an obstacle (cell row {r}, column {c})")
         cells.append((r, c))
@@ -108,7 +111,7 @@ def prepare(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, 
             say: Callable[[str], None] = lambda msg: None) -> Instance:
     """Everything the searches need, from the area and the starts (inputs are checked first)."""
     if start_cells is None:
-        start_cells = _check_inputs(area, starts, sensor_range, 1.0, method, cover, finish, None, None)
+        start_cells = check_inputs(area, starts, sensor_range, 1.0, method, cover, finish, None, None)
     n = len(start_cells)
     if unseen is not None and np.asarray(unseen).shape != area.shape:
         raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
@@ -190,7 +193,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     """
     t0 = time.monotonic()
     say = on_progress or (lambda msg: None)
-    start_cells = _check_inputs(area, starts, sensor_range, alpha, method, cover, finish, seconds, iterations)
+    start_cells = check_inputs(area, starts, sensor_range, alpha, method, cover, finish, seconds, iterations)
     n = len(start_cells)
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:

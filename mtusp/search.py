@@ -32,6 +32,10 @@ class SearchResult:
 def objective(costs, alpha: float) -> tuple[float, float]:
     total = float(sum(costs))
     worst = float(max(costs)) if len(costs) else 0.0
+    if alpha == 1.0:  # not alpha * worst + 0 * total: 0 * inf is nan
+        return worst, total
+    if alpha == 0.0:
+        return total, total
     return alpha * worst + (1 - alpha) * total, total
 
 

@@ -13,6 +13,7 @@ perturbation.
 from __future__ import annotations
 
 import logging
+import math
 from typing import Callable
 
 import numpy as np
@@ -87,6 +88,8 @@ def tabu_search(rg: RouteGraph, states: list[RouteState], alpha: float, near: np
                     trial = costs.copy()
                     trial[va], trial[vb] = ca, cb
                     key = objective(trial, alpha)
+                    if not math.isfinite(key[0]):
+                        continue  # a vehicle that cannot reach the set
                     if (tabu.get((x, vb), 0) > it or tabu.get((y, va), 0) > it) and not key < best_key:
                         continue
                     if best_move_key is None or key < best_move_key:
@@ -104,6 +107,8 @@ def tabu_search(rg: RouteGraph, states: list[RouteState], alpha: float, near: np
                     trial = costs.copy()
                     trial[va] = c
                     key = objective(trial, alpha)
+                    if not math.isfinite(key[0]):
+                        continue  # a vehicle that cannot reach the set
                     tkey = ("rev", min(x, y), max(x, y))
                     if tabu.get(tkey, 0) > it and not key < best_key:
                         continue
@@ -114,6 +119,8 @@ def tabu_search(rg: RouteGraph, states: list[RouteState], alpha: float, near: np
                 trial = costs.copy()
                 trial[va], trial[vb] = rem, cb
                 key = objective(trial, alpha)
+                if not math.isfinite(key[0]):
+                    continue
                 if tabu.get((x, vb), 0) > it and not key < best_key:
                     continue
                 if best_move_key is None or key < best_move_key:

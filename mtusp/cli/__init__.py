@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import logging
+import re
 import sys
 
 # Sub-command modules, in the order ``mtusp --help`` lists them.
@@ -22,8 +23,20 @@ class CliError(Exception):
     """A problem with the user's input, reported as one line and exit code 2."""
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line naming the problem (``mtusp plan: error: ...``), exit code 2."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        # "--start -2.5,-1" is a point with negative coordinates, not an option
+        self._negative_number_matcher = re.compile(r"^-\d+$|^-\d*\.\d+$|^-[\d.eE+-]*(,[-\d.eE+]+)+$")
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="mtusp",
         description="Minimum-time multi-rover surveillance: plan, upload, fly a fleet, log and replay.",
     )

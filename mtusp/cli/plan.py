@@ -93,7 +93,11 @@ def run(args) -> int:
                                                                     file=sys.stderr, flush=True))
     if args.ids is not None and len(args.ids) != len(args.start):
         raise ValueError(f"{len(args.ids)} --id given for {len(args.start)} --start")
+    from mtusp.planner import check_inputs
+
     area = load_area(args.map, args.resolution, args.robot_radius, args.cell)
+    check_inputs(area, args.start, args.sensor_range, args.alpha, args.method, args.cover, args.finish,
+                 args.seconds, args.iterations)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
         f"{int(area.free.sum())} free")
     seconds = args.seconds - (time.monotonic() - t0) if args.seconds else None

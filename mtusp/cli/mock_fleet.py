@@ -1,0 +1,98 @@
+"""``mtusp mock-fleet``: start N loopback mock rovers and keep them running until Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import signal
+import sys
+import time
+
+# ArduPilot SITL's default location (CMAC, Canberra).
+DEFAULT_HOME = (-35.363262, 149.165237)
+DEFAULT_BASE_PORT = 20001
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "mock-fleet", help="run loopback mock rovers (MAVLink 2, ArduPilot Rover or PX4) until Ctrl-C",
+        description="Start N mock rovers on 127.0.0.1 and print one line per rover with its system id and "
+                    "connection URLs. Rover k (k = 1..N) has sysid k and listens on BASE_PORT + k - 1 "
+                    "(all on BASE_PORT with --shared-port). A UDP rover replies to whoever sent it something "
+                    "last: send it a HEARTBEAT first. Ctrl-C stops them.")
+    p.add_argument("--count", type=int, default=1, metavar="N", help="number of rovers (default 1)")
+    p.add_argument("--base-port", type=int, default=DEFAULT_BASE_PORT, metavar="P",
+                   help=f"port of the first rover (default {DEFAULT_BASE_PORT}); 0: any free ports")
+    p.add_argument("--home", default=f"{DEFAULT_HOME[0]},{DEFAULT_HOME[1]}", metavar="LAT,LON",
+                   help="home of the first rover in degrees (default ArduPilot SITL's CMAC)")
+    p.add_argument("--spacing-m", type=float, default=5.0, metavar="M",
+                   help="the other rovers start this many metres apart, eastwards (default 5)")
+    p.add_argument("--speed", type=float, default=2.0, metavar="M/S", help="driving speed (default 2)")
+    p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
+                   help="simulated seconds per wall-clock second (default 1)")
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key: 32 raw bytes, 64 hex digits, or a passphrase (SHA-256)")
+    p.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
+    p.add_argument("--tcp", action="store_true", help="TCP servers instead of UDP")
+    p.add_argument("--shared-port", action="store_true", help="all rovers on one port, in one process")
+    p.add_argument("--sysid-base", type=int, default=1, metavar="ID", help="system id of the first rover")
+    p.add_argument("--acceptance-radius-m", type=float, default=1.0, metavar="M")
+    p.add_argument("--battery-s", type=float, default=3600.0, metavar="S",
+                   help="simulated seconds of driving until the battery is empty (default 3600)")
+    p.add_argument("--loss", type=float, default=0.0, metavar="P", help="message loss probability, each way")
+    p.add_argument("--latency-ms", type=float, default=0.0, metavar="MS", help="one-way latency")
+    p.add_argument("--drop-at-s", type=float, default=None, metavar="S",
+                   help="all rovers fall silent this many wall-clock seconds after start")
+    p.add_argument("--upload-commit", choices=("atomic", "in_place"), default="atomic",
+                   help="atomic: an unfinished upload keeps the old mission; in_place: ArduPilot's storage")
+    p.add_argument("--log-level", default="WARNING", help="log level of the rover processes (stderr)")
+    p.set_defaults(func=run)
+
+
+def _parse_home(text: str) -> tuple[float, float]:
+    try:
+        lat_s, lon_s = text.split(",")
+        lat, lon = float(lat_s), float(lon_s)
+    except ValueError:
+        raise ValueError(f"--home {text!r}: expected LAT,LON in degrees") from None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180):
+        raise ValueError(f"--home {text!r}: latitude must be in -90..90 and longitude in -180..180")
+    return lat, lon
+
+
+def run(args: argparse.Namespace) -> int:
+    from fleet.mock import MockFleet, RoverSpec, load_signing_key
+
+    if args.count < 1:
+        raise ValueError(f"--count {args.count}: need at least one rover")
+    if not 1 <= args.sysid_base <= 251 - args.count:
+        raise ValueError(f"--sysid-base {args.sysid_base}: sysids must stay within 1..250")
+    if args.base_port != 0 and not 1024 <= args.base_port <= 65535 - args.count:
+        raise ValueError(f"--base-port {args.base_port}: must be in 1024..{65535 - args.count} (or 0)")
+    lat, lon = _parse_home(args.home)
+    key = load_signing_key(args.signing_key) if args.signing_key else None
+    specs = []
+    for i in range(args.count):
+        east_m = i * args.spacing_m
+        lon_i = lon + math.degrees(east_m / (6378137.0 * max(math.cos(math.radians(lat)), 0.01)))
+        specs.append(RoverSpec(
+            sysid=args.sysid_base + i, home_lat_deg=lat, home_lon_deg=lon_i, flavour=args.flavour,
+            speed_m_s=args.speed, time_scale=args.time_scale, acceptance_radius_m=args.acceptance_radius_m,
+            battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
+            upload_commit=args.upload_commit, loss_seed=i))
+    fleet = MockFleet.spawn(specs, transport="tcp" if args.tcp else "udp", shared_port=args.shared_port,
+                            signing_key=key, base_port=args.base_port or None, log_level=args.log_level)
+    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        for r in fleet.rovers:
+            print(f"ugv{r.sysid} sysid={r.sysid} url={r.url} mavsdk_url={r.mavsdk_url} pid={r.pid}", flush=True)
+        print(f"{len(fleet.rovers)} mock rover(s) running ({args.flavour}); Ctrl-C stops them", file=sys.stderr)
+        while any(r.alive() for r in fleet.rovers):
+            time.sleep(0.5)
+        print("mtusp mock-fleet: every rover process has exited", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        fleet.close()

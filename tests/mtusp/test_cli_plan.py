@@ -1,0 +1,61 @@
+"""``mtusp plan`` as a user runs it: a real subprocess, real files."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def _mtusp(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "mtusp", *args], capture_output=True, text=True, timeout=120,
+                          cwd=cwd)
+
+
+def test_plan_writes_a_verified_plan_and_a_picture(tmp_path):
+    out, png = tmp_path / "plan.json", tmp_path / "plan.png"
+    proc = _mtusp("plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--start", "31.5,31.5",
+                  "--seconds", "3", "--seed", "4", "--out", str(out), "--plot", str(png))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert [v["id"] for v in data["vehicles"]] == ["ugv1", "ugv2"]
+    assert data["verification"]["ok"] and data["verification"]["coverage"] == 1.0
+    assert data["stats"]["seed"] == 4 and data["sensor_range"] == 8.0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "coverage 100.00%" in proc.stdout
+    assert "first plan" in proc.stderr  # progress goes to stderr
+
+
+def test_plan_on_a_ros_map_with_inflation_and_coarse_cells(tmp_path):
+    out = tmp_path / "plan.json"
+    proc = _mtusp("plan", "turtlebot3_world", "--range", "inf", "--start", "-2.0,-0.5", "--robot-radius", "0.1",
+                  "--cell", "0.1", "--seconds", "5", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["sensor_range"] is None and data["verification"]["ok"]
+    assert data["stats"]["resolution"] == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["nothere.map", "--range", "5", "--start", "1,1"], "does not exist"),
+    (["pyproject.toml", "--range", "5", "--start", "1,1"], "unknown map format"),
+    (["random-32-32-10", "--range", "0", "--start", "1,1"], "must be positive"),
+    (["random-32-32-10", "--range", "5", "--start", "99,1"], "outside the map"),
+    (["random-32-32-10", "--range", "5", "--start", "1,1", "--alpha", "-0.1"], "alpha"),
+    (["random-32-32-10", "--range", "5"], "required: --start"),
+    (["random-32-32-10", "--range", "5", "--start", "one,two"], "not a point"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
+    out = tmp_path / "plan.json"
+    proc = _mtusp("plan", *args, "--out", str(out), cwd=tmp_path.parent if "pyproject" not in args[0] else None)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert not out.exists()
+
+
+def test_start_in_an_obstacle(tmp_path):
+    (tmp_path / "w.map").write_text("type octile\nheight 2\nwidth 3\nmap\n.@.\n...\n")
+    proc = _mtusp("plan", str(tmp_path / "w.map"), "--range", "3", "--start", "1.5,1.5", "--out",
+                  str(tmp_path / "p.json"))
+    assert proc.returncode == 2 and "lies in an obstacle" in proc.stderr
