@@ -134,7 +134,7 @@ class _Killer:
                 rover.kill()
             if bridge is not None:
                 bridge.kill()
-        log.warning("demo: %s %s", "hung" if self.s.hang else "killed", v)
+        log.info("demo: %s %s", "hung" if self.s.hang else "killed", v)
         if self.survey.on_event is not None:
             from fleet.records import FleetEvent
 

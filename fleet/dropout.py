@@ -80,7 +80,7 @@ class DropoutDetector:
                 return None
             loss = Loss(vehicle, cause, now_ns, detail)
             self._lost[vehicle] = loss
-        log.warning("%s lost: %s %s", vehicle, cause, detail)
+        log.info("%s lost: %s %s", vehicle, cause, detail)
         return loss
 
     def check_silence(self, now_ns: int) -> list[Loss]:

@@ -58,7 +58,7 @@ def save_run_png(path: str | Path, area, result, title: str = "") -> Path:
     axes[0][0].set_ylabel("y (m, north)")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97) if title else None)
     path = Path(path)
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -11,7 +11,7 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "fleet" / "examples" / "three-mo
 def test_example_scenario_loads_and_its_map_resolves():
     sc = load_scenario(EXAMPLE)
     assert [v.id for v in sc.vehicles] == ["ugv1", "ugv2", "ugv3"]
-    assert sc.vehicles[2].sysid == 3 and sc.vehicles[0].url.startswith("udpin:")
+    assert sc.vehicles[2].sysid == 3 and sc.vehicles[0].url == "udpout:127.0.0.1:20001"
     assert sc.sensor_range_m == 8.0 and sc.origin_alt_m == 488.0
     assert sc.map_path().is_file()
 
