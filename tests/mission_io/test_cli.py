@@ -1,0 +1,111 @@
+"""mtusp export / upload / download, in-process through the real dispatcher."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from mission_io.convert import plan_to_missions
+from mission_io.geodesy import GeoFrame
+from mission_io.qgc_plan import read_qgc_plan
+from mtusp.cli import main
+
+ORIGIN = "47.397742,8.545594,488"
+FRAME = GeoFrame(47.397742, 8.545594, 488.0, 30.0)
+
+
+def test_export_writes_one_file_per_vehicle(tmp_path, capsys):
+    rc = main(["export", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
+               "--format", "wpl", "--out-dir", str(tmp_path / "out"), "--speed", "1.5", "--dwell", "4"])
+    assert rc == 0
+    out = capsys.readouterr().out
+    assert "ugv1: 6 items (4 waypoints, ardupilot)" in out and "ugv2: 5 items" in out
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["ugv1.waypoints", "ugv2.waypoints"]
+    assert (tmp_path / "out" / "ugv1.waypoints").read_text().startswith("QGC WPL 110\n")
+
+
+def test_export_errors_are_one_line_exit_2(tmp_path, capsys):
+    rc = main(["export", "tests/data/mission_plan_small.json", "--origin", "95,8", "--format", "qgc",
+               "--out-dir", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "mtusp export: error:" in err and "lat_deg=95.0" in err
+
+
+def test_a_planner_plan_exported_and_read_by_mavsdk_gives_our_lat_lon_sequence(tmp_path, capsys, mavsdk_gcs):
+    pytest.importorskip("mtusp.cli.plan")
+    flavour, gcs = mavsdk_gcs
+    plan_path = tmp_path / "plan.json"
+    rc = main(["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--start", "30.5,30.5",
+               "--seconds", "5", "--iterations", "30", "--seed", "1", "--out", str(plan_path), "--quiet"])
+    assert rc == 0, capsys.readouterr().err
+    plan = json.loads(plan_path.read_text())
+    rc = main(["export", str(plan_path), "--origin", ORIGIN, "--bearing", "30", "--format", "qgc",
+               "--flavour", flavour, "--dwell", "2", "--out-dir", str(tmp_path / "qgc")])
+    assert rc == 0
+    ours = plan_to_missions(plan, FRAME, flavour, dwell_s=2.0)
+    assert len(ours) == 2
+    for vehicle in plan["vehicles"]:
+        vid = vehicle["id"]
+        imported = gcs.mission_raw.import_qgroundcontrol_mission(str(tmp_path / "qgc" / f"{vid}.plan")).mission_items
+        nav = [(i.x, i.y) for i in imported if i.command == 16 and i.frame in (3, 6)]
+        assert nav == [(i.x, i.y) for i in ours[vid].items if i.command == 16 and i.frame == 6]
+        # and those are the plan's waypoints, in order, to 1e-7 degrees
+        lat, lon, _ = FRAME.to_wgs84([p[0] for p in vehicle["waypoints"]], [p[1] for p in vehicle["waypoints"]])
+        assert [x for x, _ in nav] == [round(v * 1e7) for v in lat]
+        assert [y for _, y in nav] == [round(v * 1e7) for v in lon]
+        holds = [i.param1 for i in imported if i.command == 16 and i.frame in (3, 6)]
+        assert [k for k, h in enumerate(holds) if h > 0] == sorted(vehicle["surveillance"])
+
+
+def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_path, capsys):
+    mock = pytest.importorskip("fleet.mock")
+    specs = [mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456),
+             mock.RoverSpec(sysid=2, home_lat_deg=47.3977, home_lon_deg=8.5456, flavour="px4",
+                            refuse_next_upload=True)]
+    with mock.MockFleet.spawn(specs) as fleet:
+        r1, r2 = fleet.rovers
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
+                   "--vehicle", f"ugv1={r1.url}", "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3"])
+        captured = capsys.readouterr()
+        assert rc == 1
+        assert "ugv1: upload 5/5" in captured.out and "ugv1 (system 1): 5 items uploaded, verified" in captured.out
+        assert "ugv2 (system 2): upload failed: MAV_MISSION_DENIED" in captured.err
+        assert "1 of 2 vehicle(s) did not take their mission: ugv2" in captured.err
+
+        out = tmp_path / "ugv1.plan"
+        rc = main(["download", "--vehicle", f"ugv1={r1.url}", "--out", str(out), "--timeout", "0.3"])
+        assert rc == 0 and "ugv1 (system 1): 5 items (ardupilot)" in capsys.readouterr().out
+        back = read_qgc_plan(out)
+        expected = plan_to_missions(json.loads(open("tests/data/mission_plan_small.json").read()), FRAME)["ugv1"]
+        assert back.positions_deg() == expected.positions_deg()
+
+        # the second time the PX4 rover takes it, re-encoded without a home item, and starts
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
+                   "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start"])
+        captured = capsys.readouterr()
+        assert rc == 0, captured.err
+        assert "ugv2 (system 2): 3 items uploaded, verified, started" in captured.out
+        assert "not uploaded (no --vehicle given): ugv1" in captured.out
+        from mission_io.link import MavLink
+
+        with MavLink(r2.url) as link:
+            hb = link.wait_heartbeat(2, 5.0)
+            deadline = time.monotonic() + 3.0
+            while not hb.armed and time.monotonic() < deadline:
+                time.sleep(0.05)
+                hb = link.heartbeat(2)
+            assert hb.armed and hb.custom_mode == (4 << 16) | (4 << 24)  # PX4 AUTO.MISSION
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--vehicle", "ugv1"], "is not ID=URL"),
+    (["--vehicle", "ugv1=serial:/dev/ttyS0"], "is not udpout:HOST:PORT"),
+    (["--vehicle", "ugv9=udpout:127.0.0.1:9"], "no mission in the plan for vehicle(s) ugv9"),
+    (["--vehicle", "ugv1=udpout:127.0.0.1:9", "--vehicle", "ugv2=udpout:127.0.0.1:9"], "#SYSID"),
+])
+def test_upload_input_errors_exit_2(argv, message, capsys):
+    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN] + argv)
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and err.startswith("mtusp upload: error:")
