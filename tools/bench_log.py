@@ -198,7 +198,9 @@ def bench_replay(args, tmp: Path) -> None:
             for _ in range(args.rounds):
                 with lock:
                     received[0] = 0
+                cpu0 = time.process_time()
                 res = replay(path, pub_s, speed=math.inf, topics=topics)
+                cpu_s = time.process_time() - cpu0
                 deadline = time.monotonic() + 10
                 while time.monotonic() < deadline:
                     with lock:
@@ -209,7 +211,8 @@ def bench_replay(args, tmp: Path) -> None:
                 with lock:
                     got = received[0]
                 print(f"  {label}: {res.messages} messages in {res.wall_s:.3f} s = {res.speedup:.0f}x real time "
-                      f"({res.messages / res.wall_s:.0f} msg/s); subscriber got {got}")
+                      f"({res.messages / res.wall_s:.0f} msg/s; process CPU {cpu_s:.3f} s incl. the subscriber, "
+                      f"{span / cpu_s:.0f}x per CPU second); subscriber got {got}")
             print(f"  {label}: median {statistics.median(speeds):.0f}x real time")
         res = replay(path, pub_s, speed=100.0)
         print(f"  --speed 100 (default topics): {res.wall_s:.3f} s wall for {span:.0f} s recorded "

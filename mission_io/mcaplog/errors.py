@@ -17,6 +17,10 @@ class LogClosedError(LogError):
     """A write to a :class:`~mission_io.mcaplog.RunLog` that was already closed."""
 
 
+class LogArgumentTypeError(LogError, TypeError):
+    """An argument of the wrong kind (a planner Area given to ``map`` without a GeoFrame...)."""
+
+
 class LogReadError(LogError):
     """A log file that cannot be read (not MCAP, no such topic, no summary...)."""
 

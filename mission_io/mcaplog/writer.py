@@ -21,7 +21,7 @@ from typing import Any, BinaryIO
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from . import schemas
-from .errors import LogClosedError, LogError
+from .errors import LogArgumentTypeError, LogClosedError, LogError
 
 log = logging.getLogger(__name__)
 
@@ -325,7 +325,8 @@ def _geojson_text(value: dict[str, Any] | str, what: str) -> str:
     elif isinstance(value, dict):
         obj = value
     else:
-        raise LogError(f"{what} of type {type(value).__name__} not understood: GeoJSON dict or text expected")
+        raise LogArgumentTypeError(f"{what} of type {type(value).__name__} not understood: GeoJSON dict or text "
+                                   "expected (or pass frame=GeoFrame(...) to convert the planner's records)")
     if not isinstance(obj, dict) or "type" not in obj:
         raise LogError(f"{what} GeoJSON not understood: an object with a 'type' expected")
     return json.dumps(obj, separators=(",", ":"))

@@ -70,3 +70,9 @@ def test_runlog_map_and_plan_with_a_frame(tmp_path):
     assert got["/map"]["features"][0]["properties"]["kind"] == "map"
     assert got["/cover"]["features"][0]["properties"]["cells"] == 6
     assert got["/plan/geojson"]["features"][0]["geometry"]["type"] == "LineString"
+
+
+def test_map_of_a_planner_area_without_a_frame_is_a_type_error(tmp_path):
+    with RunLog(tmp_path / "noframe.mcap") as log:
+        with pytest.raises(TypeError, match="frame=GeoFrame"):
+            log.map(_area())
