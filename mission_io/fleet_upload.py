@@ -148,7 +148,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                 started = True
             outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started)
         except (MissionError, MissionIOError) as exc:
-            log.warning("%s: %s", target.vehicle_id, exc)
+            log.info("%s: %s", target.vehicle_id, exc)  # the caller reports it
             outcome = FleetOutcome(target.vehicle_id, sysid, result, exc)
         with lock:
             outcomes[target.vehicle_id] = outcome

@@ -460,9 +460,9 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
         if ex.run(timeout_s, min(retries, 2)) and ex.error is None:
             state = "cleared"
         else:
-            log.warning("%s: clearing after the failed %s did not work either", err.vehicle, err.step)
+            log.info("%s: clearing after the failed %s did not work either", err.vehicle, err.step)
     cls = type(err)
-    log.warning("%s: %s failed (%s); mission %s", err.vehicle, err.step, err.result, state)
+    log.info("%s: %s failed (%s); mission %s", err.vehicle, err.step, err.result, state)
     return cls(err.vehicle, err.step, err.result, mission_state=state, detail=err.detail)
 
 

@@ -163,3 +163,49 @@ def test_signing_right_key_works_wrong_key_is_named():
             with pytest.raises(MissionTimeoutError) as info:
                 upload_mission(link, 1, _mission(5, "ardupilot"), timeout_s=0.1, retries=1)
             assert "MISSION_REQUEST 0" in str(info.value) and "no signing key" in str(info.value)
+
+
+def test_concurrent_calls_on_one_target_are_serialised(rover):
+    import threading
+
+    flavour, link = rover
+    missions = [_mission(15, flavour, shift=k * 1e-3) for k in range(3)]
+    results, errors = [], []
+
+    def go(m):
+        try:
+            results.append(upload_mission(link, 1, m, **FAST))
+        except Exception as exc:  # collected and asserted below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=go, args=(m,)) for m in missions]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=20)
+    assert not errors and len(results) == 3 and all(r.verified for r in results)
+
+
+def test_tcp_rover():
+    with MockFleet.spawn([RoverSpec(sysid=7, flavour="px4", **HOME)], transport="tcp") as fleet:
+        url = fleet.rovers[0].url
+        assert url.startswith("tcp:")
+        with MavLink(url) as link:
+            link.wait_heartbeat(7, 5.0)
+            assert upload_mission(link, 7, _mission(50, "px4"), **FAST).verified
+
+
+def test_links_refuse_bad_urls_and_closed_ports():
+    import socket
+
+    from mission_io.errors import LinkError
+
+    with socket.socket() as s:  # a TCP port that was free a moment ago and is closed now
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    with pytest.raises(LinkError, match="is not udpout"):
+        MavLink("serial:/dev/ttyUSB0")
+    with pytest.raises(LinkError, match="HOST:PORT"):
+        MavLink("udpout:127.0.0.1")
+    with pytest.raises(LinkError, match="cannot connect"):
+        MavLink(f"tcp:127.0.0.1:{port}")
