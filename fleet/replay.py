@@ -8,6 +8,10 @@ Each MCAP topic goes to the Zenoh key the live fleet uses (DESIGN.md), payload b
 - ``/mavlink/<v>``      -> ``mtusp/fleet/<v>/mavlink`` (the raw frame in the bridge's framing,
   :func:`fleet.bridge.pack_mavlink`; only when asked for, it is not in the default set)
 
+With ``liveliness=True`` the replay also holds each rover's liveliness token
+``mtusp/fleet/<v>/alive`` as its bridge did: declared at a status with ``heartbeat_fresh``
+true, released at one with it false and after the rover's last recorded status.
+
 JSON payloads carry encoding ``application/json``; every sample carries as attachment the
 recorded log time (little-endian int64 nanoseconds), so a subscriber can tell replayed time.
 Messages go out in log-time order; message ``i`` is published at
@@ -96,6 +100,7 @@ def replay(
     topics: Iterable[str] | None = None,
     stop: threading.Event | None = None,
     on_publish: Callable[[str, LogRecord], None] | None = None,
+    liveliness: bool = False,
 ) -> ReplayResult:
     """Publish the recorded messages of ``path`` on ``session`` (an open ``zenoh.Session``).
 
@@ -105,6 +110,7 @@ def replay(
         when named exactly; globs simply skip such topics.
     :param stop: set it to end the replay early (``ReplayResult.stopped`` then is True).
     :param on_publish: called with (zenoh key, record) after each put.
+    :param liveliness: also hold the rovers' liveliness tokens (see the module doc).
     """
     import zenoh
 
@@ -133,6 +139,7 @@ def replay(
     n = 0
     t0_log: int | None = None
     last_log = 0
+    tokens = _Tokens(session, path, chosen) if liveliness else None
     start = time.monotonic_ns()
     stopped = False
     try:
@@ -170,9 +177,13 @@ def replay(
             per_key[key] = per_key.get(key, 0) + 1
             n += 1
             last_log = rec.log_time_ns
+            if tokens is not None:
+                tokens.after(rec)
             if on_publish is not None:
                 on_publish(key, rec)
     finally:
+        if tokens is not None:
+            tokens.release_all()
         for pub in publishers.values():
             try:
                 pub.undeclare()
@@ -182,6 +193,46 @@ def replay(
     span_s = (last_log - t0_log) / 1e9 if t0_log is not None else 0.0
     log.info("replayed %d messages of %s (%.1f s recorded) in %.2f s", n, os.fspath(path), span_s, wall_s)
     return ReplayResult(messages=n, per_key=per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
+
+
+class _Tokens:
+    """The rovers' liveliness tokens during a replay, following the recorded heartbeat state."""
+
+    def __init__(self, session, path, topics: list[str]) -> None:
+        self._liveliness = session.liveliness()
+        self._held: dict[str, object] = {}
+        self._last: dict[str, tuple[int, int]] = {}  # vehicle -> (log time, sequence) of its last status
+        status_topics = [t for t in topics if _STATUS.match(t)]
+        if status_topics:
+            for rec in iter_records(path, status_topics):
+                self._last[_STATUS.match(rec.topic).group(1)] = (rec.log_time_ns, rec.sequence)
+
+    def after(self, rec: LogRecord) -> None:
+        m = _STATUS.match(rec.topic)
+        if not m:
+            return
+        v = m.group(1)
+        try:
+            fresh = bool(json.loads(rec.data).get("heartbeat_fresh", True))
+        except (ValueError, AttributeError):
+            fresh = True
+        if self._last.get(v) == (rec.log_time_ns, rec.sequence):
+            fresh = False  # the bridge is gone after its last status
+        if fresh and v not in self._held:
+            self._held[v] = self._liveliness.declare_token(keys.alive(v))
+        elif not fresh and v in self._held:
+            self._undeclare(v)
+
+    def _undeclare(self, v: str) -> None:
+        token = self._held.pop(v)
+        try:
+            token.undeclare()
+        except Exception:  # the session may be closing
+            pass
+
+    def release_all(self) -> None:
+        for v in list(self._held):
+            self._undeclare(v)
 
 
 def replay_attachment_time_ns(attachment: bytes) -> int:

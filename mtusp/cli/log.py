@@ -43,6 +43,8 @@ def register(subparsers) -> None:
     r.add_argument("--topics", nargs="+", metavar="TOPIC",
                    help="MCAP topics or globs (default: /fleet/*/status /events /plan; "
                         "/mavlink/* adds the raw frames)")
+    r.add_argument("--liveliness", action="store_true",
+                   help="also hold each rover's liveliness token mtusp/fleet/<v>/alive as its bridge did")
     r.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
     r.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
@@ -137,7 +139,8 @@ def _replay(args) -> int:
     try:
         time.sleep(max(0.0, args.wait))
         try:
-            result = replay(args.log, session, speed=args.speed, topics=args.topics, stop=stop)
+            result = replay(args.log, session, speed=args.speed, topics=args.topics, stop=stop,
+                            liveliness=args.liveliness)
         except KeyboardInterrupt:
             stop.set()
             raise

@@ -169,3 +169,40 @@ def test_stop_ends_a_replay_early(recorded, zenoh_pair):
     finally:
         timer.cancel()
     assert result.stopped and 0 < result.messages < 40 and result.wall_s < 0.5
+
+
+def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
+    import zenoh
+
+    path = tmp_path / "alive.mcap"
+    fresh = {"ugv1": [True] * 8, "ugv2": [True, True, False, False, True, True, True, True],
+             "ugv3": [True, True, True]}  # ugv3's bridge dies after its third status
+    with RunLog(path) as log:
+        for k in range(8):
+            for v, states in fresh.items():
+                if k < len(states):
+                    log.status(v, {"vehicle": v, "heartbeat_fresh": states[k]}, t_ns=T0 + (k * 3 + int(v[-1])) * 10 * MS)
+    sub_session, _, pub_session = zenoh_pair
+    changes = []
+    lock = threading.Lock()
+
+    def on(sample):
+        with lock:
+            changes.append((str(sample.key_expr).split("/")[2], sample.kind == zenoh.SampleKind.PUT))
+
+    sub = sub_session.liveliness().declare_subscriber("mtusp/fleet/*/alive", on)
+    try:
+        time.sleep(0.3)
+        replay(path, pub_session, speed=1.0, liveliness=True)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            with lock:
+                if len(changes) >= 8:
+                    break
+            time.sleep(0.02)
+        time.sleep(0.2)
+    finally:
+        sub.undeclare()
+    by_vehicle = {v: [put for w, put in changes if w == v] for v in fresh}
+    assert by_vehicle == {"ugv1": [True, False], "ugv2": [True, False, True, False], "ugv3": [True, False]}
+    assert changes.index(("ugv3", False)) < changes.index(("ugv1", False))  # ugv3 went first
