@@ -111,7 +111,8 @@ class MavLink:
         self._next_handle = 0
         self._heartbeats: dict[int, Heartbeat] = {}
         self._rx_count: dict[int, int] = defaultdict(int)
-        self.signature_failures: dict[int, int] = defaultdict(int)
+        self.signature_failures: dict[int, int] = defaultdict(int)  # signed, wrong signature
+        self.unsigned_rejected: dict[int, int] = defaultdict(int)  # unsigned, and we sign
         self._target_locks: dict[int, threading.RLock] = defaultdict(threading.RLock)
         self._heartbeat_period_s = heartbeat_period_s
         self.mav.set_send_callback(self._on_send)
@@ -222,6 +223,13 @@ class MavLink:
                 bad = sum(self.signature_failures.values())
                 good = sum(self._rx_count.values())
             hb = self._heartbeats.get(sysid) if sysid is not None else None
+        with self._state_lock:
+            unsigned = (self.unsigned_rejected.get(sysid, 0) if sysid is not None
+                        else sum(self.unsigned_rejected.values()))
+        if unsigned and not bad:
+            return (f" ({unsigned} unsigned message(s) from "
+                    f"{'system %d' % sysid if sysid is not None else 'the link'} were dropped: "
+                    "the vehicle does not sign, and this link has a signing key)")
         if bad:
             return (f" ({bad} message(s) from {'system %d' % sysid if sysid is not None else 'the link'}"
                     " failed the signature check: wrong signing key?)")
@@ -301,7 +309,10 @@ class MavLink:
                 raw = msg.get_msgbuf()
                 if "signature" in str(reason) and len(raw) > 6 and raw[0] == 0xFD:
                     with self._state_lock:
-                        self.signature_failures[raw[5]] += 1
+                        if raw[2] & 0x01:
+                            self.signature_failures[raw[5]] += 1
+                        else:
+                            self.unsigned_rejected[raw[5]] += 1
                 continue
             sysid = msg.get_srcSystem()
             if self._taps:

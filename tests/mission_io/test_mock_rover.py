@@ -155,7 +155,7 @@ def test_signing_right_key_works_wrong_key_is_named():
             assert upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=5.0, **FAST).verified
         with MavLink(url, signing_key=bytes(32)) as link:
             with pytest.raises(MissionTimeoutError) as info:
-                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=2.5, **FAST)
+                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=1.5, **FAST)
             assert "no heartbeat from system 1" in str(info.value)
             assert "signature check" in str(info.value) and "wrong signing key" in str(info.value)
         with MavLink(url) as link:  # no key: we hear the rover, it ignores us
@@ -209,3 +209,10 @@ def test_links_refuse_bad_urls_and_closed_ports():
         MavLink("udpout:127.0.0.1")
     with pytest.raises(LinkError, match="cannot connect"):
         MavLink(f"tcp:127.0.0.1:{port}")
+
+
+def test_a_key_for_a_rover_that_does_not_sign_is_named():
+    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url, signing_key=KEY) as link:
+            with pytest.raises(MissionTimeoutError, match="the vehicle does not sign"):
+                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=1.5, **FAST)
