@@ -1,0 +1,314 @@
+"""Benchmark: the planner (ours, "tabu", and the paper's method, "paper") against an OR-Tools routing model.
+
+Protocol (issue 2, "Speed and quality"); figures and the exact commands are in docs/benchmarks.md.
+
+Instances: ``random-64-64-20`` (R = 10 m, 4 vehicles), ``lak307d`` (R = 12 m, 4 vehicles) and
+``Berlin_1_256`` (1 m cells, R = 25 m, 8 vehicles), bundled maps read by ``mtusp.read_map``; the
+vehicles start on the distinct free cells whose centres are nearest the map's lower-left corner;
+alpha = 1 (min-max), free finish.
+
+1. **First valid plan.** Wall time of ``mtusp.plan(..., iterations=0)`` (the constructed plan,
+   polylines and verification included), median of ``--repeats`` (3) runs in one process after one
+   warm-up run.
+2. **Makespan at a budget.** For every budget in ``--budgets`` (10, 60 s) and seed in ``--seeds``:
+   ``plan(..., seconds=T, seed=S)`` for "tabu" and "paper", and the OR-Tools model of
+   tools/ortools_model.py given the same wall time from before ``prepare()`` (set-up included).
+   OR-Tools' node sequences are turned into polylines by the planner's own ``build_polyline``, and
+   every plan (ours and OR-Tools') is scored by its polyline makespan and checked by ``mtusp.verify``.
+   The ratio reported is makespan(ours) / makespan(OR-Tools) (target <= 0.9).
+3. **Peak memory.** Every measurement runs in a fresh subprocess; it reports its own peak resident
+   set size (``ru_maxrss`` of itself) and that of its children (the distance workers' pool), in MiB.
+
+Run: ``python tools/bench_planner.py --out bench_planner.json`` (about 15 minutes on 2 cores);
+``--quick`` runs the two small maps with a 3 s budget, one first-plan repeat (about a minute).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+INSTANCES = {  # name: (sensor range R in metres, vehicles)
+    "random-64-64-20": (10.0, 4),
+    "lak307d": (12.0, 4),
+    "Berlin_1_256": (25.0, 8),
+}
+METHODS = ("tabu", "paper", "ortools", "ortools-c1")  # ortools-cK: OR-Tools with at most K candidates per set
+
+
+def corner_starts(area, count: int) -> list[tuple[float, float]]:
+    """Centres of the ``count`` distinct free cells nearest the lower-left corner of the map."""
+    import numpy as np
+
+    rr, cc = np.nonzero(area.free)
+    x, y = area.cell_center(rr, cc)
+    x0, y0 = area.origin
+    order = np.lexsort((cc, -rr, np.hypot(x - x0, y - y0)))[:count]
+    if len(order) < count:
+        raise ValueError(f"map {area.name} has only {len(order)} free cells for {count} vehicles")
+    return [(float(x[i]), float(y[i])) for i in order]
+
+
+def load(name: str):
+    import mtusp
+
+    if name not in INSTANCES:
+        raise ValueError(f"unknown instance {name!r}; choose from {', '.join(INSTANCES)}")
+    area = mtusp.read_map(mtusp.bundled_map(name))
+    r, n = INSTANCES[name]
+    return area, corner_starts(area, n), r
+
+
+def _memory() -> dict:
+    kib_self = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    kib_children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return {"peak_rss_mib": round(kib_self / 1024, 1), "peak_rss_children_mib": round(kib_children / 1024, 1)}
+
+
+def job_first(name: str, repeats: int, seed: int) -> dict:
+    import mtusp
+
+    area, starts, r = load(name)
+    mtusp.plan(area, starts, r, iterations=0, seconds=None, seed=seed)  # warm-up
+    times, last = [], None
+    for _ in range(repeats):
+        t = time.monotonic()
+        last = mtusp.plan(area, starts, r, iterations=0, seconds=None, seed=seed)
+        times.append(time.monotonic() - t)
+    return {"job": "first", "instance": name, "seed": seed, "seconds": [round(t, 3) for t in times],
+            "median_s": round(statistics.median(times), 3), "makespan_m": round(last.plan.makespan, 2),
+            "ok": last.report.ok, "coverage": last.report.coverage, "sets": last.stats.sets,
+            "candidates": last.stats.candidates, "setup_s": last.stats.seconds_setup, **_memory()}
+
+
+def job_ours(name: str, method: str, budget: float, seed: int) -> dict:
+    import mtusp
+
+    area, starts, r = load(name)
+    t = time.monotonic()
+    res = mtusp.plan(area, starts, r, alpha=1.0, seconds=budget, seed=seed, method=method)
+    wall = time.monotonic() - t
+    return {"job": "budget", "instance": name, "method": method, "budget_s": budget, "seed": seed,
+            "wall_s": round(wall, 3), "makespan_m": round(res.plan.makespan, 2), "total_m": round(res.plan.total, 2),
+            "ok": res.report.ok, "coverage": res.report.coverage, "iterations": res.stats.iterations,
+            "sets": res.stats.sets, **_memory()}
+
+
+def _max_candidates(method: str) -> int | None:
+    """``ortools`` -> None (all candidates), ``ortools-cK`` -> K."""
+    if method == "ortools":
+        return None
+    if method.startswith("ortools-c") and method[9:].isdigit() and int(method[9:]) > 0:
+        return int(method[9:])
+    raise ValueError(f"unknown method {method!r}: use tabu, paper, ortools or ortools-cK (K candidates per set)")
+
+
+def job_ortools(name: str, method: str, budget: float, seed: int, exact: bool) -> dict:
+    import numpy as np
+
+    import mtusp
+    from mtusp.planner import prepare
+    from mtusp.smooth import build_polyline
+    from tools.ortools_model import solve
+
+    max_candidates = _max_candidates(method)
+    area, starts, r = load(name)
+    t0 = time.monotonic()
+    inst = prepare(area, starts, r)
+    t_prep = time.monotonic() - t0
+    run = solve(inst, t0 + budget, max_candidates=max_candidates, exact=exact, budget_start=t0)
+    wall = time.monotonic() - t0
+    out = {"job": "budget", "instance": name, "method": method, "budget_s": budget, "seed": seed,
+           "wall_s": round(wall, 3), "status": run.status, "nodes": run.nodes, "pairs": run.pairs,
+           "bounded_pairs": run.bounded_pairs, "prepare_s": round(t_prep, 3),
+           "distances_s": round(run.seconds_distances - t_prep, 3), "model_s": round(run.seconds_model, 3),
+           "search_s": round(run.seconds_search, 3), "search_limit_s": round(run.search_limit_s, 3),
+           "solutions": len(run.solutions),
+           "first_solution_s": round(run.solutions[0][0], 3) if run.solutions else None,
+           "model_makespan_m": run.model_makespan_m, "max_candidates": max_candidates, "exact": exact,
+           "sets": len(inst.cover)}
+    if run.routes is None:
+        out.update(makespan_m=None, total_m=None, ok=False, coverage=None)
+    else:
+        t = time.monotonic()
+        paths = {}
+        for v, nodes in enumerate(run.routes):
+            wps, _ = build_polyline(area, inst.oracle, starts[v], inst.start_nodes[v], list(nodes), None)
+            paths[f"ugv{v + 1}"] = wps
+        lengths = [float(np.hypot(*np.diff(w, axis=0).T).sum()) if len(w) > 1 else 0.0 for w in paths.values()]
+        rep = mtusp.verify(area, paths, r, inst.targets, inst.unreachable_cells)
+        out.update(makespan_m=round(max(lengths), 2), total_m=round(sum(lengths), 2), ok=rep.ok,
+                   coverage=rep.coverage, scoring_s=round(time.monotonic() - t, 3))
+    out.update(_memory())
+    return out
+
+
+def worker(spec: dict) -> dict:
+    kind = spec["kind"]
+    if kind == "first":
+        return job_first(spec["instance"], spec["repeats"], spec["seed"])
+    if spec["method"].startswith("ortools"):
+        return job_ortools(spec["instance"], spec["method"], spec["budget"], spec["seed"], spec.get("exact", False))
+    return job_ours(spec["instance"], spec["method"], spec["budget"], spec["seed"])
+
+
+def run_job(spec: dict, timeout_s: float) -> dict:
+    """One measurement in a fresh interpreter; its last stdout line is the JSON result."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(spec)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env, cwd=str(ROOT))
+    except subprocess.TimeoutExpired:
+        return {**spec, "error": f"timed out after {timeout_s:.0f} s"}
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = (proc.stderr.strip().splitlines() or ["(no output)"])[-1]
+        return {**spec, "error": f"exit {proc.returncode}: {tail}"}
+    return json.loads(lines[-1])
+
+
+def _fmt(x, spec="{:.1f}") -> str:
+    return "-" if x is None else spec.format(x)
+
+
+def best_baseline(budget_results: list[dict]) -> dict:
+    """(instance, budget, seed) -> the shortest verified OR-Tools makespan over its variants."""
+    ref: dict = {}
+    for r in budget_results:
+        if r["method"].startswith("ortools") and r.get("ok") and r.get("makespan_m") is not None:
+            key = (r["instance"], r["budget_s"], r["seed"])
+            ref[key] = min(ref.get(key, float("inf")), r["makespan_m"])
+    return ref
+
+
+def summarize(results: list[dict]) -> list[str]:
+    lines = ["first valid plan (plan(..., iterations=0)), median of repeats after a warm-up:",
+             f"{'instance':<16} {'median s':>9} {'runs s':<24} {'makespan m':>10} {'ok':>3} {'sets':>5} "
+             f"{'peak MiB':>8} {'+child':>7}"]
+    for r in results:
+        if r.get("job") == "first":
+            lines.append(f"{r['instance']:<16} {r['median_s']:>9.2f} {','.join(map(str, r['seconds'])):<24} "
+                         f"{r['makespan_m']:>10.1f} {'yes' if r['ok'] else 'NO':>3} {r['sets']:>5} "
+                         f"{r['peak_rss_mib']:>8.0f} {r['peak_rss_children_mib']:>7.0f}")
+        elif "error" in r and r.get("kind") == "first":
+            lines.append(f"{r['instance']:<16} ERROR {r['error']}")
+    budget = [r for r in results if r.get("job") == "budget" or (r.get("kind") == "budget" and "error" in r)]
+    if len(lines) == 2:
+        lines = []
+    if not budget:
+        return lines
+    lines += ["", "makespan (m, polyline, verified) at a wall-time budget; ratio = ours / best verified OR-Tools "
+              "variant at that budget:",
+              f"{'instance':<16} {'T s':>4} {'seed':>4} {'method':<8} {'makespan':>9} {'ok':>3} {'wall s':>7} "
+              f"{'ratio':>6} {'peak MiB':>8} {'+child':>7}  notes"]
+    ref = best_baseline(budget)
+    for r in budget:
+        key = (r["instance"], r.get("budget_s", r.get("budget")), r["seed"])
+        if "error" in r:
+            lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<8} ERROR {r['error']}")
+            continue
+        base = ref.get(key)
+        ratio = (r["makespan_m"] / base if (base and r["makespan_m"] is not None and r["ok"]
+                 and not r["method"].startswith("ortools")) else None)
+        notes = ""
+        if r["method"].startswith("ortools"):
+            notes = (f"{r['status']}; {r['nodes']} nodes; set-up {r['prepare_s'] + r['distances_s'] + r['model_s']:.1f} s"
+                     f"; first sol. {_fmt(r['first_solution_s'])} s; {r['solutions']} sols")
+            if r["bounded_pairs"]:
+                notes += f"; {r['bounded_pairs']} bounded pairs"
+            if r["max_candidates"]:
+                notes += f"; <= {r['max_candidates']} cand./set"
+        else:
+            notes = f"{r['iterations']} iterations"
+        lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<8} {_fmt(r['makespan_m']):>9} "
+                     f"{('yes' if r['ok'] else 'NO') if r['makespan_m'] is not None else '-':>3} {r['wall_s']:>7.1f} "
+                     f"{_fmt(ratio, '{:.3f}'):>6} {r['peak_rss_mib']:>8.0f} {r['peak_rss_children_mib']:>7.0f}  {notes}")
+    return lines
+
+
+def _git_state() -> dict:
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "mtusp"], cwd=ROOT, capture_output=True,
+                               text=True).stdout.split()
+        return {"commit": head, "mtusp_uncommitted": dirty[1::2]}
+    except OSError:
+        return {}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--instances", default=None, help="comma-separated (default: all three; --quick: the small two)")
+    ap.add_argument("--budgets", default=None, help="seconds, comma-separated (default 10,60; --quick: 3)")
+    ap.add_argument("--seeds", default="1", help="comma-separated seeds for the budget runs (default 1)")
+    ap.add_argument("--methods", default=",".join(METHODS),
+                    help="comma-separated from tabu, paper, ortools (all candidates), ortools-cK (K per set)")
+    ap.add_argument("--repeats", type=int, default=None, help="first-plan runs after the warm-up (default 3)")
+    ap.add_argument("--no-first", action="store_true", help="skip the first-plan measurement")
+    ap.add_argument("--no-budget", action="store_true", help="skip the budget runs")
+    ap.add_argument("--ortools-exact", action="store_true",
+                    help="compute every distance for OR-Tools (counts against its budget) instead of hub bounds")
+    ap.add_argument("--quick", action="store_true", help="small maps, 3 s budget, one first-plan repeat")
+    ap.add_argument("--out", type=Path, default=None, help="write all results as JSON here")
+    ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.worker is not None:
+        print(json.dumps(worker(json.loads(args.worker))), flush=True)
+        return 0
+    names = (args.instances or ("random-64-64-20,lak307d" if args.quick else ",".join(INSTANCES))).split(",")
+    for n in names:
+        if n not in INSTANCES:
+            ap.error(f"unknown instance {n!r}; choose from {', '.join(INSTANCES)}")
+    budgets = [float(b) for b in (args.budgets or ("3" if args.quick else "10,60")).split(",")]
+    seeds = [int(s) for s in args.seeds.split(",")]
+    methods = args.methods.split(",")
+    for m in methods:
+        if m not in ("tabu", "paper") and not m.startswith("ortools"):
+            ap.error(f"unknown method {m!r}")
+        if m.startswith("ortools"):
+            try:
+                _max_candidates(m)
+            except ValueError as e:
+                ap.error(str(e))
+    repeats = args.repeats or (1 if args.quick else 3)
+    specs = []
+    if not args.no_first:
+        specs += [{"kind": "first", "instance": n, "repeats": repeats, "seed": seeds[0]} for n in names]
+    if not args.no_budget:
+        specs += [{"kind": "budget", "instance": n, "method": m, "budget": b, "seed": s,
+                   "exact": args.ortools_exact}
+                  for n in names for b in budgets for s in seeds for m in methods]
+    meta = {"argv": sys.argv, "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "cpus": os.cpu_count(), "python": sys.version.split()[0], **_git_state()}
+    try:
+        import ortools
+        meta["ortools"] = ortools.__version__
+    except ImportError:
+        if any(m.startswith("ortools") for m in methods) and not args.no_budget:
+            ap.error("OR-Tools is not installed: pip install -e '.[bench]' (or pip install ortools)")
+    results = []
+    for k, spec in enumerate(specs):
+        label = " ".join(f"{key}={val}" for key, val in spec.items() if val not in (None, False))
+        print(f"[{k + 1}/{len(specs)}] {label}", file=sys.stderr, flush=True)
+        timeout = 600.0 if spec["kind"] == "first" else 3 * spec["budget"] + 300.0
+        res = run_job(spec, timeout)
+        res.setdefault("kind", spec["kind"])
+        results.append(res)
+        if args.out:
+            args.out.write_text(json.dumps({"meta": meta, "results": results}, indent=1))
+    print("\n".join(summarize(results)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
