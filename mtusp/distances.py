@@ -6,9 +6,11 @@ cap), so overlapping sets share points and the route graph sees the zero-cost
 transitions of the paper's Figure 7.
 
 Distances are shortest paths on the grid graph G(A). No dense all-pairs
-matrix over all cells is built: Dijkstra runs from the candidate points only,
-first bounded to a neighbourhood (the distances a good route uses), and a
-full row is computed on demand the first time a longer distance is asked for.
+matrix over all cells is built: Dijkstra runs from the candidate points
+only, bounded to a neighbourhood (the distances a good route uses: exact).
+A longer distance, the first time it is asked for, is estimated from above
+through hub points (full Dijkstra rows from a few dozen well-spread
+candidates): d(p, q) <= min_h d(p, h) + d(h, q). The depots' rows are exact.
 """
 
 from __future__ import annotations
@@ -77,7 +79,7 @@ class DistanceOracle:
     """Shortest-path distances (metres) between candidate nodes, filled as they are needed."""
 
     def __init__(self, graph: GridGraph, cand: Candidates, local_limit: float, workers: int | None = None,
-                 full_rows: np.ndarray | None = None) -> None:
+                 full_rows: np.ndarray | None = None, hubs: int = 64) -> None:
         self.graph = graph
         self.nodes = graph.index[cand.cells[:, 0], cand.cells[:, 1]]
         if (self.nodes < 0).any():
@@ -99,8 +101,13 @@ class DistanceOracle:
         np.fill_diagonal(self.D, 0.0)
         # exact everywhere when the bounded searches were not bounded at all
         self.complete = bool(np.isinf(local_limit) or self.full.all())
+        self.estimated = 0
         if self.complete:
             self.full[:] = True
+            self.hub_dist = np.zeros((n, 0), dtype=np.float32)
+        else:
+            hub_nodes = _spread(cand.cells, hubs)
+            self.hub_dist = _rows(graph.csr, self.nodes[hub_nodes], self.nodes, np.inf).T.copy()
 
     def _compute(self, sources: np.ndarray, limit: float, workers: int) -> np.ndarray:
         csr, cols = self.graph.csr, self.nodes
@@ -127,10 +134,11 @@ class DistanceOracle:
         """Distances from nodes ``p`` to nodes ``q`` (a len(p) x len(q) array)."""
         b = self.D[p[:, None], q]
         if not self.complete and b.max() == np.inf:
-            rows = p[np.isinf(b).any(axis=1)]
-            self._fill_full(rows[~self.full[rows]])
-            self.complete = bool(self.full.all())
-            b = self.D[p[:, None], q]
+            est = (self.hub_dist[p][:, None, :] + self.hub_dist[q][None, :, :]).min(axis=2)
+            b = np.where(np.isinf(b), est, b)
+            self.D[p[:, None], q] = b
+            self.D[q[:, None], p] = b.T
+            self.estimated += int(b.size)
         return b
 
     def set_distances(self, set_nodes: tuple[np.ndarray, ...]) -> np.ndarray:
@@ -140,6 +148,19 @@ class DistanceOracle:
         starts = np.cumsum([0] + [len(s) for s in set_nodes])[:-1]
         rowmin = np.minimum.reduceat(self.D[flat], starts, axis=0)
         return np.minimum.reduceat(rowmin[:, flat], starts, axis=1).reshape(m, m)
+
+
+def _spread(cells: np.ndarray, k: int) -> np.ndarray:
+    """k well-spread rows of ``cells`` by farthest-point sampling (deterministic)."""
+    k = min(k, len(cells))
+    pts = cells.astype(float)
+    chosen = [0]
+    dist = np.hypot(*(pts - pts[0]).T)
+    for _ in range(1, k):
+        nxt = int(dist.argmax())
+        chosen.append(nxt)
+        dist = np.minimum(dist, np.hypot(*(pts - pts[nxt]).T))
+    return np.array(chosen, dtype=np.int64)
 
 
 def grid_path(graph: GridGraph, a: int, b: int, length_hint: float) -> np.ndarray:

@@ -145,6 +145,11 @@ def prepare(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, 
                     finish_nodes), start_nodes, finish_nodes)
 
 
+def _reserve(targets: np.ndarray) -> float:
+    """Seconds kept back from the search for building the polylines and checking them."""
+    return 0.2 + 6e-5 * float(targets.sum())
+
+
 def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes, finish_nodes, node_routes,
                    alpha, rng, t0, seconds, iterations, say):
     """Prune redundant stops by visibility, then search the order of the points that remain."""
@@ -164,13 +169,14 @@ def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_node
     singles = tuple(np.array([p], dtype=np.int64) for p in points)
     rg2 = RouteGraph(oracle, singles, start_nodes, finish_nodes)
     pts = np.array(points)
-    near = nearest_sets(oracle.D[np.ix_(pts, pts)].astype(float), NEAREST)
+    point_dist = oracle.D[np.ix_(pts, pts)].astype(float)
+    near = nearest_sets(point_dist, NEAREST)
     states = [rg2.build(v, [index[p] for p in r]) for v, r in enumerate(node_routes)]
     crit = []
     if iterations is not None:
         crit.append(MaxIterations(iterations))
     if seconds is not None:
-        crit.append(Deadline(t0 + max(seconds - 0.2 - 0.002 * len(points), 0.0)))
+        crit.append(Deadline(t0 + max(seconds - _reserve(targets), 0.0)))
     res = tabu_search(rg2, states, alpha, near, rng, AnyOf(crit))
     routes = [[points[i] for i in r] for r in res.routes]
     routes = prune_stops(routes, start_nodes, fixed, views, oracle, finish_nodes)
@@ -222,8 +228,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     if iterations is not None:
         crit.append(MaxIterations(iterations))
     if seconds is not None:
-        reserve = 0.2 + 0.002 * m
-        end = t0 + max(seconds - reserve, 0.0)
+        end = t0 + max(seconds - _reserve(targets), 0.0)
         now = time.monotonic()
         # the set search gets half of what is left; the point search after pruning the rest
         crit.append(Deadline(now + (end - now) * (0.5 if method == "tabu" else 1.0)))

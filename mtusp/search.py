@@ -53,12 +53,14 @@ def nearest_sets(set_dist: np.ndarray, k: int) -> np.ndarray:
 
 
 def construct(rg: RouteGraph, n_vehicles: int, alpha: float, near: np.ndarray, order: list[int],
-              routes: list[list[int]] | None = None) -> list[RouteState]:
+              routes: list[list[int]] | None = None, close: np.ndarray | None = None) -> list[RouteState]:
     """Greedy insertion: each set in ``order`` goes where the objective key grows least.
 
     Positions tried: next to the set's nearest already-placed sets, and the
     first and last position of every route. ``routes`` seeds the routes
-    (a warm start).
+    (a warm start). ``close[x, y]`` says whether the distance between two sets
+    is known cheaply; route ends far from the set are not tried (unless
+    nothing else is), which would cost a full shortest-path search each.
     """
     states = [rg.build(v, list(routes[v]) if routes else []) for v in range(n_vehicles)]
     where: dict[int, int] = {}
@@ -72,14 +74,19 @@ def construct(rg: RouteGraph, n_vehicles: int, alpha: float, near: np.ndarray, o
         best = None
         options: set[tuple[int, int]] = set()
         for v, st in enumerate(states):
-            options.add((v, 1))
-            options.add((v, len(st.seq) + 1))
+            if not st.seq or close is None or close[x, st.seq[0]]:
+                options.add((v, 1))
+            if st.seq and (close is None or close[x, st.seq[-1]]):
+                options.add((v, len(st.seq) + 1))
         for y in near[x]:
             v = where.get(int(y))
             if v is not None:
                 j = states[v].seq.index(int(y)) + 1
                 options.add((v, j))
                 options.add((v, j + 1))
+        if not options:
+            for v, st in enumerate(states):
+                options.update({(v, 1), (v, len(st.seq) + 1)})
         for v, pos in options:
             c = rg.splice(states[v], pos, pos, [x])
             trial = costs.copy()

@@ -29,7 +29,8 @@ MAX_REVERSAL = 40
 def tabu_search(rg: RouteGraph, states: list[RouteState], alpha: float, near: np.ndarray,
                 rng: np.random.Generator, stop: Callable[[int], bool], *, focus: int = 16,
                 tenure: tuple[int, int] = (5, 20), restart_after: int = 150,
-                on_best: Callable[[int, float], None] | None = None) -> SearchResult:
+                on_best: Callable[[int, float], None] | None = None,
+                close: np.ndarray | None = None) -> SearchResult:
     n = len(states)
     where: dict[int, int] = {}
     pos: dict[int, int] = {}
@@ -71,8 +72,9 @@ def tabu_search(rg: RouteGraph, states: list[RouteState], alpha: float, near: np
             rem = rg.splice(A, i, i + 1, [])
             targets: set[tuple[int, int]] = set()
             for vb in range(n):
-                if vb != va:
-                    targets.add((vb, len(states[vb].seq) + 1))
+                seq_b = states[vb].seq
+                if vb != va and (not seq_b or close is None or close[x, seq_b[-1]]):
+                    targets.add((vb, len(seq_b) + 1))
             for y in near[x]:
                 y = int(y)
                 vb = where.get(y)

@@ -45,6 +45,8 @@ def register(subparsers) -> None:
                         "/mavlink/* adds the raw frames)")
     r.add_argument("--liveliness", action="store_true",
                    help="also hold each rover's liveliness token mtusp/fleet/<v>/alive as its bridge did")
+    r.add_argument("--answer-missions", action="store_true",
+                   help="also accept mission assignments for the recorded rovers (run a coordinator against the log)")
     r.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable)")
     r.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
@@ -140,7 +142,7 @@ def _replay(args) -> int:
         time.sleep(max(0.0, args.wait))
         try:
             result = replay(args.log, session, speed=args.speed, topics=args.topics, stop=stop,
-                            liveliness=args.liveliness)
+                            liveliness=args.liveliness, answer_missions=args.answer_missions)
         except KeyboardInterrupt:
             stop.set()
             raise
