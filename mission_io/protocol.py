@@ -27,33 +27,21 @@ from __future__ import annotations
 
 import logging
 import math
-import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
 
 from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
-from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem, deg_to_e7, is_global
+from mission_io.exchanges import Clear, Command, Download, Exchange, Progress, Upload
+from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem
 from mission_io.link import MavLink, mavutil
 
 __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission", "clear_mission",
-           "start_mission", "Progress"]
+           "start_mission", "compare_missions", "Progress"]
 
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
-Progress = Callable[[str, int, int], None]  # (step, done, total), called on the reader thread
-
-MAV_MISSION_ACCEPTED = 0
-MAV_MISSION_INVALID_SEQUENCE = 13
-MAV_RESULT_ACCEPTED = 0
-MAV_RESULT_IN_PROGRESS = 5
 ROVER_MODE_AUTO = 10  # ArduPilot Rover custom mode
 PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION = 4, 4
-
-
-def _enum_name(enum: str, value: int) -> str:
-    entry = _M.enums.get(enum, {}).get(value)
-    return entry.name if entry is not None else f"{enum} {value}"
 
 
 @dataclass(frozen=True)
@@ -72,273 +60,6 @@ class UploadResult:
     """The final MISSION_ACK never came; success was established by reading the mission back."""
 
 
-class _Exchange:
-    """One protocol exchange with one system; ``on_msg`` runs on the reader thread."""
-
-    step = "exchange"
-
-    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None) -> None:
-        self.link = link
-        self.sysid = sysid
-        self.compid = compid
-        self.progress_cb = progress
-        self.lock = threading.Lock()
-        self.done = threading.Event()
-        self.error: str | None = None  # MAVLink result name when the vehicle refused
-        self.detail = ""
-        self.progress = 0
-        self.last_t = time.monotonic()
-        self.heard = False  # any reply to this exchange
-        self.resends = 0
-        self.expect = ""
-
-    def _for_us(self, msg: Any) -> bool:
-        target = getattr(msg, "target_system", 0)
-        return target in (0, self.link.source_system) and getattr(msg, "mission_type", 0) == 0
-
-    def _advance(self) -> None:
-        self.progress += 1
-        self.last_t = time.monotonic()
-
-    def _finish(self, error: str | None = None, detail: str = "") -> None:
-        self.error = error
-        self.detail = detail
-        self.done.set()
-
-    def start(self) -> None:
-        raise NotImplementedError
-
-    def resend(self) -> None:
-        raise NotImplementedError
-
-    def on_msg(self, msg: Any) -> None:
-        raise NotImplementedError
-
-    def run(self, timeout_s: float, retries: int) -> bool:
-        """Drive the exchange; True when it ended (ok or refused), False on timeout."""
-        handle = self.link.subscribe(self.sysid, self._guarded)
-        try:
-            with self.lock:
-                self.last_t = time.monotonic()
-                self.start()
-            seen, misses = -1, 0
-            while not self.done.is_set():
-                left = self.last_t + timeout_s - time.monotonic()
-                if left > 0:
-                    self.done.wait(left)
-                    continue
-                with self.lock:
-                    if self.done.is_set():
-                        break
-                    if self.progress != seen:
-                        seen, misses = self.progress, 0
-                    misses += 1
-                    if misses > retries:
-                        return False
-                    if self.link.closed:
-                        return False
-                    self.resends += 1
-                    log.debug("system %d: %s: no %s after %.3g s, resending (%d/%d)", self.sysid,
-                              self.step, self.expect, timeout_s, misses, retries)
-                    self.resend()
-                    self.last_t = time.monotonic()
-            return True
-        finally:
-            self.link.unsubscribe(handle)
-
-    def _guarded(self, msg: Any) -> None:
-        if self.done.is_set():
-            return
-        with self.lock:
-            if not self.done.is_set():
-                self.on_msg(msg)
-
-
-class _Upload(_Exchange):
-    step = "upload"
-
-    def __init__(self, link: MavLink, sysid: int, compid: int, items: tuple[RawItem, ...],
-                 progress: Progress | None) -> None:
-        super().__init__(link, sysid, compid, progress)
-        mav = link.mav
-        self.count = len(items)
-        self.msgs = [mav.mission_item_int_encode(sysid, compid, i.seq, i.frame, i.command, i.current,
-                                                 i.autocontinue, i.param1, i.param2, i.param3, i.param4,
-                                                 i.x, i.y, i.z, 0) for i in items]
-        self.count_msg = mav.mission_count_encode(sysid, compid, self.count, 0)
-        self.max_requested = -1
-        self.last_sent = -1
-        self.float_requests = 0
-        self.expect = "MISSION_REQUEST 0"
-
-    def start(self) -> None:
-        self.link.send(self.count_msg)
-
-    def resend(self) -> None:
-        if self.last_sent < 0:
-            self.link.send(self.count_msg)
-        else:
-            self.link.send(self.msgs[self.last_sent])
-
-    def on_msg(self, msg: Any) -> None:
-        mtype = msg.get_type()
-        if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            if not self._for_us(msg):
-                return
-            seq = msg.seq
-            self.heard = True
-            if not 0 <= seq < self.count:
-                log.debug("system %d asked for item %d of %d; ignored", self.sysid, seq, self.count)
-                return
-            if mtype == "MISSION_REQUEST":
-                self.float_requests += 1
-            self.link.send(self.msgs[seq])
-            self.last_sent = seq
-            if seq > self.max_requested:
-                self.max_requested = seq
-                self._advance()
-                self.expect = f"MISSION_REQUEST {seq + 1}" if seq + 1 < self.count else "MISSION_ACK"
-                if self.progress_cb:
-                    self.progress_cb("upload", seq + 1, self.count)
-        elif mtype == "MISSION_ACK":
-            if not self._for_us(msg):
-                return
-            self.heard = True
-            if msg.type == MAV_MISSION_INVALID_SEQUENCE:
-                # ArduPilot's answer to an item it did not ask for: not the end of the
-                # transfer. After a resend of item k it means k arrived and the request for
-                # k + 1 was lost: send k + 1 unasked (ArduPilot takes the item it expects).
-                log.debug("system %d: MAV_MISSION_INVALID_SEQUENCE after item %d", self.sysid, self.last_sent)
-                if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
-                    self.last_sent += 1
-                    self.link.send(self.msgs[self.last_sent])
-            elif msg.type == MAV_MISSION_ACCEPTED:
-                if self.max_requested == self.count - 1:
-                    self._finish()
-                else:  # a stale ACK (a retry of an earlier exchange): not ours
-                    log.debug("system %d: MISSION_ACK accepted after %d of %d items; ignored",
-                              self.sysid, self.max_requested + 1, self.count)
-            else:
-                where = (f"on item {self.max_requested}" if self.max_requested >= 0
-                         else "on MISSION_COUNT")
-                self._finish(_enum_name("MAV_MISSION_RESULT", msg.type), where)
-
-
-class _Download(_Exchange):
-    step = "download"
-
-    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None) -> None:
-        super().__init__(link, sysid, compid, progress)
-        self.count = -1
-        self.items: list[RawItem] = []
-        self.expect = "MISSION_COUNT"
-        self.list_msg = link.mav.mission_request_list_encode(sysid, compid, 0)
-
-    def start(self) -> None:
-        self.link.send(self.list_msg)
-
-    def _request_next(self) -> None:
-        self.link.send(self.link.mav.mission_request_int_encode(self.sysid, self.compid, len(self.items), 0))
-
-    def resend(self) -> None:
-        if self.count < 0:
-            self.link.send(self.list_msg)
-        else:
-            self._request_next()
-
-    def _complete(self) -> None:
-        self.link.send(self.link.mav.mission_ack_encode(self.sysid, self.compid, MAV_MISSION_ACCEPTED, 0))
-        self._finish()
-
-    def on_msg(self, msg: Any) -> None:
-        mtype = msg.get_type()
-        if mtype == "MISSION_COUNT" and self._for_us(msg):
-            self.heard = True
-            if self.count >= 0:
-                return  # a duplicate answer to a resent MISSION_REQUEST_LIST
-            self.count = msg.count
-            self._advance()
-            if self.count == 0:
-                self._complete()
-                return
-            self.expect = "MISSION_ITEM_INT 0"
-            self._request_next()
-        elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and self._for_us(msg):
-            self.heard = True
-            if self.count < 0 or msg.seq != len(self.items):
-                return  # duplicate or out of order: the resend asks again
-            if mtype == "MISSION_ITEM" and is_global(msg.frame):
-                x, y = deg_to_e7(msg.x), deg_to_e7(msg.y)
-            else:
-                x, y = int(msg.x), int(msg.y)
-            self.items.append(RawItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
-                                      msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z, 0))
-            self._advance()
-            if self.progress_cb:
-                self.progress_cb("download", len(self.items), self.count)
-            if len(self.items) == self.count:
-                self._complete()
-            else:
-                self.expect = f"MISSION_ITEM_INT {len(self.items)}"
-                self._request_next()
-        elif mtype == "MISSION_ACK" and self._for_us(msg) and msg.type != MAV_MISSION_ACCEPTED:
-            self.heard = True
-            self._finish(_enum_name("MAV_MISSION_RESULT", msg.type))
-
-
-class _Clear(_Exchange):
-    step = "clear"
-
-    def __init__(self, link: MavLink, sysid: int, compid: int) -> None:
-        super().__init__(link, sysid, compid, None)
-        self.expect = "MISSION_ACK"
-        self.msg = link.mav.mission_clear_all_encode(sysid, compid, 0)
-
-    def start(self) -> None:
-        self.link.send(self.msg)
-
-    resend = start
-
-    def on_msg(self, msg: Any) -> None:
-        if msg.get_type() == "MISSION_ACK" and self._for_us(msg):
-            self.heard = True
-            self._finish(None if msg.type == MAV_MISSION_ACCEPTED
-                         else _enum_name("MAV_MISSION_RESULT", msg.type))
-
-
-class _Command(_Exchange):
-    def __init__(self, link: MavLink, sysid: int, compid: int, step: str, command: int,
-                 params: tuple[float, ...]) -> None:
-        super().__init__(link, sysid, compid, None)
-        self.step = step
-        self.command = command
-        self.params = tuple(params) + (0.0,) * (7 - len(params))
-        self.confirmation = 0
-        self.expect = f"COMMAND_ACK for {_enum_name('MAV_CMD', command)}"
-
-    def start(self) -> None:
-        self.link.send(self.link.mav.command_long_encode(self.sysid, self.compid, self.command,
-                                                         self.confirmation, *self.params))
-
-    def resend(self) -> None:
-        self.confirmation = min(self.confirmation + 1, 255)
-        self.start()
-
-    def on_msg(self, msg: Any) -> None:
-        if msg.get_type() != "COMMAND_ACK" or msg.command != self.command:
-            return
-        if getattr(msg, "target_system", 0) not in (0, self.link.source_system):
-            return
-        self.heard = True
-        if msg.result == MAV_RESULT_IN_PROGRESS:
-            self._advance()
-        elif msg.result == MAV_RESULT_ACCEPTED:
-            self._finish()
-        else:
-            self._finish(_enum_name("MAV_RESULT", msg.result))
-
-
-# -- public API ------------------------------------------------------------------------------
 def _name(vehicle: str | None, sysid: int) -> str:
     return f"{vehicle} (system {sysid})" if vehicle else f"system {sysid}"
 
@@ -360,7 +81,7 @@ def _compid(link: MavLink, sysid: int, who: str, step: str, heartbeat_timeout_s:
                                   detail=detail + (f"; {hint}" if hint else "")) from None
 
 
-def _timeout_error(ex: _Exchange, who: str, step: str, timeout_s: float, retries: int,
+def _timeout_error(ex: Exchange, who: str, step: str, timeout_s: float, retries: int,
                    state: str) -> MissionTimeoutError:
     hint = ex.link.silence_hint(ex.sysid).strip(" ()")
     detail = f"{retries + 1} tries of {timeout_s:g} s"
@@ -388,7 +109,7 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
     t0 = time.monotonic_ns()
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "upload", heartbeat_timeout_s)
-        ex = _Upload(link, sysid, compid, mission.items, progress)
+        ex = Upload(link, sysid, compid, mission.items, progress)
         ended = ex.run(timeout_s, retries)
         ack_lost = False
         if ended and ex.error is None:
@@ -456,7 +177,7 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
     """Clear the half-written mission if asked and possible; return the error to raise."""
     state = "unknown"
     if on_failure == "clear" and heard:
-        ex = _Clear(link, sysid, compid)
+        ex = Clear(link, sysid, compid)
         if ex.run(timeout_s, min(retries, 2)) and ex.error is None:
             state = "cleared"
         else:
@@ -468,7 +189,7 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
 
 def _download(link: MavLink, sysid: int, compid: int, who: str, step: str, timeout_s: float,
               retries: int, progress: Progress | None) -> list[RawItem]:
-    ex = _Download(link, sysid, compid, progress)
+    ex = Download(link, sysid, compid, progress)
     if not ex.run(timeout_s, retries):
         raise _timeout_error(ex, who, step, timeout_s, retries, "unchanged")
     if ex.error is not None:
@@ -508,7 +229,7 @@ def clear_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "clear", heartbeat_timeout_s)
-        ex = _Clear(link, sysid, compid)
+        ex = Clear(link, sysid, compid)
         if not ex.run(timeout_s, retries):
             raise _timeout_error(ex, who, "clear", timeout_s, retries, "unknown")
         if ex.error is not None:
@@ -517,7 +238,7 @@ def clear_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
 
 def _command(link: MavLink, sysid: int, compid: int, who: str, step: str, command: int,
              params: tuple[float, ...], timeout_s: float, retries: int) -> None:
-    ex = _Command(link, sysid, compid, step, command, params)
+    ex = Command(link, sysid, compid, step, command, params)
     if not ex.run(timeout_s, retries):
         raise _timeout_error(ex, who, step, timeout_s, retries, "unchanged")
     if ex.error is not None:
