@@ -1,0 +1,67 @@
+"""``mtusp demo``, ``mtusp run`` and ``mtusp bridge`` as a user runs them."""
+
+import json
+
+from mtusp.cli import main
+
+
+def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
+    out = tmp_path / "demo"
+    code = main(["demo", "--count", "2", "--kill", "ugv1", "--time-scale", "10", "--plan-seconds", "1",
+                 "--replan-seconds", "0.3", "--out-dir", str(out)])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "ugv1 LOST: liveliness" in text and "replanned v2: survivors ugv2" in text
+    assert "coverage: 100.0%" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "complete" and summary["losses"][0]["vehicle"] == "ugv1"
+    assert [p["reason"] for p in summary["plans"]] == ["initial", "dropout"]
+    assert (out / "paths.png").stat().st_size > 10_000
+    assert (out / "run.mcap").stat().st_size > 10_000
+    plans = json.loads((out / "plans.json").read_text())
+    assert [v["id"] for v in plans[1]["plan"]["vehicles"]] == ["ugv2"]
+
+
+def test_run_a_scenario_with_mock_rovers_started_apart(tmp_path, capsys):
+    from fleet.mock import MockFleet, RoverSpec
+    from fleet.zconfig import free_tcp_port
+    from mission_io.geodesy import GeoFrame
+
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    specs = []
+    for i, x in enumerate((0.5, 5.5)):
+        lat, lon, alt = frame.to_wgs84(x, 0.5)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=10.0))
+    with MockFleet.spawn(specs) as fleet:
+        vehicles = "".join(f'[[vehicles]]\nid = "r{r.sysid}"\nurl = "{r.url}"\nsysid = {r.sysid}\n'
+                           for r in fleet.rovers)
+        sc = tmp_path / "s.toml"
+        sc.write_text(f"""map = "empty-32-32"
+[origin]
+lat_deg = 47.397742
+lon_deg = 8.545594
+alt_m = 488.0
+[planner]
+sensor_range_m = 10.0
+plan_seconds = 1.0
+run_timeout_s = 60.0
+[zenoh]
+listen = ["tcp/127.0.0.1:{free_tcp_port()}"]
+{vehicles}""")
+        code = main(["run", str(sc), "--out-dir", str(tmp_path / "out"), "--no-mcap"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "r1 holds plan v1" in text and "r2 holds plan v1" in text
+    assert "outcome: complete" in text
+    assert not (tmp_path / "out" / "run.mcap").exists()
+
+
+def test_cli_errors_are_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('map = "empty-32-32"\n')
+    assert main(["run", str(bad)]) == 2
+    assert "mtusp run: error: scenario: [origin]" in capsys.readouterr().err
+    assert main(["demo", "--kill", "ugv9", "--out-dir", str(tmp_path / "d")]) == 2
+    assert "kill 'ugv9' is not one of" in capsys.readouterr().err
+    assert main(["bridge", "--vehicle", "a", "--url", "bogus", "--origin", "47,8"]) == 2
+    assert "MAVLink URL 'bogus'" in capsys.readouterr().err
