@@ -274,6 +274,9 @@ class VehicleBridge:
             raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
         t0 = time.monotonic_ns()
         mission = plan_to_missions(a.plan_json(), self.frame, cfg.flavour)[cfg.vehicle]
+        with self._state.lock:  # until the new mission is in, reached items map to nothing
+            self._state.waypoint_of_seq = {}
+            self._state.last_seq = -1
         upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
                        vehicle=cfg.vehicle)
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))

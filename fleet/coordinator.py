@@ -72,7 +72,9 @@ class Coordinator:
     """Runs one survey with the vehicles ``vehicle_ids`` (their bridges connect to us)."""
 
     def __init__(self, area, vehicle_ids, config: CoordinatorConfig, zenoh: ZenohSettings,
-                 runlog=None, on_event=None) -> None:
+                 runlog=None, on_event=None, frame=None) -> None:
+        """``runlog``: a ``mission_io.mcaplog.RunLog`` (or None); ``frame``: the map's
+        ``GeoFrame``, used only to log the map, cover and routes as WGS84 GeoJSON."""
         ids = tuple(keys.check_vehicle_id(v) for v in vehicle_ids)
         if not ids or len(set(ids)) != len(ids):
             raise ValueError(f"vehicle ids {list(vehicle_ids)} must be non-empty and distinct")
@@ -81,6 +83,7 @@ class Coordinator:
         self.config = config
         self.zenoh = zenoh
         self.runlog = runlog
+        self.frame = frame
         self.on_event = on_event
         self.detector = DropoutDetector(ids, config.status_timeout_s)
         self._vehicles = {v: _Vehicle() for v in ids}
@@ -349,7 +352,12 @@ class Coordinator:
             self._session.put(keys.PLAN, json.dumps({"version": self.version, "reason": reason,
                                                      "plan": pj}))
         if self.runlog is not None:
-            self.runlog.plan(pj, self.version, reason)
+            try:
+                if self.version == 1 and self.frame is not None:
+                    self.runlog.map(self.area, outcome.cover, self.frame)
+                self.runlog.plan(pj, self.version, reason, frame=self.frame)
+            except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
+                log.warning("cannot log plan v%d: %s", self.version, exc)
         self._emit("plan", version=self.version, reason=reason, vehicles=[v.id for v in plan.vehicles],
                    plan_s=round(outcome.seconds, 3), makespan=pj.get("objective", {}).get("makespan"))
 

@@ -62,7 +62,7 @@ class Survey:
 
             self.runlog = RunLog(self.out_dir / "run.mcap", metadata={"map": area.name})
         self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
-                                       runlog=self.runlog, on_event=on_event)
+                                       runlog=self.runlog, on_event=on_event, frame=frame)
         self.result: RunResult | None = None
 
     def bridge_zenoh(self) -> ZenohSettings:

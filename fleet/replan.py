@@ -39,6 +39,7 @@ class PlanOutcome:
     plan: object
     report: object
     seconds: float
+    cover: object = None
 
 
 def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
@@ -74,4 +75,4 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
             raise
         log.warning("warm-started plan failed (%s); planning cold", exc)
         res = mtusp.plan(area, warm_start=None, **kwargs)
-    return PlanOutcome(res.plan, res.report, time.perf_counter() - t0)
+    return PlanOutcome(res.plan, res.report, time.perf_counter() - t0, res.cover)
