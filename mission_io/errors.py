@@ -51,7 +51,7 @@ class MissionError(MissionIOError):
             text += f" ({detail})"
         if step in ("upload", "verify"):
             if mission_state == "cleared":
-                text += "; the partial mission was cleared, re-upload it"
+                text += "; the vehicle's mission was cleared, re-upload it"
             elif mission_state == "unknown":
                 text += "; the vehicle's mission is now unknown, clear it or re-upload"
         super().__init__(text)
