@@ -12,6 +12,10 @@ With ``liveliness=True`` the replay also holds each rover's liveliness token
 ``mtusp/fleet/<v>/alive`` as its bridge did: declared at a status with ``heartbeat_fresh``
 true, released at one with it false and after the rover's last recorded status.
 
+With ``answer_missions=True`` the replay also stands in for the bridges' mission service
+``mtusp/fleet/<v>/mission``: it accepts every assignment (``AssignmentReply`` ok, one item per
+waypoint plus home) without uploading anything, so a coordinator can run against the recording.
+
 JSON payloads carry encoding ``application/json``; every sample carries as attachment the
 recorded log time (little-endian int64 nanoseconds), so a subscriber can tell replayed time.
 Messages go out in log-time order; message ``i`` is published at
@@ -101,6 +105,7 @@ def replay(
     stop: threading.Event | None = None,
     on_publish: Callable[[str, LogRecord], None] | None = None,
     liveliness: bool = False,
+    answer_missions: bool = False,
 ) -> ReplayResult:
     """Publish the recorded messages of ``path`` on ``session`` (an open ``zenoh.Session``).
 
@@ -111,6 +116,7 @@ def replay(
     :param stop: set it to end the replay early (``ReplayResult.stopped`` then is True).
     :param on_publish: called with (zenoh key, record) after each put.
     :param liveliness: also hold the rovers' liveliness tokens (see the module doc).
+    :param answer_missions: also accept mission assignments for the recorded rovers.
     """
     import zenoh
 
@@ -140,6 +146,7 @@ def replay(
     t0_log: int | None = None
     last_log = 0
     tokens = _Tokens(session, path, chosen) if liveliness else None
+    services = _MissionService(session, chosen) if answer_missions else None
     start = time.monotonic_ns()
     stopped = False
     try:
@@ -184,6 +191,8 @@ def replay(
     finally:
         if tokens is not None:
             tokens.release_all()
+        if services is not None:
+            services.close()
         for pub in publishers.values():
             try:
                 pub.undeclare()
@@ -193,6 +202,44 @@ def replay(
     span_s = (last_log - t0_log) / 1e9 if t0_log is not None else 0.0
     log.info("replayed %d messages of %s (%.1f s recorded) in %.2f s", n, os.fspath(path), span_s, wall_s)
     return ReplayResult(messages=n, per_key=per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
+
+
+class _MissionService:
+    """Accepts mission assignments for the recorded rovers, as their bridges would after an upload."""
+
+    def __init__(self, session, topics: list[str]) -> None:
+        self.assignments: list = []
+        self._queryables = []
+        for topic in topics:
+            m = _STATUS.match(topic)
+            if m:
+                v = m.group(1)
+                self._queryables.append(session.declare_queryable(keys.mission(v), lambda q, v=v: self._answer(v, q)))
+
+    def _answer(self, vehicle: str, query) -> None:
+        from fleet.records import Assignment, AssignmentReply
+
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            try:
+                a = Assignment.from_json(payload)
+                self.assignments.append(a)
+                reply = AssignmentReply(vehicle, a.plan_version, True, items=len(a.waypoints_xy) + 1,
+                                        started=a.start)
+            except ValueError as exc:
+                reply = AssignmentReply(vehicle, -1, False, error=f"replay: {exc}")
+            query.reply(query.key_expr, reply.to_json())
+        except Exception as exc:  # never let a bad query kill the replay
+            log.warning("replay: cannot answer the assignment for %s: %s", vehicle, exc)
+        finally:
+            query.drop()
+
+    def close(self) -> None:
+        for q in self._queryables:
+            try:
+                q.undeclare()
+            except Exception:  # the session may be closing
+                pass
 
 
 class _Tokens:
