@@ -216,3 +216,83 @@ def test_a_key_for_a_rover_that_does_not_sign_is_named():
         with MavLink(fleet.rovers[0].url, signing_key=KEY) as link:
             with pytest.raises(MissionTimeoutError, match="the vehicle does not sign"):
                 upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=1.5, **FAST)
+
+
+class _DropFirstAck:
+    """A UDP relay between us and a rover that loses the rover's first MISSION_ACK."""
+
+    def __init__(self, rover_port: int) -> None:
+        import socket
+        import threading
+
+        from mission_io.link import mavutil
+
+        self._parser = mavutil.mavlink.MAVLink(None)
+        self.client = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.client.bind(("127.0.0.1", 0))
+        self.port = self.client.getsockname()[1]
+        self.rover = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.rover.connect(("127.0.0.1", rover_port))
+        self.peer = None
+        self.dropped = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        import select
+
+        while not self._stop.is_set():
+            ready, _, _ = select.select([self.client, self.rover], [], [], 0.05)
+            for sock in ready:
+                data, addr = sock.recvfrom(65536)
+                if sock is self.client:
+                    self.peer = addr
+                    self.rover.send(data)
+                    continue
+                msgs = self._parser.parse_buffer(data) or []
+                if not self.dropped and any(m.get_type() == "MISSION_ACK" for m in msgs):
+                    self.dropped += 1
+                    continue
+                if self.peer:
+                    self.client.sendto(data, self.peer)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2)
+        self.client.close()
+        self.rover.close()
+
+
+def test_a_lost_final_ack_is_settled_by_reading_the_mission_back():
+    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)]) as fleet:
+        relay = _DropFirstAck(fleet.rovers[0].port)
+        try:
+            with MavLink(f"udpout:127.0.0.1:{relay.port}") as link:
+                link.wait_heartbeat(1, 5.0)
+                result = upload_mission(link, 1, _mission(10, "ardupilot"), verify=False, timeout_s=0.1, retries=2)
+            assert relay.dropped == 1
+            assert result.ack_lost and result.verified  # read back although verify=False: it had to be
+        finally:
+            relay.close()
+
+
+def test_start_arms_sets_auto_and_the_rover_drives_the_mission():
+    import time
+
+    from mission_io.protocol import start_mission
+
+    with MockFleet.spawn([RoverSpec(sysid=1, time_scale=20.0, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 5.0)
+            upload_mission(link, 1, _mission(4, "ardupilot"), **FAST)
+            seqs = []
+            link.subscribe(1, lambda m: seqs.append(m.seq) if m.get_type() == "MISSION_CURRENT" else None)
+            start_mission(link, 1, vehicle="ugv1", **FAST)
+            deadline = time.monotonic() + 4.0
+            hb = link.heartbeat(1)
+            while not (hb.armed and hb.custom_mode == 10 and seqs and max(seqs) >= 3) and time.monotonic() < deadline:
+                time.sleep(0.05)
+                hb = link.heartbeat(1)
+            assert hb.armed and hb.custom_mode == 10  # ArduPilot Rover AUTO
+            assert max(seqs) >= 3  # past the home, speed and first waypoints
