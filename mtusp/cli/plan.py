@@ -32,7 +32,8 @@ def register(sub) -> None:
                        description="Plan paths for a fleet so that every reachable free cell of MAP is seen, "
                                    "in minimum time (Anisi & Ogren), check them, and write plan.json.")
     p.add_argument("map", metavar="MAP", help="Moving AI .map, ROS map_server .yaml, .npy boolean array, "
-                                              "or the name of a bundled map (e.g. random-64-64-20)")
+                                              "the name of a bundled map (e.g. random-64-64-20), or a generated "
+                                              "case: random:HxW:RHO[:SEED], manhattan:ROWSxCOLS[:BLOCK[:STREET]]")
     p.add_argument("--range", dest="sensor_range", type=_range, required=True, metavar="R",
                    help="sensor range in metres ('inf': walls alone limit sight)")
     p.add_argument("--start", type=_point, action="append", required=True, metavar="X,Y",
@@ -69,18 +70,48 @@ def load_area(map_arg: str, resolution: float | None, robot_radius: float, cell:
     import mtusp
     from mtusp.errors import MapError
 
+    if map_arg.startswith(("random:", "manhattan:")):
+        area = generated_area(map_arg, 1.0 if resolution is None else resolution)
+        return _prepare(area, robot_radius, cell)
     path = Path(map_arg)
     if not path.exists() and not any(sep in map_arg for sep in "/\\"):
         try:
             path = mtusp.bundled_map(map_arg)
         except MapError:
             raise MapError(f"map file {map_arg!r} does not exist (and no bundled map has that name)") from None
-    area = mtusp.read_map(path, resolution)
+    return _prepare(mtusp.read_map(path, resolution), robot_radius, cell)
+
+
+def _prepare(area, robot_radius: float, cell: float | None):
+    import mtusp
+
     if robot_radius:
         area = mtusp.inflate(area, robot_radius)
     if cell:
         area = mtusp.coarsen(area, cell)
     return area
+
+
+def generated_area(spec: str, resolution: float):
+    """The paper's generated cases: ``random:HxW:RHO[:SEED]`` or ``manhattan:RxC[:BLOCK[:STREET]]``."""
+    import mtusp
+    from mtusp.errors import MapError
+
+    kind, _, rest = spec.partition(":")
+    parts = rest.split(":")
+    try:
+        if kind == "random":
+            h, w = (int(t) for t in parts[0].lower().split("x"))
+            rho = float(parts[1])
+            seed = int(parts[2]) if len(parts) > 2 else 1
+            return mtusp.random_area((h, w), rho, seed, resolution)
+        rows, cols = (int(t) for t in parts[0].lower().split("x"))
+        block = int(parts[1]) if len(parts) > 1 and parts[1] else 6
+        street = int(parts[2]) if len(parts) > 2 else 2
+        return mtusp.manhattan((rows, cols), block, street, resolution)
+    except (ValueError, IndexError):
+        raise MapError(f"map spec {spec!r} not understood: use random:HxW:RHO[:SEED] or "
+                       "manhattan:ROWSxCOLS[:BLOCK_CELLS[:STREET_CELLS]]") from None
 
 
 def run(args) -> int:
