@@ -89,6 +89,8 @@ class RunLog:
     :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
     :param profile: the MCAP header profile.
     :param metadata: written as the ``mtusp`` metadata record (string keys and values).
+    :param fsync: also ``os.fsync`` after every chunk (survives a power cut, costs a disk sync
+        per chunk; without it a killed process loses nothing the OS already has).
     """
 
     def __init__(
@@ -99,6 +101,7 @@ class RunLog:
         compression: str = "zstd",
         profile: str = PROFILE,
         metadata: dict[str, str] | None = None,
+        fsync: bool = False,
     ) -> None:
         if not isinstance(chunk_size, int) or chunk_size <= 0:
             raise LogError(f"chunk_size={chunk_size!r} not understood: a positive byte count expected")
@@ -107,6 +110,7 @@ class RunLog:
         if compression not in _COMPRESSION:
             raise LogError(f"compression={compression!r} not understood: one of {sorted(_COMPRESSION)}")
         self.path = os.fspath(path)
+        self._fsync = bool(fsync)
         self._chunk_size = chunk_size
         self._flush_interval_ns = int(flush_interval_s * 1e9)
         self._lock = threading.Lock()
@@ -302,6 +306,8 @@ class RunLog:
         if self._pending_since_ns is None:
             return
         self._writer.flush()  # closes the chunk, writes it and its message index, flushes the file
+        if self._fsync:
+            os.fsync(self._stream.fileno())
         self._pending_bytes = 0
         self._pending_since_ns = None
 

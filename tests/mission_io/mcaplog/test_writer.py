@@ -170,3 +170,20 @@ def test_iter_records_orders_like_the_mcap_reader_even_when_chunks_overlap(tmp_p
     assert ours == plain
     assert [r.log_time_ns for r in iter_records(path, ["/fleet/ugv1/status"])] == sorted(
         t for topic, t, _ in plain if topic == "/fleet/ugv1/status")
+
+
+def test_every_message_validates_against_its_json_schema(tmp_path):
+    jsonschema = pytest.importorskip("jsonschema")
+    path = tmp_path / "run.mcap"
+    _write_run(path, n=5)
+    with RunLog(tmp_path / "synced.mcap", fsync=True) as log:
+        log.event("x", t_ns=1)
+    with open(path, "rb") as f:
+        checked = 0
+        for schema, _, message in make_reader(f).iter_messages():
+            doc = json.loads(schema.data)
+            jsonschema.Draft7Validator.check_schema(doc)
+            jsonschema.validate(json.loads(message.data), doc)
+            checked += 1
+    assert checked == sum(_write_run(tmp_path / "again.mcap", n=5).values())
+    assert [r.decoded()["kind"] for r in iter_records(tmp_path / "synced.mcap")] == ["x"]
