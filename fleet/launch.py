@@ -66,10 +66,16 @@ class Survey:
         self.result: RunResult | None = None
 
     def bridge_zenoh(self) -> ZenohSettings:
-        """Settings for a bridge: connect to where the coordinator listens (or the same config)."""
+        """Settings for a bridge: connect to where the coordinator listens (or the same config).
+
+        Without a config file a bridge also listens on a free loopback port: peers do not
+        route for each other, so another local peer (a monitor, ``mtusp replay`` viewers)
+        reaches the bridges directly, having learnt their endpoints by gossip.
+        """
         z = self.zenoh
         connect = tuple(e.replace("0.0.0.0", "127.0.0.1") for e in z.listen) or z.connect
-        return ZenohSettings(connect=connect, config_file=z.config_file, lease_ms=z.lease_ms)
+        listen = () if z.config_file else ("tcp/127.0.0.1:0",)
+        return ZenohSettings(connect=connect, listen=listen, config_file=z.config_file, lease_ms=z.lease_ms)
 
     def start_bridges(self) -> None:
         self.coordinator.open()

@@ -37,7 +37,8 @@ def register(sub) -> None:
     d.add_argument("--alpha", type=float, default=1.0, help="makespan/total trade-off (default 1)")
     d.add_argument("--speed", type=float, default=2.0, metavar="M_S", help="rover speed, m/s (default 2)")
     d.add_argument("--time-scale", type=float, default=5.0, help="simulated seconds per wall second (default 5)")
-    d.add_argument("--kill", default="ugv2", help="rover to drop out (default ugv2); 'none' for no dropout")
+    d.add_argument("--kill", default="auto",
+                   help="rover to drop out (default: ugv2, none with a single rover); 'none' for no dropout")
     d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
                    help="when, as a fraction of its planned route's time (default 0.33)")
     d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
@@ -111,12 +112,18 @@ def _print_outputs(result, outputs) -> None:
           + (f", {outputs.png}" if outputs.png else "") + (f", {outputs.mcap}" if outputs.mcap else ""))
 
 
+def _victim(kill: str, count: int) -> str | None:
+    if kill.lower() == "none" or (kill == "auto" and count < 2):
+        return None
+    return "ugv2" if kill == "auto" else kill
+
+
 def cmd_demo(args) -> int:
     from fleet.demo import DemoSettings, run_demo
 
     settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
                             speed_m_s=args.speed, time_scale=args.time_scale,
-                            kill=None if args.kill.lower() == "none" else args.kill, kill_at=args.kill_at,
+                            kill=_victim(args.kill, args.count), kill_at=args.kill_at,
                             hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
                             replan_seconds=args.replan_seconds)
     t0 = time.monotonic()

@@ -131,6 +131,10 @@ def log_points(path):
     return np.asarray(pts, dtype=float)
 
 
+def out_mcap(tmp_path):
+    return tmp_path / "run.mcap"
+
+
 def assert_all_seen(area, result, mcap_path, starts):
     target = reachable_mask(area, starts)
     seen = mtusp.seen_mask(area, log_points(mcap_path), R)
@@ -197,19 +201,35 @@ def test_two_dropouts_one_after_the_other(area, tmp_path):
 
 
 def test_dropout_during_an_upload(area, tmp_path):
+    # Watch ugv3's bridge's MAVLink (forwarded on Zenoh) and kill the rover when the first
+    # MISSION_ITEM_INT goes out: the upload is under way and never completes.
+    from fleet import keys
+    from fleet.bridge import unpack_mavlink
+
+    fired = threading.Event()
     with fleet_run(area, tmp_path) as run:
-        def on_assign(ev):
-            if ev.kind == "assign" and ev.fields["vehicle"] == "ugv3" and ev.fields["version"] == 1:
-                run.kill("ugv3")  # the assignment is on its way: the upload never completes
-        run.hooks.append(on_assign)
-        result = run.survey.run()
-        out = run.survey.write_outputs()
+        spy = open_session(ZenohSettings(connect=run.survey.zenoh.listen))
+
+        def on_frame(sample):
+            direction, _, raw = unpack_mavlink(sample.payload.to_bytes())
+            msgid = int.from_bytes(raw[7:10], "little") if raw[:1] == b"\xfd" else raw[5]
+            if direction == "tx" and msgid == 73 and not fired.is_set():  # MISSION_ITEM_INT
+                fired.set()
+                run.kill("ugv3")
+        sub = spy.declare_subscriber(keys.mavlink("ugv3"), on_frame)
+        try:
+            result = run.survey.run()
+        finally:
+            sub.undeclare()
+            spy.close()
+    assert fired.is_set()
     assert result.outcome == "complete", result.message
     assert [l.vehicle for l in result.losses] == ["ugv3"]
     assert not run.kinds("assigned", vehicle="ugv3")
     assert run.kinds("assign_failed", vehicle="ugv3", version=1)
     assert result.replans[0].survivors == ("ugv1", "ugv2")
-    assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
+    assert {e.fields["vehicle"] for e in run.kinds("assigned", version=2)} == {"ugv1", "ugv2"}
+    assert_all_seen(area, result, out_mcap(tmp_path), depot_starts(area, 3))
 
 
 def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
@@ -225,9 +245,9 @@ def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
 
 
 def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_path):
-    # Status silence (0.5 s) beats the lease (1 s): the lease's DELETE comes late; then a
+    # Status silence (0.8 s) beats the lease (2 s): the lease's DELETE comes late; then a
     # stray token under the same key comes and goes: a duplicate DELETE.
-    with fleet_run(area, tmp_path, status_timeout_s=0.5) as run:
+    with fleet_run(area, tmp_path, status_timeout_s=0.8, lease_ms=2000) as run:
         endpoint = run.survey.zenoh.listen[0]
         stray = open_session(ZenohSettings(connect=(endpoint,)))
         try:
