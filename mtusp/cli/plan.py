@@ -141,7 +141,7 @@ def run(args) -> int:
     data = result.plan.to_json()
     data["verification"] = result.report.to_json()
     tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
+    tmp.write_text(_dumps(data))
     tmp.replace(out)
     if args.plot:
         from mtusp.plot import save_plan_png
@@ -157,6 +157,14 @@ def run(args) -> int:
               f"{v.length_m:.1f} m")
     print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
     return 0 if result.report.ok else 1
+
+
+def _dumps(data: dict) -> str:
+    """Indented JSON with each [x, y] point on one line."""
+    import re
+
+    text = json.dumps(data, indent=1)
+    return re.sub(r"\[\s+(-?[\d.eE+-]+),\s+(-?[\d.eE+-]+)\s+\]", r"[\1, \2]", text)
 
 
 def _log_plan(path: str, area, result) -> None:
