@@ -47,3 +47,35 @@ def test_unknown_vehicle_and_bad_cause():
         d.declare("a", "gremlins", 1)
     with pytest.raises(ValueError):
         DropoutDetector(["a"], status_timeout_s=0)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+SIGNALS = st.lists(st.tuples(st.sampled_from(["a", "b", "c", "x"]),
+                             st.sampled_from(["liveliness", "silence", "heartbeat", "assignment", "status"]),
+                             st.integers(0, 10 * S)), max_size=40)
+
+
+@settings(max_examples=200, deadline=None)
+@given(SIGNALS)
+def test_any_signal_sequence_declares_each_vehicle_at_most_once_by_its_first_signal(signals):
+    d = DropoutDetector(["a", "b", "c"], status_timeout_s=1.0)
+    declared = []
+    first = {}
+    for v, cause, t in sorted(signals, key=lambda s: s[2]):
+        if cause == "status":
+            d.status_seen(v, t)
+            declared += d.check_silence(t)
+            continue
+        if v in ("a", "b", "c") and v not in first:
+            first[v] = cause
+        loss = d.declare(v, cause, t)
+        if loss:
+            declared.append(loss)
+    names = [l.vehicle for l in declared]
+    assert len(names) == len(set(names))
+    assert set(names) == set(d.lost) and "x" not in names
+    for v, cause in first.items():
+        assert d.lost[v].cause in (cause, "silence")
+    assert set(d.alive()) == {"a", "b", "c"} - set(names)

@@ -1,0 +1,125 @@
+"""One bridge process between one mock rover and a Zenoh session of the test."""
+
+import threading
+import time
+
+import pytest
+
+from fleet import keys
+from fleet.bridge import BridgeConfig
+from fleet.procs import BridgeProcess
+from fleet.records import Assignment, AssignmentReply, VehicleStatus
+from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
+from mission_io.geodesy import GeoFrame
+
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
+HOME_XY = (3.5, 2.5)
+
+
+class Watch:
+    def __init__(self, session, vehicle):
+        import zenoh
+
+        self.statuses, self.alive = [], []
+        self.cond = threading.Condition()
+
+        def on_status(s):
+            with self.cond:
+                self.statuses.append((time.monotonic(), VehicleStatus.from_json(s.payload.to_bytes())))
+                self.cond.notify_all()
+
+        def on_alive(s):
+            with self.cond:
+                self.alive.append((time.monotonic(), s.kind == zenoh.SampleKind.PUT))
+                self.cond.notify_all()
+        self.subs = [session.declare_subscriber(keys.status(vehicle), on_status),
+                     session.liveliness().declare_subscriber(keys.alive(vehicle), on_alive, history=True)]
+
+    def wait(self, pred, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        with self.cond:
+            while not pred():
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self.cond.wait(left)
+        return True
+
+    def last(self):
+        with self.cond:
+            return self.statuses[-1][1]
+
+
+@pytest.fixture
+def rig(tmp_path):
+    from fleet.mock import MockFleet, RoverSpec
+
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                    time_scale=10.0)]) as fleet:
+        rover = fleet.rovers[0]
+        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                           zenoh=ZenohSettings(connect=(endpoint,)))
+        watch = Watch(session, "ugv7")
+        bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+        try:
+            yield session, watch, rover, bridge
+        finally:
+            rover.resume()
+            bridge.close()
+            session.close()
+
+
+def test_status_rate_fields_token_and_heartbeat_loss(rig):
+    session, watch, rover, bridge = rig
+    assert watch.wait(lambda: any(put for _, put in watch.alive), 15), "no liveliness token"
+    assert watch.wait(lambda: len(watch.statuses) >= 12 and watch.last().has_position)
+    times = [t for t, _ in watch.statuses[-10:]]
+    assert 9 / (times[-1] - times[0]) >= 2.0  # >= 2 Hz
+    st = watch.last()
+    assert st.vehicle == "ugv7" and st.sysid == 7 and st.heartbeat_fresh and not st.armed
+    assert abs(st.x_m - HOME_XY[0]) < 0.3 and abs(st.y_m - HOME_XY[1]) < 0.3
+    assert st.latitude_deg == pytest.approx(FRAME.to_wgs84(*HOME_XY)[0], abs=1e-6)
+    assert st.battery_remaining_pct is not None and st.mode
+    assert st.last_heartbeat_ns > 0 and time.time_ns() - st.last_heartbeat_ns < 3e9
+    # The autopilot hangs: the bridge (still running) drops the token and says so.
+    t0 = time.monotonic()
+    rover.hang()
+    assert watch.wait(lambda: any(not put and t > t0 for t, put in watch.alive), 5)
+    assert watch.wait(lambda: not watch.last().heartbeat_fresh, 2)
+    assert bridge.alive()
+    # ... and takes it again when the heartbeat comes back.
+    t1 = time.monotonic()
+    rover.resume()
+    assert watch.wait(lambda: any(put and t > t1 for t, put in watch.alive), 5)
+
+
+def test_assignment_is_uploaded_verified_started_and_replied(rig):
+    from mission_io import MavLink
+    from mission_io.protocol import download_mission
+
+    session, watch, rover, bridge = rig
+    assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+    wps = [HOME_XY, (8.5, 2.5), (8.5, 6.5)]
+    a = Assignment("ugv7", 3, wps, surveillance=(2,), reason="test", sensor_range_m=5.0)
+    replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0)]
+    assert len(replies) == 1 and replies[0].ok is not None
+    reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+    assert reply.ok and reply.started and reply.plan_version == 3 and reply.items == 4  # home + 3
+    # An independent link reads the mission back from the autopilot.
+    with MavLink(rover.url, source_system=254) as link:
+        link.wait_heartbeat(7, timeout=5)
+        got = download_mission(link, 7)
+    xy = [FRAME.from_wgs84(w.latitude_deg, w.longitude_deg) for w in got.waypoints]
+    assert [tuple(round(c, 1) for c in p) for p in xy] == [tuple(map(float, p)) for p in wps]
+    # The rover drives it and the bridge maps MISSION_ITEM_REACHED back to waypoint indices.
+    assert watch.wait(lambda: watch.last().plan_version == 3 and watch.last().mission_finished, 15)
+    st = watch.last()
+    assert st.waypoint_reached == 2 and st.armed and st.mode == "AUTO"
+    # A wrong assignment is refused with a reason, not a crash.
+    bad = Assignment("other", 4, wps)
+    r = [x for x in session.get(keys.mission("ugv7"), payload=bad.to_json(), timeout=5.0)][0]
+    back = AssignmentReply.from_json(r.ok.payload.to_bytes())
+    assert not back.ok and "sent to bridge 'ugv7'" in back.error
