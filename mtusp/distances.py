@@ -112,7 +112,8 @@ class DistanceOracle:
     def _compute(self, sources: np.ndarray, limit: float, workers: int) -> np.ndarray:
         csr, cols = self.graph.csr, self.nodes
         src = self.nodes[sources]
-        if workers > 1 and len(src) >= 400:
+        # a second process pays off only for seconds of work (forking and pickling cost ~0.3 s)
+        if workers > 1 and len(src) * len(cols) > 2e7:
             chunks = np.array_split(src, workers * 4)
             with ProcessPoolExecutor(max_workers=workers) as pool:
                 parts = list(pool.map(_rows, [csr] * len(chunks), chunks, [cols] * len(chunks),

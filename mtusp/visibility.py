@@ -31,42 +31,40 @@ def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np
     """Which segments (u0, v0) -> (u1[i], v1[i]) touch no blocked cell, for segments with |du| >= |dv|.
 
     ``blocked`` is padded by one cell on each side (so indices shift by one).
-    Walks the column strips the segment spans; in each strip the segment
-    spans at most one cell of height, so at most three rows are touched.
+    Each segment is cut into the column strips it spans; within a strip it
+    spans at most one cell of height, so it touches at most three rows there.
+    All (segment, strip, row) triples are looked up at once, in chunks.
     """
     n = len(u1)
     ok = np.ones(n, dtype=bool)
     if n == 0:
         return ok
     du = u1 - u0
-    dv = v1 - v0
     umin = np.minimum(u0, u1)
     umax = np.maximum(u0, u1)
     c_lo = np.ceil(_snap(umin)).astype(np.int64) - 1
     c_hi = np.floor(_snap(umax)).astype(np.int64)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        slope = np.where(du != 0, dv / np.where(du != 0, du, 1.0), 0.0)
+    safe = np.where(du != 0, du, 1.0)
+    slope = np.where(du != 0, (v1 - v0) / safe, 0.0)
     hmax, wmax = blocked.shape[0] - 2, blocked.shape[1] - 2
-    steps = int((c_hi - c_lo).max()) + 1
-    for j in range(steps):
-        c = c_lo + j
-        active = c <= c_hi
-        if not active.any():
-            break
-        a = np.maximum(c, umin)
-        b = np.minimum(c + 1, umax)
-        va = v0 + (a - u0) * slope
-        vb = v0 + (b - u0) * slope
-        vlo = _snap(np.minimum(va, vb))
-        vhi = _snap(np.maximum(va, vb))
-        r_lo = np.ceil(vlo).astype(np.int64) - 1
-        r_hi = np.floor(vhi).astype(np.int64)
-        cc = np.clip(c, -1, wmax) + 1
-        for k in range(3):
-            r = r_lo + k
-            touch = active & (r <= r_hi)
-            rr = np.clip(r, -1, hmax) + 1
-            ok &= ~(touch & blocked[rr, cc])
+    span = c_hi - c_lo + 1
+    k3 = np.arange(3)
+    chunk = max(1, int(4_000_000 // (3 * max(int(span.max()), 1))))
+    for lo in range(0, n, chunk):
+        sl = slice(lo, lo + chunk)
+        steps = int(span[sl].max())
+        c = c_lo[sl, None] + np.arange(steps)[None, :]
+        active = c <= c_hi[sl, None]
+        a = np.maximum(c, umin[sl, None])
+        b = np.minimum(c + 1, umax[sl, None])
+        va = v0 + (a - u0) * slope[sl, None]
+        vb = v0 + (b - u0) * slope[sl, None]
+        r_lo = np.ceil(_snap(np.minimum(va, vb))).astype(np.int64) - 1
+        r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
+        r = r_lo[..., None] + k3
+        touch = active[..., None] & (r <= r_hi[..., None])
+        hit = blocked[np.minimum(r, hmax) + 1, (np.minimum(c, wmax) + 1)[..., None]] & touch
+        ok[sl] = ~hit.any(axis=(1, 2))
     return ok
 
 
