@@ -7,6 +7,7 @@ mock does not implement get ``MAV_RESULT_UNSUPPORTED``, as ArduPilot does).
 from __future__ import annotations
 
 import logging
+import math
 
 from fleet.mock import modes as md
 from fleet.mock.vehicle import (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED,
@@ -63,12 +64,17 @@ def handle(rover: Rover, msg, now_s: float) -> None:
             rover.guided_target = (float(msg.lat_int), float(msg.lon_int))
 
 
+def _num(value: float) -> float:
+    """A parameter as a number: NaN (what MAVSDK sends for "unused") reads as 0."""
+    return 0.0 if math.isnan(value) else float(value)
+
+
 def _params(msg) -> tuple[list[float], float, float, bool]:
-    """(param1..4, x or lat deg, y or lon deg, is_int) of a COMMAND_LONG / COMMAND_INT."""
-    p = [msg.param1, msg.param2, msg.param3, msg.param4]
+    """(param1..4, x or lat deg, y or lon deg, is_int) of a COMMAND_LONG / COMMAND_INT; NaN as 0."""
+    p = [_num(v) for v in (msg.param1, msg.param2, msg.param3, msg.param4)]
     if msg.get_type() == "COMMAND_INT":
         return p, msg.x * 1e-7, msg.y * 1e-7, True
-    return p, msg.param5, msg.param6, False
+    return p, _num(msg.param5), _num(msg.param6), False
 
 
 def _command(rover: Rover, msg, now_s: float) -> None:
@@ -119,7 +125,7 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
         else:
             if not (-90 <= x <= 90 and -180 <= y <= 180):
                 return MAV_RESULT_DENIED
-            rover.home = (int(round(x * 1e7)), int(round(y * 1e7)), float(msg.z if _is_int else msg.param7))
+            rover.home = (int(round(x * 1e7)), int(round(y * 1e7)), _num(msg.z if _is_int else msg.param7))
         return MAV_RESULT_ACCEPTED
     if cmd == CMD_DO_REPOSITION:
         if not (-90 <= x <= 90 and -180 <= y <= 180) or (x == 0 and y == 0):

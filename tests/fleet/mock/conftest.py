@@ -1,0 +1,161 @@
+"""Helpers for the mock rover tests: a small pymavlink ground station and a MAVSDK session."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import os
+import time
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+GCS_SYSID = 245
+
+
+class Gcs:
+    """A pymavlink ground station on one rover's URL; every wait is bounded."""
+
+    def __init__(self, url: str, key: bytes | None = None, sysid: int = GCS_SYSID) -> None:
+        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=190,
+                                               dialect="ardupilotmega")
+        if key is not None:
+            self.conn.setup_signing(key, sign_outgoing=True)
+        self.mav = self.conn.mav
+        self.heartbeat()
+
+    def heartbeat(self) -> None:
+        self.mav.heartbeat_send(6, 8, 0, 0, 0)  # GCS, INVALID autopilot
+
+    def recv(self, types, timeout: float = 3.0, cond=None, sysid: int | None = None):
+        """The next message of ``types`` (from ``sysid``) satisfying ``cond``, or None after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        types = [types] if isinstance(types, str) else list(types)
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0:
+                return None
+            msg = self.conn.recv_match(type=types, blocking=True, timeout=min(left, 0.2))
+            if msg is None:
+                continue
+            if sysid is not None and msg.get_srcSystem() != sysid:
+                continue
+            if cond is None or cond(msg):
+                return msg
+
+    def collect(self, types, seconds: float, sysid: int | None = None) -> list:
+        out, deadline = [], time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            msg = self.recv(types, timeout=deadline - time.monotonic(), sysid=sysid)
+            if msg is not None:
+                out.append(msg)
+        return out
+
+    def drain(self) -> None:
+        while self.conn.recv_match(blocking=False) is not None:
+            pass
+
+    def command(self, target: int, command: int, *params: float, timeout: float = 3.0):
+        p = list(params) + [0.0] * (7 - len(params))
+        self.mav.command_long_send(target, 1, command, 0, *p)
+        return self.recv("COMMAND_ACK", timeout, cond=lambda m: m.command == command, sysid=target)
+
+    def upload(self, target: int, items: list, timeout: float = 5.0) -> tuple[int | None, list[str]]:
+        """Answer every request with its item; (MISSION_ACK type or None on timeout, request types seen)."""
+        self.mav.mission_count_send(target, 1, len(items), 0)
+        kinds: list[str] = []
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            msg = self.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"],
+                            deadline - time.monotonic(), sysid=target)
+            if msg is None:
+                break
+            if msg.get_type() == "MISSION_ACK":
+                return msg.type, kinds
+            kinds.append(msg.get_type())
+            self.mav.send(items[msg.seq])
+        return None, kinds
+
+    def download(self, target: int, timeout: float = 5.0) -> list | None:
+        self.mav.mission_request_list_send(target, 1, 0)
+        count = self.recv("MISSION_COUNT", timeout, sysid=target)
+        if count is None:
+            return None
+        out = []
+        for seq in range(count.count):
+            self.mav.mission_request_int_send(target, 1, seq, 0)
+            item = self.recv("MISSION_ITEM_INT", timeout, cond=lambda m, s=seq: m.seq == s, sysid=target)
+            if item is None:
+                return None
+            out.append(item)
+        self.mav.mission_ack_send(target, 1, 0, 0)
+        return out
+
+    def item(self, target: int, seq: int, lat_deg: float, lon_deg: float, *, frame: int = 6, command: int = 16,
+             current: int = 0, params=(0.0, 0.0, 0.0, 0.0), z: float = 0.0):
+        return self.mav.mission_item_int_encode(target, 1, seq, frame, command, current, 1, *params,
+                                                int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)), z, 0)
+
+    def close(self) -> None:
+        self.conn.close()
+
+
+@pytest.fixture
+def gcs():
+    """``gcs(url, key=None)`` opens a ground station; all are closed after the test."""
+    opened: list[Gcs] = []
+
+    def open_(url: str, key: bytes | None = None, sysid: int = GCS_SYSID) -> Gcs:
+        g = Gcs(url, key, sysid)
+        opened.append(g)
+        return g
+
+    try:
+        yield open_
+    finally:
+        for g in opened:
+            g.close()
+
+
+@contextlib.asynccontextmanager
+async def mavsdk_session(url: str):
+    """A MAVSDK ground station connected to ``url``."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as mavsdk:
+        await mavsdk.add_any_connection(url)
+        yield mavsdk
+
+
+async def systems_by_id(mavsdk, sysids, timeout: float = 10.0) -> dict:
+    """Wait until MAVSDK saw a heartbeat from every system id in ``sysids``; {sysid: System}."""
+    deadline = time.monotonic() + timeout
+    while True:
+        found = {await s.get_system_id(): s for s in await mavsdk.get_systems()}
+        # connected = MAVSDK "discovered" the autopilot; before that its mission client does not
+        # know the autopilot type yet and refuses ArduPilot's float MISSION_REQUEST.
+        ready = [i for i in sysids if i in found and await found[i].is_connected()
+                 and (await found[i].autopilot_type()).name != "UNKNOWN"]
+        if len(ready) == len(sysids):
+            return {i: found[i] for i in sysids}
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"MAVSDK saw systems {sorted(found)}, wanted {sorted(sysids)}")
+        await asyncio.sleep(0.1)
+
+
+@pytest.fixture
+def run_async():
+    def run(coro, timeout: float = 60.0):
+        return asyncio.run(asyncio.wait_for(coro, timeout))
+    return run
+
+
+@pytest.fixture
+def mavsdk_kit():
+    """``.session(url)`` (async context manager) and ``.systems(mavsdk, sysids)``."""
+    import types
+
+    return types.SimpleNamespace(session=mavsdk_session, systems=systems_by_id)
