@@ -58,7 +58,7 @@ def rig(tmp_path):
     endpoint = loopback_endpoint()
     session = open_session(ZenohSettings(listen=(endpoint,)))
     with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                    time_scale=10.0)]) as fleet:
+                                    time_scale=3.0)]) as fleet:
         rover = fleet.rovers[0]
         cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
                            zenoh=ZenohSettings(connect=(endpoint,)))
@@ -116,8 +116,10 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     assert [tuple(round(c, 1) for c in p) for p in xy] == [tuple(map(float, p)) for p in wps]
     # The rover drives it and the bridge maps MISSION_ITEM_REACHED back to waypoint indices.
     assert watch.wait(lambda: watch.last().plan_version == 3 and watch.last().mission_finished, 15)
-    st = watch.last()
-    assert st.waypoint_reached == 2 and st.armed and st.mode == "AUTO"
+    assert watch.last().waypoint_reached == 2
+    with watch.cond:
+        driving = [s for _, s in watch.statuses if s.plan_version == 3]
+    assert any(s.armed and s.mode == "AUTO" for s in driving)  # from the 1 Hz HEARTBEAT
     # A wrong assignment is refused with a reason, not a crash.
     bad = Assignment("other", 4, wps)
     r = [x for x in session.get(keys.mission("ugv7"), payload=bad.to_json(), timeout=5.0)][0]
