@@ -170,9 +170,9 @@ class MissionServer:
         self._staged = []
         self.uploads_completed += 1
         self._on_change()
-        if self.ardupilot:
-            self._text(SEVERITY_INFO, "Flight plan received")
         self._ack(self._dest, it.MISSION_ACCEPTED)
+        if self.ardupilot:  # ArduPilot queues its STATUSTEXTs, so they follow the ACK on the wire
+            self._text(SEVERITY_INFO, "Flight plan received")
 
     def update(self, now_s: float) -> float | None:
         """Re-request or cancel a stalled upload; returns when to be called next (or None)."""
@@ -180,8 +180,8 @@ class MissionServer:
             return None
         if now_s - self._last_receive_s > self._timeout_s:
             self._abort_upload()
-            self._text(SEVERITY_WARNING, "Mission upload timeout" if self.ardupilot else "Operation timeout")
             self._ack(self._dest, it.MISSION_OPERATION_CANCELLED)
+            self._text(SEVERITY_WARNING, "Mission upload timeout" if self.ardupilot else "Operation timeout")
             return None
         if now_s - self._last_request_s > self._retry_s:
             self._send_request(now_s)

@@ -82,6 +82,7 @@ class RoverGroup:
             try:
                 rover.step(now)
                 commands.handle(rover, msg, now)
+                rover.flush_texts()
             except Exception:  # a bad message must not kill the vehicle
                 log.exception("sysid %d: error handling %s", sysid, msg.get_type())
         self._wake.set()

@@ -50,6 +50,7 @@ class Rover:
         self.spec = spec
         self.mav = mav
         self.flavour = spec.flavour
+        self._texts: list = []
         now = time.monotonic() if start_s is None else start_s
         self._start_s = now
         self._last_step_s = now
@@ -80,8 +81,14 @@ class Rover:
         self.mav.send(msg)
 
     def statustext(self, severity: int, text: str) -> None:
+        """Queue a STATUSTEXT; like ArduPilot's text queue it goes out after the current reply."""
         log.info("sysid %d: %s", self.spec.sysid, text)
-        self.send(self.mav.statustext_encode(severity, text.encode("ascii", "replace")[:50]))
+        self._texts.append(self.mav.statustext_encode(severity, text.encode("ascii", "replace")[:50]))
+
+    def flush_texts(self) -> None:
+        texts, self._texts = self._texts, []
+        for msg in texts:
+            self.send(msg)
 
     # ------------------------------------------------------------------- state
     def time_boot_ms(self) -> int:
@@ -214,6 +221,7 @@ class Rover:
                 due = max(due + interval, now_s + interval * 0.5)
                 self._due[msg_id] = due
             next_s = min(next_s, due)
+        self.flush_texts()
         return next_s
 
     def send_message(self, msg_id: int) -> bool:

@@ -1,0 +1,112 @@
+"""How the mock stores mission items: ArduPilot's AP_Mission packing, PX4's verbatim copy (no network)."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fleet.mock import items as it
+from fleet.mock.items import MissionItem
+from fleet.mock.navigator import Kinematics, Navigator
+
+LAT, LON = 473977000, 85456000
+
+
+def wp(seq: int, frame: int = 6, params=(0.0, 0.0, 0.0, 0.0), z: float = 0.0, command: int = 16,
+       x: int = LAT, y: int = LON) -> MissionItem:
+    return MissionItem(seq=seq, frame=frame, command=command, param1=params[0], param2=params[1],
+                       param3=params[2], param4=params[3], x=x, y=y, z=z)
+
+
+def test_ardupilot_int_frames_read_back_plain_and_unused_params_dropped():
+    result, stored = it.store_ardupilot(wp(1, frame=6, params=(5.7, 3.0, 1.0, 90.0), z=12.345))
+    assert result == it.MISSION_ACCEPTED
+    assert stored.frame == 3                       # GLOBAL_RELATIVE_ALT_INT reads back as 3
+    assert (stored.param1, stored.param2, stored.param3, stored.param4) == (5.0, 0.0, 0.0, 0.0)
+    assert math.isclose(stored.z, 12.34, abs_tol=1e-5)   # int32 centimetres, truncated
+    assert it.store_ardupilot(wp(1, frame=5))[1].frame == 0
+    assert it.store_ardupilot(wp(1, frame=11))[1].frame == 10
+
+
+def test_ardupilot_refusals_name_the_right_result():
+    assert it.store_ardupilot(wp(1, frame=1))[0] == it.MISSION_UNSUPPORTED_FRAME      # LOCAL_NED
+    assert it.store_ardupilot(wp(1, command=31337))[0] == it.MISSION_UNSUPPORTED
+    assert it.store_ardupilot(wp(1, params=(math.nan, 0, 0, 0)))[0] == it.MISSION_INVALID_PARAM1
+    assert it.store_ardupilot(wp(1, params=(0, 0, 0, math.nan)))[0] == it.MISSION_ACCEPTED  # yaw may be NaN
+    assert it.store_ardupilot(wp(1, params=(0, math.inf, 0, 0)))[0] == it.MISSION_INVALID_PARAM2
+    assert it.store_ardupilot(wp(1, x=91 * 10**7))[0] == it.MISSION_INVALID_PARAM5_X
+    assert it.store_ardupilot(wp(1, z=math.nan))[0] == it.MISSION_INVALID_PARAM7
+    assert it.store_ardupilot(wp(1, command=0))[0] == it.MISSION_INVALID
+
+
+def test_ardupilot_non_location_commands_ignore_frame_and_position():
+    speed = wp(2, frame=1, command=178, params=(1.0, 3.5, -1.0, 7.0), x=5, y=6, z=7.0)
+    result, stored = it.store_ardupilot(speed)
+    assert result == it.MISSION_ACCEPTED
+    assert (stored.frame, stored.x, stored.y, stored.z) == (0, 0, 0, 0.0)
+    assert (stored.param1, stored.param2, stored.param3, stored.param4) == (1.0, 3.5, -1.0, 0.0)
+
+
+def test_px4_keeps_params_and_reports_int_frames_on_int_download():
+    result, stored = it.store_px4(wp(0, frame=6, params=(1.0, 2.0, 3.0, 4.0)))
+    assert result == it.MISSION_ACCEPTED
+    assert (stored.param1, stored.param2, stored.param3, stored.param4) == (1.0, 2.0, 3.0, 4.0)
+    assert stored.frame == 3
+    assert it.px4_readback_frame(stored.frame, as_int=True) == 6
+    assert it.px4_readback_frame(stored.frame, as_int=False) == 3
+    assert it.store_px4(wp(0, frame=1))[0] == it.MISSION_UNSUPPORTED_FRAME
+
+
+_floats = st.floats(min_value=-1e5, max_value=1e5, allow_nan=False, width=32)
+
+
+@settings(max_examples=300, deadline=None)
+@given(command=st.sampled_from(sorted(it.KNOWN_COMMANDS)), frame=st.sampled_from([0, 2, 3, 5, 6, 10, 11]),
+       params=st.tuples(_floats, _floats, _floats, _floats),
+       x=st.integers(-90 * 10**7, 90 * 10**7), y=st.integers(-180 * 10**7, 180 * 10**7),
+       z=st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, width=32))
+def test_ardupilot_storage_is_a_fixed_point(command, frame, params, x, y, z):
+    """Uploading what was downloaded changes nothing: the packing loses information only once.
+
+    (Only below ~10 km: higher up, float32 altitudes times 100 lose the centimetre, on ArduPilot too.)
+    """
+    item = MissionItem(seq=1, frame=frame, command=command, param1=params[0], param2=params[1],
+                       param3=params[2], param4=params[3], x=x, y=y, z=z)
+    result, stored = it.store_ardupilot(item)
+    assert result == it.MISSION_ACCEPTED
+    again_result, again = it.store_ardupilot(stored)
+    assert again_result == it.MISSION_ACCEPTED
+    assert again == stored
+
+
+def _run(items: list[MissionItem], first_index: int = 1, seconds: float = 1000.0) -> list[tuple]:
+    events: list[tuple] = []
+    nav = Navigator(first_index=first_index, acceptance_radius_m=1.0, items=lambda: items,
+                    emit=lambda event, **f: events.append((event, f.get("index"), f.get("speed_m_s"))))
+    kin = Kinematics(lat_e7=float(LAT), lon_e7=float(LON), alt_m=0.0, speed_m_s=2.0)
+    nav.start(kin)
+    for _ in range(int(seconds / 0.5)):
+        nav.step(kin, 0.5, can_move=True)
+    return events
+
+
+def test_navigator_do_jump_repeats_and_do_change_speed_applies():
+    north = [wp(i, x=LAT + 100 * i) for i in range(4)]       # 1.1 m apart
+    jump = MissionItem(seq=4, frame=0, command=177, param1=2, param2=2)   # back to 2, twice
+    speed = MissionItem(seq=1, frame=0, command=178, param1=1, param2=4.0)
+    items = [north[0], speed, north[1], north[2], jump, north[3]]
+    events = _run(items)
+    visited = [index for kind, index, _ in events if kind == "nav"]
+    assert visited == [2, 3, 2, 3, 2, 3, 5]
+    assert ("speed", None, 4.0) in events
+    assert events[-1][0] == "complete"
+
+
+def test_navigator_hold_time_delays_the_next_item():
+    items = [wp(0), wp(1, x=LAT + 10_000, params=(30.0, 0, 0, 0)), wp(2, x=LAT + 20_000)]  # 111 m legs
+    events = _run(items, seconds=100.0)     # 55 s + 30 s hold + 55 s > 100 s
+    kinds = [(k, i) for k, i, _ in events]
+    assert ("item_done", 1) in kinds and ("complete", None) not in kinds
+    assert kinds.index(("reached", 1)) < kinds.index(("item_done", 1))
