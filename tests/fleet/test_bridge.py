@@ -50,17 +50,18 @@ class Watch:
             return self.statuses[-1][1]
 
 
-@pytest.fixture
-def rig(tmp_path):
+@pytest.fixture(params=["ardupilot"])
+def rig(request, tmp_path):
     from fleet.mock import MockFleet, RoverSpec
 
     lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
     endpoint = loopback_endpoint()
     session = open_session(ZenohSettings(listen=(endpoint,)))
+    flavour = request.param
     with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                    time_scale=3.0)]) as fleet:
+                                    time_scale=3.0, flavour=flavour)]) as fleet:
         rover = fleet.rovers[0]
-        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m, flavour=flavour,
                            zenoh=ZenohSettings(connect=(endpoint,)))
         watch = Watch(session, "ugv7")
         bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
@@ -96,6 +97,7 @@ def test_status_rate_fields_token_and_heartbeat_loss(rig):
     assert watch.wait(lambda: any(put and t > t1 for t, put in watch.alive), 5)
 
 
+@pytest.mark.parametrize("rig", ["ardupilot", "px4"], indirect=True)
 def test_assignment_is_uploaded_verified_started_and_replied(rig):
     from mission_io import MavLink
     from mission_io.protocol import download_mission
@@ -107,7 +109,8 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0)]
     assert len(replies) == 1 and replies[0].ok is not None
     reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
-    assert reply.ok and reply.started and reply.plan_version == 3 and reply.items == 4  # home + 3
+    home_items = 1 if bridge.config.flavour == "ardupilot" else 0
+    assert reply.ok and reply.started and reply.plan_version == 3 and reply.items == 3 + home_items
     # An independent link reads the mission back from the autopilot.
     with MavLink(rover.url, source_system=254) as link:
         link.wait_heartbeat(7, timeout=5)
@@ -119,7 +122,8 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     assert watch.last().waypoint_reached == 2
     with watch.cond:
         driving = [s for _, s in watch.statuses if s.plan_version == 3]
-    assert any(s.armed and s.mode == "AUTO" for s in driving)  # from the 1 Hz HEARTBEAT
+    auto = {"ardupilot": {"AUTO"}, "px4": {"MISSION", "AUTO.MISSION"}}[bridge.config.flavour]
+    assert any(s.armed and s.mode in auto for s in driving), {s.mode for s in driving}  # 1 Hz HEARTBEAT
     # A wrong assignment is refused with a reason, not a crash.
     bad = Assignment("other", 4, wps)
     r = [x for x in session.get(keys.mission("ugv7"), payload=bad.to_json(), timeout=5.0)][0]

@@ -245,9 +245,9 @@ def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
 
 
 def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_path):
-    # Status silence (0.8 s) beats the lease (2 s): the lease's DELETE comes late; then a
+    # Status silence (1 s) beats the lease (3 s): the lease's DELETE comes late; then a
     # stray token under the same key comes and goes: a duplicate DELETE.
-    with fleet_run(area, tmp_path, status_timeout_s=0.8, lease_ms=2000) as run:
+    with fleet_run(area, tmp_path, status_timeout_s=1.0, lease_ms=3000) as run:
         endpoint = run.survey.zenoh.listen[0]
         stray = open_session(ZenohSettings(connect=(endpoint,)))
         try:
