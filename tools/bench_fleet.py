@@ -19,6 +19,9 @@ Protocol:
    For ``--seconds`` after the missions are assigned: statuses received vs sent, the
    coordinator process's CPU time (all threads) as a fraction of one core, and the
    age of each status when the coordinator handled it (median and 99th percentile).
+   The walk covers the map fast, after which folding a position is cheap; so the worst
+   case is measured too: one position folded into an empty seen mask (median of 200),
+   times 20 x 5 per second, as a fraction of one core.
 
 Run: ``python tools/bench_fleet.py all`` (about 2 minutes), or one of the parts.
 """
@@ -239,7 +242,22 @@ def bench_throughput(count: int, hz: float, seconds: float) -> dict:
         pub.kill()
         pub.wait()
     expected = count * hz * wall
-    return {"pinned_one_core": pinned, "vehicles": count, "hz": hz, "window_s": wall,
+    # Worst case for the seen tracker: every position folded into a still empty mask.
+    from fleet.seen import SeenTracker
+
+    rr, cc = np.nonzero(area.free)
+    xs, ys = area.cell_center(rr, cc)
+    pick = np.random.default_rng(2).integers(0, len(xs), 200)
+    fold_ms = []
+    for k in pick:
+        tr = SeenTracker(area, 10.0, area.free)
+        tr.add("v", float(xs[k]), float(ys[k]))
+        t = time.perf_counter()
+        tr.update()
+        fold_ms.append((time.perf_counter() - t) * 1e3)
+    fold = statistics.median(fold_ms)
+    return {"fold_ms_empty_mask_median": fold, "fold_core_fraction_at_rate": fold * count * hz / 1e3,
+            "pinned_one_core": pinned, "vehicles": count, "hz": hz, "window_s": wall,
             "received": got, "expected_about": expected, "cpu_fraction_of_one_core": cpu / wall,
             "age_ms_median": float(np.median(win_ages)) if len(win_ages) else None,
             "age_ms_p99": float(np.percentile(win_ages, 99)) if len(win_ages) else None,
@@ -279,7 +297,10 @@ def main(argv=None) -> int:
             out["throughput"] = t = bench_throughput(args.count, args.hz, args.seconds)
             print(f"  received {t['received']} of ~{t['expected_about']:.0f} statuses in {t['window_s']:.1f} s; "
                   f"coordinator CPU {100 * t['cpu_fraction_of_one_core']:.1f}% of one core; "
-                  f"status age median {t['age_ms_median']:.1f} ms, p99 {t['age_ms_p99']:.1f} ms")
+                  f"status age median {t['age_ms_median']:.1f} ms, p99 {t['age_ms_p99']:.1f} ms; "
+                  f"coverage at the end {100 * t['coverage_at_end']:.1f}%")
+            print(f"  worst case, a position folded into an empty seen mask: {t['fold_ms_empty_mask_median']:.2f} ms "
+                  f"median, {100 * t['fold_core_fraction_at_rate']:.0f}% of one core at {args.count} x {args.hz:g} Hz")
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
     return 0
