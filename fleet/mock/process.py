@@ -64,6 +64,7 @@ class RoverGroup:
             configure_signing(mav, signing_key, link_id=0)
             self.sinks[spec.sysid] = sink
             self.rovers[spec.sysid] = Rover(spec, mav, start_s=self.start_s)
+        self._drop_fired: set[int] = set()
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
 
@@ -124,7 +125,8 @@ class RoverGroup:
                 for sysid, rover in self.rovers.items():
                     sink = self.sinks[sysid]
                     drop_at = rover.spec.drop_at_s
-                    if drop_at is not None and not sink.dropped and now - self.start_s >= drop_at:
+                    if drop_at is not None and sysid not in self._drop_fired and now - self.start_s >= drop_at:
+                        self._drop_fired.add(sysid)
                         self.drop([sysid])
                     if sink.dropped:
                         continue

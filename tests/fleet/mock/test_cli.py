@@ -1,0 +1,55 @@
+"""``mtusp mock-fleet``: one line per rover, reachable at the printed URL, Ctrl-C stops everything."""
+
+from __future__ import annotations
+
+import os
+import re
+import queue
+import signal
+import subprocess
+import sys
+import threading
+
+LINE = re.compile(r"^ugv(\d+) sysid=(\d+) url=(udpout:127\.0\.0\.1:(\d+)) mavsdk_url=udpout://127\.0\.0\.1:(\d+) "
+                  r"pid=(\d+)$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_mock_fleet_prints_urls_and_stops_on_ctrl_c(gcs):
+    proc = subprocess.Popen([sys.executable, "-m", "mtusp", "mock-fleet", "--count", "2", "--base-port", "0",
+                             "--home", "47.3977,8.5456", "--time-scale", "5", "--speed", "3"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines: queue.Queue = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(line.strip()) for line in proc.stdout], daemon=True).start()
+        lines = [lines.get(timeout=20), lines.get(timeout=5)]
+        matches = [LINE.match(line) for line in lines]
+        assert len(lines) == 2 and all(matches), lines
+        assert [int(m.group(2)) for m in matches] == [1, 2]
+        pids = [int(m.group(6)) for m in matches]
+        g = gcs(matches[1].group(3))
+        hb = g.recv("HEARTBEAT", 3, sysid=2)
+        assert hb is not None and hb.type == 10
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=10) == 0
+        assert not any(_alive(pid) for pid in pids)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=5)
+
+
+def test_mock_fleet_bad_input_is_one_line_and_exit_2():
+    for args, needle in ((["--home", "91,8"], "--home"), (["--count", "0"], "--count"),
+                         (["--signing-key", "/nonexistent/key"], "signing key file")):
+        out = subprocess.run([sys.executable, "-m", "mtusp", "mock-fleet", *args], capture_output=True,
+                             text=True, timeout=20)
+        assert out.returncode == 2, out
+        assert out.stderr.count("\n") == 1 and needle in out.stderr and "mtusp mock-fleet: error:" in out.stderr

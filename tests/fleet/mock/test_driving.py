@@ -1,0 +1,60 @@
+"""Driving a mission in AUTO with a time scale, and holding at its end."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from fleet.mock import MockFleet, MockSpecError, RoverSpec
+
+LAT, LON = 47.3977, 8.5456
+
+
+def test_time_scaled_mission_reaches_each_item_then_holds(gcs):
+    # 40 m north at 2 m/s is 20 s of simulated time; at 20x that is about one second.
+    spec = RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0, speed_m_s=2.0,
+                     acceptance_radius_m=1.0, battery_s=40.0)
+    with MockFleet.spawn([spec]) as fleet:
+        g = gcs(fleet.rovers[0].url)
+        north_40m = LAT + 40.0 / 111_319.5
+        items = [g.item(1, 0, LAT, LON, current=1), g.item(1, 1, north_40m, LON),
+                 g.item(1, 2, north_40m, LON + 20.0 / 75_000)]
+        assert g.upload(1, items)[0] == 0
+        assert g.command(1, 400, 1).result == 0
+        t0 = time.monotonic()
+        assert g.command(1, 300).result == 0                       # MISSION_START
+        first = g.recv("MISSION_ITEM_REACHED", 4, sysid=1)
+        t_first = time.monotonic() - t0
+        second = g.recv("MISSION_ITEM_REACHED", 4, sysid=1)
+        assert (first.seq, second.seq) == (1, 2)
+        assert 0.6 < t_first < 2.5, t_first
+        done = g.recv("STATUSTEXT", 3, cond=lambda m: m.text == "Mission Complete", sysid=1)
+        assert done is not None
+        current = g.recv("MISSION_CURRENT", 2, sysid=1)
+        assert current.mission_state == 5 and current.seq == 2 and current.total == 2    # COMPLETE
+        hb = g.recv("HEARTBEAT", 2, sysid=1)
+        assert hb.custom_mode == 10 and hb.base_mode & 128            # still AUTO, still armed: holding
+        a = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
+        time.sleep(0.4)
+        g.drain()
+        b = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
+        assert (a.x, a.y) == (b.x, b.y) and b.vx == 0 and b.vy == 0
+        assert 38.0 < b.x < 41.0 and 17.0 < b.y < 21.0                # within the acceptance radius
+        battery = g.recv("SYS_STATUS", 2, sysid=1).battery_remaining
+        assert 15 <= battery <= 35                                     # ~30 s of 40 s driving used
+
+
+def test_spec_is_validated_where_it_enters():
+    with pytest.raises(MockSpecError, match="sysid"):
+        RoverSpec(sysid=0, home_lat_deg=LAT, home_lon_deg=LON)
+    with pytest.raises(MockSpecError, match="home_lat_deg"):
+        RoverSpec(sysid=1, home_lat_deg=95.0, home_lon_deg=LON)
+    with pytest.raises(MockSpecError, match="time_scale"):
+        RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=0)
+    with pytest.raises(MockSpecError, match="flavour"):
+        RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, flavour="inav")
+    with pytest.raises(MockSpecError, match="loss"):
+        RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, loss=1.0)
+    with pytest.raises(MockSpecError, match="sysids must differ"):
+        MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON)] * 2)
