@@ -29,7 +29,7 @@ from fleet import keys
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetError, FleetLost, RecordError
 from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
-from fleet.replan import PlanRequest, make_plan
+from fleet.replan import PlanRequest, make_plan, snap_start
 from fleet.result import PlanRecord, ReplanRecord, RunResult, summarize
 from fleet.seen import SeenTracker, reachable_mask
 from fleet.zconfig import ZenohSettings, open_session
@@ -99,6 +99,7 @@ class Coordinator:
         self.version = 0
         self._session = None
         self._early_losses: list[Loss] = []
+        self._replan_error = ""
         self._subs: list = []
         self._t0_ns = time.monotonic_ns()
 
@@ -219,7 +220,7 @@ class Coordinator:
         if not present:
             raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
                             f"(waited for {', '.join(self.vehicle_ids)})")
-        starts = {v: self._position(v) for v in present}
+        starts = {v: snap_start(self.area, *self._position(v)) for v in present}
         target = reachable_mask(self.area, list(starts.values()))
         self.tracker = SeenTracker(self.area, cfg.sensor_range_m, target)
         for v, (x, y) in starts.items():
@@ -255,6 +256,8 @@ class Coordinator:
                 return self._finish("stopped")
             if now >= deadline:
                 return self._finish("timeout")
+            if self._replan_error:
+                return self._finish("replan_failed")
             if pending:
                 losses, pending = pending, []
                 pending += self._replan(losses, "dropout")
@@ -426,9 +429,14 @@ class Coordinator:
         marks = {v: len(t) for v, t in self.tracker.tracks.items()}
         detected = min((l.detected_ns for l in losses), default=t_start)
         starts = tuple(self._position(v) for v in survivors)
-        outcome = make_plan(self.area, PlanRequest(
-            tuple(survivors), starts, cfg.sensor_range_m, cfg.alpha, cfg.replan_seconds, cfg.seed,
-            cfg.finish, unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan))
+        try:
+            outcome = make_plan(self.area, PlanRequest(
+                tuple(survivors), starts, cfg.sensor_range_m, cfg.alpha, cfg.replan_seconds, cfg.seed,
+                cfg.finish, unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan))
+        except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
+            self._replan_error = f"{type(exc).__name__}: {exc}"
+            self._emit("replan_failed", reason=reason, error=self._replan_error)
+            return []
         trigger = [l.vehicle for l in losses]
         self._adopt(outcome, reason, t_start, trigger)
         failed = self._assign_all(start=True)

@@ -51,7 +51,8 @@ class RunResult:
     """The outcome of a run.
 
     ``outcome``: ``complete`` (every reachable free cell seen), ``no_vehicle_left``,
-    ``incomplete`` (survivors finished, cells remain), ``timeout`` or ``stopped``.
+    ``incomplete`` (survivors finished, cells remain), ``replan_failed`` (the planner
+    raised; the rovers keep their last missions), ``timeout`` or ``stopped``.
     Cell counts are over the target (free cells reachable from the starts).
     """
 
@@ -142,7 +143,20 @@ def summarize(outcome: str, coord, statuses: dict) -> RunResult:
         "timeout": f"time limit reached with {unseen} reachable free cells unseen",
         "stopped": f"stopped with {unseen} reachable free cells unseen",
     }
+    messages["replan_failed"] = (f"replanning failed ({getattr(coord, '_replan_error', '')}); "
+                                 f"{unseen} reachable free cells unseen")
     message = messages.get(outcome, outcome)
+    alive = [v for v in coord.detector.alive() if statuses.get(v) is not None and statuses[v].has_position]
+    if unseen and outcome != "complete":
+        from fleet.replan import snap_start
+        from fleet.seen import reachable_mask
+
+        left = target & ~tracker.seen
+        reach = reachable_mask(area, [snap_start(area, statuses[v].x_m, statuses[v].y_m) for v in alive]) \
+            if alive else np.zeros_like(target)
+        cut_off = int((left & ~reach).sum())
+        if cut_off and alive:
+            message += f"; {cut_off} of them cannot be reached by any surviving rover"
     if unreachable:
         message += f"; {unreachable} free cells are unreachable from the rovers' starts"
     start_ns = getattr(coord, "start_ns", time.monotonic_ns())

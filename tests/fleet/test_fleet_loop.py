@@ -279,3 +279,34 @@ def test_autopilot_killed_alone_bridge_reports_heartbeat_lost(area, tmp_path):
     (loss,) = result.losses
     assert loss.vehicle == "ugv2" and loss.cause in ("heartbeat", "liveliness")
     assert bridge_alive  # the bridge itself never went away
+
+
+def test_rooms_cut_off_by_the_loss_are_reported_not_replanned_forever(tmp_path):
+    # Two rooms with no door: ugv2 alone can see the east room; once it is lost the
+    # survivors finish the west room and the run says what cannot be reached any more.
+    free = np.ones((12, 25), dtype=bool)
+    free[:, 12] = False
+    rooms = mtusp.from_array(free, name="two-rooms")
+    starts = [(0.5, 0.5), (13.5, 0.5)]
+    from fleet.mock import MockFleet, RoverSpec
+
+    specs = []
+    for i, (x, y) in enumerate(starts):
+        lat, lon, alt = FRAME.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                               speed_m_s=SPEED, time_scale=SCALE))
+    with MockFleet.spawn(specs) as mocks:
+        vehicles = [VehicleEntry(f"ugv{r.sysid}", r.url, r.sysid) for r in mocks.rovers]
+        cfg = CoordinatorConfig(sensor_range_m=4.0, plan_seconds=0.5, replan_seconds=0.2, run_timeout_s=60.0)
+        with Survey(rooms, FRAME, vehicles, cfg, tmp_path, mcap=False) as survey:
+            run = Run(survey, mocks.rovers, ["ugv1", "ugv2"])
+            survey.coordinator.on_event = run.on_event
+            run.after_route_fraction("ugv2", 0.1, lambda: run.kill("ugv2"))
+            survey.start_bridges()
+            result = survey.run()
+    assert result.outcome == "incomplete", result.message
+    assert result.unreachable_cells == 0 and result.unseen_cells > 0
+    assert f"{result.unseen_cells} of them cannot be reached by any surviving rover" in result.message
+    west = free.copy()
+    west[:, 12:] = False
+    assert not (west & ~result.seen).any()  # the survivor saw all of its own room
