@@ -157,8 +157,9 @@ class VehicleBridge:
                     log.warning("%s heartbeat lost: liveliness token released", cfg.vehicle)
                     self._release_token()
                 status_pub.put(self.status().to_json())
-                next_t += period
-                self._stop.wait(max(0.0, next_t - time.monotonic()))
+                now = time.monotonic()
+                next_t = max(next_t + period, now)  # no burst after a stall (SIGSTOP/SIGCONT)
+                self._stop.wait(max(0.0, next_t - now))
         finally:
             self._jobs.put(None)
             worker.join(timeout=10 * cfg.upload_timeout_s + 1.0)

@@ -90,7 +90,11 @@ class RunResult:
         if self.unreachable_cells:
             lines.append(f"unreachable: {self.unreachable_cells} free cells no rover can reach (not counted)")
         if self.planned_makespan is not None:
-            lines.append(f"makespan planned (initial plan): {self.planned_makespan:.1f}")
+            line = f"makespan planned: {self.planned_makespan:.1f} m (initial plan)"
+            if len(self.plans) > 1 and self.plans[-1].makespan is not None:
+                line += (f", {self.plans[-1].makespan:.1f} m more from where the survivors stood at "
+                         f"plan v{self.plans[-1].version}")
+            lines.append(line)
         lines.append(f"makespan driven (longest track): {self.driven_makespan_m:.1f} m in {self.duration_s:.1f} s wall")
         for loss in self.losses:
             lines.append(f"lost: {loss.vehicle} by {loss.cause} ({loss.detail})")
@@ -107,7 +111,9 @@ class RunResult:
             "outcome": self.outcome, "message": self.message, "coverage": self.coverage,
             "target_cells": self.target_cells, "seen_cells": self.seen_cells,
             "unseen_cells": self.unseen_cells, "unreachable_cells": self.unreachable_cells,
-            "planned_makespan": self.planned_makespan, "driven_makespan_m": self.driven_makespan_m,
+            "planned_makespan": self.planned_makespan,
+            "last_plan_makespan": self.plans[-1].makespan if self.plans else None,
+            "driven_makespan_m": self.driven_makespan_m,
             "driven_m": self.driven_m, "duration_s": self.duration_s,
             "losses": [{"vehicle": l.vehicle, "cause": l.cause, "detail": l.detail} for l in self.losses],
             "replans": [{"version": r.version, "reason": r.reason, "lost": list(r.lost),

@@ -87,7 +87,7 @@ def _printer(t0: float):
             print(f"{t} fleet up: {', '.join(f['vehicles'])}" + (f" (missing {f['missing']})" if f["missing"] else ""))
         elif k == "plan":
             print(f"{t} plan v{f['version']} ({f['reason']}) for {', '.join(f['vehicles'])} in {f['plan_s']:.2f} s"
-                  + (f", makespan {f['makespan']:.1f}" if f.get("makespan") is not None else ""))
+                  + (f", makespan {f['makespan']:.1f} m" if f.get("makespan") is not None else ""))
         elif k == "assigned":
             print(f"{t}   {f['vehicle']} holds plan v{f['version']} ({f['items']} items, upload {f['upload_ms']:.0f} ms)")
         elif k == "assign_failed":
