@@ -151,7 +151,7 @@ def _reserve(targets: np.ndarray) -> float:
 
 
 def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes, finish_nodes, node_routes,
-                   alpha, rng, t0, seconds, iterations, say):
+                   alpha, rng, t0, seconds, iterations, say, progress=None):
     """Prune redundant stops by visibility, then search the order of the points that remain."""
     from mtusp.prune import ViewCache, prune_stops
     from mtusp.search import SearchResult
@@ -177,7 +177,7 @@ def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_node
         crit.append(MaxIterations(iterations))
     if seconds is not None:
         crit.append(Deadline(t0 + max(seconds - _reserve(targets), 0.0)))
-    res = tabu_search(rg2, states, alpha, near, rng, AnyOf(crit))
+    res = tabu_search(rg2, states, alpha, near, rng, AnyOf(crit), on_best=progress)
     routes = [[points[i] for i in r] for r in res.routes]
     routes = prune_stops(routes, start_nodes, fixed, views, oracle, finish_nodes)
     return routes, res
@@ -257,7 +257,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     iters, evals, imps = res.iterations, res.evaluations, res.improvements
     if method == "tabu" and m:
         node_routes, extra = _refine_points(area, oracle, cand, targets, sensor_range, starts, start_nodes,
-                                            finish_nodes, node_routes, alpha, rng, t0, seconds, iterations, say)
+                                            finish_nodes, node_routes, alpha, rng, t0, seconds, iterations, say,
+                                            progress)
         iters += extra.iterations
         evals += extra.evaluations
         imps += extra.improvements

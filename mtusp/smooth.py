@@ -73,9 +73,3 @@ def _remap(marks: list[int], new_index: np.ndarray) -> list[int]:
         if not out or out[-1] != i:
             out.append(i)
     return out
-
-
-def polyline_length(wps: np.ndarray) -> float:
-    if len(wps) < 2:
-        return 0.0
-    return float(np.hypot(*np.diff(wps, axis=0).T).sum())

@@ -32,7 +32,3 @@ class AnyOf:
 
     def __call__(self, iteration: int) -> bool:
         return any(c(iteration) for c in self.criteria)
-
-
-def never(iteration: int) -> bool:
-    return False
