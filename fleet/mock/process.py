@@ -39,7 +39,10 @@ class _RoverSink(Sink):
 
 
 class RoverGroup:
-    """The rovers sharing one port (usually one)."""
+    """The rovers sharing one port (usually one), served by the running asyncio loop.
+
+    Build it inside a running loop (its events belong to that loop).
+    """
 
     def __init__(self, specs: list[RoverSpec], *, transport: str, host: str, port: int,
                  signing_key: bytes | None) -> None:
@@ -65,6 +68,7 @@ class RoverGroup:
             self.sinks[spec.sysid] = sink
             self.rovers[spec.sysid] = Rover(spec, mav, start_s=self.start_s)
         self._drop_fired: set[int] = set()
+        self._bound = asyncio.Event()
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
 
@@ -105,11 +109,22 @@ class RoverGroup:
         self._wake.set()
 
     # -------------------------------------------------------------------- loop
-    async def run(self, ready_stream=None) -> None:
+    async def started(self, timeout_s: float = 10.0) -> int:
+        """The bound port, once :meth:`run` (in another task) listens."""
+        await asyncio.wait_for(self._bound.wait(), timeout_s)
+        return self.link.port
+
+    async def run(self, ready_stream=None, handle_signals: bool = False) -> None:
+        """Serve until :meth:`stop`. In-process use: ``asyncio.create_task(group.run())``,
+        then ``await group.started()`` for the port. ``handle_signals``: SIGTERM/SIGINT stop,
+        SIGUSR1/SIGUSR2 drop/undrop (what the rover process does)."""
         port = await self.link.start()
+        self._bound.set()
         loop = asyncio.get_running_loop()
         for sig, handler in ((signal.SIGTERM, self.stop), (signal.SIGINT, self.stop),
                              (signal.SIGUSR1, self.drop), (signal.SIGUSR2, self.undrop)):
+            if not handle_signals:
+                break
             try:
                 loop.add_signal_handler(sig, handler)
             except (NotImplementedError, RuntimeError):  # pragma: no cover - non-main thread
@@ -139,6 +154,9 @@ class RoverGroup:
                     pass
         finally:
             self.link.close()
+            if handle_signals:
+                for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2):
+                    loop.remove_signal_handler(sig)
 
 
 def _set_parent_death_signal() -> None:
@@ -159,5 +177,5 @@ def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signin
     if watch_parent:
         _set_parent_death_signal()
     group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key)
-    asyncio.run(group.run(sys.stdout))
+    asyncio.run(group.run(sys.stdout, handle_signals=True))
     return 0

@@ -58,3 +58,67 @@ def test_spec_is_validated_where_it_enters():
         RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, loss=1.0)
     with pytest.raises(MockSpecError, match="sysids must differ"):
         MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON)] * 2)
+
+
+def test_set_current_rtl_and_guided_reposition(gcs):
+    spec = RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0, speed_m_s=2.0)
+    with MockFleet.spawn([spec]) as fleet:
+        g = gcs(fleet.rovers[0].url)
+        wps = [LAT + k * 10.0 / 111_319.5 for k in range(4)]           # 10 m apart
+        assert g.upload(1, [g.item(1, i, lat, LON, current=int(i == 0)) for i, lat in enumerate(wps)])[0] == 0
+        g.mav.mission_set_current_send(1, 1, 3)                         # MISSION_SET_CURRENT
+        assert g.recv("MISSION_CURRENT", 2, cond=lambda m: m.seq == 3, sysid=1) is not None
+        assert g.command(1, 224, 9).result == 2                          # DO_SET_MISSION_CURRENT 9: DENIED
+        assert g.command(1, 224, 2).result == 0
+        assert g.recv("MISSION_CURRENT", 2, cond=lambda m: m.seq == 2, sysid=1) is not None
+        assert g.command(1, 400, 1).result == 0
+        assert g.command(1, 176, 1, 10).result == 0                      # AUTO resumes at item 2
+        assert g.recv("MISSION_ITEM_REACHED", 4, sysid=1).seq == 2
+        assert g.command(1, 20).result == 0                              # NAV_RETURN_TO_LAUNCH
+        assert g.recv("HEARTBEAT", 2, cond=lambda m: m.custom_mode == 11, sysid=1) is not None
+        home = g.recv("LOCAL_POSITION_NED", 4, cond=lambda m: abs(m.x) < 1.5 and m.vx == 0, sysid=1)
+        assert home is not None
+        g.mav.command_int_send(1, 1, 0, 192, 0, 0, -1, 1, 0, 0, int(wps[1] * 1e7), int(LON * 1e7), 0)
+        assert g.recv("COMMAND_ACK", 2, cond=lambda m: m.command == 192, sysid=1).result == 0
+        assert g.recv("HEARTBEAT", 2, cond=lambda m: m.custom_mode == 15, sysid=1) is not None   # GUIDED
+        there = g.recv("LOCAL_POSITION_NED", 4, cond=lambda m: m.x > 8.5 and m.vx == 0, sysid=1)
+        assert there is not None and there.x < 10.5
+
+
+def test_rover_group_in_your_own_asyncio_loop():
+    import asyncio
+    import os
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+    from fleet.mock import RoverGroup
+
+    async def scenario():
+        group = RoverGroup([RoverSpec(sysid=4, home_lat_deg=LAT, home_lon_deg=LON)], transport="udp",
+                           host="127.0.0.1", port=0, signing_key=None)
+        task = asyncio.create_task(group.run())
+        port = await group.started()
+        loop = asyncio.get_running_loop()
+        got: asyncio.Queue = asyncio.Queue()
+        parser = mavlink.MAVLink(None, 245, 190)
+
+        class Client(asyncio.DatagramProtocol):
+            def datagram_received(self, data, addr):
+                for msg in parser.parse_buffer(data) or []:
+                    got.put_nowait(msg)
+
+        transport, _ = await loop.create_datagram_endpoint(Client, remote_addr=("127.0.0.1", port))
+        try:
+            transport.sendto(parser.heartbeat_encode(6, 8, 0, 0, 0).pack(parser))
+            while True:
+                msg = await asyncio.wait_for(got.get(), 3)
+                if msg.get_type() == "HEARTBEAT":
+                    return msg
+        finally:
+            transport.close()
+            group.stop()
+            await asyncio.wait_for(task, 3)
+
+    hb = asyncio.run(scenario())
+    assert hb.get_srcSystem() == 4 and hb.type == 10
