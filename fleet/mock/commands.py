@@ -10,6 +10,7 @@ import logging
 import math
 
 from fleet.mock import modes as md
+from fleet.mock import params
 from fleet.mock.vehicle import (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED,
                                 MAV_RESULT_UNSUPPORTED, Rover)
 
@@ -59,6 +60,8 @@ def handle(rover: Rover, msg, now_s: float) -> None:
             reply = rover.mav.timesync_encode(int(now_s * 1e9), msg.ts1, msg.get_srcSystem(),
                                               msg.get_srcComponent())
             rover.send(reply)
+    elif kind in ("PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"):
+        params.handle(rover, msg)
     elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
         if rover.mode == md.GUIDED and not (msg.type_mask & 0b111) == 0b111:
             rover.guided_target = (float(msg.lat_int), float(msg.lon_int))

@@ -193,3 +193,16 @@ def test_abandoned_upload_rerequested_then_cancelled_atomic_keeps_old_in_place_i
     assert [m.x for m in atomic["back"]][1:] == [round((LAT + 1e-4) * 1e7), old_lat2]
     # ArduPilot's own storage: item 1 already overwritten, item 2 still the old one
     assert [m.x for m in in_place["back"]][1:] == [round((LAT - 1e-4) * 1e7), old_lat2]
+
+
+def test_parameters_read_and_set(ardupilot, gcs):
+    g = gcs(ardupilot.url)
+    g.mav.param_request_list_send(1, 1)
+    values = {m.param_id: m.param_value for m in g.collect("PARAM_VALUE", 0.5, sysid=1)}
+    assert values["SYSID_THISMAV"] == 1 and values["WP_RADIUS"] == 1.0 and values["WP_SPEED"] == 2.0
+    g.mav.param_set_send(1, 1, b"WP_SPEED", 3.5, 9)
+    assert g.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "WP_SPEED", sysid=1).param_value == 3.5
+    g.mav.param_request_read_send(1, 1, b"WP_SPEED", -1)
+    assert g.recv("PARAM_VALUE", 2, sysid=1).param_value == 3.5
+    g.mav.param_set_send(1, 1, b"WP_SPEED", 2.0, 9)
+    assert g.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "WP_SPEED", sysid=1).param_value == 2.0
