@@ -320,7 +320,7 @@ class Coordinator:
             if version != a.plan_version:
                 upto = -1
             for k in range(upto + 1, min(st.waypoint_reached, len(a.waypoints_xy) - 1) + 1):
-                self.tracker.add(v, *a.waypoints_xy[k])
+                self.tracker.add_seen_from(*a.waypoints_xy[k])
             rec.reached_upto = (a.plan_version, max(upto, st.waypoint_reached))
         self.tracker.update()
 

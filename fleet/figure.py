@@ -37,7 +37,7 @@ def save_run_png(path: str | Path, area, result, title: str = "") -> Path:
         after_plan = next(p for p in result.plans if p.version == replan.version)
         panels.append((after_plan, replan.track_index, None, f"after: replan v{replan.version} "
                        f"(lost {', '.join(replan.lost) or '-'})"))
-    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6.5), squeeze=False)
     for ax, (rec, start, stop, label) in zip(axes[0], panels):
         _draw_area(ax, area, result.seen if stop is None else None)
         for veh in rec.plan.vehicles:

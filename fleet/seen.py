@@ -65,6 +65,12 @@ class SeenTracker:
             self._pending.append((float(x_m), float(y_m)))
             return True
 
+    def add_seen_from(self, x_m: float, y_m: float) -> None:
+        """Count what is visible from (x_m, y_m) without adding it to a track (a waypoint
+        a rover reported reaching, between two position samples)."""
+        with self._lock:
+            self._pending.append((float(x_m), float(y_m)))
+
     def update(self) -> int:
         """Fold pending positions into ``seen``; returns the number of newly seen target cells."""
         from mtusp.visibility import seen_mask

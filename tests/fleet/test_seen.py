@@ -49,6 +49,14 @@ def test_tracker_folds_positions_and_reports_coverage():
     assert t.track_arrays()["u"].shape == (6, 2)
 
 
+def test_points_seen_from_without_a_track():
+    area = _area(["....", "....", "@@@.", "...."])
+    t = SeenTracker(area, 1.5, area.free)
+    t.add_seen_from(0.5, 0.5)
+    assert t.update() > 0 and t.seen[3, 0]
+    assert t.track_arrays() == {}
+
+
 def test_tracker_ignores_positions_off_the_map_and_checks_inputs():
     area = _area(["..", ".."])
     t = SeenTracker(area, 1.0, area.free)
