@@ -68,6 +68,8 @@ class RoverSpec:
             raise MockSpecError(f"flavour={self.flavour!r} must be one of {', '.join(FLAVOURS)}")
         if self.upload_commit not in UPLOAD_COMMITS:
             raise MockSpecError(f"upload_commit={self.upload_commit!r} must be one of {', '.join(UPLOAD_COMMITS)}")
+        if self.upload_commit == "in_place" and self.flavour != "ardupilot":
+            raise MockSpecError("upload_commit='in_place' is ArduPilot's storage; PX4 always commits atomically")
         for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):

@@ -56,6 +56,8 @@ def test_spec_is_validated_where_it_enters():
         RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, flavour="inav")
     with pytest.raises(MockSpecError, match="loss"):
         RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, loss=1.0)
+    with pytest.raises(MockSpecError, match="in_place"):
+        RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, flavour="px4", upload_commit="in_place")
     with pytest.raises(MockSpecError, match="sysids must differ"):
         MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON)] * 2)
 
