@@ -14,16 +14,15 @@ The model (issue 2, "Speed and quality"), built from the planner's own
 * PATH_CHEAPEST_ARC, then GUIDED_LOCAL_SEARCH until the wall-time budget is
   spent (the budget counts from before the instance was prepared).
 
-Distances. Where the instance's oracle is exact everywhere (small maps) the
-model gets the exact shortest paths. On large maps the oracle knows exact
-values only within a neighbourhood (3 R) of each point, plus full rows for the
-depots; computing every row would cost more than a 10 s budget (about 45 s on
-Berlin_1_256). The remaining pairs get an *upper bound*: the shortest path
-through the best of a few hub points (the depots and ``hubs`` spread-out
-candidates with full rows), ``min_h d(p, h) + d(h, q)``. A solution is always
-scored on its real polyline, so the bound can only make OR-Tools' model
-pessimistic for long jumps, never make a plan look shorter than it is.
-``exact=True`` computes every row instead (the time counts against the budget).
+Distances: the very ones our planner searches with. Where the instance's
+oracle is exact everywhere (small maps) they are the exact shortest paths. On
+large maps the oracle knows exact values only within a neighbourhood (3 R) of
+each point, plus full rows for the depots, and estimates a far pair from above
+through its hub points (``min_h d(p, h) + d(h, q)``); computing every row
+instead would cost more than a 10 s budget (about 45 s on Berlin_1_256). A
+solution is always scored on its real polyline, so a bound can only make the
+model pessimistic about long jumps, never make a plan look shorter than it is.
+``exact=True`` computes every row (the time counts against the budget).
 """
 
 from __future__ import annotations
@@ -44,8 +43,8 @@ class ModelDistances:
     """Candidate-to-candidate distances in metres as given to the model, and how they were obtained."""
 
     metres: np.ndarray
-    bounded_pairs: int  # pairs that carry an upper bound instead of the exact distance
-    hubs: int
+    bounded_pairs: int  # candidate pairs that carry an upper bound instead of the exact distance
+    hubs: int  # hub points of the bound (0: all exact)
     seconds: float
 
 
@@ -74,70 +73,65 @@ def _status_name(code: int) -> str:
     return names.get(code, str(code)).removeprefix("ROUTING_").lower()
 
 
-def _spread_hubs(cells: np.ndarray, count: int, first: np.ndarray) -> np.ndarray:
-    """``count`` candidate indices far from each other (farthest-point sampling from ``first``)."""
-    chosen = list(int(x) for x in first)
-    d = np.min(np.hypot(*(cells[:, None, :] - cells[None, chosen, :]).transpose(2, 0, 1)), axis=1)
-    for _ in range(count):
-        k = int(d.argmax())
-        if d[k] == 0:
-            break
-        chosen.append(k)
-        d = np.minimum(d, np.hypot(*(cells - cells[k]).T))
-    return np.array(chosen[len(first):], dtype=np.int64)
+def _exact_rows(oracle, nodes: np.ndarray) -> np.ndarray:
+    """Shortest paths between the candidates ``nodes`` (Dijkstra from each), in metres."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph_nodes = oracle.nodes[nodes]
+    out = np.empty((len(nodes), len(nodes)), dtype=np.float64)
+    for lo in range(0, len(nodes), 128):
+        out[lo:lo + 128] = dijkstra(oracle.graph.csr, directed=False, indices=graph_nodes[lo:lo + 128])[:, graph_nodes]
+    return out
 
 
-def model_distances(oracle, start_nodes: list[int], hubs: int = 16, exact: bool = False) -> ModelDistances:
-    """All candidate-to-candidate distances for the model (see the module notes)."""
+def model_distances(oracle, nodes: np.ndarray | None = None, exact: bool = False) -> ModelDistances:
+    """Distances between the candidates ``nodes`` (default all) for the model: the planner's own (module notes)."""
     t = time.monotonic()
-    n = len(oracle.nodes)
-    if exact and not oracle.complete:
-        oracle.block(np.arange(n), np.arange(n))
-    D = oracle.D.astype(np.float64)
-    missing = np.isinf(D)
-    if not missing.any():
-        return ModelDistances(D, 0, 0, time.monotonic() - t)
-    extra = _spread_hubs(oracle.graph.cells[oracle.nodes].astype(float), hubs, np.asarray(start_nodes))
-    rows = np.concatenate([np.asarray(start_nodes, dtype=np.int64), extra])
-    oracle.block(rows, np.arange(n))  # full rows for the hubs (the depots have theirs already)
-    H = oracle.D[rows].astype(np.float64)
-    bound = np.full((n, n), np.inf)
-    for h in range(len(rows)):
-        np.minimum(bound, H[h][:, None] + H[h][None, :], out=bound)
-    D = oracle.D.astype(np.float64)
-    missing = np.isinf(D)
-    D[missing] = bound[missing]
+    nodes = np.arange(len(oracle.nodes)) if nodes is None else np.asarray(nodes, dtype=np.int64)
+    if oracle.complete:
+        return ModelDistances(oracle.D[np.ix_(nodes, nodes)].astype(np.float64), 0, 0, time.monotonic() - t)
+    if exact:
+        return ModelDistances(_exact_rows(oracle, nodes), 0, 0, time.monotonic() - t)
+    hubs = int(getattr(oracle, "hub_dist", np.zeros((0, 0))).shape[1])
+    D = np.empty((len(nodes), len(nodes)), dtype=np.float64)
+    bounded = int(np.isinf(oracle.D[np.ix_(nodes, nodes)]).sum())
+    for lo in range(0, len(nodes), 128):  # in row blocks: the estimate is a (rows, n, hubs) array
+        D[lo:lo + 128] = oracle.block(nodes[lo:lo + 128], nodes)
     if np.isinf(D).any():
-        raise RuntimeError("some candidate points are not connected to any hub; the instance is disconnected")
-    return ModelDistances(D, int(missing.sum()), len(rows), time.monotonic() - t)
+        raise RuntimeError("some candidate points have no distance estimate; the instance is disconnected")
+    return ModelDistances(D, bounded, hubs, time.monotonic() - t)
 
 
-def solve(inst, deadline: float, *, max_candidates: int | None = None, hubs: int = 16, exact: bool = False,
-          budget_start: float | None = None) -> OrToolsRun:
-    """Build the routing model of ``inst`` and search until the monotonic time ``deadline``."""
+def solve(inst, deadline: float, *, max_candidates: int | None = None, exact: bool = False,
+          budget_start: float | None = None, first_solution: str = "PATH_CHEAPEST_ARC") -> OrToolsRun:
+    """Build the routing model of ``inst`` and search until the monotonic time ``deadline``.
+
+    ``first_solution`` names an OR-Tools ``FirstSolutionStrategy`` (the protocol's is PATH_CHEAPEST_ARC).
+    """
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     t_start = time.monotonic() if budget_start is None else budget_start
-    dist = model_distances(inst.oracle, inst.start_nodes, hubs=hubs, exact=exact)
-    t1 = time.monotonic()
     sets = [np.asarray(s[:max_candidates] if max_candidates else s, dtype=np.int64) for s in inst.cand.set_nodes]
     pair_cand = np.concatenate(sets) if sets else np.zeros(0, dtype=np.int64)
     n_veh = len(inst.start_nodes)
     P = len(pair_cand)
     node_cand = np.concatenate([pair_cand, np.asarray(inst.start_nodes, dtype=np.int64)])
     n_nodes = P + n_veh + 1  # + the shared dummy end
+    used = np.unique(node_cand)
+    dist = model_distances(inst.oracle, used, exact=exact)
+    t1 = time.monotonic()
     cm = np.rint(dist.metres * 100.0).astype(np.int64)
+    local = np.searchsorted(used, node_cand)  # model node -> row of cm
     # One Python list per distinct candidate row, shared by every copy of that point, and one int
     # object per distinct value: the matrix costs 8 bytes a cell on the Python side.
     ints = list(range(int(cm.max()) + 1))
     get = ints.__getitem__
     row_of_cand: dict[int, list[int]] = {}
-    cols = node_cand
     matrix = []
-    for c in node_cand.tolist():
+    for c in local.tolist():
         row = row_of_cand.get(c)
         if row is None:
-            row = list(map(get, cm[c, cols].tolist()))
+            row = list(map(get, cm[c, local].tolist()))
             row.append(0)  # to the dummy end: free finish
             row_of_cand[c] = row
         matrix.append(row)
@@ -156,7 +150,7 @@ def solve(inst, deadline: float, *, max_candidates: int | None = None, hubs: int
     solutions: list[tuple[float, int]] = []
     routing.AddAtSolutionCallback(lambda: solutions.append((time.monotonic() - t_start, routing.CostVar().Value())))
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, first_solution)
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     t2 = time.monotonic()
     limit = deadline - t2
