@@ -9,8 +9,10 @@ from __future__ import annotations
 import logging
 import math
 
+from fleet.mock import items as it
 from fleet.mock import modes as md
 from fleet.mock import params
+from fleet.mock.items import MissionItem
 from fleet.mock.vehicle import (MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_FAILED,
                                 MAV_RESULT_UNSUPPORTED, Rover)
 
@@ -39,7 +41,10 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     if kind == "MISSION_COUNT":
         mission.handle_count(msg, now_s)
     elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-        mission.handle_item(msg, now_s)
+        if rover.flavour == "ardupilot" and msg.current in (2, 3) and getattr(msg, "mission_type", 0) == 0:
+            _guided_item(rover, msg)
+        else:
+            mission.handle_item(msg, now_s)
     elif kind == "MISSION_REQUEST_LIST":
         mission.handle_request_list(msg)
     elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
@@ -65,6 +70,18 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
         if rover.mode == md.GUIDED and not (msg.type_mask & 0b111) == 0b111:
             rover.guided_target = (float(msg.lat_int), float(msg.lon_int))
+
+
+def _guided_item(rover: Rover, msg) -> None:
+    """ArduPilot's "guided mode waypoint": a mission item with current=2 (3: altitude change)."""
+    item = MissionItem.from_msg(msg)
+    result, stored = it.store_ardupilot(item)
+    if result == it.MISSION_ACCEPTED and msg.current == 2:
+        if rover.mode == md.GUIDED and it.is_location_command(item.command):
+            rover.guided_target = (float(stored.x), float(stored.y))
+        else:
+            result = it.MISSION_ERROR
+    rover.send(rover.mav.mission_ack_encode(msg.get_srcSystem(), msg.get_srcComponent(), result, 0))
 
 
 def _num(value: float) -> float:
@@ -105,6 +122,17 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
             return MAV_RESULT_UNSUPPORTED
         return MAV_RESULT_ACCEPTED if rover.set_mode(mode) else MAV_RESULT_FAILED
     if cmd == CMD_MISSION_START:
+        if rover.flavour == "ardupilot" and not rover.spec.mission_start_restarts:
+            # ArduPilot Rover: MISSION_START is "set mode AUTO" and nothing more. Entering AUTO
+            # starts or resumes the mission (MIS_RESTART=0); already in AUTO it changes nothing,
+            # not even after "Mission Complete" or a new upload.
+            if rover.mode == md.AUTO and (rover.nav.state != "running" or rover.mission_changed_since_start):
+                log.warning("sysid %d: MISSION_START in AUTO does nothing on ArduPilot Rover (mission %s%s); "
+                            "to (re)start: mode HOLD, MISSION_SET_CURRENT 1, mode AUTO", rover.spec.sysid,
+                            rover.nav.state, ", new upload since it started" if rover.mission_changed_since_start
+                            else "")
+            return MAV_RESULT_ACCEPTED if rover.set_mode(md.AUTO, reason="MISSION_START") else MAV_RESULT_FAILED
+        # PX4 (or mission_start_restarts): switch to AUTO (AUTO.MISSION) and run from param1.
         if not rover.set_mode(md.AUTO, reason="MISSION_START", resume=False):
             return MAV_RESULT_FAILED
         first = int(p[0])

@@ -125,10 +125,12 @@ class MissionServer:
         self._send_request(now_s)
 
     def handle_item(self, msg, now_s: float) -> None:
-        if not self.receiving:
-            return  # as ArduPilot: items outside an upload are ignored
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         if getattr(msg, "mission_type", 0) != MISSION_TYPE_MISSION:
+            self._ack(src, it.MISSION_UNSUPPORTED, getattr(msg, "mission_type", 0))
+            return
+        if not self.receiving:
+            self._ack(src, it.MISSION_ERROR)  # GCS_MAVLINK::handle_mission_item: no upload open
             return
         if msg.seq != self._request_i:
             self._ack(src, it.MISSION_INVALID_SEQUENCE)

@@ -63,7 +63,7 @@ class Kinematics:
 class Navigator:
     """Runs the mission stored in ``items()``; reports what happens through ``emit``.
 
-    ``emit(event, **fields)`` events: "nav" (index, command), "reached" (index,
+    ``emit(event, **fields)`` events: "start", "nav" (index, command), "reached" (index,
     dist_m: first arrival), "item_done" (index), "complete", "rtl", "speed"
     (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "skip" (index, command).
     """
@@ -91,6 +91,7 @@ class Navigator:
     def start(self, kin: Kinematics, index: int | None = None) -> None:
         self._jumps.clear()
         self.state = RUNNING
+        self._emit("start")
         start = index if index is not None else (self._next_start or self.first_index)
         self._next_start = None
         self._load_from(max(start, self.first_index), kin)
@@ -117,13 +118,13 @@ class Navigator:
         return True
 
     def mission_changed(self, kin: Kinematics) -> None:
+        """A new mission was stored. As AP_Mission: a running mission keeps driving to the nav
+        command it has loaded, then goes on at the next index *of the new mission*; a stopped one
+        whose index no longer exists starts over when resumed."""
         count = len(self._items())
-        if self.nav_index is not None and self.nav_index >= count:
-            if self.state == RUNNING:
-                self._complete(kin)
-            else:
-                self.nav_index = None
-                self.state = IDLE
+        if self.state != RUNNING and self.nav_index is not None and self.nav_index >= count:
+            self.nav_index = None
+            self.state = IDLE
 
     # --------------------------------------------------------------- stepping
     def step(self, kin: Kinematics, dt_s: float, can_move: bool) -> None:

@@ -44,6 +44,10 @@ class RoverSpec:
     upload_commit: str = "atomic"
     """"atomic": an unfinished upload keeps the previous mission (PX4; what the issue asks).
     "in_place": ArduPilot 4.x storage: MISSION_COUNT truncates and items overwrite as they arrive."""
+    mission_start_restarts: bool = False
+    """Not ArduPilot: MAV_CMD_MISSION_START restarts the mission at item 1 even when already in AUTO.
+    ArduPilot Rover treats MISSION_START as "set mode AUTO", which changes nothing in AUTO (also
+    after "Mission Complete" or a new upload). For clients not yet doing HOLD, set current, AUTO."""
     # --- faults -------------------------------------------------------------
     drop_at_s: float | None = None
     """Wall-clock seconds after start at which all output stops (a power loss the host survives)."""

@@ -60,6 +60,7 @@ class Rover:
                               heading_deg=spec.heading_deg, speed_m_s=spec.speed_m_s)
         self.armed = False
         self.mode = md.HOLD
+        self.mission_changed_since_start = False
         self.driven_s = 0.0
         self.battery_empty = False
         self.guided_target: tuple[float, float] | None = None
@@ -101,6 +102,7 @@ class Rover:
         return self.nav.nav_index if self.nav.state in (RUNNING, "stopped") else None
 
     def _mission_changed(self) -> None:
+        self.mission_changed_since_start = True
         self.nav.mission_changed(self.kin)
         self._send_mission_current(force=True)
 
@@ -183,7 +185,9 @@ class Rover:
             self.set_mode(md.HOLD, reason="battery failsafe")
 
     def _on_nav_event(self, event: str, **f) -> None:
-        if event == "nav":
+        if event == "start":
+            self.mission_changed_since_start = False
+        elif event == "nav":
             self.statustext(SEV_INFO, f"Mission: {f['index']} {f['name']}")
             self._send_mission_current(force=True)
         elif event == "reached":

@@ -124,3 +124,32 @@ def test_rover_group_in_your_own_asyncio_loop():
 
     hb = asyncio.run(scenario())
     assert hb.get_srcSystem() == 4 and hb.type == 10
+
+
+def test_mission_start_in_auto_changes_nothing_hold_set_current_auto_restarts(gcs):
+    """ArduPilot Rover: MISSION_START is only "set mode AUTO". After "Mission Complete" and a new
+    upload it does nothing; HOLD, MISSION_SET_CURRENT 1, AUTO runs the new mission."""
+    east_10m = 10.0 / 75_000
+    specs = [RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0),
+             RoverSpec(sysid=2, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0, mission_start_restarts=True)]
+    with MockFleet.spawn(specs) as fleet:
+        faithful, lenient = (gcs(r.url) for r in fleet.rovers)
+        for g, sysid in ((faithful, 1), (lenient, 2)):
+            first = [g.item(sysid, 0, LAT, LON, current=1), g.item(sysid, 1, LAT + 10.0 / 111_319.5, LON)]
+            assert g.upload(sysid, first)[0] == 0
+            assert g.command(sysid, 400, 1).result == 0
+            assert g.command(sysid, 300).result == 0
+            assert g.recv("STATUSTEXT", 4, cond=lambda m: m.text == "Mission Complete", sysid=sysid)
+            second = [g.item(sysid, 0, LAT, LON, current=1), g.item(sysid, 1, LAT, LON + east_10m)]
+            assert g.upload(sysid, second)[0] == 0
+            assert g.command(sysid, 300).result == 0                    # accepted ...
+        assert faithful.recv("MISSION_ITEM_REACHED", 1.2, sysid=1) is None   # ... and nothing happens
+        assert lenient.recv("MISSION_ITEM_REACHED", 3, sysid=2).seq == 1      # the opt-in restarts
+        g = faithful
+        assert g.command(1, 176, 1, 4).result == 0                          # HOLD
+        g.mav.mission_set_current_send(1, 1, 1)
+        assert g.recv("MISSION_CURRENT", 2, cond=lambda m: m.seq == 1, sysid=1) is not None
+        assert g.command(1, 176, 1, 10).result == 0                         # AUTO
+        assert g.recv("MISSION_ITEM_REACHED", 3, sysid=1).seq == 1
+        east = g.recv("LOCAL_POSITION_NED", 2, sysid=1).y
+        assert 7.0 < east < 10.5

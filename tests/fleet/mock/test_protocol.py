@@ -206,3 +206,15 @@ def test_parameters_read_and_set(ardupilot, gcs):
     assert g.recv("PARAM_VALUE", 2, sysid=1).param_value == 3.5
     g.mav.param_set_send(1, 1, b"WP_SPEED", 2.0, 9)
     assert g.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "WP_SPEED", sysid=1).param_value == 2.0
+
+
+def test_items_outside_an_upload_and_guided_waypoints(ardupilot, gcs):
+    g = gcs(ardupilot.url)
+    g.mav.send(g.item(1, 1, LAT, LON))                                   # no upload open
+    assert g.recv("MISSION_ACK", 2, sysid=1).type == 1                   # MAV_MISSION_ERROR
+    g.mav.send(g.item(1, 0, LAT + 1e-4, LON, current=2))                # guided waypoint, not in GUIDED
+    assert g.recv("MISSION_ACK", 2, sysid=1).type == 1
+    assert g.command(1, 176, 1, 15).result == 0                          # GUIDED
+    g.mav.send(g.item(1, 0, LAT + 1e-4, LON, current=2))
+    assert g.recv("MISSION_ACK", 2, sysid=1).type == 0
+    assert g.command(1, 176, 1, 4).result == 0                           # back to HOLD
