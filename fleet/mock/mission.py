@@ -130,7 +130,12 @@ class MissionServer:
             self._ack(src, it.MISSION_UNSUPPORTED, getattr(msg, "mission_type", 0))
             return
         if not self.receiving:
-            self._ack(src, it.MISSION_ERROR)  # GCS_MAVLINK::handle_mission_item: no upload open
+            # GCS_MAVLINK::handle_mission_item: no upload open. A client re-sending its last item
+            # after a lost final ACK gets this too, on a real rover as here.
+            log.warning("MISSION_ITEM seq %d from %d/%d outside an upload: MAV_MISSION_ERROR, as ArduPilot "
+                        "answers (e.g. a re-sent last item after a lost final ACK; read the mission back "
+                        "instead)", msg.seq, src[0], src[1])
+            self._ack(src, it.MISSION_ERROR)
             return
         if msg.seq != self._request_i:
             self._ack(src, it.MISSION_INVALID_SEQUENCE)
