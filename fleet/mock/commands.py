@@ -53,7 +53,7 @@ def handle(rover: Rover, msg, now_s: float) -> None:
         mission.handle_clear_all(msg, rover.nav.running)
     elif kind == "MISSION_SET_CURRENT":
         if rover.nav.set_current(msg.seq, rover.kin):
-            rover._send_mission_current(force=True)
+            rover.send_mission_current(force=True)
     elif kind in ("COMMAND_LONG", "COMMAND_INT"):
         _command(rover, msg, now_s)
     elif kind == "SET_MODE":
@@ -126,7 +126,7 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
             # ArduPilot Rover: MISSION_START is "set mode AUTO" and nothing more. Entering AUTO
             # starts or resumes the mission (MIS_RESTART=0); already in AUTO it changes nothing,
             # not even after "Mission Complete" or a new upload.
-            if rover.mode == md.AUTO and (rover.nav.state != "running" or rover.mission_changed_since_start):
+            if rover.mode == md.AUTO and (not rover.nav.running or rover.mission_changed_since_start):
                 log.warning("sysid %d: MISSION_START in AUTO does nothing on ArduPilot Rover (mission %s%s); "
                             "to (re)start: mode HOLD, MISSION_SET_CURRENT 1, mode AUTO", rover.spec.sysid,
                             rover.nav.state, ", new upload since it started" if rover.mission_changed_since_start
@@ -140,7 +140,7 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
         return MAV_RESULT_ACCEPTED
     if cmd == CMD_DO_SET_MISSION_CURRENT:
         if rover.nav.set_current(int(p[0]), rover.kin):
-            rover._send_mission_current(force=True)
+            rover.send_mission_current(force=True)
             return MAV_RESULT_ACCEPTED
         return MAV_RESULT_DENIED
     if cmd == CMD_NAV_RETURN_TO_LAUNCH:

@@ -101,7 +101,7 @@ class RoverGroup:
     def undrop(self) -> None:
         for sysid, sink in self.sinks.items():
             sink.dropped = False
-            self.rovers[sysid]._last_step_s = time.monotonic()
+            self.rovers[sysid].resync(time.monotonic())
         self._wake.set()
 
     def stop(self) -> None:

@@ -16,7 +16,7 @@ import time
 from fleet.mock import geo
 from fleet.mock import modes as md
 from fleet.mock.mission import MissionServer
-from fleet.mock.navigator import COMPLETE, RUNNING, Kinematics, Navigator
+from fleet.mock.navigator import COMPLETE, RUNNING, STOPPED, Kinematics, Navigator
 from fleet.mock.spec import RoverSpec
 
 log = logging.getLogger(__name__)
@@ -99,12 +99,12 @@ class Rover:
         return max(0.0, 1.0 - self.driven_s / self.spec.battery_s)
 
     def _current_nav(self) -> int | None:
-        return self.nav.nav_index if self.nav.state in (RUNNING, "stopped") else None
+        return self.nav.nav_index if self.nav.state in (RUNNING, STOPPED) else None
 
     def _mission_changed(self) -> None:
         self.mission_changed_since_start = True
         self.nav.mission_changed(self.kin)
-        self._send_mission_current(force=True)
+        self.send_mission_current(force=True)
 
     def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
         if mode == md.AUTO:
@@ -125,7 +125,7 @@ class Rover:
         if mode in (md.HOLD, md.MANUAL, md.ACRO, md.STEERING, md.LOITER):
             self.kin.stop()
         log.info("sysid %d: mode %s -> %s (%s)", self.spec.sysid, previous, mode, reason)
-        self._send_mission_current(force=True)
+        self.send_mission_current(force=True)
         return True
 
     def arm(self, arm: bool, force: bool = False) -> int:
@@ -147,6 +147,10 @@ class Rover:
         return MAV_RESULT_ACCEPTED
 
     # -------------------------------------------------------------- simulation
+    def resync(self, now_s: float) -> None:
+        """Forget the wall-clock time that passed without simulation (after a drop)."""
+        self._last_step_s = now_s
+
     def step(self, now_s: float) -> None:
         """Advance the simulation to wall time ``now_s`` (a stall is capped at 1 s)."""
         dt_wall = min(max(now_s - self._last_step_s, 0.0), 1.0)
@@ -189,7 +193,7 @@ class Rover:
             self.mission_changed_since_start = False
         elif event == "nav":
             self.statustext(SEV_INFO, f"Mission: {f['index']} {f['name']}")
-            self._send_mission_current(force=True)
+            self.send_mission_current(force=True)
         elif event == "reached":
             if f["index"] is not None and self.mission.items[f["index"]].command in (16, 82):
                 self.statustext(SEV_INFO, f"Reached waypoint #{f['index']} dist {int(f['dist_m'])}m")
@@ -197,7 +201,7 @@ class Rover:
             self.send(self.mav.mission_item_reached_encode(f["index"]))
         elif event == "complete":
             self.statustext(SEV_NOTICE, "Mission Complete")
-            self._send_mission_current(force=True)
+            self.send_mission_current(force=True)
         elif event == "rtl":
             self.set_mode(md.RTL, reason="mission RTL")
         elif event == "speed":
@@ -251,7 +255,8 @@ class Rover:
         self._due[msg_id] = now_s
         return MAV_RESULT_ACCEPTED
 
-    def _send_mission_current(self, force: bool = False) -> None:
+    def send_mission_current(self, force: bool = False) -> None:
+        """MISSION_CURRENT now if it changed (or ``force``); it also streams at 1 Hz."""
         msg = _mission_current(self)
         key = (msg.seq, msg.total, msg.mission_state)
         if force or key != self._last_mission_current:
@@ -266,7 +271,7 @@ class Rover:
             return MISSION_STATE_ACTIVE
         if state == COMPLETE:
             return MISSION_STATE_COMPLETE
-        if state == "stopped":
+        if state == STOPPED:
             return MISSION_STATE_PAUSED
         return MISSION_STATE_NOT_STARTED
 
@@ -321,7 +326,7 @@ def _mission_current(r: Rover):
     count = len(r.mission.items)
     first = r.nav.first_index
     total = max(count - first, 0) if count > first else 0xFFFF
-    seq = r.nav.nav_index if r.nav.nav_index is not None else (0 if r.flavour == "ardupilot" else 0)
+    seq = r.nav.nav_index if r.nav.nav_index is not None else 0
     return r.mav.mission_current_encode(seq, total, r.mission_state(), 1 if r.mode == md.AUTO else 0)
 
 
