@@ -66,6 +66,8 @@ class MissionServer:
         self._last_receive_s = 0.0
         self._last_request_s = 0.0
         self.uploads_completed = 0
+        self.uploaded_current: int | None = None   # seq of the item uploaded with current=1
+        self._staged_current: int | None = None
 
     # ----------------------------------------------------------------- helpers
     def _ack(self, dest: tuple[int, int], result: int, mission_type: int = MISSION_TYPE_MISSION) -> None:
@@ -121,6 +123,7 @@ class MissionServer:
         self._request_i = 0
         self._request_last = msg.count - 1
         self._staged = [None] * msg.count
+        self._staged_current = None
         self._last_receive_s = now_s
         self._send_request(now_s)
 
@@ -163,6 +166,8 @@ class MissionServer:
                 self.items.append(stored)
             self._on_change()
         self._staged[msg.seq] = stored
+        if msg.current == 1 and self._staged_current is None:
+            self._staged_current = msg.seq
         self._last_receive_s = now_s
         self._request_i += 1
         if self._request_i > self._request_last:
@@ -172,6 +177,7 @@ class MissionServer:
 
     def _complete(self, now_s: float, staged: list) -> None:
         self.receiving = False
+        self.uploaded_current = self._staged_current
         if self.upload_commit == "atomic":
             self.items = list(staged)
         self._staged = []

@@ -12,7 +12,7 @@ changes how much time each call covers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from fleet.mock import geo
@@ -22,7 +22,9 @@ from fleet.mock.items import MissionItem
 IDLE, RUNNING, STOPPED, COMPLETE = "idle", "running", "stopped", "complete"
 
 _NAV_COMMANDS = frozenset({16, 17, 18, 19, 20, 21, 22, 30, 31, 82, 83, 84, 85, 92, 93, 94, 213})
-_ROVER_NAV = frozenset({16, 17, 18, 19, 20, 82, 93, 213})
+_ROVER_NAV = frozenset({16, 17, 18, 19, 20, 93, 213})       # Rover's ModeAuto::start_command
+_PX4_NAV = frozenset({16, 17, 18, 19, 20, 82, 93})
+_WP_SUBMODE = frozenset({16, 17, 19})                         # ModeAuto::do_nav_wp
 _NAMES = {16: "WP", 17: "LoitUnlim", 18: "LoitTurns", 19: "LoitTime", 20: "RTL", 82: "SplineWP",
           93: "NavDelay", 213: "SetYawSpd"}
 
@@ -65,11 +67,16 @@ class Navigator:
 
     ``emit(event, **fields)`` events: "start", "nav" (index, command), "reached" (index,
     dist_m: first arrival), "item_done" (index), "complete", "rtl", "speed"
-    (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "skip" (index, command).
+    (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "skip" (index, command),
+    "restarted" (ok: the running command was restarted after a mission change).
     """
 
     def __init__(self, *, first_index: int, acceptance_radius_m: float,
-                 items: Callable[[], list[MissionItem]], emit: Callable[..., None]) -> None:
+                 items: Callable[[], list[MissionItem]], emit: Callable[..., None],
+                 flavour: str = "ardupilot") -> None:
+        self.flavour = flavour
+        self._supported = _ROVER_NAV if flavour == "ardupilot" else _PX4_NAV
+        self._loaded: tuple = ()
         self.first_index = first_index
         self.acceptance_radius_m = acceptance_radius_m
         self._items = items
@@ -117,14 +124,39 @@ class Navigator:
             self.nav_index = seq
         return True
 
-    def mission_changed(self, kin: Kinematics) -> None:
-        """A new mission was stored. As AP_Mission: a running mission keeps driving to the nav
-        command it has loaded, then goes on at the next index *of the new mission*; a stopped one
-        whose index no longer exists starts over when resumed."""
-        count = len(self._items())
-        if self.state != RUNNING and self.nav_index is not None and self.nav_index >= count:
+    def mission_changed(self, kin: Kinematics, start_seq: int | None = None) -> None:
+        """A new mission was stored while this one may be running.
+
+        ArduPilot Rover (ModeAuto::update's mission change detector): if the mission runs and the
+        rover drives to a waypoint whose item (or the next) changed, the command at the *same
+        index* of the new mission is restarted ("Auto mission changed, restarted command"); the
+        mission then goes on from there, it does not start over. PX4: a running mission restarts
+        at ``start_seq`` (the uploaded item marked current). A stopped mission whose index no
+        longer exists starts over when resumed.
+        """
+        items = self._items()
+        count = len(items)
+        if self.state == RUNNING and self.nav_index is not None:
+            if self.flavour != "ardupilot":
+                self._load_from(start_seq or 0, kin)
+                return
+            current = items[self.nav_index] if self.nav_index < count else None
+            was_wp = bool(self._loaded) and self._loaded[0].command in _WP_SUBMODE
+            if was_wp or (current is not None and current.command in _WP_SUBMODE):
+                if self._snapshot(self.nav_index) != self._loaded:
+                    ok = 0 < self.nav_index < count
+                    self._emit("restarted", ok=ok)
+                    if ok:
+                        self._load_from(self.nav_index, kin)
+            return
+        if self.nav_index is not None and self.nav_index >= count:
             self.nav_index = None
             self.state = IDLE
+
+    def _snapshot(self, index: int) -> tuple:
+        """The items at ``index`` and after it, without their seq: what the change detector compares."""
+        items = self._items()
+        return tuple(replace(i, seq=0, current=0) for i in items[index:index + 2])
 
     # --------------------------------------------------------------- stepping
     def step(self, kin: Kinematics, dt_s: float, can_move: bool) -> None:
@@ -193,7 +225,7 @@ class Navigator:
                 self._do_command(item, kin)
                 index += 1
                 continue
-            if item.command not in _ROVER_NAV:
+            if item.command not in self._supported:
                 self._emit("skip", index=index, command=item.command)
                 index += 1
                 continue
@@ -224,6 +256,7 @@ class Navigator:
 
     def _start_nav(self, index: int, item: MissionItem, kin: Kinematics) -> None:
         self.nav_index = index
+        self._loaded = self._snapshot(index)
         self._reached = False
         self._held_s = 0.0
         self._hold_s = 0.0

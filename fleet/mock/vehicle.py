@@ -71,7 +71,7 @@ class Rover:
         self.mission.refuse_next_upload = spec.refuse_next_upload
         self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
                              acceptance_radius_m=spec.acceptance_radius_m,
-                             items=lambda: self.mission.items, emit=self._on_nav_event)
+                             items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour)
         self.intervals: dict[int, float | None] = dict(DEFAULT_STREAMS)
         self._due: dict[int, float] = {msg_id: now for msg_id in self.intervals}
         self._last_mission_current: tuple | None = None
@@ -103,7 +103,7 @@ class Rover:
 
     def _mission_changed(self) -> None:
         self.mission_changed_since_start = True
-        self.nav.mission_changed(self.kin)
+        self.nav.mission_changed(self.kin, self.mission.uploaded_current)
         self.send_mission_current(force=True)
 
     def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
@@ -209,6 +209,9 @@ class Rover:
         elif event == "set_home":
             alt = self.kin.alt_m if f["alt_m"] is None else f["alt_m"]
             self.home = (int(f["lat_e7"]), int(f["lon_e7"]), alt)
+        elif event == "restarted":
+            self.statustext(SEV_CRITICAL, "Auto mission changed, restarted command" if f["ok"]
+                            else "Auto mission changed but failed to restart command")
         elif event == "skip":
             self.statustext(SEV_WARNING, f"Skipping invalid cmd #{f['index']}")
 

@@ -153,3 +153,23 @@ def test_mission_start_in_auto_changes_nothing_hold_set_current_auto_restarts(gc
         assert g.recv("MISSION_ITEM_REACHED", 3, sysid=1).seq == 1
         east = g.recv("LOCAL_POSITION_NED", 2, sysid=1).y
         assert 7.0 < east < 10.5
+
+
+def test_upload_while_driving_restarts_the_command_at_the_same_index(gcs):
+    """Rover's mission change detector: the new item at the current index is driven to next."""
+    north = 200.0 / 111_319.5
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=5.0)]) as fleet:
+        g = gcs(fleet.rovers[0].url)
+        far = [g.item(1, 0, LAT, LON, current=1), g.item(1, 1, LAT + north, LON), g.item(1, 2, LAT + 2 * north, LON)]
+        assert g.upload(1, far)[0] == 0
+        assert g.command(1, 400, 1).result == 0
+        assert g.command(1, 300).result == 0
+        assert g.recv("STATUSTEXT", 2, cond=lambda m: m.text == "Mission: 1 WP", sysid=1) is not None
+        east = 10.0 / 75_000
+        new = [g.item(1, 0, LAT, LON, current=1), g.item(1, 1, LAT, LON + east), g.item(1, 2, LAT, LON + 2 * east)]
+        assert g.upload(1, new)[0] == 0
+        text = g.recv("STATUSTEXT", 2, cond=lambda m: "mission changed" in m.text, sysid=1)
+        assert text is not None and text.text == "Auto mission changed, restarted command" and text.severity == 2
+        assert g.recv("MISSION_ITEM_REACHED", 6, sysid=1).seq == 1     # the new item 1, 10 m east
+        p = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
+        assert abs(p.x) < 3.0 and p.y > 7.0
