@@ -30,6 +30,12 @@ def test_unsigned_and_wrongly_signed_commands_are_refused(gcs):
         assert good.recv("HEARTBEAT", 2, cond=lambda m: m.base_mode & 128, sysid=1) is not None
         # what the others hear of the rover is signed with a key they do not have: they accept none of it
         assert wrong.recv("HEARTBEAT", 1.2, sysid=1) is None
+        # a replayed signed command (same signature timestamp) is refused
+        frame = good.mav.command_long_encode(1, 1, 400, 0, 0, 0, 0, 0, 0, 0, 0).pack(good.mav)
+        good.conn.write(frame)
+        assert good.recv("COMMAND_ACK", 2, cond=lambda m: m.command == 400, sysid=1).result == 0
+        good.conn.write(frame)
+        assert good.recv("COMMAND_ACK", 0.7, cond=lambda m: m.command == 400, sysid=1) is None
 
 
 def test_key_file_forms(tmp_path):
