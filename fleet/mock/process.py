@@ -145,7 +145,11 @@ class RoverGroup:
                         self.drop([sysid])
                     if sink.dropped:
                         continue
-                    next_s = min(next_s, rover.service(now))
+                    try:
+                        next_s = min(next_s, rover.service(now))
+                    except Exception:  # a simulation bug must not silence the rover for good
+                        log.exception("sysid %d: error in the simulation step", sysid)
+                        next_s = min(next_s, now + 0.2)
                 self._wake.clear()
                 timeout = max(next_s - time.monotonic(), 0.0)
                 try:
