@@ -66,15 +66,16 @@ class Navigator:
     """Runs the mission stored in ``items()``; reports what happens through ``emit``.
 
     ``emit(event, **fields)`` events: "start", "nav" (index, command), "reached" (index,
-    dist_m: first arrival), "item_done" (index), "complete", "rtl", "speed"
-    (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "skip" (index, command),
+    dist_m, hold_s: first arrival), "item_done" (index, command), "complete", "speed"
+    (speed_m_s), "set_home" (lat_e7, lon_e7, alt_m or None), "delay" (seconds),
     "restarted" (ok: the running command was restarted after a mission change).
     """
 
     def __init__(self, *, first_index: int, acceptance_radius_m: float,
                  items: Callable[[], list[MissionItem]], emit: Callable[..., None],
-                 flavour: str = "ardupilot") -> None:
+                 flavour: str = "ardupilot", home: Callable[[], tuple] = lambda: (0, 0, 0.0)) -> None:
         self.flavour = flavour
+        self._home = home
         self._supported = _ROVER_NAV if flavour == "ardupilot" else _PX4_NAV
         self._loaded: tuple = ()
         self.first_index = first_index
@@ -196,10 +197,11 @@ class Navigator:
     def _arrive(self, kin: Kinematics, dist_m: float) -> None:
         self._reached = True
         self._held_s = 0.0
-        self._emit("reached", index=self.nav_index, dist_m=dist_m)
+        self._emit("reached", index=self.nav_index, dist_m=dist_m, hold_s=self._hold_s)
 
     def _finish_current(self, kin: Kinematics) -> None:
-        self._emit("item_done", index=self.nav_index)
+        command = self._items()[self.nav_index].command if self.nav_index < len(self._items()) else 0
+        self._emit("item_done", index=self.nav_index, command=command)
         self._load_from(self.nav_index + 1, kin)
 
     def _complete(self, kin: Kinematics) -> None:
@@ -226,8 +228,7 @@ class Navigator:
                 index += 1
                 continue
             if item.command not in self._supported:
-                self._emit("skip", index=index, command=item.command)
-                index += 1
+                index += 1          # start_command() refuses it: AP_Mission moves on silently
                 continue
             self._start_nav(index, item, kin)
             return
@@ -262,13 +263,15 @@ class Navigator:
         self._hold_s = 0.0
         self._emit("nav", index=index, command=item.command, name=_NAMES.get(item.command, str(item.command)))
         if item.command == it.CMD_NAV_RETURN_TO_LAUNCH:
-            self.state = STOPPED
-            self._target = None
-            self._emit("rtl")
+            # Rover: RTL inside AUTO (ModeAuto::start_RTL); done once home is reached
+            lat, lon, _ = self._home()
+            self._target = (float(lat), float(lon))
             return
         if item.command in (93, 213):  # NAV_DELAY, SET_YAW_SPEED: no location
             self._target = None
             self._hold_s = max(float(item.param1), 0.0) if item.command == 93 else 0.0
+            if item.command == 93:
+                self._emit("delay", seconds=self._hold_s)
             return
         if item.x == 0 and item.y == 0:
             self._target = (kin.lat_e7, kin.lon_e7)  # lat/lon 0: "here"

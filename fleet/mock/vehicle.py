@@ -71,7 +71,8 @@ class Rover:
         self.mission.refuse_next_upload = spec.refuse_next_upload
         self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
                              acceptance_radius_m=spec.acceptance_radius_m,
-                             items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour)
+                             items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour,
+                             home=lambda: self.home)
         self.intervals: dict[int, float | None] = dict(DEFAULT_STREAMS)
         self._due: dict[int, float] = {msg_id: now for msg_id in self.intervals}
         self._last_mission_current: tuple | None = None
@@ -195,25 +196,32 @@ class Rover:
             self.statustext(SEV_INFO, f"Mission: {f['index']} {f['name']}")
             self.send_mission_current(force=True)
         elif event == "reached":
-            if f["index"] is not None and self.mission.items[f["index"]].command in (16, 82):
-                self.statustext(SEV_INFO, f"Reached waypoint #{f['index']} dist {int(f['dist_m'])}m")
+            # ModeAuto::verify_nav_wp (waypoints and loiters)
+            items = self.mission.items
+            if f["index"] is not None and f["index"] < len(items) and items[f["index"]].command in (16, 17, 19):
+                hold = f["hold_s"]
+                if hold:
+                    self.statustext(SEV_INFO, f"Reached waypoint #{f['index']}. Loiter for {int(hold)} seconds")
+                else:
+                    self.statustext(SEV_INFO, f"Reached waypoint #{f['index']}")
         elif event == "item_done":
             self.send(self.mav.mission_item_reached_encode(f["index"]))
+            if f["command"] == 19:
+                self.statustext(SEV_WARNING, "Finished active loiter")
+        elif event == "delay":
+            self.statustext(SEV_INFO, f"Delaying {int(f['seconds'])} sec")
         elif event == "complete":
             self.statustext(SEV_NOTICE, "Mission Complete")
             self.send_mission_current(force=True)
-        elif event == "rtl":
-            self.set_mode(md.RTL, reason="mission RTL")
         elif event == "speed":
             self.kin.speed_m_s = f["speed_m_s"]
+            self.statustext(SEV_INFO, f"speed: {f['speed_m_s']:.1f} m/s")
         elif event == "set_home":
             alt = self.kin.alt_m if f["alt_m"] is None else f["alt_m"]
             self.home = (int(f["lat_e7"]), int(f["lon_e7"]), alt)
         elif event == "restarted":
             self.statustext(SEV_CRITICAL, "Auto mission changed, restarted command" if f["ok"]
                             else "Auto mission changed but failed to restart command")
-        elif event == "skip":
-            self.statustext(SEV_WARNING, f"Skipping invalid cmd #{f['index']}")
 
     # --------------------------------------------------------------- telemetry
     def service(self, now_s: float) -> float:

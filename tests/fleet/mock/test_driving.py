@@ -173,3 +173,28 @@ def test_upload_while_driving_restarts_the_command_at_the_same_index(gcs):
         assert g.recv("MISSION_ITEM_REACHED", 6, sysid=1).seq == 1     # the new item 1, 10 m east
         p = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
         assert abs(p.x) < 3.0 and p.y > 7.0
+
+
+def test_mission_rtl_hold_time_and_speed_change_with_rovers_texts(gcs):
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0)]) as fleet:
+        g = gcs(fleet.rovers[0].url)
+        items = [g.item(1, 0, LAT, LON, current=1),
+                 g.item(1, 1, LAT + 20.0 / 111_319.5, LON, params=(2.0, 0.0, 0.0, 0.0)),   # hold 2 s
+                 g.item(1, 2, 0, 0, frame=2, command=178, params=(1.0, 4.0, -1.0, 0.0)),  # 4 m/s
+                 g.item(1, 3, 0, 0, frame=2, command=20)]                                   # RTL
+        assert g.upload(1, items)[0] == 0
+        assert g.command(1, 400, 1).result == 0
+        assert g.command(1, 176, 1, 10).result == 0                     # AUTO starts it
+        texts = []
+        deadline = time.monotonic() + 6
+        while "Mission Complete" not in texts and time.monotonic() < deadline:
+            m = g.recv("STATUSTEXT", 1, sysid=1)
+            if m is not None:
+                texts.append(m.text)
+        assert texts[texts.index("Mission: 1 WP"):] == [
+            "Mission: 1 WP", "Reached waypoint #1. Loiter for 2 seconds", "speed: 4.0 m/s", "Mission: 3 RTL",
+            "Mission Complete"], texts
+        hb = g.recv("HEARTBEAT", 2, sysid=1)
+        assert hb.custom_mode == 10                                     # RTL ran inside AUTO
+        p = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
+        assert abs(p.x) < 1.5 and abs(p.y) < 0.5
