@@ -222,7 +222,8 @@ def summarize(results: list[dict]) -> list[str]:
                  and not r["method"].startswith("ortools")) else None)
         notes = ""
         if r["method"].startswith("ortools"):
-            notes = (f"{r['status']}; {r['nodes']} nodes; set-up {r['prepare_s'] + r['distances_s'] + r['model_s']:.1f} s"
+            setup = r["prepare_s"] + r["distances_s"] + r["model_s"]
+            notes = (f"{r['status']}; {r['nodes']} nodes; set-up {setup:.1f} s"
                      f"; first sol. {_fmt(r['first_solution_s'])} s; {r['solutions']} sols")
             if r["bounded_pairs"]:
                 notes += f"; {r['bounded_pairs']} bounded pairs"
@@ -232,7 +233,8 @@ def summarize(results: list[dict]) -> list[str]:
             notes = f"{r['iterations']} iterations"
         lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<8} {_fmt(r['makespan_m']):>9} "
                      f"{('yes' if r['ok'] else 'NO') if r['makespan_m'] is not None else '-':>3} {r['wall_s']:>7.1f} "
-                     f"{_fmt(ratio, '{:.3f}'):>6} {r['peak_rss_mib']:>8.0f} {r['peak_rss_children_mib']:>7.0f}  {notes}")
+                     f"{_fmt(ratio, '{:.3f}'):>6} {r['peak_rss_mib']:>8.0f} {r['peak_rss_children_mib']:>7.0f}"
+                     f"  {notes}")
     return lines
 
 

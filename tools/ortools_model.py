@@ -27,13 +27,10 @@ model pessimistic about long jumps, never make a plan look shorter than it is.
 
 from __future__ import annotations
 
-import logging
 import time
 from dataclasses import dataclass
 
 import numpy as np
-
-log = logging.getLogger(__name__)
 
 SPAN_COEFFICIENT = 100
 
@@ -60,9 +57,9 @@ class OrToolsRun:
     nodes: int
     pairs: int
     bounded_pairs: int
-    seconds_distances: float
-    seconds_model: float
-    seconds_search: float
+    seconds_distances: float  # from the budget's start (before prepare(), if given) to the distance matrix
+    seconds_model: float  # building the routing model
+    seconds_search: float  # SolveWithParameters
     search_limit_s: float
 
 
