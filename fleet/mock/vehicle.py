@@ -108,18 +108,17 @@ class Rover:
         self.send_mission_current(force=True)
 
     def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
-        if mode == md.AUTO:
-            items = self.mission.items
-            if len(items) <= self.nav.first_index:
-                self.statustext(SEV_NOTICE, "No Mission. Can't set AUTO.")
-                return False
-        if mode == self.mode and mode != md.AUTO:
+        """Rover::set_mode: the mode it is already in changes nothing; AUTO needs a mission."""
+        if mode == self.mode:
             return True
+        if mode == md.AUTO and len(self.mission.items) <= self.nav.first_index:
+            self.statustext(SEV_NOTICE, "No Mission. Can't set AUTO.")
+            return False
         previous = self.mode
         self.mode = mode
         if previous == md.AUTO and mode != md.AUTO:
             self.nav.stop()
-        if mode == md.AUTO and previous != md.AUTO and resume:
+        if mode == md.AUTO and resume:
             self.nav.resume(self.kin)
         if mode != md.GUIDED:
             self.guided_target = None
