@@ -23,6 +23,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0, help="0: any free port (reported on the ready line)")
     parser.add_argument("--log-level", default="WARNING")
+    parser.add_argument("--no-watch-parent", action="store_true",
+                        help="keep running when the parent process exits (default: stop within a second)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s mock[%(process)d] %(levelname)s %(name)s: %(message)s")
@@ -31,7 +33,8 @@ def main(argv: list[str] | None = None) -> int:
     key = bytes.fromhex(key_hex) if key_hex else None
     from fleet.mock.process import main as run
 
-    return run(specs, transport=args.transport, host=args.host, port=args.port, signing_key=key)
+    return run(specs, transport=args.transport, host=args.host, port=args.port, signing_key=key,
+               watch_parent=not args.no_watch_parent)
 
 
 if __name__ == "__main__":

@@ -68,6 +68,7 @@ class RoverGroup:
             self.sinks[spec.sysid] = sink
             self.rovers[spec.sysid] = Rover(spec, mav, start_s=self.start_s)
         self._drop_fired: set[int] = set()
+        self.parent_pid: int | None = None   # stop when the parent process is gone (rover processes)
         self._bound = asyncio.Event()
         self._wake = asyncio.Event()
         self._stop = asyncio.Event()
@@ -150,6 +151,9 @@ class RoverGroup:
                     except Exception:  # a simulation bug must not silence the rover for good
                         log.exception("sysid %d: error in the simulation step", sysid)
                         next_s = min(next_s, now + 0.2)
+                if self.parent_pid is not None and os.getppid() != self.parent_pid:
+                    log.warning("parent process %d is gone: stopping", self.parent_pid)
+                    break
                 self._wake.clear()
                 timeout = max(next_s - time.monotonic(), 0.0)
                 try:
@@ -163,23 +167,13 @@ class RoverGroup:
                     loop.remove_signal_handler(sig)
 
 
-def _set_parent_death_signal() -> None:
-    """Linux: get SIGTERM when the parent dies, so no rover outlives a crashed test."""
-    if not sys.platform.startswith("linux"):
-        return
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6", use_errno=True)
-        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except OSError:  # pragma: no cover
-        pass
-
-
 def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signing_key: bytes | None,
          watch_parent: bool = True) -> int:
-    if watch_parent:
-        _set_parent_death_signal()
+    """Serve until a signal stops it or (``watch_parent``) the parent process goes away, so no
+    rover outlives a crashed test. (Not PR_SET_PDEATHSIG: that fires when the *thread* that
+    started the process ends.)"""
     group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key)
+    if watch_parent:
+        group.parent_pid = os.getppid()
     asyncio.run(group.run(sys.stdout, handle_signals=True))
     return 0

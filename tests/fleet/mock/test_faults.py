@@ -170,3 +170,35 @@ def _patient_download(g, tries: int = 8):
         else:
             return None
     return items
+
+
+def test_rover_process_stops_when_its_parent_dies():
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    code = ("from fleet.mock import MockFleet, RoverSpec\n"
+            "import time\n"
+            "f = MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=1.0, home_lon_deg=2.0)])\n"
+            "print(f.rovers[0].pid, flush=True)\n"
+            "time.sleep(60)\n")
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        rover_pid = int(parent.stdout.readline())
+        parent.send_signal(signal.SIGKILL)               # no cleanup at all
+        parent.wait(timeout=5)
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:
+            try:
+                os.kill(rover_pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.1)
+        else:
+            os.kill(rover_pid, signal.SIGKILL)
+            pytest.fail("the rover outlived its parent by 5 s")
+    finally:
+        if parent.poll() is None:
+            parent.kill()
+        parent.stdout.close()
