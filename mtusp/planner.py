@@ -22,7 +22,7 @@ from mtusp.grid import build_graph, reachable_mask
 from mtusp.paper import paper_tabu
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.routes import RouteGraph
-from mtusp.search import construct, nearest_sets, objective, order_by_distance
+from mtusp.search import SearchResult, construct, nearest_sets, objective, order_by_distance
 from mtusp.smooth import build_polyline
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
@@ -187,7 +187,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
          finish: str = "free", seconds: float | None = 10.0, iterations: int | None = None, seed: int = 0,
          method: str = "tabu", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
-         on_progress: Callable[[str], None] | None = None) -> PlanResult:
+         on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres. ``seconds`` bounds the whole
@@ -196,6 +196,13 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     ``unseen`` restricts what must still be seen (replanning); ``warm_start``
     seeds the search with an earlier plan's order. ``method`` "paper" is the
     paper's pairwise-interchange Tabu search on an unpruned cover.
+
+    The default method constructs routes through the sets, drops the
+    viewpoints that others already cover, then searches the order of the
+    kept viewpoints until the deadline; ``set_search_share`` (0 to 1) gives
+    that share of the time to a Tabu search over the sets first. With the
+    default 0 a longer run only continues the same search, so for one seed
+    more time never gives a longer plan.
     """
     t0 = time.monotonic()
     say = on_progress or (lambda msg: None)
@@ -225,13 +232,16 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     first = objective([s.cost for s in states], alpha)[0]
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {first:.1f}")
     crit = []
+    share = set_search_share if method == "tabu" else 1.0
+    if not 0.0 <= share <= 1.0:
+        raise PlanInputError(f"set_search_share = {share:g} must be in [0, 1]")
     if iterations is not None:
-        crit.append(MaxIterations(iterations))
+        crit.append(MaxIterations(int(round(iterations * share))))
     if seconds is not None:
         end = t0 + max(seconds - _reserve(targets), 0.0)
         now = time.monotonic()
-        # the set search gets half of what is left; the point search after pruning the rest
-        crit.append(Deadline(now + (end - now) * (0.5 if method == "tabu" else 1.0)))
+        # the set search gets its share of what is left; the point search after pruning the rest
+        crit.append(Deadline(now + (end - now) * share))
     stop = AnyOf(crit)
 
     def on_best(it: int, value: float) -> None:
@@ -247,10 +257,13 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
             say(f"{now - t0:.0f} s, iteration {it}: objective {value:.1f}")
 
     if m == 0:
-        from mtusp.search import SearchResult
         res = SearchResult(tuple(() for _ in range(n)), tuple(0.0 for _ in range(n)), 0.0, 0, 0, 0)
     elif method == "paper":
         res = paper_tabu(rg, [s.seq for s in states], m, alpha, rng, stop, on_best=progress)
+    elif share == 0.0:
+        costs = tuple(s.cost for s in states)
+        res = SearchResult(tuple(tuple(s.seq) for s in states), costs, objective(costs, alpha)[0], 0,
+                           rg.evaluations, 0)
     else:
         res = tabu_search(rg, states, alpha, near, rng, stop, on_best=progress)
     node_routes = [rg.choose(v, list(res.routes[v])) for v in range(n)]
