@@ -230,9 +230,13 @@ class Rover:
         upload_next = self.mission.update(now_s)
         if upload_next is not None:
             next_s = min(next_s, upload_next)
+        # GCS_MAVLINK::get_reschedule_interval_ms: streams run 4x slower while items are requested
+        slow = 4.0 if self.mission.receiving else 1.0
         for msg_id, interval in self.intervals.items():
             if interval is None:
                 continue
+            if msg_id != 0:          # the heartbeat is not a stream bucket
+                interval *= slow
             due = self._due.get(msg_id, now_s)
             if due <= now_s + 1e-4:
                 self.send_message(msg_id)
