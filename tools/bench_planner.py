@@ -43,7 +43,9 @@ INSTANCES = {  # name: (sensor range R in metres, vehicles)
     "lak307d": (12.0, 4),
     "Berlin_1_256": (25.0, 8),
 }
-METHODS = ("tabu", "paper", "ortools", "ortools-c1")  # ortools-cK: OR-Tools with at most K candidates per set
+METHODS = ("tabu", "paper", "ortools", "ortools-c1", "ortools-points")
+# ortools-cK: OR-Tools with at most K candidates per set; ortools-points: OR-Tools routing the viewpoints our
+# planner keeps after its visibility pruning (the same points our search orders: a test of search alone)
 
 
 def corner_starts(area, count: int) -> list[tuple[float, float]]:
@@ -106,11 +108,33 @@ def job_ours(name: str, method: str, budget: float, seed: int) -> dict:
 
 def _max_candidates(method: str) -> int | None:
     """``ortools`` -> None (all candidates), ``ortools-cK`` -> K."""
-    if method == "ortools":
+    if method in ("ortools", "ortools-points"):
         return None
     if method.startswith("ortools-c") and method[9:].isdigit() and int(method[9:]) > 0:
         return int(method[9:])
     raise ValueError(f"unknown method {method!r}: use tabu, paper, ortools or ortools-cK (K candidates per set)")
+
+
+def _viewpoint_instance(inst, starts, seed: int):
+    """The instance with one singleton set per viewpoint that our planner keeps after construction and pruning
+    (what ``plan()`` does before its viewpoint search); these points together see every target cell."""
+    import dataclasses
+
+    import numpy as np
+
+    from mtusp.prune import ViewCache, prune_stops
+    from mtusp.search import construct, nearest_sets, order_by_distance
+
+    o, cand, rg = inst.oracle, inst.cand, inst.route_graph
+    near = nearest_sets(o.set_distances(cand.set_nodes), 10)
+    start_dist = np.array([o.D[np.ix_(s, inst.start_nodes)].min() for s in cand.set_nodes])
+    states = construct(rg, len(starts), 1.0, near, order_by_distance(start_dist))
+    routes = [rg.choose(v, s.seq) for v, s in enumerate(states)]
+    views = ViewCache(inst.area, cand.cells, inst.targets, inst.cover.sensor_range)
+    fixed = [views.point_view(tuple(map(float, p))) for p in starts]
+    points = sorted({p for r in prune_stops(routes, inst.start_nodes, fixed, views, o, inst.finish_nodes) for p in r})
+    singles = tuple(np.array([p], dtype=np.int64) for p in points)
+    return dataclasses.replace(inst, cand=dataclasses.replace(cand, set_nodes=singles))
 
 
 def job_ortools(name: str, method: str, budget: float, seed: int, exact: bool) -> dict:
@@ -125,6 +149,8 @@ def job_ortools(name: str, method: str, budget: float, seed: int, exact: bool) -
     area, starts, r = load(name)
     t0 = time.monotonic()
     inst = prepare(area, starts, r)
+    if method == "ortools-points":
+        inst = _viewpoint_instance(inst, starts, seed)
     t_prep = time.monotonic() - t0
     run = solve(inst, t0 + budget, max_candidates=max_candidates, exact=exact, budget_start=t0)
     wall = time.monotonic() - t0
