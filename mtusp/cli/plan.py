@@ -60,7 +60,12 @@ def register(sub) -> None:
                    help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
     p.add_argument("--out", required=True, metavar="plan.json", help="where to write the plan")
     p.add_argument("--plot", default=None, metavar="plan.png", help="also draw the plan to a PNG")
-    p.add_argument("--log", default=None, metavar="plan.mcap", help="also log the plan and map to an MCAP file")
+    p.add_argument("--log", default=None, metavar="plan.mcap", help="also log the plan (and with --origin the map, "
+                                                                    "cover and routes as GeoJSON) to an MCAP file")
+    p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
+                   help="WGS84 position of the map frame's origin, for --log's GeoJSON layers")
+    p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
+                   help="compass bearing of the map's x axis, with --origin (default 90: east)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
 
@@ -126,6 +131,12 @@ def run(args) -> int:
         raise ValueError(f"{len(args.ids)} --id given for {len(args.start)} --start")
     from mtusp.planner import check_inputs
 
+    frame = None
+    if args.origin is not None:
+        from mission_io.geodesy import parse_origin
+
+        frame = parse_origin(args.origin, args.bearing)
+
     area = load_area(args.map, args.resolution, args.robot_radius, args.cell)
     check_inputs(area, args.start, args.sensor_range, args.alpha, args.method, args.cover, args.finish,
                  args.seconds, args.iterations)
@@ -150,7 +161,7 @@ def run(args) -> int:
                  f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")
         save_plan_png(args.plot, area, result.plan, result.cover, title)
     if args.log:
-        _log_plan(args.log, area, result)
+        _log_plan(args.log, area, result, frame)
     print(result.summary())
     for v in result.plan.vehicles:
         print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "
@@ -167,12 +178,10 @@ def _dumps(data: dict) -> str:
     return re.sub(r"\[\s+(-?[\d.eE+-]+),\s+(-?[\d.eE+-]+)\s+\]", r"[\1, \2]", text)
 
 
-def _log_plan(path: str, area, result) -> None:
+def _log_plan(path: str, area, result, frame) -> None:
     from mission_io.mcaplog import RunLog
 
-    with RunLog(path) as log:
-        try:
-            log.map(area, cover=result.cover)
-        except TypeError:
-            pass
-        log.plan(result.plan.to_json(), version=1, reason="initial")
+    with RunLog(path, metadata={"map": area.name}) as log:
+        if frame is not None:
+            log.map(area, cover=result.cover, frame=frame)
+        log.plan(result.plan.to_json(), version=1, reason="initial", frame=frame)

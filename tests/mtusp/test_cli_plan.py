@@ -59,3 +59,15 @@ def test_start_in_an_obstacle(tmp_path):
     proc = _mtusp("plan", str(tmp_path / "w.map"), "--range", "3", "--start", "1.5,1.5", "--out",
                   str(tmp_path / "p.json"))
     assert proc.returncode == 2 and "lies in an obstacle" in proc.stderr
+
+
+def test_plan_logs_to_mcap_with_the_map_when_given_an_origin(tmp_path):
+    from mcap.reader import make_reader
+
+    log = tmp_path / "plan.mcap"
+    proc = _mtusp("plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--seconds", "2",
+                  "--out", str(tmp_path / "plan.json"), "--log", str(log), "--origin", "47.397742,8.545594,488")
+    assert proc.returncode == 0, proc.stderr
+    with log.open("rb") as f:
+        topics = [ch.topic for _, ch, _ in make_reader(f).iter_messages()]
+    assert sorted(topics) == ["/cover", "/map", "/plan", "/plan/geojson"]
