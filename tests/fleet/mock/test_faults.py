@@ -106,21 +106,13 @@ def test_twenty_percent_loss_upload_completes_or_times_out_never_partial(gcs, ma
         return [MissionItem(i, 6, 16, int(i == 0), 1, 0.0, 0.0, 0.0, 0.0, int(round((LAT + i * dlat) * 1e7)),
                             int(round(LON * 1e7)), 0.0, 0) for i in range(n)]
 
-    old, new = mission(4, 1e-5), mission(100, -1e-5)
+    new = mission(100, -1e-5)
     outcomes: list[str] = []
 
     async def scenario(url):
         async with mavsdk_kit.session(url) as m:
             system = (await mavsdk_kit.systems(m, [1], timeout=15))[1]
             raw = MissionRawAsync(system)
-            for _ in range(8):                       # a short mission gets through eventually
-                try:
-                    await raw.upload_mission(old)
-                    break
-                except MissionRawError as exc:
-                    assert exc.result.name == "TIMEOUT", exc.result
-            else:
-                pytest.fail("4-item upload never completed at 20% loss")
             try:
                 await raw.upload_mission(new)
                 outcomes.append("completed")
@@ -131,9 +123,11 @@ def test_twenty_percent_loss_upload_completes_or_times_out_never_partial(gcs, ma
     spec = RoverSpec(sysid=1, loss=0.2, loss_seed=11, **HOME)
     with MockFleet.spawn([spec]) as fleet:
         url = fleet.rovers[0].url
+        g = gcs(url)
+        old = [g.item(1, i, LAT + i * 1e-5, LON, current=int(i == 0)) for i in range(4)]
+        assert _patient_upload(g, old), "4-item upload never completed at 20% loss"
         run_async(scenario(fleet.rovers[0].mavsdk_url), timeout=90)
         # read back through the same lossy link, patiently: wait out the vehicle's own 8 s upload timeout
-        g = gcs(url)
         deadline = time.monotonic() + 20
         back = None
         while back is None and time.monotonic() < deadline:
@@ -144,6 +138,22 @@ def test_twenty_percent_loss_upload_completes_or_times_out_never_partial(gcs, ma
     expect_new = [round((LAT - i * 1e-5) * 1e7) for i in range(1, 100)]
     assert lats in (expect_old, expect_new), f"partial mission after {outcomes}: {len(lats) + 1} items"
     assert (lats == expect_new) == (outcomes == ["completed"])
+
+
+def _patient_upload(g, items: list, tries: int = 20) -> bool:
+    """Upload, starting over (a new MISSION_COUNT) after 0.6 s of silence; True once accepted."""
+    for _ in range(tries):
+        g.mav.mission_count_send(1, 1, len(items), 0)
+        while True:
+            msg = g.recv(["MISSION_REQUEST", "MISSION_REQUEST_INT", "MISSION_ACK"], 0.6, sysid=1)
+            if msg is None:
+                break
+            if msg.get_type() == "MISSION_ACK":
+                if msg.type == 0:
+                    return True
+                break
+            g.mav.send(items[msg.seq])
+    return False
 
 
 def _patient_download(g, tries: int = 8):
