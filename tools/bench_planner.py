@@ -207,13 +207,17 @@ def _fmt(x, spec="{:.1f}") -> str:
     return "-" if x is None else spec.format(x)
 
 
-def best_baseline(budget_results: list[dict]) -> dict:
-    """(instance, budget, seed) -> the shortest verified OR-Tools makespan over its variants."""
+def best_baseline(budget_results: list[dict], points: bool = False) -> dict:
+    """(instance, budget, seed) -> the shortest verified OR-Tools makespan: over the variants of the issue's
+    model (one disjunction per set: ``ortools``, ``ortools-cK``), or (``points``) of ``ortools-points``."""
     ref: dict = {}
     for r in budget_results:
-        if r["method"].startswith("ortools") and r.get("ok") and r.get("makespan_m") is not None:
-            key = (r["instance"], r["budget_s"], r["seed"])
-            ref[key] = min(ref.get(key, float("inf")), r["makespan_m"])
+        if not (r["method"].startswith("ortools") and r.get("ok") and r.get("makespan_m") is not None):
+            continue
+        if (r["method"] == "ortools-points") != points:
+            continue
+        key = (r["instance"], r["budget_s"], r["seed"])
+        ref[key] = min(ref.get(key, float("inf")), r["makespan_m"])
     return ref
 
 
@@ -234,18 +238,20 @@ def summarize(results: list[dict]) -> list[str]:
     if not budget:
         return lines
     lines += ["", "makespan (m, polyline, verified) at a wall-time budget; ratio = ours / best verified OR-Tools "
-              "variant at that budget:",
-              f"{'instance':<16} {'T s':>4} {'seed':>4} {'method':<8} {'makespan':>9} {'ok':>3} {'wall s':>7} "
-              f"{'ratio':>6} {'peak MiB':>8} {'+child':>7}  notes"]
+              "model of one disjunction per set at that budget; vs pts = ours / OR-Tools on our kept viewpoints:",
+              f"{'instance':<16} {'T s':>4} {'seed':>4} {'method':<14} {'makespan':>9} {'ok':>3} {'wall s':>7} "
+              f"{'ratio':>6} {'vs pts':>6} {'peak MiB':>8} {'+child':>7}  notes"]
     ref = best_baseline(budget)
+    ref_pts = best_baseline(budget, points=True)
     for r in budget:
         key = (r["instance"], r.get("budget_s", r.get("budget")), r["seed"])
         if "error" in r:
-            lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<8} ERROR {r['error']}")
+            lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<14} ERROR {r['error']}")
             continue
-        base = ref.get(key)
-        ratio = (r["makespan_m"] / base if (base and r["makespan_m"] is not None and r["ok"]
-                 and not r["method"].startswith("ortools")) else None)
+        ours = r["makespan_m"] is not None and r["ok"] and not r["method"].startswith("ortools")
+        base, base_pts = ref.get(key), ref_pts.get(key)
+        ratio = r["makespan_m"] / base if (base and ours) else None
+        ratio_pts = r["makespan_m"] / base_pts if (base_pts and ours) else None
         notes = ""
         if r["method"].startswith("ortools"):
             setup = r["prepare_s"] + r["distances_s"] + r["model_s"]
@@ -257,9 +263,10 @@ def summarize(results: list[dict]) -> list[str]:
                 notes += f"; <= {r['max_candidates']} cand./set"
         else:
             notes = f"{r['iterations']} iterations"
-        lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<8} {_fmt(r['makespan_m']):>9} "
+        lines.append(f"{key[0]:<16} {key[1]:>4g} {key[2]:>4} {r['method']:<14} {_fmt(r['makespan_m']):>9} "
                      f"{('yes' if r['ok'] else 'NO') if r['makespan_m'] is not None else '-':>3} {r['wall_s']:>7.1f} "
-                     f"{_fmt(ratio, '{:.3f}'):>6} {r['peak_rss_mib']:>8.0f} {r['peak_rss_children_mib']:>7.0f}"
+                     f"{_fmt(ratio, '{:.3f}'):>6} {_fmt(ratio_pts, '{:.3f}'):>6} {r['peak_rss_mib']:>8.0f} "
+                     f"{r['peak_rss_children_mib']:>7.0f}"
                      f"  {notes}")
     return lines
 
