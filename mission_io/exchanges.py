@@ -25,6 +25,7 @@ Progress = Callable[[str, int, int], None]  # (step, done, total), called on the
 
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_INVALID_SEQUENCE = 13
+MAV_MISSION_ERROR = 1
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
 
@@ -131,6 +132,7 @@ class Upload(Exchange):
         self.max_requested = -1
         self.last_sent = -1
         self.float_requests = 0
+        self.ack_lost = False
         self.expect = "MISSION_REQUEST 0"
 
     def start(self) -> None:
@@ -174,6 +176,13 @@ class Upload(Exchange):
                 if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
                     self.last_sent += 1
                     self.link.send(self.msgs[self.last_sent])
+            elif msg.type == MAV_MISSION_ERROR and self.max_requested == self.count - 1 and self.resends:
+                # ArduPilot answers an item sent outside an upload with MAV_MISSION_ERROR: our
+                # resend of the last item came after the vehicle had finished, so its final ACK
+                # was lost. Whether the mission arrived is for the read-back to tell.
+                log.debug("system %d: MAV_MISSION_ERROR to a resent last item: final ACK lost", self.sysid)
+                self.ack_lost = True
+                self._finish()
             elif msg.type == MAV_MISSION_ACCEPTED:
                 if self.max_requested == self.count - 1:
                     self._finish()

@@ -40,7 +40,8 @@ __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission
 
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
-ROVER_MODE_AUTO = 10  # ArduPilot Rover custom mode
+ROVER_MODE_AUTO = 10  # ArduPilot Rover custom modes
+ROVER_MODE_HOLD = 4
 PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION = 4, 4
 
 
@@ -112,9 +113,9 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
         ex = Upload(link, sysid, compid, mission.items, progress)
         ended = ex.run(timeout_s, retries)
         ack_lost = False
-        if ended and ex.error is None:
+        if ended and ex.error is None and not ex.ack_lost:
             pass
-        elif not ended and ex.max_requested == ex.count - 1:
+        elif (not ended or ex.ack_lost) and ex.max_requested == ex.count - 1:
             # every item was asked for and sent; only the final ACK is missing. Reading the
             # mission back tells whether it arrived.
             log.warning("%s: no final MISSION_ACK; reading the mission back to decide", who)
@@ -248,7 +249,11 @@ def _command(link: MavLink, sysid: int, compid: int, who: str, step: str, comman
 def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
                   vehicle: str | None = None, flavour: str | None = None,
                   heartbeat_timeout_s: float = 3.0) -> None:
-    """Arm, set AUTO (PX4: AUTO.MISSION) and send MAV_CMD_MISSION_START, each acknowledged."""
+    """Start the vehicle's mission from its first item, each step acknowledged.
+
+    ArduPilot: mode HOLD, current item 1, arm, mode AUTO, MISSION_START (a rover already in AUTO
+    would otherwise not restart a newly uploaded mission). PX4: arm, AUTO.MISSION, MISSION_START.
+    """
     _check_timing(timeout_s, retries)
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
@@ -260,6 +265,14 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
         else:
             mode = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(PX4_MAIN_MODE_AUTO),
                     float(PX4_SUB_MODE_AUTO_MISSION))
+        if flavour == "ardupilot":
+            # Rover's MISSION_START is only "mode AUTO": a rover already in AUTO (after "Mission
+            # Complete", or driving the previous mission) neither restarts nor leaves the index it
+            # is at. HOLD, current item 1 (0 is home), then AUTO starts the new mission from its top.
+            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_HOLD))
+            _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, hold, timeout_s, retries)
+            _command(link, sysid, compid, who, "set current item 1", _M.MAV_CMD_DO_SET_MISSION_CURRENT, (1.0,),
+                     timeout_s, retries)
         _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
         _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, mode, timeout_s, retries)
         _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)

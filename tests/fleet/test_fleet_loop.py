@@ -245,9 +245,11 @@ def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
 
 
 def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_path):
-    # Status silence (1 s) beats the lease (3 s): the lease's DELETE comes late; then a
-    # stray token under the same key comes and goes: a duplicate DELETE.
-    with fleet_run(area, tmp_path, status_timeout_s=1.0, lease_ms=3000) as run:
+    # Status silence (1 s) beats the lease (2.5 s): the lease's DELETE comes late; a stray
+    # token under the same key comes and goes meanwhile (Zenoh sends the key's DELETE once the
+    # last token under it is gone, so that is the lease's). The rover hangs early so that the
+    # survivors are still driving when the lease runs out.
+    with fleet_run(area, tmp_path, status_timeout_s=1.0, lease_ms=2500) as run:
         endpoint = run.survey.zenoh.listen[0]
         stray = open_session(ZenohSettings(connect=(endpoint,)))
         try:
@@ -258,7 +260,7 @@ def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_p
                 if ev.kind == "lost" and ev.fields["vehicle"] == "ugv2":
                     tok = stray.liveliness().declare_token("mtusp/fleet/ugv2/alive")
                     threading.Timer(0.2, tok.undeclare).start()
-            run.after_route_fraction("ugv2", 0.3, hang)
+            run.after_route_fraction("ugv2", 0.1, hang)
             run.hooks.append(on_lost)
             result = run.survey.run()
         finally:
