@@ -29,6 +29,7 @@ from fleet import keys
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetError, FleetLost, RecordError
 from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
+from fleet import reproduce
 from fleet.replan import PlanRequest, make_plan, snap_start
 from fleet.result import PlanRecord, ReplanRecord, RunResult, summarize
 from fleet.seen import SeenTracker, reachable_mask
@@ -358,6 +359,12 @@ class Coordinator:
             try:
                 if self.version == 1 and self.frame is not None:
                     self.runlog.map(self.area, outcome.cover, self.frame)
+                if self.version == 1:
+                    self.runlog.json(reproduce.GRID_TOPIC, reproduce.GRID_SCHEMA, reproduce.grid_record(self.area))
+                if outcome.used is not None and outcome.request is not None:
+                    req = outcome.request
+                    self.runlog.json(reproduce.REQUEST_TOPIC, reproduce.REQUEST_SCHEMA, reproduce.request_record(
+                        self.version, reason, req, outcome.used, outcome.iterations, req.warm_start_version))
                 self.runlog.plan(pj, self.version, reason, frame=self.frame)
             except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
                 log.warning("cannot log plan v%d: %s", self.version, exc)
@@ -432,7 +439,8 @@ class Coordinator:
         try:
             outcome = make_plan(self.area, PlanRequest(
                 tuple(survivors), starts, cfg.sensor_range_m, cfg.alpha, cfg.replan_seconds, cfg.seed,
-                cfg.finish, unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan))
+                cfg.finish, unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan,
+                warm_start_version=self.plans[-1].version))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit("replan_failed", reason=reason, error=self._replan_error)

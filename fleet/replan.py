@@ -30,6 +30,7 @@ class PlanRequest:
     finish: str = "free"
     unseen: np.ndarray | None = None
     warm_start: object | None = None
+    warm_start_version: int | None = None
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,9 @@ class PlanOutcome:
     report: object
     seconds: float
     cover: object = None
+    used: dict | None = None  # the planner's keyword arguments as it ran (warm_start None if dropped)
+    iterations: int = 0
+    request: PlanRequest | None = None
 
 
 def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
@@ -68,11 +72,14 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
                   finish=request.finish, seconds=request.seconds, seed=request.seed,
                   vehicle_ids=list(request.vehicle_ids), unseen=request.unseen)
     t0 = time.perf_counter()
+    warm = request.warm_start
     try:
-        res = mtusp.plan(area, warm_start=request.warm_start, **kwargs)
+        res = mtusp.plan(area, warm_start=warm, **kwargs)
     except (ValueError, LookupError) as exc:
         if request.warm_start is None:
             raise
         log.warning("warm-started plan failed (%s); planning cold", exc)
+        warm = None
         res = mtusp.plan(area, warm_start=None, **kwargs)
-    return PlanOutcome(res.plan, res.report, time.perf_counter() - t0, res.cover)
+    return PlanOutcome(res.plan, res.report, time.perf_counter() - t0, res.cover, dict(kwargs, warm_start=warm),
+                       int(res.stats.iterations), request)

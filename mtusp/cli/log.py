@@ -32,6 +32,15 @@ def register(subparsers) -> None:
     recover.add_argument("fixed", metavar="FIXED.mcap")
     recover.set_defaults(func=_recover)
 
+    replan = sub.add_parser("replan", help="plan every logged plan again from its logged inputs and compare",
+                            description="Plan each logged plan again from the inputs the coordinator logged "
+                                        "(/map/grid, /plan/request: survivors, starts, unseen cells, seed, the "
+                                        "iterations it ran) and say whether the same plan comes out.")
+    replan.add_argument("log", metavar="LOG.mcap")
+    replan.add_argument("--version", type=int, action="append", default=None, metavar="N",
+                        help="only plan version N (repeatable)")
+    replan.set_defaults(func=_replan)
+
     p.set_defaults(func=lambda args: _usage(p))
 
     r = subparsers.add_parser("replay", help="publish a run log's status, events and plans on Zenoh",
@@ -113,6 +122,19 @@ def _export(args) -> int:
 
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
+
+
+def _replan(args) -> int:
+    from fleet.reproduce import reproduce
+
+    results = reproduce(args.log, args.version)
+    for r in results:
+        verdict = "identical" if r.identical else f"DIFFERENT ({r.difference})"
+        print(f"plan v{r.version} ({r.reason}): planned again from the log: {verdict}; "
+              f"makespan logged {r.logged_makespan:.1f} m, again {r.replanned_makespan:.1f} m")
+    same = sum(r.identical for r in results)
+    print(f"{same} of {len(results)} plans reproduced")
+    return 0 if same == len(results) else 1
 
 
 def _recover(args) -> int:

@@ -82,3 +82,27 @@ def test_raw_mavlink_frames_parse_with_valid_checksums(demo_run):
     assert n > 50
     assert {"HEARTBEAT", "GLOBAL_POSITION_INT"} <= names["rx"]
     assert names["tx"], "no frame sent to the autopilot was logged (mission upload, heartbeat)"
+
+
+def test_every_plan_of_the_run_is_planned_again_identically_from_the_log(demo_run):
+    from fleet.reproduce import reproduce
+
+    result, outputs, _ = demo_run
+    again = reproduce(outputs.mcap)
+    assert [r.version for r in again] == [p.version for p in result.plans]
+    assert again[1].reason == "dropout"
+    for r in again:
+        assert r.identical, f"v{r.version}: {r.difference}"
+        assert r.replanned_makespan == r.logged_makespan
+
+
+def test_log_replan_cli_says_so(demo_run):
+    import subprocess
+    import sys
+
+    _, outputs, _ = demo_run
+    proc = subprocess.run([sys.executable, "-m", "mtusp", "log", "replan", str(outputs.mcap), "--version", "2"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "plan v2 (dropout): planned again from the log: identical" in proc.stdout
+    assert "1 of 1 plans reproduced" in proc.stdout

@@ -1,0 +1,150 @@
+"""Planning inputs in the run log, and re-planning from them (``mtusp log replan``).
+
+The coordinator logs, next to every plan, what the planner was given: the
+survivors and their (snapped) starts, the unseen cells, the settings, the
+seed, the version of the plan it warm-started from and the number of search
+iterations the run actually did (``/plan/request``), and once the grid it
+plans on (``/map/grid``). The planner's search depends on time only through
+where it stops, so planning again from those inputs with that iteration count
+gives the same plan: a run's replanning decisions can be checked, or a changed
+planner compared, from its log alone, without rovers.
+"""
+
+from __future__ import annotations
+
+import base64
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+log = logging.getLogger(__name__)
+
+GRID_TOPIC = "/map/grid"
+REQUEST_TOPIC = "/plan/request"
+
+GRID_SCHEMA = {
+    "title": "mtusp.Grid", "type": "object",
+    "description": "The occupancy grid the fleet plans on: row 0 is the north row; free cells are 1 bits "
+                   "(numpy.packbits of the row-major grid, base64).",
+    "properties": {"name": {"type": "string"}, "height": {"type": "integer"}, "width": {"type": "integer"},
+                   "resolution_m": {"type": "number"}, "origin_m": {"type": "array", "items": {"type": "number"}},
+                   "free_packbits_b64": {"type": "string"}},
+    "required": ["height", "width", "resolution_m", "origin_m", "free_packbits_b64"],
+}
+
+REQUEST_SCHEMA = {
+    "title": "mtusp.PlanRequest", "type": "object",
+    "description": "What the planner was given for plan `version`; `iterations` is how many search iterations "
+                   "the run did, so mtusp.plan(..., iterations=iterations, seconds=None) plans it again.",
+    "properties": {
+        "version": {"type": "integer"}, "reason": {"type": "string"},
+        "vehicle_ids": {"type": "array", "items": {"type": "string"}},
+        "starts_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+        "sensor_range_m": {"type": ["number", "null"]}, "alpha": {"type": "number"},
+        "finish": {"type": "string"}, "seed": {"type": "integer"}, "seconds": {"type": "number"},
+        "iterations": {"type": "integer"}, "warm_start_version": {"type": ["integer", "null"]},
+        "unseen_packbits_b64": {"type": ["string", "null"]},
+    },
+    "required": ["version", "vehicle_ids", "starts_m", "alpha", "seed", "iterations"],
+}
+
+
+def _pack(mask: np.ndarray) -> str:
+    return base64.b64encode(np.packbits(np.asarray(mask, dtype=bool).ravel()).tobytes()).decode("ascii")
+
+
+def _unpack(text: str, shape: tuple[int, int]) -> np.ndarray:
+    bits = np.unpackbits(np.frombuffer(base64.b64decode(text), dtype=np.uint8))
+    return bits[: shape[0] * shape[1]].astype(bool).reshape(shape)
+
+
+def grid_record(area) -> dict:
+    return {"name": area.name, "height": area.height, "width": area.width, "resolution_m": area.resolution,
+            "origin_m": list(area.origin), "free_packbits_b64": _pack(area.free)}
+
+
+def area_from_record(rec: dict):
+    from mtusp import Area
+
+    shape = (int(rec["height"]), int(rec["width"]))
+    return Area(_unpack(rec["free_packbits_b64"], shape), float(rec["resolution_m"]),
+                tuple(rec["origin_m"]), name=rec.get("name", "logged"))
+
+
+def request_record(version: int, reason: str, request, used: dict, iterations: int,
+                   warm_start_version: int | None) -> dict:
+    """The JSON of one planning request, as the planner actually ran it (``used``: its keyword arguments)."""
+    rng = used["sensor_range"]
+    unseen = used.get("unseen")
+    return {"version": version, "reason": reason, "vehicle_ids": list(used["vehicle_ids"]),
+            "starts_m": [list(map(float, s)) for s in used["starts"]],
+            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(used["alpha"]),
+            "finish": used["finish"], "seed": int(used["seed"]), "seconds": float(request.seconds),
+            "iterations": int(iterations),
+            "warm_start_version": warm_start_version if used.get("warm_start") is not None else None,
+            "unseen_packbits_b64": None if unseen is None else _pack(unseen)}
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """One logged plan planned again from its logged inputs."""
+
+    version: int
+    reason: str
+    identical: bool
+    logged_makespan: float
+    replanned_makespan: float
+    difference: str = ""
+
+
+def reproduce(path, versions=None) -> list[Reproduction]:
+    """Plan every logged request (or those in ``versions``) again and compare with the logged plan."""
+    import mtusp
+    from mission_io.mcaplog.reader import iter_records
+
+    grid = None
+    requests: dict[int, dict] = {}
+    plans: dict[int, dict] = {}
+    for rec in iter_records(path, [GRID_TOPIC, REQUEST_TOPIC, "/plan"]):
+        msg = rec.decoded()
+        if rec.topic == GRID_TOPIC:
+            grid = msg
+        elif rec.topic == REQUEST_TOPIC:
+            requests[int(msg["version"])] = msg
+        else:
+            plans[int(msg["version"])] = msg
+    if grid is None or not requests:
+        raise LookupError(f"{path} holds no planning inputs ({GRID_TOPIC}, {REQUEST_TOPIC}); "
+                          "it was written before they were logged, or by `mtusp plan`")
+    area = area_from_record(grid)
+    wanted = sorted(requests) if versions is None else list(versions)
+    out = []
+    for v in wanted:
+        if v not in requests or v not in plans:
+            raise LookupError(f"plan version {v} is not in {path} (versions: {sorted(requests)})")
+        req = requests[v]
+        warm = None
+        if req.get("warm_start_version") is not None:
+            warm = mtusp.Plan.from_json(plans[int(req["warm_start_version"])]["plan"])
+        unseen = None
+        if req.get("unseen_packbits_b64"):
+            unseen = _unpack(req["unseen_packbits_b64"], area.shape)
+        rng = math.inf if req.get("sensor_range_m") is None else float(req["sensor_range_m"])
+        res = mtusp.plan(area, [tuple(s) for s in req["starts_m"]], rng, alpha=float(req["alpha"]),
+                         finish=req.get("finish", "free"), seconds=None, iterations=int(req["iterations"]),
+                         seed=int(req["seed"]), vehicle_ids=req["vehicle_ids"], unseen=unseen, warm_start=warm)
+        got = res.plan.to_json()
+        logged = plans[v]["plan"]
+        diff = ""
+        if got["vehicles"] != logged["vehicles"]:
+            for a, b in zip(got["vehicles"], logged["vehicles"]):
+                if a != b:
+                    diff = (f"{a['id']}: {len(a['waypoints'])} waypoints planned again, "
+                            f"{len(b['waypoints'])} logged")
+                    break
+            diff = diff or "different vehicles"
+        out.append(Reproduction(v, plans[v].get("reason", ""), not diff, float(logged["objective"]["makespan"]),
+                                float(got["objective"]["makespan"]), diff))
+    return out

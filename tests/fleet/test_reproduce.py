@@ -1,0 +1,43 @@
+"""Planning inputs round-trip through their log records, and a changed input is noticed."""
+
+import numpy as np
+import pytest
+
+import mtusp
+from fleet.reproduce import area_from_record, grid_record, reproduce
+from mission_io.mcaplog import RunLog
+
+
+def test_grid_record_round_trips():
+    area = mtusp.random_area((13, 29), 0.3, seed=3, resolution=0.5)
+    back = area_from_record(grid_record(area))
+    assert (back.free == area.free).all() and back.resolution == 0.5 and back.origin == area.origin
+
+
+def test_a_log_without_planning_inputs_is_refused(tmp_path):
+    path = tmp_path / "plain.mcap"
+    with RunLog(path) as log:
+        log.event("hello")
+    with pytest.raises(LookupError, match="no planning inputs"):
+        reproduce(path)
+
+
+def test_a_tampered_request_is_reported_different(tmp_path):
+    from fleet import reproduce as rp
+    from fleet.replan import PlanRequest, make_plan
+
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    req = PlanRequest(("ugv1", "ugv2"), ((0.5, 0.5), (31.5, 31.5)), 8.0, 1.0, 0.5, 7)
+    out = make_plan(area, req)
+    path = tmp_path / "run.mcap"
+    with RunLog(path) as log:
+        log.json(rp.GRID_TOPIC, rp.GRID_SCHEMA, rp.grid_record(area))
+        rec = rp.request_record(1, "initial", req, out.used, out.iterations, None)
+        log.json(rp.REQUEST_TOPIC, rp.REQUEST_SCHEMA, rec)
+        log.plan(out.plan.to_json(), 1, "initial")
+        rec2 = dict(rec, version=2, starts_m=[[0.5, 0.5], [30.5, 31.5]])  # ugv2 one cell west
+        log.json(rp.REQUEST_TOPIC, rp.REQUEST_SCHEMA, rec2)
+        log.plan(out.plan.to_json(), 2, "tampered")
+    first, second = reproduce(path)
+    assert first.identical
+    assert not second.identical and second.difference
