@@ -126,6 +126,9 @@ def cmd_demo(args) -> int:
                             kill=_victim(args.kill, args.count), kill_at=args.kill_at,
                             hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
                             replan_seconds=args.replan_seconds)
+    import mtusp
+
+    mtusp.bundled_map(settings.map)  # a bad name fails here, before anything starts
     t0 = time.monotonic()
     print(f"demo: {settings.count} mock rovers on {settings.map}, R = {settings.sensor_range_m:g} m, "
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
