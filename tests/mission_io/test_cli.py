@@ -34,7 +34,6 @@ def test_export_errors_are_one_line_exit_2(tmp_path, capsys):
 
 
 def test_a_planner_plan_exported_and_read_by_mavsdk_gives_our_lat_lon_sequence(tmp_path, capsys, mavsdk_gcs):
-    pytest.importorskip("mtusp.cli.plan")
     flavour, gcs = mavsdk_gcs
     plan_path = tmp_path / "plan.json"
     rc = main(["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--start", "30.5,30.5",
@@ -60,7 +59,7 @@ def test_a_planner_plan_exported_and_read_by_mavsdk_gives_our_lat_lon_sequence(t
 
 
 def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_path, capsys):
-    mock = pytest.importorskip("fleet.mock")
+    import fleet.mock as mock
     specs = [mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456),
              mock.RoverSpec(sysid=2, home_lat_deg=47.3977, home_lon_deg=8.5456, flavour="px4",
                             refuse_next_upload=True)]

@@ -10,8 +10,7 @@ from mission_io.items import Mission, RawItem, Waypoint
 from mission_io.link import MavLink
 from mission_io.protocol import clear_mission, compare_missions, download_mission, upload_mission
 
-mock = pytest.importorskip("fleet.mock")
-MockFleet, RoverSpec = mock.MockFleet, mock.RoverSpec
+from fleet.mock import MockFleet, RoverSpec  # noqa: E402
 
 HOME = dict(home_lat_deg=47.0, home_lon_deg=8.0)
 FAST = dict(timeout_s=0.3, retries=3)

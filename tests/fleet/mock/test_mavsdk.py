@@ -10,7 +10,7 @@ import pytest
 
 from fleet.mock import MockFleet, RoverSpec
 
-mavsdk = pytest.importorskip("mavsdk")
+import mavsdk  # noqa: E402
 from mavsdk.asyncio.plugins.action import ActionAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync  # noqa: E402
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync  # noqa: E402
