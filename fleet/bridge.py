@@ -13,12 +13,11 @@ mission assignments on ``mtusp/fleet/<v>/mission``: upload through
 from __future__ import annotations
 
 import logging
-import os
 import queue
 import struct
 import threading
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 from fleet import keys
 from fleet.errors import FleetError, RecordError

@@ -21,13 +21,13 @@ import logging
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from fleet import keys
 from fleet.dropout import DropoutDetector, Loss
-from fleet.errors import FleetError, FleetLost, RecordError
+from fleet.errors import FleetLost, RecordError
 from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
 from fleet import reproduce
 from fleet.replan import PlanRequest, make_plan, snap_start

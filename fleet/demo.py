@@ -22,7 +22,6 @@ from fleet.errors import ScenarioError
 from fleet.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
-from fleet.seen import reachable_mask
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,5 @@
 """Planning inputs round-trip through their log records, and a changed input is noticed."""
 
-import numpy as np
 import pytest
 
 import mtusp
