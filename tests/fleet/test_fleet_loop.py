@@ -80,7 +80,7 @@ class Run:
 
 
 @contextmanager
-def fleet_run(area, tmp_path, count=3, **overrides):
+def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
     from fleet.mock import MockFleet, RoverSpec
 
     ids = [f"ugv{i + 1}" for i in range(count)]
@@ -88,7 +88,8 @@ def fleet_run(area, tmp_path, count=3, **overrides):
     for i, (x, y) in enumerate(depot_starts(area, count)):
         lat, lon, alt = FRAME.to_wgs84(x, y)
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                               flavour=FLAVOUR, speed_m_s=SPEED, time_scale=SCALE))
+                               flavour=FLAVOUR, speed_m_s=SPEED, time_scale=SCALE,
+                               latency_ms=(latency_ms or {}).get(ids[i], 0)))
     survey = None
     with MockFleet.spawn(specs, transport="udp") as mocks:
         try:
@@ -202,12 +203,14 @@ def test_two_dropouts_one_after_the_other(area, tmp_path):
 
 def test_dropout_during_an_upload(area, tmp_path):
     # Watch ugv3's bridge's MAVLink (forwarded on Zenoh) and kill the rover when the first
-    # MISSION_ITEM_INT goes out: the upload is under way and never completes.
+    # MISSION_ITEM_INT goes out: the upload is under way and never completes. ugv3's link has
+    # 60 ms of latency each way, so its upload takes seconds, not the few milliseconds a
+    # loopback upload takes, and the kill surely lands in the middle of it.
     from fleet import keys
     from fleet.bridge import unpack_mavlink
 
     fired = threading.Event()
-    with fleet_run(area, tmp_path) as run:
+    with fleet_run(area, tmp_path, latency_ms={"ugv3": 60}) as run:
         spy = open_session(ZenohSettings(connect=run.survey.zenoh.listen))
 
         def on_frame(sample):
