@@ -154,7 +154,6 @@ def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_node
                    alpha, rng, t0, seconds, iterations, say, progress=None):
     """Prune redundant stops by visibility, then search the order of the points that remain."""
     from mtusp.prune import ViewCache, prune_stops
-    from mtusp.search import SearchResult
 
     views = ViewCache(area, cand.cells, targets, sensor_range)
     fixed = [views.point_view(tuple(map(float, s))) for s in starts]
@@ -178,9 +177,9 @@ def _refine_points(area, oracle, cand, targets, sensor_range, starts, start_node
     if seconds is not None:
         crit.append(Deadline(t0 + max(seconds - _reserve(targets), 0.0)))
     res = tabu_search(rg2, states, alpha, near, rng, AnyOf(crit), on_best=progress)
-    routes = [[points[i] for i in r] for r in res.routes]
-    routes = prune_stops(routes, start_nodes, fixed, views, oracle, finish_nodes)
-    return routes, res
+    # No second pruning: the search only moves the kept points, and each of them was kept
+    # because some cell is seen by it alone.
+    return [[points[i] for i in r] for r in res.routes], res
 
 
 def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, alpha: float = 1.0,
@@ -207,6 +206,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range: float, *, 
     t0 = time.monotonic()
     say = on_progress or (lambda msg: None)
     start_cells = check_inputs(area, starts, sensor_range, alpha, method, cover, finish, seconds, iterations)
+    if seconds is None and iterations is None:
+        raise PlanInputError("give a time bound (seconds) or an iteration bound, or the search never stops")
     n = len(start_cells)
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:

@@ -55,14 +55,16 @@ def prune_stops(routes: list[list[int]], starts: list[int], fixed_views: list[np
             uniq[node] = uniq.get(node, 0) + 1
     for node in uniq:
         count[views.view(node)] += 1
-    D = oracle.D
+    def d(a: int, b: int) -> float:  # through block(): far pairs not asked for yet are estimated, never inf
+        return float(oracle.block(np.array([a]), np.array([b]))[0, 0])
+
     savings = []
     for v, route in enumerate(routes):
         path = [starts[v]] + route + ([finishes[v]] if finishes is not None else [])
         for k, node in enumerate(route):
             prev = path[k]
             nxt = path[k + 2] if k + 2 < len(path) else None
-            save = D[prev, node] + (D[node, nxt] - D[prev, nxt] if nxt is not None else 0.0)
+            save = d(prev, node) + (d(node, nxt) - d(prev, nxt) if nxt is not None else 0.0)
             savings.append((-float(save), v, k, node))
     savings.sort()
     drop: set[tuple[int, int]] = set()

@@ -112,6 +112,7 @@ def test_replanning_only_what_is_unseen_with_a_warm_start():
     (dict(alpha=1.5), r"alpha = 1.5 must be in \[0, 1\]"),
     (dict(starts=[(100.0, 1.0)]), "start 1: point .* is outside the map"),
     (dict(starts=[(0.5, 31.5), (0.5, 0.5)], method="magic"), "unknown method"),
+    (dict(iterations=None), "never stops"),
 ])
 def test_bad_requests_name_the_problem(kwargs, message):
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
@@ -119,8 +120,9 @@ def test_bad_requests_name_the_problem(kwargs, message):
     args.update(kwargs)
     starts = args.pop("starts")
     rng = args.pop("sensor_range")
+    args.setdefault("iterations", 1)
     with pytest.raises(PlanInputError, match=message):
-        mtusp.plan(area, starts, rng, seconds=None, iterations=1, **args)
+        mtusp.plan(area, starts, rng, seconds=None, **args)
 
 
 def test_start_in_an_obstacle_is_refused():
