@@ -1,0 +1,62 @@
+"""The vehicle a plan is made for: steering, size, clearance, turning radius, speed.
+
+This is the plan document's ``vehicle`` block. The planner shapes the paths for it
+(skid: straight legs with turns in place; car: curvature at most ``1 / turn_radius_m``),
+the check verifies the path this vehicle drives, and the upload sets the autopilot's
+navigation parameters from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+from mtusp.errors import PlanInputError
+
+STEERINGS = ("skid", "car")
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleModel:
+    """What the paths were made for (lengths in metres, speed in m/s)."""
+
+    steering: str = "skid"
+    robot_radius_m: float = 0.0
+    clearance_m: float = 0.0
+    turn_radius_m: float | None = None
+    speed_m_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.steering not in STEERINGS:
+            raise PlanInputError(f"steering {self.steering!r} is not one of {', '.join(STEERINGS)}")
+        for name in ("robot_radius_m", "clearance_m"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise PlanInputError(f"{name} = {value!r} must be a finite number >= 0")
+        if not (isinstance(self.speed_m_s, (int, float)) and math.isfinite(self.speed_m_s) and self.speed_m_s > 0):
+            raise PlanInputError(f"speed_m_s = {self.speed_m_s!r} must be a finite number > 0")
+        if self.steering == "car":
+            tr = self.turn_radius_m
+            if tr is None or not (isinstance(tr, (int, float)) and math.isfinite(tr) and tr > 0):
+                raise PlanInputError(f"a car-steered vehicle needs turn_radius_m > 0 (got {tr!r})")
+        elif self.turn_radius_m is not None:
+            tr = self.turn_radius_m
+            if not (isinstance(tr, (int, float)) and math.isfinite(tr) and tr >= 0):
+                raise PlanInputError(f"turn_radius_m = {tr!r} must be a finite number >= 0 or null")
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def from_json(data: dict | None) -> "VehicleModel":
+        """The ``vehicle`` block of a plan JSON; a plan without one was made for the default skid rover."""
+        if data is None:
+            return VehicleModel()
+        if not isinstance(data, dict):
+            raise PlanInputError(f"the plan's 'vehicle' block must be an object, not {type(data).__name__}")
+        known = set(VehicleModel.__dataclass_fields__)
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise PlanInputError(f"unknown key {unknown[0]!r} in the plan's 'vehicle' block "
+                                 f"(known: {', '.join(sorted(known))})")
+        return VehicleModel(**data)
