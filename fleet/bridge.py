@@ -320,3 +320,89 @@ def waypoint_map(mission, n_waypoints: int) -> tuple[dict[int, int], int]:
     if k != n_waypoints:
         raise FleetError(f"mission {mission.vehicle_id} has {k} waypoints, the assignment {n_waypoints}")
     return out, (mission.items[-1].seq if mission.items else -1)
+
+
+# -- the bridge process: ``python -m fleet.bridge`` -------------------------------------------
+
+def add_arguments(parser) -> None:
+    """The bridge's command-line flags (``python -m fleet.bridge`` and ``mtusp bridge``)."""
+    from fleet.zconfig import add_zenoh_arguments
+
+    parser.add_argument("--vehicle", required=True, help="vehicle id, e.g. ugv1")
+    parser.add_argument("--url", required=True,
+                        help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT")
+    parser.add_argument("--sysid", type=int, default=1, help="the autopilot's MAVLink system id (default 1)")
+    parser.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
+    parser.add_argument("--bearing", type=float, default=90.0,
+                        help="compass bearing of the map x axis (default 90)")
+    parser.add_argument("--flavour", default="ardupilot", choices=("ardupilot", "px4"))
+    parser.add_argument("--status-hz", type=float, default=5.0, help="status rate (default 5)")
+    parser.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
+                        help="heartbeat older than this counts as lost (default 1.5)")
+    parser.add_argument("--upload-timeout", type=float, default=0.5, metavar="S",
+                        help="timeout of one mission-protocol step, resent up to 3 times (default 0.5)")
+    parser.add_argument("--no-forward-mavlink", action="store_true",
+                        help="do not forward raw frames for the log")
+    add_zenoh_arguments(parser)
+
+
+def config_from_args(args) -> BridgeConfig:
+    from fleet.zconfig import settings_from_args
+    from mission_io.geodesy import parse_origin
+
+    frame = parse_origin(args.origin, args.bearing)
+    return BridgeConfig(vehicle=args.vehicle, url=args.url, sysid=args.sysid, origin_lat_deg=frame.lat_deg,
+                        origin_lon_deg=frame.lon_deg, origin_alt_m=frame.alt_m, bearing_deg=frame.bearing_deg,
+                        flavour=args.flavour, status_hz=args.status_hz,
+                        heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
+                        forward_mavlink=not args.no_forward_mavlink, zenoh=settings_from_args(args))
+
+
+def command_line(cfg: BridgeConfig) -> list[str]:
+    """The flags that start a bridge process for ``cfg`` (the inverse of :func:`config_from_args`)."""
+    args = ["--vehicle", cfg.vehicle, "--url", cfg.url, "--sysid", str(cfg.sysid),
+            "--origin", f"{cfg.origin_lat_deg!r},{cfg.origin_lon_deg!r},{cfg.origin_alt_m!r}",
+            "--bearing", repr(cfg.bearing_deg), "--flavour", cfg.flavour,
+            "--status-hz", repr(cfg.status_hz), "--heartbeat-timeout", repr(cfg.heartbeat_timeout_s),
+            "--upload-timeout", repr(cfg.upload_timeout_s)]
+    if not cfg.forward_mavlink:
+        args.append("--no-forward-mavlink")
+    return args + cfg.zenoh.to_args()
+
+
+def serve(cfg: BridgeConfig, announce=lambda line: None) -> None:
+    """Run one bridge until SIGTERM/SIGINT; ``announce`` gets one line when it is up and when it stops."""
+    import signal
+
+    bridge = VehicleBridge(cfg)
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: bridge.stop())
+    ready = threading.Event()
+    threading.Thread(target=lambda: ready.wait() and announce(f"bridge {cfg.vehicle} up ({cfg.url})"),
+                     daemon=True).start()
+    bridge.run(ready)
+    announce(f"bridge {cfg.vehicle} stopped")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m fleet.bridge``: one vehicle bridge; bad input is one line and exit 2."""
+    import argparse
+    import sys
+
+    parser = argparse.ArgumentParser(prog="python -m fleet.bridge",
+                                     description="One vehicle bridge: MAVLink to one autopilot <-> Zenoh.")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output on stderr")
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        serve(config_from_args(args), announce=lambda line: print(line, flush=True))
+    except (ValueError, OSError, LookupError, RuntimeError, TimeoutError) as exc:
+        print(f"fleet.bridge: error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -66,8 +66,29 @@ class Scenario:
     zenoh_listen: tuple[str, ...] = ()
     zenoh_connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
-    zenoh_lease_ms: int = 1000
+    zenoh_lease_ms: int | None = None   # None: the Zenoh settings' default
     base_dir: Path = field(default=Path("."), compare=False)
+
+    def coordinator_config(self):
+        """The coordinator's tuning from the ``[planner]`` table."""
+        from fleet.coordinator import CoordinatorConfig
+
+        return CoordinatorConfig(sensor_range_m=self.sensor_range_m, alpha=self.alpha,
+                                 plan_seconds=self.plan_seconds, replan_seconds=self.replan_seconds,
+                                 seed=self.seed, status_timeout_s=self.status_timeout_s,
+                                 run_timeout_s=self.run_timeout_s)
+
+    def zenoh_settings(self, *, listen: tuple[str, ...] = (), connect: tuple[str, ...] = (),
+                       config_file: str | None = None, lease_ms: int | None = None,
+                       default_listen: tuple[str, ...] = ()):
+        """The coordinator's Zenoh settings: what the command line gives overrides the ``[zenoh]`` table."""
+        from fleet.zconfig import DEFAULT_LEASE_MS, ZenohSettings
+
+        lease = lease_ms if lease_ms is not None else self.zenoh_lease_ms
+        return ZenohSettings(listen=tuple(listen) or self.zenoh_listen or tuple(default_listen),
+                             connect=tuple(connect) or self.zenoh_connect,
+                             config_file=config_file or self.zenoh_config,
+                             lease_ms=DEFAULT_LEASE_MS if lease is None else lease)
 
     def map_path(self) -> Path:
         import mtusp.maps
@@ -155,6 +176,6 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         zenoh_listen=tuple(_get(zen, "listen", list, "zenoh.", [])),
         zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),
         zenoh_config=_get(zen, "config", str, "zenoh.", None),
-        zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", 1000),
+        zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", None),
         vehicles=tuple(vehicles), base_dir=Path(base_dir),
     )

@@ -123,3 +123,23 @@ def start_router(listen: str = "tcp/0.0.0.0:7447"):
     on other machines reach it with ``connect/endpoints`` in their config.
     """
     return open_session(ZenohSettings(listen=(listen,), mode="router"))
+
+
+def add_zenoh_arguments(parser, listen_help: str | None = None) -> None:
+    """The ``--zenoh-*`` flags every fleet process takes (the CLI's ``run`` and the bridge)."""
+    g = parser.add_argument_group("zenoh")
+    g.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
+                   help="endpoint to connect to, e.g. tcp/127.0.0.1:37447 (repeatable)")
+    g.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
+                   help=listen_help or "endpoint to listen on (repeatable)")
+    g.add_argument("--zenoh-config", metavar="FILE.json5",
+                   help="a Zenoh config file (routers in connect/endpoints, TLS ...)")
+    g.add_argument("--zenoh-lease-ms", type=int, default=None, metavar="MS",
+                   help=f"link lease: a silent peer is dropped after this long (default {DEFAULT_LEASE_MS})")
+
+
+def settings_from_args(args) -> ZenohSettings:
+    """:class:`ZenohSettings` from the flags of :func:`add_zenoh_arguments`."""
+    lease = args.zenoh_lease_ms if args.zenoh_lease_ms is not None else DEFAULT_LEASE_MS
+    return ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
+                         config_file=args.zenoh_config, lease_ms=lease)

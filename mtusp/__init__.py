@@ -8,13 +8,13 @@ files it touches are the maps its readers are given.
 
 from mtusp.area import Area
 from mtusp.errors import MapError, MtuspError, PlanInputError
-from mtusp.maps import (bundled_map, coarsen, from_array, inflate, manhattan, random_area, read_map)
+from mtusp.maps import (bundled_map, coarsen, from_array, inflate, load_map, manhattan, random_area, read_map)
 from mtusp.planner import METHODS, plan
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.visibility import VerificationReport, seen_mask, segment_free, verify
 
 __all__ = [
-    "Area", "MapError", "MtuspError", "PlanInputError", "bundled_map", "coarsen", "from_array", "inflate",
+    "Area", "MapError", "MtuspError", "PlanInputError", "bundled_map", "coarsen", "from_array", "inflate", "load_map",
     "manhattan", "random_area", "read_map", "METHODS", "plan", "Plan", "PlanResult", "PlanStats", "VehiclePlan",
     "VerificationReport", "seen_mask", "segment_free", "verify",
 ]

@@ -1,5 +1,5 @@
 import sys
 
-from mtusp.cli import main
+from mtusp.app import main
 
 sys.exit(main())

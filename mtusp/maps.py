@@ -208,3 +208,49 @@ def coarsen(area: Area, cell_m: float) -> Area:
     # Padding went below the map (south), so the lower-left corner moves down.
     origin = (area.origin[0], area.origin[1] - (hh * factor - h) * area.resolution)
     return Area(coarse, factor * area.resolution, origin, name=area.name)
+
+
+GENERATED_SPECS = "random:HxW:RHO[:SEED] or manhattan:ROWSxCOLS[:BLOCK_CELLS[:STREET_CELLS]]"
+
+
+def load_map(spec: str, *, resolution_m: float | None = None, robot_radius_m: float = 0.0,
+             cell_m: float | None = None) -> Area:
+    """The map as planned, from what a user types: a file, a bundled map's name or a generated case.
+
+    The area is then inflated by ``robot_radius_m`` and coarsened to ``cell_m`` cells where asked.
+    """
+    if spec.startswith(("random:", "manhattan:")):
+        area = generated_area(spec, 1.0 if resolution_m is None else resolution_m)
+    else:
+        path = Path(spec)
+        if not path.exists() and not any(sep in spec for sep in "/\\"):
+            try:
+                path = bundled_map(spec)
+            except MapError:
+                raise MapError(f"map file {spec!r} does not exist (and no bundled map has that name)") from None
+        area = read_map(path, resolution_m)
+    if robot_radius_m:
+        area = inflate(area, robot_radius_m)
+    if cell_m:
+        area = coarsen(area, cell_m)
+    return area
+
+
+def generated_area(spec: str, resolution_m: float) -> Area:
+    """The paper's generated cases: ``random:HxW:RHO[:SEED]`` or ``manhattan:RxC[:BLOCK[:STREET]]``."""
+    kind, _, rest = spec.partition(":")
+    parts = rest.split(":")
+    try:
+        if kind == "random":
+            h, w = (int(t) for t in parts[0].lower().split("x"))
+            rho = float(parts[1])
+            seed = int(parts[2]) if len(parts) > 2 else 1
+            return random_area((h, w), rho, seed, resolution_m)
+        if kind == "manhattan":
+            rows, cols = (int(t) for t in parts[0].lower().split("x"))
+            block = int(parts[1]) if len(parts) > 1 and parts[1] else 6
+            street = int(parts[2]) if len(parts) > 2 else 2
+            return manhattan((rows, cols), block, street, resolution_m)
+    except (ValueError, IndexError):
+        pass
+    raise MapError(f"map spec {spec!r} not understood: use {GENERATED_SPECS}")

@@ -1,6 +1,6 @@
 """The ``mtusp`` command line: one sub-command per capability.
 
-Each sub-command lives in its own module under :mod:`mtusp.cli` and exposes
+Each sub-command lives in its own module under :mod:`mtusp.app` and exposes
 ``register(subparsers)``, which adds its parser and sets ``func`` on it. A
 module is imported only when the command line is built, and heavy imports
 (Zenoh, MAVLink) happen inside the command functions, so ``mtusp --help``
@@ -44,9 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in _MODULES:
         try:
-            module = importlib.import_module(f"mtusp.cli.{name}")
+            module = importlib.import_module(f"mtusp.app.{name}")
         except ModuleNotFoundError as exc:
-            if exc.name == f"mtusp.cli.{name}":
+            if exc.name == f"mtusp.app.{name}":
                 continue  # that capability is not built in this checkout
             raise
         module.register(sub)

@@ -19,13 +19,21 @@ import numpy as np
 
 from fleet.coordinator import CoordinatorConfig
 from fleet.errors import ScenarioError
-from fleet.launch import Survey, SurveyOutputs
+from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
 
 log = logging.getLogger(__name__)
 
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon, alt of the map's lower-left corner
+
+
+
+def choose_victim(kill: str, count: int) -> str | None:
+    """The rover ``--kill`` names: ``auto`` is ugv2 (none with a single rover), ``none`` is none."""
+    if kill.lower() == "none" or (kill == "auto" and count < 2):
+        return None
+    return "ugv2" if kill == "auto" else kill
 
 
 @dataclass(frozen=True)

@@ -7,26 +7,10 @@ import sys
 import time
 
 
-def _zenoh_flags(p: argparse.ArgumentParser, listen_help: str | None = None) -> None:
-    g = p.add_argument_group("zenoh")
-    g.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
-                   help="endpoint to connect to, e.g. tcp/127.0.0.1:37447 (repeatable)")
-    g.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
-                   help=listen_help or "endpoint to listen on (repeatable)")
-    g.add_argument("--zenoh-config", metavar="FILE.json5",
-                   help="a Zenoh config file (routers in connect/endpoints, TLS ...)")
-    g.add_argument("--zenoh-lease-ms", type=int, default=1000, metavar="MS",
-                   help="link lease: a silent peer is dropped after this long (default 1000)")
-
-
-def _zenoh_settings(args):
-    from fleet.zconfig import ZenohSettings
-
-    return ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
-                         config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms)
-
-
 def register(sub) -> None:
+    from fleet.bridge import add_arguments as bridge_arguments
+    from fleet.zconfig import add_zenoh_arguments
+
     d = sub.add_parser("demo", help="the whole job: mock rovers, plan, drive, a dropout, replan, finish",
                        description="Plan a bundled map for N mock rovers, upload, drive at a time scale, "
                                    "kill one rover part way, replan for the survivors, finish; writes a "
@@ -55,26 +39,14 @@ def register(sub) -> None:
     r.add_argument("scenario", help="scenario .toml")
     r.add_argument("--out-dir", default="run-out", help="where the files go (default ./run-out)")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP log")
-    _zenoh_flags(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
+    add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)
 
     b = sub.add_parser("bridge", help="run one vehicle bridge (MAVLink <-> Zenoh) by hand",
                        description="Own the MAVLink link to one autopilot, publish its status on "
                                    "mtusp/fleet/<id>/status, hold mtusp/fleet/<id>/alive while its heartbeat "
                                    "is fresh, upload the missions the coordinator assigns.")
-    b.add_argument("--vehicle", required=True, help="vehicle id, e.g. ugv1")
-    b.add_argument("--url", required=True, help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT")
-    b.add_argument("--sysid", type=int, default=1, help="the autopilot's MAVLink system id (default 1)")
-    b.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
-    b.add_argument("--bearing", type=float, default=90.0, help="compass bearing of the map x axis (default 90)")
-    b.add_argument("--flavour", default="ardupilot", choices=("ardupilot", "px4"))
-    b.add_argument("--status-hz", type=float, default=5.0, help="status rate (default 5)")
-    b.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
-                   help="heartbeat older than this counts as lost (default 1.5)")
-    b.add_argument("--upload-timeout", type=float, default=0.5, metavar="S",
-                   help="timeout of one mission-protocol step, resent up to 3 times (default 0.5)")
-    b.add_argument("--no-forward-mavlink", action="store_true", help="do not forward raw frames for the log")
-    _zenoh_flags(b)
+    bridge_arguments(b)
     b.set_defaults(func=cmd_bridge)
 
 
@@ -112,18 +84,12 @@ def _print_outputs(result, outputs) -> None:
           + (f", {outputs.png}" if outputs.png else "") + (f", {outputs.mcap}" if outputs.mcap else ""))
 
 
-def _victim(kill: str, count: int) -> str | None:
-    if kill.lower() == "none" or (kill == "auto" and count < 2):
-        return None
-    return "ugv2" if kill == "auto" else kill
-
-
 def cmd_demo(args) -> int:
-    from fleet.demo import DemoSettings, run_demo
+    from mtusp.app.demo import DemoSettings, choose_victim, run_demo
 
     settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
                             speed_m_s=args.speed, time_scale=args.time_scale,
-                            kill=_victim(args.kill, args.count), kill_at=args.kill_at,
+                            kill=choose_victim(args.kill, args.count), kill_at=args.kill_at,
                             hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
                             replan_seconds=args.replan_seconds)
     import mtusp
@@ -139,22 +105,18 @@ def cmd_demo(args) -> int:
 
 def cmd_run(args) -> int:
     import mtusp.maps
-    from fleet.coordinator import CoordinatorConfig
-    from fleet.launch import Survey
+    from mtusp.app.launch import Survey
     from fleet.scenario import load_scenario
-    from fleet.zconfig import ZenohSettings
     from mission_io.geodesy import GeoFrame
 
     sc = load_scenario(args.scenario)
     area = mtusp.maps.read_map(sc.map_path(), resolution=sc.resolution_m)
     frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
-    listen = tuple(args.zenoh_listen) or sc.zenoh_listen or ("tcp/127.0.0.1:37447",)
-    zenoh = ZenohSettings(listen=listen, connect=tuple(args.zenoh_connect) or sc.zenoh_connect,
-                          config_file=args.zenoh_config or sc.zenoh_config,
-                          lease_ms=args.zenoh_lease_ms if args.zenoh_lease_ms != 1000 else sc.zenoh_lease_ms)
-    config = CoordinatorConfig(sensor_range_m=sc.sensor_range_m, alpha=sc.alpha, plan_seconds=sc.plan_seconds,
-                               replan_seconds=sc.replan_seconds, seed=sc.seed,
-                               status_timeout_s=sc.status_timeout_s, run_timeout_s=sc.run_timeout_s)
+    zenoh = sc.zenoh_settings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
+                              config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms,
+                              default_listen=("tcp/127.0.0.1:37447",))
+    listen = zenoh.listen
+    config = sc.coordinator_config()
     t0 = time.monotonic()
     print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen)}")
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
@@ -166,24 +128,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_bridge(args) -> int:
-    import signal
-    import threading
+    from fleet.bridge import config_from_args, serve
 
-    from fleet.bridge import BridgeConfig, VehicleBridge
-    from mission_io.geodesy import parse_origin
-
-    frame = parse_origin(args.origin, args.bearing)
-    cfg = BridgeConfig(vehicle=args.vehicle, url=args.url, sysid=args.sysid, origin_lat_deg=frame.lat_deg,
-                       origin_lon_deg=frame.lon_deg, origin_alt_m=frame.alt_m, bearing_deg=frame.bearing_deg,
-                       flavour=args.flavour, status_hz=args.status_hz,
-                       heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
-                       forward_mavlink=not args.no_forward_mavlink, zenoh=_zenoh_settings(args))
-    bridge = VehicleBridge(cfg)
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: bridge.stop())
-    ready = threading.Event()
-    threading.Thread(target=lambda: ready.wait() and print(f"bridge {cfg.vehicle} up ({cfg.url})", flush=True),
-                     daemon=True).start()
-    bridge.run(ready)
-    print(f"bridge {cfg.vehicle} stopped", flush=True)
+    serve(config_from_args(args), announce=lambda line: print(line, flush=True))
     return 0

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from fleet.bridge import BridgeConfig
 from fleet.coordinator import Coordinator, CoordinatorConfig
-from fleet.procs import BridgeProcess
+from mtusp.app.procs import BridgeProcess
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
 from fleet.zconfig import ZenohSettings, loopback_endpoint
@@ -96,7 +96,7 @@ class Survey:
         return self.result
 
     def write_outputs(self, title: str = "") -> SurveyOutputs:
-        from fleet.figure import save_run_png
+        from mtusp.app.figure import save_run_png
 
         r = self.result
         summary = self.out_dir / "summary.json"

@@ -70,54 +70,6 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def load_area(map_arg: str, resolution: float | None, robot_radius: float, cell: float | None):
-    """The map as planned: read (file or bundled name), inflated, coarsened."""
-    import mtusp
-    from mtusp.errors import MapError
-
-    if map_arg.startswith(("random:", "manhattan:")):
-        area = generated_area(map_arg, 1.0 if resolution is None else resolution)
-        return _prepare(area, robot_radius, cell)
-    path = Path(map_arg)
-    if not path.exists() and not any(sep in map_arg for sep in "/\\"):
-        try:
-            path = mtusp.bundled_map(map_arg)
-        except MapError:
-            raise MapError(f"map file {map_arg!r} does not exist (and no bundled map has that name)") from None
-    return _prepare(mtusp.read_map(path, resolution), robot_radius, cell)
-
-
-def _prepare(area, robot_radius: float, cell: float | None):
-    import mtusp
-
-    if robot_radius:
-        area = mtusp.inflate(area, robot_radius)
-    if cell:
-        area = mtusp.coarsen(area, cell)
-    return area
-
-
-def generated_area(spec: str, resolution: float):
-    """The paper's generated cases: ``random:HxW:RHO[:SEED]`` or ``manhattan:RxC[:BLOCK[:STREET]]``."""
-    import mtusp
-    from mtusp.errors import MapError
-
-    kind, _, rest = spec.partition(":")
-    parts = rest.split(":")
-    try:
-        if kind == "random":
-            h, w = (int(t) for t in parts[0].lower().split("x"))
-            rho = float(parts[1])
-            seed = int(parts[2]) if len(parts) > 2 else 1
-            return mtusp.random_area((h, w), rho, seed, resolution)
-        rows, cols = (int(t) for t in parts[0].lower().split("x"))
-        block = int(parts[1]) if len(parts) > 1 and parts[1] else 6
-        street = int(parts[2]) if len(parts) > 2 else 2
-        return mtusp.manhattan((rows, cols), block, street, resolution)
-    except (ValueError, IndexError):
-        raise MapError(f"map spec {spec!r} not understood: use random:HxW:RHO[:SEED] or "
-                       "manhattan:ROWSxCOLS[:BLOCK_CELLS[:STREET_CELLS]]") from None
-
 
 def run(args) -> int:
     import time
@@ -137,7 +89,8 @@ def run(args) -> int:
 
         frame = parse_origin(args.origin, args.bearing)
 
-    area = load_area(args.map, args.resolution, args.robot_radius, args.cell)
+    area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
+                          cell_m=args.cell)
     check_inputs(area, args.start, args.sensor_range, args.alpha, args.method, args.cover, args.finish,
                  args.seconds, args.iterations)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
@@ -155,7 +108,7 @@ def run(args) -> int:
     tmp.write_text(_dumps(data))
     tmp.replace(out)
     if args.plot:
-        from mtusp.plot import save_plan_png
+        from mtusp.app.plot import save_plan_png
 
         title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
                  f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")

@@ -1,6 +1,6 @@
 """Bridges as child processes (tests, ``mtusp demo``, ``mtusp run``).
 
-Each bridge runs ``python -m mtusp bridge ...`` in its own process, so killing
+Each bridge runs ``python -m fleet.bridge ...`` in its own process, so killing
 it (SIGKILL) closes its Zenoh session at once and stopping it (SIGSTOP) lets
 the lease run out: real dropouts.
 """
@@ -15,23 +15,11 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from fleet.bridge import BridgeConfig
+from fleet.bridge import BridgeConfig, command_line
 
 log = logging.getLogger(__name__)
 
-_REPO_ROOT = Path(__file__).resolve().parent.parent
-
-
-def bridge_args(cfg: BridgeConfig) -> list[str]:
-    """The ``mtusp bridge`` command line for ``cfg``."""
-    args = ["bridge", "--vehicle", cfg.vehicle, "--url", cfg.url, "--sysid", str(cfg.sysid),
-            "--origin", f"{cfg.origin_lat_deg!r},{cfg.origin_lon_deg!r},{cfg.origin_alt_m!r}",
-            "--bearing", repr(cfg.bearing_deg), "--flavour", cfg.flavour,
-            "--status-hz", repr(cfg.status_hz), "--heartbeat-timeout", repr(cfg.heartbeat_timeout_s),
-            "--upload-timeout", repr(cfg.upload_timeout_s)]
-    if not cfg.forward_mavlink:
-        args.append("--no-forward-mavlink")
-    return args + cfg.zenoh.to_args()
+_REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
 def child_env() -> dict[str, str]:
@@ -54,7 +42,7 @@ class BridgeProcess:
 
     @classmethod
     def spawn(cls, config: BridgeConfig, log_path: str | Path | None = None, verbose: bool = False) -> "BridgeProcess":
-        cmd = [sys.executable, "-m", "mtusp"] + (["-v"] if verbose else []) + bridge_args(config)
+        cmd = [sys.executable, "-m", "fleet.bridge"] + (["-v"] if verbose else []) + command_line(config)
         out = open(log_path, "ab") if log_path else subprocess.DEVNULL
         try:
             popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,

@@ -7,7 +7,7 @@ import pytest
 
 from fleet import keys
 from fleet.bridge import BridgeConfig
-from fleet.procs import BridgeProcess
+from mtusp.app.procs import BridgeProcess
 from fleet.records import Assignment, AssignmentReply, VehicleStatus
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.geodesy import GeoFrame

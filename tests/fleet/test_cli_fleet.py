@@ -2,7 +2,7 @@
 
 import json
 
-from mtusp.cli import main
+from mtusp.app import main
 
 
 def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):

@@ -20,8 +20,8 @@ import pytest
 
 import mtusp
 from fleet.coordinator import CoordinatorConfig
-from fleet.demo import depot_starts
-from fleet.launch import Survey
+from mtusp.app.demo import depot_starts
+from mtusp.app.launch import Survey
 from fleet.scenario import VehicleEntry
 from fleet.seen import reachable_mask
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session

@@ -13,7 +13,7 @@ from fleet.bridge import unpack_mavlink
 from fleet.replay import ReplayError, replay, replay_attachment_time_ns, zenoh_key
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.mcaplog import RunLog
-from mtusp.cli import main
+from mtusp.app import main
 
 T0 = 1_700_000_000_000_000_000
 MS = 1_000_000

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from fleet.errors import FleetError
-from fleet.procs import child_env
+from mtusp.app.procs import child_env
 from fleet.zconfig import ZenohSettings, build_config, loopback_endpoint, open_session, start_router
 
 TOKEN_HOLDER = """

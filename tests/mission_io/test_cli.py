@@ -10,7 +10,7 @@ import pytest
 from mission_io.convert import plan_to_missions
 from mission_io.geodesy import GeoFrame
 from mission_io.qgc_plan import read_qgc_plan
-from mtusp.cli import main
+from mtusp.app import main
 
 ORIGIN = "47.397742,8.545594,488"
 FRAME = GeoFrame(47.397742, 8.545594, 488.0, 30.0)

@@ -15,7 +15,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 @pytest.fixture(scope="module")
 def demo_run(tmp_path_factory):
-    from fleet.demo import DemoSettings, run_demo
+    from mtusp.app.demo import DemoSettings, run_demo
 
     out = tmp_path_factory.mktemp("demo")
     events = []

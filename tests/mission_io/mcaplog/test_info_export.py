@@ -10,7 +10,7 @@ import re
 import pytest
 
 from mission_io.mcaplog import LogReadError, RunLog, export_topic, flatten, log_info
-from mtusp.cli import main
+from mtusp.app import main
 
 T0 = 1_700_000_000_000_000_000
 S = 1_000_000_000

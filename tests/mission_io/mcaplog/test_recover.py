@@ -15,7 +15,7 @@ import pytest
 from mcap.reader import make_reader
 
 from mission_io.mcaplog import RecoverError, RunLog, iter_records, read_summary, recover
-from mtusp.cli import main
+from mtusp.app import main
 
 REPO = Path(__file__).resolve().parents[3]
 CHUNK = 4096
