@@ -3,7 +3,7 @@
 TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
 
     map = "random-32-32-10"        # a bundled map name or a path
-    resolution_m = 1.0
+    resolution_m = 1.0             # a Moving AI map's cell size (default 1; a ROS map has its own)
     [origin]                       # WGS84 of the map's lower-left corner
     lat_deg = 47.397742
     lon_deg = 8.545594
@@ -15,6 +15,14 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     plan_seconds = 3.0
     replan_seconds = 0.5
     seed = 1
+    # cell_m = 0.24                # plan a fine ROS map on coarser cells (as mtusp plan --cell)
+    [vehicle]                      # what the paths are made for; the upload sets the autopilot for it
+    steering = "skid"              # skid (turns in place) or car (then turn_radius_m)
+    speed_m_s = 1.0
+    robot_radius_m = 0.0           # obstacles are inflated by this
+    clearance_m = 0.2              # kept beyond the radius wherever the space allows
+    # turn_radius_m = 0.9
+    # keep_params = false          # true: leave the autopilots' navigation parameters alone
     [zenoh]
     listen = ["tcp/127.0.0.1:37447"]   # where the coordinator listens (bridges connect)
     # config = "fleet.json5"           # a Zenoh config with connect/endpoints to routers
@@ -25,16 +33,21 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     [[vehicles]]
     id = "ugv2"
     bridge = "remote"                  # ... or a bridge already runs elsewhere (mtusp bridge)
+
+Unknown keys, at any level, are an error naming the key and the nearest known one.
 """
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet import keys
 from fleet.errors import ScenarioError
+from mtusp.errors import PlanInputError
+from mtusp.vehicle import VehicleModel
 
 
 @dataclass(frozen=True)
@@ -47,10 +60,12 @@ class VehicleEntry:
     flavour: str = "ardupilot"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Scenario:
+    """A survey as a scenario file describes it (validated when read)."""
+
     map: str
-    resolution_m: float
+    resolution_m: float | None          # None: the map's own (a ROS map), 1 m for a Moving AI map
     origin_lat_deg: float
     origin_lon_deg: float
     origin_alt_m: float
@@ -67,6 +82,9 @@ class Scenario:
     zenoh_connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
     zenoh_lease_ms: int | None = None   # None: the Zenoh settings' default
+    cell_m: float | None = None         # plan on coarser cells (as mtusp plan --cell)
+    vehicle_model: VehicleModel = VehicleModel()
+    keep_params: bool = False           # leave the autopilots' navigation parameters alone
     base_dir: Path = field(default=Path("."), compare=False)
 
     def coordinator_config(self):
@@ -90,6 +108,13 @@ class Scenario:
                              config_file=config_file or self.zenoh_config,
                              lease_ms=DEFAULT_LEASE_MS if lease is None else lease)
 
+    def load_area(self):
+        """The map as planned: read, inflated by the robot radius, coarsened to ``cell_m``."""
+        import mtusp.maps
+
+        return mtusp.maps.load_map(str(self.map_path()), resolution_m=self.resolution_m,
+                                   robot_radius_m=self.vehicle_model.robot_radius_m, cell_m=self.cell_m)
+
     def map_path(self) -> Path:
         import mtusp.maps
 
@@ -104,6 +129,31 @@ class Scenario:
             return mtusp.maps.bundled_map(self.map)
         except (ValueError, LookupError, OSError):
             raise ScenarioError(f"scenario map {self.map!r} is neither a file nor a bundled map") from None
+
+
+# Every key a scenario may hold, table by table: anything else is a typo, and an error.
+_KNOWN = {
+    "": ("map", "resolution_m", "origin", "planner", "vehicle", "zenoh", "vehicles"),
+    "origin.": ("lat_deg", "lon_deg", "alt_m", "bearing_deg"),
+    "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
+                 "run_timeout_s", "cell_m"),
+    "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "keep_params"),
+    "zenoh.": ("listen", "connect", "config", "lease_ms"),
+    "vehicles[].": ("id", "url", "sysid", "flavour", "bridge"),
+}
+
+
+def _check_keys(table, where: str) -> None:
+    import difflib
+
+    if not isinstance(table, dict):
+        raise ScenarioError(f"scenario: {where.rstrip('.') or 'the file'} must be a table")
+    known = _KNOWN[re.sub(r"\[\d+\]", "[]", where)]
+    for key in table:
+        if key not in known:
+            near = difflib.get_close_matches(key, known, n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else f" (known: {', '.join(known)})"
+            raise ScenarioError(f"scenario: unknown key {where}{key}{hint}")
 
 
 def _get(table: dict, name: str, kind, where: str, default=...):
@@ -132,17 +182,22 @@ def load_scenario(path: str | Path) -> Scenario:
 
 
 def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
+    _check_keys(data, "")
     origin = data.get("origin")
     if not isinstance(origin, dict):
         raise ScenarioError("scenario: [origin] table with lat_deg, lon_deg is missing")
     planner = data.get("planner", {})
     zen = data.get("zenoh", {})
+    veh = data.get("vehicle", {})
+    for table, where in ((origin, "origin."), (planner, "planner."), (zen, "zenoh."), (veh, "vehicle.")):
+        _check_keys(table, where)
     raw_vehicles = data.get("vehicles")
     if not isinstance(raw_vehicles, list) or not raw_vehicles:
         raise ScenarioError("scenario: at least one [[vehicles]] entry is needed")
     vehicles = []
     for i, v in enumerate(raw_vehicles):
         where = f"vehicles[{i}]."
+        _check_keys(v, where)
         vid = _get(v, "id", str, where)
         try:
             keys.check_vehicle_id(vid)
@@ -161,7 +216,10 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         raise ScenarioError(f"scenario: vehicle ids {ids} are not distinct")
     return Scenario(
         map=_get(data, "map", str, ""),
-        resolution_m=_get(data, "resolution_m", float, "", 1.0),
+        resolution_m=_get(data, "resolution_m", float, "", None),
+        cell_m=_get(planner, "cell_m", float, "planner.", None),
+        vehicle_model=_vehicle_model(veh),
+        keep_params=_get(veh, "keep_params", bool, "vehicle.", False),
         origin_lat_deg=_get(origin, "lat_deg", float, "origin."),
         origin_lon_deg=_get(origin, "lon_deg", float, "origin."),
         origin_alt_m=_get(origin, "alt_m", float, "origin.", 0.0),
@@ -179,3 +237,17 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", None),
         vehicles=tuple(vehicles), base_dir=Path(base_dir),
     )
+
+
+def _vehicle_model(table: dict) -> VehicleModel:
+    """The ``[vehicle]`` table: what the paths are made for (the plan's vehicle block)."""
+    where = "vehicle."
+    kwargs = {"steering": _get(table, "steering", str, where, "skid"),
+              "turn_radius_m": _get(table, "turn_radius_m", float, where, None),
+              "speed_m_s": _get(table, "speed_m_s", float, where, VehicleModel().speed_m_s),
+              "robot_radius_m": _get(table, "robot_radius_m", float, where, VehicleModel().robot_radius_m),
+              "clearance_m": _get(table, "clearance_m", float, where, VehicleModel().clearance_m)}
+    try:
+        return VehicleModel(**kwargs)
+    except PlanInputError as exc:
+        raise ScenarioError(f"scenario: [vehicle]: {exc}") from None

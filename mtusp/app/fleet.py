@@ -104,13 +104,12 @@ def cmd_demo(args) -> int:
 
 
 def cmd_run(args) -> int:
-    import mtusp.maps
     from mtusp.app.launch import Survey
     from fleet.scenario import load_scenario
     from mission_io.geodesy import GeoFrame
 
     sc = load_scenario(args.scenario)
-    area = mtusp.maps.read_map(sc.map_path(), resolution=sc.resolution_m)
+    area = sc.load_area()
     frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
     zenoh = sc.zenoh_settings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
                               config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms,

@@ -54,3 +54,47 @@ def test_missing_origin_and_unreadable_file(tmp_path):
         load_scenario(p)
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario(tmp_path / "none.toml")
+
+
+VEHICLE = '[[vehicles]]\nid = "ugv1"\nbridge = "remote"\n'
+
+
+@pytest.mark.parametrize("text, message", [
+    (BASE.replace("sensor_range_m", "sensor_rang_m") + VEHICLE, r"unknown key planner.sensor_rang_m \(did you mean 'sensor_range_m'\?\)"),
+    (BASE + VEHICLE + "sysd = 2\n", r"unknown key vehicles\[0\].sysd \(did you mean 'sysid'\?\)"),
+    ("colour = 3\n" + BASE + VEHICLE, r"unknown key colour"),
+    (BASE + "[vehicle]\nsteering = 'car'\n" + VEHICLE, r"\[vehicle\]: a car-steered vehicle needs turn_radius_m"),
+    (BASE + "[vehicle]\nsteering = 'tank'\n" + VEHICLE, r"steering 'tank'"),
+    (BASE + "[vehicle]\nspeed_m_s = -1\n" + VEHICLE, r"speed_m_s"),
+])
+def test_unknown_keys_and_bad_vehicle_blocks_are_errors(tmp_path, text, message):
+    p = tmp_path / "s.toml"
+    p.write_text(text)
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(p)
+
+
+def test_vehicle_block_and_cell_size_reach_the_planned_area(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE.replace('map = "empty-32-32"', 'map = "turtlebot3_world"')
+                 + "cell_m = 0.2\n[vehicle]\nsteering = 'car'\nturn_radius_m = 0.9\nspeed_m_s = 0.5\n"
+                 + "robot_radius_m = 0.1\n" + VEHICLE)
+    sc = load_scenario(p)
+    assert sc.resolution_m is None  # a ROS map carries its own
+    assert sc.vehicle_model.steering == "car" and sc.vehicle_model.turn_radius_m == 0.9
+    area = sc.load_area()
+    assert area.resolution == pytest.approx(0.2)
+    import mtusp
+    fine = mtusp.load_map("turtlebot3_world")
+    assert fine.resolution == pytest.approx(0.05)
+    # coarser cells, and the inflated obstacles leave fewer free cells than the plain coarsening
+    plain = mtusp.coarsen(fine, 0.2)
+    assert area.shape == plain.shape and area.free.sum() < plain.free.sum()
+
+
+def test_explicit_default_lease_is_not_overridden(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + "[zenoh]\nlease_ms = 3000\n" + VEHICLE)
+    sc = load_scenario(p)
+    assert sc.zenoh_settings().lease_ms == 3000
+    assert sc.zenoh_settings(lease_ms=1000).lease_ms == 1000  # an explicit 1000 on the command line wins
