@@ -19,8 +19,7 @@ import sys
 _MODULES = ("plan", "mock_fleet", "mission", "fleet", "log")
 
 
-class CliError(Exception):
-    """A problem with the user's input, reported as one line and exit code 2."""
+from mtusp.app.errors import CliError  # noqa: E402  (re-exported: sub-commands raise it)
 
 
 class _Parser(argparse.ArgumentParser):

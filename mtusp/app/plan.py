@@ -89,6 +89,13 @@ def run(args) -> int:
 
         frame = parse_origin(args.origin, args.bearing)
 
+    from mtusp.app.outputs import OutputSet, check_target
+
+    check_target(args.out, "--out")
+    if args.plot:
+        check_target(args.plot, "--plot")
+    if args.log:
+        check_target(args.log, "--log")
     area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
                           cell_m=args.cell)
     check_inputs(area, args.start, args.sensor_range, args.alpha, args.method, args.cover, args.finish,
@@ -104,17 +111,17 @@ def run(args) -> int:
     out = Path(args.out)
     data = result.plan.to_json()
     data["verification"] = result.report.to_json()
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(_dumps(data))
-    tmp.replace(out)
-    if args.plot:
-        from mtusp.app.plot import save_plan_png
+    with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
+        files.add(out, "--out").write_text(_dumps(data))
+        if args.plot:
+            from mtusp.app.plot import save_plan_png
 
-        title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
-                 f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")
-        save_plan_png(args.plot, area, result.plan, result.cover, title)
-    if args.log:
-        _log_plan(args.log, area, result, frame)
+            title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
+                     f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")
+            save_plan_png(files.add(Path(args.plot), "--plot"), area, result.plan, result.cover, title)
+        if args.log:
+            _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
+        files.commit()
     print(result.summary())
     for v in result.plan.vehicles:
         print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "

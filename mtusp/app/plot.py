@@ -73,6 +73,6 @@ def save_plan_png(path: str | Path, area: Area, plan: Plan | None = None, cover:
     draw(ax, area, plan, cover, title, tracks)
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     plt.close(fig)
     return path
