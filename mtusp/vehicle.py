@@ -18,11 +18,22 @@ STEERINGS = ("skid", "car")
 
 @dataclass(frozen=True, kw_only=True)
 class VehicleModel:
-    """What the paths were made for (lengths in metres, speed in m/s)."""
+    """What the paths were made for (lengths in metres, speed in m/s).
+
+    ``robot_radius_m``: the radius the map's obstacles were inflated by before
+    planning (the planning grid is the free space of the robot's centre).
+    ``clearance_m``: kept beyond that between the path and the obstacles wherever
+    the free space allows; the default 0.2 m is a fifth of a 1 m cell, less than
+    half the 0.5 m a cell-centre path has anyway, so on a 1 m grid it pulls legs
+    off the obstacle corners they graze without closing any passage the taut
+    path uses. ``turn_radius_m``: the car's smallest turning radius (required
+    for ``steering="car"``; ignored for skid steering, which turns in place).
+    ``speed_m_s``: the cruise speed the upload sets.
+    """
 
     steering: str = "skid"
     robot_radius_m: float = 0.0
-    clearance_m: float = 0.0
+    clearance_m: float = 0.2
     turn_radius_m: float | None = None
     speed_m_s: float = 1.0
 

@@ -1,0 +1,214 @@
+"""Car steering: a forward path of curvature at most 1 / turn radius through the key points.
+
+The key points are the skid path's vertices (start, surveillance points, the
+corners the path bends at, the end). Each gets a few candidate headings (along its
+incoming and outgoing legs, their bisector, and every 45 degrees); consecutive key
+points are joined by Dubins paths (:mod:`mtusp.dubins`), and a corner vertex that
+is not a surveillance point may be skipped (a Dubins path straight to one of the
+next four). The cheapest chain of poses is found by a dynamic programme over
+(key point, heading), lazily: the chain is computed on lengths alone, its Dubins
+pieces are then checked (swept path free on the grid, clearance kept), a piece that
+collides is removed and one short of clearance made dearer, and the programme runs
+again until every piece of the chosen chain has been checked.
+
+Where no Dubins piece between two consecutive key points is free whatever the
+headings (a dead end, a room too small to turn in), the chain takes the straight
+leg there as it is and marks it *undrivable*: the result says which, and the check
+of the driven path flags its corners. Nothing is silently smoothed over.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtusp import dubins
+from mtusp.area import Area
+from mtusp.swept import Clearance, chords_free
+
+log = logging.getLogger(__name__)
+
+SKIP = 4                 # a non-surveillance vertex may be skipped by pieces reaching up to SKIP ahead
+RADIUS_MARGIN = 1.03     # plan on a slightly larger circle so the sampled chords stay under 1/R
+_BREAK = 1e6             # cost of taking an undrivable straight leg
+_MAX_ROUNDS = 200
+_BATCH = 24            # pieces of a leg checked at once after its cheapest one collides
+
+
+@dataclass(frozen=True)
+class CarPath:
+    """A car's dense waypoints, the index of each surveillance point in them, and where it cannot drive."""
+
+    waypoints: np.ndarray
+    surveillance: tuple[int, ...]
+    undrivable: tuple[tuple[int, int], ...]   # (from, to) waypoint indices of legs a car cannot drive
+
+
+def _headings(pts: np.ndarray) -> np.ndarray:
+    """Candidate headings (n, K) for each key point."""
+    n = len(pts)
+    d = np.diff(pts, axis=0)
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    h_in = np.concatenate([[ang[0]], ang]) if n > 1 else np.zeros(1)
+    h_out = np.concatenate([ang, [ang[-1]]]) if n > 1 else np.zeros(1)
+    bis = np.angle(np.exp(1j * h_in) + np.exp(1j * h_out))
+    grid = np.arange(8) * (np.pi / 4)
+    return np.concatenate([np.stack([bis, h_in, h_out], axis=1), np.broadcast_to(grid, (n, 8))], axis=1)
+
+
+def _piece_ok(area: Area, cl: Clearance, start, word: str, lengths, radius: float, step_m: float,
+              need_cells: float) -> tuple[bool, bool]:
+    """(free, keeps clearance) of one Dubins piece, judged on chords of ``step_m``."""
+    pts = dubins.sample(start, word, lengths, radius, step_m)
+    u, v = area.to_grid(pts[:, 0], pts[:, 1])
+    uv = np.stack([u, v], axis=1)
+    if not chords_free(cl.blocked, uv).all():
+        return False, False
+    if need_cells <= 0:
+        return True, True
+    return True, bool(cl.points(uv).min() >= need_cells - 1e-9)
+
+
+def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], *, turn_radius_m: float,
+             clearance_m: float, step_m: float) -> CarPath:
+    """Dense forward waypoints (every ``step_m`` at most) of curvature <= 1 / ``turn_radius_m`` through the key points."""
+    pts = np.asarray(key_points, dtype=float).reshape(-1, 2)
+    n = len(pts)
+    if n < 2:
+        return CarPath(pts.copy(), tuple(surveillance), ())
+    radius = turn_radius_m * RADIUS_MARGIN
+    heads = _headings(pts)
+    k = heads.shape[1]
+    must = np.zeros(n, dtype=bool)
+    must[list(surveillance)] = True
+    must[[0, n - 1]] = True
+    # W[i, s, a, b, w]: length of word w from (i, heading a) to (i + 1 + s, heading b)
+    W = np.full((n, SKIP, k, k, 6), np.inf)
+    L = np.full((n, SKIP, k, k, 6, 3), np.inf)
+    for s in range(SKIP):
+        i = np.arange(n - 1 - s)
+        if not len(i):
+            continue
+        j = i + 1 + s
+        ok = np.ones(len(i), dtype=bool)
+        for m in range(1, s + 1):
+            ok &= ~must[i + m]
+        i, j = i[ok], j[ok]
+        if not len(i):
+            continue
+        ii = np.repeat(i, k * k)
+        jj = np.repeat(j, k * k)
+        aa = np.tile(np.repeat(np.arange(k), k), len(i))
+        bb = np.tile(np.tile(np.arange(k), k), len(i))
+        start = np.stack([pts[ii, 0], pts[ii, 1], heads[ii, aa]], axis=1)
+        goal = np.stack([pts[jj, 0], pts[jj, 1], heads[jj, bb]], axis=1)
+        seg = dubins.solve(start, goal, radius)
+        L[ii, s, aa, bb] = seg
+        W[ii, s, aa, bb] = seg.sum(axis=2)
+    checked = np.zeros(W.shape, dtype=bool)
+    straight = np.hypot(*np.diff(pts, axis=0).T)
+    cl = Clearance(area.free, clearance_m / area.resolution)
+    c_cells = clearance_m / area.resolution
+    need = np.minimum(c_cells, cl.points(np.stack(area.to_grid(pts[:, 0], pts[:, 1]), axis=1)))
+    check_step = min(0.1, 0.5 * area.resolution, step_m)
+    def check(i: int, s: int, a: int, b: int, w: int) -> bool:
+        checked[i, s, a, b, w] = True
+        j = i + 1 + s
+        free, kept = _piece_ok(area, cl, (pts[i, 0], pts[i, 1], heads[i, a]), dubins.WORDS[w],
+                               L[i, s, a, b, w], radius, check_step, min(need[i], need[j]))
+        if not free:
+            W[i, s, a, b, w] = np.inf
+        elif not kept:
+            W[i, s, a, b, w] += 1.0 + 0.5 * W[i, s, a, b, w]
+        return free
+
+    for _ in range(_MAX_ROUNDS):
+        best, back = _dp(W, straight, n, k)
+        chain = _backtrack(best, back, n)
+        todo = [p for p in chain if p[4] >= 0 and not checked[p]]
+        if not todo:
+            break
+        for piece in todo:
+            if check(*piece):
+                continue
+            # the leg's cheapest piece collides: check its next cheapest ones at once
+            i, s = piece[0], piece[1]
+            leg = np.where(checked[i, s], np.inf, W[i, s]).ravel()
+            for flat in np.argsort(leg)[:_BATCH]:
+                if not np.isfinite(leg[flat]):
+                    break
+                check(i, s, *np.unravel_index(flat, leg.reshape(k, k, 6).shape))
+    else:
+        log.warning("car path: stopped after %d rounds of checking; using checked pieces only", _MAX_ROUNDS)
+        W[~checked] = np.inf
+        best, back = _dp(W, straight, n, k)
+        chain = _backtrack(best, back, n)
+    return _assemble(area, cl, pts, heads, L, chain, surveillance, radius, step_m, check_step)
+
+
+def _dp(W: np.ndarray, straight: np.ndarray, n: int, k: int):
+    """Cheapest chain of (key point, heading); back[j, b] = (i, s, a, w) with w = -1 for an undrivable leg."""
+    best = np.full((n, k), np.inf)
+    best[0] = 0.0
+    back = np.full((n, k, 4), -1, dtype=np.int64)
+    for j in range(1, n):
+        for s in range(SKIP):
+            i = j - 1 - s
+            if i < 0:
+                break
+            cand = best[i][:, None, None] + W[i, s]            # (a, b, w)
+            flat = cand.transpose(1, 0, 2).reshape(k, -1)     # (b, a * 6 + w)
+            arg = np.argmin(flat, axis=1)
+            val = flat[np.arange(k), arg]
+            better = val < best[j]
+            best[j, better] = val[better]
+            back[j, better] = np.stack([np.full(k, i), np.full(k, s), arg // 6, arg % 6], axis=1)[better]
+        # the straight leg from j - 1, whatever the headings: always possible, never wanted
+        a = int(np.argmin(best[j - 1]))
+        val = best[j - 1, a] + _BREAK + straight[j - 1]
+        better = val < best[j]
+        best[j, better] = val
+        back[j, better] = (j - 1, 0, a, -1)
+    return best, back
+
+
+def _backtrack(best: np.ndarray, back: np.ndarray, n: int) -> list[tuple[int, int, int, int, int]]:
+    """The chain as pieces (i, s, a, b, w) from the start to the end."""
+    b = int(np.argmin(best[n - 1]))
+    j = n - 1
+    out = []
+    while j > 0:
+        i, s, a, w = (int(t) for t in back[j, b])
+        out.append((i, s, a, b, w))
+        j, b = i, a
+    return out[::-1]
+
+
+def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_m: float,
+              fine_step: float) -> CarPath:
+    """Sample the chosen chain at ``step_m``; a piece whose chords would touch an obstacle is sampled finer."""
+    out = [pts[0][None, :]]
+    index = {0: 0}
+    count = 1
+    undrivable = []
+    for (i, s, a, b, w) in chain:
+        j = i + 1 + s
+        if w < 0:
+            piece = pts[j][None, :]
+            undrivable.append((count - 1, count))
+        else:
+            for step in (step_m, fine_step):
+                full = dubins.sample((pts[i, 0], pts[i, 1], heads[i, a]), dubins.WORDS[w], L[i, s, a, b, w],
+                                     radius, step)[:, :2]
+                full[0], full[-1] = pts[i], pts[j]
+                u, v = area.to_grid(full[:, 0], full[:, 1])
+                if chords_free(cl.blocked, np.stack([u, v], axis=1)).all():
+                    break
+            piece = full[1:]
+        out.append(piece)
+        count += len(piece)
+        index[j] = count - 1
+    wps = np.concatenate(out)
+    return CarPath(wps, tuple(index[i] for i in surveillance), tuple(undrivable))

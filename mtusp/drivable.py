@@ -1,0 +1,260 @@
+"""Paths a real rover can drive, and the check of what it will drive.
+
+:func:`shape_path` turns a vehicle's taut polyline into the path its
+:class:`~mtusp.vehicle.VehicleModel` drives: for a skid-steered rover straight
+legs kept ``clearance_m`` off obstacles where there is room (:mod:`mtusp.skid`),
+turning in place at the vertices; for a car-like rover, on top of that, a forward
+path of curvature at most ``1 / turn_radius_m`` written as dense waypoints
+(:mod:`mtusp.car`). Surveillance points are kept exactly, so coverage is unchanged.
+
+:func:`check_driven` checks the waypoints as driven: every chord free on the planning
+grid (the free space of the robot's centre, i.e. the map inflated by the robot
+radius, judged by the conservative rule of :mod:`mtusp.visibility`), the clearance
+kept, and for a car the curvature measured on the waypoints themselves (turning
+angle at a vertex over the mean length of its two chords).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+
+from mtusp.area import Area
+from mtusp.car import car_path
+from mtusp.skid import clear_path
+from mtusp.swept import Clearance, chords_free, padded_blocked
+from mtusp.vehicle import VehicleModel
+
+log = logging.getLogger(__name__)
+
+CURVATURE_TOLERANCE = 1e-6   # relative
+
+
+@dataclass(frozen=True)
+class DrivenPath:
+    """One vehicle's drivable waypoints, its surveillance indices into them, and its undrivable legs."""
+
+    waypoints: np.ndarray
+    surveillance: tuple[int, ...]
+    undrivable: tuple[tuple[int, int], ...] = ()   # (from, to) waypoint indices of straight legs a car cannot drive
+
+
+def waypoint_spacing_m(vehicle: VehicleModel) -> float:
+    """Largest distance between consecutive car waypoints along arcs: half the turning radius, at most 0.5 m."""
+    if vehicle.steering != "car":
+        return math.inf
+    return min(0.5, 0.5 * float(vehicle.turn_radius_m))
+
+
+def recommended_wp_radius_m(vehicle: VehicleModel, waypoints: np.ndarray | None = None) -> float:
+    """The WP_RADIUS to upload with the path (metres).
+
+    Car: half the waypoint spacing, so the autopilot takes each dense waypoint in
+    turn instead of treating several as reached at once (which is how a
+    3 m WP_RADIUS cut 1-3 m legs). Skid: 0.4 of the shortest leg, at most 0.5 m and
+    at least 0.1 m, so a waypoint a short leg after the previous one is not taken
+    as reached before the rover has pivoted towards it. A rule, not yet measured on
+    the simulator.
+    """
+    if vehicle.steering == "car":
+        return round(0.5 * waypoint_spacing_m(vehicle), 3)
+    shortest = 1.25
+    if waypoints is not None and len(waypoints) > 1:
+        legs = np.hypot(*np.diff(np.asarray(waypoints, dtype=float), axis=0).T)
+        legs = legs[legs > 1e-9]
+        if len(legs):
+            shortest = float(legs.min())
+    return round(min(0.5, max(0.1, 0.4 * shortest)), 3)
+
+
+def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle: VehicleModel
+               ) -> DrivenPath:
+    """The path ``vehicle`` drives instead of the taut polyline ``waypoints`` (map frame, metres).
+
+    ``area`` is the planning grid the polyline was made on (the free space of
+    the robot's centre). Surveillance points stay at their positions and order.
+    """
+    wps = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    surveillance = tuple(int(i) for i in surveillance)
+    if any(not 0 <= i < len(wps) for i in surveillance):
+        raise ValueError(f"surveillance index out of range 0..{len(wps) - 1}: {surveillance}")
+    skid_wps, skid_marks = clear_path(area, wps, surveillance, vehicle.clearance_m,
+                                      split_legs=vehicle.steering == "skid")
+    if vehicle.steering == "skid" or len(skid_wps) < 2:
+        return DrivenPath(skid_wps, skid_marks)
+    # The car goes through the taut polyline's corners (their clearance pushed out where there
+    # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
+    car = car_path(area, skid_wps, skid_marks, turn_radius_m=float(vehicle.turn_radius_m),
+                   clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle))
+    if car.undrivable:
+        log.warning("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
+                    vehicle.turn_radius_m)
+    return DrivenPath(car.waypoints, car.surveillance, car.undrivable)
+
+
+def shape_paths(area: Area, paths: dict[str, tuple[np.ndarray, tuple[int, ...]]], vehicle: VehicleModel
+                ) -> dict[str, DrivenPath]:
+    """:func:`shape_path` for every vehicle: ``{id: (waypoints, surveillance)}``."""
+    return {vid: shape_path(area, w, s, vehicle) for vid, (w, s) in paths.items()}
+
+
+@dataclass(frozen=True)
+class Violation:
+    """Where a check failed worst: the vehicle, the waypoint index, the point (map frame), and the amount."""
+
+    vehicle: str
+    index: int
+    x: float
+    y: float
+    value: float
+
+    def to_json(self) -> dict:
+        return {"vehicle": self.vehicle, "index": self.index, "x": round(self.x, 4), "y": round(self.y, 4),
+                "value": round(self.value, 6)}
+
+
+@dataclass(frozen=True)
+class DrivenReport:
+    """The check of the paths as driven by ``vehicle``.
+
+    ``blocked_chords``: chords that touch a blocked cell (the swept disc leaves free
+    space); ``worst_blocked``: the one reaching deepest into obstacles (value: depth
+    in metres). ``curvature_violations``: car vertices turning sharper than
+    1 / turn_radius_m; ``worst_curvature`` (value: curvature in 1/m).
+    ``undrivable``: legs the car planner could not shape (vehicle, from, to).
+    ``short_of_clearance``: chords closer than clearance_m to an obstacle (where
+    the free space is narrower, or at a surveillance point next to a wall; not a
+    failure); ``min_clearance`` (value: metres).
+    """
+
+    vehicle: VehicleModel
+    chords: int
+    blocked_chords: int
+    curvature_violations: int
+    short_of_clearance: int
+    undrivable: tuple[tuple[str, int, int], ...] = ()
+    worst_blocked: Violation | None = None
+    worst_curvature: Violation | None = None
+    min_clearance: Violation | None = None
+    wp_radius_m: float = 0.5
+    max_curvature_per_m: float = 0.0
+    details: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.blocked_chords == 0 and self.curvature_violations == 0 and not self.undrivable
+
+    def summary(self) -> str:
+        v = self.vehicle
+        what = f"{v.steering}" + (f", turning radius {v.turn_radius_m:g} m" if v.steering == "car" else "")
+        parts = [f"driven path ({what}): {self.chords} legs"]
+        if self.blocked_chords:
+            w = self.worst_blocked
+            parts.append(f"{self.blocked_chords} leave free space (worst {w.vehicle} waypoint {w.index} at "
+                         f"({w.x:.2f}, {w.y:.2f}), {w.value:.2f} m deep)")
+        if self.curvature_violations:
+            w = self.worst_curvature
+            parts.append(f"{self.curvature_violations} turns too sharp (worst {w.vehicle} waypoint {w.index}: "
+                         f"radius {1 / w.value:.2f} m)")
+        if self.undrivable:
+            parts.append(f"{len(self.undrivable)} legs not drivable by this car ("
+                         + ", ".join(f"{vid} {a}-{b}" for vid, a, b in self.undrivable[:5])
+                         + (", ..." if len(self.undrivable) > 5 else "") + ")")
+        if self.min_clearance is not None and v.clearance_m > 0:
+            parts.append(f"clearance {v.clearance_m:g} m kept on {self.chords - self.short_of_clearance} legs, "
+                         f"least {self.min_clearance.value:.2f} m")
+        return ", ".join(parts) + ("; drivable" if self.ok else "; NOT DRIVABLE")
+
+    def to_json(self) -> dict:
+        return {"ok": self.ok, "vehicle": self.vehicle.to_json(), "chords": self.chords,
+                "blocked_chords": self.blocked_chords, "curvature_violations": self.curvature_violations,
+                "short_of_clearance": self.short_of_clearance,
+                "undrivable": [list(u) for u in self.undrivable],
+                "worst_blocked": None if self.worst_blocked is None else self.worst_blocked.to_json(),
+                "worst_curvature": None if self.worst_curvature is None else self.worst_curvature.to_json(),
+                "min_clearance": None if self.min_clearance is None else self.min_clearance.to_json(),
+                "max_curvature_per_m": round(self.max_curvature_per_m, 6),
+                "wp_radius_m": self.wp_radius_m}
+
+
+def curvature_per_m(waypoints: np.ndarray) -> np.ndarray:
+    """At each interior waypoint: turning angle (radians) over the mean length of its two chords (1/m)."""
+    wps = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    if len(wps) < 3:
+        return np.zeros(0)
+    d = np.diff(wps, axis=0)
+    lens = np.hypot(d[:, 0], d[:, 1])
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs(np.angle(np.exp(1j * (ang[1:] - ang[:-1]))))
+    mean = 0.5 * (lens[1:] + lens[:-1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.where(mean > 0, turn / mean, np.where(turn > 0, np.inf, 0.0))
+    return k
+
+
+def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel,
+                 undrivable: dict[str, tuple[tuple[int, int], ...]] | None = None) -> DrivenReport:
+    """Check ``paths`` (id -> waypoints, map frame) as ``vehicle`` drives them on the planning grid ``area``.
+
+    Skid: every leg free (turning in place at a waypoint sweeps only the disc there,
+    in free space when its legs are). Car: every leg free and no vertex turning
+    sharper than 1 / turn_radius_m. ``undrivable`` (from :func:`shape_path`) is
+    carried into the report.
+    """
+    blocked = padded_blocked(area.free)
+    res = area.resolution
+    c_cells = vehicle.clearance_m / res
+    cl = Clearance(area.free, max(c_cells, 1.0))
+    depth = ndimage.distance_transform_edt(np.pad(~area.free, 1, constant_values=True))
+    chords = n_blocked = n_curv = n_short = 0
+    worst_b = worst_k = worst_c = None
+    kmax = 0.0
+    for vid, wps in paths.items():
+        wps = np.asarray(wps, dtype=float).reshape(-1, 2)
+        if len(wps) < 2:
+            continue
+        u, v = area.to_grid(wps[:, 0], wps[:, 1])
+        uv = np.stack([u, v], axis=1)
+        ok = chords_free(blocked, uv)
+        chords += len(ok)
+        n_blocked += int((~ok).sum())
+        for i in np.flatnonzero(~ok):
+            t = np.linspace(0, 1, max(2, int(np.ceil(np.hypot(*(uv[i + 1] - uv[i])) * 20)) + 1))
+            pu = uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])
+            pv = uv[i, 1] + t * (uv[i + 1, 1] - uv[i, 1])
+            rr = np.clip(np.floor(pv).astype(int), -1, area.height) + 1
+            cc = np.clip(np.floor(pu).astype(int), -1, area.width) + 1
+            dd = depth[rr, cc]
+            j = int(np.argmax(dd))
+            val = float(dd[j]) * res
+            if worst_b is None or val > worst_b.value:
+                x = area.origin[0] + pu[j] * res
+                y = area.origin[1] + (area.height - pv[j]) * res
+                worst_b = Violation(vid, int(i), float(x), float(y), val)
+        if vehicle.steering == "car":
+            k = curvature_per_m(wps)
+            if len(k):
+                limit = (1.0 + CURVATURE_TOLERANCE) / float(vehicle.turn_radius_m)
+                bad = np.flatnonzero(k > limit)
+                n_curv += len(bad)
+                kmax = max(kmax, float(k.max()))
+                if len(bad):
+                    j = int(bad[np.argmax(k[bad])])
+                    if worst_k is None or k[j] > worst_k.value:
+                        worst_k = Violation(vid, j + 1, float(wps[j + 1, 0]), float(wps[j + 1, 1]), float(k[j]))
+        if vehicle.clearance_m > 0:
+            for i in np.flatnonzero(ok):
+                d, _, near = cl.chord(uv[i], uv[i + 1])
+                if d < c_cells * (1 - 1e-6):
+                    n_short += 1
+                if worst_c is None or d * res < worst_c.value:
+                    x = area.origin[0] + near[0] * res
+                    y = area.origin[1] + (area.height - near[1]) * res
+                    worst_c = Violation(vid, int(i), float(x), float(y), float(d * res))
+    und = tuple((vid, int(a), int(b)) for vid, legs in (undrivable or {}).items() for a, b in legs)
+    radius = min((recommended_wp_radius_m(vehicle, w) for w in paths.values()), default=0.5)
+    return DrivenReport(vehicle, chords, n_blocked, n_curv, n_short, und, worst_b, worst_k, worst_c, radius, kmax)

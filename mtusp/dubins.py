@@ -1,0 +1,118 @@
+"""Dubins paths: the shortest forward-only paths of bounded curvature between two poses.
+
+The six words (LSL, RSR, LSR, RSL, RLR, LRL) in closed form (Shkel and Lumelsky,
+"Classification of the Dubins set", 2001), vectorised over many pose pairs. A pose
+is (x, y, heading) in the map frame (metres, radians counter-clockwise from east).
+Every solution is integrated back and kept only if it lands on the goal pose, so a
+word that does not apply comes out as infinitely long rather than wrong.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
+_TURN = {"L": 1.0, "R": -1.0, "S": 0.0}
+_TWO_PI = 2.0 * np.pi
+
+
+def _mod(x):
+    return np.mod(x, _TWO_PI)
+
+
+def _step(x, y, th, kind: float, length):
+    """Pose after driving ``length`` (in turning radii) on a segment of ``kind`` (+1 L, -1 R, 0 S)."""
+    if kind == 0.0:
+        return x + length * np.cos(th), y + length * np.sin(th), th
+    s = kind
+    return (x + s * (np.sin(th + s * length) - np.sin(th)), y - s * (np.cos(th + s * length) - np.cos(th)),
+            th + s * length)
+
+
+def solve(start: np.ndarray, goal: np.ndarray, radius: float) -> np.ndarray:
+    """Segment lengths (N, 6, 3) in metres for each word; ``inf`` where a word has no solution.
+
+    ``start`` and ``goal`` are (N, 3) arrays of poses.
+    """
+    start = np.atleast_2d(np.asarray(start, dtype=float))
+    goal = np.atleast_2d(np.asarray(goal, dtype=float))
+    dx, dy = goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1]
+    d = np.hypot(dx, dy) / radius
+    theta = np.arctan2(dy, dx)
+    a, b = _mod(start[:, 2] - theta), _mod(goal[:, 2] - theta)
+    sa, sb, ca, cb, cab = np.sin(a), np.sin(b), np.cos(a), np.cos(b), np.cos(a - b)
+    n = len(d)
+    out = np.full((n, 6, 3), np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        # LSL
+        p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
+        t1 = np.arctan2(cb - ca, d + sa - sb)
+        out[:, 0] = np.stack([_mod(-a + t1), np.sqrt(p2), _mod(b - t1)], axis=1)
+        out[p2 < 0, 0] = np.inf
+        # RSR
+        p2 = 2 + d * d - 2 * cab + 2 * d * (sb - sa)
+        t1 = np.arctan2(ca - cb, d - sa + sb)
+        out[:, 1] = np.stack([_mod(a - t1), np.sqrt(p2), _mod(-b + t1)], axis=1)
+        out[p2 < 0, 1] = np.inf
+        # LSR
+        p2 = -2 + d * d + 2 * cab + 2 * d * (sa + sb)
+        p = np.sqrt(p2)
+        t2 = np.arctan2(-ca - cb, d + sa + sb) - np.arctan2(-2.0, p)
+        out[:, 2] = np.stack([_mod(-a + t2), p, _mod(-b + t2)], axis=1)
+        out[p2 < 0, 2] = np.inf
+        # RSL
+        p2 = d * d - 2 + 2 * cab - 2 * d * (sa + sb)
+        p = np.sqrt(p2)
+        t2 = np.arctan2(ca + cb, d - sa - sb) - np.arctan2(2.0, p)
+        out[:, 3] = np.stack([_mod(a - t2), p, _mod(b - t2)], axis=1)
+        out[p2 < 0, 3] = np.inf
+        # RLR
+        tmp = (6 - d * d + 2 * cab + 2 * d * (sa - sb)) / 8
+        p = _mod(_TWO_PI - np.arccos(tmp))
+        t = _mod(a - np.arctan2(ca - cb, d - sa + sb) + p / 2)
+        out[:, 4] = np.stack([t, p, _mod(a - b - t + p)], axis=1)
+        out[np.abs(tmp) > 1, 4] = np.inf
+        # LRL
+        tmp = (6 - d * d + 2 * cab + 2 * d * (sb - sa)) / 8
+        p = _mod(_TWO_PI - np.arccos(tmp))
+        t = _mod(-a - np.arctan2(ca - cb, d + sa - sb) + p / 2)
+        out[:, 5] = np.stack([t, p, _mod(b - a - t + p)], axis=1)
+        out[np.abs(tmp) > 1, 5] = np.inf
+    out = np.where(np.isfinite(out).all(axis=2, keepdims=True), out, np.inf)
+    # Integrate back: drop any solution that misses the goal.
+    for w, word in enumerate(WORDS):
+        ok = np.isfinite(out[:, w, 0])
+        if not ok.any():
+            continue
+        x, y, th = np.zeros(ok.sum()), np.zeros(ok.sum()), start[ok, 2].copy()
+        for k, ch in enumerate(word):
+            x, y, th = _step(x, y, th, _TURN[ch], out[ok, w, k])
+        ex = start[ok, 0] + radius * x - goal[ok, 0]
+        ey = start[ok, 1] + radius * y - goal[ok, 1]
+        eth = np.angle(np.exp(1j * (th - goal[ok, 2])))
+        bad = (np.hypot(ex, ey) > 1e-6 * max(radius, 1.0)) | (np.abs(eth) > 1e-6)
+        idx = np.flatnonzero(ok)[bad]
+        out[idx, w] = np.inf
+    return out * radius
+
+
+def sample(start, word: str, lengths_m, radius: float, step_m: float) -> np.ndarray:
+    """Points (n, 3) along one Dubins path at arc-length steps of at most ``step_m``, both ends included.
+
+    The steps are equal along the whole path, so consecutive chords differ little in length.
+    """
+    lengths = np.asarray(lengths_m, dtype=float) / radius
+    total = float(lengths.sum())
+    n = max(1, int(np.ceil(total * radius / step_m - 1e-9)))
+    s = np.linspace(0.0, total, n + 1)
+    x0, y0, th0 = (float(t) for t in start)
+    xs, ys, ths = np.empty(n + 1), np.empty(n + 1), np.empty(n + 1)
+    bx, by, bth, acc = 0.0, 0.0, th0, 0.0
+    for k, ch in enumerate(word):
+        seg = lengths[k]
+        sel = (s >= acc - 1e-12) & (s <= acc + seg + 1e-12) if k < 2 else (s >= acc - 1e-12)
+        px, py, pth = _step(bx, by, bth, _TURN[ch], s[sel] - acc)
+        xs[sel], ys[sel], ths[sel] = px, py, pth
+        bx, by, bth = _step(bx, by, bth, _TURN[ch], seg)
+        acc += seg
+    return np.stack([x0 + radius * xs, y0 + radius * ys, ths], axis=1)
