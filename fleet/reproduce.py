@@ -37,7 +37,7 @@ GRID_SCHEMA = {
 REQUEST_SCHEMA = {
     "title": "mtusp.PlanRequest", "type": "object",
     "description": "What the planner was given for plan `version`; `iterations` is how many search iterations "
-                   "the run did, so mtusp.plan(..., iterations=iterations, seconds=None) plans it again.",
+                   "the run did, so mtusp.plan(..., iterations=iterations, time_limit_s=None) plans it again.",
     "properties": {
         "version": {"type": "integer"}, "reason": {"type": "string"},
         "vehicle_ids": {"type": "array", "items": {"type": "string"}},

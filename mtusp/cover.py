@@ -2,7 +2,7 @@
 
 A rectangle is a block of cells ``rows r0..r1, columns c0..c1`` (inclusive),
 all free. Its diameter is measured between the centres of its corner cells:
-``hypot(r1 - r0, c1 - c0) * resolution <= R``, so a vehicle at any cell
+``hypot(r1 - r0, c1 - c0) * resolution_m <= R``, so a vehicle at any cell
 centre inside it sees every cell of the rectangle (the rectangle is convex
 and free). The maximal cover grows each rectangle from a yet-uncovered cell
 until every side is stopped by an obstacle, the map edge or the diameter
@@ -32,7 +32,8 @@ class Rect:
     c1: int
 
     @property
-    def cells(self) -> int:
+    def cell_count(self) -> int:
+        """How many cells the rectangle holds."""
         return (self.r1 - self.r0 + 1) * (self.c1 - self.c0 + 1)
 
     def contains(self, r, c):
@@ -48,8 +49,8 @@ class Cover:
 
     rects: tuple[Rect, ...]
     kind: str
-    sensor_range: float
-    resolution: float
+    sensor_range_m: float
+    resolution_m: float
 
     def __len__(self) -> int:
         return len(self.rects)
@@ -83,6 +84,57 @@ def _span_limit(other_span: int, max_d2: float) -> int:
     return -1 if rest < 0 else int(np.floor(np.sqrt(rest) + 1e-9))
 
 
+@dataclass(frozen=True)
+class _Side:
+    """One side of a growing rectangle: which bound moves (index into [r0, r1, c0, c1]) and which way."""
+
+    name: str
+    edge: int  # the bound that moves
+    opposite: int  # the bound on the other side of the same axis
+    step: int  # -1: towards index 0, +1: away from it
+    rows: bool  # True: the side moves along the rows (up/down)
+
+
+# Sides take turns in this order.
+_SIDES = (_Side("up", 0, 1, -1, True), _Side("right", 3, 2, +1, False),
+          _Side("down", 1, 0, +1, True), _Side("left", 2, 3, -1, False))
+
+
+def _extend(b: list[int], side: _Side, shape: tuple[int, int], max_d2: float, vg: VariableGrid,
+            blocked: _Blocked, allowed: np.ndarray | None) -> int | None:
+    """The new position of ``side``'s bound of rectangle ``b`` after one growth step, or None if stuck.
+
+    The step reaches the next block boundary of the variable grid or as far
+    as the diameter allows; if that stretch is not free, one row or column.
+    """
+    r0, r1, c0, c1 = b
+    edge, opp, d = b[side.edge], b[side.opposite], side.step
+    size = shape[0] if side.rows else shape[1]
+    nxt = edge + d
+    if not 0 <= nxt < size:
+        return None
+    lim = _span_limit(c1 - c0 if side.rows else r1 - r0, max_d2)
+    if side.rows:
+        block_end = vg.row_start[nxt] if d < 0 else vg.row_end[nxt]
+    else:
+        block_end = vg.col_start[nxt] if d < 0 else vg.col_end[nxt]
+    reach = opp + d * lim
+    new = max(int(block_end), reach) if d < 0 else min(int(block_end), reach)
+
+    def free_stretch(new: int) -> bool:
+        if d * (new - edge) <= 0:
+            return False
+        lo, hi = min(nxt, new), max(nxt, new)
+        if side.rows:
+            return not blocked.any(lo, hi, c0, c1) and (allowed is None or allowed[lo:hi + 1, c0:c1 + 1].all())
+        return not blocked.any(r0, r1, lo, hi) and (allowed is None or allowed[r0:r1 + 1, lo:hi + 1].all())
+
+    if free_stretch(new):
+        return new
+    new = nxt if d * (nxt - opp) <= lim else edge
+    return new if free_stretch(new) else None
+
+
 def grow(free: np.ndarray, seed: tuple[int, int], max_d2: float, vg: VariableGrid, blocked: _Blocked,
          allowed: np.ndarray | None = None) -> Rect:
     """Grow a rectangle from ``seed`` until every side is stopped.
@@ -91,91 +143,38 @@ def grow(free: np.ndarray, seed: tuple[int, int], max_d2: float, vg: VariableGri
     block boundary of the variable grid or as far as the diameter allows.
     ``allowed`` (for disjoint partitions) additionally restricts the cells.
     """
-    h, w = free.shape
-    r0 = r1 = seed[0]
-    c0 = c1 = seed[1]
-    stuck = [False, False, False, False]
+    b = [seed[0], seed[0], seed[1], seed[1]]  # r0, r1, c0, c1
+    stuck = [False] * len(_SIDES)
     while not all(stuck):
-        for side in range(4):
-            if stuck[side]:
+        for k, side in enumerate(_SIDES):
+            if stuck[k]:
                 continue
-            if side == 0:  # up
-                if r0 == 0:
-                    stuck[side] = True
-                    continue
-                lim = _span_limit(c1 - c0, max_d2)
-                new = max(int(vg.row_start[r0 - 1]), r1 - lim)
-                if new >= r0 or blocked.any(new, r0 - 1, c0, c1) or (
-                        allowed is not None and not allowed[new:r0, c0:c1 + 1].all()):
-                    new = r0 - 1 if r1 - (r0 - 1) <= lim else r0
-                    if new >= r0 or blocked.any(new, r0 - 1, c0, c1) or (
-                            allowed is not None and not allowed[new:r0, c0:c1 + 1].all()):
-                        stuck[side] = True
-                        continue
-                r0 = new
-            elif side == 2:  # down
-                if r1 == h - 1:
-                    stuck[side] = True
-                    continue
-                lim = _span_limit(c1 - c0, max_d2)
-                new = min(int(vg.row_end[r1 + 1]), r0 + lim)
-                if new <= r1 or blocked.any(r1 + 1, new, c0, c1) or (
-                        allowed is not None and not allowed[r1 + 1:new + 1, c0:c1 + 1].all()):
-                    new = r1 + 1 if (r1 + 1) - r0 <= lim else r1
-                    if new <= r1 or blocked.any(r1 + 1, new, c0, c1) or (
-                            allowed is not None and not allowed[r1 + 1:new + 1, c0:c1 + 1].all()):
-                        stuck[side] = True
-                        continue
-                r1 = new
-            elif side == 3:  # left
-                if c0 == 0:
-                    stuck[side] = True
-                    continue
-                lim = _span_limit(r1 - r0, max_d2)
-                new = max(int(vg.col_start[c0 - 1]), c1 - lim)
-                if new >= c0 or blocked.any(r0, r1, new, c0 - 1) or (
-                        allowed is not None and not allowed[r0:r1 + 1, new:c0].all()):
-                    new = c0 - 1 if c1 - (c0 - 1) <= lim else c0
-                    if new >= c0 or blocked.any(r0, r1, new, c0 - 1) or (
-                            allowed is not None and not allowed[r0:r1 + 1, new:c0].all()):
-                        stuck[side] = True
-                        continue
-                c0 = new
-            else:  # right
-                if c1 == w - 1:
-                    stuck[side] = True
-                    continue
-                lim = _span_limit(r1 - r0, max_d2)
-                new = min(int(vg.col_end[c1 + 1]), c0 + lim)
-                if new <= c1 or blocked.any(r0, r1, c1 + 1, new) or (
-                        allowed is not None and not allowed[r0:r1 + 1, c1 + 1:new + 1].all()):
-                    new = c1 + 1 if (c1 + 1) - c0 <= lim else c1
-                    if new <= c1 or blocked.any(r0, r1, c1 + 1, new) or (
-                            allowed is not None and not allowed[r0:r1 + 1, c1 + 1:new + 1].all()):
-                        stuck[side] = True
-                        continue
-                c1 = new
+            new = _extend(b, side, free.shape, max_d2, vg, blocked, allowed)
+            if new is None:
+                stuck[k] = True
+                continue
+            b[side.edge] = new
             # a side that grew may let the others grow again
-            stuck = [s if k == side else False for k, s in enumerate(stuck)]
-    return Rect(r0, r1, c0, c1)
+            stuck = [s if j == k else False for j, s in enumerate(stuck)]
+    return Rect(*b)
 
 
-def _max_d2(sensor_range: float, resolution: float) -> float:
-    if sensor_range <= 0:
-        raise ValueError(f"sensor range {sensor_range:g} must be positive")
-    if not np.isfinite(sensor_range):
+def _max_d2(sensor_range_m: float, resolution_m: float) -> float:
+    if sensor_range_m <= 0:
+        raise ValueError(f"sensor range {sensor_range_m:g} must be positive")
+    if not np.isfinite(sensor_range_m):
         return np.inf
-    return (sensor_range / resolution) ** 2 * (1 + 1e-12)
+    return (sensor_range_m / resolution_m) ** 2 * (1 + 1e-12)
 
 
-def maximal_cover(free: np.ndarray, targets: np.ndarray, sensor_range: float, resolution: float,
+def maximal_cover(free: np.ndarray, targets: np.ndarray, sensor_range_m: float, resolution_m: float,
                   prune: bool = False) -> Cover:
     """Algorithm 2: maximal rectangles grown from uncovered target cells until all are covered.
 
     ``prune`` drops rectangles whose target cells all lie in other
     rectangles (the cover stays a cover of maximal sets, with fewer sets).
     """
-    max_d2 = _max_d2(sensor_range, resolution)
+    max_d2 = _max_d2(sensor_range_m, resolution_m)
     vg = variable_grid(free)
     blocked = _Blocked(free)
     covered = np.zeros(free.shape, dtype=bool)
@@ -193,7 +192,7 @@ def maximal_cover(free: np.ndarray, targets: np.ndarray, sensor_range: float, re
         rects = _prune(rects, targets)
     log.debug("maximal cover: %d rectangles over %d target cells (variable grid %dx%d)",
               len(rects), int(targets.sum()), *vg.shape)
-    return Cover(tuple(rects), "maximal", sensor_range, resolution)
+    return Cover(tuple(rects), "maximal", sensor_range_m, resolution_m)
 
 
 def _prune(rects: list[Rect], targets: np.ndarray) -> list[Rect]:
@@ -203,7 +202,7 @@ def _prune(rects: list[Rect], targets: np.ndarray) -> list[Rect]:
         cnt[q.r0:q.r1 + 1, q.c0:q.c1 + 1] += 1
     share = [int(targets[q.r0:q.r1 + 1, q.c0:q.c1 + 1].sum()) for q in rects]
     keep = [True] * len(rects)
-    for i in sorted(range(len(rects)), key=lambda i: (share[i], rects[i].cells)):
+    for i in sorted(range(len(rects)), key=lambda i: (share[i], rects[i].cell_count)):
         q = rects[i]
         sub_t = targets[q.r0:q.r1 + 1, q.c0:q.c1 + 1]
         sub_c = cnt[q.r0:q.r1 + 1, q.c0:q.c1 + 1]
@@ -213,9 +212,9 @@ def _prune(rects: list[Rect], targets: np.ndarray) -> list[Rect]:
     return [q for q, k in zip(rects, keep) if k]
 
 
-def disjoint_cover(free: np.ndarray, targets: np.ndarray, sensor_range: float, resolution: float) -> Cover:
+def disjoint_cover(free: np.ndarray, targets: np.ndarray, sensor_range_m: float, resolution_m: float) -> Cover:
     """A disjoint partition of the target cells into rectangles (for the paper's Figure 5 comparison)."""
-    max_d2 = _max_d2(sensor_range, resolution)
+    max_d2 = _max_d2(sensor_range_m, resolution_m)
     vg = variable_grid(free)
     blocked = _Blocked(free)
     available = targets.copy()
@@ -228,12 +227,12 @@ def disjoint_cover(free: np.ndarray, targets: np.ndarray, sensor_range: float, r
         rect = grow(free, (r, c), max_d2, vg, blocked, allowed=available)
         rects.append(rect)
         available[rect.r0:rect.r1 + 1, rect.c0:rect.c1 + 1] = False
-    return Cover(tuple(rects), "disjoint", sensor_range, resolution)
+    return Cover(tuple(rects), "disjoint", sensor_range_m, resolution_m)
 
 
-def is_maximal(free: np.ndarray, rect: Rect, sensor_range: float, resolution: float) -> bool:
+def is_maximal(free: np.ndarray, rect: Rect, sensor_range_m: float, resolution_m: float) -> bool:
     """No side of ``rect`` can move out by one cell without leaving free space or exceeding R."""
-    max_d2 = _max_d2(sensor_range, resolution)
+    max_d2 = _max_d2(sensor_range_m, resolution_m)
     h, w = free.shape
     r0, r1, c0, c1 = rect.r0, rect.r1, rect.c0, rect.c1
     for nr0, nr1, nc0, nc1 in ((r0 - 1, r1, c0, c1), (r0, r1 + 1, c0, c1), (r0, r1, c0 - 1, c1), (r0, r1, c0, c1 + 1)):

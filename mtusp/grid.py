@@ -8,6 +8,7 @@ cells (the same rule the visibility check uses). Edge weights are metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import scipy.sparse as sp
@@ -55,18 +56,37 @@ def build_graph(free: np.ndarray, resolution: float) -> GridGraph:
     return GridGraph(index, np.stack([rr, cc], axis=1), csr)
 
 
+# Components under the movement rule: with no corner cutting, a diagonal move needs both
+# orthogonal neighbours free, so 8-connected moves connect exactly the 4-connected cells.
+_COMPONENT_STRUCTURE = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+
+
 def components(free: np.ndarray) -> tuple[np.ndarray, int]:
-    """Connected components of free cells under the movement rule (4-connectivity is equivalent)."""
-    labels, count = ndimage.label(free, structure=np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]]))
+    """Connected components of free cells under the movement rule: labels (0 = blocked) and their count."""
+    labels, count = ndimage.label(free, structure=_COMPONENT_STRUCTURE)
     return labels, count
 
 
-def reachable_mask(area: Area, start_cells: list[tuple[int, int]]) -> np.ndarray:
-    """Free cells in the same component as at least one start cell."""
+def reachable_mask(area: Area, start_cells: Sequence[tuple[int, int]]) -> np.ndarray:
+    """Free cells in the same component as at least one start cell (row, column); blocked starts reach nothing."""
     labels, _ = components(area.free)
     keep = {int(labels[r, c]) for r, c in start_cells}
     keep.discard(0)
     return np.isin(labels, sorted(keep)) if keep else np.zeros_like(area.free)
+
+
+def reachable_from_points(area: Area, starts_xy: Sequence[Sequence[float]]) -> np.ndarray:
+    """Free cells reachable from the map-frame points ``starts_xy`` (metres); raises if a point is off the map."""
+    return reachable_mask(area, [area.cell_of(float(x), float(y)) for x, y in starts_xy])
+
+
+def largest_component(free: np.ndarray) -> np.ndarray:
+    """The free cells of the largest component (all False when nothing is free)."""
+    labels, count = components(free)
+    if count == 0:
+        return np.zeros_like(free, dtype=bool)
+    sizes = ndimage.sum(free, labels, index=range(1, count + 1))
+    return labels == (int(np.argmax(sizes)) + 1)
 
 
 @dataclass(frozen=True)

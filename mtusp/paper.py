@@ -1,7 +1,7 @@
 """The paper's Tabu search (Section 4.2), kept selectable as ``--method paper``.
 
 The solution is a permutation of the M set ids and N vehicle ids
-(vehicle v is id M + v); the sets after a vehicle id, up to the next
+(vehicle vi is id M + vi); the sets after a vehicle id, up to the next
 vehicle id, are that vehicle's route, in order (the sequence is read
 cyclically, so sets before the first vehicle id belong to the last one).
 The neighbourhood is the pairwise interchange of two components; a pair
@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from mtusp.objective import SearchResult, objective
 from mtusp.routes import RouteGraph
-from mtusp.search import SearchResult, objective
 
 log = logging.getLogger(__name__)
 
@@ -42,30 +43,56 @@ def decode(perm: list[int], m: int, n: int) -> list[list[int]]:
 
 def encode(routes: list[list[int]], m: int) -> list[int]:
     perm: list[int] = []
-    for v, r in enumerate(routes):
-        perm.append(m + v)
+    for vi, r in enumerate(routes):
+        perm.append(m + vi)
         perm.extend(r)
     return perm
 
 
-def paper_tabu(rg: RouteGraph, routes: list[list[int]], m: int, alpha: float, rng: np.random.Generator,
-               stop: Callable[[int], bool], *, sample: int = 64, tenure: int = 10,
+@dataclass(frozen=True, kw_only=True)
+class PaperConfig:
+    """Settings of :func:`paper_tabu`."""
+
+    sample: int = 64  # interchanges examined per iteration (a candidate list)
+    tenure: int = 10  # iterations an interchanged pair stays tabu
+
+    def __post_init__(self) -> None:
+        if self.sample < 1:
+            raise ValueError(f"sample = {self.sample} must be at least 1")
+        if self.tenure < 0:
+            raise ValueError(f"tenure = {self.tenure} must not be negative")
+
+
+@dataclass(frozen=True)
+class Interchange:
+    """Swapping the components at positions p and q of the permutation; ``pair`` is its tabu attribute."""
+
+    p: int
+    q: int
+    pair: tuple[int, int]
+
+
+def paper_tabu(rg: RouteGraph, routes: list[list[int]], *, alpha: float, rng: np.random.Generator,
+               stop: Callable[[int], bool], config: PaperConfig = PaperConfig(),
                on_best: Callable[[int, float], None] | None = None) -> SearchResult:
+    """The paper's search from ``routes`` (one list of set ids per vehicle) until ``stop(iteration)``."""
     n = len(routes)
+    m = len(rg.set_nodes)
+    sample, tenure = config.sample, config.tenure
     cache: dict[tuple[int, tuple[int, ...]], float] = {}
 
-    def cost(v: int, seq: list[int]) -> float:
-        key = (v, tuple(seq))
+    def cost(vi: int, seq: list[int]) -> float:
+        key = (vi, tuple(seq))
         c = cache.get(key)
         if c is None:
             if len(cache) > 200_000:
                 cache.clear()
-            c = cache[key] = rg.cost(v, seq)
+            c = cache[key] = rg.cost(vi, seq)
         return c
 
     perm = encode(routes, m)
     cur_routes = decode(perm, m, n)
-    cur_costs = [cost(v, r) for v, r in enumerate(cur_routes)]
+    cur_costs = [cost(vi, r) for vi, r in enumerate(cur_routes)]
     best_key = objective(cur_costs, alpha)
     best_routes = [list(r) for r in cur_routes]
     tabu: dict[tuple[int, int], int] = {}
@@ -82,25 +109,25 @@ def paper_tabu(rg: RouteGraph, routes: list[list[int]], m: int, alpha: float, rn
             trial = perm.copy()
             trial[p], trial[q] = b, a
             routes_t = decode(trial, m, n)
-            costs_t = [cur_costs[v] if routes_t[v] == cur_routes[v] else cost(v, routes_t[v]) for v in range(n)]
+            costs_t = [cur_costs[vi] if routes_t[vi] == cur_routes[vi] else cost(vi, routes_t[vi]) for vi in range(n)]
             key = objective(costs_t, alpha)
             if not math.isfinite(key[0]):
                 continue  # a vehicle that cannot reach a set
             if tabu.get(pair, 0) > it and not key < best_key:
                 continue
             if best_move is None or key < best_move[0]:
-                best_move = (key, p, q, pair, routes_t, costs_t)
+                best_move = (key, Interchange(p, q, pair), routes_t, costs_t)
         if best_move is None:
             continue
-        key, p, q, pair, cur_routes, cur_costs = best_move
-        perm[p], perm[q] = perm[q], perm[p]
-        tabu[pair] = it + tenure
+        key, move, cur_routes, cur_costs = best_move
+        perm[move.p], perm[move.q] = perm[move.q], perm[move.p]
+        tabu[move.pair] = it + tenure
         if key < best_key:
             best_key = key
             best_routes = [list(r) for r in cur_routes]
             improvements += 1
             if on_best is not None:
                 on_best(it, best_key[0])
-    costs = [rg.cost(v, r) for v, r in enumerate(best_routes)]
+    costs = [rg.cost(vi, r) for vi, r in enumerate(best_routes)]
     return SearchResult(tuple(tuple(r) for r in best_routes), tuple(costs), objective(costs, alpha)[0], it,
                         rg.evaluations, improvements)

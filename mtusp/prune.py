@@ -24,8 +24,8 @@ log = logging.getLogger(__name__)
 class ViewCache:
     """Flat indices of the target cells each candidate node sees, computed once per node."""
 
-    def __init__(self, area: Area, cells: np.ndarray, targets: np.ndarray, sensor_range: float) -> None:
-        self.area, self.cells, self.targets, self.sensor_range = area, cells, targets, sensor_range
+    def __init__(self, area: Area, cells: np.ndarray, targets: np.ndarray, sensor_range_m: float) -> None:
+        self.area, self.cells, self.targets, self.sensor_range_m = area, cells, targets, sensor_range_m
         self._views: dict[int, np.ndarray] = {}
 
     def view(self, node: int) -> np.ndarray:
@@ -33,12 +33,12 @@ class ViewCache:
         if got is None:
             r, c = self.cells[node]
             x, y = self.area.cell_center(r, c)
-            mask = visible_from(self.area, (float(x), float(y)), self.sensor_range, self.targets)
+            mask = visible_from(self.area, (float(x), float(y)), self.sensor_range_m, self.targets)
             got = self._views[node] = np.flatnonzero(mask.ravel())
         return got
 
     def point_view(self, xy: tuple[float, float]) -> np.ndarray:
-        mask = visible_from(self.area, xy, self.sensor_range, self.targets)
+        mask = visible_from(self.area, xy, self.sensor_range_m, self.targets)
         return np.flatnonzero(mask.ravel())
 
 
@@ -59,26 +59,26 @@ def prune_stops(routes: list[list[int]], starts: list[int], fixed_views: list[np
         return float(oracle.block(np.array([a]), np.array([b]))[0, 0])
 
     savings = []
-    for v, route in enumerate(routes):
-        path = [starts[v]] + route + ([finishes[v]] if finishes is not None else [])
+    for vi, route in enumerate(routes):
+        path = [starts[vi]] + route + ([finishes[vi]] if finishes is not None else [])
         for k, node in enumerate(route):
             prev = path[k]
             nxt = path[k + 2] if k + 2 < len(path) else None
             save = d(prev, node) + (d(node, nxt) - d(prev, nxt) if nxt is not None else 0.0)
-            savings.append((-float(save), v, k, node))
+            savings.append((-float(save), vi, k, node))
     savings.sort()
     drop: set[tuple[int, int]] = set()
     remaining = dict(uniq)
-    for _, v, k, node in savings:
+    for _, vi, k, node in savings:
         if remaining[node] > 1:  # the same point stands in the route twice: drop the copy
             remaining[node] -= 1
-            drop.add((v, k))
+            drop.add((vi, k))
             continue
         vis = views.view(node)
         if len(vis) == 0 or count[vis].min() >= 2:
             count[vis] -= 1
             remaining[node] -= 1
-            drop.add((v, k))
-    out = [[node for k, node in enumerate(route) if (v, k) not in drop] for v, route in enumerate(routes)]
+            drop.add((vi, k))
+    out = [[node for k, node in enumerate(route) if (vi, k) not in drop] for vi, route in enumerate(routes)]
     log.debug("pruned %d of %d stops", len(drop), sum(len(r) for r in routes))
     return out

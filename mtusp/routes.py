@@ -45,8 +45,8 @@ class RouteGraph:
     def _nodes(self, vehicle: int, seq: list[int], k: int) -> np.ndarray:
         return self.starts[vehicle] if k == 0 else self.set_nodes[seq[k - 1]]
 
-    def _step(self, v: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
-        return (v[:, None] + self.oracle.block(p, q)).min(axis=0)
+    def _step(self, dp: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return (dp[:, None] + self.oracle.block(p, q)).min(axis=0)
 
     def _tail(self, vehicle: int, p: np.ndarray) -> np.ndarray:
         if self.finishes is None:
@@ -69,14 +69,14 @@ class RouteGraph:
 
     def cost(self, vehicle: int, seq: list[int]) -> float:
         """The exact cost of a route, without keeping its vectors."""
-        v = np.zeros(1)
+        dp = np.zeros(1)
         p = self.starts[vehicle]
         for x in seq:
             q = self.set_nodes[x]
-            v = self._step(v, p, q)
+            dp = self._step(dp, p, q)
             p = q
         self.evaluations += 1
-        return float((v + self._tail(vehicle, p)).min())
+        return float((dp + self._tail(vehicle, p)).min())
 
     def splice(self, route: RouteState, a: int, b: int, chain: list[int]) -> float:
         """Cost of ``route`` with layers a..b-1 (1-based set positions) replaced by ``chain``.
@@ -85,18 +85,18 @@ class RouteGraph:
         (replace up to the end).
         """
         L = len(route.seq)
-        v = route.F[a - 1]
+        dp = route.F[a - 1]
         p = self._nodes(route.vehicle, route.seq, a - 1)
         for x in chain:
             q = self.set_nodes[x]
-            v = self._step(v, p, q)
+            dp = self._step(dp, p, q)
             p = q
         self.evaluations += 1
         if b <= L:
             q = self._nodes(route.vehicle, route.seq, b)
-            v = self._step(v, p, q)
-            return float((v + route.B[b]).min())
-        return float((v + self._tail(route.vehicle, p)).min())
+            dp = self._step(dp, p, q)
+            return float((dp + route.B[b]).min())
+        return float((dp + self._tail(route.vehicle, p)).min())
 
     def choose(self, vehicle: int, seq: list[int]) -> list[int]:
         """The nodes the shortest path uses: one per set, in order (back-tracked DP)."""

@@ -88,7 +88,7 @@ def segment_free(area: Area, p, q) -> bool:
     return bool(free_segments(area.free, float(u0), float(v0), [float(u1)], [float(v1)])[0])
 
 
-def visible_from(area: Area, point, sensor_range: float, candidates: np.ndarray | None = None) -> np.ndarray:
+def visible_from(area: Area, point, sensor_range_m: float, candidates: np.ndarray | None = None) -> np.ndarray:
     """Bool mask of the free cells whose centres ``point`` sees (within range, free line of sight).
 
     ``candidates`` (bool mask) restricts which cells are tested.
@@ -97,7 +97,7 @@ def visible_from(area: Area, point, sensor_range: float, candidates: np.ndarray 
     res = area.resolution
     u0, v0 = (float(t) for t in area.to_grid(point[0], point[1]))
     mask = np.zeros((h, w), dtype=bool)
-    reach = np.inf if not np.isfinite(sensor_range) else sensor_range / res
+    reach = np.inf if not np.isfinite(sensor_range_m) else sensor_range_m / res
     r_lo = 0 if reach == np.inf else max(0, int(np.floor(v0 - reach - 1)))
     r_hi = h if reach == np.inf else min(h, int(np.ceil(v0 + reach + 1)))
     c_lo = 0 if reach == np.inf else max(0, int(np.floor(u0 - reach - 1)))
@@ -119,7 +119,7 @@ def visible_from(area: Area, point, sensor_range: float, candidates: np.ndarray 
     return mask
 
 
-def seen_mask(area: Area, points, sensor_range: float, targets: np.ndarray | None = None) -> np.ndarray:
+def seen_mask(area: Area, points, sensor_range_m: float, targets: np.ndarray | None = None) -> np.ndarray:
     """Cells seen from any of ``points`` (an (n, 2) array of map-frame metres).
 
     With ``targets`` only those cells are tested, and a cell already seen is
@@ -131,7 +131,7 @@ def seen_mask(area: Area, points, sensor_range: float, targets: np.ndarray | Non
     for p in pts:
         if not todo.any():
             break
-        vis = visible_from(area, p, sensor_range, todo)
+        vis = visible_from(area, p, sensor_range_m, todo)
         seen |= vis
         todo &= ~vis
     return seen
@@ -173,7 +173,7 @@ class VerificationReport:
                 "points_outside": [list(s) for s in self.points_outside]}
 
 
-def verify(area: Area, paths: dict[str, np.ndarray], sensor_range: float, targets: np.ndarray,
+def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targets: np.ndarray,
            unreachable_cells: int = 0) -> VerificationReport:
     """Check waypoint paths: every segment free, every ``targets`` cell seen from some waypoint."""
     blocked: list[tuple[str, int]] = []
@@ -190,6 +190,6 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range: float, target
                 blocked.append((vid, k))
     allpts = np.concatenate([np.asarray(w, dtype=float).reshape(-1, 2) for w in paths.values()]) \
         if paths else np.zeros((0, 2))
-    seen = seen_mask(area, allpts, sensor_range, targets)
+    seen = seen_mask(area, allpts, sensor_range_m, targets)
     return VerificationReport(int(targets.sum()), int((seen & targets).sum()), int(unreachable_cells),
                               tuple(blocked), tuple(outside))

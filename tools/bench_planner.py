@@ -11,7 +11,7 @@ alpha = 1 (min-max), free finish.
    polylines and verification included), median of ``--repeats`` (3) runs in one process after one
    warm-up run.
 2. **Makespan at a budget.** For every budget in ``--budgets`` (10, 60 s) and seed in ``--seeds``:
-   ``plan(..., seconds=T, seed=S)`` for "tabu" and "paper", and the OR-Tools model of
+   ``plan(..., time_limit_s=T, seed=S)`` for "tabu" and "paper", and the OR-Tools model of
    tools/ortools_model.py given the same wall time from before ``prepare()`` (set-up included).
    OR-Tools' node sequences are turned into polylines by the planner's own ``build_polyline``, and
    every plan (ours and OR-Tools') is scored by its polyline makespan and checked by ``mtusp.verify``.
@@ -81,11 +81,11 @@ def job_first(name: str, repeats: int, seed: int) -> dict:
     import mtusp
 
     area, starts, r = load(name)
-    mtusp.plan(area, starts, r, iterations=0, seconds=None, seed=seed)  # warm-up
+    mtusp.plan(area, starts, r, iterations=0, time_limit_s=None, seed=seed)  # warm-up
     times, last = [], None
     for _ in range(repeats):
         t = time.monotonic()
-        last = mtusp.plan(area, starts, r, iterations=0, seconds=None, seed=seed)
+        last = mtusp.plan(area, starts, r, iterations=0, time_limit_s=None, seed=seed)
         times.append(time.monotonic() - t)
     return {"job": "first", "instance": name, "seed": seed, "seconds": [round(t, 3) for t in times],
             "median_s": round(statistics.median(times), 3), "makespan_m": round(last.plan.makespan, 2),
@@ -98,7 +98,7 @@ def job_ours(name: str, method: str, budget: float, seed: int) -> dict:
 
     area, starts, r = load(name)
     t = time.monotonic()
-    res = mtusp.plan(area, starts, r, alpha=1.0, seconds=budget, seed=seed, method=method)
+    res = mtusp.plan(area, starts, r, alpha=1.0, time_limit_s=budget, seed=seed, method=method)
     wall = time.monotonic() - t
     return {"job": "budget", "instance": name, "method": method, "budget_s": budget, "seed": seed,
             "wall_s": round(wall, 3), "makespan_m": round(res.plan.makespan, 2), "total_m": round(res.plan.total, 2),
@@ -123,14 +123,14 @@ def _viewpoint_instance(inst, starts, seed: int):
     import numpy as np
 
     from mtusp.prune import ViewCache, prune_stops
-    from mtusp.search import construct, nearest_sets, order_by_distance
+    from mtusp.construct import construct, nearest_sets, order_by_distance
 
     o, cand, rg = inst.oracle, inst.cand, inst.route_graph
     near = nearest_sets(o.set_distances(cand.set_nodes), 10)
     start_dist = np.array([o.D[np.ix_(s, inst.start_nodes)].min() for s in cand.set_nodes])
-    states = construct(rg, len(starts), 1.0, near, order_by_distance(start_dist))
+    states = construct(rg, len(starts), alpha=1.0, near=near, order=order_by_distance(start_dist))
     routes = [rg.choose(v, s.seq) for v, s in enumerate(states)]
-    views = ViewCache(inst.area, cand.cells, inst.targets, inst.cover.sensor_range)
+    views = ViewCache(inst.area, cand.cells, inst.targets, inst.sensor_range_m)
     fixed = [views.point_view(tuple(map(float, p))) for p in starts]
     points = sorted({p for r in prune_stops(routes, inst.start_nodes, fixed, views, o, inst.finish_nodes) for p in r})
     singles = tuple(np.array([p], dtype=np.int64) for p in points)
@@ -142,7 +142,7 @@ def job_ortools(name: str, method: str, budget: float, seed: int, exact: bool) -
 
     import mtusp
     from mtusp.planner import prepare
-    from mtusp.smooth import build_polyline
+    from mtusp.taut import build_polyline
     from tools.ortools_model import solve
 
     max_candidates = _max_candidates(method)

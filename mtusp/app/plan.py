@@ -98,15 +98,15 @@ def run(args) -> int:
         check_target(args.log, "--log")
     area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
                           cell_m=args.cell)
-    check_inputs(area, args.start, args.sensor_range, args.alpha, args.method, args.cover, args.finish,
-                 args.seconds, args.iterations)
+    check_inputs(area, args.start, args.sensor_range, alpha=args.alpha, method=args.method, cover=args.cover,
+                 finish=args.finish, time_limit_s=args.seconds, iterations=args.iterations)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
         f"{int(area.free.sum())} free")
     seconds = args.seconds - (time.monotonic() - t0) if args.seconds else None
     if seconds is not None and seconds <= 0:
         raise ValueError(f"--seconds {args.seconds:g} was used up reading the map")
     result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
-                        seconds=seconds, iterations=args.iterations, seed=args.seed, method=args.method,
+                        time_limit_s=seconds, iterations=args.iterations, seed=args.seed, method=args.method,
                         cover=args.cover, vehicle_ids=args.ids, on_progress=say)
     out = Path(args.out)
     data = result.plan.to_json()

@@ -28,7 +28,7 @@ def _assert_valid(result):
 def test_figure5_cross_maximal_cover_gives_makespan_zero(data_dir, method):
     area = mtusp.read_map(data_dir / "cross.map")
     middle = _centre(area, 5, 5)
-    result = mtusp.plan(area, [middle], math.inf, method=method, iterations=20, seconds=None, seed=1)
+    result = mtusp.plan(area, [middle], math.inf, method=method, iterations=20, time_limit_s=None, seed=1)
     _assert_valid(result)
     assert result.plan.makespan == 0.0
 
@@ -37,7 +37,7 @@ def test_figure5_cross_disjoint_partition_does_not(data_dir):
     area = mtusp.read_map(data_dir / "cross.map")
     middle = _centre(area, 5, 5)
     result = mtusp.plan(area, [middle], math.inf, method="paper", cover="disjoint", iterations=20,
-                        seconds=None, seed=1)
+                        time_limit_s=None, seed=1)
     _assert_valid(result)
     assert len(result.cover) == 3
     assert result.plan.makespan > 1.0
@@ -46,7 +46,7 @@ def test_figure5_cross_disjoint_partition_does_not(data_dir):
 def test_alpha_trades_makespan_for_total_and_may_idle_a_vehicle():
     area = mtusp.manhattan(blocks=(3, 3), block_cells=4, street_cells=1)
     corner = _centre(area, area.height - 1, 0)
-    plans = {a: mtusp.plan(area, [corner, corner, corner], 2.0, alpha=a, iterations=300, seconds=None, seed=3)
+    plans = {a: mtusp.plan(area, [corner, corner, corner], 2.0, alpha=a, iterations=300, time_limit_s=None, seed=3)
              for a in (0.0, 1.0)}
     for r in plans.values():
         _assert_valid(r)
@@ -60,7 +60,7 @@ def test_alpha_trades_makespan_for_total_and_may_idle_a_vehicle():
 def test_same_seed_and_iterations_give_the_same_plan():
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     starts = [_centre(area, 31, 0), _centre(area, 0, 31)]
-    runs = [mtusp.plan(area, starts, 6.0, iterations=40, seconds=None, seed=11).plan.to_json() for _ in range(2)]
+    runs = [mtusp.plan(area, starts, 6.0, iterations=40, time_limit_s=None, seed=11).plan.to_json() for _ in range(2)]
     for r in runs:
         r["stats"].pop("seconds")
         r["stats"].pop("seconds_setup")
@@ -70,7 +70,7 @@ def test_same_seed_and_iterations_give_the_same_plan():
 
 def test_plan_json_contract_round_trips():
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    result = mtusp.plan(area, [_centre(area, 31, 0)], 8.0, iterations=10, seconds=None, seed=1)
+    result = mtusp.plan(area, [_centre(area, 31, 0)], 8.0, iterations=10, time_limit_s=None, seed=1)
     data = json.loads(json.dumps(result.plan.to_json()))
     assert set(data) >= {"vehicles", "sensor_range", "alpha", "objective", "stats"}
     assert set(data["stats"]) >= {"sets", "seconds", "iterations", "seed"}
@@ -86,7 +86,7 @@ def test_unreachable_cells_are_reported_and_left_out():
     free = np.ones((8, 12), dtype=bool)
     free[:, 6] = False  # two rooms, no door
     area = mtusp.from_array(free)
-    result = mtusp.plan(area, [_centre(area, 4, 1)], 3.0, iterations=10, seconds=None)
+    result = mtusp.plan(area, [_centre(area, 4, 1)], 3.0, iterations=10, time_limit_s=None)
     _assert_valid(result)
     assert result.report.unreachable_cells == 8 * 5 and result.report.target_cells == 8 * 6
 
@@ -94,12 +94,12 @@ def test_unreachable_cells_are_reported_and_left_out():
 def test_replanning_only_what_is_unseen_with_a_warm_start():
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     starts = [_centre(area, 31, 0), _centre(area, 0, 31)]
-    first = mtusp.plan(area, starts, 6.0, iterations=30, seconds=None, seed=2)
+    first = mtusp.plan(area, starts, 6.0, iterations=30, time_limit_s=None, seed=2)
     seen = mtusp.seen_mask(area, first.plan.vehicles[0].waypoints, 6.0)
     unseen = area.free & ~seen
     survivor = first.plan.vehicles[1]
     again = mtusp.plan(area, [tuple(survivor.waypoints[0])], 6.0, unseen=unseen, warm_start=first.plan,
-                       vehicle_ids=["ugv2"], iterations=30, seconds=None, seed=2)
+                       vehicle_ids=["ugv2"], iterations=30, time_limit_s=None, seed=2)
     _assert_valid(again)
     assert again.report.target_cells == int((unseen & again.targets).sum()) < int(area.free.sum())
     assert (mtusp.seen_mask(area, again.plan.vehicles[0].waypoints, 6.0) | seen)[area.free].all()
@@ -107,8 +107,8 @@ def test_replanning_only_what_is_unseen_with_a_warm_start():
 
 @pytest.mark.parametrize("kwargs, message", [
     (dict(starts=[]), "no vehicle"),
-    (dict(sensor_range=0.0), "must be positive"),
-    (dict(sensor_range=-3.0), "must be positive"),
+    (dict(sensor_range_m=0.0), "must be positive"),
+    (dict(sensor_range_m=-3.0), "must be positive"),
     (dict(alpha=1.5), r"alpha = 1.5 must be in \[0, 1\]"),
     (dict(starts=[(100.0, 1.0)]), "start 1: point .* is outside the map"),
     (dict(starts=[(0.5, 31.5), (0.5, 0.5)], method="magic"), "unknown method"),
@@ -116,13 +116,13 @@ def test_replanning_only_what_is_unseen_with_a_warm_start():
 ])
 def test_bad_requests_name_the_problem(kwargs, message):
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    args = dict(starts=[_centre(area, 31, 0)], sensor_range=5.0)
+    args = dict(starts=[_centre(area, 31, 0)], sensor_range_m=5.0)
     args.update(kwargs)
     starts = args.pop("starts")
-    rng = args.pop("sensor_range")
+    rng = args.pop("sensor_range_m")
     args.setdefault("iterations", 1)
     with pytest.raises(PlanInputError, match=message):
-        mtusp.plan(area, starts, rng, seconds=None, **args)
+        mtusp.plan(area, starts, rng, time_limit_s=None, **args)
 
 
 def test_start_in_an_obstacle_is_refused():
@@ -130,7 +130,7 @@ def test_start_in_an_obstacle_is_refused():
     free[1, 1] = False
     area = mtusp.from_array(free)
     with pytest.raises(PlanInputError, match="start 1 .* lies in an obstacle"):
-        mtusp.plan(area, [_centre(area, 1, 1)], 2.0, seconds=None, iterations=1)
+        mtusp.plan(area, [_centre(area, 1, 1)], 2.0, time_limit_s=None, iterations=1)
 
 
 small_maps = st.tuples(st.integers(4, 12), st.integers(4, 12), st.floats(0.0, 0.45), st.integers(0, 10_000))
@@ -147,7 +147,7 @@ def test_every_plan_on_random_maps_verifies(shape_rho_seed, sensor_range, vehicl
         return
     rng = np.random.default_rng(seed)
     starts = [_centre(area, *free[rng.integers(len(free))]) for _ in range(vehicles)]
-    result = mtusp.plan(area, starts, sensor_range, iterations=15, seconds=None, seed=seed, method=method,
+    result = mtusp.plan(area, starts, sensor_range, iterations=15, time_limit_s=None, seed=seed, method=method,
                         finish=finish)
     _assert_valid(result)
     for v, s in zip(result.plan.vehicles, starts):

@@ -15,7 +15,7 @@ sys.path.insert(0, str(ROOT))
 import mtusp  # noqa: E402
 from mtusp.distances import DistanceOracle  # noqa: E402
 from mtusp.planner import prepare  # noqa: E402
-from mtusp.smooth import build_polyline  # noqa: E402
+from mtusp.taut import build_polyline  # noqa: E402
 from tools.bench_planner import _max_candidates, corner_starts, main  # noqa: E402
 from tools.ortools_model import model_distances  # noqa: E402
 

@@ -1,0 +1,34 @@
+"""The objective (eq. 1) and what every search returns.
+
+F = alpha * max_i f_i + (1 - alpha) * sum_i f_i. Solutions compare by the key
+(F, sum): with alpha = 1 a move that shortens a route other than the longest
+one is still preferred, which the plain objective cannot see.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """The best assignment found: one tuple of set ids per vehicle, in visiting order."""
+
+    routes: tuple[tuple[int, ...], ...]
+    costs: tuple[float, ...]
+    objective: float
+    iterations: int
+    evaluations: int
+    improvements: int
+
+
+def objective(costs: Sequence[float], alpha: float) -> tuple[float, float]:
+    """The comparison key (F, total length) of routes of lengths ``costs`` (metres)."""
+    total = float(sum(costs))
+    worst = float(max(costs)) if len(costs) else 0.0
+    if alpha == 1.0:  # not alpha * worst + 0 * total: 0 * inf is nan
+        return worst, total
+    if alpha == 0.0:
+        return total, total
+    return alpha * worst + (1 - alpha) * total, total
