@@ -36,13 +36,13 @@ from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem
 from mission_io.link import MavLink, mavutil
 
 __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission", "clear_mission",
-           "start_mission", "compare_missions", "Progress"]
+           "start_mission", "hold_if_driving", "is_driving", "compare_missions", "Progress"]
 
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
 ROVER_MODE_AUTO = 10  # ArduPilot Rover custom modes
 ROVER_MODE_HOLD = 4
-PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION = 4, 4
+PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION, PX4_SUB_MODE_AUTO_LOITER = 4, 4, 3
 
 
 @dataclass(frozen=True)
@@ -276,3 +276,46 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
         _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
         _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, mode, timeout_s, retries)
         _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)
+
+
+def is_driving(link: MavLink, sysid: int, flavour: str | None = None) -> bool:
+    """Whether the vehicle's last heartbeat says armed and in AUTO (ArduPilot Rover mode 10,
+    PX4 AUTO.MISSION): it is driving its mission (or holds at its end, still in AUTO)."""
+    hb = link.heartbeat(sysid)
+    if hb is None or not hb.armed:
+        return False
+    flavour = flavour or hb.flavour or "ardupilot"
+    if flavour == "ardupilot":
+        return hb.custom_mode == ROVER_MODE_AUTO
+    main, sub = (hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF
+    return main == PX4_MAIN_MODE_AUTO and sub == PX4_SUB_MODE_AUTO_MISSION
+
+
+def hold_if_driving(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
+                    vehicle: str | None = None, flavour: str | None = None,
+                    heartbeat_timeout_s: float = 3.0) -> bool:
+    """Before a replacement mission goes up: a vehicle armed and in AUTO is switched to HOLD
+    (ArduPilot; PX4: AUTO.LOITER), acknowledged, and True is returned; otherwise nothing is
+    sent and False is returned.
+
+    ArduPilot replaces mission items as they arrive and, in AUTO, restarts the command it
+    drives for each one ("Auto mission changed, restarted command"), so a rover left in AUTO
+    during an upload drives a half-replaced mission. Held, it waits; :func:`start_mission`
+    then starts the new mission from item 1. A failed upload leaves it holding.
+    """
+    _check_timing(timeout_s, retries)
+    who = _name(vehicle, sysid)
+    with link.target_lock(sysid):
+        compid = _compid(link, sysid, who, "set HOLD", heartbeat_timeout_s)
+        hb = link.heartbeat(sysid)
+        flavour = flavour or (hb.flavour if hb is not None and hb.flavour else "ardupilot")
+        if not is_driving(link, sysid, flavour):
+            return False
+        if flavour == "ardupilot":
+            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_HOLD))
+        else:
+            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(PX4_MAIN_MODE_AUTO),
+                    float(PX4_SUB_MODE_AUTO_LOITER))
+        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, hold, timeout_s, retries)
+    log.info("%s: driving in AUTO: set to HOLD for the new mission", who)
+    return True
