@@ -1,0 +1,100 @@
+"""Shortest-path distances: the oracle against an independent Dijkstra on tiny grids."""
+
+import heapq
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+import mtusp
+from mtusp.cover import maximal_cover
+from mtusp.distances import DistanceOracle, candidates, grid_path
+from mtusp.grid import build_graph
+
+
+def _dijkstra(free: np.ndarray, src: tuple[int, int]) -> dict[tuple[int, int], float]:
+    """Textbook Dijkstra over the movement rule, written out: 8 neighbours, a diagonal needs both sides free."""
+    h, w = free.shape
+    dist = {src: 0.0}
+    heap = [(0.0, src)]
+    while heap:
+        d, (r, c) = heapq.heappop(heap)
+        if d > dist[(r, c)]:
+            continue
+        for dr in (-1, 0, 1):
+            for dc in (-1, 0, 1):
+                r2, c2 = r + dr, c + dc
+                if (dr, dc) == (0, 0) or not (0 <= r2 < h and 0 <= c2 < w) or not free[r2, c2]:
+                    continue
+                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+                    continue
+                nd = d + (math.sqrt(2) if dr and dc else 1.0)
+                if nd < dist.get((r2, c2), math.inf):
+                    dist[(r2, c2)] = nd
+                    heapq.heappush(heap, (nd, (r2, c2)))
+    return dist
+
+
+def _setup(area, limit):
+    free = area.free
+    cover = maximal_cover(free, free, 2.0, area.resolution)
+    cand = candidates(cover, [])
+    return cand, DistanceOracle(build_graph(free, area.resolution), cand, limit, workers=1, hubs=4)
+
+
+def test_by_hand_around_a_wall():
+    free = np.array([[True, True, True],
+                     [False, False, True],
+                     [True, True, True]])
+    # every diagonal here would cut the wall's corner: the way round is six straight moves
+    assert _dijkstra(free, (0, 0))[(2, 0)] == pytest.approx(6.0)
+    cand, oracle = _setup(mtusp.from_array(free), math.inf)
+    cells = [tuple(c) for c in cand.cells]
+    assert float(oracle.D[cells.index((0, 0)), cells.index((2, 0))]) == pytest.approx(6.0)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 1000), density=st.floats(0.0, 0.35))
+def test_exact_oracle_equals_dijkstra(seed, density):
+    area = mtusp.random_area((7, 8), density, seed=seed)
+    if area.free.sum() < 2:
+        return
+    cand, oracle = _setup(area, math.inf)
+    assert oracle.complete
+    for k, cell in enumerate(map(tuple, cand.cells)):
+        ref = _dijkstra(area.free, cell)
+        for j, other in enumerate(map(tuple, cand.cells)):
+            assert float(oracle.D[k, j]) == pytest.approx(ref.get(other, math.inf), abs=1e-4)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 1000))
+def test_bounded_oracle_is_exact_near_and_an_upper_bound_far(seed):
+    area = mtusp.random_area((9, 9), 0.15, seed=seed)
+    cand, oracle = _setup(area, 2.0)
+    idx = np.arange(len(cand.cells))
+    block = oracle.block(idx, idx)
+    for k, cell in enumerate(map(tuple, cand.cells)):
+        ref = _dijkstra(area.free, cell)
+        for j, other in enumerate(map(tuple, cand.cells)):
+            exact = ref.get(other, math.inf)
+            if exact <= 2.0:
+                assert float(block[k, j]) == pytest.approx(exact, abs=1e-4)
+            elif math.isfinite(exact):
+                assert float(block[k, j]) >= exact - 1e-4
+
+
+def test_grid_path_is_a_shortest_path():
+    area = mtusp.random_area((10, 10), 0.25, seed=2)
+    g = build_graph(area.free, 1.0)
+    rr, cc = np.nonzero(area.free)
+    a, b = (int(rr[0]), int(cc[0])), (int(rr[-1]), int(cc[-1]))
+    ref = _dijkstra(area.free, a)
+    if b not in ref:
+        pytest.skip("the two corners are not connected on this map")
+    cells = grid_path(g, int(g.index[a]), int(g.index[b]), ref[b])
+    assert tuple(cells[0]) == a and tuple(cells[-1]) == b
+    steps = np.abs(np.diff(cells, axis=0))
+    assert (steps.max(axis=1) == 1).all()
+    assert float(np.hypot(*np.diff(cells, axis=0).T).sum()) == pytest.approx(ref[b])

@@ -1,0 +1,32 @@
+"""The objective (eq. 1) and its comparison key."""
+
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from mtusp.objective import objective
+
+
+def test_by_hand():
+    assert objective([3.0, 5.0], 1.0) == (5.0, 8.0)  # minimum time: the longest route, then the total
+    assert objective([3.0, 5.0], 0.0) == (8.0, 8.0)  # minimum distance
+    assert objective([3.0, 5.0], 0.25) == (0.25 * 5.0 + 0.75 * 8.0, 8.0)
+    assert objective([], 1.0) == (0.0, 0.0)
+
+
+def test_infinite_route_is_infinite_not_nan():
+    for alpha in (0.0, 0.5, 1.0):
+        f, _ = objective([1.0, math.inf], alpha)
+        assert f == math.inf
+
+
+@given(st.lists(st.floats(0, 1e4), min_size=1, max_size=6), st.floats(0, 1))
+def test_between_longest_and_total(costs, alpha):
+    f, total = objective(costs, alpha)
+    assert total == pytest.approx(sum(costs))
+    assert max(costs) - 1e-6 <= f <= sum(costs) + 1e-6
+
+
+def test_key_prefers_a_shorter_total_at_equal_makespan():
+    assert objective([5.0, 2.0], 1.0) < objective([5.0, 3.0], 1.0)
