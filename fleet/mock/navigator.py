@@ -1,22 +1,25 @@
-"""Driving a mission: the nav/do command sequencing of ``AP_Mission`` and a point-mass rover.
+"""Driving a mission: the nav/do command sequencing of ``AP_Mission`` and the rover's motion.
 
-The rover drives straight at its set speed towards the current nav command's
-location and counts it reached inside the acceptance radius (ArduPilot's
-WP_RADIUS), then holds for the command's hold time. Do-commands between two nav
-commands run when the next nav command starts (DO_CHANGE_SPEED, DO_JUMP with its
-repeat count, DO_SET_HOME); commands a rover cannot execute are skipped with a
-STATUSTEXT, as ArduPilot does. Simulated time is passed in, so a time scale only
-changes how much time each call covers.
+The rover drives towards the current nav command's location the way ArduPilot Rover's
+waypoint navigation does (:mod:`fleet.mock.dynamics`: speed and acceleration limits, corners
+cut at "fast" waypoints, pivot turns for skid steering, a minimum turning circle for a car) and
+counts it reached as ``AR_WPNav`` does (WP_RADIUS or past the waypoint), then holds for the
+command's hold time. The waypoint after the current one is passed on (a fast waypoint) unless
+the current one has a hold time. Do-commands between two nav commands run when the next nav
+command starts (DO_CHANGE_SPEED, DO_JUMP with its repeat count, DO_SET_HOME); commands a rover
+cannot execute are skipped with a STATUSTEXT, as ArduPilot does. Simulated time is passed in,
+so a time scale only changes how much time each call covers.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 from fleet.mock import geo
 from fleet.mock import items as it
+from fleet.mock.dynamics import Driver
 from fleet.mock.items import MissionItem
 
 IDLE, RUNNING, STOPPED, COMPLETE = "idle", "running", "stopped", "complete"
@@ -40,12 +43,25 @@ class Kinematics:
     speed_m_s: float = 2.0          # set cruise speed
     vn_m_s: float = 0.0
     ve_m_s: float = 0.0
+    fwd_m_s: float = 0.0            # speed along the heading (negative: reversing)
+    yaw_rate_deg_s: float = 0.0
+    driver: Driver | None = field(default=None, repr=False, compare=False)
 
     def stop(self) -> None:
+        """Stop at once (disarm, HOLD, a fault)."""
         self.vn_m_s = self.ve_m_s = 0.0
+        self.fwd_m_s = self.yaw_rate_deg_s = 0.0
+        if self.driver is not None:
+            self.driver.forget()
 
-    def drive_towards(self, lat_e7: float, lon_e7: float, stop_short_m: float, dt_s: float) -> tuple[float, bool]:
-        """Drive for up to ``dt_s``; returns (time used, arrived within ``stop_short_m``)."""
+    def drive_towards(self, lat_e7: float, lon_e7: float, stop_short_m: float | None,
+                      dt_s: float) -> tuple[float, bool]:
+        """Drive for up to ``dt_s`` (GUIDED, RTL); returns (time used, arrived). With a driver
+        the rover drives as in AUTO to a waypoint without a next one and ``stop_short_m`` is
+        not used (WP_RADIUS is); without one it is a point mass stopping ``stop_short_m`` short."""
+        if self.driver is not None:
+            return self.driver.drive_to(self, (lat_e7, lon_e7), dt_s)
+        stop_short_m = 1.0 if stop_short_m is None else stop_short_m
         north, east = geo.offset_ne_m(self.lat_e7, self.lon_e7, lat_e7, lon_e7)
         dist = math.hypot(north, east)
         if dist <= stop_short_m:
@@ -90,6 +106,7 @@ class Navigator:
         self._hold_s: float | None = 0.0        # None: forever
         self._reached = False
         self._held_s = 0.0
+        self._next_location: tuple[float, float] | None = None
 
     # ---------------------------------------------------------------- control
     @property
@@ -162,6 +179,7 @@ class Navigator:
     # --------------------------------------------------------------- stepping
     def step(self, kin: Kinematics, dt_s: float, can_move: bool) -> None:
         """Advance the mission by ``dt_s`` simulated seconds."""
+        driver = self._driver(kin)
         guard = 0
         while self.state == RUNNING and dt_s > 1e-9 and guard < 1000:
             guard += 1
@@ -172,23 +190,52 @@ class Navigator:
                 if not can_move:
                     kin.stop()
                     return
-                used, arrived = kin.drive_towards(*self._target, self.acceptance_radius_m, dt_s)
+                if driver.destination_e7 != self._target:
+                    driver.set_destination(kin, self._target, self._next_location)
+                used, arrived = driver.advance(kin, dt_s)
                 dt_s -= used
                 if arrived:
                     north, east = geo.offset_ne_m(kin.lat_e7, kin.lon_e7, *self._target)
                     self._arrive(kin, math.hypot(north, east))
                 continue
-            kin.stop()
             if self._hold_s is None:
+                driver.brake(kin, dt_s)
                 return
             remaining = self._hold_s - self._held_s
             if remaining > dt_s:
                 self._held_s += dt_s
+                driver.brake(kin, dt_s)
                 return
+            if remaining > 0:
+                driver.brake(kin, remaining)
             dt_s -= max(remaining, 0.0)
             self._finish_current(kin)
         if self.state != RUNNING:
-            kin.stop()
+            if can_move and self.state == COMPLETE and dt_s > 1e-9:
+                driver.brake(kin, dt_s)          # slows to a stop after the last waypoint
+            else:
+                kin.stop()
+
+    def _driver(self, kin: Kinematics) -> Driver:
+        if kin.driver is None:                  # a bare Kinematics (tests): default skid rover
+            from fleet.mock.params import ParamTable
+            table = ParamTable.defaults(self.flavour, speed_m_s=kin.speed_m_s, radius_m=self.acceptance_radius_m)
+            kin.driver = Driver(table.drive)
+        return kin.driver
+
+    def _location_after(self, index: int) -> tuple[float, float] | None:
+        """The next nav command's location if the rover need not stop at ``index`` (Rover's
+        do_nav_wp: no hold time there and a next waypoint with a location), else None."""
+        items = self._items()
+        for item in items[index + 1:index + 50]:
+            if item.command == it.CMD_DO_JUMP:
+                return None
+            if item.command not in _NAV_COMMANDS:
+                continue
+            if item.command in _WP_SUBMODE and not (item.x == 0 and item.y == 0):
+                return float(item.x), float(item.y)
+            return None
+        return None
 
     def target(self) -> tuple[float, float] | None:
         return self._target
@@ -207,7 +254,6 @@ class Navigator:
     def _complete(self, kin: Kinematics) -> None:
         self.state = COMPLETE
         self._target = None
-        kin.stop()
         self._emit("complete")
 
     def _load_from(self, index: int, kin: Kinematics) -> None:
@@ -261,6 +307,7 @@ class Navigator:
         self._reached = False
         self._held_s = 0.0
         self._hold_s = 0.0
+        self._next_location: tuple[float, float] | None = None
         self._emit("nav", index=index, command=item.command, name=_NAMES.get(item.command, str(item.command)))
         if item.command == it.CMD_NAV_RETURN_TO_LAUNCH:
             # Rover: RTL inside AUTO (ModeAuto::start_RTL); done once home is reached
@@ -281,3 +328,6 @@ class Navigator:
             self._hold_s = None
         elif item.command in (it.CMD_NAV_WAYPOINT, it.CMD_NAV_LOITER_TIME, 82):
             self._hold_s = max(float(item.param1), 0.0)
+        if item.command == it.CMD_NAV_WAYPOINT and not self._hold_s:
+            self._next_location = self._location_after(index)
+        self._driver(kin).set_destination(kin, self._target, self._next_location)

@@ -1,71 +1,173 @@
-"""A handful of real parameters, so ground stations that read parameters get answers.
+"""The rover's parameters: the ones that decide how it drives, with ArduPilot Rover 4.7 names.
 
-ArduPilot Rover names: SYSID_THISMAV, WP_RADIUS (acceptance radius), WP_SPEED and
-CRUISE_SPEED (driving speed), BATT_CAPACITY; PX4: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM.
-Setting a speed or radius changes how the rover drives. Unknown names get no answer,
-as on ArduPilot.
+ArduPilot: WP_SPEED (0: use CRUISE_SPEED), CRUISE_SPEED, WP_RADIUS, WP_ACCEL (0: use
+ATC_ACCEL_MAX), ATC_ACCEL_MAX, ATC_TURN_MAX_G, WP_PIVOT_ANGLE, WP_PIVOT_RATE, TURN_RADIUS,
+SERVO1_FUNCTION / SERVO3_FUNCTION (73 and 74: skid steering, else a car), MAV_SYSID,
+MAV_GCS_SYSID, MIS_RESTART, BATT_CAPACITY. (SYSID_THISMAV and SYSID_MYGCS do not exist in 4.7.)
+Types as ArduPilot sends them: AP_Int8 -> MAV_PARAM_TYPE_INT8, AP_Int16 -> INT16, AP_Float ->
+REAL32. A PARAM_VALUE answering a read or set *by name* carries param_index 65535, as
+ArduPilot's does; PARAM_REQUEST_LIST and a read by index carry the index. PARAM_SET changes how
+the rover drives from then on (a new speed: from the next leg). Unknown names get no answer.
+
+PX4 flavour: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM (driven like a skid-steered rover).
+
+The frame (``RoverSpec.frame``) picks the defaults of SITL's parameter files: ``"car"`` as
+``MODEL=rover`` (WP_SPEED 5, CRUISE_SPEED 5, WP_RADIUS 3), ``"skid"`` as ``MODEL=rover-skid``
+(WP_SPEED 3, CRUISE_SPEED 3, WP_RADIUS 3, SERVO1/3_FUNCTION 73/74); no frame: skid steering with
+the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_radius_m`` override.
 """
 
 from __future__ import annotations
 
+from fleet.mock.dynamics import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, DriveParams
+
+MAV_PARAM_TYPE_INT8 = 2
+MAV_PARAM_TYPE_INT16 = 4
 MAV_PARAM_TYPE_INT32 = 6
 MAV_PARAM_TYPE_REAL32 = 9
+BY_NAME_INDEX = 65535
 
-_NAMES = {
-    "ardupilot": (("SYSID_THISMAV", MAV_PARAM_TYPE_INT32), ("WP_RADIUS", MAV_PARAM_TYPE_REAL32),
-                  ("WP_SPEED", MAV_PARAM_TYPE_REAL32), ("CRUISE_SPEED", MAV_PARAM_TYPE_REAL32),
-                  ("BATT_CAPACITY", MAV_PARAM_TYPE_INT32)),
-    "px4": (("MAV_SYS_ID", MAV_PARAM_TYPE_INT32), ("NAV_ACC_RAD", MAV_PARAM_TYPE_REAL32),
-            ("GND_SPEED_TRIM", MAV_PARAM_TYPE_REAL32)),
+SKID_LEFT, SKID_RIGHT = 73, 74          # ThrottleLeft, ThrottleRight
+GROUND_STEERING, THROTTLE = 26, 70
+
+# frame -> (WP_SPEED, CRUISE_SPEED, WP_RADIUS, SERVO1_FUNCTION, SERVO3_FUNCTION)
+FRAME_DEFAULTS = {
+    None: (2.0, 2.0, 1.0, SKID_LEFT, SKID_RIGHT),
+    "skid": (3.0, 3.0, 3.0, SKID_LEFT, SKID_RIGHT),
+    "car": (5.0, 5.0, 3.0, GROUND_STEERING, THROTTLE),
 }
-_READ_ONLY = {"SYSID_THISMAV", "MAV_SYS_ID", "BATT_CAPACITY"}
+
+_I8, _I16, _I32, _F = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
+_ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32), ("CRUISE_SPEED", _F),
+              ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("SERVO1_FUNCTION", _I16),
+              ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
+              ("WP_PIVOT_RATE", _I16), ("WP_RADIUS", _F), ("WP_SPEED", _F))
+_PX4 = (("GND_SPEED_TRIM", _F), ("MAV_SYS_ID", _I32), ("NAV_ACC_RAD", _F))
+_READ_ONLY = {"MAV_SYSID", "MAV_SYS_ID", "BATT_CAPACITY"}
+_POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_ACCEL_MAX"}
+_NON_NEGATIVE = {"WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE"}
+_RANGES = {"MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1), "SERVO1_FUNCTION": (-1, 200),
+           "SERVO3_FUNCTION": (-1, 200)}
 
 
-def _get(rover, name: str) -> float:
-    if name in ("SYSID_THISMAV", "MAV_SYS_ID"):
-        return float(rover.spec.sysid)
-    if name in ("WP_RADIUS", "NAV_ACC_RAD"):
-        return float(rover.nav.acceptance_radius_m)
-    if name in ("WP_SPEED", "CRUISE_SPEED", "GND_SPEED_TRIM"):
-        return float(rover.kin.speed_m_s)
-    return 3300.0  # BATT_CAPACITY, mAh
+class ParamTable:
+    """Name -> value for one rover, in the order PARAM_REQUEST_LIST sends them."""
+
+    def __init__(self, flavour: str, values: dict[str, float]) -> None:
+        self.flavour = flavour
+        self._kinds = dict(_ARDUPILOT if flavour == "ardupilot" else _PX4)
+        self._names = [n for n, _ in (_ARDUPILOT if flavour == "ardupilot" else _PX4)]
+        self._values = {n: float(values[n]) for n in self._names}
+        self._drive: DriveParams | None = None
+
+    @classmethod
+    def for_spec(cls, spec) -> "ParamTable":
+        frame = getattr(spec, "frame", None)
+        wp_speed, cruise, radius, servo1, servo3 = FRAME_DEFAULTS[frame]
+        if getattr(spec, "speed_m_s", None) is not None:
+            wp_speed = cruise = float(spec.speed_m_s)
+        if getattr(spec, "acceptance_radius_m", None) is not None:
+            radius = float(spec.acceptance_radius_m)
+        return cls.defaults(spec.flavour, sysid=spec.sysid, speed_m_s=wp_speed, cruise_m_s=cruise,
+                            radius_m=radius, servo1=servo1, servo3=servo3)
+
+    @classmethod
+    def defaults(cls, flavour: str = "ardupilot", *, sysid: int = 1, speed_m_s: float = 2.0,
+                 cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
+                 servo3: int = SKID_RIGHT) -> "ParamTable":
+        values = {"ATC_ACCEL_MAX": 1.0, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
+                  "MAV_SYSID": sysid, "MIS_RESTART": 0, "SERVO1_FUNCTION": servo1, "SERVO3_FUNCTION": servo3,
+                  "TURN_RADIUS": 0.9, "WP_ACCEL": 0.0, "WP_PIVOT_ANGLE": 60, "WP_PIVOT_RATE": 60,
+                  "WP_RADIUS": radius_m, "WP_SPEED": speed_m_s,
+                  "CRUISE_SPEED": speed_m_s if cruise_m_s is None else cruise_m_s,
+                  "GND_SPEED_TRIM": speed_m_s, "MAV_SYS_ID": sysid, "NAV_ACC_RAD": radius_m}
+        return cls(flavour, values)
+
+    # ------------------------------------------------------------------ access
+    @property
+    def names(self) -> list[str]:
+        return list(self._names)
+
+    def get(self, name: str) -> float:
+        return self._values[name]
+
+    def kind(self, name: str) -> int:
+        return self._kinds[name]
+
+    def set(self, name: str, value: float) -> bool:
+        """Store ``value`` if ``name`` is writable and the value valid; True if it was stored."""
+        if name not in self._values or name in _READ_ONLY or value != value:
+            return False
+        if name in _POSITIVE and not value > 0:
+            return False
+        if name in _NON_NEGATIVE and value < 0:
+            return False
+        if name in _RANGES and not _RANGES[name][0] <= value <= _RANGES[name][1]:
+            return False
+        if self._kinds[name] != MAV_PARAM_TYPE_REAL32:
+            value = float(int(value))
+        self._values[name] = float(value)
+        self._drive = None
+        return True
+
+    def speed_m_s(self) -> float:
+        """The waypoint speed in force: WP_SPEED, or CRUISE_SPEED when WP_SPEED is 0."""
+        if self.flavour != "ardupilot":
+            return self._values["GND_SPEED_TRIM"]
+        wp = self._values["WP_SPEED"]
+        return wp if wp > 0 else max(self._values["CRUISE_SPEED"], 0.05)
+
+    def radius_m(self) -> float:
+        return self._values["WP_RADIUS" if self.flavour == "ardupilot" else "NAV_ACC_RAD"]
+
+    def skid(self) -> bool:
+        if self.flavour != "ardupilot":
+            return True
+        return self._values["SERVO1_FUNCTION"] == SKID_LEFT and self._values["SERVO3_FUNCTION"] == SKID_RIGHT
+
+    def drive(self) -> DriveParams:
+        """What the driving model needs, rebuilt after every change."""
+        if self._drive is None:
+            v = self._values
+            ardupilot = self.flavour == "ardupilot"
+            atc_accel = v["ATC_ACCEL_MAX"] if ardupilot else 1.0
+            accel = v["WP_ACCEL"] if ardupilot and v["WP_ACCEL"] > 0 else atc_accel
+            skid = self.skid()
+            lags = {} if skid else {"speed_lag_s": CAR_SPEED_LAG_S, "turn_lag_s": CAR_TURN_LAG_S}
+            self._drive = DriveParams(
+                skid=skid, speed_m_s=self.speed_m_s(), radius_m=self.radius_m(), accel_m_s2=min(accel, atc_accel),
+                turn_max_g=v["ATC_TURN_MAX_G"] if ardupilot else 0.6,
+                pivot_angle_deg=v["WP_PIVOT_ANGLE"] if ardupilot else 60.0,
+                pivot_rate_deg_s=v["WP_PIVOT_RATE"] if ardupilot else 60.0,
+                turn_radius_m=v["TURN_RADIUS"] if ardupilot else 0.9, speed_accel_m_s2=atc_accel, **lags)
+        return self._drive
 
 
-def _set(rover, name: str, value: float) -> None:
-    if name in ("WP_RADIUS", "NAV_ACC_RAD") and value > 0:
-        rover.nav.acceptance_radius_m = value
-    elif name in ("WP_SPEED", "CRUISE_SPEED", "GND_SPEED_TRIM") and value > 0:
-        rover.kin.speed_m_s = value
-
-
-def _value_msg(rover, index: int):
-    names = _NAMES[rover.flavour]
-    name, kind = names[index]
-    return rover.mav.param_value_encode(name.encode(), _get(rover, name), kind, len(names), index)
-
-
-def _index(rover, name: str) -> int | None:
-    for i, (n, _) in enumerate(_NAMES[rover.flavour]):
-        if n == name:
-            return i
-    return None
+# ------------------------------------------------------------------- MAVLink
+def _value_msg(rover, name: str, index: int):
+    table: ParamTable = rover.param_table
+    return rover.mav.param_value_encode(name.encode(), table.get(name), table.kind(name), len(table.names), index)
 
 
 def handle(rover, msg) -> None:
+    table: ParamTable = rover.param_table
     kind = msg.get_type()
     if kind == "PARAM_REQUEST_LIST":
-        for i in range(len(_NAMES[rover.flavour])):
-            rover.send(_value_msg(rover, i))
+        for i, name in enumerate(table.names):
+            rover.send(_value_msg(rover, name, i))
         return
     name = msg.param_id.rstrip("\0") if isinstance(msg.param_id, str) else msg.param_id.decode().rstrip("\0")
     if kind == "PARAM_REQUEST_READ":
-        index = _index(rover, name) if msg.param_index < 0 else msg.param_index
-        if index is not None and 0 <= index < len(_NAMES[rover.flavour]):
-            rover.send(_value_msg(rover, index))
+        if msg.param_index < 0:
+            if name in table.names:
+                rover.send(_value_msg(rover, name, BY_NAME_INDEX))
+        elif msg.param_index < len(table.names):
+            rover.send(_value_msg(rover, table.names[msg.param_index], msg.param_index))
     elif kind == "PARAM_SET":
-        index = _index(rover, name)
-        if index is None:
+        if name not in table.names:
             return
-        if name not in _READ_ONLY:
-            _set(rover, name, float(msg.param_value))
-        rover.send(_value_msg(rover, index))
+        if table.set(name, float(msg.param_value)):
+            if name in ("WP_SPEED", "CRUISE_SPEED", "GND_SPEED_TRIM"):
+                rover.kin.speed_m_s = table.speed_m_s()
+                rover.wp_speed_m_s = table.speed_m_s()
+        rover.send(_value_msg(rover, name, BY_NAME_INDEX))

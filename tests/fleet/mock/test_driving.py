@@ -12,9 +12,9 @@ LAT, LON = 47.3977, 8.5456
 
 
 def test_time_scaled_mission_reaches_each_item_then_holds(gcs):
-    # 40 m north at 2 m/s is 20 s of simulated time; at 20x that is about one second.
+    # 40 m north at 2 m/s is 23 s of simulated time with 1 m/s/s ramps; at 20x about a second.
     spec = RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=20.0, speed_m_s=2.0,
-                     acceptance_radius_m=1.0, battery_s=40.0)
+                     acceptance_radius_m=1.0, battery_s=80.0)
     with MockFleet.spawn([spec]) as fleet:
         g = gcs(fleet.rovers[0].url)
         north_40m = LAT + 40.0 / 111_319.5
@@ -42,7 +42,7 @@ def test_time_scaled_mission_reaches_each_item_then_holds(gcs):
         assert (a.x, a.y) == (b.x, b.y) and b.vx == 0 and b.vy == 0
         assert 38.0 < b.x < 41.0 and 17.0 < b.y < 21.0                # within the acceptance radius
         battery = g.recv("SYS_STATUS", 2, sysid=1).battery_remaining
-        assert 15 <= battery <= 35                                     # ~30 s of 40 s driving used
+        assert 15 <= battery <= 65      # 40 s of 80 s driving, counted in whole simulation steps (4 s at 20x)
 
 
 def test_spec_is_validated_where_it_enters():
