@@ -273,7 +273,7 @@ class VehicleBridge:
         if a.vehicle != cfg.vehicle:
             raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
         t0 = time.monotonic_ns()
-        mission = plan_to_missions(a.plan_json(), self.frame, cfg.flavour)[cfg.vehicle]
+        mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
         with self._state.lock:  # until the new mission is in, reached items map to nothing
             self._state.waypoint_of_seq = {}
             self._state.last_seq = -1

@@ -8,11 +8,13 @@ sender's wall clock (``time.time_ns()``). Dicts appear only at the JSON edge:
 from __future__ import annotations
 
 import json
+import math
 import time
 from dataclasses import MISSING, asdict, dataclass, field, fields
 from typing import Any
 
 from fleet.errors import RecordError
+from mtusp.document import Plan, VehiclePlan
 
 
 def _decode(cls, payload: bytes | str | dict) -> dict:
@@ -89,7 +91,8 @@ class Assignment:
 
     ``waypoints_xy`` are map-frame metres; the first is where the vehicle
     stood when the plan was made. ``start`` asks the bridge to arm, switch to
-    AUTO and start the mission once the upload is verified.
+    AUTO and start the mission once the upload is verified. ``sensor_range_m``
+    None is an unlimited range (the plan JSON's null).
     """
 
     vehicle: str
@@ -98,7 +101,7 @@ class Assignment:
     surveillance: tuple[int, ...] = ()
     start: bool = True
     reason: str = "initial"
-    sensor_range_m: float = 0.0
+    sensor_range_m: float | None = None
     alpha: float = 1.0
 
     def __post_init__(self) -> None:
@@ -108,18 +111,12 @@ class Assignment:
         object.__setattr__(self, "waypoints_xy", pts)
         object.__setattr__(self, "surveillance", tuple(int(i) for i in self.surveillance))
 
-    def plan_json(self) -> dict[str, Any]:
-        """This vehicle's part as a one-vehicle plan JSON (DESIGN.md contract)."""
-        return {
-            "vehicles": [
-                {"id": self.vehicle, "waypoints": [list(p) for p in self.waypoints_xy],
-                 "surveillance": list(self.surveillance)}
-            ],
-            "sensor_range": self.sensor_range_m,
-            "alpha": self.alpha,
-            "objective": {},
-            "stats": {"version": self.plan_version},
-        }
+    def plan(self) -> Plan:
+        """This vehicle's part as a one-vehicle plan document (docs/plan-format.md)."""
+        rng = math.inf if self.sensor_range_m is None else self.sensor_range_m
+        return Plan(vehicles=(VehiclePlan(id=self.vehicle, waypoints=self.waypoints_xy,
+                                          surveillance=self.surveillance),),
+                    sensor_range_m=rng, alpha=self.alpha)
 
     def to_json(self) -> bytes:
         d = asdict(self)

@@ -30,7 +30,7 @@ _EXPORTS = {
     "start_mission": "mission_io.protocol",
     "verify_mission": "mission_io.protocol",
     "UploadResult": "mission_io.protocol",
-    "upload_fleet": "mission_io.fleet_upload",
+    "upload_fleet": "mission_io.upload_many",
     "MissionIOError": "mission_io.errors",
     "MissionInputError": "mission_io.errors",
     "MissionFileError": "mission_io.errors",

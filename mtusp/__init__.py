@@ -10,11 +10,13 @@ from mtusp.area import Area
 from mtusp.errors import MapError, MtuspError, PlanInputError
 from mtusp.maps import (bundled_map, coarsen, from_array, inflate, load_map, manhattan, random_area, read_map)
 from mtusp.planner import METHODS, plan
-from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
+from mtusp.document import Objective, Plan, PlanDocumentError, PlanStats, VehiclePlan, Verification, plan_schema
+from mtusp.result import PlanResult
 from mtusp.visibility import VerificationReport, seen_mask, segment_free, verify
 
 __all__ = [
     "Area", "MapError", "MtuspError", "PlanInputError", "bundled_map", "coarsen", "from_array", "inflate", "load_map",
-    "manhattan", "random_area", "read_map", "METHODS", "plan", "Plan", "PlanResult", "PlanStats", "VehiclePlan",
+    "manhattan", "random_area", "read_map", "METHODS", "plan", "Objective", "Plan", "PlanDocumentError", "PlanResult", "PlanStats",
+    "VehiclePlan", "Verification", "plan_schema",
     "VerificationReport", "seen_mask", "segment_free", "verify",
 ]

@@ -1,6 +1,6 @@
 """The area to survey: an occupancy grid with its metric frame.
 
-Frame (see DESIGN.md): metric ENU, x east along the columns, y north up the
+Frame (see docs/plan-format.md): metric ENU, x east along the columns, y north up the
 rows. Cell (r, c), with r counted from the top row, has its centre at
 ``origin + ((c + 0.5) * res, (H - r - 0.5) * res)``.
 """
@@ -64,6 +64,13 @@ class Area:
         x = self.origin[0] + (np.asarray(c) + 0.5) * self.resolution
         y = self.origin[1] + (self.height - np.asarray(r) - 0.5) * self.resolution
         return x, y
+
+    def cells_bounds(self, r0: int, r1: int, c0: int, c1: int) -> tuple[float, float, float, float]:
+        """Map-frame (xmin, ymin, xmax, ymax) in metres of cells r0..r1 x c0..c1 (inclusive, r from the top)."""
+        half = 0.5 * self.resolution
+        x0, y1 = self.cell_center(r0, c0)
+        x1, y0 = self.cell_center(r1, c1)
+        return float(x0) - half, float(y0) - half, float(x1) + half, float(y1) + half
 
     def to_grid(self, x, y):
         """Continuous grid coordinates (u along columns, v down the rows) of a point."""

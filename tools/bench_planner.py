@@ -35,6 +35,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
@@ -88,9 +90,9 @@ def job_first(name: str, repeats: int, seed: int) -> dict:
         last = mtusp.plan(area, starts, r, iterations=0, time_limit_s=None, seed=seed)
         times.append(time.monotonic() - t)
     return {"job": "first", "instance": name, "seed": seed, "seconds": [round(t, 3) for t in times],
-            "median_s": round(statistics.median(times), 3), "makespan_m": round(last.plan.makespan, 2),
+            "median_s": round(statistics.median(times), 3), "makespan_m": round(last.plan.makespan_m, 2),
             "ok": last.report.ok, "coverage": last.report.coverage, "sets": last.stats.sets,
-            "candidates": last.stats.candidates, "setup_s": last.stats.seconds_setup, **_memory()}
+            "candidates": last.stats.candidates, "setup_s": last.stats.setup_s, **_memory()}
 
 
 def job_ours(name: str, method: str, budget: float, seed: int) -> dict:
@@ -101,7 +103,7 @@ def job_ours(name: str, method: str, budget: float, seed: int) -> dict:
     res = mtusp.plan(area, starts, r, alpha=1.0, time_limit_s=budget, seed=seed, method=method)
     wall = time.monotonic() - t
     return {"job": "budget", "instance": name, "method": method, "budget_s": budget, "seed": seed,
-            "wall_s": round(wall, 3), "makespan_m": round(res.plan.makespan, 2), "total_m": round(res.plan.total, 2),
+            "wall_s": round(wall, 3), "makespan_m": round(res.plan.makespan_m, 2), "total_m": round(res.plan.total_m, 2),
             "ok": res.report.ok, "coverage": res.report.coverage, "iterations": res.stats.iterations,
             "sets": res.stats.sets, **_memory()}
 
@@ -179,8 +181,168 @@ def job_ortools(name: str, method: str, budget: float, seed: int, exact: bool) -
     return out
 
 
+# ---- the peer suite (issue 10): the stock peer of tools/peer_stock.py against ours, on tools/instances.py ----
+
+def _peer_memory_and_check(inst, paths: dict, targets) -> dict:
+    import mtusp
+
+    rep = mtusp.verify(inst.area, paths, inst.sensor_range_m, targets)
+    lengths = [float(np.hypot(*np.diff(w, axis=0).T).sum()) if len(w) > 1 else 0.0
+               for w in (np.asarray(p, dtype=float).reshape(-1, 2) for p in paths.values())]
+    return {"makespan_m": round(max(lengths), 2), "total_m": round(sum(lengths), 2), "ok": rep.ok,
+            "coverage": rep.coverage, "check": rep.summary(), **_memory()}
+
+
+def job_peer_suite(name: str, solver: str, budget: float, seed: int) -> dict:
+    """One solver on one instance at one budget; both plans checked by ``mtusp.verify`` against the same
+    targets (the free cells reachable from the starts, computed by the peer's own code)."""
+    import mtusp
+    from tools.instances import load as load_instance
+    from tools.peer_stock import plan_peer, reachable_targets
+
+    inst = load_instance(name)
+    targets = reachable_targets(inst.area, inst.starts)
+    out = {"job": "peer", "instance": name, "solver": solver, "budget_s": budget, "seed": seed,
+           "shape": list(inst.area.shape), "vehicles": inst.vehicles, "sensor_range_m": inst.sensor_range_m,
+           "target_cells": int(targets.sum()), "mtusp_module": mtusp.__file__}
+    if solver == "peer":
+        t = time.monotonic()
+        res = plan_peer(inst.area, inst.starts, inst.sensor_range_m, time_limit_s=budget)
+        wall = time.monotonic() - t
+        c = res.cover
+        out.update(wall_s=round(wall, 3), first_plan_s=_round(res.first_solution_s), status=res.status,
+                   solutions=res.solutions, viewpoints=len(c.cells), greedy=c.greedy, singletons=c.singletons,
+                   stride=c.lattice_stride, candidates=c.candidates, candidates_viewed=c.candidates_viewed,
+                   cover_truncated=c.truncated, cover_s=round(c.elapsed_s, 3),
+                   distances_s=round(res.distances_s, 3), search_s=round(res.search_s, 3),
+                   pull_s=round(res.pull_s, 3), model_makespan_m=_round(res.model_makespan_m))
+        paths = {f"ugv{v + 1}": p for v, p in enumerate(res.paths)}
+    elif solver == "ours":
+        first: list[float] = []
+        t = time.monotonic()
+
+        def progress(msg: str) -> None:  # plan() reports its constructed plan as "first plan after ..."
+            if not first and msg.startswith("first plan"):
+                first.append(time.monotonic() - t)
+
+        res = mtusp.plan(inst.area, list(inst.starts), inst.sensor_range_m, alpha=1.0, **{_budget_keyword(): budget},
+                         seed=seed,
+                         on_progress=progress)
+        wall = time.monotonic() - t
+        stats = getattr(res, "stats", None)  # informative only (names differ across planner versions)
+        out.update(wall_s=round(wall, 3), first_plan_s=_round(first[0] if first else None),
+                   iterations=getattr(stats, "iterations", None),
+                   setup_s=getattr(stats, "setup_s", getattr(stats, "seconds_setup", None)),
+                   sets=getattr(stats, "sets", None), own_check_ok=getattr(getattr(res, "report", None), "ok", None),
+                   viewpoints=sum(len(getattr(v, "surveillance", ())) for v in res.plan.vehicles))
+        paths = {v.id: np.asarray(v.waypoints, dtype=float) for v in res.plan.vehicles}
+    else:
+        raise ValueError(f"unknown solver {solver!r}: use peer or ours")
+    out.update(_peer_memory_and_check(inst, paths, targets))
+    return out
+
+
+def _budget_keyword() -> str:
+    """plan()'s wall-time keyword: ``time_limit_s`` (``seconds`` before the rename), so the suite also measures
+    earlier planner versions (the baseline in docs/benchmarks.md)."""
+    import inspect
+
+    import mtusp
+
+    return "time_limit_s" if "time_limit_s" in inspect.signature(mtusp.plan).parameters else "seconds"
+
+
+def _round(x, nd: int = 3):
+    return None if x is None else round(float(x), nd)
+
+
+def geomean(values: list[float]) -> float | None:
+    return float(np.exp(np.mean(np.log(values)))) if values else None
+
+
+def summarize_peer(results: list[dict]) -> list[str]:
+    """The comparison table: per instance and budget, the peer, ours, ratio ours / peer; geometric means."""
+    rows: dict = {}
+    for r in results:
+        key = (r["instance"], r.get("budget_s", r.get("budget")))
+        rows.setdefault(key, {})[r["solver"]] = r
+    lines = ["peer (greedy viewpoint cover + OR-Tools) against ours, makespan in m (polyline, mtusp.verify), "
+             "ratio = ours / peer; wall = the call, set-up included; proc = the whole subprocess; "
+             "MiB = peak RSS (+ largest child)",
+             f"{'instance':<17} {'cells':>7} {'N':>2} {'R':>3} {'T s':>4} {'peer m':>8} {'ours m':>8} {'ratio':>6} "
+             f"{'ok p/o':>7} {'first s p/o':>11} {'wall s p/o':>11} {'proc s p/o':>11} {'MiB p/o':>13}  notes"]
+    by_budget: dict = {}
+    for (name, budget), pair in rows.items():
+        p, o = pair.get("peer"), pair.get("ours")
+        errs = [f"{k}: {v['error']}" for k, v in pair.items() if "error" in v]
+        if errs or p is None or o is None:
+            lines.append(f"{name:<17} {'':>7} {'':>2} {'':>3} {budget:>4g} ERROR {'; '.join(errs) or 'missing run'}")
+            continue
+        ratio = o["makespan_m"] / p["makespan_m"] if (p["ok"] and o["ok"] and p["makespan_m"] > 0) else None
+        if ratio is not None:
+            by_budget.setdefault(budget, []).append(ratio)
+        shape = "x".join(map(str, p["shape"]))
+
+        def pair_of(k: str, spec: str = "{:.1f}") -> str:
+            return f"{_fmt(p.get(k), spec)}/{_fmt(o.get(k), spec)}"
+
+        mem = (f"{p['peak_rss_mib']:.0f}/{o['peak_rss_mib']:.0f}"
+               + (f"+{o['peak_rss_children_mib']:.0f}" if o["peak_rss_children_mib"] else ""))
+        notes = (f"peer {p['viewpoints']} vp ({p['singletons']} single{', cover cut' if p['cover_truncated'] else ''}),"
+                 f" {p['solutions']} sols; ours {o['viewpoints']} vp, {_fmt(o['iterations'], '{}')} it")
+        lines.append(f"{name:<17} {shape:>7} {p['vehicles']:>2} {p['sensor_range_m']:>3.0f} {budget:>4g} "
+                     f"{p['makespan_m']:>8.1f} {o['makespan_m']:>8.1f} {_fmt(ratio, '{:.3f}'):>6} "
+                     f"{('yes' if p['ok'] else 'NO') + '/' + ('yes' if o['ok'] else 'NO'):>7} "
+                     f"{pair_of('first_plan_s', '{:.2f}'):>11} {pair_of('wall_s'):>11} {pair_of('process_s'):>11} "
+                     f"{mem:>13}  {notes}")
+    for budget, ratios in by_budget.items():
+        lines.append(f"geometric mean of ours / peer at {budget:g} s: {geomean(ratios):.3f} over {len(ratios)} "
+                     f"instances (best {min(ratios):.3f}, worst {max(ratios):.3f})")
+    return lines
+
+
+def main_peer(args, ap) -> int:
+    from tools.instances import QUICK, SPECS
+
+    names = (args.instances.split(",") if args.instances else list(QUICK if args.quick else SPECS))
+    for n in names:
+        if n not in SPECS:
+            ap.error(f"unknown instance {n!r} for --suite peer; choose from {', '.join(SPECS)}")
+    budgets = [float(b) for b in (args.budgets or ("2" if args.quick else "10,60")).split(",")]
+    if any(not b > 0 for b in budgets):
+        ap.error(f"budgets must be positive seconds, got {args.budgets}")
+    seed = int(args.seeds.split(",")[0])
+    try:
+        import ortools
+    except ImportError:
+        ap.error("OR-Tools is not installed: pip install -e '.[bench]' (or pip install ortools)")
+    meta = {"argv": sys.argv, "suite": "peer", "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "cpus": os.cpu_count(), "python": sys.version.split()[0], "ortools": ortools.__version__,
+            **_git_state()}
+    specs = [{"kind": "peer", "instance": n, "solver": s, "budget": b, "seed": seed}
+             for b in budgets for n in names for s in ("peer", "ours")]
+    results = []
+    for k, spec in enumerate(specs):
+        label = " ".join(f"{key}={val}" for key, val in spec.items())
+        print(f"[{k + 1}/{len(specs)}] {label}", file=sys.stderr, flush=True)
+        load_before = os.getloadavg()[0]
+        t = time.monotonic()
+        res = run_job(spec, 3 * spec["budget"] + 300.0)
+        res["process_s"] = round(time.monotonic() - t, 3)
+        res["load_1min"] = [round(load_before, 2), round(os.getloadavg()[0], 2)]  # the machine's, before and after
+        res.setdefault("solver", spec["solver"])
+        res.setdefault("instance", spec["instance"])
+        results.append(res)
+        if args.out:
+            args.out.write_text(json.dumps({"meta": meta, "results": results}, indent=1))
+    print("\n".join(summarize_peer(results)))
+    return 0
+
+
 def worker(spec: dict) -> dict:
     kind = spec["kind"]
+    if kind == "peer":
+        return job_peer_suite(spec["instance"], spec["solver"], spec["budget"], spec["seed"])
     if kind == "first":
         return job_first(spec["instance"], spec["repeats"], spec["seed"])
     if spec["method"].startswith("ortools"):
@@ -295,11 +457,16 @@ def main(argv: list[str] | None = None) -> int:
                     help="compute every distance for OR-Tools (counts against its budget) instead of hub bounds")
     ap.add_argument("--quick", action="store_true", help="small maps, 3 s budget, one first-plan repeat")
     ap.add_argument("--out", type=Path, default=None, help="write all results as JSON here")
+    ap.add_argument("--suite", choices=("ortools", "peer"), default="ortools",
+                    help="ortools: ours and the paper's method against OR-Tools models of our cover (issue 2); "
+                         "peer: ours against the stock peer of tools/peer_stock.py on tools/instances.py (issue 10)")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.worker is not None:
         print(json.dumps(worker(json.loads(args.worker))), flush=True)
         return 0
+    if args.suite == "peer":
+        return main_peer(args, ap)
     names = (args.instances or ("random-64-64-20,lak307d" if args.quick else ",".join(INSTANCES))).split(",")
     for n in names:
         if n not in INSTANCES:

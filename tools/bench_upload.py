@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MAVLINK20", "1")
 
 from fleet.mock import MockFleet, RoverSpec  # noqa: E402
-from mission_io.fleet_upload import VehicleTarget, upload_fleet  # noqa: E402
+from mission_io.upload_many import VehicleTarget, upload_fleet  # noqa: E402
 from mission_io.items import Mission, Waypoint  # noqa: E402
 from mission_io.link import MavLink  # noqa: E402
 from mission_io.protocol import upload_mission  # noqa: E402

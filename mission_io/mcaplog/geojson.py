@@ -1,18 +1,23 @@
 """GeoJSON (WGS84, RFC 7946) of the map, the cover and the plan, for the log's Foxglove Map panel.
 
 Map-frame rectangles become polygons through a :class:`~mission_io.geodesy.GeoFrame`.
-The functions take the planner's records by shape only (``area.free``, ``area.resolution``,
-``area.origin``; cover rectangles with ``r0, r1, c0, c1``; the plan JSON), so mission_io does
-not import the planner.
+The cell geometry is the planner's own: :meth:`mtusp.area.Area.cells_bounds` gives the
+map-frame bounds of a block of cells (cover rectangles are :class:`mtusp.cover.Rect`), and
+the routes come from the typed plan document (:class:`mtusp.document.Plan`).
 """
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable
 
 import numpy as np
 
 from mission_io.geodesy import GeoFrame
+from mtusp.area import Area
+from mtusp.cover import Rect
+from mtusp.document import Plan
+
+from .errors import LogArgumentTypeError
 
 
 def _ring(frame: GeoFrame, x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
@@ -22,12 +27,10 @@ def _ring(frame: GeoFrame, x0: float, y0: float, x1: float, y1: float) -> list[l
     return [[round(float(a), 8), round(float(b), 8)] for a, b in zip(lon, lat)]
 
 
-def _cells_box(area: Any, r0: int, r1: int, c0: int, c1: int) -> tuple[float, float, float, float]:
-    """Map-frame (x0, y0, x1, y1) of cells r0..r1 x c0..c1 (inclusive, rows from the top)."""
-    res = float(area.resolution)
-    ox, oy = (float(v) for v in area.origin)
-    height = np.asarray(area.free).shape[0]
-    return ox + c0 * res, oy + (height - r1 - 1) * res, ox + (c1 + 1) * res, oy + (height - r0) * res
+def _check_area(area: object) -> Area:
+    if not isinstance(area, Area):
+        raise LogArgumentTypeError(f"area of type {type(area).__name__} not understood: an mtusp.area.Area expected")
+    return area
 
 
 def _blocked_rects(free: np.ndarray) -> list[tuple[int, int, int, int]]:
@@ -48,13 +51,14 @@ def _blocked_rects(free: np.ndarray) -> list[tuple[int, int, int, int]]:
     return rects
 
 
-def area_geojson(area: Any, frame: GeoFrame) -> dict[str, Any]:
+def area_geojson(area: Area, frame: GeoFrame) -> dict[str, Any]:
     """The map's outline and its obstacles (merged blocked cells) as a FeatureCollection."""
-    free = np.asarray(area.free, dtype=bool)
+    area = _check_area(area)
+    free = area.free
     h, w = free.shape
-    outline = _ring(frame, *_cells_box(area, 0, h - 1, 0, w - 1))
-    obstacles = [[_ring(frame, *_cells_box(area, r0, r1, c0, c1))] for r0, r1, c0, c1 in _blocked_rects(free)]
-    features = [{"type": "Feature", "properties": {"kind": "map", "name": str(getattr(area, "name", "area")),
+    outline = _ring(frame, *area.cells_bounds(0, h - 1, 0, w - 1))
+    obstacles = [[_ring(frame, *area.cells_bounds(r0, r1, c0, c1))] for r0, r1, c0, c1 in _blocked_rects(free)]
+    features = [{"type": "Feature", "properties": {"kind": "map", "name": str(area.name),
                                                    "resolution_m": float(area.resolution)},
                  "geometry": {"type": "Polygon", "coordinates": [outline]}}]
     if obstacles:
@@ -63,33 +67,35 @@ def area_geojson(area: Any, frame: GeoFrame) -> dict[str, Any]:
     return {"type": "FeatureCollection", "features": features}
 
 
-def cover_geojson(rects: Iterable[Any], area: Any, frame: GeoFrame) -> dict[str, Any]:
+def cover_geojson(rects: Iterable[Rect], area: Area, frame: GeoFrame) -> dict[str, Any]:
     """One polygon per cover rectangle (``set`` is its index, as in the plan's sets)."""
+    area = _check_area(area)
     features = []
     for i, q in enumerate(rects):
-        box = _cells_box(area, q.r0, q.r1, q.c0, q.c1)
+        if not isinstance(q, Rect):
+            raise LogArgumentTypeError(f"cover rectangle {i} of type {type(q).__name__} not understood: "
+                                       "an mtusp.cover.Rect expected")
+        box = area.cells_bounds(q.r0, q.r1, q.c0, q.c1)
         features.append({"type": "Feature",
-                          "properties": {"kind": "cover", "set": i,
-                                         "cells": (q.r1 - q.r0 + 1) * (q.c1 - q.c0 + 1)},
+                          "properties": {"kind": "cover", "set": i, "cells": q.cell_count},
                           "geometry": {"type": "Polygon", "coordinates": [_ring(frame, *box)]}})
     return {"type": "FeatureCollection", "features": features}
 
 
-def plan_geojson(plan_json: dict[str, Any], frame: GeoFrame) -> dict[str, Any]:
+def plan_geojson(plan: Plan, frame: GeoFrame) -> dict[str, Any]:
     """Each vehicle's route as a LineString and its surveillance points as a MultiPoint."""
+    if not isinstance(plan, Plan):
+        raise LogArgumentTypeError(f"plan of type {type(plan).__name__} not understood: an mtusp.document.Plan expected")
     features = []
-    for v in plan_json.get("vehicles", []):
-        pts: Sequence[Sequence[float]] = v.get("waypoints", [])
-        if not pts:
-            continue
-        xy = np.asarray(pts, dtype=float).reshape(-1, 2)
+    for v in plan.vehicles:
+        xy = v.waypoints
         lat, lon, _ = frame.to_wgs84(xy[:, 0], xy[:, 1])
         coords = [[round(float(a), 8), round(float(b), 8)] for a, b in zip(np.atleast_1d(lon), np.atleast_1d(lat))]
-        vid = str(v.get("id", "?"))
+        vid = v.id
         line = coords if len(coords) > 1 else coords * 2
         features.append({"type": "Feature", "properties": {"kind": "route", "vehicle": vid},
                          "geometry": {"type": "LineString", "coordinates": line}})
-        seen = [coords[i] for i in v.get("surveillance", []) if 0 <= int(i) < len(coords)]
+        seen = [coords[i] for i in v.surveillance]
         if seen:
             features.append({"type": "Feature", "properties": {"kind": "surveillance", "vehicle": vid},
                              "geometry": {"type": "MultiPoint", "coordinates": seen}})

@@ -10,9 +10,11 @@ so a log opens on Foxglove's Map panel.
 from __future__ import annotations
 
 import re
+from typing import Any
+
+from mtusp.document import VehicleIdError, check_vehicle_id, plan_schema
 
 from .errors import LogError
-from typing import Any
 
 MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
@@ -23,14 +25,12 @@ TOPIC_MAP = "/map"
 TOPIC_COVER = "/cover"
 TOPIC_PLAN_GEOJSON = "/plan/geojson"
 
-_VEHICLE_RE = re.compile(r"^[A-Za-z0-9_\-]+$")
-
-
 def check_vehicle(vehicle: str) -> str:
-    """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise ValueError."""
-    if not isinstance(vehicle, str) or not _VEHICLE_RE.match(vehicle):
-        raise LogError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
-    return vehicle
+    """Return ``vehicle`` if it is a vehicle id (:func:`mtusp.document.check_vehicle_id`), else raise LogError."""
+    try:
+        return check_vehicle_id(vehicle)
+    except VehicleIdError as exc:
+        raise LogError(str(exc)) from None
 
 
 def status_topic(vehicle: str) -> str:
@@ -101,37 +101,15 @@ GEOJSON: dict[str, Any] = {
     "properties": {"geojson": {"type": "string", "description": "GeoJSON data encoded as a UTF-8 string"}},
 }
 
-_WAYPOINT = {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2}
-
 PLAN: dict[str, Any] = {
     "title": "mtusp.Plan",
-    "description": "A fleet plan (the plan JSON of DESIGN.md) with its version and the reason it was made",
+    "description": "A fleet plan (the plan file of docs/plan-format.md) with its version and the reason it was made",
     "type": "object",
     "required": ["version", "reason", "plan"],
     "properties": {
         "version": {"type": "integer", "minimum": 0},
         "reason": {"type": "string", "description": "why this plan was made: initial, replan after ugv2 lost, ..."},
-        "plan": {
-            "type": "object",
-            "properties": {
-                "vehicles": {
-                    "type": "array",
-                    "items": {
-                        "type": "object",
-                        "properties": {
-                            "id": {"type": "string"},
-                            "waypoints": {"type": "array", "items": _WAYPOINT},
-                            "surveillance": {"type": "array", "items": {"type": "integer"}},
-                        },
-                    },
-                },
-                "sensor_range": {"type": "number"},
-                "alpha": {"type": "number"},
-                "objective": {"type": "object"},
-                "stats": {"type": "object"},
-            },
-            "additionalProperties": True,
-        },
+        "plan": plan_schema(),  # mtusp/schemas/plan.schema.json as it is
     },
 }
 

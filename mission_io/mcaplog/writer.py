@@ -20,6 +20,10 @@ from typing import Any, BinaryIO
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
+from mtusp.area import Area
+from mtusp.cover import Cover
+from mtusp.document import Plan, PlanDocumentError
+
 from . import schemas
 from .errors import LogArgumentTypeError, LogClosedError, LogError
 
@@ -140,24 +144,31 @@ class RunLog:
 
     # -- public writers -----------------------------------------------------------------
 
-    def plan(self, plan_json: dict[str, Any], version: int, reason: str, t_ns: int | None = None,
+    def plan(self, plan: Plan | dict[str, Any], version: int, reason: str, t_ns: int | None = None,
              frame: Any = None) -> None:
-        """Log a plan (the plan JSON) on ``/plan`` with its version and the reason it was made.
+        """Log a plan document on ``/plan`` with its version and the reason it was made.
 
-        With a :class:`~mission_io.geodesy.GeoFrame` as ``frame``, the routes also go to
-        ``/plan/geojson`` (``foxglove.GeoJSON``) for the Map panel.
+        ``plan`` is a :class:`mtusp.document.Plan`, or its JSON (read, and refused naming
+        the bad field, by ``Plan.from_json``). With a :class:`~mission_io.geodesy.GeoFrame`
+        as ``frame``, the routes also go to ``/plan/geojson`` (``foxglove.GeoJSON``).
         """
-        if not isinstance(plan_json, dict):
-            raise LogError(f"plan_json of type {type(plan_json).__name__} not understood: a dict expected")
+        if isinstance(plan, dict):
+            try:
+                plan = Plan.from_json(plan)
+            except PlanDocumentError as exc:
+                raise LogError(str(exc)) from None
+        if not isinstance(plan, Plan):
+            raise LogError(f"plan of type {type(plan).__name__} not understood: an mtusp.document.Plan expected")
         if isinstance(version, bool) or not isinstance(version, int) or version < 0:
             raise LogError(f"plan version={version!r} not understood: an integer >= 0 expected")
         t = _check_t_ns(t_ns)
-        self._write(schemas.TOPIC_PLAN, schemas.PLAN, {"version": version, "reason": str(reason), "plan": plan_json}, t)
+        self._write(schemas.TOPIC_PLAN, schemas.PLAN,
+                    {"version": version, "reason": str(reason), "plan": plan.to_json()}, t)
         if frame is not None:
             from .geojson import plan_geojson
 
             self._write(schemas.TOPIC_PLAN_GEOJSON, schemas.GEOJSON,
-                        {"geojson": _geojson_text(plan_geojson(plan_json, frame), "plan")}, t)
+                        {"geojson": _geojson_text(plan_geojson(plan, frame), "plan")}, t)
 
     def status(self, vehicle: str, status: dict[str, Any], t_ns: int | None = None) -> None:
         """Log a vehicle's status dict on ``/fleet/<vehicle>/status``."""
@@ -212,10 +223,10 @@ class RunLog:
         from . import geojson
 
         t = _check_t_ns(t_ns)
-        if frame is not None and hasattr(area, "free"):
+        if frame is not None and isinstance(area, Area):
             area_obj, area = area, geojson.area_geojson(area, frame)
             if cover is not None and not isinstance(cover, (dict, str)):
-                cover = geojson.cover_geojson(getattr(cover, "rects", cover), area_obj, frame)
+                cover = geojson.cover_geojson(cover.rects if isinstance(cover, Cover) else cover, area_obj, frame)
         self._write(schemas.TOPIC_MAP, schemas.GEOJSON, {"geojson": _geojson_text(area, "area")}, t)
         if cover is not None:
             self._write(schemas.TOPIC_COVER, schemas.GEOJSON, {"geojson": _geojson_text(cover, "cover")}, t)

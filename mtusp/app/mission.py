@@ -69,6 +69,7 @@ def _missions(args):
     from mission_io.convert import plan_to_missions
     from mission_io.errors import MissionFileError
     from mission_io.geodesy import parse_origin
+    from mtusp.document import Plan, PlanDocumentError
 
     try:
         plan = json.loads(Path(args.plan).read_text())
@@ -76,6 +77,10 @@ def _missions(args):
         raise MissionFileError(f"cannot read plan {args.plan}: {exc.strerror}") from None
     except json.JSONDecodeError as exc:
         raise MissionFileError(f"plan {args.plan} is not JSON ({exc.msg} at line {exc.lineno})") from None
+    try:
+        plan = Plan.from_json(plan)
+    except PlanDocumentError as exc:
+        raise MissionFileError(f"plan {args.plan}: {exc}") from None
     frame = parse_origin(args.origin, args.bearing)
     flavour = "ardupilot" if args.flavour == "auto" else args.flavour
     return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
@@ -108,7 +113,7 @@ def _key(args):
 
 
 def cmd_upload(args) -> int:
-    from mission_io.fleet_upload import parse_vehicle, upload_fleet
+    from mission_io.upload_many import parse_vehicle, upload_fleet
 
     missions = _missions(args)
     targets = [parse_vehicle(v) for v in args.vehicle]
@@ -148,7 +153,7 @@ def cmd_upload(args) -> int:
 
 
 def cmd_download(args) -> int:
-    from mission_io.fleet_upload import open_links, parse_vehicle, resolve_sysid
+    from mission_io.upload_many import open_links, parse_vehicle, resolve_sysid
     from mission_io.protocol import download_mission
     from mission_io.qgc_plan import write_qgc_plan
     from mission_io.wpl import write_wpl

@@ -110,14 +110,13 @@ def run(args) -> int:
                         cover=args.cover, vehicle_ids=args.ids, on_progress=say)
     out = Path(args.out)
     data = result.plan.to_json()
-    data["verification"] = result.report.to_json()
     with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
         files.add(out, "--out").write_text(_dumps(data))
         if args.plot:
             from mtusp.app.plot import save_plan_png
 
             title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
-                     f"{result.plan.makespan:.1f} m, {result.report.coverage * 100:.1f}% seen")
+                     f"{result.plan.makespan_m:.1f} m, {result.report.coverage * 100:.1f}% seen")
             save_plan_png(files.add(Path(args.plot), "--plot"), area, result.plan, result.cover, title)
         if args.log:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)

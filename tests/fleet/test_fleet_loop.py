@@ -72,7 +72,7 @@ class Run:
         def hook(ev):
             if ev.kind == "assigned" and ev.fields["vehicle"] == v and ev.fields["version"] == 1:
                 plan = self.survey.coordinator.plans[0].plan
-                wall_s = plan.vehicle(v).length_m / (SPEED * SCALE)
+                wall_s = plan.vehicle_plan(v).length_m / (SPEED * SCALE)
                 t = threading.Timer(fraction * wall_s, action)
                 t.daemon = True
                 t.start()

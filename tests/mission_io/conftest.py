@@ -39,8 +39,11 @@ def udp_port():
 
 
 @pytest.fixture
-def small_plan() -> dict:
-    return json.loads((DATA / "mission_plan_small.json").read_text())
+def small_plan():
+    """tests/data/mission_plan_small.json as the typed plan document."""
+    from mtusp.document import Plan
+
+    return Plan.from_json(json.loads((DATA / "mission_plan_small.json").read_text()))
 
 
 class MavsdkVehicle:

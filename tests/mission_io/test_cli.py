@@ -8,6 +8,7 @@ import time
 import pytest
 
 from mission_io.convert import plan_to_missions
+from mtusp.document import Plan
 from mission_io.geodesy import GeoFrame
 from mission_io.qgc_plan import read_qgc_plan
 from mtusp.app import main
@@ -43,7 +44,7 @@ def test_a_planner_plan_exported_and_read_by_mavsdk_gives_our_lat_lon_sequence(t
     rc = main(["export", str(plan_path), "--origin", ORIGIN, "--bearing", "30", "--format", "qgc",
                "--flavour", flavour, "--dwell", "2", "--out-dir", str(tmp_path / "qgc")])
     assert rc == 0
-    ours = plan_to_missions(plan, FRAME, flavour, dwell_s=2.0)
+    ours = plan_to_missions(Plan.from_json(plan), FRAME, flavour, dwell_s=2.0)
     assert len(ours) == 2
     for vehicle in plan["vehicles"]:
         vid = vehicle["id"]
@@ -77,7 +78,7 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
         rc = main(["download", "--vehicle", f"ugv1={r1.url}", "--out", str(out), "--timeout", "0.3"])
         assert rc == 0 and "ugv1 (system 1): 5 items (ardupilot)" in capsys.readouterr().out
         back = read_qgc_plan(out)
-        expected = plan_to_missions(json.loads(open("tests/data/mission_plan_small.json").read()), FRAME)["ugv1"]
+        expected = plan_to_missions(Plan.from_json(json.loads(open("tests/data/mission_plan_small.json").read())), FRAME)["ugv1"]
         assert back.positions_deg() == expected.positions_deg()
 
         # the second time the PX4 rover takes it, re-encoded without a home item, and starts

@@ -51,19 +51,10 @@ def test_semantic_layer_decodes_back_from_raw(small_plan):
     assert again.items == m.items
 
 
-@pytest.mark.parametrize("plan, message", [
-    ([], "must be an object"),
-    ({"vehicles": []}, "non-empty list"),
-    ({"vehicles": [{"id": "", "waypoints": [[0, 0]]}]}, "id=''"),
-    ({"vehicles": [{"id": "a", "waypoints": [[0, 0]]}, {"id": "a", "waypoints": [[0, 0]]}]}, "twice"),
-    ({"vehicles": [{"id": "a", "waypoints": []}]}, "waypoints"),
-    ({"vehicles": [{"id": "a", "waypoints": [[0, "x"]]}]}, r"waypoints\[0\]"),
-    ({"vehicles": [{"id": "a", "waypoints": [[0, float("nan")]]}]}, r"waypoints\[0\]"),
-    ({"vehicles": [{"id": "a", "waypoints": [[0, 0]], "surveillance": [1]}]}, "surveillance index 1"),
-])
-def test_bad_plans_are_refused_naming_the_value(plan, message):
-    with pytest.raises(MissionInputError, match=message):
-        plan_to_missions(plan, FRAME)
+def test_only_the_typed_plan_document_is_converted(small_plan):
+    # a bad plan file is refused when it is read (tests/mtusp/test_document.py), not here
+    with pytest.raises(MissionInputError, match="Plan.from_json"):
+        plan_to_missions(small_plan.to_json(), FRAME)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from mission_io.errors import MissionError, MissionTimeoutError
-from mission_io.fleet_upload import VehicleTarget, upload_fleet
+from mission_io.upload_many import VehicleTarget, upload_fleet
 from mission_io.items import Mission, RawItem, Waypoint
 from mission_io.link import MavLink
 from mission_io.protocol import clear_mission, compare_missions, download_mission, upload_mission

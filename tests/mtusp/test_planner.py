@@ -30,7 +30,7 @@ def test_figure5_cross_maximal_cover_gives_makespan_zero(data_dir, method):
     middle = _centre(area, 5, 5)
     result = mtusp.plan(area, [middle], math.inf, method=method, iterations=20, time_limit_s=None, seed=1)
     _assert_valid(result)
-    assert result.plan.makespan == 0.0
+    assert result.plan.makespan_m == 0.0
 
 
 def test_figure5_cross_disjoint_partition_does_not(data_dir):
@@ -40,7 +40,7 @@ def test_figure5_cross_disjoint_partition_does_not(data_dir):
                         time_limit_s=None, seed=1)
     _assert_valid(result)
     assert len(result.cover) == 3
-    assert result.plan.makespan > 1.0
+    assert result.plan.makespan_m > 1.0
 
 
 def test_alpha_trades_makespan_for_total_and_may_idle_a_vehicle():
@@ -50,9 +50,9 @@ def test_alpha_trades_makespan_for_total_and_may_idle_a_vehicle():
              for a in (0.0, 1.0)}
     for r in plans.values():
         _assert_valid(r)
-    assert plans[1.0].plan.makespan <= plans[0.0].plan.makespan
-    assert plans[0.0].plan.total <= plans[1.0].plan.total
-    assert plans[1.0].plan.makespan < plans[0.0].plan.makespan  # a real trade on this instance
+    assert plans[1.0].plan.makespan_m <= plans[0.0].plan.makespan_m
+    assert plans[0.0].plan.total_m <= plans[1.0].plan.total_m
+    assert plans[1.0].plan.makespan_m < plans[0.0].plan.makespan_m  # a real trade on this instance
     idle = [v.id for v in plans[0.0].plan.vehicles if v.length_m == 0.0]
     assert idle, "with alpha = 0 and one shared start some vehicle stays home"
 
@@ -78,7 +78,7 @@ def test_plan_json_contract_round_trips():
     assert v["id"] == "ugv1" and v["waypoints"][0] == list(_centre(area, 31, 0))
     assert all(0 <= i < len(v["waypoints"]) for i in v["surveillance"])
     back = mtusp.Plan.from_json(data)
-    assert back.makespan == pytest.approx(data["objective"]["makespan"], abs=1e-5)
+    assert back.makespan_m == pytest.approx(data["objective"]["makespan"], abs=1e-5)
     assert back.vehicles[0].surveillance == tuple(v["surveillance"])
 
 

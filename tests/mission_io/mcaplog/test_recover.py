@@ -26,7 +26,7 @@ CHILD = textwrap.dedent(f"""
     sys.path.insert(0, {str(REPO)!r})
     from mission_io.mcaplog import RunLog
     log = RunLog(sys.argv[1], chunk_size={CHUNK}, flush_interval_s=60.0)
-    log.plan({{"vehicles": []}}, 0, "initial")
+    log.plan({{"vehicles": [{{"id": "ugv1", "waypoints": [[0, 0]]}}], "sensor_range": None, "alpha": 1.0}}, 0, "initial")
     i = 0
     while True:
         log.status("ugv1", {{"i": i, "pad": {PAD!r}}})

@@ -10,10 +10,12 @@ import pytest
 from mcap.reader import make_reader
 
 from mission_io.mcaplog import LogClosedError, LogError, RunLog, iter_records, mavlink_header
+from mtusp.document import Plan
+from mtusp.vehicle import VehicleModel
 
 PLAN = {"vehicles": [{"id": "ugv1", "waypoints": [[0.5, 0.5], [3.5, 0.5]], "surveillance": [1]},
                      {"id": "ugv2", "waypoints": [[0.5, 2.5], [0.5, 4.5]], "surveillance": [1]}],
-        "sensor_range": 3.0, "alpha": 1.0, "objective": {"makespan": 4.0, "total": 7.0},
+        "sensor_range": 3.0, "alpha": 1.0, "objective": {"makespan": 3.0, "total": 5.0},
         "stats": {"sets": 2, "seconds": 0.01, "iterations": 10, "seed": 1}}
 
 
@@ -106,7 +108,9 @@ def test_plans_keep_version_reason_and_the_plan_json(tmp_path):
     _write_run(path, n=2)
     plans = [r.decoded() for r in iter_records(path, ["/plan"])]
     assert [(p["version"], p["reason"]) for p in plans] == [(0, "initial"), (1, "replan after ugv2 lost")]
-    assert plans[1]["plan"] == PLAN
+    # the plan as the document writes it: PLAN's keys unchanged, the default vehicle block added
+    assert plans[1]["plan"] == {**PLAN, "vehicle": VehicleModel().to_json()}
+    assert Plan.from_json(plans[1]["plan"]) == Plan.from_json(PLAN)
 
 
 def test_threads_writing_at_once_lose_nothing(tmp_path):
@@ -139,7 +143,9 @@ def test_bad_values_are_refused_naming_them(tmp_path):
         with pytest.raises(LogError, match="t_ns=-1"):
             log.event("x", t_ns=-1)
         with pytest.raises(LogError, match="version"):
-            log.plan({}, -1, "r")
+            log.plan(PLAN, -1, "r")
+        with pytest.raises(LogError, match=r"vehicles\[1\]\.surveillance\[0\]"):
+            log.plan({**PLAN, "vehicles": [PLAN["vehicles"][0], {**PLAN["vehicles"][1], "surveillance": [7]}]}, 1, "r")
         log.status("ugv1", {"nan": float("nan")})  # logged as null, not lost
     assert [r.decoded() for r in iter_records(tmp_path / "bad.mcap")] == [{"nan": None}]
     with pytest.raises(LogClosedError):
