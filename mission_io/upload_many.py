@@ -57,6 +57,9 @@ class FleetOutcome:
     result: object | None  # protocol.UploadResult
     error: MissionIOError | None
     started: bool = False
+    nav: object | None = None  # navsettings.NavReport, when navigation settings were applied (or kept)
+    held: bool = False
+    """The rover was driving in AUTO: held before the upload, then started from item 1."""
 
     @property
     def ok(self) -> bool:
@@ -104,14 +107,23 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                  signing_key: bytes | None = None, timeout_s: float = 1.0, retries: int = 5,
                  verify: bool = True, start: bool = False, match_flavour: bool = False,
                  heartbeat_timeout_s: float = 3.0, progress: FleetProgress | None = None,
-                 on_done: Callable[[FleetOutcome], None] | None = None) -> dict[str, FleetOutcome]:
+                 on_done: Callable[[FleetOutcome], None] | None = None, nav_model=None,
+                 keep_params: bool = False, min_leg_m: dict[str, float] | None = None) -> dict[str, FleetOutcome]:
     """Upload ``missions[t.vehicle_id]`` to every target concurrently; one outcome per target.
 
     ``links`` (URL -> MavLink) are used as given and left open; otherwise links are opened
     here and closed before returning. ``match_flavour`` re-encodes each mission for the
     autopilot its heartbeat names (ArduPilot: home at seq 0; PX4: none).
+
+    ``nav_model`` (the plan's :class:`mtusp.vehicle.VehicleModel`): before the upload, each
+    vehicle's navigation parameters are set as the plan needs (:func:`mission_io.navsettings.
+    apply_nav_settings`, with ``min_leg_m[vehicle]``; ``keep_params`` only warns); a vehicle
+    that cannot drive the plan fails with :class:`~mission_io.navsettings.SteeringMismatchError`
+    and gets no mission. A rover driving in AUTO is held first and started from item 1 after.
     """
-    from mission_io.protocol import start_mission, upload_mission
+    from mission_io.navsettings import apply_nav_settings
+    from mission_io.params import VehicleParams
+    from mission_io.protocol import hold_if_driving, start_mission, upload_mission
 
     ids = [t.vehicle_id for t in targets]
     if len(set(ids)) != len(ids):
@@ -130,6 +142,8 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         link = links[target.url]
         sysid = target.sysid
         result = None
+        nav = None
+        held = False
         try:
             sysid = resolve_sysid(link, target, heartbeat_timeout_s)
             mission = missions[target.vehicle_id]
@@ -137,19 +151,26 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                 hb = link.wait_heartbeat(sysid, heartbeat_timeout_s)
                 if hb.flavour is not None:
                     mission = with_flavour(mission, hb.flavour)
+            if nav_model is not None:
+                params = VehicleParams(link, sysid, vehicle=target.vehicle_id, timeout_s=min(timeout_s, 0.5),
+                                       retries=min(retries, 3), heartbeat_timeout_s=heartbeat_timeout_s)
+                nav = apply_nav_settings(params, nav_model, vehicle=target.vehicle_id,
+                                         min_leg_m=(min_leg_m or {}).get(target.vehicle_id), keep_params=keep_params)
+            held = hold_if_driving(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
+                                   flavour=mission.flavour, heartbeat_timeout_s=heartbeat_timeout_s)
             cb = (lambda step, done, total: progress(target.vehicle_id, step, done, total)) if progress else None
             result = upload_mission(link, sysid, mission, timeout_s=timeout_s, retries=retries, verify=verify,
                                     progress=cb, vehicle=target.vehicle_id,
                                     heartbeat_timeout_s=heartbeat_timeout_s)
             started = False
-            if start:
+            if start or held:
                 start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                               flavour=mission.flavour)
                 started = True
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started, nav, held)
         except (MissionError, MissionIOError) as exc:
             log.info("%s: %s", target.vehicle_id, exc)  # the caller reports it
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held)
         with lock:
             outcomes[target.vehicle_id] = outcome
         if on_done is not None:

@@ -53,6 +53,9 @@ def register(subparsers) -> None:
     link_options(p)
     p.add_argument("--no-verify", action="store_true", help="do not read the mission back")
     p.add_argument("--start", action="store_true", help="then arm, set AUTO and start the mission")
+    p.add_argument("--keep-params", action="store_true",
+                   help="leave the autopilot's navigation parameters (speed, waypoint radius, pivot turns) as "
+                        "they are; warn where they differ from what the plan's vehicle block needs")
     p.set_defaults(func=cmd_upload)
 
     p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
@@ -130,6 +133,8 @@ def cmd_upload(args) -> int:
 
     def on_done(o) -> None:
         with out_lock:
+            if o.nav is not None:
+                print(o.nav.summary(), flush=True)
             if o.ok:
                 r = o.result
                 print(f"{o.vehicle_id} (system {o.sysid}): {r.items} items uploaded"
@@ -141,7 +146,8 @@ def cmd_upload(args) -> int:
     outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
                             retries=args.retries, verify=not args.no_verify, start=args.start,
                             match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
-                            progress=progress, on_done=on_done)
+                            progress=progress, on_done=on_done, keep_params=args.keep_params,
+                            **_nav_inputs(args.plan))
     if skipped:
         print(f"not uploaded (no --vehicle given): {', '.join(skipped)}")
     failed = [v for v, o in outcomes.items() if not o.ok]
@@ -150,6 +156,15 @@ def cmd_upload(args) -> int:
               f"{', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _nav_inputs(plan_path: str) -> dict:
+    """The plan's vehicle block and each vehicle's shortest leg, for the navigation settings."""
+    from mission_io.navsettings import model_from_plan, shortest_leg_m
+
+    plan = json.loads(Path(plan_path).read_text())  # already read and checked by _missions
+    legs = {v["id"]: shortest_leg_m(v["waypoints"]) for v in plan.get("vehicles", [])}
+    return {"nav_model": model_from_plan(plan), "min_leg_m": {k: d for k, d in legs.items() if d is not None}}
 
 
 def cmd_download(args) -> int:

@@ -36,7 +36,7 @@ def test_assignment_round_trip_and_plan_json_contract():
     a = Assignment("ugv2", 4, [(0, 0), (3.5, 1.0)], surveillance=[1], reason="dropout", sensor_range_m=8.0)
     back = Assignment.from_json(a.to_json())
     assert back == a
-    pj = a.plan_json()
+    pj = a.plan().to_json()
     assert pj["vehicles"] == [{"id": "ugv2", "waypoints": [[0.0, 0.0], [3.5, 1.0]], "surveillance": [1]}]
     assert pj["sensor_range"] == 8.0
     with pytest.raises(RecordError, match="no waypoints"):

@@ -231,17 +231,17 @@ def test_documents_are_checked_when_built_not_only_when_read():
                                      ("a b", False), ("ugv1\n", False), ("*", False), (3, False)])
 def test_one_vehicle_id_rule_for_plan_keys_and_topics(vid, ok):
     from fleet import keys
-    from mission_io.mcaplog import LogError, topics
+    from mission_io.mcaplog import LogError, schemas
 
     assert is_vehicle_id(vid) is ok
     if vid != "ugv1\n":  # Python's re, which jsonschema uses, lets "$" match before a final newline
         assert VALIDATOR.is_valid({"vehicles": [{"id": vid, "waypoints": [[0, 0]]}], "sensor_range": None,
                                    "alpha": 1}) is ok
     if ok:
-        assert check_vehicle_id(vid) == keys.check_vehicle_id(vid) == topics.check_vehicle(vid) == vid
+        assert check_vehicle_id(vid) == keys.check_vehicle_id(vid) == schemas.check_vehicle(vid) == vid
     else:
         for check, error in ((check_vehicle_id, VehicleIdError), (keys.check_vehicle_id, ValueError),
-                             (topics.check_vehicle, LogError)):
+                             (schemas.check_vehicle, LogError)):
             with pytest.raises(error, match="vehicle id"):
                 check(vid)
     assert plan_schema()["properties"]["vehicles"]["items"]["properties"]["id"]["pattern"] == VEHICLE_ID_PATTERN
