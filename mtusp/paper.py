@@ -22,6 +22,7 @@ import numpy as np
 
 from mtusp.objective import SearchResult, objective
 from mtusp.routes import RouteGraph
+from mtusp.stop import StoppingCriterion
 
 log = logging.getLogger(__name__)
 
@@ -73,7 +74,7 @@ class Interchange:
 
 
 def paper_tabu(rg: RouteGraph, routes: list[list[int]], *, alpha: float, rng: np.random.Generator,
-               stop: Callable[[int], bool], config: PaperConfig = PaperConfig(),
+               stop: StoppingCriterion, config: PaperConfig = PaperConfig(),
                on_best: Callable[[int, float], None] | None = None) -> SearchResult:
     """The paper's search from ``routes`` (one list of set ids per vehicle) until ``stop(iteration)``."""
     n = len(routes)

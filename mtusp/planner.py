@@ -309,10 +309,12 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     rng = np.random.default_rng(seed)
     t_setup = time.monotonic() - t0
 
-    warm_routes = _warm_routes(warm_start, ids, inst.cover.rects, area) if warm_start is not None and len(inst.cover) \
-        else None
+    warm_routes = None
+    if warm_start is not None and len(inst.cover):
+        warm_routes = _warm_routes(warm_start, ids, inst.cover.rects, area)
     states, near = first_plan(inst, n, alpha, warm_routes)
-    say(f"first plan after {time.monotonic() - t0:.1f} s: objective {objective([s.cost for s in states], alpha)[0]:.1f}")
+    first = objective([s.cost for s in states], alpha)[0]
+    say(f"first plan after {time.monotonic() - t0:.1f} s: objective {first:.1f}")
 
     end = None if time_limit_s is None else t0 + max(time_limit_s - _reserve(inst.targets), 0.0)
     # the set search gets its share of what is left; the point search after pruning the rest

@@ -1,9 +1,16 @@
-"""Stopping criteria for the search: small callables, combined with ``any_of``."""
+"""Stopping criteria for the searches: small callables behind one protocol, combined with :class:`AnyOf`."""
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Protocol
+
+
+class StoppingCriterion(Protocol):
+    """Called with the number of iterations done; True stops the search."""
+
+    def __call__(self, iteration: int) -> bool: ...
 
 
 @dataclass
@@ -28,7 +35,9 @@ class MaxIterations:
 
 @dataclass
 class AnyOf:
-    criteria: list = field(default_factory=list)
+    """Stop as soon as any of ``criteria`` does (never, when there is none)."""
+
+    criteria: list[StoppingCriterion] = field(default_factory=list)
 
     def __call__(self, iteration: int) -> bool:
         return any(c(iteration) for c in self.criteria)

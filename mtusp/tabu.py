@@ -28,6 +28,7 @@ import numpy as np
 
 from mtusp.objective import SearchResult, objective
 from mtusp.routes import RouteGraph, RouteState
+from mtusp.stop import StoppingCriterion
 
 log = logging.getLogger(__name__)
 
@@ -282,7 +283,7 @@ def best_move(sol: Solution, picks: list[int], near: np.ndarray, close: np.ndarr
 
 
 def tabu_search(rg: RouteGraph, states: list[RouteState], *, alpha: float, near: np.ndarray,
-                rng: np.random.Generator, stop: Callable[[int], bool], config: TabuConfig = TabuConfig(),
+                rng: np.random.Generator, stop: StoppingCriterion, config: TabuConfig = TabuConfig(),
                 on_best: Callable[[int, float], None] | None = None,
                 close: np.ndarray | None = None) -> SearchResult:
     """Improve ``states`` until ``stop(iteration)``; returns the best routes found.

@@ -1,7 +1,6 @@
 """Taut polylines: every segment free, the start and the surveillance points kept."""
 
 import numpy as np
-import pytest
 from hypothesis import given, settings, strategies as st
 
 import mtusp
