@@ -54,6 +54,8 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     elif kind == "MISSION_SET_CURRENT":
         if rover.nav.set_current(msg.seq, rover.kin):
             rover.send_mission_current(force=True)
+    elif kind == "REQUEST_DATA_STREAM":
+        rover.streams.request_data_stream(msg.req_stream_id, msg.req_message_rate, bool(msg.start_stop), now_s)
     elif kind in ("COMMAND_LONG", "COMMAND_INT"):
         _command(rover, msg, now_s)
     elif kind == "SET_MODE":
@@ -119,6 +121,9 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
         sub = int(p[2]) if rover.flavour == "px4" else None
         mode = md.mode_from_custom(rover.flavour, int(p[1]), sub)
         if mode is None:
+            if rover.flavour == "ardupilot":   # Rover::set_mode -> notify_no_such_mode
+                rover.statustext(4, f"No such mode {int(p[1])}")
+                return MAV_RESULT_FAILED
             return MAV_RESULT_UNSUPPORTED
         return MAV_RESULT_ACCEPTED if rover.set_mode(mode) else MAV_RESULT_FAILED
     if cmd == CMD_MISSION_START:
@@ -140,12 +145,20 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
         return MAV_RESULT_ACCEPTED
     if cmd == CMD_DO_SET_MISSION_CURRENT:
         if rover.nav.set_current(int(p[0]), rover.kin):
-            rover.send_mission_current(force=True)
+            rover.follow_up = [42]          # MISSION_CURRENT right after the ACK
             return MAV_RESULT_ACCEPTED
         return MAV_RESULT_DENIED
     if cmd == CMD_NAV_RETURN_TO_LAUNCH:
         return MAV_RESULT_ACCEPTED if rover.set_mode(md.RTL) else MAV_RESULT_FAILED
     if cmd == CMD_DO_CHANGE_SPEED:
+        if rover.flavour == "ardupilot":
+            # Mode::set_desired_speed: the mode's speed, not WP_SPEED; refused outside AUTO (SITL 4.7:
+            # FAILED in MANUAL, HOLD and GUIDED) and for a negative speed. A new mode starts at WP_SPEED.
+            if rover.mode != md.AUTO or p[1] < 0:
+                return MAV_RESULT_FAILED
+            if p[1] > 0:
+                rover.kin.speed_m_s = float(p[1])
+            return MAV_RESULT_ACCEPTED
         if p[1] > 0:
             rover.kin.speed_m_s = float(p[1])
             return MAV_RESULT_ACCEPTED
@@ -177,8 +190,8 @@ def _execute(rover: Rover, msg, now_s: float) -> int | None:
         return rover.set_interval(int(p[0]), p[1], now_s)
     if cmd == CMD_GET_MESSAGE_INTERVAL:
         msg_id = int(p[0])
-        interval = rover.intervals.get(msg_id)
-        interval_us = -1 if interval is None else int(interval * 1e6)
+        interval = rover.streams.interval_s(msg_id)
+        interval_us = -1 if interval is None else int(round(interval * 1e6))
         rover.send(rover.mav.message_interval_encode(msg_id, interval_us))
         return MAV_RESULT_ACCEPTED
     log.debug("sysid %d: command %d unsupported", rover.spec.sysid, cmd)

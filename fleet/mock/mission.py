@@ -37,12 +37,15 @@ class MissionServer:
     ``send(msg)`` transmits a pymavlink message built with ``mav``; ``text(severity, s)``
     sends a STATUSTEXT; ``home()`` gives (lat_e7, lon_e7, alt_m); ``current_nav()`` the
     index of the nav command being executed (None when the mission is not running);
-    ``on_change()`` is called after the stored mission changed.
+    ``on_change()`` is called after the stored mission changed; ``ready()`` says whether the
+    vehicle has its position (ArduPilot refuses uploads before, MAV_MISSION_NO_SPACE, as SITL
+    does while booting); the next item is requested ``item_interval_s`` after one arrives.
     """
 
     def __init__(self, *, flavour: str, max_items: int, upload_commit: str, mav, send: Callable,
                  text: Callable[[int, str], None], home: Callable[[], tuple[int, int, float]],
-                 current_nav: Callable[[], int | None], on_change: Callable[[], None]) -> None:
+                 current_nav: Callable[[], int | None], on_change: Callable[[], None],
+                 ready: Callable[[], bool] = lambda: True, item_interval_s: float = 0.0) -> None:
         self.flavour = flavour
         self.max_items = max_items
         self.upload_commit = upload_commit
@@ -52,6 +55,10 @@ class MissionServer:
         self._home = home
         self._current_nav = current_nav
         self._on_change = on_change
+        self._ready = ready
+        self.item_interval_s = item_interval_s
+        self._request_due_s: float | None = None    # paced request for the next item
+        self._float_warned: set[int] = set()
         self.refuse_next_upload = False
         self.ardupilot = flavour == "ardupilot"
         self._store = it.store_ardupilot if self.ardupilot else it.store_px4
@@ -88,6 +95,7 @@ class MissionServer:
     def _abort_upload(self) -> None:
         self.receiving = False
         self._staged = []
+        self._request_due_s = None
 
     # ------------------------------------------------------------------ upload
     def handle_count(self, msg, now_s: float) -> None:
@@ -96,6 +104,10 @@ class MissionServer:
         if mission_type != MISSION_TYPE_MISSION:
             # No fence / rally storage: an empty one is fine, anything else is refused.
             self._ack(src, it.MISSION_ACCEPTED if msg.count == 0 else it.MISSION_UNSUPPORTED, mission_type)
+            return
+        if self.ardupilot and not self._ready():
+            log.info("refusing upload of %d items: not ready (no EKF position yet)", msg.count)
+            self._ack(src, it.MISSION_NO_SPACE)
             return
         if self.refuse_next_upload:
             self.refuse_next_upload = False
@@ -173,7 +185,10 @@ class MissionServer:
         if self._request_i > self._request_last:
             self._complete(now_s, self._staged)
             return
-        self._send_request(now_s)
+        if self.item_interval_s > 0:
+            self._request_due_s = now_s + self.item_interval_s   # sent from update()
+        else:
+            self._send_request(now_s)
 
     def _complete(self, now_s: float, staged: list) -> None:
         self.receiving = False
@@ -191,6 +206,11 @@ class MissionServer:
         """Re-request or cancel a stalled upload; returns when to be called next (or None)."""
         if not self.receiving:
             return None
+        if self._request_due_s is not None:
+            if now_s + 1e-4 < self._request_due_s:
+                return self._request_due_s
+            self._request_due_s = None
+            self._send_request(now_s)
         if now_s - self._last_receive_s > self._timeout_s:
             self._abort_upload()
             self._ack(self._dest, it.MISSION_OPERATION_CANCELLED)
@@ -224,6 +244,9 @@ class MissionServer:
             return
         seq = msg.seq
         as_int = msg.get_type() == "MISSION_REQUEST_INT"
+        if self.ardupilot and not as_int and src[0] not in self._float_warned:
+            self._float_warned.add(src[0])     # GCS_MAVLINK::handle_mission_request, once per sender
+            self._text(SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
         if self.ardupilot:
             if seq != 0 and seq >= self.count():
                 # "educate the GCS on the actual size of the mission"

@@ -6,13 +6,16 @@ from HEARTBEAT / SET_MODE / MAV_CMD_DO_SET_MODE numbers per flavour.
 
 from __future__ import annotations
 
-MANUAL, ACRO, STEERING, HOLD, LOITER, AUTO, RTL, SMART_RTL, GUIDED = (
-    "MANUAL", "ACRO", "STEERING", "HOLD", "LOITER", "AUTO", "RTL", "SMART_RTL", "GUIDED")
+MANUAL, ACRO, STEERING, HOLD, LOITER, AUTO, RTL, SMART_RTL, GUIDED, INITIALISING = (
+    "MANUAL", "ACRO", "STEERING", "HOLD", "LOITER", "AUTO", "RTL", "SMART_RTL", "GUIDED", "INITIALISING")
 
-# ArduPilot Rover (Rover/mode.h): the custom_mode numbers.
+# ArduPilot Rover (Rover/mode.h): the custom_mode numbers. INITIALISING is where Rover boots;
+# a ground station cannot select it.
 ARDUPILOT_ROVER = {MANUAL: 0, ACRO: 1, STEERING: 3, HOLD: 4, LOITER: 5, AUTO: 10, RTL: 11,
-                   SMART_RTL: 12, GUIDED: 15}
-_ARDUPILOT_BY_NUMBER = {v: k for k, v in ARDUPILOT_ROVER.items()}
+                   SMART_RTL: 12, GUIDED: 15, INITIALISING: 16}
+_ARDUPILOT_BY_NUMBER = {v: k for k, v in ARDUPILOT_ROVER.items() if k != INITIALISING}
+# Modes that need an EKF position (Mode::requires_position)
+NEEDS_POSITION = frozenset({AUTO, GUIDED, LOITER, RTL, SMART_RTL})
 
 # PX4: custom_mode = main_mode << 16 | sub_mode << 24 (px4_custom_mode.h).
 _PX4_MAIN_MANUAL, _PX4_MAIN_ACRO, _PX4_MAIN_AUTO, _PX4_MAIN_OFFBOARD, _PX4_MAIN_STABILIZED = 1, 5, 4, 6, 7
@@ -37,7 +40,7 @@ MAV_MODE_FLAG_SAFETY_ARMED = 128
 
 
 def custom_mode(flavour: str, mode: str) -> int:
-    if flavour == "ardupilot":
+    if flavour == "ardupilot" or mode == INITIALISING:
         return ARDUPILOT_ROVER[mode]
     main, sub = PX4[mode]
     return (main << 16) | (sub << 24)
@@ -57,8 +60,16 @@ def mode_from_custom(flavour: str, number: int, sub_mode: int | None = None) -> 
     return _PX4_BY_PAIR.get((main, sub))
 
 
-def base_mode(mode: str, armed: bool) -> int:
+def base_mode(mode: str, armed: bool, flavour: str = "px4") -> int:
     flags = MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+    if flavour == "ardupilot":
+        # GCS_MAVLINK_Rover::base_mode: manual input for MANUAL/ACRO/STEERING (and while booting),
+        # "guided" for the autopilot modes, nothing else (HOLD is 1); measured on Rover 4.7 SITL.
+        if mode in (MANUAL, ACRO, STEERING, INITIALISING):
+            flags |= MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        elif mode in (AUTO, GUIDED, LOITER, RTL, SMART_RTL):
+            flags |= MAV_MODE_FLAG_GUIDED_ENABLED
+        return flags | (MAV_MODE_FLAG_SAFETY_ARMED if armed else 0)
     if mode in (AUTO, RTL, SMART_RTL):
         flags |= MAV_MODE_FLAG_AUTO_ENABLED | MAV_MODE_FLAG_GUIDED_ENABLED | MAV_MODE_FLAG_STABILIZE_ENABLED
     elif mode in (GUIDED, HOLD, LOITER):

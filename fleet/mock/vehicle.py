@@ -16,8 +16,11 @@ import time
 from fleet.mock import geo
 from fleet.mock import modes as md
 from fleet.mock.mission import MissionServer
+from fleet.mock.dynamics import Driver
 from fleet.mock.navigator import COMPLETE, RUNNING, STOPPED, Kinematics, Navigator
+from fleet.mock.params import ParamTable
 from fleet.mock.spec import RoverSpec
+from fleet.mock.streams import Streams
 
 log = logging.getLogger(__name__)
 
@@ -25,20 +28,28 @@ log = logging.getLogger(__name__)
 MAV_TYPE_GROUND_ROVER = 10
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_AUTOPILOT_PX4 = 12
-MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 3, 4, 5
+MAV_STATE_CALIBRATING, MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 2, 3, 4, 5
 MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED, MAV_RESULT_FAILED = 0, 2, 3, 4
 SEV_CRITICAL, SEV_WARNING, SEV_NOTICE, SEV_INFO = 2, 4, 5, 6
 MISSION_STATE_NO_MISSION, MISSION_STATE_NOT_STARTED, MISSION_STATE_ACTIVE = 1, 2, 3
 MISSION_STATE_PAUSED, MISSION_STATE_COMPLETE = 4, 5
 
-# message id -> default interval in wall seconds (None: only on request)
-DEFAULT_STREAMS = {0: 1.0, 1: 1.0, 24: 1.0, 30: 0.2, 32: 0.2, 33: 0.2, 42: 1.0}
 ON_REQUEST = (148, 242)   # AUTOPILOT_VERSION, HOME_POSITION
-_MIN_INTERVAL_S = 0.02
 
-# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT | MISSION_INT | COMMAND_INT | SET_POSITION_TARGET_GLOBAL_INT | MAVLINK2
-_CAPABILITIES = 1 | 4 | 8 | 256 | 8192
-_SW_VERSION = {"ardupilot": (4, 5, 7), "px4": (1, 15, 4)}
+# MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT | PARAM_FLOAT | MISSION_INT | COMMAND_INT |
+# SET_POSITION_TARGET_GLOBAL_INT | MAVLINK2: only what the mock does (Rover 4.7 also says FTP, fence, rally...)
+_CAPABILITIES = 1 | 2 | 4 | 8 | 256 | 8192
+# (major, minor, patch, FIRMWARE_VERSION_TYPE): Rover 4.7.0-dev (type 0, DEV), as SITL reports
+_SW_VERSION = {"ardupilot": (4, 7, 0, 0), "px4": (1, 15, 4, 255)}
+_INITIALISING_MAX_S = 2.5
+_MAV_CMD_NAV_LAST = 95     # AP_Mission::is_nav_cmd: ids up to this are nav commands
+
+# SYS_STATUS sensor bits as Rover 4.7 SITL reports them (present, enabled, healthy when ready)
+_SENSORS_PRESENT, _SENSORS_ENABLED, _SENSORS_HEALTHY = 0x1331DC2F, 0x1221802F, 0x1331812F
+SENSOR_AHRS, SENSOR_BATTERY, SENSOR_PREARM_CHECK = 0x200000, 0x2000000, 0x10000000
+# EKF_STATUS_REPORT flags: attitude, velocities, positions (rel/abs), predicted positions; before the
+# GPS: attitude, velocities, vertical position, constant-position mode (SITL's 831 and 167)
+_EKF_READY, _EKF_WAITING = 831, 167
 
 _FULL_V, _EMPTY_V = 16.8, 13.2
 
@@ -56,25 +67,36 @@ class Rover:
         self._last_step_s = now
         self.sim_s = 0.0
         self.home = (round(spec.home_lat_deg * 1e7), round(spec.home_lon_deg * 1e7), spec.home_alt_m)
+        self.param_table = ParamTable.for_spec(spec)     # WP_SPEED, WP_RADIUS, SERVOn_FUNCTION ...
         self.kin = Kinematics(lat_e7=float(self.home[0]), lon_e7=float(self.home[1]), alt_m=spec.home_alt_m,
-                              heading_deg=spec.heading_deg, speed_m_s=spec.speed_m_s)
+                              heading_deg=spec.heading_deg, speed_m_s=self.param_table.speed_m_s(),
+                              driver=Driver(self.param_table.drive))
+        self.wp_speed_m_s = self.param_table.speed_m_s()   # WP_SPEED (params.py keeps it); kin.speed_m_s: the mode's
         self.armed = False
-        self.mode = md.HOLD
+        self._now_s = now
+        self._ready_at_s = now + spec.ekf_ready_s
+        self._init_until_s = now + min(spec.ekf_ready_s, _INITIALISING_MAX_S)
+        # Rover boots in INITIALISING, then its INITIAL_MODE (MANUAL); the PX4 flavour holds
+        if self.flavour == "ardupilot":
+            self.mode = md.INITIALISING if spec.ekf_ready_s > 0 else md.MANUAL
+        else:
+            self.mode = md.HOLD
+        self._restart_texted = False
         self.mission_changed_since_start = False
         self.driven_s = 0.0
         self.battery_empty = False
         self.guided_target: tuple[float, float] | None = None
         self.mission = MissionServer(
-            flavour=spec.flavour, max_items=spec.max_items, upload_commit=spec.upload_commit, mav=mav,
+            flavour=spec.flavour, max_items=spec.max_items, upload_commit=spec.commit, mav=mav,
             send=self.send, text=self.statustext, home=lambda: self.home, current_nav=self._current_nav,
-            on_change=self._mission_changed)
+            on_change=self._mission_changed, ready=lambda: self.ready,
+            item_interval_s=spec.upload_item_interval_ms / 1000.0)
         self.mission.refuse_next_upload = spec.refuse_next_upload
         self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
-                             acceptance_radius_m=spec.acceptance_radius_m,
+                             acceptance_radius_m=self.param_table.radius_m(),
                              items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour,
                              home=lambda: self.home)
-        self.intervals: dict[int, float | None] = dict(DEFAULT_STREAMS)
-        self._due: dict[int, float] = {msg_id: now for msg_id in self.intervals}
+        self.streams = Streams(self.flavour, now)
         self._last_mission_current: tuple | None = None
         self.follow_up: list[int] = []   # messages to send right after the next COMMAND_ACK
 
@@ -93,6 +115,11 @@ class Rover:
             self.send(msg)
 
     # ------------------------------------------------------------------- state
+    @property
+    def ready(self) -> bool:
+        """GPS fix and EKF position (after ``spec.ekf_ready_s``)."""
+        return self._now_s >= self._ready_at_s
+
     def time_boot_ms(self) -> int:
         return int(self.sim_s * 1000) & 0xFFFFFFFF
 
@@ -104,18 +131,31 @@ class Rover:
 
     def _mission_changed(self) -> None:
         self.mission_changed_since_start = True
+        self._restart_texted = False
         self.nav.mission_changed(self.kin, self.mission.uploaded_current)
-        self.send_mission_current(force=True)
+        if (self.flavour == "ardupilot" and self.mode == md.AUTO and self.nav.running
+                and not self._restart_texted):
+            # ModeAuto's mission change detector fires on every stored change while driving: an
+            # upload in AUTO gives one "restarted command" per item received (measured on SITL:
+            # 41 for a 42-item upload), even where the command it drives to did not change.
+            self.statustext(SEV_CRITICAL, "Auto mission changed, restarted command")
+        self.send_mission_current()
 
     def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
-        """Rover::set_mode: the mode it is already in changes nothing; AUTO needs a mission."""
+        """Rover::set_mode: the mode it is already in changes nothing; AUTO needs a mission;
+        modes that need a position need the EKF ready."""
         if mode == self.mode:
             return True
         if mode == md.AUTO and len(self.mission.items) <= self.nav.first_index:
             self.statustext(SEV_NOTICE, "No Mission. Can't set AUTO.")
+            self._mode_change_failed()
+            return False
+        if mode in md.NEEDS_POSITION and not self.ready:
+            self._mode_change_failed()
             return False
         previous = self.mode
         self.mode = mode
+        self.kin.speed_m_s = self.wp_speed_m_s   # Mode::enter: the mode's speed starts at WP_SPEED
         if previous == md.AUTO and mode != md.AUTO:
             self.nav.stop()
         if mode == md.AUTO and resume:
@@ -125,25 +165,34 @@ class Rover:
         if mode in (md.HOLD, md.MANUAL, md.ACRO, md.STEERING, md.LOITER):
             self.kin.stop()
         log.info("sysid %d: mode %s -> %s (%s)", self.spec.sysid, previous, mode, reason)
-        self.send_mission_current(force=True)
+        self.send_mission_current()
         return True
+
+    def _mode_change_failed(self) -> None:
+        if self.flavour == "ardupilot":
+            self.statustext(SEV_WARNING, "Flight mode change failed")
 
     def arm(self, arm: bool, force: bool = False) -> int:
         if arm:
             if self.armed:
-                return MAV_RESULT_ACCEPTED
+                return MAV_RESULT_ACCEPTED      # Rover 4.7: accepted, no text
             if self.battery_empty and not force:
                 self.statustext(SEV_CRITICAL, "PreArm: Battery 1 below minimum arming capacity")
                 return MAV_RESULT_FAILED
-            if self.mode in (md.RTL, md.SMART_RTL) and not force:
+            if not self.ready and not force:
+                self.statustext(SEV_CRITICAL, "PreArm: AHRS: waiting for home")
+                return MAV_RESULT_FAILED
+            if self.mode in (md.RTL, md.SMART_RTL, md.INITIALISING) and not force:
                 self.statustext(SEV_CRITICAL, "Arm: Mode not armable")
                 return MAV_RESULT_FAILED
             self.armed = True
-            self.statustext(SEV_INFO, "Arming motors")
+            self.statustext(SEV_INFO, "Throttle armed" if self.flavour == "ardupilot" else "Arming motors")
         else:
+            if not self.armed:
+                return MAV_RESULT_ACCEPTED      # Rover 4.7: accepted, no text
             self.armed = False
             self.kin.stop()
-            self.statustext(SEV_INFO, "Disarming motors")
+            self.statustext(SEV_INFO, "Throttle disarmed" if self.flavour == "ardupilot" else "Disarming motors")
         return MAV_RESULT_ACCEPTED
 
     # -------------------------------------------------------------- simulation
@@ -155,9 +204,19 @@ class Rover:
         """Advance the simulation to wall time ``now_s`` (a stall is capped at 1 s)."""
         dt_wall = min(max(now_s - self._last_step_s, 0.0), 1.0)
         self._last_step_s = now_s
-        dt = dt_wall * self.spec.time_scale
+        self._now_s = max(self._now_s, now_s)
+        if self.mode == md.INITIALISING and now_s >= self._init_until_s:
+            self.mode = md.MANUAL       # init_ardupilot done: INITIAL_MODE
+        stuck = self.spec.stuck_at_s is not None and now_s - self._start_s >= self.spec.stuck_at_s
+        left = dt_wall * self.spec.time_scale
+        while left > 1e-9:      # pieces of at most 1 s simulated, so the battery runs out on time
+            dt = min(left, 1.0)
+            left -= dt
+            self._advance(dt, stuck)
+
+    def _advance(self, dt: float, stuck: bool) -> None:
         self.sim_s += dt
-        can_move = self.armed and not self.battery_empty
+        can_move = self.armed and not self.battery_empty and not stuck
         before = (self.kin.lat_e7, self.kin.lon_e7)
         if self.mode == md.AUTO:
             self.nav.step(self.kin, dt, can_move)
@@ -193,7 +252,7 @@ class Rover:
             self.mission_changed_since_start = False
         elif event == "nav":
             self.statustext(SEV_INFO, f"Mission: {f['index']} {f['name']}")
-            self.send_mission_current(force=True)
+            self.send_mission_current()
         elif event == "reached":
             # ModeAuto::verify_nav_wp (waypoints and loiters)
             items = self.mission.items
@@ -211,7 +270,7 @@ class Rover:
             self.statustext(SEV_INFO, f"Delaying {int(f['seconds'])} sec")
         elif event == "complete":
             self.statustext(SEV_NOTICE, "Mission Complete")
-            self.send_mission_current(force=True)
+            self.send_mission_current()
         elif event == "speed":
             self.kin.speed_m_s = f["speed_m_s"]
             self.statustext(SEV_INFO, f"speed: {f['speed_m_s']:.1f} m/s")
@@ -219,6 +278,7 @@ class Rover:
             alt = self.kin.alt_m if f["alt_m"] is None else f["alt_m"]
             self.home = (int(f["lat_e7"]), int(f["lon_e7"]), alt)
         elif event == "restarted":
+            self._restart_texted = True
             self.statustext(SEV_CRITICAL, "Auto mission changed, restarted command" if f["ok"]
                             else "Auto mission changed but failed to restart command")
 
@@ -230,28 +290,27 @@ class Rover:
         upload_next = self.mission.update(now_s)
         if upload_next is not None:
             next_s = min(next_s, upload_next)
+        if self.mode == md.INITIALISING:
+            next_s = min(next_s, self._init_until_s)
+        if not self.ready:
+            next_s = min(next_s, self._ready_at_s)
         # GCS_MAVLINK::get_reschedule_interval_ms: streams run 4x slower while items are requested
         slow = 4.0 if self.mission.receiving else 1.0
-        for msg_id, interval in self.intervals.items():
-            if interval is None:
-                continue
-            if msg_id != 0:          # the heartbeat is not a stream bucket
-                interval *= slow
-            due = self._due.get(msg_id, now_s)
-            if due <= now_s + 1e-4:
-                self.send_message(msg_id)
-                due = max(due + interval, now_s + interval * 0.5)
-                self._due[msg_id] = due
-            next_s = min(next_s, due)
+        send, streams_next = self.streams.due(now_s, slow)
+        for msg_id in send:
+            self.send_message(msg_id)
         self.flush_texts()
-        return next_s
+        return min(next_s, streams_next)
 
     def send_message(self, msg_id: int) -> bool:
-        """Send message ``msg_id`` now; False if this rover cannot produce it."""
+        """Send message ``msg_id`` now; False if this rover cannot produce it (now)."""
         builder = _BUILDERS.get(msg_id)
         if builder is None:
             return False
-        self.send(builder(self))
+        msg = builder(self)
+        if msg is None:
+            return False
+        self.send(msg)
         return True
 
     def can_send(self, msg_id: int) -> bool:
@@ -260,17 +319,14 @@ class Rover:
     def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> int:
         if msg_id not in _BUILDERS:
             return MAV_RESULT_FAILED
-        if interval_us < 0:
-            self.intervals[msg_id] = None
-        elif interval_us == 0:
-            self.intervals[msg_id] = DEFAULT_STREAMS.get(msg_id)
-        else:
-            self.intervals[msg_id] = max(interval_us / 1e6, _MIN_INTERVAL_S)
-        self._due[msg_id] = now_s
+        self.streams.set_interval(msg_id, interval_us, now_s)
         return MAV_RESULT_ACCEPTED
 
     def send_mission_current(self, force: bool = False) -> None:
-        """MISSION_CURRENT now if it changed (or ``force``); it also streams at 1 Hz."""
+        """PX4: MISSION_CURRENT now if it changed (or ``force``). ArduPilot sends it on its stream
+        tick only (SITL: up to a stream interval after MISSION_ITEM_REACHED), so this does nothing."""
+        if self.flavour == "ardupilot" and not force:
+            return
         msg = _mission_current(self)
         key = (msg.seq, msg.total, msg.mission_state)
         if force or key != self._last_mission_current:
@@ -290,30 +346,62 @@ class Rover:
         return MISSION_STATE_NOT_STARTED
 
 
+def _system_status(r: Rover) -> int:
+    if r.battery_empty:
+        return MAV_STATE_CRITICAL
+    if r.flavour != "ardupilot":
+        return MAV_STATE_ACTIVE if r.armed else MAV_STATE_STANDBY
+    # GCS_MAVLINK_Rover::vehicle_system_status: CALIBRATING while booting, STANDBY in HOLD, else ACTIVE
+    if r.mode == md.INITIALISING:
+        return MAV_STATE_CALIBRATING
+    return MAV_STATE_STANDBY if r.mode == md.HOLD else MAV_STATE_ACTIVE
+
+
 def _heartbeat(r: Rover):
     autopilot = MAV_AUTOPILOT_ARDUPILOTMEGA if r.flavour == "ardupilot" else MAV_AUTOPILOT_PX4
-    if r.battery_empty:
-        state = MAV_STATE_CRITICAL
-    else:
-        state = MAV_STATE_ACTIVE if r.armed else MAV_STATE_STANDBY
-    return r.mav.heartbeat_encode(MAV_TYPE_GROUND_ROVER, autopilot, md.base_mode(r.mode, r.armed),
-                                  md.custom_mode(r.flavour, r.mode), state)
+    return r.mav.heartbeat_encode(MAV_TYPE_GROUND_ROVER, autopilot, md.base_mode(r.mode, r.armed, r.flavour),
+                                  md.custom_mode(r.flavour, r.mode), _system_status(r))
 
 
 def _sys_status(r: Rover):
-    # gyro, accel, mag, gps, motor outputs, battery: present, enabled and healthy
-    sensors = 1 | 2 | 4 | 32 | 0x8000 | 0x2000000
+    healthy = _SENSORS_HEALTHY
+    if not r.ready:
+        healthy &= ~(SENSOR_AHRS | SENSOR_PREARM_CHECK)
+    if r.battery_empty:
+        healthy &= ~SENSOR_BATTERY
     frac = r.battery_fraction()
     voltage_mv = int((_EMPTY_V + (_FULL_V - _EMPTY_V) * frac) * 1000)
     moving = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s) > 0.01
     current_ca = 1200 if moving else 150
-    return r.mav.sys_status_encode(sensors, sensors, sensors if not r.battery_empty else sensors & ~0x2000000,
+    return r.mav.sys_status_encode(_SENSORS_PRESENT, _SENSORS_ENABLED, healthy,
                                    150, voltage_mv, current_ca, int(round(frac * 100)), 0, 0, 0, 0, 0, 0)
+
+
+def _ekf_status_report(r: Rover):
+    if r.flavour != "ardupilot":
+        return None
+    return r.mav.ekf_status_report_encode(_EKF_READY if r.ready else _EKF_WAITING, 0.01, 0.006, 0.01, 0.03, 0.0)
+
+
+def _nav_controller_output(r: Rover):
+    """Only in the autopilot modes, as Rover sends it."""
+    if r.mode not in (md.AUTO, md.GUIDED, md.RTL, md.SMART_RTL, md.LOITER):
+        return None
+    target = r.nav.target() if r.mode == md.AUTO else (
+        r.guided_target if r.mode == md.GUIDED else (float(r.home[0]), float(r.home[1])))
+    dist_m, bearing = 0.0, r.kin.heading_deg
+    if target is not None:
+        north, east = geo.offset_ne_m(r.kin.lat_e7, r.kin.lon_e7, target[0], target[1])
+        dist_m, bearing = math.hypot(north, east), math.degrees(math.atan2(east, north))
+    return r.mav.nav_controller_output_encode(0.0, 0.0, int(round(r.kin.heading_deg)), int(round(bearing)),
+                                              min(int(dist_m), 0xFFFF), 0.0, 0.0, 0.0)
 
 
 def _gps_raw_int(r: Rover):
     speed = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s)
-    return r.mav.gps_raw_int_encode(int(r.sim_s * 1e6), 3, int(r.kin.lat_e7), int(r.kin.lon_e7),
+    # SITL's GPS reports fix type 6 (RTK fixed); no fix until ready
+    fix = (6 if r.flavour == "ardupilot" else 3) if r.ready else 1
+    return r.mav.gps_raw_int_encode(int(r.sim_s * 1e6), fix, int(r.kin.lat_e7), int(r.kin.lon_e7),
                                     int(r.kin.alt_m * 1000), 80, 120, int(speed * 100),
                                     int(r.kin.heading_deg * 100) % 36000, 12)
 
@@ -341,18 +429,27 @@ def _mission_current(r: Rover):
     first = r.nav.first_index
     total = max(count - first, 0) if count > first else 0xFFFF
     seq = r.nav.nav_index if r.nav.nav_index is not None else 0
+    if r.flavour == "ardupilot":
+        # AP_Mission::set_current_cmd to a do-command makes the next nav command current
+        items = r.mission.items
+        while first <= seq < count - 1 and items[seq].command > _MAV_CMD_NAV_LAST:
+            seq += 1
     return r.mav.mission_current_encode(seq, total, r.mission_state(), 1 if r.mode == md.AUTO else 0)
 
 
 def _home_position(r: Rover):
+    """Rover 4.7 sends its home with q = NaN; none before the EKF has a position."""
+    if not r.ready:
+        return None
     lat, lon, alt = r.home
+    q = [math.nan] * 4 if r.flavour == "ardupilot" else [1.0, 0.0, 0.0, 0.0]
     return r.mav.home_position_encode(int(lat), int(lon), int(alt * 1000), 0.0, 0.0, 0.0,
-                                      [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, int(r.sim_s * 1e6))
+                                      q, 0.0, 0.0, 0.0, int(r.sim_s * 1e6))
 
 
 def _autopilot_version(r: Rover):
-    major, minor, patch = _SW_VERSION[r.flavour]
-    version = (major << 24) | (minor << 16) | (patch << 8) | 255  # FIRMWARE_VERSION_TYPE_OFFICIAL
+    major, minor, patch, kind = _SW_VERSION[r.flavour]
+    version = (major << 24) | (minor << 16) | (patch << 8) | kind
     uid = 0x4D4F434B00000000 | r.spec.sysid  # "MOCK" + sysid
     return r.mav.autopilot_version_encode(_CAPABILITIES, version, 0, 0, 0, b"mock\0\0\0\0", b"\0" * 8,
                                           b"\0" * 8, 0x1209, 0x5740 if r.flavour == "ardupilot" else 0x0011,
@@ -360,4 +457,5 @@ def _autopilot_version(r: Rover):
 
 
 _BUILDERS = {0: _heartbeat, 1: _sys_status, 24: _gps_raw_int, 30: _attitude, 32: _local_position_ned,
-             33: _global_position_int, 42: _mission_current, 148: _autopilot_version, 242: _home_position}
+             33: _global_position_int, 42: _mission_current, 62: _nav_controller_output,
+             148: _autopilot_version, 193: _ekf_status_report, 242: _home_position}

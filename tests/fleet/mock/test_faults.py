@@ -98,7 +98,7 @@ def test_battery_drains_while_driving_and_runs_out(gcs):
         assert g.recv("LOCAL_POSITION_NED", 2, sysid=1).x == pytest.approx(p1.x, abs=1e-3)
 
 
-def test_twenty_percent_loss_upload_completes_or_times_out_never_partial(gcs, mavsdk_kit, run_async):
+def test_twenty_percent_loss_atomic_upload_completes_or_times_out_never_partial(gcs, mavsdk_kit, run_async):
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
     from mavsdk.plugins.mission_raw import MissionItem, MissionRawError
 
@@ -120,7 +120,7 @@ def test_twenty_percent_loss_upload_completes_or_times_out_never_partial(gcs, ma
                 assert exc.result.name == "TIMEOUT", exc.result     # a clear timeout, nothing else
                 outcomes.append("timeout")
 
-    spec = RoverSpec(sysid=1, loss=0.2, loss_seed=11, **HOME)
+    spec = RoverSpec(sysid=1, loss=0.2, loss_seed=11, upload_commit="atomic", upload_item_interval_ms=0, **HOME)
     with MockFleet.spawn([spec]) as fleet:
         url = fleet.rovers[0].url
         g = gcs(url)

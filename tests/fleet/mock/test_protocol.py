@@ -25,8 +25,8 @@ def test_ardupilot_heartbeat_identity(ardupilot, gcs):
     g = gcs(ardupilot.url)
     hb = g.recv("HEARTBEAT", 3, sysid=1)
     assert hb is not None and hb.get_srcComponent() == 1
-    assert (hb.type, hb.autopilot, hb.custom_mode) == (10, 3, 4)   # GROUND_ROVER, ARDUPILOTMEGA, HOLD
-    assert hb.base_mode & 1 and not hb.base_mode & 128                # custom mode, disarmed
+    assert (hb.type, hb.autopilot, hb.custom_mode) == (10, 3, 0)   # GROUND_ROVER, ARDUPILOTMEGA, MANUAL
+    assert (hb.base_mode, hb.system_status) == (65, 4)   # custom + manual input, disarmed; ACTIVE (Rover 4.7)
 
 
 def test_ardupilot_upload_quirks_and_readback(ardupilot, gcs):
@@ -173,8 +173,8 @@ def _abandon(url: str, gcs_factory) -> dict:
     return dict(requests=requests, ack=ack, text=text, back=g.download(1))
 
 
-def test_abandoned_upload_rerequested_then_cancelled_atomic_keeps_old_in_place_is_partial(gcs):
-    specs = [RoverSpec(sysid=1, **HOME), RoverSpec(sysid=1, upload_commit="in_place", **HOME)]
+def test_abandoned_upload_rerequested_then_cancelled_in_place_is_mixed_atomic_keeps_old(gcs):
+    specs = [RoverSpec(sysid=1, upload_commit="atomic", **HOME), RoverSpec(sysid=1, **HOME)]
     fleets = [MockFleet.spawn([s]) for s in specs]
     try:
         with ThreadPoolExecutor(2) as pool:
@@ -191,7 +191,7 @@ def test_abandoned_upload_rerequested_then_cancelled_atomic_keeps_old_in_place_i
         assert run["text"] == "Mission upload timeout"
     old_lat2 = round((LAT + 2e-4) * 1e7)
     assert [m.x for m in atomic["back"]][1:] == [round((LAT + 1e-4) * 1e7), old_lat2]
-    # ArduPilot's own storage: item 1 already overwritten, item 2 still the old one
+    # ArduPilot's own storage (the default): item 1 already overwritten, item 2 still the old one
     assert [m.x for m in in_place["back"]][1:] == [round((LAT - 1e-4) * 1e7), old_lat2]
 
 
@@ -199,7 +199,8 @@ def test_parameters_read_and_set(ardupilot, gcs):
     g = gcs(ardupilot.url)
     g.mav.param_request_list_send(1, 1)
     values = {m.param_id: m.param_value for m in g.collect("PARAM_VALUE", 0.5, sysid=1)}
-    assert values["SYSID_THISMAV"] == 1 and values["WP_RADIUS"] == 1.0 and values["WP_SPEED"] == 2.0
+    assert values["MAV_SYSID"] == 1 and values["MAV_GCS_SYSID"] == 255 and "SYSID_THISMAV" not in values
+    assert values["WP_RADIUS"] == 1.0 and values["WP_SPEED"] == 2.0
     g.mav.param_set_send(1, 1, b"WP_SPEED", 3.5, 9)
     assert g.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "WP_SPEED", sysid=1).param_value == 3.5
     g.mav.param_request_read_send(1, 1, b"WP_SPEED", -1)
@@ -218,3 +219,64 @@ def test_items_outside_an_upload_and_guided_waypoints(ardupilot, gcs):
     g.mav.send(g.item(1, 0, LAT + 1e-4, LON, current=2))
     assert g.recv("MISSION_ACK", 2, sysid=1).type == 0
     assert g.command(1, 176, 1, 4).result == 0                           # back to HOLD
+
+
+def test_boot_initialising_then_manual_and_nothing_flies_before_the_ekf_is_ready(gcs):
+    """Rover 4.7 SITL: INITIALISING (CALIBRATING) at boot, then MANUAL; until GPS and EKF have a
+    position, MISSION_COUNT is answered NO_SPACE, AUTO and arming are refused, prearm is unhealthy."""
+    with MockFleet.spawn([RoverSpec(sysid=1, ekf_ready_s=4.0, **HOME)]) as fleet:
+        started = time.monotonic()
+        g = gcs(fleet.rovers[0].url)
+        g.mav.request_data_stream_send(1, 1, 0, 10, 1)                      # every stream at 10 Hz
+        hb = g.recv("HEARTBEAT", 2, sysid=1)
+        assert (hb.custom_mode, hb.base_mode, hb.system_status) == (16, 65, 2)
+        assert g.recv("HEARTBEAT", 5, cond=lambda m: m.custom_mode == 0, sysid=1).system_status == 4
+        status = g.recv("SYS_STATUS", 2, sysid=1)
+        assert status.onboard_control_sensors_present & 0x10000000
+        assert not status.onboard_control_sensors_health & 0x10000000     # prearm failing
+        ekf = g.recv("EKF_STATUS_REPORT", 2, sysid=1)
+        assert ekf.flags & (16 | 512) == 0                                 # no absolute position
+        assert g.recv("GPS_RAW_INT", 2, sysid=1).fix_type < 3
+        g.mav.mission_count_send(1, 1, 3, 0)
+        assert g.recv("MISSION_ACK", 2, sysid=1).type == 4                  # MAV_MISSION_NO_SPACE
+        assert g.command(1, 400, 1).result == 4                            # arm: FAILED
+        assert g.command(1, 176, 1, 15).result == 4                        # GUIDED needs a position
+        assert time.monotonic() - started < 3.5, "the checks above ran after the rover became ready"
+        ekf = g.recv("EKF_STATUS_REPORT", 6, cond=lambda m: m.flags & 528 == 528, sysid=1)
+        assert ekf is not None and time.monotonic() - started > 3.5
+        assert g.recv("SYS_STATUS", 2, cond=lambda m: m.onboard_control_sensors_health & 0x10000000,
+                      sysid=1) is not None
+        assert g.recv("GPS_RAW_INT", 2, sysid=1).fix_type == 6
+        items = [g.item(1, i, LAT + i * 1e-4, LON, current=int(i == 0)) for i in range(3)]
+        assert g.upload(1, items)[0] == 0
+        assert g.command(1, 176, 1, 15).result == 0
+
+
+def test_streams_at_1_hz_until_asked_request_data_stream_and_message_interval(ardupilot, gcs):
+    g = gcs(ardupilot.url)
+    g.drain()
+    assert 2 <= len(g.collect("GLOBAL_POSITION_INT", 2.0, sysid=1)) <= 3     # 1 Hz, as Rover 4.7 SITL
+    g.mav.request_data_stream_send(1, 1, 6, 10, 1)                           # POSITION at 10 Hz
+    time.sleep(0.2)
+    g.drain()
+    assert len(g.collect("LOCAL_POSITION_NED", 1.0, sysid=1)) >= 8
+    assert g.command(1, 511, 33, 500_000).result == 0                        # one message: 2 Hz
+    g.mav.command_long_send(1, 1, 510, 0, 33, 0, 0, 0, 0, 0, 0)             # answered before its ACK
+    assert g.recv("MESSAGE_INTERVAL", 2, sysid=1).interval_us == 500_000
+    assert g.command(1, 511, 33, 0).result == 0                              # 0: the group's 10 Hz again
+    g.mav.command_long_send(1, 1, 510, 0, 33, 0, 0, 0, 0, 0, 0)
+    assert g.recv("MESSAGE_INTERVAL", 2, sysid=1).interval_us == 100_000
+    g.mav.request_data_stream_send(1, 1, 6, 0, 0)                            # stop POSITION
+    time.sleep(0.2)
+    g.drain()
+    assert g.collect("GLOBAL_POSITION_INT", 1.2, sysid=1) == []
+    g.mav.request_data_stream_send(1, 1, 6, 1, 1)                            # back to 1 Hz
+
+
+def test_upload_pace_about_20_ms_an_item_by_default(ardupilot, gcs):
+    g = gcs(ardupilot.url)
+    items = [g.item(1, i, LAT + i * 1e-5, LON, current=int(i == 0)) for i in range(26)]
+    t0 = time.monotonic()
+    assert g.upload(1, items)[0] == 0
+    per_item_ms = (time.monotonic() - t0) / 25 * 1000
+    assert 18 <= per_item_ms < 60, per_item_ms
