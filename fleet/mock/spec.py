@@ -17,6 +17,7 @@ from fleet.mock.errors import MockSpecError
 
 FLAVOURS = ("ardupilot", "px4")
 UPLOAD_COMMITS = ("atomic", "in_place")
+FRAMES = (None, "car", "skid")
 # Environment variable carrying the hex signing key to a rover process (not in argv).
 KEY_ENV = "MTUSP_MOCK_SIGNING_KEY"
 
@@ -33,17 +34,31 @@ class RoverSpec:
     home_lon_deg: float
     home_alt_m: float = 0.0
     flavour: str = "ardupilot"
-    speed_m_s: float = 2.0
+    speed_m_s: float | None = None
+    """WP_SPEED and CRUISE_SPEED; None: the frame's default (see ``frame``)."""
     time_scale: float = 1.0
-    acceptance_radius_m: float = 1.0
+    acceptance_radius_m: float | None = None
+    """WP_RADIUS; None: the frame's default."""
+    frame: str | None = None
+    """"car" (SITL MODEL=rover: car steering, WP_SPEED 5, WP_RADIUS 3), "skid" (MODEL=rover-skid:
+    SERVO1/3_FUNCTION 73/74, WP_SPEED 3, WP_RADIUS 3) or None: skid steering, 2 m/s, 1 m."""
     battery_s: float = 3600.0
     """Seconds of driving (simulated time) from full to empty."""
     heading_deg: float = 0.0
     max_items: int = 700
     """Largest mission (items incl. home) the rover stores; larger counts get MAV_MISSION_NO_SPACE."""
-    upload_commit: str = "atomic"
-    """"atomic": an unfinished upload keeps the previous mission (PX4; what the issue asks).
-    "in_place": ArduPilot 4.x storage: MISSION_COUNT truncates and items overwrite as they arrive."""
+    upload_commit: str | None = None
+    """None: the flavour's own (ArduPilot "in_place", PX4 "atomic").
+    "in_place": ArduPilot's storage: MISSION_COUNT truncates and items overwrite as they arrive, so an
+    abandoned or refused upload leaves a mix of new and old items.
+    "atomic": an unfinished upload keeps the previous mission whole (PX4)."""
+    upload_item_interval_ms: float = 20.0
+    """Wall milliseconds between an item arriving and the request for the next (ArduPilot SITL asks
+    for one item per GCS loop, about 20 ms an item). Tests not about pace set it lower."""
+    ekf_ready_s: float = 0.0
+    """Wall seconds after start until GPS fix and EKF position (SITL: 10-40 s after boot). Before
+    that: mode INITIALISING for the first part (at most 2.5 s), uploads refused NO_SPACE, AUTO and
+    arming refused, the SYS_STATUS prearm bit unhealthy, no HOME_POSITION. 0: ready at once."""
     mission_start_restarts: bool = False
     """Not ArduPilot: MAV_CMD_MISSION_START restarts the mission at item 1 even when already in AUTO.
     ArduPilot Rover treats MISSION_START as "set mode AUTO", which changes nothing in AUTO (also
@@ -58,6 +73,9 @@ class RoverSpec:
     """One-way delay added to every message, each direction (wall clock)."""
     refuse_next_upload: bool = False
     """The next MISSION_COUNT is answered with MISSION_ACK MAV_MISSION_DENIED."""
+    stuck_at_s: float | None = None
+    """Wall-clock seconds after start from which the rover makes no progress (wheels stuck): it
+    stays armed, in its mode and heartbeating, the mission stays active, the position stays put."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.sysid, int) or not 1 <= self.sysid <= 250:
@@ -70,22 +88,40 @@ class RoverSpec:
             raise MockSpecError(f"home_alt_m={self.home_alt_m!r} must be finite")
         if self.flavour not in FLAVOURS:
             raise MockSpecError(f"flavour={self.flavour!r} must be one of {', '.join(FLAVOURS)}")
-        if self.upload_commit not in UPLOAD_COMMITS:
-            raise MockSpecError(f"upload_commit={self.upload_commit!r} must be one of {', '.join(UPLOAD_COMMITS)}")
+        if self.upload_commit is not None and self.upload_commit not in UPLOAD_COMMITS:
+            raise MockSpecError(f"upload_commit={self.upload_commit!r} must be None or one of "
+                                f"{', '.join(UPLOAD_COMMITS)}")
         if self.upload_commit == "in_place" and self.flavour != "ardupilot":
             raise MockSpecError("upload_commit='in_place' is ArduPilot's storage; PX4 always commits atomically")
+        if self.frame not in FRAMES:
+            raise MockSpecError(f"frame={self.frame!r} must be one of {', '.join(map(str, FRAMES))}")
         for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s"):
             value = getattr(self, name)
+            if value is None and name in ("speed_m_s", "acceptance_radius_m"):
+                continue
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise MockSpecError(f"{name}={value!r} must be a finite number > 0")
         if not isinstance(self.max_items, int) or self.max_items < 1:
             raise MockSpecError(f"max_items={self.max_items!r} must be an integer >= 1")
+        if self.stuck_at_s is not None and not (math.isfinite(self.stuck_at_s) and self.stuck_at_s >= 0):
+            raise MockSpecError(f"stuck_at_s={self.stuck_at_s!r} must be None or >= 0")
         if self.drop_at_s is not None and not (math.isfinite(self.drop_at_s) and self.drop_at_s >= 0):
             raise MockSpecError(f"drop_at_s={self.drop_at_s!r} must be None or >= 0")
         if not (0.0 <= self.loss < 1.0):
             raise MockSpecError(f"loss={self.loss!r} must be in [0, 1)")
         if not (math.isfinite(self.latency_ms) and self.latency_ms >= 0):
             raise MockSpecError(f"latency_ms={self.latency_ms!r} must be >= 0")
+        for name in ("upload_item_interval_ms", "ekf_ready_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise MockSpecError(f"{name}={value!r} must be a finite number >= 0")
+
+    @property
+    def commit(self) -> str:
+        """The upload commit in effect: ``upload_commit`` or the flavour's own."""
+        if self.upload_commit is not None:
+            return self.upload_commit
+        return "in_place" if self.flavour == "ardupilot" else "atomic"
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), separators=(",", ":"))

@@ -43,8 +43,13 @@ def register(subparsers) -> None:
     p.add_argument("--latency-ms", type=float, default=0.0, metavar="MS", help="one-way latency")
     p.add_argument("--drop-at-s", type=float, default=None, metavar="S",
                    help="all rovers fall silent this many wall-clock seconds after start")
-    p.add_argument("--upload-commit", choices=("atomic", "in_place"), default="atomic",
-                   help="atomic: an unfinished upload keeps the old mission; in_place: ArduPilot's storage")
+    p.add_argument("--upload-commit", choices=("atomic", "in_place"), default=None,
+                   help="in_place (ArduPilot's storage, its default): an unfinished upload leaves new and old "
+                        "items mixed; atomic (PX4's default): it keeps the old mission")
+    p.add_argument("--upload-item-ms", type=float, default=20.0, metavar="MS",
+                   help="milliseconds between an item arriving and the next request (default 20, as SITL)")
+    p.add_argument("--ekf-ready-s", type=float, default=0.0, metavar="S",
+                   help="seconds until GPS fix and EKF position (default 0; ArduPilot SITL takes 10-40 s)")
     p.add_argument("--log-level", default="WARNING", help="log level of the rover processes (stderr)")
     p.set_defaults(func=run)
 
@@ -79,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
             sysid=args.sysid_base + i, home_lat_deg=lat, home_lon_deg=lon_i, flavour=args.flavour,
             speed_m_s=args.speed, time_scale=args.time_scale, acceptance_radius_m=args.acceptance_radius_m,
             battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
-            upload_commit=args.upload_commit, loss_seed=i))
+            upload_commit=args.upload_commit, upload_item_interval_ms=args.upload_item_ms,
+            ekf_ready_s=args.ekf_ready_s, loss_seed=i))
     fleet = MockFleet.spawn(specs, transport="tcp" if args.tcp else "udp", shared_port=args.shared_port,
                             signing_key=key, base_port=args.base_port or None, log_level=args.log_level)
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
