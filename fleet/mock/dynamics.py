@@ -194,7 +194,8 @@ def _toward(value: float, goal: float, step: float) -> float:
 
 class Driver:
     """Drives a :class:`~fleet.mock.navigator.Kinematics` along waypoints; ``params()`` is read
-    every step, so a changed parameter applies from the next step (speed: from the next leg)."""
+    every step, so a changed parameter applies from the next step; a new speed
+    (``kin.speed_m_s``: WP_SPEED, DO_CHANGE_SPEED) from the next leg not yet begun."""
 
     def __init__(self, params) -> None:
         self._params = params           # callable returning DriveParams
@@ -410,6 +411,9 @@ class Driver:
                 leg.elapsed_s += tdt
         if self._prev is not None and self._prev.finished:
             self._prev = None
+        nxt = self._next
+        if nxt is not None and not self._next_started and nxt.speed_m_s != kin.speed_m_s:
+            self._next = Leg(nxt.origin, nxt.dest, p, kin.speed_m_s)     # a new speed: the next leg uses it
         self._maybe_start_next(p)
         tp, tv, ta = self._target()
         self._target_vel = tv
