@@ -194,8 +194,13 @@ class VehicleBridge:
                     return
                 from pymavlink import mavutil
 
+                back = st.last_heartbeat_mono is None or (
+                    time.monotonic() - st.last_heartbeat_mono > self.config.heartbeat_timeout_s)
                 st.last_heartbeat_ns = time.time_ns()
                 st.last_heartbeat_mono = time.monotonic()
+                if back and self._link is not None:  # ArduPilot streams positions at 1 Hz unless asked
+                    from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
+                    request_rates(self._link, self.config.sysid, {MSG_GLOBAL_POSITION_INT: self.config.status_hz})
                 f["armed"] = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
                 try:
                     f["mode"] = mavutil.mode_string_v10(msg)
