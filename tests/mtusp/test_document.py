@@ -245,3 +245,12 @@ def test_one_vehicle_id_rule_for_plan_keys_and_topics(vid, ok):
             with pytest.raises(error, match="vehicle id"):
                 check(vid)
     assert plan_schema()["properties"]["vehicles"]["items"]["properties"]["id"]["pattern"] == VEHICLE_ID_PATTERN
+
+
+def test_the_example_in_docs_plan_format_reads_and_validates():
+    text = (Path(__file__).resolve().parents[2] / "docs" / "plan-format.md").read_text()
+    example = text.split("```json", 1)[1].split("```", 1)[0]
+    data = json.loads(example)
+    VALIDATOR.validate(data)
+    plan = Plan.from_json(data)
+    assert plan.to_json() == data
