@@ -63,6 +63,11 @@ class BridgeConfig:
     upload_timeout_s: float = 0.5  # per protocol step (mission_io resends up to 3 times)
     forward_mavlink: bool = True
     zenoh: ZenohSettings = ZenohSettings()
+    vehicle_model: object | None = None
+    """The plans' :class:`mtusp.vehicle.VehicleModel`: before an upload the rover's navigation parameters
+    are set as it needs (``mission_io.navsettings``); None leaves them alone."""
+    keep_params: bool = False
+    """With a vehicle model: change no parameter, log a warning for each one that differs."""
 
     def __post_init__(self) -> None:
         keys.check_vehicle_id(self.vehicle)
@@ -105,6 +110,8 @@ class VehicleBridge:
         self._session = None
         self._link = None
         self.uploads = 0
+        self._nav_key = None  # (model, waypoint radius) last applied: a replan does not read them again
+        self.nav_reports: list = []  # mission_io.navsettings.NavReport, one per application
 
     # -- life cycle ---------------------------------------------------------------------
     def stop(self) -> None:
@@ -271,6 +278,7 @@ class VehicleBridge:
 
     def _assign(self, query) -> AssignmentReply:
         from mission_io import plan_to_missions, start_mission, upload_mission
+        from mission_io.protocol import hold_if_driving
 
         cfg = self.config
         payload = query.payload.to_bytes() if query.payload is not None else b""
@@ -282,6 +290,9 @@ class VehicleBridge:
         with self._state.lock:  # until the new mission is in, reached items map to nothing
             self._state.waypoint_of_seq = {}
             self._state.last_seq = -1
+        self._apply_nav(a)
+        held = hold_if_driving(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
+                               flavour=cfg.flavour)
         upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
                        vehicle=cfg.vehicle)
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
@@ -294,7 +305,7 @@ class VehicleBridge:
             st.finished = False
             st.fields.pop("mission_item_reached", None)
         started = False
-        if a.start:
+        if a.start or held:  # a rover held for the replacement drives on, from item 1
             start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
                           flavour=cfg.flavour)
             started = True
@@ -304,6 +315,27 @@ class VehicleBridge:
                  len(mission.items), dt / 1e6)
         return AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items),
                                started=started, upload_ns=dt)
+
+
+    def _apply_nav(self, a: Assignment) -> None:
+        """Set the rover's navigation parameters for the plans' vehicle model (once per model and
+        waypoint radius); a rover that cannot drive the plan raises SteeringMismatchError."""
+        from mission_io.navsettings import apply_nav_settings, shortest_leg_m, waypoint_radius_m
+        from mission_io.params import VehicleParams
+
+        cfg = self.config
+        if cfg.vehicle_model is None:
+            return
+        min_leg = shortest_leg_m(a.waypoints_xy)
+        key = (cfg.vehicle_model, waypoint_radius_m(cfg.vehicle_model, min_leg))
+        if key == self._nav_key:
+            return
+        params = VehicleParams(self._link, cfg.sysid, vehicle=cfg.vehicle, timeout_s=cfg.upload_timeout_s, retries=3,
+                               heartbeat_timeout_s=max(cfg.heartbeat_timeout_s, 3.0))
+        report = apply_nav_settings(params, cfg.vehicle_model, vehicle=cfg.vehicle, min_leg_m=min_leg,
+                                    keep_params=cfg.keep_params)
+        self.nav_reports.append(report)
+        self._nav_key = key
 
 
 def waypoint_map(mission, n_waypoints: int) -> tuple[dict[int, int], int]:
@@ -348,6 +380,11 @@ def add_arguments(parser) -> None:
                         help="timeout of one mission-protocol step, resent up to 3 times (default 0.5)")
     parser.add_argument("--no-forward-mavlink", action="store_true",
                         help="do not forward raw frames for the log")
+    parser.add_argument("--vehicle-model", metavar="JSON", default=None,
+                        help="the plans' vehicle block as JSON (steering, robot_radius_m, clearance_m, turn_radius_m, "
+                             "speed_m_s): the rover's navigation parameters are set for it before each upload")
+    parser.add_argument("--keep-params", action="store_true",
+                        help="with --vehicle-model: change no parameter, warn where they differ")
     add_zenoh_arguments(parser)
 
 
@@ -360,7 +397,21 @@ def config_from_args(args) -> BridgeConfig:
                         origin_lon_deg=frame.lon_deg, origin_alt_m=frame.alt_m, bearing_deg=frame.bearing_deg,
                         flavour=args.flavour, status_hz=args.status_hz,
                         heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
-                        forward_mavlink=not args.no_forward_mavlink, zenoh=settings_from_args(args))
+                        forward_mavlink=not args.no_forward_mavlink, zenoh=settings_from_args(args),
+                        vehicle_model=_vehicle_model_arg(args.vehicle_model), keep_params=args.keep_params)
+
+
+def _vehicle_model_arg(text: str | None):
+    if text is None:
+        return None
+    import json
+
+    from mission_io.navsettings import model_from_plan
+
+    try:
+        return model_from_plan({"vehicle": json.loads(text)})
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--vehicle-model is not JSON ({exc.msg})") from None
 
 
 def command_line(cfg: BridgeConfig) -> list[str]:
@@ -372,6 +423,12 @@ def command_line(cfg: BridgeConfig) -> list[str]:
             "--upload-timeout", repr(cfg.upload_timeout_s)]
     if not cfg.forward_mavlink:
         args.append("--no-forward-mavlink")
+    if cfg.vehicle_model is not None:
+        import json
+
+        args += ["--vehicle-model", json.dumps(cfg.vehicle_model.to_json(), separators=(",", ":"))]
+    if cfg.keep_params:
+        args.append("--keep-params")
     return args + cfg.zenoh.to_args()
 
 
