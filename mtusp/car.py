@@ -26,15 +26,16 @@ import numpy as np
 
 from mtusp import dubins
 from mtusp.area import Area
-from mtusp.swept import Clearance, chords_free
+from mtusp.swept import Clearance, chords_free, padded_blocked, pairs_free
 
 log = logging.getLogger(__name__)
 
+HEADINGS = 12             # evenly spaced candidate headings at each key point, besides the legs' own
 SKIP = 4                 # a non-surveillance vertex may be skipped by pieces reaching up to SKIP ahead
 RADIUS_MARGIN = 1.03     # plan on a slightly larger circle so the sampled chords stay under 1/R
 _BREAK = 1e6             # cost of taking an undrivable straight leg
 _MAX_ROUNDS = 200
-_BATCH = 24            # pieces of a leg checked at once after its cheapest one collides
+_BATCHES = (8, 96, 100_000)   # pieces of a leg checked at once: first, second, then every time
 
 
 @dataclass(frozen=True)
@@ -54,21 +55,8 @@ def _headings(pts: np.ndarray) -> np.ndarray:
     h_in = np.concatenate([[ang[0]], ang]) if n > 1 else np.zeros(1)
     h_out = np.concatenate([ang, [ang[-1]]]) if n > 1 else np.zeros(1)
     bis = np.angle(np.exp(1j * h_in) + np.exp(1j * h_out))
-    grid = np.arange(8) * (np.pi / 4)
-    return np.concatenate([np.stack([bis, h_in, h_out], axis=1), np.broadcast_to(grid, (n, 8))], axis=1)
-
-
-def _piece_ok(area: Area, cl: Clearance, start, word: str, lengths, radius: float, step_m: float,
-              need_cells: float) -> tuple[bool, bool]:
-    """(free, keeps clearance) of one Dubins piece, judged on chords of ``step_m``."""
-    pts = dubins.sample(start, word, lengths, radius, step_m)
-    u, v = area.to_grid(pts[:, 0], pts[:, 1])
-    uv = np.stack([u, v], axis=1)
-    if not chords_free(cl.blocked, uv).all():
-        return False, False
-    if need_cells <= 0:
-        return True, True
-    return True, bool(cl.points(uv).min() >= need_cells - 1e-9)
+    grid = np.arange(HEADINGS) * (2 * np.pi / HEADINGS)
+    return np.concatenate([np.stack([bis, h_in, h_out], axis=1), np.broadcast_to(grid, (n, HEADINGS))], axis=1)
 
 
 def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], *, turn_radius_m: float,
@@ -106,23 +94,49 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
         goal = np.stack([pts[jj, 0], pts[jj, 1], heads[jj, bb]], axis=1)
         seg = dubins.solve(start, goal, radius)
         L[ii, s, aa, bb] = seg
-        W[ii, s, aa, bb] = seg.sum(axis=2)
+        total = seg.sum(axis=2)
+        # a piece that loops more than twice around is never worth checking
+        direct = np.hypot(pts[jj, 0] - pts[ii, 0], pts[jj, 1] - pts[ii, 1])
+        total[total > (direct + 4 * np.pi * radius)[:, None]] = np.inf
+        W[ii, s, aa, bb] = total
     checked = np.zeros(W.shape, dtype=bool)
     straight = np.hypot(*np.diff(pts, axis=0).T)
     cl = Clearance(area.free, clearance_m / area.resolution)
     c_cells = clearance_m / area.resolution
     need = np.minimum(c_cells, cl.points(np.stack(area.to_grid(pts[:, 0], pts[:, 1]), axis=1)))
-    check_step = min(0.1, 0.5 * area.resolution, step_m)
-    def check(i: int, s: int, a: int, b: int, w: int) -> bool:
-        checked[i, s, a, b, w] = True
+    check_step = min(0.2, area.resolution, step_m)
+    stage = np.zeros((n, SKIP), dtype=np.int64)
+
+    def check_leg(i: int, s: int, chosen: tuple[int, int, int]) -> None:
+        """Check the chosen piece of leg (i, s) and the leg's next cheapest unchecked ones, all at once."""
+        size = _BATCHES[min(stage[i, s], len(_BATCHES) - 1)]
+        if s > 0 and stage[i, s] >= len(_BATCHES) - 1:
+            W[i, s][~checked[i, s]] = np.inf     # a skip that failed twice is given up, not searched through
+            return
+        stage[i, s] += 1
+        leg = np.where(checked[i, s], np.inf, W[i, s]).ravel()
+        order = np.argsort(leg, kind="stable")[:size]
+        flat = np.unique(np.concatenate([[np.ravel_multi_index(chosen, (k, k, 6))], order[np.isfinite(leg[order])]]))
+        aa, bb, ww = np.unravel_index(flat, (k, k, 6))
         j = i + 1 + s
-        free, kept = _piece_ok(area, cl, (pts[i, 0], pts[i, 1], heads[i, a]), dubins.WORDS[w],
-                               L[i, s, a, b, w], radius, check_step, min(need[i], need[j]))
-        if not free:
-            W[i, s, a, b, w] = np.inf
-        elif not kept:
-            W[i, s, a, b, w] += 1.0 + 0.5 * W[i, s, a, b, w]
-        return free
+        starts = np.stack([np.full(len(aa), pts[i, 0]), np.full(len(aa), pts[i, 1]), heads[i, aa]], axis=1)
+        xy, piece = dubins.sample_many(starts, ww, L[i, s, aa, bb, ww], radius, check_step)
+        u, v = area.to_grid(xy[:, 0], xy[:, 1])
+        uv = np.stack([u, v], axis=1)
+        same = piece[1:] == piece[:-1]                         # chords within one piece
+        hit = ~pairs_free(cl.blocked, uv[:-1][same], uv[1:][same])
+        ok = np.ones(len(aa), dtype=bool)
+        ok[piece[:-1][same][hit]] = False
+        checked[i, s, aa, bb, ww] = True
+        W[i, s, aa[~ok], bb[~ok], ww[~ok]] = np.inf
+        want = min(need[i], need[j])
+        if want > 0 and ok.any():
+            sel = ok[piece]
+            clear = np.full(len(aa), np.inf)
+            np.minimum.at(clear, piece[sel], cl.points(uv[sel]))
+            short = np.flatnonzero(ok & (clear < want - 1e-9))
+            W[i, s, aa[short], bb[short], ww[short]] *= 1.5
+            W[i, s, aa[short], bb[short], ww[short]] += 1.0
 
     for _ in range(_MAX_ROUNDS):
         best, back = _dp(W, straight, n, k)
@@ -130,16 +144,9 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
         todo = [p for p in chain if p[4] >= 0 and not checked[p]]
         if not todo:
             break
-        for piece in todo:
-            if check(*piece):
-                continue
-            # the leg's cheapest piece collides: check its next cheapest ones at once
-            i, s = piece[0], piece[1]
-            leg = np.where(checked[i, s], np.inf, W[i, s]).ravel()
-            for flat in np.argsort(leg)[:_BATCH]:
-                if not np.isfinite(leg[flat]):
-                    break
-                check(i, s, *np.unravel_index(flat, leg.reshape(k, k, 6).shape))
+        for (i, s, a, b, w) in todo:
+            if not checked[i, s, a, b, w]:
+                check_leg(i, s, (a, b, w))
     else:
         log.warning("car path: stopped after %d rounds of checking; using checked pieces only", _MAX_ROUNDS)
         W[~checked] = np.inf
@@ -199,13 +206,15 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
             piece = pts[j][None, :]
             undrivable.append((count - 1, count))
         else:
-            for step in (step_m, fine_step):
-                full = dubins.sample((pts[i, 0], pts[i, 1], heads[i, a]), dubins.WORDS[w], L[i, s, a, b, w],
-                                     radius, step)[:, :2]
+            start = (pts[i, 0], pts[i, 1], heads[i, a])
+            full = dubins.sample(start, dubins.WORDS[w], L[i, s, a, b, w], radius, step_m)[:, :2]
+            full[0], full[-1] = pts[i], pts[j]
+            u, v = area.to_grid(full[:, 0], full[:, 1])
+            if not chords_free(cl.blocked, np.stack([u, v], axis=1)).all():
+                # the coarser chords graze an obstacle: use the very points the piece was checked on
+                full, _ = dubins.sample_many(np.array([start]), np.array([w]), L[i, s, a, b, w][None, :], radius,
+                                             fine_step)
                 full[0], full[-1] = pts[i], pts[j]
-                u, v = area.to_grid(full[:, 0], full[:, 1])
-                if chords_free(cl.blocked, np.stack([u, v], axis=1)).all():
-                    break
             piece = full[1:]
         out.append(piece)
         count += len(piece)

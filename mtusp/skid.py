@@ -8,7 +8,9 @@ free by the grid rule. Non-surveillance vertices closer than ``clearance`` to an
 obstacle are first moved straight away from it. Surveillance points, the start and
 the end are never moved, so the plan's coverage is unchanged. Where a passage is
 narrower than twice the clearance the leg keeps what room there is (it is never
-made worse, and never leaves free space).
+made worse, and never leaves free space). Last, the path is pulled taut again in
+the clearance it has: a vertex is dropped when the leg that replaces it is free and
+keeps as much clearance as the legs it replaces (or the full clearance).
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from __future__ import annotations
 import numpy as np
 
 from mtusp.area import Area
-from mtusp.swept import Clearance, chords_free
+from mtusp.swept import Clearance, chords_free, pairs_free
 
 _MAX_DEPTH = 6
+_LOOK = 24
+_OVERSHOOT = 1.3     # new vertices go a little beyond the clearance, so that joining legs later keeps it
 
 
 def _to_uv(area: Area, xy: np.ndarray) -> np.ndarray:
@@ -64,7 +68,7 @@ def _clear_leg(cl: Clearance, p: np.ndarray, q: np.ndarray, c: float, depth: int
     if norm < 1e-12:
         return [q]
     for frac in (1.0, 0.6):
-        mid = obst + away / norm * (dist + frac * (c - dist) + 1e-6)
+        mid = obst + away / norm * (dist + frac * (_OVERSHOOT * c - dist) + 1e-6)
         trial = np.array([p, mid, q])
         if not chords_free(cl.blocked, trial).all():
             continue
@@ -72,6 +76,34 @@ def _clear_leg(cl: Clearance, p: np.ndarray, q: np.ndarray, c: float, depth: int
             continue
         return _clear_leg(cl, p, mid, c, depth - 1) + _clear_leg(cl, mid, q, c, depth - 1)
     return [q]
+
+
+def _pull(cl: Clearance, uv: np.ndarray, fixed: np.ndarray, c: float, look: int = _LOOK) -> np.ndarray:
+    """Indices of the vertices kept when legs are joined wherever the joined leg loses no clearance.
+
+    From each kept vertex, the farthest later vertex (not past a fixed one, at most
+    ``look`` ahead) whose straight leg is free and keeps as much clearance as the legs
+    it replaces (or ``c``) is kept next.
+    """
+    n = len(uv)
+    legs = np.array([cl.chord(uv[i], uv[i + 1])[0] for i in range(n - 1)])
+    keep = [0]
+    k = 0
+    while k < n - 1:
+        stop = k + 1
+        while stop < min(n - 1, k + look) and not fixed[stop]:
+            stop += 1
+        nxt = k + 1
+        if stop > k + 1:
+            js = np.arange(k + 2, stop + 1)
+            free = pairs_free(cl.blocked, np.repeat(uv[k][None, :], len(js), axis=0), uv[js])
+            for j in js[::-1]:
+                if free[j - k - 2] and cl.chord(uv[k], uv[j])[0] >= min(c, legs[k:j].min()) - 1e-9:
+                    nxt = int(j)
+                    break
+        keep.append(nxt)
+        k = nxt
+    return np.array(keep)
 
 
 def clear_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], clearance_m: float, *,
@@ -99,4 +131,10 @@ def clear_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     xy = _to_xy(area, np.array(out))
     # Original vertices come back exactly (no round trip through grid coordinates).
     xy[new_index] = np.where(fixed[:, None], wps, xy[new_index])
-    return xy, tuple(new_index[i] for i in surveillance)
+    if not split_legs:
+        return xy, tuple(new_index[i] for i in surveillance)
+    is_fixed = np.zeros(len(out), dtype=bool)
+    is_fixed[[new_index[i] for i in np.flatnonzero(fixed)]] = True
+    kept = _pull(cl, np.array(out), is_fixed, c)
+    where = {int(old): new for new, old in enumerate(kept)}
+    return xy[kept], tuple(where[new_index[i]] for i in surveillance)

@@ -73,7 +73,14 @@ def chords_free(blocked: np.ndarray, uv: np.ndarray) -> np.ndarray:
     uv = np.asarray(uv, dtype=float).reshape(-1, 2)
     if len(uv) < 2:
         return np.ones(0, dtype=bool)
-    u0, v0, u1, v1 = uv[:-1, 0], uv[:-1, 1], uv[1:, 0], uv[1:, 1]
+    return pairs_free(blocked, uv[:-1], uv[1:])
+
+
+def pairs_free(blocked: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Which chords p[i] -> q[i] (grid coordinates) are free."""
+    p = np.asarray(p, dtype=float).reshape(-1, 2)
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    u0, v0, u1, v1 = p[:, 0], p[:, 1], q[:, 0], q[:, 1]
     out = np.empty(len(u0), dtype=bool)
     xm = np.abs(u1 - u0) >= np.abs(v1 - v0)
     out[xm] = _chords_free_major(blocked, u0[xm], v0[xm], u1[xm], v1[xm])
