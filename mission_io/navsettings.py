@@ -222,26 +222,37 @@ def required_settings(model: "VehicleModel", flavour: str, steering: str = "unkn
     return tuple(out)
 
 
-def detect_steering(params: "VehicleParams", flavour: str) -> tuple[str, str, dict]:
+def detect_steering(params: "VehicleParams", flavour: str, read: dict | None = None,
+                    asked: frozenset[str] = frozenset()) -> tuple[str, str, dict]:
     """("skid" | "car" | "unknown", evidence for people, the parameters read) from the
-    vehicle's parameters (see the module text)."""
+    vehicle's parameters (see the module text). ``read``: values already fetched; names in
+    ``asked`` that are not in ``read`` are known to be missing and not asked again."""
+    got = dict(read or {})
+
+    def fetch(names) -> None:
+        todo = [n for n in names if n not in got and n not in asked]
+        if todo:
+            got.update(params.read_many(todo, missing_ok=True))
+
     if flavour == "px4":
-        got = params.read_many(["CA_AIRFRAME"], missing_ok=True)
+        fetch(["CA_AIRFRAME"])
         if "CA_AIRFRAME" not in got:
             return "unknown", "no CA_AIRFRAME parameter", got
         value = int(got["CA_AIRFRAME"].value)
         steering, what = PX4_AIRFRAMES.get(value, ("unknown", "not a rover airframe"))
         return steering, f"CA_AIRFRAME {value}: {what}", got
-    got = params.read_many(ARDUPILOT_SERVOS_FIRST, missing_ok=True)
-    verdict = _servo_verdict(got)
+    fetch(ARDUPILOT_SERVOS_FIRST)
+    servos = {n: got[n] for n in (*ARDUPILOT_SERVOS_FIRST, *ARDUPILOT_SERVOS_MORE) if n in got}
+    verdict = _servo_verdict(servos)
     if verdict is None:
-        got.update(params.read_many(ARDUPILOT_SERVOS_MORE, missing_ok=True))
-        verdict = _servo_verdict(got)
-    if not got:
+        fetch(ARDUPILOT_SERVOS_MORE)
+        servos = {n: got[n] for n in (*ARDUPILOT_SERVOS_FIRST, *ARDUPILOT_SERVOS_MORE) if n in got}
+        verdict = _servo_verdict(servos)
+    if not servos:
         return "unknown", "no SERVOn_FUNCTION parameters", got
     if verdict is None:
         verdict = "car"  # no throttle-left/right pair: steered by something other than its wheels' speeds
-    shown = [n for n in (*ARDUPILOT_SERVOS_FIRST, *ARDUPILOT_SERVOS_MORE) if n in got]
+    shown = list(servos)
     if verdict == "skid":
         shown = [n for n in shown if int(got[n].value) in SKID_SERVO_FUNCTIONS]
     elif any(int(got[n].value) == GROUND_STEERING for n in shown):
@@ -280,11 +291,15 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
     """
     name = vehicle or params.vehicle
     flavour = params.flavour or "ardupilot"
-    steering, evidence, read = detect_steering(params, flavour)
+    # one exchange for everything any steering could need: missing names cost one wait, not one each
+    first = ["CA_AIRFRAME"] if flavour == "px4" else list(ARDUPILOT_SERVOS_FIRST)
+    for st in ("skid", "car", "unknown"):
+        first += [n for s in required_settings(model, flavour, st, min_leg_m=min_leg_m) for n in s.names]
+    first = list(dict.fromkeys(first))
+    read = params.read_many(first, missing_ok=True)
+    steering, evidence, read = detect_steering(params, flavour, read, frozenset(first))
     check_steering(name, model, steering, evidence)
     settings = required_settings(model, flavour, steering, min_leg_m=min_leg_m)
-    wanted_names = [n for s in settings for n in s.names]
-    read.update(params.read_many([n for n in wanted_names if n not in read], missing_ok=True))
     changed: list[ParamChange] = []
     kept: list[ParamChange] = []
     missing: list[str] = []
