@@ -105,6 +105,20 @@ def test_every_plan_the_planner_writes_validates_against_the_schema_file(sensor_
     assert (data["sensor_range"] is None) == math.isinf(sensor_range)
 
 
+@pytest.mark.parametrize("extra_args", [[], ["--range", "inf"]])
+def test_the_file_mtusp_plan_writes_validates_and_reads_back(tmp_path, extra_args):
+    from mtusp.app import main
+
+    out = tmp_path / "plan.json"
+    args = ["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--start", "30.5,30.5",
+            "--iterations", "10", "--seed", "2", "--out", str(out), "--quiet"] + extra_args
+    assert main(args) == 0
+    data = json.loads(out.read_text())
+    jsonschema.Draft7Validator(json.loads(SCHEMA_FILE.read_text())).validate(data)
+    assert data["verification"]["ok"] and data["vehicle"] == VehicleModel().to_json()
+    assert Plan.from_json(data).to_json() == data
+
+
 def test_the_log_schema_of_plan_is_the_schema_file():
     from mission_io.mcaplog import schemas
 
