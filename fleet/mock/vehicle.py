@@ -186,6 +186,8 @@ class Rover:
                 self.statustext(SEV_CRITICAL, "Arm: Mode not armable")
                 return MAV_RESULT_FAILED
             self.armed = True
+            if self.flavour == "ardupilot":   # AP_Arming_Rover::arm: home is where the rover is armed
+                self.home = (int(round(self.kin.lat_e7)), int(round(self.kin.lon_e7)), self.kin.alt_m)
             self.statustext(SEV_INFO, "Throttle armed" if self.flavour == "ardupilot" else "Arming motors")
         else:
             if not self.armed:

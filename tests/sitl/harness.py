@@ -1,0 +1,264 @@
+"""Start, wait for and stop an ArduPilot Rover SITL instance for tests (importable helpers).
+
+The SITL is a test tool beside the project, not part of it: it is looked for in the
+directory named by ``MTUSP_SITL_DIR``, else at ``<repo>/../shared/sitl/``; where it is
+absent :func:`skip_reason` says why and tests skip.
+
+Use from any test (the repository root is on ``sys.path`` under pytest)::
+
+    from tests.sitl.harness import running_sitl, skip_reason
+    pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
+
+    with running_sitl(instance=21, sysid=3) as sitl:    # started, booted, EKF ready
+        link = MavLink(sitl.url)                         # tcp:127.0.0.1:5760+10N
+    # stopped (process group killed) and its files removed, even if the test failed
+
+Instance N listens on TCP 5760+10N (SERIAL0), 5762+10N and 5763+10N and uses UDP 5501+10N;
+give every concurrently running test its own N (this project's SITL tests use 0-9).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import logging
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterator
+
+os.environ.setdefault("MAVLINK20", "1")
+
+log = logging.getLogger(__name__)
+
+SITL_DIR_ENV = "MTUSP_SITL_DIR"
+REPO = Path(__file__).resolve().parents[2]
+LAUNCHER = "run_rover_sitl.sh"
+HOST = "127.0.0.1"
+DEFAULT_HOME = (-35.363262, 149.165237, 28.0, 0.0)   # lat, lon, alt m AMSL, heading deg
+DEFAULT_SPEEDUP = 5.0
+READY_TIMEOUT_S = 120.0
+
+# EKF_STATUS_REPORT flags and SYS_STATUS bits used for readiness
+EKF_POS_HORIZ_ABS = 16
+EKF_PRED_POS_HORIZ_ABS = 512
+SENSOR_PREARM_CHECK = 0x10000000
+
+
+class SitlError(RuntimeError):
+    """The SITL did not start, did not become ready, or its ports are taken."""
+
+
+def sitl_dir() -> Path | None:
+    """Where ``ardurover`` and its launcher are, or None."""
+    env = os.environ.get(SITL_DIR_ENV)
+    candidates = [Path(env)] if env else [REPO.parent / "shared" / "sitl"]
+    for d in candidates:
+        if (d / LAUNCHER).is_file() and (d / "ardurover").is_file():
+            return d
+    return None
+
+
+def skip_reason() -> str | None:
+    """None when a SITL can be started here; otherwise why not (for ``pytest.skip``)."""
+    if sitl_dir() is not None:
+        return None
+    where = os.environ.get(SITL_DIR_ENV) or str(REPO.parent / "shared" / "sitl")
+    return (f"ArduPilot Rover SITL not found at {where} (set {SITL_DIR_ENV} to a directory with "
+            f"ardurover and {LAUNCHER})")
+
+
+def tcp_port(instance: int, serial: int = 0) -> int:
+    """TCP port of SERIAL0 (5760+10N), SERIAL1 (5762+10N) or SERIAL2 (5763+10N)."""
+    return 5760 + 10 * instance + {0: 0, 1: 2, 2: 3}[serial]
+
+
+@dataclass(frozen=True)
+class Sitl:
+    """One running SITL instance."""
+
+    instance: int
+    sysid: int
+    pid: int
+    speedup: float
+    model: str
+    home: tuple[float, float, float, float]
+    run_dir: Path
+    readiness: "Readiness | None" = None
+    """Set by :func:`running_sitl` once the instance is ready."""
+
+    @property
+    def url(self) -> str:
+        """pymavlink / :class:`mission_io.link.MavLink` URL of SERIAL0."""
+        return f"tcp:{HOST}:{tcp_port(self.instance, 0)}"
+
+    @property
+    def urls(self) -> tuple[str, str, str]:
+        """SERIAL0, SERIAL1, SERIAL2 as pymavlink URLs."""
+        return tuple(f"tcp:{HOST}:{tcp_port(self.instance, s)}" for s in (0, 1, 2))  # type: ignore[return-value]
+
+    @property
+    def mavsdk_url(self) -> str:
+        """MAVSDK URL of SERIAL1 (MAVSDK and our own link may then run side by side)."""
+        return f"tcpout://{HOST}:{tcp_port(self.instance, 1)}"
+
+    def alive(self) -> bool:
+        return _alive(self.pid)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:  # a zombie is dead for our purposes
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _port_open(port: int) -> bool:
+    with socket.socket() as s:
+        s.settimeout(0.2)
+        return s.connect_ex((HOST, port)) == 0
+
+
+def start_sitl(instance: int, *, sysid: int = 1, home: tuple[float, float, float, float] = DEFAULT_HOME,
+               model: str = "rover", speedup: float = DEFAULT_SPEEDUP, run_dir: Path | None = None) -> Sitl:
+    """Launch instance ``instance`` (not yet booted: it waits for a client on SERIAL0)."""
+    d = sitl_dir()
+    if d is None:
+        raise SitlError(skip_reason())
+    if not 0 <= instance <= 99:
+        raise SitlError(f"instance={instance!r} must be 0..99")
+    for serial in (0, 1, 2):
+        if _port_open(tcp_port(instance, serial)):
+            raise SitlError(f"SITL instance {instance}: TCP port {tcp_port(instance, serial)} is in use "
+                            "(another instance with the same number?)")
+    own_dir = run_dir is None
+    run_dir = Path(tempfile.mkdtemp(prefix=f"sitl{instance}-")) if own_dir else Path(run_dir)
+    env = dict(os.environ, MODEL=model, SPEEDUP=f"{speedup:g}", SITL_RUN_DIR=str(run_dir))
+    env.pop("KEEP_EEPROM", None)
+    home_arg = ",".join(f"{v:.7f}".rstrip("0").rstrip(".") for v in home)
+    try:
+        out = subprocess.run([str(d / LAUNCHER), str(instance), home_arg, str(sysid)], env=env,
+                             capture_output=True, text=True, timeout=20, check=True)
+        pid = int(out.stdout.strip().splitlines()[-1])
+    except (subprocess.SubprocessError, ValueError, IndexError) as exc:
+        if own_dir:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        raise SitlError(f"SITL instance {instance} did not start: {exc}") from exc
+    log.info("SITL instance %d started, pid %d, speedup %g, model %s", instance, pid, speedup, model)
+    return Sitl(instance, sysid, pid, float(speedup), model, tuple(home), run_dir)  # type: ignore[arg-type]
+
+
+def stop_sitl(sitl: Sitl, *, remove_files: bool = True) -> None:
+    """SIGTERM the instance's process group, SIGKILL after 3 s; remove its run directory."""
+    pid = sitl.pid
+    try:
+        pgid = os.getpgid(pid)
+    except ProcessLookupError:
+        pgid = None
+    # the launcher starts ardurover with setsid: its own group. Never signal ours.
+    group = pgid if pgid is not None and pgid == pid and pgid != os.getpgrp() else None
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            if group is not None:
+                os.killpg(group, sig)
+            else:
+                os.kill(pid, sig)
+        except ProcessLookupError:
+            break
+        deadline = time.monotonic() + 3.0
+        while _alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        if not _alive(pid):
+            break
+    if _alive(pid):
+        log.warning("SITL pid %d still alive after SIGKILL", pid)
+    if remove_files:
+        shutil.rmtree(sitl.run_dir, ignore_errors=True)
+
+
+def connect(url: str, *, source_system: int = 245, timeout_s: float = 20.0):
+    """A pymavlink connection to a SITL TCP port, retried until it accepts (or timeout)."""
+    from pymavlink import mavutil
+
+    host, _, port = url.split(":", 1)[1].rpartition(":")
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            socket.create_connection((host, int(port)), timeout=1.0).close()
+            break
+        except OSError:
+            if time.monotonic() > deadline:
+                raise SitlError(f"nothing listens on {url} after {timeout_s:g} s") from None
+            time.sleep(0.2)
+    return mavutil.mavlink_connection(url, source_system=source_system, source_component=190,
+                                      dialect="ardupilotmega", autoreconnect=False)
+
+
+@dataclass(frozen=True)
+class Readiness:
+    """What the SITL reported when it became ready, and how long it took (wall seconds)."""
+
+    seconds: float
+    fix_type: int
+    ekf_flags: int
+
+
+def wait_ready(sitl: Sitl, *, timeout_s: float = READY_TIMEOUT_S) -> Readiness:
+    """Boot the instance (connect to SERIAL0) and wait until it can take and drive a mission:
+    GPS fix >= 3, EKF_STATUS_REPORT with POS_HORIZ_ABS and PRED_POS_HORIZ_ABS, prearm healthy."""
+    t0 = time.monotonic()
+    conn = connect(sitl.url)
+    try:
+        fix = flags = 0
+        prearm = False
+        deadline = t0 + timeout_s
+        while time.monotonic() < deadline:
+            if not sitl.alive():
+                raise SitlError(f"SITL pid {sitl.pid} exited while booting; see {sitl.run_dir}")
+            conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+            end = time.monotonic() + 1.0
+            while time.monotonic() < end:
+                msg = conn.recv_match(type=["GPS_RAW_INT", "EKF_STATUS_REPORT", "SYS_STATUS"], blocking=True,
+                                      timeout=0.3)
+                if msg is None or msg.get_srcSystem() != sitl.sysid:
+                    continue
+                kind = msg.get_type()
+                if kind == "GPS_RAW_INT":
+                    fix = msg.fix_type
+                elif kind == "EKF_STATUS_REPORT":
+                    flags = msg.flags
+                else:
+                    prearm = bool(msg.onboard_control_sensors_health & SENSOR_PREARM_CHECK)
+                need = EKF_POS_HORIZ_ABS | EKF_PRED_POS_HORIZ_ABS
+                if fix >= 3 and flags & need == need and prearm:
+                    ready = Readiness(time.monotonic() - t0, fix, flags)
+                    log.info("SITL instance %d ready after %.1f s", sitl.instance, ready.seconds)
+                    return ready
+        raise SitlError(f"SITL instance {sitl.instance} not ready after {timeout_s:g} s "
+                        f"(fix {fix}, EKF flags {flags:#x}, prearm {'ok' if prearm else 'failing'})")
+    finally:
+        conn.close()
+
+
+@contextlib.contextmanager
+def running_sitl(instance: int, *, ready_timeout_s: float = READY_TIMEOUT_S, **start_kw) -> Iterator[Sitl]:
+    """A started, booted and ready SITL; stopped by process group on exit, whatever happened."""
+    sitl = start_sitl(instance, **start_kw)
+    try:
+        ready = wait_ready(sitl, timeout_s=ready_timeout_s)
+        yield dataclasses.replace(sitl, readiness=ready)
+    finally:
+        stop_sitl(sitl)
