@@ -1,8 +1,8 @@
 """A replacement mission for a rover that drives in AUTO: hold first, upload, start from item 1.
 
-On the mock rover (ArduPilot flavour): the rover is in HOLD in every heartbeat seen during
-the upload, prints no "restarted command", and after the start its first reported item is 1
-and it is in AUTO. The same sequence on ArduPilot SITL: tests/sitl/test_params_sitl.py.
+On the mock rover (ArduPilot flavour): not held, it prints "restarted command" per item, as
+ArduPilot does; held, it is in HOLD in every heartbeat seen during the upload, prints no
+"restarted command", and after the start its first reported item is 1 and it is in AUTO. The same sequence on ArduPilot SITL: tests/sitl/test_params_sitl.py.
 """
 
 from __future__ import annotations
@@ -72,6 +72,18 @@ def test_replacement_upload_holds_the_driving_rover_then_starts_at_item_1():
             watch.wait(lambda w: any(seq >= 2 for _, seq in w.current))
             watch.wait(lambda w: w.modes and w.modes[-1][1] == ROVER_AUTO and link.heartbeat(1).armed)
             assert is_driving(link, 1)
+
+            # Not held, the rover restarts its command for every item it receives (as ArduPilot does).
+            t0 = time.monotonic()
+            upload_mission(link, 1, _mission(30, 1.5e-5), **FAST)
+            time.sleep(0.3)
+            with watch.lock:
+                unheld = [x for x in watch.texts if "restarted command" in x]
+            assert len(unheld) >= 10, len(unheld)
+            start_mission(link, 1, **FAST)
+            watch.wait(lambda w: is_driving(link, 1))
+            with watch.lock:
+                watch.texts.clear()
 
             assert hold_if_driving(link, 1, **FAST) is True
             replacement = _mission(100, 1e-5)  # 100 items at ~20 ms each: heartbeats during the upload
