@@ -13,6 +13,10 @@ record status and queue signals. The loop:
    they stand, warm-started from the current plan, and assigns again;
 5. ends when every reachable free cell has been seen, when no vehicle is
    left, or at the time limit, with a :class:`~fleet.result.RunResult`.
+
+The loop's helpers each have their own module: the Zenoh session (:mod:`fleet.link`), the
+event bus with typed events (:mod:`fleet.bus`, :mod:`fleet.events`), the run log
+(:mod:`fleet.recorder`) and the assignment RPC (:mod:`fleet.assign`).
 """
 
 from __future__ import annotations
@@ -26,19 +30,24 @@ from dataclasses import dataclass
 import numpy as np
 
 from fleet import keys
+from fleet.assign import AssignFailure, AssignmentRpc
+from fleet.bus import EventBus
 from fleet.dropout import DropoutDetector, Loss
-from fleet.errors import FleetLost, RecordError
-from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
-from fleet import reproduce
-from fleet.replan import PlanRequest, make_plan, snap_start
-from fleet.result import PlanRecord, ReplanRecord, RunResult, summarize
-from fleet.seen import SeenTracker, reachable_mask
-from fleet.zconfig import ZenohSettings, open_session
+from fleet.errors import FleetLost
+from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
+from fleet.link import FleetLink
+from fleet.records import Assignment, VehicleStatus
+from fleet.recorder import RunRecorder
+from fleet.replan import PlanOutcome, PlanRequest, make_plan, snap_start
+from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
+from fleet.seen import SeenTracker
+from mtusp.grid import reachable_from_points
+from fleet.zconfig import ZenohSettings
 
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class CoordinatorConfig:
     """Tuning of the loop; times in seconds."""
 
@@ -62,6 +71,7 @@ class CoordinatorConfig:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0")
 
 
+
 @dataclass
 class _Vehicle:
     status: VehicleStatus | None = None
@@ -69,8 +79,15 @@ class _Vehicle:
     reached_upto: tuple[int, int] = (0, -1)  # (plan version, waypoint index) folded into seen
 
 
+_SIGNAL_DETAIL = {"liveliness": "liveliness token gone", "heartbeat": "bridge reports heartbeat lost"}
+
+
 class Coordinator:
-    """Runs one survey with the vehicles ``vehicle_ids`` (their bridges connect to us)."""
+    """Runs one survey with the vehicles ``vehicle_ids`` (their bridges connect to us).
+
+    Events go out on ``bus`` (:class:`fleet.bus.EventBus`): subscribe with
+    ``coordinator.bus.subscribe(callback)``, or pass ``on_event``.
+    """
 
     def __init__(self, area, vehicle_ids, config: CoordinatorConfig, zenoh: ZenohSettings,
                  runlog=None, on_event=None, frame=None) -> None:
@@ -82,11 +99,17 @@ class Coordinator:
         self.area = area
         self.vehicle_ids = ids
         self.config = config
-        self.zenoh = zenoh
-        self.runlog = runlog
-        self.frame = frame
-        self.on_event = on_event
+        self.recorder = RunRecorder(runlog, area, frame) if runlog is not None else None
+        self.link = FleetLink(zenoh, on_status=self._on_status, on_alive=self._on_alive,
+                              on_mavlink=self.recorder.mavlink if self.recorder is not None else None)
+        self.bus = EventBus()
+        self.bus.subscribe(self.link.publish_event)
+        if self.recorder is not None:
+            self.bus.subscribe(self.recorder.event)
+        if on_event is not None:
+            self.bus.subscribe(on_event)
         self.detector = DropoutDetector(ids, config.status_timeout_s)
+        self._rpc: AssignmentRpc | None = None
         self._vehicles = {v: _Vehicle() for v in ids}
         self._lock = threading.Lock()
         self._signals: queue.Queue = queue.Queue()
@@ -96,26 +119,18 @@ class Coordinator:
         self.tracker: SeenTracker | None = None
         self.plans: list[PlanRecord] = []
         self.replans: list[ReplanRecord] = []
-        self.events: list[FleetEvent] = []
         self.version = 0
-        self._session = None
         self._early_losses: list[Loss] = []
         self._replan_error = ""
-        self._subs: list = []
         self._t0_ns = time.monotonic_ns()
+        self._start_ns = self._t0_ns
 
     def stop(self) -> None:
         """Ask the loop to end at its next step (result outcome ``stopped``)."""
         self._stop.set()
 
-    # -- Zenoh callbacks (any thread) -------------------------------------------------------
-    def _on_status(self, sample) -> None:
-        now = time.monotonic_ns()
-        try:
-            st = VehicleStatus.from_json(sample.payload.to_bytes())
-        except RecordError as exc:
-            log.warning("bad status on %s: %s", sample.key_expr, exc)
-            return
+    # -- from the link (any thread) -----------------------------------------------------------
+    def _on_status(self, st: VehicleStatus, now: int) -> None:
         v = self._vehicles.get(st.vehicle)
         if v is None or self.detector.is_lost(st.vehicle):
             return
@@ -128,75 +143,32 @@ class Coordinator:
             self.tracker.add(st.vehicle, st.x_m, st.y_m)
         if not st.heartbeat_fresh and st.last_heartbeat_ns:
             self._signals.put(("heartbeat", st.vehicle, now))
-        if self.runlog is not None:
-            self.runlog.status(st.vehicle, st.to_dict())
-            if st.latitude_deg is not None:
-                self.runlog.fix(st.vehicle, st.latitude_deg, st.longitude_deg, st.altitude_m or 0.0)
+        if self.recorder is not None:
+            self.recorder.status(st)
 
-    def _on_alive(self, sample) -> None:
-        import zenoh
-
-        now = time.monotonic_ns()
-        try:
-            vehicle = keys.vehicle_of(str(sample.key_expr))
-        except ValueError:
-            return
+    def _on_alive(self, vehicle: str, present: bool, now: int) -> None:
         with self._lock:
-            if sample.kind == zenoh.SampleKind.PUT:
+            if present:
                 self._alive.add(vehicle)
             else:
                 self._alive.discard(vehicle)
             self._alive_changed.notify_all()
-        if sample.kind != zenoh.SampleKind.PUT:
+        if not present:
             self._signals.put(("liveliness", vehicle, now))
 
-    def _on_mavlink(self, sample) -> None:
-        from fleet.bridge import unpack_mavlink
+    def _emit(self, event: FleetEvent) -> None:
+        self.bus.publish(event)
 
-        try:
-            vehicle = keys.vehicle_of(str(sample.key_expr))
-            direction, t_ns, raw = unpack_mavlink(sample.payload.to_bytes())
-        except (ValueError, RecordError):
-            return
-        self.runlog.mavlink(vehicle, direction, raw, t_ns)
-
-    # -- events ------------------------------------------------------------------------------
-    def _emit(self, kind: str, **fields) -> None:
-        ev = FleetEvent(kind, time.time_ns(), fields)
-        self.events.append(ev)
-        log.info("event %s %s", kind, fields)
-        if self._session is not None:
-            try:
-                self._session.put(keys.EVENTS, ev.to_json())
-            except Exception as exc:
-                log.debug("event publish failed: %s", exc)
-        if self.runlog is not None:
-            self.runlog.event(kind, **fields)
-        if self.on_event is not None:
-            self.on_event(ev)
-
-    # -- the loop ------------------------------------------------------------------------------
+    # -- session ------------------------------------------------------------------------------
     def open(self) -> None:
         """Open the Zenoh session and subscribe (bridges may connect from now on)."""
-        if self._session is not None:
-            return
-        self._session = open_session(self.zenoh)
-        s = self._session
-        self._subs = [s.declare_subscriber(keys.ALL_STATUS, self._on_status),
-                      s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._on_alive, history=True)]
-        if self.runlog is not None:
-            self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._on_mavlink))
+        self.link.open()
+        if self._rpc is None:
+            self._rpc = AssignmentRpc(self.link.session, timeout_s=self.config.assign_timeout_s, publish=self._emit)
 
     def close(self) -> None:
-        if self._session is None:
-            return
-        for sub in self._subs:
-            try:
-                sub.undeclare()
-            except Exception:
-                pass
-        self._session.close()
-        self._session = None
+        self.link.close()
+        self._rpc = None
 
     def __enter__(self) -> "Coordinator":
         self.open()
@@ -205,6 +177,7 @@ class Coordinator:
     def __exit__(self, *exc) -> None:
         self.close()
 
+    # -- the loop -------------------------------------------------------------------------------
     def run(self) -> RunResult:
         """Survey the area with the fleet; returns when done (see the module doc)."""
         self.open()
@@ -213,34 +186,10 @@ class Coordinator:
     def _run(self) -> RunResult:
         cfg = self.config
         self._t0_ns = time.monotonic_ns()
-        self._emit("waiting", vehicles=list(self.vehicle_ids))
-        present = self._wait_for_fleet()
-        missing = [v for v in self.vehicle_ids if v not in present]
-        for v in missing:
-            self._declare(v, "liveliness", time.monotonic_ns(), "never came up")
-        if not present:
-            raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
-                            f"(waited for {', '.join(self.vehicle_ids)})")
-        starts = {v: snap_start(self.area, *self._position(v)) for v in present}
-        target = reachable_mask(self.area, list(starts.values()))
-        self.tracker = SeenTracker(self.area, cfg.sensor_range_m, target)
-        for v, (x, y) in starts.items():
-            self.tracker.add(v, x, y)
-        self.tracker.update()
-        self._emit("fleet_up", vehicles=present, missing=missing)
-
-        t_plan = time.monotonic_ns()
-        outcome = make_plan(self.area, PlanRequest(
-            tuple(present), tuple(starts[v] for v in present), cfg.sensor_range_m, cfg.alpha,
-            cfg.plan_seconds, cfg.seed, cfg.finish, unseen=self.tracker.unseen()))
-        self._adopt(outcome, "initial", t_plan)
-        failed = self._assign_all(start=True)
-        pending: list[Loss] = self._take_early_losses()
-        pending += [l for l in (self._declare(v, "assignment", time.monotonic_ns(), e)
-                                for v, e in failed) if l]
-        self.start_ns = time.monotonic_ns()
+        pending = self._start()
+        self._start_ns = time.monotonic_ns()
         topups = 0
-        deadline = self.start_ns + int(cfg.run_timeout_s * 1e9)
+        deadline = self._start_ns + int(cfg.run_timeout_s * 1e9)
         next_update = 0
         while True:
             pending += self._drain_signals(timeout=cfg.update_period_s if not pending else 0.0)
@@ -249,16 +198,9 @@ class Coordinator:
             if now >= next_update or pending:
                 self._fold_seen()
                 next_update = now + int(cfg.update_period_s * 1e9)
-            if self.tracker.coverage >= 1.0:
-                return self._finish("complete")
-            if not self.detector.alive():
-                return self._finish("no_vehicle_left")
-            if self._stop.is_set():
-                return self._finish("stopped")
-            if now >= deadline:
-                return self._finish("timeout")
-            if self._replan_error:
-                return self._finish("replan_failed")
+            ended = self._ended(now, deadline)
+            if ended:
+                return self._finish(ended)
             if pending:
                 losses, pending = pending, []
                 pending += self._replan(losses, "dropout")
@@ -268,6 +210,48 @@ class Coordinator:
                     return self._finish("incomplete")
                 topups += 1
                 pending += self._replan([], "topup")
+
+    def _ended(self, now: int, deadline: int) -> str:
+        """The outcome if the run is over, else ""."""
+        if self.tracker.coverage >= 1.0:
+            return "complete"
+        if not self.detector.alive():
+            return "no_vehicle_left"
+        if self._stop.is_set():
+            return "stopped"
+        if now >= deadline:
+            return "timeout"
+        if self._replan_error:
+            return "replan_failed"
+        return ""
+
+    def _start(self) -> list[Loss]:
+        """Wait for the fleet, make the first plan, assign it; the losses found on the way."""
+        cfg = self.config
+        self._emit(Waiting(vehicles=self.vehicle_ids))
+        present = self._wait_for_fleet()
+        missing = [v for v in self.vehicle_ids if v not in present]
+        for v in missing:
+            self._declare(v, "liveliness", time.monotonic_ns(), "never came up")
+        if not present:
+            raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
+                            f"(waited for {', '.join(self.vehicle_ids)})")
+        starts = {v: snap_start(self.area, *self._position(v)) for v in present}
+        self.tracker = SeenTracker(self.area, cfg.sensor_range_m, reachable_from_points(self.area, list(starts.values())))
+        for v, (x, y) in starts.items():
+            self.tracker.add(v, x, y)
+        self.tracker.update()
+        self._emit(FleetUp(vehicles=tuple(present), missing=tuple(missing)))
+        outcome = make_plan(self.area, PlanRequest(
+            vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
+            sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
+            finish=cfg.finish, unseen=self.tracker.unseen()))
+        self._adopt(outcome, "initial")
+        failed = self._assign_all()
+        pending = self._take_early_losses()
+        pending += [l for l in (self._declare(f.vehicle, "assignment", time.monotonic_ns(), f.error)
+                                for f in failed) if l]
+        return pending
 
     def _wait_for_fleet(self) -> list[str]:
         deadline = time.monotonic() + self.config.startup_timeout_s
@@ -288,8 +272,8 @@ class Coordinator:
     def _declare(self, v: str, cause: str, now_ns: int, detail: str = "") -> Loss | None:
         loss = self.detector.declare(v, cause, now_ns, detail)
         if loss:
-            self._emit("lost", vehicle=v, cause=cause, detail=detail,
-                       t_s=round((now_ns - self._t0_ns) / 1e9, 3))
+            self._emit(VehicleLost(vehicle=v, cause=cause, detail=detail,
+                                   t_s=round((now_ns - self._t0_ns) / 1e9, 3)))
         return loss
 
     def _drain_signals(self, timeout: float) -> list[Loss]:
@@ -300,8 +284,7 @@ class Coordinator:
             return out
         while True:
             cause, v, t = item
-            detail = {"liveliness": "liveliness token gone", "heartbeat": "bridge reports heartbeat lost"}[cause]
-            loss = self._declare(v, cause, t, detail)
+            loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
             if loss:
                 out.append(loss)
             try:
@@ -337,89 +320,40 @@ class Coordinator:
         return True
 
     # -- planning and assigning -----------------------------------------------------------------
-    def _adopt(self, outcome, reason: str, t_start_ns: int, trigger=()) -> None:
+    def _adopt(self, outcome: PlanOutcome, reason: str, trigger=()) -> None:
         self.version += 1
         plan = outcome.plan
         pj = plan.to_json()
         pj.setdefault("stats", {})["version"] = self.version
-        rec = PlanRecord(self.version, reason, plan, time.time_ns(), outcome.seconds, tuple(trigger))
-        self.plans.append(rec)
+        self.plans.append(PlanRecord(version=self.version, reason=reason, plan=plan, time_ns=time.time_ns(),
+                                     plan_seconds=outcome.wall_s, trigger=tuple(trigger)))
         with self._lock:
             for veh in plan.vehicles:
                 self._vehicles[veh.id].assignment = Assignment(
                     veh.id, self.version, tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     tuple(int(i) for i in veh.surveillance), True, reason,
                     self.config.sensor_range_m, self.config.alpha)
-        if self._session is not None:
-            import json
+        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
+        if self.recorder is not None:
+            self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)
+        self._emit(PlanMade(version=self.version, reason=reason, vehicles=tuple(v.id for v in plan.vehicles),
+                            plan_s=round(outcome.wall_s, 3), makespan=pj.get("objective", {}).get("makespan")))
 
-            self._session.put(keys.PLAN, json.dumps({"version": self.version, "reason": reason,
-                                                     "plan": pj}))
-        if self.runlog is not None:
-            try:
-                if self.version == 1 and self.frame is not None:
-                    self.runlog.map(self.area, outcome.cover, self.frame)
-                if self.version == 1:
-                    self.runlog.json(reproduce.GRID_TOPIC, reproduce.GRID_SCHEMA, reproduce.grid_record(self.area))
-                if outcome.used is not None and outcome.request is not None:
-                    req = outcome.request
-                    self.runlog.json(reproduce.REQUEST_TOPIC, reproduce.REQUEST_SCHEMA, reproduce.request_record(
-                        self.version, reason, req, outcome.used, outcome.iterations, req.warm_start_version))
-                self.runlog.plan(pj, self.version, reason, frame=self.frame)
-            except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
-                log.warning("cannot log plan v%d: %s", self.version, exc)
-        self._emit("plan", version=self.version, reason=reason, vehicles=[v.id for v in plan.vehicles],
-                   plan_s=round(outcome.seconds, 3), makespan=pj.get("objective", {}).get("makespan"))
-
-    def _assign_all(self, start: bool) -> list[tuple[str, str]]:
+    def _assign_all(self) -> list[AssignFailure]:
         """Send every alive vehicle its assignment at once, retrying a failure once while the
-        vehicle still looks alive; (vehicle, error) of those that failed twice."""
+        vehicle still looks alive; those that failed twice."""
         todo = list(self.detector.alive())
-        failed: list[tuple[str, str]] = []
+        failed: list[AssignFailure] = []
         for attempt in (1, 2):
-            failed = self._assign_round(todo, start, attempt)
-            self._drain_into_pending()
-            todo = [v for v, _ in failed if not self.detector.is_lost(v)]
+            with self._lock:
+                assignments = [a for a in (self._vehicles[v].assignment for v in todo) if a is not None]
+            failed = self._rpc.round(assignments, attempt=attempt)
+            # Apply queued liveliness/heartbeat signals now (so a dead vehicle is not retried).
+            self._early_losses.extend(self._drain_signals(timeout=0.0))
+            todo = [f.vehicle for f in failed if not self.detector.is_lost(f.vehicle)]
             if not todo:
                 break
-        return [(v, e) for v, e in failed if not self.detector.is_lost(v)]
-
-    def _drain_into_pending(self) -> None:
-        """Apply queued liveliness/heartbeat signals now (so a dead vehicle is not retried)."""
-        self._early_losses.extend(self._drain_signals(timeout=0.0))
-
-    def _assign_round(self, vehicles, start: bool, attempt: int) -> list[tuple[str, str]]:
-        sent = []
-        for v in vehicles:
-            with self._lock:
-                a = self._vehicles[v].assignment
-            if a is None:
-                continue
-            self._emit("assign", vehicle=v, version=a.plan_version, waypoints=len(a.waypoints_xy),
-                       attempt=attempt)
-            handler = self._session.get(keys.mission(v), payload=a.to_json(),
-                                        timeout=self.config.assign_timeout_s)
-            sent.append((v, a, handler))
-        failed = []
-        for v, a, handler in sent:
-            reply = None
-            error = "no reply (bridge gone?)"
-            for r in handler:
-                if r.ok is not None:
-                    try:
-                        reply = AssignmentReply.from_json(r.ok.payload.to_bytes())
-                    except RecordError as exc:
-                        error = str(exc)
-                else:
-                    error = r.err.payload.to_string()
-            if reply is not None and reply.ok and reply.plan_version == a.plan_version:
-                self._emit("assigned", vehicle=v, version=a.plan_version, items=reply.items,
-                           upload_ms=round(reply.upload_ns / 1e6, 1))
-            else:
-                error = reply.error if reply is not None and reply.error else error
-                self._emit("assign_failed", vehicle=v, version=a.plan_version, error=error, attempt=attempt)
-                failed.append((v, error))
-        return failed
+        return [f for f in failed if not self.detector.is_lost(f.vehicle)]
 
     def _take_early_losses(self) -> list[Loss]:
         out, self._early_losses = self._early_losses, []
@@ -438,34 +372,45 @@ class Coordinator:
         starts = tuple(self._position(v) for v in survivors)
         try:
             outcome = make_plan(self.area, PlanRequest(
-                tuple(survivors), starts, cfg.sensor_range_m, cfg.alpha, cfg.replan_seconds, cfg.seed,
-                cfg.finish, unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan,
-                warm_start_version=self.plans[-1].version))
+                vehicle_ids=tuple(survivors), starts_m=starts, sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha,
+                time_limit_s=cfg.replan_seconds, seed=cfg.seed, finish=cfg.finish, unseen=self.tracker.unseen(),
+                warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
-            self._emit("replan_failed", reason=reason, error=self._replan_error)
+            self._emit(ReplanFailed(reason=reason, error=self._replan_error))
             return []
-        trigger = [l.vehicle for l in losses]
-        self._adopt(outcome, reason, t_start, trigger)
-        failed = self._assign_all(start=True)
+        trigger = tuple(l.vehicle for l in losses)
+        self._adopt(outcome, reason, trigger)
+        failed = self._assign_all()
         held = time.monotonic_ns()
         new_losses = self._take_early_losses()
-        new_losses += [l for l in (self._declare(v, "assignment", held, e) for v, e in failed) if l]
-        rec = ReplanRecord(self.version, reason, tuple(trigger), tuple(survivors), detected, t_start,
-                           held, outcome.seconds, tuple(v for v, _ in failed),
-                           int(self.tracker.unseen().sum()), marks)
+        new_losses += [l for l in (self._declare(f.vehicle, "assignment", held, f.error) for f in failed) if l]
+        rec = ReplanRecord(version=self.version, reason=reason, lost=trigger, survivors=tuple(survivors),
+                           detected_ns=detected, started_ns=t_start, held_ns=held, plan_seconds=outcome.wall_s,
+                           failed=tuple(f.vehicle for f in failed), unseen_cells=int(self.tracker.unseen().sum()),
+                           track_index=marks)
         self.replans.append(rec)
-        self._emit("replanned", version=self.version, reason=reason, lost=trigger, survivors=survivors,
-                   latency_s=round(rec.latency_s, 3), plan_s=round(outcome.seconds, 3),
-                   unseen_cells=rec.unseen_cells, failed=list(rec.failed))
+        self._emit(Replanned(version=self.version, reason=reason, lost=trigger, survivors=tuple(survivors),
+                             latency_s=round(rec.latency_s, 3), plan_s=round(outcome.wall_s, 3),
+                             unseen_cells=rec.unseen_cells, failed=rec.failed))
         return new_losses
+
+    def _record(self) -> RunRecord:
+        """What happened so far, for :func:`fleet.result.summarize`."""
+        with self._lock:
+            statuses = {v: r.status for v, r in self._vehicles.items()}
+        positions = {v: (statuses[v].x_m, statuses[v].y_m) for v in self.detector.alive()
+                     if statuses.get(v) is not None and statuses[v].has_position}
+        t = self.tracker
+        return RunRecord(area=self.area, target=t.target, seen=t.seen.copy(), tracks=t.track_arrays(),
+                         plans=tuple(self.plans), replans=tuple(self.replans),
+                         losses=tuple(self.detector.lost.values()), ignored_signals=tuple(self.detector.ignored),
+                         survivor_positions_m=positions, duration_s=(time.monotonic_ns() - self._start_ns) / 1e9,
+                         replan_error=self._replan_error)
 
     def _finish(self, outcome: str) -> RunResult:
         self._fold_seen()
-        with self._lock:
-            statuses = {v: r.status for v, r in self._vehicles.items()}
-        result = summarize(outcome, self, statuses)
-        self._emit("finished", outcome=outcome, coverage=round(result.coverage, 4),
-                   unseen_cells=result.unseen_cells, unreachable_cells=result.unreachable_cells,
-                   message=result.message)
+        result = summarize(outcome, self._record())
+        self._emit(Finished(outcome=outcome, coverage=round(result.coverage, 4), unseen_cells=result.unseen_cells,
+                            unreachable_cells=result.unreachable_cells, message=result.message))
         return result

@@ -1,4 +1,4 @@
-"""The Zenoh key space of the fleet (docs/fleet.md).
+"""The Zenoh key space of the fleet; nothing else spells a key.
 
 - ``mtusp/fleet/<vehicle>/status``   status records, published by the bridge (>= 2 Hz)
 - ``mtusp/fleet/<vehicle>/alive``    liveliness token, held while the autopilot heartbeat is fresh
@@ -11,7 +11,7 @@
 
 from __future__ import annotations
 
-from mtusp.document import check_vehicle_id
+from mtusp.document import is_vehicle_id
 
 PREFIX = "mtusp/fleet"
 PLAN = "mtusp/plan"
@@ -20,6 +20,13 @@ EVENTS = "mtusp/events"
 ALL_STATUS = f"{PREFIX}/*/status"
 ALL_ALIVE = f"{PREFIX}/*/alive"
 ALL_MAVLINK = f"{PREFIX}/*/mavlink"
+
+
+def check_vehicle_id(vehicle: str) -> str:
+    """Return ``vehicle`` if it can be one chunk of a key expression, else raise ValueError."""
+    if not is_vehicle_id(vehicle):
+        raise ValueError(f"vehicle id {vehicle!r} must be letters, digits, '_' or '-'")
+    return vehicle
 
 
 def status(vehicle: str) -> str:

@@ -156,26 +156,3 @@ class AssignmentReply:
             return cls(**data)
         except TypeError as exc:
             raise RecordError(f"AssignmentReply payload: {exc}") from None
-
-
-@dataclass(frozen=True)
-class FleetEvent:
-    """Something the coordinator did or noticed, published on ``mtusp/events``."""
-
-    kind: str
-    time_ns: int
-    fields: dict[str, Any] = field(default_factory=dict)
-
-    def to_json(self) -> bytes:
-        return json.dumps({"kind": self.kind, "time_ns": self.time_ns, **self.fields},
-                          separators=(",", ":"), default=str).encode()
-
-    @classmethod
-    def from_json(cls, payload: bytes | str) -> "FleetEvent":
-        try:
-            data = json.loads(payload)
-            kind = data.pop("kind")
-            t = int(data.pop("time_ns"))
-        except (TypeError, ValueError, KeyError, AttributeError) as exc:
-            raise RecordError(f"FleetEvent payload: {exc}") from None
-        return cls(kind=kind, time_ns=t, fields=data)

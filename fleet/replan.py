@@ -17,15 +17,15 @@ import numpy as np
 log = logging.getLogger(__name__)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlanRequest:
-    """What the coordinator asks the planner for."""
+    """What the coordinator asks the planner for: who, from where, what is left to see."""
 
     vehicle_ids: tuple[str, ...]
-    starts_xy: tuple[tuple[float, float], ...]
+    starts_m: tuple[tuple[float, float], ...]  # map frame, one per vehicle
     sensor_range_m: float
     alpha: float
-    seconds: float
+    time_limit_s: float
     seed: int
     finish: str = "free"
     unseen: np.ndarray | None = None
@@ -33,17 +33,18 @@ class PlanRequest:
     warm_start_version: int | None = None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlanOutcome:
-    """The planner's answer and how long it took (wall seconds)."""
+    """The planner's answer to ``request``, how long it took, and what it actually ran with."""
 
     plan: object
     report: object
-    seconds: float
-    cover: object = None
-    used: dict | None = None  # the planner's keyword arguments as it ran (warm_start None if dropped)
-    iterations: int = 0
-    request: PlanRequest | None = None
+    wall_s: float
+    cover: object
+    request: PlanRequest
+    snapped_starts_m: tuple[tuple[float, float], ...]  # the starts as planned from (snapped into free cells)
+    warm_started: bool  # False if there was no warm start, or it failed and the plan was made cold
+    iterations: int
 
 
 def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
@@ -63,23 +64,33 @@ def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
     return float(xs[k]), float(ys[k])
 
 
-def make_plan(area, request: PlanRequest) -> PlanOutcome:
-    """Run the planner for ``request``; a failing warm start is retried cold."""
+def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
+                time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
+                warm_start=None):
+    """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again)."""
     import mtusp
 
-    starts = [snap_start(area, x, y) for x, y in request.starts_xy]
-    kwargs = dict(starts=starts, sensor_range=request.sensor_range_m, alpha=request.alpha,
-                  finish=request.finish, seconds=request.seconds, seed=request.seed,
-                  vehicle_ids=list(request.vehicle_ids), unseen=request.unseen)
+    return mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
+                      time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
+                      unseen=unseen, warm_start=warm_start)
+
+
+def make_plan(area, request: PlanRequest) -> PlanOutcome:
+    """Run the planner for ``request``; a failing warm start is retried cold."""
+    starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
+    settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
+                    alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
+                    seed=request.seed, unseen=request.unseen)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:
-        res = mtusp.plan(area, warm_start=warm, **kwargs)
+        res = run_planner(area, warm_start=warm, **settings)
     except (ValueError, LookupError) as exc:
         if request.warm_start is None:
             raise
         log.warning("warm-started plan failed (%s); planning cold", exc)
         warm = None
-        res = mtusp.plan(area, warm_start=None, **kwargs)
-    return PlanOutcome(res.plan, res.report, time.perf_counter() - t0, res.cover, dict(kwargs, warm_start=warm),
-                       int(res.stats.iterations), request)
+        res = run_planner(area, warm_start=None, **settings)
+    return PlanOutcome(plan=res.plan, report=res.report, wall_s=time.perf_counter() - t0, cover=res.cover,
+                       request=request, snapped_starts_m=starts, warm_started=warm is not None,
+                       iterations=int(res.stats.iterations))

@@ -1,6 +1,7 @@
 """Replay a run log on Zenoh: the recorded fleet again, with its original timing (scaled).
 
-Each MCAP topic goes to the Zenoh key the live fleet uses (DESIGN.md), payload byte for byte:
+Each MCAP topic (:mod:`mission_io.mcaplog.topics`) goes to the Zenoh key the live fleet uses
+(:mod:`fleet.keys`), payload byte for byte:
 
 - ``/fleet/<v>/status`` -> ``mtusp/fleet/<v>/status`` (the recorded status JSON)
 - ``/events``           -> ``mtusp/events``
@@ -30,7 +31,6 @@ import json
 import logging
 import math
 import os
-import re
 import struct
 import threading
 import time
@@ -39,16 +39,14 @@ from typing import Callable, Iterable
 
 from fleet import keys
 from fleet.errors import FleetError
-from mission_io.mcaplog import LogRecord, iter_records
+from mission_io.mcaplog import LogRecord, iter_records, topics as log_topics
 from mission_io.mcaplog.export import match_topics
 
 log = logging.getLogger(__name__)
 
-DEFAULT_TOPICS = ("/fleet/*/status", "/events", "/plan")
+DEFAULT_TOPICS = (log_topics.ALL_STATUS, log_topics.EVENTS, log_topics.PLAN)
 _STAMP = struct.Struct("<q")
 _SLEEP_MIN_NS = 500_000  # closer than this to its time, a message goes out without sleeping
-_STATUS = re.compile(r"^/fleet/([^/]+)/status$")
-_MAVLINK = re.compile(r"^/mavlink/([^/]+)$")
 
 
 class ReplayError(FleetError, ValueError):
@@ -73,23 +71,29 @@ class ReplayResult:
 
 def zenoh_key(topic: str) -> str:
     """The Zenoh key a recorded MCAP topic is replayed on; raises ReplayError if there is none."""
-    if topic == "/events":
+    if topic == log_topics.EVENTS:
         return keys.EVENTS
-    if topic == "/plan":
+    if topic == log_topics.PLAN:
         return keys.PLAN
-    m = _STATUS.match(topic)
-    if m:
-        return keys.status(m.group(1))
-    m = _MAVLINK.match(topic)
-    if m:
-        return keys.mavlink(m.group(1))
+    parsed = log_topics.parse(topic)
+    if parsed is not None and parsed.kind == log_topics.STATUS:
+        return keys.status(parsed.vehicle)
+    if parsed is not None and parsed.kind == log_topics.MAVLINK:
+        return keys.mavlink(parsed.vehicle)
     raise ReplayError(f"topic {topic} has no Zenoh key to replay on "
                       "(replayable: /fleet/<v>/status, /events, /plan, /mavlink/<v>)")
 
 
+def _status_vehicle(topic: str) -> str | None:
+    """The vehicle of a ``/fleet/<v>/status`` topic, else None."""
+    parsed = log_topics.parse(topic)
+    return parsed.vehicle if parsed is not None and parsed.kind == log_topics.STATUS else None
+
+
 def _payload(rec: LogRecord) -> tuple[bytes, bool]:
     """(payload, is_json) for a record."""
-    if rec.topic.startswith("/mavlink/"):
+    parsed = log_topics.parse(rec.topic)
+    if parsed is not None and parsed.kind == log_topics.MAVLINK:
         from fleet.bridge import pack_mavlink
 
         msg = json.loads(rec.data)
@@ -97,9 +101,99 @@ def _payload(rec: LogRecord) -> tuple[bytes, bool]:
     return rec.data, True
 
 
+def choose_topics(path: str | os.PathLike[str], patterns: Iterable[str] | None) -> list[str]:
+    """The log's replayable topics matching ``patterns`` (default :data:`DEFAULT_TOPICS`).
+
+    A topic named exactly must be replayable (else ReplayError); a glob skips those that are not.
+    """
+    patterns = list(patterns) if patterns is not None else list(DEFAULT_TOPICS)
+    if not patterns:
+        raise ReplayError("replay: no topics given")
+    chosen = []
+    for topic in match_topics(path, patterns):
+        if topic in patterns:
+            zenoh_key(topic)  # named exactly: must be replayable
+            chosen.append(topic)
+        else:
+            try:
+                zenoh_key(topic)
+                chosen.append(topic)
+            except ReplayError:
+                log.debug("replay: %s matches but has no Zenoh key; skipped", topic)
+    if not chosen:
+        raise ReplayError(f"replay: no replayable topic in {os.fspath(path)} matches {', '.join(patterns)}")
+    return chosen
+
+
+class _Pacer:
+    """Holds each message back until its recorded time, scaled by ``speed``, has come."""
+
+    def __init__(self, speed: float, stop: threading.Event | None) -> None:
+        self.speed = speed
+        self.stop = stop
+        self.start_ns = time.monotonic_ns()
+        self.t0_log_ns: int | None = None
+
+    def wait_for(self, log_time_ns: int) -> bool:
+        """Sleep until the message recorded at ``log_time_ns`` is due; False if told to stop."""
+        if self.stop is not None and self.stop.is_set():
+            return False
+        if self.t0_log_ns is None:
+            self.t0_log_ns = log_time_ns
+        if math.isinf(self.speed):
+            return True
+        due = self.start_ns + int((log_time_ns - self.t0_log_ns) / self.speed)
+        wait = due - time.monotonic_ns()
+        if wait > _SLEEP_MIN_NS:
+            if self.stop is not None:
+                return not self.stop.wait(wait / 1e9)
+            time.sleep(wait / 1e9)
+        return True
+
+
+class _Publishers:
+    """One Zenoh publisher per key, declared on first use; counts what each published."""
+
+    def __init__(self, session) -> None:
+        self.session = session
+        self._by_key: dict[str, object] = {}
+        self._routes: dict[str, tuple[str, object]] = {}  # MCAP topic -> (Zenoh key, publisher)
+        self.per_key: dict[str, int] = {}
+
+    def put(self, rec: LogRecord) -> str:
+        """Publish ``rec`` on its Zenoh key with its log time attached; returns the key."""
+        import zenoh
+
+        route = self._routes.get(rec.topic)
+        if route is None:
+            key = zenoh_key(rec.topic)
+            pub = self._by_key.get(key)
+            if pub is None:
+                pub = self._by_key[key] = self.session.declare_publisher(
+                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+            route = self._routes[rec.topic] = (key, pub)
+        key, pub = route
+        payload, is_json = _payload(rec)
+        stamp = _STAMP.pack(rec.log_time_ns)
+        if is_json:
+            pub.put(payload, encoding=zenoh.Encoding.APPLICATION_JSON, attachment=stamp)
+        else:
+            pub.put(payload, attachment=stamp)
+        self.per_key[key] = self.per_key.get(key, 0) + 1
+        return key
+
+    def close(self) -> None:
+        for pub in self._by_key.values():
+            try:
+                pub.undeclare()
+            except Exception:  # the session may be closing
+                pass
+
+
 def replay(
     path: str | os.PathLike[str],
     session,
+    *,
     speed: float = 1.0,
     topics: Iterable[str] | None = None,
     stop: threading.Event | None = None,
@@ -118,70 +212,20 @@ def replay(
     :param liveliness: also hold the rovers' liveliness tokens (see the module doc).
     :param answer_missions: also accept mission assignments for the recorded rovers.
     """
-    import zenoh
-
     if not (isinstance(speed, (int, float)) and speed > 0):
         raise ReplayError(f"replay speed {speed!r} not understood: a number > 0 expected (inf: no waiting)")
-    patterns = list(topics) if topics is not None else list(DEFAULT_TOPICS)
-    if not patterns:
-        raise ReplayError("replay: no topics given")
-    chosen = []
-    for topic in match_topics(path, patterns):
-        if topic in patterns:
-            zenoh_key(topic)  # named exactly: must be replayable
-            chosen.append(topic)
-        else:
-            try:
-                zenoh_key(topic)
-                chosen.append(topic)
-            except ReplayError:
-                log.debug("replay: %s matches but has no Zenoh key; skipped", topic)
-    if not chosen:
-        raise ReplayError(f"replay: no replayable topic in {os.fspath(path)} matches {', '.join(patterns)}")
-    json_enc = zenoh.Encoding.APPLICATION_JSON
-    publishers: dict[str, object] = {}
-    routes: dict[str, tuple[str, object]] = {}  # MCAP topic -> (Zenoh key, publisher)
-    per_key: dict[str, int] = {}
-    n = 0
-    t0_log: int | None = None
-    last_log = 0
+    chosen = choose_topics(path, topics)
+    publishers = _Publishers(session)
     tokens = _Tokens(session, path, chosen) if liveliness else None
     services = _MissionService(session, chosen) if answer_missions else None
-    start = time.monotonic_ns()
-    stopped = False
+    pacer = _Pacer(speed, stop)
+    n, last_log, stopped = 0, 0, False
     try:
         for rec in iter_records(path, chosen):
-            if stop is not None and stop.is_set():
+            if not pacer.wait_for(rec.log_time_ns):
                 stopped = True
                 break
-            if t0_log is None:
-                t0_log = rec.log_time_ns
-            if not math.isinf(speed):
-                due = start + int((rec.log_time_ns - t0_log) / speed)
-                wait = due - time.monotonic_ns()
-                if wait > _SLEEP_MIN_NS:
-                    if stop is not None:
-                        if stop.wait(wait / 1e9):
-                            stopped = True
-                            break
-                    else:
-                        time.sleep(wait / 1e9)
-            route = routes.get(rec.topic)
-            if route is None:
-                key = zenoh_key(rec.topic)
-                pub = publishers.get(key)
-                if pub is None:
-                    pub = publishers[key] = session.declare_publisher(
-                        key, congestion_control=zenoh.CongestionControl.BLOCK)
-                route = routes[rec.topic] = (key, pub)
-            key, pub = route
-            payload, is_json = _payload(rec)
-            stamp = _STAMP.pack(rec.log_time_ns)
-            if is_json:
-                pub.put(payload, encoding=json_enc, attachment=stamp)
-            else:
-                pub.put(payload, attachment=stamp)
-            per_key[key] = per_key.get(key, 0) + 1
+            key = publishers.put(rec)
             n += 1
             last_log = rec.log_time_ns
             if tokens is not None:
@@ -193,15 +237,11 @@ def replay(
             tokens.release_all()
         if services is not None:
             services.close()
-        for pub in publishers.values():
-            try:
-                pub.undeclare()
-            except Exception:  # the session may be closing
-                pass
-    wall_s = (time.monotonic_ns() - start) / 1e9
-    span_s = (last_log - t0_log) / 1e9 if t0_log is not None else 0.0
+        publishers.close()
+    wall_s = (time.monotonic_ns() - pacer.start_ns) / 1e9
+    span_s = (last_log - pacer.t0_log_ns) / 1e9 if pacer.t0_log_ns is not None else 0.0
     log.info("replayed %d messages of %s (%.1f s recorded) in %.2f s", n, os.fspath(path), span_s, wall_s)
-    return ReplayResult(messages=n, per_key=per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
+    return ReplayResult(messages=n, per_key=publishers.per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
 
 
 class _MissionService:
@@ -211,9 +251,8 @@ class _MissionService:
         self.assignments: list = []
         self._queryables = []
         for topic in topics:
-            m = _STATUS.match(topic)
-            if m:
-                v = m.group(1)
+            v = _status_vehicle(topic)
+            if v is not None:
                 self._queryables.append(session.declare_queryable(keys.mission(v), lambda q, v=v: self._answer(v, q)))
 
     def _answer(self, vehicle: str, query) -> None:
@@ -249,16 +288,15 @@ class _Tokens:
         self._liveliness = session.liveliness()
         self._held: dict[str, object] = {}
         self._last: dict[str, tuple[int, int]] = {}  # vehicle -> (log time, sequence) of its last status
-        status_topics = [t for t in topics if _STATUS.match(t)]
+        status_topics = [t for t in topics if _status_vehicle(t) is not None]
         if status_topics:
             for rec in iter_records(path, status_topics):
-                self._last[_STATUS.match(rec.topic).group(1)] = (rec.log_time_ns, rec.sequence)
+                self._last[_status_vehicle(rec.topic)] = (rec.log_time_ns, rec.sequence)
 
     def after(self, rec: LogRecord) -> None:
-        m = _STATUS.match(rec.topic)
-        if not m:
+        v = _status_vehicle(rec.topic)
+        if v is None:
             return
-        v = m.group(1)
         try:
             fresh = bool(json.loads(rec.data).get("heartbeat_fresh", True))
         except (ValueError, AttributeError):

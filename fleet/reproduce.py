@@ -19,10 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-log = logging.getLogger(__name__)
+from mission_io.mcaplog import topics
 
-GRID_TOPIC = "/map/grid"
-REQUEST_TOPIC = "/plan/request"
+log = logging.getLogger(__name__)
 
 GRID_SCHEMA = {
     "title": "mtusp.Grid", "type": "object",
@@ -73,18 +72,17 @@ def area_from_record(rec: dict):
                 tuple(rec["origin_m"]), name=rec.get("name", "logged"))
 
 
-def request_record(version: int, reason: str, request, used: dict, iterations: int,
-                   warm_start_version: int | None) -> dict:
-    """The JSON of one planning request, as the planner actually ran it (``used``: its keyword arguments)."""
-    rng = used["sensor_range"]
-    unseen = used.get("unseen")
-    return {"version": version, "reason": reason, "vehicle_ids": list(used["vehicle_ids"]),
-            "starts_m": [list(map(float, s)) for s in used["starts"]],
-            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(used["alpha"]),
-            "finish": used["finish"], "seed": int(used["seed"]), "seconds": float(request.seconds),
-            "iterations": int(iterations),
-            "warm_start_version": warm_start_version if used.get("warm_start") is not None else None,
-            "unseen_packbits_b64": None if unseen is None else _pack(unseen)}
+def request_record(*, version: int, reason: str, outcome) -> dict:
+    """The JSON of one planning request as the planner actually ran it (``outcome``: a ``PlanOutcome``)."""
+    req = outcome.request
+    rng = req.sensor_range_m
+    return {"version": version, "reason": reason, "vehicle_ids": list(req.vehicle_ids),
+            "starts_m": [list(map(float, s)) for s in outcome.snapped_starts_m],
+            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(req.alpha),
+            "finish": req.finish, "seed": int(req.seed), "seconds": float(req.time_limit_s),
+            "iterations": int(outcome.iterations),
+            "warm_start_version": req.warm_start_version if outcome.warm_started else None,
+            "unseen_packbits_b64": None if req.unseen is None else _pack(req.unseen)}
 
 
 @dataclass(frozen=True)
@@ -102,21 +100,22 @@ class Reproduction:
 def reproduce(path, versions=None) -> list[Reproduction]:
     """Plan every logged request (or those in ``versions``) again and compare with the logged plan."""
     import mtusp
+    from fleet.replan import run_planner
     from mission_io.mcaplog.reader import iter_records
 
     grid = None
     requests: dict[int, dict] = {}
     plans: dict[int, dict] = {}
-    for rec in iter_records(path, [GRID_TOPIC, REQUEST_TOPIC, "/plan"]):
+    for rec in iter_records(path, [topics.MAP_GRID, topics.PLAN_REQUEST, topics.PLAN]):
         msg = rec.decoded()
-        if rec.topic == GRID_TOPIC:
+        if rec.topic == topics.MAP_GRID:
             grid = msg
-        elif rec.topic == REQUEST_TOPIC:
+        elif rec.topic == topics.PLAN_REQUEST:
             requests[int(msg["version"])] = msg
         else:
             plans[int(msg["version"])] = msg
     if grid is None or not requests:
-        raise LookupError(f"{path} holds no planning inputs ({GRID_TOPIC}, {REQUEST_TOPIC}); "
+        raise LookupError(f"{path} holds no planning inputs ({topics.MAP_GRID}, {topics.PLAN_REQUEST}); "
                           "it was written before they were logged, or by `mtusp plan`")
     area = area_from_record(grid)
     wanted = sorted(requests) if versions is None else list(versions)
@@ -132,10 +131,11 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         if req.get("unseen_packbits_b64"):
             unseen = _unpack(req["unseen_packbits_b64"], area.shape)
         rng = math.inf if req.get("sensor_range_m") is None else float(req["sensor_range_m"])
-        res = mtusp.plan(area, [tuple(s) for s in req["starts_m"]], rng, alpha=float(req["alpha"]),
-                         finish=req.get("finish", "free"), seconds=None, iterations=int(req["iterations"]),
-                         seed=int(req["seed"]), vehicle_ids=req["vehicle_ids"], unseen=unseen, warm_start=warm)
-        got = res.plan.to_json()
+        res = run_planner(area, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
+                          alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
+                          iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
+                          warm_start=warm)
+        got = mtusp.Plan.from_json(res.plan.to_json()).to_json()  # in the form the log holds (as read back)
         logged = plans[v]["plan"]
         diff = ""
         if got["vehicles"] != logged["vehicles"]:

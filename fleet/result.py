@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class PlanRecord:
     """One plan of the run: ``version`` counts from 1; ``plan`` is an ``mtusp.Plan``."""
 
@@ -24,7 +24,7 @@ class PlanRecord:
         return obj.get("makespan")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ReplanRecord:
     """One replan: monotonic ns from the first loss it answers to every survivor holding its mission."""
 
@@ -46,7 +46,7 @@ class ReplanRecord:
         return (self.held_ns - self.detected_ns) / 1e9
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RunResult:
     """The outcome of a run.
 
@@ -131,45 +131,68 @@ def _length(track: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(track, axis=0), axis=1).sum())
 
 
-def summarize(outcome: str, coord, statuses: dict) -> RunResult:
-    """Build the result from a coordinator at the end of its run."""
-    import time
+@dataclass(frozen=True, kw_only=True)
+class RunRecord:
+    """What happened in a run, handed over by the loop at its end: the input of :func:`summarize`.
 
-    tracker = coord.tracker
-    area = coord.area
-    target = tracker.target
-    seen = tracker.seen & target
-    unseen = int(target.sum() - seen.sum())
-    unreachable = int(area.free.sum() - target.sum())
-    tracks = tracker.track_arrays()
-    messages = {
+    ``target`` and ``seen`` are cell masks of ``area`` (``seen`` may hold cells outside the
+    target); ``tracks`` each vehicle's driven positions (metres, map frame);
+    ``survivor_positions_m`` the last reported position of each vehicle still alive.
+    """
+
+    area: object
+    target: np.ndarray
+    seen: np.ndarray
+    tracks: dict[str, np.ndarray]
+    plans: tuple[PlanRecord, ...]
+    replans: tuple[ReplanRecord, ...]
+    losses: tuple
+    ignored_signals: tuple[tuple[str, str], ...]
+    survivor_positions_m: dict[str, tuple[float, float]]
+    duration_s: float
+    replan_error: str = ""
+
+
+def _messages(unseen: int, replan_error: str) -> dict[str, str]:
+    return {
         "complete": "every reachable free cell has been seen",
         "no_vehicle_left": f"every vehicle was lost; {unseen} reachable free cells remain unseen",
         "incomplete": f"the survivors finished their missions but {unseen} cells remain unseen",
         "timeout": f"time limit reached with {unseen} reachable free cells unseen",
         "stopped": f"stopped with {unseen} reachable free cells unseen",
+        "replan_failed": f"replanning failed ({replan_error}); {unseen} reachable free cells unseen",
     }
-    messages["replan_failed"] = (f"replanning failed ({getattr(coord, '_replan_error', '')}); "
-                                 f"{unseen} reachable free cells unseen")
-    message = messages.get(outcome, outcome)
-    alive = [v for v in coord.detector.alive() if statuses.get(v) is not None and statuses[v].has_position]
-    if unseen and outcome != "complete":
-        from fleet.replan import snap_start
-        from fleet.seen import reachable_mask
 
-        left = target & ~tracker.seen
-        reach = reachable_mask(area, [snap_start(area, statuses[v].x_m, statuses[v].y_m) for v in alive]) \
-            if alive else np.zeros_like(target)
-        cut_off = int((left & ~reach).sum())
-        if cut_off and alive:
+
+def _cut_off_cells(record: RunRecord) -> int:
+    """Unseen target cells that no surviving vehicle can reach from where it stands."""
+    from fleet.replan import snap_start
+    from mtusp.grid import reachable_from_points
+
+    area = record.area
+    starts = [snap_start(area, x, y) for x, y in record.survivor_positions_m.values()]
+    reach = reachable_from_points(area, starts) if starts else np.zeros_like(record.target)
+    return int((record.target & ~record.seen & ~reach).sum())
+
+
+def summarize(outcome: str, record: RunRecord) -> RunResult:
+    """The result of a run that ended with ``outcome``, from the record of what happened."""
+    area, target = record.area, record.target
+    seen = record.seen & target
+    total, seen_cells = int(target.sum()), int(seen.sum())
+    unseen = total - seen_cells
+    unreachable = int(area.free.sum() - total)
+    message = _messages(unseen, record.replan_error).get(outcome, outcome)
+    if unseen and outcome != "complete" and record.survivor_positions_m:
+        cut_off = _cut_off_cells(record)
+        if cut_off:
             message += f"; {cut_off} of them cannot be reached by any surviving rover"
     if unreachable:
         message += f"; {unreachable} free cells are unreachable from the rovers' starts"
-    start_ns = getattr(coord, "start_ns", time.monotonic_ns())
     return RunResult(
-        outcome=outcome, coverage=tracker.coverage, target_cells=int(target.sum()),
-        seen_cells=int(seen.sum()), unseen_cells=unseen, unreachable_cells=unreachable,
-        plans=tuple(coord.plans), replans=tuple(coord.replans),
-        losses=tuple(coord.detector.lost.values()), ignored_signals=tuple(coord.detector.ignored),
-        tracks=tracks, seen=tracker.seen.copy(), duration_s=(time.monotonic_ns() - start_ns) / 1e9,
-        driven_m={v: _length(t) for v, t in tracks.items()}, message=message)
+        outcome=outcome, coverage=1.0 if total == 0 else seen_cells / total, target_cells=total,
+        seen_cells=seen_cells, unseen_cells=unseen, unreachable_cells=unreachable,
+        plans=record.plans, replans=record.replans, losses=record.losses,
+        ignored_signals=record.ignored_signals, tracks=record.tracks, seen=record.seen.copy(),
+        duration_s=record.duration_s, driven_m={v: _length(t) for v, t in record.tracks.items()},
+        message=message)

@@ -3,7 +3,8 @@
 Positions come from the rovers' status records (and the waypoints they
 report reaching); every new position adds the cells visible from it
 (``mtusp.visibility.seen_mask``: within sensor range, free line of sight). The target
-is every free cell reachable from the rovers' starts; the rest is reported
+is every free cell reachable from the rovers' starts (the planner's rule,
+``mtusp.grid.reachable_from_points``); the rest is reported
 as unreachable, never silently dropped.
 """
 
@@ -13,20 +14,8 @@ import logging
 import threading
 
 import numpy as np
-from scipy import ndimage
 
 log = logging.getLogger(__name__)
-
-
-def reachable_mask(area, starts_xy) -> np.ndarray:
-    """Free cells 4-connected to the cell of any start (diagonal squeezes are blocked)."""
-    labels, _ = ndimage.label(area.free, structure=[[0, 1, 0], [1, 1, 1], [0, 1, 0]])
-    keep = set()
-    for x, y in starts_xy:
-        r, c = area.cell_of(float(x), float(y))
-        if labels[r, c]:
-            keep.add(int(labels[r, c]))
-    return np.isin(labels, sorted(keep)) & area.free
 
 
 class SeenTracker:

@@ -16,6 +16,7 @@ angle at a vertex over the mean length of its two chords).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 from dataclasses import dataclass, field
@@ -28,6 +29,7 @@ from mtusp.car import car_path
 from mtusp.skid import clear_path
 from mtusp.swept import Clearance, chords_free, padded_blocked
 from mtusp.vehicle import VehicleModel
+from mtusp.visibility import VerificationReport
 
 log = logging.getLogger(__name__)
 
@@ -85,7 +87,7 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     skid_wps, skid_marks = clear_path(area, wps, surveillance, vehicle.clearance_m,
                                       split_legs=vehicle.steering == "skid")
     if vehicle.steering == "skid" or len(skid_wps) < 2:
-        return DrivenPath(skid_wps, skid_marks)
+        return DrivenPath(_as_written(skid_wps, wps, surveillance, skid_marks), skid_marks)
     # The car goes through the taut polyline's corners (their clearance pushed out where there
     # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
     car = car_path(area, skid_wps, skid_marks, turn_radius_m=float(vehicle.turn_radius_m),
@@ -93,7 +95,18 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     if car.undrivable:
         log.warning("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
                     vehicle.turn_radius_m)
-    return DrivenPath(car.waypoints, car.surveillance, car.undrivable)
+    return DrivenPath(_as_written(car.waypoints, wps, surveillance, car.surveillance), car.surveillance,
+                      car.undrivable)
+
+
+def _as_written(new: np.ndarray, old: np.ndarray, marks_old, marks_new) -> np.ndarray:
+    """New waypoints rounded as the plan file writes them (micrometres), viewpoints exactly as they were."""
+    out = np.round(np.asarray(new, dtype=float), 6)
+    out[list(marks_new)] = old[list(marks_old)]
+    out[0] = old[0]
+    if len(out) > 1 and len(old) > 1:
+        out[-1] = old[-1]
+    return out
 
 
 def shape_paths(area: Area, paths: dict[str, tuple[np.ndarray, tuple[int, ...]]], vehicle: VehicleModel
@@ -258,3 +271,54 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
     und = tuple((vid, int(a), int(b)) for vid, legs in (undrivable or {}).items() for a, b in legs)
     radius = min((recommended_wp_radius_m(vehicle, w) for w in paths.values()), default=0.5)
     return DrivenReport(vehicle, chords, n_blocked, n_curv, n_short, und, worst_b, worst_k, worst_c, radius, kmax)
+
+
+@dataclass(frozen=True)
+class DrivenVerificationReport(VerificationReport):
+    """The plan's check with the check of the driven path: ``ok`` needs both."""
+
+    driven: DrivenReport | None = None
+
+    @property
+    def ok(self) -> bool:
+        return super().ok and (self.driven is None or self.driven.ok)
+
+    def summary(self) -> str:
+        text = super().summary()
+        for tail in ("; plan verified", "; PLAN INVALID"):
+            if text.endswith(tail):
+                text = text[: -len(tail)]
+        if self.driven is not None:
+            text += "; " + self.driven.summary()
+        return text + ("; plan verified" if self.ok else "; PLAN INVALID")
+
+    def to_json(self) -> dict:
+        out = super().to_json()
+        if self.driven is not None:
+            out["driven"] = self.driven.to_json()
+        return out
+
+
+def with_driven(report: VerificationReport, driven: DrivenReport) -> DrivenVerificationReport:
+    """``report`` (coverage and segments) joined with the check of the driven path."""
+    base = {f.name: getattr(report, f.name) for f in dataclasses.fields(VerificationReport)}
+    return DrivenVerificationReport(**base, driven=driven)
+
+
+def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel) -> tuple[tuple, dict[str, tuple[tuple[int, int], ...]]]:
+    """Each :class:`~mtusp.document.VehiclePlan` with its waypoints shaped for ``vehicle``, and the undrivable legs.
+
+    The surveillance indices follow the viewpoints into the new waypoints.
+    """
+    out, undrivable = [], {}
+    for vp in vehicles:
+        d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
+        out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance))
+        if d.undrivable:
+            undrivable[vp.id] = d.undrivable
+    return tuple(out), undrivable
+
+
+def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int) -> float:
+    """Seconds the planner keeps back from its search for shaping the paths (a car's can take longer)."""
+    return (0.5 if vehicle.steering == "car" else 0.05) * n_vehicles

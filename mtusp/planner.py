@@ -19,6 +19,7 @@ import numpy as np
 from mtusp.area import Area
 from mtusp.cover import Cover, disjoint_cover, maximal_cover
 from mtusp.distances import Candidates, DistanceOracle, candidates
+from mtusp.drivable import check_driven, drive_paths, shaping_reserve_s, with_driven
 from mtusp.errors import PlanInputError
 from mtusp.construct import construct, nearest_sets, order_by_distance
 from mtusp.grid import build_graph, reachable_mask
@@ -30,6 +31,7 @@ from mtusp.routes import RouteGraph, RouteState
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
+from mtusp.vehicle import VehicleModel
 from mtusp.visibility import verify
 
 log = logging.getLogger(__name__)
@@ -273,7 +275,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
          finish: str = "free", time_limit_s: float | None = 10.0, iterations: int | None = None, seed: int = 0,
          method: str = "tabu", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
-         on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0) -> PlanResult:
+         on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
+         vehicle: VehicleModel | None = None) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -291,6 +294,12 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     that share of the time to a Tabu search over the sets first. With the
     default 0 a longer run only continues the same search, so for one seed
     more time never gives a longer plan.
+
+    ``vehicle`` (default: a skid rover keeping 0.2 m clearance) shapes each taut
+    polyline into the path that vehicle drives (:mod:`mtusp.drivable`); the
+    waypoints, lengths and the check are those of the driven path. ``area`` is
+    the free space of the robot's centre (obstacles already inflated by
+    ``vehicle.robot_radius_m``).
     """
     t0 = time.monotonic()
     say = on_progress or (lambda msg: None)
@@ -298,6 +307,9 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
                                time_limit_s=time_limit_s, iterations=iterations)
     if time_limit_s is None and iterations is None:
         raise PlanInputError("give a time bound (time_limit_s) or an iteration bound, or the search never stops")
+    model = VehicleModel() if vehicle is None else vehicle
+    if not isinstance(model, VehicleModel):
+        raise PlanInputError(f"vehicle must be a VehicleModel, not {type(model).__name__}")
     share = set_search_share if method == "tabu" else 1.0
     if not 0.0 <= share <= 1.0:
         raise PlanInputError(f"set_search_share = {share:g} must be in [0, 1]")
@@ -316,7 +328,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     first = objective([s.cost for s in states], alpha)[0]
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {first:.1f}")
 
-    end = None if time_limit_s is None else t0 + max(time_limit_s - _reserve(inst.targets), 0.0)
+    end = None if time_limit_s is None else t0 + max(time_limit_s - _reserve(inst.targets) - shaping_reserve_s(model, n), 0.0)
     # the set search gets its share of what is left; the point search after pruning the rest
     now = time.monotonic()
     set_stop = _stop(None if iterations is None else int(round(iterations * share)),
@@ -335,8 +347,9 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
         imps += extra.improvements
 
     vehicles = polylines(inst, start_xy, ids, node_routes, finish)
-    # Post-processing of the taut polylines (e.g. drivable paths for a vehicle model) goes here,
-    # before the check, so that the check judges what the vehicles will drive.
+    # The taut polylines become the paths the vehicle model drives, before the check, so that
+    # the check judges what the vehicles will drive.
+    vehicles, undrivable = drive_paths(area, vehicles, model)
 
     elapsed = time.monotonic() - t0
     targets, unreachable = inst.targets, inst.unreachable_cells
@@ -344,8 +357,10 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
                       cover=inst.cover.kind, candidates=inst.cand.n_set_points, evaluations=evals,
                       improvements=imps, setup_s=round(t_setup, 3), target_cells=int(targets.sum()),
                       unreachable_cells=unreachable, grid=area.shape, resolution_m=area.resolution)
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats)
+    the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats,
+                    vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
+    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]

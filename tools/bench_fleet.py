@@ -46,6 +46,7 @@ import numpy as np  # noqa: E402
 
 import mtusp  # noqa: E402
 from fleet.coordinator import Coordinator, CoordinatorConfig  # noqa: E402
+from fleet.events import AssignmentHeld, Replanned, VehicleLost  # noqa: E402
 from mtusp.app.demo import depot_starts  # noqa: E402
 from mtusp.app.launch import Survey  # noqa: E402
 from mtusp.app.procs import child_env  # noqa: E402
@@ -89,11 +90,11 @@ def bench_replan(rounds: int, kill_after: float, tmp: Path) -> dict:
         survey, mocks, rovers = _survey("random-64-64-20", 4, tmp / f"replan{k}")
         try:
             def on_event(ev, survey=survey, rovers=rovers, victim=victim):
-                if ev.kind == "assigned" and ev.fields["vehicle"] == victim and ev.fields["version"] == 1:
+                if isinstance(ev, AssignmentHeld) and ev.vehicle == victim and ev.version == 1:
                     threading.Timer(kill_after, _kill, (survey, rovers, victim, signal.SIGKILL)).start()
-                if ev.kind == "replanned":
+                if isinstance(ev, Replanned):
                     survey.coordinator.stop()
-            survey.coordinator.on_event = on_event
+            survey.coordinator.bus.subscribe(on_event)
             survey.start_bridges()
             result = survey.run()
         finally:
@@ -127,13 +128,13 @@ def bench_detect(rounds: int, tmp: Path) -> dict:
             _kill(survey, rovers, v, sig)
 
         def on_event(ev, survey=survey, marks=marks):
-            if ev.kind == "assigned" and ev.fields["version"] == 1 and ev.fields["vehicle"] == "ugv2":
+            if isinstance(ev, AssignmentHeld) and ev.version == 1 and ev.vehicle == "ugv2":
                 threading.Timer(0.5, act, ("ugv2", signal.SIGKILL)).start()
                 threading.Timer(2.0, act, ("ugv3", signal.SIGSTOP)).start()
-            if ev.kind == "lost" and ev.fields["vehicle"] == "ugv3":
+            if isinstance(ev, VehicleLost) and ev.vehicle == "ugv3":
                 threading.Timer(0.5, survey.coordinator.stop).start()
         try:
-            survey.coordinator.on_event = on_event
+            survey.coordinator.bus.subscribe(on_event)
             survey.start_bridges()
             result = survey.run()
         finally:
@@ -209,23 +210,19 @@ def bench_throughput(count: int, hz: float, seconds: float) -> dict:
     coord = Coordinator(area, ids, cfg, ZenohSettings(listen=(endpoint,)))
     orig = coord._on_status
 
-    def timed(sample):
-        orig(sample)
-        try:
-            t = json.loads(bytes(sample.payload.to_bytes()))["time_ns"]
-            ages.append(time.time_ns() - t)
-        except Exception:
-            pass
+    def timed(status, received_ns):
+        orig(status, received_ns)
+        ages.append(time.time_ns() - status.time_ns)
         handled[0] += 1
-    coord._on_status = timed
+    coord.link._on_status = timed  # the link hands every decoded status to this callback
     window = {}
 
     def on_event(ev):
-        if ev.kind == "assigned" and "cpu0" not in window:
+        if isinstance(ev, AssignmentHeld) and "cpu0" not in window:
             window["cpu0"], window["t0"], window["n0"] = time.process_time(), time.monotonic(), handled[0]
             window["a0"] = len(ages)
             threading.Timer(seconds, coord.stop).start()
-    coord.on_event = on_event
+    coord.bus.subscribe(on_event)
     coord.open()
     pub = subprocess.Popen([sys.executable, "-c", PUBLISHER, str(Path(__file__).resolve().parents[1]), endpoint,
                             str(count), str(hz), str(seconds + 30)], stdout=subprocess.PIPE, text=True,

@@ -23,7 +23,8 @@ from fleet.coordinator import CoordinatorConfig
 from mtusp.app.demo import depot_starts
 from mtusp.app.launch import Survey
 from fleet.scenario import VehicleEntry
-from fleet.seen import reachable_mask
+from fleet.events import AssignmentFailed, AssignmentHeld, VehicleLost
+from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.geodesy import GeoFrame
 
@@ -57,7 +58,8 @@ class Run:
             hook(ev)
 
     def kinds(self, kind, **match):
-        return [e for e in self.events if e.kind == kind and all(e.fields.get(k) == v for k, v in match.items())]
+        """The events of type ``kind`` whose fields equal ``match``."""
+        return [e for e in self.events if isinstance(e, kind) and all(getattr(e, k) == v for k, v in match.items())]
 
     def kill(self, v, sig=signal.SIGKILL):
         """Kill or stop the rover ``v``: its autopilot and its bridge."""
@@ -70,7 +72,7 @@ class Run:
     def after_route_fraction(self, v, fraction, action):
         """Run ``action`` once ``v`` has driven ``fraction`` of its first route's time."""
         def hook(ev):
-            if ev.kind == "assigned" and ev.fields["vehicle"] == v and ev.fields["version"] == 1:
+            if isinstance(ev, AssignmentHeld) and ev.vehicle == v and ev.version == 1:
                 plan = self.survey.coordinator.plans[0].plan
                 wall_s = plan.vehicle_plan(v).length_m / (SPEED * SCALE)
                 t = threading.Timer(fraction * wall_s, action)
@@ -101,7 +103,7 @@ def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
             survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path,
                             zenoh=ZenohSettings(listen=(loopback_endpoint(),), lease_ms=lease_ms))
             run = Run(survey, mocks.rovers, ids)
-            survey.coordinator.on_event = run.on_event
+            survey.coordinator.bus.subscribe(run.on_event)
             survey.start_bridges()
             yield run
         finally:
@@ -137,7 +139,7 @@ def out_mcap(tmp_path):
 
 
 def assert_all_seen(area, result, mcap_path, starts):
-    target = reachable_mask(area, starts)
+    target = reachable_from_points(area, starts)
     seen = mtusp.seen_mask(area, log_points(mcap_path), R)
     missed = int((target & ~seen).sum())
     assert missed == 0, f"{missed} reachable free cells not seen per the log"
@@ -154,7 +156,7 @@ def test_sigkill_at_a_third_survivors_replan_and_everything_is_seen(area, tmp_pa
     assert len(result.replans) == 1
     rp = result.replans[0]
     assert rp.survivors == ("ugv1", "ugv3") and rp.failed == () and rp.lost == ("ugv2",)
-    assert {e.fields["vehicle"] for e in run.kinds("assigned", version=2)} == {"ugv1", "ugv3"}
+    assert {e.vehicle for e in run.kinds(AssignmentHeld, version=2)} == {"ugv1", "ugv3"}
     assert rp.latency_s < 5.0
     # the survivors really drove the new plan: they reached waypoints of version 2
     with run.lock:
@@ -188,7 +190,7 @@ def test_two_dropouts_one_after_the_other(area, tmp_path):
         run.after_route_fraction("ugv2", 0.25, lambda: run.kill("ugv2"))
 
         def second(ev):
-            if ev.kind == "assigned" and ev.fields["vehicle"] == "ugv3" and ev.fields["version"] == 2:
+            if isinstance(ev, AssignmentHeld) and ev.vehicle == "ugv3" and ev.version == 2:
                 t = threading.Timer(0.6, lambda: run.kill("ugv3"))
                 t.daemon = True
                 t.start()
@@ -228,10 +230,10 @@ def test_dropout_during_an_upload(area, tmp_path):
     assert fired.is_set()
     assert result.outcome == "complete", result.message
     assert [l.vehicle for l in result.losses] == ["ugv3"]
-    assert not run.kinds("assigned", vehicle="ugv3")
-    assert run.kinds("assign_failed", vehicle="ugv3", version=1)
+    assert not run.kinds(AssignmentHeld, vehicle="ugv3")
+    assert run.kinds(AssignmentFailed, vehicle="ugv3", version=1)
     assert result.replans[0].survivors == ("ugv1", "ugv2")
-    assert {e.fields["vehicle"] for e in run.kinds("assigned", version=2)} == {"ugv1", "ugv2"}
+    assert {e.vehicle for e in run.kinds(AssignmentHeld, version=2)} == {"ugv1", "ugv2"}
     assert_all_seen(area, result, out_mcap(tmp_path), depot_starts(area, 3))
 
 
@@ -260,7 +262,7 @@ def test_late_and_duplicate_liveliness_delete_cause_no_second_replan(area, tmp_p
                 run.kill("ugv2", signal.SIGSTOP)
 
             def on_lost(ev):
-                if ev.kind == "lost" and ev.fields["vehicle"] == "ugv2":
+                if isinstance(ev, VehicleLost) and ev.vehicle == "ugv2":
                     tok = stray.liveliness().declare_token("mtusp/fleet/ugv2/alive")
                     threading.Timer(0.2, tok.undeclare).start()
             run.after_route_fraction("ugv2", 0.1, hang)
@@ -305,7 +307,7 @@ def test_rooms_cut_off_by_the_loss_are_reported_not_replanned_forever(tmp_path):
         cfg = CoordinatorConfig(sensor_range_m=4.0, plan_seconds=0.5, replan_seconds=0.2, run_timeout_s=60.0)
         with Survey(rooms, FRAME, vehicles, cfg, tmp_path, mcap=False) as survey:
             run = Run(survey, mocks.rovers, ["ugv1", "ugv2"])
-            survey.coordinator.on_event = run.on_event
+            survey.coordinator.bus.subscribe(run.on_event)
             run.after_route_fraction("ugv2", 0.1, lambda: run.kill("ugv2"))
             survey.start_bridges()
             result = survey.run()

@@ -2,10 +2,9 @@ import json
 
 import pytest
 
-from fleet import keys
 from fleet.bridge import pack_mavlink, unpack_mavlink
 from fleet.errors import RecordError
-from fleet.records import Assignment, AssignmentReply, FleetEvent, VehicleStatus
+from fleet.records import Assignment, AssignmentReply, VehicleStatus
 
 
 def test_status_round_trip_keeps_every_field():
@@ -43,25 +42,9 @@ def test_assignment_round_trip_and_plan_json_contract():
         Assignment("ugv2", 1, [])
 
 
-def test_reply_and_event_round_trip():
+def test_reply_round_trip():
     r = AssignmentReply("ugv1", 2, False, error="denied")
     assert AssignmentReply.from_json(r.to_json()) == r
-    ev = FleetEvent("lost", 7, {"vehicle": "ugv1", "cause": "liveliness"})
-    back = FleetEvent.from_json(ev.to_json())
-    assert back.kind == "lost" and back.time_ns == 7 and back.fields["cause"] == "liveliness"
-    with pytest.raises(RecordError):
-        FleetEvent.from_json(b'{"time_ns": 1}')
-
-
-def test_keys_and_vehicle_ids():
-    assert keys.status("ugv1") == "mtusp/fleet/ugv1/status"
-    assert keys.alive("ugv_2") == "mtusp/fleet/ugv_2/alive"
-    assert keys.vehicle_of("mtusp/fleet/rover-7/mission") == "rover-7"
-    for bad in ("a/b", "*", "", "x y", None):
-        with pytest.raises(ValueError):
-            keys.status(bad)
-    with pytest.raises(ValueError):
-        keys.vehicle_of("mtusp/plan")
 
 
 def test_mavlink_framing_round_trip():

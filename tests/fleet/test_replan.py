@@ -22,14 +22,17 @@ def test_snap_start_keeps_free_points_and_moves_others_to_the_nearest_free_centr
 
 def test_replan_covers_only_the_unseen_cells_from_the_survivors_with_a_warm_start():
     area = _area()
-    first = make_plan(area, PlanRequest(("a", "b"), ((0.5, 0.5), (9.5, 0.5)), 3.0, 1.0, 0.3, 1))
+    first = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (9.5, 0.5)), sensor_range_m=3.0,
+                                        alpha=1.0, time_limit_s=0.3, seed=1))
     assert [v.id for v in first.plan.vehicles] == ["a", "b"]
     unseen = np.zeros(area.shape, dtype=bool)
     unseen[:, 6:] = area.free[:, 6:]
-    again = make_plan(area, PlanRequest(("b",), ((9.4, 4.2),), 3.0, 1.0, 0.2, 1, unseen=unseen,
-                                        warm_start=first.plan))
+    again = make_plan(area, PlanRequest(vehicle_ids=("b",), starts_m=((9.4, 4.2),), sensor_range_m=3.0, alpha=1.0,
+                                        time_limit_s=0.2, seed=1, unseen=unseen, warm_start=first.plan))
     (veh,) = again.plan.vehicles
     assert veh.id == "b" and tuple(veh.waypoints[0]) == (9.4, 4.2)
     seen = mtusp.seen_mask(area, veh.waypoints, 3.0)
     assert not (unseen & ~seen).any()
-    assert again.seconds > 0 and again.cover is not None
+    assert again.wall_s > 0 and again.cover is not None
+    assert again.warm_started and not first.warm_started
+    assert again.snapped_starts_m == ((9.4, 4.2),)

@@ -18,6 +18,15 @@ from mtusp.app import main
 T0 = 1_700_000_000_000_000_000
 MS = 1_000_000
 VEHICLES = ("ugv1", "ugv2", "ugv3")
+# A one-vehicle plan of 1 m; replay publishes it as the log holds it.
+PLAN = {"vehicles": [{"id": "ugv1", "waypoints": [[0.5, 0.5], [1.5, 0.5]], "surveillance": [1]}],
+        "sensor_range": 5.0, "alpha": 1.0, "objective": {"makespan": 1.0, "total": 1.0}}
+
+
+def _logged_plans(path):
+    from mission_io.mcaplog import iter_records
+
+    return [r.decoded() for r in iter_records(path, ["/plan"])]
 
 
 @pytest.fixture
@@ -26,8 +35,8 @@ def recorded(tmp_path):
     path = tmp_path / "run.mcap"
     sent = []  # (mcap topic, payload dict) in log-time order
     with RunLog(path) as log:
-        log.plan({"vehicles": []}, 0, "initial", t_ns=T0)
-        sent.append(("/plan", {"version": 0, "reason": "initial", "plan": {"vehicles": []}}))
+        log.plan(PLAN, 0, "initial", t_ns=T0)
+        sent.append(("/plan", None))
         log.map({"type": "FeatureCollection", "features": []}, t_ns=T0)
         for k in range(10):
             for v in VEHICLES:
@@ -41,8 +50,11 @@ def recorded(tmp_path):
             if k == 5:
                 log.event("dropout", t_ns=T0 + 650 * MS, vehicle="ugv3")
                 sent.append(("/events", {"kind": "dropout", "time_ns": T0 + 650 * MS, "vehicle": "ugv3"}))
-                log.plan({"vehicles": []}, 1, "replan after ugv3 lost", t_ns=T0 + 660 * MS)
-                sent.append(("/plan", {"version": 1, "reason": "replan after ugv3 lost", "plan": {"vehicles": []}}))
+                log.plan(PLAN, 1, "replan after ugv3 lost", t_ns=T0 + 660 * MS)
+                sent.append(("/plan", None))
+    plans = iter(_logged_plans(path))  # the plan messages as logged
+    sent = [(t, next(plans) if m is None else m) for t, m in sent]
+    assert [m["reason"] for t, m in sent if t == "/plan"] == ["initial", "replan after ugv3 lost"]
     return path, sent
 
 

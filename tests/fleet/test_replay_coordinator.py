@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from fleet.coordinator import Coordinator, CoordinatorConfig
+from fleet.events import Replanned
 from fleet.records import VehicleStatus
 from fleet.replay import replay
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
@@ -58,7 +59,7 @@ def _run_coordinator(fleet_log, out_log, linger_s: float = 0.0) -> list:
 
     def on_event(ev):
         events.append(ev)
-        if ev.kind == "replanned":
+        if isinstance(ev, Replanned):
             replanned.set()
 
     config = CoordinatorConfig(sensor_range_m=5.0, plan_seconds=1.0, replan_seconds=1.0, seed=3,
@@ -98,7 +99,7 @@ def _run_coordinator(fleet_log, out_log, linger_s: float = 0.0) -> list:
         if session is not None:
             session.close()
         runlog.close()
-    assert outcome["result"].outcome == "stopped", [(e.kind, e.fields) for e in events]
+    assert outcome["result"].outcome == "stopped", [e.to_dict() for e in events]
     return events
 
 

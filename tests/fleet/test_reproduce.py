@@ -24,18 +24,20 @@ def test_a_log_without_planning_inputs_is_refused(tmp_path):
 def test_a_tampered_request_is_reported_different(tmp_path):
     from fleet import reproduce as rp
     from fleet.replan import PlanRequest, make_plan
+    from mission_io.mcaplog import topics
 
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    req = PlanRequest(("ugv1", "ugv2"), ((0.5, 0.5), (31.5, 31.5)), 8.0, 1.0, 0.5, 7)
+    req = PlanRequest(vehicle_ids=("ugv1", "ugv2"), starts_m=((0.5, 0.5), (31.5, 31.5)), sensor_range_m=8.0,
+                      alpha=1.0, time_limit_s=0.5, seed=7)
     out = make_plan(area, req)
     path = tmp_path / "run.mcap"
     with RunLog(path) as log:
-        log.json(rp.GRID_TOPIC, rp.GRID_SCHEMA, rp.grid_record(area))
-        rec = rp.request_record(1, "initial", req, out.used, out.iterations, None)
-        log.json(rp.REQUEST_TOPIC, rp.REQUEST_SCHEMA, rec)
+        log.json(topics.MAP_GRID, rp.GRID_SCHEMA, rp.grid_record(area))
+        rec = rp.request_record(version=1, reason="initial", outcome=out)
+        log.json(topics.PLAN_REQUEST, rp.REQUEST_SCHEMA, rec)
         log.plan(out.plan.to_json(), 1, "initial")
         rec2 = dict(rec, version=2, starts_m=[[0.5, 0.5], [30.5, 31.5]])  # ugv2 one cell west
-        log.json(rp.REQUEST_TOPIC, rp.REQUEST_SCHEMA, rec2)
+        log.json(topics.PLAN_REQUEST, rp.REQUEST_SCHEMA, rec2)
         log.plan(out.plan.to_json(), 2, "tampered")
     first, second = reproduce(path)
     assert first.identical

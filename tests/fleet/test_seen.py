@@ -2,25 +2,12 @@ import numpy as np
 import pytest
 
 import mtusp
-from fleet.seen import SeenTracker, reachable_mask
+from fleet.seen import SeenTracker
+from mtusp.grid import reachable_from_points
 
 
 def _area(rows):
     return mtusp.from_array(np.array([[ch == "." for ch in r] for r in rows]), resolution=1.0)
-
-
-def test_reachable_mask_excludes_other_components_and_diagonal_squeezes():
-    area = _area(["..@..",
-                  "..@..",
-                  "@@@..",
-                  "...@.",
-                  "...@."])
-    # start bottom-left: the 3x2 block below the wall row; the diagonal (3,2)-(2,3) squeeze is blocked
-    m = reachable_mask(area, [(0.5, 0.5)])
-    assert m[4, 0] and m[3, 2]
-    assert not m[0, 0]      # top-left pocket: another component
-    assert not m[2, 3]      # only reachable through the corner squeeze
-    assert not (m & ~area.free).any()
 
 
 def test_tracker_folds_positions_and_reports_coverage():
@@ -28,7 +15,7 @@ def test_tracker_folds_positions_and_reports_coverage():
                   "....",
                   "@@@.",
                   "...."])
-    target = reachable_mask(area, [(0.5, 0.5)])
+    target = reachable_from_points(area, [(0.5, 0.5)])
     t = SeenTracker(area, sensor_range_m=1.5, target=target)
     assert t.coverage == 0.0
     assert t.add("u", 0.5, 0.5)

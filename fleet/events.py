@@ -1,0 +1,180 @@
+"""What the coordinator did or noticed: one frozen dataclass per kind of event.
+
+Readers match on the type (``isinstance(ev, VehicleLost)``) and read typed fields. The JSON
+form, published on ``mtusp/events`` and logged on ``/events``, is ``{"kind", "time_ns",
+...fields}``, fields in declaration order; ``to_json()`` / :func:`event_from_json` are that
+boundary. ``time_ns`` is the coordinator's wall clock (``time.time_ns()``); other times carry
+their unit in the name (``plan_s``, ``latency_s``, ``upload_ms``, ``t_s`` since the run began).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any, ClassVar, get_type_hints
+
+from fleet.errors import RecordError
+
+
+@dataclass(frozen=True, kw_only=True)
+class FleetEvent:
+    """The base of every event: its ``kind`` (the JSON tag) and when it happened."""
+
+    kind: ClassVar[str] = ""
+    time_ns: int = field(default_factory=time.time_ns)
+
+    def payload(self) -> dict[str, Any]:
+        """The event's own fields (no ``kind``, no ``time_ns``), lists for tuples: the JSON body."""
+        return {f.name: _plain(getattr(self, f.name)) for f in fields(self) if f.name != "time_ns"}
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "time_ns": self.time_ns, **self.payload()}
+
+    def to_json(self) -> bytes:
+        return json.dumps(self.to_dict(), separators=(",", ":"), default=str).encode()
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
+
+
+@dataclass(frozen=True, kw_only=True)
+class Waiting(FleetEvent):
+    """The run began; waiting for every vehicle's bridge to be alive with a position."""
+
+    kind: ClassVar[str] = "waiting"
+    vehicles: tuple[str, ...]
+
+
+@dataclass(frozen=True, kw_only=True)
+class FleetUp(FleetEvent):
+    """The vehicles that came up (and those that did not) before the first plan."""
+
+    kind: ClassVar[str] = "fleet_up"
+    vehicles: tuple[str, ...]
+    missing: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanMade(FleetEvent):
+    """Plan ``version`` adopted (``reason``: initial, dropout, topup) and how long planning took."""
+
+    kind: ClassVar[str] = "plan"
+    version: int
+    reason: str
+    vehicles: tuple[str, ...]
+    plan_s: float
+    makespan: float | None = None  # metres
+
+
+@dataclass(frozen=True, kw_only=True)
+class AssignmentSent(FleetEvent):
+    """A vehicle's part of plan ``version`` sent to its bridge (``attempt`` 1 or 2)."""
+
+    kind: ClassVar[str] = "assign"
+    vehicle: str
+    version: int
+    waypoints: int
+    attempt: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class AssignmentHeld(FleetEvent):
+    """The bridge uploaded, verified and started the vehicle's mission of plan ``version``."""
+
+    kind: ClassVar[str] = "assigned"
+    vehicle: str
+    version: int
+    items: int
+    upload_ms: float
+
+
+@dataclass(frozen=True, kw_only=True)
+class AssignmentFailed(FleetEvent):
+    """The assignment of plan ``version`` did not reach, or was refused by, the vehicle."""
+
+    kind: ClassVar[str] = "assign_failed"
+    vehicle: str
+    version: int
+    error: str
+    attempt: int
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleLost(FleetEvent):
+    """A vehicle declared lost, once: by which signal (``cause``), why, and ``t_s`` into the run."""
+
+    kind: ClassVar[str] = "lost"
+    vehicle: str
+    cause: str
+    detail: str = ""
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplanFailed(FleetEvent):
+    """The planner raised on a replan; the rovers keep their last missions."""
+
+    kind: ClassVar[str] = "replan_failed"
+    reason: str
+    error: str
+
+
+@dataclass(frozen=True, kw_only=True)
+class Replanned(FleetEvent):
+    """Every survivor holds its mission of plan ``version``, ``latency_s`` after the loss."""
+
+    kind: ClassVar[str] = "replanned"
+    version: int
+    reason: str
+    lost: tuple[str, ...]
+    survivors: tuple[str, ...]
+    latency_s: float
+    plan_s: float
+    unseen_cells: int
+    failed: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class Finished(FleetEvent):
+    """The run ended with ``outcome`` (see ``fleet.result.RunResult``)."""
+
+    kind: ClassVar[str] = "finished"
+    outcome: str
+    coverage: float
+    unseen_cells: int
+    unreachable_cells: int
+    message: str = ""
+
+
+EVENT_TYPES: dict[str, type[FleetEvent]] = {
+    cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
+                              VehicleLost, ReplanFailed, Replanned, Finished)
+}
+
+
+def event_from_json(payload: bytes | str | dict) -> FleetEvent:
+    """The typed event of a JSON payload; raises RecordError naming what is wrong.
+
+    Unknown fields are ignored (a newer coordinator may add some); an unknown kind is refused.
+    """
+    try:
+        data = dict(json.loads(payload) if not isinstance(payload, dict) else payload)
+        kind = data.pop("kind")
+        time_ns = int(data.pop("time_ns"))
+    except (TypeError, ValueError, KeyError, AttributeError) as exc:
+        raise RecordError(f"event payload not understood: {type(exc).__name__}: {exc}") from None
+    cls = EVENT_TYPES.get(kind)
+    if cls is None:
+        raise RecordError(f"event kind {kind!r} not understood: one of {', '.join(EVENT_TYPES)} expected")
+    hints = get_type_hints(cls)
+    values = {}
+    for f in fields(cls):
+        if f.name in data:
+            v = data[f.name]
+            values[f.name] = tuple(v) if isinstance(v, list) and str(hints[f.name]).startswith("tuple") else v
+    try:
+        return cls(time_ns=time_ns, **{k: v for k, v in values.items() if k != "time_ns"})
+    except TypeError as exc:
+        raise RecordError(f"{kind} event payload: {exc}") from None

@@ -1,0 +1,103 @@
+"""The coordinator's Zenoh session: statuses, liveliness and MAVLink in; plans and events out.
+
+Samples are decoded here, at the boundary, and handed on as typed values to the callbacks
+(any Zenoh thread): ``on_status(status, received_ns)``, ``on_alive(vehicle, present,
+received_ns)`` and, when given, ``on_mavlink(vehicle, direction, raw, t_ns)`` (the order of
+``RunLog.mavlink``). Times
+``received_ns`` are monotonic. Bad samples are logged and dropped.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from typing import Callable
+
+from fleet import keys
+from fleet.errors import RecordError
+from fleet.events import FleetEvent
+from fleet.records import VehicleStatus
+from fleet.zconfig import ZenohSettings, open_session
+
+log = logging.getLogger(__name__)
+
+
+class FleetLink:
+    """Opens the session, subscribes, publishes; ``session`` is the open ``zenoh.Session`` (or None)."""
+
+    def __init__(self, settings: ZenohSettings, *, on_status: Callable[[VehicleStatus, int], None],
+                 on_alive: Callable[[str, bool, int], None],
+                 on_mavlink: Callable[[str, str, bytes, int], None] | None = None) -> None:
+        self.settings = settings
+        self._on_status = on_status
+        self._on_alive = on_alive
+        self._on_mavlink = on_mavlink
+        self.session = None
+        self._subs: list = []
+
+    def open(self) -> None:
+        """Open the session and subscribe (bridges may connect from now on); a second call does nothing."""
+        if self.session is not None:
+            return
+        s = self.session = open_session(self.settings)
+        self._subs = [s.declare_subscriber(keys.ALL_STATUS, self._status),
+                      s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._alive, history=True)]
+        if self._on_mavlink is not None:
+            self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._mavlink))
+
+    def close(self) -> None:
+        if self.session is None:
+            return
+        for sub in self._subs:
+            try:
+                sub.undeclare()
+            except Exception:  # the session may be closing
+                pass
+        self.session.close()
+        self.session = None
+
+    # -- out ------------------------------------------------------------------------------------
+    def publish_event(self, event: FleetEvent) -> None:
+        """``event`` on ``mtusp/events`` (a failed put is logged, never raised)."""
+        if self.session is None:
+            return
+        try:
+            self.session.put(keys.EVENTS, event.to_json())
+        except Exception as exc:
+            log.debug("event publish failed: %s", exc)
+
+    def publish_plan(self, *, version: int, reason: str, plan_json: dict) -> None:
+        """``{"version", "reason", "plan"}`` on ``mtusp/plan``."""
+        if self.session is not None:
+            self.session.put(keys.PLAN, json.dumps({"version": version, "reason": reason, "plan": plan_json}))
+
+    # -- in (Zenoh threads) ---------------------------------------------------------------------
+    def _status(self, sample) -> None:
+        now = time.monotonic_ns()
+        try:
+            status = VehicleStatus.from_json(sample.payload.to_bytes())
+        except RecordError as exc:
+            log.warning("bad status on %s: %s", sample.key_expr, exc)
+            return
+        self._on_status(status, now)
+
+    def _alive(self, sample) -> None:
+        import zenoh
+
+        now = time.monotonic_ns()
+        try:
+            vehicle = keys.vehicle_of(str(sample.key_expr))
+        except ValueError:
+            return
+        self._on_alive(vehicle, sample.kind == zenoh.SampleKind.PUT, now)
+
+    def _mavlink(self, sample) -> None:
+        from fleet.bridge import unpack_mavlink
+
+        try:
+            vehicle = keys.vehicle_of(str(sample.key_expr))
+            direction, t_ns, raw = unpack_mavlink(sample.payload.to_bytes())
+        except (ValueError, RecordError):
+            return
+        self._on_mavlink(vehicle, direction, raw, t_ns)

@@ -1,0 +1,56 @@
+"""The run recorder: what the coordinator sees and decides, into the MCAP run log.
+
+Statuses (with a ``foxglove.LocationFix`` each), raw MAVLink frames, every plan with the
+inputs that reproduce it (``/map/grid`` once, ``/plan/request`` per plan: see
+:mod:`fleet.reproduce`), the map and cover once (when a ``GeoFrame`` is given) and every
+event on ``/events`` in its JSON form. The log must never stop a survey: a plan that cannot
+be logged is reported through ``logging`` and the run goes on.
+"""
+
+from __future__ import annotations
+
+import logging
+
+from fleet import reproduce
+from fleet.events import FleetEvent
+from fleet.records import VehicleStatus
+from mission_io.mcaplog import topics
+
+log = logging.getLogger(__name__)
+
+
+class RunRecorder:
+    """Writes one run into ``runlog`` (a ``mission_io.mcaplog.RunLog``); thread-safe as the log is.
+
+    ``frame``: the map's ``GeoFrame``, used only to log the map, cover and routes as WGS84 GeoJSON.
+    """
+
+    def __init__(self, runlog, area, frame=None) -> None:
+        self.runlog = runlog
+        self.area = area
+        self.frame = frame
+
+    def status(self, status: VehicleStatus) -> None:
+        self.runlog.status(status.vehicle, status.to_dict())
+        if status.latitude_deg is not None:
+            self.runlog.fix(status.vehicle, status.latitude_deg, status.longitude_deg, status.altitude_m or 0.0)
+
+    def mavlink(self, vehicle: str, direction: str, raw: bytes, t_ns: int) -> None:
+        self.runlog.mavlink(vehicle, direction, raw, t_ns)
+
+    def plan(self, *, version: int, reason: str, plan_json: dict, outcome) -> None:
+        """Plan ``version`` (its JSON) and the inputs it was planned from (``outcome``: a ``PlanOutcome``)."""
+        try:
+            if version == 1 and self.frame is not None:
+                self.runlog.map(self.area, outcome.cover, self.frame)
+            if version == 1:
+                self.runlog.json(topics.MAP_GRID, reproduce.GRID_SCHEMA, reproduce.grid_record(self.area))
+            self.runlog.json(topics.PLAN_REQUEST, reproduce.REQUEST_SCHEMA,
+                             reproduce.request_record(version=version, reason=reason, outcome=outcome))
+            self.runlog.plan(plan_json, version, reason, frame=self.frame)
+        except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
+            log.warning("cannot log plan v%d: %s", version, exc)
+
+    def event(self, event: FleetEvent) -> None:
+        """An event on ``/events``: the same JSON as on ``mtusp/events``."""
+        self.runlog.event(event.kind, **event.payload())

@@ -1,0 +1,83 @@
+"""Every topic name of an mtusp run log, in one place.
+
+Fixed topics are constants; per-vehicle topics are built by :func:`status`, :func:`fix`
+and :func:`mavlink` and read back by :func:`parse`. The vehicle-id rule (one chunk of a
+topic and of a Zenoh key: letters, digits, ``_``, ``-``) is the plan document's
+(:func:`mtusp.document.is_vehicle_id`, imported here). Nothing else spells a topic name or matches one with a regex.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from mtusp.document import is_vehicle_id
+
+from .errors import LogError
+
+PLAN = "/plan"
+PLAN_GEOJSON = "/plan/geojson"
+PLAN_REQUEST = "/plan/request"   # what the planner was given for each plan (fleet.reproduce)
+EVENTS = "/events"
+MAP = "/map"
+MAP_GRID = "/map/grid"           # the occupancy grid the fleet plans on (fleet.reproduce)
+COVER = "/cover"
+
+# Per-vehicle topics: (prefix, suffix) around the vehicle id.
+STATUS = "status"
+FIX = "fix"
+MAVLINK = "mavlink"
+_PER_VEHICLE = {STATUS: ("/fleet/", "/status"), FIX: ("/fleet/", "/fix"), MAVLINK: ("/mavlink/", "")}
+
+ALL_STATUS = "/fleet/*/status"
+ALL_FIX = "/fleet/*/fix"
+ALL_MAVLINK = "/mavlink/*"
+
+def check_vehicle(vehicle: str) -> str:
+    """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise LogError."""
+    if not is_vehicle_id(vehicle):
+        raise LogError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
+    return vehicle
+
+
+def _per_vehicle(kind: str, vehicle: str) -> str:
+    prefix, suffix = _PER_VEHICLE[kind]
+    return f"{prefix}{check_vehicle(vehicle)}{suffix}"
+
+
+def status(vehicle: str) -> str:
+    """``/fleet/<vehicle>/status``: the bridge's status records."""
+    return _per_vehicle(STATUS, vehicle)
+
+
+def fix(vehicle: str) -> str:
+    """``/fleet/<vehicle>/fix``: positions as ``foxglove.LocationFix``."""
+    return _per_vehicle(FIX, vehicle)
+
+
+def mavlink(vehicle: str) -> str:
+    """``/mavlink/<vehicle>``: raw MAVLink frames."""
+    return _per_vehicle(MAVLINK, vehicle)
+
+
+@dataclass(frozen=True)
+class VehicleTopic:
+    """A per-vehicle topic read back: its ``kind`` (STATUS, FIX or MAVLINK) and the vehicle id."""
+
+    kind: str
+    vehicle: str
+
+
+def parse(topic: str) -> VehicleTopic | None:
+    """The kind and vehicle of a per-vehicle topic; None for any other topic (``/plan``, ``/map`` ...)."""
+    for kind, (prefix, suffix) in _PER_VEHICLE.items():
+        if topic.startswith(prefix) and topic.endswith(suffix):
+            vehicle = topic[len(prefix):len(topic) - len(suffix)]
+            if is_vehicle_id(vehicle):
+                return VehicleTopic(kind, vehicle)
+    return None
+
+
+def vehicle_of(topic: str) -> str | None:
+    """The vehicle a per-vehicle topic belongs to, or None for /plan, /events, /map..."""
+    parsed = parse(topic)
+    return parsed.vehicle if parsed else None

@@ -1,0 +1,76 @@
+"""Typed events and their JSON form (the wire format of mtusp/events and the log's /events)."""
+
+import json
+
+import pytest
+
+from fleet import events as e
+from fleet.errors import RecordError
+
+EXAMPLES = [
+    e.Waiting(vehicles=("ugv1", "ugv2"), time_ns=1),
+    e.FleetUp(vehicles=("ugv1",), missing=("ugv2",), time_ns=2),
+    e.PlanMade(version=1, reason="initial", vehicles=("ugv1",), plan_s=1.77, makespan=58.9, time_ns=3),
+    e.AssignmentSent(vehicle="ugv1", version=1, waypoints=16, attempt=1, time_ns=4),
+    e.AssignmentHeld(vehicle="ugv1", version=1, items=17, upload_ms=43.2, time_ns=5),
+    e.AssignmentFailed(vehicle="ugv1", version=1, error="denied", attempt=2, time_ns=6),
+    e.VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=2.1, time_ns=7),
+    e.ReplanFailed(reason="dropout", error="ValueError: no start", time_ns=8),
+    e.Replanned(version=2, reason="dropout", lost=("ugv2",), survivors=("ugv1", "ugv3"), latency_s=0.33,
+                plan_s=0.28, unseen_cells=554, failed=(), time_ns=9),
+    e.Finished(outcome="complete", coverage=1.0, unseen_cells=0, unreachable_cells=0,
+               message="every reachable free cell has been seen", time_ns=10),
+]
+
+
+@pytest.mark.parametrize("event", EXAMPLES, ids=lambda ev: ev.kind)
+def test_every_kind_round_trips_through_its_json(event):
+    back = e.event_from_json(event.to_json())
+    assert back == event and type(back) is type(event)
+
+
+def test_the_wire_format_is_kind_time_then_the_fields_in_order():
+    ev = e.Replanned(version=2, reason="dropout", lost=("ugv2",), survivors=("ugv1", "ugv3"), latency_s=0.33,
+                     plan_s=0.28, unseen_cells=554, time_ns=9)
+    assert ev.to_json() == (b'{"kind":"replanned","time_ns":9,"version":2,"reason":"dropout","lost":["ugv2"],'
+                            b'"survivors":["ugv1","ugv3"],"latency_s":0.33,"plan_s":0.28,"unseen_cells":554,'
+                            b'"failed":[]}')
+    assert list(e.VehicleLost(vehicle="a", cause="silence").payload()) == ["vehicle", "cause", "detail", "t_s"]
+
+
+def test_every_kind_is_registered_once():
+    assert set(e.EVENT_TYPES) == {ev.kind for ev in EXAMPLES}
+    assert all(e.EVENT_TYPES[ev.kind] is type(ev) for ev in EXAMPLES)
+
+
+def test_events_are_frozen_and_keyword_only():
+    ev = EXAMPLES[1]
+    with pytest.raises(AttributeError):
+        ev.vehicles = ()
+    with pytest.raises(TypeError):
+        e.VehicleLost("ugv1", "silence")
+
+
+def test_time_defaults_to_now():
+    import time
+
+    before = time.time_ns()
+    ev = e.Waiting(vehicles=("a",))
+    assert before <= ev.time_ns <= time.time_ns()
+
+
+def test_bad_payloads_are_refused_naming_the_problem():
+    with pytest.raises(RecordError, match="not understood"):
+        e.event_from_json(b'{"time_ns": 1}')
+    with pytest.raises(RecordError, match="'dropout' not understood"):
+        e.event_from_json(b'{"kind": "dropout", "time_ns": 1}')
+    with pytest.raises(RecordError, match="lost event payload"):
+        e.event_from_json(b'{"kind": "lost", "time_ns": 1, "cause": "silence"}')  # no vehicle
+    with pytest.raises(RecordError):
+        e.event_from_json(b"\xff")
+
+
+def test_unknown_fields_are_ignored_for_forward_compatibility():
+    payload = json.loads(EXAMPLES[6].to_json())
+    payload["battery_pct"] = 12
+    assert e.event_from_json(json.dumps(payload)) == EXAMPLES[6]
