@@ -328,7 +328,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     first = objective([s.cost for s in states], alpha)[0]
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {first:.1f}")
 
-    end = None if time_limit_s is None else t0 + max(time_limit_s - _reserve(inst.targets) - shaping_reserve_s(model, n), 0.0)
+    reserve_s = _reserve(inst.targets) + shaping_reserve_s(model, n)
+    end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     # the set search gets its share of what is left; the point search after pruning the rest
     now = time.monotonic()
     set_stop = _stop(None if iterations is None else int(round(iterations * share)),
