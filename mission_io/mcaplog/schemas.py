@@ -9,51 +9,26 @@ so a log opens on Foxglove's Map panel.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
-from mtusp.document import VehicleIdError, check_vehicle_id, plan_schema
+from mtusp.document import plan_schema
 
-from .errors import LogError
+from . import topics
 
 MESSAGE_ENCODING = "json"
 SCHEMA_ENCODING = "jsonschema"
 
-TOPIC_PLAN = "/plan"
-TOPIC_EVENTS = "/events"
-TOPIC_MAP = "/map"
-TOPIC_COVER = "/cover"
-TOPIC_PLAN_GEOJSON = "/plan/geojson"
-
-def check_vehicle(vehicle: str) -> str:
-    """Return ``vehicle`` if it is a vehicle id (:func:`mtusp.document.check_vehicle_id`), else raise LogError."""
-    try:
-        return check_vehicle_id(vehicle)
-    except VehicleIdError as exc:
-        raise LogError(str(exc)) from None
-
-
-def status_topic(vehicle: str) -> str:
-    return f"/fleet/{check_vehicle(vehicle)}/status"
-
-
-def fix_topic(vehicle: str) -> str:
-    return f"/fleet/{check_vehicle(vehicle)}/fix"
-
-
-def mavlink_topic(vehicle: str) -> str:
-    return f"/mavlink/{check_vehicle(vehicle)}"
-
-
-_TOPIC_VEHICLE_RE = re.compile(r"^/(?:fleet/([^/]+)/(?:status|fix)|mavlink/([^/]+))$")
-
-
-def vehicle_of_topic(topic: str) -> str | None:
-    """The vehicle a per-vehicle topic belongs to, or None for /plan, /events, /map..."""
-    m = _TOPIC_VEHICLE_RE.match(topic)
-    if not m:
-        return None
-    return m.group(1) or m.group(2)
+# Topic names live in .topics (the vehicle-id rule in mtusp.document); these names are kept for the writer and readers.
+TOPIC_PLAN = topics.PLAN
+TOPIC_EVENTS = topics.EVENTS
+TOPIC_MAP = topics.MAP
+TOPIC_COVER = topics.COVER
+TOPIC_PLAN_GEOJSON = topics.PLAN_GEOJSON
+check_vehicle = topics.check_vehicle
+status_topic = topics.status
+fix_topic = topics.fix
+mavlink_topic = topics.mavlink
+vehicle_of_topic = topics.vehicle_of
 
 
 _TIME = {

@@ -3,7 +3,8 @@
 Fixed topics are constants; per-vehicle topics are built by :func:`status`, :func:`fix`
 and :func:`mavlink` and read back by :func:`parse`. The vehicle-id rule (one chunk of a
 topic and of a Zenoh key: letters, digits, ``_``, ``-``) is the plan document's
-(:func:`mtusp.document.is_vehicle_id`, imported here). Nothing else spells a topic name or matches one with a regex.
+(:func:`mtusp.document.is_vehicle_id`, imported here). Nothing else spells a topic name or
+matches one with a regex.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ _PER_VEHICLE = {STATUS: ("/fleet/", "/status"), FIX: ("/fleet/", "/fix"), MAVLIN
 ALL_STATUS = "/fleet/*/status"
 ALL_FIX = "/fleet/*/fix"
 ALL_MAVLINK = "/mavlink/*"
+
 
 def check_vehicle(vehicle: str) -> str:
     """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise LogError."""

@@ -19,6 +19,7 @@ import numpy as np
 
 from fleet.coordinator import CoordinatorConfig
 from fleet.errors import ScenarioError
+from fleet.events import AssignmentHeld, FleetEvent
 from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
@@ -27,6 +28,18 @@ log = logging.getLogger(__name__)
 
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon, alt of the map's lower-left corner
 
+
+
+@dataclass(frozen=True, kw_only=True)
+class FaultInjected(FleetEvent):
+    """The demo's own kill (or hang) of a rover: shown to the caller, not published or logged."""
+
+    vehicle: str
+    hang: bool = False
+
+    @property
+    def kind(self) -> str:
+        return "demo_hang" if self.hang else "demo_kill"
 
 
 def choose_victim(kill: str, count: int) -> str | None:
@@ -76,7 +89,9 @@ def depot_starts(area, count: int) -> list[tuple[float, float]]:
     """``count`` free cells of the largest region nearest the lower-left corner (a depot)."""
     from scipy import ndimage
 
-    labels, n = ndimage.label(area.free, structure=[[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+    from mtusp.grid import components
+
+    labels, n = components(area.free)
     if n == 0:
         raise ScenarioError("the map has no free cell")
     sizes = ndimage.sum(area.free, labels, index=range(1, n + 1))
@@ -114,8 +129,8 @@ class _Killer:
         self.fired_ns: int | None = None
 
     def on_event(self, ev) -> None:
-        if (self.s.kill is None or self.timer is not None or ev.kind != "assigned"
-                or ev.fields.get("vehicle") != self.s.kill or ev.fields.get("version") != 1):
+        if (self.s.kill is None or self.timer is not None or not isinstance(ev, AssignmentHeld)
+                or ev.vehicle != self.s.kill or ev.version != 1):
             return
         plan = self.survey.coordinator.plans[0].plan
         veh = next((v for v in plan.vehicles if v.id == self.s.kill), None)
@@ -143,10 +158,7 @@ class _Killer:
                 bridge.kill()
         log.info("demo: %s %s", "hung" if self.s.hang else "killed", v)
         if self.survey.on_event is not None:
-            from fleet.records import FleetEvent
-
-            self.survey.on_event(FleetEvent("demo_" + ("hang" if self.s.hang else "kill"), time.time_ns(),
-                                            {"vehicle": v}))
+            self.survey.on_event(FaultInjected(vehicle=v, hang=self.s.hang))
 
     def cancel(self) -> None:
         if self.timer is not None:
@@ -184,7 +196,7 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                 on_event(ev)
 
         survey.on_event = relay
-        survey.coordinator.on_event = relay
+        survey.coordinator.bus.subscribe(relay)
         try:
             survey.start_bridges()
             result = survey.run()

@@ -51,28 +51,29 @@ def register(sub) -> None:
 
 
 def _printer(t0: float):
+    from fleet import events as e
+    from mtusp.app.demo import FaultInjected
+
     def on_event(ev) -> None:
-        f = ev.fields
-        k = ev.kind
         t = f"[{time.monotonic() - t0:6.2f} s]"
-        if k == "fleet_up":
-            print(f"{t} fleet up: {', '.join(f['vehicles'])}" + (f" (missing {f['missing']})" if f["missing"] else ""))
-        elif k == "plan":
-            print(f"{t} plan v{f['version']} ({f['reason']}) for {', '.join(f['vehicles'])} in {f['plan_s']:.2f} s"
-                  + (f", makespan {f['makespan']:.1f} m" if f.get("makespan") is not None else ""))
-        elif k == "assigned":
-            print(f"{t}   {f['vehicle']} holds plan v{f['version']} ({f['items']} items, upload {f['upload_ms']:.0f} ms)")
-        elif k == "assign_failed":
-            print(f"{t}   {f['vehicle']}: assignment v{f['version']} failed: {f['error']}")
-        elif k in ("demo_kill", "demo_hang"):
-            print(f"{t} demo: {'SIGKILL' if k == 'demo_kill' else 'SIGSTOP'} {f['vehicle']} (autopilot and bridge)")
-        elif k == "lost":
-            print(f"{t} {f['vehicle']} LOST: {f['cause']} ({f['detail']})")
-        elif k == "replanned":
-            print(f"{t} replanned v{f['version']}: survivors {', '.join(f['survivors'])} hold new missions "
-                  f"{f['latency_s']:.2f} s after the loss ({f['unseen_cells']} cells left to see)")
-        elif k == "finished":
-            print(f"{t} finished: {f['outcome']}, coverage {100 * f['coverage']:.1f}%")
+        if isinstance(ev, e.FleetUp):
+            print(f"{t} fleet up: {', '.join(ev.vehicles)}" + (f" (missing {list(ev.missing)})" if ev.missing else ""))
+        elif isinstance(ev, e.PlanMade):
+            print(f"{t} plan v{ev.version} ({ev.reason}) for {', '.join(ev.vehicles)} in {ev.plan_s:.2f} s"
+                  + (f", makespan {ev.makespan:.1f} m" if ev.makespan is not None else ""))
+        elif isinstance(ev, e.AssignmentHeld):
+            print(f"{t}   {ev.vehicle} holds plan v{ev.version} ({ev.items} items, upload {ev.upload_ms:.0f} ms)")
+        elif isinstance(ev, e.AssignmentFailed):
+            print(f"{t}   {ev.vehicle}: assignment v{ev.version} failed: {ev.error}")
+        elif isinstance(ev, FaultInjected):
+            print(f"{t} demo: {'SIGSTOP' if ev.hang else 'SIGKILL'} {ev.vehicle} (autopilot and bridge)")
+        elif isinstance(ev, e.VehicleLost):
+            print(f"{t} {ev.vehicle} LOST: {ev.cause} ({ev.detail})")
+        elif isinstance(ev, e.Replanned):
+            print(f"{t} replanned v{ev.version}: survivors {', '.join(ev.survivors)} hold new missions "
+                  f"{ev.latency_s:.2f} s after the loss ({ev.unseen_cells} cells left to see)")
+        elif isinstance(ev, e.Finished):
+            print(f"{t} finished: {ev.outcome}, coverage {100 * ev.coverage:.1f}%")
         sys.stdout.flush()
     return on_event
 

@@ -31,7 +31,7 @@ def test_unknown_status_fields_are_ignored_for_forward_compatibility():
     assert st.vehicle == "a" and st.x_m is None and not st.has_position
 
 
-def test_assignment_round_trip_and_plan_json_contract():
+def test_assignment_round_trip_and_its_plan_document():
     a = Assignment("ugv2", 4, [(0, 0), (3.5, 1.0)], surveillance=[1], reason="dropout", sensor_range_m=8.0)
     back = Assignment.from_json(a.to_json())
     assert back == a
