@@ -78,8 +78,9 @@ def _rows(csr, sources: np.ndarray, columns: np.ndarray, limit: float) -> np.nda
 class DistanceOracle:
     """Shortest-path distances (metres) between candidate nodes, filled as they are needed."""
 
-    def __init__(self, graph: GridGraph, cand: Candidates, local_limit: float, workers: int | None = None,
+    def __init__(self, graph: GridGraph, cand: Candidates, local_limit_m: float, *, workers: int | None = None,
                  full_rows: np.ndarray | None = None, hubs: int = 64) -> None:
+        """Exact distances up to ``local_limit_m`` from every candidate (everywhere from the ``full_rows`` ones)."""
         self.graph = graph
         self.nodes = graph.index[cand.cells[:, 0], cand.cells[:, 1]]
         if (self.nodes < 0).any():
@@ -93,14 +94,14 @@ class DistanceOracle:
         self.D = np.full((n, n), np.inf, dtype=np.float32)
         local = sources[~wanted_full]
         if len(local):
-            self.D[local] = self._compute(local, local_limit, workers)
+            self.D[local] = self._compute(local, local_limit_m, workers)
         if wanted_full.any():
             self._fill_full(np.flatnonzero(wanted_full))
         # a bounded search from p may reach q while the one from q stopped short: keep the known value
         self.D = np.minimum(self.D, self.D.T)
         np.fill_diagonal(self.D, 0.0)
         # exact everywhere when the bounded searches were not bounded at all
-        self.complete = bool(np.isinf(local_limit) or self.full.all())
+        self.complete = bool(np.isinf(local_limit_m) or self.full.all())
         self.estimated = 0
         if self.complete:
             self.full[:] = True
@@ -164,11 +165,11 @@ def _spread(cells: np.ndarray, k: int) -> np.ndarray:
     return np.array(chosen, dtype=np.int64)
 
 
-def grid_path(graph: GridGraph, a: int, b: int, length_hint: float) -> np.ndarray:
-    """Cells (r, c) of a shortest grid path between graph nodes a and b (inclusive)."""
+def grid_path(graph: GridGraph, a: int, b: int, length_hint_m: float) -> np.ndarray:
+    """Cells (r, c) of a shortest grid path between graph nodes a and b (inclusive), ``length_hint_m`` long."""
     if a == b:
         return graph.cells[[a]]
-    limit = length_hint * 1.0001 + 1e-6 if np.isfinite(length_hint) else np.inf
+    limit = length_hint_m * 1.0001 + 1e-6 if np.isfinite(length_hint_m) else np.inf
     _, pred = dijkstra(graph.csr, directed=False, indices=a, limit=limit, return_predecessors=True)
     if pred[b] < 0:
         _, pred = dijkstra(graph.csr, directed=False, indices=a, return_predecessors=True)

@@ -32,7 +32,7 @@ class GridGraph:
         return len(self.cells)
 
 
-def build_graph(free: np.ndarray, resolution: float) -> GridGraph:
+def build_graph(free: np.ndarray, resolution_m: float) -> GridGraph:
     """The undirected 8-connected movement graph over ``free`` cells, without corner cutting."""
     h, w = free.shape
     index = np.full((h, w), -1, dtype=np.int64)
@@ -48,7 +48,7 @@ def build_graph(free: np.ndarray, resolution: float) -> GridGraph:
             ok &= free[a_r + dr, a_c] & free[a_r, a_c + dc]
         src.append(index[a_r[ok], a_c[ok]])
         dst.append(index[b_r[ok], b_c[ok]])
-        wts.append(np.full(int(ok.sum()), length * resolution))
+        wts.append(np.full(int(ok.sum()), length * resolution_m))
     n = len(rr)
     s, d, wt = np.concatenate(src), np.concatenate(dst), np.concatenate(wts)
     csr = sp.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([s, d]), np.concatenate([d, s]))),

@@ -63,7 +63,8 @@ def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np
         r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
         r = r_lo[..., None] + k3
         touch = active[..., None] & (r <= r_hi[..., None])
-        hit = blocked[np.minimum(r, hmax) + 1, (np.minimum(c, wmax) + 1)[..., None]] & touch
+        # entries outside the segment (not ``touch``) may point anywhere: clip them into the padded grid
+        hit = blocked[np.clip(r, -1, hmax) + 1, (np.clip(c, -1, wmax) + 1)[..., None]] & touch
         ok[sl] = ~hit.any(axis=(1, 2))
     return ok
 

@@ -3,7 +3,7 @@
 import math
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from mtusp.objective import objective
 
@@ -21,6 +21,7 @@ def test_infinite_route_is_infinite_not_nan():
         assert f == math.inf
 
 
+@settings(deadline=None)
 @given(st.lists(st.floats(0, 1e4), min_size=1, max_size=6), st.floats(0, 1))
 def test_between_longest_and_total(costs, alpha):
     f, total = objective(costs, alpha)

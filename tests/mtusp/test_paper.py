@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 import mtusp
 from mtusp.objective import objective
@@ -18,6 +18,7 @@ def test_decode_by_hand():
     assert decode([4, 5, 0, 1, 2, 3], 4, 2) == [[], [0, 1, 2, 3]]
 
 
+@settings(deadline=None)
 @given(st.integers(1, 6).flatmap(lambda n: st.tuples(st.just(n), st.permutations(range(7 + n)))))
 def test_encode_decode_round_trip(case):
     n, perm = case

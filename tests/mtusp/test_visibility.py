@@ -1,5 +1,6 @@
 """The line-of-sight rule against an exact brute force, and the plan check."""
 
+import math
 from fractions import Fraction
 
 import numpy as np
@@ -80,3 +81,11 @@ def test_verify_reports_missed_cells_and_blocked_segments():
     lonely = {"ugv1": np.array([area.cell_center(0, 0)])}
     report = mtusp.verify(area, lonely, 1.0, targets)
     assert not report.ok and report.covered_cells == 3 and report.coverage < 1
+
+
+def test_open_strip_with_infinite_range_sees_everything_from_every_cell():
+    """Regression: long segments in a wide, flat map indexed the padded grid far out of range."""
+    area = mtusp.random_area((4, 10), 0.0, seed=1)
+    for r, c in np.argwhere(area.free):
+        x, y = area.cell_center(r, c)
+        assert visible_from(area, (float(x), float(y)), math.inf).all()
