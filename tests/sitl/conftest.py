@@ -93,3 +93,13 @@ def gcs(vehicle):
         yield g
     finally:
         g.close()
+
+
+@pytest.fixture
+def run_async():
+    """``run_async(coro, timeout)``: run a coroutine (MAVSDK) to completion, bounded."""
+    import asyncio
+
+    def run(coro, timeout: float = 60.0):
+        return asyncio.run(asyncio.wait_for(coro, timeout))
+    return run
