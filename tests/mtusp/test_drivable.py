@@ -236,3 +236,41 @@ def test_recommended_wp_radius():
     assert recommended_wp_radius_m(CAR) == pytest.approx(0.225)
     assert recommended_wp_radius_m(VehicleModel(), np.array([[0, 0], [1, 0], [1, 3.0]])) == pytest.approx(0.4)
     assert recommended_wp_radius_m(VehicleModel(), np.array([[0, 0], [10, 0.0]])) == pytest.approx(0.5)
+
+
+# -- through plan() ------------------------------------------------------------------------------
+
+def test_plan_shapes_the_paths_for_the_vehicle_and_checks_what_is_driven():
+    import mtusp
+
+    area = mtusp.random_area((14, 14), 0.1, seed=4)
+    starts = [tuple(float(t) for t in area.cell_center(*np.argwhere(area.free)[0]))]
+    taut = mtusp.plan(area, starts, 5.0, iterations=20, time_limit_s=None, seed=1,
+                      vehicle=VehicleModel(clearance_m=0.0))
+    car = VehicleModel(steering="car", turn_radius_m=0.9, clearance_m=0.2)
+    result = mtusp.plan(area, starts, 5.0, iterations=20, time_limit_s=None, seed=1, vehicle=car)
+    vp, tp = result.plan.vehicles[0], taut.plan.vehicles[0]
+    assert np.allclose(vp.waypoints[list(vp.surveillance)], tp.waypoints[list(tp.surveillance)])
+    assert result.report.coverage == 1.0
+    data = result.plan.to_json()
+    assert data["vehicle"] == car.to_json()
+    driven = data["verification"]["driven"]
+    assert driven["blocked_chords"] == 0 and driven["ok"] == (not driven["undrivable"]) == data["verification"]["ok"]
+    assert result.plan.makespan_m == pytest.approx(float(np.hypot(*np.diff(vp.waypoints, axis=0).T).sum()))
+    if driven["ok"]:
+        assert (curvature_per_m(vp.waypoints) <= 1 / 0.9 + 1e-9).all()
+    assert "driven path (car" in result.report.summary()
+
+
+def test_plan_reports_a_car_that_cannot_turn_in_a_dead_end():
+    import mtusp
+
+    free = np.zeros((5, 14), dtype=bool)
+    free[2, 1:13] = True
+    area = Area(free, 1.0)
+    result = mtusp.plan(area, [(1.5, 2.5)], 3.0, iterations=5, time_limit_s=None, seed=1, finish="start",
+                        vehicle=CAR)
+    assert result.report.coverage == 1.0
+    assert not result.report.ok and result.report.driven.undrivable
+    assert "not drivable" in result.report.summary() and "PLAN INVALID" in result.report.summary()
+    assert result.plan.to_json()["verification"]["ok"] is False
