@@ -35,7 +35,7 @@ SKIP = 4                 # a non-surveillance vertex may be skipped by pieces re
 RADIUS_MARGIN = 1.03     # plan on a slightly larger circle so the sampled chords stay under 1/R
 _BREAK = 1e6             # cost of taking an undrivable straight leg
 _MAX_ROUNDS = 200
-_BATCHES = (8, 96, 100_000)   # pieces of a leg checked at once: first, second, then every time
+_BATCHES = (8, 96, 480)   # pieces of a leg checked at once, cheapest first; then the leg is given up
 
 
 @dataclass(frozen=True)
@@ -109,10 +109,10 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
 
     def check_leg(i: int, s: int, chosen: tuple[int, int, int]) -> None:
         """Check the chosen piece of leg (i, s) and the leg's next cheapest unchecked ones, all at once."""
-        size = _BATCHES[min(stage[i, s], len(_BATCHES) - 1)]
-        if s > 0 and stage[i, s] >= len(_BATCHES) - 1:
-            W[i, s][~checked[i, s]] = np.inf     # a skip that failed twice is given up, not searched through
+        if stage[i, s] >= (2 if s > 0 else len(_BATCHES)):
+            W[i, s][~checked[i, s]] = np.inf     # given up: a skip after two batches, a leg after all of them
             return
+        size = _BATCHES[stage[i, s]]
         stage[i, s] += 1
         leg = np.where(checked[i, s], np.inf, W[i, s]).ravel()
         order = np.argsort(leg, kind="stable")[:size]
