@@ -23,11 +23,27 @@ from fleet.events import AssignmentHeld, FleetEvent
 from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
+from fleet.zconfig import ZenohSettings
 
 log = logging.getLogger(__name__)
 
 DEFAULT_ORIGIN = (47.397742, 8.545594, 488.0)  # lat, lon, alt of the map's lower-left corner
 
+
+
+def demo_endpoint(port: int = 37447) -> str:
+    """Where the demo's coordinator listens: ``port`` on loopback if it is free (so ``mtusp status``
+    finds it without being told), else any free loopback port."""
+    import socket
+
+    from fleet.zconfig import loopback_endpoint
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return loopback_endpoint()
+    return loopback_endpoint(port)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,6 +84,7 @@ class DemoSettings:
     run_timeout_s: float = 120.0
     status_timeout_s: float = 1.5
     flavour: str = "ardupilot"
+    zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
 
     def __post_init__(self) -> None:
         if not 1 <= self.count <= 20:
@@ -87,15 +104,11 @@ def vehicle_ids(count: int) -> list[str]:
 
 def depot_starts(area, count: int) -> list[tuple[float, float]]:
     """``count`` free cells of the largest region nearest the lower-left corner (a depot)."""
-    from scipy import ndimage
+    from mtusp.grid import largest_component
 
-    from mtusp.grid import components
-
-    labels, n = components(area.free)
-    if n == 0:
+    main = largest_component(area.free)
+    if not main.any():
         raise ScenarioError("the map has no free cell")
-    sizes = ndimage.sum(area.free, labels, index=range(1, n + 1))
-    main = labels == (int(np.argmax(sizes)) + 1)
     rr, cc = np.nonzero(main)
     if len(rr) < count:
         raise ScenarioError(f"the map's largest free region has {len(rr)} cells, fewer than {count} rovers")
@@ -187,7 +200,8 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                                run_timeout_s=settings.run_timeout_s)
     with MockFleet.spawn(specs, transport="udp") as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
-        survey = Survey(area, frame, vehicles, config, out_dir)
+        zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None
+        survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
         killer = _Killer(settings, survey, dict(zip(ids, fleet.rovers)))
 
         def relay(ev):

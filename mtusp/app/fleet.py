@@ -86,19 +86,21 @@ def _print_outputs(result, outputs) -> None:
 
 
 def cmd_demo(args) -> int:
-    from mtusp.app.demo import DemoSettings, choose_victim, run_demo
+    from mtusp.app.demo import DemoSettings, choose_victim, demo_endpoint, run_demo
 
     settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
                             speed_m_s=args.speed, time_scale=args.time_scale,
                             kill=choose_victim(args.kill, args.count), kill_at=args.kill_at,
                             hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
-                            replan_seconds=args.replan_seconds)
+                            replan_seconds=args.replan_seconds, zenoh_listen=demo_endpoint())
     import mtusp
 
     mtusp.bundled_map(settings.map)  # a bad name fails here, before anything starts
     t0 = time.monotonic()
     print(f"demo: {settings.count} mock rovers on {settings.map}, R = {settings.sensor_range_m:g} m, "
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
+    watch = "" if settings.zenoh_listen.endswith(":37447") else f" --zenoh-connect {settings.zenoh_listen}"
+    print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
     result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
     _print_outputs(result, outputs)
     return 0 if result.ok else 1

@@ -42,7 +42,17 @@ def register(sub) -> None:
                    help="cell size of a Moving AI map in metres (default 1; a ROS map carries its own)")
     p.add_argument("--cell", type=float, default=None, metavar="M",
                    help="plan on coarser cells of M metres (free only where all fine cells are free)")
-    p.add_argument("--robot-radius", type=float, default=0.0, metavar="M", help="inflate obstacles first")
+    v = p.add_argument_group("vehicle (the plan's vehicle block; the upload sets the autopilot for it)")
+    v.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
+                   help="the rover's radius: obstacles are inflated by it first (default 0)")
+    v.add_argument("--steering", choices=("skid", "car"), default="skid",
+                   help="skid: straight legs, turns in place (default); car: curvature at most 1/--turn-radius")
+    v.add_argument("--turn-radius", type=float, default=None, metavar="M",
+                   help="the car's minimum turning radius in metres (needed with --steering car)")
+    v.add_argument("--speed", type=float, default=None, metavar="M_S",
+                   help="driving speed the autopilot is set to, m/s (default 1)")
+    v.add_argument("--clearance", type=float, default=None, metavar="M",
+                   help="margin kept beyond the robot radius wherever the free space allows (default 0.2)")
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
     p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
@@ -91,6 +101,7 @@ def run(args) -> int:
 
     from mtusp.app.outputs import OutputSet, check_target
 
+    vehicle = _vehicle_model(args)
     check_target(args.out, "--out")
     if args.plot:
         check_target(args.plot, "--plot")
@@ -107,7 +118,7 @@ def run(args) -> int:
         raise ValueError(f"--seconds {args.seconds:g} was used up reading the map")
     result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
                         time_limit_s=seconds, iterations=args.iterations, seed=args.seed, method=args.method,
-                        cover=args.cover, vehicle_ids=args.ids, on_progress=say)
+                        cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle)
     out = Path(args.out)
     data = result.plan.to_json()
     with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
@@ -127,6 +138,26 @@ def run(args) -> int:
               f"{v.length_m:.1f} m")
     print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
     return 0 if result.report.ok else 1
+
+
+def _vehicle_model(args):
+    """The vehicle block from the flags; a bad combination is one line naming the flag."""
+    from mtusp.errors import PlanInputError
+    from mtusp.vehicle import VehicleModel
+
+    given = {"steering": args.steering, "robot_radius_m": args.robot_radius, "turn_radius_m": args.turn_radius,
+             "speed_m_s": args.speed, "clearance_m": args.clearance}
+    flags = {"robot_radius_m": "--robot-radius", "turn_radius_m": "--turn-radius", "speed_m_s": "--speed",
+             "clearance_m": "--clearance", "steering": "--steering"}
+    try:
+        return VehicleModel(**{k: v for k, v in given.items() if v is not None})
+    except PlanInputError as exc:
+        text = str(exc)
+        for name, flag in flags.items():
+            text = text.replace(name, flag)
+        if args.steering == "car" and args.turn_radius is None:
+            text = "--steering car needs --turn-radius M (the car's minimum turning radius)"
+        raise PlanInputError(text) from None
 
 
 def _dumps(data: dict) -> str:
