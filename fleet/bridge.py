@@ -432,13 +432,28 @@ def command_line(cfg: BridgeConfig) -> list[str]:
     return args + cfg.zenoh.to_args()
 
 
-def serve(cfg: BridgeConfig, announce=lambda line: None) -> None:
-    """Run one bridge until SIGTERM/SIGINT; ``announce`` gets one line when it is up and when it stops."""
+def serve(cfg: BridgeConfig, announce=lambda line: None, exit_with_parent: bool = False) -> None:
+    """Run one bridge until SIGTERM/SIGINT; ``announce`` gets one line when it is up and when it stops.
+
+    With ``exit_with_parent`` the bridge also stops when the process that started it is gone,
+    whatever ended it (SIGKILL and the OOM killer included): a bridge never outlives its run.
+    """
+    import os
     import signal
 
     bridge = VehicleBridge(cfg)
-    for sig in (signal.SIGTERM, signal.SIGINT):
+    for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
         signal.signal(sig, lambda *_: bridge.stop())
+    if exit_with_parent:
+        parent = os.getppid()
+
+        def watch_parent() -> None:
+            while os.getppid() == parent:
+                time.sleep(0.25)
+            log.warning("bridge %s: the process that started it is gone; stopping", cfg.vehicle)
+            bridge.stop()
+
+        threading.Thread(target=watch_parent, name="parent-watch", daemon=True).start()
     ready = threading.Event()
     threading.Thread(target=lambda: ready.wait() and announce(f"bridge {cfg.vehicle} up ({cfg.url})"),
                      daemon=True).start()
@@ -454,12 +469,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fleet.bridge",
                                      description="One vehicle bridge: MAVLink to one autopilot <-> Zenoh.")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more log output on stderr")
+    parser.add_argument("--exit-with-parent", action="store_true",
+                        help="stop when the process that started this bridge is gone (used by mtusp run/demo)")
     add_arguments(parser)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING - 10 * min(args.verbose, 2),
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        serve(config_from_args(args), announce=lambda line: print(line, flush=True))
+        serve(config_from_args(args), announce=lambda line: print(line, flush=True),
+              exit_with_parent=args.exit_with_parent)
     except (ValueError, OSError, LookupError, RuntimeError, TimeoutError) as exc:
         print(f"fleet.bridge: error: {' '.join(str(exc).split()) or type(exc).__name__}", file=sys.stderr)
         return 2

@@ -57,6 +57,21 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
+def _interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _sigterm_is_ctrl_c() -> None:
+    """SIGTERM (systemd, supervisors, CI timeouts) and SIGHUP end a command as Ctrl-C does: cleanly,
+    with the files of what happened so far written and every child stopped."""
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, _interrupt)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -65,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    _sigterm_is_ctrl_c()
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

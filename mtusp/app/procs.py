@@ -42,7 +42,8 @@ class BridgeProcess:
 
     @classmethod
     def spawn(cls, config: BridgeConfig, log_path: str | Path | None = None, verbose: bool = False) -> "BridgeProcess":
-        cmd = [sys.executable, "-m", "fleet.bridge"] + (["-v"] if verbose else []) + command_line(config)
+        cmd = ([sys.executable, "-m", "fleet.bridge", "--exit-with-parent"] + (["-v"] if verbose else [])
+               + command_line(config))
         out = open(log_path, "ab") if log_path else subprocess.DEVNULL
         try:
             popen = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
