@@ -17,7 +17,8 @@ def register(sub) -> None:
                                    "summary, a PNG and the MCAP log to --out-dir.")
     d.add_argument("--map", default="random-32-32-10", help="bundled map name (default random-32-32-10)")
     d.add_argument("--count", type=int, default=3, help="number of rovers (default 3)")
-    d.add_argument("--sensor-range", type=float, default=8.0, metavar="M", help="sensor range R in metres (default 8)")
+    d.add_argument("--range", "--sensor-range", dest="sensor_range", type=float, default=8.0, metavar="R",
+                   help="sensor range in metres, as mtusp plan --range (default 8)")
     d.add_argument("--alpha", type=float, default=1.0, help="makespan/total trade-off (default 1)")
     d.add_argument("--speed", type=float, default=2.0, metavar="M_S", help="rover speed, m/s (default 2)")
     d.add_argument("--time-scale", type=float, default=5.0, help="simulated seconds per wall second (default 5)")
@@ -27,8 +28,10 @@ def register(sub) -> None:
                    help="when, as a fraction of its planned route's time (default 0.33)")
     d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
     d.add_argument("--seed", type=int, default=1, help="planner seed (default 1)")
-    d.add_argument("--plan-seconds", type=float, default=2.0, help="planner budget, first plan (default 2)")
-    d.add_argument("--replan-seconds", type=float, default=0.5, help="planner budget, replans (default 0.5)")
+    d.add_argument("--seconds", "--plan-seconds", dest="plan_seconds", type=float, default=2.0, metavar="T",
+                   help="planner time bound of the first plan, as mtusp plan --seconds (default 2)")
+    d.add_argument("--replan-seconds", type=float, default=0.5, metavar="T",
+                   help="planner time bound of each replan (default 0.5)")
     d.add_argument("--out-dir", default="demo-out", help="where the files go (default ./demo-out)")
     d.set_defaults(func=cmd_demo)
 
