@@ -220,3 +220,13 @@ def test_upload_while_driving_in_auto_restarts_the_command_for_each_item(vehicle
     gcs.collect("STATUSTEXT", vehicle.wall_s(1.0))
     restarted = gcs.texts(mark).count(RESTARTED)
     assert len(items) - 2 <= restarted <= len(items) + 3, gcs.texts(mark)
+
+
+def test_a_float_mission_request_download_is_answered_with_a_warning(vehicle, gcs):
+    assert gcs.upload(gcs.waypoints(vehicle.home, 3))[0] == MISSION_ACCEPTED
+    mark = gcs.mark()
+    gcs.mav.mission_request_send(1, 1, 1, 0)
+    item = gcs.recv("MISSION_ITEM", 3)                     # answered in kind: float degrees
+    assert item.seq == 1 and abs(item.x - vehicle.home[0]) < 1e-3
+    gcs.collect("STATUSTEXT", vehicle.wall_s(1.0))
+    assert "got MISSION_REQUEST; use MISSION_REQUEST_INT!" in gcs.texts(mark)
