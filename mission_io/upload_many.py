@@ -59,7 +59,8 @@ class FleetOutcome:
     started: bool = False
     nav: object | None = None  # navsettings.NavReport, when navigation settings were applied (or kept)
     held: bool = False
-    """The rover was driving in AUTO: held before the upload, then started from item 1."""
+    """The rover was driving in AUTO: held before the upload; started from item 1 with ``start``,
+    else left holding."""
 
     @property
     def ok(self) -> bool:
@@ -119,7 +120,8 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     vehicle's navigation parameters are set as the plan needs (:func:`mission_io.navsettings.
     apply_nav_settings`, with ``min_leg_m[vehicle]``; ``keep_params`` only warns); a vehicle
     that cannot drive the plan fails with :class:`~mission_io.navsettings.SteeringMismatchError`
-    and gets no mission. A rover driving in AUTO is held first and started from item 1 after.
+    and gets no mission. A rover driving in AUTO is held first (HOLD) and, with ``start``, started
+    from item 1 after; without ``start`` it is left holding (``FleetOutcome.held``).
     """
     from mission_io.navsettings import apply_nav_settings
     from mission_io.params import VehicleParams
@@ -163,7 +165,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                                     progress=cb, vehicle=target.vehicle_id,
                                     heartbeat_timeout_s=heartbeat_timeout_s)
             started = False
-            if start or held:
+            if start:
                 start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                               flavour=mission.flavour)
                 started = True

@@ -140,6 +140,9 @@ def cmd_upload(args) -> int:
                 print(f"{o.vehicle_id} (system {o.sysid}): {r.items} items uploaded"
                       f"{', verified' if r.verified else ''}{', started' if o.started else ''}"
                       f" in {r.duration_ns / 1e6:.1f} ms ({r.resends} resends)", flush=True)
+                if o.held and not o.started:
+                    print(f"{o.vehicle_id}: was driving in AUTO, now holds (HOLD); --start drives the new mission "
+                          "from item 1", flush=True)
             else:
                 print(f"mtusp upload: {o.error}", file=sys.stderr, flush=True)
 

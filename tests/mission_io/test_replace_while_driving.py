@@ -113,3 +113,26 @@ def test_a_rover_not_driving_is_not_sent_a_hold():
             assert not is_driving(link, 2)
             assert hold_if_driving(link, 2, **FAST) is False
             assert sent == []
+
+
+def test_upload_fleet_holds_a_driving_rover_and_starts_it_only_when_asked():
+    from mission_io.upload_many import VehicleTarget, upload_fleet
+
+    with MockFleet.spawn([RoverSpec(sysid=3, upload_item_interval_ms=1.0, **HOME)]) as fleet:
+        rover = fleet.rovers[0]
+        with MavLink(rover.url) as link:
+            link.wait_heartbeat(3, timeout=5.0)
+            watch = Watch(link, 3)
+            target = [VehicleTarget("ugv3", rover.url, 3)]
+            out = upload_fleet({"ugv3": _mission(6, 2e-4, "ugv3")}, target, links={rover.url: link}, start=True, **FAST)
+            assert out["ugv3"].ok and out["ugv3"].started and not out["ugv3"].held
+            watch.wait(lambda w: is_driving(link, 3))
+            out = upload_fleet({"ugv3": _mission(6, 1e-4, "ugv3")}, target, links={rover.url: link}, **FAST)
+            assert out["ugv3"].ok and out["ugv3"].held and not out["ugv3"].started
+            t = time.monotonic()
+            watch.wait(lambda w: any(tm > t + 0.2 for tm, _ in w.modes), 5)
+            with watch.lock:
+                assert [m for tm, m in watch.modes if tm > t + 0.2][-1] == ROVER_HOLD  # left holding
+            out = upload_fleet({"ugv3": _mission(6, 1e-4, "ugv3")}, target, links={rover.url: link}, start=True,
+                               **FAST)
+            assert out["ugv3"].ok and out["ugv3"].started and not out["ugv3"].held  # holding: not driving
