@@ -330,9 +330,10 @@ class Coordinator:
         with self._lock:
             for veh in plan.vehicles:
                 self._vehicles[veh.id].assignment = Assignment(
-                    veh.id, self.version, tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
-                    tuple(int(i) for i in veh.surveillance), True, reason,
-                    self.config.sensor_range_m, self.config.alpha)
+                    vehicle=veh.id, plan_version=self.version,
+                    waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
+                    surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
+                    sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha)
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
         if self.recorder is not None:
             self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)

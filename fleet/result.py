@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fleet.dropout import Loss
+
 
 @dataclass(frozen=True, kw_only=True)
 class PlanRecord:
@@ -146,7 +148,7 @@ class RunRecord:
     tracks: dict[str, np.ndarray]
     plans: tuple[PlanRecord, ...]
     replans: tuple[ReplanRecord, ...]
-    losses: tuple
+    losses: tuple[Loss, ...]
     ignored_signals: tuple[tuple[str, str], ...]
     survivor_positions_m: dict[str, tuple[float, float]]
     duration_s: float
