@@ -179,9 +179,19 @@ class Coordinator:
 
     # -- the loop -------------------------------------------------------------------------------
     def run(self) -> RunResult:
-        """Survey the area with the fleet; returns when done (see the module doc)."""
+        """Survey the area with the fleet; returns when done (see the module doc).
+
+        A KeyboardInterrupt (Ctrl-C, or SIGTERM as the application maps it) after the first
+        plan ends the run with outcome ``interrupted`` and the record of what happened so far.
+        """
         self.open()
-        return self._run()
+        try:
+            return self._run()
+        except KeyboardInterrupt:
+            if self.tracker is None:
+                raise
+            log.warning("interrupted: ending the run with what has happened so far")
+            return self._finish("interrupted")
 
     def _run(self) -> RunResult:
         cfg = self.config

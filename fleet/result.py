@@ -54,7 +54,7 @@ class RunResult:
 
     ``outcome``: ``complete`` (every reachable free cell seen), ``no_vehicle_left``,
     ``incomplete`` (survivors finished, cells remain), ``replan_failed`` (the planner
-    raised; the rovers keep their last missions), ``timeout`` or ``stopped``.
+    raised; the rovers keep their last missions), ``timeout``, ``stopped`` or ``interrupted`` (Ctrl-C, SIGTERM).
     Cell counts are over the target (free cells reachable from the starts).
     """
 
@@ -162,6 +162,8 @@ def _messages(unseen: int, replan_error: str) -> dict[str, str]:
         "incomplete": f"the survivors finished their missions but {unseen} cells remain unseen",
         "timeout": f"time limit reached with {unseen} reachable free cells unseen",
         "stopped": f"stopped with {unseen} reachable free cells unseen",
+        "interrupted": f"interrupted (Ctrl-C or a signal) with {unseen} reachable free cells unseen; "
+                       "the rovers keep their last missions",
         "replan_failed": f"replanning failed ({replan_error}); {unseen} reachable free cells unseen",
     }
 

@@ -106,7 +106,7 @@ def cmd_demo(args) -> int:
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
     result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
     _print_outputs(result, outputs)
-    return 0 if result.ok else 1
+    return 130 if result.outcome == "interrupted" else (0 if result.ok else 1)
 
 
 def cmd_run(args) -> int:
@@ -129,7 +129,7 @@ def cmd_run(args) -> int:
         result = survey.run()
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
-    return 0 if result.ok else 1
+    return 130 if result.outcome == "interrupted" else (0 if result.ok else 1)
 
 
 def cmd_bridge(args) -> int:
