@@ -176,6 +176,12 @@ class Upload(Exchange):
                 if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
                     self.last_sent += 1
                     self.link.send(self.msgs[self.last_sent])
+                    # sent as if asked for: its MISSION_ACK (if it was the last) ends the upload, and
+                    # a further INVALID_SEQUENCE to its resend moves on again
+                    self.max_requested = self.last_sent
+                    self._advance()
+                    self.expect = (f"MISSION_REQUEST {self.last_sent + 1}" if self.last_sent + 1 < self.count
+                                   else "MISSION_ACK")
             elif msg.type == MAV_MISSION_ERROR and self.max_requested == self.count - 1 and self.resends:
                 # ArduPilot answers an item sent outside an upload with MAV_MISSION_ERROR: our
                 # resend of the last item came after the vehicle had finished, so its final ACK
