@@ -37,7 +37,8 @@ def main() -> None:
         if cell:
             area = mtusp.coarsen(area, cell)
         t = time.monotonic()
-        res = mtusp.plan(area, starts, rng, time_limit_s=args.seconds, seed=1)
+        # clearance 0: the skid shaping leaves the taut polylines as they are
+        res = mtusp.plan(area, starts, rng, time_limit_s=args.seconds, seed=1, vehicle=VehicleModel(clearance_m=0.0))
         t_plan = time.monotonic() - t
         taut = {v.id: v.waypoints for v in res.plan.vehicles}
         lens = [float(np.hypot(*np.diff(w, axis=0).T).sum()) for w in taut.values()]
