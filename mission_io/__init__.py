@@ -39,6 +39,7 @@ _EXPORTS = {
     "MissionFileError": "mission_io.errors",
     "LinkError": "mission_io.errors",
     "NoHeartbeatError": "mission_io.errors",
+    "NotReachedError": "mission_io.errors",
     "MissionError": "mission_io.errors",
     "MissionTimeoutError": "mission_io.errors",
 }

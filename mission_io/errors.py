@@ -24,6 +24,10 @@ class LinkError(MissionIOError):
     """A MAVLink connection that cannot be opened, or a vehicle that is not there."""
 
 
+class NotReachedError(LinkError):
+    """The vehicle's link could not be opened (a refused TCP connection, an unknown host)."""
+
+
 class NoHeartbeatError(LinkError, TimeoutError):
     """No HEARTBEAT from the system asked for within the timeout."""
 

@@ -23,9 +23,9 @@ from typing import Any, Callable
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 
-from mission_io.errors import LinkError, NoHeartbeatError  # noqa: E402
+from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
 
-__all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1"]
+__all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1", "normalize_url"]
 
 log = logging.getLogger(__name__)
 
@@ -65,9 +65,34 @@ class Heartbeat:
         return bool(self.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
 
 
+_MAVSDK_SCHEMES = {"udpin://": "udpin:", "udpout://": "udpout:", "tcpout://": "tcp:", "tcp://": "tcp:",
+                   "udp://": "udpin:"}
+
+
+def normalize_url(url: str) -> str:
+    """A MAVLink URL as pymavlink spells it: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``.
+
+    MAVSDK's spellings of the same endpoints are accepted too (``udpin://HOST:PORT``, the form
+    ``mtusp mock-fleet`` prints as ``mavsdk_url``; ``udpout://``; ``tcpout://`` and ``tcp://``;
+    ``udp://:PORT`` listens, as in MAVSDK). Anything else is a :class:`LinkError` naming the forms.
+    """
+    if not isinstance(url, str):
+        raise LinkError(f"MAVLink URL {url!r} is not a string")
+    for prefix, scheme in _MAVSDK_SCHEMES.items():
+        if url.startswith(prefix):
+            rest = url[len(prefix):]
+            if rest.startswith(":"):
+                rest = "0.0.0.0" + rest
+            url = scheme + rest
+            break
+    _check_url(url)
+    return url
+
+
 def _check_url(url: str) -> None:
     if not isinstance(url, str) or not url.startswith(_SCHEMES):
-        raise LinkError(f"MAVLink URL {url!r} is not udpout:HOST:PORT, udpin:HOST:PORT or tcp:HOST:PORT")
+        raise LinkError(f"MAVLink URL {url!r} is not udpout:HOST:PORT, udpin:HOST:PORT or tcp:HOST:PORT "
+                        "(MAVSDK's udpin://HOST:PORT, udpout://HOST:PORT, tcpout://HOST:PORT work too)")
     rest = url.split(":", 1)[1]
     host, _, port = rest.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
@@ -80,7 +105,7 @@ class MavLink:
     def __init__(self, url: str, *, signing_key: bytes | None = None, source_system: int = 255,
                  source_component: int = 190, heartbeat_period_s: float = 1.0,
                  connect_timeout_s: float = 2.0) -> None:
-        _check_url(url)
+        url = normalize_url(url)
         if signing_key is not None and len(signing_key) != 32:
             raise LinkError(f"signing key must be 32 bytes, got {len(signing_key)}")
         self.url = url
@@ -91,7 +116,7 @@ class MavLink:
             try:
                 socket.create_connection((host, int(port)), timeout=connect_timeout_s).close()
             except OSError as exc:
-                raise LinkError(f"cannot connect to {url}: {exc.strerror or exc}") from None
+                raise NotReachedError(f"cannot connect to {url}: {exc.strerror or exc}") from None
         try:
             self._conn = mavutil.mavlink_connection(
                 url, source_system=source_system, source_component=source_component,

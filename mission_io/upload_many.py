@@ -11,13 +11,14 @@ not stop the others; the outcome of each is returned.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import threading
 import time
 from dataclasses import dataclass
 from typing import Callable
 
-from mission_io.errors import LinkError, MissionError, MissionInputError, MissionIOError
+from mission_io.errors import LinkError, MissionError, MissionInputError, MissionIOError, NotReachedError
 from mission_io.items import Mission, with_flavour
 
 __all__ = ["VehicleTarget", "parse_vehicle", "FleetOutcome", "upload_fleet", "open_links", "resolve_sysid"]
@@ -67,10 +68,16 @@ class FleetOutcome:
         return self.error is None
 
 
-def open_links(targets: list[VehicleTarget], signing_key: bytes | None = None) -> dict:
-    """One MavLink per distinct URL; raises (closing what it opened) if one cannot open."""
-    from mission_io.link import MavLink
+def open_links(targets: list[VehicleTarget], signing_key: bytes | None = None, *,
+               unreached: dict[str, LinkError] | None = None) -> dict:
+    """One MavLink per distinct URL.
 
+    A link that cannot be opened raises (closing what was opened), unless ``unreached`` is
+    given: then its error is put there under the URL and the other links are still opened.
+    """
+    from mission_io.link import MavLink, normalize_url
+
+    targets = [dataclasses.replace(t, url=normalize_url(t.url)) for t in targets]
     by_url: dict[str, list[VehicleTarget]] = {}
     for t in targets:
         by_url.setdefault(t.url, []).append(t)
@@ -81,7 +88,12 @@ def open_links(targets: list[VehicleTarget], signing_key: bytes | None = None) -
     links: dict = {}
     try:
         for url in by_url:
-            links[url] = MavLink(url, signing_key=signing_key)
+            try:
+                links[url] = MavLink(url, signing_key=signing_key)
+            except NotReachedError as exc:
+                if unreached is None:
+                    raise
+                unreached[url] = exc
     except LinkError:
         for link in links.values():
             link.close()
@@ -89,7 +101,7 @@ def open_links(targets: list[VehicleTarget], signing_key: bytes | None = None) -
     return links
 
 
-def resolve_sysid(link, target: VehicleTarget, timeout_s: float) -> int:
+def resolve_sysid(link, target: VehicleTarget, timeout_s: float, step: str = "upload") -> int:
     """The target's system id: given, or the first autopilot heard on its link."""
     from mission_io.errors import MissionTimeoutError, NoHeartbeatError
 
@@ -99,7 +111,7 @@ def resolve_sysid(link, target: VehicleTarget, timeout_s: float) -> int:
         return link.wait_heartbeat(None, timeout_s).sysid
     except NoHeartbeatError:
         hint = link.silence_hint(None).strip(" ()")
-        raise MissionTimeoutError(target.vehicle_id, "upload", "no heartbeat from any autopilot",
+        raise MissionTimeoutError(target.vehicle_id, step, "not reached: no heartbeat from any autopilot",
                                   mission_state="unchanged",
                                   detail=f"within {timeout_s:g} s on {target.url}" + (f"; {hint}" if hint else "")) from None
 
@@ -134,13 +146,26 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     if missing:
         raise MissionInputError(f"no mission in the plan for vehicle(s) {', '.join(missing)}; "
                                 f"the plan has {', '.join(missions) or 'none'}")
+    from mission_io.link import normalize_url
+
+    targets = [dataclasses.replace(t, url=normalize_url(t.url)) for t in targets]
     own_links = links is None
+    unreached: dict[str, LinkError] = {}
     if own_links:
-        links = open_links(targets, signing_key)
+        links = open_links(targets, signing_key, unreached=unreached)
     outcomes: dict[str, FleetOutcome] = {}
     lock = threading.Lock()
 
     def one(target: VehicleTarget) -> None:
+        if target.url in unreached:  # the same outcome as a silent vehicle: not reached, mission unchanged
+            exc = MissionError(target.vehicle_id, "upload", f"not reached: {unreached[target.url]}",
+                               mission_state="unchanged")
+            outcome = FleetOutcome(target.vehicle_id, target.sysid, None, exc)
+            with lock:
+                outcomes[target.vehicle_id] = outcome
+            if on_done is not None:
+                on_done(outcome)
+            return
         link = links[target.url]
         sysid = target.sysid
         result = None

@@ -11,6 +11,19 @@ from pathlib import Path
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
 
+def _seconds(text: str) -> float:
+    """A positive, finite number of seconds (argparse type)."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
+    return value
+
+
 def register(subparsers) -> None:
     def conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
         p.add_argument("plan", help="plan JSON written by `mtusp plan`")
@@ -29,10 +42,10 @@ def register(subparsers) -> None:
     def link_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--signing-key", metavar="FILE",
                        help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
-        p.add_argument("--timeout", type=float, default=1.0, metavar="S",
+        p.add_argument("--timeout", type=_seconds, default=1.0, metavar="S",
                        help="seconds without progress before a protocol step is resent (default 1)")
         p.add_argument("--retries", type=int, default=5, help="resends per step before giving up (default 5)")
-        p.add_argument("--heartbeat-timeout", type=float, default=5.0, metavar="S",
+        p.add_argument("--heartbeat-timeout", type=_seconds, default=5.0, metavar="S",
                        help="seconds to wait for a vehicle's first heartbeat (default 5)")
 
     p = subparsers.add_parser("export", help="write each vehicle's mission as a QGC .plan or WPL 110 file",
@@ -176,14 +189,27 @@ def cmd_download(args) -> int:
     from mission_io.qgc_plan import write_qgc_plan
     from mission_io.wpl import write_wpl
 
+    from mission_io.errors import MissionError, NotReachedError
+    from mission_io.link import normalize_url
+    from mtusp.app.outputs import check_target
+
     target = parse_vehicle(args.vehicle)
+    target = type(target)(target.vehicle_id, normalize_url(target.url), target.sysid)
     fmt = args.format or ("qgc" if args.out.endswith(".plan") else "wpl")
-    links = open_links([target], _key(args))
+    check_target(args.out, "--out")
+    try:
+        links = open_links([target], _key(args))
+    except NotReachedError as exc:
+        print(f"mtusp download: {target.vehicle_id}: not reached: {exc}", file=sys.stderr)
+        return 1
     try:
         link = links[target.url]
-        sysid = resolve_sysid(link, target, args.heartbeat_timeout)
+        sysid = resolve_sysid(link, target, args.heartbeat_timeout, step="download")
         mission = download_mission(link, sysid, timeout_s=args.timeout, retries=args.retries,
                                    vehicle=target.vehicle_id, heartbeat_timeout_s=args.heartbeat_timeout)
+    except MissionError as exc:
+        print(f"mtusp download: {exc}", file=sys.stderr)
+        return 1
     finally:
         for link in links.values():
             link.close()

@@ -109,3 +109,58 @@ def test_upload_input_errors_exit_2(argv, message, capsys):
     rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN] + argv)
     err = capsys.readouterr().err
     assert rc == 2 and message in err and err.startswith("mtusp upload: error:")
+
+
+def _refused_tcp_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]  # closed again: connecting is refused
+
+
+def _silent_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.parametrize("url", [f"tcp:127.0.0.1:{_refused_tcp_port()}", f"udpout:127.0.0.1:{_silent_udp_port()}"])
+def test_a_vehicle_not_reached_is_exit_1_for_upload_and_download_alike(url, tmp_path, capsys):
+    """A refused TCP connection and a silent UDP peer are the same fault for the user: not reached."""
+    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}",
+               "--heartbeat-timeout", "0.5", "--timeout", "0.2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "ugv1" in err and "not reached" in err, err
+    rc = main(["download", "--vehicle", f"ugv1={url}", "--out", str(tmp_path / "m.plan"),
+               "--heartbeat-timeout", "0.5", "--timeout", "0.2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "not reached" in err and "upload" not in err, err
+    assert not (tmp_path / "m.plan").exists()
+
+
+@pytest.mark.parametrize("flag", ["--heartbeat-timeout", "--timeout"])
+def test_negative_timeouts_are_refused(flag, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle",
+              "ugv1=udpout:127.0.0.1:9", flag, "-1"])
+    assert exc.value.code == 2 and flag in capsys.readouterr().err
+
+
+def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(capsys):
+    import fleet.mock as mock
+    from mission_io.link import normalize_url
+
+    assert normalize_url("udpin://127.0.0.1:14540") == "udpin:127.0.0.1:14540"
+    assert normalize_url("udp://:14540") == "udpin:0.0.0.0:14540"
+    assert normalize_url("tcpout://127.0.0.1:5760") == "tcp:127.0.0.1:5760"
+    spec = mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456)
+    with mock.MockFleet.spawn([spec]) as fleet:
+        (r1,) = fleet.rovers
+        url = r1.url.replace("udpout:", "udpout://")
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}"])
+        captured = capsys.readouterr()
+        assert rc == 0, captured.err
+        assert "ugv1 (system 1): 5 items uploaded, verified" in captured.out
