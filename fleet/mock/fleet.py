@@ -179,7 +179,8 @@ def _wait_ready(processes: list[_Process], timeout_s: float) -> None:
             proc = pending[fd]
             if not chunk:
                 code = proc.popen.wait(timeout=5)
-                raise MockSpawnError(f"rover process {proc.popen.pid} exited with code {code} before ready")
+                raise MockSpawnError(f"rover process {proc.popen.pid} exited with code {code} before ready"
+                                     + (" (its reason is above)" if code == 2 else ""))
             buffers[fd] += chunk
             if b"\n" in buffers[fd]:
                 line = buffers[fd].split(b"\n", 1)[0]

@@ -175,5 +175,11 @@ def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signin
     group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key)
     if watch_parent:
         group.parent_pid = os.getppid()
-    asyncio.run(group.run(sys.stdout, handle_signals=True))
+    try:
+        asyncio.run(group.run(sys.stdout, handle_signals=True))
+    except OSError as exc:  # a busy or forbidden port: one line, not a traceback
+        ids = ", ".join(str(s.sysid) for s in specs)
+        print(f"mock rover (system {ids}): cannot listen on {transport} {host}:{port}: {exc.strerror or exc}",
+              file=sys.stderr, flush=True)
+        return 2
     return 0

@@ -53,3 +53,19 @@ def test_mock_fleet_bad_input_is_one_line_and_exit_2():
                              text=True, timeout=20)
         assert out.returncode == 2, out
         assert out.stderr.count("\n") == 1 and needle in out.stderr and "mtusp mock-fleet: error:" in out.stderr
+
+
+def test_mock_fleet_on_a_busy_port_says_so_in_one_line_without_traceback():
+    import socket
+    import subprocess
+    import sys
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        port = busy.getsockname()[1]
+        out = subprocess.run([sys.executable, "-m", "mtusp", "mock-fleet", "--count", "2", "--base-port",
+                              str(port - 1)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
+    assert f"cannot listen on udp 127.0.0.1:{port}: Address already in use" in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 2, out.stderr
