@@ -32,11 +32,14 @@ from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
 from mtusp.vehicle import VehicleModel
+from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
+from mtusp.viewsetup import ViewInstance, coarse_factor, prepare_views, problem
 from mtusp.visibility import verify
+from mtusp.maps import coarsen
 
 log = logging.getLogger(__name__)
 
-METHODS = ("tabu", "paper")
+METHODS = ("views", "tabu", "paper")
 COVERS = ("maximal", "disjoint")
 NEAREST = 10
 
@@ -59,6 +62,8 @@ def check_inputs(area: Area, starts, sensor_range_m: float, *, alpha: float = 1.
         raise PlanInputError(f"finish {finish!r} must be 'free' or 'start'")
     if time_limit_s is not None and not (time_limit_s > 0):
         raise PlanInputError(f"time limit = {time_limit_s:g} s must be positive")
+    if time_limit_s is not None and not math.isfinite(time_limit_s):
+        raise PlanInputError(f"time limit = {time_limit_s:g} s must be finite (give an iteration bound instead)")
     if iterations is not None and iterations < 0:
         raise PlanInputError(f"iterations = {iterations} must not be negative")
     cells = []
@@ -271,12 +276,122 @@ def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
     return ids
 
 
+def _coarse_area(area: Area, starts, factor: int, say: Callable[[str], None]) -> Area:
+    """``area`` on cells ``factor`` times larger (less when a start would fall in a blocked coarse cell)."""
+    while factor > 1:
+        coarse = coarsen(area, factor * area.resolution)
+        cells = [coarse.cell_of(float(x), float(y)) for x, y in starts]
+        if all(coarse.free[r, c] for r, c in cells):
+            msg = (f"map too large for the time limit: planning on {coarse.resolution:g} m cells "
+                   f"({coarse.shape[0]} x {coarse.shape[1]}) instead of {area.resolution:g} m")
+            log.warning(msg)
+            say(msg)
+            return coarse
+        factor -= 1
+    return area
+
+
+def _warm_views(warm: Plan, ids: list[str], table_cells: np.ndarray, area: Area) -> list[list[int]]:
+    """Each survivor's earlier surveillance points that are candidates, in order."""
+    index = {(int(r), int(c)): k for k, (r, c) in enumerate(table_cells)}
+    old = {vp.id: vp for vp in warm.vehicles}
+    routes: list[list[int]] = []
+    taken: set[int] = set()
+    for vid in ids:
+        route: list[int] = []
+        if vid in old:
+            vp = old[vid]
+            pts = vp.waypoints[list(vp.surveillance)] if len(vp.surveillance) else np.zeros((0, 2))
+            for x, y in pts:
+                u, v = area.to_grid(float(x), float(y))
+                k = index.get((int(np.floor(v)), int(np.floor(u))))
+                if k is not None and k not in taken:
+                    route.append(k)
+                    taken.add(k)
+        routes.append(route)
+    return routes
+
+
+def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float, finish: str,
+                time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
+                unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
+                model: VehicleModel, t0: float, say: Callable[[str], None]) -> PlanResult:
+    """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search."""
+    start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
+    n = len(start_cells)
+    start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
+    if unseen is not None and np.asarray(unseen).shape != area.shape:
+        raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
+    if reuse is not None and not reuse.fits(area, start_cells, sensor_range_m):
+        log.info("the instance given for reuse does not fit this request; setting up afresh")
+        reuse = None
+    if reuse is None:
+        factor = coarse_factor(int(area.free.sum()), time_limit_s)
+        if factor > 1:
+            area = _coarse_area(area, starts, factor, say)
+            if unseen is not None and area.shape != np.asarray(unseen).shape:
+                unseen = None  # the mask was of the fine cells: plan for every cell
+            start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
+    else:
+        area = reuse.area
+    reach = reuse.reach if reuse is not None else reachable_mask(area, start_cells)
+    wanted = area.free if unseen is None else (area.free & np.asarray(unseen, dtype=bool))
+    targets = wanted & reach
+    unreachable = int((wanted & ~reachable_mask(area, start_cells)).sum()) if reuse is not None \
+        else int((wanted & ~reach).sum())
+    if unreachable:
+        log.warning("%d free cells cannot be reached by any vehicle; they are left out", unreachable)
+        say(f"{unreachable} free cells are unreachable from every start and are left out")
+    reserve_s = _reserve(targets) + shaping_reserve_s(model, n)
+    end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
+    if reuse is None:
+        setup_deadline = None if end is None else t0 + 0.4 * (end - t0)
+        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline)
+        lv = inst.table.levels
+        say(f"{inst.table.n} candidate viewpoints (lattice stride {inst.table.stride}; per level {list(lv)}), "
+            f"{inst.graph.n} free cells, set up in {inst.setup_s:.1f} s")
+    else:
+        inst = reuse
+    prob, paths_oracle = problem(inst, start_cells, start_xy, targets=targets, alpha=alpha,
+                                 finish_at_start=(finish == "start"))
+    t_setup = time.monotonic() - t0
+    rng = np.random.default_rng(seed)
+    warm = _warm_views(warm_start, ids, inst.table.cells, area) if warm_start is not None else None
+    st = first_routes(prob, rng, warm)
+    say(f"first plan after {time.monotonic() - t0:.1f} s: objective {objective(list(st.lengths), alpha)[0]:.1f}")
+    progress = _Progress(t0, say)
+    hard = (lambda: False) if end is None else (lambda: time.monotonic() > end)
+    res = view_search(prob, st, rng=rng, stop=_stop(iterations, end), on_best=progress, hard_stop=hard,
+                      config=SearchConfig())
+    k = inst.table.n
+    vehicles = []
+    for vi, start in enumerate(start_xy):
+        fin = (start, k + vi) if finish == "start" else None
+        wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin)
+        vehicles.append(VehiclePlan(id=ids[vi], waypoints=wps, surveillance=marks))
+    vehicles, undrivable = drive_paths(area, tuple(vehicles), model)
+    elapsed = time.monotonic() - t0
+    stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
+                      cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
+                      setup_s=round(t_setup, 3), target_cells=int(targets.sum()), unreachable_cells=unreachable,
+                      grid=area.shape, resolution_m=area.resolution)
+    the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats,
+                    vehicle=model)
+    report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
+    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    if not report.ok:
+        log.error("plan failed its own check: %s", report.summary())
+    obj = objective([vp.length_m for vp in vehicles], alpha)[0]
+    cover_rec = Cover(rects=(), kind="lattice", sensor_range_m=float(sensor_range_m), resolution_m=area.resolution)
+    return PlanResult(the_plan, obj, report, cover_rec, area, targets, stats, reuse=inst)
+
+
 def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float = 1.0,
          finish: str = "free", time_limit_s: float | None = 10.0, iterations: int | None = None, seed: int = 0,
-         method: str = "tabu", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
+         method: str = "views", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
          on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
-         vehicle: VehicleModel | None = None) -> PlanResult:
+         vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -310,11 +425,15 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     model = VehicleModel() if vehicle is None else vehicle
     if not isinstance(model, VehicleModel):
         raise PlanInputError(f"vehicle must be a VehicleModel, not {type(model).__name__}")
-    share = set_search_share if method == "tabu" else 1.0
+    share = set_search_share if method != "paper" else 1.0
     if not 0.0 <= share <= 1.0:
         raise PlanInputError(f"set_search_share = {share:g} must be in [0, 1]")
     n = len(start_cells)
     ids = _vehicle_ids(vehicle_ids, n)
+    if method == "views":
+        return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
+                           iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
+                           reuse=reuse, model=model, t0=t0, say=say)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     inst = prepare(area, starts, sensor_range_m, finish=finish, method=method, cover=cover, unseen=unseen,
                    start_cells=start_cells, say=say)

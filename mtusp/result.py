@@ -34,6 +34,8 @@ class PlanResult:
     area: Area
     targets: np.ndarray = field(repr=False)
     stats: PlanStats
+    reuse: object | None = field(default=None, repr=False, compare=False)
+    """What a replan may reuse (``plan(..., reuse=result.reuse)``): the default method's set-up."""
 
     def __post_init__(self) -> None:
         if self.plan.verification is None:

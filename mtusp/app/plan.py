@@ -61,8 +61,9 @@ def register(sub) -> None:
     p.add_argument("--iterations", type=int, default=None, metavar="K",
                    help="search iteration bound (with --seed the result is reproducible)")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="random seed (default 1)")
-    p.add_argument("--method", default="tabu", choices=("tabu", "paper"),
-                   help="tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover (default); "
+    p.add_argument("--method", default="views", choices=("views", "tabu", "paper"),
+                   help="views: lattice viewpoints, coverage-aware search (default); "
+                        "tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover; "
                         "paper: the paper's pairwise-interchange Tabu search on the full maximal cover")
     p.add_argument("--cover", default="maximal", choices=("maximal", "disjoint"),
                    help="maximal convex cover (default) or a disjoint partition (the paper's Figure 5)")

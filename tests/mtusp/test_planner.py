@@ -24,7 +24,7 @@ def _assert_valid(result):
             assert mtusp.segment_free(result.area, a, b)
 
 
-@pytest.mark.parametrize("method", ["paper", "tabu"])
+@pytest.mark.parametrize("method", ["paper", "tabu", "views"])
 def test_figure5_cross_maximal_cover_gives_makespan_zero(data_dir, method):
     area = mtusp.read_map(data_dir / "cross.map")
     middle = _centre(area, 5, 5)
@@ -136,8 +136,8 @@ def test_start_in_an_obstacle_is_refused():
 small_maps = st.tuples(st.integers(4, 12), st.integers(4, 12), st.floats(0.0, 0.45), st.integers(0, 10_000))
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(small_maps, st.sampled_from([1.5, 3.0, math.inf]), st.integers(1, 3), st.sampled_from(["tabu", "paper"]),
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(small_maps, st.sampled_from([1.5, 3.0, math.inf]), st.integers(1, 3), st.sampled_from(["views", "tabu", "paper"]),
        st.sampled_from(["free", "start"]))
 def test_every_plan_on_random_maps_verifies(shape_rho_seed, sensor_range, vehicles, method, finish):
     h, w, rho, seed = shape_rho_seed

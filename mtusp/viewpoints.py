@@ -1,0 +1,172 @@
+"""Candidate viewpoints on a lattice over all reachable free cells, what each sees, and a greedy cover.
+
+Candidates are the reachable cells on nested lattices, coarsest first (stride
+``4s``, ``2s``, ``s`` with ``s = max(1, floor(R / (4 * cell)))``, and on small
+maps every cell), plus the cover's candidate points when given. Each
+candidate's view (the target cells whose centres it sees, by the verifier's
+rule :func:`mtusp.visibility.visible_from`) is computed once, coarse levels
+first, until a deadline: a finer level only adds choice. Targets no computed
+candidate sees become candidates themselves, so the table always covers every
+target.
+
+The table keeps the views twice: as a CSR list of target ids per candidate
+(coverage counts) and as a dense bit matrix (does candidate q see all of
+these cells?), ``candidates x targets`` booleans.
+"""
+
+from __future__ import annotations
+
+import heapq
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from mtusp.area import Area
+from mtusp.visibility import visible_from
+
+log = logging.getLogger(__name__)
+
+DENSE_LIMIT = 4e8  # most candidate x target booleans kept (bytes)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViewTable:
+    """Candidate cells and the target cells each sees (target ids index ``target_cells``)."""
+
+    cells: np.ndarray  # (K, 2) rows and columns of the candidates
+    target_cells: np.ndarray  # (T, 2)
+    target_id: np.ndarray  # map shape: id of each target cell, -1 elsewhere
+    indptr: np.ndarray  # CSR over candidates
+    indices: np.ndarray  # target ids
+    dense: np.ndarray  # (K, T) bool: dense[q, t] when candidate q sees target t
+    stride: int
+    levels: tuple[int, ...]  # candidates added by each lattice level (then the singletons)
+    complete: bool  # every planned level was viewed before the deadline
+
+    @property
+    def n(self) -> int:
+        return len(self.cells)
+
+    def view(self, q: int) -> np.ndarray:
+        return self.indices[self.indptr[q]:self.indptr[q + 1]]
+
+
+def lattice_stride(sensor_range_m: float, cell_m: float) -> int:
+    """The base lattice stride ``max(1, floor(R / (4 * cell)))`` (R infinite: 8 cells)."""
+    if not math.isfinite(sensor_range_m):
+        return 8
+    return max(1, int(math.floor(sensor_range_m / (4.0 * cell_m))))
+
+
+def lattice_levels(targets: np.ndarray, stride: int, *, finest: int | None = None) -> list[np.ndarray]:
+    """Target cells on lattices of stride 4s, 2s, s (and ``finest`` if smaller), each level only its new cells."""
+    strides = [4 * stride, 2 * stride, stride]
+    if finest is not None and finest < stride:
+        strides.append(finest)
+    taken = np.zeros_like(targets)
+    out = []
+    for s in strides:
+        on = np.zeros_like(targets)
+        off = s // 2 if s > 1 else 0  # centred in its block
+        on[off::s, off::s] = True
+        new = targets & on & ~taken
+        taken |= new
+        out.append(np.argwhere(new))
+    return out
+
+
+def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadline: float | None,
+                extra: np.ndarray | None = None, fine: bool | None = None, extra_cost_s: float = 0.0) -> ViewTable:
+    """The view table of the lattice candidates (coarse first, until ``deadline``) and ``extra`` cells.
+
+    A candidate of a level after the first is added only while the projected
+    time, with ``extra_cost_s`` more per candidate for what follows (its
+    distances), stays before ``deadline``.
+    """
+    stride = lattice_stride(sensor_range_m, area.resolution)
+    t_count = int(targets.sum())
+    if fine is None:  # every cell a candidate when that stays cheap
+        fine = t_count <= 1500
+    levels = lattice_levels(targets, stride, finest=1 if fine else None)
+    if extra is not None and len(extra):
+        ex = np.asarray(extra, dtype=np.int64).reshape(-1, 2)
+        ex = ex[targets[ex[:, 0], ex[:, 1]]]
+        levels.insert(2, ex)  # after the two coarse levels
+    target_cells = np.argwhere(targets)
+    target_id = np.full(targets.shape, -1, dtype=np.int64)
+    target_id[target_cells[:, 0], target_cells[:, 1]] = np.arange(len(target_cells))
+    seen_any = np.zeros(len(target_cells), dtype=bool)
+    cells: list[tuple[int, int]] = []
+    views: list[np.ndarray] = []
+    index: set[tuple[int, int]] = set()
+    counts: list[int] = []
+    complete = True
+
+    def add(r: int, c: int) -> None:
+        x, y = area.cell_center(r, c)
+        v = target_id[visible_from(area, (float(x), float(y)), sensor_range_m, targets)]
+        v = v[v >= 0]
+        cells.append((r, c))
+        index.add((r, c))
+        views.append(np.sort(v))
+        seen_any[v] = True
+
+    for li, level in enumerate(levels):
+        before = len(cells)
+        for r, c in level.tolist():
+            if li >= 1 and deadline is not None and time.monotonic() + len(cells) * extra_cost_s > deadline:
+                complete = False
+                break
+            if (r, c) not in index:
+                add(r, c)
+        counts.append(len(cells) - before)
+        if not complete:
+            break
+    while len(counts) < len(levels):
+        counts.append(0)
+    before = len(cells)
+    left = np.flatnonzero(~seen_any)
+    while len(left):  # a target no candidate sees becomes one (it sees itself, unless it is a sliver)
+        t = int(left[0])
+        r, c = (int(v) for v in target_cells[t])
+        if (r, c) in index:
+            seen_any[t] = True  # cannot happen for a free target cell; guard against a loop
+        else:
+            add(r, c)
+        left = np.flatnonzero(~seen_any)
+    counts.append(len(cells) - before)
+    k = len(cells)
+    indptr = np.zeros(k + 1, dtype=np.int64)
+    indptr[1:] = np.cumsum([len(v) for v in views])
+    indices = np.concatenate(views) if views else np.zeros(0, dtype=np.int64)
+    if k * len(target_cells) > DENSE_LIMIT:
+        raise MemoryError(f"{k} candidates x {len(target_cells)} targets is too large a view table")
+    dense = np.zeros((k, len(target_cells)), dtype=bool)
+    dense[np.repeat(np.arange(k), np.diff(indptr)), indices] = True
+    return ViewTable(cells=np.array(cells, dtype=np.int64).reshape(-1, 2), target_cells=target_cells,
+                     target_id=target_id, indptr=indptr, indices=indices.astype(np.int64), dense=dense,
+                     stride=stride, levels=tuple(counts), complete=complete)
+
+
+def greedy_cover(table: ViewTable, seen: np.ndarray, *, weight: np.ndarray | None = None) -> list[int]:
+    """Lazy greedy set cover of the targets not ``seen`` yet: most new cells (times ``weight``) first."""
+    covered = seen.copy()
+    w = np.ones(table.n) if weight is None else weight
+    heap = [(-len(table.view(q)) * float(w[q]), q) for q in range(table.n)]
+    heapq.heapify(heap)
+    picked: list[int] = []
+    while heap and not covered.all():
+        _, q = heapq.heappop(heap)
+        v = table.view(q)
+        gain = int((~covered[v]).sum()) * float(w[q])
+        if gain <= 0:
+            continue
+        if heap and gain < -heap[0][0]:
+            heapq.heappush(heap, (-gain, q))
+            continue
+        picked.append(q)
+        covered[v] = True
+    return picked

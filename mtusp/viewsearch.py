@@ -1,0 +1,526 @@
+"""Coverage-aware search over viewpoints and routes (the default method).
+
+The solution is a route of candidate viewpoints per vehicle; a per-target
+count of how many chosen viewpoints (and starts) see each cell says which
+cells a viewpoint alone sees (its *own* cells). Every move keeps each target
+seen, and every move is costed exactly on the distance matrix:
+
+- **drop** a viewpoint that owns no cell;
+- **replace** a viewpoint by a candidate that sees all its own cells, in its
+  place or anywhere in any route;
+- **relocate** a stretch of 1-3 viewpoints (or-opt, either direction) to any
+  place in any route;
+- **exchange** two viewpoints of different routes;
+- **2-opt** within a route, and **2-opt*** (tail exchange) between two routes
+  (free finish).
+
+The local search applies improving moves (by the key (F, total)) until none
+is left. Around it runs a large-neighbourhood search: remove the viewpoints
+nearest a random viewpoint of the longest route, repair the lost coverage
+greedily (the candidate of least detour per newly seen cell, makespan
+penalised), search locally again; keep the best. The first plan is the same
+repair from empty routes: a greedy set cover weighted by detour.
+
+Distances are the dense matrix ``D`` over candidates, depots and a free-end
+node (distance 0 to and from everything).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from mtusp.stop import StoppingCriterion
+from mtusp.viewpoints import ViewTable
+
+log = logging.getLogger(__name__)
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class SearchConfig:
+    """Settings of :func:`search` (the defaults are those the benchmarks use)."""
+
+    destroy: tuple[int, int] = (2, 8)  # viewpoints removed per large-neighbourhood step (range)
+    restart_after: int = 60  # steps without a new best before going back to the best
+    accept_worse: float = 0.003  # a step may worsen the current makespan by this share
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.destroy[0] <= self.destroy[1]:
+            raise ValueError(f"destroy = {self.destroy} must be a range 1 <= low <= high")
+        if self.restart_after < 1:
+            raise ValueError(f"restart_after = {self.restart_after} must be at least 1")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViewProblem:
+    """Everything the search needs: distances, views, what the starts see, the objective."""
+
+    D: np.ndarray  # (K + N + 1)^2 metres; K + v: depot of vehicle v; K + N: the free end
+    table: ViewTable
+    n_vehicles: int
+    finish_at_start: bool
+    fixed_count: np.ndarray  # (T,) how many starts see each target
+    alpha: float
+    stop_cost_m: float  # the repair's fixed cost of one more stop (favours viewpoints that see much)
+
+    @property
+    def k(self) -> int:
+        return self.table.n
+
+    def start(self, v: int) -> int:
+        return self.k + v
+
+    def end(self, v: int) -> int:
+        return self.k + v if self.finish_at_start else self.k + self.n_vehicles
+
+
+@dataclass(frozen=True)
+class ViewResult:
+    """The best routes found (candidate ids per vehicle), their lengths and the work done."""
+
+    routes: tuple[tuple[int, ...], ...]
+    lengths: tuple[float, ...]
+    objective: float
+    iterations: int
+    improvements: int
+    moves: int
+
+
+def key_of(lengths, alpha: float) -> tuple[float, float]:
+    total = float(np.sum(lengths))
+    worst = float(np.max(lengths)) if len(lengths) else 0.0
+    if alpha == 1.0:
+        return worst, total
+    return alpha * worst + (1 - alpha) * total, total
+
+
+def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    return a[0] < b[0] - _EPS or (a[0] <= b[0] + _EPS and a[1] < b[1] - _EPS)
+
+
+class State:
+    """Routes, their lengths, the chosen viewpoints and the per-target view count (mutable)."""
+
+    def __init__(self, prob: ViewProblem, routes: list[list[int]]) -> None:
+        self.prob = prob
+        self.routes = [list(r) for r in routes]
+        self.count = prob.fixed_count.astype(np.int32).copy()
+        self.chosen = np.zeros(prob.k, dtype=bool)
+        for r in self.routes:
+            for q in r:
+                self.chosen[q] = True
+                self.count[prob.table.view(q)] += 1
+        self.lengths = np.array([self.route_length(v) for v in range(prob.n_vehicles)], dtype=float)
+        self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
+
+    def copy(self) -> "State":
+        other = State.__new__(State)
+        other.prob = self.prob
+        other.routes = [list(r) for r in self.routes]
+        other.count = self.count.copy()
+        other.chosen = self.chosen.copy()
+        other.lengths = self.lengths.copy()
+        other.dirty = set(self.dirty)
+        return other
+
+    def seq(self, v: int) -> list[int]:
+        return [self.prob.start(v)] + self.routes[v] + [self.prob.end(v)]
+
+    def route_length(self, v: int) -> float:
+        s = np.array(self.seq(v))
+        return float(self.prob.D[s[:-1], s[1:]].sum())
+
+    def key(self) -> tuple[float, float]:
+        return key_of(self.lengths, self.prob.alpha)
+
+    def own(self, q: int) -> np.ndarray:
+        """Targets only viewpoint q sees."""
+        v = self.prob.table.view(q)
+        return v[self.count[v] == 1]
+
+    def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every place a viewpoint can go: (previous node, next node, route, position of the next)."""
+        prev, nxt, route, pos = [], [], [], []
+        for v in range(self.prob.n_vehicles):
+            s = self.seq(v)
+            prev.extend(s[:-1])
+            nxt.extend(s[1:])
+            route.extend([v] * (len(s) - 1))
+            pos.extend(range(1, len(s)))
+        return np.array(prev), np.array(nxt), np.array(route), np.array(pos)
+
+    # -- changes (each keeps lengths, chosen and count exact) --
+    def set_route(self, v: int, route: list[int]) -> None:
+        self.routes[v] = route
+        self.lengths[v] = self.route_length(v)
+        self.dirty.add(v)
+
+    def add(self, q: int) -> None:
+        self.chosen[q] = True
+        self.count[self.prob.table.view(q)] += 1
+
+    def remove(self, q: int) -> None:
+        self.chosen[q] = False
+        self.count[self.prob.table.view(q)] -= 1
+
+
+def _others_max(lengths: np.ndarray, a: int) -> np.ndarray:
+    """For each route b, the longest route other than a and b."""
+    order = [int(i) for i in np.argsort(-lengths, kind="stable") if i != a][:2]
+    out = np.full(len(lengths), lengths[order[0]] if order else 0.0)
+    if order:
+        out[order[0]] = lengths[order[1]] if len(order) > 1 else 0.0
+    return out
+
+
+def _best(lengths: np.ndarray, alpha: float, a: int, new_a: np.ndarray, b: np.ndarray,
+          new_b: np.ndarray) -> tuple[int, tuple[float, float]]:
+    """The best of moves that make route a ``new_a`` and route b ``new_b`` (b == a: only ``new_a``)."""
+    same = b == a
+    nb = np.where(same, new_a, new_b)
+    worst = np.maximum(_others_max(lengths, a)[b], np.maximum(new_a, nb))
+    total = lengths.sum() - lengths[a] + new_a + np.where(same, 0.0, nb - lengths[b])
+    f = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * total
+    lo = f.min()
+    tie = np.flatnonzero(f <= lo + _EPS)
+    i = int(tie[np.argmin(total[tie])])
+    return i, (float(f[i]), float(total[i]))
+
+
+class LocalSearch:
+    """Improving moves until none is left (or the stop says so)."""
+
+    def __init__(self, prob: ViewProblem, rng: np.random.Generator) -> None:
+        self.prob, self.rng, self.D = prob, rng, prob.D
+        self.moves = 0
+
+    def run(self, st: State, stop: Callable[[], bool]) -> None:
+        """Improve ``st`` until no move improves it; moves start from the routes changed since the last run."""
+        for _ in range(10_000):
+            if not st.dirty or stop():
+                return
+            look = sorted(st.dirty)
+            st.dirty = set()
+            self._drops(st)
+            for v in look:
+                self._two_opt(st, v)
+            if not self.prob.finish_at_start:
+                self._tails(st, look)
+            points = [q for v in look for q in st.routes[v]]
+            self.rng.shuffle(points)
+            for q in points:
+                if stop():
+                    return
+                if st.chosen[q]:
+                    self._point(st, int(q))
+
+    def _where(self, st: State, q: int) -> tuple[int, int]:
+        for v, r in enumerate(st.routes):
+            if q in r:
+                return v, r.index(q) + 1  # position in seq
+        raise KeyError(q)
+
+    def _drops(self, st: State) -> bool:
+        changed = False
+        for v in range(self.prob.n_vehicles):
+            k = 0
+            while k < len(st.routes[v]):
+                q = st.routes[v][k]
+                if len(st.own(q)) == 0:
+                    s = st.seq(v)
+                    p, n = s[k], s[k + 2]
+                    delta = self.D[p, n] - self.D[p, q] - self.D[q, n]
+                    if delta <= _EPS:
+                        st.remove(q)
+                        st.set_route(v, st.routes[v][:k] + st.routes[v][k + 1:])
+                        self.moves += 1
+                        changed = True
+                        continue
+                k += 1
+        return changed
+
+    def _two_opt(self, st: State, v: int) -> bool:
+        changed = False
+        D = self.D
+        while True:
+            s = np.array(st.seq(v))
+            m = len(s) - 2
+            if m < 2:
+                return changed
+            i = np.arange(1, m + 1)
+            # reverse s[i..j]: edges (s[i-1], s[i]) and (s[j], s[j+1]) become (s[i-1], s[j]) and (s[i], s[j+1])
+            delta = (D[s[i - 1][:, None], s[i][None, :]] + D[s[i][:, None], s[i + 1][None, :]]
+                     - D[s[i - 1], s[i]][:, None] - D[s[i], s[i + 1]][None, :])
+            delta = np.triu(delta, 1) + np.tril(np.full((m, m), np.inf))
+            a, b = np.unravel_index(int(np.argmin(delta)), delta.shape)
+            if not delta[a, b] < -1e-7:
+                return changed
+            r = st.routes[v]
+            st.set_route(v, r[:a] + r[a:b + 1][::-1] + r[b + 1:])
+            self.moves += 1
+            changed = True
+
+    def _tails(self, st: State, look: list[int]) -> bool:
+        """2-opt* between each route of ``look`` and every other: exchange their tails (free finish only)."""
+        D, n = self.D, self.prob.n_vehicles
+        changed = False
+        pairs = sorted({(min(a, b), max(a, b)) for a in look for b in range(n) if b != a})
+        for a, b in pairs:
+            if True:
+                sa, sb = np.array(st.seq(a)), np.array(st.seq(b))
+                ea = D[sa[:-1], sa[1:]]
+                eb = D[sb[:-1], sb[1:]]
+                pre_a = np.concatenate([[0.0], np.cumsum(ea)])  # length up to node i
+                pre_b = np.concatenate([[0.0], np.cumsum(eb)])
+                suf_a = pre_a[-1] - pre_a
+                suf_b = pre_b[-1] - pre_b
+                ia = np.arange(len(sa) - 1)  # cut after node i (0 = the start)
+                ib = np.arange(len(sb) - 1)
+                na = pre_a[ia][:, None] + D[sa[ia][:, None], sb[ib + 1][None, :]] + suf_b[ib + 1][None, :]
+                nb = pre_b[ib][None, :] + D[sb[ib][None, :], sa[ia + 1][:, None]] + suf_a[ia + 1][:, None]
+                rest = np.delete(st.lengths, [a, b])
+                rest_max = rest.max() if len(rest) else 0.0
+                worst = np.maximum(rest_max, np.maximum(na, nb))
+                total = rest.sum() + na + nb
+                alpha = self.prob.alpha
+                f = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * total
+                lo = f.min()
+                tie = np.argwhere(f <= lo + _EPS)
+                k = tie[np.argmin(total[tie[:, 0], tie[:, 1]])]
+                i, j = int(k[0]), int(k[1])
+                if _better((float(f[i, j]), float(total[i, j])), st.key()):
+                    ra, rb = st.routes[a], st.routes[b]
+                    st.set_route(a, ra[:i] + rb[j:])
+                    st.set_route(b, rb[:j] + ra[i:])
+                    self.moves += 1
+                    changed = True
+        return changed
+
+    def _point(self, st: State, q: int) -> bool:
+        """The best of relocating q's stretch, exchanging q, or replacing q; applied when it improves."""
+        D, prob = self.D, self.prob
+        a, i = self._where(st, q)
+        s = st.seq(a)
+        la = st.lengths[a]
+        cur = st.key()
+        best: tuple[tuple[float, float], Callable[[], None]] | None = None
+        prev, nxt, route, pos = st.edges()
+        # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction
+        for k in (1, 2, 3):
+            if i + k > len(s) - 1:
+                break
+            f, l, p, n = s[i], s[i + k - 1], s[i - 1], s[i + k]
+            inner = float(sum(D[s[t], s[t + 1]] for t in range(i, i + k - 1)))
+            rem = D[p, n] - D[p, f] - D[l, n] - inner
+            ok = ~((route == a) & (pos >= i) & (pos <= i + k))
+            fwd = D[prev, f] + D[l, nxt] - D[prev, nxt] + inner
+            rev = D[prev, l] + D[f, nxt] - D[prev, nxt] + inner
+            ins = np.minimum(fwd, rev)
+            new_a = np.where(route == a, la + rem + ins, la + rem)
+            new_b = st.lengths[route] + ins
+            new_a, new_b, rt = new_a[ok], new_b[ok], route[ok]
+            if not len(rt):
+                continue
+            j, key = _best(st.lengths, prob.alpha, a, new_a, rt, new_b)
+            if _better(key, cur) and (best is None or _better(key, best[0])):
+                e = int(np.flatnonzero(ok)[j])
+                best = (key, self._relocate_action(st, a, i, k, int(route[e]), int(pos[e]),
+                                                   bool(rev[e] < fwd[e])))
+        p, n = s[i - 1], s[i + 1]
+        # exchange with a viewpoint of another route
+        oth_q, oth_b, oth_p, oth_n = [], [], [], []
+        for b in range(prob.n_vehicles):
+            if b == a or not st.routes[b]:
+                continue
+            sb = st.seq(b)
+            oth_q.extend(sb[1:-1])
+            oth_p.extend(sb[:-2])
+            oth_n.extend(sb[2:])
+            oth_b.extend([b] * (len(sb) - 2))
+        if oth_q:
+            y, yb, yp, yn = (np.array(t) for t in (oth_q, oth_b, oth_p, oth_n))
+            new_a = la - D[p, q] - D[q, n] + D[p, y] + D[y, n]
+            new_b = st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]
+            j, key = _best(st.lengths, prob.alpha, a, new_a, yb, new_b)
+            if _better(key, cur) and (best is None or _better(key, best[0])):
+                best = (key, self._exchange_action(st, q, int(y[j])))
+        # replace by a candidate that sees every cell q alone sees
+        own = st.own(q)
+        feasible = ~st.chosen
+        if len(own):
+            feasible &= prob.table.dense[:, own].all(axis=1)
+        cand = np.flatnonzero(feasible)
+        if len(cand):
+            rem = D[p, n] - D[p, q] - D[q, n]
+            # in place
+            new_a = la + rem + D[p, cand] - D[p, n] + D[cand, n]
+            j, key = _best(st.lengths, prob.alpha, a, new_a, np.full(len(cand), a), new_a)
+            if _better(key, cur) and (best is None or _better(key, best[0])):
+                best = (key, self._replace_action(st, a, i, int(cand[j]), a, i))
+            # anywhere else (not next to q)
+            ok = ~((route == a) & ((pos == i) | (pos == i + 1)))
+            if ok.any():
+                pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
+                ins = D[np.ix_(cand, pr)] + D[np.ix_(cand, nx)] - D[pr, nx][None, :]  # (candidates, places)
+                flat_rt = np.broadcast_to(rt, ins.shape).ravel()
+                ins_f = ins.ravel()
+                new_a = np.where(flat_rt == a, la + rem + ins_f, la + rem)
+                new_b = st.lengths[flat_rt] + ins_f
+                j, key = _best(st.lengths, prob.alpha, a, new_a, flat_rt, new_b)
+                if _better(key, cur) and (best is None or _better(key, best[0])):
+                    ci, ei = divmod(j, ins.shape[1])
+                    best = (key, self._replace_action(st, a, i, int(cand[ci]), int(rt[ei]), int(ps[ei])))
+        if best is None:
+            return False
+        best[1]()
+        self.moves += 1
+        return True
+
+    # -- actions (closures, so that the best move is applied after all are costed) --
+    @staticmethod
+    def _relocate_action(st: State, a: int, i: int, k: int, b: int, pos: int, reverse: bool):
+        def act() -> None:
+            ra = st.routes[a]
+            seg = ra[i - 1:i - 1 + k]
+            if reverse:
+                seg = seg[::-1]
+            rest = ra[:i - 1] + ra[i - 1 + k:]
+            if b == a:
+                at = pos - 1 if pos <= i else pos - 1 - k
+                st.set_route(a, rest[:at] + seg + rest[at:])
+            else:
+                st.set_route(a, rest)
+                rb = st.routes[b]
+                st.set_route(b, rb[:pos - 1] + seg + rb[pos - 1:])
+        return act
+
+    @staticmethod
+    def _exchange_action(st: State, x: int, y: int):
+        def act() -> None:
+            for v, r in enumerate(st.routes):
+                if x in r or y in r:
+                    st.set_route(v, [y if t == x else x if t == y else t for t in r])
+        return act
+
+    @staticmethod
+    def _replace_action(st: State, a: int, i: int, q_new: int, b: int, pos: int):
+        def act() -> None:
+            ra = st.routes[a]
+            q_old = ra[i - 1]
+            st.remove(q_old)
+            st.add(q_new)
+            if b == a and pos == i:  # in place
+                st.set_route(a, ra[:i - 1] + [q_new] + ra[i:])
+                return
+            rest = ra[:i - 1] + ra[i:]
+            if b == a:
+                at = pos - 1 if pos <= i else pos - 2
+                st.set_route(a, rest[:at] + [q_new] + rest[at:])
+            else:
+                st.set_route(a, rest)
+                rb = st.routes[b]
+                st.set_route(b, rb[:pos - 1] + [q_new] + rb[pos - 1:])
+        return act
+
+
+def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Callable[[], bool] | None = None) -> None:
+    """Insert viewpoints until every target is seen: least (detour + stop cost) per new cell, makespan penalised."""
+    prob, D = st.prob, st.prob.D
+    dense = prob.table.dense
+    unseen = np.flatnonzero(st.count == 0)
+    if not len(unseen):
+        return
+    gain = dense[:, unseen].sum(axis=1).astype(np.int64)
+    while True:
+        cand = np.flatnonzero((gain > 0) & ~st.chosen)
+        if not len(cand):
+            if (st.count == 0).any():
+                raise RuntimeError("a target no candidate sees (the view table should prevent this)")
+            return
+        prev, nxt, route, pos = st.edges()
+        ins = D[np.ix_(cand, prev)] + D[np.ix_(cand, nxt)] - D[prev, nxt][None, :]
+        new_len = st.lengths[route][None, :] + ins
+        worst = st.lengths.max()
+        over = np.maximum(new_len - worst, 0.0)
+        cost = (over + 0.25 * ins if prob.alpha >= 0.5 else ins) + prob.stop_cost_m
+        score = cost / gain[cand][:, None]
+        if noise > 0:
+            score = score * (1.0 + noise * rng.random(score.shape))
+        ci, ei = np.unravel_index(int(np.argmin(score)), score.shape)
+        q, b, p = int(cand[ci]), int(route[ei]), int(pos[ei])
+        newly = prob.table.view(q)
+        newly = newly[st.count[newly] == 0]
+        st.add(q)
+        rb = st.routes[b]
+        st.set_route(b, rb[:p - 1] + [q] + rb[p - 1:])
+        gain -= dense[:, newly].sum(axis=1)
+        if not (st.count == 0).any():
+            return
+
+
+def _destroy(st: State, rng: np.random.Generator, config: SearchConfig) -> None:
+    """Remove the viewpoints nearest a random viewpoint of the longest route (any route when alpha < 0.5)."""
+    prob = st.prob
+    points = [q for r in st.routes for q in r]
+    if not points:
+        return
+    if prob.alpha >= 0.5 and rng.random() < 0.8:
+        pool = st.routes[int(np.argmax(st.lengths))] or points
+    else:
+        pool = points
+    seed = int(pool[int(rng.integers(len(pool)))])
+    k = int(rng.integers(config.destroy[0], config.destroy[1] + 1))
+    pts = np.array(points)
+    near = pts[np.argsort(prob.D[seed, pts], kind="stable")[:k]]
+    gone = set(int(x) for x in near)
+    for q in gone:
+        st.remove(q)
+    for v in range(prob.n_vehicles):
+        if any(q in gone for q in st.routes[v]):
+            st.set_route(v, [q for q in st.routes[v] if q not in gone])
+
+
+def first_routes(prob: ViewProblem, rng: np.random.Generator, warm: list[list[int]] | None = None) -> State:
+    """The first plan: the warm routes (if any), then a repair from there (from empty routes: a detour-weighted cover)."""
+    st = State(prob, warm or [[] for _ in range(prob.n_vehicles)])
+    repair(st, rng)
+    return st
+
+
+def search(prob: ViewProblem, st: State, *, rng: np.random.Generator, stop: StoppingCriterion,
+           config: SearchConfig = SearchConfig(), on_best: Callable[[int, float], None] | None = None,
+           hard_stop: Callable[[], bool] = lambda: False) -> ViewResult:
+    """Local search from ``st``, then large-neighbourhood steps until ``stop(iteration)``; the best routes."""
+    ls = LocalSearch(prob, rng)
+    ls.run(st, hard_stop)
+    best, best_key = st.copy(), st.key()
+    cur = st
+    it = improvements = since = 0
+    while not stop(it) and any(cur.routes):
+        it += 1
+        trial = cur.copy()
+        _destroy(trial, rng, config)
+        repair(trial, rng, noise=0.3)
+        ls.run(trial, hard_stop)
+        key = trial.key()
+        if _better(key, best_key):
+            best, best_key = trial.copy(), key
+            improvements += 1
+            since = 0
+            if on_best is not None:
+                on_best(it, key[0])
+        else:
+            since += 1
+        if _better(key, cur.key()) or key[0] <= cur.key()[0] * (1 + config.accept_worse):
+            cur = trial
+        if since >= config.restart_after:
+            cur, since = best.copy(), 0
+    lengths = tuple(float(x) for x in best.lengths)
+    return ViewResult(tuple(tuple(int(q) for q in r) for r in best.routes), lengths, best_key[0], it,
+                      improvements, ls.moves)

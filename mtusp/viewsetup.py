@@ -1,0 +1,158 @@
+"""Set-up of the default method: viewpoint candidates, their views and distances, once per map.
+
+A :class:`ViewInstance` holds what does not depend on where the vehicles are
+or what is still unseen: the reachable targets, the view table of the lattice
+candidates (:mod:`mtusp.viewpoints`) and the distances between candidates.
+:func:`problem` adds the vehicles (their depot rows, exact, one Dijkstra
+each) and what is left to see, in milliseconds, so a replan reuses the
+instance of the first plan (``plan(..., reuse=instance)``).
+
+The set-up is bounded by time: finer lattice levels are viewed only while
+the projected cost (view and distances per candidate) fits the share of the
+budget given to it, and a map too large for the budget is planned on
+coarser cells (:func:`coarse_factor`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from mtusp.area import Area
+from mtusp.distances import _rows, _spread
+from mtusp.grid import GridGraph, build_graph
+from mtusp.viewpoints import ViewTable, build_views
+from mtusp.viewsearch import ViewProblem
+from mtusp.visibility import visible_from
+
+log = logging.getLogger(__name__)
+
+EXACT_LIMIT = 6e6  # candidate x free-cell products below which every distance is exact
+HUBS = 48
+CELLS_PER_SECOND = 12_000  # targets a second of budget can set up (measured: ~1.5 s for 47 000 at 1 m, R 25 m)
+
+
+@dataclass(frozen=True, kw_only=True)
+class ViewInstance:
+    """What the first plan computed and a replan reuses (map, targets, candidates, views, distances)."""
+
+    area: Area
+    reach: np.ndarray  # reachable free cells (the targets when nothing is seen yet)
+    graph: GridGraph
+    table: ViewTable
+    nodes: np.ndarray  # graph node of each candidate
+    dist: np.ndarray  # (K, K) float32 metres, exact within ``local_limit_m``, else an upper bound via hubs
+    hub_nodes: np.ndarray  # graph nodes of the hubs
+    hub_dist: np.ndarray  # (K, H) exact distances candidate -> hub
+    sensor_range_m: float
+    local_limit_m: float
+    setup_s: float
+
+    def fits(self, area: Area, start_cells: list[tuple[int, int]], sensor_range_m: float) -> bool:
+        """Whether this instance can serve a plan on ``area`` from these starts."""
+        return (area.shape == self.area.shape and area.resolution == self.area.resolution
+                and sensor_range_m == self.sensor_range_m
+                and (area.free is self.area.free or bool(np.array_equal(area.free, self.area.free)))
+                and all(self.reach[r, c] for r, c in start_cells))
+
+
+def coarse_factor(targets: int, time_limit_s: float | None) -> int:
+    """1, or the factor by which cells are merged so that the set-up fits the budget."""
+    if time_limit_s is None or not math.isfinite(time_limit_s):
+        return 1
+    affordable = max(CELLS_PER_SECOND * time_limit_s, 20_000)
+    if targets <= affordable:
+        return 1
+    return int(math.ceil(math.sqrt(targets / affordable)))
+
+
+def _dijkstra_seconds(graph: GridGraph, limit: float) -> float:
+    """Seconds one bounded Dijkstra takes on this graph (timed on a middle node)."""
+    t = time.monotonic()
+    dijkstra(graph.csr, directed=False, indices=[graph.n // 2], limit=limit)
+    return time.monotonic() - t
+
+
+def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadline: float | None,
+                  extra: np.ndarray | None = None) -> ViewInstance:
+    """Candidates, views (until ``deadline``, coarse levels always) and candidate distances."""
+    t0 = time.monotonic()
+    graph = build_graph(area.free & reach, area.resolution)
+    if math.isfinite(sensor_range_m):
+        limit = 2.0 * sensor_range_m
+    else:
+        limit = 50.0 * area.resolution
+    est_k = max(1, int(reach.sum()))  # upper bound on candidates, for the exactness test
+    exact = est_k * graph.n <= EXACT_LIMIT
+    per_cand = 0.0 if exact else _dijkstra_seconds(graph, limit)
+    t1 = time.monotonic()
+    table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand)
+    t2 = time.monotonic()
+    k = table.n
+    nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]
+    if k * graph.n <= EXACT_LIMIT:
+        limit = math.inf
+    dist = _rows(graph.csr, nodes, nodes, limit)
+    dist = np.minimum(dist, dist.T)
+    np.fill_diagonal(dist, 0.0)
+    if math.isfinite(limit):
+        hubs = nodes[_spread(table.cells, HUBS)]
+        hub_dist = _rows(graph.csr, hubs, nodes, math.inf).T.copy()
+        for lo in range(0, k, 64):  # far pairs: an upper bound through the best hub
+            blk = dist[lo:lo + 64]
+            far = np.isinf(blk)
+            if far.any():
+                est = (hub_dist[lo:lo + 64, None, :] + hub_dist[None, :, :]).min(axis=2)
+                blk[far] = est[far]
+        dist = np.minimum(dist, dist.T)
+    else:
+        hubs = np.zeros(0, dtype=np.int64)
+        hub_dist = np.zeros((k, 0), dtype=np.float32)
+    log.info("set-up: graph %.2f s, %d views %.2f s, distances %.2f s (limit %g m)", t1 - t0, k, t2 - t1,
+             time.monotonic() - t2, limit)
+    if np.isinf(dist).any():
+        raise RuntimeError("two candidates of one reachable region are not connected")
+    return ViewInstance(area=area, reach=reach, graph=graph, table=table, nodes=nodes, dist=dist,
+                        hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
+                        local_limit_m=float(limit), setup_s=time.monotonic() - t0)
+
+
+@dataclass(frozen=True)
+class PathOracle:
+    """What :func:`mtusp.taut.build_polyline` reads: the graph, each node's graph index, distance hints."""
+
+    graph: GridGraph
+    nodes: np.ndarray
+    D: np.ndarray
+
+
+def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, targets: np.ndarray,
+            alpha: float, finish_at_start: bool) -> tuple[ViewProblem, PathOracle]:
+    """The search problem for these starts and these targets (a subset of the instance's reach)."""
+    k, n = vi.table.n, len(start_cells)
+    depot_nodes = np.array([vi.graph.index[r, c] for r, c in start_cells], dtype=np.int64)
+    rows = dijkstra(vi.graph.csr, directed=False, indices=depot_nodes)
+    D = np.zeros((k + n + 1, k + n + 1), dtype=np.float64)
+    D[:k, :k] = vi.dist
+    all_nodes = np.concatenate([vi.nodes, depot_nodes])
+    D[k:k + n, :k + n] = rows[:, all_nodes]
+    D[:k + n, k:k + n] = D[k:k + n, :k + n].T
+    # the free end (node k + n) is at distance 0 from everything: row and column stay 0
+    tid = vi.table.target_id
+    fixed = np.zeros(len(vi.table.target_cells), dtype=np.int32)
+    done = np.ones(len(fixed), dtype=bool)
+    tc = vi.table.target_cells
+    done[targets[tc[:, 0], tc[:, 1]]] = False
+    fixed[done] = 1  # cells not asked for count as seen
+    for xy in starts_xy:
+        seen = tid[visible_from(vi.area, xy, vi.sensor_range_m, vi.reach)]
+        fixed[seen[seen >= 0]] += 1
+    stop_cost = vi.sensor_range_m if math.isfinite(vi.sensor_range_m) else 10.0 * vi.area.resolution
+    prob = ViewProblem(D=D, table=vi.table, n_vehicles=n, finish_at_start=finish_at_start, fixed_count=fixed,
+                       alpha=alpha, stop_cost_m=stop_cost)
+    return prob, PathOracle(vi.graph, all_nodes, D[:k + n, :k + n])
