@@ -26,8 +26,11 @@ class GeoFrame:
     """Where the map frame sits on the Earth.
 
     ``lat_deg``, ``lon_deg``: WGS84 position of the map origin (x = y = 0);
-    ``alt_m``: its ellipsoidal altitude; ``bearing_deg``: compass bearing of the map's
-    x axis, clockwise from true north (90 = east).
+    ``alt_m``: its altitude above mean sea level (AMSL), as MAVLink home positions and
+    QGroundControl give it; ``bearing_deg``: compass bearing of the map's x axis, clockwise
+    from true north (90 = east). The map plane is the tangent plane at that height; the
+    geoid's offset from the ellipsoid (tens of metres, constant over a map) moves no
+    waypoint, because every waypoint is at 0 m relative to home.
     """
 
     lat_deg: float

@@ -168,6 +168,7 @@ class Mission:
     items: tuple[RawItem, ...]
     home: Waypoint | None = None
     waypoints: tuple[Waypoint, ...] = field(default=(), compare=False)
+    home_alt_m: float = field(default=0.0, compare=False)  # the planned home's altitude, m AMSL
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
@@ -194,7 +195,7 @@ class Mission:
             raise MissionInputError(f"Mission {vehicle_id}: no waypoints")
         home = home or Waypoint(waypoints[0].latitude_deg, waypoints[0].longitude_deg)
         items = waypoints_to_items(waypoints, flavour, home, home_alt_m)
-        return cls(vehicle_id, flavour, items, home, waypoints)
+        return cls(vehicle_id, flavour, items, home, waypoints, home_alt_m=float(home_alt_m))
 
     @property
     def nav_count(self) -> int:
@@ -258,5 +259,5 @@ def with_flavour(mission: Mission, flavour: str) -> Mission:
         return mission
     if not mission.waypoints:
         raise MissionInputError(f"mission {mission.vehicle_id}: no waypoints to re-encode for {flavour}")
-    home_alt = mission.items[0].z if mission.flavour == "ardupilot" and mission.items else 0.0
+    home_alt = mission.items[0].z if mission.flavour == "ardupilot" and mission.items else mission.home_alt_m
     return Mission.from_waypoints(mission.vehicle_id, mission.waypoints, flavour, mission.home, home_alt)

@@ -46,6 +46,7 @@ def mission_to_plan_dict(mission: Mission) -> dict:
         home_lat, home_lon, home_z = e7_to_deg(home_item.x), e7_to_deg(home_item.y), home_item.z
     elif mission.home is not None:
         home_lat, home_lon = mission.home.latitude_deg, mission.home.longitude_deg
+        home_z = mission.home_alt_m  # PX4 has no home item: the planned home's altitude, as for ArduPilot
     else:
         home_lat = home_lon = 0.0
     out_items = []

@@ -28,7 +28,7 @@ def register(subparsers) -> None:
     def conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
         p.add_argument("plan", help="plan JSON written by `mtusp plan`")
         p.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]",
-                       help="WGS84 position (and ellipsoidal altitude, m) of the map origin")
+                       help="WGS84 position of the map origin, and its altitude in m above mean sea level (AMSL, as QGC and MAVLink home)")
         p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
                        help="compass bearing of the map's x axis (default 90: east)")
         p.add_argument("--flavour", choices=("ardupilot", "px4", "auto") if flavour_default == "auto"

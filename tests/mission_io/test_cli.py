@@ -164,3 +164,16 @@ def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(capsys)
         captured = capsys.readouterr()
         assert rc == 0, captured.err
         assert "ugv1 (system 1): 5 items uploaded, verified" in captured.out
+
+
+def test_qgc_exports_carry_the_origin_altitude_amsl_for_both_flavours(tmp_path, capsys):
+    """PX4 missions have no home item, yet their .plan's plannedHomePosition gets the same altitude."""
+    homes = {}
+    for flavour in ("ardupilot", "px4"):
+        out = tmp_path / flavour
+        rc = main(["export", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--format", "qgc",
+                   "--flavour", flavour, "--out-dir", str(out)])
+        assert rc == 0, capsys.readouterr().err
+        homes[flavour] = json.loads((out / "ugv1.plan").read_text())["mission"]["plannedHomePosition"]
+    assert homes["ardupilot"][2] == pytest.approx(488.0, abs=0.01)
+    assert homes["px4"] == pytest.approx(homes["ardupilot"], abs=1e-6)
