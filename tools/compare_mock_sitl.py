@@ -3,8 +3,9 @@
 Protocol (one run per mission x configuration, each on a freshly started SITL instance):
 
 1. Missions, in metres north/east of home, the rover starting at home facing north:
-   ``square`` (a 10 m square, clockwise) and ``zigzag`` (eight legs of 1-3 m with 90 and 135
-   degree turns, like a plan on a 1 m cell map).
+   ``square`` (a 10 m square, clockwise), ``zigzag`` (eight legs of 1-3 m with 90 and 135
+   degree turns, like a plan on a 1 m cell map) and ``lanes`` (three 6 m lanes 2 m apart and a
+   diagonal back; held out: the model's constants were fitted on the first two).
 2. Configurations: ``car`` (SITL ``MODEL=rover``) and ``skid`` (``MODEL=rover-skid``), each at
    the SITL defaults (car WP_SPEED 5 WP_RADIUS 3; skid WP_SPEED 3 WP_RADIUS 3) and at
    WP_SPEED 1 WP_RADIUS 0.5. The mock gets ``RoverSpec(frame=...)`` and the same PARAM_SETs.
@@ -48,6 +49,8 @@ MISSIONS = {
     "square": [(10.0, 0.0), (10.0, 10.0), (0.0, 10.0), (0.0, 0.0)],
     "zigzag": [(3.0, 0.0), (3.0, 1.0), (1.0, 1.0), (1.0, 2.0), (3.0, 2.0), (2.0, 3.0), (2.0, 5.0),
                (0.0, 5.0), (0.0, 3.0)],
+    # held out: not used to fit the model's lags (lanes 2 m apart, a diagonal back)
+    "lanes": [(6.0, 0.0), (6.0, 2.0), (0.0, 2.0), (0.0, 4.0), (6.0, 4.0), (0.0, 0.0)],
 }
 
 
@@ -190,7 +193,21 @@ def _drive(conn, config: Config, points_ne, *, rate_interval_us: float, timeout_
     return Track(times, north, east, mission_s)
 
 
-def run_sitl(sitl_dir: Path, config: Config, points_ne, *, instance: int, speedup: float) -> Track:
+def run_sitl(sitl_dir: Path, config: Config, points_ne, *, instance: int, speedup: float,
+             attempts: int = 3) -> Track:
+    """One run on a fresh SITL instance; a lost connection (SITL booting) is retried on a new one."""
+    for attempt in range(attempts):
+        try:
+            return _run_sitl_once(sitl_dir, config, points_ne, instance=instance, speedup=speedup)
+        except (OSError, ConnectionError) as exc:
+            if attempt == attempts - 1:
+                raise
+            print(f"  SITL connection lost ({exc}); again", file=sys.stderr)
+            time.sleep(2.0)
+    raise AssertionError("unreachable")
+
+
+def _run_sitl_once(sitl_dir: Path, config: Config, points_ne, *, instance: int, speedup: float) -> Track:
     env = dict(os.environ, MODEL="rover" if config.frame == "car" else "rover-skid", SPEEDUP=str(speedup))
     home = f"{HOME[0]},{HOME[1]},{HOME[2]},0"
     out = subprocess.run([str(sitl_dir / "run_rover_sitl.sh"), str(instance), home, "1"], env=env,

@@ -22,12 +22,14 @@ re-implemented from its description, not copied:
 3. **Vehicle.** Speed and turn rate follow their demands with a short lag; the turn rate is
    capped at ATC_STR_RAT_MAX and changes at most ATC_STR_ACC_MAX per second. Skid steering
    turns at any speed, also in place; a car's turn rate is at most speed / TURN_RADIUS
-   (the SITL car: 35 degrees of steering, a 1.8 m circle), so it cannot turn in place.
+   (the SITL car: 35 degrees of steering, a 1.8 m circle), so it cannot turn in place, and below
+   about 1 m/s it turns less than asked (its steering feed-forward scales with speed).
 4. **Pivot turns** (skid only): starting a leg from rest with a heading error over
    WP_PIVOT_ANGLE, or after a corner sharper than that, the rover stops and turns in place at
    up to WP_PIVOT_RATE until it faces the waypoint within 5 degrees; the path waits meanwhile.
 
-The lags (``SPEED_LAG_S``, ``TURN_LAG_S``, and the car's) are the free constants; they were fitted by
+The lags (``SPEED_LAG_S``, ``TURN_LAG_S``, and the car's) and the car's low-speed steering gain
+(``CAR_STEER_GAIN_S_M``) are the free constants; they were fitted by
 ``tools/compare_mock_sitl.py`` against ArduPilot Rover SITL (docs/mock-calibration.md).
 Simulated time is passed in; the model steps in ``STEP_S`` pieces.
 """
@@ -51,7 +53,8 @@ PIVOT_ACCURACY_DEG = 5.0
 ACTIVE_S = 0.1              # the navigation counts as interrupted after this long without an update
 # fitted lags (seconds): speed, turn rate; per steering type
 SPEED_LAG_S, TURN_LAG_S = 0.25, 0.15
-CAR_SPEED_LAG_S, CAR_TURN_LAG_S = 0.1, 0.3
+CAR_SPEED_LAG_S, CAR_TURN_LAG_S = 0.1, 0.1
+CAR_STEER_GAIN_S_M, CAR_STEER_GAIN_MIN = 0.9, 0.3   # fitted: turn achieved / turn asked = 0.9 x speed, in 0.3..1
 
 
 @dataclass(frozen=True)
@@ -453,6 +456,9 @@ class Driver:
         rate_cap = STEER_RATE_MAX_DEG_S
         if not p.skid:
             rate_cap = min(rate_cap, math.degrees(abs(kin.fwd_m_s) / max(p.turn_radius_m, 0.05)))
+            # a slow car turns less than asked: its steering feed-forward (SITL: ATC_STR_RAT_FF
+            # 0.75 x the full-lock rate v / 0.9 m) gives about v rad/s of turn per rad/s asked
+            rate_deg_s *= min(max(CAR_STEER_GAIN_S_M * abs(kin.fwd_m_s), CAR_STEER_GAIN_MIN), 1.0)
         rate_deg_s = min(max(rate_deg_s, -rate_cap), rate_cap)
         goal = kin.yaw_rate_deg_s + (rate_deg_s - kin.yaw_rate_deg_s) * min(dt / p.turn_lag_s, 1.0)
         kin.yaw_rate_deg_s = _toward(kin.yaw_rate_deg_s, goal, STEER_ACCEL_MAX_DEG_S2 * dt)
