@@ -26,7 +26,7 @@ import numpy as np
 
 from mtusp import dubins
 from mtusp.area import Area
-from mtusp.swept import Clearance, chords_free, padded_blocked, pairs_free
+from mtusp.swept import Clearance, chords_free, pairs_free
 
 log = logging.getLogger(__name__)
 
@@ -220,4 +220,18 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
         count += len(piece)
         index[j] = count - 1
     wps = np.concatenate(out)
-    return CarPath(wps, tuple(index[i] for i in surveillance), tuple(undrivable))
+    marks = [index[i] for i in surveillance]
+    # Points inside straight stretches add nothing for the autopilot: keep the stretch's ends only.
+    keep = np.ones(len(wps), dtype=bool)
+    if len(wps) > 2:
+        d = np.diff(wps, axis=0)
+        cross = d[:-1, 0] * d[1:, 1] - d[:-1, 1] * d[1:, 0]
+        dot = (d[:-1] * d[1:]).sum(axis=1)
+        straight = (np.abs(cross) <= 1e-9 * np.hypot(*d[:-1].T) * np.hypot(*d[1:].T)) & (dot > 0)
+        keep[1:-1] = ~straight
+    keep[marks] = True
+    for a, b in undrivable:
+        keep[[a, b]] = True
+    new = np.cumsum(keep) - 1
+    return CarPath(wps[keep], tuple(int(new[m]) for m in marks),
+                   tuple((int(new[a]), int(new[b])) for a, b in undrivable))

@@ -109,12 +109,15 @@ def test_car_paths_keep_curvature_stay_free_and_keep_the_viewpoints(route):
     assert np.allclose(out.waypoints[list(out.surveillance)], wps[list(marks)])
     assert list(out.surveillance) == sorted(out.surveillance)
     assert _all_free(area, out.waypoints)
-    legs = np.hypot(*np.diff(out.waypoints, axis=0).T)
     report = check_driven(area, {"v": out.waypoints}, car, {"v": out.undrivable})
     assert report.blocked_chords == 0
     if not out.undrivable:
         assert (curvature_per_m(out.waypoints) <= 1 / car.turn_radius_m + 1e-9).all()
-        assert legs.max(initial=0) <= min(0.5, 0.5 * car.turn_radius_m) + 1e-9 or len(legs) <= 1
+        # dense along the arcs: no vertex turns by more than one waypoint spacing's worth of arc
+        d = np.diff(out.waypoints, axis=0)
+        ang = np.arctan2(d[:, 1], d[:, 0])
+        turn = np.abs(np.angle(np.exp(1j * np.diff(ang))))
+        assert (turn <= min(0.5, 0.5 * car.turn_radius_m) / car.turn_radius_m + 1e-9).all()
         assert report.ok
     else:
         assert not report.ok and "not drivable" in report.summary()
