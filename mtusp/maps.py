@@ -140,7 +140,9 @@ def read_ros_yaml(path: str | Path) -> Area:
         raise MapError(f"{path}: 'origin' must be [x, y, yaw]")
     if len(origin) > 2 and abs(float(origin[2])) > 1e-9:
         log.warning("%s: origin yaw %s ignored (rotated map origins are not supported)", path, origin[2])
-    return Area(free, float(meta["resolution"]), (float(origin[0]), float(origin[1])), name=path.parent.name)
+    # a map_server pair is often map.yaml in a folder named after the place; else the file's own name
+    name = path.parent.resolve().name if path.stem == "map" and path.parent.resolve().name else path.stem
+    return Area(free, float(meta["resolution"]), (float(origin[0]), float(origin[1])), name=name)
 
 
 def from_array(free, resolution: float = 1.0, origin=(0.0, 0.0), name: str = "array") -> Area:
