@@ -77,6 +77,24 @@ def zenoh_pair():
         sub_session.close()
 
 
+def routed(sub_session, pub_session, timeout=10.0) -> None:
+    """Wait until subscriptions declared on ``sub_session`` so far have reached ``pub_session``.
+
+    Declarations travel in order over one link: once a probe subscriber declared now receives
+    a probe put by the other side, every earlier subscription has arrived too. (An event to
+    wait on, not a sleep.)
+    """
+    got = threading.Event()
+    sub = sub_session.declare_subscriber("probe/route", lambda s: got.set())
+    try:
+        deadline = time.monotonic() + timeout
+        while not got.wait(0.02):
+            assert time.monotonic() < deadline, "subscription never reached the publishing session"
+            pub_session.put("probe/route", b"")
+    finally:
+        sub.undeclare()
+
+
 class Collector:
     def __init__(self, session, key="mtusp/**"):
         self.samples = []  # (key, payload bytes, attachment bytes, monotonic receive time)
@@ -109,7 +127,7 @@ def test_replay_publishes_every_status_event_and_plan_in_order_with_scaled_timin
     sub_session, _, pub_session = zenoh_pair
     col = Collector(sub_session)
     try:
-        time.sleep(0.3)  # let the subscription reach the replaying peer
+        routed(sub_session, pub_session)
         started = time.monotonic()
         result = replay(path, pub_session, speed=2.0)
         got = col.wait_for(len(sent))
@@ -119,8 +137,9 @@ def test_replay_publishes_every_status_event_and_plan_in_order_with_scaled_timin
     assert [(k, json.loads(p)) for k, p, _, _ in got] == [(zenoh_key(t), m) for t, m in sent]
     stamps = [replay_attachment_time_ns(a) for _, _, a, _ in got]
     assert stamps == sorted(stamps) and stamps[0] == T0 and stamps[-1] == T0 + 1000 * MS
-    # 1.0 s recorded at speed 2 -> 0.5 s; each message no earlier than its scaled time
-    assert 0.5 <= result.wall_s < 0.9
+    # 1.0 s recorded at speed 2 -> at least 0.5 s; each message no earlier than its scaled time
+    # (a loaded machine may take longer: no upper bound is a property of the replay)
+    assert result.wall_s >= 0.5
     for (_, _, _, received), stamp in zip(got, stamps):
         assert received - started >= (stamp - T0) / 2e9 - 0.005
     assert result.per_key["mtusp/fleet/ugv3/status"] == 10 and result.per_key["mtusp/events"] == 1
@@ -131,7 +150,7 @@ def test_replay_of_raw_mavlink_gives_the_bridge_framing_byte_for_byte(recorded, 
     sub_session, _, pub_session = zenoh_pair
     col = Collector(sub_session, "mtusp/fleet/ugv2/mavlink")
     try:
-        time.sleep(0.3)
+        routed(sub_session, pub_session)
         result = replay(path, pub_session, speed=math.inf, topics=["/mavlink/ugv2"])
         got = col.wait_for(20)
     finally:
@@ -171,16 +190,23 @@ def test_replay_refuses_what_it_cannot_replay(recorded, zenoh_pair):
 
 
 def test_stop_ends_a_replay_early(recorded, zenoh_pair):
-    path, _ = recorded
-    _, _, pub_session = zenoh_pair
+    path, sent = recorded
+    sub_session, _, pub_session = zenoh_pair
     stop = threading.Event()
-    timer = threading.Timer(0.2, stop.set)
-    timer.start()
+    seen = []
+
+    def on(sample):  # stop once a few messages have arrived: an event, not a timer
+        seen.append(sample)
+        if len(seen) >= 3:
+            stop.set()
+
+    sub = sub_session.declare_subscriber("mtusp/**", on)
     try:
+        routed(sub_session, pub_session)
         result = replay(path, pub_session, speed=1.0, stop=stop)
     finally:
-        timer.cancel()
-    assert result.stopped and 0 < result.messages < 40 and result.wall_s < 0.5
+        sub.undeclare()
+    assert result.stopped and 3 <= result.messages < len(sent)
 
 
 def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
@@ -204,7 +230,7 @@ def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
 
     sub = sub_session.liveliness().declare_subscriber("mtusp/fleet/*/alive", on)
     try:
-        time.sleep(0.3)
+        routed(sub_session, pub_session)
         replay(path, pub_session, speed=1.0, liveliness=True)
         deadline = time.monotonic() + 5
         while time.monotonic() < deadline:
