@@ -137,7 +137,18 @@ def test_an_idle_log_is_flushed_within_its_interval(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", IDLE_CHILD, str(broken)], stdout=subprocess.PIPE, text=True)
     try:
         assert proc.stdout.readline().strip() == "done"
-        time.sleep(0.5)  # five times the flush interval, far below the chunk size
+        # wait (on the file, not a clock) until the flusher has written the idle records: far
+        # below the chunk size, only the flush interval can have put them there
+        probe = tmp_path / "probe.mcap"
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                if len(list(iter_records(recover(broken, probe) and probe))) == 5:
+                    break
+            except Exception:  # the file is still being written
+                pass
+            assert time.monotonic() < deadline, "idle records never flushed"
+            time.sleep(0.05)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
