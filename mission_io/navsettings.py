@@ -65,8 +65,6 @@ __all__ = ["NavSetting", "ParamChange", "NavReport", "SteeringMismatchError", "r
 log = logging.getLogger(__name__)
 
 G_M_S2 = 9.80665
-RADIUS_MAX_M = 0.5
-RADIUS_MIN_M = 0.25
 PIVOT_ANGLE_DEG = 30
 PIVOT_RATE_MIN_DEG_S = 30
 PIVOT_RATE_DEG_S = 60
@@ -177,16 +175,10 @@ def shortest_leg_m(waypoints_xy: Iterable[Sequence[float]]) -> float | None:
 
 
 def waypoint_radius_m(model: "VehicleModel", min_leg_m: float | None = None) -> float:
-    """The acceptance radius for the plan: min(0.5 m, clearance, half the shortest leg),
-    at least 0.25 m (see the module text for why)."""
-    r = RADIUS_MAX_M
-    if model.clearance_m > 0:
-        r = min(r, model.clearance_m)
-    else:
-        r = RADIUS_MIN_M  # no margin kept beyond the robot radius: cut corners as little as possible
-    if min_leg_m is not None and min_leg_m > 0:
-        r = min(r, min_leg_m / 2)
-    return round(max(r, RADIUS_MIN_M), 3)
+    """The acceptance radius for the plan: :func:`mtusp.vehicle.waypoint_radius_m`, the one rule."""
+    from mtusp.vehicle import waypoint_radius_m as rule
+
+    return rule(model, min_leg_m)
 
 
 def required_settings(model: "VehicleModel", flavour: str, steering: str = "unknown", *,

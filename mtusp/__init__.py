@@ -12,9 +12,11 @@ from mtusp.maps import (bundled_map, coarsen, from_array, inflate, load_map, man
 from mtusp.planner import METHODS, plan
 from mtusp.document import Objective, Plan, PlanDocumentError, PlanStats, VehiclePlan, Verification, plan_schema
 from mtusp.result import PlanResult
+from mtusp.vehicle import VehicleModel
 from mtusp.visibility import VerificationReport, seen_mask, segment_free, verify
 
 __all__ = [
+    "VehicleModel",
     "Area", "MapError", "MtuspError", "PlanInputError", "bundled_map", "coarsen", "from_array", "inflate", "load_map",
     "manhattan", "random_area", "read_map", "METHODS", "plan", "Objective", "Plan", "PlanDocumentError", "PlanResult", "PlanStats",
     "VehiclePlan", "Verification", "plan_schema",

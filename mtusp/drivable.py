@@ -53,24 +53,17 @@ def waypoint_spacing_m(vehicle: VehicleModel) -> float:
 
 
 def recommended_wp_radius_m(vehicle: VehicleModel, waypoints: np.ndarray | None = None) -> float:
-    """The WP_RADIUS to upload with the path (metres).
+    """The WP_RADIUS the upload sets for these waypoints (metres): :func:`mtusp.vehicle.waypoint_radius_m`
+    of the shortest leg, the one rule the upload applies too."""
+    from mtusp.vehicle import waypoint_radius_m
 
-    Car: half the waypoint spacing, so the autopilot takes each dense waypoint in
-    turn instead of treating several as reached at once (which is how a
-    3 m WP_RADIUS cut 1-3 m legs). Skid: 0.4 of the shortest leg, at most 0.5 m and
-    at least 0.1 m, so a waypoint a short leg after the previous one is not taken
-    as reached before the rover has pivoted towards it. A rule, not yet measured on
-    the simulator.
-    """
-    if vehicle.steering == "car":
-        return round(0.5 * waypoint_spacing_m(vehicle), 3)
-    shortest = 1.25
+    shortest = None
     if waypoints is not None and len(waypoints) > 1:
         legs = np.hypot(*np.diff(np.asarray(waypoints, dtype=float), axis=0).T)
         legs = legs[legs > 1e-9]
         if len(legs):
             shortest = float(legs.min())
-    return round(min(0.5, max(0.1, 0.4 * shortest)), 3)
+    return waypoint_radius_m(vehicle, shortest)
 
 
 def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle: VehicleModel

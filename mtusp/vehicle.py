@@ -14,6 +14,24 @@ from dataclasses import asdict, dataclass
 from mtusp.errors import PlanInputError
 
 STEERINGS = ("skid", "car")
+WP_RADIUS_MAX_M = 0.5   # a larger acceptance radius cuts corners beyond any clearance worth keeping
+WP_RADIUS_MIN_M = 0.25  # ArduPilot Rover stops 0.15-0.30 m from a waypoint: below this it may circle it
+
+
+def waypoint_radius_m(vehicle: "VehicleModel", shortest_leg_m: float | None = None) -> float:
+    """The waypoint acceptance radius (ArduPilot WP_RADIUS, PX4 NAV_ACC_RAD) for paths made for ``vehicle``.
+
+    A rover takes a waypoint as reached within this radius and turns for the next one, so at
+    a corner it cuts across by up to the radius: it is at most the clearance the planner kept
+    beyond the robot radius, at most half the shortest leg (a larger one counts a waypoint
+    reached before the rover has turned towards it), at most 0.5 m, and never below 0.25 m.
+    The one rule: the planner's check reports it and the upload sets it.
+    """
+    r = WP_RADIUS_MAX_M
+    r = min(r, vehicle.clearance_m) if vehicle.clearance_m > 0 else WP_RADIUS_MIN_M
+    if shortest_leg_m is not None and shortest_leg_m > 0:
+        r = min(r, shortest_leg_m / 2)
+    return round(max(r, WP_RADIUS_MIN_M), 3)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -236,9 +236,13 @@ def test_dubins_pieces_reach_the_goal_with_bounded_curvature():
 
 
 def test_recommended_wp_radius():
-    assert recommended_wp_radius_m(CAR) == pytest.approx(0.225)
-    assert recommended_wp_radius_m(VehicleModel(), np.array([[0, 0], [1, 0], [1, 3.0]])) == pytest.approx(0.4)
-    assert recommended_wp_radius_m(VehicleModel(), np.array([[0, 0], [10, 0.0]])) == pytest.approx(0.5)
+    # the upload's own rule (mtusp.vehicle.waypoint_radius_m): within the clearance, half the
+    # shortest leg, 0.25..0.5 m
+    assert recommended_wp_radius_m(CAR) == pytest.approx(0.25)
+    assert recommended_wp_radius_m(VehicleModel(), np.array([[0, 0], [1, 0], [1, 3.0]])) == pytest.approx(0.25)
+    wide = VehicleModel(clearance_m=1.0)
+    assert recommended_wp_radius_m(wide, np.array([[0, 0], [10, 0.0]])) == pytest.approx(0.5)
+    assert recommended_wp_radius_m(wide, np.array([[0, 0], [0.7, 0.0], [5, 0]])) == pytest.approx(0.35)
 
 
 # -- through plan() ------------------------------------------------------------------------------
