@@ -146,6 +146,8 @@ class VehicleBridge:
             self._link.add_tap(lambda direction, sysid, raw, t_ns:
                                self._forward(mav_pub, sysid, direction, raw, t_ns))
         queryable = s.declare_queryable(keys.mission(cfg.vehicle), self._jobs.put)
+        commands = s.declare_queryable(keys.command(cfg.vehicle), lambda q: threading.Thread(
+            target=self._command, args=(q,), name=f"bridge-{cfg.vehicle}-command", daemon=True).start())
         worker = threading.Thread(target=self._work, name=f"bridge-{cfg.vehicle}-missions", daemon=True)
         worker.start()
         log.info("bridge %s up: %s sysid %d", cfg.vehicle, cfg.url, cfg.sysid)
@@ -153,15 +155,19 @@ class VehicleBridge:
             ready.set()
         period = 1.0 / cfg.status_hz
         next_t = time.monotonic()
+        stale_reported = False
         try:
             while not self._stop.is_set():
                 fresh = self._heartbeat_fresh()
                 if fresh and self._token is None:
                     self._token = s.liveliness().declare_token(keys.alive(cfg.vehicle))
                     log.info("%s heartbeat fresh: liveliness token declared", cfg.vehicle)
-                elif not fresh and self._token is not None:
+                elif not fresh and self._token is not None and stale_reported:
+                    # One status has said "heartbeat lost" first: the coordinator names the autopilot
+                    # as the cause, not the bridge.
                     log.warning("%s heartbeat lost: liveliness token released", cfg.vehicle)
                     self._release_token()
+                stale_reported = not fresh
                 status_pub.put(self.status().to_json())
                 now = time.monotonic()
                 next_t = max(next_t + period, now)  # no burst after a stall (SIGSTOP/SIGCONT)
@@ -170,6 +176,7 @@ class VehicleBridge:
             self._jobs.put(None)
             worker.join(timeout=10 * cfg.upload_timeout_s + 1.0)
             queryable.undeclare()
+            commands.undeclare()
 
     def _release_token(self) -> None:
         if self._token is not None:
@@ -316,6 +323,28 @@ class VehicleBridge:
         return AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items),
                                started=started, upload_ns=dt)
 
+
+    def _command(self, query) -> None:
+        """A :class:`fleet.commands.SkipCommand`: make the mission item of its waypoint current."""
+        from fleet.commands import CommandReply, SkipCommand
+        from mission_io.protocol import set_current_item
+
+        cfg = self.config
+        try:
+            cmd = SkipCommand.from_json(query.payload.to_bytes() if query.payload is not None else b"")
+            with self._state.lock:
+                version = self._state.plan_version
+                seq = next((s for s, k in self._state.waypoint_of_seq.items() if k == cmd.to_waypoint), None)
+            if cmd.vehicle != cfg.vehicle or cmd.plan_version != version or seq is None:
+                raise FleetError(f"cannot skip {cfg.vehicle} to waypoint {cmd.to_waypoint} of plan v{cmd.plan_version}"
+                                 f" (the rover holds plan v{version})")
+            set_current_item(self._link, cfg.sysid, seq, timeout_s=cfg.upload_timeout_s, retries=3,
+                             vehicle=cfg.vehicle)
+            log.info("%s: skipped to waypoint %d (item %d)", cfg.vehicle, cmd.to_waypoint, seq)
+            reply = CommandReply(vehicle=cfg.vehicle, ok=True, seq=seq)
+        except Exception as exc:  # any failure goes back to the coordinator, named
+            reply = CommandReply(vehicle=cfg.vehicle, ok=False, error=f"{type(exc).__name__}: {exc}")
+        self._reply(query, reply)
 
     def _apply_nav(self, a: Assignment) -> None:
         """Set the rover's navigation parameters for the plans' vehicle model (once per model and

@@ -25,17 +25,21 @@ import logging
 import queue
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from fleet import keys
 from fleet.assign import AssignFailure, AssignmentRpc
 from fleet.bus import EventBus
+from fleet.commands import SkipCommand, send_command
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
+from fleet.events import AssignmentHeld, LinkChanged, VehicleReadmitted
 from fleet.link import FleetLink
+from fleet.readmit import Readmission, ReadmitWatch
+from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
 from fleet.replan import PlanOutcome, PlanRequest, make_plan, snap_start
@@ -43,6 +47,7 @@ from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summari
 from fleet.seen import SeenTracker
 from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings
+from mtusp.vehicle import VehicleModel
 
 log = logging.getLogger(__name__)
 
@@ -63,10 +68,26 @@ class CoordinatorConfig:
     run_timeout_s: float = 300.0
     update_period_s: float = 0.2
     max_topups: int = 2
+    vehicle_model: VehicleModel = VehicleModel()
+    """What every plan of the run is made for (first plan and replans); the bridges set the rovers for it."""
+    keep_params: bool = False
+    """Leave the rovers' navigation parameters alone (the bridges warn where they differ)."""
+    time_scale: float = 1.0
+    """Simulated seconds per wall second of the rovers (a mock fleet's time scale, a SITL's SPEEDUP; 1 for
+    real rovers): progress windows are in simulated seconds."""
+    progress: ProgressConfig = ProgressConfig()
+    reconnect_grace_s: float = 5.0
+    """After the coordinator's own link to its routers returns, how long the rovers have to reappear."""
+    settle_s: float = 0.15
+    """Through routers: a liveliness DELETE is judged this long after it came (our own link may be what went)."""
+    readmit_after_s: float = 1.0
+    """A lost rover heard again (token back, fresh heartbeat) for this long is taken back into the run."""
+    max_readmissions: int = 3
+    """Per rover; 0: a lost rover is never taken back."""
 
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
-                     "assign_timeout_s", "startup_timeout_s", "run_timeout_s", "update_period_s"):
+                     "assign_timeout_s", "startup_timeout_s", "run_timeout_s", "update_period_s", "time_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0")
 
@@ -101,14 +122,20 @@ class Coordinator:
         self.config = config
         self.recorder = RunRecorder(runlog, area, frame) if runlog is not None else None
         self.link = FleetLink(zenoh, on_status=self._on_status, on_alive=self._on_alive,
-                              on_mavlink=self.recorder.mavlink if self.recorder is not None else None)
+                              on_mavlink=self.recorder.mavlink if self.recorder is not None else None,
+                              on_link=self._on_link)
         self.bus = EventBus()
         self.bus.subscribe(self.link.publish_event)
         if self.recorder is not None:
             self.bus.subscribe(self.recorder.event)
         if on_event is not None:
             self.bus.subscribe(on_event)
-        self.detector = DropoutDetector(ids, config.status_timeout_s)
+        self.detector = DropoutDetector(ids, config.status_timeout_s,
+                                        settle_s=config.settle_s if self.link.upstream else 0.0,
+                                        grace_s=config.reconnect_grace_s)
+        self.readmit = ReadmitWatch(confirm_s=config.readmit_after_s, max_per_vehicle=config.max_readmissions)
+        self.readmissions: list[Readmission] = []
+        self._readmitted: list[str] = []
         self._rpc: AssignmentRpc | None = None
         self._vehicles = {v: _Vehicle() for v in ids}
         self._lock = threading.Lock()
@@ -124,6 +151,11 @@ class Coordinator:
         self._replan_error = ""
         self._t0_ns = time.monotonic_ns()
         self._start_ns = self._t0_ns
+        m = config.vehicle_model
+        self.progress = ProgressMonitor(config.progress, speed_m_s=m.speed_m_s, clearance_m=m.clearance_m,
+                                        robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
+                                        emit=self._emit, skip=self._skip,
+                                        declare=lambda v, t, detail: self._declare(v, "stalled", t, detail))
 
     def stop(self) -> None:
         """Ask the loop to end at its next step (result outcome ``stopped``)."""
@@ -132,7 +164,13 @@ class Coordinator:
     # -- from the link (any thread) -----------------------------------------------------------
     def _on_status(self, st: VehicleStatus, now: int) -> None:
         v = self._vehicles.get(st.vehicle)
-        if v is None or self.detector.is_lost(st.vehicle):
+        if v is None:
+            return
+        if self.detector.is_lost(st.vehicle):
+            with self._lock:
+                present = st.vehicle in self._alive
+            if self.readmit.heard(st, now, present):
+                self._signals.put(("readmit", st, now))
             return
         self.detector.status_seen(st.vehicle, now)
         with self._lock:
@@ -153,8 +191,58 @@ class Coordinator:
             else:
                 self._alive.discard(vehicle)
             self._alive_changed.notify_all()
+        self.detector.presence(vehicle, present, now)
         if not present:
             self._signals.put(("liveliness", vehicle, now))
+
+    def _on_link(self, online: bool, now: int) -> None:
+        """Our own link to the routers went or came back (a Zenoh thread): the detector at once,
+        the event from the loop."""
+        if online:
+            self.detector.link_up(now)
+        else:
+            self.detector.link_down(now)
+        self._signals.put(("link", online, now))
+
+    def _link_event(self, online: bool, now: int) -> LinkChanged:
+        eff = self.link.effective
+        peers = self.link.peers()
+        outage = self.detector.outages[-1] if self.detector.outages else None
+        back = online and outage is not None and outage.up_ns is not None
+        return LinkChanged(online=online, mode=eff.mode, listening=eff.listen, routers=peers.routers,
+                           peers=peers.peers, down_s=round(outage.duration_s, 3) if back else None,
+                           grace_s=self.config.reconnect_grace_s if back else None,
+                           t_s=round((now - self._t0_ns) / 1e9, 3))
+
+    def _readmit_vehicle(self, st: VehicleStatus, now: int) -> None:
+        """Take the lost vehicle of ``st`` back from where it stands; the loop replans for it."""
+        v = st.vehicle
+        loss = self.detector.readmit(v, now)
+        self.readmit.readmitted(v)
+        if loss is None:
+            return
+        with self._lock:
+            self._vehicles[v].status = st
+        if self.tracker is not None:
+            self.tracker.add(v, st.x_m, st.y_m)
+        rec = Readmission(vehicle=v, lost_cause=loss.cause, lost_ns=loss.detected_ns, heard_ns=now,
+                          readmitted_ns=time.monotonic_ns(), x_m=float(st.x_m), y_m=float(st.y_m))
+        self.readmissions.append(rec)
+        self._readmitted.append(v)
+        self._emit(VehicleReadmitted(vehicle=v, lost_cause=loss.cause, away_s=round(rec.away_s, 3),
+                                     x_m=rec.x_m, y_m=rec.y_m, t_s=round((now - self._t0_ns) / 1e9, 3)))
+
+    def _check_detector(self, now: int) -> list[Loss]:
+        """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced."""
+        found = self.detector.check(now)
+        for loss in found:
+            self._emit(VehicleLost(vehicle=loss.vehicle, cause=loss.cause, detail=loss.detail,
+                                   t_s=round((loss.detected_ns - self._t0_ns) / 1e9, 3)))
+        return found
+
+    def _wait_s(self, now: int) -> float:
+        due = self.detector.next_due_s(now)
+        return self.config.update_period_s if due is None else min(self.config.update_period_s, max(due, 0.005))
 
     def _emit(self, event: FleetEvent) -> None:
         self.bus.publish(event)
@@ -195,18 +283,19 @@ class Coordinator:
 
     def _run(self) -> RunResult:
         cfg = self.config
-        self._t0_ns = time.monotonic_ns()
+        self._t0_ns = self.progress.t0_ns = time.monotonic_ns()
         pending = self._start()
         self._start_ns = time.monotonic_ns()
         topups = 0
         deadline = self._start_ns + int(cfg.run_timeout_s * 1e9)
         next_update = 0
         while True:
-            pending += self._drain_signals(timeout=cfg.update_period_s if not pending else 0.0)
+            pending += self._drain_signals(timeout=self._wait_s(time.monotonic_ns()) if not pending else 0.0)
             now = time.monotonic_ns()
-            pending += self.detector.check_silence(now)
+            pending += self._check_detector(now)
             if now >= next_update or pending:
                 self._fold_seen()
+                pending += self.progress.check(now, self._observations())
                 next_update = now + int(cfg.update_period_s * 1e9)
             ended = self._ended(now, deadline)
             if ended:
@@ -214,6 +303,9 @@ class Coordinator:
             if pending:
                 losses, pending = pending, []
                 pending += self._replan(losses, "dropout")
+                continue
+            if self._readmitted:
+                pending += self._replan([], "readmit")
                 continue
             if self._all_finished():
                 if topups >= cfg.max_topups:
@@ -238,11 +330,16 @@ class Coordinator:
     def _start(self) -> list[Loss]:
         """Wait for the fleet, make the first plan, assign it; the losses found on the way."""
         cfg = self.config
+        self._emit(self._link_event(self.link.check_link() or not self.link.upstream, time.monotonic_ns()))
+        lease_ms = self.link.effective.lease_ms
+        if lease_ms is not None and lease_ms / 1000 >= cfg.status_timeout_s:
+            log.warning("zenoh lease %d ms is not shorter than status_timeout_s %.1f s: a hung router may "
+                        "be taken for silent rovers", lease_ms, cfg.status_timeout_s)
         self._emit(Waiting(vehicles=self.vehicle_ids))
         present = self._wait_for_fleet()
         missing = [v for v in self.vehicle_ids if v not in present]
         for v in missing:
-            self._declare(v, "liveliness", time.monotonic_ns(), "never came up")
+            self._declare(v, "liveliness", time.monotonic_ns(), "never came up", immediate=True)
         if not present:
             raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
                             f"(waited for {', '.join(self.vehicle_ids)})")
@@ -255,7 +352,7 @@ class Coordinator:
         outcome = make_plan(self.area, PlanRequest(
             vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
             sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
-            finish=cfg.finish, unseen=self.tracker.unseen()))
+            finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model))
         self._adopt(outcome, "initial")
         failed = self._assign_all()
         pending = self._take_early_losses()
@@ -279,8 +376,8 @@ class Coordinator:
             st = self._vehicles[v].status
         return float(st.x_m), float(st.y_m)
 
-    def _declare(self, v: str, cause: str, now_ns: int, detail: str = "") -> Loss | None:
-        loss = self.detector.declare(v, cause, now_ns, detail)
+    def _declare(self, v: str, cause: str, now_ns: int, detail: str = "", *, immediate: bool = False) -> Loss | None:
+        loss = self.detector.declare(v, cause, now_ns, detail, immediate=immediate)
         if loss:
             self._emit(VehicleLost(vehicle=v, cause=cause, detail=detail,
                                    t_s=round((now_ns - self._t0_ns) / 1e9, 3)))
@@ -294,7 +391,14 @@ class Coordinator:
             return out
         while True:
             cause, v, t = item
-            loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
+            if cause == "link":
+                self._emit(self._link_event(v, t))
+                loss = None
+            elif cause == "readmit":
+                self._readmit_vehicle(v, t)
+                loss = None
+            else:
+                loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
             if loss:
                 out.append(loss)
             try:
@@ -317,6 +421,19 @@ class Coordinator:
                 self.tracker.add_seen_from(*a.waypoints_xy[k])
             rec.reached_upto = (a.plan_version, max(upto, st.waypoint_reached))
         self.tracker.update()
+
+    def _observations(self) -> dict[str, Observation]:
+        """Each alive vehicle's latest status and assignment, for the progress monitor."""
+        alive = set(self.detector.alive())
+        with self._lock:
+            return {v: Observation(rec.status, rec.assignment) for v, rec in self._vehicles.items() if v in alive}
+
+    def _skip(self, vehicle: str, version: int, to_waypoint: int) -> tuple[bool, str]:
+        """A stalled vehicle's recovery: its bridge makes waypoint ``to_waypoint`` the current item."""
+        reply = send_command(self.link.session, SkipCommand(vehicle=vehicle, plan_version=version,
+                                                            to_waypoint=to_waypoint),
+                             timeout_s=self.config.progress.command_timeout_s)
+        return reply.ok, reply.error
 
     def _all_finished(self) -> bool:
         with self._lock:
@@ -374,9 +491,11 @@ class Coordinator:
         """Replan the unseen cells for the survivors; returns losses found while assigning."""
         cfg = self.config
         self._fold_seen()
+        readmitted, self._readmitted = tuple(self._readmitted), []
         survivors = list(self.detector.alive())
         if not survivors or not self.tracker.unseen().any():
             return []
+        readmitted = tuple(v for v in readmitted if v in survivors)
         t_start = time.monotonic_ns()
         marks = {v: len(t) for v, t in self.tracker.tracks.items()}
         detected = min((l.detected_ns for l in losses), default=t_start)
@@ -385,7 +504,8 @@ class Coordinator:
             outcome = make_plan(self.area, PlanRequest(
                 vehicle_ids=tuple(survivors), starts_m=starts, sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha,
                 time_limit_s=cfg.replan_seconds, seed=cfg.seed, finish=cfg.finish, unseen=self.tracker.unseen(),
-                warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version))
+                warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
+                vehicle=cfg.vehicle_model))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit(ReplanFailed(reason=reason, error=self._replan_error))
@@ -396,14 +516,23 @@ class Coordinator:
         held = time.monotonic_ns()
         new_losses = self._take_early_losses()
         new_losses += [l for l in (self._declare(f.vehicle, "assignment", held, f.error) for f in failed) if l]
+        # What each survivor holds, as its bridge confirmed it: not what was sent.
+        holders = {e.vehicle for e in self.bus.history
+                   if isinstance(e, AssignmentHeld) and e.version == self.version}
+        holding = tuple(v for v in survivors if v in holders)
         rec = ReplanRecord(version=self.version, reason=reason, lost=trigger, survivors=tuple(survivors),
                            detected_ns=detected, started_ns=t_start, held_ns=held, plan_seconds=outcome.wall_s,
-                           failed=tuple(f.vehicle for f in failed), unseen_cells=int(self.tracker.unseen().sum()),
-                           track_index=marks)
+                           failed=tuple(v for v in survivors if v not in holders),
+                           unseen_cells=int(self.tracker.unseen().sum()), track_index=marks, held=holding,
+                           readmitted=readmitted)
         self.replans.append(rec)
+        for i, a in enumerate(self.readmissions):
+            if a.vehicle in readmitted and a.version is None and a.vehicle in holders:
+                self.readmissions[i] = replace(a, version=self.version)
         self._emit(Replanned(version=self.version, reason=reason, lost=trigger, survivors=tuple(survivors),
                              latency_s=round(rec.latency_s, 3), plan_s=round(outcome.wall_s, 3),
-                             unseen_cells=rec.unseen_cells, failed=rec.failed))
+                             unseen_cells=rec.unseen_cells, failed=rec.failed, held=holding,
+                             readmitted=readmitted))
         return new_losses
 
     def _record(self) -> RunRecord:
@@ -415,9 +544,11 @@ class Coordinator:
         t = self.tracker
         return RunRecord(area=self.area, target=t.target, seen=t.seen.copy(), tracks=t.track_arrays(),
                          plans=tuple(self.plans), replans=tuple(self.replans),
-                         losses=tuple(self.detector.lost.values()), ignored_signals=tuple(self.detector.ignored),
+                         losses=self.detector.losses, ignored_signals=tuple(self.detector.ignored),
+                         readmissions=tuple(self.readmissions), outages=tuple(self.detector.outages),
+                         suppressed_signals=tuple(self.detector.suppressed),
                          survivor_positions_m=positions, duration_s=(time.monotonic_ns() - self._start_ns) / 1e9,
-                         replan_error=self._replan_error)
+                         replan_error=self._replan_error, stalls=tuple(self.progress.stalls))
 
     def _finish(self, outcome: str) -> RunResult:
         self._fold_seen()

@@ -113,6 +113,47 @@ class VehicleLost(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class VehicleStalled(FleetEvent):
+    """A vehicle alive but not progressing (``reason``: ``no_progress`` or ``off_path``) on its way
+    to waypoint ``waypoint`` of plan ``version``, ``t_s`` into the run (see :mod:`fleet.progress`)."""
+
+    kind: ClassVar[str] = "stalled"
+    vehicle: str
+    reason: str
+    detail: str
+    version: int
+    waypoint: int
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class RecoveryTried(FleetEvent):
+    """A stalled vehicle told to drive on (``action`` ``skip``: from waypoint ``from_waypoint`` to
+    ``to_waypoint``); ``ok`` whether its bridge did it, else ``error``."""
+
+    kind: ClassVar[str] = "recovery"
+    vehicle: str
+    action: str
+    version: int
+    from_waypoint: int
+    to_waypoint: int
+    ok: bool
+    error: str = ""
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class StallCleared(FleetEvent):
+    """A stalled vehicle progresses again after its recovery (``detail``: how it showed)."""
+
+    kind: ClassVar[str] = "recovered"
+    vehicle: str
+    version: int
+    detail: str = ""
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
 class ReplanFailed(FleetEvent):
     """The planner raised on a replan; the rovers keep their last missions."""
 
@@ -123,7 +164,10 @@ class ReplanFailed(FleetEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class Replanned(FleetEvent):
-    """Every survivor holds its mission of plan ``version``, ``latency_s`` after the loss."""
+    """Plan ``version`` sent: ``held`` the vehicles that hold it (uploaded, verified, started),
+    ``failed`` the survivors that do not (they drive their previous mission, or were lost while it
+    was sent); ``latency_s`` from the loss to the last assignment's answer; ``readmitted`` the
+    vehicles taken back that this replan gives work to."""
 
     kind: ClassVar[str] = "replanned"
     version: int
@@ -134,6 +178,39 @@ class Replanned(FleetEvent):
     plan_s: float
     unseen_cells: int
     failed: tuple[str, ...] = ()
+    held: tuple[str, ...] = ()
+    readmitted: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class LinkChanged(FleetEvent):
+    """The coordinator's own Zenoh link: ``online`` (at the start, or back after ``down_s``) or
+    down (no router or peer reachable: nobody is declared lost until it returns). ``routers``
+    and ``peers`` are ``zid@locator``; ``grace_s`` the time the vehicles then have to reappear."""
+
+    kind: ClassVar[str] = "link"
+    online: bool
+    mode: str = ""
+    listening: tuple[str, ...] = ()
+    routers: tuple[str, ...] = ()
+    peers: tuple[str, ...] = ()
+    down_s: float | None = None
+    grace_s: float | None = None
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleReadmitted(FleetEvent):
+    """A lost vehicle heard again (token back, fresh heartbeat) taken back into the run at
+    (``x_m``, ``y_m``), ``away_s`` after it was lost; the next replan gives it a share of the unseen."""
+
+    kind: ClassVar[str] = "readmitted"
+    vehicle: str
+    lost_cause: str
+    away_s: float
+    x_m: float
+    y_m: float
+    t_s: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -150,7 +227,8 @@ class Finished(FleetEvent):
 
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
-                              VehicleLost, ReplanFailed, Replanned, Finished)
+                              VehicleLost, VehicleStalled, RecoveryTried, StallCleared, ReplanFailed, Replanned,
+                              LinkChanged, VehicleReadmitted, Finished)
 }
 
 

@@ -4,9 +4,17 @@
 - ``mtusp/fleet/<vehicle>/alive``    liveliness token, held while the autopilot heartbeat is fresh
 - ``mtusp/fleet/<vehicle>/mission``  queryable: the coordinator sends an assignment, the bridge
   uploads it and replies with the result
+- ``mtusp/fleet/<vehicle>/command``  queryable: a command for the rover now (skip to a waypoint: a
+  stalled rover's recovery); the bridge replies with the result
 - ``mtusp/fleet/<vehicle>/mavlink``  raw MAVLink frames seen by the bridge, for the log
 - ``mtusp/plan``                     the current plan (plan JSON plus version and reason)
 - ``mtusp/events``                   coordinator events (lost, replan, assigned, finished ...)
+
+Several fleets on one router: each opens its sessions with a namespace (``[zenoh] namespace``
+in the scenario, ``--namespace`` on the bridge, ``mtusp status`` and ``mtusp replay``). Zenoh
+then carries every key above as ``<namespace>/<key>`` (:func:`on_wire`) and strips it again on
+receipt, so the code spells keys as here and two fleets with the same vehicle ids never see
+each other's keys. The namespace is set in one place, :func:`fleet.zconfig.build_config`.
 """
 
 from __future__ import annotations
@@ -29,6 +37,20 @@ def check_vehicle_id(vehicle: str) -> str:
     return vehicle
 
 
+def check_namespace(namespace: str) -> str:
+    """Return ``namespace`` if it is a valid key prefix (chunks of letters, digits, '_', '-', '.'
+    joined by '/'), else raise ValueError."""
+    chunks = str(namespace).split("/")
+    if not namespace or any(not c or not all(ch.isalnum() or ch in "_-." for ch in c) for c in chunks):
+        raise ValueError(f"namespace {namespace!r} must be '/'-separated chunks of letters, digits, '_', '-' or '.'")
+    return namespace
+
+
+def on_wire(key: str, namespace: str | None = None) -> str:
+    """The key as it travels through routers: ``<namespace>/<key>`` (``key`` itself without one)."""
+    return f"{check_namespace(namespace)}/{key}" if namespace else key
+
+
 def status(vehicle: str) -> str:
     return f"{PREFIX}/{check_vehicle_id(vehicle)}/status"
 
@@ -39,6 +61,10 @@ def alive(vehicle: str) -> str:
 
 def mission(vehicle: str) -> str:
     return f"{PREFIX}/{check_vehicle_id(vehicle)}/mission"
+
+
+def command(vehicle: str) -> str:
+    return f"{PREFIX}/{check_vehicle_id(vehicle)}/command"
 
 
 def mavlink(vehicle: str) -> str:

@@ -31,6 +31,7 @@ class PlanRequest:
     unseen: np.ndarray | None = None
     warm_start: object | None = None
     warm_start_version: int | None = None
+    vehicle: object | None = None  # mtusp.vehicle.VehicleModel the paths are made for (None: the default skid)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -66,13 +67,14 @@ def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
 
 def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
                 time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
-                warm_start=None):
-    """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again)."""
+                warm_start=None, vehicle=None):
+    """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again);
+    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default)."""
     import mtusp
 
     return mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
                       time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
-                      unseen=unseen, warm_start=warm_start)
+                      unseen=unseen, warm_start=warm_start, vehicle=vehicle)
 
 
 def make_plan(area, request: PlanRequest) -> PlanOutcome:
@@ -80,7 +82,7 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
     starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
     settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
                     alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
-                    seed=request.seed, unseen=request.unseen)
+                    seed=request.seed, unseen=request.unseen, vehicle=request.vehicle)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:

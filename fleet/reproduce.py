@@ -102,6 +102,7 @@ def reproduce(path, versions=None) -> list[Reproduction]:
     import mtusp
     from fleet.replan import run_planner
     from mission_io.mcaplog.reader import iter_records
+    from mtusp.vehicle import VehicleModel
 
     grid = None
     requests: dict[int, dict] = {}
@@ -134,7 +135,7 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         res = run_planner(area, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
                           alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
                           iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
-                          warm_start=warm)
+                          warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")))
         got = mtusp.Plan.from_json(res.plan.to_json()).to_json()  # in the form the log holds (as read back)
         logged = plans[v]["plan"]
         diff = ""

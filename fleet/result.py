@@ -41,6 +41,34 @@ class ReplanRecord:
     failed: tuple[str, ...]
     unseen_cells: int
     track_index: dict = field(default_factory=dict)  # vehicle -> track length when the replan began
+    held: tuple[str, ...] | None = None  # who holds this version (None: every survivor not in failed)
+    readmitted: tuple[str, ...] = ()  # vehicles taken back that this replan gives work to
+
+    @property
+    def holders(self) -> tuple[str, ...]:
+        """The survivors that hold this plan version (uploaded, verified, started)."""
+        if self.held is not None:
+            return self.held
+        return tuple(v for v in self.survivors if v not in self.failed)
+
+    def line(self) -> str:
+        """What each survivor holds, truthfully: one line for the summary."""
+        head = f"replan v{self.version} ({self.reason}"
+        if self.lost:
+            head += f", lost {', '.join(self.lost)}"
+        if self.readmitted:
+            head += f", re-admitted {', '.join(self.readmitted)}"
+        head += "): "
+        holders = self.holders
+        missing = [v for v in self.survivors if v not in holders]
+        if not holders:
+            return head + (f"FAILED: no survivor holds it ({', '.join(missing)} keep their previous missions "
+                           f"or were lost); planning {self.plan_seconds:.2f} s")
+        text = (f"{', '.join(holders)} hold new missions {self.latency_s:.2f} s after the loss"
+                if self.lost else f"{', '.join(holders)} hold new missions")
+        if missing:
+            text += f"; {', '.join(missing)} do not (assignment failed)"
+        return head + text + f" (planning {self.plan_seconds:.2f} s)"
 
     @property
     def latency_s(self) -> float:
@@ -73,6 +101,10 @@ class RunResult:
     duration_s: float = 0.0
     driven_m: dict = field(default_factory=dict)
     message: str = ""
+    stalls: tuple = ()  # fleet.progress.StallRecord: every stall, its recovery and how it ended
+    readmissions: tuple = ()  # fleet.readmit.Readmission: lost vehicles taken back
+    outages: tuple = ()  # fleet.dropout.Outage: the coordinator's own link down (monotonic ns)
+    suppressed_signals: tuple[tuple[str, str], ...] = ()  # (vehicle, cause) set aside while our link was down
 
     @property
     def ok(self) -> bool:
@@ -98,12 +130,22 @@ class RunResult:
                          f"plan v{self.plans[-1].version}")
             lines.append(line)
         lines.append(f"makespan driven (longest track): {self.driven_makespan_m:.1f} m in {self.duration_s:.1f} s wall")
+        for stall in self.stalls:
+            lines.append(stall.line())
         for loss in self.losses:
             lines.append(f"lost: {loss.vehicle} by {loss.cause} ({loss.detail})")
+        for o in self.outages:
+            lines.append(f"own zenoh link down {o.duration_s:.2f} s: nobody declared lost meanwhile"
+                         if o.duration_s is not None else "own zenoh link down at the end of the run")
+        if self.suppressed_signals:
+            lines.append(f"signals set aside while our own link was down: {len(self.suppressed_signals)}")
+        for a in self.readmissions:
+            lines.append(f"re-admitted: {a.vehicle} (lost by {a.lost_cause}) {a.away_s:.2f} s later at "
+                         f"({a.x_m:.1f}, {a.y_m:.1f})"
+                         + (f", given a share of the unseen in plan v{a.version}" if a.version else
+                            ", holding (no plan gave it work)"))
         for r in self.replans:
-            lines.append(f"replan v{r.version} ({r.reason}, lost {', '.join(r.lost) or '-'}): "
-                         f"{len(r.survivors)} survivors hold new missions {r.latency_s:.2f} s after the loss "
-                         f"(planning {r.plan_seconds:.2f} s)")
+            lines.append(r.line())
         if self.ignored_signals:
             lines.append(f"ignored late/duplicate signals: {len(self.ignored_signals)}")
         return lines
@@ -119,11 +161,17 @@ class RunResult:
             "driven_m": self.driven_m, "duration_s": self.duration_s,
             "losses": [{"vehicle": l.vehicle, "cause": l.cause, "detail": l.detail} for l in self.losses],
             "replans": [{"version": r.version, "reason": r.reason, "lost": list(r.lost),
-                         "survivors": list(r.survivors), "latency_s": r.latency_s,
+                         "survivors": list(r.survivors), "held": list(r.holders),
+                         "readmitted": list(r.readmitted), "latency_s": r.latency_s,
                          "plan_seconds": r.plan_seconds, "failed": list(r.failed)} for r in self.replans],
+            "readmissions": [{"vehicle": a.vehicle, "lost_cause": a.lost_cause, "away_s": a.away_s,
+                              "x_m": a.x_m, "y_m": a.y_m, "version": a.version} for a in self.readmissions],
+            "link_outages": [{"duration_s": o.duration_s} for o in self.outages],
+            "suppressed_signals": [list(s) for s in self.suppressed_signals],
             "plans": [{"version": p.version, "reason": p.reason, "plan_seconds": p.plan_seconds,
                        "makespan": p.makespan} for p in self.plans],
             "ignored_signals": [list(s) for s in self.ignored_signals],
+            "stalls": [s.to_json() for s in self.stalls],
         }
 
 
@@ -153,6 +201,10 @@ class RunRecord:
     survivor_positions_m: dict[str, tuple[float, float]]
     duration_s: float
     replan_error: str = ""
+    stalls: tuple = ()  # fleet.progress.StallRecord
+    readmissions: tuple = ()  # fleet.readmit.Readmission
+    outages: tuple = ()  # fleet.dropout.Outage
+    suppressed_signals: tuple[tuple[str, str], ...] = ()
 
 
 def _messages(unseen: int, replan_error: str) -> dict[str, str]:
@@ -199,4 +251,5 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
         plans=record.plans, replans=record.replans, losses=record.losses,
         ignored_signals=record.ignored_signals, tracks=record.tracks, seen=record.seen.copy(),
         duration_s=record.duration_s, driven_m={v: _length(t) for v, t in record.tracks.items()},
-        message=message)
+        message=message, stalls=tuple(record.stalls), readmissions=tuple(record.readmissions),
+        outages=tuple(record.outages), suppressed_signals=tuple(record.suppressed_signals))

@@ -36,7 +36,7 @@ from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem
 from mission_io.link import MavLink, mavutil
 
 __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission", "clear_mission",
-           "start_mission", "hold_if_driving", "is_driving", "compare_missions", "Progress"]
+           "start_mission", "hold_if_driving", "is_driving", "set_current_item", "compare_missions", "Progress"]
 
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
@@ -276,6 +276,20 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
         _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
         _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, mode, timeout_s, retries)
         _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)
+
+
+def set_current_item(link: MavLink, sysid: int, seq: int, *, timeout_s: float = 1.0, retries: int = 3,
+                     vehicle: str | None = None, heartbeat_timeout_s: float = 3.0) -> None:
+    """Make mission item ``seq`` the current one (``MAV_CMD_DO_SET_MISSION_CURRENT``, acknowledged):
+    a rover driving in AUTO turns to it at once (the items before it are skipped)."""
+    _check_timing(timeout_s, retries)
+    if not isinstance(seq, int) or seq < 0:
+        raise MissionInputError(f"mission item seq={seq!r} must be an integer >= 0")
+    who = _name(vehicle, sysid)
+    with link.target_lock(sysid):
+        compid = _compid(link, sysid, who, f"set current item {seq}", heartbeat_timeout_s)
+        _command(link, sysid, compid, who, f"set current item {seq}", _M.MAV_CMD_DO_SET_MISSION_CURRENT,
+                 (float(seq),), timeout_s, retries)
 
 
 def is_driving(link: MavLink, sysid: int, flavour: str | None = None) -> bool:

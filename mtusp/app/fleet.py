@@ -73,12 +73,42 @@ def _printer(t0: float):
         elif isinstance(ev, e.VehicleLost):
             print(f"{t} {ev.vehicle} LOST: {ev.cause} ({ev.detail})")
         elif isinstance(ev, e.Replanned):
-            print(f"{t} replanned v{ev.version}: survivors {', '.join(ev.survivors)} hold new missions "
-                  f"{ev.latency_s:.2f} s after the loss ({ev.unseen_cells} cells left to see)")
+            print(f"{t} {replanned_line(ev)}")
+        elif isinstance(ev, e.LinkChanged):
+            print(f"{t} {link_line(ev)}")
+        elif isinstance(ev, e.VehicleReadmitted):
+            print(f"{t} {ev.vehicle} RE-ADMITTED: heard again {ev.away_s:.2f} s after its loss ({ev.lost_cause}), "
+                  f"at ({ev.x_m:.1f}, {ev.y_m:.1f}); replanning with it")
         elif isinstance(ev, e.Finished):
             print(f"{t} finished: {ev.outcome}, coverage {100 * ev.coverage:.1f}%")
         sys.stdout.flush()
     return on_event
+
+
+def replanned_line(ev) -> str:
+    """What each survivor of a replan holds, as the bridges confirmed it."""
+    held = ev.held if ev.held or ev.failed else tuple(v for v in ev.survivors if v not in ev.failed)
+    missing = [v for v in ev.survivors if v not in held]
+    extra = f", re-admitted {', '.join(ev.readmitted)}" if ev.readmitted else ""
+    if not held:
+        return (f"replan v{ev.version} FAILED{extra}: no survivor holds it ({', '.join(missing)} keep their "
+                f"previous missions or were lost; {ev.unseen_cells} cells left to see)")
+    after = f" {ev.latency_s:.2f} s after the loss" if ev.lost else ""
+    line = f"replanned v{ev.version}{extra}: {', '.join(held)} hold new missions{after}"
+    if missing:
+        line += f"; {', '.join(missing)} do not (assignment failed)"
+    return line + f" ({ev.unseen_cells} cells left to see)"
+
+
+def link_line(ev) -> str:
+    """The coordinator's own Zenoh link: where it listens and who it is connected to, or that it is down."""
+    if not ev.online:
+        return "zenoh link DOWN: no router or peer reachable; nobody is declared lost until it returns"
+    where = (f"zenoh {ev.mode}: listening on {', '.join(ev.listening) or 'nothing'}; "
+             f"routers {', '.join(ev.routers) or '-'}; peers {', '.join(ev.peers) or '-'}")
+    if ev.down_s is not None:
+        return f"zenoh link back after {ev.down_s:.2f} s ({where}); {ev.grace_s:g} s for the rovers to reappear"
+    return where
 
 
 def _print_outputs(result, outputs) -> None:
@@ -121,7 +151,9 @@ def cmd_run(args) -> int:
                               config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms,
                               default_listen=("tcp/127.0.0.1:37447",))
     listen = zenoh.listen
-    config = sc.coordinator_config()
+    import dataclasses
+
+    config = dataclasses.replace(sc.coordinator_config(), vehicle_model=sc.vehicle_model, keep_params=sc.keep_params)
     t0 = time.monotonic()
     print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen)}")
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,

@@ -85,7 +85,8 @@ class Survey:
                                origin_lat_deg=self.frame.lat_deg, origin_lon_deg=self.frame.lon_deg,
                                origin_alt_m=self.frame.alt_m, bearing_deg=self.frame.bearing_deg,
                                flavour=v.flavour, status_hz=self.bridge_status_hz,
-                               heartbeat_timeout_s=self.heartbeat_timeout_s, zenoh=self.bridge_zenoh())
+                               heartbeat_timeout_s=self.heartbeat_timeout_s, zenoh=self.bridge_zenoh(),
+                               vehicle_model=self.config.vehicle_model, keep_params=self.config.keep_params)
             self.bridges[v.id] = BridgeProcess.spawn(cfg, self.out_dir / f"bridge-{v.id}.log",
                                                      verbose=self.verbose_bridges)
 

@@ -1,0 +1,213 @@
+"""Progress monitoring: stalled rovers are noticed, recovered or given up.
+
+First the monitor's decisions on status records written here (time passed in, no sleeping),
+then a mock fleet run (rover processes, bridges, Zenoh) in which one rover's wheels are stuck.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from fleet.events import RecoveryTried, StallCleared, VehicleStalled
+from fleet.progress import NO_PROGRESS, OFF_PATH, Observation, ProgressConfig, ProgressMonitor, Route
+from fleet.records import Assignment, VehicleStatus
+
+S = 1_000_000_000  # ns per second
+ROUTE = ((0.0, 0.0), (2.0, 0.0), (2.0, 10.0), (6.0, 10.0))
+
+
+class Harness:
+    """A monitor with recording callbacks; ``skip_ok`` decides what the bridge answers."""
+
+    def __init__(self, time_scale=1.0, skip_ok=True, **config):
+        self.events, self.skips, self.lost = [], [], []
+        self.skip_ok = skip_ok
+        self.mon = ProgressMonitor(ProgressConfig(**config), speed_m_s=1.0, clearance_m=0.2, robot_radius_m=0.1,
+                                   time_scale=time_scale, emit=self.events.append, skip=self._skip,
+                                   declare=self._declare)
+        self.assignment = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE)
+
+    def _skip(self, v, version, to):
+        self.skips.append((v, version, to))
+        return (True, "") if self.skip_ok else (False, "no reply (bridge gone?)")
+
+    def _declare(self, v, t, detail):
+        self.lost.append((v, t, detail))
+        return ("loss", v)
+
+    def at(self, t_s, x, y, reached=-1, version=3, finished=False):
+        st = VehicleStatus(vehicle="ugv1", sysid=1, time_ns=0, x_m=x, y_m=y, waypoint_reached=reached,
+                           plan_version=version, mission_finished=finished)
+        return self.mon.check(int(t_s * S), {"ugv1": Observation(st, self.assignment)})
+
+    def kinds(self):
+        return [type(e).__name__ for e in self.events]
+
+
+def test_route_locates_along_and_across_the_legs_it_drives():
+    r = Route.of(ROUTE)
+    assert r.target(-1) == 1 and r.target(0) == 1 and r.target(1) == 2 and r.target(9) == 3
+    arc, off = r.locate(2.3, 5.0, 2)
+    assert arc == pytest.approx(7.0) and off == pytest.approx(0.3)
+    assert r.leg_m(2) == pytest.approx(10.0)
+
+
+def test_window_is_three_leg_times_plus_margin_never_under_ten_seconds():
+    h = Harness()
+    assert h.mon.window_s(1.0) == 10.0            # 3 x 1 s + 5 s < 10 s
+    assert h.mon.window_s(10.0) == pytest.approx(35.0)
+
+
+def test_a_rover_that_does_not_move_is_stalled_skipped_then_given_up():
+    h = Harness()
+    assert h.at(0.0, 2.0, 0.4, reached=1) == []   # on leg 1 -> 2 (10 m: window 35 s)
+    assert h.at(34.0, 2.0, 0.6, reached=1) == [] and h.events == []
+    assert h.at(35.5, 2.0, 0.6, reached=1) == []  # stalled: skip to waypoint 3
+    assert h.kinds() == ["VehicleStalled", "RecoveryTried"]
+    stalled, tried = h.events
+    assert stalled.reason == NO_PROGRESS and stalled.waypoint == 2 and stalled.version == 3
+    assert tried.ok and (tried.from_waypoint, tried.to_waypoint) == (2, 3) and h.skips == [("ugv1", 3, 3)]
+    # second window: from where it stands to waypoint 3 (about 10.8 m: 37 s)
+    assert h.at(60.0, 2.0, 0.6, reached=1) == []
+    assert h.at(75.0, 2.0, 0.6, reached=1) == [("loss", "ugv1")]
+    (v, t, detail), = h.lost
+    assert v == "ugv1" and "no_progress" in detail and "skip to waypoint 3" in detail
+    rec, = h.mon.stalls
+    assert rec.outcome == "lost" and rec.recovery == "skip 2 -> 3" and rec.recovery_ok
+
+
+def test_progress_along_the_route_or_a_waypoint_keeps_it_going():
+    h = Harness()
+    h.at(0.0, 2.0, 0.4, reached=1)
+    for k in range(1, 16):                      # 0.6 m every 20 s: slow, but progress
+        assert h.at(20.0 * k, 2.0, 0.4 + 0.6 * k, reached=1) == []
+    for k in range(16, 21):                     # waypoint 2 reached, on along the last leg
+        assert h.at(20.0 * k, 2.0 + 0.6 * (k - 15), 10.0, reached=2) == []
+    assert h.events == []
+
+
+def test_a_recovered_rover_is_cleared_and_tracked_again():
+    h = Harness()
+    h.at(0.0, 0.5, 0.0, reached=0)              # leg 0 -> 1, 2 m: window 11 s
+    h.at(11.5, 0.5, 0.0, reached=0)
+    assert h.kinds() == ["VehicleStalled", "RecoveryTried"] and h.skips == [("ugv1", 3, 2)]
+    h.at(14.0, 2.0, 1.0, reached=0)             # drove on towards waypoint 2: 2.5 m along the route
+    assert h.kinds()[-1] == "StallCleared" and h.lost == []
+    assert h.mon.stalls[0].outcome == "recovered"
+
+
+def test_off_the_path_for_two_seconds_is_a_stall():
+    h = Harness()
+    h.at(0.0, 2.0, 1.0, reached=1)
+    h.at(1.0, 3.0, 2.0, reached=1)              # 1.0 m off: tolerance 0.2 + 0.1 + 0.5 = 0.8 m
+    assert h.at(2.5, 3.0, 3.0, reached=1) == [] and h.events == []
+    h.at(3.1, 3.0, 3.5, reached=1)
+    assert [type(e) for e in h.events] == [VehicleStalled, RecoveryTried]
+    assert h.events[0].reason == OFF_PATH and "tolerance 0.80 m" in h.events[0].detail
+
+
+def test_windows_are_simulated_seconds():
+    h = Harness(time_scale=5.0)                  # 10 s simulated are 2 s of wall clock
+    h.at(0.0, 0.5, 0.0, reached=0)
+    h.at(1.9, 0.5, 0.0, reached=0)
+    assert h.events == []
+    h.at(2.3, 0.5, 0.0, reached=0)
+    assert isinstance(h.events[0], VehicleStalled)
+
+
+def test_an_upload_under_way_or_a_finished_mission_is_not_judged():
+    h = Harness()
+    h.at(0.0, 0.5, 0.0, reached=0, version=2)    # still on the old plan
+    h.at(100.0, 0.5, 0.0, reached=0, version=2)
+    h.at(100.0, 6.0, 10.0, reached=3, finished=True)
+    h.at(500.0, 6.0, 10.0, reached=3, finished=True)
+    assert h.events == []
+
+
+def test_a_failed_skip_is_reported_and_the_rover_given_up_after_the_second_window():
+    h = Harness(skip_ok=False)
+    h.at(0.0, 0.5, 0.0, reached=0)
+    h.at(12.0, 0.5, 0.0, reached=0)
+    assert not h.events[1].ok and h.events[1].error.startswith("no reply")
+    h.at(40.0, 0.5, 0.0, reached=0)            # second window: 10.1 m to waypoint 2, 35 s
+    assert h.lost == []
+    h.at(48.0, 0.5, 0.0, reached=0)
+    assert len(h.lost) == 1 and not h.mon.stalls[0].recovery_ok
+
+
+def test_after_max_recoveries_a_stall_is_given_up_at_once():
+    h = Harness(max_recoveries=0)
+    h.at(0.0, 0.5, 0.0, reached=0)
+    assert h.at(12.0, 0.5, 0.0, reached=0) == [("loss", "ugv1")]
+    assert h.kinds() == ["VehicleStalled"] and h.skips == []
+
+
+def test_disabled_monitor_judges_nothing():
+    h = Harness(enabled=False)
+    h.at(0.0, 0.5, 0.0, reached=0)
+    h.at(500.0, 0.5, 0.0, reached=0)
+    assert h.events == []
+
+
+def test_bad_config_names_the_value():
+    with pytest.raises(ValueError, match="min_window_s"):
+        ProgressConfig(min_window_s=0)
+
+
+# -- a mock fleet with a stuck rover ---------------------------------------------------------
+
+def test_stuck_rover_in_a_mock_fleet_is_recovered_or_given_up_and_the_run_completes(tmp_path):
+    import mtusp
+    from fleet.coordinator import CoordinatorConfig
+    from fleet.events import Finished, Replanned, VehicleLost
+    from fleet.mock import MockFleet, RoverSpec
+    from fleet.scenario import VehicleEntry
+    from fleet.zconfig import ZenohSettings, loopback_endpoint
+    from mission_io.geodesy import GeoFrame
+    from mission_io.mcaplog import iter_records
+    from mtusp.app.demo import depot_starts
+    from mtusp.app.launch import Survey
+    import json
+
+    scale = 10.0
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    ids = ["ugv1", "ugv2", "ugv3"]
+    specs = []
+    for i, (x, y) in enumerate(depot_starts(area, 3)):
+        lat, lon, alt = frame.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, speed_m_s=2.0,
+                               time_scale=scale, stuck_at_s=0.0 if ids[i] == "ugv2" else None,
+                               upload_item_interval_ms=2.0))
+    config = CoordinatorConfig(sensor_range_m=8.0, plan_seconds=1.0, replan_seconds=0.3, seed=1,
+                               run_timeout_s=90.0, time_scale=scale, vehicle_model=mtusp.vehicle.VehicleModel(
+                                   speed_m_s=2.0))
+    with MockFleet.spawn(specs, transport="udp") as mocks:
+        vehicles = [VehicleEntry(v, r.url, r.sysid) for v, r in zip(ids, mocks.rovers)]
+        with Survey(area, frame, vehicles, config, tmp_path,
+                    zenoh=ZenohSettings(listen=(loopback_endpoint(),))) as survey:
+            result = survey.run()
+            out = survey.write_outputs("stuck")
+    events = survey.coordinator.bus.history
+    assert result.outcome == "complete" and result.coverage == 1.0, result.message
+    about = [e for e in events if getattr(e, "vehicle", None) == "ugv2" and isinstance(
+        e, (VehicleStalled, RecoveryTried, StallCleared, VehicleLost))]
+    assert [type(e) for e in about] == [VehicleStalled, RecoveryTried, VehicleLost], about
+    stalled, tried, lost = about
+    assert stalled.reason == NO_PROGRESS and stalled.version == 1
+    assert tried.ok, tried.error                         # the bridge set the next item current
+    assert lost.cause == "stalled" and "skip to waypoint" in lost.detail
+    replans = [e for e in events if isinstance(e, Replanned)]
+    assert replans and replans[0].lost == ("ugv2",) and set(replans[0].survivors) == {"ugv1", "ugv3"}
+    assert events.index(lost) < events.index(replans[0]) < events.index(
+        next(e for e in events if isinstance(e, Finished)))
+    # the summary and the log name it
+    assert [(l.vehicle, l.cause) for l in result.losses] == [("ugv2", "stalled")]
+    assert any(line.startswith("stalled: ugv2") and "given up" in line for line in result.summary_lines())
+    summary = json.loads(out.summary_json.read_text())
+    assert summary["stalls"][0]["vehicle"] == "ugv2" and summary["stalls"][0]["outcome"] == "lost"
+    logged = [json.loads(r.data) for r in iter_records(out.mcap) if r.topic == "/events"]
+    kinds = [(e["kind"], e.get("vehicle")) for e in logged]
+    assert ("stalled", "ugv2") in kinds and ("recovery", "ugv2") in kinds and ("lost", "ugv2") in kinds
+    # every plan was made for the run's vehicle model
+    assert all(p.plan.to_json()["vehicle"]["speed_m_s"] == 2.0 for p in result.plans)
