@@ -20,6 +20,7 @@ from typing import Callable
 from fleet.mock import geo
 from fleet.mock import items as it
 from fleet.mock.dynamics import Driver
+from fleet.mock.params import ParamTable
 from fleet.mock.items import MissionItem
 
 IDLE, RUNNING, STOPPED, COMPLETE = "idle", "running", "stopped", "complete"
@@ -218,7 +219,6 @@ class Navigator:
 
     def _driver(self, kin: Kinematics) -> Driver:
         if kin.driver is None:                  # a bare Kinematics (tests): default skid rover
-            from fleet.mock.params import ParamTable
             table = ParamTable.defaults(self.flavour, speed_m_s=kin.speed_m_s, radius_m=self.acceptance_radius_m)
             kin.driver = Driver(table.drive)
         return kin.driver
@@ -271,6 +271,8 @@ class Navigator:
                 continue
             if item.command not in _NAV_COMMANDS:
                 self._do_command(item, kin)
+                if self.flavour == "ardupilot":   # Rover's verify_command_callback reports do-items too
+                    self._emit("item_done", index=index, command=item.command)
                 index += 1
                 continue
             if item.command not in self._supported:

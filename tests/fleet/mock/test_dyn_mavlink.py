@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 import time
 
+import pytest
+
 from fleet.mock import MockFleet, RoverSpec
 
 LAT, LON = 47.3977, 8.5456
@@ -44,7 +46,7 @@ def test_parameters_have_rover_47_names_types_and_frame_defaults(gcs):
             for g, sysid, value in ((car, 1, car_value), (skid, 2, skid_value)):
                 m = _read(g, name, sysid)
                 assert m is not None, name
-                assert m.param_value == pytest_approx(value) and m.param_type == kind, (name, m)
+                assert m.param_value == pytest.approx(value, abs=1e-6) and m.param_type == kind, (name, m)
                 assert m.param_index == 65535                       # answered by name, as ArduPilot does
         car.mav.param_request_read_send(1, 1, b"SYSID_THISMAV", -1)  # gone in 4.7: no answer
         assert car.recv("PARAM_VALUE", 0.5, cond=lambda m: m.param_id == "SYSID_THISMAV", sysid=1) is None
@@ -55,11 +57,6 @@ def test_parameters_have_rover_47_names_types_and_frame_defaults(gcs):
         car.mav.param_set_send(1, 1, b"MIS_RESTART", 1, 2)
         m = car.recv("PARAM_VALUE", 2, cond=lambda m: m.param_id == "MIS_RESTART", sysid=1)
         assert m.param_value == 1 and m.param_index == 65535
-
-
-def pytest_approx(value):
-    import pytest
-    return pytest.approx(value, abs=1e-6)
 
 
 def test_param_set_changes_the_driving_speed(gcs):
