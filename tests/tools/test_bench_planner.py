@@ -4,6 +4,7 @@ the peer suite: its instances, the stock peer (greedy viewpoint cover + OR-Tools
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -193,7 +194,8 @@ def test_peer_plan_verifies_and_keeps_its_viewpoints():
 def test_peer_suite_runner_writes_both_solvers_and_the_ratio(tmp_path, capsys):
     pytest.importorskip("ortools")
     out = tmp_path / "peer.json"
-    assert main(["--suite", "peer", "--instances", "random-32-s1", "--budgets", "1", "--out", str(out)]) == 0
+    assert main(["--suite", "peer", "--instances", "random-32-s1", "--budgets", "1", "--solvers", "peer,ours",
+                 "--out", str(out)]) == 0
     results = json.loads(out.read_text())["results"]
     assert [r["solver"] for r in results] == ["peer", "ours"]
     for r in results:
@@ -203,4 +205,4 @@ def test_peer_suite_runner_writes_both_solvers_and_the_ratio(tmp_path, capsys):
         assert r["target_cells"] == results[0]["target_cells"] > 0
     printed = capsys.readouterr().out
     ratio = results[1]["makespan_m"] / results[0]["makespan_m"]
-    assert f"{ratio:.3f}" in printed and "geometric mean of ours / peer at 1 s" in printed
+    assert f"{ratio:.3f}" in printed and re.search(r"geometric mean of ours / .*peer at 1 s", printed)
