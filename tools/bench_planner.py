@@ -19,6 +19,10 @@ alpha = 1 (min-max), free finish.
 3. **Peak memory.** Every measurement runs in a fresh subprocess; it reports its own peak resident
    set size (``ru_maxrss`` of itself) and that of its children (the distance workers' pool), in MiB.
 
+``--suite peer`` (issue 10) is another benchmark: ours against the stock peer of tools/peer_stock.py (greedy
+viewpoint cover + OR-Tools routing) on the instances of tools/instances.py, each solver in a fresh subprocess at equal
+wall-time budgets; see docs/benchmarks.md.
+
 Run: ``python tools/bench_planner.py --out bench_planner.json`` (about 15 minutes on 2 cores);
 ``--quick`` runs the two small maps with a 3 s budget, one first-plan repeat (about a minute).
 """
@@ -236,8 +240,28 @@ def job_peer_suite(name: str, solver: str, budget: float, seed: int) -> dict:
                    sets=getattr(stats, "sets", None), own_check_ok=getattr(getattr(res, "report", None), "ok", None),
                    viewpoints=sum(len(getattr(v, "surveillance", ())) for v in res.plan.vehicles))
         paths = {v.id: np.asarray(v.waypoints, dtype=float) for v in res.plan.vehicles}
+    elif solver == "cover":  # the paper's cover as an OR-Tools set TSP (tools/ortools_model.py), set-up included
+        from mtusp.planner import prepare
+        from mtusp.taut import build_polyline
+        from tools.ortools_model import solve
+
+        t = time.monotonic()
+        cov = prepare(inst.area, list(inst.starts), inst.sensor_range_m, method="tabu")
+        run = solve(cov, t + budget, budget_start=t)
+        paths = {}
+        if run.routes is not None:
+            for v, nodes in enumerate(run.routes):
+                wps, _ = build_polyline(inst.area, cov.oracle, inst.starts[v], cov.start_nodes[v], list(nodes), None)
+                paths[f"ugv{v + 1}"] = wps
+        wall = time.monotonic() - t
+        out.update(wall_s=round(wall, 3), status=run.status, sets=len(cov.cover), solutions=len(run.solutions),
+                   first_plan_s=round(run.solutions[0][0], 3) if run.solutions else None,
+                   viewpoints=sum(len(r) for r in run.routes) if run.routes is not None else None)
+        if not paths:
+            out.update(makespan_m=None, ok=False, **_memory())
+            return out
     else:
-        raise ValueError(f"unknown solver {solver!r}: use peer or ours")
+        raise ValueError(f"unknown solver {solver!r}: use peer, cover or ours")
     out.update(_peer_memory_and_check(inst, paths, targets))
     return out
 
@@ -261,43 +285,56 @@ def geomean(values: list[float]) -> float | None:
 
 
 def summarize_peer(results: list[dict]) -> list[str]:
-    """The comparison table: per instance and budget, the peer, ours, ratio ours / peer; geometric means."""
+    """Per instance and budget: the stock peer, the cover peer (if run), ours, ours / the better peer; geomeans."""
     rows: dict = {}
     for r in results:
         key = (r["instance"], r.get("budget_s", r.get("budget")))
         rows.setdefault(key, {})[r["solver"]] = r
-    lines = ["peer (greedy viewpoint cover + OR-Tools) against ours, makespan in m (polyline, mtusp.verify), "
-             "ratio = ours / peer; wall = the call, set-up included; proc = the whole subprocess; "
-             "MiB = peak RSS (+ largest child)",
-             f"{'instance':<17} {'cells':>7} {'N':>2} {'R':>3} {'T s':>4} {'peer m':>8} {'ours m':>8} {'ratio':>6} "
-             f"{'ok p/o':>7} {'first s p/o':>11} {'wall s p/o':>11} {'proc s p/o':>11} {'MiB p/o':>13}  notes"]
+    lines = ["stock peer (greedy viewpoint cover + OR-Tools), cover peer (the paper's cover as an OR-Tools set TSP) "
+             "and ours, makespan in m (polyline, mtusp.verify); ratio = ours / the better valid peer; "
+             "wall = the call, set-up included; MiB = peak RSS (+ largest child)",
+             f"{'instance':<17} {'cells':>7} {'N':>2} {'R':>3} {'T s':>4} {'peer m':>8} {'cover m':>8} {'ours m':>8} "
+             f"{'ratio':>6} {'ok':>5} {'first s p/c/o':>15} {'wall s p/c/o':>16} {'MiB p/c/o':>15}  notes"]
     by_budget: dict = {}
-    for (name, budget), pair in rows.items():
-        p, o = pair.get("peer"), pair.get("ours")
-        errs = [f"{k}: {v['error']}" for k, v in pair.items() if "error" in v]
-        if errs or p is None or o is None:
+
+    def f(r, k, spec="{:.1f}"):
+        return "-" if r is None else _fmt(r.get(k), spec)
+
+    for (name, budget), group in sorted(rows.items(), key=lambda kv: (kv[0][1], list(rows).index(kv[0]))):
+        p, c, o = group.get("peer"), group.get("cover"), group.get("ours")
+        errs = [f"{k}: {v['error']}" for k, v in group.items() if "error" in v]
+        if errs or o is None or (p is None and c is None):
             lines.append(f"{name:<17} {'':>7} {'':>2} {'':>3} {budget:>4g} ERROR {'; '.join(errs) or 'missing run'}")
             continue
-        ratio = o["makespan_m"] / p["makespan_m"] if (p["ok"] and o["ok"] and p["makespan_m"] > 0) else None
+        peers = [r["makespan_m"] for r in (p, c) if r is not None and r.get("ok") and r.get("makespan_m")]
+        ratio = o["makespan_m"] / min(peers) if (peers and o["ok"]) else None
         if ratio is not None:
             by_budget.setdefault(budget, []).append(ratio)
-        shape = "x".join(map(str, p["shape"]))
-
-        def pair_of(k: str, spec: str = "{:.1f}") -> str:
-            return f"{_fmt(p.get(k), spec)}/{_fmt(o.get(k), spec)}"
-
-        mem = (f"{p['peak_rss_mib']:.0f}/{o['peak_rss_mib']:.0f}"
-               + (f"+{o['peak_rss_children_mib']:.0f}" if o["peak_rss_children_mib"] else ""))
-        notes = (f"peer {p['viewpoints']} vp ({p['singletons']} single{', cover cut' if p['cover_truncated'] else ''}),"
-                 f" {p['solutions']} sols; ours {o['viewpoints']} vp, {_fmt(o['iterations'], '{}')} it")
-        lines.append(f"{name:<17} {shape:>7} {p['vehicles']:>2} {p['sensor_range_m']:>3.0f} {budget:>4g} "
-                     f"{p['makespan_m']:>8.1f} {o['makespan_m']:>8.1f} {_fmt(ratio, '{:.3f}'):>6} "
-                     f"{('yes' if p['ok'] else 'NO') + '/' + ('yes' if o['ok'] else 'NO'):>7} "
-                     f"{pair_of('first_plan_s', '{:.2f}'):>11} {pair_of('wall_s'):>11} {pair_of('process_s'):>11} "
-                     f"{mem:>13}  {notes}")
+        ref = p or c
+        shape = "x".join(map(str, ref["shape"]))
+        oks = "".join("-" if r is None else ("y" if r.get("ok") else "N") for r in (p, c, o))
+        mem = "/".join(f(r, "peak_rss_mib", "{:.0f}") for r in (p, c, o)) + (
+            f"+{o['peak_rss_children_mib']:.0f}" if o.get("peak_rss_children_mib") else "")
+        notes = (f"peer {p['viewpoints']} vp; " if p else "") + f"ours {o.get('viewpoints')} vp, " \
+            f"{_fmt(o.get('iterations'), '{}')} it"
+        lines.append(f"{name:<17} {shape:>7} {ref['vehicles']:>2} {ref['sensor_range_m']:>3.0f} {budget:>4g} "
+                     f"{f(p, 'makespan_m'):>8} {f(c, 'makespan_m'):>8} {o['makespan_m']:>8.1f} "
+                     f"{_fmt(ratio, '{:.3f}'):>6} {oks:>5} "
+                     f"{'/'.join(f(r, 'first_plan_s', '{:.2f}') for r in (p, c, o)):>15} "
+                     f"{'/'.join(f(r, 'wall_s') for r in (p, c, o)):>16} {mem:>15}  {notes}")
     for budget, ratios in by_budget.items():
-        lines.append(f"geometric mean of ours / peer at {budget:g} s: {geomean(ratios):.3f} over {len(ratios)} "
-                     f"instances (best {min(ratios):.3f}, worst {max(ratios):.3f})")
+        lines.append(f"geometric mean of ours / the better peer at {budget:g} s: {geomean(ratios):.3f} over "
+                     f"{len(ratios)} instances (best {min(ratios):.3f}, worst {max(ratios):.3f})")
+    ours = {(r["instance"], r.get("budget_s")): r for r in results if r.get("solver") == "ours" and r.get("ok")}
+    budgets = sorted({b for _, b in ours})
+    if len(budgets) > 1:
+        top = budgets[-1]
+        for b in budgets[:-1]:
+            rel = [ours[(n, b)]["makespan_m"] / ours[(n, top)]["makespan_m"] for n, bb in ours
+                   if bb == b and (n, top) in ours]
+            if rel:
+                lines.append(f"convergence: ours at {b:g} s / ours at {top:g} s: worst {max(rel):.3f}, "
+                             f"geometric mean {geomean(rel):.3f} over {len(rel)} instances")
     return lines
 
 
@@ -319,8 +356,12 @@ def main_peer(args, ap) -> int:
     meta = {"argv": sys.argv, "suite": "peer", "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             "cpus": os.cpu_count(), "python": sys.version.split()[0], "ortools": ortools.__version__,
             **_git_state()}
+    solvers = args.solvers.split(",") if getattr(args, "solvers", None) else ["peer", "cover", "ours"]
+    for s_ in solvers:
+        if s_ not in ("peer", "cover", "ours"):
+            ap.error(f"unknown solver {s_!r}; choose from peer, cover, ours")
     specs = [{"kind": "peer", "instance": n, "solver": s, "budget": b, "seed": seed}
-             for b in budgets for n in names for s in ("peer", "ours")]
+             for b in budgets for n in names for s in solvers]
     results = []
     for k, spec in enumerate(specs):
         label = " ".join(f"{key}={val}" for key, val in spec.items())
@@ -457,6 +498,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="compute every distance for OR-Tools (counts against its budget) instead of hub bounds")
     ap.add_argument("--quick", action="store_true", help="small maps, 3 s budget, one first-plan repeat")
     ap.add_argument("--out", type=Path, default=None, help="write all results as JSON here")
+    ap.add_argument("--solvers", default=None,
+                    help="--suite peer: comma-separated from peer (stock), cover (OR-Tools on the paper's cover), ours "
+                         "(default all three)")
     ap.add_argument("--suite", choices=("ortools", "peer"), default="ortools",
                     help="ortools: ours and the paper's method against OR-Tools models of our cover (issue 2); "
                          "peer: ours against the stock peer of tools/peer_stock.py on tools/instances.py (issue 10)")

@@ -269,14 +269,8 @@ def plan_peer(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: flo
     params.time_limit.FromMilliseconds(int(limit * 1000))
     sol = routing.SolveWithParameters(params)
     t4 = time.monotonic()
-    status = str(routing.status())
-    try:
-        from ortools.constraint_solver import routing_enums_pb2 as enums
-
-        names = {v.number: v.name for v in enums.RoutingSearchStatus.DESCRIPTOR.enum_types[0].values}
-        status = names.get(routing.status(), status).removeprefix("ROUTING_").lower()
-    except (AttributeError, IndexError):
-        pass
+    names = {v.number: v.name for v in routing_enums_pb2.RoutingSearchStatus.DESCRIPTOR.enum_types[0].values}
+    status = names.get(routing.status(), str(routing.status())).removeprefix("ROUTING_").lower()
     if sol is None:
         raise RuntimeError(f"OR-Tools found no route within {limit:.2f} s (status {status})")
     routes, spans = [], []
