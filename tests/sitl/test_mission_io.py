@@ -58,12 +58,14 @@ def test_upload_read_back_verify_start_and_drive(vehicle):
                                 if m.get_type() == "MISSION_ITEM_REACHED" else None)
         start_mission(link, vehicle.sysid, timeout_s=1.0, retries=3)
         deadline = time.monotonic() + 30
-        while len(reached) < 2 and time.monotonic() < deadline:
+        while len([s for s in reached if s != 1]) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         link.unsubscribe(handle)
         hb = link.heartbeat(vehicle.sysid)
         assert hb.armed and hb.custom_mode == 10                      # AUTO
-        assert reached[:2] == [2, 3], reached                          # the start, then the first corner
+        # Rover reports do-items reached too (the DO_CHANGE_SPEED at 1), whether before the start
+        # or not depends on where the mission stood; the waypoints: the start, then the first corner
+        assert [seq for seq in reached if seq != 1][:2] == [2, 3], reached
         clear_refused = False
         try:
             clear_mission(link, vehicle.sysid, timeout_s=1.0, retries=1)
