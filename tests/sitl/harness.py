@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import fcntl
 import logging
 import os
 import shutil
@@ -132,14 +133,50 @@ def _port_open(port: int) -> bool:
         return s.connect_ex((HOST, port)) == 0
 
 
+LOCK_WAIT_S = 600.0
+_locks: dict[int, int] = {}     # SITL pid -> fd of its instance lock
+
+
+def _lock_instance(instance: int, wait_s: float) -> int:
+    """An exclusive lock on instance N for this process (another test run using the same number
+    waits here instead of colliding on its ports); returns the lock's file descriptor."""
+    path = Path(tempfile.gettempdir()) / f"mtusp-sitl-instance-{instance}.lock"
+    fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o666)
+    deadline = time.monotonic() + wait_s
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return fd
+        except BlockingIOError:
+            if time.monotonic() > deadline:
+                os.close(fd)
+                raise SitlError(f"SITL instance {instance} is still used by another test run after "
+                                f"{wait_s:g} s ({path})") from None
+            time.sleep(0.5)
+
+
 def start_sitl(instance: int, *, sysid: int = 1, home: tuple[float, float, float, float] = DEFAULT_HOME,
-               model: str = "rover", speedup: float = DEFAULT_SPEEDUP, run_dir: Path | None = None) -> Sitl:
-    """Launch instance ``instance`` (not yet booted: it waits for a client on SERIAL0)."""
+               model: str = "rover", speedup: float = DEFAULT_SPEEDUP, run_dir: Path | None = None,
+               lock_wait_s: float = LOCK_WAIT_S) -> Sitl:
+    """Launch instance ``instance`` (not yet booted: it waits for a client on SERIAL0). Another
+    test run holding the same instance number is waited for (up to ``lock_wait_s``)."""
     d = sitl_dir()
     if d is None:
         raise SitlError(skip_reason())
     if not 0 <= instance <= 99:
         raise SitlError(f"instance={instance!r} must be 0..99")
+    lock_fd = _lock_instance(instance, lock_wait_s)
+    try:
+        sitl = _launch(d, instance, sysid=sysid, home=home, model=model, speedup=speedup, run_dir=run_dir)
+    except BaseException:
+        os.close(lock_fd)
+        raise
+    _locks[sitl.pid] = lock_fd
+    return sitl
+
+
+def _launch(d: Path, instance: int, *, sysid: int, home: tuple[float, float, float, float], model: str,
+            speedup: float, run_dir: Path | None) -> Sitl:
     for serial in (0, 1, 2):
         if _port_open(tcp_port(instance, serial)):
             raise SitlError(f"SITL instance {instance}: TCP port {tcp_port(instance, serial)} is in use "
@@ -187,6 +224,9 @@ def stop_sitl(sitl: Sitl, *, remove_files: bool = True) -> None:
         log.warning("SITL pid %d still alive after SIGKILL", pid)
     if remove_files:
         shutil.rmtree(sitl.run_dir, ignore_errors=True)
+    lock_fd = _locks.pop(pid, None)
+    if lock_fd is not None:
+        os.close(lock_fd)          # releases the instance for the next test run
 
 
 def connect(url: str, *, source_system: int = 245, timeout_s: float = 20.0):
