@@ -65,16 +65,26 @@ def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
     return float(xs[k]), float(ys[k])
 
 
+_REUSE: dict = {}  # the last plan's set-up per map (id of the area -> (area, PlanResult.reuse))
+
+
 def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
                 time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
                 warm_start=None, vehicle=None):
     """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again);
-    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default)."""
+    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default).
+    A replan on the same map reuses the first plan's set-up (candidates, views, distances)."""
     import mtusp
 
-    return mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
-                      time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
-                      unseen=unseen, warm_start=warm_start, vehicle=vehicle)
+    cached = _REUSE.get(id(area))
+    reuse = cached[1] if cached is not None and cached[0] is area else None
+    res = mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
+                     time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
+                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse)
+    if getattr(res, "reuse", None) is not None:
+        _REUSE.clear()  # one map at a time
+        _REUSE[id(area)] = (area, res.reuse)
+    return res
 
 
 def make_plan(area, request: PlanRequest) -> PlanOutcome:

@@ -317,6 +317,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
                 model: VehicleModel, t0: float, say: Callable[[str], None]) -> PlanResult:
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search."""
+    cpu0 = time.process_time()
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     n = len(start_cells)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
@@ -359,17 +360,26 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     warm = _warm_views(warm_start, ids, inst.table.cells, area) if warm_start is not None else None
     st = first_routes(prob, rng, warm)
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {objective(list(st.lengths), alpha)[0]:.1f}")
+    if time_limit_s is not None:  # kept back for polylines, driven paths and the check: now the stops are known
+        points = sum(len(r) for r in st.routes)
+        # on a busy machine every step takes longer: scale by wall over CPU time so far
+        slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
+        reserve_s = slow * (0.15 + 0.008 * points + 8e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
+        end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
     hard = (lambda: False) if end is None else (lambda: time.monotonic() > end)
     res = view_search(prob, st, rng=rng, stop=_stop(iterations, end), on_best=progress, hard_stop=hard,
                       config=SearchConfig())
     k = inst.table.n
+    t_search = time.monotonic()
     vehicles = []
     for vi, start in enumerate(start_xy):
         fin = (start, k + vi) if finish == "start" else None
         wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin)
         vehicles.append(VehiclePlan(id=ids[vi], waypoints=wps, surveillance=marks))
+    t_poly = time.monotonic()
     vehicles, undrivable = drive_paths(area, tuple(vehicles), model)
+    t_drive = time.monotonic()
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
                       cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
@@ -379,6 +389,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                     vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",
+             t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]

@@ -49,6 +49,7 @@ class SearchConfig:
     destroy: tuple[int, int] = (2, 8)  # viewpoints removed per large-neighbourhood step (range)
     restart_after: int = 60  # steps without a new best before going back to the best
     accept_worse: float = 0.003  # a step may worsen the current makespan by this share
+    rounds: int = 4  # local-search rounds after each large-neighbourhood step
 
     def __post_init__(self) -> None:
         if not 1 <= self.destroy[0] <= self.destroy[1]:
@@ -68,6 +69,7 @@ class ViewProblem:
     fixed_count: np.ndarray  # (T,) how many starts see each target
     alpha: float
     stop_cost_m: float  # the repair's fixed cost of one more stop (favours viewpoints that see much)
+    near: np.ndarray  # (K, M) each candidate's nearest candidates (by D), the replacements tried
 
     @property
     def k(self) -> int:
@@ -118,6 +120,7 @@ class State:
                 self.count[prob.table.view(q)] += 1
         self.lengths = np.array([self.route_length(v) for v in range(prob.n_vehicles)], dtype=float)
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
+        self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
 
     def copy(self) -> "State":
         other = State.__new__(State)
@@ -127,6 +130,7 @@ class State:
         other.chosen = self.chosen.copy()
         other.lengths = self.lengths.copy()
         other.dirty = set(self.dirty)
+        other.touched = set(self.touched)
         return other
 
     def seq(self, v: int) -> list[int]:
@@ -157,7 +161,13 @@ class State:
 
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
+        old = self.seq(v)
+        before = {old[t]: (old[t - 1], old[t + 1]) for t in range(1, len(old) - 1)}
         self.routes[v] = route
+        new = self.seq(v)
+        for t in range(1, len(new) - 1):
+            if before.get(new[t]) != (new[t - 1], new[t + 1]):
+                self.touched.add(new[t])
         self.lengths[v] = self.route_length(v)
         self.dirty.add(v)
 
@@ -200,10 +210,12 @@ class LocalSearch:
         self.prob, self.rng, self.D = prob, rng, prob.D
         self.moves = 0
 
-    def run(self, st: State, stop: Callable[[], bool]) -> None:
-        """Improve ``st`` until no move improves it; moves start from the routes changed since the last run."""
-        for _ in range(10_000):
-            if not st.dirty or stop():
+    def run(self, st: State, stop: Callable[[], bool], rounds: int = 10_000) -> None:
+        """Improve ``st`` until no move improves it (or ``rounds`` rounds); moves start from the routes
+        changed since the last round."""
+        self._drops(st)  # cheap, and a plan cut short by the deadline keeps no redundant stop
+        for _ in range(rounds):
+            if not (st.dirty or st.touched) or stop():
                 return
             look = sorted(st.dirty)
             st.dirty = set()
@@ -212,7 +224,8 @@ class LocalSearch:
                 self._two_opt(st, v)
             if not self.prob.finish_at_start:
                 self._tails(st, look)
-            points = [q for v in look for q in st.routes[v]]
+            points = sorted(st.touched)
+            st.touched = set()
             self.rng.shuffle(points)
             for q in points:
                 if stop():
@@ -303,14 +316,18 @@ class LocalSearch:
         return changed
 
     def _point(self, st: State, q: int) -> bool:
-        """The best of relocating q's stretch, exchanging q, or replacing q; applied when it improves."""
+        """The best of relocating q's stretch, exchanging q, or replacing q; applied when it improves.
+
+        Every option is costed into one batch (route a's new length, the other
+        route changed and its new length) and the best is taken once.
+        """
         D, prob = self.D, self.prob
         a, i = self._where(st, q)
         s = st.seq(a)
         la = st.lengths[a]
-        cur = st.key()
-        best: tuple[tuple[float, float], Callable[[], None]] | None = None
         prev, nxt, route, pos = st.edges()
+        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        decoders: list[Callable[[int], Callable[[], None]]] = []
         # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction
         for k in (1, 2, 3):
             if i + k > len(s) - 1:
@@ -318,67 +335,60 @@ class LocalSearch:
             f, l, p, n = s[i], s[i + k - 1], s[i - 1], s[i + k]
             inner = float(sum(D[s[t], s[t + 1]] for t in range(i, i + k - 1)))
             rem = D[p, n] - D[p, f] - D[l, n] - inner
-            ok = ~((route == a) & (pos >= i) & (pos <= i + k))
-            fwd = D[prev, f] + D[l, nxt] - D[prev, nxt] + inner
-            rev = D[prev, l] + D[f, nxt] - D[prev, nxt] + inner
-            ins = np.minimum(fwd, rev)
-            new_a = np.where(route == a, la + rem + ins, la + rem)
-            new_b = st.lengths[route] + ins
-            new_a, new_b, rt = new_a[ok], new_b[ok], route[ok]
-            if not len(rt):
+            ok = np.flatnonzero(~((route == a) & (pos >= i) & (pos <= i + k)))
+            if not len(ok):
                 continue
-            j, key = _best(st.lengths, prob.alpha, a, new_a, rt, new_b)
-            if _better(key, cur) and (best is None or _better(key, best[0])):
-                e = int(np.flatnonzero(ok)[j])
-                best = (key, self._relocate_action(st, a, i, k, int(route[e]), int(pos[e]),
-                                                   bool(rev[e] < fwd[e])))
+            pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
+            fwd = D[pr, f] + D[l, nx] - D[pr, nx] + inner
+            rev = D[pr, l] + D[f, nx] - D[pr, nx] + inner
+            ins = np.minimum(fwd, rev)
+            blocks.append((np.where(rt == a, la + rem + ins, la + rem), rt, st.lengths[rt] + ins))
+            decoders.append(lambda j, k=k, rt=rt, ps=ps, r=rev < fwd:
+                            self._relocate_action(st, a, i, k, int(rt[j]), int(ps[j]), bool(r[j])))
         p, n = s[i - 1], s[i + 1]
         # exchange with a viewpoint of another route
-        oth_q, oth_b, oth_p, oth_n = [], [], [], []
-        for b in range(prob.n_vehicles):
-            if b == a or not st.routes[b]:
-                continue
-            sb = st.seq(b)
-            oth_q.extend(sb[1:-1])
-            oth_p.extend(sb[:-2])
-            oth_n.extend(sb[2:])
-            oth_b.extend([b] * (len(sb) - 2))
-        if oth_q:
-            y, yb, yp, yn = (np.array(t) for t in (oth_q, oth_b, oth_p, oth_n))
-            new_a = la - D[p, q] - D[q, n] + D[p, y] + D[y, n]
-            new_b = st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]
-            j, key = _best(st.lengths, prob.alpha, a, new_a, yb, new_b)
-            if _better(key, cur) and (best is None or _better(key, best[0])):
-                best = (key, self._exchange_action(st, q, int(y[j])))
-        # replace by a candidate that sees every cell q alone sees
+        inner_nodes = [(v, j) for v in range(prob.n_vehicles) if v != a for j in range(len(st.routes[v]))]
+        if inner_nodes:
+            yb = np.array([v for v, _ in inner_nodes])
+            yj = np.array([j for _, j in inner_nodes])
+            y = np.array([st.routes[v][j] for v, j in inner_nodes])
+            yp = np.array([prob.start(v) if j == 0 else st.routes[v][j - 1] for v, j in inner_nodes])
+            yn = np.array([prob.end(v) if j == len(st.routes[v]) - 1 else st.routes[v][j + 1]
+                           for v, j in inner_nodes])
+            blocks.append((la - D[p, q] - D[q, n] + D[p, y] + D[y, n], yb,
+                           st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]))
+            decoders.append(lambda j, y=y: self._exchange_action(st, q, int(y[j])))
+        # replace by a candidate that sees every cell q alone sees: in its place, or anywhere not next to q
         own = st.own(q)
-        feasible = ~st.chosen
+        cand = prob.near[q]
+        cand = cand[~st.chosen[cand]]
         if len(own):
-            feasible &= prob.table.dense[:, own].all(axis=1)
-        cand = np.flatnonzero(feasible)
+            cand = cand[prob.table.dense[np.ix_(cand, own)].all(axis=1)]
         if len(cand):
             rem = D[p, n] - D[p, q] - D[q, n]
-            # in place
             new_a = la + rem + D[p, cand] - D[p, n] + D[cand, n]
-            j, key = _best(st.lengths, prob.alpha, a, new_a, np.full(len(cand), a), new_a)
-            if _better(key, cur) and (best is None or _better(key, best[0])):
-                best = (key, self._replace_action(st, a, i, int(cand[j]), a, i))
-            # anywhere else (not next to q)
-            ok = ~((route == a) & ((pos == i) | (pos == i + 1)))
-            if ok.any():
+            blocks.append((new_a, np.full(len(cand), a), new_a))
+            decoders.append(lambda j, cand=cand: self._replace_action(st, a, i, int(cand[j]), a, i))
+            ok = np.flatnonzero(~((route == a) & ((pos == i) | (pos == i + 1))))
+            if len(ok):
                 pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
-                ins = D[np.ix_(cand, pr)] + D[np.ix_(cand, nx)] - D[pr, nx][None, :]  # (candidates, places)
-                flat_rt = np.broadcast_to(rt, ins.shape).ravel()
-                ins_f = ins.ravel()
-                new_a = np.where(flat_rt == a, la + rem + ins_f, la + rem)
-                new_b = st.lengths[flat_rt] + ins_f
-                j, key = _best(st.lengths, prob.alpha, a, new_a, flat_rt, new_b)
-                if _better(key, cur) and (best is None or _better(key, best[0])):
-                    ci, ei = divmod(j, ins.shape[1])
-                    best = (key, self._replace_action(st, a, i, int(cand[ci]), int(rt[ei]), int(ps[ei])))
-        if best is None:
+                ins = (D[np.ix_(cand, pr)] + D[np.ix_(cand, nx)] - D[pr, nx][None, :]).ravel()
+                flat_rt = np.tile(rt, len(cand))
+                blocks.append((np.where(flat_rt == a, la + rem + ins, la + rem), flat_rt, st.lengths[flat_rt] + ins))
+                width = len(ok)
+                decoders.append(lambda j, cand=cand, rt=rt, ps=ps, width=width: self._replace_action(
+                    st, a, i, int(cand[j // width]), int(rt[j % width]), int(ps[j % width])))
+        if not blocks:
             return False
-        best[1]()
+        new_a = np.concatenate([b[0] for b in blocks])
+        rts = np.concatenate([b[1] for b in blocks])
+        new_b = np.concatenate([b[2] for b in blocks])
+        j, key = _best(st.lengths, prob.alpha, a, new_a, rts, new_b)
+        if not _better(key, st.key()):
+            return False
+        sizes = np.cumsum([len(b[0]) for b in blocks])
+        bi = int(np.searchsorted(sizes, j, side="right"))
+        decoders[bi](j - (int(sizes[bi - 1]) if bi else 0))()
         self.moves += 1
         return True
 
@@ -507,7 +517,7 @@ def search(prob: ViewProblem, st: State, *, rng: np.random.Generator, stop: Stop
         trial = cur.copy()
         _destroy(trial, rng, config)
         repair(trial, rng, noise=0.3)
-        ls.run(trial, hard_stop)
+        ls.run(trial, hard_stop, rounds=config.rounds)
         key = trial.key()
         if _better(key, best_key):
             best, best_key = trial.copy(), key

@@ -34,6 +34,7 @@ log = logging.getLogger(__name__)
 
 EXACT_LIMIT = 6e6  # candidate x free-cell products below which every distance is exact
 HUBS = 48
+NEAR = 40  # replacements tried for a viewpoint: its nearest candidates
 CELLS_PER_SECOND = 12_000  # targets a second of budget can set up (measured: ~1.5 s for 47 000 at 1 m, R 25 m)
 
 
@@ -51,6 +52,7 @@ class ViewInstance:
     hub_dist: np.ndarray  # (K, H) exact distances candidate -> hub
     sensor_range_m: float
     local_limit_m: float
+    near: np.ndarray  # (K, M) each candidate's nearest candidates
     setup_s: float
 
     def fits(self, area: Area, start_cells: list[tuple[int, int]], sensor_range_m: float) -> bool:
@@ -117,9 +119,18 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
              time.monotonic() - t2, limit)
     if np.isinf(dist).any():
         raise RuntimeError("two candidates of one reachable region are not connected")
+    m = min(NEAR, k - 1)
+    if m > 0:
+        d = dist.copy()
+        np.fill_diagonal(d, np.inf)
+        near = np.argpartition(d, m - 1, axis=1)[:, :m]
+        near = np.take_along_axis(near, np.take_along_axis(d, near, axis=1).argsort(axis=1), axis=1)
+        del d
+    else:
+        near = np.zeros((k, 0), dtype=np.int64)
     return ViewInstance(area=area, reach=reach, graph=graph, table=table, nodes=nodes, dist=dist,
                         hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
-                        local_limit_m=float(limit), setup_s=time.monotonic() - t0)
+                        local_limit_m=float(limit), near=near, setup_s=time.monotonic() - t0)
 
 
 @dataclass(frozen=True)
@@ -154,5 +165,5 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
         fixed[seen[seen >= 0]] += 1
     stop_cost = vi.sensor_range_m if math.isfinite(vi.sensor_range_m) else 10.0 * vi.area.resolution
     prob = ViewProblem(D=D, table=vi.table, n_vehicles=n, finish_at_start=finish_at_start, fixed_count=fixed,
-                       alpha=alpha, stop_cost_m=stop_cost)
+                       alpha=alpha, stop_cost_m=stop_cost, near=vi.near)
     return prob, PathOracle(vi.graph, all_nodes, D[:k + n, :k + n])
