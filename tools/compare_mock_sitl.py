@@ -19,7 +19,7 @@ Protocol (one run per mission x configuration, each on a freshly started SITL in
    pooled (symmetric nearest-point RMS; it ignores timing, which the mission times show).
 
 Run: ``python tools/compare_mock_sitl.py --sitl PATH/TO/SITL`` (the directory with
-``run_rover_sitl.sh``; about 4 minutes at ``--speedup 5``). ``--save-sitl FILE`` keeps the SITL
+``run_rover_sitl.sh``; about 7 minutes at ``--speedup 5``). ``--save-sitl FILE`` keeps the SITL
 tracks, ``--load-sitl FILE`` reuses them (then no SITL is needed). ``--plot FILE`` draws the
 tracks overlaid. SITL instances ``--instance`` .. +1 are used and stopped after each run.
 """
