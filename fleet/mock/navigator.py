@@ -171,6 +171,8 @@ class Navigator:
         if self.nav_index is not None and self.nav_index >= count:
             self.nav_index = None
             self.state = IDLE
+        if self._next_start is not None and self._next_start >= count:
+            self._next_start = None   # a set current past the new end is forgotten (SITL: starts at 1)
 
     def _snapshot(self, index: int) -> tuple:
         """The items at ``index`` and after it, without their seq: what the change detector compares."""

@@ -230,3 +230,15 @@ def test_a_float_mission_request_download_is_answered_with_a_warning(vehicle, gc
     assert item.seq == 1 and abs(item.x - vehicle.home[0]) < 1e-3
     gcs.collect("STATUSTEXT", vehicle.wall_s(1.0))
     assert "got MISSION_REQUEST; use MISSION_REQUEST_INT!" in gcs.texts(mark)
+
+
+def test_set_current_past_the_end_of_a_shorter_new_upload(vehicle, gcs):
+    assert gcs.upload(gcs.waypoints(vehicle.home, 6, north_m=4.0))[0] == MISSION_ACCEPTED
+    assert gcs.result(224, 5) == ACCEPTED
+    assert gcs.upload(gcs.waypoints(vehicle.home, 4, north_m=3.0))[0] == MISSION_ACCEPTED
+    assert gcs.set_mode(4) == ACCEPTED and gcs.result(400, 1) == ACCEPTED
+    mark = gcs.mark()
+    assert gcs.result(300, 0, 0) == ACCEPTED
+    first = gcs.recv("STATUSTEXT", 3, cond=lambda m: m.text.startswith("Mission"))
+    assert first is not None, gcs.texts(mark)
+    assert first.text == "Mission: 1 WP"                     # the stale current item is forgotten
