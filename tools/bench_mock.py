@@ -48,6 +48,9 @@ LAT, LON = 47.3977, 8.5456
 _TICK = os.sysconf("SC_CLK_TCK")
 
 
+# what the mock itself costs, not ArduPilot's ~20 ms an item pace (RoverSpec default)
+UNPACED = dict(upload_item_interval_ms=0.0)
+
 def _cpu_s(pids: list[int]) -> float:
     total = 0
     for pid in pids:
@@ -95,7 +98,7 @@ class _Station(threading.Thread):
 
 
 def bench_cpu(n: int, window_s: float, windows: int, shared_port: bool) -> None:
-    specs = [RoverSpec(sysid=i + 1, home_lat_deg=LAT, home_lon_deg=LON + 1e-4 * i) for i in range(n)]
+    specs = [RoverSpec(sysid=i + 1, home_lat_deg=LAT, home_lon_deg=LON + 1e-4 * i, **UNPACED) for i in range(n)]
     with MockFleet.spawn(specs, shared_port=shared_port) as fleet:
         pids = sorted({r.pid for r in fleet.rovers})
         station = _Station(sorted({r.port for r in fleet.rovers}))
@@ -159,7 +162,7 @@ def _round_trips(conn, n: int) -> float:
 
 
 def bench_upload(n_items: int, repeats: int) -> None:
-    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON)]) as fleet:
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, **UNPACED)]) as fleet:
         rover = fleet.rovers[0]
         conn = mavutil.mavlink_connection(rover.url, source_system=245, source_component=190,
                                           dialect="ardupilotmega")

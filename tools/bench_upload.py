@@ -38,6 +38,9 @@ from mission_io.link import MavLink  # noqa: E402
 from mission_io.protocol import upload_mission  # noqa: E402
 
 
+# what the mock itself costs, not ArduPilot's ~20 ms an item pace (RoverSpec default)
+UNPACED = dict(upload_item_interval_ms=0.0)
+
 def mission(vid: str, items: int, k: int = 0) -> Mission:
     n = items - 2  # home + DO_CHANGE_SPEED
     wps = [Waypoint(47.0 + 1e-5 * i + 1e-3 * k, 8.0 + 1e-5 * (i % 10), 0.0, 2.0 if i == 0 else None)
@@ -92,8 +95,8 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"# bench_upload: {args.items} items; python {sys.version.split()[0]}; {os.cpu_count()} CPUs")
     m = mission("ugv1", args.items)
-    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=47.0, home_lon_deg=8.0),
-                          RoverSpec(sysid=2, home_lat_deg=47.0, home_lon_deg=8.0)]) as fleet:
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=47.0, home_lon_deg=8.0, **UNPACED),
+                          RoverSpec(sysid=2, home_lat_deg=47.0, home_lon_deg=8.0, **UNPACED)]) as fleet:
         with MavLink(fleet.rovers[0].url) as link:
             link.wait_heartbeat(1, 10.0)
             upload_mission(link, 1, m, verify=False)  # warm-up
@@ -109,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"one rover, MAVSDK upload   : {ms(base)}   (baseline, no verify)")
             print(f"ratio ours/MAVSDK (median) : {statistics.median(plain) / statistics.median(base):.2f}")
 
-    specs = [RoverSpec(sysid=s, home_lat_deg=47.0, home_lon_deg=8.0) for s in range(1, args.rovers + 1)]
+    specs = [RoverSpec(sysid=s, home_lat_deg=47.0, home_lon_deg=8.0, **UNPACED) for s in range(1, args.rovers + 1)]
     t0 = time.perf_counter()
     with MockFleet.spawn(specs) as fleet:
         spawn_s = time.perf_counter() - t0
