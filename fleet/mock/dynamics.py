@@ -264,8 +264,10 @@ class Driver:
             bearing = math.atan2(dest[1] - pos[1], dest[0] - pos[0])
             error = abs(math.degrees(_wrap_pi(bearing - math.radians(kin.heading_deg))))
             self._pivot = self._pivot_possible(p) and (error > p.pivot_angle_deg or self._pivot_at_next)
-        if self._fast and self._next is not None:
-            self._this = self._next
+        planned = self._next
+        same = planned is not None and math.hypot(planned.dest[0] - dest[0], planned.dest[1] - dest[1]) < 1e-3
+        if self._fast and same:
+            self._this = planned                  # the leg blended in at the corner goes on
         else:
             self._this = Leg(origin, dest, p, kin.speed_m_s)
         self._next = None
