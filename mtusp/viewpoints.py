@@ -1,8 +1,10 @@
 """Candidate viewpoints on a lattice over all reachable free cells, what each sees, and a greedy cover.
 
-Candidates are the reachable cells on nested lattices, coarsest first (stride
-``4s``, ``2s``, ``s`` with ``s = max(1, floor(R / (4 * cell)))``, and on small
-maps every cell), plus the cover's candidate points when given. Each
+Candidates are the reachable cells on lattices of stride ``4s``, ``2s``, ``s``
+(``s = max(1, floor(R / (4 * cell)))``), coarsest first, and on small maps
+every cell, plus ``extra`` cells when given. Each lattice is centred in its
+blocks (offset half its stride), so the lattices interleave rather than nest:
+their union offers positions a single lattice would not. Each
 candidate's view (the target cells whose centres it sees, by the verifier's
 rule :func:`mtusp.visibility.visible_from`) is computed once, coarse levels
 first, until a deadline: a finer level only adds choice. Targets no computed
@@ -62,7 +64,8 @@ def lattice_stride(sensor_range_m: float, cell_m: float) -> int:
 
 
 def lattice_levels(targets: np.ndarray, stride: int, *, finest: int | None = None) -> list[np.ndarray]:
-    """Target cells on lattices of stride 4s, 2s, s (and ``finest`` if smaller), each level only its new cells."""
+    """Target cells on lattices of stride 4s, 2s, s (and ``finest`` if smaller), each centred in its blocks;
+    each level only the cells no coarser level has."""
     strides = [4 * stride, 2 * stride, stride]
     if finest is not None and finest < stride:
         strides.append(finest)

@@ -206,32 +206,59 @@ def _best(lengths: np.ndarray, alpha: float, a: int, new_a: np.ndarray, b: np.nd
 class LocalSearch:
     """Improving moves until none is left (or the stop says so)."""
 
-    def __init__(self, prob: ViewProblem, rng: np.random.Generator) -> None:
+    def __init__(self, prob: ViewProblem, rng: np.random.Generator, *, check: bool = False) -> None:
+        """``check``: after every move, recompute the routes and compare with the costed key (tests)."""
         self.prob, self.rng, self.D = prob, rng, prob.D
         self.moves = 0
+        self.kinds: dict[str, int] = {}
+        self.check = check
 
-    def run(self, st: State, stop: Callable[[], bool], rounds: int = 10_000) -> None:
-        """Improve ``st`` until no move improves it (or ``rounds`` rounds); moves start from the routes
-        changed since the last round."""
+    def _applied(self, st: State, kind: str, predicted: tuple[float, float]) -> None:
+        self.moves += 1
+        self.kinds[kind] = self.kinds.get(kind, 0) + 1
+        if self.check:
+            fresh = State(self.prob, st.routes)
+            actual = fresh.key()
+            if not (np.allclose(fresh.lengths, st.lengths, atol=1e-6) and abs(actual[0] - predicted[0]) < 1e-6
+                    and abs(actual[1] - predicted[1]) < 1e-6):
+                raise AssertionError(f"{kind}: costed {predicted}, recomputed {actual}")
+
+    def run(self, st: State, stop: Callable[[], bool], rounds: int = 10_000, sweep: bool = False) -> None:
+        """Improve ``st`` until no move improves it (or ``rounds`` rounds); moves start from the routes and
+        viewpoints changed since the last round. With ``sweep``, an empty queue is refilled with every
+        viewpoint until a whole pass finds nothing: a local optimum of every move."""
         self._drops(st)  # cheap, and a plan cut short by the deadline keeps no redundant stop
         for _ in range(rounds):
-            if not (st.dirty or st.touched) or stop():
+            if stop():
                 return
-            look = sorted(st.dirty)
-            st.dirty = set()
-            self._drops(st)
-            for v in look:
-                self._two_opt(st, v)
-            if not self.prob.finish_at_start:
-                self._tails(st, look)
-            points = sorted(st.touched)
-            st.touched = set()
-            self.rng.shuffle(points)
-            for q in points:
-                if stop():
+            if not (st.dirty or st.touched):
+                if not sweep:
                     return
-                if st.chosen[q]:
-                    self._point(st, int(q))
+                moves = self.moves
+                st.dirty = set(range(self.prob.n_vehicles))
+                st.touched = {q for r in st.routes for q in r}
+                self._round(st, stop)
+                if self.moves == moves:
+                    return
+                continue
+            self._round(st, stop)
+
+    def _round(self, st: State, stop: Callable[[], bool]) -> None:
+        look = sorted(st.dirty)
+        st.dirty = set()
+        self._drops(st)
+        for v in look:
+            self._two_opt(st, v)
+        if not self.prob.finish_at_start:
+            self._tails(st, look)
+        points = sorted(st.touched)
+        st.touched = set()
+        self.rng.shuffle(points)
+        for q in points:
+            if stop():
+                return
+            if st.chosen[q]:
+                self._point(st, int(q))
 
     def _where(self, st: State, q: int) -> tuple[int, int]:
         for v, r in enumerate(st.routes):
@@ -250,9 +277,11 @@ class LocalSearch:
                     p, n = s[k], s[k + 2]
                     delta = self.D[p, n] - self.D[p, q] - self.D[q, n]
                     if delta <= _EPS:
+                        lengths = st.lengths.copy()
+                        lengths[v] += delta
                         st.remove(q)
                         st.set_route(v, st.routes[v][:k] + st.routes[v][k + 1:])
-                        self.moves += 1
+                        self._applied(st, "drop", key_of(lengths, self.prob.alpha))
                         changed = True
                         continue
                 k += 1
@@ -275,8 +304,10 @@ class LocalSearch:
             if not delta[a, b] < -1e-7:
                 return changed
             r = st.routes[v]
+            lengths = st.lengths.copy()
+            lengths[v] += delta[a, b]
             st.set_route(v, r[:a] + r[a:b + 1][::-1] + r[b + 1:])
-            self.moves += 1
+            self._applied(st, "2-opt", key_of(lengths, self.prob.alpha))
             changed = True
 
     def _tails(self, st: State, look: list[int]) -> bool:
@@ -311,7 +342,7 @@ class LocalSearch:
                     ra, rb = st.routes[a], st.routes[b]
                     st.set_route(a, ra[:i] + rb[j:])
                     st.set_route(b, rb[:j] + ra[i:])
-                    self.moves += 1
+                    self._applied(st, "2-opt*", (float(f[i, j]), float(total[i, j])))
                     changed = True
         return changed
 
@@ -328,6 +359,7 @@ class LocalSearch:
         prev, nxt, route, pos = st.edges()
         blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         decoders: list[Callable[[int], Callable[[], None]]] = []
+        kinds: list[str] = []
         # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction
         for k in (1, 2, 3):
             if i + k > len(s) - 1:
@@ -343,6 +375,7 @@ class LocalSearch:
             rev = D[pr, l] + D[f, nx] - D[pr, nx] + inner
             ins = np.minimum(fwd, rev)
             blocks.append((np.where(rt == a, la + rem + ins, la + rem), rt, st.lengths[rt] + ins))
+            kinds.append(f"or-opt {k}")
             decoders.append(lambda j, k=k, rt=rt, ps=ps, r=rev < fwd:
                             self._relocate_action(st, a, i, k, int(rt[j]), int(ps[j]), bool(r[j])))
         p, n = s[i - 1], s[i + 1]
@@ -358,6 +391,7 @@ class LocalSearch:
             blocks.append((la - D[p, q] - D[q, n] + D[p, y] + D[y, n], yb,
                            st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]))
             decoders.append(lambda j, y=y: self._exchange_action(st, q, int(y[j])))
+            kinds.append("exchange")
         # replace by a candidate that sees every cell q alone sees: in its place, or anywhere not next to q
         own = st.own(q)
         cand = prob.near[q]
@@ -369,6 +403,7 @@ class LocalSearch:
             new_a = la + rem + D[p, cand] - D[p, n] + D[cand, n]
             blocks.append((new_a, np.full(len(cand), a), new_a))
             decoders.append(lambda j, cand=cand: self._replace_action(st, a, i, int(cand[j]), a, i))
+            kinds.append("replace")
             ok = np.flatnonzero(~((route == a) & ((pos == i) | (pos == i + 1))))
             if len(ok):
                 pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
@@ -376,6 +411,7 @@ class LocalSearch:
                 flat_rt = np.tile(rt, len(cand))
                 blocks.append((np.where(flat_rt == a, la + rem + ins, la + rem), flat_rt, st.lengths[flat_rt] + ins))
                 width = len(ok)
+                kinds.append("replace elsewhere")
                 decoders.append(lambda j, cand=cand, rt=rt, ps=ps, width=width: self._replace_action(
                     st, a, i, int(cand[j // width]), int(rt[j % width]), int(ps[j % width])))
         if not blocks:
@@ -389,7 +425,7 @@ class LocalSearch:
         sizes = np.cumsum([len(b[0]) for b in blocks])
         bi = int(np.searchsorted(sizes, j, side="right"))
         decoders[bi](j - (int(sizes[bi - 1]) if bi else 0))()
-        self.moves += 1
+        self._applied(st, kinds[bi], key)
         return True
 
     # -- actions (closures, so that the best move is applied after all are costed) --
@@ -505,9 +541,11 @@ def first_routes(prob: ViewProblem, rng: np.random.Generator, warm: list[list[in
 
 def search(prob: ViewProblem, st: State, *, rng: np.random.Generator, stop: StoppingCriterion,
            config: SearchConfig = SearchConfig(), on_best: Callable[[int, float], None] | None = None,
-           hard_stop: Callable[[], bool] = lambda: False) -> ViewResult:
-    """Local search from ``st``, then large-neighbourhood steps until ``stop(iteration)``; the best routes."""
-    ls = LocalSearch(prob, rng)
+           hard_stop: Callable[[], bool] = lambda: False, local: LocalSearch | None = None) -> ViewResult:
+    """Local search from ``st``, then large-neighbourhood steps until ``stop(iteration)``; the best routes.
+
+    ``local``: the local search to use (default: a new one on ``prob`` and ``rng``)."""
+    ls = local or LocalSearch(prob, rng)
     ls.run(st, hard_stop)
     best, best_key = st.copy(), st.key()
     cur = st
