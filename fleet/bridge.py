@@ -446,7 +446,7 @@ def _vehicle_model_arg(text: str | None):
 def command_line(cfg: BridgeConfig) -> list[str]:
     """The flags that start a bridge process for ``cfg`` (the inverse of :func:`config_from_args`)."""
     args = ["--vehicle", cfg.vehicle, "--url", cfg.url, "--sysid", str(cfg.sysid),
-            "--origin", f"{cfg.origin_lat_deg!r},{cfg.origin_lon_deg!r},{cfg.origin_alt_m!r}",
+            f"--origin={cfg.origin_lat_deg!r},{cfg.origin_lon_deg!r},{cfg.origin_alt_m!r}",  # "=": a negative latitude is not an option
             "--bearing", repr(cfg.bearing_deg), "--flavour", cfg.flavour,
             "--status-hz", repr(cfg.status_hz), "--heartbeat-timeout", repr(cfg.heartbeat_timeout_s),
             "--upload-timeout", repr(cfg.upload_timeout_s)]

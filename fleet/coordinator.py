@@ -167,6 +167,9 @@ class Coordinator:
         if v is None:
             return
         if self.detector.is_lost(st.vehicle):
+            loss = self.detector.lost.get(st.vehicle)
+            if loss is not None and loss.cause == "stalled":  # heard all along: fleet.progress gave it up
+                return
             with self._lock:
                 present = st.vehicle in self._alive
             if self.readmit.heard(st, now, present):
@@ -295,7 +298,8 @@ class Coordinator:
             pending += self._check_detector(now)
             if now >= next_update or pending:
                 self._fold_seen()
-                pending += self.progress.check(now, self._observations())
+                if self.detector.judging(now):  # not while our own link is down or just back
+                    pending += self.progress.check(now, self._observations())
                 next_update = now + int(cfg.update_period_s * 1e9)
             ended = self._ended(now, deadline)
             if ended:

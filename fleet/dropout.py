@@ -111,6 +111,12 @@ class DropoutDetector:
     def link_online(self) -> bool:
         return self._down_since is None
 
+    def judging(self, now_ns: int) -> bool:
+        """False while our own link is down or within the grace window after it returned: nobody's
+        progress or presence is judged then."""
+        with self._lock:
+            return self._down_since is None and (self._grace_until is None or now_ns >= self._grace_until)
+
     def status_seen(self, vehicle: str, now_ns: int) -> None:
         """A status record from ``vehicle`` arrived at ``now_ns``."""
         with self._lock:

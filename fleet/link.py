@@ -5,6 +5,11 @@ Samples are decoded here, at the boundary, and handed on as typed values to the 
 received_ns)`` and, when given, ``on_mavlink(vehicle, direction, raw, t_ns)`` (the order of
 ``RunLog.mavlink``). Times
 ``received_ns`` are monotonic. Bad samples are logged and dropped.
+
+The session's own connectivity (:mod:`fleet.connectivity`) goes to ``on_link(online,
+now_ns)``: a coordinator that reaches the fleet through routers tells "my router went" from
+"this rover went". Before a liveliness DELETE is handed on, the session's transports are
+checked, so a link loss is reported first whenever Zenoh already knows it.
 """
 
 from __future__ import annotations
@@ -17,8 +22,9 @@ from typing import Callable
 from fleet import keys
 from fleet.errors import RecordError
 from fleet.events import FleetEvent
+from fleet.connectivity import Connectivity, LinkPeers, describe
 from fleet.records import VehicleStatus
-from fleet.zconfig import ZenohSettings, open_session
+from fleet.zconfig import Effective, ZenohSettings, effective, open_session
 
 log = logging.getLogger(__name__)
 
@@ -28,12 +34,16 @@ class FleetLink:
 
     def __init__(self, settings: ZenohSettings, *, on_status: Callable[[VehicleStatus, int], None],
                  on_alive: Callable[[str, bool, int], None],
-                 on_mavlink: Callable[[str, str, bytes, int], None] | None = None) -> None:
+                 on_mavlink: Callable[[str, str, bytes, int], None] | None = None,
+                 on_link: Callable[[bool, int], None] | None = None) -> None:
         self.settings = settings
         self._on_status = on_status
         self._on_alive = on_alive
         self._on_mavlink = on_mavlink
+        self._on_link = on_link
         self.session = None
+        self.connectivity: Connectivity | None = None
+        self.effective: Effective = effective(settings)
         self._subs: list = []
 
     def open(self) -> None:
@@ -41,14 +51,32 @@ class FleetLink:
         if self.session is not None:
             return
         s = self.session = open_session(self.settings)
+        self.connectivity = Connectivity(s, upstream=self.effective.upstream,
+                                         on_change=self._on_link or (lambda up, now: None))
         self._subs = [s.declare_subscriber(keys.ALL_STATUS, self._status),
                       s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._alive, history=True)]
         if self._on_mavlink is not None:
             self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._mavlink))
 
+    @property
+    def upstream(self) -> bool:
+        """True when the fleet is reached through routers (or peers we connect to), not through us."""
+        return self.effective.upstream
+
+    def peers(self) -> LinkPeers:
+        """The routers and peers the session is connected to now."""
+        return describe(self.session) if self.session is not None else LinkPeers(routers=(), peers=())
+
+    def check_link(self) -> bool:
+        """Poll the session's own connectivity (reports a change to ``on_link``); whether it is online."""
+        return self.connectivity.check() if self.connectivity is not None else False
+
     def close(self) -> None:
         if self.session is None:
             return
+        if self.connectivity is not None:
+            self.connectivity.close()
+            self.connectivity = None
         for sub in self._subs:
             try:
                 sub.undeclare()
@@ -90,7 +118,10 @@ class FleetLink:
             vehicle = keys.vehicle_of(str(sample.key_expr))
         except ValueError:
             return
-        self._on_alive(vehicle, sample.kind == zenoh.SampleKind.PUT, now)
+        present = sample.kind == zenoh.SampleKind.PUT
+        if not present and self.connectivity is not None:
+            self.connectivity.check(now)  # our own link first, if it is what went
+        self._on_alive(vehicle, present, now)
 
     def _mavlink(self, sample) -> None:
         from fleet.bridge import unpack_mavlink

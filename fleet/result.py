@@ -64,8 +64,9 @@ class ReplanRecord:
         if not holders:
             return head + (f"FAILED: no survivor holds it ({', '.join(missing)} keep their previous missions "
                            f"or were lost); planning {self.plan_seconds:.2f} s")
-        text = (f"{', '.join(holders)} hold new missions {self.latency_s:.2f} s after the loss"
-                if self.lost else f"{', '.join(holders)} hold new missions")
+        text = f"{len(holders)} survivors hold new missions" if not missing else f"{', '.join(holders)} hold new missions"
+        if self.lost:
+            text += f" {self.latency_s:.2f} s after the loss"
         if missing:
             text += f"; {', '.join(missing)} do not (assignment failed)"
         return head + text + f" (planning {self.plan_seconds:.2f} s)"

@@ -16,6 +16,7 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     replan_seconds = 0.5
     seed = 1
     # cell_m = 0.24                # plan a fine ROS map on coarser cells (as mtusp plan --cell)
+    # time_scale = 5.0             # simulated s per wall s of the rovers (mock-fleet --time-scale, SITL SPEEDUP)
     [vehicle]                      # what the paths are made for; the upload sets the autopilot for it
     steering = "skid"              # skid (turns in place) or car (then turn_radius_m)
     speed_m_s = 1.0
@@ -23,9 +24,13 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     clearance_m = 0.2              # kept beyond the radius wherever the space allows
     # turn_radius_m = 0.9
     # keep_params = false          # true: leave the autopilots' navigation parameters alone
-    [zenoh]
-    listen = ["tcp/127.0.0.1:37447"]   # where the coordinator listens (bridges connect)
-    # config = "fleet.json5"           # a Zenoh config with connect/endpoints to routers
+    [zenoh]                            # see docs/deployment.md for what overrides what
+    listen = ["tcp/127.0.0.1:37447"]   # where the coordinator listens (bridges connect); [] for nowhere
+    # connect = ["tcp/192.168.1.10:7447"]  # routers: bridges started by mtusp run connect there too
+    # mode = "client"                  # peer (default) or client (everything through the routers)
+    # config = "fleet.json5"           # a Zenoh config file (routers, TLS, user/password)
+    # namespace = "site-a"             # keys travel as site-a/mtusp/...: fleets on one router apart
+    # lease_ms = 1000                  # given: overrides the config file's (else ours, or the file's)
     [[vehicles]]
     id = "ugv1"
     url = "udpin:127.0.0.1:14550"      # the coordinator starts a bridge for it ...
@@ -78,10 +83,13 @@ class Scenario:
     seed: int = 1
     status_timeout_s: float = 1.5
     run_timeout_s: float = 600.0
-    zenoh_listen: tuple[str, ...] = ()
+    time_scale: float = 1.0             # simulated seconds per wall second of the rovers (progress windows)
+    zenoh_listen: tuple[str, ...] | None = None  # None: not given (a default applies); (): listen nowhere
     zenoh_connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
-    zenoh_lease_ms: int | None = None   # None: the Zenoh settings' default
+    zenoh_lease_ms: int | None = None   # None: the config file's, else the Zenoh settings' default
+    zenoh_mode: str | None = None       # None: the config file's, else peer
+    zenoh_namespace: str | None = None
     cell_m: float | None = None         # plan on coarser cells (as mtusp plan --cell)
     vehicle_model: VehicleModel = VehicleModel()
     keep_params: bool = False           # leave the autopilots' navigation parameters alone
@@ -94,19 +102,32 @@ class Scenario:
         return CoordinatorConfig(sensor_range_m=self.sensor_range_m, alpha=self.alpha,
                                  plan_seconds=self.plan_seconds, replan_seconds=self.replan_seconds,
                                  seed=self.seed, status_timeout_s=self.status_timeout_s,
-                                 run_timeout_s=self.run_timeout_s)
+                                 run_timeout_s=self.run_timeout_s, time_scale=self.time_scale)
 
     def zenoh_settings(self, *, listen: tuple[str, ...] = (), connect: tuple[str, ...] = (),
-                       config_file: str | None = None, lease_ms: int | None = None,
+                       config_file: str | None = None, lease_ms: int | None = None, mode: str | None = None,
+                       namespace: str | None = None, keep_alive: int | None = None,
                        default_listen: tuple[str, ...] = ()):
-        """The coordinator's Zenoh settings: what the command line gives overrides the ``[zenoh]`` table."""
-        from fleet.zconfig import DEFAULT_LEASE_MS, ZenohSettings
+        """The coordinator's Zenoh settings: the command line overrides the ``[zenoh]`` table, which
+        overrides the config file it names. ``default_listen`` applies only when neither gives a
+        listen list and no router is configured (no ``connect``, no config file): a coordinator
+        behind routers listens on nothing unless told."""
+        from fleet.zconfig import ZenohSettings
 
-        lease = lease_ms if lease_ms is not None else self.zenoh_lease_ms
-        return ZenohSettings(listen=tuple(listen) or self.zenoh_listen or tuple(default_listen),
-                             connect=tuple(connect) or self.zenoh_connect,
-                             config_file=config_file or self.zenoh_config,
-                             lease_ms=DEFAULT_LEASE_MS if lease is None else lease)
+        connect = tuple(connect) or self.zenoh_connect
+        config = config_file or self.zenoh_config
+        if config and not Path(config).is_absolute() and (self.base_dir / config).exists():
+            config = str(self.base_dir / config)
+        if listen:
+            chosen = tuple(listen)
+        elif self.zenoh_listen is not None:
+            chosen = self.zenoh_listen
+        else:
+            chosen = () if (connect or config) else tuple(default_listen)
+        return ZenohSettings(listen=chosen, connect=connect, config_file=config,
+                             lease_ms=lease_ms if lease_ms is not None else self.zenoh_lease_ms,
+                             keep_alive=keep_alive, mode=mode or self.zenoh_mode,
+                             namespace=namespace or self.zenoh_namespace)
 
     def load_area(self):
         """The map as planned: read, inflated by the robot radius, coarsened to ``cell_m``."""
@@ -136,9 +157,9 @@ _KNOWN = {
     "": ("map", "resolution_m", "origin", "planner", "vehicle", "zenoh", "vehicles"),
     "origin.": ("lat_deg", "lon_deg", "alt_m", "bearing_deg"),
     "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
-                 "run_timeout_s", "cell_m"),
+                 "run_timeout_s", "cell_m", "time_scale"),
     "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "keep_params"),
-    "zenoh.": ("listen", "connect", "config", "lease_ms"),
+    "zenoh.": ("listen", "connect", "config", "lease_ms", "mode", "namespace"),
     "vehicles[].": ("id", "url", "sysid", "flavour", "bridge"),
 }
 
@@ -231,12 +252,36 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         seed=_get(planner, "seed", int, "planner.", 1),
         status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", 1.5),
         run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", 600.0),
-        zenoh_listen=tuple(_get(zen, "listen", list, "zenoh.", [])),
+        time_scale=_get(planner, "time_scale", float, "planner.", 1.0),
+        zenoh_listen=_opt_tuple(_get(zen, "listen", list, "zenoh.", None)),
         zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),
         zenoh_config=_get(zen, "config", str, "zenoh.", None),
         zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", None),
+        zenoh_mode=_zenoh_choice(zen, "mode", ("peer", "client")),
+        zenoh_namespace=_namespace(zen),
         vehicles=tuple(vehicles), base_dir=Path(base_dir),
     )
+
+
+def _opt_tuple(value):
+    return None if value is None else tuple(str(v) for v in value)
+
+
+def _zenoh_choice(table: dict, name: str, choices: tuple[str, ...]):
+    value = _get(table, name, str, "zenoh.", None)
+    if value is not None and value not in choices:
+        raise ScenarioError(f"scenario: zenoh.{name} = {value!r} must be one of {', '.join(choices)}")
+    return value
+
+
+def _namespace(table: dict):
+    value = _get(table, "namespace", str, "zenoh.", None)
+    if value is not None:
+        try:
+            keys.check_namespace(value)
+        except ValueError as exc:
+            raise ScenarioError(f"scenario: zenoh.namespace: {exc}") from None
+    return value
 
 
 def _vehicle_model(table: dict) -> VehicleModel:

@@ -1,13 +1,18 @@
-"""Zenoh session configuration for the fleet.
+"""Zenoh session configuration for the fleet, and what overrides what.
 
-Default: peer mode over loopback with no router. The coordinator listens on
-``tcp/127.0.0.1:<port>``; every bridge connects to it. Multicast scouting is
-off (nothing leaves the machine unless asked), and the link lease is short
-(1 s, keep-alive every 250 ms) so a hung process is noticed within ~1 s.
+Without a config file: peer mode over loopback with no router. The coordinator listens
+(``tcp/127.0.0.1:<port>``) and every bridge connects to it; multicast scouting is off
+(nothing leaves the machine unless asked); the link lease is short (1 s, 4 keep-alives per
+lease) so a hung process is noticed within ~1 s; a lost connection is retried every 0.25 s
+growing to 1 s, so a restarted router is found again within about a second.
 
-For a fleet spread over machines, give a JSON5 config file (``config_file``)
-with ``connect/endpoints`` pointing at one or more routers; our settings are
-applied on top of it only where the caller passes them explicitly.
+With a JSON5 config file (``config_file``: routers, TLS, user/password, ...) the file is read
+as it is; only the settings a caller gives explicitly are applied on top of it: a non-empty
+``listen`` or ``connect``, ``mode``, ``lease_ms``, ``keep_alive`` and ``namespace``. Nothing
+else of ours is imposed on a file (no listener, no lease, no retry period).
+
+``namespace`` is Zenoh's session namespace: every key of :mod:`fleet.keys` travels as
+``<namespace>/<key>``, so several fleets share one router without seeing each other.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from __future__ import annotations
 import json
 import logging
 import socket
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet.errors import FleetError
@@ -24,31 +29,63 @@ log = logging.getLogger(__name__)
 
 DEFAULT_LEASE_MS = 1000
 DEFAULT_KEEP_ALIVE = 4  # keep-alive messages per lease period
+DEFAULT_MODE = "peer"
+DEFAULT_COORDINATOR_PORT = 37447
+# How a lost connection (a router restart) is retried, without a config file.
+DEFAULT_RETRY = {"period_init_ms": 250, "period_max_ms": 1000, "period_increase_factor": 2}
+MODES = ("peer", "client", "router")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class ZenohSettings:
     """How one fleet process opens its Zenoh session.
 
-    ``listen``/``connect`` are Zenoh endpoints (``tcp/127.0.0.1:7447``);
-    ``config_file`` is a JSON5 Zenoh config read first (routers, TLS...);
-    ``lease_ms`` is the link lease after which a silent peer is dropped.
+    ``listen``/``connect`` are Zenoh endpoints (``tcp/127.0.0.1:7447``, ``tls/host:7447``);
+    ``config_file`` is a JSON5 Zenoh config read first (routers, TLS, user/password ...);
+    ``lease_ms`` (a silent peer is dropped after it), ``keep_alive`` (per lease) and
+    ``mode`` are None when not given: our defaults without a file, the file's with one.
+    ``namespace`` prefixes every key on the wire (one fleet per namespace on a router).
     """
 
     listen: tuple[str, ...] = ()
     connect: tuple[str, ...] = ()
     config_file: str | None = None
-    lease_ms: int = DEFAULT_LEASE_MS
-    mode: str = "peer"
+    lease_ms: int | None = None
+    keep_alive: int | None = None
+    mode: str | None = None
+    namespace: str | None = None
     multicast_scouting: bool = False
 
     def __post_init__(self) -> None:
-        if self.mode not in ("peer", "client", "router"):
+        from fleet.keys import check_namespace
+
+        if self.mode is not None and self.mode not in MODES:
             raise ValueError(f"zenoh mode {self.mode!r} must be peer, client or router")
-        if not (50 <= int(self.lease_ms) <= 600_000):
+        if self.lease_ms is not None and not (50 <= int(self.lease_ms) <= 600_000):
             raise ValueError(f"lease_ms {self.lease_ms} must be between 50 and 600000")
-        object.__setattr__(self, "listen", tuple(self.listen))
-        object.__setattr__(self, "connect", tuple(self.connect))
+        if self.keep_alive is not None and not (1 <= int(self.keep_alive) <= 100):
+            raise ValueError(f"keep_alive {self.keep_alive} must be between 1 and 100 per lease")
+        if self.namespace is not None:
+            check_namespace(self.namespace)
+        for name in ("listen", "connect"):
+            value = getattr(self, name)
+            if isinstance(value, str):
+                raise ValueError(f"zenoh {name} {value!r} must be a list of endpoints, not one string")
+            object.__setattr__(self, name, tuple(str(e) for e in value))
+        if self.config_file is not None:
+            object.__setattr__(self, "config_file", str(self.config_file))
+
+    @property
+    def effective_mode(self) -> str:
+        """The mode as given, else the file's, else peer."""
+        if self.mode is not None:
+            return self.mode
+        if self.config_file:
+            try:
+                return json.loads(build_config(self).get_json("mode")) or DEFAULT_MODE
+            except Exception:
+                return DEFAULT_MODE
+        return DEFAULT_MODE
 
     def to_args(self) -> list[str]:
         """Command-line flags that reproduce these settings (for child processes)."""
@@ -59,12 +96,19 @@ class ZenohSettings:
             args += ["--zenoh-listen", e]
         if self.config_file:
             args += ["--zenoh-config", str(self.config_file)]
-        args += ["--zenoh-lease-ms", str(int(self.lease_ms))]
+        if self.mode is not None:
+            args += ["--zenoh-mode", self.mode]
+        if self.lease_ms is not None:
+            args += ["--zenoh-lease-ms", str(int(self.lease_ms))]
+        if self.keep_alive is not None:
+            args += ["--zenoh-keep-alive", str(int(self.keep_alive))]
+        if self.namespace is not None:
+            args += ["--namespace", self.namespace]
         return args
 
 
 def build_config(settings: ZenohSettings):
-    """A ``zenoh.Config`` for ``settings``."""
+    """A ``zenoh.Config`` for ``settings`` (see the module doc for what overrides what)."""
     import zenoh
 
     if settings.config_file:
@@ -75,18 +119,68 @@ def build_config(settings: ZenohSettings):
             config = zenoh.Config.from_file(str(path))
         except Exception as exc:  # zenoh raises its own ZError
             raise FleetError(f"zenoh config file {str(path)!r}: {exc}") from None
+        if settings.mode is not None:
+            config.insert_json5("mode", json.dumps(settings.mode))
+        if settings.listen:
+            config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
+        if settings.lease_ms is not None:
+            config.insert_json5("transport/link/tx/lease", str(int(settings.lease_ms)))
+        if settings.keep_alive is not None:
+            config.insert_json5("transport/link/tx/keep_alive", str(int(settings.keep_alive)))
     else:
         config = zenoh.Config()
-        config.insert_json5("mode", json.dumps(settings.mode))
+        config.insert_json5("mode", json.dumps(settings.mode or DEFAULT_MODE))
         config.insert_json5("scouting/multicast/enabled", json.dumps(settings.multicast_scouting))
         config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
-    if settings.config_file and settings.listen:
-        config.insert_json5("listen/endpoints", json.dumps(list(settings.listen)))
+        lease = DEFAULT_LEASE_MS if settings.lease_ms is None else settings.lease_ms
+        keep_alive = DEFAULT_KEEP_ALIVE if settings.keep_alive is None else settings.keep_alive
+        config.insert_json5("transport/link/tx/lease", str(int(lease)))
+        config.insert_json5("transport/link/tx/keep_alive", str(int(keep_alive)))
+        config.insert_json5("connect/retry", json.dumps(DEFAULT_RETRY))
     if settings.connect:
         config.insert_json5("connect/endpoints", json.dumps(list(settings.connect)))
-    config.insert_json5("transport/link/tx/lease", str(int(settings.lease_ms)))
-    config.insert_json5("transport/link/tx/keep_alive", str(DEFAULT_KEEP_ALIVE))
+    if settings.namespace is not None:
+        config.insert_json5("namespace", json.dumps(settings.namespace))
     return config
+
+
+@dataclass(frozen=True, kw_only=True)
+class Effective:
+    """What a built config says: mode, endpoints, lease (ms), namespace."""
+
+    mode: str
+    listen: tuple[str, ...]
+    connect: tuple[str, ...]
+    lease_ms: int | None
+    namespace: str | None = None
+    upstream: bool = field(init=False, default=False)
+
+    def __post_init__(self) -> None:
+        # Routers (or peers) to reach: the fleet is reached through them, not through us.
+        object.__setattr__(self, "upstream", bool(self.connect) or self.mode == "client")
+
+
+def _endpoints(value, mode: str) -> tuple[str, ...]:
+    if isinstance(value, dict):  # per-mode defaults: {"router": [...], "peer": [...]}
+        value = value.get(mode, [])
+    return tuple(str(e) for e in (value or []))
+
+
+def effective(settings: ZenohSettings) -> Effective:
+    """Mode, endpoints and lease that a session opened with ``settings`` will use."""
+    config = build_config(settings)
+
+    def get(key):
+        try:
+            return json.loads(config.get_json(key))
+        except Exception:
+            return None
+
+    mode = get("mode") or DEFAULT_MODE
+    lease = get("transport/link/tx/lease")
+    return Effective(mode=mode, listen=_endpoints(get("listen/endpoints"), mode),
+                     connect=_endpoints(get("connect/endpoints"), mode),
+                     lease_ms=int(lease) if lease is not None else None, namespace=get("namespace"))
 
 
 def open_session(settings: ZenohSettings):
@@ -97,8 +191,8 @@ def open_session(settings: ZenohSettings):
         session = zenoh.open(build_config(settings))
     except zenoh.ZError as exc:
         raise FleetError(
-            f"cannot open zenoh session (listen={list(settings.listen)}, "
-            f"connect={list(settings.connect)}): {exc}"
+            f"cannot open zenoh session (listen={list(settings.listen)}, connect={list(settings.connect)}"
+            + (f", config {settings.config_file}" if settings.config_file else "") + f"): {exc}"
         ) from None
     log.debug("zenoh session %s open (listen=%s connect=%s)", session.zid(), settings.listen, settings.connect)
     return session
@@ -116,30 +210,55 @@ def loopback_endpoint(port: int | None = None) -> str:
     return f"tcp/127.0.0.1:{port if port is not None else free_tcp_port()}"
 
 
-def start_router(listen: str = "tcp/0.0.0.0:7447"):
+def port_is_free(port: int, host: str = "127.0.0.1") -> bool:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def coordinator_endpoint(port: int = DEFAULT_COORDINATOR_PORT) -> str:
+    """Where a coordinator listens by default: ``port`` on loopback if it is free (so ``mtusp
+    status`` finds it without being told), else any free loopback port (a second coordinator
+    on the same host does not clash)."""
+    return loopback_endpoint(port) if port_is_free(port) else loopback_endpoint()
+
+
+def start_router(listen: str = "tcp/0.0.0.0:7447", *, config_file: str | None = None):
     """Run a Zenoh router inside this Python process (where no ``zenohd`` exists).
 
     Returns the session; the router lives until it is closed. Fleet processes
     on other machines reach it with ``connect/endpoints`` in their config.
+    ``python -m fleet.router`` runs one as a process of its own.
     """
-    return open_session(ZenohSettings(listen=(listen,), mode="router"))
+    return open_session(ZenohSettings(listen=(listen,) if listen else (), mode="router", config_file=config_file))
 
 
 def add_zenoh_arguments(parser, listen_help: str | None = None) -> None:
-    """The ``--zenoh-*`` flags every fleet process takes (the CLI's ``run`` and the bridge)."""
+    """The ``--zenoh-*`` flags every fleet process takes (``run``, ``status``, the bridge)."""
     g = parser.add_argument_group("zenoh")
     g.add_argument("--zenoh-connect", action="append", default=[], metavar="ENDPOINT",
-                   help="endpoint to connect to, e.g. tcp/127.0.0.1:37447 (repeatable)")
+                   help="endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable; overrides the config file's)")
     g.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
-                   help=listen_help or "endpoint to listen on (repeatable)")
+                   help=listen_help or "endpoint to listen on (repeatable; overrides the config file's)")
     g.add_argument("--zenoh-config", metavar="FILE.json5",
-                   help="a Zenoh config file (routers in connect/endpoints, TLS ...)")
+                   help="a Zenoh config file (routers in connect/endpoints, TLS, user/password ...)")
+    g.add_argument("--zenoh-mode", choices=("peer", "client"), default=None,
+                   help="peer or client (default: the config file's, else peer)")
     g.add_argument("--zenoh-lease-ms", type=int, default=None, metavar="MS",
-                   help=f"link lease: a silent peer is dropped after this long (default {DEFAULT_LEASE_MS})")
+                   help=f"link lease: a silent peer is dropped after this long (default: the config "
+                        f"file's, else {DEFAULT_LEASE_MS})")
+    g.add_argument("--zenoh-keep-alive", type=int, default=None, metavar="N",
+                   help=f"keep-alive messages per lease (default: the config file's, else {DEFAULT_KEEP_ALIVE})")
+    g.add_argument("--namespace", default=None, metavar="NS",
+                   help="Zenoh namespace: every key travels as NS/<key>, keeping fleets on one router apart")
 
 
 def settings_from_args(args) -> ZenohSettings:
     """:class:`ZenohSettings` from the flags of :func:`add_zenoh_arguments`."""
-    lease = args.zenoh_lease_ms if args.zenoh_lease_ms is not None else DEFAULT_LEASE_MS
     return ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
-                         config_file=args.zenoh_config, lease_ms=lease)
+                         config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms,
+                         keep_alive=getattr(args, "zenoh_keep_alive", None), mode=getattr(args, "zenoh_mode", None),
+                         namespace=getattr(args, "namespace", None))

@@ -70,6 +70,13 @@ def _printer(t0: float):
             print(f"{t}   {ev.vehicle}: assignment v{ev.version} failed: {ev.error}")
         elif isinstance(ev, FaultInjected):
             print(f"{t} demo: {'SIGSTOP' if ev.hang else 'SIGKILL'} {ev.vehicle} (autopilot and bridge)")
+        elif isinstance(ev, e.VehicleStalled):
+            print(f"{t} {ev.vehicle} STALLED ({ev.reason}) towards waypoint {ev.waypoint}: {ev.detail}")
+        elif isinstance(ev, e.RecoveryTried):
+            print(f"{t}   {ev.vehicle}: recovery: skip from waypoint {ev.from_waypoint} to {ev.to_waypoint}: "
+                  + ("done" if ev.ok else f"failed ({ev.error})"))
+        elif isinstance(ev, e.StallCleared):
+            print(f"{t}   {ev.vehicle} recovered ({ev.detail})")
         elif isinstance(ev, e.VehicleLost):
             print(f"{t} {ev.vehicle} LOST: {ev.cause} ({ev.detail})")
         elif isinstance(ev, e.Replanned):
@@ -94,7 +101,7 @@ def replanned_line(ev) -> str:
         return (f"replan v{ev.version} FAILED{extra}: no survivor holds it ({', '.join(missing)} keep their "
                 f"previous missions or were lost; {ev.unseen_cells} cells left to see)")
     after = f" {ev.latency_s:.2f} s after the loss" if ev.lost else ""
-    line = f"replanned v{ev.version}{extra}: {', '.join(held)} hold new missions{after}"
+    line = f"replanned v{ev.version}{extra}: survivors {', '.join(held)} hold new missions{after}"
     if missing:
         line += f"; {', '.join(missing)} do not (assignment failed)"
     return line + f" ({ev.unseen_cells} cells left to see)"
@@ -147,15 +154,24 @@ def cmd_run(args) -> int:
     sc = load_scenario(args.scenario)
     area = sc.load_area()
     frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
+    from fleet.zconfig import DEFAULT_COORDINATOR_PORT, coordinator_endpoint
+
     zenoh = sc.zenoh_settings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
-                              config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms,
-                              default_listen=("tcp/127.0.0.1:37447",))
+                              config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms, mode=args.zenoh_mode,
+                              namespace=args.namespace, keep_alive=args.zenoh_keep_alive,
+                              default_listen=(coordinator_endpoint(),))
     listen = zenoh.listen
     import dataclasses
 
     config = dataclasses.replace(sc.coordinator_config(), vehicle_model=sc.vehicle_model, keep_params=sc.keep_params)
     t0 = time.monotonic()
-    print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen)}")
+    taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
+             and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))
+    print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
+          + (f" ({DEFAULT_COORDINATOR_PORT} is taken: another coordinator on this host?)" if taken else "")
+          + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
+          + (f", config {zenoh.config_file}" if zenoh.config_file else "")
+          + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap) as survey:
         result = survey.run()

@@ -65,16 +65,26 @@ class Survey:
         self.result: RunResult | None = None
 
     def bridge_zenoh(self) -> ZenohSettings:
-        """Settings for a bridge: connect to where the coordinator listens (or the same config).
+        """Settings for a bridge this survey starts.
 
-        Without a config file a bridge also listens on a free loopback port: peers do not
-        route for each other, so another local peer (a monitor, ``mtusp replay`` viewers)
-        reaches the bridges directly, having learnt their endpoints by gossip.
+        Behind routers (the coordinator has ``connect`` endpoints or a config file): the bridge
+        reaches the fleet the same way, through the same routers, config file (TLS,
+        user/password), mode, lease and namespace, and listens only where that file says (without
+        a file, a peer-mode bridge listens on a free loopback port: peers meet by gossip and then
+        talk directly; the router does not forward between peers).
+        Otherwise the coordinator is the hub: the bridge connects to where it listens and also
+        listens on a free loopback port, so another local peer (a monitor, ``mtusp replay``
+        viewers) that learnt its endpoint by gossip reaches it directly.
         """
         z = self.zenoh
-        connect = tuple(e.replace("0.0.0.0", "127.0.0.1") for e in z.listen) or z.connect
-        listen = () if z.config_file else ("tcp/127.0.0.1:0",)
-        return ZenohSettings(connect=connect, listen=listen, config_file=z.config_file, lease_ms=z.lease_ms)
+        common = dict(config_file=z.config_file, lease_ms=z.lease_ms, keep_alive=z.keep_alive, mode=z.mode,
+                      namespace=z.namespace)
+        if z.connect or z.config_file:
+            # A peer needs a listener others learn by gossip; a local bridge's is on loopback.
+            peer_listen = ("tcp/127.0.0.1:0",) if not z.config_file and z.effective_mode == "peer" else ()
+            return ZenohSettings(connect=z.connect, listen=peer_listen, **common)
+        connect = tuple(e.replace("0.0.0.0", "127.0.0.1") for e in z.listen)
+        return ZenohSettings(connect=connect, listen=("tcp/127.0.0.1:0",), **common)
 
     def start_bridges(self) -> None:
         self.coordinator.open()

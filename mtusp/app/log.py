@@ -61,6 +61,8 @@ def register(subparsers) -> None:
     r.add_argument("--zenoh-listen", action="append", default=[], metavar="ENDPOINT",
                    help="Zenoh endpoint to listen on (repeatable)")
     r.add_argument("--zenoh-config", metavar="FILE", help="Zenoh JSON5 config file")
+    r.add_argument("--namespace", default=None, metavar="NS",
+                   help="Zenoh namespace to publish under (the recorded fleet's, e.g. site-a)")
     r.add_argument("--wait", type=float, default=0.5, metavar="S",
                    help="seconds to wait after opening the session before publishing (default 0.5)")
     r.set_defaults(func=_replay)
@@ -157,7 +159,7 @@ def _replay(args) -> int:
     if not (args.speed > 0) or math.isnan(args.speed):
         raise ValueError(f"--speed {args.speed} not understood: a number > 0 expected (inf: no waiting)")
     settings = ZenohSettings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
-                             config_file=args.zenoh_config)
+                             config_file=args.zenoh_config, namespace=args.namespace)
     session = open_session(settings)
     stop = threading.Event()
     try:

@@ -160,7 +160,8 @@ def run(args) -> int:
             raise ValueError(f"--{name.replace('_', '-')} {value:g} must be a positive number of seconds")
     settings = settings_from_args(args)
     if not settings.connect and not settings.listen and not settings.config_file:
-        settings = ZenohSettings(connect=("tcp/127.0.0.1:37447",), lease_ms=settings.lease_ms)
+        settings = ZenohSettings(connect=("tcp/127.0.0.1:37447",), lease_ms=settings.lease_ms,
+                                 mode=settings.mode, namespace=settings.namespace)
     session = open_session(settings)
     view = FleetView()
     try:

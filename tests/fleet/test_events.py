@@ -23,6 +23,12 @@ EXAMPLES = [
     e.ReplanFailed(reason="dropout", error="ValueError: no start", time_ns=8),
     e.Replanned(version=2, reason="dropout", lost=("ugv2",), survivors=("ugv1", "ugv3"), latency_s=0.33,
                 plan_s=0.28, unseen_cells=554, failed=(), time_ns=9),
+    e.Replanned(version=3, reason="readmit", lost=(), survivors=("ugv1", "ugv2"), latency_s=0.2,
+                plan_s=0.2, unseen_cells=100, failed=("ugv2",), held=("ugv1",), readmitted=("ugv2",), time_ns=16),
+    e.LinkChanged(online=True, mode="client", listening=(), routers=("1a2b3c4d@tcp/127.0.0.1:7447",),
+                  down_s=3.1, grace_s=5.0, t_s=12.0, time_ns=14),
+    e.VehicleReadmitted(vehicle="ugv2", lost_cause="heartbeat", away_s=4.2, x_m=3.5, y_m=7.5, t_s=9.0,
+                        time_ns=15),
     e.Finished(outcome="complete", coverage=1.0, unseen_cells=0, unreachable_cells=0,
                message="every reachable free cell has been seen", time_ns=10),
 ]
@@ -39,7 +45,7 @@ def test_the_wire_format_is_kind_time_then_the_fields_in_order():
                      plan_s=0.28, unseen_cells=554, time_ns=9)
     assert ev.to_json() == (b'{"kind":"replanned","time_ns":9,"version":2,"reason":"dropout","lost":["ugv2"],'
                             b'"survivors":["ugv1","ugv3"],"latency_s":0.33,"plan_s":0.28,"unseen_cells":554,'
-                            b'"failed":[]}')
+                            b'"failed":[],"held":[],"readmitted":[]}')
     assert list(e.VehicleLost(vehicle="a", cause="silence").payload()) == ["vehicle", "cause", "detail", "t_s"]
 
 

@@ -1,0 +1,149 @@
+"""The fleet through a real Zenoh router process, restarted mid-run (issue 13).
+
+A router (``python -m fleet.router``, a Python Zenoh session in router mode) on a loopback
+port; mock rovers (subprocesses, MAVLink over UDP) with one bridge process each; the
+coordinator in this process. In client mode everything goes through the router: when it is
+SIGKILLed the coordinator's own transport closes with every rover's liveliness token. That
+must not be taken for a dropout: the run ends ``complete``, 100 %, with one plan and no loss.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from contextlib import contextmanager
+
+import pytest
+
+import mtusp
+from fleet.coordinator import CoordinatorConfig
+from fleet.events import AssignmentHeld, LinkChanged
+from fleet.router import RouterProcess
+from fleet.scenario import VehicleEntry
+from fleet.zconfig import ZenohSettings, free_tcp_port, loopback_endpoint
+from mission_io.geodesy import GeoFrame
+from mtusp.app.demo import depot_starts
+from mtusp.app.launch import Survey
+from mtusp.vehicle import VehicleModel
+
+MAP = "random-32-32-10"
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
+SPEED = 2.0
+
+
+@pytest.fixture(scope="module")
+def area():
+    return mtusp.read_map(mtusp.bundled_map(MAP))
+
+
+@contextmanager
+def routed_fleet(area, tmp_path, zenoh: ZenohSettings, *, count=2, scale=4.0, ids=None, sysid0=1,
+                 bridge_zenoh: ZenohSettings | None = None, **overrides):
+    """Mock rovers, a Survey whose coordinator and bridges reach each other through ``zenoh``'s routers."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    ids = ids or [f"ugv{i + 1}" for i in range(count)]
+    specs = []
+    for i, (x, y) in enumerate(depot_starts(area, count)):
+        lat, lon, alt = FRAME.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=sysid0 + i, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                               speed_m_s=SPEED, time_scale=scale))
+    settings = dict(sensor_range_m=8.0, plan_seconds=1.0, replan_seconds=0.3, seed=1, status_timeout_s=1.5,
+                    run_timeout_s=90.0, time_scale=scale, vehicle_model=VehicleModel(speed_m_s=SPEED))
+    settings.update(overrides)
+    with MockFleet.spawn(specs, transport="udp") as mocks:
+        vehicles = [VehicleEntry(v, r.url, r.sysid) for v, r in zip(ids, mocks.rovers)]
+        survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path, zenoh=zenoh, mcap=False)
+        if bridge_zenoh is not None:
+            survey.bridge_zenoh = lambda: bridge_zenoh
+        events: list = []
+        survey.coordinator.bus.subscribe(events.append)
+        try:
+            survey.start_bridges()
+            yield survey, events
+        finally:
+            survey.close()
+
+
+def restart_after_start(survey, router: RouterProcess, *, after_s: float, down_s: float, log: dict) -> None:
+    """Once every rover holds plan v1: wait ``after_s``, SIGKILL the router, start it again ``down_s`` later."""
+    ids = set(survey.coordinator.vehicle_ids)
+    held: set[str] = set()
+
+    def outage():
+        time.sleep(after_s)
+        log["killed"] = time.monotonic()
+        router.kill()
+        time.sleep(down_s)
+        router.start()
+        log["restarted"] = time.monotonic()
+
+    def on_event(ev):
+        if isinstance(ev, AssignmentHeld) and ev.version == 1:
+            held.add(ev.vehicle)
+            if held == ids and "thread" not in log:
+                log["thread"] = threading.Thread(target=outage, daemon=True)
+                log["thread"].start()
+    survey.coordinator.bus.subscribe(on_event)
+
+
+@pytest.mark.parametrize("down_s", [3.0, 10.0])
+def test_a_router_restart_mid_run_is_not_a_dropout_in_client_mode(area, tmp_path, down_s):
+    endpoint = loopback_endpoint(free_tcp_port())
+    # listen = []: no forced listener; everything goes through the router
+    zenoh = ZenohSettings(mode="client", connect=(endpoint,), listen=())
+    mode = "client"
+    with RouterProcess((endpoint,)) as router:
+        with routed_fleet(area, tmp_path, zenoh, scale=10.0 if down_s < 5 else 6.0) as (survey, events):
+            log: dict = {}
+            restart_after_start(survey, router, after_s=1.0, down_s=down_s, log=log)
+            t0 = time.monotonic()
+            result = survey.run()
+            wall = time.monotonic() - t0
+            log["thread"].join(timeout=30)
+    assert "restarted" in log, "the router was not restarted during the run"
+    assert result.outcome == "complete", result.message
+    assert result.coverage == 1.0
+    assert result.losses == () and result.replans == () and len(result.plans) == 1
+    links = [e for e in events if isinstance(e, LinkChanged)]
+    assert [e.online for e in links] == [True, False, True], links  # at the start, down, back
+    assert links[0].routers and links[0].listening == ()
+    assert links[2].down_s >= down_s * 0.9
+    (outage,) = result.outages
+    assert outage.duration_s >= down_s * 0.9
+    assert any("own zenoh link down" in line for line in result.summary_lines())
+    print(f"{mode}: router down {down_s:.0f} s: link back after {links[2].down_s:.2f} s, "
+          f"{len(result.suppressed_signals)} signals set aside, run {wall:.1f} s, {result.outcome}, "
+          f"{100 * result.coverage:.1f} %")
+
+
+def test_peer_mode_through_a_router_meets_by_gossip_and_a_restart_changes_nothing(area, tmp_path):
+    endpoint = loopback_endpoint(free_tcp_port())
+    zenoh = ZenohSettings(mode="peer", connect=(endpoint,), listen=(loopback_endpoint(),))
+    with RouterProcess((endpoint,)) as router:
+        with routed_fleet(area, tmp_path, zenoh, scale=10.0) as (survey, events):
+            assert all(p.config.zenoh.connect == (endpoint,) and p.config.zenoh.listen == ("tcp/127.0.0.1:0",)
+                       for p in survey.bridges.values())
+            log: dict = {}
+            restart_after_start(survey, router, after_s=1.0, down_s=3.0, log=log)
+            result = survey.run()
+            log["thread"].join(timeout=30)
+    assert "restarted" in log
+    assert result.outcome == "complete", result.message
+    assert result.losses == () and result.replans == () and len(result.plans) == 1
+    (start,) = [e for e in events if isinstance(e, LinkChanged)]  # direct peer links: never down
+    assert start.online and start.routers
+
+
+def test_two_linked_routers_coordinator_on_one_bridges_on_the_other(area, tmp_path):
+    a = loopback_endpoint(free_tcp_port())
+    b = loopback_endpoint(free_tcp_port())
+    with RouterProcess((a,)), RouterProcess((b,), connect=(a,)):
+        # the coordinator reaches router A; its bridges, router B (linked to A)
+        zenoh = ZenohSettings(mode="client", connect=(a,))
+        with routed_fleet(area, tmp_path, zenoh, scale=8.0,
+                          bridge_zenoh=ZenohSettings(mode="client", connect=(b,))) as (survey, events):
+            assert all(p.config.zenoh.connect == (b,) for p in survey.bridges.values())
+            result = survey.run()
+    assert result.outcome == "complete", result.message
+    assert result.losses == () and len(result.plans) == 1
