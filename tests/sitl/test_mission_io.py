@@ -129,3 +129,38 @@ def test_mavsdk_reads_back_what_mission_io_uploaded(vehicle, run_async):
         assert (b.seq, b.command, b.x, b.y) == (a.seq, a.command, a.x, a.y)
         assert b.frame == {6: 3, 2: 0}.get(a.frame, a.frame)    # *_INT frames read back plain
         assert (b.param1, b.param2, b.param3) == (a.param1, a.param2, a.param3)
+
+
+def test_mission_io_reads_back_what_mavsdk_uploaded(vehicle, run_async):
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+    from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
+    from mavsdk.plugins.mission_raw import MissionItem
+
+    with MavLink(vehicle.url) as link:
+        link.wait_heartbeat(vehicle.sysid, 5.0)
+        lat, lon = _here(link, vehicle.sysid)
+    items = [MissionItem(i, 6, 16, int(i == 0), 1, float(i % 3), 0.0, 0.0, 0.0,
+                         int(round((lat + i * 3e-5) * 1e7)), int(round(lon * 1e7)), 0.0, 0) for i in range(12)]
+
+    async def upload():
+        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+        async with Mavsdk(config) as mavsdk:
+            await mavsdk.add_any_connection(vehicle.mavsdk_url)
+            deadline = time.monotonic() + 20
+            while True:
+                systems = [s for s in await mavsdk.get_systems() if await s.get_system_id() == vehicle.sysid]
+                if systems and await systems[0].is_connected() and (
+                        await systems[0].autopilot_type()).name == "ARDUPILOT":
+                    break
+                assert time.monotonic() < deadline, "MAVSDK did not discover the vehicle"
+                await asyncio.sleep(0.1)
+            await MissionRawAsync(systems[0]).upload_mission(items)
+
+    run_async(upload(), timeout=60)
+    with MavLink(vehicle.url) as link:
+        link.wait_heartbeat(vehicle.sysid, 5.0)
+        back = download_mission(link, vehicle.sysid, timeout_s=1.0, retries=3)
+    assert len(back.items) == len(items)
+    for ours, got in zip(items[1:], back.items[1:]):           # seq 0 is the vehicle's home
+        assert (got.seq, got.frame, got.command, got.x, got.y) == (ours.seq, 3, 16, ours.x, ours.y)
+        assert got.param1 == ours.param1                      # the hold time, whole seconds
