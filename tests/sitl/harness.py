@@ -172,7 +172,45 @@ def start_sitl(instance: int, *, sysid: int = 1, home: tuple[float, float, float
         os.close(lock_fd)
         raise
     _locks[sitl.pid] = lock_fd
+    _watch(sitl.pid)
     return sitl
+
+
+# Kills the SITL's process group when the test process is gone (a SIGKILLed pytest runs no
+# finally); exits by itself once the SITL is gone.
+_WATCHDOG = """
+import os, signal, sys, time
+parent, pid = int(sys.argv[1]), int(sys.argv[2])
+def alive(p):
+    try:
+        os.kill(p, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    try:
+        with open(f"/proc/{p}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+while alive(pid):
+    if not alive(parent):
+        for sig in (signal.SIGTERM, signal.SIGKILL):
+            try:
+                os.killpg(pid, sig) if os.getpgid(pid) == pid else os.kill(pid, sig)
+            except (ProcessLookupError, PermissionError):
+                break
+            time.sleep(3)
+        break
+    time.sleep(0.5)
+"""
+
+
+def _watch(pid: int) -> None:
+    import sys
+
+    subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(pid)], stdin=subprocess.DEVNULL,
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
 def _launch(d: Path, instance: int, *, sysid: int, home: tuple[float, float, float, float], model: str,
