@@ -172,15 +172,15 @@ def start_sitl(instance: int, *, sysid: int = 1, home: tuple[float, float, float
         os.close(lock_fd)
         raise
     _locks[sitl.pid] = lock_fd
-    _watch(sitl.pid)
+    _watch(sitl.pid, sitl.run_dir if run_dir is None else None)
     return sitl
 
 
 # Kills the SITL's process group when the test process is gone (a SIGKILLed pytest runs no
 # finally); exits by itself once the SITL is gone.
 _WATCHDOG = """
-import os, signal, sys, time
-parent, pid = int(sys.argv[1]), int(sys.argv[2])
+import os, shutil, signal, sys, time
+parent, pid, run_dir = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
 def alive(p):
     try:
         os.kill(p, 0)
@@ -201,15 +201,18 @@ while alive(pid):
             except (ProcessLookupError, PermissionError):
                 break
             time.sleep(3)
+        if run_dir:
+            shutil.rmtree(run_dir, ignore_errors=True)
         break
     time.sleep(0.5)
 """
 
 
-def _watch(pid: int) -> None:
+def _watch(pid: int, run_dir: Path | None) -> None:
     import sys
 
-    subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(pid)], stdin=subprocess.DEVNULL,
+    subprocess.Popen([sys.executable, "-c", _WATCHDOG, str(os.getpid()), str(pid), str(run_dir or "")],
+                     stdin=subprocess.DEVNULL,
                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
 
 
