@@ -34,6 +34,7 @@ log = logging.getLogger(__name__)
 
 EXACT_LIMIT = 6e6  # candidate x free-cell products below which every distance is exact
 HUBS = 48
+APART = 1e9  # metres between points no path joins: never worth a move
 NEAR = 40  # replacements tried for a viewpoint: its nearest candidates
 CELLS_PER_SECOND = 12_000  # targets a second of budget can set up (measured: ~1.5 s for 47 000 at 1 m, R 25 m)
 
@@ -117,8 +118,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
         hub_dist = np.zeros((k, 0), dtype=np.float32)
     log.info("set-up: graph %.2f s, %d views %.2f s, distances %.2f s (limit %g m)", t1 - t0, k, t2 - t1,
              time.monotonic() - t2, limit)
-    if np.isinf(dist).any():
-        raise RuntimeError("two candidates of one reachable region are not connected")
+    dist[np.isinf(dist)] = APART  # candidates of different components (one vehicle each)
     m = min(NEAR, k - 1)
     if m > 0:
         d = dist.copy()
@@ -151,7 +151,7 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
     D = np.zeros((k + n + 1, k + n + 1), dtype=np.float64)
     D[:k, :k] = vi.dist
     all_nodes = np.concatenate([vi.nodes, depot_nodes])
-    D[k:k + n, :k + n] = rows[:, all_nodes]
+    D[k:k + n, :k + n] = np.where(np.isinf(rows[:, all_nodes]), APART, rows[:, all_nodes])
     D[:k + n, k:k + n] = D[k:k + n, :k + n].T
     # the free end (node k + n) is at distance 0 from everything: row and column stay 0
     tid = vi.table.target_id

@@ -97,12 +97,11 @@ def test_every_local_search_move_keeps_costs_exact_and_coverage_whole(finish_at_
     assert ls.moves == moves and st.key() == after
 
 
-@pytest.mark.parametrize("finish_at_start", [False, True])
-def test_each_kind_of_move_is_costed_exactly(finish_at_start):
+def test_each_kind_of_move_is_costed_exactly():
     """With ``check`` the local search recomputes the routes after every move and raises if the
-    costed key differs; over a few starts every kind of move occurs."""
+    costed key differs; over a few starts and both finishes every kind of move occurs."""
     kinds = {}
-    for seed in range(4):
+    for seed, finish_at_start in [(s, f) for s in range(4) for f in (False, True)]:
         _, _, _, prob = _setup(n=3, finish_at_start=finish_at_start, R=5.0 + seed)
         rng = np.random.default_rng(seed)
         st = first_routes(prob, rng)
@@ -110,9 +109,7 @@ def test_each_kind_of_move_is_costed_exactly(finish_at_start):
         search(prob, st, rng=rng, stop=MaxIterations(40), local=ls)  # and after large-neighbourhood steps
         for k, v in ls.kinds.items():
             kinds[k] = kinds.get(k, 0) + v
-    expected = {"drop", "2-opt", "or-opt 1", "exchange", "replace", "replace elsewhere"}
-    if not finish_at_start:
-        expected.add("2-opt*")
+    expected = {"drop", "2-opt", "2-opt*", "or-opt 1", "exchange", "replace", "replace elsewhere"}
     assert expected <= set(kinds), kinds
 
 
