@@ -10,9 +10,12 @@ period; the monitor decides, per vehicle and plan version:
   route (the position projected on the route near the leg it drives) for longer than the leg's
   window: ``leg_time_factor`` (3) x the leg's length at the plan's speed + ``margin_s`` (5 s),
   never under ``min_window_s`` (10 s). The leg is the one to the waypoint the rover drives to
-  (the longer of its planned length and the distance left from where the rover stood);
+  (the longer of its planned length and the distance left from where the rover stood). Coming
+  ``min_progress_m`` closer to that waypoint counts as progress too (a car looping back to a
+  waypoint it missed);
 - **off its path**: farther than the tolerance from every leg near the one it drives for
-  ``off_path_s`` (2 s). The tolerance is the plan's clearance + the robot radius +
+  ``off_path_s`` (2 s), once it has reached the plan's first waypoint (before, it drives there
+  from wherever it went while the plan was made). The tolerance is the plan's clearance + the robot radius +
   ``gps_tolerance_m`` (0.5 m: SITL's GNSS is exact, an uncorrected receiver is not; an RTK
   fix would allow less).
 
@@ -121,8 +124,9 @@ class Route:
         return len(self.points)
 
     def target(self, waypoint_reached: int) -> int:
-        """The waypoint a rover that reached ``waypoint_reached`` (-1: none) drives to."""
-        return int(min(max(waypoint_reached + 1, 1 if self.n > 1 else 0), self.n - 1))
+        """The waypoint a rover that reached ``waypoint_reached`` (-1: none yet) drives to: 0 first
+        (where it stood when the plan was made; it may have moved on since)."""
+        return int(min(max(waypoint_reached + 1, 0), self.n - 1))
 
     def leg_m(self, target: int) -> float:
         return float(self.arc_m[target] - self.arc_m[target - 1]) if target > 0 else 0.0
@@ -156,14 +160,21 @@ class _Track:
     anchor_arc_m: float
     anchor_reached: int
     window_ns: int
+    anchor_left_m: float = 0.0
     off_since_ns: int | None = None
     recovering: bool = False
     recovery_ns: int = 0
     recovery_arc_m: float = 0.0
     recovery_reached: int = -1
+    recovery_left_m: float = 0.0
     skip_to: int = 0
     recoveries: int = 0
     stall: int | None = None    # index into ProgressMonitor.stalls of the open stall
+
+
+def _left_m(route: Route, target: int, st) -> float:
+    """How far the rover stands from waypoint ``target`` (straight line)."""
+    return float(np.hypot(*(route.points[target] - (st.x_m, st.y_m))))
 
 
 @dataclass(frozen=True)
@@ -244,9 +255,13 @@ class ProgressMonitor:
             return None
         if tr.recovering:
             return self._judge_recovery(v, tr, st, now, arc, off, target)
-        if st.waypoint_reached > tr.anchor_reached or arc >= tr.anchor_arc_m + self.config.min_progress_m:
+        step = self.config.min_progress_m
+        if (st.waypoint_reached > tr.anchor_reached or arc >= tr.anchor_arc_m + step
+                or _left_m(tr.route, target, st) <= tr.anchor_left_m - step):
             self._re_anchor(tr, now, arc, st, target)
-        tr.off_since_ns = (tr.off_since_ns or now) if off > self.tolerance_m else None
+        # on its way to waypoint 0 (where it stood at planning time) it is not on a leg yet
+        off_path = off > self.tolerance_m and st.waypoint_reached >= 0
+        tr.off_since_ns = (tr.off_since_ns or now) if off_path else None
         if tr.off_since_ns is not None and now - tr.off_since_ns >= self._wall_ns(self.config.off_path_s):
             detail = (f"{off:.2f} m from its path (tolerance {self.tolerance_m:.2f} m) for "
                       f"{(now - tr.off_since_ns) * self.time_scale / 1e9:.1f} s")
@@ -266,8 +281,8 @@ class ProgressMonitor:
         return tr
 
     def _re_anchor(self, tr: _Track, now: int, arc: float, st, target: int) -> None:
-        left = float(np.hypot(*(tr.route.points[target] - (st.x_m, st.y_m))))
-        tr.anchor_ns, tr.anchor_arc_m, tr.anchor_reached = now, arc, st.waypoint_reached
+        left = _left_m(tr.route, target, st)
+        tr.anchor_ns, tr.anchor_arc_m, tr.anchor_reached, tr.anchor_left_m = now, arc, st.waypoint_reached, left
         tr.window_ns = self._wall_ns(self.window_s(max(tr.route.leg_m(target), left)))
 
     # -- stalls, recoveries, giving up -----------------------------------------------------------
@@ -288,7 +303,8 @@ class ProgressMonitor:
         self.emit(RecoveryTried(vehicle=v, action="skip", version=tr.version, from_waypoint=target, to_waypoint=to,
                                 ok=ok, error=error, t_s=self._t_s(now)))
         self.stalls[tr.stall] = replace(self.stalls[tr.stall], recovery=f"skip {target} -> {to}", recovery_ok=ok)
-        left = float(np.hypot(*(tr.route.points[to] - (st.x_m, st.y_m))))
+        left = _left_m(tr.route, to, st)
+        tr.recovery_left_m = left
         tr.recovering = True
         tr.recovery_ns, tr.recovery_arc_m, tr.recovery_reached = now, arc, st.waypoint_reached
         tr.skip_to = to
@@ -298,10 +314,14 @@ class ProgressMonitor:
 
     def _judge_recovery(self, v, tr: _Track, st, now, arc, off, target):
         reached = st.waypoint_reached > tr.recovery_reached
-        moved = arc >= tr.recovery_arc_m + self.config.min_progress_m and off <= self.tolerance_m
-        if reached or moved:
+        step = self.config.min_progress_m
+        along = arc >= tr.recovery_arc_m + step and off <= self.tolerance_m
+        closer = _left_m(tr.route, tr.skip_to, st) <= tr.recovery_left_m - step
+        if reached or along or closer:
             detail = (f"reached waypoint {st.waypoint_reached}" if reached
-                      else f"{arc - tr.recovery_arc_m:.2f} m along its route")
+                      else f"{arc - tr.recovery_arc_m:.2f} m along its route" if along
+                      else f"{tr.recovery_left_m - _left_m(tr.route, tr.skip_to, st):.2f} m closer to waypoint "
+                           f"{tr.skip_to}")
             log.info("%s recovered: %s", v, detail)
             self.emit(StallCleared(vehicle=v, version=tr.version, detail=detail, t_s=self._t_s(now)))
             if tr.stall is not None:

@@ -46,7 +46,7 @@ class Harness:
 
 def test_route_locates_along_and_across_the_legs_it_drives():
     r = Route.of(ROUTE)
-    assert r.target(-1) == 1 and r.target(0) == 1 and r.target(1) == 2 and r.target(9) == 3
+    assert r.target(-1) == 0 and r.target(0) == 1 and r.target(1) == 2 and r.target(9) == 3
     arc, off = r.locate(2.3, 5.0, 2)
     assert arc == pytest.approx(7.0) and off == pytest.approx(0.3)
     assert r.leg_m(2) == pytest.approx(10.0)
@@ -104,6 +104,21 @@ def test_off_the_path_for_two_seconds_is_a_stall():
     h.at(3.1, 3.0, 3.5, reached=1)
     assert [type(e) for e in h.events] == [VehicleStalled, RecoveryTried]
     assert h.events[0].reason == OFF_PATH and "tolerance 0.80 m" in h.events[0].detail
+
+
+def test_driving_back_to_the_first_waypoint_after_a_replan_is_not_off_the_path():
+    h = Harness()                                # it moved on 3 m while the plan was made
+    for k in range(8):
+        h.at(0.5 * k, -3.0 + 0.35 * k, 0.0, reached=-1)
+    assert h.events == []
+
+
+def test_coming_closer_to_the_waypoint_counts_as_progress():
+    h = Harness()
+    h.at(0.0, 2.0, 3.0, reached=1)
+    for k in range(1, 12):                       # off to the side, closing in on waypoint 2 (2, 10) slowly
+        assert h.at(30.0 * k, 2.5, 3.0 + 0.6 * k, reached=1) == []
+    assert h.events == []
 
 
 def test_windows_are_simulated_seconds():

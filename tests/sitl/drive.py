@@ -1,0 +1,188 @@
+"""Helpers of the SITL drive and fleet tests: a generated ROS map, the frame that puts a plan's
+start on the SITL's home, a recorder of what the autopilot reports, and the figures of a drive.
+
+Nothing here talks to a network except :class:`TrackRecorder` (a ``mission_io.MavLink`` on a
+SITL TCP port, loopback).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+# A 24 x 16 m hall on 0.1 m cells: walls round it and three free-standing boxes with passages of
+# at least 3.5 m, so a car with a 1.2 m turning radius can drive round every one of them.
+HALL_M = (24.0, 16.0)
+HALL_RES_M = 0.1
+BOXES_M = ((5.0, 4.0, 8.0, 10.0), (13.0, 8.0, 16.0, 12.5), (18.5, 2.0, 21.0, 5.5))  # x0, y0, x1, y1
+WALL_M = 0.3
+
+
+def hall_blocked() -> np.ndarray:
+    """The hall's occupancy (True = obstacle), row 0 at the top as in the image."""
+    w, h = (int(round(v / HALL_RES_M)) for v in HALL_M)
+    ys, xs = np.mgrid[0:h, 0:w]
+    x = (xs + 0.5) * HALL_RES_M
+    y = (h - 1 - ys + 0.5) * HALL_RES_M          # image row 0 is the top (largest y)
+    blocked = (x < WALL_M) | (x > HALL_M[0] - WALL_M) | (y < WALL_M) | (y > HALL_M[1] - WALL_M)
+    for x0, y0, x1, y1 in BOXES_M:
+        blocked |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+    return blocked
+
+
+def write_hall(directory: Path) -> Path:
+    """The hall as a ROS ``map_server`` map (PGM + YAML, origin 0,0); returns the YAML path."""
+    directory.mkdir(parents=True, exist_ok=True)
+    blocked = hall_blocked()
+    h, w = blocked.shape
+    pixels = np.where(blocked, 0, 254).astype(np.uint8)
+    (directory / "hall.pgm").write_bytes(f"P5\n{w} {h}\n255\n".encode() + pixels.tobytes())
+    yaml = directory / "hall.yaml"
+    yaml.write_text(f"image: hall.pgm\nresolution: {HALL_RES_M}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
+                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    return yaml
+
+
+def origin_for(home_lat_deg: float, home_lon_deg: float, alt_m: float, start_xy: tuple[float, float]):
+    """The ``GeoFrame`` (x east) whose map point ``start_xy`` is the SITL home."""
+    from mission_io.geodesy import GeoFrame
+
+    here = GeoFrame(home_lat_deg, home_lon_deg, alt_m)
+    lat, lon, _ = here.to_wgs84(-start_xy[0], -start_xy[1])
+    return GeoFrame(float(lat), float(lon), alt_m)
+
+
+def heading_deg(waypoints) -> float:
+    """Compass heading of the first leg that has a length (map x east, y north)."""
+    w = np.asarray(waypoints, dtype=float)
+    for a, b in zip(w[:-1], w[1:]):
+        d = b - a
+        if np.hypot(*d) > 1e-6:
+            return float(math.degrees(math.atan2(d[0], d[1])) % 360.0)
+    return 0.0
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What one rover reported while it drove: positions (map frame), the last item reached, texts."""
+
+    track_xy: np.ndarray
+    reached: tuple[int, ...]
+    texts: tuple[str, ...]
+    complete: bool
+    wall_s: float
+
+
+class TrackRecorder:
+    """Records GLOBAL_POSITION_INT, MISSION_ITEM_REACHED and STATUSTEXT of one autopilot."""
+
+    def __init__(self, url: str, sysid: int, frame, rate_hz: float = 10.0) -> None:
+        from mission_io.link import MavLink
+        from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
+
+        self.frame = frame
+        self.sysid = sysid
+        self.link = MavLink(url)
+        self.link.wait_heartbeat(sysid, 10.0)
+        self._lock = threading.Lock()
+        self.latlon: list[tuple[float, float]] = []
+        self.reached: list[int] = []
+        self.texts: list[str] = []
+        self.complete = threading.Event()
+        self._handle = self.link.subscribe(sysid, self._on)
+        request_rates(self.link, sysid, {MSG_GLOBAL_POSITION_INT: rate_hz})
+        self.t0 = time.monotonic()
+
+    def _on(self, msg) -> None:
+        kind = msg.get_type()
+        with self._lock:
+            if kind == "GLOBAL_POSITION_INT":
+                self.latlon.append((msg.lat * 1e-7, msg.lon * 1e-7))
+            elif kind == "MISSION_ITEM_REACHED":
+                self.reached.append(int(msg.seq))
+            elif kind == "STATUSTEXT":
+                text = msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace")
+                self.texts.append(text.rstrip("\x00"))
+                if "Mission Complete" in text:
+                    self.complete.set()
+
+    def position_xy(self) -> tuple[float, float] | None:
+        with self._lock:
+            if not self.latlon:
+                return None
+            lat, lon = self.latlon[-1]
+        x, y = self.frame.from_wgs84(lat, lon)
+        return float(x), float(y)
+
+    def mark(self) -> int:
+        """How many positions are recorded so far (to cut the track later)."""
+        with self._lock:
+            return len(self.latlon)
+
+    def result(self, since: int = 0) -> Drive:
+        with self._lock:
+            ll = np.asarray(self.latlon[since:], dtype=float).reshape(-1, 2)
+            reached, texts = tuple(self.reached), tuple(self.texts)
+        if len(ll):
+            x, y = self.frame.from_wgs84(ll[:, 0], ll[:, 1])
+            track = np.column_stack([np.asarray(x, dtype=float), np.asarray(y, dtype=float)])
+        else:
+            track = np.zeros((0, 2))
+        return Drive(track, reached, texts, self.complete.is_set(), time.monotonic() - self.t0)
+
+    def close(self) -> None:
+        self.link.unsubscribe(self._handle)
+        self.link.close()
+
+
+def length_m(points) -> float:
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def share_in_obstacles(area, track_xy: np.ndarray) -> float:
+    """The share of positions whose cell of ``area`` is blocked (or outside the map)."""
+    if len(track_xy) == 0:
+        return 0.0
+    bad = 0
+    for x, y in track_xy:
+        try:
+            r, c = area.cell_of(float(x), float(y))
+            bad += not bool(area.free[r, c])
+        except ValueError:
+            bad += 1
+    return bad / len(track_xy)
+
+
+def save_drive_png(path: Path, area, planned, track_xy, title: str) -> Path:
+    """The map, the planned path (dashed) and the reported track."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    x0, x1, y0, y1 = area.extent
+    fig, ax = plt.subplots(figsize=(8, 5.6), dpi=110)
+    ax.imshow(~area.free, cmap="Greys", origin="upper", extent=(x0, x1, y0, y1), vmin=0, vmax=1.6,
+              interpolation="nearest")
+    p = np.asarray(planned, dtype=float)
+    ax.plot(p[:, 0], p[:, 1], "--", color="tab:blue", lw=1.2, label="planned")
+    if len(track_xy):
+        ax.plot(track_xy[:, 0], track_xy[:, 1], "-", color="tab:red", lw=0.9, alpha=0.85, label="reported (SITL)")
+    ax.plot(p[0, 0], p[0, 1], "s", color="k", ms=6)
+    ax.set_aspect("equal")
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
