@@ -125,18 +125,18 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
                 err: MissionError = MissionError(who, "upload", ex.error or "?", detail=ex.detail)
             else:
                 err = _timeout_error(ex, who, "upload", timeout_s, retries, "unknown")
-            raise _after_failure(link, sysid, compid, err, on_failure, ex.heard, timeout_s, retries)
+            raise _after_failure(link, sysid, compid, err, on_failure, timeout_s, retries)
         verified = False
         if verify or ack_lost:
             try:
                 got = _download(link, sysid, compid, who, "verify", timeout_s, retries, None)
             except MissionError as exc:
                 exc = MissionError(who, "verify", exc.result, detail=exc.detail)
-                raise _after_failure(link, sysid, compid, exc, on_failure, True, timeout_s, retries) from None
+                raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries) from None
             problem = compare_missions(mission, got, _skip_home(link, sysid, mission))
             if problem:
                 exc = MissionError(who, "verify", "read-back differs", detail=problem)
-                raise _after_failure(link, sysid, compid, exc, on_failure, True, timeout_s, retries)
+                raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries)
             verified = True
     result = UploadResult(vehicle or mission.vehicle_id, sysid, len(mission.items), verified,
                           time.monotonic_ns() - t0, ex.resends, ex.float_requests, ack_lost)
@@ -173,16 +173,35 @@ def compare_missions(ours: Mission, theirs: list[RawItem] | tuple[RawItem, ...],
     return ""
 
 
+CLEAR_PATIENCE_S = 10.0  # ArduPilot keeps an abandoned upload open for 8 s
+
+
 def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on_failure: str,
-                   heard: bool, timeout_s: float, retries: int) -> MissionError:
-    """Clear the half-written mission if asked and possible; return the error to raise."""
+                   timeout_s: float, retries: int) -> MissionError:
+    """Clear the half-written mission if asked and possible; return the error to raise.
+
+    ArduPilot writes an upload in place and refuses MISSION_CLEAR_ALL while its side of the
+    upload is still open (until its own upload timeout, 8 s): the clear is asked again until
+    the vehicle takes it or ``CLEAR_PATIENCE_S`` has passed, so that a failed upload does not
+    leave a mixed mission behind when it can be helped.
+    """
     state = "unknown"
-    if on_failure == "clear" and heard:
-        ex = Clear(link, sysid, compid)
-        if ex.run(timeout_s, min(retries, 2)) and ex.error is None:
-            state = "cleared"
-        else:
-            log.info("%s: clearing after the failed %s did not work either", err.vehicle, err.step)
+    # Even when the vehicle answered nothing, it may have taken our MISSION_COUNT and opened
+    # its side of the upload: clear all the same, so that what it holds is known.
+    if on_failure == "clear":
+        deadline = time.monotonic() + CLEAR_PATIENCE_S
+        while True:
+            ex = Clear(link, sysid, compid)
+            ran = ex.run(timeout_s, min(retries, 2))
+            if ran and ex.error is None:
+                state = "cleared"
+                break
+            if time.monotonic() >= deadline:
+                log.info("%s: clearing after the failed %s did not work either", err.vehicle, err.step)
+                break
+            log.info("%s: the vehicle refused the clear (%s); asking again", err.vehicle,
+                     ex.error if ran else "no answer")
+            time.sleep(0.5)
     cls = type(err)
     log.info("%s: %s failed (%s); mission %s", err.vehicle, err.step, err.result, state)
     return cls(err.vehicle, err.step, err.result, mission_state=state, detail=err.detail)
