@@ -33,7 +33,7 @@ from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
 from mtusp.vehicle import VehicleModel
 from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
-from mtusp.viewsetup import ViewInstance, coarse_factor, prepare_views, problem
+from mtusp.viewsetup import ViewInstance, coarse_factor, coarse_mask, prepare_views, problem
 from mtusp.visibility import verify
 from mtusp.maps import coarsen
 
@@ -323,18 +323,20 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     if unseen is not None and np.asarray(unseen).shape != area.shape:
         raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
-    if reuse is not None and not reuse.fits(area, start_cells, sensor_range_m):
+    given = area
+    if reuse is not None and not reuse.fits(area, starts, sensor_range_m):
         log.info("the instance given for reuse does not fit this request; setting up afresh")
         reuse = None
     if reuse is None:
         factor = coarse_factor(int(area.free.sum()), time_limit_s)
         if factor > 1:
             area = _coarse_area(area, starts, factor, say)
-            if unseen is not None and area.shape != np.asarray(unseen).shape:
-                unseen = None  # the mask was of the fine cells: plan for every cell
-            start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     else:
         area = reuse.area
+    if area is not given:  # planned on coarser cells: the starts and the unseen mask follow
+        start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
+        if unseen is not None:
+            unseen = coarse_mask(np.asarray(unseen, dtype=bool), given, area)
     reach = reuse.reach if reuse is not None else reachable_mask(area, start_cells)
     wanted = area.free if unseen is None else (area.free & np.asarray(unseen, dtype=bool))
     targets = wanted & reach
@@ -347,7 +349,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     if reuse is None:
         setup_deadline = None if end is None else t0 + 0.4 * (end - t0)
-        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline)
+        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline, source=given)
         lv = inst.table.levels
         say(f"{inst.table.n} candidate viewpoints (lattice stride {inst.table.stride}; per level {list(lv)}), "
             f"{inst.graph.n} free cells, set up in {inst.setup_s:.1f} s")

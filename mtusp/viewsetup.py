@@ -52,16 +52,27 @@ class ViewInstance:
     hub_nodes: np.ndarray  # graph nodes of the hubs
     hub_dist: np.ndarray  # (K, H) exact distances candidate -> hub
     sensor_range_m: float
+    source: Area  # the map as the caller gave it (``area`` may be coarser)
     local_limit_m: float
     near: np.ndarray  # (K, M) each candidate's nearest candidates
     setup_s: float
 
-    def fits(self, area: Area, start_cells: list[tuple[int, int]], sensor_range_m: float) -> bool:
-        """Whether this instance can serve a plan on ``area`` from these starts."""
-        return (area.shape == self.area.shape and area.resolution == self.area.resolution
+    def fits(self, area: Area, starts_xy, sensor_range_m: float) -> bool:
+        """Whether this instance can serve a plan on ``area`` (the map as given, before any
+        coarsening) from these map-frame start points."""
+        src = self.source
+        if not (area.shape == src.shape and area.resolution == src.resolution and area.origin == src.origin
                 and sensor_range_m == self.sensor_range_m
-                and (area.free is self.area.free or bool(np.array_equal(area.free, self.area.free)))
-                and all(self.reach[r, c] for r, c in start_cells))
+                and (area.free is src.free or bool(np.array_equal(area.free, src.free)))):
+            return False
+        for x, y in starts_xy:
+            try:
+                r, c = self.area.cell_of(float(x), float(y))
+            except ValueError:
+                return False
+            if not self.reach[r, c]:
+                return False
+        return True
 
 
 def coarse_factor(targets: int, time_limit_s: float | None) -> int:
@@ -81,8 +92,17 @@ def _dijkstra_seconds(graph: GridGraph, limit: float) -> float:
     return time.monotonic() - t
 
 
+def coarse_mask(mask: np.ndarray, fine: Area, coarse: Area) -> np.ndarray:
+    """A mask of ``fine``'s cells on ``coarse``'s cells: a coarse cell is set when any of its fine cells is."""
+    f = int(round(coarse.resolution / fine.resolution))
+    hh, ww = coarse.shape
+    padded = np.zeros((hh * f, ww * f), dtype=bool)
+    padded[:mask.shape[0], :mask.shape[1]] = mask
+    return padded.reshape(hh, f, ww, f).any(axis=(1, 3))
+
+
 def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadline: float | None,
-                  extra: np.ndarray | None = None) -> ViewInstance:
+                  extra: np.ndarray | None = None, source: Area | None = None) -> ViewInstance:
     """Candidates, views (until ``deadline``, coarse levels always) and candidate distances."""
     t0 = time.monotonic()
     graph = build_graph(area.free & reach, area.resolution)
@@ -130,6 +150,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
         near = np.zeros((k, 0), dtype=np.int64)
     return ViewInstance(area=area, reach=reach, graph=graph, table=table, nodes=nodes, dist=dist,
                         hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
+                        source=area if source is None else source,
                         local_limit_m=float(limit), near=near, setup_s=time.monotonic() - t0)
 
 

@@ -189,3 +189,12 @@ def test_a_map_too_large_for_the_budget_is_planned_on_coarser_cells():
     assert res.report.ok, res.report.summary()
     assert res.area.resolution > area.resolution
     assert any("coarser" in m or "planning on" in m for m in msgs)
+    # a replan on the map as given reuses the coarse set-up, with the unseen mask of the fine cells
+    unseen = area.free.copy()
+    unseen[:, :200] = False
+    msgs.clear()
+    again = mtusp.plan(area, [(12.0, 0.5)], 2.0, time_limit_s=1.0, seed=1, unseen=unseen, reuse=res.reuse,
+                       on_progress=msgs.append)
+    assert again.reuse is res.reuse and again.report.ok, again.report.summary()
+    assert not any("candidate viewpoints" in m for m in msgs)
+    assert 0 < again.report.target_cells < res.report.target_cells
