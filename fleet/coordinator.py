@@ -334,13 +334,14 @@ class Coordinator:
     def _start(self) -> list[Loss]:
         """Wait for the fleet, make the first plan, assign it; the losses found on the way."""
         cfg = self.config
-        self._emit(self._link_event(self.link.check_link() or not self.link.upstream, time.monotonic_ns()))
         lease_ms = self.link.effective.lease_ms
         if lease_ms is not None and lease_ms / 1000 >= cfg.status_timeout_s:
             log.warning("zenoh lease %d ms is not shorter than status_timeout_s %.1f s: a hung router may "
                         "be taken for silent rovers", lease_ms, cfg.status_timeout_s)
         self._emit(Waiting(vehicles=self.vehicle_ids))
         present = self._wait_for_fleet()
+        # where we listen and who we are connected to, once the bridges had their chance to connect
+        self._emit(self._link_event(self.link.check_link() or not self.link.upstream, time.monotonic_ns()))
         missing = [v for v in self.vehicle_ids if v not in present]
         for v in missing:
             self._declare(v, "liveliness", time.monotonic_ns(), "never came up", immediate=True)

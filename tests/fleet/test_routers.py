@@ -1,4 +1,5 @@
-"""The fleet through a real Zenoh router process, restarted mid-run (issue 13).
+"""The fleet through a real Zenoh router process: restarted mid-run, linked to a second
+router, shared by two fleets (namespaces), with TLS and user/password (issue 13).
 
 A router (``python -m fleet.router``, a Python Zenoh session in router mode) on a loopback
 port; mock rovers (subprocesses, MAVLink over UDP) with one bridge process each; the
@@ -9,6 +10,8 @@ must not be taken for a dropout: the run ends ``complete``, 100 %, with one plan
 
 from __future__ import annotations
 
+import json
+import subprocess
 import threading
 import time
 from contextlib import contextmanager
@@ -17,10 +20,11 @@ import pytest
 
 import mtusp
 from fleet.coordinator import CoordinatorConfig
+from fleet.errors import FleetError
 from fleet.events import AssignmentHeld, LinkChanged
 from fleet.router import RouterProcess
 from fleet.scenario import VehicleEntry
-from fleet.zconfig import ZenohSettings, free_tcp_port, loopback_endpoint
+from fleet.zconfig import ZenohSettings, free_tcp_port, loopback_endpoint, open_session
 from mission_io.geodesy import GeoFrame
 from mtusp.app.demo import depot_starts
 from mtusp.app.launch import Survey
@@ -147,3 +151,96 @@ def test_two_linked_routers_coordinator_on_one_bridges_on_the_other(area, tmp_pa
             result = survey.run()
     assert result.outcome == "complete", result.message
     assert result.losses == () and len(result.plans) == 1
+
+
+def test_two_fleets_with_the_same_ids_on_one_router_do_not_mix(area, tmp_path):
+    endpoint = loopback_endpoint(free_tcp_port())
+    results, sysids, wire_keys = {}, {"site-a": set(), "site-b": set()}, set()
+    with RouterProcess((endpoint,)):
+        watchers = []
+        for ns in sysids:  # a viewer per namespace, as `mtusp status --namespace NS` opens it
+            s = open_session(ZenohSettings(mode="client", connect=(endpoint,), namespace=ns))
+            s.declare_subscriber("mtusp/fleet/*/status",
+                                 lambda sample, ns=ns: sysids[ns].add(json.loads(sample.payload.to_bytes())["sysid"]))
+            watchers.append(s)
+        raw = open_session(ZenohSettings(mode="client", connect=(endpoint,)))  # no namespace: the wire
+        raw.declare_subscriber("**", lambda sample: wire_keys.add(str(sample.key_expr).split("/")[0]))
+        watchers.append(raw)
+        try:
+            def run(ns, sysid0):
+                zenoh = ZenohSettings(mode="client", connect=(endpoint,), namespace=ns)
+                with routed_fleet(area, tmp_path / ns, zenoh, count=2, scale=10.0, sysid0=sysid0) as (survey, ev):
+                    assert all(p.config.zenoh.namespace == ns for p in survey.bridges.values())
+                    results[ns] = (survey.run(), ev)
+
+            threads = [threading.Thread(target=run, args=("site-a", 1)), threading.Thread(target=run, args=("site-b", 11))]
+            for t in threads:
+                t.start()
+            for t in threads:
+                t.join(timeout=120)
+        finally:
+            for s in watchers:
+                s.close()
+    for ns in ("site-a", "site-b"):
+        result, events = results[ns]
+        assert result.outcome == "complete", (ns, result.message)
+        assert result.losses == () and len(result.plans) == 1
+        held = [e for e in events if isinstance(e, AssignmentHeld)]
+        assert sorted(e.vehicle for e in held) == ["ugv1", "ugv2"]  # one answer per rover, from its own fleet
+    assert sysids == {"site-a": {1, 2}, "site-b": {11, 12}}  # each viewer saw only its own fleet's rovers
+    assert {"site-a", "site-b"} <= wire_keys and "mtusp" not in wire_keys  # nothing travels un-namespaced
+
+
+def _make_certificates(d):
+    """A throwaway CA and a server certificate for 127.0.0.1 / localhost, made with the openssl CLI."""
+    def run(*args):
+        subprocess.run(["openssl", *args], check=True, capture_output=True)
+
+    run("req", "-x509", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+        "-keyout", str(d / "ca.key"), "-out", str(d / "ca.pem"), "-days", "2", "-subj", "/CN=mtusp test CA")
+    run("req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1", "-nodes",
+        "-keyout", str(d / "router.key"), "-out", str(d / "router.csr"), "-subj", "/CN=localhost")
+    (d / "ext.cnf").write_text("subjectAltName=DNS:localhost,IP:127.0.0.1\nbasicConstraints=CA:FALSE\n"
+                               "keyUsage=digitalSignature\nextendedKeyUsage=serverAuth\n")
+    run("x509", "-req", "-in", str(d / "router.csr"), "-CA", str(d / "ca.pem"), "-CAkey", str(d / "ca.key"),
+        "-CAcreateserial", "-out", str(d / "router.pem"), "-days", "2", "-extfile", str(d / "ext.cnf"))
+
+
+@pytest.mark.skipif(subprocess.run(["which", "openssl"], capture_output=True).returncode != 0,
+                    reason="the openssl command is needed to make a throwaway certificate")
+def test_a_fleet_through_a_tls_router_with_user_and_password(area, tmp_path):
+    _make_certificates(tmp_path)
+    port = free_tcp_port()
+    (tmp_path / "users.txt").write_text("rover:rover-secret\nstation:station-secret\n")
+    router_conf = tmp_path / "router.json5"
+    router_conf.write_text(json.dumps({
+        "mode": "router", "listen": {"endpoints": [f"tls/127.0.0.1:{port}"]},
+        "scouting": {"multicast": {"enabled": False}},
+        "transport": {"link": {"tls": {"listen_private_key": str(tmp_path / "router.key"),
+                                       "listen_certificate": str(tmp_path / "router.pem")}},
+                      "auth": {"usrpwd": {"dictionary_file": str(tmp_path / "users.txt")}}}}))
+
+    def client_conf(name, user, password, ca=True):
+        tls = {"root_ca_certificate": str(tmp_path / "ca.pem")} if ca else {}
+        path = tmp_path / name
+        path.write_text(json.dumps({
+            "mode": "client", "connect": {"endpoints": [f"tls/127.0.0.1:{port}"]},
+            "scouting": {"multicast": {"enabled": False}},
+            "transport": {"link": {"tls": tls, "tx": {"lease": 1000, "keep_alive": 4}},
+                          "auth": {"usrpwd": {"user": user, "password": password}}}}))
+        return str(path)
+
+    station = client_conf("station.json5", "station", "station-secret")
+    rover = client_conf("rover.json5", "rover", "rover-secret")
+    with RouterProcess((), config_file=str(router_conf)) as router:
+        assert f"tls/127.0.0.1:{port}" in router.line
+        for bad in (client_conf("wrong.json5", "rover", "guess"), client_conf("noca.json5", "rover", "rover-secret", ca=False)):
+            with pytest.raises(FleetError, match="cannot open zenoh session"):
+                open_session(ZenohSettings(config_file=bad))
+        with routed_fleet(area, tmp_path, ZenohSettings(config_file=station), count=2, scale=10.0,
+                          bridge_zenoh=ZenohSettings(config_file=rover)) as (survey, events):
+            links = survey.coordinator.link.session.info.links()
+            assert links and all(str(l.dst).startswith("tls/") for l in links)
+            result = survey.run()
+    assert result.outcome == "complete", result.message
+    assert result.losses == ()

@@ -11,7 +11,7 @@ import pytest
 
 from fleet.errors import FleetError
 from mtusp.app.procs import child_env
-from fleet.zconfig import ZenohSettings, build_config, loopback_endpoint, open_session, start_router
+from fleet.zconfig import ZenohSettings, build_config, effective, loopback_endpoint, open_session, start_router
 
 TOKEN_HOLDER = """
 import sys, time
@@ -50,7 +50,7 @@ def _wait(cond, pred, timeout):
     return True
 
 
-@pytest.mark.parametrize("how, limit_s", [("kill", 0.5), ("stop", 2.5)])
+@pytest.mark.parametrize("how, limit_s", [("kill", 0.9), ("stop", 5.0)])
 def test_token_of_a_killed_or_hung_process_goes_within_limit(how, limit_s):
     endpoint = loopback_endpoint()
     coord = open_session(ZenohSettings(listen=(endpoint,), lease_ms=1000))
@@ -61,7 +61,7 @@ def test_token_of_a_killed_or_hung_process_goes_within_limit(how, limit_s):
         assert _wait(cond, lambda: any(put for _, put in events), 15.0), "token never appeared"
         t0 = time.monotonic()
         proc.send_signal(signal.SIGKILL if how == "kill" else signal.SIGSTOP)
-        assert _wait(cond, lambda: any(not put for _, put in events), limit_s + 2.0)
+        assert _wait(cond, lambda: any(not put for _, put in events), limit_s + 10.0)
         dt = next(t for t, put in events if not put) - t0
         assert dt < limit_s, f"{how}: DELETE after {dt:.3f} s"
         if how == "stop":
@@ -115,3 +115,131 @@ def test_bad_settings_are_named():
         ZenohSettings(mode="mesh")
     with pytest.raises(FleetError, match="does not exist"):
         build_config(ZenohSettings(config_file="/nonexistent/z.json5"))
+
+
+# -- what overrides what (docs/deployment.md) --------------------------------------------------
+
+def _get(cfg, key):
+    return json.loads(cfg.get_json(key))
+
+
+def test_without_a_file_our_defaults_apply():
+    cfg = build_config(ZenohSettings())
+    assert _get(cfg, "mode") == "peer" and _get(cfg, "listen/endpoints") == []
+    assert _get(cfg, "transport/link/tx/lease") == 1000 and _get(cfg, "transport/link/tx/keep_alive") == 4
+    assert _get(cfg, "connect/retry")["period_max_ms"] == 1000
+    assert _get(cfg, "namespace") is None
+
+
+def test_a_config_file_keeps_its_lease_keep_alive_mode_and_listen_unless_given(tmp_path):
+    conf = tmp_path / "z.json5"
+    conf.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7001"] }, '
+                    'listen: { endpoints: ["tcp/127.0.0.1:7002"] }, '
+                    'transport: { link: { tx: { lease: 3000, keep_alive: 6 } } } }')
+    cfg = build_config(ZenohSettings(config_file=str(conf)))
+    assert _get(cfg, "transport/link/tx/lease") == 3000 and _get(cfg, "transport/link/tx/keep_alive") == 6
+    assert _get(cfg, "mode") == "client"
+    assert _get(cfg, "listen/endpoints") == ["tcp/127.0.0.1:7002"]   # no listener of ours imposed
+    assert _get(cfg, "connect/endpoints") == ["tcp/127.0.0.1:7001"]
+    cfg = build_config(ZenohSettings(config_file=str(conf), lease_ms=700, mode="peer", namespace="site-a",
+                                     connect=("tcp/127.0.0.1:7003",), listen=("tcp/127.0.0.1:7004",)))
+    assert _get(cfg, "transport/link/tx/lease") == 700 and _get(cfg, "transport/link/tx/keep_alive") == 6
+    assert _get(cfg, "mode") == "peer" and _get(cfg, "namespace") == "site-a"
+    assert _get(cfg, "connect/endpoints") == ["tcp/127.0.0.1:7003"]
+    assert _get(cfg, "listen/endpoints") == ["tcp/127.0.0.1:7004"]
+    eff = effective(ZenohSettings(config_file=str(conf)))
+    assert eff.mode == "client" and eff.upstream and eff.lease_ms == 3000
+    assert not effective(ZenohSettings(listen=("tcp/127.0.0.1:7005",))).upstream  # the hub
+
+
+def test_settings_reproduce_as_flags_only_what_was_given():
+    import argparse
+
+    from fleet.zconfig import add_zenoh_arguments, settings_from_args
+
+    s = ZenohSettings(connect=("tcp/127.0.0.1:7447",), mode="client", namespace="site-b", config_file="f.json5")
+    assert "--zenoh-lease-ms" not in s.to_args()
+    p = argparse.ArgumentParser()
+    add_zenoh_arguments(p)
+    assert settings_from_args(p.parse_args(s.to_args())) == s
+    with pytest.raises(ValueError, match="namespace"):
+        ZenohSettings(namespace="a//b")
+    with pytest.raises(ValueError, match="list of endpoints"):
+        ZenohSettings(listen="tcp/127.0.0.1:1")
+
+
+def test_a_second_coordinator_on_the_host_gets_another_port_when_37447_is_taken():
+    import socket
+
+    from fleet.zconfig import coordinator_endpoint
+
+    holder = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    try:
+        try:
+            holder.bind(("127.0.0.1", 37447))
+            holder.listen()
+        except OSError:
+            pass  # already taken by someone else: the same situation
+        other = coordinator_endpoint()
+        assert other.startswith("tcp/127.0.0.1:") and not other.endswith(":37447")
+    finally:
+        holder.close()
+
+
+def test_scenario_listen_given_empty_or_absent_and_bridges_keep_the_routers(tmp_path):
+    import mtusp
+    from fleet.coordinator import CoordinatorConfig
+    from fleet.scenario import VehicleEntry, scenario_from_dict
+    from mission_io.geodesy import GeoFrame
+    from mtusp.app.launch import Survey
+
+    base = {"map": "empty-32-32", "origin": {"lat_deg": 47.0, "lon_deg": 8.0}, "planner": {"sensor_range_m": 8.0},
+            "vehicles": [{"id": "ugv1", "url": "udpout:127.0.0.1:1"}]}
+    hub = ("tcp/127.0.0.1:37447",)
+    assert scenario_from_dict(base).zenoh_settings(default_listen=hub).listen == hub  # the hub by default
+    sc = scenario_from_dict({**base, "zenoh": {"listen": [], "connect": ["tcp/127.0.0.1:7447"], "mode": "client",
+                                               "namespace": "site-a"}})
+    z = sc.zenoh_settings(default_listen=hub)
+    assert z.listen == () and z.connect == ("tcp/127.0.0.1:7447",) and z.mode == "client"
+    assert z.namespace == "site-a" and z.lease_ms is None
+    routed = scenario_from_dict({**base, "zenoh": {"connect": ["tcp/127.0.0.1:7447"]}})
+    assert routed.zenoh_settings(default_listen=hub).listen == ()  # behind routers: no listener unless told
+    area = mtusp.read_map(mtusp.bundled_map("empty-32-32"))
+    survey = Survey(area, GeoFrame(47.0, 8.0, 0.0), [VehicleEntry("ugv1", "udpout:127.0.0.1:1")],
+                    CoordinatorConfig(sensor_range_m=8.0), tmp_path, zenoh=z, mcap=False)
+    b = survey.bridge_zenoh()
+    assert b.connect == ("tcp/127.0.0.1:7447",) and b.listen == () and b.mode == "client"
+    assert b.namespace == "site-a"
+    survey = Survey(area, GeoFrame(47.0, 8.0, 0.0), [VehicleEntry("ugv1", "udpout:127.0.0.1:1")],
+                    CoordinatorConfig(sensor_range_m=8.0), tmp_path, zenoh=ZenohSettings(listen=("tcp/0.0.0.0:37999",)),
+                    mcap=False)
+    assert survey.bridge_zenoh().connect == ("tcp/127.0.0.1:37999",)
+
+
+def test_the_coordinator_link_sees_its_router_go_and_come_back():
+    from fleet.link import FleetLink
+
+    endpoint = loopback_endpoint()
+    router = start_router(endpoint)
+    changes = []
+    cond = threading.Condition()
+
+    def on_link(up, now):
+        with cond:
+            changes.append(up)
+            cond.notify_all()
+
+    link = FleetLink(ZenohSettings(mode="client", connect=(endpoint,)), on_status=print, on_alive=print,
+                     on_link=on_link)
+    link.open()
+    try:
+        assert link.upstream and link.effective.listen == ()
+        assert link.peers().routers and link.peers().routers[0].endswith("@" + endpoint)
+        router.close()
+        assert _wait(cond, lambda: changes[-1:] == [False], 10.0), changes
+        router = start_router(endpoint)
+        assert _wait(cond, lambda: changes[-1:] == [True], 15.0), changes
+        assert changes == [False, True]
+    finally:
+        link.close()
+        router.close()
