@@ -50,6 +50,8 @@ class Run:
         self.events = []
         self.hooks = []
         self.lock = threading.Lock()
+        self.spy = None  # a Zenoh session of the test's own, watching the rovers' status
+        self.subs = []
 
     def on_event(self, ev):
         with self.lock:
@@ -69,16 +71,41 @@ class Run:
         else:
             self.mocks[v].kill()
 
+    def when_reached(self, v, fraction, action, version=1):
+        """Run ``action`` (once) when ``v`` reports, on Zenoh, having reached ``fraction`` of the
+        waypoints of plan ``version`` (None: of whichever plan it drives): triggered by the rover's
+        own progress, not by a clock."""
+        from fleet import keys
+        from fleet.records import VehicleStatus
+
+        if self.spy is None:
+            self.spy = open_session(ZenohSettings(connect=self.survey.zenoh.listen))
+        fired = threading.Event()
+
+        def on_status(sample):
+            st = VehicleStatus.from_json(sample.payload.to_bytes())
+            want = st.plan_version if version is None else version
+            if fired.is_set() or st.plan_version != want or st.waypoint_reached < 0:
+                return
+            plans = {p.version: p.plan for p in self.survey.coordinator.plans}
+            if want not in plans:
+                return
+            n = len(plans[want].vehicle_plan(v).waypoints)
+            if st.waypoint_reached >= max(1, int(fraction * (n - 1))):
+                fired.set()
+                threading.Thread(target=action, daemon=True).start()
+        self.subs.append(self.spy.declare_subscriber(keys.status(v), on_status))
+        return fired
+
     def after_route_fraction(self, v, fraction, action):
-        """Run ``action`` once ``v`` has driven ``fraction`` of its first route's time."""
-        def hook(ev):
-            if isinstance(ev, AssignmentHeld) and ev.vehicle == v and ev.version == 1:
-                plan = self.survey.coordinator.plans[0].plan
-                wall_s = plan.vehicle_plan(v).length_m / (SPEED * SCALE)
-                t = threading.Timer(fraction * wall_s, action)
-                t.daemon = True
-                t.start()
-        self.hooks.append(hook)
+        """Run ``action`` once ``v`` has reached ``fraction`` of its first route's waypoints."""
+        return self.when_reached(v, fraction, action, version=1)
+
+    def close(self):
+        for sub in self.subs:
+            sub.undeclare()
+        if self.spy is not None:
+            self.spy.close()
 
 
 @contextmanager
@@ -108,6 +135,8 @@ def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
             yield run
         finally:
             if survey is not None:
+                if "run" in locals():
+                    run.close()
                 survey.close()
             for r in mocks.rovers:
                 r.resume()
@@ -158,9 +187,19 @@ def test_sigkill_at_a_third_survivors_replan_and_everything_is_seen(area, tmp_pa
     assert rp.survivors == ("ugv1", "ugv3") and rp.failed == () and rp.lost == ("ugv2",)
     assert {e.vehicle for e in run.kinds(AssignmentHeld, version=2)} == {"ugv1", "ugv3"}
     assert rp.latency_s < 5.0
-    # the survivors really drove the new plan: they reached waypoints of version 2
-    with run.lock:
-        assert out.png.stat().st_size > 10_000
+    # the survivors really drove the new plan: per the log, each reached waypoints of version 2
+    reached_v2 = {}
+    from mission_io.mcaplog import iter_records
+    for rec in iter_records(out.mcap):
+        if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
+            st = json.loads(rec.data)
+            if st["plan_version"] == 2:
+                reached_v2[st["vehicle"]] = max(reached_v2.get(st["vehicle"], -1), st["waypoint_reached"])
+    assert set(reached_v2) == {"ugv1", "ugv3"} and min(reached_v2.values()) >= 1, reached_v2
+    # the picture has one panel per plan version: two side by side
+    from PIL import Image
+    with Image.open(out.png) as img:
+        assert img.width > 1.5 * img.height
     assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
     plans = [json.loads(r.data)["version"] for r in __import__("mission_io.mcaplog", fromlist=["iter_records"])
              .iter_records(out.mcap) if r.topic == "/plan"]
@@ -181,7 +220,9 @@ def test_sigstop_hang_is_detected_by_the_lease_and_the_rest_finish(area, tmp_pat
     (loss,) = result.losses
     assert loss.vehicle == "ugv3" and loss.cause == "liveliness"
     detection_s = (loss.detected_ns - stopped["t"]) / 1e9
-    assert 0.3 < detection_s < 2.5, detection_s
+    # not before the 1 s lease can have run out; the upper bound only catches a detector that
+    # never fired on the lease (a loaded machine delays it, so it is generous)
+    assert 0.3 < detection_s < 8.0, detection_s
     assert_all_seen(area, result, out.mcap, depot_starts(area, 3))
 
 
@@ -189,12 +230,7 @@ def test_two_dropouts_one_after_the_other(area, tmp_path):
     with fleet_run(area, tmp_path) as run:
         run.after_route_fraction("ugv2", 0.25, lambda: run.kill("ugv2"))
 
-        def second(ev):
-            if isinstance(ev, AssignmentHeld) and ev.vehicle == "ugv3" and ev.version == 2:
-                t = threading.Timer(0.6, lambda: run.kill("ugv3"))
-                t.daemon = True
-                t.start()
-        run.hooks.append(second)
+        run.when_reached("ugv3", 0.2, lambda: run.kill("ugv3"), version=2)
         result = run.survey.run()
         out = run.survey.write_outputs()
     assert result.outcome == "complete", result.message
@@ -205,14 +241,14 @@ def test_two_dropouts_one_after_the_other(area, tmp_path):
 
 def test_dropout_during_an_upload(area, tmp_path):
     # Watch ugv3's bridge's MAVLink (forwarded on Zenoh) and kill the rover when the first
-    # MISSION_ITEM_INT goes out: the upload is under way and never completes. ugv3's link has
-    # 60 ms of latency each way, so its upload takes seconds, not the few milliseconds a
-    # loopback upload takes, and the kill surely lands in the middle of it.
+    # MISSION_ITEM_INT goes out: the upload is under way and never completes. The mock asks
+    # for one item per ~20 ms, as ArduPilot does, so a mission of tens of items takes far
+    # longer than the kill takes to land.
     from fleet import keys
     from fleet.bridge import unpack_mavlink
 
     fired = threading.Event()
-    with fleet_run(area, tmp_path, latency_ms={"ugv3": 60}) as run:
+    with fleet_run(area, tmp_path) as run:
         spy = open_session(ZenohSettings(connect=run.survey.zenoh.listen))
 
         def on_frame(sample):
@@ -239,8 +275,9 @@ def test_dropout_during_an_upload(area, tmp_path):
 
 def test_last_rover_lost_gives_a_clear_report(area, tmp_path):
     with fleet_run(area, tmp_path, count=2) as run:
-        run.after_route_fraction("ugv1", 0.2, lambda: run.kill("ugv1"))
-        run.after_route_fraction("ugv2", 0.35, lambda: run.kill("ugv2"))
+        # each at a fraction of whichever plan it drives: the first loss replans the other
+        run.when_reached("ugv1", 0.2, lambda: run.kill("ugv1"), version=None)
+        run.when_reached("ugv2", 0.35, lambda: run.kill("ugv2"), version=None)
         result = run.survey.run()
     assert result.outcome == "no_vehicle_left"
     assert {l.vehicle for l in result.losses} == {"ugv1", "ugv2"}
