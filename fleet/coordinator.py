@@ -51,6 +51,8 @@ from mtusp.vehicle import VehicleModel
 
 log = logging.getLogger(__name__)
 
+WAITING_EVERY_S = 3.0  # while the fleet comes up, say every so often what is still missing
+
 
 @dataclass(frozen=True, kw_only=True)
 class CoordinatorConfig:
@@ -366,15 +368,25 @@ class Coordinator:
         return pending
 
     def _wait_for_fleet(self) -> list[str]:
-        deadline = time.monotonic() + self.config.startup_timeout_s
-        with self._lock:
-            while True:
+        t0 = time.monotonic()
+        deadline = t0 + self.config.startup_timeout_s
+        next_say = t0 + WAITING_EVERY_S
+        while True:
+            with self._lock:
                 ready = [v for v in self.vehicle_ids if v in self._alive
                          and self._vehicles[v].status is not None and self._vehicles[v].status.has_position]
-                left = deadline - time.monotonic()
+                why = tuple("no bridge heard" if v not in self._alive else "no position yet"
+                            for v in self.vehicle_ids if v not in ready)
+                now = time.monotonic()
+                left = deadline - now
                 if len(ready) == len(self.vehicle_ids) or left <= 0 or self._stop.is_set():
                     return ready
-                self._alive_changed.wait(min(left, 0.2))
+                if now < next_say:
+                    self._alive_changed.wait(min(left, 0.2, next_say - now))
+                    continue
+            next_say = now + WAITING_EVERY_S
+            self._emit(Waiting(vehicles=self.vehicle_ids, missing=tuple(v for v in self.vehicle_ids if v not in ready),
+                               why=why, waited_s=round(now - t0, 1), timeout_s=self.config.startup_timeout_s))
 
     def _position(self, v: str) -> tuple[float, float]:
         with self._lock:

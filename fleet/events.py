@@ -41,10 +41,15 @@ def _plain(value: Any) -> Any:
 
 @dataclass(frozen=True, kw_only=True)
 class Waiting(FleetEvent):
-    """The run began; waiting for every vehicle's bridge to be alive with a position."""
+    """Waiting for every vehicle's bridge to be alive with a position: once when the run
+    begins, then every few seconds with what is still missing and why."""
 
     kind: ClassVar[str] = "waiting"
     vehicles: tuple[str, ...]
+    missing: tuple[str, ...] = ()      # not ready yet
+    why: tuple[str, ...] = ()          # per missing vehicle: "no bridge", "no position yet"
+    waited_s: float = 0.0
+    timeout_s: float = 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -59,7 +59,13 @@ def _printer(t0: float):
 
     def on_event(ev) -> None:
         t = f"[{time.monotonic() - t0:6.2f} s]"
-        if isinstance(ev, e.FleetUp):
+        if isinstance(ev, e.Waiting):
+            if ev.missing:
+                print(f"{t} waiting for {', '.join(f'{v} ({w})' for v, w in zip(ev.missing, ev.why))}: "
+                      f"{ev.waited_s:.0f} of {ev.timeout_s:.0f} s")
+            else:
+                print(f"{t} waiting for {', '.join(ev.vehicles)} to come up")
+        elif isinstance(ev, e.FleetUp):
             print(f"{t} fleet up: {', '.join(ev.vehicles)}" + (f" (missing {list(ev.missing)})" if ev.missing else ""))
         elif isinstance(ev, e.PlanMade):
             print(f"{t} plan v{ev.version} ({ev.reason}) for {', '.join(ev.vehicles)} in {ev.plan_s:.2f} s"
