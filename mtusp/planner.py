@@ -349,7 +349,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     if reuse is None:
         setup_deadline = None if end is None else t0 + 0.4 * (end - t0)
-        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline, source=given)
+        hubs = 48 if time_limit_s is None else int(min(max(5 * time_limit_s, 12), 48))  # full rows cost time
+        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline, source=given, hubs=hubs)
         lv = inst.table.levels
         say(f"{inst.table.n} candidate viewpoints (lattice stride {inst.table.stride}; per level {list(lv)}), "
             f"{inst.graph.n} free cells, set up in {inst.setup_s:.1f} s")

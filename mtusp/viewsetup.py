@@ -36,7 +36,8 @@ EXACT_LIMIT = 6e6  # candidate x free-cell products below which every distance i
 HUBS = 48
 APART = 1e9  # metres between points no path joins: never worth a move
 NEAR = 40  # replacements tried for a viewpoint: its nearest candidates
-CELLS_PER_SECOND = 12_000  # targets a second of budget can set up (measured: ~1.5 s for 47 000 at 1 m, R 25 m)
+CELLS_PER_SECOND = 40_000  # cells a second of budget can set up (Berlin_1_256, 47 000 cells: ~1.5 s at least)
+MIN_AFFORDABLE = 60_000  # never coarser below this many cells: planning on coarse cells loses the cells at walls
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -79,7 +80,7 @@ def coarse_factor(targets: int, time_limit_s: float | None) -> int:
     """1, or the factor by which cells are merged so that the set-up fits the budget."""
     if time_limit_s is None or not math.isfinite(time_limit_s):
         return 1
-    affordable = max(CELLS_PER_SECOND * time_limit_s, 20_000)
+    affordable = max(CELLS_PER_SECOND * time_limit_s, MIN_AFFORDABLE)
     if targets <= affordable:
         return 1
     return int(math.ceil(math.sqrt(targets / affordable)))
@@ -102,7 +103,7 @@ def coarse_mask(mask: np.ndarray, fine: Area, coarse: Area) -> np.ndarray:
 
 
 def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadline: float | None,
-                  extra: np.ndarray | None = None, source: Area | None = None) -> ViewInstance:
+                  extra: np.ndarray | None = None, source: Area | None = None, hubs: int = HUBS) -> ViewInstance:
     """Candidates, views (until ``deadline``, coarse levels always) and candidate distances."""
     t0 = time.monotonic()
     graph = build_graph(area.free & reach, area.resolution)
@@ -124,7 +125,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     dist = np.minimum(dist, dist.T)
     np.fill_diagonal(dist, 0.0)
     if math.isfinite(limit):
-        hubs = nodes[_spread(table.cells, HUBS)]
+        hubs = nodes[_spread(table.cells, hubs)]
         hub_dist = _rows(graph.csr, hubs, nodes, math.inf).T.copy()
         for lo in range(0, k, 64):  # far pairs: an upper bound through the best hub
             blk = dist[lo:lo + 64]
