@@ -114,6 +114,12 @@ def run(args) -> int:
                  finish=args.finish, time_limit_s=args.seconds, iterations=args.iterations)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
         f"{int(area.free.sum())} free")
+    x0, x1, y0, y1 = area.extent
+    diagonal_m = math.hypot(x1 - x0, y1 - y0)
+    if math.isfinite(args.sensor_range) and args.sensor_range >= diagonal_m:
+        say(f"range {args.sensor_range:g} m reaches across the whole map ({diagonal_m:.1f} m): "
+            "planning with walls alone limiting sight (sensor_range null in the plan)")
+        args.sensor_range = math.inf
     seconds = args.seconds - (time.monotonic() - t0) if args.seconds else None
     if seconds is not None and seconds <= 0:
         raise ValueError(f"--seconds {args.seconds:g} was used up reading the map")

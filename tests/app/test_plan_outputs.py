@@ -1,0 +1,74 @@
+"""``mtusp plan``: output paths checked first, files written all or nothing, the vehicle flags."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from mtusp.app.procs import child_env
+
+BASE = ["plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--seconds", "2", "--quiet"]
+
+
+def _mtusp(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "mtusp", *args], capture_output=True, text=True, timeout=180,
+                          cwd=cwd, env=child_env())
+
+
+@pytest.mark.parametrize("target, message", [
+    ("nodir/plan.json", "directory"),
+    (".", "is a directory"),
+])
+def test_bad_output_paths_are_refused_before_any_planning(tmp_path, target, message):
+    proc = _mtusp(*BASE, "--out", target, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "--out" in lines[0], proc.stderr
+    assert "first plan" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []  # no DIR.tmp, nothing
+
+
+def test_an_unwritable_picture_leaves_no_plan_behind(tmp_path):
+    proc = _mtusp(*BASE, "--out", "plan.json", "--plot", "/proc/plan.png", cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "--plot" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_plan_picture_and_log_all_written(tmp_path):
+    proc = _mtusp(*BASE, "--out", "plan.json", "--plot", "plan.png", "--log", "plan.mcap", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.json", "plan.mcap", "plan.png"]
+
+
+def test_a_range_beyond_the_map_is_walls_only_sight(tmp_path):
+    proc = _mtusp(*BASE[:3], "1e200", *BASE[4:], "--out", "plan.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert data["sensor_range"] is None and data["verification"]["ok"]
+
+
+def test_vehicle_flags_make_the_vehicle_block(tmp_path):
+    proc = _mtusp(*BASE, "--out", "plan.json", "--steering", "car", "--turn-radius", "0.6", "--speed", "0.8",
+                  "--clearance", "0.1", "--robot-radius", "0.2", cwd=tmp_path)
+    data = json.loads((tmp_path / "plan.json").read_text())
+    assert data["vehicle"] == {"steering": "car", "robot_radius_m": 0.2, "clearance_m": 0.1, "turn_radius_m": 0.6,
+                               "speed_m_s": 0.8}
+    driven = data["verification"]["driven"]
+    assert driven["vehicle"]["steering"] == "car"
+    assert proc.returncode == (0 if data["verification"]["ok"] else 1), proc.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--steering", "car"], "--steering car needs --turn-radius"),
+    (["--speed", "0"], "--speed"),
+    (["--clearance", "-1"], "--clearance"),
+    (["--steering", "tank"], "invalid choice"),
+])
+def test_bad_vehicle_flags_are_one_line_errors(tmp_path, args, message):
+    proc = _mtusp(*BASE, "--out", "plan.json", *args, cwd=tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], proc.stderr
+    assert not (tmp_path / "plan.json").exists()
