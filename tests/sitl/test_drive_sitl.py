@@ -76,20 +76,20 @@ def test_full_drive_on_a_ros_map(steering, tmp_path, capsys):
     home = (lat, lon, alt, heading_deg(planned))
     with running_sitl(instance, model=model, speedup=SPEEDUP, home=home) as sitl:
         rec = TrackRecorder(sitl.urls[1], sitl.sysid, frame)
-        extra = os.environ.get("MTUSP_SITL_EXTRA_PARAMS")   # experiments only: NAME=VALUE,...
-        if extra:
-            from mission_io.params import VehicleParams
-
-            params = VehicleParams(rec.link, sitl.sysid, timeout_s=0.5, retries=3)
-            for item in extra.split(","):
-                name, value = item.split("=")
-                params.set(name, float(value))
         try:
             capsys.readouterr()
             code = main(["upload", str(plan_path), "--origin", f"{frame.lat_deg!r},{frame.lon_deg!r},{alt}",
                          "--vehicle", f"ugv1={sitl.url}", "--start", "--timeout", "1", "--heartbeat-timeout", "10"])
             upload_out = capsys.readouterr().out
             assert code == 0, upload_out
+            extra = os.environ.get("MTUSP_SITL_EXTRA_PARAMS")   # experiments only: NAME=VALUE,... after the upload's
+            if extra:
+                from mission_io.params import VehicleParams
+
+                params = VehicleParams(rec.link, sitl.sysid, timeout_s=0.5, retries=3)
+                for item in extra.split(","):
+                    name, value = item.split("=")
+                    params.set(name, float(value))
             mark = rec.mark()
             budget_s = 3.0 * length_m(planned) / SPEED_M_S / SPEEDUP + 60.0
             assert rec.complete.wait(budget_s), f"mission not complete after {budget_s:.0f} s wall"
@@ -118,7 +118,7 @@ def test_full_drive_on_a_ros_map(steering, tmp_path, capsys):
     out.mkdir(parents=True, exist_ok=True)
     (out / f"sitl-drive-{steering}.json").write_text(json.dumps(figures, indent=1) + "\n")
     save_drive_png(out / f"sitl-drive-{steering}.png", raw, planned, drive.track_xy,
-                   f"ArduPilot Rover SITL ({model}), {steering} plan, {SPEED_M_S:g} m/s: "
+                   f"ArduPilot Rover SITL ({model}), {steering} plan, {SPEED_M_S:g} m/s\n"
                    f"{100 * figures['in_obstacles_raw']:.1f} % of {figures['positions']} positions in obstacles, "
                    f"driven/planned {figures['driven_over_planned']:.2f}, seen {100 * figures['seen_share']:.1f} %")
     print(json.dumps(figures))

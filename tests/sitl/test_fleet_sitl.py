@@ -177,6 +177,8 @@ def test_mtusp_run_three_sitl_rovers_one_killed_one_stuck(tmp_path):
     dest.mkdir(parents=True, exist_ok=True)
     (dest / "sitl-fleet.json").write_text(json.dumps(figures, indent=1) + "\n")
     (dest / "sitl-fleet.stdout").write_text(log)
+    if (out_dir / "paths.png").exists():
+        (dest / "sitl-fleet.png").write_bytes((out_dir / "paths.png").read_bytes())
     print(json.dumps(figures))
     assert seen_share >= 0.99, figures
     assert figures["in_obstacles_raw"] == 0.0, figures
