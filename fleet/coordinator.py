@@ -237,6 +237,14 @@ class Coordinator:
         self._emit(VehicleReadmitted(vehicle=v, lost_cause=loss.cause, away_s=round(rec.away_s, 3),
                                      x_m=rec.x_m, y_m=rec.y_m, t_s=round((now - self._t0_ns) / 1e9, 3)))
 
+    def _may_come_back(self, now: int) -> bool:
+        """Behind routers, every rover gone at once may be a break beyond our own router: wait
+        ``reconnect_grace_s`` after the last loss for one to be heard again before giving up."""
+        if not self.link.upstream or self.config.max_readmissions <= 0 or self._stop.is_set():
+            return False
+        last = max((l.detected_ns for l in self.detector.losses), default=0)
+        return now - last < int(self.config.reconnect_grace_s * 1e9) + int(self.config.readmit_after_s * 1e9)
+
     def _check_detector(self, now: int) -> list[Loss]:
         """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced."""
         found = self.detector.check(now)
@@ -323,7 +331,7 @@ class Coordinator:
         """The outcome if the run is over, else ""."""
         if self.tracker.coverage >= 1.0:
             return "complete"
-        if not self.detector.alive():
+        if not self.detector.alive() and not self._may_come_back(now):
             return "no_vehicle_left"
         if self._stop.is_set():
             return "stopped"
@@ -453,6 +461,8 @@ class Coordinator:
         return reply.ok, reply.error
 
     def _all_finished(self) -> bool:
+        if not self.detector.alive():  # nobody left (waiting for one to come back): nobody finished
+            return False
         with self._lock:
             for v in self.detector.alive():
                 rec = self._vehicles[v]

@@ -153,6 +153,31 @@ def test_two_linked_routers_coordinator_on_one_bridges_on_the_other(area, tmp_pa
     assert result.losses == () and len(result.plans) == 1
 
 
+def test_a_break_beyond_our_router_loses_every_rover_then_readmits_them(area, tmp_path):
+    """Coordinator on router A, bridges on router B: B restarts for 3 s while A stays up. Every
+    rover looks gone (our own link is fine): they are declared lost, the run waits for them, and
+    when they are heard again they are re-admitted and replanned for."""
+    from fleet.events import Replanned, VehicleReadmitted
+
+    a = loopback_endpoint(free_tcp_port())
+    b = loopback_endpoint(free_tcp_port())
+    with RouterProcess((a,)), RouterProcess((b,), connect=(a,)) as router_b:
+        with routed_fleet(area, tmp_path, ZenohSettings(mode="client", connect=(a,)), scale=6.0,
+                          bridge_zenoh=ZenohSettings(mode="client", connect=(b,))) as (survey, events):
+            log: dict = {}
+            restart_after_start(survey, router_b, after_s=1.0, down_s=3.0, log=log)
+            result = survey.run()
+            log["thread"].join(timeout=30)
+    assert "restarted" in log
+    assert result.outcome == "complete", result.message
+    assert sorted(l.vehicle for l in result.losses) == ["ugv1", "ugv2"]
+    assert all(l.cause in ("liveliness", "silence") for l in result.losses), result.losses
+    print([(l.vehicle, l.cause, l.detail) for l in result.losses])
+    assert sorted(e.vehicle for e in events if isinstance(e, VehicleReadmitted)) == ["ugv1", "ugv2"]
+    assert any(isinstance(e, Replanned) and e.reason == "readmit" and e.held for e in events)
+    assert not any(isinstance(e, LinkChanged) and not e.online for e in events)  # our own link never went
+
+
 def test_two_fleets_with_the_same_ids_on_one_router_do_not_mix(area, tmp_path):
     endpoint = loopback_endpoint(free_tcp_port())
     results, sysids, wire_keys = {}, {"site-a": set(), "site-b": set()}, set()

@@ -243,3 +243,19 @@ def test_the_coordinator_link_sees_its_router_go_and_come_back():
     finally:
         link.close()
         router.close()
+
+
+def test_the_documented_example_configs_are_valid():
+    from pathlib import Path
+
+    from fleet.scenario import load_scenario
+
+    examples = Path(__file__).resolve().parents[2] / "fleet" / "examples"
+    files = sorted((examples / "zenoh").glob("*.json5"))
+    assert len(files) == 3
+    for f in files:
+        eff = effective(ZenohSettings(config_file=str(f)))
+        assert eff.mode in ("router", "client") and all(e.startswith("tls/") for e in eff.listen + eff.connect)
+    sc = load_scenario(examples / "routed-client.toml")
+    z = sc.zenoh_settings(default_listen=("tcp/127.0.0.1:37447",))
+    assert z.mode == "client" and z.listen == () and z.namespace == "site-a" and z.connect
