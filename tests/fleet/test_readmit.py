@@ -105,3 +105,51 @@ def test_a_mock_link_cut_for_3_s_is_lost_by_heartbeat_then_readmitted_with_work(
     js = result.to_json()
     assert js["readmissions"][0]["vehicle"] == "ugv2" and js["replans"][1]["readmitted"] == ["ugv2"]
     print(f"lost {lost.t_s:.2f} s into the run, re-admitted {back.away_s:.2f} s later, plan v{readmit.version}")
+
+
+def test_a_replan_nobody_holds_is_reported_as_failed_not_as_held(tmp_path):
+    """The survivor's bridge hangs while plan v2 is sent to it: it is lost during the assignment.
+    The replan must say that nobody holds v2 (it printed "survivors ... hold new missions")."""
+    import signal
+
+    from fleet.events import AssignmentSent
+    from mtusp.app.fleet import replanned_line
+
+    from fleet.mock import MockFleet, RoverSpec
+
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    specs = []
+    for i, (x, y) in enumerate(depot_starts(area, 2)):
+        lat, lon, alt = FRAME.to_wgs84(x, y)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, speed_m_s=2.0,
+                               time_scale=8.0))
+    config = CoordinatorConfig(sensor_range_m=8.0, plan_seconds=1.0, replan_seconds=0.3, seed=1, assign_timeout_s=3.0,
+                               run_timeout_s=60.0, time_scale=8.0, vehicle_model=VehicleModel(speed_m_s=2.0))
+    events: list = []
+    with MockFleet.spawn(specs, transport="udp") as mocks:
+        rovers = dict(zip(["ugv1", "ugv2"], mocks.rovers))
+        vehicles = [VehicleEntry(v, r.url, r.sysid) for v, r in rovers.items()]
+        with Survey(area, FRAME, vehicles, config, tmp_path, zenoh=ZenohSettings(listen=(loopback_endpoint(),)),
+                    mcap=False) as survey:
+            def on_event(ev):
+                events.append(ev)
+                if isinstance(ev, AssignmentHeld) and ev.vehicle == "ugv1" and ev.version == 1:
+                    t = threading.Timer(0.5, lambda: (rovers["ugv1"].kill(), survey.bridges["ugv1"].kill()))
+                    t.daemon = True
+                    t.start()
+                if isinstance(ev, AssignmentSent) and ev.vehicle == "ugv2" and ev.version == 2 and ev.attempt == 1:
+                    survey.bridges["ugv2"].popen.send_signal(signal.SIGSTOP)  # it never answers
+            survey.coordinator.bus.subscribe(on_event)
+            survey.start_bridges()
+            try:
+                result = survey.run()
+            finally:
+                survey.bridges["ugv2"].resume()
+    (rp,) = [e for e in events if isinstance(e, Replanned)]
+    assert rp.survivors == ("ugv2",) and rp.held == () and rp.failed == ("ugv2",)
+    line = replanned_line(rp)
+    assert "FAILED" in line and "hold new missions" not in line, line
+    (rec,) = result.replans
+    assert rec.holders == () and "FAILED" in rec.line()
+    assert result.to_json()["replans"][0]["failed"] == ["ugv2"] and result.to_json()["replans"][0]["held"] == []
+    assert result.outcome == "no_vehicle_left"
