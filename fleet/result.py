@@ -144,7 +144,7 @@ class RunResult:
             lines.append(f"re-admitted: {a.vehicle} (lost by {a.lost_cause}) {a.away_s:.2f} s later at "
                          f"({a.x_m:.1f}, {a.y_m:.1f})"
                          + (f", given a share of the unseen in plan v{a.version}" if a.version else
-                            ", holding (no plan gave it work)"))
+                            ", but no replan gave it work (it kept its previous mission)"))
         for r in self.replans:
             lines.append(r.line())
         if self.ignored_signals:
