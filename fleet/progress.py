@@ -32,6 +32,8 @@ stall of that plan is given up at once.
 
 A rover judged is one holding the assignment's plan version, not finished; a rover whose
 status is of another version (an upload under way) is not judged, and its tracking starts over.
+Only new statuses are judged: time in which none arrived (the coordinator's link down, a rover
+about to be declared lost by silence) does not count towards a window.
 Every stall, recovery and outcome goes out as a typed event (``VehicleStalled``,
 ``RecoveryTried``, ``StallCleared``; then ``VehicleLost`` with cause ``stalled``) and is kept as
 a :class:`StallRecord` for the run's summary.
@@ -169,6 +171,8 @@ class _Track:
     recovery_left_m: float = 0.0
     skip_to: int = 0
     recoveries: int = 0
+    status_ns: int = 0          # the sender's time of the last status judged
+    checked_ns: int = 0         # when it was judged (monotonic)
     stall: int | None = None    # index into ProgressMonitor.stalls of the open stall
 
 
@@ -252,7 +256,16 @@ class ProgressMonitor:
         arc, off = route.locate(st.x_m, st.y_m, target)
         if tr is None or tr.version != a.plan_version:
             tr = self._tracks[v] = self._new_track(a.plan_version, route, now, arc, st, target)
+            tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
+        if st.time_ns == tr.status_ns:  # no news (a link outage): time without statuses does not count
+            gap = now - tr.checked_ns
+            tr.anchor_ns += gap
+            tr.recovery_ns += gap
+            tr.off_since_ns = None if tr.off_since_ns is None else tr.off_since_ns + gap
+            tr.checked_ns = now
+            return None
+        tr.status_ns, tr.checked_ns = st.time_ns, now
         if tr.recovering:
             return self._judge_recovery(v, tr, st, now, arc, off, target)
         step = self.config.min_progress_m

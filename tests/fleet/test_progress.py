@@ -35,8 +35,9 @@ class Harness:
         self.lost.append((v, t, detail))
         return ("loss", v)
 
-    def at(self, t_s, x, y, reached=-1, version=3, finished=False):
-        st = VehicleStatus(vehicle="ugv1", sysid=1, time_ns=0, x_m=x, y_m=y, waypoint_reached=reached,
+    def at(self, t_s, x, y, reached=-1, version=3, finished=False, sent_s=None):
+        sent = int((t_s if sent_s is None else sent_s) * S)
+        st = VehicleStatus(vehicle="ugv1", sysid=1, time_ns=sent, x_m=x, y_m=y, waypoint_reached=reached,
                            plan_version=version, mission_finished=finished)
         return self.mon.check(int(t_s * S), {"ugv1": Observation(st, self.assignment)})
 
@@ -119,6 +120,19 @@ def test_coming_closer_to_the_waypoint_counts_as_progress():
     for k in range(1, 12):                       # off to the side, closing in on waypoint 2 (2, 10) slowly
         assert h.at(30.0 * k, 2.5, 3.0 + 0.6 * k, reached=1) == []
     assert h.events == []
+
+
+def test_time_without_new_statuses_does_not_count():
+    h = Harness()
+    h.at(0.0, 0.5, 0.0, reached=0)               # window 11 s
+    for t in (5.0, 20.0, 60.0):                  # the same status again and again: the link is down
+        h.at(t, 0.5, 0.0, reached=0, sent_s=0.0)
+    assert h.events == []
+    h.at(61.0, 0.5, 0.0, reached=0)              # news again: 0-60 s had none, the window runs from 60 s
+    h.at(70.5, 0.5, 0.0, reached=0)
+    assert h.events == []
+    h.at(71.5, 0.5, 0.0, reached=0)
+    assert isinstance(h.events[0], VehicleStalled)
 
 
 def test_windows_are_simulated_seconds():
