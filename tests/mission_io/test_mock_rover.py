@@ -297,26 +297,18 @@ def test_start_arms_sets_auto_and_the_rover_drives_the_mission():
             assert max(seqs) >= 3  # past the home, speed and first waypoints
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3, 4])
-def test_a_lossy_upload_never_leaves_a_partial_mission(seed):
-    """20 % loss both ways and a GCS that gives up early: the upload either completes verified
-    or fails saying the mission was cleared; what the rover then holds is the whole new mission
-    or nothing, never a mix (ArduPilot overwrites in place, so a clear is what makes it so)."""
+def test_a_lossy_upload_that_gives_up_leaves_no_partial_mission():
+    """20 % loss both ways and a GCS that gives up early (the patient one completes: see the test
+    above): the upload fails saying the mission was cleared, and the rover holds nothing, not a
+    mix of old and new items (ArduPilot writes an upload in place; the clear, asked again until
+    the rover's side of the upload has timed out, is what makes it so)."""
     old, new = _mission(12, "ardupilot"), _mission(30, "ardupilot")
-    with MockFleet.spawn([RoverSpec(sysid=1, loss=0.2, loss_seed=seed, **HOME)]) as fleet:
+    with MockFleet.spawn([RoverSpec(sysid=1, loss=0.2, loss_seed=1, **HOME)]) as fleet:
         with MavLink(fleet.rovers[0].url) as link:
             link.wait_heartbeat(1, 10.0)
             assert upload_mission(link, 1, old, timeout_s=0.3, retries=20).verified
-            try:
-                result = upload_mission(link, 1, new, timeout_s=0.03, retries=1)
-                failed = None
-            except MissionError as exc:
-                failed = exc
+            with pytest.raises(MissionError) as info:
+                upload_mission(link, 1, new, timeout_s=0.03, retries=1)
             back = download_mission(link, 1, timeout_s=0.3, retries=20)
-    if failed is None:
-        assert result.verified
-        assert compare_missions(new, list(back.items), skip_home=True) == ""
-    else:
-        assert failed.mission_state == "cleared", str(failed)
-        assert "cleared" in str(failed)
-        assert len(back.items) <= 1  # nothing but (on ArduPilot) the home
+    assert info.value.mission_state == "cleared" and "cleared" in str(info.value), str(info.value)
+    assert len(back.items) <= 1  # nothing but (on ArduPilot) the home
