@@ -367,7 +367,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         points = sum(len(r) for r in st.routes)
         # on a busy machine every step takes longer: scale by wall over CPU time so far
         slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
-        reserve_s = slow * (0.15 + 0.008 * points + 8e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
+        slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
+        reserve_s = slow * (0.1 + 0.005 * points + 5e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
     hard = (lambda: False) if end is None else (lambda: time.monotonic() > end)
