@@ -174,6 +174,12 @@ def shortest_leg_m(waypoints_xy: Iterable[Sequence[float]]) -> float | None:
     return min(legs) if legs else None
 
 
+# Rover's position controller gain for a car on a dense curved path: at the default 0.2 the SITL car
+# left its path into obstacles on 1.8 % of its positions; at 0.5, none (docs/sitl.md); 1.0 made it
+# loop round waypoints it had missed. Only ever raised.
+CAR_POS_P = 0.5
+
+
 def waypoint_radius_m(model: "VehicleModel", min_leg_m: float | None = None) -> float:
     """The acceptance radius for the plan: :func:`mtusp.vehicle.waypoint_radius_m`, the one rule."""
     from mtusp.vehicle import waypoint_radius_m as rule
@@ -201,6 +207,8 @@ def required_settings(model: "VehicleModel", flavour: str, steering: str = "unkn
         if not skid_plan and model.turn_radius_m:
             need = min(TURN_G_MAX, TURN_G_MARGIN * speed ** 2 / (G_M_S2 * float(model.turn_radius_m)))
             out.append(NavSetting(("ATC_TURN_MAX_G",), round(need, 3), "lateral acceleration for the turning radius",
+                                  rule="at_least"))
+            out.append(NavSetting(("PSC_POS_P",), CAR_POS_P, "the car pulls back onto dense curved paths",
                                   rule="at_least"))
     else:
         out.append(NavSetting(("RO_SPEED_LIM", "GND_SPEED_TRIM"), speed, "the plan's speed"))

@@ -52,14 +52,12 @@ def _plan(tmp_path: Path, flags: list[str]) -> tuple[Path, Path, dict]:
     return yaml, plan, json.loads(plan.read_text())
 
 
-# Known: ArduPilot Rover 4.7's car (SITL MODEL=rover) does not follow the dense car path closely
-# enough: with the upload's settings (WP_SPEED 1, WP_RADIUS 0.25) it runs 1-9 % of its positions into
-# the boxes and drives 15-20 % further (docs/sitl.md). Kept as a test that reports what it measured.
-CAR_KNOWN = pytest.mark.xfail(reason="ArduPilot's car does not track the car plan within the obstacles' margin yet "
-                                     "(docs/sitl.md)", strict=False)
+# The car tracks its dense curved path only with a firmer position controller than Rover's
+# default: the upload raises PSC_POS_P to 0.5 for car plans (mission_io.navsettings.CAR_POS_P);
+# at the default 0.2 the SITL car ran 1.8 % of its positions into the boxes (docs/sitl.md).
 
 
-@pytest.mark.parametrize("steering", [pytest.param("car", marks=CAR_KNOWN), "skid"])
+@pytest.mark.parametrize("steering", ["car", "skid"])
 def test_full_drive_on_a_ros_map(steering, tmp_path, capsys):
     import mtusp
     import mtusp.maps
