@@ -22,7 +22,8 @@ ArduPilot Rover (4.7 names):
 * skid plans: ``WP_PIVOT_ANGLE`` = 30 degrees: a turn sharper than that is made in place
   at the waypoint (the planner's skid paths are straight legs with turns in place);
   ``WP_PIVOT_RATE`` at least 30 deg/s (60 when lower; 0 would make pivots never end).
-* car plans: ``ATC_TURN_MAX_G`` at least 1.25 v^2 / (g R) for speed v and turning radius
+* car plans: ``PSC_POS_P`` at least :data:`CAR_POS_P` (measured on SITL, docs/sitl.md);
+  ``ATC_TURN_MAX_G`` at least 1.25 v^2 / (g R) for speed v and turning radius
   R, so the lateral-acceleration limit lets the rover turn as tight as planned (only set
   when lower). ``WP_ACCEL`` is not touched (0: the attitude controller's limit).
 * steering: ``SERVO1_FUNCTION`` / ``SERVO3_FUNCTION`` (then ``SERVO2``, ``SERVO4-8``):
