@@ -27,7 +27,12 @@ def register(subparsers) -> None:
                    help="home of the first rover in degrees (default ArduPilot SITL's CMAC)")
     p.add_argument("--spacing-m", type=float, default=5.0, metavar="M",
                    help="the other rovers start this many metres apart, eastwards (default 5)")
-    p.add_argument("--speed", type=float, default=2.0, metavar="M/S", help="driving speed (default 2)")
+    p.add_argument("--frame", choices=("car", "skid"), default=None,
+                   help="as ArduPilot SITL's MODEL: car (Ackermann, 0.9 m turning radius, WP_SPEED 5, WP_RADIUS 3) "
+                        "or skid (turns in place, WP_SPEED 3, WP_RADIUS 3); default: skid steering at --speed "
+                        "with --acceptance-radius-m")
+    p.add_argument("--speed", type=float, default=None, metavar="M/S",
+                   help="driving speed, WP_SPEED (default 2, or the --frame's)")
     p.add_argument("--time-scale", type=float, default=1.0, metavar="K",
                    help="simulated seconds per wall-clock second (default 1)")
     p.add_argument("--signing-key", metavar="FILE",
@@ -36,7 +41,8 @@ def register(subparsers) -> None:
     p.add_argument("--tcp", action="store_true", help="TCP servers instead of UDP")
     p.add_argument("--shared-port", action="store_true", help="all rovers on one port, in one process")
     p.add_argument("--sysid-base", type=int, default=1, metavar="ID", help="system id of the first rover")
-    p.add_argument("--acceptance-radius-m", type=float, default=1.0, metavar="M")
+    p.add_argument("--acceptance-radius-m", type=float, default=None, metavar="M",
+                   help="WP_RADIUS (default 1, or the --frame's)")
     p.add_argument("--battery-s", type=float, default=3600.0, metavar="S",
                    help="simulated seconds of driving until the battery is empty (default 3600)")
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="message loss probability, each way")
@@ -82,7 +88,9 @@ def run(args: argparse.Namespace) -> int:
         lon_i = lon + math.degrees(east_m / (6378137.0 * max(math.cos(math.radians(lat)), 0.01)))
         specs.append(RoverSpec(
             sysid=args.sysid_base + i, home_lat_deg=lat, home_lon_deg=lon_i, flavour=args.flavour,
-            speed_m_s=args.speed, time_scale=args.time_scale, acceptance_radius_m=args.acceptance_radius_m,
+            speed_m_s=args.speed if args.speed is not None or args.frame else 2.0, time_scale=args.time_scale,
+            acceptance_radius_m=(args.acceptance_radius_m if args.acceptance_radius_m is not None or args.frame
+                                 else 1.0), frame=args.frame,
             battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
             upload_commit=args.upload_commit, upload_item_interval_ms=args.upload_item_ms,
             ekf_ready_s=args.ekf_ready_s, loss_seed=i))

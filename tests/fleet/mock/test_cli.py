@@ -69,3 +69,25 @@ def test_mock_fleet_on_a_busy_port_says_so_in_one_line_without_traceback():
     assert "Traceback" not in out.stderr
     assert f"cannot listen on udp 127.0.0.1:{port}: Address already in use" in out.stderr
     assert len(out.stderr.strip().splitlines()) == 2, out.stderr
+
+
+def test_mock_fleet_frame_sets_the_sitl_model_parameters():
+    """--frame car is SITL's MODEL=rover: car steering and its defaults, read back over MAVLink."""
+    from mission_io.link import MavLink
+    from mission_io.params import VehicleParams
+
+    proc = subprocess.Popen([sys.executable, "-m", "mtusp", "mock-fleet", "--count", "1", "--base-port", "0",
+                             "--frame", "car"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        m = LINE.match(line.strip())
+        assert m, line
+        with MavLink(m.group(3)) as link:
+            link.wait_heartbeat(1, 10.0)
+            params = VehicleParams(link, 1)
+            got = params.read_many(["WP_SPEED", "WP_RADIUS", "SERVO1_FUNCTION", "SERVO3_FUNCTION"])
+        assert got["WP_SPEED"].value == 5 and got["WP_RADIUS"].value == 3
+        assert (got["SERVO1_FUNCTION"].value, got["SERVO3_FUNCTION"].value) != (73, 74)  # not skid
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=30)
