@@ -43,7 +43,6 @@ from mtusp import Area
 log = logging.getLogger(__name__)
 
 _FOUR = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
-_MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, math.sqrt(2.0)), (1, -1, math.sqrt(2.0)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -117,28 +116,13 @@ def reachable_targets(area: Area, starts: Sequence[Sequence[float]]) -> np.ndarr
 
 
 def grid_graph(free: np.ndarray, cell_m: float) -> tuple[np.ndarray, np.ndarray, sp.csr_matrix]:
-    """Node index per cell (-1 blocked), node cells (n, 2), and the 8-connected graph in metres:
-    a diagonal move needs both orthogonal neighbours free."""
-    h, w = free.shape
-    index = np.full((h, w), -1, dtype=np.int64)
-    rr, cc = np.nonzero(free)
-    index[rr, cc] = np.arange(len(rr))
-    src, dst, wts = [], [], []
-    for dr, dc, length in _MOVES:
-        r2, c2 = rr + dr, cc + dc
-        ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
-        a_r, a_c, b_r, b_c = rr[ok], cc[ok], r2[ok], c2[ok]
-        ok = free[b_r, b_c]
-        if dr and dc:
-            ok &= free[a_r + dr, a_c] & free[a_r, a_c + dc]
-        src.append(index[a_r[ok], a_c[ok]])
-        dst.append(index[b_r[ok], b_c[ok]])
-        wts.append(np.full(int(ok.sum()), length * cell_m))
-    s, d, wt = np.concatenate(src), np.concatenate(dst), np.concatenate(wts)
-    n = len(rr)
-    csr = sp.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([s, d]), np.concatenate([d, s]))),
-                        shape=(n, n)).tocsr()
-    return index, np.stack([rr, cc], axis=1), csr
+    """Node index per cell (-1 blocked), node cells (n, 2), and the 8-connected graph in metres
+    (a diagonal move needs both orthogonal neighbours free): the project's own grid graph, so
+    that the peer and the planner move by the same rule."""
+    from mtusp.grid import build_graph
+
+    g = build_graph(free, cell_m)
+    return g.index, g.cells, g.csr
 
 
 def lattice_stride(sensor_range_m: float, cell_m: float) -> int:
