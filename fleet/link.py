@@ -45,6 +45,7 @@ class FleetLink:
         self.connectivity: Connectivity | None = None
         self.effective: Effective = effective(settings)
         self._subs: list = []
+        self._current_plan: str | None = None
 
     def open(self) -> None:
         """Open the session and subscribe (bridges may connect from now on); a second call does nothing."""
@@ -57,6 +58,8 @@ class FleetLink:
                       s.liveliness().declare_subscriber(keys.ALL_ALIVE, self._alive, history=True)]
         if self._on_mavlink is not None:
             self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._mavlink))
+        # the current plan on request, for whoever joins late (mtusp status)
+        self._subs.append(s.declare_queryable(keys.PLAN, self._answer_plan))
 
     @property
     def upstream(self) -> bool:
@@ -96,9 +99,16 @@ class FleetLink:
             log.debug("event publish failed: %s", exc)
 
     def publish_plan(self, *, version: int, reason: str, plan_json: dict) -> None:
-        """``{"version", "reason", "plan"}`` on ``mtusp/plan``."""
+        """``{"version", "reason", "plan"}`` on ``mtusp/plan``; also the answer to a query of that key."""
+        payload = json.dumps({"version": version, "reason": reason, "plan": plan_json})
+        self._current_plan = payload
         if self.session is not None:
-            self.session.put(keys.PLAN, json.dumps({"version": version, "reason": reason, "plan": plan_json}))
+            self.session.put(keys.PLAN, payload)
+
+    def _answer_plan(self, query) -> None:
+        payload = self._current_plan
+        if payload is not None:
+            query.reply(keys.PLAN, payload)
 
     # -- in (Zenoh threads) ---------------------------------------------------------------------
     def _status(self, sample) -> None:

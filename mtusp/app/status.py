@@ -10,10 +10,14 @@ terminal the table refreshes in place; ``--once`` prints one table and exits (fo
 from __future__ import annotations
 
 import json
+import logging
 import sys
 import threading
 import time
 from dataclasses import dataclass, field
+
+
+log = logging.getLogger(__name__)
 
 
 def register(sub) -> None:
@@ -148,7 +152,21 @@ def subscribe(session, view: FleetView) -> list:
             session.declare_subscriber(keys.PLAN, lambda s: view.on_plan(s.payload.to_bytes())),
             session.declare_subscriber(keys.EVENTS, lambda s: view.on_event(s.payload.to_bytes())),
             session.liveliness().declare_subscriber(keys.ALL_ALIVE, alive_sample, history=True)]
+    fetch_plan(session, view)
     return subs
+
+
+def fetch_plan(session, view: FleetView, timeout_s: float = 2.0) -> None:
+    """The plan in force now, from the coordinator (it answers queries of the plan key), so a
+    viewer that joins mid-run shows progress at once; later plans come on the key itself."""
+    from fleet import keys
+
+    try:
+        for reply in session.get(keys.PLAN, timeout=timeout_s):
+            if reply.ok is not None:
+                view.on_plan(reply.ok.payload.to_bytes())
+    except Exception as exc:  # no coordinator answering is fine
+        log.debug("no current plan from a coordinator: %s", exc)
 
 
 def run(args) -> int:

@@ -90,3 +90,30 @@ def test_bad_durations_are_one_line_errors(flag):
     out = subprocess.run([sys.executable, "-m", "mtusp", "status", "--once", flag, "-1"], capture_output=True,
                          text=True, timeout=60, env=child_env())
     assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1 and flag in out.stderr
+
+
+def test_a_late_viewer_gets_the_current_plan_from_the_coordinator_link():
+    """The coordinator's link answers queries of the plan key: `mtusp status` started mid-run
+    shows progress against the plan in force, not '-'."""
+    from fleet.link import FleetLink
+    from mtusp.app.status import fetch_plan
+
+    endpoint = loopback_endpoint()
+    link = FleetLink(ZenohSettings(listen=(endpoint,)), on_status=lambda st, now: None,
+                     on_alive=lambda v, present, now: None)
+    link.open()
+    viewer = None
+    try:
+        link.publish_plan(version=3, reason="dropout",
+                          plan_json={"vehicles": [{"id": "ugv1", "waypoints": [[0, 0]] * 7}]})
+        viewer = open_session(ZenohSettings(connect=(endpoint,)))
+        view = FleetView()
+        deadline = time.monotonic() + 20
+        while view.plan_version is None:  # the query may go out before the link is routed: ask again
+            assert time.monotonic() < deadline, "no plan from the coordinator's link"
+            fetch_plan(viewer, view, timeout_s=1.0)
+        assert view.plan_version == 3 and view.plan_lengths == {"ugv1": 7}
+    finally:
+        if viewer is not None:
+            viewer.close()
+        link.close()
