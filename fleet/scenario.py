@@ -228,6 +228,14 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         if bridge not in ("local", "remote"):
             raise ScenarioError(f"scenario: {where}bridge = {bridge!r} must be 'local' or 'remote'")
         url = _get(v, "url", str, where, None)
+        if url is not None:
+            from mission_io.errors import LinkError
+            from mission_io.link import normalize_url
+
+            try:
+                url = normalize_url(url)
+            except LinkError as exc:
+                raise ScenarioError(f"scenario: {where}url: {exc}") from None
         if bridge == "local" and url is None:
             raise ScenarioError(f"scenario: {where}url is missing (or set bridge = 'remote')")
         vehicles.append(VehicleEntry(vid, url if bridge == "local" else None, _get(v, "sysid", int, where, 1),

@@ -109,4 +109,14 @@ def parse_origin(text: str, bearing_deg: float = 90.0) -> GeoFrame:
         values = [float(p) for p in parts]
     except ValueError:
         raise MissionInputError(f"origin {text!r} is not LAT,LON[,ALT] in numbers") from None
+    names = ("latitude", "longitude", "altitude")
+    for name, v in zip(names, values):
+        if not math.isfinite(v):
+            raise MissionInputError(f"origin {text!r}: the {name} {v} is not a finite number")
+    if not -90.0 <= values[0] <= 90.0:
+        raise MissionInputError(f"origin {text!r}: latitude {values[0]:g} is outside [-90, 90]")
+    if not -180.0 <= values[1] <= 180.0:
+        raise MissionInputError(f"origin {text!r}: longitude {values[1]:g} is outside [-180, 180]")
+    if not math.isfinite(float(bearing_deg)):
+        raise MissionInputError(f"bearing {bearing_deg} is not a finite number of degrees")
     return GeoFrame(values[0], values[1], values[2] if len(values) == 3 else 0.0, float(bearing_deg))

@@ -174,10 +174,15 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         try:
             sysid = resolve_sysid(link, target, heartbeat_timeout_s)
             mission = missions[target.vehicle_id]
+            hb = link.wait_heartbeat(sysid, heartbeat_timeout_s)
             if match_flavour:
-                hb = link.wait_heartbeat(sysid, heartbeat_timeout_s)
                 if hb.flavour is not None:
                     mission = with_flavour(mission, hb.flavour)
+            elif hb.flavour is not None and hb.flavour != mission.flavour:
+                raise MissionError(target.vehicle_id, "upload",
+                                   f"the vehicle's heartbeat says {hb.flavour}, the mission is encoded for "
+                                   f"{mission.flavour} (--flavour auto matches each vehicle)",
+                                   mission_state="unchanged")
             if nav_model is not None:
                 params = VehicleParams(link, sysid, vehicle=target.vehicle_id, timeout_s=min(timeout_s, 0.5),
                                        retries=min(retries, 3), heartbeat_timeout_s=heartbeat_timeout_s)

@@ -57,8 +57,26 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(text.split())
 
 
+_last_signal: list[int] = []
+
+
 def _interrupt(signum, frame) -> None:
-    raise KeyboardInterrupt(f"signal {signum}")
+    _last_signal.append(int(signum))
+    raise KeyboardInterrupt(signum)
+
+
+def interrupted_exit_code() -> int:
+    """128 + the signal that interrupted the command (SIGTERM 143, SIGHUP 129; Ctrl-C 130)."""
+    import signal
+
+    return 128 + (_last_signal[-1] if _last_signal else int(signal.SIGINT))
+
+
+def _signal_of(exc: KeyboardInterrupt) -> int:
+    """The signal that ended the command: SIGTERM/SIGHUP as mapped, else SIGINT (Ctrl-C)."""
+    import signal
+
+    return exc.args[0] if exc.args and isinstance(exc.args[0], int) else int(signal.SIGINT)
 
 
 def _sigterm_is_ctrl_c() -> None:
@@ -83,9 +101,13 @@ def main(argv: list[str] | None = None) -> int:
     _sigterm_is_ctrl_c()
     try:
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         print("mtusp: interrupted", file=sys.stderr)
-        return 130
+        return 128 + _signal_of(exc)
+    except MemoryError:
+        print(f"mtusp {args.command}: error: out of memory: the map (or --cell, or the search) is too large "
+              "for this machine; plan on coarser cells (--cell) or a smaller map", file=sys.stderr)
+        return 2
     except (CliError, ValueError, OSError, LookupError, RuntimeError, TimeoutError) as exc:
         # Every package's exception tree derives from one of these; the user
         # gets one line naming the problem, never a traceback.

@@ -149,7 +149,11 @@ def cmd_demo(args) -> int:
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
     result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
     _print_outputs(result, outputs)
-    return 130 if result.outcome == "interrupted" else (0 if result.ok else 1)
+    if result.outcome == "interrupted":
+        from mtusp.app import interrupted_exit_code
+
+        return interrupted_exit_code()
+    return 0 if result.ok else 1
 
 
 def cmd_run(args) -> int:
@@ -178,12 +182,23 @@ def cmd_run(args) -> int:
           + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
           + (f", config {zenoh.config_file}" if zenoh.config_file else "")
           + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
+    from fleet.errors import FleetLost
+
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap) as survey:
-        result = survey.run()
+        try:
+            result = survey.run()
+        except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
+            logs = ", ".join(str(p) for p in survey.bridge_logs())
+            print(f"mtusp run: {exc}" + (f" (the bridges' logs: {logs})" if logs else ""), file=sys.stderr)
+            return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
-    return 130 if result.outcome == "interrupted" else (0 if result.ok else 1)
+    if result.outcome == "interrupted":
+        from mtusp.app import interrupted_exit_code
+
+        return interrupted_exit_code()
+    return 0 if result.ok else 1
 
 
 def cmd_bridge(args) -> int:

@@ -100,6 +100,10 @@ class Survey:
             self.bridges[v.id] = BridgeProcess.spawn(cfg, self.out_dir / f"bridge-{v.id}.log",
                                                      verbose=self.verbose_bridges)
 
+    def bridge_logs(self) -> tuple[Path, ...]:
+        """The log files of the bridges started here (a bridge that failed says why there)."""
+        return tuple(b.log_path for b in self.bridges.values() if b.log_path)
+
     def run(self) -> RunResult:
         if not self.bridges:
             self.start_bridges()

@@ -11,6 +11,26 @@ from pathlib import Path
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
 
+def _count(text: str) -> int:
+    """A whole number >= 0 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or more")
+    return value
+
+
+class _Once(argparse.Action):
+    """An option that may be given once: a second one is an error, not silently the winner."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        if getattr(namespace, self.dest, None) is not None:
+            parser.error(f"{option_string} given twice; download reads one vehicle (run it once per vehicle)")
+        setattr(namespace, self.dest, values)
+
+
 def _seconds(text: str) -> float:
     """A positive, finite number of seconds (argparse type)."""
     import math
@@ -38,13 +58,16 @@ def register(subparsers) -> None:
                        help="ground speed set by a DO_CHANGE_SPEED before the first waypoint")
         p.add_argument("--dwell", type=float, default=0.0, metavar="S",
                        help="hold time at each surveillance waypoint for the sensor (default 0)")
+        p.add_argument("--force", action="store_true",
+                       help="use a plan that failed its own check (verification.ok false)")
 
     def link_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--signing-key", metavar="FILE",
                        help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
         p.add_argument("--timeout", type=_seconds, default=1.0, metavar="S",
                        help="seconds without progress before a protocol step is resent (default 1)")
-        p.add_argument("--retries", type=int, default=5, help="resends per step before giving up (default 5)")
+        p.add_argument("--retries", type=_count, default=5, metavar="N",
+                       help="resends per step before giving up (default 5)")
         p.add_argument("--heartbeat-timeout", type=_seconds, default=5.0, metavar="S",
                        help="seconds to wait for a vehicle's first heartbeat (default 5)")
 
@@ -73,7 +96,8 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
                               description="Download the mission of one vehicle.")
-    p.add_argument("--vehicle", required=True, metavar="ID=URL[#SYSID]", help="vehicle id and MAVLink URL")
+    p.add_argument("--vehicle", required=True, action=_Once, metavar="ID=URL[#SYSID]",
+                   help="vehicle id and MAVLink URL (one vehicle)")
     p.add_argument("--out", required=True, metavar="FILE",
                    help="output file; .plan is QGC JSON, anything else QGC WPL 110")
     p.add_argument("--format", choices=sorted(FORMATS), default=None, help="override the format the suffix implies")
@@ -97,6 +121,10 @@ def _missions(args):
         plan = Plan.from_json(plan)
     except PlanDocumentError as exc:
         raise MissionFileError(f"plan {args.plan}: {exc}") from None
+    if plan.verification is not None and not plan.verification.ok and not getattr(args, "force", False):
+        raise MissionFileError(f"plan {args.plan} failed its own check when it was made (verification.ok is "
+                               "false: see its verification block); a rover would drive it into obstacles or miss "
+                               "cells. Plan again, or --force to use it anyway")
     frame = parse_origin(args.origin, args.bearing)
     flavour = "ardupilot" if args.flavour == "auto" else args.flavour
     return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)

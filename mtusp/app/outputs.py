@@ -14,11 +14,25 @@ from pathlib import Path
 from mtusp.app.errors import CliError
 
 
+def check_distinct(*named: tuple[str | os.PathLike | None, str]) -> None:
+    """Two outputs naming the same file would overwrite each other: a one-line error, before any work."""
+    seen: dict[Path, str] = {}
+    for path, option in named:
+        if path is None:
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise CliError(f"{option} and {seen[key]} both name {str(path)!r}; give each its own file")
+        seen[key] = option
+
+
 def check_target(path: str | os.PathLike, option: str) -> Path:
     """``path`` as an output of ``option``, or a one-line error naming what is wrong with it."""
     target = Path(path)
     if target.is_dir():
         raise CliError(f"{option} {str(target)!r} is a directory; give a file name")
+    if target.exists() and not target.is_file():
+        raise CliError(f"{option} {str(target)!r} is not a regular file (a device or a pipe); give a file name")
     parent = target.parent
     if not parent.exists():
         raise CliError(f"{option} {str(target)!r}: directory {str(parent)!r} does not exist")
@@ -38,6 +52,9 @@ class OutputSet:
     def add(self, target: Path, option: str) -> Path:
         """The temporary path to write ``target`` to."""
         target = check_target(target, option)
+        for _, other, other_option in self._pending:
+            if other.resolve() == target.resolve():
+                raise CliError(f"{option} and {other_option} both name {str(target)!r}; give each its own file")
         tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
         self._pending.append((tmp, target, option))
         return tmp

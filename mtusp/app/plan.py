@@ -27,6 +27,30 @@ def _range(text: str) -> float:
     return value
 
 
+MAX_SECONDS = 86_400.0  # a day: beyond, a typo, not a budget
+
+
+def _positive_m(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of metres")
+    return value
+
+
+def _budget_s(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
+    if not (0 < value <= MAX_SECONDS):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a number of seconds in (0, {MAX_SECONDS:g}] "
+                                         "(the planner returns its best plan by then)")
+    return value
+
+
 def register(sub) -> None:
     p = sub.add_parser("plan", help="plan minimum-time surveillance of a map",
                        description="Plan paths for a fleet so that every reachable free cell of MAP is seen, "
@@ -40,7 +64,7 @@ def register(sub) -> None:
                    help="a vehicle's start in the map frame, metres; once per vehicle")
     p.add_argument("--resolution", type=float, default=None, metavar="M",
                    help="cell size of a Moving AI map in metres (default 1; a ROS map carries its own)")
-    p.add_argument("--cell", type=float, default=None, metavar="M",
+    p.add_argument("--cell", type=_positive_m, default=None, metavar="M",
                    help="plan on coarser cells of M metres (free only where all fine cells are free)")
     v = p.add_argument_group("vehicle (the plan's vehicle block; the upload sets the autopilot for it)")
     v.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
@@ -56,7 +80,7 @@ def register(sub) -> None:
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
     p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
-    p.add_argument("--seconds", type=float, default=10.0, metavar="T",
+    p.add_argument("--seconds", type=_budget_s, default=10.0, metavar="T",
                    help="time bound for the whole run, reading included (default 10)")
     p.add_argument("--iterations", type=int, default=None, metavar="K",
                    help="search iteration bound (with --seed the result is reproducible)")
@@ -100,9 +124,10 @@ def run(args) -> int:
 
         frame = parse_origin(args.origin, args.bearing)
 
-    from mtusp.app.outputs import OutputSet, check_target
+    from mtusp.app.outputs import OutputSet, check_distinct, check_target
 
     vehicle = _vehicle_model(args)
+    check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
     check_target(args.out, "--out")
     if args.plot:
         check_target(args.plot, "--plot")

@@ -31,7 +31,7 @@ def test_export_errors_are_one_line_exit_2(tmp_path, capsys):
     rc = main(["export", "tests/data/mission_plan_small.json", "--origin", "95,8", "--format", "qgc",
                "--out-dir", str(tmp_path)])
     err = capsys.readouterr().err
-    assert rc == 2 and err.count("\n") == 1 and "mtusp export: error:" in err and "lat_deg=95.0" in err
+    assert rc == 2 and err.count("\n") == 1 and "mtusp export: error:" in err and "latitude 95 is outside" in err
 
 
 def test_a_planner_plan_exported_and_read_by_mavsdk_gives_our_lat_lon_sequence(tmp_path, capsys, mavsdk_gcs):
@@ -177,3 +177,36 @@ def test_qgc_exports_carry_the_origin_altitude_amsl_for_both_flavours(tmp_path, 
         homes[flavour] = json.loads((out / "ugv1.plan").read_text())["mission"]["plannedHomePosition"]
     assert homes["ardupilot"][2] == pytest.approx(488.0, abs=0.01)
     assert homes["px4"] == pytest.approx(homes["ardupilot"], abs=1e-6)
+
+
+def test_a_plan_that_failed_its_check_is_refused_unless_forced(tmp_path, capsys):
+    data = json.loads(open("tests/data/mission_plan_small.json").read())
+    data.setdefault("verification", {"coverage": 1.0, "target_cells": 1, "covered_cells": 1})
+    data["verification"]["ok"] = False
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(data))
+    rc = main(["export", str(bad), "--origin", ORIGIN, "--format", "wpl", "--out-dir", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "failed its own check" in err and "--force" in err
+    assert not (tmp_path / "o").exists()
+    rc = main(["export", str(bad), "--origin", ORIGIN, "--format", "wpl", "--out-dir", str(tmp_path / "o"), "--force"])
+    assert rc == 0
+
+
+def test_download_takes_one_vehicle(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["download", "--vehicle", "ugv1=udpout:127.0.0.1:9", "--vehicle", "ugv2=udpout:127.0.0.1:8",
+              "--out", "x.plan"])
+    assert exc.value.code == 2 and "given twice" in capsys.readouterr().err
+
+
+def test_an_explicit_flavour_that_is_not_the_vehicles_is_refused_before_anything_changes(capsys):
+    import fleet.mock as mock
+
+    with mock.MockFleet.spawn([mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456)]) as fleet:
+        (r1,) = fleet.rovers
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={r1.url}",
+                   "--flavour", "px4"])
+    captured = capsys.readouterr()
+    assert rc == 1 and "heartbeat says ardupilot" in captured.err and "--flavour auto" in captured.err
+    assert "set WP_SPEED" not in captured.out  # no parameter was changed

@@ -89,7 +89,7 @@ def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     for p in left:
         os.kill(p, signal.SIGKILL)
     assert not left, f"{len(left)} children outlived a SIGTERMed demo"
-    assert proc.returncode == 130, "".join(lines) + rest
+    assert proc.returncode == 143, "".join(lines) + rest  # 128 + SIGTERM, as shells report it
     assert "Traceback" not in rest, rest
     out = tmp_path / "out"
     assert (out / "summary.json").is_file() and (out / "paths.png").is_file(), rest

@@ -98,3 +98,12 @@ def test_explicit_default_lease_is_not_overridden(tmp_path):
     sc = load_scenario(p)
     assert sc.zenoh_settings().lease_ms == 3000
     assert sc.zenoh_settings(lease_ms=1000).lease_ms == 1000  # an explicit 1000 on the command line wins
+
+
+def test_a_bad_vehicle_url_is_refused_when_the_scenario_is_read(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "foo:bar"\n')
+    with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.url: MAVLink URL 'foo:bar'"):
+        load_scenario(p)
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin://0.0.0.0:14550"\n')
+    assert load_scenario(p).vehicles[0].url == "udpin:0.0.0.0:14550"  # MAVSDK's spelling, normalised
