@@ -76,6 +76,12 @@ def check_inputs(area: Area, starts, sensor_range_m: float, *, alpha: float = 1.
             raise PlanInputError(f"start {k + 1}: {exc}") from None
         if not area.free[r, c]:
             raise PlanInputError(f"start {k + 1} ({s[0]:g}, {s[1]:g}) lies in an obstacle (cell row {r}, column {c})")
+        from mtusp.visibility import segment_free
+
+        if not segment_free(area, (float(s[0]), float(s[1])), area.cell_center(r, c)):
+            # on the edge or corner of an obstacle cell: the first leg would touch it
+            raise PlanInputError(f"start {k + 1} ({s[0]:g}, {s[1]:g}) touches an obstacle (on the edge of a blocked "
+                                 f"cell); move it inside the free cell row {r}, column {c}")
         cells.append((r, c))
     return cells
 

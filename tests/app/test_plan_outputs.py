@@ -72,3 +72,10 @@ def test_bad_vehicle_flags_are_one_line_errors(tmp_path, args, message):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], proc.stderr
     assert not (tmp_path / "plan.json").exists()
+
+
+def test_a_start_on_the_edge_of_an_obstacle_is_bad_input_not_an_invalid_plan(tmp_path):
+    proc = _mtusp("plan", "random-32-32-10", "--range", "8", "--start", "7.0,31.0", "--seconds", "2",
+                  "--out", "p.json", cwd=tmp_path)
+    assert proc.returncode == 2 and "touches an obstacle" in proc.stderr, proc.stderr
+    assert not (tmp_path / "p.json").exists()
