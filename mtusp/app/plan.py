@@ -141,6 +141,10 @@ def run(args) -> int:
         f"{int(area.free.sum())} free")
     x0, x1, y0, y1 = area.extent
     diagonal_m = math.hypot(x1 - x0, y1 - y0)
+    if vehicle.steering == "car" and 2 * vehicle.turn_radius_m > min(x1 - x0, y1 - y0):
+        raise ValueError(f"--turn-radius {vehicle.turn_radius_m:g} m: a car that turns on a "
+                         f"{2 * vehicle.turn_radius_m:g} m circle cannot turn round in this "
+                         f"{x1 - x0:g} x {y1 - y0:g} m map")
     if math.isfinite(args.sensor_range) and args.sensor_range >= diagonal_m:
         say(f"range {args.sensor_range:g} m reaches across the whole map ({diagonal_m:.1f} m): "
             "planning with walls alone limiting sight (sensor_range null in the plan)")
