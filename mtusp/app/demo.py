@@ -10,6 +10,7 @@ the dropout, the plans and the MCAP log in ``out_dir``.
 from __future__ import annotations
 
 import logging
+import math
 import threading
 import time
 from dataclasses import dataclass
@@ -88,15 +89,19 @@ class DemoSettings:
     zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
 
     def __post_init__(self) -> None:
+        # the messages name the demo's own flags: these settings are what mtusp demo was told
         if not 1 <= self.count <= 20:
-            raise ScenarioError(f"count {self.count} must be 1..20")
+            raise ScenarioError(f"--count {self.count} must be 1..20")
         if not 0.0 < self.kill_at < 1.0:
-            raise ScenarioError(f"kill_at {self.kill_at} must be a fraction in (0, 1)")
+            raise ScenarioError(f"--kill-at {self.kill_at:g} must be a fraction in (0, 1)")
         if self.kill is not None and self.kill not in vehicle_ids(self.count):
-            raise ScenarioError(f"kill {self.kill!r} is not one of {vehicle_ids(self.count)}")
-        for name in ("sensor_range_m", "speed_m_s", "time_scale", "plan_seconds", "replan_seconds"):
-            if not getattr(self, name) > 0:
-                raise ScenarioError(f"{name} {getattr(self, name)} must be > 0")
+            raise ScenarioError(f"--kill {self.kill!r} is not one of {', '.join(vehicle_ids(self.count))} (or none)")
+        flags = {"sensor_range_m": "--range", "speed_m_s": "--speed", "time_scale": "--time-scale",
+                 "plan_seconds": "--seconds", "replan_seconds": "--replan-seconds"}
+        for name, flag in flags.items():
+            value = getattr(self, name)
+            if not (value > 0 and math.isfinite(value)):
+                raise ScenarioError(f"{flag} {value:g} must be a positive number")
 
 
 def vehicle_ids(count: int) -> list[str]:

@@ -79,7 +79,7 @@ def save_run_png(path: str | Path, area, result, title: str = "") -> Path:
 
     handles = [Line2D([], [], color=colour[v], lw=2.2, label=v) for v in ids]
     handles += key_handles(planned_dashed=True, driven=True, lost=bool(lost))
-    if result.seen is not None:
+    if result.seen is not None and bool((area.free & ~result.seen).any()):
         from matplotlib.patches import Patch
 
         handles.append(Patch(color="#ff8800", alpha=0.35, label="never seen"))

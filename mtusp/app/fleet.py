@@ -142,6 +142,10 @@ def cmd_demo(args) -> int:
     import mtusp
 
     mtusp.bundled_map(settings.map)  # a bad name fails here, before anything starts
+    from pathlib import Path
+
+    if Path(args.out_dir).exists() and not Path(args.out_dir).is_dir():
+        raise ValueError(f"--out-dir {args.out_dir!r} is a file, not a directory")
     t0 = time.monotonic()
     print(f"demo: {settings.count} mock rovers on {settings.map}, R = {settings.sensor_range_m:g} m, "
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
