@@ -100,7 +100,7 @@ class DemoSettings:
                  "plan_seconds": "--seconds", "replan_seconds": "--replan-seconds"}
         for name, flag in flags.items():
             value = getattr(self, name)
-            if not (value > 0 and math.isfinite(value)):
+            if not (value > 0 and (math.isfinite(value) or name == "sensor_range_m")):
                 raise ScenarioError(f"{flag} {value:g} must be a positive number")
 
 
