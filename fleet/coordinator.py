@@ -36,7 +36,7 @@ from fleet.commands import SkipCommand, send_command
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
-from fleet.events import AssignmentHeld, LinkChanged, VehicleReadmitted
+from fleet.events import AssignmentHeld, LinkChanged, Progress, VehicleReadmitted
 from fleet.link import FleetLink
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
@@ -51,7 +51,8 @@ from mtusp.vehicle import VehicleModel
 
 log = logging.getLogger(__name__)
 
-WAITING_EVERY_S = 3.0  # while the fleet comes up, say every so often what is still missing
+WAITING_EVERY_S = 3.0
+PROGRESS_EVERY_S = 5.0  # during a run, say every so often how much has been seen  # while the fleet comes up, say every so often what is still missing
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -302,6 +303,7 @@ class Coordinator:
         topups = 0
         deadline = self._start_ns + int(cfg.run_timeout_s * 1e9)
         next_update = 0
+        next_progress = self._start_ns + int(PROGRESS_EVERY_S * 1e9)
         while True:
             pending += self._drain_signals(timeout=self._wait_s(time.monotonic_ns()) if not pending else 0.0)
             now = time.monotonic_ns()
@@ -311,6 +313,12 @@ class Coordinator:
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
                 next_update = now + int(cfg.update_period_s * 1e9)
+            if now >= next_progress:
+                next_progress = now + int(PROGRESS_EVERY_S * 1e9)
+                t = self.tracker
+                self._emit(Progress(coverage=round(t.coverage, 4), seen_cells=int((t.seen & t.target).sum()),
+                                    target_cells=int(t.target.sum()), active=tuple(sorted(self.detector.alive())),
+                                    elapsed_s=round((now - self._start_ns) / 1e9, 1)))
             ended = self._ended(now, deadline)
             if ended:
                 return self._finish(ended)

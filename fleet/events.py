@@ -219,6 +219,18 @@ class VehicleReadmitted(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class Progress(FleetEvent):
+    """Every few seconds of a run: how much of the area has been seen, by how many rovers."""
+
+    kind: ClassVar[str] = "progress"
+    coverage: float
+    seen_cells: int
+    target_cells: int
+    active: tuple[str, ...]
+    elapsed_s: float
+
+
+@dataclass(frozen=True, kw_only=True)
 class Finished(FleetEvent):
     """The run ended with ``outcome`` (see ``fleet.result.RunResult``)."""
 
@@ -233,7 +245,7 @@ class Finished(FleetEvent):
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
                               VehicleLost, VehicleStalled, RecoveryTried, StallCleared, ReplanFailed, Replanned,
-                              LinkChanged, VehicleReadmitted, Finished)
+                              LinkChanged, VehicleReadmitted, Progress, Finished)
 }
 
 

@@ -92,6 +92,9 @@ def _printer(t0: float):
         elif isinstance(ev, e.VehicleReadmitted):
             print(f"{t} {ev.vehicle} RE-ADMITTED: heard again {ev.away_s:.2f} s after its loss ({ev.lost_cause}), "
                   f"at ({ev.x_m:.1f}, {ev.y_m:.1f}); replanning with it")
+        elif isinstance(ev, e.Progress):
+            print(f"{t} seen {100 * ev.coverage:.1f}% ({ev.seen_cells}/{ev.target_cells} cells), "
+                  f"{len(ev.active)} rover{'s' if len(ev.active) != 1 else ''} driving")
         elif isinstance(ev, e.Finished):
             print(f"{t} finished: {ev.outcome}, coverage {100 * ev.coverage:.1f}%")
         sys.stdout.flush()

@@ -29,6 +29,7 @@ EXAMPLES = [
                   down_s=3.1, grace_s=5.0, t_s=12.0, time_ns=14),
     e.VehicleReadmitted(vehicle="ugv2", lost_cause="heartbeat", away_s=4.2, x_m=3.5, y_m=7.5, t_s=9.0,
                         time_ns=15),
+    e.Progress(coverage=0.5, seen_cells=10, target_cells=20, active=("ugv1", "ugv3"), elapsed_s=5.0, time_ns=9),
     e.Finished(outcome="complete", coverage=1.0, unseen_cells=0, unreachable_cells=0,
                message="every reachable free cell has been seen", time_ns=10),
 ]
