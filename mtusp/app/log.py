@@ -112,8 +112,14 @@ def _export(args) -> int:
     from mission_io.mcaplog import export_topic
 
     if args.out:
-        with open(args.out, "w", newline="", encoding="utf-8") as out:
-            n = export_topic(args.log, args.topic, args.format, out)
+        from pathlib import Path
+
+        from mtusp.app.outputs import OutputSet
+
+        with OutputSet() as files:  # all or nothing: no half-written export on a bad log
+            with open(files.add(Path(args.out), "--out"), "w", newline="", encoding="utf-8") as out:
+                n = export_topic(args.log, args.topic, args.format, out)
+            files.commit()
         print(f"wrote {n} rows to {args.out}", file=sys.stderr)
     else:
         try:
@@ -142,6 +148,10 @@ def _replan(args) -> int:
 def _recover(args) -> int:
     from mission_io.mcaplog import recover
 
+    from mtusp.app.outputs import check_distinct, check_target
+
+    check_distinct((args.broken, "the broken log"), (args.fixed, "the fixed log"))
+    check_target(args.fixed, "the fixed log")
     r = recover(args.broken, args.fixed)
     state = "was complete" if r.complete else f"stopped at: {r.stop_reason}; {r.dropped_bytes} bytes dropped"
     print(f"recovered {r.messages} messages in {r.chunks} chunks on {r.channels} channels "
