@@ -343,11 +343,11 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
         if unseen is not None:
             unseen = coarse_mask(np.asarray(unseen, dtype=bool), given, area)
-    reach = reuse.reach if reuse is not None else reachable_mask(area, start_cells)
+    now = reachable_mask(area, start_cells)  # what these vehicles reach (a replan's survivors may reach less)
+    reach = reuse.reach if reuse is not None else now
     wanted = area.free if unseen is None else (area.free & np.asarray(unseen, dtype=bool))
-    targets = wanted & reach
-    unreachable = int((wanted & ~reachable_mask(area, start_cells)).sum()) if reuse is not None \
-        else int((wanted & ~reach).sum())
+    targets = wanted & now
+    unreachable = int((wanted & ~now).sum())
     if unreachable:
         log.warning("%d free cells cannot be reached by any vehicle; they are left out", unreachable)
         say(f"{unreachable} free cells are unreachable from every start and are left out")

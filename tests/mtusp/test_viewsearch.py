@@ -198,3 +198,17 @@ def test_a_map_too_large_for_the_budget_is_planned_on_coarser_cells():
     assert again.reuse is res.reuse and again.report.ok, again.report.summary()
     assert not any("candidate viewpoints" in m for m in msgs)
     assert 0 < again.report.target_cells < res.report.target_cells
+
+
+def test_a_replan_with_reuse_leaves_out_what_the_survivors_cannot_reach():
+    free = np.ones((10, 20), dtype=bool)
+    free[:, 10] = False  # two rooms, no door
+    area = mtusp.from_array(free)
+    a, b = _centre(area, 5, 2), _centre(area, 5, 17)
+    first = mtusp.plan(area, [a, b], 3.0, iterations=10, time_limit_s=None, seed=1)
+    assert first.report.ok
+    again = mtusp.plan(area, [a], 3.0, iterations=10, time_limit_s=None, seed=1, reuse=first.reuse,
+                       vehicle_ids=["ugv1"])  # ugv2, alone in the right room, was lost
+    assert again.reuse is first.reuse
+    assert again.report.ok, again.report.summary()
+    assert again.report.unreachable_cells == 10 * 9 and again.report.target_cells == 10 * 10
