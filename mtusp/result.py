@@ -45,6 +45,8 @@ class PlanResult:
     def summary(self) -> str:
         p = self.plan
         busy = sum(1 for v in p.vehicles if len(v.waypoints) > 1)
-        return (f"{len(p.vehicles)} vehicles ({busy} moving), {self.stats.sets} sets, makespan {p.makespan_m:.1f} m, "
+        n = len(p.vehicles)
+        sets = f"{self.stats.sets} sets, " if self.stats.sets else ""  # the views method plans no cover sets
+        return (f"{n} vehicle{'s' if n != 1 else ''} ({busy} moving), {sets}makespan {p.makespan_m:.1f} m, "
                 f"total {p.total_m:.1f} m, objective {self.objective:.1f}; {self.report.summary()}; "
                 f"{self.stats.iterations} iterations in {self.stats.elapsed_s:.1f} s (seed {self.stats.seed})")

@@ -150,7 +150,7 @@ def cmd_demo(args) -> int:
     if Path(args.out_dir).exists() and not Path(args.out_dir).is_dir():
         raise ValueError(f"--out-dir {args.out_dir!r} is a file, not a directory")
     t0 = time.monotonic()
-    print(f"demo: {settings.count} mock rovers on {settings.map}, R = {settings.sensor_range_m:g} m, "
+    print(f"demo: {settings.count} mock rover{'s' if settings.count != 1 else ''} on {settings.map}, R = {settings.sensor_range_m:g} m, "
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
     watch = "" if settings.zenoh_listen.endswith(":37447") else f" --zenoh-connect {settings.zenoh_listen}"
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
