@@ -13,51 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-_EPS = 1e-9
-
-
-def _snap(x: np.ndarray) -> np.ndarray:
-    rounded = np.round(x)
-    return np.where(np.abs(x - rounded) < _EPS, rounded, x)
-
-
 def _chords_free_major(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
-    """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell.
+    """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell
+    (``blocked`` padded by one cell each side): :func:`mtusp.visibility._free_many`, the same rule."""
+    from mtusp.visibility import _free_many
 
-    ``blocked`` is padded by one cell each side. Same strip-by-strip rule as
-    :func:`mtusp.visibility.free_segments`, with a start point per chord.
-    """
-    n = len(u1)
-    ok = np.ones(n, dtype=bool)
-    if n == 0:
-        return ok
-    du = u1 - u0
-    umin, umax = np.minimum(u0, u1), np.maximum(u0, u1)
-    c_lo = np.ceil(_snap(umin)).astype(np.int64) - 1
-    c_hi = np.floor(_snap(umax)).astype(np.int64)
-    slope = np.where(du != 0, (v1 - v0) / np.where(du != 0, du, 1.0), 0.0)
-    hmax, wmax = blocked.shape[0] - 2, blocked.shape[1] - 2
-    span = c_hi - c_lo + 1
-    k3 = np.arange(3)
-    chunk = max(1, int(2_000_000 // (3 * max(int(span.max()), 1))))
-    for lo in range(0, n, chunk):
-        sl = slice(lo, lo + chunk)
-        steps = int(span[sl].max())
-        c = c_lo[sl, None] + np.arange(steps)[None, :]
-        active = c <= c_hi[sl, None]
-        a = np.maximum(c, umin[sl, None])
-        b = np.minimum(c + 1, umax[sl, None])
-        va = v0[sl, None] + (a - u0[sl, None]) * slope[sl, None]
-        vb = v0[sl, None] + (b - u0[sl, None]) * slope[sl, None]
-        r_lo = np.ceil(_snap(np.minimum(va, vb))).astype(np.int64) - 1
-        r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
-        r = r_lo[..., None] + k3
-        touch = active[..., None] & (r <= r_hi[..., None])
-        rr = np.clip(r, -1, hmax) + 1
-        cc = (np.clip(c, -1, wmax) + 1)[..., None]
-        hit = blocked[rr, cc] & touch
-        ok[sl] = ~hit.any(axis=(1, 2))
-    return ok
+    return _free_many(blocked, u0, v0, np.asarray(u1, dtype=float), np.asarray(v1, dtype=float))
 
 
 def padded_blocked(free: np.ndarray) -> np.ndarray:

@@ -27,8 +27,11 @@ def _snap(x: np.ndarray) -> np.ndarray:
     return np.where(np.abs(x - rounded) < _EPS, rounded, x)
 
 
-def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np.ndarray) -> np.ndarray:
+def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> np.ndarray:
     """Which segments (u0, v0) -> (u1[i], v1[i]) touch no blocked cell, for segments with |du| >= |dv|.
+
+    ``u0``, ``v0``: one start for every segment (sight from a point) or one per segment
+    (the chords of a driven path, :mod:`mtusp.swept`): the one copy of the rule.
 
     ``blocked`` is padded by one cell on each side (so indices shift by one).
     Each segment is cut into the column strips it spans; within a strip it
@@ -39,6 +42,8 @@ def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np
     ok = np.ones(n, dtype=bool)
     if n == 0:
         return ok
+    u0 = np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1))
+    v0 = np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1))
     du = u1 - u0
     umin = np.minimum(u0, u1)
     umax = np.maximum(u0, u1)
@@ -57,8 +62,8 @@ def _free_many(blocked: np.ndarray, u0: float, v0: float, u1: np.ndarray, v1: np
         active = c <= c_hi[sl, None]
         a = np.maximum(c, umin[sl, None])
         b = np.minimum(c + 1, umax[sl, None])
-        va = v0 + (a - u0) * slope[sl, None]
-        vb = v0 + (b - u0) * slope[sl, None]
+        va = v0[sl, None] + (a - u0[sl, None]) * slope[sl, None]
+        vb = v0[sl, None] + (b - u0[sl, None]) * slope[sl, None]
         r_lo = np.ceil(_snap(np.minimum(va, vb))).astype(np.int64) - 1
         r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
         r = r_lo[..., None] + k3
