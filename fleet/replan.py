@@ -70,9 +70,10 @@ _REUSE: dict = {}  # the last plan's set-up per map (id of the area -> (area, Pl
 
 def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
                 time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
-                warm_start=None, vehicle=None):
+                warm_start=None, vehicle=None, replay=None):
     """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again);
-    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default).
+    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default);
+    ``replay``: a logged plan's deadline decisions (``mtusp.viewreplay.ViewReplay``), planning it again.
     A replan on the same map reuses the first plan's set-up (candidates, views, distances)."""
     import mtusp
 
@@ -80,7 +81,7 @@ def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: fl
     reuse = cached[1] if cached is not None and cached[0] is area else None
     res = mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
                      time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
-                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse)
+                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse, replay=replay)
     if getattr(res, "reuse", None) is not None:
         _REUSE.clear()  # one map at a time
         _REUSE[id(area)] = (area, res.reuse)

@@ -4,9 +4,11 @@ The coordinator logs, next to every plan, what the planner was given: the
 survivors and their (snapped) starts, the unseen cells, the settings, the
 seed, the version of the plan it warm-started from and the number of search
 iterations the run actually did (``/plan/request``), and once the grid it
-plans on (``/map/grid``). The planner's search depends on time only through
-where it stops, so planning again from those inputs with that iteration count
-gives the same plan: a run's replanning decisions can be checked, or a changed
+plans on (``/map/grid``). The planner depends on time only through where it
+stops; the logged plan's ``stats.replay`` records every such decision of the
+default method (coarsening, distance hubs, candidates viewed, where the deadline
+cut a local search), so planning again from those inputs with that iteration
+count and that record gives the same plan: a run's replanning decisions can be checked, or a changed
 planner compared, from its log alone, without rovers.
 """
 
@@ -36,7 +38,8 @@ GRID_SCHEMA = {
 REQUEST_SCHEMA = {
     "title": "mtusp.PlanRequest", "type": "object",
     "description": "What the planner was given for plan `version`; `iterations` is how many search iterations "
-                   "the run did, so mtusp.plan(..., iterations=iterations, time_limit_s=None) plans it again.",
+                   "the run did, so mtusp.plan(..., iterations=iterations, replay=<the plan's stats.replay>, "
+                   "time_limit_s=None) plans it again.",
     "properties": {
         "version": {"type": "integer"}, "reason": {"type": "string"},
         "vehicle_ids": {"type": "array", "items": {"type": "string"}},
@@ -103,6 +106,7 @@ def reproduce(path, versions=None) -> list[Reproduction]:
     from fleet.replan import run_planner
     from mission_io.mcaplog.reader import iter_records
     from mtusp.vehicle import VehicleModel
+    from mtusp.viewreplay import ViewReplay
 
     grid = None
     requests: dict[int, dict] = {}
@@ -135,7 +139,8 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         res = run_planner(area, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
                           alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
                           iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
-                          warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")))
+                          warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),
+                          replay=ViewReplay.from_stats(plans[v]["plan"].get("stats") or {}))
         got = mtusp.Plan.from_json(res.plan.to_json()).to_json()  # in the form the log holds (as read back)
         logged = plans[v]["plan"]
         diff = ""

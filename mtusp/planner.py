@@ -33,6 +33,7 @@ from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
 from mtusp.vehicle import VehicleModel
 from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
+from mtusp.viewreplay import STATS_KEY as REPLAY_KEY, ViewReplay
 from mtusp.viewsetup import ViewInstance, coarse_factor, coarse_mask, prepare_views, problem
 from mtusp.visibility import verify
 from mtusp.maps import coarsen
@@ -318,11 +319,32 @@ def _warm_views(warm: Plan, ids: list[str], table_cells: np.ndarray, area: Area)
     return routes
 
 
+class _HardStop:
+    """The local searches' stop: the monotonic time ``end`` passed (``fired``: the number of the
+    check that first saw it), or, replaying, check number ``after`` reached."""
+
+    def __init__(self, end: float | None, after: int | None) -> None:
+        self.end, self.after = end, after
+        self.checks = 0
+        self.fired: int | None = None
+
+    def __call__(self) -> bool:
+        self.checks += 1
+        if self.fired is None and ((self.after is not None and self.checks >= self.after)
+                                   or (self.end is not None and time.monotonic() > self.end)):
+            self.fired = self.checks
+        return self.fired is not None
+
+
 def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float, finish: str,
                 time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
-                model: VehicleModel, t0: float, say: Callable[[str], None]) -> PlanResult:
-    """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search."""
+                model: VehicleModel, t0: float, say: Callable[[str], None],
+                replay: ViewReplay | None = None) -> PlanResult:
+    """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
+
+    Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
+    takes such a record as explicit bounds instead."""
     cpu0 = time.process_time()
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     n = len(start_cells)
@@ -334,7 +356,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         log.info("the instance given for reuse does not fit this request; setting up afresh")
         reuse = None
     if reuse is None:
-        factor = coarse_factor(int(area.free.sum()), time_limit_s)
+        factor = coarse_factor(int(area.free.sum()), time_limit_s) if replay is None else replay.coarsen
         if factor > 1:
             area = _coarse_area(area, starts, factor, say)
     else:
@@ -356,7 +378,10 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     if reuse is None:
         setup_deadline = None if end is None else t0 + 0.4 * (end - t0)
         hubs = 48 if time_limit_s is None else int(min(max(5 * time_limit_s, 12), 48))  # full rows cost time
-        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline, source=given, hubs=hubs)
+        if replay is not None:
+            hubs = replay.hubs
+        inst = prepare_views(area, reach, sensor_range_m, deadline=setup_deadline, source=given, hubs=hubs,
+                             view_limit=None if replay is None else replay.view_limit)
         lv = inst.table.levels
         say(f"{inst.table.n} candidate viewpoints (lattice stride {inst.table.stride}; per level {list(lv)}), "
             f"{inst.graph.n} free cells, set up in {inst.setup_s:.1f} s")
@@ -377,7 +402,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         reserve_s = slow * (0.1 + 0.005 * points + 5e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
-    hard = (lambda: False) if end is None else (lambda: time.monotonic() > end)
+    hard = _HardStop(end, None if replay is None else replay.local_checks)
     res = view_search(prob, st, rng=rng, stop=_stop(iterations, end), on_best=progress, hard_stop=hard,
                       config=SearchConfig())
     k = inst.table.n
@@ -394,7 +419,10 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
                       cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
                       setup_s=round(t_setup, 3), target_cells=int(targets.sum()), unreachable_cells=unreachable,
-                      grid=area.shape, resolution_m=area.resolution)
+                      grid=area.shape, resolution_m=area.resolution,
+                      extra={REPLAY_KEY: ViewReplay(coarsen=int(round(area.resolution / given.resolution)),
+                                                    hubs=inst.hubs, view_limit=inst.view_limit,
+                                                    local_checks=hard.fired).to_json()})
     the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats,
                     vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
@@ -413,7 +441,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
          method: str = "views", cover: str = "maximal", vehicle_ids: Sequence[str] | None = None,
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
          on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
-         vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None) -> PlanResult:
+         vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None,
+         replay: ViewReplay | None = None) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -437,6 +466,10 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     waypoints, lengths and the check are those of the driven path. ``area`` is
     the free space of the robot's centre (obstacles already inflated by
     ``vehicle.robot_radius_m``).
+
+    ``replay`` (method "views"): the record of a logged plan's deadline decisions
+    (``ViewReplay.from_stats(plan.stats)``); with that plan's inputs,
+    ``iterations=<its iterations>`` and ``time_limit_s=None`` it gives the identical plan.
     """
     t0 = time.monotonic()
     say = on_progress or (lambda msg: None)
@@ -450,12 +483,14 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     share = set_search_share if method != "paper" else 1.0
     if not 0.0 <= share <= 1.0:
         raise PlanInputError(f"set_search_share = {share:g} must be in [0, 1]")
+    if replay is not None and (method != "views" or not isinstance(replay, ViewReplay)):
+        raise PlanInputError(f"replay = {replay!r} needs method 'views' and a ViewReplay (method {method!r})")
     n = len(start_cells)
     ids = _vehicle_ids(vehicle_ids, n)
     if method == "views":
         return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
                            iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
-                           reuse=reuse, model=model, t0=t0, say=say)
+                           reuse=reuse, model=model, t0=t0, say=say, replay=replay)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     inst = prepare(area, starts, sensor_range_m, finish=finish, method=method, cover=cover, unseen=unseen,
                    start_cells=start_cells, say=say)

@@ -57,6 +57,12 @@ class ViewInstance:
     local_limit_m: float
     near: np.ndarray  # (K, M) each candidate's nearest candidates
     setup_s: float
+    hubs: int = HUBS  # hubs asked for (a replay asks for as many)
+
+    @property
+    def view_limit(self) -> int | None:
+        """Candidates viewed before the deadline stopped the lattice (None: every level was viewed)."""
+        return None if self.table.complete else int(sum(self.table.levels[:-1]))
 
     def fits(self, area: Area, starts_xy, sensor_range_m: float) -> bool:
         """Whether this instance can serve a plan on ``area`` (the map as given, before any
@@ -103,8 +109,11 @@ def coarse_mask(mask: np.ndarray, fine: Area, coarse: Area) -> np.ndarray:
 
 
 def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadline: float | None,
-                  extra: np.ndarray | None = None, source: Area | None = None, hubs: int = HUBS) -> ViewInstance:
-    """Candidates, views (until ``deadline``, coarse levels always) and candidate distances."""
+                  extra: np.ndarray | None = None, source: Area | None = None, hubs: int = HUBS,
+                  view_limit: int | None = None) -> ViewInstance:
+    """Candidates, views (until ``deadline``, coarse levels always; at most ``view_limit`` lattice
+    candidates when given) and candidate distances."""
+    hubs_asked = hubs
     t0 = time.monotonic()
     graph = build_graph(area.free & reach, area.resolution)
     if math.isfinite(sensor_range_m):
@@ -115,7 +124,8 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     exact = est_k * graph.n <= EXACT_LIMIT
     per_cand = 0.0 if exact else _dijkstra_seconds(graph, limit)
     t1 = time.monotonic()
-    table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand)
+    table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand,
+                        view_limit=view_limit)
     t2 = time.monotonic()
     k = table.n
     nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]
@@ -152,7 +162,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     return ViewInstance(area=area, reach=reach, graph=graph, table=table, nodes=nodes, dist=dist,
                         hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
                         source=area if source is None else source,
-                        local_limit_m=float(limit), near=near, setup_s=time.monotonic() - t0)
+                        local_limit_m=float(limit), near=near, setup_s=time.monotonic() - t0, hubs=hubs_asked)
 
 
 @dataclass(frozen=True)
