@@ -54,8 +54,8 @@ def test_origin_maps_to_itself():
 
 
 @pytest.mark.parametrize("text, message", [
-    ("47.0", "LAT,LON"), ("47,8,1,2", "LAT,LON"), ("a,b", "numbers"), ("95,8", "lat_deg"),
-    ("47,200", "lon_deg"), ("nan,8", "finite"),
+    ("47.0", "LAT,LON"), ("47,8,1,2", "LAT,LON"), ("a,b", "numbers"), ("95,8", "latitude 95 is outside"),
+    ("47,200", "longitude 200 is outside"), ("nan,8", "finite"),
 ])
 def test_bad_origin_names_the_problem(text, message):
     with pytest.raises(MissionInputError, match=message):

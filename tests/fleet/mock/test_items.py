@@ -82,7 +82,8 @@ def test_ardupilot_storage_loses_information_once(command, frame, params, x, y, 
     again_result, again = it.store_ardupilot(stored)
     assert again_result == it.MISSION_ACCEPTED
     assert replace(again, z=0.0) == replace(stored, z=0.0)
-    assert 0.0 <= stored.z - again.z <= 0.0100001 if stored.z >= 0 else 0.0 <= again.z - stored.z <= 0.0100001
+    cm = 0.01 + abs(stored.z) * 2.0 ** -22  # a centimetre, plus float32 spacing at that altitude
+    assert 0.0 <= stored.z - again.z <= cm if stored.z >= 0 else 0.0 <= again.z - stored.z <= cm
 
 
 def _run(items: list[MissionItem], first_index: int = 1, seconds: float = 1000.0) -> list[tuple]:
