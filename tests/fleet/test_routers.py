@@ -171,7 +171,9 @@ def test_a_break_beyond_our_router_loses_every_rover_then_readmits_them(area, tm
     assert "restarted" in log
     assert result.outcome == "complete", result.message
     assert sorted(l.vehicle for l in result.losses) == ["ugv1", "ugv2"]
-    assert all(l.cause in ("liveliness", "silence") for l in result.losses), result.losses
+    # whichever is observed first: the token gone, silence, or (for the rover a replan reaches during
+    # the break) its assignment unanswered
+    assert all(l.cause in ("liveliness", "silence", "assignment") for l in result.losses), result.losses
     print([(l.vehicle, l.cause, l.detail) for l in result.losses])
     assert sorted(e.vehicle for e in events if isinstance(e, VehicleReadmitted)) == ["ugv1", "ugv2"]
     assert any(isinstance(e, Replanned) and e.reason == "readmit" and e.held for e in events)
