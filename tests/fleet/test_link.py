@@ -71,11 +71,20 @@ def test_events_and_plans_go_out_as_json(link_and_peer):
     subs = [peer.declare_subscriber(k, lambda s: got.put(str(s.key_expr), s.payload.to_bytes()))
             for k in (keys.EVENTS, keys.PLAN)]
     try:
-        time.sleep(0.3)
+        # the subscriptions have reached the link once a probe declared after them does (in order)
+        import threading
+
+        routed = threading.Event()
+        probe = peer.declare_subscriber("probe/route", lambda s: routed.set())
+        deadline = time.monotonic() + 20
+        while not routed.wait(0.05):
+            assert time.monotonic() < deadline, "the peer's subscriptions never reached the link"
+            link.session.put("probe/route", b"")
+        probe.undeclare()
         ev = VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=1.0)
         link.publish_event(ev)
         link.publish_plan(version=3, reason="dropout", plan_json={"vehicles": []})
-        (k1, p1), (k2, p2) = got.wait(2)
+        (k1, p1), (k2, p2) = got.wait(20)
     finally:
         for s in subs:
             s.undeclare()
