@@ -84,7 +84,7 @@ def test_events_and_plans_go_out_as_json(link_and_peer):
         ev = VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=1.0)
         link.publish_event(ev)
         link.publish_plan(version=3, reason="dropout", plan_json={"vehicles": []})
-        (k1, p1), (k2, p2) = got.wait(20)
+        (k1, p1), (k2, p2) = got.wait(2)
     finally:
         for s in subs:
             s.undeclare()
