@@ -8,6 +8,8 @@ import sys
 import threading
 from pathlib import Path
 
+from mtusp.app.argtypes import positive  # noqa: E402
+
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
 
@@ -31,17 +33,7 @@ class _Once(argparse.Action):
         setattr(namespace, self.dest, values)
 
 
-def _seconds(text: str) -> float:
-    """A positive, finite number of seconds (argparse type)."""
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of seconds")
-    return value
+_seconds = positive("seconds")
 
 
 def register(subparsers) -> None:

@@ -27,28 +27,13 @@ def _range(text: str) -> float:
     return value
 
 
+from mtusp.app.argtypes import positive  # noqa: E402
+
 MAX_SECONDS = 86_400.0  # a day: beyond, a typo, not a budget
 
 
-def _positive_m(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of metres")
-    return value
-
-
-def _budget_s(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not (0 < value <= MAX_SECONDS):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a number of seconds in (0, {MAX_SECONDS:g}] "
-                                         "(the planner returns its best plan by then)")
-    return value
+_positive_m = positive("metres")
+_budget_s = positive("seconds", at_most=MAX_SECONDS, note="the planner returns its best plan by then")
 
 
 def register(sub) -> None:

@@ -1,0 +1,25 @@
+"""Argparse types shared by the commands: numbers checked where they enter, named in the user's words."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Callable
+
+
+def positive(unit: str, *, at_most: float | None = None, note: str = "") -> Callable[[str], float]:
+    """A type for a positive, finite number of ``unit`` (``at_most`` caps it; ``note`` says why)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of {unit}") from None
+        if at_most is not None and not (0 < value <= at_most):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a number of {unit} in (0, {at_most:g}]"
+                                             + (f" ({note})" if note else ""))
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a positive number of {unit}")
+        return value
+
+    return parse
