@@ -65,6 +65,9 @@ class CoordinatorConfig:
     plan_seconds: float = 3.0
     replan_seconds: float = 0.5
     seed: int = 1
+    plan_iterations: int | None = None
+    """A bound on each plan's search besides its deadline: with a deadline it never reaches, the plans
+    depend on the seed alone, not on how loaded the machine is (None: the deadline alone)."""
     status_timeout_s: float = 1.5
     assign_timeout_s: float = 15.0
     startup_timeout_s: float = 30.0
@@ -93,6 +96,8 @@ class CoordinatorConfig:
                      "assign_timeout_s", "startup_timeout_s", "run_timeout_s", "update_period_s", "time_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0")
+        if self.plan_iterations is not None and not self.plan_iterations >= 1:
+            raise ValueError(f"plan_iterations={self.plan_iterations} must be >= 1 (or None)")
 
 
 
@@ -375,7 +380,7 @@ class Coordinator:
         outcome = make_plan(self.area, PlanRequest(
             vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
             sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
-            finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model))
+            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model))
         self._adopt(outcome, "initial")
         failed = self._assign_all()
         pending = self._take_early_losses()
@@ -538,7 +543,7 @@ class Coordinator:
         try:
             outcome = make_plan(self.area, PlanRequest(
                 vehicle_ids=tuple(survivors), starts_m=starts, sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha,
-                time_limit_s=cfg.replan_seconds, seed=cfg.seed, finish=cfg.finish, unseen=self.tracker.unseen(),
+                time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(),
                 warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
                 vehicle=cfg.vehicle_model))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions

@@ -27,6 +27,7 @@ class PlanRequest:
     alpha: float
     time_limit_s: float
     seed: int
+    iterations: int | None = None  # a bound on the search besides the deadline (with seed: load-independent)
     finish: str = "free"
     unseen: np.ndarray | None = None
     warm_start: object | None = None
@@ -93,7 +94,7 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
     starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
     settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
                     alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
-                    seed=request.seed, unseen=request.unseen, vehicle=request.vehicle)
+                    iterations=request.iterations, seed=request.seed, unseen=request.unseen, vehicle=request.vehicle)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:

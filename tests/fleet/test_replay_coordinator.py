@@ -6,7 +6,8 @@ their liveliness tokens and answers their mission assignments). Run B: a fresh c
 against a replay of run A's own MCAP log. B must lose the same rover for the same cause and
 make the same plans (vehicles, waypoints, objective) as A, read back from the two logs.
 The rovers stand still so that the plans' inputs do not depend on when, to the millisecond,
-the loss is noticed; the planner's budget is ample for this small map (it converges).
+the loss is noticed; each plan's search is bounded by its iterations (with the seed), never by a
+deadline, so a loaded machine makes the same plans.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ def _run_coordinator(fleet_log, out_log, linger_s: float = 0.0) -> list:
         if isinstance(ev, Replanned):
             replanned.set()
 
-    config = CoordinatorConfig(sensor_range_m=5.0, plan_seconds=1.0, replan_seconds=1.0, seed=3,
+    # the plans are bounded by search iterations, not by a deadline: they must not depend on the load
+    config = CoordinatorConfig(sensor_range_m=5.0, plan_seconds=30.0, replan_seconds=30.0, plan_iterations=150, seed=3,
                                status_timeout_s=1.5, assign_timeout_s=5.0, startup_timeout_s=10.0,
                                run_timeout_s=30.0)
     runlog = RunLog(out_log)
