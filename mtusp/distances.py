@@ -70,7 +70,7 @@ def candidates(cover: Cover, depots: list[tuple[int, int]]) -> Candidates:
 def _rows(csr, sources: np.ndarray, columns: np.ndarray, limit: float) -> np.ndarray:
     out = np.empty((len(sources), len(columns)), dtype=np.float32)
     for lo in range(0, len(sources), 128):
-        d = dijkstra(csr, directed=False, indices=sources[lo:lo + 128], limit=limit)
+        d = dijkstra(csr, directed=True, indices=sources[lo:lo + 128], limit=limit)
         out[lo:lo + 128] = d[:, columns]
     return out
 
@@ -170,9 +170,9 @@ def grid_path(graph: GridGraph, a: int, b: int, length_hint_m: float) -> np.ndar
     if a == b:
         return graph.cells[[a]]
     limit = length_hint_m * 1.0001 + 1e-6 if np.isfinite(length_hint_m) else np.inf
-    _, pred = dijkstra(graph.csr, directed=False, indices=a, limit=limit, return_predecessors=True)
+    _, pred = dijkstra(graph.csr, directed=True, indices=a, limit=limit, return_predecessors=True)
     if pred[b] < 0:
-        _, pred = dijkstra(graph.csr, directed=False, indices=a, return_predecessors=True)
+        _, pred = dijkstra(graph.csr, directed=True, indices=a, return_predecessors=True)
         if pred[b] < 0:
             raise ValueError("no grid path between two route points (they are in different components)")
     chain = [b]

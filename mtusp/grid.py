@@ -33,7 +33,11 @@ class GridGraph:
 
 
 def build_graph(free: np.ndarray, resolution_m: float) -> GridGraph:
-    """The undirected 8-connected movement graph over ``free`` cells, without corner cutting."""
+    """The undirected 8-connected movement graph over ``free`` cells, without corner cutting.
+
+    Every edge is stored in both directions with one weight (the matrix is symmetric), so
+    searches run ``dijkstra(..., directed=True)``: the same distances without scipy's
+    per-call symmetrisation of the matrix."""
     h, w = free.shape
     index = np.full((h, w), -1, dtype=np.int64)
     rr, cc = np.nonzero(free)

@@ -82,22 +82,19 @@ class Clearance:
     def points(self, uv: np.ndarray) -> np.ndarray:
         """Distance of each point to the nearest blocked square, capped at ``reach`` (+1 cell)."""
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        out = np.full(len(uv), self.reach + 1.0)
         k = self.k
         offs = np.arange(-k, k + 1)
+        dr, dc = (a.ravel() for a in np.meshgrid(offs, offs, indexing="ij"))
         h, w = self.free.shape
-        cu, cv = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
-        for dr in offs:
-            for dc in offs:
-                c, r = cu + dc, cv + dr
-                inside = (c >= -1) & (c <= w) & (r >= -1) & (r <= h)
-                blk = np.ones(len(uv), dtype=bool)
-                blk[inside] = self.blocked[r[inside] + 1, c[inside] + 1]
-                dx = np.maximum.reduce([c - uv[:, 0], np.zeros(len(uv)), uv[:, 0] - (c + 1)])
-                dy = np.maximum.reduce([r - uv[:, 1], np.zeros(len(uv)), uv[:, 1] - (r + 1)])
-                d = np.hypot(dx, dy)
-                out = np.where(blk, np.minimum(out, d), out)
-        return out
+        u, v = uv[:, 0:1], uv[:, 1:2]
+        c = np.floor(u).astype(np.int64) + dc[None, :]
+        r = np.floor(v).astype(np.int64) + dr[None, :]
+        # beyond the ring of the padded grid is outside the map: blocked, as the ring is
+        blk = self.blocked[np.clip(r, -1, h) + 1, np.clip(c, -1, w) + 1]
+        dx = np.maximum(np.maximum(c - u, 0.0), u - (c + 1))
+        dy = np.maximum(np.maximum(r - v, 0.0), v - (r + 1))
+        d = np.where(blk, np.hypot(dx, dy), np.inf)
+        return np.minimum(self.reach + 1.0, d.min(axis=1, initial=np.inf)) if len(uv) else np.zeros(0)
 
     def chord(self, p: np.ndarray, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(distance, nearest obstacle point, nearest chord point) of the chord p-q; assumes it is free."""

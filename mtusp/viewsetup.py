@@ -95,7 +95,7 @@ def coarse_factor(targets: int, time_limit_s: float | None) -> int:
 def _dijkstra_seconds(graph: GridGraph, limit: float) -> float:
     """Seconds one bounded Dijkstra takes on this graph (timed on a middle node)."""
     t = time.monotonic()
-    dijkstra(graph.csr, directed=False, indices=[graph.n // 2], limit=limit)
+    dijkstra(graph.csr, directed=True, indices=[graph.n // 2], limit=limit)
     return time.monotonic() - t
 
 
@@ -179,7 +179,7 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
     """The search problem for these starts and these targets (a subset of the instance's reach)."""
     k, n = vi.table.n, len(start_cells)
     depot_nodes = np.array([vi.graph.index[r, c] for r, c in start_cells], dtype=np.int64)
-    rows = dijkstra(vi.graph.csr, directed=False, indices=depot_nodes)
+    rows = dijkstra(vi.graph.csr, directed=True, indices=depot_nodes)
     D = np.zeros((k + n + 1, k + n + 1), dtype=np.float64)
     D[:k, :k] = vi.dist
     all_nodes = np.concatenate([vi.nodes, depot_nodes])

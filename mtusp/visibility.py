@@ -13,6 +13,7 @@ waypoints against the grid itself.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,7 @@ import numpy as np
 from mtusp.area import Area
 
 _EPS = 1e-9
+_TEMPLATE_MAX_REACH = 64.0  # cells; a sight template beyond this grows past ~20 MB
 
 
 def _snap(x: np.ndarray) -> np.ndarray:
@@ -27,21 +29,15 @@ def _snap(x: np.ndarray) -> np.ndarray:
     return np.where(np.abs(x - rounded) < _EPS, rounded, x)
 
 
-def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> np.ndarray:
-    """Which segments (u0, v0) -> (u1[i], v1[i]) touch no blocked cell, for segments with |du| >= |dv|.
+def _strip_cells(u0, v0, u1: np.ndarray, v1: np.ndarray):
+    """The cells that segments (u0, v0) -> (u1[i], v1[i]) touch, for segments with |du| >= |dv|.
 
-    ``u0``, ``v0``: one start for every segment (sight from a point) or one per segment
-    (the chords of a driven path, :mod:`mtusp.swept`): the one copy of the rule.
-
-    ``blocked`` is padded by one cell on each side (so indices shift by one).
     Each segment is cut into the column strips it spans; within a strip it
     spans at most one cell of height, so it touches at most three rows there.
-    All (segment, strip, row) triples are looked up at once, in chunks.
+    Returns ``(r, c, touch)``, each of shape (n, steps, 3): segment i touches
+    cell (r, c) wherever ``touch``; elsewhere r and c may point anywhere.
+    The one copy of the rule that :func:`_free_many` and the sight template use.
     """
-    n = len(u1)
-    ok = np.ones(n, dtype=bool)
-    if n == 0:
-        return ok
     u0 = np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1))
     v0 = np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1))
     du = u1 - u0
@@ -51,27 +47,108 @@ def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> n
     c_hi = np.floor(_snap(umax)).astype(np.int64)
     safe = np.where(du != 0, du, 1.0)
     slope = np.where(du != 0, (v1 - v0) / safe, 0.0)
+    steps = int((c_hi - c_lo + 1).max()) if len(u1) else 0
+    c = c_lo[:, None] + np.arange(steps)[None, :]
+    active = c <= c_hi[:, None]
+    a = np.maximum(c, umin[:, None])
+    b = np.minimum(c + 1, umax[:, None])
+    va = v0[:, None] + (a - u0[:, None]) * slope[:, None]
+    vb = v0[:, None] + (b - u0[:, None]) * slope[:, None]
+    r_lo = np.ceil(_snap(np.minimum(va, vb))).astype(np.int64) - 1
+    r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
+    r = r_lo[..., None] + np.arange(3)
+    touch = active[..., None] & (r <= r_hi[..., None])
+    return r, np.broadcast_to(c[..., None], r.shape), touch
+
+
+def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> np.ndarray:
+    """Which segments (u0, v0) -> (u1[i], v1[i]) touch no blocked cell, for segments with |du| >= |dv|.
+
+    ``u0``, ``v0``: one start for every segment (sight from a point) or one per segment
+    (the chords of a driven path, :mod:`mtusp.swept`). ``blocked`` is padded by one
+    cell on each side (so indices shift by one). All (segment, strip, row) triples
+    of :func:`_strip_cells` are looked up at once, in chunks.
+    """
+    n = len(u1)
+    ok = np.ones(n, dtype=bool)
+    if n == 0:
+        return ok
+    u0 = np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1))
+    v0 = np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1))
+    span = np.floor(_snap(np.maximum(u0, u1))) - np.ceil(_snap(np.minimum(u0, u1))) + 2
     hmax, wmax = blocked.shape[0] - 2, blocked.shape[1] - 2
-    span = c_hi - c_lo + 1
-    k3 = np.arange(3)
     chunk = max(1, int(4_000_000 // (3 * max(int(span.max()), 1))))
     for lo in range(0, n, chunk):
         sl = slice(lo, lo + chunk)
-        steps = int(span[sl].max())
-        c = c_lo[sl, None] + np.arange(steps)[None, :]
-        active = c <= c_hi[sl, None]
-        a = np.maximum(c, umin[sl, None])
-        b = np.minimum(c + 1, umax[sl, None])
-        va = v0[sl, None] + (a - u0[sl, None]) * slope[sl, None]
-        vb = v0[sl, None] + (b - u0[sl, None]) * slope[sl, None]
-        r_lo = np.ceil(_snap(np.minimum(va, vb))).astype(np.int64) - 1
-        r_hi = np.floor(_snap(np.maximum(va, vb))).astype(np.int64)
-        r = r_lo[..., None] + k3
-        touch = active[..., None] & (r <= r_hi[..., None])
+        r, c, touch = _strip_cells(u0[sl], v0[sl], u1[sl], v1[sl])
         # entries outside the segment (not ``touch``) may point anywhere: clip them into the padded grid
-        hit = blocked[np.clip(r, -1, hmax) + 1, (np.clip(c, -1, wmax) + 1)[..., None]] & touch
+        hit = blocked[np.clip(r, -1, hmax) + 1, np.clip(c, -1, wmax) + 1] & touch
         ok[sl] = ~hit.any(axis=(1, 2))
     return ok
+
+
+@dataclass(frozen=True)
+class _SightTemplate:
+    """Sight from a cell centre, the same for every cell: the target offsets within ``reach``
+    (cells, centre to centre) and, per target, the flat window offsets of the cells its
+    segment touches. The window is (2 * half + 1) cells square, centred on the viewer."""
+
+    half: int
+    target_dr: np.ndarray
+    target_dc: np.ndarray
+    touched: np.ndarray  # flat window indices, target after target
+    starts: np.ndarray  # where each target's run of ``touched`` begins
+
+
+@functools.lru_cache(maxsize=8)
+def _sight_template(reach: float) -> _SightTemplate:
+    half = int(np.ceil(reach)) + 1
+    dr, dc = np.mgrid[-half:half + 1, -half:half + 1]
+    dr, dc = dr.ravel(), dc.ravel()
+    near = dr * dr + dc * dc <= reach * reach * (1 + 1e-12) + 1e-12
+    dr, dc = dr[near], dc[near]
+    side = 2 * half + 1
+    u0 = v0 = half + 0.5  # the viewer's centre in window coordinates
+    u1, v1 = dc + half + 0.5, dr + half + 0.5
+    runs: list[np.ndarray] = [np.empty(0, dtype=np.int64)] * len(dr)
+    xmajor = np.abs(dc) >= np.abs(dr)
+    for major, (a0, b0, a1, b1, flip) in ((xmajor, (u0, v0, u1, v1, False)), (~xmajor, (v0, u0, v1, u1, True))):
+        idx = np.flatnonzero(major)
+        if not len(idx):
+            continue
+        r, c, touch = _strip_cells(a0, b0, a1[idx].astype(float), b1[idx].astype(float))
+        if flip:
+            r, c = c, r
+        flat = np.where(touch, r * side + c, -1)
+        for k, i in enumerate(idx):
+            cells = flat[k][flat[k] >= 0]
+            runs[i] = np.unique(cells)
+    lengths = np.array([len(x) for x in runs], dtype=np.int64)
+    starts = np.zeros(len(runs), dtype=np.int64)
+    starts[1:] = np.cumsum(lengths)[:-1]
+    return _SightTemplate(half, dr.astype(np.int64), dc.astype(np.int64),
+                          np.concatenate(runs).astype(np.int64), starts)
+
+
+def _visible_from_centre(free: np.ndarray, r0: int, c0: int, reach: float, mask: np.ndarray,
+                         candidates: np.ndarray | None) -> None:
+    """``visible_from`` for a viewer at the centre of cell (r0, c0), by the sight template."""
+    t = _sight_template(reach)
+    h, w = free.shape
+    side = 2 * t.half + 1
+    window = np.ones((side, side), dtype=bool)  # outside the map is blocked
+    top, left = r0 - t.half, c0 - t.half
+    rs, re = max(0, top), min(h, top + side)
+    cs, ce = max(0, left), min(w, left + side)
+    window[rs - top:re - top, cs - left:ce - left] = ~free[rs:re, cs:ce]
+    hit = np.logical_or.reduceat(window.ravel()[t.touched], t.starts)
+    rr, cc = t.target_dr + r0, t.target_dc + c0
+    ok = ~hit  # a blocked or outside target touches itself, so it is never ok
+    rr, cc = rr[ok], cc[ok]
+    if candidates is not None:
+        keep = candidates[rr, cc]
+        rr, cc = rr[keep], cc[keep]
+    mask[rr, cc] = True
 
 
 def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1) -> np.ndarray:
@@ -110,6 +187,9 @@ def visible_from(area: Area, point, sensor_range_m: float, candidates: np.ndarra
     c_hi = w if reach == np.inf else min(w, int(np.ceil(u0 + reach + 1)))
     if r_lo >= r_hi or c_lo >= c_hi:
         return mask
+    if reach <= _TEMPLATE_MAX_REACH and abs(u0 - np.floor(u0) - 0.5) < _EPS and abs(v0 - np.floor(v0) - 0.5) < _EPS:
+        _visible_from_centre(area.free, int(np.floor(v0)), int(np.floor(u0)), float(reach), mask, candidates)
+        return mask
     window = area.free[r_lo:r_hi, c_lo:c_hi]
     if candidates is not None:
         window = window & candidates[r_lo:r_hi, c_lo:c_hi]
@@ -132,6 +212,10 @@ def seen_mask(area: Area, points, sensor_range_m: float, targets: np.ndarray | N
     not tested again from later points.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(pts):  # cell centres first (the sight template is fast); the union does not depend on the order
+        u, v = area.to_grid(pts[:, 0], pts[:, 1])
+        centre = (np.abs(np.asarray(u) - np.floor(u) - 0.5) < _EPS) & (np.abs(np.asarray(v) - np.floor(v) - 0.5) < _EPS)
+        pts = np.concatenate([pts[centre], pts[~centre]])
     todo = area.free.copy() if targets is None else (targets & area.free)
     seen = np.zeros(area.shape, dtype=bool)
     for p in pts:
@@ -184,6 +268,11 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
     """Check waypoint paths: every segment free, every ``targets`` cell seen from some waypoint."""
     blocked: list[tuple[str, int]] = []
     outside: list[tuple[str, int]] = []
+    grid_blocked = None
+    if any(len(np.asarray(w).reshape(-1, 2)) >= 2 for w in paths.values()):
+        from mtusp.swept import padded_blocked
+
+        grid_blocked = padded_blocked(area.free)
     for vid, wps in paths.items():
         wps = np.asarray(wps, dtype=float).reshape(-1, 2)
         for k, (x, y) in enumerate(wps):
@@ -191,9 +280,13 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
             r, c = int(np.floor(v)), int(np.floor(u))
             if not (0 <= r < area.height and 0 <= c < area.width and area.free[r, c]):
                 outside.append((vid, k))
-        for k in range(len(wps) - 1):
-            if not segment_free(area, wps[k], wps[k + 1]):
-                blocked.append((vid, k))
+        if len(wps) >= 2:  # every segment at once, by the same rule as segment_free
+            from mtusp.swept import padded_blocked, pairs_free
+
+            u, v = area.to_grid(wps[:, 0], wps[:, 1])
+            uv = np.stack([np.asarray(u, dtype=float), np.asarray(v, dtype=float)], axis=1)
+            ok = pairs_free(grid_blocked if grid_blocked is not None else padded_blocked(area.free), uv[:-1], uv[1:])
+            blocked.extend((vid, int(k)) for k in np.flatnonzero(~ok))
     allpts = np.concatenate([np.asarray(w, dtype=float).reshape(-1, 2) for w in paths.values()]) \
         if paths else np.zeros((0, 2))
     seen = seen_mask(area, allpts, sensor_range_m, targets)

@@ -89,3 +89,36 @@ def test_open_strip_with_infinite_range_sees_everything_from_every_cell():
     for r, c in np.argwhere(area.free):
         x, y = area.cell_center(r, c)
         assert visible_from(area, (float(x), float(y)), math.inf).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.booleans(), min_size=49, max_size=49), st.integers(0, 6), st.integers(0, 6),
+       st.sampled_from([0.7, 1.0, 1.5, 2.2, 3.0, 4.5]))
+def test_sight_from_a_cell_centre_by_the_template_matches_exact_geometry(cells, r0, c0, reach):
+    """A viewer at a cell centre is judged by the precomputed sight template: it must agree,
+    cell for cell, with the exact rule (within range centre to centre, segment free)."""
+    free = np.array(cells, dtype=bool).reshape(7, 7)
+    area = mtusp.from_array(free)
+    seen = visible_from(area, area.cell_center(r0, c0), reach)
+    u0, v0 = Fraction(2 * c0 + 1, 2), Fraction(2 * r0 + 1, 2)
+    for r in range(7):
+        for c in range(7):
+            u1, v1 = Fraction(2 * c + 1, 2), Fraction(2 * r + 1, 2)
+            want = (bool(free[r, c]) and (u1 - u0) ** 2 + (v1 - v0) ** 2 <= Fraction(reach) ** 2
+                    and _brute_free(free, u0, v0, u1, v1))
+            assert seen[r, c] == want, (r, c)
+
+
+def test_seen_mask_is_the_same_whatever_the_viewers_are():
+    """Cell-centre viewers (template) and off-centre ones (strip walk) give one union, in any order."""
+    area = mtusp.random_area((30, 30), 0.25, seed=4)
+    rng = np.random.default_rng(2)
+    cells = np.argwhere(area.free)[rng.choice(int(area.free.sum()), 12, replace=False)]
+    centres = np.array([area.cell_center(r, c) for r, c in cells], dtype=float)
+    off = centres + rng.uniform(-0.3, 0.3, centres.shape)
+    pts = np.concatenate([off[:6], centres[6:]])
+    union = np.zeros(area.shape, dtype=bool)
+    for p in pts:
+        union |= visible_from(area, p, 6.0)
+    assert np.array_equal(mtusp.seen_mask(area, pts, 6.0), union)
+    assert np.array_equal(mtusp.seen_mask(area, pts[::-1], 6.0), union)
