@@ -40,6 +40,7 @@ from mtusp.viewpoints import ViewTable
 log = logging.getLogger(__name__)
 
 _EPS = 1e-9
+_BARRED = 1e18  # the cost of a move that is not allowed (finite: 0 * it stays 0 when alpha is 0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,6 +122,7 @@ class State:
         self.lengths = np.array([self.route_length(v) for v in range(prob.n_vehicles)], dtype=float)
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
         self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
+        self._cache: dict | None = None  # arrays derived from the routes (edges, stops), until a route changes
 
     def copy(self) -> "State":
         other = State.__new__(State)
@@ -131,6 +133,7 @@ class State:
         other.lengths = self.lengths.copy()
         other.dirty = set(self.dirty)
         other.touched = set(self.touched)
+        other._cache = self._cache  # derived from the same routes; never changed in place
         return other
 
     def seq(self, v: int) -> list[int]:
@@ -148,22 +151,46 @@ class State:
         v = self.prob.table.view(q)
         return v[self.count[v] == 1]
 
+    def _derived(self) -> dict:
+        if self._cache is None:
+            prev, nxt, route, pos = [], [], [], []
+            where: dict[int, tuple[int, int]] = {}
+            for v in range(self.prob.n_vehicles):
+                s = self.seq(v)
+                prev.extend(s[:-1])
+                nxt.extend(s[1:])
+                route.extend([v] * (len(s) - 1))
+                pos.extend(range(1, len(s)))
+                for j, q in enumerate(self.routes[v]):
+                    where[q] = (v, j + 1)
+            prev_a, nxt_a, route_a, pos_a = (np.array(x, dtype=np.int64) for x in (prev, nxt, route, pos))
+            stop = pos_a < np.array([len(self.routes[v]) + 1 for v in route_a], dtype=np.int64) \
+                if len(route_a) else np.zeros(0, dtype=bool)  # edges that end at a viewpoint (not the end)
+            self._cache = {"edges": (prev_a, nxt_a, route_a, pos_a), "where": where,
+                           # every viewpoint in a route: (node, route, previous node, next node, index in route)
+                           "stops": (nxt_a[stop], route_a[stop], prev_a[stop],
+                                     np.concatenate([nxt_a[1:], [0]])[stop] if len(nxt_a) else nxt_a,
+                                     pos_a[stop] - 1)}
+        return self._cache
+
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every place a viewpoint can go: (previous node, next node, route, position of the next)."""
-        prev, nxt, route, pos = [], [], [], []
-        for v in range(self.prob.n_vehicles):
-            s = self.seq(v)
-            prev.extend(s[:-1])
-            nxt.extend(s[1:])
-            route.extend([v] * (len(s) - 1))
-            pos.extend(range(1, len(s)))
-        return np.array(prev), np.array(nxt), np.array(route), np.array(pos)
+        return self._derived()["edges"]
+
+    def stops(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every viewpoint in a route: (node, route, previous node, next node, index in its route)."""
+        return self._derived()["stops"]
+
+    def where(self, q: int) -> tuple[int, int]:
+        """(route, position in its seq) of viewpoint q."""
+        return self._derived()["where"][q]
 
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
         old = self.seq(v)
         before = {old[t]: (old[t - 1], old[t + 1]) for t in range(1, len(old) - 1)}
         self.routes[v] = route
+        self._cache = None
         new = self.seq(v)
         for t in range(1, len(new) - 1):
             if before.get(new[t]) != (new[t - 1], new[t + 1]):
@@ -261,10 +288,7 @@ class LocalSearch:
                 self._point(st, int(q))
 
     def _where(self, st: State, q: int) -> tuple[int, int]:
-        for v, r in enumerate(st.routes):
-            if q in r:
-                return v, r.index(q) + 1  # position in seq
-        raise KeyError(q)
+        return st.where(q)  # (route, position in seq)
 
     def _drops(self, st: State) -> bool:
         changed = False
@@ -359,35 +383,34 @@ class LocalSearch:
         prev, nxt, route, pos = st.edges()
         blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         decoders: list[Callable[[int], Callable[[], None]]] = []
-        kinds: list[str] = []
-        # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction
-        for k in (1, 2, 3):
-            if i + k > len(s) - 1:
-                break
-            f, l, p, n = s[i], s[i + k - 1], s[i - 1], s[i + k]
-            inner = float(sum(D[s[t], s[t + 1]] for t in range(i, i + k - 1)))
+        kinds: list[str | Callable[[int], str]] = []
+        # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction: one (k, edge) array,
+        # the edges that touch the stretch itself costed as infinite
+        ks = np.arange(1, min(3, len(s) - 1 - i) + 1)
+        if len(ks):
+            idx = i + ks - 1
+            f, l, p, n = s[i], np.array(s)[idx], s[i - 1], np.array(s)[i + ks]
+            hops = np.array([D[s[t], s[t + 1]] for t in range(i, i + len(ks) - 1)], dtype=float)
+            inner = np.concatenate([[0.0], np.cumsum(hops)])[: len(ks)]
             rem = D[p, n] - D[p, f] - D[l, n] - inner
-            ok = np.flatnonzero(~((route == a) & (pos >= i) & (pos <= i + k)))
-            if not len(ok):
-                continue
-            pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
-            fwd = D[pr, f] + D[l, nx] - D[pr, nx] + inner
-            rev = D[pr, l] + D[f, nx] - D[pr, nx] + inner
-            ins = np.minimum(fwd, rev)
-            blocks.append((np.where(rt == a, la + rem + ins, la + rem), rt, st.lengths[rt] + ins))
-            kinds.append(f"or-opt {k}")
-            decoders.append(lambda j, k=k, rt=rt, ps=ps, r=rev < fwd:
-                            self._relocate_action(st, a, i, k, int(rt[j]), int(ps[j]), bool(r[j])))
+            base = D[prev, nxt]
+            fwd = D[prev, f][None, :] + D[l[:, None], nxt[None, :]] - base[None, :] + inner[:, None]
+            rev = D[prev[None, :], l[:, None]] + D[f, nxt][None, :] - base[None, :] + inner[:, None]
+            mine = route == a
+            touches = mine[None, :] & (pos[None, :] >= i) & (pos[None, :] <= i + ks[:, None])
+            ins = np.where(touches, _BARRED, np.minimum(fwd, rev))
+            width = len(prev)
+            new_a = np.where(mine[None, :], la + rem[:, None] + ins, la + rem[:, None])
+            blocks.append((new_a.ravel(), np.tile(route, len(ks)), (st.lengths[route][None, :] + ins).ravel()))
+            kinds.append(lambda j, width=width: f"or-opt {j // width + 1}")
+            decoders.append(lambda j, width=width, r=(rev < fwd): self._relocate_action(
+                st, a, i, j // width + 1, int(route[j % width]), int(pos[j % width]), bool(r[j // width, j % width])))
         p, n = s[i - 1], s[i + 1]
         # exchange with a viewpoint of another route
-        inner_nodes = [(v, j) for v in range(prob.n_vehicles) if v != a for j in range(len(st.routes[v]))]
-        if inner_nodes:
-            yb = np.array([v for v, _ in inner_nodes])
-            yj = np.array([j for _, j in inner_nodes])
-            y = np.array([st.routes[v][j] for v, j in inner_nodes])
-            yp = np.array([prob.start(v) if j == 0 else st.routes[v][j - 1] for v, j in inner_nodes])
-            yn = np.array([prob.end(v) if j == len(st.routes[v]) - 1 else st.routes[v][j + 1]
-                           for v, j in inner_nodes])
+        y, yb, yp, yn, _ = st.stops()
+        other = yb != a
+        if other.any():
+            y, yb, yp, yn = y[other], yb[other], yp[other], yn[other]
             blocks.append((la - D[p, q] - D[q, n] + D[p, y] + D[y, n], yb,
                            st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]))
             decoders.append(lambda j, y=y: self._exchange_action(st, q, int(y[j])))
@@ -404,16 +427,16 @@ class LocalSearch:
             blocks.append((new_a, np.full(len(cand), a), new_a))
             decoders.append(lambda j, cand=cand: self._replace_action(st, a, i, int(cand[j]), a, i))
             kinds.append("replace")
-            ok = np.flatnonzero(~((route == a) & ((pos == i) | (pos == i + 1))))
-            if len(ok):
-                pr, nx, rt, ps = prev[ok], nxt[ok], route[ok], pos[ok]
-                ins = (D[np.ix_(cand, pr)] + D[np.ix_(cand, nx)] - D[pr, nx][None, :]).ravel()
-                flat_rt = np.tile(rt, len(cand))
+            beside = (route == a) & ((pos == i) | (pos == i + 1))  # next to q: that is "in its place"
+            if not beside.all():
+                ins = D[np.ix_(cand, prev)] + D[np.ix_(cand, nxt)] - D[prev, nxt][None, :]
+                ins = np.where(beside[None, :], _BARRED, ins).ravel()
+                flat_rt = np.tile(route, len(cand))
                 blocks.append((np.where(flat_rt == a, la + rem + ins, la + rem), flat_rt, st.lengths[flat_rt] + ins))
-                width = len(ok)
+                width = len(prev)
                 kinds.append("replace elsewhere")
-                decoders.append(lambda j, cand=cand, rt=rt, ps=ps, width=width: self._replace_action(
-                    st, a, i, int(cand[j // width]), int(rt[j % width]), int(ps[j % width])))
+                decoders.append(lambda j, cand=cand, width=width: self._replace_action(
+                    st, a, i, int(cand[j // width]), int(route[j % width]), int(pos[j % width])))
         if not blocks:
             return False
         new_a = np.concatenate([b[0] for b in blocks])
@@ -424,8 +447,9 @@ class LocalSearch:
             return False
         sizes = np.cumsum([len(b[0]) for b in blocks])
         bi = int(np.searchsorted(sizes, j, side="right"))
-        decoders[bi](j - (int(sizes[bi - 1]) if bi else 0))()
-        self._applied(st, kinds[bi], key)
+        local = j - (int(sizes[bi - 1]) if bi else 0)
+        decoders[bi](local)()
+        self._applied(st, kinds[bi] if isinstance(kinds[bi], str) else kinds[bi](local), key)
         return True
 
     # -- actions (closures, so that the best move is applied after all are costed) --
