@@ -104,6 +104,11 @@ def run(args) -> int:
     from mtusp.planner import check_inputs
 
     frame = None
+    if args.origin is not None and not args.log:
+        raise ValueError("--origin places the map for --log's GeoJSON layers; without --log it would do nothing "
+                         "(add --log plan.mcap, or drop --origin)")
+    if args.bearing != 90.0 and args.origin is None:
+        raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
     if args.origin is not None:
         from mission_io.geodesy import parse_origin
 
@@ -170,6 +175,9 @@ def _vehicle_model(args):
              "speed_m_s": args.speed, "clearance_m": args.clearance}
     flags = {"robot_radius_m": "--robot-radius", "turn_radius_m": "--turn-radius", "speed_m_s": "--speed",
              "clearance_m": "--clearance", "steering": "--steering"}
+    if args.steering != "car" and args.turn_radius is not None:
+        raise PlanInputError("--turn-radius is the car's turning radius; a skid rover turns in place "
+                             "(add --steering car, or drop --turn-radius)")
     try:
         return VehicleModel(**{k: v for k, v in given.items() if v is not None})
     except PlanInputError as exc:

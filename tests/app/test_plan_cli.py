@@ -44,6 +44,10 @@ def test_plan_on_a_ros_map_with_inflation_and_coarse_cells(tmp_path):
     (["random-32-32-10", "--range", "5", "--start", "1,1", "--alpha", "-0.1"], "alpha"),
     (["random-32-32-10", "--range", "5"], "required: --start"),
     (["random-32-32-10", "--range", "5", "--start", "one,two"], "not a point"),
+    # flags that would do nothing are refused, not silently ignored
+    (["random-32-32-10", "--range", "5", "--start", "1,1", "--turn-radius", "2"], "skid rover turns in place"),
+    (["random-32-32-10", "--range", "5", "--start", "1,1", "--origin", "47,8"], "without --log"),
+    (["random-32-32-10", "--range", "5", "--start", "1,1", "--bearing", "30"], "give --origin too"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     out = tmp_path / "plan.json"
