@@ -58,7 +58,14 @@ def read_map(path: str | Path, resolution: float | None = None) -> Area:
             )
         return area
     if suffix == ".npy":
-        return from_array(np.load(path), 1.0 if resolution is None else resolution, name=path.stem)
+        try:
+            arr = np.load(path, allow_pickle=False)
+        except (ValueError, OSError, EOFError) as exc:
+            raise MapError(f"{path}: not a NumPy .npy file of a plain array (object arrays are never loaded)") from None
+        if not isinstance(arr, np.ndarray) or arr.ndim != 2 or arr.dtype != bool:
+            what = f"a {arr.ndim}-D {arr.dtype} array" if isinstance(arr, np.ndarray) else type(arr).__name__
+            raise MapError(f"{path}: a .npy map must be a 2-D boolean array (True = free), got {what}")
+        return from_array(arr, 1.0 if resolution is None else resolution, name=path.stem)
     raise MapError(f"unknown map format {suffix or '(no extension)'!r} for {path}: expected .map, .yaml or .npy")
 
 

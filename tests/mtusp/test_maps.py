@@ -99,3 +99,19 @@ def test_generators():
     a = mtusp.random_area((20, 20), 0.3, seed=4)
     b = mtusp.random_area((20, 20), 0.3, seed=4)
     assert (a.free == b.free).all() and 0.15 < 1 - a.free.mean() < 0.45
+
+
+def test_npy_maps_must_be_2d_boolean_and_plain(tmp_path):
+    from mtusp.errors import MapError
+    from mtusp.maps import load_map
+
+    good = tmp_path / "good.npy"
+    np.save(good, np.ones((3, 4), dtype=bool))
+    assert load_map(str(good)).shape == (3, 4)
+    for name, arr in (("flat", np.ones(5, dtype=bool)), ("floats", np.ones((3, 3)))):
+        np.save(tmp_path / f"{name}.npy", arr)
+        with pytest.raises(MapError, match="must be a 2-D boolean array"):
+            load_map(str(tmp_path / f"{name}.npy"))
+    (tmp_path / "junk.npy").write_text("not numpy\n")
+    with pytest.raises(MapError, match="not a NumPy .npy file"):
+        load_map(str(tmp_path / "junk.npy"))
