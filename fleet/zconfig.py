@@ -72,6 +72,8 @@ class ZenohSettings:
             if isinstance(value, str):
                 raise ValueError(f"zenoh {name} {value!r} must be a list of endpoints, not one string")
             object.__setattr__(self, name, tuple(str(e) for e in value))
+            for endpoint in getattr(self, name):
+                check_endpoint(endpoint, f"zenoh {name} endpoint")
         if self.config_file is not None:
             object.__setattr__(self, "config_file", str(self.config_file))
 
@@ -107,6 +109,36 @@ class ZenohSettings:
         return args
 
 
+_IP_PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws")
+_OTHER_PROTOCOLS = ("unixsock-stream", "unixpipe", "serial", "vsock")
+
+
+def check_endpoint(endpoint: str, what: str = "zenoh endpoint") -> None:
+    """Raise ValueError, naming ``endpoint``, unless it reads ``<protocol>/<host>:<port>`` (or a
+    non-IP Zenoh locator such as ``unixsock-stream/<path>``); metadata after ``?`` or ``#`` is kept."""
+    locator = endpoint.split("?", 1)[0].split("#", 1)[0]
+    proto, sep, address = locator.partition("/")
+    form = "<protocol>/<host>:<port>, e.g. tcp/127.0.0.1:7447"
+    if not sep or not address:
+        raise ValueError(f"{what} {endpoint!r} is not of the form {form}")
+    if proto in _OTHER_PROTOCOLS:
+        return
+    if proto not in _IP_PROTOCOLS:
+        raise ValueError(f"{what} {endpoint!r}: unknown protocol {proto!r} (use one of "
+                         f"{', '.join(_IP_PROTOCOLS + _OTHER_PROTOCOLS)})")
+    host, colon, port = address.rpartition(":")
+    if not colon or not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"{what} {endpoint!r} needs a port number 0-65535 after the host ({form})")
+
+
+def _zenoh_text(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source locations it appends."""
+    import re
+
+    text = re.sub(r"\s+at\s+\S+\.rs:\d+\.?", "", str(exc))
+    return " ".join(text.split())
+
+
 def build_config(settings: ZenohSettings):
     """A ``zenoh.Config`` for ``settings`` (see the module doc for what overrides what)."""
     import zenoh
@@ -118,7 +150,7 @@ def build_config(settings: ZenohSettings):
         try:
             config = zenoh.Config.from_file(str(path))
         except Exception as exc:  # zenoh raises its own ZError
-            raise FleetError(f"zenoh config file {str(path)!r}: {exc}") from None
+            raise FleetError(f"zenoh config file {str(path)!r}: {_zenoh_text(exc)}") from None
         if settings.mode is not None:
             config.insert_json5("mode", json.dumps(settings.mode))
         if settings.listen:
@@ -192,7 +224,7 @@ def open_session(settings: ZenohSettings):
     except zenoh.ZError as exc:
         raise FleetError(
             f"cannot open zenoh session (listen={list(settings.listen)}, connect={list(settings.connect)}"
-            + (f", config {settings.config_file}" if settings.config_file else "") + f"): {exc}"
+            + (f", config {settings.config_file}" if settings.config_file else "") + f"): {_zenoh_text(exc)}"
         ) from None
     log.debug("zenoh session %s open (listen=%s connect=%s)", session.zid(), settings.listen, settings.connect)
     return session

@@ -259,3 +259,20 @@ def test_the_documented_example_configs_are_valid():
     sc = load_scenario(examples / "routed-client.toml")
     z = sc.zenoh_settings(default_listen=("tcp/127.0.0.1:37447",))
     assert z.mode == "client" and z.listen == () and z.namespace == "site-a" and z.connect
+
+
+@pytest.mark.parametrize("endpoint, message", [
+    ("bogus", "is not of the form"),
+    ("tcp/127.0.0.1", "needs a port number"),
+    ("tcp/127.0.0.1:99999", "needs a port number"),
+    ("http/127.0.0.1:80", "unknown protocol 'http'"),
+])
+def test_a_malformed_endpoint_is_named_before_zenoh_sees_it(endpoint, message):
+    with pytest.raises(ValueError, match=message) as err:
+        ZenohSettings(connect=(endpoint,))
+    assert repr(endpoint) in str(err.value)
+
+
+def test_well_formed_endpoints_pass_the_check():
+    s = ZenohSettings(listen=("tcp/[::1]:7447", "udp/127.0.0.1:0#iface=lo"), connect=("unixsock-stream/tmp/z.sock",))
+    assert s.listen[0] == "tcp/[::1]:7447"
