@@ -394,15 +394,15 @@ def add_arguments(parser) -> None:
     """The bridge's command-line flags (``python -m fleet.bridge`` and ``mtusp bridge``)."""
     from fleet.zconfig import add_zenoh_arguments
 
-    parser.add_argument("--vehicle", required=True, help="vehicle id, e.g. ugv1")
+    parser.add_argument("--vehicle", required=True, metavar="ID", help="vehicle id, e.g. ugv1")
     parser.add_argument("--url", required=True,
                         help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT")
-    parser.add_argument("--sysid", type=int, default=1, help="the autopilot's MAVLink system id (default 1)")
+    parser.add_argument("--sysid", type=int, default=1, metavar="ID", help="the autopilot's MAVLink system id (default 1)")
     parser.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
-    parser.add_argument("--bearing", type=float, default=90.0,
+    parser.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
                         help="compass bearing of the map x axis (default 90)")
     parser.add_argument("--flavour", default="ardupilot", choices=("ardupilot", "px4"))
-    parser.add_argument("--status-hz", type=float, default=5.0, help="status rate (default 5)")
+    parser.add_argument("--status-hz", type=float, default=5.0, metavar="HZ", help="status rate (default 5)")
     parser.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
                         help="heartbeat older than this counts as lost (default 1.5)")
     parser.add_argument("--upload-timeout", type=float, default=0.5, metavar="S",

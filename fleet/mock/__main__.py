@@ -22,7 +22,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0, help="0: any free port (reported on the ready line)")
-    parser.add_argument("--log-level", default="WARNING")
+    parser.add_argument("--log-level", default="WARNING", metavar="LEVEL")
     parser.add_argument("--no-watch-parent", action="store_true",
                         help="keep running when the parent process exits (default: stop within a second)")
     args = parser.parse_args(argv)

@@ -16,23 +16,23 @@ def register(sub) -> None:
                                    "kill one rover part way, replan for the survivors, finish; writes a "
                                    "summary, a PNG and the MCAP log to --out-dir.")
     d.add_argument("--map", default="random-32-32-10", help="bundled map name (default random-32-32-10)")
-    d.add_argument("--count", type=int, default=3, help="number of rovers (default 3)")
+    d.add_argument("--count", type=int, default=3, metavar="N", help="number of rovers (default 3)")
     d.add_argument("--range", "--sensor-range", dest="sensor_range", type=float, default=8.0, metavar="R",
                    help="sensor range in metres, as mtusp plan --range (default 8)")
-    d.add_argument("--alpha", type=float, default=1.0, help="makespan/total trade-off (default 1)")
+    d.add_argument("--alpha", type=float, default=1.0, metavar="A", help="makespan/total trade-off (default 1)")
     d.add_argument("--speed", type=float, default=2.0, metavar="M_S", help="rover speed, m/s (default 2)")
-    d.add_argument("--time-scale", type=float, default=5.0, help="simulated seconds per wall second (default 5)")
-    d.add_argument("--kill", default="auto",
+    d.add_argument("--time-scale", type=float, default=5.0, metavar="K", help="simulated seconds per wall second (default 5)")
+    d.add_argument("--kill", default="auto", metavar="ID",
                    help="rover to drop out (default: ugv2, none with a single rover); 'none' for no dropout")
     d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
                    help="when, as a fraction of its planned route's time (default 0.33)")
     d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
-    d.add_argument("--seed", type=int, default=1, help="planner seed (default 1)")
+    d.add_argument("--seed", type=int, default=1, metavar="S", help="planner seed (default 1)")
     d.add_argument("--seconds", "--plan-seconds", dest="plan_seconds", type=float, default=2.0, metavar="T",
                    help="planner time bound of the first plan, as mtusp plan --seconds (default 2)")
     d.add_argument("--replan-seconds", type=float, default=0.5, metavar="T",
                    help="planner time bound of each replan (default 0.5)")
-    d.add_argument("--out-dir", default="demo-out", help="where the files go (default ./demo-out)")
+    d.add_argument("--out-dir", default="demo-out", metavar="DIR", help="where the files go (default ./demo-out)")
     d.set_defaults(func=cmd_demo)
 
     r = sub.add_parser("run", help="survey with the vehicles of a scenario file (real or mock rovers)",
@@ -40,7 +40,7 @@ def register(sub) -> None:
                                    "start a bridge per vehicle with a url, plan, upload, start, replan on "
                                    "dropouts, finish. See fleet/examples/three-mock-rovers.toml.")
     r.add_argument("scenario", help="scenario .toml")
-    r.add_argument("--out-dir", default="run-out", help="where the files go (default ./run-out)")
+    r.add_argument("--out-dir", default="run-out", metavar="DIR", help="where the files go (default ./run-out)")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP log")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)

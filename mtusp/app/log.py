@@ -47,7 +47,7 @@ def register(subparsers) -> None:
                               description="Publish the recorded status, events and plans on Zenoh "
                                           "with their original timing, scaled by --speed.")
     r.add_argument("log", metavar="LOG.mcap")
-    r.add_argument("--speed", type=float, default=1.0,
+    r.add_argument("--speed", type=float, default=1.0, metavar="K",
                    help="recorded seconds per wall second (default 1; inf: as fast as possible)")
     r.add_argument("--topics", nargs="+", metavar="TOPIC",
                    help="MCAP topics or globs (default: /fleet/*/status /events /plan; "

@@ -56,7 +56,7 @@ def register(subparsers) -> None:
                    help="milliseconds between an item arriving and the next request (default 20, as SITL)")
     p.add_argument("--ekf-ready-s", type=float, default=0.0, metavar="S",
                    help="seconds until GPS fix and EKF position (default 0; ArduPilot SITL takes 10-40 s)")
-    p.add_argument("--log-level", default="WARNING", help="log level of the rover processes (stderr)")
+    p.add_argument("--log-level", default="WARNING", metavar="LEVEL", help="log level of the rover processes (stderr)")
     p.set_defaults(func=run)
 
 
