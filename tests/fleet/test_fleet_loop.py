@@ -344,10 +344,13 @@ def test_rooms_cut_off_by_the_loss_are_reported_not_replanned_forever(tmp_path):
         cfg = CoordinatorConfig(sensor_range_m=4.0, plan_seconds=0.5, replan_seconds=0.2, run_timeout_s=60.0)
         with Survey(rooms, FRAME, vehicles, cfg, tmp_path, mcap=False) as survey:
             run = Run(survey, mocks.rovers, ["ugv1", "ugv2"])
-            survey.coordinator.bus.subscribe(run.on_event)
-            run.after_route_fraction("ugv2", 0.1, lambda: run.kill("ugv2"))
-            survey.start_bridges()
-            result = survey.run()
+            try:
+                survey.coordinator.bus.subscribe(run.on_event)
+                run.after_route_fraction("ugv2", 0.1, lambda: run.kill("ugv2"))
+                survey.start_bridges()
+                result = survey.run()
+            finally:
+                run.close()  # its spy session (a left-open session's callback thread holds the interpreter)
     assert result.outcome == "incomplete", result.message
     assert result.unreachable_cells == 0 and result.unseen_cells > 0
     assert f"{result.unseen_cells} of them cannot be reached by any surviving rover" in result.message
