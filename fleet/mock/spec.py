@@ -53,8 +53,10 @@ class RoverSpec:
     abandoned or refused upload leaves a mix of new and old items.
     "atomic": an unfinished upload keeps the previous mission whole (PX4)."""
     upload_item_interval_ms: float = 20.0
-    """Wall milliseconds between an item arriving and the request for the next (ArduPilot SITL asks
-    for one item per GCS loop, about 20 ms an item). Tests not about pace set it lower."""
+    """Simulated milliseconds between an item arriving and the request for the next (ArduPilot asks
+    for one item per GCS loop, about 20 ms an item). The wall pace is this over ``time_scale``, as
+    ArduPilot SITL's is at SPEEDUP (measured, 71 items: 40.6, 10.9 and 5.7 ms an item at SPEEDUP
+    1, 5 and 10 on a loaded 2-core machine). Tests not about pace set it lower."""
     ekf_ready_s: float = 0.0
     """Wall seconds after start until GPS fix and EKF position (SITL: 10-40 s after boot). Before
     that: mode INITIALISING for the first part (at most 2.5 s), uploads refused NO_SPACE, AUTO and

@@ -90,7 +90,7 @@ class Rover:
             flavour=spec.flavour, max_items=spec.max_items, upload_commit=spec.commit, mav=mav,
             send=self.send, text=self.statustext, home=lambda: self.home, current_nav=self._current_nav,
             on_change=self._mission_changed, ready=lambda: self.ready,
-            item_interval_s=spec.upload_item_interval_ms / 1000.0)
+            item_interval_s=spec.upload_item_interval_ms / 1000.0 / spec.time_scale)  # simulated ms, as SITL's
         self.mission.refuse_next_upload = spec.refuse_next_upload
         self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
                              acceptance_radius_m=self.param_table.radius_m(),

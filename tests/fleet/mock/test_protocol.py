@@ -280,3 +280,15 @@ def test_upload_pace_about_20_ms_an_item_by_default(ardupilot, gcs):
     assert g.upload(1, items)[0] == 0
     per_item_ms = (time.monotonic() - t0) / 25 * 1000
     assert 18 <= per_item_ms < 200, per_item_ms  # never faster than the pace
+
+
+def test_upload_pace_follows_the_time_scale_as_sitl_speedup_does(gcs):
+    """20 simulated ms an item: at time scale 4 the wall pace is 5 ms, as ArduPilot SITL's
+    upload quickens with SPEEDUP."""
+    with MockFleet.spawn([RoverSpec(sysid=1, time_scale=4.0, **HOME)]) as fleet:
+        g = gcs(fleet.rovers[0].url)
+        items = [g.item(1, i, LAT + i * 1e-5, LON, current=int(i == 0)) for i in range(41)]
+        t0 = time.monotonic()
+        assert g.upload(1, items)[0] == 0
+        per_item_ms = (time.monotonic() - t0) / 40 * 1000
+    assert 4.5 <= per_item_ms < 15, per_item_ms  # paced (not 0), and not at the real-time 20 ms
