@@ -26,7 +26,7 @@ from tests.sitl.harness import DEFAULT_HOME, running_sitl, skip_reason
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 
-SPEEDUP = float(os.environ.get("MTUSP_SITL_SPEEDUP", "5"))
+SPEEDUP = float(os.environ.get("MTUSP_SITL_SPEEDUP", "10"))  # one SITL at a time: 10x keeps up
 RANGE_M = 6.0
 START = (2.0, 2.0)
 ROBOT_RADIUS_M = 0.3
