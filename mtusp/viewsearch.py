@@ -51,12 +51,17 @@ class SearchConfig:
     restart_after: int = 60  # steps without a new best before going back to the best
     accept_worse: float = 0.003  # a step may worsen the current makespan by this share
     rounds: int = 4  # local-search rounds after each large-neighbourhood step
+    kick_every: int = 2  # every k-th restart from the best is a kick: a large share of it removed, repaired
+    kick_share: tuple[float, float] = (0.2, 0.4)  # share of the viewpoints a kick removes (range)
 
     def __post_init__(self) -> None:
         if not 1 <= self.destroy[0] <= self.destroy[1]:
             raise ValueError(f"destroy = {self.destroy} must be a range 1 <= low <= high")
         if self.restart_after < 1:
             raise ValueError(f"restart_after = {self.restart_after} must be at least 1")
+        if self.kick_every < 0 or not 0 < self.kick_share[0] <= self.kick_share[1] <= 1:
+            raise ValueError(f"kick_every = {self.kick_every} must be >= 0 (0: no kicks) and kick_share = "
+                             f"{self.kick_share} a range 0 < low <= high <= 1")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -534,8 +539,10 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
             return
 
 
-def _destroy(st: State, rng: np.random.Generator, config: SearchConfig) -> None:
-    """Remove the viewpoints nearest a random viewpoint of the longest route (any route when alpha < 0.5)."""
+def _destroy(st: State, rng: np.random.Generator, config: SearchConfig, share: tuple[float, float] | None = None
+             ) -> None:
+    """Remove the viewpoints nearest a random viewpoint of the longest route (any route when alpha < 0.5):
+    ``config.destroy`` of them, or with ``share`` that share of all (a kick)."""
     prob = st.prob
     points = [q for r in st.routes for q in r]
     if not points:
@@ -545,7 +552,10 @@ def _destroy(st: State, rng: np.random.Generator, config: SearchConfig) -> None:
     else:
         pool = points
     seed = int(pool[int(rng.integers(len(pool)))])
-    k = int(rng.integers(config.destroy[0], config.destroy[1] + 1))
+    if share is None:
+        k = int(rng.integers(config.destroy[0], config.destroy[1] + 1))
+    else:
+        k = max(config.destroy[1], int(round(rng.uniform(*share) * len(points))))
     pts = np.array(points)
     near = pts[np.argsort(prob.D[seed, pts], kind="stable")[:k]]
     gone = set(int(x) for x in near)
@@ -573,7 +583,7 @@ def search(prob: ViewProblem, st: State, *, rng: np.random.Generator, stop: Stop
     ls.run(st, hard_stop)
     best, best_key = st.copy(), st.key()
     cur = st
-    it = improvements = since = 0
+    it = improvements = since = restarts = 0
     while not stop(it) and any(cur.routes):
         it += 1
         trial = cur.copy()
@@ -593,6 +603,11 @@ def search(prob: ViewProblem, st: State, *, rng: np.random.Generator, stop: Stop
             cur = trial
         if since >= config.restart_after:
             cur, since = best.copy(), 0
+            restarts += 1
+            if config.kick_every and restarts % config.kick_every == 0:  # leave the best's basin
+                _destroy(cur, rng, config, share=config.kick_share)
+                repair(cur, rng, noise=0.3)
+                ls.run(cur, hard_stop, rounds=config.rounds)
     lengths = tuple(float(x) for x in best.lengths)
     return ViewResult(tuple(tuple(int(q) for q in r) for r in best.routes), lengths, best_key[0], it,
                       improvements, ls.moves)
