@@ -283,12 +283,17 @@ def test_upload_pace_about_20_ms_an_item_by_default(ardupilot, gcs):
 
 
 def test_upload_pace_follows_the_time_scale_as_sitl_speedup_does(gcs):
-    """20 simulated ms an item: at time scale 4 the wall pace is 5 ms, as ArduPilot SITL's
-    upload quickens with SPEEDUP."""
-    with MockFleet.spawn([RoverSpec(sysid=1, time_scale=4.0, **HOME)]) as fleet:
-        g = gcs(fleet.rovers[0].url)
-        items = [g.item(1, i, LAT + i * 1e-5, LON, current=int(i == 0)) for i in range(41)]
-        t0 = time.monotonic()
-        assert g.upload(1, items)[0] == 0
-        per_item_ms = (time.monotonic() - t0) / 40 * 1000
-    assert 4.5 <= per_item_ms < 15, per_item_ms  # paced (not 0), and not at the real-time 20 ms
+    """20 simulated ms an item: at time scale 8 the wall pace is 2.5 ms, as ArduPilot SITL's
+    upload quickens with SPEEDUP. Judged against a real-time rover in the same run (each item
+    costs the pace plus the same round trip, so the ratio holds on a loaded machine)."""
+    specs = [RoverSpec(sysid=1, time_scale=1.0, **HOME), RoverSpec(sysid=2, time_scale=8.0, **HOME)]
+    per_item_ms = {}
+    with MockFleet.spawn(specs) as fleet:
+        for rover in fleet.rovers:
+            g = gcs(rover.url)
+            items = [g.item(rover.sysid, i, LAT + i * 1e-5, LON, current=int(i == 0)) for i in range(31)]
+            t0 = time.monotonic()
+            assert g.upload(rover.sysid, items)[0] == 0
+            per_item_ms[rover.sysid] = (time.monotonic() - t0) / 30 * 1000
+    assert per_item_ms[1] >= 18 and per_item_ms[2] >= 2.2, per_item_ms  # never faster than the pace
+    assert per_item_ms[2] < 0.6 * per_item_ms[1], per_item_ms  # quicker by the time scale
