@@ -184,7 +184,7 @@ def cmd_run(args) -> int:
     t0 = time.monotonic()
     taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
              and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))
-    print(f"run: {len(sc.vehicles)} vehicles on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
+    print(f"run: {len(sc.vehicles)} vehicle{'s' if len(sc.vehicles) != 1 else ''} on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
           + (f" ({DEFAULT_COORDINATOR_PORT} is taken: another coordinator on this host?)" if taken else "")
           + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
           + (f", config {zenoh.config_file}" if zenoh.config_file else "")
