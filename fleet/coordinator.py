@@ -71,7 +71,10 @@ class CoordinatorConfig:
     status_timeout_s: float = 1.5
     assign_timeout_s: float = 15.0
     startup_timeout_s: float = 30.0
-    run_timeout_s: float = 300.0
+    run_timeout_s: float | None = 300.0
+    """The run ends ``timeout`` this long after the fleet is up; None: from the plans, three times the
+    newest plan's longest route at the vehicle model's speed (in wall seconds, by ``time_scale``) plus
+    60 s after it was adopted."""
     update_period_s: float = 0.2
     max_topups: int = 2
     vehicle_model: VehicleModel = VehicleModel()
@@ -94,6 +97,8 @@ class CoordinatorConfig:
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
                      "assign_timeout_s", "startup_timeout_s", "run_timeout_s", "update_period_s", "time_scale"):
+            if getattr(self, name) is None and name == "run_timeout_s":
+                continue
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0")
         if self.plan_iterations is not None and not self.plan_iterations >= 1:
@@ -159,6 +164,7 @@ class Coordinator:
         self._replan_error = ""
         self._t0_ns = time.monotonic_ns()
         self._start_ns = self._t0_ns
+        self._adopted_ns = self._t0_ns  # when the newest plan was adopted
         m = config.vehicle_model
         self.progress = ProgressMonitor(config.progress, speed_m_s=m.speed_m_s, clearance_m=m.clearance_m,
                                         robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
@@ -306,7 +312,6 @@ class Coordinator:
         pending = self._start()
         self._start_ns = time.monotonic_ns()
         topups = 0
-        deadline = self._start_ns + int(cfg.run_timeout_s * 1e9)
         next_update = 0
         next_progress = self._start_ns + int(PROGRESS_EVERY_S * 1e9)
         while True:
@@ -324,7 +329,7 @@ class Coordinator:
                 self._emit(Progress(coverage=round(t.coverage, 4), seen_cells=int((t.seen & t.target).sum()),
                                     target_cells=int(t.target.sum()), active=tuple(sorted(self.detector.alive())),
                                     elapsed_s=round((now - self._start_ns) / 1e9, 1)))
-            ended = self._ended(now, deadline)
+            ended = self._ended(now, self._deadline_ns())
             if ended:
                 return self._finish(ended)
             if pending:
@@ -339,6 +344,16 @@ class Coordinator:
                     return self._finish("incomplete")
                 topups += 1
                 pending += self._replan([], "topup")
+
+    def _deadline_ns(self) -> int:
+        """When the run times out (``run_timeout_s``, or from the newest plan when that is None)."""
+        cfg = self.config
+        if cfg.run_timeout_s is not None:
+            return self._start_ns + int(cfg.run_timeout_s * 1e9)
+        if not self.plans:
+            return self._start_ns + int(300e9)
+        drive_s = self.plans[-1].plan.makespan_m / cfg.vehicle_model.speed_m_s / cfg.time_scale
+        return self._adopted_ns + int((3.0 * drive_s + 60.0) * 1e9)
 
     def _ended(self, now: int, deadline: int) -> str:
         """The outcome if the run is over, else ""."""
@@ -489,6 +504,7 @@ class Coordinator:
     # -- planning and assigning -----------------------------------------------------------------
     def _adopt(self, outcome: PlanOutcome, reason: str, trigger=()) -> None:
         self.version += 1
+        self._adopted_ns = time.monotonic_ns()
         plan = outcome.plan
         pj = plan.to_json()
         pj.setdefault("stats", {})["version"] = self.version

@@ -17,6 +17,7 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     seed = 1
     # cell_m = 0.24                # plan a fine ROS map on coarser cells (as mtusp plan --cell)
     # time_scale = 5.0             # simulated s per wall s of the rovers (mock-fleet --time-scale, SITL SPEEDUP)
+    # run_timeout_s = 1800.0       # end "timeout" then (default: 3 x the newest plan's longest route + 60 s)
     [vehicle]                      # what the paths are made for; the upload sets the autopilot for it
     steering = "skid"              # skid (turns in place) or car (then turn_radius_m)
     speed_m_s = 1.0
@@ -82,7 +83,7 @@ class Scenario:
     replan_seconds: float = 0.5
     seed: int = 1
     status_timeout_s: float = 1.5
-    run_timeout_s: float = 600.0
+    run_timeout_s: float | None = None  # None: from the plans (fleet.coordinator.CoordinatorConfig)
     time_scale: float = 1.0             # simulated seconds per wall second of the rovers (progress windows)
     zenoh_listen: tuple[str, ...] | None = None  # None: not given (a default applies); (): listen nowhere
     zenoh_connect: tuple[str, ...] = ()
@@ -259,7 +260,7 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         replan_seconds=_get(planner, "replan_seconds", float, "planner.", 0.5),
         seed=_get(planner, "seed", int, "planner.", 1),
         status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", 1.5),
-        run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", 600.0),
+        run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", None),
         time_scale=_get(planner, "time_scale", float, "planner.", 1.0),
         zenoh_listen=_opt_tuple(_get(zen, "listen", list, "zenoh.", None)),
         zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),

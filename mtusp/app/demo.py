@@ -83,7 +83,7 @@ class DemoSettings:
     seed: int = 1
     plan_seconds: float = 2.0
     replan_seconds: float = 0.5
-    run_timeout_s: float = 120.0
+    run_timeout_s: float | None = None  # None: from the plans (three times the longest route, plus 60 s)
     status_timeout_s: float = 1.5
     flavour: str = "ardupilot"
     zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
