@@ -7,7 +7,7 @@ from mtusp.app import main
 
 def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
     out = tmp_path / "demo"
-    code = main(["demo", "--count", "2", "--kill", "ugv1", "--time-scale", "10", "--plan-seconds", "1",
+    code = main(["demo", "--count", "2", "--kill", "ugv1", "--time-scale", "15", "--plan-seconds", "1",
                  "--replan-seconds", "0.3", "--out-dir", str(out)])
     text = capsys.readouterr().out
     assert code == 0, text

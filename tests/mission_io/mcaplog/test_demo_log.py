@@ -19,7 +19,7 @@ def demo_run(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("demo")
     events = []
-    result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=8.0),
+    result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=15.0),
                                out, on_event=events.append)
     return result, outputs, events
 
