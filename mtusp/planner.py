@@ -410,7 +410,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     vehicles = []
     for vi, start in enumerate(start_xy):
         fin = (start, k + vi) if finish == "start" else None
-        wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin)
+        wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin, legs=inst.legs)
         vehicles.append(VehiclePlan(id=ids[vi], waypoints=wps, surveillance=marks))
     t_poly = time.monotonic()
     vehicles, undrivable = drive_paths(area, tuple(vehicles), model)

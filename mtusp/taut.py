@@ -37,18 +37,30 @@ def pull_taut(area: Area, anchor_xy: tuple[float, float], cells: np.ndarray) -> 
         k = j + 1
 
 
+LEG_CACHE_LIMIT = 200_000  # legs kept in a ``legs`` cache (a few points each)
+
+
 def build_polyline(area: Area, oracle: DistanceOracle, start_xy: tuple[float, float], start_node: int,
-                   route_nodes: list[int], finish: tuple[tuple[float, float], int] | None
-                   ) -> tuple[np.ndarray, tuple[int, ...]]:
-    """Waypoints (n, 2) from the exact start through ``route_nodes``, and the waypoint index of each node."""
+                   route_nodes: list[int], finish: tuple[tuple[float, float], int] | None,
+                   legs: dict | None = None) -> tuple[np.ndarray, tuple[int, ...]]:
+    """Waypoints (n, 2) from the exact start through ``route_nodes``, and the waypoint index of each node.
+
+    ``legs`` caches the taut legs between graph nodes across calls on one grid: every leg after
+    the first starts at its node's cell centre, so it is the same wherever it appears."""
     graph = oracle.graph
     points: list[tuple[float, float]] = [(float(start_xy[0]), float(start_xy[1]))]
     marks: list[int] = []
     prev = start_node
     stops = list(route_nodes) + ([finish[1]] if finish is not None else [])
     for k, node in enumerate(stops):
-        cells = grid_path(graph, int(oracle.nodes[prev]), int(oracle.nodes[node]), float(oracle.D[prev, node]))
-        points.extend(pull_taut(area, points[-1], cells))
+        a, b = int(oracle.nodes[prev]), int(oracle.nodes[node])
+        key = (a, b) if k > 0 and legs is not None else None  # the first leg starts at the exact start
+        leg = legs.get(key) if key is not None else None
+        if leg is None:
+            leg = pull_taut(area, points[-1], grid_path(graph, a, b, float(oracle.D[prev, node])))
+            if key is not None and len(legs) < LEG_CACHE_LIMIT:
+                legs[key] = leg
+        points.extend(leg)
         if k < len(route_nodes):
             marks.append(len(points) - 1)
         prev = node

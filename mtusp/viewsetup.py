@@ -18,7 +18,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
@@ -58,6 +58,9 @@ class ViewInstance:
     near: np.ndarray  # (K, M) each candidate's nearest candidates
     setup_s: float
     hubs: int = HUBS  # hubs asked for (a replay asks for as many)
+    legs: dict = field(default_factory=dict, compare=False, repr=False)
+    """Taut legs between graph nodes, (a, b) -> waypoints after a's cell centre, filled as plans are
+    built (:func:`mtusp.taut.build_polyline`): a replan's legs are mostly the first plan's."""
 
     @property
     def view_limit(self) -> int | None:

@@ -67,3 +67,19 @@ def test_segments_free_and_points_kept(seed, k, back):
     wps, marks = build_polyline(area, inst.oracle, start, inst.start_nodes[0], nodes, finish)
     _check(area, inst, start, nodes, wps, marks, start if back else None)
     assert len(marks) <= len(nodes)
+
+
+def test_the_leg_cache_gives_the_polylines_a_fresh_build_gives():
+    """A plan made again on a reused set-up (its legs cache filled by the first) has the same
+    waypoints, to the bit, as the first: cached legs are the legs a fresh build makes."""
+    import mtusp
+
+    area = mtusp.random_area((40, 40), 0.2, seed=3)
+    free = np.argwhere(area.free)
+    starts = [tuple(float(v) for v in area.cell_center(*free[i])) for i in (0, len(free) // 2, -1)]
+    first = mtusp.plan(area, starts, 6.0, time_limit_s=None, iterations=30, seed=2)
+    assert first.reuse is not None and len(first.reuse.legs) > 0
+    again = mtusp.plan(area, starts, 6.0, time_limit_s=None, iterations=30, seed=2, reuse=first.reuse)
+    for a, b in zip(first.plan.vehicles, again.plan.vehicles):
+        assert np.array_equal(np.asarray(a.waypoints), np.asarray(b.waypoints))
+        assert a.surveillance == b.surveillance
