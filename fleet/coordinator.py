@@ -96,11 +96,11 @@ class CoordinatorConfig:
 
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
-                     "assign_timeout_s", "startup_timeout_s", "run_timeout_s", "update_period_s", "time_scale"):
-            if getattr(self, name) is None and name == "run_timeout_s":
-                continue
+                     "assign_timeout_s", "startup_timeout_s", "update_period_s", "time_scale"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}={getattr(self, name)} must be > 0")
+        if self.run_timeout_s is not None and not self.run_timeout_s > 0:
+            raise ValueError(f"run_timeout_s={self.run_timeout_s} must be > 0 (or None: from the plans)")
         if self.plan_iterations is not None and not self.plan_iterations >= 1:
             raise ValueError(f"plan_iterations={self.plan_iterations} must be >= 1 (or None)")
 
@@ -559,7 +559,8 @@ class Coordinator:
         try:
             outcome = make_plan(self.area, PlanRequest(
                 vehicle_ids=tuple(survivors), starts_m=starts, sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha,
-                time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(),
+                time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish,
+                unseen=self.tracker.unseen(),
                 warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
                 vehicle=cfg.vehicle_model))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions

@@ -112,6 +112,28 @@ def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return a[0] < b[0] - _EPS or (a[0] <= b[0] + _EPS and a[1] < b[1] - _EPS)
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """What the local search reads off the routes, built once per change of them."""
+
+    edges: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # prev, next, route, position of next
+    stops: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # node, route, prev, next of each viewpoint
+    where: dict[int, tuple[int, int]]  # viewpoint -> (route, position in its seq)
+
+    @staticmethod
+    def of(st: "State") -> "_Layout":
+        seqs = [st.seq(v) for v in range(st.prob.n_vehicles)]
+        prev = np.array([x for s in seqs for x in s[:-1]], dtype=np.int64)
+        nxt = np.array([x for s in seqs for x in s[1:]], dtype=np.int64)
+        route = np.array([v for v, s in enumerate(seqs) for _ in s[1:]], dtype=np.int64)
+        pos = np.array([t for s in seqs for t in range(1, len(s))], dtype=np.int64)
+        # stop t of a seq (neither the start nor the end) sits between seq[t - 1] and seq[t + 1]
+        inner = [(s[t], v, s[t - 1], s[t + 1]) for v, s in enumerate(seqs) for t in range(1, len(s) - 1)]
+        stops = tuple(np.array([x[i] for x in inner], dtype=np.int64) for i in range(4))
+        where = {s[t]: (v, t) for v, s in enumerate(seqs) for t in range(1, len(s) - 1)}
+        return _Layout((prev, nxt, route, pos), stops, where)
+
+
 class State:
     """Routes, their lengths, the chosen viewpoints and the per-target view count (mutable)."""
 
@@ -127,7 +149,7 @@ class State:
         self.lengths = np.array([self.route_length(v) for v in range(prob.n_vehicles)], dtype=float)
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
         self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
-        self._cache: dict | None = None  # arrays derived from the routes (edges, stops), until a route changes
+        self._cache: _Layout | None = None  # read off the routes, until a route changes
 
     def copy(self) -> "State":
         other = State.__new__(State)
@@ -156,39 +178,22 @@ class State:
         v = self.prob.table.view(q)
         return v[self.count[v] == 1]
 
-    def _derived(self) -> dict:
+    def _derived(self) -> "_Layout":
         if self._cache is None:
-            prev, nxt, route, pos = [], [], [], []
-            where: dict[int, tuple[int, int]] = {}
-            for v in range(self.prob.n_vehicles):
-                s = self.seq(v)
-                prev.extend(s[:-1])
-                nxt.extend(s[1:])
-                route.extend([v] * (len(s) - 1))
-                pos.extend(range(1, len(s)))
-                for j, q in enumerate(self.routes[v]):
-                    where[q] = (v, j + 1)
-            prev_a, nxt_a, route_a, pos_a = (np.array(x, dtype=np.int64) for x in (prev, nxt, route, pos))
-            stop = pos_a < np.array([len(self.routes[v]) + 1 for v in route_a], dtype=np.int64) \
-                if len(route_a) else np.zeros(0, dtype=bool)  # edges that end at a viewpoint (not the end)
-            self._cache = {"edges": (prev_a, nxt_a, route_a, pos_a), "where": where,
-                           # every viewpoint in a route: (node, route, previous node, next node, index in route)
-                           "stops": (nxt_a[stop], route_a[stop], prev_a[stop],
-                                     np.concatenate([nxt_a[1:], [0]])[stop] if len(nxt_a) else nxt_a,
-                                     pos_a[stop] - 1)}
+            self._cache = _Layout.of(self)
         return self._cache
 
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Every place a viewpoint can go: (previous node, next node, route, position of the next)."""
-        return self._derived()["edges"]
+        return self._derived().edges
 
-    def stops(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Every viewpoint in a route: (node, route, previous node, next node, index in its route)."""
-        return self._derived()["stops"]
+    def stops(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Every viewpoint in a route: (node, route, previous node, next node)."""
+        return self._derived().stops
 
     def where(self, q: int) -> tuple[int, int]:
         """(route, position in its seq) of viewpoint q."""
-        return self._derived()["where"][q]
+        return self._derived().where[q]
 
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
@@ -292,9 +297,6 @@ class LocalSearch:
             if st.chosen[q]:
                 self._point(st, int(q))
 
-    def _where(self, st: State, q: int) -> tuple[int, int]:
-        return st.where(q)  # (route, position in seq)
-
     def _drops(self, st: State) -> bool:
         changed = False
         for v in range(self.prob.n_vehicles):
@@ -382,7 +384,7 @@ class LocalSearch:
         route changed and its new length) and the best is taken once.
         """
         D, prob = self.D, self.prob
-        a, i = self._where(st, q)
+        a, i = st.where(q)
         s = st.seq(a)
         la = st.lengths[a]
         prev, nxt, route, pos = st.edges()
@@ -393,8 +395,8 @@ class LocalSearch:
         # the edges that touch the stretch itself costed as infinite
         ks = np.arange(1, min(3, len(s) - 1 - i) + 1)
         if len(ks):
-            idx = i + ks - 1
-            f, l, p, n = s[i], np.array(s)[idx], s[i - 1], np.array(s)[i + ks]
+            sa = np.array(s)
+            f, l, p, n = s[i], sa[i + ks - 1], s[i - 1], sa[i + ks]
             hops = np.array([D[s[t], s[t + 1]] for t in range(i, i + len(ks) - 1)], dtype=float)
             inner = np.concatenate([[0.0], np.cumsum(hops)])[: len(ks)]
             rem = D[p, n] - D[p, f] - D[l, n] - inner
@@ -412,7 +414,7 @@ class LocalSearch:
                 st, a, i, j // width + 1, int(route[j % width]), int(pos[j % width]), bool(r[j // width, j % width])))
         p, n = s[i - 1], s[i + 1]
         # exchange with a viewpoint of another route
-        y, yb, yp, yn, _ = st.stops()
+        y, yb, yp, yn = st.stops()
         other = yb != a
         if other.any():
             y, yb, yp, yn = y[other], yb[other], yp[other], yn[other]

@@ -136,6 +136,12 @@ def _sight_template(reach: float) -> _SightTemplate:
                           np.concatenate(runs).astype(np.int64), starts)
 
 
+def _at_centre(u, v) -> np.ndarray:
+    """Whether grid coordinates (u, v) are a cell centre (where the sight template applies)."""
+    u, v = np.asarray(u, dtype=float), np.asarray(v, dtype=float)
+    return (np.abs(u - np.floor(u) - 0.5) < _EPS) & (np.abs(v - np.floor(v) - 0.5) < _EPS)
+
+
 def _visible_from_centre(free: np.ndarray, r0: int, c0: int, reach: float, mask: np.ndarray,
                          candidates: np.ndarray | None) -> None:
     """``visible_from`` for a viewer at the centre of cell (r0, c0), by the sight template."""
@@ -193,7 +199,7 @@ def visible_from(area: Area, point, sensor_range_m: float, candidates: np.ndarra
     c_hi = w if reach == np.inf else min(w, int(np.ceil(u0 + reach + 1)))
     if r_lo >= r_hi or c_lo >= c_hi:
         return mask
-    if reach <= _TEMPLATE_MAX_REACH and abs(u0 - np.floor(u0) - 0.5) < _EPS and abs(v0 - np.floor(v0) - 0.5) < _EPS:
+    if reach <= _TEMPLATE_MAX_REACH and _at_centre(u0, v0):
         _visible_from_centre(area.free, int(np.floor(v0)), int(np.floor(u0)), float(reach), mask, candidates)
         return mask
     window = area.free[r_lo:r_hi, c_lo:c_hi]
@@ -219,8 +225,7 @@ def seen_mask(area: Area, points, sensor_range_m: float, targets: np.ndarray | N
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     if len(pts):  # cell centres first (the sight template is fast); the union does not depend on the order
-        u, v = area.to_grid(pts[:, 0], pts[:, 1])
-        centre = (np.abs(np.asarray(u) - np.floor(u) - 0.5) < _EPS) & (np.abs(np.asarray(v) - np.floor(v) - 0.5) < _EPS)
+        centre = _at_centre(*area.to_grid(pts[:, 0], pts[:, 1]))
         pts = np.concatenate([pts[centre], pts[~centre]])
     todo = area.free.copy() if targets is None else (targets & area.free)
     seen = np.zeros(area.shape, dtype=bool)
@@ -272,13 +277,11 @@ class VerificationReport:
 def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targets: np.ndarray,
            unreachable_cells: int = 0) -> VerificationReport:
     """Check waypoint paths: every segment free, every ``targets`` cell seen from some waypoint."""
+    from mtusp.swept import padded_blocked, pairs_free
+
     blocked: list[tuple[str, int]] = []
     outside: list[tuple[str, int]] = []
-    grid_blocked = None
-    if any(len(np.asarray(w).reshape(-1, 2)) >= 2 for w in paths.values()):
-        from mtusp.swept import padded_blocked
-
-        grid_blocked = padded_blocked(area.free)
+    grid_blocked = padded_blocked(area.free)
     for vid, wps in paths.items():
         wps = np.asarray(wps, dtype=float).reshape(-1, 2)
         for k, (x, y) in enumerate(wps):
@@ -287,11 +290,8 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
             if not (0 <= r < area.height and 0 <= c < area.width and area.free[r, c]):
                 outside.append((vid, k))
         if len(wps) >= 2:  # every segment at once, by the same rule as segment_free
-            from mtusp.swept import padded_blocked, pairs_free
-
-            u, v = area.to_grid(wps[:, 0], wps[:, 1])
-            uv = np.stack([np.asarray(u, dtype=float), np.asarray(v, dtype=float)], axis=1)
-            ok = pairs_free(grid_blocked if grid_blocked is not None else padded_blocked(area.free), uv[:-1], uv[1:])
+            uv = np.stack([np.asarray(t, dtype=float) for t in area.to_grid(wps[:, 0], wps[:, 1])], axis=1)
+            ok = pairs_free(grid_blocked, uv[:-1], uv[1:])
             blocked.extend((vid, int(k)) for k in np.flatnonzero(~ok))
     allpts = np.concatenate([np.asarray(w, dtype=float).reshape(-1, 2) for w in paths.values()]) \
         if paths else np.zeros((0, 2))

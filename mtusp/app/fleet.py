@@ -21,7 +21,8 @@ def register(sub) -> None:
                    help="sensor range in metres, as mtusp plan --range (default 8)")
     d.add_argument("--alpha", type=float, default=1.0, metavar="A", help="makespan/total trade-off (default 1)")
     d.add_argument("--speed", type=float, default=2.0, metavar="M_S", help="rover speed, m/s (default 2)")
-    d.add_argument("--time-scale", type=float, default=5.0, metavar="K", help="simulated seconds per wall second (default 5)")
+    d.add_argument("--time-scale", type=float, default=5.0, metavar="K",
+                   help="simulated seconds per wall second (default 5)")
     d.add_argument("--kill", default="auto", metavar="ID",
                    help="rover to drop out (default: ugv2, none with a single rover); 'none' for no dropout")
     d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
@@ -184,7 +185,8 @@ def cmd_run(args) -> int:
     t0 = time.monotonic()
     taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
              and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))
-    print(f"run: {len(sc.vehicles)} vehicle{'s' if len(sc.vehicles) != 1 else ''} on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
+    n = len(sc.vehicles)
+    print(f"run: {n} vehicle{'s' if n != 1 else ''} on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
           + (f" ({DEFAULT_COORDINATOR_PORT} is taken: another coordinator on this host?)" if taken else "")
           + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
           + (f", config {zenoh.config_file}" if zenoh.config_file else "")

@@ -8,7 +8,7 @@ import sys
 import threading
 from pathlib import Path
 
-from mtusp.app.argtypes import positive  # noqa: E402
+from mtusp.app.argtypes import positive
 
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 

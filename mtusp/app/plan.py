@@ -8,6 +8,8 @@ import math
 import sys
 from pathlib import Path
 
+from mtusp.app.argtypes import positive
+
 
 def _point(text: str) -> tuple[float, float]:
     try:
@@ -26,8 +28,6 @@ def _range(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of metres (or 'inf')") from None
     return value
 
-
-from mtusp.app.argtypes import positive  # noqa: E402
 
 MAX_SECONDS = 86_400.0  # a day: beyond, a typo, not a budget
 
@@ -84,7 +84,7 @@ def register(sub) -> None:
                                                                     "cover and routes as GeoJSON) to an MCAP file")
     p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
                    help="WGS84 position of the map frame's origin, for --log's GeoJSON layers")
-    p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
+    p.add_argument("--bearing", type=float, default=None, metavar="DEG",
                    help="compass bearing of the map's x axis, with --origin (default 90: east)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
@@ -107,12 +107,12 @@ def run(args) -> int:
     if args.origin is not None and not args.log:
         raise ValueError("--origin places the map for --log's GeoJSON layers; without --log it would do nothing "
                          "(add --log plan.mcap, or drop --origin)")
-    if args.bearing != 90.0 and args.origin is None:
+    if args.bearing is not None and args.origin is None:
         raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
     if args.origin is not None:
         from mission_io.geodesy import parse_origin
 
-        frame = parse_origin(args.origin, args.bearing)
+        frame = parse_origin(args.origin, 90.0 if args.bearing is None else args.bearing)
 
     from mtusp.app.outputs import OutputSet, check_distinct, check_target
 

@@ -107,6 +107,12 @@ class Run:
         if self.spy is not None:
             self.spy.close()
 
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()  # its spy session: a left-open session's callback thread holds the interpreter
+
 
 @contextmanager
 def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
@@ -129,14 +135,12 @@ def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
             settings.update(overrides)
             survey = Survey(area, FRAME, vehicles, CoordinatorConfig(**settings), tmp_path,
                             zenoh=ZenohSettings(listen=(loopback_endpoint(),), lease_ms=lease_ms))
-            run = Run(survey, mocks.rovers, ids)
-            survey.coordinator.bus.subscribe(run.on_event)
-            survey.start_bridges()
-            yield run
+            with Run(survey, mocks.rovers, ids) as run:
+                survey.coordinator.bus.subscribe(run.on_event)
+                survey.start_bridges()
+                yield run
         finally:
             if survey is not None:
-                if "run" in locals():
-                    run.close()
                 survey.close()
             for r in mocks.rovers:
                 r.resume()
@@ -343,14 +347,11 @@ def test_rooms_cut_off_by_the_loss_are_reported_not_replanned_forever(tmp_path):
         vehicles = [VehicleEntry(f"ugv{r.sysid}", r.url, r.sysid) for r in mocks.rovers]
         cfg = CoordinatorConfig(sensor_range_m=4.0, plan_seconds=0.5, replan_seconds=0.2, run_timeout_s=60.0)
         with Survey(rooms, FRAME, vehicles, cfg, tmp_path, mcap=False) as survey:
-            run = Run(survey, mocks.rovers, ["ugv1", "ugv2"])
-            try:
+            with Run(survey, mocks.rovers, ["ugv1", "ugv2"]) as run:
                 survey.coordinator.bus.subscribe(run.on_event)
                 run.after_route_fraction("ugv2", 0.1, lambda: run.kill("ugv2"))
                 survey.start_bridges()
                 result = survey.run()
-            finally:
-                run.close()  # its spy session (a left-open session's callback thread holds the interpreter)
     assert result.outcome == "incomplete", result.message
     assert result.unreachable_cells == 0 and result.unseen_cells > 0
     assert f"{result.unseen_cells} of them cannot be reached by any surviving rover" in result.message

@@ -72,8 +72,6 @@ def test_events_and_plans_go_out_as_json(link_and_peer):
             for k in (keys.EVENTS, keys.PLAN)]
     try:
         # the subscriptions have reached the link once a probe declared after them does (in order)
-        import threading
-
         routed = threading.Event()
         probe = peer.declare_subscriber("probe/route", lambda s: routed.set())
         deadline = time.monotonic() + 20
