@@ -82,12 +82,13 @@ def test_events_and_plans_go_out_as_json(link_and_peer):
         ev = VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=1.0)
         link.publish_event(ev)
         link.publish_plan(version=3, reason="dropout", plan_json={"vehicles": []})
-        (k1, p1), (k2, p2) = got.wait(2)
+        received = dict(got.wait(2))  # by key: each subscriber's callback runs on its own thread
     finally:
         for s in subs:
             s.undeclare()
-    assert k1 == keys.EVENTS and event_from_json(p1) == ev
-    assert k2 == keys.PLAN and json.loads(p2) == {"version": 3, "reason": "dropout", "plan": {"vehicles": []}}
+    assert sorted(received) == sorted([keys.EVENTS, keys.PLAN])
+    assert event_from_json(received[keys.EVENTS]) == ev
+    assert json.loads(received[keys.PLAN]) == {"version": 3, "reason": "dropout", "plan": {"vehicles": []}}
 
 
 def test_a_closed_link_publishes_nothing_and_closes_twice():
