@@ -219,11 +219,24 @@ class State:
 
 def _others_max(lengths: np.ndarray, a: int) -> np.ndarray:
     """For each route b, the longest route other than a and b."""
-    order = [int(i) for i in np.argsort(-lengths, kind="stable") if i != a][:2]
-    out = np.full(len(lengths), lengths[order[0]] if order else 0.0)
-    if order:
-        out[order[0]] = lengths[order[1]] if len(order) > 1 else 0.0
+    n = len(lengths)
+    if n < 2:
+        return np.zeros(n)
+    rest = lengths.copy()
+    rest[a] = -np.inf
+    first = int(np.argmax(rest))            # the first of equal longest, as a stable sort gives it
+    out = np.full(n, lengths[first])
+    if n > 2:
+        rest[first] = -np.inf
+        out[first] = lengths[int(np.argmax(rest))]
+    else:
+        out[first] = 0.0
     return out
+
+
+def _repeat(row: np.ndarray, times: int) -> np.ndarray:
+    """``row`` repeated ``times`` times end to end (``np.tile`` of a 1-D array, without its overhead)."""
+    return np.broadcast_to(row, (times, len(row))).ravel()
 
 
 def _best(lengths: np.ndarray, alpha: float, a: int, new_a: np.ndarray, b: np.ndarray,
@@ -408,7 +421,7 @@ class LocalSearch:
             ins = np.where(touches, _BARRED, np.minimum(fwd, rev))
             width = len(prev)
             new_a = np.where(mine[None, :], la + rem[:, None] + ins, la + rem[:, None])
-            blocks.append((new_a.ravel(), np.tile(route, len(ks)), (st.lengths[route][None, :] + ins).ravel()))
+            blocks.append((new_a.ravel(), _repeat(route, len(ks)), (st.lengths[route][None, :] + ins).ravel()))
             kinds.append(lambda j, width=width: f"or-opt {j // width + 1}")
             decoders.append(lambda j, width=width, r=(rev < fwd): self._relocate_action(
                 st, a, i, j // width + 1, int(route[j % width]), int(pos[j % width]), bool(r[j // width, j % width])))
@@ -427,7 +440,7 @@ class LocalSearch:
         cand = prob.near[q]
         cand = cand[~st.chosen[cand]]
         if len(own):
-            cand = cand[prob.table.dense[np.ix_(cand, own)].all(axis=1)]
+            cand = cand[prob.table.dense[cand[:, None], own].all(axis=1)]
         if len(cand):
             rem = D[p, n] - D[p, q] - D[q, n]
             new_a = la + rem + D[p, cand] - D[p, n] + D[cand, n]
@@ -436,9 +449,9 @@ class LocalSearch:
             kinds.append("replace")
             beside = (route == a) & ((pos == i) | (pos == i + 1))  # next to q: that is "in its place"
             if not beside.all():
-                ins = D[np.ix_(cand, prev)] + D[np.ix_(cand, nxt)] - D[prev, nxt][None, :]
+                ins = D[cand[:, None], prev] + D[cand[:, None], nxt] - D[prev, nxt][None, :]
                 ins = np.where(beside[None, :], _BARRED, ins).ravel()
-                flat_rt = np.tile(route, len(cand))
+                flat_rt = _repeat(route, len(cand))
                 blocks.append((np.where(flat_rt == a, la + rem + ins, la + rem), flat_rt, st.lengths[flat_rt] + ins))
                 width = len(prev)
                 kinds.append("replace elsewhere")
@@ -521,7 +534,7 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
                 raise RuntimeError("a target no candidate sees (the view table should prevent this)")
             return
         prev, nxt, route, pos = st.edges()
-        ins = D[np.ix_(cand, prev)] + D[np.ix_(cand, nxt)] - D[prev, nxt][None, :]
+        ins = D[cand[:, None], prev] + D[cand[:, None], nxt] - D[prev, nxt][None, :]
         new_len = st.lengths[route][None, :] + ins
         worst = st.lengths.max()
         over = np.maximum(new_len - worst, 0.0)

@@ -212,3 +212,17 @@ def test_a_replan_with_reuse_leaves_out_what_the_survivors_cannot_reach():
     assert again.reuse is first.reuse
     assert again.report.ok, again.report.summary()
     assert again.report.unreachable_cells == 10 * 9 and again.report.target_cells == 10 * 10
+
+
+def test_others_max_is_the_longest_route_besides_a_and_b():
+    """``_others_max`` against its definition, ties included (equal lengths are common: empty routes)."""
+    from mtusp.viewsearch import _others_max
+
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        n = int(rng.integers(1, 9))
+        lengths = rng.integers(0, 4, size=n).astype(float) * 10.0
+        a = int(rng.integers(n))
+        got = _others_max(lengths, a)
+        want = [max([lengths[k] for k in range(n) if k not in (a, b)], default=0.0) for b in range(n)]
+        assert got.tolist() == want, (lengths, a)
