@@ -51,7 +51,8 @@ class AssignmentRpc:
             reply, error = _read_reply(handler)
             if reply is not None and reply.ok and reply.plan_version == a.plan_version:
                 self.publish(AssignmentHeld(vehicle=a.vehicle, version=a.plan_version, items=reply.items,
-                                            upload_ms=round(reply.upload_ns / 1e6, 1)))
+                                            upload_ms=round(reply.upload_ns / 1e6, 1),
+                                            first_items=reply.first_items or reply.items))
             else:
                 error = reply.error if reply is not None and reply.error else error
                 self.publish(AssignmentFailed(vehicle=a.vehicle, version=a.plan_version, error=error,

@@ -7,7 +7,9 @@ publishes a :class:`~fleet.records.VehicleStatus` on
 raw MAVLink frames on ``mtusp/fleet/<v>/mavlink`` (for the log), and serves
 mission assignments on ``mtusp/fleet/<v>/mission``: upload through
 ``mission_io`` (verified), optionally start, then reply with an
-:class:`~fleet.records.AssignmentReply`.
+:class:`~fleet.records.AssignmentReply`. A long mission for a skid-steered
+ArduPilot rover goes up as a first window, the rover starts on it, and the
+whole mission follows while it drives (:mod:`fleet.window`).
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ import struct
 import threading
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 from fleet import keys
 from fleet.errors import FleetError, RecordError
 from fleet.records import Assignment, AssignmentReply, VehicleStatus
+from fleet.window import first_items
 from fleet.zconfig import ZenohSettings, open_session
 
 log = logging.getLogger(__name__)
@@ -68,6 +72,9 @@ class BridgeConfig:
     are set as it needs (``mission_io.navsettings``); None leaves them alone."""
     keep_params: bool = False
     """With a vehicle model: change no parameter, log a warning for each one that differs."""
+    first_window: bool = True
+    """A long mission of a skid ArduPilot rover goes up as a first window and the rest while it
+    drives (:mod:`fleet.window`); False: every mission goes up whole before the start."""
 
     def __post_init__(self) -> None:
         keys.check_vehicle_id(self.vehicle)
@@ -92,6 +99,7 @@ class _State:
         self.last_seq = -1
         self.waypoint_reached = -1
         self.finished = False
+        self.mission_items = 0              # items of plan_version the rover holds (fewer while the rest goes up)
 
 
 class VehicleBridge:
@@ -250,7 +258,7 @@ class VehicleBridge:
             return VehicleStatus(
                 vehicle=self.config.vehicle, sysid=self.config.sysid, time_ns=time.time_ns(),
                 plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
-                mission_finished=st.finished, last_heartbeat_ns=st.last_heartbeat_ns,
+                mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
                 heartbeat_fresh=self._heartbeat_fresh(), **st.fields,
             )
 
@@ -268,12 +276,15 @@ class VehicleBridge:
                     break
                 self._reply(query, AssignmentReply(self.config.vehicle, -1, False, error="superseded"))
                 query = nxt
+            rest = None
             try:
-                reply = self._assign(query)
+                reply, rest = self._assign(query)
             except Exception as exc:  # any failure goes back to the coordinator, named
                 log.exception("assignment failed")
                 reply = AssignmentReply(self.config.vehicle, -1, False, error=f"{type(exc).__name__}: {exc}")
             self._reply(query, reply)
+            if rest is not None:
+                rest()
 
     def _reply(self, query, reply: AssignmentReply) -> None:
         try:
@@ -283,8 +294,11 @@ class VehicleBridge:
         finally:
             query.drop()
 
-    def _assign(self, query) -> AssignmentReply:
+    def _assign(self, query) -> tuple[AssignmentReply, Callable[[], None] | None]:
+        """Upload (verified) and start the assignment's mission, or its first window of it
+        (:mod:`fleet.window`); the reply, and what uploads the rest while the rover drives."""
         from mission_io import plan_to_missions, start_mission, upload_mission
+        from mission_io.items import Mission
         from mission_io.protocol import hold_if_driving
 
         cfg = self.config
@@ -294,22 +308,30 @@ class VehicleBridge:
             raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
         t0 = time.monotonic_ns()
         mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
+        wmap, last = waypoint_map(mission, len(a.waypoints_xy))
+        model = cfg.vehicle_model
+        first = len(mission.items) if not cfg.first_window else first_items(
+            len(mission.items), wmap, a.waypoints_xy, flavour=cfg.flavour,
+            steering=getattr(model, "steering", None), speed_m_s=getattr(model, "speed_m_s", None))
+        head = mission if first == len(mission.items) else Mission(
+            mission.vehicle_id, mission.flavour, mission.items[:first], mission.home, home_alt_m=mission.home_alt_m)
         with self._state.lock:  # until the new mission is in, reached items map to nothing
             self._state.waypoint_of_seq = {}
             self._state.last_seq = -1
+            self._state.mission_items = 0
         self._apply_nav(a)
         held = hold_if_driving(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
                                flavour=cfg.flavour)
-        upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
+        upload_mission(self._link, cfg.sysid, head, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
                        vehicle=cfg.vehicle)
-        wmap, last = waypoint_map(mission, len(a.waypoints_xy))
         with self._state.lock:
             st = self._state
             st.plan_version = a.plan_version
-            st.waypoint_of_seq = wmap
+            st.waypoint_of_seq = wmap   # of the whole mission: "finished" is its last item, not the window's
             st.last_seq = last
             st.waypoint_reached = -1
             st.finished = False
+            st.mission_items = len(head.items)
             st.fields.pop("mission_item_reached", None)
         started = False
         if a.start or held:  # a rover held for the replacement drives on, from item 1
@@ -318,11 +340,54 @@ class VehicleBridge:
             started = True
         self.uploads += 1
         dt = time.monotonic_ns() - t0
-        log.info("%s: plan v%d uploaded (%d items) in %.0f ms", cfg.vehicle, a.plan_version,
-                 len(mission.items), dt / 1e6)
-        return AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items),
-                               started=started, upload_ns=dt)
+        if head is mission:
+            log.info("%s: plan v%d uploaded (%d items) in %.0f ms", cfg.vehicle, a.plan_version,
+                     len(mission.items), dt / 1e6)
+        else:
+            log.info("%s: plan v%d: first %d of %d items uploaded in %.0f ms; the rest goes up while it drives",
+                     cfg.vehicle, a.plan_version, first, len(mission.items), dt / 1e6)
+        reply = AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items), started=started,
+                                upload_ns=dt, first_items=len(head.items))
+        rest = None if head is mission else (lambda: self._extend(mission, a.plan_version, first, started))
+        return reply, rest
 
+    def _extend(self, mission, version: int, first: int, started: bool) -> None:
+        """Upload the whole of ``mission`` (verified) over its first ``first`` items while the rover
+        drives them. A newer assignment waiting drops it (that one holds the rover and replaces
+        the mission). A rover that reached the window's end before the rest was in stops there
+        ("Mission Complete"): it is started again from the first item it lacked."""
+        from mission_io import start_mission, upload_mission
+
+        cfg = self.config
+        t0 = time.monotonic_ns()
+        for attempt in (1, 2, 3):
+            if not self._jobs.empty() or self._stop.is_set():
+                log.info("%s: plan v%d: the rest of the mission is not uploaded: a newer assignment waits",
+                         cfg.vehicle, version)
+                return
+            try:
+                upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3,
+                               verify=True, vehicle=cfg.vehicle, on_failure="leave")
+                break
+            except Exception as exc:  # the rover drives what it has; the stall monitor sees it stop
+                level = logging.ERROR if attempt == 3 else logging.WARNING
+                log.log(level, "%s: plan v%d: uploading the rest of the mission failed (attempt %d of 3): %s",
+                        cfg.vehicle, version, attempt, exc)
+                if attempt == 3:
+                    return
+        with self._state.lock:
+            if self._state.plan_version != version:
+                return
+            self._state.mission_items = len(mission.items)
+            reached = self._state.fields.get("mission_item_reached", -1)
+            current = self._state.fields.get("mission_seq_current", -1)
+        stopped = reached >= first - 1 and current <= first - 1
+        log.info("%s: plan v%d: all %d items in after %.0f ms of driving%s", cfg.vehicle, version,
+                 len(mission.items), (time.monotonic_ns() - t0) / 1e6,
+                 "; it had stopped at the end of the first items: started again" if stopped and started else "")
+        if stopped and started:
+            start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
+                          flavour=cfg.flavour, first_item=first)
 
     def _command(self, query) -> None:
         """A :class:`fleet.commands.SkipCommand`: make the mission item of its waypoint current."""
@@ -414,6 +479,9 @@ def add_arguments(parser) -> None:
                              "speed_m_s): the rover's navigation parameters are set for it before each upload")
     parser.add_argument("--keep-params", action="store_true",
                         help="with --vehicle-model: change no parameter, warn where they differ")
+    parser.add_argument("--whole-missions", action="store_true",
+                        help="upload every mission whole before the start (default: a long mission of a skid "
+                             "ArduPilot rover starts on its first items and the rest follows while it drives)")
     add_zenoh_arguments(parser)
 
 
@@ -427,7 +495,8 @@ def config_from_args(args) -> BridgeConfig:
                         flavour=args.flavour, status_hz=args.status_hz,
                         heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
                         forward_mavlink=not args.no_forward_mavlink, zenoh=settings_from_args(args),
-                        vehicle_model=_vehicle_model_arg(args.vehicle_model), keep_params=args.keep_params)
+                        vehicle_model=_vehicle_model_arg(args.vehicle_model), keep_params=args.keep_params,
+                        first_window=not args.whole_missions)
 
 
 def _vehicle_model_arg(text: str | None):
@@ -456,6 +525,8 @@ def command_line(cfg: BridgeConfig) -> list[str]:
         import json
 
         args += ["--vehicle-model", json.dumps(cfg.vehicle_model.to_json(), separators=(",", ":"))]
+    if not cfg.first_window:
+        args.append("--whole-missions")
     if cfg.keep_params:
         args.append("--keep-params")
     return args + cfg.zenoh.to_args()

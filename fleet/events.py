@@ -86,13 +86,16 @@ class AssignmentSent(FleetEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class AssignmentHeld(FleetEvent):
-    """The bridge uploaded, verified and started the vehicle's mission of plan ``version``."""
+    """The bridge uploaded, verified and started the vehicle's mission of plan ``version``
+    (``first_items`` of its ``items`` before the start: the rest goes up while it drives,
+    :mod:`fleet.window`)."""
 
     kind: ClassVar[str] = "assigned"
     vehicle: str
     version: int
     items: int
     upload_ms: float
+    first_items: int = 0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -41,7 +41,9 @@ class VehicleStatus:
 
     ``x_m``/``y_m`` are in the map frame (None until the first position);
     ``waypoint_reached`` is the highest index into the waypoints of mission
-    ``plan_version`` the rover has reached (-1: none yet).
+    ``plan_version`` the rover has reached (-1: none yet). ``mission_items``: how
+    many items of that mission the rover holds as far as the bridge knows (fewer than
+    the whole while the rest goes up behind a first window, :mod:`fleet.window`).
     """
 
     vehicle: str
@@ -62,6 +64,7 @@ class VehicleStatus:
     mission_item_reached: int = -1
     waypoint_reached: int = -1
     mission_finished: bool = False
+    mission_items: int = 0
     plan_version: int = 0
     last_heartbeat_ns: int = 0
     heartbeat_fresh: bool = False
@@ -144,6 +147,9 @@ class AssignmentReply:
     started: bool = False
     error: str = ""
     upload_ns: int = 0
+    first_items: int = 0
+    """How many of the ``items`` the rover held when it started: all of them, or a first window
+    (the rest is uploaded while it drives, :mod:`fleet.window`). 0: not said (an older bridge)."""
     time_ns: int = field(default_factory=time.time_ns)
 
     def to_json(self) -> bytes:

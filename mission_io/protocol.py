@@ -267,13 +267,17 @@ def _command(link: MavLink, sysid: int, compid: int, who: str, step: str, comman
 
 def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
                   vehicle: str | None = None, flavour: str | None = None,
-                  heartbeat_timeout_s: float = 3.0) -> None:
-    """Start the vehicle's mission from its first item, each step acknowledged.
+                  heartbeat_timeout_s: float = 3.0, first_item: int = 1) -> None:
+    """Start the vehicle's mission from its first item (ArduPilot: from ``first_item``), each
+    step acknowledged.
 
-    ArduPilot: mode HOLD, current item 1, arm, mode AUTO, MISSION_START (a rover already in AUTO
-    would otherwise not restart a newly uploaded mission). PX4: arm, AUTO.MISSION, MISSION_START.
+    ArduPilot: mode HOLD, current item ``first_item`` (1: the first after the home), arm, mode
+    AUTO, MISSION_START (a rover already in AUTO would otherwise not restart a newly uploaded
+    mission). PX4: arm, AUTO.MISSION, MISSION_START.
     """
     _check_timing(timeout_s, retries)
+    if not isinstance(first_item, int) or first_item < 1:
+        raise MissionInputError(f"first_item={first_item!r} must be an integer >= 1 (0 is the home)")
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "start", heartbeat_timeout_s)
@@ -290,8 +294,8 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
             # is at. HOLD, current item 1 (0 is home), then AUTO starts the new mission from its top.
             hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_HOLD))
             _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, hold, timeout_s, retries)
-            _command(link, sysid, compid, who, "set current item 1", _M.MAV_CMD_DO_SET_MISSION_CURRENT, (1.0,),
-                     timeout_s, retries)
+            _command(link, sysid, compid, who, f"set current item {first_item}", _M.MAV_CMD_DO_SET_MISSION_CURRENT,
+                     (float(first_item),), timeout_s, retries)
         _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
         _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, mode, timeout_s, retries)
         _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)

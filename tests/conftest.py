@@ -7,6 +7,9 @@ therefore checked for threads it started and did not end (it fails, naming
 them and where they stand), and if any such thread is still alive when pytest
 is done, the process is ended with pytest's own exit status after the threads'
 stacks are written to stderr.
+
+The suite runs on two pytest-xdist workers (``-n 2 --dist loadgroup`` in pyproject.toml);
+``-n 0`` runs it in one process.
 """
 
 from __future__ import annotations
@@ -51,6 +54,15 @@ def _no_leaked_threads():
     if left:
         pytest.fail(f"the test left {len(left)} non-daemon thread(s) running, which would hold the "
                     f"interpreter at exit:\n{_describe(left)}", pytrace=False)
+
+
+def pytest_collection_modifyitems(config, items):
+    """With pytest-xdist (``-n 2``, the default in pyproject.toml): every test on ArduPilot SITL
+    runs on one worker, one after another (each SITL at SPEEDUP 10 wants a core of its own)."""
+    sitl = os.path.join(os.path.dirname(__file__), "sitl") + os.sep
+    for item in items:
+        if str(item.path).startswith(sitl):
+            item.add_marker(pytest.mark.xdist_group("sitl"))
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -187,7 +187,9 @@ class _Killer:
 def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tuple[RunResult, SurveyOutputs]:
     """Run the demo; returns the result and where the files are."""
     import mtusp.maps
+    from fleet.errors import FleetError
     from fleet.mock import MockFleet, RoverSpec
+    from fleet.zconfig import loopback_endpoint
     from mission_io.geodesy import GeoFrame
 
     area = mtusp.maps.read_map(mtusp.maps.bundled_map(settings.map))
@@ -208,7 +210,16 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
     with MockFleet.spawn(specs, transport="udp") as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None
-        survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
+        try:
+            survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
+        except FleetError as exc:
+            # The port was free when it was chosen; another program (a second demo) took it since.
+            if zenoh is None or "Address already in use" not in str(exc):
+                raise
+            zenoh = ZenohSettings(listen=(loopback_endpoint(),))
+            log.warning("%s was taken since it was chosen: the coordinator listens on %s instead",
+                        settings.zenoh_listen, zenoh.listen[0])
+            survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
         killer = _Killer(settings, survey, dict(zip(ids, fleet.rovers)))
 
         def relay(ev):

@@ -72,7 +72,11 @@ def _printer(t0: float):
             print(f"{t} plan v{ev.version} ({ev.reason}) for {', '.join(ev.vehicles)} in {ev.plan_s:.2f} s"
                   + (f", makespan {ev.makespan:.1f} m" if ev.makespan is not None else ""))
         elif isinstance(ev, e.AssignmentHeld):
-            print(f"{t}   {ev.vehicle} holds plan v{ev.version} ({ev.items} items, upload {ev.upload_ms:.0f} ms)")
+            if ev.first_items and ev.first_items < ev.items:
+                print(f"{t}   {ev.vehicle} holds plan v{ev.version} (first {ev.first_items} of {ev.items} items, "
+                      f"upload {ev.upload_ms:.0f} ms; the rest while it drives)")
+            else:
+                print(f"{t}   {ev.vehicle} holds plan v{ev.version} ({ev.items} items, upload {ev.upload_ms:.0f} ms)")
         elif isinstance(ev, e.AssignmentFailed):
             print(f"{t}   {ev.vehicle}: assignment v{ev.version} failed: {ev.error}")
         elif isinstance(ev, FaultInjected):

@@ -127,7 +127,8 @@ def _silent_udp_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.mark.parametrize("url", [f"tcp:127.0.0.1:{_refused_tcp_port()}", f"udpout:127.0.0.1:{_silent_udp_port()}"])
+@pytest.mark.parametrize("url", [f"tcp:127.0.0.1:{_refused_tcp_port()}", f"udpout:127.0.0.1:{_silent_udp_port()}"],
+                         ids=["tcp-refused", "udp-silent"])  # fixed ids: each xdist worker picks its own ports
 def test_a_vehicle_not_reached_is_exit_1_for_upload_and_download_alike(url, tmp_path, capsys):
     """A refused TCP connection and a silent UDP peer are the same fault for the user: not reached."""
     rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}",

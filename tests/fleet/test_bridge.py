@@ -130,3 +130,55 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     r = [x for x in session.get(keys.mission("ugv7"), payload=bad.to_json(), timeout=5.0)][0]
     back = AssignmentReply.from_json(r.ok.payload.to_bytes())
     assert not back.ok and "sent to bridge 'ugv7'" in back.error
+
+
+def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_while_it_drives(tmp_path):
+    """fleet.window through the bridge: the reply comes after the first window (verified and started),
+    the status counts the rover's items up to the whole mission, and the rover drives every
+    waypoint in order to the end."""
+    from fleet.mock import MockFleet, RoverSpec
+    from fleet.window import first_items
+    from fleet.bridge import waypoint_map
+    from mission_io import MavLink, plan_to_missions
+    from mission_io.protocol import download_mission
+    from mtusp.vehicle import VehicleModel
+
+    model = VehicleModel(steering="skid", speed_m_s=2.0)
+    wps = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k in range(40)]  # bends < WP_PIVOT_ANGLE
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                    time_scale=10.0)]) as fleet:
+        rover = fleet.rovers[0]
+        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                           zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=model)
+        watch = Watch(session, "ugv7")
+        bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+        try:
+            assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+            a = Assignment("ugv7", 5, wps, surveillance=(10, 39), reason="test", sensor_range_m=5.0)
+            mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
+            wmap, _ = waypoint_map(mission, len(wps))
+            expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering="skid", speed_m_s=2.0)
+            assert expect < len(mission.items)
+            replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=20.0)]
+            reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+            assert reply.ok and reply.started and reply.items == len(mission.items)
+            assert reply.first_items == expect
+            assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_items == len(mission.items), 30)
+            assert watch.wait(lambda: watch.last().mission_finished, 60)
+            with watch.cond:
+                mine = [s for _, s in watch.statuses if s.plan_version == 5]
+            counts = [s.mission_items for s in mine]
+            # the first window (if a status caught it: the rest takes 0.1 s at this time scale), then the whole
+            assert set(counts) <= {expect, len(mission.items)} and counts == sorted(counts), counts
+            reached = [s.waypoint_reached for s in mine]
+            assert reached == sorted(reached) and reached[-1] == len(wps) - 1
+            with MavLink(rover.url, source_system=254) as link:
+                link.wait_heartbeat(7, timeout=5)
+                got = download_mission(link, 7)
+            assert len(got.items) == len(mission.items)
+        finally:
+            bridge.close()
+            session.close()

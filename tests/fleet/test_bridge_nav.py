@@ -42,8 +42,9 @@ def rig(tmp_path):
         bridges = []
         try:
             for rover, vid in zip(fleet.rovers, ("ugv7", "ugv8")):
+                # whole missions: the replacement below must go up in HOLD from its first item to its last
                 cfg = BridgeConfig(vid, rover.url, rover.sysid, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
-                                   zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=SKID)
+                                   zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=SKID, first_window=False)
                 bridges.append(BridgeProcess.spawn(cfg, tmp_path / f"{vid}.log"))
             yield session, fleet.rovers
         finally:
