@@ -13,8 +13,8 @@ needs, plus ``SLACK_S``.
 Only for ArduPilot and skid steering. Every item the rover receives in AUTO restarts the
 command it drives to ("Auto mission changed, restarted command"), from its stopping point.
 A skid rover drives that as a straight line to the same waypoint. On a car SITL rover,
-the same restarts sometimes pulled the dense curved path off its track: in one measured
-case, 6 % of its positions were inside obstacles (docs/sitl.md). A car (or a rover of
+the same restarts pulled the dense curved path off its track in 7 runs of 18: 6 % of its
+positions were inside obstacles (docs/sitl.md). A car (or a rover of
 unknown steering) gets its whole mission before it starts. PX4 restarts a changed mission
 from its start, so PX4 rovers get the whole mission too.
 """

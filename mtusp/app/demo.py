@@ -210,9 +210,11 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
     with MockFleet.spawn(specs, transport="udp") as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None
+        survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
         try:
-            survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)
+            survey.coordinator.open()
         except FleetError as exc:
+            survey.close()
             # The port was free when it was chosen; another program (a second demo) took it since.
             if zenoh is None or "Address already in use" not in str(exc):
                 raise

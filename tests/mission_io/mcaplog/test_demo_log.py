@@ -15,17 +15,41 @@ os.environ.setdefault("MAVLINK20", "1")
 
 @pytest.fixture(scope="module")
 def demo_run(tmp_path_factory):
+    """One demo run, told to listen on a port that another program holds (as when a second demo
+    takes it between the check and the bind): it listens elsewhere and says so."""
+    import logging
+    import socket
+
     from mtusp.app.demo import DemoSettings, run_demo
 
     out = tmp_path_factory.mktemp("demo")
     events = []
-    result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=15.0),
-                               out, on_event=events.append)
-    return result, outputs, events
+    warnings: list[str] = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = lambda record: warnings.append(record.getMessage())
+    logger = logging.getLogger("mtusp.app.demo")
+    logger.addHandler(handler)
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        busy = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
+        try:
+            result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=15.0,
+                                                    zenoh_listen=busy), out, on_event=events.append)
+        finally:
+            logger.removeHandler(handler)
+    return result, outputs, events, busy, warnings
+
+
+def test_a_taken_coordinator_port_is_replaced_and_said(demo_run):
+    result, outputs, events, busy, warnings = demo_run
+    assert result.outcome == "complete", result.outcome
+    assert any(w.startswith(f"{busy} was taken since it was chosen: the coordinator listens on tcp/127.0.0.1:")
+               for w in warnings), warnings
 
 
 def test_every_topic_present_every_message_valid_against_its_schema(demo_run):
-    result, outputs, events = demo_run
+    result, outputs, events, _, _ = demo_run
     counts: dict[str, int] = {}
     validators = {}
     with open(outputs.mcap, "rb") as f:
@@ -50,7 +74,7 @@ def test_every_topic_present_every_message_valid_against_its_schema(demo_run):
 def test_plans_and_events_match_what_the_coordinator_made(demo_run):
     from mission_io.mcaplog import iter_records
 
-    result, outputs, events = demo_run
+    result, outputs, events, _, _ = demo_run
     plans = [r.decoded() for r in iter_records(outputs.mcap, ["/plan"])]
     assert [(p["version"], p["reason"]) for p in plans] == [(p.version, p.reason) for p in result.plans]
     assert plans[0]["reason"] == "initial" and len(plans[1]["plan"]["vehicles"]) == 2
@@ -68,7 +92,7 @@ def test_raw_mavlink_frames_parse_with_valid_checksums(demo_run):
 
     from mission_io.mcaplog import iter_records
 
-    _, outputs, _ = demo_run
+    _, outputs, _, _, _ = demo_run
     parser = mav2.MAVLink(None)
     parser.robust_parsing = False
     names: dict[str, set[str]] = {"rx": set(), "tx": set()}
@@ -87,7 +111,7 @@ def test_raw_mavlink_frames_parse_with_valid_checksums(demo_run):
 def test_every_plan_of_the_run_is_planned_again_identically_from_the_log(demo_run):
     from fleet.reproduce import reproduce
 
-    result, outputs, _ = demo_run
+    result, outputs, _, _, _ = demo_run
     again = reproduce(outputs.mcap)
     assert [r.version for r in again] == [p.version for p in result.plans]
     assert again[1].reason == "dropout"
@@ -100,7 +124,7 @@ def test_log_replan_cli_says_so(demo_run):
     import subprocess
     import sys
 
-    _, outputs, _ = demo_run
+    _, outputs, _, _, _ = demo_run
     proc = subprocess.run([sys.executable, "-m", "mtusp", "log", "replan", str(outputs.mcap), "--version", "2"],
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
