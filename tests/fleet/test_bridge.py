@@ -182,3 +182,23 @@ def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_whil
         finally:
             bridge.close()
             session.close()
+
+
+def test_the_bridge_command_line_round_trips_its_config():
+    """What a survey passes to a bridge process is what the process runs with (``--whole-missions`` too)."""
+    import argparse
+
+    from fleet.bridge import add_arguments, command_line, config_from_args
+    from mtusp.vehicle import VehicleModel
+
+    for first_window in (True, False):
+        cfg = BridgeConfig("ugv3", "udpout:127.0.0.1:14550", 3, -35.25, 149.5, 28.0, bearing_deg=45.0,
+                           vehicle_model=VehicleModel(steering="skid", speed_m_s=1.5), keep_params=True,
+                           first_window=first_window, zenoh=ZenohSettings(connect=("tcp/127.0.0.1:7447",)))
+        parser = argparse.ArgumentParser()
+        add_arguments(parser)
+        back = config_from_args(parser.parse_args(command_line(cfg)))
+        assert back.first_window is first_window
+        assert (back.vehicle, back.url, back.sysid, back.keep_params) == ("ugv3", cfg.url, 3, True)
+        assert (back.origin_lat_deg, back.origin_lon_deg, back.bearing_deg) == (-35.25, 149.5, 45.0)
+        assert back.vehicle_model == cfg.vehicle_model and back.zenoh.connect == cfg.zenoh.connect
