@@ -284,7 +284,10 @@ class VehicleBridge:
                 reply = AssignmentReply(self.config.vehicle, -1, False, error=f"{type(exc).__name__}: {exc}")
             self._reply(query, reply)
             if rest is not None:
-                rest()
+                try:
+                    rest()
+                except Exception:  # the worker goes on serving; the rover drives what it holds
+                    log.exception("%s: uploading the rest of the mission failed", self.config.vehicle)
 
     def _reply(self, query, reply: AssignmentReply) -> None:
         try:
