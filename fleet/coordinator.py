@@ -258,7 +258,13 @@ class Coordinator:
         return now - last < int(self.config.reconnect_grace_s * 1e9) + int(self.config.readmit_after_s * 1e9)
 
     def _check_detector(self, now: int) -> list[Loss]:
-        """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced."""
+        """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced.
+
+        Behind routers, our own link is polled first: a router that goes takes every bridge's
+        token with it, and on a loaded machine its transport event can reach us after the settle
+        time of those DELETEs. Polled here, the outage is known before anyone is judged."""
+        if self.link.upstream:
+            self.link.check_link()
         found = self.detector.check(now)
         for loss in found:
             self._emit(VehicleLost(vehicle=loss.vehicle, cause=loss.cause, detail=loss.detail,
