@@ -263,8 +263,7 @@ class Coordinator:
         Behind routers, our own link is polled first: a router that goes takes every bridge's
         token with it, and on a loaded machine its transport event can reach us after the settle
         time of those DELETEs. Polled here, the outage is known before anyone is judged."""
-        if self.link.upstream:
-            self.link.check_link()
+        self.link.check_link()  # does nothing for a session that is the hub (always online)
         found = self.detector.check(now)
         for loss in found:
             self._emit(VehicleLost(vehicle=loss.vehicle, cause=loss.cause, detail=loss.detail,

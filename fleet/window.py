@@ -2,8 +2,8 @@
 
 A replan must reach the survivors fast, and a mission upload is slow: ArduPilot asks for
 one item per GCS loop, about 20 ms an item (ArduPilot Rover SITL at SPEEDUP 1), and the
-read-back that verifies it costs about as much again. A 189-item mission alone takes 4 s
-or more. So the bridge uploads (and verifies) the first items, starts the rover on them,
+read-back that verifies it costs about as much again. At that pace a 189-item mission
+needs about 4 s of upload alone. So the bridge uploads (and verifies) the first items, starts the rover on them,
 and uploads the whole mission again while the rover drives: ArduPilot stores a mission in
 place, item by item, so the rover's mission is always a prefix of the new one and grows
 under it. The first window is as short as it can be while the rover cannot reach its end
@@ -13,7 +13,7 @@ needs, plus ``SLACK_S``.
 Only for ArduPilot and skid steering. Every item the rover receives in AUTO restarts the
 command it drives to ("Auto mission changed, restarted command"), from its stopping point.
 A skid rover drives that as a straight line to the same waypoint. On a car SITL rover,
-the same restarts pulled the dense curved path off its track in 7 runs of 18: 6 % of its
+the same restarts pulled the dense curved path off its track in 8 runs of 19: 6 % of its
 positions were inside obstacles (docs/sitl.md). A car (or a rover of
 unknown steering) gets its whole mission before it starts. PX4 restarts a changed mission
 from its start, so PX4 rovers get the whole mission too.
@@ -46,15 +46,12 @@ def first_items(n_items: int, seq_to_waypoint: dict[int, int], waypoints_xy, *, 
     along = [0.0]  # distance driven from waypoint 0 to waypoint k
     for (x0, y0), (x1, y1) in zip(pts, pts[1:]):
         along.append(along[-1] + math.hypot(x1 - x0, y1 - y0))
+    need_s = MARGIN * 2.0 * ITEM_S * n_items + SLACK_S   # the whole mission again, then its read-back
     last_wp = -1
     for k in range(1, n_items + 1):          # items 0..k-1 go up first
         wp = seq_to_waypoint.get(k - 1)
         if wp is not None:
             last_wp = max(last_wp, wp)
-        if k < MIN_ITEMS or last_wp < 1:
-            continue
-        drive_s = along[last_wp] / speed
-        rest_s = 2.0 * ITEM_S * n_items       # the whole mission again, then its read-back
-        if drive_s >= MARGIN * rest_s + SLACK_S:
+        if k >= MIN_ITEMS and last_wp >= 1 and along[last_wp] / speed >= need_s:
             return k if k < n_items - 1 else n_items
     return n_items

@@ -184,6 +184,45 @@ def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_whil
             session.close()
 
 
+def test_a_rover_that_finished_its_first_items_before_the_rest_was_in_is_started_again(tmp_path):
+    """The rover takes 3 s an item, 150 times what fleet.window assumes, so it finishes its first
+    window ("Mission Complete") long before the rest is in. The bridge starts it again from the
+    first item it lacked, and it drives every waypoint to the end. (Without that start it stays
+    at the window's end: this test then fails.)"""
+    from fleet.mock import MockFleet, RoverSpec
+    from mtusp.vehicle import VehicleModel
+
+    model = VehicleModel(steering="skid", speed_m_s=2.0)
+    wps = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k in range(40)]
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                    time_scale=10.0, upload_item_interval_ms=3000.0)]) as fleet:
+        rover = fleet.rovers[0]
+        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                           zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=model)
+        watch = Watch(session, "ugv7")
+        bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+        try:
+            assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+            a = Assignment("ugv7", 6, wps, surveillance=(39,), reason="test", sensor_range_m=5.0)
+            replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=30.0)]
+            reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+            assert reply.ok and reply.started and reply.first_items < reply.items
+            window_end = reply.first_items - 2      # the waypoint of the window's last item (seq 0 is home)
+            # it stops at the end of its window while the rest goes up ...
+            assert watch.wait(lambda: watch.last().plan_version == 6 and watch.last().waypoint_reached == window_end
+                              and watch.last().mission_items < reply.items, 60), watch.last()
+            # ... and, once the rest is in, drives on to the end
+            assert watch.wait(lambda: watch.last().mission_items == reply.items, 60)
+            assert watch.wait(lambda: watch.last().mission_finished, 60)
+            assert watch.last().waypoint_reached == len(wps) - 1
+        finally:
+            bridge.close()
+            session.close()
+
+
 def test_the_bridge_command_line_round_trips_its_config():
     """What a survey passes to a bridge process is what the process runs with (``--whole-missions`` too)."""
     import argparse
