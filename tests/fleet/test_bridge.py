@@ -2,6 +2,7 @@
 
 import threading
 import time
+from contextlib import contextmanager
 
 import pytest
 
@@ -132,56 +133,70 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     assert not back.ok and "sent to bridge 'ugv7'" in back.error
 
 
+SKID_WPS = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k in range(40)]  # bends < WP_PIVOT_ANGLE
+
+
+@contextmanager
+def skid_bridge(tmp_path, **spec):
+    """A mock rover (time scale 10, ``spec`` on top) behind a bridge for skid plans at 2 m/s, its
+    token seen: (session, watch, rover)."""
+    from fleet.mock import MockFleet, RoverSpec
+    from mtusp.vehicle import VehicleModel
+
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    try:
+        with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                        time_scale=10.0, **spec)]) as fleet:
+            rover = fleet.rovers[0]
+            cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                               zenoh=ZenohSettings(connect=(endpoint,)),
+                               vehicle_model=VehicleModel(steering="skid", speed_m_s=2.0))
+            watch = Watch(session, "ugv7")
+            bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+            try:
+                assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+                yield session, watch, rover
+            finally:
+                bridge.close()
+    finally:
+        session.close()
+
+
 def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_while_it_drives(tmp_path):
     """fleet.window through the bridge: the reply comes after the first window (verified and started),
     the status counts the rover's items up to the whole mission, and the rover drives every
     waypoint in order to the end."""
-    from fleet.mock import MockFleet, RoverSpec
-    from fleet.window import first_items
     from fleet.bridge import waypoint_map
+    from fleet.window import first_items
     from mission_io import MavLink, plan_to_missions
     from mission_io.protocol import download_mission
-    from mtusp.vehicle import VehicleModel
 
-    model = VehicleModel(steering="skid", speed_m_s=2.0)
-    wps = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k in range(40)]  # bends < WP_PIVOT_ANGLE
-    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
-    endpoint = loopback_endpoint()
-    session = open_session(ZenohSettings(listen=(endpoint,)))
-    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                    time_scale=10.0)]) as fleet:
-        rover = fleet.rovers[0]
-        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
-                           zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=model)
-        watch = Watch(session, "ugv7")
-        bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
-        try:
-            assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
-            a = Assignment("ugv7", 5, wps, surveillance=(10, 39), reason="test", sensor_range_m=5.0)
-            mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
-            wmap, _ = waypoint_map(mission, len(wps))
-            expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering="skid", speed_m_s=2.0)
-            assert expect < len(mission.items)
-            replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=20.0)]
-            reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
-            assert reply.ok and reply.started and reply.items == len(mission.items)
-            assert reply.first_items == expect
-            assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_items == len(mission.items), 30)
-            assert watch.wait(lambda: watch.last().mission_finished, 60)
-            with watch.cond:
-                mine = [s for _, s in watch.statuses if s.plan_version == 5]
-            counts = [s.mission_items for s in mine]
-            # the first window (if a status caught it: the rest takes 0.1 s at this time scale), then the whole
-            assert set(counts) <= {expect, len(mission.items)} and counts == sorted(counts), counts
-            reached = [s.waypoint_reached for s in mine]
-            assert reached == sorted(reached) and reached[-1] == len(wps) - 1
-            with MavLink(rover.url, source_system=254) as link:
-                link.wait_heartbeat(7, timeout=5)
-                got = download_mission(link, 7)
-            assert len(got.items) == len(mission.items)
-        finally:
-            bridge.close()
-            session.close()
+    wps = SKID_WPS
+    with skid_bridge(tmp_path) as (session, watch, rover):
+        a = Assignment("ugv7", 5, wps, surveillance=(10, 39), reason="test", sensor_range_m=5.0)
+        mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
+        wmap, _ = waypoint_map(mission, len(wps))
+        expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering="skid", speed_m_s=2.0)
+        assert expect < len(mission.items)
+        replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=20.0)]
+        reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+        assert reply.ok and reply.started and reply.items == len(mission.items)
+        assert reply.first_items == expect
+        assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_items == len(mission.items), 30)
+        assert watch.wait(lambda: watch.last().mission_finished, 60)
+        with watch.cond:
+            mine = [s for _, s in watch.statuses if s.plan_version == 5]
+        counts = [s.mission_items for s in mine]
+        # the first window (if a status caught it: the rest takes 0.1 s at this time scale), then the whole
+        assert set(counts) <= {expect, len(mission.items)} and counts == sorted(counts), counts
+        reached = [s.waypoint_reached for s in mine]
+        assert reached == sorted(reached) and reached[-1] == len(wps) - 1
+        with MavLink(rover.url, source_system=254) as link:
+            link.wait_heartbeat(7, timeout=5)
+            got = download_mission(link, 7)
+        assert len(got.items) == len(mission.items)
 
 
 def test_a_rover_that_finished_its_first_items_before_the_rest_was_in_is_started_again(tmp_path):
@@ -189,38 +204,20 @@ def test_a_rover_that_finished_its_first_items_before_the_rest_was_in_is_started
     window ("Mission Complete") long before the rest is in. The bridge starts it again from the
     first item it lacked, and it drives every waypoint to the end. (Without that start it stays
     at the window's end: this test then fails.)"""
-    from fleet.mock import MockFleet, RoverSpec
-    from mtusp.vehicle import VehicleModel
-
-    model = VehicleModel(steering="skid", speed_m_s=2.0)
-    wps = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k in range(40)]
-    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
-    endpoint = loopback_endpoint()
-    session = open_session(ZenohSettings(listen=(endpoint,)))
-    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
-                                    time_scale=10.0, upload_item_interval_ms=3000.0)]) as fleet:
-        rover = fleet.rovers[0]
-        cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
-                           zenoh=ZenohSettings(connect=(endpoint,)), vehicle_model=model)
-        watch = Watch(session, "ugv7")
-        bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
-        try:
-            assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
-            a = Assignment("ugv7", 6, wps, surveillance=(39,), reason="test", sensor_range_m=5.0)
-            replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=30.0)]
-            reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
-            assert reply.ok and reply.started and reply.first_items < reply.items
-            window_end = reply.first_items - 2      # the waypoint of the window's last item (seq 0 is home)
-            # it stops at the end of its window while the rest goes up ...
-            assert watch.wait(lambda: watch.last().plan_version == 6 and watch.last().waypoint_reached == window_end
-                              and watch.last().mission_items < reply.items, 60), watch.last()
-            # ... and, once the rest is in, drives on to the end
-            assert watch.wait(lambda: watch.last().mission_items == reply.items, 60)
-            assert watch.wait(lambda: watch.last().mission_finished, 60)
-            assert watch.last().waypoint_reached == len(wps) - 1
-        finally:
-            bridge.close()
-            session.close()
+    wps = SKID_WPS
+    with skid_bridge(tmp_path, upload_item_interval_ms=3000.0) as (session, watch, _):
+        a = Assignment("ugv7", 6, wps, surveillance=(39,), reason="test", sensor_range_m=5.0)
+        replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=30.0)]
+        reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+        assert reply.ok and reply.started and reply.first_items < reply.items
+        window_end = reply.first_items - 2      # the waypoint of the window's last item (seq 0 is home)
+        # it stops at the end of its window while the rest goes up ...
+        assert watch.wait(lambda: watch.last().plan_version == 6 and watch.last().waypoint_reached == window_end
+                          and watch.last().mission_items < reply.items, 60), watch.last()
+        # ... and, once the rest is in, drives on to the end
+        assert watch.wait(lambda: watch.last().mission_items == reply.items, 60)
+        assert watch.wait(lambda: watch.last().mission_finished, 60)
+        assert watch.last().waypoint_reached == len(wps) - 1
 
 
 def test_the_bridge_command_line_round_trips_its_config():
