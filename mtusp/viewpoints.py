@@ -44,6 +44,8 @@ class ViewTable:
     indptr: np.ndarray  # CSR over candidates
     indices: np.ndarray  # target ids
     dense: np.ndarray  # (K, T) bool: dense[q, t] when candidate q sees target t
+    viewers_indptr: np.ndarray  # CSR over targets: the transpose of (indptr, indices)
+    viewers: np.ndarray  # candidate ids
     stride: int
     levels: tuple[int, ...]  # candidates added by each lattice level (then the singletons)
     complete: bool  # every planned level was viewed before the deadline
@@ -151,9 +153,13 @@ def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadl
     if k * len(target_cells) > DENSE_LIMIT:
         raise MemoryError(f"{k} candidates x {len(target_cells)} targets is too large a view table")
     dense = np.zeros((k, len(target_cells)), dtype=bool)
-    dense[np.repeat(np.arange(k), np.diff(indptr)), indices] = True
+    owner = np.repeat(np.arange(k, dtype=np.int64), np.diff(indptr))
+    dense[owner, indices] = True
+    viewers_indptr = np.zeros(len(target_cells) + 1, dtype=np.int64)
+    viewers_indptr[1:] = np.cumsum(np.bincount(indices, minlength=len(target_cells)))
     return ViewTable(cells=np.array(cells, dtype=np.int64).reshape(-1, 2), target_cells=target_cells,
                      target_id=target_id, indptr=indptr, indices=indices.astype(np.int64), dense=dense,
+                     viewers_indptr=viewers_indptr, viewers=owner[np.argsort(indices, kind="stable")],
                      stride=stride, levels=tuple(counts), complete=complete)
 
 

@@ -22,7 +22,9 @@ penalised), search locally again; keep the best. The first plan is the same
 repair from empty routes: a greedy set cover weighted by detour.
 
 Distances are the dense matrix ``D`` over candidates, depots and a free-end
-node (distance 0 to and from everything).
+node (distance 0 to and from everything). The costing of moves and
+insertions is compiled (:mod:`mtusp.kernels`); this module keeps the state
+and applies the moves.
 """
 
 from __future__ import annotations
@@ -30,17 +32,19 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable
 
 import numpy as np
 
+from mtusp import kernels
 from mtusp.stop import StoppingCriterion
 from mtusp.viewpoints import ViewTable
 
 log = logging.getLogger(__name__)
 
 _EPS = 1e-9
-_BARRED = 1e18  # the cost of a move that is not allowed (finite: 0 * it stays 0 when alpha is 0)
+_NO_RAND = np.zeros((0, 0))  # the repair's noise when it has none
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -112,26 +116,38 @@ def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
     return a[0] < b[0] - _EPS or (a[0] <= b[0] + _EPS and a[1] < b[1] - _EPS)
 
 
-@dataclass(frozen=True)
 class _Layout:
-    """What the local search reads off the routes, built once per change of them."""
+    """What the local search reads off the routes, built (each part when first asked) once per change of them."""
 
-    edges: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # prev, next, route, position of next
-    stops: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # node, route, prev, next of each viewpoint
-    where: dict[int, tuple[int, int]]  # viewpoint -> (route, position in its seq)
+    def __init__(self, seqs: list[list[int]]) -> None:
+        self.seqs = seqs
 
-    @staticmethod
-    def of(st: "State") -> "_Layout":
-        seqs = [st.seq(v) for v in range(st.prob.n_vehicles)]
+    @cached_property
+    def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """prev, next, route, position of next."""
+        seqs = self.seqs
         prev = np.array([x for s in seqs for x in s[:-1]], dtype=np.int64)
         nxt = np.array([x for s in seqs for x in s[1:]], dtype=np.int64)
         route = np.array([v for v, s in enumerate(seqs) for _ in s[1:]], dtype=np.int64)
         pos = np.array([t for s in seqs for t in range(1, len(s))], dtype=np.int64)
+        return prev, nxt, route, pos
+
+    @cached_property
+    def stops(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """node, route, prev, next of each viewpoint."""
         # stop t of a seq (neither the start nor the end) sits between seq[t - 1] and seq[t + 1]
-        inner = [(s[t], v, s[t - 1], s[t + 1]) for v, s in enumerate(seqs) for t in range(1, len(s) - 1)]
-        stops = tuple(np.array([x[i] for x in inner], dtype=np.int64) for i in range(4))
-        where = {s[t]: (v, t) for v, s in enumerate(seqs) for t in range(1, len(s) - 1)}
-        return _Layout((prev, nxt, route, pos), stops, where)
+        inner = [(s[t], v, s[t - 1], s[t + 1]) for v, s in enumerate(self.seqs) for t in range(1, len(s) - 1)]
+        return tuple(np.array([x[i] for x in inner], dtype=np.int64) for i in range(4))
+
+    @cached_property
+    def where(self) -> dict[int, tuple[int, int]]:
+        """viewpoint -> (route, position in its seq)."""
+        return {s[t]: (v, t) for v, s in enumerate(self.seqs) for t in range(1, len(s) - 1)}
+
+    @cached_property
+    def arrays(self) -> list[np.ndarray]:
+        """Each route's node sequence as an array."""
+        return [np.array(s, dtype=np.int64) for s in self.seqs]
 
 
 class State:
@@ -147,6 +163,7 @@ class State:
                 self.chosen[q] = True
                 self.count[prob.table.view(q)] += 1
         self.lengths = np.array([self.route_length(v) for v in range(prob.n_vehicles)], dtype=float)
+        self._key: tuple[float, float] | None = None  # of the lengths, until a route changes
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
         self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
         self._cache: _Layout | None = None  # read off the routes, until a route changes
@@ -158,6 +175,7 @@ class State:
         other.count = self.count.copy()
         other.chosen = self.chosen.copy()
         other.lengths = self.lengths.copy()
+        other._key = self._key
         other.dirty = set(self.dirty)
         other.touched = set(self.touched)
         other._cache = self._cache  # derived from the same routes; never changed in place
@@ -171,7 +189,9 @@ class State:
         return float(self.prob.D[s[:-1], s[1:]].sum())
 
     def key(self) -> tuple[float, float]:
-        return key_of(self.lengths, self.prob.alpha)
+        if self._key is None:
+            self._key = key_of(self.lengths, self.prob.alpha)
+        return self._key
 
     def own(self, q: int) -> np.ndarray:
         """Targets only viewpoint q sees."""
@@ -180,7 +200,7 @@ class State:
 
     def _derived(self) -> "_Layout":
         if self._cache is None:
-            self._cache = _Layout.of(self)
+            self._cache = _Layout([self.seq(v) for v in range(self.prob.n_vehicles)])
         return self._cache
 
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -206,6 +226,7 @@ class State:
             if before.get(new[t]) != (new[t - 1], new[t + 1]):
                 self.touched.add(new[t])
         self.lengths[v] = self.route_length(v)
+        self._key = None
         self.dirty.add(v)
 
     def add(self, q: int) -> None:
@@ -215,42 +236,6 @@ class State:
     def remove(self, q: int) -> None:
         self.chosen[q] = False
         self.count[self.prob.table.view(q)] -= 1
-
-
-def _others_max(lengths: np.ndarray, a: int) -> np.ndarray:
-    """For each route b, the longest route other than a and b."""
-    n = len(lengths)
-    if n < 2:
-        return np.zeros(n)
-    rest = lengths.copy()
-    rest[a] = -np.inf
-    first = int(np.argmax(rest))            # the first of equal longest, as a stable sort gives it
-    out = np.full(n, lengths[first])
-    if n > 2:
-        rest[first] = -np.inf
-        out[first] = lengths[int(np.argmax(rest))]
-    else:
-        out[first] = 0.0
-    return out
-
-
-def _repeat(row: np.ndarray, times: int) -> np.ndarray:
-    """``row`` repeated ``times`` times end to end (``np.tile`` of a 1-D array, without its overhead)."""
-    return np.broadcast_to(row, (times, len(row))).ravel()
-
-
-def _best(lengths: np.ndarray, alpha: float, a: int, new_a: np.ndarray, b: np.ndarray,
-          new_b: np.ndarray) -> tuple[int, tuple[float, float]]:
-    """The best of moves that make route a ``new_a`` and route b ``new_b`` (b == a: only ``new_a``)."""
-    same = b == a
-    nb = np.where(same, new_a, new_b)
-    worst = np.maximum(_others_max(lengths, a)[b], np.maximum(new_a, nb))
-    total = lengths.sum() - lengths[a] + new_a + np.where(same, 0.0, nb - lengths[b])
-    f = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * total
-    lo = f.min()
-    tie = np.flatnonzero(f <= lo + _EPS)
-    i = int(tie[np.argmin(total[tie])])
-    return i, (float(f[i]), float(total[i]))
 
 
 class LocalSearch:
@@ -312,11 +297,17 @@ class LocalSearch:
 
     def _drops(self, st: State) -> bool:
         changed = False
+        table = self.prob.table
+        chosen = np.array([q for r in st.routes for q in r], dtype=np.int64)
+        # a drop only lowers counts, so a viewpoint with own cells keeps them: only these can go
+        maybe = set(chosen[kernels.ownless(table.indptr, table.indices, st.count, chosen)].tolist())
+        if not maybe:
+            return False
         for v in range(self.prob.n_vehicles):
             k = 0
             while k < len(st.routes[v]):
                 q = st.routes[v][k]
-                if len(st.own(q)) == 0:
+                if q in maybe and len(st.own(q)) == 0:
                     s = st.seq(v)
                     p, n = s[k], s[k + 2]
                     delta = self.D[p, n] - self.D[p, q] - self.D[q, n]
@@ -333,143 +324,76 @@ class LocalSearch:
 
     def _two_opt(self, st: State, v: int) -> bool:
         changed = False
-        D = self.D
         while True:
-            s = np.array(st.seq(v))
-            m = len(s) - 2
-            if m < 2:
+            s = st._derived().arrays[v]
+            if len(s) - 2 < 2:
                 return changed
-            i = np.arange(1, m + 1)
-            # reverse s[i..j]: edges (s[i-1], s[i]) and (s[j], s[j+1]) become (s[i-1], s[j]) and (s[i], s[j+1])
-            delta = (D[s[i - 1][:, None], s[i][None, :]] + D[s[i][:, None], s[i + 1][None, :]]
-                     - D[s[i - 1], s[i]][:, None] - D[s[i], s[i + 1]][None, :])
-            delta = np.triu(delta, 1) + np.tril(np.full((m, m), np.inf))
-            a, b = np.unravel_index(int(np.argmin(delta)), delta.shape)
-            if not delta[a, b] < -1e-7:
+            a, b, delta = kernels.two_opt_best(self.D, s)
+            if not delta < -1e-7:
                 return changed
+            a, b = int(a), int(b)
             r = st.routes[v]
             lengths = st.lengths.copy()
-            lengths[v] += delta[a, b]
+            lengths[v] += delta
             st.set_route(v, r[:a] + r[a:b + 1][::-1] + r[b + 1:])
             self._applied(st, "2-opt", key_of(lengths, self.prob.alpha))
             changed = True
 
     def _tails(self, st: State, look: list[int]) -> bool:
         """2-opt* between each route of ``look`` and every other: exchange their tails (free finish only)."""
-        D, n = self.D, self.prob.n_vehicles
+        n = self.prob.n_vehicles
         changed = False
         pairs = sorted({(min(a, b), max(a, b)) for a in look for b in range(n) if b != a})
         for a, b in pairs:
-            if True:
-                sa, sb = np.array(st.seq(a)), np.array(st.seq(b))
-                ea = D[sa[:-1], sa[1:]]
-                eb = D[sb[:-1], sb[1:]]
-                pre_a = np.concatenate([[0.0], np.cumsum(ea)])  # length up to node i
-                pre_b = np.concatenate([[0.0], np.cumsum(eb)])
-                suf_a = pre_a[-1] - pre_a
-                suf_b = pre_b[-1] - pre_b
-                ia = np.arange(len(sa) - 1)  # cut after node i (0 = the start)
-                ib = np.arange(len(sb) - 1)
-                na = pre_a[ia][:, None] + D[sa[ia][:, None], sb[ib + 1][None, :]] + suf_b[ib + 1][None, :]
-                nb = pre_b[ib][None, :] + D[sb[ib][None, :], sa[ia + 1][:, None]] + suf_a[ia + 1][:, None]
-                rest = np.delete(st.lengths, [a, b])
-                rest_max = rest.max() if len(rest) else 0.0
-                worst = np.maximum(rest_max, np.maximum(na, nb))
-                total = rest.sum() + na + nb
-                alpha = self.prob.alpha
-                f = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * total
-                lo = f.min()
-                tie = np.argwhere(f <= lo + _EPS)
-                k = tie[np.argmin(total[tie[:, 0], tie[:, 1]])]
-                i, j = int(k[0]), int(k[1])
-                if _better((float(f[i, j]), float(total[i, j])), st.key()):
-                    ra, rb = st.routes[a], st.routes[b]
-                    st.set_route(a, ra[:i] + rb[j:])
-                    st.set_route(b, rb[:j] + ra[i:])
-                    self._applied(st, "2-opt*", (float(f[i, j]), float(total[i, j])))
-                    changed = True
+            lay = st._derived()
+            rest = np.delete(st.lengths, [a, b])
+            rest_max = float(rest.max()) if len(rest) else 0.0
+            i, j, f, total = kernels.tails_best(self.D, lay.arrays[a], lay.arrays[b], rest_max, float(rest.sum()),
+                                                float(self.prob.alpha))
+            key = (float(f), float(total))
+            if _better(key, st.key()):
+                i, j = int(i), int(j)
+                ra, rb = st.routes[a], st.routes[b]
+                st.set_route(a, ra[:i] + rb[j:])
+                st.set_route(b, rb[:j] + ra[i:])
+                self._applied(st, "2-opt*", key)
+                changed = True
         return changed
 
     def _point(self, st: State, q: int) -> bool:
         """The best of relocating q's stretch, exchanging q, or replacing q; applied when it improves.
 
-        Every option is costed into one batch (route a's new length, the other
-        route changed and its new length) and the best is taken once.
+        Every option is costed (route a's new length, the other route changed
+        and its new length) and the best is taken once
+        (:func:`mtusp.kernels.point_best`).
         """
-        D, prob = self.D, self.prob
-        a, i = st.where(q)
-        s = st.seq(a)
-        la = st.lengths[a]
-        prev, nxt, route, pos = st.edges()
-        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        decoders: list[Callable[[int], Callable[[], None]]] = []
-        kinds: list[str | Callable[[int], str]] = []
-        # relocate the stretch s[i..i+k-1] (or-opt, k = 1..3), either direction: one (k, edge) array,
-        # the edges that touch the stretch itself costed as infinite
-        ks = np.arange(1, min(3, len(s) - 1 - i) + 1)
-        if len(ks):
-            sa = np.array(s)
-            f, l, p, n = s[i], sa[i + ks - 1], s[i - 1], sa[i + ks]
-            hops = np.array([D[s[t], s[t + 1]] for t in range(i, i + len(ks) - 1)], dtype=float)
-            inner = np.concatenate([[0.0], np.cumsum(hops)])[: len(ks)]
-            rem = D[p, n] - D[p, f] - D[l, n] - inner
-            base = D[prev, nxt]
-            fwd = D[prev, f][None, :] + D[l[:, None], nxt[None, :]] - base[None, :] + inner[:, None]
-            rev = D[prev[None, :], l[:, None]] + D[f, nxt][None, :] - base[None, :] + inner[:, None]
-            mine = route == a
-            touches = mine[None, :] & (pos[None, :] >= i) & (pos[None, :] <= i + ks[:, None])
-            ins = np.where(touches, _BARRED, np.minimum(fwd, rev))
-            width = len(prev)
-            new_a = np.where(mine[None, :], la + rem[:, None] + ins, la + rem[:, None])
-            blocks.append((new_a.ravel(), _repeat(route, len(ks)), (st.lengths[route][None, :] + ins).ravel()))
-            kinds.append(lambda j, width=width: f"or-opt {j // width + 1}")
-            decoders.append(lambda j, width=width, r=(rev < fwd): self._relocate_action(
-                st, a, i, j // width + 1, int(route[j % width]), int(pos[j % width]), bool(r[j // width, j % width])))
-        p, n = s[i - 1], s[i + 1]
-        # exchange with a viewpoint of another route
-        y, yb, yp, yn = st.stops()
-        other = yb != a
-        if other.any():
-            y, yb, yp, yn = y[other], yb[other], yp[other], yn[other]
-            blocks.append((la - D[p, q] - D[q, n] + D[p, y] + D[y, n], yb,
-                           st.lengths[yb] - D[yp, y] - D[y, yn] + D[yp, q] + D[q, yn]))
-            decoders.append(lambda j, y=y: self._exchange_action(st, q, int(y[j])))
-            kinds.append("exchange")
-        # replace by a candidate that sees every cell q alone sees: in its place, or anywhere not next to q
-        own = st.own(q)
-        cand = prob.near[q]
-        cand = cand[~st.chosen[cand]]
-        if len(own):
-            cand = cand[prob.table.dense[cand[:, None], own].all(axis=1)]
-        if len(cand):
-            rem = D[p, n] - D[p, q] - D[q, n]
-            new_a = la + rem + D[p, cand] - D[p, n] + D[cand, n]
-            blocks.append((new_a, np.full(len(cand), a), new_a))
-            decoders.append(lambda j, cand=cand: self._replace_action(st, a, i, int(cand[j]), a, i))
-            kinds.append("replace")
-            beside = (route == a) & ((pos == i) | (pos == i + 1))  # next to q: that is "in its place"
-            if not beside.all():
-                ins = D[cand[:, None], prev] + D[cand[:, None], nxt] - D[prev, nxt][None, :]
-                ins = np.where(beside[None, :], _BARRED, ins).ravel()
-                flat_rt = _repeat(route, len(cand))
-                blocks.append((np.where(flat_rt == a, la + rem + ins, la + rem), flat_rt, st.lengths[flat_rt] + ins))
-                width = len(prev)
-                kinds.append("replace elsewhere")
-                decoders.append(lambda j, cand=cand, width=width: self._replace_action(
-                    st, a, i, int(cand[j // width]), int(route[j % width]), int(pos[j % width])))
-        if not blocks:
-            return False
-        new_a = np.concatenate([b[0] for b in blocks])
-        rts = np.concatenate([b[1] for b in blocks])
-        new_b = np.concatenate([b[2] for b in blocks])
-        j, key = _best(st.lengths, prob.alpha, a, new_a, rts, new_b)
+        prob = self.prob
+        lay = st._derived()
+        a, i = lay.where[q]
+        prev, nxt, route, pos = lay.edges
+        y, yb, yp, yn = lay.stops
+        table = prob.table
+        kind, k, b, at, reverse, node, f, total = kernels.point_best(
+            self.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), a, i, lay.arrays[a], q,
+            prev, nxt, route, pos, y, yb, yp, yn, prob.near[q], st.chosen, table.dense,
+            table.indices[table.indptr[q]:table.indptr[q + 1]], st.count)
+        key = (float(f), float(total))
         if not _better(key, st.key()):
             return False
-        sizes = np.cumsum([len(b[0]) for b in blocks])
-        bi = int(np.searchsorted(sizes, j, side="right"))
-        local = j - (int(sizes[bi - 1]) if bi else 0)
-        decoders[bi](local)()
-        self._applied(st, kinds[bi] if isinstance(kinds[bi], str) else kinds[bi](local), key)
+        b, at, node = int(b), int(at), int(node)
+        if kind == kernels.RELOCATE:
+            self._relocate_action(st, a, i, int(k), b, at, bool(reverse))()
+            name = f"or-opt {int(k)}"
+        elif kind == kernels.EXCHANGE:
+            self._exchange_action(st, q, node)()
+            name = "exchange"
+        elif kind == kernels.REPLACE:
+            self._replace_action(st, a, i, node, a, i)()
+            name = "replace"
+        else:
+            self._replace_action(st, a, i, node, b, at)()
+            name = "replace elsewhere"
+        self._applied(st, name, key)
         return True
 
     # -- actions (closures, so that the best move is applied after all are costed) --
@@ -521,12 +445,13 @@ class LocalSearch:
 
 def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Callable[[], bool] | None = None) -> None:
     """Insert viewpoints until every target is seen: least (detour + stop cost) per new cell, makespan penalised."""
-    prob, D = st.prob, st.prob.D
-    dense = prob.table.dense
+    prob, D, table = st.prob, st.prob.D, st.prob.table
     unseen = np.flatnonzero(st.count == 0)
-    if not len(unseen):
+    left = len(unseen)
+    if not left:
         return
-    gain = dense[:, unseen].sum(axis=1).astype(np.int64)
+    gain = np.zeros(prob.k, dtype=np.int64)  # unseen targets each candidate sees
+    kernels.count_viewers(table.viewers_indptr, table.viewers, unseen, gain, 1)
     while True:
         cand = np.flatnonzero((gain > 0) & ~st.chosen)
         if not len(cand):
@@ -534,23 +459,18 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
                 raise RuntimeError("a target no candidate sees (the view table should prevent this)")
             return
         prev, nxt, route, pos = st.edges()
-        ins = D[cand[:, None], prev] + D[cand[:, None], nxt] - D[prev, nxt][None, :]
-        new_len = st.lengths[route][None, :] + ins
-        worst = st.lengths.max()
-        over = np.maximum(new_len - worst, 0.0)
-        cost = (over + 0.25 * ins if prob.alpha >= 0.5 else ins) + prob.stop_cost_m
-        score = cost / gain[cand][:, None]
-        if noise > 0:
-            score = score * (1.0 + noise * rng.random(score.shape))
-        ci, ei = np.unravel_index(int(np.argmin(score)), score.shape)
+        rand = rng.random((len(cand), len(prev))) if noise > 0 else _NO_RAND
+        ci, ei = kernels.insert_best(D, cand, prev, nxt, route, st.lengths, gain, float(prob.alpha),
+                                     float(prob.stop_cost_m), float(noise), rand)
         q, b, p = int(cand[ci]), int(route[ei]), int(pos[ei])
         newly = prob.table.view(q)
         newly = newly[st.count[newly] == 0]
         st.add(q)
         rb = st.routes[b]
         st.set_route(b, rb[:p - 1] + [q] + rb[p - 1:])
-        gain -= dense[:, newly].sum(axis=1)
-        if not (st.count == 0).any():
+        kernels.count_viewers(table.viewers_indptr, table.viewers, newly, gain, -1)
+        left -= len(newly)
+        if not left:
             return
 
 

@@ -43,6 +43,8 @@ if [ ! -f "$stamp" ] || [ "$top/pyproject.toml" -nt "$stamp" ]; then
         echo "tools/run.sh: no pip: install python3-venv (or python3-pip)" >&2
         exit 2
     fi
+    # compile the planner's kernels now (numba caches them), not in the first plan's time
+    "$venv/bin/python" -c "from mtusp.kernels import warm; warm()"
     touch "$stamp"
 fi
 

@@ -216,7 +216,7 @@ def test_a_replan_with_reuse_leaves_out_what_the_survivors_cannot_reach():
 
 def test_others_max_is_the_longest_route_besides_a_and_b():
     """``_others_max`` against its definition, ties included (equal lengths are common: empty routes)."""
-    from mtusp.viewsearch import _others_max
+    from mtusp.kernels import _others_max
 
     rng = np.random.default_rng(5)
     for _ in range(300):

@@ -1,0 +1,313 @@
+"""Compiled move costing for the viewpoint search (:mod:`mtusp.viewsearch`).
+
+The search spends its time costing moves: every viewpoint's relocations,
+exchanges and replacements, and every insertion the repair tries. Done with
+numpy, each costing is some 40 small array operations whose overhead dwarfs
+the arithmetic on small and medium maps. These functions do the same
+arithmetic in loops compiled by numba, in the same order of operations and
+with the same tie-breaking as the array version they replace, so a seeded,
+iteration-bound search gives the same plan bit for bit.
+
+Compiled code is cached on disk (``cache=True``): the first run on a machine
+compiles (a few seconds), later runs load it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+EPS = 1e-9
+BARRED = 1e18  # the cost of a move that is not allowed
+
+# kinds of move :func:`point_best` returns
+RELOCATE, EXCHANGE, REPLACE, REPLACE_ELSEWHERE = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _others_max(lengths, a):
+    """For each route b, the longest route other than a and b (first of equal longest, as argmax gives it)."""
+    n = len(lengths)
+    out = np.zeros(n)
+    if n < 2:
+        return out
+    first = -1
+    for v in range(n):
+        if v != a and (first < 0 or lengths[v] > lengths[first]):
+            first = v
+    for v in range(n):
+        out[v] = lengths[first]
+    if n > 2:
+        second = -1
+        for v in range(n):
+            if v != a and v != first and (second < 0 or lengths[v] > lengths[second]):
+                second = v
+        out[first] = lengths[second]
+    else:
+        out[first] = 0.0
+    return out
+
+
+@njit(cache=True)
+def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, yb, yp, yn,
+               near_q, chosen, dense, view_q, count):
+    """The best move of viewpoint ``q`` (stop ``i`` of route ``a``, whose node sequence is ``s``).
+
+    Moves, in this order (ties go to the least total, then the first):
+    relocate the stretch ``s[i..i+k-1]`` (k = 1..3), either direction, to any
+    edge (``prev``, ``nxt``, ``route``, ``pos``) not touching it; exchange q
+    with a stop ``y`` of another route; replace q by a candidate of
+    ``near_q`` not chosen that sees every target only q sees, in its place or
+    on any edge not next to q.
+
+    Returns (kind, k, route b, position in b's sequence, reverse, node, key F, key total).
+    """
+    la = lengths[a]
+    width = len(prev)
+    ns = len(s)
+    kk = min(3, ns - 1 - i)
+    p, n = s[i - 1], s[i + 1]
+    # the replacement candidates
+    n_own = 0
+    own = np.empty(len(view_q), dtype=np.int64)
+    for t in range(len(view_q)):
+        if count[view_q[t]] == 1:
+            own[n_own] = view_q[t]
+            n_own += 1
+    cand = np.empty(len(near_q), dtype=np.int64)
+    nc = 0
+    for t in range(len(near_q)):
+        c = near_q[t]
+        if chosen[c]:
+            continue
+        ok = True
+        for u in range(n_own):
+            if not dense[c, own[u]]:
+                ok = False
+                break
+        if ok:
+            cand[nc] = c
+            nc += 1
+    n_other = 0
+    for t in range(len(y)):
+        if yb[t] != a:
+            n_other += 1
+    any_apart = False
+    for e in range(width):
+        if not (route[e] == a and (pos[e] == i or pos[e] == i + 1)):
+            any_apart = True
+            break
+    n_else = nc * width if (nc > 0 and any_apart) else 0
+    size = kk * width + n_other + nc + n_else
+    new_a = np.empty(size)
+    new_b = np.empty(size)
+    rts = np.empty(size, dtype=np.int64)
+    # relocate
+    f = s[i]
+    inner = np.zeros(3)  # the stretch's own length, for k = 1, 2, 3
+    if kk >= 2:
+        inner[1] = D[s[i], s[i + 1]]
+    if kk >= 3:
+        inner[2] = inner[1] + D[s[i + 1], s[i + 2]]
+    j = 0
+    for k in range(1, kk + 1):
+        lk, nk = s[i + k - 1], s[i + k]
+        rem = D[p, nk] - D[p, f] - D[lk, nk] - inner[k - 1]
+        for e in range(width):
+            base = D[prev[e], nxt[e]]
+            fwd = D[prev[e], f] + D[lk, nxt[e]] - base + inner[k - 1]
+            rev = D[prev[e], lk] + D[f, nxt[e]] - base + inner[k - 1]
+            mine = route[e] == a
+            if mine and pos[e] >= i and pos[e] <= i + k:
+                ins = BARRED
+            else:
+                ins = min(fwd, rev)
+            new_a[j] = la + rem + ins if mine else la + rem
+            rts[j] = route[e]
+            new_b[j] = lengths[route[e]] + ins
+            j += 1
+    # exchange
+    for t in range(len(y)):
+        if yb[t] == a:
+            continue
+        yy = y[t]
+        new_a[j] = la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n]
+        rts[j] = yb[t]
+        new_b[j] = lengths[yb[t]] - D[yp[t], yy] - D[yy, yn[t]] + D[yp[t], q] + D[q, yn[t]]
+        j += 1
+    # replace in place, then elsewhere
+    rem = D[p, n] - D[p, q] - D[q, n]
+    for t in range(nc):
+        c = cand[t]
+        new_a[j] = la + rem + D[p, c] - D[p, n] + D[c, n]
+        rts[j] = a
+        new_b[j] = new_a[j]
+        j += 1
+    if n_else:
+        for t in range(nc):
+            c = cand[t]
+            for e in range(width):
+                if route[e] == a and (pos[e] == i or pos[e] == i + 1):
+                    ins = BARRED
+                else:
+                    ins = D[c, prev[e]] + D[c, nxt[e]] - D[prev[e], nxt[e]]
+                new_a[j] = la + rem + ins if route[e] == a else la + rem
+                rts[j] = route[e]
+                new_b[j] = lengths[route[e]] + ins
+                j += 1
+    # the best: least key F, ties (within EPS) by least total, then the first
+    om = _others_max(lengths, a)
+    fs = np.empty(size)
+    tots = np.empty(size)
+    lo = np.inf
+    for t in range(size):
+        b = rts[t]
+        same = b == a
+        nb = new_a[t] if same else new_b[t]
+        worst = max(om[b], max(new_a[t], nb))
+        tot = total - la + new_a[t] + (0.0 if same else nb - lengths[b])
+        fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
+        fs[t] = fv
+        tots[t] = tot
+        if fv < lo:
+            lo = fv
+    best = -1
+    for t in range(size):
+        if fs[t] <= lo + EPS and (best < 0 or tots[t] < tots[best]):
+            best = t
+    # decode
+    t = best
+    kind, k, b, at, reverse, node = RELOCATE, 0, a, i, False, q
+    if t < kk * width:
+        k, e = t // width + 1, t % width
+        lk = s[i + k - 1]
+        base = D[prev[e], nxt[e]]
+        fwd = D[prev[e], f] + D[lk, nxt[e]] - base + inner[k - 1]
+        rev = D[prev[e], lk] + D[f, nxt[e]] - base + inner[k - 1]
+        b, at, reverse = route[e], pos[e], rev < fwd
+    else:
+        t -= kk * width
+        if t < n_other:
+            kind = EXCHANGE
+            for u in range(len(y)):
+                if yb[u] != a:
+                    if t == 0:
+                        node, b = y[u], yb[u]
+                        break
+                    t -= 1
+        else:
+            t -= n_other
+            if t < nc:
+                kind, node = REPLACE, cand[t]
+            else:
+                t -= nc
+                kind, node = REPLACE_ELSEWHERE, cand[t // width]
+                b, at = route[t % width], pos[t % width]
+    return kind, k, b, at, reverse, node, fs[best], tots[best]
+
+
+@njit(cache=True)
+def insert_best(D, cand, prev, nxt, route, lengths, gain, alpha, stop_cost, noise, rand):
+    """The repair's choice: the (candidate, edge) of least (detour + stop cost) per newly seen target,
+    the makespan's growth penalised; ``rand`` (candidates x edges, uniform) scales by ``1 + noise * rand``."""
+    worst = lengths.max()
+    best, bc, be = np.inf, 0, 0
+    for c in range(len(cand)):
+        x = cand[c]
+        g = gain[x]
+        for e in range(len(prev)):
+            ins = D[x, prev[e]] + D[x, nxt[e]] - D[prev[e], nxt[e]]
+            new_len = lengths[route[e]] + ins
+            over = max(new_len - worst, 0.0)
+            cost = (over + 0.25 * ins if alpha >= 0.5 else ins) + stop_cost
+            score = cost / g
+            if noise > 0:
+                score = score * (1.0 + noise * rand[c, e])
+            if score < best:
+                best, bc, be = score, c, e
+    return bc, be
+
+
+@njit(cache=True)
+def ownless(indptr, indices, count, qs):
+    """For each viewpoint of ``qs``: does every target it sees have another viewer (count at least 2)?"""
+    out = np.ones(len(qs), dtype=np.bool_)
+    for t in range(len(qs)):
+        q = qs[t]
+        for u in range(indptr[q], indptr[q + 1]):
+            if count[indices[u]] < 2:
+                out[t] = False
+                break
+    return out
+
+
+@njit(cache=True)
+def two_opt_best(D, s):
+    """The best reversal of a route's stops (sequence ``s``: start, stops, end): the first least
+    ``(a, b, delta)``, reversing stops ``a..b`` (0-based, ``a < b``)."""
+    m = len(s) - 2
+    best, ba, bb = np.inf, 0, 0
+    for a in range(m):
+        for b in range(a + 1, m):
+            d = D[s[a], s[b + 1]] + D[s[a + 1], s[b + 2]] - D[s[a], s[a + 1]] - D[s[b + 1], s[b + 2]]
+            if d < best:
+                best, ba, bb = d, a, b
+    return ba, bb, best
+
+
+@njit(cache=True)
+def tails_best(D, sa, sb, rest_max, rest_sum, alpha):
+    """The best exchange of two routes' tails (free finish): cut ``sa`` after node i and ``sb`` after
+    node j, then ``sa[:i + 1] + sb[j + 1:]`` and ``sb[:j + 1] + sa[i + 1:]``; the other routes' longest
+    and sum given. Returns (i, j, key F, key total): the least F, ties by the least total, then the first."""
+    na_, nb_ = len(sa), len(sb)
+    pre_a = np.zeros(na_)
+    for t in range(1, na_):
+        pre_a[t] = pre_a[t - 1] + D[sa[t - 1], sa[t]]
+    pre_b = np.zeros(nb_)
+    for t in range(1, nb_):
+        pre_b[t] = pre_b[t - 1] + D[sb[t - 1], sb[t]]
+    fs = np.empty((na_ - 1, nb_ - 1))
+    tots = np.empty((na_ - 1, nb_ - 1))
+    lo = np.inf
+    for i in range(na_ - 1):
+        for j in range(nb_ - 1):
+            x = pre_a[i] + D[sa[i], sb[j + 1]] + (pre_b[nb_ - 1] - pre_b[j + 1])
+            y = pre_b[j] + D[sb[j], sa[i + 1]] + (pre_a[na_ - 1] - pre_a[i + 1])
+            worst = max(rest_max, max(x, y))
+            tot = rest_sum + x + y
+            fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
+            fs[i, j] = fv
+            tots[i, j] = tot
+            if fv < lo:
+                lo = fv
+    bi, bj = -1, -1
+    for i in range(na_ - 1):
+        for j in range(nb_ - 1):
+            if fs[i, j] <= lo + EPS and (bi < 0 or tots[i, j] < tots[bi, bj]):
+                bi, bj = i, j
+    return bi, bj, fs[bi, bj], tots[bi, bj]
+
+
+@njit(cache=True)
+def count_viewers(viewers_indptr, viewers, targets, gain, sign):
+    """``gain[c] += sign`` for each of ``targets`` that candidate c sees (``viewers``: CSR over targets)."""
+    for t in targets:
+        for u in range(viewers_indptr[t], viewers_indptr[t + 1]):
+            gain[viewers[u]] += sign
+
+
+def warm() -> None:
+    """Compile every kernel (or load it from the cache) with the argument types the search passes."""
+    D = np.zeros((4, 4))
+    i64, one = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
+    s = np.array([2, 0, 3], dtype=np.int64)
+    lengths = np.zeros(1)
+    point_best(D, lengths, 0.0, 1.0, 0, 1, s, 0, i64 + 2, one - 1, i64, one, i64, i64, i64 + 2, i64 + 3,
+               np.array([1], dtype=np.int64), np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), i64,
+               np.ones(1, dtype=np.int32))
+    insert_best(D, one, i64 + 2, i64 + 3, i64, lengths, np.ones(4, dtype=np.int64), 1.0, 1.0, 0.3, np.zeros((1, 1)))
+    ownless(np.array([0, 1], dtype=np.int64), i64, np.ones(1, dtype=np.int32), i64)
+    two_opt_best(D, np.array([2, 0, 1, 3], dtype=np.int64))
+    tails_best(D, s, s, 0.0, 0.0, 1.0)
+    count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
