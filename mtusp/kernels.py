@@ -9,13 +9,34 @@ with the same tie-breaking as the array version they replace, so a seeded,
 iteration-bound search gives the same plan bit for bit.
 
 Compiled code is cached on disk (``cache=True``): the first run on a machine
-compiles (a few seconds), later runs load it.
+compiles (a few seconds), later runs load it. numba is imported at the first
+call of a kernel, so processes that never plan (bridges, tools) do without it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+_PLAIN: list = []  # the kernels as written, in definition order (a kernel calls only those before it)
+
+
+def kernel(fn):
+    """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel."""
+    _PLAIN.append(fn)
+
+    def first_call(*args):
+        _compile()
+        return globals()[fn.__name__](*args)
+    first_call.__name__, first_call.__doc__, first_call.py_func = fn.__name__, fn.__doc__, fn
+    return first_call
+
+
+def _compile() -> None:
+    """Replace every kernel in this module by its numba dispatcher (which compiles, or loads, on first call)."""
+    import numba
+
+    for fn in _PLAIN:
+        globals()[fn.__name__] = numba.njit(cache=True)(fn)
 
 EPS = 1e-9
 BARRED = 1e18  # the cost of a move that is not allowed
@@ -24,7 +45,7 @@ BARRED = 1e18  # the cost of a move that is not allowed
 RELOCATE, EXCHANGE, REPLACE, REPLACE_ELSEWHERE = 0, 1, 2, 3
 
 
-@njit(cache=True)
+@kernel
 def _others_max(lengths, a):
     """For each route b, the longest route other than a and b (first of equal longest, as argmax gives it)."""
     n = len(lengths)
@@ -48,7 +69,7 @@ def _others_max(lengths, a):
     return out
 
 
-@njit(cache=True)
+@kernel
 def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, yb, yp, yn,
                near_q, chosen, dense, view_q, count):
     """The best move of viewpoint ``q`` (stop ``i`` of route ``a``, whose node sequence is ``s``).
@@ -206,7 +227,7 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
     return kind, k, b, at, reverse, node, fs[best], tots[best]
 
 
-@njit(cache=True)
+@kernel
 def insert_best(D, cand, prev, nxt, route, lengths, gain, alpha, stop_cost, noise, rand):
     """The repair's choice: the (candidate, edge) of least (detour + stop cost) per newly seen target,
     the makespan's growth penalised; ``rand`` (candidates x edges, uniform) scales by ``1 + noise * rand``."""
@@ -228,7 +249,7 @@ def insert_best(D, cand, prev, nxt, route, lengths, gain, alpha, stop_cost, nois
     return bc, be
 
 
-@njit(cache=True)
+@kernel
 def ownless(indptr, indices, count, qs):
     """For each viewpoint of ``qs``: does every target it sees have another viewer (count at least 2)?"""
     out = np.ones(len(qs), dtype=np.bool_)
@@ -241,7 +262,7 @@ def ownless(indptr, indices, count, qs):
     return out
 
 
-@njit(cache=True)
+@kernel
 def two_opt_best(D, s):
     """The best reversal of a route's stops (sequence ``s``: start, stops, end): the first least
     ``(a, b, delta)``, reversing stops ``a..b`` (0-based, ``a < b``)."""
@@ -255,7 +276,7 @@ def two_opt_best(D, s):
     return ba, bb, best
 
 
-@njit(cache=True)
+@kernel
 def tails_best(D, sa, sb, rest_max, rest_sum, alpha):
     """The best exchange of two routes' tails (free finish): cut ``sa`` after node i and ``sb`` after
     node j, then ``sa[:i + 1] + sb[j + 1:]`` and ``sb[:j + 1] + sa[i + 1:]``; the other routes' longest
@@ -289,7 +310,7 @@ def tails_best(D, sa, sb, rest_max, rest_sum, alpha):
     return bi, bj, fs[bi, bj], tots[bi, bj]
 
 
-@njit(cache=True)
+@kernel
 def count_viewers(viewers_indptr, viewers, targets, gain, sign):
     """``gain[c] += sign`` for each of ``targets`` that candidate c sees (``viewers``: CSR over targets)."""
     for t in targets:
