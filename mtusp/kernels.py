@@ -70,6 +70,17 @@ def _others_max(lengths, a):
 
 
 @kernel
+def _key(new_a, b, new_b, a, la, lengths, om, total, alpha):
+    """(F, total) of a move that makes route a ``new_a`` long and route b ``new_b`` (b == a: only new_a)."""
+    same = b == a
+    nb = new_a if same else new_b
+    worst = max(om[b], max(new_a, nb))
+    tot = total - la + new_a + (0.0 if same else nb - lengths[b])
+    fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
+    return fv, tot
+
+
+@kernel
 def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, yb, yp, yn,
                near_q, chosen, dense, view_q, count):
     """The best move of viewpoint ``q`` (stop ``i`` of route ``a``, whose node sequence is ``s``).
@@ -120,9 +131,9 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
             break
     n_else = nc * width if (nc > 0 and any_apart) else 0
     size = kk * width + n_other + nc + n_else
-    new_a = np.empty(size)
-    new_b = np.empty(size)
-    rts = np.empty(size, dtype=np.int64)
+    om = _others_max(lengths, a)
+    fs = np.empty(size)
+    tots = np.empty(size)
     # relocate
     f = s[i]
     inner = np.zeros(3)  # the stretch's own length, for k = 1, 2, 3
@@ -130,39 +141,39 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
         inner[1] = D[s[i], s[i + 1]]
     if kk >= 3:
         inner[2] = inner[1] + D[s[i + 1], s[i + 2]]
+    base = np.empty(width)  # each edge's own length
+    for e in range(width):
+        base[e] = D[prev[e], nxt[e]]
     j = 0
     for k in range(1, kk + 1):
         lk, nk = s[i + k - 1], s[i + k]
         rem = D[p, nk] - D[p, f] - D[lk, nk] - inner[k - 1]
         for e in range(width):
-            base = D[prev[e], nxt[e]]
-            fwd = D[prev[e], f] + D[lk, nxt[e]] - base + inner[k - 1]
-            rev = D[prev[e], lk] + D[f, nxt[e]] - base + inner[k - 1]
+            fwd = D[prev[e], f] + D[lk, nxt[e]] - base[e] + inner[k - 1]
+            rev = D[prev[e], lk] + D[f, nxt[e]] - base[e] + inner[k - 1]
             mine = route[e] == a
             if mine and pos[e] >= i and pos[e] <= i + k:
                 ins = BARRED
             else:
                 ins = min(fwd, rev)
-            new_a[j] = la + rem + ins if mine else la + rem
-            rts[j] = route[e]
-            new_b[j] = lengths[route[e]] + ins
+            fs[j], tots[j] = _key(la + rem + ins if mine else la + rem, route[e], lengths[route[e]] + ins,
+                                  a, la, lengths, om, total, alpha)
             j += 1
     # exchange
     for t in range(len(y)):
         if yb[t] == a:
             continue
         yy = y[t]
-        new_a[j] = la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n]
-        rts[j] = yb[t]
-        new_b[j] = lengths[yb[t]] - D[yp[t], yy] - D[yy, yn[t]] + D[yp[t], q] + D[q, yn[t]]
+        fs[j], tots[j] = _key(la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n], yb[t],
+                              lengths[yb[t]] - D[yp[t], yy] - D[yy, yn[t]] + D[yp[t], q] + D[q, yn[t]],
+                              a, la, lengths, om, total, alpha)
         j += 1
     # replace in place, then elsewhere
     rem = D[p, n] - D[p, q] - D[q, n]
     for t in range(nc):
         c = cand[t]
-        new_a[j] = la + rem + D[p, c] - D[p, n] + D[c, n]
-        rts[j] = a
-        new_b[j] = new_a[j]
+        x = la + rem + D[p, c] - D[p, n] + D[c, n]
+        fs[j], tots[j] = _key(x, a, x, a, la, lengths, om, total, alpha)
         j += 1
     if n_else:
         for t in range(nc):
@@ -171,27 +182,12 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
                 if route[e] == a and (pos[e] == i or pos[e] == i + 1):
                     ins = BARRED
                 else:
-                    ins = D[c, prev[e]] + D[c, nxt[e]] - D[prev[e], nxt[e]]
-                new_a[j] = la + rem + ins if route[e] == a else la + rem
-                rts[j] = route[e]
-                new_b[j] = lengths[route[e]] + ins
+                    ins = D[c, prev[e]] + D[c, nxt[e]] - base[e]
+                fs[j], tots[j] = _key(la + rem + ins if route[e] == a else la + rem, route[e],
+                                      lengths[route[e]] + ins, a, la, lengths, om, total, alpha)
                 j += 1
     # the best: least key F, ties (within EPS) by least total, then the first
-    om = _others_max(lengths, a)
-    fs = np.empty(size)
-    tots = np.empty(size)
-    lo = np.inf
-    for t in range(size):
-        b = rts[t]
-        same = b == a
-        nb = new_a[t] if same else new_b[t]
-        worst = max(om[b], max(new_a[t], nb))
-        tot = total - la + new_a[t] + (0.0 if same else nb - lengths[b])
-        fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
-        fs[t] = fv
-        tots[t] = tot
-        if fv < lo:
-            lo = fv
+    lo = fs.min()
     best = -1
     for t in range(size):
         if fs[t] <= lo + EPS and (best < 0 or tots[t] < tots[best]):

@@ -119,35 +119,51 @@ def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:
 class _Layout:
     """What the local search reads off the routes, built (each part when first asked) once per change of them."""
 
-    def __init__(self, seqs: list[list[int]]) -> None:
-        self.seqs = seqs
+    def __init__(self, arrays: list[np.ndarray], k: int) -> None:
+        self.arrays = arrays  # each route's node sequence (start, stops, end)
+        self.k = k
+        lens = np.array([len(s) for s in arrays], dtype=np.int64)
+        self._lens = lens
 
     @cached_property
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """prev, next, route, position of next."""
-        seqs = self.seqs
-        prev = np.array([x for s in seqs for x in s[:-1]], dtype=np.int64)
-        nxt = np.array([x for s in seqs for x in s[1:]], dtype=np.int64)
-        route = np.array([v for v, s in enumerate(seqs) for _ in s[1:]], dtype=np.int64)
-        pos = np.array([t for s in seqs for t in range(1, len(s))], dtype=np.int64)
+        arrays, lens = self.arrays, self._lens
+        prev = np.concatenate([s[:-1] for s in arrays])
+        nxt = np.concatenate([s[1:] for s in arrays])
+        route = np.repeat(np.arange(len(arrays), dtype=np.int64), lens - 1)
+        pos = _positions(lens - 1, 1)
         return prev, nxt, route, pos
 
     @cached_property
     def stops(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """node, route, prev, next of each viewpoint."""
         # stop t of a seq (neither the start nor the end) sits between seq[t - 1] and seq[t + 1]
-        inner = [(s[t], v, s[t - 1], s[t + 1]) for v, s in enumerate(self.seqs) for t in range(1, len(s) - 1)]
-        return tuple(np.array([x[i] for x in inner], dtype=np.int64) for i in range(4))
+        arrays = self.arrays
+        y = np.concatenate([s[1:-1] for s in arrays])
+        yb = np.repeat(np.arange(len(arrays), dtype=np.int64), self._lens - 2)
+        return y, yb, np.concatenate([s[:-2] for s in arrays]), np.concatenate([s[2:] for s in arrays])
 
     @cached_property
-    def where(self) -> dict[int, tuple[int, int]]:
-        """viewpoint -> (route, position in its seq)."""
-        return {s[t]: (v, t) for v, s in enumerate(self.seqs) for t in range(1, len(s) - 1)}
+    def _where(self) -> tuple[np.ndarray, np.ndarray]:
+        y, yb = self.stops[0], self.stops[1]
+        route_of = np.full(self.k, -1, dtype=np.int64)
+        pos_of = np.full(self.k, -1, dtype=np.int64)
+        route_of[y] = yb
+        pos_of[y] = _positions(self._lens - 2, 1)
+        return route_of, pos_of
 
-    @cached_property
-    def arrays(self) -> list[np.ndarray]:
-        """Each route's node sequence as an array."""
-        return [np.array(s, dtype=np.int64) for s in self.seqs]
+    def where(self, q: int) -> tuple[int, int]:
+        """(route, position in its seq) of viewpoint q."""
+        route_of, pos_of = self._where
+        return int(route_of[q]), int(pos_of[q])
+
+
+def _positions(counts: np.ndarray, first: int) -> np.ndarray:
+    """``first, first + 1, ..`` for each run of ``counts``, end to end."""
+    total = int(counts.sum())
+    starts = np.cumsum(counts) - counts
+    return np.arange(total, dtype=np.int64) - np.repeat(starts, counts) + first
 
 
 class State:
@@ -167,6 +183,7 @@ class State:
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
         self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
         self._cache: _Layout | None = None  # read off the routes, until a route changes
+        self._arrays: list[np.ndarray | None] = [None] * prob.n_vehicles  # each route's seq, until it changes
 
     def copy(self) -> "State":
         other = State.__new__(State)
@@ -179,6 +196,7 @@ class State:
         other.dirty = set(self.dirty)
         other.touched = set(self.touched)
         other._cache = self._cache  # derived from the same routes; never changed in place
+        other._arrays = list(self._arrays)
         return other
 
     def seq(self, v: int) -> list[int]:
@@ -200,7 +218,11 @@ class State:
 
     def _derived(self) -> "_Layout":
         if self._cache is None:
-            self._cache = _Layout([self.seq(v) for v in range(self.prob.n_vehicles)])
+            arrays = self._arrays
+            for v, a in enumerate(arrays):
+                if a is None:
+                    arrays[v] = np.array(self.seq(v), dtype=np.int64)
+            self._cache = _Layout(list(arrays), self.prob.k)
         return self._cache
 
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -213,19 +235,22 @@ class State:
 
     def where(self, q: int) -> tuple[int, int]:
         """(route, position in its seq) of viewpoint q."""
-        return self._derived().where[q]
+        return self._derived().where(q)
 
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
         old = self.seq(v)
-        before = {old[t]: (old[t - 1], old[t + 1]) for t in range(1, len(old) - 1)}
+        before = dict(zip(old[1:-1], zip(old[:-2], old[2:])))
         self.routes[v] = route
         self._cache = None
         new = self.seq(v)
-        for t in range(1, len(new) - 1):
-            if before.get(new[t]) != (new[t - 1], new[t + 1]):
-                self.touched.add(new[t])
-        self.lengths[v] = self.route_length(v)
+        touched = self.touched
+        for q, p, n in zip(new[1:-1], new[:-2], new[2:]):
+            if before.get(q) != (p, n):
+                touched.add(q)
+        arr = np.array(new, dtype=np.int64)
+        self._arrays[v] = arr
+        self.lengths[v] = float(self.prob.D[arr[:-1], arr[1:]].sum())
         self._key = None
         self.dirty.add(v)
 
@@ -369,7 +394,7 @@ class LocalSearch:
         """
         prob = self.prob
         lay = st._derived()
-        a, i = lay.where[q]
+        a, i = lay.where(q)
         prev, nxt, route, pos = lay.edges
         y, yb, yp, yn = lay.stops
         table = prob.table
