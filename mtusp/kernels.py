@@ -17,26 +17,34 @@ from __future__ import annotations
 
 import numpy as np
 
-_PLAIN: list = []  # the kernels as written, in definition order (a kernel calls only those before it)
+_PLAIN: list = []  # every kernel as written, in definition order (a kernel calls only those before it)
 
 
 def kernel(fn):
-    """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel."""
+    """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel.
+
+    Kernels live here and in other modules of the planner (:mod:`mtusp.visibility`); each
+    is replaced in its own module by its numba dispatcher then."""
     _PLAIN.append(fn)
 
     def first_call(*args):
         _compile()
-        return globals()[fn.__name__](*args)
+        return fn.__globals__[fn.__name__](*args)
     first_call.__name__, first_call.__doc__, first_call.py_func = fn.__name__, fn.__doc__, fn
     return first_call
 
 
 def _compile() -> None:
-    """Replace every kernel in this module by its numba dispatcher (which compiles, or loads, on first call)."""
+    """Replace each kernel in its module by its numba dispatcher (which compiles, or loads, on first call)."""
     import numba
 
     for fn in _PLAIN:
-        globals()[fn.__name__] = numba.njit(cache=True)(fn)
+        if fn not in _DONE:
+            fn.__globals__[fn.__name__] = numba.njit(cache=True)(fn)
+            _DONE.add(fn)
+
+
+_DONE: set = set()
 
 EPS = 1e-9
 BARRED = 1e18  # the cost of a move that is not allowed
@@ -328,3 +336,9 @@ def warm() -> None:
     two_opt_best(D, np.array([2, 0, 1, 3], dtype=np.int64))
     tails_best(D, s, s, 0.0, 0.0, 1.0)
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
+    from mtusp.visibility import padded_blocked, _free_many
+
+    blocked = padded_blocked(np.ones((3, 3), dtype=bool))
+    for grid in (blocked, blocked.T):
+        _free_many(grid, 0.5, 0.5, np.array([2.5]), np.array([1.5]))
+        _free_many(grid, np.array([0.5]), np.array([0.5]), np.array([2.5]), np.array([1.5]))

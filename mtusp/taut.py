@@ -13,7 +13,7 @@ import numpy as np
 
 from mtusp.area import Area
 from mtusp.distances import DistanceOracle, grid_path
-from mtusp.visibility import free_segments
+from mtusp.visibility import free_segments, padded_blocked
 
 
 def pull_taut(area: Area, anchor_xy: tuple[float, float], cells: np.ndarray) -> list[tuple[float, float]]:
@@ -23,10 +23,18 @@ def pull_taut(area: Area, anchor_xy: tuple[float, float], cells: np.ndarray) -> 
     out: list[tuple[float, float]] = []
     au, av = (float(t) for t in area.to_grid(*anchor_xy))
     k, last = 0, len(cells) - 1
+    grid = padded_blocked(area.free)
     while True:
-        ok = free_segments(area.free, au, av, us[k:], vs[k:])
-        blocked = np.flatnonzero(~ok)
-        j = last if not len(blocked) else k + int(blocked[0]) - 1
+        # the first cell after k that the anchor cannot see: tested in growing chunks, so that a path
+        # that turns soon is not tested to its end
+        j, lo, size = last, k, 16
+        while lo <= last:
+            hi = min(last + 1, lo + size)
+            blocked = np.flatnonzero(~free_segments(area.free, au, av, us[lo:hi], vs[lo:hi], blocked=grid))
+            if len(blocked):
+                j = lo + int(blocked[0]) - 1
+                break
+            lo, size = hi, 2 * size
         # Adjacent grid cells always see each other; only an exact start point
         # touching an obstacle may fail to see its own cell's centre.
         j = max(j, k)

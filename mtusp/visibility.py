@@ -20,11 +20,13 @@ waypoints against the grid itself.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from mtusp.area import Area
+from mtusp.kernels import kernel
 
 _EPS = 1e-9
 _TEMPLATE_MAX_REACH = 64.0  # cells; a sight template beyond this grows past ~20 MB
@@ -72,25 +74,61 @@ def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> n
 
     ``u0``, ``v0``: one start for every segment (sight from a point) or one per segment
     (the chords of a driven path, :mod:`mtusp.swept`). ``blocked`` is padded by one
-    cell on each side (so indices shift by one). All (segment, strip, row) triples
-    of :func:`_strip_cells` are looked up at once, in chunks.
+    cell on each side (so indices shift by one), or the transpose of such a grid.
+    The rule of :func:`_strip_cells`, segment by segment in compiled code (:func:`_segments_free`).
     """
     n = len(u1)
     ok = np.ones(n, dtype=bool)
     if n == 0:
         return ok
-    u0 = np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1))
-    v0 = np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1))
-    span = np.floor(_snap(np.maximum(u0, u1))) - np.ceil(_snap(np.minimum(u0, u1))) + 2
-    hmax, wmax = blocked.shape[0] - 2, blocked.shape[1] - 2
-    chunk = max(1, int(4_000_000 // (3 * max(int(span.max()), 1))))
-    for lo in range(0, n, chunk):
-        sl = slice(lo, lo + chunk)
-        r, c, touch = _strip_cells(u0[sl], v0[sl], u1[sl], v1[sl])
-        # entries outside the segment (not ``touch``) may point anywhere: clip them into the padded grid
-        hit = blocked[np.clip(r, -1, hmax) + 1, np.clip(c, -1, wmax) + 1] & touch
-        ok[sl] = ~hit.any(axis=(1, 2))
+    u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1)))
+    v0 = np.ascontiguousarray(np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1)))
+    u1 = np.ascontiguousarray(u1, dtype=float)
+    v1 = np.ascontiguousarray(v1, dtype=float)
+    transposed = not blocked.flags.c_contiguous and blocked.T.flags.c_contiguous
+    grid = blocked.T if transposed else np.ascontiguousarray(blocked)
+    _segments_free(grid, transposed, u0, v0, u1, v1, ok)
     return ok
+
+
+@kernel
+def _snapped(x):
+    r = math.floor(x + 0.5)
+    return float(r) if abs(x - r) < _EPS else x
+
+
+@kernel
+def _segments_free(grid, transposed, u0, v0, u1, v1, out):
+    """``out[i]``: segment i touches no blocked cell of ``grid`` (``grid.T`` when ``transposed``): for each
+    column strip it spans, the (at most three) rows it touches there, as :func:`_strip_cells` says."""
+    if transposed:
+        hmax, wmax = grid.shape[1] - 2, grid.shape[0] - 2
+    else:
+        hmax, wmax = grid.shape[0] - 2, grid.shape[1] - 2
+    for i in range(len(u1)):
+        a0, b0, a1, b1 = u0[i], v0[i], u1[i], v1[i]
+        du = a1 - a0
+        umin, umax = min(a0, a1), max(a0, a1)
+        c_lo = math.ceil(_snapped(umin)) - 1
+        c_hi = math.floor(_snapped(umax))
+        slope = (b1 - b0) / du if du != 0 else 0.0
+        free = True
+        for c in range(c_lo, c_hi + 1):
+            a = max(float(c), umin)
+            b = min(float(c + 1), umax)
+            va = b0 + (a - a0) * slope
+            vb = b0 + (b - a0) * slope
+            r_lo = math.ceil(_snapped(min(va, vb))) - 1
+            r_hi = math.floor(_snapped(max(va, vb)))
+            cc = min(max(c, -1), wmax) + 1
+            for r in range(r_lo, min(r_lo + 2, r_hi) + 1):
+                rr = min(max(r, -1), hmax) + 1
+                if grid[cc, rr] if transposed else grid[rr, cc]:
+                    free = False
+                    break
+            if not free:
+                break
+        out[i] = free
 
 
 @dataclass(frozen=True)
@@ -163,17 +201,26 @@ def _visible_from_centre(free: np.ndarray, r0: int, c0: int, reach: float, mask:
     mask[rr, cc] = True
 
 
-def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1) -> np.ndarray:
-    """For one start point and many end points (grid coordinates), which segments are free."""
+def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1, *, blocked: np.ndarray | None = None
+                  ) -> np.ndarray:
+    """For one start point and many end points (grid coordinates), which segments are free.
+
+    ``blocked``: :func:`padded_blocked` of ``free``, for callers that test many times on one grid."""
     u1 = np.atleast_1d(np.asarray(u1, dtype=float))
     v1 = np.atleast_1d(np.asarray(v1, dtype=float))
-    blocked = np.pad(~free, 1, constant_values=True)
+    if blocked is None:
+        blocked = padded_blocked(free)
     out = np.empty(len(u1), dtype=bool)
     xmajor = np.abs(u1 - u0) >= np.abs(v1 - v0)
     out[xmajor] = _free_many(blocked, u0, v0, u1[xmajor], v1[xmajor])
     ymajor = ~xmajor
     out[ymajor] = _free_many(blocked.T, v0, u0, v1[ymajor], u1[ymajor])
     return out
+
+
+def padded_blocked(free: np.ndarray) -> np.ndarray:
+    """The blocked cells, padded by one blocked cell on each side (what the segment tests index)."""
+    return np.pad(~free, 1, constant_values=True)
 
 
 def segment_free(area: Area, p, q) -> bool:

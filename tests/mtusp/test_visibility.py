@@ -122,3 +122,36 @@ def test_seen_mask_is_the_same_whatever_the_viewers_are():
         union |= visible_from(area, p, 6.0)
     assert np.array_equal(mtusp.seen_mask(area, pts, 6.0), union)
     assert np.array_equal(mtusp.seen_mask(area, pts[::-1], 6.0), union)
+
+
+def test_compiled_segment_test_agrees_with_the_strip_rule():
+    """``_free_many`` (compiled, segment by segment) against the cells :func:`_strip_cells` says each
+    segment touches, on random grids, segments from one start and from many, either major axis."""
+    from mtusp.visibility import _free_many, _strip_cells, padded_blocked
+
+    rng = np.random.default_rng(11)
+    for trial in range(40):
+        free = rng.random((9, 12)) > 0.3
+        blocked = padded_blocked(free)
+        n = 60
+        # on the lattice of quarter cells (borders and corners included) and anywhere
+        pts = rng.integers(-4, 4 * 13, size=(n, 4)) / 4.0 if trial % 2 else rng.uniform(-1, 13, size=(n, 4))
+        u0, v0, u1, v1 = pts.T
+        # and along grid lines and corner-to-corner diagonals (where a strip touches three rows)
+        k = rng.integers(0, 10, size=(n, 3)).astype(float)
+        u0 = np.concatenate([u0, k[:, 0], k[:, 0]])
+        v0 = np.concatenate([v0, k[:, 1], k[:, 1]])
+        u1 = np.concatenate([u1, k[:, 0] + k[:, 2] + 1, k[:, 0] + k[:, 2] + 1])
+        v1 = np.concatenate([v1, k[:, 1] + k[:, 2] + 1, k[:, 1]])
+        for grid, (a0, b0, a1, b1) in ((blocked, (u0, v0, u1, v1)), (blocked.T, (v0, u0, v1, u1))):
+            major = np.abs(a1 - a0) >= np.abs(b1 - b0)
+            a0, b0, a1, b1 = a0[major], b0[major], a1[major], b1[major]
+            r, c, touch = _strip_cells(a0, b0, a1, b1)
+            hmax, wmax = grid.shape[0] - 2, grid.shape[1] - 2
+            want = ~(grid[np.clip(r, -1, hmax) + 1, np.clip(c, -1, wmax) + 1] & touch).any(axis=(1, 2))
+            assert (_free_many(grid, a0, b0, a1, b1) == want).all()
+            s0, t0 = a0[:1], b0[:1]  # one start for all
+            r, c, touch = _strip_cells(s0[0], t0[0], a1, b1)
+            want = ~(grid[np.clip(r, -1, hmax) + 1, np.clip(c, -1, wmax) + 1] & touch).any(axis=(1, 2))
+            keep = np.abs(a1 - s0[0]) >= np.abs(b1 - t0[0])
+            assert (_free_many(grid, s0[0], t0[0], a1, b1)[keep] == want[keep]).all()
