@@ -303,14 +303,14 @@ def summarize_peer(results: list[dict]) -> list[str]:
     for (name, budget), group in sorted(rows.items(), key=lambda kv: (kv[0][1], list(rows).index(kv[0]))):
         p, c, o = group.get("peer"), group.get("cover"), group.get("ours")
         errs = [f"{k}: {v['error']}" for k, v in group.items() if "error" in v]
-        if errs or o is None or (p is None and c is None):
+        if errs or o is None:
             lines.append(f"{name:<17} {'':>7} {'':>2} {'':>3} {budget:>4g} ERROR {'; '.join(errs) or 'missing run'}")
             continue
         peers = [r["makespan_m"] for r in (p, c) if r is not None and r.get("ok") and r.get("makespan_m")]
         ratio = o["makespan_m"] / min(peers) if (peers and o["ok"]) else None
         if ratio is not None:
             by_budget.setdefault(budget, []).append(ratio)
-        ref = p or c
+        ref = p or c or o  # the peers were not asked for: ours alone, no ratio
         shape = "x".join(map(str, ref["shape"]))
         oks = "".join("-" if r is None else ("y" if r.get("ok") else "N") for r in (p, c, o))
         mem = "/".join(f(r, "peak_rss_mib", "{:.0f}") for r in (p, c, o)) + (
