@@ -1,4 +1,5 @@
-"""Compiled move costing for the viewpoint search (:mod:`mtusp.viewsearch`).
+"""Compiled inner loops of the planner: the viewpoint search's move costing (:mod:`mtusp.viewsearch`),
+and the :func:`kernel` decorator other modules use (:mod:`mtusp.visibility`'s segment test).
 
 The search spends its time costing moves: every viewpoint's relocations,
 exchanges and replacements, and every insertion the repair tries. Done with
@@ -18,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 _PLAIN: list = []  # every kernel as written, in definition order (a kernel calls only those before it)
+_DONE: set = set()  # those replaced by their numba dispatcher
 
 
 def kernel(fn):
@@ -43,8 +45,6 @@ def _compile() -> None:
             fn.__globals__[fn.__name__] = numba.njit(cache=True)(fn)
             _DONE.add(fn)
 
-
-_DONE: set = set()
 
 EPS = 1e-9
 BARRED = 1e18  # the cost of a move that is not allowed

@@ -121,9 +121,8 @@ class _Layout:
 
     def __init__(self, arrays: list[np.ndarray], k: int) -> None:
         self.arrays = arrays  # each route's node sequence (start, stops, end)
-        self.k = k
-        lens = np.array([len(s) for s in arrays], dtype=np.int64)
-        self._lens = lens
+        self.k = k  # candidates (a stop is one of them)
+        self._lens = np.array([len(s) for s in arrays], dtype=np.int64)
 
     @cached_property
     def edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
