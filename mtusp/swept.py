@@ -11,7 +11,11 @@ chord to the nearest blocked square (or the map's edge).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from mtusp.kernels import kernel
 
 def _chords_free_major(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
     """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell
@@ -65,20 +69,6 @@ class Clearance:
         self.reach = float(reach_cells)
         self.k = int(np.ceil(self.reach)) + 1
 
-    def _window(self, umin: float, umax: float, vmin: float, vmax: float) -> tuple[np.ndarray, np.ndarray]:
-        """Blocked squares (column, row) near a box, as lower-left corners in grid coordinates."""
-        k = self.k
-        c0, c1 = int(np.floor(umin)) - k, int(np.floor(umax)) + k
-        r0, r1 = int(np.floor(vmin)) - k, int(np.floor(vmax)) + k
-        h, w = self.free.shape
-        c0, c1 = max(c0, -1), min(c1, w)
-        r0, r1 = max(r0, -1), min(r1, h)
-        if c0 > c1 or r0 > r1:
-            return np.zeros(0), np.zeros(0)
-        sub = self.blocked[r0 + 1:r1 + 2, c0 + 1:c1 + 2]
-        rr, cc = np.nonzero(sub)
-        return (cc + c0).astype(float), (rr + r0).astype(float)
-
     def points(self, uv: np.ndarray) -> np.ndarray:
         """Distance of each point to the nearest blocked square, capped at ``reach`` (+1 cell)."""
         uv = np.asarray(uv, dtype=float).reshape(-1, 2)
@@ -97,29 +87,62 @@ class Clearance:
         return np.minimum(self.reach + 1.0, d.min(axis=1, initial=np.inf)) if len(uv) else np.zeros(0)
 
     def chord(self, p: np.ndarray, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-        """(distance, nearest obstacle point, nearest chord point) of the chord p-q; assumes it is free."""
+        """(distance, nearest obstacle point, nearest chord point) of the chord p-q; assumes it is free.
+
+        The blocked squares within ``k`` cells of the chord's box, nearest first to the chord's ends,
+        then by their corners to the chord (:func:`_chord_nearest`, compiled)."""
         p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
-        cs, rs = self._window(min(p[0], q[0]), max(p[0], q[0]), min(p[1], q[1]), max(p[1], q[1]))
-        if len(cs) == 0:
+        k = self.k
+        h, w = self.free.shape
+        c0 = max(int(np.floor(min(p[0], q[0]))) - k, -1)
+        c1 = min(int(np.floor(max(p[0], q[0]))) + k, w)
+        r0 = max(int(np.floor(min(p[1], q[1]))) - k, -1)
+        r1 = min(int(np.floor(max(p[1], q[1]))) + k, h)
+        found, d, ox, oy, mx, my = _chord_nearest(self.blocked, c0, c1, r0, r1, float(p[0]), float(p[1]),
+                                                  float(q[0]), float(q[1]))
+        if not found:
             return self.reach + 1.0, p.copy(), p.copy()
-        best = (np.inf, p, p)
-        # chord endpoints to squares
-        for e in (p, q):
-            ox = np.clip(e[0], cs, cs + 1)
-            oy = np.clip(e[1], rs, rs + 1)
-            d = np.hypot(ox - e[0], oy - e[1])
-            i = int(np.argmin(d))
-            if d[i] < best[0]:
-                best = (float(d[i]), np.array([ox[i], oy[i]]), e.copy())
-        # square corners to the chord
-        cx = np.concatenate([cs, cs + 1, cs, cs + 1])
-        cy = np.concatenate([rs, rs, rs + 1, rs + 1])
-        dvec = q - p
-        ll = float(dvec @ dvec)
-        t = np.zeros(len(cx)) if ll == 0 else np.clip(((cx - p[0]) * dvec[0] + (cy - p[1]) * dvec[1]) / ll, 0, 1)
-        mx, my = p[0] + t * dvec[0], p[1] + t * dvec[1]
-        d = np.hypot(cx - mx, cy - my)
-        i = int(np.argmin(d))
-        if d[i] < best[0]:
-            best = (float(d[i]), np.array([cx[i], cy[i]]), np.array([mx[i], my[i]]))
-        return best
+        return float(d), np.array([ox, oy]), np.array([mx, my])
+
+
+@kernel
+def _chord_nearest(blocked, c0, c1, r0, r1, px, py, qx, qy):
+    """The blocked squares (lower-left corner (c, r), rows r0..r1 and columns c0..c1 of the grid padded
+    by one) nearest the chord p-q: first each end to every square, then every square's corners to the
+    chord, each in row-major order, the first of equal distances kept. Returns (any square, distance,
+    obstacle point, chord point)."""
+    best, ox, oy, mx, my = np.inf, px, py, px, py
+    found = False
+    for end in range(2):
+        ex, ey = (px, py) if end == 0 else (qx, qy)
+        lo, lx, ly = np.inf, 0.0, 0.0
+        for r in range(r0, r1 + 1):
+            for c in range(c0, c1 + 1):
+                if blocked[r + 1, c + 1]:
+                    found = True
+                    sx = min(max(ex, float(c)), float(c) + 1)
+                    sy = min(max(ey, float(r)), float(r) + 1)
+                    d = math.hypot(sx - ex, sy - ey)
+                    if d < lo:
+                        lo, lx, ly = d, sx, sy
+        if lo < best:
+            best, ox, oy, mx, my = lo, lx, ly, ex, ey
+    if not found:
+        return False, best, ox, oy, mx, my
+    dx, dy = qx - px, qy - py
+    ll = dx * dx + dy * dy
+    lo, lx, ly, lmx, lmy = np.inf, 0.0, 0.0, 0.0, 0.0
+    for corner in range(4):
+        for r in range(r0, r1 + 1):
+            for c in range(c0, c1 + 1):
+                if blocked[r + 1, c + 1]:
+                    cx = float(c) + (1.0 if corner % 2 else 0.0)
+                    cy = float(r) + (1.0 if corner >= 2 else 0.0)
+                    t = 0.0 if ll == 0 else min(max(((cx - px) * dx + (cy - py) * dy) / ll, 0.0), 1.0)
+                    tx, ty = px + t * dx, py + t * dy
+                    d = math.hypot(cx - tx, cy - ty)
+                    if d < lo:
+                        lo, lx, ly, lmx, lmy = d, cx, cy, tx, ty
+    if lo < best:
+        best, ox, oy, mx, my = lo, lx, ly, lmx, lmy
+    return True, best, ox, oy, mx, my

@@ -281,3 +281,49 @@ def test_plan_reports_a_car_that_cannot_turn_in_a_dead_end():
     assert not result.report.ok and result.report.driven.undrivable
     assert "not drivable" in result.report.summary() and "PLAN INVALID" in result.report.summary()
     assert result.plan.to_json()["verification"]["ok"] is False
+
+
+def _chord_reference(cl, p, q):
+    """The chord's nearest blocked square by whole-array numpy: the code the compiled one replaced (which
+    summed the squared length with ``np.dot``, last-bit different at times; here as the kernel sums it)."""
+    k = cl.k
+    h, w = cl.free.shape
+    c0, c1 = max(int(np.floor(min(p[0], q[0]))) - k, -1), min(int(np.floor(max(p[0], q[0]))) + k, w)
+    r0, r1 = max(int(np.floor(min(p[1], q[1]))) - k, -1), min(int(np.floor(max(p[1], q[1]))) + k, h)
+    if c0 > c1 or r0 > r1:
+        return cl.reach + 1.0, p, p
+    rr, cc = np.nonzero(cl.blocked[r0 + 1:r1 + 2, c0 + 1:c1 + 2])
+    cs, rs = (cc + c0).astype(float), (rr + r0).astype(float)
+    if len(cs) == 0:
+        return cl.reach + 1.0, p, p
+    best = (np.inf, p, p)
+    for e in (p, q):
+        ox, oy = np.clip(e[0], cs, cs + 1), np.clip(e[1], rs, rs + 1)
+        d = np.hypot(ox - e[0], oy - e[1])
+        i = int(np.argmin(d))
+        if d[i] < best[0]:
+            best = (float(d[i]), np.array([ox[i], oy[i]]), e)
+    cx, cy = np.concatenate([cs, cs + 1, cs, cs + 1]), np.concatenate([rs, rs, rs + 1, rs + 1])
+    dvec = q - p
+    ll = float(dvec[0] * dvec[0] + dvec[1] * dvec[1])
+    t = np.zeros(len(cx)) if ll == 0 else np.clip(((cx - p[0]) * dvec[0] + (cy - p[1]) * dvec[1]) / ll, 0, 1)
+    mx, my = p[0] + t * dvec[0], p[1] + t * dvec[1]
+    d = np.hypot(cx - mx, cy - my)
+    i = int(np.argmin(d))
+    if d[i] < best[0]:
+        best = (float(d[i]), np.array([cx[i], cy[i]]), np.array([mx[i], my[i]]))
+    return best
+
+
+def test_compiled_chord_clearance_agrees_with_the_array_version():
+    """``Clearance.chord`` (compiled) gives the distance and both nearest points the whole-array
+    computation gives, on random grids and chords (points, lattice-aligned and anywhere, near the edge)."""
+    rng = np.random.default_rng(3)
+    for trial in range(30):
+        free = rng.random((14, 11)) > 0.25
+        cl = Clearance(free, float(rng.uniform(0.5, 4)))
+        for _ in range(40):
+            p = rng.uniform(-0.5, 11.5, size=2) if trial % 2 else rng.integers(0, 24, size=2) / 2.0
+            q = p if rng.random() < 0.1 else p + rng.uniform(-3, 3, size=2)
+            got, want = cl.chord(p, q), _chord_reference(cl, p, q)
+            assert got[0] == want[0] and (got[1] == want[1]).all() and (got[2] == want[2]).all(), (p, q, got, want)
