@@ -288,8 +288,9 @@ def summarize_peer(results: list[dict]) -> list[str]:
     """Per instance and budget: the stock peer, the cover peer (if run), ours, ours / the better peer; geomeans."""
     rows: dict = {}
     for r in results:
-        key = (r["instance"], r.get("budget_s", r.get("budget")))
+        key = (r["instance"], r.get("budget_s", r.get("budget")), r.get("seed", 1))
         rows.setdefault(key, {})[r["solver"]] = r
+    several = len({k[2] for k in rows}) > 1  # seeds: each row names its own
     lines = ["stock peer (greedy viewpoint cover + OR-Tools), cover peer (the paper's cover as an OR-Tools set TSP) "
              "and ours, makespan in m (polyline, mtusp.verify); ratio = ours / the better valid peer; "
              "wall = the call, set-up included; MiB = peak RSS (+ largest child)",
@@ -300,8 +301,9 @@ def summarize_peer(results: list[dict]) -> list[str]:
     def f(r, k, spec="{:.1f}"):
         return "-" if r is None else _fmt(r.get(k), spec)
 
-    for (name, budget), group in sorted(rows.items(), key=lambda kv: (kv[0][1], list(rows).index(kv[0]))):
+    for (name, budget, seed), group in sorted(rows.items(), key=lambda kv: (kv[0][1], list(rows).index(kv[0]))):
         p, c, o = group.get("peer"), group.get("cover"), group.get("ours")
+        name = f"{name} s{seed}" if several else name
         errs = [f"{k}: {v['error']}" for k, v in group.items() if "error" in v]
         if errs or o is None:
             lines.append(f"{name:<17} {'':>7} {'':>2} {'':>3} {budget:>4g} ERROR {'; '.join(errs) or 'missing run'}")
@@ -325,16 +327,17 @@ def summarize_peer(results: list[dict]) -> list[str]:
     for budget, ratios in by_budget.items():
         lines.append(f"geometric mean of ours / the better peer at {budget:g} s: {geomean(ratios):.3f} over "
                      f"{len(ratios)} instances (best {min(ratios):.3f}, worst {max(ratios):.3f})")
-    ours = {(r["instance"], r.get("budget_s")): r for r in results if r.get("solver") == "ours" and r.get("ok")}
-    budgets = sorted({b for _, b in ours})
+    ours = {(r["instance"], r.get("budget_s"), r.get("seed", 1)): r for r in results
+            if r.get("solver") == "ours" and r.get("ok")}
+    budgets = sorted({b for _, b, _ in ours})
     if len(budgets) > 1:
         top = budgets[-1]
         for b in budgets[:-1]:
-            rel = [ours[(n, b)]["makespan_m"] / ours[(n, top)]["makespan_m"] for n, bb in ours
-                   if bb == b and (n, top) in ours]
+            rel = [ours[(n, b, sd)]["makespan_m"] / ours[(n, top, sd)]["makespan_m"] for n, bb, sd in ours
+                   if bb == b and (n, top, sd) in ours]
             if rel:
                 lines.append(f"convergence: ours at {b:g} s / ours at {top:g} s: worst {max(rel):.3f}, "
-                             f"geometric mean {geomean(rel):.3f} over {len(rel)} instances")
+                             f"geometric mean {geomean(rel):.3f} over {len(rel)} runs (instance and seed)")
     return lines
 
 
@@ -348,7 +351,7 @@ def main_peer(args, ap) -> int:
     budgets = [float(b) for b in (args.budgets or ("2" if args.quick else "10,60")).split(",")]
     if any(not b > 0 for b in budgets):
         ap.error(f"budgets must be positive seconds, got {args.budgets}")
-    seed = int(args.seeds.split(",")[0])
+    seeds = [int(x) for x in args.seeds.split(",")]
     try:
         import ortools
     except ImportError:
@@ -361,7 +364,7 @@ def main_peer(args, ap) -> int:
         if s_ not in ("peer", "cover", "ours"):
             ap.error(f"unknown solver {s_!r}; choose from peer, cover, ours")
     specs = [{"kind": "peer", "instance": n, "solver": s, "budget": b, "seed": seed}
-             for b in budgets for n in names for s in solvers]
+             for b in budgets for seed in seeds for n in names for s in solvers]
     results = []
     for k, spec in enumerate(specs):
         label = " ".join(f"{key}={val}" for key, val in spec.items())
