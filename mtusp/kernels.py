@@ -232,6 +232,26 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
 
 
 @kernel
+def scan_points(D, lengths, total, alpha, cur_f, cur_total, qs, start, stop, seqs, seq_start, route_of, pos_of,
+                prev, nxt, route, pos, y, yb, yp, yn, near, chosen, dense, indptr, indices, count):
+    """The first viewpoint of ``qs[start:stop]`` (chosen ones only) whose best move (:func:`point_best`)
+    improves the key ``(cur_f, cur_total)``: (its index in ``qs``, route, position, then point_best's
+    answer), or index -1. Each route's sequence is ``seqs[seq_start[v]:seq_start[v + 1]]``; each
+    viewpoint's (route, position) ``route_of``, ``pos_of``."""
+    for t in range(start, stop):
+        q = qs[t]
+        if not chosen[q]:
+            continue
+        a, i = route_of[q], pos_of[q]
+        kind, k, b, at, reverse, node, f, tot = point_best(
+            D, lengths, total, alpha, a, i, seqs[seq_start[a]:seq_start[a + 1]], q, prev, nxt, route, pos,
+            y, yb, yp, yn, near[q], chosen, dense, indices[indptr[q]:indptr[q + 1]], count)
+        if f < cur_f - EPS or (f <= cur_f + EPS and tot < cur_total - EPS):
+            return t, a, i, kind, k, b, at, reverse, node, f, tot
+    return -1, 0, 0, 0, 0, 0, 0, False, 0, 0.0, 0.0
+
+
+@kernel
 def insert_best(D, cand, prev, nxt, route, lengths, gain, alpha, stop_cost, noise, rand):
     """The repair's choice: the (candidate, edge) of least (detour + stop cost) per newly seen target,
     the makespan's growth penalised; ``rand`` (candidates x edges, uniform) scales by ``1 + noise * rand``."""
@@ -335,6 +355,10 @@ def warm() -> None:
     ownless(np.array([0, 1], dtype=np.int64), i64, np.ones(1, dtype=np.int32), i64)
     two_opt_best(D, np.array([2, 0, 1, 3], dtype=np.int64))
     tails_best(D, s, s, 0.0, 0.0, 1.0)
+    scan_points(D, lengths, 0.0, 1.0, 0.0, 0.0, i64, 0, 1, s, np.array([0, 3], dtype=np.int64), i64, one,
+                i64 + 2, one - 1, i64, one, i64, i64, i64 + 2, i64 + 3, np.ones((4, 1), dtype=np.int64),
+                np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), np.array([0, 1], dtype=np.int64), i64,
+                np.ones(1, dtype=np.int32))
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
     from mtusp.visibility import padded_blocked, _free_many
 

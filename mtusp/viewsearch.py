@@ -45,6 +45,7 @@ log = logging.getLogger(__name__)
 
 _EPS = 1e-9
 _NO_RAND = np.zeros((0, 0))  # the repair's noise when it has none
+_SCAN = 32  # viewpoints the local search scans between two looks at its stop
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -156,6 +157,18 @@ class _Layout:
         """(route, position in its seq) of viewpoint q."""
         route_of, pos_of = self._where
         return int(route_of[q]), int(pos_of[q])
+
+    @property
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each candidate's route and position in its seq (-1: not in a route)."""
+        return self._where
+
+    @cached_property
+    def flat(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every route's seq end to end, and where each begins (and the last ends)."""
+        starts = np.zeros(len(self.arrays) + 1, dtype=np.int64)
+        starts[1:] = np.cumsum(self._lens)
+        return np.concatenate(self.arrays), starts
 
 
 def _positions(counts: np.ndarray, first: int) -> np.ndarray:
@@ -313,11 +326,25 @@ class LocalSearch:
         points = sorted(st.touched)
         st.touched = set()
         self.rng.shuffle(points)
-        for q in points:
+        qs = np.array(points, dtype=np.int64)
+        prob, table = self.prob, self.prob.table
+        t = 0
+        while t < len(qs):  # the points in turn; each that has an improving move makes it
             if stop():
                 return
-            if st.chosen[q]:
-                self._point(st, int(q))
+            lay = st._derived()
+            route_of, pos_of = lay.positions
+            end = min(len(qs), t + _SCAN)
+            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan_points(
+                self.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), *st.key(), qs, t, end,
+                *lay.flat, route_of, pos_of, *lay.edges, *lay.stops, prob.near, st.chosen, table.dense,
+                table.indptr, table.indices, st.count)
+            if j < 0:
+                t = end
+                continue
+            self._apply(st, int(qs[j]), int(a), int(i), int(kind), int(k), int(b), int(at), bool(reverse),
+                        int(node), (float(f), float(total)))
+            t = j + 1
 
     def _drops(self, st: State) -> bool:
         changed = False
@@ -384,30 +411,12 @@ class LocalSearch:
                 changed = True
         return changed
 
-    def _point(self, st: State, q: int) -> bool:
-        """The best of relocating q's stretch, exchanging q, or replacing q; applied when it improves.
-
-        Every option is costed (route a's new length, the other route changed
-        and its new length) and the best is taken once
-        (:func:`mtusp.kernels.point_best`).
-        """
-        prob = self.prob
-        lay = st._derived()
-        a, i = lay.where(q)
-        prev, nxt, route, pos = lay.edges
-        y, yb, yp, yn = lay.stops
-        table = prob.table
-        kind, k, b, at, reverse, node, f, total = kernels.point_best(
-            self.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), a, i, lay.arrays[a], q,
-            prev, nxt, route, pos, y, yb, yp, yn, prob.near[q], st.chosen, table.dense,
-            table.indices[table.indptr[q]:table.indptr[q + 1]], st.count)
-        key = (float(f), float(total))
-        if not _better(key, st.key()):
-            return False
-        b, at, node = int(b), int(at), int(node)
+    def _apply(self, st: State, q: int, a: int, i: int, kind: int, k: int, b: int, at: int, reverse: bool,
+               node: int, key: tuple[float, float]) -> None:
+        """Apply the move :func:`mtusp.kernels.point_best` chose for q (stop i of route a)."""
         if kind == kernels.RELOCATE:
-            self._relocate_action(st, a, i, int(k), b, at, bool(reverse))()
-            name = f"or-opt {int(k)}"
+            self._relocate_action(st, a, i, k, b, at, reverse)()
+            name = f"or-opt {k}"
         elif kind == kernels.EXCHANGE:
             self._exchange_action(st, q, node)()
             name = "exchange"
@@ -418,7 +427,6 @@ class LocalSearch:
             self._replace_action(st, a, i, node, b, at)()
             name = "replace elsewhere"
         self._applied(st, name, key)
-        return True
 
     # -- actions (closures, so that the best move is applied after all are costed) --
     @staticmethod

@@ -137,3 +137,28 @@ def test_ownless_and_count_viewers_agree_with_the_view_table():
     kernels.count_viewers(table.viewers_indptr, table.viewers, targets, gain, -1)
     assert not gain.any()
 
+
+
+def test_scan_points_stops_at_the_first_viewpoint_with_an_improving_move():
+    prob, st = _state(6)
+    table = prob.table
+    lay = st._derived()
+    qs = np.array([q for r in st.routes for q in r][::-1] + [int(np.flatnonzero(~st.chosen)[0])], dtype=np.int64)
+    key = st.key()
+
+    def improves(q):
+        a, i = st.where(int(q))
+        got = kernels.point_best(prob.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), a, i,
+                                 lay.arrays[a], int(q), *lay.edges, *lay.stops, prob.near[q], st.chosen, table.dense,
+                                 table.indices[table.indptr[q]:table.indptr[q + 1]], st.count)
+        f, total = got[6], got[7]
+        return f < key[0] - 1e-9 or (f <= key[0] + 1e-9 and total < key[1] - 1e-9)
+
+    for start in (0, len(qs) // 2):
+        hit = kernels.scan_points(prob.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), *key, qs, start,
+                                  len(qs), *lay.flat, *lay.positions, *lay.edges, *lay.stops, prob.near, st.chosen,
+                                  table.dense, table.indptr, table.indices, st.count)
+        want = next((t for t in range(start, len(qs)) if st.chosen[qs[t]] and improves(qs[t])), -1)
+        assert hit[0] == want
+        assert want >= 0  # the shuffled routes leave moves to find
+        assert (hit[1], hit[2]) == st.where(int(qs[want]))
