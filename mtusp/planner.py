@@ -431,6 +431,12 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
              t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
+    took = time.monotonic() - t0
+    if time_limit_s is not None and took > 1.05 * time_limit_s + 0.05:
+        log.warning("took %.2f s of a %.2f s budget: the set-up, the first plan and the checks need that long here",
+                    took, time_limit_s)
+        say(f"took {took:.1f} s, over the {time_limit_s:g} s asked: on this map the set-up, the first plan and "
+            f"the checks alone need that long")
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]
     cover_rec = Cover(rects=(), kind="lattice", sensor_range_m=float(sensor_range_m), resolution_m=area.resolution)
     return PlanResult(the_plan, obj, report, cover_rec, area, targets, stats, reuse=inst)

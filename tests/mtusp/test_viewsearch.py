@@ -226,3 +226,17 @@ def test_others_max_is_the_longest_route_besides_a_and_b():
         got = _others_max(lengths, a)
         want = [max([lengths[k] for k in range(n) if k not in (a, b)], default=0.0) for b in range(n)]
         assert got.tolist() == want, (lengths, a)
+
+
+def test_a_budget_below_the_floor_is_overrun_and_said_so():
+    """``--seconds`` smaller than what the set-up, first plan and checks need: a valid plan, later than asked,
+    and a progress message that says so (within the budget: no such message)."""
+    area = mtusp.read_map(mtusp.bundled_map("random-64-64-20"))
+    starts = [(1.5, 0.5), (1.5, 1.5)]
+    msgs = []
+    res = mtusp.plan(area, starts, 10.0, time_limit_s=0.01, seed=1, on_progress=msgs.append)
+    assert res.report.ok, res.report.summary()
+    assert any("over the 0.01 s asked" in m for m in msgs), msgs
+    msgs.clear()
+    mtusp.plan(area, starts, 10.0, time_limit_s=4.0, seed=1, on_progress=msgs.append)
+    assert not any("over the" in m for m in msgs), msgs
