@@ -360,7 +360,10 @@ def warm() -> None:
                 np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), np.array([0, 1], dtype=np.int64), i64,
                 np.ones(1, dtype=np.int32))
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
+    from mtusp.swept import Clearance
     from mtusp.visibility import padded_blocked, _free_many
+
+    Clearance(np.ones((3, 3), dtype=bool), 1.0).chord(np.array([0.5, 0.5]), np.array([1.5, 2.5]))
 
     blocked = padded_blocked(np.ones((3, 3), dtype=bool))
     for grid in (blocked, blocked.T):

@@ -81,12 +81,15 @@ def _free_many(blocked: np.ndarray, u0, v0, u1: np.ndarray, v1: np.ndarray) -> n
     ok = np.ones(n, dtype=bool)
     if n == 0:
         return ok
-    u0 = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1)))
-    v0 = np.ascontiguousarray(np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1)))
-    u1 = np.ascontiguousarray(u1, dtype=float)
-    v1 = np.ascontiguousarray(v1, dtype=float)
-    transposed = not blocked.flags.c_contiguous and blocked.T.flags.c_contiguous
-    grid = blocked.T if transposed else np.ascontiguousarray(blocked)
+    # fresh, writable, contiguous copies: one compiled signature whatever the caller passes
+    u0 = np.array(np.broadcast_to(np.asarray(u0, dtype=float), np.shape(u1)))
+    v0 = np.array(np.broadcast_to(np.asarray(v0, dtype=float), np.shape(u1)))
+    u1 = np.array(u1, dtype=float)
+    v1 = np.array(v1, dtype=float)
+    transposed = bool(not blocked.flags.c_contiguous and blocked.T.flags.c_contiguous)
+    grid = blocked.T if transposed else blocked
+    if not (grid.flags.c_contiguous and grid.flags.writeable and grid.dtype == np.bool_):
+        grid = np.array(grid, dtype=np.bool_)
     _segments_free(grid, transposed, u0, v0, u1, v1, ok)
     return ok
 
