@@ -16,18 +16,12 @@ import math
 import numpy as np
 
 from mtusp.kernels import kernel
+from mtusp.visibility import _free_many, padded_blocked
 
 def _chords_free_major(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
     """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell
     (``blocked`` padded by one cell each side): :func:`mtusp.visibility._free_many`, the same rule."""
-    from mtusp.visibility import _free_many
-
     return _free_many(blocked, u0, v0, np.asarray(u1, dtype=float), np.asarray(v1, dtype=float))
-
-
-def padded_blocked(free: np.ndarray) -> np.ndarray:
-    """``~free`` with a ring of blocked cells around it (index shift of one)."""
-    return np.pad(~np.asarray(free, dtype=bool), 1, constant_values=True)
 
 
 def chords_free(blocked: np.ndarray, uv: np.ndarray) -> np.ndarray:

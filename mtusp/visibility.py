@@ -223,7 +223,7 @@ def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1, *, blocked: np
 
 def padded_blocked(free: np.ndarray) -> np.ndarray:
     """The blocked cells, padded by one blocked cell on each side (what the segment tests index)."""
-    return np.pad(~free, 1, constant_values=True)
+    return np.pad(~np.asarray(free, dtype=bool), 1, constant_values=True)
 
 
 def segment_free(area: Area, p, q) -> bool:
