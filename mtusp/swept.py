@@ -18,6 +18,7 @@ import numpy as np
 from mtusp.kernels import kernel
 from mtusp.visibility import _free_many, padded_blocked
 
+
 def _chords_free_major(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
     """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell
     (``blocked`` padded by one cell each side): :func:`mtusp.visibility._free_many`, the same rule."""
