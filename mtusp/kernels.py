@@ -1,5 +1,6 @@
 """Compiled inner loops of the planner: the viewpoint search's move costing (:mod:`mtusp.viewsearch`),
-and the :func:`kernel` decorator other modules use (:mod:`mtusp.visibility`'s segment test).
+and the :func:`kernel` decorator other modules use (:mod:`mtusp.visibility`'s segment test,
+:mod:`mtusp.swept`'s chord clearance).
 
 The search spends its time costing moves: every viewpoint's relocations,
 exchanges and replacements, and every insertion the repair tries. Done with
@@ -25,7 +26,7 @@ _DONE: set = set()  # those replaced by their numba dispatcher
 def kernel(fn):
     """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel.
 
-    Kernels live here and in other modules of the planner (:mod:`mtusp.visibility`); each
+    Kernels live here and in other modules of the planner (visibility, swept); each
     is replaced in its own module by its numba dispatcher then."""
     _PLAIN.append(fn)
 
@@ -142,6 +143,7 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
     om = _others_max(lengths, a)
     fs = np.empty(size)
     tots = np.empty(size)
+    reversed_ = np.zeros(kk * width, dtype=np.bool_)  # a relocation's better direction
     # relocate
     f = s[i]
     inner = np.zeros(3)  # the stretch's own length, for k = 1, 2, 3
@@ -160,6 +162,7 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
             fwd = D[prev[e], f] + D[lk, nxt[e]] - base[e] + inner[k - 1]
             rev = D[prev[e], lk] + D[f, nxt[e]] - base[e] + inner[k - 1]
             mine = route[e] == a
+            reversed_[j] = rev < fwd
             if mine and pos[e] >= i and pos[e] <= i + k:
                 ins = BARRED
             else:
@@ -205,11 +208,7 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
     kind, k, b, at, reverse, node = RELOCATE, 0, a, i, False, q
     if t < kk * width:
         k, e = t // width + 1, t % width
-        lk = s[i + k - 1]
-        base = D[prev[e], nxt[e]]
-        fwd = D[prev[e], f] + D[lk, nxt[e]] - base + inner[k - 1]
-        rev = D[prev[e], lk] + D[f, nxt[e]] - base + inner[k - 1]
-        b, at, reverse = route[e], pos[e], rev < fwd
+        b, at, reverse = route[e], pos[e], reversed_[t]
     else:
         t -= kk * width
         if t < n_other:

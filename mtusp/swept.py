@@ -16,13 +16,7 @@ import math
 import numpy as np
 
 from mtusp.kernels import kernel
-from mtusp.visibility import _free_many, padded_blocked
-
-
-def _chords_free_major(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
-    """Chords (u0[i], v0[i]) -> (u1[i], v1[i]) with |du| >= |dv|: which touch no blocked cell
-    (``blocked`` padded by one cell each side): :func:`mtusp.visibility._free_many`, the same rule."""
-    return _free_many(blocked, u0, v0, np.asarray(u1, dtype=float), np.asarray(v1, dtype=float))
+from mtusp.visibility import padded_blocked, segments_free
 
 
 def chords_free(blocked: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -40,13 +34,7 @@ def pairs_free(blocked: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """Which chords p[i] -> q[i] (grid coordinates) are free."""
     p = np.asarray(p, dtype=float).reshape(-1, 2)
     q = np.asarray(q, dtype=float).reshape(-1, 2)
-    u0, v0, u1, v1 = p[:, 0], p[:, 1], q[:, 0], q[:, 1]
-    out = np.empty(len(u0), dtype=bool)
-    xm = np.abs(u1 - u0) >= np.abs(v1 - v0)
-    out[xm] = _chords_free_major(blocked, u0[xm], v0[xm], u1[xm], v1[xm])
-    ym = ~xm
-    out[ym] = _chords_free_major(blocked.T, v0[ym], u0[ym], v1[ym], u1[ym])
-    return out
+    return segments_free(blocked, p[:, 0], p[:, 1], q[:, 0], q[:, 1])
 
 
 def points_free(blocked: np.ndarray, uv: np.ndarray) -> np.ndarray:

@@ -30,7 +30,6 @@ and applies the moves.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Callable
@@ -145,7 +144,8 @@ class _Layout:
         return y, yb, np.concatenate([s[:-2] for s in arrays]), np.concatenate([s[2:] for s in arrays])
 
     @cached_property
-    def _where(self) -> tuple[np.ndarray, np.ndarray]:
+    def positions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each candidate's route and position in its seq (-1: not in a route)."""
         y, yb = self.stops[0], self.stops[1]
         route_of = np.full(self.k, -1, dtype=np.int64)
         pos_of = np.full(self.k, -1, dtype=np.int64)
@@ -155,13 +155,8 @@ class _Layout:
 
     def where(self, q: int) -> tuple[int, int]:
         """(route, position in its seq) of viewpoint q."""
-        route_of, pos_of = self._where
+        route_of, pos_of = self.positions
         return int(route_of[q]), int(pos_of[q])
-
-    @property
-    def positions(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each candidate's route and position in its seq (-1: not in a route)."""
-        return self._where
 
     @cached_property
     def flat(self) -> tuple[np.ndarray, np.ndarray]:
@@ -169,6 +164,11 @@ class _Layout:
         starts = np.zeros(len(self.arrays) + 1, dtype=np.int64)
         starts[1:] = np.cumsum(self._lens)
         return np.concatenate(self.arrays), starts
+
+
+def _length(D: np.ndarray, seq: np.ndarray) -> float:
+    """The length of a node sequence on ``D``."""
+    return float(D[seq[:-1], seq[1:]].sum())
 
 
 def _positions(counts: np.ndarray, first: int) -> np.ndarray:
@@ -215,8 +215,7 @@ class State:
         return [self.prob.start(v)] + self.routes[v] + [self.prob.end(v)]
 
     def route_length(self, v: int) -> float:
-        s = np.array(self.seq(v))
-        return float(self.prob.D[s[:-1], s[1:]].sum())
+        return _length(self.prob.D, np.array(self.seq(v), dtype=np.int64))
 
     def key(self) -> tuple[float, float]:
         if self._key is None:
@@ -262,7 +261,7 @@ class State:
                 touched.add(q)
         arr = np.array(new, dtype=np.int64)
         self._arrays[v] = arr
-        self.lengths[v] = float(self.prob.D[arr[:-1], arr[1:]].sum())
+        self.lengths[v] = _length(self.prob.D, arr)
         self._key = None
         self.dirty.add(v)
 

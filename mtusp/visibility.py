@@ -209,15 +209,21 @@ def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1, *, blocked: np
     """For one start point and many end points (grid coordinates), which segments are free.
 
     ``blocked``: :func:`padded_blocked` of ``free``, for callers that test many times on one grid."""
+    return segments_free(padded_blocked(free) if blocked is None else blocked, u0, v0, u1, v1)
+
+
+def segments_free(blocked: np.ndarray, u0, v0, u1, v1) -> np.ndarray:
+    """Which segments (u0, v0) -> (u1[i], v1[i]) are free on ``blocked`` (:func:`padded_blocked`); the
+    start is one point for all or one per segment. Steep segments are tested on the transposed grid."""
     u1 = np.atleast_1d(np.asarray(u1, dtype=float))
     v1 = np.atleast_1d(np.asarray(v1, dtype=float))
-    if blocked is None:
-        blocked = padded_blocked(free)
+    u0 = np.broadcast_to(np.asarray(u0, dtype=float), u1.shape)
+    v0 = np.broadcast_to(np.asarray(v0, dtype=float), u1.shape)
     out = np.empty(len(u1), dtype=bool)
     xmajor = np.abs(u1 - u0) >= np.abs(v1 - v0)
-    out[xmajor] = _free_many(blocked, u0, v0, u1[xmajor], v1[xmajor])
+    out[xmajor] = _free_many(blocked, u0[xmajor], v0[xmajor], u1[xmajor], v1[xmajor])
     ymajor = ~xmajor
-    out[ymajor] = _free_many(blocked.T, v0, u0, v1[ymajor], u1[ymajor])
+    out[ymajor] = _free_many(blocked.T, v0[ymajor], u0[ymajor], v1[ymajor], u1[ymajor])
     return out
 
 
@@ -327,8 +333,6 @@ class VerificationReport:
 def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targets: np.ndarray,
            unreachable_cells: int = 0) -> VerificationReport:
     """Check waypoint paths: every segment free, every ``targets`` cell seen from some waypoint."""
-    from mtusp.swept import padded_blocked, pairs_free
-
     blocked: list[tuple[str, int]] = []
     outside: list[tuple[str, int]] = []
     grid_blocked = padded_blocked(area.free)
@@ -341,7 +345,7 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
                 outside.append((vid, k))
         if len(wps) >= 2:  # every segment at once, by the same rule as segment_free
             uv = np.stack([np.asarray(t, dtype=float) for t in area.to_grid(wps[:, 0], wps[:, 1])], axis=1)
-            ok = pairs_free(grid_blocked, uv[:-1], uv[1:])
+            ok = segments_free(grid_blocked, uv[:-1, 0], uv[:-1, 1], uv[1:, 0], uv[1:, 1])
             blocked.extend((vid, int(k)) for k in np.flatnonzero(~ok))
     allpts = np.concatenate([np.asarray(w, dtype=float).reshape(-1, 2) for w in paths.values()]) \
         if paths else np.zeros((0, 2))

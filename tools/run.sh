@@ -43,9 +43,15 @@ if [ ! -f "$stamp" ] || [ "$top/pyproject.toml" -nt "$stamp" ]; then
         echo "tools/run.sh: no pip: install python3-venv (or python3-pip)" >&2
         exit 2
     fi
-    # compile the planner's kernels now (numba caches them), not in the first plan's time
-    "$venv/bin/python" -c "from mtusp.kernels import warm; warm()"
     touch "$stamp"
+fi
+
+# compile the planner's kernels (numba caches them) now, not in the first plan's time: after the
+# install, and again whenever a planner source changed since (a pull)
+kstamp=$venv/.mtusp-kernels
+if [ ! -f "$kstamp" ] || [ -n "$(find "$top/mtusp" -name '*.py' -newer "$kstamp" 2>/dev/null | head -n 1)" ]; then
+    "$venv/bin/python" -c "from mtusp.kernels import warm; warm()"
+    touch "$kstamp"
 fi
 
 PATH=$venv/bin:$PATH

@@ -177,14 +177,6 @@ def test_skid_in_a_passage_too_narrow_for_the_clearance_keeps_the_path_free():
     assert report.ok and report.short_of_clearance >= 1
 
 
-def _corridor() -> Area:
-    """An L-shaped corridor three cells wide around a block."""
-    free = np.zeros((12, 12), dtype=bool)
-    free[1:4, 1:11] = True       # top arm, rows 1-3
-    free[1:11, 8:11] = True      # right arm, columns 8-10
-    return Area(free, 1.0)
-
-
 def test_the_check_catches_a_path_that_cuts_a_corner():
     area = _corridor()
     a, b = np.array(area.cell_center(2, 2)), np.array(area.cell_center(9, 9))   # straight across the block
