@@ -17,18 +17,19 @@ from __future__ import annotations
 
 import logging
 import os
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
 from mtusp.cover import Cover
 from mtusp.grid import GridGraph
+from mtusp.kernels import kernel
 
 log = logging.getLogger(__name__)
 
 MAX_POINTS_PER_SET = 8
+THREADS = min(2, os.cpu_count() or 1)  # threads of a many-source search
 
 
 @dataclass(frozen=True)
@@ -67,11 +68,140 @@ def candidates(cover: Cover, depots: list[tuple[int, int]]) -> Candidates:
     return Candidates(np.concatenate([cells, depot_cells]), tuple(set_nodes), n_set)
 
 
-def _rows(csr, sources: np.ndarray, columns: np.ndarray, limit: float) -> np.ndarray:
+@kernel
+def _push(heap_d, heap_v, size, d, v):
+    """Push (d, v) on the binary min-heap (by d) held in the first ``size`` slots; the new size."""
+    i = size
+    while i > 0:
+        up = (i - 1) // 2
+        if heap_d[up] <= d:
+            break
+        heap_d[i], heap_v[i] = heap_d[up], heap_v[up]
+        i = up
+    heap_d[i], heap_v[i] = d, v
+    return size + 1
+
+
+@kernel
+def _pop(heap_d, heap_v, size):
+    """Remove the heap's least entry, which the caller read from slot 0; the new size."""
+    size -= 1
+    d, v = heap_d[size], heap_v[size]
+    i = 0
+    while True:
+        kid = 2 * i + 1
+        if kid >= size:
+            break
+        if kid + 1 < size and heap_d[kid + 1] < heap_d[kid]:
+            kid += 1
+        if d <= heap_d[kid]:
+            break
+        heap_d[i], heap_v[i] = heap_d[kid], heap_v[kid]
+        i = kid
+    heap_d[i], heap_v[i] = d, v
+    return size
+
+
+@kernel(nogil=True)
+def _dijkstra_rows(indptr, indices, data, sources, columns, limit, out):
+    """``out[s, j]``: the shortest-path length from node ``sources[s]`` to node ``columns[j]``
+    (inf beyond ``limit``, as scipy's ``dijkstra(..., limit=limit)``). Only the nodes a search
+    reaches are reset between sources, so a bounded search costs its neighbourhood, not the graph."""
+    n = len(indptr) - 1
+    dist = np.full(n, np.inf)
+    seen = np.empty(n, dtype=np.int64)
+    heap_d = np.empty(len(data) + 1)  # each edge pushes at most once
+    heap_v = np.empty(len(data) + 1, dtype=np.int64)
+    for s in range(len(sources)):
+        src = sources[s]
+        dist[src] = 0.0
+        seen[0] = src
+        n_seen = 1
+        size = _push(heap_d, heap_v, 0, 0.0, src)
+        while size > 0:
+            d, u = heap_d[0], heap_v[0]
+            size = _pop(heap_d, heap_v, size)
+            if d > dist[u]:  # an outdated entry: u was reached shorter since
+                continue
+            for e in range(indptr[u], indptr[u + 1]):
+                v = indices[e]
+                nd = d + data[e]
+                if nd < dist[v] and nd <= limit:
+                    if dist[v] == np.inf:
+                        seen[n_seen] = v
+                        n_seen += 1
+                    dist[v] = nd
+                    size = _push(heap_d, heap_v, size, nd, v)
+        for j in range(len(columns)):
+            out[s, j] = dist[columns[j]]
+        for i in range(n_seen):
+            dist[seen[i]] = np.inf
+
+
+@kernel
+def _astar(indptr, indices, data, rows, cols, a, b, limit, step):
+    """Nodes of a shortest path from ``a`` to ``b`` (inclusive; empty when none is at most ``limit``
+    long): A* with the octile distance on cells ``step`` metres apart, which never overestimates
+    an 8-connected grid path."""
+    n = len(indptr) - 1
+    g = np.full(n, np.inf)
+    pred = np.full(n, -1, dtype=np.int64)
+    done = np.zeros(n, dtype=np.bool_)
+    heap_d = np.empty(len(data) + 1)
+    heap_v = np.empty(len(data) + 1, dtype=np.int64)
+    diag = np.sqrt(2.0) - 1.0
+    g[a] = 0.0
+    size = _push(heap_d, heap_v, 0, 0.0, a)
+    while size > 0:
+        u = heap_v[0]
+        size = _pop(heap_d, heap_v, size)
+        if done[u]:
+            continue
+        if u == b:
+            break
+        done[u] = True
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            nd = g[u] + data[e]
+            if nd < g[v]:
+                dr, dc = abs(rows[v] - rows[b]), abs(cols[v] - cols[b])
+                f = nd + step * (max(dr, dc) + diag * min(dr, dc))
+                if f <= limit:
+                    g[v] = nd
+                    pred[v] = u
+                    size = _push(heap_d, heap_v, size, f, v)
+    if not np.isfinite(g[b]):
+        return np.zeros(0, dtype=np.int64)
+    k = 1
+    v = b
+    while v != a:
+        v = pred[v]
+        k += 1
+    path = np.empty(k, dtype=np.int64)
+    v = b
+    for i in range(k - 1, -1, -1):
+        path[i] = v
+        v = pred[v]
+    return path
+
+
+def _rows(graph: GridGraph, sources: np.ndarray, columns: np.ndarray, limit: float) -> np.ndarray:
+    """Shortest-path lengths (float32 metres) from each of the ``sources`` nodes to each of the
+    ``columns`` nodes: exact up to ``limit``, inf beyond."""
+    sources = np.asarray(sources, dtype=np.int64)
+    columns = np.asarray(columns, dtype=np.int64)
     out = np.empty((len(sources), len(columns)), dtype=np.float32)
-    for lo in range(0, len(sources), 128):
-        d = dijkstra(csr, directed=True, indices=sources[lo:lo + 128], limit=limit)
-        out[lo:lo + 128] = d[:, columns]
+    indptr, indices, data = graph.arrays[:3]
+    workers = min(THREADS, len(sources) // 8)  # a thread pays off for a few sources at least
+    if workers < 2:
+        _dijkstra_rows(indptr, indices, data, sources, columns, float(limit), out)
+        return out
+    cuts = np.linspace(0, len(sources), workers + 1).astype(int)
+    with ThreadPoolExecutor(max_workers=workers) as pool:  # the compiled search releases the GIL
+        jobs = [pool.submit(_dijkstra_rows, indptr, indices, data, sources[lo:hi], columns, float(limit), out[lo:hi])
+                for lo, hi in zip(cuts[:-1], cuts[1:])]
+        for job in jobs:
+            job.result()
     return out
 
 
@@ -108,25 +238,25 @@ class DistanceOracle:
             self.hub_dist = np.zeros((n, 0), dtype=np.float32)
         else:
             hub_nodes = _spread(cand.cells, hubs)
-            self.hub_dist = _rows(graph.csr, self.nodes[hub_nodes], self.nodes, np.inf).T.copy()
+            self.hub_dist = _rows(graph, self.nodes[hub_nodes], self.nodes, np.inf).T.copy()
 
     def _compute(self, sources: np.ndarray, limit: float, workers: int) -> np.ndarray:
-        csr, cols = self.graph.csr, self.nodes
+        graph, cols = self.graph, self.nodes
         src = self.nodes[sources]
         # a second process pays off only for seconds of work (forking and pickling cost ~0.3 s)
         if workers > 1 and len(src) * len(cols) > 2e7:
             chunks = np.array_split(src, workers * 4)
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                parts = list(pool.map(_rows, [csr] * len(chunks), chunks, [cols] * len(chunks),
+                parts = list(pool.map(_rows, [graph] * len(chunks), chunks, [cols] * len(chunks),
                                       [limit] * len(chunks)))
             return np.concatenate(parts)
-        return _rows(csr, src, cols, limit)
+        return _rows(graph, src, cols, limit)
 
     def _fill_full(self, rows: np.ndarray) -> None:
         rows = rows[~self.full[rows]]
         if not len(rows):
             return
-        d = _rows(self.graph.csr, self.nodes[rows], self.nodes, np.inf)
+        d = _rows(self.graph, self.nodes[rows], self.nodes, np.inf)
         self.D[rows] = d
         self.D[:, rows] = d.T
         self.full[rows] = True
@@ -169,13 +299,11 @@ def grid_path(graph: GridGraph, a: int, b: int, length_hint_m: float) -> np.ndar
     """Cells (r, c) of a shortest grid path between graph nodes a and b (inclusive), ``length_hint_m`` long."""
     if a == b:
         return graph.cells[[a]]
+    args = (*graph.arrays, int(a), int(b))
     limit = length_hint_m * 1.0001 + 1e-6 if np.isfinite(length_hint_m) else np.inf
-    _, pred = dijkstra(graph.csr, directed=True, indices=a, limit=limit, return_predecessors=True)
-    if pred[b] < 0:
-        _, pred = dijkstra(graph.csr, directed=True, indices=a, return_predecessors=True)
-        if pred[b] < 0:
-            raise ValueError("no grid path between two route points (they are in different components)")
-    chain = [b]
-    while chain[-1] != a:
-        chain.append(int(pred[chain[-1]]))
-    return graph.cells[chain[::-1]]
+    path = _astar(*args, limit, graph.step)
+    if not len(path) and np.isfinite(limit):
+        path = _astar(*args, np.inf, graph.step)
+    if not len(path):
+        raise ValueError("no grid path between two route points (they are in different components)")
+    return graph.cells[path]

@@ -314,4 +314,4 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel) -> tuple[tup
 
 def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int) -> float:
     """Seconds the planner keeps back from its search for shaping the paths (a car's can take longer)."""
-    return (0.5 if vehicle.steering == "car" else 0.02) * n_vehicles
+    return (0.5 if vehicle.steering == "car" else 0.01) * n_vehicles

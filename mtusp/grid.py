@@ -8,6 +8,7 @@ cells (the same rule the visibility check uses). Edge weights are metres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -31,13 +32,26 @@ class GridGraph:
     def n(self) -> int:
         return len(self.cells)
 
+    @cached_property
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """What the compiled searches of :mod:`mtusp.distances` read: the CSR arrays (int64 row
+        pointers and columns, float64 weights) and each node's row and column."""
+        csr = self.csr
+        return (csr.indptr.astype(np.int64), csr.indices.astype(np.int64), csr.data.astype(np.float64),
+                np.ascontiguousarray(self.cells[:, 0], dtype=np.int64),
+                np.ascontiguousarray(self.cells[:, 1], dtype=np.int64))
+
+    @cached_property
+    def step(self) -> float:
+        """Metres of an orthogonal move (the cell size; 1.0 for a graph without edges)."""
+        return float(self.csr.data.min()) if self.csr.nnz else 1.0
+
 
 def build_graph(free: np.ndarray, resolution_m: float) -> GridGraph:
     """The undirected 8-connected movement graph over ``free`` cells, without corner cutting.
 
     Every edge is stored in both directions with one weight (the matrix is symmetric), so
-    searches run ``dijkstra(..., directed=True)``: the same distances without scipy's
-    per-call symmetrisation of the matrix."""
+    a search follows the rows of the matrix as they are (:mod:`mtusp.distances`)."""
     h, w = free.shape
     index = np.full((h, w), -1, dtype=np.int64)
     rr, cc = np.nonzero(free)

@@ -21,14 +21,19 @@ import numpy as np
 
 _PLAIN: list = []  # every kernel as written, in definition order (a kernel calls only those before it)
 _DONE: set = set()  # those replaced by their numba dispatcher
+_OPTIONS: dict = {}  # each kernel's numba options beyond cache=True
 
 
-def kernel(fn):
+def kernel(fn=None, *, nogil: bool = False):
     """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel.
 
-    Kernels live here and in other modules of the planner (visibility, swept); each
-    is replaced in its own module by its numba dispatcher then."""
+    Kernels live here and in other modules of the planner (visibility, swept, distances);
+    each is replaced in its own module by its numba dispatcher then. ``@kernel(nogil=True)``
+    releases the GIL while it runs (for one that threads run side by side)."""
+    if fn is None:
+        return lambda f: kernel(f, nogil=nogil)
     _PLAIN.append(fn)
+    _OPTIONS[fn] = {"nogil": True} if nogil else {}
 
     def first_call(*args):
         _compile()
@@ -43,7 +48,7 @@ def _compile() -> None:
 
     for fn in _PLAIN:
         if fn not in _DONE:
-            fn.__globals__[fn.__name__] = numba.njit(cache=True)(fn)
+            fn.__globals__[fn.__name__] = numba.njit(cache=True, **_OPTIONS[fn])(fn)
             _DONE.add(fn)
 
 
@@ -359,10 +364,20 @@ def warm() -> None:
                 np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), np.array([0, 1], dtype=np.int64), i64,
                 np.ones(1, dtype=np.int32))
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
+    from mtusp.distances import _rows, grid_path
+    from mtusp.grid import build_graph
     from mtusp.swept import Clearance
-    from mtusp.visibility import padded_blocked, _free_many
+    from mtusp.visibility import padded_blocked, _free_many, _visible_from_centre
 
-    Clearance(np.ones((3, 3), dtype=bool), 1.0).chord(np.array([0.5, 0.5]), np.array([1.5, 2.5]))
+    graph = build_graph(np.ones((2, 2), dtype=bool), 1.0)
+    _rows(graph, np.array([0]), np.array([1, 2]), 2.0)
+    grid_path(graph, 0, 3, 1.5)
+
+    clearance = Clearance(np.ones((3, 3), dtype=bool), 1.0)
+    clearance.chord(np.array([0.5, 0.5]), np.array([1.5, 2.5]))
+    clearance.points(np.array([[0.5, 0.5]]))
+
+    _visible_from_centre(np.ones((3, 3), dtype=bool), 1, 1, 1.0, np.zeros((3, 3), dtype=bool), None)
 
     blocked = padded_blocked(np.ones((3, 3), dtype=bool))
     for grid in (blocked, blocked.T):

@@ -339,13 +339,13 @@ class _HardStop:
 def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float, finish: str,
                 time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
-                model: VehicleModel, t0: float, say: Callable[[str], None],
+                model: VehicleModel, t0: float, cpu0: float, say: Callable[[str], None],
                 replay: ViewReplay | None = None) -> PlanResult:
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
 
     Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
-    takes such a record as explicit bounds instead."""
-    cpu0 = time.process_time()
+    takes such a record as explicit bounds instead. ``t0`` and ``cpu0`` are the wall and CPU clocks
+    when the caller's budget started."""
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     n = len(start_cells)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
@@ -399,7 +399,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         # on a busy machine every step takes longer: scale by wall over CPU time so far
         slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
         slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
-        reserve_s = slow * (0.05 + 0.0012 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
+        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
     hard = _HardStop(end, None if replay is None else replay.local_checks)
@@ -477,7 +477,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     (``ViewReplay.from_stats(plan.stats)``); with that plan's inputs,
     ``iterations=<its iterations>`` and ``time_limit_s=None`` it gives the identical plan.
     """
-    t0 = time.monotonic()
+    t0, cpu0 = time.monotonic(), time.process_time()
     say = on_progress or (lambda msg: None)
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, method=method, cover=cover, finish=finish,
                                time_limit_s=time_limit_s, iterations=iterations)
@@ -496,7 +496,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     if method == "views":
         return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
                            iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
-                           reuse=reuse, model=model, t0=t0, say=say, replay=replay)
+                           reuse=reuse, model=model, t0=t0, cpu0=cpu0, say=say, replay=replay)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     inst = prepare(area, starts, sensor_range_m, finish=finish, method=method, cover=cover, unseen=unseen,
                    start_cells=start_cells, say=say)

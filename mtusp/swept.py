@@ -54,20 +54,10 @@ class Clearance:
 
     def points(self, uv: np.ndarray) -> np.ndarray:
         """Distance of each point to the nearest blocked square, capped at ``reach`` (+1 cell)."""
-        uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-        k = self.k
-        offs = np.arange(-k, k + 1)
-        dr, dc = (a.ravel() for a in np.meshgrid(offs, offs, indexing="ij"))
-        h, w = self.free.shape
-        u, v = uv[:, 0:1], uv[:, 1:2]
-        c = np.floor(u).astype(np.int64) + dc[None, :]
-        r = np.floor(v).astype(np.int64) + dr[None, :]
-        # beyond the ring of the padded grid is outside the map: blocked, as the ring is
-        blk = self.blocked[np.clip(r, -1, h) + 1, np.clip(c, -1, w) + 1]
-        dx = np.maximum(np.maximum(c - u, 0.0), u - (c + 1))
-        dy = np.maximum(np.maximum(r - v, 0.0), v - (r + 1))
-        d = np.where(blk, np.hypot(dx, dy), np.inf)
-        return np.minimum(self.reach + 1.0, d.min(axis=1, initial=np.inf)) if len(uv) else np.zeros(0)
+        uv = np.ascontiguousarray(np.asarray(uv, dtype=float).reshape(-1, 2))
+        out = np.empty(len(uv))
+        _points_nearest(self.blocked, self.k, self.reach + 1.0, uv, out)
+        return out
 
     def chord(self, p: np.ndarray, q: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         """(distance, nearest obstacle point, nearest chord point) of the chord p-q; assumes it is free.
@@ -86,6 +76,29 @@ class Clearance:
         if not found:
             return self.reach + 1.0, p.copy(), p.copy()
         return float(d), np.array([ox, oy]), np.array([mx, my])
+
+
+@kernel
+def _points_nearest(blocked, k, cap, uv, out):
+    """``out[i]``: the distance from point ``uv[i]`` to the nearest blocked square among the
+    (2k + 1)^2 around its cell (beyond the padded grid's ring: blocked), capped at ``cap``."""
+    h, w = blocked.shape[0] - 2, blocked.shape[1] - 2
+    for i in range(len(uv)):
+        u, v = uv[i, 0], uv[i, 1]
+        cu, rv = math.floor(u), math.floor(v)
+        best = np.inf
+        for dr in range(-k, k + 1):
+            r = rv + dr
+            rr = min(max(r, -1), h) + 1
+            dy = max(max(r - v, 0.0), v - (r + 1))
+            for dc in range(-k, k + 1):
+                c = cu + dc
+                if blocked[rr, min(max(c, -1), w) + 1]:
+                    dx = max(max(c - u, 0.0), u - (c + 1))
+                    d = math.hypot(dx, dy)
+                    if d < best:
+                        best = d
+        out[i] = min(cap, best)
 
 
 @kernel

@@ -21,7 +21,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.sparse.csgraph import dijkstra
 
 from mtusp.area import Area
 from mtusp.distances import _rows, _spread
@@ -98,7 +97,7 @@ def coarse_factor(targets: int, time_limit_s: float | None) -> int:
 def _dijkstra_seconds(graph: GridGraph, limit: float) -> float:
     """Seconds one bounded Dijkstra takes on this graph (timed on a middle node)."""
     t = time.monotonic()
-    dijkstra(graph.csr, directed=True, indices=[graph.n // 2], limit=limit)
+    _rows(graph, np.array([graph.n // 2]), np.zeros(0, dtype=np.int64), limit)
     return time.monotonic() - t
 
 
@@ -134,12 +133,12 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]
     if k * graph.n <= EXACT_LIMIT:
         limit = math.inf
-    dist = _rows(graph.csr, nodes, nodes, limit)
+    dist = _rows(graph, nodes, nodes, limit)
     dist = np.minimum(dist, dist.T)
     np.fill_diagonal(dist, 0.0)
     if math.isfinite(limit):
         hubs = nodes[_spread(table.cells, hubs)]
-        hub_dist = _rows(graph.csr, hubs, nodes, math.inf).T.copy()
+        hub_dist = _rows(graph, hubs, nodes, math.inf).T.copy()
         for lo in range(0, k, 64):  # far pairs: an upper bound through the best hub
             blk = dist[lo:lo + 64]
             far = np.isinf(blk)
@@ -182,11 +181,11 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
     """The search problem for these starts and these targets (a subset of the instance's reach)."""
     k, n = vi.table.n, len(start_cells)
     depot_nodes = np.array([vi.graph.index[r, c] for r, c in start_cells], dtype=np.int64)
-    rows = dijkstra(vi.graph.csr, directed=True, indices=depot_nodes)
+    all_nodes = np.concatenate([vi.nodes, depot_nodes])
+    rows = _rows(vi.graph, depot_nodes, all_nodes, math.inf)
     D = np.zeros((k + n + 1, k + n + 1), dtype=np.float64)
     D[:k, :k] = vi.dist
-    all_nodes = np.concatenate([vi.nodes, depot_nodes])
-    D[k:k + n, :k + n] = np.where(np.isinf(rows[:, all_nodes]), APART, rows[:, all_nodes])
+    D[k:k + n, :k + n] = np.where(np.isinf(rows), APART, rows)
     D[:k + n, k:k + n] = D[k:k + n, :k + n].T
     # the free end (node k + n) is at distance 0 from everything: row and column stay 0
     tid = vi.table.target_id

@@ -187,21 +187,36 @@ def _visible_from_centre(free: np.ndarray, r0: int, c0: int, reach: float, mask:
                          candidates: np.ndarray | None) -> None:
     """``visible_from`` for a viewer at the centre of cell (r0, c0), by the sight template."""
     t = _sight_template(reach)
+    cand = _NO_CANDIDATES if candidates is None else np.ascontiguousarray(candidates, dtype=bool)
+    _template_sight(np.ascontiguousarray(free, dtype=bool), int(r0), int(c0), t.half, t.touched, t.starts,
+                    t.target_dr, t.target_dc, cand, candidates is not None, mask)
+
+
+_NO_CANDIDATES = np.ones((1, 1), dtype=bool)
+
+
+@kernel
+def _template_sight(free, r0, c0, half, touched, starts, target_dr, target_dc, candidates, use_candidates, mask):
+    """Set ``mask`` at each target of the template whose touched cells (window-flat indices, the
+    window centred on (r0, c0)) are all free and on the map; with ``use_candidates`` only at candidates."""
     h, w = free.shape
-    side = 2 * t.half + 1
-    window = np.ones((side, side), dtype=bool)  # outside the map is blocked
-    top, left = r0 - t.half, c0 - t.half
-    rs, re = max(0, top), min(h, top + side)
-    cs, ce = max(0, left), min(w, left + side)
-    window[rs - top:re - top, cs - left:ce - left] = ~free[rs:re, cs:ce]
-    hit = np.logical_or.reduceat(window.ravel()[t.touched], t.starts)
-    rr, cc = t.target_dr + r0, t.target_dc + c0
-    ok = ~hit  # a blocked or outside target touches itself, so it is never ok
-    rr, cc = rr[ok], cc[ok]
-    if candidates is not None:
-        keep = candidates[rr, cc]
-        rr, cc = rr[keep], cc[keep]
-    mask[rr, cc] = True
+    side = 2 * half + 1
+    top, left = r0 - half, c0 - half
+    n = len(starts)
+    for i in range(n):
+        rr, cc = target_dr[i] + r0, target_dc[i] + c0
+        if rr < 0 or rr >= h or cc < 0 or cc >= w or (use_candidates and not candidates[rr, cc]):
+            continue
+        end = starts[i + 1] if i + 1 < n else len(touched)
+        ok = True
+        for j in range(starts[i], end):
+            r = top + touched[j] // side
+            c = left + touched[j] % side
+            if r < 0 or r >= h or c < 0 or c >= w or not free[r, c]:
+                ok = False
+                break
+        if ok:
+            mask[rr, cc] = True
 
 
 def free_segments(free: np.ndarray, u0: float, v0: float, u1, v1, *, blocked: np.ndarray | None = None

@@ -98,3 +98,58 @@ def test_grid_path_is_a_shortest_path():
     steps = np.abs(np.diff(cells, axis=0))
     assert (steps.max(axis=1) == 1).all()
     assert float(np.hypot(*np.diff(cells, axis=0).T).sum()) == pytest.approx(ref[b])
+
+
+def _legal_moves(free: np.ndarray, cells: np.ndarray) -> bool:
+    """Every step is to one of the 8 neighbours, onto a free cell, and a diagonal has both sides free."""
+    for (r, c), (r2, c2) in zip(cells[:-1], cells[1:]):
+        dr, dc = r2 - r, c2 - c
+        if max(abs(dr), abs(dc)) != 1 or not free[r2, c2]:
+            return False
+        if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
+            return False
+    return True
+
+
+@settings(max_examples=12, deadline=None)
+@given(seed=st.integers(0, 1000), density=st.floats(0.0, 0.4), short=st.booleans())
+def test_grid_paths_are_shortest_legal_paths_even_with_a_short_hint(seed, density, short):
+    """Between random pairs of cells: a path of legal moves as long as the textbook Dijkstra's; a length
+    hint below the true length (``short``) is a bound the search drops; no path raises."""
+    area = mtusp.random_area((12, 11), density, seed=seed)
+    g = build_graph(area.free, 1.0)
+    if g.n < 2:
+        return
+    rng = np.random.default_rng(seed)
+    for _ in range(8):
+        a, b = (int(k) for k in rng.choice(g.n, 2, replace=False))
+        ca, cb = tuple(int(x) for x in g.cells[a]), tuple(int(x) for x in g.cells[b])
+        ref = _dijkstra(area.free, ca)
+        if cb not in ref:
+            with pytest.raises(ValueError, match="different components"):
+                grid_path(g, a, b, math.inf)
+            continue
+        cells = grid_path(g, a, b, ref[cb] * (0.5 if short else 1.0))
+        assert tuple(cells[0]) == ca and tuple(cells[-1]) == cb and _legal_moves(area.free, cells)
+        assert float(np.hypot(*np.diff(cells, axis=0).T).sum()) == pytest.approx(ref[cb], abs=1e-9)
+
+
+@pytest.mark.parametrize("limit", [3.0, 7.5, math.inf])
+def test_compiled_rows_equal_scipys_dijkstra(limit):
+    """``_rows`` (the compiled search, split over threads for many sources) gives scipy's distances,
+    bit for bit, bounded (inf beyond the limit) and unbounded, to any columns in any order."""
+    from scipy.sparse.csgraph import dijkstra
+
+    from mtusp.distances import _rows
+
+    area = mtusp.random_area((30, 40), 0.3, seed=7)
+    g = build_graph(area.free, 0.5)
+    rng = np.random.default_rng(1)
+    sources = rng.choice(g.n, 37, replace=False)
+    columns = rng.choice(g.n, 50, replace=False)
+    want = dijkstra(g.csr, directed=True, indices=sources, limit=limit)[:, columns].astype(np.float32)
+    got = _rows(g, sources, columns, limit)
+    if limit < math.inf:  # the bound cuts: some pairs are beyond it, some within
+        assert np.isinf(want).any() and np.isfinite(want).sum() > len(sources)
+    assert np.array_equal(got, want)
+    assert np.array_equal(_rows(g, sources[:3], columns, limit), want[:3])  # one thread

@@ -319,3 +319,32 @@ def test_compiled_chord_clearance_agrees_with_the_array_version():
             q = p if rng.random() < 0.1 else p + rng.uniform(-3, 3, size=2)
             got, want = cl.chord(p, q), _chord_reference(cl, p, q)
             assert got[0] == want[0] and (got[1] == want[1]).all() and (got[2] == want[2]).all(), (p, q, got, want)
+
+
+def _points_reference(cl, uv):
+    """Each point's clearance by whole-array numpy: the code the compiled ``Clearance.points`` replaced."""
+    k = cl.k
+    offs = np.arange(-k, k + 1)
+    dr, dc = (a.ravel() for a in np.meshgrid(offs, offs, indexing="ij"))
+    h, w = cl.free.shape
+    u, v = uv[:, 0:1], uv[:, 1:2]
+    c = np.floor(u).astype(np.int64) + dc[None, :]
+    r = np.floor(v).astype(np.int64) + dr[None, :]
+    blk = cl.blocked[np.clip(r, -1, h) + 1, np.clip(c, -1, w) + 1]
+    dx = np.maximum(np.maximum(c - u, 0.0), u - (c + 1))
+    dy = np.maximum(np.maximum(r - v, 0.0), v - (r + 1))
+    d = np.where(blk, np.hypot(dx, dy), np.inf)
+    return np.minimum(cl.reach + 1.0, d.min(axis=1, initial=np.inf))
+
+
+def test_compiled_point_clearance_agrees_with_the_array_version():
+    """``Clearance.points`` (compiled) gives the distances the whole-array computation gives, bit for bit,
+    on random grids and points (on the lattice, anywhere, outside the map)."""
+    rng = np.random.default_rng(4)
+    for trial in range(30):
+        free = rng.random((13, 17)) > 0.3
+        cl = Clearance(free, float(rng.uniform(0.5, 4)))
+        uv = rng.uniform(-1.5, 18.5, size=(60, 2)) if trial % 2 else rng.integers(-2, 36, size=(60, 2)) / 2.0
+        got, want = cl.points(uv), _points_reference(cl, uv)
+        assert (got == want).all(), (uv[got != want], got[got != want], want[got != want])
+    assert Clearance(np.ones((3, 3), dtype=bool), 1.0).points(np.zeros((0, 2))).shape == (0,)
