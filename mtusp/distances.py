@@ -185,12 +185,12 @@ def _astar(indptr, indices, data, rows, cols, a, b, limit, step):
     return path
 
 
-def _rows(graph: GridGraph, sources: np.ndarray, columns: np.ndarray, limit: float) -> np.ndarray:
-    """Shortest-path lengths (float32 metres) from each of the ``sources`` nodes to each of the
-    ``columns`` nodes: exact up to ``limit``, inf beyond."""
+def _rows(graph: GridGraph, sources: np.ndarray, columns: np.ndarray, limit: float, dtype=np.float32) -> np.ndarray:
+    """Shortest-path lengths (metres, float32 or float64) from each of the ``sources`` nodes to each
+    of the ``columns`` nodes: exact up to ``limit``, inf beyond."""
     sources = np.asarray(sources, dtype=np.int64)
     columns = np.asarray(columns, dtype=np.int64)
-    out = np.empty((len(sources), len(columns)), dtype=np.float32)
+    out = np.empty((len(sources), len(columns)), dtype=dtype)
     indptr, indices, data = graph.arrays[:3]
     workers = min(THREADS, len(sources) // 8)  # a thread pays off for a few sources at least
     if workers < 2:

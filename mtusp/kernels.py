@@ -370,7 +370,8 @@ def warm() -> None:
     from mtusp.visibility import padded_blocked, _free_many, _visible_from_centre
 
     graph = build_graph(np.ones((2, 2), dtype=bool), 1.0)
-    _rows(graph, np.array([0]), np.array([1, 2]), 2.0)
+    for dtype in (np.float32, np.float64):
+        _rows(graph, np.array([0]), np.array([1, 2]), 2.0, dtype)
     grid_path(graph, 0, 3, 1.5)
 
     clearance = Clearance(np.ones((3, 3), dtype=bool), 1.0)

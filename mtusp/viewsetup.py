@@ -182,7 +182,7 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
     k, n = vi.table.n, len(start_cells)
     depot_nodes = np.array([vi.graph.index[r, c] for r, c in start_cells], dtype=np.int64)
     all_nodes = np.concatenate([vi.nodes, depot_nodes])
-    rows = _rows(vi.graph, depot_nodes, all_nodes, math.inf)
+    rows = _rows(vi.graph, depot_nodes, all_nodes, math.inf, np.float64)  # exact rows, as the search costs them
     D = np.zeros((k + n + 1, k + n + 1), dtype=np.float64)
     D[:k, :k] = vi.dist
     D[k:k + n, :k + n] = np.where(np.isinf(rows), APART, rows)

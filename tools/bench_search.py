@@ -1,9 +1,11 @@
 """Benchmark: the default method's search speed at a fixed amount of work, and a fingerprint of its plans.
 
 Plans each instance with ``iterations=N`` (no time limit, seed fixed), so the work is the same
-on any machine and for any commit; reports the wall time (median of ``--repeats``) and a SHA-1
-of every waypoint of every plan. Two commits whose search makes the same decisions print the
-same fingerprint, so a speed-up that changes no plan shows as the same hash in less time:
+on any machine and for any commit; reports the wall time (median of ``--repeats``), a SHA-1
+of every waypoint of every plan and one of the surveillance points alone (the stops the search
+chose, in order; the waypoints also depend on the grid paths and their taut pulling). Two
+commits whose search makes the same decisions print the same stops, so a speed-up that changes
+no plan shows as the same hashes in less time:
 
     python tools/bench_search.py                       # 3 instances x 600 iterations
     python tools/bench_search.py --iterations 150 --repeats 1
@@ -31,15 +33,18 @@ DEFAULT = ("random-32-s1", "random-64-64-20", "office-48x64-s3")
 
 
 def run(names: list[str], iterations: int, seed: int) -> tuple[str, float]:
-    """Plan every instance; (fingerprint of all waypoints, seconds)."""
+    """Plan every instance; (fingerprints of all waypoints and of the stops, seconds)."""
     loaded = [instances.load(n) for n in names]
     t0 = time.perf_counter()
-    out = []
+    out, stops = [], []
     for inst in loaded:
         res = mtusp.plan(inst.area, inst.starts, inst.sensor_range_m, time_limit_s=None, iterations=iterations,
                          seed=seed)
         out.append([[list(map(float, w)) for w in v.waypoints] for v in res.plan.vehicles])
-    return hashlib.sha1(json.dumps(out).encode()).hexdigest(), time.perf_counter() - t0
+        stops.append([[list(map(float, v.waypoints[i])) for i in v.surveillance] for v in res.plan.vehicles])
+    secs = time.perf_counter() - t0
+    sha = [hashlib.sha1(json.dumps(x).encode()).hexdigest() for x in (out, stops)]
+    return f"{sha[0]}, stops {sha[1]}", secs
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -153,3 +153,5 @@ def test_compiled_rows_equal_scipys_dijkstra(limit):
         assert np.isinf(want).any() and np.isfinite(want).sum() > len(sources)
     assert np.array_equal(got, want)
     assert np.array_equal(_rows(g, sources[:3], columns, limit), want[:3])  # one thread
+    exact = dijkstra(g.csr, directed=True, indices=sources[:20], limit=limit)[:, columns]
+    assert np.array_equal(_rows(g, sources[:20], columns, limit, np.float64), exact)
