@@ -1,5 +1,5 @@
 import sys
 
-from mtusp.app import main
+from mtusp.app import console_main
 
-sys.exit(main())
+sys.exit(console_main())

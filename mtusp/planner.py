@@ -448,7 +448,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
          on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
          vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None,
-         replay: ViewReplay | None = None) -> PlanResult:
+         replay: ViewReplay | None = None, started: float | None = None) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -476,8 +476,16 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     ``replay`` (method "views"): the record of a logged plan's deadline decisions
     (``ViewReplay.from_stats(plan.stats)``); with that plan's inputs,
     ``iterations=<its iterations>`` and ``time_limit_s=None`` it gives the identical plan.
+
+    ``started`` (a ``time.monotonic()`` reading, default now) is when the budget began: a
+    command line passes its process's start, so that ``time_limit_s`` bounds the whole command.
     """
     t0, cpu0 = time.monotonic(), time.process_time()
+    if started is not None:
+        if not (math.isfinite(started) and started <= t0):
+            raise PlanInputError(f"started = {started!r} must be a time.monotonic() reading from the past")
+        # the CPU time since then is unknown: taken as busy all along (no slowness inferred from it)
+        t0, cpu0 = started, cpu0 - (t0 - started)
     say = on_progress or (lambda msg: None)
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, method=method, cover=cover, finish=finish,
                                time_limit_s=time_limit_s, iterations=iterations)

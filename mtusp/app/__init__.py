@@ -90,9 +90,15 @@ def _sigterm_is_ctrl_c() -> None:
             signal.signal(sig, _interrupt)
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, started: float | None = None) -> int:
+    """Run one command line. ``started`` (a ``time.monotonic()`` reading; default now) is when the
+    command began: budgets such as ``mtusp plan --seconds`` count from it."""
+    import time
+
+    started = time.monotonic() if started is None else started
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.started = started
     level = logging.WARNING - 10 * min(args.verbose, 2)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):
@@ -117,5 +123,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def console_main() -> int:
+    """The ``mtusp`` program: :func:`main` with the process's start as the command's start."""
+    import gc
+
+    from mtusp.app.clock import process_started
+
+    code = main(started=process_started())
+    gc.freeze()  # the command is done: spare the exit a collection of every object (0.15 s after a plan)
+    return code
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(console_main())

@@ -96,7 +96,7 @@ def run(args) -> int:
 
     import mtusp
 
-    t0 = time.monotonic()
+    t0 = getattr(args, "started", None) or time.monotonic()  # the command's start: the budget's too
     say = (lambda msg: None) if args.quiet else (lambda msg: print(f"[{time.monotonic() - t0:5.1f} s] {msg}",
                                                                     file=sys.stderr, flush=True))
     if args.ids is not None and len(args.ids) != len(args.start):
@@ -139,12 +139,13 @@ def run(args) -> int:
         say(f"range {args.sensor_range:g} m reaches across the whole map ({diagonal_m:.1f} m): "
             "planning with walls alone limiting sight (sensor_range null in the plan)")
         args.sensor_range = math.inf
-    seconds = args.seconds - (time.monotonic() - t0) if args.seconds else None
-    if seconds is not None and seconds <= 0:
-        raise ValueError(f"--seconds {args.seconds:g} was used up reading the map")
+    if args.seconds and time.monotonic() - t0 >= args.seconds:
+        raise ValueError(f"--seconds {args.seconds:g} was used up before planning began (starting, importing "
+                         f"and reading the map took {time.monotonic() - t0:.2f} s)")
     result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
-                        time_limit_s=seconds, iterations=args.iterations, seed=args.seed, method=args.method,
-                        cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle)
+                        time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
+                        method=args.method, cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle,
+                        started=t0)
     out = Path(args.out)
     data = result.plan.to_json()
     with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log

@@ -240,3 +240,19 @@ def test_a_budget_below_the_floor_is_overrun_and_said_so():
     msgs.clear()
     mtusp.plan(area, starts, 10.0, time_limit_s=4.0, seed=1, on_progress=msgs.append)
     assert not any("over the" in m for m in msgs), msgs
+
+
+def test_the_budget_counts_from_started():
+    """``started`` in the past (a command's process start): the plan's clock and deadline count from it,
+    so the call returns sooner by that much; a start in the future or not a time is refused."""
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    starts = [(1.5, 0.5), (1.5, 1.5)]
+    t = time.monotonic()
+    res = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1, started=t - 1.2)
+    took = time.monotonic() - t
+    assert res.report.ok
+    assert res.plan.stats.elapsed_s >= 1.2  # the plan's own clock began 1.2 s before the call
+    assert took < 1.6, took  # ignoring ``started`` would search until about 2 s after the call
+    for bad in (time.monotonic() + 60.0, float("nan")):
+        with pytest.raises(mtusp.PlanInputError, match="started"):
+            mtusp.plan(area, starts, 8.0, time_limit_s=2.0, started=bad)
