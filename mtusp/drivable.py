@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage
 
 from mtusp.area import Area
 from mtusp.car import car_path
@@ -215,7 +214,7 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
     res = area.resolution
     c_cells = vehicle.clearance_m / res
     cl = Clearance(area.free, max(c_cells, 1.0))
-    depth = ndimage.distance_transform_edt(np.pad(~area.free, 1, constant_values=True))
+    depth = None  # how deep each cell lies in the obstacles: only when a chord is blocked
     chords = n_blocked = n_curv = n_short = 0
     worst_b = worst_k = worst_c = None
     kmax = 0.0
@@ -229,6 +228,10 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
         chords += len(ok)
         n_blocked += int((~ok).sum())
         for i in np.flatnonzero(~ok):
+            if depth is None:
+                from scipy import ndimage
+
+                depth = ndimage.distance_transform_edt(np.pad(~area.free, 1, constant_values=True))
             t = np.linspace(0, 1, max(2, int(np.ceil(np.hypot(*(uv[i + 1] - uv[i])) * 20)) + 1))
             pu = uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])
             pv = uv[i, 1] + t * (uv[i + 1, 1] - uv[i, 1])

@@ -12,46 +12,54 @@ from functools import cached_property
 from typing import Sequence
 
 import numpy as np
-import scipy.sparse as sp
-from scipy import ndimage
 
 from mtusp.area import Area
+from mtusp.kernels import kernel
 
 _MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
 
 @dataclass(frozen=True)
 class GridGraph:
-    """Free cells as graph nodes: ``index[r, c]`` is the node id or -1; ``cells[k] = (r, c)``."""
+    """Free cells as graph nodes: ``index[r, c]`` is the node id or -1; ``cells[k] = (r, c)``; the edges
+    as compressed rows (node k's neighbours ``indices[indptr[k]:indptr[k + 1]]``, ascending, at
+    ``weights`` metres)."""
 
     index: np.ndarray
     cells: np.ndarray
-    csr: sp.csr_matrix
+    indptr: np.ndarray  # int64, n + 1
+    indices: np.ndarray  # int64
+    weights: np.ndarray  # float64
 
     @property
     def n(self) -> int:
         return len(self.cells)
 
     @cached_property
+    def csr(self):
+        """The edges as a scipy CSR matrix (for tools and tests; scipy is imported only here)."""
+        import scipy.sparse as sp
+
+        return sp.csr_matrix((self.weights, self.indices, self.indptr), shape=(self.n, self.n))
+
+    @cached_property
     def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """What the compiled searches of :mod:`mtusp.distances` read: the CSR arrays (int64 row
-        pointers and columns, float64 weights) and each node's row and column."""
-        csr = self.csr
-        return (csr.indptr.astype(np.int64), csr.indices.astype(np.int64), csr.data.astype(np.float64),
-                np.ascontiguousarray(self.cells[:, 0], dtype=np.int64),
+        """What the compiled searches of :mod:`mtusp.distances` read: the CSR arrays and each node's
+        row and column."""
+        return (self.indptr, self.indices, self.weights, np.ascontiguousarray(self.cells[:, 0], dtype=np.int64),
                 np.ascontiguousarray(self.cells[:, 1], dtype=np.int64))
 
     @cached_property
     def step(self) -> float:
         """Metres of an orthogonal move (the cell size; 1.0 for a graph without edges)."""
-        return float(self.csr.data.min()) if self.csr.nnz else 1.0
+        return float(self.weights.min()) if len(self.weights) else 1.0
 
 
 def build_graph(free: np.ndarray, resolution_m: float) -> GridGraph:
     """The undirected 8-connected movement graph over ``free`` cells, without corner cutting.
 
     Every edge is stored in both directions with one weight (the matrix is symmetric), so
-    a search follows the rows of the matrix as they are (:mod:`mtusp.distances`)."""
+    a search follows the rows as they are (:mod:`mtusp.distances`)."""
     h, w = free.shape
     index = np.full((h, w), -1, dtype=np.int64)
     rr, cc = np.nonzero(free)
@@ -69,20 +77,50 @@ def build_graph(free: np.ndarray, resolution_m: float) -> GridGraph:
         wts.append(np.full(int(ok.sum()), length * resolution_m))
     n = len(rr)
     s, d, wt = np.concatenate(src), np.concatenate(dst), np.concatenate(wts)
-    csr = sp.coo_matrix((np.concatenate([wt, wt]), (np.concatenate([s, d]), np.concatenate([d, s]))),
-                        shape=(n, n)).tocsr()
-    return GridGraph(index, np.stack([rr, cc], axis=1), csr)
+    rows, cols, both = np.concatenate([s, d]), np.concatenate([d, s]), np.concatenate([wt, wt])
+    order = np.lexsort((cols, rows))  # by row, then column: the canonical CSR order
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    return GridGraph(index, np.stack([rr, cc], axis=1), indptr, cols[order].astype(np.int64),
+                     both[order].astype(np.float64))
 
 
-# Components under the movement rule: with no corner cutting, a diagonal move needs both
-# orthogonal neighbours free, so 8-connected moves connect exactly the 4-connected cells.
-_COMPONENT_STRUCTURE = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+@kernel
+def _label4(free, labels):
+    """Number the 4-connected components of ``free`` into ``labels`` (0 blocked), in the order a row-major
+    scan meets their first cells (as ``scipy.ndimage.label`` numbers them); their count."""
+    h, w = free.shape
+    stack = np.empty(h * w, dtype=np.int64)
+    count = 0
+    for r0 in range(h):
+        for c0 in range(w):
+            if not free[r0, c0] or labels[r0, c0]:
+                continue
+            count += 1
+            labels[r0, c0] = count
+            stack[0] = r0 * w + c0
+            top = 1
+            while top > 0:
+                top -= 1
+                r, c = stack[top] // w, stack[top] % w
+                for dr, dc in ((-1, 0), (1, 0), (0, -1), (0, 1)):
+                    r2, c2 = r + dr, c + dc
+                    if 0 <= r2 < h and 0 <= c2 < w and free[r2, c2] and not labels[r2, c2]:
+                        labels[r2, c2] = count
+                        stack[top] = r2 * w + c2
+                        top += 1
+    return count
 
 
 def components(free: np.ndarray) -> tuple[np.ndarray, int]:
-    """Connected components of free cells under the movement rule: labels (0 = blocked) and their count."""
-    labels, count = ndimage.label(free, structure=_COMPONENT_STRUCTURE)
-    return labels, count
+    """Connected components of free cells under the movement rule: labels (0 = blocked) and their count.
+
+    With no corner cutting, a diagonal move needs both orthogonal neighbours free, so 8-connected
+    moves connect exactly the 4-connected cells."""
+    free = np.ascontiguousarray(free, dtype=bool)
+    labels = np.zeros(free.shape, dtype=np.int32)
+    count = _label4(free, labels)
+    return labels, int(count)
 
 
 def reachable_mask(area: Area, start_cells: Sequence[tuple[int, int]]) -> np.ndarray:
@@ -103,7 +141,7 @@ def largest_component(free: np.ndarray) -> np.ndarray:
     labels, count = components(free)
     if count == 0:
         return np.zeros_like(free, dtype=bool)
-    sizes = ndimage.sum(free, labels, index=range(1, count + 1))
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
     return labels == (int(np.argmax(sizes)) + 1)
 
 

@@ -365,10 +365,11 @@ def warm() -> None:
                 np.ones(1, dtype=np.int32))
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
     from mtusp.distances import _rows, grid_path
-    from mtusp.grid import build_graph
+    from mtusp.grid import build_graph, components
     from mtusp.swept import Clearance
     from mtusp.visibility import padded_blocked, _free_many, _visible_from_centre
 
+    components(np.ones((2, 2), dtype=bool))
     graph = build_graph(np.ones((2, 2), dtype=bool), 1.0)
     for dtype in (np.float32, np.float64):
         _rows(graph, np.array([0]), np.array([1, 2]), 2.0, dtype)

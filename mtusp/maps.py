@@ -13,7 +13,6 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from mtusp.area import Area
 from mtusp.errors import MapError
@@ -188,6 +187,8 @@ def inflate(area: Area, radius_m: float) -> Area:
         raise MapError(f"robot radius {radius_m:g} m must not be negative")
     if radius_m == 0:
         return area
+    from scipy import ndimage  # here, not at import: most plans inflate nothing
+
     padded = np.pad(area.free, 1, constant_values=False)
     dist_cells = ndimage.distance_transform_edt(padded)[1:-1, 1:-1]
     # distance_transform_edt gives the distance to the nearest obstacle centre;

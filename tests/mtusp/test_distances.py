@@ -11,28 +11,22 @@ import mtusp
 from mtusp.cover import maximal_cover
 from mtusp.distances import DistanceOracle, candidates, grid_path
 from mtusp.grid import build_graph
+from tests.mtusp.moves import legal_moves
 
 
 def _dijkstra(free: np.ndarray, src: tuple[int, int]) -> dict[tuple[int, int], float]:
-    """Textbook Dijkstra over the movement rule, written out: 8 neighbours, a diagonal needs both sides free."""
-    h, w = free.shape
+    """Textbook Dijkstra over the movement rule (:func:`tests.mtusp.moves.legal_moves`)."""
     dist = {src: 0.0}
     heap = [(0.0, src)]
     while heap:
         d, (r, c) = heapq.heappop(heap)
         if d > dist[(r, c)]:
             continue
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                r2, c2 = r + dr, c + dc
-                if (dr, dc) == (0, 0) or not (0 <= r2 < h and 0 <= c2 < w) or not free[r2, c2]:
-                    continue
-                if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
-                    continue
-                nd = d + (math.sqrt(2) if dr and dc else 1.0)
-                if nd < dist.get((r2, c2), math.inf):
-                    dist[(r2, c2)] = nd
-                    heapq.heappush(heap, (nd, (r2, c2)))
+        for r2, c2, length in legal_moves(free, r, c):
+            nd = d + length
+            if nd < dist.get((r2, c2), math.inf):
+                dist[(r2, c2)] = nd
+                heapq.heappush(heap, (nd, (r2, c2)))
     return dist
 
 
@@ -101,14 +95,8 @@ def test_grid_path_is_a_shortest_path():
 
 
 def _legal_moves(free: np.ndarray, cells: np.ndarray) -> bool:
-    """Every step is to one of the 8 neighbours, onto a free cell, and a diagonal has both sides free."""
-    for (r, c), (r2, c2) in zip(cells[:-1], cells[1:]):
-        dr, dc = r2 - r, c2 - c
-        if max(abs(dr), abs(dc)) != 1 or not free[r2, c2]:
-            return False
-        if dr and dc and not (free[r + dr, c] and free[r, c + dc]):
-            return False
-    return True
+    """Every step is a move the movement rule allows."""
+    return all((r2, c2) in {m[:2] for m in legal_moves(free, r, c)} for (r, c), (r2, c2) in zip(cells[:-1], cells[1:]))
 
 
 @settings(max_examples=12, deadline=None)

@@ -8,6 +8,7 @@ import pytest
 import mtusp
 from mtusp.grid import (build_graph, components, largest_component, reachable_from_points, reachable_mask,
                         variable_grid)
+from tests.mtusp.moves import legal_moves
 
 
 def _edges(graph):
@@ -79,3 +80,29 @@ def test_variable_grid_blocks_are_uniform():
         assert (area.free[r0:r1] == area.free[r0]).all()
     for c0, c1 in zip(vg.col_breaks[:-1], vg.col_breaks[1:]):
         assert (area.free[:, c0:c1] == area.free[:, [c0]]).all()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_components_number_as_scipy_labels_them(seed):
+    """The compiled labelling gives ``scipy.ndimage.label``'s 4-connected labels, number for number."""
+    from scipy import ndimage
+
+    free = np.random.default_rng(seed).random((23, 31)) > 0.2 + 0.08 * seed
+    labels, count = components(free)
+    want, want_count = ndimage.label(free, structure=[[0, 1, 0], [1, 1, 1], [0, 1, 0]])
+    assert count == want_count > 1 and (labels == want).all()
+    assert components(np.zeros((3, 4), dtype=bool))[1] == 0
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_graph_rows_hold_every_legal_move_once_in_column_order(seed):
+    """Each node's row lists exactly its legal moves (8 neighbours, free, a diagonal with both sides
+    free), at cell size or its sqrt(2) multiple, by ascending column (the canonical CSR order)."""
+    area = mtusp.random_area((17, 13), 0.3, seed=seed)
+    free, res = area.free, 0.25
+    g = build_graph(free, res)
+    for k, (r, c) in enumerate(g.cells):
+        want = {int(g.index[r2, c2]): res * length for r2, c2, length in legal_moves(free, r, c)}
+        row = slice(g.indptr[k], g.indptr[k + 1])
+        assert list(g.indices[row]) == sorted(want), (r, c)
+        assert g.weights[row] == pytest.approx([want[j] for j in sorted(want)], rel=1e-12)
