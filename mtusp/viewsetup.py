@@ -94,11 +94,16 @@ def coarse_factor(targets: int, time_limit_s: float | None) -> int:
     return int(math.ceil(math.sqrt(targets / affordable)))
 
 
-def _dijkstra_seconds(graph: GridGraph, limit: float) -> float:
-    """Seconds one bounded Dijkstra takes on this graph (timed on a middle node)."""
+def _dijkstra_seconds(graph: GridGraph, limit: float, probes: int = 16) -> float:
+    """Seconds per source of the bounded Dijkstra rows on this graph: timed from ``probes`` nodes spread
+    over it, as the rows are computed (threads and all), after a call that loads the compiled search
+    (whose allocations would otherwise count as a source's cost)."""
+    none = np.zeros(0, dtype=np.int64)
+    nodes = np.unique(np.linspace(0, graph.n - 1, probes).astype(np.int64))
+    _rows(graph, nodes[:1], none, limit)
     t = time.monotonic()
-    _rows(graph, np.array([graph.n // 2]), np.zeros(0, dtype=np.int64), limit)
-    return time.monotonic() - t
+    _rows(graph, nodes, none, limit)
+    return (time.monotonic() - t) / len(nodes)
 
 
 def coarse_mask(mask: np.ndarray, fine: Area, coarse: Area) -> np.ndarray:
