@@ -64,13 +64,27 @@ class Connectivity:
         if upstream:
             self._online = self._transports_open()
             try:
-                self._listener = session.info.declare_transport_events_listener(lambda _ev: self.check())
+                self._listener = session.info.declare_transport_events_listener(self._event)
             except Exception as exc:  # an older zenoh: polling alone
                 log.debug("no transport events (%s); polling the session's transports", exc)
 
-    def _transports_open(self) -> bool:
+    def _event(self, event) -> None:
+        """A transport opened or closed. The session's list may not show it yet when the event
+        comes, so the event itself says which transport is new or gone."""
+        kind = str(getattr(event, "kind", ""))
         try:
-            return bool(self.session.info.transports())
+            zid = str(event.transport.zid)
+        except Exception:
+            zid = None
+        if kind.endswith("PUT"):
+            self.check(opened=True)
+        else:
+            self.check(gone=zid if kind.endswith("DELETE") else None)
+
+    def _transports_open(self, gone: str | None = None) -> bool:
+        """Whether a transport is open (other than ``gone``, one just reported closed)."""
+        try:
+            return any(str(t.zid) != gone for t in self.session.info.transports())
         except Exception:  # the session is closing
             return False
 
@@ -78,12 +92,13 @@ class Connectivity:
     def online(self) -> bool:
         return self._online
 
-    def check(self, now_ns: int | None = None) -> bool:
-        """Poll the session's transports now; report a change; whether it is online."""
+    def check(self, now_ns: int | None = None, *, opened: bool = False, gone: str | None = None) -> bool:
+        """Poll the session's transports now (``opened``: one was just reported open; ``gone``: the zid
+        of one just reported closed); report a change; whether it is online."""
         if not self.upstream:
             return True
         now = time.monotonic_ns() if now_ns is None else now_ns
-        up = self._transports_open()
+        up = opened or self._transports_open(gone)
         with self._lock:
             changed = up != self._online
             self._online = up
