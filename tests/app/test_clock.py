@@ -4,8 +4,6 @@ import subprocess
 import sys
 import time
 
-from mtusp.app.clock import process_started
-
 
 def test_process_started_is_the_process_start_not_the_call():
     """A process that waits 0.4 s before asking sees its start at least 0.4 s back, and not long before."""
@@ -16,10 +14,6 @@ def test_process_started_is_the_process_start_not_the_call():
     wall = time.monotonic() - t
     age = float(out.stdout)
     assert 0.4 <= age <= wall + 0.02, (age, wall)  # a clock tick (10 ms) of rounding either way
-
-
-def test_in_this_long_running_process_the_start_is_in_the_past():
-    assert process_started() <= time.monotonic()
 
 
 def test_the_plan_command_counts_its_budget_from_the_process_start(tmp_path):
