@@ -56,6 +56,10 @@ class SitlError(RuntimeError):
     """The SITL did not start, did not become ready, or its ports are taken."""
 
 
+class SitlExited(SitlError):
+    """The SITL process ended, or its SERIAL0 link kept failing, while it booted."""
+
+
 def sitl_dir() -> Path | None:
     """Where ``ardurover`` and its launcher are, or None."""
     env = os.environ.get(SITL_DIR_ENV)
@@ -270,22 +274,36 @@ def stop_sitl(sitl: Sitl, *, remove_files: bool = True) -> None:
         os.close(lock_fd)          # releases the instance for the next test run
 
 
-def connect(url: str, *, source_system: int = 245, timeout_s: float = 20.0):
-    """A pymavlink connection to a SITL TCP port, retried until it accepts (or timeout)."""
+def connect(url: str, *, source_system: int = 245, timeout_s: float = 20.0, sitl: "Sitl | None" = None):
+    """A pymavlink connection to a SITL TCP port, retried until it accepts (or timeout); with
+    ``sitl``, :class:`SitlExited` as soon as that process is gone.
+
+    No probe connection goes first: SERIAL0 serves one client at a time, and a probe that it
+    accepted and then saw close sends it back to ``accept`` while it boots."""
     from pymavlink import mavutil
 
-    host, _, port = url.split(":", 1)[1].rpartition(":")
     deadline = time.monotonic() + timeout_s
     while True:
         try:
-            socket.create_connection((host, int(port)), timeout=1.0).close()
-            break
+            return mavutil.mavlink_connection(url, source_system=source_system, source_component=190,
+                                              dialect="ardupilotmega", autoreconnect=False, retries=0)
         except OSError:
+            if sitl is not None and not sitl.alive():
+                raise SitlExited(f"SITL instance {sitl.instance} (pid {sitl.pid}) exited while booting: "
+                                 f"{log_tail(sitl) or 'no output'}") from None
             if time.monotonic() > deadline:
                 raise SitlError(f"nothing listens on {url} after {timeout_s:g} s") from None
             time.sleep(0.2)
-    return mavutil.mavlink_connection(url, source_system=source_system, source_component=190,
-                                      dialect="ardupilotmega", autoreconnect=False)
+
+
+def log_tail(sitl: Sitl, lines: int = 12) -> str:
+    """The last lines of the instance's own output (``sitl.log`` in its run directory), or ''."""
+    path = sitl.run_dir / str(sitl.instance) / "sitl.log"
+    try:
+        text = path.read_text(errors="replace").splitlines()[-lines:]
+    except OSError:
+        return ""
+    return " | ".join(line.strip() for line in text if line.strip())
 
 
 @dataclass(frozen=True)
@@ -295,51 +313,130 @@ class Readiness:
     seconds: float
     fix_type: int
     ekf_flags: int
+    reconnects: int = 0
+    """How often the link to SERIAL0 was lost and opened again while it booted."""
 
 
-def wait_ready(sitl: Sitl, *, timeout_s: float = READY_TIMEOUT_S) -> Readiness:
+SILENCE_S = 15.0        # wall seconds without a message from the SITL before the link is opened again
+MAX_RECONNECTS = 3
+
+
+def wait_ready(sitl: Sitl, *, timeout_s: float = READY_TIMEOUT_S, silence_s: float = SILENCE_S) -> Readiness:
     """Boot the instance (connect to SERIAL0) and wait until it can take and drive a mission:
-    GPS fix >= 3, EKF_STATUS_REPORT with POS_HORIZ_ABS and PRED_POS_HORIZ_ABS, prearm healthy."""
+    GPS fix >= 3, EKF_STATUS_REPORT with POS_HORIZ_ABS and PRED_POS_HORIZ_ABS, prearm healthy.
+
+    A link that is reset, ends, or stays silent for ``silence_s`` while the process lives is
+    opened again (at most :data:`MAX_RECONNECTS` times, each logged as a warning); a process
+    that exits raises :class:`SitlExited` with the end of its own output."""
     t0 = time.monotonic()
-    conn = connect(sitl.url)
+    deadline = t0 + timeout_s
+    conn = connect(sitl.url, timeout_s=timeout_s, sitl=sitl)
+    fix = flags = 0
+    prearm = False
+    reconnects = 0
+    heard = time.monotonic()
     try:
-        fix = flags = 0
-        prearm = False
-        deadline = t0 + timeout_s
         while time.monotonic() < deadline:
             if not sitl.alive():
-                raise SitlError(f"SITL pid {sitl.pid} exited while booting; see {sitl.run_dir}")
-            conn.mav.heartbeat_send(6, 8, 0, 0, 0)
-            end = time.monotonic() + 1.0
-            while time.monotonic() < end:
-                msg = conn.recv_match(type=["GPS_RAW_INT", "EKF_STATUS_REPORT", "SYS_STATUS"], blocking=True,
-                                      timeout=0.3)
-                if msg is None or msg.get_srcSystem() != sitl.sysid:
+                raise SitlExited(f"SITL instance {sitl.instance} (pid {sitl.pid}) exited while booting: "
+                                 f"{log_tail(sitl) or 'no output'}")
+            try:
+                conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+                end = time.monotonic() + 1.0
+                while time.monotonic() < end:
+                    msg = conn.recv_match(type=["HEARTBEAT", "GPS_RAW_INT", "EKF_STATUS_REPORT", "SYS_STATUS"],
+                                          blocking=True, timeout=0.3)
+                    if msg is None or msg.get_srcSystem() != sitl.sysid:
+                        continue
+                    heard = time.monotonic()
+                    kind = msg.get_type()
+                    if kind == "GPS_RAW_INT":
+                        fix = msg.fix_type
+                    elif kind == "EKF_STATUS_REPORT":
+                        flags = msg.flags
+                    elif kind == "SYS_STATUS":
+                        prearm = bool(msg.onboard_control_sensors_health & SENSOR_PREARM_CHECK)
+                    need = EKF_POS_HORIZ_ABS | EKF_PRED_POS_HORIZ_ABS
+                    if fix >= 3 and flags & need == need and prearm:
+                        ready = Readiness(time.monotonic() - t0, fix, flags, reconnects)
+                        log.info("SITL instance %d ready after %.1f s", sitl.instance, ready.seconds)
+                        return ready
+            except OSError as exc:
+                why = f"{type(exc).__name__}: {exc}"
+            else:
+                if time.monotonic() - heard < silence_s:
                     continue
-                kind = msg.get_type()
-                if kind == "GPS_RAW_INT":
-                    fix = msg.fix_type
-                elif kind == "EKF_STATUS_REPORT":
-                    flags = msg.flags
-                else:
-                    prearm = bool(msg.onboard_control_sensors_health & SENSOR_PREARM_CHECK)
-                need = EKF_POS_HORIZ_ABS | EKF_PRED_POS_HORIZ_ABS
-                if fix >= 3 and flags & need == need and prearm:
-                    ready = Readiness(time.monotonic() - t0, fix, flags)
-                    log.info("SITL instance %d ready after %.1f s", sitl.instance, ready.seconds)
-                    return ready
+                why = f"nothing heard for {silence_s:g} s"
+            if not sitl.alive():
+                continue                      # the check at the top names the exit
+            if reconnects >= MAX_RECONNECTS:
+                raise SitlExited(f"SITL instance {sitl.instance}: its SERIAL0 link failed {reconnects + 1} "
+                                 f"times while booting (last: {why}); {log_tail(sitl) or 'no output'}")
+            reconnects += 1
+            log.warning("SITL instance %d: SERIAL0 link lost while booting (%s); connecting again (%d of %d)",
+                        sitl.instance, why, reconnects, MAX_RECONNECTS)
+            conn.close()
+            conn = connect(sitl.url, timeout_s=max(1.0, deadline - time.monotonic()), sitl=sitl)
+            heard = time.monotonic()
         raise SitlError(f"SITL instance {sitl.instance} not ready after {timeout_s:g} s "
-                        f"(fix {fix}, EKF flags {flags:#x}, prearm {'ok' if prearm else 'failing'})")
+                        f"(fix {fix}, EKF flags {flags:#x}, prearm {'ok' if prearm else 'failing'}); "
+                        f"{log_tail(sitl) or 'no output'}")
     finally:
         conn.close()
+
+
+BOOT_ATTEMPTS = 2
+
+
+def boot_sitl(instance: int, *, ready_timeout_s: float = READY_TIMEOUT_S, attempts: int = BOOT_ATTEMPTS,
+              **start_kw) -> Sitl:
+    """Start instance ``instance`` and wait until it is ready; an instance that exits (or whose
+    link keeps failing) while it boots is stopped and started again, up to ``attempts`` starts in
+    all, each restart logged as a warning with the end of its output. The caller stops the
+    returned :class:`Sitl` (:func:`stop_sitl`); on an error nothing is left running."""
+    for attempt in range(1, attempts + 1):
+        sitl = start_sitl(instance, **start_kw)
+        try:
+            ready = wait_ready(sitl, timeout_s=ready_timeout_s)
+        except SitlExited as exc:
+            stop_sitl(sitl)
+            if attempt == attempts:
+                raise
+            log.warning("SITL instance %d did not boot (%s); starting it again (%d of %d)",
+                        instance, exc, attempt + 1, attempts)
+        except BaseException:
+            stop_sitl(sitl)
+            raise
+        else:
+            return dataclasses.replace(sitl, readiness=ready)
+    raise AssertionError("unreachable")
+
+
+def boot_many(specs: list[dict]) -> list[Sitl]:
+    """:func:`boot_sitl` for each keyword set in ``specs``, all at once (a thread each); all ready,
+    or every one that did start is stopped again and the first error raised."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max(1, len(specs))) as pool:
+        futures = [pool.submit(boot_sitl, **kw) for kw in specs]
+    ready, errors = [], []
+    for f in futures:
+        try:
+            ready.append(f.result())
+        except BaseException as exc:
+            errors.append(exc)
+    if errors:
+        for s in ready:
+            stop_sitl(s)
+        raise errors[0]
+    return ready
 
 
 @contextlib.contextmanager
 def running_sitl(instance: int, *, ready_timeout_s: float = READY_TIMEOUT_S, **start_kw) -> Iterator[Sitl]:
     """A started, booted and ready SITL; stopped by process group on exit, whatever happened."""
-    sitl = start_sitl(instance, **start_kw)
+    sitl = boot_sitl(instance, ready_timeout_s=ready_timeout_s, **start_kw)
     try:
-        ready = wait_ready(sitl, timeout_s=ready_timeout_s)
-        yield dataclasses.replace(sitl, readiness=ready)
+        yield sitl
     finally:
         stop_sitl(sitl)

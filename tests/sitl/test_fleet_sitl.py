@@ -18,7 +18,6 @@ import subprocess
 import sys
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
 from contextlib import ExitStack
 from pathlib import Path
 
@@ -26,7 +25,7 @@ import numpy as np
 import pytest
 
 from tests.sitl.drive import TrackRecorder, origin_for, save_drive_png, write_hall
-from tests.sitl.harness import DEFAULT_HOME, skip_reason, start_sitl, stop_sitl, wait_ready
+from tests.sitl.harness import DEFAULT_HOME, boot_many, skip_reason, stop_sitl
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 
@@ -92,15 +91,14 @@ def test_mtusp_run_three_sitl_rovers_one_killed_one_stuck(tmp_path):
     out_dir = tmp_path / "run-out"
     stdout_path = tmp_path / "run.stdout"
     with ExitStack() as stack:
-        sitls = []
+        specs = []
         for k, (inst, (x, y)) in enumerate(zip(INSTANCES, STARTS)):
             hlat, hlon, _ = frame.to_wgs84(x, y)
-            s = start_sitl(inst, sysid=k + 1, model="rover-skid", speedup=SPEEDUP,
-                           home=(float(hlat), float(hlon), alt, 0.0))
+            specs.append(dict(instance=inst, sysid=k + 1, model="rover-skid", speedup=SPEEDUP,
+                              home=(float(hlat), float(hlon), alt, 0.0)))
+        sitls = boot_many(specs)                 # all three booted and ready, or none left running
+        for s in sitls:
             stack.callback(stop_sitl, s)
-            sitls.append(s)
-        with ThreadPoolExecutor(3) as pool:
-            list(pool.map(wait_ready, sitls))
         recorders = {}
         for v, s in zip(IDS, sitls):
             recorders[v] = TrackRecorder(s.urls[1], s.sysid, frame)
