@@ -22,7 +22,8 @@ ArduPilot Rover (4.7 names):
 * skid plans: ``WP_PIVOT_ANGLE`` = 30 degrees: a turn sharper than that is made in place
   at the waypoint (the planner's skid paths are straight legs with turns in place);
   ``WP_PIVOT_RATE`` at least 30 deg/s (60 when lower; 0 would make pivots never end).
-* car plans: ``PSC_POS_P`` at least :data:`CAR_POS_P` (measured on SITL, docs/sitl.md);
+* car plans: ``PSC_POS_P`` at least :data:`CAR_POS_P` and ``PSC_VEL_P`` at least
+  :data:`CAR_VEL_P` (the car's position and velocity loops, measured on SITL, docs/sitl.md);
   ``ATC_TURN_MAX_G`` at least 1.25 v^2 / (g R) for speed v and turning radius
   R, so the lateral-acceleration limit lets the rover turn as tight as planned (only set
   when lower). ``WP_ACCEL`` is not touched (0: the attitude controller's limit).
@@ -175,10 +176,15 @@ def shortest_leg_m(waypoints_xy: Iterable[Sequence[float]]) -> float | None:
     return min(legs) if legs else None
 
 
-# Rover's position controller gain for a car on a dense curved path: at the default 0.2 the SITL car
-# left its path into obstacles on 1.8 % of its positions; at 0.5, none (docs/sitl.md); 1.0 made it
-# loop round waypoints it had missed. Only ever raised.
-CAR_POS_P = 0.5
+# Rover's position controller for a car on a dense curved path (docs/sitl.md). At the defaults
+# (PSC_POS_P 0.2, PSC_VEL_P 1.0, tuned for 5 m/s and 3 m waypoint radii) the SITL car ran up to 2.7 m
+# off its path and into obstacles; PSC_POS_P 0.5 alone passed on one plan and failed on others, and
+# PSC_POS_P 1.0 alone made it loop round waypoints it had missed: the velocity loop was too slow for
+# the position loop above it. With the velocity loop four times the position loop's gain
+# (PSC_POS_P 1.0, PSC_VEL_P 4.0) it kept within 0.28 m of four plans at 0.5-1 m/s (0.57 m at
+# 2 m/s), none in an obstacle. Only ever raised.
+CAR_POS_P = 1.0
+CAR_VEL_P = 4.0
 
 
 def waypoint_radius_m(model: "VehicleModel", min_leg_m: float | None = None) -> float:
@@ -210,6 +216,8 @@ def required_settings(model: "VehicleModel", flavour: str, steering: str = "unkn
             out.append(NavSetting(("ATC_TURN_MAX_G",), round(need, 3), "lateral acceleration for the turning radius",
                                   rule="at_least"))
             out.append(NavSetting(("PSC_POS_P",), CAR_POS_P, "the car pulls back onto dense curved paths",
+                                  rule="at_least"))
+            out.append(NavSetting(("PSC_VEL_P",), CAR_VEL_P, "a velocity loop fast enough for that position gain",
                                   rule="at_least"))
     else:
         out.append(NavSetting(("RO_SPEED_LIM", "GND_SPEED_TRIM"), speed, "the plan's speed"))

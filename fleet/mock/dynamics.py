@@ -14,8 +14,8 @@ re-implemented from its description, not copied:
    half done; a stop waypoint when the target arrived and the rover is inside WP_RADIUS or
    past the line through the waypoint square to the leg. The target's clock slows when the
    rover falls behind it.
-2. **Position controller.** Velocity = PSC_POS_P (0.2) x position error + the target's
-   velocity, capped at the speed; acceleration = PSC_VEL_P (1.0) x velocity error + the
+2. **Position controller.** Velocity = PSC_POS_P (default 0.2) x position error + the target's
+   velocity, capped at the speed; acceleration = PSC_VEL_P (default 1.0) x velocity error + the
    target's acceleration; its forward part sets the speed (changed at most ATC_ACCEL_MAX per
    second), its lateral part (capped at ATC_TURN_MAX_G) the turn rate, divided by the speed
    but never by less than 1 m/s. A car does not slow below sqrt(0.5 g_max TURN_RADIUS) for a turn.
@@ -43,8 +43,8 @@ from fleet.mock import geo
 
 GRAVITY_M_S2 = 9.80665
 STEP_S = 0.04
-POS_P = 0.2                 # PSC_POS_P
-VEL_P = 1.0                 # PSC_VEL_P
+POS_P = 0.2                 # PSC_POS_P's default
+VEL_P = 1.0                 # PSC_VEL_P's default
 STEER_SPEED_MIN_M_S = 1.0   # turn rate = lateral acceleration / max(speed, this)
 STEER_RATE_MAX_DEG_S = 120.0    # ATC_STR_RAT_MAX
 STEER_ACCEL_MAX_DEG_S2 = 120.0  # ATC_STR_ACC_MAX
@@ -72,6 +72,8 @@ class DriveParams:
     speed_accel_m_s2: float = 1.0       # ATC_ACCEL_MAX: how fast the speed demand may change
     speed_lag_s: float = SPEED_LAG_S    # fitted: how quickly the speed follows its demand
     turn_lag_s: float = TURN_LAG_S      # fitted: how quickly the turn rate follows its demand
+    pos_p: float = POS_P                # PSC_POS_P
+    vel_p: float = VEL_P                # PSC_VEL_P
 
     @property
     def lat_accel_m_s2(self) -> float:
@@ -408,7 +410,7 @@ class Driver:
             dn, de = tv[0] / tv_len, tv[1] / tv_len
             track_err = (tp[0] - pos[0]) * dn + (tp[1] - pos[1]) * de
             track_vel = kin.fwd_m_s * (math.cos(heading) * dn + math.sin(heading) * de)
-            target_scaler = min(max(0.05 + (track_vel - POS_P * track_err) / tv_len, 0.0), 1.0)
+            target_scaler = min(max(0.05 + (track_vel - p.pos_p * track_err) / tv_len, 0.0), 1.0)
         self._scaler += (target_scaler - self._scaler) * min(dt / 1.0, 1.0)
         tdt = self._scaler * dt
         for leg in (self._prev, self._this, self._next if self._next_started else None):
@@ -423,15 +425,15 @@ class Driver:
         tp, tv, ta = self._target()
         self._target_vel = tv
         # position controller
-        vn = POS_P * (tp[0] - pos[0]) + tv[0]
-        ve = POS_P * (tp[1] - pos[1]) + tv[1]
+        vn = p.pos_p * (tp[0] - pos[0]) + tv[0]
+        ve = p.pos_p * (tp[1] - pos[1]) + tv[1]
         vlen = math.hypot(vn, ve)
         speed_max = max(kin.speed_m_s, 0.05)
         if vlen > speed_max:
             vn, ve, vlen = vn * speed_max / vlen, ve * speed_max / vlen, speed_max
         ch, sh = math.cos(heading), math.sin(heading)
-        an = VEL_P * (vn - kin.fwd_m_s * ch) + ta[0]
-        ae = VEL_P * (ve - kin.fwd_m_s * sh) + ta[1]
+        an = p.vel_p * (vn - kin.fwd_m_s * ch) + ta[0]
+        ae = p.vel_p * (ve - kin.fwd_m_s * sh) + ta[1]
         lat = -an * sh + ae * ch
         turn_speed_min = 0.0 if p.skid else math.sqrt(p.lat_accel_m_s2 * 0.5 * p.turn_radius_m)
         desired = max(min(vlen, turn_speed_min), vn * ch + ve * sh)

@@ -2,6 +2,7 @@
 
 ArduPilot: WP_SPEED (0: use CRUISE_SPEED), CRUISE_SPEED, WP_RADIUS, WP_ACCEL (0: use
 ATC_ACCEL_MAX), ATC_ACCEL_MAX, ATC_TURN_MAX_G, WP_PIVOT_ANGLE, WP_PIVOT_RATE, TURN_RADIUS,
+PSC_POS_P and PSC_VEL_P (the position controller's gains, defaults 0.2 and 1.0),
 SERVO1_FUNCTION / SERVO3_FUNCTION (73 and 74: skid steering, else a car), MAV_SYSID,
 MAV_GCS_SYSID, MIS_RESTART, BATT_CAPACITY. (SYSID_THISMAV and SYSID_MYGCS do not exist in 4.7.)
 Types as ArduPilot sends them: AP_Int8 -> MAV_PARAM_TYPE_INT8, AP_Int16 -> INT16, AP_Float ->
@@ -19,7 +20,7 @@ the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_rad
 
 from __future__ import annotations
 
-from fleet.mock.dynamics import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, DriveParams
+from fleet.mock.dynamics import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
 
 MAV_PARAM_TYPE_INT8 = 2
 MAV_PARAM_TYPE_INT16 = 4
@@ -39,13 +40,15 @@ FRAME_DEFAULTS = {
 
 _I8, _I16, _I32, _F = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 _ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32), ("CRUISE_SPEED", _F),
-              ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("SERVO1_FUNCTION", _I16),
+              ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("PSC_POS_P", _F),
+              ("PSC_VEL_P", _F), ("SERVO1_FUNCTION", _I16),
               ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
               ("WP_PIVOT_RATE", _I16), ("WP_RADIUS", _F), ("WP_SPEED", _F))
 _PX4 = (("GND_SPEED_TRIM", _F), ("MAV_SYS_ID", _I32), ("NAV_ACC_RAD", _F))
 _READ_ONLY = {"MAV_SYSID", "MAV_SYS_ID", "BATT_CAPACITY"}
 _POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_ACCEL_MAX"}
-_NON_NEGATIVE = {"WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE"}
+_NON_NEGATIVE = {"WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
+                 "PSC_POS_P", "PSC_VEL_P"}
 _RANGES = {"MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1), "SERVO1_FUNCTION": (-1, 200),
            "SERVO3_FUNCTION": (-1, 200)}
 
@@ -76,7 +79,8 @@ class ParamTable:
                  cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
                  servo3: int = SKID_RIGHT) -> "ParamTable":
         values = {"ATC_ACCEL_MAX": 1.0, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
-                  "MAV_SYSID": sysid, "MIS_RESTART": 0, "SERVO1_FUNCTION": servo1, "SERVO3_FUNCTION": servo3,
+                  "MAV_SYSID": sysid, "MIS_RESTART": 0, "PSC_POS_P": POS_P, "PSC_VEL_P": VEL_P,
+                  "SERVO1_FUNCTION": servo1, "SERVO3_FUNCTION": servo3,
                   "TURN_RADIUS": 0.9, "WP_ACCEL": 0.0, "WP_PIVOT_ANGLE": 60, "WP_PIVOT_RATE": 60,
                   "WP_RADIUS": radius_m, "WP_SPEED": speed_m_s,
                   "CRUISE_SPEED": speed_m_s if cruise_m_s is None else cruise_m_s,
@@ -139,7 +143,8 @@ class ParamTable:
                 turn_max_g=v["ATC_TURN_MAX_G"] if ardupilot else 0.6,
                 pivot_angle_deg=v["WP_PIVOT_ANGLE"] if ardupilot else 60.0,
                 pivot_rate_deg_s=v["WP_PIVOT_RATE"] if ardupilot else 60.0,
-                turn_radius_m=v["TURN_RADIUS"] if ardupilot else 0.9, speed_accel_m_s2=atc_accel, **lags)
+                turn_radius_m=v["TURN_RADIUS"] if ardupilot else 0.9, speed_accel_m_s2=atc_accel,
+                pos_p=v["PSC_POS_P"] if ardupilot else POS_P, vel_p=v["PSC_VEL_P"] if ardupilot else VEL_P, **lags)
         return self._drive
 
 

@@ -66,6 +66,11 @@ def test_ardupilot_car_plan_settings_turn_g_only_as_a_lower_bound():
     assert g.satisfied(0.6, 9) and not g.satisfied(0.2, 9)
     fast = VehicleModel(steering="car", turn_radius_m=0.5, speed_m_s=20.0)
     assert _by_name(required_settings(fast, "ardupilot", "car"))["ATC_TURN_MAX_G"].value == 10.0
+    # the position controller: both loops raised, the velocity loop at four times the position gain
+    pos, vel = s["PSC_POS_P"], s["PSC_VEL_P"]
+    assert (pos.rule, pos.value, vel.rule, vel.value) == ("at_least", 1.0, "at_least", 4.0)
+    assert vel.satisfied(5.0, 9) and not vel.satisfied(1.0, 9) and not pos.satisfied(0.5, 9)
+    assert "PSC_POS_P" not in _by_name(required_settings(SKID, "ardupilot", "skid"))
 
 
 def test_px4_settings():
@@ -84,8 +89,9 @@ def test_model_from_plan_defaults_to_the_skid_rover():
 
 # -- on the mock rover ----------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def fleet():
+    """Fresh rovers for each test (the tests change their parameters; none relies on another's)."""
     specs = [RoverSpec(sysid=s, **HOME) for s in (1, 2)] + [RoverSpec(sysid=3, flavour="px4", **HOME)]
     with MockFleet.spawn(specs) as f:
         links = [MavLink(r.url) for r in f.rovers]
@@ -136,11 +142,14 @@ def test_skid_plan_on_a_car_rover_is_refused_in_one_line_and_nothing_changes(fle
 
 def test_car_plan_on_a_car_rover_and_on_a_skid_rover(fleet):
     _, links = fleet
+    _make_car(VehicleParams(links[1], 2, **FAST))
     car = apply_nav_settings(VehicleParams(links[1], 2, **FAST), CAR, vehicle="ugv2")
     assert car.steering == "car"
     names = {c.name for c in car.changed}
     assert {"WP_SPEED", "WP_RADIUS"} <= names and "WP_PIVOT_ANGLE" not in names
     assert "ATC_TURN_MAX_G" not in names  # 0.6 g already allows 1.5 m/s on a 1 m radius
+    gains = {c.name: (c.old, c.new) for c in car.changed if c.name.startswith("PSC_")}
+    assert gains == {"PSC_POS_P": (pytest.approx(0.2), 1.0), "PSC_VEL_P": (1.0, 4.0)}, gains
     tight = VehicleModel(steering="car", turn_radius_m=1.0, speed_m_s=3.0, clearance_m=0.4)
     g = {c.name: c for c in apply_nav_settings(VehicleParams(links[1], 2, **FAST), tight).changed}
     assert g["ATC_TURN_MAX_G"].new == pytest.approx(1.25 * 9 / 9.80665, abs=1e-3)
@@ -151,8 +160,9 @@ def test_car_plan_on_a_car_rover_and_on_a_skid_rover(fleet):
 def test_keep_params_changes_nothing_and_warns(fleet, caplog):
     _, links = fleet
     p = VehicleParams(links[0], 1, vehicle="ugv1", **FAST)
-    p.set("WP_SPEED", 2.5)
     slow = VehicleModel(steering="skid", clearance_m=0.4, speed_m_s=0.8)
+    apply_nav_settings(p, slow, vehicle="ugv1")          # all as the plan needs, then one changed
+    p.set("WP_SPEED", 2.5)
     with caplog.at_level(logging.WARNING, logger="mission_io.navsettings"):
         report = apply_nav_settings(p, slow, vehicle="ugv1", keep_params=True)
     assert report.changed == ()

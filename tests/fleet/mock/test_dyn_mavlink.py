@@ -41,7 +41,8 @@ def test_parameters_have_rover_47_names_types_and_frame_defaults(gcs):
             "WP_SPEED": (5.0, 3.0, 9), "CRUISE_SPEED": (5.0, 3.0, 9), "WP_RADIUS": (3.0, 3.0, 9),
             "WP_ACCEL": (0.0, 0.0, 9), "ATC_TURN_MAX_G": (0.6, 0.6, 9), "WP_PIVOT_ANGLE": (60, 60, 4),
             "WP_PIVOT_RATE": (60, 60, 4), "SERVO1_FUNCTION": (26, 73, 4), "SERVO3_FUNCTION": (70, 74, 4),
-            "MAV_SYSID": (1, 2, 4), "MAV_GCS_SYSID": (255, 255, 4), "MIS_RESTART": (0, 0, 2)}
+            "MAV_SYSID": (1, 2, 4), "MAV_GCS_SYSID": (255, 255, 4), "MIS_RESTART": (0, 0, 2),
+            "PSC_POS_P": (0.2, 0.2, 9), "PSC_VEL_P": (1.0, 1.0, 9)}
         for name, (car_value, skid_value, kind) in expected.items():
             for g, sysid, value in ((car, 1, car_value), (skid, 2, skid_value)):
                 m = _read(g, name, sysid)
