@@ -376,7 +376,10 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     reserve_s = _reserve(targets) + shaping_reserve_s(model, n)
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     if reuse is None:
-        setup_deadline = None if end is None else t0 + 0.4 * (end - t0)
+        # the set-up gets a share of what is left when it begins: time the caller spent before (a
+        # process's start, its imports) is gone for it and for the search alike
+        begun = time.monotonic()
+        setup_deadline = None if end is None else begun + 0.4 * max(end - begun, 0.0)
         hubs = 48 if time_limit_s is None else int(min(max(5 * time_limit_s, 12), 48))  # full rows cost time
         if replay is not None:
             hubs = replay.hubs

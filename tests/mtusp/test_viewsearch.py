@@ -256,3 +256,16 @@ def test_the_budget_counts_from_started():
     for bad in (time.monotonic() + 60.0, float("nan")):
         with pytest.raises(mtusp.PlanInputError, match="started"):
             mtusp.plan(area, starts, 8.0, time_limit_s=2.0, started=bad)
+
+
+def test_time_spent_before_the_call_does_not_cut_the_set_up_short():
+    """The view set-up gets its share of what is left when it begins: a budget of which 1.5 s were
+    spent before the call (a command's start) still sets up every lattice candidate of a small map,
+    as a call with the whole budget does (sharing the budget from ``started`` would leave the set-up
+    a deadline already past, and only the coarse levels)."""
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    starts = [(1.5, 0.5), (1.5, 1.5)]
+    whole = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1).plan.stats
+    late = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1, started=time.monotonic() - 1.5).plan.stats
+    assert whole.extra["replay"]["view_limit"] is None
+    assert late.candidates == whole.candidates and late.extra["replay"]["view_limit"] is None, late
