@@ -24,6 +24,7 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     robot_radius_m = 0.0           # obstacles are inflated by this
     clearance_m = 0.2              # kept beyond the radius wherever the space allows
     # turn_radius_m = 0.9
+    # view_margin_m = 0.25         # cells seen from anywhere this close to their waypoint (default: WP_RADIUS)
     # keep_params = false          # true: leave the autopilots' navigation parameters alone
     [zenoh]                            # see docs/deployment.md for what overrides what
     listen = ["tcp/127.0.0.1:37447"]   # where the coordinator listens (bridges connect); [] for nowhere
@@ -53,7 +54,7 @@ from pathlib import Path
 from fleet import keys
 from fleet.errors import ScenarioError
 from mtusp.errors import PlanInputError
-from mtusp.vehicle import VehicleModel
+from mtusp.vehicle import VehicleModel, rover_model
 
 
 @dataclass(frozen=True)
@@ -159,7 +160,8 @@ _KNOWN = {
     "origin.": ("lat_deg", "lon_deg", "alt_m", "bearing_deg"),
     "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
                  "run_timeout_s", "cell_m", "time_scale"),
-    "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "keep_params"),
+    "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "view_margin_m",
+                 "keep_params"),
     "zenoh.": ("listen", "connect", "config", "lease_ms", "mode", "namespace"),
     "vehicles[].": ("id", "url", "sysid", "flavour", "bridge"),
 }
@@ -300,8 +302,9 @@ def _vehicle_model(table: dict) -> VehicleModel:
               "turn_radius_m": _get(table, "turn_radius_m", float, where, None),
               "speed_m_s": _get(table, "speed_m_s", float, where, VehicleModel().speed_m_s),
               "robot_radius_m": _get(table, "robot_radius_m", float, where, VehicleModel().robot_radius_m),
-              "clearance_m": _get(table, "clearance_m", float, where, VehicleModel().clearance_m)}
+              "clearance_m": _get(table, "clearance_m", float, where, VehicleModel().clearance_m),
+              "view_margin_m": _get(table, "view_margin_m", float, where, None)}   # None: the waypoint radius
     try:
-        return VehicleModel(**kwargs)
+        return rover_model(**kwargs)
     except PlanInputError as exc:
         raise ScenarioError(f"scenario: [vehicle]: {exc}") from None

@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 METHODS = ("views", "tabu", "paper")
 COVERS = ("maximal", "disjoint")
 NEAREST = 10
+MIN_SETUP_S = 0.1  # the least the view set-up gets, even when the budget is spent (see _plan_views)
 
 
 def check_inputs(area: Area, starts, sensor_range_m: float, *, alpha: float = 1.0, method: str = "tabu",
@@ -340,12 +341,13 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                 time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
                 model: VehicleModel, t0: float, cpu0: float, say: Callable[[str], None],
-                replay: ViewReplay | None = None) -> PlanResult:
+                replay: ViewReplay | None = None, asked_range_m: float | None = None) -> PlanResult:
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
 
     Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
     takes such a record as explicit bounds instead. ``t0`` and ``cpu0`` are the wall and CPU clocks
     when the caller's budget started."""
+    entered = time.monotonic()
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     n = len(start_cells)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
@@ -376,10 +378,12 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     reserve_s = _reserve(targets) + shaping_reserve_s(model, n)
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     if reuse is None:
-        # the set-up gets a share of what is left when it begins: time the caller spent before (a
-        # process's start, its imports) is gone for it and for the search alike
+        # the set-up gets a share of what is left when it begins (time the caller spent before, a
+        # process's start and imports, is gone for it and for the search alike), and at least
+        # MIN_SETUP_S: with less the cover has only the coarse levels, whose plans are far longer
+        # (76 m instead of 46 m on a 969-cell hall) and for a car may not be drivable
         begun = time.monotonic()
-        setup_deadline = None if end is None else begun + 0.4 * max(end - begun, 0.0)
+        setup_deadline = None if end is None else begun + max(0.4 * (end - begun), MIN_SETUP_S)
         hubs = 48 if time_limit_s is None else int(min(max(5 * time_limit_s, 12), 48))  # full rows cost time
         if replay is not None:
             hubs = replay.hubs
@@ -426,8 +430,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                       extra={REPLAY_KEY: ViewReplay(coarsen=int(round(area.resolution / given.resolution)),
                                                     hubs=inst.hubs, view_limit=inst.view_limit,
                                                     local_checks=hard.fired).to_json()})
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats,
-                    vehicle=model)
+    asked = float(sensor_range_m if asked_range_m is None else asked_range_m)
+    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked, alpha=float(alpha), stats=stats, vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
     log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",
@@ -436,10 +440,13 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         log.error("plan failed its own check: %s", report.summary())
     took = time.monotonic() - t0
     if time_limit_s is not None and took > 1.05 * time_limit_s + 0.05:
-        log.warning("took %.2f s of a %.2f s budget: the set-up, the first plan and the checks need that long here",
-                    took, time_limit_s)
-        say(f"took {took:.1f} s, over the {time_limit_s:g} s asked: on this map the set-up, the first plan and "
-            f"the checks alone need that long")
+        before = entered - t0            # spent before planning began (a command's start and imports)
+        why = (f"{before:.2f} s of it went before planning began (the process's start and imports), and "
+               if before >= 0.05 else "")
+        log.warning("took %.2f s of a %.2f s budget: %sthe set-up, the first plan and the checks need the rest here",
+                    took, time_limit_s, why)
+        say(f"took {took:.1f} s, over the {time_limit_s:g} s asked: {why}on this map the set-up, the first plan "
+            f"and the checks alone need the rest")
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]
     cover_rec = Cover(rects=(), kind="lattice", sensor_range_m=float(sensor_range_m), resolution_m=area.resolution)
     return PlanResult(the_plan, obj, report, cover_rec, area, targets, stats, reuse=inst)
@@ -497,6 +504,9 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     model = VehicleModel() if vehicle is None else vehicle
     if not isinstance(model, VehicleModel):
         raise PlanInputError(f"vehicle must be a VehicleModel, not {type(model).__name__}")
+    # the views (and the check) use the range less the vehicle's view margin; the plan keeps the range asked
+    asked_range_m = float(sensor_range_m)
+    sensor_range_m = model.seen_range_m(asked_range_m)
     share = set_search_share if method != "paper" else 1.0
     if not 0.0 <= share <= 1.0:
         raise PlanInputError(f"set_search_share = {share:g} must be in [0, 1]")
@@ -507,7 +517,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     if method == "views":
         return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
                            iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
-                           reuse=reuse, model=model, t0=t0, cpu0=cpu0, say=say, replay=replay)
+                           reuse=reuse, model=model, t0=t0, cpu0=cpu0, say=say, replay=replay,
+                           asked_range_m=asked_range_m)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     inst = prepare(area, starts, sensor_range_m, finish=finish, method=method, cover=cover, unseen=unseen,
                    start_cells=start_cells, say=say)
@@ -551,7 +562,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
                       cover=inst.cover.kind, candidates=inst.cand.n_set_points, evaluations=evals,
                       improvements=imps, setup_s=round(t_setup, 3), target_cells=int(targets.sum()),
                       unreachable_cells=unreachable, grid=area.shape, resolution_m=area.resolution)
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=float(sensor_range_m), alpha=float(alpha), stats=stats,
+    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), stats=stats,
                     vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))

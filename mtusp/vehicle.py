@@ -34,6 +34,16 @@ def waypoint_radius_m(vehicle: "VehicleModel", shortest_leg_m: float | None = No
     return round(max(r, WP_RADIUS_MIN_M), 3)
 
 
+def rover_model(**fields) -> "VehicleModel":
+    """A :class:`VehicleModel` for a plan a rover will drive: ``view_margin_m`` (when not given, or
+    None) is the waypoint radius the upload sets for it (:func:`waypoint_radius_m`)."""
+    margin = fields.pop("view_margin_m", None)
+    model = VehicleModel(**fields)
+    if margin is None:
+        margin = waypoint_radius_m(model)
+    return VehicleModel(**{**asdict(model), "view_margin_m": margin})
+
+
 @dataclass(frozen=True, kw_only=True)
 class VehicleModel:
     """What the paths were made for (lengths in metres, speed in m/s).
@@ -46,7 +56,13 @@ class VehicleModel:
     off the obstacle corners they graze without closing any passage the taut
     path uses. ``turn_radius_m``: the car's smallest turning radius (required
     for ``steering="car"``; ignored for skid steering, which turns in place).
-    ``speed_m_s``: the cruise speed the upload sets.
+    ``speed_m_s``: the cruise speed the upload sets. ``view_margin_m``: every cell is
+    seen from anywhere within this distance of the waypoint that sees it (the views are
+    computed for the sensor range less the margin), because a rover counts a waypoint
+    reached within its acceptance radius and does not pass through the exact point; 0
+    (here the default, the paper's problem) sees from the exact points. Plans for a rover
+    (:func:`rover_model`: the command line, scenarios) take the waypoint radius the upload
+    sets.
     """
 
     steering: str = "skid"
@@ -54,11 +70,12 @@ class VehicleModel:
     clearance_m: float = 0.2
     turn_radius_m: float | None = None
     speed_m_s: float = 1.0
+    view_margin_m: float = 0.0
 
     def __post_init__(self) -> None:
         if self.steering not in STEERINGS:
             raise PlanInputError(f"steering {self.steering!r} is not one of {', '.join(STEERINGS)}")
-        for name in ("robot_radius_m", "clearance_m"):
+        for name in ("robot_radius_m", "clearance_m", "view_margin_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise PlanInputError(f"{name} = {value!r} must be a finite number >= 0")
@@ -74,7 +91,21 @@ class VehicleModel:
                 raise PlanInputError(f"turn_radius_m = {tr!r} must be a finite number >= 0 or null")
 
     def to_json(self) -> dict:
-        return asdict(self)
+        """The ``vehicle`` block; ``view_margin_m`` only when it is not 0 (a block without it means 0)."""
+        data = asdict(self)
+        if not data["view_margin_m"]:
+            del data["view_margin_m"]
+        return data
+
+    def seen_range_m(self, sensor_range_m: float) -> float:
+        """The range the views are computed for: ``sensor_range_m`` less the margin (refused when
+        nothing would be left of it)."""
+        if self.view_margin_m == 0:
+            return sensor_range_m
+        if not self.view_margin_m < sensor_range_m:
+            raise PlanInputError(f"view_margin_m = {self.view_margin_m:g} must be less than the sensor range "
+                                 f"({sensor_range_m:g} m)")
+        return sensor_range_m - self.view_margin_m
 
     @staticmethod
     def from_json(data: dict | None) -> "VehicleModel":

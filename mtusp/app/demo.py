@@ -25,7 +25,7 @@ from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
 from fleet.zconfig import ZenohSettings
-from mtusp.vehicle import VehicleModel
+from mtusp.vehicle import VehicleModel, rover_model
 
 log = logging.getLogger(__name__)
 
@@ -206,7 +206,7 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                                plan_seconds=settings.plan_seconds, replan_seconds=settings.replan_seconds,
                                seed=settings.seed, status_timeout_s=settings.status_timeout_s,
                                run_timeout_s=settings.run_timeout_s, time_scale=settings.time_scale,
-                               vehicle_model=VehicleModel(speed_m_s=settings.speed_m_s))
+                               vehicle_model=rover_model(speed_m_s=settings.speed_m_s))
     with MockFleet.spawn(specs, transport="udp") as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None

@@ -62,6 +62,10 @@ def register(sub) -> None:
                    help="driving speed the autopilot is set to, m/s (default 1)")
     v.add_argument("--clearance", type=float, default=None, metavar="M",
                    help="margin kept beyond the robot radius wherever the free space allows (default 0.2)")
+    v.add_argument("--view-margin", type=float, default=None, metavar="M",
+                   help="every cell is seen from anywhere within M of its waypoint, since a rover takes a waypoint "
+                        "as reached within its acceptance radius (default: that radius, 0.25-0.5 m; 0: from "
+                        "the exact points, the paper's problem)")
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
     p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
@@ -116,7 +120,12 @@ def run(args) -> int:
 
     from mtusp.app.outputs import OutputSet, check_distinct, check_target
 
+    from mtusp.errors import PlanInputError
+
     vehicle = _vehicle_model(args)
+    if not vehicle.view_margin_m < args.sensor_range:
+        raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
+                             f"{args.sensor_range:g} (nothing of the range would be left to see with)")
     check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
     check_target(args.out, "--out")
     if args.plot:
@@ -170,17 +179,17 @@ def run(args) -> int:
 def _vehicle_model(args):
     """The vehicle block from the flags; a bad combination is one line naming the flag."""
     from mtusp.errors import PlanInputError
-    from mtusp.vehicle import VehicleModel
+    from mtusp.vehicle import rover_model
 
     given = {"steering": args.steering, "robot_radius_m": args.robot_radius, "turn_radius_m": args.turn_radius,
-             "speed_m_s": args.speed, "clearance_m": args.clearance}
+             "speed_m_s": args.speed, "clearance_m": args.clearance, "view_margin_m": args.view_margin}
     flags = {"robot_radius_m": "--robot-radius", "turn_radius_m": "--turn-radius", "speed_m_s": "--speed",
-             "clearance_m": "--clearance", "steering": "--steering"}
+             "clearance_m": "--clearance", "steering": "--steering", "view_margin_m": "--view-margin"}
     if args.steering != "car" and args.turn_radius is not None:
         raise PlanInputError("--turn-radius is the car's turning radius; a skid rover turns in place "
                              "(add --steering car, or drop --turn-radius)")
     try:
-        return VehicleModel(**{k: v for k, v in given.items() if v is not None})
+        return rover_model(**{k: v for k, v in given.items() if v is not None})
     except PlanInputError as exc:
         text = str(exc)
         for name, flag in flags.items():

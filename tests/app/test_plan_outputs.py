@@ -54,10 +54,34 @@ def test_vehicle_flags_make_the_vehicle_block(tmp_path):
                   "--clearance", "0.1", "--robot-radius", "0.2", cwd=tmp_path)
     data = json.loads((tmp_path / "plan.json").read_text())
     assert data["vehicle"] == {"steering": "car", "robot_radius_m": 0.2, "clearance_m": 0.1, "turn_radius_m": 0.6,
-                               "speed_m_s": 0.8}
+                               "speed_m_s": 0.8, "view_margin_m": 0.25}   # the waypoint radius the upload sets
     driven = data["verification"]["driven"]
     assert driven["vehicle"]["steering"] == "car"
     assert proc.returncode == (0 if data["verification"]["ok"] else 1), proc.stderr
+
+
+def test_the_view_margin_makes_every_cell_seen_within_the_range_less_the_margin(tmp_path):
+    """With the default margin (the waypoint radius the upload sets, 0.25 m here) every cell is seen
+    from the waypoints within 7.75 m of a range of 8 m, so a rover that takes a waypoint as reached
+    0.25 m off still has it in range (sight past a corner can still differ: see the README's Limits);
+    --view-margin 0 plans for the exact points, as the paper's problem, and its vehicle block says
+    nothing of a margin."""
+    import numpy as np
+
+    import mtusp
+    from mtusp.grid import reachable_from_points
+
+    proc = _mtusp(*BASE, "--out", "robust.json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    exact = _mtusp(*BASE, "--out", "exact.json", "--view-margin", "0", cwd=tmp_path)
+    assert exact.returncode == 0, exact.stderr
+    robust = json.loads((tmp_path / "robust.json").read_text())
+    assert robust["vehicle"]["view_margin_m"] == 0.25 and robust["sensor_range"] == 8.0
+    assert "view_margin_m" not in json.loads((tmp_path / "exact.json").read_text())["vehicle"]
+    area = mtusp.read_map(mtusp.bundled_map(BASE[1]))
+    target = reachable_from_points(area, [(0.5, 0.5)])
+    pts = np.vstack([np.asarray(v["waypoints"], float) for v in robust["vehicles"]])
+    assert not (target & ~mtusp.seen_mask(area, pts, 7.75)).any()
 
 
 @pytest.mark.parametrize("args, message", [
@@ -65,6 +89,8 @@ def test_vehicle_flags_make_the_vehicle_block(tmp_path):
     (["--speed", "0"], "--speed"),
     (["--clearance", "-1"], "--clearance"),
     (["--steering", "tank"], "invalid choice"),
+    (["--view-margin", "-1"], "--view-margin"),
+    (["--view-margin", "8"], "--view-margin 8 must be less than --range 8"),
 ])
 def test_bad_vehicle_flags_are_one_line_errors(tmp_path, args, message):
     proc = _mtusp(*BASE, "--out", "plan.json", *args, cwd=tmp_path)

@@ -115,7 +115,7 @@ def test_the_file_mtusp_plan_writes_validates_and_reads_back(tmp_path, extra_arg
     assert main(args) == 0
     data = json.loads(out.read_text())
     jsonschema.Draft7Validator(json.loads(SCHEMA_FILE.read_text())).validate(data)
-    assert data["verification"]["ok"] and data["vehicle"] == VehicleModel().to_json()
+    assert data["verification"]["ok"] and data["vehicle"] == {**VehicleModel().to_json(), "view_margin_m": 0.25}
     assert Plan.from_json(data).to_json() == data
 
 

@@ -1,5 +1,6 @@
 """The default method's stages: the view table, the coverage-aware search, the set-up reuse, the time bound."""
 
+import logging
 import math
 import time
 
@@ -269,3 +270,16 @@ def test_time_spent_before_the_call_does_not_cut_the_set_up_short():
     late = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1, started=time.monotonic() - 1.5).plan.stats
     assert whole.extra["replay"]["view_limit"] is None
     assert late.candidates == whole.candidates and late.extra["replay"]["view_limit"] is None, late
+
+
+def test_a_budget_spent_before_the_call_still_gets_a_set_up_and_a_valid_plan(caplog):
+    """All of the budget gone before the call: the set-up still gets MIN_SETUP_S (more than the two
+    coarse levels, 15 + 57 candidates on this map, whose plans are far longer), the plan is valid,
+    and the overrun warning says how much went before planning began."""
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    starts = [(1.5, 0.5), (1.5, 1.5)]
+    with caplog.at_level(logging.WARNING, logger="mtusp.planner"):
+        res = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1, started=time.monotonic() - 3.0)
+    assert res.report.ok
+    assert res.plan.stats.candidates > 15 + 57, res.plan.stats
+    assert "of a 2.00 s budget: 3.0" in caplog.text and "went before planning began" in caplog.text, caplog.text
