@@ -123,7 +123,7 @@ def run(args) -> int:
     from mtusp.errors import PlanInputError
 
     vehicle = _vehicle_model(args)
-    if not vehicle.view_margin_m < args.sensor_range:
+    if args.sensor_range > 0 and not vehicle.view_margin_m < args.sensor_range:   # (R <= 0: the range's own error)
         raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
                              f"{args.sensor_range:g} (nothing of the range would be left to see with)")
     check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))

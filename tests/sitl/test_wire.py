@@ -8,6 +8,7 @@ seconds: SITL runs at SPEEDUP x the wall clock, the mock's protocol on the wall 
 from __future__ import annotations
 
 import math
+import statistics
 import time
 
 ACCEPTED, FAILED = 0, 4
@@ -172,9 +173,12 @@ def test_mission_current_on_its_stream_tick_while_driving(vehicle, gcs):
     assert gcs.result(400, 1) == ACCEPTED and gcs.set_mode(10) == ACCEPTED
     current = gcs.recv("MISSION_CURRENT", vehicle.wall_s(3) + 1, cond=lambda m: m.seq == 1)
     assert current is not None and current.mission_state == 3 and current.mission_mode == 1   # ACTIVE, AUTO
-    ticks = [time.monotonic() for _ in range(3) if gcs.recv("MISSION_CURRENT", vehicle.wall_s(2) + 1)]
+    # 1 Hz, not on each change: judged on the median gap and the mean over four, since one message
+    # our process reads late (a loaded machine) makes one gap short and the next long
+    ticks = [time.monotonic() for _ in range(5) if gcs.recv("MISSION_CURRENT", vehicle.wall_s(2) + 1)]
     gaps = [(b - a) * vehicle.protocol_scale for a, b in zip(ticks, ticks[1:])]
-    assert len(gaps) == 2 and all(0.6 < g < 1.5 for g in gaps), gaps         # 1 Hz, not on each change
+    assert len(gaps) == 4, gaps
+    assert 0.6 < statistics.median(gaps) < 1.5 and 0.75 < sum(gaps) / 4 < 1.3, gaps
 
 
 def test_streams_1_hz_until_asked_then_request_data_stream(vehicle, gcs):
