@@ -181,8 +181,8 @@ def shortest_leg_m(waypoints_xy: Iterable[Sequence[float]]) -> float | None:
 # off its path and into obstacles; PSC_POS_P 0.5 alone passed on one plan and failed on others, and
 # PSC_POS_P 1.0 alone made it loop round waypoints it had missed: the velocity loop was too slow for
 # the position loop above it. With the velocity loop four times the position loop's gain
-# (PSC_POS_P 1.0, PSC_VEL_P 4.0) it kept within 0.28 m of four plans at 0.5-1 m/s (0.57 m at
-# 2 m/s), none in an obstacle. Only ever raised.
+# (PSC_POS_P 1.0, PSC_VEL_P 4.0) it kept within 0.25-0.56 m of five plans at 1 m/s (0.28 m at
+# 0.5 m/s, 0.57 m at 2 m/s), none in an obstacle. Only ever raised.
 CAR_POS_P = 1.0
 CAR_VEL_P = 4.0
 

@@ -341,12 +341,13 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                 time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
                 model: VehicleModel, t0: float, cpu0: float, say: Callable[[str], None],
-                replay: ViewReplay | None = None, asked_range_m: float | None = None) -> PlanResult:
+                asked_range_m: float, replay: ViewReplay | None = None) -> PlanResult:
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
 
     Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
     takes such a record as explicit bounds instead. ``t0`` and ``cpu0`` are the wall and CPU clocks
-    when the caller's budget started."""
+    when the caller's budget started; ``sensor_range_m`` is the range the views use (the vehicle's view
+    margin taken off ``asked_range_m``, which the plan keeps)."""
     entered = time.monotonic()
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
     n = len(start_cells)
@@ -430,8 +431,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                       extra={REPLAY_KEY: ViewReplay(coarsen=int(round(area.resolution / given.resolution)),
                                                     hubs=inst.hubs, view_limit=inst.view_limit,
                                                     local_checks=hard.fired).to_json()})
-    asked = float(sensor_range_m if asked_range_m is None else asked_range_m)
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked, alpha=float(alpha), stats=stats, vehicle=model)
+    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), stats=stats,
+                    vehicle=model)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
     log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",

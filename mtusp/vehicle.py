@@ -9,7 +9,7 @@ navigation parameters from it.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 from mtusp.errors import PlanInputError
 
@@ -41,7 +41,7 @@ def rover_model(**fields) -> "VehicleModel":
     model = VehicleModel(**fields)
     if margin is None:
         margin = waypoint_radius_m(model)
-    return VehicleModel(**{**asdict(model), "view_margin_m": margin})
+    return replace(model, view_margin_m=margin)
 
 
 @dataclass(frozen=True, kw_only=True)

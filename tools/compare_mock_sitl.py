@@ -258,25 +258,12 @@ def run_mock(config: Config, points_ne, *, time_scale: float) -> Track:
 
 
 # -------------------------------------------------------------------- figures
-def _point_segment_m(p, a, b) -> float:
-    ax, ay = b[0] - a[0], b[1] - a[1]
-    length2 = ax * ax + ay * ay
-    if length2 < 1e-12:
-        return math.hypot(p[0] - a[0], p[1] - a[1])
-    u = max(0.0, min(1.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / length2))
-    return math.hypot(p[0] - a[0] - u * ax, p[1] - a[1] - u * ay)
-
-
-def _nearest_m(p, poly) -> float:
-    if len(poly) == 1:
-        return math.hypot(p[0] - poly[0][0], p[1] - poly[0][1])
-    return min(_point_segment_m(p, poly[i], poly[i + 1]) for i in range(len(poly) - 1))
-
-
 def track_rms_m(a: Track, b: Track) -> float:
     """Symmetric nearest-point RMS: each point of one track to the other's polyline, both ways."""
+    from tests.sitl.drive import distance_to_polyline
+
     pa, pb = list(zip(a.north_m, a.east_m)), list(zip(b.north_m, b.east_m))
-    d = [_nearest_m(p, pb) for p in pa] + [_nearest_m(p, pa) for p in pb]
+    d = [*distance_to_polyline(pa, pb), *distance_to_polyline(pb, pa)]
     return math.sqrt(sum(x * x for x in d) / len(d))
 
 

@@ -32,20 +32,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 os.environ.setdefault("MAVLINK20", "1")
 
 import mtusp  # noqa: E402
-from tests.sitl.drive import (TrackRecorder, heading_deg, length_m, origin_for, save_drive_png,  # noqa: E402
-                              share_in_obstacles)
+from tests.sitl.drive import (TrackRecorder, distance_to_polyline, heading_deg, length_m, origin_for,  # noqa: E402
+                              save_drive_png, share_in_obstacles)
 from tests.sitl.harness import DEFAULT_HOME, running_sitl, skip_reason  # noqa: E402
-
-
-def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
-    """Each point's distance (m) to the nearest point of the polyline."""
-    a, b = polyline[:-1], polyline[1:]
-    ab = b - a
-    length2 = (ab ** 2).sum(axis=1)
-    length2[length2 == 0] = 1e-12
-    t = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2[None], 0.0, 1.0)
-    nearest = a[None] + t[..., None] * ab[None]
-    return np.sqrt(((points[:, None, :] - nearest) ** 2).sum(axis=2)).min(axis=1)
 
 
 def main(argv=None) -> int:

@@ -119,13 +119,15 @@ def run(args) -> int:
         frame = parse_origin(args.origin, 90.0 if args.bearing is None else args.bearing)
 
     from mtusp.app.outputs import OutputSet, check_distinct, check_target
-
     from mtusp.errors import PlanInputError
 
     vehicle = _vehicle_model(args)
-    if args.sensor_range > 0 and not vehicle.view_margin_m < args.sensor_range:   # (R <= 0: the range's own error)
-        raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
-                             f"{args.sensor_range:g} (nothing of the range would be left to see with)")
+    if args.sensor_range > 0:  # (a range <= 0 is refused as such by the planner's input check)
+        try:
+            vehicle.seen_range_m(args.sensor_range)
+        except PlanInputError:
+            raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
+                                 f"{args.sensor_range:g} (nothing of the range would be left to see with)") from None
     check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
     check_target(args.out, "--out")
     if args.plot:

@@ -145,6 +145,21 @@ def length_m(points) -> float:
     return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
 
 
+def distance_to_polyline(points, polyline) -> np.ndarray:
+    """Each point's distance (m) to the nearest point of the polyline (a single point: to it)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    poly = np.asarray(polyline, dtype=float).reshape(-1, 2)
+    if len(poly) == 1:
+        return np.hypot(pts[:, 0] - poly[0, 0], pts[:, 1] - poly[0, 1])
+    a, b = poly[:-1], poly[1:]
+    ab = b - a
+    length2 = (ab ** 2).sum(axis=1)
+    length2[length2 == 0] = 1e-12
+    t = np.clip(((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2) / length2[None], 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.sqrt(((pts[:, None, :] - nearest) ** 2).sum(axis=2)).min(axis=1)
+
+
 def share_in_obstacles(area, track_xy: np.ndarray) -> float:
     """The share of positions whose cell of ``area`` is blocked (or outside the map)."""
     if len(track_xy) == 0:

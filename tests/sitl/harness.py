@@ -289,8 +289,7 @@ def connect(url: str, *, source_system: int = 245, timeout_s: float = 20.0, sitl
                                               dialect="ardupilotmega", autoreconnect=False, retries=0)
         except OSError:
             if sitl is not None and not sitl.alive():
-                raise SitlExited(f"SITL instance {sitl.instance} (pid {sitl.pid}) exited while booting: "
-                                 f"{log_tail(sitl) or 'no output'}") from None
+                raise _exited(sitl) from None
             if time.monotonic() > deadline:
                 raise SitlError(f"nothing listens on {url} after {timeout_s:g} s") from None
             time.sleep(0.2)
@@ -304,6 +303,11 @@ def log_tail(sitl: Sitl, lines: int = 12) -> str:
     except OSError:
         return ""
     return " | ".join(line.strip() for line in text if line.strip())
+
+
+def _exited(sitl: Sitl) -> SitlExited:
+    return SitlExited(f"SITL instance {sitl.instance} (pid {sitl.pid}) exited while booting: "
+                      f"{log_tail(sitl) or 'no output'}")
 
 
 @dataclass(frozen=True)
@@ -338,8 +342,7 @@ def wait_ready(sitl: Sitl, *, timeout_s: float = READY_TIMEOUT_S, silence_s: flo
     try:
         while time.monotonic() < deadline:
             if not sitl.alive():
-                raise SitlExited(f"SITL instance {sitl.instance} (pid {sitl.pid}) exited while booting: "
-                                 f"{log_tail(sitl) or 'no output'}")
+                raise _exited(sitl)
             try:
                 conn.mav.heartbeat_send(6, 8, 0, 0, 0)
                 end = time.monotonic() + 1.0

@@ -4,13 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from tests.sitl.drive import distance_to_polyline
 from tools import sitl_drive
 
 
 def test_distance_to_polyline_is_the_nearest_point_of_any_segment():
     poly = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]])
     pts = np.array([[2.0, 1.0], [5.0, 1.5], [-3.0, -4.0], [4.0, 3.0]])
-    assert np.allclose(sitl_drive.distance_to_polyline(pts, poly), [1.0, 1.0, 5.0, 0.0])
+    assert np.allclose(distance_to_polyline(pts, poly), [1.0, 1.0, 5.0, 0.0])
+    assert np.allclose(distance_to_polyline(pts[:1], poly[:1]), [np.sqrt(5.0)])   # a single point
 
 
 def test_without_a_sitl_it_says_where_it_looked_and_exits_2(monkeypatch, tmp_path, capsys):
