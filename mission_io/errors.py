@@ -63,3 +63,15 @@ class MissionError(MissionIOError):
 
 class MissionTimeoutError(MissionError, TimeoutError):
     """A protocol step got no answer after all its retries."""
+
+
+class UploadInterrupted(KeyboardInterrupt):
+    """A signal (Ctrl-C, SIGTERM) ended an upload; every vehicle was left with no partial mission.
+
+    ``args[0]`` is the signal number (as the CLI's own interrupt carries it), ``summary`` one line
+    saying what each vehicle holds now, ``states`` vehicle -> ``mission_state``."""
+
+    def __init__(self, signum: int, summary: str, states: dict[str, str]) -> None:
+        super().__init__(signum)
+        self.summary = summary
+        self.states = states

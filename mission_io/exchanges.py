@@ -68,6 +68,12 @@ class Exchange:
         self.detail = detail
         self.done.set()
 
+    def abort(self, error: str) -> None:
+        """End the exchange from another thread (a cancel): :meth:`run` returns True with ``error``."""
+        with self.lock:
+            if not self.done.is_set():
+                self._finish(error)
+
     def start(self) -> None:
         raise NotImplementedError
 

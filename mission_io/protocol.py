@@ -25,11 +25,13 @@ Autopilot differences handled here:
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import time
 from dataclasses import dataclass
 
+from mission_io.cancel import CANCELLED, Cancel
 from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
 from mission_io.exchanges import Clear, Command, Download, Exchange, Progress, Upload
 from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem
@@ -93,13 +95,18 @@ def _timeout_error(ex: Exchange, who: str, step: str, timeout_s: float, retries:
 
 def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: float = 1.0, retries: int = 5,
                    verify: bool = True, progress: Progress | None = None, vehicle: str | None = None,
-                   on_failure: str = "clear", heartbeat_timeout_s: float = 3.0) -> UploadResult:
+                   on_failure: str = "clear", heartbeat_timeout_s: float = 3.0,
+                   cancel: Cancel | None = None) -> UploadResult:
     """Upload ``mission`` to system ``sysid``, then (``verify``) read it back and compare.
 
     Raises :class:`MissionError` (``MissionTimeoutError`` for timeouts) naming the vehicle,
     the step and the MAVLink result. After a failed upload the vehicle's mission is
     unknown; with ``on_failure="clear"`` (default) the uploader clears it and the error's
     ``mission_state`` says "cleared", with ``"leave"`` it says "unknown".
+
+    ``cancel`` (a :class:`~mission_io.cancel.Cancel`): when it is set during the upload or its
+    read-back, the exchange stops at once and the vehicle is left with no partial mission
+    (:func:`_abandon`); the error's ``result`` is "interrupted".
     """
     _check_timing(timeout_s, retries)
     if on_failure not in ("clear", "leave"):
@@ -111,7 +118,10 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "upload", heartbeat_timeout_s)
         ex = Upload(link, sysid, compid, mission.items, progress)
-        ended = ex.run(timeout_s, retries)
+        with _watching(cancel, ex):
+            ended = ex.run(timeout_s, retries)
+        if cancel is not None and cancel.cancelled:
+            raise _abandon(link, sysid, compid, who, mission.flavour, timeout_s, retries)
         ack_lost = False
         if ended and ex.error is None and not ex.ack_lost:
             pass
@@ -129,8 +139,10 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
         verified = False
         if verify or ack_lost:
             try:
-                got = _download(link, sysid, compid, who, "verify", timeout_s, retries, None)
+                got = _download(link, sysid, compid, who, "verify", timeout_s, retries, None, cancel)
             except MissionError as exc:
+                if cancel is not None and cancel.cancelled:
+                    raise _abandon(link, sysid, compid, who, mission.flavour, timeout_s, retries) from None
                 exc = MissionError(who, "verify", exc.result, detail=exc.detail)
                 raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries) from None
             problem = compare_missions(mission, got, _skip_home(link, sysid, mission))
@@ -207,10 +219,39 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
     return cls(err.vehicle, err.step, err.result, mission_state=state, detail=err.detail)
 
 
+def _watching(cancel: Cancel | None, ex: Exchange):
+    """While the block runs, a cancel ends ``ex`` at once."""
+    return cancel.watch(lambda: ex.abort(CANCELLED)) if cancel is not None else contextlib.nullcontext()
+
+
+def _abandon(link: MavLink, sysid: int, compid: int, who: str, flavour: str, timeout_s: float,
+             retries: int) -> MissionError:
+    """After a cancel mid-upload: leave no partial mission; return the error to raise.
+
+    PX4 stores an upload only when its last item arrives: the old mission is still whole, and
+    its side of the transfer times out by itself ("unchanged"). ArduPilot writes items in
+    place, so the old mission is gone: a MISSION_COUNT of 0 from the same sender ends the open
+    transfer and stores an empty mission at once (ArduPilot lets the sender of an open upload
+    restart it); where that is not acknowledged, MISSION_CLEAR_ALL as after any failure.
+    """
+    if flavour == "px4":
+        log.info("%s: upload interrupted; PX4 keeps its previous mission until an upload completes", who)
+        return MissionError(who, "upload", CANCELLED, mission_state="unchanged",
+                            detail="PX4 keeps its previous mission")
+    ex = Upload(link, sysid, compid, (), None)
+    if ex.run(min(timeout_s, 0.5), min(retries, 2)) and ex.error is None:
+        log.info("%s: upload interrupted; the partial mission was cleared (MISSION_COUNT 0)", who)
+        return MissionError(who, "upload", CANCELLED, mission_state="cleared")
+    return _after_failure(link, sysid, compid, MissionError(who, "upload", CANCELLED), "clear",
+                          min(timeout_s, 0.5), retries)
+
+
 def _download(link: MavLink, sysid: int, compid: int, who: str, step: str, timeout_s: float,
-              retries: int, progress: Progress | None) -> list[RawItem]:
+              retries: int, progress: Progress | None, cancel: Cancel | None = None) -> list[RawItem]:
     ex = Download(link, sysid, compid, progress)
-    if not ex.run(timeout_s, retries):
+    with _watching(cancel, ex):
+        ran = ex.run(timeout_s, retries)
+    if not ran:
         raise _timeout_error(ex, who, step, timeout_s, retries, "unchanged")
     if ex.error is not None:
         raise MissionError(who, step, ex.error, mission_state="unchanged")

@@ -18,7 +18,9 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
-from mission_io.errors import LinkError, MissionError, MissionInputError, MissionIOError, NotReachedError
+from mission_io.cancel import CANCELLED, Cancel
+from mission_io.errors import (LinkError, MissionError, MissionInputError, MissionIOError, NotReachedError,
+                               UploadInterrupted)
 from mission_io.items import Mission, with_flavour
 
 __all__ = ["VehicleTarget", "parse_vehicle", "FleetOutcome", "upload_fleet", "open_links", "resolve_sysid"]
@@ -156,15 +158,23 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     outcomes: dict[str, FleetOutcome] = {}
     lock = threading.Lock()
 
+    cancel = Cancel()
+
+    def finish(outcome: FleetOutcome) -> None:
+        with lock:
+            outcomes[outcome.vehicle_id] = outcome
+        if on_done is not None and not cancel.cancelled:  # an interrupt is reported once, by the caller
+            on_done(outcome)
+
+    def check_cancel(vehicle: str) -> None:
+        if cancel.cancelled:
+            raise MissionError(vehicle, "upload", CANCELLED, mission_state="unchanged")
+
     def one(target: VehicleTarget) -> None:
         if target.url in unreached:  # the same outcome as a silent vehicle: not reached, mission unchanged
             exc = MissionError(target.vehicle_id, "upload", f"not reached: {unreached[target.url]}",
                                mission_state="unchanged")
-            outcome = FleetOutcome(target.vehicle_id, target.sysid, None, exc)
-            with lock:
-                outcomes[target.vehicle_id] = outcome
-            if on_done is not None:
-                on_done(outcome)
+            finish(FleetOutcome(target.vehicle_id, target.sysid, None, exc))
             return
         link = links[target.url]
         sysid = target.sysid
@@ -188,14 +198,15 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                                        retries=min(retries, 3), heartbeat_timeout_s=heartbeat_timeout_s)
                 nav = apply_nav_settings(params, nav_model, vehicle=target.vehicle_id,
                                          min_leg_m=(min_leg_m or {}).get(target.vehicle_id), keep_params=keep_params)
+            check_cancel(target.vehicle_id)
             held = hold_if_driving(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                                    flavour=mission.flavour, heartbeat_timeout_s=heartbeat_timeout_s)
             cb = (lambda step, done, total: progress(target.vehicle_id, step, done, total)) if progress else None
             result = upload_mission(link, sysid, mission, timeout_s=timeout_s, retries=retries, verify=verify,
                                     progress=cb, vehicle=target.vehicle_id,
-                                    heartbeat_timeout_s=heartbeat_timeout_s)
+                                    heartbeat_timeout_s=heartbeat_timeout_s, cancel=cancel)
             started = False
-            if start:
+            if start and not cancel.cancelled:  # uploaded whole: an interrupt only stops the start
                 start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                               flavour=mission.flavour)
                 started = True
@@ -203,22 +214,66 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         except (MissionError, MissionIOError) as exc:
             log.info("%s: %s", target.vehicle_id, exc)  # the caller reports it
             outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held)
-        with lock:
-            outcomes[target.vehicle_id] = outcome
-        if on_done is not None:
-            on_done(outcome)
+        finish(outcome)
+
+    ended = {t.vehicle_id: threading.Event() for t in targets}
+
+    def run(target: VehicleTarget) -> None:
+        try:
+            one(target)
+        finally:
+            ended[target.vehicle_id].set()
 
     t0 = time.monotonic()
-    threads = [threading.Thread(target=one, args=(t,), name=f"upload-{t.vehicle_id}", daemon=True)
+    threads = [threading.Thread(target=run, args=(t,), name=f"upload-{t.vehicle_id}", daemon=True)
                for t in targets]
     try:
         for th in threads:
             th.start()
-        for th in threads:
-            th.join()
+        try:
+            for th in threads:
+                th.join()
+        except KeyboardInterrupt as exc:
+            _wind_down(cancel, list(ended.values()))
+            raise _interrupted(exc, targets, outcomes) from None
     finally:
         if own_links:
             for link in links.values():
                 link.close()
     log.info("fleet upload of %d vehicle(s) took %.1f ms", len(targets), (time.monotonic() - t0) * 1e3)
     return {t.vehicle_id: outcomes[t.vehicle_id] for t in targets}
+
+
+def _wind_down(cancel: Cancel, ended: list[threading.Event]) -> None:
+    """A signal landed: stop every exchange and wait until each vehicle is left whole (a second
+    Ctrl-C does not cut that short: the cleanup is bounded by the protocol's own timeouts).
+    Events, not ``Thread.join``: a join cut short by KeyboardInterrupt can leave the thread
+    marked as ended while it still runs (CPython 3.11)."""
+    cancel.cancel()
+    for event in ended:
+        while not event.is_set():
+            try:
+                event.wait()
+            except KeyboardInterrupt:
+                log.warning("interrupted again: still leaving the vehicles with no partial mission")
+
+
+def _interrupted(exc: KeyboardInterrupt, targets: list[VehicleTarget],
+                 outcomes: dict[str, FleetOutcome]) -> UploadInterrupted:
+    import signal
+
+    signum = exc.args[0] if exc.args and isinstance(exc.args[0], int) else int(signal.SIGINT)
+    states: dict[str, str] = {}
+    for t in targets:
+        o = outcomes.get(t.vehicle_id)
+        if o is None:
+            states[t.vehicle_id] = "unknown"
+        elif o.ok:
+            states[t.vehicle_id] = "uploaded" + (", started" if o.started else "")
+        else:
+            states[t.vehicle_id] = getattr(o.error, "mission_state", "unknown")
+    words = {"cleared": "partial mission cleared", "unchanged": "mission unchanged",
+             "unknown": "mission unknown (clear it or re-upload)"}
+    parts = [f"{v} {words.get(s, s)}" for v, s in states.items()]
+    summary = f"upload interrupted by {signal.Signals(signum).name}: " + "; ".join(parts)
+    return UploadInterrupted(signum, summary, states)

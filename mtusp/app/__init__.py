@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None, *, started: float | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt as exc:
-        print("mtusp: interrupted", file=sys.stderr)
+        summary = getattr(exc, "summary", "")  # what an interrupted command left behind, one line
+        print(f"mtusp {args.command}: {summary}" if summary else "mtusp: interrupted", file=sys.stderr)
         return 128 + _signal_of(exc)
     except MemoryError:
         print(f"mtusp {args.command}: error: out of memory: the map (or --cell, or the search) is too large "
