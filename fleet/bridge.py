@@ -203,19 +203,23 @@ class VehicleBridge:
 
     # -- telemetry ----------------------------------------------------------------------
     def _heartbeat_fresh(self) -> bool:
+        age = self._heartbeat_age_s()
+        return age is not None and age <= self.config.heartbeat_timeout_s
+
+    def _heartbeat_age_s(self) -> float | None:
+        """Seconds since the autopilot's last heartbeat (None: none yet)."""
         t = self._state.last_heartbeat_mono
-        return t is not None and time.monotonic() - t <= self.config.heartbeat_timeout_s
+        return None if t is None else round(time.monotonic() - t, 3)
 
     def _on_message(self, msg) -> None:
+        from fleet.telemetry import update_fields
+
         st = self._state
         kind = msg.get_type()
         with st.lock:
-            f = st.fields
             if kind == "HEARTBEAT":
                 if getattr(msg, "autopilot", 0) == 8:  # MAV_AUTOPILOT_INVALID: a GCS, not the rover
                     return
-                from pymavlink import mavutil
-
                 back = st.last_heartbeat_mono is None or (
                     time.monotonic() - st.last_heartbeat_mono > self.config.heartbeat_timeout_s)
                 st.last_heartbeat_ns = time.time_ns()
@@ -223,33 +227,16 @@ class VehicleBridge:
                 if back and self._link is not None:  # ArduPilot streams positions at 1 Hz unless asked
                     from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
                     request_rates(self._link, self.config.sysid, {MSG_GLOBAL_POSITION_INT: self.config.status_hz})
-                f["armed"] = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
-                try:
-                    f["mode"] = mavutil.mode_string_v10(msg)
-                except Exception:
-                    f["mode"] = str(msg.custom_mode)
-            elif kind == "GLOBAL_POSITION_INT":
-                lat, lon = msg.lat / 1e7, msg.lon / 1e7
-                f["latitude_deg"], f["longitude_deg"] = lat, lon
-                f["altitude_m"] = msg.alt / 1000.0
-                x, y = self.frame.from_wgs84(lat, lon)
-                f["x_m"], f["y_m"] = round(float(x), 3), round(float(y), 3)
-                f["ground_speed_m_s"] = round((msg.vx ** 2 + msg.vy ** 2) ** 0.5 / 100.0, 3)
-                if msg.hdg != 65535:
-                    f["heading_deg"] = msg.hdg / 100.0
-            elif kind == "SYS_STATUS":
-                f["battery_remaining_pct"] = None if msg.battery_remaining < 0 else float(msg.battery_remaining)
-                f["battery_voltage_v"] = None if msg.voltage_battery == 65535 else msg.voltage_battery / 1000.0
-            elif kind == "MISSION_CURRENT":
-                f["mission_seq_current"] = int(msg.seq)
             elif kind == "MISSION_ITEM_REACHED":
                 seq = int(msg.seq)
-                f["mission_item_reached"] = seq
+                st.fields["mission_item_reached"] = seq
                 wp = st.waypoint_of_seq.get(seq)
                 if wp is not None and wp > st.waypoint_reached:
                     st.waypoint_reached = wp
                 if seq >= st.last_seq >= 0:
                     st.finished = True
+                return
+            update_fields(st.fields, msg, self.frame)
 
     def status(self) -> VehicleStatus:
         """The rover's status now."""
@@ -259,7 +246,7 @@ class VehicleBridge:
                 vehicle=self.config.vehicle, sysid=self.config.sysid, time_ns=time.time_ns(),
                 plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
                 mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
-                heartbeat_fresh=self._heartbeat_fresh(), **st.fields,
+                heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(), **st.fields,
             )
 
     # -- missions -----------------------------------------------------------------------

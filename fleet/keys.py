@@ -9,6 +9,8 @@
 - ``mtusp/fleet/<vehicle>/mavlink``  raw MAVLink frames seen by the bridge, for the log
 - ``mtusp/plan``                     the current plan (plan JSON plus version and reason)
 - ``mtusp/events``                   coordinator events (lost, replan, assigned, finished ...)
+- ``mtusp/roster``                   queryable: every vehicle the coordinator heard, its last status
+  and, for a lost one, since when and why (:mod:`fleet.roster`)
 
 Several fleets on one router: each opens its sessions with a namespace (``[zenoh] namespace``
 in the scenario, ``--namespace`` on the bridge, ``mtusp status`` and ``mtusp replay``). Zenoh
@@ -24,6 +26,7 @@ from mtusp.document import is_vehicle_id
 PREFIX = "mtusp/fleet"
 PLAN = "mtusp/plan"
 EVENTS = "mtusp/events"
+ROSTER = "mtusp/roster"
 
 ALL_STATUS = f"{PREFIX}/*/status"
 ALL_ALIVE = f"{PREFIX}/*/alive"

@@ -24,6 +24,7 @@ from fleet.errors import RecordError
 from fleet.events import FleetEvent
 from fleet.connectivity import Connectivity, LinkPeers, describe
 from fleet.records import VehicleStatus
+from fleet.roster import Roster
 from fleet.zconfig import Effective, ZenohSettings, effective, open_session
 
 log = logging.getLogger(__name__)
@@ -46,6 +47,7 @@ class FleetLink:
         self.effective: Effective = effective(settings)
         self._subs: list = []
         self._current_plan: str | None = None
+        self.roster = Roster()
 
     def open(self) -> None:
         """Open the session and subscribe (bridges may connect from now on); a second call does nothing."""
@@ -60,6 +62,8 @@ class FleetLink:
             self._subs.append(s.declare_subscriber(keys.ALL_MAVLINK, self._mavlink))
         # the current plan on request, for whoever joins late (mtusp status)
         self._subs.append(s.declare_queryable(keys.PLAN, self._answer_plan))
+        # every vehicle heard, the lost ones with since when (mtusp status)
+        self._subs.append(s.declare_queryable(keys.ROSTER, lambda q: q.reply(keys.ROSTER, self.roster.to_json())))
 
     @property
     def upstream(self) -> bool:
@@ -90,7 +94,9 @@ class FleetLink:
 
     # -- out ------------------------------------------------------------------------------------
     def publish_event(self, event: FleetEvent) -> None:
-        """``event`` on ``mtusp/events`` (a failed put is logged, never raised)."""
+        """``event`` on ``mtusp/events`` (a failed put is logged, never raised); a loss or a
+        readmission also goes to the roster."""
+        self.roster.on_event(event)
         if self.session is None:
             return
         try:
@@ -118,6 +124,7 @@ class FleetLink:
         except RecordError as exc:
             log.warning("bad status on %s: %s", sample.key_expr, exc)
             return
+        self.roster.on_status(status)
         self._on_status(status, now)
 
     def _alive(self, sample) -> None:

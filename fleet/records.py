@@ -44,6 +44,13 @@ class VehicleStatus:
     ``plan_version`` the rover has reached (-1: none yet). ``mission_items``: how
     many items of that mission the rover holds as far as the bridge knows (fewer than
     the whole while the rest goes up behind a first window, :mod:`fleet.window`).
+
+    The autopilot's own health, apart from the bridge's: ``heartbeat_age_s`` is how long
+    before ``time_ns`` its last HEARTBEAT came (None: never), ``heartbeat_fresh`` whether that
+    is within the bridge's timeout; ``gps_fix_type`` is MAVLink's GPS_FIX_TYPE (0 no GPS,
+    1 no fix, 3 3D, 6 RTK fixed; :mod:`fleet.telemetry`), ``gps_satellites`` the satellites
+    visible, ``gps_h_acc_m`` the receiver's horizontal accuracy, ``ekf_flags`` the
+    EKF_STATUS_REPORT flags (ArduPilot only). None: not reported (yet).
     """
 
     vehicle: str
@@ -68,6 +75,11 @@ class VehicleStatus:
     plan_version: int = 0
     last_heartbeat_ns: int = 0
     heartbeat_fresh: bool = False
+    heartbeat_age_s: float | None = None
+    gps_fix_type: int | None = None
+    gps_satellites: int | None = None
+    gps_h_acc_m: float | None = None
+    ekf_flags: int | None = None
 
     @property
     def has_position(self) -> bool:

@@ -4,8 +4,10 @@ ArduPilot sends telemetry in stream groups whose rates a ground station sets wit
 REQUEST_DATA_STREAM (the SRn_* parameters); SET_MESSAGE_INTERVAL overrides one message,
 and interval 0 hands it back to its group's rate. Rover 4.7 SITL streams every group at
 1 Hz until asked otherwise, so a client that needs faster positions must ask. PX4 ignores
-REQUEST_DATA_STREAM and streams positions at 5 Hz on its own. The heartbeat is not a
-stream: 1 Hz always.
+REQUEST_DATA_STREAM and streams positions at 5 Hz on its own (BATTERY_STATUS at 0.5 Hz). The
+heartbeat is not a stream: 1 Hz always. Measured on Rover 4.7 SITL: SYS_STATUS and GPS_RAW_INT
+follow EXTENDED_STATUS, BATTERY_STATUS and EKF_STATUS_REPORT follow EXTRA3 (REQUEST_DATA_STREAM
+of either at 4 Hz quickens exactly those), each at 1 Hz on a fresh link.
 """
 
 from __future__ import annotations
@@ -19,13 +21,13 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     2: (1, 24, 42, 62),     # EXTENDED_STATUS: SYS_STATUS, GPS_RAW_INT, MISSION_CURRENT, NAV_CONTROLLER_OUTPUT
     6: (32, 33),            # POSITION: LOCAL_POSITION_NED, GLOBAL_POSITION_INT
     10: (30,),              # EXTRA1: ATTITUDE
-    12: (193,),             # EXTRA3: EKF_STATUS_REPORT
+    12: (147, 193),         # EXTRA3: BATTERY_STATUS, EKF_STATUS_REPORT (PX4: BATTERY_STATUS alone)
 }
 _GROUP_OF = {msg_id: group for group, ids in STREAM_GROUPS.items() for msg_id in ids}
 
 DEFAULT_RATES_HZ = {
     "ardupilot": {2: 1.0, 6: 1.0, 10: 1.0, 12: 1.0},
-    "px4": {2: 1.0, 6: 5.0, 10: 5.0, 12: 0.0},
+    "px4": {2: 1.0, 6: 5.0, 10: 5.0, 12: 0.5},
 }
 
 

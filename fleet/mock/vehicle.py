@@ -15,6 +15,7 @@ import time
 
 from fleet.mock import geo
 from fleet.mock import modes as md
+from fleet.mock import sensors
 from fleet.mock.mission import MissionServer
 from fleet.mock.dynamics import Driver
 from fleet.mock.navigator import COMPLETE, RUNNING, STOPPED, Kinematics, Navigator
@@ -44,14 +45,9 @@ _SW_VERSION = {"ardupilot": (4, 7, 0, 0), "px4": (1, 15, 4, 255)}
 _INITIALISING_MAX_S = 2.5
 _MAV_CMD_NAV_LAST = 95     # AP_Mission::is_nav_cmd: ids up to this are nav commands
 
-# SYS_STATUS sensor bits as Rover 4.7 SITL reports them (present, enabled, healthy when ready)
-_SENSORS_PRESENT, _SENSORS_ENABLED, _SENSORS_HEALTHY = 0x1331DC2F, 0x1221802F, 0x1331812F
-SENSOR_AHRS, SENSOR_BATTERY, SENSOR_PREARM_CHECK = 0x200000, 0x2000000, 0x10000000
 # EKF_STATUS_REPORT flags: attitude, velocities, positions (rel/abs), predicted positions; before the
 # GPS: attitude, velocities, vertical position, constant-position mode (SITL's 831 and 167)
 _EKF_READY, _EKF_WAITING = 831, 167
-
-_FULL_V, _EMPTY_V = 16.8, 13.2
 
 
 class Rover:
@@ -365,20 +361,6 @@ def _heartbeat(r: Rover):
                                   md.custom_mode(r.flavour, r.mode), _system_status(r))
 
 
-def _sys_status(r: Rover):
-    healthy = _SENSORS_HEALTHY
-    if not r.ready:
-        healthy &= ~(SENSOR_AHRS | SENSOR_PREARM_CHECK)
-    if r.battery_empty:
-        healthy &= ~SENSOR_BATTERY
-    frac = r.battery_fraction()
-    voltage_mv = int((_EMPTY_V + (_FULL_V - _EMPTY_V) * frac) * 1000)
-    moving = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s) > 0.01
-    current_ca = 1200 if moving else 150
-    return r.mav.sys_status_encode(_SENSORS_PRESENT, _SENSORS_ENABLED, healthy,
-                                   150, voltage_mv, current_ca, int(round(frac * 100)), 0, 0, 0, 0, 0, 0)
-
-
 def _ekf_status_report(r: Rover):
     if r.flavour != "ardupilot":
         return None
@@ -397,15 +379,6 @@ def _nav_controller_output(r: Rover):
         dist_m, bearing = math.hypot(north, east), math.degrees(math.atan2(east, north))
     return r.mav.nav_controller_output_encode(0.0, 0.0, int(round(r.kin.heading_deg)), int(round(bearing)),
                                               min(int(dist_m), 0xFFFF), 0.0, 0.0, 0.0)
-
-
-def _gps_raw_int(r: Rover):
-    speed = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s)
-    # SITL's GPS reports fix type 6 (RTK fixed); no fix until ready
-    fix = (6 if r.flavour == "ardupilot" else 3) if r.ready else 1
-    return r.mav.gps_raw_int_encode(int(r.sim_s * 1e6), fix, int(r.kin.lat_e7), int(r.kin.lon_e7),
-                                    int(r.kin.alt_m * 1000), 80, 120, int(speed * 100),
-                                    int(r.kin.heading_deg * 100) % 36000, 12)
 
 
 def _attitude(r: Rover):
@@ -458,6 +431,6 @@ def _autopilot_version(r: Rover):
                                           uid, [0] * 18)
 
 
-_BUILDERS = {0: _heartbeat, 1: _sys_status, 24: _gps_raw_int, 30: _attitude, 32: _local_position_ned,
+_BUILDERS = {0: _heartbeat, 1: sensors.sys_status, 24: sensors.gps_raw_int, 30: _attitude, 32: _local_position_ned,
              33: _global_position_int, 42: _mission_current, 62: _nav_controller_output,
-             148: _autopilot_version, 193: _ekf_status_report, 242: _home_position}
+             147: sensors.battery_status, 148: _autopilot_version, 193: _ekf_status_report, 242: _home_position}

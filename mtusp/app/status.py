@@ -1,20 +1,24 @@
 """``mtusp status``: a live view of a running fleet, read from Zenoh.
 
-Every vehicle that publishes ``mtusp/fleet/<vehicle>/status`` gets one row: mode, armed,
-battery, the mission item it flies to, its progress through the current plan, and when it
-was last heard; its liveliness token says whether its bridge is up. Works against
+Every vehicle that publishes ``mtusp/fleet/<vehicle>/status`` gets one row: its state (ok,
+STALE autopilot, STALE bridge, LOST), mode, armed, how old the autopilot's last heartbeat is,
+GPS fix and satellites, battery voltage and percent, the mission item it drives to, its
+progress through the current plan, when its bridge was last heard, and its liveliness token.
+Rovers lost before the viewer joined come from the coordinator's roster
+(:mod:`fleet.roster`) and stay listed as LOST with since when. Works against
 ``mtusp demo``, ``mtusp run`` and ``mtusp replay`` (they all publish the same keys). In a
 terminal the table refreshes in place; ``--once`` prints one table and exits (for scripts).
 """
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
-import threading
 import time
-from dataclasses import dataclass, field
+
+from mtusp.app.fleetview import FleetView
+
+__all__ = ["FleetView", "register", "run", "subscribe", "fetch_plan", "fetch_roster"]
 
 
 log = logging.getLogger(__name__)
@@ -23,9 +27,11 @@ log = logging.getLogger(__name__)
 def register(sub) -> None:
     from fleet.zconfig import add_zenoh_arguments
 
-    p = sub.add_parser("status", help="live view of a running fleet (mode, battery, progress, last heard)",
-                       description="Show every vehicle of a running fleet on Zenoh: mode, armed, battery, "
-                                   "mission item, progress through its plan, last heard. Connects to "
+    p = sub.add_parser("status", help="live view of a running fleet (state, autopilot heartbeat, GPS, battery, progress)",
+                       description="Show every vehicle of a running fleet on Zenoh: state (ok, STALE autopilot, "
+                                   "STALE bridge, LOST with since when), mode, armed, the autopilot's heartbeat "
+                                   "age, GPS fix and satellites, battery voltage and percent, mission item, "
+                                   "progress through its plan, when its bridge was last heard. Connects to "
                                    "tcp/127.0.0.1:37447 (where `mtusp run` listens) unless told otherwise; "
                                    "`mtusp demo` prints the endpoint to use.")
     p.add_argument("--once", action="store_true",
@@ -34,105 +40,9 @@ def register(sub) -> None:
                    help="with --once: how long to listen before printing (default 3)")
     p.add_argument("--interval", type=float, default=0.5, metavar="S", help="refresh period (default 0.5)")
     p.add_argument("--stale-after", type=float, default=2.0, metavar="S",
-                   help="a vehicle not heard for this long is shown as stale (default 2)")
+                   help="a bridge not heard, or an autopilot heartbeat older than this, is shown as stale (default 2)")
     add_zenoh_arguments(p)
     p.set_defaults(func=run)
-
-
-@dataclass
-class _Row:
-    status: dict
-    heard_s: float
-    alive: bool | None = None
-
-
-@dataclass
-class FleetView:
-    """What the viewer has heard so far (updated from Zenoh callbacks under a lock)."""
-
-    rows: dict[str, _Row] = field(default_factory=dict)
-    alive: dict[str, bool] = field(default_factory=dict)
-    plan_lengths: dict[str, int] = field(default_factory=dict)
-    plan_version: int | None = None
-    last_event: str = ""
-    lock: threading.Lock = field(default_factory=threading.Lock)
-
-    def on_status(self, payload: bytes) -> None:
-        try:
-            data = json.loads(payload)
-            vid = str(data["vehicle"])
-        except (ValueError, KeyError, TypeError):
-            return
-        with self.lock:
-            self.rows[vid] = _Row(data, time.monotonic())
-
-    def on_plan(self, payload: bytes) -> None:
-        try:
-            data = json.loads(payload)
-            vehicles = data["plan"]["vehicles"]
-            lengths = {str(v["id"]): len(v["waypoints"]) for v in vehicles}
-        except (ValueError, KeyError, TypeError):
-            return
-        with self.lock:
-            self.plan_version = data.get("version")
-            self.plan_lengths = lengths
-
-    def on_event(self, payload: bytes) -> None:
-        try:
-            data = json.loads(payload)
-        except ValueError:
-            return
-        if not isinstance(data, dict):
-            return
-        kind = str(data.get("kind", "event"))
-        fields = data.get("fields") if isinstance(data.get("fields"), dict) else data
-        detail = fields.get("vehicle") or fields.get("outcome") or ""
-        with self.lock:
-            self.last_event = f"{kind} {detail}".strip()
-
-    def on_alive(self, vehicle: str, present: bool) -> None:
-        with self.lock:
-            self.alive[vehicle] = present
-
-    def table(self, stale_after_s: float, now: float | None = None) -> list[str]:
-        now = time.monotonic() if now is None else now
-        head = ("vehicle", "mode", "armed", "battery", "item", "progress", "plan", "x, y (m)", "speed",
-                "heard", "link")
-        lines = [head]
-        with self.lock:
-            for vid in sorted(set(self.rows) | set(self.alive)):
-                row = self.rows.get(vid)
-                alive = self.alive.get(vid)
-                link = "up" if alive else ("lost" if alive is False else "?")
-                if row is None:
-                    lines.append((vid, "-", "-", "-", "-", "-", "-", "-", "-", "never", link))
-                    continue
-                s = row.status
-                total = self.plan_lengths.get(vid)
-                reached = int(s.get("waypoint_reached", -1))
-                progress = (f"{reached + 1}/{total}" if total else "-") + (" done" if s.get("mission_finished") else "")
-                batt = s.get("battery_remaining_pct")
-                pos = (f"{s['x_m']:.1f}, {s['y_m']:.1f}" if s.get("x_m") is not None and s.get("y_m") is not None
-                       else "-")
-                speed = s.get("ground_speed_m_s")
-                age = now - row.heard_s
-                heard = f"{age:.1f} s ago" + (" STALE" if age > stale_after_s else "")
-                lines.append((vid, str(s.get("mode") or "?"), "yes" if s.get("armed") else "no",
-                              "-" if batt is None else f"{batt:.0f} %", str(s.get("mission_seq_current", -1)),
-                              progress, str(s.get("plan_version", "-")), pos,
-                              "-" if speed is None else f"{speed:.1f} m/s", heard, link))
-            footer = []
-            if self.plan_version is not None:
-                footer.append(f"plan v{self.plan_version}")
-            if self.last_event:
-                footer.append(f"last event: {self.last_event}")
-        widths = [max(len(str(r[i])) for r in lines) for i in range(len(head))]
-        out = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip() for r in lines]
-        if len(lines) == 1:
-            out.append("(no vehicle heard yet)")
-        if footer:
-            out.append("; ".join(footer))
-        return out
 
 
 def subscribe(session, view: FleetView) -> list:
@@ -153,6 +63,7 @@ def subscribe(session, view: FleetView) -> list:
             session.declare_subscriber(keys.EVENTS, lambda s: view.on_event(s.payload.to_bytes())),
             session.liveliness().declare_subscriber(keys.ALL_ALIVE, alive_sample, history=True)]
     fetch_plan(session, view)
+    fetch_roster(session, view)
     return subs
 
 
@@ -161,12 +72,23 @@ def fetch_plan(session, view: FleetView, timeout_s: float = 2.0) -> None:
     viewer that joins mid-run shows progress at once; later plans come on the key itself."""
     from fleet import keys
 
+    _ask(session, keys.PLAN, view.on_plan, timeout_s)
+
+
+def fetch_roster(session, view: FleetView, timeout_s: float = 2.0) -> None:
+    """Every vehicle the coordinator has heard, the lost ones with since when (:mod:`fleet.roster`)."""
+    from fleet import keys
+
+    _ask(session, keys.ROSTER, view.on_roster, timeout_s)
+
+
+def _ask(session, key: str, handle, timeout_s: float) -> None:
     try:
-        for reply in session.get(keys.PLAN, timeout=timeout_s):
+        for reply in session.get(key, timeout=timeout_s):
             if reply.ok is not None:
-                view.on_plan(reply.ok.payload.to_bytes())
+                handle(reply.ok.payload.to_bytes())
     except Exception as exc:  # no coordinator answering is fine
-        log.debug("no current plan from a coordinator: %s", exc)
+        log.debug("no answer on %s from a coordinator: %s", key, exc)
 
 
 def run(args) -> int:
@@ -187,7 +109,7 @@ def run(args) -> int:
         if args.once:
             time.sleep(args.wait)
             print("\n".join(view.table(args.stale_after)))
-            return 0 if view.rows else 1
+            return 0 if view.rows or view.lost else 1
         tty = sys.stdout.isatty()
         while True:
             lines = view.table(args.stale_after)
