@@ -169,12 +169,17 @@ class VehiclePlan:
     """One vehicle's path in map-frame metres.
 
     ``waypoints[0]`` is its start; consecutive waypoints are joined by straight segments;
-    ``surveillance`` indexes the waypoints chosen as viewpoints.
+    ``surveillance`` indexes the waypoints chosen as viewpoints. A timed route (:mod:`mtusp.timing`)
+    has ``times_s``, the arrival time at each waypoint in seconds from the plan's start (0 at the
+    start), and may have ``holds_s``, the seconds it waits at each waypoint after arriving
+    (``holds_s[0]``: its departure offset); None means untimed, and no holds.
     """
 
     id: str
     waypoints: np.ndarray
     surveillance: tuple[int, ...] = ()
+    times_s: tuple[float, ...] | None = None
+    holds_s: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if not is_vehicle_id(self.id):
@@ -197,12 +202,22 @@ class VehiclePlan:
             if not _is_int(i) or not 0 <= i < len(wps):
                 raise PlanDocumentError(f"surveillance[{k}]", f"{i!r} is not a waypoint index 0..{len(wps) - 1}")
         object.__setattr__(self, "surveillance", tuple(int(i) for i in surv))
+        for name in ("times_s", "holds_s"):
+            object.__setattr__(self, name, _timing(getattr(self, name), name, len(wps)))
+        if self.holds_s is not None:
+            if self.times_s is None:
+                raise PlanDocumentError("holds_s", "needs times_s (holds belong to a timed route)")
+            late = [i for i in range(1, len(wps)) if self.times_s[i] < self.times_s[i - 1] + self.holds_s[i - 1] - 1e-6]
+            if late:
+                raise PlanDocumentError(f"times_s[{late[0]}]", "is before the departure from the waypoint before "
+                                                               "(arrival + hold)")
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, VehiclePlan):
             return NotImplemented
         return (self.id == other.id and self.surveillance == other.surveillance
-                and np.array_equal(self.waypoints, other.waypoints))
+                and np.array_equal(self.waypoints, other.waypoints)
+                and self.times_s == other.times_s and self.holds_s == other.holds_s)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -213,16 +228,28 @@ class VehiclePlan:
             return 0.0
         return float(np.hypot(*np.diff(self.waypoints, axis=0).T).sum())
 
+    @property
+    def finish_s(self) -> float | None:
+        """When the route ends (arrival at its last waypoint, plus any hold there); None if untimed."""
+        if self.times_s is None:
+            return None
+        return self.times_s[-1] + (self.holds_s[-1] if self.holds_s is not None else 0.0)
+
     def to_json(self) -> dict[str, Any]:
-        return {"id": self.id,
-                "waypoints": [[round(float(x), 6), round(float(y), 6)] for x, y in self.waypoints],
-                "surveillance": list(self.surveillance)}
+        out: dict[str, Any] = {"id": self.id,
+                               "waypoints": [[round(float(x), 6), round(float(y), 6)] for x, y in self.waypoints],
+                               "surveillance": list(self.surveillance)}
+        if self.times_s is not None:
+            out["times_s"] = [round(t, 6) for t in self.times_s]
+        if self.holds_s is not None and any(h > 0 for h in self.holds_s):
+            out["holds_s"] = [round(h, 6) for h in self.holds_s]
+        return out
 
     @staticmethod
     def from_json(data: object) -> "VehiclePlan":
         data = _object(data, "")
         _require(data, ("id", "waypoints"), "")
-        _refuse_unknown(data, ("id", "waypoints", "surveillance"), "")
+        _refuse_unknown(data, ("id", "waypoints", "surveillance", "times_s", "holds_s"), "")
         vid = data["id"]
         if not is_vehicle_id(vid):
             raise PlanDocumentError("id", f"{vid!r} must be letters, digits, '_' or '-'")
@@ -235,7 +262,35 @@ class VehiclePlan:
         surv = data.get("surveillance", [])
         if not isinstance(surv, list):
             raise PlanDocumentError("surveillance", f"must be a list of waypoint indexes, not {type(surv).__name__}")
-        return VehiclePlan(id=vid, waypoints=np.asarray(wps, dtype=float), surveillance=tuple(surv))
+        timing = {}
+        for key in ("times_s", "holds_s"):
+            if key in data:
+                if not isinstance(data[key], list):
+                    raise PlanDocumentError(key, f"must be a list of seconds, one per waypoint, not "
+                                                 f"{type(data[key]).__name__}")
+                timing[key] = tuple(data[key])
+        return VehiclePlan(id=vid, waypoints=np.asarray(wps, dtype=float), surveillance=tuple(surv), **timing)
+
+
+def _timing(values: object, name: str, n: int) -> tuple[float, ...] | None:
+    """``times_s`` or ``holds_s`` checked: one finite number >= 0 per waypoint; arrival times from 0,
+    never decreasing."""
+    if values is None:
+        return None
+    values = tuple(values)
+    if len(values) != n:
+        raise PlanDocumentError(name, f"has {len(values)} entries for {n} waypoints")
+    for i, value in enumerate(values):
+        _number(value, f"{name}[{i}]", minimum=0.0)
+    out = tuple(float(v) for v in values)
+    if name == "times_s":
+        if out[0] != 0.0:
+            raise PlanDocumentError("times_s[0]", f"{out[0]!r}: the start is reached at 0 s")
+        bad = [i for i in range(1, n) if out[i] < out[i - 1]]
+        if bad:
+            raise PlanDocumentError(f"times_s[{bad[0]}]", f"{out[bad[0]]!r} s is before the previous waypoint's "
+                                                          f"{out[bad[0] - 1]!r} s")
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -244,9 +299,14 @@ class Objective:
 
     makespan_m: float
     total_m: float
+    makespan_s: float | None = None
+    """The latest finishing time of a timed plan, holds included (None: untimed)."""
 
     def to_json(self) -> dict[str, float]:
-        return {"makespan": round(self.makespan_m, 6), "total": round(self.total_m, 6)}
+        out = {"makespan": round(self.makespan_m, 6), "total": round(self.total_m, 6)}
+        if self.makespan_s is not None:
+            out["makespan_s"] = round(self.makespan_s, 6)
+        return out
 
 
 _STATS_KEYS = {  # JSON key -> Python field
@@ -390,7 +450,7 @@ class Verification:
         return Verification(**kw)
 
 
-_PLAN_KEYS = ("vehicles", "sensor_range", "alpha", "objective", "stats", "verification", "vehicle")
+_PLAN_KEYS = ("vehicles", "sensor_range", "alpha", "objective", "stats", "verification", "vehicle", "separation_m")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -400,7 +460,8 @@ class Plan:
     model they were made for (``vehicle``; what the upload applies to the autopilot).
 
     ``sensor_range_m`` is ``math.inf`` for an unlimited range (``null`` in JSON); ``alpha`` in
-    [0, 1] weighs the makespan against the total length.
+    [0, 1] weighs the makespan against the total length; ``separation_m`` is the gap between the
+    vehicles' bodies (discs of ``vehicle.robot_radius_m``) the timed routes keep (None: not planned for).
     """
 
     vehicles: tuple[VehiclePlan, ...]
@@ -409,6 +470,7 @@ class Plan:
     stats: PlanStats | None = None
     verification: Verification | None = None
     vehicle: VehicleModel = field(default_factory=VehicleModel)
+    separation_m: float | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Top-level JSON keys this module does not know, kept and written back."""
 
@@ -431,6 +493,8 @@ class Plan:
         if not (_is_number(self.alpha) and 0.0 <= self.alpha <= 1.0):
             raise PlanDocumentError("alpha", f"{self.alpha!r} must be a number in [0, 1]")
         object.__setattr__(self, "alpha", float(self.alpha))
+        if self.separation_m is not None:
+            object.__setattr__(self, "separation_m", _number(self.separation_m, "separation_m", minimum=0.0))
         if not isinstance(self.vehicle, VehicleModel):
             raise PlanDocumentError("vehicle", f"is a {type(self.vehicle).__name__}, not a VehicleModel")
         clash = sorted(set(self.extra) & set(_PLAN_KEYS))
@@ -449,8 +513,14 @@ class Plan:
         return float(sum(v.length_m for v in self.vehicles))
 
     @property
+    def makespan_s(self) -> float | None:
+        """The latest finishing time, holds included; None unless every route is timed."""
+        ends = [v.finish_s for v in self.vehicles]
+        return None if any(e is None for e in ends) else max(ends)
+
+    @property
     def objective(self) -> Objective:
-        return Objective(makespan_m=self.makespan_m, total_m=self.total_m)
+        return Objective(makespan_m=self.makespan_m, total_m=self.total_m, makespan_s=self.makespan_s)
 
     @property
     def vehicle_ids(self) -> tuple[str, ...]:
@@ -476,6 +546,8 @@ class Plan:
         if self.verification is not None:
             out["verification"] = self.verification.to_json()
         out["vehicle"] = self.vehicle.to_json()
+        if self.separation_m is not None:
+            out["separation_m"] = self.separation_m
         out.update(copy.deepcopy(dict(self.extra)))
         return out
 
@@ -510,9 +582,11 @@ class Plan:
         with _at("vehicle"):
             vehicle = VehicleModel.from_json(data.get("vehicle"))
         extra = {k: v for k, v in data.items() if k not in _PLAN_KEYS and k != "format"}
+        separation_m = None if data.get("separation_m") is None else \
+            _number(data["separation_m"], "separation_m", minimum=0.0)
         with _at(""):
             plan = Plan(vehicles=tuple(vehicles), sensor_range_m=sensor_range_m, alpha=alpha, stats=stats,
-                        verification=verification, vehicle=vehicle, extra=extra)
+                        verification=verification, vehicle=vehicle, separation_m=separation_m, extra=extra)
         if "objective" in data:
             _check_objective(data["objective"], plan)
         return plan
@@ -520,11 +594,15 @@ class Plan:
 
 def _check_objective(data: object, plan: Plan) -> None:
     data = _object(data, "objective")
-    _refuse_unknown(data, ("makespan", "total"), "objective")
+    _refuse_unknown(data, ("makespan", "total", "makespan_s"), "objective")
     tol = _OBJECTIVE_ABS_TOL_M + 1e-9 * sum(len(v.waypoints) for v in plan.vehicles)
-    for key, value in (("makespan", plan.makespan_m), ("total", plan.total_m)):
+    checks = [("makespan", plan.makespan_m), ("total", plan.total_m)]
+    if plan.makespan_s is not None:
+        checks.append(("makespan_s", plan.makespan_s))
+    for key, value in checks:
         if key in data:
             written = _number(data[key], f"objective.{key}", minimum=0.0)
             if abs(written - value) > tol + 1e-9 * value:
-                raise PlanDocumentError(f"objective.{key}", f"{written:g} m disagrees with the waypoints "
-                                                            f"({value:.6f} m)")
+                unit, source = ("s", "times") if key == "makespan_s" else ("m", "waypoints")
+                raise PlanDocumentError(f"objective.{key}", f"{written:g} {unit} disagrees with the {source} "
+                                                            f"({value:.6f} {unit})")

@@ -269,6 +269,16 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
     return DrivenReport(vehicle, chords, n_blocked, n_curv, n_short, und, worst_b, worst_k, worst_c, radius, kmax)
 
 
+def add_to_summary(text: str, part: str | None, ok: bool) -> str:
+    """A check's summary line with one more ``part`` before its verdict, which ``ok`` decides."""
+    for tail in ("; plan verified", "; PLAN INVALID"):
+        if text.endswith(tail):
+            text = text[: -len(tail)]
+    if part is not None:
+        text += "; " + part
+    return text + ("; plan verified" if ok else "; PLAN INVALID")
+
+
 @dataclass(frozen=True)
 class DrivenVerificationReport(VerificationReport):
     """The plan's check with the check of the driven path: ``ok`` needs both."""
@@ -280,13 +290,7 @@ class DrivenVerificationReport(VerificationReport):
         return super().ok and (self.driven is None or self.driven.ok)
 
     def summary(self) -> str:
-        text = super().summary()
-        for tail in ("; plan verified", "; PLAN INVALID"):
-            if text.endswith(tail):
-                text = text[: -len(tail)]
-        if self.driven is not None:
-            text += "; " + self.driven.summary()
-        return text + ("; plan verified" if self.ok else "; PLAN INVALID")
+        return add_to_summary(super().summary(), None if self.driven is None else self.driven.summary(), self.ok)
 
     def to_json(self) -> dict:
         out = super().to_json()

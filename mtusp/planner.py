@@ -8,6 +8,7 @@ area -> reachable targets -> cover -> candidate points -> distances (``prepare``
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -22,15 +23,18 @@ from mtusp.distances import Candidates, DistanceOracle, candidates
 from mtusp.drivable import check_driven, drive_paths, shaping_reserve_s, with_driven
 from mtusp.errors import PlanInputError
 from mtusp.construct import construct, nearest_sets, order_by_distance
+from mtusp.deconflict import deconflict
 from mtusp.grid import build_graph, reachable_mask
 from mtusp.objective import SearchResult, objective
 from mtusp.paper import paper_tabu
 from mtusp.prune import ViewCache, prune_stops
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.routes import RouteGraph, RouteState
+from mtusp.separation import TOLERANCE, SeparationReport, with_separation
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
+from mtusp.timing import timed_plan
 from mtusp.vehicle import VehicleModel
 from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
 from mtusp.viewreplay import STATS_KEY as REPLAY_KEY, ViewReplay
@@ -277,6 +281,39 @@ def polylines(inst: Instance, starts: tuple[tuple[float, float], ...], ids: list
     return tuple(vehicles)
 
 
+@dataclass(frozen=True, kw_only=True)
+class Separation:
+    """What the deconfliction stage is asked for: the gap between bodies (None: only time the routes),
+    its tolerance window, and when it must be done (a ``time.monotonic()`` value, or None)."""
+
+    separation_m: float | None
+    tolerance: float = TOLERANCE
+    deadline: float | None = None
+
+
+def separation_reserve_s(separation_m: float | None, n_vehicles: int) -> float:
+    """Seconds the planner keeps back from its search for the deconfliction (measured: docs/separation.md)."""
+    return 0.0 if separation_m is None else 0.05 + 0.01 * n_vehicles * n_vehicles
+
+
+def timed_and_separated(plan: Plan, job: Separation) -> tuple[Plan, SeparationReport | None, dict]:
+    """The plan's routes timed and (with a separation) deconflicted; its check; the stats to add."""
+    if job.separation_m is None:
+        return timed_plan(plan), None, {}
+    dec = deconflict(plan, job.separation_m, tolerance=job.tolerance, deadline=job.deadline)
+    log.info("deconfliction: %s in %.2f s (%d orders)", dec.report.summary(), dec.elapsed_s, dec.orders_tried)
+    return dec.plan, dec.report, {"deconfliction": dec.stats_json()}
+
+
+def _separation_job(separation_m: float | None, tolerance: float, t0: float, time_limit_s: float | None,
+                    n_vehicles: int) -> Separation:
+    """The deconfliction's deadline: the budget's end less the check's share, and at least 0.1 s from now."""
+    if time_limit_s is None:
+        return Separation(separation_m=separation_m, tolerance=tolerance)
+    end = t0 + time_limit_s - 0.2 * separation_reserve_s(separation_m, n_vehicles)
+    return Separation(separation_m=separation_m, tolerance=tolerance, deadline=max(end, time.monotonic() + 0.1))
+
+
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:
@@ -341,7 +378,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                 time_limit_s: float | None, iterations: int | None, seed: int, ids: list[str],
                 unseen: np.ndarray | None, warm_start: Plan | None, reuse: ViewInstance | None,
                 model: VehicleModel, t0: float, cpu0: float, say: Callable[[str], None],
-                asked_range_m: float, replay: ViewReplay | None = None) -> PlanResult:
+                asked_range_m: float, sep: Separation, replay: ViewReplay | None = None) -> PlanResult:
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
 
     Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
@@ -376,7 +413,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     if unreachable:
         log.warning("%d free cells cannot be reached by any vehicle; they are left out", unreachable)
         say(f"{unreachable} free cells are unreachable from every start and are left out")
-    reserve_s = _reserve(targets) + shaping_reserve_s(model, n)
+    reserve_s = _reserve(targets) + shaping_reserve_s(model, n) + separation_reserve_s(sep.separation_m, n)
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     if reuse is None:
         # the set-up gets a share of what is left when it begins (time the caller spent before, a
@@ -407,7 +444,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         # on a busy machine every step takes longer: scale by wall over CPU time so far
         slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
         slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
-        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n))
+        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n)
+                            + separation_reserve_s(sep.separation_m, n))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
     hard = _HardStop(end, None if replay is None else replay.local_checks)
@@ -423,6 +461,9 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     t_poly = time.monotonic()
     vehicles, undrivable = drive_paths(area, tuple(vehicles), model)
     t_drive = time.monotonic()
+    shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
+        sep.separation_m, sep.tolerance, t0, time_limit_s, n))
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
                       cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
@@ -430,11 +471,11 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                       grid=area.shape, resolution_m=area.resolution,
                       extra={REPLAY_KEY: ViewReplay(coarsen=int(round(area.resolution / given.resolution)),
                                                     hubs=inst.hubs, view_limit=inst.view_limit,
-                                                    local_checks=hard.fired).to_json()})
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), stats=stats,
-                    vehicle=model)
+                                                    local_checks=hard.fired).to_json(), **sep_stats})
+    the_plan = dataclasses.replace(shaped, stats=stats)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    report = with_separation(report, sep_report)
     log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",
              t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
     if not report.ok:
@@ -459,7 +500,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
          on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
          vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None,
-         replay: ViewReplay | None = None, started: float | None = None) -> PlanResult:
+         replay: ViewReplay | None = None, started: float | None = None, separation_m: float | None = None,
+         separation_tolerance: float = TOLERANCE) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -490,6 +532,11 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
 
     ``started`` (a ``time.monotonic()`` reading, default now) is when the budget began: a
     command line passes its process's start, so that ``time_limit_s`` bounds the whole command.
+
+    Every route is timed (:mod:`mtusp.timing`: ``times_s``). With ``separation_m`` (the gap kept
+    between the bodies, discs of ``vehicle.robot_radius_m``) the routes are deconflicted
+    (:mod:`mtusp.deconflict`: holds at waypoints, ``holds_s``) within ``separation_tolerance``
+    (+-20 % in time) and the check verifies it (:mod:`mtusp.separation`).
     """
     t0, cpu0 = time.monotonic(), time.process_time()
     if started is not None:
@@ -515,11 +562,17 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
         raise PlanInputError(f"replay = {replay!r} needs method 'views' and a ViewReplay (method {method!r})")
     n = len(start_cells)
     ids = _vehicle_ids(vehicle_ids, n)
+    if separation_m is not None and not (math.isfinite(separation_m) and separation_m >= 0):
+        raise PlanInputError(f"separation = {separation_m!r} m must be a finite number >= 0")
+    if not 0.0 <= separation_tolerance < 1.0:
+        raise PlanInputError(f"separation tolerance = {separation_tolerance!r} must be in [0, 1)")
+    sep = Separation(separation_m=None if separation_m is None else float(separation_m),
+                     tolerance=float(separation_tolerance))
     if method == "views":
         return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
                            iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
                            reuse=reuse, model=model, t0=t0, cpu0=cpu0, say=say, replay=replay,
-                           asked_range_m=asked_range_m)
+                           asked_range_m=asked_range_m, sep=sep)
     start_xy = tuple((float(s[0]), float(s[1])) for s in starts)
     inst = prepare(area, starts, sensor_range_m, finish=finish, method=method, cover=cover, unseen=unseen,
                    start_cells=start_cells, say=say)
@@ -533,7 +586,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     first = objective([s.cost for s in states], alpha)[0]
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {first:.1f}")
 
-    reserve_s = _reserve(inst.targets) + shaping_reserve_s(model, n)
+    reserve_s = _reserve(inst.targets) + shaping_reserve_s(model, n) + separation_reserve_s(sep.separation_m, n)
     end = None if time_limit_s is None else t0 + max(time_limit_s - reserve_s, 0.0)
     # the set search gets its share of what is left; the point search after pruning the rest
     now = time.monotonic()
@@ -556,17 +609,21 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # The taut polylines become the paths the vehicle model drives, before the check, so that
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model)
+    shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
+        sep.separation_m, sep.tolerance, t0, time_limit_s, n))
 
     elapsed = time.monotonic() - t0
     targets, unreachable = inst.targets, inst.unreachable_cells
     stats = PlanStats(sets=len(inst.cover), elapsed_s=round(elapsed, 3), iterations=iters, seed=seed, method=method,
                       cover=inst.cover.kind, candidates=inst.cand.n_set_points, evaluations=evals,
                       improvements=imps, setup_s=round(t_setup, 3), target_cells=int(targets.sum()),
-                      unreachable_cells=unreachable, grid=area.shape, resolution_m=area.resolution)
-    the_plan = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), stats=stats,
-                    vehicle=model)
+                      unreachable_cells=unreachable, grid=area.shape, resolution_m=area.resolution,
+                      extra=sep_stats)
+    the_plan = dataclasses.replace(shaped, stats=stats)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
     report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    report = with_separation(report, sep_report)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]

@@ -23,3 +23,18 @@ def positive(unit: str, *, at_most: float | None = None, note: str = "") -> Call
         return value
 
     return parse
+
+
+def non_negative(unit: str) -> Callable[[str], float]:
+    """A type for a finite number of ``unit`` that may be 0."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number of {unit}") from None
+        if not (value >= 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a finite number of {unit} >= 0")
+        return value
+
+    return parse

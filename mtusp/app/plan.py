@@ -8,7 +8,7 @@ import math
 import sys
 from pathlib import Path
 
-from mtusp.app.argtypes import positive
+from mtusp.app.argtypes import non_negative, positive
 
 
 def _point(text: str) -> tuple[float, float]:
@@ -66,6 +66,10 @@ def register(sub) -> None:
                    help="every cell is seen from anywhere within M of its waypoint, since a rover takes a waypoint "
                         "as reached within its acceptance radius (default: that radius, 0.25-0.5 m; 0: from "
                         "the exact points, the paper's problem)")
+    v.add_argument("--separation", type=non_negative("metres"), default=0.3, metavar="M",
+                   help="gap kept between the rovers' bodies (discs of --robot-radius), driven as timed within "
+                        "+-20 %% in time: routes are timed and the rovers wait at waypoints where needed "
+                        "(default 0.3; docs/separation.md)")
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
     p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
@@ -156,7 +160,7 @@ def run(args) -> int:
     result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
                         time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
                         method=args.method, cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle,
-                        started=t0)
+                        started=t0, separation_m=args.separation)
     out = Path(args.out)
     data = result.plan.to_json()
     with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
@@ -172,8 +176,11 @@ def run(args) -> int:
         files.commit()
     print(result.summary())
     for v in result.plan.vehicles:
+        held = [h for h in (v.holds_s or ()) if h > 0]
+        timing = f", {v.finish_s:.1f} s" if v.finish_s is not None else ""
+        timing += f" ({len(held)} holds, {sum(held):.0f} s)" if held else ""
         print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "
-              f"{v.length_m:.1f} m")
+              f"{v.length_m:.1f} m{timing}")
     print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
     return 0 if result.report.ok else 1
 
