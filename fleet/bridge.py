@@ -19,7 +19,7 @@ import queue
 import struct
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 from fleet import keys
@@ -118,6 +118,7 @@ class VehicleBridge:
         self._session = None
         self._link = None
         self.uploads = 0
+        self._held: tuple[bytes, AssignmentReply] | None = None  # the assignment held now, as sent, and its reply
         self._nav_key = None  # (model, waypoint radius) last applied: a replan does not read them again
         self.nav_reports: list = []  # mission_io.navsettings.NavReport, one per application
 
@@ -296,6 +297,11 @@ class VehicleBridge:
         a = Assignment.from_json(payload)
         if a.vehicle != cfg.vehicle:
             raise RecordError(f"assignment for {a.vehicle!r} sent to bridge {cfg.vehicle!r}")
+        held = self._held
+        if held is not None and held[0] == payload:  # sent again: our answer was lost on the way
+            log.info("%s: plan v%d sent again: already held, not uploaded again", cfg.vehicle, a.plan_version)
+            return replace(held[1], upload_ns=0), None
+        self._held = None
         t0 = time.monotonic_ns()
         mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
@@ -338,6 +344,7 @@ class VehicleBridge:
                      cfg.vehicle, a.plan_version, first, len(mission.items), dt / 1e6)
         reply = AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items), started=started,
                                 upload_ns=dt, first_items=len(head.items))
+        self._held = (payload, reply)
         rest = None if head is mission else (lambda: self._extend(mission, a.plan_version, first, started))
         return reply, rest
 

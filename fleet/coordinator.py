@@ -33,10 +33,11 @@ from fleet import keys
 from fleet.assign import AssignFailure, AssignmentRpc
 from fleet.bus import EventBus
 from fleet.commands import SkipCommand, send_command
+from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
-from fleet.events import AssignmentHeld, LinkChanged, Progress, VehicleReadmitted
+from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleReadmitted
 from fleet.link import FleetLink
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
@@ -150,6 +151,7 @@ class Coordinator:
         self.readmissions: list[Readmission] = []
         self._readmitted: list[str] = []
         self._rpc: AssignmentRpc | None = None
+        self.deferred = DeferredAssignments()  # assignments that failed for our own link's trouble
         self._vehicles = {v: _Vehicle() for v in ids}
         self._lock = threading.Lock()
         self._signals: queue.Queue = queue.Queue()
@@ -250,12 +252,18 @@ class Coordinator:
                                      x_m=rec.x_m, y_m=rec.y_m, t_s=round((now - self._t0_ns) / 1e9, 3)))
 
     def _may_come_back(self, now: int) -> bool:
-        """Behind routers, every rover gone at once may be a break beyond our own router: wait
-        ``reconnect_grace_s`` after the last loss for one to be heard again before giving up."""
-        if not self.link.upstream or self.config.max_readmissions <= 0 or self._stop.is_set():
+        """Whether a lost rover could still come back (every rover gone at once may be a break of
+        the network, ours or beyond our router): while our own link is down, and for
+        ``reconnect_grace_s`` (plus the re-admission's confirmation) after the last loss or the
+        link's return, whichever is later, the run waits for one to be heard again."""
+        if self._stop.is_set() or not self.readmit.may_return(self.detector.lost):
             return False
-        last = max((l.detected_ns for l in self.detector.losses), default=0)
-        return now - last < int(self.config.reconnect_grace_s * 1e9) + int(self.config.readmit_after_s * 1e9)
+        return not self.detector.link_online or now < self._give_up_ns()
+
+    def _give_up_ns(self) -> int:
+        """Until when lost rovers are waited for (see :meth:`_may_come_back`)."""
+        last = max([l.detected_ns for l in self.detector.losses] + [self.detector.back_since_ns() or 0])
+        return last + int((self.config.reconnect_grace_s + self.config.readmit_after_s) * 1e9)
 
     def _check_detector(self, now: int) -> list[Loss]:
         """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced.
@@ -323,6 +331,8 @@ class Coordinator:
             pending += self._drain_signals(timeout=self._wait_s(time.monotonic_ns()) if not pending else 0.0)
             now = time.monotonic_ns()
             pending += self._check_detector(now)
+            if self.deferred:
+                pending += self._send_deferred(now)
             if now >= next_update or pending:
                 self._fold_seen()
                 if self.detector.judging(now):  # not while our own link is down or just back
@@ -528,10 +538,12 @@ class Coordinator:
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=tuple(v.id for v in plan.vehicles),
                             plan_s=round(outcome.wall_s, 3), makespan=pj.get("objective", {}).get("makespan")))
 
-    def _assign_all(self) -> list[AssignFailure]:
-        """Send every alive vehicle its assignment at once, retrying a failure once while the
-        vehicle still looks alive; those that failed twice."""
-        todo = list(self.detector.alive())
+    def _assign_all(self, only: tuple[str, ...] | None = None) -> list[AssignFailure]:
+        """Send every alive vehicle (of ``only``) its assignment at once, retrying a failure once while
+        the vehicle still looks alive; those that failed twice, less those deferred because our own
+        link was in trouble meanwhile (:mod:`fleet.deferred`)."""
+        todo = [v for v in self.detector.alive() if only is None or v in only]
+        sent, t_round = tuple(todo), time.monotonic_ns()
         failed: list[AssignFailure] = []
         for attempt in (1, 2):
             with self._lock:
@@ -542,7 +554,41 @@ class Coordinator:
             todo = [f.vehicle for f in failed if not self.detector.is_lost(f.vehicle)]
             if not todo:
                 break
-        return [f for f in failed if not self.detector.is_lost(f.vehicle)]
+        failed = [f for f in failed if not self.detector.is_lost(f.vehicle)]
+        self.deferred.settled(v for v in sent if v not in {f.vehicle for f in failed})
+        return self._defer_excused(failed, t_round) if failed else []
+
+    def _defer_excused(self, failed: list[AssignFailure], t_round: int) -> list[AssignFailure]:
+        """Those of ``failed`` that count: none if our own link was in trouble since ``t_round``
+        (behind routers, polled again after ``settle_s``, as the transports' close may come late)."""
+        excused = self.detector.excused(t_round, time.monotonic_ns())
+        if not excused and self.link.upstream:
+            self._stop.wait(self.config.settle_s)
+            self.link.check_link()
+            excused = self.detector.excused(t_round, time.monotonic_ns())
+        if not excused:
+            return failed
+        for f in failed:
+            with self._lock:
+                a = self._vehicles[f.vehicle].assignment
+            version = a.plan_version if a is not None else self.version
+            self.deferred.defer(f.vehicle, version, f.error, time.monotonic_ns())
+            self._emit(AssignmentDeferred(vehicle=f.vehicle, version=version, error=f.error))
+        return []
+
+    def _send_deferred(self, now: int) -> list[Loss]:
+        """Send the deferred assignments that are due again (our link is back); the losses of those
+        that fail now that it is."""
+        with self._lock:
+            present = set(self._alive)
+        due = self.deferred.due(now, online=self.detector.link_online, present=present, alive=self.detector.alive(),
+                                judging=self.detector.judging(now))
+        if not due:
+            return []
+        failed = self._assign_all(tuple(due))
+        held = time.monotonic_ns()
+        return self._take_early_losses() + [l for l in (self._declare(f.vehicle, "assignment", held, f.error)
+                                                        for f in failed) if l]
 
     def _take_early_losses(self) -> list[Loss]:
         out, self._early_losses = self._early_losses, []
@@ -610,7 +656,9 @@ class Coordinator:
                          readmissions=tuple(self.readmissions), outages=tuple(self.detector.outages),
                          suppressed_signals=tuple(self.detector.suppressed),
                          survivor_positions_m=positions, duration_s=(time.monotonic_ns() - self._start_ns) / 1e9,
-                         replan_error=self._replan_error, stalls=tuple(self.progress.stalls))
+                         replan_error=self._replan_error, stalls=tuple(self.progress.stalls),
+                         waited_s=(self.config.reconnect_grace_s + self.config.readmit_after_s
+                                   if self.readmit.may_return(self.detector.lost) else None))
 
     def _finish(self, outcome: str) -> RunResult:
         self._fold_seen()

@@ -18,7 +18,8 @@ The coordinator's own link (:mod:`fleet.connectivity`): while it is down (:meth:
 nobody is judged; after it returns (:meth:`link_up`) every vehicle has ``grace_s`` to show up
 again before the usual rules apply; a vehicle whose token is not back by then is lost by
 ``liveliness``, one whose status is not back by then by ``silence``. Signals set aside this
-way are kept in ``suppressed``. Because a router's close and the tokens' DELETEs arrive in
+way are kept in ``suppressed``. :meth:`DropoutDetector.excused` answers the same question for a
+failure observed over a span of time (an assignment round; :mod:`fleet.deferred`). Because a router's close and the tokens' DELETEs arrive in
 either order, a liveliness DELETE is judged ``settle_s`` after it was observed (0 for a
 coordinator that is the hub: it has no link of its own to lose).
 
@@ -156,6 +157,22 @@ class DropoutDetector:
                     self._last_status_ns[v] = restart
         log.warning("own zenoh link back after %.2f s: %.1f s grace for the vehicles to reappear",
                     self.outages[-1].duration_s, self.grace_ns / 1e9)
+
+    def excused(self, start_ns: int, end_ns: int) -> bool:
+        """Whether our own link was in trouble at any time from ``start_ns`` to ``end_ns`` (down,
+        within ``settle_s`` before it went, or within the grace after it returned): a failure
+        observed over that span (an assignment, a command) may be our link's doing, not the rover's."""
+        with self._lock:
+            if self._down_since is not None:
+                return True
+            return any(o.down_ns - self.settle_ns <= end_ns and start_ns <= (o.up_ns or end_ns) + self.grace_ns
+                       for o in self.outages)
+
+    def back_since_ns(self) -> int | None:
+        """When our link last returned (None: it never went)."""
+        with self._lock:
+            ups = [o.up_ns for o in self.outages if o.up_ns is not None]
+        return max(ups) if ups else None
 
     def _blacked_out(self, t_ns: int) -> bool:
         """Whether a network signal observed at ``t_ns`` may be our own link's doing."""

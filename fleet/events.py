@@ -110,6 +110,18 @@ class AssignmentFailed(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class AssignmentDeferred(FleetEvent):
+    """The assignment of plan ``version`` failed (``error``) while the coordinator's own link was
+    down or just back: not the vehicle's loss; it is sent again when the link returns
+    (:mod:`fleet.deferred`)."""
+
+    kind: ClassVar[str] = "assign_deferred"
+    vehicle: str
+    version: int
+    error: str
+
+
+@dataclass(frozen=True, kw_only=True)
 class VehicleLost(FleetEvent):
     """A vehicle declared lost, once: by which signal (``cause``), why, and ``t_s`` into the run."""
 
@@ -247,6 +259,7 @@ class Finished(FleetEvent):
 
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
+                              AssignmentDeferred,
                               VehicleLost, VehicleStalled, RecoveryTried, StallCleared, ReplanFailed, Replanned,
                               LinkChanged, VehicleReadmitted, Progress, Finished)
 }

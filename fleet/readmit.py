@@ -73,6 +73,13 @@ class ReadmitWatch:
             self._signalled.discard(vehicle)
             self._since.pop(vehicle, None)
 
+    def may_return(self, lost) -> tuple[str, ...]:
+        """Of ``lost`` (vehicle -> ``fleet.dropout.Loss``), those that may still be taken back: not
+        given up as stalled (heard all along), with re-admissions left."""
+        with self._lock:
+            return tuple(v for v, loss in lost.items()
+                         if loss.cause != "stalled" and self._count.get(v, 0) < self.max_per_vehicle)
+
     def count(self, vehicle: str) -> int:
         with self._lock:
             return self._count.get(vehicle, 0)

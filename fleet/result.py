@@ -206,12 +206,16 @@ class RunRecord:
     readmissions: tuple = ()  # fleet.readmit.Readmission
     outages: tuple = ()  # fleet.dropout.Outage
     suppressed_signals: tuple[tuple[str, str], ...] = ()
+    waited_s: float | None = None
+    """``no_vehicle_left``: how long the run waited for a lost rover to come back (None: none could)."""
 
 
-def _messages(unseen: int, replan_error: str) -> dict[str, str]:
+def _messages(unseen: int, replan_error: str, waited_s: float | None = None) -> dict[str, str]:
+    waited = ("" if waited_s is None else
+              f" and none was heard again within {waited_s:.1f} s of the last loss or of our own link's return")
     return {
         "complete": "every reachable free cell has been seen",
-        "no_vehicle_left": f"every vehicle was lost; {unseen} reachable free cells remain unseen",
+        "no_vehicle_left": f"every vehicle was lost{waited}; {unseen} reachable free cells remain unseen",
         "incomplete": f"the survivors finished their missions but {unseen} cells remain unseen",
         "timeout": f"time limit reached with {unseen} reachable free cells unseen",
         "stopped": f"stopped with {unseen} reachable free cells unseen",
@@ -239,7 +243,7 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
     total, seen_cells = int(target.sum()), int(seen.sum())
     unseen = total - seen_cells
     unreachable = int(area.free.sum() - total)
-    message = _messages(unseen, record.replan_error).get(outcome, outcome)
+    message = _messages(unseen, record.replan_error, record.waited_s).get(outcome, outcome)
     if unseen and outcome != "complete" and record.survivor_positions_m:
         cut_off = _cut_off_cells(record)
         if cut_off:

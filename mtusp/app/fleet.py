@@ -79,6 +79,9 @@ def _printer(t0: float):
                 print(f"{t}   {ev.vehicle} holds plan v{ev.version} ({ev.items} items, upload {ev.upload_ms:.0f} ms)")
         elif isinstance(ev, e.AssignmentFailed):
             print(f"{t}   {ev.vehicle}: assignment v{ev.version} failed: {ev.error}")
+        elif isinstance(ev, e.AssignmentDeferred):
+            print(f"{t}   {ev.vehicle}: assignment v{ev.version} deferred, not a loss: our own zenoh link is "
+                  f"down or just back ({ev.error}); sent again when it returns")
         elif isinstance(ev, FaultInjected):
             print(f"{t} demo: {'SIGSTOP' if ev.hang else 'SIGKILL'} {ev.vehicle} (autopilot and bridge)")
         elif isinstance(ev, e.VehicleStalled):

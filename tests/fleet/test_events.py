@@ -14,6 +14,7 @@ EXAMPLES = [
     e.AssignmentSent(vehicle="ugv1", version=1, waypoints=16, attempt=1, time_ns=4),
     e.AssignmentHeld(vehicle="ugv1", version=1, items=17, upload_ms=43.2, time_ns=5),
     e.AssignmentFailed(vehicle="ugv1", version=1, error="denied", attempt=2, time_ns=6),
+    e.AssignmentDeferred(vehicle="ugv1", version=1, error="no reply (bridge gone?)", time_ns=6),
     e.VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=2.1, time_ns=7),
     e.VehicleStalled(vehicle="ugv3", reason="no_progress", detail="0.1 m in 12.0 s", version=1, waypoint=4,
                      t_s=20.5, time_ns=11),
