@@ -43,7 +43,7 @@ from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
-from fleet.replan import PlanOutcome, PlanRequest, make_plan, snap_start
+from fleet.replan import PlanOutcome, PlanRequest, checked_starts, make_plan, start_allowance_m
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
 from mtusp.grid import reachable_from_points
@@ -401,7 +401,8 @@ class Coordinator:
         if not present:
             raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
                             f"(waited for {', '.join(self.vehicle_ids)})")
-        starts = {v: snap_start(self.area, *self._position(v)) for v in present}
+        starts = checked_starts(self.area, {v: self._position(v) for v in present},
+                                start_allowance_m(self.area, cfg.vehicle_model))
         self.tracker = SeenTracker(self.area, cfg.sensor_range_m, reachable_from_points(self.area, list(starts.values())))
         for v, (x, y) in starts.items():
             self.tracker.add(v, x, y)

@@ -25,3 +25,12 @@ class AssignmentError(FleetError):
 
 class FleetLost(FleetError):
     """Every vehicle has been lost before the area was fully seen."""
+
+
+class StartRefused(FleetError):
+    """A rover stands where no plan may start it (outside the map, on an obstacle): nobody is
+    sent off. ``vehicles`` names them."""
+
+    def __init__(self, message: str, vehicles: tuple[str, ...]) -> None:
+        super().__init__(message)
+        self.vehicles = vehicles

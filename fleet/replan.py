@@ -3,7 +3,9 @@
 A replan gives the planner what is still unseen, the survivors and where
 each stands now, and the current plan as a warm start. Starts are snapped
 to the nearest free cell centre when a reported position falls in an
-obstacle cell (GNSS noise at a wall).
+obstacle cell (GNSS noise at a wall); the first plan's starts are checked first
+(:func:`checked_starts`): a rover outside the map, or on an obstacle farther than
+:func:`start_allowance_m` from free space, is refused and no rover is started.
 """
 
 from __future__ import annotations
@@ -64,6 +66,39 @@ def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
     k = int(np.argmin((xs - x_m) ** 2 + (ys - y_m) ** 2))
     log.info("start (%.2f, %.2f) is not in free space; snapped to (%.2f, %.2f)", x_m, y_m, xs[k], ys[k])
     return float(xs[k]), float(ys[k])
+
+
+def start_allowance_m(area, vehicle=None) -> float:
+    """How far into blocked cells a first start may stand and still be snapped to free space: two
+    waypoint radii (the GNSS/EKF error a waypoint is reached within) and at least one cell."""
+    from mtusp.vehicle import VehicleModel, waypoint_radius_m
+
+    return max(2.0 * waypoint_radius_m(vehicle or VehicleModel()), float(area.resolution))
+
+
+def checked_starts(area, positions: dict[str, tuple[float, float]], allowance_m: float) -> dict[str, tuple[float, float]]:
+    """The first plan's starts: each position if free, snapped if on an obstacle but within
+    ``allowance_m`` of free space; raises :class:`~fleet.errors.StartRefused` naming every rover
+    outside the map or deeper on an obstacle (no rover is started then)."""
+    from fleet.errors import StartRefused
+    from mtusp.approach import Placement, describe_placement, placement
+
+    starts, refused = {}, []
+    for v, (x, y) in positions.items():
+        where = placement(area, x, y)
+        if where is Placement.OBSTACLE:
+            sx, sy = snap_start(area, x, y)
+            if np.hypot(sx - x, sy - y) <= allowance_m:
+                starts[v] = (sx, sy)
+                continue
+        elif where is Placement.FREE:
+            starts[v] = (float(x), float(y))
+            continue
+        refused.append(f"{v} stands {describe_placement(area, x, y)}")
+    if refused:
+        raise StartRefused("refused to start: " + "; ".join(refused) + f" (more than {allowance_m:g} m from free "
+                           "space); no rover was sent off", tuple(v for v in positions if v not in starts))
+    return starts
 
 
 _REUSE: dict = {}  # the last plan's set-up per map (id of the area -> (area, PlanResult.reuse))

@@ -27,6 +27,7 @@ __all__ = ["VehicleTarget", "parse_vehicle", "FleetOutcome", "upload_fleet", "op
 
 log = logging.getLogger(__name__)
 FleetProgress = Callable[[str, str, int, int], None]  # (vehicle, step, done, total)
+Preflight = Callable[[str, object, int, str, Mission], "tuple[Mission, str]"]  # (vehicle, link, sysid, flavour, mission)
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,8 @@ class FleetOutcome:
     held: bool = False
     """The rover was driving in AUTO: held before the upload; started from item 1 with ``start``,
     else left holding."""
+    preflight: str = ""
+    """What the ``preflight`` check said (e.g. how far the rover stands from its start)."""
 
     @property
     def ok(self) -> bool:
@@ -123,7 +126,8 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                  verify: bool = True, start: bool = False, match_flavour: bool = False,
                  heartbeat_timeout_s: float = 3.0, progress: FleetProgress | None = None,
                  on_done: Callable[[FleetOutcome], None] | None = None, nav_model=None,
-                 keep_params: bool = False, min_leg_m: dict[str, float] | None = None) -> dict[str, FleetOutcome]:
+                 keep_params: bool = False, min_leg_m: dict[str, float] | None = None,
+                 preflight: Preflight | None = None) -> dict[str, FleetOutcome]:
     """Upload ``missions[t.vehicle_id]`` to every target concurrently; one outcome per target.
 
     ``links`` (URL -> MavLink) are used as given and left open; otherwise links are opened
@@ -136,6 +140,11 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     that cannot drive the plan fails with :class:`~mission_io.navsettings.SteeringMismatchError`
     and gets no mission. A rover driving in AUTO is held first (HOLD) and, with ``start``, started
     from item 1 after; without ``start`` it is left holding (``FleetOutcome.held``).
+
+    ``preflight(vehicle, link, sysid, flavour, mission) -> (mission, note)`` runs first, once
+    the vehicle is heard: it may refuse the vehicle (raise a :class:`MissionIOError`, e.g.
+    :class:`~mission_io.position.StartRefusedError`; nothing is changed on it) or give the
+    mission to upload instead (an approach leg in front); ``note`` goes to ``FleetOutcome.preflight``.
     """
     from mission_io.navsettings import apply_nav_settings
     from mission_io.params import VehicleParams
@@ -181,10 +190,13 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         result = None
         nav = None
         held = False
+        note = ""
         try:
             sysid = resolve_sysid(link, target, heartbeat_timeout_s)
             mission = missions[target.vehicle_id]
             hb = link.wait_heartbeat(sysid, heartbeat_timeout_s)
+            if preflight is not None:  # refuses (before anything is changed) or gives the mission to upload
+                mission, note = preflight(target.vehicle_id, link, sysid, hb.flavour or mission.flavour, mission)
             if match_flavour:
                 if hb.flavour is not None:
                     mission = with_flavour(mission, hb.flavour)
@@ -210,10 +222,10 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                 start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                               flavour=mission.flavour)
                 started = True
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started, nav, held)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started, nav, held, note)
         except (MissionError, MissionIOError) as exc:
             log.info("%s: %s", target.vehicle_id, exc)  # the caller reports it
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held, preflight=note)
         finish(outcome)
 
     ended = {t.vehicle_id: threading.Event() for t in targets}
@@ -221,6 +233,10 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     def run(target: VehicleTarget) -> None:
         try:
             one(target)
+        except Exception as exc:  # a bug must not lose the vehicle's outcome: it failed, and says why
+            log.exception("%s: upload thread failed", target.vehicle_id)
+            finish(FleetOutcome(target.vehicle_id, target.sysid, None,
+                                MissionError(target.vehicle_id, "upload", f"internal error: {exc!r}")))
         finally:
             ended[target.vehicle_id].set()
 

@@ -198,7 +198,7 @@ def cmd_run(args) -> int:
           + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
           + (f", config {zenoh.config_file}" if zenoh.config_file else "")
           + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
-    from fleet.errors import FleetLost
+    from fleet.errors import FleetLost, StartRefused
 
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap) as survey:
@@ -207,6 +207,9 @@ def cmd_run(args) -> int:
         except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
             logs = ", ".join(str(p) for p in survey.bridge_logs())
             print(f"mtusp run: {exc}" + (f" (the bridges' logs: {logs})" if logs else ""), file=sys.stderr)
+            return 1
+        except StartRefused as exc:  # a rover where no plan may start it: nobody moved
+            print(f"mtusp run: {exc}", file=sys.stderr)
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)

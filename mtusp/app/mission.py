@@ -9,6 +9,7 @@ import threading
 from pathlib import Path
 
 from mtusp.app.argtypes import positive
+from mtusp.app.errors import CliError
 
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
@@ -84,6 +85,19 @@ def register(subparsers) -> None:
     p.add_argument("--keep-params", action="store_true",
                    help="leave the autopilot's navigation parameters (speed, waypoint radius, pivot turns) as "
                         "they are; warn where they differ from what the plan's vehicle block needs")
+    p.add_argument("--map", metavar="MAP", default=None,
+                   help="the plan's map (as given to `mtusp plan`): a rover outside it or on an obstacle is "
+                        "refused; needed by --approach")
+    p.add_argument("--resolution", type=positive("metres"), default=None, metavar="M",
+                   help="with --map: its cell size, as given to `mtusp plan`")
+    p.add_argument("--cell", type=positive("metres"), default=None, metavar="M",
+                   help="with --map: the planning cell, as given to `mtusp plan`")
+    p.add_argument("--approach", action="store_true",
+                   help="a rover farther from its start than the tolerance gets an approach leg from where it "
+                        "stands, planned through the map's free space, in front of its mission (needs --map)")
+    p.add_argument("--start-tolerance", type=positive("metres"), default=None, metavar="M",
+                   help="how far from its plan's start a rover may stand (default: max(2 x the waypoint "
+                        "radius, the GPS error its fix reports))")
     p.set_defaults(func=cmd_upload)
 
     p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
@@ -99,6 +113,14 @@ def register(subparsers) -> None:
 
 def _missions(args):
     from mission_io.convert import plan_to_missions
+
+    plan, frame = _plan_and_frame(args)
+    flavour = "ardupilot" if args.flavour == "auto" else args.flavour
+    return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
+
+
+def _plan_and_frame(args):
+    """The typed plan (checked) and its GeoFrame."""
     from mission_io.errors import MissionFileError
     from mission_io.geodesy import parse_origin
     from mtusp.document import Plan, PlanDocumentError
@@ -117,9 +139,7 @@ def _missions(args):
         raise MissionFileError(f"plan {args.plan} failed its own check when it was made (verification.ok is "
                                "false: see its verification block); a rover would drive it into obstacles or miss "
                                "cells. Plan again, or --force to use it anyway")
-    frame = parse_origin(args.origin, args.bearing)
-    flavour = "ardupilot" if args.flavour == "auto" else args.flavour
-    return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
+    return plan, parse_origin(args.origin, args.bearing)
 
 
 def cmd_export(args) -> int:
@@ -151,7 +171,12 @@ def _key(args):
 def cmd_upload(args) -> int:
     from mission_io.upload_many import parse_vehicle, upload_fleet
 
+    if args.approach and not args.map:
+        raise CliError("--approach plans the approach on the plan's map: give --map MAP")
+    if (args.resolution or args.cell) and not args.map:
+        raise CliError("--resolution and --cell describe the plan's map: give --map MAP")
     missions = _missions(args)
+    nav = _nav_inputs(args.plan)
     targets = [parse_vehicle(v) for v in args.vehicle]
     skipped = [v for v in missions if v not in {t.vehicle_id for t in targets}]
     out_lock = threading.Lock()
@@ -166,6 +191,8 @@ def cmd_upload(args) -> int:
 
     def on_done(o) -> None:
         with out_lock:
+            if o.preflight:
+                print(o.preflight, flush=True)
             if o.nav is not None:
                 print(o.nav.summary(), flush=True)
             if o.ok:
@@ -183,7 +210,7 @@ def cmd_upload(args) -> int:
                             retries=args.retries, verify=not args.no_verify, start=args.start,
                             match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
                             progress=progress, on_done=on_done, keep_params=args.keep_params,
-                            **_nav_inputs(args.plan))
+                            preflight=_start_guard(args, nav), **nav)
     if skipped:
         print(f"not uploaded (no --vehicle given): {', '.join(skipped)}")
     failed = [v for v, o in outcomes.items() if not o.ok]
@@ -192,6 +219,33 @@ def cmd_upload(args) -> int:
               f"{', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _start_guard(args, nav: dict):
+    """The check of each rover's position against its plan's start (:mod:`mtusp.app.interlocks`)."""
+    from mission_io.navsettings import waypoint_radius_m
+    from mtusp.app.interlocks import StartGuard
+
+    plan, frame = _plan_and_frame(args)
+    radii = {v.id: waypoint_radius_m(nav["nav_model"], nav["min_leg_m"].get(v.id)) for v in plan.vehicles}
+    return StartGuard(plan, frame, radii, area=_plan_map(args, plan), tolerance_m=args.start_tolerance,
+                      require=args.start, approach=args.approach, speed_m_s=args.speed, dwell_s=args.dwell,
+                      timeout_s=args.heartbeat_timeout)
+
+
+def _plan_map(args, plan):
+    """``--map`` loaded as the plan was made on it (robot radius, cell), checked against the plan's grid."""
+    if not args.map:
+        return None
+    from mtusp.maps import load_map
+
+    area = load_map(args.map, resolution_m=args.resolution, robot_radius_m=plan.vehicle.robot_radius_m,
+                    cell_m=args.cell)
+    grid = plan.stats.grid if plan.stats is not None else None
+    if grid is not None and tuple(grid) != tuple(area.shape):
+        raise CliError(f"--map {args.map} is {area.shape[0]} x {area.shape[1]} cells as loaded, the plan was made "
+                       f"on {grid[0]} x {grid[1]}: not the plan's map, or give the plan's --resolution / --cell")
+    return area
 
 
 def _nav_inputs(plan_path: str) -> dict:

@@ -3,6 +3,7 @@
 import json
 
 from mtusp.app import main
+from tests.app.scenarios import write_scenario
 
 
 def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
@@ -24,7 +25,6 @@ def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
 
 def test_run_a_scenario_with_mock_rovers_started_apart(tmp_path, capsys):
     from fleet.mock import MockFleet, RoverSpec
-    from fleet.zconfig import free_tcp_port
     from mission_io.geodesy import GeoFrame
 
     frame = GeoFrame(47.397742, 8.545594, 488.0)
@@ -33,21 +33,7 @@ def test_run_a_scenario_with_mock_rovers_started_apart(tmp_path, capsys):
         lat, lon, alt = frame.to_wgs84(x, 0.5)
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=10.0))
     with MockFleet.spawn(specs) as fleet:
-        vehicles = "".join(f'[[vehicles]]\nid = "r{r.sysid}"\nurl = "{r.url}"\nsysid = {r.sysid}\n'
-                           for r in fleet.rovers)
-        sc = tmp_path / "s.toml"
-        sc.write_text(f"""map = "empty-32-32"
-[origin]
-lat_deg = 47.397742
-lon_deg = 8.545594
-alt_m = 488.0
-[planner]
-sensor_range_m = 10.0
-plan_seconds = 1.0
-run_timeout_s = 60.0
-[zenoh]
-listen = ["tcp/127.0.0.1:{free_tcp_port()}"]
-{vehicles}""")
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers)
         code = main(["run", str(sc), "--out-dir", str(tmp_path / "out"), "--no-mcap"])
     text = capsys.readouterr().out
     assert code == 0, text

@@ -83,7 +83,8 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
 
         # the second time the PX4 rover takes it, re-encoded without a home item, and starts
         rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
-                   "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start"])
+                   "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start",
+                   "--start-tolerance", "30"])  # the rover stands 18.8 m from its start (tests/app/test_interlocks.py)
         captured = capsys.readouterr()
         assert rc == 0, captured.err
         assert "ugv2 (system 2): 3 items uploaded, verified, started" in captured.out

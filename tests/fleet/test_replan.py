@@ -1,7 +1,10 @@
 import numpy as np
 
 import mtusp
-from fleet.replan import PlanRequest, make_plan, snap_start
+import pytest
+
+from fleet.errors import StartRefused
+from fleet.replan import PlanRequest, checked_starts, make_plan, snap_start, start_allowance_m
 
 
 def _area():
@@ -18,6 +21,23 @@ def test_snap_start_keeps_free_points_and_moves_others_to_the_nearest_free_centr
     assert area.free[r, c] and (x, y) == (5.5, 4.5)
     x, y = snap_start(area, -3.0, 1.0)       # off the map
     assert area.free[area.cell_of(x, y)] and x == 0.5
+
+
+def test_first_starts_outside_the_map_or_deep_in_an_obstacle_are_refused_naming_the_rover():
+    area = _area()
+    allowance = start_allowance_m(area)
+    assert allowance == 1.0  # two waypoint radii (0.25 m) are less than a cell here
+    starts = checked_starts(area, {"a": (1.2, 3.7), "b": (4.6, 4.5)}, allowance)  # b: 0.9 m into the wall
+    assert starts == {"a": (1.2, 3.7), "b": (5.5, 4.5)}
+    with pytest.raises(StartRefused) as err:
+        checked_starts(area, {"a": (1.2, 3.7), "far": (-1100.0, 3.0)}, allowance)
+    assert err.value.vehicles == ("far",)
+    assert "far stands outside the map (at (-1100.0, 3.0) m, 1100.0 m beyond its edge" in str(err.value)
+    assert "no rover was sent off" in str(err.value)
+    wide = np.ones((8, 10), dtype=bool)
+    wide[1:7, 2:8] = False
+    with pytest.raises(StartRefused, match="mid stands on an obstacle"):
+        checked_starts(mtusp.from_array(wide), {"mid": (5.0, 4.0)}, allowance)  # 2 m from free space
 
 
 def test_replan_covers_only_the_unseen_cells_from_the_survivors_with_a_warm_start():

@@ -1,0 +1,27 @@
+"""Scenario files for the tests of ``mtusp run``: mock rovers by URL on a bundled map."""
+
+from __future__ import annotations
+
+
+def write_scenario(path, rovers, *, map_name: str = "empty-32-32", run_timeout_s: float = 60.0,
+                   extra_planner: str = "", ids=None) -> str:
+    """A scenario TOML at ``path`` for ``rovers`` (``fleet.mock.MockRover``; ids ``ids`` or r<sysid>)."""
+    from fleet.zconfig import free_tcp_port
+
+    ids = ids or [f"r{r.sysid}" for r in rovers]
+    vehicles = "".join(f'[[vehicles]]\nid = "{vid}"\nurl = "{r.url}"\nsysid = {r.sysid}\n'
+                       for vid, r in zip(ids, rovers))
+    path.write_text(f"""map = "{map_name}"
+[origin]
+lat_deg = 47.397742
+lon_deg = 8.545594
+alt_m = 488.0
+[planner]
+sensor_range_m = 10.0
+plan_seconds = 1.0
+run_timeout_s = {run_timeout_s}
+{extra_planner}
+[zenoh]
+listen = ["tcp/127.0.0.1:{free_tcp_port()}"]
+{vehicles}""")
+    return str(path)

@@ -1,0 +1,151 @@
+"""Before any rover moves: where it stands is checked against the plan's start and the plan's map.
+
+Real mock rovers over UDP, the real ``mtusp`` dispatcher, the missions read back with pymavlink.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import fleet.mock as mock
+from mission_io.geodesy import GeoFrame
+from mission_io.link import MavLink
+from mission_io.protocol import download_mission
+from mtusp.app import main
+from mtusp.maps import from_array
+from mtusp.visibility import segment_free
+from tests.app.scenarios import write_scenario
+
+ORIGIN = "47.397742,8.545594,488"
+FRAME = GeoFrame(47.397742, 8.545594, 488.0, 90.0)
+
+
+def _walled_map(tmp_path) -> tuple[str, object]:
+    """20 x 20 cells of 1 m, a wall across y 9..10 from x 0 to 15 (row 0 is north), as a .npy map."""
+    free = np.ones((20, 20), dtype=bool)
+    free[10, :15] = False
+    path = tmp_path / "walled.npy"
+    np.save(path, free)
+    return str(path), from_array(free, 1.0)
+
+
+def _plan(tmp_path, waypoints) -> str:
+    length = sum(math.dist(a, b) for a, b in zip(waypoints, waypoints[1:]))
+    plan = {"vehicles": [{"id": "ugv1", "waypoints": waypoints, "surveillance": [1]}], "sensor_range": 10.0,
+            "alpha": 1.0, "objective": {"makespan": length, "total": length},
+            "stats": {"sets": 1, "seconds": 0.0, "iterations": 0, "seed": 1, "grid": [20, 20], "resolution": 1.0}}
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(plan))
+    return str(path)
+
+
+def _rover_at(x_m: float, y_m: float, **kw) -> mock.RoverSpec:
+    lat, lon, _ = FRAME.to_wgs84(x_m, y_m)
+    return mock.RoverSpec(sysid=1, home_lat_deg=float(lat), home_lon_deg=float(lon), upload_item_interval_ms=1, **kw)
+
+
+def _held(url: str):
+    with MavLink(url) as link:
+        return download_mission(link, 1, timeout_s=0.5)
+
+
+def _params(url: str, *names) -> dict:
+    from mission_io.params import VehicleParams
+
+    with MavLink(url) as link:
+        link.wait_heartbeat(1, 5.0)
+        return {n: v.value for n, v in VehicleParams(link, 1).read_many(list(names)).items()}
+
+
+def test_a_rover_far_from_its_start_is_refused_by_upload_start_and_nothing_changes(tmp_path, capsys):
+    plan = _plan(tmp_path, [[2.5, 2.5], [17.5, 2.5], [17.5, 5.5]])
+    with mock.MockFleet.spawn([_rover_at(2.5, 32.5)]) as fl:  # 30 m north of its start
+        url = fl.rovers[0].url
+        before = _params(url, "WP_SPEED", "WP_RADIUS")
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--start"])
+        err = capsys.readouterr().err
+        assert rc == 1
+        assert err.splitlines()[0] == ("mtusp upload: ugv1 stands 30.0 m from its plan's start (tolerance 2.00 m: "
+                                       "max(2 x waypoint radius 0.25 m, GPS error 2.00 m)); not started: drive it "
+                                       "there, or give --approach --map MAP")
+        assert len(_held(url).items) <= 1  # no mission (ArduPilot's home at most)
+        assert _params(url, "WP_SPEED", "WP_RADIUS") == before  # nothing was set on it
+        # within a tolerance given by hand it goes
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--start",
+                   "--start-tolerance", "31"])
+        out = capsys.readouterr().out
+        assert rc == 0 and "ugv1: at its start (30.00 m off, tolerance 31.00 m)" in out
+
+
+def test_approach_goes_round_the_wall_from_where_the_rover_stands(tmp_path, capsys):
+    map_path, area = _walled_map(tmp_path)
+    plan = _plan(tmp_path, [[2.5, 2.5], [12.5, 2.5], [12.5, 5.5]])
+    with mock.MockFleet.spawn([_rover_at(2.5, 17.5)]) as fl:  # behind the wall, 15 m from the start
+        url = fl.rovers[0].url
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--approach",
+                   "--map", map_path])
+        out = capsys.readouterr().out
+        assert rc == 0, out
+        assert "ugv1 stands 15.0 m from its plan's start" in out and "an approach of" in out
+        held = _held(url)
+    nav = [i for i in held.items[1:] if i.command == 16]
+    lat = np.array([i.x for i in nav]) * 1e-7
+    lon = np.array([i.y for i in nav]) * 1e-7
+    x, y = FRAME.from_wgs84(lat, lon)
+    pts = np.column_stack([x, y])
+    assert np.allclose(pts[0], (2.5, 17.5), atol=0.05)  # from where it stands
+    assert np.allclose(pts[-3:], [(2.5, 2.5), (12.5, 2.5), (12.5, 5.5)], atol=0.05)  # then its plan
+    assert all(segment_free(area, p, q) for p, q in zip(pts, pts[1:])), pts
+    assert pts[:, 0].max() >= 15.0  # round the wall's end
+
+
+@pytest.mark.parametrize("where, words", [((-1097.5, 2.5), "outside the map (at (-1097.5, 2.5) m, 1097.5 m beyond"),
+                                          ((5.5, 9.5), "on an obstacle (at (5.50, 9.50) m")])
+def test_upload_with_the_map_refuses_a_rover_outside_it_or_on_an_obstacle(tmp_path, capsys, where, words):
+    map_path, _ = _walled_map(tmp_path)
+    plan = _plan(tmp_path, [[2.5, 2.5], [12.5, 2.5]])
+    with mock.MockFleet.spawn([_rover_at(*where)]) as fl:
+        url = fl.rovers[0].url
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--map", map_path])
+        err = capsys.readouterr().err
+        assert rc == 1 and err.startswith(f"mtusp upload: ugv1 stands {words}") and "it gets no mission" in err
+        assert len(_held(url).items) <= 1
+
+
+def test_no_start_without_a_valid_fix(tmp_path, capsys):
+    plan = _plan(tmp_path, [[2.5, 2.5], [12.5, 2.5]])
+    with mock.MockFleet.spawn([_rover_at(2.5, 2.5, ekf_ready_s=600.0)]) as fl:
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={fl.rovers[0].url}", "--start",
+                   "--heartbeat-timeout", "2"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "ugv1: no valid position (GPS no fix (fix type 1; 3 or more needed))" in err
+
+
+@pytest.mark.parametrize("argv, message", [(["--approach"], "--approach plans the approach on the plan's map"),
+                                           (["--cell", "2"], "--resolution and --cell describe the plan's map"),
+                                           (["--map", "empty-32-32"], "--map empty-32-32 is 32 x 32 cells")])
+def test_approach_and_map_input_errors_are_one_line_exit_2(tmp_path, capsys, argv, message):
+    plan = _plan(tmp_path, [[2.5, 2.5], [12.5, 2.5]])
+    rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", "ugv1=udpout:127.0.0.1:9"] + argv)
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err, err
+
+
+def test_run_refuses_a_rover_outside_the_map_and_sends_nobody_off(tmp_path, capsys):
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    lat, lon, alt = frame.to_wgs84(-1100.0, 0.5)  # 1.1 km west of the map
+    spec = mock.RoverSpec(sysid=1, home_lat_deg=float(lat), home_lon_deg=float(lon), home_alt_m=float(alt),
+                          time_scale=10.0)
+    with mock.MockFleet.spawn([spec]) as fl:
+        r = fl.rovers[0]
+        sc = write_scenario(tmp_path / "s.toml", [r], ids=["ugv1"])
+        rc = main(["run", str(sc), "--out-dir", str(tmp_path / "out"), "--no-mcap"])
+        captured = capsys.readouterr()
+        assert rc == 1, captured.out
+        assert "holds plan" not in captured.out
+        assert captured.err.startswith("mtusp run: refused to start: ugv1 stands outside the map (at (-1100.0, 0.5) m")
+        assert len(_held(r.url).items) <= 1
