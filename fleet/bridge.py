@@ -458,7 +458,8 @@ def add_arguments(parser) -> None:
 
     parser.add_argument("--vehicle", required=True, metavar="ID", help="vehicle id, e.g. ugv1")
     parser.add_argument("--url", required=True,
-                        help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT or tcp:HOST:PORT")
+                        help="MAVLink URL: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT or a serial link "
+                             "(/dev/ttyUSB0, serial:/dev/ttyUSB0:57600, serial:///dev/ttyUSB0:57600)")
     parser.add_argument("--sysid", type=int, default=1, metavar="ID", help="the autopilot's MAVLink system id (default 1)")
     parser.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
     parser.add_argument("--bearing", type=float, default=90.0, metavar="DEG",

@@ -1,7 +1,7 @@
 """One MAVLink 2 connection shared by everything that talks to the vehicles behind it.
 
 :class:`MavLink` owns a pymavlink connection (``udpout:HOST:PORT``, ``udpin:HOST:PORT``,
-``tcp:HOST:PORT``), one reader thread that parses every datagram and hands each message
+``tcp:HOST:PORT``, ``serial:DEVICE:BAUD``), one reader thread that parses every datagram and hands each message
 to the subscribers of its source system, a send lock (pymavlink's packer keeps sequence
 numbers and signing timestamps, so one sender at a time), optional MAVLink 2 signing, and
 a GCS heartbeat (system 255, component 190 by default) once a second from the reader
@@ -24,6 +24,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 
 from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
+from mission_io.serialurl import is_serial, parse_serial  # noqa: E402
 
 __all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1", "normalize_url"]
 
@@ -70,14 +71,19 @@ _MAVSDK_SCHEMES = {"udpin://": "udpin:", "udpout://": "udpout:", "tcpout://": "t
 
 
 def normalize_url(url: str) -> str:
-    """A MAVLink URL as pymavlink spells it: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``.
+    """A MAVLink URL as pymavlink spells it: ``udpin:HOST:PORT``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``;
+    a serial link as ``serial:DEVICE:BAUD``.
 
     MAVSDK's spellings of the same endpoints are accepted too (``udpin://HOST:PORT``, the form
     ``mtusp mock-fleet`` prints as ``mavsdk_url``; ``udpout://``; ``tcpout://`` and ``tcp://``;
-    ``udp://:PORT`` listens, as in MAVSDK). Anything else is a :class:`LinkError` naming the forms.
+    ``udp://:PORT`` listens, as in MAVSDK; ``serial:///dev/ttyUSB0:57600``), and a serial device
+    as ``/dev/ttyUSB0[:BAUD]`` or ``serial:/dev/ttyUSB0[:BAUD]`` (:mod:`mission_io.serialurl`).
+    Anything else is a :class:`LinkError` naming the forms.
     """
     if not isinstance(url, str):
         raise LinkError(f"MAVLink URL {url!r} is not a string")
+    if is_serial(url):
+        return parse_serial(url).url
     for prefix, scheme in _MAVSDK_SCHEMES.items():
         if url.startswith(prefix):
             rest = url[len(prefix):]
@@ -91,12 +97,35 @@ def normalize_url(url: str) -> str:
 
 def _check_url(url: str) -> None:
     if not isinstance(url, str) or not url.startswith(_SCHEMES):
-        raise LinkError(f"MAVLink URL {url!r} is not udpout:HOST:PORT, udpin:HOST:PORT or tcp:HOST:PORT "
-                        "(MAVSDK's udpin://HOST:PORT, udpout://HOST:PORT, tcpout://HOST:PORT work too)")
+        raise LinkError(f"MAVLink URL {url!r} is not udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or "
+                        "serial:DEVICE[:BAUD] (MAVSDK's udpin://HOST:PORT, udpout://HOST:PORT, tcpout://HOST:PORT, "
+                        "serial:///dev/ttyUSB0:57600 and a bare /dev/ttyUSB0 work too)")
     rest = url.split(":", 1)[1]
     host, _, port = rest.rpartition(":")
     if not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise LinkError(f"MAVLink URL {url!r}: expected HOST:PORT after the scheme")
+
+
+def _open(url: str, source_system: int, source_component: int):
+    """The pymavlink connection of a normalised URL; a serial device that is absent or not ours is
+    :class:`NotReachedError` / :class:`LinkError` naming it."""
+    if url.startswith("serial:"):
+        ep = parse_serial(url)
+        if not os.path.exists(ep.device):
+            raise NotReachedError(f"serial device {ep.device} does not exist (is the radio or cable plugged in?)")
+        try:
+            return mavutil.mavlink_connection(ep.device, baud=ep.baud, source_system=source_system,
+                                              source_component=source_component, dialect="ardupilotmega",
+                                              robust_parsing=True)
+        except OSError as exc:  # pyserial's SerialException is an OSError
+            hint = " (add the user to the dialout group)" if getattr(exc, "errno", None) == 13 else ""
+            raise LinkError(f"cannot open serial device {ep.device}: {exc.strerror or exc}{hint}") from None
+    try:
+        return mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
+                                          dialect="ardupilotmega", robust_parsing=True, retries=1,
+                                          reconnect_delay=0.1)
+    except OSError as exc:
+        raise LinkError(f"cannot open {url}: {exc.strerror or exc}") from None
 
 
 class MavLink:
@@ -117,15 +146,11 @@ class MavLink:
                 socket.create_connection((host, int(port)), timeout=connect_timeout_s).close()
             except OSError as exc:
                 raise NotReachedError(f"cannot connect to {url}: {exc.strerror or exc}") from None
-        try:
-            self._conn = mavutil.mavlink_connection(
-                url, source_system=source_system, source_component=source_component,
-                dialect="ardupilotmega", robust_parsing=True, retries=1, reconnect_delay=0.1)
-        except OSError as exc:
-            raise LinkError(f"cannot open {url}: {exc.strerror or exc}") from None
+        self._conn = _open(url, source_system, source_component)
         self.mav = self._conn.mav
         self.mav.robust_parsing = True
         self._tcp = url.startswith("tcp:")
+        self._serial = url.startswith("serial:")
         self.signed = signing_key is not None
         if signing_key is not None:
             self._conn.setup_signing(bytes(signing_key), sign_outgoing=True)
@@ -305,10 +330,15 @@ class MavLink:
                     if not data:
                         log.warning("%s: connection closed by peer", self.url)
                         break
+                elif self._serial:
+                    data = conn.port.read(65536)  # timeout 0: what has arrived
                 else:
                     data = conn.recv()
             except OSError as exc:
                 if self._closed.is_set():
+                    break
+                if self._serial:  # pyserial: readable but no data is an unplugged device
+                    log.warning("%s: serial device gone: %s", self.url, exc)
                     break
                 log.debug("%s: recv: %s", self.url, exc)
                 continue

@@ -19,7 +19,12 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m fleet.mock", description=__doc__)
     parser.add_argument("--spec", action="append", required=True,
                         help="a RoverSpec as JSON; repeat to share the port between rovers")
-    parser.add_argument("--transport", choices=("udp", "tcp"), default="udp")
+    parser.add_argument("--transport", choices=("udp", "tcp", "serial"), default="udp",
+                        help="serial: see --serial")
+    parser.add_argument("--serial", metavar="DEVICE|pty", default=None,
+                        help="serve a serial line instead of a port: a device (e.g. one end of a socat pty pair) "
+                             "or 'pty' for a pseudo-terminal whose other end is printed on the ready line")
+    parser.add_argument("--baud", type=int, default=57600, help="serial baud rate (default 57600)")
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0, help="0: any free port (reported on the ready line)")
     parser.add_argument("--log-level", default="WARNING", metavar="LEVEL")
@@ -33,8 +38,11 @@ def main(argv: list[str] | None = None) -> int:
     key = bytes.fromhex(key_hex) if key_hex else None
     from fleet.mock.process import main as run
 
-    return run(specs, transport=args.transport, host=args.host, port=args.port, signing_key=key,
-               watch_parent=not args.no_watch_parent)
+    transport = "serial" if args.serial is not None else args.transport
+    if transport == "serial" and args.serial is None:
+        parser.error("--transport serial needs --serial DEVICE or --serial pty")
+    return run(specs, transport=transport, host=args.host, port=args.port, signing_key=key,
+               watch_parent=not args.no_watch_parent, serial_device=args.serial, baud=args.baud)
 
 
 if __name__ == "__main__":

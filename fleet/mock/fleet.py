@@ -26,6 +26,7 @@ log = logging.getLogger(__name__)
 
 HOST = "127.0.0.1"
 READY_TIMEOUT_S = 20.0
+SERIAL_BAUD = 57600
 
 
 @dataclass
@@ -33,6 +34,7 @@ class _Process:
     popen: subprocess.Popen
     port: int = 0
     stopped: bool = False
+    serial: str | None = None  # the device clients open, on a serial line
 
 
 @dataclass
@@ -49,13 +51,23 @@ class MockRover:
         return self.spec.sysid
 
     @property
+    def device(self) -> str | None:
+        """The serial device a client opens (a pty's other end); None on UDP and TCP."""
+        return self._proc.serial
+
+    @property
     def url(self) -> str:
-        """pymavlink connection string (``mavutil.mavlink_connection(url)``)."""
+        """pymavlink connection string (``mavutil.mavlink_connection(url)``; a serial line: the device
+        path, opened with ``baud=SERIAL_BAUD``)."""
+        if self.transport == "serial":
+            return str(self.device)
         return f"udpout:{HOST}:{self.port}" if self.transport == "udp" else f"tcp:{HOST}:{self.port}"
 
     @property
     def mavsdk_url(self) -> str:
         """MAVSDK 2.x+ connection URL (``Mavsdk.add_any_connection(url)``)."""
+        if self.transport == "serial":
+            return f"serial://{self.device}:{SERIAL_BAUD}"
         return f"udpout://{HOST}:{self.port}" if self.transport == "udp" else f"tcpout://{HOST}:{self.port}"
 
     @property
@@ -108,13 +120,14 @@ class MockFleet:
         """Start rovers and wait until all listen.
 
         ``base_port=None`` lets the OS pick free ports; otherwise rover ``i`` (or the
-        shared group) listens on ``base_port + i``. ``signing_key``: 32 bytes.
+        shared group) listens on ``base_port + i``. ``signing_key``: 32 bytes. ``transport="serial"``:
+        each process opens a pseudo-terminal at ``SERIAL_BAUD`` (``MockRover.device``).
         """
         specs = list(specs)
         if not specs:
             raise MockSpecError("spawn() needs at least one RoverSpec")
-        if transport not in ("udp", "tcp"):
-            raise MockSpecError(f"transport={transport!r} must be 'udp' or 'tcp'")
+        if transport not in ("udp", "tcp", "serial"):
+            raise MockSpecError(f"transport={transport!r} must be 'udp', 'tcp' or 'serial'")
         if signing_key is not None and len(signing_key) != 32:
             raise MockSpecError(f"signing_key must be 32 bytes, got {len(signing_key)}")
         sysids = [s.sysid for s in specs]
@@ -131,6 +144,8 @@ class MockFleet:
                 port = 0 if base_port is None else base_port + i
                 argv = [sys.executable, "-m", "fleet.mock", "--transport", transport, "--host", HOST,
                         "--port", str(port), "--log-level", log_level]
+                if transport == "serial":
+                    argv += ["--serial", "pty", "--baud", str(SERIAL_BAUD)]
                 for spec in group:
                     argv += ["--spec", spec.to_json()]
                 popen = subprocess.Popen(argv, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, env=env,
@@ -187,6 +202,7 @@ def _wait_ready(processes: list[_Process], timeout_s: float) -> None:
                 try:
                     info = json.loads(line)
                     proc.port = int(info["port"])
+                    proc.serial = info.get("serial")
                 except (ValueError, KeyError) as exc:
                     raise MockSpawnError(f"rover process {proc.popen.pid} said {line!r}") from exc
                 del pending[fd]

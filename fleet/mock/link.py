@@ -1,10 +1,12 @@
-"""The rover's end of the link: a UDP or TCP server on loopback, with faults.
+"""The rover's end of the link: a UDP or TCP server on loopback, or a serial line, with faults.
 
 UDP works like ArduPilot SITL's serial-over-UDP: the rover binds its port and
 replies to the addresses it has heard from (every peer heard in the last
 ``PEER_TIMEOUT_S``, so a bridge and a ground station can listen at once); it
 sends nothing until a client has sent it something. TCP is a server accepting
-any number of clients, each getting all output.
+any number of clients, each getting all output. Serial is one line (a device, or a pty the
+rover opens: :mod:`fleet.mock.serialport`): output goes out whether anyone listens or not, as
+an autopilot's telemetry port sends.
 
 Faults live here: message loss in each direction (seeded), one-way latency, and
 ``dropped`` (all output stops, input is ignored). With a signing key, incoming
@@ -23,6 +25,8 @@ from typing import Callable
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+from fleet.mock.serialport import SerialPort  # noqa: E402
 
 log = logging.getLogger(__name__)
 
@@ -52,9 +56,11 @@ class Link:
 
     def __init__(self, *, transport: str, host: str, port: int, on_message: Callable[[object], None],
                  loss: float = 0.0, loss_seed: int = 0, latency_ms: float = 0.0,
-                 signing_key: bytes | None = None) -> None:
-        if transport not in ("udp", "tcp"):
-            raise ValueError(f"transport={transport!r} must be 'udp' or 'tcp'")
+                 signing_key: bytes | None = None, serial_device: str | None = None, baud: int = 57600) -> None:
+        if transport not in ("udp", "tcp", "serial"):
+            raise ValueError(f"transport={transport!r} must be 'udp', 'tcp' or 'serial'")
+        if (transport == "serial") != (serial_device is not None):
+            raise ValueError("a serial link needs serial_device (a device path or 'pty'), and only it")
         self.transport_kind = transport
         self.host = host
         self.port = port
@@ -70,6 +76,9 @@ class Link:
         self._udp_peers: dict[tuple, tuple[float, object]] = {}  # addr -> (last heard, parser)
         self._tcp_server: asyncio.base_events.Server | None = None
         self._tcp_clients: dict[asyncio.Transport, object] = {}
+        self._serial = SerialPort(serial_device, baud) if serial_device is not None else None
+        self._serial_parser = None
+        self.serial_path: str | None = None     # what clients open (the pty's other end)
 
     # ------------------------------------------------------------------ set-up
     def new_parser(self) -> "mavlink.MAVLink":
@@ -81,7 +90,12 @@ class Link:
     async def start(self) -> int:
         """Bind and listen; returns the port actually bound."""
         self._loop = asyncio.get_running_loop()
-        if self.transport_kind == "udp":
+        if self._serial is not None:
+            self.serial_path = self._serial.open()
+            self._serial_parser = self.new_parser()
+            self._loop.add_reader(self._serial.fd, self._serial_readable)
+            self.port = 0
+        elif self.transport_kind == "udp":
             transport, _ = await self._loop.create_datagram_endpoint(
                 lambda: _UdpProtocol(self), local_addr=(self.host, self.port))
             self._udp = transport
@@ -93,6 +107,10 @@ class Link:
         return self.port
 
     def close(self) -> None:
+        if self._serial is not None and self._serial.fd is not None:
+            if self._loop is not None:
+                self._loop.remove_reader(self._serial.fd)
+            self._serial.close()
         if self._udp is not None:
             self._udp.close()
         if self._tcp_server is not None:
@@ -124,6 +142,16 @@ class Link:
         if not self.dropped:
             self._on_message(msg)
 
+    def _serial_readable(self) -> None:
+        data = self._serial.read()
+        if data:
+            self._parse(self._serial_parser, data)
+            return
+        # readable without data: the far end hung up; look again in a while instead of spinning
+        self._loop.remove_reader(self._serial.fd)
+        self._loop.call_later(0.5, lambda: self._serial.fd is not None and self._loop.add_reader(
+            self._serial.fd, self._serial_readable))
+
     def datagram(self, data: bytes, addr) -> None:
         now = time.monotonic()
         entry = self._udp_peers.get(addr)
@@ -149,7 +177,10 @@ class Link:
     def _transmit(self, buf: bytes) -> None:
         if self.dropped:
             return
-        if self._udp is not None:
+        if self._serial is not None:
+            if self._serial.fd is not None:
+                self._serial.write(buf)
+        elif self._udp is not None:
             now = time.monotonic()
             latest = max(self._udp_peers.values(), key=lambda e: e[0], default=None)
             for addr, (heard, _) in list(self._udp_peers.items()):
@@ -161,7 +192,7 @@ class Link:
                     client.write(buf)
 
     def has_peer(self) -> bool:
-        return bool(self._udp_peers) or bool(self._tcp_clients)
+        return bool(self._udp_peers) or bool(self._tcp_clients) or self._serial is not None
 
 
 class _UdpProtocol(asyncio.DatagramProtocol):

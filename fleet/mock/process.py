@@ -4,7 +4,8 @@ The loop sleeps until the earliest deadline any rover reported (next stream
 message, upload re-request) or until a message arrives, so idle rovers cost
 almost nothing. Signals: SIGTERM/SIGINT stop cleanly; SIGUSR1 drops every rover
 (output stops, input ignored, simulation frozen), SIGUSR2 brings them back.
-When ready, one JSON line goes to stdout: ``{"ready": true, "port": P, "pid": ..., "sysids": [...]}``.
+When ready, one JSON line goes to stdout: ``{"ready": true, "port": P, "pid": ..., "sysids": [...]}``
+(on a serial line also ``"serial": PATH``, the device clients open: the pty's other end).
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ class RoverGroup:
     """
 
     def __init__(self, specs: list[RoverSpec], *, transport: str, host: str, port: int,
-                 signing_key: bytes | None) -> None:
+                 signing_key: bytes | None, serial_device: str | None = None, baud: int = 57600) -> None:
         if not specs:
             raise MockSpecError("a rover process needs at least one RoverSpec")
         sysids = [s.sysid for s in specs]
@@ -57,7 +58,7 @@ class RoverGroup:
                 raise MockSpecError("rovers sharing a port must share loss and latency_ms")
         self.link = Link(transport=transport, host=host, port=port, on_message=self._on_message,
                          loss=first.loss, loss_seed=first.loss_seed, latency_ms=first.latency_ms,
-                         signing_key=signing_key)
+                         signing_key=signing_key, serial_device=serial_device, baud=baud)
         self.start_s = time.monotonic()
         self.rovers: dict[int, Rover] = {}
         self.sinks: dict[int, _RoverSink] = {}
@@ -132,6 +133,8 @@ class RoverGroup:
                 pass
         if ready_stream is not None:
             line = {"ready": True, "port": port, "pid": os.getpid(), "sysids": sorted(self.rovers)}
+            if self.link.serial_path is not None:
+                line["serial"] = self.link.serial_path
             ready_stream.write(json.dumps(line) + "\n")
             ready_stream.flush()
         try:
@@ -168,18 +171,20 @@ class RoverGroup:
 
 
 def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signing_key: bytes | None,
-         watch_parent: bool = True) -> int:
+         watch_parent: bool = True, serial_device: str | None = None, baud: int = 57600) -> int:
     """Serve until a signal stops it or (``watch_parent``) the parent process goes away, so no
     rover outlives a crashed test. (Not PR_SET_PDEATHSIG: that fires when the *thread* that
     started the process ends.)"""
-    group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key)
+    group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key,
+                       serial_device=serial_device, baud=baud)
     if watch_parent:
         group.parent_pid = os.getppid()
     try:
         asyncio.run(group.run(sys.stdout, handle_signals=True))
-    except OSError as exc:  # a busy or forbidden port: one line, not a traceback
+    except (OSError, ValueError) as exc:  # a busy or forbidden port, a bad device: one line, not a traceback
         ids = ", ".join(str(s.sysid) for s in specs)
-        print(f"mock rover (system {ids}): cannot listen on {transport} {host}:{port}: {exc.strerror or exc}",
+        where = f"serial {serial_device}" if serial_device is not None else f"{transport} {host}:{port}"
+        print(f"mock rover (system {ids}): cannot listen on {where}: {getattr(exc, 'strerror', None) or exc}",
               file=sys.stderr, flush=True)
         return 2
     return 0

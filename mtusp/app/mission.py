@@ -77,7 +77,9 @@ def register(subparsers) -> None:
                                           "at once. Exit 1 if any vehicle did not take its mission.")
     conversion_options(p, "auto")
     p.add_argument("--vehicle", action="append", required=True, metavar="ID=URL[#SYSID]",
-                   help="a plan vehicle and its MAVLink URL (udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT); "
+                   help="a plan vehicle and its MAVLink URL (udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, or a serial "
+                        "link: /dev/ttyUSB0, serial:/dev/ttyUSB0:57600, serial:///dev/ttyUSB0:57600; 57600 baud "
+                        "unless given); "
                         "repeat per vehicle; #SYSID when several share a URL")
     link_options(p)
     p.add_argument("--no-verify", action="store_true", help="do not read the mission back")
@@ -103,7 +105,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
                               description="Download the mission of one vehicle.")
     p.add_argument("--vehicle", required=True, action=_Once, metavar="ID=URL[#SYSID]",
-                   help="vehicle id and MAVLink URL (one vehicle)")
+                   help="vehicle id and MAVLink URL (one vehicle; serial links as for upload)")
     p.add_argument("--out", required=True, metavar="FILE",
                    help="output file; .plan is QGC JSON, anything else QGC WPL 110")
     p.add_argument("--format", choices=sorted(FORMATS), default=None, help="override the format the suffix implies")

@@ -39,6 +39,9 @@ def register(subparsers) -> None:
                    help="MAVLink 2 signing key: 32 raw bytes, 64 hex digits, or a passphrase (SHA-256)")
     p.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot")
     p.add_argument("--tcp", action="store_true", help="TCP servers instead of UDP")
+    p.add_argument("--serial", action="store_true",
+                   help="each rover on a serial line of its own: a pseudo-terminal whose device (/dev/pts/N, 57600 "
+                        "baud) is printed as its url, as a telemetry radio or USB cable would be")
     p.add_argument("--shared-port", action="store_true", help="all rovers on one port, in one process")
     p.add_argument("--sysid-base", type=int, default=1, metavar="ID", help="system id of the first rover")
     p.add_argument("--acceptance-radius-m", type=float, default=None, metavar="M",
@@ -94,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
             battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
             upload_commit=args.upload_commit, upload_item_interval_ms=args.upload_item_ms,
             ekf_ready_s=args.ekf_ready_s, loss_seed=i))
-    fleet = MockFleet.spawn(specs, transport="tcp" if args.tcp else "udp", shared_port=args.shared_port,
+    transport = "serial" if args.serial else ("tcp" if args.tcp else "udp")
+    fleet = MockFleet.spawn(specs, transport=transport, shared_port=args.shared_port,
                             signing_key=key, base_port=args.base_port or None, log_level=args.log_level)
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:

@@ -102,7 +102,9 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
 
 @pytest.mark.parametrize("argv, message", [
     (["--vehicle", "ugv1"], "is not ID=URL"),
-    (["--vehicle", "ugv1=serial:/dev/ttyS0"], "is not udpout:HOST:PORT"),
+    (["--vehicle", "ugv1=http://127.0.0.1:9"], "is not udpout:HOST:PORT"),
+    (["--vehicle", "ugv1=serial:ttyS0"], "expected a device path such as /dev/ttyUSB0"),
+    (["--vehicle", "ugv1=/dev/ttyUSB0:12345"], "baud rate 12345 is not one of"),
     (["--vehicle", "ugv9=udpout:127.0.0.1:9"], "no mission in the plan for vehicle(s) ugv9"),
     (["--vehicle", "ugv1=udpout:127.0.0.1:9", "--vehicle", "ugv2=udpout:127.0.0.1:9"], "#SYSID"),
 ])
@@ -149,6 +151,65 @@ def test_negative_timeouts_are_refused(flag, capsys):
         main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle",
               "ugv1=udpout:127.0.0.1:9", flag, "-1"])
     assert exc.value.code == 2 and flag in capsys.readouterr().err
+
+
+def _pymavlink_download(device: str, sysid: int) -> list:
+    """The mission on the rover at ``device``, read by pymavlink alone (MISSION_REQUEST_INT)."""
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(device, baud=57600, source_system=246, dialect="ardupilotmega")
+    try:
+        conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+        conn.mav.mission_request_list_send(sysid, 1, 0)
+        count = conn.recv_match(type="MISSION_COUNT", blocking=True, timeout=5)
+        assert count is not None, "no MISSION_COUNT over the serial line"
+        items = []
+        for seq in range(count.count):
+            conn.mav.mission_request_int_send(sysid, 1, seq, 0)
+            item = None
+            while item is None or item.seq != seq:
+                item = conn.recv_match(type="MISSION_ITEM_INT", blocking=True, timeout=5)
+                assert item is not None, f"no item {seq}"
+            items.append(item)
+        conn.mav.mission_ack_send(sysid, 1, 0, 0)
+        return items
+    finally:
+        conn.close()
+
+
+@pytest.mark.parametrize("spell", ["{dev}", "serial:{dev}:57600", "serial://{dev}:57600"],
+                         ids=["bare-device", "serial-colon", "mavsdk"])
+def test_upload_and_download_over_serial_lines(spell, tmp_path, capsys):
+    """Two mock rovers on pseudo-terminals (what a telemetry radio or a USB cable looks like):
+    mtusp upload in each spelling, read back through pymavlink, mtusp download."""
+    import fleet.mock as mock
+
+    specs = [mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456),
+             mock.RoverSpec(sysid=2, home_lat_deg=47.3977, home_lon_deg=8.5456)]
+    plan_path = "tests/data/mission_plan_small.json"
+    with mock.MockFleet.spawn(specs, transport="serial") as fleet:
+        r1, r2 = fleet.rovers
+        rc = main(["upload", plan_path, "--origin", ORIGIN, "--bearing", "30",
+                   "--vehicle", "ugv1=" + spell.format(dev=r1.device), "--vehicle", "ugv2=" + spell.format(dev=r2.device)])
+        captured = capsys.readouterr()
+        assert rc == 0, captured.err
+        assert "ugv1 (system 1): 5 items uploaded, verified" in captured.out
+        assert "ugv2 (system 2): 4 items uploaded, verified" in captured.out
+        expected = plan_to_missions(Plan.from_json(json.loads(open(plan_path).read())), FRAME)["ugv2"]
+        back = _pymavlink_download(r2.device, 2)
+        assert [(i.x, i.y) for i in back[1:]] == [(i.x, i.y) for i in expected.items[1:]]
+        out = tmp_path / "ugv1.plan"
+        rc = main(["download", "--vehicle", "ugv1=" + spell.format(dev=r1.device), "--out", str(out)])
+        assert rc == 0 and "ugv1 (system 1): 5 items (ardupilot)" in capsys.readouterr().out
+        assert read_qgc_plan(out).positions_deg() == plan_to_missions(
+            Plan.from_json(json.loads(open(plan_path).read())), FRAME)["ugv1"].positions_deg()
+
+
+def test_a_serial_device_that_is_absent_is_not_reached(capsys):
+    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN,
+               "--vehicle", "ugv1=/dev/ttyUSB_absent", "--vehicle", "ugv2=serial:///dev/ttyUSB_absent2:57600"])
+    err = capsys.readouterr().err
+    assert rc == 1 and "serial device /dev/ttyUSB_absent does not exist" in err, err
 
 
 def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(capsys):

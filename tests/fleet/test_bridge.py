@@ -99,6 +99,34 @@ def test_status_rate_fields_token_and_heartbeat_loss(rig):
     assert watch.wait(lambda: any(put and t > t1 for t, put in watch.alive), 20)
 
 
+def test_a_bridge_over_a_serial_line_publishes_status_and_uploads(tmp_path):
+    """The rover on a pseudo-terminal (a telemetry radio's view), the bridge given ``serial:DEVICE:BAUD``."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    try:
+        with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                        time_scale=3.0)], transport="serial") as fleet:
+            url = f"serial:{fleet.rovers[0].device}:57600"
+            cfg = BridgeConfig("ugv7", url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                               zenoh=ZenohSettings(connect=(endpoint,)))
+            watch = Watch(session, "ugv7")
+            bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+            try:
+                assert watch.wait(lambda: watch.statuses and watch.last().has_position
+                                  and watch.last().gps_fix_type == 6, 20), "no status over the serial line"
+                a = Assignment("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0)
+                replies = list(session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0))
+                reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+                assert reply.ok and reply.items == 3, reply
+            finally:
+                bridge.close()
+    finally:
+        session.close()
+
+
 @pytest.mark.parametrize("rig", ["ardupilot", "px4"], indirect=True)
 def test_assignment_is_uploaded_verified_started_and_replied(rig):
     from mission_io import MavLink

@@ -107,3 +107,15 @@ def test_a_bad_vehicle_url_is_refused_when_the_scenario_is_read(tmp_path):
         load_scenario(p)
     p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin://0.0.0.0:14550"\n')
     assert load_scenario(p).vehicles[0].url == "udpin:0.0.0.0:14550"  # MAVSDK's spelling, normalised
+
+
+@pytest.mark.parametrize("url, normal", [("/dev/ttyUSB0", "serial:/dev/ttyUSB0:57600"),
+                                         ("serial:/dev/ttyACM0:115200", "serial:/dev/ttyACM0:115200"),
+                                         ("serial:///dev/ttyUSB1:57600", "serial:/dev/ttyUSB1:57600")])
+def test_serial_vehicle_urls_are_accepted_and_normalised(tmp_path, url, normal):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + f'[[vehicles]]\nid = "ugv1"\nurl = "{url}"\n')
+    assert load_scenario(p).vehicles[0].url == normal
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "serial:/dev/ttyUSB0:1234"\n')
+    with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.url: serial link .*baud rate 1234"):
+        load_scenario(p)

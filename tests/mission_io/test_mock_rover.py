@@ -203,7 +203,9 @@ def test_links_refuse_bad_urls_and_closed_ports():
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     with pytest.raises(LinkError, match="is not udpout"):
-        MavLink("serial:/dev/ttyUSB0")
+        MavLink("ws://127.0.0.1:80")
+    with pytest.raises(LinkError, match="does not exist"):  # a serial link is accepted, its device absent
+        MavLink("serial:/dev/ttyUSB_absent")
     with pytest.raises(LinkError, match="HOST:PORT"):
         MavLink("udpout:127.0.0.1")
     with pytest.raises(LinkError, match="cannot connect"):

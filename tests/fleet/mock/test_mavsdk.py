@@ -130,3 +130,19 @@ def test_mavsdk_over_tcp(mavsdk_kit, run_async):
     with MockFleet.spawn([RoverSpec(sysid=9, home_lat_deg=LAT, home_lon_deg=LON)], transport="tcp") as fleet:
         assert fleet.rovers[0].mavsdk_url.startswith("tcpout://")
         run_async(scenario(fleet.rovers[0].mavsdk_url), timeout=60)
+
+
+def test_mavsdk_over_a_serial_line(mavsdk_kit, run_async):
+    """The mock on a pseudo-terminal, MAVSDK on its other end with MAVSDK's own spelling
+    ``serial:///dev/pts/N:57600``: upload and read back."""
+    async def scenario(url):
+        async with mavsdk_kit.session(url) as m:
+            system = (await mavsdk_kit.systems(m, [9], timeout=20))[9]
+            raw = MissionRawAsync(system)
+            await raw.upload_mission(_mission(10))
+            assert len(await raw.download_mission()) == 10
+
+    with MockFleet.spawn([RoverSpec(sysid=9, home_lat_deg=LAT, home_lon_deg=LON)], transport="serial") as fleet:
+        rover = fleet.rovers[0]
+        assert rover.device.startswith("/dev/") and rover.mavsdk_url == f"serial://{rover.device}:57600"
+        run_async(scenario(rover.mavsdk_url), timeout=60)

@@ -1,0 +1,40 @@
+"""Serial link spellings: what is accepted, what each becomes, what is refused and why."""
+
+import pytest
+
+from mission_io.errors import LinkError, NotReachedError
+from mission_io.link import MavLink, normalize_url
+from mission_io.serialurl import SerialEndpoint, parse_serial
+
+
+@pytest.mark.parametrize("url, normal", [
+    ("/dev/ttyUSB0", "serial:/dev/ttyUSB0:57600"),
+    ("/dev/ttyUSB0:115200", "serial:/dev/ttyUSB0:115200"),
+    ("/dev/ttyUSB0,921600", "serial:/dev/ttyUSB0:921600"),               # pymavlink's own spelling
+    ("serial:/dev/ttyACM0", "serial:/dev/ttyACM0:57600"),
+    ("serial:/dev/ttyACM0:57600", "serial:/dev/ttyACM0:57600"),
+    ("serial:///dev/ttyUSB0:57600", "serial:/dev/ttyUSB0:57600"),        # MAVSDK's
+    ("serial:///dev/serial/by-id/usb-3DR_Radio-if00:57600", "serial:/dev/serial/by-id/usb-3DR_Radio-if00:57600"),
+])
+def test_serial_spellings_become_one(url, normal):
+    assert normalize_url(url) == normal
+    assert normalize_url(normal) == normal
+
+
+@pytest.mark.parametrize("url, message", [
+    ("serial:", "expected a device path"),
+    ("serial:ttyUSB0", "expected a device path"),
+    ("serial:///dev/", "expected a device path"),
+    ("/dev/ttyUSB0:12345", "baud rate 12345 is not one of"),
+])
+def test_bad_serial_spellings_name_the_fault(url, message):
+    with pytest.raises(LinkError, match=message):
+        normalize_url(url)
+
+
+def test_mavsdk_spelling_round_trips_and_an_absent_device_is_not_reached():
+    ep = parse_serial("/dev/ttyUSB3")
+    assert ep == SerialEndpoint("/dev/ttyUSB3", 57600) and ep.mavsdk_url == "serial:///dev/ttyUSB3:57600"
+    assert parse_serial(ep.mavsdk_url) == ep
+    with pytest.raises(NotReachedError, match="serial device /dev/ttyUSB_none does not exist"):
+        MavLink("/dev/ttyUSB_none")
