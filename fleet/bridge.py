@@ -100,6 +100,7 @@ class _State:
         self.waypoint_reached = -1
         self.finished = False
         self.mission_items = 0              # items of plan_version the rover holds (fewer while the rest goes up)
+        self.held = None                    # mission_io.pause.HoldMethod while the coordinator holds it
 
 
 class VehicleBridge:
@@ -121,6 +122,7 @@ class VehicleBridge:
         self._held: tuple[bytes, AssignmentReply] | None = None  # the assignment held now, as sent, and its reply
         self._nav_key = None  # (model, waypoint radius) last applied: a replan does not read them again
         self.nav_reports: list = []  # mission_io.navsettings.NavReport, one per application
+        self._pause_command = True  # try MAV_CMD_DO_PAUSE_CONTINUE until the autopilot refuses it
 
     # -- life cycle ---------------------------------------------------------------------
     def stop(self) -> None:
@@ -247,7 +249,8 @@ class VehicleBridge:
                 vehicle=self.config.vehicle, sysid=self.config.sysid, time_ns=time.time_ns(),
                 plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
                 mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
-                heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(), **st.fields,
+                heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(),
+                held=st.held is not None, **st.fields,
             )
 
     # -- missions -----------------------------------------------------------------------
@@ -329,6 +332,8 @@ class VehicleBridge:
             st.finished = False
             st.mission_items = len(head.items)
             st.fields.pop("mission_item_reached", None)
+            if a.start or held:
+                st.held = None  # started: no longer held
         started = False
         if a.start or held:  # a rover held for the replacement drives on, from item 1
             start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
@@ -387,26 +392,55 @@ class VehicleBridge:
                           flavour=cfg.flavour, first_item=first)
 
     def _command(self, query) -> None:
-        """A :class:`fleet.commands.SkipCommand`: make the mission item of its waypoint current."""
-        from fleet.commands import CommandReply, SkipCommand
+        """A :class:`fleet.commands.SkipCommand` (make the mission item of its waypoint current) or a
+        :class:`fleet.commands.HoldCommand` (hold the rover / let it drive on)."""
+        from fleet.commands import CommandReply, HoldCommand, command_from_json
         from mission_io.protocol import set_current_item
 
         cfg = self.config
         try:
-            cmd = SkipCommand.from_json(query.payload.to_bytes() if query.payload is not None else b"")
-            with self._state.lock:
-                version = self._state.plan_version
-                seq = next((s for s, k in self._state.waypoint_of_seq.items() if k == cmd.to_waypoint), None)
-            if cmd.vehicle != cfg.vehicle or cmd.plan_version != version or seq is None:
-                raise FleetError(f"cannot skip {cfg.vehicle} to waypoint {cmd.to_waypoint} of plan v{cmd.plan_version}"
-                                 f" (the rover holds plan v{version})")
-            set_current_item(self._link, cfg.sysid, seq, timeout_s=cfg.upload_timeout_s, retries=3,
-                             vehicle=cfg.vehicle)
-            log.info("%s: skipped to waypoint %d (item %d)", cfg.vehicle, cmd.to_waypoint, seq)
-            reply = CommandReply(vehicle=cfg.vehicle, ok=True, seq=seq)
+            cmd = command_from_json(query.payload.to_bytes() if query.payload is not None else b"")
+            if cmd.vehicle != cfg.vehicle:
+                raise FleetError(f"command for {cmd.vehicle!r} sent to bridge {cfg.vehicle!r}")
+            if isinstance(cmd, HoldCommand):
+                reply = CommandReply(vehicle=cfg.vehicle, ok=True, method=self._hold(cmd))
+            else:
+                with self._state.lock:
+                    version = self._state.plan_version
+                    seq = next((s for s, k in self._state.waypoint_of_seq.items() if k == cmd.to_waypoint), None)
+                if cmd.plan_version != version or seq is None:
+                    raise FleetError(f"cannot skip {cfg.vehicle} to waypoint {cmd.to_waypoint} of plan "
+                                     f"v{cmd.plan_version} (the rover holds plan v{version})")
+                set_current_item(self._link, cfg.sysid, seq, timeout_s=cfg.upload_timeout_s, retries=3,
+                                 vehicle=cfg.vehicle)
+                log.info("%s: skipped to waypoint %d (item %d)", cfg.vehicle, cmd.to_waypoint, seq)
+                reply = CommandReply(vehicle=cfg.vehicle, ok=True, seq=seq)
         except Exception as exc:  # any failure goes back to the coordinator, named
             reply = CommandReply(vehicle=cfg.vehicle, ok=False, error=f"{type(exc).__name__}: {exc}")
         self._reply(query, reply)
+
+    def _hold(self, cmd) -> str:
+        """Hold or resume (:mod:`mission_io.pause`); how it was done. A rover that refused the pause
+        command once is held by its mode from then on; a resume of a rover not held does nothing."""
+        from fleet.commands import HoldAction
+        from mission_io.pause import HoldMethod, pause_vehicle, resume_vehicle
+
+        cfg = self.config
+        step = dict(timeout_s=cfg.upload_timeout_s, retries=3, vehicle=cfg.vehicle, flavour=cfg.flavour)
+        with self._state.lock:
+            held = self._state.held
+        if cmd.action == HoldAction.HOLD:
+            method = held or pause_vehicle(self._link, cfg.sysid, try_pause_command=self._pause_command, **step)
+            self._pause_command = method == HoldMethod.PAUSE_COMMAND
+            log.info("%s: held (%s) %s", cfg.vehicle, method.value, cmd.reason)
+        elif held is None:
+            return ""
+        else:
+            method = resume_vehicle(self._link, cfg.sysid, held, **step)
+            log.info("%s: resumed (%s)", cfg.vehicle, method.value)
+        with self._state.lock:
+            self._state.held = method if cmd.action == HoldAction.HOLD else None
+        return method.value
 
     def _apply_nav(self, a: Assignment) -> None:
         """Set the rover's navigation parameters for the plans' vehicle model (once per model and

@@ -1,13 +1,19 @@
 """Commands for one rover now, beside its mission: the coordinator asks, the bridge acts and replies.
 
-One command so far, :class:`SkipCommand`: make the rover drive on to waypoint ``to_waypoint``
-of its mission of plan ``plan_version`` (``MAV_CMD_DO_SET_MISSION_CURRENT`` on the mission
-item of that waypoint), the recovery of a stalled rover (:mod:`fleet.progress`). It travels as
-a Zenoh query on ``mtusp/fleet/<v>/command``; the bridge answers with a :class:`CommandReply`.
+- :class:`SkipCommand`: make the rover drive on to waypoint ``to_waypoint`` of its mission of
+  plan ``plan_version`` (``MAV_CMD_DO_SET_MISSION_CURRENT`` on the mission item of that
+  waypoint), the recovery of a stalled rover (:mod:`fleet.progress`);
+- :class:`HoldCommand`: hold the rover where it stands (``action`` ``hold``) or let it drive on
+  with its mission (``resume``), the live separation of :mod:`fleet.livesep`; the bridge does
+  it with :mod:`mission_io.pause` and says how (``method``).
+
+Each travels as a Zenoh query on ``mtusp/fleet/<v>/command`` (:func:`command_from_json` tells
+them apart by ``action``); the bridge answers with a :class:`CommandReply`.
 """
 
 from __future__ import annotations
 
+import enum
 import json
 import logging
 import time
@@ -47,14 +53,55 @@ class SkipCommand:
             raise RecordError(f"SkipCommand payload: {exc}") from None
 
 
+class HoldAction(str, enum.Enum):
+    HOLD = "hold"
+    RESUME = "resume"
+
+
+@dataclass(frozen=True, kw_only=True)
+class HoldCommand:
+    """Hold the rover where it stands, its mission kept (``hold``), or let it drive on (``resume``)."""
+
+    vehicle: str
+    action: HoldAction
+    reason: str = ""
+
+    def __post_init__(self) -> None:
+        try:
+            object.__setattr__(self, "action", HoldAction(self.action))
+        except ValueError:
+            raise RecordError(f"hold command action {self.action!r} must be 'hold' or 'resume'") from None
+
+    def to_json(self) -> bytes:
+        return json.dumps({"vehicle": self.vehicle, "action": self.action.value, "reason": self.reason},
+                          separators=(",", ":")).encode()
+
+
+def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand:
+    """The command of a ``mtusp/fleet/<v>/command`` payload, told apart by its ``action``."""
+    if not isinstance(payload, dict):
+        try:
+            payload = json.loads(payload)
+        except (TypeError, ValueError) as exc:
+            raise RecordError(f"command payload is not JSON: {exc}") from None
+    if isinstance(payload, dict) and payload.get("action") in {a.value for a in HoldAction}:
+        try:
+            return HoldCommand(**_decode(HoldCommand, payload))
+        except TypeError as exc:
+            raise RecordError(f"HoldCommand payload: {exc}") from None
+    return SkipCommand.from_json(payload)
+
+
 @dataclass(frozen=True, kw_only=True)
 class CommandReply:
-    """The bridge's answer: done (``seq``: the mission item made current) or why not."""
+    """The bridge's answer: done (``seq``: the mission item made current by a skip; ``method``: how a
+    hold or resume was done, a :class:`mission_io.pause.HoldMethod` value) or why not."""
 
     vehicle: str
     ok: bool
     seq: int = -1
     error: str = ""
+    method: str = ""
     time_ns: int = field(default_factory=time.time_ns)
 
     def to_json(self) -> bytes:
@@ -69,7 +116,7 @@ class CommandReply:
             raise RecordError(f"CommandReply payload: {exc}") from None
 
 
-def send_command(session, command: SkipCommand, *, timeout_s: float) -> CommandReply:
+def send_command(session, command: SkipCommand | HoldCommand, *, timeout_s: float) -> CommandReply:
     """Send ``command`` to its vehicle's bridge over ``session`` and wait for the reply (at most
     ``timeout_s``); a missing or garbled reply is a failed :class:`CommandReply` saying why."""
     if session is None:

@@ -50,7 +50,8 @@ class VehicleStatus:
     is within the bridge's timeout; ``gps_fix_type`` is MAVLink's GPS_FIX_TYPE (0 no GPS,
     1 no fix, 3 3D, 6 RTK fixed; :mod:`fleet.telemetry`), ``gps_satellites`` the satellites
     visible, ``gps_h_acc_m`` the receiver's horizontal accuracy, ``ekf_flags`` the
-    EKF_STATUS_REPORT flags (ArduPilot only). None: not reported (yet).
+    EKF_STATUS_REPORT flags (ArduPilot only). None: not reported (yet). ``held``: the
+    coordinator holds it for another rover (live separation), a wait that is not a stall.
     """
 
     vehicle: str
@@ -80,6 +81,8 @@ class VehicleStatus:
     gps_satellites: int | None = None
     gps_h_acc_m: float | None = None
     ekf_flags: int | None = None
+    held: bool = False
+    """Held by the coordinator (a :class:`fleet.commands.HoldCommand`) and not let go since."""
 
     @property
     def has_position(self) -> bool:

@@ -266,3 +266,37 @@ def test_the_bridge_command_line_round_trips_its_config():
         assert (back.vehicle, back.url, back.sysid, back.keep_params) == ("ugv3", cfg.url, 3, True)
         assert (back.origin_lat_deg, back.origin_lon_deg, back.bearing_deg) == (-35.25, 149.5, 45.0)
         assert back.vehicle_model == cfg.vehicle_model and back.zenoh.connect == cfg.zenoh.connect
+
+
+@pytest.mark.parametrize("rig", ["ardupilot", "px4"], indirect=True)
+def test_hold_and_resume_over_zenoh_stop_the_rover_and_drive_on_with_its_mission(rig):
+    from fleet.commands import HoldAction, HoldCommand, send_command
+
+    session, watch, rover, bridge = rig
+    assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+    wps = [HOME_XY, (40.0, 2.5), (40.0, 30.0)]
+    a = Assignment("ugv7", 5, wps, reason="test", sensor_range_m=5.0)
+    reply = AssignmentReply.from_json([r for r in session.get(keys.mission("ugv7"), payload=a.to_json(),
+                                                              timeout=10.0)][0].ok.payload.to_bytes())
+    assert reply.ok and reply.started
+    assert watch.wait(lambda: (watch.last().ground_speed_m_s or 0) > 0.5, 20)
+    held = send_command(session, HoldCommand(vehicle="ugv7", action=HoldAction.HOLD, reason="test"), timeout_s=5)
+    assert held.ok and held.method == "mode", held        # Rover 4.7 and the mock refuse DO_PAUSE_CONTINUE
+    t_held = time.monotonic()
+    assert watch.wait(lambda: watch.statuses[-1][0] > t_held + 0.5 and watch.last().held
+                      and (watch.last().ground_speed_m_s or 0) < 0.05, 10)
+    x_held = watch.last().x_m
+    assert watch.wait(lambda: watch.statuses[-1][0] > t_held + 1.5, 10)
+    assert abs(watch.last().x_m - x_held) < 0.05 and watch.last().armed and not watch.last().mission_finished
+    again = send_command(session, HoldCommand(vehicle="ugv7", action="hold"), timeout_s=5)
+    assert again.ok and again.method == "mode"            # already held: nothing sent, still held
+    resumed = send_command(session, HoldCommand(vehicle="ugv7", action=HoldAction.RESUME), timeout_s=5)
+    assert resumed.ok and resumed.method == "mode"
+    assert watch.wait(lambda: not watch.last().held and watch.last().x_m > x_held + 1.0, 20)
+    assert watch.last().plan_version == 5 and watch.last().waypoint_reached == 0   # on to waypoint 1, not restarted
+    from fleet.commands import CommandReply
+
+    wrong = HoldCommand(vehicle="ugv9", action="hold").to_json()
+    bad = CommandReply.from_json([r for r in session.get(keys.command("ugv7"), payload=wrong, timeout=5.0)][0]
+                                 .ok.payload.to_bytes())
+    assert not bad.ok and "sent to bridge 'ugv7'" in bad.error

@@ -246,3 +246,25 @@ def test_set_current_past_the_end_of_a_shorter_new_upload(vehicle, gcs):
     first = gcs.recv("STATUSTEXT", 3, cond=lambda m: m.text.startswith("Mission"))
     assert first is not None, gcs.texts(mark)
     assert first.text == "Mission: 1 WP"                     # the stale current item is forgotten
+
+
+def test_do_pause_continue_is_unsupported_and_hold_then_auto_resumes_the_same_item(vehicle, gcs):
+    # Rover 4.7 has no MAV_CMD_DO_PAUSE_CONTINUE (Copter and Plane do): UNSUPPORTED in every mode,
+    # the rover drives on. A live hold is mode HOLD; mode AUTO then continues at the current item.
+    unsupported = 3
+    assert gcs.result(193, 0) == unsupported                           # MANUAL
+    assert gcs.upload(gcs.waypoints(vehicle.home, 4, north_m=40.0))[0] == MISSION_ACCEPTED
+    assert gcs.result(400, 1) == ACCEPTED and gcs.set_mode(10) == ACCEPTED
+    gcs.mav.request_data_stream_send(1, 1, POSITION_STREAM, 4, 1)
+    assert gcs.recv("GLOBAL_POSITION_INT", vehicle.wall_s(5) + 1, cond=lambda m: math.hypot(m.vx, m.vy) > 100)
+    assert gcs.result(193, 0) == unsupported                           # AUTO, driving: not paused
+    moving = gcs.recv("GLOBAL_POSITION_INT", vehicle.wall_s(1) + 1)
+    assert math.hypot(moving.vx, moving.vy) > 100
+    seq = gcs.recv("MISSION_CURRENT", vehicle.wall_s(2) + 1).seq
+    assert gcs.set_mode(4) == ACCEPTED
+    stopped = gcs.recv("GLOBAL_POSITION_INT", vehicle.wall_s(8) + 1, cond=lambda m: math.hypot(m.vx, m.vy) < 5)
+    assert stopped is not None
+    assert gcs.set_mode(10) == ACCEPTED
+    assert gcs.recv("GLOBAL_POSITION_INT", vehicle.wall_s(5) + 1, cond=lambda m: math.hypot(m.vx, m.vy) > 100)
+    assert gcs.recv("MISSION_CURRENT", vehicle.wall_s(2) + 1).seq == seq   # not restarted from item 1
+    gcs.mav.request_data_stream_send(1, 1, POSITION_STREAM, 1, 1)
