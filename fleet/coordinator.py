@@ -32,22 +32,25 @@ import numpy as np
 from fleet import keys
 from fleet.assign import AssignFailure, AssignmentRpc
 from fleet.bus import EventBus
-from fleet.commands import SkipCommand, send_command
+from fleet.commands import HoldCommand, SkipCommand, send_command
 from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
 from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleReadmitted
 from fleet.link import FleetLink
+from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
-from fleet.replan import PlanOutcome, PlanRequest, checked_starts, make_plan, start_allowance_m
+from fleet.replan import PlanOutcome, PlanRequest, checked_starts, given_plan, make_plan, start_allowance_m
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
+from fleet.separation import SeparationConfig
 from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings
+from mtusp.document import Plan, PlanStats, VehiclePlan
 from mtusp.vehicle import VehicleModel
 
 log = logging.getLogger(__name__)
@@ -94,6 +97,8 @@ class CoordinatorConfig:
     """A lost rover heard again (token back, fresh heartbeat) for this long is taken back into the run."""
     max_readmissions: int = 3
     """Per rover; 0: a lost rover is never taken back."""
+    separation: SeparationConfig = SeparationConfig()
+    """Live separation (:mod:`fleet.livesep`): rovers held before their bodies come too close."""
 
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
@@ -172,6 +177,15 @@ class Coordinator:
                                         robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
                                         emit=self._emit, skip=self._skip,
                                         declare=lambda v, t, detail: self._declare(v, "stalled", t, detail))
+        self._separation_replan = False
+        self.first_plan = None
+        """A plan document to drive first instead of planning (its vehicles those that come up); replans are
+        the planner's as always."""
+        self.separation = SeparationKeeper(
+            config.separation, robot_radius_m=m.robot_radius_m, speed_m_s=m.speed_m_s, time_scale=config.time_scale,
+            send=lambda v, action, why: send_command(self.link.session, HoldCommand(vehicle=v, action=action,
+                                                     reason=why), timeout_s=config.progress.command_timeout_s),
+            emit=self._emit, reroute=self._reroute, replan=lambda reason: setattr(self, "_separation_replan", True))
 
     def stop(self) -> None:
         """Ask the loop to end at its next step (result outcome ``stopped``)."""
@@ -321,7 +335,7 @@ class Coordinator:
 
     def _run(self) -> RunResult:
         cfg = self.config
-        self._t0_ns = self.progress.t0_ns = time.monotonic_ns()
+        self._t0_ns = self.progress.t0_ns = self.separation.t0_ns = time.monotonic_ns()
         pending = self._start()
         self._start_ns = time.monotonic_ns()
         topups = 0
@@ -337,6 +351,7 @@ class Coordinator:
                 self._fold_seen()
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
+                self.separation.check(now, self._snapshots())
                 next_update = now + int(cfg.update_period_s * 1e9)
             if now >= next_progress:
                 next_progress = now + int(PROGRESS_EVERY_S * 1e9)
@@ -353,6 +368,10 @@ class Coordinator:
                 continue
             if self._readmitted:
                 pending += self._replan([], "readmit")
+                continue
+            if self._separation_replan:
+                self._separation_replan = False
+                pending += self._replan([], "deadlock")
                 continue
             if self._all_finished():
                 if topups >= cfg.max_topups:
@@ -408,10 +427,11 @@ class Coordinator:
             self.tracker.add(v, x, y)
         self.tracker.update()
         self._emit(FleetUp(vehicles=tuple(present), missing=tuple(missing)))
-        outcome = make_plan(self.area, PlanRequest(
+        request = PlanRequest(
             vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
             sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
-            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model))
+            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model)
+        outcome = make_plan(self.area, request) if self.first_plan is None else given_plan(self.first_plan, request)
         self._adopt(outcome, "initial")
         failed = self._assign_all()
         pending = self._take_early_losses()
@@ -495,7 +515,44 @@ class Coordinator:
         """Each alive vehicle's latest status and assignment, for the progress monitor."""
         alive = set(self.detector.alive())
         with self._lock:
-            return {v: Observation(rec.status, rec.assignment) for v, rec in self._vehicles.items() if v in alive}
+            return {v: Observation(rec.status, rec.assignment, held=self.separation.is_held(v))
+                    for v, rec in self._vehicles.items() if v in alive}
+
+    def _snapshots(self) -> list[Snapshot]:
+        """Every vehicle heard of, for live separation (a lost one where it was last heard)."""
+        alive = set(self.detector.alive())
+        tracks = self.tracker.tracks
+        with self._lock:
+            return [Snapshot(v, rec.status, rec.assignment, lost=v not in alive, track=tuple(tracks.get(v, ())[-200:]))
+                    for v, rec in self._vehicles.items() if rec.status is not None]
+
+    def _reroute(self, vehicle: str, waypoints, reason: str) -> int | None:
+        """A one-rover replan (a broken wait cycle): ``vehicle`` drives ``waypoints`` as a new plan
+        version, the others keep theirs; the version, or None if its bridge did not take it."""
+        with self._lock:
+            old = self._vehicles[vehicle].assignment
+            if old is None:
+                return None
+            self.version += 1
+            a = replace(old, plan_version=self.version, waypoints_xy=tuple(waypoints), surveillance=(), reason=reason)
+            routes = {v: (rec.assignment if v != vehicle else a) for v, rec in self._vehicles.items()
+                      if rec.assignment is not None and v in self.detector.alive()}
+        plan = Plan(vehicles=tuple(VehiclePlan(id=v, waypoints=r.waypoints_xy, surveillance=r.surveillance)
+                                   for v, r in routes.items()), sensor_range_m=self.plans[-1].plan.sensor_range_m,
+                    alpha=self.config.alpha, vehicle=self.config.vehicle_model,
+                    stats=PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=self.config.seed, method="back_off"))
+        pj = plan.to_json()
+        pj.setdefault("stats", {})["version"] = self.version
+        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
+        if self.recorder is not None:
+            self.recorder.plan_only(version=self.version, reason=reason, plan_json=pj)
+        self._emit(PlanMade(version=self.version, reason=reason, vehicles=(vehicle,), plan_s=0.0))
+        if self._rpc.round([a], attempt=1):
+            return None
+        with self._lock:
+            self._vehicles[vehicle].assignment = a
+        self.separation.plan_adopted({vehicle: a.waypoints_xy}, reason)
+        return self.version
 
     def _skip(self, vehicle: str, version: int, to_waypoint: int) -> tuple[bool, str]:
         """A stalled vehicle's recovery: its bridge makes waypoint ``to_waypoint`` the current item."""
@@ -533,6 +590,7 @@ class Coordinator:
                     waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
                     sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha)
+        self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason)
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
         if self.recorder is not None:
             self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)
@@ -659,7 +717,8 @@ class Coordinator:
                          survivor_positions_m=positions, duration_s=(time.monotonic_ns() - self._start_ns) / 1e9,
                          replan_error=self._replan_error, stalls=tuple(self.progress.stalls),
                          waited_s=(self.config.reconnect_grace_s + self.config.readmit_after_s
-                                   if self.readmit.may_return(self.detector.lost) else None))
+                                   if self.readmit.may_return(self.detector.lost) else None),
+                         separation=self.separation.summary())
 
     def _finish(self, outcome: str) -> RunResult:
         self._fold_seen()

@@ -174,6 +174,54 @@ class StallCleared(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class VehicleHeld(FleetEvent):
+    """Live separation holds ``vehicle`` (a wait, not a stall): driving on, it would come within
+    ``gap_m`` of ``blocker`` in ``in_s`` simulated seconds (:mod:`fleet.livesep`); ``method``: how its
+    bridge held it (``pause_continue`` or ``mode``), or ``ok`` False and ``error``."""
+
+    kind: ClassVar[str] = "hold"
+    vehicle: str
+    blocker: str = ""
+    gap_m: float | None = None
+    in_s: float | None = None
+    detail: str = ""
+    method: str = ""
+    ok: bool = True
+    error: str = ""
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class VehicleReleased(FleetEvent):
+    """A held vehicle drives on (``detail``: why) after ``held_s`` wall seconds."""
+
+    kind: ClassVar[str] = "release"
+    vehicle: str
+    held_s: float
+    detail: str = ""
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class DeadlockBroken(FleetEvent):
+    """A wait that could not end by itself (``vehicles`` each held for the next, or for a body that
+    will not move) broken after ``waited_s``: ``moved`` got a new route (``action`` ``back_off``: plan
+    ``version``, ``back_off_m`` back along its track out of ``other``'s corridor) or a replan was asked
+    (``replan``)."""
+
+    kind: ClassVar[str] = "deadlock_broken"
+    vehicles: tuple[str, ...]
+    moved: str
+    other: str
+    action: str
+    version: int | None = None
+    back_off_m: float | None = None
+    waited_s: float = 0.0
+    ok: bool = True
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
 class ReplanFailed(FleetEvent):
     """The planner raised on a replan; the rovers keep their last missions."""
 
@@ -260,7 +308,8 @@ class Finished(FleetEvent):
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
                               AssignmentDeferred,
-                              VehicleLost, VehicleStalled, RecoveryTried, StallCleared, ReplanFailed, Replanned,
+                              VehicleLost, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld, VehicleReleased,
+                              DeadlockBroken, ReplanFailed, Replanned,
                               LinkChanged, VehicleReadmitted, Progress, Finished)
 }
 

@@ -33,7 +33,8 @@ stall of that plan is given up at once.
 A rover judged is one holding the assignment's plan version, not finished; a rover whose
 status is of another version (an upload under way) is not judged, and its tracking starts over.
 Only new statuses are judged: time in which none arrived (the coordinator's link down, a rover
-about to be declared lost by silence) does not count towards a window.
+about to be declared lost by silence) does not count towards a window, nor time in which the
+rover was held by live separation (:mod:`fleet.livesep`): a hold is a wait, not a stall.
 Every stall, recovery and outcome goes out as a typed event (``VehicleStalled``,
 ``RecoveryTried``, ``StallCleared``; then ``VehicleLost`` with cause ``stalled``) and is kept as
 a :class:`StallRecord` for the run's summary.
@@ -187,6 +188,7 @@ class Observation:
 
     status: object      # fleet.records.VehicleStatus
     assignment: object  # fleet.records.Assignment
+    held: bool = False  # held by live separation (fleet.livesep): waiting is not stalling
 
 
 class ProgressMonitor:
@@ -258,7 +260,8 @@ class ProgressMonitor:
             tr = self._tracks[v] = self._new_track(a.plan_version, route, now, arc, st, target)
             tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
-        if st.time_ns == tr.status_ns:  # no news (a link outage): time without statuses does not count
+        if st.time_ns == tr.status_ns or ob.held or st.held:
+            # no news (a link outage), or held for another rover: that time does not count
             gap = now - tr.checked_ns
             tr.anchor_ns += gap
             tr.recovery_ns += gap

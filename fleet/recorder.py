@@ -51,6 +51,13 @@ class RunRecorder:
         except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
             log.warning("cannot log plan v%d: %s", version, exc)
 
+    def plan_only(self, *, version: int, reason: str, plan_json: dict) -> None:
+        """A plan no planner made (a rover's back-off route, :mod:`fleet.livesep`): its JSON alone."""
+        try:
+            self.runlog.plan(plan_json, version, reason, frame=self.frame)
+        except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
+            log.warning("cannot log plan v%d: %s", version, exc)
+
     def event(self, event: FleetEvent) -> None:
         """An event on ``/events``: the same JSON as on ``mtusp/events``."""
         self.runlog.event(event.kind, **event.payload())

@@ -143,3 +143,12 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
     return PlanOutcome(plan=res.plan, report=res.report, wall_s=time.perf_counter() - t0, cover=res.cover,
                        request=request, snapped_starts_m=starts, warm_started=warm is not None,
                        iterations=int(res.stats.iterations))
+
+
+def given_plan(plan, request: PlanRequest) -> PlanOutcome:
+    """A plan made elsewhere as the answer to ``request`` (its vehicles must be the request's)."""
+    ids = tuple(v.id for v in plan.vehicles)
+    if set(ids) != set(request.vehicle_ids):
+        raise ValueError(f"the given plan is for {', '.join(ids)}, the fleet up is {', '.join(request.vehicle_ids)}")
+    return PlanOutcome(plan=plan, report=None, wall_s=0.0, cover=None, request=request,
+                       snapped_starts_m=request.starts_m, warm_started=False, iterations=0)

@@ -106,6 +106,7 @@ class RunResult:
     readmissions: tuple = ()  # fleet.readmit.Readmission: lost vehicles taken back
     outages: tuple = ()  # fleet.dropout.Outage: the coordinator's own link down (monotonic ns)
     suppressed_signals: tuple[tuple[str, str], ...] = ()  # (vehicle, cause) set aside while our link was down
+    separation: object | None = None  # fleet.livesep.SeparationSummary: least body gap, time held
 
     @property
     def ok(self) -> bool:
@@ -131,6 +132,8 @@ class RunResult:
                          f"plan v{self.plans[-1].version}")
             lines.append(line)
         lines.append(f"makespan driven (longest track): {self.driven_makespan_m:.1f} m in {self.duration_s:.1f} s wall")
+        if self.separation is not None:
+            lines.append(self.separation.line())
         for stall in self.stalls:
             lines.append(stall.line())
         for loss in self.losses:
@@ -173,6 +176,7 @@ class RunResult:
                        "makespan": p.makespan} for p in self.plans],
             "ignored_signals": [list(s) for s in self.ignored_signals],
             "stalls": [s.to_json() for s in self.stalls],
+            "separation": self.separation.to_json() if self.separation is not None else None,
         }
 
 
@@ -208,6 +212,7 @@ class RunRecord:
     suppressed_signals: tuple[tuple[str, str], ...] = ()
     waited_s: float | None = None
     """``no_vehicle_left``: how long the run waited for a lost rover to come back (None: none could)."""
+    separation: object | None = None  # fleet.livesep.SeparationSummary
 
 
 def _messages(unseen: int, replan_error: str, waited_s: float | None = None) -> dict[str, str]:
@@ -257,4 +262,5 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
         ignored_signals=record.ignored_signals, tracks=record.tracks, seen=record.seen.copy(),
         duration_s=record.duration_s, driven_m={v: _length(t) for v, t in record.tracks.items()},
         message=message, stalls=tuple(record.stalls), readmissions=tuple(record.readmissions),
-        outages=tuple(record.outages), suppressed_signals=tuple(record.suppressed_signals))
+        outages=tuple(record.outages), suppressed_signals=tuple(record.suppressed_signals),
+        separation=record.separation)

@@ -91,6 +91,14 @@ def _printer(t0: float):
                   + ("done" if ev.ok else f"failed ({ev.error})"))
         elif isinstance(ev, e.StallCleared):
             print(f"{t}   {ev.vehicle} recovered ({ev.detail})")
+        elif isinstance(ev, e.VehicleHeld):
+            print(f"{t} {ev.vehicle} HELD {ev.detail}" + (f" ({ev.method})" if ev.ok else f": failed ({ev.error})"))
+        elif isinstance(ev, e.VehicleReleased):
+            print(f"{t}   {ev.vehicle} released after {ev.held_s:.1f} s ({ev.detail})")
+        elif isinstance(ev, e.DeadlockBroken):
+            how = (f"{ev.moved} backs off {ev.back_off_m:.1f} m to let {ev.other} pass (plan v{ev.version})"
+                   if ev.action == "back_off" else f"{ev.moved} waits for {ev.other}, which will not move: replan")
+            print(f"{t} DEADLOCK {'/'.join(ev.vehicles)} after {ev.waited_s:.1f} s: {how}")
         elif isinstance(ev, e.VehicleLost):
             print(f"{t} {ev.vehicle} LOST: {ev.cause} ({ev.detail})")
         elif isinstance(ev, e.Replanned):

@@ -3,7 +3,8 @@
 Two ages are kept apart: the bridge's (when its last status came) and the autopilot's (how old
 the autopilot's last HEARTBEAT was, as the bridge measured it, plus the time since that status
 came). A bridge that still publishes while its autopilot is frozen shows ``STALE autopilot``, not
-``ok``. A rover whose liveliness token went, or that the coordinator declared lost, stays in the
+``ok``. A rover held by live separation shows ``HELD for ugv1`` (a wait, not a fault), one that
+makes no progress ``STALLED``. A rover whose liveliness token went, or that the coordinator declared lost, stays in the
 table as ``LOST`` with since when; a late viewer learns of those from the coordinator's roster
 (:mod:`fleet.roster`).
 """
@@ -23,6 +24,10 @@ HEAD = ("vehicle", "state", "mode", "armed", "autopilot", "gps", "battery", "ite
         "x, y (m)", "speed", "bridge", "link")
 
 
+# event kind -> the wait it announces ("" ends it)
+_WAIT_OF = {"hold": "HELD", "release": "", "stalled": "STALLED", "recovered": "", "assigned": ""}
+
+
 @dataclass
 class _Row:
     status: dict
@@ -39,6 +44,9 @@ class FleetView:
     plan_lengths: dict[str, int] = field(default_factory=dict)
     plan_version: int | None = None
     last_event: str = ""
+    waits: dict[str, str] = field(default_factory=dict)
+    """Per vehicle, what the coordinator's events say it waits in: ``HELD for ugv1`` (live separation:
+    a wait), ``STALLED`` (no progress); cleared by its release, recovery or next assignment."""
     lock: threading.Lock = field(default_factory=threading.Lock)
 
     def on_status(self, payload: bytes, heard_s: float | None = None) -> None:
@@ -79,6 +87,9 @@ class FleetView:
                                               str(fields.get("detail", "")))
             elif kind == "readmitted" and isinstance(vehicle, str):
                 self.lost.pop(vehicle, None)
+            if kind in _WAIT_OF and isinstance(vehicle, str):
+                blocker = fields.get("blocker") if kind == "hold" else None
+                self.waits[vehicle] = f"{_WAIT_OF[kind]} for {blocker}" if blocker else _WAIT_OF[kind]
 
     def on_alive(self, vehicle: str, present: bool) -> None:
         with self.lock:
@@ -141,6 +152,8 @@ class FleetView:
         bridge_age = now - row.heard_s
         autopilot_age = _autopilot_age(s, bridge_age)
         state = _state(bridge_age, autopilot_age, bool(s.get("heartbeat_fresh")), stale_after_s, mark)
+        if state == "ok":
+            state = self.waits.get(vid) or ("HELD" if s.get("held") else "ok")
         total = self.plan_lengths.get(vid)
         reached = int(s.get("waypoint_reached", -1))
         progress = (f"{reached + 1}/{total}" if total else "-") + (" done" if s.get("mission_finished") else "")

@@ -42,6 +42,25 @@ def test_view_table_shows_progress_against_the_current_plan():
     assert "STALE" in next(line for line in stale if line.startswith("ugv1"))
 
 
+def test_a_held_rover_is_shown_held_not_stalled_and_a_release_clears_it():
+    from fleet.events import VehicleHeld, VehicleReleased, VehicleStalled
+
+    view = FleetView()
+    view.on_status(_status("ugv1").to_json())
+    view.on_status(_status("ugv2").to_json())
+    view.on_event(VehicleHeld(vehicle="ugv1", blocker="ugv2", detail="for ugv2").to_json())
+    view.on_event(VehicleStalled(vehicle="ugv2", reason="no_progress", detail="-", version=2, waypoint=3).to_json())
+    rows = {line.split()[0]: line for line in view.table(stale_after_s=2.0)[1:3]}
+    assert "HELD for ugv2" in rows["ugv1"] and "STALLED" not in rows["ugv1"]
+    assert "STALLED" in rows["ugv2"] and "HELD" not in rows["ugv2"]
+    view.on_event(VehicleReleased(vehicle="ugv1", held_s=1.0).to_json())
+    row = next(line for line in view.table(stale_after_s=2.0) if line.startswith("ugv1"))
+    assert "HELD" not in row and " ok " in row
+    view.on_status(_status("ugv1", held=True).to_json())   # the bridge's word alone (a viewer started late)
+    row = next(line for line in view.table(stale_after_s=2.0) if line.startswith("ugv1"))
+    assert "HELD" in row
+
+
 def test_bad_payloads_are_ignored():
     view = FleetView()
     view.on_status(b"not json")

@@ -1,0 +1,272 @@
+"""Live separation in the coordinator: hold a rover that would come too close, let it go, break
+wait cycles. The decisions are :mod:`fleet.separation`'s; this module keeps the state between
+the loop's calls, sends the commands (:class:`fleet.commands.HoldCommand` through the bridge)
+and publishes the events (``hold``, ``release``, ``deadlock_broken``).
+
+The coordinator calls :meth:`SeparationKeeper.check` every update period with a
+:class:`Snapshot` per vehicle; it tells the keeper of every plan it adopts
+(:meth:`SeparationKeeper.plan_adopted`: the priorities follow the plan's routes). A wait cycle
+of movers is broken by a back-off route for the lower-ranked one, given through the
+coordinator's ``reroute(vehicle, waypoints, reason)`` (a one-rover replan: a new plan version
+for that rover, assigned as any other); a wait for a body that will never move (a lost rover)
+asks the coordinator for a replan (``replan(reason)``), in which the lost rover is an obstacle.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
+from fleet.separation import (Body, Decision, SeparationConfig, back_off_route, decide, polyline_gap_m, priority_key,
+                              route_length_m, trajectory, times, wait_cycles, whole_route_clear)
+
+log = logging.getLogger(__name__)
+
+RETRY_S = 1.0  # a hold or resume that failed is sent again after this long (wall)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One vehicle as the loop sees it: its latest status, its assignment, lost or not, its track."""
+
+    vehicle: str
+    status: object        # fleet.records.VehicleStatus or None
+    assignment: object    # fleet.records.Assignment or None
+    lost: bool = False
+    track: tuple = ()     # where it drove, oldest first (map frame)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeparationSummary:
+    """What live separation saw and did in a run (for the run's summary)."""
+
+    least_gap_m: float | None = None
+    least_pair: tuple[str, ...] = ()
+    held_s: float = 0.0       # wall seconds, every hold summed
+    holds: int = 0
+    deadlocks: int = 0
+
+    def line(self) -> str:
+        gap = ("least body gap -" if self.least_gap_m is None else
+               f"least body gap {self.least_gap_m:.2f} m ({'-'.join(self.least_pair)})")
+        return (f"separation: {gap}, held {self.held_s:.1f} s in total ({self.holds} holds), "
+                f"{self.deadlocks} deadlock{'s' if self.deadlocks != 1 else ''} broken")
+
+    def to_json(self) -> dict:
+        return {"least_gap_m": self.least_gap_m, "least_pair": list(self.least_pair), "held_s": self.held_s,
+                "holds": self.holds, "deadlocks": self.deadlocks}
+
+
+@dataclass
+class _Held:
+    since_ns: int
+    blocker: str | None
+    confirmed: bool = False   # the bridge's status said held since
+
+
+@dataclass(frozen=True)
+class _Stop:
+    """A backed-off rover waits at waypoint ``index`` of plan ``version`` until ``other`` has passed:
+    its corridor (``corridor_s`` ahead) keeps ``clear_m`` from the way back (``way_back``)."""
+
+    version: int
+    index: int
+    other: str
+    way_back: tuple
+    clear_m: float
+
+
+@dataclass
+class _State:
+    held: dict[str, _Held] = field(default_factory=dict)
+    priority: dict[str, tuple] = field(default_factory=dict)
+    demoted: set[str] = field(default_factory=set)
+    stop_at: dict[str, "_Stop"] = field(default_factory=dict)
+    stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
+    retry_ns: dict[str, int] = field(default_factory=dict)
+
+
+class SeparationKeeper:
+    """See the module doc. ``send(vehicle, action, reason) -> CommandReply``; ``emit(event)``;
+    ``reroute(vehicle, waypoints, reason) -> version or None``; ``replan(reason)``."""
+
+    def __init__(self, config: SeparationConfig, *, robot_radius_m: float, speed_m_s: float, time_scale: float,
+                 send: Callable, emit: Callable[[FleetEvent], None], reroute: Callable, replan: Callable,
+                 t0_ns: int = 0) -> None:
+        self.config = config
+        self.radius_m = float(robot_radius_m)
+        self.speed_m_s = float(speed_m_s)
+        self.time_scale = float(time_scale)
+        self.send, self.emit, self.reroute, self.replan = send, emit, reroute, replan
+        self.t0_ns = t0_ns
+        self._s = _State()
+        self.least_gap_m: float | None = None
+        self.least_pair: tuple[str, ...] = ()
+        self.held_ns = 0
+        self.holds = 0
+        self.deadlocks = 0
+
+    # -- what the coordinator tells -------------------------------------------------------------
+    def plan_adopted(self, routes: dict[str, tuple], reason: str) -> None:
+        """A plan was adopted: ``routes`` the new waypoints per vehicle it gives a route to."""
+        s = self._s
+        if reason != "deadlock":
+            s.demoted.clear()
+            s.stop_at.clear()
+        for v, wps in routes.items():
+            s.priority[v] = priority_key(v, route_length_m(wps), v in s.demoted)
+
+    def is_held(self, vehicle: str) -> bool:
+        return vehicle in self._s.held
+
+    def summary(self, now_ns: int | None = None) -> SeparationSummary:
+        now = time.monotonic_ns() if now_ns is None else now_ns
+        held = self.held_ns + sum(now - h.since_ns for h in self._s.held.values())
+        return SeparationSummary(least_gap_m=None if self.least_gap_m is None else round(self.least_gap_m, 3),
+                                 least_pair=self.least_pair, held_s=round(held / 1e9, 2), holds=self.holds,
+                                 deadlocks=self.deadlocks)
+
+    # -- the loop's call -----------------------------------------------------------------------
+    def check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
+        if not self.config.enabled:
+            return
+        bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
+        self._watch_gaps(bodies, {sn.vehicle for sn in snapshots if sn.lost})
+        self._sync_with_bridges(snapshots, now_ns)
+        for b in bodies:
+            if b.stop_at is not None and self._passed(b, bodies):
+                self._s.stop_at.pop(b.vehicle, None)  # the other has passed: its whole route is free again
+        bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
+        decisions = decide(bodies, self.config)
+        for v, d in decisions.items():
+            self._apply(v, d, now_ns)
+        self._break_waits(decisions, bodies, snapshots, now_ns)
+
+    def _body(self, sn: Snapshot) -> Body | None:
+        st, a = sn.status, sn.assignment
+        if st is None or not st.has_position:
+            return None
+        if sn.lost:
+            return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m + self.config.lost_margin_m)
+        route, stop = None, None
+        if a is not None and st.plan_version == a.plan_version and not st.mission_finished and st.armed:
+            k = max(st.waypoint_reached + 1, 0)
+            route = ((float(st.x_m), float(st.y_m)),) + tuple(a.waypoints_xy[k:])
+            mark = self._s.stop_at.get(sn.vehicle)
+            if mark is not None and mark.version == a.plan_version:
+                stop = max(mark.index - k + 1, 0)
+        return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
+                    route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
+                    held=sn.vehicle in self._s.held, stop_at=stop)
+
+    def _passed(self, b: Body, bodies: list[Body]) -> bool:
+        """Whether the rover ``b`` backed off for has passed: its corridor keeps clear of ``b``'s way
+        back, and ``b``'s whole route is clear of everyone."""
+        mark = self._s.stop_at[b.vehicle]
+        other = next((o for o in bodies if o.vehicle == mark.other), None)
+        if other is not None:
+            cfg = self.config
+            corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
+            if polyline_gap_m(corridor, mark.way_back) < mark.clear_m:
+                return False
+        return whole_route_clear(b, bodies, self.config)
+
+    def _t_s(self, now_ns: int) -> float:
+        return round((now_ns - self.t0_ns) / 1e9, 3)
+
+    def _watch_gaps(self, bodies: list[Body], lost: set[str]) -> None:
+        for i, a in enumerate(bodies):
+            for b in bodies[i + 1:]:
+                if a.vehicle in lost and b.vehicle in lost:
+                    continue
+                gap = math.hypot(a.x_m - b.x_m, a.y_m - b.y_m) - 2 * self.radius_m
+                if self.least_gap_m is None or gap < self.least_gap_m:
+                    self.least_gap_m, self.least_pair = gap, tuple(sorted((a.vehicle, b.vehicle)))
+
+    def _sync_with_bridges(self, snapshots: list[Snapshot], now_ns: int) -> None:
+        """A held rover its bridge no longer calls held (a new mission started it) is held no more."""
+        for sn in snapshots:
+            h = self._s.held.get(sn.vehicle)
+            if h is None or sn.status is None:
+                continue
+            if sn.lost:
+                self._released(sn.vehicle, now_ns, "lost")
+            elif sn.status.held:
+                h.confirmed = True
+            elif h.confirmed:
+                self._released(sn.vehicle, now_ns, "new mission")
+
+    def _apply(self, v: str, d: Decision, now_ns: int) -> None:
+        s = self._s
+        if d.hold == (v in s.held) or now_ns < s.retry_ns.get(v, 0):
+            return
+        action = "hold" if d.hold else "resume"
+        why = ("at its back-off point until the other has passed" if d.at_stop else
+               f"for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s" if d.hold else "way clear")
+        reply = self.send(v, action, why)
+        if not reply.ok:
+            s.retry_ns[v] = now_ns + int(RETRY_S * 1e9)
+            log.warning("%s: %s failed: %s", v, action, reply.error)
+        if d.hold:
+            self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
+                                  method=reply.method, ok=reply.ok, error=reply.error, t_s=self._t_s(now_ns)))
+            if reply.ok:
+                s.held[v] = _Held(since_ns=now_ns, blocker=d.blocker)
+                self.holds += 1
+        elif reply.ok:
+            self._released(v, now_ns, why)
+
+    def _released(self, v: str, now_ns: int, why: str) -> None:
+        h = self._s.held.pop(v)
+        self.held_ns += now_ns - h.since_ns
+        self.emit(VehicleReleased(vehicle=v, held_s=round((now_ns - h.since_ns) / 1e9, 3), detail=why,
+                                  t_s=self._t_s(now_ns)))
+
+    # -- wait cycles ---------------------------------------------------------------------------
+    def _break_waits(self, decisions, bodies: list[Body], snapshots: list[Snapshot], now_ns: int) -> None:
+        s = self._s
+        by_id = {b.vehicle: b for b in bodies}
+        fixed = {b.vehicle for b in bodies if not b.moves}
+        cycles = wait_cycles(decisions, fixed)
+        s.stuck_since = {c: s.stuck_since.get(c, now_ns) for c in cycles}
+        due = int(self.config.deadlock_after_s / self.time_scale * 1e9)
+        for cycle, since in list(s.stuck_since.items()):
+            if now_ns - since < due:
+                continue
+            del s.stuck_since[cycle]
+            victim = max(cycle, key=lambda v: by_id[v].priority)
+            other = decisions[victim].blocker
+            snap = next(sn for sn in snapshots if sn.vehicle == victim)
+            self.deadlocks += 1
+            if other in fixed:
+                log.warning("%s waits for %s, which will not move: replanning", victim, other)
+                self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action="replan",
+                                         waited_s=round((now_ns - since) / 1e9, 3), t_s=self._t_s(now_ns)))
+                self.replan("deadlock")
+                return
+            self._back_off(victim, by_id[other], snap, cycle, now_ns - since, now_ns)
+
+    def _back_off(self, victim: str, other: Body, snap: Snapshot, cycle, waited_ns: int, now_ns: int) -> None:
+        cfg = self.config
+        st, a = snap.status, snap.assignment
+        corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
+        clear_m = 2 * self.radius_m + cfg.separation_m + cfg.release_margin_m + 0.3
+        k = max(st.waypoint_reached + 1, 0)
+        track = tuple(snap.track) + ((st.x_m, st.y_m),)
+        route, stop = back_off_route(track, a.waypoints_xy[k:], corridor, clear_m)
+        log.warning("wait cycle %s: %s backs off %d waypoints to let %s pass", "/".join(cycle), victim, stop,
+                    other.vehicle)
+        self._s.demoted.add(victim)
+        version = self.reroute(victim, route, "deadlock")
+        if version is not None:
+            self._s.stop_at[victim] = _Stop(version=version, index=stop, other=other.vehicle,
+                                            way_back=route[stop:2 * stop + 1], clear_m=clear_m)
+            if victim in self._s.held:  # its bridge started the new mission
+                self._released(victim, now_ns, "new route (back-off)")
+        self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other.vehicle, action="back_off",
+                                 version=version, back_off_m=round(route_length_m(route[:stop + 1]), 2),
+                                 waited_s=round(waited_ns / 1e9, 3), ok=version is not None, t_s=self._t_s(now_ns)))

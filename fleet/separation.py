@@ -1,0 +1,262 @@
+"""Live separation, the pure part: predict where every rover will be, decide who waits.
+
+Each rover is a disc (:class:`Body`): where it stands, its radius, and, when it drives its
+mission, its remaining route (where it stands, then the waypoints of its plan from the one it
+drives to on) at its speed. :func:`decide` predicts every body over the next ``horizon_s``
+(simulated seconds; sampled every ``step_s``) and decides, in priority order, who drives on and
+who is held:
+
+- a body that cannot yield (lost, finished, uploading, not on its mission) stands where it is and
+  is decided first;
+- then the movers, highest priority first. A mover may drive on when its predicted path keeps its
+  body at least ``separation_m`` from every body decided before it (as decided: driving or
+  standing) and from where every mover still undecided stands now (it may yet be held there).
+  Otherwise it is held, and its ``blocker`` is the body it would come too close to. A mover that
+  is held now needs ``release_margin_m`` more before it may go again, so holds do not flap.
+
+Two predicted positions are compared within a time window of ``time_slack`` x t + ``time_slack_s``
+(the rovers keep their speed only so well). A path that comes no closer than the rovers are now
+is no conflict (two rovers parked closer than the separation may drive apart).
+
+**Priority** (:func:`priority_key`): a rover moved by a broken deadlock ranks below every
+other; then the longer route of the current plan goes first (it decides the makespan: the shorter
+one has the slack to wait); then the lower vehicle id.
+
+**Wait cycles** (:func:`wait_cycles`): a held rover whose blocker is held for it in turn
+(head-on in a one-lane aisle), or whose blocker will never move (lost, finished), waits for ever;
+the caller breaks such a wait (:mod:`fleet.livesep`) with :func:`back_off_route`: the lower-ranked
+rover drives back along its own track until it stands clear of the other's corridor, stops
+there (``stop_at``: it is held ``stop_lead_s`` before it) until the caller sees the other has
+passed, then drives its route again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeparationConfig:
+    """Tuning of live separation; lengths in metres, times in simulated seconds."""
+
+    enabled: bool = True
+    separation_m: float = 0.3
+    horizon_s: float = 5.0
+    step_s: float = 0.25
+    time_slack: float = 0.1
+    time_slack_s: float = 0.3
+    release_margin_m: float = 0.2
+    deadlock_after_s: float = 3.0
+    """A wait cycle (or a wait for a body that will not move) lasting this long is broken."""
+    lost_margin_m: float = 0.2
+    """Added to a lost rover's radius: its last position is known only so well."""
+    stop_lead_s: float = 1.0
+    """A rover that must stop at its back-off point is held this long (at its speed) before it."""
+    corridor_s: float = 12.0
+    """How far ahead (at its speed) the corridor of the rover that passes reaches, for a back-off."""
+
+    def __post_init__(self) -> None:
+        for name in ("horizon_s", "step_s", "deadlock_after_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"separation {name}={getattr(self, name)!r} must be > 0")
+        for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m",
+                     "stop_lead_s", "corridor_s"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"separation {name}={getattr(self, name)!r} must be >= 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Body:
+    """One rover now. ``route``: where it will drive, starting where it stands (None: it stands);
+    ``stop_at``: an index into ``route`` where it stops unless the whole route is clear."""
+
+    vehicle: str
+    x_m: float
+    y_m: float
+    radius_m: float
+    speed_m_s: float = 1.0
+    route: tuple[tuple[float, float], ...] | None = None
+    priority: tuple = ()
+    held: bool = False
+    stop_at: int | None = None
+
+    @property
+    def moves(self) -> bool:
+        return self.route is not None and len(self.route) > 1
+
+
+@dataclass(frozen=True, kw_only=True)
+class Decision:
+    """What :func:`decide` says for one mover: ``hold`` or drive on; why (``blocker``, the least
+    predicted gap ``gap_m`` and when, ``in_s``); ``at_stop``: held at its back-off point."""
+
+    vehicle: str
+    hold: bool
+    blocker: str | None = None
+    gap_m: float | None = None
+    in_s: float | None = None
+    at_stop: bool = False
+
+
+def priority_key(vehicle: str, route_m: float, demoted: bool = False) -> tuple:
+    """Smaller goes first (see the module doc)."""
+    return (1 if demoted else 0, -round(float(route_m), 3), vehicle)
+
+
+def route_length_m(points) -> float:
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def along(points, distances_m: np.ndarray) -> np.ndarray:
+    """Positions ``distances_m`` along the polyline ``points`` (standing at its end after it)."""
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(p) == 1:
+        return np.repeat(p, len(distances_m), axis=0)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    d = np.clip(distances_m, 0.0, arc[-1])
+    return np.column_stack([np.interp(d, arc, p[:, 0]), np.interp(d, arc, p[:, 1])])
+
+
+def times(config: SeparationConfig) -> np.ndarray:
+    return np.arange(0.0, config.horizon_s + 1e-9, config.step_s)
+
+
+def trajectory(body: Body, t_s: np.ndarray, *, truncate: bool = True) -> np.ndarray:
+    """Where ``body`` is at each of ``t_s`` if it drives on (standing if it does not move);
+    ``truncate``: it stops at its ``stop_at`` point."""
+    if not body.moves:
+        return np.tile([body.x_m, body.y_m], (len(t_s), 1))
+    route = body.route[:body.stop_at + 1] if truncate and body.stop_at is not None else body.route
+    return along(route, body.speed_m_s * t_s)
+
+
+def standing(body: Body, t_s: np.ndarray) -> np.ndarray:
+    return np.tile([body.x_m, body.y_m], (len(t_s), 1))
+
+
+def least_gap(p: np.ndarray, q: np.ndarray, t_s: np.ndarray, clearance_m: float,
+              config: SeparationConfig) -> tuple[float, float]:
+    """(least gap between bodies, when) of paths ``p`` and ``q`` (centres at ``t_s``), comparing
+    positions within the time window; ``clearance_m``: the two radii."""
+    d = np.linalg.norm(p[:, None, :] - q[None, :, :], axis=2) - clearance_m
+    window = np.abs(t_s[:, None] - t_s[None, :]) <= config.time_slack * t_s[:, None] + config.time_slack_s
+    d = np.where(window, d, np.inf)
+    i = int(np.argmin(d.min(axis=1)))
+    return float(d[i].min()), float(t_s[i])
+
+
+def _conflict(p, q, t_s, a: Body, b: Body, threshold_m: float, config: SeparationConfig):
+    """(gap, when) if path ``p`` of ``a`` comes closer than ``threshold_m`` to path ``q`` of ``b``
+    and closer than they are now; else None."""
+    clearance = a.radius_m + b.radius_m
+    gap, when = least_gap(p, q, t_s, clearance, config)
+    now = math.hypot(a.x_m - b.x_m, a.y_m - b.y_m) - clearance
+    return (gap, when) if gap < threshold_m and gap < now - 0.02 else None
+
+
+def decide(bodies: list[Body], config: SeparationConfig) -> dict[str, Decision]:
+    """Who of the moving ``bodies`` drives on and who is held (see the module doc)."""
+    t_s = times(config)
+    fixed = [b for b in bodies if not b.moves]
+    movers = sorted((b for b in bodies if b.moves), key=lambda b: b.priority)
+    decided: list[tuple[Body, np.ndarray]] = [(b, standing(b, t_s)) for b in fixed]
+    out: dict[str, Decision] = {}
+    for k, m in enumerate(movers):
+        threshold = config.separation_m + (config.release_margin_m if m.held else 0.0)
+        go = trajectory(m, t_s)
+        others = decided + [(b, standing(b, t_s)) for b in movers[k + 1:]]
+        worst = None
+        for b, q in others:
+            hit = _conflict(go, q, t_s, m, b, threshold, config)
+            if hit is not None and (worst is None or hit[0] < worst[1][0]):
+                worst = (b, hit)
+        at_stop = worst is None and _must_stop(m, config)
+        hold = worst is not None or at_stop
+        out[m.vehicle] = Decision(vehicle=m.vehicle, hold=hold, blocker=worst[0].vehicle if worst else None,
+                                  gap_m=round(worst[1][0], 3) if worst else None,
+                                  in_s=round(worst[1][1], 2) if worst else None, at_stop=at_stop)
+        decided.append((m, standing(m, t_s) if hold else go))
+    return out
+
+
+def _must_stop(m: Body, config: SeparationConfig) -> bool:
+    """A mover with a back-off point (still set: the other has not passed) stops when it is about to
+    reach it."""
+    if m.stop_at is None:
+        return False
+    left_m = route_length_m(((m.x_m, m.y_m),) + tuple(m.route[1:m.stop_at + 1]))
+    return left_m <= m.speed_m_s * config.stop_lead_s
+
+
+def whole_route_clear(m: Body, bodies: list[Body], config: SeparationConfig) -> bool:
+    """Whether ``m``'s whole route (past its stop point) is clear of every other body driving on."""
+    t_s = times(config)
+    whole = trajectory(m, t_s, truncate=False)
+    threshold = config.separation_m + config.release_margin_m
+    return all(_conflict(whole, trajectory(b, t_s), t_s, m, b, threshold, config) is None
+               for b in bodies if b.vehicle != m.vehicle)
+
+
+def wait_cycles(decisions: dict[str, Decision], fixed: set[str]) -> list[tuple[str, ...]]:
+    """The waits that cannot end by themselves: each a tuple of the held vehicles in it (a cycle
+    of blockers, or a held rover blocked by one of ``fixed``, the bodies that will not move)."""
+    out, seen = [], set()
+    for v, d in decisions.items():
+        if not d.hold or d.blocker is None or v in seen:
+            continue
+        chain, cur = [v], d.blocker
+        while cur in decisions and decisions[cur].hold and decisions[cur].blocker is not None and cur not in chain:
+            chain.append(cur)
+            cur = decisions[cur].blocker
+        if cur in chain or cur in fixed:
+            cycle = tuple(chain[chain.index(cur):]) if cur in chain else tuple(chain)
+            if not seen.intersection(cycle):
+                out.append(cycle)
+                seen.update(cycle)
+    return out
+
+
+def _point_polyline_m(p: np.ndarray, poly: np.ndarray) -> float:
+    if len(poly) == 1:
+        return float(np.linalg.norm(p - poly[0]))
+    a, b = poly[:-1], poly[1:]
+    d = b - a
+    L2 = (d ** 2).sum(axis=1)
+    t = np.where(L2 > 0, ((p - a) * d).sum(axis=1) / np.where(L2 > 0, L2, 1.0), 0.0).clip(0.0, 1.0)
+    return float(np.linalg.norm(a + t[:, None] * d - p, axis=1).min())
+
+
+def polyline_gap_m(points, poly) -> float:
+    """The least distance from any of ``points`` to the polyline ``poly``."""
+    poly = np.asarray(poly, dtype=float).reshape(-1, 2)
+    return min(_point_polyline_m(p, poly) for p in np.asarray(points, dtype=float).reshape(-1, 2))
+
+
+def back_off_route(track_xy, remaining, corridor_xy, clear_m: float,
+                   spacing_m: float = 1.0) -> tuple[tuple[tuple[float, float], ...], int]:
+    """A route that backs a rover off along ``track_xy`` (where it drove, oldest first, ending where
+    it stands) to the first point at least ``clear_m`` from the polyline ``corridor_xy`` (else the
+    farthest point of its track from it), then back the same way and on with ``remaining`` (its
+    route from the waypoint it drives to); and the index of the back-off point in it."""
+    track = np.asarray(track_xy, dtype=float).reshape(-1, 2)
+    corridor = np.asarray(corridor_xy, dtype=float).reshape(-1, 2)
+    here = track[-1]
+    back = [here]
+    best, best_d = 0, _point_polyline_m(here, corridor)
+    for p in track[-2::-1]:
+        if np.linalg.norm(p - back[-1]) < spacing_m:
+            continue
+        back.append(p)
+        dist = _point_polyline_m(p, corridor)
+        if dist > best_d:
+            best, best_d = len(back) - 1, dist
+        if dist >= clear_m:
+            break
+    out = back[:best + 1]
+    route = out + out[-2::-1] + [np.asarray(w, dtype=float) for w in remaining]
+    return tuple((round(float(x), 3), round(float(y), 3)) for x, y in route), best

@@ -1,0 +1,143 @@
+"""Live separation end to end: mock rovers (subprocesses, MAVLink over UDP), a bridge process each,
+real Zenoh over loopback, the coordinator in this process driving a given first plan whose routes
+meet. Each run must end ``complete`` with no two bodies closer than the separation, measured from
+the run's MCAP log alone (every status position, interpolated at 10 Hz)."""
+
+from __future__ import annotations
+
+import json
+from contextlib import contextmanager
+
+import numpy as np
+import pytest
+
+from fleet.coordinator import CoordinatorConfig
+from fleet.events import DeadlockBroken, VehicleHeld, VehicleLost, VehicleReleased, VehicleStalled
+from fleet.scenario import VehicleEntry
+from fleet.zconfig import ZenohSettings, loopback_endpoint
+from mission_io.geodesy import GeoFrame
+from mtusp.document import Plan, PlanStats, VehiclePlan
+from mtusp.area import Area
+from mtusp.vehicle import VehicleModel
+
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
+SPEED, SCALE, RADIUS, SEPARATION = 1.0, 3.0, 0.3, 0.3
+MODEL = VehicleModel(robot_radius_m=RADIUS, speed_m_s=SPEED)
+
+
+def least_gap_from_log(path, radius_m: float = RADIUS, hz: float = 10.0) -> tuple[float, tuple[str, str]]:
+    """The least gap between two rover bodies per the log's status positions (linear in time)."""
+    from mission_io.mcaplog import iter_records
+
+    tracks: dict[str, list] = {}
+    for rec in iter_records(path):
+        if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
+            st = json.loads(rec.data)
+            if st["x_m"] is not None:
+                tracks.setdefault(st["vehicle"], []).append((st["time_ns"] / 1e9, st["x_m"], st["y_m"]))
+    arrays = {v: np.asarray(sorted(t)) for v, t in tracks.items()}
+    ids = sorted(arrays)
+    best = (np.inf, ("", ""))
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            A, B = arrays[a], arrays[b]
+            lo, hi = max(A[0, 0], B[0, 0]), min(A[-1, 0], B[-1, 0])
+            if hi <= lo:
+                continue
+            t = np.arange(lo, hi, 1.0 / hz)
+            d = np.hypot(np.interp(t, A[:, 0], A[:, 1]) - np.interp(t, B[:, 0], B[:, 1]),
+                         np.interp(t, A[:, 0], A[:, 2]) - np.interp(t, B[:, 0], B[:, 2])) - 2 * radius_m
+            if d.min() < best[0]:
+                best = (float(d.min()), (a, b))
+    return best
+
+
+@contextmanager
+def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, **config):
+    """The given ``routes`` (the first of each its start) as the first plan of a survey of ``area``."""
+    from fleet.mock import MockFleet, RoverSpec
+    from mtusp.app.launch import Survey
+
+    specs = []
+    for i, (v, wps) in enumerate(routes.items()):
+        lat, lon, alt = FRAME.to_wgs84(*wps[0])
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, speed_m_s=SPEED,
+                               time_scale=SCALE))
+    with MockFleet.spawn(specs, transport="udp") as mocks:
+        vehicles = [VehicleEntry(v, r.url, r.sysid, "ardupilot") for v, r in zip(routes, mocks.rovers)]
+        cfg = CoordinatorConfig(sensor_range_m=sensor_range_m, plan_seconds=1.0, replan_seconds=0.3, seed=1,
+                                run_timeout_s=50.0, vehicle_model=MODEL, time_scale=SCALE, **config)
+        survey = Survey(area, FRAME, vehicles, cfg, tmp_path, zenoh=ZenohSettings(listen=(loopback_endpoint(),),
+                                                                                    lease_ms=1000))
+        events: list = []
+        survey.coordinator.bus.subscribe(events.append)
+        survey.coordinator.first_plan = Plan(vehicles=tuple(VehiclePlan(id=v, waypoints=w) for v, w in routes.items()),
+                                             sensor_range_m=sensor_range_m, alpha=1.0, vehicle=MODEL,
+                                             stats=PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=1))
+        try:
+            survey.start_bridges()
+            yield survey, events
+        finally:
+            survey.close()
+
+
+def _of(events, kind, **match):
+    return [e for e in events if isinstance(e, kind) and all(getattr(e, k) == v for k, v in match.items())]
+
+
+def plus_area() -> Area:
+    """Two aisles 3 m wide crossing in the middle of a 25 m square."""
+    free = np.zeros((25, 25), dtype=bool)
+    free[11:14, :] = True
+    free[:, 11:14] = True
+    return Area(free, resolution=1.0, name="plus")
+
+
+def test_two_routes_crossing_at_an_intersection_one_waits_for_the_other(tmp_path):
+    routes = {"ugv1": [(0.5, 12.5), (24.5, 12.5)], "ugv2": [(12.5, 0.5), (12.5, 24.5)]}   # the same length
+    with drive(tmp_path, plus_area(), routes, sensor_range_m=3.0) as (survey, events):
+        result = survey.run()
+        out = survey.write_outputs("crossing")
+    assert result.outcome == "complete", result.message
+    held = _of(events, VehicleHeld)
+    assert held and len({e.vehicle for e in held}) == 1, held          # one waits, the other drives on
+    waiter = held[0].vehicle
+    assert held[0].blocker == ({"ugv1", "ugv2"} - {waiter}).pop()
+    assert all(e.ok and e.method == "mode" for e in held)
+    assert _of(events, VehicleReleased, vehicle=waiter)
+    assert not _of(events, VehicleStalled) and not _of(events, VehicleLost) and not _of(events, DeadlockBroken)
+    gap, pair = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION, (gap, pair)
+    sep = result.separation
+    assert sep.holds >= 1 and sep.held_s > 0 and sep.least_gap_m >= SEPARATION
+    print(f"crossing: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
+
+
+def aisle_area() -> Area:
+    """Two 5 m rooms joined by an aisle one rover wide (1 m, 15 m long)."""
+    free = np.zeros((5, 25), dtype=bool)
+    free[:, :5] = True
+    free[:, 20:] = True
+    free[2, :] = True
+    return Area(free, resolution=1.0, name="aisle")
+
+
+def test_head_on_in_a_one_lane_aisle_is_broken_by_a_back_off(tmp_path):
+    routes = {"ugv1": [(1.5, 1.5), (4.5, 2.5), (20.5, 2.5), (23.5, 4.5)],
+              "ugv2": [(23.5, 0.5), (20.5, 2.5), (4.5, 2.5), (1.5, 4.5)]}
+    with drive(tmp_path, aisle_area(), routes, sensor_range_m=3.0) as (survey, events):
+        result = survey.run()
+        out = survey.write_outputs("aisle")
+    assert result.outcome == "complete", result.message
+    broken = _of(events, DeadlockBroken)
+    assert len(broken) == 1 and broken[0].action == "back_off" and broken[0].ok, broken
+    assert set(broken[0].vehicles) == {"ugv1", "ugv2"} and broken[0].moved == "ugv1"    # the shorter route yields
+    t_cycle = min(e.t_s for e in _of(events, VehicleHeld))
+    assert broken[0].t_s - t_cycle < 10.0                       # detected and broken within seconds
+    assert not _of(events, VehicleStalled) and not _of(events, VehicleLost)
+    gap, pair = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION, (gap, pair)
+    sep = result.separation
+    assert sep.deadlocks == 1 and sep.least_gap_m >= SEPARATION
+    print(f"aisle: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s, "
+          f"{sep.holds} holds")

@@ -1,0 +1,84 @@
+"""The pure part of live separation: predictions, who waits, wait cycles, back-off routes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fleet.separation import (Body, SeparationConfig, back_off_route, decide, priority_key, wait_cycles,
+                              whole_route_clear)
+
+CFG = SeparationConfig()
+
+
+def mover(v, x, y, route, length=10.0, **kw):
+    return Body(vehicle=v, x_m=x, y_m=y, radius_m=0.3, speed_m_s=1.0, route=((x, y),) + tuple(route),
+                priority=priority_key(v, length), **kw)
+
+
+def test_crossing_the_lower_priority_rover_waits_and_the_other_drives_on():
+    a = mover("ugv1", 0.0, 5.0, [(10.0, 5.0)])
+    b = mover("ugv2", 5.0, 0.0, [(5.0, 10.0)])
+    d = decide([a, b], CFG)
+    assert not d["ugv1"].hold
+    assert d["ugv2"].hold and d["ugv2"].blocker == "ugv1" and d["ugv2"].gap_m < CFG.separation_m
+    # the longer route goes first whatever the id
+    d = decide([a, mover("ugv2", 5.0, 0.0, [(5.0, 10.0)], length=20.0)], CFG)
+    assert d["ugv1"].hold and not d["ugv2"].hold
+
+
+def test_far_apart_or_driving_apart_is_no_conflict():
+    a = mover("ugv1", 0.0, 0.0, [(-10.0, 0.0)])
+    b = mover("ugv2", 0.7, 0.0, [(10.0, 0.0)])     # parked closer than the separation, driving apart
+    assert not any(x.hold for x in decide([a, b], CFG).values())
+    c = mover("ugv3", 0.0, 30.0, [(10.0, 30.0)])
+    assert not decide([a, c], CFG)["ugv3"].hold
+
+
+def test_head_on_both_wait_and_that_is_a_wait_cycle():
+    a = mover("ugv1", 0.0, 0.0, [(20.0, 0.0)])
+    b = mover("ugv2", 4.0, 0.0, [(-20.0, 0.0)])
+    d = decide([a, b], CFG)
+    assert d["ugv1"].hold and d["ugv2"].hold
+    assert wait_cycles(d, set()) == [("ugv1", "ugv2")]
+
+
+def test_a_lost_rover_stands_and_a_rover_waiting_for_it_waits_for_ever():
+    dead = Body(vehicle="ugv3", x_m=5.0, y_m=0.0, radius_m=0.5)
+    a = mover("ugv1", 3.0, 0.0, [(10.0, 0.0)])
+    d = decide([a, dead], CFG)
+    assert d["ugv1"].hold and d["ugv1"].blocker == "ugv3" and "ugv3" not in d
+    assert wait_cycles(d, {"ugv3"}) == [("ugv1",)]
+
+
+def test_a_held_rover_needs_the_release_margin_to_go_again():
+    dead = Body(vehicle="ugv3", x_m=5.0, y_m=1.25, radius_m=0.3)     # passing at a gap of 0.65 m
+    assert not decide([mover("ugv1", 0.0, 0.0, [(10.0, 0.0)]), dead], CFG)["ugv1"].hold
+    dead = Body(vehicle="ugv3", x_m=5.0, y_m=1.05, radius_m=0.3)     # 0.45 m: enough to go, not to be let go
+    assert not decide([mover("ugv1", 0.0, 0.0, [(10.0, 0.0)]), dead], CFG)["ugv1"].hold
+    assert decide([mover("ugv1", 0.0, 0.0, [(10.0, 0.0)], held=True), dead], CFG)["ugv1"].hold
+
+
+def test_back_off_goes_back_along_the_track_out_of_the_corridor_then_on():
+    track = [(0.0, 5.0), (0.0, 3.0), (0.0, 1.0), (1.0, 0.0), (3.0, 0.0), (5.0, 0.0), (7.0, 0.0)]
+    corridor = [(12.0, 0.0), (-5.0, 0.0)]             # the other comes along y = 0
+    route, stop = back_off_route(track, [(-5.0, 0.0)], corridor, clear_m=1.5)
+    assert route[stop] == (0.0, 3.0)                  # the first point of the track 1.5 m off y = 0
+    assert route[0] == (7.0, 0.0) and route[-1] == (-5.0, 0.0)
+    assert route[stop + 1:stop + 4] == ((0.0, 1.0), (1.0, 0.0), (3.0, 0.0))   # back the same way
+    # the back-off point is held until the whole route is clear of the other
+    b = Body(vehicle="ugv2", x_m=0.0, y_m=3.0, radius_m=0.3, speed_m_s=1.0, route=route[stop:], stop_at=0,
+             priority=priority_key("ugv2", 0.0, demoted=True))
+    a = mover("ugv1", 2.0, 0.0, [(-5.0, 0.0)])
+    assert not whole_route_clear(b, [a, b], CFG)
+    d = decide([a, b], CFG)
+    assert not d["ugv1"].hold and d["ugv2"].hold and d["ugv2"].at_stop
+    far = mover("ugv1", -20.0, 0.0, [(-25.0, 0.0)])
+    assert whole_route_clear(b, [far, b], CFG)
+
+
+def test_config_is_checked():
+    import pytest
+
+    with pytest.raises(ValueError, match="horizon_s"):
+        SeparationConfig(horizon_s=0)
+    assert np.isfinite(CFG.separation_m)
