@@ -526,6 +526,15 @@ class Coordinator:
             return [Snapshot(v, rec.status, rec.assignment, lost=v not in alive, track=tuple(tracks.get(v, ())[-200:]))
                     for v, rec in self._vehicles.items() if rec.status is not None]
 
+    def _lost_bodies(self) -> tuple[tuple[float, float, float], ...]:
+        """Where each lost rover was last heard, as a disc a replan plans around: its radius, the
+        separation and a margin (a re-admitted rover is no longer lost, so no longer in it)."""
+        m, sep = self.config.vehicle_model, self.config.separation
+        r = m.robot_radius_m + sep.lost_margin_m + sep.separation_m
+        with self._lock:
+            return tuple((float(rec.status.x_m), float(rec.status.y_m), r) for v, rec in sorted(self._vehicles.items())
+                         if self.detector.is_lost(v) and rec.status is not None and rec.status.has_position)
+
     def _reroute(self, vehicle: str, waypoints, reason: str) -> int | None:
         """A one-rover replan (a broken wait cycle): ``vehicle`` drives ``waypoints`` as a new plan
         version, the others keep theirs; the version, or None if its bridge did not take it."""
@@ -672,7 +681,7 @@ class Coordinator:
                 time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish,
                 unseen=self.tracker.unseen(),
                 warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
-                vehicle=cfg.vehicle_model))
+                vehicle=cfg.vehicle_model, blocked_m=self._lost_bodies()))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit(ReplanFailed(reason=reason, error=self._replan_error))

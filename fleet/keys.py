@@ -5,7 +5,7 @@
 - ``mtusp/fleet/<vehicle>/mission``  queryable: the coordinator sends an assignment, the bridge
   uploads it and replies with the result
 - ``mtusp/fleet/<vehicle>/command``  queryable: a command for the rover now (skip to a waypoint: a
-  stalled rover's recovery); the bridge replies with the result
+  stalled rover's recovery; hold / resume: live separation); the bridge replies with the result
 - ``mtusp/fleet/<vehicle>/mavlink``  raw MAVLink frames seen by the bridge, for the log
 - ``mtusp/plan``                     the current plan (plan JSON plus version and reason)
 - ``mtusp/events``                   coordinator events (lost, replan, assigned, finished ...)

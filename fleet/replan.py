@@ -35,6 +35,8 @@ class PlanRequest:
     warm_start: object | None = None
     warm_start_version: int | None = None
     vehicle: object | None = None  # mtusp.vehicle.VehicleModel the paths are made for (None: the default skid)
+    blocked_m: tuple[tuple[float, float, float], ...] = ()
+    """Discs (x, y, radius) planned around as obstacles: where lost rovers stand (fleet.livesep)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -124,12 +126,41 @@ def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: fl
     return res
 
 
+_BLOCKED: dict = {}  # (id of the area, discs) -> (area, the area with them blocked): a replan reuses its set-up
+
+
+def blocked_area(area, discs):
+    """``area`` with every cell that a disc (x, y, radius) of ``discs`` touches blocked (``area`` itself
+    when there is none): a lost rover's body, with a margin, as an obstacle of a replan."""
+    discs = tuple((float(x), float(y), float(r)) for x, y, r in discs)
+    if not discs:
+        return area
+    key = (id(area), discs)
+    if key in _BLOCKED and _BLOCKED[key][0] is area:
+        return _BLOCKED[key][1]
+    from mtusp.area import Area
+
+    rows, cols = np.indices(area.shape)
+    xs, ys = area.cell_center(rows, cols)
+    half = area.resolution / 2.0
+    free = area.free.copy()
+    for x, y, r in discs:  # the distance from the disc's centre to each cell's square
+        dx = np.maximum(np.abs(xs - x) - half, 0.0)
+        dy = np.maximum(np.abs(ys - y) - half, 0.0)
+        free &= np.hypot(dx, dy) >= r
+    _BLOCKED.clear()  # the newest set of lost rovers only
+    _BLOCKED[key] = (area, Area(free, resolution=area.resolution, origin=area.origin, name=area.name))
+    return _BLOCKED[key][1]
+
+
 def make_plan(area, request: PlanRequest) -> PlanOutcome:
-    """Run the planner for ``request``; a failing warm start is retried cold."""
+    """Run the planner for ``request`` (around its ``blocked_m`` discs); a failing warm start is retried cold."""
+    area = blocked_area(area, request.blocked_m)
+    unseen = request.unseen if request.unseen is None or not request.blocked_m else request.unseen & area.free
     starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
     settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
                     alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
-                    iterations=request.iterations, seed=request.seed, unseen=request.unseen, vehicle=request.vehicle)
+                    iterations=request.iterations, seed=request.seed, unseen=unseen, vehicle=request.vehicle)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:

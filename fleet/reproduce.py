@@ -48,6 +48,8 @@ REQUEST_SCHEMA = {
         "finish": {"type": "string"}, "seed": {"type": "integer"}, "seconds": {"type": "number"},
         "iterations": {"type": "integer"}, "warm_start_version": {"type": ["integer", "null"]},
         "unseen_packbits_b64": {"type": ["string", "null"]},
+        "blocked_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}},
+                      "description": "discs [x, y, radius] planned around as obstacles (lost rovers)"},
     },
     "required": ["version", "vehicle_ids", "starts_m", "alpha", "seed", "iterations"],
 }
@@ -85,7 +87,8 @@ def request_record(*, version: int, reason: str, outcome) -> dict:
             "finish": req.finish, "seed": int(req.seed), "seconds": float(req.time_limit_s),
             "iterations": int(outcome.iterations),
             "warm_start_version": req.warm_start_version if outcome.warm_started else None,
-            "unseen_packbits_b64": None if req.unseen is None else _pack(req.unseen)}
+            "unseen_packbits_b64": None if req.unseen is None else _pack(req.unseen),
+            "blocked_m": [list(map(float, d)) for d in req.blocked_m]}
 
 
 @dataclass(frozen=True)
@@ -103,7 +106,7 @@ class Reproduction:
 def reproduce(path, versions=None) -> list[Reproduction]:
     """Plan every logged request (or those in ``versions``) again and compare with the logged plan."""
     import mtusp
-    from fleet.replan import run_planner
+    from fleet.replan import blocked_area, run_planner
     from mission_io.mcaplog.reader import iter_records
     from mtusp.vehicle import VehicleModel
     from mtusp.viewreplay import ViewReplay
@@ -136,7 +139,10 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         if req.get("unseen_packbits_b64"):
             unseen = _unpack(req["unseen_packbits_b64"], area.shape)
         rng = math.inf if req.get("sensor_range_m") is None else float(req["sensor_range_m"])
-        res = run_planner(area, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
+        planned_on = blocked_area(area, req.get("blocked_m") or ())
+        if unseen is not None and planned_on is not area:
+            unseen = unseen & planned_on.free
+        res = run_planner(planned_on, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
                           alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
                           iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
                           warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),

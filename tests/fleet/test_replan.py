@@ -56,3 +56,28 @@ def test_replan_covers_only_the_unseen_cells_from_the_survivors_with_a_warm_star
     assert again.wall_s > 0 and again.cover is not None
     assert again.warm_started and not first.warm_started
     assert again.snapped_starts_m == ((9.4, 4.2),)
+
+
+def test_a_lost_rover_is_an_obstacle_of_the_replan_and_its_cells_are_blocked_only_there():
+    from fleet.replan import blocked_area
+    from mtusp.grid import reachable_from_points
+
+    free = np.ones((9, 9), dtype=bool)
+    area = mtusp.from_array(free)
+    disc = (4.5, 4.5, 0.8)                     # a lost rover in the middle cell, 0.8 m with its margins
+    blocked = blocked_area(area, [disc])
+    assert blocked is blocked_area(area, [disc])          # the same set: the same area (its set-up reused)
+    assert blocked_area(area, []) is area
+    gone = np.argwhere(area.free & ~blocked.free)
+    assert {tuple(rc) for rc in gone} == {(r, c) for r in (3, 4, 5) for c in (3, 4, 5)}   # touched by the disc
+    unseen = reachable_from_points(area, [(0.5, 0.5)])
+    out = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (8.5, 8.5)), sensor_range_m=3.0,
+                                      alpha=1.0, time_limit_s=1.0, seed=1, iterations=50, unseen=unseen,
+                                      blocked_m=(disc,)))
+    radius = mtusp.VehicleModel().robot_radius_m
+    for vp in out.plan.vehicles:            # sampled along every leg: no body within the disc
+        pts = np.asarray(vp.waypoints, dtype=float)
+        for a, b in zip(pts[:-1], pts[1:]):
+            for t in np.linspace(0.0, 1.0, 20):
+                p = a + t * (b - a)
+                assert np.hypot(*(p - disc[:2])) - radius >= disc[2], (vp.id, p)
