@@ -9,6 +9,8 @@ Decisions (documented in docs/missions.md):
   It is also the planned home (ArduPilot's seq 0).
 * ``speed_m_s`` becomes one ``MAV_CMD_DO_CHANGE_SPEED`` before the first waypoint.
 * ``dwell_s`` > 0 becomes the hold time (``param1``) of each surveillance waypoint.
+* The waypoints of a vehicle's ``reverse`` are driven to backwards: ``MAV_CMD_DO_SET_REVERSE``
+  1 before each run of them, 0 after it (:mod:`mission_io.items`).
 * Altitudes: waypoints at 0 m relative to home (ground vehicles); the home item carries
   the frame origin's altitude ``frame.alt_m`` plus the tangent plane's rise there.
 """
@@ -45,12 +47,17 @@ def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: str = "ardupilot",
     for vehicle in plan.vehicles:
         xy = vehicle.waypoints
         surv = set(vehicle.surveillance)
+        back = set(vehicle.reverse)
+        if back and flavour != "ardupilot":
+            raise MissionInputError(f"{vehicle.id}: its plan drives {len(back)} waypoints backwards, which a "
+                                    f"{flavour} mission cannot carry (MAV_CMD_DO_SET_REVERSE is ArduPilot Rover's); "
+                                    "plan it with --no-reverse")
         lat, lon, _ = frame.to_wgs84(xy[:, 0], xy[:, 1])
         _, _, home_alt = frame.to_wgs84(float(xy[0, 0]), float(xy[0, 1]))
         waypoints = [
             Waypoint(float(lat[i]), float(lon[i]), 0.0,
                      speed_m_s if i == 0 else None,
-                     float(dwell_s) if i in surv else 0.0)
+                     float(dwell_s) if i in surv else 0.0, i in back)
             for i in range(len(xy))
         ]
         home = Waypoint(float(lat[0]), float(lon[0]))

@@ -14,7 +14,11 @@ unchanged). Each waypoint is ``MAV_CMD_NAV_WAYPOINT`` in ``MAV_FRAME_GLOBAL_RELA
 with ``param1`` = hold time (the dwell at a surveillance point, the paper's Remark 1),
 acceptance and pass radius 0 (the autopilot's default) and yaw NaN (unchanged) for PX4.
 ArduPilot stores only what a command uses (``AP_Mission``): its waypoints get yaw 0 and
-the hold time rounded to whole seconds, which is what it reads back.
+the hold time rounded to whole seconds, which is what it reads back. A run of waypoints with
+``reverse`` (a car driving backwards to them) is preceded by ``MAV_CMD_DO_SET_REVERSE`` 1 and
+followed by ``MAV_CMD_DO_SET_REVERSE`` 0 (before the next forward waypoint, or at the end):
+ArduPilot Rover runs the DO command once the waypoint before it is reached, and drives to the
+waypoints after it backwards.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from dataclasses import dataclass, field, fields, replace
 from mission_io.errors import MissionInputError
 
 __all__ = [
-    "FLAVOURS", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_LOITER_TIME",
+    "FLAVOURS", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_LOITER_TIME", "MAV_CMD_DO_SET_REVERSE",
     "MAV_FRAME_GLOBAL", "MAV_FRAME_GLOBAL_RELATIVE_ALT", "MAV_FRAME_GLOBAL_RELATIVE_ALT_INT",
     "MAV_FRAME_MISSION", "Waypoint", "RawItem", "Mission", "waypoints_to_items", "items_to_waypoints",
     "deg_to_e7", "e7_to_deg", "int_frame", "float_frame", "is_global", "with_flavour",
@@ -38,6 +42,7 @@ FLAVOURS = ("ardupilot", "px4")
 MAV_CMD_NAV_WAYPOINT = 16
 MAV_CMD_NAV_LOITER_TIME = 19
 MAV_CMD_DO_CHANGE_SPEED = 178
+MAV_CMD_DO_SET_REVERSE = 194
 MAV_FRAME_GLOBAL = 0
 MAV_FRAME_MISSION = 2
 MAV_FRAME_GLOBAL_RELATIVE_ALT = 3
@@ -89,6 +94,7 @@ class Waypoint:
     relative_altitude_m: float = 0.0
     speed_m_s: float | None = None  # None: keep the speed in force
     hold_s: float = 0.0  # dwell before going on (sensor scan at a surveillance point)
+    reverse: bool = False  # driven to backwards (a car's backward stretch)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.latitude_deg) and -90.0 <= self.latitude_deg <= 90.0):
@@ -219,7 +225,11 @@ def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Wayp
                              x=deg_to_e7(home.latitude_deg), y=deg_to_e7(home.longitude_deg),
                              z=float(home_alt_m)))
     speed: float | None = None
+    backwards = False
     for wp in waypoints:
+        if wp.reverse != backwards:
+            items.append(_set_reverse(len(items), wp.reverse))
+            backwards = wp.reverse
         if wp.speed_m_s is not None and wp.speed_m_s != speed:
             items.append(RawItem(seq=len(items), frame=MAV_FRAME_MISSION, command=MAV_CMD_DO_CHANGE_SPEED,
                                  param1=SPEED_TYPE_GROUND, param2=float(wp.speed_m_s), param3=-1.0))
@@ -234,21 +244,32 @@ def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Wayp
                              command=MAV_CMD_NAV_WAYPOINT, param1=hold, param4=yaw,
                              x=deg_to_e7(wp.latitude_deg), y=deg_to_e7(wp.longitude_deg),
                              z=float(wp.relative_altitude_m)))
+    if backwards:
+        items.append(_set_reverse(len(items), False))
     return tuple(items)
+
+
+def _set_reverse(seq: int, backwards: bool) -> RawItem:
+    """``MAV_CMD_DO_SET_REVERSE``: param1 1 drives backwards to the waypoints after it, 0 forwards."""
+    return RawItem(seq=seq, frame=MAV_FRAME_MISSION, command=MAV_CMD_DO_SET_REVERSE, param1=float(backwards))
 
 
 def items_to_waypoints(items: tuple[RawItem, ...] | list[RawItem], flavour: str) -> tuple[Waypoint, ...]:
     """Decode the waypoints (other commands are kept only in the raw layer)."""
     out: list[Waypoint] = []
     pending_speed: float | None = None
+    backwards = False
     for item in items:
         if flavour == "ardupilot" and item.seq == 0:
             continue
         if item.command == MAV_CMD_DO_CHANGE_SPEED and item.param2 > 0:
             pending_speed = float(item.param2)
+        elif item.command == MAV_CMD_DO_SET_REVERSE:
+            backwards = item.param1 == 1
         elif item.command in (MAV_CMD_NAV_WAYPOINT, MAV_CMD_NAV_LOITER_TIME) and is_global(item.frame):
             hold = float(item.param1) if math.isfinite(item.param1) and item.param1 > 0 else 0.0
-            out.append(Waypoint(e7_to_deg(item.x), e7_to_deg(item.y), float(item.z), pending_speed, hold))
+            out.append(Waypoint(e7_to_deg(item.x), e7_to_deg(item.y), float(item.z), pending_speed, hold,
+                                backwards))
             pending_speed = None
     return tuple(out)
 

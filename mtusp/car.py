@@ -15,6 +15,14 @@ Where no Dubins piece between two consecutive key points is free whatever the
 headings (a dead end, a room too small to turn in), the chain takes the straight
 leg there as it is and marks it *undrivable*: the result says which, and the check
 of the driven path flags its corners. Nothing is silently smoothed over.
+
+Reversing (``reverse_ok``, the default for a car): the car may stop at a key point and drive on
+backwards (a cusp), and forward again at a later one, as a Reeds-Shepp path does. A leg driven
+backwards with the car's heading h traces a curve of motion heading h + pi, so the same Dubins
+table serves both directions: the programme's state is (key point, motion heading, direction),
+a cusp flips the motion heading (the candidate headings are closed under + pi) and the
+direction, at :data:`CUSP_COST_M`, and a backward leg costs :data:`REVERSE_FACTOR` times its
+length. This is how the car gets into a dead end and out again (a three-point turn at its end).
 """
 
 from __future__ import annotations
@@ -36,6 +44,8 @@ RADIUS_MARGIN = 1.03     # plan on a slightly larger circle so the sampled chord
 _BREAK = 1e6             # cost of taking an undrivable straight leg
 _MAX_ROUNDS = 200
 _BATCHES = (8, 96, 480)   # pieces of a leg checked at once, cheapest first; then the leg is given up
+CUSP_COST_M = 2.0        # a stop and a change of direction, in metres of driving
+REVERSE_FACTOR = 1.25    # a backward leg costs this much more than a forward one of the same length
 
 
 @dataclass(frozen=True)
@@ -45,10 +55,12 @@ class CarPath:
     waypoints: np.ndarray
     surveillance: tuple[int, ...]
     undrivable: tuple[tuple[int, int], ...]   # (from, to) waypoint indices of legs a car cannot drive
+    reverse: tuple[int, ...] = ()             # waypoints reached driving backwards (the leg into each)
 
 
-def _headings(pts: np.ndarray) -> np.ndarray:
-    """Candidate headings (n, K) for each key point."""
+def _headings(pts: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """Candidate headings (n, K) for each key point, and each heading's opposite (K,) when ``closed``
+    (the legs' own headings then come with their opposites; the even grid is closed by itself)."""
     n = len(pts)
     d = np.diff(pts, axis=0)
     ang = np.arctan2(d[:, 1], d[:, 0])
@@ -56,18 +68,57 @@ def _headings(pts: np.ndarray) -> np.ndarray:
     h_out = np.concatenate([ang, [ang[-1]]]) if n > 1 else np.zeros(1)
     bis = np.angle(np.exp(1j * h_in) + np.exp(1j * h_out))
     grid = np.arange(HEADINGS) * (2 * np.pi / HEADINGS)
-    return np.concatenate([np.stack([bis, h_in, h_out], axis=1), np.broadcast_to(grid, (n, HEADINGS))], axis=1)
+    own = np.stack([bis, h_in, h_out], axis=1)
+    g = np.arange(HEADINGS)
+    if not closed:
+        return np.concatenate([own, np.broadcast_to(grid, (n, HEADINGS))], axis=1), None
+    heads = np.concatenate([own, own + np.pi, np.broadcast_to(grid, (n, HEADINGS))], axis=1)
+    return heads, np.concatenate([[3, 4, 5, 0, 1, 2], 6 + (g + HEADINGS // 2) % HEADINGS])
 
 
 def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], *, turn_radius_m: float,
-             clearance_m: float, step_m: float) -> CarPath:
-    """Dense forward waypoints (every ``step_m`` at most) of curvature <= 1 / ``turn_radius_m`` through the key points."""
+             clearance_m: float, step_m: float, reverse_ok: bool = True) -> CarPath:
+    """Dense waypoints (every ``step_m`` at most) of curvature <= 1 / ``turn_radius_m`` through the key points,
+    forward, or with backward stretches where ``reverse_ok``.
+
+    Where a car that may reverse still finds a leg undrivable, the chain is made again with more
+    places to change direction: points on every leg, one and two turning radii from its ends and
+    at its middle (:func:`_densify`), so that a three-point turn can stop where there is room."""
+    kw = dict(turn_radius_m=turn_radius_m, clearance_m=clearance_m, step_m=step_m, reverse_ok=reverse_ok)
+    out = _car_path(area, key_points, surveillance, **kw)
+    if out.undrivable and reverse_ok:
+        pts, marks = _densify(np.asarray(key_points, dtype=float).reshape(-1, 2), surveillance, turn_radius_m)
+        again = _car_path(area, pts, marks, **kw)
+        if len(again.undrivable) < len(out.undrivable):
+            out = again
+    return out
+
+
+def _densify(pts: np.ndarray, surveillance: tuple[int, ...], radius_m: float) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The key points with points added on each leg (1 and 2 radii from either end, the middle), and the
+    surveillance indices into them."""
+    out, index = [pts[0]], [0]
+    for a, b in zip(pts[:-1], pts[1:]):
+        length = float(np.hypot(*(b - a)))
+        ts = {0.5}
+        for d in (radius_m, 2 * radius_m):
+            if 2 * d < length:
+                ts |= {d / length, 1 - d / length}
+        out.extend(a + t * (b - a) for t in sorted(ts))
+        out.append(b)
+        index.append(len(out) - 1)
+    return np.array(out), tuple(index[i] for i in surveillance)
+
+
+def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], *, turn_radius_m: float,
+              clearance_m: float, step_m: float, reverse_ok: bool) -> CarPath:
+    """:func:`car_path` on the key points as given."""
     pts = np.asarray(key_points, dtype=float).reshape(-1, 2)
     n = len(pts)
     if n < 2:
         return CarPath(pts.copy(), tuple(surveillance), ())
     radius = turn_radius_m * RADIUS_MARGIN
-    heads = _headings(pts)
+    heads, opp = _headings(pts, reverse_ok)
     k = heads.shape[1]
     must = np.zeros(n, dtype=bool)
     must[list(surveillance)] = True
@@ -139,9 +190,8 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
             W[i, s, aa[short], bb[short], ww[short]] += 1.0
 
     for _ in range(_MAX_ROUNDS):
-        best, back = _dp(W, straight, n, k)
-        chain = _backtrack(best, back, n)
-        todo = [p for p in chain if p[4] >= 0 and not checked[p]]
+        chain = _dp(W, straight, opp)
+        todo = [p[:5] for p in chain if p[4] >= 0 and not checked[p[:5]]]
         if not todo:
             break
         for (i, s, a, b, w) in todo:
@@ -150,45 +200,52 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
     else:
         log.warning("car path: stopped after %d rounds of checking; using checked pieces only", _MAX_ROUNDS)
         W[~checked] = np.inf
-        best, back = _dp(W, straight, n, k)
-        chain = _backtrack(best, back, n)
+        chain = _dp(W, straight, opp)
     return _assemble(area, cl, pts, heads, L, chain, surveillance, radius, step_m, check_step)
 
 
-def _dp(W: np.ndarray, straight: np.ndarray, n: int, k: int):
-    """Cheapest chain of (key point, heading); back[j, b] = (i, s, a, w) with w = -1 for an undrivable leg."""
-    best = np.full((n, k), np.inf)
-    best[0] = 0.0
-    back = np.full((n, k, 4), -1, dtype=np.int64)
+def _dp(W: np.ndarray, straight: np.ndarray, opp: np.ndarray | None) -> list[tuple[int, int, int, int, int, int]]:
+    """The cheapest chain of pieces (i, s, a, b, w, d): from key point i (motion heading a) to i + 1 + s
+    (heading b) by word w (-1: the undrivable straight leg), d = 1 driven backwards. ``opp`` (each
+    heading's opposite) allows cusps at the key points; None: forward only."""
+    n, _, k = W.shape[:3]
+    dirs = 1 if opp is None else 2
+    best = np.full((n, k, dirs), np.inf)
+    best[0, :, 0] = 0.0
+    back = np.full((n, k, dirs, 4), -1, dtype=np.int64)
+    cusp = np.zeros((n, k, dirs), dtype=bool)
     for j in range(1, n):
-        for s in range(SKIP):
-            i = j - 1 - s
-            if i < 0:
-                break
-            cand = best[i][:, None, None] + W[i, s]            # (a, b, w)
-            flat = cand.transpose(1, 0, 2).reshape(k, -1)     # (b, a * 6 + w)
-            arg = np.argmin(flat, axis=1)
-            val = flat[np.arange(k), arg]
-            better = val < best[j]
-            best[j, better] = val[better]
-            back[j, better] = np.stack([np.full(k, i), np.full(k, s), arg // 6, arg % 6], axis=1)[better]
-        # the straight leg from j - 1, whatever the headings: always possible, never wanted
-        a = int(np.argmin(best[j - 1]))
-        val = best[j - 1, a] + _BREAK + straight[j - 1]
-        better = val < best[j]
-        best[j, better] = val
-        back[j, better] = (j - 1, 0, a, -1)
-    return best, back
-
-
-def _backtrack(best: np.ndarray, back: np.ndarray, n: int) -> list[tuple[int, int, int, int, int]]:
-    """The chain as pieces (i, s, a, b, w) from the start to the end."""
-    b = int(np.argmin(best[n - 1]))
-    j = n - 1
+        for d in range(dirs):
+            factor = REVERSE_FACTOR if d else 1.0
+            for s in range(SKIP):
+                i = j - 1 - s
+                if i < 0:
+                    break
+                cand = best[i, :, d][:, None, None] + factor * W[i, s]   # (a, b, w)
+                flat = cand.transpose(1, 0, 2).reshape(k, -1)          # (b, a * 6 + w)
+                arg = np.argmin(flat, axis=1)
+                val = flat[np.arange(k), arg]
+                better = val < best[j, :, d]
+                best[j, better, d] = val[better]
+                back[j, better, d] = np.stack([np.full(k, i), np.full(k, s), arg // 6, arg % 6], axis=1)[better]
+            # the straight leg from j - 1, whatever the headings: always possible, never wanted
+            a = int(np.argmin(best[j - 1, :, d]))
+            val = best[j - 1, a, d] + _BREAK + straight[j - 1]
+            better = val < best[j, :, d]
+            best[j, better, d] = val
+            back[j, better, d] = (j - 1, 0, a, -1)
+        if opp is not None and j < n - 1:   # a cusp: stop, then on in the other direction
+            flipped = best[j, opp, ::-1] + CUSP_COST_M
+            cusp[j] = flipped < best[j]
+            best[j] = np.minimum(best[j], flipped)
+    b, d = np.unravel_index(int(np.argmin(best[n - 1])), best[n - 1].shape)
+    b, d, j = int(b), int(d), n - 1
     out = []
     while j > 0:
-        i, s, a, w = (int(t) for t in back[j, b])
-        out.append((i, s, a, b, w))
+        if cusp[j, b, d]:
+            b, d = int(opp[b]), 1 - d
+        i, s, a, w = (int(t) for t in back[j, b, d])
+        out.append((i, s, a, b, w, d))
         j, b = i, a
     return out[::-1]
 
@@ -199,8 +256,8 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
     out = [pts[0][None, :]]
     index = {0: 0}
     count = 1
-    undrivable = []
-    for (i, s, a, b, w) in chain:
+    undrivable, backwards = [], []
+    for (i, s, a, b, w, d) in chain:
         j = i + 1 + s
         if w < 0:
             piece = pts[j][None, :]
@@ -216,6 +273,8 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
                                              fine_step)
                 full[0], full[-1] = pts[i], pts[j]
             piece = full[1:]
+        if d:
+            backwards.extend(range(count, count + len(piece)))
         out.append(piece)
         count += len(piece)
         index[j] = count - 1
@@ -232,6 +291,10 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
     keep[marks] = True
     for a, b in undrivable:
         keep[[a, b]] = True
+    back = np.zeros(len(wps), dtype=bool)
+    back[backwards] = True
+    keep[:-1] |= back[:-1] != back[1:]      # every change of direction (a cusp) stays a waypoint
     new = np.cumsum(keep) - 1
     return CarPath(wps[keep], tuple(int(new[m]) for m in marks),
-                   tuple((int(new[a]), int(new[b])) for a, b in undrivable))
+                   tuple((int(new[a]), int(new[b])) for a, b in undrivable),
+                   tuple(int(i) for i in np.flatnonzero(back[keep])))

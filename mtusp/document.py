@@ -172,7 +172,9 @@ class VehiclePlan:
     ``surveillance`` indexes the waypoints chosen as viewpoints. A timed route (:mod:`mtusp.timing`)
     has ``times_s``, the arrival time at each waypoint in seconds from the plan's start (0 at the
     start), and may have ``holds_s``, the seconds it waits at each waypoint after arriving
-    (``holds_s[0]``: its departure offset); None means untimed, and no holds.
+    (``holds_s[0]``: its departure offset); None means untimed, and no holds. ``reverse`` lists, in
+    increasing order, the waypoints a car reaches driving backwards (the leg from the waypoint
+    before is driven in reverse; never the start).
     """
 
     id: str
@@ -180,6 +182,7 @@ class VehiclePlan:
     surveillance: tuple[int, ...] = ()
     times_s: tuple[float, ...] | None = None
     holds_s: tuple[float, ...] | None = None
+    reverse: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if not is_vehicle_id(self.id):
@@ -202,6 +205,12 @@ class VehiclePlan:
             if not _is_int(i) or not 0 <= i < len(wps):
                 raise PlanDocumentError(f"surveillance[{k}]", f"{i!r} is not a waypoint index 0..{len(wps) - 1}")
         object.__setattr__(self, "surveillance", tuple(int(i) for i in surv))
+        rev = tuple(self.reverse)
+        for k, i in enumerate(rev):
+            if not _is_int(i) or not 1 <= i < len(wps) or (k and i <= rev[k - 1]):
+                raise PlanDocumentError(f"reverse[{k}]", f"{i!r} is not a waypoint index 1..{len(wps) - 1} "
+                                                         "greater than the one before")
+        object.__setattr__(self, "reverse", tuple(int(i) for i in rev))
         for name in ("times_s", "holds_s"):
             object.__setattr__(self, name, _timing(getattr(self, name), name, len(wps)))
         if self.holds_s is not None:
@@ -217,7 +226,8 @@ class VehiclePlan:
             return NotImplemented
         return (self.id == other.id and self.surveillance == other.surveillance
                 and np.array_equal(self.waypoints, other.waypoints)
-                and self.times_s == other.times_s and self.holds_s == other.holds_s)
+                and self.times_s == other.times_s and self.holds_s == other.holds_s
+                and self.reverse == other.reverse)
 
     __hash__ = None  # type: ignore[assignment]
 
@@ -243,13 +253,15 @@ class VehiclePlan:
             out["times_s"] = [round(t, 6) for t in self.times_s]
         if self.holds_s is not None and any(h > 0 for h in self.holds_s):
             out["holds_s"] = [round(h, 6) for h in self.holds_s]
+        if self.reverse:
+            out["reverse"] = list(self.reverse)
         return out
 
     @staticmethod
     def from_json(data: object) -> "VehiclePlan":
         data = _object(data, "")
         _require(data, ("id", "waypoints"), "")
-        _refuse_unknown(data, ("id", "waypoints", "surveillance", "times_s", "holds_s"), "")
+        _refuse_unknown(data, ("id", "waypoints", "surveillance", "times_s", "holds_s", "reverse"), "")
         vid = data["id"]
         if not is_vehicle_id(vid):
             raise PlanDocumentError("id", f"{vid!r} must be letters, digits, '_' or '-'")
@@ -269,7 +281,11 @@ class VehiclePlan:
                     raise PlanDocumentError(key, f"must be a list of seconds, one per waypoint, not "
                                                  f"{type(data[key]).__name__}")
                 timing[key] = tuple(data[key])
-        return VehiclePlan(id=vid, waypoints=np.asarray(wps, dtype=float), surveillance=tuple(surv), **timing)
+        rev = data.get("reverse", [])
+        if not isinstance(rev, list):
+            raise PlanDocumentError("reverse", f"must be a list of waypoint indexes, not {type(rev).__name__}")
+        return VehiclePlan(id=vid, waypoints=np.asarray(wps, dtype=float), surveillance=tuple(surv),
+                           reverse=tuple(rev), **timing)
 
 
 def _timing(values: object, name: str, n: int) -> tuple[float, ...] | None:

@@ -42,6 +42,7 @@ class DrivenPath:
     waypoints: np.ndarray
     surveillance: tuple[int, ...]
     undrivable: tuple[tuple[int, int], ...] = ()   # (from, to) waypoint indices of straight legs a car cannot drive
+    reverse: tuple[int, ...] = ()                  # waypoints a car reaches driving backwards
 
 
 def waypoint_spacing_m(vehicle: VehicleModel) -> float:
@@ -83,12 +84,13 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     # The car goes through the taut polyline's corners (their clearance pushed out where there
     # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
     car = car_path(area, skid_wps, skid_marks, turn_radius_m=float(vehicle.turn_radius_m),
-                   clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle))
+                   clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle),
+                   reverse_ok=vehicle.can_reverse)
     if car.undrivable:
         log.warning("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
                     vehicle.turn_radius_m)
     return DrivenPath(_as_written(car.waypoints, wps, surveillance, car.surveillance), car.surveillance,
-                      car.undrivable)
+                      car.undrivable, car.reverse)
 
 
 def _as_written(new: np.ndarray, old: np.ndarray, marks_old, marks_new) -> np.ndarray:
@@ -186,14 +188,18 @@ class DrivenReport:
                 "wp_radius_m": self.wp_radius_m}
 
 
-def curvature_per_m(waypoints: np.ndarray) -> np.ndarray:
-    """At each interior waypoint: turning angle (radians) over the mean length of its two chords (1/m)."""
+def curvature_per_m(waypoints: np.ndarray, reverse: tuple[int, ...] = ()) -> np.ndarray:
+    """At each interior waypoint: the turn of the car's heading (radians) over the mean length of its two
+    chords (1/m). A chord into a waypoint of ``reverse`` is driven backwards: the car's heading is
+    the chord's direction + pi there, so a clean change of direction (a cusp) turns by nothing."""
     wps = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     if len(wps) < 3:
         return np.zeros(0)
     d = np.diff(wps, axis=0)
     lens = np.hypot(d[:, 0], d[:, 1])
     ang = np.arctan2(d[:, 1], d[:, 0])
+    if len(reverse):
+        ang[np.asarray(reverse, dtype=np.int64) - 1] += np.pi
     turn = np.abs(np.angle(np.exp(1j * (ang[1:] - ang[:-1]))))
     mean = 0.5 * (lens[1:] + lens[:-1])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -202,14 +208,22 @@ def curvature_per_m(waypoints: np.ndarray) -> np.ndarray:
 
 
 def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel,
-                 undrivable: dict[str, tuple[tuple[int, int], ...]] | None = None) -> DrivenReport:
+                 undrivable: dict[str, tuple[tuple[int, int], ...]] | None = None,
+                 reverse: dict[str, tuple[int, ...]] | None = None) -> DrivenReport:
     """Check ``paths`` (id -> waypoints, map frame) as ``vehicle`` drives them on the planning grid ``area``.
 
     Skid: every leg free (turning in place at a waypoint sweeps only the disc there,
     in free space when its legs are). Car: every leg free and no vertex turning
-    sharper than 1 / turn_radius_m. ``undrivable`` (from :func:`shape_path`) is
-    carried into the report.
+    sharper than 1 / turn_radius_m, the heading taken backwards on the legs into the
+    waypoints of ``reverse`` (id -> indices; refused for a vehicle that cannot reverse).
+    ``undrivable`` (from :func:`shape_path`) is carried into the report.
     """
+    reverse = {vid: tuple(r) for vid, r in (reverse or {}).items() if len(r)}
+    if reverse and (vehicle.steering != "car" or not vehicle.can_reverse):   # backward legs it cannot drive
+        undrivable = dict(undrivable or {})
+        for vid, rev in reverse.items():
+            undrivable[vid] = tuple(undrivable.get(vid, ())) + tuple((i - 1, i) for i in rev)
+        reverse = {}
     blocked = padded_blocked(area.free)
     res = area.resolution
     c_cells = vehicle.clearance_m / res
@@ -245,7 +259,7 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
                 y = area.origin[1] + (area.height - pv[j]) * res
                 worst_b = Violation(vid, int(i), float(x), float(y), val)
         if vehicle.steering == "car":
-            k = curvature_per_m(wps)
+            k = curvature_per_m(wps, reverse.get(vid, ()))
             if len(k):
                 limit = (1.0 + CURVATURE_TOLERANCE) / float(vehicle.turn_radius_m)
                 bad = np.flatnonzero(k > limit)
@@ -313,7 +327,7 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel) -> tuple[tup
     out, undrivable = [], {}
     for vp in vehicles:
         d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
-        out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance))
+        out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
         if d.undrivable:
             undrivable[vp.id] = d.undrivable
     return tuple(out), undrivable

@@ -474,7 +474,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                                                     local_checks=hard.fired).to_json(), **sep_stats})
     the_plan = dataclasses.replace(shaped, stats=stats)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
-    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable,
+                                                {vp.id: vp.reverse for vp in vehicles}))
     report = with_separation(report, sep_report)
     log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",
              t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
@@ -622,7 +623,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
                       extra=sep_stats)
     the_plan = dataclasses.replace(shaped, stats=stats)
     report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
-    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable))
+    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable,
+                                                {vp.id: vp.reverse for vp in vehicles}))
     report = with_separation(report, sep_report)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())

@@ -71,6 +71,7 @@ class VehicleModel:
     turn_radius_m: float | None = None
     speed_m_s: float = 1.0
     view_margin_m: float = 0.0
+    can_reverse: bool = True
 
     def __post_init__(self) -> None:
         if self.steering not in STEERINGS:
@@ -81,6 +82,8 @@ class VehicleModel:
                 raise PlanInputError(f"{name} = {value!r} must be a finite number >= 0")
         if not (isinstance(self.speed_m_s, (int, float)) and math.isfinite(self.speed_m_s) and self.speed_m_s > 0):
             raise PlanInputError(f"speed_m_s = {self.speed_m_s!r} must be a finite number > 0")
+        if not isinstance(self.can_reverse, bool):
+            raise PlanInputError(f"can_reverse = {self.can_reverse!r} must be true or false")
         if self.steering == "car":
             tr = self.turn_radius_m
             if tr is None or not (isinstance(tr, (int, float)) and math.isfinite(tr) and tr > 0):
@@ -91,10 +94,13 @@ class VehicleModel:
                 raise PlanInputError(f"turn_radius_m = {tr!r} must be a finite number >= 0 or null")
 
     def to_json(self) -> dict:
-        """The ``vehicle`` block; ``view_margin_m`` only when it is not 0 (a block without it means 0)."""
+        """The ``vehicle`` block; ``view_margin_m`` only when it is not 0 (a block without it means 0),
+        ``can_reverse`` only when false (a block without it means true)."""
         data = asdict(self)
         if not data["view_margin_m"]:
             del data["view_margin_m"]
+        if data["can_reverse"]:
+            del data["can_reverse"]
         return data
 
     def seen_range_m(self, sensor_range_m: float) -> float:

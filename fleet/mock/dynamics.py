@@ -24,7 +24,10 @@ re-implemented from its description, not copied:
    turns at any speed, also in place; a car's turn rate is at most speed / TURN_RADIUS
    (the SITL car: 35 degrees of steering, a 1.8 m circle), so it cannot turn in place, and below
    about 1 m/s it turns less than asked (its steering feed-forward scales with speed).
-4. **Pivot turns** (skid only): starting a leg from rest with a heading error over
+4. **Reversing** (DO_SET_REVERSE): the rover drives to its waypoints backwards, its heading
+   opposite to its motion; the controllers work as forwards on the heading + 180 degrees, and
+   the speed demand flips sign at the change (the rover brakes and backs up).
+5. **Pivot turns** (skid only): starting a leg from rest with a heading error over
    WP_PIVOT_ANGLE, or after a corner sharper than that, the rover stops and turns in place at
    up to WP_PIVOT_RATE until it faces the waypoint within 5 degrees; the path waits meanwhile.
 
@@ -220,6 +223,7 @@ class Driver:
         self._target_vel = (0.0, 0.0)
         self._dest_e7: tuple[float, float] | None = None
         self._done_e7: tuple[float, float] | None = None
+        self._sign = 1.0                # -1: driving backwards (DO_SET_REVERSE 1)
 
     # ------------------------------------------------------------- frames
     def _local(self, lat_e7: float, lon_e7: float) -> tuple[float, float]:
@@ -229,6 +233,21 @@ class Driver:
 
     def _write(self, kin, north: float, east: float) -> None:
         kin.lat_e7, kin.lon_e7 = geo.move_e7(self._anchor[0], self._anchor[1], north, east)
+
+    def set_reverse(self, kin, backwards: bool) -> None:
+        """Drive backwards (or forwards again) from now on, like Rover's ``set_reversed``."""
+        sign = -1.0 if backwards else 1.0
+        if sign != self._sign:
+            self._sign = sign
+            self._desired_speed = -self._desired_speed   # the speed demand is along the motion
+
+    @property
+    def reversed(self) -> bool:
+        return self._sign < 0
+
+    def _heading(self, kin) -> float:
+        """The direction of motion the controllers steer (radians): the heading, or its opposite backwards."""
+        return math.radians(kin.heading_deg) + (math.pi if self._sign < 0 else 0.0)
 
     @property
     def pivoting(self) -> bool:
@@ -247,15 +266,16 @@ class Driver:
         dest = self._local(*dest_e7)
         active = self._t - self._last_update <= ACTIVE_S
         if not active or not self._reached or self._this is None:
-            heading = math.radians(kin.heading_deg)
-            stop = kin.fwd_m_s ** 2 / (2.0 * p.speed_accel_m_s2) if p.speed_accel_m_s2 > 0 else 0.0
-            stop = math.copysign(stop, kin.fwd_m_s)
+            heading = self._heading(kin)
+            fwd = self._sign * kin.fwd_m_s
+            stop = fwd ** 2 / (2.0 * p.speed_accel_m_s2) if p.speed_accel_m_s2 > 0 else 0.0
+            stop = math.copysign(stop, fwd)
             origin = (pos[0] + stop * math.cos(heading), pos[1] + stop * math.sin(heading))
             self._prev = self._this = self._next = None
             self._next_started = False
             self._fast = False
             self._scaler = 1.0
-            self._desired_speed = kin.fwd_m_s
+            self._desired_speed = fwd
         else:
             origin = self._this.dest
             self._prev = self._this if not self._this.finished else None
@@ -264,7 +284,7 @@ class Driver:
         self._reached = False
         if not self._fast:
             bearing = math.atan2(dest[1] - pos[1], dest[0] - pos[0])
-            error = abs(math.degrees(_wrap_pi(bearing - math.radians(kin.heading_deg))))
+            error = abs(math.degrees(_wrap_pi(bearing - self._heading(kin))))
             self._pivot = self._pivot_possible(p) and (error > p.pivot_angle_deg or self._pivot_at_next)
         planned = self._next
         same = planned is not None and math.hypot(planned.dest[0] - dest[0], planned.dest[1] - dest[1]) < 1e-3
@@ -386,14 +406,15 @@ class Driver:
         self._t += dt
         self._last_update = self._t
         pos = self._local(kin.lat_e7, kin.lon_e7)
-        heading = math.radians(kin.heading_deg)
+        heading = self._heading(kin)
+        fwd = self._sign * kin.fwd_m_s
         if self._pivot:
             dest = self._this.dest
             bearing = math.atan2(dest[1] - pos[1], dest[0] - pos[0])
             err = _wrap_pi(bearing - heading)
             self._desired_speed = _toward(self._desired_speed, 0.0, p.speed_accel_m_s2 * dt)
             rate = 0.0
-            if abs(self._desired_speed) < 1e-6 and abs(kin.fwd_m_s) < 0.05:
+            if abs(self._desired_speed) < 1e-6 and abs(fwd) < 0.05:
                 rate = math.copysign(min(math.radians(p.pivot_rate_deg_s),
                                          _sqrt_rate(abs(err), STEER_ANGLE_P,
                                                     math.radians(STEER_ACCEL_MAX_DEG_S2))), err)
@@ -409,7 +430,7 @@ class Driver:
             tp, _, _ = self._target()
             dn, de = tv[0] / tv_len, tv[1] / tv_len
             track_err = (tp[0] - pos[0]) * dn + (tp[1] - pos[1]) * de
-            track_vel = kin.fwd_m_s * (math.cos(heading) * dn + math.sin(heading) * de)
+            track_vel = fwd * (math.cos(heading) * dn + math.sin(heading) * de)
             target_scaler = min(max(0.05 + (track_vel - p.pos_p * track_err) / tv_len, 0.0), 1.0)
         self._scaler += (target_scaler - self._scaler) * min(dt / 1.0, 1.0)
         tdt = self._scaler * dt
@@ -432,8 +453,8 @@ class Driver:
         if vlen > speed_max:
             vn, ve, vlen = vn * speed_max / vlen, ve * speed_max / vlen, speed_max
         ch, sh = math.cos(heading), math.sin(heading)
-        an = p.vel_p * (vn - kin.fwd_m_s * ch) + ta[0]
-        ae = p.vel_p * (ve - kin.fwd_m_s * sh) + ta[1]
+        an = p.vel_p * (vn - fwd * ch) + ta[0]
+        ae = p.vel_p * (ve - fwd * sh) + ta[1]
         lat = -an * sh + ae * ch
         turn_speed_min = 0.0 if p.skid else math.sqrt(p.lat_accel_m_s2 * 0.5 * p.turn_radius_m)
         desired = max(min(vlen, turn_speed_min), vn * ch + ve * sh)
@@ -455,8 +476,9 @@ class Driver:
                 self._reached = near or past
 
     def _move(self, kin, p: DriveParams, dt: float, rate_deg_s: float, pivot: bool = False) -> None:
-        """The vehicle's response to the speed and turn-rate demands, then one integration step."""
-        kin.fwd_m_s += (self._desired_speed - kin.fwd_m_s) * min(dt / p.speed_lag_s, 1.0)
+        """The vehicle's response to the speed and turn-rate demands (along the motion), then one integration
+        step; backwards, the rover's own speed is the opposite of the demand."""
+        kin.fwd_m_s += (self._sign * self._desired_speed - kin.fwd_m_s) * min(dt / p.speed_lag_s, 1.0)
         rate_cap = STEER_RATE_MAX_DEG_S
         if not p.skid:
             rate_cap = min(rate_cap, math.degrees(abs(kin.fwd_m_s) / max(p.turn_radius_m, 0.05)))

@@ -6,7 +6,9 @@ cut at "fast" waypoints, pivot turns for skid steering, a minimum turning circle
 counts it reached as ``AR_WPNav`` does (WP_RADIUS or past the waypoint), then holds for the
 command's hold time. The waypoint after the current one is passed on (a fast waypoint) unless
 the current one has a hold time. Do-commands between two nav commands run when the next nav
-command starts (DO_CHANGE_SPEED, DO_JUMP with its repeat count, DO_SET_HOME); commands a rover
+command starts (DO_CHANGE_SPEED, DO_JUMP with its repeat count, DO_SET_HOME, DO_SET_REVERSE:
+the waypoints after it are driven to backwards, and the waypoint before it is a stop, not a fast
+one; AUTO starts forwards); commands a rover
 cannot execute are skipped with a STATUSTEXT, as ArduPilot does. Simulated time is passed in,
 so a time scale only changes how much time each call covers.
 """
@@ -116,6 +118,7 @@ class Navigator:
 
     def start(self, kin: Kinematics, index: int | None = None) -> None:
         self._jumps.clear()
+        self._driver(kin).set_reverse(kin, False)     # Rover's ModeAuto::_enter: set_reversed(false)
         self.state = RUNNING
         self._emit("start")
         start = index if index is not None else (self._next_start or self.first_index)
@@ -230,7 +233,7 @@ class Navigator:
         do_nav_wp: no hold time there and a next waypoint with a location), else None."""
         items = self._items()
         for item in items[index + 1:index + 50]:
-            if item.command == it.CMD_DO_JUMP:
+            if item.command in (it.CMD_DO_JUMP, it.CMD_DO_SET_REVERSE):
                 return None
             if item.command not in _NAV_COMMANDS:
                 continue
@@ -299,6 +302,9 @@ class Navigator:
     def _do_command(self, item: MissionItem, kin: Kinematics) -> None:
         if item.command == it.CMD_DO_CHANGE_SPEED and item.param2 > 0:
             self._emit("speed", speed_m_s=float(item.param2))
+        elif item.command == it.CMD_DO_SET_REVERSE:
+            self._driver(kin).set_reverse(kin, item.param1 == 1)
+            self._emit("reverse", on=item.param1 == 1)
         elif item.command == 179:  # DO_SET_HOME
             if item.param1 >= 0.5:
                 self._emit("set_home", lat_e7=item.x, lon_e7=item.y, alt_m=item.z)

@@ -58,6 +58,9 @@ def register(sub) -> None:
                    help="skid: straight legs, turns in place (default); car: curvature at most 1/--turn-radius")
     v.add_argument("--turn-radius", type=float, default=None, metavar="M",
                    help="the car's minimum turning radius in metres (needed with --steering car)")
+    v.add_argument("--no-reverse", dest="can_reverse", action="store_false",
+                   help="the car cannot drive backwards: forward paths only (by default a car reverses out of "
+                        "a dead end or a pocket where a turn does not fit, MAV_CMD_DO_SET_REVERSE in the mission)")
     v.add_argument("--speed", type=float, default=None, metavar="M_S",
                    help="driving speed the autopilot is set to, m/s (default 1)")
     v.add_argument("--clearance", type=float, default=None, metavar="M",
@@ -191,9 +194,12 @@ def _vehicle_model(args):
     from mtusp.vehicle import rover_model
 
     given = {"steering": args.steering, "robot_radius_m": args.robot_radius, "turn_radius_m": args.turn_radius,
-             "speed_m_s": args.speed, "clearance_m": args.clearance, "view_margin_m": args.view_margin}
+             "speed_m_s": args.speed, "clearance_m": args.clearance, "view_margin_m": args.view_margin,
+             "can_reverse": None if args.can_reverse else False}
     flags = {"robot_radius_m": "--robot-radius", "turn_radius_m": "--turn-radius", "speed_m_s": "--speed",
              "clearance_m": "--clearance", "steering": "--steering", "view_margin_m": "--view-margin"}
+    if args.steering != "car" and not args.can_reverse:
+        raise PlanInputError("--no-reverse is for a car; a skid rover turns in place (add --steering car)")
     if args.steering != "car" and args.turn_radius is not None:
         raise PlanInputError("--turn-radius is the car's turning radius; a skid rover turns in place "
                              "(add --steering car, or drop --turn-radius)")

@@ -70,3 +70,27 @@ def test_ardupilot_hold_time_is_whole_seconds(small_plan):
     assert [i.param1 for i in m.items[1:]] == [0.0, 3.0, 0.0, 3.0]
     px4 = plan_to_missions(small_plan, FRAME, "px4", dwell_s=2.6)["ugv1"]
     assert [i.param1 for i in px4.items] == [0.0, 2.6, 0.0, 2.6]
+
+
+def test_backward_waypoints_are_wrapped_in_do_set_reverse(small_plan):
+    import dataclasses
+
+    from mission_io.items import MAV_CMD_DO_SET_REVERSE, items_to_waypoints
+
+    ugv1 = dataclasses.replace(small_plan.vehicles[0], reverse=(2,))          # the leg 1 -> 2 backwards
+    ugv2 = dataclasses.replace(small_plan.vehicles[1], reverse=tuple(range(1, len(small_plan.vehicles[1].waypoints))))
+    plan = dataclasses.replace(small_plan, vehicles=(ugv1, ugv2))
+    m = plan_to_missions(plan, FRAME, "ardupilot")
+    items = m["ugv1"].items
+    cmds = [i.command for i in items]
+    # home, wp0, wp1, REVERSE 1, wp2, REVERSE 0, wp3
+    assert cmds == [MAV_CMD_NAV_WAYPOINT] * 3 + [MAV_CMD_DO_SET_REVERSE, MAV_CMD_NAV_WAYPOINT,
+                                                MAV_CMD_DO_SET_REVERSE, MAV_CMD_NAV_WAYPOINT]
+    assert [items[3].param1, items[5].param1] == [1.0, 0.0]
+    assert [w.reverse for w in items_to_waypoints(items, "ardupilot")] == [False, False, True, False]
+    # a mission that ends backwards is set forward again after its last waypoint
+    tail = m["ugv2"].items
+    assert tail[-1].command == MAV_CMD_DO_SET_REVERSE and tail[-1].param1 == 0.0
+    assert [w.reverse for w in m["ugv2"].waypoints] == [False] + [True] * (len(ugv2.waypoints) - 1)
+    with pytest.raises(MissionInputError, match="backwards"):
+        plan_to_missions(plan, FRAME, "px4")

@@ -119,6 +119,18 @@ def test_the_file_mtusp_plan_writes_validates_and_reads_back(tmp_path, extra_arg
     assert Plan.from_json(data).to_json() == data
 
 
+def test_a_car_plan_with_backward_legs_validates_and_reads_back():
+    data = _small()
+    data["vehicles"][0]["reverse"] = [2, 3]
+    data["vehicle"] = {**VehicleModel(steering="car", turn_radius_m=1.0, can_reverse=True).to_json()}
+    jsonschema.Draft7Validator(json.loads(SCHEMA_FILE.read_text())).validate(data)
+    plan = Plan.from_json(data)
+    assert plan.vehicles[0].reverse == (2, 3) and plan.vehicles[1].reverse == ()
+    assert plan.to_json()["vehicles"][0]["reverse"] == [2, 3] and "reverse" not in plan.to_json()["vehicles"][1]
+    forward = VehicleModel(steering="car", turn_radius_m=1.0, can_reverse=False)
+    assert VehicleModel.from_json(forward.to_json()) == forward and forward.to_json()["can_reverse"] is False
+
+
 def test_the_log_schema_of_plan_is_the_schema_file():
     from mission_io.mcaplog import schemas
 
@@ -162,6 +174,9 @@ BAD = [
     (_with("vehicles[1].surveillance[1]", 3), r"vehicles\[1\]\.surveillance\[1\]", False),
     (_with("vehicles[1].surveillance", 2), r"vehicles\[1\]\.surveillance", True),
     (_with("vehicles[0].surveilance", [1]), r"vehicles\[0\]\.surveilance", True),
+    (_with("vehicles[0].reverse", [0]), r"vehicles\[0\]\.reverse\[0\]", True),
+    (_with("vehicles[0].reverse", [2, 1]), r"vehicles\[0\]\.reverse\[1\]", False),
+    (_with("vehicles[0].reverse", 2), r"vehicles\[0\]\.reverse", True),
     (_with("objective.makespan", 250.0), r"objective\.makespan", False),
     (_with("objective.span", 1.0), r"objective\.span", True),
     (_with("stats.seed", delete=True), r"stats\.seed", True),

@@ -7,6 +7,7 @@ shaped path must keep them, stay in free space, and (car) never turn sharper tha
 the turning radius, measured on the dense waypoints themselves.
 """
 
+import dataclasses
 from collections import deque
 
 import numpy as np
@@ -109,13 +110,15 @@ def test_car_paths_keep_curvature_stay_free_and_keep_the_viewpoints(route):
     assert np.allclose(out.waypoints[list(out.surveillance)], wps[list(marks)])
     assert list(out.surveillance) == sorted(out.surveillance)
     assert _all_free(area, out.waypoints)
-    report = check_driven(area, {"v": out.waypoints}, car, {"v": out.undrivable})
+    report = check_driven(area, {"v": out.waypoints}, car, {"v": out.undrivable}, {"v": out.reverse})
     assert report.blocked_chords == 0
     if not out.undrivable:
-        assert (curvature_per_m(out.waypoints) <= 1 / car.turn_radius_m + 1e-9).all()
-        # dense along the arcs: no vertex turns by more than one waypoint spacing's worth of arc
+        assert report.ok, report.summary()
+        assert (curvature_per_m(out.waypoints, out.reverse) <= 1 / car.turn_radius_m + 1e-9).all()
+        # dense along the arcs: no vertex turns the car's heading by more than one waypoint spacing's worth of arc
         d = np.diff(out.waypoints, axis=0)
         ang = np.arctan2(d[:, 1], d[:, 0])
+        ang[np.asarray(out.reverse, dtype=int) - 1] += np.pi
         turn = np.abs(np.angle(np.exp(1j * np.diff(ang))))
         assert (turn <= min(0.5, 0.5 * car.turn_radius_m) / car.turn_radius_m + 1e-9).all()
         assert report.ok
@@ -205,9 +208,10 @@ def test_a_dead_end_a_car_cannot_turn_in_is_reported():
     free[3, 1:11] = True                 # a one-cell corridor: no room to turn
     area = Area(free, 1.0)
     wps = np.array([area.cell_center(3, 1), area.cell_center(3, 10), area.cell_center(3, 4)], dtype=float)
-    out = shape_path(area, wps, (1,), CAR)
+    forward = dataclasses.replace(CAR, can_reverse=False)    # a car that may reverse backs out (tests/mtusp/test_car.py)
+    out = shape_path(area, wps, (1,), forward)
     assert out.undrivable
-    report = check_driven(area, {"ugv1": out.waypoints}, CAR, {"ugv1": out.undrivable})
+    report = check_driven(area, {"ugv1": out.waypoints}, forward, {"ugv1": out.undrivable})
     assert not report.ok and report.blocked_chords == 0 and report.undrivable
     assert np.allclose(out.waypoints[out.surveillance[0]], wps[1])
 
@@ -268,11 +272,18 @@ def test_plan_reports_a_car_that_cannot_turn_in_a_dead_end():
     free[2, 1:13] = True
     area = Area(free, 1.0)
     result = mtusp.plan(area, [(1.5, 2.5)], 3.0, iterations=5, time_limit_s=None, seed=1, finish="start",
-                        vehicle=CAR)
+                        vehicle=dataclasses.replace(CAR, can_reverse=False))
     assert result.report.coverage == 1.0
     assert not result.report.ok and result.report.driven.undrivable
     assert "not drivable" in result.report.summary() and "PLAN INVALID" in result.report.summary()
     assert result.plan.to_json()["verification"]["ok"] is False
+    assert result.plan.to_json()["vehicle"]["can_reverse"] is False
+    # a car that may reverse drives out to the end and back in reverse
+    back = mtusp.plan(area, [(1.5, 2.5)], 3.0, iterations=5, time_limit_s=None, seed=1, finish="start", vehicle=CAR)
+    assert back.report.ok, back.report.summary()
+    vp = back.plan.vehicles[0]
+    assert vp.reverse and back.plan.to_json()["vehicles"][0]["reverse"] == list(vp.reverse)
+    assert "can_reverse" not in back.plan.to_json()["vehicle"]
 
 
 def _chord_reference(cl, p, q):

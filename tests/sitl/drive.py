@@ -37,15 +37,57 @@ def hall_blocked() -> np.ndarray:
 
 def write_hall(directory: Path) -> Path:
     """The hall as a ROS ``map_server`` map (PGM + YAML, origin 0,0); returns the YAML path."""
+    return write_ros_map(directory, "hall", hall_blocked(), HALL_RES_M)
+
+
+# A 50 x 30 m warehouse (issue 21): outer walls, a 4 m staging strip along the south wall, two
+# blocks of north-south shelves (1 m deep, 2.5 m aisles) with a 3 m cross aisle between them; the
+# northern block's aisles are dead ends (its shelves reach the north wall), two southern aisles are
+# closed at the cross aisle (dead ends from the south), a pocket in the east wall and a column
+# block. With a 0.3 m robot radius an aisle is 1.9 m wide for the robot's centre: a car with a
+# 1 m turning radius cannot turn round in it.
+WAREHOUSE_M = (50.0, 30.0)
+WAREHOUSE_ORIGIN_M = (-1.0, -1.0)
+
+
+def warehouse_blocked(resolution_m: float = 0.03) -> np.ndarray:
+    """The warehouse's occupancy (True = obstacle), row 0 at the top; coordinates from its lower-left corner."""
+    w, h = (int(round(v / resolution_m)) for v in WAREHOUSE_M)
+    ys, xs = np.mgrid[0:h, 0:w]
+    x = (xs + 0.5) * resolution_m
+    y = (h - 1 - ys + 0.5) * resolution_m
+    wall = 0.2
+    blocked = (x < wall) | (x > WAREHOUSE_M[0] - wall) | (y < wall) | (y > WAREHOUSE_M[1] - wall)
+    boxes = []
+    for k in range(12):                          # shelves every 3.5 m from x = 4
+        x0 = 4.0 + 3.5 * k
+        boxes.append((x0, 5.0, x0 + 1.0, 14.5))   # southern block
+        boxes.append((x0, 17.5, x0 + 1.0, WAREHOUSE_M[1]))  # northern block: up to the wall, dead ends
+    boxes += [(12.0, 14.5, 15.5, 15.0), (33.0, 14.5, 36.5, 15.0)]  # two southern aisles closed at the top
+    boxes += [(46.5, 4.0, WAREHOUSE_M[0], 12.0), (46.5, 14.5, WAREHOUSE_M[0], 22.0)]  # a pocket in the east wall
+    boxes += [(24.0, 1.5, 25.0, 2.5)]            # a column in the staging strip
+    for x0, y0, x1, y1 in boxes:
+        blocked |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+    return blocked
+
+
+def write_ros_map(directory: Path, name: str, blocked: np.ndarray, resolution_m: float,
+                  origin_m: tuple[float, float] = (0.0, 0.0)) -> Path:
+    """``blocked`` as a ROS ``map_server`` map (PGM + YAML); returns the YAML path."""
     directory.mkdir(parents=True, exist_ok=True)
-    blocked = hall_blocked()
     h, w = blocked.shape
     pixels = np.where(blocked, 0, 254).astype(np.uint8)
-    (directory / "hall.pgm").write_bytes(f"P5\n{w} {h}\n255\n".encode() + pixels.tobytes())
-    yaml = directory / "hall.yaml"
-    yaml.write_text(f"image: hall.pgm\nresolution: {HALL_RES_M}\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n"
-                    "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+    (directory / f"{name}.pgm").write_bytes(f"P5\n{w} {h}\n255\n".encode() + pixels.tobytes())
+    yaml = directory / f"{name}.yaml"
+    yaml.write_text(f"image: {name}.pgm\nresolution: {resolution_m}\norigin: [{origin_m[0]}, {origin_m[1]}, 0.0]\n"
+                    "negate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
     return yaml
+
+
+def write_warehouse(directory: Path, resolution_m: float = 0.03) -> Path:
+    """The warehouse as a ROS map (origin -1, -1: the map frame's (0, 0) is 1 m in from the corner)."""
+    return write_ros_map(Path(directory), "warehouse", warehouse_blocked(resolution_m), resolution_m,
+                         WAREHOUSE_ORIGIN_M)
 
 
 def origin_for(home_lat_deg: float, home_lon_deg: float, alt_m: float, start_xy: tuple[float, float]):

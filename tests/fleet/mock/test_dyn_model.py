@@ -137,3 +137,18 @@ def test_stop_waypoint_is_reached_inside_wp_radius():
             assert t < 60
         n, e = geo.offset_ne_m(kin.lat_e7, kin.lon_e7, *dest)
         assert math.hypot(n, e) <= radius
+
+
+def test_a_reversed_car_backs_to_its_waypoint_facing_the_way_it_came():
+    kin, driver, _ = _rover(frame="car", TURN_RADIUS=1.0)
+    _drive(kin, driver, [(10.0, 0.0)])                     # north, forwards
+    assert abs(math.remainder(kin.heading_deg, 360.0)) < 10.0
+    driver.set_reverse(kin, True)
+    samples = _drive(kin, driver, [(4.0, 1.0)])             # backwards, a little east
+    n, e = geo.offset_ne_m(LAT_E7, LON_E7, kin.lat_e7, kin.lon_e7)
+    assert math.hypot(n - 4.0, e - 1.0) < 1.1                # within WP_RADIUS (1 m) and a little
+    assert min(s[3] for s in samples) < -1.0                 # it drove backwards at speed
+    assert all(abs(math.remainder(s[4], 360.0)) < 45.0 for s in samples)   # still facing north
+    driver.set_reverse(kin, False)
+    samples = _drive(kin, driver, [(12.0, 1.0)])
+    assert max(s[3] for s in samples) > 1.0 and abs(math.remainder(kin.heading_deg, 360.0)) < 20.0
