@@ -37,7 +37,7 @@ from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
-from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleReadmitted
+from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleCollided, VehicleReadmitted
 from fleet.link import FleetLink
 from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.readmit import Readmission, ReadmitWatch
@@ -207,9 +207,13 @@ class Coordinator:
             return
         self.detector.status_seen(st.vehicle, now)
         with self._lock:
+            before = v.status
             v.status = st
             if st.has_position:
                 self._alive_changed.notify_all()
+        if st.fault and (before is None or before.fault != st.fault):
+            self._emit(VehicleCollided(vehicle=st.vehicle, text=st.fault, x_m=st.x_m, y_m=st.y_m,
+                                       t_s=round((now - self._t0_ns) / 1e9, 3)))
         if st.has_position and self.tracker is not None:
             self.tracker.add(st.vehicle, st.x_m, st.y_m)
         if not st.heartbeat_fresh and st.last_heartbeat_ns:

@@ -133,6 +133,19 @@ class VehicleLost(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class VehicleCollided(FleetEvent):
+    """A vehicle's autopilot reported a collision or crash (its status' ``fault``: the mock fleet's
+    "Collision with system N, centres D m apart", ArduPilot's "Crash: ..."), ``t_s`` into the run."""
+
+    kind: ClassVar[str] = "collision"
+    vehicle: str
+    text: str
+    x_m: float | None = None
+    y_m: float | None = None
+    t_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
 class VehicleStalled(FleetEvent):
     """A vehicle alive but not progressing (``reason``: ``no_progress`` or ``off_path``) on its way
     to waypoint ``waypoint`` of plan ``version``, ``t_s`` into the run (see :mod:`fleet.progress`)."""
@@ -308,8 +321,8 @@ class Finished(FleetEvent):
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
                               AssignmentDeferred,
-                              VehicleLost, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld, VehicleReleased,
-                              DeadlockBroken, ReplanFailed, Replanned,
+                              VehicleLost, VehicleCollided, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld,
+                              VehicleReleased, DeadlockBroken, ReplanFailed, Replanned,
                               LinkChanged, VehicleReadmitted, Progress, Finished)
 }
 

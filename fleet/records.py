@@ -83,6 +83,9 @@ class VehicleStatus:
     ekf_flags: int | None = None
     held: bool = False
     """Held by the coordinator (a :class:`fleet.commands.HoldCommand`) and not let go since."""
+    fault: str = ""
+    """The autopilot's last collision or crash report (a STATUSTEXT of severity CRITICAL or worse
+    starting with "Collision" or "Crash"), until the rover is armed again; "" for none."""
 
     @property
     def has_position(self) -> bool:

@@ -2,7 +2,8 @@
 
 :func:`update_fields` turns HEARTBEAT (mode, armed), GLOBAL_POSITION_INT (position, speed,
 heading), GPS_RAW_INT (fix type, satellites, horizontal accuracy), SYS_STATUS and
-BATTERY_STATUS (voltage, percent), EKF_STATUS_REPORT (flags) and MISSION_CURRENT into the
+BATTERY_STATUS (voltage, percent), EKF_STATUS_REPORT (flags), MISSION_CURRENT and a
+STATUSTEXT reporting a collision or crash (``fault``) into the
 keyword fields of :class:`fleet.records.VehicleStatus`. ArduPilot sends SYS_STATUS and
 GPS_RAW_INT in its EXTENDED_STATUS stream and BATTERY_STATUS in EXTRA3 (1 Hz each on a fresh
 link); PX4 sends SYS_STATUS, GPS_RAW_INT and BATTERY_STATUS on its own. Unknown values
@@ -58,7 +59,10 @@ def update_fields(fields: dict[str, Any], msg, frame) -> None:
 def _heartbeat(f: dict, msg, frame) -> None:
     from pymavlink import mavutil
 
-    f["armed"] = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
+    armed = bool(msg.base_mode & 128)  # MAV_MODE_FLAG_SAFETY_ARMED
+    if armed and not f.get("armed") and f.get("fault"):
+        f["fault"] = ""                # armed again: the collision or crash is dealt with
+    f["armed"] = armed
     try:
         f["mode"] = mavutil.mode_string_v10(msg)
     except Exception:
@@ -105,10 +109,28 @@ def _ekf_status(f: dict, msg, frame) -> None:
     f["ekf_flags"] = int(msg.flags)
 
 
+FAULT_PREFIXES = ("Collision", "Crash")
+_SEVERITY_CRITICAL = 2   # MAV_SEVERITY_CRITICAL; EMERGENCY 0 and ALERT 1 are worse
+
+
+def fault_text(msg) -> str:
+    """A STATUSTEXT that reports a collision (the mock fleet's "Collision with system N ...") or a
+    crash (ArduPilot Rover's crash check, "Crash: Going to HOLD"), as its text; "" for any other."""
+    text = str(getattr(msg, "text", "")).rstrip("\x00").strip()
+    return text if msg.severity <= _SEVERITY_CRITICAL and text.startswith(FAULT_PREFIXES) else ""
+
+
+def _statustext(f: dict, msg, frame) -> None:
+    """The first collision or crash report is the status' ``fault`` until the rover is armed again."""
+    fault = fault_text(msg)
+    if fault and not f.get("fault"):
+        f["fault"] = fault
+
+
 def _mission_current(f: dict, msg, frame) -> None:
     f["mission_seq_current"] = int(msg.seq)
 
 
 _HANDLERS = {"HEARTBEAT": _heartbeat, "GLOBAL_POSITION_INT": _global_position, "GPS_RAW_INT": _gps_raw,
              "SYS_STATUS": _sys_status, "BATTERY_STATUS": _battery_status,
-             "EKF_STATUS_REPORT": _ekf_status, "MISSION_CURRENT": _mission_current}
+             "EKF_STATUS_REPORT": _ekf_status, "MISSION_CURRENT": _mission_current, "STATUSTEXT": _statustext}

@@ -28,6 +28,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0, help="0: any free port (reported on the ready line)")
     parser.add_argument("--log-level", default="WARNING", metavar="LEVEL")
+    parser.add_argument("--world", metavar="FILE", default=None,
+                        help="the world file shared with the other rovers of a fleet (fleet.mock.world): "
+                             "rovers whose bodies touch collide; without it this process's rovers see no other")
     parser.add_argument("--no-watch-parent", action="store_true",
                         help="keep running when the parent process exits (default: stop within a second)")
     args = parser.parse_args(argv)
@@ -42,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     if transport == "serial" and args.serial is None:
         parser.error("--transport serial needs --serial DEVICE or --serial pty")
     return run(specs, transport=transport, host=args.host, port=args.port, signing_key=key,
-               watch_parent=not args.no_watch_parent, serial_device=args.serial, baud=args.baud)
+               watch_parent=not args.no_watch_parent, serial_device=args.serial, baud=args.baud,
+               world=args.world)
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ from typing import Sequence
 from fleet.mock.spec import KEY_ENV
 from fleet.mock.errors import MockSpawnError, MockSpecError
 from fleet.mock.spec import RoverSpec
+from fleet.mock.world import World
 
 log = logging.getLogger(__name__)
 
@@ -109,19 +110,24 @@ class MockRover:
 class MockFleet:
     """A set of running mock rovers; a context manager that stops them all on exit."""
 
-    def __init__(self, rovers: list[MockRover], processes: list[_Process]) -> None:
+    def __init__(self, rovers: list[MockRover], processes: list[_Process], world: World | None = None) -> None:
         self.rovers = rovers
         self._processes = processes
+        self.world = world
+        """The floor the rovers share when spawned with ``contact=True`` (:mod:`fleet.mock.world`)."""
 
     @classmethod
     def spawn(cls, specs: Sequence[RoverSpec], *, transport: str = "udp", shared_port: bool = False,
               signing_key: bytes | None = None, base_port: int | None = None,
-              log_level: str = "WARNING", ready_timeout_s: float = READY_TIMEOUT_S) -> "MockFleet":
+              log_level: str = "WARNING", ready_timeout_s: float = READY_TIMEOUT_S,
+              contact: bool = False) -> "MockFleet":
         """Start rovers and wait until all listen.
 
         ``base_port=None`` lets the OS pick free ports; otherwise rover ``i`` (or the
         shared group) listens on ``base_port + i``. ``signing_key``: 32 bytes. ``transport="serial"``:
-        each process opens a pseudo-terminal at ``SERIAL_BAUD`` (``MockRover.device``).
+        each process opens a pseudo-terminal at ``SERIAL_BAUD`` (``MockRover.device``). ``contact``:
+        the rovers share one floor and collide where their bodies (``RoverSpec.robot_radius_m``)
+        touch (:mod:`fleet.mock.collision`); without it they drive through each other.
         """
         specs = list(specs)
         if not specs:
@@ -139,6 +145,7 @@ class MockFleet:
         if signing_key is not None:
             env[KEY_ENV] = signing_key.hex()
         processes: list[_Process] = []
+        world = World.create() if contact else None
         try:
             for i, group in enumerate(groups):
                 port = 0 if base_port is None else base_port + i
@@ -148,16 +155,20 @@ class MockFleet:
                     argv += ["--serial", "pty", "--baud", str(SERIAL_BAUD)]
                 for spec in group:
                     argv += ["--spec", spec.to_json()]
+                if world is not None:
+                    argv += ["--world", world.path]
                 popen = subprocess.Popen(argv, stdout=subprocess.PIPE, stdin=subprocess.DEVNULL, env=env,
                                          cwd=_repo_root())
                 processes.append(_Process(popen))
             _wait_ready(processes, ready_timeout_s)
         except BaseException:
             _stop_all(processes)
+            if world is not None:
+                world.remove()
             raise
         rovers = [MockRover(spec, transport, proc.port, proc) for group, proc in zip(groups, processes)
                   for spec in group]
-        return cls(rovers, processes)
+        return cls(rovers, processes, world)
 
     def rover(self, sysid: int) -> MockRover:
         for r in self.rovers:
@@ -168,6 +179,9 @@ class MockFleet:
     def close(self) -> None:
         """Stop every process (SIGTERM, then SIGKILL after 3 s) and reap it."""
         _stop_all(self._processes)
+        if self.world is not None:
+            self.world.remove()
+            self.world = None
 
     def __enter__(self) -> "MockFleet":
         return self

@@ -19,10 +19,12 @@ import sys
 import time
 
 from fleet.mock import commands
+from fleet.mock.collision import ContactWatch
 from fleet.mock.errors import MockSpecError
 from fleet.mock.link import Link, Sink, configure_signing, mavlink
 from fleet.mock.spec import RoverSpec
 from fleet.mock.vehicle import Rover
+from fleet.mock.world import World
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +48,8 @@ class RoverGroup:
     """
 
     def __init__(self, specs: list[RoverSpec], *, transport: str, host: str, port: int,
-                 signing_key: bytes | None, serial_device: str | None = None, baud: int = 57600) -> None:
+                 signing_key: bytes | None, serial_device: str | None = None, baud: int = 57600,
+                 world: str | None = None) -> None:
         if not specs:
             raise MockSpecError("a rover process needs at least one RoverSpec")
         sysids = [s.sysid for s in specs]
@@ -68,6 +71,10 @@ class RoverGroup:
             configure_signing(mav, signing_key, link_id=0)
             self.sinks[spec.sysid] = sink
             self.rovers[spec.sysid] = Rover(spec, mav, start_s=self.start_s)
+        self.world = None if world is None else World(world)   # the floor shared with other processes
+        for sysid, rover in self.rovers.items():
+            if self.world is not None:
+                rover.contact = ContactWatch(self.world, sysid, rover.spec.robot_radius_m)
         self._drop_fired: set[int] = set()
         self.parent_pid: int | None = None   # stop when the parent process is gone (rover processes)
         self._bound = asyncio.Event()
@@ -165,18 +172,23 @@ class RoverGroup:
                     pass
         finally:
             self.link.close()
+            if self.world is not None:
+                for rover in self.rovers.values():
+                    rover.contact.leave()
+                self.world.close()
             if handle_signals:
                 for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGUSR1, signal.SIGUSR2):
                     loop.remove_signal_handler(sig)
 
 
 def main(specs: list[RoverSpec], *, transport: str, host: str, port: int, signing_key: bytes | None,
-         watch_parent: bool = True, serial_device: str | None = None, baud: int = 57600) -> int:
+         watch_parent: bool = True, serial_device: str | None = None, baud: int = 57600,
+         world: str | None = None) -> int:
     """Serve until a signal stops it or (``watch_parent``) the parent process goes away, so no
     rover outlives a crashed test. (Not PR_SET_PDEATHSIG: that fires when the *thread* that
     started the process ends.)"""
     group = RoverGroup(specs, transport=transport, host=host, port=port, signing_key=signing_key,
-                       serial_device=serial_device, baud=baud)
+                       serial_device=serial_device, baud=baud, world=world)
     if watch_parent:
         group.parent_pid = os.getppid()
     try:

@@ -75,6 +75,9 @@ class RoverSpec:
     """One-way delay added to every message, each direction (wall clock)."""
     refuse_next_upload: bool = False
     """The next MISSION_COUNT is answered with MISSION_ACK MAV_MISSION_DENIED."""
+    robot_radius_m: float = 0.3
+    """The rover's body, a disc of this radius: two rovers of one fleet whose discs touch collide
+    (:mod:`fleet.mock.collision`; only rovers started together with contact on, as ``mtusp mock-fleet``)."""
     stuck_at_s: float | None = None
     """Wall-clock seconds after start from which the rover makes no progress (wheels stuck): it
     stays armed, in its mode and heartbeating, the mission stays active, the position stays put."""
@@ -97,7 +100,7 @@ class RoverSpec:
             raise MockSpecError("upload_commit='in_place' is ArduPilot's storage; PX4 always commits atomically")
         if self.frame not in FRAMES:
             raise MockSpecError(f"frame={self.frame!r} must be one of {', '.join(map(str, FRAMES))}")
-        for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s"):
+        for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s", "robot_radius_m"):
             value = getattr(self, name)
             if value is None and name in ("speed_m_s", "acceptance_radius_m"):
                 continue

@@ -49,6 +49,8 @@ _MAV_CMD_NAV_LAST = 95     # AP_Mission::is_nav_cmd: ids up to this are nav comm
 # GPS: attitude, velocities, vertical position, constant-position mode (SITL's 831 and 167)
 _EKF_READY, _EKF_WAITING = 831, 167
 
+CONTACT_STEP_S = 0.1   # wall seconds between steps of a moving rover that shares a world
+
 
 class Rover:
     """The simulated vehicle behind one system id."""
@@ -95,6 +97,7 @@ class Rover:
         self.streams = Streams(self.flavour, now)
         self._last_mission_current: tuple | None = None
         self.follow_up: list[int] = []   # messages to send right after the next COMMAND_ACK
+        self.contact = None   # fleet.mock.collision.ContactWatch when the rover shares a world with others
 
     # ------------------------------------------------------------------ output
     def send(self, msg) -> None:
@@ -137,11 +140,20 @@ class Rover:
             self.statustext(SEV_CRITICAL, "Auto mission changed, restarted command")
         self.send_mission_current()
 
+    @property
+    def collided(self) -> bool:
+        """A latched collision fault (:mod:`fleet.mock.collision`) holds the rover still."""
+        return self.contact is not None and self.contact.fault is not None
+
     def set_mode(self, mode: str, *, reason: str = "GCS", resume: bool = True) -> bool:
         """Rover::set_mode: the mode it is already in changes nothing; AUTO needs a mission;
-        modes that need a position need the EKF ready."""
+        modes that need a position need the EKF ready; none that drives after a collision."""
         if mode == self.mode:
             return True
+        if self.collided and mode in md.NEEDS_POSITION:
+            self.statustext(SEV_WARNING, "Collision fault: disarm to clear it")
+            self._mode_change_failed()
+            return False
         if mode == md.AUTO and len(self.mission.items) <= self.nav.first_index:
             self.statustext(SEV_NOTICE, "No Mission. Can't set AUTO.")
             self._mode_change_failed()
@@ -186,6 +198,8 @@ class Rover:
                 self.home = (int(round(self.kin.lat_e7)), int(round(self.kin.lon_e7)), self.kin.alt_m)
             self.statustext(SEV_INFO, "Throttle armed" if self.flavour == "ardupilot" else "Arming motors")
         else:
+            if self.contact is not None:
+                self.contact.clear()
             if not self.armed:
                 return MAV_RESULT_ACCEPTED      # Rover 4.7: accepted, no text
             self.armed = False
@@ -211,10 +225,22 @@ class Rover:
             dt = min(left, 1.0)
             left -= dt
             self._advance(dt, stuck)
+        if self.contact is not None:
+            self._check_contact(now_s)
+
+    def _check_contact(self, now_s: float) -> None:
+        new = self.contact.step(now_s, (self.kin.lat_e7, self.kin.lon_e7))
+        if new is None:
+            return
+        fault, (self.kin.lat_e7, self.kin.lon_e7) = new
+        self.kin.stop()
+        self.statustext(SEV_CRITICAL, fault.text())
+        if self.mode != md.HOLD:
+            self.set_mode(md.HOLD, reason="collision")
 
     def _advance(self, dt: float, stuck: bool) -> None:
         self.sim_s += dt
-        can_move = self.armed and not self.battery_empty and not stuck
+        can_move = self.armed and not self.battery_empty and not stuck and not self.collided
         before = (self.kin.lat_e7, self.kin.lon_e7)
         if self.mode == md.AUTO:
             self.nav.step(self.kin, dt, can_move)
@@ -298,6 +324,8 @@ class Rover:
         for msg_id in send:
             self.send_message(msg_id)
         self.flush_texts()
+        if self.contact is not None and (self.kin.vn_m_s or self.kin.ve_m_s or self.kin.yaw_rate_deg_s):
+            next_s = min(next_s, now_s + CONTACT_STEP_S)   # a moving rover checks its contacts often
         return min(next_s, streams_next)
 
     def send_message(self, msg_id: int) -> bool:

@@ -12,12 +12,16 @@ from .export import export_topic, flatten
 from .info import EventInfo, LogInfo, PlanInfo, TopicInfo, log_info
 from .reader import LogRecord, iter_records, read_summary
 from .recover import RecoverResult, recover
+from .separation import PairSeparation, SeparationReport, measure_separation
 from .writer import RunLog, mavlink_header
 
 __all__ = [
     "EventInfo",
     "LogInfo",
     "LogRecord",
+    "PairSeparation",
+    "SeparationReport",
+    "measure_separation",
     "PlanInfo",
     "RecoverResult",
     "TopicInfo",

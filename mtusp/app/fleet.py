@@ -84,6 +84,8 @@ def _printer(t0: float):
                   f"down or just back ({ev.error}); sent again when it returns")
         elif isinstance(ev, FaultInjected):
             print(f"{t} demo: {'SIGSTOP' if ev.hang else 'SIGKILL'} {ev.vehicle} (autopilot and bridge)")
+        elif isinstance(ev, e.VehicleCollided):
+            print(f"{t} {ev.vehicle} COLLIDED: {ev.text}")
         elif isinstance(ev, e.VehicleStalled):
             print(f"{t} {ev.vehicle} STALLED ({ev.reason}) towards waypoint {ev.waypoint}: {ev.detail}")
         elif isinstance(ev, e.RecoveryTried):
@@ -143,9 +145,24 @@ def link_line(ev) -> str:
     return where
 
 
+def separation_line(report) -> str:
+    """The summary's "least body gap" line, measured from the run's MCAP log."""
+    least = report.least
+    if least is None:
+        return "least body gap: - (fewer than two rovers with positions in the log)"
+    verdict = (f"separation {report.separation_m:.2f} m kept" if report.kept else
+               f"closer than the separation {report.separation_m:.2f} m for "
+               f"{sum(p.below_s for p in report.pairs):.1f} s")
+    return (f"least body gap: {least.least_gap_m:.2f} m ({least.a}-{least.b} at +{least.least_at_s:.1f} s, "
+            f"centres {least.least_distance_m:.2f} m, radius {report.robot_radius_m:.2f} m; {verdict}; "
+            f"from the MCAP log)")
+
+
 def _print_outputs(result, outputs) -> None:
     for line in result.summary_lines():
         print(line)
+    if outputs.separation is not None:
+        print(separation_line(outputs.separation))
     print(f"files: {outputs.summary_json}, {outputs.plans_json}"
           + (f", {outputs.png}" if outputs.png else "") + (f", {outputs.mcap}" if outputs.mcap else ""))
 

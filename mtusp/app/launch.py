@@ -30,6 +30,8 @@ class SurveyOutputs:
     plans_json: Path
     png: Path | None
     bridge_logs: tuple[Path, ...] = ()
+    separation: object | None = None
+    """``mission_io.mcaplog.SeparationReport`` of the run's own MCAP log (None without a log)."""
 
 
 class Survey:
@@ -114,14 +116,34 @@ class Survey:
         from mtusp.app.figure import save_run_png
 
         r = self.result
+        separation = self._measure_separation()
+        data = r.to_json()
+        if separation is not None:
+            least = separation.least
+            data["least_body_gap_m"] = None if least is None else round(least.least_gap_m, 3)
+            data["separation"] = separation.to_json()
         summary = self.out_dir / "summary.json"
-        summary.write_text(json.dumps(r.to_json(), indent=2, default=str) + "\n")
+        summary.write_text(json.dumps(data, indent=2, default=str) + "\n")
         plans = self.out_dir / "plans.json"
         plans.write_text(json.dumps([{"version": p.version, "reason": p.reason, "plan": p.plan.to_json()}
                                      for p in r.plans], indent=1, default=float) + "\n")
         png = save_run_png(self.out_dir / "paths.png", self.area, r, title) if r.plans else None
         return SurveyOutputs(self.out_dir, self.runlog.path if self.runlog else None, summary, plans, png,
-                             tuple(b.log_path for b in self.bridges.values() if b.log_path))
+                             tuple(b.log_path for b in self.bridges.values() if b.log_path), separation)
+
+    def _measure_separation(self):
+        """How close the rovers came, from the run's MCAP log alone: the run is over, so the bridges
+        and the coordinator stop first and the log is closed complete. None without a log."""
+        if self.runlog is None:
+            return None
+        from mission_io.mcaplog import LogError, measure_separation
+
+        self.close()
+        try:
+            return measure_separation(self.runlog.path)
+        except LogError as exc:   # the outputs are written all the same
+            log.warning("cannot measure the separation from %s: %s", self.runlog.path, exc)
+            return None
 
     def close(self) -> None:
         for b in self.bridges.values():

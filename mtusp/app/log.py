@@ -1,4 +1,4 @@
-"""``mtusp log info|export|recover`` and ``mtusp replay``: reading, repairing and replaying run logs."""
+"""``mtusp log info|export|recover|replan|separation`` and ``mtusp replay``: reading, repairing and replaying run logs."""
 
 from __future__ import annotations
 
@@ -40,6 +40,20 @@ def register(subparsers) -> None:
     replan.add_argument("--version", type=int, action="append", default=None, metavar="N",
                         help="only plan version N (repeatable)")
     replan.set_defaults(func=_replan)
+
+    sep = sub.add_parser("separation", help="how close the rovers came to each other, from the log alone",
+                         description="Every /fleet/<v>/fix in local metres, interpolated at 10 Hz: per pair of "
+                                     "rovers the least centre distance and when, the least gap between their "
+                                     "bodies, the time closer than the separation and in how many episodes. The "
+                                     "separation and robot radius are the logged plan's (else 0.3 m each). Exit 0 "
+                                     "for a readable log either way; the verdict line says whether it was kept.")
+    sep.add_argument("log", metavar="RUN.mcap")
+    sep.add_argument("--robot-radius", type=float, default=None, metavar="R",
+                     help="body radius of every rover in metres (default: the plan's, else 0.3)")
+    sep.add_argument("--separation", type=float, default=None, metavar="M",
+                     help="least gap between bodies in metres (default: the plan's separation_m, else 0.3)")
+    sep.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    sep.set_defaults(func=_separation)
 
     p.set_defaults(func=lambda args: _usage(p))
 
@@ -143,6 +157,48 @@ def _replan(args) -> int:
     same = sum(r.identical for r in results)
     print(f"{same} of {len(results)} plans reproduced")
     return 0 if same == len(results) else 1
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'s' if n != 1 else ''}"
+
+
+def separation_lines(report) -> list[str]:
+    """The printed report of :func:`mission_io.mcaplog.measure_separation`; the last line is the verdict."""
+    lines = [f"separation in {report.path}: {len(report.vehicles)} rovers, {report.rate_hz:g} Hz over "
+             f"{report.span_s:.1f} s; robot radius {report.robot_radius_m:.2f} m ({report.robot_radius_source}), "
+             f"separation {report.separation_m:.2f} m ({report.separation_source})"]
+    for p in report.pairs:
+        lines.append(f"  {p.a}-{p.b}: least centre distance {p.least_distance_m:.2f} m at +{p.least_at_s:.1f} s "
+                     f"(body gap {p.least_gap_m:.2f} m); closer than the separation {p.below_s:.1f} s "
+                     f"in {_count(p.episodes, 'episode')}")
+    least = report.least
+    if least is None:
+        lines.append("verdict: nothing to compare (fewer than two rovers with positions in the log)")
+        return lines
+    lines.append(f"least body gap: {least.least_gap_m:.2f} m ({least.a}-{least.b} at +{least.least_at_s:.1f} s)")
+    if report.kept:
+        lines.append(f"verdict: separation kept: least body gap {least.least_gap_m:.2f} m >= "
+                     f"{report.separation_m:.2f} m")
+    else:
+        bad = [p for p in report.pairs if p.below_s > 0]
+        lines.append(f"verdict: SEPARATION NOT KEPT: {_count(len(bad), 'pair')} closer than "
+                     f"{report.separation_m:.2f} m, least body gap {least.least_gap_m:.2f} m "
+                     f"({sum(p.below_s for p in bad):.1f} s in {_count(sum(p.episodes for p in bad), 'episode')})")
+    return lines
+
+
+def _separation(args) -> int:
+    import json
+
+    from mission_io.mcaplog import measure_separation
+
+    report = measure_separation(args.log, robot_radius_m=args.robot_radius, separation_m=args.separation)
+    if args.json:
+        print(json.dumps(report.to_json()))
+    else:
+        print("\n".join(separation_lines(report)))
+    return 0
 
 
 def _recover(args) -> int:

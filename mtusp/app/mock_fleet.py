@@ -59,6 +59,12 @@ def register(subparsers) -> None:
                    help="milliseconds between an item arriving and the next request (default 20, as SITL)")
     p.add_argument("--ekf-ready-s", type=float, default=0.0, metavar="S",
                    help="seconds until GPS fix and EKF position (default 0; ArduPilot SITL takes 10-40 s)")
+    p.add_argument("--robot-radius", default="0.3", metavar="M[,M...]",
+                   help="body radius of every rover, or one per rover comma-separated (default 0.3): two rovers "
+                        "whose bodies touch collide: both stop in HOLD and say \"Collision with system N ...\" "
+                        "(STATUSTEXT, CRITICAL) until disarmed")
+    p.add_argument("--no-contact", action="store_true",
+                   help="the rovers drive through each other (no collisions)")
     p.add_argument("--log-level", default="WARNING", metavar="LEVEL", help="log level of the rover processes (stderr)")
     p.set_defaults(func=run)
 
@@ -74,6 +80,20 @@ def _parse_home(text: str) -> tuple[float, float]:
     return lat, lon
 
 
+def _parse_radii(text: str, count: int) -> list[float]:
+    try:
+        radii = [float(part) for part in text.split(",")]
+    except ValueError:
+        raise ValueError(f"--robot-radius {text!r}: expected metres, one value or one per rover") from None
+    if len(radii) == 1:
+        radii *= count
+    if len(radii) != count:
+        raise ValueError(f"--robot-radius {text!r}: {len(radii)} values for {count} rovers (give one, or one per rover)")
+    if not all(math.isfinite(r) and r > 0 for r in radii):
+        raise ValueError(f"--robot-radius {text!r}: every radius must be a number > 0")
+    return radii
+
+
 def run(args: argparse.Namespace) -> int:
     from fleet.mock import MockFleet, RoverSpec, load_signing_key
 
@@ -84,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     if args.base_port != 0 and not 1024 <= args.base_port <= 65535 - args.count:
         raise ValueError(f"--base-port {args.base_port}: must be in 1024..{65535 - args.count} (or 0)")
     lat, lon = _parse_home(args.home)
+    radii = _parse_radii(args.robot_radius, args.count)
     key = load_signing_key(args.signing_key) if args.signing_key else None
     specs = []
     for i in range(args.count):
@@ -96,15 +117,18 @@ def run(args: argparse.Namespace) -> int:
                                  else 1.0), frame=args.frame,
             battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
             upload_commit=args.upload_commit, upload_item_interval_ms=args.upload_item_ms,
-            ekf_ready_s=args.ekf_ready_s, loss_seed=i))
+            ekf_ready_s=args.ekf_ready_s, loss_seed=i, robot_radius_m=radii[i]))
     transport = "serial" if args.serial else ("tcp" if args.tcp else "udp")
     fleet = MockFleet.spawn(specs, transport=transport, shared_port=args.shared_port,
-                            signing_key=key, base_port=args.base_port or None, log_level=args.log_level)
+                            signing_key=key, base_port=args.base_port or None, log_level=args.log_level,
+                            contact=not args.no_contact)
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         for r in fleet.rovers:
             print(f"ugv{r.sysid} sysid={r.sysid} url={r.url} mavsdk_url={r.mavsdk_url} pid={r.pid}", flush=True)
-        print(f"{len(fleet.rovers)} mock rover(s) running ({args.flavour}); Ctrl-C stops them", file=sys.stderr)
+        contact = "drive through each other" if args.no_contact else "collide where their bodies touch"
+        print(f"{len(fleet.rovers)} mock rover(s) running ({args.flavour}; they {contact}); Ctrl-C stops them",
+              file=sys.stderr)
         while any(r.alive() for r in fleet.rovers):
             time.sleep(0.5)
         print("mtusp mock-fleet: every rover process has exited", file=sys.stderr)

@@ -300,3 +300,56 @@ def test_hold_and_resume_over_zenoh_stop_the_rover_and_drive_on_with_its_mission
     bad = CommandReply.from_json([r for r in session.get(keys.command("ugv7"), payload=wrong, timeout=5.0)][0]
                                  .ok.payload.to_bytes())
     assert not bad.ok and "sent to bridge 'ugv7'" in bad.error
+
+
+def _drive_at(url: str, sysid: int, lat_deg: float, lon_deg: float):
+    """Arm the mock rover and send it (GUIDED, DO_REPOSITION) to a point, as a ground station would."""
+    import os
+
+    os.environ.setdefault("MAVLINK20", "1")
+    from pymavlink import mavutil
+
+    conn = mavutil.mavlink_connection(url, source_system=246, source_component=190, dialect="ardupilotmega")
+    conn.mav.heartbeat_send(6, 8, 0, 0, 0)
+    for command, send in ((400, lambda: conn.mav.command_long_send(sysid, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)),
+                          (192, lambda: conn.mav.command_int_send(sysid, 1, 0, 192, 0, 0, -1, 1, 0, 0,
+                                                                  int(lat_deg * 1e7), int(lon_deg * 1e7), 0))):
+        send()
+        ack = conn.recv_match(type="COMMAND_ACK", blocking=True, timeout=3,
+                              condition=f"COMMAND_ACK.command=={command}")
+        assert ack is not None and ack.result == 0, (command, ack)
+    return conn
+
+
+def test_a_collision_of_two_mock_rovers_is_the_bridges_fault(tmp_path):
+    """Two rovers of one mock fleet (contact on) driven at each other: the bridge of one carries the
+    autopilot's "Collision ..." STATUSTEXT as its status' fault, and the rover stands in HOLD."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    a, b = FRAME.to_wgs84(*HOME_XY), FRAME.to_wgs84(HOME_XY[0] + 10.0, HOME_XY[1])
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    specs = [RoverSpec(sysid=7, home_lat_deg=a[0], home_lon_deg=a[1], home_alt_m=a[2], time_scale=5.0),
+             RoverSpec(sysid=8, home_lat_deg=b[0], home_lon_deg=b[1], home_alt_m=b[2], time_scale=5.0)]
+    conns = []
+    try:
+        with MockFleet.spawn(specs, contact=True) as fleet:
+            cfg = BridgeConfig("ugv7", fleet.rovers[0].url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                               zenoh=ZenohSettings(connect=(endpoint,)))
+            watch = Watch(session, "ugv7")
+            bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+            try:
+                assert watch.wait(lambda: watch.statuses and watch.last().has_position, 15)
+                assert watch.last().fault == ""
+                conns = [_drive_at(fleet.rovers[0].url, 7, b[0], b[1]), _drive_at(fleet.rovers[1].url, 8, a[0], a[1])]
+                assert watch.wait(lambda: watch.last().fault != "", 20), "no fault in the bridge's status"
+                st = watch.last()
+                assert st.fault.startswith("Collision with system 8, centres 0.6"), st.fault
+                assert watch.wait(lambda: watch.last().mode == "HOLD" and watch.last().ground_speed_m_s == 0, 5)
+                assert HOME_XY[0] + 4.0 < watch.last().x_m < HOME_XY[0] + 5.0   # met half-way, 0.6 m apart
+            finally:
+                bridge.close()
+    finally:
+        for conn in conns:
+            conn.close()
+        session.close()

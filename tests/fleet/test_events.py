@@ -16,6 +16,8 @@ EXAMPLES = [
     e.AssignmentFailed(vehicle="ugv1", version=1, error="denied", attempt=2, time_ns=6),
     e.AssignmentDeferred(vehicle="ugv1", version=1, error="no reply (bridge gone?)", time_ns=6),
     e.VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=2.1, time_ns=7),
+    e.VehicleCollided(vehicle="ugv2", text="Collision with system 3, centres 0.60 m apart", x_m=4.2, y_m=1.5,
+                      t_s=7.8),
     e.VehicleStalled(vehicle="ugv3", reason="no_progress", detail="0.1 m in 12.0 s", version=1, waypoint=4,
                      t_s=20.5, time_ns=11),
     e.RecoveryTried(vehicle="ugv3", action="skip", version=1, from_waypoint=4, to_waypoint=5, ok=True, t_s=20.6,

@@ -48,7 +48,9 @@ def test_mock_fleet_prints_urls_and_stops_on_ctrl_c(gcs):
 
 def test_mock_fleet_bad_input_is_one_line_and_exit_2():
     for args, needle in ((["--home", "91,8"], "--home"), (["--count", "0"], "--count"),
-                         (["--signing-key", "/nonexistent/key"], "signing key file")):
+                         (["--signing-key", "/nonexistent/key"], "signing key file"),
+                         (["--count", "3", "--robot-radius", "0.3,0.4"], "2 values for 3 rovers"),
+                         (["--robot-radius", "0"], "every radius must be a number > 0")):
         out = subprocess.run([sys.executable, "-m", "mtusp", "mock-fleet", *args], capture_output=True,
                              text=True, timeout=20)
         assert out.returncode == 2, out
@@ -91,3 +93,29 @@ def test_mock_fleet_frame_sets_the_sitl_model_parameters():
     finally:
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=30)
+
+
+def test_mock_fleet_rovers_driven_at_each_other_collide(gcs):
+    """`mtusp mock-fleet`: two rovers 12 m apart (radii 0.3 and 0.4) sent at each other both stop in
+    HOLD and say "Collision ..." (CRITICAL) to a pymavlink client."""
+    proc = subprocess.Popen([sys.executable, "-m", "mtusp", "mock-fleet", "--count", "2", "--base-port", "0",
+                             "--home", "47.3977,8.5456", "--spacing-m", "12", "--time-scale", "5",
+                             "--robot-radius", "0.3,0.4"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines: queue.Queue = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(line.strip()) for line in proc.stdout], daemon=True).start()
+        urls = [LINE.match(lines.get(timeout=20)).group(3), LINE.match(lines.get(timeout=5)).group(3)]
+        g = [gcs(url) for url in urls]
+        homes = [g[k].recv("GLOBAL_POSITION_INT", 3, sysid=k + 1) for k in range(2)]
+        for k in range(2):
+            other = homes[1 - k]
+            assert g[k].command(k + 1, 400, 1).result == 0
+            g[k].mav.command_int_send(k + 1, 1, 0, 192, 0, 0, -1, 1, 0, 0, other.lat, other.lon, 0)
+        for k in range(2):
+            text = g[k].recv("STATUSTEXT", 15, sysid=k + 1, cond=lambda m: m.text.startswith("Collision"))
+            assert text is not None and text.severity == 2
+            assert text.text.startswith(f"Collision with system {2 - k}, centres 0.70 m"), text.text
+            assert g[k].recv("HEARTBEAT", 3, sysid=k + 1, cond=lambda m: m.custom_mode == 4) is not None   # HOLD
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
