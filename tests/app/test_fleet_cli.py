@@ -17,6 +17,11 @@ def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "complete" and summary["losses"][0]["vehicle"] == "ugv1"
     assert [p["reason"] for p in summary["plans"]] == ["initial", "dropout"]
+    # the least body gap, measured from the run's own MCAP log at the end
+    sep = summary["separation"]
+    assert sep["vehicles"] == ["ugv1", "ugv2"] and sep["robot_radius_m"] > 0 and sep["separation_m"] >= 0
+    assert summary["least_body_gap_m"] == sep["least_gap_m"] == sep["pairs"][0]["least_gap_m"]
+    assert f"least body gap: {summary['least_body_gap_m']:.2f} m (ugv1-ugv2 at +" in text
     assert (out / "paths.png").stat().st_size > 10_000
     assert (out / "run.mcap").stat().st_size > 10_000
     plans = json.loads((out / "plans.json").read_text())
@@ -40,6 +45,8 @@ def test_run_a_scenario_with_mock_rovers_started_apart(tmp_path, capsys):
     assert "r1 holds plan v1" in text and "r2 holds plan v1" in text
     assert "outcome: complete" in text
     assert not (tmp_path / "out" / "run.mcap").exists()
+    assert "least body gap" not in text                     # no log, nothing measured
+    assert "least_body_gap_m" not in json.loads((tmp_path / "out" / "summary.json").read_text())
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

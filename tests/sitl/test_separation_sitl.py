@@ -1,0 +1,162 @@
+"""``mtusp run`` with three ArduPilot Rover 4.7 SITL skid rovers parked 1 m apart in a small
+warehouse (a ROS map: three shelf rows, aisles 2 m wide), one SIGKILLed mid-run: the run ends
+complete, and its own MCAP log shows no two rover bodies closer than the separation (every
+``/fleet/<v>/fix`` at 10 Hz, ``mission_io.mcaplog.measure_separation``; the killed rover stays
+where it stopped).
+
+SITL instances 41, 42, 43 (SPEEDUP 5), stopped by PID whatever happens; ``mtusp run`` is a child
+process ended by PID too. The figures go to ``$MTUSP_SITL_OUT/sitl-separation.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from contextlib import ExitStack
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tests.sitl.drive import TrackRecorder, origin_for, write_ros_map
+from tests.sitl.harness import DEFAULT_HOME, boot_many, skip_reason, stop_sitl
+
+pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
+
+SPEEDUP = float(os.environ.get("MTUSP_SITL_SPEEDUP", "5"))
+INSTANCES = (41, 42, 43)
+IDS = ("ugv1", "ugv2", "ugv3")
+STARTS = ((1.5, 1.5), (2.5, 1.5), (3.5, 1.5))       # parked side by side, centres 1 m apart
+KILLED = "ugv2"
+RANGE_M = 3.0
+ROBOT_RADIUS_M = 0.3
+
+# 20 x 14 m on 0.1 m cells: walls, three shelf rows 12 m long with 2 m aisles between them and
+# 3.5 m cross aisles at both ends.
+WAREHOUSE_M = (20.0, 14.0)
+RES_M = 0.1
+SHELVES_M = ((4.0, 3.5, 16.0, 4.5), (4.0, 6.5, 16.0, 7.5), (4.0, 9.5, 16.0, 10.5))   # x0, y0, x1, y1
+WALL_M = 0.3
+
+
+def warehouse_blocked() -> np.ndarray:
+    w, h = (int(round(v / RES_M)) for v in WAREHOUSE_M)
+    ys, xs = np.mgrid[0:h, 0:w]
+    x, y = (xs + 0.5) * RES_M, (h - 1 - ys + 0.5) * RES_M          # image row 0 is the top
+    blocked = (x < WALL_M) | (x > WAREHOUSE_M[0] - WALL_M) | (y < WALL_M) | (y > WAREHOUSE_M[1] - WALL_M)
+    for x0, y0, x1, y1 in SHELVES_M:
+        blocked |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+    return blocked
+
+
+def _scenario(path: Path, yaml: Path, frame, sitls, listen: str) -> Path:
+    vehicles = "".join(f'\n[[vehicles]]\nid = "{v}"\nurl = "{s.url}"\nsysid = {s.sysid}\n'
+                       for v, s in zip(IDS, sitls))
+    path.write_text(f"""map = "{yaml}"
+
+[origin]
+lat_deg = {frame.lat_deg!r}
+lon_deg = {frame.lon_deg!r}
+alt_m = {frame.alt_m!r}
+
+[planner]
+sensor_range_m = {RANGE_M}
+plan_seconds = 4.0
+replan_seconds = 1.0
+seed = 1
+cell_m = 0.5
+status_timeout_s = 3.0
+time_scale = {SPEEDUP}
+run_timeout_s = 400.0
+
+[vehicle]
+steering = "skid"
+speed_m_s = 1.0
+robot_radius_m = {ROBOT_RADIUS_M}
+clearance_m = 0.2
+
+[zenoh]
+listen = ["{listen}"]
+{vehicles}""")
+    return path
+
+
+def _wait_for(predicate, timeout_s: float, what: str, step_s: float = 0.1) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(step_s)
+
+
+def test_three_sitl_rovers_parked_1_m_apart_keep_their_separation_by_the_log(tmp_path):
+    from fleet.zconfig import loopback_endpoint
+    from mission_io.mcaplog import measure_separation
+    from mtusp.app.procs import child_env
+
+    lat, lon, alt, _ = DEFAULT_HOME
+    frame = origin_for(lat, lon, alt, STARTS[0])
+    yaml = write_ros_map(tmp_path / "map", "warehouse", warehouse_blocked(), RES_M)
+    out_dir = tmp_path / "run-out"
+    stdout_path = tmp_path / "run.stdout"
+    with ExitStack() as stack:
+        specs = []
+        for k, (inst, (x, y)) in enumerate(zip(INSTANCES, STARTS)):
+            hlat, hlon, _ = frame.to_wgs84(x, y)
+            specs.append(dict(instance=inst, sysid=k + 1, model="rover-skid", speedup=SPEEDUP,
+                              home=(float(hlat), float(hlon), alt, 0.0)))
+        sitls = boot_many(specs)                 # all three booted and ready, or none left running
+        for s in sitls:
+            stack.callback(stop_sitl, s)
+        killed = IDS.index(KILLED)
+        recorder = TrackRecorder(sitls[killed].urls[1], sitls[killed].sysid, frame)
+        stack.callback(recorder.close)
+        scenario = _scenario(tmp_path / "scenario.toml", yaml, frame, sitls, loopback_endpoint())
+        out = open(stdout_path, "w")
+        stack.callback(out.close)
+        proc = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out_dir)],
+                                stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=tmp_path)
+
+        def end_run() -> None:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+                try:
+                    proc.wait(10)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait(5)
+        stack.callback(end_run)
+        # mid-run: the killed rover has reached three items of plan v1, away from the others
+        _wait_for(lambda: len(recorder.reached) >= 3 or proc.poll() is not None, 240, f"{KILLED} driving")
+        os.kill(sitls[killed].pid, signal.SIGKILL)
+        try:
+            code = proc.wait(420)
+        except subprocess.TimeoutExpired:
+            code = None
+    log = stdout_path.read_text()
+    print(log)
+    assert code == 0, log
+    summary = json.loads((out_dir / "summary.json").read_text())
+    assert summary["outcome"] == "complete" and summary["coverage"] == 1.0, summary["message"]
+    assert [l["vehicle"] for l in summary["losses"]] == [KILLED], summary["losses"]
+    report = measure_separation(out_dir / "run.mcap")           # from the log alone
+    least = report.least
+    figures = {"least_body_gap_m": least.least_gap_m, "least_pair": [least.a, least.b],
+               "least_centre_distance_m": least.least_distance_m, "least_at_s": least.least_at_s,
+               "separation_m": report.separation_m, "separation_source": report.separation_source,
+               "robot_radius_m": report.robot_radius_m, "kept": report.kept,
+               "pairs": [p.to_json() for p in report.pairs], "duration_s": summary["duration_s"],
+               "summary_least_body_gap_m": summary.get("least_body_gap_m")}
+    dest = Path(os.environ.get("MTUSP_SITL_OUT", tmp_path))
+    dest.mkdir(parents=True, exist_ok=True)
+    (dest / "sitl-separation.json").write_text(json.dumps(figures, indent=1) + "\n")
+    (dest / "sitl-separation.stdout").write_text(log)
+    print(json.dumps(figures))
+    assert report.vehicles == IDS and report.robot_radius_m == ROBOT_RADIUS_M
+    assert summary["least_body_gap_m"] == pytest.approx(least.least_gap_m, abs=1e-3)
+    assert "least body gap:" in log
+    assert least.least_gap_m >= report.separation_m and report.kept, figures
