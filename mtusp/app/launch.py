@@ -121,7 +121,7 @@ class Survey:
         if separation is not None:
             least = separation.least
             data["least_body_gap_m"] = None if least is None else round(least.least_gap_m, 3)
-            data["separation"] = separation.to_json()
+            data["separation_log"] = separation.to_json()   # "separation" is the live monitor's (fleet.livesep)
         summary = self.out_dir / "summary.json"
         summary.write_text(json.dumps(data, indent=2, default=str) + "\n")
         plans = self.out_dir / "plans.json"

@@ -18,7 +18,7 @@ def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
     assert summary["outcome"] == "complete" and summary["losses"][0]["vehicle"] == "ugv1"
     assert [p["reason"] for p in summary["plans"]] == ["initial", "dropout"]
     # the least body gap, measured from the run's own MCAP log at the end
-    sep = summary["separation"]
+    sep = summary["separation_log"]
     assert sep["vehicles"] == ["ugv1", "ugv2"] and sep["robot_radius_m"] > 0 and sep["separation_m"] >= 0
     assert summary["least_body_gap_m"] == sep["least_gap_m"] == sep["pairs"][0]["least_gap_m"]
     assert f"least body gap: {summary['least_body_gap_m']:.2f} m (ugv1-ugv2 at +" in text
@@ -45,7 +45,7 @@ def test_run_a_scenario_with_mock_rovers_started_apart(tmp_path, capsys):
     assert "r1 holds plan v1" in text and "r2 holds plan v1" in text
     assert "outcome: complete" in text
     assert not (tmp_path / "out" / "run.mcap").exists()
-    assert "least body gap" not in text                     # no log, nothing measured
+    assert "least body gap: " not in text and "from the MCAP log" not in text   # no log, nothing measured
     assert "least_body_gap_m" not in json.loads((tmp_path / "out" / "summary.json").read_text())
 
 

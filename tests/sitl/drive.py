@@ -25,12 +25,18 @@ WALL_M = 0.3
 
 def hall_blocked() -> np.ndarray:
     """The hall's occupancy (True = obstacle), row 0 at the top as in the image."""
-    w, h = (int(round(v / HALL_RES_M)) for v in HALL_M)
+    return boxes_blocked(HALL_M, HALL_RES_M, BOXES_M, WALL_M)
+
+
+def boxes_blocked(size_m: tuple[float, float], res_m: float, boxes_m, wall_m: float) -> np.ndarray:
+    """A walled room of ``size_m`` with free-standing boxes (x0, y0, x1, y1) as an occupancy grid
+    (True = obstacle), row 0 at the top as in the image."""
+    w, h = (int(round(v / res_m)) for v in size_m)
     ys, xs = np.mgrid[0:h, 0:w]
-    x = (xs + 0.5) * HALL_RES_M
-    y = (h - 1 - ys + 0.5) * HALL_RES_M          # image row 0 is the top (largest y)
-    blocked = (x < WALL_M) | (x > HALL_M[0] - WALL_M) | (y < WALL_M) | (y > HALL_M[1] - WALL_M)
-    for x0, y0, x1, y1 in BOXES_M:
+    x = (xs + 0.5) * res_m
+    y = (h - 1 - ys + 0.5) * res_m               # image row 0 is the top (largest y)
+    blocked = (x < wall_m) | (x > size_m[0] - wall_m) | (y < wall_m) | (y > size_m[1] - wall_m)
+    for x0, y0, x1, y1 in boxes_m:
         blocked |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
     return blocked
 
@@ -243,3 +249,88 @@ def save_drive_png(path: Path, area, planned, track_xy, title: str) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def fleet_scenario(path: Path, yaml: Path, frame, vehicles, listen: str, *, sensor_range_m: float,
+                   time_scale: float, robot_radius_m: float = 0.3, run_timeout_s: float = 300.0) -> Path:
+    """The scenario TOML of a SITL fleet test: ``vehicles`` are (id, Sitl) pairs, skid rovers at
+    1 m/s planned on 0.5 m cells, the coordinator listening on ``listen``."""
+    entries = "".join(f'\n[[vehicles]]\nid = "{v}"\nurl = "{s.url}"\nsysid = {s.sysid}\n' for v, s in vehicles)
+    path.write_text(f"""map = "{yaml}"
+
+[origin]
+lat_deg = {frame.lat_deg!r}
+lon_deg = {frame.lon_deg!r}
+alt_m = {frame.alt_m!r}
+
+[planner]
+sensor_range_m = {sensor_range_m}
+plan_seconds = 4.0
+replan_seconds = 1.0
+seed = 1
+cell_m = 0.5
+status_timeout_s = 3.0
+time_scale = {time_scale}
+run_timeout_s = {run_timeout_s}
+
+[vehicle]
+steering = "skid"
+speed_m_s = 1.0
+robot_radius_m = {robot_radius_m}
+clearance_m = 0.2
+
+[zenoh]
+listen = ["{listen}"]
+{entries}""")
+    return path
+
+
+def wait_for(predicate, timeout_s: float, what: str, step_s: float = 0.1) -> None:
+    """Poll ``predicate`` until true; AssertionError naming ``what`` after ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(step_s)
+
+
+def start_run(stack, scenario: Path, out_dir: Path, stdout_path: Path):
+    """``mtusp run SCENARIO`` as a child process (output to ``stdout_path``), ended by PID when
+    ``stack`` (an ExitStack) closes: SIGINT, then SIGKILL after 10 s."""
+    import signal
+    import subprocess
+    import sys
+
+    from mtusp.app.procs import child_env
+
+    out = open(stdout_path, "w")
+    stack.callback(out.close)
+    proc = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out_dir)],
+                            stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=stdout_path.parent)
+
+    def end_run() -> None:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
+    stack.callback(end_run)
+    return proc
+
+
+def boot_skid_fleet(stack, instances, starts, frame, alt_m: float, speedup: float) -> list:
+    """Skid SITL rovers (MODEL=rover-skid) at the map points ``starts``, system ids 1, 2, ...: all
+    booted and ready, or none left running; each stopped when ``stack`` (an ExitStack) closes."""
+    from tests.sitl.harness import boot_many, stop_sitl
+
+    specs = []
+    for k, (inst, (x, y)) in enumerate(zip(instances, starts)):
+        lat, lon, _ = frame.to_wgs84(x, y)
+        specs.append(dict(instance=inst, sysid=k + 1, model="rover-skid", speedup=speedup,
+                          home=(float(lat), float(lon), alt_m, 0.0)))
+    sitls = boot_many(specs)
+    for s in sitls:
+        stack.callback(stop_sitl, s)
+    return sitls

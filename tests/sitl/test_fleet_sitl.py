@@ -24,8 +24,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.sitl.drive import TrackRecorder, origin_for, save_drive_png, write_hall
-from tests.sitl.harness import DEFAULT_HOME, boot_many, skip_reason, stop_sitl
+from tests.sitl.drive import (TrackRecorder, boot_skid_fleet, fleet_scenario, origin_for, save_drive_png, start_run,
+                              wait_for, write_hall)
+from tests.sitl.harness import DEFAULT_HOME, skip_reason
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 
@@ -37,52 +38,11 @@ RANGE_M = 3.0
 KILLED, STUCK = "ugv2", "ugv3"
 
 
-def _scenario(path: Path, yaml: Path, frame, sitls, listen: str) -> Path:
-    vehicles = "".join(f'\n[[vehicles]]\nid = "{v}"\nurl = "{s.url}"\nsysid = {s.sysid}\n'
-                       for v, s in zip(IDS, sitls))
-    path.write_text(f"""map = "{yaml}"
-
-[origin]
-lat_deg = {frame.lat_deg!r}
-lon_deg = {frame.lon_deg!r}
-alt_m = {frame.alt_m!r}
-
-[planner]
-sensor_range_m = {RANGE_M}
-plan_seconds = 4.0
-replan_seconds = 1.0
-seed = 1
-cell_m = 0.5
-status_timeout_s = 3.0
-time_scale = {SPEEDUP}
-run_timeout_s = 300.0
-
-[vehicle]
-steering = "skid"
-speed_m_s = 1.0
-robot_radius_m = 0.3
-clearance_m = 0.2
-
-[zenoh]
-listen = ["{listen}"]
-{vehicles}""")
-    return path
-
-
-def _wait_for(predicate, timeout_s: float, what: str, step_s: float = 0.1) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(step_s)
-
-
 def test_mtusp_run_three_sitl_rovers_one_killed_one_stuck(tmp_path):
     import mtusp
     import mtusp.maps
     from fleet.zconfig import loopback_endpoint
     from mission_io.protocol import hold_if_driving
-    from mtusp.app.procs import child_env
     from mtusp.grid import reachable_from_points
 
     lat, lon, alt, _ = DEFAULT_HOME
@@ -91,43 +51,24 @@ def test_mtusp_run_three_sitl_rovers_one_killed_one_stuck(tmp_path):
     out_dir = tmp_path / "run-out"
     stdout_path = tmp_path / "run.stdout"
     with ExitStack() as stack:
-        specs = []
-        for k, (inst, (x, y)) in enumerate(zip(INSTANCES, STARTS)):
-            hlat, hlon, _ = frame.to_wgs84(x, y)
-            specs.append(dict(instance=inst, sysid=k + 1, model="rover-skid", speedup=SPEEDUP,
-                              home=(float(hlat), float(hlon), alt, 0.0)))
-        sitls = boot_many(specs)                 # all three booted and ready, or none left running
-        for s in sitls:
-            stack.callback(stop_sitl, s)
+        sitls = boot_skid_fleet(stack, INSTANCES, STARTS, frame, alt, SPEEDUP)   # all ready, or none left
         recorders = {}
         for v, s in zip(IDS, sitls):
             recorders[v] = TrackRecorder(s.urls[1], s.sysid, frame)
             stack.callback(recorders[v].close)
-        scenario = _scenario(tmp_path / "scenario.toml", yaml, frame, sitls, loopback_endpoint())
-        out = open(stdout_path, "w")
-        stack.callback(out.close)
-        proc = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out_dir)],
-                                stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=tmp_path)
-
-        def end_run() -> None:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(5)
-        stack.callback(end_run)
+        scenario = fleet_scenario(tmp_path / "scenario.toml", yaml, frame, list(zip(IDS, sitls)), loopback_endpoint(),
+                                  sensor_range_m=RANGE_M, time_scale=SPEEDUP)
+        proc = start_run(stack, scenario, out_dir, stdout_path)
         text = lambda: stdout_path.read_text()
         # mid-run: the killed rover has reached three items of plan v1
-        _wait_for(lambda: len(recorders[KILLED].reached) >= 3 or proc.poll() is not None, 180, f"{KILLED} driving")
+        wait_for(lambda: len(recorders[KILLED].reached) >= 3 or proc.poll() is not None, 180, f"{KILLED} driving")
         os.kill(sitls[1].pid, signal.SIGKILL)
         killed_at = time.monotonic()
-        _wait_for(lambda: "replanned v2" in text() or proc.poll() is not None, 60, "the replan after the kill")
+        wait_for(lambda: "replanned v2" in text() or proc.poll() is not None, 60, "the replan after the kill")
         # then the stuck one, once it drives plan v2: alive, armed, heartbeating, but held (mode HOLD, set
         # behind the coordinator's back, as a failsafe or a person at the rover would)
         n = len(recorders[STUCK].reached)
-        _wait_for(lambda: len(recorders[STUCK].reached) >= n + 1 or proc.poll() is not None, 60, f"{STUCK} driving v2")
+        wait_for(lambda: len(recorders[STUCK].reached) >= n + 1 or proc.poll() is not None, 60, f"{STUCK} driving v2")
         assert hold_if_driving(recorders[STUCK].link, sitls[2].sysid, timeout_s=0.5, retries=3), f"{STUCK} not driving"
         stuck_at = time.monotonic()
         stuck_pos = recorders[STUCK].position_xy()

@@ -12,18 +12,13 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import subprocess
-import sys
-import time
 from contextlib import ExitStack
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from tests.sitl.drive import TrackRecorder, origin_for, write_ros_map
-from tests.sitl.harness import DEFAULT_HOME, boot_many, skip_reason, stop_sitl
+from tests.sitl.drive import TrackRecorder, boot_skid_fleet, boxes_blocked, fleet_scenario, origin_for, start_run, wait_for, write_ros_map
+from tests.sitl.harness import DEFAULT_HOME, skip_reason
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 
@@ -43,95 +38,25 @@ SHELVES_M = ((4.0, 3.5, 16.0, 4.5), (4.0, 6.5, 16.0, 7.5), (4.0, 9.5, 16.0, 10.5
 WALL_M = 0.3
 
 
-def warehouse_blocked() -> np.ndarray:
-    w, h = (int(round(v / RES_M)) for v in WAREHOUSE_M)
-    ys, xs = np.mgrid[0:h, 0:w]
-    x, y = (xs + 0.5) * RES_M, (h - 1 - ys + 0.5) * RES_M          # image row 0 is the top
-    blocked = (x < WALL_M) | (x > WAREHOUSE_M[0] - WALL_M) | (y < WALL_M) | (y > WAREHOUSE_M[1] - WALL_M)
-    for x0, y0, x1, y1 in SHELVES_M:
-        blocked |= (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
-    return blocked
-
-
-def _scenario(path: Path, yaml: Path, frame, sitls, listen: str) -> Path:
-    vehicles = "".join(f'\n[[vehicles]]\nid = "{v}"\nurl = "{s.url}"\nsysid = {s.sysid}\n'
-                       for v, s in zip(IDS, sitls))
-    path.write_text(f"""map = "{yaml}"
-
-[origin]
-lat_deg = {frame.lat_deg!r}
-lon_deg = {frame.lon_deg!r}
-alt_m = {frame.alt_m!r}
-
-[planner]
-sensor_range_m = {RANGE_M}
-plan_seconds = 4.0
-replan_seconds = 1.0
-seed = 1
-cell_m = 0.5
-status_timeout_s = 3.0
-time_scale = {SPEEDUP}
-run_timeout_s = 400.0
-
-[vehicle]
-steering = "skid"
-speed_m_s = 1.0
-robot_radius_m = {ROBOT_RADIUS_M}
-clearance_m = 0.2
-
-[zenoh]
-listen = ["{listen}"]
-{vehicles}""")
-    return path
-
-
-def _wait_for(predicate, timeout_s: float, what: str, step_s: float = 0.1) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(step_s)
-
-
 def test_three_sitl_rovers_parked_1_m_apart_keep_their_separation_by_the_log(tmp_path):
     from fleet.zconfig import loopback_endpoint
     from mission_io.mcaplog import measure_separation
-    from mtusp.app.procs import child_env
-
     lat, lon, alt, _ = DEFAULT_HOME
     frame = origin_for(lat, lon, alt, STARTS[0])
-    yaml = write_ros_map(tmp_path / "map", "warehouse", warehouse_blocked(), RES_M)
+    yaml = write_ros_map(tmp_path / "map", "warehouse", boxes_blocked(WAREHOUSE_M, RES_M, SHELVES_M, WALL_M), RES_M)
     out_dir = tmp_path / "run-out"
     stdout_path = tmp_path / "run.stdout"
     with ExitStack() as stack:
-        specs = []
-        for k, (inst, (x, y)) in enumerate(zip(INSTANCES, STARTS)):
-            hlat, hlon, _ = frame.to_wgs84(x, y)
-            specs.append(dict(instance=inst, sysid=k + 1, model="rover-skid", speedup=SPEEDUP,
-                              home=(float(hlat), float(hlon), alt, 0.0)))
-        sitls = boot_many(specs)                 # all three booted and ready, or none left running
-        for s in sitls:
-            stack.callback(stop_sitl, s)
+        sitls = boot_skid_fleet(stack, INSTANCES, STARTS, frame, alt, SPEEDUP)   # all ready, or none left
         killed = IDS.index(KILLED)
         recorder = TrackRecorder(sitls[killed].urls[1], sitls[killed].sysid, frame)
         stack.callback(recorder.close)
-        scenario = _scenario(tmp_path / "scenario.toml", yaml, frame, sitls, loopback_endpoint())
-        out = open(stdout_path, "w")
-        stack.callback(out.close)
-        proc = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out_dir)],
-                                stdout=out, stderr=subprocess.STDOUT, env=child_env(), cwd=tmp_path)
-
-        def end_run() -> None:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGINT)
-                try:
-                    proc.wait(10)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(5)
-        stack.callback(end_run)
+        scenario = fleet_scenario(tmp_path / "scenario.toml", yaml, frame, list(zip(IDS, sitls)), loopback_endpoint(),
+                                  sensor_range_m=RANGE_M, time_scale=SPEEDUP, robot_radius_m=ROBOT_RADIUS_M,
+                                  run_timeout_s=400.0)
+        proc = start_run(stack, scenario, out_dir, stdout_path)
         # mid-run: the killed rover has reached three items of plan v1, away from the others
-        _wait_for(lambda: len(recorder.reached) >= 3 or proc.poll() is not None, 240, f"{KILLED} driving")
+        wait_for(lambda: len(recorder.reached) >= 3 or proc.poll() is not None, 240, f"{KILLED} driving")
         os.kill(sitls[killed].pid, signal.SIGKILL)
         try:
             code = proc.wait(420)
