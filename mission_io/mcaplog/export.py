@@ -15,6 +15,7 @@ from typing import Any, Iterable, Iterator, TextIO
 
 from .errors import LogReadError
 from .reader import iter_records, read_summary
+from .verify import require_whole
 
 FORMATS = ("csv", "json")
 _LEAD = ("topic", "log_time_ns", "sequence")
@@ -56,9 +57,11 @@ def iter_rows(path: str | os.PathLike[str], patterns: Iterable[str]) -> Iterator
 
 
 def export_topic(path: str | os.PathLike[str], patterns: Iterable[str], fmt: str, out: TextIO) -> int:
-    """Write the matching topics to ``out`` as ``csv`` or ``json`` (JSON Lines); returns the row count."""
+    """Write the matching topics to ``out`` as ``csv`` or ``json`` (JSON Lines); returns the row count.
+    A damaged log is refused before anything is written (:mod:`~mission_io.mcaplog.verify`)."""
     if fmt not in FORMATS:
         raise LogReadError(f"export format {fmt!r} not understood: one of {', '.join(FORMATS)}")
+    require_whole(path)
     rows = iter_rows(path, patterns)
     if fmt == "json":
         n = 0

@@ -8,6 +8,7 @@ from typing import Any
 
 from . import schemas
 from .reader import iter_records, read_profile, read_summary
+from .verify import require_whole
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,9 @@ class LogInfo:
 
 
 def log_info(path: str | os.PathLike[str]) -> LogInfo:
-    """Summarise a complete log (counts from its summary; plans and events read in full)."""
+    """Summarise a complete log (counts from its summary; plans and events read in full); a log
+    whose bytes do not check out raises :class:`~mission_io.mcaplog.verify.LogDamagedError`."""
+    require_whole(path)
     summary = read_summary(path)
     stats = summary.statistics
     topics = []

@@ -98,9 +98,7 @@ def _iter_chunks(f, summary, wanted_topics: set[str] | None) -> Iterator[LogReco
     chunks.sort(key=lambda c: (c.message_start_time, c.chunk_start_offset))
     buffer: list[tuple[int, int, int, int, int, int, bytes]] = []
     for i, index in enumerate(chunks):
-        f.seek(index.chunk_start_offset + 9)  # past the chunk record's opcode and length
-        stream, size = get_chunk_data_stream(Chunk.read(ReadDataStream(f)))
-        data = stream.read(size)
+        data, size = _chunk_data(f, index.chunk_start_offset)
         pos, k = 0, 0
         while pos + 9 <= size:
             opcode = data[pos]
@@ -120,6 +118,17 @@ def _iter_chunks(f, summary, wanted_topics: set[str] | None) -> Iterator[LogReco
             topic, schema_name, encoding = meta[cid]
             yield LogRecord(topic, log_time, publish_time, seq, schema_name, encoding, payload)
         del buffer[:cut]
+
+
+def _chunk_data(f, offset: int) -> tuple[bytes, int]:
+    """The records of the chunk at ``offset``, CRC checked; a damaged chunk is a LogReadError."""
+    f.seek(offset + 9)  # past the chunk record's opcode and length
+    try:
+        stream, size = get_chunk_data_stream(Chunk.read(ReadDataStream(f)), validate_crc=True)
+    except Exception as exc:  # zstd and lz4 raise their own errors on damaged data
+        raise LogReadError(f"{getattr(f, 'name', 'the log')} is damaged: the chunk at byte {offset} does not check "
+                           f"out ({type(exc).__name__}); `mtusp log info` says where") from None
+    return stream.read(size), size
 
 
 def _iter_unindexed(f, wanted_topics: set[str] | None) -> Iterator[LogRecord]:

@@ -28,8 +28,8 @@ from .errors import RecoverError
 
 log = logging.getLogger(__name__)
 
-_MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
-_RECORD_HEAD = struct.Struct("<BQ")
+MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
+RECORD_HEAD = struct.Struct("<BQ")
 _MAX_RECORD = 4 * 2**30
 
 
@@ -50,24 +50,24 @@ class RecoverResult:
     stop_reason: str
 
 
-def _records(f: io.BufferedReader):
+def read_records(f: io.BufferedReader):
     """(opcode, body, end offset) of each complete record; returns the reason it stopped."""
     while True:
-        head = f.read(_RECORD_HEAD.size)
-        if len(head) < _RECORD_HEAD.size:
+        head = f.read(RECORD_HEAD.size)
+        if len(head) < RECORD_HEAD.size:
             return "end of file" if not head else "record header cut short"
-        opcode, length = _RECORD_HEAD.unpack(head)
+        opcode, length = RECORD_HEAD.unpack(head)
         if length > _MAX_RECORD:
             return f"record length {length} implausible (garbage after the last record)"
         body = f.read(length)
         if len(body) < length:
-            return f"{_name(opcode)} record cut short ({len(body)} of {length} bytes)"
+            return f"{record_name(opcode)} record cut short ({len(body)} of {length} bytes)"
         yield opcode, body, f.tell()
         if opcode == Opcode.FOOTER:
             return "footer"
 
 
-def _name(opcode: int) -> str:
+def record_name(opcode: int) -> str:
     try:
         return Opcode(opcode).name
     except ValueError:
@@ -89,19 +89,19 @@ def recover(broken: str | os.PathLike[str], fixed: str | os.PathLike[str]) -> Re
         raise RecoverError(f"cannot open {src}: {exc.strerror}") from None
     with f:
         size = os.fstat(f.fileno()).st_size
-        if f.read(len(_MAGIC)) != _MAGIC:
+        if f.read(len(MAGIC)) != MAGIC:
             raise RecoverError(f"{src} is not an MCAP file (no MCAP magic at its start)")
         return _rewrite(f, size, src, dst)
 
 
 def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResult:
-    records = _records(f)
+    records = read_records(f)
     try:
         opcode, body, good_end = next(records)
     except StopIteration as stop:
         raise RecoverError(f"{src} holds no complete MCAP header ({stop.value})") from None
     if opcode != Opcode.HEADER:
-        raise RecoverError(f"{src}: first record is {_name(opcode)}, not a Header")
+        raise RecoverError(f"{src}: first record is {record_name(opcode)}, not a Header")
     header = Header.read(ReadDataStream(io.BytesIO(body)))
     out = Writer(dst, compression=CompressionType.ZSTD)
     out.start(profile=header.profile, library=header.library)
@@ -143,7 +143,7 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
             try:
                 if opcode == Opcode.CHUNK:
                     chunk = Chunk.read(stream)
-                    inner = _chunk_records(chunk)
+                    inner = chunk_records(chunk)
                     for record in inner:
                         take(record)
                     out.flush()  # one chunk out per chunk in: the fixed file keeps the chunking
@@ -164,7 +164,7 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
                     complete = opcode == Opcode.FOOTER or complete
                 # message indexes, chunk indexes, statistics, summary offsets: rebuilt by the writer
             except (McapError, struct.error, ValueError, EOFError, zlib.error) as exc:
-                reason = f"{_name(opcode)} record at offset {good_end} unreadable ({type(exc).__name__}: {exc})"
+                reason = f"{record_name(opcode)} record at offset {good_end} unreadable ({type(exc).__name__}: {exc})"
                 break
             good_end = end
     finally:
@@ -177,7 +177,7 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
                          stop_reason=reason)
 
 
-def _chunk_records(chunk: Chunk):
+def chunk_records(chunk: Chunk):
     """The records inside a chunk, all of them or none (a CRC mismatch or cut raises)."""
     try:
         return breakup_chunk(chunk, validate_crc=True)

@@ -120,7 +120,8 @@ class RunLog:
         self._lock = threading.Lock()
         self._stream: BinaryIO = open(self.path, "wb")
         try:
-            self._writer = Writer(self._stream, chunk_size=_NO_AUTO_CHUNK, compression=_COMPRESSION[compression])
+            self._writer = Writer(self._stream, chunk_size=_NO_AUTO_CHUNK, compression=_COMPRESSION[compression],
+                                  enable_data_crcs=True)  # DataEnd's CRC: any changed byte shows (verify.py)
             self._writer.start(profile=profile, library=f"mtusp-runlog; {LIBRARY_IDENTIFIER}")
             meta = {"started_ns": str(time.time_ns()), "pid": str(os.getpid())}
             meta.update({str(k): str(v) for k, v in (metadata or {}).items()})
