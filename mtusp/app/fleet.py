@@ -178,10 +178,9 @@ def cmd_demo(args) -> int:
     import mtusp
 
     mtusp.bundled_map(settings.map)  # a bad name fails here, before anything starts
-    from pathlib import Path
+    from mtusp.app.outputs import check_out_dir
 
-    if Path(args.out_dir).exists() and not Path(args.out_dir).is_dir():
-        raise ValueError(f"--out-dir {args.out_dir!r} is a file, not a directory")
+    check_out_dir(args.out_dir, "--out-dir")
     t0 = time.monotonic()
     print(f"demo: {settings.count} mock rover{'s' if settings.count != 1 else ''} on {settings.map}, R = {settings.sensor_range_m:g} m, "
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
@@ -201,7 +200,10 @@ def cmd_run(args) -> int:
     from fleet.scenario import load_scenario
     from mission_io.geodesy import GeoFrame
 
+    from mtusp.app.outputs import check_out_dir
+
     sc = load_scenario(args.scenario)
+    check_out_dir(args.out_dir, "--out-dir")
     area = sc.load_area()
     frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
     from fleet.zconfig import DEFAULT_COORDINATOR_PORT, coordinator_endpoint

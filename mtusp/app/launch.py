@@ -60,7 +60,9 @@ class Survey:
         self.runlog = None
         if mcap:
             from mission_io.mcaplog import RunLog
+            from mtusp.app.outputs import set_aside_unfinished_log
 
+            set_aside_unfinished_log(self.out_dir / "run.mcap")
             self.runlog = RunLog(self.out_dir / "run.mcap", metadata={"map": area.name})
         self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
                                        runlog=self.runlog, on_event=on_event, frame=frame)

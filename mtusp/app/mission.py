@@ -149,8 +149,10 @@ def cmd_export(args) -> int:
     from mission_io.qgc_plan import write_qgc_plan
     from mission_io.wpl import write_wpl
 
+    from mtusp.app.outputs import check_out_dir
+
+    out = check_out_dir(args.out_dir, "--out-dir")
     missions = _missions(args)
-    out = Path(args.out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -9,6 +9,8 @@ checked before any work starts, so a typo in a path costs nothing.
 from __future__ import annotations
 
 import os
+import sys
+import time
 from pathlib import Path
 
 from mtusp.app.errors import CliError
@@ -40,7 +42,73 @@ def check_target(path: str | os.PathLike, option: str) -> Path:
         raise CliError(f"{option} {str(target)!r}: {str(parent)!r} is not a directory")
     if not os.access(parent, os.W_OK):
         raise CliError(f"{option} {str(target)!r}: directory {str(parent)!r} is not writable")
+    _probe(parent, f"{option} {str(target)!r}")
     return target
+
+
+PICTURE_FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
+
+
+def picture_format(path: str | os.PathLike, option: str) -> str:
+    """The picture format a file name asks for by its suffix (matplotlib writes it), or a one-line
+    error naming the suffixes there are."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in PICTURE_FORMATS:
+        raise CliError(f"{option} {str(path)!r}: a picture is written in the format of its suffix: "
+                       f"{', '.join(PICTURE_FORMATS)} (not {suffix or 'no suffix'!s})")
+    return PICTURE_FORMATS[suffix]
+
+
+def check_out_dir(path: str | os.PathLike, option: str) -> Path:
+    """``path`` as an output directory of ``option`` (it may not exist yet: then the nearest
+    directory above it must take new entries), or a one-line error; nothing is created."""
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise CliError(f"{option} {str(target)!r} is a file, not a directory")
+    existing = target
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise CliError(f"{option} {str(target)!r}: {str(existing)!r} is not a directory")
+    _probe(existing, f"{option} {str(target)!r}")
+    return target
+
+
+def _probe(directory: Path, what: str) -> None:
+    """Create and remove a file in ``directory``: the only sure test that it takes new files (root
+    passes every permission check, yet /sys, /proc and read-only mounts refuse)."""
+    probe = directory / f".mtusp-probe.{os.getpid()}"
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+    except OSError as exc:
+        raise CliError(f"{what}: cannot write in {str(directory)!r} ({exc.strerror or exc})") from None
+    try:
+        os.unlink(probe)
+    except OSError:
+        pass
+
+
+def set_aside_unfinished_log(path: Path) -> Path | None:
+    """A run log at ``path`` that did not end whole (a crashed or killed run: no footer, or damaged)
+    is renamed ``<name>-unfinished-<its time>.mcap`` beside it, never overwritten, with one warning
+    line naming the new name; a whole one is left to be replaced. The new name, or None."""
+    from mission_io.mcaplog import check_log
+
+    if not path.is_file():
+        return None
+    damage = check_log(path)
+    if damage is None:
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.localtime(path.stat().st_mtime))
+    new = path.with_name(f"{path.stem}-unfinished-{stamp}{path.suffix}")
+    k = 1
+    while new.exists():
+        k += 1
+        new = path.with_name(f"{path.stem}-unfinished-{stamp}-{k}{path.suffix}")
+    path.rename(new)
+    print(f"warning: {path} is the log of a run that did not finish ({damage.what}); kept as {new} "
+          f"(`mtusp log recover {new} FIXED.mcap` reads it)", file=sys.stderr, flush=True)
+    return new
 
 
 class OutputSet:

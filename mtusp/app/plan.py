@@ -90,7 +90,8 @@ def register(sub) -> None:
     p.add_argument("--id", dest="ids", action="append", default=None, metavar="NAME",
                    help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
     p.add_argument("--out", required=True, metavar="plan.json", help="where to write the plan")
-    p.add_argument("--plot", default=None, metavar="plan.png", help="also draw the plan to a PNG")
+    p.add_argument("--plot", default=None, metavar="plan.png",
+                   help="also draw the plan to a picture: PNG, or PDF / SVG by the suffix (.png, .pdf, .svg)")
     p.add_argument("--log", default=None, metavar="plan.mcap", help="also log the plan (and with --origin the map, "
                                                                     "cover and routes as GeoJSON) to an MCAP file")
     p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
@@ -125,7 +126,7 @@ def run(args) -> int:
 
         frame = parse_origin(args.origin, 90.0 if args.bearing is None else args.bearing)
 
-    from mtusp.app.outputs import OutputSet, check_distinct, check_target
+    from mtusp.app.outputs import OutputSet, check_distinct, check_target, picture_format
     from mtusp.errors import PlanInputError
 
     vehicle = _vehicle_model(args)
@@ -138,6 +139,7 @@ def run(args) -> int:
     check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
     check_target(args.out, "--out")
     if args.plot:
+        plot_format = picture_format(args.plot, "--plot")
         check_target(args.plot, "--plot")
     if args.log:
         check_target(args.log, "--log")
@@ -173,7 +175,8 @@ def run(args) -> int:
 
             title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
                      f"{result.plan.makespan_m:.1f} m, {result.report.coverage * 100:.1f}% seen")
-            save_plan_png(files.add(Path(args.plot), "--plot"), area, result.plan, result.cover, title)
+            save_plan_png(files.add(Path(args.plot), "--plot"), area, result.plan, result.cover, title,
+                          fmt=plot_format)
         if args.log:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
         files.commit()

@@ -122,8 +122,8 @@ def draw(ax, area: Area, plan: Plan | None = None, cover: Cover | None = None, t
 
 
 def save_plan_png(path: str | Path, area: Area, plan: Plan | None = None, cover: Cover | None = None,
-                  title: str | None = None, tracks: dict[str, np.ndarray] | None = None) -> Path:
-    """Write one figure of the plan to a PNG file."""
+                  title: str | None = None, tracks: dict[str, np.ndarray] | None = None, fmt: str = "png") -> Path:
+    """Write one figure of the plan to a picture file (``fmt``: png, pdf or svg)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,6 +134,6 @@ def save_plan_png(path: str | Path, area: Area, plan: Plan | None = None, cover:
     fig, ax = plt.subplots(figsize=(9.5, max(3.5, 7 * aspect)), dpi=110)
     draw(ax, area, plan, cover, title, tracks)
     path = Path(path)
-    fig.savefig(path, format="png", bbox_inches="tight")
+    fig.savefig(path, format=fmt, bbox_inches="tight")
     plt.close(fig)
     return path

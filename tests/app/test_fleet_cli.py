@@ -58,3 +58,53 @@ def test_cli_errors_are_one_line(tmp_path, capsys):
     assert "kill 'ugv9' is not one of" in capsys.readouterr().err
     assert main(["bridge", "--vehicle", "a", "--url", "bogus", "--origin", "47,8"]) == 2
     assert "MAVLink URL 'bogus'" in capsys.readouterr().err
+
+
+def _killed_run_log(path):
+    """What a SIGKILLed run leaves: a run log cut before its footer."""
+    from mission_io.mcaplog import RunLog
+
+    with RunLog(path, chunk_size=512, flush_interval_s=60.0) as log:
+        for i in range(50):
+            log.status("r1", {"i": i})
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) * 2 // 3])
+    return data[: len(data) * 2 // 3]
+
+
+def test_a_restarted_run_keeps_the_unfinished_log_of_the_crashed_one(tmp_path, capsys):
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.geodesy import GeoFrame
+    from mission_io.mcaplog import check_log
+
+    out = tmp_path / "out"
+    out.mkdir()
+    crashed = _killed_run_log(out / "run.mcap")
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    lat, lon, alt = frame.to_wgs84(0.5, 0.5)
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                    time_scale=10.0)]) as fleet:
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers)
+        code = main(["run", str(sc), "--out-dir", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.out + captured.err
+    kept = sorted(out.glob("run-unfinished-*.mcap"))
+    assert len(kept) == 1 and kept[0].read_bytes() == crashed
+    warning = [line for line in captured.err.splitlines() if line.startswith("warning:")]
+    assert len(warning) == 1 and str(kept[0]) in warning[0] and "mtusp log recover" in warning[0], captured.err
+    assert check_log(out / "run.mcap") is None  # the new run's log, whole
+
+
+def test_output_directories_that_take_no_files_fail_before_anything_starts(tmp_path, capsys):
+    assert main(["demo", "--out-dir", "/sys/mtusp-demo"]) == 2
+    captured = capsys.readouterr()
+    assert "--out-dir '/sys/mtusp-demo'" in captured.err and "cannot write" in captured.err
+    assert "demo:" not in captured.out  # no rover was started
+    from types import SimpleNamespace
+
+    sc = write_scenario(tmp_path / "s.toml", [SimpleNamespace(url="udpout:127.0.0.1:9", sysid=1)])
+    assert main(["run", sc, "--out-dir", "/proc/mtusp-run/out"]) == 2
+    assert "cannot write" in capsys.readouterr().err
+    assert main(["export", "tests/data/mission_plan_small.json", "--origin", "47.397742,8.545594,488",
+                 "--format", "qgc", "--out-dir", "/sys/mtusp-export"]) == 2
+    assert "--out-dir '/sys/mtusp-export'" in capsys.readouterr().err

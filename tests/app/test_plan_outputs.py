@@ -105,3 +105,36 @@ def test_a_start_on_the_edge_of_an_obstacle_is_bad_input_not_an_invalid_plan(tmp
                   "--out", "p.json", cwd=tmp_path)
     assert proc.returncode == 2 and "touches an obstacle" in proc.stderr, proc.stderr
     assert not (tmp_path / "p.json").exists()
+
+
+@pytest.mark.parametrize("option, target", [("--out", "/sys/x"), ("--plot", "/sys/x.png"), ("--log", "/sys/x.mcap"),
+                                            ("--out", "/proc/x.json")])
+def test_an_output_in_a_directory_that_takes_no_files_fails_before_planning(tmp_path, option, target):
+    """Root passes every permission check, yet /sys and /proc take no new file: the output is tried
+    before the map is read, not after the planning budget (--seconds 60 here)."""
+    import time
+
+    args = ["plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--seconds", "60"]
+    outs = {"--out": "plan.json", option: target}
+    t0 = time.monotonic()
+    proc = _mtusp(*args, *[x for kv in outs.items() for x in kv], cwd=tmp_path)
+    elapsed = time.monotonic() - t0
+    assert proc.returncode == 2, proc.stderr
+    assert option in proc.stderr and "cannot write" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert "map random-32-32-10" not in proc.stdout + proc.stderr and elapsed < 50
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("name, ok", [("x.txt", False), ("x", False), ("x.jpg", False), ("x.svg", True),
+                                      ("x.pdf", True)])
+def test_the_picture_format_is_the_suffix_s_or_refused(tmp_path, name, ok):
+    args = ["plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--seconds", "60", "--iterations", "20",
+            "--quiet"]  # ends after 20 iterations: a loaded machine's slow start does not eat the budget
+    proc = _mtusp(*args, "--out", "plan.json", "--plot", name, cwd=tmp_path)
+    if not ok:
+        assert proc.returncode == 2 and "--plot" in proc.stderr and ".png, .pdf, .svg" in proc.stderr, proc.stderr
+        assert list(tmp_path.iterdir()) == []
+        return
+    assert proc.returncode == 0, proc.stderr
+    head = (tmp_path / name).read_bytes()[:64]
+    assert head.startswith(b"%PDF") if name.endswith(".pdf") else b"<svg" in (tmp_path / name).read_bytes()[:2000]
