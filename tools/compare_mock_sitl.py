@@ -51,7 +51,15 @@ MISSIONS = {
                (0.0, 5.0), (0.0, 3.0)],
     # held out: not used to fit the model's lags (lanes 2 m apart, a diagonal back)
     "lanes": [(6.0, 0.0), (6.0, 2.0), (0.0, 2.0), (0.0, 4.0), (6.0, 4.0), (0.0, 0.0)],
+    # issue 21: "R" is MAV_CMD_DO_SET_REVERSE 1 (backwards to the waypoints after it), "F" is 0
+    "reverse": [(8.0, 0.0), "R", (5.0, 0.5), (3.0, 1.0), "F", (8.0, 2.0)],
 }
+SET_REVERSE = {"R": 1.0, "F": 0.0}
+
+
+def _nav(points) -> list:
+    """The waypoints of a mission (its DO_SET_REVERSE markers left out)."""
+    return [p for p in points if p not in SET_REVERSE]
 
 
 @dataclass(frozen=True)
@@ -123,10 +131,12 @@ def _set_param(conn, name: str, value: float) -> None:
 
 def _upload(conn, points_ne) -> None:
     lat0, lon0 = HOME[0] * 1e7, HOME[1] * 1e7
-    items = [(lat0, lon0)] + [geo.move_e7(lat0, lon0, n, e) for n, e in points_ne]
-    msgs = [conn.mav.mission_item_int_encode(1, 1, i, 6, 16, int(i == 0), 1, 0, 0, 0, 0,
-                                             int(round(lat)), int(round(lon)), 0.0, 0)
-            for i, (lat, lon) in enumerate(items)]
+    items = [(lat0, lon0)] + [p if p in SET_REVERSE else geo.move_e7(lat0, lon0, *p) for p in points_ne]
+    msgs = [conn.mav.mission_item_int_encode(1, 1, i, 2, 194, 0, 1, SET_REVERSE[p], 0, 0, 0, 0, 0, 0.0, 0)
+            if p in SET_REVERSE else
+            conn.mav.mission_item_int_encode(1, 1, i, 6, 16, int(i == 0), 1, 0, 0, 0, 0,
+                                             int(round(p[0])), int(round(p[1])), 0.0, 0)
+            for i, p in enumerate(items)]
     for _attempt in range(30):
         conn.mav.mission_count_send(1, 1, len(msgs), 0)
         while True:
@@ -277,14 +287,19 @@ def plot(results: dict, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    missions = list(MISSIONS)
-    fig, axes = plt.subplots(len(missions), len(CONFIGS), figsize=(4 * len(CONFIGS), 4 * len(missions)))
+    missions = [m for m in MISSIONS if any(k.startswith(m + "/") for k in results)]
+    configs = [c for c in CONFIGS if any(k.endswith("/" + c.name) for k in results)]
+    fig, axes = plt.subplots(len(missions), len(configs), figsize=(4 * len(configs), 4 * len(missions)),
+                             squeeze=False)
     for i, mission in enumerate(missions):
-        for j, config in enumerate(CONFIGS):
+        for j, config in enumerate(configs):
             ax = axes[i][j]
             key = f"{mission}/{config.name}"
+            if key not in results:
+                ax.set_axis_off()
+                continue
             sitl, mock = results[key]["sitl"], results[key]["mock"]
-            plan = [(0.0, 0.0)] + MISSIONS[mission]
+            plan = [(0.0, 0.0)] + _nav(MISSIONS[mission])
             ax.plot([p[1] for p in plan], [p[0] for p in plan], "k:", lw=1, label="mission")
             ax.plot(sitl.east_m, sitl.north_m, "-", color="tab:blue", lw=1.5, label="SITL")
             ax.plot(mock.east_m, mock.north_m, "--", color="tab:orange", lw=1.5, label="mock")
@@ -346,7 +361,7 @@ def main(argv=None) -> int:
     for key, r in results.items():
         print(f"| {key} | {r['rms_m']:.2f} | {_fmt(r['sitl'].mission_s)} / {_fmt(r['mock'].mission_s)} | "
               f"{driven_m(r['sitl']):.1f} / {driven_m(r['mock']):.1f} |")
-    if args.plot is not None and len(results) == len(MISSIONS) * len(CONFIGS):
+    if args.plot is not None and results:
         plot(results, args.plot)
     return 0
 
