@@ -34,6 +34,7 @@ import numpy as np
 
 from mtusp import dubins
 from mtusp.area import Area
+from mtusp.kernels import kernel
 from mtusp.swept import Clearance, chords_free, pairs_free
 
 log = logging.getLogger(__name__)
@@ -211,33 +212,11 @@ def _dp(W: np.ndarray, straight: np.ndarray, opp: np.ndarray | None) -> list[tup
     n, _, k = W.shape[:3]
     dirs = 1 if opp is None else 2
     best = np.full((n, k, dirs), np.inf)
-    best[0, :, 0] = 0.0
     back = np.full((n, k, dirs, 4), -1, dtype=np.int64)
-    cusp = np.zeros((n, k, dirs), dtype=bool)
-    for j in range(1, n):
-        for d in range(dirs):
-            factor = REVERSE_FACTOR if d else 1.0
-            for s in range(SKIP):
-                i = j - 1 - s
-                if i < 0:
-                    break
-                cand = best[i, :, d][:, None, None] + factor * W[i, s]   # (a, b, w)
-                flat = cand.transpose(1, 0, 2).reshape(k, -1)          # (b, a * 6 + w)
-                arg = np.argmin(flat, axis=1)
-                val = flat[np.arange(k), arg]
-                better = val < best[j, :, d]
-                best[j, better, d] = val[better]
-                back[j, better, d] = np.stack([np.full(k, i), np.full(k, s), arg // 6, arg % 6], axis=1)[better]
-            # the straight leg from j - 1, whatever the headings: always possible, never wanted
-            a = int(np.argmin(best[j - 1, :, d]))
-            val = best[j - 1, a, d] + _BREAK + straight[j - 1]
-            better = val < best[j, :, d]
-            best[j, better, d] = val
-            back[j, better, d] = (j - 1, 0, a, -1)
-        if opp is not None and j < n - 1:   # a cusp: stop, then on in the other direction
-            flipped = best[j, opp, ::-1] + CUSP_COST_M
-            cusp[j] = flipped < best[j]
-            best[j] = np.minimum(best[j], flipped)
+    cusp = np.zeros((n, k, dirs), dtype=np.bool_)
+    opp_ = np.zeros(k, dtype=np.int64) if opp is None else np.asarray(opp, dtype=np.int64)
+    _dp_kernel(np.ascontiguousarray(W), np.ascontiguousarray(straight, dtype=float), opp_, opp is not None,
+               REVERSE_FACTOR, CUSP_COST_M, _BREAK, best, back, cusp)
     b, d = np.unravel_index(int(np.argmin(best[n - 1])), best[n - 1].shape)
     b, d, j = int(b), int(d), n - 1
     out = []
@@ -248,6 +227,62 @@ def _dp(W: np.ndarray, straight: np.ndarray, opp: np.ndarray | None) -> list[tup
         out.append((i, s, a, b, w, d))
         j, b = i, a
     return out[::-1]
+
+
+@kernel
+def _dp_kernel(W, straight, opp, cusps, reverse_factor, cusp_cost, brk, best, back, cusp):
+    """The programme of :func:`_dp` (``best``, ``back``, ``cusp`` filled in place): for each key point in
+    turn, every piece into it from the SKIP before, in each direction (ties: the lowest a * 6 + w, then
+    the earliest s), then the undrivable straight leg from the one before, then a cusp there."""
+    n, skip, k = W.shape[0], W.shape[1], W.shape[2]
+    dirs = best.shape[2]
+    best[0, :, 0] = 0.0
+    for j in range(1, n):
+        for s in range(skip):
+            i = j - 1 - s
+            if i < 0:
+                break
+            for d in range(dirs):
+                f = reverse_factor if d == 1 else 1.0
+                for b in range(k):
+                    lo, arg = np.inf, -1
+                    for a in range(k):
+                        base = best[i, a, d]
+                        if base == np.inf:
+                            continue
+                        for w in range(6):
+                            v = base + f * W[i, s, a, b, w]
+                            if v < lo:
+                                lo, arg = v, a * 6 + w
+                    if lo < best[j, b, d]:
+                        best[j, b, d] = lo
+                        back[j, b, d, 0] = i
+                        back[j, b, d, 1] = s
+                        back[j, b, d, 2] = arg // 6
+                        back[j, b, d, 3] = arg % 6
+        for d in range(dirs):
+            a = 0
+            for t in range(1, k):
+                if best[j - 1, t, d] < best[j - 1, a, d]:
+                    a = t
+            v = best[j - 1, a, d] + brk + straight[j - 1]
+            for b in range(k):
+                if v < best[j, b, d]:
+                    best[j, b, d] = v
+                    back[j, b, d, 0] = j - 1
+                    back[j, b, d, 1] = 0
+                    back[j, b, d, 2] = a
+                    back[j, b, d, 3] = -1
+        if cusps and j < n - 1:
+            flipped = np.empty((k, dirs))
+            for b in range(k):
+                for d in range(dirs):
+                    flipped[b, d] = best[j, opp[b], 1 - d] + cusp_cost
+            for b in range(k):
+                for d in range(dirs):
+                    if flipped[b, d] < best[j, b, d]:
+                        best[j, b, d] = flipped[b, d]
+                        cusp[j, b, d] = True
 
 
 def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_m: float,

@@ -333,6 +333,13 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel) -> tuple[tup
     return tuple(out), undrivable
 
 
-def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int) -> float:
-    """Seconds the planner keeps back from its search for shaping the paths (a car's can take longer)."""
-    return (0.5 if vehicle.steering == "car" else 0.01) * n_vehicles
+def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int, stops: int | None = None) -> float:
+    """Seconds the planner keeps back from its search for shaping the paths: a car's chain of Dubins
+    pieces costs about 10 ms a key point on one core (a stop and the corners after it, twice where
+    a leg needs the retry with more places to change direction), a skid path next to nothing.
+    ``stops``: the routes' stops once the first plan is known (None: before it, a guess)."""
+    if vehicle.steering != "car":
+        return 0.01 * n_vehicles
+    if stops is None:
+        return 0.5 * n_vehicles
+    return 0.15 * n_vehicles + 0.03 * stops

@@ -9,7 +9,11 @@ word that does not apply comes out as infinitely long rather than wrong.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from mtusp.kernels import kernel
 
 WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 _TURN = {"L": 1.0, "R": -1.0, "S": 0.0}
@@ -121,17 +125,6 @@ def sample(start, word: str, lengths_m, radius: float, step_m: float) -> np.ndar
 _KINDS = np.array([[_TURN[ch] for ch in word] for word in WORDS])
 
 
-def _step_any(x, y, th, kind, length):
-    """:func:`_step` with per-element kinds (arrays broadcast together)."""
-    turn = kind != 0
-    k = np.where(turn, kind, 1.0)
-    tx = x + k * (np.sin(th + k * length) - np.sin(th))
-    ty = y - k * (np.cos(th + k * length) - np.cos(th))
-    sx = x + length * np.cos(th)
-    sy = y + length * np.sin(th)
-    return np.where(turn, tx, sx), np.where(turn, ty, sy), np.where(turn, th + k * length, th)
-
-
 def sample_many(start: np.ndarray, words: np.ndarray, lengths_m: np.ndarray, radius: float, step_m: float
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Points along N Dubins paths, every ``step_m`` of arc and each path's end: (points (P, 2), piece (P,)).
@@ -139,25 +132,40 @@ def sample_many(start: np.ndarray, words: np.ndarray, lengths_m: np.ndarray, rad
     ``start`` (N, 3) poses, ``words`` (N,) indices into :data:`WORDS`, ``lengths_m`` (N, 3).
     ``piece[p]`` is the path point p lies on; a path's points are consecutive, in order.
     """
-    start = np.asarray(start, dtype=float).reshape(-1, 3)
-    lengths = np.asarray(lengths_m, dtype=float).reshape(-1, 3) / radius
-    kinds = _KINDS[np.asarray(words, dtype=np.int64)]
+    start = np.ascontiguousarray(np.asarray(start, dtype=float).reshape(-1, 3))
+    lengths = np.ascontiguousarray(np.asarray(lengths_m, dtype=float).reshape(-1, 3) / radius)
+    kinds = np.ascontiguousarray(_KINDS[np.asarray(words, dtype=np.int64)])
     total = lengths.sum(axis=1)
     counts = np.ceil(total * radius / step_m - 1e-9).astype(np.int64) + 1
     piece = np.repeat(np.arange(len(start)), counts)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    k_in = np.arange(len(piece)) - first[piece]
-    s = np.minimum(k_in * (step_m / radius), total[piece])
-    x = np.zeros(len(piece))
-    y = np.zeros(len(piece))
-    th = start[piece, 2].copy()
-    bx, by, bth = np.zeros(len(start)), np.zeros(len(start)), start[:, 2].copy()
-    acc = np.zeros(len(start))
-    for k in range(3):
-        local = np.clip(s - acc[piece], 0.0, lengths[piece, k])
-        inside = s >= acc[piece] - 1e-12
-        px, py, pth = _step_any(bx[piece], by[piece], bth[piece], kinds[piece, k], local)
-        x, y, th = np.where(inside, px, x), np.where(inside, py, y), np.where(inside, pth, th)
-        bx, by, bth = _step_any(bx, by, bth, kinds[:, k], lengths[:, k])
-        acc = acc + lengths[:, k]
-    return np.stack([start[piece, 0] + radius * x, start[piece, 1] + radius * y], axis=1), piece
+    out = np.empty((len(piece), 2))
+    _sample_kernel(start, kinds, lengths, counts, float(radius), float(step_m / radius), out)
+    return out, piece
+
+
+@kernel
+def _sample_kernel(start, kinds, lengths, counts, radius, step, out):
+    """Fill ``out`` with ``counts[n]`` points of path n at arc steps ``step`` (in radii), the last at its end."""
+    p = 0
+    for n in range(len(start)):
+        total = lengths[n, 0] + lengths[n, 1] + lengths[n, 2]
+        for q in range(counts[n]):
+            s = min(q * step, total)
+            x, y, th = 0.0, 0.0, start[n, 2]
+            acc = 0.0
+            for k in range(3):
+                seg = min(max(s - acc, 0.0), lengths[n, k])
+                kind = kinds[n, k]
+                if kind == 0.0:
+                    x += seg * math.cos(th)
+                    y += seg * math.sin(th)
+                else:
+                    x += kind * (math.sin(th + kind * seg) - math.sin(th))
+                    y -= kind * (math.cos(th + kind * seg) - math.cos(th))
+                    th += kind * seg
+                acc += lengths[n, k]
+                if s <= acc:
+                    break
+            out[p, 0] = start[n, 0] + radius * x
+            out[p, 1] = start[n, 1] + radius * y
+            p += 1

@@ -444,7 +444,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         # on a busy machine every step takes longer: scale by wall over CPU time so far
         slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
         slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
-        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n)
+        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n, points)
                             + separation_reserve_s(sep.separation_m, n))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
