@@ -44,7 +44,7 @@ from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
-from fleet.replan import PlanOutcome, PlanRequest, checked_starts, given_plan, make_plan, start_allowance_m
+from fleet.replan import PlannerWarmUp, PlanOutcome, PlanRequest, checked_starts, given_plan, make_plan, start_allowance_m
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
 from fleet.separation import SeparationConfig
@@ -156,6 +156,7 @@ class Coordinator:
         self.readmissions: list[Readmission] = []
         self._readmitted: list[str] = []
         self._rpc: AssignmentRpc | None = None
+        self._warm: PlannerWarmUp | None = None
         self.deferred = DeferredAssignments()  # assignments that failed for our own link's trouble
         self._vehicles = {v: _Vehicle() for v in ids}
         self._lock = threading.Lock()
@@ -307,6 +308,8 @@ class Coordinator:
     def open(self) -> None:
         """Open the Zenoh session and subscribe (bridges may connect from now on)."""
         self.link.open()
+        if self._warm is None:  # the kernels load while the fleet comes up, not in the first plan's budget
+            self._warm = PlannerWarmUp()
         if self._rpc is None:
             self._rpc = AssignmentRpc(self.link.session, timeout_s=self.config.assign_timeout_s, publish=self._emit)
 
@@ -431,6 +434,8 @@ class Coordinator:
             self.tracker.add(v, x, y)
         self.tracker.update()
         self._emit(FleetUp(vehicles=tuple(present), missing=tuple(missing)))
+        if self._warm is not None and self.first_plan is None:
+            self._warm.wait()
         request = PlanRequest(
             vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
             sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,

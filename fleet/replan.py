@@ -11,6 +11,7 @@ obstacle cell (GNSS noise at a wall); the first plan's starts are checked first
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from dataclasses import dataclass
 
@@ -151,6 +152,28 @@ def blocked_area(area, discs):
     _BLOCKED.clear()  # the newest set of lost rovers only
     _BLOCKED[key] = (area, Area(free, resolution=area.resolution, origin=area.origin, name=area.name))
     return _BLOCKED[key][1]
+
+
+class PlannerWarmUp:
+    """The planner's compiled kernels loaded in a thread (:func:`mtusp.budget.warm_up`) while the
+    fleet comes up, so that the first plan's ``plan_seconds`` is not spent loading them;
+    :meth:`wait` before planning (it returns at once when the warm-up is done, or failed)."""
+
+    def __init__(self) -> None:
+        self.took_s: float | None = None
+        self._thread = threading.Thread(target=self._run, name="planner-warm-up", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        from mtusp.budget import warm_up
+
+        try:
+            self.took_s = warm_up()
+        except Exception as exc:  # the first plan then loads them itself
+            log.warning("planner warm-up failed (%s: %s)", type(exc).__name__, exc)
+
+    def wait(self, timeout_s: float = 30.0) -> None:
+        self._thread.join(timeout_s)
 
 
 def make_plan(area, request: PlanRequest) -> PlanOutcome:

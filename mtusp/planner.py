@@ -38,6 +38,7 @@ from mtusp.timing import timed_plan
 from mtusp.vehicle import VehicleModel
 from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
 from mtusp.viewreplay import STATS_KEY as REPLAY_KEY, ViewReplay
+from mtusp.budget import cuts
 from mtusp.viewsetup import ViewInstance, coarse_factor, coarse_mask, prepare_views, problem
 from mtusp.visibility import verify
 from mtusp.maps import coarsen
@@ -482,6 +483,11 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
     took = time.monotonic() - t0
+    cut = () if time_limit_s is None else cuts(
+        complete_setup=inst.table.complete, candidates=k,
+        iterations=res.iterations, merged=int(round(area.resolution / given.resolution)))
+    if cut:
+        log.warning("the %.2f s budget cut: %s", time_limit_s, "; ".join(cut))
     if time_limit_s is not None and took > 1.05 * time_limit_s + 0.05:
         before = entered - t0            # spent before planning began (a command's start and imports)
         why = (f"{before:.2f} s of it went before planning began (the process's start and imports), and "
@@ -489,7 +495,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         log.warning("took %.2f s of a %.2f s budget: %sthe set-up, the first plan and the checks need the rest here",
                     took, time_limit_s, why)
         say(f"took {took:.1f} s, over the {time_limit_s:g} s asked: {why}on this map the set-up, the first plan "
-            f"and the checks alone need the rest")
+            f"and the checks alone need the rest" + (f" (cut: {'; '.join(cut)})" if cut else ""))
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]
     cover_rec = Cover(rects=(), kind="lattice", sensor_range_m=float(sensor_range_m), resolution_m=area.resolution)
     return PlanResult(the_plan, obj, report, cover_rec, area, targets, stats, reuse=inst)
@@ -543,8 +549,9 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     if started is not None:
         if not (math.isfinite(started) and started <= t0):
             raise PlanInputError(f"started = {started!r} must be a time.monotonic() reading from the past")
-        # the CPU time since then is unknown: taken as busy all along (no slowness inferred from it)
-        t0, cpu0 = started, cpu0 - (t0 - started)
+        # the CPU time since then is at most this process's: taken as busy all along unless it used
+        # less CPU than that in all (a command's start on a busy machine: the slowness it shows counts)
+        t0, cpu0 = started, max(cpu0 - (t0 - started), 0.0)
     say = on_progress or (lambda msg: None)
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, method=method, cover=cover, finish=finish,
                                time_limit_s=time_limit_s, iterations=iterations)

@@ -159,9 +159,9 @@ def run(args) -> int:
         say(f"range {args.sensor_range:g} m reaches across the whole map ({diagonal_m:.1f} m): "
             "planning with walls alone limiting sight (sensor_range null in the plan)")
         args.sensor_range = math.inf
-    if args.seconds and time.monotonic() - t0 >= args.seconds:
-        raise ValueError(f"--seconds {args.seconds:g} was used up before planning began (starting, importing "
-                         f"and reading the map took {time.monotonic() - t0:.2f} s)")
+    if args.seconds and time.monotonic() - t0 >= args.seconds:  # a busy machine: the least plan, said so
+        say(f"--seconds {args.seconds:g} was used up before planning began (starting, importing and reading "
+            f"the map took {time.monotonic() - t0:.2f} s): planning the least (the first plan, no search)")
     result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
                         time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
                         method=args.method, cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle,

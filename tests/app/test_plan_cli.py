@@ -75,3 +75,16 @@ def test_plan_logs_to_mcap_with_the_map_when_given_an_origin(tmp_path):
     with log.open("rb") as f:
         topics = [ch.topic for _, ch, _ in make_reader(f).iter_messages()]
     assert sorted(topics) == ["/cover", "/map", "/plan", "/plan/geojson"]
+
+
+def test_a_budget_used_up_before_planning_gives_the_least_plan_and_says_what_was_cut(tmp_path):
+    """A machine too slow for --seconds (issue 26): the plan ready by the deadline (the first plan,
+    no search) is written and verified, and the log says what was cut, instead of a refusal."""
+    out = tmp_path / "plan.json"
+    proc = _mtusp("plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--start", "5.5,0.5",
+                  "--seconds", "0.01", "--seed", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(out.read_text())
+    assert data["verification"]["ok"] and data["stats"]["iterations"] == 0
+    assert "was used up before planning began" in proc.stderr and "planning the least" in proc.stderr
+    assert "budget cut:" in proc.stderr and "no search: the first plan is the plan" in proc.stderr, proc.stderr
