@@ -14,7 +14,7 @@ from typing import Callable, Sequence
 
 from fleet import keys
 from fleet.errors import RecordError
-from fleet.events import AssignmentFailed, AssignmentHeld, AssignmentSent, FleetEvent
+from fleet.events import AssignmentFailed, AssignmentHeld, AssignmentSent, FleetEvent, ParamsChanged
 from fleet.records import Assignment, AssignmentReply
 
 log = logging.getLogger(__name__)
@@ -49,6 +49,8 @@ class AssignmentRpc:
         failed = []
         for a, handler in sent:
             reply, error = _read_reply(handler)
+            if reply is not None and reply.params_changed:
+                self.publish(ParamsChanged(vehicle=a.vehicle, changes=reply.params_changed))
             if reply is not None and reply.ok and reply.plan_version == a.plan_version:
                 self.publish(AssignmentHeld(vehicle=a.vehicle, version=a.plan_version, items=reply.items,
                                             upload_ms=round(reply.upload_ns / 1e6, 1),

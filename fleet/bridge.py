@@ -123,6 +123,7 @@ class VehicleBridge:
         self._nav_key = None  # (model, waypoint radius) last applied: a replan does not read them again
         self.nav_reports: list = []  # mission_io.navsettings.NavReport, one per application
         self._pause_command = True  # try MAV_CMD_DO_PAUSE_CONTINUE until the autopilot refuses it
+        self._unreported: list = []  # parameter changes not yet told to the coordinator (name, old, new)
 
     # -- life cycle ---------------------------------------------------------------------
     def stop(self) -> None:
@@ -273,6 +274,9 @@ class VehicleBridge:
             except Exception as exc:  # any failure goes back to the coordinator, named
                 log.exception("assignment failed")
                 reply = AssignmentReply(self.config.vehicle, -1, False, error=f"{type(exc).__name__}: {exc}")
+            if self._unreported:  # what was set on the rover goes with the answer, failed or not
+                reply = replace(reply, params_changed=tuple(self._unreported))
+                self._unreported = []
             self._reply(query, reply)
             if rest is not None:
                 try:
@@ -460,6 +464,7 @@ class VehicleBridge:
         report = apply_nav_settings(params, cfg.vehicle_model, vehicle=cfg.vehicle, min_leg_m=min_leg,
                                     keep_params=cfg.keep_params)
         self.nav_reports.append(report)
+        self._unreported += [(c.name, float(c.old), float(c.new)) for c in report.changed]
         self._nav_key = key
 
 

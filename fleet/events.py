@@ -99,6 +99,18 @@ class AssignmentHeld(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class ParamsChanged(FleetEvent):
+    """The bridge set these autopilot parameters on the vehicle: (name, old value, new value) each."""
+
+    kind: ClassVar[str] = "params"
+    vehicle: str
+    changes: tuple[tuple[str, float, float], ...]
+
+    def __post_init__(self) -> None:  # JSON gives lists: (name, old, new) tuples, numbers as floats
+        object.__setattr__(self, "changes", tuple((str(n), float(o), float(v)) for n, o, v in self.changes))
+
+
+@dataclass(frozen=True, kw_only=True)
 class AssignmentFailed(FleetEvent):
     """The assignment of plan ``version`` did not reach, or was refused by, the vehicle."""
 
@@ -320,7 +332,7 @@ class Finished(FleetEvent):
 
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
-                              AssignmentDeferred,
+                              AssignmentDeferred, ParamsChanged,
                               VehicleLost, VehicleCollided, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld,
                               VehicleReleased, DeadlockBroken, ReplanFailed, Replanned,
                               LinkChanged, VehicleReadmitted, Progress, Finished)

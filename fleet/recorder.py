@@ -12,11 +12,20 @@ from __future__ import annotations
 import logging
 
 from fleet import reproduce
-from fleet.events import FleetEvent
+from fleet.events import FleetEvent, ParamsChanged
 from fleet.records import VehicleStatus
 from mission_io.mcaplog import topics
 
 log = logging.getLogger(__name__)
+
+PARAMS_SCHEMA = {
+    "title": "mtusp.ParamChange", "type": "object",
+    "description": "An autopilot parameter the run's bridge set on a vehicle: its value before and after "
+                   "(mtusp params restore puts `old` back).",
+    "properties": {"vehicle": {"type": "string"}, "name": {"type": "string"}, "old": {"type": "number"},
+                   "new": {"type": "number"}},
+    "required": ["vehicle", "name", "old", "new"],
+}
 
 
 class RunRecorder:
@@ -59,5 +68,10 @@ class RunRecorder:
             log.warning("cannot log plan v%d: %s", version, exc)
 
     def event(self, event: FleetEvent) -> None:
-        """An event on ``/events``: the same JSON as on ``mtusp/events``."""
+        """An event on ``/events``: the same JSON as on ``mtusp/events``; parameter changes also on
+        ``/params``, one message per parameter."""
         self.runlog.event(event.kind, **event.payload())
+        if isinstance(event, ParamsChanged):
+            for name, old, new in event.changes:
+                self.runlog.json(topics.PARAMS, PARAMS_SCHEMA,
+                                 {"vehicle": event.vehicle, "name": name, "old": old, "new": new})

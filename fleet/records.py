@@ -169,6 +169,8 @@ class AssignmentReply:
     """How many of the ``items`` the rover held when it started: all of them, or a first window
     (the rest is uploaded while it drives, :mod:`fleet.window`). 0: not said (an older bridge)."""
     time_ns: int = field(default_factory=time.time_ns)
+    params_changed: tuple[tuple[str, float, float], ...] = ()
+    """The navigation parameters the bridge set on the rover since its last reply: (name, old, new)."""
 
     def to_json(self) -> bytes:
         return json.dumps(asdict(self), separators=(",", ":")).encode()
@@ -177,6 +179,7 @@ class AssignmentReply:
     def from_json(cls, payload: bytes | str | dict) -> "AssignmentReply":
         data = _decode(cls, payload)
         try:
-            return cls(**data)
-        except TypeError as exc:
+            changes = tuple((str(n), float(o), float(v)) for n, o, v in data.pop("params_changed", ()))
+            return cls(**data, params_changed=changes)
+        except (TypeError, ValueError) as exc:
             raise RecordError(f"AssignmentReply payload: {exc}") from None

@@ -161,7 +161,7 @@ _KNOWN = {
     "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
                  "run_timeout_s", "cell_m", "time_scale"),
     "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "view_margin_m",
-                 "keep_params"),
+                 "keep_params", "max_speed_m_s"),
     "zenoh.": ("listen", "connect", "config", "lease_ms", "mode", "namespace"),
     "vehicles[].": ("id", "url", "sysid", "flavour", "bridge"),
 }
@@ -304,7 +304,11 @@ def _vehicle_model(table: dict) -> VehicleModel:
               "robot_radius_m": _get(table, "robot_radius_m", float, where, VehicleModel().robot_radius_m),
               "clearance_m": _get(table, "clearance_m", float, where, VehicleModel().clearance_m),
               "view_margin_m": _get(table, "view_margin_m", float, where, None)}   # None: the waypoint radius
+    from mtusp.limits import check_vehicle_limits
+
     try:
-        return rover_model(**kwargs)
+        model = rover_model(**kwargs)
+        check_vehicle_limits(model, _get(table, "max_speed_m_s", float, where, None))
+        return model
     except PlanInputError as exc:
         raise ScenarioError(f"scenario: [vehicle]: {exc}") from None

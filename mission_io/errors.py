@@ -71,7 +71,9 @@ class UploadInterrupted(KeyboardInterrupt):
     ``args[0]`` is the signal number (as the CLI's own interrupt carries it), ``summary`` one line
     saying what each vehicle holds now, ``states`` vehicle -> ``mission_state``."""
 
-    def __init__(self, signum: int, summary: str, states: dict[str, str]) -> None:
+    def __init__(self, signum: int, summary: str, states: dict[str, str], outcomes: dict | None = None) -> None:
         super().__init__(signum)
         self.summary = summary
         self.states = states
+        self.outcomes = outcomes or {}
+        """Vehicle -> ``FleetOutcome`` of the vehicles that got that far (their parameter changes)."""

@@ -21,6 +21,12 @@ from mission_io.errors import MissionInputError
 __all__ = ["GeoFrame", "parse_origin"]
 
 
+MIN_ALT_M = -500.0
+"""The lowest origin altitude accepted (m AMSL): below the Dead Sea's shore (-430 m)."""
+MAX_ALT_M = 9000.0
+"""The highest (m AMSL): above any road (about 5 800 m)."""
+
+
 @dataclass(frozen=True)
 class GeoFrame:
     """Where the map frame sits on the Earth.
@@ -47,6 +53,10 @@ class GeoFrame:
             raise MissionInputError(f"GeoFrame lat_deg={self.lat_deg} outside (-90, 90)")
         if not -180.0 <= self.lon_deg <= 180.0:
             raise MissionInputError(f"GeoFrame lon_deg={self.lon_deg} outside [-180, 180]")
+        if not MIN_ALT_M <= self.alt_m <= MAX_ALT_M:
+            raise MissionInputError(f"GeoFrame alt_m={self.alt_m:g} outside [{MIN_ALT_M:g}, {MAX_ALT_M:g}] m AMSL")
+        if not -360.0 <= self.bearing_deg <= 360.0:
+            raise MissionInputError(f"GeoFrame bearing_deg={self.bearing_deg:g} outside [-360, 360]")
 
     # map axes -> east/north -------------------------------------------------
     def _to_enu(self, x_m: Any, y_m: Any) -> tuple[Any, Any]:
@@ -117,6 +127,12 @@ def parse_origin(text: str, bearing_deg: float = 90.0) -> GeoFrame:
         raise MissionInputError(f"origin {text!r}: latitude {values[0]:g} is outside [-90, 90]")
     if not -180.0 <= values[1] <= 180.0:
         raise MissionInputError(f"origin {text!r}: longitude {values[1]:g} is outside [-180, 180]")
+    if len(values) == 3 and not MIN_ALT_M <= values[2] <= MAX_ALT_M:
+        raise MissionInputError(f"origin {text!r}: altitude {values[2]:g} m is outside [{MIN_ALT_M:g}, {MAX_ALT_M:g}] "
+                                "m above mean sea level (a ground rover's)")
     if not math.isfinite(float(bearing_deg)):
         raise MissionInputError(f"bearing {bearing_deg} is not a finite number of degrees")
+    if not -360.0 <= float(bearing_deg) <= 360.0:
+        raise MissionInputError(f"bearing {float(bearing_deg):g} is outside [-360, 360] degrees (a compass bearing "
+                                "of the map's x axis: 0-360)")
     return GeoFrame(values[0], values[1], values[2] if len(values) == 3 else 0.0, float(bearing_deg))

@@ -60,7 +60,8 @@ if TYPE_CHECKING:  # mtusp is not imported at run time here (it is heavy); any o
 
     from mission_io.params import VehicleParams
 
-__all__ = ["NavSetting", "ParamChange", "NavReport", "SteeringMismatchError", "required_settings",
+__all__ = ["NavSetting", "ParamChange", "NavReport", "SteeringMismatchError", "SpeedLimitError", "required_settings",
+           "max_speed_m_s", "LIMIT_PARAMS",
            "waypoint_radius_m", "shortest_leg_m", "detect_steering", "check_steering", "apply_nav_settings",
            "model_from_plan"]
 
@@ -152,6 +153,8 @@ class NavReport:
     """Settings the vehicle has no parameter for (alternatives joined by '/')."""
     checked: tuple[str, ...] = field(default=())
     """Every parameter read."""
+    limits: tuple[tuple[str, float], ...] = ()
+    """The vehicle's own limits as its parameters report them (:data:`LIMIT_PARAMS`), for the record."""
 
     def summary(self) -> str:
         """One line for people: what changed, what was kept, what is missing."""
@@ -166,6 +169,50 @@ class NavReport:
         if self.missing:
             parts.append("no parameter " + ", ".join(self.missing))
         return f"{self.vehicle}: {self.steering} steering ({self.steering_evidence}); " + "; ".join(parts)
+
+
+LIMIT_PARAMS = {"ardupilot": ("CRUISE_SPEED", "CRUISE_THROTTLE", "ATC_STR_RAT_MAX", "ATC_ACCEL_MAX"),
+                "px4": ("RO_MAX_THR_SPEED", "RO_YAW_RATE_LIM", "RO_ACCEL_LIM")}
+"""The parameters that say what a vehicle can do (read, never set): ArduPilot's throttle model
+(CRUISE_SPEED is reached at CRUISE_THROTTLE percent, and the speed controller takes speed as
+linear in throttle, so full throttle gives CRUISE_SPEED x 100 / CRUISE_THROTTLE), its steering
+rate and acceleration limits; PX4's speed at full throttle, yaw rate and acceleration limits."""
+
+
+class SpeedLimitError(MissionIOError, ValueError):
+    """The plan's speed is above what the vehicle's own parameters say it can drive; one line."""
+
+
+def max_speed_m_s(flavour: str, read: dict) -> tuple[float, str] | None:
+    """The highest speed the vehicle's parameters allow and why, or None where they do not say."""
+    def value(name):
+        return float(read[name].value) if name in read else None
+
+    if flavour == "px4":
+        full = value("RO_MAX_THR_SPEED")
+        return (full, f"RO_MAX_THR_SPEED {full:g} m/s") if full and full > 0 else None
+    cruise, throttle = value("CRUISE_SPEED"), value("CRUISE_THROTTLE")
+    if cruise and throttle and cruise > 0 and throttle > 0:
+        full = cruise * 100.0 / throttle
+        return full, f"CRUISE_SPEED {cruise:g} m/s at CRUISE_THROTTLE {throttle:g} %: {full:.2f} m/s at full throttle"
+    return None
+
+
+def _within_vehicle_limits(name: str, model: "VehicleModel", flavour: str, read: dict,
+                           settings: tuple[NavSetting, ...]) -> tuple[NavSetting, ...]:
+    """Refuse a plan faster than the vehicle drives (:class:`SpeedLimitError`); the settings with
+    the pivot rate capped at the vehicle's steering-rate limit (ATC_STR_RAT_MAX, 0: none)."""
+    top = max_speed_m_s(flavour, read)
+    if top is not None and float(model.speed_m_s) > top[0] * (1 + 1e-6):
+        raise SpeedLimitError(f"vehicle {name} cannot drive the plan's {float(model.speed_m_s):g} m/s ({top[1]}); "
+                              "plan slower (--speed) or calibrate its throttle")
+    cap = float(read["ATC_STR_RAT_MAX"].value) if "ATC_STR_RAT_MAX" in read else 0.0
+    if cap <= 0:
+        return settings
+    import dataclasses
+
+    return tuple(dataclasses.replace(s, value=min(s.value, cap), target=min(s.wanted, cap))
+                 if s.names == ("WP_PIVOT_RATE",) else s for s in settings)
 
 
 def shortest_leg_m(waypoints_xy: Iterable[Sequence[float]]) -> float | None:
@@ -304,11 +351,13 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
     first = ["CA_AIRFRAME"] if flavour == "px4" else list(ARDUPILOT_SERVOS_FIRST)
     for st in ("skid", "car", "unknown"):
         first += [n for s in required_settings(model, flavour, st, min_leg_m=min_leg_m) for n in s.names]
+    first += list(LIMIT_PARAMS.get(flavour, ()))
     first = list(dict.fromkeys(first))
     read = params.read_many(first, missing_ok=True)
     steering, evidence, read = detect_steering(params, flavour, read, frozenset(first))
     check_steering(name, model, steering, evidence)
-    settings = required_settings(model, flavour, steering, min_leg_m=min_leg_m)
+    settings = _within_vehicle_limits(name, model, flavour, read,
+                                      required_settings(model, flavour, steering, min_leg_m=min_leg_m))
     changed: list[ParamChange] = []
     kept: list[ParamChange] = []
     missing: list[str] = []
@@ -331,8 +380,9 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
             continue
         echo = params.set(pname, wanted)
         changed.append(ParamChange(pname, current.value, echo.value))
+    limits = tuple((n, float(read[n].value)) for n in LIMIT_PARAMS.get(flavour, ()) if n in read)
     report = NavReport(name, flavour, steering, evidence, tuple(changed), tuple(kept), tuple(missing),
-                       tuple(sorted(read)))
+                       tuple(sorted(read)), limits)
     log.info("%s", report.summary())
     return report
 

@@ -292,4 +292,4 @@ def _interrupted(exc: KeyboardInterrupt, targets: list[VehicleTarget],
              "unknown": "mission unknown (clear it or re-upload)"}
     parts = [f"{v} {words.get(s, s)}" for v, s in states.items()]
     summary = f"upload interrupted by {signal.Signals(signum).name}: " + "; ".join(parts)
-    return UploadInterrupted(signum, summary, states)
+    return UploadInterrupted(signum, summary, states, dict(outcomes))

@@ -39,7 +39,8 @@ FRAME_DEFAULTS = {
 }
 
 _I8, _I16, _I32, _F = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
-_ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32), ("CRUISE_SPEED", _F),
+_ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_STR_RAT_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32),
+              ("CRUISE_SPEED", _F), ("CRUISE_THROTTLE", _I8),
               ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("PSC_POS_P", _F),
               ("PSC_VEL_P", _F), ("SERVO1_FUNCTION", _I16),
               ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
@@ -49,7 +50,7 @@ _READ_ONLY = {"MAV_SYSID", "MAV_SYS_ID", "BATT_CAPACITY"}
 _POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_ACCEL_MAX"}
 _NON_NEGATIVE = {"WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
                  "PSC_POS_P", "PSC_VEL_P"}
-_RANGES = {"MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1), "SERVO1_FUNCTION": (-1, 200),
+_RANGES = {"CRUISE_THROTTLE": (0, 100), "ATC_STR_RAT_MAX": (0, 1000), "MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1), "SERVO1_FUNCTION": (-1, 200),
            "SERVO3_FUNCTION": (-1, 200)}
 
 
@@ -78,7 +79,7 @@ class ParamTable:
     def defaults(cls, flavour: str = "ardupilot", *, sysid: int = 1, speed_m_s: float = 2.0,
                  cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
                  servo3: int = SKID_RIGHT) -> "ParamTable":
-        values = {"ATC_ACCEL_MAX": 1.0, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
+        values = {"ATC_ACCEL_MAX": 1.0, "ATC_STR_RAT_MAX": 120.0, "CRUISE_THROTTLE": 50, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
                   "MAV_SYSID": sysid, "MIS_RESTART": 0, "PSC_POS_P": POS_P, "PSC_VEL_P": VEL_P,
                   "SERVO1_FUNCTION": servo1, "SERVO3_FUNCTION": servo3,
                   "TURN_RADIUS": 0.9, "WP_ACCEL": 0.0, "WP_PIVOT_ANGLE": 60, "WP_PIVOT_RATE": 60,

@@ -22,6 +22,7 @@ EVENTS = "/events"
 MAP = "/map"
 MAP_GRID = "/map/grid"           # the occupancy grid the fleet plans on (fleet.reproduce)
 COVER = "/cover"
+PARAMS = "/params"               # every autopilot parameter the run changed: vehicle, name, old, new
 
 # Per-vehicle topics: (prefix, suffix) around the vehicle id.
 STATUS = "status"

@@ -43,6 +43,9 @@ def register(sub) -> None:
     r.add_argument("scenario", help="scenario .toml")
     r.add_argument("--out-dir", default="run-out", metavar="DIR", help="where the files go (default ./run-out)")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP log")
+    r.add_argument("--restore-params", action="store_true",
+                   help="at the end, put back every autopilot parameter the run changed (the params-<vehicle>.json "
+                        "records in --out-dir), once the bridges have stopped")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)
 
@@ -240,11 +243,38 @@ def cmd_run(args) -> int:
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
+    for vid, path in survey.param_records.items():
+        print(f"{vid}: parameters changed are recorded in {path} (mtusp params restore {path})")
+    restored = _restore_params(survey, sc) if args.restore_params else True
     if result.outcome == "interrupted":
         from mtusp.app import interrupted_exit_code
 
         return interrupted_exit_code()
-    return 0 if result.ok else 1
+    return 0 if result.ok and restored else 1
+
+
+def _restore_params(survey, sc) -> bool:
+    """``--restore-params``: the old values of what the run changed, vehicle by vehicle (the bridges
+    have stopped, so the link is free); False if one could not be restored."""
+    from mission_io.errors import MissionIOError
+    from mission_io.paramrecord import ParamRecord
+    from mtusp.app.params import restore_line, restore_one
+
+    ok = True
+    for vid, path in survey.param_records.items():
+        record = ParamRecord.read(path)
+        if not record.url:
+            print(f"{vid}: parameters not restored: its bridge is not ours (no url in the scenario); "
+                  f"mtusp params restore {path} --vehicle {vid}=URL", file=sys.stderr)
+            ok = False
+            continue
+        try:
+            sid, done = restore_one(record, record.url, record.sysid, heartbeat_timeout_s=5.0)
+            print(restore_line(vid, sid, done))
+        except MissionIOError as exc:
+            print(f"mtusp run: {vid}: parameters not restored: {exc} (mtusp params restore {path})", file=sys.stderr)
+            ok = False
+    return ok
 
 
 def cmd_bridge(args) -> int:

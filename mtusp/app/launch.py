@@ -64,9 +64,33 @@ class Survey:
 
             set_aside_unfinished_log(self.out_dir / "run.mcap")
             self.runlog = RunLog(self.out_dir / "run.mcap", metadata={"map": area.name})
+        self.param_records: dict[str, Path] = {}
+        """Vehicle -> its ``params-<vehicle>.json`` beside the log, once its bridge changed a parameter."""
         self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
                                        runlog=self.runlog, on_event=on_event, frame=frame)
+        self.coordinator.bus.subscribe(self._params_event)
         self.result: RunResult | None = None
+
+    def _params_event(self, ev) -> None:
+        from fleet.events import ParamsChanged
+
+        if isinstance(ev, ParamsChanged):
+            try:
+                self._record_params(ev)
+            except (OSError, ValueError) as exc:  # the record must not stop the survey; the log has /params
+                log.warning("cannot write the parameter record of %s: %s", ev.vehicle, exc)
+
+    def _record_params(self, ev) -> None:
+        """Merge the changes into ``params-<vehicle>.json`` at once (a crashed run keeps them)."""
+        from mission_io.paramrecord import ParamRecord, RecordedChange, merge_changes, record_path
+
+        entry = next((v for v in self.vehicles if v.id == ev.vehicle), None)
+        path = record_path(self.out_dir, ev.vehicle)
+        record = (ParamRecord.read(path) if path.exists() else
+                  ParamRecord(ev.vehicle, entry.sysid if entry else None, (entry.url or "") if entry else "",
+                              (entry.flavour or "") if entry else ""))
+        merge_changes(record, [RecordedChange(n, o, v) for n, o, v in ev.changes]).write(path)
+        self.param_records[ev.vehicle] = path
 
     def bridge_zenoh(self) -> ZenohSettings:
         """Settings for a bridge this survey starts.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import threading
@@ -37,6 +38,18 @@ class _Once(argparse.Action):
 _seconds = positive("seconds")
 
 
+def link_options(p: argparse.ArgumentParser) -> None:
+    """The MAVLink options every command that talks to a vehicle has."""
+    p.add_argument("--signing-key", metavar="FILE",
+                   help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
+    p.add_argument("--timeout", type=_seconds, default=1.0, metavar="S",
+                   help="seconds without progress before a protocol step is resent (default 1)")
+    p.add_argument("--retries", type=_count, default=5, metavar="N",
+                   help="resends per step before giving up (default 5)")
+    p.add_argument("--heartbeat-timeout", type=_seconds, default=5.0, metavar="S",
+                   help="seconds to wait for a vehicle's first heartbeat (default 5)")
+
+
 def register(subparsers) -> None:
     def conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
         p.add_argument("plan", help="plan JSON written by `mtusp plan`")
@@ -49,20 +62,12 @@ def register(subparsers) -> None:
                        help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
         p.add_argument("--speed", type=float, default=None, metavar="M_S",
                        help="ground speed set by a DO_CHANGE_SPEED before the first waypoint")
+        p.add_argument("--max-speed", type=positive("m/s"), default=None, metavar="M_S",
+                       help="the highest speed (--speed, or the plan's) accepted (default 10 m/s, mtusp/limits.py)")
         p.add_argument("--dwell", type=float, default=0.0, metavar="S",
                        help="hold time at each surveillance waypoint for the sensor (default 0)")
         p.add_argument("--force", action="store_true",
                        help="use a plan that failed its own check (verification.ok false)")
-
-    def link_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--signing-key", metavar="FILE",
-                       help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
-        p.add_argument("--timeout", type=_seconds, default=1.0, metavar="S",
-                       help="seconds without progress before a protocol step is resent (default 1)")
-        p.add_argument("--retries", type=_count, default=5, metavar="N",
-                       help="resends per step before giving up (default 5)")
-        p.add_argument("--heartbeat-timeout", type=_seconds, default=5.0, metavar="S",
-                       help="seconds to wait for a vehicle's first heartbeat (default 5)")
 
     p = subparsers.add_parser("export", help="write each vehicle's mission as a QGC .plan or WPL 110 file",
                               description="Convert a plan to one mission file per vehicle.")
@@ -87,6 +92,9 @@ def register(subparsers) -> None:
     p.add_argument("--keep-params", action="store_true",
                    help="leave the autopilot's navigation parameters (speed, waypoint radius, pivot turns) as "
                         "they are; warn where they differ from what the plan's vehicle block needs")
+    p.add_argument("--params-dir", metavar="DIR", default=None,
+                   help="where params-<vehicle>.json records the parameters the upload changes, with their old "
+                        "values, for `mtusp params restore` (default: the plan's directory)")
     p.add_argument("--map", metavar="MAP", default=None,
                    help="the plan's map (as given to `mtusp plan`): a rover outside it or on an obstacle is "
                         "refused; needed by --approach")
@@ -116,7 +124,14 @@ def register(subparsers) -> None:
 def _missions(args):
     from mission_io.convert import plan_to_missions
 
+    import dataclasses as dc
+
+    from mtusp.limits import check_vehicle_limits
+
     plan, frame = _plan_and_frame(args)
+    check_vehicle_limits(plan.vehicle, args.max_speed, speed_name="the plan's speed_m_s")
+    if args.speed is not None and args.speed > 0:  # (not > 0: refused by the conversion, naming it)
+        check_vehicle_limits(dc.replace(plan.vehicle, speed_m_s=args.speed), args.max_speed, speed_name="--speed")
     flavour = "ardupilot" if args.flavour == "auto" else args.flavour
     return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
 
@@ -210,11 +225,20 @@ def cmd_upload(args) -> int:
             else:
                 print(f"mtusp upload: {o.error}", file=sys.stderr, flush=True)
 
-    outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
-                            retries=args.retries, verify=not args.no_verify, start=args.start,
-                            match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
-                            progress=progress, on_done=on_done, keep_params=args.keep_params,
-                            preflight=_start_guard(args, nav), **nav)
+    from mission_io.errors import UploadInterrupted
+
+    params_dir = _params_dir(args)
+    try:
+        outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
+                                retries=args.retries, verify=not args.no_verify, start=args.start,
+                                match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
+                                progress=progress, on_done=on_done, keep_params=args.keep_params,
+                                preflight=_start_guard(args, nav), **nav)
+    except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
+        _record_params(exc.outcomes, targets, params_dir)
+        raise
+    for line in _record_params(outcomes, targets, params_dir):
+        print(line)
     if skipped:
         print(f"not uploaded (no --vehicle given): {', '.join(skipped)}")
     failed = [v for v, o in outcomes.items() if not o.ok]
@@ -223,6 +247,39 @@ def cmd_upload(args) -> int:
               f"{', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _params_dir(args) -> Path:
+    """Where the parameter records go: ``--params-dir``, else beside the plan; checked before any work."""
+    from mtusp.app.outputs import check_target
+
+    directory = Path(args.params_dir) if args.params_dir else Path(args.plan).resolve().parent
+    if not directory.is_dir():
+        raise CliError(f"--params-dir {directory} is not a directory")
+    check_target(str(directory / "params-x.json"), "--params-dir")
+    return directory
+
+
+def _record_params(outcomes: dict, targets, directory: Path) -> list[str]:
+    """``params-<vehicle>.json`` (:mod:`mission_io.paramrecord`) for every vehicle whose parameters the
+    upload changed; the lines that say where."""
+    from mission_io.paramrecord import ParamRecord, merge_changes, record_path
+
+    urls = {t.vehicle_id: t.url for t in targets}
+    lines = []
+    for vid, o in outcomes.items():
+        changed = getattr(o.nav, "changed", ()) if o.nav is not None else ()
+        if not changed:
+            continue
+        path = record_path(directory, vid)
+        record = (ParamRecord.read(path) if path.exists()
+                  else ParamRecord(vid, o.sysid, urls.get(vid, ""), o.nav.flavour))
+        record = dataclasses.replace(record, sysid=o.sysid, url=urls.get(vid, record.url))
+        upload = {"ok": o.ok, "items": getattr(o.result, "items", 0), "started": o.started,
+                  "error": str(o.error) if o.error else None, "vehicle_limits": dict(o.nav.limits)}
+        merge_changes(record, changed, upload=upload).write(path)
+        lines.append(f"{vid}: parameters changed are recorded in {path} (mtusp params restore {path})")
+    return lines
 
 
 def _start_guard(args, nav: dict):

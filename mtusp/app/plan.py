@@ -33,6 +33,7 @@ MAX_SECONDS = 86_400.0  # a day: beyond, a typo, not a budget
 
 
 _positive_m = positive("metres")
+_positive_m_s = positive("m/s")
 _budget_s = positive("seconds", at_most=MAX_SECONDS, note="the planner returns its best plan by then")
 
 
@@ -63,6 +64,8 @@ def register(sub) -> None:
                         "a dead end or a pocket where a turn does not fit, MAV_CMD_DO_SET_REVERSE in the mission)")
     v.add_argument("--speed", type=float, default=None, metavar="M_S",
                    help="driving speed the autopilot is set to, m/s (default 1)")
+    v.add_argument("--max-speed", type=_positive_m_s, default=None, metavar="M_S",
+                   help="the highest --speed accepted (default 10 m/s, mtusp/limits.py)")
     v.add_argument("--clearance", type=float, default=None, metavar="M",
                    help="margin kept beyond the robot radius wherever the free space allows (default 0.2)")
     v.add_argument("--view-margin", type=float, default=None, metavar="M",
@@ -194,6 +197,7 @@ def run(args) -> int:
 def _vehicle_model(args):
     """The vehicle block from the flags; a bad combination is one line naming the flag."""
     from mtusp.errors import PlanInputError
+    from mtusp.limits import check_vehicle_limits
     from mtusp.vehicle import rover_model
 
     given = {"steering": args.steering, "robot_radius_m": args.robot_radius, "turn_radius_m": args.turn_radius,
@@ -207,7 +211,9 @@ def _vehicle_model(args):
         raise PlanInputError("--turn-radius is the car's turning radius; a skid rover turns in place "
                              "(add --steering car, or drop --turn-radius)")
     try:
-        return rover_model(**{k: v for k, v in given.items() if v is not None})
+        model = rover_model(**{k: v for k, v in given.items() if v is not None})
+        check_vehicle_limits(model, args.max_speed)
+        return model
     except PlanInputError as exc:
         text = str(exc)
         for name, flag in flags.items():

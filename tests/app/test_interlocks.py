@@ -151,3 +151,45 @@ def test_run_refuses_a_rover_outside_the_map_and_sends_nobody_off(tmp_path, caps
         assert "holds plan" not in captured.out
         assert captured.err.startswith("mtusp run: refused to start: ugv1 stands outside the map (at (-1100.0, 0.5) m")
         assert len(_held(r.url).items) <= 1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--speed", "1e6", "--out", "{tmp}/p.json"],
+     "--speed = 1e+06 m/s is above the 10 m/s a ground rover is allowed"),
+    (["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--speed", "3", "--max-speed", "2",
+      "--out", "{tmp}/p.json"], "--speed = 3 m/s is above the 2 m/s"),
+    (["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--steering", "car", "--turn-radius", "1",
+      "--speed", "5", "--out", "{tmp}/p.json"], "needs 2.55 g of lateral acceleration"),
+    (["export", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "400", "--format", "qgc",
+      "--out-dir", "{tmp}"], "bearing 400 is outside [-360, 360]"),
+    (["export", "tests/data/mission_plan_small.json", "--origin", "47.39,8.54,1e12", "--format", "qgc",
+      "--out-dir", "{tmp}"], "altitude 1e+12 m is outside [-500, 9000] m"),
+    (["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--speed", "1e6",
+      "--vehicle", "ugv1=udpout:127.0.0.1:9"], "--speed = 1e+06 m/s is above the 10 m/s"),
+])
+def test_limits_are_refused_in_one_line_before_any_work(tmp_path, capsys, argv, message):
+    rc = main([a.replace("{tmp}", str(tmp_path)) for a in argv])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and message in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_upload_refuses_a_plan_faster_than_the_vehicle_says_it_drives(tmp_path, capsys):
+    # the mock, as Rover: CRUISE_SPEED 2 m/s at CRUISE_THROTTLE 50 %: 4 m/s at full throttle
+    plan = json.loads(open("tests/data/mission_plan_small.json").read())
+    plan["vehicles"] = plan["vehicles"][:1]
+    plan["objective"] = {"makespan": 300.0, "total": 300.0}
+    plan["vehicle"] = {"steering": "skid", "speed_m_s": 5.0}
+    path = tmp_path / "fast.json"
+    path.write_text(json.dumps(plan))
+    with mock.MockFleet.spawn([_rover_at(0.0, 0.0)]) as fl:
+        url = fl.rovers[0].url
+        before = _params(url, "WP_SPEED", "WP_RADIUS")
+        rc = main(["upload", str(path), "--origin", ORIGIN, "--vehicle", f"ugv1={url}"])
+        err = capsys.readouterr().err
+        assert rc == 1
+        assert err.splitlines()[0] == ("mtusp upload: vehicle ugv1 cannot drive the plan's 5 m/s (CRUISE_SPEED 2 m/s "
+                                       "at CRUISE_THROTTLE 50 %: 4.00 m/s at full throttle); plan slower (--speed) "
+                                       "or calibrate its throttle")
+        assert _params(url, "WP_SPEED", "WP_RADIUS") == before
+        assert not (tmp_path / "params-ugv1.json").exists()

@@ -67,7 +67,8 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
     with mock.MockFleet.spawn(specs) as fleet:
         r1, r2 = fleet.rovers
         rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
-                   "--vehicle", f"ugv1={r1.url}", "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3"])
+                   "--vehicle", f"ugv1={r1.url}", "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3",
+                   "--params-dir", str(tmp_path)])
         captured = capsys.readouterr()
         assert rc == 1
         assert "ugv1: upload 5/5" in captured.out and "ugv1 (system 1): 5 items uploaded, verified" in captured.out
@@ -83,7 +84,7 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
 
         # the second time the PX4 rover takes it, re-encoded without a home item, and starts
         rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
-                   "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start",
+                   "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start", "--params-dir", str(tmp_path),
                    "--start-tolerance", "30"])  # the rover stands 18.8 m from its start (tests/app/test_interlocks.py)
         captured = capsys.readouterr()
         assert rc == 0, captured.err
@@ -190,7 +191,8 @@ def test_upload_and_download_over_serial_lines(spell, tmp_path, capsys):
     with mock.MockFleet.spawn(specs, transport="serial") as fleet:
         r1, r2 = fleet.rovers
         rc = main(["upload", plan_path, "--origin", ORIGIN, "--bearing", "30",
-                   "--vehicle", "ugv1=" + spell.format(dev=r1.device), "--vehicle", "ugv2=" + spell.format(dev=r2.device)])
+                   "--vehicle", "ugv1=" + spell.format(dev=r1.device), "--vehicle", "ugv2=" + spell.format(dev=r2.device),
+                   "--params-dir", str(tmp_path)])
         captured = capsys.readouterr()
         assert rc == 0, captured.err
         assert "ugv1 (system 1): 5 items uploaded, verified" in captured.out
@@ -212,7 +214,7 @@ def test_a_serial_device_that_is_absent_is_not_reached(capsys):
     assert rc == 1 and "serial device /dev/ttyUSB_absent does not exist" in err, err
 
 
-def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(capsys):
+def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(tmp_path, capsys):
     import fleet.mock as mock
     from mission_io.link import normalize_url
 
@@ -223,7 +225,8 @@ def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(capsys)
     with mock.MockFleet.spawn([spec]) as fleet:
         (r1,) = fleet.rovers
         url = r1.url.replace("udpout:", "udpout://")
-        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}"])
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}",
+                   "--params-dir", str(tmp_path)])
         captured = capsys.readouterr()
         assert rc == 0, captured.err
         assert "ugv1 (system 1): 5 items uploaded, verified" in captured.out

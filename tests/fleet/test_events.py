@@ -15,6 +15,7 @@ EXAMPLES = [
     e.AssignmentHeld(vehicle="ugv1", version=1, items=17, upload_ms=43.2, time_ns=5),
     e.AssignmentFailed(vehicle="ugv1", version=1, error="denied", attempt=2, time_ns=6),
     e.AssignmentDeferred(vehicle="ugv1", version=1, error="no reply (bridge gone?)", time_ns=6),
+    e.ParamsChanged(vehicle="ugv1", changes=(("WP_SPEED", 2.0, 1.0), ("WP_RADIUS", 1.0, 0.25)), time_ns=6),
     e.VehicleLost(vehicle="ugv2", cause="liveliness", detail="liveliness token gone", t_s=2.1, time_ns=7),
     e.VehicleCollided(vehicle="ugv2", text="Collision with system 3, centres 0.60 m apart", x_m=4.2, y_m=1.5,
                       t_s=7.8),
