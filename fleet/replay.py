@@ -62,6 +62,13 @@ class ReplayResult:
     log_span_s: float = 0.0
     wall_s: float = 0.0
     stopped: bool = False
+    heard_keys: frozenset[str] = frozenset()
+    """The keys that had a matching subscriber (Zenoh's matching status) while they were replayed:
+    empty when nobody listened, however many messages went out."""
+
+    @property
+    def unheard_keys(self) -> list[str]:
+        return sorted(set(self.per_key) - self.heard_keys)
 
     @property
     def speedup(self) -> float:
@@ -159,6 +166,22 @@ class _Publishers:
         self._by_key: dict[str, object] = {}
         self._routes: dict[str, tuple[str, object]] = {}  # MCAP topic -> (Zenoh key, publisher)
         self.per_key: dict[str, int] = {}
+        self.heard: set[str] = set()
+        self._listeners: list = []
+
+    def _declare(self, key: str):
+        import zenoh
+
+        pub = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK)
+        try:  # whether anybody subscribes: now, and whenever that changes while the replay runs
+            self._listeners.append(pub.declare_matching_listener(
+                lambda status, k=key: self.heard.add(k) if status.matching else None))
+            if pub.matching_status.matching:
+                self.heard.add(key)
+        except Exception as exc:  # a zenoh without matching status: say nothing rather than lie
+            log.debug("no matching status for %s: %s", key, exc)
+            self.heard.add(key)
+        return pub
 
     def put(self, rec: LogRecord) -> str:
         """Publish ``rec`` on its Zenoh key with its log time attached; returns the key."""
@@ -169,8 +192,7 @@ class _Publishers:
             key = zenoh_key(rec.topic)
             pub = self._by_key.get(key)
             if pub is None:
-                pub = self._by_key[key] = self.session.declare_publisher(
-                    key, congestion_control=zenoh.CongestionControl.BLOCK)
+                pub = self._by_key[key] = self._declare(key)
             route = self._routes[rec.topic] = (key, pub)
         key, pub = route
         payload, is_json = _payload(rec)
@@ -183,7 +205,7 @@ class _Publishers:
         return key
 
     def close(self) -> None:
-        for pub in self._by_key.values():
+        for pub in [*self._listeners, *self._by_key.values()]:
             try:
                 pub.undeclare()
             except Exception:  # the session may be closing
@@ -241,7 +263,8 @@ def replay(
     wall_s = (time.monotonic_ns() - pacer.start_ns) / 1e9
     span_s = (last_log - pacer.t0_log_ns) / 1e9 if pacer.t0_log_ns is not None else 0.0
     log.info("replayed %d messages of %s (%.1f s recorded) in %.2f s", n, os.fspath(path), span_s, wall_s)
-    return ReplayResult(messages=n, per_key=publishers.per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped)
+    return ReplayResult(messages=n, per_key=publishers.per_key, log_span_s=span_s, wall_s=wall_s, stopped=stopped,
+                        heard_keys=frozenset(publishers.heard))
 
 
 class _MissionService:

@@ -215,6 +215,15 @@ def _recover(args) -> int:
     return 0
 
 
+def _peers(session) -> str:
+    """"connected to router a1b2c3d4@tcp/...", or "" when the session reached nobody."""
+    from fleet.connectivity import describe
+
+    p = describe(session)
+    names = [f"router {r}" for r in p.routers] + [f"peer {x}" for x in p.peers]
+    return f"connected to {', '.join(names)}" if names else ""
+
+
 def _replay(args) -> int:
     import threading
     import time
@@ -236,8 +245,17 @@ def _replay(args) -> int:
         except KeyboardInterrupt:
             stop.set()
             raise
+        peers = _peers(session)
     finally:
         session.close()
     keys = ", ".join(f"{k} {v}" for k, v in sorted(result.per_key.items()))
+    if result.messages and not result.heard_keys:
+        where = ", ".join(args.zenoh_connect or args.zenoh_listen) or "this machine's Zenoh peers"
+        print(f"mtusp replay: nobody received the {result.messages} messages: no subscriber to any of "
+              f"{', '.join(sorted(result.per_key))} ({peers or 'no Zenoh peer or router was connected'}, "
+              f"at {where})", file=sys.stderr)
+        return 1
     print(f"replayed {result.messages} messages ({result.log_span_s:.3f} s recorded) in {result.wall_s:.3f} s: {keys}")
+    if result.unheard_keys:
+        print(f"(no subscriber for {', '.join(result.unheard_keys)})")
     return 0

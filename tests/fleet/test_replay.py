@@ -244,3 +244,28 @@ def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
     by_vehicle = {v: [put for w, put in changes if w == v] for v in fresh}
     assert by_vehicle == {"ugv1": [True, False], "ugv2": [True, False, True, False], "ugv3": [True, False]}
     assert changes.index(("ugv3", False)) < changes.index(("ugv1", False))  # ugv3 went first
+
+
+def test_a_replay_nobody_hears_is_not_a_success(recorded, capsys):
+    """Nothing listens at the endpoint: the replay goes nowhere and says so, exit 1."""
+    path, _ = recorded
+    rc = main(["replay", str(path), "--speed", "inf", "--zenoh-connect", loopback_endpoint(), "--wait", "0.3"])
+    captured = capsys.readouterr()
+    assert rc == 1 and "replayed" not in captured.out
+    assert "nobody received" in captured.err and "no Zenoh peer or router was connected" in captured.err
+
+
+def test_a_peer_without_subscribers_hears_nothing_and_a_partial_audience_is_named(recorded, zenoh_pair, capsys):
+    path, _ = recorded
+    sub_session, endpoint, pub_session = zenoh_pair
+    rc = main(["replay", str(path), "--speed", "inf", "--zenoh-connect", endpoint, "--wait", "0.5"])
+    captured = capsys.readouterr()
+    assert rc == 1 and "nobody received" in captured.err and "connected to peer" in captured.err, captured.err
+    col = Collector(sub_session, key="mtusp/fleet/*/status")
+    try:
+        routed(sub_session, pub_session)
+        result = replay(path, pub_session, speed=math.inf)
+    finally:
+        col.close()
+    assert result.heard_keys == {f"mtusp/fleet/{v}/status" for v in VEHICLES}
+    assert result.unheard_keys == ["mtusp/events", "mtusp/plan"]
