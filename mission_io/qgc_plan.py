@@ -3,7 +3,8 @@
 As QGroundControl writes them: mission items without the home, which is
 ``plannedHomePosition`` (ArduPilot's seq 0 is made from it on upload); global items in the
 non-INT frame with latitude/longitude in degrees as ``params[4]``/``params[5]``; NaN params
-as ``null``. Reading gives back exactly the :class:`~mission_io.items.Mission` written
+as ``null``; ``cruiseSpeed`` and ``hoverSpeed`` are the speed of the mission's first
+DO_CHANGE_SPEED (QGroundControl's own 2 and 0 when it has none). Reading gives back exactly the :class:`~mission_io.items.Mission` written
 (``*_INT`` frames, degrees * 1e7); ``mtusp`` keeps the vehicle id under ``"mtusp"``.
 """
 
@@ -15,8 +16,8 @@ from pathlib import Path
 from typing import Any
 
 from mission_io.errors import MissionFileError
-from mission_io.items import (MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL, Mission, RawItem, Waypoint,
-                              deg_to_e7, e7_to_deg, float_frame, int_frame, is_global)
+from mission_io.items import (MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL, Mission, RawItem,
+                              Waypoint, deg_to_e7, e7_to_deg, float_frame, int_frame, is_global)
 
 __all__ = ["mission_to_plan_dict", "plan_dict_to_mission", "write_qgc_plan", "read_qgc_plan",
            "FIRMWARE_TYPES", "MAV_TYPE_GROUND_ROVER"]
@@ -24,6 +25,15 @@ __all__ = ["mission_to_plan_dict", "plan_dict_to_mission", "write_qgc_plan", "re
 FIRMWARE_TYPES = {"ardupilot": 3, "px4": 12}  # MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4
 MAV_TYPE_GROUND_ROVER = 10
 _ALT_MODE_RELATIVE = 1
+QGC_DEFAULT_CRUISE_M_S = 2  # what QGroundControl writes when nothing says the speed
+
+
+def mission_speed_m_s(mission: Mission) -> float | None:
+    """The ground speed the mission's first MAV_CMD_DO_CHANGE_SPEED sets (None: it sets none)."""
+    for item in mission.items:
+        if item.command == MAV_CMD_DO_CHANGE_SPEED and math.isfinite(item.param2) and item.param2 > 0:
+            return float(item.param2)
+    return None
 
 
 def _param(value: float) -> float | None:
@@ -61,6 +71,7 @@ def mission_to_plan_dict(mission: Mission) -> dict:
             entry.update({"Altitude": float(item.z), "AltitudeMode": _ALT_MODE_RELATIVE,
                           "AMSLAltAboveTerrain": None})
         out_items.append(entry)
+    speed = mission_speed_m_s(mission)
     return {
         "fileType": "Plan",
         "version": 1,
@@ -71,8 +82,8 @@ def mission_to_plan_dict(mission: Mission) -> dict:
             "firmwareType": FIRMWARE_TYPES[mission.flavour],
             "vehicleType": MAV_TYPE_GROUND_ROVER,
             "globalPlanAltitudeMode": _ALT_MODE_RELATIVE,
-            "cruiseSpeed": 2,
-            "hoverSpeed": 0,
+            "cruiseSpeed": speed if speed is not None else QGC_DEFAULT_CRUISE_M_S,
+            "hoverSpeed": speed if speed is not None else 0,
             "items": out_items,
             "plannedHomePosition": [home_lat, home_lon, float(home_z)],
         },

@@ -61,7 +61,8 @@ def register(subparsers) -> None:
                        else ("ardupilot", "px4"), default=flavour_default,
                        help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
         p.add_argument("--speed", type=float, default=None, metavar="M_S",
-                       help="ground speed set by a DO_CHANGE_SPEED before the first waypoint")
+                       help="ground speed set by a DO_CHANGE_SPEED before the first waypoint (export: default "
+                            "the speed the plan was made for, its vehicle block's speed_m_s)")
         p.add_argument("--max-speed", type=positive("m/s"), default=None, metavar="M_S",
                        help="the highest speed (--speed, or the plan's) accepted (default 10 m/s, mtusp/limits.py)")
         p.add_argument("--dwell", type=float, default=0.0, metavar="S",
@@ -121,7 +122,8 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_download)
 
 
-def _missions(args):
+def _missions(args, speed_m_s: float | None = None):
+    """Each vehicle's mission; ``speed_m_s`` (else ``--speed``) becomes a DO_CHANGE_SPEED item."""
     from mission_io.convert import plan_to_missions
 
     import dataclasses as dc
@@ -133,7 +135,18 @@ def _missions(args):
     if args.speed is not None and args.speed > 0:  # (not > 0: refused by the conversion, naming it)
         check_vehicle_limits(dc.replace(plan.vehicle, speed_m_s=args.speed), args.max_speed, speed_name="--speed")
     flavour = "ardupilot" if args.flavour == "auto" else args.flavour
-    return plan_to_missions(plan, frame, flavour, speed_m_s=args.speed, dwell_s=args.dwell)
+    speed = args.speed if args.speed is not None else speed_m_s
+    return plan_to_missions(plan, frame, flavour, speed_m_s=speed, dwell_s=args.dwell)
+
+
+def _plan_speed(plan_path: str) -> float | None:
+    """The speed the plan was made for (its vehicle block's ``speed_m_s``), None for a plan without one."""
+    try:
+        block = json.loads(Path(plan_path).read_text()).get("vehicle")
+    except (OSError, ValueError, AttributeError):
+        return None  # _missions reads the plan again and names what is wrong with it
+    speed = block.get("speed_m_s") if isinstance(block, dict) else None
+    return float(speed) if isinstance(speed, (int, float)) and not isinstance(speed, bool) else None
 
 
 def _plan_and_frame(args):
@@ -167,7 +180,7 @@ def cmd_export(args) -> int:
     from mtusp.app.outputs import check_out_dir
 
     out = check_out_dir(args.out_dir, "--out-dir")
-    missions = _missions(args)
+    missions = _missions(args, _plan_speed(args.plan))  # the file carries the speed the plan was made for
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

@@ -276,3 +276,28 @@ def test_an_explicit_flavour_that_is_not_the_vehicles_is_refused_before_anything
     captured = capsys.readouterr()
     assert rc == 1 and "heartbeat says ardupilot" in captured.err and "--flavour auto" in captured.err
     assert "set WP_SPEED" not in captured.out  # no parameter was changed
+
+
+@pytest.mark.parametrize("fmt", ["qgc", "wpl"])
+def test_an_exported_mission_carries_the_speed_the_plan_was_made_for(tmp_path, capsys, fmt):
+    """A plan made for 1 m/s: the .plan says cruiseSpeed 1 (QGroundControl's time estimates) and both
+    files hold a DO_CHANGE_SPEED 1 before the first waypoint; --speed overrides it."""
+    from mission_io.wpl import read_wpl
+
+    plan = json.loads(open("tests/data/mission_plan_small.json").read())
+    plan["vehicle"] = {"steering": "skid", "robot_radius_m": 0.2, "clearance_m": 0.1, "speed_m_s": 1.0}
+    path = tmp_path / "plan.json"
+    path.write_text(json.dumps(plan))
+    for speed, expected in ((None, 1.0), ("0.7", 0.7)):
+        out = tmp_path / f"out-{expected}"
+        rc = main(["export", str(path), "--origin", ORIGIN, "--format", fmt, "--out-dir", str(out)]
+                  + (["--speed", speed] if speed else []))
+        assert rc == 0, capsys.readouterr().err
+        name = out / ("ugv1.plan" if fmt == "qgc" else "ugv1.waypoints")
+        mission = read_qgc_plan(name) if fmt == "qgc" else read_wpl(name, "ugv1")
+        speeds = [(k, i.param2) for k, i in enumerate(mission.items) if i.command == 178]
+        first_nav = next(k for k, i in enumerate(mission.items) if i.command == 16 and k > 0)
+        assert speeds == [(first_nav - 1, expected)], speeds
+        if fmt == "qgc":
+            doc = json.loads(name.read_text())["mission"]
+            assert doc["cruiseSpeed"] == expected and doc["hoverSpeed"] == expected
