@@ -87,6 +87,7 @@ class DemoSettings:
     status_timeout_s: float = 1.5
     flavour: str = "ardupilot"
     zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
+    contact: bool = False   # the mock rovers collide where their bodies touch (fleet.mock.collision)
 
     def __post_init__(self) -> None:
         # the messages name the demo's own flags: these settings are what mtusp demo was told
@@ -207,7 +208,7 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                                seed=settings.seed, status_timeout_s=settings.status_timeout_s,
                                run_timeout_s=settings.run_timeout_s, time_scale=settings.time_scale,
                                vehicle_model=rover_model(speed_m_s=settings.speed_m_s))
-    with MockFleet.spawn(specs, transport="udp") as fleet:
+    with MockFleet.spawn(specs, transport="udp", contact=settings.contact) as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None
         survey = Survey(area, frame, vehicles, config, out_dir, zenoh=zenoh)

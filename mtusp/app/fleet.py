@@ -28,6 +28,9 @@ def register(sub) -> None:
     d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
                    help="when, as a fraction of its planned route's time (default 0.33)")
     d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
+    d.add_argument("--contact", action="store_true",
+                   help="the mock rovers collide where their bodies (0.3 m) touch: both stop in HOLD with a "
+                        "'Collision' STATUSTEXT (as in mtusp mock-fleet); default: they drive through each other")
     d.add_argument("--seed", type=int, default=1, metavar="S", help="planner seed (default 1)")
     d.add_argument("--seconds", "--plan-seconds", dest="plan_seconds", type=float, default=2.0, metavar="T",
                    help="planner time bound of the first plan, as mtusp plan --seconds (default 2)")
@@ -176,7 +179,7 @@ def cmd_demo(args) -> int:
     settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
                             speed_m_s=args.speed, time_scale=args.time_scale,
                             kill=choose_victim(args.kill, args.count), kill_at=args.kill_at,
-                            hang=args.hang, seed=args.seed, plan_seconds=args.plan_seconds,
+                            hang=args.hang, contact=args.contact, seed=args.seed, plan_seconds=args.plan_seconds,
                             replan_seconds=args.replan_seconds, zenoh_listen=demo_endpoint())
     import mtusp
 

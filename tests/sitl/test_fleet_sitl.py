@@ -15,8 +15,6 @@ import json
 import os
 import signal
 import subprocess
-import sys
-import threading
 import time
 from contextlib import ExitStack
 from pathlib import Path

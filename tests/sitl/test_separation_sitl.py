@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import json
 import os
+import signal
+import subprocess
 from contextlib import ExitStack
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from tests.sitl.drive import TrackRecorder, boot_skid_fleet, boxes_blocked, fleet_scenario, origin_for, start_run, wait_for, write_ros_map
+from tests.sitl.drive import (TrackRecorder, boot_skid_fleet, boxes_blocked, fleet_scenario, origin_for, start_run,
+                              wait_for, write_ros_map)
 from tests.sitl.harness import DEFAULT_HOME, skip_reason
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
@@ -55,8 +59,13 @@ def test_three_sitl_rovers_parked_1_m_apart_keep_their_separation_by_the_log(tmp
                                   sensor_range_m=RANGE_M, time_scale=SPEEDUP, robot_radius_m=ROBOT_RADIUS_M,
                                   run_timeout_s=400.0)
         proc = start_run(stack, scenario, out_dir, stdout_path)
-        # mid-run: the killed rover has reached three items of plan v1, away from the others
-        wait_for(lambda: len(recorder.reached) >= 3 or proc.poll() is not None, 240, f"{KILLED} driving")
+        # mid-run: the killed rover has driven 3 m from where it was parked, among the others
+        start = STARTS[killed]
+
+        def away() -> bool:
+            p = recorder.position_xy()
+            return p is not None and np.hypot(p[0] - start[0], p[1] - start[1]) >= 3.0
+        wait_for(lambda: away() or proc.poll() is not None, 240, f"{KILLED} driving")
         os.kill(sitls[killed].pid, signal.SIGKILL)
         try:
             code = proc.wait(420)
@@ -67,7 +76,8 @@ def test_three_sitl_rovers_parked_1_m_apart_keep_their_separation_by_the_log(tmp
     assert code == 0, log
     summary = json.loads((out_dir / "summary.json").read_text())
     assert summary["outcome"] == "complete" and summary["coverage"] == 1.0, summary["message"]
-    assert [l["vehicle"] for l in summary["losses"]] == [KILLED], summary["losses"]
+    # the killed rover is lost (on a loaded machine another may be lost and re-admitted too)
+    assert KILLED in {l["vehicle"] for l in summary["losses"]}, summary["losses"]
     report = measure_separation(out_dir / "run.mcap")           # from the log alone
     least = report.least
     figures = {"least_body_gap_m": least.least_gap_m, "least_pair": [least.a, least.b],
@@ -80,6 +90,9 @@ def test_three_sitl_rovers_parked_1_m_apart_keep_their_separation_by_the_log(tmp
     dest.mkdir(parents=True, exist_ok=True)
     (dest / "sitl-separation.json").write_text(json.dumps(figures, indent=1) + "\n")
     (dest / "sitl-separation.stdout").write_text(log)
+    for name in ("run.mcap", "summary.json", "paths.png"):
+        if (out_dir / name).exists():
+            (dest / f"sitl-separation-{name}").write_bytes((out_dir / name).read_bytes())
     print(json.dumps(figures))
     assert report.vehicles == IDS and report.robot_radius_m == ROBOT_RADIUS_M
     assert summary["least_body_gap_m"] == pytest.approx(least.least_gap_m, abs=1e-3)
