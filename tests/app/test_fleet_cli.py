@@ -108,3 +108,19 @@ def test_output_directories_that_take_no_files_fail_before_anything_starts(tmp_p
     assert main(["export", "tests/data/mission_plan_small.json", "--origin", "47.397742,8.545594,488",
                  "--format", "qgc", "--out-dir", "/sys/mtusp-export"]) == 2
     assert "--out-dir '/sys/mtusp-export'" in capsys.readouterr().err
+
+
+def test_run_a_scenario_whose_rover_is_on_a_serial_line(tmp_path, capsys):
+    """The scenario's url is the rover's serial device (a pseudo-terminal here): bridge, upload, drive."""
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.geodesy import GeoFrame
+
+    lat, lon, alt = GeoFrame(47.397742, 8.545594, 488.0).to_wgs84(0.5, 0.5)
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=10.0)],
+                         transport="serial") as fleet:
+        assert fleet.rovers[0].url.startswith("/dev/")
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers)
+        code = main(["run", str(sc), "--out-dir", str(tmp_path / "out"), "--no-mcap"])
+    text = capsys.readouterr().out
+    assert code == 0, text
+    assert "r1 holds plan v1" in text and "outcome: complete" in text
