@@ -39,6 +39,7 @@ class Exchange:
     """One protocol exchange with one system; ``on_msg`` runs on the reader thread."""
 
     step = "exchange"
+    mission_type = 0  # MAV_MISSION_TYPE: 0 mission, 1 fence, 2 rally
 
     def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None) -> None:
         self.link = link
@@ -57,7 +58,7 @@ class Exchange:
 
     def _for_us(self, msg: Any) -> bool:
         target = getattr(msg, "target_system", 0)
-        return target in (0, self.link.source_system) and getattr(msg, "mission_type", 0) == 0
+        return target in (0, self.link.source_system) and getattr(msg, "mission_type", 0) == self.mission_type
 
     def _advance(self) -> None:
         self.progress += 1
@@ -127,14 +128,15 @@ class Upload(Exchange):
     step = "upload"
 
     def __init__(self, link: MavLink, sysid: int, compid: int, items: tuple[RawItem, ...],
-                 progress: Progress | None) -> None:
+                 progress: Progress | None, mission_type: int = 0) -> None:
         super().__init__(link, sysid, compid, progress)
+        self.mission_type = mission_type
         mav = link.mav
         self.count = len(items)
         self.msgs = [mav.mission_item_int_encode(sysid, compid, i.seq, i.frame, i.command, i.current,
                                                  i.autocontinue, i.param1, i.param2, i.param3, i.param4,
-                                                 i.x, i.y, i.z, 0) for i in items]
-        self.count_msg = mav.mission_count_encode(sysid, compid, self.count, 0)
+                                                 i.x, i.y, i.z, mission_type) for i in items]
+        self.count_msg = mav.mission_count_encode(sysid, compid, self.count, mission_type)
         self.max_requested = -1
         self.last_sent = -1
         self.float_requests = 0
@@ -210,18 +212,21 @@ class Upload(Exchange):
 class Download(Exchange):
     step = "download"
 
-    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None) -> None:
+    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None,
+                 mission_type: int = 0) -> None:
         super().__init__(link, sysid, compid, progress)
+        self.mission_type = mission_type
         self.count = -1
         self.items: list[RawItem] = []
         self.expect = "MISSION_COUNT"
-        self.list_msg = link.mav.mission_request_list_encode(sysid, compid, 0)
+        self.list_msg = link.mav.mission_request_list_encode(sysid, compid, mission_type)
 
     def start(self) -> None:
         self.link.send(self.list_msg)
 
     def _request_next(self) -> None:
-        self.link.send(self.link.mav.mission_request_int_encode(self.sysid, self.compid, len(self.items), 0))
+        self.link.send(self.link.mav.mission_request_int_encode(self.sysid, self.compid, len(self.items),
+                                                                self.mission_type))
 
     def resend(self) -> None:
         if self.count < 0:
@@ -230,7 +235,8 @@ class Download(Exchange):
             self._request_next()
 
     def _complete(self) -> None:
-        self.link.send(self.link.mav.mission_ack_encode(self.sysid, self.compid, MAV_MISSION_ACCEPTED, 0))
+        self.link.send(self.link.mav.mission_ack_encode(self.sysid, self.compid, MAV_MISSION_ACCEPTED,
+                                                        self.mission_type))
         self._finish()
 
     def on_msg(self, msg: Any) -> None:
@@ -272,10 +278,11 @@ class Download(Exchange):
 class Clear(Exchange):
     step = "clear"
 
-    def __init__(self, link: MavLink, sysid: int, compid: int) -> None:
+    def __init__(self, link: MavLink, sysid: int, compid: int, mission_type: int = 0) -> None:
         super().__init__(link, sysid, compid, None)
+        self.mission_type = mission_type
         self.expect = "MISSION_ACK"
-        self.msg = link.mav.mission_clear_all_encode(sysid, compid, 0)
+        self.msg = link.mav.mission_clear_all_encode(sysid, compid, mission_type)
 
     def start(self) -> None:
         self.link.send(self.msg)

@@ -133,10 +133,36 @@ def plan_dict_to_mission(doc: Any, vehicle_id: str | None = None, where: str = "
     return Mission(vid, flavour, tuple(items), home)
 
 
-def write_qgc_plan(mission: Mission, path: str | Path) -> Path:
+def geofence_dicts(fence: tuple | list = (), rally: tuple | list = ()) -> tuple[dict, dict]:
+    """QGC's ``geoFence`` and ``rallyPoints`` sections from fence and rally items
+    (:mod:`mission_io.fence`: polygon vertices in runs of ``param1``, circles, rally points)."""
+    from mission_io.fence import CMD_CIRCLE_INCLUSION, CMD_POLY_INCLUSION
+
+    polygons, circles, k = [], [], 0
+    fence = list(fence)
+    while k < len(fence):
+        item = fence[k]
+        inclusion = item.command in (CMD_POLY_INCLUSION, CMD_CIRCLE_INCLUSION)
+        if item.command in (5003, 5004):
+            circles.append({"circle": {"center": [e7_to_deg(item.x), e7_to_deg(item.y)], "radius": item.param1},
+                            "inclusion": inclusion, "version": 1})
+            k += 1
+            continue
+        n = max(int(item.param1), 1)
+        polygons.append({"inclusion": inclusion, "version": 1,
+                         "polygon": [[e7_to_deg(v.x), e7_to_deg(v.y)] for v in fence[k:k + n]]})
+        k += n
+    points = [[e7_to_deg(r.x), e7_to_deg(r.y), float(r.z)] for r in rally]
+    return ({"circles": circles, "polygons": polygons, "version": 2}, {"points": points, "version": 2})
+
+
+def write_qgc_plan(mission: Mission, path: str | Path, fence: tuple | list = (), rally: tuple | list = ()) -> Path:
+    """The mission as a QGC ``.plan`` file, with the vehicle's fence and rally points where given."""
     path = Path(path)
+    doc = mission_to_plan_dict(mission)
+    doc["geoFence"], doc["rallyPoints"] = geofence_dicts(fence, rally)
     try:
-        path.write_text(json.dumps(mission_to_plan_dict(mission), indent=2, allow_nan=False) + "\n")
+        path.write_text(json.dumps(doc, indent=2, allow_nan=False) + "\n")
     except OSError as exc:
         raise MissionFileError(f"cannot write {path}: {exc.strerror}") from exc
     return path

@@ -28,6 +28,7 @@ __all__ = ["VehicleTarget", "parse_vehicle", "FleetOutcome", "upload_fleet", "op
 log = logging.getLogger(__name__)
 FleetProgress = Callable[[str, str, int, int], None]  # (vehicle, step, done, total)
 Preflight = Callable[[str, object, int, str, Mission], "tuple[Mission, str]"]  # (vehicle, link, sysid, flavour, mission)
+FenceStep = Callable[[str, object, int], str]  # (vehicle, link, sysid) -> what it did
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,8 @@ class FleetOutcome:
     else left holding."""
     preflight: str = ""
     """What the ``preflight`` check said (e.g. how far the rover stands from its start)."""
+    fence: str = ""
+    """What the ``fence`` step did (fence and rally uploaded, FENCE_* set)."""
 
     @property
     def ok(self) -> bool:
@@ -127,7 +130,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                  heartbeat_timeout_s: float = 3.0, progress: FleetProgress | None = None,
                  on_done: Callable[[FleetOutcome], None] | None = None, nav_model=None,
                  keep_params: bool = False, min_leg_m: dict[str, float] | None = None,
-                 preflight: Preflight | None = None) -> dict[str, FleetOutcome]:
+                 preflight: Preflight | None = None, fence: FenceStep | None = None) -> dict[str, FleetOutcome]:
     """Upload ``missions[t.vehicle_id]`` to every target concurrently; one outcome per target.
 
     ``links`` (URL -> MavLink) are used as given and left open; otherwise links are opened
@@ -145,6 +148,9 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     the vehicle is heard: it may refuse the vehicle (raise a :class:`MissionIOError`, e.g.
     :class:`~mission_io.position.StartRefusedError`; nothing is changed on it) or give the
     mission to upload instead (an approach leg in front); ``note`` goes to ``FleetOutcome.preflight``.
+
+    ``fence(vehicle, link, sysid) -> note`` runs after the mission is up and before the start
+    (:func:`mission_io.fence.apply_fence`): the fence must hold before the rover drives.
     """
     from mission_io.navsettings import apply_nav_settings
     from mission_io.params import VehicleParams
@@ -190,7 +196,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         result = None
         nav = None
         held = False
-        note = ""
+        note = fenced = ""
         try:
             sysid = resolve_sysid(link, target, heartbeat_timeout_s)
             mission = missions[target.vehicle_id]
@@ -217,15 +223,18 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
             result = upload_mission(link, sysid, mission, timeout_s=timeout_s, retries=retries, verify=verify,
                                     progress=cb, vehicle=target.vehicle_id,
                                     heartbeat_timeout_s=heartbeat_timeout_s, cancel=cancel)
+            if fence is not None and not cancel.cancelled:
+                fenced = fence(target.vehicle_id, link, sysid)
             started = False
             if start and not cancel.cancelled:  # uploaded whole: an interrupt only stops the start
                 start_mission(link, sysid, timeout_s=timeout_s, retries=retries, vehicle=target.vehicle_id,
                               flavour=mission.flavour)
                 started = True
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started, nav, held, note)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, None, started, nav, held, note, fenced)
         except (MissionError, MissionIOError) as exc:
             log.info("%s: %s", target.vehicle_id, exc)  # the caller reports it
-            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held, preflight=note)
+            outcome = FleetOutcome(target.vehicle_id, sysid, result, exc, nav=nav, held=held, preflight=note,
+                                   fence=fenced)
         finish(outcome)
 
     ended = {t.vehicle_id: threading.Event() for t in targets}

@@ -34,6 +34,7 @@ import numpy as np
 
 from mtusp.errors import PlanInputError
 from mtusp.vehicle import VehicleModel
+from mtusp.zones import KeepOut, KeepOutError
 
 __all__ = [
     "FORMAT_VERSION", "VEHICLE_ID_PATTERN", "Objective", "Plan", "PlanDocumentError", "PlanStats", "VehicleIdError",
@@ -466,7 +467,8 @@ class Verification:
         return Verification(**kw)
 
 
-_PLAN_KEYS = ("vehicles", "sensor_range", "alpha", "objective", "stats", "verification", "vehicle", "separation_m")
+_PLAN_KEYS = ("vehicles", "sensor_range", "alpha", "objective", "stats", "verification", "vehicle", "separation_m",
+              "keep_out")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -487,6 +489,8 @@ class Plan:
     verification: Verification | None = None
     vehicle: VehicleModel = field(default_factory=VehicleModel)
     separation_m: float | None = None
+    keep_out: KeepOut = field(default_factory=KeepOut)
+    """The keep-out zones and inclusion boundary it was planned around (:mod:`mtusp.zones`)."""
     extra: Mapping[str, Any] = field(default_factory=dict)
     """Top-level JSON keys this module does not know, kept and written back."""
 
@@ -511,6 +515,8 @@ class Plan:
         object.__setattr__(self, "alpha", float(self.alpha))
         if self.separation_m is not None:
             object.__setattr__(self, "separation_m", _number(self.separation_m, "separation_m", minimum=0.0))
+        if not isinstance(self.keep_out, KeepOut):
+            raise PlanDocumentError("keep_out", f"is a {type(self.keep_out).__name__}, not a KeepOut")
         if not isinstance(self.vehicle, VehicleModel):
             raise PlanDocumentError("vehicle", f"is a {type(self.vehicle).__name__}, not a VehicleModel")
         clash = sorted(set(self.extra) & set(_PLAN_KEYS))
@@ -564,6 +570,8 @@ class Plan:
         out["vehicle"] = self.vehicle.to_json()
         if self.separation_m is not None:
             out["separation_m"] = self.separation_m
+        if self.keep_out:
+            out["keep_out"] = self.keep_out.to_json()
         out.update(copy.deepcopy(dict(self.extra)))
         return out
 
@@ -600,9 +608,14 @@ class Plan:
         extra = {k: v for k, v in data.items() if k not in _PLAN_KEYS and k != "format"}
         separation_m = None if data.get("separation_m") is None else \
             _number(data["separation_m"], "separation_m", minimum=0.0)
+        try:
+            keep_out = KeepOut.from_json(data.get("keep_out", []))
+        except KeepOutError as exc:
+            raise PlanDocumentError("keep_out", str(exc)) from None
         with _at(""):
             plan = Plan(vehicles=tuple(vehicles), sensor_range_m=sensor_range_m, alpha=alpha, stats=stats,
-                        verification=verification, vehicle=vehicle, separation_m=separation_m, extra=extra)
+                        verification=verification, vehicle=vehicle, separation_m=separation_m,
+                        keep_out=keep_out, extra=extra)
         if "objective" in data:
             _check_objective(data["objective"], plan)
         return plan

@@ -224,10 +224,12 @@ GENERATED_SPECS = "random:HxW:RHO[:SEED] or manhattan:ROWSxCOLS[:BLOCK_CELLS[:ST
 
 
 def load_map(spec: str, *, resolution_m: float | None = None, robot_radius_m: float = 0.0,
-             cell_m: float | None = None) -> Area:
+             cell_m: float | None = None, keep_out=None, keep_out_margin_m: float = 0.0) -> Area:
     """The map as planned, from what a user types: a file, a bundled map's name or a generated case.
 
-    The area is then inflated by ``robot_radius_m`` and coarsened to ``cell_m`` cells where asked.
+    The area is then inflated by ``robot_radius_m``, has the ``keep_out`` zones
+    (:class:`mtusp.zones.KeepOut`) burnt in with ``keep_out_margin_m`` (:mod:`mtusp.keepout`)
+    and is coarsened to ``cell_m`` cells where asked.
     """
     if spec.startswith(("random:", "manhattan:")):
         area = generated_area(spec, 1.0 if resolution_m is None else resolution_m)
@@ -241,6 +243,10 @@ def load_map(spec: str, *, resolution_m: float | None = None, robot_radius_m: fl
         area = read_map(path, resolution_m)
     if robot_radius_m:
         area = inflate(area, robot_radius_m)
+    if keep_out:
+        from mtusp.keepout import burn_keep_out
+
+        area = burn_keep_out(area, keep_out, keep_out_margin_m)
     if cell_m:
         area = coarsen(area, cell_m)
     return area

@@ -38,6 +38,11 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     """Act on one message addressed to ``rover`` (the caller filtered by target system)."""
     kind = msg.get_type()
     mission = rover.mission
+    if rover.flavour == "ardupilot" and getattr(msg, "mission_type", 0) in (1, 2):
+        _fence_message(rover, kind, msg, now_s)
+        return
+    if kind == "MISSION_CLEAR_ALL" and getattr(msg, "mission_type", 0) == 255:
+        rover.fences.handle_clear_all(msg)
     if kind == "MISSION_COUNT":
         mission.handle_count(msg, now_s)
     elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
@@ -72,6 +77,21 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     elif kind == "SET_POSITION_TARGET_GLOBAL_INT":
         if rover.mode == md.GUIDED and not (msg.type_mask & 0b111) == 0b111:
             rover.guided_target = (float(msg.lat_int), float(msg.lon_int))
+
+
+def _fence_message(rover: Rover, kind: str, msg, now_s: float) -> None:
+    """The mission protocol for the fence (1) and rally points (2): :mod:`fleet.mock.fence`."""
+    fences = rover.fences
+    if kind == "MISSION_COUNT":
+        fences.handle_count(msg, now_s)
+    elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
+        fences.handle_item(msg, now_s)
+    elif kind == "MISSION_REQUEST_LIST":
+        fences.handle_request_list(msg)
+    elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
+        fences.handle_request(msg)
+    elif kind == "MISSION_CLEAR_ALL":
+        fences.handle_clear_all(msg)
 
 
 def _guided_item(rover: Rover, msg) -> None:

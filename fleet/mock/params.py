@@ -4,7 +4,8 @@ ArduPilot: WP_SPEED (0: use CRUISE_SPEED), CRUISE_SPEED, WP_RADIUS, WP_ACCEL (0:
 ATC_ACCEL_MAX), ATC_ACCEL_MAX, ATC_TURN_MAX_G, WP_PIVOT_ANGLE, WP_PIVOT_RATE, TURN_RADIUS,
 PSC_POS_P and PSC_VEL_P (the position controller's gains, defaults 0.2 and 1.0),
 SERVO1_FUNCTION / SERVO3_FUNCTION (73 and 74: skid steering, else a car), MAV_SYSID,
-MAV_GCS_SYSID, MIS_RESTART, BATT_CAPACITY. (SYSID_THISMAV and SYSID_MYGCS do not exist in 4.7.)
+MAV_GCS_SYSID, MIS_RESTART, BATT_CAPACITY, FENCE_ENABLE / FENCE_TYPE / FENCE_ACTION / FENCE_MARGIN, AVOID_ENABLE (Rover's defaults 0, 6, 1, 2, 3;
+the fence itself: :mod:`fleet.mock.fence`). (SYSID_THISMAV and SYSID_MYGCS do not exist in 4.7.)
 Types as ArduPilot sends them: AP_Int8 -> MAV_PARAM_TYPE_INT8, AP_Int16 -> INT16, AP_Float ->
 REAL32. A PARAM_VALUE answering a read or set *by name* carries param_index 65535, as
 ArduPilot's does; PARAM_REQUEST_LIST and a read by index carry the index. PARAM_SET changes how
@@ -41,6 +42,8 @@ FRAME_DEFAULTS = {
 _I8, _I16, _I32, _F = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
 _ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_STR_RAT_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32),
               ("CRUISE_SPEED", _F), ("CRUISE_THROTTLE", _I8),
+              ("AVOID_ENABLE", _I8), ("FENCE_ACTION", _I8), ("FENCE_ENABLE", _I8), ("FENCE_MARGIN", _F),
+              ("FENCE_TYPE", _I8),
               ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("PSC_POS_P", _F),
               ("PSC_VEL_P", _F), ("SERVO1_FUNCTION", _I16),
               ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
@@ -48,9 +51,10 @@ _ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_STR_RAT_MAX", _F), ("ATC_TURN_MAX_G",
 _PX4 = (("GND_SPEED_TRIM", _F), ("MAV_SYS_ID", _I32), ("NAV_ACC_RAD", _F))
 _READ_ONLY = {"MAV_SYSID", "MAV_SYS_ID", "BATT_CAPACITY"}
 _POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_ACCEL_MAX"}
-_NON_NEGATIVE = {"WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
+_NON_NEGATIVE = {"FENCE_MARGIN", "WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
                  "PSC_POS_P", "PSC_VEL_P"}
-_RANGES = {"CRUISE_THROTTLE": (0, 100), "ATC_STR_RAT_MAX": (0, 1000), "MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1), "SERVO1_FUNCTION": (-1, 200),
+_RANGES = {"CRUISE_THROTTLE": (0, 100), "ATC_STR_RAT_MAX": (0, 1000), "MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1),
+           "FENCE_ENABLE": (0, 1), "FENCE_ACTION": (0, 6), "AVOID_ENABLE": (0, 7), "FENCE_TYPE": (0, 15), "SERVO1_FUNCTION": (-1, 200),
            "SERVO3_FUNCTION": (-1, 200)}
 
 
@@ -80,6 +84,7 @@ class ParamTable:
                  cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
                  servo3: int = SKID_RIGHT) -> "ParamTable":
         values = {"ATC_ACCEL_MAX": 1.0, "ATC_STR_RAT_MAX": 120.0, "CRUISE_THROTTLE": 50, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
+                  "AVOID_ENABLE": 3, "FENCE_ACTION": 1, "FENCE_ENABLE": 0, "FENCE_MARGIN": 2.0, "FENCE_TYPE": 6,
                   "MAV_SYSID": sysid, "MIS_RESTART": 0, "PSC_POS_P": POS_P, "PSC_VEL_P": VEL_P,
                   "SERVO1_FUNCTION": servo1, "SERVO3_FUNCTION": servo3,
                   "TURN_RADIUS": 0.9, "WP_ACCEL": 0.0, "WP_PIVOT_ANGLE": 60, "WP_PIVOT_RATE": 60,

@@ -16,6 +16,7 @@ import time
 from fleet.mock import geo
 from fleet.mock import modes as md
 from fleet.mock import sensors
+from fleet.mock.fence import FENCE_TYPE_POLYGON, FenceServer, breached, clearance_m, closest_rally_or_home
 from fleet.mock.mission import MissionServer
 from fleet.mock.dynamics import Driver
 from fleet.mock.navigator import COMPLETE, RUNNING, STOPPED, Kinematics, Navigator
@@ -90,6 +91,9 @@ class Rover:
             on_change=self._mission_changed, ready=lambda: self.ready,
             item_interval_s=spec.upload_item_interval_ms / 1000.0 / spec.time_scale)  # simulated ms, as SITL's
         self.mission.refuse_next_upload = spec.refuse_next_upload
+        self.fences = FenceServer(mav, self.send, self.statustext)
+        self.fence_breached = False
+        self.rtl_target: tuple[float, float] | None = None
         self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
                              acceptance_radius_m=self.param_table.radius_m(),
                              items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour,
@@ -170,6 +174,9 @@ class Rover:
             self.nav.resume(self.kin)
         if mode != md.GUIDED:
             self.guided_target = None
+        if mode in (md.RTL, md.SMART_RTL):   # ModeRTL::_enter: the closest rally point or home
+            self.rtl_target = closest_rally_or_home(self.fences.rally, self.kin.lat_e7, self.kin.lon_e7,
+                                                    (float(self.home[0]), float(self.home[1])))
         if mode in (md.HOLD, md.MANUAL, md.ACRO, md.STEERING, md.LOITER):
             self.kin.stop()
         log.info("sysid %d: mode %s -> %s (%s)", self.spec.sysid, previous, mode, reason)
@@ -192,6 +199,9 @@ class Rover:
                 return MAV_RESULT_FAILED
             if self.mode in (md.RTL, md.SMART_RTL, md.INITIALISING) and not force:
                 self.statustext(SEV_CRITICAL, "Arm: Mode not armable")
+                return MAV_RESULT_FAILED
+            if self._fence_on() and breached(self.fences.fence, self.kin.lat_e7, self.kin.lon_e7) and not force:
+                self.statustext(SEV_CRITICAL, "PreArm: Fence: vehicle outside fence")
                 return MAV_RESULT_FAILED
             self.armed = True
             if self.flavour == "ardupilot":   # AP_Arming_Rover::arm: home is where the rover is armed
@@ -221,8 +231,9 @@ class Rover:
             self.mode = md.MANUAL       # init_ardupilot done: INITIAL_MODE
         stuck = self.spec.stuck_at_s is not None and now_s - self._start_s >= self.spec.stuck_at_s
         left = dt_wall * self.spec.time_scale
+        piece = 0.1 if self._fence_on() else 1.0   # Rover checks its fence at 10 Hz
         while left > 1e-9:      # pieces of at most 1 s simulated, so the battery runs out on time
-            dt = min(left, 1.0)
+            dt = min(left, piece)
             left -= dt
             self._advance(dt, stuck)
         if self.contact is not None:
@@ -245,12 +256,16 @@ class Rover:
         if self.mode == md.AUTO:
             self.nav.step(self.kin, dt, can_move)
         elif self.mode in (md.RTL, md.SMART_RTL):
-            self._drive_to((float(self.home[0]), float(self.home[1])), dt, can_move)
+            self._drive_to(self.rtl_target or (float(self.home[0]), float(self.home[1])), dt, can_move)
         elif self.mode == md.GUIDED and self.guided_target is not None:
             self._drive_to(self.guided_target, dt, can_move)
         else:
             self.kin.stop()
+        if (self.kin.lat_e7, self.kin.lon_e7) != before and self._avoid_fence(before):
+            self.kin.lat_e7, self.kin.lon_e7 = before
+            self.kin.stop()
         if (self.kin.lat_e7, self.kin.lon_e7) != before:
+            self._fence_check()
             self.driven_s += dt
             if self.battery_fraction() <= 0.0 and not self.battery_empty:
                 self._battery_out()
@@ -262,6 +277,38 @@ class Rover:
         _, arrived = self.kin.drive_towards(*target, self.spec.acceptance_radius_m, dt)
         if arrived:
             self.kin.stop()
+
+    def _fence_on(self) -> bool:
+        t = self.param_table
+        return (self.flavour == "ardupilot" and bool(self.fences.fence) and t.get("FENCE_ENABLE") == 1
+                and int(t.get("FENCE_TYPE")) & FENCE_TYPE_POLYGON != 0)
+
+    def _avoid_fence(self, before: tuple[float, float]) -> bool:
+        """AC_Avoid with AVOID_ENABLE's fence bit: True when the step just taken would bring the rover
+        closer to a fence than FENCE_MARGIN (it is undone)."""
+        if not self._fence_on() or int(self.param_table.get("AVOID_ENABLE")) & 1 == 0 or self.mode not in (
+                md.AUTO, md.GUIDED, md.RTL, md.SMART_RTL, md.LOITER):
+            return False
+        margin = self.param_table.get("FENCE_MARGIN")
+        now = clearance_m(self.fences.fence, self.kin.lat_e7, self.kin.lon_e7)
+        return now < margin and now < clearance_m(self.fences.fence, *before)
+
+    def _fence_check(self) -> None:
+        """Rover::fence_check: a new breach, while armed, takes FENCE_ACTION once."""
+        now = self._fence_on() and breached(self.fences.fence, self.kin.lat_e7, self.kin.lon_e7)
+        new, self.fence_breached = now and not self.fence_breached, now
+        if not new or not self.armed:
+            return
+        action = int(self.param_table.get("FENCE_ACTION"))
+        if action == 5:
+            self.arm(False)
+            return
+        tries = {1: (md.RTL,), 2: (), 3: (md.SMART_RTL, md.RTL), 4: (md.SMART_RTL,), 6: (md.LOITER,)}.get(action)
+        if tries is None:
+            return          # 0: report only
+        for mode in tries + (md.HOLD,):
+            if self.set_mode(mode, reason="fence breached"):
+                return
 
     def _battery_out(self) -> None:
         self.battery_empty = True
@@ -314,6 +361,9 @@ class Rover:
         upload_next = self.mission.update(now_s)
         if upload_next is not None:
             next_s = min(next_s, upload_next)
+        fence_next = self.fences.update(now_s)
+        if fence_next is not None:
+            next_s = min(next_s, fence_next)
         if self.mode == md.INITIALISING:
             next_s = min(next_s, self._init_until_s)
         if not self.ready:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from mtusp.app.argtypes import positive
 from mtusp.app.errors import CliError
+from mtusp.app.fencing import add_fence_option, fence_step
 
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
@@ -106,6 +107,7 @@ def register(subparsers) -> None:
     p.add_argument("--approach", action="store_true",
                    help="a rover farther from its start than the tolerance gets an approach leg from where it "
                         "stands, planned through the map's free space, in front of its mission (needs --map)")
+    add_fence_option(p)
     p.add_argument("--start-tolerance", type=positive("metres"), default=None, metavar="M",
                    help="how far from its plan's start a rover may stand (default: max(2 x the waypoint "
                         "radius, the GPS error its fix reports))")
@@ -209,6 +211,8 @@ def cmd_upload(args) -> int:
         raise CliError("--resolution and --cell describe the plan's map: give --map MAP")
     missions = _missions(args)
     nav = _nav_inputs(args.plan)
+    plan, frame = _plan_and_frame(args)
+    fence = fence_step(args, plan, frame, args.timeout, args.retries, args.heartbeat_timeout)
     targets = [parse_vehicle(v) for v in args.vehicle]
     skipped = [v for v in missions if v not in {t.vehicle_id for t in targets}]
     out_lock = threading.Lock()
@@ -227,6 +231,8 @@ def cmd_upload(args) -> int:
                 print(o.preflight, flush=True)
             if o.nav is not None:
                 print(o.nav.summary(), flush=True)
+            if o.fence:
+                print(o.fence, flush=True)
             if o.ok:
                 r = o.result
                 print(f"{o.vehicle_id} (system {o.sysid}): {r.items} items uploaded"
@@ -246,7 +252,7 @@ def cmd_upload(args) -> int:
                                 retries=args.retries, verify=not args.no_verify, start=args.start,
                                 match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
                                 progress=progress, on_done=on_done, keep_params=args.keep_params,
-                                preflight=_start_guard(args, nav), **nav)
+                                preflight=_start_guard(args, nav), fence=fence, **nav)
     except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
         _record_params(exc.outcomes, targets, params_dir)
         raise
@@ -314,7 +320,8 @@ def _plan_map(args, plan):
     from mtusp.maps import load_map
 
     area = load_map(args.map, resolution_m=args.resolution, robot_radius_m=plan.vehicle.robot_radius_m,
-                    cell_m=args.cell)
+                    cell_m=args.cell, keep_out=plan.keep_out,
+                    keep_out_margin_m=plan.vehicle.robot_radius_m + plan.vehicle.clearance_m)
     grid = plan.stats.grid if plan.stats is not None else None
     if grid is not None and tuple(grid) != tuple(area.shape):
         raise CliError(f"--map {args.map} is {area.shape[0]} x {area.shape[1]} cells as loaded, the plan was made "
@@ -355,12 +362,28 @@ def cmd_download(args) -> int:
         sysid = resolve_sysid(link, target, args.heartbeat_timeout, step="download")
         mission = download_mission(link, sysid, timeout_s=args.timeout, retries=args.retries,
                                    vehicle=target.vehicle_id, heartbeat_timeout_s=args.heartbeat_timeout)
+        fence, rally = _download_fence(link, sysid, target.vehicle_id, args, mission.flavour)
     except MissionError as exc:
         print(f"mtusp download: {exc}", file=sys.stderr)
         return 1
     finally:
         for link in links.values():
             link.close()
-    path = (write_qgc_plan if fmt == "qgc" else write_wpl)(mission, args.out)
+    path = write_qgc_plan(mission, args.out, fence, rally) if fmt == "qgc" else write_wpl(mission, args.out)
     print(f"{target.vehicle_id} (system {sysid}): {len(mission.items)} items ({mission.flavour}) -> {path}")
+    if fence or rally:
+        where = "in its geoFence and rallyPoints" if fmt == "qgc" else "not written (a WPL file holds the mission " \
+                                                                       "only; .plan keeps them)"
+        print(f"{target.vehicle_id}: fence of {len(fence)} items and {len(rally)} rally point(s) {where}")
     return 0
+
+
+def _download_fence(link, sysid: int, vehicle: str, args, flavour: str):
+    """The vehicle's fence and rally items (ArduPilot; PX4 keeps neither for rovers here: empty)."""
+    from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_items
+
+    if flavour != "ardupilot":
+        return [], []
+    kw = dict(vehicle=vehicle, timeout_s=args.timeout, retries=args.retries,
+              heartbeat_timeout_s=args.heartbeat_timeout)
+    return download_items(link, sysid, MISSION_TYPE_FENCE, **kw), download_items(link, sysid, MISSION_TYPE_RALLY, **kw)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -76,6 +77,10 @@ def register(sub) -> None:
                    help="gap kept between the rovers' bodies (discs of --robot-radius), driven as timed within "
                         "+-20 %% in time: routes are timed and the rovers wait at waypoints where needed "
                         "(default 0.3; docs/separation.md)")
+    p.add_argument("--keep-out", default=None, metavar="FILE",
+                   help="keep-out zones and an inclusion boundary (JSON in map metres or lat/lon with --origin, or "
+                        "GeoJSON): planned around with --robot-radius + clearance, kept in the plan for the "
+                        "autopilot's fence (docs/fences.md)")
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
     p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
@@ -98,7 +103,8 @@ def register(sub) -> None:
     p.add_argument("--log", default=None, metavar="plan.mcap", help="also log the plan (and with --origin the map, "
                                                                     "cover and routes as GeoJSON) to an MCAP file")
     p.add_argument("--origin", default=None, metavar="LAT,LON[,ALT]",
-                   help="WGS84 position of the map frame's origin, for --log's GeoJSON layers")
+                   help="WGS84 position of the map frame's origin, for --log's GeoJSON layers and a lat/lon "
+                        "--keep-out file")
     p.add_argument("--bearing", type=float, default=None, metavar="DEG",
                    help="compass bearing of the map's x axis, with --origin (default 90: east)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -119,9 +125,9 @@ def run(args) -> int:
     from mtusp.planner import check_inputs
 
     frame = None
-    if args.origin is not None and not args.log:
-        raise ValueError("--origin places the map for --log's GeoJSON layers; without --log it would do nothing "
-                         "(add --log plan.mcap, or drop --origin)")
+    if args.origin is not None and not args.log and not args.keep_out:
+        raise ValueError("--origin places the map for --log's GeoJSON layers and a lat/lon --keep-out file; without "
+                         "either it would do nothing (add --log plan.mcap, or drop --origin)")
     if args.bearing is not None and args.origin is None:
         raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
     if args.origin is not None:
@@ -146,8 +152,10 @@ def run(args) -> int:
         check_target(args.plot, "--plot")
     if args.log:
         check_target(args.log, "--log")
+    keep_out = _keep_out(args.keep_out, frame)
     area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
-                          cell_m=args.cell)
+                          cell_m=args.cell, keep_out=keep_out,
+                          keep_out_margin_m=vehicle.robot_radius_m + vehicle.clearance_m)
     check_inputs(area, args.start, args.sensor_range, alpha=args.alpha, method=args.method, cover=args.cover,
                  finish=args.finish, time_limit_s=args.seconds, iterations=args.iterations)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
@@ -169,6 +177,9 @@ def run(args) -> int:
                         time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
                         method=args.method, cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle,
                         started=t0, separation_m=args.separation)
+    if keep_out:
+        result = dataclasses.replace(result, plan=dataclasses.replace(result.plan, keep_out=keep_out))
+        say(f"keep-out: {len(keep_out.zones)} zone(s) from {args.keep_out} planned around")
     out = Path(args.out)
     data = result.plan.to_json()
     with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
@@ -192,6 +203,15 @@ def run(args) -> int:
               f"{v.length_m:.1f} m{timing}")
     print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
     return 0 if result.report.ok else 1
+
+
+def _keep_out(path, frame):
+    """The ``--keep-out`` file in map metres (None without one)."""
+    if not path:
+        return None
+    from mission_io.keepout_file import read_keep_out
+
+    return read_keep_out(path, frame)
 
 
 def _vehicle_model(args):

@@ -1,0 +1,172 @@
+"""The autopilot's fence and rally points: keep-out zones as ``MAV_MISSION_TYPE_FENCE``, the
+rover's start as ``MAV_MISSION_TYPE_RALLY``, and the FENCE_* parameters that arm them.
+
+Encoding (as ArduPilot's ``MissionItemProtocol_Fence`` stores and reads them back): each polygon
+vertex is one item, ``MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION`` (5001) or ``..._EXCLUSION``
+(5002), frame ``MAV_FRAME_GLOBAL``, ``param1`` the polygon's vertex count, ``x``/``y`` the vertex;
+a circle is one item (5003 inclusion / 5004 exclusion), ``param1`` its radius in metres. A rally
+point is ``MAV_CMD_NAV_RALLY_POINT`` (5100) in ``MAV_FRAME_GLOBAL_RELATIVE_ALT_INT``, altitude in
+whole metres. ArduPilot reads fence items back with z 0 and frame ``MAV_FRAME_GLOBAL``, rally
+points with ``MAV_FRAME_GLOBAL_RELATIVE_ALT``: the comparison is modulo INT-ness.
+
+Parameters (Rover 4.x): FENCE_ENABLE 1, FENCE_TYPE 4 (polygon: ArduPilot's polygon fence holds
+the circle items too), FENCE_ACTION (Rover's failsafe action: 0 report only, 1 RTL, 2 hold);
+each read back. The fence is enabled last, after both uploads were read back.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from enum import Enum
+
+from mission_io.errors import MissionError
+from mission_io.exchanges import Download, Upload
+from mission_io.geodesy import GeoFrame
+from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
+from mission_io.link import MavLink
+from mtusp.zones import KeepOut, ZoneKind
+
+__all__ = ["MISSION_TYPE_FENCE", "MISSION_TYPE_RALLY", "FenceAction", "FenceResult", "fence_items",
+           "rally_items", "upload_items", "download_items", "compare_items", "fence_params", "apply_fence"]
+
+log = logging.getLogger(__name__)
+MISSION_TYPE_FENCE, MISSION_TYPE_RALLY = 1, 2
+CMD_POLY_INCLUSION, CMD_POLY_EXCLUSION = 5001, 5002
+CMD_CIRCLE_INCLUSION, CMD_CIRCLE_EXCLUSION = 5003, 5004
+CMD_RALLY_POINT = 5100
+FENCE_TYPE_POLYGON = 4
+_TYPE_NAME = {MISSION_TYPE_FENCE: "fence", MISSION_TYPE_RALLY: "rally"}
+
+
+class FenceAction(str, Enum):
+    """What the autopilot does on a breach (``--fence``); ``off`` leaves fence and rally alone."""
+
+    OFF = "off"
+    REPORT = "report"
+    RTL = "rtl"
+    HOLD = "hold"
+
+    @property
+    def rover_value(self) -> int:
+        """ArduPilot Rover's FENCE_ACTION (its FailsafeAction numbers)."""
+        return {"report": 0, "rtl": 1, "hold": 2}[self.value]
+
+
+@dataclass(frozen=True)
+class FenceResult:
+    vehicle: str
+    fence_items: int
+    rally_items: int
+    params: dict[str, float]
+    duration_ns: int
+
+    def summary(self) -> str:
+        action = {0: "report", 1: "RTL", 2: "hold"}.get(int(self.params.get("FENCE_ACTION", -1)), "?")
+        return (f"{self.vehicle}: fence of {self.fence_items} items and {self.rally_items} rally point(s) "
+                f"uploaded and verified, FENCE_ENABLE 1, FENCE_ACTION {action} ({self.duration_ns / 1e6:.0f} ms)")
+
+
+def fence_items(keep_out: KeepOut, frame: GeoFrame) -> tuple[RawItem, ...]:
+    """The fence items of ``keep_out`` (map metres, placed on the Earth by ``frame``)."""
+    items: list[RawItem] = []
+    for zone in keep_out.zones:
+        inclusion = zone.kind is ZoneKind.INCLUSION
+        if zone.is_circle:
+            lat, lon, _ = frame.to_wgs84(*zone.centre_m)
+            cmd = CMD_CIRCLE_INCLUSION if inclusion else CMD_CIRCLE_EXCLUSION
+            items.append(RawItem(len(items), MAV_FRAME_GLOBAL, cmd, 0, 1, zone.radius_m,
+                                 x=deg_to_e7(lat), y=deg_to_e7(lon), mission_type=MISSION_TYPE_FENCE))
+            continue
+        cmd = CMD_POLY_INCLUSION if inclusion else CMD_POLY_EXCLUSION
+        for x, y in zone.polygon_m:
+            lat, lon, _ = frame.to_wgs84(x, y)
+            items.append(RawItem(len(items), MAV_FRAME_GLOBAL, cmd, 0, 1, float(len(zone.polygon_m)),
+                                 x=deg_to_e7(lat), y=deg_to_e7(lon), mission_type=MISSION_TYPE_FENCE))
+    return tuple(items)
+
+
+def rally_items(points_m: list[tuple[float, float]], frame: GeoFrame) -> tuple[RawItem, ...]:
+    """One rally point per map-frame point, at 0 m relative altitude."""
+    out = []
+    for k, (x, y) in enumerate(points_m):
+        lat, lon, _ = frame.to_wgs84(x, y)
+        out.append(RawItem(k, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, CMD_RALLY_POINT, 0, 1,
+                           x=deg_to_e7(lat), y=deg_to_e7(lon), z=0.0, mission_type=MISSION_TYPE_RALLY))
+    return tuple(out)
+
+
+def compare_items(ours: tuple[RawItem, ...], theirs: list[RawItem]) -> str:
+    """'' when the vehicle holds our fence or rally items, else what differs first."""
+    if len(theirs) != len(ours):
+        return f"vehicle has {len(theirs)} items, we uploaded {len(ours)}"
+    for a, b in zip(ours, theirs):
+        diff = a.differences(b, ignore=("current", "autocontinue", "mission_type"))
+        if diff:
+            return f"item {a.seq}: " + ", ".join(diff)
+    return ""
+
+
+def download_items(link: MavLink, sysid: int, mission_type: int, *, vehicle: str, timeout_s: float = 1.0,
+                   retries: int = 5, heartbeat_timeout_s: float = 3.0) -> list[RawItem]:
+    """The fence (1) or rally (2) items system ``sysid`` holds."""
+    name = _TYPE_NAME[mission_type]
+    with link.target_lock(sysid):
+        compid = link.wait_heartbeat(sysid, heartbeat_timeout_s).compid
+        ex = Download(link, sysid, compid, None, mission_type)
+        if not ex.run(timeout_s, retries):
+            raise MissionError(vehicle, f"{name} download", f"timeout waiting for {ex.expect}",
+                               mission_state="unchanged")
+        if ex.error is not None:
+            raise MissionError(vehicle, f"{name} download", ex.error, mission_state="unchanged")
+    return ex.items
+
+
+def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_type: int, *, vehicle: str,
+                 timeout_s: float = 1.0, retries: int = 5, heartbeat_timeout_s: float = 3.0) -> None:
+    """Upload fence or rally items (an empty tuple clears them), read them back and compare."""
+    name = _TYPE_NAME[mission_type]
+    with link.target_lock(sysid):
+        compid = link.wait_heartbeat(sysid, heartbeat_timeout_s).compid
+        ex = Upload(link, sysid, compid, items, None, mission_type)
+        if not ex.run(timeout_s, retries) and not (ex.max_requested == ex.count - 1):
+            raise MissionError(vehicle, f"{name} upload", f"timeout waiting for {ex.expect}", mission_state="unknown")
+        if ex.error is not None:
+            raise MissionError(vehicle, f"{name} upload", ex.error, detail=ex.detail, mission_state="unknown")
+    got = download_items(link, sysid, mission_type, vehicle=vehicle, timeout_s=timeout_s, retries=retries,
+                         heartbeat_timeout_s=heartbeat_timeout_s)
+    problem = compare_items(items, got)
+    if problem:
+        raise MissionError(vehicle, f"{name} verify", "read-back differs", detail=problem, mission_state="unknown")
+
+
+def fence_params(action: FenceAction) -> dict[str, float]:
+    """The FENCE_* values for ``action`` (FENCE_ENABLE last)."""
+    return {"FENCE_TYPE": float(FENCE_TYPE_POLYGON), "FENCE_ACTION": float(action.rover_value), "FENCE_ENABLE": 1.0}
+
+
+def apply_fence(link: MavLink, sysid: int, keep_out: KeepOut, rally_m: list[tuple[float, float]],
+                frame: GeoFrame, action: FenceAction, *, vehicle: str, timeout_s: float = 1.0, retries: int = 5,
+                heartbeat_timeout_s: float = 3.0) -> FenceResult:
+    """Fence (from ``keep_out``) and rally points up, read back, then FENCE_* set and read back.
+
+    The fence is disabled (FENCE_ENABLE 0) while the new one goes up, so that a half-written
+    fence never acts; it is enabled once everything is verified.
+    """
+    from mission_io.params import VehicleParams
+
+    t0 = time.monotonic_ns()
+    params = VehicleParams(link, sysid, vehicle=vehicle, timeout_s=min(timeout_s, 0.5), retries=min(retries, 3),
+                           heartbeat_timeout_s=heartbeat_timeout_s)
+    fence = fence_items(keep_out, frame)
+    rally = rally_items(rally_m, frame)
+    kw = {"vehicle": vehicle, "timeout_s": timeout_s, "retries": retries, "heartbeat_timeout_s": heartbeat_timeout_s}
+    params.set("FENCE_ENABLE", 0.0)
+    upload_items(link, sysid, fence, MISSION_TYPE_FENCE, **kw)
+    upload_items(link, sysid, rally, MISSION_TYPE_RALLY, **kw)
+    wanted = fence_params(action)
+    set_to = {name: params.set(name, value).value for name, value in wanted.items()}
+    result = FenceResult(vehicle, len(fence), len(rally), set_to, time.monotonic_ns() - t0)
+    log.info("%s", result.summary())
+    return result
