@@ -127,7 +127,7 @@ def run(args) -> int:
     frame = None
     if args.origin is not None and not args.log and not args.keep_out:
         raise ValueError("--origin places the map for --log's GeoJSON layers and a lat/lon --keep-out file; without "
-                         "either it would do nothing (add --log plan.mcap, or drop --origin)")
+                         "--log or --keep-out it would do nothing (add --log plan.mcap, or drop --origin)")
     if args.bearing is not None and args.origin is None:
         raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
     if args.origin is not None:
