@@ -144,7 +144,9 @@ def test_mtusp_upload_puts_the_fence_up_and_a_rover_driven_at_it_is_stopped(rove
     assert rc == 0, err
     assert "ugv1: fence of 5 items and 1 rally point(s) uploaded and verified, FENCE_ENABLE 1" in out
     t0 = time.monotonic()
-    assert watch.wait(lambda: mode in watch.modes, 20.0), (watch.modes[-3:], watch.track[-1:])
+    # (the start passes through HOLD before AUTO: the breach's mode is the one after AUTO)
+    assert watch.wait(lambda: 10 in watch.modes and mode in watch.modes[watch.modes.index(10):], 20.0), \
+        (watch.modes[-3:], watch.track[-1:])
     reached_x = max(x for x, _ in watch.track)
     # HOLD stops it where it breached (checked at 10 Hz, 0.2 m at 2 m/s); RTL first brakes from 2 m/s at
     # 1 m/s/s (2 m) before it turns back, its peak seen between two position reports
