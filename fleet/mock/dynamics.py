@@ -291,7 +291,7 @@ class Driver:
         if self._fast and same:
             self._this = planned                  # the leg blended in at the corner goes on
         else:
-            self._this = Leg(origin, dest, p, kin.speed_m_s)
+            self._this = Leg(origin, dest, p, kin.cruise_m_s)
         self._next = None
         self._next_started = False
         self._fast = False
@@ -302,7 +302,7 @@ class Driver:
                                            - math.atan2(self._this.unit[1], self._this.unit[0])))
             self._pivot_at_next = self._pivot_possible(p) and abs(corner) > p.pivot_angle_deg
             if not self._pivot_at_next:
-                self._next = Leg(dest, nxt, p, kin.speed_m_s)
+                self._next = Leg(dest, nxt, p, kin.cruise_m_s)
                 self._fast = self._next.length_m > 1e-6
                 if not self._fast:
                     self._next = None
@@ -440,8 +440,8 @@ class Driver:
         if self._prev is not None and self._prev.finished:
             self._prev = None
         nxt = self._next
-        if nxt is not None and not self._next_started and nxt.speed_m_s != kin.speed_m_s:
-            self._next = Leg(nxt.origin, nxt.dest, p, kin.speed_m_s)     # a new speed: the next leg uses it
+        if nxt is not None and not self._next_started and nxt.speed_m_s != kin.cruise_m_s:
+            self._next = Leg(nxt.origin, nxt.dest, p, kin.cruise_m_s)     # a new speed: the next leg uses it
         self._maybe_start_next(p)
         tp, tv, ta = self._target()
         self._target_vel = tv
@@ -449,7 +449,7 @@ class Driver:
         vn = p.pos_p * (tp[0] - pos[0]) + tv[0]
         ve = p.pos_p * (tp[1] - pos[1]) + tv[1]
         vlen = math.hypot(vn, ve)
-        speed_max = max(kin.speed_m_s, 0.05)
+        speed_max = max(kin.cruise_m_s, 0.05)
         if vlen > speed_max:
             vn, ve, vlen = vn * speed_max / vlen, ve * speed_max / vlen, speed_max
         ch, sh = math.cos(heading), math.sin(heading)

@@ -44,11 +44,17 @@ class Kinematics:
     alt_m: float
     heading_deg: float = 0.0
     speed_m_s: float = 2.0          # set cruise speed
+    speed_factor: float = 1.0       # a fault: it drives at this fraction of it (RoverSpec.speed_factor)
     vn_m_s: float = 0.0
     ve_m_s: float = 0.0
     fwd_m_s: float = 0.0            # speed along the heading (negative: reversing)
     yaw_rate_deg_s: float = 0.0
     driver: Driver | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def cruise_m_s(self) -> float:
+        """The speed it drives at: the set cruise speed, slowed by a fault."""
+        return self.speed_m_s * self.speed_factor
 
     def stop(self) -> None:
         """Stop at once (disarm, HOLD, a fault)."""
@@ -70,7 +76,7 @@ class Kinematics:
         if dist <= stop_short_m:
             self.stop()
             return 0.0, True
-        speed = max(self.speed_m_s, 1e-6)
+        speed = max(self.cruise_m_s, 1e-6)
         self.heading_deg = math.degrees(math.atan2(east, north)) % 360.0
         travel = dist - stop_short_m
         used = min(dt_s, travel / speed)

@@ -69,7 +69,7 @@ class Rover:
         self.param_table = ParamTable.for_spec(spec)     # WP_SPEED, WP_RADIUS, SERVOn_FUNCTION ...
         self.kin = Kinematics(lat_e7=float(self.home[0]), lon_e7=float(self.home[1]), alt_m=spec.home_alt_m,
                               heading_deg=spec.heading_deg, speed_m_s=self.param_table.speed_m_s(),
-                              driver=Driver(self.param_table.drive))
+                              driver=Driver(self.param_table.drive), speed_factor=spec.speed_factor)
         self.wp_speed_m_s = self.param_table.speed_m_s()   # WP_SPEED (params.py keeps it); kin.speed_m_s: the mode's
         self.armed = False
         self._now_s = now

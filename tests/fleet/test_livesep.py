@@ -53,8 +53,10 @@ def least_gap_from_log(path, radius_m: float = RADIUS, hz: float = 10.0) -> tupl
 
 
 @contextmanager
-def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, **config):
-    """The given ``routes`` (the first of each its start) as the first plan of a survey of ``area``."""
+def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, faults=None, **config):
+    """The given ``routes`` (the first of each its start) as the first plan of a survey of ``area``;
+    ``faults``: mock-rover faults per vehicle (RoverSpec fields). Yields the survey, the events seen
+    and the mock rovers by vehicle id."""
     from fleet.mock import MockFleet, RoverSpec
     from mtusp.app.launch import Survey
 
@@ -62,7 +64,7 @@ def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, 
     for i, (v, wps) in enumerate(routes.items()):
         lat, lon, alt = FRAME.to_wgs84(*wps[0])
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, speed_m_s=SPEED,
-                               time_scale=SCALE))
+                               time_scale=SCALE, **(faults or {}).get(v, {})))
     with MockFleet.spawn(specs, transport="udp") as mocks:
         vehicles = [VehicleEntry(v, r.url, r.sysid, "ardupilot") for v, r in zip(routes, mocks.rovers)]
         cfg = CoordinatorConfig(sensor_range_m=sensor_range_m, plan_seconds=1.0, replan_seconds=0.3, seed=1,
@@ -76,7 +78,7 @@ def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, 
                                              stats=PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=1))
         try:
             survey.start_bridges()
-            yield survey, events
+            yield survey, events, dict(zip(routes, mocks.rovers))
         finally:
             survey.close()
 
@@ -85,17 +87,18 @@ def _of(events, kind, **match):
     return [e for e in events if isinstance(e, kind) and all(getattr(e, k) == v for k, v in match.items())]
 
 
-def plus_area() -> Area:
-    """Two aisles 3 m wide crossing in the middle of a 25 m square."""
+def plus_area(south_m: int = 0) -> Area:
+    """Two aisles 3 m wide crossing in the middle of a 25 m square (the north-south one from y =
+    ``south_m``)."""
     free = np.zeros((25, 25), dtype=bool)
     free[11:14, :] = True
-    free[:, 11:14] = True
+    free[:25 - south_m, 11:14] = True        # row 0 is the north edge
     return Area(free, resolution=1.0, name="plus")
 
 
 def test_two_routes_crossing_at_an_intersection_one_waits_for_the_other(tmp_path):
     routes = {"ugv1": [(0.5, 12.5), (24.5, 12.5)], "ugv2": [(12.5, 0.5), (12.5, 24.5)]}   # the same length
-    with drive(tmp_path, plus_area(), routes, sensor_range_m=3.0) as (survey, events):
+    with drive(tmp_path, plus_area(), routes, sensor_range_m=3.0) as (survey, events, _):
         result = survey.run()
         out = survey.write_outputs("crossing")
     assert result.outcome == "complete", result.message
@@ -125,7 +128,7 @@ def aisle_area() -> Area:
 def test_head_on_in_a_one_lane_aisle_is_broken_by_a_back_off(tmp_path):
     routes = {"ugv1": [(1.5, 1.5), (4.5, 2.5), (20.5, 2.5), (23.5, 4.5)],
               "ugv2": [(23.5, 0.5), (20.5, 2.5), (4.5, 2.5), (1.5, 4.5)]}
-    with drive(tmp_path, aisle_area(), routes, sensor_range_m=3.0) as (survey, events):
+    with drive(tmp_path, aisle_area(), routes, sensor_range_m=3.0) as (survey, events, _):
         result = survey.run()
         out = survey.write_outputs("aisle")
     assert result.outcome == "complete", result.message
@@ -141,3 +144,75 @@ def test_head_on_in_a_one_lane_aisle_is_broken_by_a_back_off(tmp_path):
     assert sep.deadlocks == 1 and sep.least_gap_m >= SEPARATION
     print(f"aisle: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s, "
           f"{sep.holds} holds")
+
+
+def test_a_late_rover_slowed_by_a_fault_meets_a_punctual_one_and_one_waits(tmp_path):
+    # As planned, ugv2 (4 m from the crossing) is past it long before ugv1 (12 m) comes; at 0.4 of
+    # its speed it is there when ugv1 is
+    routes = {"ugv1": [(0.5, 12.5), (24.5, 12.5)], "ugv2": [(12.5, 8.5), (12.5, 24.5)]}
+    with drive(tmp_path, plus_area(south_m=6), routes, sensor_range_m=3.0,
+               faults={"ugv2": {"speed_factor": 0.4}}) as (survey, events, _):
+        result = survey.run()
+        out = survey.write_outputs("late")
+    assert result.outcome == "complete", result.message
+    held = _of(events, VehicleHeld)
+    assert held and all(e.ok for e in held), held
+    assert {e.blocker for e in held} <= {"ugv1", "ugv2"} and len({e.vehicle for e in held}) == 1
+    assert not _of(events, VehicleStalled) and not _of(events, VehicleLost) and not _of(events, DeadlockBroken)
+    gap, pair = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION, (gap, pair)
+    sep = result.separation
+    print(f"late: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
+
+
+def test_survivors_replan_across_a_lost_rovers_area_and_keep_clear_of_where_it_stands(tmp_path):
+    import signal
+    import threading
+    import time
+
+    from fleet import keys
+    from fleet.records import VehicleStatus
+    from fleet.zconfig import open_session
+
+    area = Area(np.ones((6, 24), dtype=bool), resolution=1.0, name="hall")
+    routes = {"ugv1": [(0.5, 1.5), (10.5, 1.5)], "ugv2": [(0.5, 4.5), (10.5, 4.5)],
+              "ugv3": [(2.5, 3.0), (12.0, 3.0), (23.5, 3.0)]}      # ugv3 alone sees the far end
+    with drive(tmp_path, area, routes, sensor_range_m=3.0) as (survey, events, mocks):
+        killed, killed_ns = threading.Event(), []
+        spy = open_session(ZenohSettings(connect=survey.zenoh.listen))
+
+        def on_status(sample):
+            st = VehicleStatus.from_json(sample.payload.to_bytes())
+            if st.plan_version == 1 and st.waypoint_reached >= 1 and not killed.is_set():
+                killed.set()
+                killed_ns.append(time.time_ns())
+                survey.bridges["ugv3"].popen.send_signal(signal.SIGKILL)
+                mocks["ugv3"].kill()
+        sub = spy.declare_subscriber(keys.status("ugv3"), on_status)
+        try:
+            result = survey.run()
+        finally:
+            sub.undeclare()
+            spy.close()
+        out = survey.write_outputs("lost")
+    assert killed.is_set()
+    assert result.outcome == "complete", result.message
+    assert [l.vehicle for l in result.losses] == ["ugv3"] and len(result.replans) == 1
+    from mission_io.mcaplog import iter_records
+
+    request = [json.loads(r.data) for r in iter_records(out.mcap) if r.topic == "/plan/request"][-1]
+    assert len(request["blocked_m"]) == 1            # the lost rover, an obstacle of the replan
+    dead = np.asarray(request["blocked_m"][0][:2])
+    closest = {}
+    for rec in iter_records(out.mcap):
+        if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
+            st = json.loads(rec.data)
+            if st["vehicle"] != "ugv3" and st["x_m"] is not None and st["time_ns"] > killed_ns[0]:
+                gap = float(np.hypot(st["x_m"] - dead[0], st["y_m"] - dead[1])) - 2 * RADIUS
+                closest[st["vehicle"]] = min(closest.get(st["vehicle"], np.inf), gap)
+    assert min(closest.values()) >= SEPARATION, closest
+    gap, pair = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION, (gap, pair)
+    sep = result.separation
+    print(f"lost: survivors' least gap to the dead rover {min(closest.values()):.2f} m, least body gap {gap:.2f} m "
+          f"({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")

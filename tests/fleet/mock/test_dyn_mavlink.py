@@ -150,3 +150,23 @@ def test_stuck_rover_heartbeats_but_makes_no_progress(gcs):
         g.drain()
         b = g.recv("LOCAL_POSITION_NED", 2, sysid=1)
         assert a.x > 1.0 and b.x == a.x and g.recv("HEARTBEAT", 2, sysid=1) is not None
+
+
+def test_a_slow_rover_drives_its_mission_at_the_fraction_of_its_speed(gcs):
+    import pytest
+
+    from fleet.mock.errors import MockSpecError
+
+    with pytest.raises(MockSpecError, match="speed_factor"):
+        RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, speed_factor=0.0)
+    cruise = {}
+    for factor in (1.0, 0.5):
+        spec = RoverSpec(sysid=1, home_lat_deg=LAT, home_lon_deg=LON, time_scale=10.0, speed_m_s=2.0,
+                         speed_factor=factor)
+        with MockFleet.spawn([spec]) as fleet:
+            g = gcs(fleet.rovers[0].url)
+            _fast_streams(g)
+            _start(g, [(200.0, 0.0)])
+            assert g.recv("LOCAL_POSITION_NED", 5, cond=lambda m: m.x > 20.0, sysid=1) is not None   # cruising
+            cruise[factor] = max(math.hypot(p.vx, p.vy) for p in g.collect("LOCAL_POSITION_NED", 0.5, sysid=1))
+    assert cruise[1.0] == pytest.approx(2.0, abs=0.1) and cruise[0.5] == pytest.approx(1.0, abs=0.1), cruise
