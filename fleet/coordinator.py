@@ -299,7 +299,8 @@ class Coordinator:
 
     def _wait_s(self, now: int) -> float:
         due = self.detector.next_due_s(now)
-        return self.config.update_period_s if due is None else min(self.config.update_period_s, max(due, 0.005))
+        period = min(self.config.update_period_s, self.config.separation.period_s)
+        return period if due is None else min(period, max(due, 0.005))
 
     def _emit(self, event: FleetEvent) -> None:
         self.bus.publish(event)
@@ -346,7 +347,7 @@ class Coordinator:
         pending = self._start()
         self._start_ns = time.monotonic_ns()
         topups = 0
-        next_update = 0
+        next_update = next_separation = 0
         next_progress = self._start_ns + int(PROGRESS_EVERY_S * 1e9)
         while True:
             pending += self._drain_signals(timeout=self._wait_s(time.monotonic_ns()) if not pending else 0.0)
@@ -358,8 +359,10 @@ class Coordinator:
                 self._fold_seen()
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
-                self.separation.check(now, self._snapshots())
                 next_update = now + int(cfg.update_period_s * 1e9)
+            if now >= next_separation:
+                self.separation.check(now, self._snapshots())
+                next_separation = now + int(cfg.separation.period_s * 1e9)
             if now >= next_progress:
                 next_progress = now + int(PROGRESS_EVERY_S * 1e9)
                 t = self.tracker
@@ -608,7 +611,8 @@ class Coordinator:
                     waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
                     sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha)
-        self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason)
+        self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
+                                     {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
         if self.recorder is not None:
             self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)

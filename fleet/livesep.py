@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
-from fleet.separation import (Body, Decision, SeparationConfig, back_off_route, decide, polyline_gap_m, priority_key,
+from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_route, decide, polyline_gap_m,
+                              leg_speeds_m_s, priority_key,
                               route_length_m, trajectory, times, wait_cycles, whole_route_clear)
 
 log = logging.getLogger(__name__)
@@ -84,6 +85,7 @@ class _Stop:
 class _State:
     held: dict[str, _Held] = field(default_factory=dict)
     priority: dict[str, tuple] = field(default_factory=dict)
+    legs: dict[str, tuple] = field(default_factory=dict)   # vehicle -> its route's leg speeds (timed plans)
     demoted: set[str] = field(default_factory=set)
     stop_at: dict[str, "_Stop"] = field(default_factory=dict)
     stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
@@ -111,14 +113,18 @@ class SeparationKeeper:
         self.deadlocks = 0
 
     # -- what the coordinator tells -------------------------------------------------------------
-    def plan_adopted(self, routes: dict[str, tuple], reason: str) -> None:
-        """A plan was adopted: ``routes`` the new waypoints per vehicle it gives a route to."""
+    def plan_adopted(self, routes: dict[str, tuple], reason: str, timed: dict[str, tuple] | None = None) -> None:
+        """A plan was adopted: ``routes`` the new waypoints per vehicle it gives a route to; ``timed``: per
+        vehicle of a timed plan, its ``(times_s, holds_s)`` (the prediction then drives each leg at
+        its planned speed)."""
         s = self._s
         if reason != "deadlock":
             s.demoted.clear()
             s.stop_at.clear()
         for v, wps in routes.items():
             s.priority[v] = priority_key(v, route_length_m(wps), v in s.demoted)
+            t = (timed or {}).get(v)
+            s.legs[v] = None if t is None or t[0] is None else leg_speeds_m_s(wps, t[0], t[1], self.speed_m_s)
 
     def is_held(self, vehicle: str) -> bool:
         return vehicle in self._s.held
@@ -135,7 +141,7 @@ class SeparationKeeper:
         if not self.config.enabled:
             return
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
-        self._watch_gaps(bodies, {sn.vehicle for sn in snapshots if sn.lost})
+        self._watch_gaps(snapshots)
         self._sync_with_bridges(snapshots, now_ns)
         for b in bodies:
             if b.stop_at is not None and self._passed(b, bodies):
@@ -152,16 +158,26 @@ class SeparationKeeper:
             return None
         if sn.lost:
             return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m + self.config.lost_margin_m)
-        route, stop = None, None
+        route, stop, legs, (x, y) = None, None, None, (float(st.x_m), float(st.y_m))
         if a is not None and st.plan_version == a.plan_version and not st.mission_finished and st.armed:
             k = max(st.waypoint_reached + 1, 0)
-            route = ((float(st.x_m), float(st.y_m)),) + tuple(a.waypoints_xy[k:])
+            route = ((x, y),) + tuple(a.waypoints_xy[k:])
+            # where it is now: its status moved on by its age at the speed it reported
+            age_s = min(max(time.time_ns() - st.time_ns, 0) / 1e9, self.config.max_age_s) * self.time_scale
+            moved = advanced(route, min(st.ground_speed_m_s or 0.0, self.speed_m_s) * age_s)
+            x, y = moved[0]
+            dropped = len(route) - len(moved)
+            planned = self._s.legs.get(sn.vehicle)
+            if planned is not None and len(planned) == len(a.waypoints_xy) - 1:  # the leg it drives, then on
+                legs = ((self.speed_m_s,) if k == 0 else ()) + tuple(planned[max(k - 1, 0):])
+                legs = legs[dropped:]
             mark = self._s.stop_at.get(sn.vehicle)
             if mark is not None and mark.version == a.plan_version:
-                stop = max(mark.index - k + 1, 0)
-        return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
+                stop = max(mark.index - k + 1 - dropped, 0)
+            route = moved
+        return Body(vehicle=sn.vehicle, x_m=x, y_m=y, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
-                    held=sn.vehicle in self._s.held, stop_at=stop)
+                    held=sn.vehicle in self._s.held, stop_at=stop, leg_speeds_m_s=legs)
 
     def _passed(self, b: Body, bodies: list[Body]) -> bool:
         """Whether the rover ``b`` backed off for has passed: its corridor keeps clear of ``b``'s way
@@ -178,14 +194,17 @@ class SeparationKeeper:
     def _t_s(self, now_ns: int) -> float:
         return round((now_ns - self.t0_ns) / 1e9, 3)
 
-    def _watch_gaps(self, bodies: list[Body], lost: set[str]) -> None:
-        for i, a in enumerate(bodies):
-            for b in bodies[i + 1:]:
-                if a.vehicle in lost and b.vehicle in lost:
+    def _watch_gaps(self, snapshots: list[Snapshot]) -> None:
+        """The least gap between two bodies as reported (a lost rover where it was last heard)."""
+        seen = [(sn.vehicle, sn.status.x_m, sn.status.y_m, sn.lost) for sn in snapshots
+                if sn.status is not None and sn.status.has_position]
+        for i, (a, ax, ay, a_lost) in enumerate(seen):
+            for b, bx, by, b_lost in seen[i + 1:]:
+                if a_lost and b_lost:
                     continue
-                gap = math.hypot(a.x_m - b.x_m, a.y_m - b.y_m) - 2 * self.radius_m
+                gap = math.hypot(ax - bx, ay - by) - 2 * self.radius_m
                 if self.least_gap_m is None or gap < self.least_gap_m:
-                    self.least_gap_m, self.least_pair = gap, tuple(sorted((a.vehicle, b.vehicle)))
+                    self.least_gap_m, self.least_pair = gap, tuple(sorted((a, b)))
 
     def _sync_with_bridges(self, snapshots: list[Snapshot], now_ns: int) -> None:
         """A held rover its bridge no longer calls held (a new mission started it) is held no more."""

@@ -43,6 +43,10 @@ class SeparationConfig:
     """Tuning of live separation; lengths in metres, times in simulated seconds."""
 
     enabled: bool = True
+    period_s: float = 0.05
+    """Wall seconds between two checks (the coordinator's loop)."""
+    max_age_s: float = 0.5
+    """A status is moved on along its route by its age (at most this, wall seconds) at its speed."""
     separation_m: float = 0.3
     horizon_s: float = 5.0
     step_s: float = 0.25
@@ -59,10 +63,10 @@ class SeparationConfig:
     """How far ahead (at its speed) the corridor of the rover that passes reaches, for a back-off."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon_s", "step_s", "deadlock_after_s"):
+        for name in ("horizon_s", "step_s", "deadlock_after_s", "period_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be > 0")
-        for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m",
+        for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m", "max_age_s",
                      "stop_lead_s", "corridor_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be >= 0")
@@ -82,6 +86,9 @@ class Body:
     priority: tuple = ()
     held: bool = False
     stop_at: int | None = None
+    leg_speeds_m_s: tuple[float, ...] | None = None
+    """Per leg of ``route`` (route[j] to route[j + 1]): its speed from the plan's ``times_s``; None:
+    ``speed_m_s`` on every leg."""
 
     @property
     def moves(self) -> bool:
@@ -122,6 +129,31 @@ def along(points, distances_m: np.ndarray) -> np.ndarray:
     return np.column_stack([np.interp(d, arc, p[:, 0]), np.interp(d, arc, p[:, 1])])
 
 
+def advanced(route, distance_m: float) -> tuple[tuple[float, float], ...]:
+    """``route`` from the point ``distance_m`` along it on (a status moved on by its age)."""
+    p = np.asarray(route, dtype=float).reshape(-1, 2)
+    if distance_m <= 0 or len(p) < 2:
+        return tuple(map(tuple, p))
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    k = int(np.searchsorted(arc, distance_m, side="right"))
+    if k >= len(p):
+        return (tuple(p[-1]),)
+    here = along(p, np.array([distance_m]))[0]
+    return ((float(here[0]), float(here[1])),) + tuple(map(tuple, p[k:]))
+
+
+def leg_speeds_m_s(waypoints, times_s, holds_s, speed_m_s: float) -> tuple[float, ...]:
+    """The speed of each leg (waypoint i to i + 1) of a timed route: its length over the time from
+    leaving waypoint i (after its hold) to arriving at i + 1, between a fifth of ``speed_m_s`` and it."""
+    p = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+    t = np.asarray(times_s, dtype=float)
+    h = np.zeros(len(t)) if holds_s is None else np.asarray(holds_s, dtype=float)
+    legs = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    dt = np.diff(t) - h[:-1]
+    v = np.where(dt > 1e-6, legs / np.where(dt > 1e-6, dt, 1.0), speed_m_s)
+    return tuple(float(x) for x in np.clip(v, 0.2 * speed_m_s, speed_m_s))
+
+
 def times(config: SeparationConfig) -> np.ndarray:
     return np.arange(0.0, config.horizon_s + 1e-9, config.step_s)
 
@@ -132,7 +164,13 @@ def trajectory(body: Body, t_s: np.ndarray, *, truncate: bool = True) -> np.ndar
     if not body.moves:
         return np.tile([body.x_m, body.y_m], (len(t_s), 1))
     route = body.route[:body.stop_at + 1] if truncate and body.stop_at is not None else body.route
-    return along(route, body.speed_m_s * t_s)
+    if body.leg_speeds_m_s is None:
+        return along(route, body.speed_m_s * t_s)
+    p = np.asarray(route, dtype=float).reshape(-1, 2)
+    legs = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    speeds = np.maximum(np.asarray(body.leg_speeds_m_s[:len(legs)], dtype=float), 1e-3)
+    at = np.concatenate([[0.0], np.cumsum(legs / speeds)])    # when it reaches each point of the route
+    return np.column_stack([np.interp(t_s, at, p[:, 0]), np.interp(t_s, at, p[:, 1])])
 
 
 def standing(body: Body, t_s: np.ndarray) -> np.ndarray:

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from fleet.separation import (Body, SeparationConfig, back_off_route, decide, priority_key, wait_cycles,
-                              whole_route_clear)
+from fleet.separation import (Body, SeparationConfig, advanced, back_off_route, decide, leg_speeds_m_s, priority_key,
+                              times, trajectory, wait_cycles, whole_route_clear)
 
 CFG = SeparationConfig()
 
@@ -82,3 +82,17 @@ def test_config_is_checked():
     with pytest.raises(ValueError, match="horizon_s"):
         SeparationConfig(horizon_s=0)
     assert np.isfinite(CFG.separation_m)
+
+
+def test_a_timed_route_is_predicted_at_its_planned_leg_speeds_and_a_status_moved_on_by_its_age():
+    wps = [(0.0, 0.0), (4.0, 0.0), (8.0, 0.0)]
+    # 4 m in 8 s, a 2 s hold, then 4 m in 4 s: 0.5 and 1 m/s
+    legs = leg_speeds_m_s(wps, (0.0, 8.0, 14.0), (0.0, 2.0, 0.0), speed_m_s=1.0)
+    assert legs == (0.5, 1.0)
+    b = Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=1.0, route=tuple(wps), leg_speeds_m_s=legs)
+    t = times(CFG)
+    p = trajectory(b, t)
+    assert p[list(t).index(4.0)][0] == 2.0       # half-way along the slow leg after 4 s
+    untimed = trajectory(Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=1.0, route=tuple(wps)), t)
+    assert untimed[list(t).index(4.0)][0] == 4.0
+    assert advanced(wps, 5.0) == ((5.0, 0.0), (8.0, 0.0)) and advanced(wps, 99.0) == ((8.0, 0.0),)
