@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from fleet.coordinator import CoordinatorConfig
-from fleet.events import DeadlockBroken, VehicleHeld, VehicleLost, VehicleReleased, VehicleStalled
+from fleet.events import DeadlockBroken, VehicleCollided, VehicleHeld, VehicleLost, VehicleReleased, VehicleStalled
 from fleet.scenario import VehicleEntry
 from fleet.zconfig import ZenohSettings, loopback_endpoint
 from mission_io.geodesy import GeoFrame
@@ -25,31 +25,14 @@ SPEED, SCALE, RADIUS, SEPARATION = 1.0, 3.0, 0.3, 0.3
 MODEL = VehicleModel(robot_radius_m=RADIUS, speed_m_s=SPEED)
 
 
-def least_gap_from_log(path, radius_m: float = RADIUS, hz: float = 10.0) -> tuple[float, tuple[str, str]]:
-    """The least gap between two rover bodies per the log's status positions (linear in time)."""
-    from mission_io.mcaplog import iter_records
+def least_gap_from_log(path) -> tuple[float, tuple[str, str], object]:
+    """The least gap between two rover bodies per the log's fixes alone (a dead rover standing where
+    it stopped), and the whole report (mission_io.mcaplog.separation)."""
+    from mission_io.mcaplog import measure_separation
 
-    tracks: dict[str, list] = {}
-    for rec in iter_records(path):
-        if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
-            st = json.loads(rec.data)
-            if st["x_m"] is not None:
-                tracks.setdefault(st["vehicle"], []).append((st["time_ns"] / 1e9, st["x_m"], st["y_m"]))
-    arrays = {v: np.asarray(sorted(t)) for v, t in tracks.items()}
-    ids = sorted(arrays)
-    best = (np.inf, ("", ""))
-    for i, a in enumerate(ids):
-        for b in ids[i + 1:]:
-            A, B = arrays[a], arrays[b]
-            lo, hi = max(A[0, 0], B[0, 0]), min(A[-1, 0], B[-1, 0])
-            if hi <= lo:
-                continue
-            t = np.arange(lo, hi, 1.0 / hz)
-            d = np.hypot(np.interp(t, A[:, 0], A[:, 1]) - np.interp(t, B[:, 0], B[:, 1]),
-                         np.interp(t, A[:, 0], A[:, 2]) - np.interp(t, B[:, 0], B[:, 2])) - 2 * radius_m
-            if d.min() < best[0]:
-                best = (float(d.min()), (a, b))
-    return best
+    report = measure_separation(path, robot_radius_m=RADIUS, separation_m=SEPARATION)
+    least = report.least
+    return least.least_gap_m, (least.a, least.b), report
 
 
 @contextmanager
@@ -65,7 +48,7 @@ def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, 
         lat, lon, alt = FRAME.to_wgs84(*wps[0])
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, speed_m_s=SPEED,
                                time_scale=SCALE, **(faults or {}).get(v, {})))
-    with MockFleet.spawn(specs, transport="udp") as mocks:
+    with MockFleet.spawn(specs, transport="udp", contact=True) as mocks:   # bodies that touch collide
         vehicles = [VehicleEntry(v, r.url, r.sysid, "ardupilot") for v, r in zip(routes, mocks.rovers)]
         cfg = CoordinatorConfig(sensor_range_m=sensor_range_m, plan_seconds=1.0, replan_seconds=0.3, seed=1,
                                 run_timeout_s=50.0, vehicle_model=MODEL, time_scale=SCALE, **config)
@@ -109,8 +92,9 @@ def test_two_routes_crossing_at_an_intersection_one_waits_for_the_other(tmp_path
     assert all(e.ok and e.method == "mode" for e in held)
     assert _of(events, VehicleReleased, vehicle=waiter)
     assert not _of(events, VehicleStalled) and not _of(events, VehicleLost) and not _of(events, DeadlockBroken)
-    gap, pair = least_gap_from_log(out.mcap)
-    assert gap >= SEPARATION, (gap, pair)
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
     sep = result.separation
     assert sep.holds >= 1 and sep.held_s > 0 and sep.least_gap_m >= SEPARATION
     print(f"crossing: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
@@ -138,8 +122,9 @@ def test_head_on_in_a_one_lane_aisle_is_broken_by_a_back_off(tmp_path):
     t_cycle = min(e.t_s for e in _of(events, VehicleHeld))
     assert broken[0].t_s - t_cycle < 10.0                       # detected and broken within seconds
     assert not _of(events, VehicleStalled) and not _of(events, VehicleLost)
-    gap, pair = least_gap_from_log(out.mcap)
-    assert gap >= SEPARATION, (gap, pair)
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
     sep = result.separation
     assert sep.deadlocks == 1 and sep.least_gap_m >= SEPARATION
     print(f"aisle: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s, "
@@ -159,8 +144,9 @@ def test_a_late_rover_slowed_by_a_fault_meets_a_punctual_one_and_one_waits(tmp_p
     assert held and all(e.ok for e in held), held
     assert {e.blocker for e in held} <= {"ugv1", "ugv2"} and len({e.vehicle for e in held}) == 1
     assert not _of(events, VehicleStalled) and not _of(events, VehicleLost) and not _of(events, DeadlockBroken)
-    gap, pair = least_gap_from_log(out.mcap)
-    assert gap >= SEPARATION, (gap, pair)
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
     sep = result.separation
     print(f"late: least body gap {gap:.2f} m from the log ({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
 
@@ -204,15 +190,16 @@ def test_survivors_replan_across_a_lost_rovers_area_and_keep_clear_of_where_it_s
     assert len(request["blocked_m"]) == 1            # the lost rover, an obstacle of the replan
     dead = np.asarray(request["blocked_m"][0][:2])
     closest = {}
-    for rec in iter_records(out.mcap):
+    for rec in iter_records(out.mcap):       # the survivors' reported positions after the kill
         if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
             st = json.loads(rec.data)
             if st["vehicle"] != "ugv3" and st["x_m"] is not None and st["time_ns"] > killed_ns[0]:
                 gap = float(np.hypot(st["x_m"] - dead[0], st["y_m"] - dead[1])) - 2 * RADIUS
                 closest[st["vehicle"]] = min(closest.get(st["vehicle"], np.inf), gap)
     assert min(closest.values()) >= SEPARATION, closest
-    gap, pair = least_gap_from_log(out.mcap)
-    assert gap >= SEPARATION, (gap, pair)
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
     sep = result.separation
     print(f"lost: survivors' least gap to the dead rover {min(closest.values()):.2f} m, least body gap {gap:.2f} m "
           f"({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
