@@ -52,10 +52,10 @@ class SeparationSummary:
     deadlocks: int = 0
 
     def line(self) -> str:
-        gap = ("least body gap -" if self.least_gap_m is None else
-               f"least body gap {self.least_gap_m:.2f} m ({'-'.join(self.least_pair)})")
-        return (f"separation: {gap}, held {self.held_s:.1f} s in total ({self.holds} holds), "
-                f"{self.deadlocks} deadlock{'s' if self.deadlocks != 1 else ''} broken")
+        gap = ("-" if self.least_gap_m is None else
+               f"{self.least_gap_m:.2f} m ({'-'.join(self.least_pair)})")
+        return (f"live separation: held {self.held_s:.1f} s in total ({self.holds} holds), {self.deadlocks} "
+                f"deadlock{'s' if self.deadlocks != 1 else ''} broken; least body gap seen live {gap}")
 
     def to_json(self) -> dict:
         return {"least_gap_m": self.least_gap_m, "least_pair": list(self.least_pair), "held_s": self.held_s,

@@ -164,3 +164,45 @@ def test_mission_io_reads_back_what_mavsdk_uploaded(vehicle, run_async):
     for ours, got in zip(items[1:], back.items[1:]):           # seq 0 is the vehicle's home
         assert (got.seq, got.frame, got.command, got.x, got.y) == (ours.seq, 3, 16, ours.x, ours.y)
         assert got.param1 == ours.param1                      # the hold time, whole seconds
+
+
+def test_pause_holds_a_driving_rover_and_resume_drives_on_to_the_same_item(vehicle):
+    from mission_io.pause import HoldMethod, pause_vehicle, resume_vehicle
+    from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
+
+    with MavLink(vehicle.url) as link:
+        link.wait_heartbeat(vehicle.sysid, 5.0)
+        request_rates(link, vehicle.sysid, {MSG_GLOBAL_POSITION_INT: 4.0})
+        seen: list = []
+        handle = link.subscribe(vehicle.sysid, lambda m: seen.append((time.monotonic(), m))
+                                if m.get_type() in ("GLOBAL_POSITION_INT", "MISSION_CURRENT") else None)
+
+        def last(kind, after, cond=lambda m: True, timeout=20.0):
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline:
+                got = [m for t, m in list(seen) if t > after and m.get_type() == kind and cond(m)]
+                if got:
+                    return got[-1]
+                time.sleep(0.05)
+            raise AssertionError(f"no {kind} after the step")
+
+        moving = lambda m: math.hypot(m.vx, m.vy) > 100                          # noqa: E731
+        try:
+            upload_mission(link, vehicle.sysid, _square(*_here(link, vehicle.sysid), 40.0), **STEP)
+            start_mission(link, vehicle.sysid, timeout_s=1.0, retries=3)
+            last("GLOBAL_POSITION_INT", time.monotonic(), moving)
+            item = last("MISSION_CURRENT", time.monotonic()).seq
+            method = pause_vehicle(link, vehicle.sysid, **STEP)
+            assert method == HoldMethod.MODE                 # Rover 4.7 refuses DO_PAUSE_CONTINUE
+            t = time.monotonic()
+            last("GLOBAL_POSITION_INT", t, lambda m: math.hypot(m.vx, m.vy) < 5)
+            deadline = time.monotonic() + 5.0                 # HEARTBEAT at 1 Hz: the next one says HOLD
+            while link.heartbeat(vehicle.sysid).custom_mode != 4 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert link.heartbeat(vehicle.sysid).custom_mode == 4 and link.heartbeat(vehicle.sysid).armed
+            resume_vehicle(link, vehicle.sysid, method, **STEP)
+            t = time.monotonic()
+            last("GLOBAL_POSITION_INT", t, moving)
+            assert last("MISSION_CURRENT", t).seq == item    # not started again from item 1
+        finally:
+            link.unsubscribe(handle)
