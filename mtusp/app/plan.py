@@ -189,8 +189,14 @@ def run(args) -> int:
 
             title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
                      f"{result.plan.makespan_m:.1f} m, {result.report.coverage * 100:.1f}% seen")
+            faults = None
+            if not result.report.ok:   # where it fails its check, in red with the reason in the key
+                from mtusp.faults import plan_faults
+
+                faults = plan_faults(result.area, result.plan, result.report)
+                title += " - PLAN INVALID"
             save_plan_png(files.add(Path(args.plot), "--plot"), area, result.plan, result.cover, title,
-                          fmt=plot_format)
+                          fmt=plot_format, faults=faults)
         if args.log:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
         files.commit()

@@ -99,9 +99,44 @@ def draw_routes(ax, plan: Plan, colour_of, style: str = "-", lw: float = 1.4, la
         ax.plot(w[-1, 0], w[-1, 1], "D", color=col, ms=7, mec="k")
 
 
+FAULT = "#ff0000"   # pure red: no vehicle's colour
+
+
+def draw_faults(ax, faults) -> list:
+    """Where the plan fails its check (:class:`mtusp.faults.PlanFaults`), in red; the key's entries."""
+    from matplotlib.colors import to_rgba
+    from matplotlib.lines import Line2D
+
+    keys = []
+    if faults.unseen is not None and faults.unseen.any():
+        img = np.zeros(faults.unseen.shape + (4,))
+        img[faults.unseen] = to_rgba(FAULT, 0.55)
+        ax.imshow(img, extent=faults.unseen_extent, interpolation="nearest", origin="upper", zorder=3)
+        keys.append(Line2D([], [], marker="s", ls="", color=FAULT, alpha=0.55, ms=7,
+                           label=f"unseen: {int(faults.unseen.sum())} cells no waypoint sees"))
+    for (a, b) in faults.undrivable:
+        ax.plot([a[0], b[0]], [a[1], b[1]], "-", color=FAULT, lw=3.5, zorder=5)
+    if faults.undrivable:
+        keys.append(Line2D([], [], ls="-", color=FAULT, lw=3.5,
+                           label=f"not drivable by this car: {len(faults.undrivable)} legs"))
+    for (a, b) in faults.blocked:
+        ax.plot([a[0], b[0]], [a[1], b[1]], ":", color=FAULT, lw=2.5, zorder=5)
+    if faults.blocked:
+        keys.append(Line2D([], [], ls=":", color=FAULT, lw=2.5,
+                           label=f"through an obstacle: {len(faults.blocked)} legs"))
+    if faults.sharp_turns:
+        pts = np.asarray(faults.sharp_turns, dtype=float)
+        ax.plot(pts[:, 0], pts[:, 1], "x", color=FAULT, ms=9, mew=2.5, zorder=6)
+        keys.append(Line2D([], [], marker="x", ls="", color=FAULT, ms=9, mew=2.5,
+                           label=f"turn too sharp: {len(pts)} (tightest radius {faults.tightest_radius_m:.2f} m)"))
+    return keys
+
+
 def draw(ax, area: Area, plan: Plan | None = None, cover: Cover | None = None, title: str | None = None,
-         tracks: dict[str, np.ndarray] | None = None, lost: set[str] | frozenset = frozenset()) -> None:
-    """Draw one plan on a matplotlib Axes, with its key outside the map (right)."""
+         tracks: dict[str, np.ndarray] | None = None, lost: set[str] | frozenset = frozenset(),
+         faults=None) -> None:
+    """Draw one plan on a matplotlib Axes, with its key outside the map (right); ``faults``
+    (:class:`mtusp.faults.PlanFaults`) in red, each with its reason in the key."""
     ids = [v.id for v in plan.vehicles] if plan is not None else []
     colour = {vid: COLOURS[k % len(COLOURS)] for k, vid in enumerate(ids)}
     draw_map(ax, area, view_shading(area, plan) if plan is not None else None)
@@ -112,18 +147,20 @@ def draw(ax, area: Area, plan: Plan | None = None, cover: Cover | None = None, t
             tr = np.asarray(tr, dtype=float).reshape(-1, 2)
             if len(tr):
                 ax.plot(tr[:, 0], tr[:, 1], "-", color="k", lw=0.8, alpha=0.6)
+    fault_keys = draw_faults(ax, faults) if faults is not None else []
     if title:
         ax.set_title(title, fontsize=10)
     if plan is not None:
         handles, _ = ax.get_legend_handles_labels()
-        handles = handles[:12] + key_handles()
+        handles = handles[:12] + key_handles() + fault_keys
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False,
                   title="tinted: cells each vehicle sees", title_fontsize=7)
 
 
 def save_plan_png(path: str | Path, area: Area, plan: Plan | None = None, cover: Cover | None = None,
-                  title: str | None = None, tracks: dict[str, np.ndarray] | None = None, fmt: str = "png") -> Path:
-    """Write one figure of the plan to a picture file (``fmt``: png, pdf or svg)."""
+                  title: str | None = None, tracks: dict[str, np.ndarray] | None = None, fmt: str = "png",
+                  faults=None) -> Path:
+    """Write one figure of the plan to a picture file (``fmt``: png, pdf or svg); ``faults`` in red."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -132,7 +169,7 @@ def save_plan_png(path: str | Path, area: Area, plan: Plan | None = None, cover:
     x0, x1, y0, y1 = known_extent(area)
     aspect = (y1 - y0) / max(x1 - x0, 1e-9)
     fig, ax = plt.subplots(figsize=(9.5, max(3.5, 7 * aspect)), dpi=110)
-    draw(ax, area, plan, cover, title, tracks)
+    draw(ax, area, plan, cover, title, tracks, faults=faults)
     path = Path(path)
     fig.savefig(path, format=fmt, bbox_inches="tight")
     plt.close(fig)
