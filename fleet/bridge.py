@@ -7,7 +7,7 @@ publishes a :class:`~fleet.records.VehicleStatus` on
 raw MAVLink frames on ``mtusp/fleet/<v>/mavlink`` (for the log), and serves
 mission assignments on ``mtusp/fleet/<v>/mission``: upload through
 ``mission_io`` (verified), optionally start, then reply with an
-:class:`~fleet.records.AssignmentReply`. A long mission for a skid-steered
+:class:`~fleet.records.AssignmentReply`. A long mission for a skid-steered or car-like
 ArduPilot rover goes up as a first window, the rover starts on it, and the
 whole mission follows while it drives (:mod:`fleet.window`).
 """
@@ -73,7 +73,7 @@ class BridgeConfig:
     keep_params: bool = False
     """With a vehicle model: change no parameter, log a warning for each one that differs."""
     first_window: bool = True
-    """A long mission of a skid ArduPilot rover goes up as a first window and the rest while it
+    """A long mission of an ArduPilot rover (skid or car) goes up as a first window and the rest while it
     drives (:mod:`fleet.window`); False: every mission goes up whole before the start."""
 
     def __post_init__(self) -> None:
@@ -366,6 +366,7 @@ class VehicleBridge:
 
         cfg = self.config
         t0 = time.monotonic_ns()
+        self._until_under_way(version, started)
         for attempt in (1, 2, 3):
             if not self._jobs.empty() or self._stop.is_set():
                 log.info("%s: plan v%d: the rest of the mission is not uploaded: a newer assignment waits",
@@ -394,6 +395,20 @@ class VehicleBridge:
         if stopped and started:
             start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
                           flavour=cfg.flavour, first_item=first)
+
+    def _until_under_way(self, version: int, started: bool) -> None:
+        """A car's rest waits until it has reached its waypoint :data:`fleet.window.CAR_UNDER_WAY`
+        (:func:`fleet.window.rest_after`; at most a minute): items received while it is still slow,
+        turning onto its first legs, restart its command and loop it off its track."""
+        from fleet.window import rest_after
+
+        wait = rest_after(getattr(self.config.vehicle_model, "steering", None)) if started else -1
+        deadline = time.monotonic() + 60.0
+        while wait > 0 and time.monotonic() < deadline and self._jobs.empty() and not self._stop.is_set():
+            with self._state.lock:
+                if self._state.plan_version != version or self._state.waypoint_reached >= wait:
+                    return
+            self._stop.wait(0.02)
 
     def _command(self, query) -> None:
         """A :class:`fleet.commands.SkipCommand` (make the mission item of its waypoint current) or a
@@ -517,8 +532,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--keep-params", action="store_true",
                         help="with --vehicle-model: change no parameter, warn where they differ")
     parser.add_argument("--whole-missions", action="store_true",
-                        help="upload every mission whole before the start (default: a long mission of a skid "
-                             "ArduPilot rover starts on its first items and the rest follows while it drives)")
+                        help="upload every mission whole before the start (default: a long mission of an "
+                             "ArduPilot rover, skid or car, starts on its first items and the rest follows while it drives)")
     add_zenoh_arguments(parser)
 
 

@@ -74,3 +74,56 @@ def plan_faults(area: Area, plan: Plan, report=None) -> PlanFaults:
         unseen = reach & ~seen_mask(area, points, seen_range)
     return PlanFaults(undrivable, tuple(sharp), tightest, tuple(blocked), unseen,
                       None if unseen is None else tuple(area.extent))
+
+
+@dataclass(frozen=True)
+class CarBlindSpot:
+    """Cells a car cannot see on this plan: only the waypoint at the end of an undrivable leg sees them."""
+
+    vehicle: str
+    leg: tuple[int, int]
+    waypoint_xy: tuple[float, float]
+    cells: int
+    box: tuple[float, float, float, float]       # xmin, xmax, ymin, ymax of those cells (metres)
+
+    def describe(self, vehicle_model) -> str:
+        x0, x1, y0, y1 = self.box
+        how = ("forwards (it may not reverse: --no-reverse)" if not vehicle_model.can_reverse
+               else "forwards or backwards")
+        return (f"{self.cells} cells in x {x0:.1f}..{x1:.1f} m, y {y0:.1f}..{y1:.1f} m cannot be seen by this car: "
+                f"only ({self.waypoint_xy[0]:.2f}, {self.waypoint_xy[1]:.2f}) sees them, and a car with turning "
+                f"radius {vehicle_model.turn_radius_m:g} m cannot drive {how} from {self.vehicle}'s waypoint "
+                f"{self.leg[0]} to it and on (no free path of that curvature: a dead end or a turn narrower "
+                f"than {2 * vehicle_model.turn_radius_m:g} m)")
+
+
+def car_blind_spots(area: Area, plan: Plan, report) -> tuple[CarBlindSpot, ...]:
+    """For each undrivable leg of a car plan, the target cells only its end waypoint sees (none: other
+    waypoints see them too, and the leg alone is the fault)."""
+    from mtusp.grid import reachable_from_points
+    from mtusp.visibility import seen_mask
+
+    driven = getattr(report, "driven", None)
+    legs = tuple(getattr(driven, "undrivable", ()))
+    if not legs or plan.vehicle.steering != "car":
+        return ()
+    reach = reachable_from_points(area, [tuple(v.waypoints[0]) for v in plan.vehicles])
+    seen_range = plan.vehicle.seen_range_m(plan.sensor_range_m)
+    by_id = {v.id: v for v in plan.vehicles}
+    trapped = {(vid, b) for vid, _, b in legs}
+    others = np.concatenate([np.delete(v.waypoints, [b for vid, b in trapped if vid == v.id], axis=0)
+                             for v in plan.vehicles])
+    seen_else = seen_mask(area, others, seen_range) if len(others) else np.zeros(area.shape, dtype=bool)
+    out = []
+    for vid, a, b in legs:
+        p = by_id[vid].waypoints[b]
+        only = seen_mask(area, p[None, :], seen_range) & reach & ~seen_else
+        if not only.any():
+            continue
+        rr, cc = np.nonzero(only)
+        xs, ys = area.cell_center(rr, cc)
+        half = area.resolution / 2
+        out.append(CarBlindSpot(vid, (int(a), int(b)), (float(p[0]), float(p[1])), int(only.sum()),
+                                (float(xs.min() - half), float(xs.max() + half), float(ys.min() - half),
+                                 float(ys.max() + half))))
+    return tuple(out)

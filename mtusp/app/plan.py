@@ -201,6 +201,11 @@ def run(args) -> int:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
         files.commit()
     print(result.summary())
+    if not result.report.ok and result.plan.vehicle.steering == "car":
+        from mtusp.faults import car_blind_spots
+
+        for spot in car_blind_spots(result.area, result.plan, result.report):
+            print(f"  {spot.describe(result.plan.vehicle)}")
     for v in result.plan.vehicles:
         held = [h for h in (v.holds_s or ()) if h > 0]
         timing = f", {v.finish_s:.1f} s" if v.finish_s is not None else ""

@@ -83,7 +83,19 @@ def test_unseen_cells_and_sharp_turns_are_faults_too():
     assert not faults.unseen[2, 1:4].any() and faults.unseen[2, 12]
 
 
-def test_mtusp_plan_draws_the_faults_of_a_plan_that_fails(tmp_path):
+def test_the_cells_a_car_cannot_see_are_named_with_the_reason():
+    from mtusp.faults import car_blind_spots
+
+    result = _failing_plan()
+    spots = car_blind_spots(result.area, result.plan, result.report)
+    assert spots and all(s.cells > 0 for s in spots)
+    text = spots[0].describe(result.plan.vehicle)
+    assert "cannot be seen by this car" in text and "turning radius 0.9 m" in text and "--no-reverse" in text
+    x0, x1, _, _ = spots[0].box
+    assert x1 > 10.0            # the corridor's far end
+
+
+def test_mtusp_plan_draws_the_faults_of_a_plan_that_fails(tmp_path, capsys):
     from PIL import Image
 
     from mtusp.app import main
@@ -94,6 +106,7 @@ def test_mtusp_plan_draws_the_faults_of_a_plan_that_fails(tmp_path):
     args = ["plan", str(tmp_path / "corridor.npy"), "--range", "3", "--start", "1.5,2.5", "--steering", "car",
             "--turn-radius", "0.9", "--finish", "start", "--iterations", "5", "--seed", "1", "--quiet"]
     assert main(args + ["--no-reverse", "--out", str(tmp_path / "bad.json"), "--plot", str(tmp_path / "bad.png")]) == 1
+    assert "cannot be seen by this car" in capsys.readouterr().out
     assert main(args + ["--out", str(tmp_path / "good.json"), "--plot", str(tmp_path / "good.png")]) == 0
     red = {name: int((np.abs(np.asarray(Image.open(tmp_path / f"{name}.png").convert("RGB"), dtype=int) - RED)
                       .sum(axis=2) < 40).sum()) for name in ("bad", "good")}

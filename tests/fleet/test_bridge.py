@@ -1,5 +1,6 @@
 """One bridge process between one mock rover and a Zenoh session of the test."""
 
+import math
 import threading
 import time
 from contextlib import contextmanager
@@ -165,9 +166,9 @@ SKID_WPS = [(HOME_XY[0] + 2.0 * k, HOME_XY[1] + (0.4 if k % 2 else 0.0)) for k i
 
 
 @contextmanager
-def skid_bridge(tmp_path, **spec):
-    """A mock rover (time scale 10, ``spec`` on top) behind a bridge for skid plans at 2 m/s, its
-    token seen: (session, watch, rover)."""
+def skid_bridge(tmp_path, model=None, **spec):
+    """A mock rover (time scale 10, ``spec`` on top) behind a bridge for skid plans at 2 m/s (or
+    ``model``'s), its token seen: (session, watch, rover)."""
     from fleet.mock import MockFleet, RoverSpec
     from mtusp.vehicle import VehicleModel
 
@@ -180,7 +181,7 @@ def skid_bridge(tmp_path, **spec):
             rover = fleet.rovers[0]
             cfg = BridgeConfig("ugv7", rover.url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
                                zenoh=ZenohSettings(connect=(endpoint,)),
-                               vehicle_model=VehicleModel(steering="skid", speed_m_s=2.0))
+                               vehicle_model=model or VehicleModel(steering="skid", speed_m_s=2.0))
             watch = Watch(session, "ugv7")
             bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
             try:
@@ -192,26 +193,35 @@ def skid_bridge(tmp_path, **spec):
         session.close()
 
 
+def _assign_a_long_mission(session, wps, steering: str = "skid"):
+    """Send plan v5 with ``wps`` to ugv7: the reply must come after the first window a rover of
+    ``steering`` at 2 m/s gets (verified and started). Returns (the whole mission, that window's item count)."""
+    from fleet.bridge import waypoint_map
+    from fleet.window import first_items
+    from mission_io import plan_to_missions
+
+    a = Assignment("ugv7", 5, wps, surveillance=(10, len(wps) - 1), reason="test", sensor_range_m=5.0)
+    mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
+    wmap, _ = waypoint_map(mission, len(wps))
+    expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering=steering, speed_m_s=2.0)
+    assert expect < len(mission.items)
+    replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=20.0)]
+    reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+    assert reply.ok and reply.started and reply.items == len(mission.items)
+    assert reply.first_items == expect
+    return mission, expect
+
+
 def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_while_it_drives(tmp_path):
     """fleet.window through the bridge: the reply comes after the first window (verified and started),
     the status counts the rover's items up to the whole mission, and the rover drives every
     waypoint in order to the end."""
-    from fleet.bridge import waypoint_map
-    from fleet.window import first_items
-    from mission_io import MavLink, plan_to_missions
+    from mission_io import MavLink
     from mission_io.protocol import download_mission
 
     wps = SKID_WPS
     with skid_bridge(tmp_path) as (session, watch, rover):
-        a = Assignment("ugv7", 5, wps, surveillance=(10, 39), reason="test", sensor_range_m=5.0)
-        mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
-        wmap, _ = waypoint_map(mission, len(wps))
-        expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering="skid", speed_m_s=2.0)
-        assert expect < len(mission.items)
-        replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=20.0)]
-        reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
-        assert reply.ok and reply.started and reply.items == len(mission.items)
-        assert reply.first_items == expect
+        mission, expect = _assign_a_long_mission(session, wps)
         assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_items == len(mission.items), 30)
         assert watch.wait(lambda: watch.last().mission_finished, 60)
         with watch.cond:
@@ -225,6 +235,28 @@ def test_a_long_skid_mission_starts_on_its_first_items_and_the_rest_follows_whil
             link.wait_heartbeat(7, timeout=5)
             got = download_mission(link, 7)
         assert len(got.items) == len(mission.items)
+
+
+def test_a_long_car_mission_starts_on_its_first_items_like_a_skid_one(tmp_path):
+    """Issue 21: a car survivor holds its new mission about as soon as a skid one: a first window,
+    verified and started, longer than a skid rover's only by the drive to its waypoint
+    CAR_UNDER_WAY, after which the rest goes up; the car drives every waypoint to the end."""
+    from fleet.window import CAR_UNDER_WAY
+    from mtusp.vehicle import VehicleModel
+
+    wps = [(HOME_XY[0] + 0.5 * k, HOME_XY[1] + 2.0 * math.sin(k / 12.0)) for k in range(80)]   # curvature < 1/3 m
+    car = VehicleModel(steering="car", turn_radius_m=1.0, speed_m_s=2.0)
+    with skid_bridge(tmp_path, model=car, frame="car") as (session, watch, rover):
+        mission, first = _assign_a_long_mission(session, wps, steering="car")
+        assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_items == len(mission.items), 30)
+        assert watch.wait(lambda: watch.last().plan_version == 5 and watch.last().mission_finished, 60)
+        with watch.cond:
+            reached = [s.waypoint_reached for _, s in watch.statuses if s.plan_version == 5]
+        assert reached == sorted(reached) and reached[-1] == len(wps) - 1
+        with watch.cond:   # the rest came once it was under way: it held the window until then
+            window = [s.waypoint_reached for _, s in watch.statuses
+                      if s.plan_version == 5 and s.mission_items == first]
+        assert window and max(window) >= CAR_UNDER_WAY - 1, window
 
 
 def test_a_rover_that_finished_its_first_items_before_the_rest_was_in_is_started_again(tmp_path):

@@ -32,10 +32,15 @@ def test_the_first_window_is_the_shortest_that_outlasts_the_rest(n_wp, leg_m, sp
     assert k == w.MIN_ITEMS or _drive_s(k - 1, seq, wps, speed) < need
 
 
-def test_cars_px4_short_missions_and_unknown_steering_get_the_whole_mission():
+def test_px4_short_missions_and_unknown_steering_get_the_whole_mission():
     n, seq, wps = _line(100, 5.0)
-    assert w.first_items(n, seq, wps, flavour="ardupilot", steering="skid", speed_m_s=1.0) < n
-    assert w.first_items(n, seq, wps, flavour="ardupilot", steering="car", speed_m_s=1.0) == n
+    skid = w.first_items(n, seq, wps, flavour="ardupilot", steering="skid", speed_m_s=1.0)
+    assert skid < n
+    car = w.first_items(n, seq, wps, flavour="ardupilot", steering="car", speed_m_s=1.0)   # cars too ...
+    assert skid < car < n                                       # ... longer by the drive to CAR_UNDER_WAY
+    need = w.MARGIN * 2 * w.ITEM_S * n + w.SLACK_S + w.CAR_UNDER_WAY * 5.0 / 1.0
+    assert _drive_s(car, seq, wps, 1.0) >= need > _drive_s(car - 1, seq, wps, 1.0)
+    assert w.rest_after("car") == w.CAR_UNDER_WAY and w.rest_after("skid") == -1
     assert w.first_items(n, seq, wps, flavour="ardupilot", steering=None, speed_m_s=1.0) == n
     assert w.first_items(n, seq, wps, flavour="px4", steering="skid", speed_m_s=1.0) == n
     n, seq, wps = _line(2 * w.MIN_ITEMS - 2, 50.0)

@@ -159,6 +159,16 @@ class TrackRecorder:
                 if "Mission Complete" in text:
                     self.complete.set()
 
+    def wait_reached(self, seq: int, timeout_s: float) -> bool:
+        """Wait (wall seconds) until MISSION_ITEM_REACHED of ``seq`` or a later item came."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            with self._lock:
+                if self.reached and max(self.reached) >= seq:
+                    return True
+            time.sleep(0.02)
+        return False
+
     def position_xy(self) -> tuple[float, float] | None:
         with self._lock:
             if not self.latlon:
