@@ -46,9 +46,15 @@ class LogDamage:
     what: str
     messages_before: int
     last_good: GoodRecord | None
+    unfinished: bool = False
+    """The file ends before its footer: a run that was killed or crashed, not changed bytes."""
 
     def describe(self) -> str:
         where = f" at byte {self.offset}" if self.offset is not None else ""
+        if self.unfinished:
+            return (f"{self.path} ends{where} without its footer: the run that wrote it was killed or crashed "
+                    f"({self.what}); {self.messages_before} messages before it are whole; "
+                    f"`mtusp log recover {self.path} FIXED.mcap` keeps those")
         good = (f"the last good record before it is {self.last_good.topic} #{self.last_good.sequence} "
                 f"at {_utc(self.last_good.log_time_ns)} UTC" if self.last_good is not None else
                 "no message before it is whole")
@@ -117,12 +123,12 @@ class _Scan:
             self.messages += 1
             self.last_ids = (record.channel_id, record.sequence, record.log_time)
 
-    def damage(self, offset: int | None, what: str) -> LogDamage:
+    def damage(self, offset: int | None, what: str, unfinished: bool = False) -> LogDamage:
         last = None
         if self.last_ids is not None:
             cid, seq, log_time = self.last_ids
             last = GoodRecord(self.topics.get(cid, f"channel {cid}"), seq, log_time)
-        return LogDamage(self.path, offset, what, self.messages, last)
+        return LogDamage(self.path, offset, what, self.messages, last, unfinished)
 
 
 def check_log(path: str | os.PathLike[str]) -> LogDamage | None:
@@ -150,7 +156,7 @@ def _check_records(f: io.BufferedReader, scan: _Scan) -> LogDamage | None:
         try:
             opcode, body, _end = next(records)
         except StopIteration as stop:
-            return scan.damage(start, f"{stop.value} before the footer (a killed run leaves no footer)")
+            return scan.damage(start, str(stop.value), unfinished=True)
         head = RECORD_HEAD.pack(opcode, len(body))
         stream = ReadDataStream(io.BytesIO(body))
         try:

@@ -82,3 +82,13 @@ def test_the_cli_says_damaged_and_exits_non_zero_without_writing_rows(tmp_path):
                              "/fleet/*/status", "--format", "json"], capture_output=True, text=True, timeout=60,
                             env=child_env())
     assert stdout.returncode != 0 and stdout.stdout == ""
+
+
+def test_a_killed_run_s_log_is_named_unfinished_not_damaged(tmp_path):
+    path = _log(tmp_path / "run.mcap")
+    data = path.read_bytes()
+    cut = tmp_path / "killed.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    damage = check_log(cut)
+    assert damage is not None and damage.unfinished and 0 < damage.messages_before < 66
+    assert "without its footer: the run that wrote it was killed or crashed" in damage.describe()
