@@ -207,8 +207,8 @@ def test_upload_and_download_over_serial_lines(spell, tmp_path, capsys):
             Plan.from_json(json.loads(open(plan_path).read())), FRAME)["ugv1"].positions_deg()
 
 
-def test_a_serial_device_that_is_absent_is_not_reached(capsys):
-    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN,
+def test_a_serial_device_that_is_absent_is_not_reached(tmp_path, capsys):
+    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--params-dir", str(tmp_path),
                "--vehicle", "ugv1=/dev/ttyUSB_absent", "--vehicle", "ugv2=serial:///dev/ttyUSB_absent2:57600"])
     err = capsys.readouterr().err
     assert rc == 1 and "serial device /dev/ttyUSB_absent does not exist" in err, err
