@@ -64,6 +64,9 @@ class SeparationReport:
     rate_hz: float
     span_s: float
     pairs: tuple[PairSeparation, ...]
+    max_step_m: float = 0.0
+    """The farthest any rover moved between two of its fixes: what the straight lines between fixes
+    may cut short (at 5 Hz and 2 m/s, 0.4 m; in 5x simulated time, 2 m)."""
 
     @property
     def least(self) -> PairSeparation | None:
@@ -80,7 +83,7 @@ class SeparationReport:
         return {"log": self.path, "vehicles": list(self.vehicles), "separation_m": self.separation_m,
                 "separation_source": self.separation_source, "robot_radius_m": self.robot_radius_m,
                 "robot_radius_source": self.robot_radius_source, "rate_hz": self.rate_hz,
-                "span_s": round(self.span_s, 3), "kept": self.kept,
+                "span_s": round(self.span_s, 3), "max_step_m": round(self.max_step_m, 3), "kept": self.kept,
                 "least_gap_m": None if least is None else round(least.least_gap_m, 3),
                 "least_pair": None if least is None else [least.a, least.b],
                 "pairs": [p.to_json() for p in self.pairs]}
@@ -106,8 +109,9 @@ def measure_separation(path: str | os.PathLike[str], *, robot_radius_m: float | 
     grid = t0 + np.arange(int(np.floor((t1 - t0) * rate_hz)) + 1) / rate_hz
     pairs = tuple(_pair(a, b, tracks[a], tracks[b], grid, start_s, 2 * radius, sep, rate_hz)
                   for a, b in itertools.combinations(vehicles, 2))
+    steps = [float(np.hypot(*np.diff(t[:, 1:], axis=0).T).max()) for t in tracks.values() if len(t) > 1]
     return SeparationReport(os.fspath(path), vehicles, sep, sep_src, radius, radius_src, rate_hz,
-                            float(t1 - t0), tuple(p for p in pairs if p is not None))
+                            float(t1 - t0), tuple(p for p in pairs if p is not None), max(steps, default=0.0))
 
 
 def _choose(given: float | None, logged: float | None, default: float) -> tuple[float, str]:

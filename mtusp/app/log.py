@@ -167,7 +167,8 @@ def separation_lines(report) -> list[str]:
     """The printed report of :func:`mission_io.mcaplog.measure_separation`; the last line is the verdict."""
     lines = [f"separation in {report.path}: {len(report.vehicles)} rovers, {report.rate_hz:g} Hz over "
              f"{report.span_s:.1f} s; robot radius {report.robot_radius_m:.2f} m ({report.robot_radius_source}), "
-             f"separation {report.separation_m:.2f} m ({report.separation_source})"]
+             f"separation {report.separation_m:.2f} m ({report.separation_source}); fixes up to "
+             f"{report.max_step_m:.2f} m apart"]
     for p in report.pairs:
         lines.append(f"  {p.a}-{p.b}: least centre distance {p.least_distance_m:.2f} m at +{p.least_at_s:.1f} s "
                      f"(body gap {p.least_gap_m:.2f} m); closer than the separation {p.below_s:.1f} s "

@@ -47,6 +47,7 @@ def test_crossing_pairs_measured_with_the_default_radius_and_separation(tmp_path
     assert (r.robot_radius_m, r.robot_radius_source, r.separation_m, r.separation_source) == (0.3, "default", 0.3,
                                                                                                "default")
     assert r.vehicles == ("ugv1", "ugv2", "ugv3") and r.span_s == pytest.approx(10.0)
+    assert r.max_step_m == pytest.approx(0.2, abs=1e-3)          # 1 m/s, fixes at 5 Hz
     pairs = {(p.a, p.b): p for p in r.pairs}
     p12 = pairs["ugv1", "ugv2"]
     assert p12.least_distance_m == pytest.approx(1.0, abs=1e-3) and p12.least_at_s == pytest.approx(5.0)
