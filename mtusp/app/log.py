@@ -136,14 +136,19 @@ def _export(args) -> int:
             files.commit()
         print(f"wrote {n} rows to {args.out}", file=sys.stderr)
     else:
-        try:
-            export_topic(args.log, args.topic, args.format, sys.stdout)
-            sys.stdout.flush()
-        except BrokenPipeError:  # `mtusp log export ... | head`: the reader has what it wanted
-            import os
-
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _to_stdout(lambda: export_topic(args.log, args.topic, args.format, sys.stdout))
     return 0
+
+
+def _to_stdout(write) -> None:
+    """``write()`` to standard output; a reader that stops early (``| head``) has what it wanted."""
+    try:
+        write()
+        sys.stdout.flush()
+    except BrokenPipeError:
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
 
 
 def _replan(args) -> int:
@@ -195,10 +200,8 @@ def _separation(args) -> int:
     from mission_io.mcaplog import measure_separation
 
     report = measure_separation(args.log, robot_radius_m=args.robot_radius, separation_m=args.separation)
-    if args.json:
-        print(json.dumps(report.to_json()))
-    else:
-        print("\n".join(separation_lines(report)))
+    text = json.dumps(report.to_json()) if args.json else "\n".join(separation_lines(report))
+    _to_stdout(lambda: print(text))
     return 0
 
 
