@@ -460,7 +460,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin, legs=inst.legs)
         vehicles.append(VehiclePlan(id=ids[vi], waypoints=wps, surveillance=marks))
     t_poly = time.monotonic()
-    vehicles, undrivable = drive_paths(area, tuple(vehicles), model)
+    vehicles, undrivable = drive_paths(area, tuple(vehicles), model, sensor_range_m)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
     shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
@@ -616,7 +616,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     vehicles = polylines(inst, start_xy, ids, node_routes, finish)
     # The taut polylines become the paths the vehicle model drives, before the check, so that
     # the check judges what the vehicles will drive.
-    vehicles, undrivable = drive_paths(area, vehicles, model)
+    vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
     shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
         sep.separation_m, sep.tolerance, t0, time_limit_s, n))

@@ -1,0 +1,99 @@
+"""Moving a viewpoint a car cannot reach to one that sees the same cells (issue 21).
+
+When a car's path still has a leg it cannot drive after :mod:`mtusp.car` (with its cusps and the
+retry), the viewpoint at that leg is the trouble: a pocket by a wall, a dead end too narrow to
+turn in. Each such viewpoint is tried at other free cells nearby, the most open first (farthest
+from obstacles), and taken where the cells that only it saw on this path are seen from there
+too (the views of :func:`mtusp.visibility.seen_mask`, the check's rule); the path is routed
+through the new viewpoint by the planner's grid paths pulled taut, shaped again, and kept when
+it has fewer undrivable legs. Coverage is kept by construction.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from mtusp.area import Area
+
+log = logging.getLogger(__name__)
+
+SEARCH_RADII = 3.0     # alternative viewpoints within this many turning radii of the old one
+MAX_TRIES = 40         # candidate cells looked at per viewpoint, most open first
+MAX_SHAPES = 6         # of those that see the cells, how many are routed and shaped (each shapes the whole path)
+
+
+def _route(area: Area, graph, a_xy, b_xy) -> list[tuple[float, float]] | None:
+    """Taut grid path from ``a_xy`` to ``b_xy`` (both included), None when there is none."""
+    from mtusp.distances import grid_path
+    from mtusp.taut import pull_taut
+
+    try:
+        cells = grid_path(graph, int(graph.index[area.cell_of(*a_xy)]), int(graph.index[area.cell_of(*b_xy)]),
+                          np.inf)
+    except (ValueError, IndexError):
+        return None
+    pts = [tuple(map(float, a_xy))] + pull_taut(area, a_xy, cells)
+    pts[-1] = tuple(map(float, b_xy))
+    return pts
+
+
+def _candidates(area: Area, view_xy, radius_m: float) -> np.ndarray:
+    """Cell centres (n, 2) within ``radius_m`` of ``view_xy``, the most open (clearance) first."""
+    from scipy import ndimage
+
+    r0, c0 = area.cell_of(*view_xy)
+    k = int(np.ceil(radius_m / area.resolution))
+    rs, cs = slice(max(r0 - k, 0), r0 + k + 1), slice(max(c0 - k, 0), c0 + k + 1)
+    free = area.free[rs, cs]
+    depth = ndimage.distance_transform_edt(np.pad(free, 1, constant_values=False))[1:-1, 1:-1]
+    rr, cc = np.nonzero(free)
+    xs, ys = area.cell_center(rr + rs.start, cc + cs.start)
+    near = np.hypot(xs - view_xy[0], ys - view_xy[1]) <= radius_m
+    order = np.lexsort((np.hypot(xs - view_xy[0], ys - view_xy[1]), -depth[rr, cc]))
+    order = order[near[order]]
+    return np.stack([xs[order], ys[order]], axis=1)[:MAX_TRIES]
+
+
+def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle, seen_range_m: float,
+                    shaped, shape) -> tuple[np.ndarray, tuple[int, ...], object]:
+    """The polyline with the viewpoints at ``shaped``'s undrivable legs moved where the car can reach
+    them; returns (waypoints, surveillance, shaped) of the best found (the input where nothing helps).
+    ``shape(waypoints, surveillance)`` shapes a polyline (:func:`mtusp.drivable.shape_path`)."""
+    from mtusp.grid import build_graph
+    from mtusp.visibility import seen_mask
+
+    graph = build_graph(area.free, area.resolution)
+    wps, marks, best = np.asarray(waypoints, dtype=float), tuple(surveillance), shaped
+    bad = {i for leg in best.undrivable for i in leg}
+    for k in [k for k, s in enumerate(best.surveillance) if s in bad and marks[k] > 0]:   # never the start
+        view = wps[marks[k]]
+        others = np.delete(wps, marks[k], axis=0)
+        only = seen_mask(area, view[None, :], seen_range_m) & ~seen_mask(area, others, seen_range_m)
+        prev_i = marks[k - 1] if k > 0 else 0
+        next_i = marks[k + 1] if k + 1 < len(marks) else len(wps) - 1
+        shapes = 0
+        for cand in _candidates(area, view, SEARCH_RADII * float(vehicle.turn_radius_m)):
+            if shapes >= MAX_SHAPES:
+                break
+            if only.any() and not seen_mask(area, cand[None, :], seen_range_m)[only].all():
+                continue
+            into = _route(area, graph, wps[prev_i], cand)
+            out = _route(area, graph, cand, wps[next_i]) if next_i != marks[k] else [tuple(cand)]
+            if into is None or out is None:
+                continue
+            new = np.concatenate([wps[:prev_i], np.asarray(into), np.asarray(out[1:]), wps[next_i + 1:]])
+            shift = len(into) + len(out) - 2 - (next_i - prev_i)
+            new_marks = tuple(m if m <= prev_i else (prev_i + len(into) - 1 if m == marks[k] else m + shift)
+                              for m in marks)
+            shapes += 1
+            again = shape(new, new_marks)
+            if len(again.undrivable) < len(best.undrivable):
+                log.info("viewpoint (%.2f, %.2f) moved to (%.2f, %.2f): %d undrivable legs left",
+                         view[0], view[1], cand[0], cand[1], len(again.undrivable))
+                wps, marks, best = new, new_marks, again
+                break
+        if not best.undrivable:
+            break
+    return wps, marks, best
