@@ -24,7 +24,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 
 from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
-from mission_io.serialurl import is_serial, parse_serial  # noqa: E402
+from mission_io.serialurl import is_serial, open_serial, parse_serial  # noqa: E402
 
 __all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1", "normalize_url"]
 
@@ -110,16 +110,7 @@ def _open(url: str, source_system: int, source_component: int):
     """The pymavlink connection of a normalised URL; a serial device that is absent or not ours is
     :class:`NotReachedError` / :class:`LinkError` naming it."""
     if url.startswith("serial:"):
-        ep = parse_serial(url)
-        if not os.path.exists(ep.device):
-            raise NotReachedError(f"serial device {ep.device} does not exist (is the radio or cable plugged in?)")
-        try:
-            return mavutil.mavlink_connection(ep.device, baud=ep.baud, source_system=source_system,
-                                              source_component=source_component, dialect="ardupilotmega",
-                                              robust_parsing=True)
-        except OSError as exc:  # pyserial's SerialException is an OSError
-            hint = " (add the user to the dialout group)" if getattr(exc, "errno", None) == 13 else ""
-            raise LinkError(f"cannot open serial device {ep.device}: {exc.strerror or exc}{hint}") from None
+        return open_serial(parse_serial(url), source_system, source_component)
     try:
         return mavutil.mavlink_connection(url, source_system=source_system, source_component=source_component,
                                           dialect="ardupilotmega", robust_parsing=True, retries=1,
