@@ -119,7 +119,8 @@ class _Vehicle:
     reached_upto: tuple[int, int] = (0, -1)  # (plan version, waypoint index) folded into seen
 
 
-_SIGNAL_DETAIL = {"liveliness": "liveliness token gone", "heartbeat": "bridge reports heartbeat lost"}
+_SIGNAL_DETAIL = {"liveliness": "liveliness token gone", "heartbeat": "bridge reports heartbeat lost",
+                  "collision": "the autopilot reports a collision or crash"}
 
 
 class Coordinator:
@@ -215,6 +216,7 @@ class Coordinator:
         if st.fault and (before is None or before.fault != st.fault):
             self._emit(VehicleCollided(vehicle=st.vehicle, text=st.fault, x_m=st.x_m, y_m=st.y_m,
                                        t_s=round((now - self._t0_ns) / 1e9, 3)))
+            self._signals.put(("collision", st.vehicle, now))   # out of the survey: the others replan round it
         if st.has_position and self.tracker is not None:
             self.tracker.add(st.vehicle, st.x_m, st.y_m)
         if not st.heartbeat_fresh and st.last_heartbeat_ns:

@@ -53,7 +53,8 @@ class ReadmitWatch:
     def heard(self, status, now_ns: int, token_present: bool) -> bool:
         """A status of a lost vehicle arrived; True once, when it has been back for ``confirm_s``."""
         v = status.vehicle
-        good = bool(token_present and status.heartbeat_fresh and status.has_position)
+        # a rover that reports a collision or crash stays out until it is armed again (fault cleared)
+        good = bool(token_present and status.heartbeat_fresh and status.has_position and not status.fault)
         with self._lock:
             if v in self._signalled or self._count.get(v, 0) >= self.max_per_vehicle:
                 return False

@@ -1,4 +1,5 @@
-"""A bridge's status that carries a collision fault becomes one ``collision`` event, in the log too."""
+"""A bridge's status that carries a collision fault becomes one ``collision`` event, in the log too,
+and the rover is lost by ``collision``: out of the survey."""
 
 from __future__ import annotations
 
@@ -42,12 +43,15 @@ def test_a_status_fault_is_one_collision_event_on_the_bus_and_in_the_log(tmp_pat
             time.sleep(0.05)
         assert seen.wait(10)
         time.sleep(0.5)                          # any duplicate would have come by now
+        losses = coordinator._drain_signals(0)   # what the loop does next: the rover is out of the survey
     finally:
         coordinator.close()
         if session is not None:
             session.close()
         runlog.close()
+    assert [(l.vehicle, l.cause) for l in losses] == [("ugv1", "collision")]
     assert len(events) == 1 and events[0].vehicle == "ugv1" and events[0].text == TEXT
     assert (events[0].x_m, events[0].y_m) == (2.5, 1.5)
     logged = [r.decoded() for r in iter_records(tmp_path / "run.mcap", ["/events"])]
-    assert [(e["kind"], e["vehicle"], e["text"]) for e in logged] == [("collision", "ugv1", TEXT)]
+    assert [(e["kind"], e["vehicle"]) for e in logged] == [("collision", "ugv1"), ("lost", "ugv1")]
+    assert logged[0]["text"] == TEXT and logged[1]["cause"] == "collision"

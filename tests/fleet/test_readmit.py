@@ -45,6 +45,15 @@ def test_a_lost_vehicle_counts_as_back_after_being_heard_steadily_and_only_so_of
         ReadmitWatch(confirm_s=-1)
 
 
+def test_a_rover_reporting_a_collision_is_not_taken_back_until_its_fault_is_cleared():
+    import dataclasses
+
+    w = ReadmitWatch(confirm_s=1.0, max_per_vehicle=1)
+    crashed = dataclasses.replace(_status(), fault="Collision with system 5, centres 0.60 m apart")
+    assert not w.heard(crashed, 0, True) and not w.heard(crashed, 5 * S, True)   # heard steadily, still out
+    assert not w.heard(_status(), 6 * S, True) and w.heard(_status(), 7 * S, True)  # armed again: back
+
+
 def test_a_mock_link_cut_for_3_s_is_lost_by_heartbeat_then_readmitted_with_work(tmp_path):
     from fleet.mock import MockFleet, RoverSpec
 
