@@ -8,7 +8,7 @@ Protocol: the 50 x 30 m warehouse of ``tools/warehouse_map.py`` (0.1 m cells, pl
 ``mtusp mock-fleet`` with ``--count`` rovers from map point (2, 2) eastwards ``--spacing-m`` apart
 (robot radius 0.3 m, contact on: rovers whose bodies touch stop with a "Collision" text, and the
 run shows it), skid steering at 1 m/s in ``--time-scale`` simulated time; a scenario with
-``[vehicle] robot_radius_m = 0.3``; ``mtusp run`` on it; ``--kill-after`` wall seconds after every
+``[vehicle] robot_radius_m = 0.3`` (``tests.sitl.drive.fleet_scenario``); ``mtusp run`` on it; ``--kill-after`` wall seconds after every
 rover holds plan v1, the ``--kill`` rover's mock process is SIGKILLed (``none``: no kill). At the
 end ``mtusp log separation`` on the run's MCAP log. Everything goes to OUT_DIR (``run-out/``,
 ``run.stdout``, ``separation.json``); the run's and the measure's lines are printed.
@@ -31,38 +31,19 @@ sys.path.insert(0, str(ROOT))
 
 from fleet.zconfig import loopback_endpoint  # noqa: E402
 from mission_io.geodesy import GeoFrame  # noqa: E402
-from tests.sitl.drive import write_warehouse  # noqa: E402
+from tests.sitl.drive import fleet_scenario, write_warehouse  # noqa: E402
 
 FRAME = GeoFrame(47.397742, 8.545594, 488.0)
 FIRST_XY = (2.0, 2.0)
 LINE = re.compile(r"^ugv(\d+) sysid=(\d+) url=(\S+) mavsdk_url=\S+ pid=(\d+)$")
 
 
-def _scenario(path: Path, yaml: Path, rovers, args) -> Path:
-    vehicles = "".join(f'\n[[vehicles]]\nid = "ugv{sysid}"\nurl = "{url}"\nsysid = {sysid}\n'
-                       for sysid, url, _ in rovers)
-    path.write_text(f"""map = "{yaml}"
+def _scenario(path: Path, yaml: Path, rovers, args, listen: str) -> Path:
+    from types import SimpleNamespace
 
-[origin]
-lat_deg = {FRAME.lat_deg!r}
-lon_deg = {FRAME.lon_deg!r}
-alt_m = {FRAME.alt_m!r}
-
-[planner]
-sensor_range_m = 8.0
-plan_seconds = {args.seconds}
-replan_seconds = 1.0
-seed = 1
-cell_m = 0.5
-time_scale = {args.time_scale}
-
-[vehicle]
-steering = "skid"
-speed_m_s = 1.0
-robot_radius_m = 0.3
-clearance_m = 0.2
-{vehicles}""")
-    return path
+    vehicles = [(f"ugv{sysid}", SimpleNamespace(url=url, sysid=sysid)) for sysid, url, _ in rovers]
+    return fleet_scenario(path, yaml, FRAME, vehicles, listen, sensor_range_m=8.0, time_scale=args.time_scale,
+                          run_timeout_s=900.0, plan_seconds=args.seconds)
 
 
 def _start_fleet(args) -> tuple[subprocess.Popen, list[tuple[int, str, int]]]:
@@ -83,9 +64,8 @@ def _start_fleet(args) -> tuple[subprocess.Popen, list[tuple[int, str, int]]]:
 
 def _run(args, scenario: Path, out: Path, rovers) -> int:
     pids = {f"ugv{sysid}": pid for sysid, _, pid in rovers}
-    run = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out / "run-out"),
-                            "--zenoh-listen", loopback_endpoint()], stdout=subprocess.PIPE,
-                           stderr=subprocess.STDOUT, text=True, cwd=ROOT)
+    run = subprocess.Popen([sys.executable, "-m", "mtusp", "run", str(scenario), "--out-dir", str(out / "run-out")],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=ROOT)
     held = 0
     with open(out / "run.stdout", "w") as log:
         for line in run.stdout:
@@ -121,7 +101,8 @@ def main(argv=None) -> int:
     yaml = write_warehouse(out / "map", 0.1)
     fleet, rovers = _start_fleet(args)
     try:
-        code = _run(args, _scenario(out / "scenario.toml", yaml, rovers, args), out, rovers)
+        scenario = _scenario(out / "scenario.toml", yaml, rovers, args, loopback_endpoint())
+        code = _run(args, scenario, out, rovers)
     finally:
         fleet.send_signal(signal.SIGINT)
         fleet.wait(10)

@@ -262,9 +262,11 @@ def save_drive_png(path: Path, area, planned, track_xy, title: str) -> Path:
 
 
 def fleet_scenario(path: Path, yaml: Path, frame, vehicles, listen: str, *, sensor_range_m: float,
-                   time_scale: float, robot_radius_m: float = 0.3, run_timeout_s: float = 300.0) -> Path:
-    """The scenario TOML of a SITL fleet test: ``vehicles`` are (id, Sitl) pairs, skid rovers at
-    1 m/s planned on 0.5 m cells, the coordinator listening on ``listen``."""
+                   time_scale: float, robot_radius_m: float = 0.3, run_timeout_s: float = 300.0,
+                   plan_seconds: float = 4.0) -> Path:
+    """The scenario TOML of a SITL (or mock) fleet test: ``vehicles`` are (id, rover) pairs, each rover
+    with a ``url`` and a ``sysid``; skid rovers at 1 m/s planned on 0.5 m cells, the coordinator
+    listening on ``listen``."""
     entries = "".join(f'\n[[vehicles]]\nid = "{v}"\nurl = "{s.url}"\nsysid = {s.sysid}\n' for v, s in vehicles)
     path.write_text(f"""map = "{yaml}"
 
@@ -275,7 +277,7 @@ alt_m = {frame.alt_m!r}
 
 [planner]
 sensor_range_m = {sensor_range_m}
-plan_seconds = 4.0
+plan_seconds = {plan_seconds}
 replan_seconds = 1.0
 seed = 1
 cell_m = 0.5
