@@ -251,8 +251,12 @@ class VehicleBridge:
                 plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
                 mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
                 heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(),
-                held=st.held is not None, **st.fields,
+                held=st.held is not None, heard_sysids=self._other_systems(), **st.fields,
             )
+
+    def _other_systems(self) -> tuple[int, ...]:
+        link = self._link
+        return tuple(s for s in link.systems() if s != self.config.sysid) if link is not None else ()
 
     # -- missions -----------------------------------------------------------------------
     def _work(self) -> None:

@@ -35,6 +35,7 @@ from fleet.bus import EventBus
 from fleet.commands import HoldCommand, SkipCommand, send_command
 from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
+from fleet.diagnose import why_not_up
 from fleet.errors import FleetLost
 from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, Replanned, VehicleLost, Waiting
 from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleCollided, VehicleReadmitted
@@ -84,6 +85,9 @@ class CoordinatorConfig:
     vehicle_model: VehicleModel = VehicleModel()
     """What every plan of the run is made for (first plan and replans); the bridges set the rovers for it."""
     keep_params: bool = False
+    allow_missing: bool = False
+    """A vehicle that never comes up: False ends the run ``incomplete`` before any rover is started;
+    True plans without it, and the outcome's message says so."""
     """Leave the rovers' navigation parameters alone (the bridges warn where they differ)."""
     time_scale: float = 1.0
     """Simulated seconds per wall second of the rovers (a mock fleet's time scale, a SITL's SPEEDUP; 1 for
@@ -123,6 +127,10 @@ _SIGNAL_DETAIL = {"liveliness": "liveliness token gone", "heartbeat": "bridge re
                   "collision": "the autopilot reports a collision or crash"}
 
 
+class _NotAllUp(Exception):
+    """A scenario vehicle never came up and ``allow_missing`` is off: the run ends before any start."""
+
+
 class Coordinator:
     """Runs one survey with the vehicles ``vehicle_ids`` (their bridges connect to us).
 
@@ -131,9 +139,13 @@ class Coordinator:
     """
 
     def __init__(self, area, vehicle_ids, config: CoordinatorConfig, zenoh: ZenohSettings,
-                 runlog=None, on_event=None, frame=None) -> None:
+                 runlog=None, on_event=None, frame=None, urls: dict[str, str] | None = None) -> None:
         """``runlog``: a ``mission_io.mcaplog.RunLog`` (or None); ``frame``: the map's
-        ``GeoFrame``, used only to log the map, cover and routes as WGS84 GeoJSON."""
+        ``GeoFrame``, used only to log the map, cover and routes as WGS84 GeoJSON; ``urls``: the
+        vehicles' MAVLink URLs where known (named when a vehicle does not come up)."""
+        self.urls = dict(urls or {})
+        self.missing: dict[str, str] = {}
+        """Vehicles that never came up, and why (:mod:`fleet.diagnose`)."""
         ids = tuple(keys.check_vehicle_id(v) for v in vehicle_ids)
         if not ids or len(set(ids)) != len(ids):
             raise ValueError(f"vehicle ids {list(vehicle_ids)} must be non-empty and distinct")
@@ -337,6 +349,8 @@ class Coordinator:
         self.open()
         try:
             return self._run()
+        except _NotAllUp:  # no rover was started: the run ends incomplete, naming who never came up
+            return self._finish("incomplete")
         except KeyboardInterrupt:
             if self.tracker is None:
                 raise
@@ -427,11 +441,12 @@ class Coordinator:
         # where we listen and who we are connected to, once the bridges had their chance to connect
         self._emit(self._link_event(self.link.check_link() or not self.link.upstream, time.monotonic_ns()))
         missing = [v for v in self.vehicle_ids if v not in present]
+        self.missing = {v: self._why_not_up(v) for v in missing}
         for v in missing:
-            self._declare(v, "liveliness", time.monotonic_ns(), "never came up", immediate=True)
+            self._declare(v, "liveliness", time.monotonic_ns(), f"never came up: {self.missing[v]}", immediate=True)
         if not present:
-            raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s "
-                            f"(waited for {', '.join(self.vehicle_ids)})")
+            raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s: "
+                            + "; ".join(f"{v}: {why}" for v, why in self.missing.items()))
         starts = checked_starts(self.area, {v: self._position(v) for v in present},
                                 start_allowance_m(self.area, cfg.vehicle_model))
         self.tracker = SeenTracker(self.area, cfg.sensor_range_m, reachable_from_points(self.area, list(starts.values())))
@@ -439,6 +454,8 @@ class Coordinator:
             self.tracker.add(v, x, y)
         self.tracker.update()
         self._emit(FleetUp(vehicles=tuple(present), missing=tuple(missing)))
+        if missing and not cfg.allow_missing:
+            raise _NotAllUp()
         if self._warm is not None and self.first_plan is None:
             self._warm.wait()
         request = PlanRequest(
@@ -461,8 +478,7 @@ class Coordinator:
             with self._lock:
                 ready = [v for v in self.vehicle_ids if v in self._alive
                          and self._vehicles[v].status is not None and self._vehicles[v].status.has_position]
-                why = tuple("no bridge heard" if v not in self._alive else "no position yet"
-                            for v in self.vehicle_ids if v not in ready)
+                why = tuple(self._why_not_up(v, locked=True) for v in self.vehicle_ids if v not in ready)
                 now = time.monotonic()
                 left = deadline - now
                 if len(ready) == len(self.vehicle_ids) or left <= 0 or self._stop.is_set():
@@ -473,6 +489,13 @@ class Coordinator:
             next_say = now + WAITING_EVERY_S
             self._emit(Waiting(vehicles=self.vehicle_ids, missing=tuple(v for v in self.vehicle_ids if v not in ready),
                                why=why, waited_s=round(now - t0, 1), timeout_s=self.config.startup_timeout_s))
+
+    def _why_not_up(self, v: str, locked: bool = False) -> str:
+        """Which side is silent (:func:`fleet.diagnose.why_not_up`)."""
+        if not locked:
+            with self._lock:
+                return self._why_not_up(v, locked=True)
+        return why_not_up(v, v in self._alive, self._vehicles[v].status, self.urls.get(v))
 
     def _position(self, v: str) -> tuple[float, float]:
         with self._lock:
@@ -742,7 +765,8 @@ class Coordinator:
                          replan_error=self._replan_error, stalls=tuple(self.progress.stalls),
                          waited_s=(self.config.reconnect_grace_s + self.config.readmit_after_s
                                    if self.readmit.may_return(self.detector.lost) else None),
-                         separation=self.separation.summary())
+                         separation=self.separation.summary(), missing=tuple(self.missing.items()),
+                         allow_missing=self.config.allow_missing)
 
     def _finish(self, outcome: str) -> RunResult:
         self._fold_seen()

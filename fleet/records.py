@@ -86,6 +86,8 @@ class VehicleStatus:
     fault: str = ""
     """The autopilot's last collision or crash report (a STATUSTEXT of severity CRITICAL or worse
     starting with "Collision" or "Crash"), until the rover is armed again; "" for none."""
+    heard_sysids: tuple[int, ...] = ()
+    """Other systems whose autopilot heartbeat the bridge hears on its link (a wrong ``sysid``)."""
 
     @property
     def has_position(self) -> bool:
@@ -101,8 +103,10 @@ class VehicleStatus:
     def from_json(cls, payload: bytes | str | dict) -> "VehicleStatus":
         data = _decode(cls, payload)
         try:
+            if "heard_sysids" in data:
+                data["heard_sysids"] = tuple(int(s) for s in data["heard_sysids"])
             return cls(**data)
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise RecordError(f"VehicleStatus payload: {exc}") from None
 
 

@@ -107,6 +107,7 @@ class RunResult:
     outages: tuple = ()  # fleet.dropout.Outage: the coordinator's own link down (monotonic ns)
     suppressed_signals: tuple[tuple[str, str], ...] = ()  # (vehicle, cause) set aside while our link was down
     separation: object | None = None  # fleet.livesep.SeparationSummary: least body gap, time held
+    missing: tuple[tuple[str, str], ...] = ()  # (vehicle, why) of the scenario vehicles that never came up
 
     @property
     def ok(self) -> bool:
@@ -136,8 +137,12 @@ class RunResult:
             lines.append(self.separation.line())
         for stall in self.stalls:
             lines.append(stall.line())
+        missing = {v for v, _ in self.missing}
+        for v, why in self.missing:
+            lines.append(f"missing: {v} never came up: {why}")
         for loss in self.losses:
-            lines.append(f"lost: {loss.vehicle} by {loss.cause} ({loss.detail})")
+            if loss.vehicle not in missing:
+                lines.append(f"lost: {loss.vehicle} by {loss.cause} ({loss.detail})")
         for o in self.outages:
             lines.append(f"own zenoh link down {o.duration_s:.2f} s: nobody declared lost meanwhile"
                          if o.duration_s is not None else "own zenoh link down at the end of the run")
@@ -164,6 +169,7 @@ class RunResult:
             "driven_makespan_m": self.driven_makespan_m,
             "driven_m": self.driven_m, "duration_s": self.duration_s,
             "losses": [{"vehicle": l.vehicle, "cause": l.cause, "detail": l.detail} for l in self.losses],
+            "missing": [{"vehicle": v, "why": why} for v, why in self.missing],
             "replans": [{"version": r.version, "reason": r.reason, "lost": list(r.lost),
                          "survivors": list(r.survivors), "held": list(r.holders),
                          "readmitted": list(r.readmitted), "latency_s": r.latency_s,
@@ -213,6 +219,19 @@ class RunRecord:
     waited_s: float | None = None
     """``no_vehicle_left``: how long the run waited for a lost rover to come back (None: none could)."""
     separation: object | None = None  # fleet.livesep.SeparationSummary
+    missing: tuple[tuple[str, str], ...] = ()
+    """Scenario vehicles that never came up, and why (:mod:`fleet.diagnose`)."""
+    allow_missing: bool = False
+
+
+def _missing_text(record: RunRecord, outcome: str) -> str:
+    """What the outcome says about vehicles that never came up ('' for none)."""
+    if not record.missing:
+        return ""
+    named = "; ".join(f"{v} never came up ({why})" for v, why in record.missing)
+    if not record.plans:
+        return f"{named}; no rover was started (--allow-missing plans without it)"
+    return f"planned without {', '.join(v for v, _ in record.missing)} (--allow-missing): {named}"
 
 
 def _messages(unseen: int, replan_error: str, waited_s: float | None = None) -> dict[str, str]:
@@ -249,6 +268,10 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
     unseen = total - seen_cells
     unreachable = int(area.free.sum() - total)
     message = _messages(unseen, record.replan_error, record.waited_s).get(outcome, outcome)
+    if record.missing and not record.plans:
+        message = _missing_text(record, outcome)
+    elif record.missing:
+        message += "; " + _missing_text(record, outcome)
     if unseen and outcome != "complete" and record.survivor_positions_m:
         cut_off = _cut_off_cells(record)
         if cut_off:
@@ -263,4 +286,4 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
         duration_s=record.duration_s, driven_m={v: _length(t) for v, t in record.tracks.items()},
         message=message, stalls=tuple(record.stalls), readmissions=tuple(record.readmissions),
         outages=tuple(record.outages), suppressed_signals=tuple(record.suppressed_signals),
-        separation=record.separation)
+        separation=record.separation, missing=tuple(record.missing))

@@ -84,6 +84,8 @@ class Scenario:
     replan_seconds: float = 0.5
     seed: int = 1
     status_timeout_s: float = 1.5
+    startup_timeout_s: float = 30.0
+    """How long the run waits for every vehicle to come up."""
     run_timeout_s: float | None = None  # None: from the plans (fleet.coordinator.CoordinatorConfig)
     time_scale: float = 1.0             # simulated seconds per wall second of the rovers (progress windows)
     zenoh_listen: tuple[str, ...] | None = None  # None: not given (a default applies); (): listen nowhere
@@ -104,7 +106,7 @@ class Scenario:
         return CoordinatorConfig(sensor_range_m=self.sensor_range_m, alpha=self.alpha,
                                  plan_seconds=self.plan_seconds, replan_seconds=self.replan_seconds,
                                  seed=self.seed, status_timeout_s=self.status_timeout_s,
-                                 run_timeout_s=self.run_timeout_s, time_scale=self.time_scale)
+                                 startup_timeout_s=self.startup_timeout_s, run_timeout_s=self.run_timeout_s, time_scale=self.time_scale)
 
     def zenoh_settings(self, *, listen: tuple[str, ...] = (), connect: tuple[str, ...] = (),
                        config_file: str | None = None, lease_ms: int | None = None, mode: str | None = None,
@@ -159,6 +161,7 @@ _KNOWN = {
     "": ("map", "resolution_m", "origin", "planner", "vehicle", "zenoh", "vehicles"),
     "origin.": ("lat_deg", "lon_deg", "alt_m", "bearing_deg"),
     "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
+                 "startup_timeout_s",
                  "run_timeout_s", "cell_m", "time_scale"),
     "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "view_margin_m",
                  "keep_params", "max_speed_m_s"),
@@ -262,6 +265,7 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         replan_seconds=_get(planner, "replan_seconds", float, "planner.", 0.5),
         seed=_get(planner, "seed", int, "planner.", 1),
         status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", 1.5),
+        startup_timeout_s=_get(planner, "startup_timeout_s", float, "planner.", 30.0),
         run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", None),
         time_scale=_get(planner, "time_scale", float, "planner.", 1.0),
         zenoh_listen=_opt_tuple(_get(zen, "listen", list, "zenoh.", None)),

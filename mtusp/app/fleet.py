@@ -46,6 +46,9 @@ def register(sub) -> None:
     r.add_argument("scenario", help="scenario .toml")
     r.add_argument("--out-dir", default="run-out", metavar="DIR", help="where the files go (default ./run-out)")
     r.add_argument("--no-mcap", action="store_true", help="do not write the MCAP log")
+    r.add_argument("--allow-missing", action="store_true",
+                   help="a scenario vehicle that never comes up is planned without (the outcome says so); "
+                        "without this the run ends incomplete before any rover starts")
     r.add_argument("--restore-params", action="store_true",
                    help="at the end, put back every autopilot parameter the run changed (the params-<vehicle>.json "
                         "records in --out-dir), once the bridges have stopped")
@@ -221,7 +224,8 @@ def cmd_run(args) -> int:
     listen = zenoh.listen
     import dataclasses
 
-    config = dataclasses.replace(sc.coordinator_config(), vehicle_model=sc.vehicle_model, keep_params=sc.keep_params)
+    config = dataclasses.replace(sc.coordinator_config(), vehicle_model=sc.vehicle_model, keep_params=sc.keep_params,
+                                 allow_missing=args.allow_missing)
     t0 = time.monotonic()
     taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
              and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))

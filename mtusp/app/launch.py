@@ -67,7 +67,8 @@ class Survey:
         self.param_records: dict[str, Path] = {}
         """Vehicle -> its ``params-<vehicle>.json`` beside the log, once its bridge changed a parameter."""
         self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
-                                       runlog=self.runlog, on_event=on_event, frame=frame)
+                                       runlog=self.runlog, on_event=on_event, frame=frame,
+                                       urls={v.id: v.url for v in self.vehicles if v.url})
         self.coordinator.bus.subscribe(self._params_event)
         self.result: RunResult | None = None
 

@@ -94,6 +94,10 @@ def register(subparsers) -> None:
     p.add_argument("--keep-params", action="store_true",
                    help="leave the autopilot's navigation parameters (speed, waypoint radius, pivot turns) as "
                         "they are; warn where they differ from what the plan's vehicle block needs")
+    p.add_argument("--only", type=lambda t: [v.strip() for v in t.split(",") if v.strip()], default=None,
+                   metavar="ID[,ID...]",
+                   help="upload only these plan vehicles (each with its --vehicle), knowingly leaving the plan's "
+                        "others without a rover; without it a plan vehicle with no --vehicle is refused")
     p.add_argument("--params-dir", metavar="DIR", default=None,
                    help="where params-<vehicle>.json records the parameters the upload changes, with their old "
                         "values, for `mtusp params restore` (default: the plan's directory)")
@@ -214,7 +218,7 @@ def cmd_upload(args) -> int:
     plan, frame = _plan_and_frame(args)
     fence = fence_step(args, plan, frame, args.timeout, args.retries, args.heartbeat_timeout)
     targets = [parse_vehicle(v) for v in args.vehicle]
-    skipped = [v for v in missions if v not in {t.vehicle_id for t in targets}]
+    skipped = _uncovered(args, missions, targets)
     out_lock = threading.Lock()
     shown: dict[str, int] = {}
 
@@ -259,13 +263,39 @@ def cmd_upload(args) -> int:
     for line in _record_params(outcomes, targets, params_dir):
         print(line)
     if skipped:
-        print(f"not uploaded (no --vehicle given): {', '.join(skipped)}")
+        print(f"not uploaded (--only {','.join(args.only)}): {', '.join(skipped)}")
     failed = [v for v, o in outcomes.items() if not o.ok]
     if failed:
         print(f"mtusp upload: {len(failed)} of {len(outcomes)} vehicle(s) did not take their mission: "
               f"{', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+def _uncovered(args, missions: dict, targets) -> list[str]:
+    """The plan's vehicles left without a rover: refused (their share would go unseen) unless
+    ``--only`` names exactly the vehicles uploaded, each with its ``--vehicle``."""
+    from mission_io.link import normalize_url
+
+    for t in targets:  # a bad URL, or a vehicle the plan lacks, is named first (as the upload would)
+        normalize_url(t.url)
+    given = [t.vehicle_id for t in targets]
+    if any(v not in missions for v in given):
+        return []  # upload_fleet names them
+    left = [v for v in missions if v not in given]
+    if args.only is None:
+        if left:
+            raise CliError(f"the plan's {', '.join(left)} {'has' if len(left) == 1 else 'have'} no --vehicle: "
+                           "their share of the area would never be seen; give each a --vehicle, or --only "
+                           f"{','.join(v for v in missions if v in given)} to upload only those")
+        return []
+    only = list(dict.fromkeys(args.only))
+    unknown = [v for v in only if v not in missions]
+    if unknown:
+        raise CliError(f"--only {', '.join(unknown)}: not in the plan (it has {', '.join(missions)})")
+    if sorted(only) != sorted(given):
+        raise CliError(f"--only names {', '.join(only)} but --vehicle gives {', '.join(given)}: name the same vehicles")
+    return left
 
 
 def _params_dir(args) -> Path:

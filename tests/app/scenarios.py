@@ -4,13 +4,15 @@ from __future__ import annotations
 
 
 def write_scenario(path, rovers, *, map_name: str = "empty-32-32", run_timeout_s: float = 60.0,
-                   extra_planner: str = "", ids=None) -> str:
-    """A scenario TOML at ``path`` for ``rovers`` (``fleet.mock.MockRover``; ids ``ids`` or r<sysid>)."""
+                   extra_planner: str = "", ids=None, sysids=None) -> str:
+    """A scenario TOML at ``path`` for ``rovers`` (``fleet.mock.MockRover``; ids ``ids`` or r<sysid>;
+    ``sysids`` to name other system ids than the rovers' own)."""
     from fleet.zconfig import free_tcp_port
 
     ids = ids or [f"r{r.sysid}" for r in rovers]
-    vehicles = "".join(f'[[vehicles]]\nid = "{vid}"\nurl = "{r.url}"\nsysid = {r.sysid}\n'
-                       for vid, r in zip(ids, rovers))
+    sysids = sysids or [r.sysid for r in rovers]
+    vehicles = "".join(f'[[vehicles]]\nid = "{vid}"\nurl = "{r.url}"\nsysid = {sid}\n'
+                       for vid, r, sid in zip(ids, rovers, sysids))
     path.write_text(f"""map = "{map_name}"
 [origin]
 lat_deg = 47.397742

@@ -193,3 +193,55 @@ def test_upload_refuses_a_plan_faster_than_the_vehicle_says_it_drives(tmp_path, 
                                        "or calibrate its throttle")
         assert _params(url, "WP_SPEED", "WP_RADIUS") == before
         assert not (tmp_path / "params-ugv1.json").exists()
+
+
+def _two_rovers_apart():
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    specs = []
+    for i, x in enumerate((0.5, 5.5)):
+        lat, lon, alt = frame.to_wgs84(x, 0.5)
+        specs.append(mock.RoverSpec(sysid=i + 1, home_lat_deg=float(lat), home_lon_deg=float(lon),
+                                    home_alt_m=float(alt), time_scale=20.0))
+    return specs
+
+
+@pytest.mark.parametrize("allow", [False, True], ids=["refused", "allow-missing"])
+def test_a_vehicle_with_a_wrong_sysid_is_diagnosed_and_the_run_does_not_claim_success(tmp_path, capsys, allow):
+    with mock.MockFleet.spawn(_two_rovers_apart()) as fl:
+        r1, r2 = fl.rovers
+        sc = write_scenario(tmp_path / "s.toml", fl.rovers, sysids=[1, 7], extra_planner="startup_timeout_s = 12.0")
+        out = tmp_path / "out"
+        rc = main(["run", sc, "--out-dir", str(out), "--no-mcap"] + (["--allow-missing"] if allow else []))
+        text = capsys.readouterr().out
+    why = f"no MAVLink heartbeat from system 7 at {r2.url}, but from system 2: a wrong sysid in the scenario?"
+    assert f"r2 ({why})" in text  # while waiting, the diagnosis already
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["missing"] == [{"vehicle": "r2", "why": why}]
+    assert f"missing: r2 never came up: {why}" in text
+    if not allow:
+        assert rc == 1, text
+        assert "holds plan" not in text  # no rover was started
+        assert summary["outcome"] == "incomplete"
+        assert f"outcome: incomplete: r2 never came up ({why}); no rover was started (--allow-missing" in text
+    else:
+        assert rc == 0, text
+        assert "r1 holds plan v1" in text and "r2 holds" not in text
+        assert summary["outcome"] == "complete"
+        assert "planned without r2 (--allow-missing): r2 never came up" in summary["message"]
+
+
+def test_an_upload_leaving_plan_vehicles_without_a_rover_is_refused_unless_only_names_them(tmp_path, capsys):
+    plan = "tests/data/mission_plan_small.json"  # ugv1 and ugv2
+    with mock.MockFleet.spawn([_rover_at(0.0, 0.0)]) as fl:
+        url = fl.rovers[0].url
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--params-dir", str(tmp_path)])
+        err = capsys.readouterr().err
+        assert rc == 2 and err == ("mtusp upload: error: the plan's ugv2 has no --vehicle: their share of the area "
+                                   "would never be seen; give each a --vehicle, or --only ugv1 to upload only those\n")
+        assert len(_held(url).items) <= 1  # refused before any traffic
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--only", "ugv2"])
+        assert rc == 2 and "--only names ugv2 but --vehicle gives ugv1" in capsys.readouterr().err
+        rc = main(["upload", plan, "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--only", "ugv1",
+                   "--params-dir", str(tmp_path)])
+        out = capsys.readouterr().out
+        assert rc == 0 and "not uploaded (--only ugv1): ugv2" in out

@@ -85,11 +85,12 @@ def test_upload_reports_each_vehicle_and_exits_1_naming_the_one_that_failed(tmp_
         # the second time the PX4 rover takes it, re-encoded without a home item, and starts
         rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--bearing", "30",
                    "--vehicle", f"ugv2={r2.url}", "--timeout", "0.3", "--start", "--params-dir", str(tmp_path),
+                   "--only", "ugv2",
                    "--start-tolerance", "30"])  # the rover stands 18.8 m from its start (tests/app/test_interlocks.py)
         captured = capsys.readouterr()
         assert rc == 0, captured.err
         assert "ugv2 (system 2): 3 items uploaded, verified, started" in captured.out
-        assert "not uploaded (no --vehicle given): ugv1" in captured.out
+        assert "not uploaded (--only ugv2): ugv1" in captured.out
         from mission_io.link import MavLink
 
         with MavLink(r2.url) as link:
@@ -135,7 +136,7 @@ def _silent_udp_port() -> int:
                          ids=["tcp-refused", "udp-silent"])  # fixed ids: each xdist worker picks its own ports
 def test_a_vehicle_not_reached_is_exit_1_for_upload_and_download_alike(url, tmp_path, capsys):
     """A refused TCP connection and a silent UDP peer are the same fault for the user: not reached."""
-    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}",
+    rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--only", "ugv1", "--vehicle", f"ugv1={url}",
                "--heartbeat-timeout", "0.5", "--timeout", "0.2"])
     err = capsys.readouterr().err
     assert rc == 1 and "ugv1" in err and "not reached" in err, err
@@ -225,7 +226,7 @@ def test_the_mavsdk_url_spelling_that_mock_fleet_prints_works_for_upload(tmp_pat
     with mock.MockFleet.spawn([spec]) as fleet:
         (r1,) = fleet.rovers
         url = r1.url.replace("udpout:", "udpout://")
-        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={url}",
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--only", "ugv1", "--vehicle", f"ugv1={url}",
                    "--params-dir", str(tmp_path)])
         captured = capsys.readouterr()
         assert rc == 0, captured.err
@@ -271,7 +272,7 @@ def test_an_explicit_flavour_that_is_not_the_vehicles_is_refused_before_anything
 
     with mock.MockFleet.spawn([mock.RoverSpec(sysid=1, home_lat_deg=47.3977, home_lon_deg=8.5456)]) as fleet:
         (r1,) = fleet.rovers
-        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle", f"ugv1={r1.url}",
+        rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--only", "ugv1", "--vehicle", f"ugv1={r1.url}",
                    "--flavour", "px4"])
     captured = capsys.readouterr()
     assert rc == 1 and "heartbeat says ardupilot" in captured.err and "--flavour auto" in captured.err

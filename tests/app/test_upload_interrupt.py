@@ -85,7 +85,8 @@ def test_an_interrupted_upload_keeps_the_old_mission_on_px4(tmp_path):
     with mock.MockFleet.spawn([spec]) as fl:
         url = fl.rovers[0].url
         first = subprocess.run([sys.executable, "-m", "mtusp", "upload", "tests/data/mission_plan_small.json",
-                                "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--params-dir", str(tmp_path)],
+                                "--origin", ORIGIN, "--vehicle", f"ugv1={url}", "--params-dir", str(tmp_path),
+                                "--only", "ugv1"],
                                capture_output=True, text=True, env=child_env(), timeout=60)
         assert first.returncode == 0, first.stderr
         before = _download_when_free(url, 1)

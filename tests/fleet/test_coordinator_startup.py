@@ -58,7 +58,7 @@ def test_waiting_names_the_missing_vehicle_and_why_then_it_never_came_up():
             session.close()
     waits = [e for e in events if isinstance(e, Waiting) and e.missing]
     assert waits, [e.kind for e in events]
-    assert all(e.missing == ("ugv2",) and e.why == ("no bridge heard",) for e in waits)
+    assert all(e.missing == ("ugv2",) and e.why[0].startswith("its bridge is not on Zenoh") for e in waits)
     assert waits[-1].timeout_s == 7.0 and 0 < waits[-1].waited_s < 7.0
     lost = [e for e in events if isinstance(e, VehicleLost)]
     assert lost and lost[0].vehicle == "ugv2" and "never came up" in lost[0].detail, lost

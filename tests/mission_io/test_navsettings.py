@@ -218,6 +218,7 @@ def test_mtusp_upload_sets_prints_refuses_and_keeps(tmp_path, capsys):
         assert "ugv2 (system 2):" not in out  # no mission went up
         slow = _plan_file(tmp_path, dict(SKID.to_json(), speed_m_s=0.5))
         rc = main(["upload", slow, "--origin", "47,8,0", "--vehicle", f"ugv1={f.rovers[0].url}", "--keep-params",
+                   "--only", "ugv1",
                    "--timeout", "0.3"])
         out, _ = capsys.readouterr()
         assert rc == 0
