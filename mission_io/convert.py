@@ -11,6 +11,10 @@ Decisions (documented in docs/missions.md):
 * ``dwell_s`` > 0 becomes the hold time (``param1``) of each surveillance waypoint.
 * The waypoints of a vehicle's ``reverse`` are driven to backwards: ``MAV_CMD_DO_SET_REVERSE``
   1 before each run of them, 0 after it (:mod:`mission_io.items`).
+* A timed plan's ``holds_s`` (the deconfliction's waits, whole seconds) add to that hold time:
+  ``MAV_CMD_NAV_WAYPOINT`` param1 is the hold time in seconds on ArduPilot Rover (whole seconds:
+  AP_Mission keeps a uint16) and on PX4 alike; the rover stops at such a waypoint, waits, and
+  goes on (the first waypoint's hold is the departure offset).
 * Altitudes: waypoints at 0 m relative to home (ground vehicles); the home item carries
   the frame origin's altitude ``frame.alt_m`` plus the tangent plane's rise there.
 """
@@ -52,12 +56,13 @@ def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: str = "ardupilot",
             raise MissionInputError(f"{vehicle.id}: its plan drives {len(back)} waypoints backwards, which a "
                                     f"{flavour} mission cannot carry (MAV_CMD_DO_SET_REVERSE is ArduPilot Rover's); "
                                     "plan it with --no-reverse")
+        holds = vehicle.holds_s or (0.0,) * len(xy)
         lat, lon, _ = frame.to_wgs84(xy[:, 0], xy[:, 1])
         _, _, home_alt = frame.to_wgs84(float(xy[0, 0]), float(xy[0, 1]))
         waypoints = [
             Waypoint(float(lat[i]), float(lon[i]), 0.0,
                      speed_m_s if i == 0 else None,
-                     float(dwell_s) if i in surv else 0.0, i in back)
+                     (float(dwell_s) if i in surv else 0.0) + float(holds[i]), i in back)
             for i in range(len(xy))
         ]
         home = Waypoint(float(lat[0]), float(lon[0]))

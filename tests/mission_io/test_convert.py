@@ -94,3 +94,46 @@ def test_backward_waypoints_are_wrapped_in_do_set_reverse(small_plan):
     assert [w.reverse for w in m["ugv2"].waypoints] == [False] + [True] * (len(ugv2.waypoints) - 1)
     with pytest.raises(MissionInputError, match="backwards"):
         plan_to_missions(plan, FRAME, "px4")
+
+
+def _held(small_plan):
+    """The small plan timed, ugv1 waiting 2 s before it leaves and 3 s at its third waypoint."""
+    from mtusp.timing import timed_plan
+
+    return timed_plan(small_plan, {"ugv1": [2.0, 0.0, 3.0, 0.0]}, separation_m=0.3)
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_a_timed_plans_holds_become_waypoint_hold_times_added_to_the_dwell(small_plan, flavour):
+    m = plan_to_missions(_held(small_plan), FRAME, flavour, dwell_s=5.0)
+    wps = [i for i in m["ugv1"].items if i.command == MAV_CMD_NAV_WAYPOINT and i.frame == MAV_FRAME_GLOBAL_RELATIVE_ALT_INT]
+    # surveillance [1, 3] dwell 5 s; holds 2 s at the start (the departure offset) and 3 s at waypoint 2
+    assert [i.param1 for i in wps] == [2.0, 5.0, 3.0, 5.0]
+    assert [w.hold_s for w in m["ugv1"].waypoints] == [2.0, 5.0, 3.0, 5.0]
+    assert [i.param1 for i in m["ugv2"].items if i.command == MAV_CMD_NAV_WAYPOINT][-3:] == [5.0, 0.0, 5.0]  # no holds
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_holds_uploaded_to_the_mock_rover_read_back(small_plan, flavour):
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.link import MavLink
+    from mission_io.protocol import download_mission, upload_mission
+
+    mission = plan_to_missions(_held(small_plan), FRAME, flavour)["ugv1"]
+    with MockFleet.spawn([RoverSpec(sysid=1, flavour=flavour, home_lat_deg=47.0, home_lon_deg=8.0)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, timeout=5.0)
+            assert upload_mission(link, 1, mission, timeout_s=0.3, retries=3).verified
+            back = download_mission(link, 1, timeout_s=0.3, retries=3, flavour=flavour)
+    assert [w.hold_s for w in back.waypoints] == [2.0, 0.0, 3.0, 0.0]
+
+
+def test_holds_reach_mavsdks_vehicle_side_as_hold_times(small_plan, mavsdk_vehicle, mavsdk_link):
+    from mission_io.protocol import upload_mission
+
+    mission = plan_to_missions(_held(small_plan), FRAME, "px4")["ugv1"]
+    before = len(mavsdk_vehicle.incoming)
+    assert upload_mission(mavsdk_link, 1, mission, timeout_s=0.5, retries=3).verified
+    result, items = mavsdk_vehicle.wait_missions(before + 1)[-1]
+    assert int(result) == 1
+    assert [(it.command, it.param1) for it in items] == [(MAV_CMD_NAV_WAYPOINT, h) for h in (2.0, 0.0, 3.0, 0.0)]
