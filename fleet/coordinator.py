@@ -78,12 +78,15 @@ class CoordinatorConfig:
     startup_timeout_s: float = 30.0
     run_timeout_s: float | None = 300.0
     """The run ends ``timeout`` this long after the fleet is up; None: from the plans, three times the
-    newest plan's longest route at the vehicle model's speed (in wall seconds, by ``time_scale``) plus
-    60 s after it was adopted."""
+    newest plan's makespan in seconds (holds included; an untimed plan: its longest route at the vehicle
+    model's speed), in wall seconds by ``time_scale``, plus 60 s after it was adopted."""
     update_period_s: float = 0.2
     max_topups: int = 2
     vehicle_model: VehicleModel = VehicleModel()
     """What every plan of the run is made for (first plan and replans); the bridges set the rovers for it."""
+    separation_m: float | None = None
+    """The gap between the rovers' bodies every plan keeps, planned in (holds): the first plan deconflicts
+    the fleet, a replan the survivors among themselves (None: plans are only timed)."""
     keep_params: bool = False
     allow_missing: bool = False
     """A vehicle that never comes up: False ends the run ``incomplete`` before any rover is started;
@@ -412,7 +415,9 @@ class Coordinator:
             return self._start_ns + int(cfg.run_timeout_s * 1e9)
         if not self.plans:
             return self._start_ns + int(300e9)
-        drive_s = self.plans[-1].plan.makespan_m / cfg.vehicle_model.speed_m_s / cfg.time_scale
+        newest = self.plans[-1].plan
+        span_s = newest.makespan_s or newest.makespan_m / cfg.vehicle_model.speed_m_s  # holds included when timed
+        drive_s = span_s / cfg.time_scale
         return self._adopted_ns + int((3.0 * drive_s + 60.0) * 1e9)
 
     def _ended(self, now: int, deadline: int) -> str:
@@ -461,7 +466,8 @@ class Coordinator:
         request = PlanRequest(
             vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
             sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
-            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model)
+            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model,
+            separation_m=cfg.separation_m)
         outcome = make_plan(self.area, request) if self.first_plan is None else given_plan(self.first_plan, request)
         self._adopt(outcome, "initial")
         failed = self._assign_all()
@@ -635,7 +641,8 @@ class Coordinator:
                     vehicle=veh.id, plan_version=self.version,
                     waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
-                    sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha)
+                    sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha,
+                    times_s=veh.times_s, holds_s=veh.holds_s)
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
                                      {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
@@ -719,7 +726,7 @@ class Coordinator:
                 time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish,
                 unseen=self.tracker.unseen(),
                 warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
-                vehicle=cfg.vehicle_model, blocked_m=self._lost_bodies()))
+                vehicle=cfg.vehicle_model, blocked_m=self._lost_bodies(), separation_m=cfg.separation_m))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit(ReplanFailed(reason=reason, error=self._replan_error))

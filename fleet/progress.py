@@ -9,7 +9,8 @@ period; the monitor decides, per vehicle and plan version:
 - **no progress**: no waypoint reached and under ``min_progress_m`` (0.5 m) gained along its
   route (the position projected on the route near the leg it drives) for longer than the leg's
   window: ``leg_time_factor`` (3) x the leg's length at the plan's speed + ``margin_s`` (5 s),
-  never under ``min_window_s`` (10 s). The leg is the one to the waypoint the rover drives to
+  never under ``min_window_s`` (10 s), plus the plan's hold at the waypoint it last reached (a
+  planned wait, ``holds_s``, is no stall). The leg is the one to the waypoint the rover drives to
   (the longer of its planned length and the distance left from where the rover stood). Coming
   ``min_progress_m`` closer to that waypoint counts as progress too (a car looping back to a
   waypoint it missed);
@@ -172,6 +173,7 @@ class _Track:
     recovery_left_m: float = 0.0
     skip_to: int = 0
     recoveries: int = 0
+    holds_s: tuple[float, ...] = ()  # the plan's hold at each waypoint (simulated seconds)
     status_ns: int = 0          # the sender's time of the last status judged
     checked_ns: int = 0         # when it was judged (monotonic)
     stall: int | None = None    # index into ProgressMonitor.stalls of the open stall
@@ -257,7 +259,8 @@ class ProgressMonitor:
         target = route.target(st.waypoint_reached)
         arc, off = route.locate(st.x_m, st.y_m, target)
         if tr is None or tr.version != a.plan_version:
-            tr = self._tracks[v] = self._new_track(a.plan_version, route, now, arc, st, target)
+            tr = self._tracks[v] = self._new_track(a.plan_version, route, now, arc, st, target,
+                                                   getattr(a, "holds_s", None) or ())
             tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
         if st.time_ns == tr.status_ns or ob.held or st.held:
@@ -290,16 +293,19 @@ class ProgressMonitor:
             return self._stalled(v, tr, st, now, NO_PROGRESS, detail, target, arc)
         return None
 
-    def _new_track(self, version, route, now, arc, st, target) -> _Track:
+    def _new_track(self, version, route, now, arc, st, target, holds_s=()) -> _Track:
         tr = _Track(version=version, route=route, anchor_ns=now, anchor_arc_m=arc,
-                    anchor_reached=st.waypoint_reached, window_ns=0)
+                    anchor_reached=st.waypoint_reached, window_ns=0, holds_s=tuple(holds_s))
         self._re_anchor(tr, now, arc, st, target)
         return tr
 
     def _re_anchor(self, tr: _Track, now: int, arc: float, st, target: int) -> None:
         left = _left_m(tr.route, target, st)
         tr.anchor_ns, tr.anchor_arc_m, tr.anchor_reached, tr.anchor_left_m = now, arc, st.waypoint_reached, left
-        tr.window_ns = self._wall_ns(self.window_s(max(tr.route.leg_m(target), left)))
+        # a planned hold at the waypoint it stands at (its departure offset at the start) is no stall
+        at = max(st.waypoint_reached, 0)
+        hold_s = tr.holds_s[at] if at < len(tr.holds_s) else 0.0
+        tr.window_ns = self._wall_ns(self.window_s(max(tr.route.leg_m(target), left)) + hold_s)
 
     # -- stalls, recoveries, giving up -----------------------------------------------------------
     def _stalled(self, v, tr: _Track, st, now, reason, detail, target, arc):

@@ -117,7 +117,9 @@ class Assignment:
     ``waypoints_xy`` are map-frame metres; the first is where the vehicle
     stood when the plan was made. ``start`` asks the bridge to arm, switch to
     AUTO and start the mission once the upload is verified. ``sensor_range_m``
-    None is an unlimited range (the plan JSON's null).
+    None is an unlimited range (the plan JSON's null). ``times_s`` and ``holds_s``
+    are the plan's timing of this route (None: untimed, no holds); the holds become
+    the mission's waypoint hold times.
     """
 
     vehicle: str
@@ -128,6 +130,8 @@ class Assignment:
     reason: str = "initial"
     sensor_range_m: float | None = None
     alpha: float = 1.0
+    times_s: tuple[float, ...] | None = None
+    holds_s: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)
@@ -135,12 +139,17 @@ class Assignment:
             raise RecordError(f"assignment for {self.vehicle!r} has no waypoints")
         object.__setattr__(self, "waypoints_xy", pts)
         object.__setattr__(self, "surveillance", tuple(int(i) for i in self.surveillance))
+        for name in ("times_s", "holds_s"):
+            value = getattr(self, name)
+            if value is not None:
+                object.__setattr__(self, name, tuple(float(t) for t in value))
 
     def plan(self) -> Plan:
         """This vehicle's part as a one-vehicle plan document (docs/plan-format.md)."""
         rng = math.inf if self.sensor_range_m is None else self.sensor_range_m
         return Plan(vehicles=(VehiclePlan(id=self.vehicle, waypoints=self.waypoints_xy,
-                                          surveillance=self.surveillance),),
+                                          surveillance=self.surveillance, times_s=self.times_s,
+                                          holds_s=self.holds_s),),
                     sensor_range_m=rng, alpha=self.alpha)
 
     def to_json(self) -> bytes:

@@ -38,6 +38,7 @@ class PlanRequest:
     vehicle: object | None = None  # mtusp.vehicle.VehicleModel the paths are made for (None: the default skid)
     blocked_m: tuple[tuple[float, float, float], ...] = ()
     """Discs (x, y, radius) planned around as obstacles: where lost rovers stand (fleet.livesep)."""
+    separation_m: float | None = None  # gap kept between the bodies, planned in (None: routes only timed)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,10 +110,11 @@ _REUSE: dict = {}  # the last plan's set-up per map (id of the area -> (area, Pl
 
 def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
                 time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
-                warm_start=None, vehicle=None, replay=None):
+                warm_start=None, vehicle=None, replay=None, separation_m=None):
     """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again);
     ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default);
-    ``replay``: a logged plan's deadline decisions (``mtusp.viewreplay.ViewReplay``), planning it again.
+    ``replay``: a logged plan's deadline decisions (``mtusp.viewreplay.ViewReplay``), planning it again;
+    ``separation_m``: the gap between bodies the survivors keep among themselves (holds, mtusp.deconflict).
     A replan on the same map reuses the first plan's set-up (candidates, views, distances)."""
     import mtusp
 
@@ -120,7 +122,8 @@ def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: fl
     reuse = cached[1] if cached is not None and cached[0] is area else None
     res = mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
                      time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
-                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse, replay=replay)
+                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse, replay=replay,
+                     separation_m=separation_m)
     if getattr(res, "reuse", None) is not None:
         _REUSE.clear()  # one map at a time
         _REUSE[id(area)] = (area, res.reuse)
@@ -183,7 +186,8 @@ def make_plan(area, request: PlanRequest) -> PlanOutcome:
     starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
     settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
                     alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
-                    iterations=request.iterations, seed=request.seed, unseen=unseen, vehicle=request.vehicle)
+                    iterations=request.iterations, seed=request.seed, unseen=unseen, vehicle=request.vehicle,
+                    separation_m=request.separation_m)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:

@@ -146,7 +146,8 @@ def reproduce(path, versions=None) -> list[Reproduction]:
                           alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
                           iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
                           warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),
-                          replay=ViewReplay.from_stats(plans[v]["plan"].get("stats") or {}))
+                          replay=ViewReplay.from_stats(plans[v]["plan"].get("stats") or {}),
+                          separation_m=plans[v]["plan"].get("separation_m"))
         got = mtusp.Plan.from_json(res.plan.to_json()).to_json()  # in the form the log holds (as read back)
         logged = plans[v]["plan"]
         diff = ""

@@ -23,6 +23,7 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     speed_m_s = 1.0
     robot_radius_m = 0.0           # obstacles are inflated by this
     clearance_m = 0.2              # kept beyond the radius wherever the space allows
+    separation_m = 0.3             # gap kept between the rovers' bodies, planned in (docs/separation.md)
     # turn_radius_m = 0.9
     # view_margin_m = 0.25         # cells seen from anywhere this close to their waypoint (default: WP_RADIUS)
     # keep_params = false          # true: leave the autopilots' navigation parameters alone
@@ -46,6 +47,7 @@ Unknown keys, at any level, are an error naming the key and the nearest known on
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -54,6 +56,7 @@ from pathlib import Path
 from fleet import keys
 from fleet.errors import ScenarioError
 from mtusp.errors import PlanInputError
+from mtusp.separation import DEFAULT_SEPARATION_M
 from mtusp.vehicle import VehicleModel, rover_model
 
 
@@ -97,16 +100,21 @@ class Scenario:
     cell_m: float | None = None         # plan on coarser cells (as mtusp plan --cell)
     vehicle_model: VehicleModel = VehicleModel()
     keep_params: bool = False           # leave the autopilots' navigation parameters alone
+    separation_m: float = DEFAULT_SEPARATION_M  # gap between the bodies every plan keeps (first plan and replans)
     base_dir: Path = field(default=Path("."), compare=False)
 
     def coordinator_config(self):
-        """The coordinator's tuning from the ``[planner]`` table."""
+        """The coordinator's tuning from the ``[planner]`` table; ``[vehicle] separation_m`` is the gap both the
+        plans (holds) and the live separation keep."""
         from fleet.coordinator import CoordinatorConfig
+        from fleet.separation import SeparationConfig
 
         return CoordinatorConfig(sensor_range_m=self.sensor_range_m, alpha=self.alpha,
                                  plan_seconds=self.plan_seconds, replan_seconds=self.replan_seconds,
                                  seed=self.seed, status_timeout_s=self.status_timeout_s,
-                                 startup_timeout_s=self.startup_timeout_s, run_timeout_s=self.run_timeout_s, time_scale=self.time_scale)
+                                 startup_timeout_s=self.startup_timeout_s, run_timeout_s=self.run_timeout_s,
+                                 time_scale=self.time_scale, separation_m=self.separation_m,
+                                 separation=SeparationConfig(separation_m=self.separation_m))
 
     def zenoh_settings(self, *, listen: tuple[str, ...] = (), connect: tuple[str, ...] = (),
                        config_file: str | None = None, lease_ms: int | None = None, mode: str | None = None,
@@ -164,7 +172,7 @@ _KNOWN = {
                  "startup_timeout_s",
                  "run_timeout_s", "cell_m", "time_scale"),
     "vehicle.": ("steering", "turn_radius_m", "speed_m_s", "robot_radius_m", "clearance_m", "view_margin_m",
-                 "keep_params", "max_speed_m_s"),
+                 "keep_params", "max_speed_m_s", "separation_m"),
     "zenoh.": ("listen", "connect", "config", "lease_ms", "mode", "namespace"),
     "vehicles[].": ("id", "url", "sysid", "flavour", "bridge"),
 }
@@ -255,6 +263,7 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         cell_m=_get(planner, "cell_m", float, "planner.", None),
         vehicle_model=_vehicle_model(veh),
         keep_params=_get(veh, "keep_params", bool, "vehicle.", False),
+        separation_m=_separation(veh),
         origin_lat_deg=_get(origin, "lat_deg", float, "origin."),
         origin_lon_deg=_get(origin, "lon_deg", float, "origin."),
         origin_alt_m=_get(origin, "alt_m", float, "origin.", 0.0),
@@ -296,6 +305,13 @@ def _namespace(table: dict):
             keys.check_namespace(value)
         except ValueError as exc:
             raise ScenarioError(f"scenario: zenoh.namespace: {exc}") from None
+    return value
+
+
+def _separation(table: dict) -> float:
+    value = _get(table, "separation_m", float, "vehicle.", DEFAULT_SEPARATION_M)
+    if not (math.isfinite(value) and value >= 0):
+        raise ScenarioError(f"scenario: vehicle.separation_m = {value!r} must be a finite number >= 0")
     return value
 
 

@@ -33,8 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mtusp.document import Plan, VehiclePlan
-from mtusp.separation import REACH_M, TOLERANCE, ClosePairs, Track, check_separation, close_pairs, window_ratio
-from mtusp.separation import SeparationReport
+from mtusp.separation import (ClosePairs, SeparationReport, Track, Window, all_close_pairs, check_separation,
+                              within)
 from mtusp.timing import Motion, timed_plan, timed_route
 
 __all__ = ["Deconfliction", "deconflict"]
@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 
 MARGIN_S = 0.05          # a wait clears the other's interval by this much more
 MAX_WAITS = 400          # per vehicle and order (each wait pushes its times later; this is a safety bound)
+ENCOUNTER_M = 3.0        # conflicts with one vehicle this far along the route from the first are one encounter
 
 
 @dataclass(frozen=True)
@@ -62,8 +63,8 @@ class Deconfliction:
         return {"makespan_s_without": round(self.makespan_s_without, 3),
                 "makespan_s_with": round(self.makespan_s_with, 3), "holds": self.report.holds,
                 "held_s": round(self.report.held_s, 3), "least_gap_m": round(self.report.least_gap_window_m, 3),
-                "tolerance": self.report.tolerance, "order": list(self.order), "orders_tried": self.orders_tried,
-                "seconds": round(self.elapsed_s, 3)}
+                "tolerance": self.report.tolerance, "window_cap_s": self.report.window_cap_s,
+                "order": list(self.order), "orders_tried": self.orders_tried, "seconds": round(self.elapsed_s, 3)}
 
 
 @dataclass
@@ -75,14 +76,20 @@ class _Job:
     motion: Motion
     radii_m: float
     separation_m: float
-    ratio: float
+    window: Window
     deadline: float | None
+    found: dict[tuple[str, str], ClosePairs]   # every two vehicles' close pairs in plan order (the check's reach)
     pairs: dict[tuple[str, str], ClosePairs] = field(default_factory=dict)
-    spans: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # fixed vehicles' intervals
+    spans: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # fixed vehicles' wall intervals
 
     def pair(self, a: str, b: str) -> ClosePairs:
         if (a, b) not in self.pairs:
-            self.pairs[(a, b)] = close_pairs(self.tracks[a], self.tracks[b], self.radii_m + self.separation_m)
+            reach = self.radii_m + self.separation_m
+            if (a, b) in self.found:
+                self.pairs[(a, b)] = within(self.found[(a, b)], reach)
+            else:
+                p = within(self.found[(b, a)], reach)
+                self.pairs[(a, b)] = ClosePairs(p.ib, p.ia, p.dist_m)
         return self.pairs[(a, b)]
 
     def late(self) -> bool:
@@ -91,34 +98,38 @@ class _Job:
 
 @dataclass(frozen=True)
 class _Hit:
-    """The earliest conflict of a vehicle with a fixed one: its sample, enter time, the other's leave time."""
+    """The earliest conflict of a vehicle with a fixed one: its sample, when it enters there (plan time),
+    and the delay that clears the whole encounter (the conflicts with that vehicle a few metres on)."""
 
     other: str
     sample: int
     enter_s: float
-    other_leave_s: float
+    need_s: float
 
 
 def _earliest(job: _Job, vp: VehiclePlan, fixed: dict[str, VehiclePlan]) -> _Hit | None:
     """The conflict of ``vp`` with any fixed vehicle that ``vp`` enters first, within the window."""
     track = job.tracks[vp.id]
     e, l = track.intervals(vp)
+    we, wl = job.window.walls(e, l)
     best: _Hit | None = None
     for uid, up in fixed.items():
         pairs = job.pair(vp.id, uid)
         if not len(pairs.ia):
             continue
         if uid not in job.spans:
-            job.spans[uid] = job.tracks[uid].intervals(up)
-        eu, lu = job.spans[uid]
-        ev, lv, eu, lu = e[pairs.ia], l[pairs.ia], eu[pairs.ib], lu[pairs.ib]
-        bad = np.flatnonzero((pairs.dist_m - job.radii_m < job.separation_m)
-                             & (ev <= job.ratio * lu) & (eu <= job.ratio * lv))
+            job.spans[uid] = job.window.walls(*job.tracks[uid].intervals(up))
+        weu, wlu = job.spans[uid]
+        bad = np.flatnonzero((we[pairs.ia] <= wlu[pairs.ib]) & (weu[pairs.ib] <= wl[pairs.ia]))
         if not len(bad):
             continue
-        k = int(bad[np.lexsort((-lu[bad], ev[bad]))[0]])  # earliest entry; of those, the other's latest leave
-        if best is None or ev[k] < best.enter_s:
-            best = _Hit(uid, int(pairs.ia[k]), float(ev[k]), float(lu[k]))
+        ev = e[pairs.ia[bad]]
+        k = int(np.argmin(ev))
+        if best is not None and ev[k] >= best.enter_s:
+            continue
+        near = track.lo_m[pairs.ia[bad]] <= track.lo_m[pairs.ia[bad[k]]] + ENCOUNTER_M
+        need = job.window.plan_time_after(wlu[pairs.ib[bad[near]]]) - ev[near]
+        best = _Hit(uid, int(pairs.ia[bad[k]]), float(ev[k]), float(need.max()))
     return best
 
 
@@ -137,9 +148,9 @@ def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[Vehicl
         hit = _earliest(job, vp, fixed)
         if hit is None:
             return vp, None
-        if math.isinf(hit.other_leave_s) or job.late():
+        if math.isinf(hit.need_s) or job.late():
             return vp, hit.other  # the other stays there for ever (its end): waiting cannot help
-        need = math.ceil(job.ratio * hit.other_leave_s - hit.enter_s + MARGIN_S)
+        need = max(math.ceil(hit.need_s + MARGIN_S), 1)
         placed = None
         for w in _wait_points(job.tracks[vid], hit.sample):
             trial = holds.copy()
@@ -168,17 +179,18 @@ def _pass(job: _Job, order: list[str]) -> tuple[dict[str, VehiclePlan], list[tup
     return fixed, failures
 
 
-def deconflict(plan: Plan, separation_m: float, *, tolerance: float = TOLERANCE,
+def deconflict(plan: Plan, separation_m: float, *, window: Window = Window(),
                deadline: float | None = None) -> Deconfliction:
-    """``plan`` timed, with the holds that keep ``separation_m`` between bodies within ``tolerance``
-    (see the module's text); ``deadline`` (a ``time.monotonic()`` value) bounds the search for them."""
+    """``plan`` timed, with the holds that keep ``separation_m`` between bodies within the tolerance
+    ``window`` (see the module's text); ``deadline`` (a ``time.monotonic()`` value) bounds the search."""
     t0 = time.monotonic()
     timed = timed_plan(plan, separation_m=separation_m)
     without = float(timed.makespan_s or 0.0)
-    job = _Job(routes={vp.id: vp for vp in plan.vehicles},
-               tracks={vp.id: Track.of(vp.waypoints) for vp in plan.vehicles}, motion=Motion.of(plan.vehicle),
+    tracks = {vp.id: Track.of(vp.waypoints) for vp in plan.vehicles}
+    found = all_close_pairs(plan, tracks, float(separation_m))
+    job = _Job(routes={vp.id: vp for vp in plan.vehicles}, tracks=tracks, motion=Motion.of(plan.vehicle),
                radii_m=2 * plan.vehicle.robot_radius_m, separation_m=float(separation_m),
-               ratio=window_ratio(tolerance), deadline=deadline)
+               window=window, deadline=deadline, found=found)
     order = [vp.id for vp in sorted(timed.vehicles, key=lambda v: -(v.finish_s or 0.0))]
     tried: set[tuple[str, ...]] = set()
     best: tuple[int, float, list[str], dict[str, VehiclePlan], list[tuple[str, str]]] | None = None
@@ -198,10 +210,14 @@ def deconflict(plan: Plan, separation_m: float, *, tolerance: float = TOLERANCE,
     _, _, order, fixed, failures = best
     out = dataclasses.replace(timed, vehicles=tuple(fixed[vp.id] for vp in plan.vehicles))
     holds = [h for vp in out.vehicles for h in (vp.holds_s or ()) if h > 0]
-    why = tuple(f"{v} is in {b}'s way (a start or an end on the other's route) and no order of departure "
-                f"resolved it" for v, b in failures)
-    report = check_separation(out, tolerance=tolerance, tracks=job.tracks, holds=len(holds),
-                              held_s=float(sum(holds)), unresolved=why)
+    if failures and job.late():
+        why = (f"stopped at the planning budget's end with {len(failures)} vehicles not yet clear of the "
+               f"others (give more --seconds)",)
+    else:
+        why = tuple(f"{v} is in {b}'s way (a start or an end on the other's route) and no order of departure "
+                    f"resolved it" for v, b in failures)
+    report = check_separation(out, window=window, tracks=job.tracks, holds=len(holds),
+                              held_s=float(sum(holds)), unresolved=why, pairs=found)
     for line in why:
         log.warning("deconfliction: %s", line)
     return Deconfliction(out, report, without, float(out.makespan_s or 0.0), tuple(order), len(tried),

@@ -217,8 +217,9 @@ class VehiclePlan:
         if self.holds_s is not None:
             if self.times_s is None:
                 raise PlanDocumentError("holds_s", "needs times_s (holds belong to a timed route)")
-            late = [i for i in range(1, len(wps)) if self.times_s[i] < self.times_s[i - 1] + self.holds_s[i - 1] - 1e-6]
-            if late:
+            t, h = np.asarray(self.times_s), np.asarray(self.holds_s)
+            late = np.flatnonzero(t[1:] < t[:-1] + h[:-1] - 1e-6) + 1
+            if len(late):
                 raise PlanDocumentError(f"times_s[{late[0]}]", "is before the departure from the waypoint before "
                                                                "(arrival + hold)")
 
@@ -297,14 +298,20 @@ def _timing(values: object, name: str, n: int) -> tuple[float, ...] | None:
     values = tuple(values)
     if len(values) != n:
         raise PlanDocumentError(name, f"has {len(values)} entries for {n} waypoints")
-    for i, value in enumerate(values):
-        _number(value, f"{name}[{i}]", minimum=0.0)
-    out = tuple(float(v) for v in values)
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        arr = np.array([np.nan])
+    if arr.shape != (n,) or not (np.isfinite(arr).all() and (arr >= 0).all()) \
+            or any(isinstance(v, bool) for v in values):
+        for i, value in enumerate(values):  # name the first bad one
+            _number(value, f"{name}[{i}]", minimum=0.0)
+    out = tuple(arr.tolist())
     if name == "times_s":
         if out[0] != 0.0:
             raise PlanDocumentError("times_s[0]", f"{out[0]!r}: the start is reached at 0 s")
-        bad = [i for i in range(1, n) if out[i] < out[i - 1]]
-        if bad:
+        bad = np.flatnonzero(np.diff(arr) < 0) + 1
+        if len(bad):
             raise PlanDocumentError(f"times_s[{bad[0]}]", f"{out[bad[0]]!r} s is before the previous waypoint's "
                                                           f"{out[bad[0] - 1]!r} s")
     return out

@@ -30,7 +30,7 @@ from mtusp.paper import paper_tabu
 from mtusp.prune import ViewCache, prune_stops
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.routes import RouteGraph, RouteState
-from mtusp.separation import TOLERANCE, SeparationReport, with_separation
+from mtusp.separation import TOLERANCE, SeparationReport, Window, with_separation
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
@@ -288,31 +288,39 @@ class Separation:
     its tolerance window, and when it must be done (a ``time.monotonic()`` value, or None)."""
 
     separation_m: float | None
-    tolerance: float = TOLERANCE
+    window: Window = Window()
     deadline: float | None = None
 
 
-def separation_reserve_s(separation_m: float | None, n_vehicles: int) -> float:
-    """Seconds the planner keeps back from its search for the deconfliction (measured: docs/separation.md)."""
-    return 0.0 if separation_m is None else 0.05 + 0.01 * n_vehicles * n_vehicles
+SEPARATION_S_PER_M = 4e-5   # deconfliction seconds per metre of route and vehicle (docs/separation.md)
+SEPARATION_SHARE_MAX = 0.3  # of the budget, at most
+
+
+def separation_reserve_s(separation_m: float | None, n_vehicles: int, total_m: float | None = None,
+                         time_limit_s: float | None = None) -> float:
+    """Seconds the planner keeps back from its search for the deconfliction: grows with the routes' total
+    length (once a first plan gives it) and the fleet, at most 30 % of the budget (measured: docs/separation.md)."""
+    if separation_m is None:
+        return 0.0
+    guess = 0.05 + 0.01 * n_vehicles if total_m is None else 0.05 + SEPARATION_S_PER_M * total_m * n_vehicles
+    return guess if time_limit_s is None else min(guess, SEPARATION_SHARE_MAX * time_limit_s)
 
 
 def timed_and_separated(plan: Plan, job: Separation) -> tuple[Plan, SeparationReport | None, dict]:
     """The plan's routes timed and (with a separation) deconflicted; its check; the stats to add."""
     if job.separation_m is None:
         return timed_plan(plan), None, {}
-    dec = deconflict(plan, job.separation_m, tolerance=job.tolerance, deadline=job.deadline)
+    dec = deconflict(plan, job.separation_m, window=job.window, deadline=job.deadline)
     log.info("deconfliction: %s in %.2f s (%d orders)", dec.report.summary(), dec.elapsed_s, dec.orders_tried)
     return dec.plan, dec.report, {"deconfliction": dec.stats_json()}
 
 
-def _separation_job(separation_m: float | None, tolerance: float, t0: float, time_limit_s: float | None,
-                    n_vehicles: int) -> Separation:
+def _separation_job(sep: Separation, t0: float, time_limit_s: float | None, n_vehicles: int) -> Separation:
     """The deconfliction's deadline: the budget's end less the check's share, and at least 0.1 s from now."""
     if time_limit_s is None:
-        return Separation(separation_m=separation_m, tolerance=tolerance)
-    end = t0 + time_limit_s - 0.2 * separation_reserve_s(separation_m, n_vehicles)
-    return Separation(separation_m=separation_m, tolerance=tolerance, deadline=max(end, time.monotonic() + 0.1))
+        return sep
+    end = t0 + time_limit_s - 0.05 * time_limit_s   # the checks after it take little
+    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + 0.1))
 
 
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
@@ -446,7 +454,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
         slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
         reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n, points)
-                            + separation_reserve_s(sep.separation_m, n))
+                            + separation_reserve_s(sep.separation_m, n, float(sum(st.lengths)), time_limit_s))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
     hard = _HardStop(end, None if replay is None else replay.local_checks)
@@ -463,8 +471,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     vehicles, undrivable = drive_paths(area, tuple(vehicles), model, sensor_range_m)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
-        sep.separation_m, sep.tolerance, t0, time_limit_s, n))
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n))
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
                       cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
@@ -575,7 +582,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     if not 0.0 <= separation_tolerance < 1.0:
         raise PlanInputError(f"separation tolerance = {separation_tolerance!r} must be in [0, 1)")
     sep = Separation(separation_m=None if separation_m is None else float(separation_m),
-                     tolerance=float(separation_tolerance))
+                     window=Window(tolerance=float(separation_tolerance)))
     if method == "views":
         return _plan_views(area, starts, sensor_range_m, alpha=alpha, finish=finish, time_limit_s=time_limit_s,
                            iterations=iterations, seed=seed, ids=ids, unseen=unseen, warm_start=warm_start,
@@ -618,8 +625,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(
-        sep.separation_m, sep.tolerance, t0, time_limit_s, n))
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n))
 
     elapsed = time.monotonic() - t0
     targets, unreachable = inst.targets, inst.unreachable_cells

@@ -3,12 +3,14 @@
 A body is a disc of the plan's ``vehicle.robot_radius_m`` around the vehicle's position at
 :func:`mtusp.timing.position_at`; the gap between two bodies is their centres' distance less
 both radii. A plan keeps its ``separation_m`` when no gap is ever below it, and that within a
-**tolerance window**: each vehicle may run its timing up to ``tolerance`` (20 %) fast or slow
-(at wall time t it may be anywhere its plan puts it between (1 - tol) t and (1 + tol) t).
-So a place a vehicle occupies over plan times [e, l] is occupied at wall times
-[e / (1 + tol), l / (1 - tol)], and two places conflict when they are closer than the
-separation and those wall-time intervals meet: e_a <= r l_b and e_b <= r l_a with
-r = (1 + tol) / (1 - tol) (1.5 for 20 %). With tol 0 that is the plan's own timing.
+**tolerance window** (:class:`Window`): each vehicle may run its timing up to ``tolerance``
+(20 %) fast or slow, by at most ``cap_s`` (20 s) in all: plan time t comes at a wall time
+between max(t / (1 + tol), t - cap) and min(t / (1 - tol), t + cap). So a place a vehicle
+occupies over plan times [e, l] may be occupied over the wall times from the earliest of e to
+the latest of l, and two places conflict when they are closer than the separation and those
+wall-time intervals meet. With tolerance 0 that is the plan's own timing. The cap keeps the
+window of a long mission (Berlin's 20-minute routes: +-4 minutes at 20 %) to what planned
+waits can sensibly absorb; drift beyond it is the fleet's live separation's to catch.
 
 How it is computed (:class:`Track`, :class:`ClosePairs`): each route is sampled along its
 length every ``SAMPLE_M`` (5 cm) and at every waypoint; a sample stands for the piece of
@@ -16,7 +18,7 @@ route within half a spacing of it, and its interval is the plan-time span of tha
 (a waypoint's includes the stay there: hold, and for the last waypoint for ever). The pairs
 of samples of two routes within reach are found once on a hash grid (positions do not depend
 on the timing), so a new timing (the deconfliction's holds) costs one pass over those pairs.
-Positions between samples are at most half a spacing from one, so a gap is known to 5 cm.
+Positions between samples are at most half a spacing from one, so a gap is known to 10 cm.
 """
 
 from __future__ import annotations
@@ -32,19 +34,79 @@ from mtusp.drivable import DrivenVerificationReport, add_to_summary
 from mtusp.timing import departures_s
 from mtusp.visibility import VerificationReport
 
-__all__ = ["SAMPLE_M", "TOLERANCE", "REACH_M", "Track", "ClosePairs", "Conflict", "SeparationReport",
-           "check_separation", "close_pairs", "window_ratio", "SeparatedVerificationReport", "with_separation"]
+__all__ = ["DEFAULT_SEPARATION_M", "SAMPLE_M", "TOLERANCE", "REACH_M", "Track", "ClosePairs", "Conflict", "SeparationReport",
+           "check_separation", "close_pairs", "all_close_pairs", "within", "Window", "WINDOW_CAP_S", "EXACT", "SeparatedVerificationReport", "with_separation"]
 
-SAMPLE_M = 0.05
+DEFAULT_SEPARATION_M = 0.3   # mtusp plan --separation, a scenario's [vehicle] separation_m
+SAMPLE_M = 0.1
 TOLERANCE = 0.2
-REACH_M = 1.0   # gaps are measured up to this far beyond the separation (the least gap is capped there)
+WINDOW_CAP_S = 20.0
+REACH_M = 0.5   # gaps are measured up to this far beyond the separation (the least gap is capped there)
 
 
-def window_ratio(tolerance: float) -> float:
-    """r = (1 + tol) / (1 - tol): plan times a and b may meet on the wall clock when a <= r b."""
-    if not 0.0 <= tolerance < 1.0:
-        raise ValueError(f"tolerance {tolerance!r} must be in [0, 1)")
-    return (1.0 + tolerance) / (1.0 - tolerance)
+@dataclass(frozen=True)
+class Window:
+    """When plan time t may come on the wall clock: up to ``tolerance`` early or late, at most ``cap_s``."""
+
+    tolerance: float = TOLERANCE
+    cap_s: float = WINDOW_CAP_S
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.tolerance < 1.0:
+            raise ValueError(f"tolerance {self.tolerance!r} must be in [0, 1)")
+        if not self.cap_s >= 0:
+            raise ValueError(f"window cap {self.cap_s!r} s must be >= 0")
+
+    def earliest(self, t_s):
+        return np.maximum(np.asarray(t_s) / (1 + self.tolerance), np.asarray(t_s) - self.cap_s)
+
+    def latest(self, t_s):
+        return np.minimum(np.asarray(t_s) / (1 - self.tolerance), np.asarray(t_s) + self.cap_s)
+
+    def plan_time_after(self, wall_s):
+        """The plan time whose earliest wall time is ``wall_s`` (the inverse of :meth:`earliest`)."""
+        return np.minimum(np.asarray(wall_s) * (1 + self.tolerance), np.asarray(wall_s) + self.cap_s)
+
+    def walls(self, enter_s: np.ndarray, leave_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Plan-time intervals [enter, leave] as the wall-time intervals they may take."""
+        return self.earliest(enter_s), self.latest(leave_s)
+
+
+EXACT = Window(0.0, 0.0)
+
+
+@dataclass(frozen=True, eq=False)
+class _Ends:
+    """Where the ends of the samples' pieces lie on the route: at waypoint ``at`` (-1: not at one), else
+    on leg ``leg`` at fraction ``frac`` of it."""
+
+    at: np.ndarray
+    leg: np.ndarray
+    frac: np.ndarray
+
+    @staticmethod
+    def of(s: np.ndarray, cum: np.ndarray, first: bool) -> "_Ends":
+        if len(cum) == 1:
+            zeros = np.zeros(len(s), dtype=np.int64)
+            return _Ends(zeros, zeros, np.zeros(len(s)))
+        if first:   # the first waypoint at that arc length (arriving), else the leg that ends past it
+            i = np.searchsorted(cum, s, side="left")
+            at = (i < len(cum)) & (cum[np.minimum(i, len(cum) - 1)] == s)
+            leg = np.clip(i - 1, 0, len(cum) - 2)
+        else:       # the last waypoint there (leaving), else the leg that starts before it
+            i = np.searchsorted(cum, s, side="right") - 1
+            at = cum[i] == s
+            leg = np.clip(i, 0, len(cum) - 2)
+        length = cum[leg + 1] - cum[leg]
+        frac = np.where(length > 0, (s - cum[leg]) / np.where(length > 0, length, 1.0), 0.0)
+        return _Ends(np.where(at, np.minimum(i, len(cum) - 1), -1), leg, frac)
+
+    def times(self, arr: np.ndarray, dep: np.ndarray, at_waypoint: np.ndarray) -> np.ndarray:
+        """Plan time at each end: ``at_waypoint`` there (arrival or departure), else along its leg."""
+        if len(arr) == 1:
+            return at_waypoint[np.zeros(len(self.at), dtype=np.int64)]
+        along = dep[self.leg] + self.frac * (arr[self.leg + 1] - dep[self.leg])
+        return np.where(self.at >= 0, at_waypoint[np.maximum(self.at, 0)], along)
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +118,12 @@ class Track:
     lo_m: np.ndarray
     hi_m: np.ndarray
     cum_m: np.ndarray
+    lo_ends: _Ends | None = None
+    hi_ends: _Ends | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lo_ends", _Ends.of(self.lo_m, self.cum_m, True))
+        object.__setattr__(self, "hi_ends", _Ends.of(self.hi_m, self.cum_m, False))
 
     @staticmethod
     def of(waypoints: np.ndarray, spacing_m: float = SAMPLE_M) -> "Track":
@@ -77,28 +145,8 @@ class Track:
         arr = np.asarray(vp.times_s, dtype=float)
         dep = departures_s(vp)
         dep_last = dep.copy()
-        dep_last[-1] = math.inf
-        return self._first_time(self.lo_m, arr, dep), self._last_time(self.hi_m, arr, dep, dep_last)
-
-    def _on_leg(self, s: np.ndarray, k: np.ndarray, arr: np.ndarray, dep: np.ndarray) -> np.ndarray:
-        k = np.clip(k, 0, len(self.cum_m) - 2)
-        length = self.cum_m[k + 1] - self.cum_m[k]
-        frac = np.where(length > 0, (s - self.cum_m[k]) / np.where(length > 0, length, 1.0), 0.0)
-        return dep[k] + frac * (arr[k + 1] - dep[k])
-
-    def _first_time(self, s, arr, dep) -> np.ndarray:
-        if len(self.cum_m) == 1:
-            return np.zeros(len(s))
-        i = np.searchsorted(self.cum_m, s, side="left")
-        at = (i < len(self.cum_m)) & (self.cum_m[np.minimum(i, len(self.cum_m) - 1)] == s)
-        return np.where(at, arr[np.minimum(i, len(arr) - 1)], self._on_leg(s, i - 1, arr, dep))
-
-    def _last_time(self, s, arr, dep, dep_last) -> np.ndarray:
-        if len(self.cum_m) == 1:
-            return np.full(len(s), math.inf)
-        i = np.searchsorted(self.cum_m, s, side="right") - 1
-        at = self.cum_m[i] == s
-        return np.where(at, dep_last[i], self._on_leg(s, i, arr, dep))
+        dep_last[-1] = math.inf   # it stays at its end for ever
+        return self.lo_ends.times(arr, dep, arr), self.hi_ends.times(arr, dep, dep_last)
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,11 +161,15 @@ class ClosePairs:
 def close_pairs(a: Track, b: Track, reach_m: float) -> ClosePairs:
     """Every pair of samples closer than ``reach_m``, on a hash grid of that cell size."""
     empty = ClosePairs(np.zeros(0, int), np.zeros(0, int), np.zeros(0))
-    lo = np.minimum(a.xy.min(axis=0), b.xy.min(axis=0))
-    ca = np.floor((a.xy - lo) / reach_m).astype(np.int64)
-    cb = np.floor((b.xy - lo) / reach_m).astype(np.int64)
-    if (np.maximum(ca.min(0), cb.min(0)) > np.minimum(ca.max(0), cb.max(0)) + 1).any():
+    # only the samples of each inside the other's bounding box (grown by the reach) can pair
+    in_a = np.flatnonzero(((a.xy >= b.xy.min(0) - reach_m) & (a.xy <= b.xy.max(0) + reach_m)).all(axis=1))
+    in_b = np.flatnonzero(((b.xy >= a.xy.min(0) - reach_m) & (b.xy <= a.xy.max(0) + reach_m)).all(axis=1))
+    if not len(in_a) or not len(in_b):
         return empty
+    xa, xb = a.xy[in_a], b.xy[in_b]
+    lo = np.minimum(xa.min(axis=0), xb.min(axis=0))
+    ca = np.floor((xa - lo) / reach_m).astype(np.int64)
+    cb = np.floor((xb - lo) / reach_m).astype(np.int64)
     width = int(max(ca[:, 1].max(), cb[:, 1].max())) + 3
     key_b = (cb[:, 0] + 1) * width + cb[:, 1] + 1
     order = np.argsort(key_b, kind="stable")
@@ -138,10 +190,23 @@ def close_pairs(a: Track, b: Track, reach_m: float) -> ClosePairs:
             parts_b.append(ib)
     if not parts_a:
         return empty
-    ia, ib = np.concatenate(parts_a), np.concatenate(parts_b)
+    ia, ib = in_a[np.concatenate(parts_a)], in_b[np.concatenate(parts_b)]
     d = np.hypot(*(a.xy[ia] - b.xy[ib]).T)
     keep = d < reach_m
     return ClosePairs(ia[keep], ib[keep], d[keep])
+
+
+def within(pairs: ClosePairs, reach_m: float) -> ClosePairs:
+    """The pairs closer than ``reach_m`` (a smaller reach than they were found for)."""
+    keep = pairs.dist_m < reach_m
+    return ClosePairs(pairs.ia[keep], pairs.ib[keep], pairs.dist_m[keep])
+
+
+def all_close_pairs(plan: Plan, tracks: dict[str, Track], separation_m: float) -> dict[tuple[str, str], ClosePairs]:
+    """The close pairs of every two vehicles (in plan order) within the reach the check measures gaps to."""
+    reach = 2 * plan.vehicle.robot_radius_m + separation_m + REACH_M
+    ids = [vp.id for vp in plan.vehicles]
+    return {(a, b): close_pairs(tracks[a], tracks[b], reach) for i, a in enumerate(ids) for b in ids[i + 1:]}
 
 
 @dataclass(frozen=True)
@@ -170,6 +235,7 @@ class SeparationReport:
 
     separation_m: float
     tolerance: float
+    window_cap_s: float
     least_gap_m: float          # as timed (capped at separation + REACH_M)
     least_gap_window_m: float   # within the tolerance window (capped likewise)
     conflicts: tuple[Conflict, ...] = ()   # the worst conflict of each pair of vehicles, within the window
@@ -182,7 +248,7 @@ class SeparationReport:
         return not self.conflicts
 
     def summary(self) -> str:
-        tol = f"{100 * self.tolerance:.0f} %"
+        tol = f"{100 * self.tolerance:.0f} % (at most {self.window_cap_s:g} s)"
         held = f", {self.holds} holds {self.held_s:.0f} s" if self.holds else ", no holds"
         if self.ok:
             return (f"separation {self.separation_m:g} m kept (least gap {self.least_gap_m:.2f} m as timed, "
@@ -193,6 +259,7 @@ class SeparationReport:
 
     def to_json(self) -> dict:
         out = {"ok": self.ok, "separation_m": self.separation_m, "tolerance": self.tolerance,
+               "window_cap_s": self.window_cap_s,
                "least_gap_m": round(self.least_gap_m, 3), "least_gap_window_m": round(self.least_gap_window_m, 3),
                "conflicts": [c.to_json() for c in self.conflicts], "holds": self.holds,
                "held_s": round(self.held_s, 3)}
@@ -211,7 +278,7 @@ class PairVerdict:
 
 
 def judge_pair(pairs: ClosePairs, ta: Track, tb: Track, va: VehiclePlan, vb: VehiclePlan, radii_m: float,
-               separation_m: float, ratio: float, cap_m: float) -> PairVerdict:
+               separation_m: float, window: Window, cap_m: float) -> PairVerdict:
     """The least gaps of vehicles ``va`` and ``vb`` (as timed, within the window) and their worst conflict."""
     if not len(pairs.ia):
         return PairVerdict(cap_m, cap_m, None)
@@ -220,10 +287,11 @@ def judge_pair(pairs: ClosePairs, ta: Track, tb: Track, va: VehiclePlan, vb: Veh
     ea, la, eb, lb = ea[pairs.ia], la[pairs.ia], eb[pairs.ib], lb[pairs.ib]
     gap = pairs.dist_m - radii_m
     timed = (ea <= lb) & (eb <= la)
-    window = (ea <= ratio * lb) & (eb <= ratio * la)
+    (wea, wla), (web, wlb) = window.walls(ea, la), window.walls(eb, lb)
+    within = (wea <= wlb) & (web <= wla)
     least = float(min(gap[timed].min(initial=cap_m), cap_m))
-    least_w = float(min(gap[window].min(initial=cap_m), cap_m))
-    bad = np.flatnonzero(window & (gap < separation_m))
+    least_w = float(min(gap[within].min(initial=cap_m), cap_m))
+    bad = np.flatnonzero(within & (gap < separation_m))
     worst = None
     if len(bad):
         j = int(bad[np.argmin(gap[bad])])
@@ -232,29 +300,30 @@ def judge_pair(pairs: ClosePairs, ta: Track, tb: Track, va: VehiclePlan, vb: Veh
     return PairVerdict(least, least_w, worst)
 
 
-def check_separation(plan: Plan, *, separation_m: float | None = None, tolerance: float = TOLERANCE,
+def check_separation(plan: Plan, *, separation_m: float | None = None, window: Window = Window(),
                      tracks: dict[str, Track] | None = None, holds: int = 0, held_s: float = 0.0,
-                     unresolved: tuple[str, ...] = ()) -> SeparationReport:
-    """Check the timed ``plan`` for ``separation_m`` (default the plan's) within ``tolerance``."""
+                     unresolved: tuple[str, ...] = (),
+                     pairs: dict[tuple[str, str], ClosePairs] | None = None) -> SeparationReport:
+    """Check the timed ``plan`` for ``separation_m`` (default the plan's) within the tolerance ``window``."""
     sep = plan.separation_m if separation_m is None else float(separation_m)
     if sep is None:
         raise ValueError("no separation to check: the plan has no separation_m and none was given")
-    ratio = window_ratio(tolerance)
     radii = 2 * plan.vehicle.robot_radius_m
     cap = sep + REACH_M
     tracks = tracks or {vp.id: Track.of(vp.waypoints) for vp in plan.vehicles}
+    pairs = pairs or all_close_pairs(plan, tracks, sep)
     least = least_w = cap
     conflicts = []
     vps = plan.vehicles
     for i in range(len(vps)):
         for j in range(i + 1, len(vps)):
             ta, tb = tracks[vps[i].id], tracks[vps[j].id]
-            pairs = close_pairs(ta, tb, radii + cap)
-            verdict = judge_pair(pairs, ta, tb, vps[i], vps[j], radii, sep, ratio, cap)
+            verdict = judge_pair(pairs[(vps[i].id, vps[j].id)], ta, tb, vps[i], vps[j], radii, sep, window, cap)
             least, least_w = min(least, verdict.least_gap_m), min(least_w, verdict.least_gap_window_m)
             if verdict.worst is not None:
                 conflicts.append(verdict.worst)
-    return SeparationReport(sep, float(tolerance), least, least_w, tuple(conflicts), holds, held_s, unresolved)
+    return SeparationReport(sep, window.tolerance, window.cap_s, least, least_w, tuple(conflicts), holds, held_s,
+                            unresolved)
 
 
 @dataclass(frozen=True)

@@ -75,31 +75,28 @@ def _turn_angles_deg(wps: np.ndarray) -> np.ndarray:
     if len(wps) < 3:
         return out
     d = np.diff(wps, axis=0)
-    h = np.arctan2(d[:, 1], d[:, 0])
-    moving = np.hypot(d[:, 0], d[:, 1]) > 1e-9
-    last = None  # heading of the last leg that moved
-    for i in range(len(d)):
-        if not moving[i]:
-            continue
-        if last is not None:
-            turn = abs((h[i] - h[last] + math.pi) % (2 * math.pi) - math.pi)
-            out[i] = math.degrees(turn)  # the corner is where leg i starts
-        last = i
+    moving = np.flatnonzero(np.hypot(d[:, 0], d[:, 1]) > 1e-9)
+    if len(moving) < 2:
+        return out
+    h = np.arctan2(d[moving, 1], d[moving, 0])
+    turn = np.abs((np.diff(h) + math.pi) % (2 * math.pi) - math.pi)
+    out[moving[1:]] = np.degrees(turn)  # the corner is where the next moving leg starts
     return out
 
 
-def _profile_times(dist_m: np.ndarray, length_m: float, motion: Motion) -> np.ndarray:
-    """Times (s) at which a rest-to-rest trapezoid over ``length_m`` reaches each distance."""
+def _profile_times(dist_m: np.ndarray, length_m: np.ndarray, motion: Motion) -> np.ndarray:
+    """Times (s) at which rest-to-rest trapezoids over ``length_m`` reach the distances ``dist_m`` (elementwise)."""
     v, a = motion.speed_m_s, motion.accel_m_s2
-    d = np.clip(np.asarray(dist_m, dtype=float), 0.0, length_m)
-    if length_m >= v * v / a:  # reaches cruise speed
-        ta, da = v / a, v * v / (2 * a)
-        total = 2 * ta + (length_m - 2 * da) / v
-        return np.where(d <= da, np.sqrt(2 * d / a),
-                        np.where(d <= length_m - da, ta + (d - da) / v,
-                                 total - np.sqrt(np.maximum(2 * (length_m - d) / a, 0.0))))
-    total = 2 * math.sqrt(length_m / a)
-    return np.where(d <= length_m / 2, np.sqrt(2 * d / a), total - np.sqrt(np.maximum(2 * (length_m - d) / a, 0.0)))
+    length = np.asarray(length_m, dtype=float)
+    d = np.clip(np.asarray(dist_m, dtype=float), 0.0, length)
+    ta, da = v / a, v * v / (2 * a)
+    cruise = length >= 2 * da  # reaches the cruise speed
+    total = np.where(cruise, 2 * ta + (length - 2 * da) / v, 2 * np.sqrt(length / a))
+    ramp = np.where(cruise, da, length / 2)   # distance of the speeding-up part
+    up = np.sqrt(2 * d / a)
+    down = total - np.sqrt(np.maximum(2 * (length - d) / a, 0.0))
+    middle = ta + (d - da) / v
+    return np.where(d <= ramp, up, np.where(cruise & (d <= length - da), middle, down))
 
 
 def arrival_times_s(waypoints: np.ndarray, holds_s: Sequence[float] | None, motion: Motion) -> np.ndarray:
@@ -117,12 +114,13 @@ def arrival_times_s(waypoints: np.ndarray, holds_s: Sequence[float] | None, moti
     stop = pivot | (holds > 0)
     stop[0] = stop[-1] = True
     stops = np.flatnonzero(stop)
-    clock = 0.0  # arrival at the run's first stop
-    for a, b in zip(stops[:-1], stops[1:]):
-        leave = clock + holds[a] + (turn[a] / motion.pivot_rate_deg_s if pivot[a] else 0.0)
-        inner = _profile_times(cum[a + 1:b + 1] - cum[a], float(cum[b] - cum[a]), motion)
-        times[a + 1:b + 1] = leave + inner
-        clock = float(times[b])
+    run_length = cum[stops[1:]] - cum[stops[:-1]]
+    run_time = _profile_times(run_length, run_length, motion)
+    wait = holds[stops[:-1]] + np.where(pivot[stops[:-1]], turn[stops[:-1]] / motion.pivot_rate_deg_s, 0.0)
+    leave = np.cumsum(wait) + np.concatenate([[0.0], np.cumsum(run_time)[:-1]])  # when each run starts
+    run = np.searchsorted(stops, np.arange(1, n), side="left") - 1   # the run that reaches waypoint j
+    inner = _profile_times(cum[1:] - cum[stops[run]], run_length[run], motion)
+    times[1:] = leave[run] + inner
     return times
 
 
@@ -133,8 +131,8 @@ def timed_route(vp: VehiclePlan, motion: Motion, holds_s: Sequence[float] | None
         raise PlanInputError(f"{vp.id}: {len(holds_s)} holds for {n} waypoints")
     holds = None if holds_s is None or not any(h > 0 for h in holds_s) else \
         tuple(round(float(h), TIME_DECIMALS) for h in holds_s)
-    times = arrival_times_s(vp.waypoints, holds, motion)
-    return dataclasses.replace(vp, times_s=tuple(round(float(t), TIME_DECIMALS) for t in times), holds_s=holds)
+    times = np.round(arrival_times_s(vp.waypoints, holds, motion), TIME_DECIMALS)
+    return dataclasses.replace(vp, times_s=tuple(np.maximum.accumulate(times).tolist()), holds_s=holds)
 
 
 def timed_plan(plan: Plan, holds: Mapping[str, Sequence[float]] | None = None,

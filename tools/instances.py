@@ -97,6 +97,36 @@ def blobs(shape: tuple[int, int], seed: int, *, blocked_share: float = 0.22, sig
     return mtusp.from_array(free, 1.0, name=f"blobs-{shape[0]}x{shape[1]}-s{seed}")
 
 
+def warehouse(width_m: float, height_m: float, *, resolution_m: float = 0.5, rack_m: float = 1.0,
+              aisle_m: float = 1.5, bay_m: float = 10.0, cross_m: float = 3.0, parking_m: float = 4.0) -> Area:
+    """A warehouse floor: racks ``rack_m`` deep in rows along y, ``aisle_m`` apart (one rover wide once
+    inflated by a 0.3 m robot), cut every ``bay_m`` by cross aisles ``cross_m`` wide, a parking strip
+    ``parking_m`` deep along the bottom wall; walls one cell thick. ``resolution_m`` cells."""
+    rows, cols = int(round(height_m / resolution_m)), int(round(width_m / resolution_m))
+    up = np.zeros((rows, cols), dtype=bool)  # row 0 at the bottom (y up) while building
+    up[1:-1, 1:-1] = True
+    cell = lambda metres: int(round(metres / resolution_m))  # noqa: E731
+    x = cell(aisle_m) + 1
+    while x + cell(rack_m) < cols - 1 - cell(aisle_m):
+        y = cell(parking_m)
+        while y + cell(bay_m) < rows - 1 - cell(cross_m):
+            up[y:y + cell(bay_m), x:x + cell(rack_m)] = False
+            y += cell(bay_m) + cell(cross_m)
+        x += cell(rack_m) + cell(aisle_m)
+    return mtusp.from_array(up[::-1].copy(), resolution_m, name=f"warehouse-{width_m:g}x{height_m:g}")
+
+
+def depot_starts(area: Area, count: int, *, spacing_m: float = 1.0, y_m: float = 1.25,
+                 x0_m: float = 1.25) -> tuple[tuple[float, float], ...]:
+    """``count`` rovers parked side by side ``spacing_m`` apart along a row (a warehouse's parking strip)."""
+    starts = tuple((x0_m + k * spacing_m, y_m) for k in range(count))
+    for x, y in starts:
+        r, c = area.cell_of(x, y)
+        if not area.free[r, c]:
+            raise ValueError(f"parking place ({x:g}, {y:g}) of {area.name} is not free")
+    return starts
+
+
 def _bundled(name: str) -> Callable[[], Area]:
     return lambda: mtusp.read_map(mtusp.bundled_map(name))
 

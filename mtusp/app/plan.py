@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from mtusp.app.argtypes import non_negative, positive
+from mtusp.separation import DEFAULT_SEPARATION_M
 
 
 def _point(text: str) -> tuple[float, float]:
@@ -73,7 +74,7 @@ def register(sub) -> None:
                    help="every cell is seen from anywhere within M of its waypoint, since a rover takes a waypoint "
                         "as reached within its acceptance radius (default: that radius, 0.25-0.5 m; 0: from "
                         "the exact points, the paper's problem)")
-    v.add_argument("--separation", type=non_negative("metres"), default=0.3, metavar="M",
+    v.add_argument("--separation", type=non_negative("metres"), default=DEFAULT_SEPARATION_M, metavar="M",
                    help="gap kept between the rovers' bodies (discs of --robot-radius), driven as timed within "
                         "+-20 %% in time: routes are timed and the rovers wait at waypoints where needed "
                         "(default 0.3; docs/separation.md)")

@@ -26,6 +26,27 @@ def test_plan_writes_a_verified_plan_and_a_picture(tmp_path):
     assert "first plan" in proc.stderr  # progress goes to stderr
 
 
+def test_separation_is_planned_in_and_reported_for_rovers_parked_side_by_side(tmp_path):
+    out = tmp_path / "plan.json"
+    starts = [a for k in range(4) for a in ("--start", f"{1.5 + k},1.5")]   # 1 m apart, robot radius 0.3
+    proc = _mtusp("plan", "empty-32-32", "--range", "8", *starts, "--robot-radius", "0.3", "--separation", "0.3",
+                  "--seconds", "4", "--seed", "1", "--out", str(out))
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    data = json.loads(out.read_text())
+    assert data["separation_m"] == 0.3 and all("times_s" in v for v in data["vehicles"])
+    sep = data["verification"]["separation"]
+    assert sep["ok"] and sep["least_gap_window_m"] >= 0.3 and sep["tolerance"] == 0.2
+    dec = data["stats"]["deconfliction"]
+    assert dec["makespan_s_with"] >= dec["makespan_s_without"] > 0 and dec["least_gap_m"] >= 0.3
+    assert data["objective"]["makespan_s"] == pytest.approx(dec["makespan_s_with"], abs=1e-3)
+    line = proc.stdout.splitlines()[0]
+    assert "separation 0.3 m kept (least gap " in line and ("holds" in line) and line.endswith(")")
+    # --separation 0 still times and checks (bodies may not touch), and the flag's value is recorded
+    proc0 = _mtusp("plan", "empty-32-32", "--range", "8", *starts, "--robot-radius", "0.3", "--separation", "0",
+                   "--seconds", "4", "--seed", "1", "--out", str(out))
+    assert proc0.returncode == 0 and json.loads(out.read_text())["separation_m"] == 0.0
+
+
 def test_plan_on_a_ros_map_with_inflation_and_coarse_cells(tmp_path):
     out = tmp_path / "plan.json"
     proc = _mtusp("plan", "turtlebot3_world", "--range", "inf", "--start", "-2.0,-0.5", "--robot-radius", "0.1",
@@ -48,6 +69,7 @@ def test_plan_on_a_ros_map_with_inflation_and_coarse_cells(tmp_path):
     (["random-32-32-10", "--range", "5", "--start", "1,1", "--turn-radius", "2"], "skid rover turns in place"),
     (["random-32-32-10", "--range", "5", "--start", "1,1", "--origin", "47,8"], "without --log"),
     (["random-32-32-10", "--range", "5", "--start", "1,1", "--bearing", "30"], "give --origin too"),
+    (["random-32-32-10", "--range", "5", "--start", "1,1", "--separation", "-0.1"], "--separation: '-0.1' must be"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     out = tmp_path / "plan.json"

@@ -77,6 +77,24 @@ def test_a_rover_that_does_not_move_is_stalled_skipped_then_given_up():
     assert rec.outcome == "lost" and rec.recovery == "skip 2 -> 3" and rec.recovery_ok
 
 
+def test_a_planned_hold_at_the_waypoint_it_stands_at_is_not_a_stall():
+    h = Harness()
+    h.assignment = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=(0.0, 3.0, 20.0, 24.0),
+                              holds_s=(0.0, 30.0, 0.0, 0.0))
+    assert h.at(0.0, 2.0, 0.0, reached=1) == []   # at waypoint 1, held there 30 s: window 35 s + 30 s
+    assert h.at(64.0, 2.0, 0.0, reached=1) == [] and h.events == []
+    assert h.at(65.5, 2.0, 0.0, reached=1) == [] and h.kinds() == ["VehicleStalled", "RecoveryTried"]
+
+
+def test_an_assignment_carries_its_timing_to_the_mission():
+    a = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20, 24], holds_s=[2, 0, 0, 0])
+    back = Assignment.from_json(a.to_json())
+    assert back == a and back.holds_s == (2.0, 0.0, 0.0, 0.0)
+    vp = back.plan().vehicles[0]
+    assert vp.times_s == (0.0, 3.0, 20.0, 24.0) and vp.holds_s == (2.0, 0.0, 0.0, 0.0)
+    assert Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE).plan().vehicles[0].times_s is None
+
+
 def test_progress_along_the_route_or_a_waypoint_keeps_it_going():
     h = Harness()
     h.at(0.0, 2.0, 0.4, reached=1)

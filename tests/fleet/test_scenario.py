@@ -66,6 +66,7 @@ VEHICLE = '[[vehicles]]\nid = "ugv1"\nbridge = "remote"\n'
     (BASE + "[vehicle]\nsteering = 'car'\n" + VEHICLE, r"\[vehicle\]: a car-steered vehicle needs turn_radius_m"),
     (BASE + "[vehicle]\nsteering = 'tank'\n" + VEHICLE, r"steering 'tank'"),
     (BASE + "[vehicle]\nspeed_m_s = -1\n" + VEHICLE, r"speed_m_s"),
+    (BASE + "[vehicle]\nseparation_m = -0.5\n" + VEHICLE, r"vehicle.separation_m = -0.5 must be a finite number >= 0"),
 ])
 def test_unknown_keys_and_bad_vehicle_blocks_are_errors(tmp_path, text, message):
     p = tmp_path / "s.toml"
@@ -90,6 +91,16 @@ def test_vehicle_block_and_cell_size_reach_the_planned_area(tmp_path):
     # coarser cells, and the inflated obstacles leave fewer free cells than the plain coarsening
     plain = mtusp.coarsen(fine, 0.2)
     assert area.shape == plain.shape and area.free.sum() < plain.free.sum()
+
+
+def test_the_separation_reaches_the_coordinator_and_defaults_to_0_3_m(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + VEHICLE)
+    assert load_scenario(p).coordinator_config().separation_m == 0.3
+    p.write_text(BASE + "[vehicle]\nrobot_radius_m = 0.3\nseparation_m = 0.5\n" + VEHICLE)
+    sc = load_scenario(p)
+    assert sc.separation_m == 0.5 and sc.coordinator_config().separation_m == 0.5
+    assert sc.coordinator_config().separation.separation_m == 0.5   # the live separation keeps the same gap
 
 
 def test_explicit_default_lease_is_not_overridden(tmp_path):

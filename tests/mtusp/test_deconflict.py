@@ -23,7 +23,7 @@ def _plan(*routes) -> Plan:
 
 def _assert_kept(plan: Plan) -> None:
     """No conflict under +-20 % by the plan's check and by sampling the wall clock."""
-    assert check_separation(plan, tolerance=0.2).ok
+    assert check_separation(plan).ok
     _, window = brute_force_gaps(plan, 0.2)
     assert window >= SEP - 0.05
 

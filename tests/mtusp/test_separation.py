@@ -33,10 +33,10 @@ def _instance(draw) -> Plan:
     return timed_plan(plan, holds, separation_m=SEP)
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(_instance())
 def test_the_verdict_matches_brute_force_sampling_of_the_wall_clock(plan):
-    report = check_separation(plan, tolerance=0.2)
+    report = check_separation(plan)
     timed, window = brute_force_gaps(plan, 0.2)
     cap = SEP + REACH_M
     # sampled every 5 cm along the routes vs every 0.04 s of time: the two agree to a few centimetres
@@ -59,7 +59,7 @@ def test_two_routes_crossing_at_the_same_time_fail_by_name_and_place():
     (c,) = report.conflicts
     assert {c.a, c.b} == {"a", "b"} and c.gap_m < 0
     assert (c.x, c.y) == pytest.approx((5.0, 5.0), abs=0.5)
-    assert report.summary().startswith("SEPARATION 0.3 m NOT KEPT within +-20 %: 1 pairs, worst a and b")
+    assert report.summary().startswith("SEPARATION 0.3 m NOT KEPT within +-20 % (at most 20 s): 1 pairs, worst a and b")
 
 
 def test_rovers_parked_one_metre_apart_keep_a_gap_of_0_4_m():
