@@ -12,7 +12,11 @@ Maps: bundled ones (``random-32-32-10``, ``random-64-64-20``, ``Berlin_1_256``) 
 the adjacent free cells nearest the lower-left corner (``tools/instances.py``), and warehouses
 (``tools/instances.warehouse``: one-lane aisles between racks) with the rovers in the parking strip.
 
-Run: ``python tools/bench_separation.py [--seconds 2] [--seeds 1 2] [--only NAME ...] [--sizes 3 6 10]``.
+Then ``--budget`` (10 s): ``mtusp.plan`` with the separation on Berlin_1_256 (8 rovers) and
+warehouse-60x100 (10), the stage inside the budget: the whole time, the stage's, the verdict.
+
+Run: ``python tools/bench_separation.py [--seconds 2] [--seeds 1 2] [--only NAME ...] [--sizes 3 6 10]
+[--budget 10]``.
 """
 
 from __future__ import annotations
@@ -76,12 +80,29 @@ def run_case(name: str, n: int, seed: int, seconds: float) -> dict:
             "gap_w_after": after.least_gap_window_m, "kept": after.ok, "orders": dec.orders_tried, "took_s": took}
 
 
+def in_budget(name: str, n: int, seconds: float, seed: int = 1) -> str:
+    """One ``mtusp.plan(..., separation_m=0.3)`` within ``seconds``: its time, the stage's, the verdict."""
+    area, starts, range_m = MAPS[name](n)
+    t0 = time.monotonic()
+    res = mtusp.plan(area, starts, range_m, time_limit_s=seconds, seed=seed,
+                     vehicle=rover_model(robot_radius_m=RADIUS_M), separation_m=SEPARATION_M)
+    took = time.monotonic() - t0
+    dec = res.plan.stats.extra["deconfliction"]
+    return (f"{name} {n} rovers, plan(time_limit_s={seconds:g}, separation_m=0.3): {took:.2f} s in all, "
+            f"deconfliction {dec['seconds']:.2f} s, makespan {dec['makespan_s_without']:.1f} -> "
+            f"{dec['makespan_s_with']:.1f} s, {'kept' if res.report.separation.ok else 'NOT KEPT'}, "
+            f"least gap {res.report.separation.least_gap_window_m:.2f} m within the window")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="planning budget per case (default 2)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--sizes", type=int, nargs="+", default=[3, 6, 10])
     ap.add_argument("--only", nargs="*", default=None, help=f"maps (default all: {', '.join(MAPS)})")
+    ap.add_argument("--budget", type=float, default=10.0,
+                    help="also plan Berlin_1_256 (8 rovers) and warehouse-60x100 (10) with the stage inside this "
+                         "--seconds budget (0: not)")
     args = ap.parse_args(argv)
     rows = []
     print(f"{'map':17} {'n':>2} {'seed':>4} {'without s':>9} {'with s':>8} {'ratio':>6} {'holds':>5} "
@@ -102,6 +123,9 @@ def main(argv=None) -> int:
           f"within +-20 % before {min(r['gap_w_before'] for r in rows):.2f} m, after "
           f"{min(r['gap_w_after'] for r in rows):.2f} m; stage median {statistics.median(r['took_s'] for r in rows):.3f}"
           f" s, max {max(r['took_s'] for r in rows):.3f} s")
+    if args.budget > 0:
+        for name, n in (("Berlin_1_256", 8), ("warehouse-60x100", 10)):
+            print(in_budget(name, n, args.budget), flush=True)
     return 0
 
 

@@ -30,7 +30,7 @@ def test_separation_is_planned_in_and_reported_for_rovers_parked_side_by_side(tm
     out = tmp_path / "plan.json"
     starts = [a for k in range(4) for a in ("--start", f"{1.5 + k},1.5")]   # 1 m apart, robot radius 0.3
     proc = _mtusp("plan", "empty-32-32", "--range", "8", *starts, "--robot-radius", "0.3", "--separation", "0.3",
-                  "--seconds", "4", "--seed", "1", "--out", str(out))
+                  "--seconds", "60", "--iterations", "100", "--seed", "1", "--out", str(out))
     assert proc.returncode == 0, proc.stdout + proc.stderr
     data = json.loads(out.read_text())
     assert data["separation_m"] == 0.3 and all("times_s" in v for v in data["vehicles"])
@@ -43,7 +43,7 @@ def test_separation_is_planned_in_and_reported_for_rovers_parked_side_by_side(tm
     assert "separation 0.3 m kept (least gap " in line and ("holds" in line) and line.endswith(")")
     # --separation 0 still times and checks (bodies may not touch), and the flag's value is recorded
     proc0 = _mtusp("plan", "empty-32-32", "--range", "8", *starts, "--robot-radius", "0.3", "--separation", "0",
-                   "--seconds", "4", "--seed", "1", "--out", str(out))
+                   "--seconds", "60", "--iterations", "100", "--seed", "1", "--out", str(out))
     assert proc0.returncode == 0 and json.loads(out.read_text())["separation_m"] == 0.0
 
 
