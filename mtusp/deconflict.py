@@ -12,11 +12,14 @@ are resolved by **prioritised waiting**:
    a waypoint's hold time in whole seconds). If waiting there is itself in the other's way, it
    waits one waypoint earlier, and so on back to its start (a departure offset). Waits only
    add up; the vehicle is timed again after each one, until it has no conflict left.
-3. **Reordering.** Waiting cannot help a vehicle that is in the other's way where it stands (its
-   start on the other's route, or the other's end on its route): then it is moved up the order,
-   just before the vehicle it blocks, so that it leaves first and the other waits for it, and the
-   whole order is tried again. At most ``2 n + 2`` orders are tried, within the deadline.
-4. **What is left.** If no order resolves everything (two vehicles that swap places, each
+3. **Letting through.** Waiting cannot help a vehicle that is in the other's way where it stands
+   (its start on the other's route) or that must pass where the other ends (and stays): then the
+   other, already fixed, waits before that place until this one is through, if that keeps it clear
+   of every vehicle fixed so far (at most ``MAX_YIELDS`` times per vehicle).
+4. **Reordering.** Where that does not help either, the vehicle is moved up the order, just before
+   the vehicle it blocks, so that it leaves first and the other waits for it, and the whole order
+   is tried again. At most ``2 n + 2`` orders are tried, within the deadline.
+5. **What is left.** If no order resolves everything (two vehicles that swap places, each
    parked on the other's route), the order with the fewest unresolved vehicles is kept, each
    unresolved vehicle with the waits found, and the check reports the conflicts by name: the
    plan fails its check (``mtusp plan`` exits 1); routes are not changed here.
@@ -43,6 +46,7 @@ log = logging.getLogger(__name__)
 
 MARGIN_S = 0.05          # a wait clears the other's interval by this much more
 MAX_WAITS = 400          # per vehicle and order (each wait pushes its times later; this is a safety bound)
+MAX_YIELDS = 20          # per vehicle and order: how often a vehicle fixed before it may wait for it
 ENCOUNTER_M = 3.0        # conflicts with one vehicle this far along the route from the first are one encounter
 
 
@@ -105,6 +109,8 @@ class _Hit:
     sample: int
     enter_s: float
     need_s: float
+    other_sample: int = 0       # the other's first sample of the encounter,
+    other_need_s: float = 0.0   # and the delay that would let this vehicle through first
 
 
 def _earliest(job: _Job, vp: VehiclePlan, fixed: dict[str, VehiclePlan]) -> _Hit | None:
@@ -127,9 +133,13 @@ def _earliest(job: _Job, vp: VehiclePlan, fixed: dict[str, VehiclePlan]) -> _Hit
         k = int(np.argmin(ev))
         if best is not None and ev[k] >= best.enter_s:
             continue
-        near = track.lo_m[pairs.ia[bad]] <= track.lo_m[pairs.ia[bad[k]]] + ENCOUNTER_M
-        need = job.window.plan_time_after(wlu[pairs.ib[bad[near]]]) - ev[near]
-        best = _Hit(uid, int(pairs.ia[bad[k]]), float(ev[k]), float(need.max()))
+        near = bad[track.lo_m[pairs.ia[bad]] <= track.lo_m[pairs.ia[bad[k]]] + ENCOUNTER_M]
+        need = job.window.plan_time_after(wlu[pairs.ib[near]]) - e[pairs.ia[near]]
+        eu = job.tracks[uid].intervals(up)[0][pairs.ib[near]]
+        yield_s = job.window.plan_time_after(wl[pairs.ia[near]]) - eu
+        first = int(np.argmin(eu))
+        best = _Hit(uid, int(pairs.ia[bad[k]]), float(ev[k]), float(need.max()), int(pairs.ib[near][first]),
+                    float(yield_s.max()))
     return best
 
 
@@ -144,26 +154,67 @@ def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[Vehicl
     base = job.routes[vid]
     holds = np.zeros(len(base.waypoints))
     vp = timed_route(base, job.motion, None)
+    yields = 0
     for _ in range(MAX_WAITS):
         hit = _earliest(job, vp, fixed)
         if hit is None:
             return vp, None
-        if math.isinf(hit.need_s) or job.late():
-            return vp, hit.other  # the other stays there for ever (its end): waiting cannot help
-        need = max(math.ceil(hit.need_s + MARGIN_S), 1)
-        placed = None
-        for w in _wait_points(job.tracks[vid], hit.sample):
-            trial = holds.copy()
-            trial[w] += need
-            cand = timed_route(base, job.motion, trial)
-            again = _earliest(job, cand, fixed)
-            if again is None or job.tracks[vid].lo_m[again.sample] > job.tracks[vid].cum_m[w] + 1e-9:
-                placed = (trial, cand)
-                break
+        if job.late():
+            return vp, hit.other
+        placed = blocked = None
+        if not math.isinf(hit.need_s):  # (else the other stays there for ever, at its end: waiting cannot help)
+            placed, blocked = _wait(job, base, holds, hit, fixed)
+        if placed is None and yields < MAX_YIELDS:
+            yields += 1
+            if _let_through(job, vp, hit, fixed):
+                continue               # the other waits until this one is through
+            if blocked is not None and _let_through(job, blocked[1], blocked[2], fixed):
+                placed = blocked[:2]   # it waits at the nearest place; the one passing there waits for it
         if placed is None:
-            return vp, hit.other  # in the other's way wherever it could wait
+            return vp, hit.other
         holds, vp = placed
-    return vp, None
+    last = _earliest(job, vp, fixed)
+    return vp, None if last is None else last.other
+
+
+def _wait(job: _Job, base: VehiclePlan, holds: np.ndarray, hit: _Hit, fixed: dict[str, VehiclePlan]):
+    """(holds, timed route) with the wait that clears ``hit`` at the nearest waypoint where waiting is
+    not itself in someone's way (None if there is none), and (holds, route, conflict) of waiting at the
+    nearest waypoint when that is in someone's way."""
+    need = max(math.ceil(hit.need_s + MARGIN_S), 1)
+    track = job.tracks[base.id]
+    blocked = None
+    for w in _wait_points(track, hit.sample):
+        trial = holds.copy()
+        trial[w] += need
+        cand = timed_route(base, job.motion, trial)
+        again = _earliest(job, cand, fixed)
+        if again is None or track.lo_m[again.sample] > track.cum_m[w] + 1e-9:
+            return (trial, cand), blocked
+        blocked = blocked or (trial, cand, again)
+    return None, blocked
+
+
+def _let_through(job: _Job, vp: VehiclePlan, hit: _Hit, fixed: dict[str, VehiclePlan]) -> bool:
+    """The fixed vehicle of ``hit`` waits (before the encounter) until ``vp`` has passed, if that keeps it
+    clear of every other vehicle fixed so far; True if it now does."""
+    uid = hit.other
+    if math.isinf(hit.other_need_s):
+        return False
+    up = fixed[uid]
+    base = job.routes[uid]
+    holds = np.asarray(up.holds_s if up.holds_s is not None else np.zeros(len(base.waypoints)), dtype=float)
+    others = {k: v for k, v in fixed.items() if k != uid}
+    need = max(math.ceil(hit.other_need_s + MARGIN_S), 1)
+    for w in _wait_points(job.tracks[uid], hit.other_sample):
+        trial = holds.copy()
+        trial[w] += need
+        cand = timed_route(base, job.motion, trial)
+        if _earliest(job, cand, others) is None:
+            fixed[uid] = cand
+            job.spans.pop(uid, None)
+            return True
+    return False
 
 
 def _pass(job: _Job, order: list[str]) -> tuple[dict[str, VehiclePlan], list[tuple[str, str]]]:

@@ -60,12 +60,27 @@ def test_head_on_in_a_one_lane_aisle_one_waits_outside_until_the_other_is_throug
 
 
 def test_a_start_on_the_other_route_makes_that_vehicle_leave_first():
-    # v2 is parked on v1's way out and v1's route is the longer: v1 would not wait, so v2 must go first
+    # v2 is parked on v1's way out and v1's route is the longer: v1 goes first in the order, but waiting
+    # cannot help v2 (it stands there), so v1 waits at its start until v2 has left
     v1 = [[2, 0], [12, 0]]   # parked 1 m behind v2, and it drives through where v2 stands
     v2 = [[3, 0], [3, 4]]
     dec = deconflict(_plan(v1, v2), SEP)
-    assert dec.report.ok and dec.orders_tried == 2 and dec.order == ("v2", "v1")
+    assert dec.report.ok and dec.orders_tried == 1 and dec.order == ("v1", "v2")
     assert dec.plan.vehicles[0].holds_s[0] > 0 and dec.plan.vehicles[1].holds_s is None
+    _assert_kept(dec.plan)
+
+
+def test_a_vehicle_that_ends_on_the_others_way_arrives_after_it_has_passed():
+    # v1 (the longer route, 21 s) ends at (5, 0) and stays; v2 passes there at 14.5 s, within the window of
+    # v1's arrival: v2 cannot wait its way past a vehicle that never leaves, so v1 waits until v2 is through
+    v1 = [[5, 20], [5, 0]]
+    v2 = [[-9, 0], [10, 0]]
+    assert not check_separation(mtusp.timing.timed_plan(_plan(v1, v2), separation_m=SEP)).ok
+    dec = deconflict(_plan(v1, v2), SEP)
+    assert dec.report.ok, dec.report.summary()
+    first, second = dec.plan.vehicles
+    assert dec.order == ("v1", "v2") and dec.orders_tried == 1
+    assert first.holds_s is not None and first.holds_s[0] > 0 and second.holds_s is None
     _assert_kept(dec.plan)
 
 
