@@ -642,7 +642,7 @@ class Coordinator:
                     waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
                     sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha,
-                    times_s=veh.times_s, holds_s=veh.holds_s)
+                    times_s=veh.times_s, holds_s=veh.holds_s, reverse=veh.reverse)
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
                                      {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)

@@ -119,7 +119,8 @@ class Assignment:
     AUTO and start the mission once the upload is verified. ``sensor_range_m``
     None is an unlimited range (the plan JSON's null). ``times_s`` and ``holds_s``
     are the plan's timing of this route (None: untimed, no holds); the holds become
-    the mission's waypoint hold times.
+    the mission's waypoint hold times. ``reverse``: the waypoints a car
+    reaches driving backwards (the plan's ``vehicles[i].reverse``; the mission's DO_SET_REVERSE).
     """
 
     vehicle: str
@@ -132,6 +133,7 @@ class Assignment:
     alpha: float = 1.0
     times_s: tuple[float, ...] | None = None
     holds_s: tuple[float, ...] | None = None
+    reverse: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)
@@ -143,19 +145,23 @@ class Assignment:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, tuple(float(t) for t in value))
+        object.__setattr__(self, "reverse", tuple(int(i) for i in self.reverse))
 
     def plan(self) -> Plan:
         """This vehicle's part as a one-vehicle plan document (docs/plan-format.md)."""
         rng = math.inf if self.sensor_range_m is None else self.sensor_range_m
         return Plan(vehicles=(VehiclePlan(id=self.vehicle, waypoints=self.waypoints_xy,
                                           surveillance=self.surveillance, times_s=self.times_s,
-                                          holds_s=self.holds_s),),
+                                          holds_s=self.holds_s, reverse=self.reverse),),
                     sensor_range_m=rng, alpha=self.alpha)
 
     def to_json(self) -> bytes:
         d = asdict(self)
         d["waypoints_xy"] = [list(p) for p in self.waypoints_xy]
         d["surveillance"] = list(self.surveillance)
+        d["reverse"] = list(self.reverse)
+        if not d["reverse"]:
+            del d["reverse"]      # as before reversing: older bridges read it
         return json.dumps(d, separators=(",", ":")).encode()
 
     @classmethod

@@ -1,5 +1,7 @@
 import json
 
+import json
+
 import pytest
 
 from fleet.bridge import pack_mavlink, unpack_mavlink
@@ -40,6 +42,20 @@ def test_assignment_round_trip_and_its_plan_document():
     assert pj["sensor_range"] == 8.0
     with pytest.raises(RecordError, match="no waypoints"):
         Assignment("ugv2", 1, [])
+    assert "reverse" not in json.loads(a.to_json())            # a forward plan's payload is as before
+
+
+def test_a_car_assignment_carries_its_backward_waypoints_into_the_mission():
+    from mission_io import plan_to_missions
+    from mission_io.geodesy import GeoFrame
+    from mission_io.items import MAV_CMD_DO_SET_REVERSE
+
+    a = Assignment("ugv2", 4, [(0, 0), (3.5, 0.0), (1.5, 0.2), (1.0, 3.0)], reverse=[2], sensor_range_m=8.0)
+    back = Assignment.from_json(a.to_json())
+    assert back == a and back.reverse == (2,)
+    assert a.plan().to_json()["vehicles"][0]["reverse"] == [2]
+    items = plan_to_missions(a.plan(), GeoFrame(47.0, 8.0, 400.0))["ugv2"].items
+    assert [i.param1 for i in items if i.command == MAV_CMD_DO_SET_REVERSE] == [1.0, 0.0]
 
 
 def test_reply_round_trip():
