@@ -57,6 +57,7 @@ class CarPath:
     surveillance: tuple[int, ...]
     undrivable: tuple[tuple[int, int], ...]   # (from, to) waypoint indices of legs a car cannot drive
     reverse: tuple[int, ...] = ()             # waypoints reached driving backwards (the leg into each)
+    undrivable_keys: tuple[tuple[int, int], ...] = ()   # the same legs as key point indices (for the retry)
 
 
 def _headings(pts: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray | None]:
@@ -83,27 +84,30 @@ def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], 
     forward, or with backward stretches where ``reverse_ok``.
 
     Where a car that may reverse still finds a leg undrivable, the chain is made again with more
-    places to change direction: points on every leg, one and two turning radii from its ends and
-    at its middle (:func:`_densify`), so that a three-point turn can stop where there is room."""
+    places to change direction: points on the legs near each undrivable one, one and two turning
+    radii from their ends and at their middle (:func:`_densify`), so that a three-point turn can
+    stop where there is room."""
     kw = dict(turn_radius_m=turn_radius_m, clearance_m=clearance_m, step_m=step_m, reverse_ok=reverse_ok)
     out = _car_path(area, key_points, surveillance, **kw)
     if out.undrivable and reverse_ok:
-        pts, marks = _densify(np.asarray(key_points, dtype=float).reshape(-1, 2), surveillance, turn_radius_m)
+        near = {leg for i, j in out.undrivable_keys for leg in range(i - 2, j + 2)}
+        pts, marks = _densify(np.asarray(key_points, dtype=float).reshape(-1, 2), surveillance, turn_radius_m, near)
         again = _car_path(area, pts, marks, **kw)
         if len(again.undrivable) < len(out.undrivable):
             out = again
     return out
 
 
-def _densify(pts: np.ndarray, surveillance: tuple[int, ...], radius_m: float) -> tuple[np.ndarray, tuple[int, ...]]:
-    """The key points with points added on each leg (1 and 2 radii from either end, the middle), and the
-    surveillance indices into them."""
+def _densify(pts: np.ndarray, surveillance: tuple[int, ...], radius_m: float, legs: set[int]
+             ) -> tuple[np.ndarray, tuple[int, ...]]:
+    """The key points with points added on the ``legs`` (leg i: key point i to i + 1; 1 and 2 radii from
+    either end, the middle), and the surveillance indices into them."""
     out, index = [pts[0]], [0]
-    for a, b in zip(pts[:-1], pts[1:]):
+    for leg, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
         length = float(np.hypot(*(b - a)))
-        ts = {0.5}
+        ts = {0.5} if leg in legs else set()
         for d in (radius_m, 2 * radius_m):
-            if 2 * d < length:
+            if leg in legs and 2 * d < length:
                 ts |= {d / length, 1 - d / length}
         out.extend(a + t * (b - a) for t in sorted(ts))
         out.append(b)
@@ -291,12 +295,13 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
     out = [pts[0][None, :]]
     index = {0: 0}
     count = 1
-    undrivable, backwards = [], []
+    undrivable, backwards, keys = [], [], []
     for (i, s, a, b, w, d) in chain:
         j = i + 1 + s
         if w < 0:
             piece = pts[j][None, :]
             undrivable.append((count - 1, count))
+            keys.append((i, j))
         else:
             start = (pts[i, 0], pts[i, 1], heads[i, a])
             full = dubins.sample(start, dubins.WORDS[w], L[i, s, a, b, w], radius, step_m)[:, :2]
@@ -332,4 +337,4 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
     new = np.cumsum(keep) - 1
     return CarPath(wps[keep], tuple(int(new[m]) for m in marks),
                    tuple((int(new[a]), int(new[b])) for a, b in undrivable),
-                   tuple(int(i) for i in np.flatnonzero(back[keep])))
+                   tuple(int(i) for i in np.flatnonzero(back[keep])), tuple(keys))

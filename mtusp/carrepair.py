@@ -57,17 +57,26 @@ def _candidates(area: Area, view_xy, radius_m: float) -> np.ndarray:
 
 
 def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle, seen_range_m: float,
-                    shaped, shape) -> tuple[np.ndarray, tuple[int, ...], object]:
+                    shaped, shape, deadline: float | None = None) -> tuple[np.ndarray, tuple[int, ...], object]:
     """The polyline with the viewpoints at ``shaped``'s undrivable legs moved where the car can reach
     them; returns (waypoints, surveillance, shaped) of the best found (the input where nothing helps).
-    ``shape(waypoints, surveillance)`` shapes a polyline (:func:`mtusp.drivable.shape_path`)."""
+    ``shape(waypoints, surveillance)`` shapes a polyline (:func:`mtusp.drivable.shape_path`). A move is
+    judged on the stretch between the viewpoints either side (shaped alone), the whole path is
+    shaped once at the end and kept if it has fewer undrivable legs. No new move is tried after
+    ``deadline`` (``time.monotonic()``)."""
+    import time
+
     from mtusp.grid import build_graph
     from mtusp.visibility import seen_mask
 
     graph = build_graph(area.free, area.resolution)
-    wps, marks, best = np.asarray(waypoints, dtype=float), tuple(surveillance), shaped
-    bad = {i for leg in best.undrivable for i in leg}
-    for k in [k for k, s in enumerate(best.surveillance) if s in bad and marks[k] > 0]:   # never the start
+    wps, marks = np.asarray(waypoints, dtype=float), tuple(surveillance)
+    bad = {i for leg in shaped.undrivable for i in leg}
+    moved = 0
+    for k in [k for k, s in enumerate(shaped.surveillance) if s in bad and marks[k] > 0]:   # never the start
+        if deadline is not None and time.monotonic() > deadline:
+            log.info("no time left to move the viewpoints a car cannot reach")
+            break
         view = wps[marks[k]]
         others = np.delete(wps, marks[k], axis=0)
         only = seen_mask(area, view[None, :], seen_range_m) & ~seen_mask(area, others, seen_range_m)
@@ -88,12 +97,16 @@ def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, 
             new_marks = tuple(m if m <= prev_i else (prev_i + len(into) - 1 if m == marks[k] else m + shift)
                               for m in marks)
             shapes += 1
-            again = shape(new, new_marks)
-            if len(again.undrivable) < len(best.undrivable):
-                log.info("viewpoint (%.2f, %.2f) moved to (%.2f, %.2f): %d undrivable legs left",
-                         view[0], view[1], cand[0], cand[1], len(again.undrivable))
-                wps, marks, best = new, new_marks, again
+            lo = marks[k - 1] if k > 0 else 0                      # the stretch from the viewpoint before ...
+            hi = new_marks[k + 1] if k + 1 < len(marks) else len(new) - 1   # ... to the one after
+            local = shape(new[lo:hi + 1], tuple(m - lo for m in new_marks if lo <= m <= hi))
+            if not local.undrivable:
+                log.info("viewpoint (%.2f, %.2f) moved to (%.2f, %.2f)", view[0], view[1], cand[0], cand[1])
+                wps, marks, moved = new, new_marks, moved + 1
                 break
-        if not best.undrivable:
-            break
-    return wps, marks, best
+    if not moved:
+        return np.asarray(waypoints, dtype=float), tuple(surveillance), shaped
+    again = shape(wps, marks)
+    if len(again.undrivable) < len(shaped.undrivable):
+        return wps, marks, again
+    return np.asarray(waypoints, dtype=float), tuple(surveillance), shaped

@@ -319,13 +319,14 @@ def with_driven(report: VerificationReport, driven: DrivenReport) -> DrivenVerif
     return DrivenVerificationReport(**base, driven=driven)
 
 
-def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m: float | None = None
-                ) -> tuple[tuple, dict[str, tuple[tuple[int, int], ...]]]:
+def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m: float | None = None,
+                deadline: float | None = None) -> tuple[tuple, dict[str, tuple[tuple[int, int], ...]]]:
     """Each :class:`~mtusp.document.VehiclePlan` with its waypoints shaped for ``vehicle``, and the undrivable legs.
 
     The surveillance indices follow the viewpoints into the new waypoints. A car's viewpoint at a leg
     it still cannot drive is moved to one that sees the same cells where one is near
-    (:mod:`mtusp.carrepair`; ``seen_range_m``, the range the views were made for, is needed for that).
+    (:mod:`mtusp.carrepair`; ``seen_range_m``, the range the views were made for, is needed for that;
+    not begun after ``deadline``, ``time.monotonic()``).
     """
     from mtusp.carrepair import move_viewpoints
 
@@ -334,7 +335,7 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m
         d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
         if d.undrivable and vehicle.steering == "car" and seen_range_m is not None:
             d = move_viewpoints(area, vp.waypoints, tuple(vp.surveillance), vehicle, seen_range_m, d,
-                                lambda w, s: shape_path(area, w, s, vehicle))[2]
+                                lambda w, s: shape_path(area, w, s, vehicle), deadline)[2]
         out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
         if d.undrivable:
             undrivable[vp.id] = d.undrivable

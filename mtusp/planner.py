@@ -468,7 +468,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
         wps, marks = build_polyline(area, paths_oracle, start, k + vi, list(res.routes[vi]), fin, legs=inst.legs)
         vehicles.append(VehiclePlan(id=ids[vi], waypoints=wps, surveillance=marks))
     t_poly = time.monotonic()
-    vehicles, undrivable = drive_paths(area, tuple(vehicles), model, sensor_range_m)
+    vehicles, undrivable = drive_paths(area, tuple(vehicles), model, sensor_range_m,
+                                       None if time_limit_s is None else t0 + time_limit_s)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
     shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n))
