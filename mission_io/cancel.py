@@ -1,9 +1,10 @@
 """A cancel token: one caller (the thread a signal lands in) asks several exchanges to stop.
 
 An upload runs on worker threads and the link's reader thread; a Ctrl-C or SIGTERM lands in
-the main thread. The main thread calls :meth:`Cancel.cancel`; every exchange watching the
-token (:meth:`Cancel.watch`) is ended at once, and the uploader then leaves the vehicle with
-no partial mission (:mod:`mission_io.protocol`).
+the main thread. The main thread calls :meth:`Cancel.cancel` (best from a signal handler, as ``mtusp upload``
+does: no KeyboardInterrupt then lands inside the clean-up); every exchange watching the token
+(:meth:`Cancel.watch`) is ended at once, and the uploader then leaves the vehicle with no
+partial mission (:mod:`mission_io.protocol`).
 """
 
 from __future__ import annotations
@@ -27,17 +28,21 @@ class Cancel:
         self._next = 0
         self._set = threading.Event()
         self.reason = ""
+        self.signum: int | None = None
+        """The signal that cancelled, when a signal handler did (:meth:`cancel`)."""
 
     @property
     def cancelled(self) -> bool:
         return self._set.is_set()
 
-    def cancel(self, reason: str = CANCELLED) -> None:
+    def cancel(self, reason: str = CANCELLED, signum: int | None = None) -> None:
+        """Set the token and call every watcher (again, if called again: the callbacks are idempotent,
+        and a call cut short by a signal is then completed)."""
         with self._lock:
-            if self._set.is_set():
-                return
-            self.reason = reason
-            self._set.set()
+            if not self._set.is_set():
+                self.reason = reason
+                self.signum = signum
+                self._set.set()
             callbacks = list(self._callbacks.values())
         for fn in callbacks:
             fn()

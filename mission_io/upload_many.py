@@ -130,7 +130,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
                  heartbeat_timeout_s: float = 3.0, progress: FleetProgress | None = None,
                  on_done: Callable[[FleetOutcome], None] | None = None, nav_model=None,
                  keep_params: bool = False, min_leg_m: dict[str, float] | None = None,
-                 preflight: Preflight | None = None, fence: FenceStep | None = None) -> dict[str, FleetOutcome]:
+                 preflight: Preflight | None = None, cancel: Cancel | None = None, fence: FenceStep | None = None) -> dict[str, FleetOutcome]:
     """Upload ``missions[t.vehicle_id]`` to every target concurrently; one outcome per target.
 
     ``links`` (URL -> MavLink) are used as given and left open; otherwise links are opened
@@ -173,7 +173,7 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
     outcomes: dict[str, FleetOutcome] = {}
     lock = threading.Lock()
 
-    cancel = Cancel()
+    cancel = cancel if cancel is not None else Cancel()
 
     def finish(outcome: FleetOutcome) -> None:
         with lock:
@@ -256,11 +256,16 @@ def upload_fleet(missions: dict[str, Mission], targets: list[VehicleTarget], *, 
         for th in threads:
             th.start()
         try:
-            for th in threads:
-                th.join()
-        except KeyboardInterrupt as exc:
+            # Polled, not joined: a process signal may be delivered to any thread, and its Python
+            # handler runs only when the main thread executes; a blocked join would hold it off
+            # until the upload ended. A sleep cut short by KeyboardInterrupt breaks no lock.
+            while not all(ev.is_set() for ev in ended.values()):
+                time.sleep(0.02)
+        except KeyboardInterrupt as exc:  # no handler turned the signal into a cancel
             _wind_down(cancel, list(ended.values()))
-            raise _interrupted(exc, targets, outcomes) from None
+            raise _interrupted(_signal_of(exc), targets, outcomes) from None
+        if cancel.cancelled:  # a signal handler cancelled (mtusp upload): the vehicles are left whole
+            raise _interrupted(cancel.signum, targets, outcomes)
     finally:
         if own_links:
             for link in links.values():
@@ -274,20 +279,31 @@ def _wind_down(cancel: Cancel, ended: list[threading.Event]) -> None:
     Ctrl-C does not cut that short: the cleanup is bounded by the protocol's own timeouts).
     Events, not ``Thread.join``: a join cut short by KeyboardInterrupt can leave the thread
     marked as ended while it still runs (CPython 3.11)."""
-    cancel.cancel()
-    for event in ended:
+    while True:
+        try:
+            cancel.cancel()
+            break
+        except KeyboardInterrupt:
+            continue
+    for event in ended:  # polled: a wait cut short by a second signal can break a Condition's lock
         while not event.is_set():
             try:
-                event.wait()
+                time.sleep(0.02)
             except KeyboardInterrupt:
                 log.warning("interrupted again: still leaving the vehicles with no partial mission")
 
 
-def _interrupted(exc: KeyboardInterrupt, targets: list[VehicleTarget],
+def _signal_of(exc: KeyboardInterrupt) -> int:
+    import signal
+
+    return exc.args[0] if exc.args and isinstance(exc.args[0], int) else int(signal.SIGINT)
+
+
+def _interrupted(signum: int | None, targets: list[VehicleTarget],
                  outcomes: dict[str, FleetOutcome]) -> UploadInterrupted:
     import signal
 
-    signum = exc.args[0] if exc.args and isinstance(exc.args[0], int) else int(signal.SIGINT)
+    signum = int(signal.SIGINT) if signum is None else int(signum)
     states: dict[str, str] = {}
     for t in targets:
         o = outcomes.get(t.vehicle_id)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import sys
@@ -250,13 +251,18 @@ def cmd_upload(args) -> int:
 
     from mission_io.errors import UploadInterrupted
 
+    from mission_io.cancel import Cancel
+
     params_dir = _params_dir(args)
+    guard = _start_guard(args, nav)
+    cancel = Cancel()
     try:
-        outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
-                                retries=args.retries, verify=not args.no_verify, start=args.start,
-                                match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
-                                progress=progress, on_done=on_done, keep_params=args.keep_params,
-                                preflight=_start_guard(args, nav), fence=fence, **nav)
+        with _signals_cancel(cancel):
+            outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
+                                    retries=args.retries, verify=not args.no_verify, start=args.start,
+                                    match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
+                                    progress=progress, on_done=on_done, keep_params=args.keep_params,
+                                    preflight=guard, fence=fence, cancel=cancel, **nav)
     except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
         _record_params(exc.outcomes, targets, params_dir)
         raise
@@ -270,6 +276,27 @@ def cmd_upload(args) -> int:
               f"{', '.join(failed)}", file=sys.stderr)
         return 1
     return 0
+
+
+@contextlib.contextmanager
+def _signals_cancel(cancel):
+    """While the upload runs, Ctrl-C, SIGTERM and SIGHUP cancel it (every vehicle is then left with no
+    partial mission, and the upload raises UploadInterrupted) instead of raising KeyboardInterrupt
+    into the middle of it; a second signal only asks again."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigs = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    before = {s: signal.getsignal(s) for s in sigs}
+    for s in sigs:
+        signal.signal(s, lambda signum, frame: cancel.cancel(signum=signum))
+    try:
+        yield
+    finally:
+        for s, h in before.items():
+            signal.signal(s, h)
 
 
 def _uncovered(args, missions: dict, targets) -> list[str]:
@@ -290,6 +317,8 @@ def _uncovered(args, missions: dict, targets) -> list[str]:
                            f"{','.join(v for v in missions if v in given)} to upload only those")
         return []
     only = list(dict.fromkeys(args.only))
+    if not only:
+        raise CliError("--only names no vehicle: give ID[,ID...]")
     unknown = [v for v in only if v not in missions]
     if unknown:
         raise CliError(f"--only {', '.join(unknown)}: not in the plan (it has {', '.join(missions)})")

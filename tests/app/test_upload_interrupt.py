@@ -51,7 +51,7 @@ def _download_when_free(url: str, sysid: int, within_s: float = 12.0):
                 time.sleep(0.2)
 
 
-def _interrupt_upload(plan: str, url: str, sig: int) -> subprocess.CompletedProcess:
+def _interrupt_upload(plan: str, url: str, *sigs: int) -> subprocess.CompletedProcess:
     proc = subprocess.Popen([sys.executable, "-m", "mtusp", "upload", plan, "--origin", ORIGIN,
                              "--vehicle", f"ugv1={url}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
@@ -59,7 +59,8 @@ def _interrupt_upload(plan: str, url: str, sig: int) -> subprocess.CompletedProc
     for line in proc.stdout:  # an event: the rover has asked for a quarter of the items
         out.append(line)
         if "ugv1: upload " in line:
-            proc.send_signal(sig)
+            for sig in sigs:
+                proc.send_signal(sig)
             break
     rest, err = proc.communicate(timeout=60)
     return subprocess.CompletedProcess(proc.args, proc.returncode, "".join(out) + rest, err)
@@ -96,3 +97,12 @@ def test_an_interrupted_upload_keeps_the_old_mission_on_px4(tmp_path):
         assert done.stderr.splitlines()[-1] == "mtusp upload: upload interrupted by SIGTERM: ugv1 mission unchanged"
         after = _download_when_free(url, 1)  # once the rover's side of the transfer timed out
         assert after.items == before.items
+
+
+def test_more_signals_during_the_clean_up_do_not_cut_it_short(tmp_path):
+    plan = _long_plan(tmp_path)
+    with mock.MockFleet.spawn([mock.RoverSpec(sysid=1, home_lat_deg=47.397742, home_lon_deg=8.545594)]) as fl:
+        done = _interrupt_upload(plan, fl.rovers[0].url, signal.SIGINT, signal.SIGINT, signal.SIGTERM)
+        assert done.returncode == 130, done.stderr  # the first signal decides
+        assert done.stderr == "mtusp upload: upload interrupted by SIGINT: ugv1 partial mission cleared\n"
+        assert len(_download_when_free(fl.rovers[0].url, 1, within_s=2.0).items) <= 1

@@ -227,3 +227,15 @@ def test_mtusp_upload_sets_prints_refuses_and_keeps(tmp_path, capsys):
         with MavLink(f.rovers[0].url) as link:
             link.wait_heartbeat(1, timeout=5.0)
             assert VehicleParams(link, 1, **FAST).get("WP_SPEED") == 1.0
+
+
+def test_the_pivot_rate_set_is_capped_at_the_vehicles_steering_rate_limit():
+    with MockFleet.spawn([RoverSpec(sysid=1, upload_item_interval_ms=1.0, **HOME)]) as f:
+        with MavLink(f.rovers[0].url) as link:
+            link.wait_heartbeat(1, timeout=5.0)
+            params = VehicleParams(link, 1, **FAST)
+            params.set("ATC_STR_RAT_MAX", 40.0)
+            params.set("WP_PIVOT_RATE", 10)
+            report = apply_nav_settings(params, SKID)
+            assert {c.name: c.new for c in report.changed}["WP_PIVOT_RATE"] == 40  # not 60: the rover's limit
+            assert dict(report.limits)["ATC_STR_RAT_MAX"] == 40.0
