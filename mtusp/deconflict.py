@@ -231,12 +231,13 @@ def _pass(job: _Job, order: list[str]) -> tuple[dict[str, VehiclePlan], list[tup
 
 
 def deconflict(plan: Plan, separation_m: float, *, window: Window = Window(),
-               deadline: float | None = None) -> Deconfliction:
+               deadline: float | None = None, baseline_s: float | None = None) -> Deconfliction:
     """``plan`` timed, with the holds that keep ``separation_m`` between bodies within the tolerance
-    ``window`` (see the module's text); ``deadline`` (a ``time.monotonic()`` value) bounds the search."""
+    ``window`` (see the module's text); ``deadline`` (a ``time.monotonic()`` value) bounds the search;
+    ``baseline_s`` is the makespan reported as without deconfliction (default: ``plan``'s, timed)."""
     t0 = time.monotonic()
     timed = timed_plan(plan, separation_m=separation_m)
-    without = float(timed.makespan_s or 0.0)
+    without = float(timed.makespan_s or 0.0) if baseline_s is None else float(baseline_s)
     tracks = {vp.id: Track.of(vp.waypoints) for vp in plan.vehicles}
     found = all_close_pairs(plan, tracks, float(separation_m))
     job = _Job(routes={vp.id: vp for vp in plan.vehicles}, tracks=tracks, motion=Motion.of(plan.vehicle),

@@ -24,6 +24,7 @@ from mtusp.drivable import check_driven, drive_paths, shaping_reserve_s, with_dr
 from mtusp.errors import PlanInputError
 from mtusp.construct import construct, nearest_sets, order_by_distance
 from mtusp.deconflict import deconflict
+from mtusp.departures import clear_departures
 from mtusp.grid import build_graph, reachable_mask
 from mtusp.objective import SearchResult, objective
 from mtusp.paper import paper_tabu
@@ -294,6 +295,7 @@ class Separation:
 
 SEPARATION_S_PER_M = 4e-5   # deconfliction seconds per metre of route and vehicle (docs/separation.md)
 SEPARATION_SHARE_MAX = 0.3  # of the budget, at most
+DECONFLICT_MIN_S = 0.5      # the deconfliction's least time, past the budget if need be
 
 
 def separation_reserve_s(separation_m: float | None, n_vehicles: int, total_m: float | None = None,
@@ -306,21 +308,25 @@ def separation_reserve_s(separation_m: float | None, n_vehicles: int, total_m: f
     return guess if time_limit_s is None else min(guess, SEPARATION_SHARE_MAX * time_limit_s)
 
 
-def timed_and_separated(plan: Plan, job: Separation) -> tuple[Plan, SeparationReport | None, dict]:
-    """The plan's routes timed and (with a separation) deconflicted; its check; the stats to add."""
+def timed_and_separated(plan: Plan, job: Separation, area: Area) -> tuple[Plan, SeparationReport | None, dict]:
+    """The plan's routes timed and (with a separation) deconflicted, first legs bent off the other rovers'
+    places (:mod:`mtusp.departures`); its check; the stats to add (the makespan without: the plan as shaped)."""
     if job.separation_m is None:
         return timed_plan(plan), None, {}
-    dec = deconflict(plan, job.separation_m, window=job.window, deadline=job.deadline)
+    bent = dataclasses.replace(plan, vehicles=clear_departures(area, plan.vehicles, plan.vehicle, job.separation_m))
+    dec = deconflict(bent, job.separation_m, window=job.window, deadline=job.deadline,
+                     baseline_s=timed_plan(plan).makespan_s)
     log.info("deconfliction: %s in %.2f s (%d orders)", dec.report.summary(), dec.elapsed_s, dec.orders_tried)
     return dec.plan, dec.report, {"deconfliction": dec.stats_json()}
 
 
 def _separation_job(sep: Separation, t0: float, time_limit_s: float | None, n_vehicles: int) -> Separation:
-    """The deconfliction's deadline: the budget's end less the check's share, and at least 0.1 s from now."""
+    """The deconfliction's deadline: the budget's end less the checks' share, and at least 0.5 s from now."""
     if time_limit_s is None:
         return sep
     end = t0 + time_limit_s - 0.05 * time_limit_s   # the checks after it take little
-    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + 0.1))
+    # at least DECONFLICT_MIN_S even when the budget is spent: a little over it beats a plan that fails its check
+    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + DECONFLICT_MIN_S))
 
 
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
@@ -472,7 +478,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                                        None if time_limit_s is None else t0 + time_limit_s)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n))
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n), area)
+    vehicles = shaped.vehicles
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
                       cover="lattice", candidates=k, evaluations=res.moves, improvements=res.improvements,
@@ -626,7 +633,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n))
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n), area)
+    vehicles = shaped.vehicles
 
     elapsed = time.monotonic() - t0
     targets, unreachable = inst.targets, inst.unreachable_cells

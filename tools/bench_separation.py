@@ -2,7 +2,8 @@
 
 For each map, fleet size and seed the planner runs once without a separation (``mtusp.plan``,
 ``--seconds`` budget, robot radius 0.3 m, the rovers parked side by side 1 m apart), then the
-deconfliction stage runs on that plan (:func:`mtusp.deconflict.deconflict`, what
+separation stage runs on that plan (first legs bent off the other rovers' places,
+:func:`mtusp.departures.clear_departures`, then :func:`mtusp.deconflict.deconflict`: what
 ``mtusp plan --separation 0.3`` does after shaping the paths). Printed per case: the makespan
 in seconds without and with the holds and their ratio, the holds and seconds held, the least
 gap between bodies as timed and within the +-20 % window before and after, whether the
@@ -22,6 +23,7 @@ Run: ``python tools/bench_separation.py [--seconds 2] [--seeds 1 2] [--only NAME
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import statistics
 import sys
 import time
@@ -31,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import mtusp  # noqa: E402
 from mtusp.deconflict import deconflict  # noqa: E402
+from mtusp.departures import clear_departures  # noqa: E402
 from mtusp.separation import check_separation  # noqa: E402
 from mtusp.timing import timed_plan  # noqa: E402
 from mtusp.vehicle import rover_model  # noqa: E402
@@ -70,7 +73,9 @@ def run_case(name: str, n: int, seed: int, seconds: float) -> dict:
                      vehicle=rover_model(robot_radius_m=RADIUS_M))
     before = check_separation(timed_plan(res.plan, separation_m=SEPARATION_M))
     t0 = time.perf_counter()
-    dec = deconflict(res.plan, SEPARATION_M)
+    bent = dataclasses.replace(res.plan, vehicles=clear_departures(area, res.plan.vehicles, res.plan.vehicle,
+                                                                   SEPARATION_M))
+    dec = deconflict(bent, SEPARATION_M, baseline_s=timed_plan(res.plan).makespan_s)
     took = time.perf_counter() - t0
     after = dec.report
     return {"map": name, "n": n, "seed": seed, "without_s": dec.makespan_s_without, "with_s": dec.makespan_s_with,
