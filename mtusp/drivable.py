@@ -87,8 +87,8 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
                    clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle),
                    reverse_ok=vehicle.can_reverse)
     if car.undrivable:
-        log.warning("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
-                    vehicle.turn_radius_m)
+        log.info("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
+                 vehicle.turn_radius_m)
     return DrivenPath(_as_written(car.waypoints, wps, surveillance, car.surveillance), car.surveillance,
                       car.undrivable, car.reverse)
 
@@ -339,6 +339,8 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m
         out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
         if d.undrivable:
             undrivable[vp.id] = d.undrivable
+            log.warning("%s: %d legs cannot be driven by a car with turning radius %.2f m", vp.id,
+                        len(d.undrivable), vehicle.turn_radius_m)
     return tuple(out), undrivable
 
 
