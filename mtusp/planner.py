@@ -320,13 +320,16 @@ def timed_and_separated(plan: Plan, job: Separation, area: Area) -> tuple[Plan, 
     return dec.plan, dec.report, {"deconfliction": dec.stats_json()}
 
 
-def _separation_job(sep: Separation, t0: float, time_limit_s: float | None, n_vehicles: int) -> Separation:
-    """The deconfliction's deadline: the budget's end less the checks' share, and at least 0.5 s from now."""
+def _separation_job(sep: Separation, t0: float, time_limit_s: float | None, n_vehicles: int,
+                    total_m: float) -> Separation:
+    """The deconfliction's deadline: the budget's end less the checks' share, but at least the time it is
+    estimated to need (from the routes' length) from now: a plan a little over its budget beats one that
+    fails its separation check for want of time (the overrun is said, as the set-up's is)."""
     if time_limit_s is None:
         return sep
     end = t0 + time_limit_s - 0.05 * time_limit_s   # the checks after it take little
-    # at least DECONFLICT_MIN_S even when the budget is spent: a little over it beats a plan that fails its check
-    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + DECONFLICT_MIN_S))
+    need = max(separation_reserve_s(sep.separation_m, n_vehicles, total_m), DECONFLICT_MIN_S)
+    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + need))
 
 
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
@@ -478,7 +481,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                                        None if time_limit_s is None else t0 + time_limit_s)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n), area)
+    job = _separation_job(sep, t0, time_limit_s, n, shaped.total_m)
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
     vehicles = shaped.vehicles
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
@@ -633,7 +637,8 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, _separation_job(sep, t0, time_limit_s, n), area)
+    job = _separation_job(sep, t0, time_limit_s, n, shaped.total_m)
+    shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
     vehicles = shaped.vehicles
 
     elapsed = time.monotonic() - t0
