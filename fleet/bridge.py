@@ -72,6 +72,10 @@ class BridgeConfig:
     are set as it needs (``mission_io.navsettings``); None leaves them alone."""
     keep_params: bool = False
     """With a vehicle model: change no parameter, log a warning for each one that differs."""
+    on_end: str = "hold"
+    """What the rover does when its run ends (:mod:`fleet.onend`, :class:`mission_io.endings.OnEnd`)."""
+    on_end_grace_s: float = 5.0
+    """How long the coordinator's liveliness token may be gone before the run counts as ended."""
     first_window: bool = True
     """A long mission of an ArduPilot rover (skid or car) goes up as a first window and the rest while it
     drives (:mod:`fleet.window`); False: every mission goes up whole before the start."""
@@ -160,6 +164,9 @@ class VehicleBridge:
         queryable = s.declare_queryable(keys.mission(cfg.vehicle), self._jobs.put)
         commands = s.declare_queryable(keys.command(cfg.vehicle), lambda q: threading.Thread(
             target=self._command, args=(q,), name=f"bridge-{cfg.vehicle}-command", daemon=True).start())
+        from fleet.onend import EndWatch
+
+        self._end = EndWatch(s, self._on_end, grace_s=cfg.on_end_grace_s)
         worker = threading.Thread(target=self._work, name=f"bridge-{cfg.vehicle}-missions", daemon=True)
         worker.start()
         log.info("bridge %s up: %s sysid %d", cfg.vehicle, cfg.url, cfg.sysid)
@@ -187,8 +194,24 @@ class VehicleBridge:
         finally:
             self._jobs.put(None)
             worker.join(timeout=10 * cfg.upload_timeout_s + 1.0)
+            self._end.fire("bridge stopping", wait=True)
+            self._end.close()
             queryable.undeclare()
             commands.undeclare()
+
+    def _on_end(self, why: str) -> None:
+        """The run is over for this rover: ``on_end`` (hold, rtl or disarm), acknowledged."""
+        from mission_io.endings import end_vehicle
+
+        cfg = self.config
+        if not self._heartbeat_fresh():
+            log.warning("%s: run ended (%s) but the autopilot is not heard: %s not sent", cfg.vehicle, why, cfg.on_end)
+            return
+        end_vehicle(self._link, cfg.sysid, cfg.on_end, timeout_s=cfg.upload_timeout_s, retries=3,
+                    vehicle=cfg.vehicle, flavour=cfg.flavour)
+        with self._state.lock:
+            self._state.held = None
+        log.warning("%s: run ended (%s): %s", cfg.vehicle, why, cfg.on_end)
 
     def _release_token(self) -> None:
         if self._token is not None:
@@ -313,6 +336,7 @@ class VehicleBridge:
             log.info("%s: plan v%d sent again: already held, not uploaded again", cfg.vehicle, a.plan_version)
             return replace(held[1], upload_ns=0), None
         self._held = None
+        self._end.rearm()        # a mission for a run: its end acts on the rover
         t0 = time.monotonic_ns()
         mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
@@ -417,7 +441,7 @@ class VehicleBridge:
     def _command(self, query) -> None:
         """A :class:`fleet.commands.SkipCommand` (make the mission item of its waypoint current) or a
         :class:`fleet.commands.HoldCommand` (hold the rover / let it drive on)."""
-        from fleet.commands import CommandReply, HoldCommand, command_from_json
+        from fleet.commands import CommandReply, HoldCommand, HomeCommand, command_from_json
         from mission_io.protocol import set_current_item
 
         cfg = self.config
@@ -427,6 +451,15 @@ class VehicleBridge:
                 raise FleetError(f"command for {cmd.vehicle!r} sent to bridge {cfg.vehicle!r}")
             if isinstance(cmd, HoldCommand):
                 reply = CommandReply(vehicle=cfg.vehicle, ok=True, method=self._hold(cmd))
+            elif isinstance(cmd, HomeCommand):
+                from mission_io.endings import return_home
+
+                return_home(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
+                            flavour=cfg.flavour)
+                with self._state.lock:
+                    self._state.held = None
+                self._end.skip("sent home")
+                reply = CommandReply(vehicle=cfg.vehicle, ok=True, method="rtl")
             else:
                 with self._state.lock:
                     version = self._state.plan_version
@@ -535,6 +568,11 @@ def add_arguments(parser) -> None:
                              "speed_m_s): the rover's navigation parameters are set for it before each upload")
     parser.add_argument("--keep-params", action="store_true",
                         help="with --vehicle-model: change no parameter, warn where they differ")
+    parser.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",
+                        help="what the rover does when its run ends (finished, aborted, Ctrl-C, the coordinator gone "
+                             "for --on-end-grace): hold where it is (default), RTL, or disarm")
+    parser.add_argument("--on-end-grace", type=float, default=5.0, metavar="S",
+                        help="how long the coordinator may be gone before the run counts as ended (default 5)")
     parser.add_argument("--whole-missions", action="store_true",
                         help="upload every mission whole before the start (default: a long mission of an "
                              "ArduPilot rover, skid or car, starts on its first items and the rest follows while it drives)")
@@ -552,7 +590,7 @@ def config_from_args(args) -> BridgeConfig:
                         heartbeat_timeout_s=args.heartbeat_timeout, upload_timeout_s=args.upload_timeout,
                         forward_mavlink=not args.no_forward_mavlink, zenoh=settings_from_args(args),
                         vehicle_model=_vehicle_model_arg(args.vehicle_model), keep_params=args.keep_params,
-                        first_window=not args.whole_missions)
+                        first_window=not args.whole_missions, on_end=args.on_end, on_end_grace_s=args.on_end_grace)
 
 
 def _vehicle_model_arg(text: str | None):
@@ -585,6 +623,8 @@ def command_line(cfg: BridgeConfig) -> list[str]:
         args.append("--whole-missions")
     if cfg.keep_params:
         args.append("--keep-params")
+    if cfg.on_end != "hold" or cfg.on_end_grace_s != 5.0:
+        args += ["--on-end", cfg.on_end, "--on-end-grace", repr(cfg.on_end_grace_s)]
     return args + cfg.zenoh.to_args()
 
 

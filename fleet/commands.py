@@ -5,7 +5,8 @@
   waypoint), the recovery of a stalled rover (:mod:`fleet.progress`);
 - :class:`HoldCommand`: hold the rover where it stands (``action`` ``hold``) or let it drive on
   with its mission (``resume``), the live separation of :mod:`fleet.livesep`; the bridge does
-  it with :mod:`mission_io.pause` and says how (``method``).
+  it with :mod:`mission_io.pause` and says how (``method``);
+- :class:`HomeCommand`: send the rover home (RTL), ``mtusp fleet home`` (:mod:`fleet.operator`).
 
 Each travels as a Zenoh query on ``mtusp/fleet/<v>/command`` (:func:`command_from_json` tells
 them apart by ``action``); the bridge answers with a :class:`CommandReply`.
@@ -77,13 +78,34 @@ class HoldCommand:
                           separators=(",", ":")).encode()
 
 
-def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand:
+@dataclass(frozen=True, kw_only=True)
+class HomeCommand:
+    """Send the rover home: RTL (``mtusp fleet home``); the bridge does it with :mod:`mission_io.endings`."""
+
+    vehicle: str
+    reason: str = ""
+    action: str = "home"
+
+    def __post_init__(self) -> None:
+        if self.action != "home":
+            raise RecordError(f"home command action {self.action!r} must be 'home'")
+
+    def to_json(self) -> bytes:
+        return json.dumps(asdict(self), separators=(",", ":")).encode()
+
+
+def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand | HomeCommand:
     """The command of a ``mtusp/fleet/<v>/command`` payload, told apart by its ``action``."""
     if not isinstance(payload, dict):
         try:
             payload = json.loads(payload)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"command payload is not JSON: {exc}") from None
+    if isinstance(payload, dict) and payload.get("action") == "home":
+        try:
+            return HomeCommand(**_decode(HomeCommand, payload))
+        except TypeError as exc:
+            raise RecordError(f"HomeCommand payload: {exc}") from None
     if isinstance(payload, dict) and payload.get("action") in {a.value for a in HoldAction}:
         try:
             return HoldCommand(**_decode(HoldCommand, payload))
@@ -116,7 +138,7 @@ class CommandReply:
             raise RecordError(f"CommandReply payload: {exc}") from None
 
 
-def send_command(session, command: SkipCommand | HoldCommand, *, timeout_s: float) -> CommandReply:
+def send_command(session, command: SkipCommand | HoldCommand | HomeCommand, *, timeout_s: float) -> CommandReply:
     """Send ``command`` to its vehicle's bridge over ``session`` and wait for the reply (at most
     ``timeout_s``); a missing or garbled reply is a failed :class:`CommandReply` saying why."""
     if session is None:

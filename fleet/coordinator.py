@@ -41,6 +41,7 @@ from fleet.events import FleetEvent, Finished, FleetUp, PlanMade, ReplanFailed, 
 from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progress, VehicleCollided, VehicleReadmitted
 from fleet.link import FleetLink
 from fleet.livesep import SeparationKeeper, Snapshot
+from fleet.operator import OperatorDesk
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
@@ -198,10 +199,16 @@ class Coordinator:
         self.first_plan = None
         """A plan document to drive first instead of planning (its vehicles those that come up); replans are
         the planner's as always."""
+        self.operator = OperatorDesk(
+            fleet=lambda: (self.vehicle_ids, set(self.detector.alive())), separation_held=lambda v: self.separation.is_held(v),
+            send=lambda cmd: send_command(self.link.session, cmd, timeout_s=config.progress.command_timeout_s),
+            signal=self._signals.put, emit=self._emit)
+        self.bus.subscribe(self.operator.on_event)
         self.separation = SeparationKeeper(
             config.separation, robot_radius_m=m.robot_radius_m, speed_m_s=m.speed_m_s, time_scale=config.time_scale,
-            send=lambda v, action, why: send_command(self.link.session, HoldCommand(vehicle=v, action=action,
-                                                     reason=why), timeout_s=config.progress.command_timeout_s),
+            send=self.operator.guard_resume(lambda v, action, why: send_command(
+                self.link.session, HoldCommand(vehicle=v, action=action, reason=why),
+                timeout_s=config.progress.command_timeout_s)),
             emit=self._emit, reroute=self._reroute, replan=lambda reason: setattr(self, "_separation_replan", True))
 
     def stop(self) -> None:
@@ -215,7 +222,7 @@ class Coordinator:
             return
         if self.detector.is_lost(st.vehicle):
             loss = self.detector.lost.get(st.vehicle)
-            if loss is not None and loss.cause == "stalled":  # heard all along: fleet.progress gave it up
+            if loss is not None and loss.cause in ("stalled", "home"):  # heard all along: given up, or sent home
                 return
             with self._lock:
                 present = st.vehicle in self._alive
@@ -326,12 +333,14 @@ class Coordinator:
     def open(self) -> None:
         """Open the Zenoh session and subscribe (bridges may connect from now on)."""
         self.link.open()
+        self.operator.open(self.link.session)
         if self._warm is None:  # the kernels load while the fleet comes up, not in the first plan's budget
             self._warm = PlannerWarmUp()
         if self._rpc is None:
             self._rpc = AssignmentRpc(self.link.session, timeout_s=self.config.assign_timeout_s, publish=self._emit)
 
     def close(self) -> None:
+        self.operator.close()
         self.link.close()
         self._rpc = None
 
@@ -411,19 +420,22 @@ class Coordinator:
     def _deadline_ns(self) -> int:
         """When the run times out (``run_timeout_s``, or from the newest plan when that is None)."""
         cfg = self.config
+        paused = self.operator.paused_ns(time.monotonic_ns())  # the clock stops while the whole fleet is paused
         if cfg.run_timeout_s is not None:
-            return self._start_ns + int(cfg.run_timeout_s * 1e9)
+            return self._start_ns + int(cfg.run_timeout_s * 1e9) + paused
         if not self.plans:
             return self._start_ns + int(300e9)
         newest = self.plans[-1].plan
         span_s = newest.makespan_s or newest.makespan_m / cfg.vehicle_model.speed_m_s  # holds included when timed
         drive_s = span_s / cfg.time_scale
-        return self._adopted_ns + int((3.0 * drive_s + 60.0) * 1e9)
+        return self._adopted_ns + int((3.0 * drive_s + 60.0) * 1e9) + paused
 
     def _ended(self, now: int, deadline: int) -> str:
         """The outcome if the run is over, else ""."""
         if self.tracker.coverage >= 1.0:
             return "complete"
+        if self.operator.aborted.is_set():
+            return "aborted"
         if not self.detector.alive() and not self._may_come_back(now):
             return "no_vehicle_left"
         if self._stop.is_set():
@@ -529,6 +541,10 @@ class Coordinator:
             elif cause == "readmit":
                 self._readmit_vehicle(v, t)
                 loss = None
+            elif cause == "abort":
+                loss = None
+            elif cause == "home":
+                loss = self._declare(v, "home", t, "sent home (RTL) by the operator", immediate=True)
             else:
                 loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
             if loss:
@@ -776,6 +792,7 @@ class Coordinator:
                          allow_missing=self.config.allow_missing)
 
     def _finish(self, outcome: str) -> RunResult:
+        self.operator.finish(outcome)
         self._fold_seen()
         result = summarize(outcome, self._record())
         self._emit(Finished(outcome=outcome, coverage=round(result.coverage, 4), unseen_cells=result.unseen_cells,

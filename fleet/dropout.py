@@ -42,7 +42,7 @@ class Loss:
     """A vehicle declared lost: by which signal, when (monotonic ns) and why."""
 
     vehicle: str
-    cause: str  # "liveliness" | "silence" | "heartbeat" | "assignment" | "stalled" | "collision"
+    cause: str  # "liveliness" | "silence" | "heartbeat" | "assignment" | "stalled" | "collision" | "home" (sent home)
     detected_ns: int
     detail: str = ""
 
@@ -62,7 +62,7 @@ class Outage:
 class DropoutDetector:
     """Tracks the vehicles of a run and declares each lost at most once (while lost)."""
 
-    CAUSES = ("liveliness", "silence", "heartbeat", "assignment", "stalled", "collision")
+    CAUSES = ("liveliness", "silence", "heartbeat", "assignment", "stalled", "collision", "home")
 
     def __init__(self, vehicles, status_timeout_s: float = 1.5, *, settle_s: float = 0.0,
                  grace_s: float = 5.0) -> None:

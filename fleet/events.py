@@ -319,6 +319,18 @@ class Progress(FleetEvent):
 
 
 @dataclass(frozen=True, kw_only=True)
+class OperatorCommanded(FleetEvent):
+    """An operator's fleet command (:mod:`fleet.operator`) and what came of it."""
+
+    kind: ClassVar[str] = "operator"
+    action: str
+    vehicles: tuple[str, ...]
+    ok: bool
+    message: str
+    latency_s: float = 0.0
+
+
+@dataclass(frozen=True, kw_only=True)
 class Finished(FleetEvent):
     """The run ended with ``outcome`` (see ``fleet.result.RunResult``)."""
 
@@ -335,7 +347,7 @@ EVENT_TYPES: dict[str, type[FleetEvent]] = {
                               AssignmentDeferred, ParamsChanged,
                               VehicleLost, VehicleCollided, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld,
                               VehicleReleased, DeadlockBroken, ReplanFailed, Replanned,
-                              LinkChanged, VehicleReadmitted, Progress, Finished)
+                              LinkChanged, VehicleReadmitted, Progress, OperatorCommanded, Finished)
 }
 
 

@@ -9,6 +9,10 @@
 - ``mtusp/fleet/<vehicle>/mavlink``  raw MAVLink frames seen by the bridge, for the log
 - ``mtusp/plan``                     the current plan (plan JSON plus version and reason)
 - ``mtusp/events``                   coordinator events (lost, replan, assigned, finished ...)
+- ``mtusp/coordinator``              liveliness token, held while a coordinator runs a survey
+  (the bridges apply their ``--on-end`` when it goes: :mod:`fleet.onend`)
+- ``mtusp/fleet/command``            queryable: an operator's fleet command (pause, resume, home,
+  abort), answered by the coordinator (:mod:`fleet.operator`)
 - ``mtusp/roster``                   queryable: every vehicle the coordinator heard, its last status
   and, for a lost one, since when and why (:mod:`fleet.roster`)
 
@@ -27,6 +31,8 @@ PREFIX = "mtusp/fleet"
 PLAN = "mtusp/plan"
 EVENTS = "mtusp/events"
 ROSTER = "mtusp/roster"
+COORDINATOR = "mtusp/coordinator"
+FLEET_COMMAND = f"{PREFIX}/command"
 
 ALL_STATUS = f"{PREFIX}/*/status"
 ALL_ALIVE = f"{PREFIX}/*/alive"

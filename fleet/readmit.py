@@ -76,10 +76,10 @@ class ReadmitWatch:
 
     def may_return(self, lost) -> tuple[str, ...]:
         """Of ``lost`` (vehicle -> ``fleet.dropout.Loss``), those that may still be taken back: not
-        given up as stalled (heard all along), with re-admissions left."""
+        given up as stalled (heard all along) or sent home by the operator, with re-admissions left."""
         with self._lock:
             return tuple(v for v, loss in lost.items()
-                         if loss.cause != "stalled" and self._count.get(v, 0) < self.max_per_vehicle)
+                         if loss.cause not in ("stalled", "home") and self._count.get(v, 0) < self.max_per_vehicle)
 
     def count(self, vehicle: str) -> int:
         with self._lock:

@@ -83,7 +83,7 @@ class RunResult:
 
     ``outcome``: ``complete`` (every reachable free cell seen), ``no_vehicle_left``,
     ``incomplete`` (survivors finished, cells remain), ``replan_failed`` (the planner
-    raised; the rovers keep their last missions), ``timeout``, ``stopped`` or ``interrupted`` (Ctrl-C, SIGTERM).
+    raised; the rovers keep their last missions), ``timeout``, ``stopped``, ``aborted`` (``mtusp fleet abort``) or ``interrupted`` (Ctrl-C, SIGTERM).
     Cell counts are over the target (free cells reachable from the starts).
     """
 
@@ -244,7 +244,9 @@ def _messages(unseen: int, replan_error: str, waited_s: float | None = None) -> 
         "timeout": f"time limit reached with {unseen} reachable free cells unseen",
         "stopped": f"stopped with {unseen} reachable free cells unseen",
         "interrupted": f"interrupted (Ctrl-C or a signal) with {unseen} reachable free cells unseen; "
-                       "the rovers keep their last missions",
+                       "the bridges leave the rovers as their --on-end says (default: holding)",
+        "aborted": f"aborted by the operator (mtusp fleet abort) with {unseen} reachable free cells unseen; "
+                   "the rovers hold",
         "replan_failed": f"replanning failed ({replan_error}); {unseen} reachable free cells unseen",
     }
 

@@ -52,6 +52,9 @@ def register(sub) -> None:
     r.add_argument("--restore-params", action="store_true",
                    help="at the end, put back every autopilot parameter the run changed (the params-<vehicle>.json "
                         "records in --out-dir), once the bridges have stopped")
+    r.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",
+                   help="what the rovers do when the run ends (finished, aborted, Ctrl-C, or the coordinator gone for "
+                        "5 s): hold where they are (default), RTL, or disarm; done by each rover's bridge")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)
 
@@ -75,6 +78,9 @@ def _printer(t0: float):
                       f"{ev.waited_s:.0f} of {ev.timeout_s:.0f} s")
             else:
                 print(f"{t} waiting for {', '.join(ev.vehicles)} to come up")
+        elif isinstance(ev, e.OperatorCommanded):
+            print(f"{t} operator: fleet {ev.action}: {ev.message}" if ev.ok else
+                  f"{t} operator: fleet {ev.action} refused: {ev.message}")
         elif isinstance(ev, e.FleetUp):
             print(f"{t} fleet up: {', '.join(ev.vehicles)}" + (f" (missing {list(ev.missing)})" if ev.missing else ""))
         elif isinstance(ev, e.PlanMade):
@@ -238,7 +244,7 @@ def cmd_run(args) -> int:
     from fleet.errors import FleetLost, StartRefused
 
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
-                on_event=_printer(t0), mcap=not args.no_mcap) as survey:
+                on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end) as survey:
         try:
             result = survey.run()
         except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input

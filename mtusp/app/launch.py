@@ -44,8 +44,10 @@ class Survey:
     def __init__(self, area, frame, vehicles: list[VehicleEntry], config: CoordinatorConfig,
                  out_dir: str | Path, zenoh: ZenohSettings | None = None, on_event=None,
                  bridge_status_hz: float = 5.0, heartbeat_timeout_s: float = 1.5, mcap: bool = True,
-                 verbose_bridges: bool = False) -> None:
+                 verbose_bridges: bool = False, on_end: str = "hold") -> None:
         self.area = area
+        self.on_end = on_end
+        """What the bridges do with their rovers when the run ends (:mod:`fleet.onend`)."""
         self.frame = frame
         self.vehicles = list(vehicles)
         self.config = config
@@ -125,7 +127,8 @@ class Survey:
                                origin_alt_m=self.frame.alt_m, bearing_deg=self.frame.bearing_deg,
                                flavour=v.flavour, status_hz=self.bridge_status_hz,
                                heartbeat_timeout_s=self.heartbeat_timeout_s, zenoh=self.bridge_zenoh(),
-                               vehicle_model=self.config.vehicle_model, keep_params=self.config.keep_params)
+                               vehicle_model=self.config.vehicle_model, keep_params=self.config.keep_params,
+                               on_end=self.on_end)
             self.bridges[v.id] = BridgeProcess.spawn(cfg, self.out_dir / f"bridge-{v.id}.log",
                                                      verbose=self.verbose_bridges)
 

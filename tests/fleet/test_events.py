@@ -39,6 +39,8 @@ EXAMPLES = [
     e.VehicleReadmitted(vehicle="ugv2", lost_cause="heartbeat", away_s=4.2, x_m=3.5, y_m=7.5, t_s=9.0,
                         time_ns=15),
     e.Progress(coverage=0.5, seen_cells=10, target_cells=20, active=("ugv1", "ugv3"), elapsed_s=5.0, time_ns=9),
+    e.OperatorCommanded(action="pause", vehicles=("ugv1", "ugv2"), ok=True, message="paused ugv1, ugv2 in 151 ms",
+                        latency_s=0.151, time_ns=40),
     e.Finished(outcome="complete", coverage=1.0, unseen_cells=0, unreachable_cells=0,
                message="every reachable free cell has been seen", time_ns=10),
 ]

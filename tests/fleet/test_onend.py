@@ -1,0 +1,76 @@
+"""The bridge's end of a run (fleet.onend.EndWatch) over real Zenoh sessions: the coordinator's
+finished event, its liveliness token gone for the grace, once per run, nothing before a mission."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from fleet import keys
+from fleet.events import Finished
+from fleet.onend import EndWatch
+from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
+
+
+class Sessions:
+    def __init__(self) -> None:
+        self.endpoint = loopback_endpoint()
+        self.coordinator = open_session(ZenohSettings(listen=(self.endpoint,)))
+        self.bridge = open_session(ZenohSettings(connect=(self.endpoint,)))
+        self.calls: list[tuple[float, str]] = []
+        self.called = threading.Event()
+
+    def apply(self, why: str) -> None:
+        self.calls.append((time.monotonic(), why))
+        self.called.set()
+
+    def close(self) -> None:
+        self.bridge.close()
+        self.coordinator.close()
+
+
+def test_the_coordinator_gone_for_the_grace_ends_the_run_once():
+    s = Sessions()
+    try:
+        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)
+        watch = EndWatch(s.bridge, s.apply, grace_s=0.5)
+        time.sleep(0.5)
+        watch.rearm()
+        t0 = time.monotonic()
+        token.undeclare()
+        assert s.called.wait(5.0)
+        assert s.calls[0][1] == "coordinator gone" and s.calls[0][0] - t0 >= 0.45
+        watch.fire("bridge stopping", wait=True)           # already ended: nothing more
+        assert len(s.calls) == 1
+        watch.rearm()                                       # a new run's mission
+        watch.skip("sent home")
+        watch.fire("bridge stopping", wait=True)           # sent home: left alone
+        assert len(s.calls) == 1
+        watch.close()
+    finally:
+        s.close()
+
+
+def test_a_token_back_within_the_grace_ends_nothing_and_a_finished_event_does():
+    s = Sessions()
+    try:
+        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)
+        watch = EndWatch(s.bridge, s.apply, grace_s=1.0)
+        time.sleep(0.5)
+        s.coordinator.put(keys.EVENTS, Finished(outcome="complete", coverage=1.0, unseen_cells=0,
+                                                unreachable_cells=0).to_json())
+        time.sleep(0.5)
+        assert s.calls == []                                 # no mission yet: nothing to end
+        watch.rearm()
+        token.undeclare()
+        time.sleep(0.3)
+        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)
+        time.sleep(1.2)
+        assert s.calls == []                                 # back within the grace
+        s.coordinator.put(keys.EVENTS, Finished(outcome="aborted", coverage=0.5, unseen_cells=3,
+                                                unreachable_cells=0).to_json())
+        assert s.called.wait(5.0) and s.calls[0][1] == "run aborted"
+        token.undeclare()
+        watch.close()
+    finally:
+        s.close()
