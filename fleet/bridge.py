@@ -29,6 +29,7 @@ from fleet.window import first_items
 from fleet.zconfig import ZenohSettings, open_session
 
 log = logging.getLogger(__name__)
+SILENT_SAY_S = 5.0  # how often a bridge with no heartbeat yet says so in its log
 
 MAVLINK_HEADER = struct.Struct("<cq")  # direction b"I"/b"O", t_ns; then the raw frame
 
@@ -175,9 +176,13 @@ class VehicleBridge:
         period = 1.0 / cfg.status_hz
         next_t = time.monotonic()
         stale_reported = False
+        silent_said = time.monotonic()
         try:
             while not self._stop.is_set():
                 fresh = self._heartbeat_fresh()
+                if self._state.last_heartbeat_mono is None and time.monotonic() - silent_said >= SILENT_SAY_S:
+                    silent_said = time.monotonic()
+                    log.warning("%s", self._silence())
                 if fresh and self._token is None:
                     self._token = s.liveliness().declare_token(keys.alive(cfg.vehicle))
                     log.info("%s heartbeat fresh: liveliness token declared", cfg.vehicle)
@@ -212,6 +217,15 @@ class VehicleBridge:
         with self._state.lock:
             self._state.held = None
         log.warning("%s: run ended (%s): %s", cfg.vehicle, why, cfg.on_end)
+
+    def _silence(self) -> str:
+        """Why no liveliness token yet: no heartbeat from our system, and who is heard instead."""
+        cfg = self.config
+        others = self._other_systems()
+        text = f"{cfg.vehicle}: no MAVLink heartbeat from system {cfg.sysid} on {cfg.url} yet"
+        if others:
+            return text + f"; heard system(s) {', '.join(map(str, others))} instead: a wrong --sysid?"
+        return text + " (nothing heard: is the autopilot there, the URL right, the link up?)"
 
     def _release_token(self) -> None:
         if self._token is not None:

@@ -218,6 +218,8 @@ def test_a_vehicle_with_a_wrong_sysid_is_diagnosed_and_the_run_does_not_claim_su
     summary = json.loads((out / "summary.json").read_text())
     assert summary["missing"] == [{"vehicle": "r2", "why": why}]
     assert f"missing: r2 never came up: {why}" in text
+    assert f"no MAVLink heartbeat from system 7 on {r2.url} yet; heard system(s) 2 instead" in \
+        (out / "bridge-r2.log").read_text()  # the bridge's own log says so too
     if not allow:
         assert rc == 1, text
         assert "holds plan" not in text  # no rover was started
