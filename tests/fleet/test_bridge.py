@@ -378,7 +378,9 @@ def test_a_collision_of_two_mock_rovers_is_the_bridges_fault(tmp_path):
                 st = watch.last()
                 assert st.fault.startswith("Collision with system 8, centres 0.6"), st.fault
                 assert watch.wait(lambda: watch.last().mode == "HOLD" and watch.last().ground_speed_m_s == 0, 5)
-                assert HOME_XY[0] + 4.0 < watch.last().x_m < HOME_XY[0] + 5.0   # met half-way, 0.6 m apart
+                # met near half-way (the second rover starts a moment later, more so on a loaded machine),
+                # and stopped there: not driven through the other towards its goal 10 m on
+                assert HOME_XY[0] + 3.0 < watch.last().x_m < HOME_XY[0] + 7.0
             finally:
                 bridge.close()
     finally:
