@@ -128,6 +128,9 @@ class VehicleBridge:
         self._nav_key = None  # (model, waypoint radius) last applied: a replan does not read them again
         self.nav_reports: list = []  # mission_io.navsettings.NavReport, one per application
         self._pause_command = True  # try MAV_CMD_DO_PAUSE_CONTINUE until the autopilot refuses it
+        from fleet.fencing import FenceKeeper
+
+        self._fences = FenceKeeper()  # the run's fence and rally point on the autopilot (fleet.fencing)
         self._unreported: list = []  # parameter changes not yet told to the coordinator (name, old, new)
 
     # -- life cycle ---------------------------------------------------------------------
@@ -380,6 +383,8 @@ class VehicleBridge:
             st.fields.pop("mission_item_reached", None)
             if a.start or held:
                 st.held = None  # started: no longer held
+        self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,   # before the start
+                            timeout_s=cfg.upload_timeout_s)
         started = False
         if a.start or held:  # a rover held for the replacement drives on, from item 1
             start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,

@@ -54,6 +54,7 @@ from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings
 from mtusp.document import Plan, PlanStats, VehiclePlan
 from mtusp.vehicle import VehicleModel
+from mtusp.zones import KeepOut
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +107,11 @@ class CoordinatorConfig:
     max_readmissions: int = 3
     """Per rover; 0: a lost rover is never taken back."""
     separation: SeparationConfig = SeparationConfig()
+    keep_out: KeepOut = KeepOut()
+    """The scenario's keep-out zones (already burnt into the area): each assignment carries them for the
+    autopilot's fence (:mod:`fleet.fencing`)."""
+    fence: str = "off"
+    """FENCE_ACTION the bridges set with them (``hold``, ``rtl``, ``report``; ``off``: no fence)."""
     """Live separation (:mod:`fleet.livesep`): rovers held before their bodies come too close."""
 
     def __post_init__(self) -> None:
@@ -658,7 +664,8 @@ class Coordinator:
                     waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
                     surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
                     sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha,
-                    times_s=veh.times_s, holds_s=veh.holds_s, reverse=veh.reverse)
+                    times_s=veh.times_s, holds_s=veh.holds_s, reverse=veh.reverse,
+                    keep_out=tuple(self.config.keep_out.to_json()), fence=self.config.fence)
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
                                      {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
         self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)

@@ -134,6 +134,11 @@ class Assignment:
     times_s: tuple[float, ...] | None = None
     holds_s: tuple[float, ...] | None = None
     reverse: tuple[int, ...] = ()
+    keep_out: tuple = ()
+    """The run's keep-out zones (the plan's ``keep_out`` list, map metres): the bridge puts them on the
+    autopilot as its fence, with the rover's first start as its rally point (:mod:`mission_io.fence`)."""
+    fence: str = "off"
+    """FENCE_ACTION for them: ``hold``, ``rtl``, ``report``; ``off``: the fence is left alone."""
 
     def __post_init__(self) -> None:
         pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)
@@ -146,6 +151,7 @@ class Assignment:
             if value is not None:
                 object.__setattr__(self, name, tuple(float(t) for t in value))
         object.__setattr__(self, "reverse", tuple(int(i) for i in self.reverse))
+        object.__setattr__(self, "keep_out", tuple(self.keep_out))
 
     def plan(self) -> Plan:
         """This vehicle's part as a one-vehicle plan document (docs/plan-format.md)."""
@@ -162,6 +168,10 @@ class Assignment:
         d["reverse"] = list(self.reverse)
         if not d["reverse"]:
             del d["reverse"]      # as before reversing: older bridges read it
+        if not self.keep_out:
+            del d["keep_out"], d["fence"]   # likewise
+        else:
+            d["keep_out"] = list(self.keep_out)
         return json.dumps(d, separators=(",", ":")).encode()
 
     @classmethod

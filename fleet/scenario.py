@@ -4,6 +4,8 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
 
     map = "random-32-32-10"        # a bundled map name or a path
     resolution_m = 1.0             # a Moving AI map's cell size (default 1; a ROS map has its own)
+    # keep_out = "zones.geojson"   # keep-out zones (docs/fences.md): planned around, and each
+    # fence = "hold"               # rover's fence (FENCE_ACTION hold, rtl, report; off: none)
     [origin]                       # WGS84 of the map's lower-left corner
     lat_deg = 47.397742
     lon_deg = 8.545594
@@ -41,6 +43,7 @@ TOML, for example (``fleet/examples/three-mock-rovers.toml``)::
     [[vehicles]]
     id = "ugv2"
     bridge = "remote"                  # ... or a bridge already runs elsewhere (mtusp bridge)
+
 
 Unknown keys, at any level, are an error naming the key and the nearest known one.
 """
@@ -101,6 +104,8 @@ class Scenario:
     vehicle_model: VehicleModel = VehicleModel()
     keep_params: bool = False           # leave the autopilots' navigation parameters alone
     separation_m: float = DEFAULT_SEPARATION_M  # gap between the bodies every plan keeps (first plan and replans)
+    keep_out: str | None = None         # a keep-out file (docs/fences.md), relative to the scenario
+    fence: str = "hold"                 # FENCE_ACTION of the autopilots' fence from it; "off": no fence
     base_dir: Path = field(default=Path("."), compare=False)
 
     def coordinator_config(self):
@@ -114,7 +119,8 @@ class Scenario:
                                  seed=self.seed, status_timeout_s=self.status_timeout_s,
                                  startup_timeout_s=self.startup_timeout_s, run_timeout_s=self.run_timeout_s,
                                  time_scale=self.time_scale, separation_m=self.separation_m,
-                                 separation=SeparationConfig(separation_m=self.separation_m))
+                                 separation=SeparationConfig(separation_m=self.separation_m),
+                                 keep_out=self.keep_out_zones(), fence=self.fence if self.keep_out else "off")
 
     def zenoh_settings(self, *, listen: tuple[str, ...] = (), connect: tuple[str, ...] = (),
                        config_file: str | None = None, lease_ms: int | None = None, mode: str | None = None,
@@ -145,8 +151,29 @@ class Scenario:
         """The map as planned: read, inflated by the robot radius, coarsened to ``cell_m``."""
         import mtusp.maps
 
+        m = self.vehicle_model
         return mtusp.maps.load_map(str(self.map_path()), resolution_m=self.resolution_m,
-                                   robot_radius_m=self.vehicle_model.robot_radius_m, cell_m=self.cell_m)
+                                   robot_radius_m=m.robot_radius_m, cell_m=self.cell_m, keep_out=self.keep_out_zones(),
+                                   keep_out_margin_m=m.robot_radius_m + m.clearance_m)
+
+    def keep_out_zones(self):
+        """The ``keep_out`` file's zones in map metres (lat/lon placed by ``[origin]``); none without one."""
+        from mtusp.zones import KeepOut
+
+        if not self.keep_out:
+            return KeepOut()
+        from mission_io.errors import MissionFileError
+        from mission_io.geodesy import GeoFrame
+        from mission_io.keepout_file import read_keep_out
+
+        path = Path(self.keep_out)
+        if not path.is_absolute() and (self.base_dir / path).exists():
+            path = self.base_dir / path
+        frame = GeoFrame(self.origin_lat_deg, self.origin_lon_deg, self.origin_alt_m, self.bearing_deg)
+        try:
+            return read_keep_out(path, frame)
+        except MissionFileError as exc:
+            raise ScenarioError(f"scenario: keep_out: {exc}") from None
 
     def map_path(self) -> Path:
         import mtusp.maps
@@ -166,7 +193,7 @@ class Scenario:
 
 # Every key a scenario may hold, table by table: anything else is a typo, and an error.
 _KNOWN = {
-    "": ("map", "resolution_m", "origin", "planner", "vehicle", "zenoh", "vehicles"),
+    "": ("map", "resolution_m", "origin", "planner", "vehicle", "zenoh", "vehicles", "keep_out", "fence"),
     "origin.": ("lat_deg", "lon_deg", "alt_m", "bearing_deg"),
     "planner.": ("sensor_range_m", "alpha", "plan_seconds", "replan_seconds", "seed", "status_timeout_s",
                  "startup_timeout_s",
@@ -284,7 +311,15 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         zenoh_mode=_zenoh_choice(zen, "mode", ("peer", "client")),
         zenoh_namespace=_namespace(zen),
         vehicles=tuple(vehicles), base_dir=Path(base_dir),
+        keep_out=_get(data, "keep_out", str, "", None), fence=_fence(data),
     )
+
+
+def _fence(data: dict) -> str:
+    value = _get(data, "fence", str, "", "hold")
+    if value not in ("hold", "rtl", "report", "off"):
+        raise ScenarioError(f"scenario: fence = {value!r} must be 'hold', 'rtl', 'report' or 'off'")
+    return value
 
 
 def _opt_tuple(value):
