@@ -8,6 +8,7 @@ checked as driven (:func:`mtusp.drivable.check_driven`), as every plan leg is.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 
@@ -60,7 +61,8 @@ def approach_path(area: Area, from_xy: tuple[float, float], to_xy: tuple[float, 
     from mtusp.grid import build_graph
     from mtusp.taut import pull_taut
 
-    vehicle = vehicle or VehicleModel()
+    # forward only: the approach goes in front of the mission, which carries no backward legs for it
+    vehicle = dataclasses.replace(vehicle or VehicleModel(), can_reverse=False)
     for name, (x, y) in (("the rover", from_xy), ("the plan's start", to_xy)):
         why = describe_placement(area, x, y)
         if why:
