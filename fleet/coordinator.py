@@ -202,6 +202,7 @@ class Coordinator:
                                         emit=self._emit, skip=self._skip,
                                         declare=lambda v, t, detail: self._declare(v, "stalled", t, detail))
         self._separation_replan = False
+        self._reroutes: list[tuple] = []   # back-offs asked by live separation, for the loop
         self.first_plan = None
         """A plan document to drive first instead of planning (its vehicles those that come up); replans are
         the planner's as always."""
@@ -215,7 +216,8 @@ class Coordinator:
             send=self.operator.guard_resume(lambda v, action, why: send_command(
                 self.link.session, HoldCommand(vehicle=v, action=action, reason=why),
                 timeout_s=config.progress.command_timeout_s)),
-            emit=self._emit, reroute=self._reroute, replan=lambda reason: setattr(self, "_separation_replan", True))
+            emit=self._emit, replan=lambda reason: setattr(self, "_separation_replan", True),
+            reroute=lambda *request: self._signals.put(("reroute", request, time.monotonic_ns())))
 
     def stop(self) -> None:
         """Ask the loop to end at its next step (result outcome ``stopped``)."""
@@ -329,8 +331,7 @@ class Coordinator:
 
     def _wait_s(self, now: int) -> float:
         due = self.detector.next_due_s(now)
-        period = min(self.config.update_period_s, self.config.separation.period_s)
-        return period if due is None else min(period, max(due, 0.005))
+        return self.config.update_period_s if due is None else min(self.config.update_period_s, max(due, 0.005))
 
     def _emit(self, event: FleetEvent) -> None:
         self.bus.publish(event)
@@ -365,6 +366,7 @@ class Coordinator:
         plan ends the run with outcome ``interrupted`` and the record of what happened so far.
         """
         self.open()
+        self.separation.start(self._snapshots)   # live separation on its own thread
         try:
             return self._run()
         except _NotAllUp:  # no rover was started: the run ends incomplete, naming who never came up
@@ -374,6 +376,8 @@ class Coordinator:
                 raise
             log.warning("interrupted: ending the run with what has happened so far")
             return self._finish("interrupted")
+        finally:
+            self.separation.stop()
 
     def _run(self) -> RunResult:
         cfg = self.config
@@ -381,7 +385,7 @@ class Coordinator:
         pending = self._start()
         self._start_ns = time.monotonic_ns()
         topups = 0
-        next_update = next_separation = 0
+        next_update = 0
         next_progress = self._start_ns + int(PROGRESS_EVERY_S * 1e9)
         while True:
             pending += self._drain_signals(timeout=self._wait_s(time.monotonic_ns()) if not pending else 0.0)
@@ -394,9 +398,6 @@ class Coordinator:
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
                 next_update = now + int(cfg.update_period_s * 1e9)
-            if now >= next_separation:
-                self.separation.check(now, self._snapshots())
-                next_separation = now + int(cfg.separation.period_s * 1e9)
             if now >= next_progress:
                 next_progress = now + int(PROGRESS_EVERY_S * 1e9)
                 t = self.tracker
@@ -413,6 +414,10 @@ class Coordinator:
             if self._readmitted:
                 pending += self._replan([], "readmit")
                 continue
+            while self._reroutes:
+                vehicle, route, reason, from_version = self._reroutes.pop(0)
+                self.separation.rerouted(vehicle, self._reroute(vehicle, route, reason, from_version),
+                                         time.monotonic_ns())
             if self._separation_replan:
                 self._separation_replan = False
                 pending += self._replan([], "deadlock")
@@ -551,6 +556,9 @@ class Coordinator:
                 loss = None
             elif cause == "home":
                 loss = self._declare(v, "home", t, "sent home (RTL) by the operator", immediate=True)
+            elif cause == "reroute":  # a back-off of live separation: the loop carries it out between its steps
+                self._reroutes.append(v)
+                loss = None
             else:
                 loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
             if loss:
@@ -585,6 +593,8 @@ class Coordinator:
 
     def _snapshots(self) -> list[Snapshot]:
         """Every vehicle heard of, for live separation (a lost one where it was last heard)."""
+        if self.tracker is None:  # not up yet
+            return []
         alive = set(self.detector.alive())
         tracks = self.tracker.tracks
         with self._lock:
@@ -594,18 +604,19 @@ class Coordinator:
     def _lost_bodies(self) -> tuple[tuple[float, float, float], ...]:
         """Where each lost rover was last heard, as a disc a replan plans around: its radius, the
         separation and a margin (a re-admitted rover is no longer lost, so no longer in it)."""
-        m, sep = self.config.vehicle_model, self.config.separation
-        r = m.robot_radius_m + sep.lost_margin_m + sep.separation_m
+        sep = self.config.separation
+        r = self.separation.radius_m + sep.lost_margin_m + sep.separation_m
         with self._lock:
             return tuple((float(rec.status.x_m), float(rec.status.y_m), r) for v, rec in sorted(self._vehicles.items())
                          if self.detector.is_lost(v) and rec.status is not None and rec.status.has_position)
 
-    def _reroute(self, vehicle: str, waypoints, reason: str) -> int | None:
-        """A one-rover replan (a broken wait cycle): ``vehicle`` drives ``waypoints`` as a new plan
-        version, the others keep theirs; the version, or None if its bridge did not take it."""
+    def _reroute(self, vehicle: str, waypoints, reason: str, from_version: int) -> int | None:
+        """A one-rover replan (a broken wait cycle): ``vehicle`` drives ``waypoints`` (made from its plan
+        ``from_version``) as a new plan version, the others keep theirs; the version, or None if it
+        holds another plan by now or its bridge did not take it."""
         with self._lock:
             old = self._vehicles[vehicle].assignment
-            if old is None:
+            if old is None or old.plan_version != from_version or self.detector.is_lost(vehicle):
                 return None
             self.version += 1
             a = replace(old, plan_version=self.version, waypoints_xy=tuple(waypoints), surveillance=(), reason=reason)

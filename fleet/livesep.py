@@ -3,19 +3,23 @@ wait cycles. The decisions are :mod:`fleet.separation`'s; this module keeps the 
 the loop's calls, sends the commands (:class:`fleet.commands.HoldCommand` through the bridge)
 and publishes the events (``hold``, ``release``, ``deadlock_broken``).
 
-The coordinator calls :meth:`SeparationKeeper.check` every update period with a
-:class:`Snapshot` per vehicle; it tells the keeper of every plan it adopts
+The keeper runs on a thread of its own (:meth:`SeparationKeeper.start`): every ``period_s`` it
+takes a :class:`Snapshot` per vehicle from the coordinator and :meth:`~SeparationKeeper.check`\ s
+them, so it goes on while the coordinator's loop plans or waits for uploads (the rovers drive on
+meanwhile). The coordinator tells it of every plan it adopts
 (:meth:`SeparationKeeper.plan_adopted`: the priorities follow the plan's routes). A wait cycle
-of movers is broken by a back-off route for the lower-ranked one, given through the
-coordinator's ``reroute(vehicle, waypoints, reason)`` (a one-rover replan: a new plan version
-for that rover, assigned as any other); a wait for a body that will never move (a lost rover)
-asks the coordinator for a replan (``replan(reason)``), in which the lost rover is an obstacle.
+of movers is broken by a back-off route for the lower-ranked one, handed to the coordinator's
+``reroute(vehicle, waypoints, reason, from_version)``, which its loop carries out (a one-rover replan: a new
+plan version for that rover, assigned as any other) and answers with
+:meth:`~SeparationKeeper.rerouted`; a wait for a body that will never move (a lost rover) asks
+the coordinator for a replan (``replan(reason)``), in which the lost rover is an obstacle.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -94,13 +98,13 @@ class _State:
 
 class SeparationKeeper:
     """See the module doc. ``send(vehicle, action, reason) -> CommandReply``; ``emit(event)``;
-    ``reroute(vehicle, waypoints, reason) -> version or None``; ``replan(reason)``."""
+    ``reroute(vehicle, waypoints, reason, from_version)`` (answered by :meth:`rerouted`); ``replan(reason)``."""
 
     def __init__(self, config: SeparationConfig, *, robot_radius_m: float, speed_m_s: float, time_scale: float,
                  send: Callable, emit: Callable[[FleetEvent], None], reroute: Callable, replan: Callable,
                  t0_ns: int = 0) -> None:
         self.config = config
-        self.radius_m = float(robot_radius_m)
+        self.radius_m = config.radius_m(robot_radius_m)
         self.speed_m_s = float(speed_m_s)
         self.time_scale = float(time_scale)
         self.send, self.emit, self.reroute, self.replan = send, emit, reroute, replan
@@ -111,35 +115,71 @@ class SeparationKeeper:
         self.held_ns = 0
         self.holds = 0
         self.deadlocks = 0
+        self._lock = threading.RLock()
+        self._pending: dict[str, tuple] = {}   # victim -> its back-off (route, stop, other, clear_m, cycle, waited_ns)
+        self._halt = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- its thread ----------------------------------------------------------------------------
+    def start(self, snapshots: Callable[[], list[Snapshot]]) -> None:
+        """Check ``snapshots()`` every ``period_s`` on a thread of its own until :meth:`stop`."""
+        if not self.config.enabled or self._thread is not None:
+            return
+        self._halt.clear()
+
+        def loop() -> None:
+            while not self._halt.wait(self.config.period_s):
+                try:
+                    self.check(time.monotonic_ns(), snapshots())
+                except Exception:  # the run goes on; the next period tries again
+                    log.exception("live separation check failed")
+        self._thread = threading.Thread(target=loop, name="live-separation", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._halt.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
 
     # -- what the coordinator tells -------------------------------------------------------------
     def plan_adopted(self, routes: dict[str, tuple], reason: str, timed: dict[str, tuple] | None = None) -> None:
         """A plan was adopted: ``routes`` the new waypoints per vehicle it gives a route to; ``timed``: per
         vehicle of a timed plan, its ``(times_s, holds_s)`` (the prediction then drives each leg at
         its planned speed)."""
+        with self._lock:
+            self._plan_adopted(routes, reason, timed or {})
+
+    def _plan_adopted(self, routes, reason, timed) -> None:
         s = self._s
         if reason != "deadlock":
             s.demoted.clear()
             s.stop_at.clear()
         for v, wps in routes.items():
             s.priority[v] = priority_key(v, route_length_m(wps), v in s.demoted)
-            t = (timed or {}).get(v)
+            t = timed.get(v)
             s.legs[v] = None if t is None or t[0] is None else leg_speeds_m_s(wps, t[0], t[1], self.speed_m_s)
 
     def is_held(self, vehicle: str) -> bool:
-        return vehicle in self._s.held
+        with self._lock:
+            return vehicle in self._s.held
 
     def summary(self, now_ns: int | None = None) -> SeparationSummary:
         now = time.monotonic_ns() if now_ns is None else now_ns
-        held = self.held_ns + sum(now - h.since_ns for h in self._s.held.values())
+        with self._lock:
+            held = self.held_ns + sum(now - h.since_ns for h in self._s.held.values())
         return SeparationSummary(least_gap_m=None if self.least_gap_m is None else round(self.least_gap_m, 3),
                                  least_pair=self.least_pair, held_s=round(held / 1e9, 2), holds=self.holds,
                                  deadlocks=self.deadlocks)
 
     # -- the loop's call -----------------------------------------------------------------------
     def check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
-        if not self.config.enabled:
+        if not self.config.enabled or not snapshots:
             return
+        with self._lock:
+            self._check(now_ns, snapshots)
+
+    def _check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
         self._watch_gaps(snapshots)
         self._sync_with_bridges(snapshots, now_ns)
@@ -159,7 +199,8 @@ class SeparationKeeper:
         if sn.lost:
             return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m + self.config.lost_margin_m)
         route, stop, legs, (x, y) = None, None, None, (float(st.x_m), float(st.y_m))
-        if a is not None and st.plan_version == a.plan_version and not st.mission_finished and st.armed:
+        # on its mission: it may drive (not "armed": that comes with the 1 Hz heartbeat, a second late)
+        if a is not None and st.plan_version == a.plan_version and not st.mission_finished:
             k = max(st.waypoint_reached + 1, 0)
             route = ((x, y),) + tuple(a.waypoints_xy[k:])
             # where it is now: its status moved on by its age at the speed it reported
@@ -254,7 +295,7 @@ class SeparationKeeper:
         s.stuck_since = {c: s.stuck_since.get(c, now_ns) for c in cycles}
         due = int(self.config.deadlock_after_s / self.time_scale * 1e9)
         for cycle, since in list(s.stuck_since.items()):
-            if now_ns - since < due:
+            if now_ns - since < due or self._pending.keys() & set(cycle):
                 continue
             del s.stuck_since[cycle]
             victim = max(cycle, key=lambda v: by_id[v].priority)
@@ -280,12 +321,22 @@ class SeparationKeeper:
         log.warning("wait cycle %s: %s backs off %d waypoints to let %s pass", "/".join(cycle), victim, stop,
                     other.vehicle)
         self._s.demoted.add(victim)
-        version = self.reroute(victim, route, "deadlock")
-        if version is not None:
-            self._s.stop_at[victim] = _Stop(version=version, index=stop, other=other.vehicle,
-                                            way_back=route[stop:2 * stop + 1], clear_m=clear_m)
-            if victim in self._s.held:  # its bridge started the new mission
-                self._released(victim, now_ns, "new route (back-off)")
-        self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other.vehicle, action="back_off",
-                                 version=version, back_off_m=round(route_length_m(route[:stop + 1]), 2),
-                                 waited_s=round(waited_ns / 1e9, 3), ok=version is not None, t_s=self._t_s(now_ns)))
+        self._pending[victim] = (route, stop, other.vehicle, clear_m, cycle, waited_ns)
+        self.reroute(victim, route, "deadlock", a.plan_version)   # the coordinator's loop assigns it, then rerouted()
+
+    def rerouted(self, victim: str, version: int | None, now_ns: int) -> None:
+        """The coordinator's answer to a back-off: the plan version its bridge holds (None: not taken)."""
+        with self._lock:
+            pending = self._pending.pop(victim, None)
+            if pending is None:
+                return
+            route, stop, other, clear_m, cycle, waited_ns = pending
+            if version is not None:
+                self._s.stop_at[victim] = _Stop(version=version, index=stop, other=other,
+                                                way_back=route[stop:2 * stop + 1], clear_m=clear_m)
+                if victim in self._s.held:  # its bridge started the new mission
+                    self._released(victim, now_ns, "new route (back-off)")
+            self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action="back_off", version=version,
+                                     back_off_m=round(route_length_m(route[:stop + 1]), 2),
+                                     waited_s=round(waited_ns / 1e9, 3), ok=version is not None,
+                                     t_s=self._t_s(now_ns)))

@@ -38,11 +38,17 @@ from dataclasses import dataclass
 import numpy as np
 
 
+DEFAULT_BODY_RADIUS_M = 0.3  # the mock rover's body (RoverSpec.robot_radius_m), the issue's rovers
+
+
 @dataclass(frozen=True, kw_only=True)
 class SeparationConfig:
     """Tuning of live separation; lengths in metres, times in simulated seconds."""
 
     enabled: bool = True
+    body_radius_m: float | None = None
+    """Each rover's body, a disc of this radius; None: the vehicle model's ``robot_radius_m``, or
+    :data:`DEFAULT_BODY_RADIUS_M` where that is 0 (not given)."""
     period_s: float = 0.05
     """Wall seconds between two checks (the coordinator's loop)."""
     max_age_s: float = 0.5
@@ -57,15 +63,23 @@ class SeparationConfig:
     """A wait cycle (or a wait for a body that will not move) lasting this long is broken."""
     lost_margin_m: float = 0.2
     """Added to a lost rover's radius: its last position is known only so well."""
-    stop_lead_s: float = 1.0
+    stop_lead_s: float = 0.5
     """A rover that must stop at its back-off point is held this long (at its speed) before it."""
     corridor_s: float = 12.0
     """How far ahead (at its speed) the corridor of the rover that passes reaches, for a back-off."""
+
+    def radius_m(self, robot_radius_m: float) -> float:
+        """The body radius for a vehicle model's ``robot_radius_m``."""
+        if self.body_radius_m is not None:
+            return float(self.body_radius_m)
+        return float(robot_radius_m) if robot_radius_m > 0 else DEFAULT_BODY_RADIUS_M
 
     def __post_init__(self) -> None:
         for name in ("horizon_s", "step_s", "deadlock_after_s", "period_s"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be > 0")
+        if self.body_radius_m is not None and not self.body_radius_m >= 0:
+            raise ValueError(f"separation body_radius_m={self.body_radius_m!r} must be >= 0 (or None)")
         for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m", "max_age_s",
                      "stop_lead_s", "corridor_s"):
             if not getattr(self, name) >= 0:

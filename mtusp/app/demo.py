@@ -24,6 +24,7 @@ from fleet.events import AssignmentHeld, FleetEvent
 from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
+from fleet.separation import SeparationConfig
 from fleet.zconfig import ZenohSettings
 from mtusp.vehicle import VehicleModel, rover_model
 
@@ -88,6 +89,8 @@ class DemoSettings:
     flavour: str = "ardupilot"
     zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
     contact: bool = False   # the mock rovers collide where their bodies touch (fleet.mock.collision)
+    live_separation: bool = True   # the coordinator holds rovers before their bodies come too close (fleet.livesep)
+    spacing_m: float | None = None   # the rovers parked in a row this far apart (None: the depot, 2 cells apart)
 
     def __post_init__(self) -> None:
         # the messages name the demo's own flags: these settings are what mtusp demo was told
@@ -107,6 +110,28 @@ class DemoSettings:
 
 def vehicle_ids(count: int) -> list[str]:
     return [f"ugv{i + 1}" for i in range(count)]
+
+
+def row_starts(area, count: int, spacing_m: float) -> list[tuple[float, float]]:
+    """``count`` starts ``spacing_m`` apart along the first row of free cells from the lower-left
+    corner that holds them all (rovers parked side by side)."""
+    from mtusp.grid import largest_component
+
+    if not spacing_m > 0:
+        raise ScenarioError(f"--spacing {spacing_m:g} must be > 0")
+    main = largest_component(area.free)
+    x0 = area.extent[0]
+    for r in range(area.shape[0] - 1, -1, -1):          # rows from the south edge up
+        y = float(area.cell_center(r, 0)[1])
+        for start in np.arange(x0 + area.resolution / 2, x0 + area.shape[1] * area.resolution, area.resolution):
+            pts = [(float(start + k * spacing_m), y) for k in range(count)]
+            try:
+                cells = [area.cell_of(*p) for p in pts]
+            except ValueError:
+                break
+            if all(main[c] for c in cells):
+                return pts
+    raise ScenarioError(f"no row of the map holds {count} rovers {spacing_m:g} m apart")
 
 
 def depot_starts(area, count: int) -> list[tuple[float, float]]:
@@ -196,7 +221,8 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
     area = mtusp.maps.read_map(mtusp.maps.bundled_map(settings.map))
     frame = GeoFrame(*DEFAULT_ORIGIN)
     ids = vehicle_ids(settings.count)
-    starts = depot_starts(area, settings.count)
+    starts = depot_starts(area, settings.count) if settings.spacing_m is None else \
+        row_starts(area, settings.count, settings.spacing_m)
     specs = []
     for i, (x, y) in enumerate(starts):
         lat, lon, alt = frame.to_wgs84(x, y)
@@ -207,7 +233,8 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                                plan_seconds=settings.plan_seconds, replan_seconds=settings.replan_seconds,
                                seed=settings.seed, status_timeout_s=settings.status_timeout_s,
                                run_timeout_s=settings.run_timeout_s, time_scale=settings.time_scale,
-                               vehicle_model=rover_model(speed_m_s=settings.speed_m_s))
+                               vehicle_model=rover_model(speed_m_s=settings.speed_m_s),
+                               separation=SeparationConfig(enabled=settings.live_separation))
     with MockFleet.spawn(specs, transport="udp", contact=settings.contact) as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None

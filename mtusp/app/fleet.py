@@ -31,6 +31,10 @@ def register(sub) -> None:
     d.add_argument("--contact", action="store_true",
                    help="the mock rovers collide where their bodies (0.3 m) touch: both stop in HOLD with a "
                         "'Collision' STATUSTEXT (as in mtusp mock-fleet); default: they drive through each other")
+    d.add_argument("--no-live-separation", dest="live_separation", action="store_false",
+                   help="the coordinator does not hold rovers that would come too close (a baseline to compare)")
+    d.add_argument("--spacing", type=float, default=None, metavar="M",
+                   help="park the rovers in a row this far apart (default: a depot, two cells apart)")
     d.add_argument("--seed", type=int, default=1, metavar="S", help="planner seed (default 1)")
     d.add_argument("--seconds", "--plan-seconds", dest="plan_seconds", type=float, default=2.0, metavar="T",
                    help="planner time bound of the first plan, as mtusp plan --seconds (default 2)")
@@ -188,7 +192,8 @@ def cmd_demo(args) -> int:
     settings = DemoSettings(map=args.map, count=args.count, sensor_range_m=args.sensor_range, alpha=args.alpha,
                             speed_m_s=args.speed, time_scale=args.time_scale,
                             kill=choose_victim(args.kill, args.count), kill_at=args.kill_at,
-                            hang=args.hang, contact=args.contact, seed=args.seed, plan_seconds=args.plan_seconds,
+                            hang=args.hang, contact=args.contact, live_separation=args.live_separation,
+                            spacing_m=args.spacing, seed=args.seed, plan_seconds=args.plan_seconds,
                             replan_seconds=args.replan_seconds, zenoh_listen=demo_endpoint())
     import mtusp
 
