@@ -32,6 +32,7 @@ log = logging.getLogger(__name__)
 SILENT_SAY_S = 5.0  # how often a bridge with no heartbeat yet says so in its log
 
 MAVLINK_HEADER = struct.Struct("<cq")  # direction b"I"/b"O", t_ns; then the raw frame
+NOT_STARTED = "not_started"  # the hold of a rover whose mission went up without a start (Assignment.held)
 
 
 def pack_mavlink(direction: str, raw: bytes, t_ns: int) -> bytes:
@@ -383,6 +384,8 @@ class VehicleBridge:
             st.fields.pop("mission_item_reached", None)
             if a.start or held:
                 st.held = None  # started: no longer held
+            elif a.held:
+                st.held = NOT_STARTED  # held before its start: a resume starts it
         self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,   # before the start
                             timeout_s=cfg.upload_timeout_s)
         started = False
@@ -496,7 +499,8 @@ class VehicleBridge:
 
     def _hold(self, cmd) -> str:
         """Hold or resume (:mod:`mission_io.pause`); how it was done. A rover that refused the pause
-        command once is held by its mode from then on; a resume of a rover not held does nothing."""
+        command once is held by its mode from then on; a resume of a rover held before its start
+        starts its mission; a resume of a rover not held does nothing."""
         from fleet.commands import HoldAction
         from mission_io.pause import HoldMethod, pause_vehicle, resume_vehicle
 
@@ -506,16 +510,24 @@ class VehicleBridge:
             held = self._state.held
         if cmd.action == HoldAction.HOLD:
             method = held or pause_vehicle(self._link, cfg.sysid, try_pause_command=self._pause_command, **step)
-            self._pause_command = method == HoldMethod.PAUSE_COMMAND
-            log.info("%s: held (%s) %s", cfg.vehicle, method.value, cmd.reason)
+            if method != NOT_STARTED:
+                self._pause_command = method == HoldMethod.PAUSE_COMMAND
+            log.info("%s: held (%s) %s", cfg.vehicle, getattr(method, "value", method), cmd.reason)
         elif held is None:
             return ""
+        elif held == NOT_STARTED:
+            from mission_io import start_mission
+
+            start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
+                          flavour=cfg.flavour)
+            log.info("%s: started (it was held before its start)", cfg.vehicle)
+            method = held
         else:
             method = resume_vehicle(self._link, cfg.sysid, held, **step)
             log.info("%s: resumed (%s)", cfg.vehicle, method.value)
         with self._state.lock:
             self._state.held = method if cmd.action == HoldAction.HOLD else None
-        return method.value
+        return str(getattr(method, "value", method))
 
     def _apply_nav(self, a: Assignment) -> None:
         """Set the rover's navigation parameters for the plans' vehicle model (once per model and

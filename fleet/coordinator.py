@@ -695,6 +695,11 @@ class Coordinator:
         for attempt in (1, 2):
             with self._lock:
                 assignments = [a for a in (self._vehicles[v].assignment for v in todo) if a is not None]
+                positions = {v: (rec.status.x_m, rec.status.y_m) for v, rec in self._vehicles.items()
+                             if rec.status is not None and rec.status.has_position}
+            if attempt == 1:  # those that would drive into another at once start held (live separation)
+                waits = self.separation.start_held(assignments, positions, time.monotonic_ns())
+                assignments = [replace(a, start=False, held=True) if a.vehicle in waits else a for a in assignments]
             failed = self._rpc.round(assignments, attempt=attempt)
             # Apply queued liveliness/heartbeat signals now (so a dead vehicle is not retried).
             self._early_losses.extend(self._drain_signals(timeout=0.0))

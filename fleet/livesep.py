@@ -4,13 +4,14 @@ the loop's calls, sends the commands (:class:`fleet.commands.HoldCommand` throug
 and publishes the events (``hold``, ``release``, ``deadlock_broken``).
 
 The keeper runs on a thread of its own (:meth:`SeparationKeeper.start`): every ``period_s`` it
-takes a :class:`Snapshot` per vehicle from the coordinator and :meth:`~SeparationKeeper.check`\ s
-them, so it goes on while the coordinator's loop plans or waits for uploads (the rovers drive on
-meanwhile). The coordinator tells it of every plan it adopts
-(:meth:`SeparationKeeper.plan_adopted`: the priorities follow the plan's routes). A wait cycle
-of movers is broken by a back-off route for the lower-ranked one, handed to the coordinator's
-``reroute(vehicle, waypoints, reason, from_version)``, which its loop carries out (a one-rover replan: a new
-plan version for that rover, assigned as any other) and answers with
+takes a :class:`Snapshot` per vehicle from the coordinator and checks them
+(:meth:`~SeparationKeeper.check`), so it goes on while the coordinator's loop plans or waits for
+uploads (the rovers drive on meanwhile). The coordinator tells it of every plan it adopts
+(:meth:`SeparationKeeper.plan_adopted`: the priorities follow the plan's routes) and asks it which
+rovers start held (:meth:`~SeparationKeeper.start_held`). A wait cycle of movers is broken by a
+back-off route for the lower-ranked one, handed to the coordinator's ``reroute(vehicle,
+waypoints, reason, from_version)``, which its loop carries out (a one-rover replan: a new plan
+version for that rover, assigned as any other) and answers with
 :meth:`~SeparationKeeper.rerouted`; a wait for a body that will never move (a lost rover) asks
 the coordinator for a replan (``replan(reason)``), in which the lost rover is an obstacle.
 """
@@ -159,6 +160,28 @@ class SeparationKeeper:
             s.priority[v] = priority_key(v, route_length_m(wps), v in s.demoted)
             t = timed.get(v)
             s.legs[v] = None if t is None or t[0] is None else leg_speeds_m_s(wps, t[0], t[1], self.speed_m_s)
+
+    def start_held(self, assignments, positions: dict[str, tuple[float, float]], now_ns: int) -> set[str]:
+        """Which of the rovers about to get ``assignments`` must wait before they start: each is
+        decided as a mover from where it stands (``positions``) along its new route, the others
+        stand. Those are held from the start (their bridges upload without starting) and started
+        when their way is clear, as any held rover is let go."""
+        if not self.config.enabled:
+            return set()
+        with self._lock:
+            routes = {a.vehicle: ((float(positions[a.vehicle][0]), float(positions[a.vehicle][1])),)
+                      + tuple(a.waypoints_xy) for a in assignments if a.vehicle in positions}
+            bodies = [Body(vehicle=v, x_m=xy[0], y_m=xy[1], radius_m=self.radius_m, speed_m_s=self.speed_m_s,
+                           route=routes.get(v), priority=self._s.priority.get(v, priority_key(v, 0.0)))
+                      for v, xy in positions.items()]
+            waits = {v: d for v, d in decide(bodies, self.config).items() if d.hold}
+            for v, d in waits.items():
+                why = f"before its start, for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s"
+                self._s.held[v] = _Held(since_ns=now_ns, blocker=d.blocker)
+                self.holds += 1
+                self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
+                                      method="not_started", t_s=self._t_s(now_ns)))
+            return set(waits)
 
     def is_held(self, vehicle: str) -> bool:
         with self._lock:

@@ -139,6 +139,9 @@ class Assignment:
     autopilot as its fence, with the rover's first start as its rally point (:mod:`mission_io.fence`)."""
     fence: str = "off"
     """FENCE_ACTION for them: ``hold``, ``rtl``, ``report``; ``off``: the fence is left alone."""
+    held: bool = False
+    """With ``start`` False: live separation holds the rover before its start (another is in its way);
+    the bridge says ``held`` until a resume starts the mission (:class:`fleet.commands.HoldCommand`)."""
 
     def __post_init__(self) -> None:
         pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)

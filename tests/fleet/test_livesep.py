@@ -203,3 +203,21 @@ def test_survivors_replan_across_a_lost_rovers_area_and_keep_clear_of_where_it_s
     sep = result.separation
     print(f"lost: survivors' least gap to the dead rover {min(closest.values()):.2f} m, least body gap {gap:.2f} m "
           f"({sep.least_gap_m:.2f} m live), held {sep.held_s:.1f} s")
+
+
+def test_a_rover_whose_route_crosses_a_neighbours_at_once_starts_held_and_is_started_when_clear(tmp_path):
+    area = Area(np.ones((6, 12), dtype=bool), resolution=1.0, name="bay")
+    # parked 1.4 m apart; ugv2's route crosses ugv1's within a metre of their starts
+    routes = {"ugv1": [(1.5, 2.5), (10.5, 2.5)], "ugv2": [(2.5, 1.5), (2.5, 5.5), (10.5, 5.5)]}
+    with drive(tmp_path, area, routes, sensor_range_m=3.0) as (survey, events, _):
+        result = survey.run()
+        out = survey.write_outputs("bay")
+    assert result.outcome == "complete", result.message
+    first = _of(events, VehicleHeld)[0]
+    assert first.method == "not_started" and first.vehicle == "ugv1" and first.blocker == "ugv2", first
+    assert _of(events, VehicleReleased, vehicle="ugv1")
+    assert not _of(events, VehicleStalled) and not _of(events, VehicleLost)
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
+    print(f"start: least body gap {gap:.2f} m from the log, held {result.separation.held_s:.1f} s")
