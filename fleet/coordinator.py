@@ -619,7 +619,8 @@ class Coordinator:
             if old is None or old.plan_version != from_version or self.detector.is_lost(vehicle):
                 return None
             self.version += 1
-            a = replace(old, plan_version=self.version, waypoints_xy=tuple(waypoints), surveillance=(), reason=reason)
+            a = replace(old, plan_version=self.version, waypoints_xy=tuple(waypoints), surveillance=(), reason=reason,
+                        times_s=None, holds_s=None)  # a back-off route is not timed
             routes = {v: (rec.assignment if v != vehicle else a) for v, rec in self._vehicles.items()
                       if rec.assignment is not None and v in self.detector.alive()}
         plan = Plan(vehicles=tuple(VehiclePlan(id=v, waypoints=r.waypoints_xy, surveillance=r.surveillance)

@@ -153,6 +153,8 @@ class Assignment:
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, tuple(float(t) for t in value))
+                if len(value) != len(pts):
+                    raise RecordError(f"assignment for {self.vehicle!r}: {len(value)} {name} for {len(pts)} waypoints")
         object.__setattr__(self, "reverse", tuple(int(i) for i in self.reverse))
         object.__setattr__(self, "keep_out", tuple(self.keep_out))
 

@@ -10,7 +10,7 @@ import pytest
 
 from fleet.events import RecoveryTried, StallCleared, VehicleStalled
 from fleet.progress import NO_PROGRESS, OFF_PATH, Observation, ProgressConfig, ProgressMonitor, Route
-from fleet.records import Assignment, VehicleStatus
+from fleet.records import Assignment, RecordError, VehicleStatus
 
 S = 1_000_000_000  # ns per second
 ROUTE = ((0.0, 0.0), (2.0, 0.0), (2.0, 10.0), (6.0, 10.0))
@@ -93,6 +93,8 @@ def test_an_assignment_carries_its_timing_to_the_mission():
     vp = back.plan().vehicles[0]
     assert vp.times_s == (0.0, 3.0, 20.0, 24.0) and vp.holds_s == (2.0, 0.0, 0.0, 0.0)
     assert Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE).plan().vehicles[0].times_s is None
+    with pytest.raises(RecordError, match="3 times_s for 4 waypoints"):
+        Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20])
 
 
 def test_progress_along_the_route_or_a_waypoint_keeps_it_going():
