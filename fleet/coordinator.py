@@ -42,6 +42,7 @@ from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, Progre
 from fleet.link import FleetLink
 from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.operator import OperatorDesk
+from fleet.closures import AreaClosures
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
@@ -211,6 +212,8 @@ class Coordinator:
             send=lambda cmd: send_command(self.link.session, cmd, timeout_s=config.progress.command_timeout_s),
             signal=self._signals.put, emit=self._emit)
         self.bus.subscribe(self.operator.on_event)
+        self.closures = AreaClosures(area, m.robot_radius_m + m.clearance_m)   # mtusp fleet close / open
+        self._areas_changed = False
         self.separation = SeparationKeeper(
             config.separation, robot_radius_m=m.robot_radius_m, speed_m_s=m.speed_m_s, time_scale=config.time_scale,
             send=self.operator.guard_resume(lambda v, action, why: send_command(
@@ -422,6 +425,12 @@ class Coordinator:
                 self._separation_replan = False
                 pending += self._replan([], "deadlock")
                 continue
+            if self._areas_changed:  # an area closed or opened: plan on the new area, for everyone
+                self._areas_changed = False
+                self.area = self.closures.apply(self.operator.closed_zones(), self.tracker,
+                                                [self._position(v) for v in self.detector.alive()])
+                pending += self._replan([], "areas")
+                continue
             if self._all_finished():
                 if topups >= cfg.max_topups:
                     return self._finish("incomplete")
@@ -554,6 +563,8 @@ class Coordinator:
                 loss = None
             elif cause == "abort":
                 loss = None
+            elif cause == "areas":
+                self._areas_changed, loss = True, None
             elif cause == "home":
                 loss = self._declare(v, "home", t, "sent home (RTL) by the operator", immediate=True)
             elif cause == "reroute":  # a back-off of live separation: the loop carries it out between its steps

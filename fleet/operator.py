@@ -44,6 +44,8 @@ class OperatorAction(str, enum.Enum):
     RESUME = "resume"
     HOME = "home"
     ABORT = "abort"
+    CLOSE = "close"
+    OPEN = "open"
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,10 @@ class OperatorCommand:
     action: OperatorAction
     vehicles: tuple[str, ...] = ()
     """The rovers meant; empty: every rover in the run (``abort`` always means every rover)."""
+    polygon_m: tuple[tuple[float, float], ...] = ()
+    """``close``: the area closed, map metres."""
+    area_id: str = ""
+    """``open``: the closed area to open again."""
 
     def __post_init__(self) -> None:
         try:
@@ -59,16 +65,19 @@ class OperatorCommand:
             raise RecordError(f"fleet command {self.action!r} is not one of "
                               f"{', '.join(a.value for a in OperatorAction)}") from None
         object.__setattr__(self, "vehicles", tuple(keys.check_vehicle_id(v) for v in self.vehicles))
+        object.__setattr__(self, "polygon_m", tuple((float(x), float(y)) for x, y in self.polygon_m))
 
     def to_json(self) -> bytes:
-        return json.dumps({"action": self.action.value, "vehicles": list(self.vehicles)}).encode()
+        return json.dumps({"action": self.action.value, "vehicles": list(self.vehicles),
+                           "polygon_m": [list(p) for p in self.polygon_m], "area_id": self.area_id}).encode()
 
     @classmethod
     def from_json(cls, payload: bytes) -> "OperatorCommand":
         try:
             data = json.loads(payload)
             return cls(OperatorAction(data["action"]) if data.get("action") in {a.value for a in OperatorAction}
-                       else data.get("action"), tuple(data.get("vehicles", ())))
+                       else data.get("action"), tuple(data.get("vehicles", ())),
+                       tuple(tuple(p) for p in data.get("polygon_m", ())), str(data.get("area_id", "")))
         except (ValueError, TypeError, KeyError, AttributeError) as exc:
             raise RecordError(f"fleet command payload: {exc}") from None
 
@@ -115,6 +124,8 @@ class OperatorDesk:
         self._busy = threading.Lock()                 # one command at a time
         self.paused: dict[str, int] = {}              # vehicle -> paused since (monotonic ns)
         self.homed: set[str] = set()
+        self.closed: dict[str, object] = {}           # area id -> mtusp.zones.Zone (fleet.closures)
+        self._closed_count = 0
         self.aborted = threading.Event()
         self.outcome = ""                             # the run's, once it has ended
         self._all_paused_since: int | None = None
@@ -205,6 +216,8 @@ class OperatorDesk:
                 return OperatorReply(False, "the run is being aborted")
             named = cmd.vehicles or tuple(v for v in ids if v in alive and v not in self.homed)
             gone = [v for v in named if v not in alive or v in self.homed]
+            if cmd.action in (OperatorAction.CLOSE, OperatorAction.OPEN):
+                return self._area(cmd)
             if cmd.action is OperatorAction.ABORT:
                 return self._abort(tuple(v for v in ids if v in alive and v not in self.homed))
             if gone:
@@ -256,6 +269,33 @@ class OperatorDesk:
         for v in done:
             self._signal(("home", v, now))
         return self._reply("sent home (RTL)", done, failed, t0)
+
+    def _area(self, cmd: OperatorCommand) -> OperatorReply:
+        """Close an area (an obstacle for planning from now on) or open one again; the loop replans."""
+        from mtusp.zones import KeepOutError, Zone, ZoneKind
+
+        with self._lock:
+            if cmd.action is OperatorAction.OPEN:
+                if cmd.area_id not in self.closed:
+                    return OperatorReply(False, f"no closed area {cmd.area_id!r} (closed: "
+                                                f"{', '.join(self.closed) or 'none'})")
+                del self.closed[cmd.area_id]
+                text = f"opened {cmd.area_id}"
+            else:
+                try:
+                    zone = Zone(ZoneKind.EXCLUSION, cmd.polygon_m)
+                except KeepOutError as exc:
+                    return OperatorReply(False, f"cannot close that area: {exc}")
+                self._closed_count += 1
+                area_id = f"area{self._closed_count}"
+                self.closed[area_id] = zone
+                text = f"closed {area_id}"
+        self._signal(("areas", cmd.area_id or text.split()[-1], time.monotonic_ns()))
+        return OperatorReply(True, f"{text}: the unseen work is replanned for every rover")
+
+    def closed_zones(self) -> tuple:
+        with self._lock:
+            return tuple(self.closed.values())
 
     def _abort(self, named) -> OperatorReply:
         t0 = time.monotonic_ns()

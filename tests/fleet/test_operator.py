@@ -159,3 +159,46 @@ def test_no_run_is_one_clear_line(action):
     finally:
         session.close()
     assert not reply.ok and reply.message == "no run: no coordinator answered on mtusp/fleet/command within 0.5 s"
+
+
+def test_close_an_area_replans_around_it_for_everyone_and_opening_it_replans_again(area, tmp_path):  # noqa: F811
+    from fleet.events import AssignmentHeld, PlanMade
+
+    box = ((16.0, 16.0), (32.0, 16.0), (32.0, 32.0), (16.0, 32.0))       # the map's north-east quarter
+    with fleet_run(area, tmp_path) as run:
+        op = Operator(run)
+        got: dict = {}
+        held = threading.Condition()
+        run.hooks.append(lambda ev: (held.acquire(), held.notify_all(), held.release())
+                         if isinstance(ev, AssignmentHeld) else None)
+
+        def areas_plans():
+            return [e for e in run.kinds(PlanMade) if e.reason == "areas"]
+
+        def act():
+            t0 = time.monotonic()
+            got["close"] = send_operator_command(op.session, OperatorCommand(OperatorAction.CLOSE,
+                                                                             polygon_m=box), timeout_s=10)
+            with held:
+                held.wait_for(lambda: areas_plans() and run.kinds(AssignmentHeld, version=areas_plans()[0].version),
+                              20.0)
+            got["closed_s"] = time.monotonic() - t0
+            got["plan"] = run.survey.coordinator.plans[-1].plan
+            got["coverage_closed"] = run.survey.coordinator.tracker.target.sum()
+            got["bad"] = send_operator_command(op.session, OperatorCommand(OperatorAction.OPEN, area_id="area7"))
+            time.sleep(1.0)
+            got["open"] = send_operator_command(op.session, OperatorCommand(OperatorAction.OPEN, area_id="area1"))
+
+        _when(run, "ugv1", 0.25, act)
+        result = run.survey.run()
+        op.close()
+        plans = [(e.version, e.reason) for e in run.kinds(PlanMade)]
+    assert got["close"].ok and got["close"].message == "closed area1: the unseen work is replanned for every rover"
+    assert not got["bad"].ok and got["bad"].message == "no closed area 'area7' (closed: area1)"
+    assert got["open"].ok and got["open"].message.startswith("opened area1")
+    assert [r for _, r in plans].count("areas") == 2, plans
+    inside = [p for v in got["plan"].vehicles for p in v.waypoints[1:] if 16.0 < p[0] < 32.0 and 16.0 < p[1] < 32.0]
+    assert inside == [], inside                                  # the plan made while closed keeps out of it
+    assert got["coverage_closed"] < run.survey.coordinator.closures.first_target.sum()
+    assert result.outcome == "complete" and result.coverage == 1.0, result.message   # reopened: all of it seen
+    print(f"\nclose: new plan held by the rovers {got['closed_s']:.2f} s after the command")
