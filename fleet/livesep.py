@@ -91,6 +91,7 @@ class _State:
     held: dict[str, _Held] = field(default_factory=dict)
     priority: dict[str, tuple] = field(default_factory=dict)
     legs: dict[str, tuple] = field(default_factory=dict)   # vehicle -> its route's leg speeds (timed plans)
+    reached: dict[str, tuple[int, int, int]] = field(default_factory=dict)  # vehicle -> (version, waypoint, when)
     demoted: set[str] = field(default_factory=set)
     stop_at: dict[str, "_Stop"] = field(default_factory=dict)
     stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
@@ -235,13 +236,33 @@ class SeparationKeeper:
             if planned is not None and len(planned) == len(a.waypoints_xy) - 1:  # the leg it drives, then on
                 legs = ((self.speed_m_s,) if k == 0 else ()) + tuple(planned[max(k - 1, 0):])
                 legs = legs[dropped:]
+            dwell = self._dwell(sn.vehicle, st, a, k, dropped)
             mark = self._s.stop_at.get(sn.vehicle)
             if mark is not None and mark.version == a.plan_version:
                 stop = max(mark.index - k + 1 - dropped, 0)
             route = moved
         return Body(vehicle=sn.vehicle, x_m=x, y_m=y, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
-                    held=sn.vehicle in self._s.held, stop_at=stop, leg_speeds_m_s=legs)
+                    held=sn.vehicle in self._s.held, stop_at=stop, leg_speeds_m_s=legs,
+                    dwell_s=dwell if route is not None else None)
+
+    def _dwell(self, v: str, st, a, k: int, dropped: int) -> tuple[float, ...] | None:
+        """The waits at the points of ``v``'s route from where it stands: its plan's holds (its
+        mission's waypoint hold times); where it stands, what is left of the one it is in (since
+        it reached that waypoint, in simulated seconds), unless it has already moved on."""
+        holds = getattr(a, "holds_s", None)
+        mark = (a.plan_version, st.waypoint_reached)
+        seen = self._s.reached.get(v)
+        if seen is None or seen[:2] != mark:
+            self._s.reached[v] = seen = (*mark, time.monotonic_ns())
+        if not holds:
+            return None
+        here = 0.0
+        if st.waypoint_reached >= 0 and (st.ground_speed_m_s or 0.0) < 0.1 and dropped == 0:
+            waited_s = (time.monotonic_ns() - seen[2]) / 1e9 * self.time_scale
+            here = max(float(holds[st.waypoint_reached]) - waited_s, 0.0)
+        full = (here,) + tuple(float(h) for h in holds[k:])      # route[0], then the waypoints from k on
+        return full if dropped == 0 else (0.0,) + full[dropped + 1:]  # moved on: mid-leg, then the rest
 
     def _passed(self, b: Body, bodies: list[Body]) -> bool:
         """Whether the rover ``b`` backed off for has passed: its corridor keeps clear of ``b``'s way

@@ -103,6 +103,9 @@ class Body:
     leg_speeds_m_s: tuple[float, ...] | None = None
     """Per leg of ``route`` (route[j] to route[j + 1]): its speed from the plan's ``times_s``; None:
     ``speed_m_s`` on every leg."""
+    dwell_s: tuple[float, ...] | None = None
+    """Per point of ``route``: how long it stands there before it leaves (the plan's ``holds_s``, which
+    its mission carries as waypoint hold times; at ``route[0]`` what is left of the one it is in)."""
 
     @property
     def moves(self) -> bool:
@@ -178,13 +181,25 @@ def trajectory(body: Body, t_s: np.ndarray, *, truncate: bool = True) -> np.ndar
     if not body.moves:
         return np.tile([body.x_m, body.y_m], (len(t_s), 1))
     route = body.route[:body.stop_at + 1] if truncate and body.stop_at is not None else body.route
-    if body.leg_speeds_m_s is None:
+    if body.leg_speeds_m_s is None and not any(body.dwell_s or ()):
         return along(route, body.speed_m_s * t_s)
     p = np.asarray(route, dtype=float).reshape(-1, 2)
     legs = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    speeds = np.maximum(np.asarray(body.leg_speeds_m_s[:len(legs)], dtype=float), 1e-3)
-    at = np.concatenate([[0.0], np.cumsum(legs / speeds)])    # when it reaches each point of the route
-    return np.column_stack([np.interp(t_s, at, p[:, 0]), np.interp(t_s, at, p[:, 1])])
+    speeds = np.full(len(legs), body.speed_m_s) if body.leg_speeds_m_s is None else \
+        np.asarray(body.leg_speeds_m_s[:len(legs)], dtype=float)
+    dwell = np.zeros(len(p)) if body.dwell_s is None else np.asarray(body.dwell_s[:len(p)], dtype=float)
+    knots_t, knots_p, t = [], [], 0.0          # (time, point): arriving, and leaving after a dwell
+    for j in range(len(p)):
+        knots_t.append(t)
+        knots_p.append(p[j])
+        if dwell[j] > 0:
+            t += float(dwell[j])
+            knots_t.append(t)
+            knots_p.append(p[j])
+        if j < len(legs):
+            t += float(legs[j] / max(speeds[j], 1e-3))
+    kt, kp = np.asarray(knots_t), np.asarray(knots_p)
+    return np.column_stack([np.interp(t_s, kt, kp[:, 0]), np.interp(t_s, kt, kp[:, 1])])
 
 
 def standing(body: Body, t_s: np.ndarray) -> np.ndarray:

@@ -96,3 +96,22 @@ def test_a_timed_route_is_predicted_at_its_planned_leg_speeds_and_a_status_moved
     untimed = trajectory(Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=1.0, route=tuple(wps)), t)
     assert untimed[list(t).index(4.0)][0] == 4.0
     assert advanced(wps, 5.0) == ((5.0, 0.0), (8.0, 0.0)) and advanced(wps, 99.0) == ((8.0, 0.0),)
+
+
+def test_a_planned_hold_at_a_waypoint_is_stood_out_in_the_prediction():
+    wps = ((0.0, 0.0), (4.0, 0.0), (8.0, 0.0))
+    t = times(CFG)
+    waits = Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=2.0, route=wps, dwell_s=(0.0, 1.5, 0.0))
+    p = trajectory(waits, t)
+    at = {float(x): i for i, x in enumerate(t)}
+    assert tuple(p[at[2.0]]) == (4.0, 0.0) and tuple(p[at[3.5]]) == (4.0, 0.0)   # arrived at 2 s, leaves at 3.5 s
+    assert p[at[4.5]][0] == 6.0
+    # a rover crossing at x = 4.5 passes while the other stands out its hold at x = 4, not where it would be
+    crossing = Body(vehicle="b", x_m=4.5, y_m=-4.0, radius_m=0.3, speed_m_s=2.0, route=((4.5, -4.0), (4.5, 4.0)),
+                    priority=priority_key("b", 0.0))
+    first = Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=2.0, route=wps, dwell_s=(0.0, 1.5, 0.0),
+                 priority=priority_key("a", 10.0))
+    assert decide([first, crossing], CFG)["b"].hold            # a stands at x = 4 until 3.5 s: b comes too close
+    far = Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=2.0, route=((0.0, 0.0), (2.0, 0.0), (8.0, 0.0)),
+               dwell_s=(0.0, 3.0, 0.0), priority=priority_key("a", 10.0))
+    assert not decide([far, crossing], CFG)["b"].hold           # a waits at x = 2 while b passes x = 4.5
