@@ -400,8 +400,8 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     """The default method: lattice viewpoints, a detour-weighted cover, the coverage-aware search.
 
     Every decision the deadline makes is recorded in ``stats`` (:mod:`mtusp.viewreplay`); ``replay``
-    takes such a record as explicit bounds instead. ``t0`` and ``cpu0`` are the wall and CPU clocks
-    when the caller's budget started; ``sensor_range_m`` is the range the views use (the vehicle's view
+    takes such a record as explicit bounds instead. ``t0`` and ``cpu0`` are the wall and this thread's
+    CPU clocks when the caller's budget started; ``sensor_range_m`` is the range the views use (the vehicle's view
     margin taken off ``asked_range_m``, which the plan keeps)."""
     entered = time.monotonic()
     start_cells = check_inputs(area, starts, sensor_range_m, alpha=alpha, finish=finish)
@@ -459,10 +459,13 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     say(f"first plan after {time.monotonic() - t0:.1f} s: objective {objective(list(st.lengths), alpha)[0]:.1f}")
     if time_limit_s is not None:  # kept back for polylines, driven paths and the check: now the stops are known
         points = sum(len(r) for r in st.routes)
-        # on a busy machine every step takes longer: scale by wall over CPU time so far
-        slow = min(max((time.monotonic() - t0) / max(time.process_time() - cpu0, 1e-3), 1.0), 4.0)
-        slow = 1.0 + 0.6 * (slow - 1.0)  # part of what follows is not CPU-bound
-        reserve_s = slow * (0.03 + 0.0003 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n, points)
+        # on a busy machine every step takes longer: scale by wall over this thread's CPU time so far
+        # (what follows is single-threaded computation; the process's CPU time would count the set-up's
+        # distance workers and make a loaded machine look idle)
+        slow = min(max((time.monotonic() - t0) / max(time.thread_time() - cpu0, 1e-3), 1.0), 6.0)
+        # 0.8 ms a stop: the polylines, driven paths and check take 0.2-0.5 ms a waypoint of CPU, and a
+        # cluttered map's route has about two waypoints a stop (random-64-64-20: 0.16-0.22 s for 195)
+        reserve_s = slow * (0.03 + 0.0008 * points + 1e-6 * float(targets.sum()) + shaping_reserve_s(model, n, points)
                             + separation_reserve_s(sep.separation_m, n, float(sum(st.lengths)), time_limit_s))
         end = t0 + max(time_limit_s - reserve_s, 0.0)
     progress = _Progress(t0, say)
@@ -564,7 +567,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     (:mod:`mtusp.deconflict`: holds at waypoints, ``holds_s``) within ``separation_tolerance``
     (+-20 % in time) and the check verifies it (:mod:`mtusp.separation`).
     """
-    t0, cpu0 = time.monotonic(), time.process_time()
+    t0, cpu0 = time.monotonic(), time.thread_time()  # this thread's: see _plan_views' reserve
     if started is not None:
         if not (math.isfinite(started) and started <= t0):
             raise PlanInputError(f"started = {started!r} must be a time.monotonic() reading from the past")

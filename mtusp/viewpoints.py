@@ -85,13 +85,15 @@ def lattice_levels(targets: np.ndarray, stride: int, *, finest: int | None = Non
 
 def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadline: float | None,
                 extra: np.ndarray | None = None, fine: bool | None = None, extra_cost_s: float = 0.0,
-                view_limit: int | None = None) -> ViewTable:
+                exact_rows: tuple[int, float] = (0, 0.0), view_limit: int | None = None) -> ViewTable:
     """The view table of the lattice candidates (coarse first, until ``deadline``) and ``extra`` cells.
 
     A candidate of a level after the first is added only while the projected
     time, with ``extra_cost_s`` more per candidate for what follows (its
-    distances), stays before ``deadline``; and, given ``view_limit`` (a replay
-    of a plan whose deadline stopped here), while fewer than that many are viewed.
+    distances; ``exact_rows`` = (n, s): s instead while there are at most n
+    candidates, whose distances are whole rows), stays before ``deadline``; and,
+    given ``view_limit`` (a replay of a plan whose deadline stopped here), while
+    fewer than that many are viewed.
     """
     stride = lattice_stride(sensor_range_m, area.resolution)
     t_count = int(targets.sum())
@@ -125,7 +127,8 @@ def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadl
         before = len(cells)
         for r, c in level.tolist():
             if li >= 1 and ((view_limit is not None and len(cells) >= view_limit) or (
-                    deadline is not None and time.monotonic() + len(cells) * extra_cost_s > deadline)):
+                    deadline is not None and time.monotonic() + len(cells) * (
+                        exact_rows[1] if len(cells) <= exact_rows[0] else extra_cost_s) > deadline)):
                 complete = False
                 break
             if (r, c) not in index:

@@ -130,9 +130,13 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     est_k = max(1, int(reach.sum()))  # upper bound on candidates, for the exactness test
     exact = est_k * graph.n <= EXACT_LIMIT
     per_cand = 0.0 if exact else _dijkstra_seconds(graph, limit)
+    # fewer candidates than EXACT_LIMIT / cells get whole rows (below), which cost more than bounded ones:
+    # budgeted as such, or a loaded machine's set-up overruns its deadline by those rows
+    exact_below = 0 if exact else int(EXACT_LIMIT // max(graph.n, 1))
+    full = _dijkstra_seconds(graph, math.inf, probes=4) if exact_below else 0.0
     t1 = time.monotonic()
     table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand,
-                        view_limit=view_limit)
+                        exact_rows=(exact_below, full), view_limit=view_limit)
     t2 = time.monotonic()
     k = table.n
     nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]

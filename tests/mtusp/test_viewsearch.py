@@ -100,17 +100,23 @@ def test_every_local_search_move_keeps_costs_exact_and_coverage_whole(finish_at_
 
 def test_each_kind_of_move_is_costed_exactly():
     """With ``check`` the local search recomputes the routes after every move and raises if the
-    costed key differs; over a few starts and both finishes every kind of move occurs."""
+    costed key differs; over enough starts and both finishes every kind of move occurs. Starts are
+    tried in a fixed order until every kind has occurred, at most 16 of them: an exchange is rare
+    (it must beat every relocation of either stop), and which start first shows one depends on the
+    search's trajectory (here, numpy 2.4.6 and numba 0.68.1, the first that does is the seventh)."""
     kinds = {}
-    for seed, finish_at_start in [(s, f) for s in range(4) for f in (False, True)]:
-        _, _, _, prob = _setup(n=3, finish_at_start=finish_at_start, R=5.0 + seed)
-        rng = np.random.default_rng(seed)
-        st = first_routes(prob, rng)
-        ls = LocalSearch(prob, rng, check=True)
-        search(prob, st, rng=rng, stop=MaxIterations(40), local=ls)  # and after large-neighbourhood steps
-        for k, v in ls.kinds.items():
-            kinds[k] = kinds.get(k, 0) + v
     expected = {"drop", "2-opt", "2-opt*", "or-opt 1", "exchange", "replace", "replace elsewhere"}
+    for seed in range(16):
+        for finish_at_start in (False, True):
+            _, _, _, prob = _setup(n=3, finish_at_start=finish_at_start, R=5.0 + seed % 4)
+            rng = np.random.default_rng(seed)
+            st = first_routes(prob, rng)
+            ls = LocalSearch(prob, rng, check=True)
+            search(prob, st, rng=rng, stop=MaxIterations(40), local=ls)  # and after large-neighbourhood steps
+            for k, v in ls.kinds.items():
+                kinds[k] = kinds.get(k, 0) + v
+        if expected <= set(kinds):
+            break
     assert expected <= set(kinds), kinds
 
 
@@ -239,7 +245,9 @@ def test_a_budget_below_the_floor_is_overrun_and_said_so():
     assert res.report.ok, res.report.summary()
     assert any("over the 0.01 s asked" in m for m in msgs), msgs
     msgs.clear()
-    mtusp.plan(area, starts, 10.0, time_limit_s=4.0, seed=1, on_progress=msgs.append)
+    # 8 s: the set-up's share, the search's deadline and the reserve after it scale with a loaded
+    # machine's slowness; what does not (a time slice lost at the end) 5 % of 8 s absorbs
+    mtusp.plan(area, starts, 10.0, time_limit_s=8.0, seed=1, on_progress=msgs.append)
     assert not any("over the" in m for m in msgs), msgs
 
 
@@ -260,14 +268,15 @@ def test_the_budget_counts_from_started():
 
 
 def test_time_spent_before_the_call_does_not_cut_the_set_up_short():
-    """The view set-up gets its share of what is left when it begins: a budget of which 1.5 s were
+    """The view set-up gets its share of what is left when it begins: a 10 s budget of which 5 s were
     spent before the call (a command's start) still sets up every lattice candidate of a small map,
-    as a call with the whole budget does (sharing the budget from ``started`` would leave the set-up
-    a deadline already past, and only the coarse levels)."""
+    as a plan without a deadline does. Sharing the budget from ``started`` (40 % of 10 s, gone
+    before the call) would leave the set-up only MIN_SETUP_S, less than this map's lattice takes
+    even on an idle machine; 40 % of the 5 s left is several times what it takes on a loaded one."""
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     starts = [(1.5, 0.5), (1.5, 1.5)]
-    whole = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1).plan.stats
-    late = mtusp.plan(area, starts, 8.0, time_limit_s=2.0, seed=1, started=time.monotonic() - 1.5).plan.stats
+    whole = mtusp.plan(area, starts, 8.0, time_limit_s=None, iterations=1, seed=1).plan.stats
+    late = mtusp.plan(area, starts, 8.0, time_limit_s=10.0, seed=1, started=time.monotonic() - 5.0).plan.stats
     assert whole.extra["replay"]["view_limit"] is None
     assert late.candidates == whole.candidates and late.extra["replay"]["view_limit"] is None, late
 
