@@ -4,7 +4,7 @@
   when no SITL is found (see :mod:`tests.sitl.harness`). Stopped by process group at the end.
 - ``mock_rover`` (session): a mock rover (TCP, same home, time scale = the SITL's SPEEDUP).
 - ``vehicle``: parametrised over ``["mock", "sitl"]``: one test body, every implementation. Each
-  test gets the vehicle disarmed, in MANUAL, with no mission.
+  test gets the vehicle disarmed, in MANUAL, with no mission, its streams at their default rates.
 - ``gcs``: a :class:`tests.sitl.gcs.Gcs` on ``vehicle``, closed after the test.
 """
 
@@ -63,13 +63,30 @@ def mock_rover():
         yield fleet.rovers[0]
 
 
+# the messages tests and mission_io ask for by SET_MESSAGE_INTERVAL (mission_io.position.read_fix:
+# GPS_RAW_INT, GLOBAL_POSITION_INT, EKF_STATUS_REPORT); SYS_STATUS, MISSION_CURRENT for good measure
+_RATED = (1, 24, 33, 42, 193)
+_ALL_STREAMS = 0
+
+
+def _default_rates(g: Gcs) -> None:
+    """Every stream group at its fresh-link 1 Hz and no message's own interval: the vehicle is one
+    per session, and a test that asked for 4 Hz (or failed before putting it back) must not leave
+    it to the next. The interval commands are answered after the stream request is handled (one
+    link, in order), so their acknowledgements mean both are in effect."""
+    g.mav.request_data_stream_send(g.target, 1, _ALL_STREAMS, 1, 1)
+    for msg_id in _RATED:
+        g.result(511, msg_id, 0)   # interval 0: back to its group's rate
+
+
 def reset(v: Vehicle) -> None:
-    """Disarmed, MANUAL, no mission (what every test starts from)."""
+    """Disarmed, MANUAL, no mission, default stream rates (what every test starts from)."""
     g = Gcs(v.url, v.sysid)
     try:
         g.command(400, 0, FORCE)
         g.set_mode(0)
         assert g.clear() == 0, f"{v.kind}: MISSION_CLEAR_ALL refused"
+        _default_rates(g)
     finally:
         g.close()
 
