@@ -88,7 +88,9 @@ class DemoSettings:
     status_timeout_s: float = 1.5
     flavour: str = "ardupilot"
     zenoh_listen: str | None = None   # where the coordinator listens (None: a free loopback port)
-    contact: bool = False   # the mock rovers collide where their bodies touch (fleet.mock.collision)
+    contact: bool = True   # the mock rovers collide where their bodies touch (fleet.mock.collision)
+    robot_radius_m: float = 0.3   # the mock rovers' bodies (RoverSpec.robot_radius_m): the plans are made for them
+    separation_m: float = 0.3     # gap kept between the bodies, planned in and live (as a scenario's [vehicle])
     live_separation: bool = True   # the coordinator holds rovers before their bodies come too close (fleet.livesep)
     spacing_m: float | None = None   # the rovers parked in a row this far apart (None: the depot, 2 cells apart)
 
@@ -218,7 +220,9 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
     from fleet.zconfig import loopback_endpoint
     from mission_io.geodesy import GeoFrame
 
-    area = mtusp.maps.read_map(mtusp.maps.bundled_map(settings.map))
+    model = rover_model(speed_m_s=settings.speed_m_s, robot_radius_m=settings.robot_radius_m)
+    # the map inflated by the bodies' radius, as a scenario's [vehicle] has it (fleet.scenario.load_area)
+    area = mtusp.maps.load_map(settings.map, robot_radius_m=model.robot_radius_m)
     frame = GeoFrame(*DEFAULT_ORIGIN)
     ids = vehicle_ids(settings.count)
     starts = depot_starts(area, settings.count) if settings.spacing_m is None else \
@@ -228,13 +232,14 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
         lat, lon, alt = frame.to_wgs84(x, y)
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
                                flavour=settings.flavour, speed_m_s=settings.speed_m_s,
-                               time_scale=settings.time_scale))
+                               time_scale=settings.time_scale, robot_radius_m=model.robot_radius_m))
     config = CoordinatorConfig(sensor_range_m=settings.sensor_range_m, alpha=settings.alpha,
                                plan_seconds=settings.plan_seconds, replan_seconds=settings.replan_seconds,
                                seed=settings.seed, status_timeout_s=settings.status_timeout_s,
                                run_timeout_s=settings.run_timeout_s, time_scale=settings.time_scale,
-                               vehicle_model=rover_model(speed_m_s=settings.speed_m_s),
-                               separation=SeparationConfig(enabled=settings.live_separation))
+                               vehicle_model=model, separation_m=settings.separation_m,
+                               separation=SeparationConfig(separation_m=settings.separation_m,
+                                                           enabled=settings.live_separation))
     with MockFleet.spawn(specs, transport="udp", contact=settings.contact) as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None

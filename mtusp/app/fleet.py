@@ -28,9 +28,11 @@ def register(sub) -> None:
     d.add_argument("--kill-at", type=float, default=0.33, metavar="FRACTION",
                    help="when, as a fraction of its planned route's time (default 0.33)")
     d.add_argument("--hang", action="store_true", help="SIGSTOP the rover instead of SIGKILL (lease detection)")
-    d.add_argument("--contact", action="store_true",
+    d.add_argument("--contact", dest="contact", action="store_true", default=True,
                    help="the mock rovers collide where their bodies (0.3 m) touch: both stop in HOLD with a "
-                        "'Collision' STATUSTEXT (as in mtusp mock-fleet); default: they drive through each other")
+                        "'Collision' STATUSTEXT (as in mtusp mock-fleet); the default")
+    d.add_argument("--no-contact", dest="contact", action="store_false",
+                   help="the mock rovers drive through each other (contact is not detected)")
     d.add_argument("--no-live-separation", dest="live_separation", action="store_false",
                    help="the coordinator does not hold rovers that would come too close (a baseline to compare)")
     d.add_argument("--spacing", type=float, default=None, metavar="M",

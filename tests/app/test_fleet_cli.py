@@ -124,3 +124,15 @@ def test_run_a_scenario_whose_rover_is_on_a_serial_line(tmp_path, capsys):
     text = capsys.readouterr().out
     assert code == 0, text
     assert "r1 holds plan v1" in text and "outcome: complete" in text
+
+
+def test_the_demo_plans_for_its_bodies_and_its_rovers_collide_unless_told_not_to():
+    from mtusp.app import build_parser
+    from mtusp.app.demo import DemoSettings
+
+    parser = build_parser()
+    assert parser.parse_args(["demo"]).contact is True
+    assert parser.parse_args(["demo", "--contact"]).contact is True
+    assert parser.parse_args(["demo", "--no-contact"]).contact is False
+    s = DemoSettings()
+    assert s.robot_radius_m == 0.3 and s.separation_m == 0.3   # the mock rovers' 0.3 m discs
