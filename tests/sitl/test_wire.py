@@ -188,7 +188,10 @@ def test_streams_1_hz_until_asked_then_request_data_stream(vehicle, gcs):
     assert 3 <= n <= 6, n                                              # 1 Hz of the vehicle's time
     try:
         gcs.mav.request_data_stream_send(1, 1, POSITION_STREAM, 4, 1)
-        gcs.collect("GLOBAL_POSITION_INT", vehicle.wall_s(1.0))
+        # no answer to a stream request: the next command's is (one link, handled in order), so once
+        # GET_MESSAGE_INTERVAL is acknowledged the 4 Hz is in effect; what the 1 Hz sent before is drained
+        assert gcs.result(510, 33) == ACCEPTED
+        gcs.drain()
         n = len(gcs.collect("GLOBAL_POSITION_INT", window))
         assert 12 <= n <= 20, n                                        # 4 Hz
         assert gcs.result(511, 33, 0) == ACCEPTED                      # interval 0: back to the stream's 4 Hz
