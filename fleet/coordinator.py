@@ -43,6 +43,7 @@ from fleet.link import FleetLink
 from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.operator import OperatorDesk
 from fleet.closures import AreaClosures
+from fleet.battery import BatteryConfig, BatteryWatch
 from fleet.readmit import Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
@@ -108,6 +109,8 @@ class CoordinatorConfig:
     max_readmissions: int = 3
     """Per rover; 0: a lost rover is never taken back."""
     separation: SeparationConfig = SeparationConfig()
+    battery: BatteryConfig = BatteryConfig()
+    """The battery reserve (:mod:`fleet.battery`): a rover that reaches it is sent home (cause ``battery``)."""
     keep_out: KeepOut = KeepOut()
     """The scenario's keep-out zones (already burnt into the area): each assignment carries them for the
     autopilot's fence (:mod:`fleet.fencing`)."""
@@ -213,7 +216,9 @@ class Coordinator:
             signal=self._signals.put, emit=self._emit)
         self.bus.subscribe(self.operator.on_event)
         self.closures = AreaClosures(area, m.robot_radius_m + m.clearance_m)   # mtusp fleet close / open
+        self.battery = BatteryWatch(config.battery)
         self._areas_changed = False
+        self._battery_why: dict[str, str] = {}
         self.separation = SeparationKeeper(
             config.separation, robot_radius_m=m.robot_radius_m, speed_m_s=m.speed_m_s, time_scale=config.time_scale,
             send=self.operator.guard_resume(lambda v, action, why: send_command(
@@ -233,7 +238,7 @@ class Coordinator:
             return
         if self.detector.is_lost(st.vehicle):
             loss = self.detector.lost.get(st.vehicle)
-            if loss is not None and loss.cause in ("stalled", "home"):  # heard all along: given up, or sent home
+            if loss is not None and loss.cause in ("stalled", "home", "battery"):  # heard all along: given up, or sent home
                 return
             with self._lock:
                 present = st.vehicle in self._alive
@@ -400,6 +405,9 @@ class Coordinator:
                 self._fold_seen()
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
+                for v, why in self.battery.check({v: ob.status for v, ob in self._observations().items()}):
+                    self._battery_why[v] = why
+                    self.operator.send_home(v, "battery", why)
                 next_update = now + int(cfg.update_period_s * 1e9)
             if now >= next_progress:
                 next_progress = now + int(PROGRESS_EVERY_S * 1e9)
@@ -565,6 +573,9 @@ class Coordinator:
                 loss = None
             elif cause == "areas":
                 self._areas_changed, loss = True, None
+            elif cause == "battery":
+                loss = self._declare(v, "battery", t, self._battery_why.pop(v, "battery reserve reached"),
+                                     immediate=True)
             elif cause == "home":
                 loss = self._declare(v, "home", t, "sent home (RTL) by the operator", immediate=True)
             elif cause == "reroute":  # a back-off of live separation: the loop carries it out between its steps

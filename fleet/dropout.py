@@ -62,7 +62,7 @@ class Outage:
 class DropoutDetector:
     """Tracks the vehicles of a run and declares each lost at most once (while lost)."""
 
-    CAUSES = ("liveliness", "silence", "heartbeat", "assignment", "stalled", "collision", "home")
+    CAUSES = ("liveliness", "silence", "heartbeat", "assignment", "stalled", "collision", "home", "battery")
 
     def __init__(self, vehicles, status_timeout_s: float = 1.5, *, settle_s: float = 0.0,
                  grace_s: float = 5.0) -> None:

@@ -297,6 +297,20 @@ class OperatorDesk:
         with self._lock:
             return tuple(self.closed.values())
 
+    def send_home(self, vehicle: str, cause: str, why: str) -> None:
+        """The coordinator sends a rover home by itself (``cause`` battery): RTL, then out of the run."""
+        from fleet.events import OperatorCommanded
+
+        def go() -> None:
+            reply = self._send(HomeCommand(vehicle=vehicle, reason=why))
+            with self._lock:
+                self.paused.pop(vehicle, None)
+                self.homed.add(vehicle)
+            self._signal((cause, vehicle, time.monotonic_ns()))
+            self._emit(OperatorCommanded(action="home", vehicles=(vehicle,), ok=reply.ok,
+                                         message=f"{cause}: {why}" + ("" if reply.ok else f"; RTL failed: {reply.error}")))
+        threading.Thread(target=go, name=f"home-{vehicle}", daemon=True).start()
+
     def _abort(self, named) -> OperatorReply:
         t0 = time.monotonic_ns()
         done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action="hold", reason="operator abort"))

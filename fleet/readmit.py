@@ -79,7 +79,7 @@ class ReadmitWatch:
         given up as stalled (heard all along) or sent home by the operator, with re-admissions left."""
         with self._lock:
             return tuple(v for v, loss in lost.items()
-                         if loss.cause not in ("stalled", "home") and self._count.get(v, 0) < self.max_per_vehicle)
+                         if loss.cause not in ("stalled", "home", "battery") and self._count.get(v, 0) < self.max_per_vehicle)
 
     def count(self, vehicle: str) -> int:
         with self._lock:

@@ -81,6 +81,10 @@ class RoverSpec:
     stuck_at_s: float | None = None
     """Wall-clock seconds after start from which the rover makes no progress (wheels stuck): it
     stays armed, in its mode and heartbeating, the mission stays active, the position stays put."""
+    drain_fast_at_s: float | None = None
+    """A battery fault: from this many wall-clock seconds after start the battery drains
+    ``drain_fast_factor`` times as fast while driving (a failing cell); None: never."""
+    drain_fast_factor: float = 10.0
     speed_factor: float = 1.0
     """A slow rover (a dragging wheel, a worn drive): it drives at this fraction (0 < f <= 1) of the
     speed it is set to, and so arrives late wherever it goes; 1: as set."""
@@ -113,6 +117,10 @@ class RoverSpec:
             raise MockSpecError(f"max_items={self.max_items!r} must be an integer >= 1")
         if not (math.isfinite(self.speed_factor) and 0.0 < self.speed_factor <= 1.0):
             raise MockSpecError(f"speed_factor={self.speed_factor!r} must be in (0, 1]")
+        if self.drain_fast_at_s is not None and not (math.isfinite(self.drain_fast_at_s) and self.drain_fast_at_s >= 0):
+            raise MockSpecError(f"drain_fast_at_s={self.drain_fast_at_s!r} must be None or >= 0")
+        if not (math.isfinite(self.drain_fast_factor) and self.drain_fast_factor >= 1.0):
+            raise MockSpecError(f"drain_fast_factor={self.drain_fast_factor!r} must be >= 1")
         if self.stuck_at_s is not None and not (math.isfinite(self.stuck_at_s) and self.stuck_at_s >= 0):
             raise MockSpecError(f"stuck_at_s={self.stuck_at_s!r} must be None or >= 0")
         if self.drop_at_s is not None and not (math.isfinite(self.drop_at_s) and self.drop_at_s >= 0):

@@ -266,7 +266,8 @@ class Rover:
             self.kin.stop()
         if (self.kin.lat_e7, self.kin.lon_e7) != before:
             self._fence_check()
-            self.driven_s += dt
+            fast = self.spec.drain_fast_at_s is not None and self._now_s - self._start_s >= self.spec.drain_fast_at_s
+            self.driven_s += dt * (self.spec.drain_fast_factor if fast else 1.0)
             if self.battery_fraction() <= 0.0 and not self.battery_empty:
                 self._battery_out()
 

@@ -48,6 +48,8 @@ def register(subparsers) -> None:
                    help="WP_RADIUS (default 1, or the --frame's)")
     p.add_argument("--battery-s", type=float, default=3600.0, metavar="S",
                    help="simulated seconds of driving until the battery is empty (default 3600)")
+    p.add_argument("--drain-fast-at", type=float, default=None, metavar="S",
+                   help="a battery fault: from S wall seconds after start the battery drains 10 x as fast")
     p.add_argument("--loss", type=float, default=0.0, metavar="P", help="message loss probability, each way")
     p.add_argument("--latency-ms", type=float, default=0.0, metavar="MS", help="one-way latency")
     p.add_argument("--drop-at-s", type=float, default=None, metavar="S",
@@ -115,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
             speed_m_s=args.speed if args.speed is not None or args.frame else 2.0, time_scale=args.time_scale,
             acceptance_radius_m=(args.acceptance_radius_m if args.acceptance_radius_m is not None or args.frame
                                  else 1.0), frame=args.frame,
-            battery_s=args.battery_s, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
+            battery_s=args.battery_s, drain_fast_at_s=args.drain_fast_at, loss=args.loss, latency_ms=args.latency_ms, drop_at_s=args.drop_at_s,
             upload_commit=args.upload_commit, upload_item_interval_ms=args.upload_item_ms,
             ekf_ready_s=args.ekf_ready_s, loss_seed=i, robot_radius_m=radii[i]))
     transport = "serial" if args.serial else ("tcp" if args.tcp else "udp")

@@ -115,7 +115,7 @@ class Run:
 
 
 @contextmanager
-def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
+def fleet_run(area, tmp_path, count=3, latency_ms=None, spec_kw=None, **overrides):
     from fleet.mock import MockFleet, RoverSpec
 
     ids = [f"ugv{i + 1}" for i in range(count)]
@@ -124,7 +124,7 @@ def fleet_run(area, tmp_path, count=3, latency_ms=None, **overrides):
         lat, lon, alt = FRAME.to_wgs84(x, y)
         specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
                                flavour=FLAVOUR, speed_m_s=SPEED, time_scale=SCALE,
-                               latency_ms=(latency_ms or {}).get(ids[i], 0)))
+                               latency_ms=(latency_ms or {}).get(ids[i], 0), **(spec_kw or {}).get(ids[i], {})))
     survey = None
     with MockFleet.spawn(specs, transport="udp") as mocks:
         try:
