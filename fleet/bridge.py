@@ -31,6 +31,16 @@ from fleet.zconfig import ZenohSettings, open_session
 log = logging.getLogger(__name__)
 SILENT_SAY_S = 5.0  # how often a bridge with no heartbeat yet says so in its log
 
+STEP_RETRIES = 8
+"""Resends of one mission-protocol step before an upload, command or parameter exchange gives up:
+at 20 % loss each way a step fails 36 % of the time, and with 3 resends about half the uploads of
+20 items (verified) gave up on some step; with 8, one step in 10 000 does."""
+
+HEARTBEAT_SPAN = 3.0
+"""On a lossy link an autopilot whose other messages still come within the heartbeat timeout
+stays fresh until its last HEARTBEAT is this many timeouts old (at 1 Hz and 20 % loss, one
+heartbeat in five is lost: a 1.5 s timeout alone would drop the rover every few seconds)."""
+
 MAVLINK_HEADER = struct.Struct("<cq")  # direction b"I"/b"O", t_ns; then the raw frame
 NOT_STARTED = "not_started"  # the hold of a rover whose mission went up without a start (Assignment.held)
 
@@ -100,6 +110,7 @@ class _State:
         self.fields: dict = {}
         self.last_heartbeat_ns = 0          # wall clock
         self.last_heartbeat_mono = None     # monotonic seconds
+        self.last_heard_mono = None         # any message from the autopilot, monotonic seconds
         self.plan_version = 0
         self.waypoint_of_seq: dict[int, int] = {}
         self.last_seq = -1
@@ -248,8 +259,14 @@ class VehicleBridge:
 
     # -- telemetry ----------------------------------------------------------------------
     def _heartbeat_fresh(self) -> bool:
+        """A HEARTBEAT within ``heartbeat_timeout_s``; on a lossy link (one or two heartbeats lost)
+        within ``HEARTBEAT_SPAN`` times that while the autopilot's other messages still come."""
         age = self._heartbeat_age_s()
-        return age is not None and age <= self.config.heartbeat_timeout_s
+        t = self.config.heartbeat_timeout_s
+        if age is None or age > HEARTBEAT_SPAN * t:
+            return False
+        heard = self._state.last_heard_mono
+        return age <= t or (heard is not None and time.monotonic() - heard <= t)
 
     def _heartbeat_age_s(self) -> float | None:
         """Seconds since the autopilot's last heartbeat (None: none yet)."""
@@ -262,6 +279,8 @@ class VehicleBridge:
         st = self._state
         kind = msg.get_type()
         with st.lock:
+            if kind != "HEARTBEAT" or getattr(msg, "autopilot", 0) != 8:  # not a GCS's heartbeat
+                st.last_heard_mono = time.monotonic()
             if kind == "HEARTBEAT":
                 if getattr(msg, "autopilot", 0) == 8:  # MAV_AUTOPILOT_INVALID: a GCS, not the rover
                     return
@@ -371,7 +390,7 @@ class VehicleBridge:
         self._apply_nav(a)
         held = hold_if_driving(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
                                flavour=cfg.flavour)
-        upload_mission(self._link, cfg.sysid, head, timeout_s=cfg.upload_timeout_s, retries=3, verify=True,
+        upload_mission(self._link, cfg.sysid, head, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES, verify=True,
                        vehicle=cfg.vehicle)
         with self._state.lock:
             st = self._state
@@ -423,7 +442,7 @@ class VehicleBridge:
                          cfg.vehicle, version)
                 return
             try:
-                upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=3,
+                upload_mission(self._link, cfg.sysid, mission, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES,
                                verify=True, vehicle=cfg.vehicle, on_failure="leave")
                 break
             except Exception as exc:  # the rover drives what it has; the stall monitor sees it stop
@@ -489,7 +508,7 @@ class VehicleBridge:
                 if cmd.plan_version != version or seq is None:
                     raise FleetError(f"cannot skip {cfg.vehicle} to waypoint {cmd.to_waypoint} of plan "
                                      f"v{cmd.plan_version} (the rover holds plan v{version})")
-                set_current_item(self._link, cfg.sysid, seq, timeout_s=cfg.upload_timeout_s, retries=3,
+                set_current_item(self._link, cfg.sysid, seq, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES,
                                  vehicle=cfg.vehicle)
                 log.info("%s: skipped to waypoint %d (item %d)", cfg.vehicle, cmd.to_waypoint, seq)
                 reply = CommandReply(vehicle=cfg.vehicle, ok=True, seq=seq)
@@ -505,7 +524,7 @@ class VehicleBridge:
         from mission_io.pause import HoldMethod, pause_vehicle, resume_vehicle
 
         cfg = self.config
-        step = dict(timeout_s=cfg.upload_timeout_s, retries=3, vehicle=cfg.vehicle, flavour=cfg.flavour)
+        step = dict(timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES, vehicle=cfg.vehicle, flavour=cfg.flavour)
         with self._state.lock:
             held = self._state.held
         if cmd.action == HoldAction.HOLD:
@@ -542,7 +561,7 @@ class VehicleBridge:
         key = (cfg.vehicle_model, waypoint_radius_m(cfg.vehicle_model, min_leg))
         if key == self._nav_key:
             return
-        params = VehicleParams(self._link, cfg.sysid, vehicle=cfg.vehicle, timeout_s=cfg.upload_timeout_s, retries=3,
+        params = VehicleParams(self._link, cfg.sysid, vehicle=cfg.vehicle, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES,
                                heartbeat_timeout_s=max(cfg.heartbeat_timeout_s, 3.0))
         report = apply_nav_settings(params, cfg.vehicle_model, vehicle=cfg.vehicle, min_leg_m=min_leg,
                                     keep_params=cfg.keep_params)
@@ -591,7 +610,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
                         help="heartbeat older than this counts as lost (default 1.5)")
     parser.add_argument("--upload-timeout", type=float, default=0.5, metavar="S",
-                        help="timeout of one mission-protocol step, resent up to 3 times (default 0.5)")
+                        help="timeout of one mission-protocol step, resent up to 8 times (default 0.5)")
     parser.add_argument("--no-forward-mavlink", action="store_true",
                         help="do not forward raw frames for the log")
     parser.add_argument("--vehicle-model", metavar="JSON", default=None,

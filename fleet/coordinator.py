@@ -526,7 +526,8 @@ class Coordinator:
                          and self._vehicles[v].status is not None and self._vehicles[v].status.has_position]
                 why = tuple(self._why_not_up(v, locked=True) for v in self.vehicle_ids if v not in ready)
                 now = time.monotonic()
-                left = deadline - now
+                # the time our own link was down does not count against the rovers
+                left = deadline + self.detector.down_s_between(int(t0 * 1e9), int(now * 1e9)) - now
                 if len(ready) == len(self.vehicle_ids) or left <= 0 or self._stop.is_set():
                     return ready
                 if now < next_say:

@@ -168,6 +168,12 @@ class DropoutDetector:
             return any(o.down_ns - self.settle_ns <= end_ns and start_ns <= (o.up_ns or end_ns) + self.grace_ns
                        for o in self.outages)
 
+    def down_s_between(self, start_ns: int, end_ns: int) -> float:
+        """Seconds our own link was down from ``start_ns`` to ``end_ns`` (both monotonic)."""
+        with self._lock:
+            spans = [(o.down_ns, o.up_ns if o.up_ns is not None else end_ns) for o in self.outages]
+        return sum(max(0, min(b, end_ns) - max(a, start_ns)) for a, b in spans) / 1e9
+
     def back_since_ns(self) -> int | None:
         """When our link last returned (None: it never went)."""
         with self._lock:

@@ -3,7 +3,11 @@
 Each exchange (:class:`Upload`, :class:`Download`, :class:`Clear`, :class:`Command`) gets
 the vehicle's messages on the link's reader thread (``on_msg``) and answers at once; the
 calling thread runs :meth:`Exchange.run`, which only watches the clock: after ``timeout_s``
-without progress it resends the last message, up to ``retries`` times. The public calls
+without progress it resends the last message, up to ``retries`` times. On a slow link (a radio
+with hundreds of milliseconds of latency) the wait follows the replies: twice the median time
+the exchange's steps took from their first send, up to ``SLOW_LINK_FACTOR`` times ``timeout_s``,
+so that an answer still on its way is not taken for a loss and resent (on a lossy link most steps
+take one round trip, so the median stays short and a lost message is resent as soon as before). The public calls
 around them are in :mod:`mission_io.protocol`.
 """
 
@@ -23,6 +27,7 @@ log = logging.getLogger(__name__)
 _M = mavutil.mavlink
 Progress = Callable[[str, int, int], None]  # (step, done, total), called on the reader thread
 
+SLOW_LINK_FACTOR = 4.0  # the longest a step waits, in ``timeout_s``, when the replies are slow
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_INVALID_SEQUENCE = 13
 MAV_MISSION_ERROR = 1
@@ -55,14 +60,27 @@ class Exchange:
         self.heard = False  # any reply to this exchange
         self.resends = 0
         self.expect = ""
+        self.step_times_s: list[float] = []  # how long each step took, from its first send to its progress
+        self.step_t = self.last_t  # when the current step's first message went (resends do not move it)
 
     def _for_us(self, msg: Any) -> bool:
         target = getattr(msg, "target_system", 0)
         return target in (0, self.link.source_system) and getattr(msg, "mission_type", 0) == self.mission_type
 
     def _advance(self) -> None:
+        now = time.monotonic()
+        self.step_times_s.append(now - self.step_t)
+        del self.step_times_s[:-15]  # the latest steps: the link as it is now
         self.progress += 1
-        self.last_t = time.monotonic()
+        self.last_t = self.step_t = now
+
+    def wait_s(self, timeout_s: float) -> float:
+        """How long a step waits for its answer: ``timeout_s``, or twice the median step so far
+        (at most ``SLOW_LINK_FACTOR`` x ``timeout_s``)."""
+        if not self.step_times_s:
+            return timeout_s
+        typical = sorted(self.step_times_s)[len(self.step_times_s) // 2]
+        return max(timeout_s, min(2.0 * typical, SLOW_LINK_FACTOR * timeout_s))
 
     def _finish(self, error: str | None = None, detail: str = "") -> None:
         self.error = error
@@ -89,11 +107,11 @@ class Exchange:
         handle = self.link.subscribe(self.sysid, self._guarded)
         try:
             with self.lock:
-                self.last_t = time.monotonic()
+                self.last_t = self.step_t = time.monotonic()
                 self.start()
             seen, misses = -1, 0
             while not self.done.is_set():
-                left = self.last_t + timeout_s - time.monotonic()
+                left = self.last_t + self.wait_s(timeout_s) - time.monotonic()
                 if left > 0:
                     self.done.wait(left)
                     continue

@@ -508,8 +508,9 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     cut = () if time_limit_s is None else cuts(
         complete_setup=inst.table.complete, candidates=k,
         iterations=res.iterations, merged=int(round(area.resolution / given.resolution)))
-    if cut:
-        log.warning("the %.2f s budget cut: %s", time_limit_s, "; ".join(cut))
+    if cut:  # a warning when the plan is late, else for the record
+        log.log(logging.WARNING if took > 1.05 * time_limit_s + 0.05 else logging.INFO, "the %.2f s budget cut: %s",
+                time_limit_s, "; ".join(cut))
     if time_limit_s is not None and took > 1.05 * time_limit_s + 0.05:
         before = entered - t0            # spent before planning began (a command's start and imports)
         why = (f"{before:.2f} s of it went before planning began (the process's start and imports), and "

@@ -5,7 +5,7 @@
 runs, ``--runs`` times, what a new user tried: three mock rovers, their bridges started by
 hand (``python -m fleet.bridge``), every process a Zenoh client of one router, ``mtusp run``
 with remote vehicles, the router SIGKILLed ``--outage-at`` (4.5) s after ``mtusp run``
-started and started again ``--outage`` (3) s later, ``--hogs`` CPU-bound processes beside it.
+opened its session and started again ``--outage`` (3) s later, ``--hogs`` CPU-bound processes beside it.
 One line per run (outcome, coverage, losses, plans, wall time) and a tally; exit 0 when every
 run ended ``complete`` at 100 %.
 
@@ -124,8 +124,16 @@ def bridge_argv(vehicle: str, url: str, sysid: int, endpoint: str) -> list[str]:
             "--origin", f"{lat},{lon},{alt}", "--zenoh-mode", "client", "--zenoh-connect", endpoint]
 
 
-def _outage(router, at_s: float, down_s: float, t0: float, stop: threading.Event, log: dict) -> None:
-    if stop.wait(max(0.0, t0 + at_s - time.monotonic())):
+def _outage(router, at_s: float, down_s: float, run_log: Path, stop: threading.Event, log: dict) -> None:
+    """``at_s`` after ``mtusp run`` has its session open (its first line after the start, "waiting for
+    ... to come up"; on a loaded machine its start alone can take longer than 4.5 s), stop the router
+    for ``down_s``."""
+    while not stop.wait(0.05):
+        if "to come up" in (run_log.read_text(errors="replace") if run_log.exists() else ""):
+            break
+    t0 = time.monotonic()
+    log["session_open"] = t0
+    if stop.wait(at_s):
         return
     router.kill()
     log["killed_s"] = time.monotonic() - t0
@@ -164,7 +172,8 @@ def issue_run(out_dir: Path, *, hogs: int = 1, outage_at_s: float = 4.5, outage_
             run = subprocess.Popen([sys.executable, "-m", "mtusp"] + (["-v"] if verbose else [])
                                    + ["run", str(scenario), "--out-dir", str(out_dir), "--no-mcap"], stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
                                    env=child_env())
-            chaos = threading.Thread(target=_outage, args=(router, outage_at_s, outage_s, t0, stop, log), daemon=True)
+            chaos = threading.Thread(target=_outage, args=(router, outage_at_s, outage_s, out_dir / "run.log", stop, log),
+                                     daemon=True)
             chaos.start()
             try:
                 code = run.wait(timeout=timeout_s)

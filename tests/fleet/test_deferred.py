@@ -123,3 +123,13 @@ def test_assignments_sent_while_our_router_is_down_are_deferred_and_held_when_it
     assert deferred == {"ugv1", "ugv2"}
     assert {e.vehicle for e in events if isinstance(e, AssignmentHeld) and e.version == 1} == {"ugv1", "ugv2"}
     assert [e.online for e in events if isinstance(e, LinkChanged)] == [True, False, True]
+
+
+def test_the_time_our_link_was_down_is_counted_between_two_instants():
+    d = DropoutDetector(["a"], status_timeout_s=1.0)
+    d.link_down(2 * S)
+    d.link_up(5 * S)
+    d.link_down(8 * S)
+    assert d.down_s_between(0, 10 * S) == pytest.approx(5.0)   # 3 s, and 2 s of the outage still on
+    assert d.down_s_between(3 * S, 4 * S) == pytest.approx(1.0)
+    assert d.down_s_between(5 * S, 8 * S) == 0.0

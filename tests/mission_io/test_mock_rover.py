@@ -144,6 +144,18 @@ def test_twenty_percent_packet_loss_still_uploads_verified():
             assert compare_missions(mission, list(back.items), skip_home=True) == ""
 
 
+def test_a_slow_link_waits_for_its_answers_instead_of_resending_each_item():
+    """300 ms each way (a 600 ms round trip, over the 0.5 s step timeout the bridge uses): the wait
+    follows the slowest answer seen, so only each exchange's first step is resent (issue 26)."""
+    with MockFleet.spawn([RoverSpec(sysid=1, latency_ms=300, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 10.0)
+            mission = _mission(12, "ardupilot")
+            result = upload_mission(link, 1, mission, timeout_s=0.5, retries=3)
+            assert result.verified and result.items == len(mission.items)
+            assert result.resends <= 4, result.resends  # not one (or more) per item
+
+
 KEY = bytes(range(32))
 
 
