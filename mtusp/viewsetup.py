@@ -131,8 +131,10 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     exact = est_k * graph.n <= EXACT_LIMIT
     per_cand = 0.0 if exact else _dijkstra_seconds(graph, limit)
     # fewer candidates than EXACT_LIMIT / cells get whole rows (below), which cost more than bounded ones:
-    # budgeted as such, or a loaded machine's set-up overruns its deadline by those rows
+    # budgeted as such, or a loaded machine's set-up overruns its deadline by those rows; not probed where
+    # that is under 200 candidates (a large map's coarse levels have more; Berlin_1_256's probe: 70 ms)
     exact_below = 0 if exact else int(EXACT_LIMIT // max(graph.n, 1))
+    exact_below = exact_below if exact_below >= 200 else 0
     full = _dijkstra_seconds(graph, math.inf, probes=4) if exact_below else 0.0
     t1 = time.monotonic()
     table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand,
