@@ -111,6 +111,7 @@ class _State:
         self.last_heartbeat_ns = 0          # wall clock
         self.last_heartbeat_mono = None     # monotonic seconds
         self.last_heard_mono = None         # any message from the autopilot, monotonic seconds
+        self.last_position_mono = None      # monotonic seconds of the last GLOBAL_POSITION_INT
         self.plan_version = 0
         self.waypoint_of_seq: dict[int, int] = {}
         self.last_seq = -1
@@ -300,6 +301,8 @@ class VehicleBridge:
                 if seq >= st.last_seq >= 0:
                     st.finished = True
                 return
+            if kind == "GLOBAL_POSITION_INT":
+                st.last_position_mono = time.monotonic()
             update_fields(st.fields, msg, self.frame)
 
     def status(self) -> VehicleStatus:
@@ -311,6 +314,7 @@ class VehicleBridge:
                 plan_version=st.plan_version, waypoint_reached=st.waypoint_reached,
                 mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
                 heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(),
+                position_age_s=None if st.last_position_mono is None else round(time.monotonic() - st.last_position_mono, 3),
                 held=st.held is not None, heard_sysids=self._other_systems(), **st.fields,
             )
 

@@ -625,10 +625,13 @@ class Coordinator:
                     for v, rec in self._vehicles.items() if rec.status is not None]
 
     def _lost_bodies(self) -> tuple[tuple[float, float, float], ...]:
-        """Where each lost rover was last heard, as a disc a replan plans around: its radius, the
-        separation and a margin (a re-admitted rover is no longer lost, so no longer in it)."""
+        """Where each lost rover was last heard, as a disc a replan plans around, that the survivors'
+        CENTRES keep out of (:func:`fleet.replan.lost_rover_disc_m`). A re-admitted rover is no longer
+        lost, so no longer in it."""
+        from fleet.replan import lost_rover_disc_m
+
         sep = self.config.separation
-        r = self.separation.radius_m + sep.lost_margin_m + sep.separation_m
+        r = lost_rover_disc_m(self.separation.radius_m, sep.separation_m, sep.lost_margin_m, self.config.vehicle_model)
         with self._lock:
             return tuple((float(rec.status.x_m), float(rec.status.y_m), r) for v, rec in sorted(self._vehicles.items())
                          if self.detector.is_lost(v) and rec.status is not None and rec.status.has_position)

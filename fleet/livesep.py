@@ -222,6 +222,11 @@ class SeparationKeeper:
             return None
         if sn.lost:
             return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m, radius_m=self.radius_m + self.config.lost_margin_m)
+        silent_s = self.silence_s(st)
+        if silent_s > self.config.silent_after_s:   # where it was heard, or anywhere it could have driven since
+            reach_m = max(self.speed_m_s, st.ground_speed_m_s or 0.0) * silent_s * self.time_scale
+            return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m,
+                        radius_m=self.radius_m + self.config.lost_margin_m + reach_m)
         route, stop, legs, (x, y) = None, None, None, (float(st.x_m), float(st.y_m))
         # on its mission: it may drive (not "armed": that comes with the 1 Hz heartbeat, a second late)
         if a is not None and st.plan_version == a.plan_version and not st.mission_finished:
@@ -245,6 +250,12 @@ class SeparationKeeper:
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
                     held=sn.vehicle in self._s.held, stop_at=stop, leg_speeds_m_s=legs,
                     dwell_s=dwell if route is not None else None)
+
+    @staticmethod
+    def silence_s(st) -> float:
+        """Wall seconds since the rover's position was last heard: the status's own age, plus how old
+        its position was when the bridge sent it."""
+        return max(time.time_ns() - st.time_ns, 0) / 1e9 + (st.position_age_s or 0.0)
 
     def _dwell(self, v: str, st, a, k: int, dropped: int) -> tuple[float, ...] | None:
         """The waits at the points of ``v``'s route from where it stands: its plan's holds (its
@@ -334,8 +345,11 @@ class SeparationKeeper:
     def _break_waits(self, decisions, bodies: list[Body], snapshots: list[Snapshot], now_ns: int) -> None:
         s = self._s
         by_id = {b.vehicle: b for b in bodies}
+        silent = {sn.vehicle for sn in snapshots if not sn.lost and sn.status is not None
+                  and sn.status.has_position and self.silence_s(sn.status) > self.config.silent_after_s}
         fixed = {b.vehicle for b in bodies if not b.moves}
-        cycles = wait_cycles(decisions, fixed)
+        cycles = [c for c in wait_cycles(decisions, fixed)
+                  if not silent & ({decisions[v].blocker for v in c} | set(c))]   # a silent rover: wait for the news
         s.stuck_since = {c: s.stuck_since.get(c, now_ns) for c in cycles}
         due = int(self.config.deadlock_after_s / self.time_scale * 1e9)
         for cycle, since in list(s.stuck_since.items()):

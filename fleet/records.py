@@ -77,6 +77,8 @@ class VehicleStatus:
     last_heartbeat_ns: int = 0
     heartbeat_fresh: bool = False
     heartbeat_age_s: float | None = None
+    position_age_s: float | None = None
+    """How long before ``time_ns`` the autopilot's last position came (None: none yet, or not told)."""
     gps_fix_type: int | None = None
     gps_satellites: int | None = None
     gps_h_acc_m: float | None = None

@@ -130,6 +130,17 @@ def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: fl
     return res
 
 
+def lost_rover_disc_m(body_radius_m: float, separation_m: float, margin_m: float, vehicle=None) -> float:
+    """The radius of the disc around a lost rover's last position that the survivors' CENTRES keep out
+    of in a replan: its body and a margin (its position is known only so well), the separation, the
+    survivor's own body, and the waypoint radius a rover cuts a corner by. :func:`blocked_area` blocks
+    every cell whose square the disc touches and the shaped paths run through free cells only, so
+    every point of a replanned path keeps this far from the lost rover's centre."""
+    from mtusp.vehicle import VehicleModel, waypoint_radius_m
+
+    return 2.0 * body_radius_m + margin_m + separation_m + waypoint_radius_m(vehicle or VehicleModel())
+
+
 _BLOCKED: dict = {}  # (id of the area, discs) -> (area, the area with them blocked): a replan reuses its set-up
 
 

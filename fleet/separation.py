@@ -61,6 +61,10 @@ class SeparationConfig:
     release_margin_m: float = 0.2
     deadlock_after_s: float = 3.0
     """A wait cycle (or a wait for a body that will not move) lasting this long is broken."""
+    silent_after_s: float = 0.5
+    """Wall seconds (a couple of status periods at 5 Hz): a rover whose position is older than this is,
+    until it is heard again or declared lost, anywhere it could have driven since (a disc growing at
+    its speed), and the others are held out of that."""
     lost_margin_m: float = 0.2
     """Added to a lost rover's radius: its last position is known only so well."""
     stop_lead_s: float = 0.5
@@ -80,7 +84,7 @@ class SeparationConfig:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be > 0")
         if self.body_radius_m is not None and not self.body_radius_m >= 0:
             raise ValueError(f"separation body_radius_m={self.body_radius_m!r} must be >= 0 (or None)")
-        for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m", "max_age_s",
+        for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m", "max_age_s", "silent_after_s",
                      "stop_lead_s", "corridor_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be >= 0")

@@ -66,6 +66,33 @@ def drive(tmp_path, area: Area, routes: dict[str, list], sensor_range_m: float, 
             survey.close()
 
 
+def run_killing(survey, vehicle: str, when, kill) -> tuple:
+    """``survey.run()``, calling ``kill()`` once on the first status of ``vehicle`` that ``when(status)``
+    accepts; (the run's result, the wall time_ns of the kill or None)."""
+    import threading
+    import time
+
+    from fleet import keys
+    from fleet.records import VehicleStatus
+    from fleet.zconfig import open_session
+
+    killed, lock = [], threading.Lock()
+    spy = open_session(ZenohSettings(connect=survey.zenoh.listen))
+
+    def on_status(sample):
+        st = VehicleStatus.from_json(sample.payload.to_bytes())
+        with lock:
+            if not killed and when(st):
+                killed.append(time.time_ns())
+                kill()
+    sub = spy.declare_subscriber(keys.status(vehicle), on_status)
+    try:
+        return survey.run(), (killed[0] if killed else None)
+    finally:
+        sub.undeclare()
+        spy.close()
+
+
 def _of(events, kind, **match):
     return [e for e in events if isinstance(e, kind) and all(getattr(e, k) == v for k, v in match.items())]
 
@@ -153,35 +180,18 @@ def test_a_late_rover_slowed_by_a_fault_meets_a_punctual_one_and_one_waits(tmp_p
 
 def test_survivors_replan_across_a_lost_rovers_area_and_keep_clear_of_where_it_stands(tmp_path):
     import signal
-    import threading
-    import time
-
-    from fleet import keys
-    from fleet.records import VehicleStatus
-    from fleet.zconfig import open_session
 
     area = Area(np.ones((6, 24), dtype=bool), resolution=1.0, name="hall")
     routes = {"ugv1": [(0.5, 1.5), (10.5, 1.5)], "ugv2": [(0.5, 4.5), (10.5, 4.5)],
               "ugv3": [(2.5, 3.0), (12.0, 3.0), (23.5, 3.0)]}      # ugv3 alone sees the far end
     with drive(tmp_path, area, routes, sensor_range_m=3.0) as (survey, events, mocks):
-        killed, killed_ns = threading.Event(), []
-        spy = open_session(ZenohSettings(connect=survey.zenoh.listen))
-
-        def on_status(sample):
-            st = VehicleStatus.from_json(sample.payload.to_bytes())
-            if st.plan_version == 1 and st.waypoint_reached >= 1 and not killed.is_set():
-                killed.set()
-                killed_ns.append(time.time_ns())
-                survey.bridges["ugv3"].popen.send_signal(signal.SIGKILL)
-                mocks["ugv3"].kill()
-        sub = spy.declare_subscriber(keys.status("ugv3"), on_status)
-        try:
-            result = survey.run()
-        finally:
-            sub.undeclare()
-            spy.close()
+        def kill():
+            survey.bridges["ugv3"].popen.send_signal(signal.SIGKILL)
+            mocks["ugv3"].kill()
+        result, killed_ns = run_killing(survey, "ugv3", lambda st: st.plan_version == 1 and st.waypoint_reached >= 1,
+                                        kill)
         out = survey.write_outputs("lost")
-    assert killed.is_set()
+    assert killed_ns is not None
     assert result.outcome == "complete", result.message
     assert [l.vehicle for l in result.losses] == ["ugv3"] and len(result.replans) == 1
     from mission_io.mcaplog import iter_records
@@ -193,7 +203,7 @@ def test_survivors_replan_across_a_lost_rovers_area_and_keep_clear_of_where_it_s
     for rec in iter_records(out.mcap):       # the survivors' reported positions after the kill
         if rec.topic.startswith("/fleet/") and rec.topic.endswith("/status"):
             st = json.loads(rec.data)
-            if st["vehicle"] != "ugv3" and st["x_m"] is not None and st["time_ns"] > killed_ns[0]:
+            if st["vehicle"] != "ugv3" and st["x_m"] is not None and st["time_ns"] > killed_ns:
                 gap = float(np.hypot(st["x_m"] - dead[0], st["y_m"] - dead[1])) - 2 * RADIUS
                 closest[st["vehicle"]] = min(closest.get(st["vehicle"], np.inf), gap)
     assert min(closest.values()) >= SEPARATION, closest
@@ -221,3 +231,24 @@ def test_a_rover_whose_route_crosses_a_neighbours_at_once_starts_held_and_is_sta
     assert gap >= SEPARATION and report.kept, (gap, pair)
     assert not _of(events, VehicleCollided)
     print(f"start: least body gap {gap:.2f} m from the log, held {result.separation.held_s:.1f} s")
+
+
+def test_a_rover_whose_autopilot_dies_ahead_on_the_route_of_another_is_never_run_into(tmp_path):
+    """Its bridge goes on sending its last position (fresh statuses, a stale fix) until the heartbeat
+    timeout declares it lost: meanwhile it stands where it was heard, or anywhere it could have
+    driven since; the rover behind it (the lower priority, predicted to follow) is held out of
+    that, then replanned around where it stopped."""
+    area = Area(np.ones((6, 24), dtype=bool), resolution=1.0, name="hall")
+    routes = {"ugv1": [(0.5, 2.5), (14.5, 2.5)],            # behind, the shorter route: it yields
+              "ugv2": [(3.5, 2.5), (22.5, 2.5)]}             # ahead, on the same line
+    with drive(tmp_path, area, routes, sensor_range_m=3.0) as (survey, events, mocks):
+        result, killed_ns = run_killing(survey, "ugv2", lambda st: st.plan_version == 1 and (st.x_m or 0.0) >= 8.0,
+                                        mocks["ugv2"].kill)          # the autopilot only: its bridge lives on
+        out = survey.write_outputs("dead-ahead")
+    assert killed_ns is not None
+    assert [l.vehicle for l in result.losses] == ["ugv2"], result.losses
+    gap, pair, report = least_gap_from_log(out.mcap)
+    assert gap >= SEPARATION and report.kept, (gap, pair)
+    assert not _of(events, VehicleCollided)
+    assert result.outcome == "complete", result.message
+    print(f"dead ahead: least body gap {gap:.2f} m from the log ({result.separation.least_gap_m:.2f} m live)")

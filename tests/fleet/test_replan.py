@@ -81,3 +81,26 @@ def test_a_lost_rover_is_an_obstacle_of_the_replan_and_its_cells_are_blocked_onl
             for t in np.linspace(0.0, 1.0, 20):
                 p = a + t * (b - a)
                 assert np.hypot(*(p - disc[:2])) - radius >= disc[2], (vp.id, p)
+
+
+def test_a_replan_keeps_the_survivors_bodies_the_separation_from_a_lost_rovers_body():
+    from fleet.replan import lost_rover_disc_m
+    from mtusp.grid import reachable_from_points
+
+    body, separation, margin = 0.3, 0.3, 0.2         # the mock rovers' discs, the default separation
+    model = mtusp.VehicleModel(robot_radius_m=body)
+    area = mtusp.from_array(np.ones((7, 16), dtype=bool))   # a 7 m hall, a lost rover standing in its middle
+    dead = (7.3, 3.6)
+    disc = (*dead, lost_rover_disc_m(body, separation, margin, model))
+    assert disc[2] >= 2 * body + separation + margin        # the survivor's own body counts
+    unseen = reachable_from_points(area, [(0.5, 3.5)])
+    out = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 3.5),), sensor_range_m=2.0,
+                                      alpha=1.0, time_limit_s=1.0, seed=1, iterations=50, unseen=unseen,
+                                      vehicle=model, blocked_m=(disc,)))
+    pts = np.asarray(out.plan.vehicles[0].waypoints, dtype=float)
+    assert pts[:, 0].max() > 12.0                            # it drove past the lost rover
+    for a, b in zip(pts[:-1], pts[1:]):                      # sampled along every leg of the shaped path
+        for t in np.linspace(0.0, 1.0, 40):
+            p = a + t * (b - a)
+            gap = np.hypot(*(p - np.asarray(dead))) - 2 * body
+            assert gap >= separation + margin, (p, gap)
