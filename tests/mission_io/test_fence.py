@@ -7,6 +7,7 @@ Against ArduPilot SITL: tests/sitl/test_fence_sitl.py.
 from __future__ import annotations
 
 import json
+import math
 import os
 import threading
 import time
@@ -147,6 +148,10 @@ def test_mtusp_upload_puts_the_fence_up_and_a_rover_driven_at_it_is_stopped(rove
     # (the start passes through HOLD before AUTO: the breach's mode is the one after AUTO)
     assert watch.wait(lambda: 10 in watch.modes and mode in watch.modes[watch.modes.index(10):], 20.0), \
         (watch.modes[-3:], watch.track[-1:])
+    if action == "hold":  # the mode's heartbeat can come before the reports of the last metre: wait until stopped
+        seen = len(watch.track)
+        assert watch.wait(lambda: len(watch.track) >= seen + 2 and math.dist(*watch.track[-2:]) < 0.05, 10.0), \
+            watch.track[-3:]
     reached_x = max(x for x, _ in watch.track)
     # HOLD stops it where it breached (checked at 10 Hz, 0.2 m at 2 m/s); RTL first brakes from 2 m/s at
     # 1 m/s/s (2 m) before it turns back, its peak seen between two position reports
