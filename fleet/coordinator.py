@@ -405,6 +405,8 @@ class Coordinator:
                 self._fold_seen()
                 if self.detector.judging(now):  # not while our own link is down or just back
                     pending += self.progress.check(now, self._observations())
+                else:  # and that time does not count towards anyone's progress windows
+                    self.progress.pause(now)
                 for v, why in self.battery.check({v: ob.status for v, ob in self._observations().items()}):
                     self._battery_why[v] = why
                     self.operator.send_home(v, "battery", why)

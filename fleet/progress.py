@@ -179,6 +179,15 @@ class _Track:
     stall: int | None = None    # index into ProgressMonitor.stalls of the open stall
 
 
+def _shift(tr: "_Track", now: int) -> None:
+    """Move ``tr``'s windows by the time since it was last checked (time that does not count)."""
+    gap = now - tr.checked_ns
+    tr.anchor_ns += gap
+    tr.recovery_ns += gap
+    tr.off_since_ns = None if tr.off_since_ns is None else tr.off_since_ns + gap
+    tr.checked_ns = now
+
+
 def _left_m(route: Route, target: int, st) -> float:
     """How far the rover stands from waypoint ``target`` (straight line)."""
     return float(np.hypot(*(route.points[target] - (st.x_m, st.y_m))))
@@ -243,6 +252,12 @@ class ProgressMonitor:
                 losses.append(loss)
         return losses
 
+    def pause(self, now_ns: int) -> None:
+        """Nobody is judged now (our own link is down or just back): the time since each track's
+        last check does not count towards its windows."""
+        for tr in self._tracks.values():
+            _shift(tr, now_ns)
+
     def forget(self, vehicle: str) -> None:
         """Stop tracking ``vehicle`` (lost by another signal); its open stall stays open."""
         self._tracks.pop(vehicle, None)
@@ -265,11 +280,7 @@ class ProgressMonitor:
             return None
         if st.time_ns == tr.status_ns or ob.held or st.held:
             # no news (a link outage), or held for another rover: that time does not count
-            gap = now - tr.checked_ns
-            tr.anchor_ns += gap
-            tr.recovery_ns += gap
-            tr.off_since_ns = None if tr.off_since_ns is None else tr.off_since_ns + gap
-            tr.checked_ns = now
+            _shift(tr, now)
             return None
         tr.status_ns, tr.checked_ns = st.time_ns, now
         if tr.recovering:

@@ -155,6 +155,20 @@ def test_time_without_new_statuses_does_not_count():
     assert isinstance(h.events[0], VehicleStalled)
 
 
+def test_time_while_nobody_is_judged_does_not_count_even_with_news_after_it():
+    """Our own link down, then its grace (issue 26): the coordinator does not call check meanwhile
+    but pause; the statuses after it are new (sent during the outage), yet the outage is not the
+    rover's stall: its window runs from the end of the pause."""
+    h = Harness()
+    h.at(0.0, 0.5, 0.0, reached=0)               # window 11 s
+    for t in (5.0, 10.0, 15.0):
+        h.mon.pause(int(t * S))
+    h.at(16.0, 0.5, 0.0, reached=0)              # a fresh status, no progress: not stalled yet
+    assert h.events == []
+    h.at(27.5, 0.5, 0.0, reached=0)              # 11 s of no progress after the pause: stalled
+    assert isinstance(h.events[0], VehicleStalled)
+
+
 def test_windows_are_simulated_seconds():
     h = Harness(time_scale=5.0)                  # 10 s simulated are 2 s of wall clock
     h.at(0.0, 0.5, 0.0, reached=0)
