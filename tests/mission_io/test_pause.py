@@ -49,6 +49,17 @@ class Telemetry:
             time.sleep(0.02)
         raise AssertionError("no position after the command")
 
+    def reaches(self, pred, timeout: float = 10.0) -> bool:
+        """Does a position reported from now on have a speed (m/s) satisfying ``pred``, within ``timeout``?
+        (An event, not a time: a loaded machine's mock rover starts and stops later.)"""
+        t, deadline = time.monotonic(), time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if any(pred(s) for tm, s in self.speeds if tm > t):
+                    return True
+            time.sleep(0.02)
+        return False
+
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_pause_holds_the_rover_and_resume_drives_on_to_the_same_item(flavour):
@@ -61,15 +72,16 @@ def test_pause_holds_the_rover_and_resume_drives_on_to_the_same_item(flavour):
         wps = [Waypoint(47.0 + 3e-4 * i, 8.0, 0.0, None, 0.0) for i in range(4)]   # ~33 m legs
         upload_mission(link, 4, Mission.from_waypoints("ugv4", wps, flavour), **FAST)
         start_mission(link, 4, flavour=flavour, **FAST)
-        assert tele.speed_after(time.monotonic() + 1.0) > 1.0
+        assert tele.reaches(lambda v: v > 1.0)
         with tele.lock:
             before = tele.current[-1]
         method = pause_vehicle(link, 4, flavour=flavour, **FAST)
         assert method == HoldMethod.MODE          # Rover 4.7 and the mock: no DO_PAUSE_CONTINUE
-        assert tele.speed_after(time.monotonic() + 0.3) < 0.05
+        assert tele.reaches(lambda v: v < 0.05)
+        assert tele.speed_after(time.monotonic() + 0.3) < 0.05    # and stays held
         assert link.heartbeat(4).armed
         resume_vehicle(link, 4, method, flavour=flavour, **FAST)
-        assert tele.speed_after(time.monotonic() + 1.0) > 1.0
+        assert tele.reaches(lambda v: v > 1.0)
         with tele.lock:
             after = tele.current[-1]
         assert after == before          # the same item, not the mission's start
