@@ -96,6 +96,7 @@ class _State:
     stop_at: dict[str, "_Stop"] = field(default_factory=dict)
     stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
     retry_ns: dict[str, int] = field(default_factory=dict)
+    unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
 
 
 class SeparationKeeper:
@@ -317,7 +318,8 @@ class SeparationKeeper:
 
     def _apply(self, v: str, d: Decision, now_ns: int) -> None:
         s = self._s
-        if d.hold == (v in s.held) or now_ns < s.retry_ns.get(v, 0):
+        unsure = v in s.unsure   # a hold whose answer was lost may have held the rover: resume it too
+        if (d.hold == (v in s.held) and not unsure) or now_ns < s.retry_ns.get(v, 0):
             return
         action = "hold" if d.hold else "resume"
         why = ("at its back-off point until the other has passed" if d.at_stop else
@@ -326,13 +328,17 @@ class SeparationKeeper:
         if not reply.ok:
             s.retry_ns[v] = now_ns + int(RETRY_S * 1e9)
             log.warning("%s: %s failed: %s", v, action, reply.error)
+            if d.hold:
+                s.unsure.add(v)
+        else:
+            s.unsure.discard(v)
         if d.hold:
             self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                   method=reply.method, ok=reply.ok, error=reply.error, t_s=self._t_s(now_ns)))
-            if reply.ok:
+            if reply.ok and v not in s.held:
                 s.held[v] = _Held(since_ns=now_ns, blocker=d.blocker)
                 self.holds += 1
-        elif reply.ok:
+        elif reply.ok and v in s.held:
             self._released(v, now_ns, why)
 
     def _released(self, v: str, now_ns: int, why: str) -> None:

@@ -65,8 +65,9 @@ def test_waiting_names_the_missing_vehicle_and_why_then_it_never_came_up():
 
 
 def test_without_a_run_timeout_the_newest_plan_sets_the_deadline():
-    """run_timeout_s None: three times the newest plan's longest route at the model's speed, in wall
-    seconds by the time scale, plus 60 s after it was adopted; an explicit timeout wins."""
+    """run_timeout_s None: three times the newest plan's latest finishing time (its timed makespan,
+    holds included), in wall seconds by the time scale, plus 60 s after it was adopted; an explicit
+    timeout wins."""
     import mtusp
     from fleet.result import PlanRecord
     from mtusp.vehicle import VehicleModel
@@ -78,7 +79,8 @@ def test_without_a_run_timeout_the_newest_plan_sets_the_deadline():
     c = Coordinator(area, ("ugv1",), cfg, ZenohSettings(listen=(loopback_endpoint(),)))
     c.plans.append(PlanRecord(version=1, reason="initial", plan=plan, time_ns=0, plan_seconds=0.1))
     c._adopted_ns = 1_000_000_000
-    expected_s = 1.0 + 3.0 * plan.makespan_m / 2.0 / 4.0 + 60.0
+    assert plan.makespan_s is not None   # a timed plan: its own times (holds included) set the deadline
+    expected_s = 1.0 + 3.0 * plan.makespan_s / 4.0 + 60.0
     assert c._deadline_ns() == pytest.approx(expected_s * 1e9, rel=1e-9)
     fixed = Coordinator(area, ("ugv1",), CoordinatorConfig(sensor_range_m=2.0, run_timeout_s=5.0),
                         ZenohSettings(listen=(loopback_endpoint(),)))

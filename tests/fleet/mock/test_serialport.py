@@ -113,7 +113,7 @@ def test_the_mock_on_one_end_of_a_socat_pair_mtusp_upload_on_the_other(tmp_path,
         with _mock_on(str(a), sysid=1):
             rc = main(["upload", "tests/data/mission_plan_small.json", "--origin", "47.397742,8.545594,488",
                        "--vehicle", f"ugv1=serial:{b}:115200", "--heartbeat-timeout", "5",
-                       "--params-dir", str(tmp_path)])
+                       "--only", "ugv1", "--params-dir", str(tmp_path)])
             out = capsys.readouterr()
             assert rc in (0, 1) and "ugv1 (system 1): 5 items uploaded, verified" in out.out, out.err
     finally:
