@@ -87,9 +87,10 @@ def test_mtusp_run_three_sitl_rovers_one_killed_one_stuck(tmp_path):
     stall = next(s for s in summary["stalls"] if s["vehicle"] == STUCK)
     assert stall["recovery"].startswith("skip") and stall["recovery_ok"] and stall["outcome"] == "lost", stall
     assert f"{STUCK} STALLED" in log and f"{STUCK}: recovery: skip" in log and f"{STUCK} LOST: stalled" in log
-    reasons = [r["reason"] for r in summary["replans"]]
-    assert reasons[:2] == ["dropout", "dropout"], summary["replans"]
-    assert [r["lost"] for r in summary["replans"][:2]] == [[KILLED], [STUCK]]
+    # a survivor that waits behind the stuck rover may be replanned around it first (reason "deadlock")
+    replans = [r for r in summary["replans"] if r["reason"] != "deadlock"]
+    assert [r["reason"] for r in replans[:2]] == ["dropout", "dropout"], summary["replans"]
+    assert [r["lost"] for r in replans[:2]] == [[KILLED], [STUCK]]
     # the stuck rover did stay put (the fault held), and the survivor drove on to the end
     assert np.hypot(stuck_end[0] - stuck_pos[0], stuck_end[1] - stuck_pos[1]) < 1.5
     # independent coverage: what the autopilots themselves reported, through mtusp.seen_mask

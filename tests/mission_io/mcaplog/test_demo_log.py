@@ -34,8 +34,11 @@ def demo_run(tmp_path_factory):
         taken.listen()
         busy = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
         try:
+            # contact off: at 15x simulated time the 5 Hz statuses are 6 m of driving apart, closer than live
+            # separation can keep bodies apart (it is judged at the demo's own 5x in tests/fleet); this
+            # module checks the log, and a collision would make its losses differ from run to run
             result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=15.0,
-                                                    zenoh_listen=busy), out, on_event=events.append)
+                                                    zenoh_listen=busy, contact=False), out, on_event=events.append)
         finally:
             logger.removeHandler(handler)
     return result, outputs, events, busy, warnings
@@ -71,9 +74,6 @@ def test_every_topic_present_every_message_valid_against_its_schema(demo_run):
     assert counts["/events"] == len(logged_kinds)
 
 
-@pytest.mark.xfail(strict=False, reason="on a loaded machine a survivor once ran into the killed rover (a mock "
-                   "collision, ugv3 with ugv2: live separation's holds went unanswered), so two rovers were lost, "
-                   "not one (not solved, issue 19)")
 def test_plans_and_events_match_what_the_coordinator_made(demo_run):
     from mission_io.mcaplog import iter_records
 
