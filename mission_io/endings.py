@@ -15,7 +15,7 @@ import enum
 import logging
 
 from mission_io.link import MavLink, mavutil
-from mission_io.protocol import PX4_MAIN_MODE_AUTO, _check_timing, _command, _compid, _name
+from mission_io.protocol import _check_timing, _command, _compid, _flavour, _mode_params, _name
 
 __all__ = ["OnEnd", "return_home", "disarm_vehicle", "end_vehicle"]
 
@@ -47,11 +47,7 @@ def return_home(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: i
                 flavour: str | None = None, heartbeat_timeout_s: float = 3.0) -> None:
     """Mode RTL (ArduPilot) / AUTO.RTL (PX4), acknowledged."""
     def params() -> tuple[float, ...]:
-        hb = link.heartbeat(sysid)
-        kind = flavour or (hb.flavour if hb is not None and hb.flavour else "ardupilot")
-        custom = float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
-        return ((custom, float(ROVER_MODE_RTL)) if kind == "ardupilot"
-                else (custom, float(PX4_MAIN_MODE_AUTO), float(PX4_SUB_MODE_AUTO_RTL)))
+        return _mode_params(_flavour(link, sysid, flavour), ROVER_MODE_RTL, PX4_SUB_MODE_AUTO_RTL)
     _acked(link, sysid, "set RTL", _M.MAV_CMD_DO_SET_MODE, params, timeout_s=timeout_s, retries=retries,
            vehicle=vehicle, heartbeat_timeout_s=heartbeat_timeout_s)
 

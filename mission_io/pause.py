@@ -24,8 +24,7 @@ import logging
 
 from mission_io.errors import MissionError
 from mission_io.link import MavLink, mavutil
-from mission_io.protocol import (PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_LOITER, PX4_SUB_MODE_AUTO_MISSION,
-                                 ROVER_MODE_AUTO, ROVER_MODE_HOLD, _check_timing, _command, _compid, _name)
+from mission_io.protocol import AUTO, HOLD, _check_timing, _command, _compid, _flavour, _mode_params, _name
 
 __all__ = ["HoldMethod", "pause_vehicle", "resume_vehicle"]
 
@@ -39,18 +38,6 @@ class HoldMethod(str, enum.Enum):
 
     PAUSE_COMMAND = "pause_continue"
     MODE = "mode"
-
-
-def _mode_params(flavour: str, hold: bool) -> tuple[float, ...]:
-    custom = float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
-    if flavour == "ardupilot":
-        return custom, float(ROVER_MODE_HOLD if hold else ROVER_MODE_AUTO)
-    return custom, float(PX4_MAIN_MODE_AUTO), float(PX4_SUB_MODE_AUTO_LOITER if hold else PX4_SUB_MODE_AUTO_MISSION)
-
-
-def _flavour(link: MavLink, sysid: int, flavour: str | None) -> str:
-    hb = link.heartbeat(sysid)
-    return flavour or (hb.flavour if hb is not None and hb.flavour else "ardupilot")
 
 
 def pause_vehicle(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
@@ -69,7 +56,7 @@ def pause_vehicle(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
                 return HoldMethod.PAUSE_COMMAND
             except MissionError as exc:  # Rover 4.7: MAV_RESULT_UNSUPPORTED
                 log.info("%s: DO_PAUSE_CONTINUE not taken (%s): holding by mode HOLD", who, exc.result)
-        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, True),
+        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
                  timeout_s, retries)
     return HoldMethod.MODE
 
@@ -86,6 +73,6 @@ def resume_vehicle(link: MavLink, sysid: int, method: HoldMethod, *, timeout_s: 
         if method == HoldMethod.PAUSE_COMMAND:
             _command(link, sysid, compid, who, "continue", MAV_CMD_DO_PAUSE_CONTINUE, (1.0,), timeout_s, retries)
         else:
-            _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, False),
+            _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *AUTO),
                      timeout_s, retries)
     return method

@@ -45,6 +45,8 @@ _M = mavutil.mavlink
 ROVER_MODE_AUTO = 10  # ArduPilot Rover custom modes
 ROVER_MODE_HOLD = 4
 PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION, PX4_SUB_MODE_AUTO_LOITER = 4, 4, 3
+HOLD = (ROVER_MODE_HOLD, PX4_SUB_MODE_AUTO_LOITER)  # (ArduPilot Rover mode, PX4 AUTO sub-mode): _mode_params
+AUTO = (ROVER_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION)
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,20 @@ class UploadResult:
 
 def _name(vehicle: str | None, sysid: int) -> str:
     return f"{vehicle} (system {sysid})" if vehicle else f"system {sysid}"
+
+
+def _flavour(link: MavLink, sysid: int, flavour: str | None, default: str = "ardupilot") -> str:
+    """``flavour``, else what the vehicle's last heartbeat says, else ``default``."""
+    hb = link.heartbeat(sysid)
+    return flavour or (hb.flavour if hb is not None and hb.flavour else default)
+
+
+def _mode_params(flavour: str, rover_mode: int, px4_sub_mode: int) -> tuple[float, ...]:
+    """``MAV_CMD_DO_SET_MODE``'s params: ArduPilot Rover's custom mode, or PX4's AUTO sub-mode."""
+    custom = float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
+    if flavour == "ardupilot":
+        return custom, float(rover_mode)
+    return custom, float(PX4_MAIN_MODE_AUTO), float(px4_sub_mode)
 
 
 def _check_timing(timeout_s: float, retries: int) -> None:
@@ -270,9 +286,7 @@ def download_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retri
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "download", heartbeat_timeout_s)
         items = _download(link, sysid, compid, who, "download", timeout_s, retries, progress)
-    hb = link.heartbeat(sysid)
-    flavour = flavour or (hb.flavour if hb is not None and hb.flavour else "px4")
-    return Mission(vehicle or f"sys{sysid}", flavour, tuple(items))
+    return Mission(vehicle or f"sys{sysid}", _flavour(link, sysid, flavour, "px4"), tuple(items))
 
 
 def verify_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: float = 1.0,
@@ -322,23 +336,18 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "start", heartbeat_timeout_s)
-        hb = link.heartbeat(sysid)
-        flavour = flavour or (hb.flavour if hb is not None and hb.flavour else "ardupilot")
-        if flavour == "ardupilot":
-            mode = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_AUTO))
-        else:
-            mode = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(PX4_MAIN_MODE_AUTO),
-                    float(PX4_SUB_MODE_AUTO_MISSION))
+        flavour = _flavour(link, sysid, flavour)
         if flavour == "ardupilot":
             # Rover's MISSION_START is only "mode AUTO": a rover already in AUTO (after "Mission
             # Complete", or driving the previous mission) neither restarts nor leaves the index it
             # is at. HOLD, current item 1 (0 is home), then AUTO starts the new mission from its top.
-            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_HOLD))
-            _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, hold, timeout_s, retries)
+            _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
+                     timeout_s, retries)
             _command(link, sysid, compid, who, f"set current item {first_item}", _M.MAV_CMD_DO_SET_MISSION_CURRENT,
                      (float(first_item),), timeout_s, retries)
         _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
-        _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, mode, timeout_s, retries)
+        _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *AUTO),
+                 timeout_s, retries)
         _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)
 
 
@@ -385,15 +394,10 @@ def hold_if_driving(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retrie
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "set HOLD", heartbeat_timeout_s)
-        hb = link.heartbeat(sysid)
-        flavour = flavour or (hb.flavour if hb is not None and hb.flavour else "ardupilot")
+        flavour = _flavour(link, sysid, flavour)
         if not is_driving(link, sysid, flavour):
             return False
-        if flavour == "ardupilot":
-            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(ROVER_MODE_HOLD))
-        else:
-            hold = (float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED), float(PX4_MAIN_MODE_AUTO),
-                    float(PX4_SUB_MODE_AUTO_LOITER))
-        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, hold, timeout_s, retries)
+        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
+                 timeout_s, retries)
     log.info("%s: driving in AUTO: set to HOLD for the new mission", who)
     return True
