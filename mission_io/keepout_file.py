@@ -3,11 +3,11 @@ latitude/longitude (``frame: wgs84`` or GeoJSON) placed on the map by a :class:`
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from mission_io.errors import MissionFileError
 from mission_io.geodesy import GeoFrame
+from mission_io.jsonfile import read_json
 from mtusp.zones import KeepOut, KeepOutError, keep_out_from_json
 
 __all__ = ["read_keep_out"]
@@ -15,12 +15,7 @@ __all__ = ["read_keep_out"]
 
 def read_keep_out(path: str | Path, frame: GeoFrame | None = None) -> KeepOut:
     """The zones of the file at ``path`` in map metres; one clear error naming the file otherwise."""
-    try:
-        data = json.loads(Path(path).read_text())
-    except OSError as exc:
-        raise MissionFileError(f"cannot read keep-out file {path}: {exc.strerror}") from None
-    except json.JSONDecodeError as exc:
-        raise MissionFileError(f"keep-out file {path} is not JSON ({exc.msg} at line {exc.lineno})") from None
+    data = read_json(path, "keep-out file")
     to_map = None if frame is None else (lambda lat, lon: frame.from_wgs84(lat, lon))
     try:
         return keep_out_from_json(data, to_map)

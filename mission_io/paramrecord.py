@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from mission_io.errors import MissionFileError
+from mission_io.jsonfile import read_json
 
 __all__ = ["ParamRecord", "RecordedChange", "record_path", "merge_changes", "restore_params"]
 
@@ -83,13 +84,7 @@ class ParamRecord:
 
     @classmethod
     def read(cls, path: str | Path) -> "ParamRecord":
-        try:
-            data = json.loads(Path(path).read_text())
-        except OSError as exc:
-            raise MissionFileError(f"cannot read {path}: {exc.strerror}") from None
-        except json.JSONDecodeError as exc:
-            raise MissionFileError(f"{path} is not JSON ({exc.msg} at line {exc.lineno})") from None
-        return cls.from_json(data, str(path))
+        return cls.from_json(read_json(path), str(path))
 
 
 def record_path(directory: str | Path, vehicle: str) -> Path:
