@@ -37,26 +37,19 @@ _FORCE_MAGIC = 21196
 def handle(rover: Rover, msg, now_s: float) -> None:
     """Act on one message addressed to ``rover`` (the caller filtered by target system)."""
     kind = msg.get_type()
-    mission = rover.mission
-    if rover.flavour == "ardupilot" and getattr(msg, "mission_type", 0) in (1, 2):
-        _fence_message(rover, kind, msg, now_s)
+    mission_type = getattr(msg, "mission_type", 0)
+    if rover.flavour == "ardupilot" and mission_type in (1, 2):
+        _mission_protocol(rover.fences, kind, msg, now_s, rover.fences.handle_clear_all)
         return
-    if kind == "MISSION_CLEAR_ALL" and getattr(msg, "mission_type", 0) == 255:
+    if kind == "MISSION_CLEAR_ALL" and mission_type == 255:
         rover.fences.handle_clear_all(msg)
-    if kind == "MISSION_COUNT":
-        mission.handle_count(msg, now_s)
-    elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-        if rover.flavour == "ardupilot" and msg.current in (2, 3) and getattr(msg, "mission_type", 0) == 0:
-            _guided_item(rover, msg)
-        else:
-            mission.handle_item(msg, now_s)
-    elif kind == "MISSION_REQUEST_LIST":
-        mission.handle_request_list(msg)
-    elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-        mission.handle_request(msg)
-    elif kind == "MISSION_CLEAR_ALL":
-        mission.handle_clear_all(msg, rover.nav.running)
-    elif kind == "MISSION_SET_CURRENT":
+    if (kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and rover.flavour == "ardupilot" and msg.current in (2, 3)
+            and mission_type == 0):
+        _guided_item(rover, msg)
+        return
+    if _mission_protocol(rover.mission, kind, msg, now_s, lambda m: rover.mission.handle_clear_all(m, rover.nav.running)):
+        return
+    if kind == "MISSION_SET_CURRENT":
         if rover.nav.set_current(msg.seq, rover.kin):
             rover.send_mission_current(force=True)
     elif kind == "REQUEST_DATA_STREAM":
@@ -79,19 +72,23 @@ def handle(rover: Rover, msg, now_s: float) -> None:
             rover.guided_target = (float(msg.lat_int), float(msg.lon_int))
 
 
-def _fence_message(rover: Rover, kind: str, msg, now_s: float) -> None:
-    """The mission protocol for the fence (1) and rally points (2): :mod:`fleet.mock.fence`."""
-    fences = rover.fences
+def _mission_protocol(server, kind: str, msg, now_s: float, clear_all) -> bool:
+    """A mission-protocol message to ``server``: the mission (:mod:`fleet.mock.mission`), or the fence (1)
+    and rally points (2) (:mod:`fleet.mock.fence`); ``clear_all(msg)`` for MISSION_CLEAR_ALL. False for
+    any other message."""
     if kind == "MISSION_COUNT":
-        fences.handle_count(msg, now_s)
+        server.handle_count(msg, now_s)
     elif kind in ("MISSION_ITEM_INT", "MISSION_ITEM"):
-        fences.handle_item(msg, now_s)
+        server.handle_item(msg, now_s)
     elif kind == "MISSION_REQUEST_LIST":
-        fences.handle_request_list(msg)
+        server.handle_request_list(msg)
     elif kind in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-        fences.handle_request(msg)
+        server.handle_request(msg)
     elif kind == "MISSION_CLEAR_ALL":
-        fences.handle_clear_all(msg)
+        clear_all(msg)
+    else:
+        return False
+    return True
 
 
 def _guided_item(rover: Rover, msg) -> None:

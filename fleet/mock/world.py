@@ -57,7 +57,6 @@ class World:
         if magic != MAGIC:
             self._map.close()
             raise MockSpecError(f"world file {path} is not a mock-fleet world")
-        self._written: dict[int, int] = {}
         self._seen_hits: dict[int, int] = {}
 
     @classmethod
