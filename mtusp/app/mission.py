@@ -129,15 +129,15 @@ def register(subparsers) -> None:
     p.set_defaults(func=cmd_download)
 
 
-def _missions(args, speed_m_s: float | None = None):
-    """Each vehicle's mission; ``speed_m_s`` (else ``--speed``) becomes a DO_CHANGE_SPEED item."""
+def _missions(args, plan, frame, speed_m_s: float | None = None):
+    """Each vehicle's mission of ``plan`` (:func:`_plan_and_frame`); ``speed_m_s`` (else ``--speed``)
+    becomes a DO_CHANGE_SPEED item."""
     from mission_io.convert import plan_to_missions
 
     import dataclasses as dc
 
     from mtusp.limits import check_vehicle_limits
 
-    plan, frame = _plan_and_frame(args)
     check_vehicle_limits(plan.vehicle, args.max_speed, speed_name="the plan's speed_m_s")
     if args.speed is not None and args.speed > 0:  # (not > 0: refused by the conversion, naming it)
         check_vehicle_limits(dc.replace(plan.vehicle, speed_m_s=args.speed), args.max_speed, speed_name="--speed")
@@ -187,7 +187,7 @@ def cmd_export(args) -> int:
     from mtusp.app.outputs import check_out_dir
 
     out = check_out_dir(args.out_dir, "--out-dir")
-    missions = _missions(args, _plan_speed(args.plan))  # the file carries the speed the plan was made for
+    missions = _missions(args, *_plan_and_frame(args), _plan_speed(args.plan))  # the speed the plan was made for
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -214,9 +214,9 @@ def cmd_upload(args) -> int:
         raise CliError("--approach plans the approach on the plan's map: give --map MAP")
     if (args.resolution or args.cell) and not args.map:
         raise CliError("--resolution and --cell describe the plan's map: give --map MAP")
-    missions = _missions(args)
-    nav = _nav_inputs(args.plan)
     plan, frame = _plan_and_frame(args)
+    missions = _missions(args, plan, frame)
+    nav = _nav_inputs(plan)
     fence = fence_step(args, plan, frame, args.timeout, args.retries, args.heartbeat_timeout)
     targets = [parse_vehicle(v) for v in args.vehicle]
     skipped = _uncovered(args, missions, targets)
@@ -254,7 +254,7 @@ def cmd_upload(args) -> int:
     from mission_io.cancel import Cancel
 
     params_dir = _params_dir(args)
-    guard = _start_guard(args, nav)
+    guard = _start_guard(args, nav, plan, frame)
     cancel = Cancel()
     try:
         with _signals_cancel(cancel):
@@ -360,12 +360,11 @@ def _record_params(outcomes: dict, targets, directory: Path) -> list[str]:
     return lines
 
 
-def _start_guard(args, nav: dict):
+def _start_guard(args, nav: dict, plan, frame):
     """The check of each rover's position against its plan's start (:mod:`mtusp.app.interlocks`)."""
     from mission_io.navsettings import waypoint_radius_m
     from mtusp.app.interlocks import StartGuard
 
-    plan, frame = _plan_and_frame(args)
     radii = {v.id: waypoint_radius_m(nav["nav_model"], nav["min_leg_m"].get(v.id)) for v in plan.vehicles}
     return StartGuard(plan, frame, radii, area=_plan_map(args, plan), tolerance_m=args.start_tolerance,
                       require=args.start, approach=args.approach, speed_m_s=args.speed, dwell_s=args.dwell,
@@ -388,13 +387,12 @@ def _plan_map(args, plan):
     return area
 
 
-def _nav_inputs(plan_path: str) -> dict:
-    """The plan's vehicle block and each vehicle's shortest leg, for the navigation settings."""
-    from mission_io.navsettings import model_from_plan, shortest_leg_m
+def _nav_inputs(plan) -> dict:
+    """The typed plan's vehicle block and each vehicle's shortest leg, for the navigation settings."""
+    from mission_io.navsettings import shortest_leg_m
 
-    plan = json.loads(Path(plan_path).read_text())  # already read and checked by _missions
-    legs = {v["id"]: shortest_leg_m(v["waypoints"]) for v in plan.get("vehicles", [])}
-    return {"nav_model": model_from_plan(plan), "min_leg_m": {k: d for k, d in legs.items() if d is not None}}
+    legs = {v.id: shortest_leg_m(v.waypoints) for v in plan.vehicles}
+    return {"nav_model": plan.vehicle, "min_leg_m": {k: d for k, d in legs.items() if d is not None}}
 
 
 def cmd_download(args) -> int:
