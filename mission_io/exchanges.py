@@ -44,9 +44,10 @@ class Exchange:
     """One protocol exchange with one system; ``on_msg`` runs on the reader thread."""
 
     step = "exchange"
-    mission_type = 0  # MAV_MISSION_TYPE: 0 mission, 1 fence, 2 rally
 
-    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None) -> None:
+    def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None,
+                 mission_type: int = 0) -> None:
+        self.mission_type = mission_type  # MAV_MISSION_TYPE: 0 mission, 1 fence, 2 rally
         self.link = link
         self.sysid = sysid
         self.compid = compid
@@ -147,8 +148,7 @@ class Upload(Exchange):
 
     def __init__(self, link: MavLink, sysid: int, compid: int, items: tuple[RawItem, ...],
                  progress: Progress | None, mission_type: int = 0) -> None:
-        super().__init__(link, sysid, compid, progress)
-        self.mission_type = mission_type
+        super().__init__(link, sysid, compid, progress, mission_type)
         mav = link.mav
         self.count = len(items)
         self.msgs = [mav.mission_item_int_encode(sysid, compid, i.seq, i.frame, i.command, i.current,
@@ -232,8 +232,7 @@ class Download(Exchange):
 
     def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None,
                  mission_type: int = 0) -> None:
-        super().__init__(link, sysid, compid, progress)
-        self.mission_type = mission_type
+        super().__init__(link, sysid, compid, progress, mission_type)
         self.count = -1
         self.items: list[RawItem] = []
         self.expect = "MISSION_COUNT"
@@ -296,11 +295,10 @@ class Download(Exchange):
 class Clear(Exchange):
     step = "clear"
 
-    def __init__(self, link: MavLink, sysid: int, compid: int, mission_type: int = 0) -> None:
+    def __init__(self, link: MavLink, sysid: int, compid: int) -> None:
         super().__init__(link, sysid, compid, None)
-        self.mission_type = mission_type
         self.expect = "MISSION_ACK"
-        self.msg = link.mav.mission_clear_all_encode(sysid, compid, mission_type)
+        self.msg = link.mav.mission_clear_all_encode(sysid, compid, 0)
 
     def start(self) -> None:
         self.link.send(self.msg)
