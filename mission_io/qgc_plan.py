@@ -136,14 +136,14 @@ def plan_dict_to_mission(doc: Any, vehicle_id: str | None = None, where: str = "
 def geofence_dicts(fence: tuple | list = (), rally: tuple | list = ()) -> tuple[dict, dict]:
     """QGC's ``geoFence`` and ``rallyPoints`` sections from fence and rally items
     (:mod:`mission_io.fence`: polygon vertices in runs of ``param1``, circles, rally points)."""
-    from mission_io.fence import CMD_CIRCLE_INCLUSION, CMD_POLY_INCLUSION
+    from mission_io.fence import CMD_CIRCLE_EXCLUSION, CMD_CIRCLE_INCLUSION, CMD_POLY_INCLUSION
 
     polygons, circles, k = [], [], 0
     fence = list(fence)
     while k < len(fence):
         item = fence[k]
         inclusion = item.command in (CMD_POLY_INCLUSION, CMD_CIRCLE_INCLUSION)
-        if item.command in (5003, 5004):
+        if item.command in (CMD_CIRCLE_INCLUSION, CMD_CIRCLE_EXCLUSION):
             circles.append({"circle": {"center": [e7_to_deg(item.x), e7_to_deg(item.y)], "radius": item.param1},
                             "inclusion": inclusion, "version": 1})
             k += 1
