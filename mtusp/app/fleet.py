@@ -263,8 +263,10 @@ def cmd_run(args) -> int:
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
+    from mtusp.app.params import recorded_line
+
     for vid, path in survey.param_records.items():
-        print(f"{vid}: parameters changed are recorded in {path} (mtusp params restore {path})")
+        print(recorded_line(vid, path))
     restored = _restore_params(survey, sc) if args.restore_params else True
     if result.outcome == "interrupted":
         from mtusp.app import interrupted_exit_code

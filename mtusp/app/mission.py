@@ -342,6 +342,7 @@ def _record_params(outcomes: dict, targets, directory: Path) -> list[str]:
     """``params-<vehicle>.json`` (:mod:`mission_io.paramrecord`) for every vehicle whose parameters the
     upload changed; the lines that say where."""
     from mission_io.paramrecord import ParamRecord, merge_changes, record_path
+    from mtusp.app.params import recorded_line
 
     urls = {t.vehicle_id: t.url for t in targets}
     lines = []
@@ -356,7 +357,7 @@ def _record_params(outcomes: dict, targets, directory: Path) -> list[str]:
         upload = {"ok": o.ok, "items": getattr(o.result, "items", 0), "started": o.started,
                   "error": str(o.error) if o.error else None, "vehicle_limits": dict(o.nav.limits)}
         merge_changes(record, changed, upload=upload).write(path)
-        lines.append(f"{vid}: parameters changed are recorded in {path} (mtusp params restore {path})")
+        lines.append(recorded_line(vid, path))
     return lines
 
 

@@ -38,17 +38,14 @@ def register(sub) -> None:
 
 def run(args) -> int:
     from fleet.operator import OperatorCommand, send_operator_command
-    from fleet.zconfig import ZenohSettings, open_session, settings_from_args
+    from fleet.zconfig import open_session
+    from mtusp.app.status import coordinator_settings
 
     if not args.timeout > 0:
         raise ValueError(f"--timeout {args.timeout:g} must be a positive number of seconds")
     cmd = OperatorCommand(args.action, tuple(getattr(args, "vehicles", None) or ()), _polygon(args),
                           getattr(args, "area_id", "") or "")
-    settings = settings_from_args(args)
-    if not settings.connect and not settings.listen and not settings.config_file:
-        settings = ZenohSettings(connect=("tcp/127.0.0.1:37447",), lease_ms=settings.lease_ms,
-                                 mode=settings.mode, namespace=settings.namespace)
-    session = open_session(settings)
+    session = open_session(coordinator_settings(args))
     try:
         reply = send_operator_command(session, cmd, timeout_s=args.timeout)
     finally:

@@ -43,6 +43,11 @@ def restore_one(record, url: str, sysid: int | None, *, signing_key=None, timeou
         return sid, restore_params(params, record)
 
 
+def recorded_line(vehicle: str, path) -> str:
+    """Where the record of what ``upload`` or ``run`` changed on ``vehicle`` went, and how to undo it."""
+    return f"{vehicle}: parameters changed are recorded in {path} (mtusp params restore {path})"
+
+
 def restore_line(vehicle: str, sysid: int, done: list) -> str:
     if not done:
         return f"{vehicle} (system {sysid}): every recorded parameter already has its old value"

@@ -18,7 +18,7 @@ import time
 
 from mtusp.app.fleetview import FleetView
 
-__all__ = ["FleetView", "register", "run", "subscribe", "fetch_plan", "fetch_roster"]
+__all__ = ["FleetView", "coordinator_settings", "register", "run", "subscribe", "fetch_plan", "fetch_roster"]
 
 
 log = logging.getLogger(__name__)
@@ -91,18 +91,27 @@ def _ask(session, key: str, handle, timeout_s: float) -> None:
         log.debug("no answer on %s from a coordinator: %s", key, exc)
 
 
+def coordinator_settings(args):
+    """The Zenoh settings of the flags; with no endpoint nor config file given, connect to where
+    ``mtusp run`` listens by default (tcp/127.0.0.1:37447). For the commands that talk to a running
+    coordinator (``mtusp status``, ``mtusp fleet``)."""
+    from fleet.zconfig import DEFAULT_COORDINATOR_PORT, ZenohSettings, settings_from_args
+
+    settings = settings_from_args(args)
+    if not settings.connect and not settings.listen and not settings.config_file:
+        settings = ZenohSettings(connect=(f"tcp/127.0.0.1:{DEFAULT_COORDINATOR_PORT}",), lease_ms=settings.lease_ms,
+                                 mode=settings.mode, namespace=settings.namespace)
+    return settings
+
+
 def run(args) -> int:
-    from fleet.zconfig import ZenohSettings, open_session, settings_from_args
+    from fleet.zconfig import open_session
 
     for name in ("wait", "interval", "stale_after"):
         value = getattr(args, name)
         if not (value > 0) or value == float("inf"):
             raise ValueError(f"--{name.replace('_', '-')} {value:g} must be a positive number of seconds")
-    settings = settings_from_args(args)
-    if not settings.connect and not settings.listen and not settings.config_file:
-        settings = ZenohSettings(connect=("tcp/127.0.0.1:37447",), lease_ms=settings.lease_ms,
-                                 mode=settings.mode, namespace=settings.namespace)
-    session = open_session(settings)
+    session = open_session(coordinator_settings(args))
     view = FleetView()
     try:
         subscribe(session, view)
