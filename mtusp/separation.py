@@ -35,7 +35,7 @@ from mtusp.timing import departures_s
 from mtusp.visibility import VerificationReport
 
 __all__ = ["DEFAULT_SEPARATION_M", "SAMPLE_M", "TOLERANCE", "REACH_M", "Track", "ClosePairs", "Conflict", "SeparationReport",
-           "check_separation", "close_pairs", "all_close_pairs", "within", "Window", "WINDOW_CAP_S", "EXACT", "SeparatedVerificationReport", "with_separation"]
+           "check_separation", "close_pairs", "all_close_pairs", "within", "Window", "WINDOW_CAP_S", "SeparatedVerificationReport", "with_separation"]
 
 DEFAULT_SEPARATION_M = 0.3   # mtusp plan --separation, a scenario's [vehicle] separation_m
 SAMPLE_M = 0.1
@@ -70,9 +70,6 @@ class Window:
     def walls(self, enter_s: np.ndarray, leave_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Plan-time intervals [enter, leave] as the wall-time intervals they may take."""
         return self.earliest(enter_s), self.latest(leave_s)
-
-
-EXACT = Window(0.0, 0.0)
 
 
 @dataclass(frozen=True, eq=False)

@@ -39,7 +39,7 @@ from mtusp.errors import PlanInputError
 from mtusp.vehicle import VehicleModel
 
 __all__ = ["ACCEL_M_S2", "PIVOT_ANGLE_DEG", "PIVOT_RATE_DEG_S", "Motion", "arrival_times_s", "departures_s",
-           "position_at", "positions_at", "timed_route", "timed_plan", "makespan_s"]
+           "position_at", "positions_at", "timed_route", "timed_plan"]
 
 ACCEL_M_S2 = 1.0          # ATC_ACCEL_MAX's default (WP_ACCEL 0 uses it); the upload leaves both alone
 PIVOT_ANGLE_DEG = 30.0    # WP_PIVOT_ANGLE as mtusp upload sets it for skid plans
@@ -180,8 +180,3 @@ def position_at(vp: VehiclePlan, t_s: float) -> tuple[float, float]:
     """The planned position (x, y) at ``t_s`` seconds from the plan's start (see :func:`positions_at`)."""
     x, y = positions_at(vp, [t_s])[0]
     return float(x), float(y)
-
-
-def makespan_s(plan: Plan) -> float | None:
-    """The latest finishing time, holds included (None for an untimed plan)."""
-    return plan.makespan_s

@@ -161,14 +161,6 @@ class KeepOut:
     def __bool__(self) -> bool:
         return bool(self.zones)
 
-    @property
-    def exclusions(self) -> tuple[Zone, ...]:
-        return tuple(z for z in self.zones if z.kind is ZoneKind.EXCLUSION)
-
-    @property
-    def inclusions(self) -> tuple[Zone, ...]:
-        return tuple(z for z in self.zones if z.kind is ZoneKind.INCLUSION)
-
     def allowed(self, x: Any, y: Any, margin_m: float = 0.0) -> np.ndarray:
         """Whether each point is out of every exclusion zone and inside every inclusion zone,
         at least ``margin_m`` from each zone's boundary."""
