@@ -13,7 +13,7 @@ window of a long mission (Berlin's 20-minute routes: +-4 minutes at 20 %) to wha
 waits can sensibly absorb; drift beyond it is the fleet's live separation's to catch.
 
 How it is computed (:class:`Track`, :class:`ClosePairs`): each route is sampled along its
-length every ``SAMPLE_M`` (5 cm) and at every waypoint; a sample stands for the piece of
+length every ``SAMPLE_M`` (10 cm) and at every waypoint; a sample stands for the piece of
 route within half a spacing of it, and its interval is the plan-time span of that piece
 (a waypoint's includes the stay there: hold, and for the last waypoint for ever). The pairs
 of samples of two routes within reach are found once on a hash grid (positions do not depend

@@ -39,7 +39,7 @@ def test_the_verdict_matches_brute_force_sampling_of_the_wall_clock(plan):
     report = check_separation(plan)
     timed, window = brute_force_gaps(plan, 0.2)
     cap = SEP + REACH_M
-    # sampled every 5 cm along the routes vs every 0.04 s of time: the two agree to a few centimetres
+    # sampled every 10 cm along the routes vs every 0.04 s of time: the two agree to a few centimetres
     assert report.least_gap_m == pytest.approx(min(timed, cap), abs=0.08)
     assert report.least_gap_window_m == pytest.approx(min(window, cap), abs=0.08)
     if abs(window - SEP) > 0.08:
