@@ -23,19 +23,17 @@ from mtusp.distances import Candidates, DistanceOracle, candidates
 from mtusp.drivable import check_driven, drive_paths, shaping_reserve_s, with_driven
 from mtusp.errors import PlanInputError
 from mtusp.construct import construct, nearest_sets, order_by_distance
-from mtusp.deconflict import deconflict
-from mtusp.departures import clear_departures
 from mtusp.grid import build_graph, reachable_mask
 from mtusp.objective import SearchResult, objective
 from mtusp.paper import paper_tabu
 from mtusp.prune import ViewCache, prune_stops
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.routes import RouteGraph, RouteState
-from mtusp.separation import TOLERANCE, SeparationReport, Window, with_separation
+from mtusp.separation import TOLERANCE, Window, with_separation
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
-from mtusp.timing import timed_plan
+from mtusp.timedstage import Separation, separation_reserve_s, separation_job, timed_and_separated
 from mtusp.vehicle import VehicleModel
 from mtusp.viewsearch import SearchConfig, first_routes, search as view_search
 from mtusp.viewreplay import STATS_KEY as REPLAY_KEY, ViewReplay
@@ -283,55 +281,6 @@ def polylines(inst: Instance, starts: tuple[tuple[float, float], ...], ids: list
     return tuple(vehicles)
 
 
-@dataclass(frozen=True, kw_only=True)
-class Separation:
-    """What the deconfliction stage is asked for: the gap between bodies (None: only time the routes),
-    its tolerance window, and when it must be done (a ``time.monotonic()`` value, or None)."""
-
-    separation_m: float | None
-    window: Window = Window()
-    deadline: float | None = None
-
-
-SEPARATION_S_PER_M = 4e-5   # deconfliction seconds per metre of route and vehicle (docs/separation.md)
-SEPARATION_SHARE_MAX = 0.3  # of the budget, at most
-DECONFLICT_MIN_S = 0.5      # the deconfliction's least time, past the budget if need be
-
-
-def separation_reserve_s(separation_m: float | None, n_vehicles: int, total_m: float | None = None,
-                         time_limit_s: float | None = None) -> float:
-    """Seconds the planner keeps back from its search for the deconfliction: grows with the routes' total
-    length (once a first plan gives it) and the fleet, at most 30 % of the budget (measured: docs/separation.md)."""
-    if separation_m is None:
-        return 0.0
-    guess = 0.05 + 0.01 * n_vehicles if total_m is None else 0.05 + SEPARATION_S_PER_M * total_m * n_vehicles
-    return guess if time_limit_s is None else min(guess, SEPARATION_SHARE_MAX * time_limit_s)
-
-
-def timed_and_separated(plan: Plan, job: Separation, area: Area) -> tuple[Plan, SeparationReport | None, dict]:
-    """The plan's routes timed and (with a separation) deconflicted, first legs bent off the other rovers'
-    places (:mod:`mtusp.departures`); its check; the stats to add (the makespan without: the plan as shaped)."""
-    if job.separation_m is None:
-        return timed_plan(plan), None, {}
-    bent = dataclasses.replace(plan, vehicles=clear_departures(area, plan.vehicles, plan.vehicle, job.separation_m))
-    dec = deconflict(bent, job.separation_m, window=job.window, deadline=job.deadline,
-                     baseline_s=timed_plan(plan).makespan_s)
-    log.info("deconfliction: %s in %.2f s (%d orders)", dec.report.summary(), dec.elapsed_s, dec.orders_tried)
-    return dec.plan, dec.report, {"deconfliction": dec.stats_json()}
-
-
-def _separation_job(sep: Separation, t0: float, time_limit_s: float | None, n_vehicles: int,
-                    total_m: float) -> Separation:
-    """The deconfliction's deadline: the budget's end less the checks' share, but at least the time it is
-    estimated to need (from the routes' length) from now: a plan a little over its budget beats one that
-    fails its separation check for want of time (the overrun is said, as the set-up's is)."""
-    if time_limit_s is None:
-        return sep
-    end = t0 + time_limit_s - 0.05 * time_limit_s   # the checks after it take little
-    need = max(separation_reserve_s(sep.separation_m, n_vehicles, total_m), DECONFLICT_MIN_S)
-    return dataclasses.replace(sep, deadline=max(end, time.monotonic() + need))
-
-
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:
@@ -484,7 +433,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                                        None if time_limit_s is None else t0 + time_limit_s)
     t_drive = time.monotonic()
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    job = _separation_job(sep, t0, time_limit_s, n, shaped.total_m)
+    job = separation_job(sep, t0, time_limit_s, n, shaped.total_m)
     shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
     vehicles = shaped.vehicles
     elapsed = time.monotonic() - t0
@@ -641,7 +590,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
     shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    job = _separation_job(sep, t0, time_limit_s, n, shaped.total_m)
+    job = separation_job(sep, t0, time_limit_s, n, shaped.total_m)
     shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
     vehicles = shaped.vehicles
 
