@@ -29,7 +29,7 @@ from mtusp.paper import paper_tabu
 from mtusp.prune import ViewCache, prune_stops
 from mtusp.result import Plan, PlanResult, PlanStats, VehiclePlan
 from mtusp.routes import RouteGraph, RouteState
-from mtusp.separation import TOLERANCE, Window, with_separation
+from mtusp.separation import TOLERANCE, SeparationReport, Window, with_separation
 from mtusp.stop import AnyOf, Deadline, MaxIterations
 from mtusp.tabu import tabu_search
 from mtusp.taut import build_polyline
@@ -281,6 +281,24 @@ def polylines(inst: Instance, starts: tuple[tuple[float, float], ...], ids: list
     return tuple(vehicles)
 
 
+def _timed(area: Area, vehicles: tuple, model: VehicleModel, sep: Separation, t0: float,
+           time_limit_s: float | None, asked_range_m: float, alpha: float) -> tuple[Plan, SeparationReport | None, dict]:
+    """The shaped routes as a plan, timed and (with a separation) deconflicted within the budget
+    (:func:`mtusp.timedstage.timed_and_separated`)."""
+    shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
+    job = separation_job(sep, t0, time_limit_s, len(vehicles), shaped.total_m)
+    return timed_and_separated(shaped, job, area)
+
+
+def _checked(area: Area, vehicles: tuple, model: VehicleModel, sensor_range_m: float, targets: np.ndarray,
+             unreachable: int, undrivable: dict, sep_report: SeparationReport | None):
+    """The plan's own check: coverage and segments, the driven paths, the separation."""
+    paths = {vp.id: vp.waypoints for vp in vehicles}
+    report = verify(area, paths, sensor_range_m, targets, unreachable)
+    report = with_driven(report, check_driven(area, paths, model, undrivable, {vp.id: vp.reverse for vp in vehicles}))
+    return with_separation(report, sep_report)
+
+
 def _vehicle_ids(vehicle_ids: Sequence[str] | None, n: int) -> list[str]:
     ids = list(vehicle_ids) if vehicle_ids is not None else [f"ugv{k + 1}" for k in range(n)]
     if len(ids) != n or len(set(ids)) != n:
@@ -432,9 +450,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
     vehicles, undrivable = drive_paths(area, tuple(vehicles), model, sensor_range_m,
                                        None if time_limit_s is None else t0 + time_limit_s)
     t_drive = time.monotonic()
-    shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    job = separation_job(sep, t0, time_limit_s, n, shaped.total_m)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
+    shaped, sep_report, sep_stats = _timed(area, vehicles, model, sep, t0, time_limit_s, asked_range_m, alpha)
     vehicles = shaped.vehicles
     elapsed = time.monotonic() - t0
     stats = PlanStats(sets=0, elapsed_s=round(elapsed, 3), iterations=res.iterations, seed=seed, method="views",
@@ -445,10 +461,7 @@ def _plan_views(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: f
                                                     hubs=inst.hubs, view_limit=inst.view_limit,
                                                     local_checks=hard.fired).to_json(), **sep_stats})
     the_plan = dataclasses.replace(shaped, stats=stats)
-    report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
-    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable,
-                                                {vp.id: vp.reverse for vp in vehicles}))
-    report = with_separation(report, sep_report)
+    report = _checked(area, vehicles, model, sensor_range_m, targets, unreachable, undrivable, sep_report)
     log.info("after the search: polylines %.2f s, driven paths %.2f s, check %.2f s (reserved %.2f s)",
              t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
     if not report.ok:
@@ -589,9 +602,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     # The taut polylines become the paths the vehicle model drives, before the check, so that
     # the check judges what the vehicles will drive.
     vehicles, undrivable = drive_paths(area, vehicles, model, sensor_range_m)
-    shaped = Plan(vehicles=vehicles, sensor_range_m=asked_range_m, alpha=float(alpha), vehicle=model)
-    job = separation_job(sep, t0, time_limit_s, n, shaped.total_m)
-    shaped, sep_report, sep_stats = timed_and_separated(shaped, job, area)
+    shaped, sep_report, sep_stats = _timed(area, vehicles, model, sep, t0, time_limit_s, asked_range_m, alpha)
     vehicles = shaped.vehicles
 
     elapsed = time.monotonic() - t0
@@ -602,10 +613,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
                       unreachable_cells=unreachable, grid=area.shape, resolution_m=area.resolution,
                       extra=sep_stats)
     the_plan = dataclasses.replace(shaped, stats=stats)
-    report = verify(area, {vp.id: vp.waypoints for vp in vehicles}, sensor_range_m, targets, unreachable)
-    report = with_driven(report, check_driven(area, {vp.id: vp.waypoints for vp in vehicles}, model, undrivable,
-                                                {vp.id: vp.reverse for vp in vehicles}))
-    report = with_separation(report, sep_report)
+    report = _checked(area, vehicles, model, sensor_range_m, targets, unreachable, undrivable, sep_report)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
     obj = objective([vp.length_m for vp in vehicles], alpha)[0]
