@@ -27,7 +27,6 @@ class Cancel:
         self._callbacks: dict[int, Callable[[], None]] = {}
         self._next = 0
         self._set = threading.Event()
-        self.reason = ""
         self.signum: int | None = None
         """The signal that cancelled, when a signal handler did (:meth:`cancel`)."""
 
@@ -35,12 +34,11 @@ class Cancel:
     def cancelled(self) -> bool:
         return self._set.is_set()
 
-    def cancel(self, reason: str = CANCELLED, signum: int | None = None) -> None:
+    def cancel(self, signum: int | None = None) -> None:
         """Set the token and call every watcher (again, if called again: the callbacks are idempotent,
         and a call cut short by a signal is then completed)."""
         with self._lock:
             if not self._set.is_set():
-                self.reason = reason
                 self.signum = signum
                 self._set.set()
             callbacks = list(self._callbacks.values())
