@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
-from mcap.records import Channel, Chunk, DataEnd, Footer, Message, MessageIndex, Statistics
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Statistics
 from mcap.stream_reader import get_chunk_data_stream
 
 from .errors import LogReadError
@@ -181,9 +181,9 @@ def _check_records(f: io.BufferedReader, scan: _Scan) -> LogDamage | None:
                 _check_chunk_length(chunk, body)
                 index = scan.take_chunk(chunk)
             elif opcode == Opcode.MESSAGE_INDEX:
-                entry = MessageIndex.read(stream)
-                if sorted(entry.records) != sorted(index.get(entry.channel_id, [])):
-                    raise ValueError(f"the message index of channel {entry.channel_id} does not match chunk {chunks}")
+                channel_id, entries = _message_index(body)
+                if sorted(entries) != sorted(index.get(channel_id, [])):
+                    raise ValueError(f"the message index of channel {channel_id} does not match chunk {chunks}")
             elif opcode == Opcode.CHANNEL:
                 scan.take(Channel.read(stream))
             elif opcode == Opcode.MESSAGE:
@@ -191,6 +191,20 @@ def _check_records(f: io.BufferedReader, scan: _Scan) -> LogDamage | None:
         except Exception as exc:  # mcap, struct, zstd, lz4: each has its own error for bad bytes
             what = f"chunk {chunks}" if opcode == Opcode.CHUNK else f"a {record_name(opcode)} record"
             return scan.damage(start, f"{what} does not check out ({type(exc).__name__}: {exc})")
+
+
+_INDEX_HEAD = struct.Struct("<HI")  # a message index's channel id, records length
+_INDEX_ENTRY = struct.Struct("<QQ")  # log time, offset
+
+
+def _message_index(body: bytes) -> tuple[int, list[tuple[int, int]]]:
+    """A MessageIndex record's channel id and (log time, offset) entries: what ``MessageIndex.read``
+    gives, unpacked at once (it reads each field on its own: two thirds of a whole check's time)."""
+    channel_id, length = _INDEX_HEAD.unpack_from(body)
+    entries = body[_INDEX_HEAD.size:_INDEX_HEAD.size + length]
+    if len(entries) != length or length % _INDEX_ENTRY.size:
+        raise ValueError(f"its records length {length} does not fit the record's {len(body)} bytes")
+    return channel_id, list(_INDEX_ENTRY.iter_unpack(entries))
 
 
 def _check_chunk_length(chunk: Chunk, body: bytes) -> None:
