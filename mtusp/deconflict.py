@@ -84,7 +84,8 @@ class _Job:
     deadline: float | None
     found: dict[tuple[str, str], ClosePairs]   # every two vehicles' close pairs in plan order (the check's reach)
     pairs: dict[tuple[str, str], ClosePairs] = field(default_factory=dict)
-    spans: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)  # fixed vehicles' wall intervals
+    # fixed vehicles' samples: plan time of entering each, and the wall-time interval [earliest, latest] of each
+    spans: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def pair(self, a: str, b: str) -> ClosePairs:
         if (a, b) not in self.pairs:
@@ -124,8 +125,9 @@ def _earliest(job: _Job, vp: VehiclePlan, fixed: dict[str, VehiclePlan]) -> _Hit
         if not len(pairs.ia):
             continue
         if uid not in job.spans:
-            job.spans[uid] = job.window.walls(*job.tracks[uid].intervals(up))
-        weu, wlu = job.spans[uid]
+            enter, leave = job.tracks[uid].intervals(up)
+            job.spans[uid] = (enter, *job.window.walls(enter, leave))
+        eu_all, weu, wlu = job.spans[uid]
         bad = np.flatnonzero((we[pairs.ia] <= wlu[pairs.ib]) & (weu[pairs.ib] <= wl[pairs.ia]))
         if not len(bad):
             continue
@@ -135,7 +137,7 @@ def _earliest(job: _Job, vp: VehiclePlan, fixed: dict[str, VehiclePlan]) -> _Hit
             continue
         near = bad[track.lo_m[pairs.ia[bad]] <= track.lo_m[pairs.ia[bad[k]]] + ENCOUNTER_M]
         need = job.window.plan_time_after(wlu[pairs.ib[near]]) - e[pairs.ia[near]]
-        eu = job.tracks[uid].intervals(up)[0][pairs.ib[near]]
+        eu = eu_all[pairs.ib[near]]
         yield_s = job.window.plan_time_after(wl[pairs.ia[near]]) - eu
         first = int(np.argmin(eu))
         best = _Hit(uid, int(pairs.ia[bad[k]]), float(ev[k]), float(need.max()), int(pairs.ib[near][first]),
