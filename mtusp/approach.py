@@ -56,10 +56,9 @@ def approach_path(area: Area, from_xy: tuple[float, float], to_xy: tuple[float, 
                   vehicle: VehicleModel | None = None) -> np.ndarray:
     """Waypoints from ``from_xy`` (first) to ``to_xy`` (last) through free space, drivable by
     ``vehicle``; raises :class:`PlanInputError` naming why there is none."""
-    from mtusp.distances import grid_path
     from mtusp.drivable import check_driven, shape_path
     from mtusp.grid import build_graph
-    from mtusp.taut import pull_taut
+    from mtusp.taut import taut_path
 
     # forward only: the approach goes in front of the mission, which carries no backward legs for it
     vehicle = dataclasses.replace(vehicle or VehicleModel(), can_reverse=False)
@@ -67,16 +66,11 @@ def approach_path(area: Area, from_xy: tuple[float, float], to_xy: tuple[float, 
         why = describe_placement(area, x, y)
         if why:
             raise PlanInputError(f"no approach: {name} is {why}")
-    graph = build_graph(area.free, area.resolution)
-    a = int(graph.index[area.cell_of(*from_xy)])
-    b = int(graph.index[area.cell_of(*to_xy)])
     try:
-        cells = grid_path(graph, a, b, math.inf)
+        pts = taut_path(area, build_graph(area.free, area.resolution), from_xy, to_xy)
     except ValueError:
         raise PlanInputError(f"no approach: the plan's start ({to_xy[0]:.2f}, {to_xy[1]:.2f}) m cannot be reached "
                              f"from ({from_xy[0]:.2f}, {from_xy[1]:.2f}) m through free space") from None
-    pts = [tuple(map(float, from_xy))] + pull_taut(area, from_xy, cells)
-    pts[-1] = tuple(map(float, to_xy))  # the last cell's centre becomes the start itself (the same cell)
     wps = np.asarray(pts, dtype=float)
     if len(wps) >= 2:
         wps = shape_path(area, wps, (0, len(wps) - 1), vehicle).waypoints

@@ -26,17 +26,12 @@ MAX_SHAPES = 6         # of those that see the cells, how many are routed and sh
 
 def _route(area: Area, graph, a_xy, b_xy) -> list[tuple[float, float]] | None:
     """Taut grid path from ``a_xy`` to ``b_xy`` (both included), None when there is none."""
-    from mtusp.distances import grid_path
-    from mtusp.taut import pull_taut
+    from mtusp.taut import taut_path
 
     try:
-        cells = grid_path(graph, int(graph.index[area.cell_of(*a_xy)]), int(graph.index[area.cell_of(*b_xy)]),
-                          np.inf)
+        return taut_path(area, graph, a_xy, b_xy)
     except (ValueError, IndexError):
         return None
-    pts = [tuple(map(float, a_xy))] + pull_taut(area, a_xy, cells)
-    pts[-1] = tuple(map(float, b_xy))
-    return pts
 
 
 def _candidates(area: Area, view_xy, radius_m: float) -> np.ndarray:

@@ -45,6 +45,17 @@ def pull_taut(area: Area, anchor_xy: tuple[float, float], cells: np.ndarray) -> 
         k = j + 1
 
 
+
+def taut_path(area: Area, graph, from_xy, to_xy) -> list[tuple[float, float]]:
+    """The shortest grid path (``graph``, :func:`mtusp.grid.build_graph` of ``area``) from ``from_xy``'s cell
+    to ``to_xy``'s, pulled taut: ``from_xy`` first, ``to_xy`` last (in the place of its cell's centre).
+    Raises ValueError when the two cells are not connected."""
+    cells = grid_path(graph, int(graph.index[area.cell_of(*from_xy)]), int(graph.index[area.cell_of(*to_xy)]),
+                      np.inf)
+    pts = [(float(from_xy[0]), float(from_xy[1]))] + pull_taut(area, from_xy, cells)
+    pts[-1] = (float(to_xy[0]), float(to_xy[1]))
+    return pts
+
 LEG_CACHE_LIMIT = 200_000  # legs kept in a ``legs`` cache (a few points each)
 
 
