@@ -15,6 +15,7 @@ import enum
 import logging
 
 from mission_io.link import MavLink, mavutil
+from mission_io.pause import pause_vehicle
 from mission_io.protocol import _check_timing, _command, _compid, _flavour, _mode_params, _name
 
 __all__ = ["OnEnd", "return_home", "disarm_vehicle", "end_vehicle"]
@@ -62,8 +63,6 @@ def disarm_vehicle(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries
 def end_vehicle(link: MavLink, sysid: int, on_end: OnEnd, *, timeout_s: float = 1.0, retries: int = 3,
                 vehicle: str | None = None, flavour: str | None = None, heartbeat_timeout_s: float = 3.0) -> None:
     """Leave the rover as ``on_end`` says."""
-    from mission_io.pause import pause_vehicle
-
     kw = dict(timeout_s=timeout_s, retries=retries, vehicle=vehicle, heartbeat_timeout_s=heartbeat_timeout_s)
     on_end = OnEnd(on_end)
     if on_end is OnEnd.HOLD:

@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 from mission_io.errors import MissionInputError, MissionIOError
@@ -209,9 +209,7 @@ def _within_vehicle_limits(name: str, model: "VehicleModel", flavour: str, read:
     cap = float(read["ATC_STR_RAT_MAX"].value) if "ATC_STR_RAT_MAX" in read else 0.0
     if cap <= 0:
         return settings
-    import dataclasses
-
-    return tuple(dataclasses.replace(s, value=min(s.value, cap), target=min(s.wanted, cap))
+    return tuple(replace(s, value=min(s.value, cap), target=min(s.wanted, cap))
                  if s.names == ("WP_PIVOT_RATE",) else s for s in settings)
 
 
