@@ -27,7 +27,7 @@ from mission_io.errors import MissionInputError, MissionIOError
 from mission_io.link import MavLink
 from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
 
-__all__ = ["Fix", "read_fix", "start_tolerance_m", "gps_error_m", "StartRefusedError", "distance_m",
+__all__ = ["Fix", "read_fix", "start_tolerance_m", "gps_error_m", "StartRefusedError",
            "MSG_GPS_RAW_INT", "MSG_EKF_STATUS_REPORT"]
 
 log = logging.getLogger(__name__)
@@ -92,15 +92,6 @@ def start_tolerance_m(waypoint_radius_m: float, fix: Fix, override_m: float | No
             raise MissionInputError(f"start tolerance {override_m!r} m must be a finite number > 0")
         return float(override_m)
     return max(2.0 * float(waypoint_radius_m), gps_error_m(fix))
-
-
-def distance_m(lat1: float, lon1: float, lat2: float, lon2: float) -> float:
-    """Great-circle distance (haversine, mean Earth radius): metres, ample for start checks."""
-    r = 6371008.8
-    p1, p2 = math.radians(lat1), math.radians(lat2)
-    dp, dl = p2 - p1, math.radians(lon2 - lon1)
-    a = math.sin(dp / 2) ** 2 + math.cos(p1) * math.cos(p2) * math.sin(dl / 2) ** 2
-    return 2 * r * math.asin(min(1.0, math.sqrt(a)))
 
 
 def read_fix(link: MavLink, sysid: int, *, flavour: str | None, timeout_s: float = 3.0,
