@@ -161,3 +161,10 @@ def read_profile(path: str | os.PathLike[str]) -> str:
             return make_reader(f).get_header().profile
         except (McapError, EOFError, ValueError, struct.error) as exc:
             raise LogReadError(f"{os.fspath(path)} has no readable MCAP header ({exc})") from None
+
+
+def utc_text(ns: int) -> str:
+    """A log time (ns since the epoch) as ``YYYY-MM-DD HH:MM:SS.mmm``, UTC."""
+    import datetime
+
+    return datetime.datetime.fromtimestamp(ns / 1e9, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]

@@ -11,7 +11,6 @@ with that text; ``mtusp log recover`` keeps what comes before the damage.
 
 from __future__ import annotations
 
-import datetime
 import io
 import os
 import struct
@@ -24,6 +23,7 @@ from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Statistics
 from mcap.stream_reader import get_chunk_data_stream
 
 from .errors import LogReadError
+from .reader import utc_text
 from .recover import MAGIC, RECORD_HEAD, read_records, record_name
 
 
@@ -56,7 +56,7 @@ class LogDamage:
                     f"({self.what}); {self.messages_before} messages before it are whole; "
                     f"`mtusp log recover {self.path} FIXED.mcap` keeps those")
         good = (f"the last good record before it is {self.last_good.topic} #{self.last_good.sequence} "
-                f"at {_utc(self.last_good.log_time_ns)} UTC" if self.last_good is not None else
+                f"at {utc_text(self.last_good.log_time_ns)} UTC" if self.last_good is not None else
                 "no message before it is whole")
         return (f"{self.path} is damaged{where}: {self.what}; {self.messages_before} messages before it are "
                 f"whole, {good}; `mtusp log recover {self.path} FIXED.mcap` keeps those")
@@ -71,10 +71,6 @@ class LogDamagedError(LogReadError):
     def __init__(self, damage: LogDamage) -> None:
         super().__init__(damage.describe())
         self.damage = damage
-
-
-def _utc(ns: int) -> str:
-    return datetime.datetime.fromtimestamp(ns / 1e9, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
 
 
 class _Scan:

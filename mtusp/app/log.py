@@ -87,19 +87,14 @@ def _usage(parser: argparse.ArgumentParser) -> int:
     return 2
 
 
-def _time(ns: int) -> str:
-    import datetime
-
-    return datetime.datetime.fromtimestamp(ns / 1e9, datetime.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3]
-
-
 def _info(args) -> int:
     from mission_io.mcaplog import log_info
+    from mission_io.mcaplog.reader import utc_text
 
     info = log_info(args.log)
     print(f"log       {info.path}  (profile {info.profile!r}, {info.chunk_count} chunks)")
     if info.message_count:
-        print(f"time      {_time(info.start_ns)} .. {_time(info.end_ns)} UTC  ({info.duration_s:.3f} s)")
+        print(f"time      {utc_text(info.start_ns)} .. {utc_text(info.end_ns)} UTC  ({info.duration_s:.3f} s)")
     print(f"messages  {info.message_count}")
     print(f"vehicles  {', '.join(info.vehicles) or '-'}")
     print("topics")
