@@ -1,7 +1,7 @@
 """Compiled inner loops of the planner: the viewpoint search's move costing (:mod:`mtusp.viewsearch`),
 and the :func:`kernel` decorator the other modules' loops use (:mod:`mtusp.distances`' shortest
 paths, :mod:`mtusp.grid`'s components, :mod:`mtusp.visibility`'s segment test and sight template,
-:mod:`mtusp.swept`'s clearances).
+:mod:`mtusp.swept`'s clearances, :mod:`mtusp.dubins`' sampling, :mod:`mtusp.car`'s chain programme).
 
 The search spends its time costing moves: every viewpoint's relocations,
 exchanges and replacements, and every insertion the repair tries. Done with
@@ -28,7 +28,7 @@ _OPTIONS: dict = {}  # each kernel's numba options beyond cache=True
 def kernel(fn=None, *, nogil: bool = False):
     """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel.
 
-    Kernels live here and in other modules of the planner (distances, grid, visibility, swept);
+    Kernels live here and in other modules of the planner (distances, grid, visibility, swept, dubins, car);
     each is replaced in its own module by its numba dispatcher then. ``@kernel(nogil=True)``
     releases the GIL while it runs (for one that threads run side by side)."""
     if fn is None:
