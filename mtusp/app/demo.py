@@ -212,19 +212,18 @@ class _Killer:
             self.timer.cancel()
 
 
-def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tuple[RunResult, SurveyOutputs]:
-    """Run the demo; returns the result and where the files are."""
+def demo_inputs(settings: DemoSettings):
+    """What the demo plans and spawns: (area, frame, rover specs, coordinator config). The plans are
+    made for the mock rovers' bodies (``robot_radius_m``: the map inflated by it, the vehicle model's
+    and every RoverSpec's radius) and keep ``separation_m`` between them, planned in and live."""
     import mtusp.maps
-    from fleet.errors import FleetError
-    from fleet.mock import MockFleet, RoverSpec
-    from fleet.zconfig import loopback_endpoint
+    from fleet.mock import RoverSpec
     from mission_io.geodesy import GeoFrame
 
     model = rover_model(speed_m_s=settings.speed_m_s, robot_radius_m=settings.robot_radius_m)
     # the map inflated by the bodies' radius, as a scenario's [vehicle] has it (fleet.scenario.load_area)
     area = mtusp.maps.load_map(settings.map, robot_radius_m=model.robot_radius_m)
     frame = GeoFrame(*DEFAULT_ORIGIN)
-    ids = vehicle_ids(settings.count)
     starts = depot_starts(area, settings.count) if settings.spacing_m is None else \
         row_starts(area, settings.count, settings.spacing_m)
     specs = []
@@ -240,6 +239,17 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
                                vehicle_model=model, separation_m=settings.separation_m,
                                separation=SeparationConfig(separation_m=settings.separation_m,
                                                            enabled=settings.live_separation))
+    return area, frame, specs, config
+
+
+def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tuple[RunResult, SurveyOutputs]:
+    """Run the demo; returns the result and where the files are."""
+    from fleet.errors import FleetError
+    from fleet.mock import MockFleet
+    from fleet.zconfig import loopback_endpoint
+
+    area, frame, specs, config = demo_inputs(settings)
+    ids = vehicle_ids(settings.count)
     with MockFleet.spawn(specs, transport="udp", contact=settings.contact) as fleet:
         vehicles = [VehicleEntry(vid, r.url, r.sysid, settings.flavour) for vid, r in zip(ids, fleet.rovers)]
         zenoh = ZenohSettings(listen=(settings.zenoh_listen,)) if settings.zenoh_listen else None

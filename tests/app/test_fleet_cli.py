@@ -134,5 +134,16 @@ def test_the_demo_plans_for_its_bodies_and_its_rovers_collide_unless_told_not_to
     assert parser.parse_args(["demo"]).contact is True
     assert parser.parse_args(["demo", "--contact"]).contact is True
     assert parser.parse_args(["demo", "--no-contact"]).contact is False
+    from mtusp.app.demo import demo_inputs
+
+    from fleet.mock import RoverSpec
+
     s = DemoSettings()
     assert s.robot_radius_m == 0.3 and s.separation_m == 0.3   # the mock rovers' 0.3 m discs
+    assert RoverSpec(sysid=1, home_lat_deg=0.0, home_lon_deg=0.0).robot_radius_m == s.robot_radius_m
+    # what the demo plans and spawns with them (radii other than the mock's default, so they are passed on)
+    _, _, specs, config = demo_inputs(DemoSettings(robot_radius_m=0.4, separation_m=0.5))
+    assert [spec.robot_radius_m for spec in specs] == [0.4] * s.count
+    assert config.vehicle_model.robot_radius_m == 0.4 and config.separation_m == 0.5
+    assert config.separation.separation_m == 0.5 and config.separation.enabled
+    assert not demo_inputs(DemoSettings(live_separation=False))[3].separation.enabled
