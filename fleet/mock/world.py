@@ -29,6 +29,7 @@ _SLOTS = 256
 _HEAD = struct.Struct("<IIdII")       # seq, present, radius_m, newest sample index, samples written
 _SAMPLE = struct.Struct("<ddd")       # t_s, lat_e7, lon_e7
 _HIT = struct.Struct("<IIddd")        # hit by (sysid), hit count, centre distance (m), where (lat_e7, lon_e7)
+_PRESENT_BYTE = 4                     # the low byte of the head's "present" word (0 or 1)
 _HIT_OFFSET = _HEAD.size + SAMPLES * _SAMPLE.size
 SIZE = _HEADER.size + _SLOTS * _SLOT_SIZE
 assert _HIT_OFFSET + _HIT.size <= _SLOT_SIZE
@@ -133,10 +134,12 @@ class World:
         return None
 
     def others(self, sysid: int) -> list[Track]:
-        """Every other rover on the floor."""
+        """Every other rover on the floor (a rover checks this at every step: the empty slots are
+        passed over by their "present" byte alone, the others read under their sequence counter)."""
+        present = self._map[_HEADER.size + _PRESENT_BYTE:SIZE:_SLOT_SIZE]   # one byte a slot
         out = []
-        for other in range(_SLOTS):
-            if other != sysid:
+        for other, flag in enumerate(present):
+            if flag and other != sysid:
                 t = self.track(other)
                 if t is not None:
                     out.append(t)
