@@ -22,10 +22,11 @@ from dataclasses import dataclass
 from enum import Enum
 
 from mission_io.errors import MissionError
-from mission_io.exchanges import Download, Upload
+from mission_io.exchanges import Upload
 from mission_io.geodesy import GeoFrame
 from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
 from mission_io.link import MavLink
+from mission_io.protocol import _download
 from mtusp.zones import KeepOut, ZoneKind
 
 __all__ = ["MISSION_TYPE_FENCE", "MISSION_TYPE_RALLY", "FenceAction", "FenceResult", "fence_items",
@@ -111,16 +112,10 @@ def compare_items(ours: tuple[RawItem, ...], theirs: list[RawItem]) -> str:
 def download_items(link: MavLink, sysid: int, mission_type: int, *, vehicle: str, timeout_s: float = 1.0,
                    retries: int = 5, heartbeat_timeout_s: float = 3.0) -> list[RawItem]:
     """The fence (1) or rally (2) items system ``sysid`` holds."""
-    name = _TYPE_NAME[mission_type]
     with link.target_lock(sysid):
         compid = link.wait_heartbeat(sysid, heartbeat_timeout_s).compid
-        ex = Download(link, sysid, compid, None, mission_type)
-        if not ex.run(timeout_s, retries):
-            raise MissionError(vehicle, f"{name} download", f"timeout waiting for {ex.expect}",
-                               mission_state="unchanged")
-        if ex.error is not None:
-            raise MissionError(vehicle, f"{name} download", ex.error, mission_state="unchanged")
-    return ex.items
+        return _download(link, sysid, compid, vehicle, f"{_TYPE_NAME[mission_type]} download", timeout_s, retries,
+                         None, mission_type=mission_type)
 
 
 def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_type: int, *, vehicle: str,

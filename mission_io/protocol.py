@@ -263,8 +263,9 @@ def _abandon(link: MavLink, sysid: int, compid: int, who: str, flavour: str, tim
 
 
 def _download(link: MavLink, sysid: int, compid: int, who: str, step: str, timeout_s: float,
-              retries: int, progress: Progress | None, cancel: Cancel | None = None) -> list[RawItem]:
-    ex = Download(link, sysid, compid, progress)
+              retries: int, progress: Progress | None, cancel: Cancel | None = None,
+              mission_type: int = 0) -> list[RawItem]:
+    ex = Download(link, sysid, compid, progress, mission_type)
     with _watching(cancel, ex):
         ran = ex.run(timeout_s, retries)
     if not ran:
