@@ -84,7 +84,8 @@ class ContactWatch:
         own = ((t0_s, 0.0, 0.0), (t1_s, n1, e1))
         best: tuple[Contact, int] | None = None
         for other in self.world.others(self.sysid):
-            track = tuple((t, *geo.offset_ne_m(start_e7[0], start_e7[1], lat, lon)) for t, lat, lon in other.samples)
+            track = tuple((t, *geo.offset_ne_m(start_e7[0], start_e7[1], lat, lon))
+                          for t, lat, lon in _window(other.samples, t0_s, t1_s))
             reach_m = self.radius_m + other.radius_m
             if other.sysid not in self._touching:    # first seen: overlapping already is parked, not a crash
                 self._touching[other.sysid] = distance_at(own, track, t0_s) <= reach_m
@@ -102,3 +103,17 @@ class ContactWatch:
         self.world.report_hit(other_sysid, self.sysid, contact.distance_m,
                               geo.move_e7(start_e7[0], start_e7[1], *contact.other_ne_m))
         return fault, geo.move_e7(start_e7[0], start_e7[1], *contact.own_ne_m)
+
+
+def _window(samples, t0_s: float, t1_s: float):
+    """The samples (oldest first, times rising) that place a track within [t0_s, t1_s]: from the
+    last at or before t0_s to the first at or after t1_s; the older and newer ones do not matter
+    to :mod:`fleet.mock.contact` there, and each one kept is converted to metres."""
+    lo, hi = 0, len(samples) - 1
+    for i, sample in enumerate(samples):
+        if sample[0] <= t0_s:
+            lo = i
+        if sample[0] >= t1_s:
+            hi = i
+            break
+    return samples[lo:hi + 1]
