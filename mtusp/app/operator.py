@@ -1,4 +1,4 @@
-"""``mtusp fleet pause|resume|home|abort [VEHICLE...]``: the operator's commands to a running fleet,
+"""``mtusp fleet pause|resume|home|abort [VEHICLE...]``, ``close``, ``open``: the operator's commands to a running fleet,
 answered by its coordinator (:mod:`fleet.operator`); one line back, exit 1 when it was not done."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ ACTIONS = {"pause": "hold the rovers where they stand (all, or those named), the
 def register(sub) -> None:
     from fleet.zconfig import add_zenoh_arguments
 
-    p = sub.add_parser("fleet", help="command a running fleet: pause, resume, home, abort",
+    p = sub.add_parser("fleet", help="command a running fleet: pause, resume, home, abort, close or open an area",
                        description="Send a command to the coordinator of a running `mtusp run` or `mtusp demo` "
                                    "over Zenoh and print its one-line answer.")
     actions = p.add_subparsers(dest="action", required=True, metavar="ACTION")
