@@ -26,7 +26,7 @@ from mission_io.exchanges import Upload
 from mission_io.geodesy import GeoFrame
 from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
 from mission_io.link import MavLink
-from mission_io.protocol import _download
+from mission_io.protocol import _download, _timeout_error
 from mtusp.zones import KeepOut, ZoneKind
 
 __all__ = ["MISSION_TYPE_FENCE", "MISSION_TYPE_RALLY", "FenceAction", "FenceResult", "fence_items",
@@ -126,7 +126,7 @@ def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_
         compid = link.wait_heartbeat(sysid, heartbeat_timeout_s).compid
         ex = Upload(link, sysid, compid, items, None, mission_type)
         if not ex.run(timeout_s, retries) and not (ex.max_requested == ex.count - 1):
-            raise MissionError(vehicle, f"{name} upload", f"timeout waiting for {ex.expect}", mission_state="unknown")
+            raise _timeout_error(ex, vehicle, f"{name} upload", timeout_s, retries, "unknown")
         if ex.error is not None:
             raise MissionError(vehicle, f"{name} upload", ex.error, detail=ex.detail, mission_state="unknown")
     got = download_items(link, sysid, mission_type, vehicle=vehicle, timeout_s=timeout_s, retries=retries,
