@@ -32,7 +32,7 @@ class RouterProcess:
     def start(self) -> "RouterProcess":
         import subprocess
 
-        from mtusp.app.procs import child_env
+        from fleet.childenv import child_env
 
         argv = [sys.executable, "-m", "fleet.router"]
         for e in self.listen:

@@ -49,7 +49,7 @@ from fleet.coordinator import Coordinator, CoordinatorConfig  # noqa: E402
 from fleet.events import AssignmentHeld, Replanned, VehicleLost  # noqa: E402
 from mtusp.app.demo import depot_starts  # noqa: E402
 from mtusp.app.launch import Survey  # noqa: E402
-from mtusp.app.procs import child_env  # noqa: E402
+from fleet.childenv import child_env  # noqa: E402
 from fleet.scenario import VehicleEntry  # noqa: E402
 from fleet.zconfig import ZenohSettings, loopback_endpoint  # noqa: E402
 from mission_io.geodesy import GeoFrame  # noqa: E402

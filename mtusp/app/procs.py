@@ -16,21 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fleet.bridge import BridgeConfig, command_line
+from fleet.childenv import child_env
 
 log = logging.getLogger(__name__)
-
-_REPO_ROOT = Path(__file__).resolve().parents[2]
-
-
-def child_env() -> dict[str, str]:
-    """The environment for a child process that must import this checkout."""
-    env = dict(os.environ)
-    path = env.get("PYTHONPATH", "")
-    if str(_REPO_ROOT) not in path.split(os.pathsep):
-        env["PYTHONPATH"] = str(_REPO_ROOT) + (os.pathsep + path if path else "")
-    env.setdefault("MAVLINK20", "1")
-    return env
-
 
 @dataclass
 class BridgeProcess:

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 
 BASE = ["plan", "random-32-32-10", "--range", "8", "--start", "0.5,0.5", "--seconds", "2", "--quiet"]
 

@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 
 
 def _children(pid: int) -> set[int]:

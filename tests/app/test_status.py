@@ -12,7 +12,7 @@ import pytest
 from fleet import keys
 from fleet.records import VehicleStatus
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 from mtusp.app.status import FleetView
 
 

@@ -20,7 +20,7 @@ import fleet.mock as mock
 from mission_io.errors import MissionError
 from mission_io.link import MavLink
 from mission_io.protocol import download_mission
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 
 ORIGIN = "47.397742,8.545594,488"
 N_WAYPOINTS = 120

@@ -10,7 +10,7 @@ import time
 import pytest
 
 from fleet.errors import FleetError
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 from fleet.zconfig import ZenohSettings, build_config, effective, loopback_endpoint, open_session, start_router
 
 TOKEN_HOLDER = """

@@ -313,7 +313,7 @@ def start_run(stack, scenario: Path, out_dir: Path, stdout_path: Path):
     import subprocess
     import sys
 
-    from mtusp.app.procs import child_env
+    from fleet.childenv import child_env
 
     out = open(stdout_path, "w")
     stack.callback(out.close)

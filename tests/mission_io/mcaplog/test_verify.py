@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from mission_io.mcaplog import LogDamagedError, RunLog, check_log, export_topic, iter_records, log_info, recover
-from mtusp.app.procs import child_env
+from fleet.childenv import child_env
 
 
 def _log(path, n: int = 60):
