@@ -92,10 +92,10 @@ class CoordinatorConfig:
     """The gap between the rovers' bodies every plan keeps, planned in (holds): the first plan deconflicts
     the fleet, a replan the survivors among themselves (None: plans are only timed)."""
     keep_params: bool = False
+    """Leave the rovers' navigation parameters alone (the bridges warn where they differ)."""
     allow_missing: bool = False
     """A vehicle that never comes up: False ends the run ``incomplete`` before any rover is started;
     True plans without it, and the outcome's message says so."""
-    """Leave the rovers' navigation parameters alone (the bridges warn where they differ)."""
     time_scale: float = 1.0
     """Simulated seconds per wall second of the rovers (a mock fleet's time scale, a SITL's SPEEDUP; 1 for
     real rovers): progress windows are in simulated seconds."""
@@ -109,6 +109,7 @@ class CoordinatorConfig:
     max_readmissions: int = 3
     """Per rover; 0: a lost rover is never taken back."""
     separation: SeparationConfig = SeparationConfig()
+    """Live separation (:mod:`fleet.livesep`): rovers held before their bodies come too close."""
     battery: BatteryConfig = BatteryConfig()
     """The battery reserve (:mod:`fleet.battery`): a rover that reaches it is sent home (cause ``battery``)."""
     keep_out: KeepOut = KeepOut()
@@ -116,7 +117,6 @@ class CoordinatorConfig:
     autopilot's fence (:mod:`fleet.fencing`)."""
     fence: str = "off"
     """FENCE_ACTION the bridges set with them (``hold``, ``rtl``, ``report``; ``off``: no fence)."""
-    """Live separation (:mod:`fleet.livesep`): rovers held before their bodies come too close."""
 
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
