@@ -44,7 +44,7 @@ from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.operator import OperatorDesk
 from fleet.closures import AreaClosures
 from fleet.battery import BatteryConfig, BatteryWatch
-from fleet.readmit import Readmission, ReadmitWatch
+from fleet.readmit import GIVEN_UP, Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
@@ -238,7 +238,7 @@ class Coordinator:
             return
         if self.detector.is_lost(st.vehicle):
             loss = self.detector.lost.get(st.vehicle)
-            if loss is not None and loss.cause in ("stalled", "home", "battery"):  # heard all along: given up, or sent home
+            if loss is not None and loss.cause in GIVEN_UP:  # heard all along: given up, or sent home
                 return
             with self._lock:
                 present = st.vehicle in self._alive

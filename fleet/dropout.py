@@ -42,7 +42,7 @@ class Loss:
     """A vehicle declared lost: by which signal, when (monotonic ns) and why."""
 
     vehicle: str
-    cause: str  # "liveliness" | "silence" | "heartbeat" | "assignment" | "stalled" | "collision" | "home" (sent home)
+    cause: str  # one of DropoutDetector.CAUSES ("home", "battery": sent home)
     detected_ns: int
     detail: str = ""
 

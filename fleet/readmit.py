@@ -14,6 +14,10 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
+GIVEN_UP = frozenset({"stalled", "home", "battery"})
+"""Loss causes never taken back: heard all along and given up (``stalled``), or sent home (by the
+operator, ``home``, or at the battery reserve, ``battery``)."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class Readmission:
@@ -79,7 +83,7 @@ class ReadmitWatch:
         given up as stalled (heard all along) or sent home by the operator, with re-admissions left."""
         with self._lock:
             return tuple(v for v, loss in lost.items()
-                         if loss.cause not in ("stalled", "home", "battery") and self._count.get(v, 0) < self.max_per_vehicle)
+                         if loss.cause not in GIVEN_UP and self._count.get(v, 0) < self.max_per_vehicle)
 
     def count(self, vehicle: str) -> int:
         with self._lock:
