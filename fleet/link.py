@@ -25,7 +25,7 @@ from fleet.events import FleetEvent
 from fleet.connectivity import Connectivity, LinkPeers, describe
 from fleet.records import VehicleStatus
 from fleet.roster import Roster
-from fleet.zconfig import Effective, ZenohSettings, effective, open_session
+from fleet.zconfig import Effective, ZenohSettings, effective, open_session, undeclare_all
 
 log = logging.getLogger(__name__)
 
@@ -84,11 +84,7 @@ class FleetLink:
         if self.connectivity is not None:
             self.connectivity.close()
             self.connectivity = None
-        for sub in self._subs:
-            try:
-                sub.undeclare()
-            except Exception:  # the session may be closing
-                pass
+        undeclare_all(self._subs)
         self.session.close()
         self.session = None
 

@@ -20,6 +20,7 @@ import threading
 from typing import Callable
 
 from fleet import keys
+from fleet.zconfig import undeclare_all
 
 log = logging.getLogger(__name__)
 
@@ -93,8 +94,4 @@ class EndWatch:
         with self._lock:
             if self._gone is not None:
                 self._gone.cancel()
-        for sub in self._subs:
-            try:
-                sub.undeclare()
-            except Exception:  # the session may be closing
-                pass
+        undeclare_all(self._subs)

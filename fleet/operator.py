@@ -35,6 +35,7 @@ from typing import Callable
 from fleet import keys
 from fleet.commands import CommandReply, HoldCommand, HomeCommand
 from fleet.errors import RecordError
+from fleet.zconfig import undeclare_all
 
 log = logging.getLogger(__name__)
 
@@ -145,11 +146,7 @@ class OperatorDesk:
         self.outcome = outcome
 
     def close(self) -> None:
-        for sub in self._subs:
-            try:
-                sub.undeclare()
-            except Exception:  # the session may be closing
-                pass
+        undeclare_all(self._subs)
         self._subs = []
 
     def _query(self, query) -> None:

@@ -39,6 +39,7 @@ from typing import Callable, Iterable
 
 from fleet import keys
 from fleet.errors import FleetError
+from fleet.zconfig import undeclare_all
 from mission_io.mcaplog import LogRecord, iter_records, topics as log_topics
 from mission_io.mcaplog.export import match_topics
 
@@ -205,11 +206,7 @@ class _Publishers:
         return key
 
     def close(self) -> None:
-        for pub in [*self._listeners, *self._by_key.values()]:
-            try:
-                pub.undeclare()
-            except Exception:  # the session may be closing
-                pass
+        undeclare_all([*self._listeners, *self._by_key.values()])
 
 
 def replay(
@@ -297,11 +294,7 @@ class _MissionService:
             query.drop()
 
     def close(self) -> None:
-        for q in self._queryables:
-            try:
-                q.undeclare()
-            except Exception:  # the session may be closing
-                pass
+        undeclare_all(self._queryables)
 
 
 class _Tokens:
@@ -332,11 +325,7 @@ class _Tokens:
             self._undeclare(v)
 
     def _undeclare(self, v: str) -> None:
-        token = self._held.pop(v)
-        try:
-            token.undeclare()
-        except Exception:  # the session may be closing
-            pass
+        undeclare_all([self._held.pop(v)])
 
     def release_all(self) -> None:
         for v in list(self._held):

@@ -230,6 +230,16 @@ def open_session(settings: ZenohSettings):
     return session
 
 
+def undeclare_all(handles) -> None:
+    """Undeclare each of ``handles`` (subscribers, queryables, publishers, tokens), ignoring the
+    errors of a session that may be closing."""
+    for h in handles:
+        try:
+            h.undeclare()
+        except Exception:  # the session may be closing
+            pass
+
+
 def free_tcp_port(host: str = "127.0.0.1") -> int:
     """A TCP port that was free a moment ago (bind to port 0 and release)."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
