@@ -20,6 +20,13 @@ class Sessions:
         self.calls: list[tuple[float, str]] = []
         self.called = threading.Event()
 
+    def watching(self, grace_s: float):
+        """The coordinator's token declared, the bridge's watch on it (given half a second to see it)."""
+        token = self.coordinator.liveliness().declare_token(keys.COORDINATOR)
+        watch = EndWatch(self.bridge, self.apply, grace_s=grace_s)
+        time.sleep(0.5)
+        return token, watch
+
     def apply(self, why: str) -> None:
         self.calls.append((time.monotonic(), why))
         self.called.set()
@@ -32,9 +39,7 @@ class Sessions:
 def test_the_coordinator_gone_for_the_grace_ends_the_run_once():
     s = Sessions()
     try:
-        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)
-        watch = EndWatch(s.bridge, s.apply, grace_s=0.5)
-        time.sleep(0.5)
+        token, watch = s.watching(grace_s=0.5)
         watch.rearm()
         t0 = time.monotonic()
         token.undeclare()
@@ -54,9 +59,7 @@ def test_the_coordinator_gone_for_the_grace_ends_the_run_once():
 def test_a_token_back_within_the_grace_ends_nothing_and_a_finished_event_does():
     s = Sessions()
     try:
-        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)
-        watch = EndWatch(s.bridge, s.apply, grace_s=1.0)
-        time.sleep(0.5)
+        token, watch = s.watching(grace_s=1.0)
         s.coordinator.put(keys.EVENTS, Finished(outcome="complete", coverage=1.0, unseen_cells=0,
                                                 unreachable_cells=0).to_json())
         time.sleep(0.5)
