@@ -403,11 +403,13 @@ class Coordinator:
                 pending += self._send_deferred(now)
             if now >= next_update or pending:
                 self._fold_seen()
+                observed = self._observations()
                 if self.detector.judging(now):  # not while our own link is down or just back
-                    pending += self.progress.check(now, self._observations())
+                    pending += self.progress.check(now, observed)
                 else:  # and that time does not count towards anyone's progress windows
                     self.progress.pause(now)
-                for v, why in self.battery.check({v: ob.status for v, ob in self._observations().items()}):
+                alive = set(self.detector.alive())  # less any the progress check just gave up
+                for v, why in self.battery.check({v: ob.status for v, ob in observed.items() if v in alive}):
                     self._battery_why[v] = why
                     self.operator.send_home(v, "battery", why)
                 next_update = now + int(cfg.update_period_s * 1e9)

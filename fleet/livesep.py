@@ -186,8 +186,9 @@ class SeparationKeeper:
             return set(waits)
 
     def is_held(self, vehicle: str) -> bool:
-        with self._lock:
-            return vehicle in self._s.held
+        """Without the keeper's lock (one dict lookup, atomic): the coordinator's loop asks this for
+        every vehicle at 5 Hz and must not wait while a check waits for a bridge's answer."""
+        return vehicle in self._s.held
 
     def summary(self, now_ns: int | None = None) -> SeparationSummary:
         now = time.monotonic_ns() if now_ns is None else now_ns
@@ -205,11 +206,11 @@ class SeparationKeeper:
             self._check(now_ns, snapshots)
 
     def _check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
-        bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
+        stops = self._s.stop_at and [b for b in (self._body(sn) for sn in snapshots) if b is not None]
         self._watch_gaps(snapshots)
         self._sync_with_bridges(snapshots, now_ns)
-        for b in bodies:
-            if b.stop_at is not None and self._passed(b, bodies):
+        for b in stops or ():   # bodies only where a back-off point is set (rare): the check runs every 50 ms
+            if b.stop_at is not None and self._passed(b, stops):
                 self._s.stop_at.pop(b.vehicle, None)  # the other has passed: its whole route is free again
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
         decisions = decide(bodies, self.config)
