@@ -101,17 +101,16 @@ def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand 
             payload = json.loads(payload)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"command payload is not JSON: {exc}") from None
-    if isinstance(payload, dict) and payload.get("action") == "home":
-        try:
-            return HomeCommand(**_decode(HomeCommand, payload))
-        except TypeError as exc:
-            raise RecordError(f"HomeCommand payload: {exc}") from None
-    if isinstance(payload, dict) and payload.get("action") in {a.value for a in HoldAction}:
-        try:
-            return HoldCommand(**_decode(HoldCommand, payload))
-        except TypeError as exc:
-            raise RecordError(f"HoldCommand payload: {exc}") from None
-    return SkipCommand.from_json(payload)
+    kind = _BY_ACTION.get(payload.get("action")) if isinstance(payload, dict) else None
+    if kind is None:
+        return SkipCommand.from_json(payload)
+    try:
+        return kind(**_decode(kind, payload))
+    except TypeError as exc:
+        raise RecordError(f"{kind.__name__} payload: {exc}") from None
+
+
+_BY_ACTION = {"home": HomeCommand, **{a.value: HoldCommand for a in HoldAction}}
 
 
 @dataclass(frozen=True, kw_only=True)
