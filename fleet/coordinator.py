@@ -16,7 +16,11 @@ record status and queue signals. The loop:
 
 The loop's helpers each have their own module: the Zenoh session (:mod:`fleet.link`), the
 event bus with typed events (:mod:`fleet.bus`, :mod:`fleet.events`), the run log
-(:mod:`fleet.recorder`) and the assignment RPC (:mod:`fleet.assign`).
+(:mod:`fleet.recorder`), the assignment RPC (:mod:`fleet.assign`), the plans (:mod:`fleet.replan`),
+dropouts and re-admissions (:mod:`fleet.dropout`, :mod:`fleet.readmit`), assignments deferred
+for our own link (:mod:`fleet.deferred`), progress (:mod:`fleet.progress`), live separation on
+its own thread (:mod:`fleet.livesep`), the operator's commands (:mod:`fleet.operator`,
+:mod:`fleet.closures`) and the battery reserve (:mod:`fleet.battery`).
 """
 
 from __future__ import annotations
