@@ -52,13 +52,13 @@ from fleet.readmit import GIVEN_UP, Readmission, ReadmitWatch
 from fleet.progress import Observation, ProgressConfig, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
-from fleet.replan import PlannerWarmUp, PlanOutcome, PlanRequest, checked_starts, given_plan, make_plan, start_allowance_m
+from fleet.replan import (PlannerWarmUp, PlanOutcome, PlanRequest, checked_starts, given_plan, lost_rover_disc_m,
+                          make_plan, routes_plan, start_allowance_m)
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
 from fleet.separation import SeparationConfig
 from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings
-from mtusp.document import Plan, PlanStats, VehiclePlan
 from mtusp.vehicle import VehicleModel
 from mtusp.zones import KeepOut
 
@@ -636,8 +636,6 @@ class Coordinator:
         """Where each lost rover was last heard, as a disc a replan plans around, that the survivors'
         CENTRES keep out of (:func:`fleet.replan.lost_rover_disc_m`). A re-admitted rover is no longer
         lost, so no longer in it."""
-        from fleet.replan import lost_rover_disc_m
-
         sep = self.config.separation
         r = lost_rover_disc_m(self.separation.radius_m, sep.separation_m, sep.lost_margin_m, self.config.vehicle_model)
         with self._lock:
@@ -657,15 +655,9 @@ class Coordinator:
                         times_s=None, holds_s=None)  # a back-off route is not timed
             routes = {v: (rec.assignment if v != vehicle else a) for v, rec in self._vehicles.items()
                       if rec.assignment is not None and v in self.detector.alive()}
-        plan = Plan(vehicles=tuple(VehiclePlan(id=v, waypoints=r.waypoints_xy, surveillance=r.surveillance)
-                                   for v, r in routes.items()), sensor_range_m=self.plans[-1].plan.sensor_range_m,
-                    alpha=self.config.alpha, vehicle=self.config.vehicle_model,
-                    stats=PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=self.config.seed, method="back_off"))
-        pj = plan.to_json()
-        pj.setdefault("stats", {})["version"] = self.version
-        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
-        if self.recorder is not None:
-            self.recorder.plan_only(version=self.version, reason=reason, plan_json=pj)
+        self._publish_plan(routes_plan(routes, sensor_range_m=self.plans[-1].plan.sensor_range_m, alpha=self.config.alpha,
+                                       vehicle=self.config.vehicle_model, seed=self.config.seed, method="back_off"),
+                           reason)
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=(vehicle,), plan_s=0.0))
         if self._rpc.round([a], attempt=1):
             return None
@@ -699,8 +691,6 @@ class Coordinator:
         self.version += 1
         self._adopted_ns = time.monotonic_ns()
         plan = outcome.plan
-        pj = plan.to_json()
-        pj.setdefault("stats", {})["version"] = self.version
         self.plans.append(PlanRecord(version=self.version, reason=reason, plan=plan, time_ns=time.time_ns(),
                                      plan_seconds=outcome.wall_s, trigger=tuple(trigger)))
         with self._lock:
@@ -714,11 +704,21 @@ class Coordinator:
                     keep_out=tuple(self.config.keep_out.to_json()), fence=self.config.fence)
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
                                      {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
-        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
-        if self.recorder is not None:
-            self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)
+        pj = self._publish_plan(plan, reason, outcome)
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=tuple(v.id for v in plan.vehicles),
                             plan_s=round(outcome.wall_s, 3), makespan=pj.get("objective", {}).get("makespan")))
+
+    def _publish_plan(self, plan, reason: str, outcome: PlanOutcome | None = None) -> dict:
+        """Plan ``plan`` as version ``self.version``: published, logged (with the planner's ``outcome``,
+        None for a plan no planner made); its JSON."""
+        pj = plan.to_json()
+        pj.setdefault("stats", {})["version"] = self.version
+        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
+        if self.recorder is not None and outcome is not None:
+            self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)
+        elif self.recorder is not None:
+            self.recorder.plan_only(version=self.version, reason=reason, plan_json=pj)
+        return pj
 
     def _assign_all(self, only: tuple[str, ...] | None = None) -> list[AssignFailure]:
         """Send every alive vehicle (of ``only``) its assignment at once, retrying a failure once while

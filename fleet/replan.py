@@ -221,3 +221,15 @@ def given_plan(plan, request: PlanRequest) -> PlanOutcome:
         raise ValueError(f"the given plan is for {', '.join(ids)}, the fleet up is {', '.join(request.vehicle_ids)}")
     return PlanOutcome(plan=plan, report=None, wall_s=0.0, cover=None, request=request,
                        snapped_starts_m=request.starts_m, warm_started=False, iterations=0)
+
+
+def routes_plan(assignments, *, sensor_range_m: float, alpha: float, vehicle, seed: int, method: str):
+    """The plan document of the routes the rovers hold (``assignments``: vehicle -> its
+    :class:`fleet.records.Assignment`), made by no planner (``method``: how, e.g. ``back_off``, a
+    one-rover route of :mod:`fleet.livesep`)."""
+    from mtusp.document import Plan, PlanStats, VehiclePlan
+
+    return Plan(vehicles=tuple(VehiclePlan(id=v, waypoints=a.waypoints_xy, surveillance=a.surveillance)
+                               for v, a in assignments.items()), sensor_range_m=sensor_range_m,
+                alpha=alpha, vehicle=vehicle,
+                stats=PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=seed, method=method))
