@@ -37,6 +37,7 @@ from fleet import keys
 from fleet.assign import AssignFailure, AssignmentRpc
 from fleet.bus import EventBus
 from fleet.commands import HoldCommand, SkipCommand, send_command
+from fleet.coordinator_config import CoordinatorConfig
 from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
 from fleet.diagnose import why_not_up
@@ -47,91 +48,22 @@ from fleet.link import FleetLink
 from fleet.livesep import SeparationKeeper, Snapshot
 from fleet.operator import OperatorDesk
 from fleet.closures import AreaClosures
-from fleet.battery import BatteryConfig, BatteryWatch
+from fleet.battery import BatteryWatch
 from fleet.readmit import GIVEN_UP, Readmission, ReadmitWatch
-from fleet.progress import Observation, ProgressConfig, ProgressMonitor
+from fleet.progress import Observation, ProgressMonitor
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
 from fleet.replan import (PlannerWarmUp, PlanOutcome, PlanRequest, checked_starts, given_plan, lost_rover_disc_m,
                           make_plan, routes_plan, start_allowance_m)
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
-from fleet.separation import SeparationConfig
 from mtusp.grid import reachable_from_points
 from fleet.zconfig import ZenohSettings
-from mtusp.vehicle import VehicleModel
-from mtusp.zones import KeepOut
 
 log = logging.getLogger(__name__)
 
-WAITING_EVERY_S = 3.0
-PROGRESS_EVERY_S = 5.0  # during a run, say every so often how much has been seen  # while the fleet comes up, say every so often what is still missing
-
-
-@dataclass(frozen=True, kw_only=True)
-class CoordinatorConfig:
-    """Tuning of the loop; times in seconds."""
-
-    sensor_range_m: float
-    alpha: float = 1.0
-    finish: str = "free"
-    plan_seconds: float = 3.0
-    replan_seconds: float = 0.5
-    seed: int = 1
-    plan_iterations: int | None = None
-    """A bound on each plan's search besides its deadline: with a deadline it never reaches, the plans
-    depend on the seed alone, not on how loaded the machine is (None: the deadline alone)."""
-    status_timeout_s: float = 1.5
-    assign_timeout_s: float = 15.0
-    startup_timeout_s: float = 30.0
-    run_timeout_s: float | None = 300.0
-    """The run ends ``timeout`` this long after the fleet is up; None: from the plans, three times the
-    newest plan's makespan in seconds (holds included; an untimed plan: its longest route at the vehicle
-    model's speed), in wall seconds by ``time_scale``, plus 60 s after it was adopted."""
-    update_period_s: float = 0.2
-    max_topups: int = 2
-    vehicle_model: VehicleModel = VehicleModel()
-    """What every plan of the run is made for (first plan and replans); the bridges set the rovers for it."""
-    separation_m: float | None = None
-    """The gap between the rovers' bodies every plan keeps, planned in (holds): the first plan deconflicts
-    the fleet, a replan the survivors among themselves (None: plans are only timed)."""
-    keep_params: bool = False
-    """Leave the rovers' navigation parameters alone (the bridges warn where they differ)."""
-    allow_missing: bool = False
-    """A vehicle that never comes up: False ends the run ``incomplete`` before any rover is started;
-    True plans without it, and the outcome's message says so."""
-    time_scale: float = 1.0
-    """Simulated seconds per wall second of the rovers (a mock fleet's time scale, a SITL's SPEEDUP; 1 for
-    real rovers): progress windows are in simulated seconds."""
-    progress: ProgressConfig = ProgressConfig()
-    reconnect_grace_s: float = 5.0
-    """After the coordinator's own link to its routers returns, how long the rovers have to reappear."""
-    settle_s: float = 0.15
-    """Through routers: a liveliness DELETE is judged this long after it came (our own link may be what went)."""
-    readmit_after_s: float = 1.0
-    """A lost rover heard again (token back, fresh heartbeat) for this long is taken back into the run."""
-    max_readmissions: int = 3
-    """Per rover; 0: a lost rover is never taken back."""
-    separation: SeparationConfig = SeparationConfig()
-    """Live separation (:mod:`fleet.livesep`): rovers held before their bodies come too close."""
-    battery: BatteryConfig = BatteryConfig()
-    """The battery reserve (:mod:`fleet.battery`): a rover that reaches it is sent home (cause ``battery``)."""
-    keep_out: KeepOut = KeepOut()
-    """The scenario's keep-out zones (already burnt into the area): each assignment carries them for the
-    autopilot's fence (:mod:`fleet.fencing`)."""
-    fence: str = "off"
-    """FENCE_ACTION the bridges set with them (``hold``, ``rtl``, ``report``; ``off``: no fence)."""
-
-    def __post_init__(self) -> None:
-        for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
-                     "assign_timeout_s", "startup_timeout_s", "update_period_s", "time_scale"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}={getattr(self, name)} must be > 0")
-        if self.run_timeout_s is not None and not self.run_timeout_s > 0:
-            raise ValueError(f"run_timeout_s={self.run_timeout_s} must be > 0 (or None: from the plans)")
-        if self.plan_iterations is not None and not self.plan_iterations >= 1:
-            raise ValueError(f"plan_iterations={self.plan_iterations} must be >= 1 (or None)")
-
+WAITING_EVERY_S = 3.0  # while the fleet comes up, say every so often what is still missing
+PROGRESS_EVERY_S = 5.0  # during a run, say every so often how much has been seen
 
 
 @dataclass
