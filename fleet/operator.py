@@ -1,4 +1,4 @@
-"""The operator's fleet commands, answered by the coordinator: pause, resume, home, abort.
+"""The operator's fleet commands, answered by the coordinator: pause, resume, home, abort, close, open.
 
 An :class:`OperatorCommand` travels as a Zenoh query on ``mtusp/fleet/command``
 (:data:`fleet.keys.FLEET_COMMAND`); the coordinator's :class:`OperatorDesk` answers it with an
@@ -17,6 +17,8 @@ command line (:mod:`mtusp.app.operator`).
   cause ``home``, never re-admitted) and what it had still to see is replanned for the others.
 - ``abort``: every rover is held, then the run ends with outcome ``aborted`` (the bridges then do
   their ``--on-end``).
+- ``close`` / ``open``: an area (a polygon, map metres) is closed to the rovers, or a closed one
+  opened again; the loop replans on the area so changed (:mod:`fleet.closures`).
 
 The desk replies from its own thread, never the Zenoh callback's. The deadline of the run is
 extended by the time the whole fleet was paused (:meth:`OperatorDesk.paused_ns`).
