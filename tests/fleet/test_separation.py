@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from fleet.separation import (Body, SeparationConfig, advanced, back_off_route, decide, leg_speeds_m_s, priority_key,
                               times, trajectory, wait_cycles, whole_route_clear)
 
@@ -81,7 +79,10 @@ def test_config_is_checked():
 
     with pytest.raises(ValueError, match="horizon_s"):
         SeparationConfig(horizon_s=0)
-    assert np.isfinite(CFG.separation_m)
+    with pytest.raises(ValueError, match="separation_m=-0.1 must be >= 0"):   # was: the default is finite
+        SeparationConfig(separation_m=-0.1)
+    with pytest.raises(ValueError, match="body_radius_m"):
+        SeparationConfig(body_radius_m=-1.0)
 
 
 def test_a_timed_route_is_predicted_at_its_planned_leg_speeds_and_a_status_moved_on_by_its_age():
