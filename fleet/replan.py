@@ -169,7 +169,7 @@ def blocked_area(area, discs):
 
 
 class PlannerWarmUp:
-    """The planner's compiled kernels loaded in a thread (:func:`mtusp.budget.warm_up`) while the
+    """The planner's compiled kernels loaded in a thread (:func:`mtusp.warmup.warm_up`) while the
     fleet comes up, so that the first plan's ``plan_seconds`` is not spent loading them;
     :meth:`wait` before planning (it returns at once when the warm-up is done, or failed)."""
 
@@ -179,7 +179,7 @@ class PlannerWarmUp:
         self._thread.start()
 
     def _run(self) -> None:
-        from mtusp.budget import warm_up
+        from mtusp.warmup import warm_up
 
         try:
             self.took_s = warm_up()

@@ -45,7 +45,7 @@ starts = [tuple(float(v) for v in s.split(",")) for s in sys.argv[5:]]
 ids = tuple(f"ugv{i + 1}" for i in range(len(starts)))
 model = rover_model()
 try:  # as the coordinator does while its fleet comes up, where the code has it
-    from mtusp.budget import warm_up
+    from mtusp.warmup import warm_up
     warm_up()
 except ImportError:
     pass

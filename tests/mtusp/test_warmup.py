@@ -1,0 +1,41 @@
+"""mtusp.warmup: the warm-up that loads the compiled kernels before a budget starts."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+
+_AFTER_WARM_UP = r"""
+import time
+import mtusp
+from mtusp.warmup import warm_up
+from mtusp.vehicle import rover_model
+area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+warm = warm_up()
+t = time.process_time()
+mtusp.plan(area, [(0.5, 0.5), (5.5, 0.5)], 8.0, time_limit_s=None, iterations=1, seed=1, vehicle=rover_model())
+print(warm, time.process_time() - t)
+"""
+
+_COLD = r"""
+import time
+import mtusp
+from mtusp.vehicle import rover_model
+area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+t = time.process_time()
+mtusp.plan(area, [(0.5, 0.5), (5.5, 0.5)], 8.0, time_limit_s=None, iterations=1, seed=1, vehicle=rover_model())
+print(time.process_time() - t)
+"""
+
+
+def test_after_the_warm_up_a_fresh_process_plans_without_loading_the_kernels():
+    """CPU seconds (not wall: the machine may be busy) of the same one-iteration plan in a fresh
+    process, cold and after the warm-up: the kernels' loading moves into the warm-up."""
+    def run(code):
+        return [float(x) for x in subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                                 check=True, timeout=120).stdout.split()]
+    (cold,) = run(_COLD)
+    warm_s, after = run(_AFTER_WARM_UP)
+    assert warm_s > 0
+    assert after < 0.6 * cold, (cold, after)
