@@ -10,7 +10,7 @@ One line per run (outcome, coverage, losses, plans, wall time) and a tally; exit
 run ended ``complete`` at 100 %.
 
 :class:`Hogs` (N busy processes, each ending by itself after ``max_s``) is the load generator
-of ``tools/bench_load.py`` and of the chaos suite (``tests/fleet/test_chaos.py``).
+of ``tools/bench_load.py`` and of the chaos suite (``tests/app/test_chaos.py``).
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from fleet.bridge import BridgeConfig
 from fleet.coordinator import Coordinator, CoordinatorConfig
-from mtusp.app.procs import BridgeProcess
+from fleet.bridgeproc import BridgeProcess
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
 from fleet.zconfig import ZenohSettings, loopback_endpoint

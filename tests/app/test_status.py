@@ -157,7 +157,7 @@ def test_a_frozen_autopilot_behind_a_live_bridge_is_stale_and_gps_battery_are_sh
     from fleet.bridge import BridgeConfig
     from fleet.mock import MockFleet, RoverSpec
     from mission_io.geodesy import GeoFrame
-    from mtusp.app.procs import BridgeProcess
+    from fleet.bridgeproc import BridgeProcess
 
     frame = GeoFrame(47.397742, 8.545594, 488.0)
     lat, lon, alt = frame.to_wgs84(3.5, 2.5)

@@ -7,7 +7,7 @@ from __future__ import annotations
 from fleet.battery import BatteryConfig, BatteryWatch
 from fleet.events import VehicleLost
 from fleet.records import VehicleStatus
-from tests.fleet.test_fleet_loop import area, fleet_run  # noqa: F401  (the fixture)
+from tests.app.test_fleet_loop import area, fleet_run  # noqa: F401  (the fixture)
 
 
 def _st(x: float, pct: float) -> VehicleStatus:

@@ -9,7 +9,7 @@ import pytest
 
 from fleet import keys
 from fleet.bridge import BridgeConfig
-from mtusp.app.procs import BridgeProcess
+from fleet.bridgeproc import BridgeProcess
 from fleet.records import Assignment, AssignmentReply, VehicleStatus
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.geodesy import GeoFrame

@@ -14,7 +14,7 @@ from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.geodesy import GeoFrame
 from mission_io.link import MavLink
 from mission_io.params import VehicleParams
-from mtusp.app.procs import BridgeProcess
+from fleet.bridgeproc import BridgeProcess
 from mtusp.vehicle import VehicleModel
 
 FRAME = GeoFrame(47.397742, 8.545594, 488.0)

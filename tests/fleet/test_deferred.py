@@ -96,7 +96,7 @@ def test_assignments_sent_while_our_router_is_down_are_deferred_and_held_when_it
     """The issue's first fault: the router goes just as plan v1 is made, so every assignment fails
     for the coordinator's own link. Nobody is lost; the assignments go again once the router is
     back, the rovers drive plan v1 and the run ends complete."""
-    from tests.fleet.test_routers import routed_fleet
+    from tests.app.test_routers import routed_fleet
 
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     endpoint = loopback_endpoint(free_tcp_port())

@@ -17,7 +17,7 @@ from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_it
 from mission_io.link import MavLink
 from mission_io.params import VehicleParams
 from mtusp.zones import KeepOut, Zone, ZoneKind
-from tests.fleet.test_fleet_loop import FRAME, area, fleet_run  # noqa: F401  (the fixture)
+from tests.app.test_fleet_loop import FRAME, area, fleet_run  # noqa: F401  (the fixture)
 
 FAR_BOX = Zone(ZoneKind.EXCLUSION, ((100.0, 100.0), (110.0, 100.0), (110.0, 110.0), (100.0, 110.0)))
 

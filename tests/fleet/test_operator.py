@@ -15,7 +15,7 @@ from fleet.events import OperatorCommanded, VehicleLost
 from fleet.operator import OperatorAction, OperatorCommand, send_operator_command
 from fleet.records import VehicleStatus
 from fleet.zconfig import ZenohSettings, open_session
-from tests.fleet.test_fleet_loop import area, fleet_run  # noqa: F401  (the fixture)
+from tests.app.test_fleet_loop import area, fleet_run  # noqa: F401  (the fixture)
 
 
 class Operator:

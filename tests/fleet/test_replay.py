@@ -13,7 +13,6 @@ from fleet.bridge import unpack_mavlink
 from fleet.replay import ReplayError, replay, replay_attachment_time_ns, zenoh_key
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.mcaplog import RunLog
-from mtusp.app import main
 
 T0 = 1_700_000_000_000_000_000
 MS = 1_000_000
@@ -162,22 +161,6 @@ def test_replay_of_raw_mavlink_gives_the_bridge_framing_byte_for_byte(recorded, 
     assert frames[-1][2] == bytes([0xFE, 0, 9, 255, 0, 0, 0x11, 0x22])
 
 
-def test_cli_replay_connects_and_publishes_the_chosen_topics(recorded, zenoh_pair, capsys):
-    path, sent = recorded
-    sub_session, endpoint, _ = zenoh_pair
-    col = Collector(sub_session)
-    try:
-        rc = main(["replay", str(path), "--speed", "inf", "--topics", "/fleet/ugv1/*", "/events",
-                   "--zenoh-connect", endpoint, "--wait", "0.5"])
-        expected = [s for s in sent if s[0] in ("/fleet/ugv1/status", "/events")]
-        got = col.wait_for(len(expected))
-    finally:
-        col.close()
-    assert rc == 0
-    assert [(k, json.loads(p)) for k, p, _, _ in got] == [(zenoh_key(t), m) for t, m in expected]
-    assert f"replayed {len(expected)} messages" in capsys.readouterr().out
-
-
 def test_replay_refuses_what_it_cannot_replay(recorded, zenoh_pair):
     path, _ = recorded
     _, _, pub_session = zenoh_pair
@@ -244,28 +227,3 @@ def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
     by_vehicle = {v: [put for w, put in changes if w == v] for v in fresh}
     assert by_vehicle == {"ugv1": [True, False], "ugv2": [True, False, True, False], "ugv3": [True, False]}
     assert changes.index(("ugv3", False)) < changes.index(("ugv1", False))  # ugv3 went first
-
-
-def test_a_replay_nobody_hears_is_not_a_success(recorded, capsys):
-    """Nothing listens at the endpoint: the replay goes nowhere and says so, exit 1."""
-    path, _ = recorded
-    rc = main(["replay", str(path), "--speed", "inf", "--zenoh-connect", loopback_endpoint(), "--wait", "0.3"])
-    captured = capsys.readouterr()
-    assert rc == 1 and "replayed" not in captured.out
-    assert "nobody received" in captured.err and "no Zenoh peer or router was connected" in captured.err
-
-
-def test_a_peer_without_subscribers_hears_nothing_and_a_partial_audience_is_named(recorded, zenoh_pair, capsys):
-    path, _ = recorded
-    sub_session, endpoint, pub_session = zenoh_pair
-    rc = main(["replay", str(path), "--speed", "inf", "--zenoh-connect", endpoint, "--wait", "0.5"])
-    captured = capsys.readouterr()
-    assert rc == 1 and "nobody received" in captured.err and "connected to peer" in captured.err, captured.err
-    col = Collector(sub_session, key="mtusp/fleet/*/status")
-    try:
-        routed(sub_session, pub_session)
-        result = replay(path, pub_session, speed=math.inf)
-    finally:
-        col.close()
-    assert result.heard_keys == {f"mtusp/fleet/{v}/status" for v in VEHICLES}
-    assert result.unheard_keys == ["mtusp/events", "mtusp/plan"]

@@ -33,7 +33,7 @@ from fleet.zconfig import ZenohSettings, free_tcp_port, loopback_endpoint
 from mission_io.geodesy import GeoFrame
 from mission_io.mcaplog.info import log_info
 from mtusp.app.launch import Survey
-from mtusp.app.procs import BridgeProcess
+from fleet.bridgeproc import BridgeProcess
 from mtusp.vehicle import VehicleModel
 from tools.chaos import MAP, ORIGIN, Hogs, mock_rovers
 

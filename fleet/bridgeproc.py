@@ -1,4 +1,5 @@
-"""Bridges as child processes (tests, ``mtusp demo``, ``mtusp run``).
+"""A bridge as a child process (``mtusp demo``, ``mtusp run``, the fleet's tests), as
+:class:`fleet.router.RouterProcess` is a router and :meth:`fleet.mock.MockFleet.spawn` mock rovers.
 
 Each bridge runs ``python -m fleet.bridge ...`` in its own process, so killing
 it (SIGKILL) closes its Zenoh session at once and stopping it (SIGSTOP) lets
