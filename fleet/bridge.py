@@ -27,6 +27,7 @@ from fleet.errors import FleetError, RecordError
 from fleet.records import Assignment, AssignmentReply, VehicleStatus
 from fleet.window import first_items
 from fleet.zconfig import ZenohSettings, open_session
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 
 log = logging.getLogger(__name__)
 SILENT_SAY_S = 5.0  # how often a bridge with no heartbeat yet says so in its log
@@ -73,7 +74,7 @@ class BridgeConfig:
     origin_lon_deg: float
     origin_alt_m: float = 0.0
     bearing_deg: float = 90.0
-    flavour: str = "ardupilot"
+    flavour: Flavour = DEFAULT_FLAVOUR
     status_hz: float = 5.0
     heartbeat_timeout_s: float = 1.5
     upload_timeout_s: float = 0.5  # per protocol step (mission_io resends up to 3 times)
@@ -94,6 +95,7 @@ class BridgeConfig:
 
     def __post_init__(self) -> None:
         keys.check_vehicle_id(self.vehicle)
+        object.__setattr__(self, "flavour", Flavour(self.flavour))
         if not 1 <= int(self.sysid) <= 255:
             raise ValueError(f"sysid {self.sysid} must be 1..255")
         if not 0.5 <= self.status_hz <= 100:
@@ -609,7 +611,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]", help="WGS84 of the map origin")
     parser.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
                         help="compass bearing of the map x axis (default 90)")
-    parser.add_argument("--flavour", default="ardupilot", choices=("ardupilot", "px4"))
+    parser.add_argument("--flavour", default=DEFAULT_FLAVOUR.value, choices=[f.value for f in Flavour])
     parser.add_argument("--status-hz", type=float, default=5.0, metavar="HZ", help="status rate (default 5)")
     parser.add_argument("--heartbeat-timeout", type=float, default=1.5, metavar="S",
                         help="heartbeat older than this counts as lost (default 1.5)")

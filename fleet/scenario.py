@@ -58,6 +58,7 @@ from pathlib import Path
 
 from fleet import keys
 from fleet.errors import ScenarioError
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mtusp.errors import PlanInputError
 from mtusp.separation import DEFAULT_SEPARATION_M
 from mtusp.vehicle import VehicleModel, rover_model
@@ -70,7 +71,7 @@ class VehicleEntry:
     id: str
     url: str | None = None
     sysid: int = 1
-    flavour: str = "ardupilot"
+    flavour: Flavour = DEFAULT_FLAVOUR
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -205,6 +206,16 @@ _KNOWN = {
 }
 
 
+
+def _flavour(text: str, where: str) -> Flavour:
+    """A vehicle's ``flavour`` (mission_io.flavour), an unknown one refused naming the vehicle."""
+    from mission_io.errors import MissionInputError
+
+    try:
+        return Flavour(text)
+    except MissionInputError as exc:
+        raise ScenarioError(f"scenario: {where}{exc}") from None
+
 def _check_keys(table, where: str) -> None:
     import difflib
 
@@ -280,7 +291,7 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
         if bridge == "local" and url is None:
             raise ScenarioError(f"scenario: {where}url is missing (or set bridge = 'remote')")
         vehicles.append(VehicleEntry(vid, url if bridge == "local" else None, _get(v, "sysid", int, where, 1),
-                                     _get(v, "flavour", str, where, "ardupilot")))
+                                     _flavour(_get(v, "flavour", str, where, DEFAULT_FLAVOUR.value), where)))
     ids = [v.id for v in vehicles]
     if len(set(ids)) != len(ids):
         raise ScenarioError(f"scenario: vehicle ids {ids} are not distinct")

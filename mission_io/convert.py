@@ -25,13 +25,14 @@ import math
 
 from mission_io.errors import MissionInputError
 from mission_io.geodesy import GeoFrame
-from mission_io.items import FLAVOURS, Mission, Waypoint
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
+from mission_io.items import Mission, Waypoint
 from mtusp.document import Plan
 
 __all__ = ["plan_to_missions"]
 
 
-def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: str = "ardupilot",
+def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: Flavour = DEFAULT_FLAVOUR,
                      speed_m_s: float | None = None, dwell_s: float = 0.0) -> dict[str, Mission]:
     """Each vehicle's waypoint polyline -> its mission, keyed by vehicle id (plan order).
 
@@ -41,8 +42,7 @@ def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: str = "ardupilot",
     if not isinstance(plan, Plan):
         raise MissionInputError(f"plan of type {type(plan).__name__} not understood: an mtusp.document.Plan "
                                 "is expected (read plan JSON with Plan.from_json)")
-    if flavour not in FLAVOURS:
-        raise MissionInputError(f"flavour={flavour!r} is not one of {FLAVOURS}")
+    flavour = Flavour(flavour)
     if speed_m_s is not None and not (math.isfinite(speed_m_s) and speed_m_s > 0):
         raise MissionInputError(f"speed_m_s={speed_m_s} must be > 0 or None")
     if not (math.isfinite(dwell_s) and dwell_s >= 0):

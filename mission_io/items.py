@@ -28,6 +28,7 @@ import struct
 from dataclasses import dataclass, field, fields, replace
 
 from mission_io.errors import MissionInputError
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 
 __all__ = [
     "FLAVOURS", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_LOITER_TIME", "MAV_CMD_DO_SET_REVERSE",
@@ -36,7 +37,7 @@ __all__ = [
     "deg_to_e7", "e7_to_deg", "int_frame", "float_frame", "is_global", "with_flavour",
 ]
 
-FLAVOURS = ("ardupilot", "px4")
+FLAVOURS = tuple(Flavour)  # the names, in order (mission_io.flavour)
 
 # MAVLink numbers (common.xml), kept here so this module needs no pymavlink import.
 MAV_CMD_NAV_WAYPOINT = 16
@@ -170,15 +171,14 @@ class Mission:
     """
 
     vehicle_id: str
-    flavour: str
+    flavour: Flavour
     items: tuple[RawItem, ...]
     home: Waypoint | None = None
     waypoints: tuple[Waypoint, ...] = field(default=(), compare=False)
     home_alt_m: float = field(default=0.0, compare=False)  # the planned home's altitude, m AMSL
 
     def __post_init__(self) -> None:
-        if self.flavour not in FLAVOURS:
-            raise MissionInputError(f"Mission flavour={self.flavour!r} is not one of {FLAVOURS}")
+        object.__setattr__(self, "flavour", Flavour(self.flavour))
         if not isinstance(self.vehicle_id, str) or not self.vehicle_id:
             raise MissionInputError(f"Mission vehicle_id={self.vehicle_id!r} must be a non-empty string")
         for i, item in enumerate(self.items):
@@ -193,7 +193,7 @@ class Mission:
 
     @classmethod
     def from_waypoints(cls, vehicle_id: str, waypoints: list[Waypoint] | tuple[Waypoint, ...],
-                       flavour: str = "ardupilot", home: Waypoint | None = None,
+                       flavour: Flavour = DEFAULT_FLAVOUR, home: Waypoint | None = None,
                        home_alt_m: float = 0.0) -> "Mission":
         """Encode semantic waypoints; ``home`` defaults to the first waypoint."""
         waypoints = tuple(waypoints)
@@ -217,8 +217,7 @@ class Mission:
 
 def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Waypoint,
                        home_alt_m: float = 0.0) -> tuple[RawItem, ...]:
-    if flavour not in FLAVOURS:
-        raise MissionInputError(f"flavour={flavour!r} is not one of {FLAVOURS}")
+    flavour = Flavour(flavour)
     items: list[RawItem] = []
     if flavour == "ardupilot":
         items.append(RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT,

@@ -24,6 +24,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 
 from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
+from mission_io.flavour import Flavour  # noqa: E402
 from mission_io.serialurl import is_serial, open_serial, parse_serial  # noqa: E402
 
 __all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1", "normalize_url"]
@@ -57,9 +58,9 @@ class Heartbeat:
     t_ns: int
 
     @property
-    def flavour(self) -> str | None:
-        """"ardupilot", "px4", or None for another autopilot."""
-        return {MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", MAV_AUTOPILOT_PX4: "px4"}.get(self.autopilot)
+    def flavour(self) -> Flavour | None:
+        """The autopilot's :class:`~mission_io.flavour.Flavour`, or None for another autopilot."""
+        return {MAV_AUTOPILOT_ARDUPILOTMEGA: Flavour.ARDUPILOT, MAV_AUTOPILOT_PX4: Flavour.PX4}.get(self.autopilot)
 
     @property
     def armed(self) -> bool:

@@ -54,6 +54,7 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 from mission_io.errors import MissionInputError, MissionIOError
+from mission_io.flavour import Flavour, flavour_or_default
 
 if TYPE_CHECKING:  # mtusp is not imported at run time here (it is heavy); any object with these fields works
     from mtusp.vehicle import VehicleModel
@@ -243,8 +244,7 @@ def required_settings(model: "VehicleModel", flavour: str, steering: str = "unkn
                       min_leg_m: float | None = None) -> tuple[NavSetting, ...]:
     """The settings a vehicle of ``flavour`` with ``steering`` (as detected) needs for plans made
     for ``model``. Pure: no traffic."""
-    if flavour not in ("ardupilot", "px4"):
-        raise MissionInputError(f"flavour {flavour!r} is not ardupilot or px4")
+    flavour = Flavour(flavour)
     radius = waypoint_radius_m(model, min_leg_m)
     speed = float(model.speed_m_s)
     skid_plan = model.steering == "skid"
@@ -344,7 +344,7 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
     :mod:`mission_io.params` (naming parameter and vehicle) when a read or set fails.
     """
     name = vehicle or params.vehicle
-    flavour = params.flavour or "ardupilot"
+    flavour = flavour_or_default(params.flavour)
     # one exchange for everything any steering could need: missing names cost one wait, not one each
     first = ["CA_AIRFRAME"] if flavour == "px4" else list(ARDUPILOT_SERVOS_FIRST)
     for st in ("skid", "car", "unknown"):

@@ -34,7 +34,8 @@ from dataclasses import dataclass
 from mission_io.cancel import CANCELLED, Cancel
 from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
 from mission_io.exchanges import Clear, Command, Download, Exchange, Progress, Upload
-from mission_io.items import FLAVOURS, MAV_FRAME_MISSION, Mission, RawItem
+from mission_io.flavour import Flavour, flavour_or_default
+from mission_io.items import MAV_FRAME_MISSION, Mission, RawItem
 from mission_io.link import MavLink, mavutil
 
 __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission", "clear_mission",
@@ -69,10 +70,10 @@ def _name(vehicle: str | None, sysid: int) -> str:
     return f"{vehicle} (system {sysid})" if vehicle else f"system {sysid}"
 
 
-def _flavour(link: MavLink, sysid: int, flavour: str | None, default: str = "ardupilot") -> str:
-    """``flavour``, else what the vehicle's last heartbeat says, else ``default``."""
+def _flavour(link: MavLink, sysid: int, flavour: str | None) -> Flavour:
+    """``flavour`` (checked), else what the vehicle's last heartbeat says, else :data:`DEFAULT_FLAVOUR`."""
     hb = link.heartbeat(sysid)
-    return flavour or (hb.flavour if hb is not None and hb.flavour else default)
+    return flavour_or_default(flavour, hb.flavour if hb is not None else None)
 
 
 def _mode_params(flavour: str, rover_mode: int, px4_sub_mode: int) -> tuple[float, ...]:
@@ -281,13 +282,13 @@ def download_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retri
     """Read the mission of system ``sysid``. The flavour (home at seq 0 or not) comes from
     its heartbeat unless given; the vehicle id defaults to ``sys<N>``."""
     _check_timing(timeout_s, retries)
-    if flavour is not None and flavour not in FLAVOURS:
-        raise MissionInputError(f"flavour={flavour!r} is not one of {FLAVOURS}")
+    if flavour is not None:
+        flavour = Flavour(flavour)
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "download", heartbeat_timeout_s)
         items = _download(link, sysid, compid, who, "download", timeout_s, retries, progress)
-    return Mission(vehicle or f"sys{sysid}", _flavour(link, sysid, flavour, "px4"), tuple(items))
+    return Mission(vehicle or f"sys{sysid}", _flavour(link, sysid, flavour), tuple(items))
 
 
 def verify_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: float = 1.0,
@@ -372,7 +373,7 @@ def is_driving(link: MavLink, sysid: int, flavour: str | None = None) -> bool:
     hb = link.heartbeat(sysid)
     if hb is None or not hb.armed:
         return False
-    flavour = flavour or hb.flavour or "ardupilot"
+    flavour = flavour_or_default(flavour, hb.flavour)
     if flavour == "ardupilot":
         return hb.custom_mode == ROVER_MODE_AUTO
     main, sub = (hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF

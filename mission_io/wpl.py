@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from mission_io.errors import MissionFileError
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mission_io.items import (Mission, RawItem, Waypoint, deg_to_e7, e7_to_deg, float_frame,
                               int_frame, is_global)
 
@@ -40,7 +41,7 @@ def mission_to_wpl_text(mission: Mission) -> str:
     return "\n".join(lines) + "\n"
 
 
-def wpl_text_to_mission(text: str, vehicle_id: str, flavour: str = "ardupilot", where: str = "wpl") -> Mission:
+def wpl_text_to_mission(text: str, vehicle_id: str, flavour: Flavour = DEFAULT_FLAVOUR, where: str = "wpl") -> Mission:
     lines = text.splitlines()
     if not lines or lines[0].strip() != WPL_HEADER:
         raise MissionFileError(f"{where}: first line is not {WPL_HEADER!r}")
@@ -81,7 +82,7 @@ def write_wpl(mission: Mission, path: str | Path) -> Path:
     return path
 
 
-def read_wpl(path: str | Path, vehicle_id: str | None = None, flavour: str = "ardupilot") -> Mission:
+def read_wpl(path: str | Path, vehicle_id: str | None = None, flavour: Flavour = DEFAULT_FLAVOUR) -> Mission:
     path = Path(path)
     try:
         text = path.read_text()

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from mtusp.app.argtypes import positive
 from mtusp.app.errors import CliError
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mtusp.app.fencing import add_fence_option, fence_step
 
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
@@ -59,8 +60,9 @@ def register(subparsers) -> None:
                        help="WGS84 position of the map origin, and its altitude in m above mean sea level (AMSL, as QGC and MAVLink home)")
         p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
                        help="compass bearing of the map's x axis (default 90: east)")
-        p.add_argument("--flavour", choices=("ardupilot", "px4", "auto") if flavour_default == "auto"
-                       else ("ardupilot", "px4"), default=flavour_default,
+        names = [f.value for f in Flavour]
+        p.add_argument("--flavour", choices=names + ["auto"] if flavour_default == "auto" else names,
+                       default=flavour_default,
                        help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
         p.add_argument("--speed", type=float, default=None, metavar="M_S",
                        help="ground speed set by a DO_CHANGE_SPEED before the first waypoint (export: default "
@@ -74,7 +76,7 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser("export", help="write each vehicle's mission as a QGC .plan or WPL 110 file",
                               description="Convert a plan to one mission file per vehicle.")
-    conversion_options(p, "ardupilot")
+    conversion_options(p, DEFAULT_FLAVOUR.value)
     p.add_argument("--format", choices=sorted(FORMATS), required=True,
                    help="qgc: QGroundControl .plan (JSON); wpl: QGC WPL 110 text (.waypoints)")
     p.add_argument("--out-dir", required=True, metavar="DIR", help="directory for <vehicle>.plan|.waypoints")
@@ -141,7 +143,7 @@ def _missions(args, plan, frame, speed_m_s: float | None = None):
     check_vehicle_limits(plan.vehicle, args.max_speed, speed_name="the plan's speed_m_s")
     if args.speed is not None and args.speed > 0:  # (not > 0: refused by the conversion, naming it)
         check_vehicle_limits(dc.replace(plan.vehicle, speed_m_s=args.speed), args.max_speed, speed_name="--speed")
-    flavour = "ardupilot" if args.flavour == "auto" else args.flavour
+    flavour = DEFAULT_FLAVOUR if args.flavour == "auto" else Flavour(args.flavour)
     speed = args.speed if args.speed is not None else speed_m_s
     return plan_to_missions(plan, frame, flavour, speed_m_s=speed, dwell_s=args.dwell)
 

@@ -130,3 +130,14 @@ def test_serial_vehicle_urls_are_accepted_and_normalised(tmp_path, url, normal):
     p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "serial:/dev/ttyUSB0:1234"\n')
     with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.url: serial link .*baud rate 1234"):
         load_scenario(p)
+
+
+def test_a_vehicle_flavour_is_checked_when_the_scenario_is_read(tmp_path):
+    p = tmp_path / "s.toml"
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\nflavour = "px5"\n')
+    with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.flavour 'px5' is not one of ardupilot, px4"):
+        load_scenario(p)
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\nflavour = "px4"\n')
+    assert load_scenario(p).vehicles[0].flavour == "px4"
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\n')
+    assert load_scenario(p).vehicles[0].flavour == "ardupilot"  # mission_io.flavour.DEFAULT_FLAVOUR
