@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 
 from fleet import reproduce
+from fleet.mapshapes import cover_boxes, map_shapes
 from fleet.events import FleetEvent, ParamsChanged
 from fleet.records import VehicleStatus
 from mission_io.mcaplog import topics
@@ -51,7 +52,7 @@ class RunRecorder:
         """Plan ``version`` (its JSON) and the inputs it was planned from (``outcome``: a ``PlanOutcome``)."""
         try:
             if version == 1 and self.frame is not None:
-                self.runlog.map(self.area, outcome.cover, self.frame)
+                self.runlog.map(map_shapes(self.area), cover_boxes(outcome.cover, self.area), self.frame)
             if version == 1:
                 self.runlog.json(topics.MAP_GRID, reproduce.GRID_SCHEMA, reproduce.grid_record(self.area))
             self.runlog.json(topics.PLAN_REQUEST, reproduce.REQUEST_SCHEMA,

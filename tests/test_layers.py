@@ -165,7 +165,6 @@ def _package_edges(edges: dict[str, set[str]]) -> dict[str, set[str]]:
             for a, targets in edges.items()}
 
 
-@pytest.mark.xfail(strict=True, reason="issue 27: the remaining upward imports are being removed")
 def test_no_import_crosses_a_layer_upwards():
     assert violations(graph()) == []
 

@@ -1,23 +1,44 @@
 """GeoJSON (WGS84, RFC 7946) of the map, the cover and the plan, for the log's Foxglove Map panel.
 
-Map-frame rectangles become polygons through a :class:`~mission_io.geodesy.GeoFrame`.
-The cell geometry is the planner's own: :meth:`mtusp.area.Area.cells_bounds` gives the
-map-frame bounds of a block of cells (cover rectangles are :class:`mtusp.cover.Rect`), and
-the routes come from the typed plan document (:class:`mtusp.document.Plan`).
+Map-frame rectangles become polygons through a :class:`~mission_io.geodesy.GeoFrame`. The
+map and the cover arrive as plain records of map-frame boxes (:class:`MapShapes`,
+:class:`CoverBox`): the cell geometry stays the planner's, and the caller turns the
+planner's ``Area`` and ``Cover`` into these records (:mod:`fleet.mapshapes`). The routes come
+from the typed plan document (:class:`mtusp.document.Plan`).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Iterable
 
 import numpy as np
 
 from mission_io.geodesy import GeoFrame
-from mtusp.area import Area
-from mtusp.cover import Rect
 from mtusp.document import Plan
 
 from .errors import LogArgumentTypeError
+
+Box = tuple[float, float, float, float]
+"""A map-frame rectangle (xmin, ymin, xmax, ymax) in metres."""
+
+
+@dataclass(frozen=True)
+class MapShapes:
+    """The map as map-frame boxes: its outline and its obstacles (blocked cells merged into boxes)."""
+
+    name: str
+    resolution_m: float
+    outline: Box
+    obstacles: tuple[Box, ...] = ()
+
+
+@dataclass(frozen=True)
+class CoverBox:
+    """One cover rectangle: its map-frame box and how many cells it holds."""
+
+    box: Box
+    cells: int
 
 
 def _ring(frame: GeoFrame, x0: float, y0: float, x1: float, y1: float) -> list[list[float]]:
@@ -27,58 +48,31 @@ def _ring(frame: GeoFrame, x0: float, y0: float, x1: float, y1: float) -> list[l
     return [[round(float(a), 8), round(float(b), 8)] for a, b in zip(lon, lat)]
 
 
-def _check_area(area: object) -> Area:
-    if not isinstance(area, Area):
-        raise LogArgumentTypeError(f"area of type {type(area).__name__} not understood: an mtusp.area.Area expected")
-    return area
-
-
-def _blocked_rects(free: np.ndarray) -> list[tuple[int, int, int, int]]:
-    """Blocked cells as few rectangles: runs along each row, merged with identical runs below."""
-    open_runs: dict[tuple[int, int], int] = {}  # (c0, c1) -> first row
-    rects: list[tuple[int, int, int, int]] = []
-    for r in range(free.shape[0] + 1):
-        runs: set[tuple[int, int]] = set()
-        if r < free.shape[0]:
-            blocked = np.concatenate(([False], ~free[r], [False]))
-            edges = np.flatnonzero(blocked[1:] != blocked[:-1])
-            runs = {(int(a), int(b) - 1) for a, b in zip(edges[::2], edges[1::2])}
-        for run in list(open_runs):
-            if run not in runs:
-                rects.append((open_runs.pop(run), r - 1, run[0], run[1]))
-        for run in runs:
-            open_runs.setdefault(run, r)
-    return rects
-
-
-def area_geojson(area: Area, frame: GeoFrame) -> dict[str, Any]:
-    """The map's outline and its obstacles (merged blocked cells) as a FeatureCollection."""
-    area = _check_area(area)
-    free = area.free
-    h, w = free.shape
-    outline = _ring(frame, *area.cells_bounds(0, h - 1, 0, w - 1))
-    obstacles = [[_ring(frame, *area.cells_bounds(r0, r1, c0, c1))] for r0, r1, c0, c1 in _blocked_rects(free)]
-    features = [{"type": "Feature", "properties": {"kind": "map", "name": str(area.name),
-                                                   "resolution_m": float(area.resolution)},
-                 "geometry": {"type": "Polygon", "coordinates": [outline]}}]
+def area_geojson(shapes: MapShapes, frame: GeoFrame) -> dict[str, Any]:
+    """The map's outline and its obstacles as a FeatureCollection."""
+    if not isinstance(shapes, MapShapes):
+        raise LogArgumentTypeError(f"map of type {type(shapes).__name__} not understood: "
+                                   "a mission_io.mcaplog.geojson.MapShapes expected")
+    obstacles = [[_ring(frame, *box)] for box in shapes.obstacles]
+    features = [{"type": "Feature", "properties": {"kind": "map", "name": str(shapes.name),
+                                                   "resolution_m": float(shapes.resolution_m)},
+                 "geometry": {"type": "Polygon", "coordinates": [_ring(frame, *shapes.outline)]}}]
     if obstacles:
         features.append({"type": "Feature", "properties": {"kind": "obstacles", "rectangles": len(obstacles)},
                          "geometry": {"type": "MultiPolygon", "coordinates": obstacles}})
     return {"type": "FeatureCollection", "features": features}
 
 
-def cover_geojson(rects: Iterable[Rect], area: Area, frame: GeoFrame) -> dict[str, Any]:
+def cover_geojson(boxes: Iterable[CoverBox], frame: GeoFrame) -> dict[str, Any]:
     """One polygon per cover rectangle (``set`` is its index, as in the plan's sets)."""
-    area = _check_area(area)
     features = []
-    for i, q in enumerate(rects):
-        if not isinstance(q, Rect):
+    for i, q in enumerate(boxes):
+        if not isinstance(q, CoverBox):
             raise LogArgumentTypeError(f"cover rectangle {i} of type {type(q).__name__} not understood: "
-                                       "an mtusp.cover.Rect expected")
-        box = area.cells_bounds(q.r0, q.r1, q.c0, q.c1)
+                                       "a mission_io.mcaplog.geojson.CoverBox expected")
         features.append({"type": "Feature",
-                          "properties": {"kind": "cover", "set": i, "cells": q.cell_count},
-                          "geometry": {"type": "Polygon", "coordinates": [_ring(frame, *box)]}})
+                          "properties": {"kind": "cover", "set": i, "cells": int(q.cells)},
+                          "geometry": {"type": "Polygon", "coordinates": [_ring(frame, *q.box)]}})
     return {"type": "FeatureCollection", "features": features}
 
 

@@ -20,8 +20,6 @@ from typing import Any, BinaryIO
 
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from mtusp.area import Area
-from mtusp.cover import Cover
 from mtusp.document import Plan, PlanDocumentError
 
 from . import schemas
@@ -218,16 +216,17 @@ class RunLog:
         """Log the map on ``/map`` and the cover on ``/cover`` as ``foxglove.GeoJSON``.
 
         ``area`` and ``cover`` are GeoJSON in WGS84 (a dict or its JSON text), or, with a
-        :class:`~mission_io.geodesy.GeoFrame` as ``frame``, the planner's Area and Cover (or
-        its rectangles), converted by :mod:`mission_io.mcaplog.geojson`.
+        :class:`~mission_io.geodesy.GeoFrame` as ``frame``, map-frame boxes: a
+        :class:`~mission_io.mcaplog.geojson.MapShapes` and ``CoverBox`` records (made from the
+        planner's Area and Cover by :mod:`fleet.mapshapes`), converted by :mod:`mission_io.mcaplog.geojson`.
         """
         from . import geojson
 
         t = _check_t_ns(t_ns)
-        if frame is not None and isinstance(area, Area):
-            area_obj, area = area, geojson.area_geojson(area, frame)
+        if frame is not None and isinstance(area, geojson.MapShapes):
+            area = geojson.area_geojson(area, frame)
             if cover is not None and not isinstance(cover, (dict, str)):
-                cover = geojson.cover_geojson(cover.rects if isinstance(cover, Cover) else cover, area_obj, frame)
+                cover = geojson.cover_geojson(cover, frame)
         self._write(schemas.TOPIC_MAP, schemas.GEOJSON, {"geojson": _geojson_text(area, "area")}, t)
         if cover is not None:
             self._write(schemas.TOPIC_COVER, schemas.GEOJSON, {"geojson": _geojson_text(cover, "cover")}, t)
@@ -344,7 +343,8 @@ def _geojson_text(value: dict[str, Any] | str, what: str) -> str:
         obj = value
     else:
         raise LogArgumentTypeError(f"{what} of type {type(value).__name__} not understood: GeoJSON dict or text "
-                                   "expected (or pass frame=GeoFrame(...) to convert the planner's records)")
+                                   "expected (or map-frame boxes, mission_io.mcaplog.geojson.MapShapes and "
+                                   "CoverBox, with frame=GeoFrame(...))")
     if not isinstance(obj, dict) or "type" not in obj:
         raise LogError(f"{what} GeoJSON not understood: an object with a 'type' expected")
     return json.dumps(obj, separators=(",", ":"))

@@ -264,9 +264,10 @@ def _dumps(data: dict) -> str:
 
 
 def _log_plan(path: str, area, result, frame) -> None:
+    from fleet.mapshapes import cover_boxes, map_shapes
     from mission_io.mcaplog import RunLog
 
     with RunLog(path, metadata={"map": area.name}) as log:
         if frame is not None:
-            log.map(area, cover=result.cover, frame=frame)
+            log.map(map_shapes(area), cover=cover_boxes(result.cover, area), frame=frame)
         log.plan(result.plan.to_json(), version=1, reason="initial", frame=frame)
