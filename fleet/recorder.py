@@ -15,19 +15,8 @@ from fleet import reproduce
 from fleet.mapshapes import cover_boxes, map_shapes
 from fleet.events import FleetEvent, ParamsChanged
 from fleet.records import VehicleStatus
-from mission_io.mcaplog import topics
 
 log = logging.getLogger(__name__)
-
-PARAMS_SCHEMA = {
-    "title": "mtusp.ParamChange", "type": "object",
-    "description": "An autopilot parameter the run's bridge set on a vehicle: its value before and after "
-                   "(mtusp params restore puts `old` back).",
-    "properties": {"vehicle": {"type": "string"}, "name": {"type": "string"}, "old": {"type": "number"},
-                   "new": {"type": "number"}},
-    "required": ["vehicle", "name", "old", "new"],
-}
-
 
 class RunRecorder:
     """Writes one run into ``runlog`` (a ``mission_io.mcaplog.RunLog``); thread-safe as the log is.
@@ -54,9 +43,8 @@ class RunRecorder:
             if version == 1 and self.frame is not None:
                 self.runlog.map(map_shapes(self.area), cover_boxes(outcome.cover, self.area), self.frame)
             if version == 1:
-                self.runlog.json(topics.MAP_GRID, reproduce.GRID_SCHEMA, reproduce.grid_record(self.area))
-            self.runlog.json(topics.PLAN_REQUEST, reproduce.REQUEST_SCHEMA,
-                             reproduce.request_record(version=version, reason=reason, outcome=outcome))
+                self.runlog.grid(reproduce.grid_record(self.area))
+            self.runlog.plan_request(reproduce.request_record(version=version, reason=reason, outcome=outcome))
             self.runlog.plan(plan_json, version, reason, frame=self.frame)
         except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
             log.warning("cannot log plan v%d: %s", version, exc)
@@ -74,5 +62,4 @@ class RunRecorder:
         self.runlog.event(event.kind, **event.payload())
         if isinstance(event, ParamsChanged):
             for name, old, new in event.changes:
-                self.runlog.json(topics.PARAMS, PARAMS_SCHEMA,
-                                 {"vehicle": event.vehicle, "name": name, "old": old, "new": new})
+                self.runlog.param_change(event.vehicle, name, old, new)

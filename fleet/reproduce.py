@@ -25,36 +25,6 @@ from mission_io.mcaplog import topics
 
 log = logging.getLogger(__name__)
 
-GRID_SCHEMA = {
-    "title": "mtusp.Grid", "type": "object",
-    "description": "The occupancy grid the fleet plans on: row 0 is the north row; free cells are 1 bits "
-                   "(numpy.packbits of the row-major grid, base64).",
-    "properties": {"name": {"type": "string"}, "height": {"type": "integer"}, "width": {"type": "integer"},
-                   "resolution_m": {"type": "number"}, "origin_m": {"type": "array", "items": {"type": "number"}},
-                   "free_packbits_b64": {"type": "string"}},
-    "required": ["height", "width", "resolution_m", "origin_m", "free_packbits_b64"],
-}
-
-REQUEST_SCHEMA = {
-    "title": "mtusp.PlanRequest", "type": "object",
-    "description": "What the planner was given for plan `version`; `iterations` is how many search iterations "
-                   "the run did, so mtusp.plan(..., iterations=iterations, replay=<the plan's stats.replay>, "
-                   "time_limit_s=None) plans it again.",
-    "properties": {
-        "version": {"type": "integer"}, "reason": {"type": "string"},
-        "vehicle_ids": {"type": "array", "items": {"type": "string"}},
-        "starts_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
-        "sensor_range_m": {"type": ["number", "null"]}, "alpha": {"type": "number"},
-        "finish": {"type": "string"}, "seed": {"type": "integer"}, "seconds": {"type": "number"},
-        "iterations": {"type": "integer"}, "warm_start_version": {"type": ["integer", "null"]},
-        "unseen_packbits_b64": {"type": ["string", "null"]},
-        "blocked_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}},
-                      "description": "discs [x, y, radius] planned around as obstacles (lost rovers)"},
-    },
-    "required": ["version", "vehicle_ids", "starts_m", "alpha", "seed", "iterations"],
-}
-
-
 def _pack(mask: np.ndarray) -> str:
     return base64.b64encode(np.packbits(np.asarray(mask, dtype=bool).ravel()).tobytes()).decode("ascii")
 

@@ -1,4 +1,4 @@
-"""Topic names and the JSON Schemas of every channel an mtusp run log holds.
+"""The JSON Schemas of every channel an mtusp run log holds, each declared here once (names: .topics).
 
 Every channel is JSON-encoded (``message_encoding="json"``) with a JSON Schema
 (``schema encoding="jsonschema"``), so any MCAP reader decodes the log without
@@ -24,6 +24,9 @@ TOPIC_EVENTS = topics.EVENTS
 TOPIC_MAP = topics.MAP
 TOPIC_COVER = topics.COVER
 TOPIC_PLAN_GEOJSON = topics.PLAN_GEOJSON
+TOPIC_PLAN_REQUEST = topics.PLAN_REQUEST
+TOPIC_MAP_GRID = topics.MAP_GRID
+TOPIC_PARAMS = topics.PARAMS
 check_vehicle = topics.check_vehicle
 status_topic = topics.status
 fix_topic = topics.fix
@@ -117,6 +120,46 @@ MAVLINK_FRAME: dict[str, Any] = {
         "seq": {"type": "integer"},
     },
 }
+
+# The planning inputs (fleet.reproduce plans again from them) and the parameters a run changed.
+GRID: dict[str, Any] = {
+    "title": "mtusp.Grid", "type": "object",
+    "description": "The occupancy grid the fleet plans on: row 0 is the north row; free cells are 1 bits "
+                   "(numpy.packbits of the row-major grid, base64).",
+    "properties": {"name": {"type": "string"}, "height": {"type": "integer"}, "width": {"type": "integer"},
+                   "resolution_m": {"type": "number"}, "origin_m": {"type": "array", "items": {"type": "number"}},
+                   "free_packbits_b64": {"type": "string"}},
+    "required": ["height", "width", "resolution_m", "origin_m", "free_packbits_b64"],
+}
+
+PLAN_REQUEST: dict[str, Any] = {
+    "title": "mtusp.PlanRequest", "type": "object",
+    "description": "What the planner was given for plan `version`; `iterations` is how many search iterations "
+                   "the run did, so mtusp.plan(..., iterations=iterations, replay=<the plan's stats.replay>, "
+                   "time_limit_s=None) plans it again.",
+    "properties": {
+        "version": {"type": "integer"}, "reason": {"type": "string"},
+        "vehicle_ids": {"type": "array", "items": {"type": "string"}},
+        "starts_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}}},
+        "sensor_range_m": {"type": ["number", "null"]}, "alpha": {"type": "number"},
+        "finish": {"type": "string"}, "seed": {"type": "integer"}, "seconds": {"type": "number"},
+        "iterations": {"type": "integer"}, "warm_start_version": {"type": ["integer", "null"]},
+        "unseen_packbits_b64": {"type": ["string", "null"]},
+        "blocked_m": {"type": "array", "items": {"type": "array", "items": {"type": "number"}},
+                      "description": "discs [x, y, radius] planned around as obstacles (lost rovers)"},
+    },
+    "required": ["version", "vehicle_ids", "starts_m", "alpha", "seed", "iterations"],
+}
+
+PARAM_CHANGE: dict[str, Any] = {
+    "title": "mtusp.ParamChange", "type": "object",
+    "description": "An autopilot parameter the run's bridge set on a vehicle: its value before and after "
+                   "(mtusp params restore puts `old` back).",
+    "properties": {"vehicle": {"type": "string"}, "name": {"type": "string"}, "old": {"type": "number"},
+                   "new": {"type": "number"}},
+    "required": ["vehicle", "name", "old", "new"],
+}
+
 
 _JSON_TYPES = ((bool, "boolean"), (int, "integer"), (float, "number"), (str, "string"),
                (list, "array"), (tuple, "array"), (dict, "object"))

@@ -231,6 +231,19 @@ class RunLog:
         if cover is not None:
             self._write(schemas.TOPIC_COVER, schemas.GEOJSON, {"geojson": _geojson_text(cover, "cover")}, t)
 
+    def grid(self, record: dict[str, Any], t_ns: int | None = None) -> None:
+        """Log the occupancy grid the fleet plans on, on ``/map/grid`` (``mtusp.Grid``: :mod:`fleet.reproduce`)."""
+        self._write(schemas.TOPIC_MAP_GRID, schemas.GRID, _record(record, "grid"), t_ns)
+
+    def plan_request(self, record: dict[str, Any], t_ns: int | None = None) -> None:
+        """Log what the planner was given for a plan, on ``/plan/request`` (``mtusp.PlanRequest``)."""
+        self._write(schemas.TOPIC_PLAN_REQUEST, schemas.PLAN_REQUEST, _record(record, "plan request"), t_ns)
+
+    def param_change(self, vehicle: str, name: str, old: float, new: float, t_ns: int | None = None) -> None:
+        """Log an autopilot parameter the run set on ``vehicle``, on ``/params`` (``mtusp.ParamChange``)."""
+        self._write(schemas.TOPIC_PARAMS, schemas.PARAM_CHANGE,
+                    {"vehicle": vehicle, "name": name, "old": old, "new": new}, t_ns)
+
     def json(self, topic: str, schema: dict[str, Any], message: dict[str, Any], t_ns: int | None = None) -> None:
         """Log any JSON message on ``topic`` with its JSON Schema (``schema["title"]`` names it)."""
         if not topic.startswith("/"):
@@ -331,6 +344,12 @@ class RunLog:
                 since = self._pending_since_ns
                 if since is not None and time.monotonic_ns() - since >= self._flush_interval_ns:
                     self._flush_locked()
+
+
+def _record(record: Any, what: str) -> dict[str, Any]:
+    if not isinstance(record, dict):
+        raise LogArgumentTypeError(f"{what} record of type {type(record).__name__} not understood: a dict expected")
+    return record
 
 
 def _geojson_text(value: dict[str, Any] | str, what: str) -> str:

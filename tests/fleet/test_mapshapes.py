@@ -16,7 +16,7 @@ from mission_io.mcaplog.geojson import area_geojson
 from mtusp.area import Area
 from mtusp.cover import Cover, Rect
 
-V1_LOG = Path(__file__).parent / "data" / "runlog-v1.mcap"  # written by data/make_runlog_v1.py
+V1_LOG = Path(__file__).parents[1] / "data" / "runlog-v1.mcap"  # written by tests/data/make_runlog_v1.py
 V1_FRAME = GeoFrame(59.0, 18.0, 10.0)
 # 3 rows x 4 columns of 2 m cells; '#' blocked
 GRID = ["..#.",

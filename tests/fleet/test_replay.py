@@ -227,3 +227,28 @@ def test_liveliness_tokens_follow_the_recorded_heartbeat(tmp_path, zenoh_pair):
     by_vehicle = {v: [put for w, put in changes if w == v] for v in fresh}
     assert by_vehicle == {"ugv1": [True, False], "ugv2": [True, False, True, False], "ugv3": [True, False]}
     assert changes.index(("ugv3", False)) < changes.index(("ugv1", False))  # ugv3 went first
+
+
+def test_a_log_written_before_a_change_still_replays(zenoh_pair):
+    """tests/data/runlog-v1.mcap (tests/data/make_runlog_v1.py): the wire format holds."""
+    from pathlib import Path
+
+    from mission_io.mcaplog import iter_records
+
+    path = Path(__file__).parents[1] / "data" / "runlog-v1.mcap"
+    sub_session, _, pub_session = zenoh_pair
+    col = Collector(sub_session)
+    try:
+        routed(sub_session, pub_session)
+        result = replay(path, pub_session, speed=math.inf, topics=["*"])
+        got = col.wait_for(result.messages)
+    finally:
+        col.close()
+    assert not result.stopped and len(got) == result.messages == 2 + 10 + 10 + 1  # events, statuses, frames, plan
+    assert result.per_key["mtusp/fleet/ugv1/status"] == 5 and result.per_key["mtusp/fleet/ugv2/status"] == 5
+    assert result.per_key["mtusp/events"] == 2
+    (logged_plan,) = [r.decoded() for r in iter_records(path, ["/plan"])]
+    (published,) = [json.loads(p) for k, p, _, _ in got if k == zenoh_key("/plan")]
+    assert published == logged_plan
+    frames = [unpack_mavlink(p) for k, p, _, _ in got if k == "mtusp/fleet/ugv2/mavlink"]
+    assert len(frames) == 5 and frames[0][0] == "rx" and frames[0][2][:1] == b"\xfd"

@@ -24,7 +24,6 @@ def test_a_log_without_planning_inputs_is_refused(tmp_path):
 def test_a_tampered_request_is_reported_different(tmp_path):
     from fleet import reproduce as rp
     from fleet.replan import PlanRequest, make_plan
-    from mission_io.mcaplog import topics
 
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     req = PlanRequest(vehicle_ids=("ugv1", "ugv2"), starts_m=((0.5, 0.5), (31.5, 31.5)), sensor_range_m=8.0,
@@ -32,13 +31,23 @@ def test_a_tampered_request_is_reported_different(tmp_path):
     out = make_plan(area, req)
     path = tmp_path / "run.mcap"
     with RunLog(path) as log:
-        log.json(topics.MAP_GRID, rp.GRID_SCHEMA, rp.grid_record(area))
+        log.grid(rp.grid_record(area))
         rec = rp.request_record(version=1, reason="initial", outcome=out)
-        log.json(topics.PLAN_REQUEST, rp.REQUEST_SCHEMA, rec)
+        log.plan_request(rec)
         log.plan(out.plan.to_json(), 1, "initial")
         rec2 = dict(rec, version=2, starts_m=[[0.5, 0.5], [30.5, 31.5]])  # ugv2 one cell west
-        log.json(topics.PLAN_REQUEST, rp.REQUEST_SCHEMA, rec2)
+        log.plan_request(rec2)
         log.plan(out.plan.to_json(), 2, "tampered")
     first, second = reproduce(path)
     assert first.identical
     assert not second.identical and second.difference
+
+
+def test_a_log_written_before_a_change_still_plans_again_identically():
+    """tests/data/runlog-v1.mcap (tests/data/make_runlog_v1.py): its inputs still read and re-plan."""
+    from pathlib import Path
+
+    (first,) = reproduce(Path(__file__).parents[1] / "data" / "runlog-v1.mcap")
+    assert first.version == 1 and first.reason == "initial"
+    assert first.identical, first.difference
+    assert first.replanned_makespan == first.logged_makespan

@@ -1,7 +1,7 @@
 """Writes runlog-v1.mcap: a small run log in the format of December 2026 (kept as a fixture).
 
 Run once, with the code of that date, from the repository root:
-``python tests/fleet/data/make_runlog_v1.py``. The file is committed; tests read it to check
+``python tests/data/make_runlog_v1.py``. The file is committed; tests read it to check
 that a log written before a change still reads, replays and re-plans (the wire format holds).
 """
 
