@@ -34,7 +34,7 @@ import numpy as np
 
 from mtusp import dubins
 from mtusp.area import Area
-from mtusp.kernels import kernel
+from mtusp.jit import kernel
 from mtusp.swept import Clearance, chords_free, pairs_free
 
 log = logging.getLogger(__name__)

@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mtusp.cover import Cover
-from mtusp.grid import GridGraph
-from mtusp.kernels import kernel
+from mtusp.grid import GridGraph, build_graph
+from mtusp.jit import kernel, warmer
 
 log = logging.getLogger(__name__)
 
@@ -307,3 +307,12 @@ def grid_path(graph: GridGraph, a: int, b: int, length_hint_m: float) -> np.ndar
     if not len(path):
         raise ValueError("no grid path between two route points (they are in different components)")
     return graph.cells[path]
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the shortest-path searches with the argument types the planner passes."""
+    graph = build_graph(np.ones((2, 2), dtype=bool), 1.0)
+    for dtype in (np.float32, np.float64):
+        _rows(graph, np.array([0]), np.array([1, 2]), 2.0, dtype)
+    grid_path(graph, 0, 3, 1.5)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from mtusp.kernels import kernel
+from mtusp.jit import kernel
 
 WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 _TURN = {"L": 1.0, "R": -1.0, "S": 0.0}

@@ -14,7 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from mtusp.area import Area
-from mtusp.kernels import kernel
+from mtusp.jit import kernel, warmer
 
 _MOVES = ((0, 1, 1.0), (1, 0, 1.0), (1, 1, np.sqrt(2.0)), (1, -1, np.sqrt(2.0)))
 
@@ -180,3 +180,9 @@ def variable_grid(free: np.ndarray) -> VariableGrid:
     rb, rs, re = _runs(row_change, free.shape[0])
     cb, cs, ce = _runs(col_change, free.shape[1])
     return VariableGrid(rb, cb, rs, re, cs, ce)
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the component labelling with the argument types the planner passes."""
+    components(np.ones((2, 2), dtype=bool))

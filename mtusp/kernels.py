@@ -1,7 +1,4 @@
-"""Compiled inner loops of the planner: the viewpoint search's move costing (:mod:`mtusp.viewsearch`),
-and the :func:`kernel` decorator the other modules' loops use (:mod:`mtusp.distances`' shortest
-paths, :mod:`mtusp.grid`'s components, :mod:`mtusp.visibility`'s segment test and sight template,
-:mod:`mtusp.swept`'s clearances, :mod:`mtusp.dubins`' sampling, :mod:`mtusp.car`'s chain programme).
+"""Compiled inner loops of the viewpoint search (:mod:`mtusp.viewsearch`): its move costing.
 
 The search spends its time costing moves: every viewpoint's relocations,
 exchanges and replacements, and every insertion the repair tries. Done with
@@ -11,47 +8,15 @@ arithmetic in loops compiled by numba, in the same order of operations and
 with the same tie-breaking as the array version they replace, so a seeded,
 iteration-bound search gives the same plan bit for bit.
 
-Compiled code is cached on disk (``cache=True``): the first run on a machine
-compiles (a few seconds), later runs load it. numba is imported at the first
-call of a kernel, so processes that never plan (bridges, tools) do without it.
+They are kernels of :mod:`mtusp.jit` (compiled at the first call, cached on
+disk); the other modules' loops are kernels of their own modules.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-_PLAIN: list = []  # every kernel as written, in definition order (a kernel calls only those before it)
-_DONE: set = set()  # those replaced by their numba dispatcher
-_OPTIONS: dict = {}  # each kernel's numba options beyond cache=True
-
-
-def kernel(fn=None, *, nogil: bool = False):
-    """A kernel: compiled by numba (``njit(cache=True)``) at the first call of any kernel.
-
-    Kernels live here and in other modules of the planner (distances, grid, visibility, swept, dubins, car);
-    each is replaced in its own module by its numba dispatcher then. ``@kernel(nogil=True)``
-    releases the GIL while it runs (for one that threads run side by side)."""
-    if fn is None:
-        return lambda f: kernel(f, nogil=nogil)
-    _PLAIN.append(fn)
-    _OPTIONS[fn] = {"nogil": True} if nogil else {}
-
-    def first_call(*args):
-        _compile()
-        return fn.__globals__[fn.__name__](*args)
-    first_call.__name__, first_call.__doc__, first_call.py_func = fn.__name__, fn.__doc__, fn
-    return first_call
-
-
-def _compile() -> None:
-    """Replace each kernel in its module by its numba dispatcher (which compiles, or loads, on first call)."""
-    import numba
-
-    for fn in _PLAIN:
-        if fn not in _DONE:
-            fn.__globals__[fn.__name__] = numba.njit(cache=True, **_OPTIONS[fn])(fn)
-            _DONE.add(fn)
-
+from mtusp.jit import kernel, warmer
 
 EPS = 1e-9
 BARRED = 1e18  # the cost of a move that is not allowed
@@ -347,8 +312,9 @@ def count_viewers(viewers_indptr, viewers, targets, gain, sign):
             gain[viewers[u]] += sign
 
 
-def warm() -> None:
-    """Compile every kernel (or load it from the cache) with the argument types the search passes."""
+@warmer
+def _warm() -> None:
+    """Compile (or load) these kernels with the argument types the search passes."""
     D = np.zeros((4, 4))
     i64, one = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
     s = np.array([2, 0, 3], dtype=np.int64)
@@ -365,24 +331,3 @@ def warm() -> None:
                 np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), np.array([0, 1], dtype=np.int64), i64,
                 np.ones(1, dtype=np.int32))
     count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)
-    from mtusp.distances import _rows, grid_path
-    from mtusp.grid import build_graph, components
-    from mtusp.swept import Clearance
-    from mtusp.visibility import padded_blocked, _free_many, _visible_from_centre
-
-    components(np.ones((2, 2), dtype=bool))
-    graph = build_graph(np.ones((2, 2), dtype=bool), 1.0)
-    for dtype in (np.float32, np.float64):
-        _rows(graph, np.array([0]), np.array([1, 2]), 2.0, dtype)
-    grid_path(graph, 0, 3, 1.5)
-
-    clearance = Clearance(np.ones((3, 3), dtype=bool), 1.0)
-    clearance.chord(np.array([0.5, 0.5]), np.array([1.5, 2.5]))
-    clearance.points(np.array([[0.5, 0.5]]))
-
-    _visible_from_centre(np.ones((3, 3), dtype=bool), 1, 1, 1.0, np.zeros((3, 3), dtype=bool), None)
-
-    blocked = padded_blocked(np.ones((3, 3), dtype=bool))
-    for grid in (blocked, blocked.T):
-        _free_many(grid, 0.5, 0.5, np.array([2.5]), np.array([1.5]))
-        _free_many(grid, np.array([0.5]), np.array([0.5]), np.array([2.5]), np.array([1.5]))

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from mtusp.kernels import kernel
+from mtusp.jit import kernel, warmer
 from mtusp.visibility import padded_blocked, segments_free
 
 
@@ -142,3 +142,11 @@ def _chord_nearest(blocked, c0, c1, r0, r1, px, py, qx, qy):
     if lo < best:
         best, ox, oy, mx, my = lo, lx, ly, lmx, lmy
     return True, best, ox, oy, mx, my
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the clearance searches with the argument types the planner passes."""
+    clearance = Clearance(np.ones((3, 3), dtype=bool), 1.0)
+    clearance.chord(np.array([0.5, 0.5]), np.array([1.5, 2.5]))
+    clearance.points(np.array([[0.5, 0.5]]))

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mtusp.area import Area
-from mtusp.kernels import kernel
+from mtusp.jit import kernel, warmer
 
 _EPS = 1e-9
 _TEMPLATE_MAX_REACH = 64.0  # cells; a sight template beyond this grows past ~20 MB
@@ -367,3 +367,13 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
     seen = seen_mask(area, allpts, sensor_range_m, targets)
     return VerificationReport(int(targets.sum()), int((seen & targets).sum()), int(unreachable_cells),
                               tuple(blocked), tuple(outside))
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the sight kernels with the argument types the planner passes."""
+    _visible_from_centre(np.ones((3, 3), dtype=bool), 1, 1, 1.0, np.zeros((3, 3), dtype=bool), None)
+    blocked = padded_blocked(np.ones((3, 3), dtype=bool))
+    for grid in (blocked, blocked.T):
+        _free_many(grid, 0.5, 0.5, np.array([2.5]), np.array([1.5]))
+        _free_many(grid, np.array([0.5]), np.array([0.5]), np.array([2.5]), np.array([1.5]))

@@ -1,7 +1,14 @@
-"""The planner warmed up: :func:`warm_up` loads the planner's compiled kernels (numba, from its
-cache, about 1.2 s of CPU in a fresh process) by planning a tiny area, so that a process that will
-plan soon (a coordinator waiting for its fleet) pays that fixed cost before its budget starts
-instead of inside it."""
+"""The planner warmed up before it is needed: its compiled kernels compiled, or loaded.
+
+:func:`warm` compiles every kernel a plan calls (or loads it from numba's cache) with the argument
+types the planner passes: ``python -c "from mtusp.warmup import warm; warm()"`` at install. The
+planner's modules with kernels each register a warm-up (:func:`mtusp.jit.warmer`) and this module
+imports them all, so that :func:`warm` reaches every one.
+
+:func:`warm_up` loads the planner's compiled kernels (numba, from its cache, about 1.2 s of CPU in
+a fresh process) by planning a tiny area, so that a process that will plan soon (a coordinator
+waiting for its fleet) pays that fixed cost before its budget starts instead of inside it.
+"""
 
 from __future__ import annotations
 
@@ -10,11 +17,19 @@ import time
 
 import numpy as np
 
+from mtusp import distances, grid, jit, kernels, swept, visibility
 from mtusp.area import Area
 from mtusp.planner import plan
 from mtusp.vehicle import rover_model
 
 log = logging.getLogger(__name__)
+
+_COMPILED = (grid, distances, visibility, swept, kernels)  # the modules with warm-ups, imported for them
+
+
+def warm() -> None:
+    """Compile (or load) every kernel with the argument types the planner passes."""
+    jit.warm()
 
 
 def warm_up() -> float:

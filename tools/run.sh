@@ -50,7 +50,7 @@ fi
 # install, and again whenever a planner source changed since (a pull)
 kstamp=$venv/.mtusp-kernels
 if [ ! -f "$kstamp" ] || [ -n "$(find "$top/mtusp" -name '*.py' -newer "$kstamp" 2>/dev/null | head -n 1)" ]; then
-    "$venv/bin/python" -c "from mtusp.kernels import warm; warm()"
+    "$venv/bin/python" -c "from mtusp.warmup import warm; warm()"
     touch "$kstamp"
 fi
 

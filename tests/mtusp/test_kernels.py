@@ -163,19 +163,3 @@ def test_scan_points_stops_at_the_first_viewpoint_with_an_improving_move():
         assert want >= 0  # the shuffled routes leave moves to find
         assert (hit[1], hit[2]) == st.where(int(qs[want]))
 
-
-def test_a_plan_after_warm_compiles_nothing_more():
-    """``warm()`` (run at install) covers every argument type the planner passes: a plan afterwards,
-    with its search, polylines, driven paths and check, adds no compiled signature (a new one would
-    be compiled inside the plan's time budget)."""
-    kernels.warm()
-    dispatchers = {fn.__name__: fn.__globals__[fn.__name__] for fn in kernels._PLAIN}
-    before = {name: len(d.signatures) for name, d in dispatchers.items()}
-    # those called from Python (helpers called only by kernels compile inside them)
-    assert all(before[n] for n in ("scan_points", "insert_best", "_segments_free", "_chord_nearest")), before
-    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    for finish in ("free", "start"):
-        res = mtusp.plan(area, [(1.5, 0.5), (2.5, 0.5)], 8.0, time_limit_s=None, iterations=20, seed=2,
-                         finish=finish)
-        assert res.report.ok
-    assert {name: len(d.signatures) for name, d in dispatchers.items()} == before

@@ -1,10 +1,13 @@
-"""mtusp.warmup: the warm-up that loads the compiled kernels before a budget starts."""
+"""mtusp.warmup: one call compiles every kernel a plan needs; the warm-up that loads them before a budget starts."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
+import mtusp
+from mtusp import jit
+from mtusp.warmup import warm
 
 _AFTER_WARM_UP = r"""
 import time
@@ -39,3 +42,20 @@ def test_after_the_warm_up_a_fresh_process_plans_without_loading_the_kernels():
     warm_s, after = run(_AFTER_WARM_UP)
     assert warm_s > 0
     assert after < 0.6 * cold, (cold, after)
+
+
+def test_a_plan_after_warm_compiles_nothing_more():
+    """``warm()`` (run at install) covers every argument type the planner passes: a plan afterwards,
+    with its search, polylines, driven paths and check, adds no compiled signature (a new one would
+    be compiled inside the plan's time budget)."""
+    warm()
+    dispatchers = jit.dispatchers()
+    before = {name: len(d.signatures) for name, d in dispatchers.items()}
+    # those called from Python (helpers called only by kernels compile inside them)
+    assert all(before[n] for n in ("scan_points", "insert_best", "_segments_free", "_chord_nearest")), before
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    for finish in ("free", "start"):
+        res = mtusp.plan(area, [(1.5, 0.5), (2.5, 0.5)], 8.0, time_limit_s=None, iterations=20, seed=2,
+                         finish=finish)
+        assert res.report.ok
+    assert {name: len(d.signatures) for name, d in dispatchers.items()} == before
