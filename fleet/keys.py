@@ -25,7 +25,8 @@ each other's keys. The namespace is set in one place, :func:`fleet.zconfig.build
 
 from __future__ import annotations
 
-from mtusp.document import is_vehicle_id
+# The plan document's rule, for every key below and for fleet's callers (a bad id: VehicleIdError, a ValueError).
+from mtusp.document import check_vehicle_id
 
 PREFIX = "mtusp/fleet"
 PLAN = "mtusp/plan"
@@ -37,13 +38,6 @@ FLEET_COMMAND = f"{PREFIX}/command"
 ALL_STATUS = f"{PREFIX}/*/status"
 ALL_ALIVE = f"{PREFIX}/*/alive"
 ALL_MAVLINK = f"{PREFIX}/*/mavlink"
-
-
-def check_vehicle_id(vehicle: str) -> str:
-    """Return ``vehicle`` if it can be one chunk of a key expression, else raise ValueError."""
-    if not is_vehicle_id(vehicle):
-        raise ValueError(f"vehicle id {vehicle!r} must be letters, digits, '_' or '-'")
-    return vehicle
 
 
 def check_namespace(namespace: str) -> str:

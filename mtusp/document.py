@@ -14,7 +14,9 @@ a plan); unknown keys of a vehicle entry, of ``objective`` and of the ``vehicle`
 are refused (a misspelt ``surveillance`` or ``speed_m_s`` must not be dropped silently).
 
 The vehicle-id rule lives here too: a vehicle id is part of the plan, and the Zenoh keys
-and log topics that carry it import :func:`check_vehicle_id` from this module.
+(:mod:`fleet.keys`) and log topics (:mod:`mission_io.mcaplog.topics`) that carry it call
+:func:`check_vehicle_id` of this module, naming their own error type where they need one
+(``check_vehicle_id(vehicle, LogError)``).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ VEHICLE_ID_PATTERN = r"^[A-Za-z0-9_\-]+$"
 """A vehicle id: letters, digits, ``_`` or ``-`` (one chunk of a Zenoh key and of a log topic)."""
 
 _VEHICLE_ID = re.compile(VEHICLE_ID_PATTERN)
+_VEHICLE_ID_RULE = "letters, digits, '_' or '-'"  # the pattern in words, for every message about a bad id
 _OBJECTIVE_ABS_TOL_M = 1e-3
 _EMPTY: Mapping[str, Any] = MappingProxyType({})
 
@@ -71,11 +74,19 @@ def is_vehicle_id(vehicle: object) -> bool:
     return isinstance(vehicle, str) and _VEHICLE_ID.fullmatch(vehicle) is not None
 
 
-def check_vehicle_id(vehicle: str) -> str:
-    """Return ``vehicle`` if it is a valid vehicle id, else raise :class:`VehicleIdError` (a ValueError)."""
+def check_vehicle_id(vehicle: str, error: type[Exception] = VehicleIdError) -> str:
+    """Return ``vehicle`` if it is a valid vehicle id, else raise ``error`` (by default
+    :class:`VehicleIdError`, a ValueError) with one line naming the id and the rule. A caller whose
+    errors are its own passes its type (``mission_io.mcaplog.topics``: ``LogError``)."""
     if not is_vehicle_id(vehicle):
-        raise VehicleIdError(f"vehicle id {vehicle!r} must be letters, digits, '_' or '-'")
+        raise error(f"vehicle id {vehicle!r} must be {_VEHICLE_ID_RULE}")
     return vehicle
+
+
+def _check_plan_vehicle_id(vehicle: object) -> None:
+    """The vehicle-id rule as a plan document states it: :class:`PlanDocumentError` at field ``id``."""
+    if not is_vehicle_id(vehicle):
+        raise PlanDocumentError("id", f"{vehicle!r} must be {_VEHICLE_ID_RULE}")
 
 
 @lru_cache(maxsize=1)
@@ -186,8 +197,7 @@ class VehiclePlan:
     reverse: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
-        if not is_vehicle_id(self.id):
-            raise PlanDocumentError("id", f"{self.id!r} must be letters, digits, '_' or '-'")
+        _check_plan_vehicle_id(self.id)
         try:
             wps = np.array(self.waypoints, dtype=float)
         except (TypeError, ValueError):
@@ -265,8 +275,7 @@ class VehiclePlan:
         _require(data, ("id", "waypoints"), "")
         _refuse_unknown(data, ("id", "waypoints", "surveillance", "times_s", "holds_s", "reverse"), "")
         vid = data["id"]
-        if not is_vehicle_id(vid):
-            raise PlanDocumentError("id", f"{vid!r} must be letters, digits, '_' or '-'")
+        _check_plan_vehicle_id(vid)
         wps = data["waypoints"]
         if not isinstance(wps, list) or not wps:
             raise PlanDocumentError("waypoints", "must be a non-empty list of [x, y] in metres")

@@ -3,7 +3,7 @@
 Fixed topics are constants; per-vehicle topics are built by :func:`status`, :func:`fix`
 and :func:`mavlink` and read back by :func:`parse`. The vehicle-id rule (one chunk of a
 topic and of a Zenoh key: letters, digits, ``_``, ``-``) is the plan document's
-(:func:`mtusp.document.is_vehicle_id`, imported here). Nothing else spells a topic name or
+(:func:`mtusp.document.check_vehicle_id`, raising :class:`LogError` here). Nothing else spells a topic name or
 matches one with a regex.
 """
 
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from mtusp.document import is_vehicle_id
+from mtusp.document import check_vehicle_id, is_vehicle_id
 
 from .errors import LogError
 
@@ -37,9 +37,7 @@ ALL_MAVLINK = "/mavlink/*"
 
 def check_vehicle(vehicle: str) -> str:
     """Return ``vehicle`` if it can be a topic and Zenoh key segment, else raise LogError."""
-    if not is_vehicle_id(vehicle):
-        raise LogError(f"vehicle id {vehicle!r} not understood: use letters, digits, '_' or '-'")
-    return vehicle
+    return check_vehicle_id(vehicle, LogError)
 
 
 def _per_vehicle(kind: str, vehicle: str) -> str:

@@ -16,13 +16,20 @@ def test_keys_and_vehicle_ids():
         keys.vehicle_of("mtusp/plan")
 
 
-def test_keys_take_exactly_the_vehicle_ids_log_topics_take():
+@pytest.mark.parametrize("vehicle", ["ugv1", "a-b_c", "R2", "0", "UGV_2-b"])
+def test_keys_and_log_topics_take_the_same_good_vehicle_ids(vehicle):
     from mission_io.mcaplog import topics
 
-    for v in ("ugv1", "a-b_c", "R2", "a/b", "", "x y", "ü", "*"):
-        try:
-            keys.mission(v)
-            ok = True
-        except ValueError:
-            ok = False
-        assert ok == topics.is_vehicle_id(v), v
+    assert keys.mission(vehicle) == f"mtusp/fleet/{vehicle}/mission"
+    assert keys.vehicle_of(keys.status(vehicle)) == vehicle
+    assert topics.status(vehicle) == f"/fleet/{vehicle}/status"
+
+
+@pytest.mark.parametrize("vehicle", ["a/b", "", "x y", "ü", "*", "**", "a$", "ugv1\n", None, 7])
+def test_keys_and_log_topics_refuse_the_same_bad_vehicle_ids(vehicle):
+    from mission_io.mcaplog import LogError, topics
+
+    with pytest.raises(ValueError, match="vehicle id"):
+        keys.mission(vehicle)
+    with pytest.raises(LogError, match="vehicle id"):
+        topics.status(vehicle)

@@ -53,7 +53,9 @@ def test_replan_covers_only_the_unseen_cells_from_the_survivors_with_a_warm_star
     assert veh.id == "b" and tuple(veh.waypoints[0]) == (9.4, 4.2)
     seen = mtusp.seen_mask(area, veh.waypoints, 3.0)
     assert not (unseen & ~seen).any()
-    assert again.wall_s > 0 and again.cover is not None
+    assert again.wall_s > 0
+    # the cover the run log's /map gets: made for this replan's sensor range on this map
+    assert again.cover.sensor_range_m == 3.0 and again.cover.resolution_m == area.resolution
     assert again.warm_started and not first.warm_started
     assert again.snapped_starts_m == ((9.4, 4.2),)
 
