@@ -16,9 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from mtusp.jit import kernel, warmer
+from mtusp.jit import compiled_as, kernel, warmer
+from mtusp.objective import weigh
 
 EPS = 1e-9
+_weigh = compiled_as(weigh, globals(), "_weigh")  # the objective's F, compiled for the kernels below
 BARRED = 1e18  # the cost of a move that is not allowed
 
 # kinds of move :func:`point_best` returns
@@ -56,8 +58,7 @@ def _key(new_a, b, new_b, a, la, lengths, om, total, alpha):
     nb = new_a if same else new_b
     worst = max(om[b], max(new_a, nb))
     tot = total - la + new_a + (0.0 if same else nb - lengths[b])
-    fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
-    return fv, tot
+    return _weigh(worst, tot, alpha), tot
 
 
 @kernel
@@ -291,7 +292,7 @@ def tails_best(D, sa, sb, rest_max, rest_sum, alpha):
             y = pre_b[j] + D[sb[j], sa[i + 1]] + (pre_a[na_ - 1] - pre_a[i + 1])
             worst = max(rest_max, max(x, y))
             tot = rest_sum + x + y
-            fv = worst if alpha == 1.0 else alpha * worst + (1 - alpha) * tot
+            fv = _weigh(worst, tot, alpha)
             fs[i, j] = fv
             tots[i, j] = tot
             if fv < lo:

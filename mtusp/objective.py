@@ -23,12 +23,20 @@ class SearchResult:
     improvements: int
 
 
+def weigh(worst: float, total: float, alpha: float) -> float:
+    """F (eq. 1) of routes whose longest is ``worst`` and whose lengths sum to ``total`` (metres):
+    ``alpha * worst + (1 - alpha) * total``, with alpha 1 and 0 giving ``worst`` and ``total`` alone
+    (not plus 0 times the other: 0 * inf is nan). The one statement of the objective: the search's
+    compiled kernels call a compiled copy of it (:mod:`mtusp.kernels`)."""
+    if alpha == 1.0:
+        return worst
+    if alpha == 0.0:
+        return total
+    return alpha * worst + (1 - alpha) * total
+
+
 def objective(costs: Sequence[float], alpha: float) -> tuple[float, float]:
     """The comparison key (F, total length) of routes of lengths ``costs`` (metres)."""
     total = float(sum(costs))
     worst = float(max(costs)) if len(costs) else 0.0
-    if alpha == 1.0:  # not alpha * worst + 0 * total: 0 * inf is nan
-        return worst, total
-    if alpha == 0.0:
-        return total, total
-    return alpha * worst + (1 - alpha) * total, total
+    return weigh(worst, total, alpha), total

@@ -37,6 +37,7 @@ from typing import Callable
 import numpy as np
 
 from mtusp import kernels
+from mtusp.objective import weigh
 from mtusp.stop import StoppingCriterion
 from mtusp.viewpoints import ViewTable
 
@@ -105,11 +106,10 @@ class ViewResult:
 
 
 def key_of(lengths, alpha: float) -> tuple[float, float]:
+    """The comparison key (F, total) of routes of ``lengths`` (an array, summed as numpy sums)."""
     total = float(np.sum(lengths))
     worst = float(np.max(lengths)) if len(lengths) else 0.0
-    if alpha == 1.0:
-        return worst, total
-    return alpha * worst + (1 - alpha) * total, total
+    return weigh(worst, total, alpha), total
 
 
 def _better(a: tuple[float, float], b: tuple[float, float]) -> bool:

@@ -5,7 +5,7 @@ import math
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from mtusp.objective import objective
+from mtusp.objective import objective, weigh
 
 
 def test_by_hand():
@@ -31,3 +31,19 @@ def test_between_longest_and_total(costs, alpha):
 
 def test_key_prefers_a_shorter_total_at_equal_makespan():
     assert objective([5.0, 2.0], 1.0) < objective([5.0, 3.0], 1.0)
+
+
+@pytest.mark.parametrize("alpha", [0.0, 0.3, 1.0])
+@pytest.mark.parametrize("costs", [[3.0, 5.0], [1.0, math.inf], [2.5]])
+def test_the_search_key_and_the_kernels_weigh_as_the_objective(costs, alpha):
+    """The viewpoint search's key and the compiled kernels' F are the objective's (alpha 0 with an
+    infinite route: inf, not nan, everywhere)."""
+    import numpy as np
+
+    from mtusp import kernels
+    from mtusp.viewsearch import key_of
+
+    want = objective(costs, alpha)
+    assert key_of(np.array(costs), alpha) == want
+    assert kernels._weigh(max(costs), sum(costs), alpha) == want[0]
+    assert weigh(max(costs), sum(costs), alpha) == want[0]
