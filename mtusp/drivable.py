@@ -103,12 +103,6 @@ def _as_written(new: np.ndarray, old: np.ndarray, marks_old, marks_new) -> np.nd
     return out
 
 
-def shape_paths(area: Area, paths: dict[str, tuple[np.ndarray, tuple[int, ...]]], vehicle: VehicleModel
-                ) -> dict[str, DrivenPath]:
-    """:func:`shape_path` for every vehicle: ``{id: (waypoints, surveillance)}``."""
-    return {vid: shape_path(area, w, s, vehicle) for vid, (w, s) in paths.items()}
-
-
 @dataclass(frozen=True)
 class Violation:
     """Where a check failed worst: the vehicle, the waypoint index, the point (map frame), and the amount."""

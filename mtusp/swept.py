@@ -37,12 +37,6 @@ def pairs_free(blocked: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     return segments_free(blocked, p[:, 0], p[:, 1], q[:, 0], q[:, 1])
 
 
-def points_free(blocked: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Which points lie in a free cell (a point on a cell border needs every cell it touches free)."""
-    uv = np.asarray(uv, dtype=float).reshape(-1, 2)
-    return chords_free(blocked, np.repeat(uv, 2, axis=0))[::2] if len(uv) else np.ones(0, dtype=bool)
-
-
 class Clearance:
     """Distances from points and chords to the blocked squares of one grid (in cells)."""
 

@@ -71,8 +71,8 @@ def test_exchange_delta_equals_recomputation(instance, seed, pick):
     inst, near = instance
     sol = _solution(inst, seed)
     moves = [mv for x in range(len(inst.cover)) for y in near[x] for mv in exchange(sol, x, int(y))]
-    if not moves:
-        return
+    # with 35 sets over two routes some set has a near set in the other route (so this could fail)
+    assert moves, "no exchange between near sets of different routes"
     _check_exact(inst, sol, moves[pick % len(moves)])
 
 
@@ -82,8 +82,7 @@ def test_reverse_delta_equals_recomputation(instance, seed, pick):
     inst, near = instance
     sol = _solution(inst, seed)
     moves = [mv for x in range(len(inst.cover)) for y in near[x] for mv in reverse(sol, x, int(y), 40)]
-    if not moves:
-        return
+    assert moves, "no reversal between near sets of one route"  # a route of 35 sets over two has some
     move = moves[pick % len(moves)]
     seq = list(sol.states[move.vi].seq)
     _check_exact(inst, sol, move)
