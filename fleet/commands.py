@@ -101,7 +101,9 @@ def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand 
             payload = json.loads(payload)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"command payload is not JSON: {exc}") from None
-    kind = _BY_ACTION.get(payload.get("action")) if isinstance(payload, dict) else None
+    if not isinstance(payload, dict):
+        raise RecordError(f"command payload must be a JSON object, got {type(payload).__name__}")
+    kind = _BY_ACTION.get(payload.get("action"))
     if kind is None:
         return SkipCommand.from_json(payload)
     try:

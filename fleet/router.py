@@ -49,6 +49,11 @@ class RouterProcess:
         reader.join(self.ready_timeout_s)
         if not result or not result[0].startswith("router "):
             err = ""
+            if result:  # its stdout ended without the ready line: it is exiting; its error follows once it has
+                try:
+                    self.popen.wait(timeout=5)
+                except subprocess.TimeoutExpired:
+                    pass
             if self.popen.poll() is not None:
                 err = self.popen.stderr.read().strip()
             self.kill()
