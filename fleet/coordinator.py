@@ -58,6 +58,7 @@ from fleet.replan import (PlannerWarmUp, PlanOutcome, PlanRequest, checked_start
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
 from mtusp.grid import reachable_from_points
+from fleet.variants import Cause, Outcome, PlanReason, Signal
 from fleet.zconfig import ZenohSettings
 
 log = logging.getLogger(__name__)
@@ -73,8 +74,8 @@ class _Vehicle:
     reached_upto: tuple[int, int] = (0, -1)  # (plan version, waypoint index) folded into seen
 
 
-_SIGNAL_DETAIL = {"liveliness": "liveliness token gone", "heartbeat": "bridge reports heartbeat lost",
-                  "collision": "the autopilot reports a collision or crash"}
+_SIGNAL_DETAIL = {Cause.LIVELINESS: "liveliness token gone", Cause.HEARTBEAT: "bridge reports heartbeat lost",
+                  Cause.COLLISION: "the autopilot reports a collision or crash"}
 
 
 class _NotAllUp(Exception):
@@ -140,7 +141,7 @@ class Coordinator:
         self.progress = ProgressMonitor(config.progress, speed_m_s=m.speed_m_s, clearance_m=m.clearance_m,
                                         robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
                                         emit=self._emit, skip=self._skip,
-                                        declare=lambda v, t, detail: self._declare(v, "stalled", t, detail))
+                                        declare=lambda v, t, detail: self._declare(v, Cause.STALLED, t, detail))
         self._separation_replan = False
         self._reroutes: list[tuple] = []   # back-offs asked by live separation, for the loop
         self.first_plan = None
@@ -161,7 +162,7 @@ class Coordinator:
                 self.link.session, HoldCommand(vehicle=v, action=action, reason=why),
                 timeout_s=config.progress.command_timeout_s)),
             emit=self._emit, replan=lambda reason: setattr(self, "_separation_replan", True),
-            reroute=lambda *request: self._signals.put(("reroute", request, time.monotonic_ns())))
+            reroute=lambda *request: self._signals.put((Signal.REROUTE, request, time.monotonic_ns())))
 
     def stop(self) -> None:
         """Ask the loop to end at its next step (result outcome ``stopped``)."""
@@ -179,7 +180,7 @@ class Coordinator:
             with self._lock:
                 present = st.vehicle in self._alive
             if self.readmit.heard(st, now, present):
-                self._signals.put(("readmit", st, now))
+                self._signals.put((Signal.READMIT, st, now))
             return
         self.detector.status_seen(st.vehicle, now)
         with self._lock:
@@ -190,11 +191,11 @@ class Coordinator:
         if st.fault and (before is None or before.fault != st.fault):
             self._emit(VehicleCollided(vehicle=st.vehicle, text=st.fault, x_m=st.x_m, y_m=st.y_m,
                                        t_s=round((now - self._t0_ns) / 1e9, 3)))
-            self._signals.put(("collision", st.vehicle, now))   # out of the survey: the others replan round it
+            self._signals.put((Cause.COLLISION, st.vehicle, now))   # out of the survey: the others replan round it
         if st.has_position and self.tracker is not None:
             self.tracker.add(st.vehicle, st.x_m, st.y_m)
         if not st.heartbeat_fresh and st.last_heartbeat_ns:
-            self._signals.put(("heartbeat", st.vehicle, now))
+            self._signals.put((Cause.HEARTBEAT, st.vehicle, now))
         if self.recorder is not None:
             self.recorder.status(st)
 
@@ -207,7 +208,7 @@ class Coordinator:
             self._alive_changed.notify_all()
         self.detector.presence(vehicle, present, now)
         if not present:
-            self._signals.put(("liveliness", vehicle, now))
+            self._signals.put((Cause.LIVELINESS, vehicle, now))
 
     def _on_link(self, online: bool, now: int) -> None:
         """Our own link to the routers went or came back (a Zenoh thread): the detector at once,
@@ -216,7 +217,7 @@ class Coordinator:
             self.detector.link_up(now)
         else:
             self.detector.link_down(now)
-        self._signals.put(("link", online, now))
+        self._signals.put((Signal.LINK, online, now))
 
     def _link_event(self, online: bool, now: int) -> LinkChanged:
         eff = self.link.effective
@@ -314,12 +315,12 @@ class Coordinator:
         try:
             return self._run()
         except _NotAllUp:  # no rover was started: the run ends incomplete, naming who never came up
-            return self._finish("incomplete")
+            return self._finish(Outcome.INCOMPLETE)
         except KeyboardInterrupt:
             if self.tracker is None:
                 raise
             log.warning("interrupted: ending the run with what has happened so far")
-            return self._finish("interrupted")
+            return self._finish(Outcome.INTERRUPTED)
         finally:
             self.separation.stop()
 
@@ -347,7 +348,7 @@ class Coordinator:
                 alive = set(self.detector.alive())  # less any the progress check just gave up
                 for v, why in self.battery.check({v: ob.status for v, ob in observed.items() if v in alive}):
                     self._battery_why[v] = why
-                    self.operator.send_home(v, "battery", why)
+                    self.operator.send_home(v, Cause.BATTERY, why)
                 next_update = now + int(cfg.update_period_s * 1e9)
             if now >= next_progress:
                 next_progress = now + int(PROGRESS_EVERY_S * 1e9)
@@ -360,10 +361,10 @@ class Coordinator:
                 return self._finish(ended)
             if pending:
                 losses, pending = pending, []
-                pending += self._replan(losses, "dropout")
+                pending += self._replan(losses, PlanReason.DROPOUT)
                 continue
             if self._readmitted:
-                pending += self._replan([], "readmit")
+                pending += self._replan([], PlanReason.READMIT)
                 continue
             while self._reroutes:
                 vehicle, route, reason, from_version = self._reroutes.pop(0)
@@ -371,19 +372,19 @@ class Coordinator:
                                          time.monotonic_ns())
             if self._separation_replan:
                 self._separation_replan = False
-                pending += self._replan([], "deadlock")
+                pending += self._replan([], PlanReason.DEADLOCK)
                 continue
             if self._areas_changed:  # an area closed or opened: plan on the new area, for everyone
                 self._areas_changed = False
                 self.area = self.closures.apply(self.operator.closed_zones(), self.tracker,
                                                 [self._position(v) for v in self.detector.alive()])
-                pending += self._replan([], "areas")
+                pending += self._replan([], PlanReason.AREAS)
                 continue
             if self._all_finished():
                 if topups >= cfg.max_topups:
-                    return self._finish("incomplete")
+                    return self._finish(Outcome.INCOMPLETE)
                 topups += 1
-                pending += self._replan([], "topup")
+                pending += self._replan([], PlanReason.TOPUP)
 
     def _deadline_ns(self) -> int:
         """When the run times out (``run_timeout_s``, or from the newest plan when that is None)."""
@@ -398,20 +399,20 @@ class Coordinator:
         drive_s = span_s / cfg.time_scale
         return self._adopted_ns + int((3.0 * drive_s + 60.0) * 1e9) + paused
 
-    def _ended(self, now: int, deadline: int) -> str:
-        """The outcome if the run is over, else ""."""
+    def _ended(self, now: int, deadline: int) -> Outcome | str:
+        """The outcome if the run is over, else "" (falsy)."""
         if self.tracker.coverage >= 1.0:
-            return "complete"
+            return Outcome.COMPLETE
         if self.operator.aborted.is_set():
-            return "aborted"
+            return Outcome.ABORTED
         if not self.detector.alive() and not self._may_come_back(now):
-            return "no_vehicle_left"
+            return Outcome.NO_VEHICLE_LEFT
         if self._stop.is_set():
-            return "stopped"
+            return Outcome.STOPPED
         if now >= deadline:
-            return "timeout"
+            return Outcome.TIMEOUT
         if self._replan_error:
-            return "replan_failed"
+            return Outcome.REPLAN_FAILED
         return ""
 
     def _start(self) -> list[Loss]:
@@ -428,7 +429,7 @@ class Coordinator:
         missing = [v for v in self.vehicle_ids if v not in present]
         self.missing = {v: self._why_not_up(v) for v in missing}
         for v in missing:
-            self._declare(v, "liveliness", time.monotonic_ns(), f"never came up: {self.missing[v]}", immediate=True)
+            self._declare(v, Cause.LIVELINESS, time.monotonic_ns(), f"never came up: {self.missing[v]}", immediate=True)
         if not present:
             raise FleetLost(f"no vehicle came up within {cfg.startup_timeout_s} s: "
                             + "; ".join(f"{v}: {why}" for v, why in self.missing.items()))
@@ -449,10 +450,10 @@ class Coordinator:
             iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model,
             separation_m=cfg.separation_m)
         outcome = make_plan(self.area, request) if self.first_plan is None else given_plan(self.first_plan, request)
-        self._adopt(outcome, "initial")
+        self._adopt(outcome, PlanReason.INITIAL)
         failed = self._assign_all()
         pending = self._take_early_losses()
-        pending += [l for l in (self._declare(f.vehicle, "assignment", time.monotonic_ns(), f.error)
+        pending += [l for l in (self._declare(f.vehicle, Cause.ASSIGNMENT, time.monotonic_ns(), f.error)
                                 for f in failed) if l]
         return pending
 
@@ -489,7 +490,7 @@ class Coordinator:
             st = self._vehicles[v].status
         return float(st.x_m), float(st.y_m)
 
-    def _declare(self, v: str, cause: str, now_ns: int, detail: str = "", *, immediate: bool = False) -> Loss | None:
+    def _declare(self, v: str, cause: Cause, now_ns: int, detail: str = "", *, immediate: bool = False) -> Loss | None:
         loss = self.detector.declare(v, cause, now_ns, detail, immediate=immediate)
         if loss:
             self._emit(VehicleLost(vehicle=v, cause=cause, detail=detail,
@@ -504,22 +505,22 @@ class Coordinator:
             return out
         while True:
             cause, v, t = item
-            if cause == "link":
+            if cause == Signal.LINK:
                 self._emit(self._link_event(v, t))
                 loss = None
-            elif cause == "readmit":
+            elif cause == Signal.READMIT:
                 self._readmit_vehicle(v, t)
                 loss = None
-            elif cause == "abort":
+            elif cause == Signal.ABORT:
                 loss = None
-            elif cause == "areas":
+            elif cause == Signal.AREAS:
                 self._areas_changed, loss = True, None
-            elif cause == "battery":
-                loss = self._declare(v, "battery", t, self._battery_why.pop(v, "battery reserve reached"),
+            elif cause == Cause.BATTERY:
+                loss = self._declare(v, Cause.BATTERY, t, self._battery_why.pop(v, "battery reserve reached"),
                                      immediate=True)
-            elif cause == "home":
-                loss = self._declare(v, "home", t, "sent home (RTL) by the operator", immediate=True)
-            elif cause == "reroute":  # a back-off of live separation: the loop carries it out between its steps
+            elif cause == Cause.HOME:
+                loss = self._declare(v, Cause.HOME, t, "sent home (RTL) by the operator", immediate=True)
+            elif cause == Signal.REROUTE:  # a back-off of live separation: the loop carries it out between its steps
                 self._reroutes.append(v)
                 loss = None
             else:
@@ -706,7 +707,7 @@ class Coordinator:
             return []
         failed = self._assign_all(tuple(due))
         held = time.monotonic_ns()
-        return self._take_early_losses() + [l for l in (self._declare(f.vehicle, "assignment", held, f.error)
+        return self._take_early_losses() + [l for l in (self._declare(f.vehicle, Cause.ASSIGNMENT, held, f.error)
                                                         for f in failed) if l]
 
     def _take_early_losses(self) -> list[Loss]:
@@ -742,7 +743,7 @@ class Coordinator:
         failed = self._assign_all()
         held = time.monotonic_ns()
         new_losses = self._take_early_losses()
-        new_losses += [l for l in (self._declare(f.vehicle, "assignment", held, f.error) for f in failed) if l]
+        new_losses += [l for l in (self._declare(f.vehicle, Cause.ASSIGNMENT, held, f.error) for f in failed) if l]
         # What each survivor holds, as its bridge confirmed it: not what was sent.
         holders = {e.vehicle for e in self.bus.history
                    if isinstance(e, AssignmentHeld) and e.version == self.version}
@@ -781,7 +782,7 @@ class Coordinator:
                          separation=self.separation.summary(), missing=tuple(self.missing.items()),
                          allow_missing=self.config.allow_missing)
 
-    def _finish(self, outcome: str) -> RunResult:
+    def _finish(self, outcome: Outcome) -> RunResult:
         self.operator.finish(outcome)
         self._fold_seen()
         result = summarize(outcome, self._record())

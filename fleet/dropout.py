@@ -32,9 +32,9 @@ import logging
 import threading
 from dataclasses import dataclass
 
-log = logging.getLogger(__name__)
+from fleet.variants import NETWORK_CAUSES, Cause
 
-NETWORK_CAUSES = ("liveliness", "silence")
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -42,9 +42,12 @@ class Loss:
     """A vehicle declared lost: by which signal, when (monotonic ns) and why."""
 
     vehicle: str
-    cause: str  # one of DropoutDetector.CAUSES ("home", "battery": sent home)
+    cause: Cause
     detected_ns: int
     detail: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cause", Cause(self.cause))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,7 +65,7 @@ class Outage:
 class DropoutDetector:
     """Tracks the vehicles of a run and declares each lost at most once (while lost)."""
 
-    CAUSES = ("liveliness", "silence", "heartbeat", "assignment", "stalled", "collision", "home", "battery")
+    CAUSES = tuple(Cause)
 
     def __init__(self, vehicles, status_timeout_s: float = 1.5, *, settle_s: float = 0.0,
                  grace_s: float = 5.0) -> None:
@@ -189,13 +192,12 @@ class DropoutDetector:
         return any(o.down_ns - self.settle_ns <= t_ns <= (o.up_ns or t_ns) for o in self.outages)
 
     # -- signals --------------------------------------------------------------------------------
-    def declare(self, vehicle: str, cause: str, now_ns: int, detail: str = "", *,
+    def declare(self, vehicle: str, cause: Cause | str, now_ns: int, detail: str = "", *,
                 immediate: bool = False) -> Loss | None:
         """Declare ``vehicle`` lost by ``cause``; None if unknown, already lost, set aside
         (our own link was down) or deferred (a liveliness DELETE with ``settle_s`` > 0, judged by
         :meth:`check`; ``immediate`` declares it now)."""
-        if cause not in self.CAUSES:
-            raise ValueError(f"dropout cause {cause!r} is not one of {self.CAUSES}")
+        cause = Cause(cause)   # an unknown one: RecordError (a ValueError) naming the causes
         with self._lock:
             if vehicle not in self._last_status_ns:
                 log.debug("ignoring %s signal for unknown vehicle %s", cause, vehicle)
@@ -209,12 +211,12 @@ class DropoutDetector:
                 self.suppressed.append((vehicle, cause))
                 log.info("%s: %s signal set aside (own link down or just back)", vehicle, cause)
                 return None
-            if cause == "liveliness" and self.settle_ns > 0 and not immediate:
+            if cause == Cause.LIVELINESS and self.settle_ns > 0 and not immediate:
                 self._deferred.setdefault(vehicle, (now_ns, detail))
                 return None
             return self._record(vehicle, cause, now_ns, detail)
 
-    def _record(self, vehicle: str, cause: str, now_ns: int, detail: str) -> Loss:
+    def _record(self, vehicle: str, cause: Cause, now_ns: int, detail: str) -> Loss:
         loss = Loss(vehicle, cause, now_ns, detail)
         self._lost[vehicle] = loss
         self._history.append(loss)
@@ -247,14 +249,14 @@ class DropoutDetector:
                 if v in self._lost:
                     continue
                 if self._blacked_out(t):
-                    self.suppressed.append((v, "liveliness"))
+                    self.suppressed.append((v, Cause.LIVELINESS))
                     continue
-                found.append(self._record(v, "liveliness", t, detail))
+                found.append(self._record(v, Cause.LIVELINESS, t, detail))
             if self._grace_pending and self._grace_until is not None and now_ns >= self._grace_until:
                 self._grace_pending = False
                 for v, present in self._present.items():
                     if present is False and v not in self._lost:
-                        found.append(self._record(v, "liveliness", now_ns,
+                        found.append(self._record(v, Cause.LIVELINESS, now_ns,
                                                   f"token not back {self.grace_ns / 1e9:.1f} s after our link returned"))
             last = list(self._last_status_ns.items())
             for v, t in last:
@@ -263,7 +265,7 @@ class DropoutDetector:
                 if now_ns - t > self.status_timeout_ns:
                     if self._grace_until is not None and now_ns < self._grace_until:
                         continue
-                    found.append(self._record(v, "silence", now_ns, f"no status for {(now_ns - t) / 1e9:.2f} s"))
+                    found.append(self._record(v, Cause.SILENCE, now_ns, f"no status for {(now_ns - t) / 1e9:.2f} s"))
         return found
 
     check_silence = check  # the name the coordinator's loop used first

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, get_type_hints
 
 from fleet.errors import RecordError
+from fleet.variants import Cause, Outcome, PlanReason, StallReason
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -22,7 +23,14 @@ class FleetEvent:
     """The base of every event: its ``kind`` (the JSON tag) and when it happened."""
 
     kind: ClassVar[str] = ""
+    variants: ClassVar[dict[str, type]] = {}
+    """Fields that hold a variant of :mod:`fleet.variants`: a string becomes its member, an unknown one
+    is a RecordError."""
     time_ns: int = field(default_factory=time.time_ns)
+
+    def __post_init__(self) -> None:
+        for name, variant in self.variants.items():
+            object.__setattr__(self, name, variant(getattr(self, name)))
 
     def payload(self) -> dict[str, Any]:
         """The event's own fields (no ``kind``, no ``time_ns``), lists for tuples: the JSON body."""
@@ -66,8 +74,9 @@ class PlanMade(FleetEvent):
     """Plan ``version`` adopted (``reason``: initial, dropout, topup) and how long planning took."""
 
     kind: ClassVar[str] = "plan"
+    variants: ClassVar[dict[str, type]] = {"reason": PlanReason}
     version: int
-    reason: str
+    reason: PlanReason
     vehicles: tuple[str, ...]
     plan_s: float
     makespan: float | None = None  # metres
@@ -138,8 +147,9 @@ class VehicleLost(FleetEvent):
     """A vehicle declared lost, once: by which signal (``cause``), why, and ``t_s`` into the run."""
 
     kind: ClassVar[str] = "lost"
+    variants: ClassVar[dict[str, type]] = {"cause": Cause}
     vehicle: str
-    cause: str
+    cause: Cause
     detail: str = ""
     t_s: float = 0.0
 
@@ -163,8 +173,9 @@ class VehicleStalled(FleetEvent):
     to waypoint ``waypoint`` of plan ``version``, ``t_s`` into the run (see :mod:`fleet.progress`)."""
 
     kind: ClassVar[str] = "stalled"
+    variants: ClassVar[dict[str, type]] = {"reason": StallReason}
     vehicle: str
-    reason: str
+    reason: StallReason
     detail: str
     version: int
     waypoint: int
@@ -251,7 +262,8 @@ class ReplanFailed(FleetEvent):
     """The planner raised on a replan; the rovers keep their last missions."""
 
     kind: ClassVar[str] = "replan_failed"
-    reason: str
+    variants: ClassVar[dict[str, type]] = {"reason": PlanReason}
+    reason: PlanReason
     error: str
 
 
@@ -263,8 +275,9 @@ class Replanned(FleetEvent):
     vehicles taken back that this replan gives work to."""
 
     kind: ClassVar[str] = "replanned"
+    variants: ClassVar[dict[str, type]] = {"reason": PlanReason}
     version: int
-    reason: str
+    reason: PlanReason
     lost: tuple[str, ...]
     survivors: tuple[str, ...]
     latency_s: float
@@ -298,8 +311,9 @@ class VehicleReadmitted(FleetEvent):
     (``x_m``, ``y_m``), ``away_s`` after it was lost; the next replan gives it a share of the unseen."""
 
     kind: ClassVar[str] = "readmitted"
+    variants: ClassVar[dict[str, type]] = {"lost_cause": Cause}
     vehicle: str
-    lost_cause: str
+    lost_cause: Cause
     away_s: float
     x_m: float
     y_m: float
@@ -335,7 +349,8 @@ class Finished(FleetEvent):
     """The run ended with ``outcome`` (see ``fleet.result.RunResult``)."""
 
     kind: ClassVar[str] = "finished"
-    outcome: str
+    variants: ClassVar[dict[str, type]] = {"outcome": Outcome}
+    outcome: Outcome
     coverage: float
     unseen_cells: int
     unreachable_cells: int

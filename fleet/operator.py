@@ -37,6 +37,7 @@ from typing import Callable
 from fleet import keys
 from fleet.commands import CommandReply, HoldCommand, HomeCommand
 from fleet.errors import RecordError
+from fleet.variants import Cause, Signal
 from fleet.zconfig import undeclare_all
 
 log = logging.getLogger(__name__)
@@ -266,7 +267,7 @@ class OperatorDesk:
                 self.paused.pop(v, None)
                 self.homed.add(v)
         for v in done:
-            self._signal(("home", v, now))
+            self._signal((Cause.HOME, v, now))
         return self._reply("sent home (RTL)", done, failed, t0)
 
     def _area(self, cmd: OperatorCommand) -> OperatorReply:
@@ -289,14 +290,14 @@ class OperatorDesk:
                 area_id = f"area{self._closed_count}"
                 self.closed[area_id] = zone
                 text = f"closed {area_id}"
-        self._signal(("areas", cmd.area_id or text.split()[-1], time.monotonic_ns()))
+        self._signal((Signal.AREAS, cmd.area_id or text.split()[-1], time.monotonic_ns()))
         return OperatorReply(True, f"{text}: the unseen work is replanned for every rover")
 
     def closed_zones(self) -> tuple:
         with self._lock:
             return tuple(self.closed.values())
 
-    def send_home(self, vehicle: str, cause: str, why: str) -> None:
+    def send_home(self, vehicle: str, cause: Cause, why: str) -> None:
         """The coordinator sends a rover home by itself (``cause`` battery): RTL, then out of the run."""
         from fleet.events import OperatorCommanded
 
@@ -314,7 +315,7 @@ class OperatorDesk:
         t0 = time.monotonic_ns()
         done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action="hold", reason="operator abort"))
         self.aborted.set()
-        self._signal(("abort", "", time.monotonic_ns()))
+        self._signal((Signal.ABORT, "", time.monotonic_ns()))
         reply = self._reply("aborted the run; held", done, failed, t0)
         return OperatorReply(True, reply.message, reply.vehicles)
 

@@ -51,10 +51,11 @@ from typing import Callable, Mapping
 import numpy as np
 
 from fleet.events import FleetEvent, RecoveryTried, StallCleared, VehicleStalled
+from fleet.variants import StallOutcome, StallReason
 
 log = logging.getLogger(__name__)
 
-NO_PROGRESS, OFF_PATH = "no_progress", "off_path"
+NO_PROGRESS, OFF_PATH = StallReason.NO_PROGRESS, StallReason.OFF_PATH
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -88,14 +89,18 @@ class StallRecord:
 
     vehicle: str
     version: int
-    reason: str
+    reason: StallReason
     detail: str
     waypoint: int
     t_s: float
     recovery: str = ""      # "skip 4 -> 5", "" when none was tried
     recovery_ok: bool = False
-    outcome: str = "open"
+    outcome: StallOutcome = StallOutcome.OPEN
     outcome_t_s: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", StallReason(self.reason))
+        object.__setattr__(self, "outcome", StallOutcome(self.outcome))
 
     def to_json(self) -> dict:
         return {"vehicle": self.vehicle, "version": self.version, "reason": self.reason, "detail": self.detail,
@@ -103,7 +108,8 @@ class StallRecord:
                 "recovery_ok": self.recovery_ok, "outcome": self.outcome, "outcome_t_s": self.outcome_t_s}
 
     def line(self) -> str:
-        end = {"recovered": "recovered", "lost": "given up (lost)", "open": "still open"}[self.outcome]
+        end = {StallOutcome.RECOVERED: "recovered", StallOutcome.LOST: "given up (lost)",
+               StallOutcome.OPEN: "still open"}[self.outcome]
         at = f" at {self.outcome_t_s:.1f} s" if self.outcome_t_s is not None else ""
         rec = f"; {self.recovery} ({'done' if self.recovery_ok else 'failed'})" if self.recovery else ""
         return (f"stalled: {self.vehicle} at {self.t_s:.1f} s, plan v{self.version}, towards waypoint "
@@ -358,7 +364,7 @@ class ProgressMonitor:
             log.info("%s recovered: %s", v, detail)
             self.emit(StallCleared(vehicle=v, version=tr.version, detail=detail, t_s=self._t_s(now)))
             if tr.stall is not None:
-                self.stalls[tr.stall] = replace(self.stalls[tr.stall], outcome="recovered",
+                self.stalls[tr.stall] = replace(self.stalls[tr.stall], outcome=StallOutcome.RECOVERED,
                                                 outcome_t_s=self._t_s(now))
             tr.recovering, tr.stall, tr.off_since_ns = False, None, None
             self._re_anchor(tr, now, arc, st, target)
@@ -373,6 +379,6 @@ class ProgressMonitor:
     def _give_up(self, v, tr: _Track, now, detail):
         loss = self.declare(v, now, detail)
         if tr.stall is not None:
-            self.stalls[tr.stall] = replace(self.stalls[tr.stall], outcome="lost", outcome_t_s=self._t_s(now))
+            self.stalls[tr.stall] = replace(self.stalls[tr.stall], outcome=StallOutcome.LOST, outcome_t_s=self._t_s(now))
         self._tracks.pop(v, None)
         return loss

@@ -14,9 +14,7 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
-GIVEN_UP = frozenset({"stalled", "home", "battery"})
-"""Loss causes never taken back: heard all along and given up (``stalled``), or sent home (by the
-operator, ``home``, or at the battery reserve, ``battery``)."""
+from fleet.variants import GIVEN_UP, Cause
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -26,13 +24,16 @@ class Readmission:
     work (None until one did)."""
 
     vehicle: str
-    lost_cause: str
+    lost_cause: Cause
     lost_ns: int
     heard_ns: int
     readmitted_ns: int
     x_m: float
     y_m: float
     version: int | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lost_cause", Cause(self.lost_cause))
 
     @property
     def away_s(self) -> float:

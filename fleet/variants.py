@@ -1,0 +1,101 @@
+"""The fleet's variants, one ``StrEnum`` each: why a vehicle was lost (:class:`Cause`), how a run
+ended (:class:`Outcome`), why a stall was declared and how it ended (:class:`StallReason`,
+:class:`StallOutcome`), why a plan was made (:class:`PlanReason`) and what the coordinator's loop
+is told through its queue (:class:`Signal`).
+
+A member equals its string (``Cause.SILENCE == "silence"``), so the JSON on Zenoh, the MCAP
+log and the CLI keep their values. A value that is none of them is refused where it enters
+(an event or a record read back from JSON): ``Cause("lightning")`` raises
+:class:`fleet.errors.RecordError` with one line naming the values expected.
+"""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+from fleet.errors import RecordError
+
+
+class _Variant(StrEnum):
+    """A StrEnum whose unknown value is a RecordError naming the known ones."""
+
+    @classmethod
+    def _missing_(cls, value):
+        raise RecordError(f"{_WHAT.get(cls.__name__, cls.__name__)} {value!r} not understood: "
+                          f"one of {', '.join(cls)} expected")
+
+
+class Cause(_Variant):
+    """The signal by which a vehicle was declared lost (:mod:`fleet.dropout`)."""
+
+    LIVELINESS = "liveliness"   # its bridge's liveliness token went
+    SILENCE = "silence"         # no status for longer than status_timeout_s
+    HEARTBEAT = "heartbeat"     # the bridge reports the autopilot's heartbeat lost
+    ASSIGNMENT = "assignment"   # an assignment failed twice
+    STALLED = "stalled"         # alive but not progressing, recovery failed (fleet.progress)
+    COLLISION = "collision"     # the autopilot reports a collision or crash
+    HOME = "home"               # sent home (RTL) by the operator
+    BATTERY = "battery"         # sent home at the battery reserve (fleet.battery)
+
+
+NETWORK_CAUSES = frozenset({Cause.LIVELINESS, Cause.SILENCE})
+"""Causes our own link's trouble can fake: set aside while it is down or just back."""
+
+GIVEN_UP = frozenset({Cause.STALLED, Cause.HOME, Cause.BATTERY})
+"""Causes never taken back: heard all along and given up (``stalled``), or sent home (by the
+operator, ``home``, or at the battery reserve, ``battery``)."""
+
+
+class Outcome(_Variant):
+    """How a run ended (``fleet.result.RunResult.outcome``, the ``finished`` event)."""
+
+    COMPLETE = "complete"                 # every reachable free cell seen
+    INCOMPLETE = "incomplete"             # top-ups exhausted, or a vehicle never came up
+    INTERRUPTED = "interrupted"           # Ctrl-C or a signal
+    ABORTED = "aborted"                   # the operator's abort
+    NO_VEHICLE_LEFT = "no_vehicle_left"   # every vehicle lost
+    STOPPED = "stopped"                   # Coordinator.stop()
+    TIMEOUT = "timeout"                   # run_timeout_s, or the plans' time
+    REPLAN_FAILED = "replan_failed"       # the planner raised on a replan
+
+
+class StallReason(_Variant):
+    """Why a vehicle was found stalled (:mod:`fleet.progress`)."""
+
+    NO_PROGRESS = "no_progress"
+    OFF_PATH = "off_path"
+
+
+class StallOutcome(_Variant):
+    """How a stall ended: recovered, given up (lost), or still open when the run ended."""
+
+    RECOVERED = "recovered"
+    LOST = "lost"
+    OPEN = "open"
+
+
+class PlanReason(_Variant):
+    """Why the coordinator made (or adopted) a plan version."""
+
+    INITIAL = "initial"     # the first plan
+    DROPOUT = "dropout"     # a vehicle was lost
+    READMIT = "readmit"     # a lost vehicle was taken back
+    DEADLOCK = "deadlock"   # a wait cycle of live separation: a back-off route, or a replan
+    AREAS = "areas"         # an area was closed or opened
+    TOPUP = "topup"         # every mission finished with cells unseen
+
+
+class Signal(_Variant):
+    """What the coordinator's loop is told through its queue besides a loss cause (:class:`Cause`):
+    our own link changed, a lost rover is back, the operator aborted or closed/opened an area,
+    live separation asks a rover to back off."""
+
+    LINK = "link"
+    READMIT = "readmit"
+    ABORT = "abort"
+    AREAS = "areas"
+    REROUTE = "reroute"
+
+
+_WHAT = {"Cause": "loss cause", "Outcome": "run outcome", "StallReason": "stall reason",
+         "StallOutcome": "stall outcome", "PlanReason": "plan reason", "Signal": "loop signal"}
