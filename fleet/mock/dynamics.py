@@ -31,163 +31,20 @@ re-implemented from its description, not copied:
    WP_PIVOT_ANGLE, or after a corner sharper than that, the rover stops and turns in place at
    up to WP_PIVOT_RATE until it faces the waypoint within 5 degrees; the path waits meanwhile.
 
-The lags (``SPEED_LAG_S``, ``TURN_LAG_S``, and the car's) and the car's low-speed steering gain
-(``CAR_STEER_GAIN_S_M``) are the free constants; they were fitted by
-``tools/compare_mock_sitl.py`` against ArduPilot Rover SITL (docs/mock-calibration.md).
-Simulated time is passed in; the model steps in ``STEP_S`` pieces.
+The path's legs and their speed profiles are :mod:`fleet.mock.legs`; the parameters, Rover's
+defaults and the fitted constants (the lags, the car's low-speed steering gain) are
+:mod:`fleet.mock.driveparams`. Simulated time is passed in; the model steps in ``STEP_S`` pieces.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from fleet.mock import geo
-
-GRAVITY_M_S2 = 9.80665
-STEP_S = 0.04
-POS_P = 0.2                 # PSC_POS_P's default
-VEL_P = 1.0                 # PSC_VEL_P's default
-STEER_SPEED_MIN_M_S = 1.0   # turn rate = lateral acceleration / max(speed, this)
-STEER_RATE_MAX_DEG_S = 120.0    # ATC_STR_RAT_MAX
-STEER_ACCEL_MAX_DEG_S2 = 120.0  # ATC_STR_ACC_MAX
-STEER_ANGLE_P = 2.0         # ATC_STR_ANG_P (heading error to turn rate, pivots)
-PIVOT_ACCURACY_DEG = 5.0
-ACTIVE_S = 0.1              # the navigation counts as interrupted after this long without an update
-# fitted lags (seconds): speed, turn rate; per steering type
-SPEED_LAG_S, TURN_LAG_S = 0.25, 0.15
-CAR_SPEED_LAG_S, CAR_TURN_LAG_S = 0.1, 0.1
-CAR_STEER_GAIN_S_M, CAR_STEER_GAIN_MIN = 0.9, 0.3   # fitted: turn achieved / turn asked = 0.9 x speed, in 0.3..1
-
-
-@dataclass(frozen=True)
-class DriveParams:
-    """The parameters that decide how the rover drives (ArduPilot names in the comments)."""
-
-    skid: bool                          # SERVO1_FUNCTION 73 and SERVO3_FUNCTION 74
-    speed_m_s: float                    # WP_SPEED, or CRUISE_SPEED when WP_SPEED is 0
-    radius_m: float                     # WP_RADIUS
-    accel_m_s2: float = 1.0             # WP_ACCEL, or ATC_ACCEL_MAX when WP_ACCEL is 0
-    turn_max_g: float = 0.6             # ATC_TURN_MAX_G
-    pivot_angle_deg: float = 60.0       # WP_PIVOT_ANGLE (skid only)
-    pivot_rate_deg_s: float = 60.0      # WP_PIVOT_RATE
-    turn_radius_m: float = 0.9          # TURN_RADIUS (car: its tightest circle's radius)
-    speed_accel_m_s2: float = 1.0       # ATC_ACCEL_MAX: how fast the speed demand may change
-    speed_lag_s: float = SPEED_LAG_S    # fitted: how quickly the speed follows its demand
-    turn_lag_s: float = TURN_LAG_S      # fitted: how quickly the turn rate follows its demand
-    pos_p: float = POS_P                # PSC_POS_P
-    vel_p: float = VEL_P                # PSC_VEL_P
-
-    @property
-    def lat_accel_m_s2(self) -> float:
-        return self.turn_max_g * GRAVITY_M_S2
-
-
-@dataclass(frozen=True)
-class Profile:
-    """A rest-to-rest speed profile along ``length_m``: jerk-limited acceleration, cruise, mirror."""
-
-    length_m: float
-    peak_m_s: float
-    jerk_s: float        # duration of each jerk phase
-    const_s: float       # duration of the constant-acceleration phase
-    cruise_s: float
-
-    @property
-    def ramp_s(self) -> float:
-        return 2.0 * self.jerk_s + self.const_s
-
-    @property
-    def duration_s(self) -> float:
-        return 2.0 * self.ramp_s + self.cruise_s
-
-    @classmethod
-    def plan(cls, length_m: float, speed_m_s: float, accel_m_s2: float, jerk_m_s3: float) -> "Profile":
-        if length_m <= 1e-9:
-            return cls(0.0, 0.0, 0.0, 0.0, 0.0)
-
-        def ramp(v: float) -> tuple[float, float, float]:      # (jerk time, const time, distance)
-            if v * jerk_m_s3 >= accel_m_s2 ** 2:
-                tj = accel_m_s2 / jerk_m_s3
-                tc = v / accel_m_s2 - tj
-            else:
-                tj, tc = math.sqrt(v / jerk_m_s3), 0.0
-            return tj, tc, v * (2.0 * tj + tc) / 2.0
-
-        tj, tc, d = ramp(speed_m_s)
-        if 2.0 * d <= length_m:
-            return cls(length_m, speed_m_s, tj, tc, (length_m - 2.0 * d) / speed_m_s)
-        lo, hi = 0.0, speed_m_s
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            if 2.0 * ramp(mid)[2] > length_m:
-                hi = mid
-            else:
-                lo = mid
-        tj, tc, _ = ramp(lo)
-        return cls(length_m, lo, tj, tc, 0.0)
-
-    def _ramp_at(self, t: float) -> tuple[float, float, float]:
-        tj, tc = self.jerk_s, self.const_s
-        if tj <= 0.0:
-            return 0.0, 0.0, 0.0
-        jerk = self.peak_m_s / (tj * (tj + tc))
-        amax = jerk * tj
-        if t <= tj:
-            return jerk * t ** 3 / 6.0, jerk * t * t / 2.0, jerk * t
-        v1, s1 = jerk * tj * tj / 2.0, jerk * tj ** 3 / 6.0
-        if t <= tj + tc:
-            u = t - tj
-            return s1 + v1 * u + amax * u * u / 2.0, v1 + amax * u, amax
-        v2, s2 = v1 + amax * tc, s1 + v1 * tc + amax * tc * tc / 2.0
-        u = min(t - tj - tc, tj)
-        return (s2 + v2 * u + amax * u * u / 2.0 - jerk * u ** 3 / 6.0, v2 + amax * u - jerk * u * u / 2.0,
-                amax - jerk * u)
-
-    def at(self, t: float) -> tuple[float, float, float]:
-        """(distance, speed, acceleration) ``t`` seconds after the start."""
-        if t <= 0.0:
-            return 0.0, 0.0, 0.0
-        if t >= self.duration_s:
-            return self.length_m, 0.0, 0.0
-        ramp = self.ramp_s
-        if t <= ramp:
-            return self._ramp_at(t)
-        if t <= ramp + self.cruise_s:
-            d_ramp = self.peak_m_s * ramp / 2.0
-            return d_ramp + self.peak_m_s * (t - ramp), self.peak_m_s, 0.0
-        s, v, a = self._ramp_at(self.duration_s - t)
-        return self.length_m - s, v, -a
-
-
-class Leg:
-    """One straight leg of the path, in metres north/east of the driver's anchor."""
-
-    def __init__(self, origin: tuple[float, float], dest: tuple[float, float], params: DriveParams,
-                 speed_m_s: float) -> None:
-        self.origin, self.dest = origin, dest
-        dn, de = dest[0] - origin[0], dest[1] - origin[1]
-        length = math.hypot(dn, de)
-        self.unit = (dn / length, de / length) if length > 1e-9 else (0.0, 0.0)
-        accel = params.accel_m_s2
-        self.profile = Profile.plan(length, max(speed_m_s, 0.05), accel, accel)
-        self.speed_m_s = speed_m_s
-        self.elapsed_s = 0.0
-
-    @property
-    def length_m(self) -> float:
-        return self.profile.length_m
-
-    @property
-    def remaining_s(self) -> float:
-        return self.profile.duration_s - self.elapsed_s
-
-    @property
-    def finished(self) -> bool:
-        return self.elapsed_s >= self.profile.duration_s
-
-    def state(self, t: float | None = None) -> tuple[float, float, float]:
-        return self.profile.at(self.elapsed_s if t is None else t)
+from fleet.mock.driveparams import (ACTIVE_S, CAR_STEER_GAIN_MIN, CAR_STEER_GAIN_S_M, PIVOT_ACCURACY_DEG,
+                                    STEER_ACCEL_MAX_DEG_S2, STEER_ANGLE_P, STEER_RATE_MAX_DEG_S,
+                                    STEER_SPEED_MIN_M_S, STEP_S, DriveParams)
+from fleet.mock.legs import Leg
 
 
 def _wrap_pi(a: float) -> float:
@@ -291,7 +148,7 @@ class Driver:
         if self._fast and same:
             self._this = planned                  # the leg blended in at the corner goes on
         else:
-            self._this = Leg(origin, dest, p, kin.cruise_m_s)
+            self._this = Leg(origin, dest, p.accel_m_s2, kin.cruise_m_s)
         self._next = None
         self._next_started = False
         self._fast = False
@@ -302,7 +159,7 @@ class Driver:
                                            - math.atan2(self._this.unit[1], self._this.unit[0])))
             self._pivot_at_next = self._pivot_possible(p) and abs(corner) > p.pivot_angle_deg
             if not self._pivot_at_next:
-                self._next = Leg(dest, nxt, p, kin.cruise_m_s)
+                self._next = Leg(dest, nxt, p.accel_m_s2, kin.cruise_m_s)
                 self._fast = self._next.length_m > 1e-6
                 if not self._fast:
                     self._next = None
@@ -409,20 +266,33 @@ class Driver:
         heading = self._heading(kin)
         fwd = self._sign * kin.fwd_m_s
         if self._pivot:
-            dest = self._this.dest
-            bearing = math.atan2(dest[1] - pos[1], dest[0] - pos[0])
-            err = _wrap_pi(bearing - heading)
-            self._desired_speed = _toward(self._desired_speed, 0.0, p.speed_accel_m_s2 * dt)
-            rate = 0.0
-            if abs(self._desired_speed) < 1e-6 and abs(fwd) < 0.05:
-                rate = math.copysign(min(math.radians(p.pivot_rate_deg_s),
-                                         _sqrt_rate(abs(err), STEER_ANGLE_P,
-                                                    math.radians(STEER_ACCEL_MAX_DEG_S2))), err)
-                if abs(math.degrees(err)) < PIVOT_ACCURACY_DEG:
-                    self._pivot = False
-            self._move(kin, p, dt, math.degrees(rate), pivot=True)
+            self._pivot_step(kin, p, dt, pos, heading, fwd)
             return
-        # advance the path target, slowed when the rover lags behind it
+        self._advance_target(kin, p, dt, pos, heading, fwd)
+        tp, tv, ta = self._target()
+        self._target_vel = tv
+        self._control(kin, p, dt, pos, heading, fwd, (tp, tv, ta))
+        self._check_arrival(kin, p)
+
+    def _pivot_step(self, kin, p: DriveParams, dt: float, pos: tuple[float, float], heading: float,
+                    fwd: float) -> None:
+        """Stop, then turn in place toward the destination until it lies within PIVOT_ACCURACY_DEG."""
+        dest = self._this.dest
+        bearing = math.atan2(dest[1] - pos[1], dest[0] - pos[0])
+        err = _wrap_pi(bearing - heading)
+        self._desired_speed = _toward(self._desired_speed, 0.0, p.speed_accel_m_s2 * dt)
+        rate = 0.0
+        if abs(self._desired_speed) < 1e-6 and abs(fwd) < 0.05:
+            rate = math.copysign(min(math.radians(p.pivot_rate_deg_s),
+                                     _sqrt_rate(abs(err), STEER_ANGLE_P,
+                                                math.radians(STEER_ACCEL_MAX_DEG_S2))), err)
+            if abs(math.degrees(err)) < PIVOT_ACCURACY_DEG:
+                self._pivot = False
+        self._move(kin, p, dt, math.degrees(rate), pivot=True)
+
+    def _advance_target(self, kin, p: DriveParams, dt: float, pos: tuple[float, float], heading: float,
+                        fwd: float) -> None:
+        """Advance the path target, slowed when the rover lags behind it; start the next leg when due."""
         tv = self._target_vel
         tv_len = math.hypot(*tv)
         target_scaler = 1.0
@@ -441,11 +311,13 @@ class Driver:
             self._prev = None
         nxt = self._next
         if nxt is not None and not self._next_started and nxt.speed_m_s != kin.cruise_m_s:
-            self._next = Leg(nxt.origin, nxt.dest, p, kin.cruise_m_s)     # a new speed: the next leg uses it
+            self._next = Leg(nxt.origin, nxt.dest, p.accel_m_s2, kin.cruise_m_s)  # a new speed: the next leg uses it
         self._maybe_start_next(p)
-        tp, tv, ta = self._target()
-        self._target_vel = tv
-        # position controller
+
+    def _control(self, kin, p: DriveParams, dt: float, pos: tuple[float, float], heading: float, fwd: float,
+                 target) -> None:
+        """The position controller: speed and turn-rate demands toward the target, then the vehicle's response."""
+        tp, tv, ta = target
         vn = p.pos_p * (tp[0] - pos[0]) + tv[0]
         ve = p.pos_p * (tp[1] - pos[1]) + tv[1]
         vlen = math.hypot(vn, ve)
@@ -462,7 +334,9 @@ class Driver:
         lat = min(max(lat, -p.lat_accel_m_s2), p.lat_accel_m_s2)
         rate = lat / max(abs(self._desired_speed), STEER_SPEED_MIN_M_S)
         self._move(kin, p, dt, math.degrees(rate))
-        # arrival
+
+    def _check_arrival(self, kin, p: DriveParams) -> None:
+        """A fast waypoint is reached when its leg is done; a stop waypoint also needs the rover near or past it."""
         leg = self._this
         finished = leg.finished or (self._next_started and self._next.elapsed_s >= leg.remaining_s)
         if finished and not self._reached:

@@ -21,7 +21,7 @@ the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_rad
 
 from __future__ import annotations
 
-from fleet.mock.dynamics import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
+from fleet.mock.driveparams import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
 
 MAV_PARAM_TYPE_INT8 = 2
 MAV_PARAM_TYPE_INT16 = 4

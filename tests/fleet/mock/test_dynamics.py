@@ -7,7 +7,7 @@ import math
 import pytest
 
 from fleet.mock import geo
-from fleet.mock.dynamics import Driver, Profile
+from fleet.mock.dynamics import Driver
 from fleet.mock.navigator import Kinematics
 from fleet.mock.params import ParamTable
 
@@ -44,16 +44,6 @@ def _drive(kin, driver, points, dt=0.05, limit_s=200.0):
             samples.append((t, n, e, kin.fwd_m_s, kin.heading_deg, kin.yaw_rate_deg_s))
         assert arrived, f"waypoint {i} not reached in {limit_s} s"
     return samples
-
-
-def test_profile_is_rest_to_rest_within_speed_and_acceleration():
-    p = Profile.plan(20.0, 3.0, 1.0, 1.0)
-    assert p.at(0.0) == (0.0, 0.0, 0.0) and p.at(p.duration_s)[:2] == (20.0, 0.0)
-    speeds = [p.at(k * 0.01)[1] for k in range(int(p.duration_s * 100) + 1)]
-    assert max(speeds) == pytest.approx(3.0, abs=1e-6)
-    assert max(abs(b - a) / 0.01 for a, b in zip(speeds, speeds[1:])) <= 1.0 + 1e-6
-    short = Profile.plan(1.0, 3.0, 1.0, 1.0)          # too short to reach the speed
-    assert short.peak_m_s < 1.0 and short.at(short.duration_s)[0] == 1.0
 
 
 @pytest.mark.parametrize("wp_speed, cruise, expected", [(1.5, 3.0, 1.5), (0.0, 1.2, 1.2)])
