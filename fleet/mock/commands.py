@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import dataclass
 
 from fleet.mock import items as it
 from fleet.mock import modes as md
@@ -108,12 +109,23 @@ def _num(value: float) -> float:
     return 0.0 if math.isnan(value) else float(value)
 
 
-def _params(msg) -> tuple[list[float], float, float, bool]:
-    """(param1..4, x or lat deg, y or lon deg, is_int) of a COMMAND_LONG / COMMAND_INT; NaN as 0."""
+@dataclass(frozen=True)
+class _Args:
+    """A COMMAND_LONG / COMMAND_INT read: param1..4, x or lat deg, y or lon deg (NaN as 0), and when."""
+
+    p: list[float]
+    x: float
+    y: float
+    is_int: bool
+    now_s: float
+
+
+def _params(msg, now_s: float) -> _Args:
+    """The arguments of a COMMAND_LONG / COMMAND_INT; NaN as 0."""
     p = [_num(v) for v in (msg.param1, msg.param2, msg.param3, msg.param4)]
     if msg.get_type() == "COMMAND_INT":
-        return p, msg.x * 1e-7, msg.y * 1e-7, True
-    return p, _num(msg.param5), _num(msg.param6), False
+        return _Args(p, msg.x * 1e-7, msg.y * 1e-7, True, now_s)
+    return _Args(p, _num(msg.param5), _num(msg.param6), False, now_s)
 
 
 def _command(rover: Rover, msg, now_s: float) -> None:
@@ -128,88 +140,127 @@ def _command(rover: Rover, msg, now_s: float) -> None:
 
 
 def _execute(rover: Rover, msg, now_s: float) -> int | None:
-    cmd = msg.command
-    p, x, y, _is_int = _params(msg)
-    if cmd == CMD_COMPONENT_ARM_DISARM:
-        return rover.arm(p[0] >= 0.5, force=int(p[1]) == _FORCE_MAGIC)
-    if cmd == CMD_DO_SET_MODE:
-        if not int(p[0]) & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            return MAV_RESULT_UNSUPPORTED
-        sub = int(p[2]) if rover.flavour == "px4" else None
-        mode = md.mode_from_custom(rover.flavour, int(p[1]), sub)
-        if mode is None:
-            if rover.flavour == "ardupilot":   # Rover::set_mode -> notify_no_such_mode
-                rover.statustext(4, f"No such mode {int(p[1])}")
-                return MAV_RESULT_FAILED
-            return MAV_RESULT_UNSUPPORTED
-        return MAV_RESULT_ACCEPTED if rover.set_mode(mode) else MAV_RESULT_FAILED
-    if cmd == CMD_MISSION_START:
-        if rover.flavour == "ardupilot" and not rover.spec.mission_start_restarts:
-            # ArduPilot Rover: MISSION_START is "set mode AUTO" and nothing more. Entering AUTO
-            # starts or resumes the mission (MIS_RESTART=0); already in AUTO it changes nothing,
-            # not even after "Mission Complete" or a new upload.
-            if rover.mode == md.AUTO and (not rover.nav.running or rover.mission_changed_since_start):
-                log.warning("sysid %d: MISSION_START in AUTO does nothing on ArduPilot Rover (mission %s%s); "
-                            "to (re)start: mode HOLD, MISSION_SET_CURRENT 1, mode AUTO", rover.spec.sysid,
-                            rover.nav.state, ", new upload since it started" if rover.mission_changed_since_start
-                            else "")
-            return MAV_RESULT_ACCEPTED if rover.set_mode(md.AUTO, reason="MISSION_START") else MAV_RESULT_FAILED
-        # PX4 (or mission_start_restarts): switch to AUTO (AUTO.MISSION) and run from param1.
-        if not rover.set_mode(md.AUTO, reason="MISSION_START", resume=False):
+    """The result of one command (the handler of :data:`_HANDLERS`; UNSUPPORTED for any other)."""
+    handler = _HANDLERS.get(msg.command)
+    if handler is None:
+        log.debug("sysid %d: command %d unsupported", rover.spec.sysid, msg.command)
+        return MAV_RESULT_UNSUPPORTED
+    return handler(rover, msg, _params(msg, now_s))
+
+
+def _ok(done: bool) -> int:
+    return MAV_RESULT_ACCEPTED if done else MAV_RESULT_FAILED
+
+
+def _arm(rover: Rover, msg, a: _Args) -> int:
+    return rover.arm(a.p[0] >= 0.5, force=int(a.p[1]) == _FORCE_MAGIC)
+
+
+def _set_mode(rover: Rover, msg, a: _Args) -> int:
+    if not int(a.p[0]) & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+        return MAV_RESULT_UNSUPPORTED
+    sub = int(a.p[2]) if rover.flavour == "px4" else None
+    mode = md.mode_from_custom(rover.flavour, int(a.p[1]), sub)
+    if mode is None:
+        if rover.flavour == "ardupilot":   # Rover::set_mode -> notify_no_such_mode
+            rover.statustext(4, f"No such mode {int(a.p[1])}")
             return MAV_RESULT_FAILED
-        first = int(p[0])
-        rover.nav.start(rover.kin, first if first > 0 else None)
+        return MAV_RESULT_UNSUPPORTED
+    return _ok(rover.set_mode(mode))
+
+
+def _mission_start(rover: Rover, msg, a: _Args) -> int:
+    if rover.flavour == "ardupilot" and not rover.spec.mission_start_restarts:
+        # ArduPilot Rover: MISSION_START is "set mode AUTO" and nothing more. Entering AUTO
+        # starts or resumes the mission (MIS_RESTART=0); already in AUTO it changes nothing,
+        # not even after "Mission Complete" or a new upload.
+        if rover.mode == md.AUTO and (not rover.nav.running or rover.mission_changed_since_start):
+            log.warning("sysid %d: MISSION_START in AUTO does nothing on ArduPilot Rover (mission %s%s); "
+                        "to (re)start: mode HOLD, MISSION_SET_CURRENT 1, mode AUTO", rover.spec.sysid,
+                        rover.nav.state, ", new upload since it started" if rover.mission_changed_since_start
+                        else "")
+        return _ok(rover.set_mode(md.AUTO, reason="MISSION_START"))
+    # PX4 (or mission_start_restarts): switch to AUTO (AUTO.MISSION) and run from param1.
+    if not rover.set_mode(md.AUTO, reason="MISSION_START", resume=False):
+        return MAV_RESULT_FAILED
+    first = int(a.p[0])
+    rover.nav.start(rover.kin, first if first > 0 else None)
+    return MAV_RESULT_ACCEPTED
+
+
+def _set_mission_current(rover: Rover, msg, a: _Args) -> int:
+    if rover.nav.set_current(int(a.p[0]), rover.kin):
+        rover.follow_up = [42]          # MISSION_CURRENT right after the ACK
         return MAV_RESULT_ACCEPTED
-    if cmd == CMD_DO_SET_MISSION_CURRENT:
-        if rover.nav.set_current(int(p[0]), rover.kin):
-            rover.follow_up = [42]          # MISSION_CURRENT right after the ACK
-            return MAV_RESULT_ACCEPTED
-        return MAV_RESULT_DENIED
-    if cmd == CMD_NAV_RETURN_TO_LAUNCH:
-        return MAV_RESULT_ACCEPTED if rover.set_mode(md.RTL) else MAV_RESULT_FAILED
-    if cmd == CMD_DO_CHANGE_SPEED:
-        if rover.flavour == "ardupilot":
-            # Mode::set_desired_speed: the mode's speed, not WP_SPEED; refused outside AUTO (SITL 4.7:
-            # FAILED in MANUAL, HOLD and GUIDED) and for a negative speed. A new mode starts at WP_SPEED.
-            if rover.mode != md.AUTO or p[1] < 0:
-                return MAV_RESULT_FAILED
-            if p[1] > 0:
-                rover.kin.speed_m_s = float(p[1])
-            return MAV_RESULT_ACCEPTED
-        if p[1] > 0:
-            rover.kin.speed_m_s = float(p[1])
-            return MAV_RESULT_ACCEPTED
-        return MAV_RESULT_DENIED
-    if cmd == CMD_DO_SET_HOME:
-        if p[0] >= 0.5:
-            rover.home = (int(round(rover.kin.lat_e7)), int(round(rover.kin.lon_e7)), rover.kin.alt_m)
-        else:
-            if not (-90 <= x <= 90 and -180 <= y <= 180):
-                return MAV_RESULT_DENIED
-            rover.home = (int(round(x * 1e7)), int(round(y * 1e7)), _num(msg.z if _is_int else msg.param7))
+    return MAV_RESULT_DENIED
+
+
+def _return_to_launch(rover: Rover, msg, a: _Args) -> int:
+    return _ok(rover.set_mode(md.RTL))
+
+
+def _change_speed(rover: Rover, msg, a: _Args) -> int:
+    speed = a.p[1]
+    if rover.flavour == "ardupilot":
+        # Mode::set_desired_speed: the mode's speed, not WP_SPEED; refused outside AUTO (SITL 4.7:
+        # FAILED in MANUAL, HOLD and GUIDED) and for a negative speed. A new mode starts at WP_SPEED.
+        if rover.mode != md.AUTO or speed < 0:
+            return MAV_RESULT_FAILED
+        if speed > 0:
+            rover.kin.speed_m_s = float(speed)
         return MAV_RESULT_ACCEPTED
-    if cmd == CMD_DO_REPOSITION:
-        if not (-90 <= x <= 90 and -180 <= y <= 180) or (x == 0 and y == 0):
+    if speed > 0:
+        rover.kin.speed_m_s = float(speed)
+        return MAV_RESULT_ACCEPTED
+    return MAV_RESULT_DENIED
+
+
+def _set_home(rover: Rover, msg, a: _Args) -> int:
+    if a.p[0] >= 0.5:
+        rover.home = (int(round(rover.kin.lat_e7)), int(round(rover.kin.lon_e7)), rover.kin.alt_m)
+    else:
+        if not (-90 <= a.x <= 90 and -180 <= a.y <= 180):
             return MAV_RESULT_DENIED
-        if rover.mode != md.GUIDED and not rover.set_mode(md.GUIDED):
-            return MAV_RESULT_FAILED
-        if p[0] > 0:
-            rover.kin.speed_m_s = float(p[0])
-        rover.guided_target = (x * 1e7, y * 1e7)
-        return MAV_RESULT_ACCEPTED
-    if cmd in (CMD_REQUEST_MESSAGE, CMD_GET_HOME_POSITION, CMD_REQUEST_AUTOPILOT_CAPABILITIES):
-        msg_id = {CMD_GET_HOME_POSITION: 242, CMD_REQUEST_AUTOPILOT_CAPABILITIES: 148}.get(cmd, int(p[0]))
-        if not rover.can_send(msg_id):
-            return MAV_RESULT_FAILED
-        rover.follow_up = [msg_id]  # sent right after the ACK, as ArduPilot does
-        return MAV_RESULT_ACCEPTED
-    if cmd == CMD_SET_MESSAGE_INTERVAL:
-        return rover.set_interval(int(p[0]), p[1], now_s)
-    if cmd == CMD_GET_MESSAGE_INTERVAL:
-        msg_id = int(p[0])
-        interval = rover.streams.interval_s(msg_id)
-        interval_us = -1 if interval is None else int(round(interval * 1e6))
-        rover.send(rover.mav.message_interval_encode(msg_id, interval_us))
-        return MAV_RESULT_ACCEPTED
-    log.debug("sysid %d: command %d unsupported", rover.spec.sysid, cmd)
-    return MAV_RESULT_UNSUPPORTED
+        rover.home = (int(round(a.x * 1e7)), int(round(a.y * 1e7)), _num(msg.z if a.is_int else msg.param7))
+    return MAV_RESULT_ACCEPTED
+
+
+def _reposition(rover: Rover, msg, a: _Args) -> int:
+    if not (-90 <= a.x <= 90 and -180 <= a.y <= 180) or (a.x == 0 and a.y == 0):
+        return MAV_RESULT_DENIED
+    if rover.mode != md.GUIDED and not rover.set_mode(md.GUIDED):
+        return MAV_RESULT_FAILED
+    if a.p[0] > 0:
+        rover.kin.speed_m_s = float(a.p[0])
+    rover.guided_target = (a.x * 1e7, a.y * 1e7)
+    return MAV_RESULT_ACCEPTED
+
+
+def _request_message(rover: Rover, msg, a: _Args) -> int:
+    msg_id = {CMD_GET_HOME_POSITION: 242, CMD_REQUEST_AUTOPILOT_CAPABILITIES: 148}.get(msg.command, int(a.p[0]))
+    if not rover.can_send(msg_id):
+        return MAV_RESULT_FAILED
+    rover.follow_up = [msg_id]  # sent right after the ACK, as ArduPilot does
+    return MAV_RESULT_ACCEPTED
+
+
+def _set_message_interval(rover: Rover, msg, a: _Args) -> int:
+    return rover.set_interval(int(a.p[0]), a.p[1], a.now_s)
+
+
+def _get_message_interval(rover: Rover, msg, a: _Args) -> int:
+    msg_id = int(a.p[0])
+    interval = rover.streams.interval_s(msg_id)
+    interval_us = -1 if interval is None else int(round(interval * 1e6))
+    rover.send(rover.mav.message_interval_encode(msg_id, interval_us))
+    return MAV_RESULT_ACCEPTED
+
+
+_HANDLERS = {
+    CMD_COMPONENT_ARM_DISARM: _arm, CMD_DO_SET_MODE: _set_mode, CMD_MISSION_START: _mission_start,
+    CMD_DO_SET_MISSION_CURRENT: _set_mission_current, CMD_NAV_RETURN_TO_LAUNCH: _return_to_launch,
+    CMD_DO_CHANGE_SPEED: _change_speed, CMD_DO_SET_HOME: _set_home, CMD_DO_REPOSITION: _reposition,
+    CMD_REQUEST_MESSAGE: _request_message, CMD_GET_HOME_POSITION: _request_message,
+    CMD_REQUEST_AUTOPILOT_CAPABILITIES: _request_message, CMD_SET_MESSAGE_INTERVAL: _set_message_interval,
+    CMD_GET_MESSAGE_INTERVAL: _get_message_interval,
+}
