@@ -1,4 +1,5 @@
-"""The plan document: JSON round trip, the schema file, named errors on bad files, old files."""
+"""The plan document: JSON round trip, the schema file, named errors on bad files, old files. The file
+``mtusp plan`` writes: tests/app/test_document.py."""
 
 from __future__ import annotations
 
@@ -103,20 +104,6 @@ def test_every_plan_the_planner_writes_validates_against_the_schema_file(sensor_
     assert data["verification"] == result.report.to_json()  # the plan carries its own check
     assert Plan.from_json(data) == result.plan
     assert (data["sensor_range"] is None) == math.isinf(sensor_range)
-
-
-@pytest.mark.parametrize("extra_args", [[], ["--range", "inf"]])
-def test_the_file_mtusp_plan_writes_validates_and_reads_back(tmp_path, extra_args):
-    from mtusp.app import main
-
-    out = tmp_path / "plan.json"
-    args = ["plan", "empty-32-32", "--range", "8", "--start", "1.5,1.5", "--start", "30.5,30.5",
-            "--iterations", "10", "--seed", "2", "--out", str(out), "--quiet"] + extra_args
-    assert main(args) == 0
-    data = json.loads(out.read_text())
-    jsonschema.Draft7Validator(json.loads(SCHEMA_FILE.read_text())).validate(data)
-    assert data["verification"]["ok"] and data["vehicle"] == {**VehicleModel().to_json(), "view_margin_m": 0.25}
-    assert Plan.from_json(data).to_json() == data
 
 
 def test_a_car_plan_with_backward_legs_validates_and_reads_back():
