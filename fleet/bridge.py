@@ -582,12 +582,14 @@ def waypoint_map(mission, n_waypoints: int) -> tuple[dict[int, int], int]:
     The navigation items (``MAV_CMD_NAV_WAYPOINT``, global frame) follow the plan's
     waypoints in order; ArduPilot's seq 0 is the home and maps to nothing.
     """
+    from mission_io.autopilot import autopilot_for
     from mission_io.items import MAV_CMD_NAV_WAYPOINT, is_global
 
     out: dict[int, int] = {}
     k = 0
+    home = autopilot_for(mission.flavour).home_at_seq0
     for item in mission.items:
-        if mission.flavour == "ardupilot" and item.seq == 0:
+        if home and item.seq == 0:
             continue
         if item.command == MAV_CMD_NAV_WAYPOINT and is_global(item.frame):
             out[item.seq] = k

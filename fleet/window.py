@@ -51,7 +51,9 @@ def first_items(n_items: int, seq_to_waypoint: dict[int, int], waypoints_xy, *, 
     ``seq_to_waypoint`` maps a mission item to the plan waypoint it drives to
     (:func:`fleet.bridge.waypoint_map`); ``waypoints_xy`` are the plan's waypoints in metres.
     """
-    if flavour != "ardupilot" or steering not in ("skid", "car") or n_items < 2 * MIN_ITEMS:
+    from mission_io.autopilot import autopilot_for
+
+    if not autopilot_for(flavour).writes_in_place or steering not in ("skid", "car") or n_items < 2 * MIN_ITEMS:
         return n_items
     speed = speed_m_s if speed_m_s and math.isfinite(speed_m_s) and speed_m_s > 0 else ASSUMED_SPEED_M_S
     pts = [tuple(map(float, p)) for p in waypoints_xy]

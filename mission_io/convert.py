@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+from mission_io.autopilot import autopilot_for
 from mission_io.errors import MissionInputError
 from mission_io.geodesy import GeoFrame
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
@@ -52,7 +53,7 @@ def plan_to_missions(plan: Plan, frame: GeoFrame, flavour: Flavour = DEFAULT_FLA
         xy = vehicle.waypoints
         surv = set(vehicle.surveillance)
         back = set(vehicle.reverse)
-        if back and flavour != "ardupilot":
+        if back and not autopilot_for(flavour).reverse:
             raise MissionInputError(f"{vehicle.id}: its plan drives {len(back)} waypoints backwards, which a "
                                     f"{flavour} mission cannot carry (MAV_CMD_DO_SET_REVERSE is ArduPilot Rover's); "
                                     "plan it with --no-reverse")

@@ -14,16 +14,16 @@ from __future__ import annotations
 import enum
 import logging
 
-from mission_io.link import MavLink, mavutil
+from mission_io.autopilot import Mode, Step, set_mode
+from mission_io.autopilot.base import MAV_CMD_COMPONENT_ARM_DISARM
+from mission_io.link import MavLink
 from mission_io.pause import pause_vehicle
-from mission_io.protocol import _check_timing, _command, _compid, _flavour, _mode_params, _name
+from mission_io.protocol import _autopilot, _check_timing, _compid, _name, _steps
 
 __all__ = ["OnEnd", "return_home", "disarm_vehicle", "end_vehicle"]
 
 log = logging.getLogger(__name__)
-_M = mavutil.mavlink
-ROVER_MODE_RTL = 11
-PX4_SUB_MODE_AUTO_RTL = 5
+DISARM = Step("disarm", MAV_CMD_COMPONENT_ARM_DISARM, (0.0,))
 
 
 class OnEnd(str, enum.Enum):
@@ -34,30 +34,29 @@ class OnEnd(str, enum.Enum):
     DISARM = "disarm"
 
 
-def _acked(link: MavLink, sysid: int, step: str, command: int, params, *, timeout_s: float, retries: int,
-           vehicle: str | None, heartbeat_timeout_s: float) -> None:
+def _acked(link: MavLink, sysid: int, step, *, timeout_s: float, retries: int, vehicle: str | None,
+           heartbeat_timeout_s: float, name: str) -> None:
+    """``step()`` (the :class:`~mission_io.autopilot.Step`, made once the vehicle is heard), acknowledged."""
     _check_timing(timeout_s, retries)
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
-        compid = _compid(link, sysid, who, step, heartbeat_timeout_s)
-        _command(link, sysid, compid, who, step, command, params(), timeout_s, retries)
-    log.info("%s: %s", who, step)
+        compid = _compid(link, sysid, who, name, heartbeat_timeout_s)
+        _steps(link, sysid, compid, who, (step(),), timeout_s, retries)
+    log.info("%s: %s", who, name)
 
 
 def return_home(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3, vehicle: str | None = None,
                 flavour: str | None = None, heartbeat_timeout_s: float = 3.0) -> None:
     """Mode RTL (ArduPilot) / AUTO.RTL (PX4), acknowledged."""
-    def params() -> tuple[float, ...]:
-        return _mode_params(_flavour(link, sysid, flavour), ROVER_MODE_RTL, PX4_SUB_MODE_AUTO_RTL)
-    _acked(link, sysid, "set RTL", _M.MAV_CMD_DO_SET_MODE, params, timeout_s=timeout_s, retries=retries,
-           vehicle=vehicle, heartbeat_timeout_s=heartbeat_timeout_s)
+    _acked(link, sysid, lambda: set_mode(_autopilot(link, sysid, flavour), Mode.RTL), timeout_s=timeout_s,
+           retries=retries, vehicle=vehicle, heartbeat_timeout_s=heartbeat_timeout_s, name="set RTL")
 
 
 def disarm_vehicle(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
                    vehicle: str | None = None, heartbeat_timeout_s: float = 3.0) -> None:
     """Disarm, acknowledged."""
-    _acked(link, sysid, "disarm", _M.MAV_CMD_COMPONENT_ARM_DISARM, lambda: (0.0,), timeout_s=timeout_s,
-           retries=retries, vehicle=vehicle, heartbeat_timeout_s=heartbeat_timeout_s)
+    _acked(link, sysid, lambda: DISARM, timeout_s=timeout_s, retries=retries, vehicle=vehicle,
+           heartbeat_timeout_s=heartbeat_timeout_s, name="disarm")
 
 
 def end_vehicle(link: MavLink, sysid: int, on_end: OnEnd, *, timeout_s: float = 1.0, retries: int = 3,

@@ -24,11 +24,12 @@ waypoints after it backwards.
 from __future__ import annotations
 
 import math
-import struct
 from dataclasses import dataclass, field, fields, replace
 
+from mission_io.autopilot import autopilot_for
 from mission_io.errors import MissionInputError
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
+from mission_io.paramvalue import f32 as _f32
 
 __all__ = [
     "FLAVOURS", "MAV_CMD_NAV_WAYPOINT", "MAV_CMD_DO_CHANGE_SPEED", "MAV_CMD_NAV_LOITER_TIME", "MAV_CMD_DO_SET_REVERSE",
@@ -79,11 +80,6 @@ def deg_to_e7(value_deg: float) -> int:
 
 def e7_to_deg(value_e7: int) -> float:
     return value_e7 / 1e7
-
-
-def _f32(value: float) -> float:
-    """The value as it survives a float32 MAVLink field."""
-    return struct.unpack("<f", struct.pack("<f", value))[0]
 
 
 @dataclass(frozen=True)
@@ -210,16 +206,16 @@ class Mission:
 
     def positions_deg(self) -> list[tuple[float, float]]:
         """(latitude_deg, longitude_deg) of the navigation items in order, home excluded."""
-        start = 1 if self.flavour == "ardupilot" else 0
+        start = 1 if autopilot_for(self.flavour).home_at_seq0 else 0
         return [(e7_to_deg(i.x), e7_to_deg(i.y)) for i in self.items[start:]
                 if i.command == MAV_CMD_NAV_WAYPOINT and is_global(i.frame)]
 
 
 def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Waypoint,
                        home_alt_m: float = 0.0) -> tuple[RawItem, ...]:
-    flavour = Flavour(flavour)
+    autopilot = autopilot_for(flavour)
     items: list[RawItem] = []
-    if flavour == "ardupilot":
+    if autopilot.home_at_seq0:
         items.append(RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT,
                              x=deg_to_e7(home.latitude_deg), y=deg_to_e7(home.longitude_deg),
                              z=float(home_alt_m)))
@@ -233,12 +229,7 @@ def waypoints_to_items(waypoints: tuple[Waypoint, ...], flavour: str, home: Wayp
             items.append(RawItem(seq=len(items), frame=MAV_FRAME_MISSION, command=MAV_CMD_DO_CHANGE_SPEED,
                                  param1=SPEED_TYPE_GROUND, param2=float(wp.speed_m_s), param3=-1.0))
             speed = wp.speed_m_s
-        if flavour == "ardupilot":
-            # AP_Mission keeps only the hold time, in whole seconds (uint16), and no yaw:
-            # encode what it will read back, so verification compares like with like.
-            hold, yaw = float(min(round(wp.hold_s), 65535)), 0.0
-        else:
-            hold, yaw = float(wp.hold_s), math.nan
+        hold, yaw = autopilot.waypoint_params(wp.hold_s)  # what it will read back: verification compares like with like
         items.append(RawItem(seq=len(items), frame=MAV_FRAME_GLOBAL_RELATIVE_ALT_INT,
                              command=MAV_CMD_NAV_WAYPOINT, param1=hold, param4=yaw,
                              x=deg_to_e7(wp.latitude_deg), y=deg_to_e7(wp.longitude_deg),
@@ -258,8 +249,9 @@ def items_to_waypoints(items: tuple[RawItem, ...] | list[RawItem], flavour: str)
     out: list[Waypoint] = []
     pending_speed: float | None = None
     backwards = False
+    home = autopilot_for(flavour).home_at_seq0
     for item in items:
-        if flavour == "ardupilot" and item.seq == 0:
+        if home and item.seq == 0:
             continue
         if item.command == MAV_CMD_DO_CHANGE_SPEED and item.param2 > 0:
             pending_speed = float(item.param2)
@@ -279,5 +271,6 @@ def with_flavour(mission: Mission, flavour: str) -> Mission:
         return mission
     if not mission.waypoints:
         raise MissionInputError(f"mission {mission.vehicle_id}: no waypoints to re-encode for {flavour}")
-    home_alt = mission.items[0].z if mission.flavour == "ardupilot" and mission.items else mission.home_alt_m
+    home_alt = (mission.items[0].z if autopilot_for(mission.flavour).home_at_seq0 and mission.items
+                else mission.home_alt_m)
     return Mission.from_waypoints(mission.vehicle_id, mission.waypoints, flavour, mission.home, home_alt)

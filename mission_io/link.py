@@ -24,6 +24,7 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 
 from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
+from mission_io.autopilot import autopilot_of_heartbeat  # noqa: E402
 from mission_io.flavour import Flavour  # noqa: E402
 from mission_io.serialurl import is_serial, open_serial, parse_serial  # noqa: E402
 
@@ -34,8 +35,6 @@ log = logging.getLogger(__name__)
 MAV_COMP_ID_AUTOPILOT1 = 1
 MAV_TYPE_GCS = 6
 MAV_AUTOPILOT_INVALID = 8
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_AUTOPILOT_PX4 = 12
 _SCHEMES = ("udpout:", "udpin:", "udp:", "tcp:")
 
 Tap = Callable[[str, int, bytes, int], None]
@@ -60,7 +59,8 @@ class Heartbeat:
     @property
     def flavour(self) -> Flavour | None:
         """The autopilot's :class:`~mission_io.flavour.Flavour`, or None for another autopilot."""
-        return {MAV_AUTOPILOT_ARDUPILOTMEGA: Flavour.ARDUPILOT, MAV_AUTOPILOT_PX4: Flavour.PX4}.get(self.autopilot)
+        autopilot = autopilot_of_heartbeat(self.autopilot)
+        return autopilot.flavour if autopilot is not None else None
 
     @property
     def armed(self) -> bool:

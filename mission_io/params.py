@@ -37,9 +37,13 @@ import time
 from dataclasses import dataclass
 from typing import Any, Iterable
 
+from mission_io.autopilot import autopilot_for
 from mission_io.errors import MissionInputError, MissionIOError, NoHeartbeatError
 from mission_io.exchanges import Exchange
+from mission_io.flavour import flavour_or_default
 from mission_io.link import MavLink, mavutil
+from mission_io.paramvalue import INTEGER_TYPES, PARAM_TYPES, ParamValue, same_value
+from mission_io.paramvalue import f32 as _f32
 
 __all__ = ["ParamValue", "VehicleParams", "ParamError", "ParamNotFoundError", "ParamTimeoutError",
            "ParamRejectedError", "PARAM_TYPES", "INTEGER_TYPES"]
@@ -47,10 +51,6 @@ __all__ = ["ParamValue", "VehicleParams", "ParamError", "ParamNotFoundError", "P
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
 
-# MAV_PARAM_TYPE
-PARAM_TYPES = {1: "UINT8", 2: "INT8", 3: "UINT16", 4: "INT16", 5: "UINT32", 6: "INT32", 7: "UINT64",
-               8: "INT64", 9: "REAL32", 10: "REAL64"}
-INTEGER_TYPES = frozenset(range(1, 9))
 _INT_RANGE = {1: (0, 255), 2: (-128, 127), 3: (0, 65535), 4: (-32768, 32767), 5: (0, 2 ** 32 - 1),
               6: (-2 ** 31, 2 ** 31 - 1)}
 _BYTEWISE_FMT = {1: "<B", 2: "<b", 3: "<H", 4: "<h", 5: "<I", 6: "<i"}
@@ -81,41 +81,6 @@ class ParamRejectedError(ParamError):
         self.wanted = wanted
         self.got = got
         super().__init__(vehicle, name, f"set to {wanted:g} but the vehicle keeps {got:g}")
-
-
-@dataclass(frozen=True)
-class ParamValue:
-    """One parameter as the vehicle reported it. ``value`` is decoded (integers as whole
-    numbers); ``param_type`` is MAV_PARAM_TYPE; ``index`` 65535 (or -1) when answered by name."""
-
-    name: str
-    value: float
-    param_type: int
-    index: int
-    count: int
-
-    @property
-    def type_name(self) -> str:
-        return PARAM_TYPES.get(self.param_type, f"type {self.param_type}")
-
-    @property
-    def is_integer(self) -> bool:
-        return self.param_type in INTEGER_TYPES
-
-
-def same_value(a: float, b: float, param_type: int) -> bool:
-    """Whether two values are the same parameter value: integers exactly (after rounding),
-    floats after float32 rounding, with a relative tolerance of 1e-6 for printing noise."""
-    if param_type in INTEGER_TYPES:
-        return round(a) == round(b)
-    fa, fb = _f32(a), _f32(b)
-    if math.isnan(fa) or math.isnan(fb):
-        return math.isnan(fa) and math.isnan(fb)
-    return fa == fb or abs(fa - fb) <= 1e-6 * max(abs(fa), abs(fb))
-
-
-def _f32(x: float) -> float:
-    return struct.unpack("<f", struct.pack("<f", x))[0]
 
 
 def _param_id(msg: Any) -> str:
@@ -225,13 +190,13 @@ class VehicleParams:
     # -- public ---------------------------------------------------------------------------
     @property
     def flavour(self) -> str | None:
-        """"ardupilot", "px4" or None, from the vehicle's heartbeat (waits for it)."""
+        """The vehicle's :class:`~mission_io.flavour.Flavour` (None: another autopilot), from its heartbeat (waits for it)."""
         return self._heartbeat().flavour
 
     @property
     def encoding(self) -> str:
         if self._encoding is None:
-            self._encoding = "bytewise" if self.flavour == "px4" else "cast"
+            self._encoding = autopilot_for(flavour_or_default(self.flavour)).param_encoding
         return self._encoding
 
     def known(self, name: str) -> ParamValue | None:

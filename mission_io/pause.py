@@ -22,15 +22,17 @@ from __future__ import annotations
 import enum
 import logging
 
+from mission_io.autopilot import Mode, Step, set_mode
+from mission_io.autopilot.base import MAV_CMD_DO_PAUSE_CONTINUE
 from mission_io.errors import MissionError
-from mission_io.link import MavLink, mavutil
-from mission_io.protocol import AUTO, HOLD, _check_timing, _command, _compid, _flavour, _mode_params, _name
+from mission_io.link import MavLink
+from mission_io.protocol import _autopilot, _check_timing, _compid, _name, _steps
 
 __all__ = ["HoldMethod", "pause_vehicle", "resume_vehicle"]
 
 log = logging.getLogger(__name__)
-_M = mavutil.mavlink
-MAV_CMD_DO_PAUSE_CONTINUE = 193
+PAUSE = Step("pause", MAV_CMD_DO_PAUSE_CONTINUE, (0.0,))
+CONTINUE = Step("continue", MAV_CMD_DO_PAUSE_CONTINUE, (1.0,))
 
 
 class HoldMethod(str, enum.Enum):
@@ -48,16 +50,14 @@ def pause_vehicle(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "pause", heartbeat_timeout_s)
-        flavour = _flavour(link, sysid, flavour)
-        if flavour == "ardupilot" and try_pause_command:
+        autopilot = _autopilot(link, sysid, flavour)
+        if autopilot.pause_command and try_pause_command:
             try:
-                _command(link, sysid, compid, who, "pause", MAV_CMD_DO_PAUSE_CONTINUE, (0.0,), timeout_s,
-                         min(retries, 1))
+                _steps(link, sysid, compid, who, (PAUSE,), timeout_s, min(retries, 1))
                 return HoldMethod.PAUSE_COMMAND
             except MissionError as exc:  # Rover 4.7: MAV_RESULT_UNSUPPORTED
                 log.info("%s: DO_PAUSE_CONTINUE not taken (%s): holding by mode HOLD", who, exc.result)
-        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
-                 timeout_s, retries)
+        _steps(link, sysid, compid, who, (set_mode(autopilot, Mode.HOLD),), timeout_s, retries)
     return HoldMethod.MODE
 
 
@@ -69,10 +69,6 @@ def resume_vehicle(link: MavLink, sysid: int, method: HoldMethod, *, timeout_s: 
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "resume", heartbeat_timeout_s)
-        flavour = _flavour(link, sysid, flavour)
-        if method == HoldMethod.PAUSE_COMMAND:
-            _command(link, sysid, compid, who, "continue", MAV_CMD_DO_PAUSE_CONTINUE, (1.0,), timeout_s, retries)
-        else:
-            _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *AUTO),
-                     timeout_s, retries)
+        step = CONTINUE if method == HoldMethod.PAUSE_COMMAND else set_mode(_autopilot(link, sysid, flavour), Mode.AUTO)
+        _steps(link, sysid, compid, who, (step,), timeout_s, retries)
     return method

@@ -23,7 +23,9 @@ import threading
 import time
 from dataclasses import dataclass
 
+from mission_io.autopilot import autopilot_for
 from mission_io.errors import MissionInputError, MissionIOError
+from mission_io.flavour import flavour_or_default
 from mission_io.link import MavLink
 from mission_io.streams import MSG_GLOBAL_POSITION_INT, request_rates
 
@@ -100,7 +102,8 @@ def read_fix(link: MavLink, sysid: int, *, flavour: str | None, timeout_s: float
     waits for one of each. Raises :class:`StartRefusedError` when no position comes in time."""
     got: dict[str, object] = {}
     cond = threading.Condition()
-    wanted = {"GPS_RAW_INT", "GLOBAL_POSITION_INT"} | ({"EKF_STATUS_REPORT"} if flavour != "px4" else set())
+    want_ekf = autopilot_for(flavour_or_default(flavour)).reports_ekf
+    wanted = {"GPS_RAW_INT", "GLOBAL_POSITION_INT"} | ({"EKF_STATUS_REPORT"} if want_ekf else set())
 
     def on_msg(msg) -> None:
         kind = msg.get_type()
@@ -112,7 +115,7 @@ def read_fix(link: MavLink, sysid: int, *, flavour: str | None, timeout_s: float
     handle = link.subscribe(sysid, on_msg)
     try:
         rates = {MSG_GPS_RAW_INT: 4.0, MSG_GLOBAL_POSITION_INT: 4.0}
-        if flavour != "px4":
+        if want_ekf:
             rates[MSG_EKF_STATUS_REPORT] = 4.0
         request_rates(link, sysid, rates)
         deadline = time.monotonic() + timeout_s

@@ -31,6 +31,7 @@ import math
 import time
 from dataclasses import dataclass
 
+from mission_io.autopilot import Autopilot, Mode, Step, autopilot_for, set_mode
 from mission_io.cancel import CANCELLED, Cancel
 from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
 from mission_io.exchanges import Clear, Command, Download, Exchange, Progress, Upload
@@ -43,11 +44,6 @@ __all__ = ["UploadResult", "upload_mission", "download_mission", "verify_mission
 
 log = logging.getLogger(__name__)
 _M = mavutil.mavlink
-ROVER_MODE_AUTO = 10  # ArduPilot Rover custom modes
-ROVER_MODE_HOLD = 4
-PX4_MAIN_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION, PX4_SUB_MODE_AUTO_LOITER = 4, 4, 3
-HOLD = (ROVER_MODE_HOLD, PX4_SUB_MODE_AUTO_LOITER)  # (ArduPilot Rover mode, PX4 AUTO sub-mode): _mode_params
-AUTO = (ROVER_MODE_AUTO, PX4_SUB_MODE_AUTO_MISSION)
 
 
 @dataclass(frozen=True)
@@ -76,12 +72,9 @@ def _flavour(link: MavLink, sysid: int, flavour: str | None) -> Flavour:
     return flavour_or_default(flavour, hb.flavour if hb is not None else None)
 
 
-def _mode_params(flavour: str, rover_mode: int, px4_sub_mode: int) -> tuple[float, ...]:
-    """``MAV_CMD_DO_SET_MODE``'s params: ArduPilot Rover's custom mode, or PX4's AUTO sub-mode."""
-    custom = float(_M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)
-    if flavour == "ardupilot":
-        return custom, float(rover_mode)
-    return custom, float(PX4_MAIN_MODE_AUTO), float(px4_sub_mode)
+def _autopilot(link: MavLink, sysid: int, flavour: str | None) -> Autopilot:
+    """The :class:`~mission_io.autopilot.Autopilot` of ``flavour``, else of the vehicle's heartbeat."""
+    return autopilot_for(_flavour(link, sysid, flavour))
 
 
 def _check_timing(timeout_s: float, retries: int) -> None:
@@ -175,10 +168,9 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
 
 
 def _skip_home(link: MavLink, sysid: int, mission: Mission) -> bool:
+    """Whether the vehicle ignores seq 0 (its home): as its heartbeat says, else as the mission is encoded."""
     hb = link.heartbeat(sysid)
-    if hb is not None and hb.flavour is not None:
-        return hb.flavour == "ardupilot"
-    return mission.flavour == "ardupilot"
+    return autopilot_for(flavour_or_default(hb.flavour if hb is not None else None, mission.flavour)).home_at_seq0
 
 
 def compare_missions(ours: Mission, theirs: list[RawItem] | tuple[RawItem, ...], skip_home: bool) -> str:
@@ -251,10 +243,12 @@ def _abandon(link: MavLink, sysid: int, compid: int, who: str, flavour: str, tim
     transfer and stores an empty mission at once (ArduPilot lets the sender of an open upload
     restart it); where that is not acknowledged, MISSION_CLEAR_ALL as after any failure.
     """
-    if flavour == "px4":
-        log.info("%s: upload interrupted; PX4 keeps its previous mission until an upload completes", who)
+    autopilot = autopilot_for(flavour)
+    if not autopilot.writes_in_place:
+        log.info("%s: upload interrupted; %s keeps its previous mission until an upload completes", who,
+                 autopilot.name)
         return MissionError(who, "upload", CANCELLED, mission_state="unchanged",
-                            detail="PX4 keeps its previous mission")
+                            detail=f"{autopilot.name} keeps its previous mission")
     ex = Upload(link, sysid, compid, (), None)
     if ex.run(min(timeout_s, 0.5), min(retries, 2)) and ex.error is None:
         log.info("%s: upload interrupted; the partial mission was cleared (MISSION_COUNT 0)", who)
@@ -322,11 +316,18 @@ def _command(link: MavLink, sysid: int, compid: int, who: str, step: str, comman
         raise MissionError(who, step, ex.error, mission_state="unchanged")
 
 
+def _steps(link: MavLink, sysid: int, compid: int, who: str, steps: tuple[Step, ...], timeout_s: float,
+           retries: int) -> None:
+    """Send each :class:`~mission_io.autopilot.Step` in turn, each acknowledged."""
+    for step in steps:
+        _command(link, sysid, compid, who, step.name, step.command, step.params, timeout_s, retries)
+
+
 def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
                   vehicle: str | None = None, flavour: str | None = None,
                   heartbeat_timeout_s: float = 3.0, first_item: int = 1) -> None:
     """Start the vehicle's mission from its first item (ArduPilot: from ``first_item``), each
-    step acknowledged.
+    step acknowledged: the autopilot's :meth:`~mission_io.autopilot.Autopilot.start_steps`.
 
     ArduPilot: mode HOLD, current item ``first_item`` (1: the first after the home), arm, mode
     AUTO, MISSION_START (a rover already in AUTO would otherwise not restart a newly uploaded
@@ -338,19 +339,7 @@ def start_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "start", heartbeat_timeout_s)
-        flavour = _flavour(link, sysid, flavour)
-        if flavour == "ardupilot":
-            # Rover's MISSION_START is only "mode AUTO": a rover already in AUTO (after "Mission
-            # Complete", or driving the previous mission) neither restarts nor leaves the index it
-            # is at. HOLD, current item 1 (0 is home), then AUTO starts the new mission from its top.
-            _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
-                     timeout_s, retries)
-            _command(link, sysid, compid, who, f"set current item {first_item}", _M.MAV_CMD_DO_SET_MISSION_CURRENT,
-                     (float(first_item),), timeout_s, retries)
-        _command(link, sysid, compid, who, "arm", _M.MAV_CMD_COMPONENT_ARM_DISARM, (1.0,), timeout_s, retries)
-        _command(link, sysid, compid, who, "set AUTO", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *AUTO),
-                 timeout_s, retries)
-        _command(link, sysid, compid, who, "start", _M.MAV_CMD_MISSION_START, (0.0, 0.0), timeout_s, retries)
+        _steps(link, sysid, compid, who, _autopilot(link, sysid, flavour).start_steps(first_item), timeout_s, retries)
 
 
 def set_current_item(link: MavLink, sysid: int, seq: int, *, timeout_s: float = 1.0, retries: int = 3,
@@ -373,11 +362,7 @@ def is_driving(link: MavLink, sysid: int, flavour: str | None = None) -> bool:
     hb = link.heartbeat(sysid)
     if hb is None or not hb.armed:
         return False
-    flavour = flavour_or_default(flavour, hb.flavour)
-    if flavour == "ardupilot":
-        return hb.custom_mode == ROVER_MODE_AUTO
-    main, sub = (hb.custom_mode >> 16) & 0xFF, (hb.custom_mode >> 24) & 0xFF
-    return main == PX4_MAIN_MODE_AUTO and sub == PX4_SUB_MODE_AUTO_MISSION
+    return autopilot_for(flavour_or_default(flavour, hb.flavour)).in_mode(hb.custom_mode, Mode.AUTO)
 
 
 def hold_if_driving(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries: int = 3,
@@ -396,10 +381,9 @@ def hold_if_driving(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retrie
     who = _name(vehicle, sysid)
     with link.target_lock(sysid):
         compid = _compid(link, sysid, who, "set HOLD", heartbeat_timeout_s)
-        flavour = _flavour(link, sysid, flavour)
-        if not is_driving(link, sysid, flavour):
+        autopilot = _autopilot(link, sysid, flavour)
+        if not is_driving(link, sysid, autopilot.flavour):
             return False
-        _command(link, sysid, compid, who, "set HOLD", _M.MAV_CMD_DO_SET_MODE, _mode_params(flavour, *HOLD),
-                 timeout_s, retries)
+        _steps(link, sysid, compid, who, (set_mode(autopilot, Mode.HOLD),), timeout_s, retries)
     log.info("%s: driving in AUTO: set to HOLD for the new mission", who)
     return True

@@ -15,14 +15,18 @@ import math
 from pathlib import Path
 from typing import Any
 
-from mission_io.errors import MissionFileError
+from mission_io.autopilot import AUTOPILOTS, autopilot_for
+from mission_io.errors import MissionFileError, MissionInputError
+from mission_io.flavour import Flavour
 from mission_io.items import (MAV_CMD_DO_CHANGE_SPEED, MAV_CMD_NAV_WAYPOINT, MAV_FRAME_GLOBAL, Mission, RawItem,
                               Waypoint, deg_to_e7, e7_to_deg, float_frame, int_frame, is_global)
 
 __all__ = ["mission_to_plan_dict", "plan_dict_to_mission", "write_qgc_plan", "read_qgc_plan",
            "FIRMWARE_TYPES", "MAV_TYPE_GROUND_ROVER"]
 
-FIRMWARE_TYPES = {"ardupilot": 3, "px4": 12}  # MAV_AUTOPILOT_ARDUPILOTMEGA, MAV_AUTOPILOT_PX4
+FIRMWARE_TYPES = {a.flavour: a.heartbeat_autopilot for a in AUTOPILOTS.values()}  # QGC's firmwareType: MAV_AUTOPILOT
+OTHER_FIRMWARE = Flavour.PX4
+"""How a plan of another firmware (QGC's generic) is read: as it stands, no home item in front."""
 MAV_TYPE_GROUND_ROVER = 10
 _ALT_MODE_RELATIVE = 1
 QGC_DEFAULT_CRUISE_M_S = 2  # what QGroundControl writes when nothing says the speed
@@ -51,7 +55,7 @@ def _unparam(value: Any, where: str) -> float:
 def mission_to_plan_dict(mission: Mission) -> dict:
     home_z = 0.0
     items = list(mission.items)
-    if mission.flavour == "ardupilot" and items:
+    if autopilot_for(mission.flavour).home_at_seq0 and items:
         home_item, items = items[0], items[1:]
         home_lat, home_lon, home_z = e7_to_deg(home_item.x), e7_to_deg(home_item.y), home_item.z
     elif mission.home is not None:
@@ -101,14 +105,17 @@ def plan_dict_to_mission(doc: Any, vehicle_id: str | None = None, where: str = "
     firmware = mission.get("firmwareType")
     flavours = {v: k for k, v in FIRMWARE_TYPES.items()}
     meta = doc.get("mtusp") if isinstance(doc.get("mtusp"), dict) else {}
-    flavour = meta.get("flavour") or flavours.get(firmware, "px4")
+    try:
+        flavour = Flavour(meta.get("flavour") or flavours.get(firmware, OTHER_FIRMWARE))
+    except MissionInputError as exc:
+        raise MissionFileError(f"{where}: mtusp.{exc}") from None
     vid = vehicle_id or meta.get("vehicle_id") or Path(where).stem
     home_pos = mission.get("plannedHomePosition")
     if (not isinstance(home_pos, list) or len(home_pos) != 3
             or not all(isinstance(v, (int, float)) for v in home_pos)):
         raise MissionFileError(f"{where}: plannedHomePosition {home_pos!r} is not [lat, lon, alt]")
     items: list[RawItem] = []
-    if flavour == "ardupilot":
+    if autopilot_for(flavour).home_at_seq0:
         items.append(RawItem(seq=0, frame=MAV_FRAME_GLOBAL, command=MAV_CMD_NAV_WAYPOINT,
                              x=deg_to_e7(home_pos[0]), y=deg_to_e7(home_pos[1]), z=float(home_pos[2])))
     for k, entry in enumerate(mission["items"]):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from mission_io.autopilot import autopilot_for
 from mission_io.errors import MissionFileError
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mission_io.items import (Mission, RawItem, Waypoint, deg_to_e7, e7_to_deg, float_frame,
@@ -46,6 +47,7 @@ def wpl_text_to_mission(text: str, vehicle_id: str, flavour: Flavour = DEFAULT_F
     if not lines or lines[0].strip() != WPL_HEADER:
         raise MissionFileError(f"{where}: first line is not {WPL_HEADER!r}")
     items: list[RawItem] = []
+    home_at_seq0 = autopilot_for(flavour).home_at_seq0
     for n, line in enumerate(lines[1:], start=2):
         if not line.strip() or line.startswith("#"):
             continue
@@ -64,7 +66,7 @@ def wpl_text_to_mission(text: str, vehicle_id: str, flavour: Flavour = DEFAULT_F
         if seq != len(items):
             raise MissionFileError(f"{where} line {n}: seq {seq}, expected {len(items)}")
         # seq 0 of an ArduPilot file is the home, kept in its own (absolute) frame
-        out_frame = frame if (flavour == "ardupilot" and seq == 0) else int_frame(frame)
+        out_frame = frame if (home_at_seq0 and seq == 0) else int_frame(frame)
         items.append(RawItem(seq, out_frame, command, current, autocontinue, p[0], p[1], p[2], p[3], x, y, z))
     if not items:
         raise MissionFileError(f"{where}: no items")

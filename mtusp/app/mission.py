@@ -440,9 +440,10 @@ def cmd_download(args) -> int:
 
 def _download_fence(link, sysid: int, vehicle: str, args, flavour: str):
     """The vehicle's fence and rally items (ArduPilot; PX4 keeps neither for rovers here: empty)."""
+    from mission_io.autopilot import autopilot_for
     from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_items
 
-    if flavour != "ardupilot":
+    if not autopilot_for(flavour).fence_and_rally:
         return [], []
     kw = dict(vehicle=vehicle, timeout_s=args.timeout, retries=args.retries,
               heartbeat_timeout_s=args.heartbeat_timeout)

@@ -54,7 +54,7 @@ def _plan(tmp_path: Path, flags: list[str]) -> tuple[Path, Path, dict]:
 
 # The car tracks its dense curved path only with a firmer position controller than Rover's
 # defaults: the upload raises PSC_POS_P to 1.0 and PSC_VEL_P to 4.0 for car plans
-# (mission_io.navsettings.CAR_POS_P / CAR_VEL_P); at PSC_POS_P 0.5 alone the SITL car ran up to
+# (mission_io.autopilot.ardupilot.CAR_POS_P / CAR_VEL_P); at PSC_POS_P 0.5 alone the SITL car ran up to
 # 2.7 m off some plans and into the boxes (docs/sitl.md).
 
 
