@@ -94,6 +94,65 @@ def recover(broken: str | os.PathLike[str], fixed: str | os.PathLike[str]) -> Re
         return _rewrite(f, size, src, dst)
 
 
+class _Copier:
+    """Copies the broken file's records into ``out``, renumbering schemas and channels.
+
+    A channel is registered in the fixed file only with its first message, so a channel whose
+    messages were all lost does not appear.
+    """
+
+    def __init__(self, out: Writer, src: str) -> None:
+        self.out, self.src = out, src
+        self.schema_ids: dict[int, int] = {}  # id in the broken file -> id in the fixed one
+        self.channel_ids: dict[int, int] = {}
+        self.pending_channels: dict[int, Channel] = {}
+        self.messages = self.chunks = 0
+        self.complete = False
+
+    def take(self, record) -> None:
+        if isinstance(record, Schema):
+            if record.id not in self.schema_ids:
+                self.schema_ids[record.id] = self.out.register_schema(record.name, record.encoding, record.data)
+        elif isinstance(record, Channel):
+            self.pending_channels.setdefault(record.id, record)
+        elif isinstance(record, Message):
+            cid = self.channel_ids.get(record.channel_id)
+            if cid is None:
+                ch = self.pending_channels.get(record.channel_id)
+                if ch is None:
+                    log.warning("%s: message on unknown channel %d dropped", self.src, record.channel_id)
+                    return
+                sid = self.schema_ids.get(ch.schema_id, 0)
+                cid = self.channel_ids[record.channel_id] = self.out.register_channel(
+                    ch.topic, ch.message_encoding, sid, dict(ch.metadata))
+            self.out.add_message(cid, record.log_time, record.data, record.publish_time, record.sequence)
+            self.messages += 1
+
+    def copy(self, opcode: int, body: bytes) -> None:
+        """Copy one top-level record (raises on one that does not parse or check out)."""
+        stream = ReadDataStream(io.BytesIO(body))
+        if opcode == Opcode.CHUNK:
+            for record in chunk_records(Chunk.read(stream)):
+                self.take(record)
+            self.out.flush()  # one chunk out per chunk in: the fixed file keeps the chunking
+            self.chunks += 1
+        elif opcode == Opcode.SCHEMA:
+            self.take(Schema.read(stream))
+        elif opcode == Opcode.CHANNEL:
+            self.take(Channel.read(stream))
+        elif opcode == Opcode.MESSAGE:
+            self.take(Message.read(stream, len(body)))
+        elif opcode == Opcode.METADATA:
+            md = Metadata.read(stream)
+            self.out.add_metadata(md.name, dict(md.metadata))
+        elif opcode == Opcode.ATTACHMENT:
+            at = Attachment.read(stream)
+            self.out.add_attachment(at.create_time, at.log_time, at.name, at.media_type, at.data)
+        elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
+            self.complete = opcode == Opcode.FOOTER or self.complete
+        # message indexes, chunk indexes, statistics, summary offsets: rebuilt by the writer
+
+
 def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResult:
     records = read_records(f)
     try:
@@ -105,33 +164,7 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
     header = Header.read(ReadDataStream(io.BytesIO(body)))
     out = Writer(dst, compression=CompressionType.ZSTD)
     out.start(profile=header.profile, library=header.library)
-    schema_ids: dict[int, int] = {}  # id in the broken file -> id in the fixed one
-    channel_ids: dict[int, int] = {}
-    pending_channels: dict[int, Channel] = {}
-    n_messages = n_chunks = 0
-    complete = False
-    reason = ""
-
-    def take(record) -> None:
-        nonlocal n_messages
-        if isinstance(record, Schema):
-            if record.id not in schema_ids:
-                schema_ids[record.id] = out.register_schema(record.name, record.encoding, record.data)
-        elif isinstance(record, Channel):
-            pending_channels.setdefault(record.id, record)
-        elif isinstance(record, Message):
-            cid = channel_ids.get(record.channel_id)
-            if cid is None:
-                ch = pending_channels.get(record.channel_id)
-                if ch is None:
-                    log.warning("%s: message on unknown channel %d dropped", src, record.channel_id)
-                    return
-                sid = schema_ids.get(ch.schema_id, 0)
-                cid = channel_ids[record.channel_id] = out.register_channel(
-                    ch.topic, ch.message_encoding, sid, dict(ch.metadata))
-            out.add_message(cid, record.log_time, record.data, record.publish_time, record.sequence)
-            n_messages += 1
-
+    copier = _Copier(out, src)
     try:
         while True:
             try:
@@ -139,41 +172,19 @@ def _rewrite(f: io.BufferedReader, size: int, src: str, dst: str) -> RecoverResu
             except StopIteration as stop:
                 reason = stop.value or "end of file"
                 break
-            stream = ReadDataStream(io.BytesIO(body))
             try:
-                if opcode == Opcode.CHUNK:
-                    chunk = Chunk.read(stream)
-                    inner = chunk_records(chunk)
-                    for record in inner:
-                        take(record)
-                    out.flush()  # one chunk out per chunk in: the fixed file keeps the chunking
-                    n_chunks += 1
-                elif opcode == Opcode.SCHEMA:
-                    take(Schema.read(stream))
-                elif opcode == Opcode.CHANNEL:
-                    take(Channel.read(stream))
-                elif opcode == Opcode.MESSAGE:
-                    take(Message.read(stream, len(body)))
-                elif opcode == Opcode.METADATA:
-                    md = Metadata.read(stream)
-                    out.add_metadata(md.name, dict(md.metadata))
-                elif opcode == Opcode.ATTACHMENT:
-                    at = Attachment.read(stream)
-                    out.add_attachment(at.create_time, at.log_time, at.name, at.media_type, at.data)
-                elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
-                    complete = opcode == Opcode.FOOTER or complete
-                # message indexes, chunk indexes, statistics, summary offsets: rebuilt by the writer
+                copier.copy(opcode, body)
             except (McapError, struct.error, ValueError, EOFError, zlib.error) as exc:
                 reason = f"{record_name(opcode)} record at offset {good_end} unreadable ({type(exc).__name__}: {exc})"
                 break
             good_end = end
     finally:
         out.finish()
-    dropped = 0 if complete else max(0, size - good_end)
+    dropped = 0 if copier.complete else max(0, size - good_end)
     log.info("recovered %s -> %s: %d messages in %d chunks; stopped at %s; %d bytes dropped",
-             src, dst, n_messages, n_chunks, reason, dropped)
-    return RecoverResult(messages=n_messages, chunks=n_chunks, channels=len(channel_ids),
-                         schemas=len(schema_ids), dropped_bytes=dropped, complete=complete,
+             src, dst, copier.messages, copier.chunks, reason, dropped)
+    return RecoverResult(messages=copier.messages, chunks=copier.chunks, channels=len(copier.channel_ids),
+                         schemas=len(copier.schema_ids), dropped_bytes=dropped, complete=copier.complete,
                          stop_reason=reason)
 
 
