@@ -8,9 +8,12 @@ import time
 
 
 def register(sub) -> None:
-    from fleet.bridge import add_arguments as bridge_arguments
-    from fleet.zconfig import add_zenoh_arguments
+    _register_demo(sub)
+    _register_run(sub)
+    _register_bridge(sub)
 
+
+def _register_demo(sub) -> None:
     d = sub.add_parser("demo", help="the whole job: mock rovers, plan, drive, a dropout, replan, finish",
                        description="Plan a bundled map for N mock rovers, upload, drive at a time scale, "
                                    "kill one rover part way, replan for the survivors, finish; writes a "
@@ -45,6 +48,10 @@ def register(sub) -> None:
     d.add_argument("--out-dir", default="demo-out", metavar="DIR", help="where the files go (default ./demo-out)")
     d.set_defaults(func=cmd_demo)
 
+
+def _register_run(sub) -> None:
+    from fleet.zconfig import add_zenoh_arguments
+
     r = sub.add_parser("run", help="survey with the vehicles of a scenario file (real or mock rovers)",
                        description="Read a scenario TOML (map, origin, planner, vehicles with MAVLink URLs), "
                                    "start a bridge per vehicle with a url, plan, upload, start, replan on "
@@ -64,6 +71,10 @@ def register(sub) -> None:
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)
 
+
+def _register_bridge(sub) -> None:
+    from fleet.bridge import add_arguments as bridge_arguments
+
     b = sub.add_parser("bridge", help="run one vehicle bridge (MAVLink <-> Zenoh) by hand",
                        description="Own the MAVLink link to one autopilot, publish its status on "
                                    "mtusp/fleet/<id>/status, hold mtusp/fleet/<id>/alive while its heartbeat "
@@ -73,97 +84,16 @@ def register(sub) -> None:
 
 
 def _printer(t0: float):
-    from fleet import events as e
-    from mtusp.app.demo import FaultInjected
+    """Prints each fleet event as one line (:func:`mtusp.app.eventlines.event_line`), stamped with the run's time."""
+    from mtusp.app.eventlines import event_line
 
     def on_event(ev) -> None:
         t = f"[{time.monotonic() - t0:6.2f} s]"
-        if isinstance(ev, e.Waiting):
-            if ev.missing:
-                print(f"{t} waiting for {', '.join(f'{v} ({w})' for v, w in zip(ev.missing, ev.why))}: "
-                      f"{ev.waited_s:.0f} of {ev.timeout_s:.0f} s")
-            else:
-                print(f"{t} waiting for {', '.join(ev.vehicles)} to come up")
-        elif isinstance(ev, e.OperatorCommanded):
-            print(f"{t} operator: fleet {ev.action}: {ev.message}" if ev.ok else
-                  f"{t} operator: fleet {ev.action} refused: {ev.message}")
-        elif isinstance(ev, e.FleetUp):
-            print(f"{t} fleet up: {', '.join(ev.vehicles)}" + (f" (missing {list(ev.missing)})" if ev.missing else ""))
-        elif isinstance(ev, e.PlanMade):
-            print(f"{t} plan v{ev.version} ({ev.reason}) for {', '.join(ev.vehicles)} in {ev.plan_s:.2f} s"
-                  + (f", makespan {ev.makespan:.1f} m" if ev.makespan is not None else ""))
-        elif isinstance(ev, e.AssignmentHeld):
-            if ev.first_items and ev.first_items < ev.items:
-                print(f"{t}   {ev.vehicle} holds plan v{ev.version} (first {ev.first_items} of {ev.items} items, "
-                      f"upload {ev.upload_ms:.0f} ms; the rest while it drives)")
-            else:
-                print(f"{t}   {ev.vehicle} holds plan v{ev.version} ({ev.items} items, upload {ev.upload_ms:.0f} ms)")
-        elif isinstance(ev, e.AssignmentFailed):
-            print(f"{t}   {ev.vehicle}: assignment v{ev.version} failed: {ev.error}")
-        elif isinstance(ev, e.AssignmentDeferred):
-            print(f"{t}   {ev.vehicle}: assignment v{ev.version} deferred, not a loss: our own zenoh link is "
-                  f"down or just back ({ev.error}); sent again when it returns")
-        elif isinstance(ev, FaultInjected):
-            print(f"{t} demo: {'SIGSTOP' if ev.hang else 'SIGKILL'} {ev.vehicle} (autopilot and bridge)")
-        elif isinstance(ev, e.VehicleCollided):
-            print(f"{t} {ev.vehicle} COLLIDED: {ev.text}")
-        elif isinstance(ev, e.VehicleStalled):
-            print(f"{t} {ev.vehicle} STALLED ({ev.reason}) towards waypoint {ev.waypoint}: {ev.detail}")
-        elif isinstance(ev, e.RecoveryTried):
-            print(f"{t}   {ev.vehicle}: recovery: skip from waypoint {ev.from_waypoint} to {ev.to_waypoint}: "
-                  + ("done" if ev.ok else f"failed ({ev.error})"))
-        elif isinstance(ev, e.StallCleared):
-            print(f"{t}   {ev.vehicle} recovered ({ev.detail})")
-        elif isinstance(ev, e.VehicleHeld):
-            print(f"{t} {ev.vehicle} HELD {ev.detail}" + (f" ({ev.method})" if ev.ok else f": failed ({ev.error})"))
-        elif isinstance(ev, e.VehicleReleased):
-            print(f"{t}   {ev.vehicle} released after {ev.held_s:.1f} s ({ev.detail})")
-        elif isinstance(ev, e.DeadlockBroken):
-            how = (f"{ev.moved} backs off {ev.back_off_m:.1f} m to let {ev.other} pass (plan v{ev.version})"
-                   if ev.action == "back_off" else f"{ev.moved} waits for {ev.other}, which will not move: replan")
-            print(f"{t} DEADLOCK {'/'.join(ev.vehicles)} after {ev.waited_s:.1f} s: {how}")
-        elif isinstance(ev, e.VehicleLost):
-            print(f"{t} {ev.vehicle} LOST: {ev.cause} ({ev.detail})")
-        elif isinstance(ev, e.Replanned):
-            print(f"{t} {replanned_line(ev)}")
-        elif isinstance(ev, e.LinkChanged):
-            print(f"{t} {link_line(ev)}")
-        elif isinstance(ev, e.VehicleReadmitted):
-            print(f"{t} {ev.vehicle} RE-ADMITTED: heard again {ev.away_s:.2f} s after its loss ({ev.lost_cause}), "
-                  f"at ({ev.x_m:.1f}, {ev.y_m:.1f}); replanning with it")
-        elif isinstance(ev, e.Progress):
-            print(f"{t} seen {100 * ev.coverage:.1f}% ({ev.seen_cells}/{ev.target_cells} cells), "
-                  f"{len(ev.active)} rover{'s' if len(ev.active) != 1 else ''} driving")
-        elif isinstance(ev, e.Finished):
-            print(f"{t} finished: {ev.outcome}, coverage {100 * ev.coverage:.1f}%")
+        line = event_line(ev)
+        if line is not None:
+            print(f"{t} {line}")
         sys.stdout.flush()
     return on_event
-
-
-def replanned_line(ev) -> str:
-    """What each survivor of a replan holds, as the bridges confirmed it."""
-    held = ev.held if ev.held or ev.failed else tuple(v for v in ev.survivors if v not in ev.failed)
-    missing = [v for v in ev.survivors if v not in held]
-    extra = f", re-admitted {', '.join(ev.readmitted)}" if ev.readmitted else ""
-    if not held:
-        return (f"replan v{ev.version} FAILED{extra}: no survivor holds it ({', '.join(missing)} keep their "
-                f"previous missions or were lost; {ev.unseen_cells} cells left to see)")
-    after = f" {ev.latency_s:.2f} s after the loss" if ev.lost else ""
-    line = f"replanned v{ev.version}{extra}: survivors {', '.join(held)} hold new missions{after}"
-    if missing:
-        line += f"; {', '.join(missing)} do not (assignment failed)"
-    return line + f" ({ev.unseen_cells} cells left to see)"
-
-
-def link_line(ev) -> str:
-    """The coordinator's own Zenoh link: where it listens and who it is connected to, or that it is down."""
-    if not ev.online:
-        return "zenoh link DOWN: no router or peer reachable; nobody is declared lost until it returns"
-    where = (f"zenoh {ev.mode}: listening on {', '.join(ev.listening) or 'nothing'}; "
-             f"routers {', '.join(ev.routers) or '-'}; peers {', '.join(ev.peers) or '-'}")
-    if ev.down_s is not None:
-        return f"zenoh link back after {ev.down_s:.2f} s ({where}); {ev.grace_s:g} s for the rovers to reappear"
-    return where
 
 
 def separation_line(report) -> str:

@@ -8,6 +8,12 @@ import sys
 
 
 def register(subparsers) -> None:
+    _register_log(subparsers)
+    _register_replay(subparsers)
+
+
+def _register_log(subparsers) -> None:
+    """``mtusp log info|export|recover|replan|separation``."""
     p = subparsers.add_parser("log", help="inspect, export or recover an MCAP run log",
                               description="Inspect, export or recover an MCAP run log.")
     sub = p.add_subparsers(dest="log_command", metavar="SUBCOMMAND")
@@ -57,6 +63,9 @@ def register(subparsers) -> None:
 
     p.set_defaults(func=lambda args: _usage(p))
 
+
+def _register_replay(subparsers) -> None:
+    """``mtusp replay``."""
     r = subparsers.add_parser("replay", help="publish a run log's status, events and plans on Zenoh",
                               description="Publish the recorded status, events and plans on Zenoh "
                                           "with their original timing, scaled by --speed.")

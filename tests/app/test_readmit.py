@@ -89,7 +89,7 @@ def test_a_replan_nobody_holds_is_reported_as_failed_not_as_held(tmp_path):
     import signal
 
     from fleet.events import AssignmentSent
-    from mtusp.app.fleet import replanned_line
+    from mtusp.app.eventlines import replanned_line
 
     from fleet.mock import MockFleet, RoverSpec
 
