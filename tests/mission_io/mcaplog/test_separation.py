@@ -1,8 +1,6 @@
-"""`mtusp log separation` on hand-made logs with known tracks (distances checkable by hand)."""
+"""`measure_separation` on hand-made logs with known tracks (distances checkable by hand)."""
 
 from __future__ import annotations
-
-import json
 
 import pymap3d
 import pytest
@@ -79,21 +77,6 @@ def test_a_rover_gone_quiet_stays_where_it_was_last_heard(tmp_path):
     p = measure_separation(path).pairs[0]
     assert p.least_distance_m == pytest.approx(0.5, abs=1e-3) and p.least_at_s == pytest.approx(5.0)
     assert p.least_gap_m == pytest.approx(-0.1, abs=1e-3)       # ugv2 drove into the dead rover
-
-
-def test_cli_prints_pairs_and_a_verdict_and_json(tmp_path, capsys):
-    path = tmp_path / "run.mcap"
-    _write(path, CROSSING)
-    assert main(["log", "separation", str(path)]) == 0
-    out = capsys.readouterr().out.splitlines()
-    assert "ugv1-ugv2: least centre distance 1.00 m at +5.0 s (body gap 0.40 m)" in out[1]
-    assert out[-2] == "least body gap: 0.20 m (ugv1-ugv3 at +5.0 s)"
-    assert out[-1].startswith("verdict: SEPARATION NOT KEPT: 1 pair closer than 0.30 m, least body gap 0.20 m")
-    assert main(["log", "separation", str(path), "--robot-radius", "0.2", "--json"]) == 0
-    report = json.loads(capsys.readouterr().out)
-    assert report["kept"] and report["least_gap_m"] == pytest.approx(0.4) and report["least_pair"] == ["ugv1", "ugv3"]
-    assert main(["log", "separation", str(path), "--robot-radius", "-1"]) == 2
-    assert "robot_radius_m=-1.0 not understood" in capsys.readouterr().err
 
 
 def test_one_rover_or_none_is_nothing_to_compare(tmp_path, capsys):

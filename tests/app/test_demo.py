@@ -1,4 +1,4 @@
-"""A real demo run's log (mock rovers, bridges, coordinator, a dropout) read with the plain mcap library."""
+"""`run_demo`: a real demo run (mock rovers, bridges, coordinator, a dropout), its log read with the plain mcap library."""
 
 from __future__ import annotations
 
