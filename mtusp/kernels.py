@@ -1,7 +1,8 @@
-"""Compiled inner loops of the viewpoint search (:mod:`mtusp.viewsearch`): its move costing.
+"""Compiled inner loops of the viewpoint search (:mod:`mtusp.viewsearch`): its local moves' costing.
 
 The search spends its time costing moves: every viewpoint's relocations,
-exchanges and replacements, and every insertion the repair tries. Done with
+exchanges and replacements, 2-opt and 2-opt* (the repair's insertion is
+:mod:`mtusp.repairkernels`). Done with
 numpy, each costing is some 40 small array operations whose overhead dwarfs
 the arithmetic on small and medium maps. These functions do the same
 arithmetic in loops compiled by numba, in the same order of operations and
@@ -13,6 +14,8 @@ disk); the other modules' loops are kernels of their own modules.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 
@@ -61,71 +64,83 @@ def _key(new_a, b, new_b, a, la, lengths, om, total, alpha):
     return _weigh(worst, tot, alpha), tot
 
 
+class Routes(NamedTuple):
+    """The routes as :func:`point_best` and :func:`scan_points` read them: distances, lengths, the key's
+    parts, every route's node sequence (``seqs[seq_start[v]:seq_start[v + 1]]``), each viewpoint's route
+    and position (``route_of``, ``pos_of``), every edge a viewpoint can go to (``prev``, ``nxt``,
+    ``route``, ``pos``: previous node, next node, route, position of the next) and every stop (``y``,
+    ``yb``, ``yp``, ``yn``: node, route, previous node, next node)."""
+
+    D: np.ndarray
+    lengths: np.ndarray
+    total: float
+    alpha: float
+    seqs: np.ndarray
+    seq_start: np.ndarray
+    route_of: np.ndarray
+    pos_of: np.ndarray
+    prev: np.ndarray
+    nxt: np.ndarray
+    route: np.ndarray
+    pos: np.ndarray
+    y: np.ndarray
+    yb: np.ndarray
+    yp: np.ndarray
+    yn: np.ndarray
+
+
+class Views(NamedTuple):
+    """What the viewpoints see: each candidate's nearest candidates (``near``), which are chosen, the dense
+    view table (candidate x target), the sparse one (``indices[indptr[q]:indptr[q + 1]]``: q's targets)
+    and how many chosen viewpoints see each target (``count``)."""
+
+    near: np.ndarray
+    chosen: np.ndarray
+    dense: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    count: np.ndarray
+
+
 @kernel
-def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, yb, yp, yn,
-               near_q, chosen, dense, view_q, count):
-    """The best move of viewpoint ``q`` (stop ``i`` of route ``a``, whose node sequence is ``s``).
-
-    Moves, in this order (ties go to the least total, then the first):
-    relocate the stretch ``s[i..i+k-1]`` (k = 1..3), either direction, to any
-    edge (``prev``, ``nxt``, ``route``, ``pos``) not touching it; exchange q
-    with a stop ``y`` of another route; replace q by a candidate of
-    ``near_q`` not chosen that sees every target only q sees, in its place or
-    on any edge not next to q.
-
-    Returns (kind, k, route b, position in b's sequence, reverse, node, key F, key total).
-    """
-    la = lengths[a]
-    width = len(prev)
-    ns = len(s)
-    kk = min(3, ns - 1 - i)
-    p, n = s[i - 1], s[i + 1]
-    # the replacement candidates
+def _replacements(V, q):
+    """The candidates that may replace viewpoint q: those of ``near[q]`` not chosen that see every
+    target only q sees."""
+    view_q, near_q = V.indices[V.indptr[q]:V.indptr[q + 1]], V.near[q]
     n_own = 0
     own = np.empty(len(view_q), dtype=np.int64)
     for t in range(len(view_q)):
-        if count[view_q[t]] == 1:
+        if V.count[view_q[t]] == 1:
             own[n_own] = view_q[t]
             n_own += 1
     cand = np.empty(len(near_q), dtype=np.int64)
     nc = 0
     for t in range(len(near_q)):
         c = near_q[t]
-        if chosen[c]:
+        if V.chosen[c]:
             continue
         ok = True
         for u in range(n_own):
-            if not dense[c, own[u]]:
+            if not V.dense[c, own[u]]:
                 ok = False
                 break
         if ok:
             cand[nc] = c
             nc += 1
-    n_other = 0
-    for t in range(len(y)):
-        if yb[t] != a:
-            n_other += 1
-    any_apart = False
-    for e in range(width):
-        if not (route[e] == a and (pos[e] == i or pos[e] == i + 1)):
-            any_apart = True
-            break
-    n_else = nc * width if (nc > 0 and any_apart) else 0
-    size = kk * width + n_other + nc + n_else
-    om = _others_max(lengths, a)
-    fs = np.empty(size)
-    tots = np.empty(size)
-    reversed_ = np.zeros(kk * width, dtype=np.bool_)  # a relocation's better direction
-    # relocate
-    f = s[i]
+    return cand[:nc]
+
+
+@kernel
+def _relocations(R, a, i, s, kk, om, base, fs, tots, reversed_):
+    """Cost relocating the stretch ``s[i..i+k-1]`` (k = 1..kk), either direction, to every edge not
+    touching it, into ``fs``, ``tots`` from 0 (the better direction into ``reversed_``); how many."""
+    D, lengths, prev, nxt, route, pos = R.D, R.lengths, R.prev, R.nxt, R.route, R.pos
+    la, width, p, f = lengths[a], len(prev), s[i - 1], s[i]
     inner = np.zeros(3)  # the stretch's own length, for k = 1, 2, 3
     if kk >= 2:
         inner[1] = D[s[i], s[i + 1]]
     if kk >= 3:
         inner[2] = inner[1] + D[s[i + 1], s[i + 2]]
-    base = np.empty(width)  # each edge's own length
-    for e in range(width):
-        base[e] = D[prev[e], nxt[e]]
     j = 0
     for k in range(1, kk + 1):
         lk, nk = s[i + k - 1], s[i + k]
@@ -140,121 +155,150 @@ def point_best(D, lengths, total, alpha, a, i, s, q, prev, nxt, route, pos, y, y
             else:
                 ins = min(fwd, rev)
             fs[j], tots[j] = _key(la + rem + ins if mine else la + rem, route[e], lengths[route[e]] + ins,
-                                  a, la, lengths, om, total, alpha)
+                                  a, la, lengths, om, R.total, R.alpha)
             j += 1
-    # exchange
-    for t in range(len(y)):
-        if yb[t] == a:
+    return j
+
+
+@kernel
+def _exchanges(R, a, p, q, n, om, fs, tots, j):
+    """Cost exchanging q (between p and n in route a) with every stop of another route, into ``fs``,
+    ``tots`` from ``j``; where they end."""
+    D, lengths = R.D, R.lengths
+    la = lengths[a]
+    for t in range(len(R.y)):
+        if R.yb[t] == a:
             continue
-        yy = y[t]
-        fs[j], tots[j] = _key(la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n], yb[t],
-                              lengths[yb[t]] - D[yp[t], yy] - D[yy, yn[t]] + D[yp[t], q] + D[q, yn[t]],
-                              a, la, lengths, om, total, alpha)
+        yy, b = R.y[t], R.yb[t]
+        fs[j], tots[j] = _key(la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n], b,
+                              lengths[b] - D[R.yp[t], yy] - D[yy, R.yn[t]] + D[R.yp[t], q] + D[q, R.yn[t]],
+                              a, la, lengths, om, R.total, R.alpha)
         j += 1
-    # replace in place, then elsewhere
+    return j
+
+
+@kernel
+def _replaces(R, a, i, p, q, n, cand, n_else, om, base, fs, tots, j):
+    """Cost replacing q (stop i of route a, between p and n) by each of ``cand`` in its place, then (when
+    ``n_else``) on every edge not next to q, into ``fs``, ``tots`` from ``j``."""
+    D, lengths, prev, nxt, route, pos = R.D, R.lengths, R.prev, R.nxt, R.route, R.pos
+    la = lengths[a]
     rem = D[p, n] - D[p, q] - D[q, n]
-    for t in range(nc):
+    for t in range(len(cand)):
         c = cand[t]
         x = la + rem + D[p, c] - D[p, n] + D[c, n]
-        fs[j], tots[j] = _key(x, a, x, a, la, lengths, om, total, alpha)
+        fs[j], tots[j] = _key(x, a, x, a, la, lengths, om, R.total, R.alpha)
         j += 1
     if n_else:
-        for t in range(nc):
+        for t in range(len(cand)):
             c = cand[t]
-            for e in range(width):
+            for e in range(len(prev)):
                 if route[e] == a and (pos[e] == i or pos[e] == i + 1):
                     ins = BARRED
                 else:
                     ins = D[c, prev[e]] + D[c, nxt[e]] - base[e]
                 fs[j], tots[j] = _key(la + rem + ins if route[e] == a else la + rem, route[e],
-                                      lengths[route[e]] + ins, a, la, lengths, om, total, alpha)
+                                      lengths[route[e]] + ins, a, la, lengths, om, R.total, R.alpha)
                 j += 1
-    # the best: least key F, ties (within EPS) by least total, then the first
+
+
+@kernel
+def _least(fs, tots):
+    """The best move: least key F, ties (within EPS) by least total, then the first."""
     lo = fs.min()
     best = -1
-    for t in range(size):
+    for t in range(len(fs)):
         if fs[t] <= lo + EPS and (best < 0 or tots[t] < tots[best]):
             best = t
-    # decode
-    t = best
+    return best
+
+
+@kernel
+def _decode(R, a, i, q, kk, n_other, cand, reversed_, t):
+    """Move number ``t`` of :func:`point_best`'s costing as (kind, k, route b, position, reverse, node)."""
+    width = len(R.prev)
     kind, k, b, at, reverse, node = RELOCATE, 0, a, i, False, q
     if t < kk * width:
         k, e = t // width + 1, t % width
-        b, at, reverse = route[e], pos[e], reversed_[t]
+        b, at, reverse = R.route[e], R.pos[e], reversed_[t]
     else:
         t -= kk * width
         if t < n_other:
             kind = EXCHANGE
-            for u in range(len(y)):
-                if yb[u] != a:
+            for u in range(len(R.y)):
+                if R.yb[u] != a:
                     if t == 0:
-                        node, b = y[u], yb[u]
+                        node, b = R.y[u], R.yb[u]
                         break
                     t -= 1
         else:
             t -= n_other
-            if t < nc:
+            if t < len(cand):
                 kind, node = REPLACE, cand[t]
             else:
-                t -= nc
+                t -= len(cand)
                 kind, node = REPLACE_ELSEWHERE, cand[t // width]
-                b, at = route[t % width], pos[t % width]
+                b, at = R.route[t % width], R.pos[t % width]
+    return kind, k, b, at, reverse, node
+
+
+@kernel
+def point_best(R, V, a, i, q):
+    """The best move of viewpoint ``q``, stop ``i`` of route ``a`` (:class:`Routes`, :class:`Views`).
+
+    Moves, in this order (ties go to the least total, then the first):
+    relocate the stretch ``s[i..i+k-1]`` of a's sequence s (k = 1..3), either
+    direction, to any edge not touching it; exchange q with a stop of another
+    route; replace q by a candidate of ``near[q]`` not chosen that sees every
+    target only q sees, in its place or on any edge not next to q.
+
+    Returns (kind, k, route b, position in b's sequence, reverse, node, key F, key total).
+    """
+    s = R.seqs[R.seq_start[a]:R.seq_start[a + 1]]
+    width = len(R.prev)
+    kk = min(3, len(s) - 1 - i)
+    p, n = s[i - 1], s[i + 1]
+    cand = _replacements(V, q)
+    nc = len(cand)
+    n_other = 0
+    for t in range(len(R.y)):
+        if R.yb[t] != a:
+            n_other += 1
+    any_apart = False
+    for e in range(width):
+        if not (R.route[e] == a and (R.pos[e] == i or R.pos[e] == i + 1)):
+            any_apart = True
+            break
+    n_else = nc * width if (nc > 0 and any_apart) else 0
+    om = _others_max(R.lengths, a)
+    fs = np.empty(kk * width + n_other + nc + n_else)
+    tots = np.empty(len(fs))
+    reversed_ = np.zeros(kk * width, dtype=np.bool_)  # a relocation's better direction
+    base = np.empty(width)  # each edge's own length
+    for e in range(width):
+        base[e] = R.D[R.prev[e], R.nxt[e]]
+    j = _relocations(R, a, i, s, kk, om, base, fs, tots, reversed_)
+    j = _exchanges(R, a, p, q, n, om, fs, tots, j)
+    _replaces(R, a, i, p, q, n, cand, n_else, om, base, fs, tots, j)
+    best = _least(fs, tots)
+    kind, k, b, at, reverse, node = _decode(R, a, i, q, kk, n_other, cand, reversed_, best)
     return kind, k, b, at, reverse, node, fs[best], tots[best]
 
 
 @kernel
-def scan_points(D, lengths, total, alpha, cur_f, cur_total, qs, start, stop, seqs, seq_start, route_of, pos_of,
-                prev, nxt, route, pos, y, yb, yp, yn, near, chosen, dense, indptr, indices, count):
+def scan_points(R, V, cur_f, cur_total, qs, start, stop):
     """The first viewpoint of ``qs[start:stop]`` (chosen ones only) whose best move (:func:`point_best`)
     improves the key ``(cur_f, cur_total)``: (its index in ``qs``, route, position, then point_best's
-    answer), or index -1. Each route's sequence is ``seqs[seq_start[v]:seq_start[v + 1]]``; each
-    viewpoint's (route, position) ``route_of``, ``pos_of``."""
+    answer), or index -1."""
     for t in range(start, stop):
         q = qs[t]
-        if not chosen[q]:
+        if not V.chosen[q]:
             continue
-        a, i = route_of[q], pos_of[q]
-        kind, k, b, at, reverse, node, f, tot = point_best(
-            D, lengths, total, alpha, a, i, seqs[seq_start[a]:seq_start[a + 1]], q, prev, nxt, route, pos,
-            y, yb, yp, yn, near[q], chosen, dense, indices[indptr[q]:indptr[q + 1]], count)
+        a, i = R.route_of[q], R.pos_of[q]
+        kind, k, b, at, reverse, node, f, tot = point_best(R, V, a, i, q)
         if f < cur_f - EPS or (f <= cur_f + EPS and tot < cur_total - EPS):
             return t, a, i, kind, k, b, at, reverse, node, f, tot
     return -1, 0, 0, 0, 0, 0, 0, False, 0, 0.0, 0.0
-
-
-@kernel
-def insert_best(D, cand, prev, nxt, route, lengths, gain, alpha, stop_cost, noise, rand):
-    """The repair's choice: the (candidate, edge) of least (detour + stop cost) per newly seen target,
-    the makespan's growth penalised; ``rand`` (candidates x edges, uniform) scales by ``1 + noise * rand``."""
-    worst = lengths.max()
-    best, bc, be = np.inf, 0, 0
-    for c in range(len(cand)):
-        x = cand[c]
-        g = gain[x]
-        for e in range(len(prev)):
-            ins = D[x, prev[e]] + D[x, nxt[e]] - D[prev[e], nxt[e]]
-            new_len = lengths[route[e]] + ins
-            over = max(new_len - worst, 0.0)
-            cost = (over + 0.25 * ins if alpha >= 0.5 else ins) + stop_cost
-            score = cost / g
-            if noise > 0:
-                score = score * (1.0 + noise * rand[c, e])
-            if score < best:
-                best, bc, be = score, c, e
-    return bc, be
-
-
-@kernel
-def ownless(indptr, indices, count, qs):
-    """For each viewpoint of ``qs``: does every target it sees have another viewer (count at least 2)?"""
-    out = np.ones(len(qs), dtype=np.bool_)
-    for t in range(len(qs)):
-        q = qs[t]
-        for u in range(indptr[q], indptr[q + 1]):
-            if count[indices[u]] < 2:
-                out[t] = False
-                break
-    return out
 
 
 @kernel
@@ -305,14 +349,6 @@ def tails_best(D, sa, sb, rest_max, rest_sum, alpha):
     return bi, bj, fs[bi, bj], tots[bi, bj]
 
 
-@kernel
-def count_viewers(viewers_indptr, viewers, targets, gain, sign):
-    """``gain[c] += sign`` for each of ``targets`` that candidate c sees (``viewers``: CSR over targets)."""
-    for t in targets:
-        for u in range(viewers_indptr[t], viewers_indptr[t + 1]):
-            gain[viewers[u]] += sign
-
-
 @warmer
 def _warm() -> None:
     """Compile (or load) these kernels with the argument types the search passes."""
@@ -320,15 +356,11 @@ def _warm() -> None:
     i64, one = np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64)
     s = np.array([2, 0, 3], dtype=np.int64)
     lengths = np.zeros(1)
-    point_best(D, lengths, 0.0, 1.0, 0, 1, s, 0, i64 + 2, one - 1, i64, one, i64, i64, i64 + 2, i64 + 3,
-               np.array([1], dtype=np.int64), np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), i64,
-               np.ones(1, dtype=np.int32))
-    insert_best(D, one, i64 + 2, i64 + 3, i64, lengths, np.ones(4, dtype=np.int64), 1.0, 1.0, 0.3, np.zeros((1, 1)))
-    ownless(np.array([0, 1], dtype=np.int64), i64, np.ones(1, dtype=np.int32), i64)
+    routes = Routes(D, lengths, 0.0, 1.0, s, np.array([0, 3], dtype=np.int64), i64, one, i64 + 2, one - 1, i64, one,
+                    i64, i64, i64 + 2, i64 + 3)
+    views = Views(np.ones((4, 1), dtype=np.int64), np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_),
+                  np.array([0, 1], dtype=np.int64), i64, np.ones(1, dtype=np.int32))
+    point_best(routes, views, 0, 1, 0)
+    scan_points(routes, views, 0.0, 0.0, i64, 0, 1)
     two_opt_best(D, np.array([2, 0, 1, 3], dtype=np.int64))
     tails_best(D, s, s, 0.0, 0.0, 1.0)
-    scan_points(D, lengths, 0.0, 1.0, 0.0, 0.0, i64, 0, 1, s, np.array([0, 3], dtype=np.int64), i64, one,
-                i64 + 2, one - 1, i64, one, i64, i64, i64 + 2, i64 + 3, np.ones((4, 1), dtype=np.int64),
-                np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_), np.array([0, 1], dtype=np.int64), i64,
-                np.ones(1, dtype=np.int32))
-    count_viewers(np.array([0, 1], dtype=np.int64), i64, i64, np.zeros(4, dtype=np.int64), 1)

@@ -36,7 +36,7 @@ from typing import Callable
 
 import numpy as np
 
-from mtusp import kernels
+from mtusp import kernels, repairkernels
 from mtusp.objective import weigh
 from mtusp.stop import StoppingCriterion
 from mtusp.viewpoints import ViewTable
@@ -248,6 +248,14 @@ class State:
         """(route, position in its seq) of viewpoint q."""
         return self._derived().where(q)
 
+    def records(self) -> tuple[kernels.Routes, kernels.Views]:
+        """The routes and the views as the compiled move costing reads them (:func:`mtusp.kernels.point_best`)."""
+        lay, prob = self._derived(), self.prob
+        routes = kernels.Routes(prob.D, self.lengths, float(self.lengths.sum()), float(prob.alpha), *lay.flat,
+                                *lay.positions, *lay.edges, *lay.stops)
+        table = prob.table
+        return routes, kernels.Views(prob.near, self.chosen, table.dense, table.indptr, table.indices, self.count)
+
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
         old = self.seq(v)
@@ -326,18 +334,13 @@ class LocalSearch:
         st.touched = set()
         self.rng.shuffle(points)
         qs = np.array(points, dtype=np.int64)
-        prob, table = self.prob, self.prob.table
         t = 0
         while t < len(qs):  # the points in turn; each that has an improving move makes it
             if stop():
                 return
-            lay = st._derived()
-            route_of, pos_of = lay.positions
             end = min(len(qs), t + _SCAN)
-            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan_points(
-                self.D, st.lengths, float(st.lengths.sum()), float(prob.alpha), *st.key(), qs, t, end,
-                *lay.flat, route_of, pos_of, *lay.edges, *lay.stops, prob.near, st.chosen, table.dense,
-                table.indptr, table.indices, st.count)
+            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan_points(*st.records(), *st.key(), qs,
+                                                                                   t, end)
             if j < 0:
                 t = end
                 continue
@@ -350,7 +353,7 @@ class LocalSearch:
         table = self.prob.table
         chosen = np.array([q for r in st.routes for q in r], dtype=np.int64)
         # a drop only lowers counts, so a viewpoint with own cells keeps them: only these can go
-        maybe = set(chosen[kernels.ownless(table.indptr, table.indices, st.count, chosen)].tolist())
+        maybe = set(chosen[repairkernels.ownless(table.indptr, table.indices, st.count, chosen)].tolist())
         if not maybe:
             return False
         for v in range(self.prob.n_vehicles):
@@ -482,7 +485,7 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
     if not left:
         return
     gain = np.zeros(prob.k, dtype=np.int64)  # unseen targets each candidate sees
-    kernels.count_viewers(table.viewers_indptr, table.viewers, unseen, gain, 1)
+    repairkernels.count_viewers(table.viewers_indptr, table.viewers, unseen, gain, 1)
     while True:
         cand = np.flatnonzero((gain > 0) & ~st.chosen)
         if not len(cand):
@@ -491,7 +494,7 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
             return
         prev, nxt, route, pos = st.edges()
         rand = rng.random((len(cand), len(prev))) if noise > 0 else _NO_RAND
-        ci, ei = kernels.insert_best(D, cand, prev, nxt, route, st.lengths, gain, float(prob.alpha),
+        ci, ei = repairkernels.insert_best(D, cand, prev, nxt, route, st.lengths, gain, float(prob.alpha),
                                      float(prob.stop_cost_m), float(noise), rand)
         q, b, p = int(cand[ci]), int(route[ei]), int(pos[ei])
         newly = prob.table.view(q)
@@ -499,7 +502,7 @@ def repair(st: State, rng: np.random.Generator, *, noise: float = 0.0, stop: Cal
         st.add(q)
         rb = st.routes[b]
         st.set_route(b, rb[:p - 1] + [q] + rb[p - 1:])
-        kernels.count_viewers(table.viewers_indptr, table.viewers, newly, gain, -1)
+        repairkernels.count_viewers(table.viewers_indptr, table.viewers, newly, gain, -1)
         left -= len(newly)
         if not left:
             return

@@ -17,14 +17,14 @@ import time
 
 import numpy as np
 
-from mtusp import distances, grid, jit, kernels, swept, visibility
+from mtusp import distances, grid, jit, kernels, repairkernels, swept, visibility
 from mtusp.area import Area
 from mtusp.planner import plan
 from mtusp.vehicle import rover_model
 
 log = logging.getLogger(__name__)
 
-_COMPILED = (grid, distances, visibility, swept, kernels)  # the modules with warm-ups, imported for them
+_COMPILED = (grid, distances, visibility, swept, kernels, repairkernels)  # the modules with warm-ups, imported for them
 
 
 def warm() -> None:

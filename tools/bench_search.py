@@ -10,7 +10,7 @@ no plan shows as the same hashes in less time:
     python tools/bench_search.py                       # 3 instances x 600 iterations
     python tools/bench_search.py --iterations 150 --repeats 1
 
-The first run after a change of a module with kernels (``mtusp/kernels.py``, ``distances.py``,
+The first run after a change of a module with kernels (``mtusp/kernels.py``, ``repairkernels.py``, ``distances.py``,
 ``grid.py``, ``visibility.py``, ``swept.py``) also compiles them; it is a warm-up here and not timed.
 """
 
