@@ -69,6 +69,19 @@ def routed_fleet(area, tmp_path, zenoh: ZenohSettings, *, count=2, scale=4.0, id
             survey.close()
 
 
+def run_through_a_restart(survey, router: RouterProcess, *, after_s: float, down_s: float):
+    """``survey.run()`` while, once every rover holds plan v1, the router is SIGKILLed after ``after_s``
+    and started again ``down_s`` later: the run's result, its wall time and the restart's log
+    (``killed`` and ``restarted`` monotonic times, the restart having ended)."""
+    log: dict = {}
+    restart_after_start(survey, router, after_s=after_s, down_s=down_s, log=log)
+    t0 = time.monotonic()
+    result = survey.run()
+    wall = time.monotonic() - t0
+    log["thread"].join(timeout=30)
+    return result, wall, log
+
+
 def restart_after_start(survey, router: RouterProcess, *, after_s: float, down_s: float, log: dict) -> None:
     """Once every rover holds plan v1: wait ``after_s``, SIGKILL the router, start it again ``down_s`` later."""
     ids = set(survey.coordinator.vehicle_ids)
@@ -101,12 +114,7 @@ def test_a_router_restart_mid_run_is_not_a_dropout_in_client_mode(area, tmp_path
     mode = "client"
     with RouterProcess((endpoint,)) as router:
         with routed_fleet(area, tmp_path, zenoh, scale=10.0 if down_s < 5 else 6.0) as (survey, events):
-            log: dict = {}
-            restart_after_start(survey, router, after_s=1.0, down_s=down_s, log=log)
-            t0 = time.monotonic()
-            result = survey.run()
-            wall = time.monotonic() - t0
-            log["thread"].join(timeout=30)
+            result, wall, log = run_through_a_restart(survey, router, after_s=1.0, down_s=down_s)
     assert "restarted" in log, "the router was not restarted during the run"
     assert result.outcome == "complete", result.message
     assert result.coverage == 1.0
@@ -130,10 +138,7 @@ def test_peer_mode_through_a_router_meets_by_gossip_and_a_restart_changes_nothin
         with routed_fleet(area, tmp_path, zenoh, scale=10.0) as (survey, events):
             assert all(p.config.zenoh.connect == (endpoint,) and p.config.zenoh.listen == ("tcp/127.0.0.1:0",)
                        for p in survey.bridges.values())
-            log: dict = {}
-            restart_after_start(survey, router, after_s=1.0, down_s=3.0, log=log)
-            result = survey.run()
-            log["thread"].join(timeout=30)
+            result, _, log = run_through_a_restart(survey, router, after_s=1.0, down_s=3.0)
     assert "restarted" in log
     assert result.outcome == "complete", result.message
     assert result.losses == () and result.replans == () and len(result.plans) == 1
@@ -166,10 +171,7 @@ def test_a_break_beyond_our_router_loses_every_rover_then_readmits_them(area, tm
     with RouterProcess((a,)), RouterProcess((b,), connect=(a,)) as router_b:
         with routed_fleet(area, tmp_path, ZenohSettings(mode="client", connect=(a,)), scale=6.0,
                           bridge_zenoh=ZenohSettings(mode="client", connect=(b,))) as (survey, events):
-            log: dict = {}
-            restart_after_start(survey, router_b, after_s=1.0, down_s=3.0, log=log)
-            result = survey.run()
-            log["thread"].join(timeout=30)
+            result, _, log = run_through_a_restart(survey, router_b, after_s=1.0, down_s=3.0)
     assert "restarted" in log
     assert result.outcome == "complete", result.message
     assert sorted(l.vehicle for l in result.losses) == ["ugv1", "ugv2"]
