@@ -1,4 +1,5 @@
-"""Helpers for the mock rover tests: a small pymavlink ground station and a MAVSDK session."""
+"""Helpers for the mock rover tests: a small pymavlink ground station, one ArduPilot and one PX4 rover, and
+a MAVSDK session."""
 
 from __future__ import annotations
 
@@ -98,6 +99,19 @@ class Gcs:
         return self.mav.mission_item_int_encode(target, 1, seq, frame, command, current, 1, *params,
                                                 int(round(lat_deg * 1e7)), int(round(lon_deg * 1e7)), z, 0)
 
+    def fast_streams(self, sysid: int = 1) -> None:
+        """ATTITUDE and LOCAL_POSITION_NED every 20 ms (wall)."""
+        for msg_id in (30, 32):
+            assert self.command(sysid, 511, msg_id, 20_000).result == 0
+
+    def start_mission(self, lat: float, lon: float, points_ne, sysid: int = 1) -> None:
+        """Upload home at (lat, lon) and a waypoint at each (north, east) metres from it, arm, AUTO."""
+        items = [self.item(sysid, 0, lat, lon, current=1)]
+        items += [self.item(sysid, i + 1, lat + n / 111_319.5, lon + e / 75_300.0) for i, (n, e) in enumerate(points_ne)]
+        assert self.upload(sysid, items)[0] == 0
+        assert self.command(sysid, 400, 1).result == 0
+        assert self.command(sysid, 176, 1, 10).result == 0       # AUTO
+
     def close(self) -> None:
         self.conn.close()
 
@@ -117,6 +131,28 @@ def gcs():
     finally:
         for g in opened:
             g.close()
+
+
+# One home for the rovers of the wire tests (ArduPilot SITL's default location, an odd altitude).
+WIRE_HOME = dict(home_lat_deg=47.3977, home_lon_deg=8.5456, home_alt_m=488.25)
+
+
+@pytest.fixture(scope="module")
+def ardupilot():
+    """One ArduPilot mock rover (sysid 1) over UDP, shared by a test module."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    with MockFleet.spawn([RoverSpec(sysid=1, **WIRE_HOME)]) as fleet:
+        yield fleet.rovers[0]
+
+
+@pytest.fixture
+def px4(gcs):
+    """A ground station on a PX4 mock rover (sysid 3) over TCP."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    with MockFleet.spawn([RoverSpec(sysid=3, flavour="px4", **WIRE_HOME)], transport="tcp") as fleet:
+        yield gcs(fleet.rovers[0].url)
 
 
 @contextlib.asynccontextmanager

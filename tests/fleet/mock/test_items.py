@@ -10,7 +10,6 @@ from hypothesis import strategies as st
 
 from fleet.mock import items as it
 from fleet.mock.items import MissionItem
-from fleet.mock.navigator import Kinematics, Navigator
 
 LAT, LON = 473977000, 85456000
 
@@ -84,34 +83,3 @@ def test_ardupilot_storage_loses_information_once(command, frame, params, x, y, 
     assert replace(again, z=0.0) == replace(stored, z=0.0)
     cm = 0.01 + abs(stored.z) * 2.0 ** -22  # a centimetre, plus float32 spacing at that altitude
     assert 0.0 <= stored.z - again.z <= cm if stored.z >= 0 else 0.0 <= again.z - stored.z <= cm
-
-
-def _run(items: list[MissionItem], first_index: int = 1, seconds: float = 1000.0) -> list[tuple]:
-    events: list[tuple] = []
-    nav = Navigator(first_index=first_index, acceptance_radius_m=1.0, items=lambda: items,
-                    emit=lambda event, **f: events.append((event, f.get("index"), f.get("speed_m_s"))))
-    kin = Kinematics(lat_e7=float(LAT), lon_e7=float(LON), alt_m=0.0, speed_m_s=2.0)
-    nav.start(kin)
-    for _ in range(int(seconds / 0.5)):
-        nav.step(kin, 0.5, can_move=True)
-    return events
-
-
-def test_navigator_do_jump_repeats_and_do_change_speed_applies():
-    north = [wp(i, x=LAT + 100 * i) for i in range(4)]       # 1.1 m apart
-    jump = MissionItem(seq=4, frame=0, command=177, param1=2, param2=2)   # back to 2, twice
-    speed = MissionItem(seq=1, frame=0, command=178, param1=1, param2=4.0)
-    items = [north[0], speed, north[1], north[2], jump, north[3]]
-    events = _run(items)
-    visited = [index for kind, index, _ in events if kind == "nav"]
-    assert visited == [2, 3, 2, 3, 2, 3, 5]
-    assert ("speed", None, 4.0) in events
-    assert events[-1][0] == "complete"
-
-
-def test_navigator_hold_time_delays_the_next_item():
-    items = [wp(0), wp(1, x=LAT + 10_000, params=(30.0, 0, 0, 0)), wp(2, x=LAT + 20_000)]  # 111 m legs
-    events = _run(items, seconds=100.0)     # 55 s + 30 s hold + 55 s > 100 s
-    kinds = [(k, i) for k, i, _ in events]
-    assert ("item_done", 1) in kinds and ("complete", None) not in kinds
-    assert kinds.index(("reached", 1)) < kinds.index(("item_done", 1))

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import os
-import re
 import queue
+import re
 import signal
 import subprocess
 import sys
 import threading
 
-LINE = re.compile(r"^ugv(\d+) sysid=(\d+) url=(udpout:127\.0\.0\.1:(\d+)) mavsdk_url=udpout://127\.0\.0\.1:(\d+) "
-                  r"pid=(\d+)$")
+from tests.fleet.mock.conftest import gcs  # noqa: F401  (the fixture)
 
 
 def _alive(pid: int) -> bool:
@@ -20,6 +19,10 @@ def _alive(pid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+LINE = re.compile(r"^ugv(\d+) sysid=(\d+) url=(udpout:127\.0\.0\.1:(\d+)) mavsdk_url=udpout://127\.0\.0\.1:(\d+) "
+                  r"pid=(\d+)$")
 
 
 def test_mock_fleet_prints_urls_and_stops_on_ctrl_c(gcs):
