@@ -12,8 +12,9 @@ import math
 from dataclasses import asdict, dataclass, replace
 
 from mtusp.errors import PlanInputError
+from mtusp.variants import Steering, choices, parse
 
-STEERINGS = ("skid", "car")
+STEERINGS = choices(Steering)
 WP_RADIUS_MAX_M = 0.5   # a larger acceptance radius cuts corners beyond any clearance worth keeping
 WP_RADIUS_MIN_M = 0.25  # ArduPilot Rover stops 0.15-0.30 m from a waypoint: below this it may circle it
 
@@ -65,7 +66,7 @@ class VehicleModel:
     sets.
     """
 
-    steering: str = "skid"
+    steering: Steering = Steering.SKID
     robot_radius_m: float = 0.0
     clearance_m: float = 0.2
     turn_radius_m: float | None = None
@@ -74,8 +75,7 @@ class VehicleModel:
     can_reverse: bool = True
 
     def __post_init__(self) -> None:
-        if self.steering not in STEERINGS:
-            raise PlanInputError(f"steering {self.steering!r} is not one of {', '.join(STEERINGS)}")
+        object.__setattr__(self, "steering", parse(Steering, self.steering, "steering"))
         for name in ("robot_radius_m", "clearance_m", "view_margin_m"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
@@ -84,7 +84,7 @@ class VehicleModel:
             raise PlanInputError(f"speed_m_s = {self.speed_m_s!r} must be a finite number > 0")
         if not isinstance(self.can_reverse, bool):
             raise PlanInputError(f"can_reverse = {self.can_reverse!r} must be true or false")
-        if self.steering == "car":
+        if self.steering is Steering.CAR:
             tr = self.turn_radius_m
             if tr is None or not (isinstance(tr, (int, float)) and math.isfinite(tr) and tr > 0):
                 raise PlanInputError(f"a car-steered vehicle needs turn_radius_m > 0 (got {tr!r})")

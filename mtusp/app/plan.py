@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
 from pathlib import Path
 
 from mtusp.app.argtypes import non_negative, positive
+from mtusp.params import DEFAULT_TIME_LIMIT_S, RUN_SEED
 from mtusp.separation import DEFAULT_SEPARATION_M
+from mtusp.variants import CoverKind, Finish, Method, Steering, choices
 
 
 def _point(text: str) -> tuple[float, float]:
@@ -57,7 +58,7 @@ def register(sub) -> None:
     v = p.add_argument_group("vehicle (the plan's vehicle block; the upload sets the autopilot for it)")
     v.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
                    help="the rover's radius: obstacles are inflated by it first (default 0)")
-    v.add_argument("--steering", choices=("skid", "car"), default="skid",
+    v.add_argument("--steering", choices=choices(Steering), default=Steering.SKID.value,
                    help="skid: straight legs, turns in place (default); car: curvature at most 1/--turn-radius")
     v.add_argument("--turn-radius", type=float, default=None, metavar="M",
                    help="the car's minimum turning radius in metres (needed with --steering car)")
@@ -84,17 +85,17 @@ def register(sub) -> None:
                         "autopilot's fence (docs/fences.md)")
     p.add_argument("--alpha", type=float, default=1.0, metavar="A",
                    help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
-    p.add_argument("--finish", choices=("free", "start"), default="free", help="where the vehicles end")
-    p.add_argument("--seconds", type=_budget_s, default=10.0, metavar="T",
+    p.add_argument("--finish", choices=choices(Finish), default=Finish.FREE.value, help="where the vehicles end")
+    p.add_argument("--seconds", type=_budget_s, default=DEFAULT_TIME_LIMIT_S, metavar="T",
                    help="time bound for the whole run, reading included (default 10)")
     p.add_argument("--iterations", type=int, default=None, metavar="K",
                    help="search iteration bound (with --seed the result is reproducible)")
-    p.add_argument("--seed", type=int, default=1, metavar="S", help="random seed (default 1)")
-    p.add_argument("--method", default="views", choices=("views", "tabu", "paper"),
+    p.add_argument("--seed", type=int, default=RUN_SEED, metavar="S", help="random seed (default 1)")
+    p.add_argument("--method", default=Method.VIEWS.value, choices=choices(Method),
                    help="views: lattice viewpoints, coverage-aware search (default); "
                         "tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover; "
                         "paper: the paper's pairwise-interchange Tabu search on the full maximal cover")
-    p.add_argument("--cover", default="maximal", choices=("maximal", "disjoint"),
+    p.add_argument("--cover", default=CoverKind.MAXIMAL.value, choices=choices(CoverKind),
                    help="maximal convex cover (default) or a disjoint partition (the paper's Figure 5)")
     p.add_argument("--id", dest="ids", action="append", default=None, metavar="NAME",
                    help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
@@ -123,7 +124,8 @@ def run(args) -> int:
                                                                     file=sys.stderr, flush=True))
     if args.ids is not None and len(args.ids) != len(args.start):
         raise ValueError(f"{len(args.ids)} --id given for {len(args.start)} --start")
-    from mtusp.planner import check_inputs
+    from mtusp.params import PlanParams
+    from mtusp.planner import request, run_request
 
     frame = None
     if args.origin is not None and not args.log and not args.keep_out:
@@ -154,32 +156,21 @@ def run(args) -> int:
     if args.log:
         check_target(args.log, "--log")
     keep_out = _keep_out(args.keep_out, frame)
+    params = PlanParams(sensor_range_m=args.sensor_range, alpha=args.alpha, finish=args.finish,
+                        time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
+                        method=args.method, cover=args.cover, vehicle=vehicle, separation_m=args.separation,
+                        keep_out=keep_out or None)
     area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
                           cell_m=args.cell, keep_out=keep_out,
                           keep_out_margin_m=vehicle.robot_radius_m + vehicle.clearance_m)
-    check_inputs(area, args.start, args.sensor_range, alpha=args.alpha, method=args.method, cover=args.cover,
-                 finish=args.finish, time_limit_s=args.seconds, iterations=args.iterations)
+    req = request(area, args.start, params, vehicle_ids=args.ids, on_progress=say, started=t0)
     say(f"map {area.name}: {area.height} x {area.width} cells of {area.resolution:g} m, "
         f"{int(area.free.sum())} free")
-    x0, x1, y0, y1 = area.extent
-    diagonal_m = math.hypot(x1 - x0, y1 - y0)
-    if vehicle.steering == "car" and 2 * vehicle.turn_radius_m > min(x1 - x0, y1 - y0):
-        raise ValueError(f"--turn-radius {vehicle.turn_radius_m:g} m: a car that turns on a "
-                         f"{2 * vehicle.turn_radius_m:g} m circle cannot turn round in this "
-                         f"{x1 - x0:g} x {y1 - y0:g} m map")
-    if math.isfinite(args.sensor_range) and args.sensor_range >= diagonal_m:
-        say(f"range {args.sensor_range:g} m reaches across the whole map ({diagonal_m:.1f} m): "
-            "planning with walls alone limiting sight (sensor_range null in the plan)")
-        args.sensor_range = math.inf
     if args.seconds and time.monotonic() - t0 >= args.seconds:  # a busy machine: the least plan, said so
         say(f"--seconds {args.seconds:g} was used up before planning began (starting, importing and reading "
             f"the map took {time.monotonic() - t0:.2f} s): planning the least (the first plan, no search)")
-    result = mtusp.plan(area, args.start, args.sensor_range, alpha=args.alpha, finish=args.finish,
-                        time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
-                        method=args.method, cover=args.cover, vehicle_ids=args.ids, on_progress=say, vehicle=vehicle,
-                        started=t0, separation_m=args.separation)
+    result = run_request(req)
     if keep_out:
-        result = dataclasses.replace(result, plan=dataclasses.replace(result.plan, keep_out=keep_out))
         say(f"keep-out: {len(keep_out.zones)} zone(s) from {args.keep_out} planned around")
     out = Path(args.out)
     data = result.plan.to_json()
@@ -188,7 +179,7 @@ def run(args) -> int:
         if args.plot:
             from mtusp.app.plot import save_plan_png
 
-            title = (f"{area.name}: R={args.sensor_range:g} m, alpha={args.alpha:g}, makespan "
+            title = (f"{area.name}: R={result.plan.sensor_range_m:g} m, alpha={args.alpha:g}, makespan "
                      f"{result.plan.makespan_m:.1f} m, {result.report.coverage * 100:.1f}% seen")
             faults = None
             if not result.report.ok:   # where it fails its check, in red with the reason in the key
@@ -202,7 +193,7 @@ def run(args) -> int:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
         files.commit()
     print(result.summary())
-    if not result.report.ok and result.plan.vehicle.steering == "car":
+    if not result.report.ok and result.plan.vehicle.steering is Steering.CAR:
         from mtusp.faults import car_blind_spots
 
         for spot in car_blind_spots(result.area, result.plan, result.report):
@@ -237,9 +228,10 @@ def _vehicle_model(args):
              "can_reverse": None if args.can_reverse else False}
     flags = {"robot_radius_m": "--robot-radius", "turn_radius_m": "--turn-radius", "speed_m_s": "--speed",
              "clearance_m": "--clearance", "steering": "--steering", "view_margin_m": "--view-margin"}
-    if args.steering != "car" and not args.can_reverse:
+    car = args.steering == Steering.CAR
+    if not car and not args.can_reverse:
         raise PlanInputError("--no-reverse is for a car; a skid rover turns in place (add --steering car)")
-    if args.steering != "car" and args.turn_radius is not None:
+    if not car and args.turn_radius is not None:
         raise PlanInputError("--turn-radius is the car's turning radius; a skid rover turns in place "
                              "(add --steering car, or drop --turn-radius)")
     try:
@@ -250,7 +242,7 @@ def _vehicle_model(args):
         text = str(exc)
         for name, flag in flags.items():
             text = text.replace(name, flag)
-        if args.steering == "car" and args.turn_radius is None:
+        if car and args.turn_radius is None:
             text = "--steering car needs --turn-radius M (the car's minimum turning radius)"
         raise PlanInputError(text) from None
 
@@ -269,5 +261,5 @@ def _log_plan(path: str, area, result, frame) -> None:
 
     with RunLog(path, metadata={"map": area.name}) as log:
         if frame is not None:
-            log.map(map_shapes(area), cover=cover_boxes(result.cover, area), frame=frame)
+            log.map(map_shapes(area), cover=cover_boxes(result.cover_rects, area), frame=frame)
         log.plan(result.plan.to_json(), version=1, reason="initial", frame=frame)
