@@ -444,11 +444,8 @@ class Coordinator:
             raise _NotAllUp()
         if self._warm is not None and self.first_plan is None:
             self._warm.wait()
-        request = PlanRequest(
-            vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
-            sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha, time_limit_s=cfg.plan_seconds, seed=cfg.seed,
-            iterations=cfg.plan_iterations, finish=cfg.finish, unseen=self.tracker.unseen(), vehicle=cfg.vehicle_model,
-            separation_m=cfg.separation_m)
+        request = PlanRequest(vehicle_ids=tuple(present), starts_m=tuple(starts[v] for v in present),
+                              params=cfg.plan_params(cfg.plan_seconds), unseen=self.tracker.unseen())
         outcome = make_plan(self.area, request) if self.first_plan is None else given_plan(self.first_plan, request)
         self._adopt(outcome, PlanReason.INITIAL)
         failed = self._assign_all()
@@ -729,11 +726,9 @@ class Coordinator:
         starts = tuple(self._position(v) for v in survivors)
         try:
             outcome = make_plan(self.area, PlanRequest(
-                vehicle_ids=tuple(survivors), starts_m=starts, sensor_range_m=cfg.sensor_range_m, alpha=cfg.alpha,
-                time_limit_s=cfg.replan_seconds, seed=cfg.seed, iterations=cfg.plan_iterations, finish=cfg.finish,
-                unseen=self.tracker.unseen(),
-                warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
-                vehicle=cfg.vehicle_model, blocked_m=self._lost_bodies(), separation_m=cfg.separation_m))
+                vehicle_ids=tuple(survivors), starts_m=starts, params=cfg.plan_params(cfg.replan_seconds),
+                unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan,
+                warm_start_version=self.plans[-1].version, blocked_m=self._lost_bodies()))
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit(ReplanFailed(reason=reason, error=self._replan_error))

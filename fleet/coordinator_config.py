@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from fleet.battery import BatteryConfig
 from fleet.progress import ProgressConfig
 from fleet.separation import SeparationConfig
+from mtusp.params import RUN_SEED, PlanParams
+from mtusp.variants import Finish
 from mtusp.vehicle import VehicleModel
 from mtusp.zones import KeepOut
 
@@ -17,11 +19,11 @@ class CoordinatorConfig:
     """Tuning of the loop; times in seconds."""
 
     sensor_range_m: float
-    alpha: float = 1.0
-    finish: str = "free"
+    alpha: float = PlanParams.alpha
+    finish: Finish = PlanParams.finish
     plan_seconds: float = 3.0
     replan_seconds: float = 0.5
-    seed: int = 1
+    seed: int = RUN_SEED
     plan_iterations: int | None = None
     """A bound on each plan's search besides its deadline: with a deadline it never reaches, the plans
     depend on the seed alone, not on how loaded the machine is (None: the deadline alone)."""
@@ -34,9 +36,9 @@ class CoordinatorConfig:
     model's speed), in wall seconds by ``time_scale``, plus 60 s after it was adopted."""
     update_period_s: float = 0.2
     max_topups: int = 2
-    vehicle_model: VehicleModel = VehicleModel()
+    vehicle_model: VehicleModel = PlanParams.vehicle
     """What every plan of the run is made for (first plan and replans); the bridges set the rovers for it."""
-    separation_m: float | None = None
+    separation_m: float | None = PlanParams.separation_m
     """The gap between the rovers' bodies every plan keeps, planned in (holds): the first plan deconflicts
     the fleet, a replan the survivors among themselves (None: plans are only timed)."""
     keep_params: bool = False
@@ -66,6 +68,13 @@ class CoordinatorConfig:
     fence: str = "off"
     """FENCE_ACTION the bridges set with them (``hold``, ``rtl``, ``report``; ``off``: no fence)."""
 
+    def plan_params(self, time_limit_s: float) -> PlanParams:
+        """The parameters of every plan of the run (the first plan: ``plan_seconds``, a replan:
+        ``replan_seconds``)."""
+        return PlanParams(sensor_range_m=self.sensor_range_m, alpha=self.alpha, finish=self.finish,
+                          time_limit_s=time_limit_s, seed=self.seed, iterations=self.plan_iterations,
+                          vehicle=self.vehicle_model, separation_m=self.separation_m)
+
     def __post_init__(self) -> None:
         for name in ("sensor_range_m", "plan_seconds", "replan_seconds", "status_timeout_s",
                      "assign_timeout_s", "startup_timeout_s", "update_period_s", "time_scale"):
@@ -75,3 +84,4 @@ class CoordinatorConfig:
             raise ValueError(f"run_timeout_s={self.run_timeout_s} must be > 0 (or None: from the plans)")
         if self.plan_iterations is not None and not self.plan_iterations >= 1:
             raise ValueError(f"plan_iterations={self.plan_iterations} must be >= 1 (or None)")
+        self.plan_params(self.plan_seconds)  # the planning knobs checked here, where they enter

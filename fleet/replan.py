@@ -14,48 +14,55 @@ import logging
 import threading
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
+
+from mtusp.document import Plan
+from mtusp.params import PlanParams
+
+if TYPE_CHECKING:  # the planner's types, not loaded with the fleet's request types
+    from mtusp.area import Area
+    from mtusp.cover import Rect
+    from mtusp.result import PlanResult
+    from mtusp.vehicle import VehicleModel
+    from mtusp.viewreplay import ViewReplay
+    from mtusp.visibility import VerificationReport
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanRequest:
-    """What the coordinator asks the planner for: who, from where, what is left to see."""
+    """What the coordinator asks the planner for: who, from where, with which parameters (range, alpha,
+    budget, seed, vehicle model, separation: :class:`mtusp.params.PlanParams`), what is left to see."""
 
     vehicle_ids: tuple[str, ...]
     starts_m: tuple[tuple[float, float], ...]  # map frame, one per vehicle
-    sensor_range_m: float
-    alpha: float
-    time_limit_s: float
-    seed: int
-    iterations: int | None = None  # a bound on the search besides the deadline (with seed: load-independent)
-    finish: str = "free"
+    params: PlanParams
     unseen: np.ndarray | None = None
-    warm_start: object | None = None
+    warm_start: Plan | None = None
     warm_start_version: int | None = None
-    vehicle: object | None = None  # mtusp.vehicle.VehicleModel the paths are made for (None: the default skid)
     blocked_m: tuple[tuple[float, float, float], ...] = ()
     """Discs (x, y, radius) planned around as obstacles: where lost rovers stand (fleet.livesep)."""
-    separation_m: float | None = None  # gap kept between the bodies, planned in (None: routes only timed)
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanOutcome:
     """The planner's answer to ``request``, how long it took, and what it actually ran with."""
 
-    plan: object
-    report: object
+    plan: Plan
+    report: VerificationReport | None  # None: a plan made elsewhere (:func:`given_plan`)
     wall_s: float
-    cover: object
+    cover: tuple[Rect, ...] | None
+    """The cover's rectangles (none for the method views, which plans on viewpoints); None: a plan made elsewhere."""
     request: PlanRequest
     snapped_starts_m: tuple[tuple[float, float], ...]  # the starts as planned from (snapped into free cells)
     warm_started: bool  # False if there was no warm start, or it failed and the plan was made cold
     iterations: int
 
 
-def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
+def snap_start(area: Area, x_m: float, y_m: float) -> tuple[float, float]:
     """(x, y) if it lies in a free cell, else the centre of the nearest free cell."""
     try:
         r, c = area.cell_of(x_m, y_m)
@@ -72,7 +79,7 @@ def snap_start(area, x_m: float, y_m: float) -> tuple[float, float]:
     return float(xs[k]), float(ys[k])
 
 
-def start_allowance_m(area, vehicle=None) -> float:
+def start_allowance_m(area: Area, vehicle: VehicleModel | None = None) -> float:
     """How far into blocked cells a first start may stand and still be snapped to free space: two
     waypoint radii (the GNSS/EKF error a waypoint is reached within) and at least one cell."""
     from mtusp.vehicle import VehicleModel, waypoint_radius_m
@@ -80,7 +87,7 @@ def start_allowance_m(area, vehicle=None) -> float:
     return max(2.0 * waypoint_radius_m(vehicle or VehicleModel()), float(area.resolution))
 
 
-def checked_starts(area, positions: dict[str, tuple[float, float]], allowance_m: float) -> dict[str, tuple[float, float]]:
+def checked_starts(area: Area, positions: dict[str, tuple[float, float]], allowance_m: float) -> dict[str, tuple[float, float]]:
     """The first plan's starts: each position if free, snapped if on an obstacle but within
     ``allowance_m`` of free space; raises :class:`~fleet.errors.StartRefused` naming every rover
     outside the map or deeper on an obstacle (no rover is started then)."""
@@ -108,29 +115,26 @@ def checked_starts(area, positions: dict[str, tuple[float, float]], allowance_m:
 _REUSE: dict = {}  # the last plan's set-up per map (id of the area -> (area, PlanResult.reuse))
 
 
-def run_planner(area, *, vehicle_ids, starts_m, sensor_range_m: float, alpha: float, finish: str,
-                time_limit_s: float | None, seed: int, iterations: int | None = None, unseen=None,
-                warm_start=None, vehicle=None, replay=None, separation_m=None):
-    """The fleet's one call of ``mtusp.plan`` (a replan, or a logged request planned again);
-    ``vehicle``: the ``VehicleModel`` every path is shaped and checked for (None: the default);
-    ``replay``: a logged plan's deadline decisions (``mtusp.viewreplay.ViewReplay``), planning it again;
-    ``separation_m``: the gap between bodies the survivors keep among themselves (holds, mtusp.deconflict).
+def run_planner(area: Area, params: PlanParams, *, vehicle_ids: Sequence[str], starts_m, unseen=None,
+                warm_start: Plan | None = None, replay: ViewReplay | None = None) -> PlanResult:
+    """The fleet's one call of the planner (a replan, or a logged request planned again) with ``params``
+    (the vehicle model every path is shaped and checked for, the separation the survivors keep among
+    themselves...); ``replay``: a logged plan's deadline decisions, planning it again.
     A replan on the same map reuses the first plan's set-up (candidates, views, distances)."""
-    import mtusp
+    from mtusp.planner import plan_with
 
     cached = _REUSE.get(id(area))
     reuse = cached[1] if cached is not None and cached[0] is area else None
-    res = mtusp.plan(area, [tuple(s) for s in starts_m], sensor_range_m, alpha=alpha, finish=finish,
-                     time_limit_s=time_limit_s, iterations=iterations, seed=seed, vehicle_ids=list(vehicle_ids),
-                     unseen=unseen, warm_start=warm_start, vehicle=vehicle, reuse=reuse, replay=replay,
-                     separation_m=separation_m)
-    if getattr(res, "reuse", None) is not None:
+    res = plan_with(area, [tuple(s) for s in starts_m], params, vehicle_ids=list(vehicle_ids), unseen=unseen,
+                    warm_start=warm_start, reuse=reuse, replay=replay)
+    if res.reuse is not None:
         _REUSE.clear()  # one map at a time
         _REUSE[id(area)] = (area, res.reuse)
     return res
 
 
-def lost_rover_disc_m(body_radius_m: float, separation_m: float, margin_m: float, vehicle=None) -> float:
+def lost_rover_disc_m(body_radius_m: float, separation_m: float, margin_m: float,
+                      vehicle: VehicleModel | None = None) -> float:
     """The radius of the disc around a lost rover's last position that the survivors' CENTRES keep out
     of in a replan: its body and a margin (its position is known only so well), the separation, the
     survivor's own body, and the waypoint radius a rover cuts a corner by. :func:`blocked_area` blocks
@@ -144,7 +148,7 @@ def lost_rover_disc_m(body_radius_m: float, separation_m: float, margin_m: float
 _BLOCKED: dict = {}  # (id of the area, discs) -> (area, the area with them blocked): a replan reuses its set-up
 
 
-def blocked_area(area, discs):
+def blocked_area(area: Area, discs) -> Area:
     """``area`` with every cell that a disc (x, y, radius) of ``discs`` touches blocked (``area`` itself
     when there is none): a lost rover's body, with a margin, as an obstacle of a replan."""
     discs = tuple((float(x), float(y), float(r)) for x, y, r in discs)
@@ -190,31 +194,28 @@ class PlannerWarmUp:
         self._thread.join(timeout_s)
 
 
-def make_plan(area, request: PlanRequest) -> PlanOutcome:
+def make_plan(area: Area, request: PlanRequest) -> PlanOutcome:
     """Run the planner for ``request`` (around its ``blocked_m`` discs); a failing warm start is retried cold."""
     area = blocked_area(area, request.blocked_m)
     unseen = request.unseen if request.unseen is None or not request.blocked_m else request.unseen & area.free
     starts = tuple(snap_start(area, x, y) for x, y in request.starts_m)
-    settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, sensor_range_m=request.sensor_range_m,
-                    alpha=request.alpha, finish=request.finish, time_limit_s=request.time_limit_s,
-                    iterations=request.iterations, seed=request.seed, unseen=unseen, vehicle=request.vehicle,
-                    separation_m=request.separation_m)
+    settings = dict(vehicle_ids=request.vehicle_ids, starts_m=starts, unseen=unseen)
     t0 = time.perf_counter()
     warm = request.warm_start
     try:
-        res = run_planner(area, warm_start=warm, **settings)
+        res = run_planner(area, request.params, warm_start=warm, **settings)
     except (ValueError, LookupError) as exc:
         if request.warm_start is None:
             raise
         log.warning("warm-started plan failed (%s); planning cold", exc)
         warm = None
-        res = run_planner(area, warm_start=None, **settings)
-    return PlanOutcome(plan=res.plan, report=res.report, wall_s=time.perf_counter() - t0, cover=res.cover,
+        res = run_planner(area, request.params, warm_start=None, **settings)
+    return PlanOutcome(plan=res.plan, report=res.report, wall_s=time.perf_counter() - t0, cover=res.cover_rects,
                        request=request, snapped_starts_m=starts, warm_started=warm is not None,
                        iterations=int(res.stats.iterations))
 
 
-def given_plan(plan, request: PlanRequest) -> PlanOutcome:
+def given_plan(plan: Plan, request: PlanRequest) -> PlanOutcome:
     """A plan made elsewhere as the answer to ``request`` (its vehicles must be the request's)."""
     ids = tuple(v.id for v in plan.vehicles)
     if set(ids) != set(request.vehicle_ids):
@@ -223,7 +224,8 @@ def given_plan(plan, request: PlanRequest) -> PlanOutcome:
                        snapped_starts_m=request.starts_m, warm_started=False, iterations=0)
 
 
-def routes_plan(assignments, *, sensor_range_m: float, alpha: float, vehicle, seed: int, method: str):
+def routes_plan(assignments, *, sensor_range_m: float, alpha: float, vehicle: VehicleModel, seed: int,
+                method: str) -> Plan:
     """The plan document of the routes the rovers hold (``assignments``: vehicle -> its
     :class:`fleet.records.Assignment`), made by no planner (``method``: how, e.g. ``back_off``, a
     one-rover route of :mod:`fleet.livesep`)."""

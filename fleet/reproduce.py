@@ -49,12 +49,12 @@ def area_from_record(rec: dict):
 
 def request_record(*, version: int, reason: str, outcome) -> dict:
     """The JSON of one planning request as the planner actually ran it (``outcome``: a ``PlanOutcome``)."""
-    req = outcome.request
-    rng = req.sensor_range_m
+    req, p = outcome.request, outcome.request.params
+    rng = p.sensor_range_m
     return {"version": version, "reason": reason, "vehicle_ids": list(req.vehicle_ids),
             "starts_m": [list(map(float, s)) for s in outcome.snapped_starts_m],
-            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(req.alpha),
-            "finish": req.finish, "seed": int(req.seed), "seconds": float(req.time_limit_s),
+            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(p.alpha),
+            "finish": str(p.finish), "seed": int(p.seed), "seconds": float(p.time_limit_s),
             "iterations": int(outcome.iterations),
             "warm_start_version": req.warm_start_version if outcome.warm_started else None,
             "unseen_packbits_b64": None if req.unseen is None else _pack(req.unseen),
@@ -78,6 +78,7 @@ def reproduce(path, versions=None) -> list[Reproduction]:
     import mtusp
     from fleet.replan import blocked_area, run_planner
     from mission_io.mcaplog.reader import iter_records
+    from mtusp.params import PlanParams
     from mtusp.vehicle import VehicleModel
     from mtusp.viewreplay import ViewReplay
 
@@ -112,12 +113,12 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         planned_on = blocked_area(area, req.get("blocked_m") or ())
         if unseen is not None and planned_on is not area:
             unseen = unseen & planned_on.free
-        res = run_planner(planned_on, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], sensor_range_m=rng,
-                          alpha=float(req["alpha"]), finish=req.get("finish", "free"), time_limit_s=None,
-                          iterations=int(req["iterations"]), seed=int(req["seed"]), unseen=unseen,
-                          warm_start=warm, vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),
-                          replay=ViewReplay.from_stats(plans[v]["plan"].get("stats") or {}),
-                          separation_m=plans[v]["plan"].get("separation_m"))
+        params = PlanParams(sensor_range_m=rng, alpha=float(req["alpha"]), finish=req.get("finish", "free"),
+                            time_limit_s=None, iterations=int(req["iterations"]), seed=int(req["seed"]),
+                            vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),
+                            separation_m=plans[v]["plan"].get("separation_m"))
+        res = run_planner(planned_on, params, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], unseen=unseen,
+                          warm_start=warm, replay=ViewReplay.from_stats(plans[v]["plan"].get("stats") or {}))
         got = mtusp.Plan.from_json(res.plan.to_json()).to_json()  # in the form the log holds (as read back)
         logged = plans[v]["plan"]
         diff = ""

@@ -3,27 +3,35 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fleet.dropout import Loss
+from fleet.dropout import Loss, Outage
+from mtusp.document import Plan
+
+if TYPE_CHECKING:  # the loop's types: not loaded with a run's result
+    from fleet.livesep import SeparationSummary
+    from fleet.progress import StallRecord
+    from fleet.readmit import Readmission
+    from mtusp.area import Area
 
 
 @dataclass(frozen=True, kw_only=True)
 class PlanRecord:
-    """One plan of the run: ``version`` counts from 1; ``plan`` is an ``mtusp.Plan``."""
+    """One plan of the run: ``version`` counts from 1."""
 
     version: int
     reason: str  # "initial" | "dropout" | "topup"
-    plan: object
+    plan: Plan
     time_ns: int
     plan_seconds: float
     trigger: tuple[str, ...] = ()
 
     @property
-    def makespan(self) -> float | None:
-        obj = self.plan.to_json().get("objective", {})
-        return obj.get("makespan")
+    def makespan(self) -> float:
+        """The plan's longest path in metres, as its document writes it (to the micrometre)."""
+        return round(self.plan.objective.makespan_m, 6)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -106,7 +114,7 @@ class RunResult:
     readmissions: tuple = ()  # fleet.readmit.Readmission: lost vehicles taken back
     outages: tuple = ()  # fleet.dropout.Outage: the coordinator's own link down (monotonic ns)
     suppressed_signals: tuple[tuple[str, str], ...] = ()  # (vehicle, cause) set aside while our link was down
-    separation: object | None = None  # fleet.livesep.SeparationSummary: least body gap, time held
+    separation: SeparationSummary | None = None  # least body gap, time held
     missing: tuple[tuple[str, str], ...] = ()  # (vehicle, why) of the scenario vehicles that never came up
 
     @property
@@ -201,7 +209,7 @@ class RunRecord:
     ``survivor_positions_m`` the last reported position of each vehicle still alive.
     """
 
-    area: object
+    area: Area
     target: np.ndarray
     seen: np.ndarray
     tracks: dict[str, np.ndarray]
@@ -212,13 +220,13 @@ class RunRecord:
     survivor_positions_m: dict[str, tuple[float, float]]
     duration_s: float
     replan_error: str = ""
-    stalls: tuple = ()  # fleet.progress.StallRecord
-    readmissions: tuple = ()  # fleet.readmit.Readmission
-    outages: tuple = ()  # fleet.dropout.Outage
+    stalls: tuple[StallRecord, ...] = ()
+    readmissions: tuple[Readmission, ...] = ()
+    outages: tuple[Outage, ...] = ()
     suppressed_signals: tuple[tuple[str, str], ...] = ()
     waited_s: float | None = None
     """``no_vehicle_left``: how long the run waited for a lost rover to come back (None: none could)."""
-    separation: object | None = None  # fleet.livesep.SeparationSummary
+    separation: SeparationSummary | None = None
     missing: tuple[tuple[str, str], ...] = ()
     """Scenario vehicles that never came up, and why (:mod:`fleet.diagnose`)."""
     allow_missing: bool = False

@@ -38,6 +38,7 @@ _REPLANS = r"""
 import json, sys, time
 import mtusp
 from fleet.replan import PlanRequest, make_plan
+from mtusp.params import PlanParams
 from mtusp.vehicle import rover_model
 seconds, replan_s, runs = float(sys.argv[1]), float(sys.argv[2]), int(sys.argv[3])
 area = mtusp.read_map(mtusp.bundled_map(sys.argv[4]))
@@ -49,15 +50,17 @@ try:  # as the coordinator does while its fleet comes up, where the code has it
     warm_up()
 except ImportError:
     pass
-first = make_plan(area, PlanRequest(vehicle_ids=ids, starts_m=tuple(starts), sensor_range_m=8.0, alpha=1.0,
-                                    time_limit_s=seconds, seed=1, vehicle=model))
+first = make_plan(area, PlanRequest(vehicle_ids=ids, starts_m=tuple(starts),
+                                    params=PlanParams(sensor_range_m=8.0, alpha=1.0, time_limit_s=seconds, seed=1,
+                                                      vehicle=model)))
 out = {"first_s": first.wall_s, "replans_s": []}
 survivors = first.plan.vehicles[:-1]
 at = tuple(tuple(float(c) for c in v.waypoints[len(v.waypoints) // 3]) for v in survivors)
 for k in range(runs):
     t = time.monotonic()
-    make_plan(area, PlanRequest(vehicle_ids=tuple(v.id for v in survivors), starts_m=at, sensor_range_m=8.0,
-                                alpha=1.0, time_limit_s=replan_s, seed=1 + k, warm_start=first.plan, vehicle=model))
+    make_plan(area, PlanRequest(vehicle_ids=tuple(v.id for v in survivors), starts_m=at,
+                                params=PlanParams(sensor_range_m=8.0, alpha=1.0, time_limit_s=replan_s, seed=1 + k,
+                                                  vehicle=model), warm_start=first.plan))
     out["replans_s"].append(time.monotonic() - t)
 print(json.dumps(out))
 """

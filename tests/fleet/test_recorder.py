@@ -8,6 +8,7 @@ from fleet.events import PlanMade, VehicleLost
 from fleet.recorder import RunRecorder
 from fleet.records import VehicleStatus
 from fleet.replan import PlanRequest, make_plan
+from mtusp.params import PlanParams
 from mission_io.geodesy import GeoFrame
 from mission_io.mcaplog import RunLog, iter_records, topics
 
@@ -20,8 +21,8 @@ def _area():
 
 def test_statuses_fixes_mavlink_plans_with_their_inputs_and_events(tmp_path):
     area = _area()
-    outcome = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),), sensor_range_m=3.0, alpha=1.0,
-                                          time_limit_s=0.3, seed=1))
+    outcome = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),),
+                                          params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.3, seed=1)))
     path = tmp_path / "run.mcap"
     lost = VehicleLost(vehicle="a", cause="silence", detail="no status for 1.60 s", t_s=3.2, time_ns=5)
     with RunLog(path) as log:
@@ -50,8 +51,8 @@ def test_statuses_fixes_mavlink_plans_with_their_inputs_and_events(tmp_path):
 
 def test_a_plan_that_cannot_be_logged_does_not_stop_the_run(tmp_path, caplog):
     area = _area()
-    outcome = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),), sensor_range_m=3.0, alpha=1.0,
-                                          time_limit_s=0.3, seed=1))
+    outcome = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),),
+                                          params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.3, seed=1)))
     with RunLog(tmp_path / "run.mcap") as log:
         rec = RunRecorder(log, area)
         rec.plan(version=-1, reason="initial", plan_json=outcome.plan.to_json(), outcome=outcome)  # bad version

@@ -5,6 +5,7 @@ import pytest
 
 from fleet.errors import StartRefused
 from fleet.replan import PlanRequest, checked_starts, make_plan, snap_start, start_allowance_m
+from mtusp.params import PlanParams
 
 
 def _area():
@@ -42,22 +43,32 @@ def test_first_starts_outside_the_map_or_deep_in_an_obstacle_are_refused_naming_
 
 def test_replan_covers_only_the_unseen_cells_from_the_survivors_with_a_warm_start():
     area = _area()
-    first = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (9.5, 0.5)), sensor_range_m=3.0,
-                                        alpha=1.0, time_limit_s=0.3, seed=1))
+    first = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (9.5, 0.5)),
+                                        params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.3, seed=1)))
     assert [v.id for v in first.plan.vehicles] == ["a", "b"]
     unseen = np.zeros(area.shape, dtype=bool)
     unseen[:, 6:] = area.free[:, 6:]
-    again = make_plan(area, PlanRequest(vehicle_ids=("b",), starts_m=((9.4, 4.2),), sensor_range_m=3.0, alpha=1.0,
-                                        time_limit_s=0.2, seed=1, unseen=unseen, warm_start=first.plan))
+    again = make_plan(area, PlanRequest(vehicle_ids=("b",), starts_m=((9.4, 4.2),),
+                                        params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.2, seed=1),
+                                        unseen=unseen, warm_start=first.plan))
     (veh,) = again.plan.vehicles
     assert veh.id == "b" and tuple(veh.waypoints[0]) == (9.4, 4.2)
     seen = mtusp.seen_mask(area, veh.waypoints, 3.0)
     assert not (unseen & ~seen).any()
-    assert again.wall_s > 0
-    # the cover the run log's /map gets: made for this replan's sensor range on this map
-    assert again.cover.sensor_range_m == 3.0 and again.cover.resolution_m == area.resolution
+    assert again.wall_s > 0 and again.cover == ()  # the method views plans on viewpoints, not sets
     assert again.warm_started and not first.warm_started
     assert again.snapped_starts_m == ((9.4, 4.2),)
+
+
+def test_a_sets_method_outcome_carries_its_cover_for_the_log():
+    area = _area()
+    out = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),),
+                                      params=PlanParams(sensor_range_m=3.0, method="tabu", time_limit_s=2.0, seed=1,
+                                                        iterations=5)))
+    covered = np.zeros(area.shape, dtype=bool)
+    for q in out.cover:
+        covered[q.r0:q.r1 + 1, q.c0:q.c1 + 1] = True
+    assert len(out.cover) > 1 and covered[area.free].all() and not covered[~area.free].any()
 
 
 def test_a_lost_rover_is_an_obstacle_of_the_replan_and_its_cells_are_blocked_only_there():
@@ -73,9 +84,9 @@ def test_a_lost_rover_is_an_obstacle_of_the_replan_and_its_cells_are_blocked_onl
     gone = np.argwhere(area.free & ~blocked.free)
     assert {tuple(rc) for rc in gone} == {(r, c) for r in (3, 4, 5) for c in (3, 4, 5)}   # touched by the disc
     unseen = reachable_from_points(area, [(0.5, 0.5)])
-    out = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (8.5, 8.5)), sensor_range_m=3.0,
-                                      alpha=1.0, time_limit_s=1.0, seed=1, iterations=50, unseen=unseen,
-                                      blocked_m=(disc,)))
+    out = make_plan(area, PlanRequest(vehicle_ids=("a", "b"), starts_m=((0.5, 0.5), (8.5, 8.5)),
+                                      params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=1.0, seed=1,
+                                                        iterations=50), unseen=unseen, blocked_m=(disc,)))
     radius = mtusp.VehicleModel().robot_radius_m
     for vp in out.plan.vehicles:            # sampled along every leg: no body within the disc
         pts = np.asarray(vp.waypoints, dtype=float)
@@ -96,9 +107,9 @@ def test_a_replan_keeps_the_survivors_bodies_the_separation_from_a_lost_rovers_b
     disc = (*dead, lost_rover_disc_m(body, separation, margin, model))
     assert disc[2] >= 2 * body + separation + margin        # the survivor's own body counts
     unseen = reachable_from_points(area, [(0.5, 3.5)])
-    out = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 3.5),), sensor_range_m=2.0,
-                                      alpha=1.0, time_limit_s=1.0, seed=1, iterations=50, unseen=unseen,
-                                      vehicle=model, blocked_m=(disc,)))
+    out = make_plan(area, PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 3.5),),
+                                      params=PlanParams(sensor_range_m=2.0, alpha=1.0, time_limit_s=1.0, seed=1,
+                                                        iterations=50, vehicle=model), unseen=unseen, blocked_m=(disc,)))
     pts = np.asarray(out.plan.vehicles[0].waypoints, dtype=float)
     assert pts[:, 0].max() > 12.0                            # it drove past the lost rover
     for a, b in zip(pts[:-1], pts[1:]):                      # sampled along every leg of the shaped path

@@ -24,10 +24,11 @@ def test_a_log_without_planning_inputs_is_refused(tmp_path):
 def test_a_tampered_request_is_reported_different(tmp_path):
     from fleet import reproduce as rp
     from fleet.replan import PlanRequest, make_plan
+    from mtusp.params import PlanParams
 
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    req = PlanRequest(vehicle_ids=("ugv1", "ugv2"), starts_m=((0.5, 0.5), (31.5, 31.5)), sensor_range_m=8.0,
-                      alpha=1.0, time_limit_s=0.5, seed=7)
+    req = PlanRequest(vehicle_ids=("ugv1", "ugv2"), starts_m=((0.5, 0.5), (31.5, 31.5)),
+                      params=PlanParams(sensor_range_m=8.0, alpha=1.0, time_limit_s=0.5, seed=7))
     out = make_plan(area, req)
     path = tmp_path / "run.mcap"
     with RunLog(path) as log:
