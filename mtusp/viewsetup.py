@@ -26,7 +26,7 @@ from mtusp.area import Area
 from mtusp.distances import _rows, _spread
 from mtusp.grid import GridGraph, build_graph
 from mtusp.viewpoints import ViewTable, build_views
-from mtusp.viewsearch import ViewProblem
+from mtusp.viewstate import ViewProblem
 from mtusp.visibility import visible_from
 
 log = logging.getLogger(__name__)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mtusp import kernels
-from mtusp.viewsearch import LocalSearch
+from mtusp.viewlocal import LocalSearch
 from tests.mtusp.viewstates import measured as _measured, shuffled_state as _state
 
 

@@ -41,7 +41,7 @@ def test_the_search_key_and_the_kernels_weigh_as_the_objective(costs, alpha):
     import numpy as np
 
     from mtusp import kernels
-    from mtusp.viewsearch import key_of
+    from mtusp.viewstate import key_of
 
     want = objective(costs, alpha)
     assert key_of(np.array(costs), alpha) == want

@@ -1,4 +1,4 @@
-"""The default method's stages: the view table, the coverage-aware search, the set-up reuse, the time bound."""
+"""The default method's search: the repair, the large-neighbourhood search, the set-up reuse, the time bound."""
 
 import logging
 import math
@@ -9,119 +9,14 @@ import pytest
 
 import mtusp
 from mtusp.errors import PlanInputError
-from mtusp.grid import reachable_mask
-from mtusp.viewpoints import build_views, greedy_cover, lattice_levels
-from mtusp.viewsearch import LocalSearch, SearchConfig, State, first_routes, repair, search
-from mtusp.viewsetup import coarse_factor, prepare_views, problem
 from mtusp.stop import MaxIterations
-
-
-def _centre(area, r, c):
-    x, y = area.cell_center(r, c)
-    return float(x), float(y)
-
-
-def _setup(name="random-32-32-10", R=6.0, n=2, finish_at_start=False, alpha=1.0):
-    area = mtusp.read_map(mtusp.bundled_map(name))
-    free = np.argwhere(area.free)
-    cells = [tuple(int(v) for v in free[k]) for k in np.linspace(0, len(free) - 1, n).astype(int)]
-    starts = [_centre(area, r, c) for r, c in cells]
-    reach = reachable_mask(area, cells)
-    inst = prepare_views(area, reach, R, deadline=None)
-    prob, oracle = problem(inst, cells, starts, targets=reach, alpha=alpha, finish_at_start=finish_at_start)
-    return area, starts, inst, prob
-
-
-def _assert_consistent(st: State):
-    """Lengths, chosen flags and the per-target count are exactly those of the routes; every target seen."""
-    prob = st.prob
-    fresh = State(prob, st.routes)
-    assert np.allclose(st.lengths, fresh.lengths)
-    assert (st.count == fresh.count).all()
-    assert (st.chosen == fresh.chosen).all()
-    assert (st.count > 0).all()
-    points = [q for r in st.routes for q in r]
-    assert len(points) == len(set(points))
-
-
-def test_view_table_covers_every_target_and_matches_the_verifier():
-    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    reach = reachable_mask(area, [tuple(int(v) for v in np.argwhere(area.free)[0])])
-    table = build_views(area, reach, 6.0, deadline=None)
-    assert table.dense.any(axis=0).all()  # every target seen by some candidate
-    for q in (0, table.n // 2, table.n - 1):
-        x, y = area.cell_center(*table.cells[q])
-        seen = mtusp.seen_mask(area, [(float(x), float(y))], 6.0, reach)
-        assert set(table.view(q).tolist()) == set(table.target_id[seen].tolist())
-        assert (table.dense[q] == np.isin(np.arange(len(table.target_cells)), table.view(q))).all()
-
-
-def test_lattice_levels_are_coarse_first_and_interleave():
-    targets = np.ones((40, 40), dtype=bool)
-    levels = lattice_levels(targets, 2)
-    # strides 8, 4, 2, each centred in its blocks (offsets 4, 2, 1): disjoint lattices, not nested
-    assert [len(lv) for lv in levels] == [25, 100, 400]
-    assert (levels[0] % 8 == 4).all() and (levels[1] % 4 == 2).all() and (levels[2] % 2 == 1).all()
-    allc = np.concatenate(levels)
-    assert len({tuple(c) for c in allc.tolist()}) == len(allc)
-
-
-def test_a_cut_view_table_still_covers_everything():
-    area = mtusp.read_map(mtusp.bundled_map("random-64-64-20"))
-    reach = reachable_mask(area, [tuple(int(v) for v in np.argwhere(area.free)[0])])
-    table = build_views(area, reach, 10.0, deadline=time.monotonic() - 1.0)  # past: only the coarsest level
-    assert not table.complete
-    assert table.dense.any(axis=0).all()
-    picked = greedy_cover(table, np.zeros(len(table.target_cells), dtype=bool))
-    assert table.dense[picked].any(axis=0).all()
-
-
-@pytest.mark.parametrize("finish_at_start", [False, True])
-@pytest.mark.parametrize("alpha", [1.0, 0.3])
-def test_every_local_search_move_keeps_costs_exact_and_coverage_whole(finish_at_start, alpha):
-    _, _, _, prob = _setup(finish_at_start=finish_at_start, alpha=alpha, n=3)
-    rng = np.random.default_rng(4)
-    st = first_routes(prob, rng)
-    _assert_consistent(st)
-    ls = LocalSearch(prob, rng)
-    before = st.key()
-    ls.run(st, lambda: False, sweep=True)
-    _assert_consistent(st)
-    after = st.key()
-    assert after <= before
-    assert ls.moves > 0  # the greedy first plan is never locally optimal here
-    # a local optimum: one more run changes nothing
-    st.touched = {q for r in st.routes for q in r}
-    st.dirty = set(range(prob.n_vehicles))
-    moves = ls.moves
-    ls.run(st, lambda: False, sweep=True)
-    assert ls.moves == moves and st.key() == after
-
-
-def test_each_kind_of_move_is_costed_exactly():
-    """With ``check`` the local search recomputes the routes after every move and raises if the
-    costed key differs; over enough starts and both finishes every kind of move occurs. Starts are
-    tried in a fixed order until every kind has occurred, at most 16 of them: an exchange is rare
-    (it must beat every relocation of either stop), and which start first shows one depends on the
-    search's trajectory (here, numpy 2.4.6 and numba 0.68.1, the first that does is the seventh)."""
-    kinds = {}
-    expected = {"drop", "2-opt", "2-opt*", "or-opt 1", "exchange", "replace", "replace elsewhere"}
-    for seed in range(16):
-        for finish_at_start in (False, True):
-            _, _, _, prob = _setup(n=3, finish_at_start=finish_at_start, R=5.0 + seed % 4)
-            rng = np.random.default_rng(seed)
-            st = first_routes(prob, rng)
-            ls = LocalSearch(prob, rng, check=True)
-            search(prob, st, rng=rng, stop=MaxIterations(40), local=ls)  # and after large-neighbourhood steps
-            for k, v in ls.kinds.items():
-                kinds[k] = kinds.get(k, 0) + v
-        if expected <= set(kinds):
-            break
-    assert expected <= set(kinds), kinds
+from mtusp.viewsearch import SearchConfig, first_routes, repair, search
+from mtusp.viewsetup import coarse_factor
+from tests.mtusp.viewstates import assert_consistent, centre, setup
 
 
 def test_repair_after_a_removal_restores_coverage():
-    _, _, _, prob = _setup()
+    _, _, _, prob = setup()
     rng = np.random.default_rng(2)
     st = first_routes(prob, rng)
     gone = st.routes[0][:3]
@@ -130,11 +25,11 @@ def test_repair_after_a_removal_restores_coverage():
     st.set_route(0, st.routes[0][3:])
     assert (st.count == 0).any()
     repair(st, rng, noise=0.3)
-    _assert_consistent(st)
+    assert_consistent(st)
 
 
 def test_search_never_returns_worse_than_its_start_and_is_reproducible():
-    _, _, _, prob = _setup(n=2)
+    _, _, _, prob = setup(n=2)
     runs = []
     for _ in range(2):
         rng = np.random.default_rng(7)
@@ -148,7 +43,7 @@ def test_search_never_returns_worse_than_its_start_and_is_reproducible():
 
 def test_plan_reuses_a_set_up_and_refuses_a_misfit():
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    starts = [_centre(area, 31, 0), _centre(area, 0, 31)]
+    starts = [centre(area, 31, 0), centre(area, 0, 31)]
     first = mtusp.plan(area, starts, 6.0, iterations=20, time_limit_s=None, seed=1)
     assert first.reuse is not None
     seen = mtusp.seen_mask(area, first.plan.vehicles[0].waypoints, 6.0)
@@ -170,7 +65,7 @@ def test_plan_reuses_a_set_up_and_refuses_a_misfit():
 def test_the_time_limit_bounds_the_whole_call():
     area = mtusp.read_map(mtusp.bundled_map("random-64-64-20"))
     r, c = np.argwhere(area.free)[-1]
-    starts = [_centre(area, r, c)] * 3
+    starts = [centre(area, r, c)] * 3
     t = time.monotonic()
     res = mtusp.plan(area, starts, 10.0, time_limit_s=2.0, seed=1)
     wall = time.monotonic() - t
@@ -181,7 +76,7 @@ def test_the_time_limit_bounds_the_whole_call():
 def test_infinite_time_limit_is_refused():
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     with pytest.raises(PlanInputError, match="must be finite"):
-        mtusp.plan(area, [_centre(area, 31, 0)], 6.0, time_limit_s=math.inf)
+        mtusp.plan(area, [centre(area, 31, 0)], 6.0, time_limit_s=math.inf)
 
 
 def test_a_map_too_large_for_the_budget_is_planned_on_coarser_cells():
@@ -211,7 +106,7 @@ def test_a_replan_with_reuse_leaves_out_what_the_survivors_cannot_reach():
     free = np.ones((10, 20), dtype=bool)
     free[:, 10] = False  # two rooms, no door
     area = mtusp.from_array(free)
-    a, b = _centre(area, 5, 2), _centre(area, 5, 17)
+    a, b = centre(area, 5, 2), centre(area, 5, 17)
     first = mtusp.plan(area, [a, b], 3.0, iterations=10, time_limit_s=None, seed=1)
     assert first.report.ok
     again = mtusp.plan(area, [a], 3.0, iterations=10, time_limit_s=None, seed=1, reuse=first.reuse,
