@@ -111,33 +111,33 @@ def test_explicit_default_lease_is_not_overridden(tmp_path):
     assert sc.zenoh_settings(lease_ms=1000).lease_ms == 1000  # an explicit 1000 on the command line wins
 
 
-def test_a_bad_vehicle_url_is_refused_when_the_scenario_is_read(tmp_path):
+def _with_vehicle(tmp_path, vehicle: str) -> Path:
+    """A scenario file of BASE and one ``[[vehicles]]`` entry ``ugv1`` with the fields ``vehicle``."""
     p = tmp_path / "s.toml"
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "foo:bar"\n')
+    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\n' + vehicle)
+    return p
+
+
+def test_a_bad_vehicle_url_is_refused_when_the_scenario_is_read(tmp_path):
     with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.url: MAVLink URL 'foo:bar'"):
-        load_scenario(p)
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin://0.0.0.0:14550"\n')
-    assert load_scenario(p).vehicles[0].url == "udpin:0.0.0.0:14550"  # MAVSDK's spelling, normalised
+        load_scenario(_with_vehicle(tmp_path, 'url = "foo:bar"\n'))
+    url = load_scenario(_with_vehicle(tmp_path, 'url = "udpin://0.0.0.0:14550"\n')).vehicles[0].url
+    assert url == "udpin:0.0.0.0:14550"  # MAVSDK's spelling, normalised
 
 
 @pytest.mark.parametrize("url, normal", [("/dev/ttyUSB0", "serial:/dev/ttyUSB0:57600"),
                                          ("serial:/dev/ttyACM0:115200", "serial:/dev/ttyACM0:115200"),
                                          ("serial:///dev/ttyUSB1:57600", "serial:/dev/ttyUSB1:57600")])
 def test_serial_vehicle_urls_are_accepted_and_normalised(tmp_path, url, normal):
-    p = tmp_path / "s.toml"
-    p.write_text(BASE + f'[[vehicles]]\nid = "ugv1"\nurl = "{url}"\n')
-    assert load_scenario(p).vehicles[0].url == normal
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "serial:/dev/ttyUSB0:1234"\n')
+    assert load_scenario(_with_vehicle(tmp_path, f'url = "{url}"\n')).vehicles[0].url == normal
     with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.url: serial link .*baud rate 1234"):
-        load_scenario(p)
+        load_scenario(_with_vehicle(tmp_path, 'url = "serial:/dev/ttyUSB0:1234"\n'))
 
 
 def test_a_vehicle_flavour_is_checked_when_the_scenario_is_read(tmp_path):
-    p = tmp_path / "s.toml"
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\nflavour = "px5"\n')
+    udp = 'url = "udpin:0.0.0.0:14550"\n'
     with pytest.raises(ScenarioError, match=r"vehicles\[0\]\.flavour 'px5' is not one of ardupilot, px4"):
-        load_scenario(p)
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\nflavour = "px4"\n')
-    assert load_scenario(p).vehicles[0].flavour == "px4"
-    p.write_text(BASE + '[[vehicles]]\nid = "ugv1"\nurl = "udpin:0.0.0.0:14550"\n')
-    assert load_scenario(p).vehicles[0].flavour == "ardupilot"  # mission_io.flavour.DEFAULT_FLAVOUR
+        load_scenario(_with_vehicle(tmp_path, udp + 'flavour = "px5"\n'))
+    assert load_scenario(_with_vehicle(tmp_path, udp + 'flavour = "px4"\n')).vehicles[0].flavour == "px4"
+    # mission_io.flavour.DEFAULT_FLAVOUR
+    assert load_scenario(_with_vehicle(tmp_path, udp)).vehicles[0].flavour == "ardupilot"
