@@ -103,7 +103,8 @@ def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand 
             raise RecordError(f"command payload is not JSON: {exc}") from None
     if not isinstance(payload, dict):
         raise RecordError(f"command payload must be a JSON object, got {type(payload).__name__}")
-    kind = _BY_ACTION.get(payload.get("action"))
+    action = payload.get("action")
+    kind = _BY_ACTION.get(action) if isinstance(action, str) else None
     if kind is None:
         return SkipCommand.from_json(payload)
     try:

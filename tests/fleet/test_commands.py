@@ -51,6 +51,7 @@ def test_a_bad_command_is_refused_naming_the_value(make, message):
     (b'{"action": "hold"}', "HoldCommand payload lacks vehicle"),
     (b'{"vehicle": "ugv1", "plan_version": 1, "to_waypoint": 2, "action": "dance"}', "'dance' is not understood"),
     (b"[1, 2]", "must be a JSON object"),
+    (b'{"vehicle": "ugv1", "plan_version": 1, "to_waypoint": 2, "action": ["home"]}', "is not understood"),
 ])
 def test_a_bad_payload_is_refused_naming_what_is_wrong(payload, message):
     with pytest.raises(RecordError, match=message):
