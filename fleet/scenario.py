@@ -57,10 +57,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet import keys
+from fleet.coordinator_config import CoordinatorConfig
 from fleet.errors import ScenarioError
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mtusp.errors import PlanInputError
 from mtusp.separation import DEFAULT_SEPARATION_M
+from mtusp.variants import Steering
 from mtusp.vehicle import VehicleModel, rover_model
 
 
@@ -86,15 +88,16 @@ class Scenario:
     bearing_deg: float
     sensor_range_m: float
     vehicles: tuple[VehicleEntry, ...]
-    alpha: float = 1.0
-    plan_seconds: float = 3.0
-    replan_seconds: float = 0.5
-    seed: int = 1
-    status_timeout_s: float = 1.5
-    startup_timeout_s: float = 30.0
+    # the [planner] table's defaults are the coordinator's (and through it the planner's: mtusp.params)
+    alpha: float = CoordinatorConfig.alpha
+    plan_seconds: float = CoordinatorConfig.plan_seconds
+    replan_seconds: float = CoordinatorConfig.replan_seconds
+    seed: int = CoordinatorConfig.seed
+    status_timeout_s: float = CoordinatorConfig.status_timeout_s
+    startup_timeout_s: float = CoordinatorConfig.startup_timeout_s
     """How long the run waits for every vehicle to come up."""
     run_timeout_s: float | None = None  # None: from the plans (fleet.coordinator.CoordinatorConfig)
-    time_scale: float = 1.0             # simulated seconds per wall second of the rovers (progress windows)
+    time_scale: float = CoordinatorConfig.time_scale  # simulated seconds per wall second of the rovers (progress windows)
     zenoh_listen: tuple[str, ...] | None = None  # None: not given (a default applies); (): listen nowhere
     zenoh_connect: tuple[str, ...] = ()
     zenoh_config: str | None = None
@@ -112,7 +115,6 @@ class Scenario:
     def coordinator_config(self):
         """The coordinator's tuning from the ``[planner]`` table; ``[vehicle] separation_m`` is the gap both the
         plans (holds) and the live separation keep."""
-        from fleet.coordinator import CoordinatorConfig
         from fleet.separation import SeparationConfig
 
         return CoordinatorConfig(sensor_range_m=self.sensor_range_m, alpha=self.alpha,
@@ -264,7 +266,40 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
     veh = data.get("vehicle", {})
     for table, where in ((origin, "origin."), (planner, "planner."), (zen, "zenoh."), (veh, "vehicle.")):
         _check_keys(table, where)
-    raw_vehicles = data.get("vehicles")
+    vehicles = _vehicles(data.get("vehicles"))
+    return Scenario(
+        map=_get(data, "map", str, ""),
+        resolution_m=_get(data, "resolution_m", float, "", None),
+        cell_m=_get(planner, "cell_m", float, "planner.", None),
+        vehicle_model=_vehicle_model(veh),
+        keep_params=_get(veh, "keep_params", bool, "vehicle.", False),
+        separation_m=_separation(veh),
+        origin_lat_deg=_get(origin, "lat_deg", float, "origin."),
+        origin_lon_deg=_get(origin, "lon_deg", float, "origin."),
+        origin_alt_m=_get(origin, "alt_m", float, "origin.", 0.0),
+        bearing_deg=_get(origin, "bearing_deg", float, "origin.", 90.0),
+        sensor_range_m=_get(planner, "sensor_range_m", float, "planner."),
+        alpha=_get(planner, "alpha", float, "planner.", getattr(Scenario, "alpha")),
+        plan_seconds=_get(planner, "plan_seconds", float, "planner.", getattr(Scenario, "plan_seconds")),
+        replan_seconds=_get(planner, "replan_seconds", float, "planner.", getattr(Scenario, "replan_seconds")),
+        seed=_get(planner, "seed", int, "planner.", getattr(Scenario, "seed")),
+        status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", getattr(Scenario, "status_timeout_s")),
+        startup_timeout_s=_get(planner, "startup_timeout_s", float, "planner.", getattr(Scenario, "startup_timeout_s")),
+        run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", None),
+        time_scale=_get(planner, "time_scale", float, "planner.", getattr(Scenario, "time_scale")),
+        zenoh_listen=_opt_tuple(_get(zen, "listen", list, "zenoh.", None)),
+        zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),
+        zenoh_config=_get(zen, "config", str, "zenoh.", None),
+        zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", None),
+        zenoh_mode=_zenoh_choice(zen, "mode", ("peer", "client")),
+        zenoh_namespace=_namespace(zen),
+        vehicles=vehicles, base_dir=Path(base_dir),
+        keep_out=_get(data, "keep_out", str, "", None), fence=_fence(data),
+    )
+
+
+def _vehicles(raw_vehicles) -> tuple[VehicleEntry, ...]:
+    """The ``[[vehicles]]`` entries, checked."""
     if not isinstance(raw_vehicles, list) or not raw_vehicles:
         raise ScenarioError("scenario: at least one [[vehicles]] entry is needed")
     vehicles = []
@@ -295,35 +330,7 @@ def scenario_from_dict(data: dict, base_dir: Path = Path(".")) -> Scenario:
     ids = [v.id for v in vehicles]
     if len(set(ids)) != len(ids):
         raise ScenarioError(f"scenario: vehicle ids {ids} are not distinct")
-    return Scenario(
-        map=_get(data, "map", str, ""),
-        resolution_m=_get(data, "resolution_m", float, "", None),
-        cell_m=_get(planner, "cell_m", float, "planner.", None),
-        vehicle_model=_vehicle_model(veh),
-        keep_params=_get(veh, "keep_params", bool, "vehicle.", False),
-        separation_m=_separation(veh),
-        origin_lat_deg=_get(origin, "lat_deg", float, "origin."),
-        origin_lon_deg=_get(origin, "lon_deg", float, "origin."),
-        origin_alt_m=_get(origin, "alt_m", float, "origin.", 0.0),
-        bearing_deg=_get(origin, "bearing_deg", float, "origin.", 90.0),
-        sensor_range_m=_get(planner, "sensor_range_m", float, "planner."),
-        alpha=_get(planner, "alpha", float, "planner.", 1.0),
-        plan_seconds=_get(planner, "plan_seconds", float, "planner.", 3.0),
-        replan_seconds=_get(planner, "replan_seconds", float, "planner.", 0.5),
-        seed=_get(planner, "seed", int, "planner.", 1),
-        status_timeout_s=_get(planner, "status_timeout_s", float, "planner.", 1.5),
-        startup_timeout_s=_get(planner, "startup_timeout_s", float, "planner.", 30.0),
-        run_timeout_s=_get(planner, "run_timeout_s", float, "planner.", None),
-        time_scale=_get(planner, "time_scale", float, "planner.", 1.0),
-        zenoh_listen=_opt_tuple(_get(zen, "listen", list, "zenoh.", None)),
-        zenoh_connect=tuple(_get(zen, "connect", list, "zenoh.", [])),
-        zenoh_config=_get(zen, "config", str, "zenoh.", None),
-        zenoh_lease_ms=_get(zen, "lease_ms", int, "zenoh.", None),
-        zenoh_mode=_zenoh_choice(zen, "mode", ("peer", "client")),
-        zenoh_namespace=_namespace(zen),
-        vehicles=tuple(vehicles), base_dir=Path(base_dir),
-        keep_out=_get(data, "keep_out", str, "", None), fence=_fence(data),
-    )
+    return tuple(vehicles)
 
 
 def _fence(data: dict) -> str:
@@ -364,7 +371,7 @@ def _separation(table: dict) -> float:
 def _vehicle_model(table: dict) -> VehicleModel:
     """The ``[vehicle]`` table: what the paths are made for (the plan's vehicle block)."""
     where = "vehicle."
-    kwargs = {"steering": _get(table, "steering", str, where, "skid"),
+    kwargs = {"steering": _get(table, "steering", str, where, Steering.SKID.value),
               "turn_radius_m": _get(table, "turn_radius_m", float, where, None),
               "speed_m_s": _get(table, "speed_m_s", float, where, VehicleModel().speed_m_s),
               "robot_radius_m": _get(table, "robot_radius_m", float, where, VehicleModel().robot_radius_m),

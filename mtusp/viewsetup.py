@@ -148,14 +148,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     dist = np.minimum(dist, dist.T)
     np.fill_diagonal(dist, 0.0)
     if math.isfinite(limit):
-        hubs = nodes[_spread(table.cells, hubs)]
-        hub_dist = _rows(graph, hubs, nodes, math.inf).T.copy()
-        for lo in range(0, k, 64):  # far pairs: an upper bound through the best hub
-            blk = dist[lo:lo + 64]
-            far = np.isinf(blk)
-            if far.any():
-                est = (hub_dist[lo:lo + 64, None, :] + hub_dist[None, :, :]).min(axis=2)
-                blk[far] = est[far]
+        hubs, hub_dist = _through_hubs(graph, nodes, table.cells, dist, hubs)
         dist = np.minimum(dist, dist.T)
     else:
         hubs = np.zeros(0, dtype=np.int64)
@@ -163,19 +156,37 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     log.info("set-up: graph %.2f s, %d views %.2f s, distances %.2f s (limit %g m)", t1 - t0, k, t2 - t1,
              time.monotonic() - t2, limit)
     dist[np.isinf(dist)] = APART  # candidates of different components (one vehicle each)
-    m = min(NEAR, k - 1)
-    if m > 0:
-        d = dist.copy()
-        np.fill_diagonal(d, np.inf)
-        near = np.argpartition(d, m - 1, axis=1)[:, :m]
-        near = np.take_along_axis(near, np.take_along_axis(d, near, axis=1).argsort(axis=1), axis=1)
-        del d
-    else:
-        near = np.zeros((k, 0), dtype=np.int64)
     return ViewInstance(area=area, reach=reach, graph=graph, table=table, nodes=nodes, dist=dist,
                         hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
                         source=area if source is None else source,
-                        local_limit_m=float(limit), near=near, setup_s=time.monotonic() - t0, hubs=hubs_asked)
+                        local_limit_m=float(limit), near=_nearest(dist, k), setup_s=time.monotonic() - t0,
+                        hubs=hubs_asked)
+
+
+def _through_hubs(graph: GridGraph, nodes: np.ndarray, cells: np.ndarray, dist: np.ndarray,
+                  hubs: int) -> tuple[np.ndarray, np.ndarray]:
+    """``hubs`` hubs spread over the candidates (their graph nodes, and the exact distances candidate ->
+    hub); the pairs of ``dist`` beyond the bounded rows (inf) get an upper bound through the best hub, in place."""
+    hub_nodes = nodes[_spread(cells, hubs)]
+    hub_dist = _rows(graph, hub_nodes, nodes, math.inf).T.copy()
+    for lo in range(0, len(nodes), 64):  # far pairs: an upper bound through the best hub
+        blk = dist[lo:lo + 64]
+        far = np.isinf(blk)
+        if far.any():
+            est = (hub_dist[lo:lo + 64, None, :] + hub_dist[None, :, :]).min(axis=2)
+            blk[far] = est[far]
+    return hub_nodes, hub_dist
+
+
+def _nearest(dist: np.ndarray, k: int) -> np.ndarray:
+    """Each of the ``k`` candidates' NEAR nearest others, nearest first."""
+    m = min(NEAR, k - 1)
+    if m <= 0:
+        return np.zeros((k, 0), dtype=np.int64)
+    d = dist.copy()
+    np.fill_diagonal(d, np.inf)
+    near = np.argpartition(d, m - 1, axis=1)[:, :m]
+    return np.take_along_axis(near, np.take_along_axis(d, near, axis=1).argsort(axis=1), axis=1)
 
 
 @dataclass(frozen=True)

@@ -55,6 +55,32 @@ def register(sub) -> None:
                    help="cell size of a Moving AI map in metres (default 1; a ROS map carries its own)")
     p.add_argument("--cell", type=_positive_m, default=None, metavar="M",
                    help="plan on coarser cells of M metres (free only where all fine cells are free)")
+    _vehicle_flags(p)
+    p.add_argument("--keep-out", default=None, metavar="FILE",
+                   help="keep-out zones and an inclusion boundary (JSON in map metres or lat/lon with --origin, or "
+                        "GeoJSON): planned around with --robot-radius + clearance, kept in the plan for the "
+                        "autopilot's fence (docs/fences.md)")
+    p.add_argument("--alpha", type=float, default=1.0, metavar="A",
+                   help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
+    p.add_argument("--finish", choices=choices(Finish), default=Finish.FREE.value, help="where the vehicles end")
+    p.add_argument("--seconds", type=_budget_s, default=DEFAULT_TIME_LIMIT_S, metavar="T",
+                   help="time bound for the whole run, reading included (default 10)")
+    p.add_argument("--iterations", type=int, default=None, metavar="K",
+                   help="search iteration bound (with --seed the result is reproducible)")
+    p.add_argument("--seed", type=int, default=RUN_SEED, metavar="S", help="random seed (default 1)")
+    p.add_argument("--method", default=Method.VIEWS.value, choices=choices(Method),
+                   help="views: lattice viewpoints, coverage-aware search (default); "
+                        "tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover; "
+                        "paper: the paper's pairwise-interchange Tabu search on the full maximal cover")
+    p.add_argument("--cover", default=CoverKind.MAXIMAL.value, choices=choices(CoverKind),
+                   help="maximal convex cover (default) or a disjoint partition (the paper's Figure 5)")
+    p.add_argument("--id", dest="ids", action="append", default=None, metavar="NAME",
+                   help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
+    _output_flags(p)
+    p.set_defaults(func=run)
+
+
+def _vehicle_flags(p) -> None:
     v = p.add_argument_group("vehicle (the plan's vehicle block; the upload sets the autopilot for it)")
     v.add_argument("--robot-radius", type=float, default=0.0, metavar="M",
                    help="the rover's radius: obstacles are inflated by it first (default 0)")
@@ -79,26 +105,9 @@ def register(sub) -> None:
                    help="gap kept between the rovers' bodies (discs of --robot-radius), driven as timed within "
                         "+-20 %% in time: routes are timed and the rovers wait at waypoints where needed "
                         "(default 0.3; docs/separation.md)")
-    p.add_argument("--keep-out", default=None, metavar="FILE",
-                   help="keep-out zones and an inclusion boundary (JSON in map metres or lat/lon with --origin, or "
-                        "GeoJSON): planned around with --robot-radius + clearance, kept in the plan for the "
-                        "autopilot's fence (docs/fences.md)")
-    p.add_argument("--alpha", type=float, default=1.0, metavar="A",
-                   help="objective weight: 1 minimises the makespan, 0 the total distance (default 1)")
-    p.add_argument("--finish", choices=choices(Finish), default=Finish.FREE.value, help="where the vehicles end")
-    p.add_argument("--seconds", type=_budget_s, default=DEFAULT_TIME_LIMIT_S, metavar="T",
-                   help="time bound for the whole run, reading included (default 10)")
-    p.add_argument("--iterations", type=int, default=None, metavar="K",
-                   help="search iteration bound (with --seed the result is reproducible)")
-    p.add_argument("--seed", type=int, default=RUN_SEED, metavar="S", help="random seed (default 1)")
-    p.add_argument("--method", default=Method.VIEWS.value, choices=choices(Method),
-                   help="views: lattice viewpoints, coverage-aware search (default); "
-                        "tabu: relocate/exchange/2-opt Tabu search on a pruned maximal cover; "
-                        "paper: the paper's pairwise-interchange Tabu search on the full maximal cover")
-    p.add_argument("--cover", default=CoverKind.MAXIMAL.value, choices=choices(CoverKind),
-                   help="maximal convex cover (default) or a disjoint partition (the paper's Figure 5)")
-    p.add_argument("--id", dest="ids", action="append", default=None, metavar="NAME",
-                   help="vehicle ids, once per --start (default ugv1, ugv2, ...)")
+
+
+def _output_flags(p) -> None:
     p.add_argument("--out", required=True, metavar="plan.json", help="where to write the plan")
     p.add_argument("--plot", default=None, metavar="plan.png",
                    help="also draw the plan to a picture: PNG, or PDF / SVG by the suffix (.png, .pdf, .svg)")
@@ -110,7 +119,6 @@ def register(sub) -> None:
     p.add_argument("--bearing", type=float, default=None, metavar="DEG",
                    help="compass bearing of the map's x axis, with --origin (default 90: east)")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    p.set_defaults(func=run)
 
 
 
@@ -118,48 +126,19 @@ def run(args) -> int:
     import time
 
     import mtusp
+    from mtusp.planner import request, run_request
 
     t0 = getattr(args, "started", None) or time.monotonic()  # the command's start: the budget's too
     say = (lambda msg: None) if args.quiet else (lambda msg: print(f"[{time.monotonic() - t0:5.1f} s] {msg}",
                                                                     file=sys.stderr, flush=True))
     if args.ids is not None and len(args.ids) != len(args.start):
         raise ValueError(f"{len(args.ids)} --id given for {len(args.start)} --start")
-    from mtusp.params import PlanParams
-    from mtusp.planner import request, run_request
-
-    frame = None
-    if args.origin is not None and not args.log and not args.keep_out:
-        raise ValueError("--origin places the map for --log's GeoJSON layers and a lat/lon --keep-out file; without "
-                         "--log or --keep-out it would do nothing (add --log plan.mcap, or drop --origin)")
-    if args.bearing is not None and args.origin is None:
-        raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
-    if args.origin is not None:
-        from mission_io.geodesy import parse_origin
-
-        frame = parse_origin(args.origin, 90.0 if args.bearing is None else args.bearing)
-
-    from mtusp.app.outputs import OutputSet, check_distinct, check_target, picture_format
-    from mtusp.errors import PlanInputError
-
+    frame = _frame(args)
     vehicle = _vehicle_model(args)
-    if args.sensor_range > 0:  # (a range <= 0 is refused as such by the planner's input check)
-        try:
-            vehicle.seen_range_m(args.sensor_range)
-        except PlanInputError:
-            raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
-                                 f"{args.sensor_range:g} (nothing of the range would be left to see with)") from None
-    check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
-    check_target(args.out, "--out")
-    if args.plot:
-        plot_format = picture_format(args.plot, "--plot")
-        check_target(args.plot, "--plot")
-    if args.log:
-        check_target(args.log, "--log")
+    _check_view_margin(args, vehicle)
+    plot_format = _check_outputs(args)
     keep_out = _keep_out(args.keep_out, frame)
-    params = PlanParams(sensor_range_m=args.sensor_range, alpha=args.alpha, finish=args.finish,
-                        time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
-                        method=args.method, cover=args.cover, vehicle=vehicle, separation_m=args.separation,
-                        keep_out=keep_out or None)
+    params = _params(args, vehicle, keep_out)
     area = mtusp.load_map(args.map, resolution_m=args.resolution, robot_radius_m=args.robot_radius,
                           cell_m=args.cell, keep_out=keep_out,
                           keep_out_margin_m=vehicle.robot_radius_m + vehicle.clearance_m)
@@ -172,10 +151,68 @@ def run(args) -> int:
     result = run_request(req)
     if keep_out:
         say(f"keep-out: {len(keep_out.zones)} zone(s) from {args.keep_out} planned around")
-    out = Path(args.out)
-    data = result.plan.to_json()
-    with OutputSet() as files:  # all or nothing: plan.json is not left without its picture or log
-        files.add(out, "--out").write_text(_dumps(data))
+    _write(args, area, result, frame, plot_format)
+    _print_result(args, result)
+    return 0 if result.report.ok else 1
+
+
+def _frame(args):
+    """The map frame's place on Earth from ``--origin`` and ``--bearing`` (None without them)."""
+    if args.origin is not None and not args.log and not args.keep_out:
+        raise ValueError("--origin places the map for --log's GeoJSON layers and a lat/lon --keep-out file; without "
+                         "--log or --keep-out it would do nothing (add --log plan.mcap, or drop --origin)")
+    if args.bearing is not None and args.origin is None:
+        raise ValueError("--bearing turns the map frame placed by --origin; give --origin too, or drop --bearing")
+    if args.origin is None:
+        return None
+    from mission_io.geodesy import parse_origin
+
+    return parse_origin(args.origin, 90.0 if args.bearing is None else args.bearing)
+
+
+def _check_view_margin(args, vehicle) -> None:
+    """The planner's view-margin rule, said in the flags' words."""
+    from mtusp.errors import PlanInputError
+
+    if args.sensor_range > 0:  # (a range <= 0 is refused as such by the planner's input check)
+        try:
+            vehicle.seen_range_m(args.sensor_range)
+        except PlanInputError:
+            raise PlanInputError(f"--view-margin {vehicle.view_margin_m:g} must be less than --range "
+                                 f"{args.sensor_range:g} (nothing of the range would be left to see with)") from None
+
+
+def _check_outputs(args) -> str | None:
+    """The output files checked before planning; the picture's format (None without --plot)."""
+    from mtusp.app.outputs import check_distinct, check_target, picture_format
+
+    check_distinct((args.out, "--out"), (args.plot, "--plot"), (args.log, "--log"))
+    check_target(args.out, "--out")
+    plot_format = None
+    if args.plot:
+        plot_format = picture_format(args.plot, "--plot")
+        check_target(args.plot, "--plot")
+    if args.log:
+        check_target(args.log, "--log")
+    return plot_format
+
+
+def _params(args, vehicle, keep_out):
+    """The plan's parameters from the flags (:class:`mtusp.params.PlanParams`)."""
+    from mtusp.params import PlanParams
+
+    return PlanParams(sensor_range_m=args.sensor_range, alpha=args.alpha, finish=args.finish,
+                      time_limit_s=args.seconds or None, iterations=args.iterations, seed=args.seed,
+                      method=args.method, cover=args.cover, vehicle=vehicle, separation_m=args.separation,
+                      keep_out=keep_out or None)
+
+
+def _write(args, area, result, frame, plot_format) -> None:
+    """plan.json, and the picture and the log when asked: all or nothing (plan.json is not left without them)."""
+    from mtusp.app.outputs import OutputSet
+
+    with OutputSet() as files:
+        files.add(Path(args.out), "--out").write_text(_dumps(result.plan.to_json()))
         if args.plot:
             from mtusp.app.plot import save_plan_png
 
@@ -192,6 +229,9 @@ def run(args) -> int:
         if args.log:
             _log_plan(files.add(Path(args.log), "--log"), area, result, frame)
         files.commit()
+
+
+def _print_result(args, result) -> None:
     print(result.summary())
     if not result.report.ok and result.plan.vehicle.steering is Steering.CAR:
         from mtusp.faults import car_blind_spots
@@ -204,8 +244,7 @@ def run(args) -> int:
         timing += f" ({len(held)} holds, {sum(held):.0f} s)" if held else ""
         print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "
               f"{v.length_m:.1f} m{timing}")
-    print(f"wrote {out}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
-    return 0 if result.report.ok else 1
+    print(f"wrote {Path(args.out)}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
 
 
 def _keep_out(path, frame):
