@@ -4,7 +4,8 @@ Every ``import`` in every library module counts, those inside functions too (a l
 still a dependency). The layers, lowest first:
 
 - the plan document: ``mtusp.document``, ``mtusp.vehicle`` and what they stand on
-  (``mtusp.errors``, ``mtusp.zones``, ``mtusp.variants``);
+  (``mtusp.errors``, ``mtusp.zones``, ``mtusp.variants``, and the document's parts
+  ``mtusp.planfields``, ``mtusp.vehicleplan``, ``mtusp.planstats``);
 - the planner (``mtusp`` but ``mtusp.app``) and ``mission_io``, side by side: the planner never
   imports mission_io, fleet or the application; mission_io imports of ``mtusp`` the plan
   document only;
@@ -27,7 +28,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("mtusp", "mission_io", "fleet")
 DOCUMENT = frozenset({"mtusp.document", "mtusp.vehicle", "mtusp.errors", "mtusp.zones",
-                      "mtusp.variants", "mtusp.schemas"})
+                      "mtusp.variants", "mtusp.schemas", "mtusp.planfields", "mtusp.vehicleplan",
+                      "mtusp.planstats"})
 
 
 def module_name(path: Path) -> str:
