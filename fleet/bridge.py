@@ -364,10 +364,9 @@ class VehicleBridge:
 
     def _assign(self, query) -> tuple[AssignmentReply, Callable[[], None] | None]:
         """Upload (verified) and start the assignment's mission, or its first window of it
-        (:mod:`fleet.window`); the reply, and what uploads the rest while the rover drives."""
-        from mission_io import plan_to_missions, start_mission, upload_mission
-        from mission_io.items import Mission
-        from mission_io.protocol import hold_if_driving
+        (:mod:`fleet.window`), by :func:`mission_io.handover.hand_over`; the reply, and what uploads
+        the rest while the rover drives."""
+        from mission_io.handover import hand_over
 
         cfg = self.config
         payload = query.payload.to_bytes() if query.payload is not None else b""
@@ -381,6 +380,44 @@ class VehicleBridge:
         self._held = None
         self._end.rearm()        # a mission for a run: its end acts on the rover
         t0 = time.monotonic_ns()
+        mission, head, wmap, last = self._missions(a)
+        with self._state.lock:  # until the new mission is in, reached items map to nothing
+            self._state.waypoint_of_seq = {}
+            self._state.last_seq = -1
+            self._state.mission_items = 0
+        done = hand_over(self._link, cfg.sysid, head, vehicle=cfg.vehicle, timing=self._timing(),
+                         settings=lambda: self._apply_nav(a), start=a.start, restart_held=True,
+                         on_uploaded=lambda d: self._installed(a, wmap, last, len(head.items), d.held),
+                         fence=lambda: self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
+                                                           timeout_s=cfg.upload_timeout_s))
+        self.uploads += 1
+        dt = time.monotonic_ns() - t0
+        if head is mission:
+            log.info("%s: plan v%d uploaded (%d items) in %.0f ms", cfg.vehicle, a.plan_version,
+                     len(mission.items), dt / 1e6)
+        else:
+            log.info("%s: plan v%d: first %d of %d items uploaded in %.0f ms; the rest goes up while it drives",
+                     cfg.vehicle, a.plan_version, len(head.items), len(mission.items), dt / 1e6)
+        reply = AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items), started=done.started,
+                                upload_ns=dt, first_items=len(head.items))
+        self._held = (payload, reply)
+        rest = None if head is mission else (
+            lambda: self._extend(mission, a.plan_version, len(head.items), done.started))
+        return reply, rest
+
+    def _timing(self):
+        """Every protocol step of a mission hand-over: ``upload_timeout_s``, :data:`STEP_RETRIES` resends."""
+        from mission_io.handover import StepTiming
+
+        return StepTiming(self.config.upload_timeout_s, STEP_RETRIES, 3.0)
+
+    def _missions(self, a: Assignment):
+        """The assignment's whole mission, what goes up before the start (all of it, or its first
+        window: :func:`fleet.window.first_items`), item seq -> plan waypoint, and its last seq."""
+        from mission_io import plan_to_missions
+        from mission_io.items import Mission
+
+        cfg = self.config
         mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
         model = cfg.vehicle_model
@@ -389,15 +426,10 @@ class VehicleBridge:
             steering=getattr(model, "steering", None), speed_m_s=getattr(model, "speed_m_s", None))
         head = mission if first == len(mission.items) else Mission(
             mission.vehicle_id, mission.flavour, mission.items[:first], mission.home, home_alt_m=mission.home_alt_m)
-        with self._state.lock:  # until the new mission is in, reached items map to nothing
-            self._state.waypoint_of_seq = {}
-            self._state.last_seq = -1
-            self._state.mission_items = 0
-        self._apply_nav(a)
-        held = hold_if_driving(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
-                               flavour=cfg.flavour)
-        upload_mission(self._link, cfg.sysid, head, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES, verify=True,
-                       vehicle=cfg.vehicle)
+        return mission, head, wmap, last
+
+    def _installed(self, a: Assignment, wmap: dict[int, int], last: int, items: int, held: bool) -> None:
+        """The assignment's mission (its first ``items``) is on the rover: reached items map to its waypoints."""
         with self._state.lock:
             st = self._state
             st.plan_version = a.plan_version
@@ -405,32 +437,12 @@ class VehicleBridge:
             st.last_seq = last
             st.waypoint_reached = -1
             st.finished = False
-            st.mission_items = len(head.items)
+            st.mission_items = items
             st.fields.pop("mission_item_reached", None)
             if a.start or held:
                 st.held = None  # started: no longer held
             elif a.held:
                 st.held = NOT_STARTED  # held before its start: a resume starts it
-        self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,   # before the start
-                            timeout_s=cfg.upload_timeout_s)
-        started = False
-        if a.start or held:  # a rover held for the replacement drives on, from item 1
-            start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
-                          flavour=cfg.flavour)
-            started = True
-        self.uploads += 1
-        dt = time.monotonic_ns() - t0
-        if head is mission:
-            log.info("%s: plan v%d uploaded (%d items) in %.0f ms", cfg.vehicle, a.plan_version,
-                     len(mission.items), dt / 1e6)
-        else:
-            log.info("%s: plan v%d: first %d of %d items uploaded in %.0f ms; the rest goes up while it drives",
-                     cfg.vehicle, a.plan_version, first, len(mission.items), dt / 1e6)
-        reply = AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items), started=started,
-                                upload_ns=dt, first_items=len(head.items))
-        self._held = (payload, reply)
-        rest = None if head is mission else (lambda: self._extend(mission, a.plan_version, first, started))
-        return reply, rest
 
     def _extend(self, mission, version: int, first: int, started: bool) -> None:
         """Upload the whole of ``mission`` (verified) over its first ``first`` items while the rover

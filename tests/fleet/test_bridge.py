@@ -387,3 +387,35 @@ def test_a_collision_of_two_mock_rovers_is_the_bridges_fault(tmp_path):
         for conn in conns:
             conn.close()
         session.close()
+
+
+def test_a_rover_whose_heartbeat_names_another_flavour_gets_no_mission(tmp_path):
+    """The bridge is told ArduPilot, the rover is PX4: the assignment is refused naming both (the
+    same heartbeat check as ``mtusp upload``: mission_io.handover.check_flavour), nothing uploaded."""
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.link import MavLink
+    from mission_io.protocol import download_mission
+
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint()
+    session = open_session(ZenohSettings(listen=(endpoint,)))
+    try:
+        with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt,
+                                        flavour="px4")]) as fleet:
+            cfg = BridgeConfig("ugv7", fleet.rovers[0].url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m,
+                               flavour="ardupilot", zenoh=ZenohSettings(connect=(endpoint,)))
+            watch = Watch(session, "ugv7")
+            bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
+            try:
+                assert watch.wait(lambda: any(put for _, put in watch.alive), 15), "no liveliness token"
+                a = Assignment("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0, start=True)
+                replies = list(session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0))
+                reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
+                assert not reply.ok and "heartbeat says px4" in reply.error and "encoded for ardupilot" in reply.error
+            finally:
+                bridge.close()
+            with MavLink(fleet.rovers[0].url) as link:
+                link.wait_heartbeat(7, timeout=5.0)
+                assert download_mission(link, 7, timeout_s=0.5).items == ()
+    finally:
+        session.close()

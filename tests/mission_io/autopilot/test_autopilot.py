@@ -7,7 +7,6 @@ or a start sequence wrong here is refused there or leaves the rover in another m
 from __future__ import annotations
 
 import os
-import time
 
 import pytest
 
@@ -35,17 +34,8 @@ def test_every_flavour_has_its_autopilot_and_an_unknown_one_is_one_line():
         autopilot_for("px5")
 
 
-def _until(pred, timeout_s: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return False
-
-
 @pytest.mark.parametrize("flavour", list(Flavour))
-def test_the_heartbeat_names_the_flavour_and_each_mode_is_taken(flavour):
+def test_the_heartbeat_names_the_flavour_and_each_mode_is_taken(flavour, until):
     autopilot = autopilot_for(flavour)
     spec = RoverSpec(sysid=3, flavour=flavour.value, home_lat_deg=47.0, home_lon_deg=8.0)
     with MockFleet.spawn([spec]) as fleet, MavLink(fleet.rovers[0].url) as link:
@@ -54,9 +44,9 @@ def test_the_heartbeat_names_the_flavour_and_each_mode_is_taken(flavour):
         wps = [Waypoint(47.0 + 2e-4 * i, 8.0) for i in range(3)]
         upload_mission(link, 3, Mission.from_waypoints("ugv3", wps, flavour), **FAST)
         _steps(link, 3, hb.compid, "ugv3", autopilot.start_steps(1), **FAST)
-        assert _until(lambda: link.heartbeat(3).armed and autopilot.in_mode(link.heartbeat(3).custom_mode, Mode.AUTO))
+        assert until(lambda: link.heartbeat(3).armed and autopilot.in_mode(link.heartbeat(3).custom_mode, Mode.AUTO))
         for mode in (Mode.HOLD, Mode.RTL, Mode.AUTO):
             _steps(link, 3, hb.compid, "ugv3", (set_mode(autopilot, mode),), **FAST)
-            assert _until(lambda: autopilot.in_mode(link.heartbeat(3).custom_mode, mode)), mode
+            assert until(lambda: autopilot.in_mode(link.heartbeat(3).custom_mode, mode)), mode
             others = [m for m in Mode if m is not mode]
             assert not any(autopilot.in_mode(link.heartbeat(3).custom_mode, m) for m in others)
