@@ -72,3 +72,11 @@ def test_view_roster_and_events_keep_lost_rovers():
     assert not any("LOST" in line for line in view.table(2.0) if line.startswith("ugv2"))
     view.on_event(VehicleLost(vehicle="ugv1", cause="heartbeat").to_json())
     assert "LOST" in next(line for line in view.table(2.0) if line.startswith("ugv1"))
+
+
+def test_a_frozen_autopilot_shows_stale_autopilot_while_its_bridge_is_fresh():
+    view = FleetView()
+    now = time.monotonic()
+    view.on_status(_status("ugv1", heartbeat_fresh=False, heartbeat_age_s=6.0).to_json(), heard_s=now)
+    row = next(line for line in view.table(stale_after_s=2.0, now=now + 0.5) if line.startswith("ugv1"))
+    assert "STALE autopilot" in row and " ok " not in row

@@ -133,6 +133,65 @@ def gcs():
             g.close()
 
 
+class Bench:
+    """One :class:`~fleet.mock.vehicle.Rover` in this process, on simulated time: messages a ground station
+    encodes (pymavlink) go to ``commands.handle``, and what the rover sends is parsed back."""
+
+    def __init__(self, **spec) -> None:
+        import io
+
+        from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+        from fleet.mock.spec import RoverSpec
+        from fleet.mock.vehicle import Rover
+
+        self._out = io.BytesIO()
+        self.rover = Rover(RoverSpec(**{"sysid": 1, "home_lat_deg": 47.3977, "home_lon_deg": 8.5456, **spec}),
+                           mavlink.MAVLink(self._out, spec.get("sysid", 1), 1), start_s=0.0)
+        self.gcs = mavlink.MAVLink(None, GCS_SYSID, 190)
+        self._parser = mavlink.MAVLink(None, GCS_SYSID, 190)
+        self.now_s = 0.0
+
+    def handle(self, msg) -> list:
+        """Hand the rover one message (encoded and parsed as on a link); what it sent back."""
+        from fleet.mock import commands
+
+        parsed = self._parser.parse_buffer(msg.pack(self.gcs))[0]
+        self.rover.step(self.now_s)
+        commands.handle(self.rover, parsed, self.now_s)
+        self.rover.flush_texts()
+        return self.sent()
+
+    def command(self, command: int, *params: float):
+        """A COMMAND_LONG; its COMMAND_ACK (and, after it, anything else sent: ``.after``)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        out = self.handle(self.gcs.command_long_encode(self.rover.spec.sysid, 1, command, 0, *p))
+        acks = [i for i, m in enumerate(out) if m.get_type() == "COMMAND_ACK"]
+        ack = out[acks[0]]
+        ack.after = out[acks[0] + 1:]
+        return ack
+
+    def advance(self, seconds: float) -> list:
+        """Run the rover for ``seconds`` of simulated time, serviced as its process would; what it sent."""
+        end = self.now_s + seconds
+        while self.now_s < end - 1e-9:
+            self.now_s = min(end, self.now_s + 0.05)
+            self.rover.service(self.now_s)
+        return self.sent()
+
+    def sent(self) -> list:
+        data = self._out.getvalue()
+        self._out.seek(0)
+        self._out.truncate()
+        return self._parser.parse_buffer(data) or []
+
+
+@pytest.fixture
+def bench():
+    """``bench(**spec)``: a :class:`Bench` rover (sysid 1 at SITL's default home unless told otherwise)."""
+    return Bench
+
+
 # One home for the rovers of the wire tests (ArduPilot SITL's default location, an odd altitude).
 WIRE_HOME = dict(home_lat_deg=47.3977, home_lon_deg=8.5456, home_alt_m=488.25)
 

@@ -92,3 +92,40 @@ def test_mission_start_in_auto_changes_nothing_hold_set_current_auto_restarts(gc
         assert g.recv("MISSION_ITEM_REACHED", 3, sysid=1).seq == 1
         east = g.recv("LOCAL_POSITION_NED", 2, sysid=1).y
         assert 7.0 < east < 10.5
+
+
+def test_a_command_the_mock_does_not_implement_is_unsupported_as_on_ardupilot(bench):
+    assert bench().command(31000).result == 3                       # MAV_RESULT_UNSUPPORTED
+
+
+def test_change_speed_ardupilot_only_in_auto_px4_any_positive_speed(bench):
+    ap = bench()
+    assert ap.command(178, 1, 1.5, -1).result == 4                  # FAILED: not in AUTO (Rover 4.7 SITL)
+    px4 = bench(flavour="px4")
+    assert px4.command(178, 1, 0.0, -1).result == 2                 # DENIED: no speed
+    assert px4.command(178, 1, 1.5, -1).result == 0 and px4.rover.kin.speed_m_s == 1.5
+
+
+def test_a_requested_message_follows_its_ack_and_an_unknown_one_fails(bench):
+    b = bench()
+    ack = b.command(512, 148)                                       # REQUEST_MESSAGE AUTOPILOT_VERSION
+    assert ack.result == 0 and [m.get_type() for m in ack.after] == ["AUTOPILOT_VERSION"]
+    home = b.command(410)                                           # GET_HOME_POSITION
+    assert home.result == 0 and [m.get_type() for m in home.after] == ["HOME_POSITION"]
+    assert b.command(512, 9999).result == 4 and b.command(512, 9999).after == []
+
+
+def test_set_home_here_or_at_a_position_and_a_position_off_the_globe_is_denied(bench):
+    b = bench()
+    assert b.command(179, 0, 0, 0, 0, 47.5, 8.25, 500.0).result == 0
+    assert b.rover.home == (475000000, 82500000, 500.0)
+    assert b.command(179, 0, 0, 0, 0, 91.0, 8.25, 0.0).result == 2  # DENIED
+    assert b.command(179, 1).result == 0 and b.rover.home[:2] == (473977000, 85456000)
+
+
+def test_an_unknown_mode_is_failed_with_a_text_on_ardupilot_and_unsupported_on_px4(bench):
+    ap = bench()
+    ack = ap.command(176, 1, 42)
+    assert ack.result == 4 and any(m.get_type() == "STATUSTEXT" and m.text == "No such mode 42" for m in ack.after)
+    assert bench(flavour="px4").command(176, 1, 9, 9).result == 3
+    assert ap.command(176, 0, 4).result == 3                        # custom mode flag not set

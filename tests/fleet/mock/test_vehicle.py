@@ -119,3 +119,25 @@ def test_battery_drains_while_driving_and_runs_out(gcs):
         time.sleep(0.5)
         g.drain()
         assert g.recv("LOCAL_POSITION_NED", 2, sysid=1).x == pytest.approx(p1.x, abs=1e-3)
+
+
+def test_prearm_and_mode_checks_answer_with_rovers_texts(bench):
+    from fleet.mock import modes as md
+
+    b = bench(ekf_ready_s=5.0)
+    ack = b.command(400, 1)                                          # arm before the EKF is ready
+    assert ack.result == 4 and [m.text for m in ack.after] == ["PreArm: AHRS: waiting for home"]
+    assert b.command(400, 1, 21196).result == 0 and b.rover.armed     # forced
+    ready = bench()
+    assert not ready.rover.set_mode(md.AUTO)                          # no mission
+    ready.rover.flush_texts()
+    assert [m.text for m in ready.sent() if m.get_type() == "STATUSTEXT"] == ["No Mission. Can't set AUTO.",
+                                                                          "Flight mode change failed"]
+
+
+def test_the_battery_empties_with_driving_only(bench):
+    b = bench(battery_s=100.0)
+    b.advance(5.0)
+    assert b.rover.battery_fraction() == 1.0                          # standing still
+    b.rover.driven_s = 25.0
+    assert b.rover.battery_fraction() == 0.75
