@@ -87,7 +87,8 @@ def start_allowance_m(area: Area, vehicle: VehicleModel | None = None) -> float:
     return max(2.0 * waypoint_radius_m(vehicle or VehicleModel()), float(area.resolution))
 
 
-def checked_starts(area: Area, positions: dict[str, tuple[float, float]], allowance_m: float) -> dict[str, tuple[float, float]]:
+def checked_starts(area: Area, positions: dict[str, tuple[float, float]],
+                   allowance_m: float) -> dict[str, tuple[float, float]]:
     """The first plan's starts: each position if free, snapped if on an obstacle but within
     ``allowance_m`` of free space; raises :class:`~fleet.errors.StartRefused` naming every rover
     outside the map or deeper on an obstacle (no rover is started then)."""

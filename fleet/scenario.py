@@ -97,7 +97,7 @@ class Scenario:
     startup_timeout_s: float = CoordinatorConfig.startup_timeout_s
     """How long the run waits for every vehicle to come up."""
     run_timeout_s: float | None = None  # None: from the plans (fleet.coordinator.CoordinatorConfig)
-    time_scale: float = CoordinatorConfig.time_scale  # simulated seconds per wall second of the rovers (progress windows)
+    time_scale: float = CoordinatorConfig.time_scale  # simulated s per wall s of the rovers (progress windows)
     zenoh_listen: tuple[str, ...] | None = None  # None: not given (a default applies); (): listen nowhere
     zenoh_connect: tuple[str, ...] = ()
     zenoh_config: str | None = None

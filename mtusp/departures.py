@@ -22,6 +22,7 @@ import numpy as np
 
 from mtusp.area import Area
 from mtusp.document import VehiclePlan
+from mtusp.variants import Steering
 from mtusp.vehicle import VehicleModel
 from mtusp.visibility import segment_free
 
@@ -65,7 +66,7 @@ def _bend(area: Area, start: np.ndarray, first: np.ndarray, others: np.ndarray, 
 def clear_departures(area: Area, vehicles: tuple[VehiclePlan, ...], model: VehicleModel,
                      separation_m: float) -> tuple[VehiclePlan, ...]:
     """``vehicles`` with a bend in each skid rover's first leg that would pass over another's start."""
-    if model.steering != "skid":
+    if model.steering != Steering.SKID:
         return vehicles
     reach = 2 * model.robot_radius_m + separation_m
     starts = np.array([vp.waypoints[0] for vp in vehicles], dtype=float)

@@ -27,6 +27,7 @@ from mtusp.area import Area
 from mtusp.car import car_path
 from mtusp.skid import clear_path
 from mtusp.swept import Clearance, chords_free, padded_blocked
+from mtusp.variants import Steering
 from mtusp.vehicle import VehicleModel
 from mtusp.visibility import VerificationReport
 
@@ -47,7 +48,7 @@ class DrivenPath:
 
 def waypoint_spacing_m(vehicle: VehicleModel) -> float:
     """Largest distance between consecutive car waypoints along arcs: half the turning radius, at most 0.5 m."""
-    if vehicle.steering != "car":
+    if vehicle.steering != Steering.CAR:
         return math.inf
     return min(0.5, 0.5 * float(vehicle.turn_radius_m))
 
@@ -78,8 +79,8 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     if any(not 0 <= i < len(wps) for i in surveillance):
         raise ValueError(f"surveillance index out of range 0..{len(wps) - 1}: {surveillance}")
     skid_wps, skid_marks = clear_path(area, wps, surveillance, vehicle.clearance_m,
-                                      split_legs=vehicle.steering == "skid")
-    if vehicle.steering == "skid" or len(skid_wps) < 2:
+                                      split_legs=vehicle.steering == Steering.SKID)
+    if vehicle.steering == Steering.SKID or len(skid_wps) < 2:
         return DrivenPath(_as_written(skid_wps, wps, surveillance, skid_marks), skid_marks)
     # The car goes through the taut polyline's corners (their clearance pushed out where there
     # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
@@ -151,7 +152,7 @@ class DrivenReport:
 
     def summary(self) -> str:
         v = self.vehicle
-        what = f"{v.steering}" + (f", turning radius {v.turn_radius_m:g} m" if v.steering == "car" else "")
+        what = f"{v.steering}" + (f", turning radius {v.turn_radius_m:g} m" if v.steering == Steering.CAR else "")
         parts = [f"driven path ({what}): {self.chords} legs"]
         if self.blocked_chords:
             w = self.worst_blocked
@@ -213,7 +214,7 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
     ``undrivable`` (from :func:`shape_path`) is carried into the report.
     """
     reverse = {vid: tuple(r) for vid, r in (reverse or {}).items() if len(r)}
-    if reverse and (vehicle.steering != "car" or not vehicle.can_reverse):   # backward legs it cannot drive
+    if reverse and (vehicle.steering != Steering.CAR or not vehicle.can_reverse):   # backward legs it cannot drive
         undrivable = dict(undrivable or {})
         for vid, rev in reverse.items():
             undrivable[vid] = tuple(undrivable.get(vid, ())) + tuple((i - 1, i) for i in rev)
@@ -252,7 +253,7 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
                 x = area.origin[0] + pu[j] * res
                 y = area.origin[1] + (area.height - pv[j]) * res
                 worst_b = Violation(vid, int(i), float(x), float(y), val)
-        if vehicle.steering == "car":
+        if vehicle.steering == Steering.CAR:
             k = curvature_per_m(wps, reverse.get(vid, ()))
             if len(k):
                 limit = (1.0 + CURVATURE_TOLERANCE) / float(vehicle.turn_radius_m)
@@ -327,7 +328,7 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m
     out, undrivable = [], {}
     for vp in vehicles:
         d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
-        if d.undrivable and vehicle.steering == "car" and seen_range_m is not None:
+        if d.undrivable and vehicle.steering == Steering.CAR and seen_range_m is not None:
             d = move_viewpoints(area, vp.waypoints, tuple(vp.surveillance), vehicle, seen_range_m, d,
                                 lambda w, s: shape_path(area, w, s, vehicle), deadline)[2]
         out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
@@ -343,7 +344,7 @@ def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int, stops: int | None 
     pieces costs about 10 ms a key point on one core (a stop and the corners after it, twice where
     a leg needs the retry with more places to change direction), a skid path next to nothing.
     ``stops``: the routes' stops once the first plan is known (None: before it, a guess)."""
-    if vehicle.steering != "car":
+    if vehicle.steering != Steering.CAR:
         return 0.01 * n_vehicles
     if stops is None:
         return 0.5 * n_vehicles

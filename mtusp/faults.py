@@ -15,6 +15,7 @@ from mtusp.area import Area
 from mtusp.document import Plan
 from mtusp.drivable import CURVATURE_TOLERANCE, curvature_per_m
 from mtusp.swept import chords_free, padded_blocked
+from mtusp.variants import Steering
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ def plan_faults(area: Area, plan: Plan, report=None) -> PlanFaults:
         u, r = area.to_grid(w[:, 0], w[:, 1])
         ok = chords_free(blocked_grid, np.stack([u, r], axis=1))
         blocked += [_segment(w, i, i + 1) for i in np.flatnonzero(~ok)]
-        if model is not None and model.steering == "car":
+        if model is not None and model.steering == Steering.CAR:
             k = curvature_per_m(w, v.reverse)
             bad = np.flatnonzero(k > (1.0 + CURVATURE_TOLERANCE) / float(model.turn_radius_m))
             sharp += [(float(w[i + 1, 0]), float(w[i + 1, 1])) for i in bad]
@@ -105,7 +106,7 @@ def car_blind_spots(area: Area, plan: Plan, report) -> tuple[CarBlindSpot, ...]:
 
     driven = getattr(report, "driven", None)
     legs = tuple(getattr(driven, "undrivable", ()))
-    if not legs or plan.vehicle.steering != "car":
+    if not legs or plan.vehicle.steering != Steering.CAR:
         return ()
     reach = reachable_from_points(area, [tuple(v.waypoints[0]) for v in plan.vehicles])
     seen_range = plan.vehicle.seen_range_m(plan.sensor_range_m)

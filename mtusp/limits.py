@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from mtusp.errors import PlanInputError
+from mtusp.variants import Steering
 
 __all__ = ["MAX_SPEED_M_S", "MAX_LATERAL_G", "MAX_TURN_RADIUS_M", "check_vehicle_limits", "lateral_g"]
 
@@ -44,7 +45,7 @@ def check_vehicle_limits(model, max_speed_m_s: float | None = None, *, speed_nam
         raise PlanInputError(f"{speed_name} = {speed:g} m/s is above the {limit:g} m/s a ground rover is allowed"
                              + (" (--max-speed raises the bound)" if max_speed_m_s is None else " (--max-speed)"))
     tr = getattr(model, "turn_radius_m", None)
-    if model.steering == "car" and tr:
+    if model.steering == Steering.CAR and tr:
         if tr > MAX_TURN_RADIUS_M:
             raise PlanInputError(f"turn_radius_m = {tr:g} m is above {MAX_TURN_RADIUS_M:g} m: a unit error?")
         g = lateral_g(speed, float(tr))

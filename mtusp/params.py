@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 from mtusp.area import Area
 from mtusp.errors import PlanInputError
 from mtusp.separation import TOLERANCE
-from mtusp.variants import CoverKind, Finish, Method, parse
+from mtusp.variants import CoverKind, Finish, Method, Steering, parse
 from mtusp.vehicle import VehicleModel
 from mtusp.zones import KeepOut
 
@@ -106,7 +106,7 @@ class PlanParams:
         range past the map's diagonal is unlimited (walls alone limit sight, said)."""
         x0, x1, y0, y1 = area.extent
         v = self.vehicle
-        if v.steering == "car" and 2 * v.turn_radius_m > min(x1 - x0, y1 - y0):
+        if v.steering == Steering.CAR and 2 * v.turn_radius_m > min(x1 - x0, y1 - y0):
             raise PlanInputError(f"turn radius {v.turn_radius_m:g} m: a car that turns on a "
                                  f"{2 * v.turn_radius_m:g} m circle cannot turn round in this "
                                  f"{x1 - x0:g} x {y1 - y0:g} m map")

@@ -36,6 +36,7 @@ import numpy as np
 
 from mtusp.document import Plan, VehiclePlan
 from mtusp.errors import PlanInputError
+from mtusp.variants import Steering
 from mtusp.vehicle import VehicleModel
 
 __all__ = ["ACCEL_M_S2", "PIVOT_ANGLE_DEG", "PIVOT_RATE_DEG_S", "Motion", "arrival_times_s", "departures_s",
@@ -66,7 +67,7 @@ class Motion:
     @staticmethod
     def of(vehicle: VehicleModel) -> "Motion":
         """The motion of the vehicle a plan was made for."""
-        return Motion(speed_m_s=float(vehicle.speed_m_s), turns_in_place=vehicle.steering == "skid")
+        return Motion(speed_m_s=float(vehicle.speed_m_s), turns_in_place=vehicle.steering == Steering.SKID)
 
 
 def _turn_angles_deg(wps: np.ndarray) -> np.ndarray:

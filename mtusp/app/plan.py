@@ -244,7 +244,8 @@ def _print_result(args, result) -> None:
         timing += f" ({len(held)} holds, {sum(held):.0f} s)" if held else ""
         print(f"  {v.id}: {len(v.waypoints)} waypoints, {len(v.surveillance)} surveillance points, "
               f"{v.length_m:.1f} m{timing}")
-    print(f"wrote {Path(args.out)}" + (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else ""))
+    also = (f" and {args.plot}" if args.plot else "") + (f" and {args.log}" if args.log else "")
+    print(f"wrote {Path(args.out)}{also}")
 
 
 def _keep_out(path, frame):
