@@ -124,11 +124,37 @@ def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...],
         return CarPath(pts.copy(), tuple(surveillance), ())
     radius = turn_radius_m * RADIUS_MARGIN
     heads, opp = _headings(pts, reverse_ok)
-    k = heads.shape[1]
     must = np.zeros(n, dtype=bool)
     must[list(surveillance)] = True
     must[[0, n - 1]] = True
-    # W[i, s, a, b, w]: length of word w from (i, heading a) to (i + 1 + s, heading b)
+    W, L = _pieces(pts, heads, must, radius)
+    straight = np.hypot(*np.diff(pts, axis=0).T)
+    cl = Clearance(area.free, clearance_m / area.resolution)
+    c_cells = clearance_m / area.resolution
+    need = np.minimum(c_cells, cl.points(np.stack(area.to_grid(pts[:, 0], pts[:, 1]), axis=1)))
+    check_step = min(0.2, area.resolution, step_m)
+    legs = _Legs(area, cl, pts, heads, W, L, radius, check_step, need, np.zeros(W.shape, dtype=bool),
+                 np.zeros((n, SKIP), dtype=np.int64))
+    for _ in range(_MAX_ROUNDS):
+        chain = _dp(W, straight, opp)
+        todo = [p[:5] for p in chain if p[4] >= 0 and not legs.checked[p[:5]]]
+        if not todo:
+            break
+        for (i, s, a, b, w) in todo:
+            if not legs.checked[i, s, a, b, w]:
+                legs.check(i, s, (a, b, w))
+    else:
+        log.warning("car path: stopped after %d rounds of checking; using checked pieces only", _MAX_ROUNDS)
+        W[~legs.checked] = np.inf
+        chain = _dp(W, straight, opp)
+    return _assemble(area, cl, pts, heads, L, chain, surveillance, radius, step_m, check_step)
+
+
+def _pieces(pts: np.ndarray, heads: np.ndarray, must: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Every Dubins piece the chain may use: ``W[i, s, a, b, w]``, the length of word w from (i, heading a)
+    to (i + 1 + s, heading b) (inf where no piece is tried: a skip over a key point that ``must`` be
+    visited, a piece looping more than twice around), and ``L[..., 3]`` its three parts' lengths."""
+    n, k = heads.shape
     W = np.full((n, SKIP, k, k, 6), np.inf)
     L = np.full((n, SKIP, k, k, 6, 3), np.inf)
     for s in range(SKIP):
@@ -155,16 +181,31 @@ def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...],
         direct = np.hypot(pts[jj, 0] - pts[ii, 0], pts[jj, 1] - pts[ii, 1])
         total[total > (direct + 4 * np.pi * radius)[:, None]] = np.inf
         W[ii, s, aa, bb] = total
-    checked = np.zeros(W.shape, dtype=bool)
-    straight = np.hypot(*np.diff(pts, axis=0).T)
-    cl = Clearance(area.free, clearance_m / area.resolution)
-    c_cells = clearance_m / area.resolution
-    need = np.minimum(c_cells, cl.points(np.stack(area.to_grid(pts[:, 0], pts[:, 1]), axis=1)))
-    check_step = min(0.2, area.resolution, step_m)
-    stage = np.zeros((n, SKIP), dtype=np.int64)
+    return W, L
 
-    def check_leg(i: int, s: int, chosen: tuple[int, int, int]) -> None:
+
+@dataclass
+class _Legs:
+    """The pieces of every leg, checked as the chain asks for them: ``W`` (inf once a piece is found
+    blocked or given up; longer where it passes closer than the clearance), which are ``checked``, and
+    each leg's ``stage`` (how many batches it has had)."""
+
+    area: Area
+    cl: Clearance
+    pts: np.ndarray
+    heads: np.ndarray
+    W: np.ndarray
+    L: np.ndarray
+    radius: float
+    check_step: float
+    need: np.ndarray  # the clearance (cells) each key point allows
+    checked: np.ndarray
+    stage: np.ndarray
+
+    def check(self, i: int, s: int, chosen: tuple[int, int, int]) -> None:
         """Check the chosen piece of leg (i, s) and the leg's next cheapest unchecked ones, all at once."""
+        W, checked, stage, pts, heads, cl = self.W, self.checked, self.stage, self.pts, self.heads, self.cl
+        k = heads.shape[1]
         if stage[i, s] >= (2 if s > 0 else len(_BATCHES)):
             W[i, s][~checked[i, s]] = np.inf     # given up: a skip after two batches, a leg after all of them
             return
@@ -176,8 +217,8 @@ def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...],
         aa, bb, ww = np.unravel_index(flat, (k, k, 6))
         j = i + 1 + s
         starts = np.stack([np.full(len(aa), pts[i, 0]), np.full(len(aa), pts[i, 1]), heads[i, aa]], axis=1)
-        xy, piece = dubins.sample_many(starts, ww, L[i, s, aa, bb, ww], radius, check_step)
-        u, v = area.to_grid(xy[:, 0], xy[:, 1])
+        xy, piece = dubins.sample_many(starts, ww, self.L[i, s, aa, bb, ww], self.radius, self.check_step)
+        u, v = self.area.to_grid(xy[:, 0], xy[:, 1])
         uv = np.stack([u, v], axis=1)
         same = piece[1:] == piece[:-1]                         # chords within one piece
         hit = ~pairs_free(cl.blocked, uv[:-1][same], uv[1:][same])
@@ -185,7 +226,7 @@ def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...],
         ok[piece[:-1][same][hit]] = False
         checked[i, s, aa, bb, ww] = True
         W[i, s, aa[~ok], bb[~ok], ww[~ok]] = np.inf
-        want = min(need[i], need[j])
+        want = min(self.need[i], self.need[j])
         if want > 0 and ok.any():
             sel = ok[piece]
             clear = np.full(len(aa), np.inf)
@@ -193,20 +234,6 @@ def _car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...],
             short = np.flatnonzero(ok & (clear < want - 1e-9))
             W[i, s, aa[short], bb[short], ww[short]] *= 1.5
             W[i, s, aa[short], bb[short], ww[short]] += 1.0
-
-    for _ in range(_MAX_ROUNDS):
-        chain = _dp(W, straight, opp)
-        todo = [p[:5] for p in chain if p[4] >= 0 and not checked[p[:5]]]
-        if not todo:
-            break
-        for (i, s, a, b, w) in todo:
-            if not checked[i, s, a, b, w]:
-                check_leg(i, s, (a, b, w))
-    else:
-        log.warning("car path: stopped after %d rounds of checking; using checked pieces only", _MAX_ROUNDS)
-        W[~checked] = np.inf
-        chain = _dp(W, straight, opp)
-    return _assemble(area, cl, pts, heads, L, chain, surveillance, radius, step_m, check_step)
 
 
 def _dp(W: np.ndarray, straight: np.ndarray, opp: np.ndarray | None) -> list[tuple[int, int, int, int, int, int]]:

@@ -220,8 +220,7 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
             undrivable[vid] = tuple(undrivable.get(vid, ())) + tuple((i - 1, i) for i in rev)
         reverse = {}
     blocked = padded_blocked(area.free)
-    res = area.resolution
-    c_cells = vehicle.clearance_m / res
+    c_cells = vehicle.clearance_m / area.resolution
     cl = Clearance(area.free, max(c_cells, 1.0))
     depth = None  # how deep each cell lies in the obstacles: only when a chord is blocked
     chords = n_blocked = n_curv = n_short = 0
@@ -236,46 +235,81 @@ def check_driven(area: Area, paths: dict[str, np.ndarray], vehicle: VehicleModel
         ok = chords_free(blocked, uv)
         chords += len(ok)
         n_blocked += int((~ok).sum())
-        for i in np.flatnonzero(~ok):
+        if not ok.all():
             if depth is None:
                 from scipy import ndimage
 
                 depth = ndimage.distance_transform_edt(np.pad(~area.free, 1, constant_values=True))
-            t = np.linspace(0, 1, max(2, int(np.ceil(np.hypot(*(uv[i + 1] - uv[i])) * 20)) + 1))
-            pu = uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])
-            pv = uv[i, 1] + t * (uv[i + 1, 1] - uv[i, 1])
-            rr = np.clip(np.floor(pv).astype(int), -1, area.height) + 1
-            cc = np.clip(np.floor(pu).astype(int), -1, area.width) + 1
-            dd = depth[rr, cc]
-            j = int(np.argmax(dd))
-            val = float(dd[j]) * res
-            if worst_b is None or val > worst_b.value:
-                x = area.origin[0] + pu[j] * res
-                y = area.origin[1] + (area.height - pv[j]) * res
-                worst_b = Violation(vid, int(i), float(x), float(y), val)
+            worst_b = _worse(worst_b, _deepest(area, depth, vid, uv, np.flatnonzero(~ok)), larger=True)
         if vehicle.steering == Steering.CAR:
-            k = curvature_per_m(wps, reverse.get(vid, ()))
-            if len(k):
-                limit = (1.0 + CURVATURE_TOLERANCE) / float(vehicle.turn_radius_m)
-                bad = np.flatnonzero(k > limit)
-                n_curv += len(bad)
-                kmax = max(kmax, float(k.max()))
-                if len(bad):
-                    j = int(bad[np.argmax(k[bad])])
-                    if worst_k is None or k[j] > worst_k.value:
-                        worst_k = Violation(vid, j + 1, float(wps[j + 1, 0]), float(wps[j + 1, 1]), float(k[j]))
+            bad, k_path, sharpest = _sharpest(vid, wps, reverse.get(vid, ()), vehicle.turn_radius_m)
+            n_curv += bad
+            kmax = max(kmax, k_path)
+            worst_k = _worse(worst_k, sharpest, larger=True)
         if vehicle.clearance_m > 0:
-            for i in np.flatnonzero(ok):
-                d, _, near = cl.chord(uv[i], uv[i + 1])
-                if d < c_cells * (1 - 1e-6):
-                    n_short += 1
-                if worst_c is None or d * res < worst_c.value:
-                    x = area.origin[0] + near[0] * res
-                    y = area.origin[1] + (area.height - near[1]) * res
-                    worst_c = Violation(vid, int(i), float(x), float(y), float(d * res))
+            short, closest = _closest(area, cl, vid, uv, np.flatnonzero(ok), c_cells)
+            n_short += short
+            worst_c = _worse(worst_c, closest, larger=False)
     und = tuple((vid, int(a), int(b)) for vid, legs in (undrivable or {}).items() for a, b in legs)
     radius = min((recommended_wp_radius_m(vehicle, w) for w in paths.values()), default=0.5)
     return DrivenReport(vehicle, chords, n_blocked, n_curv, n_short, und, worst_b, worst_k, worst_c, radius, kmax)
+
+
+def _worse(worst: Violation | None, other: Violation | None, *, larger: bool) -> Violation | None:
+    """The worse of two violations (the first of equal ones): the larger value, or the smaller."""
+    if other is None or (worst is not None and not (other.value > worst.value if larger else
+                                                    other.value < worst.value)):
+        return worst
+    return other
+
+
+def _deepest(area: Area, depth: np.ndarray, vid: str, uv: np.ndarray, blocked: np.ndarray) -> Violation | None:
+    """Of the ``blocked`` chords of a path (grid coordinates ``uv``), the point deepest in an obstacle."""
+    worst = None
+    for i in blocked:
+        t = np.linspace(0, 1, max(2, int(np.ceil(np.hypot(*(uv[i + 1] - uv[i])) * 20)) + 1))
+        pu = uv[i, 0] + t * (uv[i + 1, 0] - uv[i, 0])
+        pv = uv[i, 1] + t * (uv[i + 1, 1] - uv[i, 1])
+        rr = np.clip(np.floor(pv).astype(int), -1, area.height) + 1
+        cc = np.clip(np.floor(pu).astype(int), -1, area.width) + 1
+        dd = depth[rr, cc]
+        j = int(np.argmax(dd))
+        val = float(dd[j]) * area.resolution
+        if worst is None or val > worst.value:
+            x = area.origin[0] + pu[j] * area.resolution
+            y = area.origin[1] + (area.height - pv[j]) * area.resolution
+            worst = Violation(vid, int(i), float(x), float(y), val)
+    return worst
+
+
+def _sharpest(vid: str, wps: np.ndarray, reverse: tuple[int, ...], turn_radius_m: float
+              ) -> tuple[int, float, Violation | None]:
+    """A car path's vertices turning sharper than its turn radius allows: how many, the largest
+    curvature (1/m), and the sharpest of those too sharp."""
+    k = curvature_per_m(wps, reverse)
+    if not len(k):
+        return 0, 0.0, None
+    bad = np.flatnonzero(k > (1.0 + CURVATURE_TOLERANCE) / float(turn_radius_m))
+    if not len(bad):
+        return 0, float(k.max()), None
+    j = int(bad[np.argmax(k[bad])])
+    return len(bad), float(k.max()), Violation(vid, j + 1, float(wps[j + 1, 0]), float(wps[j + 1, 1]), float(k[j]))
+
+
+def _closest(area: Area, cl: Clearance, vid: str, uv: np.ndarray, free: np.ndarray, c_cells: float
+             ) -> tuple[int, Violation | None]:
+    """Of the ``free`` chords of a path, how many pass closer than ``c_cells`` to an obstacle, and the
+    point of least clearance."""
+    short, worst = 0, None
+    for i in free:
+        d, _, near = cl.chord(uv[i], uv[i + 1])
+        if d < c_cells * (1 - 1e-6):
+            short += 1
+        if worst is None or d * area.resolution < worst.value:
+            x = area.origin[0] + near[0] * area.resolution
+            y = area.origin[1] + (area.height - near[1]) * area.resolution
+            worst = Violation(vid, int(i), float(x), float(y), float(d * area.resolution))
+    return short, worst
 
 
 def add_to_summary(text: str, part: str | None, ok: bool) -> str:

@@ -43,10 +43,17 @@ def solve(start: np.ndarray, goal: np.ndarray, radius: float) -> np.ndarray:
     dx, dy = goal[:, 0] - start[:, 0], goal[:, 1] - start[:, 1]
     d = np.hypot(dx, dy) / radius
     theta = np.arctan2(dy, dx)
-    a, b = _mod(start[:, 2] - theta), _mod(goal[:, 2] - theta)
+    out = _words(d, _mod(start[:, 2] - theta), _mod(goal[:, 2] - theta))
+    out = np.where(np.isfinite(out).all(axis=2, keepdims=True), out, np.inf)
+    _drop_misses(out, start, goal, radius)
+    return out * radius
+
+
+def _words(d: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Each word's three segment lengths (N, 6, 3) in turning radii, by the closed forms, for the
+    normalised problem: distance ``d`` (radii), headings ``a``, ``b`` relative to the line between."""
     sa, sb, ca, cb, cab = np.sin(a), np.sin(b), np.cos(a), np.cos(b), np.cos(a - b)
-    n = len(d)
-    out = np.full((n, 6, 3), np.inf)
+    out = np.full((len(d), 6, 3), np.inf)
     with np.errstate(invalid="ignore", divide="ignore"):
         # LSL
         p2 = 2 + d * d - 2 * cab + 2 * d * (sa - sb)
@@ -82,8 +89,11 @@ def solve(start: np.ndarray, goal: np.ndarray, radius: float) -> np.ndarray:
         t = _mod(-a - np.arctan2(ca - cb, d + sa - sb) + p / 2)
         out[:, 5] = np.stack([t, p, _mod(b - a - t + p)], axis=1)
         out[np.abs(tmp) > 1, 5] = np.inf
-    out = np.where(np.isfinite(out).all(axis=2, keepdims=True), out, np.inf)
-    # Integrate back: drop any solution that misses the goal.
+    return out
+
+
+def _drop_misses(out: np.ndarray, start: np.ndarray, goal: np.ndarray, radius: float) -> None:
+    """Integrate each solution (``out``, in radii) back and set inf where it misses the goal."""
     for w, word in enumerate(WORDS):
         ok = np.isfinite(out[:, w, 0])
         if not ok.any():
@@ -97,7 +107,6 @@ def solve(start: np.ndarray, goal: np.ndarray, radius: float) -> np.ndarray:
         bad = (np.hypot(ex, ey) > 1e-6 * max(radius, 1.0)) | (np.abs(eth) > 1e-6)
         idx = np.flatnonzero(ok)[bad]
         out[idx, w] = np.inf
-    return out * radius
 
 
 def sample(start, word: str, lengths_m, radius: float, step_m: float) -> np.ndarray:

@@ -104,66 +104,87 @@ def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadl
         ex = np.asarray(extra, dtype=np.int64).reshape(-1, 2)
         ex = ex[targets[ex[:, 0], ex[:, 1]]]
         levels.insert(2, ex)  # after the two coarse levels
-    target_cells = np.argwhere(targets)
-    target_id = np.full(targets.shape, -1, dtype=np.int64)
-    target_id[target_cells[:, 0], target_cells[:, 1]] = np.arange(len(target_cells))
-    seen_any = np.zeros(len(target_cells), dtype=bool)
-    cells: list[tuple[int, int]] = []
-    views: list[np.ndarray] = []
-    index: set[tuple[int, int]] = set()
-    counts: list[int] = []
-    complete = True
+    views = _Views(area, targets, sensor_range_m)
 
-    def add(r: int, c: int) -> None:
-        x, y = area.cell_center(r, c)
-        v = target_id[visible_from(area, (float(x), float(y)), sensor_range_m, targets)]
-        v = v[v >= 0]
-        cells.append((r, c))
-        index.add((r, c))
-        views.append(np.sort(v))
-        seen_any[v] = True
+    def over(li: int) -> bool:
+        """Whether a candidate of level ``li`` comes too late (the first level always gets viewed)."""
+        n = len(views.cells)
+        return li >= 1 and ((view_limit is not None and n >= view_limit) or (
+            deadline is not None and time.monotonic() + n * (
+                exact_rows[1] if n <= exact_rows[0] else extra_cost_s) > deadline))
 
+    counts, complete = [], True
     for li, level in enumerate(levels):
-        before = len(cells)
+        before = len(views.cells)
         for r, c in level.tolist():
-            if li >= 1 and ((view_limit is not None and len(cells) >= view_limit) or (
-                    deadline is not None and time.monotonic() + len(cells) * (
-                        exact_rows[1] if len(cells) <= exact_rows[0] else extra_cost_s) > deadline)):
+            if over(li):
                 complete = False
                 break
-            if (r, c) not in index:
-                add(r, c)
-        counts.append(len(cells) - before)
+            if (r, c) not in views.index:
+                views.add(r, c)
+        counts.append(len(views.cells) - before)
         if not complete:
             break
-    while len(counts) < len(levels):
-        counts.append(0)
-    before = len(cells)
-    left = np.flatnonzero(~seen_any)
-    while len(left):  # a target no candidate sees becomes one (it sees itself, unless it is a sliver)
-        t = int(left[0])
-        r, c = (int(v) for v in target_cells[t])
-        if (r, c) in index:
-            seen_any[t] = True  # cannot happen for a free target cell; guard against a loop
-        else:
-            add(r, c)
-        left = np.flatnonzero(~seen_any)
-    counts.append(len(cells) - before)
-    k = len(cells)
-    indptr = np.zeros(k + 1, dtype=np.int64)
-    indptr[1:] = np.cumsum([len(v) for v in views])
-    indices = np.concatenate(views) if views else np.zeros(0, dtype=np.int64)
-    if k * len(target_cells) > DENSE_LIMIT:
-        raise MemoryError(f"{k} candidates x {len(target_cells)} targets is too large a view table")
-    dense = np.zeros((k, len(target_cells)), dtype=bool)
-    owner = np.repeat(np.arange(k, dtype=np.int64), np.diff(indptr))
-    dense[owner, indices] = True
-    viewers_indptr = np.zeros(len(target_cells) + 1, dtype=np.int64)
-    viewers_indptr[1:] = np.cumsum(np.bincount(indices, minlength=len(target_cells)))
-    return ViewTable(cells=np.array(cells, dtype=np.int64).reshape(-1, 2), target_cells=target_cells,
-                     target_id=target_id, indptr=indptr, indices=indices.astype(np.int64), dense=dense,
-                     viewers_indptr=viewers_indptr, viewers=owner[np.argsort(indices, kind="stable")],
-                     stride=stride, levels=tuple(counts), complete=complete)
+    counts += [0] * (len(levels) - len(counts))
+    counts.append(views.add_unseen())
+    return views.table(stride, tuple(counts), complete)
+
+
+class _Views:
+    """The view table as it is being built: candidates, what each sees, which targets some candidate sees."""
+
+    def __init__(self, area: Area, targets: np.ndarray, sensor_range_m: float) -> None:
+        self.area, self.targets, self.sensor_range_m = area, targets, sensor_range_m
+        self.target_cells = np.argwhere(targets)
+        self.target_id = np.full(targets.shape, -1, dtype=np.int64)
+        self.target_id[self.target_cells[:, 0], self.target_cells[:, 1]] = np.arange(len(self.target_cells))
+        self.seen_any = np.zeros(len(self.target_cells), dtype=bool)
+        self.cells: list[tuple[int, int]] = []
+        self.views: list[np.ndarray] = []
+        self.index: set[tuple[int, int]] = set()
+
+    def add(self, r: int, c: int) -> None:
+        """Cell (r, c) as a candidate, with the targets it sees (the verifier's rule)."""
+        x, y = self.area.cell_center(r, c)
+        v = self.target_id[visible_from(self.area, (float(x), float(y)), self.sensor_range_m, self.targets)]
+        v = v[v >= 0]
+        self.cells.append((r, c))
+        self.index.add((r, c))
+        self.views.append(np.sort(v))
+        self.seen_any[v] = True
+
+    def add_unseen(self) -> int:
+        """Each target no candidate sees becomes one (it sees itself, unless it is a sliver); how many."""
+        before = len(self.cells)
+        left = np.flatnonzero(~self.seen_any)
+        while len(left):
+            t = int(left[0])
+            r, c = (int(v) for v in self.target_cells[t])
+            if (r, c) in self.index:
+                self.seen_any[t] = True  # cannot happen for a free target cell; guard against a loop
+            else:
+                self.add(r, c)
+            left = np.flatnonzero(~self.seen_any)
+        return len(self.cells) - before
+
+    def table(self, stride: int, levels: tuple[int, ...], complete: bool) -> ViewTable:
+        """The finished table: the views as CSR both ways and as the dense bit matrix."""
+        views, target_cells = self.views, self.target_cells
+        k = len(self.cells)
+        indptr = np.zeros(k + 1, dtype=np.int64)
+        indptr[1:] = np.cumsum([len(v) for v in views])
+        indices = np.concatenate(views) if views else np.zeros(0, dtype=np.int64)
+        if k * len(target_cells) > DENSE_LIMIT:
+            raise MemoryError(f"{k} candidates x {len(target_cells)} targets is too large a view table")
+        dense = np.zeros((k, len(target_cells)), dtype=bool)
+        owner = np.repeat(np.arange(k, dtype=np.int64), np.diff(indptr))
+        dense[owner, indices] = True
+        viewers_indptr = np.zeros(len(target_cells) + 1, dtype=np.int64)
+        viewers_indptr[1:] = np.cumsum(np.bincount(indices, minlength=len(target_cells)))
+        return ViewTable(cells=np.array(self.cells, dtype=np.int64).reshape(-1, 2), target_cells=target_cells,
+                         target_id=self.target_id, indptr=indptr, indices=indices.astype(np.int64), dense=dense,
+                         viewers_indptr=viewers_indptr, viewers=owner[np.argsort(indices, kind="stable")],
+                         stride=stride, levels=levels, complete=complete)
 
 
 def greedy_cover(table: ViewTable, seen: np.ndarray, *, weight: np.ndarray | None = None) -> list[int]:
