@@ -137,7 +137,7 @@ class FleetLink:
         self._on_alive(vehicle, present, now)
 
     def _mavlink(self, sample) -> None:
-        from fleet.bridge import unpack_mavlink
+        from fleet.mavframe import unpack_mavlink
 
         try:
             vehicle = keys.vehicle_of(str(sample.key_expr))

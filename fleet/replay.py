@@ -7,7 +7,7 @@ Each MCAP topic (:mod:`mission_io.mcaplog.topics`) goes to the Zenoh key the liv
 - ``/events``           -> ``mtusp/events``
 - ``/plan``             -> ``mtusp/plan`` (``{"version", "reason", "plan"}``)
 - ``/mavlink/<v>``      -> ``mtusp/fleet/<v>/mavlink`` (the raw frame in the bridge's framing,
-  :func:`fleet.bridge.pack_mavlink`; only when asked for, it is not in the default set)
+  :func:`fleet.mavframe.pack_mavlink`; only when asked for, it is not in the default set)
 
 With ``liveliness=True`` the replay also holds each rover's liveliness token
 ``mtusp/fleet/<v>/alive`` as its bridge did: declared at a status with ``heartbeat_fresh``
@@ -102,7 +102,7 @@ def _payload(rec: LogRecord) -> tuple[bytes, bool]:
     """(payload, is_json) for a record."""
     parsed = log_topics.parse(rec.topic)
     if parsed is not None and parsed.kind == log_topics.MAVLINK:
-        from fleet.bridge import pack_mavlink
+        from fleet.mavframe import pack_mavlink
 
         msg = json.loads(rec.data)
         return pack_mavlink(msg["direction"], base64.b64decode(msg["data"]), rec.log_time_ns), False

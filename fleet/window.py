@@ -49,7 +49,7 @@ def first_items(n_items: int, seq_to_waypoint: dict[int, int], waypoints_xy, *, 
     """How many items (from seq 0) to upload before the start; ``n_items`` when all go up first.
 
     ``seq_to_waypoint`` maps a mission item to the plan waypoint it drives to
-    (:func:`fleet.bridge.waypoint_map`); ``waypoints_xy`` are the plan's waypoints in metres.
+    (:func:`fleet.bridgemissions.waypoint_map`); ``waypoints_xy`` are the plan's waypoints in metres.
     """
     from mission_io.autopilot import autopilot_for
 

@@ -171,7 +171,6 @@ def test_no_import_crosses_a_layer_upwards():
     assert violations(graph()) == []
 
 
-@pytest.mark.xfail(strict=True, reason="issue 27: the remaining cycles are being removed")
 def test_no_cycle_between_modules():
     assert cycles(_package_edges(graph())) == []
 

@@ -16,7 +16,7 @@ import re
 import sys
 
 # Sub-command modules, in the order ``mtusp --help`` lists them.
-_MODULES = ("plan", "mock_fleet", "mission", "params", "fleet", "status", "log", "operator")
+_MODULES = ("plan", "mock_fleet", "mission", "download", "params", "fleet", "status", "log", "operator")
 
 
 from mtusp.app.errors import CliError  # noqa: E402  (re-exported: sub-commands raise it)

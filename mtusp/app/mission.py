@@ -1,4 +1,4 @@
-"""``mtusp export``, ``mtusp upload``, ``mtusp download``: plans become missions on rovers."""
+"""``mtusp export``, ``mtusp upload``: plans become missions on rovers (``mtusp download``: :mod:`mtusp.app.download`)."""
 
 from __future__ import annotations
 
@@ -10,82 +10,59 @@ import sys
 import threading
 from pathlib import Path
 
+from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mtusp.app.argtypes import positive
 from mtusp.app.errors import CliError
-from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 from mtusp.app.fencing import add_fence_option, fence_step
+from mtusp.app.linkopts import link_options, signing_key
 
 FORMATS = {"qgc": ".plan", "wpl": ".waypoints"}
 
 
-def _count(text: str) -> int:
-    """A whole number >= 0 (argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be 0 or more")
-    return value
-
-
-class _Once(argparse.Action):
-    """An option that may be given once: a second one is an error, not silently the winner."""
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        if getattr(namespace, self.dest, None) is not None:
-            parser.error(f"{option_string} given twice; download reads one vehicle (run it once per vehicle)")
-        setattr(namespace, self.dest, values)
-
-
-_seconds = positive("seconds")
-
-
-def link_options(p: argparse.ArgumentParser) -> None:
-    """The MAVLink options every command that talks to a vehicle has."""
-    p.add_argument("--signing-key", metavar="FILE",
-                   help="MAVLink 2 signing key: 32 bytes, 64 hex digits, or a passphrase (SHA-256)")
-    p.add_argument("--timeout", type=_seconds, default=1.0, metavar="S",
-                   help="seconds without progress before a protocol step is resent (default 1)")
-    p.add_argument("--retries", type=_count, default=5, metavar="N",
-                   help="resends per step before giving up (default 5)")
-    p.add_argument("--heartbeat-timeout", type=_seconds, default=5.0, metavar="S",
-                   help="seconds to wait for a vehicle's first heartbeat (default 5)")
-
-
 def register(subparsers) -> None:
-    def conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
-        p.add_argument("plan", help="plan JSON written by `mtusp plan`")
-        p.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]",
-                       help="WGS84 position of the map origin, and its altitude in m above mean sea level (AMSL, as QGC and MAVLink home)")
-        p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
-                       help="compass bearing of the map's x axis (default 90: east)")
-        names = [f.value for f in Flavour]
-        p.add_argument("--flavour", choices=names + ["auto"] if flavour_default == "auto" else names,
-                       default=flavour_default,
-                       help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
-        p.add_argument("--speed", type=float, default=None, metavar="M_S",
-                       help="ground speed set by a DO_CHANGE_SPEED before the first waypoint (export: default "
-                            "the speed the plan was made for, its vehicle block's speed_m_s)")
-        p.add_argument("--max-speed", type=positive("m/s"), default=None, metavar="M_S",
-                       help="the highest speed (--speed, or the plan's) accepted (default 10 m/s, mtusp/limits.py)")
-        p.add_argument("--dwell", type=float, default=0.0, metavar="S",
-                       help="hold time at each surveillance waypoint for the sensor (default 0)")
-        p.add_argument("--force", action="store_true",
-                       help="use a plan that failed its own check (verification.ok false)")
+    _export_parser(subparsers)
+    _upload_parser(subparsers)
 
+
+def _conversion_options(p: argparse.ArgumentParser, flavour_default: str) -> None:
+    """The options that turn a plan into missions (export and upload)."""
+    p.add_argument("plan", help="plan JSON written by `mtusp plan`")
+    p.add_argument("--origin", required=True, metavar="LAT,LON[,ALT]",
+                   help="WGS84 position of the map origin, and its altitude in m above mean sea level (AMSL, as QGC and MAVLink home)")
+    p.add_argument("--bearing", type=float, default=90.0, metavar="DEG",
+                   help="compass bearing of the map's x axis (default 90: east)")
+    names = [f.value for f in Flavour]
+    p.add_argument("--flavour", choices=names + ["auto"] if flavour_default == "auto" else names,
+                   default=flavour_default,
+                   help=f"autopilot: ArduPilot puts home at seq 0, PX4 does not (default {flavour_default})")
+    p.add_argument("--speed", type=float, default=None, metavar="M_S",
+                   help="ground speed set by a DO_CHANGE_SPEED before the first waypoint (export: default "
+                        "the speed the plan was made for, its vehicle block's speed_m_s)")
+    p.add_argument("--max-speed", type=positive("m/s"), default=None, metavar="M_S",
+                   help="the highest speed (--speed, or the plan's) accepted (default 10 m/s, mtusp/limits.py)")
+    p.add_argument("--dwell", type=float, default=0.0, metavar="S",
+                   help="hold time at each surveillance waypoint for the sensor (default 0)")
+    p.add_argument("--force", action="store_true",
+                   help="use a plan that failed its own check (verification.ok false)")
+
+
+def _export_parser(subparsers) -> None:
+    """``mtusp export``."""
     p = subparsers.add_parser("export", help="write each vehicle's mission as a QGC .plan or WPL 110 file",
                               description="Convert a plan to one mission file per vehicle.")
-    conversion_options(p, DEFAULT_FLAVOUR.value)
+    _conversion_options(p, DEFAULT_FLAVOUR.value)
     p.add_argument("--format", choices=sorted(FORMATS), required=True,
                    help="qgc: QGroundControl .plan (JSON); wpl: QGC WPL 110 text (.waypoints)")
     p.add_argument("--out-dir", required=True, metavar="DIR", help="directory for <vehicle>.plan|.waypoints")
     p.set_defaults(func=cmd_export)
 
+
+def _upload_parser(subparsers) -> None:
+    """``mtusp upload``."""
     p = subparsers.add_parser("upload", help="upload each vehicle's mission over MAVLink 2, verify, optionally start",
                               description="Upload, read back and compare each vehicle's mission, all vehicles "
                                           "at once. Exit 1 if any vehicle did not take its mission.")
-    conversion_options(p, "auto")
+    _conversion_options(p, "auto")
     p.add_argument("--vehicle", action="append", required=True, metavar="ID=URL[#SYSID]",
                    help="a plan vehicle and its MAVLink URL (udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, or a serial "
                         "link: /dev/ttyUSB0, serial:/dev/ttyUSB0:57600, serial:///dev/ttyUSB0:57600; 57600 baud "
@@ -119,16 +96,6 @@ def register(subparsers) -> None:
                    help="how far from its plan's start a rover may stand (default: max(2 x the waypoint "
                         "radius, the GPS error its fix reports))")
     p.set_defaults(func=cmd_upload)
-
-    p = subparsers.add_parser("download", help="read a vehicle's mission into a .plan or WPL file",
-                              description="Download the mission of one vehicle.")
-    p.add_argument("--vehicle", required=True, action=_Once, metavar="ID=URL[#SYSID]",
-                   help="vehicle id and MAVLink URL (one vehicle; serial links as for upload)")
-    p.add_argument("--out", required=True, metavar="FILE",
-                   help="output file; .plan is QGC JSON, anything else QGC WPL 110")
-    p.add_argument("--format", choices=sorted(FORMATS), default=None, help="override the format the suffix implies")
-    link_options(p)
-    p.set_defaults(func=cmd_download)
 
 
 def _missions(args, plan, frame, speed_m_s: float | None = None):
@@ -201,14 +168,6 @@ def cmd_export(args) -> int:
     return 0
 
 
-def _key(args):
-    if not args.signing_key:
-        return None
-    from mission_io.signing import load_signing_key
-
-    return load_signing_key(args.signing_key)
-
-
 def cmd_upload(args) -> int:
     from mission_io.upload_many import parse_vehicle, upload_fleet
 
@@ -222,6 +181,40 @@ def cmd_upload(args) -> int:
     fence = fence_step(args, plan, frame, args.timeout, args.retries, args.heartbeat_timeout)
     targets = [parse_vehicle(v) for v in args.vehicle]
     skipped = _uncovered(args, missions, targets)
+    progress, on_done = _reporters()
+
+    from mission_io.errors import UploadInterrupted
+
+    from mission_io.cancel import Cancel
+
+    params_dir = _params_dir(args)
+    guard = _start_guard(args, nav, plan, frame)
+    cancel = Cancel()
+    try:
+        with _signals_cancel(cancel):
+            outcomes = upload_fleet(missions, targets, signing_key=signing_key(args), timeout_s=args.timeout,
+                                    retries=args.retries, verify=not args.no_verify, start=args.start,
+                                    match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
+                                    progress=progress, on_done=on_done, keep_params=args.keep_params,
+                                    preflight=guard, fence=fence, cancel=cancel, **nav)
+    except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
+        _record_params(exc.outcomes, targets, params_dir)
+        raise
+    for line in _record_params(outcomes, targets, params_dir):
+        print(line)
+    if skipped:
+        print(f"not uploaded (--only {','.join(args.only)}): {', '.join(skipped)}")
+    failed = [v for v, o in outcomes.items() if not o.ok]
+    if failed:
+        print(f"mtusp upload: {len(failed)} of {len(outcomes)} vehicle(s) did not take their mission: "
+              f"{', '.join(failed)}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _reporters():
+    """(progress, on_done) for :func:`mission_io.upload_many.upload_fleet`: each vehicle's upload in
+    quarters, then what was done on it (one line each, from any thread)."""
     out_lock = threading.Lock()
     shown: dict[str, int] = {}
 
@@ -251,33 +244,7 @@ def cmd_upload(args) -> int:
             else:
                 print(f"mtusp upload: {o.error}", file=sys.stderr, flush=True)
 
-    from mission_io.errors import UploadInterrupted
-
-    from mission_io.cancel import Cancel
-
-    params_dir = _params_dir(args)
-    guard = _start_guard(args, nav, plan, frame)
-    cancel = Cancel()
-    try:
-        with _signals_cancel(cancel):
-            outcomes = upload_fleet(missions, targets, signing_key=_key(args), timeout_s=args.timeout,
-                                    retries=args.retries, verify=not args.no_verify, start=args.start,
-                                    match_flavour=args.flavour == "auto", heartbeat_timeout_s=args.heartbeat_timeout,
-                                    progress=progress, on_done=on_done, keep_params=args.keep_params,
-                                    preflight=guard, fence=fence, cancel=cancel, **nav)
-    except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
-        _record_params(exc.outcomes, targets, params_dir)
-        raise
-    for line in _record_params(outcomes, targets, params_dir):
-        print(line)
-    if skipped:
-        print(f"not uploaded (--only {','.join(args.only)}): {', '.join(skipped)}")
-    failed = [v for v, o in outcomes.items() if not o.ok]
-    if failed:
-        print(f"mtusp upload: {len(failed)} of {len(outcomes)} vehicle(s) did not take their mission: "
-              f"{', '.join(failed)}", file=sys.stderr)
-        return 1
-    return 0
+    return progress, on_done
 
 
 @contextlib.contextmanager
@@ -396,55 +363,3 @@ def _nav_inputs(plan) -> dict:
 
     legs = {v.id: shortest_leg_m(v.waypoints) for v in plan.vehicles}
     return {"nav_model": plan.vehicle, "min_leg_m": {k: d for k, d in legs.items() if d is not None}}
-
-
-def cmd_download(args) -> int:
-    from mission_io.upload_many import open_links, parse_vehicle, resolve_sysid
-    from mission_io.protocol import download_mission
-    from mission_io.qgc_plan import write_qgc_plan
-    from mission_io.wpl import write_wpl
-
-    from mission_io.errors import MissionError, NotReachedError
-    from mission_io.link import normalize_url
-    from mtusp.app.outputs import check_target
-
-    target = parse_vehicle(args.vehicle)
-    target = type(target)(target.vehicle_id, normalize_url(target.url), target.sysid)
-    fmt = args.format or ("qgc" if args.out.endswith(".plan") else "wpl")
-    check_target(args.out, "--out")
-    try:
-        links = open_links([target], _key(args))
-    except NotReachedError as exc:
-        print(f"mtusp download: {target.vehicle_id}: not reached: {exc}", file=sys.stderr)
-        return 1
-    try:
-        link = links[target.url]
-        sysid = resolve_sysid(link, target, args.heartbeat_timeout, step="download")
-        mission = download_mission(link, sysid, timeout_s=args.timeout, retries=args.retries,
-                                   vehicle=target.vehicle_id, heartbeat_timeout_s=args.heartbeat_timeout)
-        fence, rally = _download_fence(link, sysid, target.vehicle_id, args, mission.flavour)
-    except MissionError as exc:
-        print(f"mtusp download: {exc}", file=sys.stderr)
-        return 1
-    finally:
-        for link in links.values():
-            link.close()
-    path = write_qgc_plan(mission, args.out, fence, rally) if fmt == "qgc" else write_wpl(mission, args.out)
-    print(f"{target.vehicle_id} (system {sysid}): {len(mission.items)} items ({mission.flavour}) -> {path}")
-    if fence or rally:
-        where = "in its geoFence and rallyPoints" if fmt == "qgc" else "not written (a WPL file holds the mission " \
-                                                                       "only; .plan keeps them)"
-        print(f"{target.vehicle_id}: fence of {len(fence)} items and {len(rally)} rally point(s) {where}")
-    return 0
-
-
-def _download_fence(link, sysid: int, vehicle: str, args, flavour: str):
-    """The vehicle's fence and rally items (ArduPilot; PX4 keeps neither for rovers here: empty)."""
-    from mission_io.autopilot import autopilot_for
-    from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_items
-
-    if not autopilot_for(flavour).fence_and_rally:
-        return [], []
-    kw = dict(vehicle=vehicle, timeout_s=args.timeout, retries=args.retries,
-              heartbeat_timeout_s=args.heartbeat_timeout)
-    return download_items(link, sysid, MISSION_TYPE_FENCE, **kw), download_items(link, sysid, MISSION_TYPE_RALLY, **kw)

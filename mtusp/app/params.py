@@ -9,7 +9,7 @@ from mtusp.app.errors import CliError
 
 
 def register(subparsers) -> None:
-    from mtusp.app.mission import link_options
+    from mtusp.app.linkopts import link_options
 
     p = subparsers.add_parser("params", help="the autopilot parameters the product changed: restore them",
                               description="Work with the params-<vehicle>.json records that upload and run write.")
@@ -58,7 +58,7 @@ def cmd_restore(args) -> int:
     from mission_io.errors import MissionIOError
     from mission_io.paramrecord import ParamRecord
     from mission_io.upload_many import parse_vehicle
-    from mtusp.app.mission import _key
+    from mtusp.app.linkopts import signing_key
 
     records = [ParamRecord.read(Path(f)) for f in args.record]
     given = {t.vehicle_id: t for t in (parse_vehicle(v) for v in args.vehicle)}
@@ -73,7 +73,7 @@ def cmd_restore(args) -> int:
         if not url:
             raise CliError(f"the record of {record.vehicle} names no URL: give --vehicle {record.vehicle}=URL")
         try:
-            sid, done = restore_one(record, url, sysid, signing_key=_key(args), timeout_s=args.timeout,
+            sid, done = restore_one(record, url, sysid, signing_key=signing_key(args), timeout_s=args.timeout,
                                     retries=args.retries, heartbeat_timeout_s=args.heartbeat_timeout)
         except MissionIOError as exc:
             print(f"mtusp params restore: {record.vehicle}: {exc}", file=sys.stderr)

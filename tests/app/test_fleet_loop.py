@@ -249,7 +249,7 @@ def test_dropout_during_an_upload(area, tmp_path):
     # for one item per ~20 ms, as ArduPilot does, so a mission of tens of items takes far
     # longer than the kill takes to land.
     from fleet import keys
-    from fleet.bridge import unpack_mavlink
+    from fleet.mavframe import unpack_mavlink
 
     fired = threading.Event()
     with fleet_run(area, tmp_path) as run:

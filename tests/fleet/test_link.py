@@ -7,7 +7,7 @@ import time
 import pytest
 
 from fleet import keys
-from fleet.bridge import pack_mavlink
+from fleet.mavframe import pack_mavlink
 from fleet.events import VehicleLost, event_from_json
 from fleet.link import FleetLink
 from fleet.records import VehicleStatus

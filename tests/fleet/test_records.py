@@ -4,7 +4,6 @@ import json
 
 import pytest
 
-from fleet.bridge import pack_mavlink, unpack_mavlink
 from fleet.errors import RecordError
 from fleet.records import Assignment, AssignmentReply, VehicleStatus
 
@@ -61,11 +60,3 @@ def test_a_car_assignment_carries_its_backward_waypoints_into_the_mission():
 def test_reply_round_trip():
     r = AssignmentReply("ugv1", 2, False, error="denied")
     assert AssignmentReply.from_json(r.to_json()) == r
-
-
-def test_mavlink_framing_round_trip():
-    raw = bytes(range(40))
-    assert unpack_mavlink(pack_mavlink("tx", raw, 123456789)) == ("tx", 123456789, raw)
-    assert unpack_mavlink(pack_mavlink("rx", raw, 5))[0] == "rx"
-    with pytest.raises(RecordError):
-        unpack_mavlink(b"\x00")

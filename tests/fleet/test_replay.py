@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from fleet.bridge import unpack_mavlink
+from fleet.mavframe import unpack_mavlink
 from fleet.replay import ReplayError, replay, replay_attachment_time_ns, zenoh_key
 from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
 from mission_io.mcaplog import RunLog
