@@ -1,4 +1,5 @@
-"""`mtusp log info|export|separation`: the summary, the exports and the verdict as printed; bad input exit 2."""
+"""`mtusp log info|export|separation|recover`: the summary, the exports, the verdict and the repair as printed;
+bad input exit 2."""
 
 from __future__ import annotations
 
@@ -7,9 +8,12 @@ import json
 import re
 
 import pytest
+from mcap.reader import make_reader
 
+from mission_io.mcaplog import LogReadError, RecoverError, iter_records, measure_separation, read_summary, recover
 from mtusp.app import main
 from tests.mission_io.mcaplog.conftest import small_log  # noqa: F401  (the fixture)
+from tests.mission_io.mcaplog.test_recover import CHUNK, PAD, _kill_mid_run
 from tests.mission_io.mcaplog.test_separation import CROSSING, _write
 
 
@@ -66,3 +70,39 @@ def test_cli_prints_pairs_and_a_verdict_and_json(tmp_path, capsys):
     assert report["kept"] and report["least_gap_m"] == pytest.approx(0.4) and report["least_pair"] == ["ugv1", "ugv3"]
     assert main(["log", "separation", str(path), "--robot-radius", "-1"]) == 2
     assert "robot_radius_m=-1.0 not understood" in capsys.readouterr().err
+
+
+def test_one_rover_or_none_is_nothing_to_compare(tmp_path, capsys):
+    path = tmp_path / "run.mcap"
+    _write(path, {"ugv1": CROSSING["ugv1"]})
+    assert measure_separation(path).least is None and measure_separation(path).kept
+    assert main(["log", "separation", str(path)]) == 0
+    assert capsys.readouterr().out.splitlines()[-1].startswith("verdict: nothing to compare")
+    with pytest.raises(LogReadError):
+        measure_separation(tmp_path / "missing.mcap")
+
+
+def test_sigkilled_writer_recovers_all_but_the_last_chunk(tmp_path):
+    broken, fixed = tmp_path / "broken.mcap", tmp_path / "fixed.mcap"
+    logged = _kill_mid_run(broken, at_least=1500)
+    with open(broken, "rb") as f, pytest.raises(Exception):
+        list(make_reader(f).iter_messages())  # the plain reader cannot open it
+    assert main(["log", "recover", str(broken), str(fixed)]) == 0
+    seq = [r.decoded()["i"] for r in iter_records(fixed, ["/fleet/ugv1/status"])]
+    assert seq == list(range(len(seq)))  # a prefix, in order, nothing garbled
+    msg_bytes = len(json.dumps({"i": logged, "pad": PAD}, separators=(",", ":"))) + 40
+    per_chunk = -(-CHUNK // msg_bytes) + 1  # the writer closes a chunk once it holds CHUNK bytes
+    assert logged - per_chunk <= len(seq) <= logged
+    assert [r.decoded()["reason"] for r in iter_records(fixed, ["/plan"])] == ["initial"]
+    summary = read_summary(fixed)
+    assert summary.statistics.message_count == len(seq) + 1
+    assert summary.statistics.chunk_count >= 10
+
+
+def test_recover_refuses_what_is_not_mcap(tmp_path, capsys):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    with pytest.raises(RecoverError, match="not an MCAP file"):
+        recover(junk, tmp_path / "out.mcap")
+    assert main(["log", "recover", str(junk), str(tmp_path / "out.mcap")]) == 2
+    assert "mtusp log: error:" in capsys.readouterr().err

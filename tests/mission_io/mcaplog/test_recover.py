@@ -1,8 +1,9 @@
-"""A writer killed with SIGKILL: `log recover` gives a readable file with all but the last chunk."""
+"""Recovering a killed run's log: a prefix kept wherever the file is cut, a complete log unchanged, an idle log
+flushed within its interval. (A SIGKILLed writer repaired by `mtusp log recover`: tests/app/test_log.py,
+with this module's writer.)"""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -12,10 +13,8 @@ import time
 from pathlib import Path
 
 import pytest
-from mcap.reader import make_reader
 
 from mission_io.mcaplog import RecoverError, RunLog, iter_records, read_summary, recover
-from mtusp.app import main
 
 REPO = Path(__file__).resolve().parents[3]
 CHUNK = 4096
@@ -59,23 +58,6 @@ def _kill_mid_run(path: Path, at_least: int) -> int:
     return printed + 1
 
 
-def test_sigkilled_writer_recovers_all_but_the_last_chunk(tmp_path):
-    broken, fixed = tmp_path / "broken.mcap", tmp_path / "fixed.mcap"
-    logged = _kill_mid_run(broken, at_least=1500)
-    with open(broken, "rb") as f, pytest.raises(Exception):
-        list(make_reader(f).iter_messages())  # the plain reader cannot open it
-    assert main(["log", "recover", str(broken), str(fixed)]) == 0
-    seq = [r.decoded()["i"] for r in iter_records(fixed, ["/fleet/ugv1/status"])]
-    assert seq == list(range(len(seq)))  # a prefix, in order, nothing garbled
-    msg_bytes = len(json.dumps({"i": logged, "pad": PAD}, separators=(",", ":"))) + 40
-    per_chunk = -(-CHUNK // msg_bytes) + 1  # the writer closes a chunk once it holds CHUNK bytes
-    assert logged - per_chunk <= len(seq) <= logged
-    assert [r.decoded()["reason"] for r in iter_records(fixed, ["/plan"])] == ["initial"]
-    summary = read_summary(fixed)
-    assert summary.statistics.message_count == len(seq) + 1
-    assert summary.statistics.chunk_count >= 10
-
-
 def test_recover_keeps_a_prefix_wherever_the_file_is_cut(tmp_path):
     whole = tmp_path / "whole.mcap"
     with RunLog(whole, chunk_size=512, flush_interval_s=60.0) as log:
@@ -109,15 +91,6 @@ def test_recover_of_a_complete_log_changes_nothing(tmp_path):
     a = [(x.topic, x.log_time_ns, x.data) for x in iter_records(whole)]
     b = [(x.topic, x.log_time_ns, x.data) for x in iter_records(tmp_path / "again.mcap")]
     assert a == b
-
-
-def test_recover_refuses_what_is_not_mcap(tmp_path, capsys):
-    junk = tmp_path / "junk.mcap"
-    junk.write_bytes(b"not an mcap file at all")
-    with pytest.raises(RecoverError, match="not an MCAP file"):
-        recover(junk, tmp_path / "out.mcap")
-    assert main(["log", "recover", str(junk), str(tmp_path / "out.mcap")]) == 2
-    assert "mtusp log: error:" in capsys.readouterr().err
 
 
 IDLE_CHILD = textwrap.dedent(f"""
@@ -159,3 +132,15 @@ def test_an_idle_log_is_flushed_within_its_interval(tmp_path):
     r = recover(broken, fixed)
     assert not r.complete
     assert [x.decoded()["i"] for x in iter_records(fixed)] == [0, 1, 2, 3, 4]
+
+
+def test_what_is_not_mcap_or_is_the_same_file_is_refused(tmp_path):
+    junk = tmp_path / "junk.mcap"
+    junk.write_bytes(b"not an mcap file at all")
+    with pytest.raises(RecoverError, match="not an MCAP file"):
+        recover(junk, tmp_path / "out.mcap")
+    log = tmp_path / "log.mcap"
+    with RunLog(log) as w:
+        w.event("x", t_ns=1)
+    with pytest.raises(RecoverError, match="must not be the broken file"):
+        recover(log, log)

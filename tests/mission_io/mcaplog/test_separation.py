@@ -6,7 +6,6 @@ import pymap3d
 import pytest
 
 from mission_io.mcaplog import LogReadError, RunLog, measure_separation
-from mtusp.app import main
 
 T0 = 1_700_000_000_000_000_000
 S = 1_000_000_000
@@ -79,11 +78,12 @@ def test_a_rover_gone_quiet_stays_where_it_was_last_heard(tmp_path):
     assert p.least_gap_m == pytest.approx(-0.1, abs=1e-3)       # ugv2 drove into the dead rover
 
 
-def test_one_rover_or_none_is_nothing_to_compare(tmp_path, capsys):
+
+
+def test_one_rover_is_nothing_to_compare_and_a_missing_log_is_an_error(tmp_path):
     path = tmp_path / "run.mcap"
     _write(path, {"ugv1": CROSSING["ugv1"]})
-    assert measure_separation(path).least is None and measure_separation(path).kept
-    assert main(["log", "separation", str(path)]) == 0
-    assert capsys.readouterr().out.splitlines()[-1].startswith("verdict: nothing to compare")
+    report = measure_separation(path)
+    assert report.least is None and report.kept and report.pairs == ()
     with pytest.raises(LogReadError):
         measure_separation(tmp_path / "missing.mcap")
