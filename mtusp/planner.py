@@ -17,13 +17,12 @@ from mtusp.area import Area
 from mtusp.budget import Budget
 from mtusp.document import Plan
 from mtusp.errors import PlanInputError
-from mtusp.params import DEFAULT_SEED, DEFAULT_TIME_LIMIT_S, PlanParams, start_cells
+from mtusp.params import PlanParams, start_cells
 from mtusp.pipeline import Request, Stages, run
 from mtusp.result import PlanResult
-from mtusp.separation import TOLERANCE
 from mtusp.setsplan import Instance, prepare  # noqa: F401  (tests and tools import them from here)
 from mtusp.setsplan import SetsStages
-from mtusp.variants import CoverKind, Finish, Method
+from mtusp.variants import CoverKind, Method
 from mtusp.vehicle import VehicleModel
 from mtusp.viewplan import ViewsStages
 from mtusp.viewreplay import ViewReplay
@@ -38,15 +37,16 @@ def stages_for(method: Method) -> Stages:
     return ViewsStages() if method is Method.VIEWS else SetsStages()
 
 
-def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float = 1.0,
-         finish: str = Finish.FREE, time_limit_s: float | None = DEFAULT_TIME_LIMIT_S, iterations: int | None = None,
-         seed: int = DEFAULT_SEED,
-         method: str = Method.VIEWS, cover: str = CoverKind.MAXIMAL, vehicle_ids: Sequence[str] | None = None,
+def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *, alpha: float = PlanParams.alpha,
+         finish: str = PlanParams.finish, time_limit_s: float | None = PlanParams.time_limit_s,
+         iterations: int | None = PlanParams.iterations, seed: int = PlanParams.seed,
+         method: str = PlanParams.method, cover: str = PlanParams.cover, vehicle_ids: Sequence[str] | None = None,
          unseen: np.ndarray | None = None, warm_start: Plan | None = None,
-         on_progress: Callable[[str], None] | None = None, set_search_share: float = 0.0,
+         on_progress: Callable[[str], None] | None = None, set_search_share: float = PlanParams.set_search_share,
          vehicle: VehicleModel | None = None, reuse: ViewInstance | None = None,
-         replay: ViewReplay | None = None, started: float | None = None, separation_m: float | None = None,
-         separation_tolerance: float = TOLERANCE) -> PlanResult:
+         replay: ViewReplay | None = None, started: float | None = None,
+         separation_m: float | None = PlanParams.separation_m,
+         separation_tolerance: float = PlanParams.separation_tolerance) -> PlanResult:
     """Plan minimum-time surveillance of ``area`` by one vehicle per start point.
 
     ``starts`` are map-frame points in metres; ``sensor_range_m`` is the
@@ -85,7 +85,7 @@ def plan(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float, *
     """
     params = PlanParams(sensor_range_m=sensor_range_m, alpha=alpha, finish=finish, method=method, cover=cover,
                         time_limit_s=time_limit_s, iterations=iterations, seed=seed, set_search_share=set_search_share,
-                        vehicle=VehicleModel() if vehicle is None else vehicle, separation_m=separation_m,
+                        vehicle=PlanParams.vehicle if vehicle is None else vehicle, separation_m=separation_m,
                         separation_tolerance=separation_tolerance)
     return plan_with(area, starts, params, vehicle_ids=vehicle_ids, unseen=unseen, warm_start=warm_start,
                      on_progress=on_progress, reuse=reuse, replay=replay, started=started)
