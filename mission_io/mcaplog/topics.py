@@ -10,6 +10,7 @@ matches one with a regex.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 from mtusp.document import check_vehicle_id, is_vehicle_id
 
@@ -24,10 +25,17 @@ MAP_GRID = "/map/grid"           # the occupancy grid the fleet plans on (fleet.
 COVER = "/cover"
 PARAMS = "/params"               # every autopilot parameter the run changed: vehicle, name, old, new
 
+
+class TopicKind(StrEnum):
+    """The per-vehicle topics (a member equals its string)."""
+
+    STATUS = "status"
+    FIX = "fix"
+    MAVLINK = "mavlink"
+
+
+STATUS, FIX, MAVLINK = TopicKind.STATUS, TopicKind.FIX, TopicKind.MAVLINK
 # Per-vehicle topics: (prefix, suffix) around the vehicle id.
-STATUS = "status"
-FIX = "fix"
-MAVLINK = "mavlink"
 _PER_VEHICLE = {STATUS: ("/fleet/", "/status"), FIX: ("/fleet/", "/fix"), MAVLINK: ("/mavlink/", "")}
 
 ALL_STATUS = "/fleet/*/status"
@@ -40,7 +48,7 @@ def check_vehicle(vehicle: str) -> str:
     return check_vehicle_id(vehicle, LogError)
 
 
-def _per_vehicle(kind: str, vehicle: str) -> str:
+def _per_vehicle(kind: TopicKind, vehicle: str) -> str:
     prefix, suffix = _PER_VEHICLE[kind]
     return f"{prefix}{check_vehicle(vehicle)}{suffix}"
 
@@ -64,7 +72,7 @@ def mavlink(vehicle: str) -> str:
 class VehicleTopic:
     """A per-vehicle topic read back: its ``kind`` (STATUS, FIX or MAVLINK) and the vehicle id."""
 
-    kind: str
+    kind: TopicKind
     vehicle: str
 
 

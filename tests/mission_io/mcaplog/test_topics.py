@@ -29,3 +29,9 @@ def test_vehicle_ids_that_cannot_be_a_topic_chunk_are_refused():
 def test_the_schemas_module_uses_the_registry():
     assert schemas.TOPIC_PLAN == topics.PLAN and schemas.TOPIC_EVENTS == topics.EVENTS
     assert schemas.status_topic is topics.status and schemas.vehicle_of_topic is topics.vehicle_of
+
+
+def test_a_topic_kind_is_a_member_that_equals_its_old_string():
+    parsed = topics.parse("/mavlink/ugv2")
+    assert parsed.kind is topics.TopicKind.MAVLINK and parsed.kind == "mavlink"
+    assert topics.TopicKind("status") is topics.STATUS
