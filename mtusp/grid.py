@@ -184,5 +184,9 @@ def variable_grid(free: np.ndarray) -> VariableGrid:
 
 @warmer
 def _warm() -> None:
-    """Compile (or load) the component labelling with the argument types the planner passes."""
-    components(np.ones((2, 2), dtype=bool))
+    """Compile (or load) the component labelling with the argument types the planner passes (an
+    :class:`~mtusp.area.Area`'s ``free`` is read-only, a type of its own to numba)."""
+    free = np.ones((2, 2), dtype=bool)
+    components(free)
+    free.setflags(write=False)
+    components(free)

@@ -371,8 +371,12 @@ def verify(area: Area, paths: dict[str, np.ndarray], sensor_range_m: float, targ
 
 @warmer
 def _warm() -> None:
-    """Compile (or load) the sight kernels with the argument types the planner passes."""
-    _visible_from_centre(np.ones((3, 3), dtype=bool), 1, 1, 1.0, np.zeros((3, 3), dtype=bool), None)
+    """Compile (or load) the sight kernels with the argument types the planner passes (an
+    :class:`~mtusp.area.Area`'s ``free`` is read-only, a type of its own to numba)."""
+    free = np.ones((3, 3), dtype=bool)
+    for _ in range(2):
+        _visible_from_centre(free, 1, 1, 1.0, np.zeros((3, 3), dtype=bool), None)
+        free.setflags(write=False)
     blocked = padded_blocked(np.ones((3, 3), dtype=bool))
     for grid in (blocked, blocked.T):
         _free_many(grid, 0.5, 0.5, np.array([2.5]), np.array([1.5]))
