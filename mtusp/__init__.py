@@ -19,7 +19,8 @@ _EXPORTS = {
     "mtusp.errors": ("MapError", "MtuspError", "PlanInputError"),
     "mtusp.maps": ("bundled_map", "coarsen", "from_array", "inflate", "load_map", "manhattan", "random_area",
                    "read_map"),
-    "mtusp.planner": ("METHODS", "plan"),
+    "mtusp.params": ("PlanParams",),
+    "mtusp.planner": ("METHODS", "plan", "plan_with"),
     "mtusp.document": ("Objective", "Plan", "PlanDocumentError", "PlanStats", "VehiclePlan", "Verification",
                        "plan_schema"),
     "mtusp.result": ("PlanResult",),
@@ -51,7 +52,8 @@ if TYPE_CHECKING:  # for type checkers and editors: the same names, imported eag
     from mtusp.errors import MapError, MtuspError, PlanInputError
     from mtusp.maps import (bundled_map, coarsen, from_array, inflate, load_map, manhattan, random_area,
                             read_map)
-    from mtusp.planner import METHODS, plan
+    from mtusp.params import PlanParams
+    from mtusp.planner import METHODS, plan, plan_with
     from mtusp.result import PlanResult
     from mtusp.vehicle import VehicleModel
     from mtusp.visibility import VerificationReport, seen_mask, segment_free, verify

@@ -110,3 +110,19 @@ def test_a_budget_used_up_before_planning_gives_the_least_plan_and_says_what_was
     assert data["verification"]["ok"] and data["stats"]["iterations"] == 0
     assert "was used up before planning began" in proc.stderr and "planning the least" in proc.stderr
     assert "budget cut:" in proc.stderr and "no search: the first plan is the plan" in proc.stderr, proc.stderr
+
+
+def test_the_map_rules_of_the_one_check_in_the_flags_words(tmp_path):
+    """A range past the map's diagonal is planned as unlimited (said, null in the plan); a car whose
+    turning circle does not fit the map is one line and exit 2 (mtusp.params.PlanParams.fitted)."""
+    out = tmp_path / "plan.json"
+    proc = _mtusp("plan", "empty-32-32", "--range", "50", "--start", "1,1", "--iterations", "2", "--seed", "1",
+                  "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["sensor_range"] is None
+    assert "range 50 m reaches across the whole map (45.3 m)" in proc.stderr
+    proc = _mtusp("plan", "empty-32-32", "--range", "5", "--start", "1,1", "--steering", "car", "--turn-radius", "20",
+                  "--out", str(tmp_path / "car.json"))
+    assert proc.returncode == 2 and not (tmp_path / "car.json").exists()
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "a car that turns on a 40 m circle cannot turn round in this 32 x 32 m map" in lines[0]
