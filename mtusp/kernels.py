@@ -1,10 +1,9 @@
-"""Compiled inner loops of the viewpoint search (:mod:`mtusp.viewsearch`): its local moves' costing.
+"""Compiled inner loops of the viewpoint search's local moves (:mod:`mtusp.viewlocal`): their costing.
 
 The search spends its time costing moves: every viewpoint's relocations,
 exchanges and replacements, 2-opt and 2-opt* (the repair's insertion is
-:mod:`mtusp.repairkernels`). Done with
-numpy, each costing is some 40 small array operations whose overhead dwarfs
-the arithmetic on small and medium maps. These functions do the same
+:mod:`mtusp.repairkernels`). Done with numpy, each costing is some 40 small
+array operations whose overhead dwarfs the arithmetic on small and medium maps. These functions do the same
 arithmetic in loops compiled by numba, in the same order of operations and
 with the same tie-breaking as the array version they replace, so a seeded,
 iteration-bound search gives the same plan bit for bit.
