@@ -146,25 +146,30 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
             else:
                 err = _timeout_error(ex, who, "upload", timeout_s, retries, "unknown")
             raise _after_failure(link, sysid, compid, err, on_failure, timeout_s, retries)
-        verified = False
-        if verify or ack_lost:
-            try:
-                got = _download(link, sysid, compid, who, "verify", timeout_s, retries, None, cancel)
-            except MissionError as exc:
-                if cancel is not None and cancel.cancelled:
-                    raise _abandon(link, sysid, compid, who, mission.flavour, timeout_s, retries) from None
-                exc = MissionError(who, "verify", exc.result, detail=exc.detail)
-                raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries) from None
-            problem = compare_missions(mission, got, _skip_home(link, sysid, mission))
-            if problem:
-                exc = MissionError(who, "verify", "read-back differs", detail=problem)
-                raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries)
-            verified = True
+        verified = verify or ack_lost
+        if verified:
+            _verify(link, sysid, compid, who, mission, timeout_s, retries, on_failure, cancel)
     result = UploadResult(vehicle or mission.vehicle_id, sysid, len(mission.items), verified,
                           time.monotonic_ns() - t0, ex.resends, ex.float_requests, ack_lost)
     log.info("%s: %d items uploaded%s in %.1f ms (%d resends)", who, result.items,
              " and verified" if verified else "", result.duration_ns / 1e6, result.resends)
     return result
+
+
+def _verify(link: MavLink, sysid: int, compid: int, who: str, mission: Mission, timeout_s: float, retries: int,
+            on_failure: str, cancel: Cancel | None) -> None:
+    """Read the mission back and compare; a failure raises (after the clear ``on_failure`` asks for)."""
+    try:
+        got = _download(link, sysid, compid, who, "verify", timeout_s, retries, None, cancel)
+    except MissionError as exc:
+        if cancel is not None and cancel.cancelled:
+            raise _abandon(link, sysid, compid, who, mission.flavour, timeout_s, retries) from None
+        exc = MissionError(who, "verify", exc.result, detail=exc.detail)
+        raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries) from None
+    problem = compare_missions(mission, got, _skip_home(link, sysid, mission))
+    if problem:
+        exc = MissionError(who, "verify", "read-back differs", detail=problem)
+        raise _after_failure(link, sysid, compid, exc, on_failure, timeout_s, retries)
 
 
 def _skip_home(link: MavLink, sysid: int, mission: Mission) -> bool:

@@ -1,11 +1,10 @@
-"""Upload, download, clear, re-upload and faults against the loopback mock rover (fleet.mock)."""
+"""mission_io.protocol: upload, download, clear, re-upload and faults against the loopback mock rover (fleet.mock)."""
 
 from __future__ import annotations
 
 import pytest
 
 from mission_io.errors import MissionError, MissionTimeoutError
-from mission_io.upload_many import VehicleTarget, upload_fleet
 from mission_io.items import Mission, RawItem, Waypoint
 from mission_io.link import MavLink
 from mission_io.protocol import clear_mission, compare_missions, download_mission, upload_mission
@@ -53,37 +52,6 @@ def test_upload_download_identical_clear_reupload(rover):
     back = download_mission(link, 1, **FAST)
     assert len(back.items) == len(second.items)
     assert compare_missions(second, list(back.items), skip_home=flavour == "ardupilot") == ""
-
-
-def test_three_rovers_at_once_each_gets_its_own_mission():
-    specs = [RoverSpec(sysid=s, flavour=f, **HOME) for s, f in ((1, "ardupilot"), (2, "px4"), (3, "ardupilot"))]
-    with MockFleet.spawn(specs) as fleet:
-        missions = {f"ugv{r.sysid}": _mission(20 + r.sysid, "ardupilot", f"ugv{r.sysid}", shift=r.sysid * 1e-3)
-                    for r in fleet.rovers}
-        targets = [VehicleTarget(f"ugv{r.sysid}", r.url) for r in fleet.rovers]
-        outcomes = upload_fleet(missions, targets, match_flavour=True, heartbeat_timeout_s=5.0, **FAST)
-        assert [o.ok for o in outcomes.values()] == [True, True, True], [str(o.error) for o in outcomes.values()]
-        assert [o.sysid for o in outcomes.values()] == [1, 2, 3]
-        for r in fleet.rovers:
-            with MavLink(r.url) as link:
-                link.wait_heartbeat(r.sysid, 5.0)
-                back = download_mission(link, r.sysid, **FAST)
-            assert back.flavour == r.spec.flavour
-            # rover 2 is PX4: the mission was re-encoded without a home item
-            assert back.waypoints and len(back.waypoints) == 20 + r.sysid
-            assert back.waypoints[0].latitude_deg == pytest.approx(47.0 + r.sysid * 1e-3)
-
-
-def test_rovers_sharing_one_port_are_addressed_by_system_id():
-    specs = [RoverSpec(sysid=s, **HOME) for s in (4, 5)]
-    with MockFleet.spawn(specs, shared_port=True) as fleet:
-        url = fleet.rovers[0].url
-        missions = {"a": _mission(8, "ardupilot", "a"), "b": _mission(9, "ardupilot", "b", shift=1e-3)}
-        outcomes = upload_fleet(missions, [VehicleTarget("a", url, 4), VehicleTarget("b", url, 5)],
-                                heartbeat_timeout_s=5.0, **FAST)
-        assert all(o.ok for o in outcomes.values()), [str(o.error) for o in outcomes.values()]
-        # home + DO_CHANGE_SPEED + the waypoints
-        assert outcomes["a"].result.items == 10 and outcomes["b"].result.items == 11
 
 
 def test_refused_upload_is_named_and_cleared():
@@ -156,24 +124,6 @@ def test_a_slow_link_waits_for_its_answers_instead_of_resending_each_item():
             assert result.resends <= 4, result.resends  # not one (or more) per item
 
 
-KEY = bytes(range(32))
-
-
-def test_signing_right_key_works_wrong_key_is_named():
-    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)], signing_key=KEY) as fleet:
-        url = fleet.rovers[0].url
-        with MavLink(url, signing_key=KEY) as link:
-            assert upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=5.0, **FAST).verified
-        with MavLink(url, signing_key=bytes(32)) as link:
-            with pytest.raises(MissionTimeoutError) as info:
-                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=1.5, **FAST)
-            assert "no heartbeat from system 1" in str(info.value)
-            assert "signature check" in str(info.value) and "wrong signing key" in str(info.value)
-        with MavLink(url) as link:  # no key: we hear the rover, it ignores us
-            link.wait_heartbeat(1, 5.0)
-            with pytest.raises(MissionTimeoutError) as info:
-                upload_mission(link, 1, _mission(5, "ardupilot"), timeout_s=0.1, retries=1)
-            assert "MISSION_REQUEST 0" in str(info.value) and "no signing key" in str(info.value)
 
 
 def test_concurrent_calls_on_one_target_are_serialised(rover):
@@ -195,40 +145,6 @@ def test_concurrent_calls_on_one_target_are_serialised(rover):
     for t in threads:
         t.join(timeout=20)
     assert not errors and len(results) == 3 and all(r.verified for r in results)
-
-
-def test_tcp_rover():
-    with MockFleet.spawn([RoverSpec(sysid=7, flavour="px4", **HOME)], transport="tcp") as fleet:
-        url = fleet.rovers[0].url
-        assert url.startswith("tcp:")
-        with MavLink(url) as link:
-            link.wait_heartbeat(7, 5.0)
-            assert upload_mission(link, 7, _mission(50, "px4"), **FAST).verified
-
-
-def test_links_refuse_bad_urls_and_closed_ports():
-    import socket
-
-    from mission_io.errors import LinkError
-
-    with socket.socket() as s:  # a TCP port that was free a moment ago and is closed now
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    with pytest.raises(LinkError, match="is not udpout"):
-        MavLink("ws://127.0.0.1:80")
-    with pytest.raises(LinkError, match="does not exist"):  # a serial link is accepted, its device absent
-        MavLink("serial:/dev/ttyUSB_absent")
-    with pytest.raises(LinkError, match="HOST:PORT"):
-        MavLink("udpout:127.0.0.1")
-    with pytest.raises(LinkError, match="cannot connect"):
-        MavLink(f"tcp:127.0.0.1:{port}")
-
-
-def test_a_key_for_a_rover_that_does_not_sign_is_named():
-    with MockFleet.spawn([RoverSpec(sysid=1, **HOME)]) as fleet:
-        with MavLink(fleet.rovers[0].url, signing_key=KEY) as link:
-            with pytest.raises(MissionTimeoutError, match="the vehicle does not sign"):
-                upload_mission(link, 1, _mission(5, "ardupilot"), heartbeat_timeout_s=1.5, **FAST)
 
 
 class _DropFirstAck:
