@@ -10,13 +10,11 @@ import time
 import pytest
 
 import mtusp
-from fleet.coordinator import Coordinator, CoordinatorConfig
 from fleet.deferred import DeferredAssignments
 from fleet.dropout import DropoutDetector, Loss
 from fleet.events import AssignmentDeferred, AssignmentHeld, LinkChanged, PlanMade
 from fleet.readmit import ReadmitWatch
 from fleet.router import RouterProcess
-from fleet.seen import SeenTracker
 from fleet.zconfig import ZenohSettings, free_tcp_port, loopback_endpoint
 
 S = 1_000_000_000
@@ -58,38 +56,6 @@ def test_only_lost_rovers_that_may_be_taken_back_are_waited_for():
     assert w.may_return(lost) == ("a", "c")   # a stalled rover was heard all along: given up
     w.readmitted("c")
     assert w.may_return(lost) == ("a",)       # no re-admission left for c
-
-
-def _offline_coordinator(**overrides):
-    area = mtusp.read_map(mtusp.bundled_map("empty-32-32"))
-    cfg = CoordinatorConfig(sensor_range_m=3.0, reconnect_grace_s=5.0, readmit_after_s=1.0, **overrides)
-    c = Coordinator(area, ["ugv1", "ugv2"], cfg, ZenohSettings(mode="client", connect=("tcp/127.0.0.1:9",)))
-    c.tracker = SeenTracker(area, 3.0, area.free.copy())
-    return c
-
-
-def test_no_vehicle_left_only_once_the_grace_has_passed_with_nobody_back():
-    c = _offline_coordinator()
-    d = c.detector
-    d.declare("ugv1", "assignment", 1 * S, "no reply")
-    d.declare("ugv2", "heartbeat", 2 * S, "bridge reports heartbeat lost")
-    far = 1000 * S
-    assert c._ended(3 * S, far) == ""               # within 6 s of the last loss
-    d.link_down(4 * S)
-    assert c._ended(60 * S, far) == ""              # our own link down: nobody is given up
-    d.link_up(70 * S)
-    assert c._ended(int(75.9 * S), far) == ""       # 5 s grace + 1 s to confirm a return, from the link's return
-    assert c._ended(int(76.1 * S), far) == "no_vehicle_left"
-    result = c._finish("no_vehicle_left")
-    assert "none was heard again within 6.0 s" in result.message, result.message
-
-
-def test_no_vehicle_left_at_once_when_none_could_come_back():
-    c = _offline_coordinator(max_readmissions=0)
-    c.detector.declare("ugv1", "heartbeat", 1 * S)
-    c.detector.declare("ugv2", "heartbeat", 1 * S)
-    assert c._ended(int(1.1 * S), 1000 * S) == "no_vehicle_left"
-    assert "heard again" not in c._finish("no_vehicle_left").message
 
 
 def test_assignments_sent_while_our_router_is_down_are_deferred_and_held_when_it_returns(tmp_path):

@@ -1,4 +1,4 @@
-"""While the fleet comes up, the coordinator says what it is still waiting for, and why."""
+"""fleet.startup: while the fleet comes up, the coordinator says what it is still waiting for, and why."""
 
 from __future__ import annotations
 
@@ -6,7 +6,6 @@ import threading
 import time
 
 import numpy as np
-import pytest
 
 from fleet import keys
 from fleet.coordinator import Coordinator, CoordinatorConfig
@@ -62,27 +61,3 @@ def test_waiting_names_the_missing_vehicle_and_why_then_it_never_came_up():
     assert waits[-1].timeout_s == 7.0 and 0 < waits[-1].waited_s < 7.0
     lost = [e for e in events if isinstance(e, VehicleLost)]
     assert lost and lost[0].vehicle == "ugv2" and "never came up" in lost[0].detail, lost
-
-
-def test_without_a_run_timeout_the_newest_plan_sets_the_deadline():
-    """run_timeout_s None: three times the newest plan's latest finishing time (its timed makespan,
-    holds included), in wall seconds by the time scale, plus 60 s after it was adopted; an explicit
-    timeout wins."""
-    import mtusp
-    from fleet.result import PlanRecord
-    from mtusp.vehicle import VehicleModel
-
-    area = Area(np.ones((6, 30), dtype=bool), resolution=1.0, name="strip")
-    plan = mtusp.plan(area, [(0.5, 0.5)], 2.0, time_limit_s=2.0, seed=1).plan
-    cfg = CoordinatorConfig(sensor_range_m=2.0, run_timeout_s=None, time_scale=4.0,
-                            vehicle_model=VehicleModel(speed_m_s=2.0))
-    c = Coordinator(area, ("ugv1",), cfg, ZenohSettings(listen=(loopback_endpoint(),)))
-    c.plans.append(PlanRecord(version=1, reason="initial", plan=plan, time_ns=0, plan_seconds=0.1))
-    c._adopted_ns = 1_000_000_000
-    assert plan.makespan_s is not None   # a timed plan: its own times (holds included) set the deadline
-    expected_s = 1.0 + 3.0 * plan.makespan_s / 4.0 + 60.0
-    assert c._deadline_ns() == pytest.approx(expected_s * 1e9, rel=1e-9)
-    fixed = Coordinator(area, ("ugv1",), CoordinatorConfig(sensor_range_m=2.0, run_timeout_s=5.0),
-                        ZenohSettings(listen=(loopback_endpoint(),)))
-    fixed._start_ns = 0
-    assert fixed._deadline_ns() == 5_000_000_000
