@@ -9,8 +9,6 @@ from __future__ import annotations
 import time
 from dataclasses import replace
 
-import numpy as np
-
 from fleet.assign import AssignFailure
 from fleet.commands import SkipCommand, send_command
 from fleet.dropout import Loss
@@ -19,6 +17,14 @@ from fleet.records import Assignment
 from fleet.replan import PlanOutcome, PlanRequest, make_plan, routes_plan
 from fleet.result import PlanRecord, ReplanRecord
 from fleet.variants import Cause, PlanReason
+from mtusp.document import Plan, PlanStats
+
+
+def version_stamped(plan: Plan, version: int, seed: int) -> Plan:
+    """``plan`` with its fleet version in its stats (``stats.version``: the plan JSON of a run); a plan
+    without stats gets the stats of a plan no planner made (``seed``)."""
+    stats = plan.stats if plan.stats is not None else PlanStats(sets=0, elapsed_s=0.0, iterations=0, seed=seed)
+    return replace(plan, stats=replace(stats, extra={**stats.extra, "version": version}))
 
 
 class PlanAdoption:
@@ -30,32 +36,26 @@ class PlanAdoption:
         plan = outcome.plan
         self.plans.append(PlanRecord(version=self.version, reason=reason, plan=plan, time_ns=time.time_ns(),
                                      plan_seconds=outcome.wall_s, trigger=tuple(trigger)))
-        with self._lock:
+        run = dict(keep_out=tuple(self.config.keep_out.to_json()), fence=self.config.fence)
+        with self._lock:   # each vehicle's assignment is a view of the plan itself
             for veh in plan.vehicles:
-                self._vehicles[veh.id].assignment = Assignment(
-                    vehicle=veh.id, plan_version=self.version,
-                    waypoints_xy=tuple(map(tuple, np.asarray(veh.waypoints, dtype=float))),
-                    surveillance=tuple(int(i) for i in veh.surveillance), start=True, reason=reason,
-                    sensor_range_m=self.config.sensor_range_m, alpha=self.config.alpha,
-                    times_s=veh.times_s, holds_s=veh.holds_s, reverse=veh.reverse,
-                    keep_out=tuple(self.config.keep_out.to_json()), fence=self.config.fence)
+                self._vehicles[veh.id].assignment = Assignment(vehicle=veh.id, plan_version=self.version,
+                                                               document=plan, start=True, reason=reason, **run)
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, reason,
                                      {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
-        pj = self._publish_plan(plan, reason, outcome)
+        self._publish_plan(plan, reason, outcome)
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=tuple(v.id for v in plan.vehicles),
-                            plan_s=round(outcome.wall_s, 3), makespan=pj.get("objective", {}).get("makespan")))
+                            plan_s=round(outcome.wall_s, 3), makespan=round(plan.makespan_m, 6)))
 
-    def _publish_plan(self, plan, reason: str, outcome: PlanOutcome | None = None) -> dict:
-        """Plan ``plan`` as version ``self.version``: published, logged (with the planner's ``outcome``,
-        None for a plan no planner made); its JSON."""
-        pj = plan.to_json()
-        pj.setdefault("stats", {})["version"] = self.version
-        self.link.publish_plan(version=self.version, reason=reason, plan_json=pj)
+    def _publish_plan(self, plan: Plan, reason: str, outcome: PlanOutcome | None = None) -> None:
+        """Plan ``plan`` as version ``self.version`` (stamped into its stats): published as JSON, logged as
+        the typed plan (with the planner's ``outcome``, None for a plan no planner made)."""
+        stamped = version_stamped(plan, self.version, self.config.seed)
+        self.link.publish_plan(version=self.version, reason=reason, plan_json=stamped.to_json())
         if self.recorder is not None and outcome is not None:
-            self.recorder.plan(version=self.version, reason=reason, plan_json=pj, outcome=outcome)
+            self.recorder.plan(version=self.version, reason=reason, plan=stamped, outcome=outcome)
         elif self.recorder is not None:
-            self.recorder.plan_only(version=self.version, reason=reason, plan_json=pj)
-        return pj
+            self.recorder.plan_only(version=self.version, reason=reason, plan=stamped)
 
     def _assign_all(self, only: tuple[str, ...] | None = None) -> list[AssignFailure]:
         """Send every alive vehicle (of ``only``) its assignment at once, retrying a failure once while
@@ -170,13 +170,13 @@ class PlanAdoption:
             if old is None or old.plan_version != from_version or self.detector.is_lost(vehicle):
                 return None
             self.version += 1
-            a = replace(old, plan_version=self.version, waypoints_xy=tuple(waypoints), surveillance=(), reason=reason,
-                        times_s=None, holds_s=None)  # a back-off route is not timed
-            routes = {v: (rec.assignment if v != vehicle else a) for v, rec in self._vehicles.items()
+            routes = {v: rec.assignment for v, rec in self._vehicles.items()
                       if rec.assignment is not None and v in self.detector.alive()}
-        self._publish_plan(routes_plan(routes, sensor_range_m=self.plans[-1].plan.sensor_range_m, alpha=self.config.alpha,
-                                       vehicle=self.config.vehicle_model, seed=self.config.seed, method="back_off"),
-                           reason)
+        routes[vehicle] = Assignment.of_route(vehicle, self.version, waypoints)   # a back-off route is not timed
+        plan = routes_plan(routes, sensor_range_m=self.plans[-1].plan.sensor_range_m, alpha=self.config.alpha,
+                           vehicle=self.config.vehicle_model, seed=self.config.seed, method="back_off")
+        a = replace(old, plan_version=self.version, document=plan, reason=reason)
+        self._publish_plan(plan, reason)
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=(vehicle,), plan_s=0.0))
         if self._rpc.round([a], attempt=1):
             return None

@@ -15,6 +15,7 @@ from fleet import reproduce
 from fleet.mapshapes import cover_boxes, map_shapes
 from fleet.events import FleetEvent, ParamsChanged
 from fleet.records import VehicleStatus
+from mtusp.document import Plan
 
 log = logging.getLogger(__name__)
 
@@ -37,22 +38,23 @@ class RunRecorder:
     def mavlink(self, vehicle: str, direction: str, raw: bytes, t_ns: int) -> None:
         self.runlog.mavlink(vehicle, direction, raw, t_ns)
 
-    def plan(self, *, version: int, reason: str, plan_json: dict, outcome) -> None:
-        """Plan ``version`` (its JSON) and the inputs it was planned from (``outcome``: a ``PlanOutcome``)."""
+    def plan(self, *, version: int, reason: str, plan: Plan, outcome) -> None:
+        """Plan ``version`` (the typed document) and the inputs it was planned from (``outcome``: a
+        ``PlanOutcome``)."""
         try:
             if version == 1 and self.frame is not None:
                 self.runlog.map(map_shapes(self.area), cover_boxes(outcome.cover, self.area), self.frame)
             if version == 1:
                 self.runlog.grid(reproduce.grid_record(self.area))
             self.runlog.plan_request(reproduce.request_record(version=version, reason=reason, outcome=outcome))
-            self.runlog.plan(plan_json, version, reason, frame=self.frame)
+            self.runlog.plan(plan, version, reason, frame=self.frame)
         except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
             log.warning("cannot log plan v%d: %s", version, exc)
 
-    def plan_only(self, *, version: int, reason: str, plan_json: dict) -> None:
-        """A plan no planner made (a rover's back-off route, :mod:`fleet.livesep`): its JSON alone."""
+    def plan_only(self, *, version: int, reason: str, plan: Plan) -> None:
+        """A plan no planner made (a rover's back-off route, :mod:`fleet.livesep`): the document alone."""
         try:
-            self.runlog.plan(plan_json, version, reason, frame=self.frame)
+            self.runlog.plan(plan, version, reason, frame=self.frame)
         except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
             log.warning("cannot log plan v%d: %s", version, exc)
 

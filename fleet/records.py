@@ -11,27 +11,31 @@ import json
 import math
 import time
 from dataclasses import MISSING, asdict, dataclass, field, fields
+from functools import cached_property
 from typing import Any
 
 from fleet.errors import RecordError
 from mtusp.document import Plan, VehiclePlan
+from mtusp.vehicle import VehicleModel
 
 
-def _decode(cls, payload: bytes | str | dict) -> dict:
+def _decode(cls, payload: bytes | str | dict, name: str = "") -> dict:
+    """The fields of ``cls`` in a JSON object (``name``: the record's name in errors, ``cls``'s by default)."""
+    name = name or cls.__name__
     if isinstance(payload, dict):
         data = payload
     else:
         try:
             data = json.loads(payload)
         except (TypeError, ValueError) as exc:
-            raise RecordError(f"{cls.__name__} payload is not JSON: {exc}") from None
+            raise RecordError(f"{name} payload is not JSON: {exc}") from None
     if not isinstance(data, dict):
-        raise RecordError(f"{cls.__name__} payload must be a JSON object, got {type(data).__name__}")
+        raise RecordError(f"{name} payload must be a JSON object, got {type(data).__name__}")
     names = {f.name for f in fields(cls)}
     missing = [f.name for f in fields(cls)
                if f.name not in data and f.default is MISSING and f.default_factory is MISSING]
     if missing:
-        raise RecordError(f"{cls.__name__} payload lacks {', '.join(missing)}")
+        raise RecordError(f"{name} payload lacks {', '.join(missing)}")
     return {k: v for k, v in data.items() if k in names}
 
 
@@ -114,28 +118,25 @@ class VehicleStatus:
 
 @dataclass(frozen=True)
 class Assignment:
-    """A mission the coordinator gives one vehicle: its part of plan ``plan_version``.
+    """A mission the coordinator gives one vehicle: its part of plan ``plan_version``, a view of the
+    typed plan document ``document`` (the coordinator's plan itself, not a copy: its route, timing and
+    vehicle model are read from it). Turned into a dict only at the Zenoh boundary (:meth:`to_json`,
+    the vehicle's part alone; :meth:`from_json` rebuilds a one-vehicle document).
 
-    ``waypoints_xy`` are map-frame metres; the first is where the vehicle
-    stood when the plan was made. ``start`` asks the bridge to arm, switch to
-    AUTO and start the mission once the upload is verified. ``sensor_range_m``
-    None is an unlimited range (the plan JSON's null). ``times_s`` and ``holds_s``
-    are the plan's timing of this route (None: untimed, no holds); the holds become
-    the mission's waypoint hold times. ``reverse``: the waypoints a car
-    reaches driving backwards (the plan's ``vehicles[i].reverse``; the mission's DO_SET_REVERSE).
+    ``waypoints_xy`` are map-frame metres; the first is where the vehicle stood when the plan was made.
+    ``start`` asks the bridge to arm, switch to AUTO and start the mission once the upload is verified.
+    ``sensor_range_m`` None is an unlimited range (the plan JSON's null). ``times_s`` and ``holds_s`` are
+    the plan's timing of this route (None: untimed, no holds); the holds become the mission's waypoint
+    hold times. ``reverse``: the waypoints a car reaches driving backwards (the plan's
+    ``vehicles[i].reverse``; the mission's DO_SET_REVERSE). ``vehicle_model``: the plan's
+    :class:`mtusp.vehicle.VehicleModel`.
     """
 
     vehicle: str
     plan_version: int
-    waypoints_xy: tuple[tuple[float, float], ...]
-    surveillance: tuple[int, ...] = ()
+    document: Plan
     start: bool = True
     reason: str = "initial"
-    sensor_range_m: float | None = None
-    alpha: float = 1.0
-    times_s: tuple[float, ...] | None = None
-    holds_s: tuple[float, ...] | None = None
-    reverse: tuple[int, ...] = ()
     keep_out: tuple = ()
     """The run's keep-out zones (the plan's ``keep_out`` list, map metres): the bridge puts them on the
     autopilot as its fence, with the rover's first start as its rally point (:mod:`mission_io.fence`)."""
@@ -146,48 +147,132 @@ class Assignment:
     the bridge says ``held`` until a resume starts the mission (:class:`fleet.commands.HoldCommand`)."""
 
     def __post_init__(self) -> None:
-        pts = tuple((float(x), float(y)) for x, y in self.waypoints_xy)
-        if not pts:
-            raise RecordError(f"assignment for {self.vehicle!r} has no waypoints")
-        object.__setattr__(self, "waypoints_xy", pts)
-        object.__setattr__(self, "surveillance", tuple(int(i) for i in self.surveillance))
-        for name in ("times_s", "holds_s"):
-            value = getattr(self, name)
-            if value is not None:
-                object.__setattr__(self, name, tuple(float(t) for t in value))
-                if len(value) != len(pts):
-                    raise RecordError(f"assignment for {self.vehicle!r}: {len(value)} {name} for {len(pts)} waypoints")
-        object.__setattr__(self, "reverse", tuple(int(i) for i in self.reverse))
+        if not isinstance(self.document, Plan):
+            raise RecordError(f"assignment for {self.vehicle!r}: its plan is a {type(self.document).__name__}")
+        try:
+            self.document.vehicle_plan(self.vehicle)
+        except LookupError as exc:
+            raise RecordError(f"assignment for {self.vehicle!r}: {exc}") from None
         object.__setattr__(self, "keep_out", tuple(self.keep_out))
 
+    @classmethod
+    def of_route(cls, vehicle: str, plan_version: int, waypoints_xy, *, surveillance=(),
+                 sensor_range_m: float | None = None, alpha: float = 1.0, times_s=None, holds_s=None, reverse=(),
+                 vehicle_model: VehicleModel | None = None, **run) -> "Assignment":
+        """The assignment of one route as a one-vehicle plan (``run``: ``start``, ``reason``, ``keep_out``,
+        ``fence``, ``held``); RecordError naming what is wrong."""
+        pts = tuple((float(x), float(y)) for x, y in waypoints_xy)
+        if not pts:
+            raise RecordError(f"assignment for {vehicle!r} has no waypoints")
+        for name, value in (("times_s", times_s), ("holds_s", holds_s)):
+            if value is not None and len(value) != len(pts):
+                raise RecordError(f"assignment for {vehicle!r}: {len(value)} {name} for {len(pts)} waypoints")
+        try:
+            route = VehiclePlan(id=vehicle, waypoints=pts, surveillance=tuple(int(i) for i in surveillance),
+                                times_s=None if times_s is None else tuple(float(t) for t in times_s),
+                                holds_s=None if holds_s is None else tuple(float(t) for t in holds_s),
+                                reverse=tuple(int(i) for i in reverse))
+            document = Plan(vehicles=(route,), sensor_range_m=math.inf if sensor_range_m is None else sensor_range_m,
+                            alpha=alpha, vehicle=vehicle_model if vehicle_model is not None else VehicleModel())
+        except (TypeError, ValueError) as exc:
+            raise RecordError(f"assignment for {vehicle!r}: {exc}") from None
+        return cls(vehicle=vehicle, plan_version=plan_version, document=document, **run)
+
+    @cached_property
+    def route(self) -> VehiclePlan:
+        """This vehicle's path in the plan."""
+        return self.document.vehicle_plan(self.vehicle)
+
+    @cached_property
+    def waypoints_xy(self) -> tuple[tuple[float, float], ...]:
+        return tuple((float(x), float(y)) for x, y in self.route.waypoints)
+
+    @property
+    def surveillance(self) -> tuple[int, ...]:
+        return self.route.surveillance
+
+    @property
+    def times_s(self) -> tuple[float, ...] | None:
+        return self.route.times_s
+
+    @property
+    def holds_s(self) -> tuple[float, ...] | None:
+        return self.route.holds_s
+
+    @property
+    def reverse(self) -> tuple[int, ...]:
+        return self.route.reverse
+
+    @property
+    def sensor_range_m(self) -> float | None:
+        """The plan's sensor range; None: unlimited."""
+        rng = self.document.sensor_range_m
+        return None if math.isinf(rng) else rng
+
+    @property
+    def alpha(self) -> float:
+        return self.document.alpha
+
+    @property
+    def vehicle_model(self) -> VehicleModel:
+        return self.document.vehicle
+
     def plan(self) -> Plan:
-        """This vehicle's part as a one-vehicle plan document (docs/plan-format.md)."""
-        rng = math.inf if self.sensor_range_m is None else self.sensor_range_m
-        return Plan(vehicles=(VehiclePlan(id=self.vehicle, waypoints=self.waypoints_xy,
-                                          surveillance=self.surveillance, times_s=self.times_s,
-                                          holds_s=self.holds_s, reverse=self.reverse),),
-                    sensor_range_m=rng, alpha=self.alpha)
+        """This vehicle's part as a one-vehicle plan document (docs/plan-format.md), its vehicle model included."""
+        doc = self.document
+        if len(doc.vehicles) == 1:
+            return doc
+        return Plan(vehicles=(self.route,), sensor_range_m=doc.sensor_range_m, alpha=doc.alpha, vehicle=doc.vehicle)
 
     def to_json(self) -> bytes:
-        d = asdict(self)
-        d["waypoints_xy"] = [list(p) for p in self.waypoints_xy]
-        d["surveillance"] = list(self.surveillance)
-        d["reverse"] = list(self.reverse)
-        if not d["reverse"]:
-            del d["reverse"]      # as before reversing: older bridges read it
-        if not self.keep_out:
-            del d["keep_out"], d["fence"]   # likewise
-        else:
-            d["keep_out"] = list(self.keep_out)
+        """The vehicle's part alone (the keys of ``fleet/records.py`` since the first bridges, and
+        ``vehicle_model``, the plan's ``vehicle`` block)."""
+        d = {"vehicle": self.vehicle, "plan_version": self.plan_version,
+             "waypoints_xy": [list(p) for p in self.waypoints_xy], "surveillance": list(self.surveillance),
+             "start": self.start, "reason": self.reason, "sensor_range_m": self.sensor_range_m, "alpha": self.alpha,
+             "times_s": _listed(self.times_s), "holds_s": _listed(self.holds_s)}
+        if self.reverse:
+            d["reverse"] = list(self.reverse)   # only when there is one, as before reversing: older bridges read it
+        if self.keep_out:                       # likewise
+            d["keep_out"], d["fence"] = list(self.keep_out), self.fence
+        d["held"] = self.held
+        d["vehicle_model"] = self.vehicle_model.to_json()
         return json.dumps(d, separators=(",", ":")).encode()
 
     @classmethod
     def from_json(cls, payload: bytes | str | dict) -> "Assignment":
-        data = _decode(cls, payload)
+        data = _decode(_AssignmentJson, payload, "Assignment")
         try:
-            return cls(**data)
+            model = data.pop("vehicle_model", None)
+            return cls.of_route(data.pop("vehicle"), data.pop("plan_version"), data.pop("waypoints_xy"),
+                                vehicle_model=VehicleModel.from_json(model), **data)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"Assignment payload: {exc}") from None
+
+
+def _listed(values) -> list | None:
+    return None if values is None else list(values)
+
+
+@dataclass(frozen=True)
+class _AssignmentJson:
+    """The keys of an assignment's JSON (what :func:`_decode` requires and keeps)."""
+
+    vehicle: str
+    plan_version: int
+    waypoints_xy: list
+    surveillance: list = ()
+    start: bool = True
+    reason: str = "initial"
+    sensor_range_m: float | None = None
+    alpha: float = 1.0
+    times_s: list | None = None
+    holds_s: list | None = None
+    reverse: list = ()
+    keep_out: list = ()
+    fence: str = "off"
+    held: bool = False
+    vehicle_model: dict | None = None
 
 
 @dataclass(frozen=True)

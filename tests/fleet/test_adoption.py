@@ -42,6 +42,8 @@ def test_an_adopted_plan_is_every_vehicles_assignment_of_its_version_and_publish
     assert (a1.vehicle, a1.plan_version, a1.waypoints_xy, a1.surveillance) == ("ugv1", 1, ((0.5, 0.5), (4.5, 0.5)),
                                                                                 (1,))
     assert a2.waypoints_xy[-1] == (4.5, 2.5) and a2.start and a2.reason == "initial"
+    assert a1.document is plan and a2.document is plan and a1.vehicle_model == MODEL   # one plan in memory
+    assert [r.plan for r in c.plans] == [plan] and c.plans[0].plan is plan
     made = [e for e in events if isinstance(e, PlanMade)]
     assert [(e.version, e.vehicles, e.makespan) for e in made] == [(1, ("ugv1", "ugv2"), plan.makespan_m)]
     published = json.loads(c.link._current_plan)

@@ -38,7 +38,7 @@ def _serve(session, vehicle, answer):
 
 
 def _assignment(v, version=1):
-    return Assignment(v, version, [(0.5, 0.5), (2.5, 0.5)], reason="initial", sensor_range_m=3.0)
+    return Assignment.of_route(v, version, [(0.5, 0.5), (2.5, 0.5)], reason="initial", sensor_range_m=3.0)
 
 
 def test_one_round_holds_refuses_and_times_out_each_naming_why(sessions):

@@ -118,7 +118,7 @@ def test_a_bridge_over_a_serial_line_publishes_status_and_uploads(tmp_path):
             try:
                 assert watch.wait(lambda: watch.statuses and watch.last().has_position
                                   and watch.last().gps_fix_type == 6, 20), "no status over the serial line"
-                a = Assignment("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0)
+                a = Assignment.of_route("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0)
                 replies = list(session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0))
                 reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
                 assert reply.ok and reply.items == 3, reply
@@ -136,7 +136,7 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     session, watch, rover, bridge = rig
     assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
     wps = [HOME_XY, (8.5, 2.5), (8.5, 6.5)]
-    a = Assignment("ugv7", 3, wps, surveillance=(2,), reason="test", sensor_range_m=5.0)
+    a = Assignment.of_route("ugv7", 3, wps, surveillance=(2,), reason="test", sensor_range_m=5.0)
     replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0)]
     assert len(replies) == 1 and replies[0].ok is not None
     reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
@@ -156,7 +156,7 @@ def test_assignment_is_uploaded_verified_started_and_replied(rig):
     auto = {"ardupilot": {"AUTO"}, "px4": {"MISSION", "AUTO.MISSION"}}[bridge.config.flavour]
     assert any(s.armed and s.mode in auto for s in driving), {s.mode for s in driving}  # 1 Hz HEARTBEAT
     # A wrong assignment is refused with a reason, not a crash.
-    bad = Assignment("other", 4, wps)
+    bad = Assignment.of_route("other", 4, wps)
     r = [x for x in session.get(keys.mission("ugv7"), payload=bad.to_json(), timeout=5.0)][0]
     back = AssignmentReply.from_json(r.ok.payload.to_bytes())
     assert not back.ok and "sent to bridge 'ugv7'" in back.error
@@ -200,7 +200,7 @@ def _assign_a_long_mission(session, wps, steering: str = "skid"):
     from fleet.window import first_items
     from mission_io import plan_to_missions
 
-    a = Assignment("ugv7", 5, wps, surveillance=(10, len(wps) - 1), reason="test", sensor_range_m=5.0)
+    a = Assignment.of_route("ugv7", 5, wps, surveillance=(10, len(wps) - 1), reason="test", sensor_range_m=5.0)
     mission = plan_to_missions(a.plan(), FRAME, "ardupilot")["ugv7"]
     wmap, _ = waypoint_map(mission, len(wps))
     expect = first_items(len(mission.items), wmap, wps, flavour="ardupilot", steering=steering, speed_m_s=2.0)
@@ -266,7 +266,7 @@ def test_a_rover_that_finished_its_first_items_before_the_rest_was_in_is_started
     at the window's end: this test then fails.)"""
     wps = SKID_WPS
     with skid_bridge(tmp_path, upload_item_interval_ms=3000.0) as (session, watch, _):
-        a = Assignment("ugv7", 6, wps, surveillance=(39,), reason="test", sensor_range_m=5.0)
+        a = Assignment.of_route("ugv7", 6, wps, surveillance=(39,), reason="test", sensor_range_m=5.0)
         replies = [r for r in session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=30.0)]
         reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
         assert reply.ok and reply.started and reply.first_items < reply.items
@@ -307,7 +307,7 @@ def test_hold_and_resume_over_zenoh_stop_the_rover_and_drive_on_with_its_mission
     session, watch, rover, bridge = rig
     assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
     wps = [HOME_XY, (40.0, 2.5), (40.0, 30.0)]
-    a = Assignment("ugv7", 5, wps, reason="test", sensor_range_m=5.0)
+    a = Assignment.of_route("ugv7", 5, wps, reason="test", sensor_range_m=5.0)
     reply = AssignmentReply.from_json([r for r in session.get(keys.mission("ugv7"), payload=a.to_json(),
                                                               timeout=10.0)][0].ok.payload.to_bytes())
     assert reply.ok and reply.started
@@ -408,7 +408,7 @@ def test_a_rover_whose_heartbeat_names_another_flavour_gets_no_mission(tmp_path)
             bridge = BridgeProcess.spawn(cfg, tmp_path / "bridge.log")
             try:
                 assert watch.wait(lambda: any(put for _, put in watch.alive), 15), "no liveliness token"
-                a = Assignment("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0, start=True)
+                a = Assignment.of_route("ugv7", 1, [HOME_XY, (8.5, 2.5)], reason="test", sensor_range_m=5.0, start=True)
                 replies = list(session.get(keys.mission("ugv7"), payload=a.to_json(), timeout=10.0))
                 reply = AssignmentReply.from_json(replies[0].ok.payload.to_bytes())
                 assert not reply.ok and "heartbeat says px4" in reply.error and "encoded for ardupilot" in reply.error

@@ -74,9 +74,9 @@ def test_bridge_sets_params_refuses_car_rover_and_holds_for_a_replacement(rig):
     _wait_alive(session, "ugv8")
 
     far = [HOME_XY, (40.0, 2.5), (40.0, 40.0), (3.5, 40.0)]
-    reply = _assign(session, Assignment("ugv7", 1, far, reason="initial"))
+    reply = _assign(session, Assignment.of_route("ugv7", 1, far, reason="initial"))
     assert reply.ok and reply.started
-    refused = _assign(session, Assignment("ugv8", 1, far, reason="initial"))
+    refused = _assign(session, Assignment.of_route("ugv8", 1, far, reason="initial"))
     assert not refused.ok
     assert ("vehicle ugv8 is a car-like rover (SERVO1_FUNCTION 26, SERVO3_FUNCTION 70) but the plan needs skid "
             "steering") in refused.error
@@ -102,7 +102,7 @@ def test_bridge_sets_params_refuses_car_rover_and_holds_for_a_replacement(rig):
         assert modes and modes[-1][1] == 10, modes
         long = [HOME_XY] + [(3.5 + 0.5 * (i % 2), 2.5 + 0.3 * i) for i in range(1, 90)]
         t0 = time.monotonic()
-        reply = _assign(session, Assignment("ugv7", 2, long, reason="dropout", start=False))
+        reply = _assign(session, Assignment.of_route("ugv7", 2, long, reason="dropout", start=False))
         t1 = time.monotonic()
         assert reply.ok and reply.started  # held for the upload, so started again although start=False
         time.sleep(1.5)

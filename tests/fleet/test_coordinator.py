@@ -59,7 +59,7 @@ def test_between_updates_the_loop_tops_up_at_most_max_topups_times_then_ends_inc
     c.tracker = SeenTracker(area, 3.0, np.zeros_like(area.free))   # nothing left to see: a replan plans nothing
     c._topups = 0
     assert c._act([]) == ([], "")                     # nobody holds a mission yet: nothing to do
-    c._vehicles["ugv1"].assignment = Assignment("ugv1", 1, [(0.5, 0.5), (3.5, 0.5)])
+    c._vehicles["ugv1"].assignment = Assignment.of_route("ugv1", 1, [(0.5, 0.5), (3.5, 0.5)])
     c._vehicles["ugv1"].status = VehicleStatus(vehicle="ugv1", sysid=1, time_ns=0, x_m=3.5, y_m=0.5,
                                                plan_version=1, mission_finished=True, waypoint_reached=1)
     c._readmitted = ["ugv1"]

@@ -23,11 +23,11 @@ FAR_BOX = Zone(ZoneKind.EXCLUSION, ((100.0, 100.0), (110.0, 100.0), (110.0, 110.
 
 
 def test_assignments_carry_the_zones_and_older_payloads_read():
-    a = Assignment(vehicle="ugv1", plan_version=1, waypoints_xy=((0, 0), (1, 1)),
+    a = Assignment.of_route(vehicle="ugv1", plan_version=1, waypoints_xy=((0, 0), (1, 1)),
                    keep_out=tuple(KeepOut((FAR_BOX,)).to_json()), fence="rtl")
     b = Assignment.from_json(a.to_json())
     assert b.keep_out == a.keep_out and b.fence == "rtl"
-    plain = Assignment(vehicle="ugv1", plan_version=1, waypoints_xy=((0, 0), (1, 1)))
+    plain = Assignment.of_route(vehicle="ugv1", plan_version=1, waypoints_xy=((0, 0), (1, 1)))
     assert "keep_out" not in json.loads(plain.to_json()) and Assignment.from_json(plain.to_json()).fence == "off"
 
 

@@ -25,7 +25,7 @@ class Harness:
         self.mon = ProgressMonitor(ProgressConfig(**config), speed_m_s=1.0, clearance_m=0.2, robot_radius_m=0.1,
                                    time_scale=time_scale, emit=self.events.append, skip=self._skip,
                                    declare=self._declare)
-        self.assignment = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE)
+        self.assignment = Assignment.of_route(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE)
 
     def _skip(self, v, version, to):
         self.skips.append((v, version, to))
@@ -79,7 +79,7 @@ def test_a_rover_that_does_not_move_is_stalled_skipped_then_given_up():
 
 def test_a_planned_hold_at_the_waypoint_it_stands_at_is_not_a_stall():
     h = Harness()
-    h.assignment = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=(0.0, 3.0, 20.0, 24.0),
+    h.assignment = Assignment.of_route(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=(0.0, 3.0, 50.0, 54.0),
                               holds_s=(0.0, 30.0, 0.0, 0.0))
     assert h.at(0.0, 2.0, 0.0, reached=1) == []   # at waypoint 1, held there 30 s: window 35 s + 30 s
     assert h.at(64.0, 2.0, 0.0, reached=1) == [] and h.events == []
@@ -87,14 +87,14 @@ def test_a_planned_hold_at_the_waypoint_it_stands_at_is_not_a_stall():
 
 
 def test_an_assignment_carries_its_timing_to_the_mission():
-    a = Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20, 24], holds_s=[2, 0, 0, 0])
+    a = Assignment.of_route(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20, 24], holds_s=[2, 0, 0, 0])
     back = Assignment.from_json(a.to_json())
     assert back == a and back.holds_s == (2.0, 0.0, 0.0, 0.0)
     vp = back.plan().vehicles[0]
     assert vp.times_s == (0.0, 3.0, 20.0, 24.0) and vp.holds_s == (2.0, 0.0, 0.0, 0.0)
-    assert Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE).plan().vehicles[0].times_s is None
+    assert Assignment.of_route(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE).plan().vehicles[0].times_s is None
     with pytest.raises(RecordError, match="3 times_s for 4 waypoints"):
-        Assignment(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20])
+        Assignment.of_route(vehicle="ugv1", plan_version=3, waypoints_xy=ROUTE, times_s=[0, 3, 20])
 
 
 def test_progress_along_the_route_or_a_waypoint_keeps_it_going():

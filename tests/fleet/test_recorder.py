@@ -30,9 +30,8 @@ def test_statuses_fixes_mavlink_plans_with_their_inputs_and_events(tmp_path):
         rec.status(VehicleStatus("a", 1, 10, latitude_deg=47.0, longitude_deg=8.0, x_m=0.5, y_m=0.5))
         rec.status(VehicleStatus("a", 1, 11))  # no fix without a position
         rec.mavlink("a", "tx", b"\xfd\x01", 12)
-        pj = outcome.plan.to_json()
-        rec.plan(version=1, reason="initial", plan_json=pj, outcome=outcome)
-        rec.plan(version=2, reason="topup", plan_json=pj, outcome=outcome)
+        rec.plan(version=1, reason="initial", plan=outcome.plan, outcome=outcome)
+        rec.plan(version=2, reason="topup", plan=outcome.plan, outcome=outcome)
         rec.event(lost)
     counts = {}
     for r in iter_records(path):
@@ -55,6 +54,6 @@ def test_a_plan_that_cannot_be_logged_does_not_stop_the_run(tmp_path, caplog):
                                           params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.3, seed=1)))
     with RunLog(tmp_path / "run.mcap") as log:
         rec = RunRecorder(log, area)
-        rec.plan(version=-1, reason="initial", plan_json=outcome.plan.to_json(), outcome=outcome)  # bad version
+        rec.plan(version=-1, reason="initial", plan=outcome.plan, outcome=outcome)  # bad version
         rec.event(PlanMade(version=1, reason="initial", vehicles=("a",), plan_s=0.3))
     assert "cannot log plan v-1" in caplog.text

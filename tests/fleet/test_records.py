@@ -33,14 +33,14 @@ def test_unknown_status_fields_are_ignored_for_forward_compatibility():
 
 
 def test_assignment_round_trip_and_its_plan_document():
-    a = Assignment("ugv2", 4, [(0, 0), (3.5, 1.0)], surveillance=[1], reason="dropout", sensor_range_m=8.0)
+    a = Assignment.of_route("ugv2", 4, [(0, 0), (3.5, 1.0)], surveillance=[1], reason="dropout", sensor_range_m=8.0)
     back = Assignment.from_json(a.to_json())
     assert back == a
     pj = a.plan().to_json()
     assert pj["vehicles"] == [{"id": "ugv2", "waypoints": [[0.0, 0.0], [3.5, 1.0]], "surveillance": [1]}]
     assert pj["sensor_range"] == 8.0
     with pytest.raises(RecordError, match="no waypoints"):
-        Assignment("ugv2", 1, [])
+        Assignment.of_route("ugv2", 1, [])
     assert "reverse" not in json.loads(a.to_json())            # a forward plan's payload is as before
 
 
@@ -49,7 +49,7 @@ def test_a_car_assignment_carries_its_backward_waypoints_into_the_mission():
     from mission_io.geodesy import GeoFrame
     from mission_io.items import MAV_CMD_DO_SET_REVERSE
 
-    a = Assignment("ugv2", 4, [(0, 0), (3.5, 0.0), (1.5, 0.2), (1.0, 3.0)], reverse=[2], sensor_range_m=8.0)
+    a = Assignment.of_route("ugv2", 4, [(0, 0), (3.5, 0.0), (1.5, 0.2), (1.0, 3.0)], reverse=[2], sensor_range_m=8.0)
     back = Assignment.from_json(a.to_json())
     assert back == a and back.reverse == (2,)
     assert a.plan().to_json()["vehicles"][0]["reverse"] == [2]
@@ -60,3 +60,25 @@ def test_a_car_assignment_carries_its_backward_waypoints_into_the_mission():
 def test_reply_round_trip():
     r = AssignmentReply("ugv1", 2, False, error="denied")
     assert AssignmentReply.from_json(r.to_json()) == r
+
+
+def test_an_assignment_is_a_view_of_its_plan_and_carries_the_vehicle_model_over_json():
+    from mtusp.document import Plan, VehiclePlan
+    from mtusp.vehicle import VehicleModel
+
+    model = VehicleModel(speed_m_s=2.5, steering="car", turn_radius_m=1.5)
+    plan = Plan(vehicles=(VehiclePlan(id="ugv1", waypoints=[(0, 0), (4, 0)]),
+                          VehiclePlan(id="ugv2", waypoints=[(0, 3), (4, 3), (4, 5)], surveillance=(2,))),
+                sensor_range_m=float("inf"), alpha=0.5, vehicle=model)
+    a = Assignment(vehicle="ugv2", plan_version=3, document=plan, reason="dropout")
+    assert a.route is plan.vehicles[1] and a.waypoints_xy == ((0.0, 3.0), (4.0, 3.0), (4.0, 5.0))
+    assert a.surveillance == (2,) and a.sensor_range_m is None and a.alpha == 0.5 and a.vehicle_model == model
+    payload = json.loads(a.to_json())
+    assert payload["vehicle_model"] == model.to_json() and payload["sensor_range_m"] is None
+    back = Assignment.from_json(a.to_json())
+    assert back.vehicle_model == model and back.plan().vehicle_ids == ("ugv2",) and back.waypoints_xy == a.waypoints_xy
+    assert back.plan().vehicle == model                          # the bridge's mission is made for it
+    del payload["vehicle_model"]                                 # an older coordinator's payload
+    assert Assignment.from_json(payload).vehicle_model == VehicleModel()
+    with pytest.raises(RecordError, match="no vehicle 'ugv9'"):
+        Assignment(vehicle="ugv9", plan_version=3, document=plan)
