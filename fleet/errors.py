@@ -19,10 +19,6 @@ class RecordError(FleetError, ValueError):
     """A Zenoh payload that is not a valid fleet record."""
 
 
-class AssignmentError(FleetError):
-    """A mission assignment that a bridge did not confirm (no reply, upload failed)."""
-
-
 class FleetLost(FleetError):
     """Every vehicle has been lost before the area was fully seen."""
 
