@@ -22,10 +22,10 @@ import logging
 import math
 import threading
 import time
-from dataclasses import dataclass, field
 from typing import Callable
 
 from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
+from fleet.sepstate import BackOffStop, Hold, KeeperState, SeparationSummary, Snapshot
 from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_route, decide, polyline_gap_m,
                               leg_speeds_m_s, priority_key,
                               route_length_m, trajectory, times, wait_cycles, whole_route_clear)
@@ -33,70 +33,6 @@ from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_o
 log = logging.getLogger(__name__)
 
 RETRY_S = 1.0  # a hold or resume that failed is sent again after this long (wall)
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """One vehicle as the loop sees it: its latest status, its assignment, lost or not, its track."""
-
-    vehicle: str
-    status: object        # fleet.records.VehicleStatus or None
-    assignment: object    # fleet.records.Assignment or None
-    lost: bool = False
-    track: tuple = ()     # where it drove, oldest first (map frame)
-
-
-@dataclass(frozen=True, kw_only=True)
-class SeparationSummary:
-    """What live separation saw and did in a run (for the run's summary)."""
-
-    least_gap_m: float | None = None
-    least_pair: tuple[str, ...] = ()
-    held_s: float = 0.0       # wall seconds, every hold summed
-    holds: int = 0
-    deadlocks: int = 0
-
-    def line(self) -> str:
-        gap = ("-" if self.least_gap_m is None else
-               f"{self.least_gap_m:.2f} m ({'-'.join(self.least_pair)})")
-        return (f"live separation: held {self.held_s:.1f} s in total ({self.holds} holds), {self.deadlocks} "
-                f"deadlock{'s' if self.deadlocks != 1 else ''} broken; least body gap seen live {gap}")
-
-    def to_json(self) -> dict:
-        return {"least_gap_m": self.least_gap_m, "least_pair": list(self.least_pair), "held_s": self.held_s,
-                "holds": self.holds, "deadlocks": self.deadlocks}
-
-
-@dataclass
-class _Held:
-    since_ns: int
-    blocker: str | None
-    confirmed: bool = False   # the bridge's status said held since
-
-
-@dataclass(frozen=True)
-class _Stop:
-    """A backed-off rover waits at waypoint ``index`` of plan ``version`` until ``other`` has passed:
-    its corridor (``corridor_s`` ahead) keeps ``clear_m`` from the way back (``way_back``)."""
-
-    version: int
-    index: int
-    other: str
-    way_back: tuple
-    clear_m: float
-
-
-@dataclass
-class _State:
-    held: dict[str, _Held] = field(default_factory=dict)
-    priority: dict[str, tuple] = field(default_factory=dict)
-    legs: dict[str, tuple] = field(default_factory=dict)   # vehicle -> its route's leg speeds (timed plans)
-    reached: dict[str, tuple[int, int, int]] = field(default_factory=dict)  # vehicle -> (version, waypoint, when)
-    demoted: set[str] = field(default_factory=set)
-    stop_at: dict[str, "_Stop"] = field(default_factory=dict)
-    stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
-    retry_ns: dict[str, int] = field(default_factory=dict)
-    unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
 
 
 class SeparationKeeper:
@@ -112,7 +48,7 @@ class SeparationKeeper:
         self.time_scale = float(time_scale)
         self.send, self.emit, self.reroute, self.replan = send, emit, reroute, replan
         self.t0_ns = t0_ns
-        self._s = _State()
+        self._s = KeeperState()
         self.least_gap_m: float | None = None
         self.least_pair: tuple[str, ...] = ()
         self.held_ns = 0
@@ -179,7 +115,7 @@ class SeparationKeeper:
             waits = {v: d for v, d in decide(bodies, self.config).items() if d.hold}
             for v, d in waits.items():
                 why = f"before its start, for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s"
-                self._s.held[v] = _Held(since_ns=now_ns, blocker=d.blocker)
+                self._s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker)
                 self.holds += 1
                 self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                       method="not_started", t_s=self._t_s(now_ns)))
@@ -337,7 +273,7 @@ class SeparationKeeper:
             self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                   method=reply.method, ok=reply.ok, error=reply.error, t_s=self._t_s(now_ns)))
             if reply.ok and v not in s.held:
-                s.held[v] = _Held(since_ns=now_ns, blocker=d.blocker)
+                s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker)
                 self.holds += 1
         elif reply.ok and v in s.held:
             self._released(v, now_ns, why)
@@ -397,7 +333,7 @@ class SeparationKeeper:
                 return
             route, stop, other, clear_m, cycle, waited_ns = pending
             if version is not None:
-                self._s.stop_at[victim] = _Stop(version=version, index=stop, other=other,
+                self._s.stop_at[victim] = BackOffStop(version=version, index=stop, other=other,
                                                 way_back=route[stop:2 * stop + 1], clear_m=clear_m)
                 if victim in self._s.held:  # its bridge started the new mission
                     self._released(victim, now_ns, "new route (back-off)")

@@ -1,0 +1,75 @@
+"""The records of live separation (:mod:`fleet.livesep`): the :class:`Snapshot` of each vehicle the
+coordinator hands the keeper, the keeper's state between its checks, and the run's
+:class:`SeparationSummary`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One vehicle as the loop sees it: its latest status, its assignment, lost or not, its track."""
+
+    vehicle: str
+    status: object        # fleet.records.VehicleStatus or None
+    assignment: object    # fleet.records.Assignment or None
+    lost: bool = False
+    track: tuple = ()     # where it drove, oldest first (map frame)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SeparationSummary:
+    """What live separation saw and did in a run (for the run's summary)."""
+
+    least_gap_m: float | None = None
+    least_pair: tuple[str, ...] = ()
+    held_s: float = 0.0       # wall seconds, every hold summed
+    holds: int = 0
+    deadlocks: int = 0
+
+    def line(self) -> str:
+        gap = ("-" if self.least_gap_m is None else
+               f"{self.least_gap_m:.2f} m ({'-'.join(self.least_pair)})")
+        return (f"live separation: held {self.held_s:.1f} s in total ({self.holds} holds), {self.deadlocks} "
+                f"deadlock{'s' if self.deadlocks != 1 else ''} broken; least body gap seen live {gap}")
+
+    def to_json(self) -> dict:
+        return {"least_gap_m": self.least_gap_m, "least_pair": list(self.least_pair), "held_s": self.held_s,
+                "holds": self.holds, "deadlocks": self.deadlocks}
+
+
+@dataclass
+class Hold:
+    """A rover held since ``since_ns`` (monotonic) for ``blocker`` (None: not for a rover)."""
+
+    since_ns: int
+    blocker: str | None
+    confirmed: bool = False   # the bridge's status said held since
+
+
+@dataclass(frozen=True)
+class BackOffStop:
+    """A backed-off rover waits at waypoint ``index`` of plan ``version`` until ``other`` has passed:
+    its corridor (``corridor_s`` ahead) keeps ``clear_m`` from the way back (``way_back``)."""
+
+    version: int
+    index: int
+    other: str
+    way_back: tuple
+    clear_m: float
+
+
+@dataclass
+class KeeperState:
+    """What the keeper remembers between its checks (under its lock)."""
+
+    held: dict[str, Hold] = field(default_factory=dict)
+    priority: dict[str, tuple] = field(default_factory=dict)
+    legs: dict[str, tuple] = field(default_factory=dict)   # vehicle -> its route's leg speeds (timed plans)
+    reached: dict[str, tuple[int, int, int]] = field(default_factory=dict)  # vehicle -> (version, waypoint, when)
+    demoted: set[str] = field(default_factory=set)
+    stop_at: dict[str, "BackOffStop"] = field(default_factory=dict)
+    stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
+    retry_ns: dict[str, int] = field(default_factory=dict)
+    unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
