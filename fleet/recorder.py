@@ -43,7 +43,8 @@ class RunRecorder:
         ``PlanOutcome``)."""
         try:
             if version == 1 and self.frame is not None:
-                self.runlog.map(map_shapes(self.area), cover_boxes(outcome.cover, self.area), self.frame)
+                cover = cover_boxes(outcome.cover, self.area) if outcome.cover is not None else None  # a given plan
+                self.runlog.map(map_shapes(self.area), cover, self.frame)
             if version == 1:
                 self.runlog.grid(reproduce.grid_record(self.area))
             self.runlog.plan_request(reproduce.request_record(version=version, reason=reason, outcome=outcome))

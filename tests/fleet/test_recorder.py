@@ -57,3 +57,19 @@ def test_a_plan_that_cannot_be_logged_does_not_stop_the_run(tmp_path, caplog):
         rec.plan(version=-1, reason="initial", plan=outcome.plan, outcome=outcome)  # bad version
         rec.event(PlanMade(version=1, reason="initial", vehicles=("a",), plan_s=0.3))
     assert "cannot log plan v-1" in caplog.text
+
+
+def test_a_given_plan_with_no_cover_logs_the_map_alone_and_the_plan(tmp_path):
+    from fleet.replan import given_plan
+
+    area = _area()
+    request = PlanRequest(vehicle_ids=("a",), starts_m=((0.5, 0.5),),
+                          params=PlanParams(sensor_range_m=3.0, alpha=1.0, time_limit_s=0.3, seed=1))
+    outcome = given_plan(make_plan(area, request).plan, request)
+    assert outcome.cover is None
+    path = tmp_path / "run.mcap"
+    with RunLog(path) as log:
+        RunRecorder(log, area, GeoFrame(47.0, 8.0, 400.0)).plan(version=1, reason="initial", plan=outcome.plan,
+                                                                 outcome=outcome)
+    topics_seen = {r.topic for r in iter_records(path)}
+    assert topics.MAP in topics_seen and topics.PLAN in topics_seen and topics.COVER not in topics_seen
