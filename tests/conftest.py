@@ -79,3 +79,20 @@ def pytest_unconfigure(config):
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(_exit_status[-1] if _exit_status else 1)
+
+
+def _until(pred, timeout_s: float = 5.0) -> bool:
+    """Whether ``pred()`` becomes true within ``timeout_s`` (polled: the rover's state is read from its
+    heartbeats, an event the test does not own)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.fixture
+def until():
+    """``until(pred, timeout_s=5.0) -> bool``: ``pred()`` became true in time."""
+    return _until

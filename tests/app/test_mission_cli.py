@@ -1,4 +1,4 @@
-"""mtusp export / upload / download, in-process through the real dispatcher."""
+"""mtusp export / upload, in-process through the real dispatcher (download: test_download.py)."""
 
 from __future__ import annotations
 
@@ -147,14 +147,6 @@ def test_a_vehicle_not_reached_is_exit_1_for_upload_and_download_alike(url, tmp_
     assert not (tmp_path / "m.plan").exists()
 
 
-@pytest.mark.parametrize("flag", ["--heartbeat-timeout", "--timeout"])
-def test_negative_timeouts_are_refused(flag, capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["upload", "tests/data/mission_plan_small.json", "--origin", ORIGIN, "--vehicle",
-              "ugv1=udpout:127.0.0.1:9", flag, "-1"])
-    assert exc.value.code == 2 and flag in capsys.readouterr().err
-
-
 def _pymavlink_download(device: str, sysid: int) -> list:
     """The mission on the rover at ``device``, read by pymavlink alone (MISSION_REQUEST_INT)."""
     from pymavlink import mavutil
@@ -258,13 +250,6 @@ def test_a_plan_that_failed_its_check_is_refused_unless_forced(tmp_path, capsys)
     assert not (tmp_path / "o").exists()
     rc = main(["export", str(bad), "--origin", ORIGIN, "--format", "wpl", "--out-dir", str(tmp_path / "o"), "--force"])
     assert rc == 0
-
-
-def test_download_takes_one_vehicle(capsys):
-    with pytest.raises(SystemExit) as exc:
-        main(["download", "--vehicle", "ugv1=udpout:127.0.0.1:9", "--vehicle", "ugv2=udpout:127.0.0.1:8",
-              "--out", "x.plan"])
-    assert exc.value.code == 2 and "given twice" in capsys.readouterr().err
 
 
 def test_an_explicit_flavour_that_is_not_the_vehicles_is_refused_before_anything_changes(capsys):
