@@ -22,7 +22,7 @@ from dataclasses import asdict, dataclass, field
 
 from fleet import keys
 from fleet.errors import RecordError
-from fleet.records import _decode
+from fleet.records import _decode, json_object
 
 log = logging.getLogger(__name__)
 
@@ -96,13 +96,7 @@ class HomeCommand:
 
 def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand | HomeCommand:
     """The command of a ``mtusp/fleet/<v>/command`` payload, told apart by its ``action``."""
-    if not isinstance(payload, dict):
-        try:
-            payload = json.loads(payload)
-        except (TypeError, ValueError) as exc:
-            raise RecordError(f"command payload is not JSON: {exc}") from None
-    if not isinstance(payload, dict):
-        raise RecordError(f"command payload must be a JSON object, got {type(payload).__name__}")
+    payload = json_object(payload, "command")
     action = payload.get("action")
     kind = _BY_ACTION.get(action) if isinstance(action, str) else None
     if kind is None:

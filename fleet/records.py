@@ -19,18 +19,24 @@ from mtusp.document import Plan, VehiclePlan
 from mtusp.vehicle import VehicleModel
 
 
+def json_object(payload: bytes | str | dict, name: str) -> dict:
+    """``payload`` (bytes, text or an already decoded dict) as a JSON object, else a RecordError
+    naming ``name`` (the record's name in errors)."""
+    if isinstance(payload, dict):
+        return payload
+    try:
+        data = json.loads(payload)
+    except (TypeError, ValueError) as exc:
+        raise RecordError(f"{name} payload is not JSON: {exc}") from None
+    if not isinstance(data, dict):
+        raise RecordError(f"{name} payload must be a JSON object, got {type(data).__name__}")
+    return data
+
+
 def _decode(cls, payload: bytes | str | dict, name: str = "") -> dict:
     """The fields of ``cls`` in a JSON object (``name``: the record's name in errors, ``cls``'s by default)."""
     name = name or cls.__name__
-    if isinstance(payload, dict):
-        data = payload
-    else:
-        try:
-            data = json.loads(payload)
-        except (TypeError, ValueError) as exc:
-            raise RecordError(f"{name} payload is not JSON: {exc}") from None
-    if not isinstance(data, dict):
-        raise RecordError(f"{name} payload must be a JSON object, got {type(data).__name__}")
+    data = json_object(payload, name)
     names = {f.name for f in fields(cls)}
     missing = [f.name for f in fields(cls)
                if f.name not in data and f.default is MISSING and f.default_factory is MISSING]
