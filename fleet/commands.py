@@ -27,6 +27,14 @@ from fleet.records import _decode, json_object
 log = logging.getLogger(__name__)
 
 
+def _rebuilt(cls, payload: bytes | str | dict):
+    """A command record ``cls`` from its JSON payload (unknown keys ignored), or a RecordError naming it."""
+    try:
+        return cls(**_decode(cls, payload))
+    except TypeError as exc:
+        raise RecordError(f"{cls.__name__} payload: {exc}") from None
+
+
 @dataclass(frozen=True, kw_only=True)
 class SkipCommand:
     """Drive on to waypoint ``to_waypoint`` (an index into the plan's waypoints) of plan ``plan_version``."""
@@ -47,11 +55,7 @@ class SkipCommand:
 
     @classmethod
     def from_json(cls, payload: bytes | str | dict) -> "SkipCommand":
-        data = _decode(cls, payload)
-        try:
-            return cls(**data)
-        except TypeError as exc:
-            raise RecordError(f"SkipCommand payload: {exc}") from None
+        return _rebuilt(cls, payload)
 
 
 class HoldAction(str, enum.Enum):
@@ -99,12 +103,7 @@ def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand 
     payload = json_object(payload, "command")
     action = payload.get("action")
     kind = _BY_ACTION.get(action) if isinstance(action, str) else None
-    if kind is None:
-        return SkipCommand.from_json(payload)
-    try:
-        return kind(**_decode(kind, payload))
-    except TypeError as exc:
-        raise RecordError(f"{kind.__name__} payload: {exc}") from None
+    return _rebuilt(kind or SkipCommand, payload)
 
 
 _BY_ACTION = {"home": HomeCommand, **{a.value: HoldCommand for a in HoldAction}}
@@ -127,11 +126,7 @@ class CommandReply:
 
     @classmethod
     def from_json(cls, payload: bytes | str | dict) -> "CommandReply":
-        data = _decode(cls, payload)
-        try:
-            return cls(**data)
-        except TypeError as exc:
-            raise RecordError(f"CommandReply payload: {exc}") from None
+        return _rebuilt(cls, payload)
 
 
 def send_command(session, command: SkipCommand | HoldCommand | HomeCommand, *, timeout_s: float) -> CommandReply:
