@@ -83,25 +83,32 @@ def _kill(survey, rovers, v, sig):
         rovers[v]._proc.popen.send_signal(signal.SIGKILL)
 
 
+def _run(survey, mocks, on_event):
+    """``survey.run()`` with ``on_event`` on its bus; afterwards the survey closed and the mock rovers
+    resumed (a hung one too) and closed."""
+    try:
+        survey.coordinator.bus.subscribe(on_event)
+        survey.start_bridges()
+        return survey.run()
+    finally:
+        survey.close()
+        for r in mocks.rovers:
+            r.resume()
+        mocks.close()
+
+
 def bench_replan(rounds: int, kill_after: float, tmp: Path) -> dict:
     lat, plan_s, assign_s = [], [], []
     for k in range(rounds):
         victim = f"ugv{k % 4 + 1}"
         survey, mocks, rovers = _survey("random-64-64-20", 4, tmp / f"replan{k}")
-        try:
-            def on_event(ev, survey=survey, rovers=rovers, victim=victim):
-                if isinstance(ev, AssignmentHeld) and ev.vehicle == victim and ev.version == 1:
-                    threading.Timer(kill_after, _kill, (survey, rovers, victim, signal.SIGKILL)).start()
-                if isinstance(ev, Replanned):
-                    survey.coordinator.stop()
-            survey.coordinator.bus.subscribe(on_event)
-            survey.start_bridges()
-            result = survey.run()
-        finally:
-            survey.close()
-            for r in mocks.rovers:
-                r.resume()
-            mocks.close()
+
+        def on_event(ev, survey=survey, rovers=rovers, victim=victim):
+            if isinstance(ev, AssignmentHeld) and ev.vehicle == victim and ev.version == 1:
+                threading.Timer(kill_after, _kill, (survey, rovers, victim, signal.SIGKILL)).start()
+            if isinstance(ev, Replanned):
+                survey.coordinator.stop()
+        result = _run(survey, mocks, on_event)
         if not result.replans:
             print(f"  round {k}: no replan ({result.outcome})")
             continue
@@ -133,15 +140,7 @@ def bench_detect(rounds: int, tmp: Path) -> dict:
                 threading.Timer(2.0, act, ("ugv3", signal.SIGSTOP)).start()
             if isinstance(ev, VehicleLost) and ev.vehicle == "ugv3":
                 threading.Timer(0.5, survey.coordinator.stop).start()
-        try:
-            survey.coordinator.bus.subscribe(on_event)
-            survey.start_bridges()
-            result = survey.run()
-        finally:
-            survey.close()
-            for r in mocks.rovers:
-                r.resume()
-            mocks.close()
+        result = _run(survey, mocks, on_event)
         for loss in result.losses:
             dt = (loss.detected_ns - marks[loss.vehicle]) / 1e9
             (killed if loss.vehicle == "ugv2" else hung).append(dt)
