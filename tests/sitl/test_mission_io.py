@@ -4,6 +4,7 @@ rover and on ArduPilot Rover 4.7 SITL, with MAVSDK as an independent reader of t
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import math
 import time
@@ -39,6 +40,26 @@ def _square(lat: float, lon: float, side_m: float, vid: str = "ugv1") -> Mission
     wps = [Waypoint(lat + a * dlat, lon + b * dlon, 0.0, 2.0 if i == 0 else None, 1.0 if i == 2 else 0.0)
            for i, (a, b) in enumerate(corners)]
     return Mission.from_waypoints(vid, wps, "ardupilot")
+
+
+@contextlib.asynccontextmanager
+async def _mavsdk_system(vehicle):
+    """MAVSDK as a ground station on the vehicle's other port: its system once connected and known
+    as ArduPilot (20 s at most)."""
+    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as mavsdk:
+        await mavsdk.add_any_connection(vehicle.mavsdk_url)
+        deadline = time.monotonic() + 20
+        while True:
+            systems = [s for s in await mavsdk.get_systems() if await s.get_system_id() == vehicle.sysid]
+            if systems and await systems[0].is_connected() and (
+                    await systems[0].autopilot_type()).name == "ARDUPILOT":
+                break
+            assert time.monotonic() < deadline, "MAVSDK did not discover the vehicle"
+            await asyncio.sleep(0.1)
+        yield systems[0]
 
 
 def test_upload_read_back_verify_start_and_drive(vehicle):
@@ -100,7 +121,6 @@ def test_mtusp_upload_start_and_download_cli(vehicle, tmp_path, capsys):
 
 
 def test_mavsdk_reads_back_what_mission_io_uploaded(vehicle, run_async):
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 
     with MavLink(vehicle.url) as link:
@@ -109,18 +129,8 @@ def test_mavsdk_reads_back_what_mission_io_uploaded(vehicle, run_async):
         upload_mission(link, vehicle.sysid, mission, **STEP)
 
     async def read_back():
-        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-        async with Mavsdk(config) as mavsdk:
-            await mavsdk.add_any_connection(vehicle.mavsdk_url)
-            deadline = time.monotonic() + 20
-            while True:
-                systems = [s for s in await mavsdk.get_systems() if await s.get_system_id() == vehicle.sysid]
-                if systems and await systems[0].is_connected() and (
-                        await systems[0].autopilot_type()).name == "ARDUPILOT":
-                    break
-                assert time.monotonic() < deadline, "MAVSDK did not discover the vehicle"
-                await asyncio.sleep(0.1)
-            return await MissionRawAsync(systems[0]).download_mission()
+        async with _mavsdk_system(vehicle) as system:
+            return await MissionRawAsync(system).download_mission()
 
     items = run_async(read_back(), timeout=60)
     ours = mission.items
@@ -132,7 +142,6 @@ def test_mavsdk_reads_back_what_mission_io_uploaded(vehicle, run_async):
 
 
 def test_mission_io_reads_back_what_mavsdk_uploaded(vehicle, run_async):
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
     from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
     from mavsdk.plugins.mission_raw import MissionItem
 
@@ -143,18 +152,8 @@ def test_mission_io_reads_back_what_mavsdk_uploaded(vehicle, run_async):
                          int(round((lat + i * 3e-5) * 1e7)), int(round(lon * 1e7)), 0.0, 0) for i in range(12)]
 
     async def upload():
-        config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-        async with Mavsdk(config) as mavsdk:
-            await mavsdk.add_any_connection(vehicle.mavsdk_url)
-            deadline = time.monotonic() + 20
-            while True:
-                systems = [s for s in await mavsdk.get_systems() if await s.get_system_id() == vehicle.sysid]
-                if systems and await systems[0].is_connected() and (
-                        await systems[0].autopilot_type()).name == "ARDUPILOT":
-                    break
-                assert time.monotonic() < deadline, "MAVSDK did not discover the vehicle"
-                await asyncio.sleep(0.1)
-            await MissionRawAsync(systems[0]).upload_mission(items)
+        async with _mavsdk_system(vehicle) as system:
+            await MissionRawAsync(system).upload_mission(items)
 
     run_async(upload(), timeout=60)
     with MavLink(vehicle.url) as link:
