@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import threading
 import time
 from pathlib import Path
 
@@ -17,38 +16,9 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 
 from mission_io.fence import MISSION_TYPE_FENCE, download_items  # noqa: E402
-from mission_io.geodesy import GeoFrame  # noqa: E402
-from mission_io.link import MavLink  # noqa: E402
 from mission_io.params import VehicleParams  # noqa: E402
 from mtusp.app import main  # noqa: E402
-from tests.mission_io.test_fence import FAST, FRAME, KEEP_OUT, rover  # noqa: E402, F401  (the fixture)
-
-
-class Watch:
-    """Positions (map metres) and modes of one rover, from its own telemetry."""
-
-    def __init__(self, link: MavLink, sysid: int, frame: GeoFrame = FRAME) -> None:
-        self.frame = frame
-        self.track: list[tuple[float, float]] = []
-        self.modes: list[int] = []
-        self.texts: list[str] = []
-        self.cond = threading.Condition()
-        link.subscribe(sysid, self._on)
-
-    def _on(self, msg) -> None:
-        kind = msg.get_type()
-        with self.cond:
-            if kind == "GLOBAL_POSITION_INT":
-                self.track.append(self.frame.from_wgs84(msg.lat / 1e7, msg.lon / 1e7))
-            elif kind == "HEARTBEAT" and msg.autopilot != 0:
-                self.modes.append(msg.custom_mode)
-            elif kind == "STATUSTEXT":
-                self.texts.append(msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace"))
-            self.cond.notify_all()
-
-    def wait(self, pred, timeout_s: float) -> bool:
-        with self.cond:
-            return self.cond.wait_for(pred, timeout_s)
+from tests.mission_io.test_fence import FAST, FRAME, KEEP_OUT, Watch, rover  # noqa: E402, F401  (the fixture)
 
 
 def _plan_through_the_box(tmp_path: Path) -> str:

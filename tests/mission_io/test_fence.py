@@ -7,6 +7,7 @@ Against ArduPilot SITL: tests/sitl/test_fence_sitl.py.
 from __future__ import annotations
 
 import os
+import threading
 
 import pytest
 
@@ -74,3 +75,31 @@ def test_a_fence_the_autopilot_refuses_is_an_error_naming_it(rover):
     upload_items(link, 1, fence_items(KEEP_OUT, FRAME), MISSION_TYPE_FENCE, vehicle="ugv1", **FAST)
     upload_items(link, 1, (), MISSION_TYPE_FENCE, vehicle="ugv1", **FAST)     # an empty upload clears
     assert download_items(link, 1, MISSION_TYPE_FENCE, vehicle="ugv1", **FAST) == []
+
+
+class Watch:
+    """Positions (map metres) and modes of one rover, from its own telemetry (tests/app/test_fence.py and
+    tests/sitl/test_fence_sitl.py watch with it)."""
+
+    def __init__(self, link: MavLink, sysid: int, frame: GeoFrame = FRAME) -> None:
+        self.frame = frame
+        self.track: list[tuple[float, float]] = []
+        self.modes: list[int] = []
+        self.texts: list[str] = []
+        self.cond = threading.Condition()
+        link.subscribe(sysid, self._on)
+
+    def _on(self, msg) -> None:
+        kind = msg.get_type()
+        with self.cond:
+            if kind == "GLOBAL_POSITION_INT":
+                self.track.append(self.frame.from_wgs84(msg.lat / 1e7, msg.lon / 1e7))
+            elif kind == "HEARTBEAT" and msg.autopilot != 0:
+                self.modes.append(msg.custom_mode)
+            elif kind == "STATUSTEXT":
+                self.texts.append(msg.text if isinstance(msg.text, str) else msg.text.decode(errors="replace"))
+            self.cond.notify_all()
+
+    def wait(self, pred, timeout_s: float) -> bool:
+        with self.cond:
+            return self.cond.wait_for(pred, timeout_s)
