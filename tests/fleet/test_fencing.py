@@ -1,24 +1,25 @@
 """The run's fence: a scenario's keep-out zones burnt into the area and carried by every assignment;
-each bridge puts them on its mock rover as the fence, its start as the rally point, before the start
-(read back here by a second MAVLink client on the rover)."""
+the bridge's FenceKeeper (fleet.fencing) puts them on a mock rover as its fence and the first start as
+its rally point, once, and again only when the zones or the action change (read back over MAVLink).
+Every bridge of a whole run doing so before the start: tests/app/test_fencing.py."""
 
 from __future__ import annotations
 
 import json
-import threading
 
 import pytest
 
-from fleet.events import AssignmentHeld
 from fleet.errors import ScenarioError
+from fleet.fencing import FenceKeeper
 from fleet.records import Assignment
 from fleet.scenario import scenario_from_dict
 from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_items, fence_items
+from mission_io.geodesy import GeoFrame
 from mission_io.link import MavLink
 from mission_io.params import VehicleParams
 from mtusp.zones import KeepOut, Zone, ZoneKind
-from tests.app.test_fleet_loop import FRAME, area, fleet_run  # noqa: F401  (the fixture)
 
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
 FAR_BOX = Zone(ZoneKind.EXCLUSION, ((100.0, 100.0), (110.0, 100.0), (110.0, 110.0), (100.0, 110.0)))
 
 
@@ -48,27 +49,42 @@ def test_a_scenario_keep_out_file_is_burnt_into_the_area_and_configures_the_fenc
         scenario_from_dict(dict(base, keep_out="nowhere.json"), tmp_path).load_area()
 
 
-def test_every_bridge_puts_the_fence_and_its_rally_point_up_before_the_start(area, tmp_path):  # noqa: F811
-    keep_out = KeepOut((FAR_BOX,))
-    with fleet_run(area, tmp_path, count=2, keep_out=keep_out, fence="hold") as run:
-        held = threading.Event()
-        run.hooks.append(lambda ev: held.set() if isinstance(ev, AssignmentHeld) else None)
-        got: dict = {}
+def test_the_keeper_puts_the_fence_up_once_and_again_only_when_zones_or_action_change():
+    from fleet.mock import MockFleet, RoverSpec
 
-        def check():
-            for v, rover in run.mocks.items():
-                with MavLink(rover.url, source_system=246) as link:
-                    link.wait_heartbeat(rover.sysid, timeout=5.0)
-                    kw = dict(vehicle=v, timeout_s=0.5, retries=4)
-                    got[v] = (download_items(link, rover.sysid, MISSION_TYPE_FENCE, **kw),
-                              download_items(link, rover.sysid, MISSION_TYPE_RALLY, **kw),
-                              VehicleParams(link, rover.sysid, timeout_s=0.5).get("FENCE_ENABLE"))
+    zones = tuple(KeepOut((FAR_BOX,)).to_json())
+    near = Zone(ZoneKind.EXCLUSION, ((20.0, 20.0), (30.0, 20.0), (30.0, 30.0), (20.0, 30.0)))
 
-        run.when_reached("ugv1", 0.2, check)
-        result = run.survey.run()
-    assert result.outcome == "complete", result.message
-    want = [(i.command, i.param1, i.x, i.y) for i in fence_items(keep_out, FRAME)]
-    for v, (fence, rally, enabled) in got.items():
-        assert [(i.command, i.param1, i.x, i.y) for i in fence] == want, v
-        assert len(rally) == 1 and rally[0].command == 5100 and enabled == 1.0, v
-    assert set(got) == {"ugv1", "ugv2"}
+    def assigned(start, keep_out=zones, fence="hold"):
+        return Assignment.of_route(vehicle="ugv1", plan_version=1, waypoints_xy=(start, (5.0, 5.0)),
+                                   keep_out=keep_out, fence=fence)
+
+    lat, lon, alt = FRAME.to_wgs84(1.0, 2.0)
+    keeper = FenceKeeper()
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, timeout=5.0)
+
+            def ensure(a):
+                return keeper.ensure(link, 1, a, FRAME, vehicle="ugv1", timeout_s=0.5)
+
+            def fence_and_action():
+                kw = dict(vehicle="ugv1", timeout_s=0.5, retries=4)
+                fence = download_items(link, 1, MISSION_TYPE_FENCE, **kw)
+                (rally,) = download_items(link, 1, MISSION_TYPE_RALLY, **kw)
+                action = VehicleParams(link, 1, timeout_s=0.5, retries=4).get("FENCE_ACTION")
+                return [(i.command, i.x, i.y) for i in fence], (rally.x, rally.y), action
+
+            assert ensure(assigned((1.0, 2.0), fence="off")) == "" and keeper.rally_m is None   # off: nothing
+            first = ensure(assigned((1.0, 2.0)))
+            assert first.startswith("ugv1: fence of 4 items and 1 rally point(s)") and keeper.summary == first
+            assert ensure(assigned((3.0, 3.0))) == ""                  # the same zones and action: not again
+            fence, rally, action = fence_and_action()
+            lat, lon, _ = FRAME.to_wgs84(1.0, 2.0)                      # the first start, kept as the rally
+            assert fence == [(i.command, i.x, i.y) for i in fence_items(KeepOut((FAR_BOX,)), FRAME)]
+            assert rally == (round(lat * 1e7), round(lon * 1e7)) and action == 2
+            assert "FENCE_ACTION RTL" in ensure(assigned((3.0, 3.0), fence="rtl"))   # the action changed
+            assert fence_and_action()[2] == 1
+            both = tuple(KeepOut((FAR_BOX, near)).to_json())
+            assert "fence of 8 items" in ensure(assigned((3.0, 3.0), keep_out=both, fence="rtl"))  # zones changed
+            assert len(fence_and_action()[0]) == 8 and fence_and_action()[1] == rally
