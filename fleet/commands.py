@@ -58,7 +58,7 @@ class SkipCommand:
         return _rebuilt(cls, payload)
 
 
-class HoldAction(str, enum.Enum):
+class HoldAction(enum.StrEnum):
     HOLD = "hold"
     RESUME = "resume"
 

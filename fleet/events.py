@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any, ClassVar, get_type_hints
 
 from fleet.errors import RecordError
-from fleet.variants import Cause, Outcome, PlanReason, StallReason
+from fleet.variants import Cause, DeadlockAction, Outcome, PlanReason, StallReason
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,10 +246,11 @@ class DeadlockBroken(FleetEvent):
     (``replan``)."""
 
     kind: ClassVar[str] = "deadlock_broken"
+    variants: ClassVar[dict[str, type]] = {"action": DeadlockAction}
     vehicles: tuple[str, ...]
     moved: str
     other: str
-    action: str
+    action: DeadlockAction
     version: int | None = None
     back_off_m: float | None = None
     waited_s: float = 0.0

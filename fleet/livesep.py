@@ -25,6 +25,8 @@ import time
 from typing import Callable
 
 from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
+from fleet.commands import HoldAction
+from fleet.variants import DeadlockAction, PlanReason
 from fleet.sepstate import BackOffStop, Hold, KeeperState, SeparationSummary, Snapshot
 from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_route, decide, polyline_gap_m,
                               leg_speeds_m_s, priority_key,
@@ -91,7 +93,7 @@ class SeparationKeeper:
 
     def _plan_adopted(self, routes, reason, timed) -> None:
         s = self._s
-        if reason != "deadlock":
+        if reason != PlanReason.DEADLOCK:
             s.demoted.clear()
             s.stop_at.clear()
         for v, wps in routes.items():
@@ -258,7 +260,7 @@ class SeparationKeeper:
         unsure = v in s.unsure   # a hold whose answer was lost may have held the rover: resume it too
         if (d.hold == (v in s.held) and not unsure) or now_ns < s.retry_ns.get(v, 0):
             return
-        action = "hold" if d.hold else "resume"
+        action = HoldAction.HOLD if d.hold else HoldAction.RESUME
         why = ("at its back-off point until the other has passed" if d.at_stop else
                f"for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s" if d.hold else "way clear")
         reply = self.send(v, action, why)
@@ -305,7 +307,7 @@ class SeparationKeeper:
             self.deadlocks += 1
             if other in fixed:
                 log.warning("%s waits for %s, which will not move: replanning", victim, other)
-                self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action="replan",
+                self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action=DeadlockAction.REPLAN,
                                          waited_s=round((now_ns - since) / 1e9, 3), t_s=self._t_s(now_ns)))
                 self.replan("deadlock")
                 return
@@ -323,7 +325,7 @@ class SeparationKeeper:
                     other.vehicle)
         self._s.demoted.add(victim)
         self._pending[victim] = (route, stop, other.vehicle, clear_m, cycle, waited_ns)
-        self.reroute(victim, route, "deadlock", a.plan_version)   # the coordinator's loop assigns it, then rerouted()
+        self.reroute(victim, route, PlanReason.DEADLOCK, a.plan_version)   # the coordinator's loop assigns it, then rerouted()
 
     def rerouted(self, victim: str, version: int | None, now_ns: int) -> None:
         """The coordinator's answer to a back-off: the plan version its bridge holds (None: not taken)."""
@@ -337,7 +339,7 @@ class SeparationKeeper:
                                                 way_back=route[stop:2 * stop + 1], clear_m=clear_m)
                 if victim in self._s.held:  # its bridge started the new mission
                     self._released(victim, now_ns, "new route (back-off)")
-            self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action="back_off", version=version,
+            self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action=DeadlockAction.BACK_OFF, version=version,
                                      back_off_m=round(route_length_m(route[:stop + 1]), 2),
                                      waited_s=round(waited_ns / 1e9, 3), ok=version is not None,
                                      t_s=self._t_s(now_ns)))

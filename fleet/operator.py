@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 from fleet import keys
-from fleet.commands import CommandReply, HoldCommand, HomeCommand
+from fleet.commands import CommandReply, HoldAction, HoldCommand, HomeCommand
 from fleet.errors import RecordError
 from fleet.variants import Cause, Signal
 from fleet.zconfig import undeclare_all
@@ -43,7 +43,7 @@ from fleet.zconfig import undeclare_all
 log = logging.getLogger(__name__)
 
 
-class OperatorAction(str, enum.Enum):
+class OperatorAction(enum.StrEnum):
     PAUSE = "pause"
     RESUME = "resume"
     HOME = "home"
@@ -181,14 +181,14 @@ class OperatorDesk:
         """A paused rover that a replan gave a new mission (its bridge started it) is held again."""
         if getattr(event, "kind", "") == "assigned" and self.is_paused(event.vehicle):
             v = event.vehicle
-            threading.Thread(target=lambda: self._send(HoldCommand(vehicle=v, action="hold", reason="still paused")),
+            threading.Thread(target=lambda: self._send(HoldCommand(vehicle=v, action=HoldAction.HOLD, reason="still paused")),
                              name=f"operator-rehold-{v}", daemon=True).start()
             log.info("%s: new mission while paused: held again", v)
 
     def guard_resume(self, send: Callable) -> Callable:
         """Live separation's ``send``, but a resume of a rover the operator paused is not sent."""
         def guarded(vehicle: str, action: str, why: str) -> CommandReply:
-            if action == "resume" and self.is_paused(vehicle):
+            if action == HoldAction.RESUME and self.is_paused(vehicle):
                 return CommandReply(vehicle=vehicle, ok=True, method="")
             return send(vehicle, action, why)
         return guarded
@@ -233,7 +233,7 @@ class OperatorDesk:
             return self._home(named, t0)
 
     def _pause(self, named, t0: int, alive: set[str]) -> OperatorReply:
-        done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action="hold", reason="operator pause"))
+        done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action=HoldAction.HOLD, reason="operator pause"))
         with self._lock:
             for v in done:
                 self.paused.setdefault(v, t0)
@@ -252,7 +252,7 @@ class OperatorDesk:
                 self.paused.pop(v, None)
             self._update_all_paused(alive, time.monotonic_ns())
         done, failed = self._each([v for v in todo if v not in kept],
-                                  lambda v: HoldCommand(vehicle=v, action="resume", reason="operator resume"))
+                                  lambda v: HoldCommand(vehicle=v, action=HoldAction.RESUME, reason="operator resume"))
         reply = self._reply("resumed", done, failed, t0)
         if kept:
             reply = OperatorReply(reply.ok, reply.message + f"; {', '.join(kept)} still held for separation",
@@ -313,7 +313,7 @@ class OperatorDesk:
 
     def _abort(self, named) -> OperatorReply:
         t0 = time.monotonic_ns()
-        done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action="hold", reason="operator abort"))
+        done, failed = self._each(named, lambda v: HoldCommand(vehicle=v, action=HoldAction.HOLD, reason="operator abort"))
         self.aborted.set()
         self._signal((Signal.ABORT, "", time.monotonic_ns()))
         reply = self._reply("aborted the run; held", done, failed, t0)

@@ -249,6 +249,9 @@ class Assignment:
     def from_json(cls, payload: bytes | str | dict) -> "Assignment":
         data = _decode(_AssignmentJson, payload, "Assignment")
         try:
+            from mission_io.fence import FenceAction
+
+            FenceAction(data.get("fence", "off"))   # an unknown action is refused before any upload
             model = data.pop("vehicle_model", None)
             return cls.of_route(data.pop("vehicle"), data.pop("plan_version"), data.pop("waypoints_xy"),
                                 vehicle_model=VehicleModel.from_json(model), **data)

@@ -1,6 +1,7 @@
 """The fleet's variants, one ``StrEnum`` each: why a vehicle was lost (:class:`Cause`), how a run
 ended (:class:`Outcome`), why a stall was declared and how it ended (:class:`StallReason`,
-:class:`StallOutcome`), why a plan was made (:class:`PlanReason`) and what the coordinator's loop
+:class:`StallOutcome`), why a plan was made (:class:`PlanReason`), how a wait cycle was broken
+(:class:`DeadlockAction`) and what the coordinator's loop
 is told through its queue (:class:`Signal`).
 
 A member equals its string (``Cause.SILENCE == "silence"``), so the JSON on Zenoh, the MCAP
@@ -85,6 +86,13 @@ class PlanReason(_Variant):
     TOPUP = "topup"         # every mission finished with cells unseen
 
 
+class DeadlockAction(_Variant):
+    """How live separation broke a wait cycle (the ``deadlock_broken`` event's ``action``)."""
+
+    BACK_OFF = "back_off"   # the lower-ranked rover got a back-off route
+    REPLAN = "replan"       # a replan was asked (a wait for a body that will not move)
+
+
 class Signal(_Variant):
     """What the coordinator's loop is told through its queue besides a loss cause (:class:`Cause`):
     our own link changed, a lost rover is back, the operator aborted or closed/opened an area,
@@ -98,4 +106,5 @@ class Signal(_Variant):
 
 
 _WHAT = {"Cause": "loss cause", "Outcome": "run outcome", "StallReason": "stall reason",
-         "StallOutcome": "stall outcome", "PlanReason": "plan reason", "Signal": "loop signal"}
+         "StallOutcome": "stall outcome", "PlanReason": "plan reason", "Signal": "loop signal",
+         "DeadlockAction": "deadlock action"}

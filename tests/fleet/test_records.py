@@ -82,3 +82,11 @@ def test_an_assignment_is_a_view_of_its_plan_and_carries_the_vehicle_model_over_
     assert Assignment.from_json(payload).vehicle_model == VehicleModel()
     with pytest.raises(RecordError, match="no vehicle 'ugv9'"):
         Assignment(vehicle="ugv9", plan_version=3, document=plan)
+
+
+def test_an_assignment_with_an_unknown_fence_action_is_refused_where_it_enters():
+    payload = json.loads(Assignment.of_route("ugv1", 1, [(0, 0), (1, 1)], keep_out=({"kind": "exclusion"},),
+                                             fence="rtl").to_json())
+    assert Assignment.from_json(payload).fence == "rtl"
+    with pytest.raises(RecordError, match="Assignment payload: 'wall' is not a valid FenceAction"):
+        Assignment.from_json({**payload, "fence": "wall"})

@@ -5,17 +5,20 @@ import json
 import pytest
 
 from fleet.dropout import DropoutDetector, Loss
+from fleet.commands import HoldAction
 from fleet.errors import RecordError
-from fleet.events import Finished, VehicleLost, VehicleReadmitted, event_from_json
+from fleet.events import DeadlockBroken, Finished, VehicleLost, VehicleReadmitted, event_from_json
+from fleet.operator import OperatorAction
 from fleet.progress import StallRecord
 from fleet.readmit import Readmission
-from fleet.variants import GIVEN_UP, NETWORK_CAUSES, Cause, Outcome, PlanReason, Signal, StallOutcome, StallReason
+from fleet.variants import GIVEN_UP, NETWORK_CAUSES, Cause, DeadlockAction, Outcome, PlanReason, Signal, StallOutcome, StallReason
 
 
 def test_members_equal_their_strings_and_dump_as_them():
     assert Cause.SILENCE == "silence" and Outcome.NO_VEHICLE_LEFT == "no_vehicle_left"
     assert json.dumps({"c": Cause.HOME, "o": Outcome.COMPLETE}) == '{"c": "home", "o": "complete"}'
     assert f"{StallReason.OFF_PATH}" == "off_path" and str(PlanReason.TOPUP) == "topup"
+    assert f"{HoldAction.RESUME}" == "resume" and f"{OperatorAction.PAUSE}" == "pause"   # logs name the value
     assert set(DropoutDetector.CAUSES) == {"liveliness", "silence", "heartbeat", "assignment", "stalled",
                                            "collision", "home", "battery"}
     assert NETWORK_CAUSES == {"liveliness", "silence"} and GIVEN_UP == {"stalled", "home", "battery"}
@@ -24,7 +27,8 @@ def test_members_equal_their_strings_and_dump_as_them():
 
 @pytest.mark.parametrize("variant, what", [(Cause, "loss cause"), (Outcome, "run outcome"),
                                            (StallReason, "stall reason"), (StallOutcome, "stall outcome"),
-                                           (PlanReason, "plan reason"), (Signal, "loop signal")])
+                                           (PlanReason, "plan reason"), (Signal, "loop signal"),
+                                           (DeadlockAction, "deadlock action")])
 def test_an_unknown_value_is_one_line_naming_the_known_ones(variant, what):
     with pytest.raises(RecordError) as info:
         variant("lightning")
@@ -56,5 +60,7 @@ def test_events_read_back_from_json_hold_members_and_refuse_unknown_values():
     with pytest.raises(RecordError, match="run outcome 'won'"):
         event_from_json({"kind": "finished", "time_ns": 1, "outcome": "won", "coverage": 1.0, "unseen_cells": 0,
                          "unreachable_cells": 0})
+    assert event_from_json(DeadlockBroken(vehicles=("a", "b"), moved="a", other="b", action="back_off",
+                                          time_ns=5).to_json()).action is DeadlockAction.BACK_OFF
     with pytest.raises(RecordError, match="loss cause"):
         VehicleReadmitted(vehicle="a", lost_cause="x", away_s=1.0, x_m=0.0, y_m=0.0)
