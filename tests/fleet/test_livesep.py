@@ -1,0 +1,68 @@
+"""fleet.livesep: the keeper holds the lower-ranked of two rovers about to meet at a crossing, lets it go when the
+way is clear, and holds a rover before its start when its route runs into another at once.
+(The runs with mock rovers are tests/app/test_livesep.py.)"""
+
+from __future__ import annotations
+
+import time
+
+from fleet.commands import CommandReply, HoldAction
+from fleet.events import VehicleHeld, VehicleReleased
+from fleet.livesep import SeparationKeeper, Snapshot
+from fleet.records import Assignment, VehicleStatus
+from fleet.separation import SeparationConfig
+from fleet.variants import PlanReason
+
+EAST = ((0.0, 0.0), (10.0, 0.0))
+NORTH = ((3.0, -3.0), (3.0, 10.0))    # crosses EAST at (3, 0), both there in 3 s
+
+
+class Keeper:
+    """A keeper whose bridge commands and events are recorded (every command succeeds)."""
+
+    def __init__(self):
+        self.sent, self.events = [], []
+        self.keeper = SeparationKeeper(SeparationConfig(), robot_radius_m=0.3, speed_m_s=1.0, time_scale=1.0,
+                                       send=self._send, emit=self.events.append, reroute=lambda *a: None,
+                                       replan=lambda reason: None)
+
+    def _send(self, vehicle, action, why):
+        self.sent.append((vehicle, action))
+        return CommandReply(vehicle=vehicle, ok=True, method="mode")
+
+
+def _snap(v, route, xy, speed=1.0, finished=False):
+    st = VehicleStatus(vehicle=v, sysid=1, time_ns=time.time_ns(), x_m=xy[0], y_m=xy[1], ground_speed_m_s=speed,
+                       plan_version=1, waypoint_reached=0, mission_finished=finished, heartbeat_fresh=True)
+    return Snapshot(v, st, Assignment.of_route(v, 1, route))
+
+
+def test_two_rovers_about_to_meet_one_is_held_then_released_when_the_other_has_finished():
+    k = Keeper()
+    k.keeper.plan_adopted({"ugv1": EAST, "ugv2": NORTH}, PlanReason.INITIAL)
+    k.keeper.check(time.monotonic_ns(), [_snap("ugv1", EAST, EAST[0]), _snap("ugv2", NORTH, NORTH[0])])
+    assert len(k.sent) == 1 and k.sent[0][1] == HoldAction.HOLD
+    held = k.sent[0][0]
+    other = "ugv2" if held == "ugv1" else "ugv1"
+    assert k.keeper.is_held(held) and not k.keeper.is_held(other)
+    (ev,) = [e for e in k.events if isinstance(e, VehicleHeld)]
+    assert ev.vehicle == held and ev.blocker == other and ev.ok and ev.gap_m < 0.3
+    # the other drove away and finished its mission far off: the way is clear
+    routes = {"ugv1": EAST, "ugv2": NORTH}
+    far = _snap(other, routes[other], routes[other][1], speed=0.0, finished=True)
+    mine = _snap(held, routes[held], routes[held][0], speed=0.0)
+    k.keeper.check(time.monotonic_ns(), [mine, far])
+    assert k.sent[-1] == (held, HoldAction.RESUME) and not k.keeper.is_held(held)
+    assert [e.vehicle for e in k.events if isinstance(e, VehicleReleased)] == [held]
+    assert k.keeper.summary().holds == 1
+
+
+def test_a_rover_whose_new_route_runs_into_another_at_once_starts_held():
+    k = Keeper()
+    a = Assignment.of_route("ugv1", 1, ((0.0, 0.0), (10.0, 0.0)))
+    held = k.keeper.start_held([a], {"ugv1": (0.0, 0.0), "ugv2": (1.5, 0.0)}, time.monotonic_ns())
+    assert held == {"ugv1"} and k.keeper.is_held("ugv1") and k.sent == []   # its bridge uploads without a start
+    (ev,) = k.events
+    assert isinstance(ev, VehicleHeld) and ev.blocker == "ugv2" and ev.method == "not_started"
+    clear = k.keeper.start_held([a], {"ugv1": (0.0, 0.0), "ugv2": (1.5, 8.0)}, time.monotonic_ns())
+    assert clear == set()
