@@ -12,6 +12,7 @@ import logging
 import os
 import sys
 
+from fleet.mock.errors import MockSpecError
 from fleet.mock.spec import KEY_ENV, RoverSpec
 
 
@@ -36,7 +37,10 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), stream=sys.stderr,
                         format="%(asctime)s mock[%(process)d] %(levelname)s %(name)s: %(message)s")
-    specs = [RoverSpec.from_dict(json.loads(text)) for text in args.spec]
+    try:
+        specs = [RoverSpec.from_dict(json.loads(text)) for text in args.spec]
+    except MockSpecError as exc:          # an unknown flavour, a bad field: one line, exit 2
+        parser.error(f"--spec: {exc}")
     key_hex = os.environ.get(KEY_ENV)
     key = bytes.fromhex(key_hex) if key_hex else None
     from fleet.mock.process import main as run

@@ -39,12 +39,13 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     """Act on one message addressed to ``rover`` (the caller filtered by target system)."""
     kind = msg.get_type()
     mission_type = getattr(msg, "mission_type", 0)
-    if rover.flavour == "ardupilot" and mission_type in (1, 2):
+    if rover.personality.has_fence_and_rally and mission_type in (1, 2):
         _mission_protocol(rover.fences, kind, msg, now_s, rover.fences.handle_clear_all)
         return
     if kind == "MISSION_CLEAR_ALL" and mission_type == 255:
         rover.fences.handle_clear_all(msg)
-    if (kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and rover.flavour == "ardupilot" and msg.current in (2, 3)
+    if (kind in ("MISSION_ITEM_INT", "MISSION_ITEM") and rover.personality.guided_by_mission_item
+            and msg.current in (2, 3)
             and mission_type == 0):
         _guided_item(rover, msg)
         return
@@ -58,7 +59,7 @@ def handle(rover: Rover, msg, now_s: float) -> None:
     elif kind in ("COMMAND_LONG", "COMMAND_INT"):
         _command(rover, msg, now_s)
     elif kind == "SET_MODE":
-        mode = md.mode_from_custom(rover.flavour, msg.custom_mode)
+        mode = rover.personality.mode_from_custom(msg.custom_mode, None)
         if mode is not None and msg.base_mode & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
             rover.set_mode(mode)
     elif kind == "TIMESYNC":
@@ -159,18 +160,19 @@ def _arm(rover: Rover, msg, a: _Args) -> int:
 def _set_mode(rover: Rover, msg, a: _Args) -> int:
     if not int(a.p[0]) & md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
         return MAV_RESULT_UNSUPPORTED
-    sub = int(a.p[2]) if rover.flavour == "px4" else None
-    mode = md.mode_from_custom(rover.flavour, int(a.p[1]), sub)
+    p = rover.personality
+    sub = int(a.p[2]) if p.set_mode_sub_mode else None
+    mode = p.mode_from_custom(int(a.p[1]), sub)
     if mode is None:
-        if rover.flavour == "ardupilot":   # Rover::set_mode -> notify_no_such_mode
-            rover.statustext(4, f"No such mode {int(a.p[1])}")
+        if p.no_such_mode_text is not None:   # ArduPilot: Rover::set_mode -> notify_no_such_mode
+            rover.statustext(4, p.no_such_mode_text.format(number=int(a.p[1])))
             return MAV_RESULT_FAILED
         return MAV_RESULT_UNSUPPORTED
     return _ok(rover.set_mode(mode))
 
 
 def _mission_start(rover: Rover, msg, a: _Args) -> int:
-    if rover.flavour == "ardupilot" and not rover.spec.mission_start_restarts:
+    if rover.personality.mission_start_is_auto and not rover.spec.mission_start_restarts:
         # ArduPilot Rover: MISSION_START is "set mode AUTO" and nothing more. Entering AUTO
         # starts or resumes the mission (MIS_RESTART=0); already in AUTO it changes nothing,
         # not even after "Mission Complete" or a new upload.
@@ -201,7 +203,7 @@ def _return_to_launch(rover: Rover, msg, a: _Args) -> int:
 
 def _change_speed(rover: Rover, msg, a: _Args) -> int:
     speed = a.p[1]
-    if rover.flavour == "ardupilot":
+    if rover.personality.change_speed_in_auto_only:
         # Mode::set_desired_speed: the mode's speed, not WP_SPEED; refused outside AUTO (SITL 4.7:
         # FAILED in MANUAL, HOLD and GUIDED) and for a negative speed. A new mode starts at WP_SPEED.
         if rover.mode != md.AUTO or speed < 0:

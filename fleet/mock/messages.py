@@ -17,14 +17,10 @@ from fleet.mock import sensors
 from fleet.mock.navigator import COMPLETE, RUNNING, STOPPED
 
 MAV_TYPE_GROUND_ROVER = 10
-MAV_AUTOPILOT_ARDUPILOTMEGA = 3
-MAV_AUTOPILOT_PX4 = 12
 MAV_STATE_CALIBRATING, MAV_STATE_STANDBY, MAV_STATE_ACTIVE, MAV_STATE_CRITICAL = 2, 3, 4, 5
 # MAV_PROTOCOL_CAPABILITY: MISSION_FLOAT | PARAM_FLOAT | MISSION_INT | COMMAND_INT |
 # SET_POSITION_TARGET_GLOBAL_INT | MAVLINK2: only what the mock does (Rover 4.7 also says FTP, fence, rally...)
 _CAPABILITIES = 1 | 2 | 4 | 8 | 256 | 8192
-# (major, minor, patch, FIRMWARE_VERSION_TYPE): Rover 4.7.0-dev (type 0, DEV), as SITL reports
-_SW_VERSION = {"ardupilot": (4, 7, 0, 0), "px4": (1, 15, 4, 255)}
 _MAV_CMD_NAV_LAST = 95     # AP_Mission::is_nav_cmd: ids up to this are nav commands
 # EKF_STATUS_REPORT flags: attitude, velocities, positions (rel/abs), predicted positions; before the
 # GPS: attitude, velocities, vertical position, constant-position mode (SITL's 831 and 167)
@@ -36,7 +32,7 @@ MISSION_STATE_PAUSED, MISSION_STATE_COMPLETE = 4, 5
 def _system_status(r) -> int:
     if r.battery_empty:
         return MAV_STATE_CRITICAL
-    if r.flavour != "ardupilot":
+    if not r.personality.system_status_by_mode:
         return MAV_STATE_ACTIVE if r.armed else MAV_STATE_STANDBY
     # GCS_MAVLINK_Rover::vehicle_system_status: CALIBRATING while booting, STANDBY in HOLD, else ACTIVE
     if r.mode == md.INITIALISING:
@@ -45,13 +41,13 @@ def _system_status(r) -> int:
 
 
 def _heartbeat(r):
-    autopilot = MAV_AUTOPILOT_ARDUPILOTMEGA if r.flavour == "ardupilot" else MAV_AUTOPILOT_PX4
-    return r.mav.heartbeat_encode(MAV_TYPE_GROUND_ROVER, autopilot, md.base_mode(r.mode, r.armed, r.flavour),
-                                  md.custom_mode(r.flavour, r.mode), _system_status(r))
+    p = r.personality
+    return r.mav.heartbeat_encode(MAV_TYPE_GROUND_ROVER, p.autopilot_id, p.base_mode(r.mode, r.armed),
+                                  p.custom_mode(r.mode), _system_status(r))
 
 
 def _ekf_status_report(r):
-    if r.flavour != "ardupilot":
+    if not r.personality.sends_ekf_status:
         return None
     return r.mav.ekf_status_report_encode(_EKF_READY if r.ready else _EKF_WAITING, 0.01, 0.006, 0.01, 0.03, 0.0)
 
@@ -93,7 +89,7 @@ def mission_current(r):
     first = r.nav.first_index
     total = max(count - first, 0) if count > first else 0xFFFF
     seq = r.nav.nav_index if r.nav.nav_index is not None else 0
-    if r.flavour == "ardupilot":
+    if r.personality.current_skips_do_commands:
         # AP_Mission::set_current_cmd to a do-command makes the next nav command current
         items = r.mission.items
         while first <= seq < count - 1 and items[seq].command > _MAV_CMD_NAV_LAST:
@@ -120,17 +116,17 @@ def _home_position(r):
     if not r.ready:
         return None
     lat, lon, alt = r.home
-    q = [math.nan] * 4 if r.flavour == "ardupilot" else [1.0, 0.0, 0.0, 0.0]
+    q = list(r.personality.home_quaternion)
     return r.mav.home_position_encode(int(lat), int(lon), int(alt * 1000), 0.0, 0.0, 0.0,
                                       q, 0.0, 0.0, 0.0, int(r.sim_s * 1e6))
 
 
 def _autopilot_version(r):
-    major, minor, patch, kind = _SW_VERSION[r.flavour]
+    major, minor, patch, kind = r.personality.sw_version
     version = (major << 24) | (minor << 16) | (patch << 8) | kind
     uid = 0x4D4F434B00000000 | r.spec.sysid  # "MOCK" + sysid
     return r.mav.autopilot_version_encode(_CAPABILITIES, version, 0, 0, 0, b"mock\0\0\0\0", b"\0" * 8,
-                                          b"\0" * 8, 0x1209, 0x5740 if r.flavour == "ardupilot" else 0x0011,
+                                          b"\0" * 8, 0x1209, r.personality.usb_product_id,
                                           uid, [0] * 18)
 
 

@@ -16,6 +16,7 @@ from dataclasses import replace
 from typing import Callable
 
 from fleet.mock import items as it
+from fleet.mock.flavours import personality_of
 from fleet.mock.items import MissionItem
 
 log = logging.getLogger(__name__)
@@ -25,10 +26,6 @@ MISSION_TYPE_ALL = 255
 SEVERITY_WARNING = 4
 SEVERITY_INFO = 6
 
-_TIMING = {  # flavour -> (re-request after s, cancel after s) of silence
-    "ardupilot": (1.0, 8.0),
-    "px4": (0.25, 5.0),
-}
 
 
 class MissionServer:
@@ -46,7 +43,8 @@ class MissionServer:
                  text: Callable[[int, str], None], home: Callable[[], tuple[int, int, float]],
                  current_nav: Callable[[], int | None], on_change: Callable[[], None],
                  ready: Callable[[], bool] = lambda: True, item_interval_s: float = 0.0) -> None:
-        self.flavour = flavour
+        self.personality = p = personality_of(flavour)
+        self.flavour = p.flavour
         self.max_items = max_items
         self.upload_commit = upload_commit
         self._mav = mav
@@ -60,11 +58,10 @@ class MissionServer:
         self._request_due_s: float | None = None    # paced request for the next item
         self._float_warned: set[int] = set()
         self.refuse_next_upload = False
-        self.ardupilot = flavour == "ardupilot"
-        self._store = it.store_ardupilot if self.ardupilot else it.store_px4
-        self._retry_s, self._timeout_s = _TIMING[flavour]
+        self._store = p.store_item
+        self._retry_s, self._timeout_s = p.upload_retry_s, p.upload_cancel_s
         # ArduPilot keeps home in slot 0 as soon as home is set.
-        self.items: list[MissionItem] = [it.home_item(*home())] if self.ardupilot else []
+        self.items: list[MissionItem] = [it.home_item(*home())] if p.home_at_seq0 else []
         self.receiving = False
         self._dest = (0, 0)
         self._request_i = 0
@@ -85,10 +82,10 @@ class MissionServer:
 
     def _send_request(self, now_s: float) -> None:
         sysid, compid = self._dest
-        if self.ardupilot:
-            msg = self._mav.mission_request_encode(sysid, compid, self._request_i, MISSION_TYPE_MISSION)
-        else:
+        if self.personality.requests_items_as_int:
             msg = self._mav.mission_request_int_encode(sysid, compid, self._request_i, MISSION_TYPE_MISSION)
+        else:
+            msg = self._mav.mission_request_encode(sysid, compid, self._request_i, MISSION_TYPE_MISSION)
         self._last_request_s = now_s
         self._send(msg)
 
@@ -105,7 +102,7 @@ class MissionServer:
             # No fence / rally storage: an empty one is fine, anything else is refused.
             self._ack(src, it.MISSION_ACCEPTED if msg.count == 0 else it.MISSION_UNSUPPORTED, mission_type)
             return
-        if self.ardupilot and not self._ready():
+        if self.personality.upload_needs_position and not self._ready():
             log.info("refusing upload of %d items: not ready (no EKF position yet)", msg.count)
             self._ack(src, it.MISSION_NO_SPACE)
             return
@@ -199,8 +196,8 @@ class MissionServer:
         self.uploads_completed += 1
         self._on_change()
         self._ack(self._dest, it.MISSION_ACCEPTED)
-        if self.ardupilot:  # ArduPilot queues its STATUSTEXTs, so they follow the ACK on the wire
-            self._text(SEVERITY_INFO, "Flight plan received")
+        if self.personality.upload_done_text:  # ArduPilot queues its STATUSTEXTs: they follow the ACK
+            self._text(SEVERITY_INFO, self.personality.upload_done_text)
 
     def update(self, now_s: float) -> float | None:
         """Re-request or cancel a stalled upload; returns when to be called next (or None)."""
@@ -214,7 +211,7 @@ class MissionServer:
         if now_s - self._last_receive_s > self._timeout_s:
             self._abort_upload()
             self._ack(self._dest, it.MISSION_OPERATION_CANCELLED)
-            self._text(SEVERITY_WARNING, "Mission upload timeout" if self.ardupilot else "Operation timeout")
+            self._text(SEVERITY_WARNING, self.personality.upload_timeout_text)
             return None
         if now_s - self._last_request_s > self._retry_s:
             self._send_request(now_s)
@@ -244,10 +241,10 @@ class MissionServer:
             return
         seq = msg.seq
         as_int = msg.get_type() == "MISSION_REQUEST_INT"
-        if self.ardupilot and not as_int and src[0] not in self._float_warned:
+        if self.personality.warns_float_request and not as_int and src[0] not in self._float_warned:
             self._float_warned.add(src[0])     # GCS_MAVLINK::handle_mission_request, once per sender
             self._text(SEVERITY_WARNING, "got MISSION_REQUEST; use MISSION_REQUEST_INT!")
-        if self.ardupilot:
+        if self.personality.home_at_seq0:
             if seq != 0 and seq >= self.count():
                 # "educate the GCS on the actual size of the mission"
                 self._send(self._mav.mission_count_encode(src[0], src[1], self.count(), MISSION_TYPE_MISSION))
@@ -285,7 +282,7 @@ class MissionServer:
             self._ack(src, it.MISSION_ACCEPTED, mission_type)
             return
         # AP_Mission::clear() refuses while the mission runs.
-        if self.receiving or (self.ardupilot and mission_running):
+        if self.receiving or (self.personality.clear_refused_while_running and mission_running):
             self._ack(src, it.MISSION_ERROR, mission_type)
             return
         self.items = []

@@ -22,14 +22,14 @@ from typing import Callable
 from fleet.mock import geo
 from fleet.mock import items as it
 from fleet.mock.dynamics import Driver
+from fleet.mock.flavours import personality_of
+from fleet.mock.personality import Flavour
 from fleet.mock.params import ParamTable
 from fleet.mock.items import MissionItem
 
 IDLE, RUNNING, STOPPED, COMPLETE = "idle", "running", "stopped", "complete"
 
 _NAV_COMMANDS = frozenset({16, 17, 18, 19, 20, 21, 22, 30, 31, 82, 83, 84, 85, 92, 93, 94, 213})
-_ROVER_NAV = frozenset({16, 17, 18, 19, 20, 93, 213})       # Rover's ModeAuto::start_command
-_PX4_NAV = frozenset({16, 17, 18, 19, 20, 82, 93})
 _WP_SUBMODE = frozenset({16, 17, 19})                         # ModeAuto::do_nav_wp
 _NAMES = {16: "WP", 17: "LoitUnlim", 18: "LoitTurns", 19: "LoitTime", 20: "RTL", 82: "SplineWP",
           93: "NavDelay", 213: "SetYawSpd"}
@@ -98,10 +98,11 @@ class Navigator:
 
     def __init__(self, *, first_index: int, acceptance_radius_m: float,
                  items: Callable[[], list[MissionItem]], emit: Callable[..., None],
-                 flavour: str = "ardupilot", home: Callable[[], tuple] = lambda: (0, 0, 0.0)) -> None:
-        self.flavour = flavour
+                 flavour: str = Flavour.ARDUPILOT, home: Callable[[], tuple] = lambda: (0, 0, 0.0)) -> None:
+        self.personality = personality_of(flavour)
+        self.flavour = self.personality.flavour
         self._home = home
-        self._supported = _ROVER_NAV if flavour == "ardupilot" else _PX4_NAV
+        self._supported = self.personality.nav_commands
         self._loaded: tuple = ()
         self.first_index = first_index
         self.acceptance_radius_m = acceptance_radius_m
@@ -165,7 +166,7 @@ class Navigator:
         items = self._items()
         count = len(items)
         if self.state == RUNNING and self.nav_index is not None:
-            if self.flavour != "ardupilot":
+            if not self.personality.restarts_command_on_change:
                 self._load_from(start_seq or 0, kin)
                 return
             current = items[self.nav_index] if self.nav_index < count else None
@@ -282,7 +283,7 @@ class Navigator:
                 continue
             if item.command not in _NAV_COMMANDS:
                 self._do_command(item, kin)
-                if self.flavour == "ardupilot":   # Rover's verify_command_callback reports do-items too
+                if self.personality.reports_do_items:   # Rover's verify_command_callback reports them
                     self._emit("item_done", index=index, command=item.command)
                 index += 1
                 continue

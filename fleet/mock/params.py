@@ -22,11 +22,9 @@ the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_rad
 from __future__ import annotations
 
 from fleet.mock.driveparams import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
+from fleet.mock.flavours import personality_of
+from fleet.mock.personality import MAV_PARAM_TYPE_REAL32, Flavour
 
-MAV_PARAM_TYPE_INT8 = 2
-MAV_PARAM_TYPE_INT16 = 4
-MAV_PARAM_TYPE_INT32 = 6
-MAV_PARAM_TYPE_REAL32 = 9
 BY_NAME_INDEX = 65535
 
 SKID_LEFT, SKID_RIGHT = 73, 74          # ThrottleLeft, ThrottleRight
@@ -39,16 +37,6 @@ FRAME_DEFAULTS = {
     "car": (5.0, 5.0, 3.0, GROUND_STEERING, THROTTLE),
 }
 
-_I8, _I16, _I32, _F = MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32, MAV_PARAM_TYPE_REAL32
-_ARDUPILOT = (("ATC_ACCEL_MAX", _F), ("ATC_STR_RAT_MAX", _F), ("ATC_TURN_MAX_G", _F), ("BATT_CAPACITY", _I32),
-              ("CRUISE_SPEED", _F), ("CRUISE_THROTTLE", _I8),
-              ("AVOID_ENABLE", _I8), ("FENCE_ACTION", _I8), ("FENCE_ENABLE", _I8), ("FENCE_MARGIN", _F),
-              ("FENCE_TYPE", _I8),
-              ("MAV_GCS_SYSID", _I16), ("MAV_SYSID", _I16), ("MIS_RESTART", _I8), ("PSC_POS_P", _F),
-              ("PSC_VEL_P", _F), ("SERVO1_FUNCTION", _I16),
-              ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
-              ("WP_PIVOT_RATE", _I16), ("WP_RADIUS", _F), ("WP_SPEED", _F))
-_PX4 = (("GND_SPEED_TRIM", _F), ("MAV_SYS_ID", _I32), ("NAV_ACC_RAD", _F))
 _READ_ONLY = {"MAV_SYSID", "MAV_SYS_ID", "BATT_CAPACITY"}
 _POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_ACCEL_MAX"}
 _NON_NEGATIVE = {"FENCE_MARGIN", "WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
@@ -56,15 +44,20 @@ _NON_NEGATIVE = {"FENCE_MARGIN", "WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TU
 _RANGES = {"CRUISE_THROTTLE": (0, 100), "ATC_STR_RAT_MAX": (0, 1000), "MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1),
            "FENCE_ENABLE": (0, 1), "FENCE_ACTION": (0, 6), "AVOID_ENABLE": (0, 7), "FENCE_TYPE": (0, 15), "SERVO1_FUNCTION": (-1, 200),
            "SERVO3_FUNCTION": (-1, 200)}
+# What the driving model takes for a parameter the flavour does not have (PX4: the mock's own defaults)
+_FALLBACK = {"ATC_ACCEL_MAX": 1.0, "WP_ACCEL": 0.0, "ATC_TURN_MAX_G": 0.6, "WP_PIVOT_ANGLE": 60.0,
+             "WP_PIVOT_RATE": 60.0, "TURN_RADIUS": 0.9, "PSC_POS_P": POS_P, "PSC_VEL_P": VEL_P,
+             "SERVO1_FUNCTION": SKID_LEFT, "SERVO3_FUNCTION": SKID_RIGHT}
 
 
 class ParamTable:
     """Name -> value for one rover, in the order PARAM_REQUEST_LIST sends them."""
 
     def __init__(self, flavour: str, values: dict[str, float]) -> None:
-        self.flavour = flavour
-        self._kinds = dict(_ARDUPILOT if flavour == "ardupilot" else _PX4)
-        self._names = [n for n, _ in (_ARDUPILOT if flavour == "ardupilot" else _PX4)]
+        self.personality = personality_of(flavour)
+        self.flavour = self.personality.flavour
+        self._kinds = dict(self.personality.params)
+        self._names = [n for n, _ in self.personality.params]
         self._values = {n: float(values[n]) for n in self._names}
         self._drive: DriveParams | None = None
 
@@ -80,7 +73,7 @@ class ParamTable:
                             radius_m=radius, servo1=servo1, servo3=servo3)
 
     @classmethod
-    def defaults(cls, flavour: str = "ardupilot", *, sysid: int = 1, speed_m_s: float = 2.0,
+    def defaults(cls, flavour: str = Flavour.ARDUPILOT, *, sysid: int = 1, speed_m_s: float = 2.0,
                  cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
                  servo3: int = SKID_RIGHT) -> "ParamTable":
         values = {"ATC_ACCEL_MAX": 1.0, "ATC_STR_RAT_MAX": 120.0, "CRUISE_THROTTLE": 50, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
@@ -121,36 +114,36 @@ class ParamTable:
         return True
 
     def speed_m_s(self) -> float:
-        """The waypoint speed in force: WP_SPEED, or CRUISE_SPEED when WP_SPEED is 0."""
-        if self.flavour != "ardupilot":
-            return self._values["GND_SPEED_TRIM"]
-        wp = self._values["WP_SPEED"]
-        return wp if wp > 0 else max(self._values["CRUISE_SPEED"], 0.05)
+        """The waypoint speed in force: the first of the flavour's speed parameters that is > 0
+        (ArduPilot: WP_SPEED, or CRUISE_SPEED when WP_SPEED is 0; PX4: GND_SPEED_TRIM)."""
+        *first, last = self.personality.speed_params
+        for name in first:
+            if self._values[name] > 0:
+                return self._values[name]
+        return max(self._values[last], 0.05)
 
     def radius_m(self) -> float:
-        return self._values["WP_RADIUS" if self.flavour == "ardupilot" else "NAV_ACC_RAD"]
+        return self._values[self.personality.radius_param]
+
+    def _value(self, name: str) -> float:
+        return self._values.get(name, _FALLBACK[name])
 
     def skid(self) -> bool:
-        if self.flavour != "ardupilot":
-            return True
-        return self._values["SERVO1_FUNCTION"] == SKID_LEFT and self._values["SERVO3_FUNCTION"] == SKID_RIGHT
+        return self._value("SERVO1_FUNCTION") == SKID_LEFT and self._value("SERVO3_FUNCTION") == SKID_RIGHT
 
     def drive(self) -> DriveParams:
         """What the driving model needs, rebuilt after every change."""
         if self._drive is None:
-            v = self._values
-            ardupilot = self.flavour == "ardupilot"
-            atc_accel = v["ATC_ACCEL_MAX"] if ardupilot else 1.0
-            accel = v["WP_ACCEL"] if ardupilot and v["WP_ACCEL"] > 0 else atc_accel
+            v = self._value
+            atc_accel = v("ATC_ACCEL_MAX")
+            accel = v("WP_ACCEL") if v("WP_ACCEL") > 0 else atc_accel
             skid = self.skid()
             lags = {} if skid else {"speed_lag_s": CAR_SPEED_LAG_S, "turn_lag_s": CAR_TURN_LAG_S}
             self._drive = DriveParams(
                 skid=skid, speed_m_s=self.speed_m_s(), radius_m=self.radius_m(), accel_m_s2=min(accel, atc_accel),
-                turn_max_g=v["ATC_TURN_MAX_G"] if ardupilot else 0.6,
-                pivot_angle_deg=v["WP_PIVOT_ANGLE"] if ardupilot else 60.0,
-                pivot_rate_deg_s=v["WP_PIVOT_RATE"] if ardupilot else 60.0,
-                turn_radius_m=v["TURN_RADIUS"] if ardupilot else 0.9, speed_accel_m_s2=atc_accel,
-                pos_p=v["PSC_POS_P"] if ardupilot else POS_P, vel_p=v["PSC_VEL_P"] if ardupilot else VEL_P, **lags)
+                turn_max_g=v("ATC_TURN_MAX_G"), pivot_angle_deg=v("WP_PIVOT_ANGLE"),
+                pivot_rate_deg_s=v("WP_PIVOT_RATE"), turn_radius_m=v("TURN_RADIUS"), speed_accel_m_s2=atc_accel,
+                pos_p=v("PSC_POS_P"), vel_p=v("PSC_VEL_P"), **lags)
         return self._drive
 
 
@@ -178,7 +171,7 @@ def handle(rover, msg) -> None:
         if name not in table.names:
             return
         if table.set(name, float(msg.param_value)):
-            if name in ("WP_SPEED", "CRUISE_SPEED", "GND_SPEED_TRIM"):
+            if name in table.personality.speed_params:
                 rover.kin.speed_m_s = table.speed_m_s()
                 rover.wp_speed_m_s = table.speed_m_s()
         rover.send(_value_msg(rover, name, BY_NAME_INDEX))

@@ -51,7 +51,7 @@ def battery_status(r):
 def gps_raw_int(r):
     """No fix until ready; then SITL's fix type 6 (RTK fixed), PX4 SITL's 3."""
     speed = math.hypot(r.kin.vn_m_s, r.kin.ve_m_s)
-    fix = (6 if r.flavour == "ardupilot" else 3) if r.ready else 1
+    fix = r.personality.gps_fix_type if r.ready else 1
     sats = GPS_SATELLITES if r.ready else 0
     h_acc = GPS_H_ACC_MM if r.ready else 0
     alt_mm = int(r.kin.alt_m * 1000)

@@ -14,8 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from fleet.mock.errors import MockSpecError
+from fleet.mock.flavours import personality_of
+from fleet.mock.personality import Flavour, Personality
 
-FLAVOURS = ("ardupilot", "px4")
 UPLOAD_COMMITS = ("atomic", "in_place")
 FRAMES = (None, "car", "skid")
 # Environment variable carrying the hex signing key to a rover process (not in argv).
@@ -33,7 +34,8 @@ class RoverSpec:
     home_lat_deg: float
     home_lon_deg: float
     home_alt_m: float = 0.0
-    flavour: str = "ardupilot"
+    flavour: Flavour = Flavour.ARDUPILOT
+    """The autopilot it plays (a :class:`~fleet.mock.personality.Flavour` or its string)."""
     speed_m_s: float | None = None
     """WP_SPEED and CRUISE_SPEED; None: the frame's default (see ``frame``)."""
     time_scale: float = 1.0
@@ -98,13 +100,13 @@ class RoverSpec:
             raise MockSpecError(f"home_lon_deg={self.home_lon_deg!r} must be in -180..180")
         if not math.isfinite(self.home_alt_m):
             raise MockSpecError(f"home_alt_m={self.home_alt_m!r} must be finite")
-        if self.flavour not in FLAVOURS:
-            raise MockSpecError(f"flavour={self.flavour!r} must be one of {', '.join(FLAVOURS)}")
+        object.__setattr__(self, "flavour", personality_of(self.flavour).flavour)   # unknown: MockSpecError
         if self.upload_commit is not None and self.upload_commit not in UPLOAD_COMMITS:
             raise MockSpecError(f"upload_commit={self.upload_commit!r} must be None or one of "
                                 f"{', '.join(UPLOAD_COMMITS)}")
-        if self.upload_commit == "in_place" and self.flavour != "ardupilot":
-            raise MockSpecError("upload_commit='in_place' is ArduPilot's storage; PX4 always commits atomically")
+        if self.upload_commit is not None and self.upload_commit not in self.personality.upload_commits:
+            raise MockSpecError(f"upload_commit={self.upload_commit!r} is not {self.flavour}'s storage; it commits "
+                                f"{' or '.join(self.personality.upload_commits)}")
         if self.frame not in FRAMES:
             raise MockSpecError(f"frame={self.frame!r} must be one of {', '.join(map(str, FRAMES))}")
         for name in ("speed_m_s", "time_scale", "acceptance_radius_m", "battery_s", "robot_radius_m"):
@@ -139,7 +141,12 @@ class RoverSpec:
         """The upload commit in effect: ``upload_commit`` or the flavour's own."""
         if self.upload_commit is not None:
             return self.upload_commit
-        return "in_place" if self.flavour == "ardupilot" else "atomic"
+        return self.personality.upload_commit
+
+    @property
+    def personality(self) -> Personality:
+        """What the rover does as its flavour's autopilot."""
+        return personality_of(self.flavour)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), separators=(",", ":"))

@@ -12,6 +12,8 @@ of either at 4 Hz quickens exactly those), each at 1 Hz on a fresh link.
 
 from __future__ import annotations
 
+from fleet.mock.flavours import personality_of
+
 HEARTBEAT = 0
 MAV_DATA_STREAM_ALL = 0
 MIN_INTERVAL_S = 0.02
@@ -25,18 +27,15 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
 }
 _GROUP_OF = {msg_id: group for group, ids in STREAM_GROUPS.items() for msg_id in ids}
 
-DEFAULT_RATES_HZ = {
-    "ardupilot": {2: 1.0, 6: 1.0, 10: 1.0, 12: 1.0},
-    "px4": {2: 1.0, 6: 5.0, 10: 5.0, 12: 0.5},
-}
 
 
 class Streams:
     """Stream rates and due times of one rover (wall clock)."""
 
     def __init__(self, flavour: str, now_s: float) -> None:
-        self.flavour = flavour
-        self.group_hz: dict[int, float] = dict(DEFAULT_RATES_HZ[flavour])
+        self.personality = personality_of(flavour)
+        self.flavour = self.personality.flavour
+        self.group_hz: dict[int, float] = dict(self.personality.stream_rates_hz)
         self.override: dict[int, float | None] = {}     # msg id -> interval s (None: off)
         self._due: dict[int, float] = {msg_id: now_s for msg_id in self.messages()}
 
@@ -65,7 +64,7 @@ class Streams:
 
     def request_data_stream(self, stream_id: int, rate_hz: float, start: bool, now_s: float) -> None:
         """REQUEST_DATA_STREAM (ArduPilot only): set a group's rate (0 or stop: off)."""
-        if self.flavour != "ardupilot":
+        if not self.personality.obeys_request_data_stream:
             return
         groups = list(STREAM_GROUPS) if stream_id == MAV_DATA_STREAM_ALL else (
             [stream_id] if stream_id in STREAM_GROUPS else [])

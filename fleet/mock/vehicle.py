@@ -14,6 +14,7 @@ import time
 
 from fleet.mock import messages
 from fleet.mock import modes as md
+from fleet.mock.flavours import personality_of
 from fleet.mock.fence import FENCE_TYPE_POLYGON, FenceServer, breached, clearance_m, closest_rally_or_home
 from fleet.mock.dynamics import Driver
 from fleet.mock.mission import MissionServer
@@ -38,7 +39,8 @@ class Rover:
     def __init__(self, spec: RoverSpec, mav, *, start_s: float | None = None) -> None:
         self.spec = spec
         self.mav = mav
-        self.flavour = spec.flavour
+        self.personality = personality_of(spec.flavour)
+        self.flavour = self.personality.flavour
         self._texts: list = []
         now = time.monotonic() if start_s is None else start_s
         self._start_s = now
@@ -55,10 +57,8 @@ class Rover:
         self._ready_at_s = now + spec.ekf_ready_s
         self._init_until_s = now + min(spec.ekf_ready_s, _INITIALISING_MAX_S)
         # Rover boots in INITIALISING, then its INITIAL_MODE (MANUAL); the PX4 flavour holds
-        if self.flavour == "ardupilot":
-            self.mode = md.INITIALISING if spec.ekf_ready_s > 0 else md.MANUAL
-        else:
-            self.mode = md.HOLD
+        booting = self.personality.boots_initialising and spec.ekf_ready_s > 0
+        self.mode = md.INITIALISING if booting else self.personality.boot_mode
         self._restart_texted = False
         self.mission_changed_since_start = False
         self.driven_s = 0.0
@@ -73,7 +73,7 @@ class Rover:
         self.fences = FenceServer(mav, self.send, self.statustext)
         self.fence_breached = False
         self.rtl_target: tuple[float, float] | None = None
-        self.nav = Navigator(first_index=1 if self.flavour == "ardupilot" else 0,
+        self.nav = Navigator(first_index=self.personality.first_mission_index,
                              acceptance_radius_m=self.param_table.radius_m(),
                              items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour,
                              home=lambda: self.home)
@@ -115,7 +115,7 @@ class Rover:
         self.mission_changed_since_start = True
         self._restart_texted = False
         self.nav.mission_changed(self.kin, self.mission.uploaded_current)
-        if (self.flavour == "ardupilot" and self.mode == md.AUTO and self.nav.running
+        if (self.personality.restarts_command_on_change and self.mode == md.AUTO and self.nav.running
                 and not self._restart_texted):
             # ModeAuto's mission change detector fires on every stored change while driving: an
             # upload in AUTO gives one "restarted command" per item received (measured on SITL:
@@ -163,8 +163,8 @@ class Rover:
         return True
 
     def _mode_change_failed(self) -> None:
-        if self.flavour == "ardupilot":
-            self.statustext(SEV_WARNING, "Flight mode change failed")
+        if self.personality.mode_change_failed_text is not None:
+            self.statustext(SEV_WARNING, self.personality.mode_change_failed_text)
 
     def arm(self, arm: bool, force: bool = False) -> int:
         if arm:
@@ -183,9 +183,9 @@ class Rover:
                 self.statustext(SEV_CRITICAL, "PreArm: Fence: vehicle outside fence")
                 return MAV_RESULT_FAILED
             self.armed = True
-            if self.flavour == "ardupilot":   # AP_Arming_Rover::arm: home is where the rover is armed
+            if self.personality.home_at_arming:   # AP_Arming_Rover::arm: home is where the rover is armed
                 self.home = (int(round(self.kin.lat_e7)), int(round(self.kin.lon_e7)), self.kin.alt_m)
-            self.statustext(SEV_INFO, "Throttle armed" if self.flavour == "ardupilot" else "Arming motors")
+            self.statustext(SEV_INFO, self.personality.armed_text)
         else:
             if self.contact is not None:
                 self.contact.clear()
@@ -193,7 +193,7 @@ class Rover:
                 return MAV_RESULT_ACCEPTED      # Rover 4.7: accepted, no text
             self.armed = False
             self.kin.stop()
-            self.statustext(SEV_INFO, "Throttle disarmed" if self.flavour == "ardupilot" else "Disarming motors")
+            self.statustext(SEV_INFO, self.personality.disarmed_text)
         return MAV_RESULT_ACCEPTED
 
     # -------------------------------------------------------------- simulation
@@ -260,7 +260,7 @@ class Rover:
 
     def _fence_on(self) -> bool:
         t = self.param_table
-        return (self.flavour == "ardupilot" and bool(self.fences.fence) and t.get("FENCE_ENABLE") == 1
+        return (self.personality.has_fence_and_rally and bool(self.fences.fence) and t.get("FENCE_ENABLE") == 1
                 and int(t.get("FENCE_TYPE")) & FENCE_TYPE_POLYGON != 0)
 
     def _avoid_fence(self, before: tuple[float, float]) -> bool:
@@ -381,7 +381,7 @@ class Rover:
     def send_mission_current(self, force: bool = False) -> None:
         """PX4: MISSION_CURRENT now if it changed (or ``force``). ArduPilot sends it on its stream
         tick only (SITL: up to a stream interval after MISSION_ITEM_REACHED), so this does nothing."""
-        if self.flavour == "ardupilot" and not force:
+        if not self.personality.mission_current_on_change and not force:
             return
         msg = messages.mission_current(self)
         key = (msg.seq, msg.total, msg.mission_state)
