@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import math
 
+from mtusp.variants import Steering
+
 __all__ = ["first_items", "rest_after", "ITEM_S", "MIN_ITEMS", "MARGIN", "SLACK_S", "ASSUMED_SPEED_M_S",
            "CAR_UNDER_WAY"]
 
@@ -41,7 +43,7 @@ CAR_UNDER_WAY = 4        # a car's rest goes up once it has reached this waypoin
 
 def rest_after(steering: str | None) -> int:
     """The plan waypoint the rover must have reached before the rest of its mission goes up (-1: at once)."""
-    return CAR_UNDER_WAY if steering == "car" else -1
+    return CAR_UNDER_WAY if steering == Steering.CAR else -1
 
 
 def first_items(n_items: int, seq_to_waypoint: dict[int, int], waypoints_xy, *, flavour: str,
@@ -53,7 +55,8 @@ def first_items(n_items: int, seq_to_waypoint: dict[int, int], waypoints_xy, *, 
     """
     from mission_io.autopilot import autopilot_for
 
-    if not autopilot_for(flavour).writes_in_place or steering not in ("skid", "car") or n_items < 2 * MIN_ITEMS:
+    if (not autopilot_for(flavour).writes_in_place or steering not in (Steering.SKID, Steering.CAR)
+            or n_items < 2 * MIN_ITEMS):
         return n_items
     speed = speed_m_s if speed_m_s and math.isfinite(speed_m_s) and speed_m_s > 0 else ASSUMED_SPEED_M_S
     pts = [tuple(map(float, p)) for p in waypoints_xy]
