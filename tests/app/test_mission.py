@@ -1,4 +1,4 @@
-"""mtusp export / upload, in-process through the real dispatcher (download: test_download.py)."""
+"""mtusp export / upload, in-process through the real dispatcher (download: test_download.py; mtusp.app.mission)."""
 
 from __future__ import annotations
 
