@@ -10,8 +10,9 @@ shell. See docs/mock-rover.md.
 
 from fleet.mock.errors import MockRoverError, MockSpawnError, MockSpecError
 from fleet.mock.fleet import MockFleet, MockRover
+from fleet.mock.personality import Flavour
 from fleet.mock.process import RoverGroup
 from fleet.mock.spec import RoverSpec, load_signing_key, signing_key_from_bytes
 
-__all__ = ["MockFleet", "MockRover", "RoverGroup", "RoverSpec", "MockRoverError", "MockSpawnError", "MockSpecError",
+__all__ = ["Flavour", "MockFleet", "MockRover", "RoverGroup", "RoverSpec", "MockRoverError", "MockSpawnError", "MockSpecError",
            "load_signing_key", "signing_key_from_bytes"]

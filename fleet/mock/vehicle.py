@@ -207,7 +207,7 @@ class Rover:
         self._last_step_s = now_s
         self._now_s = max(self._now_s, now_s)
         if self.mode == md.INITIALISING and now_s >= self._init_until_s:
-            self.mode = md.MANUAL       # init_ardupilot done: INITIAL_MODE
+            self.mode = self.personality.boot_mode   # init_ardupilot done: INITIAL_MODE
         stuck = self.spec.stuck_at_s is not None and now_s - self._start_s >= self.spec.stuck_at_s
         left = dt_wall * self.spec.time_scale
         piece = 0.1 if self._fence_on() else 1.0   # Rover checks its fence at 10 Hz

@@ -64,3 +64,22 @@ def test_the_spec_takes_its_flavours_own_upload_commit(flavour):
         else:
             with pytest.raises(MockSpecError, match=commit):
                 RoverSpec(sysid=1, flavour=flavour, upload_commit=commit, **HOME)
+
+
+@pytest.mark.parametrize("flavour", list(Flavour))
+def test_the_rover_on_the_wire_is_its_personality(bench, flavour):
+    p = personality_of(flavour)
+    b = bench(flavour=flavour)
+    sent = b.advance(1.0)
+    heartbeat = next(m for m in sent if m.get_type() == "HEARTBEAT")
+    assert heartbeat.autopilot == p.autopilot_id
+    assert (heartbeat.custom_mode, heartbeat.base_mode) == (p.custom_mode(p.boot_mode), p.base_mode(p.boot_mode, False))
+    assert next(m for m in sent if m.get_type() == "GPS_RAW_INT").fix_type == p.gps_fix_type
+    assert any(m.get_type() == "EKF_STATUS_REPORT" for m in sent) == p.sends_ekf_status
+    ack = b.command(400, 1)                                         # COMPONENT_ARM_DISARM
+    assert ack.result == 0 and [m.text for m in ack.after if m.get_type() == "STATUSTEXT"] == [p.armed_text]
+    out = b.handle(b.gcs.mission_count_encode(1, 1, p.first_mission_index + 1, 0))
+    out += b.advance(0.1)
+    requests = [m for m in out if m.get_type() in ("MISSION_REQUEST", "MISSION_REQUEST_INT")]
+    assert requests and requests[0].seq == 0
+    assert requests[0].get_type() == ("MISSION_REQUEST_INT" if p.requests_items_as_int else "MISSION_REQUEST")

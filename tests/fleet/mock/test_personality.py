@@ -46,3 +46,9 @@ def test_the_rover_process_refuses_an_unknown_flavour_in_one_line_exit_2():
     assert done.stderr.strip().splitlines()[-1] == (
         "python -m fleet.mock: error: --spec: flavour='px5' must be one of ardupilot, px4")
     assert "Traceback" not in done.stderr
+
+
+def test_the_flavour_type_is_exported_with_the_spec():
+    import fleet.mock
+
+    assert fleet.mock.Flavour is Flavour and "Flavour" in fleet.mock.__all__
