@@ -201,7 +201,7 @@ class SeparationKeeper:
         """The waits at the points of ``v``'s route from where it stands: its plan's holds (its
         mission's waypoint hold times); where it stands, what is left of the one it is in (since
         it reached that waypoint, in simulated seconds), unless it has already moved on."""
-        holds = getattr(a, "holds_s", None)
+        holds = a.holds_s
         mark = (a.plan_version, st.waypoint_reached)
         seen = self._s.reached.get(v)
         if seen is None or seen[:2] != mark:

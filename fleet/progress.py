@@ -51,6 +51,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from fleet.events import FleetEvent, RecoveryTried, StallCleared, VehicleStalled
+from fleet.records import Assignment, VehicleStatus
 from fleet.variants import StallOutcome, StallReason
 
 log = logging.getLogger(__name__)
@@ -203,8 +204,8 @@ def _left_m(route: Route, target: int, st) -> float:
 class Observation:
     """One vehicle's latest status and its current assignment, as the loop hands them over."""
 
-    status: object      # fleet.records.VehicleStatus
-    assignment: object  # fleet.records.Assignment
+    status: VehicleStatus
+    assignment: Assignment | None
     held: bool = False  # held by live separation (fleet.livesep): waiting is not stalling
 
 
@@ -281,7 +282,7 @@ class ProgressMonitor:
         arc, off = route.locate(st.x_m, st.y_m, target)
         if tr is None or tr.version != a.plan_version:
             tr = self._tracks[v] = self._new_track(a.plan_version, route, now, arc, st, target,
-                                                   getattr(a, "holds_s", None) or ())
+                                                   a.holds_s or ())
             tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
         if st.time_ns == tr.status_ns or ob.held or st.held:

@@ -6,14 +6,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from fleet.records import Assignment, VehicleStatus
+
 
 @dataclass(frozen=True)
 class Snapshot:
     """One vehicle as the loop sees it: its latest status, its assignment, lost or not, its track."""
 
     vehicle: str
-    status: object        # fleet.records.VehicleStatus or None
-    assignment: object    # fleet.records.Assignment or None
+    status: VehicleStatus | None
+    assignment: Assignment | None
     lost: bool = False
     track: tuple = ()     # where it drove, oldest first (map frame)
 
