@@ -163,14 +163,14 @@ def _relocations(R, a, i, s, kk, om, base, fs, tots, reversed_):
 def _exchanges(R, a, p, q, n, om, fs, tots, j):
     """Cost exchanging q (between p and n in route a) with every stop of another route, into ``fs``,
     ``tots`` from ``j``; where they end."""
-    D, lengths = R.D, R.lengths
+    D, lengths, y, yb, yp, yn = R.D, R.lengths, R.y, R.yb, R.yp, R.yn
     la = lengths[a]
-    for t in range(len(R.y)):
-        if R.yb[t] == a:
+    for t in range(len(y)):
+        if yb[t] == a:
             continue
-        yy, b = R.y[t], R.yb[t]
-        fs[j], tots[j] = _key(la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n], b,
-                              lengths[b] - D[R.yp[t], yy] - D[yy, R.yn[t]] + D[R.yp[t], q] + D[q, R.yn[t]],
+        yy = y[t]
+        fs[j], tots[j] = _key(la - D[p, q] - D[q, n] + D[p, yy] + D[yy, n], yb[t],
+                              lengths[yb[t]] - D[yp[t], yy] - D[yy, yn[t]] + D[yp[t], q] + D[q, yn[t]],
                               a, la, lengths, om, R.total, R.alpha)
         j += 1
     return j
@@ -254,18 +254,19 @@ def point_best(R, V, a, i, q):
     Returns (kind, k, route b, position in b's sequence, reverse, node, key F, key total).
     """
     s = R.seqs[R.seq_start[a]:R.seq_start[a + 1]]
+    route, pos, yb = R.route, R.pos, R.yb
     width = len(R.prev)
     kk = min(3, len(s) - 1 - i)
     p, n = s[i - 1], s[i + 1]
     cand = _replacements(V, q)
     nc = len(cand)
     n_other = 0
-    for t in range(len(R.y)):
-        if R.yb[t] != a:
+    for t in range(len(yb)):
+        if yb[t] != a:
             n_other += 1
     any_apart = False
     for e in range(width):
-        if not (R.route[e] == a and (R.pos[e] == i or R.pos[e] == i + 1)):
+        if not (route[e] == a and (pos[e] == i or pos[e] == i + 1)):
             any_apart = True
             break
     n_else = nc * width if (nc > 0 and any_apart) else 0
@@ -284,11 +285,18 @@ def point_best(R, V, a, i, q):
     return kind, k, b, at, reverse, node, fs[best], tots[best]
 
 
+def scan(R: Routes, V: Views, cur_f: float, cur_total: float, qs: np.ndarray, start: int, stop: int) -> tuple:
+    """:func:`scan_points` on the two records, which go in as plain tuples (numba types those in C; a
+    NamedTuple argument costs some microseconds more a call, and the search makes thousands)."""
+    return scan_points(tuple(R), tuple(V), cur_f, cur_total, qs, start, stop)
+
+
 @kernel
-def scan_points(R, V, cur_f, cur_total, qs, start, stop):
+def scan_points(routes, views, cur_f, cur_total, qs, start, stop):
     """The first viewpoint of ``qs[start:stop]`` (chosen ones only) whose best move (:func:`point_best`)
     improves the key ``(cur_f, cur_total)``: (its index in ``qs``, route, position, then point_best's
-    answer), or index -1."""
+    answer), or index -1. ``routes``, ``views``: the fields of :class:`Routes`, :class:`Views` in order."""
+    R, V = Routes(*routes), Views(*views)
     for t in range(start, stop):
         q = qs[t]
         if not V.chosen[q]:
@@ -360,6 +368,6 @@ def _warm() -> None:
     views = Views(np.ones((4, 1), dtype=np.int64), np.zeros(4, dtype=np.bool_), np.ones((4, 1), dtype=np.bool_),
                   np.array([0, 1], dtype=np.int64), i64, np.ones(1, dtype=np.int32))
     point_best(routes, views, 0, 1, 0)
-    scan_points(routes, views, 0.0, 0.0, i64, 0, 1)
+    scan(routes, views, 0.0, 0.0, i64, 0, 1)
     two_opt_best(D, np.array([2, 0, 1, 3], dtype=np.int64))
     tails_best(D, s, s, 0.0, 0.0, 1.0)

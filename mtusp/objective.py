@@ -27,12 +27,11 @@ def weigh(worst: float, total: float, alpha: float) -> float:
     """F (eq. 1) of routes whose longest is ``worst`` and whose lengths sum to ``total`` (metres):
     ``alpha * worst + (1 - alpha) * total``, with alpha 1 and 0 giving ``worst`` and ``total`` alone
     (not plus 0 times the other: 0 * inf is nan). The one statement of the objective: the search's
-    compiled kernels call a compiled copy of it (:mod:`mtusp.kernels`)."""
-    if alpha == 1.0:
-        return worst
-    if alpha == 0.0:
-        return total
-    return alpha * worst + (1 - alpha) * total
+    compiled kernels call a compiled copy of it (:mod:`mtusp.kernels`).
+
+    Written as two terms each zero at its end rather than three branches: compiled, the branches
+    cost the move costing some 8 % (its loops no longer become selects)."""
+    return (alpha * worst if alpha != 0.0 else 0.0) + ((1 - alpha) * total if alpha != 1.0 else 0.0)
 
 
 def objective(costs: Sequence[float], alpha: float) -> tuple[float, float]:

@@ -84,8 +84,7 @@ class LocalSearch:
             if stop():
                 return
             end = min(len(qs), t + _SCAN)
-            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan_points(*st.records(), *st.key(), qs,
-                                                                                   t, end)
+            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan(*st.records(), *st.key(), qs, t, end)
             if j < 0:
                 t = end
                 continue

@@ -135,6 +135,7 @@ class State:
         self.dirty: set[int] = set(range(prob.n_vehicles))  # routes changed since the local search looked
         self.touched: set[int] = {q for r in self.routes for q in r}  # viewpoints whose neighbours changed
         self._cache: _Layout | None = None  # read off the routes, until a route changes
+        self._records: tuple[kernels.Routes, kernels.Views] | None = None  # the kernels' view of both, likewise
         self._arrays: list[np.ndarray | None] = [None] * prob.n_vehicles  # each route's seq, until it changes
 
     def copy(self) -> "State":
@@ -148,6 +149,7 @@ class State:
         other.dirty = set(self.dirty)
         other.touched = set(self.touched)
         other._cache = self._cache  # derived from the same routes; never changed in place
+        other._records = None  # holds this state's own arrays
         other._arrays = list(self._arrays)
         return other
 
@@ -189,19 +191,22 @@ class State:
         return self._derived().where(q)
 
     def records(self) -> tuple[kernels.Routes, kernels.Views]:
-        """The routes and the views as the compiled move costing reads them (:func:`mtusp.kernels.point_best`)."""
-        lay, prob = self._derived(), self.prob
-        routes = kernels.Routes(prob.D, self.lengths, float(self.lengths.sum()), float(prob.alpha), *lay.flat,
-                                *lay.positions, *lay.edges, *lay.stops)
-        table = prob.table
-        return routes, kernels.Views(prob.near, self.chosen, table.dense, table.indptr, table.indices, self.count)
+        """The routes and the views as the compiled move costing reads them (:func:`mtusp.kernels.point_best`),
+        built once per change of the routes (``chosen`` and ``count`` change in place)."""
+        if self._records is None:
+            lay, prob, table = self._derived(), self.prob, self.prob.table
+            routes = kernels.Routes(prob.D, self.lengths, float(self.lengths.sum()), float(prob.alpha), *lay.flat,
+                                    *lay.positions, *lay.edges, *lay.stops)
+            views = kernels.Views(prob.near, self.chosen, table.dense, table.indptr, table.indices, self.count)
+            self._records = routes, views
+        return self._records
 
     # -- changes (each keeps lengths, chosen and count exact) --
     def set_route(self, v: int, route: list[int]) -> None:
         old = self.seq(v)
         before = dict(zip(old[1:-1], zip(old[:-2], old[2:])))
         self.routes[v] = route
-        self._cache = None
+        self._cache = self._records = None
         new = self.seq(v)
         touched = self.touched
         for q, p, n in zip(new[1:-1], new[:-2], new[2:]):

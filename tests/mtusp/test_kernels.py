@@ -92,7 +92,7 @@ def test_scan_points_stops_at_the_first_viewpoint_with_an_improving_move():
         return f < key[0] - 1e-9 or (f <= key[0] + 1e-9 and total < key[1] - 1e-9)
 
     for start in (0, len(qs) // 2):
-        hit = kernels.scan_points(*records, *key, qs, start, len(qs))
+        hit = kernels.scan(*records, *key, qs, start, len(qs))
         want = next((t for t in range(start, len(qs)) if st.chosen[qs[t]] and improves(qs[t])), -1)
         assert hit[0] == want
         assert want >= 0  # the shuffled routes leave moves to find
