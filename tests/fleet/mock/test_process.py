@@ -94,18 +94,13 @@ def test_signal_drop_hang_resume_kill(gcs):
         rover = fleet.rovers[0]
         g = gcs(rover.url)
         assert g.recv("HEARTBEAT", 2, sysid=1) is not None
-        rover.drop()
-        time.sleep(0.2)
-        g.drain()
-        assert _heartbeats(g, 1.3) == 0 and rover.alive()
-        rover.undrop()
-        assert g.recv("HEARTBEAT", 2, sysid=1) is not None
-        rover.hang()
-        time.sleep(0.2)
-        g.drain()
-        assert _heartbeats(g, 1.3) == 0 and rover.alive()
-        rover.resume()
-        assert g.recv("HEARTBEAT", 2, sysid=1) is not None
+        for silence, back in ((rover.drop, rover.undrop), (rover.hang, rover.resume)):
+            silence()
+            time.sleep(0.2)
+            g.drain()
+            assert _heartbeats(g, 1.3) == 0 and rover.alive(), silence.__name__
+            back()
+            assert g.recv("HEARTBEAT", 2, sysid=1) is not None, back.__name__
         rover.kill()
         assert not rover.alive() and rover._proc.popen.returncode == -9
         g.drain()
