@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from mtusp.document import Plan, VehiclePlan
-from mtusp.separation import REACH_M, Track, check_separation, close_pairs
+from mtusp.separation import REACH_M, SAMPLE_M, Track, check_separation, close_pairs
 from mtusp.timing import timed_plan
 from mtusp.vehicle import VehicleModel
 from tests.mtusp.brute_separation import brute_force_gaps
@@ -39,11 +39,26 @@ def test_the_verdict_matches_brute_force_sampling_of_the_wall_clock(plan):
     report = check_separation(plan)
     timed, window = brute_force_gaps(plan, 0.2)
     cap = SEP + REACH_M
-    # sampled every 10 cm along the routes vs every 0.04 s of time: the two agree to a few centimetres
-    assert report.least_gap_m == pytest.approx(min(timed, cap), abs=0.08)
-    assert report.least_gap_window_m == pytest.approx(min(window, cap), abs=0.08)
-    if abs(window - SEP) > 0.08:
+    # the check knows a gap to SAMPLE_M (each 10 cm sample stands for the route within 5 cm of it); the
+    # brute force samples every 0.04 s, so at 1 m/s each it misses a closest approach by up to 0.04 m
+    known = SAMPLE_M + 0.04
+    assert report.least_gap_m == pytest.approx(min(timed, cap), abs=known)
+    assert report.least_gap_window_m == pytest.approx(min(window, cap), abs=known)
+    if abs(window - SEP) > known:
         assert report.ok == (window >= SEP)
+
+
+def test_a_pass_by_a_parked_rover_is_known_to_a_sample():
+    """A case the property test found: v1 passes v0 as v0 parks at its end; the check's gap (as timed)
+    is 8 cm below the wall clock's, within what a sample stands for."""
+    plan = Plan(vehicles=(VehiclePlan(id="v0", waypoints=np.array([[5.5, 3.5], [0.5, 1.0]])),
+                          VehiclePlan(id="v1", waypoints=np.array([[0.0, 5.5], [0.5, 0.0]]))),
+                sensor_range_m=5.0, alpha=1.0, vehicle=VehicleModel(robot_radius_m=RADIUS, speed_m_s=1.0))
+    plan = timed_plan(plan, {"v0": [2, 0], "v1": [3, 0]}, separation_m=SEP)
+    report = check_separation(plan)
+    timed, _ = brute_force_gaps(plan, 0.2)
+    assert timed < 0 and not report.ok
+    assert timed - SAMPLE_M - 0.04 <= report.least_gap_m <= timed
 
 
 def _pair(a_wps, b_wps, holds=None) -> Plan:
