@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fleet.dropout import Loss, Outage
+from fleet.variants import Outcome
 from mtusp.document import Plan
 
 if TYPE_CHECKING:  # the loop's types: not loaded with a run's result
@@ -95,7 +96,7 @@ class RunResult:
     Cell counts are over the target (free cells reachable from the starts).
     """
 
-    outcome: str
+    outcome: Outcome
     coverage: float
     target_cells: int
     seen_cells: int
@@ -119,7 +120,7 @@ class RunResult:
 
     @property
     def ok(self) -> bool:
-        return self.outcome == "complete"
+        return self.outcome == Outcome.COMPLETE
 
     @property
     def planned_makespan(self) -> float | None:
@@ -270,7 +271,7 @@ def _cut_off_cells(record: RunRecord) -> int:
     return int((record.target & ~record.seen & ~reach).sum())
 
 
-def summarize(outcome: str, record: RunRecord) -> RunResult:
+def summarize(outcome: Outcome, record: RunRecord) -> RunResult:
     """The result of a run that ended with ``outcome``, from the record of what happened."""
     area, target = record.area, record.target
     seen = record.seen & target
@@ -282,14 +283,14 @@ def summarize(outcome: str, record: RunRecord) -> RunResult:
         message = _missing_text(record, outcome)
     elif record.missing:
         message += "; " + _missing_text(record, outcome)
-    if unseen and outcome != "complete" and record.survivor_positions_m:
+    if unseen and outcome != Outcome.COMPLETE and record.survivor_positions_m:
         cut_off = _cut_off_cells(record)
         if cut_off:
             message += f"; {cut_off} of them cannot be reached by any surviving rover"
     if unreachable:
         message += f"; {unreachable} free cells are unreachable from the rovers' starts"
     return RunResult(
-        outcome=outcome, coverage=1.0 if total == 0 else seen_cells / total, target_cells=total,
+        outcome=Outcome(outcome), coverage=1.0 if total == 0 else seen_cells / total, target_cells=total,
         seen_cells=seen_cells, unseen_cells=unseen, unreachable_cells=unreachable,
         plans=record.plans, replans=record.replans, losses=record.losses,
         ignored_signals=record.ignored_signals, tracks=record.tracks, seen=record.seen.copy(),

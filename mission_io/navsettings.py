@@ -30,11 +30,12 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 from mission_io.autopilot import AUTOPILOTS, autopilot_for
-from mission_io.autopilot.base import NavSetting
+from mission_io.autopilot.base import Detected, NavSetting
 from mission_io.errors import MissionIOError
 from mission_io.flavour import flavour_or_default
+from mtusp.variants import Steering
 
-if TYPE_CHECKING:  # mtusp is not imported at run time here (it is heavy); any object with these fields works
+if TYPE_CHECKING:  # the vehicle model's type only; any object with these fields works
     from mtusp.vehicle import VehicleModel
 
     from mission_io.params import VehicleParams
@@ -75,8 +76,8 @@ class NavReport:
 
     vehicle: str
     flavour: str
-    steering: str
-    """"skid", "car" or "unknown", as the parameters tell."""
+    steering: Detected
+    """Skid, car or unknown, as the parameters tell."""
     steering_evidence: str
     changed: tuple[ParamChange, ...] = ()
     """Set and read back."""
@@ -148,7 +149,7 @@ def waypoint_radius_m(model: "VehicleModel", min_leg_m: float | None = None) -> 
     return rule(model, min_leg_m)
 
 
-def required_settings(model: "VehicleModel", flavour: str, steering: str = "unknown", *,
+def required_settings(model: "VehicleModel", flavour: str, steering: Detected = Detected.UNKNOWN, *,
                       min_leg_m: float | None = None) -> tuple[NavSetting, ...]:
     """The settings a vehicle of ``flavour`` with ``steering`` (as detected) needs for plans made
     for ``model``. Pure: no traffic."""
@@ -156,7 +157,7 @@ def required_settings(model: "VehicleModel", flavour: str, steering: str = "unkn
 
 
 def detect_steering(params: "VehicleParams", flavour: str, read: dict | None = None,
-                    asked: frozenset[str] = frozenset()) -> tuple[str, str, dict]:
+                    asked: frozenset[str] = frozenset()) -> tuple[Detected, str, dict]:
     """("skid" | "car" | "unknown", evidence for people, the parameters read) from the
     vehicle's parameters (see the module text). ``read``: values already fetched; names in
     ``asked`` that are not in ``read`` are known to be missing and not asked again."""
@@ -172,11 +173,11 @@ def detect_steering(params: "VehicleParams", flavour: str, read: dict | None = N
     return steering, evidence, got
 
 
-def check_steering(vehicle: str, model: "VehicleModel", steering: str, evidence: str) -> None:
+def check_steering(vehicle: str, model: "VehicleModel", steering: Detected, evidence: str) -> None:
     """Refuse a skid plan on a car-like rover (:class:`SteeringMismatchError`); warn when unknown."""
-    if model.steering == "skid" and steering == "car":
+    if model.steering == Steering.SKID and steering == Detected.CAR:
         raise SteeringMismatchError(vehicle, evidence)
-    if steering == "unknown":
+    if steering == Detected.UNKNOWN:
         log.warning("%s: steering type unknown (%s); the plan is for %s steering", vehicle, evidence, model.steering)
 
 
@@ -193,7 +194,7 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
     flavour = flavour_or_default(params.flavour)
     # one exchange for everything any steering could need: missing names cost one wait, not one each
     first = list(autopilot_for(flavour).steering_params)
-    for st in ("skid", "car", "unknown"):
+    for st in Detected:
         first += [n for s in required_settings(model, flavour, st, min_leg_m=min_leg_m) for n in s.names]
     first += list(LIMIT_PARAMS.get(flavour, ()))
     first = list(dict.fromkeys(first))

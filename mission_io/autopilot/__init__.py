@@ -9,11 +9,11 @@ starts, holds, resumes, ends or sets up a mission asks the autopilot, so nothing
 from __future__ import annotations
 
 from mission_io.autopilot.ardupilot import ARDUPILOT, ArduPilot
-from mission_io.autopilot.base import Autopilot, Mode, NavSetting, Step, set_mode
+from mission_io.autopilot.base import Autopilot, Detected, Mode, NavSetting, Step, set_mode
 from mission_io.autopilot.px4 import PX4, PX4_AUTOPILOT
 from mission_io.flavour import Flavour
 
-__all__ = ["Autopilot", "ArduPilot", "PX4", "Mode", "Step", "NavSetting", "AUTOPILOTS", "autopilot_for",
+__all__ = ["Autopilot", "Detected", "ArduPilot", "PX4", "Mode", "Step", "NavSetting", "AUTOPILOTS", "autopilot_for",
            "autopilot_of_heartbeat", "set_mode"]
 
 AUTOPILOTS: dict[Flavour, Autopilot] = {a.flavour: a for a in (ARDUPILOT, PX4_AUTOPILOT)}

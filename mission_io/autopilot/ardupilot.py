@@ -28,9 +28,10 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Mapping
 
 from mission_io.autopilot.base import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                       PIVOT_ANGLE_DEG, PIVOT_RATE_DEG_S, PIVOT_RATE_MIN_DEG_S, Fetch, Mode,
+                                       PIVOT_ANGLE_DEG, PIVOT_RATE_DEG_S, PIVOT_RATE_MIN_DEG_S, Detected, Fetch, Mode,
                                        NavSetting, Step, drive_steps, set_mode)
 from mission_io.flavour import Flavour
+from mtusp.variants import Steering
 from mission_io.paramvalue import ParamValue
 
 if TYPE_CHECKING:
@@ -95,10 +96,10 @@ class ArduPilot:
 
     def nav_settings(self, model: "VehicleModel", steering: str, radius_m: float) -> tuple[NavSetting, ...]:
         speed = float(model.speed_m_s)
-        skid_plan = model.steering == "skid"
+        skid_plan = model.steering == Steering.SKID
         out = [NavSetting(("WP_SPEED", "CRUISE_SPEED"), speed, "the plan's speed"),
                NavSetting(("WP_RADIUS",), radius_m, "corner cut within the clearance and half the shortest leg")]
-        if skid_plan and steering != "car":
+        if skid_plan and steering != Detected.CAR:
             out.append(NavSetting(("WP_PIVOT_ANGLE",), PIVOT_ANGLE_DEG, "turns sharper than this in place"))
             out.append(NavSetting(("WP_PIVOT_RATE",), PIVOT_RATE_MIN_DEG_S, "pivots that end", rule="at_least",
                                   target=PIVOT_RATE_DEG_S))
@@ -112,7 +113,7 @@ class ArduPilot:
                                   rule="at_least"))
         return tuple(out)
 
-    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[str, str]:
+    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[Detected, str]:
         got = dict(read)
         got.update(fetch(SERVOS_FIRST))
         servos = {n: got[n] for n in (*SERVOS_FIRST, *SERVOS_MORE) if n in got}
@@ -122,11 +123,11 @@ class ArduPilot:
             servos = {n: got[n] for n in (*SERVOS_FIRST, *SERVOS_MORE) if n in got}
             verdict = _servo_verdict(servos)
         if not servos:
-            return "unknown", "no SERVOn_FUNCTION parameters"
+            return Detected.UNKNOWN, "no SERVOn_FUNCTION parameters"
         if verdict is None:
-            verdict = "car"  # no throttle-left/right pair: steered by something other than its wheels' speeds
+            verdict = Detected.CAR  # no throttle-left/right pair: steered by something other than its wheels' speeds
         shown = list(servos)
-        if verdict == "skid":
+        if verdict == Detected.SKID:
             shown = [n for n in shown if int(got[n].value) in SKID_SERVO_FUNCTIONS]
         elif any(int(got[n].value) == GROUND_STEERING for n in shown):
             shown = [n for n in shown if int(got[n].value) == GROUND_STEERING] + \
@@ -146,12 +147,12 @@ class ArduPilot:
         return float(read["ATC_STR_RAT_MAX"].value) if "ATC_STR_RAT_MAX" in read else 0.0
 
 
-def _servo_verdict(got: Mapping[str, ParamValue]) -> str | None:
+def _servo_verdict(got: Mapping[str, ParamValue]) -> Detected | None:
     functions = {int(v.value) for v in got.values()}
     if all(f in functions for f in SKID_SERVO_FUNCTIONS):
-        return "skid"
+        return Detected.SKID
     if GROUND_STEERING in functions:
-        return "car"
+        return Detected.CAR
     return None
 
 

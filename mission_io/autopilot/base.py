@@ -48,6 +48,14 @@ class Mode(enum.StrEnum):
     RTL = "rtl"    # driving home (or to the closest rally point)
 
 
+class Detected(enum.StrEnum):
+    """The steering an autopilot's parameters tell (members equal the plan's ``Steering`` values)."""
+
+    SKID = "skid"
+    CAR = "car"
+    UNKNOWN = "unknown"  # the parameters do not tell
+
+
 @dataclass(frozen=True)
 class Step:
     """One acknowledged command: its name (for errors and logs), ``MAV_CMD``, its params."""
@@ -139,7 +147,7 @@ class Autopilot(Protocol):
         """The settings a vehicle with ``steering`` (as detected) needs for plans made for ``model``,
         with waypoint acceptance radius ``radius_m``."""
 
-    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[str, str]:
+    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[Detected, str]:
         """("skid" | "car" | "unknown", evidence for people) from its parameters: ``read`` holds what is
         known, ``fetch`` reads more."""
 

@@ -18,9 +18,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Mapping
 
-from mission_io.autopilot.base import (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PIVOT_ANGLE_DEG, Fetch, Mode, NavSetting,
+from mission_io.autopilot.base import (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PIVOT_ANGLE_DEG, Detected, Fetch, Mode, NavSetting,
                                        Step, drive_steps)
 from mission_io.flavour import Flavour
+from mtusp.variants import Steering
 from mission_io.paramvalue import ParamValue
 
 if TYPE_CHECKING:
@@ -30,7 +31,8 @@ __all__ = ["PX4", "PX4_AUTOPILOT", "MAIN_MODE_AUTO", "AUTO_SUB_MODES", "AIRFRAME
 
 MAIN_MODE_AUTO = 4
 AUTO_SUB_MODES = {Mode.HOLD: 3, Mode.AUTO: 4, Mode.RTL: 5}  # AUTO.LOITER, AUTO.MISSION, AUTO.RTL
-AIRFRAMES = {5: ("car", "Rover (Ackermann)"), 6: ("skid", "Rover (Differential)"), 13: ("skid", "Rover (Mecanum)")}
+AIRFRAMES = {5: (Detected.CAR, "Rover (Ackermann)"), 6: (Detected.SKID, "Rover (Differential)"),
+             13: (Detected.SKID, "Rover (Mecanum)")}
 
 
 class PX4:
@@ -66,21 +68,21 @@ class PX4:
     def nav_settings(self, model: "VehicleModel", steering: str, radius_m: float) -> tuple[NavSetting, ...]:
         out = [NavSetting(("RO_SPEED_LIM", "GND_SPEED_TRIM"), float(model.speed_m_s), "the plan's speed"),
                NavSetting(("NAV_ACC_RAD",), radius_m, "corner cut within the clearance and half the shortest leg")]
-        if steering == "car":
+        if steering == Detected.CAR:
             out.append(NavSetting(("RA_ACC_RAD_MAX",), radius_m, "no corner cutting beyond the waypoint radius",
                                   optional=True))
-        if model.steering == "skid" and steering != "car":
+        if model.steering == Steering.SKID and steering != Detected.CAR:
             out.append(NavSetting(("RD_TRANS_DRV_TRN",), round(math.radians(PIVOT_ANGLE_DEG), 4),
                                   "turns sharper than this on the spot", optional=True))
         return tuple(out)
 
-    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[str, str]:
+    def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[Detected, str]:
         got = dict(read)
         got.update(fetch(self.steering_params))
         if "CA_AIRFRAME" not in got:
-            return "unknown", "no CA_AIRFRAME parameter"
+            return Detected.UNKNOWN, "no CA_AIRFRAME parameter"
         value = int(got["CA_AIRFRAME"].value)
-        steering, what = AIRFRAMES.get(value, ("unknown", "not a rover airframe"))
+        steering, what = AIRFRAMES.get(value, (Detected.UNKNOWN, "not a rover airframe"))
         return steering, f"CA_AIRFRAME {value}: {what}"
 
     def max_speed_m_s(self, read: Mapping[str, ParamValue]) -> tuple[float, str] | None:

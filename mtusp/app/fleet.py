@@ -6,6 +6,8 @@ import argparse
 import sys
 import time
 
+from fleet.variants import Outcome
+
 
 def register(sub) -> None:
     _register_demo(sub)
@@ -140,7 +142,7 @@ def cmd_demo(args) -> int:
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
     result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
     _print_outputs(result, outputs)
-    if result.outcome == "interrupted":
+    if result.outcome == Outcome.INTERRUPTED:
         from mtusp.app import interrupted_exit_code
 
         return interrupted_exit_code()
@@ -198,7 +200,7 @@ def cmd_run(args) -> int:
     for vid, path in survey.param_records.items():
         print(recorded_line(vid, path))
     restored = _restore_params(survey, sc) if args.restore_params else True
-    if result.outcome == "interrupted":
+    if result.outcome == Outcome.INTERRUPTED:
         from mtusp.app import interrupted_exit_code
 
         return interrupted_exit_code()
