@@ -1,4 +1,4 @@
-"""Tabu search over route assignments with exact route-graph deltas (the default method).
+"""Tabu search over route assignments with exact route-graph deltas (the method tabu; the default, views, searches viewpoints: mtusp.viewsearch).
 
 Beyond the paper's pairwise interchange, three moves, each a small value
 behind the :class:`Move` protocol and costed exactly by splicing the route
