@@ -1,4 +1,4 @@
-"""Tabu search over route assignments with exact route-graph deltas (the method tabu; the default, views, searches viewpoints: mtusp.viewsearch).
+"""Tabu search over route assignments with exact route-graph deltas (the method tabu, not the default views).
 
 Beyond the paper's pairwise interchange, three moves, each a small value
 behind the :class:`Move` protocol and costed exactly by splicing the route
