@@ -77,7 +77,7 @@ def imports_of(module: str, path: Path, modules: dict[str, Path]) -> set[str]:
             target = _resolve(name, modules)
             if target is not None and target != module:
                 out.add(target)
-    # "from x import y" where y is a module also names x: keep x only when nothing deeper matched
+    # "from x import y" also counts x itself: importing y runs x (a package's __init__) first
     return out
 
 
