@@ -72,12 +72,12 @@ def imports_of(module: str, path: Path, modules: dict[str, Path]) -> set[str]:
                 stem = ".".join(base + ([node.module] if node.module else []))
             else:
                 stem = node.module or ""
+            # "from x import y" also counts x itself: importing y runs x (a package's __init__) first
             names = [f"{stem}.{alias.name}" for alias in node.names] + [stem]
         for name in names:
             target = _resolve(name, modules)
             if target is not None and target != module:
                 out.add(target)
-    # "from x import y" also counts x itself: importing y runs x (a package's __init__) first
     return out
 
 
