@@ -7,7 +7,6 @@ import pytest
 
 import mtusp
 from mtusp.cover import Cover
-from mtusp.objective import objective
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +21,8 @@ def test_a_result_carries_its_plan_check_and_cover(area, method):
     result = mtusp.plan(area, [(0.5, 0.5), (15.5, 11.5)], 4.0, method=method, iterations=20, seed=3,
                         time_limit_s=None)
     lengths = [v.length_m for v in result.plan.vehicles]
-    assert result.objective == pytest.approx(objective(lengths, result.plan.alpha)[0])
-    assert result.objective == pytest.approx(result.plan.objective.makespan_m)   # alpha 1: the longest path
+    assert result.objective == pytest.approx(max(lengths))                     # alpha 1: the longest path
+    assert result.objective == pytest.approx(result.plan.objective.makespan_m)
     check = result.plan.verification                    # set from the report: the file says what was checked
     assert check is not None and (check.covered_cells, check.target_cells) == (result.report.covered_cells,
                                                                                result.report.target_cells)
