@@ -115,13 +115,12 @@ class ArduPilot:
 
     def detect_steering(self, read: Mapping[str, ParamValue], fetch: Fetch) -> tuple[Detected, str]:
         got = dict(read)
-        got.update(fetch(SERVOS_FIRST))
-        servos = {n: got[n] for n in (*SERVOS_FIRST, *SERVOS_MORE) if n in got}
-        verdict = _servo_verdict(servos)
-        if verdict is None:
-            got.update(fetch(SERVOS_MORE))
+        for names in (SERVOS_FIRST, SERVOS_MORE):   # the rest of the outputs only when the first do not tell
+            got.update(fetch(names))
             servos = {n: got[n] for n in (*SERVOS_FIRST, *SERVOS_MORE) if n in got}
             verdict = _servo_verdict(servos)
+            if verdict is not None:
+                break
         if not servos:
             return Detected.UNKNOWN, "no SERVOn_FUNCTION parameters"
         if verdict is None:
