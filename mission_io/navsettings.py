@@ -193,10 +193,11 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
     name = vehicle or params.vehicle
     flavour = flavour_or_default(params.flavour)
     # one exchange for everything any steering could need: missing names cost one wait, not one each
-    first = list(autopilot_for(flavour).steering_params)
+    autopilot = autopilot_for(flavour)
+    first = list(autopilot.steering_params)
     for st in Detected:
         first += [n for s in required_settings(model, flavour, st, min_leg_m=min_leg_m) for n in s.names]
-    first += list(LIMIT_PARAMS.get(flavour, ()))
+    first += list(autopilot.limit_params)
     first = list(dict.fromkeys(first))
     read = params.read_many(first, missing_ok=True)
     steering, evidence, read = detect_steering(params, flavour, read, frozenset(first))
@@ -225,7 +226,7 @@ def apply_nav_settings(params: "VehicleParams", model: "VehicleModel", *, vehicl
             continue
         echo = params.set(pname, wanted)
         changed.append(ParamChange(pname, current.value, echo.value))
-    limits = tuple((n, float(read[n].value)) for n in LIMIT_PARAMS.get(flavour, ()) if n in read)
+    limits = tuple((n, float(read[n].value)) for n in autopilot.limit_params if n in read)
     report = NavReport(name, flavour, steering, evidence, tuple(changed), tuple(kept), tuple(missing),
                        tuple(sorted(read)), limits)
     log.info("%s", report.summary())
