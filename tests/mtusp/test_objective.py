@@ -44,6 +44,9 @@ def test_the_search_key_and_the_kernels_weigh_as_the_objective(costs, alpha):
     from mtusp.viewstate import key_of
 
     want = objective(costs, alpha)
+    worst, total = max(costs), sum(costs)            # eq. 1 worked out here, not by the code under test
+    expected = worst if alpha == 1.0 else total if alpha == 0.0 else alpha * worst + (1 - alpha) * total
+    assert want[0] == pytest.approx(expected) and want[1] == total
     assert key_of(np.array(costs), alpha) == want
     assert kernels._weigh(max(costs), sum(costs), alpha) == want[0]
     assert weigh(max(costs), sum(costs), alpha) == want[0]

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from mtusp.viewstate import State, better, key_of
+from mtusp.viewstate import State, better
 from tests.mtusp.viewstates import assert_consistent, setup, shuffled_state
 
 
@@ -17,7 +17,7 @@ def test_changes_keep_lengths_counts_and_the_key_exact():
     fresh = State(prob, st.routes)
     assert np.allclose(st.lengths, fresh.lengths) and (st.count == fresh.count).all()
     assert (st.chosen == fresh.chosen).all()
-    assert st.key() == key_of(st.lengths, prob.alpha)
+    assert st.key() == fresh.key()                           # against routes measured afresh
     assert st.where(q) == (1, 1)
     assert 0 in st.dirty and 1 in st.dirty and q in st.touched
     assert_consistent(st)
