@@ -35,7 +35,9 @@ def test_without_a_pythonpath_the_checkout_alone_is_on_it(monkeypatch):
 
 def test_a_child_started_elsewhere_imports_this_checkouts_fleet(monkeypatch, tmp_path):
     monkeypatch.delenv("PYTHONPATH", raising=False)
-    out = subprocess.run([sys.executable, "-c", "import fleet, os; print(fleet.__file__); print(os.environ['MAVLINK20'])"],
+    monkeypatch.delenv("MAVLINK20", raising=False)   # other tests set it on import: child_env must
+    # -S: no site-packages, so an editable install cannot supply this checkout; PYTHONPATH must
+    out = subprocess.run([sys.executable, "-S", "-c", "import fleet, os; print(fleet.__file__); print(os.environ['MAVLINK20'])"],
                          cwd=tmp_path, env=child_env(), capture_output=True, text=True, timeout=60, check=True)
     where, mavlink20 = out.stdout.split()
     assert Path(where).resolve() == REPO / "fleet" / "__init__.py" and mavlink20 == "1"
