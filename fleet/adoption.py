@@ -170,8 +170,9 @@ class PlanAdoption:
             if old is None or old.plan_version != from_version or self.detector.is_lost(vehicle):
                 return None
             self.version += 1
+            alive = set(self.detector.alive())
             routes = {v: rec.assignment for v, rec in self._vehicles.items()
-                      if rec.assignment is not None and v in self.detector.alive()}
+                      if rec.assignment is not None and v in alive}
         routes[vehicle] = Assignment.of_route(vehicle, self.version, waypoints)   # a back-off route is not timed
         plan = routes_plan(routes, sensor_range_m=self.plans[-1].plan.sensor_range_m, alpha=self.config.alpha,
                            vehicle=self.config.vehicle_model, seed=self.config.seed, method="back_off")

@@ -149,10 +149,11 @@ class StatusIntake:
                          if self.detector.is_lost(v) and rec.status is not None and rec.status.has_position)
 
     def _all_finished(self) -> bool:
-        if not self.detector.alive():  # nobody left (waiting for one to come back): nobody finished
+        alive = self.detector.alive()
+        if not alive:  # nobody left (waiting for one to come back): nobody finished
             return False
         with self._lock:
-            for v in self.detector.alive():
+            for v in alive:
                 rec = self._vehicles[v]
                 st = rec.status
                 if rec.assignment is None or st is None:
