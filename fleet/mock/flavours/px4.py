@@ -49,9 +49,9 @@ def mode_from_custom(number: int, sub_mode: int | None = None) -> str | None:
 
 def base_mode(mode: str, armed: bool) -> int:
     flags = md.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-    if mode in (md.AUTO, md.RTL, md.SMART_RTL):
+    if mode in (md.AUTO, md.RTL):
         flags |= md.MAV_MODE_FLAG_AUTO_ENABLED | md.MAV_MODE_FLAG_GUIDED_ENABLED | md.MAV_MODE_FLAG_STABILIZE_ENABLED
-    elif mode in (md.GUIDED, md.HOLD, md.LOITER):
+    elif mode in (md.GUIDED, md.HOLD):
         flags |= md.MAV_MODE_FLAG_GUIDED_ENABLED | md.MAV_MODE_FLAG_STABILIZE_ENABLED
     else:
         flags |= md.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
