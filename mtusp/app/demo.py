@@ -20,7 +20,8 @@ import numpy as np
 
 from fleet.coordinator import CoordinatorConfig
 from fleet.errors import ScenarioError
-from fleet.events import AssignmentHeld, FleetEvent
+from fleet.events import AssignmentHeld
+from mtusp.app.demoevent import FaultInjected
 from mtusp.app.launch import Survey, SurveyOutputs
 from fleet.result import RunResult
 from fleet.scenario import VehicleEntry
@@ -47,18 +48,6 @@ def demo_endpoint(port: int = 37447) -> str:
         except OSError:
             return loopback_endpoint()
     return loopback_endpoint(port)
-
-
-@dataclass(frozen=True, kw_only=True)
-class FaultInjected(FleetEvent):
-    """The demo's own kill (or hang) of a rover: shown to the caller, not published or logged."""
-
-    vehicle: str
-    hang: bool = False
-
-    @property
-    def kind(self) -> str:
-        return "demo_hang" if self.hang else "demo_kill"
 
 
 def choose_victim(kill: str, count: int) -> str | None:

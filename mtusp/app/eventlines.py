@@ -11,6 +11,7 @@ from functools import cache
 from typing import Callable
 
 from fleet import events as e
+from mtusp.app.demoevent import FaultInjected
 
 
 def _waiting(ev) -> str:
@@ -107,9 +108,7 @@ def link_line(ev) -> str:
 
 @cache
 def _lines() -> tuple[tuple[type, Callable[..., str]], ...]:
-    """(event class, its line) in the order they are tried (the demo's event is imported only when asked)."""
-    from mtusp.app.demo import FaultInjected
-
+    """(event class, its line) in the order they are tried."""
     return (
         (e.Waiting, _waiting), (e.OperatorCommanded, _operator), (e.FleetUp, _fleet_up), (e.PlanMade, _plan_made),
         (e.AssignmentHeld, _held), (e.AssignmentFailed, _assign_failed), (e.AssignmentDeferred, _deferred),

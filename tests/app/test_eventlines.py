@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fleet import events as e
 from fleet.variants import Cause, Outcome, PlanReason
-from mtusp.app.demo import FaultInjected
+from mtusp.app.demoevent import FaultInjected
 from mtusp.app.eventlines import event_line
 
 
