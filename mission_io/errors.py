@@ -7,6 +7,8 @@ a protocol step that got no answer also derives from ``TimeoutError``.
 
 from __future__ import annotations
 
+import enum
+
 
 class MissionIOError(RuntimeError):
     """Base of every error :mod:`mission_io` raises."""
@@ -32,6 +34,21 @@ class NoHeartbeatError(LinkError, TimeoutError):
     """No HEARTBEAT from the system asked for within the timeout."""
 
 
+class MissionState(enum.StrEnum):
+    """What is known about the mission on a vehicle after a failed step (``MissionError.mission_state``).
+
+    A member equals its old string (``MissionState.CLEARED == "cleared"``); an unknown one raises
+    :class:`MissionInputError` in one line."""
+
+    UNCHANGED = "unchanged"   # the vehicle holds the mission it had before
+    CLEARED = "cleared"       # the partial mission was cleared: re-upload it
+    UNKNOWN = "unknown"       # nothing known (ArduPilot does not roll back a rejected upload)
+
+    @classmethod
+    def _missing_(cls, value: object) -> "MissionState":
+        raise MissionInputError(f"mission state {value!r} is not one of {', '.join(m.value for m in cls)}")
+
+
 class MissionError(MissionIOError):
     """A mission protocol step on one vehicle failed.
 
@@ -39,24 +56,24 @@ class MissionError(MissionIOError):
     (``upload``, ``verify``, ``download``, ``clear``, ``arm``, ``set AUTO``, ``start``),
     ``result`` the MAVLink result (``MAV_MISSION_DENIED``, ``MAV_RESULT_DENIED``) or what
     was awaited (``timeout waiting for MISSION_REQUEST 7``). ``mission_state`` says what
-    is known about the mission on the vehicle afterwards: ``"unchanged"``, ``"cleared"``
-    or ``"unknown"`` (ArduPilot does not roll back a rejected upload).
+    is known about the mission on the vehicle afterwards, a :class:`MissionState`
+    (ArduPilot does not roll back a rejected upload).
     """
 
-    def __init__(self, vehicle: str, step: str, result: str, *, mission_state: str = "unknown",
+    def __init__(self, vehicle: str, step: str, result: str, *, mission_state: str = MissionState.UNKNOWN,
                  detail: str = "") -> None:
         self.vehicle = vehicle
         self.step = step
         self.result = result
-        self.mission_state = mission_state
+        self.mission_state = mission_state = MissionState(mission_state)
         self.detail = detail
         text = f"{vehicle}: {step} failed: {result}"
         if detail:
             text += f" ({detail})"
         if step in ("upload", "verify"):
-            if mission_state == "cleared":
+            if mission_state is MissionState.CLEARED:
                 text += "; the vehicle's mission was cleared, re-upload it"
-            elif mission_state == "unknown":
+            elif mission_state is MissionState.UNKNOWN:
                 text += "; the vehicle's mission is now unknown, clear it or re-upload"
         super().__init__(text)
 

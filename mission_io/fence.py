@@ -21,7 +21,7 @@ import time
 from dataclasses import dataclass
 from enum import Enum
 
-from mission_io.errors import MissionError
+from mission_io.errors import MissionError, MissionState
 from mission_io.exchanges import Upload
 from mission_io.geodesy import GeoFrame
 from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
@@ -126,14 +126,14 @@ def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_
         compid = link.wait_heartbeat(sysid, heartbeat_timeout_s).compid
         ex = Upload(link, sysid, compid, items, None, mission_type)
         if not ex.run(timeout_s, retries) and not (ex.max_requested == ex.count - 1):
-            raise _timeout_error(ex, vehicle, f"{name} upload", timeout_s, retries, "unknown")
+            raise _timeout_error(ex, vehicle, f"{name} upload", timeout_s, retries, MissionState.UNKNOWN)
         if ex.error is not None:
-            raise MissionError(vehicle, f"{name} upload", ex.error, detail=ex.detail, mission_state="unknown")
+            raise MissionError(vehicle, f"{name} upload", ex.error, detail=ex.detail, mission_state=MissionState.UNKNOWN)
     got = download_items(link, sysid, mission_type, vehicle=vehicle, timeout_s=timeout_s, retries=retries,
                          heartbeat_timeout_s=heartbeat_timeout_s)
     problem = compare_items(items, got)
     if problem:
-        raise MissionError(vehicle, f"{name} verify", "read-back differs", detail=problem, mission_state="unknown")
+        raise MissionError(vehicle, f"{name} verify", "read-back differs", detail=problem, mission_state=MissionState.UNKNOWN)
 
 
 def fence_params(action: FenceAction) -> dict[str, float]:

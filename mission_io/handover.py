@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
 from mission_io.cancel import CANCELLED, Cancel
-from mission_io.errors import MissionError
+from mission_io.errors import MissionError, MissionState
 from mission_io.items import Mission, with_flavour
 
 if TYPE_CHECKING:
@@ -72,7 +72,7 @@ def check_flavour(link: "MavLink", sysid: int, mission: Mission, *, vehicle: str
         return with_flavour(mission, hb.flavour)
     raise MissionError(vehicle, "upload", f"the vehicle's heartbeat says {hb.flavour}, the mission is encoded for "
                                           f"{mission.flavour} (--flavour auto matches each vehicle)",
-                       mission_state="unchanged")
+                       mission_state=MissionState.UNCHANGED)
 
 
 def hand_over(link: "MavLink", sysid: int, mission: Mission, *, vehicle: str, timing: StepTiming,
@@ -98,7 +98,7 @@ def hand_over(link: "MavLink", sysid: int, mission: Mission, *, vehicle: str, ti
     if settings is not None:
         done.nav = settings()
     if cancel is not None and cancel.cancelled:
-        raise MissionError(vehicle, "upload", CANCELLED, mission_state="unchanged")
+        raise MissionError(vehicle, "upload", CANCELLED, mission_state=MissionState.UNCHANGED)
     done.held = hold_if_driving(link, sysid, flavour=mission.flavour, **step)
     done.result = upload_mission(link, sysid, mission, verify=verify, progress=progress, cancel=cancel, **step)
     if on_uploaded is not None:

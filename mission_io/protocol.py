@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 from mission_io.autopilot import Autopilot, Mode, Step, autopilot_for, set_mode
 from mission_io.cancel import CANCELLED, Cancel
-from mission_io.errors import MissionError, MissionInputError, MissionTimeoutError, NoHeartbeatError
+from mission_io.errors import MissionError, MissionInputError, MissionState, MissionTimeoutError, NoHeartbeatError
 from mission_io.exchanges import Clear, Command, Download, Exchange, Progress, Upload
 from mission_io.flavour import Flavour, flavour_or_default
 from mission_io.items import MAV_FRAME_MISSION, Mission, RawItem
@@ -90,12 +90,12 @@ def _compid(link: MavLink, sysid: int, who: str, step: str, heartbeat_timeout_s:
     except NoHeartbeatError:
         detail = f"within {heartbeat_timeout_s:g} s on {link.url}"
         hint = link.silence_hint(sysid).strip(" ()")
-        raise MissionTimeoutError(who, step, f"no heartbeat from system {sysid}", mission_state="unchanged",
+        raise MissionTimeoutError(who, step, f"no heartbeat from system {sysid}", mission_state=MissionState.UNCHANGED,
                                   detail=detail + (f"; {hint}" if hint else "")) from None
 
 
 def _timeout_error(ex: Exchange, who: str, step: str, timeout_s: float, retries: int,
-                   state: str) -> MissionTimeoutError:
+                   state: MissionState) -> MissionTimeoutError:
     hint = ex.link.silence_hint(ex.sysid).strip(" ()")
     detail = f"{retries + 1} tries of {timeout_s:g} s"
     if hint:
@@ -144,7 +144,7 @@ def upload_mission(link: MavLink, sysid: int, mission: Mission, *, timeout_s: fl
             if ended:
                 err: MissionError = MissionError(who, "upload", ex.error or "?", detail=ex.detail)
             else:
-                err = _timeout_error(ex, who, "upload", timeout_s, retries, "unknown")
+                err = _timeout_error(ex, who, "upload", timeout_s, retries, MissionState.UNKNOWN)
             raise _after_failure(link, sysid, compid, err, on_failure, timeout_s, retries)
         verified = verify or ack_lost
         if verified:
@@ -211,7 +211,7 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
     the vehicle takes it or ``CLEAR_PATIENCE_S`` has passed, so that a failed upload does not
     leave a mixed mission behind when it can be helped.
     """
-    state = "unknown"
+    state = MissionState.UNKNOWN
     # Even when the vehicle answered nothing, it may have taken our MISSION_COUNT and opened
     # its side of the upload: clear all the same, so that what it holds is known.
     if on_failure == "clear":
@@ -220,7 +220,7 @@ def _after_failure(link: MavLink, sysid: int, compid: int, err: MissionError, on
             ex = Clear(link, sysid, compid)
             ran = ex.run(timeout_s, min(retries, 2))
             if ran and ex.error is None:
-                state = "cleared"
+                state = MissionState.CLEARED
                 break
             if time.monotonic() >= deadline:
                 log.info("%s: clearing after the failed %s did not work either", err.vehicle, err.step)
@@ -252,12 +252,12 @@ def _abandon(link: MavLink, sysid: int, compid: int, who: str, flavour: str, tim
     if not autopilot.writes_in_place:
         log.info("%s: upload interrupted; %s keeps its previous mission until an upload completes", who,
                  autopilot.name)
-        return MissionError(who, "upload", CANCELLED, mission_state="unchanged",
+        return MissionError(who, "upload", CANCELLED, mission_state=MissionState.UNCHANGED,
                             detail=f"{autopilot.name} keeps its previous mission")
     ex = Upload(link, sysid, compid, (), None)
     if ex.run(min(timeout_s, 0.5), min(retries, 2)) and ex.error is None:
         log.info("%s: upload interrupted; the partial mission was cleared (MISSION_COUNT 0)", who)
-        return MissionError(who, "upload", CANCELLED, mission_state="cleared")
+        return MissionError(who, "upload", CANCELLED, mission_state=MissionState.CLEARED)
     return _after_failure(link, sysid, compid, MissionError(who, "upload", CANCELLED), "clear",
                           min(timeout_s, 0.5), retries)
 
@@ -269,9 +269,9 @@ def _download(link: MavLink, sysid: int, compid: int, who: str, step: str, timeo
     with _watching(cancel, ex):
         ran = ex.run(timeout_s, retries)
     if not ran:
-        raise _timeout_error(ex, who, step, timeout_s, retries, "unchanged")
+        raise _timeout_error(ex, who, step, timeout_s, retries, MissionState.UNCHANGED)
     if ex.error is not None:
-        raise MissionError(who, step, ex.error, mission_state="unchanged")
+        raise MissionError(who, step, ex.error, mission_state=MissionState.UNCHANGED)
     return ex.items
 
 
@@ -307,18 +307,18 @@ def clear_mission(link: MavLink, sysid: int, *, timeout_s: float = 1.0, retries:
         compid = _compid(link, sysid, who, "clear", heartbeat_timeout_s)
         ex = Clear(link, sysid, compid)
         if not ex.run(timeout_s, retries):
-            raise _timeout_error(ex, who, "clear", timeout_s, retries, "unknown")
+            raise _timeout_error(ex, who, "clear", timeout_s, retries, MissionState.UNKNOWN)
         if ex.error is not None:
-            raise MissionError(who, "clear", ex.error, mission_state="unknown")
+            raise MissionError(who, "clear", ex.error, mission_state=MissionState.UNKNOWN)
 
 
 def _command(link: MavLink, sysid: int, compid: int, who: str, step: str, command: int,
              params: tuple[float, ...], timeout_s: float, retries: int) -> None:
     ex = Command(link, sysid, compid, step, command, params)
     if not ex.run(timeout_s, retries):
-        raise _timeout_error(ex, who, step, timeout_s, retries, "unchanged")
+        raise _timeout_error(ex, who, step, timeout_s, retries, MissionState.UNCHANGED)
     if ex.error is not None:
-        raise MissionError(who, step, ex.error, mission_state="unchanged")
+        raise MissionError(who, step, ex.error, mission_state=MissionState.UNCHANGED)
 
 
 def _steps(link: MavLink, sysid: int, compid: int, who: str, steps: tuple[Step, ...], timeout_s: float,

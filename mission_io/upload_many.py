@@ -19,8 +19,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
 from mission_io.cancel import Cancel
-from mission_io.errors import (LinkError, MissionError, MissionInputError, MissionIOError, NotReachedError,
-                               UploadInterrupted)
+from mission_io.errors import (LinkError, MissionError, MissionInputError, MissionIOError, MissionState,
+                               NotReachedError, UploadInterrupted)
 from mission_io.handover import Handover, StepTiming, hand_over
 from mission_io.items import Mission
 
@@ -128,7 +128,7 @@ def resolve_sysid(link: "MavLink", target: VehicleTarget, timeout_s: float, step
     except NoHeartbeatError:
         hint = link.silence_hint(None).strip(" ()")
         raise MissionTimeoutError(target.vehicle_id, step, "not reached: no heartbeat from any autopilot",
-                                  mission_state="unchanged",
+                                  mission_state=MissionState.UNCHANGED,
                                   detail=f"within {timeout_s:g} s on {target.url}" + (f"; {hint}" if hint else "")) from None
 
 
@@ -216,7 +216,7 @@ def _upload_one(job: _Job, target: VehicleTarget) -> FleetOutcome:
     """One vehicle: heard, preflight, then :func:`~mission_io.handover.hand_over`."""
     vid = target.vehicle_id
     if target.url in job.unreached:  # the same outcome as a silent vehicle: not reached, mission unchanged
-        exc = MissionError(vid, "upload", f"not reached: {job.unreached[target.url]}", mission_state="unchanged")
+        exc = MissionError(vid, "upload", f"not reached: {job.unreached[target.url]}", mission_state=MissionState.UNCHANGED)
         return FleetOutcome(vid, target.sysid, None, exc)
     link, timing = job.links[target.url], job.timing
     sysid, note, done = target.sysid, "", Handover()
@@ -326,13 +326,13 @@ def _interrupted(signum: int | None, targets: list[VehicleTarget],
     for t in targets:
         o = outcomes.get(t.vehicle_id)
         if o is None:
-            states[t.vehicle_id] = "unknown"
+            states[t.vehicle_id] = MissionState.UNKNOWN
         elif o.ok:
             states[t.vehicle_id] = "uploaded" + (", started" if o.started else "")
         else:
-            states[t.vehicle_id] = getattr(o.error, "mission_state", "unknown")
-    words = {"cleared": "partial mission cleared", "unchanged": "mission unchanged",
-             "unknown": "mission unknown (clear it or re-upload)"}
+            states[t.vehicle_id] = getattr(o.error, "mission_state", MissionState.UNKNOWN)
+    words = {MissionState.CLEARED: "partial mission cleared", MissionState.UNCHANGED: "mission unchanged",
+             MissionState.UNKNOWN: "mission unknown (clear it or re-upload)"}
     parts = [f"{v} {words.get(s, s)}" for v, s in states.items()]
     summary = f"upload interrupted by {signal.Signals(signum).name}: " + "; ".join(parts)
     return UploadInterrupted(signum, summary, states, dict(outcomes))

@@ -23,3 +23,13 @@ def test_the_error_types_are_what_callers_catch():
         raise UploadInterrupted(2, "upload interrupted", {"ugv1": "cleared"})
     exc = UploadInterrupted(15, "s", {"ugv1": "unchanged"})
     assert exc.args[0] == 15 and exc.states == {"ugv1": "unchanged"} and exc.outcomes == {}
+
+
+def test_the_mission_state_is_an_enum_equal_to_its_old_string():
+    from mission_io.errors import MissionState
+
+    err = MissionError("ugv1", "upload", "MAV_MISSION_DENIED", mission_state="cleared")
+    assert err.mission_state is MissionState.CLEARED and err.mission_state == "cleared"
+    assert MissionError("ugv1", "verify", "x").mission_state is MissionState.UNKNOWN
+    with pytest.raises(MissionInputError, match="mission state 'gone' is not one of unchanged, cleared, unknown"):
+        MissionError("ugv1", "upload", "x", mission_state="gone")
