@@ -36,10 +36,13 @@ def json_object(payload: bytes | str | dict, name: str) -> dict:
 def _decode(cls, payload: bytes | str | dict, name: str = "") -> dict:
     """The fields of ``cls`` in a JSON object (``name``: the record's name in errors, ``cls``'s by default)."""
     name = name or cls.__name__
-    data = json_object(payload, name)
-    names = {f.name for f in fields(cls)}
-    missing = [f.name for f in fields(cls)
-               if f.name not in data and f.default is MISSING and f.default_factory is MISSING]
+    required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
+    return _decode_keys(json_object(payload, name), [f.name for f in fields(cls)], required, name)
+
+
+def _decode_keys(data: dict, names, required, name: str) -> dict:
+    """The keys ``names`` of ``data``; a RecordError naming ``name`` when one of ``required`` is absent."""
+    missing = [key for key in required if key not in data]
     if missing:
         raise RecordError(f"{name} payload lacks {', '.join(missing)}")
     return {k: v for k, v in data.items() if k in names}
@@ -231,23 +234,13 @@ class Assignment:
         return Plan(vehicles=(self.route,), sensor_range_m=doc.sensor_range_m, alpha=doc.alpha, vehicle=doc.vehicle)
 
     def to_json(self) -> bytes:
-        """The vehicle's part alone (the keys of ``fleet/records.py`` since the first bridges, and
-        ``vehicle_model``, the plan's ``vehicle`` block)."""
-        d = {"vehicle": self.vehicle, "plan_version": self.plan_version,
-             "waypoints_xy": [list(p) for p in self.waypoints_xy], "surveillance": list(self.surveillance),
-             "start": self.start, "reason": self.reason, "sensor_range_m": self.sensor_range_m, "alpha": self.alpha,
-             "times_s": _listed(self.times_s), "holds_s": _listed(self.holds_s)}
-        if self.reverse:
-            d["reverse"] = list(self.reverse)   # only when there is one, as before reversing: older bridges read it
-        if self.keep_out:                       # likewise
-            d["keep_out"], d["fence"] = list(self.keep_out), self.fence
-        d["held"] = self.held
-        d["vehicle_model"] = self.vehicle_model.to_json()
+        """The vehicle's part alone: the keys of :data:`_ASSIGNMENT_JSON`, in its order."""
+        d = {key: value for key, write in _ASSIGNMENT_JSON.items() if (value := write(self)) is not _OMITTED}
         return json.dumps(d, separators=(",", ":")).encode()
 
     @classmethod
     def from_json(cls, payload: bytes | str | dict) -> "Assignment":
-        data = _decode(_AssignmentJson, payload, "Assignment")
+        data = _decode_keys(json_object(payload, "Assignment"), _ASSIGNMENT_JSON, _ASSIGNMENT_REQUIRED, "Assignment")
         try:
             from mission_io.fence import FenceAction
 
@@ -263,25 +256,32 @@ def _listed(values) -> list | None:
     return None if values is None else list(values)
 
 
-@dataclass(frozen=True)
-class _AssignmentJson:
-    """The keys of an assignment's JSON (what :func:`_decode` requires and keeps)."""
+_OMITTED = object()
+"""What a writer of :data:`_ASSIGNMENT_JSON` returns for a key left out of the JSON."""
 
-    vehicle: str
-    plan_version: int
-    waypoints_xy: list
-    surveillance: list = ()
-    start: bool = True
-    reason: str = "initial"
-    sensor_range_m: float | None = None
-    alpha: float = 1.0
-    times_s: list | None = None
-    holds_s: list | None = None
-    reverse: list = ()
-    keep_out: list = ()
-    fence: str = "off"
-    held: bool = False
-    vehicle_model: dict | None = None
+_ASSIGNMENT_JSON = {
+    "vehicle": lambda a: a.vehicle,
+    "plan_version": lambda a: a.plan_version,
+    "waypoints_xy": lambda a: [list(p) for p in a.waypoints_xy],
+    "surveillance": lambda a: list(a.surveillance),
+    "start": lambda a: a.start,
+    "reason": lambda a: a.reason,
+    "sensor_range_m": lambda a: a.sensor_range_m,
+    "alpha": lambda a: a.alpha,
+    "times_s": lambda a: _listed(a.times_s),
+    "holds_s": lambda a: _listed(a.holds_s),
+    # only when there is one, as before reversing and fences: older bridges read the payload
+    "reverse": lambda a: list(a.reverse) if a.reverse else _OMITTED,
+    "keep_out": lambda a: list(a.keep_out) if a.keep_out else _OMITTED,
+    "fence": lambda a: a.fence if a.keep_out else _OMITTED,
+    "held": lambda a: a.held,
+    "vehicle_model": lambda a: a.vehicle_model.to_json(),   # the plan's ``vehicle`` block
+}
+"""The keys of an assignment's JSON (those of ``fleet/records.py`` since the first bridges, and
+``vehicle_model``), in their order, each with how it is written from an :class:`Assignment`; read
+back, each but :data:`_ASSIGNMENT_REQUIRED` takes :meth:`Assignment.of_route`'s default when absent."""
+
+_ASSIGNMENT_REQUIRED = ("vehicle", "plan_version", "waypoints_xy")
 
 
 @dataclass(frozen=True)
