@@ -1,7 +1,7 @@
 """Reading maps into an :class:`~mtusp.area.Area`, and the paper's generated cases.
 
-Readers: Moving AI ``.map`` grids, ROS ``map_server`` YAML + PGM, NumPy boolean
-arrays. Generators: a random matrix with obstacle density rho, and a
+Readers (:data:`READERS`, one entry per format): Moving AI ``.map`` grids, ROS
+``map_server`` YAML + PGM, NumPy boolean arrays. Generators: a random matrix with obstacle density rho, and a
 "Manhattan" street grid (the paper's Figures 3 and 8). Preprocessing: inflating
 obstacles by the robot's radius and planning on a coarser grid.
 """
@@ -9,6 +9,8 @@ obstacles by the robot's radius and planning on a coarser grid.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -33,7 +35,7 @@ def bundled_map(name: str) -> Path:
 
 
 def read_map(path: str | Path, resolution: float | None = None) -> Area:
-    """Read a map file; the format is chosen by its extension.
+    """Read a map file; the format is chosen by its extension (one of :data:`READERS`).
 
     ``resolution`` (metres per cell) is required meaning for Moving AI maps,
     which do not store one (default 1 m); a ROS map carries its own and a
@@ -47,25 +49,36 @@ def read_map(path: str | Path, resolution: float | None = None) -> Area:
     if not path.is_file():
         raise MapError(f"map {str(path)!r} is not a file")
     suffix = path.suffix.lower()
-    if suffix == ".map":
-        return read_movingai(path, 1.0 if resolution is None else resolution)
-    if suffix in (".yaml", ".yml"):
-        area = read_ros_yaml(path)
-        if resolution is not None and not np.isclose(resolution, area.resolution):
-            raise MapError(
-                f"--resolution {resolution:g} contradicts the ROS map's own resolution {area.resolution:g} in {path}"
-            )
-        return area
-    if suffix == ".npy":
-        try:
-            arr = np.load(path, allow_pickle=False)
-        except (ValueError, OSError, EOFError) as exc:
-            raise MapError(f"{path}: not a NumPy .npy file of a plain array (object arrays are never loaded)") from None
-        if not isinstance(arr, np.ndarray) or arr.ndim != 2 or arr.dtype != bool:
-            what = f"a {arr.ndim}-D {arr.dtype} array" if isinstance(arr, np.ndarray) else type(arr).__name__
-            raise MapError(f"{path}: a .npy map must be a 2-D boolean array (True = free), got {what}")
-        return from_array(arr, 1.0 if resolution is None else resolution, name=path.stem)
-    raise MapError(f"unknown map format {suffix or '(no extension)'!r} for {path}: expected .map, .yaml or .npy")
+    for reader in READERS:
+        if suffix in reader.suffixes:
+            return reader.read(path, resolution)
+    *head, last = (reader.suffixes[0] for reader in READERS)
+    raise MapError(f"unknown map format {suffix or '(no extension)'!r} for {path}: "
+                   f"expected {', '.join(head)} or {last}")
+
+
+def _read_movingai_file(path: Path, resolution: float | None) -> Area:
+    return read_movingai(path, 1.0 if resolution is None else resolution)
+
+
+def _read_ros_file(path: Path, resolution: float | None) -> Area:
+    area = read_ros_yaml(path)
+    if resolution is not None and not np.isclose(resolution, area.resolution):
+        raise MapError(
+            f"--resolution {resolution:g} contradicts the ROS map's own resolution {area.resolution:g} in {path}"
+        )
+    return area
+
+
+def _read_npy_file(path: Path, resolution: float | None) -> Area:
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError, EOFError):
+        raise MapError(f"{path}: not a NumPy .npy file of a plain array (object arrays are never loaded)") from None
+    if not isinstance(arr, np.ndarray) or arr.ndim != 2 or arr.dtype != bool:
+        what = f"a {arr.ndim}-D {arr.dtype} array" if isinstance(arr, np.ndarray) else type(arr).__name__
+        raise MapError(f"{path}: a .npy map must be a 2-D boolean array (True = free), got {what}")
+    return from_array(arr, 1.0 if resolution is None else resolution, name=path.stem)
 
 
 def read_movingai(path: str | Path, resolution: float = 1.0) -> Area:
@@ -159,6 +172,25 @@ def from_array(free, resolution: float = 1.0, origin=(0.0, 0.0), name: str = "ar
     return Area(arr, resolution, origin, name=name)
 
 
+@dataclass(frozen=True)
+class MapReader:
+    """One map file format: its name, the suffixes that select it, how the CLI's help names it."""
+
+    name: str
+    suffixes: tuple[str, ...]
+    description: str
+    read: Callable[[Path, float | None], Area]
+
+
+#: Every map file format :func:`read_map` reads, first suffix the usual one. Add a reader here:
+#: read_map's error and ``mtusp plan``'s MAP help are drawn from this list.
+READERS: tuple[MapReader, ...] = (
+    MapReader("movingai", (".map",), "Moving AI .map", _read_movingai_file),
+    MapReader("ros", (".yaml", ".yml"), "ROS map_server .yaml", _read_ros_file),
+    MapReader("npy", (".npy",), ".npy boolean array", _read_npy_file),
+)
+
+
 def random_area(shape: tuple[int, int], rho: float, seed: int, resolution: float = 1.0) -> Area:
     """The paper's random matrix: each cell blocked with probability ``rho``."""
     if not 0 <= rho < 1:
@@ -221,6 +253,12 @@ def coarsen(area: Area, cell_m: float) -> Area:
 
 
 GENERATED_SPECS = "random:HxW:RHO[:SEED] or manhattan:ROWSxCOLS[:BLOCK_CELLS[:STREET_CELLS]]"
+
+
+def map_spec_help() -> str:
+    """What a user may give as a map (``mtusp plan MAP``): the :data:`READERS`, a bundled map, a generated case."""
+    readers = ", ".join(reader.description for reader in READERS)
+    return f"{readers}, the name of a bundled map (e.g. random-64-64-20), or a generated case: {GENERATED_SPECS}"
 
 
 def load_map(spec: str, *, resolution_m: float | None = None, robot_radius_m: float = 0.0,

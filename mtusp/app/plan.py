@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from mtusp.app.argtypes import non_negative, positive
+from mtusp.maps import map_spec_help
 from mtusp.params import DEFAULT_TIME_LIMIT_S, RUN_SEED
 from mtusp.separation import DEFAULT_SEPARATION_M
 from mtusp.variants import CoverKind, Finish, Method, Steering, choices
@@ -44,9 +45,7 @@ def register(sub) -> None:
     p = sub.add_parser("plan", help="plan minimum-time surveillance of a map",
                        description="Plan paths for a fleet so that every reachable free cell of MAP is seen, "
                                    "in minimum time (Anisi & Ogren), check them, and write plan.json.")
-    p.add_argument("map", metavar="MAP", help="Moving AI .map, ROS map_server .yaml, .npy boolean array, "
-                                              "the name of a bundled map (e.g. random-64-64-20), or a generated "
-                                              "case: random:HxW:RHO[:SEED], manhattan:ROWSxCOLS[:BLOCK[:STREET]]")
+    p.add_argument("map", metavar="MAP", help=map_spec_help())
     p.add_argument("--range", dest="sensor_range", type=_range, required=True, metavar="R",
                    help="sensor range in metres ('inf': walls alone limit sight)")
     p.add_argument("--start", type=_point, action="append", required=True, metavar="X,Y",

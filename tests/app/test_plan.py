@@ -80,6 +80,17 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, args, message):
     assert not out.exists()
 
 
+def test_the_map_help_names_every_map_reader():
+    from mtusp.maps import GENERATED_SPECS, READERS
+
+    proc = _mtusp("plan", "--help")
+    assert proc.returncode == 0, proc.stderr
+    text = " ".join(proc.stdout.split())  # argparse wraps the help
+    for reader in READERS:
+        assert reader.description in text and reader.suffixes[0] in text, reader.name
+    assert GENERATED_SPECS in text
+
+
 def test_start_in_an_obstacle(tmp_path):
     (tmp_path / "w.map").write_text("type octile\nheight 2\nwidth 3\nmap\n.@.\n...\n")
     proc = _mtusp("plan", str(tmp_path / "w.map"), "--range", "3", "--start", "1.5,1.5", "--out",

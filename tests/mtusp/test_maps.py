@@ -115,3 +115,24 @@ def test_npy_maps_must_be_2d_boolean_and_plain(tmp_path):
     (tmp_path / "junk.npy").write_text("not numpy\n")
     with pytest.raises(MapError, match="not a NumPy .npy file"):
         load_map(str(tmp_path / "junk.npy"))
+
+
+def test_every_reader_is_chosen_by_each_of_its_suffixes_and_the_error_names_them_all(tmp_path):
+    from mtusp.maps import READERS
+
+    free = np.array([[True, False], [True, True]])
+    writers = {"movingai": lambda p: p.write_text("type octile\nheight 2\nwidth 2\nmap\n.@\n..\n"),
+               "ros": lambda p: p.write_text(_write_ros(tmp_path, [[254, 0], [254, 254]]).read_text()),
+               "npy": lambda p: np.save(p.open("wb"), free)}
+    assert {reader.name for reader in READERS} == set(writers)
+    for reader in READERS:
+        for suffix in reader.suffixes:
+            path = tmp_path / f"map-{reader.name}{suffix}"
+            writers[reader.name](path)
+            assert mtusp.read_map(path).free.tolist() == free.tolist(), path
+    (tmp_path / "m.txt").write_text("")
+    with pytest.raises(MapError, match="unknown map format '.txt'") as info:
+        mtusp.read_map(tmp_path / "m.txt")
+    assert str(info.value).endswith("expected .map, .yaml or .npy")
+    for reader in READERS:
+        assert reader.suffixes[0] in str(info.value)
