@@ -60,9 +60,7 @@ class PlanParams:
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", parse(Method, self.method, "method"))
         object.__setattr__(self, "cover", parse(CoverKind, self.cover, "cover"))
-        if self.finish not in tuple(Finish):
-            raise PlanInputError(f"finish {self.finish!r} must be 'free' or 'start'")
-        object.__setattr__(self, "finish", Finish(self.finish))
+        object.__setattr__(self, "finish", parse(Finish, self.finish, "finish"))
         if not (self.sensor_range_m > 0):
             raise PlanInputError(f"sensor range R = {self.sensor_range_m:g} must be positive (inf: walls alone "
                                  "limit sight)")

@@ -39,6 +39,11 @@ class Finish(StrEnum):
     FREE = "free"
     START = "start"
 
+    @classmethod
+    def refusal(cls, value: object, what: str) -> str:
+        """The line :func:`parse` gives for an unknown ``value`` (the words this check has always had)."""
+        return f"{what} {value!r} must be {' or '.join(repr(m.value) for m in cls)}"
+
 
 class CoverKind(StrEnum):
     """The cover the sets methods (tabu, paper) plan on: maximal convex sets, or a disjoint partition
@@ -52,11 +57,14 @@ E = TypeVar("E", bound=StrEnum)
 
 
 def parse(kind: type[E], value: object, what: str) -> E:
-    """``value`` as a member of ``kind``; raises :class:`PlanInputError` naming ``what`` and the choices."""
+    """``value`` as a member of ``kind``; raises :class:`PlanInputError` naming ``what`` and the choices
+    (in the words of the kind's own ``refusal(value, what)`` where it has one)."""
     try:
         return kind(value)
     except ValueError:
-        raise PlanInputError(f"unknown {what} {value!r}; choose from {', '.join(kind)}") from None
+        refusal = getattr(kind, "refusal", None)
+        message = refusal(value, what) if refusal else f"unknown {what} {value!r}; choose from {', '.join(kind)}"
+        raise PlanInputError(message) from None
 
 
 def choices(kind: type[StrEnum]) -> tuple[str, ...]:

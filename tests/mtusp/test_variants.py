@@ -23,3 +23,9 @@ def test_an_unknown_value_is_refused_where_it_enters():
         VehicleModel(steering="tank")
     assert VehicleModel(steering="car", turn_radius_m=1.0).steering is Steering.CAR
     assert VehicleModel.from_json({"steering": "car", "turn_radius_m": 1.0}).to_json()["steering"] == "car"
+
+
+def test_finish_is_refused_by_parse_in_its_own_words():
+    assert parse(Finish, "start", "finish") is Finish.START
+    with pytest.raises(PlanInputError, match=r"^finish 'home' must be 'free' or 'start'$"):
+        parse(Finish, "home", "finish")
