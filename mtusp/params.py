@@ -3,7 +3,7 @@
 The command line (``mtusp plan``), the scenario and the coordinator's configuration (through
 ``fleet.replan.PlanRequest``) and the library (:func:`mtusp.plan`) all build a :class:`PlanParams`;
 its values are checked when it is built (a bad one is one :class:`~mtusp.errors.PlanInputError` line).
-:meth:`PlanParams.fitted` and :func:`start_cells` are the checks that need the map too (a car's turning
+:meth:`PlanParams.fitted`, :func:`start_cells` and :func:`check_unseen` are the checks that need the map too (a car's turning
 circle, a range past the map's diagonal; the starts), run once per plan by the pipeline (:mod:`mtusp.pipeline`).
 """
 
@@ -14,6 +14,8 @@ import logging
 import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
+
+import numpy as np
 
 from mtusp.area import Area
 from mtusp.errors import PlanInputError
@@ -116,6 +118,12 @@ class PlanParams:
         log.info(msg)
         say(msg)
         return dataclasses.replace(self, sensor_range_m=math.inf)
+
+
+def check_unseen(area: Area, unseen) -> None:
+    """Refuse a replan's ``unseen`` mask (None: every free cell) that is not of the map's shape."""
+    if unseen is not None and np.asarray(unseen).shape != area.shape:
+        raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
 
 
 def start_cells(area: Area, starts: Sequence[Sequence[float]]) -> list[tuple[int, int]]:

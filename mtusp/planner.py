@@ -17,7 +17,7 @@ from mtusp.area import Area
 from mtusp.budget import Budget
 from mtusp.document import Plan
 from mtusp.errors import PlanInputError
-from mtusp.params import PlanParams, start_cells
+from mtusp.params import PlanParams, check_unseen, start_cells
 from mtusp.pipeline import Request, Stages, run
 from mtusp.result import PlanResult
 from mtusp.setsplan import Instance, prepare  # noqa: F401  (tests and tools import them from here)
@@ -111,6 +111,7 @@ def request(area: Area, starts: Sequence[Sequence[float]], params: PlanParams, *
     params = params.fitted(area, say)
     if replay is not None and (params.method is not Method.VIEWS or not isinstance(replay, ViewReplay)):
         raise PlanInputError(f"replay = {replay!r} needs method 'views' and a ViewReplay (method {params.method!r})")
+    check_unseen(area, unseen)
     return Request(area=area, starts=tuple((float(s[0]), float(s[1])) for s in starts), start_cells=cells,
                    ids=_vehicle_ids(vehicle_ids, len(cells)), params=params, budget=budget, say=say, unseen=unseen,
                    warm_start=warm_start, reuse=reuse, replay=replay)

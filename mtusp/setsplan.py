@@ -22,11 +22,10 @@ from mtusp.construct import construct, nearest_sets, order_by_distance
 from mtusp.cover import Cover, disjoint_cover, maximal_cover
 from mtusp.distances import Candidates, DistanceOracle, candidates
 from mtusp.document import Plan, VehiclePlan
-from mtusp.errors import PlanInputError
 from mtusp.grid import build_graph, reachable_mask
 from mtusp.objective import SearchResult, objective
 from mtusp.paper import paper_tabu
-from mtusp.params import PlanParams, start_cells as checked_cells
+from mtusp.params import PlanParams, check_unseen, start_cells as checked_cells
 from mtusp.pipeline import Record, Request, Searched, SetUp, targets_of
 from mtusp.prune import ViewCache, prune_stops
 from mtusp.routes import RouteGraph, RouteState
@@ -86,9 +85,8 @@ def prepare(area: Area, starts: Sequence[Sequence[float]], sensor_range_m: float
         params = PlanParams(sensor_range_m=sensor_range_m, method=method, cover=cover, finish=finish)
         method, cover, finish = params.method, params.cover, params.finish
         start_cells = checked_cells(area, starts)
+        check_unseen(area, unseen)
     n = len(start_cells)
-    if unseen is not None and np.asarray(unseen).shape != area.shape:
-        raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
     reach = reachable_mask(area, start_cells)
     targets, unreachable = targets_of(area, reach, unseen, say)
     free = area.free & reach

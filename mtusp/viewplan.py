@@ -18,7 +18,6 @@ import numpy as np
 from mtusp.area import Area
 from mtusp.budget import Progress, cuts, stop_at
 from mtusp.document import Plan, VehiclePlan
-from mtusp.errors import PlanInputError
 from mtusp.grid import reachable_mask
 from mtusp.maps import coarsen
 from mtusp.objective import objective
@@ -91,8 +90,6 @@ class ViewsStages:
 
     def set_up(self, req: Request) -> SetUp:
         area, cells, unseen, reuse, replay = req.area, req.start_cells, req.unseen, req.reuse, req.replay
-        if unseen is not None and np.asarray(unseen).shape != area.shape:
-            raise PlanInputError(f"unseen mask has shape {np.asarray(unseen).shape}, the map {area.shape}")
         seen_range_m = req.params.seen_range_m
         if reuse is not None and not reuse.fits(area, req.starts, seen_range_m):
             log.info("the instance given for reuse does not fit this request; setting up afresh")

@@ -72,3 +72,10 @@ def test_start_cells_name_the_bad_start():
         start_cells(area, [(0.5, 0.5), (1.5, 2.5)])
     with pytest.raises(PlanInputError, match="start 1 .* touches an obstacle"):
         start_cells(area, [(2.0, 2.5)])
+
+
+@pytest.mark.parametrize("method", list(Method))
+def test_an_unseen_mask_not_of_the_maps_shape_is_refused_by_every_method(method):
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    with pytest.raises(PlanInputError, match=r"^unseen mask has shape \(31, 32\), the map \(32, 32\)$"):
+        mtusp.plan(area, [(1.0, 1.0)], 6.0, method=method, iterations=1, unseen=np.ones((31, 32), dtype=bool))

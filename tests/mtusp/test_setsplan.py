@@ -21,6 +21,8 @@ def test_prepare_checks_its_inputs_when_called_alone():
         prepare(area, [(1.0, 1.0)], 6.0, cover="round")
     with pytest.raises(PlanInputError, match="start 1: point"):
         prepare(area, [(100.0, 1.0)], 6.0)
+    with pytest.raises(PlanInputError, match=r"unseen mask has shape \(2, 2\), the map \(32, 32\)"):
+        prepare(area, [(1.0, 1.0)], 6.0, unseen=np.ones((2, 2), dtype=bool))
     inst = prepare(area, [(1.0, 1.0), (30.0, 30.0)], 6.0, finish="start")
     assert inst.finish_nodes == inst.start_nodes and len(inst.start_nodes) == 2
     covered = np.zeros(area.shape, dtype=bool)
