@@ -26,6 +26,12 @@ class _Kernel:
     options: dict = field(default_factory=dict)
     done: bool = False
 
+    @property
+    def qualified_name(self) -> str:
+        """``module.name``: the module whose namespace the dispatcher goes to (two modules may each have
+        a kernel of one name)."""
+        return f"{self.namespace.get('__name__', self.fn.__module__)}.{self.name}"
+
 
 _KERNELS: list[_Kernel] = []  # in definition order (a kernel calls only those before it)
 _WARMERS: list[Callable[[], None]] = []  # each module's warm-up (see :func:`warmer`)
@@ -65,9 +71,10 @@ def compile_all() -> None:
 
 
 def dispatchers() -> dict[str, Any]:
-    """Each kernel's numba dispatcher by name (compiling none: they compile on their first call)."""
+    """Each kernel's numba dispatcher by its qualified name, ``module.name`` (compiling none: they compile
+    on their first call)."""
     compile_all()
-    return {entry.name: entry.namespace[entry.name] for entry in _KERNELS}
+    return {entry.qualified_name: entry.namespace[entry.name] for entry in _KERNELS}
 
 
 def warmer(fn: Callable[[], None]) -> Callable[[], None]:

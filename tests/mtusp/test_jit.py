@@ -34,6 +34,16 @@ def test_a_compiled_copy_leaves_the_plain_function_in_place():
     assert _double_plus is globals()["_double_plus"] and not hasattr(_double_plus, "signatures")
 
 
+def test_dispatchers_are_keyed_by_module_and_name():
+    """Two modules' kernels of one name are two entries (by the bare name, one hid the other)."""
+    space_a, space_b = {"__name__": "pkg.a"}, {"__name__": "pkg.b"}
+    jit.compiled_as(_double_plus, space_a, "_same")
+    jit.compiled_as(_double_plus, space_b, "_same")
+    names = jit.dispatchers()
+    assert names["pkg.a._same"] is space_a["_same"] and names["pkg.b._same"] is space_b["_same"]
+    assert space_a["_same"] is not space_b["_same"] and "_same" not in names
+
+
 def test_warm_runs_the_warmers_and_every_kernel_has_a_dispatcher():
     calls = []
     jit.warmer(lambda: calls.append(1))
@@ -47,5 +57,5 @@ def test_warm_runs_the_warmers_and_every_kernel_has_a_dispatcher():
     from mtusp import kernels  # noqa: F401  (its kernels register)
 
     names = jit.dispatchers()
-    assert "point_best" in names
+    assert "mtusp.kernels.point_best" in names and "mtusp.grid._label4" in names
     assert all(isinstance(d, numba.core.registry.CPUDispatcher) for d in names.values())

@@ -52,7 +52,8 @@ def test_a_plan_after_warm_compiles_nothing_more():
     dispatchers = jit.dispatchers()
     before = {name: len(d.signatures) for name, d in dispatchers.items()}
     # those called from Python (helpers called only by kernels compile inside them)
-    assert all(before[n] for n in ("scan_points", "insert_best", "_segments_free", "_chord_nearest")), before
+    assert all(before[n] for n in ("mtusp.kernels.scan_points", "mtusp.repairkernels.insert_best",
+                                   "mtusp.visibility._segments_free", "mtusp.swept._chord_nearest")), before
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
     for finish in ("free", "start"):
         res = mtusp.plan(area, [(1.5, 0.5), (2.5, 0.5)], 8.0, time_limit_s=None, iterations=20, seed=2,
