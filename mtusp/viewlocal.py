@@ -161,61 +161,55 @@ class LocalSearch:
                node: int, key: tuple[float, float]) -> None:
         """Apply the move :func:`mtusp.kernels.point_best` chose for q (stop i of route a)."""
         if kind == kernels.RELOCATE:
-            self._relocate_action(st, a, i, k, b, at, reverse)()
+            self._relocate(st, a, i, k, b, at, reverse)
             name = f"or-opt {k}"
         elif kind == kernels.EXCHANGE:
-            self._exchange_action(st, q, node)()
+            self._exchange(st, q, node)
             name = "exchange"
         elif kind == kernels.REPLACE:
-            self._replace_action(st, a, i, node, a, i)()
+            self._replace(st, a, i, node, a, i)
             name = "replace"
         else:
-            self._replace_action(st, a, i, node, b, at)()
+            self._replace(st, a, i, node, b, at)
             name = "replace elsewhere"
         self._applied(st, name, key)
 
-    # -- actions (closures, so that the best move is applied after all are costed) --
+    # -- the moves, applied to the state --
     @staticmethod
-    def _relocate_action(st: State, a: int, i: int, k: int, b: int, pos: int, reverse: bool):
-        def act() -> None:
-            ra = st.routes[a]
-            seg = ra[i - 1:i - 1 + k]
-            if reverse:
-                seg = seg[::-1]
-            rest = ra[:i - 1] + ra[i - 1 + k:]
-            if b == a:
-                at = pos - 1 if pos <= i else pos - 1 - k
-                st.set_route(a, rest[:at] + seg + rest[at:])
-            else:
-                st.set_route(a, rest)
-                rb = st.routes[b]
-                st.set_route(b, rb[:pos - 1] + seg + rb[pos - 1:])
-        return act
+    def _relocate(st: State, a: int, i: int, k: int, b: int, pos: int, reverse: bool) -> None:
+        ra = st.routes[a]
+        seg = ra[i - 1:i - 1 + k]
+        if reverse:
+            seg = seg[::-1]
+        rest = ra[:i - 1] + ra[i - 1 + k:]
+        if b == a:
+            at = pos - 1 if pos <= i else pos - 1 - k
+            st.set_route(a, rest[:at] + seg + rest[at:])
+        else:
+            st.set_route(a, rest)
+            rb = st.routes[b]
+            st.set_route(b, rb[:pos - 1] + seg + rb[pos - 1:])
 
     @staticmethod
-    def _exchange_action(st: State, x: int, y: int):
-        def act() -> None:
-            for v, r in enumerate(st.routes):
-                if x in r or y in r:
-                    st.set_route(v, [y if t == x else x if t == y else t for t in r])
-        return act
+    def _exchange(st: State, x: int, y: int) -> None:
+        for v, r in enumerate(st.routes):
+            if x in r or y in r:
+                st.set_route(v, [y if t == x else x if t == y else t for t in r])
 
     @staticmethod
-    def _replace_action(st: State, a: int, i: int, q_new: int, b: int, pos: int):
-        def act() -> None:
-            ra = st.routes[a]
-            q_old = ra[i - 1]
-            st.remove(q_old)
-            st.add(q_new)
-            if b == a and pos == i:  # in place
-                st.set_route(a, ra[:i - 1] + [q_new] + ra[i:])
-                return
-            rest = ra[:i - 1] + ra[i:]
-            if b == a:
-                at = pos - 1 if pos <= i else pos - 2
-                st.set_route(a, rest[:at] + [q_new] + rest[at:])
-            else:
-                st.set_route(a, rest)
-                rb = st.routes[b]
-                st.set_route(b, rb[:pos - 1] + [q_new] + rb[pos - 1:])
-        return act
+    def _replace(st: State, a: int, i: int, q_new: int, b: int, pos: int) -> None:
+        ra = st.routes[a]
+        q_old = ra[i - 1]
+        st.remove(q_old)
+        st.add(q_new)
+        if b == a and pos == i:  # in place
+            st.set_route(a, ra[:i - 1] + [q_new] + ra[i:])
+            return
+        rest = ra[:i - 1] + ra[i:]
+        if b == a:
+            at = pos - 1 if pos <= i else pos - 2
+            st.set_route(a, rest[:at] + [q_new] + rest[at:])
+        else:
+            st.set_route(a, rest)
+            rb = st.routes[b]
+            st.set_route(b, rb[:pos - 1] + [q_new] + rb[pos - 1:])

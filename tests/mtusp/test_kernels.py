@@ -27,18 +27,18 @@ def _brute_point(prob, st, q):
                 if b == a and i <= pos <= i + k:
                     continue
                 for rev in (False, True):
-                    measure(lambda t, k=k, b=b, pos=pos, rev=rev: LocalSearch._relocate_action(t, a, i, k, b, pos, rev)())
+                    measure(lambda t, k=k, b=b, pos=pos, rev=rev: LocalSearch._relocate(t, a, i, k, b, pos, rev))
     for b in range(prob.n_vehicles):
         if b != a:
             for y in st.routes[b]:
-                measure(lambda t, y=y: LocalSearch._exchange_action(t, q, y)())
+                measure(lambda t, y=y: LocalSearch._exchange(t, q, y))
     for c in cands:
-        measure(lambda t, c=c: LocalSearch._replace_action(t, a, i, c, a, i)())
+        measure(lambda t, c=c: LocalSearch._replace(t, a, i, c, a, i))
         for b in range(prob.n_vehicles):
             for pos in range(1, len(st.seq(b))):
                 if b == a and pos in (i, i + 1):
                     continue
-                measure(lambda t, c=c, b=b, pos=pos: LocalSearch._replace_action(t, a, i, c, b, pos)())
+                measure(lambda t, c=c, b=b, pos=pos: LocalSearch._replace(t, a, i, c, b, pos))
     return min(keys)
 
 
