@@ -12,7 +12,8 @@
 - ``mtusp/coordinator``              liveliness token, held while a coordinator runs a survey
   (the bridges apply their ``--on-end`` when it goes: :mod:`fleet.onend`)
 - ``mtusp/fleet/command``            queryable: an operator's fleet command (pause, resume, home,
-  abort), answered by the coordinator (:mod:`fleet.operator`)
+  abort), answered by the coordinator (:mod:`fleet.operator`). It sits under the vehicles' prefix,
+  so ``command`` is no vehicle id here (:data:`RESERVED_IDS`; :func:`check_vehicle_id` refuses it)
 - ``mtusp/roster``                   queryable: every vehicle the coordinator heard, its last status
   and, for a lost one, since when and why (:mod:`fleet.roster`)
 
@@ -25,8 +26,8 @@ each other's keys. The namespace is set in one place, :func:`fleet.zconfig.build
 
 from __future__ import annotations
 
-# The plan document's rule, for every key below and for fleet's callers (a bad id: VehicleIdError, a ValueError).
-from mtusp.document import check_vehicle_id
+from mtusp.document import VehicleIdError
+from mtusp.document import check_vehicle_id as _check_plan_vehicle_id
 
 PREFIX = "mtusp/fleet"
 PLAN = "mtusp/plan"
@@ -38,6 +39,20 @@ FLEET_COMMAND = f"{PREFIX}/command"
 ALL_STATUS = f"{PREFIX}/*/status"
 ALL_ALIVE = f"{PREFIX}/*/alive"
 ALL_MAVLINK = f"{PREFIX}/*/mavlink"
+
+RESERVED_IDS = frozenset({FLEET_COMMAND.rsplit("/", 1)[1]})
+"""Ids that are keys of their own under :data:`PREFIX` (the operator's ``mtusp/fleet/command``)."""
+
+
+def check_vehicle_id(vehicle: str) -> str:
+    """``vehicle`` if it may name a rover on Zenoh: the plan document's rule (letters, digits, '_', '-')
+    and none of :data:`RESERVED_IDS`; else :class:`mtusp.planfields.VehicleIdError` (a ValueError),
+    one line. Every key below and fleet's callers (scenario, bridge, coordinator, operator) use it."""
+    _check_plan_vehicle_id(vehicle)
+    if vehicle in RESERVED_IDS:
+        raise VehicleIdError(f"vehicle id {vehicle!r} is reserved: {FLEET_COMMAND} is the operator's fleet-command "
+                             f"key; name the rover otherwise")
+    return vehicle
 
 
 def check_namespace(namespace: str) -> str:

@@ -17,6 +17,7 @@ def _mtusp(*args):
     (["close", "1,2,x"], "mtusp fleet close: '1,2,x' is not X0,Y0,X1,Y1 (map metres)"),
     (["close"], "mtusp fleet close: give X0,Y0,X1,Y1 or --polygon FILE (one of them)"),
     (["pause", "bad id!"], "vehicle id 'bad id!' must be letters, digits, '_' or '-'"),
+    (["home", "command"], "vehicle id 'command' is reserved: mtusp/fleet/command is the operator's fleet-command key"),
     (["pause", "--timeout", "0"], "--timeout 0 must be a positive number of seconds"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, message):

@@ -18,6 +18,7 @@ def test_defaults_and_the_flavour_as_a_flavour():
 @pytest.mark.parametrize("change, message", [
     (dict(sysid=0), "sysid 0 must be 1..255"), (dict(status_hz=0.1), "status_hz 0.1"),
     (dict(heartbeat_timeout_s=0), "heartbeat_timeout_s 0"), (dict(vehicle="ugv 1"), "ugv 1"),
+    (dict(vehicle="command"), "vehicle id 'command' is reserved: mtusp/fleet/command is the operator's"),
 ])
 def test_bad_values_are_named(change, message):
     with pytest.raises(ValueError, match=message):

@@ -33,3 +33,19 @@ def test_keys_and_log_topics_refuse_the_same_bad_vehicle_ids(vehicle):
         keys.mission(vehicle)
     with pytest.raises(LogError, match="vehicle id"):
         topics.status(vehicle)
+
+
+def test_the_operator_keys_name_is_no_vehicle_id():
+    """``mtusp/fleet/command`` is the operator's key under the vehicles' prefix: a rover called
+    ``command`` would share it, so every key and fleet's callers refuse that id in one line (the plan
+    document and the log topics, which have no such key, still take it)."""
+    from mission_io.mcaplog import topics
+    from mtusp.document import check_vehicle_id
+
+    assert keys.FLEET_COMMAND == f"{keys.PREFIX}/command" and "command" in keys.RESERVED_IDS
+    for build in (keys.status, keys.alive, keys.mission, keys.command, keys.mavlink, keys.check_vehicle_id):
+        with pytest.raises(ValueError, match="^vehicle id 'command' is reserved: mtusp/fleet/command is the "
+                                             "operator's fleet-command key; name the rover otherwise$"):
+            build("command")
+    assert keys.status("Command") == "mtusp/fleet/Command/status" and keys.status("commands")
+    assert check_vehicle_id("command") == "command" and topics.status("command") == "/fleet/command/status"

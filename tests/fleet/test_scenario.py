@@ -29,6 +29,7 @@ sensor_range_m = 5
 @pytest.mark.parametrize("extra, message", [
     ("", "at least one"),
     ('[[vehicles]]\nid = "a/b"\nurl = "udpin:127.0.0.1:1"\n', "vehicles\\[0\\].id"),
+    ('[[vehicles]]\nid = "command"\nbridge = "remote"\n', "vehicles\\[0\\].id: vehicle id 'command' is reserved"),
     ('[[vehicles]]\nid = "a"\n', "url is missing"),
     ('[[vehicles]]\nid = "a"\nbridge = "remote"\n[[vehicles]]\nid = "a"\nbridge = "remote"\n', "not distinct"),
     ('[[vehicles]]\nid = "a"\nbridge = "remote"\nsysid = "one"\n', "sysid"),
