@@ -121,11 +121,19 @@ class FleetView:
                 with self.lock:
                     self.lost.setdefault(str(vid), mark)
 
+    def vehicles(self) -> list[str]:
+        """Every vehicle heard of, in the table's order (the rows the status keys number)."""
+        with self.lock:
+            return self._vehicles()
+
+    def _vehicles(self) -> list[str]:
+        return sorted(set(self.rows) | set(self.alive) | set(self.lost) | set(self.plan_lengths))
+
     def table(self, stale_after_s: float, now: float | None = None) -> list[str]:
         now = time.monotonic() if now is None else now
         lines = [HEAD]
         with self.lock:
-            for vid in sorted(set(self.rows) | set(self.alive) | set(self.lost) | set(self.plan_lengths)):
+            for vid in self._vehicles():
                 lines.append(self._line(vid, stale_after_s, now))
             footer = []
             if self.plan_version is not None:

@@ -33,7 +33,9 @@ def register(sub) -> None:
                                    "age, GPS fix and satellites, battery voltage and percent, mission item, "
                                    "progress through its plan, when its bridge was last heard. Connects to "
                                    "tcp/127.0.0.1:37447 (where `mtusp run` listens) unless told otherwise; "
-                                   "`mtusp demo` prints the endpoint to use.")
+                                   "`mtusp demo` prints the endpoint to use. In a terminal, keys command the "
+                                   "fleet as `mtusp fleet` does: p pause, r resume, h home, a abort (y confirms), "
+                                   "for the selected vehicle (1-9: the table's rows, 0 all, Tab next) or all; q quits.")
     p.add_argument("--once", action="store_true",
                    help="wait --wait seconds for status, print one table and exit (1 if no vehicle was heard)")
     p.add_argument("--wait", type=float, default=3.0, metavar="S",
@@ -119,6 +121,10 @@ def run(args) -> int:
             time.sleep(args.wait)
             print("\n".join(view.table(args.stale_after)))
             return 0 if view.rows or view.lost else 1
+        from mtusp.app.statuskeys import keys_usable
+
+        if keys_usable():
+            return _live_with_keys(session, view, args)
         tty = sys.stdout.isatty()
         while True:
             lines = view.table(args.stale_after)
@@ -132,3 +138,23 @@ def run(args) -> int:
         return 0
     finally:
         session.close()
+
+
+def _live_with_keys(session, view: FleetView, args) -> int:
+    """The table refreshed in place, and the operator's keys (:mod:`mtusp.app.statuskeys`) read
+    between refreshes; ``q`` (or Ctrl-C) quits."""
+    from fleet.operator import send_operator_command
+    from mtusp.app.statuskeys import QUIT, KeyDesk, cbreak, read_keys
+
+    desk = KeyDesk(lambda command: send_operator_command(session, command, timeout_s=10.0))
+    fd = sys.stdin.fileno()
+    with cbreak(fd):
+        while True:
+            vehicles = view.vehicles()
+            lines = view.table(args.stale_after) + desk.lines(vehicles)
+            sys.stdout.write("\x1b[H\x1b[2J" + "\n".join(lines) + "\n")
+            sys.stdout.flush()
+            for key in read_keys(fd, args.interval):
+                if key == QUIT:
+                    return 0
+                desk.press(key, vehicles)

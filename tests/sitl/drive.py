@@ -139,6 +139,10 @@ class TrackRecorder:
         self.link.wait_heartbeat(sysid, 10.0)
         self._lock = threading.Lock()
         self.latlon: list[tuple[float, float]] = []
+        self.fixes: list[tuple[float, float, float, float]] = []
+        """(monotonic s when it came, lat, lon, ground speed m/s from vx, vy) per GLOBAL_POSITION_INT."""
+        self.modes: list[tuple[float, int]] = []
+        """(monotonic s when it came, custom_mode) per autopilot HEARTBEAT."""
         self.reached: list[int] = []
         self.texts: list[str] = []
         self.complete = threading.Event()
@@ -151,6 +155,9 @@ class TrackRecorder:
         with self._lock:
             if kind == "GLOBAL_POSITION_INT":
                 self.latlon.append((msg.lat * 1e-7, msg.lon * 1e-7))
+                self.fixes.append((time.monotonic(), msg.lat * 1e-7, msg.lon * 1e-7, math.hypot(msg.vx, msg.vy) / 100.0))
+            elif kind == "HEARTBEAT" and msg.autopilot != 8:      # not MAV_AUTOPILOT_INVALID (a GCS)
+                self.modes.append((time.monotonic(), int(msg.custom_mode)))
             elif kind == "MISSION_ITEM_REACHED":
                 self.reached.append(int(msg.seq))
             elif kind == "STATUSTEXT":
@@ -176,6 +183,16 @@ class TrackRecorder:
             lat, lon = self.latlon[-1]
         x, y = self.frame.from_wgs84(lat, lon)
         return float(x), float(y)
+
+    def fixes_xy(self, since_s: float = 0.0) -> list[tuple[float, float, float, float]]:
+        """(monotonic s, x, y, ground speed m/s) of each position that came at or after ``since_s``."""
+        with self._lock:
+            got = [f for f in self.fixes if f[0] >= since_s]
+        out = []
+        for t, lat, lon, speed in got:
+            x, y = self.frame.from_wgs84(lat, lon)
+            out.append((t, float(x), float(y), speed))
+        return out
 
     def mark(self) -> int:
         """How many positions are recorded so far (to cut the track later)."""

@@ -1,7 +1,10 @@
 """The operator's fleet commands on ArduPilot Rover 4.7 SITL: ``mtusp run`` with two skid rovers (a
 child process, as a user runs it), then ``pause``, ``resume``, ``home`` and ``abort`` sent over Zenoh as
 ``mtusp fleet`` sends them; per command the time from the command to the autopilot's HEARTBEAT
-showing the new mode (and, for pause, the rover standing still). The run ends ``aborted`` and the
+showing the new mode; for pause, each rover's stop against the bound of its speed, the command's
+latency and its deceleration (:mod:`tests.sitl.stops`: HOLD cuts the throttle, a rover at 1 m/s
+coasts about 0.3-0.5 m; the 0.3 m from the HOLD heartbeat this test once asked was that stop, not a
+fault), then standing still. The run ends ``aborted`` and the
 bridges leave the rovers holding (``--on-end hold``).
 
 SITL instances 41 and 42 (SPEEDUP 5), stopped by PID whatever happens.
@@ -9,6 +12,7 @@ SITL instances 41 and 42 (SPEEDUP 5), stopped by PID whatever happens.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -18,6 +22,7 @@ import pytest
 
 from tests.sitl.drive import TrackRecorder, boot_skid_fleet, fleet_scenario, origin_for, start_run, wait_for, write_hall
 from tests.sitl.harness import DEFAULT_HOME, skip_reason
+from tests.sitl.stops import stop_of
 
 pytestmark = pytest.mark.skipif(skip_reason() is not None, reason=skip_reason() or "")
 
@@ -32,8 +37,16 @@ def _mode(rec: TrackRecorder, sysid: int) -> int | None:
     return None if hb is None else hb.custom_mode
 
 
-@pytest.mark.xfail(strict=False, reason="a paused SITL rover was once seen 0.42 m on (bound 0.3 m) in a loaded "
-                   "suite run: the stop after HOLD is longer than the bound there (issue 22, not solved)")
+def _decel_m_s2(rec: TrackRecorder, sysid: int) -> float:
+    """The deceleration limit of the rover's speed controller: ATC_DECEL_MAX, or ATC_ACCEL_MAX where it is 0."""
+    from mission_io.params import VehicleParams
+
+    got = VehicleParams(rec.link, sysid, vehicle=f"sysid {sysid}").read_many(["ATC_DECEL_MAX", "ATC_ACCEL_MAX"],
+                                                                           missing_ok=True)
+    decel = got["ATC_DECEL_MAX"].value if "ATC_DECEL_MAX" in got else 0.0
+    return decel if decel > 0 else got["ATC_ACCEL_MAX"].value
+
+
 def test_pause_resume_home_abort_on_sitl(tmp_path):
     from fleet.operator import OperatorAction, OperatorCommand, send_operator_command
     from fleet.zconfig import ZenohSettings, loopback_endpoint, open_session
@@ -55,6 +68,7 @@ def test_pause_resume_home_abort_on_sitl(tmp_path):
         proc = start_run(stack, scenario, out_dir, stdout_path)
         wait_for(lambda: all(len(r.reached) >= 2 for r in recs.values()) or proc.poll() is not None, 180,
                  "both rovers driving")
+        decel = {v: _decel_m_s2(recs[v], s.sysid) for v, s in zip(IDS, sitls)}
         session = open_session(ZenohSettings(connect=(listen,)))
         stack.callback(session.close)
 
@@ -69,11 +83,10 @@ def test_pause_resume_home_abort_on_sitl(tmp_path):
                                "message": reply.message}
             return reply
 
+        sent_s = time.monotonic()
         command("pause", want=HOLD)
-        before = {v: r.position_xy() for v, r in recs.items()}
         time.sleep(3.0)                                     # 15 s of SITL time
-        after = {v: r.position_xy() for v, r in recs.items()}
-        drift = max(abs(after[v][0] - before[v][0]) + abs(after[v][1] - before[v][1]) for v in IDS)
+        stops = {v: stop_of(v, recs[v], sent_s, time.monotonic(), SPEEDUP, HOLD) for v in IDS}
         command("resume", want=AUTO)
         command("home", "ugv2", want=RTL, who=("ugv2",))
         time.sleep(2.0)
@@ -84,9 +97,13 @@ def test_pause_resume_home_abort_on_sitl(tmp_path):
     log = stdout_path.read_text()
     summary = json.loads((out_dir / "summary.json").read_text())
     print(log)
-    print(json.dumps({"timings": timings, "drift_m": drift, "end_modes": end_modes}))
+    print(json.dumps({"timings": timings, "stops": {v: dataclasses.asdict(st) for v, st in stops.items()},
+                      "bounds_m": {v: round(st.bound_m(), 3) for v, st in stops.items()}, "decel": decel,
+                      "end_modes": end_modes}))
     assert summary["outcome"] == "aborted", summary["message"]
     assert {l["vehicle"]: l["cause"] for l in summary["losses"]} == {"ugv2": "home"}
-    assert drift < 0.3, drift                               # paused: they stood still (SITL drifts a little)
+    # paused: each stopped within what its speed, the command's latency and its stop allow, then stood still
+    problems = [p for v, st in stops.items() for p in st.problems(decel[v])]
+    assert not problems, (problems, stops)
     assert end_modes == {"ugv1": HOLD, "ugv2": RTL}, end_modes    # the one sent home is left driving home
     assert code is not None
