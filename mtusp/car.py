@@ -34,7 +34,7 @@ import numpy as np
 
 from mtusp import dubins
 from mtusp.area import Area
-from mtusp.jit import kernel
+from mtusp.jit import kernel, warmer
 from mtusp.swept import Clearance, chords_free, pairs_free
 
 log = logging.getLogger(__name__)
@@ -314,6 +314,15 @@ def _dp_kernel(W, straight, opp, cusps, reverse_factor, cusp_cost, brk, best, ba
                     if flipped[b, d] < best[j, b, d]:
                         best[j, b, d] = flipped[b, d]
                         cusp[j, b, d] = True
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the chain's programme with the argument types a car path passes, forward only
+    and with cusps."""
+    W = np.zeros((2, SKIP, 2, 2, 6))
+    for opp in (None, np.array([1, 0])):
+        _dp(W, np.zeros(1), opp)
 
 
 def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_m: float,

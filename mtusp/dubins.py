@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from mtusp.jit import kernel
+from mtusp.jit import kernel, warmer
 
 WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 _TURN = {"L": 1.0, "R": -1.0, "S": 0.0}
@@ -178,3 +178,9 @@ def _sample_kernel(start, kinds, lengths, counts, radius, step, out):
             out[p, 0] = start[n, 0] + radius * x
             out[p, 1] = start[n, 1] + radius * y
             p += 1
+
+
+@warmer
+def _warm() -> None:
+    """Compile (or load) the sampling with the argument types a car path passes."""
+    sample_many(np.zeros((1, 3)), np.zeros(1, dtype=np.int64), np.array([[0.5, 1.0, 0.5]]), 1.0, 0.5)

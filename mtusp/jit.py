@@ -84,6 +84,12 @@ def warmer(fn: Callable[[], None]) -> Callable[[], None]:
     return fn
 
 
+def unwarmed() -> list[str]:
+    """The modules imported so far that have kernels but registered no warm-up (:func:`warm` misses them)."""
+    warmed = {fn.__module__ for fn in _WARMERS}
+    return sorted({entry.qualified_name.rpartition(".")[0] for entry in _KERNELS} - warmed)
+
+
 def warm() -> None:
     """Compile (or load) the kernels of every module imported so far through their warm-ups."""
     compile_all()

@@ -2,8 +2,10 @@
 
 :func:`warm` compiles every kernel a plan calls (or loads it from numba's cache) with the argument
 types the planner passes: ``python -c "from mtusp.warmup import warm; warm()"`` at install. The
-planner's modules with kernels each register a warm-up (:func:`mtusp.jit.warmer`) and this module
-imports them all, so that :func:`warm` reaches every one.
+planner's modules with kernels each register a warm-up (:func:`mtusp.jit.warmer`); importing the
+planner (:mod:`mtusp.planner`, as this module does) imports every one of them, so the list of what
+to warm is :mod:`mtusp.jit`'s own, kept by no hand (a module with kernels and no warm-up is
+:func:`mtusp.jit.unwarmed`).
 
 :func:`warm_up` loads the planner's compiled kernels (numba, from its cache, about 1.2 s of CPU in
 a fresh process) by planning a tiny area, so that a process that will plan soon (a coordinator
@@ -17,14 +19,12 @@ import time
 
 import numpy as np
 
-from mtusp import distances, grid, jit, kernels, repairkernels, swept, visibility
+from mtusp import jit
 from mtusp.area import Area
 from mtusp.planner import plan
 from mtusp.vehicle import rover_model
 
 log = logging.getLogger(__name__)
-
-_COMPILED = (grid, distances, visibility, swept, kernels, repairkernels)  # the modules with warm-ups, imported for them
 
 
 def warm() -> None:

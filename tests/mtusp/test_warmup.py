@@ -7,6 +7,7 @@ import sys
 
 import mtusp
 from mtusp import jit
+from mtusp.vehicle import VehicleModel
 from mtusp.warmup import warm
 
 _AFTER_WARM_UP = r"""
@@ -46,17 +47,41 @@ def test_after_the_warm_up_a_fresh_process_plans_without_loading_the_kernels():
 
 def test_a_plan_after_warm_compiles_nothing_more():
     """``warm()`` (run at install) covers every argument type the planner passes: a plan afterwards,
-    with its search, polylines, driven paths and check, adds no compiled signature (a new one would
-    be compiled inside the plan's time budget)."""
+    a skid's or a car's (forward only, or with cusps), with its search, polylines, driven paths and
+    check, adds no compiled signature (a new one would be compiled inside the plan's time budget)."""
     warm()
     dispatchers = jit.dispatchers()
     before = {name: len(d.signatures) for name, d in dispatchers.items()}
     # those called from Python (helpers called only by kernels compile inside them)
     assert all(before[n] for n in ("mtusp.kernels.scan_points", "mtusp.repairkernels.insert_best",
-                                   "mtusp.visibility._segments_free", "mtusp.swept._chord_nearest")), before
+                                   "mtusp.visibility._segments_free", "mtusp.swept._chord_nearest",
+                                   "mtusp.car._dp_kernel", "mtusp.dubins._sample_kernel")), before
     area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
-    for finish in ("free", "start"):
+    cars = [VehicleModel(steering="car", turn_radius_m=1.0, clearance_m=0.0, can_reverse=rev) for rev in (True, False)]
+    for finish, vehicle in (("free", None), ("start", None), ("start", cars[0]), ("free", cars[1])):
         res = mtusp.plan(area, [(1.5, 0.5), (2.5, 0.5)], 8.0, time_limit_s=None, iterations=20, seed=2,
-                         finish=finish)
-        assert res.report.ok
+                         finish=finish, vehicle=vehicle)
+        assert res.report.ok and res.plan.vehicle.steering == ("skid" if vehicle is None else "car")
     assert {name: len(d.signatures) for name, d in dispatchers.items()} == before
+
+
+_IMPORT_ALL = r"""
+import importlib, pkgutil
+import mtusp, mtusp.warmup
+from mtusp import jit
+def with_kernels():
+    return sorted({name.rpartition(".")[0] for name in jit.dispatchers()})
+before = with_kernels()
+for m in pkgutil.iter_modules(mtusp.__path__):
+    if m.name not in ("app", "__main__"):
+        importlib.import_module("mtusp." + m.name)
+print(before == with_kernels(), "car" in " ".join(before), ",".join(jit.unwarmed()) or "-")
+"""
+
+
+def test_the_warm_up_reaches_every_module_with_kernels():
+    """What :func:`warm` warms is drawn from the kernels registered, not a list: importing the
+    planner (as mtusp.warmup does) imports every planner module with kernels, and each has a warm-up."""
+    out = subprocess.run([sys.executable, "-c", _IMPORT_ALL], capture_output=True, text=True, check=True,
+                         timeout=120).stdout.split()
+    assert out == ["True", "True", "-"], out
