@@ -18,12 +18,52 @@ import base64
 import logging
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 import numpy as np
 
 from mission_io.mcaplog import topics
 
 log = logging.getLogger(__name__)
+
+
+def _range_json(range_m: float) -> float | None:
+    return None if math.isinf(range_m) else float(range_m)
+
+
+def _range_of(value: Any) -> float:
+    return math.inf if value is None else float(value)
+
+
+@dataclass(frozen=True)
+class LoggedKnob:
+    """A planning knob (a field of :class:`mtusp.params.PlanParams`) as ``/plan/request`` holds it:
+    its ``key`` there, how it is written, how it is read back (None: not read, the replan sets it)."""
+
+    field: str
+    key: str
+    write: Callable[[Any], Any]
+    read: Callable[[Any], Any] | None = None
+
+
+#: The knobs a /plan/request holds, in the record's order; each is a PlanParams field. A field of
+#: PlanParams not here is in NOT_LOGGED with where a replan takes it from (tests/fleet/test_reproduce.py
+#: fails on a new knob that is in neither, or on a key the /plan/request schema does not name).
+LOGGED_KNOBS: tuple[LoggedKnob, ...] = (
+    LoggedKnob("sensor_range_m", "sensor_range_m", _range_json, _range_of),
+    LoggedKnob("alpha", "alpha", float, float),
+    LoggedKnob("finish", "finish", str, str),
+    LoggedKnob("seed", "seed", int, int),
+    LoggedKnob("time_limit_s", "seconds", float),  # a replan is bounded by the logged iterations instead
+)
+NOT_LOGGED: dict[str, str] = {
+    "iterations": "the request's iterations: how many the run did, not the bound it was given",
+    "vehicle": "the logged plan's vehicle block", "separation_m": "the logged plan's separation_m",
+    "method": "not logged: planned again with the default", "cover": "not logged: the default",
+    "set_search_share": "not logged: the default", "separation_tolerance": "not logged: the default",
+    "keep_out": "not logged: already burnt into the logged grid",
+}
+_OPTIONAL = {"sensor_range_m": None, "finish": "free"}  # knobs the schema does not require: what absence means
 
 def _pack(mask: np.ndarray) -> str:
     return base64.b64encode(np.packbits(np.asarray(mask, dtype=bool).ravel()).tobytes()).decode("ascii")
@@ -50,15 +90,20 @@ def area_from_record(rec: dict):
 def request_record(*, version: int, reason: str, outcome) -> dict:
     """The JSON of one planning request as the planner actually ran it (``outcome``: a ``PlanOutcome``)."""
     req, p = outcome.request, outcome.request.params
-    rng = p.sensor_range_m
     return {"version": version, "reason": reason, "vehicle_ids": list(req.vehicle_ids),
             "starts_m": [list(map(float, s)) for s in outcome.snapped_starts_m],
-            "sensor_range_m": None if math.isinf(rng) else float(rng), "alpha": float(p.alpha),
-            "finish": str(p.finish), "seed": int(p.seed), "seconds": float(p.time_limit_s),
+            **{knob.key: knob.write(getattr(p, knob.field)) for knob in LOGGED_KNOBS},
             "iterations": int(outcome.iterations),
             "warm_start_version": req.warm_start_version if outcome.warm_started else None,
             "unseen_packbits_b64": None if req.unseen is None else _pack(req.unseen),
             "blocked_m": [list(map(float, d)) for d in req.blocked_m]}
+
+
+def logged_knobs(rec: dict) -> dict[str, Any]:
+    """The PlanParams fields a /plan/request record gives a replan (:data:`LOGGED_KNOBS`)."""
+    def value(knob: LoggedKnob) -> Any:
+        return knob.read(rec.get(knob.key, _OPTIONAL[knob.key]) if knob.key in _OPTIONAL else rec[knob.key])
+    return {knob.field: value(knob) for knob in LOGGED_KNOBS if knob.read is not None}
 
 
 @dataclass(frozen=True)
@@ -109,12 +154,10 @@ def reproduce(path, versions=None) -> list[Reproduction]:
         unseen = None
         if req.get("unseen_packbits_b64"):
             unseen = _unpack(req["unseen_packbits_b64"], area.shape)
-        rng = math.inf if req.get("sensor_range_m") is None else float(req["sensor_range_m"])
         planned_on = blocked_area(area, req.get("blocked_m") or ())
         if unseen is not None and planned_on is not area:
             unseen = unseen & planned_on.free
-        params = PlanParams(sensor_range_m=rng, alpha=float(req["alpha"]), finish=req.get("finish", "free"),
-                            time_limit_s=None, iterations=int(req["iterations"]), seed=int(req["seed"]),
+        params = PlanParams(**logged_knobs(req), time_limit_s=None, iterations=int(req["iterations"]),
                             vehicle=VehicleModel.from_json(plans[v]["plan"].get("vehicle")),
                             separation_m=plans[v]["plan"].get("separation_m"))
         res = run_planner(planned_on, params, vehicle_ids=req["vehicle_ids"], starts_m=req["starts_m"], unseen=unseen,

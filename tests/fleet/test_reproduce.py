@@ -52,3 +52,25 @@ def test_a_log_written_before_a_change_still_plans_again_identically():
     assert first.version == 1 and first.reason == "initial"
     assert first.identical, first.difference
     assert first.replanned_makespan == first.logged_makespan
+
+
+def test_every_planning_knob_is_logged_or_says_where_a_replan_takes_it_from():
+    """A knob added to PlanParams fails here until /plan/request logs it (LOGGED_KNOBS, and the schema
+    names its key) or NOT_LOGGED says where a replan takes it from."""
+    import dataclasses
+
+    from fleet.reproduce import _OPTIONAL, LOGGED_KNOBS, NOT_LOGGED, logged_knobs
+    from mission_io.mcaplog.schemas import PLAN_REQUEST
+    from mtusp.params import PlanParams
+
+    fields = [f.name for f in dataclasses.fields(PlanParams)]
+    logged = [knob.field for knob in LOGGED_KNOBS]
+    assert sorted(logged + list(NOT_LOGGED)) == sorted(fields) and not set(logged) & set(NOT_LOGGED)
+    keys = {knob.key for knob in LOGGED_KNOBS}
+    assert keys <= set(PLAN_REQUEST["properties"])
+    read = {knob.key for knob in LOGGED_KNOBS if knob.read is not None}  # a replan needs these, or their default
+    assert read & set(PLAN_REQUEST["required"]) == read - set(_OPTIONAL)
+    knobs = logged_knobs({"alpha": 0.5, "seed": 3, "seconds": 2.0})  # range and finish absent: their meaning
+    assert knobs == {"sensor_range_m": float("inf"), "alpha": 0.5, "finish": "free", "seed": 3}
+    with pytest.raises(KeyError):
+        logged_knobs({"seed": 3})
