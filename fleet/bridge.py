@@ -43,7 +43,8 @@ def add_arguments(parser) -> None:
                         help="do not forward raw frames for the log")
     parser.add_argument("--vehicle-model", metavar="JSON", default=None,
                         help="the plans' vehicle block as JSON (steering, robot_radius_m, clearance_m, turn_radius_m, "
-                             "speed_m_s): the rover's navigation parameters are set for it before each upload")
+                             "speed_m_s): the rover's navigation parameters are set before each upload, for the vehicle model "
+                             "the assignment carries (this one when it carries none)")
     parser.add_argument("--keep-params", action="store_true",
                         help="with --vehicle-model: change no parameter, warn where they differ")
     parser.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",

@@ -33,8 +33,10 @@ class BridgeConfig:
     forward_mavlink: bool = True
     zenoh: ZenohSettings = ZenohSettings()
     vehicle_model: "VehicleModel | None" = None
-    """The plans' :class:`mtusp.vehicle.VehicleModel`: before an upload the rover's navigation parameters
-    are set as it needs (``mission_io.navsettings``); None leaves them alone."""
+    """The plans' :class:`mtusp.vehicle.VehicleModel`, told at the start: with one, before an upload the
+    rover's navigation parameters are set as the assignment's plan needs (``mission_io.navsettings``), by the
+    vehicle model the assignment carries, or by this one when it carries none (an older coordinator);
+    None leaves them alone."""
     keep_params: bool = False
     """With a vehicle model: change no parameter, log a warning for each one that differs."""
     on_end: str = "hold"

@@ -109,8 +109,9 @@ class AssignmentDesk:
         reply = AssignmentReply(cfg.vehicle, a.plan_version, True, items=len(mission.items), started=done.started,
                                 upload_ns=dt, first_items=len(head.items))
         self._held = (payload, reply)
+        steering = getattr(self._model(a), "steering", None)
         rest = None if head is mission else (
-            lambda: self._extend(mission, a.plan_version, len(head.items), done.started))
+            lambda: self._extend(mission, a.plan_version, len(head.items), done.started, steering))
         return reply, rest
 
     def _timing(self):
@@ -128,7 +129,7 @@ class AssignmentDesk:
         cfg = self.config
         mission = plan_to_missions(a.plan(), self.frame, cfg.flavour)[cfg.vehicle]
         wmap, last = waypoint_map(mission, len(a.waypoints_xy))
-        model = cfg.vehicle_model
+        model = self._model(a)
         first = len(mission.items) if not cfg.first_window else first_items(
             len(mission.items), wmap, a.waypoints_xy, flavour=cfg.flavour,
             steering=getattr(model, "steering", None), speed_m_s=getattr(model, "speed_m_s", None))
@@ -152,7 +153,7 @@ class AssignmentDesk:
             elif a.held:
                 st.held = NOT_STARTED  # held before its start: a resume starts it
 
-    def _extend(self, mission, version: int, first: int, started: bool) -> None:
+    def _extend(self, mission, version: int, first: int, started: bool, steering: str | None) -> None:
         """Upload the whole of ``mission`` (verified) over its first ``first`` items while the rover
         drives them. A newer assignment waiting drops it (that one holds the rover and replaces
         the mission). A rover that reached the window's end before the rest was in stops there
@@ -161,7 +162,7 @@ class AssignmentDesk:
 
         cfg = self.config
         t0 = time.monotonic_ns()
-        self._until_under_way(version, started)
+        self._until_under_way(version, started, steering)
         for attempt in (1, 2, 3):
             if not self._jobs.empty() or self._stop.is_set():
                 log.info("%s: plan v%d: the rest of the mission is not uploaded: a newer assignment waits",
@@ -191,13 +192,13 @@ class AssignmentDesk:
             start_mission(self._link, cfg.sysid, timeout_s=cfg.upload_timeout_s, vehicle=cfg.vehicle,
                           flavour=cfg.flavour, first_item=first)
 
-    def _until_under_way(self, version: int, started: bool) -> None:
+    def _until_under_way(self, version: int, started: bool, steering: str | None) -> None:
         """A car's rest waits until it has reached its waypoint :data:`fleet.window.CAR_UNDER_WAY`
         (:func:`fleet.window.rest_after`; at most a minute): items received while it is still slow,
         turning onto its first legs, restart its command and loop it off its track."""
         from fleet.window import rest_after
 
-        wait = rest_after(getattr(self.config.vehicle_model, "steering", None)) if started else -1
+        wait = rest_after(steering) if started else -1
         deadline = time.monotonic() + 60.0
         while wait > 0 and time.monotonic() < deadline and self._jobs.empty() and not self._stop.is_set():
             with self._state.lock:
@@ -205,22 +206,32 @@ class AssignmentDesk:
                     return
             self._stop.wait(0.02)
 
+    def _model(self, a: Assignment):
+        """The vehicle model ``a``'s mission is driven by: the plan's (``a.vehicle_model``), or the
+        bridge's own ``--vehicle-model`` when ``a`` carries none (an older coordinator); None for a
+        bridge told no model, which leaves the rover's parameters alone."""
+        own = self.config.vehicle_model
+        if own is None or not a.carries_model:
+            return own
+        return a.vehicle_model
+
     def _apply_nav(self, a: Assignment) -> None:
-        """Set the rover's navigation parameters for the plans' vehicle model (once per model and
-        waypoint radius); a rover that cannot drive the plan raises SteeringMismatchError."""
+        """Set the rover's navigation parameters for the vehicle model of ``a``'s plan (:meth:`_model`;
+        once per model and waypoint radius); a rover that cannot drive the plan raises SteeringMismatchError."""
         from mission_io.navsettings import apply_nav_settings, shortest_leg_m, waypoint_radius_m
         from mission_io.params import VehicleParams
 
         cfg = self.config
-        if cfg.vehicle_model is None:
+        model = self._model(a)
+        if model is None:
             return
         min_leg = shortest_leg_m(a.waypoints_xy)
-        key = (cfg.vehicle_model, waypoint_radius_m(cfg.vehicle_model, min_leg))
+        key = (model, waypoint_radius_m(model, min_leg))
         if key == self._nav_key:
             return
         params = VehicleParams(self._link, cfg.sysid, vehicle=cfg.vehicle, timeout_s=cfg.upload_timeout_s, retries=STEP_RETRIES,
                                heartbeat_timeout_s=max(cfg.heartbeat_timeout_s, 3.0))
-        report = apply_nav_settings(params, cfg.vehicle_model, vehicle=cfg.vehicle, min_leg_m=min_leg,
+        report = apply_nav_settings(params, model, vehicle=cfg.vehicle, min_leg_m=min_leg,
                                     keep_params=cfg.keep_params)
         self.nav_reports.append(report)
         self._unreported += [(c.name, float(c.old), float(c.new)) for c in report.changed]

@@ -154,6 +154,10 @@ class Assignment:
     held: bool = False
     """With ``start`` False: live separation holds the rover before its start (another is in its way);
     the bridge says ``held`` until a resume starts the mission (:class:`fleet.commands.HoldCommand`)."""
+    carries_model: bool = True
+    """The plan's vehicle model is the one the mission is for; False: none was given (an older
+    coordinator's JSON without ``vehicle_model``, or :meth:`of_route` without one): its document has
+    the default model, and the bridge drives by its own ``--vehicle-model``."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.document, Plan):
@@ -185,7 +189,8 @@ class Assignment:
                             alpha=alpha, vehicle=vehicle_model if vehicle_model is not None else VehicleModel())
         except (TypeError, ValueError) as exc:
             raise RecordError(f"assignment for {vehicle!r}: {exc}") from None
-        return cls(vehicle=vehicle, plan_version=plan_version, document=document, **run)
+        return cls(vehicle=vehicle, plan_version=plan_version, document=document,
+                   carries_model=vehicle_model is not None, **run)
 
     @cached_property
     def route(self) -> VehiclePlan:
@@ -247,7 +252,7 @@ class Assignment:
             FenceAction(data.get("fence", "off"))   # an unknown action is refused before any upload
             model = data.pop("vehicle_model", None)
             return cls.of_route(data.pop("vehicle"), data.pop("plan_version"), data.pop("waypoints_xy"),
-                                vehicle_model=VehicleModel.from_json(model), **data)
+                                vehicle_model=None if model is None else VehicleModel.from_json(model), **data)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"Assignment payload: {exc}") from None
 
@@ -275,7 +280,7 @@ _ASSIGNMENT_JSON = {
     "keep_out": lambda a: list(a.keep_out) if a.keep_out else _OMITTED,
     "fence": lambda a: a.fence if a.keep_out else _OMITTED,
     "held": lambda a: a.held,
-    "vehicle_model": lambda a: a.vehicle_model.to_json(),   # the plan's ``vehicle`` block
+    "vehicle_model": lambda a: a.vehicle_model.to_json() if a.carries_model else _OMITTED,   # the plan's ``vehicle``
 }
 """The keys of an assignment's JSON (those of ``fleet/records.py`` since the first bridges, and
 ``vehicle_model``), in their order, each with how it is written from an :class:`Assignment`; read

@@ -90,3 +90,14 @@ def test_an_assignment_with_an_unknown_fence_action_is_refused_where_it_enters()
     assert Assignment.from_json(payload).fence == "rtl"
     with pytest.raises(RecordError, match="Assignment payload: 'wall' is not a valid FenceAction"):
         Assignment.from_json({**payload, "fence": "wall"})
+
+
+def test_an_assignment_made_without_a_vehicle_model_says_so_and_sends_none():
+    from mtusp.vehicle import VehicleModel
+
+    bare = Assignment.of_route("ugv1", 1, [(0, 0), (1, 1)])
+    assert not bare.carries_model and "vehicle_model" not in json.loads(bare.to_json())
+    assert not Assignment.from_json(bare.to_json()).carries_model
+    model = VehicleModel(speed_m_s=2.0)
+    given = Assignment.from_json(Assignment.of_route("ugv1", 1, [(0, 0), (1, 1)], vehicle_model=model).to_json())
+    assert given.carries_model and given.vehicle_model == model
