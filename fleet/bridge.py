@@ -111,7 +111,10 @@ def serve(cfg: BridgeConfig, announce=lambda line: None, exit_with_parent: bool 
     """Run one bridge until SIGTERM/SIGINT; ``announce`` gets one line when it is up and when it stops.
 
     With ``exit_with_parent`` the bridge also stops when the process that started it is gone,
-    whatever ended it (SIGKILL and the OOM killer included): a bridge never outlives its run.
+    whatever ended it (SIGKILL and the OOM killer included): at once when its rover holds no mission,
+    else once the run has ended for it (:meth:`fleet.onend.EndWatch.run_over`: a coordinator back
+    within ``on_end_grace_s``, ``mtusp run --resume``, takes it back; none is the coordinator gone,
+    the ``on_end`` action): a bridge never outlives its run.
     """
     import os
     import signal
@@ -125,8 +128,7 @@ def serve(cfg: BridgeConfig, announce=lambda line: None, exit_with_parent: bool 
         def watch_parent() -> None:
             while os.getppid() == parent:
                 time.sleep(0.25)
-            log.warning("bridge %s: the process that started it is gone; stopping", cfg.vehicle)
-            bridge.stop()
+            bridge.parent_gone()
 
         threading.Thread(target=watch_parent, name="parent-watch", daemon=True).start()
     ready = threading.Event()

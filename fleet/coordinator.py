@@ -16,7 +16,8 @@ record status and queue signals. The loop:
 
 The :class:`Coordinator` is this module's loop and wiring with one part per concern, each a
 module of its own: what the fleet reports (:mod:`fleet.intake`), losses and the loop's signals
-(:mod:`fleet.losses`), the start of a run (:mod:`fleet.startup`) and the plans adopted and
+(:mod:`fleet.losses`), the start of a run (:mod:`fleet.startup`) or its taking back after a restart
+(:mod:`fleet.takeback`) and the plans adopted and
 assigned (:mod:`fleet.adoption`). Their helpers each have their own module too: the Zenoh session
 (:mod:`fleet.link`), the event bus with typed events (:mod:`fleet.bus`, :mod:`fleet.events`), the
 run log (:mod:`fleet.recorder`), the assignment RPC (:mod:`fleet.assign`), the plans
@@ -56,6 +57,7 @@ from fleet.replan import PlannerWarmUp
 from fleet.result import PlanRecord, ReplanRecord, RunRecord, RunResult, summarize
 from fleet.seen import SeenTracker
 from fleet.startup import NotAllUp, StartUp
+from fleet.takeback import TakeBack
 from fleet.variants import Cause, Outcome, PlanReason, Signal
 from fleet.zconfig import ZenohSettings
 
@@ -66,7 +68,7 @@ log = logging.getLogger(__name__)
 PROGRESS_EVERY_S = 5.0  # during a run, say every so often how much has been seen
 
 
-class Coordinator(StatusIntake, LossHandling, StartUp, PlanAdoption):
+class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
     """Runs one survey with the vehicles ``vehicle_ids`` (their bridges connect to us).
 
     Events go out on ``bus`` (:class:`fleet.bus.EventBus`): subscribe with
@@ -116,6 +118,9 @@ class Coordinator(StatusIntake, LossHandling, StartUp, PlanAdoption):
         self.first_plan = None
         """A plan document to drive first instead of planning (its vehicles those that come up); replans are
         the planner's as always."""
+        self.resume_point = None
+        """A :class:`fleet.resume.ResumePoint`: the run is taken back from its log instead of started
+        (:mod:`fleet.takeback`)."""
         self._watch_losses(ids, config)
         self._serve_operator(area, config)
 
@@ -209,7 +214,7 @@ class Coordinator(StatusIntake, LossHandling, StartUp, PlanAdoption):
 
     def _run(self) -> RunResult:
         self._t0_ns = self.progress.t0_ns = self.separation.t0_ns = time.monotonic_ns()
-        pending = self._start()
+        pending = self._start() if self.resume_point is None else self._take_back()
         self._start_ns = time.monotonic_ns()
         self._topups = 0
         next_update = 0

@@ -30,3 +30,8 @@ class StartRefused(FleetError):
     def __init__(self, message: str, vehicles: tuple[str, ...]) -> None:
         super().__init__(message)
         self.vehicles = vehicles
+
+
+class ResumeError(FleetError, ValueError):
+    """A run log that cannot be taken back (``mtusp run --resume``): not an MCAP file, no plan in it,
+    another map; the message names the log and what is wrong."""

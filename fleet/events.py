@@ -358,12 +358,29 @@ class Finished(FleetEvent):
     message: str = ""
 
 
+@dataclass(frozen=True, kw_only=True)
+class Resumed(FleetEvent):
+    """The fleet taken back after a coordinator restart (``mtusp run --resume``, :mod:`fleet.takeback`):
+    the first run's ``log``, the plan ``version`` the rovers ``kept`` driving untouched (no upload),
+    ``replan`` why a new plan was needed ("" for none), what was seen (the first run's cells
+    included) and ``taken_back_s``, from the coordinator's start to the fleet taken back."""
+
+    kind: ClassVar[str] = "resumed"
+    log: str
+    version: int
+    kept: tuple[str, ...] = ()
+    replan: str = ""
+    seen_cells: int = 0
+    target_cells: int = 0
+    taken_back_s: float = 0.0
+
+
 EVENT_TYPES: dict[str, type[FleetEvent]] = {
     cls.kind: cls for cls in (Waiting, FleetUp, PlanMade, AssignmentSent, AssignmentHeld, AssignmentFailed,
                               AssignmentDeferred, ParamsChanged,
                               VehicleLost, VehicleCollided, VehicleStalled, RecoveryTried, StallCleared, VehicleHeld,
                               VehicleReleased, DeadlockBroken, ReplanFailed, Replanned,
-                              LinkChanged, VehicleReadmitted, Progress, OperatorCommanded, Finished)
+                              LinkChanged, VehicleReadmitted, Progress, OperatorCommanded, Finished, Resumed)
 }
 
 

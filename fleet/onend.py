@@ -6,7 +6,13 @@ The run ends for the bridge, once per run, at the first of:
   Ctrl-C, timed out...);
 - the coordinator's liveliness token (``mtusp/coordinator``) gone for ``grace_s`` after it was
   seen (the coordinator crashed or its machine went: nobody is left to say the run ended);
-- the bridge itself stopping (SIGTERM, SIGINT, its parent gone) while its rover holds a mission.
+- the bridge itself stopping (SIGTERM, SIGINT) while its rover holds a mission.
+
+A bridge started by ``mtusp run`` (``--exit-with-parent``) whose parent is gone (the coordinator's
+process killed) does not stop at once while its rover holds a mission: the rover drives on, and the
+bridge stops once the run has ended for it (:meth:`EndWatch.run_over`): a restarted coordinator
+(``mtusp run --resume``) that comes within ``grace_s`` takes it back, and its run's end acts as any;
+no coordinator within ``grace_s`` is the coordinator gone.
 
 :class:`EndWatch` calls ``apply(why)`` (on its own thread, never a Zenoh callback's) the first
 time; :meth:`EndWatch.rearm` (a new assignment: a new run) lets the next end act again.
@@ -17,6 +23,7 @@ from __future__ import annotations
 import json
 import logging
 import threading
+import time
 from typing import Callable
 
 from fleet import keys
@@ -33,6 +40,8 @@ class EndWatch:
         self._armed = False
         self._done = False
         self._seen_coordinator = False
+        self._present = False      # a coordinator's token is there now
+        self._acting = False       # the on-end action is being done
         self._gone: threading.Timer | None = None
         self._subs = [session.declare_subscriber(keys.EVENTS, self._event),
                       session.liveliness().declare_subscriber(keys.COORDINATOR, self._liveliness, history=True)]
@@ -54,6 +63,7 @@ class EndWatch:
             if not self._armed or self._done:
                 return
             self._done = True
+            self._acting = True
         log.info("run ended for this rover: %s", why)
         if wait:
             self._safe_apply(why)
@@ -65,6 +75,26 @@ class EndWatch:
             self._apply(why)
         except Exception as exc:  # the link may be gone too: say so, nothing else can be done
             log.error("on-end action failed (%s): %s", why, exc)
+        finally:
+            with self._lock:
+                self._acting = False
+
+    def in_run(self) -> bool:
+        """The rover holds a mission of a run that has not ended for it (or whose end is being done)."""
+        with self._lock:
+            return self._armed and (not self._done or self._acting)
+
+    def run_over(self, stop: threading.Event, poll_s: float = 0.1) -> None:
+        """Return once the run has ended for this rover (or ``stop`` is set): at its end as above, or
+        when no coordinator has been there for ``grace_s`` (one that was never seen included)."""
+        absent_since = None
+        while self.in_run() and not stop.wait(poll_s):
+            with self._lock:
+                present = self._present
+            now = time.monotonic()
+            absent_since = None if present else (absent_since or now)
+            if absent_since is not None and now - absent_since >= self._grace_s:
+                self.fire("coordinator gone", wait=True)
 
     def _event(self, sample) -> None:
         try:
@@ -81,7 +111,8 @@ class EndWatch:
             if self._gone is not None:
                 self._gone.cancel()
                 self._gone = None
-            if sample.kind == zenoh.SampleKind.PUT:
+            self._present = sample.kind == zenoh.SampleKind.PUT
+            if self._present:
                 self._seen_coordinator = True
                 return
             if not self._seen_coordinator:

@@ -42,15 +42,20 @@ class RunRecorder:
         """Plan ``version`` (the typed document) and the inputs it was planned from (``outcome``: a
         ``PlanOutcome``)."""
         try:
-            if version == 1 and self.frame is not None:
-                cover = cover_boxes(outcome.cover, self.area) if outcome.cover is not None else None  # a given plan
-                self.runlog.map(map_shapes(self.area), cover, self.frame)
             if version == 1:
-                self.runlog.grid(reproduce.grid_record(self.area))
+                self.map_and_grid(outcome.cover)
             self.runlog.plan_request(reproduce.request_record(version=version, reason=reason, outcome=outcome))
             self.runlog.plan(plan, version, reason, frame=self.frame)
         except (ValueError, RuntimeError) as exc:  # the log must never stop the survey
             log.warning("cannot log plan v%d: %s", version, exc)
+
+    def map_and_grid(self, cover=None) -> None:
+        """The map (and ``cover``, None for a given plan's) as GeoJSON when a frame is known, and the grid
+        the fleet plans on: once per log, with its first plan (or when a restarted run is taken back)."""
+        if self.frame is not None:
+            self.runlog.map(map_shapes(self.area), cover_boxes(cover, self.area) if cover is not None else None,
+                            self.frame)
+        self.runlog.grid(reproduce.grid_record(self.area))
 
     def plan_only(self, *, version: int, reason: str, plan: Plan) -> None:
         """A plan no planner made (a rover's back-off route, :mod:`fleet.livesep`): the document alone."""

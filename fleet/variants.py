@@ -84,6 +84,7 @@ class PlanReason(_Variant):
     DEADLOCK = "deadlock"   # a wait cycle of live separation: a back-off route, or a replan
     AREAS = "areas"         # an area was closed or opened
     TOPUP = "topup"         # every mission finished with cells unseen
+    RESUME = "resume"       # a restarted coordinator took the fleet back and its held plans were not enough
 
 
 class DeadlockAction(_Variant):

@@ -154,6 +154,19 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
             queryable.undeclare()
             commands.undeclare()
 
+    def parent_gone(self) -> None:
+        """The process that started this bridge is gone (its coordinator killed?): stop at once if the
+        rover holds no mission, else once the run has ended for it (:meth:`fleet.onend.EndWatch.run_over`)."""
+        end = getattr(self, "_end", None)
+        cfg = self.config
+        if end is not None and end.in_run():
+            log.warning("bridge %s: the process that started it is gone; the rover drives on until the run ends "
+                        "(a coordinator back within %.1f s takes it back, else: %s)", cfg.vehicle,
+                        cfg.on_end_grace_s, cfg.on_end)
+            end.run_over(self._stop)
+        log.warning("bridge %s: the process that started it is gone; stopping", cfg.vehicle)
+        self.stop()
+
     def _on_end(self, why: str) -> None:
         """The run is over for this rover: ``on_end`` (hold, rtl or disarm), acknowledged."""
         from mission_io.endings import end_vehicle

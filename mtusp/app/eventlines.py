@@ -106,6 +106,16 @@ def link_line(ev) -> str:
     return where
 
 
+def resumed_line(ev) -> str:
+    """The fleet taken back after a coordinator restart: kept as it drives, or replanned and why."""
+    seen = f"{ev.seen_cells}/{ev.target_cells} cells seen so far, the first run's included"
+    if not ev.replan:
+        return (f"resumed from {ev.log}: {', '.join(ev.kept)} drive plan v{ev.version} on, nothing re-uploaded; "
+                f"{seen}; fleet taken back in {ev.taken_back_s:.2f} s")
+    return (f"resumed from {ev.log}: replanned as v{ev.version} ({ev.replan}); {seen}; "
+            f"fleet taken back in {ev.taken_back_s:.2f} s")
+
+
 @cache
 def _lines() -> tuple[tuple[type, Callable[..., str]], ...]:
     """(event class, its line) in the order they are tried."""
@@ -123,7 +133,7 @@ def _lines() -> tuple[tuple[type, Callable[..., str]], ...]:
         (e.DeadlockBroken, _deadlock),
         (e.VehicleLost, lambda ev: f"{ev.vehicle} LOST: {ev.cause} ({ev.detail})"),
         (e.Replanned, replanned_line), (e.LinkChanged, link_line), (e.VehicleReadmitted, _readmitted),
-        (e.Progress, _progress),
+        (e.Progress, _progress), (e.Resumed, resumed_line),
         (e.Finished, lambda ev: f"finished: {ev.outcome}, coverage {100 * ev.coverage:.1f}%"),
     )
 

@@ -7,6 +7,7 @@ import sys
 import time
 
 from fleet.variants import Outcome
+from mtusp.app.errors import CliError
 
 
 def register(sub) -> None:
@@ -69,7 +70,15 @@ def _register_run(sub) -> None:
                         "records in --out-dir), once the bridges have stopped")
     r.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",
                    help="what the rovers do when the run ends (finished, aborted, Ctrl-C, or the coordinator gone for "
-                        "5 s): hold where they are (default), RTL, or disarm; done by each rover's bridge")
+                        "--on-end-grace): hold where they are (default), RTL, or disarm; done by each rover's bridge")
+    r.add_argument("--on-end-grace", type=float, default=5.0, metavar="S",
+                   help="how long the bridges started here let their rovers drive on without a coordinator before "
+                        "--on-end acts (default 5): a coordinator restarted within it (--resume) takes the run back "
+                        "with no rover stopped")
+    r.add_argument("--resume", metavar="RUN.mcap", default=None,
+                   help="take back the run whose coordinator crashed or was stopped, from its MCAP log: what was seen, "
+                        "the plan each rover holds (not uploaded again), replanning only if needed (a rover lost "
+                        "meanwhile, cells its remaining routes miss); a log cut short is read as far as it is whole")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     r.set_defaults(func=cmd_run)
 
@@ -158,14 +167,18 @@ def cmd_run(args) -> int:
 
     sc = load_scenario(args.scenario)
     check_out_dir(args.out_dir, "--out-dir")
+    if not args.on_end_grace > 0:
+        raise CliError(f"--on-end-grace {args.on_end_grace:g}: seconds > 0 expected")
     area = sc.load_area()
+    resume = _resume_point(args, area)
     frame = GeoFrame(sc.origin_lat_deg, sc.origin_lon_deg, sc.origin_alt_m, sc.bearing_deg)
     from fleet.zconfig import DEFAULT_COORDINATOR_PORT, coordinator_endpoint
 
     zenoh = sc.zenoh_settings(listen=tuple(args.zenoh_listen), connect=tuple(args.zenoh_connect),
                               config_file=args.zenoh_config, lease_ms=args.zenoh_lease_ms, mode=args.zenoh_mode,
                               namespace=args.namespace, keep_alive=args.zenoh_keep_alive,
-                              default_listen=(coordinator_endpoint(),))
+                              default_listen=resume.listening if resume and resume.listening else
+                              (coordinator_endpoint(),))
     listen = zenoh.listen
     import dataclasses
 
@@ -183,7 +196,8 @@ def cmd_run(args) -> int:
     from fleet.errors import FleetLost, StartRefused
 
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
-                on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end) as survey:
+                on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end,
+                on_end_grace_s=args.on_end_grace, resume=resume) as survey:
         try:
             result = survey.run()
         except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
@@ -195,6 +209,13 @@ def cmd_run(args) -> int:
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
+    if survey.resumed is not None:
+        ev = survey.resumed
+        print(f"resumed: from {ev.log} at plan v{ev.version}: {ev.seen_cells} of the {result.seen_cells} cells seen "
+              f"were seen before the restart or by then; "
+              + ("the rovers drove their plan on" if not ev.replan else f"replanned ({ev.replan})")
+              + f"; fleet taken back in {ev.taken_back_s:.2f} s"
+              + (f"; bridges of the first run kept for {', '.join(survey.adopted)}" if survey.adopted else ""))
     from mtusp.app.params import recorded_line
 
     for vid, path in survey.param_records.items():
@@ -205,6 +226,22 @@ def cmd_run(args) -> int:
 
         return interrupted_exit_code()
     return 0 if result.ok and restored else 1
+
+
+def _resume_point(args, area):
+    """``--resume LOG``: the first run as its log leaves it (one line, exit 2, for a log that is not an
+    MCAP run log of this scenario's map), announced in one line; None without ``--resume``."""
+    if args.resume is None:
+        return None
+    from fleet.resume import read_resume_point
+
+    point = read_resume_point(args.resume, area)
+    print(f"resume: {point.log_path}: plan v{point.latest.version} ({point.latest.reason}) for "
+          f"{', '.join(point.latest.plan.vehicle_ids)}, {point.seen_points_m()} logged positions"
+          + (f", lost {', '.join(point.lost)}" if point.lost else "")
+          + (f"; the first run logged its end ({point.finished})" if point.finished else "")
+          + (f"; {point.recovered}" if point.recovered else ""))
+    return point
 
 
 def _restore_params(survey, sc) -> bool:

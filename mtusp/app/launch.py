@@ -5,6 +5,7 @@ Used by ``mtusp run`` (real rovers or ``mtusp mock-fleet``) and by ``mtusp demo`
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from dataclasses import dataclass
@@ -44,10 +45,17 @@ class Survey:
     def __init__(self, area, frame, vehicles: list[VehicleEntry], config: CoordinatorConfig,
                  out_dir: str | Path, zenoh: ZenohSettings | None = None, on_event=None,
                  bridge_status_hz: float = 5.0, heartbeat_timeout_s: float = 1.5, mcap: bool = True,
-                 verbose_bridges: bool = False, on_end: str = "hold") -> None:
+                 verbose_bridges: bool = False, on_end: str = "hold", on_end_grace_s: float = 5.0,
+                 resume=None) -> None:
         self.area = area
         self.on_end = on_end
         """What the bridges do with their rovers when the run ends (:mod:`fleet.onend`)."""
+        self.on_end_grace_s = on_end_grace_s
+        """How long the bridges started here let their rovers drive on without a coordinator."""
+        self.resume = resume
+        """A ``fleet.resume.ResumePoint``: the run is taken back from the first run's log (``--resume``)."""
+        self.adopted: tuple[str, ...] = ()
+        """Vehicles whose bridge of the first run still served them: no second bridge started here."""
         self.frame = frame
         self.vehicles = list(vehicles)
         self.config = config
@@ -64,15 +72,49 @@ class Survey:
             from mission_io.mcaplog import RunLog
             from mtusp.app.outputs import set_aside_unfinished_log
 
-            set_aside_unfinished_log(self.out_dir / "run.mcap")
-            self.runlog = RunLog(self.out_dir / "run.mcap", metadata={"map": area.name})
+            meta = {"map": area.name}
+            if resume is not None:   # the first log where it stays, named in this one and in the events
+                meta["resumes"] = self._keep_first_log(resume)
+                self.resume = resume = dataclasses.replace(resume, log_path=meta["resumes"])
+            else:
+                set_aside_unfinished_log(self.out_dir / "run.mcap")
+            self.runlog = RunLog(self.out_dir / "run.mcap", metadata=meta)
         self.param_records: dict[str, Path] = {}
         """Vehicle -> its ``params-<vehicle>.json`` beside the log, once its bridge changed a parameter."""
         self.coordinator = Coordinator(area, [v.id for v in self.vehicles], config, self.zenoh,
                                        runlog=self.runlog, on_event=on_event, frame=frame,
                                        urls={v.id: v.url for v in self.vehicles if v.url})
+        self.coordinator.resume_point = resume
         self.coordinator.bus.subscribe(self._params_event)
+        self.resumed = None
+        """The ``fleet.events.Resumed`` event of a run taken back (``--resume``), once it happened."""
+        self.coordinator.bus.subscribe(self._resumed_event)
         self.result: RunResult | None = None
+
+    def _keep_first_log(self, resume) -> str:
+        """The first run's log, where it stays: moved aside when it is this run's ``run.mcap`` (the log
+        this run writes names it)."""
+        import os
+        import time
+
+        from mtusp.app.outputs import set_aside_unfinished_log
+
+        ours = self.out_dir / "run.mcap"
+        first = Path(resume.log_path)
+        if not (ours.exists() and first.exists() and os.path.samefile(first, ours)):
+            set_aside_unfinished_log(ours)
+            return str(first)
+        aside = set_aside_unfinished_log(ours)
+        if aside is None:   # a whole log (its run ended): kept beside, never overwritten
+            aside = ours.with_name(f"run-{time.strftime('%Y%m%d-%H%M%S', time.localtime(ours.stat().st_mtime))}.mcap")
+            ours.rename(aside)
+        return str(aside)
+
+    def _resumed_event(self, ev) -> None:
+        from fleet.events import Resumed
+
+        if isinstance(ev, Resumed):
+            self.resumed = ev
 
     def _params_event(self, ev) -> None:
         from fleet.events import ParamsChanged
@@ -119,8 +161,14 @@ class Survey:
 
     def start_bridges(self) -> None:
         self.coordinator.open()
+        if self.resume is not None:   # the first run's bridges that still serve their rovers are kept
+            from fleet.takeback import bridges_heard
+
+            local = [v.id for v in self.vehicles if v.url is not None and v.id not in self.resume.lost]
+            heard = bridges_heard(self.coordinator.link.session, local) if local else set()
+            self.adopted = tuple(v for v in local if v in heard)
         for v in self.vehicles:
-            if v.url is None:
+            if v.url is None or v.id in self.adopted:
                 continue
             cfg = BridgeConfig(vehicle=v.id, url=v.url, sysid=v.sysid,
                                origin_lat_deg=self.frame.lat_deg, origin_lon_deg=self.frame.lon_deg,
@@ -128,7 +176,7 @@ class Survey:
                                flavour=v.flavour, status_hz=self.bridge_status_hz,
                                heartbeat_timeout_s=self.heartbeat_timeout_s, zenoh=self.bridge_zenoh(),
                                vehicle_model=self.config.vehicle_model, keep_params=self.config.keep_params,
-                               on_end=self.on_end)
+                               on_end=self.on_end, on_end_grace_s=self.on_end_grace_s)
             self.bridges[v.id] = BridgeProcess.spawn(cfg, self.out_dir / f"bridge-{v.id}.log",
                                                      verbose=self.verbose_bridges)
 
@@ -152,6 +200,8 @@ class Survey:
             least = separation.least
             data["least_body_gap_m"] = None if least is None else round(least.least_gap_m, 3)
             data["separation_log"] = separation.to_json()   # "separation" is the live monitor's (fleet.livesep)
+        if self.resumed is not None:
+            data["resumed"] = {**self.resumed.payload(), "bridges_kept": list(self.adopted)}
         summary = self.out_dir / "summary.json"
         summary.write_text(json.dumps(data, indent=2, default=str) + "\n")
         plans = self.out_dir / "plans.json"

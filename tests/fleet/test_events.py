@@ -43,6 +43,8 @@ EXAMPLES = [
                         latency_s=0.151, time_ns=40),
     e.Finished(outcome="complete", coverage=1.0, unseen_cells=0, unreachable_cells=0,
                message="every reachable free cell has been seen", time_ns=10),
+    e.Resumed(log="run-unfinished-20261222-111912.mcap", version=1, kept=("ugv1", "ugv2"), seen_cells=444,
+              target_cells=922, taken_back_s=0.2, time_ns=11),
 ]
 
 

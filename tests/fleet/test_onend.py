@@ -77,3 +77,46 @@ def test_a_token_back_within_the_grace_ends_nothing_and_a_finished_event_does():
         watch.close()
     finally:
         s.close()
+
+
+def test_run_over_waits_for_a_coordinator_back_within_the_grace_and_its_end():
+    """A bridge whose parent is gone (fleet.vehiclebridge.VehicleBridge.parent_gone) waits in run_over:
+    a coordinator that restarts within the grace keeps the rover driving; its finished event ends it."""
+    s = Sessions()
+    try:
+        token, watch = s.watching(grace_s=1.5)
+        stop = threading.Event()
+        assert not watch.in_run()                            # no mission: the bridge stops at once
+        watch.rearm()
+        assert watch.in_run()
+        over = threading.Thread(target=watch.run_over, args=(stop,), daemon=True)
+        over.start()
+        token.undeclare()                                    # the coordinator killed ...
+        time.sleep(0.6)
+        token = s.coordinator.liveliness().declare_token(keys.COORDINATOR)   # ... and back (mtusp run --resume)
+        time.sleep(1.5)
+        assert s.calls == [] and over.is_alive() and watch.in_run()
+        s.coordinator.put(keys.EVENTS, Finished(outcome="complete", coverage=1.0, unseen_cells=0,
+                                                unreachable_cells=0).to_json())
+        over.join(5.0)
+        assert not over.is_alive() and [why for _, why in s.calls] == ["run complete"]
+        assert not watch.in_run()
+        token.undeclare()
+        watch.close()
+    finally:
+        s.close()
+
+
+def test_run_over_ends_the_run_when_no_coordinator_comes_within_the_grace():
+    """No coordinator at all (one that was never seen included): the on-end action after the grace."""
+    s = Sessions()
+    try:
+        watch = EndWatch(s.bridge, s.apply, grace_s=0.8)    # no coordinator token ever
+        watch.rearm()
+        t0 = time.monotonic()
+        watch.run_over(threading.Event())
+        assert [why for _, why in s.calls] == ["coordinator gone"] and s.calls[0][0] - t0 >= 0.75
+        assert not watch.in_run()
+        watch.close()
+    finally:
+        s.close()

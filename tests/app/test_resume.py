@@ -1,0 +1,185 @@
+"""``mtusp run SCENARIO --resume RUN.mcap`` as a user runs it: the coordinator's process SIGKILLed
+mid-run, a second ``mtusp run --resume`` takes the fleet back from the first run's log and the
+bridges still serving the rovers. Real mock rovers (subprocesses, MAVLink over UDP), real Zenoh,
+real MCAP logs; the rovers' modes watched by an independent MAVLink client on each rover's link."""
+
+from __future__ import annotations
+
+import json
+import queue
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+import mtusp
+from fleet.childenv import child_env
+from mission_io.geodesy import GeoFrame
+from tests.app.scenarios import write_scenario
+
+MAP = "random-32-32-10"
+FRAME = GeoFrame(47.397742, 8.545594, 488.0)
+STARTS = ((0.5, 0.5), (5.5, 0.5), (10.5, 0.5))   # free cells of the bottom row, 5 m apart
+
+
+class Lines:
+    """A child's stdout, line by line with the monotonic time each came."""
+
+    def __init__(self, proc) -> None:
+        self.proc, self.lines, self._q = proc, [], queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self._q.put((time.monotonic(), line))
+        self._q.put(None)
+
+    def until(self, predicate, timeout_s: float) -> float:
+        """The time of the first line (from now on) for which ``predicate`` holds."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                item = self._q.get(timeout=0.5)
+            except queue.Empty:
+                continue
+            if item is None:
+                break
+            self.lines.append(item[1])
+            if predicate(item[1]):
+                return item[0]
+        pytest.fail("no such line:\n" + "".join(self.lines))
+
+    def rest(self, timeout_s: float) -> str:
+        self.proc.wait(timeout=timeout_s)
+        while (item := self._q.get(timeout=5)) is not None:
+            self.lines.append(item[1])
+        return "".join(self.lines)
+
+
+class ModeWatch:
+    """Every autopilot HEARTBEAT's mode, per rover, from a MAVLink client of our own (system 254)."""
+
+    def __init__(self, rovers) -> None:
+        from mission_io import MavLink
+
+        self.modes: dict[int, list[tuple[float, str]]] = {r.sysid: [] for r in rovers}
+        self.links = []
+        for r in rovers:
+            link = MavLink(r.url, source_system=254)
+            link.subscribe(r.sysid, lambda msg, sid=r.sysid: self._on(sid, msg))
+            self.links.append(link)
+
+    def _on(self, sysid: int, msg) -> None:
+        from pymavlink import mavutil
+
+        if msg.get_type() == "HEARTBEAT" and msg.autopilot != 8:
+            self.modes[sysid].append((time.monotonic(), mavutil.mode_string_v10(msg)))
+
+    def between(self, sysid: int, t0: float, t1: float) -> list[str]:
+        return [m for t, m in list(self.modes[sysid]) if t0 <= t <= t1]
+
+    def close(self) -> None:
+        for link in self.links:
+            link.close()
+
+
+def _run(*args):
+    return subprocess.Popen([sys.executable, "-m", "mtusp", "run", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=child_env())
+
+
+def _seen_cells_in(log_path, area) -> int:
+    """The cells the first run's log shows seen (its logged positions and reached waypoints)."""
+    from fleet.resume import read_resume_point
+    from fleet.seen import SeenTracker
+    from mtusp.grid import reachable_from_points
+
+    point = read_resume_point(log_path, area)
+    tracker = SeenTracker(area, 8.0, reachable_from_points(area, list(point.first_starts_m)))
+    for v, track in point.tracks_m.items():
+        for x, y in track:
+            tracker.add(v, x, y)
+    for x, y in point.reached_m:
+        tracker.add_seen_from(x, y)
+    tracker.update()
+    return int((tracker.seen & tracker.target).sum())
+
+
+def _metadata(path) -> dict:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+
+
+def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path):
+    from fleet.mock import MockFleet, RoverSpec
+
+    area = mtusp.read_map(mtusp.bundled_map(MAP))
+    specs = [RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=3.0)
+             for i, (lat, lon, alt) in enumerate(FRAME.to_wgs84(x, y) for x, y in STARTS)]
+    out = tmp_path / "out"
+    with MockFleet.spawn(specs) as fleet:
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers, map_name=MAP, run_timeout_s=180.0,
+                            ids=["ugv1", "ugv2", "ugv3"], extra_planner="replan_seconds = 0.3\ntime_scale = 3.0")
+        watch = ModeWatch(fleet.rovers)
+        try:
+            first = _run(sc, "--out-dir", out, "--on-end-grace", "20")
+            lines = Lines(first)
+            for v in ("ugv1", "ugv2", "ugv3"):
+                lines.until(lambda line, v=v: f"{v} holds plan v1" in line, 180)
+            lines.until(lambda line: "] seen " in line, 60)        # the rovers are driving: SIGKILL
+            first.kill()
+            first.wait(timeout=10)
+            t_kill = time.monotonic()
+            second = _run(sc, "--out-dir", out, "--on-end-grace", "20", "--resume", out / "run.mcap")
+            again = Lines(second)
+            t_back = again.until(lambda line: "resumed from" in line, 60)
+            text = again.rest(240)
+        finally:
+            watch.close()
+    assert second.returncode == 0, text
+    restart_s = t_back - t_kill
+    print(f"restart to fleet taken back: {restart_s:.2f} s")
+    assert "outcome: complete" in text and "coverage: 100.0%" in text
+    assert "drive plan v1 on, nothing re-uploaded" in text and "holds plan" not in text, text
+    kept = sorted(out.glob("run-unfinished-*.mcap"))
+    assert len(kept) == 1                                             # the first log, set aside, chained
+    assert _metadata(out / "run.mcap")["mtusp"]["resumes"] == str(kept[0])
+    summary = json.loads((out / "summary.json").read_text())
+    logged = _seen_cells_in(kept[0], area)
+    resumed = summary["resumed"]
+    assert resumed["kept"] == ["ugv1", "ugv2", "ugv3"] and resumed["bridges_kept"] == ["ugv1", "ugv2", "ugv3"]
+    assert resumed["seen_cells"] >= logged > 0                        # nothing seen lost
+    assert summary["outcome"] == "complete" and summary["seen_cells"] == summary["target_cells"] >= logged
+    # the modes, as the autopilots said them on their own links, from the kill to the fleet taken back
+    for sysid, modes in ((s, watch.between(s, t_kill, t_back)) for s in (1, 2, 3)):
+        assert len(modes) >= 2 and set(modes) == {"AUTO"}, (sysid, modes)
+    for v in ("ugv1", "ugv2", "ugv3"):
+        assert "coordinator gone" not in (out / f"bridge-{v}.log").read_text()
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"hello, not a log\n", "not an MCAP run log (no MCAP magic at its start)"),
+    (None, "the log is of another map"),
+])
+def test_a_bad_resume_log_is_one_line_and_exit_2(tmp_path, content, message):
+    from fleet.mock import MockFleet, RoverSpec
+    from tests.fleet.test_resume import _write_log
+
+    log = tmp_path / "first.mcap"
+    if content is None:   # a whole log of empty-32-32, the scenario's map is random-32-32-10
+        _write_log(log, mtusp.read_map(mtusp.bundled_map("empty-32-32")))
+    else:
+        log.write_bytes(content)
+    lat, lon, alt = FRAME.to_wgs84(0.5, 0.5)
+    with MockFleet.spawn([RoverSpec(sysid=1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt)]) as fleet:
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers, map_name=MAP)
+        res = subprocess.run([sys.executable, "-m", "mtusp", "run", sc, "--out-dir", str(tmp_path / "out"),
+                              "--resume", str(log)], capture_output=True, text=True, timeout=120, env=child_env())
+    assert res.returncode == 2, res.stdout + res.stderr
+    errors = res.stderr.strip().splitlines()
+    assert len(errors) == 1 and errors[0].startswith("mtusp run: error: --resume ") and message in errors[0], res.stderr
+    assert "holds plan" not in res.stdout and not (tmp_path / "out" / "run.mcap").exists()
