@@ -4,7 +4,10 @@ When a car's path still has a leg it cannot drive after :mod:`mtusp.car` (with i
 retry), the viewpoint at that leg is the trouble: a pocket by a wall, a dead end too narrow to
 turn in. Each such viewpoint is tried at other free cells nearby, the most open first (farthest
 from obstacles), and taken where the cells that only it saw on this path are seen from there
-too (the views of :func:`mtusp.visibility.seen_mask`, the check's rule); the path is routed
+too (the views of :func:`mtusp.visibility.seen_mask`, the check's rule). "Only it": no other viewpoint
+nor start of any vehicle sees them -- those are the points the shaping keeps exactly, so the plan's
+coverage rests on them alone (a corner of the old polyline may be routed or shaped away, and
+counting what it saw lost cells: issue 21's random-64-64-20 car case). The path is routed
 through the new viewpoint by the planner's grid paths pulled taut, shaped again, and kept when
 it has fewer undrivable legs. Coverage is kept by construction.
 """
@@ -51,14 +54,23 @@ def _candidates(area: Area, view_xy, radius_m: float) -> np.ndarray:
     return np.stack([xs[order], ys[order]], axis=1)[:MAX_TRIES]
 
 
+def _kept(wps: np.ndarray, marks: tuple[int, ...], k: int, elsewhere: np.ndarray | None) -> np.ndarray:
+    """The points the shaping keeps exactly, but viewpoint ``k``: this path's start, end and other
+    viewpoints, and ``elsewhere`` (the other vehicles')."""
+    own = wps[sorted({0, len(wps) - 1, *marks} - {marks[k]})]
+    return own if elsewhere is None else np.concatenate([own, np.asarray(elsewhere, dtype=float).reshape(-1, 2)])
+
+
 def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle, seen_range_m: float,
-                    shaped, shape, deadline: float | None = None) -> tuple[np.ndarray, tuple[int, ...], object]:
+                    shaped, shape, deadline: float | None = None, elsewhere: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, tuple[int, ...], object]:
     """The polyline with the viewpoints at ``shaped``'s undrivable legs moved where the car can reach
     them; returns (waypoints, surveillance, shaped) of the best found (the input where nothing helps).
     ``shape(waypoints, surveillance)`` shapes a polyline (:func:`mtusp.drivable.shape_path`). A move is
     judged on the stretch between the viewpoints either side (shaped alone), the whole path is
     shaped once at the end and kept if it has fewer undrivable legs. No new move is tried after
-    ``deadline`` (``time.monotonic()``)."""
+    ``deadline`` (``time.monotonic()``). ``elsewhere``: the other vehicles' viewpoints and starts
+    ((n, 2) map frame), whose cells a moved viewpoint need not see."""
     import time
 
     from mtusp.grid import build_graph
@@ -73,8 +85,8 @@ def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, 
             log.info("no time left to move the viewpoints a car cannot reach")
             break
         view = wps[marks[k]]
-        others = np.delete(wps, marks[k], axis=0)
-        only = seen_mask(area, view[None, :], seen_range_m) & ~seen_mask(area, others, seen_range_m)
+        only = seen_mask(area, view[None, :], seen_range_m) & ~seen_mask(area, _kept(wps, marks, k, elsewhere),
+                                                                          seen_range_m)
         prev_i = marks[k - 1] if k > 0 else 0
         next_i = marks[k + 1] if k + 1 < len(marks) else len(wps) - 1
         shapes = 0

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -357,20 +358,48 @@ def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m
     (:mod:`mtusp.carrepair`; ``seen_range_m``, the range the views were made for, is needed for that;
     not begun after ``deadline``, ``time.monotonic()``).
     """
-    from mtusp.carrepair import move_viewpoints
+    from mtusp.carsites import PoseLattice
 
-    out, undrivable = [], {}
-    for vp in vehicles:
+    out, undrivable, lattice = [], {}, None
+    kept = [vp.waypoints[[0, *vp.surveillance]] for vp in vehicles]   # what the shaping keeps exactly
+    for n, vp in enumerate(vehicles):
         d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
-        if d.undrivable and vehicle.steering == Steering.CAR and seen_range_m is not None:
-            d = move_viewpoints(area, vp.waypoints, tuple(vp.surveillance), vehicle, seen_range_m, d,
-                                lambda w, s: shape_path(area, w, s, vehicle), deadline)[2]
+        if d.undrivable and vehicle.steering == Steering.CAR:
+            lattice = lattice or PoseLattice.build(area, area.free, float(vehicle.turn_radius_m))
+            elsewhere = np.concatenate([p for m, p in enumerate(kept) if m != n] or [np.zeros((0, 2))])
+            d = _repair_car(area, vp, vehicle, d, lattice, seen_range_m, elsewhere, deadline)
+            kept[n] = d.waypoints[[0, *d.surveillance]]
         out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
         if d.undrivable:
             undrivable[vp.id] = d.undrivable
             log.warning("%s: %d legs cannot be driven by a car with turning radius %.2f m", vp.id,
                         len(d.undrivable), vehicle.turn_radius_m)
     return tuple(out), undrivable
+
+
+REPAIR_ROUNDS = 3   # rounds of routing on the lattice and moving viewpoints, while they help
+
+
+def _repair_car(area: Area, vp, vehicle: VehicleModel, d: DrivenPath, lattice, seen_range_m: float | None,
+                elsewhere: np.ndarray, deadline: float | None) -> DrivenPath:
+    """A car's shaped path ``d`` with fewer undrivable legs where that can be had: the stretches about them
+    routed on the car's lattice (:mod:`mtusp.carroute`), then their viewpoints moved where the car reaches
+    them and sees the same (:mod:`mtusp.carrepair`; needs ``seen_range_m``), again while that helps."""
+    from mtusp.carrepair import move_viewpoints
+    from mtusp.carroute import reroute_legs
+
+    def shape(w, s):
+        return shape_path(area, w, s, vehicle)
+
+    polyline = (vp.waypoints, tuple(vp.surveillance))
+    for _ in range(REPAIR_ROUNDS):
+        before = len(d.undrivable)
+        *polyline, d = reroute_legs(area, *polyline, vehicle, d, shape, lattice, deadline)
+        if d.undrivable and seen_range_m is not None:
+            *polyline, d = move_viewpoints(area, *polyline, vehicle, seen_range_m, d, shape, deadline, elsewhere)
+        if not d.undrivable or len(d.undrivable) >= before or (deadline is not None and time.monotonic() > deadline):
+            break
+    return d
 
 
 def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int, stops: int | None = None) -> float:

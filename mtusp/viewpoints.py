@@ -85,7 +85,8 @@ def lattice_levels(targets: np.ndarray, stride: int, *, finest: int | None = Non
 
 def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadline: float | None,
                 extra: np.ndarray | None = None, fine: bool | None = None, extra_cost_s: float = 0.0,
-                exact_rows: tuple[int, float] = (0, 0.0), view_limit: int | None = None) -> ViewTable:
+                exact_rows: tuple[int, float] = (0, 0.0), view_limit: int | None = None,
+                sites: np.ndarray | None = None) -> ViewTable:
     """The view table of the lattice candidates (coarse first, until ``deadline``) and ``extra`` cells.
 
     A candidate of a level after the first is added only while the projected
@@ -93,13 +94,14 @@ def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadl
     distances; ``exact_rows`` = (n, s): s instead while there are at most n
     candidates, whose distances are whole rows), stays before ``deadline``; and,
     given ``view_limit`` (a replay of a plan whose deadline stopped here), while
-    fewer than that many are viewed.
+    fewer than that many are viewed. ``sites`` (a mask; None: every target cell): the only cells a
+    candidate may be at (a car's, :mod:`mtusp.carsites`); a target no site sees stays its own candidate.
     """
     stride = lattice_stride(sensor_range_m, area.resolution)
     t_count = int(targets.sum())
     if fine is None:  # every cell a candidate when that stays cheap
         fine = t_count <= 1500
-    levels = lattice_levels(targets, stride, finest=1 if fine else None)
+    levels = lattice_levels(targets if sites is None else targets & sites, stride, finest=1 if fine else None)
     if extra is not None and len(extra):
         ex = np.asarray(extra, dtype=np.int64).reshape(-1, 2)
         ex = ex[targets[ex[:, 0], ex[:, 1]]]
@@ -126,7 +128,7 @@ def build_views(area: Area, targets: np.ndarray, sensor_range_m: float, *, deadl
         if not complete:
             break
     counts += [0] * (len(levels) - len(counts))
-    counts.append(views.add_unseen())
+    counts.append(views.add_unseen(sites))
     return views.table(stride, tuple(counts), complete)
 
 
@@ -142,6 +144,7 @@ class _Views:
         self.cells: list[tuple[int, int]] = []
         self.views: list[np.ndarray] = []
         self.index: set[tuple[int, int]] = set()
+        self._depth: np.ndarray | None = None   # distance to the obstacles, when a site is chosen
 
     def add(self, r: int, c: int) -> None:
         """Cell (r, c) as a candidate, with the targets it sees (the verifier's rule)."""
@@ -153,19 +156,36 @@ class _Views:
         self.views.append(np.sort(v))
         self.seen_any[v] = True
 
-    def add_unseen(self) -> int:
-        """Each target no candidate sees becomes one (it sees itself, unless it is a sliver); how many."""
+    def add_unseen(self, sites: np.ndarray | None = None) -> int:
+        """Each target no candidate sees becomes one (it sees itself, unless it is a sliver); how many.
+        With ``sites``, the site that sees it and is farthest from the obstacles is taken instead, where one does."""
         before = len(self.cells)
         left = np.flatnonzero(~self.seen_any)
         while len(left):
             t = int(left[0])
             r, c = (int(v) for v in self.target_cells[t])
+            if sites is not None:
+                r, c = self._site_seeing(r, c, sites)
             if (r, c) in self.index:
                 self.seen_any[t] = True  # cannot happen for a free target cell; guard against a loop
             else:
                 self.add(r, c)
             left = np.flatnonzero(~self.seen_any)
         return len(self.cells) - before
+
+    def _site_seeing(self, r: int, c: int, sites: np.ndarray) -> tuple[int, int]:
+        """The site seeing target cell (r, c) farthest from the obstacles (sight is symmetric between cell
+        centres), or (r, c) itself when no site sees it."""
+        from scipy import ndimage
+
+        if self._depth is None:
+            self._depth = ndimage.distance_transform_edt(np.pad(self.area.free, 1))[1:-1, 1:-1]
+        x, y = self.area.cell_center(r, c)
+        seeing = visible_from(self.area, (float(x), float(y)), self.sensor_range_m, sites)
+        if not seeing.any():   # (no candidate sees the target, so none of these is a candidate yet)
+            return r, c
+        k = int(np.argmax(np.where(seeing, self._depth, -1.0)))
+        return divmod(k, seeing.shape[1])
 
     def table(self, stride: int, levels: tuple[int, ...], complete: bool) -> ViewTable:
         """The finished table: the views as CSR both ways and as the dense bit matrix."""

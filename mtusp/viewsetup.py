@@ -23,8 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mtusp.area import Area
+from mtusp.carsites import CarSites
 from mtusp.distances import _rows, _spread
 from mtusp.grid import GridGraph, build_graph
+from mtusp.variants import Steering
 from mtusp.viewpoints import ViewTable, build_views
 from mtusp.viewstate import ViewProblem
 from mtusp.visibility import visible_from
@@ -57,6 +59,7 @@ class ViewInstance:
     near: np.ndarray  # (K, M) each candidate's nearest candidates
     setup_s: float
     hubs: int = HUBS  # hubs asked for (a replay asks for as many)
+    car: CarSites | None = None  # a car's sites: where its candidates are, what a visit costs (mtusp.carsites)
     legs: dict = field(default_factory=dict, compare=False, repr=False)
     """Taut legs between graph nodes, (a, b) -> waypoints after a's cell centre, filled as plans are
     built (:func:`mtusp.taut.build_polyline`): a replan's legs are mostly the first plan's."""
@@ -66,11 +69,12 @@ class ViewInstance:
         """Candidates viewed before the deadline stopped the lattice (None: every level was viewed)."""
         return None if self.table.complete else int(sum(self.table.levels[:-1]))
 
-    def fits(self, area: Area, starts_xy, sensor_range_m: float) -> bool:
+    def fits(self, area: Area, starts_xy, sensor_range_m: float, vehicle=None) -> bool:
         """Whether this instance can serve a plan on ``area`` (the map as given, before any
-        coarsening) from these map-frame start points."""
+        coarsening) from these map-frame start points, for ``vehicle`` (a
+        :class:`~mtusp.vehicle.VehicleModel`; None: the one it was made for)."""
         src = self.source
-        if not (area.shape == src.shape and area.resolution == src.resolution and area.origin == src.origin
+        if not ((vehicle is None or _made_for(self.car, vehicle)) and area.shape == src.shape and area.resolution == src.resolution and area.origin == src.origin
                 and sensor_range_m == self.sensor_range_m
                 and (area.free is src.free or bool(np.array_equal(area.free, src.free)))):
             return False
@@ -82,6 +86,13 @@ class ViewInstance:
             if not self.reach[r, c]:
                 return False
         return True
+
+
+def _made_for(car: CarSites | None, vehicle) -> bool:
+    """Whether an instance with these car sites (None: none, a skid rover's) serves ``vehicle``."""
+    if car is None or vehicle.steering != Steering.CAR:
+        return car is None and vehicle.steering != Steering.CAR
+    return (car.turn_radius_m, car.can_reverse) == (float(vehicle.turn_radius_m), bool(vehicle.can_reverse))
 
 
 def coarse_factor(targets: int, time_limit_s: float | None) -> int:
@@ -117,9 +128,9 @@ def coarse_mask(mask: np.ndarray, fine: Area, coarse: Area) -> np.ndarray:
 
 def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadline: float | None,
                   extra: np.ndarray | None = None, source: Area | None = None, hubs: int = HUBS,
-                  view_limit: int | None = None) -> ViewInstance:
+                  view_limit: int | None = None, car: CarSites | None = None) -> ViewInstance:
     """Candidates, views (until ``deadline``, coarse levels always; at most ``view_limit`` lattice
-    candidates when given) and candidate distances."""
+    candidates when given) and candidate distances; for a car only at its ``car`` sites."""
     hubs_asked = hubs
     t0 = time.monotonic()
     graph = build_graph(area.free & reach, area.resolution)
@@ -138,7 +149,8 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
     full = _dijkstra_seconds(graph, math.inf, probes=4) if exact_below else 0.0
     t1 = time.monotonic()
     table = build_views(area, reach, sensor_range_m, deadline=deadline, extra=extra, extra_cost_s=per_cand,
-                        exact_rows=(exact_below, full), view_limit=view_limit)
+                        exact_rows=(exact_below, full), view_limit=view_limit,
+                        sites=None if car is None else car.sites)
     t2 = time.monotonic()
     k = table.n
     nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]
@@ -160,7 +172,7 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
                         hub_nodes=hubs, hub_dist=hub_dist, sensor_range_m=float(sensor_range_m),
                         source=area if source is None else source,
                         local_limit_m=float(limit), near=_nearest(dist, k), setup_s=time.monotonic() - t0,
-                        hubs=hubs_asked)
+                        hubs=hubs_asked, car=car)
 
 
 def _through_hubs(graph: GridGraph, nodes: np.ndarray, cells: np.ndarray, dist: np.ndarray,
@@ -209,6 +221,11 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
     D[:k, :k] = vi.dist
     D[k:k + n, :k + n] = np.where(np.isinf(rows), APART, rows)
     D[:k + n, k:k + n] = D[k:k + n, :k + n].T
+    if vi.car is not None:   # a car's visit to a site it must back out of costs its manoeuvre: half on each leg
+        half = 0.5 * vi.car.penalties_m(vi.table.cells)
+        D[:k + n, :k] += half[None, :]
+        D[:k, :k + n] += half[:, None]
+        D[np.arange(k), np.arange(k)] = 0.0
     # the free end (node k + n) is at distance 0 from everything: row and column stay 0
     tid = vi.table.target_id
     fixed = np.zeros(len(vi.table.target_cells), dtype=np.int32)
