@@ -16,7 +16,7 @@ from dataclasses import replace
 from typing import Callable
 
 from fleet.mock import items as it
-from fleet.mock.flavours import personality_of
+from fleet.mock.personality import Personality
 from fleet.mock.items import MissionItem
 
 log = logging.getLogger(__name__)
@@ -39,11 +39,11 @@ class MissionServer:
     does while booting); the next item is requested ``item_interval_s`` after one arrives.
     """
 
-    def __init__(self, *, flavour: str, max_items: int, upload_commit: str, mav, send: Callable,
+    def __init__(self, *, personality: Personality, max_items: int, upload_commit: str, mav, send: Callable,
                  text: Callable[[int, str], None], home: Callable[[], tuple[int, int, float]],
                  current_nav: Callable[[], int | None], on_change: Callable[[], None],
                  ready: Callable[[], bool] = lambda: True, item_interval_s: float = 0.0) -> None:
-        self.personality = p = personality_of(flavour)
+        self.personality = p = personality
         self.flavour = p.flavour
         self.max_items = max_items
         self.upload_commit = upload_commit

@@ -22,8 +22,8 @@ from typing import Callable
 from fleet.mock import geo
 from fleet.mock import items as it
 from fleet.mock.dynamics import Driver
-from fleet.mock.flavours import personality_of
-from fleet.mock.personality import Flavour
+from fleet.mock.flavours.ardupilot import PERSONALITY as ARDUPILOT
+from fleet.mock.personality import Personality
 from fleet.mock.params import ParamTable
 from fleet.mock.items import MissionItem
 
@@ -98,8 +98,8 @@ class Navigator:
 
     def __init__(self, *, first_index: int, acceptance_radius_m: float,
                  items: Callable[[], list[MissionItem]], emit: Callable[..., None],
-                 flavour: str = Flavour.ARDUPILOT, home: Callable[[], tuple] = lambda: (0, 0, 0.0)) -> None:
-        self.personality = personality_of(flavour)
+                 personality: Personality = ARDUPILOT, home: Callable[[], tuple] = lambda: (0, 0, 0.0)) -> None:
+        self.personality = personality
         self.flavour = self.personality.flavour
         self._home = home
         self._supported = self.personality.nav_commands
@@ -231,7 +231,7 @@ class Navigator:
 
     def _driver(self, kin: Kinematics) -> Driver:
         if kin.driver is None:                  # a bare Kinematics (tests): default skid rover
-            table = ParamTable.defaults(self.flavour, speed_m_s=kin.speed_m_s, radius_m=self.acceptance_radius_m)
+            table = ParamTable.defaults(self.personality, speed_m_s=kin.speed_m_s, radius_m=self.acceptance_radius_m)
             kin.driver = Driver(table.drive)
         return kin.driver
 

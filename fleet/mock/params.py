@@ -22,8 +22,8 @@ the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_rad
 from __future__ import annotations
 
 from fleet.mock.driveparams import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
-from fleet.mock.flavours import personality_of
-from fleet.mock.personality import MAV_PARAM_TYPE_REAL32, Flavour
+from fleet.mock.flavours import ardupilot
+from fleet.mock.personality import MAV_PARAM_TYPE_REAL32, Personality
 
 BY_NAME_INDEX = 65535
 
@@ -53,8 +53,8 @@ _FALLBACK = {"ATC_ACCEL_MAX": 1.0, "WP_ACCEL": 0.0, "ATC_TURN_MAX_G": 0.6, "WP_P
 class ParamTable:
     """Name -> value for one rover, in the order PARAM_REQUEST_LIST sends them."""
 
-    def __init__(self, flavour: str, values: dict[str, float]) -> None:
-        self.personality = personality_of(flavour)
+    def __init__(self, personality: Personality, values: dict[str, float]) -> None:
+        self.personality = personality
         self.flavour = self.personality.flavour
         self._kinds = dict(self.personality.params)
         self._names = [n for n, _ in self.personality.params]
@@ -69,11 +69,11 @@ class ParamTable:
             wp_speed = cruise = float(spec.speed_m_s)
         if getattr(spec, "acceptance_radius_m", None) is not None:
             radius = float(spec.acceptance_radius_m)
-        return cls.defaults(spec.flavour, sysid=spec.sysid, speed_m_s=wp_speed, cruise_m_s=cruise,
+        return cls.defaults(spec.personality, sysid=spec.sysid, speed_m_s=wp_speed, cruise_m_s=cruise,
                             radius_m=radius, servo1=servo1, servo3=servo3)
 
     @classmethod
-    def defaults(cls, flavour: str = Flavour.ARDUPILOT, *, sysid: int = 1, speed_m_s: float = 2.0,
+    def defaults(cls, personality: Personality = ardupilot.PERSONALITY, *, sysid: int = 1, speed_m_s: float = 2.0,
                  cruise_m_s: float | None = None, radius_m: float = 1.0, servo1: int = SKID_LEFT,
                  servo3: int = SKID_RIGHT) -> "ParamTable":
         values = {"ATC_ACCEL_MAX": 1.0, "ATC_STR_RAT_MAX": 120.0, "CRUISE_THROTTLE": 50, "ATC_TURN_MAX_G": 0.6, "BATT_CAPACITY": 3300, "MAV_GCS_SYSID": 255,
@@ -84,7 +84,7 @@ class ParamTable:
                   "WP_RADIUS": radius_m, "WP_SPEED": speed_m_s,
                   "CRUISE_SPEED": speed_m_s if cruise_m_s is None else cruise_m_s,
                   "GND_SPEED_TRIM": speed_m_s, "MAV_SYS_ID": sysid, "NAV_ACC_RAD": radius_m}
-        return cls(flavour, values)
+        return cls(personality, values)
 
     # ------------------------------------------------------------------ access
     @property

@@ -100,7 +100,9 @@ class RoverSpec:
             raise MockSpecError(f"home_lon_deg={self.home_lon_deg!r} must be in -180..180")
         if not math.isfinite(self.home_alt_m):
             raise MockSpecError(f"home_alt_m={self.home_alt_m!r} must be finite")
-        object.__setattr__(self, "flavour", personality_of(self.flavour).flavour)   # unknown: MockSpecError
+        personality = personality_of(self.flavour)   # unknown: MockSpecError; resolved here, once
+        object.__setattr__(self, "flavour", personality.flavour)
+        object.__setattr__(self, "_personality", personality)   # not a field: not in the spec's JSON
         if self.upload_commit is not None and self.upload_commit not in UPLOAD_COMMITS:
             raise MockSpecError(f"upload_commit={self.upload_commit!r} must be None or one of "
                                 f"{', '.join(UPLOAD_COMMITS)}")
@@ -145,8 +147,8 @@ class RoverSpec:
 
     @property
     def personality(self) -> Personality:
-        """What the rover does as its flavour's autopilot."""
-        return personality_of(self.flavour)
+        """What the rover does as its flavour's autopilot (resolved once, when the spec was made)."""
+        return self._personality
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), separators=(",", ":"))

@@ -12,7 +12,7 @@ of either at 4 Hz quickens exactly those), each at 1 Hz on a fresh link.
 
 from __future__ import annotations
 
-from fleet.mock.flavours import personality_of
+from fleet.mock.personality import Personality
 
 HEARTBEAT = 0
 MAV_DATA_STREAM_ALL = 0
@@ -32,8 +32,8 @@ _GROUP_OF = {msg_id: group for group, ids in STREAM_GROUPS.items() for msg_id in
 class Streams:
     """Stream rates and due times of one rover (wall clock)."""
 
-    def __init__(self, flavour: str, now_s: float) -> None:
-        self.personality = personality_of(flavour)
+    def __init__(self, personality: Personality, now_s: float) -> None:
+        self.personality = personality
         self.flavour = self.personality.flavour
         self.group_hz: dict[int, float] = dict(self.personality.stream_rates_hz)
         self.override: dict[int, float | None] = {}     # msg id -> interval s (None: off)

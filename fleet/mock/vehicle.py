@@ -14,7 +14,6 @@ import time
 
 from fleet.mock import messages
 from fleet.mock import modes as md
-from fleet.mock.flavours import personality_of
 from fleet.mock.fence import FENCE_TYPE_POLYGON, FenceServer, breached, clearance_m, closest_rally_or_home
 from fleet.mock.dynamics import Driver
 from fleet.mock.mission import MissionServer
@@ -39,7 +38,7 @@ class Rover:
     def __init__(self, spec: RoverSpec, mav, *, start_s: float | None = None) -> None:
         self.spec = spec
         self.mav = mav
-        self.personality = personality_of(spec.flavour)
+        self.personality = spec.personality   # resolved once, by the spec; its parts are handed it
         self.flavour = self.personality.flavour
         self._texts: list = []
         now = time.monotonic() if start_s is None else start_s
@@ -65,7 +64,7 @@ class Rover:
         self.battery_empty = False
         self.guided_target: tuple[float, float] | None = None
         self.mission = MissionServer(
-            flavour=spec.flavour, max_items=spec.max_items, upload_commit=spec.commit, mav=mav,
+            personality=self.personality, max_items=spec.max_items, upload_commit=spec.commit, mav=mav,
             send=self.send, text=self.statustext, home=lambda: self.home, current_nav=self._current_nav,
             on_change=self._mission_changed, ready=lambda: self.ready,
             item_interval_s=spec.upload_item_interval_ms / 1000.0 / spec.time_scale)  # simulated ms, as SITL's
@@ -75,9 +74,9 @@ class Rover:
         self.rtl_target: tuple[float, float] | None = None
         self.nav = Navigator(first_index=self.personality.first_mission_index,
                              acceptance_radius_m=self.param_table.radius_m(),
-                             items=lambda: self.mission.items, emit=self._on_nav_event, flavour=spec.flavour,
+                             items=lambda: self.mission.items, emit=self._on_nav_event, personality=self.personality,
                              home=lambda: self.home)
-        self.streams = Streams(self.flavour, now)
+        self.streams = Streams(self.personality, now)
         self._last_mission_current: tuple | None = None
         self.follow_up: list[int] = []   # messages to send right after the next COMMAND_ACK
         self.contact = None   # fleet.mock.collision.ContactWatch when the rover shares a world with others

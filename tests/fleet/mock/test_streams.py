@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 
+from fleet.mock.flavours import personality_of
 from fleet.mock.streams import HEARTBEAT, MAV_DATA_STREAM_ALL, Streams
 
 
@@ -29,14 +30,14 @@ def test_streams_at_1_hz_until_asked_request_data_stream_and_message_interval(ar
 
 
 def test_rover_47_streams_every_group_at_1_hz_and_px4_positions_at_5():
-    ap, px4 = Streams("ardupilot", 0.0), Streams("px4", 0.0)
+    ap, px4 = Streams(personality_of("ardupilot"), 0.0), Streams(personality_of("px4"), 0.0)
     assert ap.interval_s(33) == 1.0 and ap.interval_s(HEARTBEAT) == 1.0
     assert px4.interval_s(33) == 0.2 and px4.interval_s(147) == 2.0
     assert ap.interval_s(148) is None            # AUTOPILOT_VERSION: on request only
 
 
 def test_due_sends_what_is_due_and_says_when_next():
-    s = Streams("ardupilot", 0.0)
+    s = Streams(personality_of("ardupilot"), 0.0)
     send, next_s = s.due(0.0, 1.0)
     assert set(send) == set(s.messages()) and next_s == 1.0
     assert s.due(0.5, 1.0)[0] == []
@@ -46,7 +47,7 @@ def test_due_sends_what_is_due_and_says_when_next():
 
 
 def test_message_interval_overrides_its_group_and_request_data_stream_sets_a_group():
-    s = Streams("ardupilot", 0.0)
+    s = Streams(personality_of("ardupilot"), 0.0)
     s.set_interval(33, 100_000, 0.0)
     assert s.interval_s(33) == 0.1 and s.interval_s(32) == 1.0
     s.set_interval(33, -1, 0.0)
@@ -56,6 +57,6 @@ def test_message_interval_overrides_its_group_and_request_data_stream_sets_a_gro
     assert s.interval_s(33) == 0.25 and s.interval_s(32) == 0.25
     s.request_data_stream(MAV_DATA_STREAM_ALL, 0.0, False, 0.0)
     assert all(s.interval_s(m) is None for m in (1, 24, 30, 32, 33, 147))
-    px4 = Streams("px4", 0.0)
+    px4 = Streams(personality_of("px4"), 0.0)
     px4.request_data_stream(6, 10.0, True, 0.0)  # PX4 ignores it
     assert px4.interval_s(33) == 0.2

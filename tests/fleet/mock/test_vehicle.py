@@ -141,3 +141,13 @@ def test_the_battery_empties_with_driving_only(bench):
     assert b.rover.battery_fraction() == 1.0                          # standing still
     b.rover.driven_s = 25.0
     assert b.rover.battery_fraction() == 0.75
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_the_personality_is_resolved_once_by_the_spec_and_handed_to_every_part(bench, flavour):
+    from fleet.mock.flavours import personality_of
+
+    r = bench(flavour=flavour).rover
+    assert r.spec.personality is personality_of(flavour) and "personality" not in r.spec.to_json()
+    parts = (r, r.mission, r.nav, r.streams, r.param_table)
+    assert all(p.personality is r.spec.personality for p in parts), [type(p).__name__ for p in parts]
