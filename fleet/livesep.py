@@ -57,6 +57,7 @@ class SeparationKeeper:
         self.holds = 0
         self.deadlocks = 0
         self._lock = threading.RLock()
+        self._checking = threading.Lock()   # held through a whole check, the sends included (not _lock)
         self._pending: dict[str, tuple] = {}   # victim -> its back-off (route, stop, other, clear_m, cycle, waited_ns)
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
@@ -138,12 +139,27 @@ class SeparationKeeper:
 
     # -- the loop's call -----------------------------------------------------------------------
     def check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
+        """Decide under the keeper's lock, send the holds and resumes after releasing it (each may wait up
+        to a command timeout for its bridge: :meth:`summary`, :meth:`plan_adopted` and :meth:`start_held`
+        do not wait for them), then take in the answers and break wait cycles under the lock again."""
         if not self.config.enabled or not snapshots:
             return
-        with self._lock:
-            self._check(now_ns, snapshots)
+        with self._checking:   # one check at a time: its thread's (or a test's)
+            with self._lock:
+                decisions, bodies = self._decide(now_ns, snapshots)
+                commands = [(v, d, c) for v, d in decisions.items() if (c := self._command(v, d, now_ns))]
+            replies: list = []
+            try:
+                for v, _, (action, why) in commands:
+                    replies.append(self.send(v, action, why))
+            finally:   # a send that raised: those answered before it are still taken in
+                with self._lock:
+                    for (v, d, (action, why)), reply in zip(commands, replies):
+                        self._answered(v, d, action, why, reply, now_ns)
+            with self._lock:
+                self._break_waits(decisions, bodies, snapshots, now_ns)
 
-    def _check(self, now_ns: int, snapshots: list[Snapshot]) -> None:
+    def _decide(self, now_ns: int, snapshots: list[Snapshot]) -> tuple[dict[str, Decision], list[Body]]:
         stops = self._s.stop_at and [b for b in (self._body(sn) for sn in snapshots) if b is not None]
         self._watch_gaps(snapshots)
         self._sync_with_bridges(snapshots, now_ns)
@@ -151,10 +167,7 @@ class SeparationKeeper:
             if b.stop_at is not None and self._passed(b, stops):
                 self._s.stop_at.pop(b.vehicle, None)  # the other has passed: its whole route is free again
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
-        decisions = decide(bodies, self.config)
-        for v, d in decisions.items():
-            self._apply(v, d, now_ns)
-        self._break_waits(decisions, bodies, snapshots, now_ns)
+        return decide(bodies, self.config), bodies
 
     def _body(self, sn: Snapshot) -> Body | None:
         st, a = sn.status, sn.assignment
@@ -255,15 +268,20 @@ class SeparationKeeper:
             elif h.confirmed:
                 self._released(sn.vehicle, now_ns, "new mission")
 
-    def _apply(self, v: str, d: Decision, now_ns: int) -> None:
+    def _command(self, v: str, d: Decision, now_ns: int) -> tuple[HoldAction, str] | None:
+        """The hold or resume ``d`` asks of ``v``'s bridge and why; None: none to send now."""
         s = self._s
         unsure = v in s.unsure   # a hold whose answer was lost may have held the rover: resume it too
         if (d.hold == (v in s.held) and not unsure) or now_ns < s.retry_ns.get(v, 0):
-            return
+            return None
         action = HoldAction.HOLD if d.hold else HoldAction.RESUME
         why = ("at its back-off point until the other has passed" if d.at_stop else
                f"for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s" if d.hold else "way clear")
-        reply = self.send(v, action, why)
+        return action, why
+
+    def _answered(self, v: str, d: Decision, action: HoldAction, why: str, reply, now_ns: int) -> None:
+        """The bridge's ``reply`` to the hold or resume of :meth:`_command`: the keeper's state and events."""
+        s = self._s
         if not reply.ok:
             s.retry_ns[v] = now_ns + int(RETRY_S * 1e9)
             log.warning("%s: %s failed: %s", v, action, reply.error)

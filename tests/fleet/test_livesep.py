@@ -66,3 +66,32 @@ def test_a_rover_whose_new_route_runs_into_another_at_once_starts_held():
     assert isinstance(ev, VehicleHeld) and ev.blocker == "ugv2" and ev.method == "not_started"
     clear = k.keeper.start_held([a], {"ugv1": (0.0, 0.0), "ugv2": (1.5, 8.0)}, time.monotonic_ns())
     assert clear == set()
+
+
+def test_the_summary_does_not_wait_for_a_hold_command_in_flight():
+    """A check sends its holds after releasing the keeper's lock: while a bridge has not answered one
+    (up to a command timeout), ``summary()`` (and so the coordinator's loop) returns at once."""
+    import threading
+
+    in_flight, answer, summarised = threading.Event(), threading.Event(), threading.Event()
+
+    def send(vehicle, action, why):
+        in_flight.set()
+        assert answer.wait(30), "the test never answered the hold"
+        return CommandReply(vehicle=vehicle, ok=True, method="mode")
+
+    keeper = SeparationKeeper(SeparationConfig(), robot_radius_m=0.3, speed_m_s=1.0, time_scale=1.0, send=send,
+                              emit=lambda e: None, reroute=lambda *a: None, replan=lambda reason: None)
+    keeper.plan_adopted({"ugv1": EAST, "ugv2": NORTH}, PlanReason.INITIAL)
+    check = threading.Thread(target=keeper.check, args=(time.monotonic_ns(), [_snap("ugv1", EAST, EAST[0]),
+                                                                              _snap("ugv2", NORTH, NORTH[0])]))
+    check.start()
+    try:
+        assert in_flight.wait(10), "no hold was sent"
+        threading.Thread(target=lambda: (keeper.summary(), summarised.set()), daemon=True).start()
+        assert summarised.wait(10), "summary() waited for the hold command in flight"
+        assert keeper.summary().holds == 0          # the hold not answered yet: not counted
+    finally:
+        answer.set()
+        check.join(30)
+    assert keeper.summary().holds == 1 and len([v for v in ("ugv1", "ugv2") if keeper.is_held(v)]) == 1
