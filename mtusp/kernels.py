@@ -29,6 +29,22 @@ BARRED = 1e18  # the cost of a move that is not allowed
 RELOCATE, EXCHANGE, REPLACE, REPLACE_ELSEWHERE = 0, 1, 2, 3
 
 
+class Move(NamedTuple):
+    """The move :func:`point_best` chose for a viewpoint: its ``kind`` (RELOCATE, EXCHANGE, REPLACE,
+    REPLACE_ELSEWHERE), the stretch length ``k`` of a relocation, the route ``b`` and position ``at``
+    in b's sequence it goes to, whether the stretch goes ``reverse``, the ``node`` it exchanges with or
+    is replaced by, and the key it gives, (``f``, ``total``)."""
+
+    kind: int
+    k: int
+    b: int
+    at: int
+    reverse: bool
+    node: int
+    f: float
+    total: float
+
+
 @kernel
 def _others_max(lengths, a):
     """For each route b, the longest route other than a and b (first of equal longest, as argmax gives it)."""
@@ -251,7 +267,7 @@ def point_best(R, V, a, i, q):
     route; replace q by a candidate of ``near[q]`` not chosen that sees every
     target only q sees, in its place or on any edge not next to q.
 
-    Returns (kind, k, route b, position in b's sequence, reverse, node, key F, key total).
+    Returns the :class:`Move`.
     """
     s = R.seqs[R.seq_start[a]:R.seq_start[a + 1]]
     route, pos, yb = R.route, R.pos, R.yb
@@ -282,7 +298,7 @@ def point_best(R, V, a, i, q):
     _replaces(R, a, i, p, q, n, cand, n_else, om, base, fs, tots, j)
     best = _least(fs, tots)
     kind, k, b, at, reverse, node = _decode(R, a, i, q, kk, n_other, cand, reversed_, best)
-    return kind, k, b, at, reverse, node, fs[best], tots[best]
+    return Move(kind, k, b, at, reverse, node, fs[best], tots[best])
 
 
 def scan(R: Routes, V: Views, cur_f: float, cur_total: float, qs: np.ndarray, start: int, stop: int) -> tuple:
@@ -294,18 +310,18 @@ def scan(R: Routes, V: Views, cur_f: float, cur_total: float, qs: np.ndarray, st
 @kernel
 def scan_points(routes, views, cur_f, cur_total, qs, start, stop):
     """The first viewpoint of ``qs[start:stop]`` (chosen ones only) whose best move (:func:`point_best`)
-    improves the key ``(cur_f, cur_total)``: (its index in ``qs``, route, position, then point_best's
-    answer), or index -1. ``routes``, ``views``: the fields of :class:`Routes`, :class:`Views` in order."""
+    improves the key ``(cur_f, cur_total)``: (its index in ``qs``, route, position, point_best's
+    :class:`Move`), or index -1. ``routes``, ``views``: the fields of :class:`Routes`, :class:`Views` in order."""
     R, V = Routes(*routes), Views(*views)
     for t in range(start, stop):
         q = qs[t]
         if not V.chosen[q]:
             continue
         a, i = R.route_of[q], R.pos_of[q]
-        kind, k, b, at, reverse, node, f, tot = point_best(R, V, a, i, q)
-        if f < cur_f - EPS or (f <= cur_f + EPS and tot < cur_total - EPS):
-            return t, a, i, kind, k, b, at, reverse, node, f, tot
-    return -1, 0, 0, 0, 0, 0, 0, False, 0, 0.0, 0.0
+        move = point_best(R, V, a, i, q)
+        if move.f < cur_f - EPS or (move.f <= cur_f + EPS and move.total < cur_total - EPS):
+            return t, a, i, move
+    return -1, 0, 0, Move(RELOCATE, 0, 0, 0, False, 0, 0.0, 0.0)
 
 
 @kernel

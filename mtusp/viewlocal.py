@@ -84,12 +84,11 @@ class LocalSearch:
             if stop():
                 return
             end = min(len(qs), t + _SCAN)
-            j, a, i, kind, k, b, at, reverse, node, f, total = kernels.scan(*st.records(), *st.key(), qs, t, end)
+            j, a, i, move = kernels.scan(*st.records(), *st.key(), qs, t, end)
             if j < 0:
                 t = end
                 continue
-            self._apply(st, int(qs[j]), int(a), int(i), int(kind), int(k), int(b), int(at), bool(reverse),
-                        int(node), (float(f), float(total)))
+            self._apply(st, int(qs[j]), int(a), int(i), move)
             t = j + 1
 
     def _drops(self, st: State) -> bool:
@@ -157,9 +156,10 @@ class LocalSearch:
                 changed = True
         return changed
 
-    def _apply(self, st: State, q: int, a: int, i: int, kind: int, k: int, b: int, at: int, reverse: bool,
-               node: int, key: tuple[float, float]) -> None:
+    def _apply(self, st: State, q: int, a: int, i: int, move: kernels.Move) -> None:
         """Apply the move :func:`mtusp.kernels.point_best` chose for q (stop i of route a)."""
+        kind, k, b, at, node = int(move.kind), int(move.k), int(move.b), int(move.at), int(move.node)
+        reverse, key = bool(move.reverse), (float(move.f), float(move.total))
         if kind == kernels.RELOCATE:
             self._relocate(st, a, i, k, b, at, reverse)
             name = f"or-opt {k}"
