@@ -17,6 +17,7 @@ from typing import Callable
 from fleet.errors import FleetError, RecordError
 from fleet.records import Assignment, AssignmentReply
 from fleet.window import first_items
+from mission_io.paramchange import ParamChange
 
 __all__ = ["AssignmentDesk", "waypoint_map", "STEP_RETRIES", "NOT_STARTED"]
 
@@ -234,7 +235,7 @@ class AssignmentDesk:
         report = apply_nav_settings(params, model, vehicle=cfg.vehicle, min_leg_m=min_leg,
                                     keep_params=cfg.keep_params)
         self.nav_reports.append(report)
-        self._unreported += [(c.name, float(c.old), float(c.new)) for c in report.changed]
+        self._unreported += [ParamChange.of(c) for c in report.changed]
         self._nav_key = key
 
 

@@ -16,6 +16,7 @@ from typing import Any, ClassVar, get_type_hints
 
 from fleet.errors import RecordError
 from fleet.variants import Cause, DeadlockAction, Outcome, PlanReason, StallReason
+from mission_io.paramchange import ParamChange
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,14 +110,18 @@ class AssignmentHeld(FleetEvent):
 
 @dataclass(frozen=True, kw_only=True)
 class ParamsChanged(FleetEvent):
-    """The bridge set these autopilot parameters on the vehicle: (name, old value, new value) each."""
+    """The bridge set these autopilot parameters on the vehicle (:class:`mission_io.paramchange.ParamChange`
+    each; ``[name, old, new]`` in its JSON)."""
 
     kind: ClassVar[str] = "params"
     vehicle: str
-    changes: tuple[tuple[str, float, float], ...]
+    changes: tuple[ParamChange, ...]
 
-    def __post_init__(self) -> None:  # JSON gives lists: (name, old, new) tuples, numbers as floats
-        object.__setattr__(self, "changes", tuple((str(n), float(o), float(v)) for n, o, v in self.changes))
+    def __post_init__(self) -> None:  # JSON gives [name, old, new] lists; numbers as floats
+        object.__setattr__(self, "changes", tuple(ParamChange.of(c) for c in self.changes))
+
+    def payload(self) -> dict[str, Any]:
+        return {**super().payload(), "changes": [c.to_list() for c in self.changes]}
 
 
 @dataclass(frozen=True, kw_only=True)

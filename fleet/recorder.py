@@ -69,5 +69,5 @@ class RunRecorder:
         ``/params``, one message per parameter."""
         self.runlog.event(event.kind, **event.payload())
         if isinstance(event, ParamsChanged):
-            for name, old, new in event.changes:
-                self.runlog.param_change(event.vehicle, name, old, new)
+            for c in event.changes:
+                self.runlog.param_change(event.vehicle, c.name, c.old, c.new)

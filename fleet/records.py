@@ -15,6 +15,7 @@ from functools import cached_property
 from typing import Any
 
 from fleet.errors import RecordError
+from mission_io.paramchange import ParamChange
 from mtusp.document import Plan, VehiclePlan
 from mtusp.vehicle import VehicleModel
 
@@ -304,17 +305,19 @@ class AssignmentReply:
     """How many of the ``items`` the rover held when it started: all of them, or a first window
     (the rest is uploaded while it drives, :mod:`fleet.window`). 0: not said (an older bridge)."""
     time_ns: int = field(default_factory=time.time_ns)
-    params_changed: tuple[tuple[str, float, float], ...] = ()
-    """The navigation parameters the bridge set on the rover since its last reply: (name, old, new)."""
+    params_changed: tuple[ParamChange, ...] = ()
+    """The navigation parameters the bridge set on the rover since its last reply (``[name, old, new]`` each
+    in the JSON)."""
 
     def to_json(self) -> bytes:
-        return json.dumps(asdict(self), separators=(",", ":")).encode()
+        d = {**asdict(self), "params_changed": [c.to_list() for c in self.params_changed]}
+        return json.dumps(d, separators=(",", ":")).encode()
 
     @classmethod
     def from_json(cls, payload: bytes | str | dict) -> "AssignmentReply":
         data = _decode(cls, payload)
         try:
-            changes = tuple((str(n), float(o), float(v)) for n, o, v in data.pop("params_changed", ()))
+            changes = tuple(ParamChange.of(c) for c in data.pop("params_changed", ()))
             return cls(**data, params_changed=changes)
         except (TypeError, ValueError) as exc:
             raise RecordError(f"AssignmentReply payload: {exc}") from None

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Iterable, Sequence
 from mission_io.autopilot import AUTOPILOTS, autopilot_for
 from mission_io.autopilot.base import Detected, NavSetting
 from mission_io.errors import MissionIOError
+from mission_io.paramchange import ParamChange
 from mission_io.flavour import flavour_or_default
 from mtusp.variants import Steering
 
@@ -56,18 +57,6 @@ class SteeringMismatchError(MissionIOError, ValueError):
         self.evidence = evidence
         super().__init__(f"vehicle {vehicle} is a car-like rover ({evidence}) but the plan needs skid steering "
                          "(turns in place); plan with --steering car --turn-radius R")
-
-
-@dataclass(frozen=True)
-class ParamChange:
-    """A parameter that differed from what the plan needs: its value before and the plan's."""
-
-    name: str
-    old: float
-    new: float
-
-    def __str__(self) -> str:
-        return f"{self.name} {self.old:g} -> {self.new:g}"
 
 
 @dataclass(frozen=True)

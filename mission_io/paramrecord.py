@@ -24,6 +24,7 @@ from pathlib import Path
 
 from mission_io.errors import MissionFileError
 from mission_io.jsonfile import read_json
+from mission_io.paramchange import ParamChange
 
 __all__ = ["ParamRecord", "RecordedChange", "record_path", "merge_changes", "restore_params"]
 
@@ -34,15 +35,8 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
-@dataclass(frozen=True)
-class RecordedChange:
-    name: str
-    old: float
-    new: float
-    t: str = ""
-
-    def to_json(self) -> dict:
-        return {"name": self.name, "old": self.old, "new": self.new, "t": self.t}
+RecordedChange = ParamChange
+"""The name a recorded change had (:class:`mission_io.paramchange.ParamChange`, its time ``t`` set)."""
 
 
 @dataclass(frozen=True)
@@ -51,7 +45,7 @@ class ParamRecord:
     sysid: int | None
     url: str
     flavour: str
-    changes: tuple[RecordedChange, ...] = ()
+    changes: tuple[ParamChange, ...] = ()
     uploads: tuple[dict, ...] = field(default=())
 
     def to_json(self) -> dict:
@@ -61,7 +55,7 @@ class ParamRecord:
     @classmethod
     def from_json(cls, data: object, where: str = "record") -> "ParamRecord":
         try:
-            changes = tuple(RecordedChange(str(c["name"]), float(c["old"]), float(c["new"]), str(c.get("t", "")))
+            changes = tuple(ParamChange(str(c["name"]), float(c["old"]), float(c["new"]), str(c.get("t", "")))
                             for c in data["changes"])
             bad = [c.name for c in changes if not (math.isfinite(c.old) and math.isfinite(c.new))]
             if bad:
@@ -98,12 +92,12 @@ def merge_changes(record: ParamRecord, changes, *, upload: dict | None = None) -
     t = _now()
     for c in changes:
         prior = by_name.get(c.name)
-        by_name[c.name] = RecordedChange(c.name, prior.old if prior else float(c.old), float(c.new), t)
+        by_name[c.name] = ParamChange(c.name, prior.old if prior else float(c.old), float(c.new), t)
     uploads = record.uploads + ((dict(upload, t=t),) if upload is not None else ())
     return replace(record, changes=tuple(by_name.values()), uploads=uploads)
 
 
-def restore_params(params, record: ParamRecord) -> list[RecordedChange]:
+def restore_params(params, record: ParamRecord) -> list[ParamChange]:
     """Set every recorded parameter back to its ``old`` value on ``params`` (a
     :class:`mission_io.params.VehicleParams`), each read back; the changes made (name, the value
     found, the value restored). One already at its old value is left alone."""
@@ -120,5 +114,5 @@ def restore_params(params, record: ParamRecord) -> list[RecordedChange]:
         if same_value(cur.value, c.old, cur.param_type):
             continue
         echo = params.set(c.name, c.old)
-        done.append(RecordedChange(c.name, cur.value, echo.value, _now()))
+        done.append(ParamChange(c.name, cur.value, echo.value, _now()))
     return done

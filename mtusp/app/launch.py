@@ -127,14 +127,14 @@ class Survey:
 
     def _record_params(self, ev) -> None:
         """Merge the changes into ``params-<vehicle>.json`` at once (a crashed run keeps them)."""
-        from mission_io.paramrecord import ParamRecord, RecordedChange, merge_changes, record_path
+        from mission_io.paramrecord import ParamRecord, merge_changes, record_path
 
         entry = next((v for v in self.vehicles if v.id == ev.vehicle), None)
         path = record_path(self.out_dir, ev.vehicle)
         record = (ParamRecord.read(path) if path.exists() else
                   ParamRecord(ev.vehicle, entry.sysid if entry else None, (entry.url or "") if entry else "",
                               (entry.flavour or "") if entry else ""))
-        merge_changes(record, [RecordedChange(n, o, v) for n, o, v in ev.changes]).write(path)
+        merge_changes(record, ev.changes).write(path)
         self.param_records[ev.vehicle] = path
 
     def bridge_zenoh(self) -> ZenohSettings:
