@@ -14,6 +14,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from fleet.dropout import Loss
+from fleet.variants import Cause
+
 
 @dataclass(frozen=True, kw_only=True)
 class BatteryConfig:
@@ -66,3 +69,9 @@ class BatteryWatch:
                 out.append((v, f"battery {st.battery_remaining_pct:.0f} % <= reserve {need:.1f} % "
                                f"({home_m:.1f} m home at {per_m:.2f} %/m + {self.config.reserve_pct:.0f} %)"))
         return out
+
+    def find(self, now_ns: int, fleet) -> list[Loss]:
+        """The rovers of ``fleet`` (:class:`fleet.detectors.FleetView`) at their reserve now, as losses of
+        cause ``battery`` (:class:`fleet.detectors.FailureDetector`): the coordinator sends each home first."""
+        statuses = {v: ob.status for v, ob in fleet.observations.items()}
+        return [Loss(v, Cause.BATTERY, now_ns, why) for v, why in self.check(statuses)]

@@ -43,6 +43,7 @@ from fleet.closures import AreaClosures
 from fleet.commands import HoldCommand, send_command
 from fleet.coordinator_config import CoordinatorConfig
 from fleet.deferred import DeferredAssignments
+from fleet.detectors import FailureDetector
 from fleet.dropout import DropoutDetector, Loss
 from fleet.events import FleetEvent, Finished, Progress
 from fleet.intake import StatusIntake, VehicleState
@@ -137,8 +138,11 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
         m = config.vehicle_model
         self.progress = ProgressMonitor(config.progress, speed_m_s=m.speed_m_s, clearance_m=m.clearance_m,
                                         robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
-                                        emit=self._emit, skip=self._skip,
-                                        declare=lambda v, t, detail: self._declare(v, Cause.STALLED, t, detail))
+                                        emit=self._emit, skip=self._skip)
+        self.battery = BatteryWatch(config.battery)
+        self.detectors: tuple[FailureDetector, ...] = (self.progress, self.battery)
+        """Judged at each update, in this order (:meth:`_monitor`); the dropout detector at every pass."""
+        self._why: dict[tuple[Cause, str], str] = {}   # (cause, vehicle) -> why, of a rover sent home
 
     def _serve_operator(self, area, config: CoordinatorConfig) -> None:
         """The operator's desk, area closures, the battery reserve and live separation."""
@@ -151,9 +155,7 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
             signal=self._signals.put, emit=self._emit)
         self.bus.subscribe(self.operator.on_event)
         self.closures = AreaClosures(area, m.robot_radius_m + m.clearance_m)   # mtusp fleet close / open
-        self.battery = BatteryWatch(config.battery)
         self._areas_changed = False
-        self._battery_why: dict[str, str] = {}
         self.separation = SeparationKeeper(
             config.separation, robot_radius_m=m.robot_radius_m, speed_m_s=m.speed_m_s, time_scale=config.time_scale,
             send=self.operator.guard_resume(lambda v, action, why: send_command(
@@ -243,19 +245,9 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
         return self.config.update_period_s if due is None else min(self.config.update_period_s, max(due, 0.005))
 
     def _monitor(self, now: int) -> list[Loss]:
-        """The periodic update: seen-so-far, progress (while we judge), the battery reserve; the losses."""
+        """The periodic update: seen-so-far, then the :attr:`detectors` (progress, the battery reserve); the losses."""
         self._fold_seen()
-        observed = self._observations()
-        found = []
-        if self.detector.judging(now):  # not while our own link is down or just back
-            found = self.progress.check(now, observed)
-        else:  # and that time does not count towards anyone's progress windows
-            self.progress.pause(now)
-        alive = set(self.detector.alive())  # less any the progress check just gave up
-        for v, why in self.battery.check({v: ob.status for v, ob in observed.items() if v in alive}):
-            self._battery_why[v] = why
-            self.operator.send_home(v, Cause.BATTERY, why)
-        return found
+        return self._judge(self.detectors, now, self._observations())
 
     def _say_progress(self, now: int) -> None:
         t = self.tracker

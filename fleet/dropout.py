@@ -233,40 +233,49 @@ class DropoutDetector:
         return max(0.0, (min(due) - now_ns) / 1e9) if due else None
 
     def check(self, now_ns: int) -> list[Loss]:
-        """Losses falling due at ``now_ns``: settled liveliness DELETEs, tokens not back at the
-        end of a grace window, and statuses silent too long.
+        """The losses falling due at ``now_ns`` (:meth:`find`), declared."""
+        with self._lock:
+            return [self._record(f.vehicle, f.cause, f.detected_ns, f.detail) for f in self._due(now_ns)]
+
+    def find(self, now_ns: int, fleet=None) -> list[Loss]:
+        """Losses falling due at ``now_ns``, not yet declared (:class:`fleet.detectors.FailureDetector`;
+        ``fleet`` is not needed): settled liveliness DELETEs, tokens not back at the end of a grace
+        window, and statuses silent too long. The coordinator declares each (:meth:`declare`, with
+        ``immediate``); a settled DELETE is no longer waited for once found.
 
         A vehicle that never sent a status is not judged by silence (the start-up wait has its
         own timeout)."""
-        found = []
         with self._lock:
-            if self._down_since is not None:
-                return []
-            for v, (t, detail) in list(self._deferred.items()):
-                if now_ns - t < self.settle_ns:
+            return self._due(now_ns)
+
+    def _due(self, now_ns: int) -> list[Loss]:
+        found: dict[str, Loss] = {}
+        if self._down_since is not None:
+            return []
+        for v, (t, detail) in list(self._deferred.items()):
+            if now_ns - t < self.settle_ns:
+                continue
+            del self._deferred[v]
+            if v in self._lost:
+                continue
+            if self._blacked_out(t):
+                self.suppressed.append((v, Cause.LIVELINESS))
+                continue
+            found[v] = Loss(v, Cause.LIVELINESS, t, detail)
+        if self._grace_pending and self._grace_until is not None and now_ns >= self._grace_until:
+            self._grace_pending = False
+            for v, present in self._present.items():
+                if present is False and v not in self._lost and v not in found:
+                    found[v] = Loss(v, Cause.LIVELINESS, now_ns,
+                                    f"token not back {self.grace_ns / 1e9:.1f} s after our link returned")
+        for v, t in list(self._last_status_ns.items()):
+            if v in self._lost or v in found or t is None:
+                continue
+            if now_ns - t > self.status_timeout_ns:
+                if self._grace_until is not None and now_ns < self._grace_until:
                     continue
-                del self._deferred[v]
-                if v in self._lost:
-                    continue
-                if self._blacked_out(t):
-                    self.suppressed.append((v, Cause.LIVELINESS))
-                    continue
-                found.append(self._record(v, Cause.LIVELINESS, t, detail))
-            if self._grace_pending and self._grace_until is not None and now_ns >= self._grace_until:
-                self._grace_pending = False
-                for v, present in self._present.items():
-                    if present is False and v not in self._lost:
-                        found.append(self._record(v, Cause.LIVELINESS, now_ns,
-                                                  f"token not back {self.grace_ns / 1e9:.1f} s after our link returned"))
-            last = list(self._last_status_ns.items())
-            for v, t in last:
-                if v in self._lost or t is None:
-                    continue
-                if now_ns - t > self.status_timeout_ns:
-                    if self._grace_until is not None and now_ns < self._grace_until:
-                        continue
-                    found.append(self._record(v, Cause.SILENCE, now_ns, f"no status for {(now_ns - t) / 1e9:.2f} s"))
-        return found
+                found[v] = Loss(v, Cause.SILENCE, now_ns, f"no status for {(now_ns - t) / 1e9:.2f} s")
+        return list(found.values())
 
     check_silence = check  # the name the coordinator's loop used first
 

@@ -8,19 +8,17 @@ from __future__ import annotations
 import queue
 import time
 
+from fleet.detectors import FleetView
 from fleet.dropout import Loss
 from fleet.events import VehicleLost, VehicleReadmitted
 from fleet.readmit import Readmission
 from fleet.records import VehicleStatus
 from fleet.variants import Cause, Signal
 
-_SIGNAL_DETAIL = {Cause.LIVELINESS: "liveliness token gone", Cause.HEARTBEAT: "bridge reports heartbeat lost",
-                  Cause.COLLISION: "the autopilot reports a collision or crash"}
-
 
 class LossHandling:
     """The :class:`fleet.coordinator.Coordinator`'s part that declares losses and takes rovers back
-    (``detector``, ``readmit``, ``_signals`` are the coordinator's)."""
+    (``detector``, ``readmit``, ``_signals``, ``_why`` are the coordinator's)."""
 
     def _declare(self, v: str, cause: Cause, now_ns: int, detail: str = "", *, immediate: bool = False) -> Loss | None:
         loss = self.detector.declare(v, cause, now_ns, detail, immediate=immediate)
@@ -30,17 +28,32 @@ class LossHandling:
         return loss
 
     def _check_detector(self, now: int) -> list[Loss]:
-        """The losses the detector finds due now (silence, settled DELETEs, end of a grace), announced.
+        """The losses the dropout detector finds due now (silence, settled DELETEs, end of a grace), declared.
 
         Behind routers, our own link is polled first: a router that goes takes every bridge's
         token with it, and on a loaded machine its transport event can reach us after the settle
         time of those DELETEs. Polled here, the outage is known before anyone is judged."""
         self.link.check_link()  # does nothing for a session that is the hub (always online)
-        found = self.detector.check(now)
-        for loss in found:
-            self._emit(VehicleLost(vehicle=loss.vehicle, cause=loss.cause, detail=loss.detail,
-                                   t_s=round((loss.detected_ns - self._t0_ns) / 1e9, 3)))
-        return found
+        return self._judge((self.detector,), now, {})
+
+    def _judge(self, detectors, now: int, observed: dict) -> list[Loss]:
+        """What each of ``detectors`` (:class:`fleet.detectors.FailureDetector`) finds at ``now`` in the
+        ``observed`` rovers not lost by then (a rover one of them gave up is not judged by the next), taken."""
+        judging = self.detector.judging(now)  # not while our own link is down or just back
+        out = []
+        for detector in detectors:
+            view = FleetView({v: ob for v, ob in observed.items() if not self.detector.is_lost(v)}, judging)
+            out += [loss for found in detector.find(now, view) if (loss := self._take(found))]
+        return out
+
+    def _take(self, found: Loss) -> Loss | None:
+        """A detector's finding: a rover of a ``sends_home`` cause goes home (RTL) and is declared by the
+        signal that follows; any other is declared now (None: it already was lost)."""
+        if found.cause.sends_home:
+            self._why[(found.cause, found.vehicle)] = found.detail
+            self.operator.send_home(found.vehicle, found.cause, found.detail)
+            return None
+        return self._declare(found.vehicle, found.cause, found.detected_ns, found.detail, immediate=True)
 
     def _drain_signals(self, timeout: float) -> list[Loss]:
         out = []
@@ -60,16 +73,12 @@ class LossHandling:
                 loss = None
             elif cause == Signal.AREAS:
                 self._areas_changed, loss = True, None
-            elif cause == Cause.BATTERY:
-                loss = self._declare(v, Cause.BATTERY, t, self._battery_why.pop(v, "battery reserve reached"),
-                                     immediate=True)
-            elif cause == Cause.HOME:
-                loss = self._declare(v, Cause.HOME, t, "sent home (RTL) by the operator", immediate=True)
             elif cause == Signal.REROUTE:  # a back-off of live separation: the loop carries it out between its steps
                 self._reroutes.append(v)
                 loss = None
-            else:
-                loss = self._declare(v, cause, t, _SIGNAL_DETAIL[cause])
+            else:   # a loss cause: its own words, or those of the finding that sent the rover home
+                cause = Cause(cause)
+                loss = self._declare(v, cause, t, self._why.pop((cause, v), cause.detail), immediate=cause.given_up)
             if loss:
                 out.append(loss)
             try:

@@ -52,7 +52,8 @@ import numpy as np
 
 from fleet.events import FleetEvent, RecoveryTried, StallCleared, VehicleStalled
 from fleet.records import Assignment, VehicleStatus
-from fleet.variants import StallOutcome, StallReason
+from fleet.dropout import Loss
+from fleet.variants import Cause, StallOutcome, StallReason
 
 log = logging.getLogger(__name__)
 
@@ -214,14 +215,15 @@ class ProgressMonitor:
 
     ``emit(event)`` publishes events; ``skip(vehicle, version, to_waypoint) -> (ok, error)``
     asks the vehicle's bridge to drive on to that waypoint; ``declare(vehicle, now_ns, detail)``
-    declares it lost (cause ``stalled``) and returns the ``Loss`` (or None if it already was).
+    makes what :meth:`check` returns for a rover given up (cause ``stalled``; None: nothing): by default
+    the :class:`fleet.dropout.Loss` found, which the coordinator declares (:meth:`find`).
     ``t0_ns`` (monotonic) is when the run began, for the events' ``t_s``.
     """
 
     def __init__(self, config: ProgressConfig, *, speed_m_s: float, clearance_m: float, robot_radius_m: float,
                  time_scale: float, emit: Callable[[FleetEvent], None],
                  skip: Callable[[str, int, int], tuple[bool, str]],
-                 declare: Callable[[str, int, str], object], t0_ns: int = 0) -> None:
+                 declare: Callable[[str, int, str], object] | None = None, t0_ns: int = 0) -> None:
         if not speed_m_s > 0 or not time_scale > 0:
             raise ValueError(f"speed_m_s={speed_m_s!r} and time_scale={time_scale!r} must be > 0")
         self.config = config
@@ -230,7 +232,7 @@ class ProgressMonitor:
         self.tolerance_m = float(clearance_m) + float(robot_radius_m) + config.gps_tolerance_m
         self.emit = emit
         self.skip = skip
-        self.declare = declare
+        self.declare = declare or (lambda v, now_ns, detail: Loss(v, Cause.STALLED, now_ns, detail))
         self.t0_ns = t0_ns
         self.stalls: list[StallRecord] = []
         self._tracks: dict[str, _Track] = {}
@@ -258,6 +260,14 @@ class ProgressMonitor:
             if loss:
                 losses.append(loss)
         return losses
+
+    def find(self, now_ns: int, fleet) -> list:
+        """The rovers given up at ``now_ns`` (:class:`fleet.detectors.FailureDetector`): ``fleet``'s
+        observations judged (:meth:`check`) while rovers are judged, otherwise the time paused."""
+        if not fleet.judging:
+            self.pause(now_ns)
+            return []
+        return self.check(now_ns, fleet.observations)
 
     def pause(self, now_ns: int) -> None:
         """Nobody is judged now (our own link is down or just back): the time since each track's

@@ -27,22 +27,32 @@ class _Variant(StrEnum):
 
 
 class Cause(_Variant):
-    """The signal by which a vehicle was declared lost (:mod:`fleet.dropout`)."""
+    """The signal by which a vehicle was declared lost (:mod:`fleet.dropout`), each with what the
+    coordinator makes of it: ``detail``, what its loss says when its signal says nothing more;
+    ``given_up``, never taken back (heard all along and given up, or sent home: :data:`GIVEN_UP`);
+    ``sends_home``, a detector's finding the coordinator answers by sending the rover home (RTL),
+    the loss declared once the command went (:mod:`fleet.losses`)."""
 
-    LIVELINESS = "liveliness"   # its bridge's liveliness token went
-    SILENCE = "silence"         # no status for longer than status_timeout_s
-    HEARTBEAT = "heartbeat"     # the bridge reports the autopilot's heartbeat lost
-    ASSIGNMENT = "assignment"   # an assignment failed twice
-    STALLED = "stalled"         # alive but not progressing, recovery failed (fleet.progress)
-    COLLISION = "collision"     # the autopilot reports a collision or crash
-    HOME = "home"               # sent home (RTL) by the operator
-    BATTERY = "battery"         # sent home at the battery reserve (fleet.battery)
+    def __new__(cls, value: str, detail: str = "", given_up: bool = False, sends_home: bool = False):
+        member = str.__new__(cls, value)
+        member._value_ = value
+        member.detail, member.given_up, member.sends_home = detail, given_up, sends_home
+        return member
+
+    LIVELINESS = "liveliness", "liveliness token gone"                      # its bridge's liveliness token went
+    SILENCE = "silence"                                                     # no status for longer than status_timeout_s
+    HEARTBEAT = "heartbeat", "bridge reports heartbeat lost"                # the bridge reports it lost
+    ASSIGNMENT = "assignment"                                               # an assignment failed twice
+    STALLED = "stalled", "", True         # alive but not progressing, recovery failed (fleet.progress); given up
+    COLLISION = "collision", "the autopilot reports a collision or crash"   # a collision or crash report
+    HOME = "home", "sent home (RTL) by the operator", True                  # the operator's RTL; given up
+    BATTERY = "battery", "battery reserve reached", True, True   # fleet.battery; given up, sent home first
 
 
 NETWORK_CAUSES = frozenset({Cause.LIVELINESS, Cause.SILENCE})
 """Causes our own link's trouble can fake: set aside while it is down or just back."""
 
-GIVEN_UP = frozenset({Cause.STALLED, Cause.HOME, Cause.BATTERY})
+GIVEN_UP = frozenset(c for c in Cause if c.given_up)
 """Causes never taken back: heard all along and given up (``stalled``), or sent home (by the
 operator, ``home``, or at the battery reserve, ``battery``)."""
 
