@@ -9,9 +9,12 @@ point is ``MAV_CMD_NAV_RALLY_POINT`` (5100) in ``MAV_FRAME_GLOBAL_RELATIVE_ALT_I
 whole metres. ArduPilot reads fence items back with z 0 and frame ``MAV_FRAME_GLOBAL``, rally
 points with ``MAV_FRAME_GLOBAL_RELATIVE_ALT``: the comparison is modulo INT-ness.
 
-Parameters (Rover 4.x): FENCE_ENABLE 1, FENCE_TYPE 4 (polygon: ArduPilot's polygon fence holds
-the circle items too), FENCE_ACTION (Rover's failsafe action: 0 report only, 1 RTL, 2 hold);
-each read back. The fence is enabled last, after both uploads were read back.
+Parameters: each flavour's own (:meth:`mission_io.autopilot.Autopilot.fence_params`). ArduPilot
+Rover 4.x: FENCE_ENABLE 1, FENCE_TYPE 4 (polygon: its polygon fence holds the circle items too),
+FENCE_ACTION (Rover's failsafe action: 0 report only, 1 RTL, 2 hold). PX4: GF_ACTION (1 warning,
+2 hold mode, 3 return mode; it has no enable parameter, a stored fence acts). Each is read back; the
+fence is kept from acting while it goes up (ArduPilot FENCE_ENABLE 0, PX4 GF_ACTION 0) and armed
+last, after both uploads were read back.
 """
 
 from __future__ import annotations
@@ -26,7 +29,11 @@ from mission_io.exchanges import Upload
 from mission_io.geodesy import GeoFrame
 from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
 from mission_io.link import MavLink
-from mission_io.protocol import _download, _timeout_error
+from mission_io.autopilot import autopilot_for
+from mission_io.autopilot.ardupilot import FENCE_ACTIONS
+from mission_io.autopilot.base import FenceBreach
+from mission_io.flavour import DEFAULT_FLAVOUR
+from mission_io.protocol import _autopilot, _compid, _download, _timeout_error
 from mtusp.zones import KeepOut, ZoneKind
 
 __all__ = ["MISSION_TYPE_FENCE", "MISSION_TYPE_RALLY", "FenceAction", "FenceResult", "fence_items",
@@ -37,7 +44,6 @@ MISSION_TYPE_FENCE, MISSION_TYPE_RALLY = 1, 2
 CMD_POLY_INCLUSION, CMD_POLY_EXCLUSION = 5001, 5002
 CMD_CIRCLE_INCLUSION, CMD_CIRCLE_EXCLUSION = 5003, 5004
 CMD_RALLY_POINT = 5100
-FENCE_TYPE_POLYGON = 4
 _TYPE_NAME = {MISSION_TYPE_FENCE: "fence", MISSION_TYPE_RALLY: "rally"}
 
 
@@ -50,9 +56,17 @@ class FenceAction(str, Enum):
     HOLD = "hold"
 
     @property
+    def breach(self) -> FenceBreach:
+        """The autopilots' breach action (``off`` has none: ValueError)."""
+        return FenceBreach(self.value)
+
+    @property
     def rover_value(self) -> int:
         """ArduPilot Rover's FENCE_ACTION (its FailsafeAction numbers)."""
-        return {"report": 0, "rtl": 1, "hold": 2}[self.value]
+        return FENCE_ACTIONS[self.breach]
+
+
+_ACTION_WORDS = {FenceBreach.REPORT: "report", FenceBreach.RTL: "RTL", FenceBreach.HOLD: "hold"}
 
 
 @dataclass(frozen=True)
@@ -61,12 +75,18 @@ class FenceResult:
     fence_items: int
     rally_items: int
     params: dict[str, float]
+    """The parameters set, in order (the last armed the fence), as the vehicle echoed them."""
     duration_ns: int
+    action: FenceBreach = FenceBreach.HOLD
+    action_param: str = "FENCE_ACTION"
+    """The flavour's breach-action parameter (:attr:`mission_io.autopilot.Autopilot.fence_action_param`)."""
 
     def summary(self) -> str:
-        action = {0: "report", 1: "RTL", 2: "hold"}.get(int(self.params.get("FENCE_ACTION", -1)), "?")
+        arm = list(self.params)[-1] if self.params else self.action_param
+        armed = "" if arm == self.action_param else f"{arm} {self.params[arm]:g}, "
         return (f"{self.vehicle}: fence of {self.fence_items} items and {self.rally_items} rally point(s) "
-                f"uploaded and verified, FENCE_ENABLE 1, FENCE_ACTION {action} ({self.duration_ns / 1e6:.0f} ms)")
+                f"uploaded and verified, {armed}{self.action_param} {_ACTION_WORDS[self.action]} "
+                f"({self.duration_ns / 1e6:.0f} ms)")
 
 
 def fence_items(keep_out: KeepOut, frame: GeoFrame) -> tuple[RawItem, ...]:
@@ -136,32 +156,36 @@ def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_
         raise MissionError(vehicle, f"{name} verify", "read-back differs", detail=problem, mission_state=MissionState.UNKNOWN)
 
 
-def fence_params(action: FenceAction) -> dict[str, float]:
-    """The FENCE_* values for ``action`` (FENCE_ENABLE last)."""
-    return {"FENCE_TYPE": float(FENCE_TYPE_POLYGON), "FENCE_ACTION": float(action.rover_value), "FENCE_ENABLE": 1.0}
+def fence_params(action: FenceAction, flavour: str = DEFAULT_FLAVOUR) -> dict[str, float]:
+    """The parameters that arm ``flavour``'s fence with ``action``, in the order set (the last arms it)."""
+    return dict(autopilot_for(flavour).fence_params(action.breach))
 
 
 def apply_fence(link: MavLink, sysid: int, keep_out: KeepOut, rally_m: list[tuple[float, float]],
                 frame: GeoFrame, action: FenceAction, *, vehicle: str, timeout_s: float = 1.0, retries: int = 5,
-                heartbeat_timeout_s: float = 3.0) -> FenceResult:
-    """Fence (from ``keep_out``) and rally points up, read back, then FENCE_* set and read back.
+                heartbeat_timeout_s: float = 3.0, flavour: str | None = None) -> FenceResult:
+    """Fence (from ``keep_out``) and rally points up, read back, then the flavour's fence parameters
+    set and read back (``flavour`` None: the one the vehicle's heartbeat names).
 
-    The fence is disabled (FENCE_ENABLE 0) while the new one goes up, so that a half-written
-    fence never acts; it is enabled once everything is verified.
+    The fence is kept from acting (:meth:`~mission_io.autopilot.Autopilot.fence_off`) while the new
+    one goes up, so that a half-written fence never acts; it is armed once everything is verified.
     """
     from mission_io.params import VehicleParams
 
     t0 = time.monotonic_ns()
+    _compid(link, sysid, vehicle, "fence", heartbeat_timeout_s)
+    autopilot = _autopilot(link, sysid, flavour)
     params = VehicleParams(link, sysid, vehicle=vehicle, timeout_s=min(timeout_s, 0.5), retries=min(retries, 3),
                            heartbeat_timeout_s=heartbeat_timeout_s)
     fence = fence_items(keep_out, frame)
     rally = rally_items(rally_m, frame)
     kw = {"vehicle": vehicle, "timeout_s": timeout_s, "retries": retries, "heartbeat_timeout_s": heartbeat_timeout_s}
-    params.set("FENCE_ENABLE", 0.0)
+    params.set(*autopilot.fence_off())
     upload_items(link, sysid, fence, MISSION_TYPE_FENCE, **kw)
     upload_items(link, sysid, rally, MISSION_TYPE_RALLY, **kw)
-    wanted = fence_params(action)
-    set_to = {name: params.set(name, value).value for name, value in wanted.items()}
-    result = FenceResult(vehicle, len(fence), len(rally), set_to, time.monotonic_ns() - t0)
+    wanted = autopilot.fence_params(action.breach)
+    set_to = {name: params.set(name, value).value for name, value in wanted}
+    result = FenceResult(vehicle, len(fence), len(rally), set_to, time.monotonic_ns() - t0, action.breach,
+                         autopilot.fence_action_param)
     log.info("%s", result.summary())
     return result

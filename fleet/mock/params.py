@@ -11,7 +11,9 @@ REAL32. A PARAM_VALUE answering a read or set *by name* carries param_index 6553
 ArduPilot's does; PARAM_REQUEST_LIST and a read by index carry the index. PARAM_SET changes how
 the rover drives from then on (a new speed: from the next leg). Unknown names get no answer.
 
-PX4 flavour: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM (driven like a skid-steered rover).
+PX4 flavour: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM (driven like a skid-steered rover), GF_ACTION
+(its geofence breach action, PX4's default 2: hold mode). PX4 sends an integer's bytes in the float
+(MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE) and reads a PARAM_SET's so; ArduPilot its value.
 
 The frame (``RoverSpec.frame``) picks the defaults of SITL's parameter files: ``"car"`` as
 ``MODEL=rover`` (WP_SPEED 5, CRUISE_SPEED 5, WP_RADIUS 3), ``"skid"`` as ``MODEL=rover-skid``
@@ -21,9 +23,12 @@ the mock's own defaults (2 m/s, 1 m). ``RoverSpec.speed_m_s`` / ``acceptance_rad
 
 from __future__ import annotations
 
+import struct
+
 from fleet.mock.driveparams import CAR_SPEED_LAG_S, CAR_TURN_LAG_S, POS_P, VEL_P, DriveParams
 from fleet.mock.flavours import ardupilot
-from fleet.mock.personality import MAV_PARAM_TYPE_REAL32, Personality
+from fleet.mock.personality import (MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32,
+                                    MAV_PARAM_TYPE_REAL32, Personality)
 
 BY_NAME_INDEX = 65535
 
@@ -42,7 +47,7 @@ _POSITIVE = {"WP_RADIUS", "NAV_ACC_RAD", "GND_SPEED_TRIM", "TURN_RADIUS", "ATC_A
 _NON_NEGATIVE = {"FENCE_MARGIN", "WP_SPEED", "CRUISE_SPEED", "WP_ACCEL", "ATC_TURN_MAX_G", "WP_PIVOT_ANGLE", "WP_PIVOT_RATE",
                  "PSC_POS_P", "PSC_VEL_P"}
 _RANGES = {"CRUISE_THROTTLE": (0, 100), "ATC_STR_RAT_MAX": (0, 1000), "MAV_GCS_SYSID": (1, 255), "MIS_RESTART": (0, 1),
-           "FENCE_ENABLE": (0, 1), "FENCE_ACTION": (0, 6), "AVOID_ENABLE": (0, 7), "FENCE_TYPE": (0, 15), "SERVO1_FUNCTION": (-1, 200),
+           "FENCE_ENABLE": (0, 1), "FENCE_ACTION": (0, 6), "AVOID_ENABLE": (0, 7), "FENCE_TYPE": (0, 15), "GF_ACTION": (0, 5), "SERVO1_FUNCTION": (-1, 200),
            "SERVO3_FUNCTION": (-1, 200)}
 # What the driving model takes for a parameter the flavour does not have (PX4: the mock's own defaults)
 _FALLBACK = {"ATC_ACCEL_MAX": 1.0, "WP_ACCEL": 0.0, "ATC_TURN_MAX_G": 0.6, "WP_PIVOT_ANGLE": 60.0,
@@ -83,7 +88,7 @@ class ParamTable:
                   "TURN_RADIUS": 0.9, "WP_ACCEL": 0.0, "WP_PIVOT_ANGLE": 60, "WP_PIVOT_RATE": 60,
                   "WP_RADIUS": radius_m, "WP_SPEED": speed_m_s,
                   "CRUISE_SPEED": speed_m_s if cruise_m_s is None else cruise_m_s,
-                  "GND_SPEED_TRIM": speed_m_s, "MAV_SYS_ID": sysid, "NAV_ACC_RAD": radius_m}
+                  "GF_ACTION": 2, "GND_SPEED_TRIM": speed_m_s, "MAV_SYS_ID": sysid, "NAV_ACC_RAD": radius_m}
         return cls(personality, values)
 
     # ------------------------------------------------------------------ access
@@ -148,9 +153,27 @@ class ParamTable:
 
 
 # ------------------------------------------------------------------- MAVLink
+_INT_FORMATS = {MAV_PARAM_TYPE_INT8: "<b", MAV_PARAM_TYPE_INT16: "<h", MAV_PARAM_TYPE_INT32: "<i"}
+
+
+def _wire(table: ParamTable, name: str) -> float:
+    """The float that carries ``name``'s value: an integer's bytes where the flavour sends them so (PX4)."""
+    fmt = _INT_FORMATS.get(table.kind(name)) if table.personality.params_bytewise else None
+    if fmt is None:
+        return table.get(name)
+    return struct.unpack("<f", struct.pack(fmt, int(table.get(name))).ljust(4, b"\0"))[0]
+
+
+def _from_wire(table: ParamTable, name: str, value: float) -> float:
+    fmt = _INT_FORMATS.get(table.kind(name)) if table.personality.params_bytewise else None
+    if fmt is None:
+        return float(value)
+    return float(struct.unpack(fmt, struct.pack("<f", value)[:struct.calcsize(fmt)])[0])
+
+
 def _value_msg(rover, name: str, index: int):
     table: ParamTable = rover.param_table
-    return rover.mav.param_value_encode(name.encode(), table.get(name), table.kind(name), len(table.names), index)
+    return rover.mav.param_value_encode(name.encode(), _wire(table, name), table.kind(name), len(table.names), index)
 
 
 def handle(rover, msg) -> None:
@@ -170,7 +193,7 @@ def handle(rover, msg) -> None:
     elif kind == "PARAM_SET":
         if name not in table.names:
             return
-        if table.set(name, float(msg.param_value)):
+        if table.set(name, _from_wire(table, name, float(msg.param_value))):
             if name in table.personality.speed_params:
                 rover.kin.speed_m_s = table.speed_m_s()
                 rover.wp_speed_m_s = table.speed_m_s()

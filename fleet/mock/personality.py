@@ -89,6 +89,14 @@ class Personality:
     """MISSION_ITEM(_INT) with current 2 (or 3) is a GUIDED target."""
     has_fence_and_rally: bool
     """Stores a geofence and rally points (mission types 1 and 2), and keeps to the fence."""
+    fence_on: Callable[[Callable[[str], float]], bool]
+    """Whether a stored fence acts, from its parameters (given as ``get(name) -> value``)."""
+    fence_reaction: Callable[[Callable[[str], float]], tuple[str, ...] | None]
+    """What a new breach does, from its parameters: the modes tried in turn (``()``: it only says so;
+    None: it disarms)."""
+    avoids_fence: bool
+    """Keeps FENCE_MARGIN from a fence in the modes that drive themselves (ArduPilot's AC_Avoid with
+    AVOID_ENABLE's fence bit)."""
     # --- mission storage and the mission protocol
     first_mission_index: int
     """The seq of the first mission item proper (MISSION_ITEM_REACHED, MISSION_CURRENT count from it)."""
@@ -128,6 +136,8 @@ class Personality:
     # --- parameters
     params: tuple[tuple[str, int], ...]
     """(name, MAV_PARAM_TYPE) in PARAM_REQUEST_LIST order."""
+    params_bytewise: bool
+    """An integer parameter's bytes travel in PARAM_VALUE's and PARAM_SET's float (PX4); else its value (ArduPilot)."""
     speed_params: tuple[str, ...]
     """The cruise speed: the first of these that is > 0 (the last at least 0.05 m/s)."""
     radius_param: str

@@ -14,7 +14,7 @@ import time
 
 from fleet.mock import messages
 from fleet.mock import modes as md
-from fleet.mock.fence import FENCE_TYPE_POLYGON, FenceServer, breached, clearance_m, closest_rally_or_home
+from fleet.mock.fence import FenceServer, breached, clearance_m, closest_rally_or_home
 from fleet.mock.dynamics import Driver
 from fleet.mock.mission import MissionServer
 from fleet.mock.navigator import RUNNING, STOPPED, Kinematics, Navigator
@@ -258,14 +258,13 @@ class Rover:
             self.kin.stop()
 
     def _fence_on(self) -> bool:
-        t = self.param_table
-        return (self.personality.has_fence_and_rally and bool(self.fences.fence) and t.get("FENCE_ENABLE") == 1
-                and int(t.get("FENCE_TYPE")) & FENCE_TYPE_POLYGON != 0)
+        p = self.personality
+        return p.has_fence_and_rally and bool(self.fences.fence) and p.fence_on(self.param_table.get)
 
     def _avoid_fence(self, before: tuple[float, float]) -> bool:
         """AC_Avoid with AVOID_ENABLE's fence bit: True when the step just taken would bring the rover
         closer to a fence than FENCE_MARGIN (it is undone)."""
-        if not self._fence_on() or int(self.param_table.get("AVOID_ENABLE")) & 1 == 0 or self.mode not in (
+        if not self.personality.avoids_fence or not self._fence_on() or int(self.param_table.get("AVOID_ENABLE")) & 1 == 0 or self.mode not in (
                 md.AUTO, md.GUIDED, md.RTL, md.SMART_RTL, md.LOITER):
             return False
         margin = self.param_table.get("FENCE_MARGIN")
@@ -273,20 +272,18 @@ class Rover:
         return now < margin and now < clearance_m(self.fences.fence, *before)
 
     def _fence_check(self) -> None:
-        """Rover::fence_check: a new breach, while armed, takes FENCE_ACTION once."""
+        """Rover::fence_check: a new breach, while armed, takes the flavour's breach action once
+        (ArduPilot FENCE_ACTION, PX4 GF_ACTION: ``Personality.fence_reaction``)."""
         now = self._fence_on() and breached(self.fences.fence, self.kin.lat_e7, self.kin.lon_e7)
         new, self.fence_breached = now and not self.fence_breached, now
         if not new or not self.armed:
             return
-        action = int(self.param_table.get("FENCE_ACTION"))
-        if action == 5:
+        tries = self.personality.fence_reaction(self.param_table.get)
+        if tries is None:
             self.arm(False)
             return
-        tries = {1: (md.RTL,), 2: (), 3: (md.SMART_RTL, md.RTL), 4: (md.SMART_RTL,), 6: (md.LOITER,)}.get(action)
-        if tries is None:
-            return          # 0: report only
-        for mode in tries + (md.HOLD,):
-            if self.set_mode(mode, reason="fence breached"):
+        for mode in tries:                  # () : report only
+            if mode in self.personality.modes and self.set_mode(mode, reason="fence breached"):
                 return
 
     def _battery_out(self) -> None:

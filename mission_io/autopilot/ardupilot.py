@@ -19,6 +19,9 @@
   least :data:`CAR_VEL_P` (measured on SITL, docs/sitl.md); ``ATC_TURN_MAX_G`` at least
   1.25 v^2 / (g R) for speed v and turning radius R, so the lateral-acceleration limit lets the rover
   turn as tight as planned (only set when lower). ``WP_ACCEL`` is not touched.
+* Fence (:mod:`mission_io.fence`): FENCE_TYPE 4 (polygon: the polygon fence holds the circle items
+  too), FENCE_ACTION (Rover's failsafe action: 0 report only, 1 RTL, 2 hold), FENCE_ENABLE 1 last;
+  FENCE_ENABLE 0 while a new fence goes up.
 * Steering from ``SERVO1_FUNCTION`` / ``SERVO3_FUNCTION`` (then ``SERVO2``, ``SERVO4-8``): 73 and 74
   (throttle left / right) is skid steering, anything else car-like (26 = ground steering).
 """
@@ -28,8 +31,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Mapping
 
 from mission_io.autopilot.base import (MAV_CMD_DO_SET_MISSION_CURRENT, MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                                       PIVOT_ANGLE_DEG, PIVOT_RATE_DEG_S, PIVOT_RATE_MIN_DEG_S, Detected, Fetch, Mode,
-                                       NavSetting, Step, drive_steps, set_mode)
+                                       PIVOT_ANGLE_DEG, PIVOT_RATE_DEG_S, PIVOT_RATE_MIN_DEG_S, Detected, FenceBreach,
+                                       Fetch, Mode, NavSetting, Step, drive_steps, set_mode)
 from mission_io.flavour import Flavour
 from mtusp.variants import Steering
 from mission_io.paramvalue import ParamValue
@@ -37,10 +40,12 @@ from mission_io.paramvalue import ParamValue
 if TYPE_CHECKING:
     from mtusp.vehicle import VehicleModel
 
-__all__ = ["ArduPilot", "ARDUPILOT", "ROVER_MODES", "SKID_SERVO_FUNCTIONS", "GROUND_STEERING",
+__all__ = ["ArduPilot", "ARDUPILOT", "ROVER_MODES", "FENCE_ACTIONS", "SKID_SERVO_FUNCTIONS", "GROUND_STEERING",
            "SERVOS_FIRST", "SERVOS_MORE", "CAR_POS_P", "CAR_VEL_P"]
 
 ROVER_MODES = {Mode.HOLD: 4, Mode.AUTO: 10, Mode.RTL: 11}
+FENCE_ACTIONS = {FenceBreach.REPORT: 0, FenceBreach.RTL: 1, FenceBreach.HOLD: 2}  # Rover's FailsafeAction
+FENCE_TYPE_POLYGON = 4
 SKID_SERVO_FUNCTIONS = (73, 74)  # ThrottleLeft, ThrottleRight
 GROUND_STEERING = 26
 SERVOS_FIRST = ("SERVO1_FUNCTION", "SERVO3_FUNCTION")
@@ -70,6 +75,7 @@ class ArduPilot:
     reverse = True
     pause_command = True
     fence_and_rally = True
+    fence_action_param = "FENCE_ACTION"
     param_encoding = "cast"
     reports_ekf = True
     limit_params = ("CRUISE_SPEED", "CRUISE_THROTTLE", "ATC_STR_RAT_MAX", "ATC_ACCEL_MAX")
@@ -144,6 +150,13 @@ class ArduPilot:
 
     def steering_rate_limit_deg_s(self, read: Mapping[str, ParamValue]) -> float:
         return float(read["ATC_STR_RAT_MAX"].value) if "ATC_STR_RAT_MAX" in read else 0.0
+
+    def fence_params(self, action: FenceBreach) -> tuple[tuple[str, float], ...]:
+        return (("FENCE_TYPE", float(FENCE_TYPE_POLYGON)), ("FENCE_ACTION", float(FENCE_ACTIONS[FenceBreach(action)])),
+                ("FENCE_ENABLE", 1.0))
+
+    def fence_off(self) -> tuple[str, float]:
+        return "FENCE_ENABLE", 0.0
 
 
 def _servo_verdict(got: Mapping[str, ParamValue]) -> Detected | None:

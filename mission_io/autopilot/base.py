@@ -21,7 +21,7 @@ from mission_io.paramvalue import ParamValue, same_value
 if TYPE_CHECKING:  # any object with a plan vehicle block's fields (mtusp.vehicle.VehicleModel) works
     from mtusp.vehicle import VehicleModel
 
-__all__ = ["Mode", "Step", "NavSetting", "Autopilot", "Fetch", "set_mode", "drive_steps",
+__all__ = ["Mode", "Step", "NavSetting", "Autopilot", "FenceBreach", "Fetch", "set_mode", "drive_steps",
            "MAV_CMD_DO_SET_MODE", "MAV_CMD_DO_SET_MISSION_CURRENT", "MAV_CMD_COMPONENT_ARM_DISARM",
            "MAV_CMD_MISSION_START", "MAV_CMD_DO_PAUSE_CONTINUE", "MAV_MODE_FLAG_CUSTOM_MODE_ENABLED",
            "PIVOT_ANGLE_DEG", "PIVOT_RATE_MIN_DEG_S", "PIVOT_RATE_DEG_S"]
@@ -121,6 +121,8 @@ class Autopilot(Protocol):
     """Worth trying ``MAV_CMD_DO_PAUSE_CONTINUE`` before the hold mode."""
     fence_and_rally: bool
     """Keeps a fence and rally points for rovers (mission types 1 and 2, :mod:`mission_io.fence`)."""
+    fence_action_param: str
+    """The parameter that says what it does on a fence breach (:meth:`fence_params` sets it)."""
     param_encoding: str
     """How integer parameters travel in PARAM_VALUE's float: "cast" or "bytewise" (:mod:`mission_io.params`)."""
     reports_ekf: bool
@@ -156,6 +158,21 @@ class Autopilot(Protocol):
 
     def steering_rate_limit_deg_s(self, read: Mapping[str, ParamValue]) -> float:
         """Its steering-rate limit as read (0: none): a pivot rate above it is capped."""
+
+    def fence_params(self, action: "FenceBreach") -> tuple[tuple[str, float], ...]:
+        """(name, value) of the parameters that arm its fence with ``action`` on a breach, in the order
+        they are set: the last one arms it."""
+
+    def fence_off(self) -> tuple[str, float]:
+        """The parameter and value that keep its fence from acting while a new one goes up."""
+
+
+class FenceBreach(enum.StrEnum):
+    """What a vehicle does when it breaches its fence (``--fence``; ``off`` is no fence at all)."""
+
+    REPORT = "report"  # it says so, and drives on
+    RTL = "rtl"
+    HOLD = "hold"
 
 
 def set_mode(autopilot: Autopilot, mode: Mode) -> Step:

@@ -7,6 +7,9 @@
   leaves the old mission whole) and a changed mission restarts from its start. A waypoint keeps
   its hold time as given and yaw NaN (unchanged). No reverse.
 * Parameters: an integer's bytes travel in the float ("bytewise").
+* Fence (:mod:`mission_io.fence`): the mission protocol's fence and rally items (mission types 1 and
+  2, as ArduPilot's); no enable parameter: a stored fence acts as ``GF_ACTION`` says (0 none,
+  1 warning, 2 hold mode, 3 return mode), set last; ``GF_ACTION`` 0 while a new fence goes up.
 * Navigation (:mod:`mission_io.navsettings`): ``RO_SPEED_LIM`` (else the older ``GND_SPEED_TRIM``),
   ``NAV_ACC_RAD``; Ackermann ``RA_ACC_RAD_MAX`` (no corner cutting beyond the radius); differential
   (skid) plans ``RD_TRANS_DRV_TRN`` (the heading error above which it turns on the spot). Steering
@@ -18,8 +21,8 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, Mapping
 
-from mission_io.autopilot.base import (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PIVOT_ANGLE_DEG, Detected, Fetch, Mode, NavSetting,
-                                       Step, drive_steps)
+from mission_io.autopilot.base import (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, PIVOT_ANGLE_DEG, Detected, FenceBreach, Fetch,
+                                       Mode, NavSetting, Step, drive_steps)
 from mission_io.flavour import Flavour
 from mtusp.variants import Steering
 from mission_io.paramvalue import ParamValue
@@ -27,10 +30,12 @@ from mission_io.paramvalue import ParamValue
 if TYPE_CHECKING:
     from mtusp.vehicle import VehicleModel
 
-__all__ = ["PX4", "PX4_AUTOPILOT", "MAIN_MODE_AUTO", "AUTO_SUB_MODES", "AIRFRAMES"]
+__all__ = ["PX4", "PX4_AUTOPILOT", "MAIN_MODE_AUTO", "AUTO_SUB_MODES", "AIRFRAMES", "GF_ACTIONS"]
 
 MAIN_MODE_AUTO = 4
 AUTO_SUB_MODES = {Mode.HOLD: 3, Mode.AUTO: 4, Mode.RTL: 5}  # AUTO.LOITER, AUTO.MISSION, AUTO.RTL
+GF_ACTIONS = {FenceBreach.REPORT: 1, FenceBreach.HOLD: 2, FenceBreach.RTL: 3}  # warning, hold mode, return mode
+GF_ACTION_NONE = 0
 AIRFRAMES = {5: (Detected.CAR, "Rover (Ackermann)"), 6: (Detected.SKID, "Rover (Differential)"),
              13: (Detected.SKID, "Rover (Mecanum)")}
 
@@ -45,7 +50,8 @@ class PX4:
     writes_in_place = False
     reverse = False
     pause_command = False
-    fence_and_rally = False
+    fence_and_rally = True
+    fence_action_param = "GF_ACTION"
     param_encoding = "bytewise"
     reports_ekf = False
     limit_params = ("RO_MAX_THR_SPEED", "RO_YAW_RATE_LIM", "RO_ACCEL_LIM")
@@ -91,6 +97,12 @@ class PX4:
 
     def steering_rate_limit_deg_s(self, read: Mapping[str, ParamValue]) -> float:
         return 0.0  # the pivot settings it gets have no rate
+
+    def fence_params(self, action: FenceBreach) -> tuple[tuple[str, float], ...]:
+        return (("GF_ACTION", float(GF_ACTIONS[FenceBreach(action)])),)
+
+    def fence_off(self) -> tuple[str, float]:
+        return "GF_ACTION", float(GF_ACTION_NONE)
 
 
 PX4_AUTOPILOT = PX4()

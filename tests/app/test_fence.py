@@ -103,3 +103,36 @@ def test_mtusp_download_reads_the_fence_and_rally_points_into_the_plan_file(rove
     assert circle["inclusion"] is True and circle["circle"]["radius"] == 200.0
     (point,) = doc["rallyPoints"]["points"]
     assert point == pytest.approx([47.0, 8.0, 0.0], abs=1e-7)
+
+
+@pytest.fixture
+def px4_rover():
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.link import MavLink
+
+    with MockFleet.spawn([RoverSpec(sysid=1, time_scale=5.0, speed_m_s=2.0, flavour="px4", home_lat_deg=47.0,
+                                    home_lon_deg=8.0)]) as f:
+        with MavLink(f.rovers[0].url) as link:
+            link.wait_heartbeat(1, timeout=5.0)
+            yield f, link
+
+
+def test_a_px4_rover_gets_px4s_fence_parameters_and_its_breach_holds_it(px4_rover, tmp_path, capsys):
+    """PX4 keeps the same fence and rally items, armed by GF_ACTION (no FENCE_* of ArduPilot's): the mock's
+    PX4 refuses FENCE_ENABLE as PX4 does (no such parameter), so ArduPilot's settings would fail here."""
+    f, link = px4_rover
+    watch = Watch(link, 1)
+    rc = main(["upload", _plan_through_the_box(tmp_path), "--origin", "47,8,0", "--vehicle", f"ugv1={f.rovers[0].url}",
+               "--flavour", "px4", "--start", "--fence", "hold", "--keep-params", "--timeout", "0.3"])
+    out, err = capsys.readouterr()
+    assert rc == 0, err
+    assert "ugv1: fence of 5 items and 1 rally point(s) uploaded and verified, GF_ACTION hold (" in out, out
+    assert VehicleParams(link, 1, **FAST).get("GF_ACTION") == 2                       # hold mode
+    got = download_items(link, 1, MISSION_TYPE_FENCE, vehicle="ugv1", **FAST)
+    assert [i.command for i in got] == [5002] * 4 + [5003]
+    mission, loiter = (4 << 16) | (4 << 24), (4 << 16) | (3 << 24)                     # AUTO.MISSION, AUTO.LOITER
+    assert watch.wait(lambda: mission in watch.modes and loiter in watch.modes[watch.modes.index(mission):], 20.0), \
+        (watch.modes[-3:], watch.track[-1:])
+    seen = len(watch.track)
+    assert watch.wait(lambda: len(watch.track) >= seen + 2 and math.dist(*watch.track[-2:]) < 0.05, 10.0)
+    assert 39.5 < max(x for x, _ in watch.track) < 40.5                # held where it breached (no avoidance)

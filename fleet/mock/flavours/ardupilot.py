@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from fleet.mock import items as it
 from fleet.mock import modes as md
+from fleet.mock.fence import FENCE_TYPE_POLYGON
 from fleet.mock.personality import (MAV_PARAM_TYPE_INT8, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_INT32,
                                     MAV_PARAM_TYPE_REAL32, Flavour, Personality)
 
@@ -29,6 +30,26 @@ PARAMS = (("ATC_ACCEL_MAX", _F), ("ATC_STR_RAT_MAX", _F), ("ATC_TURN_MAX_G", _F)
           ("PSC_VEL_P", _F), ("SERVO1_FUNCTION", _I16),
           ("SERVO3_FUNCTION", _I16), ("TURN_RADIUS", _F), ("WP_ACCEL", _F), ("WP_PIVOT_ANGLE", _I16),
           ("WP_PIVOT_RATE", _I16), ("WP_RADIUS", _F), ("WP_SPEED", _F))
+
+
+# Rover's FENCE_ACTION (FailsafeAction) -> the modes tried in turn; HOLD is the last resort of each
+_FENCE_TRIES = {1: (md.RTL,), 2: (), 3: (md.SMART_RTL, md.RTL), 4: (md.SMART_RTL,), 6: (md.LOITER,)}
+_FENCE_DISARM = 5
+
+
+def fence_on(get) -> bool:
+    """FENCE_ENABLE 1 and FENCE_TYPE's polygon bit (the polygon fence holds the circle items too)."""
+    return get("FENCE_ENABLE") == 1 and int(get("FENCE_TYPE")) & FENCE_TYPE_POLYGON != 0
+
+
+def fence_reaction(get) -> tuple[str, ...] | None:
+    """Rover::fence_check's FENCE_ACTION: 0 report only, 1 RTL, 2 hold, 3 SmartRTL or RTL, 4 SmartRTL,
+    5 disarm, 6 loiter (each else hold)."""
+    action = int(get("FENCE_ACTION"))
+    if action == _FENCE_DISARM:
+        return None
+    tries = _FENCE_TRIES.get(action)
+    return () if tries is None else tries + (md.HOLD,)
 
 
 def custom_mode(mode: str) -> int:
@@ -70,7 +91,7 @@ PERSONALITY = Personality(
     mission_start_is_auto=True,
     change_speed_in_auto_only=True,        # Mode::set_desired_speed; SITL 4.7: FAILED in MANUAL, HOLD, GUIDED
     guided_by_mission_item=True,
-    has_fence_and_rally=True,
+    has_fence_and_rally=True, fence_on=fence_on, fence_reaction=fence_reaction, avoids_fence=True,
     first_mission_index=1, home_at_seq0=True, store_item=it.store_ardupilot,
     upload_commit="in_place", upload_commits=("atomic", "in_place"),
     requests_items_as_int=False, upload_retry_s=1.0, upload_cancel_s=8.0,
@@ -83,7 +104,7 @@ PERSONALITY = Personality(
     nav_commands=frozenset({16, 17, 18, 19, 20, 93, 213}),   # Rover's ModeAuto::start_command
     reports_do_items=True,                 # Rover's verify_command_callback reports do-items too
     restarts_command_on_change=True,       # ModeAuto::update's mission change detector
-    params=PARAMS, speed_params=("WP_SPEED", "CRUISE_SPEED"), radius_param="WP_RADIUS",
+    params=PARAMS, params_bytewise=False, speed_params=("WP_SPEED", "CRUISE_SPEED"), radius_param="WP_RADIUS",
     stream_rates_hz=((2, 1.0), (6, 1.0), (10, 1.0), (12, 1.0)),   # Rover 4.7 SITL: every group at 1 Hz
     obeys_request_data_stream=True,
 )

@@ -4,7 +4,10 @@ Modes: custom_mode = main_mode << 16 | sub_mode << 24 (px4_custom_mode.h); it bo
 (AUTO.LOITER). Missions: no home item, the first item is seq 0; an upload replaces the mission
 only when complete ("atomic"), items are requested with MISSION_REQUEST_INT, re-sent after 0.25 s,
 the upload cancelled after 5 s; a mission stored while driving restarts at the item uploaded as
-current. Parameters: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM (driven as a skid-steered rover).
+current. Parameters: MAV_SYS_ID, NAV_ACC_RAD, GND_SPEED_TRIM (driven as a skid-steered rover),
+GF_ACTION (default 2, hold mode). Geofence and rally points: the mission protocol's types 1 and 2,
+as ArduPilot's (:mod:`fleet.mock.fence`); a stored fence acts unless GF_ACTION is 0, a breach
+takes GF_ACTION once (1 warning, 2 hold, 3 return, else hold; 4 terminate: disarm); no avoidance.
 Streams: positions at 5 Hz of its own, BATTERY_STATUS at 0.5 Hz; REQUEST_DATA_STREAM is ignored.
 """
 
@@ -26,8 +29,22 @@ MODES = {                                   # internal mode -> (main mode, sub m
     md.GUIDED: (MAIN_OFFBOARD, 0),
 }
 _BY_PAIR = {v: k for k, v in MODES.items()}
-PARAMS = (("GND_SPEED_TRIM", MAV_PARAM_TYPE_REAL32), ("MAV_SYS_ID", MAV_PARAM_TYPE_INT32),
-          ("NAV_ACC_RAD", MAV_PARAM_TYPE_REAL32))
+PARAMS = (("GF_ACTION", MAV_PARAM_TYPE_INT32), ("GND_SPEED_TRIM", MAV_PARAM_TYPE_REAL32),
+          ("MAV_SYS_ID", MAV_PARAM_TYPE_INT32), ("NAV_ACC_RAD", MAV_PARAM_TYPE_REAL32))
+# GF_ACTION -> the modes tried on a breach: 1 warning, 2 hold mode, 3 return mode, 4 terminate, 5 land
+# (a rover holds); 0 none: the fence does not act
+_GF_TRIES = {1: (), 2: (md.HOLD,), 3: (md.RTL, md.HOLD), 5: (md.HOLD,)}
+_GF_TERMINATE = 4
+
+
+def fence_on(get) -> bool:
+    """A stored fence acts unless GF_ACTION is 0 (none); PX4 has no enable parameter."""
+    return int(get("GF_ACTION")) != 0
+
+
+def fence_reaction(get) -> tuple[str, ...] | None:
+    action = int(get("GF_ACTION"))
+    return None if action == _GF_TERMINATE else _GF_TRIES.get(action, ())
 
 
 def custom_mode(mode: str) -> int:
@@ -80,7 +97,7 @@ PERSONALITY = Personality(
     mission_start_is_auto=False,           # AUTO.MISSION, run from param1
     change_speed_in_auto_only=False,
     guided_by_mission_item=False,
-    has_fence_and_rally=False,
+    has_fence_and_rally=True, fence_on=fence_on, fence_reaction=fence_reaction, avoids_fence=False,
     first_mission_index=0, home_at_seq0=False, store_item=it.store_px4,
     upload_commit="atomic", upload_commits=("atomic",),
     requests_items_as_int=True, upload_retry_s=0.25, upload_cancel_s=5.0,
@@ -93,7 +110,7 @@ PERSONALITY = Personality(
     nav_commands=frozenset({16, 17, 18, 19, 20, 82, 93}),
     reports_do_items=False,
     restarts_command_on_change=False,
-    params=PARAMS, speed_params=("GND_SPEED_TRIM",), radius_param="NAV_ACC_RAD",
+    params=PARAMS, params_bytewise=True, speed_params=("GND_SPEED_TRIM",), radius_param="NAV_ACC_RAD",
     stream_rates_hz=((2, 1.0), (6, 5.0), (10, 5.0), (12, 0.5)),
     obeys_request_data_stream=False,
 )

@@ -58,3 +58,9 @@ def test_top_speed_from_the_throttle_model_and_the_steering_rate_limit():
     assert ARDUPILOT.max_speed_m_s(_values(CRUISE_SPEED=2.0)) is None
     assert ARDUPILOT.steering_rate_limit_deg_s(_values(ATC_STR_RAT_MAX=90)) == 90.0
     assert ARDUPILOT.steering_rate_limit_deg_s({}) == 0.0
+
+
+def test_its_fence_is_rovers_fence_parameters_enabled_last():
+    assert ARDUPILOT.fence_action_param == "FENCE_ACTION" and ARDUPILOT.fence_off() == ("FENCE_ENABLE", 0.0)
+    assert ARDUPILOT.fence_params("hold") == (("FENCE_TYPE", 4.0), ("FENCE_ACTION", 2.0), ("FENCE_ENABLE", 1.0))
+    assert [dict(ARDUPILOT.fence_params(a))["FENCE_ACTION"] for a in ("report", "rtl")] == [0.0, 1.0]

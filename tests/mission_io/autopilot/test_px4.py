@@ -26,7 +26,7 @@ def test_auto_sub_modes_and_the_start():
 def test_a_waypoint_keeps_its_hold_and_yaw_nan_and_there_is_no_home_item():
     hold, yaw = PX4.waypoint_params(2.6)
     assert hold == 2.6 and math.isnan(yaw)
-    assert not (PX4.home_at_seq0 or PX4.writes_in_place or PX4.reverse or PX4.fence_and_rally)
+    assert not (PX4.home_at_seq0 or PX4.writes_in_place or PX4.reverse) and PX4.fence_and_rally
     assert PX4.param_encoding == "bytewise"
 
 
@@ -45,3 +45,12 @@ def test_steering_from_the_airframe():
     assert PX4.detect_steering({}, lambda names: {}) == ("unknown", "no CA_AIRFRAME parameter")
     assert PX4.max_speed_m_s(_values(RO_MAX_THR_SPEED=3)) == (3.0, "RO_MAX_THR_SPEED 3 m/s")
     assert PX4.max_speed_m_s({}) is None
+
+
+def test_its_fence_is_armed_by_gf_action_alone():
+    from mission_io.autopilot.base import FenceBreach
+
+    assert PX4.fence_action_param == "GF_ACTION" and PX4.fence_off() == ("GF_ACTION", 0.0)
+    assert [PX4.fence_params(a) for a in ("report", "hold", "rtl")] == [
+        (("GF_ACTION", 1.0),), (("GF_ACTION", 2.0),), (("GF_ACTION", 3.0),)]   # warning, hold mode, return mode
+    assert PX4.fence_params(FenceBreach.HOLD) == (("GF_ACTION", 2.0),)

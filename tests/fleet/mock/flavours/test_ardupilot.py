@@ -59,3 +59,15 @@ def test_its_parameters_are_rover_4_7s():
     assert names["WP_RADIUS"] == 9 and names["MAV_SYSID"] == 4 and names["FENCE_ENABLE"] == 2   # REAL32, INT16, INT8
     assert "SYSID_THISMAV" not in names                  # gone in 4.7
     assert dict(P.stream_rates_hz) == {2: 1.0, 6: 1.0, 10: 1.0, 12: 1.0} and P.obeys_request_data_stream
+
+
+def test_its_fence_acts_as_fence_enable_type_and_action_say_and_it_avoids_it():
+    def get(**values):
+        table = {"FENCE_ENABLE": 1, "FENCE_TYPE": 4, "FENCE_ACTION": 2, **values}
+        return lambda name: table[name]
+    assert P.fence_on(get()) and not P.fence_on(get(FENCE_ENABLE=0)) and not P.fence_on(get(FENCE_TYPE=2))
+    assert P.fence_reaction(get(FENCE_ACTION=0)) == ()                       # report only
+    assert P.fence_reaction(get(FENCE_ACTION=1)) == (md.RTL, md.HOLD)
+    assert P.fence_reaction(get(FENCE_ACTION=2)) == (md.HOLD,)
+    assert P.fence_reaction(get(FENCE_ACTION=5)) is None                     # disarm
+    assert P.avoids_fence

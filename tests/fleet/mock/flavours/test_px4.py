@@ -37,10 +37,21 @@ def test_its_mission_has_no_home_item_and_commits_atomically():
 
 def test_its_commands_and_parameters():
     assert not P.mission_start_is_auto and not P.change_speed_in_auto_only
-    assert not P.guided_by_mission_item and not P.has_fence_and_rally and not P.home_at_arming
+    assert not P.guided_by_mission_item and P.has_fence_and_rally and not P.home_at_arming
     assert P.no_such_mode_text is None and P.mode_change_failed_text is None
     assert (P.armed_text, P.disarmed_text) == ("Arming motors", "Disarming motors")
     assert 82 in P.nav_commands and 213 not in P.nav_commands
-    assert [name for name, _ in P.params] == ["GND_SPEED_TRIM", "MAV_SYS_ID", "NAV_ACC_RAD"]
+    assert [name for name, _ in P.params] == ["GF_ACTION", "GND_SPEED_TRIM", "MAV_SYS_ID", "NAV_ACC_RAD"]
     assert P.speed_params == ("GND_SPEED_TRIM",) and P.radius_param == "NAV_ACC_RAD"
     assert dict(P.stream_rates_hz) == {2: 1.0, 6: 5.0, 10: 5.0, 12: 0.5} and not P.obeys_request_data_stream
+
+
+def test_its_geofence_acts_as_gf_action_says_with_no_enable_parameter_and_no_avoidance():
+    def get(value):
+        return lambda name: {"GF_ACTION": value}[name]
+    assert not P.fence_on(get(0)) and all(P.fence_on(get(v)) for v in (1, 2, 3))
+    assert P.fence_reaction(get(1)) == ()                    # warning: it only says so
+    assert P.fence_reaction(get(2)) == (md.HOLD,)
+    assert P.fence_reaction(get(3)) == (md.RTL, md.HOLD)
+    assert P.fence_reaction(get(4)) is None                  # terminate: it disarms
+    assert not P.avoids_fence
