@@ -16,6 +16,7 @@ import logging
 import sys
 import time
 
+from fleet.viewfeed import fetch_plan, fetch_roster, subscribe
 from mtusp.app.fleetview import FleetView
 
 __all__ = ["FleetView", "coordinator_settings", "register", "run", "subscribe", "fetch_plan", "fetch_roster"]
@@ -45,52 +46,6 @@ def register(sub) -> None:
                    help="a bridge not heard, or an autopilot heartbeat older than this, is shown as stale (default 2)")
     add_zenoh_arguments(p)
     p.set_defaults(func=run)
-
-
-def subscribe(session, view: FleetView) -> list:
-    """Subscribers that keep ``view`` up to date; close them (or the session) to stop."""
-    import zenoh
-
-    from fleet import keys
-
-    def alive_sample(sample) -> None:
-        try:
-            vid = keys.vehicle_of(str(sample.key_expr))
-        except ValueError:
-            return
-        view.on_alive(vid, sample.kind == zenoh.SampleKind.PUT)
-
-    subs = [session.declare_subscriber(keys.ALL_STATUS, lambda s: view.on_status(s.payload.to_bytes())),
-            session.declare_subscriber(keys.PLAN, lambda s: view.on_plan(s.payload.to_bytes())),
-            session.declare_subscriber(keys.EVENTS, lambda s: view.on_event(s.payload.to_bytes())),
-            session.liveliness().declare_subscriber(keys.ALL_ALIVE, alive_sample, history=True)]
-    fetch_plan(session, view)
-    fetch_roster(session, view)
-    return subs
-
-
-def fetch_plan(session, view: FleetView, timeout_s: float = 2.0) -> None:
-    """The plan in force now, from the coordinator (it answers queries of the plan key), so a
-    viewer that joins mid-run shows progress at once; later plans come on the key itself."""
-    from fleet import keys
-
-    _ask(session, keys.PLAN, view.on_plan, timeout_s)
-
-
-def fetch_roster(session, view: FleetView, timeout_s: float = 2.0) -> None:
-    """Every vehicle the coordinator has heard, the lost ones with since when (:mod:`fleet.roster`)."""
-    from fleet import keys
-
-    _ask(session, keys.ROSTER, view.on_roster, timeout_s)
-
-
-def _ask(session, key: str, handle, timeout_s: float) -> None:
-    try:
-        for reply in session.get(key, timeout=timeout_s):
-            if reply.ok is not None:
-                handle(reply.ok.payload.to_bytes())
-    except Exception as exc:  # no coordinator answering is fine
-        log.debug("no answer on %s from a coordinator: %s", key, exc)
 
 
 def coordinator_settings(args):
