@@ -90,9 +90,10 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
         self.area = area
         self.vehicle_ids = ids
         self.config = config
-        self.recorder = RunRecorder(runlog, area, frame) if runlog is not None else None
+        self.recorder = RunRecorder(runlog, area, frame)
+        """The log (when ``runlog``) and the live layers (``recorder.layers``: add a live view's sink)."""
         self.link = FleetLink(zenoh, on_status=self._on_status, on_alive=self._on_alive,
-                              on_mavlink=self.recorder.mavlink if self.recorder is not None else None,
+                              on_mavlink=self.recorder.mavlink if runlog is not None else None,
                               on_link=self._on_link)
         self.bus = EventBus()
         self.bus.subscribe(self.link.publish_event)
@@ -333,6 +334,7 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
     def _finish(self, outcome: Outcome) -> RunResult:
         self.operator.finish(outcome)
         self._fold_seen()
+        self.recorder.seen(self.tracker, force=True)
         result = summarize(outcome, self._record())
         self._emit(Finished(outcome=outcome, coverage=round(result.coverage, 4), unseen_cells=result.unseen_cells,
                             unreachable_cells=result.unreachable_cells, message=result.message))

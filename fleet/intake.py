@@ -120,6 +120,8 @@ class StatusIntake:
                 self.tracker.add_seen_from(*a.waypoints_xy[k])
             rec.reached_upto = (a.plan_version, max(upto, st.waypoint_reached))
         self.tracker.update()
+        if self.recorder is not None:
+            self.recorder.seen(self.tracker)
 
     def _observations(self) -> dict[str, Observation]:
         """Each alive vehicle's latest status and assignment, for the progress monitor."""

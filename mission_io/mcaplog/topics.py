@@ -1,7 +1,7 @@
 """Every topic name of an mtusp run log, in one place.
 
 Fixed topics are constants; per-vehicle topics are built by :func:`status`, :func:`fix`
-and :func:`mavlink` and read back by :func:`parse`. The vehicle-id rule (one chunk of a
+and :func:`mavlink` (and :func:`pose`) and read back by :func:`parse`. The vehicle-id rule (one chunk of a
 topic and of a Zenoh key: letters, digits, ``_``, ``-``) is the plan document's
 (:func:`mtusp.document.check_vehicle_id`, raising :class:`LogError` here). Nothing else spells a topic name or
 matches one with a regex.
@@ -24,6 +24,14 @@ MAP = "/map"
 MAP_GRID = "/map/grid"           # the occupancy grid the fleet plans on (fleet.reproduce)
 COVER = "/cover"
 PARAMS = "/params"               # every autopilot parameter the run changed: vehicle, name, old, new
+# The live layers (mission_io.mcaplog.layers: Foxglove well-known messages in the map frame)
+MAP_FRAME = "map"                # the map frame every layer is drawn in (metric ENU, docs/plan-format.md)
+MAP_OCCUPANCY = "/map/occupancy"  # foxglove.Grid: 0 free, 100 blocked
+SEEN = "/seen"                   # foxglove.Grid: 0 not to be seen, 1 still to see, 2 seen
+SCENE_ROVERS = "/scene/rovers"   # foxglove.SceneUpdate: each rover's footprint, heading and label
+SCENE_ROUTES = "/scene/routes"   # foxglove.SceneUpdate: each rover's route of the current plan
+TF = "/tf"                       # foxglove.FrameTransform: map -> <vehicle>
+LOG = "/log"                     # foxglove.Log: the events as lines
 
 
 class TopicKind(StrEnum):
@@ -32,15 +40,18 @@ class TopicKind(StrEnum):
     STATUS = "status"
     FIX = "fix"
     MAVLINK = "mavlink"
+    POSE = "pose"
 
 
-STATUS, FIX, MAVLINK = TopicKind.STATUS, TopicKind.FIX, TopicKind.MAVLINK
+STATUS, FIX, MAVLINK, POSE = TopicKind.STATUS, TopicKind.FIX, TopicKind.MAVLINK, TopicKind.POSE
 # Per-vehicle topics: (prefix, suffix) around the vehicle id.
-_PER_VEHICLE = {STATUS: ("/fleet/", "/status"), FIX: ("/fleet/", "/fix"), MAVLINK: ("/mavlink/", "")}
+_PER_VEHICLE = {STATUS: ("/fleet/", "/status"), FIX: ("/fleet/", "/fix"), MAVLINK: ("/mavlink/", ""),
+                POSE: ("/fleet/", "/pose")}
 
 ALL_STATUS = "/fleet/*/status"
 ALL_FIX = "/fleet/*/fix"
 ALL_MAVLINK = "/mavlink/*"
+ALL_POSE = "/fleet/*/pose"
 
 
 def check_vehicle(vehicle: str) -> str:
@@ -61,6 +72,11 @@ def status(vehicle: str) -> str:
 def fix(vehicle: str) -> str:
     """``/fleet/<vehicle>/fix``: positions as ``foxglove.LocationFix``."""
     return _per_vehicle(FIX, vehicle)
+
+
+def pose(vehicle: str) -> str:
+    """``/fleet/<vehicle>/pose``: the rover's pose in the map frame as ``foxglove.PoseInFrame``."""
+    return _per_vehicle(POSE, vehicle)
 
 
 def mavlink(vehicle: str) -> str:

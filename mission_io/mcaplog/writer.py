@@ -244,6 +244,11 @@ class RunLog:
         self._write(schemas.TOPIC_PARAMS, schemas.PARAM_CHANGE,
                     {"vehicle": vehicle, "name": name, "old": old, "new": new}, t_ns)
 
+    def layer(self, layer: Any, t_ns: int | None = None) -> None:
+        """Log one message of a live layer (a :class:`~mission_io.mcaplog.layers.LayerMessage`: a
+        ``foxglove.Grid``, ``SceneUpdate``, ``PoseInFrame``, ``FrameTransform`` or ``Log``)."""
+        self.json(layer.topic, dict(layer.schema), layer.message, t_ns)
+
     def json(self, topic: str, schema: dict[str, Any], message: dict[str, Any], t_ns: int | None = None) -> None:
         """Log any JSON message on ``topic`` with its JSON Schema (``schema["title"]`` names it)."""
         if not topic.startswith("/"):

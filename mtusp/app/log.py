@@ -1,4 +1,4 @@
-"""``mtusp log info|export|recover|replan|separation`` and ``mtusp replay``: reading, repairing and replaying run logs."""
+"""``mtusp log info|export|recover|replan|separation|grid`` and ``mtusp replay``: reading, repairing and replaying run logs."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ def register(subparsers) -> None:
 
 
 def _register_log(subparsers) -> None:
-    """``mtusp log info|export|recover|replan|separation``."""
+    """``mtusp log info|export|recover|replan|separation|grid``."""
     p = subparsers.add_parser("log", help="inspect, export or recover an MCAP run log",
                               description="Inspect, export or recover an MCAP run log.")
     sub = p.add_subparsers(dest="log_command", metavar="SUBCOMMAND")
@@ -60,6 +60,18 @@ def _register_log(subparsers) -> None:
                      help="least gap between bodies in metres (default: the plan's separation_m, else 0.3)")
     sep.add_argument("--json", action="store_true", help="print the report as one JSON object")
     sep.set_defaults(func=_separation)
+
+    grid = sub.add_parser("grid", help="the seen cells (or the map grid) at a time of the run, as a PNG",
+                          description="The /seen grid (foxglove.Grid: seen, still to see, not to see) as it stood "
+                                      "SECONDS into the run (the last one logged by then), as a PNG, north up.")
+    grid.add_argument("log", metavar="RUN.mcap")
+    grid.add_argument("--at", type=float, default=None, metavar="SECONDS",
+                      help="seconds after the log's first message (default: the end of the run)")
+    grid.add_argument("--png", required=True, metavar="OUT.png", help="the PNG to write")
+    grid.add_argument("--topic", default="/seen", choices=("/seen", "/map/occupancy"),
+                      help="the grid layer (default /seen)")
+    grid.add_argument("--scale", type=int, default=4, metavar="PX", help="pixels per cell (default 4)")
+    grid.set_defaults(func=_grid)
 
     p.set_defaults(func=lambda args: _usage(p))
 
@@ -196,6 +208,22 @@ def separation_lines(report) -> list[str]:
                      f"{report.separation_m:.2f} m, least body gap {least.least_gap_m:.2f} m "
                      f"({sum(p.below_s for p in bad):.1f} s in {_count(sum(p.episodes for p in bad), 'episode')})")
     return lines
+
+
+def _grid(args) -> int:
+    from pathlib import Path
+
+    from mission_io.mcaplog.gridimage import grid_at, write_png
+    from mtusp.app.outputs import OutputSet
+
+    g = grid_at(args.log, args.at, args.topic)
+    with OutputSet() as files:
+        write_png(g, files.add(Path(args.png), "--png"), args.scale)
+        files.commit()
+    h, w = g.cells.shape
+    counts = ", ".join(f"{v}: {n}" for v, n in sorted(g.counts().items()))
+    print(f"wrote {args.png}: {args.topic} at +{g.offset_s:.3f} s, {w} x {h} cells (value: cells {counts})")
+    return 0
 
 
 def _separation(args) -> int:

@@ -106,3 +106,17 @@ def test_recover_refuses_what_is_not_mcap(tmp_path, capsys):
         recover(junk, tmp_path / "out.mcap")
     assert main(["log", "recover", str(junk), str(tmp_path / "out.mcap")]) == 2
     assert "mtusp log: error:" in capsys.readouterr().err
+
+
+def test_log_grid_writes_the_seen_cells_at_a_time_as_a_png(tmp_path, capsys):
+    from PIL import Image
+
+    from tests.mission_io.mcaplog.test_gridimage import seen_log
+
+    path, out = tmp_path / "run.mcap", tmp_path / "seen.png"
+    seen_log(path)
+    assert main(["log", "grid", str(path), "--at", "2.5", "--png", str(out), "--scale", "2"]) == 0
+    assert "/seen at +2.000 s, 7 x 5 cells (value: cells 0: 1, 1: 30, 2: 4)" in capsys.readouterr().out
+    assert Image.open(out).size == (14, 10)
+    assert main(["log", "grid", str(path), "--at", "-1", "--png", str(out)]) == 2
+    assert "--at -1" in capsys.readouterr().err

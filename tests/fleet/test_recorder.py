@@ -38,7 +38,11 @@ def test_statuses_fixes_mavlink_plans_with_their_inputs_and_events(tmp_path):
         counts[r.topic] = counts.get(r.topic, 0) + 1
     assert counts == {topics.status("a"): 2, topics.fix("a"): 1, topics.mavlink("a"): 1, topics.MAP: 1,
                       topics.COVER: 1, topics.MAP_GRID: 1, topics.PLAN_REQUEST: 2, topics.PLAN: 2,
-                      topics.PLAN_GEOJSON: 2, topics.EVENTS: 1}
+                      topics.PLAN_GEOJSON: 2, topics.EVENTS: 1,
+                      # the live layers (fleet.layerfeed): the map grid, a rover body, pose and transform, the
+                      # routes of each plan, the event as a log line
+                      topics.MAP_OCCUPANCY: 1, topics.SCENE_ROVERS: 1, topics.pose("a"): 1, topics.TF: 1,
+                      topics.SCENE_ROUTES: 2, topics.LOG: 1}
     (ev,) = [r.decoded() for r in iter_records(path, [topics.EVENTS])]
     assert ev["kind"] == "lost" and ev["vehicle"] == "a" and ev["detail"] == "no status for 1.60 s"
     req = [r.decoded() for r in iter_records(path, [topics.PLAN_REQUEST])]

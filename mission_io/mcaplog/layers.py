@@ -1,0 +1,209 @@
+"""The live layers of a run as Foxglove well-known messages in the map frame: pure functions.
+
+Each function turns plain inputs (the occupancy grid, the seen cells, a rover's pose, the plan
+document, an event) into :class:`LayerMessage` records (topic, JSON Schema, JSON message); the
+run log (:class:`~.writer.RunLog`) and the live Foxglove server (:mod:`fleet.foxlive`) write
+the same records, so a recorded run opened in Foxglove looks like the live view. Topics:
+
+- ``/map/occupancy`` ``foxglove.Grid`` (``value``: 0 free, 100 blocked) and ``/seen``
+  ``foxglove.Grid`` (``value``: 0 not to be seen, 1 still to see, 2 seen);
+- ``/scene/rovers`` ``foxglove.SceneUpdate`` (one entity ``rover/<id>`` per rover: footprint
+  cube, heading arrow, label) and ``/scene/routes`` (one ``route/<id>`` per rover of the plan,
+  the previous plan's routes deleted first);
+- ``/fleet/<id>/pose`` ``foxglove.PoseInFrame`` and ``/tf`` ``foxglove.FrameTransform``
+  (``map`` -> ``<id>``); ``/log`` ``foxglove.Log`` for events.
+
+Frame: ``map`` is the plan's metric ENU frame (x east, y north, metres). Grid rows in Foxglove
+run along +y from the grid's pose, so row 0 of the message is the map's south row (the planner's
+row 0 is the north row): :func:`grid_cells` undoes that.
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import zlib
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from mtusp.document import Plan
+
+from . import foxschemas, topics
+from .errors import LogArgumentTypeError, LogError
+
+FREE, BLOCKED = 0, 100
+NOT_TARGET, TO_SEE, SEEN = 0, 1, 2
+_UINT8 = 1  # foxglove.NumericType.UINT8
+_LEVEL_INFO, _LEVEL_WARNING, _LEVEL_ERROR = 2, 3, 4
+_WARN_WORDS = ("lost", "dropout", "stall", "fail", "abort", "breach", "deadlock", "unreachable")
+_PALETTE = ((0.12, 0.47, 0.71), (1.0, 0.5, 0.05), (0.17, 0.63, 0.17), (0.84, 0.15, 0.16), (0.58, 0.4, 0.74),
+            (0.55, 0.34, 0.29), (0.89, 0.47, 0.76), (0.5, 0.5, 0.5), (0.74, 0.74, 0.13), (0.09, 0.75, 0.81))
+_IDENTITY = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+_PRIMITIVES = ("arrows", "cubes", "spheres", "cylinders", "lines", "triangles", "texts", "models")
+
+
+@dataclass(frozen=True)
+class LayerMessage:
+    """One message of a layer: its topic, the JSON Schema of its channel and the JSON message."""
+
+    topic: str
+    schema: Mapping[str, Any]
+    message: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class RoverPose:
+    """Where a rover is in the map frame: ``heading_deg`` is the compass heading (clockwise from
+    north, MAVLink's convention; None: unknown, drawn east), ``body_m`` the footprint's side and
+    ``label`` a short state text drawn above it."""
+
+    vehicle: str
+    x_m: float
+    y_m: float
+    heading_deg: float | None = None
+    body_m: float = 0.6
+    label: str = ""
+
+    @property
+    def yaw_rad(self) -> float:
+        """The map-frame yaw (counter-clockwise from east)."""
+        return 0.0 if self.heading_deg is None else math.radians(90.0 - float(self.heading_deg))
+
+
+def stamp(t_ns: int) -> dict[str, int]:
+    """A Foxglove ``time``."""
+    t = int(t_ns)
+    return {"sec": t // 1_000_000_000, "nsec": t % 1_000_000_000}
+
+
+def _quat(yaw_rad: float) -> dict[str, float]:
+    return {"x": 0.0, "y": 0.0, "z": math.sin(yaw_rad / 2.0), "w": math.cos(yaw_rad / 2.0)}
+
+
+def _pose(x: float, y: float, z: float = 0.0, yaw_rad: float = 0.0) -> dict[str, Any]:
+    return {"position": {"x": float(x), "y": float(y), "z": float(z)}, "orientation": _quat(yaw_rad)}
+
+
+def vehicle_color(vehicle: str, alpha: float = 1.0) -> dict[str, float]:
+    """A stable colour per vehicle id (the same in every run and view)."""
+    r, g, b = _PALETTE[zlib.crc32(vehicle.encode()) % len(_PALETTE)]
+    return {"r": r, "g": g, "b": b, "a": float(alpha)}
+
+
+def _grid(topic: str, values: np.ndarray, resolution_m: float, origin_m: tuple[float, float],
+          t_ns: int) -> LayerMessage:
+    if values.ndim != 2:
+        raise LogArgumentTypeError(f"grid for {topic} of shape {values.shape} not understood: a 2-D array expected")
+    if not resolution_m > 0:
+        raise LogError(f"grid resolution_m={resolution_m!r} not understood: > 0 expected")
+    rows = np.ascontiguousarray(np.flipud(values).astype(np.uint8))  # message row 0 = the south row
+    msg = {"timestamp": stamp(t_ns), "frame_id": topics.MAP_FRAME,
+           "pose": _pose(origin_m[0], origin_m[1]), "column_count": int(rows.shape[1]),
+           "cell_size": {"x": float(resolution_m), "y": float(resolution_m)},
+           "row_stride": int(rows.shape[1]), "cell_stride": 1,
+           "fields": [{"name": "value", "offset": 0, "type": _UINT8}],
+           "data": base64.b64encode(rows.tobytes()).decode("ascii")}
+    return LayerMessage(topic, foxschemas.GRID, msg)
+
+
+def map_layer(free: np.ndarray, resolution_m: float, origin_m: tuple[float, float], t_ns: int) -> LayerMessage:
+    """The occupancy grid (``free[r, c]``, row 0 north) on ``/map/occupancy``: 0 free, 100 blocked."""
+    free = np.asarray(free, dtype=bool)
+    return _grid(topics.MAP_OCCUPANCY, np.where(free, FREE, BLOCKED), resolution_m, origin_m, t_ns)
+
+
+def seen_layer(seen: np.ndarray, target: np.ndarray, resolution_m: float, origin_m: tuple[float, float],
+               t_ns: int) -> LayerMessage:
+    """The cells seen so far on ``/seen``: 2 seen, 1 a target cell still to see, 0 neither."""
+    seen, target = np.asarray(seen, dtype=bool), np.asarray(target, dtype=bool)
+    if seen.shape != target.shape:
+        raise LogError(f"seen cells of shape {seen.shape} and target of shape {target.shape} differ")
+    values = np.where(seen, SEEN, np.where(target, TO_SEE, NOT_TARGET))
+    return _grid(topics.SEEN, values, resolution_m, origin_m, t_ns)
+
+
+def grid_cells(message: Mapping[str, Any]) -> np.ndarray:
+    """The ``value`` cells of a ``foxglove.Grid`` message of these layers, row 0 north (the inverse of
+    :func:`map_layer` and :func:`seen_layer`)."""
+    try:
+        cols, stride = int(message["column_count"]), int(message["row_stride"])
+        data = np.frombuffer(base64.b64decode(message["data"], validate=True), dtype=np.uint8)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise LogError(f"grid message not understood: {exc}") from None
+    if cols <= 0 or stride < cols or len(data) % stride:
+        raise LogError(f"grid message not understood: {len(data)} bytes, {cols} columns, row stride {stride}")
+    return np.flipud(data.reshape(-1, stride)[:, :cols])
+
+
+def _entity(entity_id: str, t_ns: int, **primitives: list[dict[str, Any]]) -> dict[str, Any]:
+    ent: dict[str, Any] = {"timestamp": stamp(t_ns), "frame_id": topics.MAP_FRAME, "id": entity_id,
+                           "lifetime": {"sec": 0, "nsec": 0}, "frame_locked": False, "metadata": []}
+    ent.update({name: primitives.get(name, []) for name in _PRIMITIVES})
+    return ent
+
+
+def rover_entity(pose: RoverPose, t_ns: int) -> dict[str, Any]:
+    """A rover's footprint (a flat cube turned to its heading), heading arrow and label."""
+    yaw, side = pose.yaw_rad, max(float(pose.body_m), 0.1)
+    color = vehicle_color(pose.vehicle)
+    cube = {"pose": _pose(pose.x_m, pose.y_m, 0.15 * side, yaw),
+            "size": {"x": side, "y": 0.7 * side, "z": 0.3 * side}, "color": color}
+    arrow = {"pose": _pose(pose.x_m, pose.y_m, 0.35 * side, yaw), "shaft_length": 0.8 * side,
+             "shaft_diameter": 0.12 * side, "head_length": 0.35 * side, "head_diameter": 0.3 * side,
+             "color": {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0}}
+    text = {"pose": _pose(pose.x_m, pose.y_m, 1.2 * side), "billboard": True, "font_size": 14.0,
+            "scale_invariant": True, "color": color, "text": f"{pose.vehicle} {pose.label}".strip()}
+    return _entity(f"rover/{pose.vehicle}", t_ns, cubes=[cube], arrows=[arrow], texts=[text])
+
+
+def rover_layers(pose: RoverPose, t_ns: int) -> tuple[LayerMessage, ...]:
+    """A rover's pose: its body on ``/scene/rovers``, ``/fleet/<id>/pose`` and the ``map`` -> ``<id>``
+    transform on ``/tf``."""
+    if not (math.isfinite(pose.x_m) and math.isfinite(pose.y_m)):
+        raise LogError(f"{pose.vehicle}: position ({pose.x_m}, {pose.y_m}) not understood: finite metres expected")
+    scene = {"deletions": [], "entities": [rover_entity(pose, t_ns)]}
+    in_frame = {"timestamp": stamp(t_ns), "frame_id": topics.MAP_FRAME, "pose": _pose(pose.x_m, pose.y_m, 0.0,
+                                                                                        pose.yaw_rad)}
+    tf = {"timestamp": stamp(t_ns), "parent_frame_id": topics.MAP_FRAME, "child_frame_id": pose.vehicle,
+          "translation": {"x": float(pose.x_m), "y": float(pose.y_m), "z": 0.0}, "rotation": _quat(pose.yaw_rad)}
+    return (LayerMessage(topics.SCENE_ROVERS, foxschemas.SCENE_UPDATE, scene),
+            LayerMessage(topics.pose(pose.vehicle), foxschemas.POSE_IN_FRAME, in_frame),
+            LayerMessage(topics.TF, foxschemas.FRAME_TRANSFORM, tf))
+
+
+def routes_layer(plan: Plan, version: int, t_ns: int, line_m: float = 0.15) -> LayerMessage:
+    """Each vehicle's route of plan ``version`` as a line in its colour, its viewpoints as small
+    spheres; the routes drawn before are deleted first (a replan replaces them all)."""
+    if not isinstance(plan, Plan):
+        raise LogArgumentTypeError(f"plan of type {type(plan).__name__} not understood: an mtusp.document.Plan expected")
+    entities = []
+    for v in plan.vehicles:
+        pts = [{"x": float(x), "y": float(y), "z": 0.05} for x, y in np.asarray(v.waypoints, dtype=float)]
+        line = {"type": 0, "pose": _pose(0.0, 0.0), "thickness": float(line_m), "scale_invariant": False,
+                "points": pts, "color": vehicle_color(v.id, 0.9), "colors": [], "indices": []}
+        views = [{"pose": _pose(pts[i]["x"], pts[i]["y"], 0.05), "size": {"x": 3 * line_m, "y": 3 * line_m,
+                                                                          "z": 3 * line_m},
+                  "color": vehicle_color(v.id)} for i in v.surveillance]
+        entities.append(_entity(f"route/{v.id}", t_ns, lines=[line], spheres=views))
+        entities[-1]["metadata"] = [{"key": "plan_version", "value": str(int(version))}]
+    deletion = {"timestamp": stamp(t_ns), "type": 1, "id": ""}  # ALL: the previous plan's routes
+    return LayerMessage(topics.SCENE_ROUTES, foxschemas.SCENE_UPDATE, {"deletions": [deletion], "entities": entities})
+
+
+def event_layer(kind: str, t_ns: int, fields: Mapping[str, Any]) -> LayerMessage:
+    """An event as one ``foxglove.Log`` line on ``/log`` (``name`` is the vehicle, or ``fleet``); kinds
+    that tell of a loss or failure are warnings, ``error`` ones errors."""
+    vehicle = fields.get("vehicle")
+    rest = " ".join(f"{k}={_short(v)}" for k, v in fields.items() if k != "vehicle")
+    level = (_LEVEL_ERROR if "error" in kind else
+             _LEVEL_WARNING if any(w in kind for w in _WARN_WORDS) else _LEVEL_INFO)
+    msg = {"timestamp": stamp(t_ns), "level": level, "message": f"{kind} {rest}".strip(),
+           "name": str(vehicle) if vehicle else "fleet", "file": "", "line": 0}
+    return LayerMessage(topics.LOG, foxschemas.LOG, msg)
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    text = f"{value:g}" if isinstance(value, float) else str(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
