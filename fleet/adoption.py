@@ -19,6 +19,10 @@ from fleet.result import PlanRecord, ReplanRecord
 from fleet.variants import Cause, PlanReason
 from mtusp.document import Plan, PlanStats
 
+MAX_ASSIGN_ROUNDS = 8
+"""Rounds of one assignment's queries at most, counting those that only waited again for a bridge
+still uploading over a slow link (each ``assign_timeout_s``)."""
+
 
 def version_stamped(plan: Plan, version: int, seed: int) -> Plan:
     """``plan`` with its fleet version in its stats (``stats.version``: the plan JSON of a run); a plan
@@ -64,23 +68,41 @@ class PlanAdoption:
         todo = [v for v in self.detector.alive() if only is None or v in only]
         sent, t_round = tuple(todo), time.monotonic_ns()
         failed: list[AssignFailure] = []
-        for attempt in (1, 2):
+        tries = dict.fromkeys(todo, 0)  # failed answers per vehicle; waits for an upload under way do not count
+        gave_up: dict[str, AssignFailure] = {}
+        for round_no in range(MAX_ASSIGN_ROUNDS):
             with self._lock:
                 assignments = [a for a in (self._vehicles[v].assignment for v in todo) if a is not None]
                 positions = {v: (rec.status.x_m, rec.status.y_m) for v, rec in self._vehicles.items()
                              if rec.status is not None and rec.status.has_position}
-            if attempt == 1:  # those that would drive into another at once start held (live separation)
+            if round_no == 0:  # those that would drive into another at once start held (live separation)
                 waits = self.separation.start_held(assignments, positions, time.monotonic_ns())
                 assignments = [replace(a, start=False, held=True) if a.vehicle in waits else a for a in assignments]
-            failed = self._rpc.round(assignments, attempt=attempt)
+            failed = self._rpc.round(assignments, attempt=1 + max(tries[v] for v in todo))
             # Apply queued liveliness/heartbeat signals now (so a dead vehicle is not retried).
             self._early_losses.extend(self._drain_signals(timeout=0.0))
-            todo = [f.vehicle for f in failed if not self.detector.is_lost(f.vehicle)]
+            failed = [f for f in failed if not self.detector.is_lost(f.vehicle)]
+            working = self._handing_over(failed)
+            for f in failed:
+                tries[f.vehicle] += f.vehicle not in working
+            gave_up.update((f.vehicle, f) for f in failed if tries[f.vehicle] >= 2)
+            todo = [f.vehicle for f in failed if tries[f.vehicle] < 2]
             if not todo:
                 break
-        failed = [f for f in failed if not self.detector.is_lost(f.vehicle)]
+        else:
+            gave_up.update((f.vehicle, f) for f in failed)  # still under way after every round: failed
+        failed = [f for f in gave_up.values() if not self.detector.is_lost(f.vehicle)]
         self.deferred.settled(v for v in sent if v not in {f.vehicle for f in failed})
         return self._defer_excused(failed, t_round) if failed else []
+
+    def _handing_over(self, failed: list[AssignFailure]) -> set[str]:
+        """Those of ``failed`` whose bridge says it is still handing over the assignment's mission (a
+        slow or lossy link: the upload outlasts our wait); their reply is waited for again (the bridge
+        answers the query sent again at once when the upload is done), not counted as a failure."""
+        with self._lock:
+            recs = {f.vehicle: self._vehicles[f.vehicle] for f in failed}
+        return {v for v, rec in recs.items() if rec.status is not None and rec.assignment is not None
+                and rec.status.assigning == rec.assignment.plan_version}
 
     def _defer_excused(self, failed: list[AssignFailure], t_round: int) -> list[AssignFailure]:
         """Those of ``failed`` that count: none if our own link was in trouble since ``t_round``

@@ -75,8 +75,6 @@ class AssignmentDesk:
         """Upload (verified) and start the assignment's mission, or its first window of it
         (:mod:`fleet.window`), by :func:`mission_io.handover.hand_over`; the reply, and what uploads
         the rest while the rover drives."""
-        from mission_io.handover import hand_over
-
         cfg = self.config
         payload = query.payload.to_bytes() if query.payload is not None else b""
         a = Assignment.from_json(payload)
@@ -94,11 +92,12 @@ class AssignmentDesk:
             self._state.waypoint_of_seq = {}
             self._state.last_seq = -1
             self._state.mission_items = 0
-        done = hand_over(self._link, cfg.sysid, head, vehicle=cfg.vehicle, timing=self._timing(),
-                         settings=lambda: self._apply_nav(a), start=a.start, restart_held=True,
-                         on_uploaded=lambda d: self._installed(a, wmap, last, len(head.items), d.held),
-                         fence=lambda: self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
-                                                           timeout_s=cfg.upload_timeout_s))
+            self._state.assigning = a.plan_version
+        try:
+            done = self._hand_over(a, head, wmap, last)
+        finally:
+            with self._state.lock:
+                self._state.assigning = 0
         self.uploads += 1
         dt = time.monotonic_ns() - t0
         if head is mission:
@@ -114,6 +113,17 @@ class AssignmentDesk:
         rest = None if head is mission else (
             lambda: self._extend(mission, a.plan_version, len(head.items), done.started, steering))
         return reply, rest
+
+    def _hand_over(self, a: Assignment, head, wmap: dict[int, int], last: int):
+        """:func:`mission_io.handover.hand_over` of ``head`` (the mission, or its first window) for ``a``."""
+        from mission_io.handover import hand_over
+
+        cfg = self.config
+        return hand_over(self._link, cfg.sysid, head, vehicle=cfg.vehicle, timing=self._timing(),
+                         settings=lambda: self._apply_nav(a), start=a.start, restart_held=True,
+                         on_uploaded=lambda d: self._installed(a, wmap, last, len(head.items), d.held),
+                         fence=lambda: self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
+                                                           timeout_s=cfg.upload_timeout_s))
 
     def _timing(self):
         """Every protocol step of a mission hand-over: ``upload_timeout_s``, :data:`STEP_RETRIES` resends."""
@@ -147,6 +157,7 @@ class AssignmentDesk:
             st.last_seq = last
             st.waypoint_reached = -1
             st.finished = False
+            st.active_seen = False
             st.mission_items = items
             st.fields.pop("mission_item_reached", None)
             if a.start or held:
@@ -158,7 +169,17 @@ class AssignmentDesk:
         """Upload the whole of ``mission`` (verified) over its first ``first`` items while the rover
         drives them. A newer assignment waiting drops it (that one holds the rover and replaces
         the mission). A rover that reached the window's end before the rest was in stops there
-        ("Mission Complete"): it is started again from the first item it lacked."""
+        ("Mission Complete"): it is started again from the first item it lacked. Meanwhile such a
+        rover's status says ``awaiting_mission`` (it waits for us, it is not stalled)."""
+        with self._state.lock:
+            self._state.window_end_seq = mission.items[first - 1].seq
+        try:
+            self._upload_rest(mission, version, first, started)
+        finally:
+            with self._state.lock:
+                self._state.window_end_seq = -1
+
+    def _upload_rest(self, mission, version: int, first: int, started: bool) -> None:
         from mission_io import start_mission, upload_mission
 
         cfg = self.config

@@ -109,6 +109,12 @@ def command_from_json(payload: bytes | str | dict) -> SkipCommand | HoldCommand 
 _BY_ACTION = {"home": HomeCommand, **{a.value: HoldCommand for a in HoldAction}}
 
 
+def wait_of(payload: bytes | str | dict) -> float | None:
+    """How long the sender of a command payload waits for its reply (``wait_s``), None if it does not say."""
+    wait = json_object(payload, "command").get("wait_s")
+    return float(wait) if isinstance(wait, (int, float)) and wait > 0 else None
+
+
 @dataclass(frozen=True, kw_only=True)
 class CommandReply:
     """The bridge's answer: done (``seq``: the mission item made current by a skip; ``method``: how a
@@ -131,12 +137,17 @@ class CommandReply:
 
 def send_command(session, command: SkipCommand | HoldCommand | HomeCommand, *, timeout_s: float) -> CommandReply:
     """Send ``command`` to its vehicle's bridge over ``session`` and wait for the reply (at most
-    ``timeout_s``); a missing or garbled reply is a failed :class:`CommandReply` saying why."""
+    ``timeout_s``); a missing or garbled reply is a failed :class:`CommandReply` saying why.
+
+    The payload carries ``wait_s`` (``timeout_s``): a bridge that cannot begin the command in time
+    (its link busy with an upload) does not do it at all, so that a command we gave up on does not
+    take effect later behind our back (:func:`wait_of`)."""
     if session is None:
         return CommandReply(vehicle=command.vehicle, ok=False, error="no Zenoh session")
     error = "no reply (bridge gone?)"
     try:
-        handler = session.get(keys.command(command.vehicle), payload=command.to_json(), timeout=timeout_s)
+        payload = json.dumps({**json.loads(command.to_json()), "wait_s": float(timeout_s)}, separators=(",", ":"))
+        handler = session.get(keys.command(command.vehicle), payload=payload, timeout=timeout_s)
         for r in handler:
             if r.ok is not None:
                 try:

@@ -114,3 +114,33 @@ class Connectivity:
             except Exception:
                 pass
             self._listener = None
+
+
+UNREACHABLE_SAY_S = 10.0  # how often a process waiting for its router says so again
+
+
+def open_when_reachable(settings, stop: threading.Event, *, who: str, retry_s: float = 1.0):
+    """Open a Zenoh session (:func:`fleet.zconfig.open_session`), waiting while none of the routers
+    it connects to is up: a bridge started before its router (or while the network is down)
+    connects when the router comes, logging a warning that names the endpoints when it starts to
+    wait and every :data:`UNREACHABLE_SAY_S` after. Any other failure raises at once. None when
+    ``stop`` is set while waiting."""
+    from fleet.errors import UnreachableError
+    from fleet.zconfig import open_session
+
+    t0 = said = None
+    while not stop.is_set():
+        try:
+            session = open_session(settings)
+        except UnreachableError as exc:
+            now = time.monotonic()
+            if said is None or now - said >= UNREACHABLE_SAY_S:
+                t0 = now if t0 is None else t0
+                log.warning("%s: waiting for its zenoh router (%.0f s so far): %s", who, now - t0, exc)
+                said = now
+            stop.wait(retry_s)
+            continue
+        if t0 is not None:
+            log.warning("%s: zenoh router reached after %.1f s", who, time.monotonic() - t0)
+        return session
+    return None

@@ -11,6 +11,11 @@ class FleetError(RuntimeError):
     """Base of every error the fleet package raises."""
 
 
+class UnreachableError(FleetError):
+    """A Zenoh session in client mode (or with ``connect`` endpoints) found none of its routers:
+    nothing is wrong with the settings, the router is not there (yet)."""
+
+
 class ScenarioError(FleetError, ValueError):
     """A scenario file or argument that makes no sense; the message names the field."""
 

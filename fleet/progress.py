@@ -295,8 +295,9 @@ class ProgressMonitor:
                                                    a.holds_s or ())
             tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
-        if st.time_ns == tr.status_ns or ob.held or st.held:
-            # no news (a link outage), or held for another rover: that time does not count
+        if st.time_ns == tr.status_ns or ob.held or st.held or st.awaiting_mission:
+            # no news (a link outage), held for another rover, or at the end of its first items while
+            # its bridge uploads the rest: that time does not count
             _shift(tr, now)
             return None
         tr.status_ns, tr.checked_ns = st.time_ns, now

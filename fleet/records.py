@@ -104,6 +104,13 @@ class VehicleStatus:
     starting with "Collision" or "Crash"), until the rover is armed again; "" for none."""
     heard_sysids: tuple[int, ...] = ()
     """Other systems whose autopilot heartbeat the bridge hears on its link (a wrong ``sysid``)."""
+    assigning: int = 0
+    """The plan version whose mission the bridge is handing over to the rover now (settings, upload,
+    verification, start; 0: none): an assignment still under way on a slow link, not a lost one."""
+    awaiting_mission: bool = False
+    """The rover has reached the end of the first items of its mission while the bridge is still
+    uploading the rest (:mod:`fleet.window`; a slow link): a wait of the bridge's, not a stall. It
+    drives on once the rest is in."""
 
     @property
     def has_position(self) -> bool:

@@ -23,17 +23,22 @@ from fleet.bridgeconfig import BridgeConfig
 from fleet.bridgemissions import AssignmentDesk
 from fleet.mavframe import pack_mavlink
 from fleet.records import AssignmentReply, VehicleStatus
-from fleet.zconfig import open_session
+from fleet.connectivity import open_when_reachable
 
 __all__ = ["VehicleBridge", "SILENT_SAY_S", "HEARTBEAT_SPAN"]
 
 log = logging.getLogger("fleet.bridge")  # the bridge process's log, as before the split
 SILENT_SAY_S = 5.0  # how often a bridge with no heartbeat yet says so in its log
 
-HEARTBEAT_SPAN = 3.0
+MISSION_STATE_ACTIVE, MISSION_STATE_COMPLETE = 3, 5  # MISSION_CURRENT.mission_state (MAV_MISSION_STATE)
+
+HEARTBEAT_SPAN = 8.0
 """On a lossy link an autopilot whose other messages still come within the heartbeat timeout
-stays fresh until its last HEARTBEAT is this many timeouts old (at 1 Hz and 20 % loss, one
-heartbeat in five is lost: a 1.5 s timeout alone would drop the rover every few seconds)."""
+stays fresh until its last HEARTBEAT is this many timeouts old (12 s at the default). At 1 Hz and
+20 % loss one heartbeat in five is lost: a 1.5 s timeout alone would drop the rover every few
+seconds, and three timeouts (4.5 s, four heartbeats in a row) about once in 600 heartbeats, a
+rover in every other run of three for a minute; eleven in a row, once in 50 million. An autopilot
+that goes silent is still judged within the timeout, by its other messages stopping too."""
 
 
 class _State:
@@ -53,6 +58,10 @@ class _State:
         self.finished = False
         self.mission_items = 0              # items of plan_version the rover holds (fewer while the rest goes up)
         self.held = None                    # mission_io.pause.HoldMethod while the coordinator holds it
+        self.active_seen = False            # a MISSION_CURRENT said "active" since plan_version went up
+        self.assigning = 0                  # the plan version being handed over now (0: none)
+        self.window_end_seq = -1            # while the rest of a mission goes up (and the rover is started again
+                                            # if it stopped): the seq of the last item it had before
 
 
 class VehicleBridge(AssignmentDesk, CommandDesk):
@@ -92,7 +101,10 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
         self._link = MavLink(cfg.url)
         try:
             self._link.subscribe(cfg.sysid, self._on_message)
-            self._session = open_session(cfg.zenoh)
+            # a router not up yet is waited for; the rover is left as it is meanwhile
+            self._session = open_when_reachable(cfg.zenoh, self._stop, who=f"bridge {cfg.vehicle}")
+            if self._session is None:
+                return
             try:
                 self._serve(ready)
             finally:
@@ -139,7 +151,10 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
                 elif not fresh and self._token is not None and stale_reported:
                     # One status has said "heartbeat lost" first: the coordinator names the autopilot
                     # as the cause, not the bridge.
-                    log.warning("%s heartbeat lost: liveliness token released", cfg.vehicle)
+                    heard = self._state.last_heard_mono
+                    log.warning("%s heartbeat lost (last HEARTBEAT %s s ago, last message %s s ago): liveliness token "
+                                "released", cfg.vehicle, self._heartbeat_age_s(),
+                                None if heard is None else round(time.monotonic() - heard, 3))
                     self._release_token()
                 stale_reported = not fresh
                 status_pub.put(self.status().to_json())
@@ -250,7 +265,26 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
                 return
             if kind == "GLOBAL_POSITION_INT":
                 st.last_position_mono = time.monotonic()
+            elif kind == "MISSION_CURRENT":
+                self._mission_state(msg)
             update_fields(st.fields, msg, self.frame)
+
+    def _mission_state(self, msg) -> None:
+        """MISSION_CURRENT (streamed, so a lost one is followed by the next): "complete" on the last
+        waypoint, after "active" was seen for this mission, is its end even when the one
+        MISSION_ITEM_REACHED of that waypoint was lost on the way (20 % loss: one run in five).
+        Called under the state's lock."""
+        st = self._state
+        state = getattr(msg, "mission_state", 0)
+        if state == MISSION_STATE_ACTIVE:
+            st.active_seen = True
+        elif state == MISSION_STATE_COMPLETE and st.active_seen and st.waypoint_of_seq and not st.finished:
+            last = max(st.waypoint_of_seq)
+            if int(msg.seq) >= last:
+                st.finished = True
+                st.waypoint_reached = max(st.waypoint_reached, st.waypoint_of_seq[last])
+                log.info("%s: mission complete (MISSION_CURRENT; its last MISSION_ITEM_REACHED was not heard)",
+                         self.config.vehicle)
 
     def status(self) -> VehicleStatus:
         """The rover's status now."""
@@ -262,7 +296,9 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
                 mission_finished=st.finished, mission_items=st.mission_items, last_heartbeat_ns=st.last_heartbeat_ns,
                 heartbeat_fresh=self._heartbeat_fresh(), heartbeat_age_s=self._heartbeat_age_s(),
                 position_age_s=None if st.last_position_mono is None else round(time.monotonic() - st.last_position_mono, 3),
-                held=st.held is not None, heard_sysids=self._other_systems(), **st.fields,
+                held=st.held is not None, heard_sysids=self._other_systems(),
+                assigning=st.assigning, awaiting_mission=st.fields.get("mission_item_reached", -1) >= st.window_end_seq >= 0,
+                **st.fields,
             )
 
     def _other_systems(self) -> tuple[int, ...]:

@@ -23,7 +23,7 @@ import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fleet.errors import FleetError
+from fleet.errors import FleetError, UnreachableError
 
 log = logging.getLogger(__name__)
 
@@ -216,15 +216,18 @@ def effective(settings: ZenohSettings) -> Effective:
 
 
 def open_session(settings: ZenohSettings):
-    """Open a Zenoh session; raises FleetError naming the endpoints if it fails."""
+    """Open a Zenoh session; raises FleetError naming the endpoints if it fails (UnreachableError
+    when no router it connects to answers)."""
     import zenoh
 
     try:
         session = zenoh.open(build_config(settings))
     except zenoh.ZError as exc:
-        raise FleetError(
+        text = _zenoh_text(exc)
+        cls = UnreachableError if "Unable to connect to any of" in text else FleetError
+        raise cls(
             f"cannot open zenoh session (listen={list(settings.listen)}, connect={list(settings.connect)}"
-            + (f", config {settings.config_file}" if settings.config_file else "") + f"): {_zenoh_text(exc)}"
+            + (f", config {settings.config_file}" if settings.config_file else "") + f"): {text}"
         ) from None
     log.debug("zenoh session %s open (listen=%s connect=%s)", session.zid(), settings.listen, settings.connect)
     return session

@@ -2,13 +2,14 @@
 
 Each exchange (:class:`Upload`, :class:`Download`, :class:`Clear`, :class:`Command`) gets
 the vehicle's messages on the link's reader thread (``on_msg``) and answers at once; the
-calling thread runs :meth:`Exchange.run`, which only watches the clock: after ``timeout_s``
-without progress it resends the last message, up to ``retries`` times. On a slow link (a radio
-with hundreds of milliseconds of latency) the wait follows the replies: twice the median time
-the exchange's steps took from their first send, up to ``SLOW_LINK_FACTOR`` times ``timeout_s``,
-so that an answer still on its way is not taken for a loss and resent (on a lossy link most steps
-take one round trip, so the median stays short and a lost message is resent as soon as before). The public calls
-around them are in :mod:`mission_io.protocol`.
+calling thread runs :meth:`Exchange.run`, which only watches the clock: a step without its
+answer is resent, up to ``retries`` times. How long a step waits follows the link
+(:mod:`mission_io.roundtrip`): the measured round trip to the vehicle plus its deviation, backed off
+after a timeout, within [min(``timeout_s``, 0.1 s), 4 x ``timeout_s``]; on loopback with loss a lost
+message is resent after 0.1 s, over a 600 ms round trip nothing is resent before its answer could
+come. Only answers to a message sent once measure the round trip (Karn's rule). A download asks for
+up to the autopilot's ``read_window`` items at once. The public calls around them are in
+:mod:`mission_io.protocol`.
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ log = logging.getLogger(__name__)
 _M = mavutil.mavlink
 Progress = Callable[[str, int, int], None]  # (step, done, total), called on the reader thread
 
-SLOW_LINK_FACTOR = 4.0  # the longest a step waits, in ``timeout_s``, when the replies are slow
 MAV_MISSION_ACCEPTED = 0
 MAV_MISSION_INVALID_SEQUENCE = 13
 MAV_MISSION_ERROR = 1
@@ -61,29 +61,30 @@ class Exchange:
         self.heard = False  # any reply to this exchange
         self.resends = 0
         self.expect = ""
-        self.step_times_s: list[float] = []  # how long each step took, from its first send to its progress
-        self.step_t = self.last_t  # when the current step's first message went (resends do not move it)
+        self.waited_s = 0.0  # time spent waiting for answers that did not come (for error texts)
+        self._probe_t: float | None = None  # when the message now awaiting its answer went, if sent once
 
     def _for_us(self, msg: Any) -> bool:
         target = getattr(msg, "target_system", 0)
         return target in (0, self.link.source_system) and getattr(msg, "mission_type", 0) == self.mission_type
 
+    def _sent(self) -> None:
+        """A new message that awaits an answer went out (its answer measures the round trip)."""
+        self._probe_t = time.monotonic()
+
+    def _answered(self, now: float) -> None:
+        if self._probe_t is not None:
+            self.link.round_trip(self.sysid).sample(now - self._probe_t)
+            self._probe_t = None
+
     def _advance(self) -> None:
         now = time.monotonic()
-        self.step_times_s.append(now - self.step_t)
-        del self.step_times_s[:-15]  # the latest steps: the link as it is now
+        self._answered(now)
         self.progress += 1
-        self.last_t = self.step_t = now
-
-    def wait_s(self, timeout_s: float) -> float:
-        """How long a step waits for its answer: ``timeout_s``, or twice the median step so far
-        (at most ``SLOW_LINK_FACTOR`` x ``timeout_s``)."""
-        if not self.step_times_s:
-            return timeout_s
-        typical = sorted(self.step_times_s)[len(self.step_times_s) // 2]
-        return max(timeout_s, min(2.0 * typical, SLOW_LINK_FACTOR * timeout_s))
+        self.last_t = now
 
     def _finish(self, error: str | None = None, detail: str = "") -> None:
+        self._answered(time.monotonic())
         self.error = error
         self.detail = detail
         self.done.set()
@@ -92,6 +93,7 @@ class Exchange:
         """End the exchange from another thread (a cancel): :meth:`run` returns True with ``error``."""
         with self.lock:
             if not self.done.is_set():
+                self._probe_t = None  # not an answer
                 self._finish(error)
 
     def start(self) -> None:
@@ -106,13 +108,16 @@ class Exchange:
     def run(self, timeout_s: float, retries: int) -> bool:
         """Drive the exchange; True when it ended (ok or refused), False on timeout."""
         handle = self.link.subscribe(self.sysid, self._guarded)
+        rtt = self.link.round_trip(self.sysid)
         try:
             with self.lock:
-                self.last_t = self.step_t = time.monotonic()
+                self.last_t = time.monotonic()
                 self.start()
+                self._sent()
             seen, misses = -1, 0
             while not self.done.is_set():
-                left = self.last_t + self.wait_s(timeout_s) - time.monotonic()
+                wait = rtt.wait_s(timeout_s)
+                left = self.last_t + wait - time.monotonic()
                 if left > 0:
                     self.done.wait(left)
                     continue
@@ -122,13 +127,14 @@ class Exchange:
                     if self.progress != seen:
                         seen, misses = self.progress, 0
                     misses += 1
-                    if misses > retries:
-                        return False
-                    if self.link.closed:
+                    self.waited_s += wait
+                    rtt.timed_out(wait)
+                    if misses > retries or self.link.closed:
                         return False
                     self.resends += 1
                     log.debug("system %d: %s: no %s after %.3g s, resending (%d/%d)", self.sysid,
-                              self.step, self.expect, timeout_s, misses, retries)
+                              self.step, self.expect, wait, misses, retries)
+                    self._probe_t = None  # an answer now may be to either copy
                     self.resend()
                     self.last_t = time.monotonic()
             return True
@@ -182,12 +188,17 @@ class Upload(Exchange):
                 return
             if mtype == "MISSION_REQUEST":
                 self.float_requests += 1
-            self.link.send(self.msgs[seq])
-            self.last_sent = seq
-            if seq > self.max_requested:
+            new = seq > self.max_requested
+            if new:
                 self.max_requested = seq
                 self._advance()
                 self.expect = f"MISSION_REQUEST {seq + 1}" if seq + 1 < self.count else "MISSION_ACK"
+            else:
+                self._probe_t = None  # asked again: the next answer may be to either copy
+            self.link.send(self.msgs[seq])
+            self.last_sent = seq
+            if new:
+                self._sent()
                 if self.progress_cb:
                     self.progress_cb("upload", seq + 1, self.count)
         elif mtype == "MISSION_ACK":
@@ -201,11 +212,12 @@ class Upload(Exchange):
                 log.debug("system %d: MAV_MISSION_INVALID_SEQUENCE after item %d", self.sysid, self.last_sent)
                 if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
                     self.last_sent += 1
-                    self.link.send(self.msgs[self.last_sent])
                     # sent as if asked for: its MISSION_ACK (if it was the last) ends the upload, and
                     # a further INVALID_SEQUENCE to its resend moves on again
                     self.max_requested = self.last_sent
                     self._advance()
+                    self.link.send(self.msgs[self.last_sent])
+                    self._sent()
                     self.expect = (f"MISSION_REQUEST {self.last_sent + 1}" if self.last_sent + 1 < self.count
                                    else "MISSION_ACK")
             elif msg.type == MAV_MISSION_ERROR and self.max_requested == self.count - 1 and self.resends:
@@ -228,28 +240,49 @@ class Upload(Exchange):
 
 
 class Download(Exchange):
+    """MISSION_REQUEST_LIST, then the items: up to ``window`` requests outstanding at once (the
+    autopilot's ``read_window``; 1 asks for each item after the last arrived). A timeout asks again
+    for every item outstanding."""
+
     step = "download"
 
     def __init__(self, link: MavLink, sysid: int, compid: int, progress: Progress | None,
-                 mission_type: int = 0) -> None:
+                 mission_type: int = 0, window: int = 1) -> None:
         super().__init__(link, sysid, compid, progress, mission_type)
         self.count = -1
-        self.items: list[RawItem] = []
+        self.window = max(1, int(window))
+        self.got: dict[int, RawItem] = {}
+        self._asked: dict[int, float | None] = {}  # outstanding seq -> when asked (None: asked again)
+        self._next = 0  # the next seq not yet asked for
         self.expect = "MISSION_COUNT"
         self.list_msg = link.mav.mission_request_list_encode(sysid, compid, mission_type)
+
+    @property
+    def items(self) -> list[RawItem]:
+        return [self.got[k] for k in sorted(self.got)]
 
     def start(self) -> None:
         self.link.send(self.list_msg)
 
-    def _request_next(self) -> None:
-        self.link.send(self.link.mav.mission_request_int_encode(self.sysid, self.compid, len(self.items),
-                                                                self.mission_type))
+    def _request(self, seq: int) -> None:
+        self.link.send(self.link.mav.mission_request_int_encode(self.sysid, self.compid, seq, self.mission_type))
+
+    def _fill(self) -> None:
+        """Ask for the next items until ``window`` are outstanding."""
+        while self._next < self.count and len(self._asked) < self.window:
+            self._request(self._next)
+            self._asked[self._next] = time.monotonic()
+            self._next += 1
+        if self._asked:
+            self.expect = f"MISSION_ITEM_INT {min(self._asked)}"
 
     def resend(self) -> None:
         if self.count < 0:
             self.link.send(self.list_msg)
-        else:
-            self._request_next()
+            return
+        for seq in sorted(self._asked):
+            self._request(seq)
+            self._asked[seq] = None
 
     def _complete(self) -> None:
         self.link.send(self.link.mav.mission_ack_encode(self.sysid, self.compid, MAV_MISSION_ACCEPTED,
@@ -267,28 +300,34 @@ class Download(Exchange):
             if self.count == 0:
                 self._complete()
                 return
-            self.expect = "MISSION_ITEM_INT 0"
-            self._request_next()
+            self._fill()
         elif mtype in ("MISSION_ITEM_INT", "MISSION_ITEM") and self._for_us(msg):
             self.heard = True
-            if self.count < 0 or msg.seq != len(self.items):
-                return  # duplicate or out of order: the resend asks again
+            if msg.seq not in self._asked:
+                return  # a duplicate (or not asked for)
+            asked_t = self._asked.pop(msg.seq)
             if mtype == "MISSION_ITEM" and is_global(msg.frame):
                 x, y = deg_to_e7(msg.x), deg_to_e7(msg.y)
             else:
                 x, y = int(msg.x), int(msg.y)
-            self.items.append(RawItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
-                                      msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z, 0))
+            self.got[msg.seq] = RawItem(msg.seq, msg.frame, msg.command, msg.current, msg.autocontinue,
+                                        msg.param1, msg.param2, msg.param3, msg.param4, x, y, msg.z, 0)
+            self._probe_t = asked_t  # the answer to this request (None when it was asked again)
             self._advance()
             if self.progress_cb:
-                self.progress_cb("download", len(self.items), self.count)
-            if len(self.items) == self.count:
+                self.progress_cb("download", len(self.got), self.count)
+            if len(self.got) == self.count:
                 self._complete()
             else:
-                self.expect = f"MISSION_ITEM_INT {len(self.items)}"
-                self._request_next()
+                self._fill()
         elif mtype == "MISSION_ACK" and self._for_us(msg) and msg.type != MAV_MISSION_ACCEPTED:
             self.heard = True
+            if msg.type == MAV_MISSION_ERROR:
+                # ArduPilot's answer to an item that came after its upload had ended (a resend on a slow
+                # link), still on its way: a download asks for nothing that earns it
+                log.debug("system %d: MAV_MISSION_ERROR during a download: a late answer to an upload; ignored",
+                          self.sysid)
+                return
             self._finish(enum_name("MAV_MISSION_RESULT", msg.type))
 
 

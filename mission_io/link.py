@@ -26,6 +26,7 @@ from pymavlink import mavutil  # noqa: E402  (MAVLINK20 must be set first)
 from mission_io.errors import LinkError, NoHeartbeatError, NotReachedError  # noqa: E402
 from mission_io.autopilot import autopilot_of_heartbeat  # noqa: E402
 from mission_io.flavour import Flavour  # noqa: E402
+from mission_io.roundtrip import RoundTrip  # noqa: E402
 from mission_io.serialurl import is_serial, open_serial, parse_serial  # noqa: E402
 
 __all__ = ["MavLink", "Heartbeat", "MAV_COMP_ID_AUTOPILOT1", "normalize_url"]
@@ -156,6 +157,7 @@ class MavLink:
         self.signature_failures: dict[int, int] = defaultdict(int)  # signed, wrong signature
         self.unsigned_rejected: dict[int, int] = defaultdict(int)  # unsigned, and we sign
         self._target_locks: dict[int, threading.RLock] = defaultdict(threading.RLock)
+        self._round_trips: dict[int, RoundTrip] = defaultdict(RoundTrip)
         self._heartbeat_period_s = heartbeat_period_s
         self.mav.set_send_callback(self._on_send)
         self._closed = threading.Event()
@@ -224,6 +226,12 @@ class MavLink:
         """The lock that serialises mission transactions with one system on this link."""
         with self._state_lock:
             return self._target_locks[sysid]
+
+    def round_trip(self, sysid: int) -> RoundTrip:
+        """The measured round trip to one system on this link (:mod:`mission_io.roundtrip`), shared by
+        every exchange with it."""
+        with self._state_lock:
+            return self._round_trips[sysid]
 
     def heartbeat(self, sysid: int) -> Heartbeat | None:
         with self._state_lock:

@@ -4,9 +4,10 @@ Every call blocks until its exchange with one vehicle is over and is thread-safe
 target (a per-system lock on the link): several vehicles can be served at once from
 several threads, over one shared link or one link each. The exchange itself runs on the
 link's reader thread, which answers each ``MISSION_REQUEST`` the moment it arrives; the
-calling thread only watches the clock: when a step sees no progress for ``timeout_s`` it
-resends the last message, up to ``retries`` times, then fails naming the step and what it
-was waiting for.
+calling thread only watches the clock: when a step sees no progress it resends the last
+message, up to ``retries`` times, then fails naming the step and what it was waiting for. How
+long a step waits follows the measured round trip to the vehicle (:mod:`mission_io.roundtrip`;
+``timeout_s`` is the wait before anything was measured, and a quarter of the longest).
 
 Autopilot differences handled here:
 
@@ -97,7 +98,7 @@ def _compid(link: MavLink, sysid: int, who: str, step: str, heartbeat_timeout_s:
 def _timeout_error(ex: Exchange, who: str, step: str, timeout_s: float, retries: int,
                    state: MissionState) -> MissionTimeoutError:
     hint = ex.link.silence_hint(ex.sysid).strip(" ()")
-    detail = f"{retries + 1} tries of {timeout_s:g} s"
+    detail = f"{retries + 1} tries in {ex.waited_s:.2g} s"
     if hint:
         detail += f"; {hint}"
     return MissionTimeoutError(who, step, f"timeout waiting for {ex.expect}", mission_state=state, detail=detail)
@@ -265,7 +266,8 @@ def _abandon(link: MavLink, sysid: int, compid: int, who: str, flavour: str, tim
 def _download(link: MavLink, sysid: int, compid: int, who: str, step: str, timeout_s: float,
               retries: int, progress: Progress | None, cancel: Cancel | None = None,
               mission_type: int = 0) -> list[RawItem]:
-    ex = Download(link, sysid, compid, progress, mission_type)
+    window = _autopilot(link, sysid, None).read_window
+    ex = Download(link, sysid, compid, progress, mission_type, window=window)
     with _watching(cancel, ex):
         ran = ex.run(timeout_s, retries)
     if not ran:

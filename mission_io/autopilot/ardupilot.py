@@ -72,6 +72,7 @@ class ArduPilot:
     heartbeat_autopilot = 3  # MAV_AUTOPILOT_ARDUPILOTMEGA
     home_at_seq0 = True
     writes_in_place = True
+    read_window = 4  # each MISSION_REQUEST_INT answered by itself (MissionItemProtocol)
     reverse = True
     pause_command = True
     fence_and_rally = True

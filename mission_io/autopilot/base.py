@@ -115,6 +115,10 @@ class Autopilot(Protocol):
     """An upload replaces items as they arrive: an interrupted one leaves a partial mission, and a
     longer mission can go up under a rover driving its first items (:mod:`fleet.window`). False: the
     vehicle keeps its old mission until an upload completes, and restarts a changed one from its top."""
+    read_window: int
+    """How many MISSION_REQUEST_INT a mission download may have outstanding: ArduPilot answers each
+    request by itself (a read-back over a slow link takes a few round trips, not one per item); PX4
+    answers them only in order (1)."""
     reverse: bool
     """Missions can drive backwards (``MAV_CMD_DO_SET_REVERSE``)."""
     pause_command: bool

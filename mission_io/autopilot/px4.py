@@ -48,6 +48,7 @@ class PX4:
     heartbeat_autopilot = 12  # MAV_AUTOPILOT_PX4
     home_at_seq0 = False
     writes_in_place = False
+    read_window = 1  # requests answered in order only
     reverse = False
     pause_command = False
     fence_and_rally = True

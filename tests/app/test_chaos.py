@@ -9,8 +9,8 @@ rover lost but the one a case takes away itself (and that one re-admitted when i
 its log readable and its summary written. The cases are independent: under pytest-xdist
 (``-n 2``, the default) they spread over the workers; ``-m chaos`` selects them. The table of
 cases and outcomes is in docs/chaos.md (``-s`` prints each case's row; ``CHAOS_TABLE=FILE``
-appends it to FILE). The lossy and slow MAVLink links are marked ``xfail`` and not run by default:
-they are not solved yet (see docs/chaos.md).
+appends it to FILE). Loss and latency together are marked ``xfail`` and not run by default
+(see docs/chaos.md).
 """
 
 from __future__ import annotations
@@ -70,19 +70,16 @@ class Case:
         return "ugv3" if self.phase == "replan" else "ugv2" if self.bridge_restart else None
 
 
-_SLOW_LINK = pytest.mark.xfail(run=False, reason="300 ms each way: uploads, commands and their read-backs over a "
-                               "600 ms round trip still fail and are retried past a minute (not solved)")
-_LOSSY_LINK = pytest.mark.xfail(run=False, reason="20 % loss: complete at 100 %, but a rover is given up (stalled, "
-                                "an upload past its 15 s) and re-admitted, and the run takes 80-95 s (not solved)")
+_BOTH_LINKS = pytest.mark.xfail(run=False, reason="20 % loss and 300 ms latency at once: not run by default "
+                                "(see docs/chaos.md)")
 _DRIVING_10S = pytest.mark.xfail(strict=False, reason="a 10 s outage while driving: the run ends complete at 100 %, "
                                   "but rovers can be called stalled just after the link returns (not solved, issue 26)")
 CASES = ([pytest.param(Case(phase=p, down_s=d), marks=_DRIVING_10S) if (p, d) == ("driving", 10.0)
           else Case(phase=p, down_s=d) for p in PHASES for d in (1.0, 3.0, 10.0)]
-         + [Case(bridge_restart=True), pytest.param(Case(loss=0.2), marks=_LOSSY_LINK),
-            pytest.param(Case(latency_ms=300.0), marks=_SLOW_LINK),
-            Case(hogs=1), pytest.param(Case(loss=0.2, latency_ms=300.0), marks=_SLOW_LINK),
+         + [Case(bridge_restart=True), Case(loss=0.2), Case(latency_ms=300.0),
+            Case(hogs=1), pytest.param(Case(loss=0.2, latency_ms=300.0), marks=_BOTH_LINKS),
             Case(phase="planning", down_s=3.0, hogs=1),
-            pytest.param(Case(phase="driving", down_s=3.0, loss=0.2), marks=_LOSSY_LINK),
+            Case(phase="driving", down_s=3.0, loss=0.2),
             Case(bridge_restart=True, hogs=1)])
 
 

@@ -419,3 +419,40 @@ def test_a_rover_whose_heartbeat_names_another_flavour_gets_no_mission(tmp_path)
                 assert download_mission(link, 7, timeout_s=0.5).items == ()
     finally:
         session.close()
+
+
+def test_a_bridge_started_before_its_router_waits_and_connects_when_it_comes(tmp_path):
+    """Issue 26: a bridge whose router is not up yet does not exit: it says it waits (naming the
+    endpoint), leaves its rover alone, and is on Zenoh (status, token) once the router is there."""
+    from fleet.mock import MockFleet, RoverSpec
+    from fleet.router import RouterProcess
+    from fleet.zconfig import free_tcp_port
+
+    lat, lon, alt = FRAME.to_wgs84(*HOME_XY)
+    endpoint = loopback_endpoint(free_tcp_port())
+    client = ZenohSettings(mode="client", connect=(endpoint,), listen=())
+    log_path = tmp_path / "bridge.log"
+    with MockFleet.spawn([RoverSpec(sysid=7, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt)]) as fleet:
+        cfg = BridgeConfig("ugv7", fleet.rovers[0].url, 7, FRAME.lat_deg, FRAME.lon_deg, FRAME.alt_m, zenoh=client)
+        bridge = BridgeProcess.spawn(cfg, log_path)
+        try:
+            deadline = time.monotonic() + 30
+            while "waiting for its zenoh router" not in log_path.read_text():
+                assert bridge.alive(), log_path.read_text()
+                assert time.monotonic() < deadline, log_path.read_text()
+                time.sleep(0.1)
+            assert endpoint.split("/", 1)[1] in log_path.read_text()
+            assert bridge.alive()
+            with RouterProcess((endpoint,)):
+                session = open_session(client)
+                try:
+                    watch = Watch(session, "ugv7")
+                    assert watch.wait(lambda: watch.statuses and any(p for _, p in watch.alive), timeout=30), \
+                        log_path.read_text()
+                    status = watch.last()
+                    assert status.heartbeat_fresh and status.plan_version == 0 and not status.armed
+                finally:
+                    session.close()
+            assert "zenoh router reached after" in log_path.read_text()
+        finally:
+            bridge.close()

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import time
+
 import pytest
 
 from mission_io.errors import MissionError, MissionTimeoutError
 from mission_io.items import Mission, RawItem, Waypoint
 from mission_io.link import MavLink
-from mission_io.protocol import clear_mission, compare_missions, download_mission, upload_mission
+from mission_io.protocol import clear_mission, compare_missions, download_mission, start_mission, upload_mission
 
 from fleet.mock import MockFleet, RoverSpec  # noqa: E402
 
@@ -97,7 +99,7 @@ def test_a_rover_that_never_answers_times_out_naming_the_step():
             finally:
                 rover.resume()
             err = info.value
-            assert err.result == "timeout waiting for MISSION_REQUEST 0" and "3 tries of 0.1 s" in str(err)
+            assert err.result == "timeout waiting for MISSION_REQUEST 0" and "3 tries in 0.5 s" in str(err)
             assert err.mission_state == "unknown"
 
 
@@ -122,6 +124,26 @@ def test_a_slow_link_waits_for_its_answers_instead_of_resending_each_item():
             result = upload_mission(link, 1, mission, timeout_s=0.5, retries=3)
             assert result.verified and result.items == len(mission.items)
             assert result.resends <= 4, result.resends  # not one (or more) per item
+
+
+def test_over_a_slow_link_commands_are_not_resent_and_a_read_back_takes_a_few_round_trips():
+    """300 ms each way: once the round trip is measured, the start's five commands go once each, and
+    reading 40 items back (ArduPilot: four requests outstanding) takes about 11 round trips, not 41."""
+    with MockFleet.spawn([RoverSpec(sysid=1, latency_ms=300, **HOME)]) as fleet:
+        with MavLink(fleet.rovers[0].url) as link:
+            link.wait_heartbeat(1, 10.0)
+            mission = _mission(39, "ardupilot")  # 40 items with the home
+            upload_mission(link, 1, mission, timeout_s=0.5, retries=3, verify=False)
+            sent = []
+            link.add_tap(lambda direction, sysid, raw, t_ns: direction == "tx" and sent.append(int.from_bytes(raw[7:10], "little")))
+            t0 = time.monotonic()
+            back = download_mission(link, 1, timeout_s=0.5, retries=3)
+            read_s = time.monotonic() - t0
+            assert compare_missions(mission, list(back.items), skip_home=True) == ""
+            assert read_s < 20 * 0.6, read_s  # one item per round trip would be 41 x 0.6 s
+            sent.clear()
+            start_mission(link, 1, timeout_s=0.5, retries=3)
+            assert sent.count(76) == 5, sent  # COMMAND_LONG: HOLD, current item, arm, AUTO, MISSION_START
 
 
 
