@@ -174,12 +174,12 @@ class AssignmentDesk:
         with self._state.lock:
             self._state.window_end_seq = mission.items[first - 1].seq
         try:
-            self._upload_rest(mission, version, first, started)
+            self._upload_rest(mission, version, first, started, steering)
         finally:
             with self._state.lock:
                 self._state.window_end_seq = -1
 
-    def _upload_rest(self, mission, version: int, first: int, started: bool) -> None:
+    def _upload_rest(self, mission, version: int, first: int, started: bool, steering: str | None) -> None:
         from mission_io import start_mission, upload_mission
 
         cfg = self.config
