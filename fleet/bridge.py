@@ -10,6 +10,7 @@ import time
 
 from fleet.bridgeconfig import BridgeConfig
 from fleet.bridgemissions import NOT_STARTED, STEP_RETRIES, waypoint_map
+from fleet.onend import DEFAULT_GRACE_S
 from fleet.mavframe import MAVLINK_HEADER, pack_mavlink, unpack_mavlink
 from fleet.vehiclebridge import HEARTBEAT_SPAN, VehicleBridge
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
@@ -50,8 +51,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",
                         help="what the rover does when its run ends (finished, aborted, Ctrl-C, the coordinator gone "
                              "for --on-end-grace): hold where it is (default), RTL, or disarm")
-    parser.add_argument("--on-end-grace", type=float, default=5.0, metavar="S",
-                        help="how long the coordinator may be gone before the run counts as ended (default 5)")
+    parser.add_argument("--on-end-grace", type=float, default=DEFAULT_GRACE_S, metavar="S",
+                        help="how long the coordinator may be gone before the run counts as ended (default "
+                             f"{DEFAULT_GRACE_S:g}; a coordinator back within it, mtusp run --resume, takes the run back)")
     parser.add_argument("--whole-missions", action="store_true",
                         help="upload every mission whole before the start (default: a long mission of an "
                              "ArduPilot rover, skid or car, starts on its first items and the rest follows while it drives)")
@@ -102,7 +104,7 @@ def command_line(cfg: BridgeConfig) -> list[str]:
         args.append("--whole-missions")
     if cfg.keep_params:
         args.append("--keep-params")
-    if cfg.on_end != "hold" or cfg.on_end_grace_s != 5.0:
+    if cfg.on_end != "hold" or cfg.on_end_grace_s != DEFAULT_GRACE_S:
         args += ["--on-end", cfg.on_end, "--on-end-grace", repr(cfg.on_end_grace_s)]
     return args + cfg.zenoh.to_args()
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from fleet import keys
+from fleet.onend import DEFAULT_GRACE_S
 from fleet.zconfig import ZenohSettings
 from mission_io.flavour import DEFAULT_FLAVOUR, Flavour
 
@@ -41,7 +42,7 @@ class BridgeConfig:
     """With a vehicle model: change no parameter, log a warning for each one that differs."""
     on_end: str = "hold"
     """What the rover does when its run ends (:mod:`fleet.onend`, :class:`mission_io.endings.OnEnd`)."""
-    on_end_grace_s: float = 5.0
+    on_end_grace_s: float = DEFAULT_GRACE_S
     """How long the coordinator's liveliness token may be gone before the run counts as ended."""
     first_window: bool = True
     """A long mission of an ArduPilot rover (skid or car) goes up as a first window and the rest while it

@@ -31,9 +31,15 @@ from fleet.zconfig import undeclare_all
 
 log = logging.getLogger(__name__)
 
+DEFAULT_GRACE_S = 10.0
+"""How long the coordinator may be gone before the run counts as ended (``--on-end-grace``): a
+restarted coordinator (``mtusp run --resume``) took the fleet back 2.8-4.6 s after the kill on two
+loaded cores (``tools/bench_resume.py``), so 5 s left no margin; a truly gone one leaves the rovers
+driving their missions this long."""
+
 
 class EndWatch:
-    def __init__(self, session, apply: Callable[[str], None], *, grace_s: float = 5.0) -> None:
+    def __init__(self, session, apply: Callable[[str], None], *, grace_s: float = DEFAULT_GRACE_S) -> None:
         self._apply = apply
         self._grace_s = float(grace_s)
         self._lock = threading.Lock()

@@ -51,6 +51,8 @@ class ResumePoint:
     """The waypoints the rovers reported reaching (seen from, between two position samples)."""
     last_status: dict[str, dict] = field(default_factory=dict)
     lost: tuple[str, ...] = ()
+    paused: tuple[str, ...] = ()
+    """Rovers the operator paused (``mtusp fleet pause``) and had not resumed when the log ends."""
     listening: tuple[str, ...] = ()
     finished: str = ""
     """The first run's outcome if it logged its end ("" for a run cut short)."""
@@ -118,6 +120,7 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
     reached: dict[tuple[str, int], int] = {}
     last: dict[str, dict] = {}
     lost: set[str] = set()
+    paused: set[str] = set()
     listening: tuple[str, ...] = ()
     finished, grid, last_ns = "", None, 0
     try:
@@ -140,6 +143,8 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
                     lost.add(str(ev.get("vehicle")))
                 elif kind == "readmitted":
                     lost.discard(str(ev.get("vehicle")))
+                elif kind == "operator" and ev.get("ok"):
+                    _take_operator(ev, paused)
                 elif kind == "link" and ev.get("listening"):
                     listening = tuple(ev["listening"])
                 elif kind == "finished":
@@ -152,6 +157,7 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
     ordered = tuple(plans[v] for v in sorted(plans))
     return ResumePoint(log_path=name, plans=ordered, tracks_m={v: tuple(t) for v, t in tracks.items()},
                        reached_m=_reached_points(ordered, reached), last_status=last, lost=tuple(sorted(lost)),
+                       paused=tuple(sorted(paused - lost)),
                        listening=listening, finished=finished, grid=grid, recovered=recovered, last_ns=last_ns)
 
 
@@ -164,6 +170,15 @@ def _take_status(st: dict, vehicle: str, tracks, reached, last) -> None:
     if version > 0 and wp >= 0:
         key = (vehicle, version)
         reached[key] = max(reached.get(key, -1), wp)
+
+
+def _take_operator(ev: dict, paused: set[str]) -> None:
+    """An operator's pause or resume (the ``operator`` event) folded into who is paused."""
+    vehicles = {str(v) for v in ev.get("vehicles") or ()}
+    if ev.get("action") == "pause":
+        paused |= vehicles
+    elif ev.get("action") == "resume":
+        paused -= vehicles
 
 
 def _reached_points(plans: tuple[LoggedPlan, ...], reached: dict[tuple[str, int], int]):

@@ -10,7 +10,8 @@ The :class:`TakeBack` part of :class:`fleet.coordinator.Coordinator` replaces th
 3. ask each rover's status which plan version it holds: when every rover of the newest logged plan
    still holds it, drives it (AUTO, or held by live separation) and what their remaining routes see
    covers what is unseen, the plan is adopted as it is: nothing is sent to the rovers, their
-   missions are not uploaded again, nobody stops. Otherwise (a rover lost meanwhile, one stopped or
+   missions are not uploaded again, nobody stops (a rover the operator had paused stays paused, one
+   live separation held is let go and judged again). Otherwise (a rover lost meanwhile, one stopped or
    holding another version, a new one, or cells the remaining routes cannot see) the unseen is
    replanned for the rovers that are up (reason ``resume``), as after a dropout.
 
@@ -27,6 +28,7 @@ import numpy as np
 from fleet.commands import HoldCommand, send_command
 from fleet.dropout import Loss
 from fleet.errors import FleetLost
+from fleet.operator import OperatorCommand
 from fleet.events import FleetUp, Resumed, Waiting
 from fleet.records import Assignment, VehicleStatus
 from fleet.result import PlanRecord
@@ -35,6 +37,10 @@ from fleet.variants import Cause, PlanReason
 from mtusp.grid import reachable_from_points
 
 log = logging.getLogger(__name__)
+
+TAKE_BACK_WAIT_S = 8.0
+"""How long a restarted coordinator waits for the first run's rovers (their bridges reconnect within a
+second or so); one not up by then is lost meanwhile and its work replanned for the others."""
 
 _DRIVING_MODES = ("AUTO", "MISSION")   # ArduPilot's AUTO, PX4's AUTO.MISSION (as pymavlink names them)
 
@@ -79,12 +85,15 @@ class TakeBack:
                                for v in self.vehicle_ids if v not in present) if l]
         self._fold_logged(present)
         self._emit(FleetUp(vehicles=tuple(present), missing=tuple(v for v in self.vehicle_ids if v not in present)))
+        paused = tuple(v for v in present if v in point.paused)
+        if paused:   # paused by the operator before the restart: they stay so (mtusp fleet resume lets them go)
+            self.operator.handle(OperatorCommand(action="pause", vehicles=paused))
         why = self._why_replan(present)
         latest = point.latest
         if not why:
             self._keep_logged(present)
         else:
-            pending += self._replan(pending, PlanReason.RESUME)
+            pending = self._replan(pending, PlanReason.RESUME)   # those answered: only the new ones go on
         t = self.tracker
         self._emit(Resumed(log=point.log_path, version=self.version, kept=() if why else tuple(present),
                            replan=why, seen_cells=int((t.seen & t.target).sum()), target_cells=int(t.target.sum()),
@@ -93,13 +102,17 @@ class TakeBack:
         return pending
 
     def _wait_for(self, expected: tuple[str, ...]) -> list[str]:
-        """The vehicles of ``expected`` alive with a position (waiting at most ``startup_timeout_s``)."""
-        deadline = time.monotonic() + self.config.startup_timeout_s
+        """The vehicles alive with a position, once every one of ``expected`` is, or its bridge says its
+        autopilot is silent, or after :data:`TAKE_BACK_WAIT_S` (the others drive on meanwhile)."""
+        deadline = time.monotonic() + min(self.config.startup_timeout_s, TAKE_BACK_WAIT_S)
         with self._lock:
             while True:
                 ready = [v for v in self.vehicle_ids if v in self._alive and self._vehicles[v].status is not None
                          and self._vehicles[v].status.has_position]
-                if all(v in ready for v in expected) or time.monotonic() >= deadline or self._stop.is_set():
+                silent = [v for v in expected if v not in ready and self._vehicles[v].status is not None
+                          and not self._vehicles[v].status.heartbeat_fresh]
+                if (all(v in ready or v in silent for v in expected) or time.monotonic() >= deadline
+                        or self._stop.is_set()):
                     return ready
                 self._alive_changed.wait(0.2)
 
@@ -187,7 +200,7 @@ class TakeBack:
             for v in present:
                 self._vehicles[v].assignment = Assignment(vehicle=v, plan_version=latest.version, document=latest.plan,
                                                           start=True, reason=latest.reason, **run)
-            held = [v for v in present if self._vehicles[v].status.held]
+            held = [v for v in present if self._vehicles[v].status.held and not self.operator.is_paused(v)]
         self._adopted_ns = time.monotonic_ns()
         plan = latest.plan
         self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, latest.reason,

@@ -71,10 +71,12 @@ def _register_run(sub) -> None:
     r.add_argument("--on-end", choices=("hold", "rtl", "disarm"), default="hold",
                    help="what the rovers do when the run ends (finished, aborted, Ctrl-C, or the coordinator gone for "
                         "--on-end-grace): hold where they are (default), RTL, or disarm; done by each rover's bridge")
-    r.add_argument("--on-end-grace", type=float, default=5.0, metavar="S",
+    from fleet.onend import DEFAULT_GRACE_S
+
+    r.add_argument("--on-end-grace", type=float, default=DEFAULT_GRACE_S, metavar="S",
                    help="how long the bridges started here let their rovers drive on without a coordinator before "
-                        "--on-end acts (default 5): a coordinator restarted within it (--resume) takes the run back "
-                        "with no rover stopped")
+                        f"--on-end acts (default {DEFAULT_GRACE_S:g}): a coordinator restarted within it (--resume) takes "
+                        "the run back with no rover stopped")
     r.add_argument("--resume", metavar="RUN.mcap", default=None,
                    help="take back the run whose coordinator crashed or was stopped, from its MCAP log: what was seen, "
                         "the plan each rover holds (not uploaded again), replanning only if needed (a rover lost "

@@ -45,12 +45,14 @@ class Survey:
     def __init__(self, area, frame, vehicles: list[VehicleEntry], config: CoordinatorConfig,
                  out_dir: str | Path, zenoh: ZenohSettings | None = None, on_event=None,
                  bridge_status_hz: float = 5.0, heartbeat_timeout_s: float = 1.5, mcap: bool = True,
-                 verbose_bridges: bool = False, on_end: str = "hold", on_end_grace_s: float = 5.0,
+                 verbose_bridges: bool = False, on_end: str = "hold", on_end_grace_s: float | None = None,
                  resume=None) -> None:
         self.area = area
         self.on_end = on_end
         """What the bridges do with their rovers when the run ends (:mod:`fleet.onend`)."""
-        self.on_end_grace_s = on_end_grace_s
+        from fleet.onend import DEFAULT_GRACE_S
+
+        self.on_end_grace_s = DEFAULT_GRACE_S if on_end_grace_s is None else on_end_grace_s
         """How long the bridges started here let their rovers drive on without a coordinator."""
         self.resume = resume
         """A ``fleet.resume.ResumePoint``: the run is taken back from the first run's log (``--resume``)."""

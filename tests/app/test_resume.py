@@ -107,6 +107,19 @@ def _seen_cells_in(log_path, area) -> int:
     return int((tracker.seen & tracker.target).sum())
 
 
+def _three_rovers():
+    """Three mock rovers on the bottom row of the map, 5 m apart, at time scale 3."""
+    from fleet.mock import MockFleet, RoverSpec
+
+    return MockFleet.spawn([RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=3.0)
+                            for i, (lat, lon, alt) in enumerate(FRAME.to_wgs84(x, y) for x, y in STARTS)])
+
+
+def _scenario(tmp_path, fleet) -> str:
+    return write_scenario(tmp_path / "s.toml", fleet.rovers, map_name=MAP, run_timeout_s=180.0,
+                          ids=["ugv1", "ugv2", "ugv3"], extra_planner="replan_seconds = 0.3\ntime_scale = 3.0")
+
+
 def _metadata(path) -> dict:
     from mcap.reader import make_reader
 
@@ -115,15 +128,10 @@ def _metadata(path) -> dict:
 
 
 def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path):
-    from fleet.mock import MockFleet, RoverSpec
-
     area = mtusp.read_map(mtusp.bundled_map(MAP))
-    specs = [RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=3.0)
-             for i, (lat, lon, alt) in enumerate(FRAME.to_wgs84(x, y) for x, y in STARTS)]
     out = tmp_path / "out"
-    with MockFleet.spawn(specs) as fleet:
-        sc = write_scenario(tmp_path / "s.toml", fleet.rovers, map_name=MAP, run_timeout_s=180.0,
-                            ids=["ugv1", "ugv2", "ugv3"], extra_planner="replan_seconds = 0.3\ntime_scale = 3.0")
+    with _three_rovers() as fleet:
+        sc = _scenario(tmp_path, fleet)
         watch = ModeWatch(fleet.rovers)
         try:
             first = _run(sc, "--out-dir", out, "--on-end-grace", "20")
@@ -159,6 +167,39 @@ def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path)
         assert len(modes) >= 2 and set(modes) == {"AUTO"}, (sysid, modes)
     for v in ("ugv1", "ugv2", "ugv3"):
         assert "coordinator gone" not in (out / f"bridge-{v}.log").read_text()
+
+
+def _wait_line(path, text: str, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text():
+            return
+        time.sleep(0.1)
+    pytest.fail(f"{path} never said {text!r}")
+
+
+def test_a_rover_lost_while_the_coordinator_was_down_has_its_work_replanned(tmp_path):
+    out = tmp_path / "out"
+    with _three_rovers() as fleet:
+        sc = _scenario(tmp_path, fleet)
+        first = _run(sc, "--out-dir", out, "--on-end-grace", "20")
+        lines = Lines(first)
+        lines.until(lambda line: "ugv3 holds plan v1" in line, 180)
+        lines.until(lambda line: "] seen " in line, 60)
+        first.kill()
+        first.wait(timeout=10)
+        fleet.rovers[2].kill()                                # ugv3's autopilot dies while nobody coordinates
+        _wait_line(out / "bridge-ugv3.log", "heartbeat lost", 30)
+        second = _run(sc, "--out-dir", out, "--on-end-grace", "20", "--resume", out / "run.mcap")
+        text = Lines(second).rest(240)
+    assert second.returncode == 0, text
+    assert "ugv3 LOST: liveliness (not up again after the coordinator restart)" in text
+    assert "(ugv3 of plan v1 not up again)" in text and "plan v2 (resume) for ugv1, ugv2" in text, text
+    assert "ugv1 holds plan v2" in text and "ugv2 holds plan v2" in text
+    assert "outcome: complete" in text and "coverage: 100.0%" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["resumed"]["kept"] == [] and summary["losses"][0]["vehicle"] == "ugv3"
+    assert [p["reason"] for p in summary["plans"]] == ["initial", "resume"]
 
 
 @pytest.mark.parametrize("content, message", [

@@ -10,7 +10,7 @@ import pytest
 
 import mtusp
 from fleet.errors import ResumeError
-from fleet.events import AssignmentHeld, LinkChanged, VehicleLost
+from fleet.events import AssignmentHeld, LinkChanged, OperatorCommanded, VehicleLost
 from fleet.records import Assignment, VehicleStatus
 from fleet.recorder import RunRecorder
 from fleet.resume import read_resume_point
@@ -42,6 +42,9 @@ def _write_log(path, area, *, close=True, statuses=40):
             rec.status(VehicleStatus(vehicle=v, sysid=1, time_ns=k, x_m=x, y_m=y, plan_version=1,
                                      waypoint_reached=0 if k < 20 else 1, mode="AUTO"))
     rec.event(AssignmentHeld(vehicle="ugv1", version=1, items=3, upload_ms=10.0))
+    rec.event(OperatorCommanded(action="pause", vehicles=("ugv1", "ugv2"), ok=True, message="paused"))
+    rec.event(OperatorCommanded(action="resume", vehicles=("ugv2",), ok=True, message="resumed"))
+    rec.event(OperatorCommanded(action="resume", vehicles=("ugv1",), ok=False, message="not done"))
     rec.event(VehicleLost(vehicle="ugv2", cause="liveliness", detail="token gone", t_s=1.0))
     rec.plan_only(version=2, reason="dropout", plan=_plan(2))
     if close:
@@ -57,6 +60,7 @@ def test_a_whole_log_gives_its_plans_tracks_losses_and_endpoint(area, tmp_path):
     assert len(p.tracks_m["ugv1"]) == 40 and p.tracks_m["ugv2"][-1] == (3.5, 0.5 + 0.25 * 39)
     assert (10.5, 0.5) in p.reached_m          # ugv1 reported reaching waypoint 1 of plan v1
     assert p.lost == ("ugv2",) and p.listening == ("tcp/127.0.0.1:39999",)
+    assert p.paused == ("ugv1",)               # paused, and the resume that was refused left it so
     assert p.recovered == "" and p.finished == ""
     assert p.first_starts_m == ((0.5, 0.5), (3.5, 0.5))
 
