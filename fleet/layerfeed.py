@@ -83,26 +83,41 @@ class LayerFeed:
     def plan(self, plan: Plan, version: int, t_ns: int | None = None) -> None:
         """A plan's routes (replacing the last plan's); its vehicle model sizes the rover bodies."""
         radius = float(plan.vehicle.robot_radius_m)
-        self.body_m = 2.0 * radius if radius > 0 else DEFAULT_BODY_M
+        self.routes(layers.plan_routes(plan), version, t_ns, layers.plan_views(plan), radius_m=radius)
+
+    def routes(self, routes, version: int | None, t_ns: int | None = None, views=None,
+               radius_m: float | None = None) -> None:
+        """Each vehicle's route ``(vehicle, [[x, y], ...])`` of plan ``version``, replacing the last plan's;
+        ``radius_m`` (the plan's ``robot_radius_m``) sizes the rover bodies from now on."""
+        if radius_m is not None:
+            self.body_m = 2.0 * radius_m if radius_m > 0 else DEFAULT_BODY_M
         t = _now(t_ns)
-        self._send([layers.routes_layer(plan, version, t)], t, latch="routes")
+        self._send([layers.routes_layer(routes, version, t, views)], t, latch="routes")
 
     def status(self, st: VehicleStatus, t_ns: int | None = None) -> None:
-        """A rover's pose (nothing until it has a position)."""
+        """A rover's status: its pose, labelled with its mode, held and battery (nothing until it has a position)."""
         if not st.has_position:
             return
         label = st.mode + (" held" if st.held else "")
         if st.battery_remaining_pct is not None:
             label += f" {st.battery_remaining_pct:.0f}%"
-        pose = RoverPose(st.vehicle, float(st.x_m), float(st.y_m), st.heading_deg, self.body_m, label)
+        self.rover(RoverPose(st.vehicle, float(st.x_m), float(st.y_m), st.heading_deg, self.body_m, label), t_ns)
+
+    def rover(self, pose: RoverPose, t_ns: int | None = None) -> None:
+        """A rover's pose: its body, ``/fleet/<v>/pose`` and the ``/tf`` transform."""
         t = _now(t_ns)
         msgs = layers.rover_layers(pose, t)
-        self._send(msgs[:1], t, latch=f"rover/{st.vehicle}")
+        self._send(msgs[:1], t, latch=f"rover/{pose.vehicle}")
         self._send(msgs[1:], t)
 
     def event(self, event: FleetEvent) -> None:
         """An event as a log line."""
         self._send([layers.event_layer(event.kind, event.time_ns, event.payload())], event.time_ns)
+
+    def log_line(self, kind: str, text: str, t_ns: int | None = None, name: str = "fleet") -> None:
+        """A line of text as a log line, its level from the event ``kind``."""
+        t = _now(t_ns)
+        self._send([layers.log_layer(text, layers.event_level(kind), name, t)], t)
 
     def _send(self, msgs: list[LayerMessage] | tuple[LayerMessage, ...], t: int, latch: str = "") -> None:
         with self._lock:

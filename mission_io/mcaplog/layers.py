@@ -24,7 +24,7 @@ import base64
 import math
 import zlib
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -173,35 +173,58 @@ def rover_layers(pose: RoverPose, t_ns: int) -> tuple[LayerMessage, ...]:
             LayerMessage(topics.TF, foxschemas.FRAME_TRANSFORM, tf))
 
 
-def routes_layer(plan: Plan, version: int, t_ns: int, line_m: float = 0.15) -> LayerMessage:
-    """Each vehicle's route of plan ``version`` as a line in its colour, its viewpoints as small
-    spheres; the routes drawn before are deleted first (a replan replaces them all)."""
+def plan_routes(plan: Plan) -> tuple[tuple[str, np.ndarray], ...]:
+    """Each vehicle's waypoints of the plan document, for :func:`routes_layer`."""
     if not isinstance(plan, Plan):
         raise LogArgumentTypeError(f"plan of type {type(plan).__name__} not understood: an mtusp.document.Plan expected")
+    return tuple((v.id, np.asarray(v.waypoints, dtype=float)) for v in plan.vehicles)
+
+
+def plan_views(plan: Plan) -> dict[str, tuple[int, ...]]:
+    """Each vehicle's viewpoints (indices into its waypoints) of the plan document."""
+    return {v.id: tuple(v.surveillance) for v in plan.vehicles}
+
+
+def routes_layer(routes: Sequence[tuple[str, Any]], version: int | None, t_ns: int,
+                 views: Mapping[str, Sequence[int]] | None = None, line_m: float = 0.15) -> LayerMessage:
+    """Each vehicle's route (``(vehicle, [[x, y], ...])`` in the map frame) as a line in its colour, its
+    viewpoints (``views``: indices into the route) as small spheres; the routes drawn before are
+    deleted first (a replan replaces them all)."""
     entities = []
-    for v in plan.vehicles:
-        pts = [{"x": float(x), "y": float(y), "z": 0.05} for x, y in np.asarray(v.waypoints, dtype=float)]
+    for vid, waypoints in routes:
+        xy = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+        pts = [{"x": float(x), "y": float(y), "z": 0.05} for x, y in xy]
         line = {"type": 0, "pose": _pose(0.0, 0.0), "thickness": float(line_m), "scale_invariant": False,
-                "points": pts, "color": vehicle_color(v.id, 0.9), "colors": [], "indices": []}
-        views = [{"pose": _pose(pts[i]["x"], pts[i]["y"], 0.05), "size": {"x": 3 * line_m, "y": 3 * line_m,
-                                                                          "z": 3 * line_m},
-                  "color": vehicle_color(v.id)} for i in v.surveillance]
-        entities.append(_entity(f"route/{v.id}", t_ns, lines=[line], spheres=views))
-        entities[-1]["metadata"] = [{"key": "plan_version", "value": str(int(version))}]
+                "points": pts, "color": vehicle_color(vid, 0.9), "colors": [], "indices": []}
+        size = {"x": 3 * line_m, "y": 3 * line_m, "z": 3 * line_m}
+        spheres = [{"pose": _pose(pts[i]["x"], pts[i]["y"], 0.05), "size": size, "color": vehicle_color(vid)}
+                   for i in (views or {}).get(vid, ()) if 0 <= i < len(pts)]
+        entities.append(_entity(f"route/{vid}", t_ns, lines=[line], spheres=spheres))
+        if version is not None:
+            entities[-1]["metadata"] = [{"key": "plan_version", "value": str(int(version))}]
     deletion = {"timestamp": stamp(t_ns), "type": 1, "id": ""}  # ALL: the previous plan's routes
     return LayerMessage(topics.SCENE_ROUTES, foxschemas.SCENE_UPDATE, {"deletions": [deletion], "entities": entities})
 
 
+def event_level(kind: str) -> int:
+    """The ``foxglove.LogLevel`` of an event kind: losses and failures warn, errors are errors."""
+    if "error" in kind:
+        return _LEVEL_ERROR
+    return _LEVEL_WARNING if any(w in kind for w in _WARN_WORDS) else _LEVEL_INFO
+
+
+def log_layer(message: str, level: int, name: str, t_ns: int) -> LayerMessage:
+    """One ``foxglove.Log`` line on ``/log``."""
+    msg = {"timestamp": stamp(t_ns), "level": int(level), "message": str(message), "name": str(name),
+           "file": "", "line": 0}
+    return LayerMessage(topics.LOG, foxschemas.LOG, msg)
+
+
 def event_layer(kind: str, t_ns: int, fields: Mapping[str, Any]) -> LayerMessage:
-    """An event as one ``foxglove.Log`` line on ``/log`` (``name`` is the vehicle, or ``fleet``); kinds
-    that tell of a loss or failure are warnings, ``error`` ones errors."""
+    """An event (its kind and JSON fields) as one log line (``name`` is the vehicle, or ``fleet``)."""
     vehicle = fields.get("vehicle")
     rest = " ".join(f"{k}={_short(v)}" for k, v in fields.items() if k != "vehicle")
-    level = (_LEVEL_ERROR if "error" in kind else
-             _LEVEL_WARNING if any(w in kind for w in _WARN_WORDS) else _LEVEL_INFO)
-    msg = {"timestamp": stamp(t_ns), "level": level, "message": f"{kind} {rest}".strip(),
-           "name": str(vehicle) if vehicle else "fleet", "file": "", "line": 0}
-    return LayerMessage(topics.LOG, foxschemas.LOG, msg)
+    return log_layer(f"{kind} {rest}".strip(), event_level(kind), str(vehicle) if vehicle else "fleet", t_ns)
 
 
 def _short(value: Any, limit: int = 80) -> str:

@@ -75,7 +75,7 @@ def test_a_rover_is_a_body_turned_to_its_heading_a_pose_and_a_transform_in_the_m
 
 
 def test_routes_replace_the_last_plan_and_events_are_log_lines():
-    msg = layers.routes_layer(_plan(), 3, 5)
+    msg = layers.routes_layer(layers.plan_routes(_plan()), 3, 5, layers.plan_views(_plan()))
     assert msg.message["deletions"][0]["type"] == 1               # ALL: the last plan's routes go
     a, b = msg.message["entities"]
     assert a["id"] == "route/a" and [(p["x"], p["y"]) for p in a["lines"][0]["points"]] == [(0.5, 0.5), (3.5, 0.5),
@@ -97,7 +97,7 @@ def test_the_layers_in_a_run_log_read_back_with_the_mcap_reader(tmp_path):
         log.layer(layers.seen_layer(seen, _free(), 1.0, (0.0, 0.0), 20), 20)
         for m in layers.rover_layers(RoverPose("a", 1.0, 1.0, 90.0), 30):
             log.layer(m, 30)
-        log.layer(layers.routes_layer(_plan(), 1, 40), 40)
+        log.layer(layers.routes_layer(layers.plan_routes(_plan()), 1, 40), 40)
     records = _read(path)
     assert [(t, name, enc) for t, name, enc, *_ in records] == [
         (topics.MAP_OCCUPANCY, "foxglove.Grid", "jsonschema"), (topics.SEEN, "foxglove.Grid", "jsonschema"),
@@ -123,5 +123,5 @@ def test_layers_refuse_what_they_cannot_draw():
     with pytest.raises(LogError, match="resolution_m"):
         layers.map_layer(_free(), 0.0, (0.0, 0.0), 1)
     with pytest.raises(LogError, match="Plan expected"):
-        layers.routes_layer({"vehicles": []}, 1, 1)
+        layers.plan_routes({"vehicles": []})
 
