@@ -34,6 +34,7 @@ from . import foxschemas, topics
 from .errors import LogArgumentTypeError, LogError
 
 FREE, BLOCKED = 0, 100
+SEEN_Z_M = 0.02  # the seen grid just above the map grid, so the two do not flicker in a 3D view
 NOT_TARGET, TO_SEE, SEEN = 0, 1, 2
 _UINT8 = 1  # foxglove.NumericType.UINT8
 _LEVEL_INFO, _LEVEL_WARNING, _LEVEL_ERROR = 2, 3, 4
@@ -93,14 +94,14 @@ def vehicle_color(vehicle: str, alpha: float = 1.0) -> dict[str, float]:
 
 
 def _grid(topic: str, values: np.ndarray, resolution_m: float, origin_m: tuple[float, float],
-          t_ns: int) -> LayerMessage:
+          t_ns: int, z_m: float = 0.0) -> LayerMessage:
     if values.ndim != 2:
         raise LogArgumentTypeError(f"grid for {topic} of shape {values.shape} not understood: a 2-D array expected")
     if not resolution_m > 0:
         raise LogError(f"grid resolution_m={resolution_m!r} not understood: > 0 expected")
     rows = np.ascontiguousarray(np.flipud(values).astype(np.uint8))  # message row 0 = the south row
     msg = {"timestamp": stamp(t_ns), "frame_id": topics.MAP_FRAME,
-           "pose": _pose(origin_m[0], origin_m[1]), "column_count": int(rows.shape[1]),
+           "pose": _pose(origin_m[0], origin_m[1], z_m), "column_count": int(rows.shape[1]),
            "cell_size": {"x": float(resolution_m), "y": float(resolution_m)},
            "row_stride": int(rows.shape[1]), "cell_stride": 1,
            "fields": [{"name": "value", "offset": 0, "type": _UINT8}],
@@ -121,7 +122,7 @@ def seen_layer(seen: np.ndarray, target: np.ndarray, resolution_m: float, origin
     if seen.shape != target.shape:
         raise LogError(f"seen cells of shape {seen.shape} and target of shape {target.shape} differ")
     values = np.where(seen, SEEN, np.where(target, TO_SEE, NOT_TARGET))
-    return _grid(topics.SEEN, values, resolution_m, origin_m, t_ns)
+    return _grid(topics.SEEN, values, resolution_m, origin_m, t_ns, SEEN_Z_M)
 
 
 def grid_cells(message: Mapping[str, Any]) -> np.ndarray:

@@ -82,3 +82,21 @@ def test_a_taken_port_is_one_clear_error(area):
     finally:
         first.close()
         first.close()   # idempotent
+
+
+def test_the_layout_opens_the_3d_panel_on_the_map_frame_with_every_layer_and_the_log():
+    import json
+    from pathlib import Path
+
+    layout = json.loads((Path(__file__).parents[2] / "docs" / "foxglove-layout.json").read_text())
+    panels = layout["configById"]
+    (three_d,) = [v for k, v in panels.items() if k.startswith("3D!")]
+    assert three_d["followTf"] == topics.MAP_FRAME
+    assert set(three_d["topics"]) == {topics.MAP_OCCUPANCY, topics.SEEN, topics.SCENE_ROUTES, topics.SCENE_ROVERS}
+    assert three_d["topics"][topics.SEEN]["colorField"] == "value" and three_d["topics"][topics.SEEN]["maxValue"] == 2
+    (log_panel,) = [v for k, v in panels.items() if k.startswith("RosOut!")]
+    assert log_panel["topicToRender"] == topics.LOG
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+    assert sorted(leaves(layout["layout"])) == sorted(panels)   # every panel is placed, none missing
