@@ -5,7 +5,8 @@ was restarted (``mtusp run SCENARIO --resume RUN.mcap``; the taking back is :mod
 the mcap recovery of :func:`mission_io.mcaplog.recover`: every complete chunk, a second at most
 lost), and returns a :class:`ResumePoint`: every plan version logged (``/plan``), where each rover
 was (``/fleet/<v>/status`` positions, and the waypoints of its plan it reported reaching: what was
-seen is folded again from them, by the coordinator's own rule), which rovers were lost and not
+seen is folded again from them, by the coordinator's own rule, with the last ``/seen`` grid the
+coordinator logged), which rovers were lost and not
 re-admitted (``/events``), where the coordinator listened (the ``link`` event) and the grid it
 planned on (``/map/grid``), which must be the scenario's. Bad input is a :class:`fleet.errors.ResumeError`
 naming what is wrong: not an MCAP file, a log with no plan, another map.
@@ -22,6 +23,7 @@ import numpy as np
 
 from fleet.errors import ResumeError
 from mission_io.mcaplog import LogError, check_log, iter_records, recover, topics
+from mission_io.mcaplog.layers import SEEN, grid_cells
 from mtusp.document import Plan, PlanDocumentError
 
 log = logging.getLogger(__name__)
@@ -57,6 +59,9 @@ class ResumePoint:
     finished: str = ""
     """The first run's outcome if it logged its end ("" for a run cut short)."""
     grid: dict | None = None
+    seen: np.ndarray | None = field(default=None, compare=False, repr=False)
+    """The cells the first coordinator counted seen, as its last ``/seen`` grid says (row 0 north; None
+    for a log without that layer)."""
     recovered: str = ""
     last_ns: int = 0
 
@@ -122,7 +127,7 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
     lost: set[str] = set()
     paused: set[str] = set()
     listening: tuple[str, ...] = ()
-    finished, grid, last_ns = "", None, 0
+    finished, grid, seen, last_ns = "", None, None, 0
     try:
         for rec in iter_records(readable):
             last_ns = max(last_ns, rec.log_time_ns)
@@ -136,6 +141,8 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
                                                         Plan.from_json(msg["plan"]), rec.log_time_ns)
             elif rec.topic == topics.MAP_GRID:
                 grid = rec.decoded()
+            elif rec.topic == topics.SEEN:
+                seen = grid_cells(rec.decoded()) == SEEN
             elif rec.topic == topics.EVENTS:
                 ev = rec.decoded()
                 kind = ev.get("kind")
@@ -158,7 +165,7 @@ def _read(readable: str, name: str, recovered: str) -> ResumePoint:
     return ResumePoint(log_path=name, plans=ordered, tracks_m={v: tuple(t) for v, t in tracks.items()},
                        reached_m=_reached_points(ordered, reached), last_status=last, lost=tuple(sorted(lost)),
                        paused=tuple(sorted(paused - lost)),
-                       listening=listening, finished=finished, grid=grid, recovered=recovered, last_ns=last_ns)
+                       listening=listening, finished=finished, grid=grid, seen=seen, recovered=recovered, last_ns=last_ns)
 
 
 def _take_status(st: dict, vehicle: str, tracks, reached, last) -> None:

@@ -129,6 +129,8 @@ class TakeBack:
         for v in present:
             self.tracker.add(v, *self._position(v))
         self.tracker.update()
+        if point.seen is not None and point.seen.shape == self.tracker.seen.shape:
+            self.tracker.seen |= point.seen   # what the first coordinator counted (its /seen layer)
         self.plans = [PlanRecord(version=p.version, reason=p.reason, plan=p.plan, time_ns=p.time_ns, plan_seconds=0.0)
                       for p in point.plans]
         self.version = point.latest.version

@@ -65,6 +65,21 @@ def test_a_whole_log_gives_its_plans_tracks_losses_and_endpoint(area, tmp_path):
     assert p.first_starts_m == ((0.5, 0.5), (3.5, 0.5))
 
 
+def test_the_last_seen_grid_the_coordinator_logged_is_taken_too(area, tmp_path):
+    from mission_io.mcaplog.layers import seen_layer
+
+    runlog = _write_log(tmp_path / "run.mcap", area, close=False)
+    for k in (1, 2):   # the coordinator's /seen layer, a second apart: the last one counts
+        seen = np.zeros(area.free.shape, dtype=bool)
+        seen[0, : 5 * k] = True                  # the northern row, west end
+        runlog.layer(seen_layer(seen, area.free, area.resolution, area.origin, k))
+    runlog.close()
+    p = read_resume_point(tmp_path / "run.mcap", area)
+    assert p.seen.shape == area.free.shape and int(p.seen.sum()) == 10 and p.seen[0, :10].all()
+    _write_log(tmp_path / "old.mcap", area)      # a log without the layer
+    assert read_resume_point(tmp_path / "old.mcap", area).seen is None
+
+
 def test_a_log_cut_short_by_a_sigkill_is_read_as_far_as_it_is_whole(area, tmp_path):
     runlog = _write_log(tmp_path / "live.mcap", area, close=False)   # no summary, no footer: as killed
     shutil.copy(tmp_path / "live.mcap", tmp_path / "killed.mcap")
