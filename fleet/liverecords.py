@@ -52,6 +52,9 @@ class RoverView:
     x_m: float | None
     y_m: float | None
     heading_deg: float | None
+    """The autopilot's compass heading (clockwise from north)."""
+    yaw_deg: float | None
+    """The heading in the map frame: degrees counter-clockwise from its x axis."""
     mode: str
     armed: bool
     battery_pct: float | None
@@ -104,8 +107,9 @@ class LiveDelta:
     """The rovers whose record changed since the last delta, whole."""
     seen_cells: np.ndarray
     """Newly seen cells: an (n, 2) int array of (flat cell index r * width + c, owner index)."""
-    tracks_added: tuple[tuple[str, tuple[tuple[float, float], ...]], ...]
-    """Per rover that moved, the points its track gained."""
+    tracks_added: tuple[tuple[str, int, tuple[tuple[float, float], ...]], ...]
+    """Per rover that moved, ``(vehicle, start, points)``: its track from index ``start`` on is now
+    ``points`` (the points it gained; from 0, the whole track, when it was thinned)."""
     plan_version: int | None
     plan_reason: str
     plan_changed: bool

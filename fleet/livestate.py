@@ -46,13 +46,15 @@ _ENDS_WAIT = (VehicleReleased, StallCleared, AssignmentHeld)
 class LiveState:
     """The fleet now, for viewers; ``area`` a ``mtusp.area.Area`` (the run's map)."""
 
-    def __init__(self, area, describe: Callable[[FleetEvent], str | None] | None = None, max_log: int = 500,
-                 track_step_m: float | None = None, max_track: int = 4000) -> None:
+    def __init__(self, area, describe: Callable[[FleetEvent], str | None] | None = None, bearing_deg: float = 90.0,
+                 max_log: int = 500, track_step_m: float | None = None, max_track: int = 4000) -> None:
         free = np.array(area.free, dtype=bool)
         free.setflags(write=False)
         self.area = area
         self.describe = describe or plain_line
         """An event's log line (the CLI's :func:`mtusp.app.eventlines.event_line` in a run); None: not logged."""
+        self.bearing_deg = float(bearing_deg)
+        """The compass bearing of the map's x axis (``mission_io.geodesy.GeoFrame.bearing_deg``)."""
         self.map = MapView(free, float(area.resolution), tuple(area.origin), str(getattr(area, "name", "") or ""))
         self.max_log = int(max_log)
         self.track_step_m = float(track_step_m if track_step_m is not None else 0.5 * area.resolution)
@@ -66,7 +68,8 @@ class LiveState:
         self._waits: dict[str, tuple[RoverState, str]] = {}
         self._tracks: dict[str, list[tuple[float, float]]] = {}
         self._pending: dict[str, list[tuple[float, float]]] = {}
-        self._new_track: dict[str, list[tuple[float, float]]] = {}
+        self._new_track: dict[str, int] = {}
+        """Per rover that moved since the last tick, the index of its track's first new point."""
         self._routes: dict[str, np.ndarray] = {}
         self._seen_by = np.full(free.shape, UNSEEN, dtype=np.int16)
         self._sensor_range_m: float | None = None
@@ -164,7 +167,7 @@ class LiveState:
 
     def snapshot(self) -> LiveSnapshot:
         with self._lock:
-            self._fold_seen()
+            self._new_seen.extend(self._fold_seen())   # the next delta carries them to the older viewers
             seen = self._seen_by.copy()
             seen.setflags(write=False)
             return LiveSnapshot(self._seq, self.map, tuple(self._vehicles),
@@ -183,7 +186,7 @@ class LiveState:
             cells = np.concatenate(self._new_seen) if self._new_seen else np.zeros((0, 2), dtype=np.int64)
             delta = LiveDelta(self._seq, tuple(self._vehicles), tuple(self._rover(v) for v in self._vehicles
                                                                       if v in self._dirty),
-                              cells, tuple((v, tuple(p)) for v, p in self._new_track.items()),
+                              cells, tuple((v, i, tuple(self._tracks[v][i:])) for v, i in self._new_track.items()),
                               self._plan_version, self._plan_reason, self._plan_dirty,
                               self._routes_now() if self._plan_dirty else (), self._coverage,
                               tuple(self._new_log), self._outcome)
@@ -213,10 +216,11 @@ class LiveState:
         track = self._tracks[vid]
         if track and (track[-1][0] - x) ** 2 + (track[-1][1] - y) ** 2 < self.track_step_m ** 2:
             return
+        self._new_track.setdefault(vid, len(track))
         track.append((x, y))
-        self._new_track.setdefault(vid, []).append((x, y))
-        if len(track) > self.max_track:   # thin the older half, keep the shape
+        if len(track) > self.max_track:   # thin the older half, keep the shape; viewers get it whole
             del track[:self.max_track // 2:2]
+            self._new_track[vid] = 0
         self._pending[vid].append((x, y))
 
     def _fold_seen(self) -> list[np.ndarray]:
@@ -285,10 +289,15 @@ class LiveState:
         state, detail = self._state_of(vid, s)
         return RoverView(vid, self._vehicles.index(vid), state,
                          None if s is None else s.x_m, None if s is None else s.y_m,
-                         None if s is None else s.heading_deg, "" if s is None else s.mode,
+                         None if s is None else s.heading_deg, self._yaw(s), "" if s is None else s.mode,
                          False if s is None else s.armed, None if s is None else s.battery_remaining_pct,
                          None if s is None else s.battery_voltage_v, reached, total,
                          0 if s is None else s.plan_version, self._radius_m, tuple(self._tracks[vid]), ahead, detail)
+
+    def _yaw(self, s: VehicleStatus | None) -> float | None:
+        if s is None or s.heading_deg is None:
+            return None
+        return (self.bearing_deg - s.heading_deg) % 360.0
 
     def _state_of(self, vid: str, s: VehicleStatus | None) -> tuple[RoverState, str]:
         if vid in self._lost:

@@ -231,8 +231,10 @@ def demo_inputs(settings: DemoSettings):
     return area, frame, specs, config
 
 
-def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tuple[RunResult, SurveyOutputs]:
-    """Run the demo; returns the result and where the files are."""
+def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None,
+             on_survey=None) -> tuple[RunResult, SurveyOutputs]:
+    """Run the demo; returns the result and where the files are. ``on_survey(survey)`` is called once
+    its coordinator listens, before the bridges start (``--web`` attaches there)."""
     from fleet.errors import FleetError
     from fleet.mock import MockFleet
     from fleet.zconfig import loopback_endpoint
@@ -264,6 +266,8 @@ def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None) -> tupl
         survey.on_event = relay
         survey.coordinator.bus.subscribe(relay)
         try:
+            if on_survey is not None:
+                on_survey(survey)
             survey.start_bridges()
             result = survey.run()
         finally:

@@ -8,6 +8,7 @@ import time
 
 from fleet.variants import Outcome
 from mtusp.app.errors import CliError
+from mtusp.app.liveweb import LiveWeb, add_web_arguments
 
 
 def register(sub) -> None:
@@ -49,6 +50,7 @@ def _register_demo(sub) -> None:
     d.add_argument("--replan-seconds", type=float, default=0.5, metavar="T",
                    help="planner time bound of each replan (default 0.5)")
     d.add_argument("--out-dir", default="demo-out", metavar="DIR", help="where the files go (default ./demo-out)")
+    add_web_arguments(d)
     d.set_defaults(func=cmd_demo)
 
 
@@ -82,6 +84,7 @@ def _register_run(sub) -> None:
                         "the plan each rover holds (not uploaded again), replanning only if needed (a rover lost "
                         "meanwhile, cells its remaining routes miss); a log cut short is read as far as it is whole")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
+    add_web_arguments(r)
     r.set_defaults(func=cmd_run)
 
 
@@ -151,8 +154,13 @@ def cmd_demo(args) -> int:
           f"time scale {settings.time_scale:g}, out-dir {args.out_dir}")
     watch = "" if settings.zenoh_listen.endswith(":37447") else f" --zenoh-connect {settings.zenoh_listen}"
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
-    result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0))
-    _print_outputs(result, outputs)
+    web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
+    try:
+        result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0), on_survey=web and web.attach)
+        _print_outputs(result, outputs)
+    finally:
+        if web is not None:
+            web.finish()
     if result.outcome == Outcome.INTERRUPTED:
         from mtusp.app import interrupted_exit_code
 
@@ -197,10 +205,13 @@ def cmd_run(args) -> int:
           + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
     from fleet.errors import FleetLost, StartRefused
 
+    web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end,
                 on_end_grace_s=args.on_end_grace, resume=resume) as survey:
         try:
+            if web is not None:
+                web.attach(survey)
             result = survey.run()
         except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
             logs = ", ".join(str(p) for p in survey.bridge_logs())
@@ -211,6 +222,8 @@ def cmd_run(args) -> int:
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
+    if web is not None:
+        web.finish()
     if survey.resumed is not None:
         ev = survey.resumed
         print(f"resumed: from {ev.log} at plan v{ev.version}: {ev.seen_cells} of the {result.seen_cells} cells seen "

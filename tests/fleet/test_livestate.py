@@ -56,7 +56,7 @@ def test_seen_cells_belong_to_the_first_rover_and_deltas_add_up_to_the_snapshot(
     a = {r.vehicle: r for r in snap.rovers}["a"]
     assert a.track == ((2.5, 2.5), (5.5, 2.5)) and a.route == ((8.5, 2.5),)
     assert a.progress == pytest.approx(2 / 3) and a.state is RoverState.DRIVING and a.radius_m == 0.3
-    assert [r.vehicle for r in second.rovers] == ["a"] and second.tracks_added == (("a", ((5.5, 2.5),)),)
+    assert [r.vehicle for r in second.rovers] == ["a"] and second.tracks_added == (("a", 1, ((5.5, 2.5),)),)
     assert first.plan_changed and dict(first.routes)["b"] == ((25.5, 15.5), (20.5, 15.5))
     assert not second.plan_changed and second.routes == ()
 
@@ -114,5 +114,7 @@ def test_a_real_run_seen_through_the_status_reader(area, tmp_path):  # noqa: F81
     target = area.free.sum()
     assert (snap.seen_by != UNSEEN).sum() >= 0.9 * target
     for r in snap.rovers:
-        assert len(r.track) > 5 and r.route == () and r.state is RoverState.DONE and r.progress == 1.0, r
+        # the run ends when all is seen: a rover may be short of its last waypoint then
+        assert len(r.track) > 5 and len(r.route) <= 2 and r.state in (RoverState.DONE, RoverState.DRIVING), r
+        assert r.progress > 0.8 and r.mode and r.battery_pct is not None and r.yaw_deg is not None, r
     assert any(ln.kind == "plan" for ln in snap.log) and snap.log[-1].kind == "finished"
