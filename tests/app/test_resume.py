@@ -163,7 +163,13 @@ def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path)
     assert resumed["seen_cells"] >= logged > 0                        # nothing seen lost
     assert summary["outcome"] == "complete" and summary["seen_cells"] == summary["target_cells"] >= logged
     # the modes, as the autopilots said them on their own links, from the kill to the fleet taken back
-    for sysid, modes in ((s, watch.between(s, t_kill, t_back)) for s in (1, 2, 3)):
+    # (a rover live separation held at the kill is in HOLD for it, and let go by the take-back)
+    from fleet.resume import read_resume_point
+
+    held = {v for v, st in read_resume_point(kept[0], area).last_status.items() if st.get("held")}
+    checked = [s for s in (1, 2, 3) if f"ugv{s}" not in held]
+    assert len(checked) >= 2, held
+    for sysid, modes in ((s, watch.between(s, t_kill, t_back)) for s in checked):
         assert len(modes) >= 2 and set(modes) == {"AUTO"}, (sysid, modes)
     for v in ("ugv1", "ugv2", "ugv3"):
         assert "coordinator gone" not in (out / f"bridge-{v}.log").read_text()
@@ -200,6 +206,34 @@ def test_a_rover_lost_while_the_coordinator_was_down_has_its_work_replanned(tmp_
     summary = json.loads((out / "summary.json").read_text())
     assert summary["resumed"]["kept"] == [] and summary["losses"][0]["vehicle"] == "ugv3"
     assert [p["reason"] for p in summary["plans"]] == ["initial", "resume"]
+
+
+def test_a_coordinator_truly_gone_still_ends_in_the_on_end_action(tmp_path):
+    """No restart within --on-end-grace: the bridges of the killed run hold their rovers, then stop."""
+    out = tmp_path / "out"
+    with _three_rovers() as fleet:
+        sc = _scenario(tmp_path, fleet)
+        watch = ModeWatch(fleet.rovers)
+        try:
+            first = _run(sc, "--out-dir", out, "--on-end-grace", "2")
+            lines = Lines(first)
+            lines.until(lambda line: "ugv3 holds plan v1" in line, 180)
+            lines.until(lambda line: "] seen " in line, 60)
+            first.kill()
+            first.wait(timeout=10)
+            t_kill = time.monotonic()
+            for v in ("ugv1", "ugv2", "ugv3"):
+                _wait_line(out / f"bridge-{v}.log", f"bridge {v} stopped", 30)
+            deadline = time.monotonic() + 10   # the autopilots' next heartbeats say the mode they were put in
+            while time.monotonic() < deadline and any(watch.modes[s][-1][1] != "HOLD" for s in (1, 2, 3)):
+                time.sleep(0.2)
+        finally:
+            watch.close()
+    for v in ("ugv1", "ugv2", "ugv3"):
+        assert f"{v}: run ended (coordinator gone): hold" in (out / f"bridge-{v}.log").read_text()
+    for sysid in (1, 2, 3):
+        modes = watch.between(sysid, t_kill, time.monotonic())
+        assert modes[0] == "AUTO" and modes[-1] == "HOLD", (sysid, modes)   # driving at the kill, then held
 
 
 @pytest.mark.parametrize("content, message", [
