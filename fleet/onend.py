@@ -5,7 +5,10 @@ The run ends for the bridge, once per run, at the first of:
 - the coordinator's ``finished`` event on ``mtusp/events`` (complete, aborted, interrupted by
   Ctrl-C, timed out...);
 - the coordinator's liveliness token (``mtusp/coordinator``) gone for ``grace_s`` after it was
-  seen (the coordinator crashed or its machine went: nobody is left to say the run ended);
+  seen (the coordinator crashed or its machine went: nobody is left to say the run ended), counted
+  only while the bridge's own link to its routers is up (``upstream``, :mod:`fleet.connectivity`):
+  a bridge that lost its router cannot see the coordinator, which is no sign that it went, so
+  its rover drives on through the outage and the grace starts again when the link is back;
 - the bridge itself stopping (SIGTERM, SIGINT) while its rover holds a mission.
 
 A bridge started by ``mtusp run`` (``--exit-with-parent``) whose parent is gone (the coordinator's
@@ -39,7 +42,10 @@ driving their missions this long."""
 
 
 class EndWatch:
-    def __init__(self, session, apply: Callable[[str], None], *, grace_s: float = DEFAULT_GRACE_S) -> None:
+    def __init__(self, session, apply: Callable[[str], None], *, grace_s: float = DEFAULT_GRACE_S,
+                 upstream: bool = False) -> None:
+        from fleet.connectivity import Connectivity
+
         self._apply = apply
         self._grace_s = float(grace_s)
         self._lock = threading.Lock()
@@ -47,8 +53,11 @@ class EndWatch:
         self._done = False
         self._seen_coordinator = False
         self._present = False      # a coordinator's token is there now
+        self._absent_since = 0.0   # monotonic: when it went
         self._acting = False       # the on-end action is being done
         self._gone: threading.Timer | None = None
+        self._up_since: float | None = 0.0  # monotonic: since when our own link is up (None: down now)
+        self._link = Connectivity(session, upstream=upstream, on_change=self._link_changed)
         self._subs = [session.declare_subscriber(keys.EVENTS, self._event),
                       session.liveliness().declare_subscriber(keys.COORDINATOR, self._liveliness, history=True)]
 
@@ -92,15 +101,49 @@ class EndWatch:
 
     def run_over(self, stop: threading.Event, poll_s: float = 0.1) -> None:
         """Return once the run has ended for this rover (or ``stop`` is set): at its end as above, or
-        when no coordinator has been there for ``grace_s`` (one that was never seen included)."""
+        when no coordinator has been there for ``grace_s`` while our own link was up (one that was
+        never seen included)."""
         absent_since = None
         while self.in_run() and not stop.wait(poll_s):
             with self._lock:
                 present = self._present
             now = time.monotonic()
             absent_since = None if present else (absent_since or now)
-            if absent_since is not None and now - absent_since >= self._grace_s:
+            start = None if absent_since is None else self._counts_from(absent_since)
+            if start is not None and now - start >= self._grace_s:
                 self.fire("coordinator gone", wait=True)
+
+    def _link_changed(self, up: bool, now_ns: int) -> None:
+        with self._lock:
+            self._up_since = time.monotonic() if up else None
+
+    def _counts_from(self, absent_since: float) -> float | None:
+        """From when an absence since ``absent_since`` counts: not before our own link was last back;
+        None while it is down (nothing about the coordinator can be seen)."""
+        if not self._link.check():
+            return None
+        with self._lock:
+            up = self._up_since
+        return None if up is None else max(absent_since, up)
+
+    def _gone_check(self) -> None:
+        """The coordinator's token went a while ago: fire once it has been gone ``grace_s`` while our
+        link was up, else look again when that could be."""
+        with self._lock:
+            if self._present or self._done:
+                return
+            since = self._absent_since
+        start = self._counts_from(since)
+        left = 0.25 if start is None else start + self._grace_s - time.monotonic()
+        if start is not None and left <= 0:
+            self.fire("coordinator gone")
+            return
+        with self._lock:
+            if self._present or self._done:
+                return
+            self._gone = threading.Timer(left, self._gone_check)
+            self._gone.daemon = True
+            self._gone.start()
 
     def _event(self, sample) -> None:
         try:
@@ -123,7 +166,8 @@ class EndWatch:
                 return
             if not self._seen_coordinator:
                 return
-            self._gone = threading.Timer(self._grace_s, self.fire, args=("coordinator gone",))
+            self._absent_since = time.monotonic()
+            self._gone = threading.Timer(self._grace_s, self._gone_check)
             self._gone.daemon = True
             self._gone.start()
 
@@ -131,4 +175,5 @@ class EndWatch:
         with self._lock:
             if self._gone is not None:
                 self._gone.cancel()
+        self._link.close()
         undeclare_all(self._subs)

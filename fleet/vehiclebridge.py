@@ -128,8 +128,9 @@ class VehicleBridge(AssignmentDesk, CommandDesk):
         commands = s.declare_queryable(keys.command(cfg.vehicle), lambda q: threading.Thread(
             target=self._command, args=(q,), name=f"bridge-{cfg.vehicle}-command", daemon=True).start())
         from fleet.onend import EndWatch
+        from fleet.zconfig import effective
 
-        self._end = EndWatch(s, self._on_end, grace_s=cfg.on_end_grace_s)
+        self._end = EndWatch(s, self._on_end, grace_s=cfg.on_end_grace_s, upstream=effective(cfg.zenoh).upstream)
         worker = threading.Thread(target=self._work, name=f"bridge-{cfg.vehicle}-missions", daemon=True)
         worker.start()
         log.info("bridge %s up: %s sysid %d", cfg.vehicle, cfg.url, cfg.sysid)

@@ -72,10 +72,7 @@ class Case:
 
 _BOTH_LINKS = pytest.mark.xfail(run=False, reason="20 % loss and 300 ms latency at once: not run by default "
                                 "(see docs/chaos.md)")
-_DRIVING_10S = pytest.mark.xfail(strict=False, reason="a 10 s outage while driving: the run ends complete at 100 %, "
-                                  "but rovers can be called stalled just after the link returns (not solved, issue 26)")
-CASES = ([pytest.param(Case(phase=p, down_s=d), marks=_DRIVING_10S) if (p, d) == ("driving", 10.0)
-          else Case(phase=p, down_s=d) for p in PHASES for d in (1.0, 3.0, 10.0)]
+CASES = ([Case(phase=p, down_s=d) for p in PHASES for d in (1.0, 3.0, 10.0)]
          + [Case(bridge_restart=True), Case(loss=0.2), Case(latency_ms=300.0),
             Case(hogs=1), pytest.param(Case(loss=0.2, latency_ms=300.0), marks=_BOTH_LINKS),
             Case(phase="planning", down_s=3.0, hogs=1),

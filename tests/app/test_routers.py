@@ -104,9 +104,7 @@ def restart_after_start(survey, router: RouterProcess, *, after_s: float, down_s
     survey.coordinator.bus.subscribe(on_event)
 
 
-@pytest.mark.parametrize("down_s", [3.0, pytest.param(10.0, marks=pytest.mark.xfail(
-    strict=False, reason="a 10 s router outage on a loaded machine: every rover was once lost and the run ended "
-                         "no_vehicle_left (seen in the suite with four workers; not solved, issue 26)"))])
+@pytest.mark.parametrize("down_s", [3.0, 10.0])
 def test_a_router_restart_mid_run_is_not_a_dropout_in_client_mode(area, tmp_path, down_s):
     endpoint = loopback_endpoint(free_tcp_port())
     # listen = []: no forced listener; everything goes through the router

@@ -120,3 +120,33 @@ def test_run_over_ends_the_run_when_no_coordinator_comes_within_the_grace():
         watch.close()
     finally:
         s.close()
+
+
+def test_our_own_router_gone_longer_than_the_grace_is_not_the_coordinator_gone():
+    """Issue 26: the bridge and the coordinator are clients of one router; the router goes for three
+    graces. The bridge sees the coordinator's token go, but its own link went with it: no end
+    (its rover drives on). Back, the coordinator's token returns and nothing ends; once the token
+    goes while our link is up, the grace counts as before."""
+    from fleet.router import RouterProcess
+    from fleet.zconfig import free_tcp_port
+
+    endpoint = loopback_endpoint(free_tcp_port())
+    client = ZenohSettings(mode="client", connect=(endpoint,), listen=())
+    calls, called = [], threading.Event()
+    with RouterProcess((endpoint,)) as router:
+        coordinator, bridge = open_session(client), open_session(client)
+        try:
+            token = coordinator.liveliness().declare_token(keys.COORDINATOR)
+            watch = EndWatch(bridge, lambda why: (calls.append(why), called.set()), grace_s=0.5, upstream=True)
+            time.sleep(0.5)
+            watch.rearm()
+            router.kill()
+            assert not called.wait(1.5), calls     # three graces without our router: nothing ends
+            router.start()
+            assert not called.wait(3.0), calls     # reconnected (within the retry period), the token back
+            token.undeclare()
+            assert called.wait(5.0) and calls == ["coordinator gone"]
+            watch.close()
+        finally:
+            bridge.close()
+            coordinator.close()
