@@ -18,7 +18,8 @@ are resolved by **prioritised waiting**:
    of every vehicle fixed so far (at most ``MAX_YIELDS`` times per vehicle).
 4. **Reordering.** Where that does not help either, the vehicle is moved up the order, just before
    the vehicle it blocks, so that it leaves first and the other waits for it, and the whole order
-   is tried again. At most ``2 n + 2`` orders are tried, within the deadline.
+   is tried again; where waiting was itself in a third vehicle's way, just before whichever of the
+   two comes first (both then wait for it). At most ``2 n + 2`` orders are tried, within the deadline.
 5. **What is left.** If no order resolves everything (two vehicles that swap places, each
    parked on the other's route), the order with the fewest unresolved vehicles is kept, each
    unresolved vehicle with the waits found, and the check reports the conflicts by name: the
@@ -151,8 +152,9 @@ def _wait_points(track: Track, sample: int) -> list[int]:
     return [int(w) for w in before[::-1]]
 
 
-def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[VehiclePlan, str | None]:
-    """``vid``'s route with the waits that clear every fixed vehicle, and the vehicle it blocks (None: done)."""
+def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[VehiclePlan, tuple[str, ...]]:
+    """``vid``'s route with the waits that clear every fixed vehicle, and the vehicles it blocks (none:
+    done): the one it meets, then the one in whose way it would wait for it, if any."""
     base = job.routes[vid]
     holds = np.zeros(len(base.waypoints))
     vp = timed_route(base, job.motion, None)
@@ -160,9 +162,9 @@ def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[Vehicl
     for _ in range(MAX_WAITS):
         hit = _earliest(job, vp, fixed)
         if hit is None:
-            return vp, None
+            return vp, ()
         if job.late():
-            return vp, hit.other
+            return vp, (hit.other,)
         placed = blocked = None
         if not math.isinf(hit.need_s):  # (else the other stays there for ever, at its end: waiting cannot help)
             placed, blocked = _wait(job, base, holds, hit, fixed)
@@ -173,10 +175,10 @@ def _resolve(job: _Job, vid: str, fixed: dict[str, VehiclePlan]) -> tuple[Vehicl
             if blocked is not None and _let_through(job, blocked[1], blocked[2], fixed):
                 placed = blocked[:2]   # it waits at the nearest place; the one passing there waits for it
         if placed is None:
-            return vp, hit.other
+            return vp, (hit.other,) + ((blocked[2].other,) if blocked is not None else ())
         holds, vp = placed
     last = _earliest(job, vp, fixed)
-    return vp, None if last is None else last.other
+    return vp, () if last is None else (last.other,)
 
 
 def _wait(job: _Job, base: VehiclePlan, holds: np.ndarray, hit: _Hit, fixed: dict[str, VehiclePlan]):
@@ -219,16 +221,17 @@ def _let_through(job: _Job, vp: VehiclePlan, hit: _Hit, fixed: dict[str, Vehicle
     return False
 
 
-def _pass(job: _Job, order: list[str]) -> tuple[dict[str, VehiclePlan], list[tuple[str, str]]]:
-    """One order: each vehicle resolved against those before it; the unresolved (vehicle, blocker) pairs."""
+def _pass(job: _Job, order: list[str]) -> tuple[dict[str, VehiclePlan], list[tuple[str, tuple[str, ...]]]]:
+    """One order: each vehicle resolved against those before it; the unresolved ones with the vehicles
+    they block (:func:`_resolve`)."""
     fixed: dict[str, VehiclePlan] = {}
     failures = []
     job.spans.clear()
     for vid in order:
-        vp, blocker = _resolve(job, vid, fixed)
+        vp, blocks = _resolve(job, vid, fixed)
         fixed[vid] = vp
-        if blocker is not None:
-            failures.append((vid, blocker))
+        if blocks:
+            failures.append((vid, blocks))
     return fixed, failures
 
 
@@ -247,7 +250,7 @@ def deconflict(plan: Plan, separation_m: float, *, window: Window = Window(),
                window=window, deadline=deadline, found=found)
     order = [vp.id for vp in sorted(timed.vehicles, key=lambda v: -(v.finish_s or 0.0))]
     tried: set[tuple[str, ...]] = set()
-    best: tuple[int, float, list[str], dict[str, VehiclePlan], list[tuple[str, str]]] | None = None
+    best: tuple[int, float, list[str], dict[str, VehiclePlan], list[tuple[str, tuple[str, ...]]]] | None = None
     while len(tried) < 2 * len(order) + 2:
         tried.add(tuple(order))
         fixed, failures = _pass(job, order)
@@ -256,9 +259,11 @@ def deconflict(plan: Plan, separation_m: float, *, window: Window = Window(),
             best = (len(failures), span, list(order), fixed, failures)
         if not failures or job.late():
             break
-        vid, blocker = failures[0]
+        vid, blocks = failures[0]
         order.remove(vid)
-        order.insert(order.index(blocker), vid)  # it leaves first; the one it blocked waits for it
+        # it leaves first; the one it blocked waits for it, and so does the one in whose way it would have
+        # waited (moved before the earlier of the two: that one, resolved after it, can wait for it)
+        order.insert(min(order.index(b) for b in blocks), vid)
         if tuple(order) in tried:
             break
     _, _, order, fixed, failures = best
@@ -268,7 +273,7 @@ def deconflict(plan: Plan, separation_m: float, *, window: Window = Window(),
         why = (f"stopped at the planning budget's end with {len(failures)} vehicles not yet clear of the "
                f"others (give more --seconds)",)
     else:
-        why = tuple(f"{v} is in {b}'s way (a start or an end on the other's route) and no order of departure "
+        why = tuple(f"{v} is in {b[0]}'s way (a start or an end on the other's route) and no order of departure "
                     f"resolved it" for v, b in failures)
     report = check_separation(out, window=window, tracks=job.tracks, holds=len(holds),
                               held_s=float(sum(holds)), unresolved=why, pairs=found)

@@ -123,3 +123,24 @@ def test_without_a_separation_routes_are_timed_and_not_held():
     assert res.plan.separation_m is None and res.report.to_json().get("separation") is None
     assert all(v.times_s is not None and v.holds_s is None for v in res.plan.vehicles)
     assert res.plan.makespan_s == pytest.approx(max(v.times_s[-1] for v in res.plan.vehicles))
+
+
+def test_parked_where_a_third_one_passes_the_waiting_one_leaves_before_that_one():
+    """Four rovers parked 1-1.4 m apart (from random-64-64-20, 10 rovers, seed 6): v3 must wait for v2,
+    but waiting at its start is in the way v1 drives out at once, and neither v2 nor v1 can wait for it
+    without running into the others fixed before. Moving v3 up before v2 alone makes v2 wait in v1's
+    way in turn (the orders went round and the check failed); moving it before v1 lets v1 wait for it."""
+    v1 = [(2.5, 1.5), (3.5, 1.5), (2.5, 9.5), (3.5, 11.5)]
+    v2 = [(3.5, 2.5), (5.5, 6.5), (6.5, 6.5), (10.5, 16.5)]
+    v3 = [(2.5, 3.5), (5.843999, 6.208001), (6.5, 7.5), (9.5, 7.5), (11.5, 8.5), (13.5, 8.5), (14.5, 8.5),
+          (14.5, 9.5), (14.5, 11.5), (17.5, 12.5), (17.5, 11.5), (23.5, 11.5)]
+    v4 = [(1.5, 1.5), (9.5, 1.5), (11.5, 0.5), (13.5, 0.5), (13.5, 4.5), (14.5, 5.5), (16.5, 5.5), (16.5, 6.5),
+          (17.5, 6.5), (18.241405, 7.903438), (19.5, 11.5), (21.5, 11.5), (22.5, 9.5), (21.5, 12.5), (21.5, 13.5),
+          (23.5, 14.5), (24.5, 14.5), (24.5, 17.5), (25.5, 17.5), (26.5, 19.5)]
+    plan = Plan(vehicles=tuple(VehiclePlan(id=f"v{k + 1}", waypoints=np.array(r, float))
+                               for k, r in enumerate((v1, v2, v3, v4))),
+                sensor_range_m=5.0, alpha=1.0, vehicle=rover_model(robot_radius_m=RADIUS))
+    dec = deconflict(plan, SEP)
+    assert dec.report.ok, dec.report.summary()
+    assert dec.order.index("v3") < dec.order.index("v1") and dec.orders_tried <= 2 * 4 + 2
+    assert check_separation(dec.plan).ok and pair_sampled_window_gap(dec.plan, 0.2, dt_s=0.1) >= SEP - 0.08
