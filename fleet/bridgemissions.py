@@ -120,7 +120,7 @@ class AssignmentDesk:
 
         cfg = self.config
         return hand_over(self._link, cfg.sysid, head, vehicle=cfg.vehicle, timing=self._timing(),
-                         settings=lambda: self._apply_nav(a), start=a.start, restart_held=True,
+                         settings=lambda: self._apply_nav(a), start=a.start, restart_held=not a.held,
                          on_uploaded=lambda d: self._installed(a, wmap, last, len(head.items), d.held),
                          fence=lambda: self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
                                                            timeout_s=cfg.upload_timeout_s))
@@ -160,10 +160,10 @@ class AssignmentDesk:
             st.active_seen = False
             st.mission_items = items
             st.fields.pop("mission_item_reached", None)
-            if a.start or held:
+            if a.held:   # held before its start (even if it was driving: it is not restarted); a resume starts it
+                st.held = NOT_STARTED
+            elif a.start or held:
                 st.held = None  # started: no longer held
-            elif a.held:
-                st.held = NOT_STARTED  # held before its start: a resume starts it
 
     def _extend(self, mission, version: int, first: int, started: bool, steering: str | None) -> None:
         """Upload the whole of ``mission`` (verified) over its first ``first`` items while the rover

@@ -22,6 +22,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 from typing import Callable
 
 from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
@@ -59,6 +60,7 @@ class SeparationKeeper:
         self._lock = threading.RLock()
         self._checking = threading.Lock()   # held through a whole check, the sends included (not _lock)
         self._pending: dict[str, tuple] = {}   # victim -> its back-off (route, stop, other, clear_m, cycle, waited_ns)
+        self._lags: deque[tuple[int, float]] = deque()   # (when, wall seconds) a hold or resume took to act
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -118,7 +120,7 @@ class SeparationKeeper:
             waits = {v: d for v, d in decide(bodies, self.config).items() if d.hold}
             for v, d in waits.items():
                 why = f"before its start, for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s"
-                self._s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker)
+                self._s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker, taken_wall_ns=time.time_ns())
                 self.holds += 1
                 self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                       method="not_started", t_s=self._t_s(now_ns)))
@@ -152,6 +154,7 @@ class SeparationKeeper:
             try:
                 for v, _, (action, why) in commands:
                     replies.append(self.send(v, action, why))
+                    self._lag_seen(now_ns, time.monotonic_ns())
             finally:   # a send that raised: those answered before it are still taken in
                 with self._lock:
                     for (v, d, (action, why)), reply in zip(commands, replies):
@@ -167,7 +170,20 @@ class SeparationKeeper:
             if b.stop_at is not None and self._passed(b, stops):
                 self._s.stop_at.pop(b.vehicle, None)  # the other has passed: its whole route is free again
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
-        return decide(bodies, self.config), bodies
+        return decide(bodies, self.config, self.lag_s(now_ns) * self.time_scale), bodies
+
+    def _lag_seen(self, decided_ns: int, answered_ns: int) -> None:
+        """A command decided at ``decided_ns`` was answered (acted on) at ``answered_ns``."""
+        with self._lock:
+            self._lags.append((answered_ns, (answered_ns - decided_ns) / 1e9))
+
+    def lag_s(self, now_ns: int) -> float:
+        """Wall seconds a hold or resume decided now is taken to need to act: the longest measured in the
+        last ``lag_memory_s`` (a loaded machine's bridges answer late), at least ``command_lag_s``."""
+        with self._lock:
+            while self._lags and now_ns - self._lags[0][0] > self.config.lag_memory_s * 1e9:
+                self._lags.popleft()
+            return max([self.config.command_lag_s] + [lag for _, lag in self._lags])
 
     def _body(self, sn: Snapshot) -> Body | None:
         st, a = sn.status, sn.assignment
@@ -180,7 +196,7 @@ class SeparationKeeper:
             reach_m = max(self.speed_m_s, st.ground_speed_m_s or 0.0) * silent_s * self.time_scale
             return Body(vehicle=sn.vehicle, x_m=st.x_m, y_m=st.y_m,
                         radius_m=self.radius_m + self.config.lost_margin_m + reach_m)
-        route, stop, legs, (x, y) = None, None, None, (float(st.x_m), float(st.y_m))
+        route, stop, stop_for, legs, (x, y) = None, None, None, None, (float(st.x_m), float(st.y_m))
         # on its mission: it may drive (not "armed": that comes with the 1 Hz heartbeat, a second late)
         if a is not None and st.plan_version == a.plan_version and not st.mission_finished:
             k = max(st.waypoint_reached + 1, 0)
@@ -197,11 +213,11 @@ class SeparationKeeper:
             dwell = self._dwell(sn.vehicle, st, a, k, dropped)
             mark = self._s.stop_at.get(sn.vehicle)
             if mark is not None and mark.version == a.plan_version:
-                stop = max(mark.index - k + 1 - dropped, 0)
+                stop, stop_for = max(mark.index - k + 1 - dropped, 0), mark.other
             route = moved
         return Body(vehicle=sn.vehicle, x_m=x, y_m=y, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
-                    held=sn.vehicle in self._s.held, stop_at=stop, leg_speeds_m_s=legs,
+                    held=sn.vehicle in self._s.held, stop_at=stop, stop_for=stop_for, leg_speeds_m_s=legs,
                     dwell_s=dwell if route is not None else None)
 
     @staticmethod
@@ -256,17 +272,23 @@ class SeparationKeeper:
                     self.least_gap_m, self.least_pair = gap, tuple(sorted((a, b)))
 
     def _sync_with_bridges(self, snapshots: list[Snapshot], now_ns: int) -> None:
-        """A held rover its bridge no longer calls held (a new mission started it) is held no more."""
+        """A held rover its bridge no longer calls held (a new mission started it) is held no more; nor is
+        one whose bridge never held it: a status sent after the hold was taken, on the mission the hold
+        was for, that says not held (the rover drives, and is decided as any driving rover)."""
         for sn in snapshots:
-            h = self._s.held.get(sn.vehicle)
-            if h is None or sn.status is None:
+            h, st = self._s.held.get(sn.vehicle), sn.status
+            if h is None or st is None:
                 continue
             if sn.lost:
                 self._released(sn.vehicle, now_ns, "lost")
-            elif sn.status.held:
+            elif st.held:
                 h.confirmed = True
             elif h.confirmed:
                 self._released(sn.vehicle, now_ns, "new mission")
+            elif (sn.assignment is not None and st.plan_version == sn.assignment.plan_version
+                  and st.time_ns > h.taken_wall_ns and not st.mission_finished):
+                log.warning("%s: its bridge does not hold it: taken as driving", sn.vehicle)
+                self._released(sn.vehicle, now_ns, "its bridge does not hold it")
 
     def _command(self, v: str, d: Decision, now_ns: int) -> tuple[HoldAction, str] | None:
         """The hold or resume ``d`` asks of ``v``'s bridge and why; None: none to send now."""
@@ -293,7 +315,7 @@ class SeparationKeeper:
             self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                   method=reply.method, ok=reply.ok, error=reply.error, t_s=self._t_s(now_ns)))
             if reply.ok and v not in s.held:
-                s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker)
+                s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker, taken_wall_ns=time.time_ns())
                 self.holds += 1
         elif reply.ok and v in s.held:
             self._released(v, now_ns, why)
@@ -319,19 +341,31 @@ class SeparationKeeper:
             if now_ns - since < due or self._pending.keys() & set(cycle):
                 continue
             del s.stuck_since[cycle]
-            victim = max(cycle, key=lambda v: by_id[v].priority)
-            other = decisions[victim].blocker
-            snap = next(sn for sn in snapshots if sn.vehicle == victim)
             self.deadlocks += 1
-            if other in fixed:
-                log.warning("%s waits for %s, which will not move: replanning", victim, other)
-                self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action=DeadlockAction.REPLAN,
+            # the lowest-ranked that can back off out of the other's way does; none (parked in a row, with
+            # no track to back along, or a blocker that will not move): a replan from where they stand
+            waits_for_fixed = any(decisions[v].blocker in fixed for v in cycle)
+            for victim in () if waits_for_fixed else sorted(cycle, key=lambda v: by_id[v].priority, reverse=True):
+                other = decisions[victim].blocker
+                snap = next(sn for sn in snapshots if sn.vehicle == victim)
+                way = self._back_off_way(by_id[other], snap)
+                if way is not None:
+                    self._back_off(victim, other, snap, way, cycle, now_ns - since)
+                    break
+            else:
+                victim = max(cycle, key=lambda v: by_id[v].priority)
+                other = next((decisions[v].blocker for v in cycle if decisions[v].blocker in fixed),
+                             decisions[victim].blocker)
+                log.warning("%s waits for %s, which will not move or cannot be backed away from: replanning",
+                            victim, other)
+                self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other or "", action=DeadlockAction.REPLAN,
                                          waited_s=round((now_ns - since) / 1e9, 3), t_s=self._t_s(now_ns)))
                 self.replan("deadlock")
                 return
-            self._back_off(victim, by_id[other], snap, cycle, now_ns - since, now_ns)
 
-    def _back_off(self, victim: str, other: Body, snap: Snapshot, cycle, waited_ns: int, now_ns: int) -> None:
+    def _back_off_way(self, other: Body, snap: Snapshot):
+        """(route, stop index, clear_m) backing the rover of ``snap`` off along its track out of ``other``'s
+        corridor; None if that gets it no farther from the corridor than it stands now."""
         cfg = self.config
         st, a = snap.status, snap.assignment
         corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
@@ -339,11 +373,15 @@ class SeparationKeeper:
         k = max(st.waypoint_reached + 1, 0)
         track = tuple(snap.track) + ((st.x_m, st.y_m),)
         route, stop = back_off_route(track, a.waypoints_xy[k:], corridor, clear_m)
-        log.warning("wait cycle %s: %s backs off %d waypoints to let %s pass", "/".join(cycle), victim, stop,
-                    other.vehicle)
+        gained_m = polyline_gap_m([route[stop]], corridor) - polyline_gap_m([route[0]], corridor)
+        return (route, stop, clear_m) if stop > 0 and gained_m > 0.05 else None
+
+    def _back_off(self, victim: str, other: str, snap: Snapshot, way, cycle, waited_ns: int) -> None:
+        route, stop, clear_m = way
+        log.warning("wait cycle %s: %s backs off %d waypoints to let %s pass", "/".join(cycle), victim, stop, other)
         self._s.demoted.add(victim)
-        self._pending[victim] = (route, stop, other.vehicle, clear_m, cycle, waited_ns)
-        self.reroute(victim, route, PlanReason.DEADLOCK, a.plan_version)   # the coordinator's loop assigns it, then rerouted()
+        self._pending[victim] = (route, stop, other, clear_m, cycle, waited_ns)
+        self.reroute(victim, route, PlanReason.DEADLOCK, snap.assignment.plan_version)   # the loop assigns it, then rerouted()
 
     def rerouted(self, victim: str, version: int | None, now_ns: int) -> None:
         """The coordinator's answer to a back-off: the plan version its bridge holds (None: not taken)."""

@@ -23,7 +23,8 @@ other; then the longer route of the current plan goes first (it decides the make
 one has the slack to wait); then the lower vehicle id.
 
 **Wait cycles** (:func:`wait_cycles`): a held rover whose blocker is held for it in turn
-(head-on in a one-lane aisle), or whose blocker will never move (lost, finished), waits for ever;
+(head-on in a one-lane aisle; a rover stopped at its back-off point is held for the one it waits
+for there), or whose blocker will never move (lost, finished), waits for ever;
 the caller breaks such a wait (:mod:`fleet.livesep`) with :func:`back_off_route`: the lower-ranked
 rover drives back along its own track until it stands clear of the other's corridor, stops
 there (``stop_at``: it is held ``stop_lead_s`` before it) until the caller sees the other has
@@ -67,6 +68,11 @@ class SeparationConfig:
     its speed), and the others are held out of that."""
     lost_margin_m: float = 0.2
     """Added to a lost rover's radius: its last position is known only so well."""
+    command_lag_s: float = 0.1
+    """Wall seconds a hold or resume is taken to need to act (from the check that decides it to the
+    bridge's answer) until the keeper has measured some: then the longest of the last ``lag_memory_s``,
+    at least this."""
+    lag_memory_s: float = 10.0
     stop_lead_s: float = 0.5
     """A rover that must stop at its back-off point is held this long (at its speed) before it."""
     corridor_s: float = 12.0
@@ -85,7 +91,7 @@ class SeparationConfig:
         if self.body_radius_m is not None and not self.body_radius_m >= 0:
             raise ValueError(f"separation body_radius_m={self.body_radius_m!r} must be >= 0 (or None)")
         for name in ("separation_m", "time_slack", "time_slack_s", "release_margin_m", "lost_margin_m", "max_age_s", "silent_after_s",
-                     "stop_lead_s", "corridor_s"):
+                     "stop_lead_s", "corridor_s", "command_lag_s", "lag_memory_s"):
             if not getattr(self, name) >= 0:
                 raise ValueError(f"separation {name}={getattr(self, name)!r} must be >= 0")
 
@@ -107,6 +113,8 @@ class Body:
     leg_speeds_m_s: tuple[float, ...] | None = None
     """Per leg of ``route`` (route[j] to route[j + 1]): its speed from the plan's ``times_s``; None:
     ``speed_m_s`` on every leg."""
+    stop_for: str | None = None
+    """The rover it stops at ``stop_at`` for (it waits there until that one has passed)."""
     dwell_s: tuple[float, ...] | None = None
     """Per point of ``route``: how long it stands there before it leaves (the plan's ``holds_s``, which
     its mission carries as waypoint hold times; at ``route[0]`` what is left of the one it is in)."""
@@ -211,48 +219,63 @@ def standing(body: Body, t_s: np.ndarray) -> np.ndarray:
 
 
 def least_gap(p: np.ndarray, q: np.ndarray, t_s: np.ndarray, clearance_m: float,
-              config: SeparationConfig) -> tuple[float, float]:
+              config: SeparationConfig, late_s: float = 0.0) -> tuple[float, float]:
     """(least gap between bodies, when) of paths ``p`` and ``q`` (centres at ``t_s``), comparing
-    positions within the time window; ``clearance_m``: the two radii."""
+    positions within the time window; ``clearance_m``: the two radii; ``late_s``: the window widened
+    by this much (a rover about to be let go starts up to that late)."""
     d = np.linalg.norm(p[:, None, :] - q[None, :, :], axis=2) - clearance_m
-    window = np.abs(t_s[:, None] - t_s[None, :]) <= config.time_slack * t_s[:, None] + config.time_slack_s
+    window = np.abs(t_s[:, None] - t_s[None, :]) <= config.time_slack * t_s[:, None] + config.time_slack_s + late_s
     d = np.where(window, d, np.inf)
     i = int(np.argmin(d.min(axis=1)))
     return float(d[i].min()), float(t_s[i])
 
 
-def _conflict(p, q, t_s, a: Body, b: Body, threshold_m: float, config: SeparationConfig):
+def _conflict(p, q, t_s, a: Body, b: Body, threshold_m: float, config: SeparationConfig, late_s: float = 0.0):
     """(gap, when) if path ``p`` of ``a`` comes closer than ``threshold_m`` to path ``q`` of ``b``
     and closer than they are now; else None."""
     clearance = a.radius_m + b.radius_m
-    gap, when = least_gap(p, q, t_s, clearance, config)
+    gap, when = least_gap(p, q, t_s, clearance, config, late_s)
     now = math.hypot(a.x_m - b.x_m, a.y_m - b.y_m) - clearance
     return (gap, when) if gap < threshold_m and gap < now - 0.02 else None
 
 
-def decide(bodies: list[Body], config: SeparationConfig) -> dict[str, Decision]:
-    """Who of the moving ``bodies`` drives on and who is held (see the module doc)."""
+def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> dict[str, Decision]:
+    """Who of the moving ``bodies`` drives on and who is held (see the module doc). ``lag_s``
+    (simulated seconds): how long a hold or a resume sent now takes to act. A rover driving now that
+    is to be held drives on that long before it stands (the others are decided against that); a rover
+    held now that is let go starts anywhere within that time (its path is compared with a time window
+    that much wider)."""
     t_s = times(config)
     fixed = [b for b in bodies if not b.moves]
     movers = sorted((b for b in bodies if b.moves), key=lambda b: b.priority)
-    decided: list[tuple[Body, np.ndarray]] = [(b, standing(b, t_s)) for b in fixed]
+    decided: list[tuple[Body, np.ndarray, float]] = [(b, standing(b, t_s), 0.0) for b in fixed]
     out: dict[str, Decision] = {}
     for k, m in enumerate(movers):
         threshold = config.separation_m + (config.release_margin_m if m.held else 0.0)
         go = trajectory(m, t_s)
-        others = decided + [(b, standing(b, t_s)) for b in movers[k + 1:]]
+        late = lag_s if m.held else 0.0
+        others = decided + [(b, standing(b, t_s), 0.0) for b in movers[k + 1:]]
         worst = None
-        for b, q in others:
-            hit = _conflict(go, q, t_s, m, b, threshold, config)
+        for b, q, b_late in others:
+            hit = _conflict(go, q, t_s, m, b, threshold, config, late + b_late)
             if hit is not None and (worst is None or hit[0] < worst[1][0]):
                 worst = (b, hit)
         at_stop = worst is None and _must_stop(m, config)
         hold = worst is not None or at_stop
-        out[m.vehicle] = Decision(vehicle=m.vehicle, hold=hold, blocker=worst[0].vehicle if worst else None,
+        blocker = worst[0].vehicle if worst else m.stop_for if at_stop else None
+        out[m.vehicle] = Decision(vehicle=m.vehicle, hold=hold, blocker=blocker,
                                   gap_m=round(worst[1][0], 3) if worst else None,
                                   in_s=round(worst[1][1], 2) if worst else None, at_stop=at_stop)
-        decided.append((m, standing(m, t_s) if hold else go))
+        decided.append((m, go, late) if not hold else (m, standing(m, t_s) if m.held else halted(go, t_s, lag_s), 0.0))
     return out
+
+
+def halted(path: np.ndarray, t_s: np.ndarray, after_s: float) -> np.ndarray:
+    """``path`` (positions at ``t_s``) driven for ``after_s``, then standing where it got to."""
+    if after_s <= 0:
+        return np.repeat(path[:1], len(t_s), axis=0)
+    stop = np.column_stack([np.interp(after_s, t_s, path[:, 0]), np.interp(after_s, t_s, path[:, 1])])
+    return np.where((t_s <= after_s)[:, None], path, stop)
 
 
 def _must_stop(m: Body, config: SeparationConfig) -> bool:

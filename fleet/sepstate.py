@@ -48,6 +48,7 @@ class Hold:
     since_ns: int
     blocker: str | None
     confirmed: bool = False   # the bridge's status said held since
+    taken_wall_ns: int = 0    # wall clock (as statuses' time_ns) when the keeper took the hold as done
 
 
 @dataclass(frozen=True)

@@ -1,5 +1,6 @@
 """One bridge process between one mock rover and a Zenoh session of the test."""
 
+import dataclasses
 import math
 import threading
 import time
@@ -332,6 +333,37 @@ def test_hold_and_resume_over_zenoh_stop_the_rover_and_drive_on_with_its_mission
     bad = CommandReply.from_json([r for r in session.get(keys.command("ugv7"), payload=wrong, timeout=5.0)][0]
                                  .ok.payload.to_bytes())
     assert not bad.ok and "sent to bridge 'ugv7'" in bad.error
+
+
+@pytest.mark.parametrize("rig", ["ardupilot"], indirect=True)
+def test_a_new_mission_sent_held_to_a_driving_rover_is_not_started_until_resumed(rig):
+    """Live separation holds a rover before the start of its new mission (``held``, no ``start``); a
+    rover driving its old mission is stopped for the upload and must stay stopped (it used to be
+    restarted, as for any replacement, and drove into the rover it was held for)."""
+    from fleet.commands import HoldAction, HoldCommand, send_command
+
+    session, watch, rover, bridge = rig
+    assert watch.wait(lambda: any(put for _, put in watch.alive), 15)
+
+    def assign(a):
+        return AssignmentReply.from_json([r for r in session.get(keys.mission("ugv7"), payload=a.to_json(),
+                                                                 timeout=10.0)][0].ok.payload.to_bytes())
+
+    assert assign(Assignment.of_route("ugv7", 5, [HOME_XY, (40.0, 2.5), (40.0, 30.0)], reason="test",
+                                      sensor_range_m=5.0)).started
+    assert watch.wait(lambda: (watch.last().ground_speed_m_s or 0) > 0.5, 20)
+    again = dataclasses.replace(Assignment.of_route("ugv7", 6, [(0.0, 30.0), (30.0, 30.0)], reason="test",
+                                                    sensor_range_m=5.0), start=False, held=True)
+    reply = assign(again)
+    assert reply.ok and not reply.started, reply
+    t_up = time.monotonic()
+    assert watch.wait(lambda: watch.statuses[-1][0] > t_up + 1.0, 10)
+    st = watch.last()
+    assert st.plan_version == 6 and st.held and (st.ground_speed_m_s or 0) < 0.05 and st.mode != "AUTO", st
+    resumed = send_command(session, HoldCommand(vehicle="ugv7", action=HoldAction.RESUME), timeout_s=5)
+    assert resumed.ok and resumed.method == "not_started"
+    assert watch.wait(lambda: not watch.last().held and watch.last().mode == "AUTO"
+                      and (watch.last().ground_speed_m_s or 0) > 0.5, 20)
 
 
 def _drive_at(url: str, sysid: int, lat_deg: float, lon_deg: float):

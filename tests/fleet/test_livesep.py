@@ -5,6 +5,7 @@ way is clear, and holds a rover before its start when its route runs into anothe
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from fleet.commands import CommandReply, HoldAction
 from fleet.events import VehicleHeld, VehicleReleased
@@ -31,9 +32,9 @@ class Keeper:
         return CommandReply(vehicle=vehicle, ok=True, method="mode")
 
 
-def _snap(v, route, xy, speed=1.0, finished=False):
+def _snap(v, route, xy, speed=1.0, finished=False, held=False):
     st = VehicleStatus(vehicle=v, sysid=1, time_ns=time.time_ns(), x_m=xy[0], y_m=xy[1], ground_speed_m_s=speed,
-                       plan_version=1, waypoint_reached=0, mission_finished=finished, heartbeat_fresh=True)
+                       plan_version=1, waypoint_reached=0, mission_finished=finished, heartbeat_fresh=True, held=held)
     return Snapshot(v, st, Assignment.of_route(v, 1, route))
 
 
@@ -50,7 +51,7 @@ def test_two_rovers_about_to_meet_one_is_held_then_released_when_the_other_has_f
     # the other drove away and finished its mission far off: the way is clear
     routes = {"ugv1": EAST, "ugv2": NORTH}
     far = _snap(other, routes[other], routes[other][1], speed=0.0, finished=True)
-    mine = _snap(held, routes[held], routes[held][0], speed=0.0)
+    mine = _snap(held, routes[held], routes[held][0], speed=0.0, held=True)   # its bridge says held
     k.keeper.check(time.monotonic_ns(), [mine, far])
     assert k.sent[-1] == (held, HoldAction.RESUME) and not k.keeper.is_held(held)
     assert [e.vehicle for e in k.events if isinstance(e, VehicleReleased)] == [held]
@@ -95,3 +96,41 @@ def test_the_summary_does_not_wait_for_a_hold_command_in_flight():
         answer.set()
         check.join(30)
     assert keeper.summary().holds == 1 and len([v for v in ("ugv1", "ugv2") if keeper.is_held(v)]) == 1
+
+
+def test_a_hold_its_bridge_never_took_is_dropped_and_the_rover_decided_as_driving():
+    """Held before its start, but its bridge's status on that mission, sent after, says not held (the
+    rover drives): the keeper stops counting it held (a rover it believed standing would be let drive
+    into it)."""
+    k = Keeper()
+    a = Assignment.of_route("ugv1", 1, EAST)
+    assert k.keeper.start_held([a], {"ugv1": EAST[0], "ugv2": (1.5, 0.0)}, time.monotonic_ns()) == {"ugv1"}
+    older = _snap("ugv1", EAST, EAST[0], speed=0.0)
+    older = Snapshot("ugv1", replace(older.status, plan_version=0), a)   # still its old mission: no news yet
+    k.keeper.check(time.monotonic_ns(), [older, _snap("ugv2", ((1.5, 0.0), (1.5, 9.0)), (1.5, 0.0), speed=0.0)])
+    assert k.keeper.is_held("ugv1")
+    k.keeper.check(time.monotonic_ns(), [_snap("ugv1", EAST, (0.5, 0.0)), _snap("ugv2", ((1.5, 0.0), (1.5, 9.0)),
+                                                                             (1.5, 0.0), speed=0.0)])
+    released = [e for e in k.events if isinstance(e, VehicleReleased)]
+    assert [(e.vehicle, e.detail) for e in released] == [("ugv1", "its bridge does not hold it")]
+
+
+def test_a_wait_cycle_no_rover_can_back_out_of_is_broken_by_a_replan():
+    """Head-on, parked 1 m apart and never driven (no track to back along): no back-off gets either out
+    of the other's way, so the keeper asks for a replan (it used to send the lower-ranked one a back-off
+    that kept it where it stood, at its back-off point, for ever)."""
+    replans, reroutes = [], []
+    k = Keeper()
+    k.keeper = SeparationKeeper(SeparationConfig(deadlock_after_s=0.5), robot_radius_m=0.3, speed_m_s=1.0,
+                                time_scale=1.0, send=k._send, emit=k.events.append,
+                                reroute=lambda *a: reroutes.append(a), replan=replans.append)
+    east, west = ((0.0, 0.0), (10.0, 0.0)), ((1.0, 0.0), (-10.0, 0.0))
+    k.keeper.plan_adopted({"ugv1": east, "ugv2": west}, PlanReason.INITIAL)
+    t0 = time.monotonic_ns()
+    for dt_s in (0.0, 0.2, 1.0):
+        k.keeper.check(t0 + int(dt_s * 1e9), [_snap("ugv1", east, east[0], speed=0.0, held=dt_s > 0),
+                                              _snap("ugv2", west, west[0], speed=0.0, held=dt_s > 0)])
+    assert k.keeper.is_held("ugv1") and k.keeper.is_held("ugv2")
+    assert replans == ["deadlock"] and reroutes == []
+    (broken,) = [e for e in k.events if type(e).__name__ == "DeadlockBroken"]
+    assert broken.action == "replan" and set(broken.vehicles) == {"ugv1", "ugv2"}

@@ -116,3 +116,36 @@ def test_a_planned_hold_at_a_waypoint_is_stood_out_in_the_prediction():
     far = Body(vehicle="a", x_m=0.0, y_m=0.0, radius_m=0.3, speed_m_s=2.0, route=((0.0, 0.0), (2.0, 0.0), (8.0, 0.0)),
                dwell_s=(0.0, 3.0, 0.0), priority=priority_key("a", 10.0))
     assert not decide([far, crossing], CFG)["b"].hold           # a waits at x = 2 while b passes x = 4.5
+
+
+def test_a_driving_rover_held_now_drives_on_for_the_lag_before_it_stands():
+    """ugv2 is held for ugv1; ugv3 passes 1.5 m ahead of where ugv2 stands now: clear if a hold acted at
+    once, but ugv2 drives on for the lag (1.5 s) and stands in ugv3's way, so ugv3 is held too."""
+    a = mover("ugv1", 0.0, 5.0, [(10.0, 5.0)], length=30.0)
+    b = mover("ugv2", 5.0, 1.0, [(5.0, 10.0)], length=20.0)
+    c = mover("ugv3", 2.0, 2.5, [(10.0, 2.5)], length=5.0)
+    now = decide([a, b, c], CFG)
+    assert now["ugv2"].hold and now["ugv2"].blocker == "ugv1" and not now["ugv3"].hold
+    late = decide([a, b, c], CFG, lag_s=1.5)
+    assert late["ugv2"].hold and late["ugv3"].hold and late["ugv3"].blocker == "ugv2"
+
+
+def test_a_held_rover_let_go_may_start_late_by_the_lag():
+    """ugv1, held now, is let go; ugv2 crosses its way 3 s after it passed there: clear if it starts at
+    once, not if it may start up to 3 s late."""
+    a = mover("ugv1", 0.0, 0.0, [(10.0, 0.0)], length=30.0, held=True)
+    b = mover("ugv2", 2.0, -5.0, [(2.0, 10.0)], length=20.0)
+    assert not any(d.hold for d in decide([a, b], CFG).values())
+    late = decide([a, b], CFG, lag_s=3.0)
+    assert not late["ugv1"].hold and late["ugv2"].hold and late["ugv2"].blocker == "ugv1"
+
+
+def test_a_rover_stopped_at_its_back_off_point_is_held_for_the_one_it_waits_for():
+    """Its wait is part of a cycle when that one is held for it in turn (it stopped too close)."""
+    backed = Body(vehicle="ugv2", x_m=1.2, y_m=0.3, radius_m=0.3, speed_m_s=1.0, route=((1.2, 0.3), (1.2, 0.3), (5.0, 0.0)),
+                  priority=priority_key("ugv2", 5.0, demoted=True), held=True, stop_at=1, stop_for="ugv1")
+    waiting = mover("ugv1", 0.0, 0.0, [(10.0, 0.0)], length=20.0, held=True)
+    d = decide([waiting, backed], CFG)
+    assert d["ugv2"].hold and d["ugv2"].at_stop and d["ugv2"].blocker == "ugv1"
+    assert d["ugv1"].hold and d["ugv1"].blocker == "ugv2"
+    assert wait_cycles(d, set()) == [("ugv1", "ugv2")]
