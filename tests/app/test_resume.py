@@ -90,6 +90,19 @@ def _run(*args):
                             stderr=subprocess.STDOUT, text=True, env=child_env())
 
 
+def _killed_mid_run(sc, out, grace_s: str) -> float:
+    """``mtusp run`` of ``sc`` SIGKILLed once its rovers drive (every one holds plan v1 and the first
+    progress line came); when it died."""
+    first = _run(sc, "--out-dir", out, "--on-end-grace", grace_s)
+    lines = Lines(first)
+    for v in ("ugv1", "ugv2", "ugv3"):
+        lines.until(lambda line, v=v: f"{v} holds plan v1" in line, 180)
+    lines.until(lambda line: "] seen " in line, 60)
+    first.kill()
+    first.wait(timeout=10)
+    return time.monotonic()
+
+
 def _seen_cells_in(log_path, area) -> int:
     """The cells the first run's log shows seen (its logged positions and reached waypoints)."""
     from fleet.resume import read_resume_point
@@ -134,14 +147,7 @@ def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path)
         sc = _scenario(tmp_path, fleet)
         watch = ModeWatch(fleet.rovers)
         try:
-            first = _run(sc, "--out-dir", out, "--on-end-grace", "20")
-            lines = Lines(first)
-            for v in ("ugv1", "ugv2", "ugv3"):
-                lines.until(lambda line, v=v: f"{v} holds plan v1" in line, 180)
-            lines.until(lambda line: "] seen " in line, 60)        # the rovers are driving: SIGKILL
-            first.kill()
-            first.wait(timeout=10)
-            t_kill = time.monotonic()
+            t_kill = _killed_mid_run(sc, out, "20")
             second = _run(sc, "--out-dir", out, "--on-end-grace", "20", "--resume", out / "run.mcap")
             again = Lines(second)
             t_back = again.until(lambda line: "resumed from" in line, 60)
@@ -188,12 +194,7 @@ def test_a_rover_lost_while_the_coordinator_was_down_has_its_work_replanned(tmp_
     out = tmp_path / "out"
     with _three_rovers() as fleet:
         sc = _scenario(tmp_path, fleet)
-        first = _run(sc, "--out-dir", out, "--on-end-grace", "20")
-        lines = Lines(first)
-        lines.until(lambda line: "ugv3 holds plan v1" in line, 180)
-        lines.until(lambda line: "] seen " in line, 60)
-        first.kill()
-        first.wait(timeout=10)
+        _killed_mid_run(sc, out, "20")
         fleet.rovers[2].kill()                                # ugv3's autopilot dies while nobody coordinates
         _wait_line(out / "bridge-ugv3.log", "heartbeat lost", 30)
         second = _run(sc, "--out-dir", out, "--on-end-grace", "20", "--resume", out / "run.mcap")
@@ -215,13 +216,7 @@ def test_a_coordinator_truly_gone_still_ends_in_the_on_end_action(tmp_path):
         sc = _scenario(tmp_path, fleet)
         watch = ModeWatch(fleet.rovers)
         try:
-            first = _run(sc, "--out-dir", out, "--on-end-grace", "2")
-            lines = Lines(first)
-            lines.until(lambda line: "ugv3 holds plan v1" in line, 180)
-            lines.until(lambda line: "] seen " in line, 60)
-            first.kill()
-            first.wait(timeout=10)
-            t_kill = time.monotonic()
+            t_kill = _killed_mid_run(sc, out, "2")
             for v in ("ugv1", "ugv2", "ugv3"):
                 _wait_line(out / f"bridge-{v}.log", f"bridge {v} stopped", 30)
             deadline = time.monotonic() + 10   # the autopilots' next heartbeats say the mode they were put in
