@@ -122,8 +122,16 @@ class AssignmentDesk:
         return hand_over(self._link, cfg.sysid, head, vehicle=cfg.vehicle, timing=self._timing(),
                          settings=lambda: self._apply_nav(a), start=a.start, restart_held=not a.held,
                          on_uploaded=lambda d: self._installed(a, wmap, last, len(head.items), d.held),
-                         fence=lambda: self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
-                                                           timeout_s=cfg.upload_timeout_s))
+                         fence=lambda: self._fence(a))
+
+    def _fence(self, a: Assignment) -> str:
+        """The run's fence on the autopilot (:mod:`fleet.fencing`); what it changed goes with the answer."""
+        cfg = self.config
+        try:
+            return self._fences.ensure(self._link, cfg.sysid, a, self.frame, vehicle=cfg.vehicle,
+                                       timeout_s=cfg.upload_timeout_s)
+        finally:
+            self._unreported += self._fences.take_changes()
 
     def _timing(self):
         """Every protocol step of a mission hand-over: ``upload_timeout_s``, :data:`STEP_RETRIES` resends."""

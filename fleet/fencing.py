@@ -16,6 +16,13 @@ class FenceKeeper:
         self._key: tuple | None = None
         self.rally_m: tuple[float, float] | None = None
         self.summary = ""
+        self._changes: list = []
+
+    def take_changes(self) -> list:
+        """The parameters its fences changed since last asked (``mission_io.paramchange.ParamChange``: for
+        the coordinator's parameter record, as the navigation settings')."""
+        out, self._changes = self._changes, []
+        return out
 
     def ensure(self, link, sysid: int, assignment, frame, *, vehicle: str, timeout_s: float) -> str:
         """Up to date with ``assignment`` (``keep_out``, ``fence``); what was done ('' when nothing)."""
@@ -32,6 +39,7 @@ class FenceKeeper:
         result = apply_fence(link, sysid, KeepOut.from_json(list(assignment.keep_out)), [self.rally_m], frame,
                              FenceAction(assignment.fence), vehicle=vehicle, timeout_s=timeout_s, retries=3)
         self._key = key
+        self._changes += list(result.changes)
         self.summary = result.summary()
         log.info("%s", self.summary)
         return self.summary

@@ -29,6 +29,8 @@ from mission_io.exchanges import Upload
 from mission_io.geodesy import GeoFrame
 from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, RawItem, deg_to_e7
 from mission_io.link import MavLink
+from mission_io.paramchange import ParamChange
+from mission_io.paramvalue import same_value
 from mission_io.autopilot import autopilot_for
 from mission_io.autopilot.ardupilot import FENCE_ACTIONS
 from mission_io.autopilot.base import FenceBreach
@@ -80,6 +82,9 @@ class FenceResult:
     action: FenceBreach = FenceBreach.HOLD
     action_param: str = "FENCE_ACTION"
     """The flavour's breach-action parameter (:attr:`mission_io.autopilot.Autopilot.fence_action_param`)."""
+    changes: tuple[ParamChange, ...] = ()
+    """Each parameter that ended with another value than it had before (for the parameter record,
+    :mod:`mission_io.paramrecord`, so that ``mtusp params restore`` puts it back)."""
 
     def summary(self) -> str:
         arm = list(self.params)[-1] if self.params else self.action_param
@@ -180,12 +185,17 @@ def apply_fence(link: MavLink, sysid: int, keep_out: KeepOut, rally_m: list[tupl
     fence = fence_items(keep_out, frame)
     rally = rally_items(rally_m, frame)
     kw = {"vehicle": vehicle, "timeout_s": timeout_s, "retries": retries, "heartbeat_timeout_s": heartbeat_timeout_s}
-    params.set(*autopilot.fence_off())
+    off, wanted = autopilot.fence_off(), autopilot.fence_params(action.breach)
+    before = params.read_many(list(dict.fromkeys([off[0], *(name for name, _ in wanted)])))
+    params.set(*off)
+    final = {off[0]: off[1]}
     upload_items(link, sysid, fence, MISSION_TYPE_FENCE, **kw)
     upload_items(link, sysid, rally, MISSION_TYPE_RALLY, **kw)
-    wanted = autopilot.fence_params(action.breach)
     set_to = {name: params.set(name, value).value for name, value in wanted}
+    final.update(set_to)
+    changes = tuple(ParamChange(name, was.value, final[name]) for name, was in before.items()
+                    if not same_value(was.value, final[name], was.param_type))
     result = FenceResult(vehicle, len(fence), len(rally), set_to, time.monotonic_ns() - t0, action.breach,
-                         autopilot.fence_action_param)
+                         autopilot.fence_action_param, changes)
     log.info("%s", result.summary())
     return result

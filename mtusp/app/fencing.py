@@ -27,9 +27,21 @@ def fence_step(args, plan, frame, timeout_s: float, retries: int, heartbeat_time
     action = FenceAction(choice)
     starts = {v.id: tuple(v.waypoints[0]) for v in plan.vehicles}
 
-    def step(vehicle: str, link, sysid: int) -> str:
-        result = apply_fence(link, sysid, plan.keep_out, [starts[vehicle]], frame, action, vehicle=vehicle,
-                             timeout_s=timeout_s, retries=retries, heartbeat_timeout_s=heartbeat_timeout_s)
-        return result.summary()
+    def apply(vehicle: str, link, sysid: int):
+        return apply_fence(link, sysid, plan.keep_out, [starts[vehicle]], frame, action, vehicle=vehicle,
+                           timeout_s=timeout_s, retries=retries, heartbeat_timeout_s=heartbeat_timeout_s)
+    return FenceStep(apply)
 
-    return step
+
+class FenceStep:
+    """The upload's fence step for one vehicle at a time (``step(vehicle, link, sysid) -> its line``); the
+    parameters each vehicle's fence changed are kept in :attr:`changes` for its parameter record."""
+
+    def __init__(self, apply) -> None:
+        self._apply = apply
+        self.changes: dict[str, tuple] = {}
+
+    def __call__(self, vehicle: str, link, sysid: int) -> str:
+        result = self._apply(vehicle, link, sysid)
+        self.changes[vehicle] = result.changes
+        return result.summary()

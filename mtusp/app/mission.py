@@ -198,9 +198,9 @@ def cmd_upload(args) -> int:
                                     progress=progress, on_done=on_done, keep_params=args.keep_params,
                                     preflight=guard, fence=fence, cancel=cancel, **nav)
     except UploadInterrupted as exc:  # what was changed before the signal is recorded all the same
-        _record_params(exc.outcomes, targets, params_dir)
+        _record_params(exc.outcomes, targets, params_dir, fence)
         raise
-    for line in _record_params(outcomes, targets, params_dir):
+    for line in _record_params(outcomes, targets, params_dir, fence):
         print(line)
     if skipped:
         print(f"not uploaded (--only {','.join(args.only)}): {', '.join(skipped)}")
@@ -307,24 +307,28 @@ def _params_dir(args) -> Path:
     return directory
 
 
-def _record_params(outcomes: dict, targets, directory: Path) -> list[str]:
+def _record_params(outcomes: dict, targets, directory: Path, fence=None) -> list[str]:
     """``params-<vehicle>.json`` (:mod:`mission_io.paramrecord`) for every vehicle whose parameters the
-    upload changed; the lines that say where."""
+    upload changed (its navigation settings, and its fence's: ``fence``, the fence step); the lines
+    that say where."""
     from mission_io.paramrecord import ParamRecord, merge_changes, record_path
     from mtusp.app.params import recorded_line
 
     urls = {t.vehicle_id: t.url for t in targets}
     lines = []
     for vid, o in outcomes.items():
-        changed = getattr(o.nav, "changed", ()) if o.nav is not None else ()
+        changed = tuple(getattr(o.nav, "changed", ()) if o.nav is not None else ())
+        changed += tuple(fence.changes.get(vid, ())) if fence is not None else ()
         if not changed:
             continue
         path = record_path(directory, vid)
+        flavour = o.nav.flavour if o.nav is not None else ""
         record = (ParamRecord.read(path) if path.exists()
-                  else ParamRecord(vid, o.sysid, urls.get(vid, ""), o.nav.flavour))
+                  else ParamRecord(vid, o.sysid, urls.get(vid, ""), flavour))
         record = dataclasses.replace(record, sysid=o.sysid, url=urls.get(vid, record.url))
         upload = {"ok": o.ok, "items": getattr(o.result, "items", 0), "started": o.started,
-                  "error": str(o.error) if o.error else None, "vehicle_limits": dict(o.nav.limits)}
+                  "error": str(o.error) if o.error else None,
+                  "vehicle_limits": dict(o.nav.limits) if o.nav is not None else {}}
         merge_changes(record, changed, upload=upload).write(path)
         lines.append(recorded_line(vid, path))
     return lines

@@ -136,3 +136,28 @@ def test_a_px4_rover_gets_px4s_fence_parameters_and_its_breach_holds_it(px4_rove
     seen = len(watch.track)
     assert watch.wait(lambda: len(watch.track) >= seen + 2 and math.dist(*watch.track[-2:]) < 0.05, 10.0)
     assert 39.5 < max(x for x, _ in watch.track) < 40.5                # held where it breached (no avoidance)
+
+
+@pytest.mark.parametrize("flavour, before", [("ardupilot", {"FENCE_ENABLE": 0.0, "FENCE_TYPE": 6.0, "FENCE_ACTION": 1.0}),
+                                             ("px4", {"GF_ACTION": 2.0})])
+def test_the_fences_parameters_are_recorded_and_params_restore_puts_them_back(tmp_path, capsys, flavour, before):
+    """`mtusp upload --fence` records the fence parameters it changed beside the plan as the navigation
+    settings are; `mtusp params restore` gives the old values back."""
+    from fleet.mock import MockFleet, RoverSpec
+    from mission_io.link import MavLink
+    from mission_io.paramrecord import ParamRecord
+
+    with MockFleet.spawn([RoverSpec(sysid=1, speed_m_s=2.0, flavour=flavour, home_lat_deg=47.0, home_lon_deg=8.0)]) as f:
+        url = f.rovers[0].url
+        action = "hold" if flavour == "ardupilot" else "report"   # each other than the mock's default
+        assert main(["upload", _plan_through_the_box(tmp_path), "--origin", "47,8,0", "--vehicle", f"ugv1={url}",
+                     "--flavour", flavour, "--fence", action, "--keep-params", "--timeout", "0.3"]) == 0, \
+            capsys.readouterr().err
+        record = ParamRecord.read(tmp_path / "params-ugv1.json")
+        assert {c.name: c.old for c in record.changes} == before, record.changes
+        capsys.readouterr()
+        assert main(["params", "restore", str(tmp_path / "params-ugv1.json")]) == 0, capsys.readouterr().err
+        with MavLink(url) as link:
+            link.wait_heartbeat(1, 5.0)
+            got = {n: v.value for n, v in VehicleParams(link, 1, **FAST).read_many(list(before)).items()}
+    assert got == before

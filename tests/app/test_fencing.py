@@ -19,6 +19,7 @@ from fleet.mock import MockFleet, RoverSpec  # noqa: E402
 from mission_io.fence import MISSION_TYPE_FENCE, MISSION_TYPE_RALLY, download_items, fence_items  # noqa: E402
 from mission_io.geodesy import GeoFrame  # noqa: E402
 from mission_io.link import MavLink  # noqa: E402
+from mission_io.paramrecord import ParamRecord
 from mission_io.params import VehicleParams  # noqa: E402
 from mtusp.app.errors import CliError  # noqa: E402
 from mtusp.app.fencing import FENCE_CHOICES, add_fence_option, fence_step  # noqa: E402
@@ -108,4 +109,7 @@ def test_every_bridge_puts_the_fence_and_its_rally_point_up_before_the_start(are
     for v, (fence, rally, enabled) in got.items():
         assert [(i.command, i.param1, i.x, i.y) for i in fence] == want, v
         assert len(rally) == 1 and rally[0].command == 5100 and enabled == 1.0, v
+        # the fence's parameters are in the run's record beside the navigation settings: restorable
+        changes = {c.name: (c.old, c.new) for c in ParamRecord.read(tmp_path / f"params-{v}.json").changes}
+        assert changes["FENCE_ENABLE"] == (0.0, 1.0) and changes["FENCE_ACTION"] == (1.0, 2.0), changes
     assert set(got) == {"ugv1", "ugv2"}

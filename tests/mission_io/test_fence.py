@@ -64,6 +64,11 @@ def test_apply_fence_uploads_reads_back_and_enables(rover):
     params = VehicleParams(link, 1, **FAST)
     assert params.get("FENCE_ENABLE") == 1 and params.get("FENCE_ACTION") == 2
     assert "fence of 5 items and 1 rally point(s)" in result.summary()
+    # what it changed, from the mock's Rover defaults (FENCE_ENABLE 0, FENCE_TYPE 6, FENCE_ACTION 1)
+    assert {c.name: (c.old, c.new) for c in result.changes} == {
+        "FENCE_ENABLE": (0.0, 1.0), "FENCE_TYPE": (6.0, 4.0), "FENCE_ACTION": (1.0, 2.0)}
+    again = apply_fence(link, 1, KEEP_OUT, [(0.0, 0.0)], FRAME, FenceAction.HOLD, vehicle="ugv1", **FAST)
+    assert again.changes == ()                                 # already so: nothing changed
 
 
 def test_a_fence_the_autopilot_refuses_is_an_error_naming_it(rover):
