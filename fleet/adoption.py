@@ -10,6 +10,7 @@ import time
 from dataclasses import replace
 
 from fleet.assign import AssignFailure
+from fleet.battery import plan_within_caps
 from fleet.commands import SkipCommand, send_command
 from fleet.dropout import Loss
 from fleet.events import AssignmentDeferred, AssignmentHeld, PlanMade, ReplanFailed, Replanned
@@ -18,6 +19,7 @@ from fleet.replan import PlanOutcome, PlanRequest, make_plan, routes_plan
 from fleet.result import PlanRecord, ReplanRecord
 from fleet.variants import Cause, PlanReason
 from mtusp.document import Plan, PlanStats
+from mtusp.variants import Method
 
 MAX_ASSIGN_ROUNDS = 8
 """Rounds of one assignment's queries at most, counting those that only waited again for a bridge
@@ -138,7 +140,6 @@ class PlanAdoption:
 
     def _replan(self, losses: list[Loss], reason: PlanReason) -> list[Loss]:
         """Replan the unseen cells for the survivors; returns losses found while assigning."""
-        cfg = self.config
         self._fold_seen()
         readmitted, self._readmitted = tuple(self._readmitted), []
         survivors = list(self.detector.alive())
@@ -148,18 +149,20 @@ class PlanAdoption:
         t_start = time.monotonic_ns()
         marks = {v: len(t) for v, t in self.tracker.tracks.items()}
         detected = min((l.detected_ns for l in losses), default=t_start)
-        starts = tuple(self._position(v) for v in survivors)
         try:
-            outcome = make_plan(self.area, PlanRequest(
-                vehicle_ids=tuple(survivors), starts_m=starts, params=cfg.plan_params(cfg.replan_seconds),
-                unseen=self.tracker.unseen(), warm_start=self.plans[-1].plan,
-                warm_start_version=self.plans[-1].version, blocked_m=self._lost_bodies()))
+            outcome, over, shares = self._plan_survivors(survivors)
         except (ValueError, LookupError, RuntimeError) as exc:  # the rovers keep their old missions
             self._replan_error = f"{type(exc).__name__}: {exc}"
             self._emit(ReplanFailed(reason=reason, error=self._replan_error))
             return []
+        if over:   # a share beyond a battery's reserve: that rover goes home, the signal replans for the rest
+            for v, length in over.items():
+                self.battery.sent.add(v)
+                self._take(Loss(v, Cause.BATTERY, time.monotonic_ns(), shares[v].why(length)))
+            return []
         trigger = tuple(l.vehicle for l in losses)
         self._adopt(outcome, reason, trigger)
+        self.battery_caps[self.version] = {v: sh.cap_m for v, sh in shares.items()}
         failed = self._assign_all()
         held = time.monotonic_ns()
         new_losses = self._take_early_losses()
@@ -207,6 +210,24 @@ class PlanAdoption:
             self._vehicles[vehicle].assignment = a
         self.separation.plan_adopted({vehicle: a.waypoints_xy}, reason)
         return self.version
+
+    def _plan_survivors(self, survivors: list[str]) -> tuple[PlanOutcome, dict[str, float], dict]:
+        """A replan of the unseen cells for ``survivors`` from where they stand, each rover's share within
+        what its battery allows (:func:`fleet.battery.plan_within_caps`); the outcome, the rovers still
+        over their caps and every rover's :class:`fleet.battery.Share`."""
+        cfg = self.config
+        starts = tuple(self._position(v) for v in survivors)
+        base = cfg.plan_params(cfg.replan_seconds)
+
+        def plan(heads):
+            params = base if heads is None else replace(base, head_starts_m=heads)
+            return make_plan(self.area, PlanRequest(
+                vehicle_ids=tuple(survivors), starts_m=starts, params=params, unseen=self.tracker.unseen(),
+                warm_start=self.plans[-1].plan, warm_start_version=self.plans[-1].version,
+                blocked_m=self._lost_bodies()))
+        shares = self.battery.shares(survivors) if base.method is Method.VIEWS else {}
+        outcome, over = plan_within_caps(plan, survivors, shares) if shares else (plan(None), {})
+        return outcome, over, shares
 
     def _skip(self, vehicle: str, version: int, to_waypoint: int) -> tuple[bool, str]:
         """A stalled vehicle's recovery: its bridge makes waypoint ``to_waypoint`` the current item."""

@@ -141,6 +141,8 @@ class Coordinator(StatusIntake, LossHandling, StartUp, TakeBack, PlanAdoption):
                                         robot_radius_m=m.robot_radius_m, time_scale=config.time_scale,
                                         emit=self._emit, skip=self._skip)
         self.battery = BatteryWatch(config.battery)
+        self.battery_caps: dict[int, dict[str, float]] = {}
+        """Per replanned version, each rover's cap on its route from its battery (:mod:`fleet.battery`)."""
         self.detectors: tuple[FailureDetector, ...] = (self.progress, self.battery)
         """Judged at each update, in this order (:meth:`_monitor`); the dropout detector at every pass."""
         self._why: dict[tuple[Cause, str], str] = {}   # (cause, vehicle) -> why, of a rover sent home

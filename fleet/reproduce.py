@@ -62,6 +62,8 @@ NOT_LOGGED: dict[str, str] = {
     "method": "not logged: planned again with the default", "cover": "not logged: the default",
     "set_search_share": "not logged: the default", "separation_tolerance": "not logged: the default",
     "keep_out": "not logged: already burnt into the logged grid",
+    "head_starts_m": "not logged (the /plan/request schema is fixed): a replan bounded by a battery is planned "
+                     "again without its head starts",
 }
 _OPTIONAL = {"sensor_range_m": None, "finish": "free"}  # knobs the schema does not require: what absence means
 

@@ -43,6 +43,10 @@ class PlanParams:
     paths are shaped and checked for (its clearance and view margin included). ``separation_m``: the gap
     kept between the bodies (None: routes only timed) within ``separation_tolerance``. ``keep_out``:
     the zones already burnt into the map, kept in the plan for the autopilot's fence (None: none).
+    ``head_starts_m``: per vehicle (in the starts' order), metres counted on top of its route in the
+    objective, what it has already spent of its range (a rover at low battery: ``fleet.battery``); the
+    search balances route plus head start, so such a rover gets less to drive (None: none; the
+    default method only).
     """
 
     sensor_range_m: float
@@ -58,6 +62,7 @@ class PlanParams:
     separation_m: float | None = None
     separation_tolerance: float = TOLERANCE
     keep_out: KeepOut | None = None
+    head_starts_m: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", parse(Method, self.method, "method"))
@@ -80,6 +85,17 @@ class PlanParams:
         if not 0.0 <= self.separation_tolerance < 1.0:
             raise PlanInputError(f"separation tolerance = {self.separation_tolerance!r} must be in [0, 1)")
         self.seen_range_m  # noqa: B018  (refused when the view margin leaves nothing of the range)
+        self._check_head_starts()
+
+    def _check_head_starts(self) -> None:
+        if self.head_starts_m is None:
+            return
+        heads = tuple(float(h) for h in self.head_starts_m)
+        if not all(math.isfinite(h) and h >= 0 for h in heads):
+            raise PlanInputError(f"head starts {list(self.head_starts_m)} m must be finite numbers >= 0")
+        if self.method is not Method.VIEWS:
+            raise PlanInputError(f"head starts are the method views' (not {self.method.value})")
+        object.__setattr__(self, "head_starts_m", heads)
 
     def _check_bounds(self) -> None:
         t = self.time_limit_s

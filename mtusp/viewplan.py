@@ -108,7 +108,8 @@ class ViewsStages:
         targets, unreachable = targets_of(area, now, unseen, req.say)
         self.inst = reuse if reuse is not None else self._views(req, area, now, targets)
         self.prob, self.paths = problem(self.inst, cells, req.starts, targets=targets, alpha=req.params.alpha,
-                                        finish_at_start=(req.params.finish == Finish.START))
+                                        finish_at_start=(req.params.finish == Finish.START),
+                                        head_starts_m=req.params.head_starts_m)
         return SetUp(area=area, targets=targets, unreachable_cells=unreachable)
 
     def _views(self, req: Request, area: Area, reach: np.ndarray, targets: np.ndarray) -> ViewInstance:

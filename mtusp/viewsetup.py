@@ -24,6 +24,7 @@ import numpy as np
 
 from mtusp.area import Area
 from mtusp.carsites import CarSites
+from mtusp.errors import PlanInputError
 from mtusp.distances import _rows, _spread
 from mtusp.grid import GridGraph, build_graph
 from mtusp.variants import Steering
@@ -211,8 +212,11 @@ class PathOracle:
 
 
 def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, targets: np.ndarray,
-            alpha: float, finish_at_start: bool) -> tuple[ViewProblem, PathOracle]:
-    """The search problem for these starts and these targets (a subset of the instance's reach)."""
+            alpha: float, finish_at_start: bool,
+            head_starts_m: tuple[float, ...] | None = None) -> tuple[ViewProblem, PathOracle]:
+    """The search problem for these starts and these targets (a subset of the instance's reach);
+    ``head_starts_m`` (per vehicle) are added to each route's length as the search sees it
+    (:func:`with_head_starts`), not to the paths."""
     k, n = vi.table.n, len(start_cells)
     depot_nodes = np.array([vi.graph.index[r, c] for r, c in start_cells], dtype=np.int64)
     all_nodes = np.concatenate([vi.nodes, depot_nodes])
@@ -237,6 +241,28 @@ def problem(vi: ViewInstance, start_cells: list[tuple[int, int]], starts_xy, *, 
         seen = tid[visible_from(vi.area, xy, vi.sensor_range_m, vi.reach)]
         fixed[seen[seen >= 0]] += 1
     stop_cost = vi.sensor_range_m if math.isfinite(vi.sensor_range_m) else 10.0 * vi.area.resolution
-    prob = ViewProblem(D=D, table=vi.table, n_vehicles=n, finish_at_start=finish_at_start, fixed_count=fixed,
-                       alpha=alpha, stop_cost_m=stop_cost, near=vi.near)
+    prob = ViewProblem(D=with_head_starts(D, k, head_starts_m, finish_at_start), table=vi.table, n_vehicles=n,
+                       finish_at_start=finish_at_start, fixed_count=fixed, alpha=alpha, stop_cost_m=stop_cost,
+                       near=vi.near)
     return prob, PathOracle(vi.graph, all_nodes, D[:k + n, :k + n])
+
+
+def with_head_starts(D: np.ndarray, k: int, head_starts_m: tuple[float, ...] | None,
+                     finish_at_start: bool) -> np.ndarray:
+    """``D`` with vehicle v's head start added to every edge at its start node (row and column
+    ``k + v``, so ``D`` stays symmetric, as the moves read it): a route has exactly one edge at its
+    start (two when it finishes there, each then given half), so every route of v is its head start
+    longer whatever it visits; the search balances routes plus head starts. A copy; ``D`` itself
+    unchanged (the paths' distance hints read it)."""
+    if head_starts_m is None or not any(head_starts_m):
+        return D
+    n = D.shape[0] - k - 1
+    if len(head_starts_m) != n:
+        raise PlanInputError(f"{len(head_starts_m)} head starts for {n} vehicles")
+    out = D.copy()
+    for v, head in enumerate(head_starts_m):
+        add = float(head) / (2.0 if finish_at_start else 1.0)
+        s = k + v
+        out[s, :] += add
+        out[:, s] += add     # the diagonal twice: a route of no stop that finishes at its start, 2 x half
+    return out

@@ -31,6 +31,9 @@ def test_defaults_are_the_libraries_and_strings_become_members():
     (dict(separation_m=-0.1), "separation"),
     (dict(set_search_share=2.0), "set_search_share"),
     (dict(vehicle="car"), "vehicle must be a VehicleModel"),
+    (dict(head_starts_m=(0.0, -1.0)), r"head starts \[0.0, -1.0\] m must be finite numbers >= 0"),
+    (dict(head_starts_m=(math.inf,)), "head starts"),
+    (dict(head_starts_m=(1.0,), method="tabu"), r"head starts are the method views' \(not tabu\)"),
     (dict(sensor_range_m=0.25, vehicle=rover_model()), "view_margin_m = 0.25 must be less than the sensor range"),
 ])
 def test_a_bad_knob_is_refused_when_the_params_are_built(kwargs, message):

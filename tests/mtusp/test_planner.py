@@ -105,6 +105,24 @@ def test_replanning_only_what_is_unseen_with_a_warm_start():
     assert (mtusp.seen_mask(area, again.plan.vehicles[0].waypoints, 6.0) | seen)[area.free].all()
 
 
+def test_a_vehicle_with_a_head_start_gets_a_shorter_route_and_the_plan_still_sees_everything():
+    """A head start (what a rover at low battery has already spent of its range, fleet.battery) counts on
+    top of its route: the search balances route plus head start, so that vehicle drives less."""
+    from mtusp.params import PlanParams
+
+    area = mtusp.read_map(mtusp.bundled_map("random-32-32-10"))
+    starts = [_centre(area, 31, 0), _centre(area, 31, 31), _centre(area, 0, 31)]
+    lengths = {}
+    for head in (0.0, 30.0):
+        params = PlanParams(sensor_range_m=8.0, iterations=200, time_limit_s=None, seed=1,
+                            head_starts_m=(0.0, 0.0, head))
+        result = mtusp.plan_with(area, starts, params)
+        _assert_valid(result)
+        lengths[head] = [v.length_m for v in result.plan.vehicles]
+    assert lengths[30.0][2] < lengths[0.0][2] - 10.0, lengths
+    assert lengths[30.0][2] + 30.0 <= max(lengths[30.0][:2]) + 5.0, lengths     # balanced with its head start
+
+
 @pytest.mark.parametrize("kwargs, message", [
     (dict(starts=[]), "no vehicle"),
     (dict(sensor_range_m=0.0), "must be positive"),

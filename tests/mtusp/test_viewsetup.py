@@ -63,3 +63,27 @@ def test_an_instance_fits_only_the_map_range_and_starts_it_was_made_for(area):
     other = area.free.copy()
     other[0, 0] = False
     assert not vi.fits(mtusp.from_array(other, resolution=0.5), [(6.75, 4.75)], 3.0)
+
+
+@pytest.mark.parametrize("finish_at_start", [False, True])
+def test_a_head_start_lengthens_every_route_of_its_vehicle_by_itself_and_keeps_d_symmetric(finish_at_start):
+    from mtusp.viewsetup import with_head_starts
+
+    rng = np.random.default_rng(3)
+    k, n = 6, 3
+    base = rng.uniform(1.0, 9.0, size=(k + n + 1, k + n + 1))
+    D = (base + base.T) / 2.0
+    np.fill_diagonal(D, 0.0)
+    D[-1, :] = D[:, -1] = 0.0                                   # the free end
+    H = with_head_starts(D, k, (0.0, 5.0, 12.5), finish_at_start)
+    assert np.allclose(H, H.T) and H is not D and with_head_starts(D, k, (0.0, 0.0, 0.0), finish_at_start) is D
+
+    def length(M, v, stops):
+        end = k + v if finish_at_start else k + n
+        seq = [k + v, *stops, end]
+        return sum(M[a, b] for a, b in zip(seq[:-1], seq[1:]))
+    for v, head in enumerate((0.0, 5.0, 12.5)):
+        for stops in ([], [2], [4, 0, 5], [1, 3]):
+            assert length(H, v, stops) == pytest.approx(length(D, v, stops) + head)
+    with pytest.raises(mtusp.PlanInputError, match="2 head starts for 3 vehicles"):
+        with_head_starts(D, k, (1.0, 2.0), finish_at_start)
