@@ -21,7 +21,7 @@ from typing import Callable, Iterator
 
 from fleet.operator import OperatorAction, OperatorCommand
 
-__all__ = ["KeyDesk", "cbreak", "read_keys"]
+__all__ = ["KeyDesk", "cbreak", "keys_usable", "read_keys"]
 
 _ACTIONS = {"p": OperatorAction.PAUSE, "r": OperatorAction.RESUME, "h": OperatorAction.HOME}
 QUIT = "q"
