@@ -75,8 +75,7 @@ class PlanAdoption:
         for round_no in range(MAX_ASSIGN_ROUNDS):
             with self._lock:
                 assignments = [a for a in (self._vehicles[v].assignment for v in todo) if a is not None]
-                positions = {v: (rec.status.x_m, rec.status.y_m) for v, rec in self._vehicles.items()
-                             if rec.status is not None and rec.status.has_position}
+                positions = self._positions()
             if round_no == 0:  # those that would drive into another at once start held (live separation)
                 waits = self.separation.start_held(assignments, positions, time.monotonic_ns())
                 assignments = [replace(a, start=False, held=True) if a.vehicle in waits else a for a in assignments]
@@ -186,6 +185,11 @@ class PlanAdoption:
                              readmitted=readmitted))
         return new_losses
 
+    def _positions(self) -> dict[str, tuple[float, float]]:
+        """Where every vehicle with a position stands (under the lock)."""
+        return {v: (rec.status.x_m, rec.status.y_m) for v, rec in self._vehicles.items()
+                if rec.status is not None and rec.status.has_position}
+
     def _reroute(self, vehicle: str, waypoints, reason: str, from_version: int) -> int | None:
         """A one-rover replan (a broken wait cycle): ``vehicle`` drives ``waypoints`` (made from its plan
         ``from_version``) as a new plan version, the others keep theirs; the version, or None if it
@@ -201,7 +205,11 @@ class PlanAdoption:
         routes[vehicle] = Assignment.of_route(vehicle, self.version, waypoints)   # a back-off route is not timed
         plan = routes_plan(routes, sensor_range_m=self.plans[-1].plan.sensor_range_m, alpha=self.config.alpha,
                            vehicle=self.config.vehicle_model, seed=self.config.seed, method="back_off")
-        a = replace(old, plan_version=self.version, document=plan, reason=reason)
+        a = replace(old, plan_version=self.version, document=plan, reason=reason, start=True, held=False)
+        with self._lock:
+            positions = self._positions()
+        if self.separation.start_held([a], positions, time.monotonic_ns()):   # its way back runs into another at once
+            a = replace(a, start=False, held=True)
         self._publish_plan(plan, reason)
         self._emit(PlanMade(version=self.version, reason=reason, vehicles=(vehicle,), plan_s=0.0))
         if self._rpc.round([a], attempt=1):
@@ -234,4 +242,6 @@ class PlanAdoption:
         reply = send_command(self.link.session, SkipCommand(vehicle=vehicle, plan_version=version,
                                                             to_waypoint=to_waypoint),
                              timeout_s=self.config.progress.command_timeout_s)
+        if reply.ok:   # it drives to that waypoint now, not to the one after the last it reached
+            self.separation.skipped(vehicle, version, to_waypoint)
         return reply.ok, reply.error

@@ -118,9 +118,11 @@ class SeparationKeeper:
                            route=routes.get(v), priority=self._s.priority.get(v, priority_key(v, 0.0)))
                       for v, xy in positions.items()]
             waits = {v: d for v, d in decide(bodies, self.config).items() if d.hold}
+            versions = {a.vehicle: a.plan_version for a in assignments}
             for v, d in waits.items():
                 why = f"before its start, for {d.blocker}: predicted gap {d.gap_m:.2f} m in {d.in_s:.1f} s"
-                self._s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker, taken_wall_ns=time.time_ns())
+                self._s.held[v] = Hold(since_ns=now_ns, blocker=d.blocker, taken_wall_ns=time.time_ns(),
+                                       version=versions.get(v))
                 self.holds += 1
                 self.emit(VehicleHeld(vehicle=v, blocker=d.blocker or "", gap_m=d.gap_m, in_s=d.in_s, detail=why,
                                       method="not_started", t_s=self._t_s(now_ns)))
@@ -199,7 +201,7 @@ class SeparationKeeper:
         route, stop, stop_for, legs, (x, y) = None, None, None, None, (float(st.x_m), float(st.y_m))
         # on its mission: it may drive (not "armed": that comes with the 1 Hz heartbeat, a second late)
         if a is not None and st.plan_version == a.plan_version and not st.mission_finished:
-            k = max(st.waypoint_reached + 1, 0)
+            k = self._driving_to(sn.vehicle, st, a)
             route = ((x, y),) + tuple(a.waypoints_xy[k:])
             # where it is now: its status moved on by its age at the speed it reported
             age_s = min(max(time.time_ns() - st.time_ns, 0) / 1e9, self.config.max_age_s) * self.time_scale
@@ -219,6 +221,19 @@ class SeparationKeeper:
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
                     held=sn.vehicle in self._s.held, stop_at=stop, stop_for=stop_for, leg_speeds_m_s=legs,
                     dwell_s=dwell if route is not None else None)
+
+    def skipped(self, vehicle: str, version: int, to_waypoint: int) -> None:
+        """The coordinator made waypoint ``to_waypoint`` of plan ``version`` the one ``vehicle`` drives to
+        (a stalled rover's recovery): it is predicted along its route from there."""
+        with self._lock:
+            self._s.skipped[vehicle] = (version, to_waypoint)
+
+    def _driving_to(self, v: str, st, a) -> int:
+        """The index of the waypoint ``v`` drives to: the one after the last it reached, or the one it
+        was skipped to."""
+        k = max(st.waypoint_reached + 1, 0)
+        skip = self._s.skipped.get(v)
+        return max(k, skip[1]) if skip is not None and skip[0] == a.plan_version else k
 
     @staticmethod
     def silence_s(st) -> float:
@@ -281,7 +296,7 @@ class SeparationKeeper:
                 continue
             if sn.lost:
                 self._released(sn.vehicle, now_ns, "lost")
-            elif st.held:
+            elif st.held and (h.version is None or st.plan_version == h.version):   # (not an older mission's)
                 h.confirmed = True
             elif h.confirmed:
                 self._released(sn.vehicle, now_ns, "new mission")
@@ -370,7 +385,7 @@ class SeparationKeeper:
         st, a = snap.status, snap.assignment
         corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
         clear_m = 2 * self.radius_m + cfg.separation_m + cfg.release_margin_m + 0.3
-        k = max(st.waypoint_reached + 1, 0)
+        k = self._driving_to(snap.vehicle, st, a)
         track = tuple(snap.track) + ((st.x_m, st.y_m),)
         route, stop = back_off_route(track, a.waypoints_xy[k:], corridor, clear_m)
         gained_m = polyline_gap_m([route[stop]], corridor) - polyline_gap_m([route[0]], corridor)
@@ -393,7 +408,8 @@ class SeparationKeeper:
             if version is not None:
                 self._s.stop_at[victim] = BackOffStop(version=version, index=stop, other=other,
                                                 way_back=route[stop:2 * stop + 1], clear_m=clear_m)
-                if victim in self._s.held:  # its bridge started the new mission
+                held = self._s.held.get(victim)
+                if held is not None and held.version != version:  # its bridge started the new mission
                     self._released(victim, now_ns, "new route (back-off)")
             self.emit(DeadlockBroken(vehicles=cycle, moved=victim, other=other, action=DeadlockAction.BACK_OFF, version=version,
                                      back_off_m=round(route_length_m(route[:stop + 1]), 2),

@@ -244,7 +244,7 @@ def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> 
     (simulated seconds): how long a hold or a resume sent now takes to act. A rover driving now that
     is to be held drives on that long before it stands (the others are decided against that); a rover
     held now that is let go starts anywhere within that time (its path is compared with a time window
-    that much wider)."""
+    that much wider), and the others keep clear of where it stands as well until it has been let go."""
     t_s = times(config)
     fixed = [b for b in bodies if not b.moves]
     movers = sorted((b for b in bodies if b.moves), key=lambda b: b.priority)
@@ -266,7 +266,10 @@ def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> 
         out[m.vehicle] = Decision(vehicle=m.vehicle, hold=hold, blocker=blocker,
                                   gap_m=round(worst[1][0], 3) if worst else None,
                                   in_s=round(worst[1][1], 2) if worst else None, at_stop=at_stop)
-        decided.append((m, go, late) if not hold else (m, standing(m, t_s) if m.held else halted(go, t_s, lag_s), 0.0))
+        if hold:
+            decided.append((m, standing(m, t_s) if m.held else halted(go, t_s, lag_s), 0.0))
+        else:   # one held now stands until its resume is done (that may fail, or take a while): both
+            decided.extend([(m, go, late)] + ([(m, standing(m, t_s), 0.0)] if m.held else []))
     return out
 
 

@@ -49,6 +49,7 @@ class Hold:
     blocker: str | None
     confirmed: bool = False   # the bridge's status said held since
     taken_wall_ns: int = 0    # wall clock (as statuses' time_ns) when the keeper took the hold as done
+    version: int | None = None   # held before the start of this plan version (only its statuses confirm it)
 
 
 @dataclass(frozen=True)
@@ -75,4 +76,5 @@ class KeeperState:
     stop_at: dict[str, "BackOffStop"] = field(default_factory=dict)
     stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
     retry_ns: dict[str, int] = field(default_factory=dict)
+    skipped: dict[str, tuple[int, int]] = field(default_factory=dict)   # vehicle -> (version, waypoint it skipped to)
     unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover

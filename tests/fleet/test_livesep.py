@@ -134,3 +134,17 @@ def test_a_wait_cycle_no_rover_can_back_out_of_is_broken_by_a_replan():
     assert replans == ["deadlock"] and reroutes == []
     (broken,) = [e for e in k.events if type(e).__name__ == "DeadlockBroken"]
     assert broken.action == "replan" and set(broken.vehicles) == {"ugv1", "ugv2"}
+
+
+def test_a_rover_skipped_on_is_predicted_towards_the_waypoint_it_was_skipped_to():
+    """A stalled rover's recovery makes a later waypoint current: the keeper predicts it driving there
+    (north, across ugv2's way), not to the waypoint after the last it reached (east, away from ugv2)."""
+    k = Keeper()
+    route = ((0.0, 0.0), (-10.0, 0.0), (0.0, 10.0))      # reached waypoint 0; skipped to waypoint 2
+    k.keeper.plan_adopted({"ugv1": route}, PlanReason.INITIAL)
+    still = _snap("ugv2", ((0.0, 3.0), (0.0, 3.0)), (0.0, 3.0), speed=0.0, finished=True)
+    k.keeper.check(time.monotonic_ns(), [_snap("ugv1", route, route[0]), still])
+    assert k.sent == []
+    k.keeper.skipped("ugv1", 1, 2)
+    k.keeper.check(time.monotonic_ns(), [_snap("ugv1", route, route[0]), still])
+    assert k.sent == [("ugv1", HoldAction.HOLD)]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 from fleet.separation import (Body, SeparationConfig, advanced, back_off_route, decide, leg_speeds_m_s, priority_key,
                               times, trajectory, wait_cycles, whole_route_clear)
 
@@ -149,3 +151,13 @@ def test_a_rover_stopped_at_its_back_off_point_is_held_for_the_one_it_waits_for(
     assert d["ugv2"].hold and d["ugv2"].at_stop and d["ugv2"].blocker == "ugv1"
     assert d["ugv1"].hold and d["ugv1"].blocker == "ugv2"
     assert wait_cycles(d, set()) == [("ugv1", "ugv2")]
+
+
+def test_a_held_rover_let_go_still_stands_for_the_others_until_it_has_gone():
+    """ugv1, held now, may go (its way is clear); ugv2 drives up to where ugv1 stands and would be clear
+    of ugv1 driving away, but the resume may fail or come late: ugv2 is held until ugv1 has gone."""
+    a = mover("ugv1", 0.0, 0.0, [(10.0, 0.0)], length=30.0, held=True)
+    b = mover("ugv2", -3.0, 0.0, [(-0.5, 0.0), (-0.5, 5.0)], length=20.0)
+    d = decide([a, b], CFG)
+    assert not d["ugv1"].hold and d["ugv2"].hold and d["ugv2"].blocker == "ugv1"
+    assert not decide([dataclasses.replace(a, held=False), b], CFG)["ugv2"].hold
