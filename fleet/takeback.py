@@ -159,28 +159,45 @@ class TakeBack:
         extra = [v for v in present if v not in planned]
         if extra:
             return f"{', '.join(extra)} not in plan v{latest.version}"
-        other = [f"{v} holds v{statuses[v].plan_version}" for v in present if statuses[v].plan_version != latest.version]
+        held = {v: self._held_plan(v, statuses[v].plan_version) for v in present}
+        other = [f"{v} holds v{statuses[v].plan_version}" for v in present if held[v] is None]
         if other:
             return "; ".join(other)
         stopped = [f"{v} in {statuses[v].mode or 'no mode'}" for v in present if not driving(statuses[v])]
         if stopped:
             return f"not driving: {', '.join(stopped)}"
-        self._fold_driven(latest.plan, statuses)
-        left = self._unseen_beyond_routes(latest.plan, statuses)
+        routes = {v: held[v].plan.vehicle_plan(v) for v in present}
+        self._fold_driven(routes, statuses)
+        left = self._unseen_beyond_routes(routes, statuses)
         return f"{left} unseen cells off the rovers' remaining routes" if left else ""
 
-    def _fold_driven(self, plan, statuses: dict[str, VehicleStatus]) -> None:
+    def _held_plan(self, vehicle: str, version: int):
+        """The logged plan whose mission ``vehicle`` holds (its bridge's ``plan_version``), unless a later
+        plan gave it another route (a back-off route of another rover copies the others' routes as they
+        are); None if superseded or not logged."""
+        plans = self.resume_point.plans
+        held = next((p for p in plans if p.version == version), None)
+        if held is None or vehicle not in held.plan.vehicle_ids:
+            return None
+        route = held.plan.vehicle_plan(vehicle).waypoints
+        for p in plans:
+            if p.version > version and (vehicle not in p.plan.vehicle_ids
+                                        or not np.array_equal(p.plan.vehicle_plan(vehicle).waypoints, route)):
+                return None
+        return held
+
+    def _fold_driven(self, routes: dict, statuses: dict[str, VehicleStatus]) -> None:
         """What each rover saw while no coordinator logged it: its route up to the waypoint it reports
         having reached now, then to where it stands (it drives the plan it holds)."""
         step = 0.5 * float(self.area.resolution)
         for v, st in statuses.items():
-            route = plan.vehicle_plan(v)
+            route = routes[v]
             done = [tuple(map(float, p)) for p in route.waypoints[: max(st.waypoint_reached, 0) + 1]]
             for x, y in along(done + [(st.x_m, st.y_m)], step):
                 self.tracker.add_seen_from(x, y)
         self.tracker.update()
 
-    def _unseen_beyond_routes(self, plan, statuses: dict[str, VehicleStatus]) -> int:
+    def _unseen_beyond_routes(self, routes: dict, statuses: dict[str, VehicleStatus]) -> int:
         """Unseen target cells that no rover's remaining route passes within sight of."""
         from mtusp.visibility import seen_mask
 
@@ -188,26 +205,28 @@ class TakeBack:
         if not unseen.any():
             return 0
         step = 0.5 * float(self.area.resolution)
-        pts = [remaining_points(plan.vehicle_plan(v), st.waypoint_reached, (st.x_m, st.y_m), step)
+        pts = [remaining_points(routes[v], st.waypoint_reached, (st.x_m, st.y_m), step)
                for v, st in statuses.items()]
         seen = seen_mask(self.area, np.concatenate(pts), self.config.sensor_range_m, targets=unseen)
         return int((unseen & ~seen).sum())
 
     def _keep_logged(self, present: list[str]) -> None:
-        """Adopt the newest logged plan as the rovers hold it: nothing goes to them but a release of
-        those the first coordinator held for live separation (the new one decides again)."""
+        """Adopt the logged plans as the rovers hold them (each its own version, the newest for most):
+        nothing goes to them but a release of those the first coordinator held for live separation
+        (the new one decides again)."""
         latest, cfg = self.resume_point.latest, self.config
         run = dict(keep_out=tuple(cfg.keep_out.to_json()), fence=cfg.fence)
         with self._lock:
-            for v in present:
-                self._vehicles[v].assignment = Assignment(vehicle=v, plan_version=latest.version, document=latest.plan,
-                                                          start=True, reason=latest.reason, **run)
+            plans = {v: self._held_plan(v, self._vehicles[v].status.plan_version) for v in present}
+            for v, p in plans.items():
+                self._vehicles[v].assignment = Assignment(vehicle=v, plan_version=p.version, document=p.plan,
+                                                          start=True, reason=p.reason, **run)
             held = [v for v in present if self._vehicles[v].status.held and not self.operator.is_paused(v)]
         self._adopted_ns = time.monotonic_ns()
-        plan = latest.plan
-        self.separation.plan_adopted({v.id: v.waypoints for v in plan.vehicles}, latest.reason,
-                                     {v.id: (v.times_s, v.holds_s) for v in plan.vehicles})
-        self.link.publish_plan(version=latest.version, reason=latest.reason, plan_json=plan.to_json())  # mtusp status
+        routes = {v: p.plan.vehicle_plan(v) for v, p in plans.items()}
+        self.separation.plan_adopted({v: r.waypoints for v, r in routes.items()}, latest.reason,
+                                     {v: (r.times_s, r.holds_s) for v, r in routes.items()})
+        self.link.publish_plan(version=latest.version, reason=latest.reason, plan_json=latest.plan.to_json())
         for v in held:
             reply = send_command(self.link.session, HoldCommand(vehicle=v, action="resume", reason="coordinator restart"),
                                  timeout_s=cfg.progress.command_timeout_s)

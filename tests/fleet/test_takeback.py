@@ -63,3 +63,29 @@ def test_bridges_heard_names_those_publishing_and_waits_no_longer_than_told():
         stop.set()
         bridge.close()
         coordinator.close()
+
+
+def test_the_plan_a_rover_holds_counts_until_a_later_plan_gives_it_another_route():
+    """A back-off route of one rover (a plan of its own that copies the others' routes) leaves the
+    others' missions current; a replan without a rover, or with another route for it, does not."""
+    from types import SimpleNamespace
+
+    from fleet.resume import LoggedPlan, ResumePoint
+    from fleet.takeback import TakeBack
+    from fleet.replan import routes_plan
+    from mtusp.vehicle import VehicleModel
+
+    def plan(routes):
+        return routes_plan({v: Assignment.of_route(v, 1, wps) for v, wps in routes.items()}, sensor_range_m=8.0,
+                           alpha=1.0, vehicle=VehicleModel(), seed=1, method="test")
+    a, b = [(0.5, 0.5), (10.5, 0.5)], [(3.5, 0.5), (3.5, 20.5)]
+    plans = (LoggedPlan(1, "initial", plan({"ugv1": a, "ugv2": b}), 1),
+             LoggedPlan(2, "deadlock", plan({"ugv1": [(0.5, 0.5), (0.5, 3.5)], "ugv2": b}), 2),
+             LoggedPlan(3, "dropout", plan({"ugv2": [(3.5, 5.5), (9.5, 9.5)]}), 3))
+    me = SimpleNamespace(resume_point=ResumePoint(log_path="x", plans=plans[:2], tracks_m={}, reached_m=()))
+    held = lambda v, version: TakeBack._held_plan(me, v, version)   # noqa: E731
+    assert held("ugv2", 1).version == 1          # its route in v2 is the same: v1's mission is current
+    assert held("ugv1", 1) is None and held("ugv1", 2).version == 2
+    assert held("ugv1", 7) is None and held("ugv1", 0) is None
+    me.resume_point = ResumePoint(log_path="x", plans=plans, tracks_m={}, reached_m=())
+    assert held("ugv1", 2) is None and held("ugv2", 1) is None and held("ugv2", 3).version == 3
