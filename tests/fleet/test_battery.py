@@ -75,7 +75,8 @@ def test_plan_within_caps_shortens_a_capped_rovers_route_by_head_starts():
 def _replan_share(area, tmp_path, battery_s: float):
     """A run of three mock rovers, ugv3 killed a third of the way: the run, ugv2's route in the replan of
     ugv3's work and its cap then (None, None: ugv2 was sent home instead)."""
-    with fleet_run(area, tmp_path, spec_kw={"ugv2": {"battery_s": battery_s}}) as run:
+    with fleet_run(area, tmp_path, spec_kw={"ugv2": {"battery_s": battery_s}},
+                   battery=BatteryConfig(measure_after_m=5.0)) as run:   # measured by the replan
         run.when_reached("ugv3", 0.3, lambda: run.kill("ugv3"))
         result = run.survey.run()
         coordinator = run.survey.coordinator
@@ -87,11 +88,11 @@ def _replan_share(area, tmp_path, battery_s: float):
 
 
 def test_a_rover_at_low_battery_gets_a_shorter_share_of_a_replan_never_beyond_its_reserve(area, tmp_path):  # noqa: F811
-    """The same run twice, ugv2's battery full (an hour of driving) and small (100 s of driving): the replan
+    """The same run twice, ugv2's battery full (an hour of driving) and small (200 s of driving): the replan
     after ugv3's loss gives the low one less than the full one took, within its cap; or, where no plan
     leaves it within, sends it home (cause battery) instead of handing it a route beyond its reserve."""
     full, full_m, full_cap = _replan_share(area, tmp_path / "full", 3600.0)
-    low, low_m, low_cap = _replan_share(area, tmp_path / "low", 100.0)
+    low, low_m, low_cap = _replan_share(area, tmp_path / "low", 200.0)
     assert full.outcome == "complete" and low.outcome == "complete", (full.message, low.message)
     losses = {l.vehicle: l for l in low.losses}
     if low_m is None:
