@@ -77,7 +77,8 @@ class TakeBack:
         present = self._wait_for(expected)
         self._emit(self._link_event(self.link.check_link() or not self.link.upstream, time.monotonic_ns()))
         if not present:
-            raise FleetLost(f"no vehicle of {point.log_path} came up again within {self.config.startup_timeout_s} s: "
+            wait_s = min(self.config.startup_timeout_s, TAKE_BACK_WAIT_S)
+            raise FleetLost(f"no vehicle of {point.log_path} came up again within {wait_s:g} s: "
                             + "; ".join(f"{v}: {self._why_not_up(v)}" for v in expected))
         pending = [l for l in (self._declare(v, Cause.LIVELINESS, time.monotonic_ns(),
                                              "not up again after the coordinator restart" if v in expected else

@@ -253,3 +253,36 @@ def test_a_bad_resume_log_is_one_line_and_exit_2(tmp_path, content, message):
     errors = res.stderr.strip().splitlines()
     assert len(errors) == 1 and errors[0].startswith("mtusp run: error: --resume ") and message in errors[0], res.stderr
     assert "holds plan" not in res.stdout and not (tmp_path / "out" / "run.mcap").exists()
+
+
+def test_a_resume_with_no_rover_up_again_says_so_in_one_line_and_exits_1(tmp_path):
+    """The log's rovers (ugv1; ugv2 was lost in it) not up again: nobody to take back."""
+    from fleet.zconfig import free_tcp_port
+    from tests.fleet.test_resume import _write_log
+
+    log = tmp_path / "first.mcap"
+    _write_log(log, mtusp.read_map(mtusp.bundled_map("empty-32-32")))
+    sc = tmp_path / "s.toml"
+    sc.write_text(f"""map = "empty-32-32"
+[origin]
+lat_deg = 47.397742
+lon_deg = 8.545594
+alt_m = 488.0
+[planner]
+sensor_range_m = 8.0
+[zenoh]
+listen = ["tcp/127.0.0.1:{free_tcp_port()}"]
+[[vehicles]]
+id = "ugv1"
+url = "udpout:127.0.0.1:{free_tcp_port()}"
+[[vehicles]]
+id = "ugv2"
+url = "udpout:127.0.0.1:{free_tcp_port()}"
+""")
+    res = subprocess.run([sys.executable, "-m", "mtusp", "run", str(sc), "--out-dir", str(tmp_path / "out"),
+                          "--resume", str(log)], capture_output=True, text=True, timeout=120, env=child_env())
+    assert res.returncode == 1, res.stdout + res.stderr
+    errors = res.stderr.strip().splitlines()
+    assert len(errors) == 1 and "no vehicle of" in errors[0] and "came up again within 8 s: ugv1: " in errors[0], \
+        res.stderr
+    assert "resume: " in res.stdout and "lost ugv2" in res.stdout
