@@ -70,8 +70,8 @@ class Case:
         return "ugv3" if self.phase == "replan" else "ugv2" if self.bridge_restart else None
 
 
-_BOTH_LINKS = pytest.mark.xfail(run=False, reason="20 % loss and 300 ms latency at once: not run by default "
-                                "(see docs/chaos.md)")
+_BOTH_LINKS = pytest.mark.xfail(run=False, reason="20 % loss and 300 ms latency at once: nobody lost, but each "
+                                "assignment takes about 30 s and the run passes 120 s (docs/chaos.md)")
 CASES = ([Case(phase=p, down_s=d) for p in PHASES for d in (1.0, 3.0, 10.0)]
          + [Case(bridge_restart=True), Case(loss=0.2), Case(latency_ms=300.0),
             Case(hogs=1), pytest.param(Case(loss=0.2, latency_ms=300.0), marks=_BOTH_LINKS),
