@@ -36,7 +36,7 @@ log = logging.getLogger(__name__)
 
 DEFAULT_GRACE_S = 10.0
 """How long the coordinator may be gone before the run counts as ended (``--on-end-grace``): a
-restarted coordinator (``mtusp run --resume``) took the fleet back 2.8-4.6 s after the kill on two
+restarted coordinator (``mtusp run --resume``) took the fleet back 2.1-4.6 s after the kill on two
 loaded cores (``tools/bench_resume.py``), so 5 s left no margin; a truly gone one leaves the rovers
 driving their missions this long."""
 
