@@ -187,6 +187,8 @@ def _handler(server: LiveWebServer) -> type[BaseHTTPRequestHandler]:
                 self._send(HTTPStatus.OK, "application/json", encode(snapshot_json(server.live.snapshot())))
             elif path == "/stream":
                 self._stream()
+            elif path == "/favicon.ico":
+                self._send(HTTPStatus.NO_CONTENT, "image/x-icon", b"")
             else:
                 self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {path} here\n".encode())
 

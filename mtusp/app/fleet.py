@@ -158,9 +158,11 @@ def cmd_demo(args) -> int:
     try:
         result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0), on_survey=web and web.attach)
         _print_outputs(result, outputs)
-    finally:
         if web is not None:
             web.finish()
+    finally:
+        if web is not None:
+            web.close()
     if result.outcome == Outcome.INTERRUPTED:
         from mtusp.app import interrupted_exit_code
 

@@ -14,8 +14,8 @@ import time
 
 from mtusp.app.errors import CliError
 
-DEFAULT_PORT = 8765
-"""Where ``--web`` alone serves (on loopback); a free port when it is taken."""
+DEFAULT_PORT = 8770
+"""Where ``--web`` alone serves (on loopback); a free port when it is taken (8765 is Foxglove's, `--foxglove`)."""
 
 
 def add_web_arguments(p) -> None:

@@ -179,7 +179,7 @@ function renderTable() {
   const body = document.querySelector("#rovers tbody");
   const ticked = new Set(selected());
   body.innerHTML = "";
-  for (const v of live.vehicles) {
+  for (const v of [...live.vehicles].sort()) {
     const r = live.rovers[v];
     if (!r) continue;
     const tr = document.createElement("tr");
