@@ -43,7 +43,7 @@ def parse_address(text: str) -> tuple[str, int]:
     try:
         number = int(port)
     except ValueError:
-        raise ValueError(f"--web {text!r}: [HOST:]PORT expected (e.g. 8765 or 0.0.0.0:8765)") from None
+        raise ValueError(f"--web {text!r}: [HOST:]PORT expected (e.g. 8770 or 0.0.0.0:8770)") from None
     if not 0 <= number <= 65535:
         raise ValueError(f"--web {text!r}: port {number} is not in 0..65535")
     return (host.strip("[]") or DEFAULT_HOST), number
