@@ -22,13 +22,12 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from typing import Callable
 
 from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleReleased
 from fleet.commands import HoldAction
 from fleet.variants import DeadlockAction, PlanReason
-from fleet.sepstate import BackOffStop, Hold, KeeperState, SeparationSummary, Snapshot
+from fleet.sepstate import BackOffStop, CommandLag, Hold, KeeperState, SeparationSummary, Snapshot
 from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_route, decide, polyline_gap_m,
                               leg_speeds_m_s, priority_key,
                               route_length_m, trajectory, times, wait_cycles, whole_route_clear)
@@ -60,7 +59,7 @@ class SeparationKeeper:
         self._lock = threading.RLock()
         self._checking = threading.Lock()   # held through a whole check, the sends included (not _lock)
         self._pending: dict[str, tuple] = {}   # victim -> its back-off (route, stop, other, clear_m, cycle, waited_ns)
-        self._lags: deque[tuple[int, float]] = deque()   # (when, wall seconds) a hold or resume took to act
+        self._lag = CommandLag(config.command_lag_s, config.lag_memory_s)
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
 
@@ -156,7 +155,7 @@ class SeparationKeeper:
             try:
                 for v, _, (action, why) in commands:
                     replies.append(self.send(v, action, why))
-                    self._lag_seen(now_ns, time.monotonic_ns())
+                    self._lag.seen(now_ns, time.monotonic_ns())
             finally:   # a send that raised: those answered before it are still taken in
                 with self._lock:
                     for (v, d, (action, why)), reply in zip(commands, replies):
@@ -172,20 +171,7 @@ class SeparationKeeper:
             if b.stop_at is not None and self._passed(b, stops):
                 self._s.stop_at.pop(b.vehicle, None)  # the other has passed: its whole route is free again
         bodies = [b for b in (self._body(sn) for sn in snapshots) if b is not None]
-        return decide(bodies, self.config, self.lag_s(now_ns) * self.time_scale), bodies
-
-    def _lag_seen(self, decided_ns: int, answered_ns: int) -> None:
-        """A command decided at ``decided_ns`` was answered (acted on) at ``answered_ns``."""
-        with self._lock:
-            self._lags.append((answered_ns, (answered_ns - decided_ns) / 1e9))
-
-    def lag_s(self, now_ns: int) -> float:
-        """Wall seconds a hold or resume decided now is taken to need to act: the longest measured in the
-        last ``lag_memory_s`` (a loaded machine's bridges answer late), at least ``command_lag_s``."""
-        with self._lock:
-            while self._lags and now_ns - self._lags[0][0] > self.config.lag_memory_s * 1e9:
-                self._lags.popleft()
-            return max([self.config.command_lag_s] + [lag for _, lag in self._lags])
+        return decide(bodies, self.config, self._lag.s(now_ns) * self.time_scale), bodies
 
     def _body(self, sn: Snapshot) -> Body | None:
         st, a = sn.status, sn.assignment

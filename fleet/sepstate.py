@@ -4,6 +4,8 @@ coordinator hands the keeper, the keeper's state between its checks, and the run
 
 from __future__ import annotations
 
+import threading
+from collections import deque
 from dataclasses import dataclass, field
 
 from fleet.records import Assignment, VehicleStatus
@@ -78,3 +80,24 @@ class KeeperState:
     retry_ns: dict[str, int] = field(default_factory=dict)
     skipped: dict[str, tuple[int, int]] = field(default_factory=dict)   # vehicle -> (version, waypoint it skipped to)
     unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
+
+
+class CommandLag:
+    """How long a hold or resume takes to act (from the check that decides it to the bridge's answer),
+    wall seconds: the longest measured in the last ``memory_s`` (a loaded machine's bridges answer
+    late), at least ``floor_s``."""
+
+    def __init__(self, floor_s: float, memory_s: float) -> None:
+        self.floor_s, self.memory_s = float(floor_s), float(memory_s)
+        self._seen: deque[tuple[int, float]] = deque()   # (answered, took) per command
+        self._lock = threading.Lock()
+
+    def seen(self, decided_ns: int, answered_ns: int) -> None:
+        with self._lock:
+            self._seen.append((answered_ns, (answered_ns - decided_ns) / 1e9))
+
+    def s(self, now_ns: int) -> float:
+        with self._lock:
+            while self._seen and now_ns - self._seen[0][0] > self.memory_s * 1e9:
+                self._seen.popleft()
+            return max([self.floor_s] + [took for _, took in self._seen])

@@ -17,3 +17,15 @@ def test_snapshots_are_importable_from_livesep_and_the_state_starts_empty():
     assert FromLivesep is Snapshot and Snapshot("ugv1", None, None).track == ()
     state = KeeperState()
     assert state.held == {} and state.demoted == set() and state.held is not KeeperState().held
+
+
+def test_the_command_lag_is_the_longest_of_its_memory_and_at_least_its_floor():
+    from fleet.sepstate import CommandLag
+
+    lag = CommandLag(0.1, 10.0)
+    assert lag.s(0) == 0.1
+    lag.seen(0, int(0.4e9))
+    lag.seen(int(5e9), int(5.2e9))
+    assert lag.s(int(6e9)) == 0.4
+    assert abs(lag.s(int(11e9)) - 0.2) < 1e-9      # the 0.4 s answer is over 10 s old
+    assert lag.s(int(16e9)) == 0.1
