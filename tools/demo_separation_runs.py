@@ -1,12 +1,12 @@
 """Repeated ``mtusp demo`` runs and, from each run's MCAP log alone, whether the bodies kept apart.
 
-Each run is ``mtusp demo --count N --spacing 1 --contact`` (mock rovers that collide where their
+Each run is ``mtusp demo --count N --spacing 1 --contact`` (``--spacing 0``: the demo's depot) (mock rovers that collide where their
 bodies touch) in a fresh out-dir; then ``mtusp log separation RUN.mcap --json`` gives the least
 body gap, and the log's ``collision`` events the contacts. ``--hogs K`` starts K busy-looping
 processes beside the runs (a loaded machine; stopped at the end). Printed per run: outcome,
 least body gap, time below the separation, contacts, holds; then the totals.
 
-Run: ``python tools/demo_separation_runs.py [--runs 15] [--count 6] [--hogs 1] [--out /tmp/runs]
+Run: ``python tools/demo_separation_runs.py [--runs 15] [--count 6] [--spacing 1] [--hogs 1] [--out /tmp/runs]
 [-- extra mtusp demo flags]``.
 """
 
@@ -36,9 +36,10 @@ def _contacts(mcap: Path) -> int:
     return sum(1 for r in iter_records(mcap, ["/events"]) if json.loads(r.data).get("kind") == "collision")
 
 
-def one_run(k: int, out: Path, count: int, extra: list[str]) -> dict:
+def one_run(k: int, out: Path, count: int, spacing_m: float, extra: list[str]) -> dict:
     d = out / f"run{k:02d}"
-    p = _mtusp("demo", "--count", str(count), "--spacing", "1", "--contact", "--out-dir", str(d), *extra)
+    spacing = ["--spacing", f"{spacing_m:g}"] if spacing_m > 0 else []
+    p = _mtusp("demo", "--count", str(count), *spacing, "--contact", "--out-dir", str(d), *extra)
     summary = json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists() else {}
     rep = _mtusp("log", "separation", str(d / "run.mcap"), "--json")
     sep = json.loads(rep.stdout) if rep.returncode == 0 and rep.stdout.strip() else {}
@@ -54,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=15)
     ap.add_argument("--count", type=int, default=6)
+    ap.add_argument("--spacing", type=float, default=1.0, help="metres between parked rovers (0: the demo's depot)")
     ap.add_argument("--hogs", type=int, default=1, help="busy-looping processes beside the runs")
     ap.add_argument("--out", type=Path, default=Path("/tmp/demo-separation-runs"))
     ap.add_argument("extra", nargs="*", help="further mtusp demo flags (after --)")
@@ -62,11 +64,12 @@ def main(argv: list[str] | None = None) -> int:
     hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(args.hogs)]
     rows = []
     try:
-        print(f"{args.runs} runs of mtusp demo --count {args.count} --spacing 1 --contact {' '.join(args.extra)}"
+        where = f"--spacing {args.spacing:g}" if args.spacing > 0 else "(depot)"
+        print(f"{args.runs} runs of mtusp demo --count {args.count} {where} --contact {' '.join(args.extra)}"
               f" beside {args.hogs} CPU hog(s), in {args.out}", flush=True)
         print("run rc outcome        gap m  pair       below s contacts holds held s", flush=True)
         for k in range(args.runs):
-            r = one_run(k, args.out, args.count, args.extra)
+            r = one_run(k, args.out, args.count, args.spacing, args.extra)
             rows.append(r)
             print(f"{r['run']:3d} {r['rc']:2d} {r['outcome']:<12} {r['least_gap_m']!s:>7} {r['pair']:<10} "
                   f"{r['below_s']!s:>7} {r['contacts']!s:>8} {r['holds']!s:>5} {r['held_s']!s:>6}", flush=True)
