@@ -205,7 +205,8 @@ class SeparationKeeper:
             route = moved
         return Body(vehicle=sn.vehicle, x_m=x, y_m=y, radius_m=self.radius_m, speed_m_s=self.speed_m_s,
                     route=route, priority=self._s.priority.get(sn.vehicle, priority_key(sn.vehicle, 0.0)),
-                    held=sn.vehicle in self._s.held, stop_at=stop, stop_for=stop_for, leg_speeds_m_s=legs,
+                    held=sn.vehicle in self._s.held, starting=self._s.still_starting(sn.vehicle, st, time.monotonic_ns()),
+                    stop_at=stop, stop_for=stop_for, leg_speeds_m_s=legs,
                     dwell_s=dwell if route is not None else None)
 
     def skipped(self, vehicle: str, version: int, to_waypoint: int) -> None:
@@ -320,6 +321,7 @@ class SeparationKeeper:
                 self.holds += 1
         elif reply.ok and v in s.held:
             self._released(v, now_ns, why)
+            s.let_go(v, now_ns)
 
     def _released(self, v: str, now_ns: int, why: str) -> None:
         h = self._s.held.pop(v)

@@ -33,6 +33,7 @@ passed, then drives its route again.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -113,6 +114,8 @@ class Body:
     leg_speeds_m_s: tuple[float, ...] | None = None
     """Per leg of ``route`` (route[j] to route[j + 1]): its speed from the plan's ``times_s``; None:
     ``speed_m_s`` on every leg."""
+    starting: bool = False
+    """Let go (or started) and not yet seen moving: it may start later than its resume was answered."""
     stop_for: str | None = None
     """The rover it stops at ``stop_at`` for (it waits there until that one has passed)."""
     dwell_s: tuple[float, ...] | None = None
@@ -244,7 +247,8 @@ def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> 
     (simulated seconds): how long a hold or a resume sent now takes to act. A rover driving now that
     is to be held drives on that long before it stands (the others are decided against that); a rover
     held now that is let go starts anywhere within that time (its path is compared with a time window
-    that much wider), and the others keep clear of where it stands as well until it has been let go."""
+    that much wider), and the others keep clear of where it stands as well until it has been let go and
+    seen moving (``Body.starting``)."""
     t_s = times(config)
     fixed = [b for b in bodies if not b.moves]
     movers = sorted((b for b in bodies if b.moves), key=lambda b: b.priority)
@@ -253,11 +257,16 @@ def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> 
     for k, m in enumerate(movers):
         threshold = config.separation_m + (config.release_margin_m if m.held else 0.0)
         go = trajectory(m, t_s)
-        late = lag_s if m.held else 0.0
+        # against a body that stands, when does not matter, only how far: at full speed, without its planned
+        # waits (the plan's slower legs, accelerations and turns smeared in, are only what it may do)
+        reach = go if m.leg_speeds_m_s is None and not any(m.dwell_s or ()) else \
+            trajectory(dataclasses.replace(m, leg_speeds_m_s=None, dwell_s=None), t_s)
+        late = lag_s if m.held or m.starting else 0.0
         others = decided + [(b, standing(b, t_s), 0.0) for b in movers[k + 1:]]
         worst = None
         for b, q, b_late in others:
-            hit = _conflict(go, q, t_s, m, b, threshold, config, late + b_late)
+            path = reach if np.all(q == q[0]) else go
+            hit = _conflict(path, q, t_s, m, b, threshold, config, late + b_late)
             if hit is not None and (worst is None or hit[0] < worst[1][0]):
                 worst = (b, hit)
         at_stop = worst is None and _must_stop(m, config)
@@ -268,8 +277,9 @@ def decide(bodies: list[Body], config: SeparationConfig, lag_s: float = 0.0) -> 
                                   in_s=round(worst[1][1], 2) if worst else None, at_stop=at_stop)
         if hold:
             decided.append((m, standing(m, t_s) if m.held else halted(go, t_s, lag_s), 0.0))
-        else:   # one held now stands until its resume is done (that may fail, or take a while): both
-            decided.extend([(m, go, late)] + ([(m, standing(m, t_s), 0.0)] if m.held else []))
+        else:   # one held now stands until its resume is done (that may fail, or take a while), and one
+            # let go until it is seen moving (a mission's start takes a while more): both
+            decided.extend([(m, go, late)] + ([(m, standing(m, t_s), 0.0)] if m.held or m.starting else []))
     return out
 
 

@@ -4,6 +4,7 @@ coordinator hands the keeper, the keeper's state between its checks, and the run
 
 from __future__ import annotations
 
+import math
 import threading
 from collections import deque
 from dataclasses import dataclass, field
@@ -78,8 +79,27 @@ class KeeperState:
     stop_at: dict[str, "BackOffStop"] = field(default_factory=dict)
     stuck_since: dict[tuple[str, ...], int] = field(default_factory=dict)
     retry_ns: dict[str, int] = field(default_factory=dict)
+    starting: dict[str, tuple[int, float, float]] = field(default_factory=dict)   # let go: (when, x, y) until seen moving
+    where: dict[str, tuple[float, float]] = field(default_factory=dict)   # where each rover was last seen
     skipped: dict[str, tuple[int, int]] = field(default_factory=dict)   # vehicle -> (version, waypoint it skipped to)
-    unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
+    unsure: set[str] = field(default_factory=set)
+
+    def let_go(self, v: str, now_ns: int) -> None:
+        """``v``'s resume was answered: it starts from where it was last seen, some time from now."""
+        self.starting[v] = (now_ns, *self.where.get(v, (math.nan, math.nan)))
+
+    def still_starting(self, v: str, st: VehicleStatus, now_ns: int) -> bool:
+        """Whether ``v`` (its status ``st``) was let go and is not yet seen moving (0.2 m from where it
+        stood, or at 0.2 m/s; at most 5 wall seconds)."""
+        self.where[v] = (float(st.x_m), float(st.y_m))
+        since = self.starting.get(v)
+        if since is None:
+            return False
+        moved = math.hypot(st.x_m - since[1], st.y_m - since[2]) > 0.2 or (st.ground_speed_m_s or 0.0) > 0.2
+        if moved or now_ns - since[0] > 5e9:
+            del self.starting[v]
+            return False
+        return True   # a hold sent whose answer was lost: it may hold the rover
 
 
 class CommandLag:

@@ -161,3 +161,12 @@ def test_a_held_rover_let_go_still_stands_for_the_others_until_it_has_gone():
     d = decide([a, b], CFG)
     assert not d["ugv1"].hold and d["ugv2"].hold and d["ugv2"].blocker == "ugv1"
     assert not decide([dataclasses.replace(a, held=False), b], CFG)["ugv2"].hold
+
+
+def test_a_rover_let_go_but_not_yet_moving_still_stands_for_the_others():
+    """Its resume was answered, but a mission's start takes a while more: until it is seen moving the
+    others keep clear of where it stands too."""
+    a = mover("ugv1", 0.0, 0.0, [(10.0, 0.0)], length=30.0, starting=True)
+    b = mover("ugv2", -3.0, 0.0, [(-0.5, 0.0), (-0.5, 5.0)], length=20.0)
+    assert decide([a, b], CFG)["ugv2"].hold
+    assert not decide([dataclasses.replace(a, starting=False), b], CFG)["ugv2"].hold

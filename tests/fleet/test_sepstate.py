@@ -29,3 +29,20 @@ def test_the_command_lag_is_the_longest_of_its_memory_and_at_least_its_floor():
     assert lag.s(int(6e9)) == 0.4
     assert abs(lag.s(int(11e9)) - 0.2) < 1e-9      # the 0.4 s answer is over 10 s old
     assert lag.s(int(16e9)) == 0.1
+
+
+def test_a_rover_let_go_is_starting_until_it_is_seen_moving():
+    import time
+
+    from fleet.records import VehicleStatus
+    from fleet.sepstate import KeeperState
+
+    s = KeeperState()
+    at = lambda x, v=0.0: VehicleStatus(vehicle="ugv1", sysid=1, time_ns=time.time_ns(), x_m=x, y_m=0.0,  # noqa: E731
+                                        ground_speed_m_s=v)
+    assert not s.still_starting("ugv1", at(0.0), 0)
+    s.let_go("ugv1", 0)
+    assert s.still_starting("ugv1", at(0.05), int(1e9))
+    assert not s.still_starting("ugv1", at(0.5), int(1.1e9)) and "ugv1" not in s.starting
+    s.let_go("ugv1", int(2e9))
+    assert s.still_starting("ugv1", at(0.5), int(3e9)) and not s.still_starting("ugv1", at(0.5), int(8e9))
