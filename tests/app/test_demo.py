@@ -34,9 +34,11 @@ def demo_run(tmp_path_factory):
         taken.listen()
         busy = f"tcp/127.0.0.1:{taken.getsockname()[1]}"
         try:
-            # contact off: at 15x simulated time the 5 Hz statuses are 6 m of driving apart, closer than live
-            # separation can keep bodies apart (it is judged at the demo's own 5x in tests/fleet); this
-            # module checks the log, and a collision would make its losses differ from run to run
+            # contact off: at 15x simulated time the 5 Hz statuses are 6 m of driving apart, and the killed
+            # rover stops up to that far past its last status: on a loaded machine a survivor ran into it
+            # (twice in two tries; 5 runs of these settings beside a lighter load had no contact, least
+            # body gap 0.98 m). Live separation is judged at the demo's own 5x (tools/demo_separation_runs.py,
+            # tests/app/test_livesep.py); this module checks the log, and a collision would change its losses
             result, outputs = run_demo(DemoSettings(count=3, plan_seconds=1.0, replan_seconds=0.3, time_scale=15.0,
                                                     zenoh_listen=busy, contact=False), out, on_event=events.append)
         finally:
