@@ -118,3 +118,6 @@ class LiveDelta:
     coverage: float | None
     log: tuple[LogLine, ...]
     outcome: str | None
+
+    reset: bool = False
+    """The state was started again (a replay sought back): take a new snapshot, not this delta."""

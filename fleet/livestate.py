@@ -61,6 +61,14 @@ class LiveState:
         self.max_track = int(max_track)
         self._lock = threading.Lock()
         self._seq = 0
+        self._subscribers: Subscribers[LiveDelta] = Subscribers()
+        self._clear()
+        self._reset = False
+
+    def _clear(self) -> None:
+        """Everything heard forgotten (the map, the sequence and the subscribers kept)."""
+        free = self.map.free
+        self._reset = True
         self._vehicles: list[str] = []
         self._status: dict[str, VehicleStatus] = {}
         self._alive: dict[str, bool] = {}
@@ -84,7 +92,12 @@ class LiveState:
         self._new_seen: list[np.ndarray] = []
         self._plan_dirty = False
         self._other_dirty = False
-        self._subscribers: Subscribers[LiveDelta] = Subscribers()
+
+    def reset(self) -> None:
+        """Forget everything heard (a replay seeking back): the next tick's delta says ``reset``, and
+        a viewer then starts again from a snapshot."""
+        with self._lock:
+            self._clear()
 
     # -- in (the handlers of fleet.viewfeed.FleetSink) ------------------------------------------
     def on_status(self, payload) -> None:
@@ -180,7 +193,8 @@ class LiveState:
         every subscriber (a subscriber that raises is logged and kept)."""
         with self._lock:
             self._new_seen.extend(self._fold_seen())
-            if not (self._dirty or self._new_seen or self._new_track or self._new_log or self._plan_dirty or self._other_dirty):
+            if not (self._reset or self._dirty or self._new_seen or self._new_track or self._new_log
+                    or self._plan_dirty or self._other_dirty):
                 return None
             self._seq += 1
             cells = np.concatenate(self._new_seen) if self._new_seen else np.zeros((0, 2), dtype=np.int64)
@@ -189,7 +203,8 @@ class LiveState:
                               cells, tuple((v, i, tuple(self._tracks[v][i:])) for v, i in self._new_track.items()),
                               self._plan_version, self._plan_reason, self._plan_dirty,
                               self._routes_now() if self._plan_dirty else (), self._coverage,
-                              tuple(self._new_log), self._outcome)
+                              tuple(self._new_log), self._outcome, self._reset)
+            self._reset = False
             self._dirty, self._new_seen, self._new_log, self._new_track = set(), [], [], {}
             self._plan_dirty = self._other_dirty = False
             subscribers = self._subscribers.now()

@@ -46,7 +46,7 @@ def snapshot_json(s: LiveSnapshot) -> dict:
 def delta_json(d: LiveDelta) -> dict:
     return {"type": "delta", "seq": d.seq, "vehicles": list(d.vehicles), "rovers": [rover_json(r) for r in d.rovers],
             "seen": d.seen_cells.ravel().tolist(), "tracks": {v: {"from": i, "points": _points(p)} for v, i, p in d.tracks_added},
-            "routes": _points_by_vehicle(d.routes) if d.plan_changed else None, **_common(d)}
+            "routes": _points_by_vehicle(d.routes) if d.plan_changed else None, "reset": d.reset, **_common(d)}
 
 
 def _common(x: LiveSnapshot | LiveDelta) -> dict:

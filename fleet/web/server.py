@@ -5,6 +5,9 @@
   then a ``delta`` event at each tick that changed something (:func:`fleet.livewire.delta_json`), at
   ``hz`` at the most. A viewer too slow to keep up gets a fresh snapshot instead of the deltas it missed.
 - ``GET /state``: the snapshot as one JSON document (scripts, tests).
+- ``GET /replay``, ``POST /replay``: a replay's bar (``replay``, :class:`fleet.logplay.LogPlayer`: its
+  ``status()``, and ``control(request)`` with ``{"play", "speed", "seek_s"}``); its status also goes
+  to every viewer as a ``replay`` event at each tick. Without ``replay``: 404.
 - ``POST /command``: an operator's fleet command (:class:`fleet.operator.OperatorCommand`'s JSON) handed
   to ``command`` (a call of :func:`fleet.operator.send_operator_command`); the answer is the
   :class:`fleet.operator.OperatorReply`'s JSON. Without ``command`` (a replay): 503.
@@ -51,7 +54,7 @@ def parse_address(text: str) -> tuple[str, int]:
 
 class _Viewer:
     def __init__(self) -> None:
-        self.queue: queue.Queue[tuple[int, bytes] | None] = queue.Queue(maxsize=_QUEUE)
+        self.queue: queue.Queue[tuple[int | None, bytes] | None] = queue.Queue(maxsize=_QUEUE)
         self.overflowed = False
 
     def put(self, item: tuple[int, bytes] | None) -> None:
@@ -65,12 +68,13 @@ class LiveWebServer:
     """Serves ``live`` on ``host:port`` (port 0: a free one, :attr:`port` after :meth:`start`)."""
 
     def __init__(self, live: LiveState, host: str = DEFAULT_HOST, port: int = 0, hz: float = 5.0,
-                 command: Callable | None = None) -> None:
+                 command: Callable | None = None, replay=None) -> None:
         if not hz > 0:
             raise ValueError(f"hz {hz!r} must be > 0")
         self.live = live
         self.hz = float(hz)
         self.command = command
+        self.replay = replay
         self._viewers: set[_Viewer] = set()
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -126,16 +130,26 @@ class LiveWebServer:
         while not self._stop.wait(period):
             try:
                 self.live.tick()
+                if self.replay is not None:
+                    self._to_all(None, b"event: replay\ndata: " + encode(self.replay.status()) + b"\n\n")
             except Exception:  # the page must not take the run down
                 log.exception("live state tick failed")
 
     def _fan_out(self, delta) -> None:
+        if delta.reset:   # started again: every viewer from a new snapshot
+            with self._lock:
+                for v in self._viewers:
+                    v.overflowed = True
+            self._to_all(delta.seq, b"")
+        else:
+            self._to_all(delta.seq, b"event: delta\ndata: " + encode(delta_json(delta)) + b"\n\n")
+
+    def _to_all(self, seq: int | None, data: bytes) -> None:
+        """``data`` queued to every viewer; ``seq`` None: written whatever the viewer's sequence."""
         with self._lock:
             viewers = list(self._viewers)
-        if viewers:
-            item = (delta.seq, b"event: delta\ndata: " + encode(delta_json(delta)) + b"\n\n")
-            for v in viewers:
-                v.put(item)
+        for v in viewers:
+            v.put((seq, data))
 
     def snapshot_event(self) -> tuple[int, bytes]:
         snap = self.live.snapshot()
@@ -163,6 +177,8 @@ class LiveWebServer:
                         viewer.queue.get_nowait()
                     seq, data = self.snapshot_event()
                     write(data)
+                elif item[0] is None:
+                    write(item[1])
                 elif item[0] > seq:
                     seq = item[0]
                     write(item[1])
@@ -187,6 +203,8 @@ def _handler(server: LiveWebServer) -> type[BaseHTTPRequestHandler]:
                 self._send(HTTPStatus.OK, "application/json", encode(snapshot_json(server.live.snapshot())))
             elif path == "/stream":
                 self._stream()
+            elif path == "/replay" and server.replay is not None:
+                self._send(HTTPStatus.OK, "application/json", encode(server.replay.status()))
             elif path == "/favicon.ico":
                 self._send(HTTPStatus.NO_CONTENT, "image/x-icon", b"")
             else:
@@ -196,6 +214,8 @@ def _handler(server: LiveWebServer) -> type[BaseHTTPRequestHandler]:
             from fleet.errors import RecordError
             from fleet.operator import OperatorCommand, OperatorReply
 
+            if self.path == "/replay" and server.replay is not None:
+                return self._replay()
             if self.path != "/command":
                 return self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {self.path} here\n".encode())
             body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
@@ -207,6 +227,17 @@ def _handler(server: LiveWebServer) -> type[BaseHTTPRequestHandler]:
             except (RecordError, ValueError) as exc:
                 return self._send(HTTPStatus.BAD_REQUEST, "application/json", OperatorReply(False, str(exc)).to_json())
             self._send(HTTPStatus.OK, "application/json", server.command(cmd).to_json())
+
+        def _replay(self) -> None:
+            import json
+
+            try:
+                request = json.loads(self.rfile.read(int(self.headers.get("Content-Length") or 0)) or b"{}")
+                if not isinstance(request, dict):
+                    raise ValueError("a JSON object expected")
+                self._send(HTTPStatus.OK, "application/json", encode(server.replay.control(request)))
+            except (ValueError, TypeError) as exc:
+                self._send(HTTPStatus.BAD_REQUEST, "application/json", encode({"error": str(exc)}))
 
         def _send(self, status: HTTPStatus, kind: str, body: bytes) -> None:
             self.send_response(status)

@@ -48,7 +48,6 @@ class LiveWeb:
         from fleet.livestate import LiveState
         from fleet.operator import send_operator_command
         from fleet.viewfeed import subscribe
-        from fleet.web.server import LiveWebServer
         from fleet.zconfig import open_session
         from mtusp.app.eventlines import event_line
 
@@ -62,15 +61,21 @@ class LiveWeb:
 
         def command(cmd):
             return send_operator_command(session, cmd, timeout_s=10.0)
+        self.server = self.serve(live, command=command).start()
+        print(f"web: live view on {self.server.url}", flush=True)
+        return self.server.url
+
+    def serve(self, live, **kw):
+        """A :class:`fleet.web.server.LiveWebServer` of ``live`` bound where ``--web`` said (a free port
+        when the default one is taken); not started."""
+        from fleet.web.server import LiveWebServer
+
         try:
-            self.server = LiveWebServer(live, self.host, self.port, command=command)
+            return LiveWebServer(live, self.host, self.port, **kw)
         except OSError as exc:
             if not self.fallback:
                 raise CliError(f"--web {self.host}:{self.port}: cannot serve there: {exc.strerror or exc}") from None
-            self.server = LiveWebServer(live, self.host, 0, command=command)
-        self.server.start()
-        print(f"web: live view on {self.server.url}", flush=True)
-        return self.server.url
+            return LiveWebServer(live, self.host, 0, **kw)
 
     def finish(self) -> None:
         """After the run: with ``stay``, serve on until Ctrl-C; then close."""

@@ -73,6 +73,10 @@ def _register_log(subparsers) -> None:
     grid.add_argument("--scale", type=int, default=4, metavar="PX", help="pixels per cell (default 4)")
     grid.set_defaults(func=_grid)
 
+    from mtusp.app.logplay import register_play
+
+    register_play(sub)
+
     p.set_defaults(func=lambda args: _usage(p))
 
 

@@ -35,12 +35,13 @@ def _playwright():
 
 
 class Demo:
-    """``mtusp demo --web 0`` as a child process; its output lines read on a thread."""
+    """``mtusp demo --web 0`` (or another command) as a child process; its output lines read on a thread."""
 
-    def __init__(self, out_dir: Path, *args: str) -> None:
+    def __init__(self, out_dir: Path, *args: str, command: tuple[str, ...] = ()) -> None:
         env = {**os.environ, "PYTHONPATH": str(ROOT)}
-        self.proc = subprocess.Popen([sys.executable, "-m", "mtusp", "demo", "--web", "0", "--out-dir", str(out_dir),
-                                      *args], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+        argv = command or ("demo", "--web", "0", "--out-dir", str(out_dir))
+        self.proc = subprocess.Popen([sys.executable, "-m", "mtusp", *argv, *args], stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, env=env)
         self.lines: list[str] = []
         self.url = ""
         self.has_url = threading.Event()
@@ -105,3 +106,28 @@ def test_the_page_draws_a_demo_run_in_chromium(tmp_path):
     assert set(s["rovers"]) == {"ugv1", "ugv2", "ugv3"} and all(len(s["tracks"][v]) > 3 for v in s["rovers"])
     assert late_seen == s["seenCount"]
     assert shot.stat().st_size > 10_000
+    _replayed_in_the_page(sync_playwright, tmp_path / "out" / "run.mcap", s["seenCount"])
+
+
+def _replayed_in_the_page(sync_playwright, log: Path, seen_live: int) -> None:
+    """``mtusp log play LOG --web``: the replay bar, the run to its end, the slider back to the start."""
+    play = Demo(log.parent, command=("log", "play", str(log), "--web", "0", "--speed", "20"))
+    try:
+        assert play.has_url.wait(60), "\n".join(play.lines)
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=["--no-sandbox"])
+            page = browser.new_page()
+            page.goto(play.url)
+            page.wait_for_function("window.mtuspLive.outcome !== null && window.mtuspLive.replay", timeout=120_000)
+            end = page.evaluate("""() => ({seen: window.mtuspLive.seenCount,
+                                    bar: !document.getElementById('replay').hidden,
+                                    commands: document.getElementById('commands').hidden})""")
+            page.evaluate("""() => { const s = document.getElementById('time'); s.value = 0.5;
+                                     s.dispatchEvent(new Event('change')); }""")
+            page.wait_for_function("window.mtuspLive.outcome === null", timeout=30_000)
+            back = page.evaluate("window.mtuspLive.seenCount")
+            browser.close()
+    finally:
+        play.close()
+    assert end["bar"] and end["commands"], end
+    assert end["seen"] >= 0.9 * seen_live and back < end["seen"], (end, back, seen_live)

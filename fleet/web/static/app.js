@@ -7,7 +7,7 @@ const COLOURS = ["#1e88e5", "#e53935", "#43a047", "#fb8c00", "#8e24aa", "#00acc1
 const live = window.mtuspLive = {
   seq: -1, map: null, vehicles: [], rovers: {}, routes: {}, tracks: {}, seen: null, seenCount: 0,
   planVersion: null, planReason: "", coverage: null, outcome: null, log: [], frames: 0, drawnRovers: 0,
-  connected: false, messages: 0,
+  connected: false, messages: 0, replay: null,
 };
 const canvas = document.getElementById("map");
 const ctx = canvas.getContext("2d");
@@ -256,12 +256,41 @@ canvas.addEventListener("mouseup", (ev) => {
   command({ action: "close", vehicles: [], polygon_m: [[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]] });
 });
 
+// --- a replay (mtusp log play --web): play, speed, time ----------------------------------------
+let sliding = false;
+function takeReplay(r) {
+  live.replay = r;
+  const bar = document.getElementById("replay");
+  if (bar.hidden) {
+    bar.hidden = false;
+    document.getElementById("commands").hidden = true;
+    const speed = document.getElementById("speed");
+    for (const s of r.speeds) speed.add(new Option(`${s}x`, s, false, s === r.speed));
+    document.getElementById("time").max = r.span_s;
+  }
+  document.getElementById("play").textContent = r.playing ? "pause" : "play";
+  if (!sliding) document.getElementById("time").value = r.t_s;
+  document.getElementById("clock").textContent = `${r.t_s.toFixed(1)} / ${r.span_s.toFixed(1)} s`;
+}
+
+async function replay(body) {
+  const res = await fetch("replay", { method: "POST", headers: { "Content-Type": "application/json" },
+                                      body: JSON.stringify(body) });
+  if (res.ok) takeReplay(await res.json());
+}
+document.getElementById("play").addEventListener("click", () => replay({ play: !(live.replay && live.replay.playing) }));
+document.getElementById("speed").addEventListener("change", (e) => replay({ speed: Number(e.target.value) }));
+const slider = document.getElementById("time");
+slider.addEventListener("input", () => { sliding = true; });
+slider.addEventListener("change", () => { sliding = false; replay({ seek_s: Number(slider.value) }); });
+
 // --- the stream --------------------------------------------------------------------------------
 function connect() {
   const link = document.getElementById("link");
   const es = new EventSource("stream");
   es.addEventListener("snapshot", (ev) => { live.messages++; takeSnapshot(JSON.parse(ev.data)); });
   es.addEventListener("delta", (ev) => { live.messages++; takeDelta(JSON.parse(ev.data)); });
+  es.addEventListener("replay", (ev) => takeReplay(JSON.parse(ev.data)));
   es.onopen = () => { live.connected = true; link.textContent = "live"; link.className = "up"; };
   es.onerror = () => {
     live.connected = false;

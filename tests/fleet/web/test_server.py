@@ -56,7 +56,7 @@ class Viewer:
         """Whether the viewer got the event of ``seq`` within ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if self.events and self.events[-1][2]["seq"] >= seq:
+            if max((m["seq"] for _, k, m in self.events if k != "replay"), default=-1) >= seq:
                 return True
             time.sleep(0.05)
         return False
@@ -68,7 +68,7 @@ class Viewer:
         seen = np.frombuffer(base64.b64decode(snap["seen"]), dtype=np.uint8).copy()
         rovers = {r["vehicle"]: r for r in snap["rovers"]}
         tracks = {v: list(p) for v, p in snap["tracks"].items()}
-        for _, _, d in self.events[last + 1:]:
+        for _, _, d in (e for e in self.events[last + 1:] if e[1] == "delta"):
             cells = np.asarray(d["seen"], dtype=int).reshape(-1, 2)
             seen[cells[:, 0]] = cells[:, 1] + 1
             rovers.update({r["vehicle"]: r for r in d["rovers"]})
@@ -157,7 +157,7 @@ def test_two_viewers_follow_a_real_run_and_a_command_reaches_the_coordinator(are
         assert (rebuilt["seen"] == truth).all()
         assert rebuilt["rovers"] == {r["vehicle"]: r for r in state["rovers"]}
         assert rebuilt["tracks"] == state["tracks"]
-        seqs = [m["seq"] for _, _, m in viewer.events]
+        seqs = [m["seq"] for _, k, m in viewer.events if k != "replay"]
         assert seqs == sorted(set(seqs)), "a delta twice or out of order"
     times = [t for t, k, _ in first.events if k == "delta"]
     assert len(times) <= 5.0 * elapsed + 5, (len(times), elapsed)   # at 5 Hz at the most
