@@ -57,7 +57,9 @@ class EndWatch:
         self._acting = False       # the on-end action is being done
         self._gone: threading.Timer | None = None
         self._up_since: float | None = 0.0  # monotonic: since when our own link is up (None: down now)
+        self._via_router = False   # our session has reached the fleet through a router
         self._link = Connectivity(session, upstream=upstream, on_change=self._link_changed)
+        self._routed()
         self._subs = [session.declare_subscriber(keys.EVENTS, self._event),
                       session.liveliness().declare_subscriber(keys.COORDINATOR, self._liveliness, history=True)]
 
@@ -116,12 +118,27 @@ class EndWatch:
     def _link_changed(self, up: bool, now_ns: int) -> None:
         with self._lock:
             self._up_since = time.monotonic() if up else None
+        if up:
+            self._routed()
+
+    def _routed(self) -> bool:
+        """Whether our session has reached the fleet through a router: then our link down is the
+        router's outage, not the coordinator gone. A bridge connected to the coordinator itself (the
+        hub of ``mtusp run``, a peer) loses its link with the coordinator: that is the coordinator gone."""
+        if not self._via_router:
+            from fleet.connectivity import describe
+
+            try:
+                self._via_router = bool(describe(self._link.session).routers)
+            except Exception:  # the session may be closing
+                pass
+        return self._via_router
 
     def _counts_from(self, absent_since: float) -> float | None:
         """From when an absence since ``absent_since`` counts: not before our own link was last back;
-        None while it is down (nothing about the coordinator can be seen)."""
+        None while it is down behind a router (nothing about the coordinator can be seen)."""
         if not self._link.check():
-            return None
+            return None if self._routed() else absent_since
         with self._lock:
             up = self._up_since
         return None if up is None else max(absent_since, up)

@@ -150,3 +150,27 @@ def test_our_own_router_gone_longer_than_the_grace_is_not_the_coordinator_gone()
         finally:
             bridge.close()
             coordinator.close()
+
+
+def test_a_lone_bridge_connected_to_the_coordinator_itself_counts_its_link_lost_as_the_coordinator_gone():
+    """mtusp run's hub: one bridge connects to the coordinator's own endpoint (upstream, but to a peer,
+    no router). The coordinator killed takes the bridge's only link with it: that is the coordinator
+    gone, and the grace counts (not a router outage to wait out); run_over returns too."""
+    s = Sessions()
+    try:
+        s.coordinator.liveliness().declare_token(keys.COORDINATOR)
+        watch = EndWatch(s.bridge, s.apply, grace_s=0.5, upstream=True)
+        time.sleep(0.5)
+        watch.rearm()
+        stop = threading.Event()
+        over = threading.Thread(target=watch.run_over, args=(stop,), daemon=True)
+        over.start()
+        t0 = time.monotonic()
+        s.coordinator.close()                               # as a SIGKILL: token and transport gone
+        over.join(10.0)
+        stop.set()
+        assert not over.is_alive(), "the run never ended for the bridge: its rover would drive on unwatched"
+        assert [why for _, why in s.calls] == ["coordinator gone"] and 0.45 <= s.calls[0][0] - t0 < 5.0
+        watch.close()
+    finally:
+        s.bridge.close()
