@@ -63,6 +63,7 @@ class Exchange:
         self.expect = ""
         self.waited_s = 0.0  # time spent waiting for answers that did not come (for error texts)
         self._probe_t: float | None = None  # when the message now awaiting its answer went, if sent once
+        self._resent_t: float | None = None  # when the step's last resend went (None: not resent)
 
     def _for_us(self, msg: Any) -> bool:
         target = getattr(msg, "target_system", 0)
@@ -71,11 +72,14 @@ class Exchange:
     def _sent(self) -> None:
         """A new message that awaits an answer went out (its answer measures the round trip)."""
         self._probe_t = time.monotonic()
+        self._resent_t = None
 
     def _answered(self, now: float) -> None:
         if self._probe_t is not None:
             self.link.round_trip(self.sysid).sample(now - self._probe_t)
-            self._probe_t = None
+        elif self._resent_t is not None:
+            self.link.round_trip(self.sysid).answered_resend(now - self._resent_t)
+        self._probe_t = self._resent_t = None
 
     def _advance(self) -> None:
         now = time.monotonic()
@@ -93,7 +97,7 @@ class Exchange:
         """End the exchange from another thread (a cancel): :meth:`run` returns True with ``error``."""
         with self.lock:
             if not self.done.is_set():
-                self._probe_t = None  # not an answer
+                self._probe_t = self._resent_t = None  # not an answer
                 self._finish(error)
 
     def start(self) -> None:
@@ -136,7 +140,7 @@ class Exchange:
                               self.step, self.expect, wait, misses, retries)
                     self._probe_t = None  # an answer now may be to either copy
                     self.resend()
-                    self.last_t = time.monotonic()
+                    self.last_t = self._resent_t = time.monotonic()
             return True
         finally:
             self.link.unsubscribe(handle)

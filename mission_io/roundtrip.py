@@ -5,8 +5,8 @@ answer takes milliseconds and a lost message should be resent quickly; over a 60
 fixed 0.5 s timeout resends every message before its answer can come. :class:`RoundTrip` is the
 estimator TCP uses (RFC 6298: a smoothed round trip and its mean deviation, Karn's rule and an
 exponential back-off): every answer to a message sent once is a sample, an answer after a resend
-is not (it may answer either copy), and a step that timed out doubles the wait until a clean
-sample comes. One per vehicle on a :class:`mission_io.link.MavLink` (``link.round_trip(sysid)``),
+is not (it may answer either copy), and a step that timed out makes the waits longer until a clean
+sample comes, or an answer as quick as the estimate to a resend (the first copy was lost). One per vehicle on a :class:`mission_io.link.MavLink` (``link.round_trip(sysid)``),
 shared by every exchange with that vehicle, so a new exchange starts with what the last one
 learnt. The exchanges of :mod:`mission_io.exchanges` ask it for their waits.
 """
@@ -25,6 +25,10 @@ SLOW_LINK_FACTOR = 4.0
 """The longest wait, in the caller's ``timeout_s``: a round trip this slow is taken as no answer."""
 
 _GRANULARITY_S = 0.02  # RFC 6298's G: the least margin over the smoothed round trip
+BACKOFF = 1.5
+"""How much longer each wait after a timeout is (RFC 6298 doubles): on a radio link most timeouts are
+losses, which a longer wait does not help, so the waits grow gently (0.1, 0.15, 0.22 s...) and a
+vehicle that went costs about what the fixed ``timeout_s`` cost."""
 _ALPHA, _BETA, _K = 1 / 8, 1 / 4, 4.0
 
 
@@ -51,11 +55,20 @@ class RoundTrip:
             self._backoff_s = None
             self.samples += 1
 
-    def timed_out(self, waited_s: float) -> None:
-        """A step waited ``waited_s`` for nothing: the next waits are twice as long (Karn) until a
-        clean sample."""
+    def answered_resend(self, after_s: float) -> None:
+        """A step answered ``after_s`` after its last resend (no sample: it may answer either copy).
+        Within the round-trip timeout of the estimate it answers the resend on a link as fast as
+        measured: the first copy was lost, not slow, so the back-off ends (on a lossy link each loss
+        would otherwise double the waits of the steps after it). A slower answer keeps it."""
         with self._lock:
-            self._backoff_s = 2.0 * waited_s
+            if self.srtt_s is not None and after_s <= self.srtt_s + max(_GRANULARITY_S, _K * self.rttvar_s):
+                self._backoff_s = None
+
+    def timed_out(self, waited_s: float) -> None:
+        """A step waited ``waited_s`` for nothing: the next waits are :data:`BACKOFF` times as long
+        (Karn) until a clean sample."""
+        with self._lock:
+            self._backoff_s = BACKOFF * waited_s
 
     def wait_s(self, timeout_s: float) -> float:
         """How long a step waits for its answer: the round-trip timeout (``timeout_s`` before any

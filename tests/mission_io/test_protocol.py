@@ -99,7 +99,7 @@ def test_a_rover_that_never_answers_times_out_naming_the_step():
             finally:
                 rover.resume()
             err = info.value
-            assert err.result == "timeout waiting for MISSION_REQUEST 0" and "3 tries in 0.5 s" in str(err)
+            assert err.result == "timeout waiting for MISSION_REQUEST 0" and "3 tries in 0.45 s" in str(err)
             assert err.mission_state == "unknown"
 
 

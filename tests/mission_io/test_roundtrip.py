@@ -34,16 +34,20 @@ def test_a_timeout_doubles_the_wait_until_a_clean_sample_within_its_bounds():
     rt = RoundTrip()
     w = rt.wait_s(0.5)
     rt.timed_out(w)
-    assert rt.wait_s(0.5) == 1.0  # Karn: the backed-off wait holds for the next steps too (a slow link)
+    assert rt.wait_s(0.5) == 0.75  # Karn: the backed-off wait holds for the next steps too (a slow link)
     rt.sample(0.01)
     waits = []
-    for _ in range(6):  # a fast link whose vehicle went: 0.1, 0.2, 0.4, then the caller's timeout
+    for _ in range(7):  # a fast link whose vehicle went: 0.1, 0.15... then the caller's timeout
         waits.append(rt.wait_s(0.5))
         rt.timed_out(waits[-1])
-    assert waits == [MIN_WAIT_S, 0.2, 0.4, 0.5, 0.5, 0.5]
+    assert waits == pytest.approx([MIN_WAIT_S, 0.15, 0.225, 0.3375, 0.5, 0.5, 0.5])
+    rt.answered_resend(0.3)  # slower than the estimate: the back-off holds
+    assert rt.wait_s(0.5) == 0.5
+    rt.answered_resend(0.005)  # as quick as the link: the first copy was lost, not slow
+    assert rt.wait_s(0.5) == MIN_WAIT_S
     slow = RoundTrip()
     for _ in range(5):
         slow.sample(1.5)
-    for _ in range(4):
+    for _ in range(6):
         slow.timed_out(slow.wait_s(0.5))
     assert slow.wait_s(0.5) == SLOW_LINK_FACTOR * 0.5  # never past the ceiling
