@@ -85,6 +85,16 @@ def test_the_page_draws_a_demo_run_in_chromium(tmp_path):
                                    " window.mtuspLive.rovers.ugv2.state === 'lost'", timeout=180_000)
             page.wait_for_function("window.mtuspLive.outcome !== null || window.mtuspLive.coverage >= 0.6", timeout=240_000)
             page.screenshot(path=str(shot))
+            # close an area by dragging a box over the map's upper right: the coordinator answers, replans
+            box = page.locator("#map").bounding_box()
+            page.click("#close-area")
+            page.mouse.move(box["x"] + 0.70 * box["width"], box["y"] + 0.10 * box["height"])
+            page.mouse.down()
+            page.mouse.move(box["x"] + 0.85 * box["width"], box["y"] + 0.25 * box["height"], steps=5)
+            page.mouse.up()
+            page.wait_for_function("document.getElementById('answer').textContent.startsWith('closed area1')",
+                                   timeout=30_000)
+            closed = page.evaluate("window.mtuspLive.closed")
             page.wait_for_function("window.mtuspLive.outcome !== null", timeout=240_000)
             done = page.evaluate("""() => ({state: window.mtuspLive, rows: document.querySelectorAll('#rovers tbody tr').length,
                                      log: document.querySelectorAll('#log li').length,
@@ -105,6 +115,8 @@ def test_the_page_draws_a_demo_run_in_chromium(tmp_path):
     assert s["seenCount"] > early["seen"] and s["frames"] > early["frames"]
     assert set(s["rovers"]) == {"ugv1", "ugv2", "ugv3"} and all(len(s["tracks"][v]) > 3 for v in s["rovers"])
     assert late_seen == s["seenCount"]
+    assert [a["id"] for a in closed] == ["area1"] and len(closed[0]["polygon"]) == 4
+    assert any("closed area1" in ln["text"] or ln["kind"] == "operator" for ln in s["log"]), s["log"][-10:]
     assert shot.stat().st_size > 10_000
     _replayed_in_the_page(sync_playwright, tmp_path / "out" / "run.mcap", s["seenCount"])
 

@@ -7,7 +7,7 @@ const COLOURS = ["#1e88e5", "#e53935", "#43a047", "#fb8c00", "#8e24aa", "#00acc1
 const live = window.mtuspLive = {
   seq: -1, map: null, vehicles: [], rovers: {}, routes: {}, tracks: {}, seen: null, seenCount: 0,
   planVersion: null, planReason: "", coverage: null, outcome: null, log: [], frames: 0, drawnRovers: 0,
-  connected: false, messages: 0, replay: null,
+  connected: false, messages: 0, replay: null, closed: [],
 };
 const canvas = document.getElementById("map");
 const ctx = canvas.getContext("2d");
@@ -151,6 +151,14 @@ function draw() {
     drawn++;
   }
   live.drawnRovers = drawn;
+  for (const area of live.closed) {   // the areas closed from this page
+    ctx.strokeStyle = "#b71c1c"; ctx.fillStyle = "rgba(183, 28, 28, 0.18)"; ctx.lineWidth = 2;
+    ctx.beginPath();
+    area.polygon.forEach((p, i) => (i ? ctx.lineTo(...toPx(...p)) : ctx.moveTo(...toPx(...p))));
+    ctx.closePath(); ctx.fill(); ctx.stroke();
+    const [x, y] = toPx(...area.polygon[3]);
+    ctx.fillStyle = "#b71c1c"; ctx.font = "11px sans-serif"; ctx.fillText(area.id, x + 3, y + 12);
+  }
   if (boxing && boxFrom && boxTo) {
     ctx.strokeStyle = "#b71c1c"; ctx.lineWidth = 2; ctx.setLineDash([6, 3]);
     ctx.strokeRect(boxFrom[0], boxFrom[1], boxTo[0] - boxFrom[0], boxTo[1] - boxFrom[1]);
@@ -219,6 +227,8 @@ async function command(body) {
                                          body: JSON.stringify(body) });
     const reply = await res.json();
     answer.textContent = (reply.ok ? "" : `${body.action} refused: `) + reply.message;
+    const id = reply.ok && body.action === "close" && /closed (\S+?):/.exec(reply.message);
+    if (id) { live.closed.push({ id: id[1], polygon: body.polygon_m }); dirty = true; }
   } catch (err) {
     answer.textContent = `${body.action}: no answer (${err})`;
   }
