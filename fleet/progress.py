@@ -295,9 +295,10 @@ class ProgressMonitor:
                                                    a.holds_s or ())
             tr.status_ns, tr.checked_ns = st.time_ns, now
             return None
-        if st.time_ns == tr.status_ns or ob.held or st.held or st.awaiting_mission:
-            # no news (a link outage), held for another rover, or at the end of its first items while
-            # its bridge uploads the rest: that time does not count
+        if st.time_ns == tr.status_ns or ob.held or st.held or st.awaiting_mission or st.assigning:
+            # no news (a link outage), held for another rover, at the end of its first items while its
+            # bridge uploads the rest, or held by its bridge while it is handed a mission (the start
+            # of a new one takes seconds on a slow link): that time does not count
             _shift(tr, now)
             return None
         tr.status_ns, tr.checked_ns = st.time_ns, now

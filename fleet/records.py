@@ -106,7 +106,8 @@ class VehicleStatus:
     """Other systems whose autopilot heartbeat the bridge hears on its link (a wrong ``sysid``)."""
     assigning: int = 0
     """The plan version whose mission the bridge is handing over to the rover now (settings, upload,
-    verification, start; 0: none): an assignment still under way on a slow link, not a lost one."""
+    verification, start; 0: none): an assignment still under way on a slow link, not a lost one, and
+    a rover standing still for it, not a stalled one."""
     awaiting_mission: bool = False
     """The rover has reached the end of the first items of its mission while the bridge is still
     uploading the rest (:mod:`fleet.window`; a slow link): a wait of the bridge's, not a stall. It

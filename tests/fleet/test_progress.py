@@ -35,10 +35,11 @@ class Harness:
         self.lost.append((v, t, detail))
         return ("loss", v)
 
-    def at(self, t_s, x, y, reached=-1, version=3, finished=False, sent_s=None, awaiting=False):
+    def at(self, t_s, x, y, reached=-1, version=3, finished=False, sent_s=None, awaiting=False, assigning=0):
         sent = int((t_s if sent_s is None else sent_s) * S)
         st = VehicleStatus(vehicle="ugv1", sysid=1, time_ns=sent, x_m=x, y_m=y, waypoint_reached=reached,
-                           plan_version=version, mission_finished=finished, awaiting_mission=awaiting)
+                           plan_version=version, mission_finished=finished, awaiting_mission=awaiting,
+                           assigning=assigning)
         return self.mon.check(int(t_s * S), {"ugv1": Observation(st, self.assignment)})
 
     def kinds(self):
@@ -77,13 +78,15 @@ def test_a_rover_that_does_not_move_is_stalled_skipped_then_given_up():
     assert rec.outcome == "lost" and rec.recovery == "skip 2 -> 3" and rec.recovery_ok
 
 
-def test_a_rover_waiting_at_the_end_of_its_first_items_for_the_rest_is_not_stalled():
-    """Its bridge still uploads the rest of its mission (a slow link, fleet.window): that wait does
-    not count; once it is in (awaiting no more) the window runs again from where it was."""
+@pytest.mark.parametrize("waiting", [dict(awaiting=True), dict(assigning=3)], ids=["awaiting", "assigning"])
+def test_a_rover_waiting_for_its_bridge_is_not_stalled(waiting):
+    """Its bridge still uploads the rest of its mission (a slow link, fleet.window), or holds it while
+    it starts the mission just installed (five commands: seconds at 300 ms each way): that wait does
+    not count; once it is over the window runs again from where it was."""
     h = Harness()
     assert h.at(0.0, 2.0, 0.4, reached=1) == []   # on leg 1 -> 2 (window 35 s)
-    assert h.at(20.0, 2.0, 0.6, reached=1, awaiting=True) == []
-    assert h.at(60.0, 2.0, 0.6, reached=1, awaiting=True) == [] and h.events == []
+    assert h.at(20.0, 2.0, 0.6, reached=1, **waiting) == []
+    assert h.at(60.0, 2.0, 0.6, reached=1, **waiting) == [] and h.events == []
     assert h.at(90.0, 2.0, 0.6, reached=1) == [] and h.events == []   # 30 s of the 35 s window since
     assert h.at(96.0, 2.0, 0.6, reached=1) == [] and h.kinds() == ["VehicleStalled", "RecoveryTried"]
 
