@@ -5,7 +5,11 @@ out on a JSON channel of its topic with the layer's JSON Schema (``foxglove.Grid
 ``foxglove.SceneUpdate``, ``foxglove.PoseInFrame``, ``foxglove.FrameTransform``, ``foxglove.Log``),
 the same bytes the run log holds. A client that subscribes to a topic is sent the feed's latched
 messages of it at once (the map, the seen cells, the routes, each rover's body), so a Foxglove
-opened mid-run shows the scene as it stands. The server has a context of its own (nothing goes to
+opened mid-run shows the scene as it stands. Every layer topic (each vehicle's pose topic for
+the ``vehicles`` given) is advertised when the server starts: the SDK (0.30) may answer a client
+that subscribes at once to a channel created while it is connected with "unknown channel" (seen
+in about 1 of 10 channels so made), so a channel made later (a vehicle not named) can be missed by
+a client already connected until it reconnects. The server has a context of its own (nothing goes to
 the SDK's global context or its MCAP sinks) and serves on loopback unless told otherwise.
 """
 
@@ -17,7 +21,7 @@ import threading
 
 from fleet.errors import FleetError
 from fleet.layerfeed import LayerFeed
-from mission_io.mcaplog.layers import LayerMessage
+from mission_io.mcaplog.layers import LayerMessage, layer_channels
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +50,7 @@ class FoxgloveLive:
     """The live server of ``feed``'s layers on ``host:port`` (0: a free port; see :attr:`port`)."""
 
     def __init__(self, feed: LayerFeed, host: str = "127.0.0.1", port: int = DEFAULT_PORT,
-                 name: str = "mtusp") -> None:
+                 name: str = "mtusp", vehicles: tuple[str, ...] = ()) -> None:
         try:
             import foxglove
         except ImportError:
@@ -64,7 +68,8 @@ class FoxgloveLive:
         except (RuntimeError, OSError, ValueError) as exc:
             raise FoxgloveLiveError(f"cannot serve Foxglove on {host}:{port}: {exc}") from None
         self.port = int(self.server.port)
-        self._declare_latched()
+        for topic, schema in layer_channels(vehicles).items():
+            self._channel(LayerMessage(topic, schema, {}))
         feed.add_sink(self)
 
     @property
@@ -88,11 +93,6 @@ class FoxgloveLive:
         if server is not None:
             server.stop()
 
-    def _declare_latched(self) -> None:
-        """Advertise the topics the feed already holds, so a client sees them before the next change."""
-        for msg, _ in self.feed.latched():
-            self._channel(msg)
-
     def _channel(self, layer: LayerMessage):
         with self._lock:
             ch = self._channels.get(layer.topic)
@@ -108,14 +108,14 @@ class FoxgloveView:
     viewer's ticks, the web page's, only hand the deltas out sooner)."""
 
     def __init__(self, state, host: str = "127.0.0.1", port: int = DEFAULT_PORT, tick_hz: float = 5.0,
-                 seen_period_s: float = 1.0) -> None:
+                 seen_period_s: float = 1.0, vehicles: tuple[str, ...] = ()) -> None:
         from fleet.livelayers import LiveLayers
 
         if not tick_hz > 0:
             raise FoxgloveLiveError(f"tick_hz={tick_hz!r} not understood: > 0 expected")
         self.state = state
         self.feed = LayerFeed(state.area, seen_period_s=seen_period_s)
-        self.server = FoxgloveLive(self.feed, host, port)
+        self.server = FoxgloveLive(self.feed, host, port, vehicles=vehicles)
         self.layers = LiveLayers(state, self.feed)
         self.layers.start()
         self._period_s = 1.0 / tick_hz

@@ -37,11 +37,15 @@ class LayerSink(Protocol):
 class LayerFeed:
     """The live layers of one run, to ``sinks``; thread-safe.
 
-    ``seen_period_s``: the seen-cells grid is sent at most this often (and only when it changed).
+    ``seen_period_s``: the seen-cells grid is sent at most this often (and only when it changed);
+    ``bearing_deg``: the compass bearing of the map's x axis (``GeoFrame.bearing_deg``), to turn the
+    statuses' compass headings into map-frame yaws.
     """
 
-    def __init__(self, area: Area, sinks: list[LayerSink] | None = None, seen_period_s: float = 1.0) -> None:
+    def __init__(self, area: Area, sinks: list[LayerSink] | None = None, seen_period_s: float = 1.0,
+                 bearing_deg: float = 90.0) -> None:
         self.area = area
+        self.bearing_deg = float(bearing_deg)
         self.sinks: list[LayerSink] = list(sinks or [])
         self.seen_period_s = float(seen_period_s)
         self.body_m = DEFAULT_BODY_M
@@ -101,7 +105,8 @@ class LayerFeed:
         label = st.mode + (" held" if st.held else "")
         if st.battery_remaining_pct is not None:
             label += f" {st.battery_remaining_pct:.0f}%"
-        self.rover(RoverPose(st.vehicle, float(st.x_m), float(st.y_m), st.heading_deg, self.body_m, label), t_ns)
+        yaw = layers.map_yaw_deg(st.heading_deg, self.bearing_deg)
+        self.rover(RoverPose(st.vehicle, float(st.x_m), float(st.y_m), yaw, self.body_m, label), t_ns)
 
     def rover(self, pose: RoverPose, t_ns: int | None = None) -> None:
         """A rover's pose: its body, ``/fleet/<v>/pose`` and the ``/tf`` transform."""

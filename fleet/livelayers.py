@@ -72,7 +72,7 @@ class LiveLayers:
         if r.battery_pct is not None:
             label += f" {r.battery_pct:.0f}%"
         body = 2.0 * r.radius_m if r.radius_m > 0 else DEFAULT_BODY_M
-        self.feed.rover(RoverPose(r.vehicle, float(r.x_m), float(r.y_m), r.heading_deg, body, label))
+        self.feed.rover(RoverPose(r.vehicle, float(r.x_m), float(r.y_m), r.yaw_deg, body, label))
 
 
 def _radius(rovers) -> float | None:

@@ -34,7 +34,8 @@ class RunRecorder:
         self.runlog = runlog
         self.area = area
         self.frame = frame
-        self.layers = LayerFeed(area, [runlog] if runlog is not None else [])
+        self.layers = LayerFeed(area, [runlog] if runlog is not None else [],
+                                bearing_deg=frame.bearing_deg if frame is not None else 90.0)
 
     def status(self, status: VehicleStatus) -> None:
         self.layers.status(status)

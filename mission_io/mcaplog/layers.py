@@ -56,21 +56,37 @@ class LayerMessage:
 
 @dataclass(frozen=True)
 class RoverPose:
-    """Where a rover is in the map frame: ``heading_deg`` is the compass heading (clockwise from
-    north, MAVLink's convention; None: unknown, drawn east), ``body_m`` the footprint's side and
-    ``label`` a short state text drawn above it."""
+    """Where a rover is in the map frame: ``yaw_deg`` its heading there, counter-clockwise from the x
+    axis (None: unknown, drawn along x; :func:`map_yaw_deg` from a compass heading), ``body_m`` the
+    footprint's side and ``label`` a short state text drawn above it."""
 
     vehicle: str
     x_m: float
     y_m: float
-    heading_deg: float | None = None
+    yaw_deg: float | None = None
     body_m: float = 0.6
     label: str = ""
 
     @property
     def yaw_rad(self) -> float:
-        """The map-frame yaw (counter-clockwise from east)."""
-        return 0.0 if self.heading_deg is None else math.radians(90.0 - float(self.heading_deg))
+        return 0.0 if self.yaw_deg is None else math.radians(float(self.yaw_deg))
+
+
+def map_yaw_deg(heading_deg: float | None, bearing_deg: float = 90.0) -> float | None:
+    """The map-frame yaw of a compass heading (clockwise from north, MAVLink's), the map's x axis
+    pointing at compass bearing ``bearing_deg`` (``GeoFrame.bearing_deg``; 90: east)."""
+    return None if heading_deg is None else (float(bearing_deg) - float(heading_deg)) % 360.0
+
+
+def layer_channels(vehicles: Sequence[str] = ()) -> dict[str, Mapping[str, Any]]:
+    """Every layer topic (the per-vehicle ones of ``vehicles``) and its JSON Schema: what a live server
+    advertises before its first client comes."""
+    channels: dict[str, Mapping[str, Any]] = {
+        topics.MAP_OCCUPANCY: foxschemas.GRID, topics.SEEN: foxschemas.GRID,
+        topics.SCENE_ROUTES: foxschemas.SCENE_UPDATE, topics.SCENE_ROVERS: foxschemas.SCENE_UPDATE,
+        topics.TF: foxschemas.FRAME_TRANSFORM, topics.LOG: foxschemas.LOG}
+    channels.update({topics.pose(v): foxschemas.POSE_IN_FRAME for v in vehicles})
+    return channels
 
 
 def stamp(t_ns: int) -> dict[str, int]:

@@ -234,7 +234,7 @@ def demo_inputs(settings: DemoSettings):
 def run_demo(settings: DemoSettings, out_dir: str | Path, on_event=None,
              on_survey=None) -> tuple[RunResult, SurveyOutputs]:
     """Run the demo; returns the result and where the files are. ``on_survey(survey)`` is called once
-    its coordinator listens, before the bridges start (``--web`` attaches there)."""
+    its coordinator listens, before the bridges start (``--web`` and ``--foxglove`` attach there)."""
     from fleet.errors import FleetError
     from fleet.mock import MockFleet
     from fleet.zconfig import loopback_endpoint

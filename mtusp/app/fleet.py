@@ -9,6 +9,7 @@ import time
 from fleet.variants import Outcome
 from mtusp.app.errors import CliError
 from mtusp.app.liveweb import LiveWeb, add_web_arguments
+from mtusp.app.livefox import LiveFoxglove, add_foxglove_arguments
 
 
 def register(sub) -> None:
@@ -51,6 +52,7 @@ def _register_demo(sub) -> None:
                    help="planner time bound of each replan (default 0.5)")
     d.add_argument("--out-dir", default="demo-out", metavar="DIR", help="where the files go (default ./demo-out)")
     add_web_arguments(d)
+    add_foxglove_arguments(d)
     d.set_defaults(func=cmd_demo)
 
 
@@ -85,6 +87,7 @@ def _register_run(sub) -> None:
                         "meanwhile, cells its remaining routes miss); a log cut short is read as far as it is whole")
     add_zenoh_arguments(r, "endpoint the coordinator listens on (overrides the scenario's [zenoh] listen)")
     add_web_arguments(r)
+    add_foxglove_arguments(r)
     r.set_defaults(func=cmd_run)
 
 
@@ -155,12 +158,15 @@ def cmd_demo(args) -> int:
     watch = "" if settings.zenoh_listen.endswith(":37447") else f" --zenoh-connect {settings.zenoh_listen}"
     print(f"zenoh: coordinator on {settings.zenoh_listen} (live view: mtusp status{watch})")
     web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
+    fox = LiveFoxglove(args.foxglove) if args.foxglove is not False else None
     try:
-        result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0), on_survey=web and web.attach)
+        result, outputs = run_demo(settings, args.out_dir, on_event=_printer(t0), on_survey=_viewers(web, fox))
         _print_outputs(result, outputs)
         if web is not None:
             web.finish()
     finally:
+        if fox is not None:
+            fox.close()
         if web is not None:
             web.close()
     if result.outcome == Outcome.INTERRUPTED:
@@ -168,6 +174,20 @@ def cmd_demo(args) -> int:
 
         return interrupted_exit_code()
     return 0 if result.ok else 1
+
+
+def _viewers(web: LiveWeb | None, fox: LiveFoxglove | None):
+    """What attaches the live viewers asked for to a survey (None: none asked for); Foxglove reads the
+    web page's live state when both are."""
+    if web is None and fox is None:
+        return None
+
+    def attach(survey) -> None:
+        if web is not None:
+            web.attach(survey)
+        if fox is not None:
+            fox.attach(survey, state=web.live if web is not None else None)
+    return attach
 
 
 def cmd_run(args) -> int:
@@ -208,12 +228,14 @@ def cmd_run(args) -> int:
     from fleet.errors import FleetLost, StartRefused
 
     web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
+    fox = LiveFoxglove(args.foxglove) if args.foxglove is not False else None
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end,
                 on_end_grace_s=args.on_end_grace, resume=resume) as survey:
         try:
-            if web is not None:
-                web.attach(survey)
+            attach = _viewers(web, fox)
+            if attach is not None:
+                attach(survey)
             result = survey.run()
         except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
             logs = ", ".join(str(p) for p in survey.bridge_logs())
@@ -222,6 +244,9 @@ def cmd_run(args) -> int:
         except StartRefused as exc:  # a rover where no plan may start it: nobody moved
             print(f"mtusp run: {exc}", file=sys.stderr)
             return 1
+        finally:
+            if fox is not None:
+                fox.close()
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
     if web is not None:

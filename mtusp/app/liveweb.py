@@ -41,6 +41,8 @@ class LiveWeb:
         self.stay = stay
         self.session = None
         self.server = None
+        self.live = None
+        """The run's ``fleet.livestate.LiveState`` once attached (``--foxglove`` reads it too)."""
         self._subs: list = []
 
     def attach(self, survey) -> str:
@@ -56,7 +58,7 @@ class LiveWeb:
         survey.coordinator.open()
         atexit.register(self.close)   # a run that ends on an error closes the page's session all the same
         self.session = session = open_session(survey.bridge_zenoh())
-        live = LiveState(survey.area, describe=event_line, bearing_deg=survey.frame.bearing_deg)
+        self.live = live = LiveState(survey.area, describe=event_line, bearing_deg=survey.frame.bearing_deg)
         self._subs = subscribe(session, live)
 
         def command(cmd):

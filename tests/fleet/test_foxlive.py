@@ -32,7 +32,7 @@ def test_a_client_that_joins_late_gets_the_scene_and_the_rovers_in_the_map_frame
     feed.seen(seen, area.free)
     feed.routes([("a", [[100.5, 200.5], [103.0, 203.0]]), ("b", [[102.0, 201.0], [104.0, 203.5]]),
                  ("c", [[101.0, 201.0]])], 4)
-    live = FoxgloveLive(feed, port=0)
+    live = FoxgloveLive(feed, port=0, vehicles=("a", "b", "c"))   # their pose topics advertised at once
     stop = threading.Event()
 
     def drive():   # the rovers' poses come on at 10 Hz, as statuses do
@@ -40,7 +40,7 @@ def test_a_client_that_joins_late_gets_the_scene_and_the_rovers_in_the_map_frame
         while not stop.wait(0.1):
             k += 1
             for i, v in enumerate("abc"):
-                feed.rover(RoverPose(v, 100.0 + i, 201.0 + 0.01 * k, heading_deg=0.0, label="AUTO"))
+                feed.rover(RoverPose(v, 100.0 + i, 201.0 + 0.01 * k, yaw_deg=90.0, label="AUTO"))
     thread = threading.Thread(target=drive, daemon=True)
     try:
         assert live.url.startswith("ws://127.0.0.1:") and live.port > 0
@@ -67,7 +67,7 @@ def test_a_client_that_joins_late_gets_the_scene_and_the_rovers_in_the_map_frame
     pose = got["poses"]["/fleet/b/pose"]                                                  # a pose in the map frame
     assert pose["frame_id"] == "map" and pose["pose"]["position"]["x"] == 101.0
     assert 201.0 < pose["pose"]["position"]["y"] < 210.0
-    q = pose["pose"]["orientation"]                                                       # heading north: yaw 90 deg
+    q = pose["pose"]["orientation"]                                                       # yaw 90 deg: facing +y
     assert q["z"] == pytest.approx(2 ** -0.5) and q["w"] == pytest.approx(2 ** -0.5)
     assert got["tf"]["c"]["parent_frame_id"] == "map" and got["tf"]["c"]["translation"]["x"] == 102.0
     assert base64.b64decode(seen_grid["data"])  # real bytes came

@@ -51,6 +51,7 @@ function grid(msg) {
 client.on("advertise", (list) => {
   for (const ch of list) {
     channels[ch.topic] = { schemaName: ch.schemaName, encoding: ch.encoding, schemaEncoding: ch.schemaEncoding };
+    if (process.env.FOXDEBUG) process.stderr.write(`advertise ${ch.id} ${ch.topic}\n`);
     subs.set(client.subscribe(ch.id), ch);
   }
 });

@@ -59,10 +59,11 @@ def test_the_seen_grid_tells_seen_from_still_to_see_from_neither():
 
 
 def test_a_rover_is_a_body_turned_to_its_heading_a_pose_and_a_transform_in_the_map_frame():
-    scene, pose, tf = layers.rover_layers(RoverPose("a", 2.0, 3.0, heading_deg=0.0, body_m=0.8, label="AUTO"), 7)
+    scene, pose, tf = layers.rover_layers(RoverPose("a", 2.0, 3.0, yaw_deg=layers.map_yaw_deg(0.0), body_m=0.8,
+                                                    label="AUTO"), 7)
     (ent,) = scene.message["entities"]
     assert ent["id"] == "rover/a" and ent["frame_id"] == "map" and ent["texts"][0]["text"] == "a AUTO"
-    q = ent["cubes"][0]["pose"]["orientation"]       # heading north = yaw +90 deg in ENU
+    q = ent["cubes"][0]["pose"]["orientation"]       # compass heading north = yaw +90 deg in ENU
     assert math.isclose(2 * math.atan2(q["z"], q["w"]), math.pi / 2)
     assert ent["cubes"][0]["size"]["x"] == 0.8 and all(k in ent for k in ("spheres", "lines", "models"))
     assert pose.topic == topics.pose("a") and pose.message["frame_id"] == "map"
@@ -95,7 +96,7 @@ def test_the_layers_in_a_run_log_read_back_with_the_mcap_reader(tmp_path):
     with RunLog(path) as log:
         log.layer(layers.map_layer(_free(), 1.0, (0.0, 0.0), 10), 10)
         log.layer(layers.seen_layer(seen, _free(), 1.0, (0.0, 0.0), 20), 20)
-        for m in layers.rover_layers(RoverPose("a", 1.0, 1.0, 90.0), 30):
+        for m in layers.rover_layers(RoverPose("a", 1.0, 1.0, 0.0), 30):
             log.layer(m, 30)
         log.layer(layers.routes_layer(layers.plan_routes(_plan()), 1, 40), 40)
     records = _read(path)
@@ -110,6 +111,12 @@ def test_the_layers_in_a_run_log_read_back_with_the_mcap_reader(tmp_path):
     assert records[1][3]["properties"]["data"]["contentEncoding"] == "base64"
     assert ((layers.grid_cells(seen_msg) == layers.SEEN) == seen).all()
     assert topics.parse(topics.pose("a")) == topics.VehicleTopic(topics.POSE, "a")
+
+
+def test_a_compass_heading_is_a_yaw_in_the_map_frame_however_the_map_is_turned():
+    assert layers.map_yaw_deg(0.0) == 90.0 and layers.map_yaw_deg(90.0) == 0.0 and layers.map_yaw_deg(180.0) == 270.0
+    assert layers.map_yaw_deg(90.0, bearing_deg=0.0) == 270.0      # x axis north: heading east is -90 deg
+    assert layers.map_yaw_deg(None) is None
 
 
 def test_grid_cells_refuses_a_message_that_is_not_a_grid():
