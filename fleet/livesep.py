@@ -276,7 +276,7 @@ class SeparationKeeper:
     def _sync_with_bridges(self, snapshots: list[Snapshot], now_ns: int) -> None:
         """A held rover its bridge no longer calls held (a new mission started it) is held no more; nor is
         one whose bridge never held it: a status sent after the hold was taken, on the mission the hold
-        was for, that says not held (the rover drives, and is decided as any driving rover)."""
+        was for, that says not held and driving (it is decided as any driving rover)."""
         for sn in snapshots:
             h, st = self._s.held.get(sn.vehicle), sn.status
             if h is None or st is None:
@@ -288,7 +288,7 @@ class SeparationKeeper:
             elif h.confirmed:
                 self._released(sn.vehicle, now_ns, "new mission")
             elif (sn.assignment is not None and st.plan_version == sn.assignment.plan_version
-                  and st.time_ns > h.taken_wall_ns and not st.mission_finished):
+                  and st.time_ns > h.taken_wall_ns and not st.mission_finished and (st.ground_speed_m_s or 0.0) > 0.2):
                 log.warning("%s: its bridge does not hold it: taken as driving", sn.vehicle)
                 self._released(sn.vehicle, now_ns, "its bridge does not hold it")
 
