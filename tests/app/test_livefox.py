@@ -9,6 +9,7 @@ import socket
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -101,3 +102,39 @@ def test_a_bad_or_taken_port_is_one_line_and_exit_2(tmp_path):
         code = run.wait(120)
     assert code == 2, run.text()
     assert f"--foxglove {port}: cannot serve Foxglove on 127.0.0.1:{port}" in "".join(run.err)
+
+
+def test_a_scenario_run_without_a_log_served_live_on_the_port_given(tmp_path, capsys, fox_client):  # noqa: F811
+    from fleet.mock import MockFleet, RoverSpec
+    from fleet.zconfig import free_tcp_port
+    from mission_io.geodesy import GeoFrame
+    from mtusp.app import main
+    from tests.app.scenarios import write_scenario
+
+    frame = GeoFrame(47.397742, 8.545594, 488.0)
+    specs = []
+    for i, x in enumerate((0.5, 5.5)):
+        lat, lon, alt = frame.to_wgs84(x, 0.5)
+        specs.append(RoverSpec(sysid=i + 1, home_lat_deg=lat, home_lon_deg=lon, home_alt_m=alt, time_scale=3.0))
+    port = free_tcp_port()
+    codes: list[int] = []
+    with MockFleet.spawn(specs) as fleet:
+        sc = write_scenario(tmp_path / "s.toml", fleet.rovers)
+        run = threading.Thread(target=lambda: codes.append(main(["run", sc, "--out-dir", str(tmp_path / "out"),
+                                                                 "--no-mcap", "--foxglove", str(port)])))
+        run.start()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:          # the server is up once its port takes connections
+            with socket.socket() as s:
+                if s.connect_ex(("127.0.0.1", port)) == 0:
+                    break
+            time.sleep(0.05)
+        code, got = fox_client.watch(f"ws://127.0.0.1:{port}", rovers=2, timeout_s=60.0)
+        run.join(120)
+    text = capsys.readouterr().out
+    assert codes == [0], text
+    assert f"foxglove: live on ws://127.0.0.1:{port}" in text
+    assert code == 0, got
+    assert sorted(got["rovers"]) == ["rover/r1", "rover/r2"]
+    assert got["grids"]["/map/occupancy"]["column_count"] == 32 and got["grids"]["/map/occupancy"]["rows"] == 32
+    assert got["poses"]["/fleet/r2/pose"]["frame_id"] == "map"
