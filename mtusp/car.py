@@ -79,17 +79,17 @@ def _headings(pts: np.ndarray, closed: bool) -> tuple[np.ndarray, np.ndarray | N
 
 
 def car_path(area: Area, key_points: np.ndarray, surveillance: tuple[int, ...], *, turn_radius_m: float,
-             clearance_m: float, step_m: float, reverse_ok: bool = True) -> CarPath:
+             clearance_m: float, step_m: float, reverse_ok: bool = True, retry: bool = True) -> CarPath:
     """Dense waypoints (every ``step_m`` at most) of curvature <= 1 / ``turn_radius_m`` through the key points,
     forward, or with backward stretches where ``reverse_ok``.
 
     Where a car that may reverse still finds a leg undrivable, the chain is made again with more
     places to change direction: points on the legs near each undrivable one, one and two turning
     radii from their ends and at their middle (:func:`_densify`), so that a three-point turn can
-    stop where there is room."""
+    stop where there is room (not with ``retry`` False: a shaping past its deadline)."""
     kw = dict(turn_radius_m=turn_radius_m, clearance_m=clearance_m, step_m=step_m, reverse_ok=reverse_ok)
     out = _car_path(area, key_points, surveillance, **kw)
-    if out.undrivable and reverse_ok:
+    if out.undrivable and reverse_ok and retry:
         near = {leg for i, j in out.undrivable_keys for leg in range(i - 2, j + 2)}
         pts, marks = _densify(np.asarray(key_points, dtype=float).reshape(-1, 2), surveillance, turn_radius_m, near)
         again = _car_path(area, pts, marks, **kw)

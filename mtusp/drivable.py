@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,12 +67,13 @@ def recommended_wp_radius_m(vehicle: VehicleModel, waypoints: np.ndarray | None 
     return waypoint_radius_m(vehicle, shortest)
 
 
-def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle: VehicleModel
-               ) -> DrivenPath:
+def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle: VehicleModel,
+               retry: bool = True) -> DrivenPath:
     """The path ``vehicle`` drives instead of the taut polyline ``waypoints`` (map frame, metres).
 
     ``area`` is the planning grid the polyline was made on (the free space of
     the robot's centre). Surveillance points stay at their positions and order.
+    ``retry`` False: a car's undrivable legs are not tried again with more places to reverse.
     """
     wps = np.asarray(waypoints, dtype=float).reshape(-1, 2)
     surveillance = tuple(int(i) for i in surveillance)
@@ -87,7 +87,7 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
     # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
     car = car_path(area, skid_wps, skid_marks, turn_radius_m=float(vehicle.turn_radius_m),
                    clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle),
-                   reverse_ok=vehicle.can_reverse)
+                   reverse_ok=vehicle.can_reverse, retry=retry)
     if car.undrivable:
         log.info("%d legs cannot be driven by a car with turning radius %.2f m", len(car.undrivable),
                  vehicle.turn_radius_m)
@@ -349,66 +349,15 @@ def with_driven(report: VerificationReport, driven: DrivenReport) -> DrivenVerif
     return DrivenVerificationReport(**base, driven=driven)
 
 
-def drive_paths(area: Area, vehicles: tuple, vehicle: VehicleModel, seen_range_m: float | None = None,
-                deadline: float | None = None) -> tuple[tuple, dict[str, tuple[tuple[int, int], ...]]]:
-    """Each :class:`~mtusp.document.VehiclePlan` with its waypoints shaped for ``vehicle``, and the undrivable legs.
-
-    The surveillance indices follow the viewpoints into the new waypoints. A car's viewpoint at a leg
-    it still cannot drive is moved to one that sees the same cells where one is near
-    (:mod:`mtusp.carrepair`; ``seen_range_m``, the range the views were made for, is needed for that;
-    not begun after ``deadline``, ``time.monotonic()``).
-    """
-    from mtusp.carsites import PoseLattice
-
-    out, undrivable, lattice = [], {}, None
-    kept = [vp.waypoints[[0, *vp.surveillance]] for vp in vehicles]   # what the shaping keeps exactly
-    for n, vp in enumerate(vehicles):
-        d = shape_path(area, vp.waypoints, tuple(vp.surveillance), vehicle)
-        if d.undrivable and vehicle.steering == Steering.CAR:
-            lattice = lattice or PoseLattice.build(area, area.free, float(vehicle.turn_radius_m))
-            elsewhere = np.concatenate([p for m, p in enumerate(kept) if m != n] or [np.zeros((0, 2))])
-            d = _repair_car(area, vp, vehicle, d, lattice, seen_range_m, elsewhere, deadline)
-            kept[n] = d.waypoints[[0, *d.surveillance]]
-        out.append(dataclasses.replace(vp, waypoints=d.waypoints, surveillance=d.surveillance, reverse=d.reverse))
-        if d.undrivable:
-            undrivable[vp.id] = d.undrivable
-            log.warning("%s: %d legs cannot be driven by a car with turning radius %.2f m", vp.id,
-                        len(d.undrivable), vehicle.turn_radius_m)
-    return tuple(out), undrivable
-
-
-REPAIR_ROUNDS = 3   # rounds of routing on the lattice and moving viewpoints, while they help
-
-
-def _repair_car(area: Area, vp, vehicle: VehicleModel, d: DrivenPath, lattice, seen_range_m: float | None,
-                elsewhere: np.ndarray, deadline: float | None) -> DrivenPath:
-    """A car's shaped path ``d`` with fewer undrivable legs where that can be had: the stretches about them
-    routed on the car's lattice (:mod:`mtusp.carroute`), then their viewpoints moved where the car reaches
-    them and sees the same (:mod:`mtusp.carrepair`; needs ``seen_range_m``), again while that helps."""
-    from mtusp.carrepair import move_viewpoints
-    from mtusp.carroute import reroute_legs
-
-    def shape(w, s):
-        return shape_path(area, w, s, vehicle)
-
-    polyline = (vp.waypoints, tuple(vp.surveillance))
-    for _ in range(REPAIR_ROUNDS):
-        before = len(d.undrivable)
-        *polyline, d = reroute_legs(area, *polyline, vehicle, d, shape, lattice, deadline)
-        if d.undrivable and seen_range_m is not None:
-            *polyline, d = move_viewpoints(area, *polyline, vehicle, seen_range_m, d, shape, deadline, elsewhere)
-        if not d.undrivable or len(d.undrivable) >= before or (deadline is not None and time.monotonic() > deadline):
-            break
-    return d
-
-
 def shaping_reserve_s(vehicle: VehicleModel, n_vehicles: int, stops: int | None = None) -> float:
     """Seconds the planner keeps back from its search for shaping the paths: a car's chain of Dubins
-    pieces costs about 10 ms a key point on one core (a stop and the corners after it, twice where
-    a leg needs the retry with more places to change direction), a skid path next to nothing.
-    ``stops``: the routes' stops once the first plan is known (None: before it, a guess)."""
+    pieces costs 5 ms of one core a stop where every leg is drivable (Berlin_1_256, 527 stops: 2.8 s),
+    about twice that where legs need the retry with more places to change direction (random-64-64-20
+    with robot radius 0.3 m); the retries and the repairs after it are cut at the plan's deadline
+    (:func:`mtusp.drivestage.drive_within`). A skid path costs next to nothing. ``stops``: the
+    routes' stops once the first plan is known (None: before it, a guess)."""
     if vehicle.steering != Steering.CAR:
         return 0.01 * n_vehicles
     if stops is None:
         return 0.5 * n_vehicles
-    return 0.15 * n_vehicles + 0.03 * stops
+    return 0.1 * n_vehicles + 0.012 * stops

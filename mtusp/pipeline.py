@@ -22,7 +22,8 @@ from mtusp.area import Area
 from mtusp.budget import Budget, Progress
 from mtusp.cover import Cover
 from mtusp.document import Plan, PlanStats, VehiclePlan
-from mtusp.drivable import check_driven, drive_paths, with_driven
+from mtusp.drivable import check_driven, with_driven
+from mtusp.drivestage import drive_within
 from mtusp.params import PlanParams
 from mtusp.result import PlanResult
 from mtusp.separation import SeparationReport, Window, with_separation
@@ -130,7 +131,8 @@ def run(stages: Stages, req: Request) -> PlanResult:
     t_poly = time.monotonic()
     # The taut polylines become the paths the vehicle model drives, before the check, so that
     # the check judges what the vehicles will drive.
-    driven, undrivable = drive_paths(setup.area, taut, params.vehicle, params.seen_range_m, budget.deadline)
+    drove = drive_within(setup.area, taut, params.vehicle, params.seen_range_m, budget.deadline)
+    driven, undrivable = drove.vehicles, drove.undrivable
     t_drive = time.monotonic()
     shaped, sep_report, sep_stats = _timed(setup.area, driven, req)
     rec = stages.record(req, setup, searched)
@@ -148,7 +150,7 @@ def run(stages: Stages, req: Request) -> PlanResult:
              t_poly - t_search, t_drive - t_poly, time.monotonic() - t_drive, reserve_s)
     if not report.ok:
         log.error("plan failed its own check: %s", report.summary())
-    budget.say_if_late(rec.cut, req.say)
+    budget.say_if_late(rec.cut + drove.cut, req.say)
     return PlanResult(the_plan, report, rec.cover, setup.area, setup.targets, stats, reuse=rec.reuse)
 
 

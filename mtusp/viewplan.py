@@ -17,6 +17,7 @@ import numpy as np
 
 from mtusp.area import Area
 from mtusp.budget import Progress, cuts, stop_at
+from mtusp.carsites import sites_for
 from mtusp.document import Plan, VehiclePlan
 from mtusp.grid import reachable_mask
 from mtusp.maps import coarsen
@@ -91,7 +92,7 @@ class ViewsStages:
     def set_up(self, req: Request) -> SetUp:
         area, cells, unseen, reuse, replay = req.area, req.start_cells, req.unseen, req.reuse, req.replay
         seen_range_m = req.params.seen_range_m
-        if reuse is not None and not reuse.fits(area, req.starts, seen_range_m):
+        if reuse is not None and not reuse.fits(area, req.starts, seen_range_m, req.params.vehicle):
             log.info("the instance given for reuse does not fit this request; setting up afresh")
             reuse = None
         if reuse is not None:
@@ -118,7 +119,8 @@ class ViewsStages:
         deadline = req.budget.setup_deadline(req.budget.end(req.reserve_s(targets)))
         hubs = req.budget.hubs() if replay is None else replay.hubs
         inst = prepare_views(area, reach, req.params.seen_range_m, deadline=deadline, source=req.area, hubs=hubs,
-                             view_limit=None if replay is None else replay.view_limit)
+                             view_limit=None if replay is None else replay.view_limit,
+                             car=sites_for(area, reach, req.params.vehicle))
         req.say(f"{inst.table.n} candidate viewpoints (lattice stride {inst.table.stride}; per level "
                 f"{list(inst.table.levels)}), {inst.graph.n} free cells, set up in {inst.setup_s:.1f} s")
         return inst

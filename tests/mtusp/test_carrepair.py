@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from mtusp.area import Area
-from mtusp.drivable import check_driven, drive_paths
+from mtusp.drivable import check_driven
+from mtusp.drivestage import drive_paths
 from mtusp.document import VehiclePlan
 from mtusp.vehicle import VehicleModel
 from mtusp.visibility import seen_mask

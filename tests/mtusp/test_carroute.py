@@ -8,7 +8,8 @@ from mtusp.area import Area
 from mtusp.carroute import lattice_way
 from mtusp.carsites import PoseLattice
 from mtusp.document import VehiclePlan
-from mtusp.drivable import check_driven, drive_paths, shape_path
+from mtusp.drivable import check_driven, shape_path
+from mtusp.drivestage import drive_paths
 from mtusp.grid import build_graph
 from mtusp.taut import taut_path
 from mtusp.vehicle import VehicleModel

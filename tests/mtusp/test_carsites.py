@@ -61,3 +61,26 @@ def test_a_skid_rover_has_no_sites_and_a_cars_view_table_keeps_to_them():
     assert on_site.sum() >= len(on_site) - 2 and not on_site[(table.cells[:, 1] == 6) & (table.cells[:, 0] >= 16)].all()
     assert table.dense.any(axis=0).all()                          # every target seen by some candidate
 
+
+
+def test_a_forward_only_car_plan_is_verified_with_its_viewpoints_at_its_sites():
+    import mtusp
+
+    area = mtusp.load_map("random-32-32-10")
+    car = VehicleModel(steering="car", turn_radius_m=1.0, can_reverse=False)
+    result = mtusp.plan(area, [(1.0, 1.0)], 8.0, iterations=30, time_limit_s=None, seed=7, vehicle=car)
+    assert result.report.ok, result.report.summary()
+    sites = car_sites(result.area, result.area.free, 1.0, False).sites
+    vp = result.plan.vehicles[0]
+    assert not vp.reverse
+    # off the sites only the candidates of the cells no site sees (here one; the shaping drove it, or
+    # moved it where the car reaches it, mtusp.carrepair)
+    cells = result.reuse.table.cells
+    off = int((~sites[cells[:, 0], cells[:, 1]]).sum())
+    assert off <= 2 and len(cells) > 100
+    assert sum(not sites[result.area.cell_of(*p)] for p in vp.waypoints[list(vp.surveillance)]) <= off
+    # a replan reuses the set-up only for the vehicle it was made for (its sites are the car's)
+    seen_m = car.seen_range_m(8.0)
+    assert result.reuse.fits(area, [(1.0, 1.0)], seen_m, car)
+    assert not result.reuse.fits(area, [(1.0, 1.0)], seen_m, VehicleModel())
+    assert not result.reuse.fits(area, [(1.0, 1.0)], seen_m, VehicleModel(steering="car", turn_radius_m=1.0))

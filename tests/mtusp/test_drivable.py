@@ -244,6 +244,7 @@ def test_recommended_wp_radius():
 
 def test_plan_shapes_the_paths_for_the_vehicle_and_checks_what_is_driven():
     import mtusp
+    from mtusp.carsites import car_sites
 
     area = mtusp.random_area((14, 14), 0.1, seed=4)
     starts = [tuple(float(t) for t in area.cell_center(*np.argwhere(area.free)[0]))]
@@ -252,7 +253,10 @@ def test_plan_shapes_the_paths_for_the_vehicle_and_checks_what_is_driven():
     car = VehicleModel(steering="car", turn_radius_m=0.9, clearance_m=0.2)
     result = mtusp.plan(area, starts, 5.0, iterations=20, time_limit_s=None, seed=1, vehicle=car)
     vp, tp = result.plan.vehicles[0], taut.plan.vehicles[0]
-    assert np.allclose(vp.waypoints[list(vp.surveillance)], tp.waypoints[list(tp.surveillance)])
+    # the car's viewpoints are chosen among the places it can reach and leave (mtusp.carsites), not the skid's
+    sites = car_sites(area, area.free, 0.9, True).sites
+    cells = [area.cell_of(*p) for p in vp.waypoints[list(vp.surveillance)]]
+    assert all(sites[c] for c in cells) and not sites.all()
     assert result.report.coverage == 1.0
     data = result.plan.to_json()
     assert data["vehicle"] == car.to_json()
