@@ -154,6 +154,8 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
                         sites=None if car is None else car.sites)
     t2 = time.monotonic()
     k = table.n
+    if car is not None:
+        _say_off_sites(area, table, car)
     nodes = graph.index[table.cells[:, 0], table.cells[:, 1]]
     if k * graph.n <= EXACT_LIMIT:
         limit = math.inf
@@ -174,6 +176,16 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
                         source=area if source is None else source,
                         local_limit_m=float(limit), near=_nearest(dist, k), setup_s=time.monotonic() - t0,
                         hubs=hubs_asked, car=car)
+
+
+def _say_off_sites(area: Area, table: ViewTable, car: CarSites) -> None:
+    """Log the candidates off the car's sites: cells that no place the car can reach and leave sees."""
+    off = table.cells[~car.sites[table.cells[:, 0], table.cells[:, 1]]]
+    if len(off):
+        xs, ys = area.cell_center(off[:, 0], off[:, 1])
+        log.warning("%d cells are seen from no place a car with turning radius %g m can reach and leave%s; "
+                    "they stay viewpoints of their own (first at (%.2f, %.2f)), which the shaping may not drive",
+                    len(off), car.turn_radius_m, "" if car.can_reverse else " driving forward", xs[0], ys[0])
 
 
 def _through_hubs(graph: GridGraph, nodes: np.ndarray, cells: np.ndarray, dist: np.ndarray,
