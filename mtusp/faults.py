@@ -128,3 +128,46 @@ def car_blind_spots(area: Area, plan: Plan, report) -> tuple[CarBlindSpot, ...]:
                                 (float(xs.min() - half), float(xs.max() + half), float(ys.min() - half),
                                  float(ys.max() + half))))
     return tuple(out)
+
+
+@dataclass(frozen=True)
+class CarUnseeable:
+    """Target cells that no place a car can reach and leave sees (:mod:`mtusp.carsites`), as one box of
+    connected cells: how many, and their extent (xmin, xmax, ymin, ymax, metres)."""
+
+    cells: int
+    box: tuple[float, float, float, float]
+
+    def describe(self, vehicle_model) -> str:
+        x0, x1, y0, y1 = self.box
+        how = "driving forward (it may not reverse: --no-reverse)" if not vehicle_model.can_reverse else \
+            "forward or backing out once"
+        return (f"{self.cells} cells in x {x0:.1f}..{x1:.1f} m, y {y0:.1f}..{y1:.1f} m are seen from no place a car "
+                f"with turning radius {vehicle_model.turn_radius_m:g} m can reach and leave {how} (a dead end or "
+                f"a pocket narrower than its turn)")
+
+
+def car_unseeable(area: Area, targets: np.ndarray, reuse) -> tuple[CarUnseeable, ...]:
+    """The ``targets`` no car site of the views set-up ``reuse`` (:class:`mtusp.viewsetup.ViewInstance`,
+    planned on ``area``) sees, grouped into connected boxes, largest first; none for a skid rover's."""
+    from scipy import ndimage
+
+    car = getattr(reuse, "car", None)
+    if car is None or reuse.table.n == 0:
+        return ()
+    table = reuse.table
+    on_site = car.sites[table.cells[:, 0], table.cells[:, 1]]
+    seen = table.dense[on_site].any(axis=0)
+    blind = np.zeros(area.shape, dtype=bool)
+    tc = table.target_cells[~seen]
+    blind[tc[:, 0], tc[:, 1]] = True
+    blind &= targets
+    labels, count = ndimage.label(blind, structure=np.ones((3, 3), dtype=int))
+    out = []
+    half = area.resolution / 2
+    for k in range(1, count + 1):
+        rr, cc = np.nonzero(labels == k)
+        xs, ys = area.cell_center(rr, cc)
+        out.append(CarUnseeable(len(rr), (float(xs.min() - half), float(xs.max() + half),
+                                          float(ys.min() - half), float(ys.max() + half))))
+    return tuple(sorted(out, key=lambda u: -u.cells))

@@ -179,13 +179,14 @@ def prepare_views(area: Area, reach: np.ndarray, sensor_range_m: float, *, deadl
 
 
 def _say_off_sites(area: Area, table: ViewTable, car: CarSites) -> None:
-    """Log the candidates off the car's sites: cells that no place the car can reach and leave sees."""
+    """Log the candidates off the car's sites, there for the cells no place the car can reach and leave sees."""
     off = table.cells[~car.sites[table.cells[:, 0], table.cells[:, 1]]]
     if len(off):
         xs, ys = area.cell_center(off[:, 0], off[:, 1])
-        log.warning("%d cells are seen from no place a car with turning radius %g m can reach and leave%s; "
-                    "they stay viewpoints of their own (first at (%.2f, %.2f)), which the shaping may not drive",
-                    len(off), car.turn_radius_m, "" if car.can_reverse else " driving forward", xs[0], ys[0])
+        log.warning("%d viewpoint candidates are off the places a car with turning radius %g m can reach and "
+                    "leave%s (first at (%.2f, %.2f)): they see cells no such place sees, and the shaping may not "
+                    "drive to them", len(off), car.turn_radius_m, "" if car.can_reverse else " driving forward",
+                    xs[0], ys[0])
 
 
 def _through_hubs(graph: GridGraph, nodes: np.ndarray, cells: np.ndarray, dist: np.ndarray,

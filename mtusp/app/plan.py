@@ -233,10 +233,15 @@ def _write(args, area, result, frame, plot_format) -> None:
 def _print_result(args, result) -> None:
     print(result.summary())
     if not result.report.ok and result.plan.vehicle.steering is Steering.CAR:
-        from mtusp.faults import car_blind_spots
+        from mtusp.faults import car_blind_spots, car_unseeable
 
         for spot in car_blind_spots(result.area, result.plan, result.report):
             print(f"  {spot.describe(result.plan.vehicle)}")
+        blind = car_unseeable(result.area, result.targets, result.reuse)
+        for spot in blind[:5]:
+            print(f"  {spot.describe(result.plan.vehicle)}")
+        if len(blind) > 5:
+            print(f"  ... and {sum(b.cells for b in blind[5:])} cells more in {len(blind) - 5} places")
     for v in result.plan.vehicles:
         held = [h for h in (v.holds_s or ()) if h > 0]
         timing = f", {v.finish_s:.1f} s" if v.finish_s is not None else ""

@@ -3,6 +3,7 @@
 import numpy as np
 
 import mtusp
+from mtusp.area import Area
 from mtusp.document import Plan, VehiclePlan
 from mtusp.drivable import check_driven, with_driven
 from mtusp.faults import car_blind_spots, plan_faults
@@ -61,3 +62,23 @@ def test_a_blind_spot_only_the_end_of_an_undrivable_leg_sees():
     assert y0 > 1.5 + 1.0  # none of the cells the start sees
     assert "cannot be seen by this car" in spots[0].describe(CAR)
     assert car_blind_spots(area, _plan([[1.5, 1.5], [5.5, 9.5]]), report) == ()  # a skid plan: none
+
+
+def test_a_forward_car_plan_names_the_cells_no_place_it_can_stop_at_sees():
+    """The pocket of a room (one cell wide, 5 m deep, range 3 m): a forward-only car sees its far end from
+    nowhere it can reach and leave; the skid rover's plan names nothing."""
+    import mtusp
+    from mtusp.faults import car_unseeable
+
+    free = np.zeros((20, 20), dtype=bool)
+    free[1:13, 1:13] = True
+    free[13:18, 6] = True
+    area = Area(free, 1.0)
+    car = VehicleModel(steering="car", turn_radius_m=1.5, clearance_m=0.0, can_reverse=False)
+    res = mtusp.plan(area, [(2.5, 10.5)], 3.0, iterations=5, time_limit_s=None, seed=1, vehicle=car)
+    (spot,) = car_unseeable(res.area, res.targets, res.reuse)
+    x0, x1, y0, y1 = spot.box
+    assert spot.cells >= 1 and (x0, x1) == (6.0, 7.0) and y0 == 2.0 and y1 <= 5.0   # the pocket's far end
+    assert "driving forward" in spot.describe(car)
+    skid = mtusp.plan(area, [(2.5, 10.5)], 3.0, iterations=5, time_limit_s=None, seed=1)
+    assert car_unseeable(skid.area, skid.targets, skid.reuse) == ()
