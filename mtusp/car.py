@@ -325,6 +325,24 @@ def _warm() -> None:
         _dp(W, np.zeros(1), opp)
 
 
+def _drop_repeats(wps: np.ndarray, keep: np.ndarray, back: np.ndarray, fixed: set[int]) -> None:
+    """Drop (in ``keep``) a waypoint at the same place as the kept one before it (a piece of no length:
+    no heading, so no curvature either), the earlier of the two where the later is ``fixed`` (which
+    then takes the earlier's direction, ``back``: the leg into the place is the earlier's)."""
+    last = 0
+    for i in range(1, len(wps)):
+        if not keep[i]:
+            continue
+        if np.hypot(*(wps[i] - wps[last])) < 1e-9:
+            if i in fixed and last not in fixed and last > 0:
+                keep[last] = False
+                back[i] = back[last]
+            elif i not in fixed:
+                keep[i] = False
+                continue
+        last = i
+
+
 def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_m: float,
               fine_step: float) -> CarPath:
     """Sample the chosen chain at ``step_m``; a piece whose chords would touch an obstacle is sampled finer."""
@@ -370,6 +388,7 @@ def _assemble(area, cl, pts, heads, L, chain, surveillance, radius: float, step_
     back = np.zeros(len(wps), dtype=bool)
     back[backwards] = True
     keep[:-1] |= back[:-1] != back[1:]      # every change of direction (a cusp) stays a waypoint
+    _drop_repeats(wps, keep, back, set(marks) | {i for leg in undrivable for i in leg})
     new = np.cumsum(keep) - 1
     return CarPath(wps[keep], tuple(int(new[m]) for m in marks),
                    tuple((int(new[a]), int(new[b])) for a, b in undrivable),

@@ -90,9 +90,12 @@ def move_viewpoints(area: Area, waypoints: np.ndarray, surveillance: tuple[int, 
         prev_i = marks[k - 1] if k > 0 else 0
         next_i = marks[k + 1] if k + 1 < len(marks) else len(wps) - 1
         shapes = 0
+        taken = {tuple(p) for p in wps[list(marks)].tolist()}   # never onto another viewpoint (a zero-length leg)
         for cand in _candidates(area, view, SEARCH_RADII * float(vehicle.turn_radius_m)):
             if shapes >= MAX_SHAPES:
                 break
+            if tuple(cand.tolist()) in taken:
+                continue
             if only.any() and not seen_mask(area, cand[None, :], seen_range_m)[only].all():
                 continue
             into = _route(area, graph, wps[prev_i], cand)

@@ -28,43 +28,65 @@ log = logging.getLogger(__name__)
 def lattice_way(lat: PoseLattice, area: Area, a_xy, b_xy, can_reverse: bool) -> np.ndarray | None:
     """Map-frame centres (n, 2) of the lattice cells the car drives through from ``a_xy`` to ``b_xy``
     (both excluded), None where the lattice has no way."""
+    ways = lattice_ways(lat, area, [a_xy, b_xy], can_reverse)
+    return None if ways is None else ways[0]
+
+
+def lattice_ways(lat: PoseLattice, area: Area, points, can_reverse: bool) -> list[np.ndarray] | None:
+    """The car's one way through ``points`` in order (map frame): for each consecutive pair the centres
+    (n, 2) of the lattice cells between them (both excluded). The car keeps its pose from one stretch
+    to the next (a forward car cannot turn round on a viewpoint). None where the lattice has no way.
+
+    One Dijkstra over a layer of the lattice per stretch (pose x direction where the car may reverse),
+    a layer joined to the next at the poses of the point between them."""
     from scipy import sparse
     from scipy.sparse import csgraph
 
     f = lat.factor
-    ra, ca = area.cell_of(*a_xy)
-    rb, cb = area.cell_of(*b_xy)
-    ia, ib = lat.index[ra // f, ca // f], lat.index[rb // f, cb // f]
-    if ia < 0 or ib < 0:
+    cells = [lat.index[r // f, c // f] for r, c in (area.cell_of(*p) for p in points)]
+    if min(cells) < 0:
         return None
-    g = lat.graph
-    n = g.shape[0]
-    if can_reverse:   # layer 0 forward, layer 1 backward (a motion driven in reverse), cusps between
+    g, n = lat.graph, lat.graph.shape[0]
+    if can_reverse:   # forward poses, then backward ones (a motion driven in reverse), cusps between
         eye = sparse.identity(n, format="csr") * CUSP_COST_M
         g = sparse.bmat([[g, eye], [eye, g.T * REVERSE_FACTOR]], format="csr")
-    sources = ia * HEADINGS + np.arange(HEADINGS)
-    if can_reverse:
-        sources = np.concatenate([sources, sources + n])
-    dist, pred, _ = csgraph.dijkstra(g, indices=sources, min_only=True, return_predecessors=True)
-    targets = ib * HEADINGS + np.arange(HEADINGS)
-    if can_reverse:
-        targets = np.concatenate([targets, targets + n])
+    size, layers = g.shape[0], len(points) - 1
+
+    def poses(k):   # the poses (in a layer) at points[k]
+        p = cells[k] * HEADINGS + np.arange(HEADINGS)
+        return np.concatenate([p, p + n]) if can_reverse else p
+
+    joins = [np.stack([(k - 1) * size + poses(k), k * size + poses(k)]) for k in range(1, layers)]
+    join = np.concatenate(joins, axis=1) if joins else np.zeros((2, 0), dtype=np.int64)
+    big = sparse.block_diag([g] * layers, format="csr") + sparse.csr_matrix(
+        (np.full(join.shape[1], 1e-9), (join[0], join[1])), shape=(size * layers, size * layers))
+    dist, pred, _ = csgraph.dijkstra(big, indices=poses(0), min_only=True, return_predecessors=True)
+    targets = (layers - 1) * size + poses(layers)
     best = int(targets[np.argmin(dist[targets])])
     if not np.isfinite(dist[best]):
         return None
-    poses = [best]
-    while pred[poses[-1]] >= 0:
-        poses.append(int(pred[poses[-1]]))
+    chain = [best]
+    while pred[chain[-1]] >= 0:
+        chain.append(int(pred[chain[-1]]))
     rr, cc = np.nonzero(lat.free)
     half = 0.5 * (f - 1) * area.resolution      # a merged cell's centre from its first cell's
-    pts = []
-    for p in reversed(poses):
-        i = (p % n) // HEADINGS
+    ways: list[list] = [[] for _ in range(layers)]
+    for node in reversed(chain):
+        layer, i = node // size, (node % size % n) // HEADINGS
         x, y = area.cell_center(int(rr[i]) * f, int(cc[i]) * f)
         pt = (float(x) + half, float(y) - half)
-        if not pts or pt != pts[-1]:
-            pts.append(pt)
-    return np.asarray(pts[1:-1], dtype=float).reshape(-1, 2)
+        if not ways[layer] or pt != ways[layer][-1]:
+            ways[layer].append(pt)
+    return [np.asarray(w[1:-1], dtype=float).reshape(-1, 2) for w in ways]
+
+
+def _without_repeats(pts: np.ndarray, ends: list[int]) -> tuple[np.ndarray, list[int]]:
+    """``pts`` without a point equal to the one before it (a lattice way may pass its end's cell on the
+    way), and ``ends`` (indices into ``pts``) moved along."""
+    keep = np.ones(len(pts), dtype=bool)
+    keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
+    new = np.cumsum(keep) - 1
+    return pts[keep], [int(new[e]) for e in ends]
 
 
 def reroute_legs(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle, shaped, shape,
@@ -89,13 +111,15 @@ def reroute_legs(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...
         if k1 > free_below:
             continue
         lo, hi = bounds[k0], bounds[k1]
+        ways = lattice_ways(lattice, area, [wps[b] for b in bounds[k0:k1 + 1]], bool(vehicle.can_reverse))
+        if ways is None:
+            continue
         pts, ends = [wps[lo]], [0]
-        for j in range(k0, k1):
-            way = lattice_way(lattice, area, wps[bounds[j]], wps[bounds[j + 1]], bool(vehicle.can_reverse))
-            pts.extend(wps[bounds[j] + 1:bounds[j + 1]] if way is None else way)
+        for j, way in zip(range(k0, k1), ways):
+            pts.extend(way)
             pts.append(wps[bounds[j + 1]])
             ends.append(len(pts) - 1)
-        window = np.asarray(pts, dtype=float)
+        window, ends = _without_repeats(np.asarray(pts, dtype=float), ends)
         inside = [m for m in marks if lo <= m <= hi]
         before = shape(wps[lo:hi + 1], tuple(m - lo for m in inside))
         after = shape(window, tuple(ends[bounds.index(m) - k0] for m in inside))

@@ -85,6 +85,13 @@ def shape_path(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...],
         return DrivenPath(_as_written(skid_wps, wps, surveillance, skid_marks), skid_marks)
     # The car goes through the taut polyline's corners (their clearance pushed out where there
     # is room), not the skid path's extra vertices: it keeps clearance by its own choice of arcs.
+    # A corner pushed onto the point before it is one key point (a piece of no length has no heading).
+    same = np.flatnonzero(np.hypot(*np.diff(skid_wps, axis=0).T) < 1e-6) + 1   # (as written: micrometres)
+    if len(same):
+        keep = np.ones(len(skid_wps), dtype=bool)
+        keep[same] = False
+        skid_marks = tuple(int(i) for i in (np.cumsum(keep) - 1)[list(skid_marks)])
+        skid_wps = skid_wps[keep]
     car = car_path(area, skid_wps, skid_marks, turn_radius_m=float(vehicle.turn_radius_m),
                    clearance_m=vehicle.clearance_m, step_m=waypoint_spacing_m(vehicle),
                    reverse_ok=vehicle.can_reverse, retry=retry)

@@ -54,3 +54,19 @@ def test_backward_legs_fail_the_check_of_a_vehicle_that_cannot_drive_them():
     forward = dataclasses.replace(CAR, can_reverse=False)
     report = check_driven(area, {"v": out.waypoints}, forward, {}, {"v": out.reverse})
     assert not report.ok and len(report.undrivable) == len(out.reverse)
+
+
+def test_a_repeated_key_point_gives_no_leg_of_no_length():
+    """A polyline with a point twice over (a way routed through its own end) is driven through it once:
+    a leg of no length has no heading, and the check would read it as a turn on the spot."""
+    from mtusp.drivable import check_driven, shape_path
+    from mtusp.vehicle import VehicleModel
+
+    area = Area(np.ones((40, 40), dtype=bool), 0.25)
+    car = VehicleModel(steering="car", turn_radius_m=1.0, clearance_m=0.0)
+    wps = np.array([[1.0, 1.0], [5.0, 1.0], [5.0, 1.0], [5.0, 6.0], [9.0, 9.0]])
+    d = shape_path(area, wps, (1, 3), car)
+    legs = np.hypot(*np.diff(d.waypoints, axis=0).T)
+    assert (legs > 1e-9).all() and not d.undrivable
+    assert np.allclose(d.waypoints[list(d.surveillance)], wps[[1, 3]])
+    assert check_driven(area, {"v": d.waypoints}, car, {}, {"v": d.reverse}).ok
