@@ -237,7 +237,9 @@ def _print_result(args, result) -> None:
 
         for spot in car_blind_spots(result.area, result.plan, result.report):
             print(f"  {spot.describe(result.plan.vehicle)}")
-        blind = car_unseeable(result.area, result.targets, result.reuse)
+        driven = getattr(result.report, "driven", None)
+        stuck = bool(getattr(driven, "undrivable", ())) or result.report.coverage < 1.0
+        blind = car_unseeable(result.area, result.targets, result.reuse) if stuck else ()
         for spot in blind[:5]:
             print(f"  {spot.describe(result.plan.vehicle)}")
         if len(blind) > 5:

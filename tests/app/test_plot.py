@@ -106,7 +106,10 @@ def test_mtusp_plan_draws_the_faults_of_a_plan_that_fails(tmp_path, capsys):
     args = ["plan", str(tmp_path / "corridor.npy"), "--range", "3", "--start", "1.5,2.5", "--steering", "car",
             "--turn-radius", "0.9", "--finish", "start", "--iterations", "5", "--seed", "1", "--quiet"]
     assert main(args + ["--no-reverse", "--out", str(tmp_path / "bad.json"), "--plot", str(tmp_path / "bad.png")]) == 1
-    assert "cannot be seen by this car" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "cannot be seen by this car" in out
+    # and the cells no place the car can reach and leave sees, from its sites (mtusp.faults.car_unseeable)
+    assert "are seen from no place a car with turning radius 0.9 m can reach and leave driving forward" in out
     assert main(args + ["--out", str(tmp_path / "good.json"), "--plot", str(tmp_path / "good.png")]) == 0
     red = {name: int((np.abs(np.asarray(Image.open(tmp_path / f"{name}.png").convert("RGB"), dtype=int) - RED)
                       .sum(axis=2) < 40).sum()) for name in ("bad", "good")}
