@@ -94,8 +94,20 @@ def _plan(case: MapCase, steering: tuple[str, ...], seed: int, out: Path) -> Out
         rev = sorted(v.get("reverse") or [])
         runs += sum(1 for k, i in enumerate(rev) if k == 0 or rev[k - 1] != i - 1)
     makespan = max(sum(math.dist(a, b) for a, b in zip(v["waypoints"], v["waypoints"][1:])) for v in plan["vehicles"])
-    summary = run.stdout.strip().splitlines()[0] if run.stdout.strip() else run.stderr.strip()
-    return Outcome(run.returncode == 0, makespan, runs, wall, summary)
+    return Outcome(run.returncode == 0, makespan, runs, wall, _why(run.stdout))
+
+
+def _why(stdout: str) -> str:
+    """What a failing plan's output says of it: the cells no place the car can stop at sees (their
+    count, as mtusp plan names them), else the driven path's part of the check."""
+    lines = stdout.strip().splitlines()
+    named = [int(t.split()[0]) for t in lines if "are seen from no place" in t]
+    more = [int(t.split()[2]) for t in lines if t.strip().startswith("... and")]
+    if named:
+        return f"{sum(named) + sum(more)} cells no place this car can reach and leave sees, named"
+    first = lines[0] if lines else ""
+    part = first[first.find("driven path"):] if "driven path" in first else first
+    return part.split("; ")[0] + ("; " + part.split("; ")[1] if "; " in part else "")
 
 
 def main(argv=None) -> int:
@@ -125,7 +137,7 @@ def main(argv=None) -> int:
 
 def _row(case: MapCase, seed: int, steering: str, o: Outcome, skid: Outcome | None) -> None:
     ratio = f" ({o.makespan_m / skid.makespan_m:.2f})" if skid is not None and skid.makespan_m > 0 else ""
-    why = "" if o.ok else f" -- {o.summary[:160]}"
+    why = "" if o.ok else f" ({o.summary[:150]})"
     print(f"| {case.name} | {seed} | {steering} | {'yes' if o.ok else 'NO'}{why} | {o.makespan_m:.1f}{ratio} | "
           f"{o.reversals} | {o.wall_s:.1f} / {case.seconds:g} |", flush=True)
 
