@@ -1,6 +1,7 @@
 """``mtusp demo``, ``mtusp run`` and ``mtusp bridge`` as a user runs them."""
 
 import json
+import re
 
 from mtusp.app import main
 from tests.app.scenarios import write_scenario
@@ -21,7 +22,8 @@ def test_demo_kills_a_rover_replans_and_writes_its_files(tmp_path, capsys):
     sep = summary["separation_log"]
     assert sep["vehicles"] == ["ugv1", "ugv2"] and sep["robot_radius_m"] > 0 and sep["separation_m"] >= 0
     assert summary["least_body_gap_m"] == sep["least_gap_m"] == sep["pairs"][0]["least_gap_m"]
-    assert f"least body gap: {summary['least_body_gap_m']:.2f} m (ugv1-ugv2 at +" in text
+    printed = re.search(r"least body gap: (-?[0-9.]+) m \(ugv1-ugv2 at \+", text)
+    assert printed and abs(float(printed.group(1)) - summary["least_body_gap_m"]) <= 0.005, text  # .2f of 3 decimals
     assert (out / "paths.png").stat().st_size > 10_000
     assert (out / "run.mcap").stat().st_size > 10_000
     plans = json.loads((out / "plans.json").read_text())
