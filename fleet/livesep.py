@@ -28,9 +28,9 @@ from fleet.events import DeadlockBroken, FleetEvent, VehicleHeld, VehicleRelease
 from fleet.commands import HoldAction
 from fleet.variants import DeadlockAction, PlanReason
 from fleet.sepstate import BackOffStop, CommandLag, Hold, KeeperState, SeparationSummary, Snapshot
-from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_route, decide, polyline_gap_m,
-                              leg_speeds_m_s, priority_key,
-                              route_length_m, trajectory, times, wait_cycles, whole_route_clear)
+from fleet.separation import (Body, Decision, SeparationConfig, advanced, back_off_way, decide, leg_speeds_m_s,
+                              polyline_gap_m, priority_key, route_length_m, trajectory, times, wait_cycles,
+                              whole_route_clear)
 
 log = logging.getLogger(__name__)
 
@@ -367,17 +367,10 @@ class SeparationKeeper:
                 return
 
     def _back_off_way(self, other: Body, snap: Snapshot):
-        """(route, stop index, clear_m) backing the rover of ``snap`` off along its track out of ``other``'s
-        corridor; None if that gets it no farther from the corridor than it stands now."""
-        cfg = self.config
+        """:func:`fleet.separation.back_off_way` for the rover of ``snap``, from the waypoint it drives to."""
         st, a = snap.status, snap.assignment
-        corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
-        clear_m = 2 * self.radius_m + cfg.separation_m + cfg.release_margin_m + 0.3
         k = self._driving_to(snap.vehicle, st, a)
-        track = tuple(snap.track) + ((st.x_m, st.y_m),)
-        route, stop = back_off_route(track, a.waypoints_xy[k:], corridor, clear_m)
-        gained_m = polyline_gap_m([route[stop]], corridor) - polyline_gap_m([route[0]], corridor)
-        return (route, stop, clear_m) if stop > 0 and gained_m > 0.05 else None
+        return back_off_way(self.config, self.radius_m, other, tuple(snap.track) + ((st.x_m, st.y_m),), a.waypoints_xy[k:])
 
     def _back_off(self, victim: str, other: str, snap: Snapshot, way, cycle, waited_ns: int) -> None:
         route, stop, clear_m = way

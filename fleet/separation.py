@@ -367,3 +367,14 @@ def back_off_route(track_xy, remaining, corridor_xy, clear_m: float,
     out = back[:best + 1]
     route = out + out[-2::-1] + [np.asarray(w, dtype=float) for w in remaining]
     return tuple((round(float(x), 3), round(float(y), 3)) for x, y in route), best
+
+
+def back_off_way(cfg: SeparationConfig, radius_m: float, other: Body, track, ahead):
+    """(route, stop index, clear_m) backing a rover off along its ``track`` (its position last) out of
+    ``other``'s corridor, ``ahead`` the waypoints it still had to drive; None if that gets it no farther
+    from the corridor than it stands now."""
+    corridor = trajectory(other, times(cfg) * (cfg.corridor_s / cfg.horizon_s), truncate=False)
+    clear_m = 2 * radius_m + cfg.separation_m + cfg.release_margin_m + 0.3
+    route, stop = back_off_route(track, ahead, corridor, clear_m)
+    gained_m = polyline_gap_m([route[stop]], corridor) - polyline_gap_m([route[0]], corridor)
+    return (route, stop, clear_m) if stop > 0 and gained_m > 0.05 else None

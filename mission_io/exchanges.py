@@ -182,65 +182,69 @@ class Upload(Exchange):
 
     def on_msg(self, msg: Any) -> None:
         mtype = msg.get_type()
-        if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST"):
-            if not self._for_us(msg):
-                return
-            seq = msg.seq
+        if mtype in ("MISSION_REQUEST_INT", "MISSION_REQUEST") and self._for_us(msg):
+            self._on_request(msg, mtype)
+        elif mtype == "MISSION_ACK" and self._for_us(msg):
             self.heard = True
-            if not 0 <= seq < self.count:
-                log.debug("system %d asked for item %d of %d; ignored", self.sysid, seq, self.count)
-                return
-            if mtype == "MISSION_REQUEST":
-                self.float_requests += 1
-            new = seq > self.max_requested
-            if new:
-                self.max_requested = seq
+            self._on_ack(msg)
+
+    def _on_request(self, msg: Any, mtype: str) -> None:
+        """The autopilot asks for an item: send it (a new one moves the upload on)."""
+        seq = msg.seq
+        self.heard = True
+        if not 0 <= seq < self.count:
+            log.debug("system %d asked for item %d of %d; ignored", self.sysid, seq, self.count)
+            return
+        if mtype == "MISSION_REQUEST":
+            self.float_requests += 1
+        new = seq > self.max_requested
+        if new:
+            self.max_requested = seq
+            self._advance()
+            self.expect = f"MISSION_REQUEST {seq + 1}" if seq + 1 < self.count else "MISSION_ACK"
+        else:
+            self._probe_t = None  # asked again: the next answer may be to either copy
+        self.link.send(self.msgs[seq])
+        self.last_sent = seq
+        if new:
+            self._sent()
+            if self.progress_cb:
+                self.progress_cb("upload", seq + 1, self.count)
+
+    def _on_ack(self, msg: Any) -> None:
+        """The autopilot's MISSION_ACK: the end of the upload, or (INVALID_SEQUENCE) a cue to move on."""
+        if msg.type == MAV_MISSION_INVALID_SEQUENCE:
+            # ArduPilot's answer to an item it did not ask for: not the end of the
+            # transfer. After a resend of item k it means k arrived and the request for
+            # k + 1 was lost: send k + 1 unasked (ArduPilot takes the item it expects).
+            log.debug("system %d: MAV_MISSION_INVALID_SEQUENCE after item %d", self.sysid, self.last_sent)
+            if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
+                self.last_sent += 1
+                # sent as if asked for: its MISSION_ACK (if it was the last) ends the upload, and
+                # a further INVALID_SEQUENCE to its resend moves on again
+                self.max_requested = self.last_sent
                 self._advance()
-                self.expect = f"MISSION_REQUEST {seq + 1}" if seq + 1 < self.count else "MISSION_ACK"
-            else:
-                self._probe_t = None  # asked again: the next answer may be to either copy
-            self.link.send(self.msgs[seq])
-            self.last_sent = seq
-            if new:
+                self.link.send(self.msgs[self.last_sent])
                 self._sent()
-                if self.progress_cb:
-                    self.progress_cb("upload", seq + 1, self.count)
-        elif mtype == "MISSION_ACK":
-            if not self._for_us(msg):
-                return
-            self.heard = True
-            if msg.type == MAV_MISSION_INVALID_SEQUENCE:
-                # ArduPilot's answer to an item it did not ask for: not the end of the
-                # transfer. After a resend of item k it means k arrived and the request for
-                # k + 1 was lost: send k + 1 unasked (ArduPilot takes the item it expects).
-                log.debug("system %d: MAV_MISSION_INVALID_SEQUENCE after item %d", self.sysid, self.last_sent)
-                if 0 <= self.last_sent == self.max_requested and self.last_sent + 1 < self.count:
-                    self.last_sent += 1
-                    # sent as if asked for: its MISSION_ACK (if it was the last) ends the upload, and
-                    # a further INVALID_SEQUENCE to its resend moves on again
-                    self.max_requested = self.last_sent
-                    self._advance()
-                    self.link.send(self.msgs[self.last_sent])
-                    self._sent()
-                    self.expect = (f"MISSION_REQUEST {self.last_sent + 1}" if self.last_sent + 1 < self.count
-                                   else "MISSION_ACK")
-            elif msg.type == MAV_MISSION_ERROR and self.max_requested == self.count - 1 and self.resends:
-                # ArduPilot answers an item sent outside an upload with MAV_MISSION_ERROR: our
-                # resend of the last item came after the vehicle had finished, so its final ACK
-                # was lost. Whether the mission arrived is for the read-back to tell.
-                log.debug("system %d: MAV_MISSION_ERROR to a resent last item: final ACK lost", self.sysid)
-                self.ack_lost = True
+                self.expect = (f"MISSION_REQUEST {self.last_sent + 1}" if self.last_sent + 1 < self.count
+                               else "MISSION_ACK")
+        elif msg.type == MAV_MISSION_ERROR and self.max_requested == self.count - 1 and self.resends:
+            # ArduPilot answers an item sent outside an upload with MAV_MISSION_ERROR: our
+            # resend of the last item came after the vehicle had finished, so its final ACK
+            # was lost. Whether the mission arrived is for the read-back to tell.
+            log.debug("system %d: MAV_MISSION_ERROR to a resent last item: final ACK lost", self.sysid)
+            self.ack_lost = True
+            self._finish()
+        elif msg.type == MAV_MISSION_ACCEPTED:
+            if self.max_requested == self.count - 1:
                 self._finish()
-            elif msg.type == MAV_MISSION_ACCEPTED:
-                if self.max_requested == self.count - 1:
-                    self._finish()
-                else:  # a stale ACK (a retry of an earlier exchange): not ours
-                    log.debug("system %d: MISSION_ACK accepted after %d of %d items; ignored",
-                              self.sysid, self.max_requested + 1, self.count)
-            else:
-                where = (f"on item {self.max_requested}" if self.max_requested >= 0
-                         else "on MISSION_COUNT")
-                self._finish(enum_name("MAV_MISSION_RESULT", msg.type), where)
+            else:  # a stale ACK (a retry of an earlier exchange): not ours
+                log.debug("system %d: MISSION_ACK accepted after %d of %d items; ignored",
+                          self.sysid, self.max_requested + 1, self.count)
+        else:
+            where = (f"on item {self.max_requested}" if self.max_requested >= 0
+                     else "on MISSION_COUNT")
+            self._finish(enum_name("MAV_MISSION_RESULT", msg.type), where)
 
 
 class Download(Exchange):

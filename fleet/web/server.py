@@ -187,79 +187,86 @@ class LiveWebServer:
                 self._viewers.discard(viewer)
 
 
+class _Handler(BaseHTTPRequestHandler):
+    """The page's HTTP requests, answered from the LiveWebServer ``web`` (set per server by _handler)."""
+
+    web: "LiveWebServer"
+
+    protocol_version = "HTTP/1.1"
+
+    def log_message(self, fmt, *args) -> None:
+        log.debug("web %s: " + fmt, self.client_address[0], *args)
+
+    def do_GET(self) -> None:
+        path = self.path.split("?", 1)[0]
+        if path in _STATIC:
+            name, kind = _STATIC[path]
+            self._send(HTTPStatus.OK, kind, resources.files("fleet.web").joinpath("static", name).read_bytes())
+        elif path == "/state":
+            self._send(HTTPStatus.OK, "application/json", encode(snapshot_json(self.web.live.snapshot())))
+        elif path == "/stream":
+            self._stream()
+        elif path == "/replay" and self.web.replay is not None:
+            self._send(HTTPStatus.OK, "application/json", encode(self.web.replay.status()))
+        elif path == "/favicon.ico":
+            self._send(HTTPStatus.NO_CONTENT, "image/x-icon", b"")
+        else:
+            self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {path} here\n".encode())
+
+    def do_POST(self) -> None:
+        from fleet.errors import RecordError
+        from fleet.operator import OperatorCommand, OperatorReply
+
+        if self.path == "/replay" and self.web.replay is not None:
+            return self._replay()
+        if self.path != "/command":
+            return self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {self.path} here\n".encode())
+        body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
+        if self.web.command is None:
+            reply = OperatorReply(False, "no fleet commands here: this page shows a replay")
+            return self._send(HTTPStatus.SERVICE_UNAVAILABLE, "application/json", reply.to_json())
+        try:
+            cmd = OperatorCommand.from_json(body)
+        except (RecordError, ValueError) as exc:
+            return self._send(HTTPStatus.BAD_REQUEST, "application/json", OperatorReply(False, str(exc)).to_json())
+        self._send(HTTPStatus.OK, "application/json", self.web.command(cmd).to_json())
+
+    def _replay(self) -> None:
+        import json
+
+        try:
+            request = json.loads(self.rfile.read(int(self.headers.get("Content-Length") or 0)) or b"{}")
+            if not isinstance(request, dict):
+                raise ValueError("a JSON object expected")
+            self._send(HTTPStatus.OK, "application/json", encode(self.web.replay.control(request)))
+        except (ValueError, TypeError) as exc:
+            self._send(HTTPStatus.BAD_REQUEST, "application/json", encode({"error": str(exc)}))
+
+    def _send(self, status: HTTPStatus, kind: str, body: bytes) -> None:
+        self.send_response(status)
+        self.send_header("Content-Type", kind)
+        self.send_header("Content-Length", str(len(body)))
+        self.send_header("Cache-Control", "no-store")
+        self.end_headers()
+        self.wfile.write(body)
+
+    def _stream(self) -> None:
+        self.send_response(HTTPStatus.OK)
+        self.send_header("Content-Type", "text/event-stream")
+        self.send_header("Cache-Control", "no-store")
+        self.send_header("Connection", "close")
+        self.end_headers()
+        self.close_connection = True
+
+        def write(data: bytes) -> None:
+            self.wfile.write(data)
+            self.wfile.flush()
+        try:
+            self.web.stream(write)
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            pass   # the viewer went
+
+
 def _handler(server: LiveWebServer) -> type[BaseHTTPRequestHandler]:
-    class Handler(BaseHTTPRequestHandler):
-        protocol_version = "HTTP/1.1"
-
-        def log_message(self, fmt, *args) -> None:
-            log.debug("web %s: " + fmt, self.client_address[0], *args)
-
-        def do_GET(self) -> None:
-            path = self.path.split("?", 1)[0]
-            if path in _STATIC:
-                name, kind = _STATIC[path]
-                self._send(HTTPStatus.OK, kind, resources.files("fleet.web").joinpath("static", name).read_bytes())
-            elif path == "/state":
-                self._send(HTTPStatus.OK, "application/json", encode(snapshot_json(server.live.snapshot())))
-            elif path == "/stream":
-                self._stream()
-            elif path == "/replay" and server.replay is not None:
-                self._send(HTTPStatus.OK, "application/json", encode(server.replay.status()))
-            elif path == "/favicon.ico":
-                self._send(HTTPStatus.NO_CONTENT, "image/x-icon", b"")
-            else:
-                self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {path} here\n".encode())
-
-        def do_POST(self) -> None:
-            from fleet.errors import RecordError
-            from fleet.operator import OperatorCommand, OperatorReply
-
-            if self.path == "/replay" and server.replay is not None:
-                return self._replay()
-            if self.path != "/command":
-                return self._send(HTTPStatus.NOT_FOUND, "text/plain", f"no {self.path} here\n".encode())
-            body = self.rfile.read(int(self.headers.get("Content-Length") or 0))
-            if server.command is None:
-                reply = OperatorReply(False, "no fleet commands here: this page shows a replay")
-                return self._send(HTTPStatus.SERVICE_UNAVAILABLE, "application/json", reply.to_json())
-            try:
-                cmd = OperatorCommand.from_json(body)
-            except (RecordError, ValueError) as exc:
-                return self._send(HTTPStatus.BAD_REQUEST, "application/json", OperatorReply(False, str(exc)).to_json())
-            self._send(HTTPStatus.OK, "application/json", server.command(cmd).to_json())
-
-        def _replay(self) -> None:
-            import json
-
-            try:
-                request = json.loads(self.rfile.read(int(self.headers.get("Content-Length") or 0)) or b"{}")
-                if not isinstance(request, dict):
-                    raise ValueError("a JSON object expected")
-                self._send(HTTPStatus.OK, "application/json", encode(server.replay.control(request)))
-            except (ValueError, TypeError) as exc:
-                self._send(HTTPStatus.BAD_REQUEST, "application/json", encode({"error": str(exc)}))
-
-        def _send(self, status: HTTPStatus, kind: str, body: bytes) -> None:
-            self.send_response(status)
-            self.send_header("Content-Type", kind)
-            self.send_header("Content-Length", str(len(body)))
-            self.send_header("Cache-Control", "no-store")
-            self.end_headers()
-            self.wfile.write(body)
-
-        def _stream(self) -> None:
-            self.send_response(HTTPStatus.OK)
-            self.send_header("Content-Type", "text/event-stream")
-            self.send_header("Cache-Control", "no-store")
-            self.send_header("Connection", "close")
-            self.end_headers()
-            self.close_connection = True
-
-            def write(data: bytes) -> None:
-                self.wfile.write(data)
-                self.wfile.flush()
-            try:
-                server.stream(write)
-            except (BrokenPipeError, ConnectionResetError, OSError):
-                pass   # the viewer went
-    return Handler
+    """A request handler class bound to this live web server."""
+    return type("Handler", (_Handler,), {"web": server})

@@ -190,6 +190,50 @@ def _viewers(web: LiveWeb | None, fox: LiveFoxglove | None):
     return attach
 
 
+def _banner(sc, zenoh, taken: bool) -> str:
+    """The run's first line: how many vehicles on which map, where the coordinator listens and connects."""
+    from fleet.zconfig import DEFAULT_COORDINATOR_PORT
+
+    n, listen = len(sc.vehicles), zenoh.listen
+    return (f"run: {n} vehicle{'s' if n != 1 else ''} on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
+            + (f" ({DEFAULT_COORDINATOR_PORT} is taken: another coordinator on this host?)" if taken else "")
+            + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
+            + (f", config {zenoh.config_file}" if zenoh.config_file else "")
+            + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
+
+
+def _resumed_line(survey, result) -> str:
+    """What a resumed run took back: from which log and plan, what was seen, replanned or not, how fast."""
+    ev = survey.resumed
+    return (f"resumed: from {ev.log} at plan v{ev.version}: {ev.seen_cells} of the {result.seen_cells} cells seen "
+            f"were seen before the restart or by then; "
+            + ("the rovers drove their plan on" if not ev.replan else f"replanned ({ev.replan})")
+            + f"; fleet taken back in {ev.taken_back_s:.2f} s"
+            + (f"; bridges of the first run kept for {', '.join(survey.adopted)}" if survey.adopted else ""))
+
+
+def _survey_run(survey, web, fox):
+    """The survey run with its live viewers attached; None (the reason printed) where the fleet could not
+    be reached or no plan may start a rover."""
+    from fleet.errors import FleetLost, StartRefused
+
+    try:
+        attach = _viewers(web, fox)
+        if attach is not None:
+            attach(survey)
+        return survey.run()
+    except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
+        logs = ", ".join(str(p) for p in survey.bridge_logs())
+        print(f"mtusp run: {exc}" + (f" (the bridges' logs: {logs})" if logs else ""), file=sys.stderr)
+        return None
+    except StartRefused as exc:  # a rover where no plan may start it: nobody moved
+        print(f"mtusp run: {exc}", file=sys.stderr)
+        return None
+    finally:
+        if fox is not None:
+            fox.close()
+
+
 def cmd_run(args) -> int:
     from mtusp.app.launch import Survey
     from fleet.scenario import load_scenario
@@ -219,45 +263,21 @@ def cmd_run(args) -> int:
     t0 = time.monotonic()
     taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
              and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))
-    n = len(sc.vehicles)
-    print(f"run: {n} vehicle{'s' if n != 1 else ''} on {sc.map}, coordinator listening on {', '.join(listen) or 'nothing'}"
-          + (f" ({DEFAULT_COORDINATOR_PORT} is taken: another coordinator on this host?)" if taken else "")
-          + (f", routers {', '.join(zenoh.connect)}" if zenoh.connect else "")
-          + (f", config {zenoh.config_file}" if zenoh.config_file else "")
-          + (f", namespace {zenoh.namespace}" if zenoh.namespace else ""))
-    from fleet.errors import FleetLost, StartRefused
-
+    print(_banner(sc, zenoh, taken))
     web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
     fox = LiveFoxglove(args.foxglove) if args.foxglove is not False else None
     with Survey(area, frame, list(sc.vehicles), config, args.out_dir, zenoh=zenoh,
                 on_event=_printer(t0), mcap=not args.no_mcap, on_end=args.on_end,
                 on_end_grace_s=args.on_end_grace, resume=resume) as survey:
-        try:
-            attach = _viewers(web, fox)
-            if attach is not None:
-                attach(survey)
-            result = survey.run()
-        except FleetLost as exc:  # no vehicle reached: a fault of the fleet, not of the input
-            logs = ", ".join(str(p) for p in survey.bridge_logs())
-            print(f"mtusp run: {exc}" + (f" (the bridges' logs: {logs})" if logs else ""), file=sys.stderr)
+        result = _survey_run(survey, web, fox)
+        if result is None:
             return 1
-        except StartRefused as exc:  # a rover where no plan may start it: nobody moved
-            print(f"mtusp run: {exc}", file=sys.stderr)
-            return 1
-        finally:
-            if fox is not None:
-                fox.close()
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)
     if web is not None:
         web.finish()
     if survey.resumed is not None:
-        ev = survey.resumed
-        print(f"resumed: from {ev.log} at plan v{ev.version}: {ev.seen_cells} of the {result.seen_cells} cells seen "
-              f"were seen before the restart or by then; "
-              + ("the rovers drove their plan on" if not ev.replan else f"replanned ({ev.replan})")
-              + f"; fleet taken back in {ev.taken_back_s:.2f} s"
-              + (f"; bridges of the first run kept for {', '.join(survey.adopted)}" if survey.adopted else ""))
+        print(_resumed_line(survey, result))
     from mtusp.app.params import recorded_line
 
     for vid, path in survey.param_records.items():

@@ -47,6 +47,18 @@ def _register_log(subparsers) -> None:
                         help="only plan version N (repeatable)")
     replan.set_defaults(func=_replan)
 
+    _register_separation(sub)
+    _register_grid(sub)
+
+    from mtusp.app.logplay import register_play
+
+    register_play(sub)
+
+    p.set_defaults(func=lambda args: _usage(p))
+
+
+def _register_separation(sub) -> None:
+    """``mtusp log separation``."""
     sep = sub.add_parser("separation", help="how close the rovers came to each other, from the log alone",
                          description="Every /fleet/<v>/fix in local metres, interpolated at 10 Hz: per pair of "
                                      "rovers the least centre distance and when, the least gap between their "
@@ -61,6 +73,9 @@ def _register_log(subparsers) -> None:
     sep.add_argument("--json", action="store_true", help="print the report as one JSON object")
     sep.set_defaults(func=_separation)
 
+
+def _register_grid(sub) -> None:
+    """``mtusp log grid``."""
     grid = sub.add_parser("grid", help="the seen cells (or the map grid) at a time of the run, as a PNG",
                           description="The /seen grid (foxglove.Grid: seen, still to see, not to see) as it stood "
                                       "SECONDS into the run (the last one logged by then), as a PNG, north up.")
@@ -72,12 +87,6 @@ def _register_log(subparsers) -> None:
                       help="the grid layer (default /seen)")
     grid.add_argument("--scale", type=int, default=4, metavar="PX", help="pixels per cell (default 4)")
     grid.set_defaults(func=_grid)
-
-    from mtusp.app.logplay import register_play
-
-    register_play(sub)
-
-    p.set_defaults(func=lambda args: _usage(p))
 
 
 def _register_replay(subparsers) -> None:
