@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 from typing import Protocol
 
-__all__ = ["FleetSink", "subscribe", "fetch_plan", "fetch_roster"]
+__all__ = ["FleetSink", "Feed", "subscribe", "fetch_plan", "fetch_roster"]
 
 log = logging.getLogger(__name__)
 
@@ -50,6 +50,33 @@ def subscribe(session, view: FleetSink) -> list:
     fetch_plan(session, view)
     fetch_roster(session, view)
     return subs
+
+
+class Feed:
+    """A Zenoh session of its own (opened from ``settings``, :class:`fleet.zconfig.ZenohSettings`) and the
+    subscriptions that keep ``view`` up to date: a live viewer's whole link to the fleet; :meth:`close`
+    ends both (again: nothing)."""
+
+    def __init__(self, settings, view: FleetSink) -> None:
+        from fleet.zconfig import open_session
+
+        self.session = open_session(settings)
+        try:
+            self._subs = subscribe(self.session, view)
+        except Exception:
+            self.session.close()
+            raise
+
+    def close(self) -> None:
+        for s in self._subs:
+            try:
+                s.undeclare()
+            except Exception:   # the session may be closing already: nothing left to undeclare
+                pass
+        self._subs = []
+        if self.session is not None:
+            self.session.close()
+            self.session = None
 
 
 def fetch_plan(session, view: FleetSink, timeout_s: float = 2.0) -> None:

@@ -41,9 +41,8 @@ class LiveFoxglove:
     def __init__(self, port: int | None) -> None:
         self.port = DEFAULT_PORT if port is None else port
         self.fallback = port is None
-        self.session = None
+        self.feed = None
         self.view = None
-        self._subs: list = []
 
     def attach(self, survey, state=None) -> str:
         """Serve ``survey``'s run (its coordinator opened here if it is not yet); returns the URL.
@@ -52,16 +51,14 @@ class LiveFoxglove:
 
         from fleet.foxlive import FoxgloveLiveError, FoxgloveView
         from fleet.livestate import LiveState
-        from fleet.viewfeed import subscribe
-        from fleet.zconfig import open_session
+        from fleet.viewfeed import Feed
         from mtusp.app.eventlines import event_line
 
         survey.coordinator.open()
         atexit.register(self.close)   # a run that ends on an error closes the session all the same
         if state is None:
-            self.session = open_session(survey.bridge_zenoh())
             state = LiveState(survey.area, describe=event_line, bearing_deg=survey.frame.bearing_deg)
-            self._subs = subscribe(self.session, state)
+            self.feed = Feed(survey.bridge_zenoh(), state)
         ids = tuple(survey.coordinator.vehicle_ids)
         try:
             self.view = FoxgloveView(state, HOST, self.port, vehicles=ids)
@@ -77,12 +74,6 @@ class LiveFoxglove:
         if self.view is not None:
             self.view.close()
             self.view = None
-        for s in self._subs:
-            try:
-                s.undeclare()
-            except Exception:
-                pass
-        self._subs = []
-        if self.session is not None:
-            self.session.close()
-            self.session = None
+        if self.feed is not None:
+            self.feed.close()
+            self.feed = None

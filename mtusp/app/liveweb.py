@@ -39,30 +39,27 @@ class LiveWeb:
             raise CliError(str(exc)) from None
         self.fallback = not address
         self.stay = stay
-        self.session = None
+        self.feed = None
         self.server = None
         self.live = None
         """The run's ``fleet.livestate.LiveState`` once attached (``--foxglove`` reads it too)."""
-        self._subs: list = []
 
     def attach(self, survey) -> str:
         """Serve ``survey``'s run (its coordinator opened here if it is not yet); returns the URL."""
         from fleet.livestate import LiveState
         from fleet.operator import send_operator_command
-        from fleet.viewfeed import subscribe
-        from fleet.zconfig import open_session
+        from fleet.viewfeed import Feed
         from mtusp.app.eventlines import event_line
 
         import atexit
 
         survey.coordinator.open()
         atexit.register(self.close)   # a run that ends on an error closes the page's session all the same
-        self.session = session = open_session(survey.bridge_zenoh())
         self.live = live = LiveState(survey.area, describe=event_line, bearing_deg=survey.frame.bearing_deg)
-        self._subs = subscribe(session, live)
+        self.feed = feed = Feed(survey.bridge_zenoh(), live)
 
         def command(cmd):
-            return send_operator_command(session, cmd, timeout_s=10.0)
+            return send_operator_command(feed.session, cmd, timeout_s=10.0)
         self.server = self.serve(live, command=command).start()
         print(f"web: live view on {self.server.url}", flush=True)
         return self.server.url
@@ -95,12 +92,6 @@ class LiveWeb:
         if self.server is not None:
             self.server.close()
             self.server = None
-        for s in self._subs:
-            try:
-                s.undeclare()
-            except Exception:
-                pass
-        self._subs = []
-        if self.session is not None:
-            self.session.close()
-            self.session = None
+        if self.feed is not None:
+            self.feed.close()
+            self.feed = None
