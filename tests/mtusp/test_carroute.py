@@ -13,25 +13,13 @@ from mtusp.drivestage import drive_paths
 from mtusp.grid import build_graph
 from mtusp.taut import taut_path
 from mtusp.vehicle import VehicleModel
+from tests.mtusp.halls import hall_with_a_slit
 
 CAR = VehicleModel(steering="car", turn_radius_m=1.0, clearance_m=0.0)
 
 
-def _hall_with_a_slit() -> Area:
-    """12 x 10 m (0.25 m cells), a wall 1 m thick across it open 3 m at its east end, and through the
-    wall a slit one cell wide with two right-angled bends (the skid rover's short way)."""
-    free = np.ones((40, 48), dtype=bool)
-    free[[0, -1], :] = False
-    free[:, [0, -1]] = False
-    free[18:22, 0:36] = False
-    free[18:20, 12] = True
-    free[19, 12:21] = True
-    free[19:22, 20] = True
-    return Area(free, 0.25)
-
-
 def test_the_car_goes_round_where_the_skid_rover_squeezes_through():
-    area = _hall_with_a_slit()
+    area = hall_with_a_slit()
     a, b = (3.1, 2.0), (5.1, 8.0)
     taut = np.array(taut_path(area, build_graph(area.free, area.resolution), a, b))
     vp = VehiclePlan(id="ugv1", waypoints=np.concatenate([[[1.0, 1.0]], taut]), surveillance=(len(taut),))

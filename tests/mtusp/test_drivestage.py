@@ -15,22 +15,10 @@ from mtusp.drivestage import drive_paths, drive_within
 from mtusp.grid import build_graph
 from mtusp.taut import taut_path
 from mtusp.vehicle import VehicleModel
+from tests.mtusp.halls import hall_with_a_slit
 
 CAR = VehicleModel(steering="car", turn_radius_m=1.0, clearance_m=0.0)
 SKID = VehicleModel(steering="skid", clearance_m=0.0)
-
-
-def _hall_with_a_slit() -> Area:
-    """12 x 10 m (0.25 m cells), a wall across it open 3 m at its east end, and through the wall a
-    slit one cell wide with two right-angled bends (as tests/mtusp/test_carroute.py)."""
-    free = np.ones((40, 48), dtype=bool)
-    free[[0, -1], :] = False
-    free[:, [0, -1]] = False
-    free[18:22, 0:36] = False
-    free[18:20, 12] = True
-    free[19, 12:21] = True
-    free[19:22, 20] = True
-    return Area(free, 0.25)
 
 
 def _through(area: Area, vid: str, start, goal) -> VehiclePlan:
@@ -50,7 +38,7 @@ def _viewpoints(vp) -> np.ndarray:
 
 
 def test_a_skid_rover_keeps_its_viewpoints_and_nothing_is_cut():
-    area = _hall_with_a_slit()
+    area = hall_with_a_slit()
     plans = _plans(area)
     d = drive_within(area, plans, SKID)
     assert [v.id for v in d.vehicles] == ["ugv1", "ugv2"] and d.undrivable == {} and d.cut == ()
@@ -60,7 +48,7 @@ def test_a_skid_rover_keeps_its_viewpoints_and_nothing_is_cut():
 
 
 def test_before_the_deadline_the_car_is_repaired_round_the_wall():
-    area = _hall_with_a_slit()
+    area = hall_with_a_slit()
     plans = _plans(area)
     d = drive_within(area, plans, CAR, deadline=time.monotonic() + 60.0)
     assert d.undrivable == {} and d.cut == ()
@@ -70,7 +58,7 @@ def test_before_the_deadline_the_car_is_repaired_round_the_wall():
 
 
 def test_a_passed_deadline_leaves_the_car_undrivable_and_says_what_it_cut(caplog):
-    area = _hall_with_a_slit()
+    area = hall_with_a_slit()
     plans = _plans(area)
     with caplog.at_level(logging.WARNING, logger="mtusp.drivestage"):
         d = drive_within(area, plans, CAR, deadline=time.monotonic() - 1.0)
