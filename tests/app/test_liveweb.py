@@ -113,7 +113,10 @@ def test_the_page_draws_a_demo_run_in_chromium(tmp_path):
     s = done["state"]
     assert done["rows"] == 3 and done["log"] > 5 and done["plan"].startswith("plan v") and "run over" in done["outcome"]
     assert s["seenCount"] > early["seen"] and s["frames"] > early["frames"]
-    assert set(s["rovers"]) == {"ugv1", "ugv2", "ugv3"} and all(len(s["tracks"][v]) > 3 for v in s["rovers"])
+    # the survivors drove to the end, a track each; ugv2, killed early (it may not have left its start), is
+    # drawn where it was last heard
+    assert set(s["rovers"]) == {"ugv1", "ugv2", "ugv3"} and all(len(s["tracks"][v]) > 3 for v in ("ugv1", "ugv3"))
+    assert len(s["tracks"]["ugv2"]) >= 1 and s["rovers"]["ugv2"]["state"] == "lost"
     assert late_seen == s["seenCount"]
     assert [a["id"] for a in closed] == ["area1"] and len(closed[0]["polygon"]) == 4
     assert any("closed area1" in ln["text"] or ln["kind"] == "operator" for ln in s["log"]), s["log"][-10:]
