@@ -168,15 +168,17 @@ def test_a_sigkilled_coordinator_is_resumed_with_the_rovers_driving_on(tmp_path)
     assert resumed["kept"] == ["ugv1", "ugv2", "ugv3"] and resumed["bridges_kept"] == ["ugv1", "ugv2", "ugv3"]
     assert resumed["seen_cells"] >= logged > 0                        # nothing seen lost
     assert summary["outcome"] == "complete" and summary["seen_cells"] == summary["target_cells"] >= logged
-    # the modes, as the autopilots said them on their own links, from the kill to the fleet taken back
+    # the modes, as the autopilots said them on their own links, from the kill to the fleet taken back and on
     # (a rover live separation held at the kill is in HOLD for it, and let go by the take-back)
     from fleet.resume import read_resume_point
 
     held = {v for v, st in read_resume_point(kept[0], area).last_status.items() if st.get("held")}
     checked = [s for s in (1, 2, 3) if f"ugv{s}" not in held]
     assert len(checked) >= 2, held
-    for sysid, modes in ((s, watch.between(s, t_kill, t_back)) for s in checked):
-        assert len(modes) >= 2 and set(modes) == {"AUTO"}, (sysid, modes)
+    # to 1.5 s past the take-back (nothing re-uploaded: they drive on in AUTO), so a quick restart still
+    # spans at least two of the mock's 1 Hz heartbeats
+    for sysid, modes in ((s, watch.between(s, t_kill, t_back + 1.5)) for s in checked):
+        assert len(modes) >= 2 and set(modes) == {"AUTO"}, (sysid, modes, restart_s)
     for v in ("ugv1", "ugv2", "ugv3"):
         assert "coordinator gone" not in (out / f"bridge-{v}.log").read_text()
 
