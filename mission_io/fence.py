@@ -31,15 +31,12 @@ from mission_io.items import MAV_FRAME_GLOBAL, MAV_FRAME_GLOBAL_RELATIVE_ALT_INT
 from mission_io.link import MavLink
 from mission_io.paramchange import ParamChange
 from mission_io.paramvalue import same_value
-from mission_io.autopilot import autopilot_for
-from mission_io.autopilot.ardupilot import FENCE_ACTIONS
 from mission_io.autopilot.base import FenceBreach
-from mission_io.flavour import DEFAULT_FLAVOUR
 from mission_io.protocol import _autopilot, _compid, _download, _timeout_error
 from mtusp.zones import KeepOut, ZoneKind
 
 __all__ = ["MISSION_TYPE_FENCE", "MISSION_TYPE_RALLY", "FenceAction", "FenceResult", "fence_items",
-           "rally_items", "upload_items", "download_items", "compare_items", "fence_params", "apply_fence"]
+           "rally_items", "upload_items", "download_items", "compare_items", "apply_fence"]
 
 log = logging.getLogger(__name__)
 MISSION_TYPE_FENCE, MISSION_TYPE_RALLY = 1, 2
@@ -61,11 +58,6 @@ class FenceAction(str, Enum):
     def breach(self) -> FenceBreach:
         """The autopilots' breach action (``off`` has none: ValueError)."""
         return FenceBreach(self.value)
-
-    @property
-    def rover_value(self) -> int:
-        """ArduPilot Rover's FENCE_ACTION (its FailsafeAction numbers)."""
-        return FENCE_ACTIONS[self.breach]
 
 
 _ACTION_WORDS = {FenceBreach.REPORT: "report", FenceBreach.RTL: "RTL", FenceBreach.HOLD: "hold"}
@@ -159,11 +151,6 @@ def upload_items(link: MavLink, sysid: int, items: tuple[RawItem, ...], mission_
     problem = compare_items(items, got)
     if problem:
         raise MissionError(vehicle, f"{name} verify", "read-back differs", detail=problem, mission_state=MissionState.UNKNOWN)
-
-
-def fence_params(action: FenceAction, flavour: str = DEFAULT_FLAVOUR) -> dict[str, float]:
-    """The parameters that arm ``flavour``'s fence with ``action``, in the order set (the last arms it)."""
-    return dict(autopilot_for(flavour).fence_params(action.breach))
 
 
 def apply_fence(link: MavLink, sysid: int, keep_out: KeepOut, rally_m: list[tuple[float, float]],

@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Iterable, Sequence
 
-from mission_io.autopilot import AUTOPILOTS, autopilot_for
+from mission_io.autopilot import autopilot_for
 from mission_io.autopilot.base import Detected, NavSetting
 from mission_io.errors import MissionIOError
 from mission_io.paramchange import ParamChange
@@ -42,7 +42,7 @@ if TYPE_CHECKING:  # the vehicle model's type only; any object with these fields
     from mission_io.params import VehicleParams
 
 __all__ = ["NavSetting", "ParamChange", "NavReport", "SteeringMismatchError", "SpeedLimitError", "required_settings",
-           "max_speed_m_s", "LIMIT_PARAMS",
+           "max_speed_m_s",
            "waypoint_radius_m", "shortest_leg_m", "detect_steering", "check_steering", "apply_nav_settings",
            "model_from_plan"]
 
@@ -77,7 +77,7 @@ class NavReport:
     checked: tuple[str, ...] = field(default=())
     """Every parameter read."""
     limits: tuple[tuple[str, float], ...] = ()
-    """The vehicle's own limits as its parameters report them (:data:`LIMIT_PARAMS`), for the record."""
+    """The vehicle's own limits as its parameters report them (:attr:`mission_io.autopilot.Autopilot.limit_params`), for the record."""
 
     def summary(self) -> str:
         """One line for people: what changed, what was kept, what is missing."""
@@ -93,10 +93,6 @@ class NavReport:
             parts.append("no parameter " + ", ".join(self.missing))
         return f"{self.vehicle}: {self.steering} steering ({self.steering_evidence}); " + "; ".join(parts)
 
-
-LIMIT_PARAMS = {a.flavour: a.limit_params for a in AUTOPILOTS.values()}
-"""The parameters that say what a vehicle can do (read, never set), per flavour
-(:attr:`mission_io.autopilot.Autopilot.limit_params`)."""
 
 
 class SpeedLimitError(MissionIOError, ValueError):

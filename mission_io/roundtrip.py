@@ -40,7 +40,6 @@ class RoundTrip:
         self.srtt_s: float | None = None
         self.rttvar_s = 0.0
         self._backoff_s: float | None = None
-        self.samples = 0
 
     def sample(self, rtt_s: float) -> None:
         """One answer to a message sent once, ``rtt_s`` after it went."""
@@ -53,7 +52,6 @@ class RoundTrip:
                 self.rttvar_s = (1 - _BETA) * self.rttvar_s + _BETA * abs(self.srtt_s - rtt_s)
                 self.srtt_s = (1 - _ALPHA) * self.srtt_s + _ALPHA * rtt_s
             self._backoff_s = None
-            self.samples += 1
 
     def answered_resend(self, after_s: float) -> None:
         """A step answered ``after_s`` after its last resend (no sample: it may answer either copy).
