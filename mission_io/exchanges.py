@@ -51,6 +51,7 @@ class Exchange:
         self.link = link
         self.sysid = sysid
         self.compid = compid
+        self.rtt = link.round_trip(sysid)   # this vehicle's round-trip estimate, sampled by the answers
         self.progress_cb = progress
         self.lock = threading.Lock()
         self.done = threading.Event()
@@ -76,9 +77,9 @@ class Exchange:
 
     def _answered(self, now: float) -> None:
         if self._probe_t is not None:
-            self.link.round_trip(self.sysid).sample(now - self._probe_t)
+            self.rtt.sample(now - self._probe_t)
         elif self._resent_t is not None:
-            self.link.round_trip(self.sysid).answered_resend(now - self._resent_t)
+            self.rtt.answered_resend(now - self._resent_t)
         self._probe_t = self._resent_t = None
 
     def _advance(self) -> None:
@@ -112,7 +113,7 @@ class Exchange:
     def run(self, timeout_s: float, retries: int) -> bool:
         """Drive the exchange; True when it ended (ok or refused), False on timeout."""
         handle = self.link.subscribe(self.sysid, self._guarded)
-        rtt = self.link.round_trip(self.sysid)
+        rtt = self.rtt
         try:
             with self.lock:
                 self.last_t = time.monotonic()
