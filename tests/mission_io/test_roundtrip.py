@@ -26,7 +26,10 @@ def test_jitter_widens_the_wait_as_rfc_6298_says():
     for r in (0.1, 0.3) * 10:
         rt.sample(r)
     assert rt.srtt_s == pytest.approx(0.2, abs=0.03)
-    assert rt.wait_s(0.5) == pytest.approx(rt.srtt_s + 4 * rt.rttvar_s)
+    # SRTT and RTTVAR worked through the 20 samples by hand (alpha 1/8, beta 1/4, the first sample R, R/2):
+    # 0.1993 s and 0.1076 s, so SRTT + 4 RTTVAR = 0.6298 s
+    assert rt.rttvar_s == pytest.approx(0.1076, abs=1e-4)
+    assert rt.wait_s(0.5) == pytest.approx(0.6298, abs=1e-4)
     assert rt.wait_s(0.5) > 0.5
 
 
