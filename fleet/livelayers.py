@@ -14,7 +14,7 @@ import threading
 
 import numpy as np
 
-from fleet.layerfeed import DEFAULT_BODY_M, LayerFeed
+from fleet.layerfeed import LayerFeed
 from fleet.liverecords import UNSEEN, LiveDelta, RoverView
 from mission_io.mcaplog.layers import RoverPose
 
@@ -71,8 +71,7 @@ class LiveLayers:
         label = f"{r.state.value} {r.mode}".strip()
         if r.battery_pct is not None:
             label += f" {r.battery_pct:.0f}%"
-        body = 2.0 * r.radius_m if r.radius_m > 0 else DEFAULT_BODY_M
-        self.feed.rover(RoverPose(r.vehicle, float(r.x_m), float(r.y_m), r.yaw_deg, body, label))
+        self.feed.rover(RoverPose(r.vehicle, float(r.x_m), float(r.y_m), r.yaw_deg, self.feed.body_m, label))
 
 
 def _radius(rovers) -> float | None:

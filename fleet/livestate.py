@@ -33,6 +33,8 @@ from fleet.events import (AssignmentHeld, Finished, FleetEvent, PlanMade, Progre
                           event_from_json)
 from fleet.liverecords import UNSEEN, LiveDelta, LiveSnapshot, LogLine, MapView, RoverState, RoverView
 from fleet.records import VehicleStatus
+from fleet.variants import Cause
+from mission_io.mcaplog.layers import map_yaw_deg
 
 __all__ = ["LiveState", "plain_line", "RoverState", "MapView", "RoverView", "LogLine", "LiveSnapshot", "LiveDelta",
            "UNSEEN"]
@@ -148,8 +150,8 @@ class LiveState:
             vid = self._known(vehicle)
             self._alive[vid] = present
             if not present:
-                self._lost.setdefault(vid, "liveliness token gone")
-            elif vid in self._lost and self._lost[vid] == "liveliness token gone":
+                self._lost.setdefault(vid, Cause.LIVELINESS.detail)
+            elif vid in self._lost and self._lost[vid] == Cause.LIVELINESS.detail:
                 del self._lost[vid]
             self._dirty.add(vid)
 
@@ -247,17 +249,16 @@ class LiveState:
             return []
         out = []
         width = self.map.free.shape[1]
+        todo = (self._seen_by == UNSEEN) & self.map.free   # once a tick, the cells each rover claims taken off
         for idx, vid in enumerate(self._vehicles):
             pts, self._pending[vid] = self._pending[vid], []
-            if not pts:
-                continue
-            todo = (self._seen_by == UNSEEN) & self.map.free
-            if not todo.any():
+            if not pts or not todo.any():
                 continue
             mask = seen_mask(self.area, self._inside(pts), self._sensor_range_m, todo)
             r, c = np.nonzero(mask & todo)
             if len(r):
                 self._seen_by[r, c] = idx
+                todo[r, c] = False
                 out.append(np.stack([r.astype(np.int64) * width + c, np.full(len(r), idx, dtype=np.int64)], axis=1))
         return out
 
@@ -310,9 +311,7 @@ class LiveState:
                          0 if s is None else s.plan_version, self._radius_m, tuple(self._tracks[vid]), ahead, detail)
 
     def _yaw(self, s: VehicleStatus | None) -> float | None:
-        if s is None or s.heading_deg is None:
-            return None
-        return (self.bearing_deg - s.heading_deg) % 360.0
+        return None if s is None else map_yaw_deg(s.heading_deg, self.bearing_deg)
 
     def _state_of(self, vid: str, s: VehicleStatus | None) -> tuple[RoverState, str]:
         if vid in self._lost:

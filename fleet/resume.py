@@ -24,11 +24,10 @@ import numpy as np
 from fleet.errors import ResumeError
 from mission_io.mcaplog import LogError, check_log, iter_records, recover, topics
 from mission_io.mcaplog.layers import SEEN, grid_cells
+from mission_io.mcaplog.recover import MAGIC
 from mtusp.document import Plan, PlanDocumentError
 
 log = logging.getLogger(__name__)
-
-MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 
 
 @dataclass(frozen=True)
@@ -115,7 +114,6 @@ def _check_magic(name: str) -> None:
         raise ResumeError(f"--resume {name}: not an MCAP run log (no MCAP magic at its start)")
 
 
-_TOPICS = (topics.PLAN, topics.EVENTS, topics.MAP_GRID)
 
 
 def _read(readable: str, name: str, recovered: str) -> ResumePoint:

@@ -82,7 +82,7 @@ class KeeperState:
     starting: dict[str, tuple[int, float, float]] = field(default_factory=dict)   # let go: (when, x, y) until seen moving
     where: dict[str, tuple[float, float]] = field(default_factory=dict)   # where each rover was last seen
     skipped: dict[str, tuple[int, int]] = field(default_factory=dict)   # vehicle -> (version, waypoint it skipped to)
-    unsure: set[str] = field(default_factory=set)
+    unsure: set[str] = field(default_factory=set)   # a hold sent whose answer was lost: it may hold the rover
 
     def let_go(self, v: str, now_ns: int) -> None:
         """``v``'s resume was answered: it starts from where it was last seen, some time from now."""
@@ -99,7 +99,7 @@ class KeeperState:
         if moved or now_ns - since[0] > 5e9:
             del self.starting[v]
             return False
-        return True   # a hold sent whose answer was lost: it may hold the rover
+        return True
 
 
 class CommandLag:
