@@ -261,8 +261,8 @@ def cmd_run(args) -> int:
     config = dataclasses.replace(sc.coordinator_config(), vehicle_model=sc.vehicle_model, keep_params=sc.keep_params,
                                  allow_missing=args.allow_missing)
     t0 = time.monotonic()
-    taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen
-             and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))
+    taken = (not args.zenoh_listen and sc.zenoh_listen is None and listen and not (resume and resume.listening)
+             and not listen[0].endswith(f":{DEFAULT_COORDINATOR_PORT}"))   # a resume listens where the first run did
     print(_banner(sc, zenoh, taken))
     web = LiveWeb(args.web, args.web_stay) if args.web is not None else None
     fox = LiveFoxglove(args.foxglove) if args.foxglove is not False else None
@@ -271,6 +271,8 @@ def cmd_run(args) -> int:
                 on_end_grace_s=args.on_end_grace, resume=resume) as survey:
         result = _survey_run(survey, web, fox)
         if result is None:
+            if web is not None:
+                web.close()
             return 1
         outputs = survey.write_outputs(f"{sc.map}: {result.outcome}")
     _print_outputs(result, outputs)

@@ -16,10 +16,10 @@ import logging
 import sys
 import time
 
-from fleet.viewfeed import fetch_plan, fetch_roster, subscribe
+from fleet.viewfeed import subscribe
 from mtusp.app.fleetview import FleetView
 
-__all__ = ["FleetView", "coordinator_settings", "register", "run", "subscribe", "fetch_plan", "fetch_roster"]
+__all__ = ["FleetView", "coordinator_settings", "register", "run"]
 
 
 log = logging.getLogger(__name__)

@@ -70,7 +70,7 @@ def test_a_late_viewer_gets_the_current_plan_from_the_coordinator_link():
     """The coordinator's link answers queries of the plan key: `mtusp status` started mid-run
     shows progress against the plan in force, not '-'."""
     from fleet.link import FleetLink
-    from mtusp.app.status import fetch_plan
+    from fleet.viewfeed import fetch_plan
 
     endpoint = loopback_endpoint()
     link = FleetLink(ZenohSettings(listen=(endpoint,)), on_status=lambda st, now: None,
