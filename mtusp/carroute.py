@@ -21,6 +21,7 @@ import numpy as np
 from mtusp.area import Area
 from mtusp.car import CUSP_COST_M, REVERSE_FACTOR
 from mtusp.carsites import HEADINGS, PoseLattice
+from mtusp.taut import dedupe
 
 log = logging.getLogger(__name__)
 
@@ -83,10 +84,8 @@ def lattice_ways(lat: PoseLattice, area: Area, points, can_reverse: bool) -> lis
 def _without_repeats(pts: np.ndarray, ends: list[int]) -> tuple[np.ndarray, list[int]]:
     """``pts`` without a point equal to the one before it (a lattice way may pass its end's cell on the
     way), and ``ends`` (indices into ``pts``) moved along."""
-    keep = np.ones(len(pts), dtype=bool)
-    keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
-    new = np.cumsum(keep) - 1
-    return pts[keep], [int(new[e]) for e in ends]
+    kept, new = dedupe(pts)
+    return kept, [int(new[e]) for e in ends]
 
 
 def reroute_legs(area: Area, waypoints: np.ndarray, surveillance: tuple[int, ...], vehicle, shaped, shape,

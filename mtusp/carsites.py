@@ -37,13 +37,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from mtusp.area import Area
+from mtusp.car import CUSP_COST_M
 
 log = logging.getLogger(__name__)
 
 HEADINGS = 8            # the grid's: a straight step always ends on a cell centre
 MAX_CELLS = 70_000      # free cells judged at the grid's own resolution; beyond, on merged cells
 TOUCH = 0.05            # cells: how near a motion's centre path may pass a cell without touching it
-CUSP_COST_M = 2.0       # as mtusp.car: a stop and a change of direction, in metres of driving
 
 
 @dataclass(frozen=True)

@@ -85,11 +85,11 @@ def build_polyline(area: Area, oracle: DistanceOracle, start_xy: tuple[float, fl
         prev = node
     if finish is not None:
         points.append((float(finish[0][0]), float(finish[0][1])))
-    wps, new_index = _dedupe(np.array(points, dtype=float))
+    wps, new_index = dedupe(np.array(points, dtype=float))
     return wps, tuple(_remap(marks, new_index))
 
 
-def _dedupe(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def dedupe(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Drop repeated consecutive points; also returns old index -> new index."""
     keep = np.ones(len(pts), dtype=bool)
     keep[1:] = np.any(pts[1:] != pts[:-1], axis=1)
