@@ -38,7 +38,8 @@ class RunRecorder:
                                 bearing_deg=frame.bearing_deg if frame is not None else 90.0)
 
     def status(self, status: VehicleStatus) -> None:
-        self.layers.status(status)
+        if self.layers.sinks:   # per status, 5 Hz a rover: the layers only where something takes them
+            self.layers.status(status)
         if self.runlog is None:
             return
         self.runlog.status(status.vehicle, status.to_dict())
@@ -51,7 +52,8 @@ class RunRecorder:
 
     def seen(self, tracker, force: bool = False) -> None:
         """The seen cells of a ``fleet.seen.SeenTracker`` (at most once a second, when they changed)."""
-        self.layers.seen(tracker.seen & tracker.target, tracker.target, force=force)
+        if self.layers.sinks:
+            self.layers.seen(tracker.seen & tracker.target, tracker.target, force=force)
 
     def plan(self, *, version: int, reason: str, plan: Plan, outcome) -> None:
         """Plan ``version`` (the typed document) and the inputs it was planned from (``outcome``: a
